@@ -1,0 +1,52 @@
+"""Shared pieces of the benchmarks: timing and the result table."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Row:
+    """One benchmark figure against its baseline (ratio = baseline / value for times)."""
+
+    name: str
+    value: float
+    baseline: float
+    unit: str
+    target: str = ""
+    higher_is_better: bool = False
+
+    @property
+    def ratio(self) -> float:
+        if self.higher_is_better:
+            return self.value / self.baseline
+        return self.baseline / self.value
+
+
+def best_time(fn, repeat: int = 3) -> float:
+    """Smallest wall time of ``repeat`` calls [s]."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def latencies_us(fn, n: int) -> np.ndarray:
+    """Wall time of each of ``n`` calls [us]."""
+    out = np.empty(n)
+    for i in range(n):
+        t0 = time.perf_counter()
+        fn()
+        out[i] = time.perf_counter() - t0
+    return out * 1e6
+
+
+def print_table(rows: list[Row]) -> None:
+    print(f"{'benchmark':<52} {'value':>14} {'baseline':>14} {'unit':<8} {'ratio':>9}  target")
+    for r in rows:
+        print(f"{r.name:<52} {r.value:>14.4g} {r.baseline:>14.4g} {r.unit:<8} {r.ratio:>8.2f}x  {r.target}")

@@ -1,0 +1,51 @@
+"""Batch and single-pose inverse kinematics against a plain numpy version."""
+
+from __future__ import annotations
+
+import numpy as np
+from _bench import Row, best_time, latencies_us
+from scipy.spatial.transform import Rotation
+
+from rss_plan import Platform, ik
+
+
+def numpy_ik(platform: Platform, positions: np.ndarray, rpy: np.ndarray):
+    """The CONVENTIONS formulas, straightforwardly vectorised (the baseline)."""
+    rot = Rotation.from_euler("xyz", rpy.reshape(-1, 3)).as_matrix().reshape(*rpy.shape[:-1], 3, 3)
+    joints = np.einsum("...ab,ib->...ia", rot, platform.platform_joints) + positions[..., None, :]
+    d = joints - platform.base_joints
+    k = (np.sum(d**2, axis=-1) + platform.crank_lengths**2 - platform.rod_lengths**2) / (2 * platform.crank_lengths)
+    a = np.sum(d * platform.crank_directions, axis=-1)
+    b = d[..., 2]
+    rho = np.hypot(a, b)
+    with np.errstate(invalid="ignore"):
+        theta = np.arctan2(a, b) - platform.branches * np.arccos(k / rho)
+    theta = np.remainder(theta + np.pi, 2 * np.pi) - np.pi
+    reachable = np.abs(k) <= rho
+    ok = reachable & (theta >= platform.drive_limits[:, 0]) & (theta <= platform.drive_limits[:, 1])
+    return np.where(reachable, theta, np.nan), ok.all(axis=-1)
+
+
+def run(quick: bool = False) -> list[Row]:
+    platform = Platform.paper()
+    rng = np.random.default_rng(1)
+    n = 10**5 if quick else 10**6
+    positions = rng.uniform([-60, -60, 210], [60, 60, 290], (n, 3))
+    rpy = rng.uniform(-0.3, 0.3, (n, 3))
+    ik(platform, positions[:4096], rpy[:4096])  # compile
+    fast = best_time(lambda: ik(platform, positions, rpy))
+    base = best_time(lambda: numpy_ik(platform, positions, rpy))
+    theta_ref, feasible_ref = numpy_ik(platform, positions, rpy)
+    result = ik(platform, positions, rpy)
+    assert np.array_equal(result.feasible, feasible_ref), "batch IK disagrees with the numpy baseline"
+    assert np.nanmax(np.abs(result.theta - theta_ref)) < 1e-9
+    x, o = np.array([10.0, -5.0, 250.0]), np.array([0.05, -0.02, 0.1])
+    calls = 2000 if quick else 20000
+    ik(platform, x, o)
+    single = latencies_us(lambda: ik(platform, x, o), calls)
+    single_base = latencies_us(lambda: numpy_ik(platform, x, o), calls)
+    return [
+        Row(f"batch IK, {n:,} poses with orientation", fast, base, "s", ">= 5x"),
+        Row("single-pose IK, median", float(np.median(single)), float(np.median(single_base)), "us", "<= 10 us"),
+        Row("single-pose IK, p99", float(np.percentile(single, 99)), float(np.percentile(single_base, 99)), "us"),
+    ]

@@ -1,0 +1,40 @@
+"""Run every benchmark and print one table: ``python benchmarks/run.py``.
+
+Each ``bench_*.py`` module here has ``run(quick: bool) -> list[Row]``; every
+figure is printed beside a baseline measured in the same run, as a ratio.
+``--quick`` uses smaller sizes (a smoke test, not the reported figures).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from _bench import Row, print_table  # noqa: E402
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
+    parser.add_argument("only", nargs="*", help="names of benchmark modules to run (default all)")
+    args = parser.parse_args(argv)
+    rows: list[Row] = []
+    for path in sorted(HERE.glob("bench_*.py")):
+        if args.only and path.stem not in args.only and path.stem.removeprefix("bench_") not in args.only:
+            continue
+        spec = importlib.util.spec_from_file_location(path.stem, path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        print(f"running {path.stem} ...", file=sys.stderr, flush=True)
+        rows.extend(module.run(quick=args.quick))
+    print_table(rows)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

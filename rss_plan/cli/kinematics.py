@@ -1,0 +1,112 @@
+"""``rss-plan ik`` and ``rss-plan fk``."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from ..geometry import Platform
+from ..kinematics import FKStatus, LegStatus, fk, ik, jacobian
+from ..problem import load_problem
+from ._common import dump_json
+
+__all__ = ["register"]
+
+
+def _platform(args) -> Platform:
+    return load_problem(args.platform).platform if args.platform else Platform.paper()
+
+
+def _add_common(p) -> None:
+    p.add_argument("--deg", action="store_true", help="angles in degrees (default radians)")
+    p.add_argument("--platform", metavar="FILE", help="problem file whose [platform] and [limits] theta are used (default: paper Table I)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("ik", help="drive angles for a platform pose", description="Inverse kinematics of one pose. Exit 0 when feasible, 1 when not.")
+    p.add_argument("pose", nargs="+", type=float, metavar="X Y Z [ROLL PITCH YAW]", help="position [mm] and optional roll, pitch, yaw")
+    _add_common(p)
+    p.set_defaults(func=_ik)
+    p = sub.add_parser("fk", help="platform pose for six drive angles", description="Forward kinematics (Newton from the home pose). Exit 0 when a pose is found, 1 when not.")
+    p.add_argument("theta", nargs=6, type=float, metavar="T", help="drive angles theta_1 .. theta_6")
+    _add_common(p)
+    p.set_defaults(func=_fk)
+
+
+def _ik(args) -> int:
+    if len(args.pose) not in (3, 6):
+        print(f"rss-plan ik: error: expected X Y Z or X Y Z ROLL PITCH YAW, got {len(args.pose)} numbers", file=sys.stderr)
+        return 2
+    platform = _platform(args)
+    position = np.array(args.pose[:3])
+    rpy = np.array(args.pose[3:] or [0.0, 0.0, 0.0])
+    if args.deg:
+        rpy = np.radians(rpy)
+    result = ik(platform, position, rpy)
+    jac = jacobian(platform, position, rpy)
+    feasible = bool(result.feasible)
+    status = [LegStatus(int(s)) for s in result.status]
+    if args.json:
+        print(
+            dump_json(
+                {
+                    "pose": [*position, *rpy],
+                    "theta": result.theta,
+                    "theta_deg": np.degrees(result.theta),
+                    "feasible": feasible,
+                    "status": [s.name.lower() for s in status],
+                    "reason": [s.reason for s in status],
+                    "limit_margin": result.limit_margin,
+                    "closure_margin_mm": result.closure_margin,
+                    "crank_rod_margin": jac.crank_rod_margin,
+                    "platform_margin": jac.platform_margin,
+                    "condition": jac.condition,
+                }
+            )
+        )
+    else:
+        unit = "deg" if args.deg else "rad"
+        conv = np.degrees if args.deg else (lambda x: x)
+        print(f"pose  x y z = {position.tolist()} mm   roll pitch yaw = {conv(rpy).round(6).tolist()} {unit}")
+        print(f"{'leg':>3}  {'theta [' + unit + ']':>14}  {'limit margin':>13}  {'closure [mm]':>12}  status")
+        for i, s in enumerate(status):
+            theta = conv(result.theta[i])
+            margin = conv(result.limit_margin[i])
+            print(f"{i + 1:>3}  {theta:>14.6f}  {margin:>13.6f}  {result.closure_margin[i]:>12.4f}  {s.reason}")
+        cond = float(jac.condition)
+        print(f"feasible: {'yes' if feasible else 'no'}   condition number: {cond:.3g}   platform margin: {float(jac.platform_margin):.3g}")
+    return 0 if feasible else 1
+
+
+def _fk(args) -> int:
+    platform = _platform(args)
+    theta = np.array(args.theta)
+    if args.deg:
+        theta = np.radians(theta)
+    result = fk(platform, theta)
+    status = FKStatus(int(result.status))
+    converged = bool(result.converged)
+    if args.json:
+        print(
+            dump_json(
+                {
+                    "theta": theta,
+                    "pose": [*result.position, *result.orientation],
+                    "converged": converged,
+                    "status": status.name.lower(),
+                    "reason": status.reason,
+                    "residual_mm": result.residual_mm,
+                    "iterations": result.iterations,
+                }
+            )
+        )
+    else:
+        unit = "deg" if args.deg else "rad"
+        rpy = np.degrees(result.orientation) if args.deg else result.orientation
+        if converged:
+            print(f"x y z = {np.round(result.position, 6).tolist()} mm")
+            print(f"roll pitch yaw = {np.round(rpy, 9).tolist()} {unit}")
+        print(f"status: {status.reason}   residual: {float(result.residual_mm):.3g} mm   iterations: {int(result.iterations)}")
+    return 0 if converged else 1

@@ -1,0 +1,23 @@
+"""The exception tree of rss_plan.
+
+Misuse (bad shapes, unknown keys, invalid geometry) raises; an infeasible pose
+or path is a result, not an exception.
+"""
+
+__all__ = ["RSSPlanError", "GeometryError", "ProblemFileError", "SolverError"]
+
+
+class RSSPlanError(Exception):
+    """Root of every error rss_plan raises on purpose."""
+
+
+class GeometryError(RSSPlanError, ValueError):
+    """A platform description that no mechanism can have."""
+
+
+class ProblemFileError(RSSPlanError, ValueError):
+    """A problem file (TOML) or task file that cannot be read as given."""
+
+
+class SolverError(RSSPlanError, RuntimeError):
+    """A numerical solver failed in a way that is not a plain infeasibility."""

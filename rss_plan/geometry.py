@@ -1,0 +1,491 @@
+"""Platform geometry and drive limits: the bottom of the rss_plan pipeline.
+
+Frames, symbols and signs are those of ``CONVENTIONS.md`` (base frame z up
+toward the platform; leg i has base joint A_i, platform joint B~_i in the
+platform frame, crank-plane direction u_i and assembly branch sigma_i).
+Lengths are in mm, angles in rad.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import GeometryError
+
+__all__ = ["Platform", "MotionLimits", "joint_angle_pattern", "PAPER_PARAMETERS", "N_LEGS"]
+
+N_LEGS = 6
+
+#: Paper Table I (lengths in mm, angles in rad).
+PAPER_PARAMETERS: Mapping[str, float] = {
+    "R": 170.0,
+    "r": 160.0,
+    "phi_b": math.pi / 6,
+    "phi_mp": math.pi / 18,
+    "h_b": 45.0,
+    "h_mp": 15.0,
+    "l1": 68.0,
+    "l2": 168.0,
+}
+
+_PARAMETER_KEYS = tuple(PAPER_PARAMETERS)
+_ANGLE_KEYS = ("phi_b", "phi_mp")
+_LEG_KEYS = (
+    "base_joint",
+    "platform_joint",
+    "crank_direction",
+    "branch",
+    "l1",
+    "l2",
+    "theta_limits",
+    "theta_limits_deg",
+)
+
+
+def joint_angle_pattern(phi: float) -> np.ndarray:
+    """Angles of the six joints around their circle.
+
+    Parameters
+    ----------
+    phi : float
+        Angle of the first joint [rad].
+
+    Returns
+    -------
+    ndarray, shape (6,)
+        ``(phi, 2pi/3 - phi, 2pi/3 + phi, 4pi/3 - phi, 4pi/3 + phi, -phi)`` [rad].
+
+    Examples
+    --------
+    >>> np.degrees(joint_angle_pattern(np.pi / 6)).round(1).tolist()
+    [30.0, 90.0, 150.0, 210.0, 270.0, -30.0]
+    """
+    t = 2 * np.pi / 3
+    return np.array([phi, t - phi, t + phi, 2 * t - phi, 2 * t + phi, -phi])
+
+
+def _frozen(values, shape, name: str) -> np.ndarray:
+    try:
+        arr = np.array(values, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise GeometryError(f"{name}: expected numbers of shape {shape}, got {values!r}") from exc
+    try:
+        arr = np.array(np.broadcast_to(arr, shape))
+    except ValueError:
+        raise GeometryError(f"{name}: expected shape {shape} (or one value), got {arr.shape}") from None
+    arr.setflags(write=False)
+    return arr
+
+
+def _check_finite(arr: np.ndarray, name: str) -> None:
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        leg = int(np.argwhere(bad)[0][0]) + 1
+        raise GeometryError(f"{name} of leg {leg} is not finite: {arr[leg - 1]}")
+
+
+def _check_positive(arr: np.ndarray, name: str) -> None:
+    _check_finite(arr, name)
+    bad = arr <= 0
+    if bad.any():
+        leg = int(np.argmax(bad)) + 1
+        raise GeometryError(f"{name} of leg {leg} must be positive, got {arr[leg - 1]}")
+
+
+def _check_distinct(points: np.ndarray, name: str) -> None:
+    for i in range(N_LEGS):
+        for j in range(i + 1, N_LEGS):
+            if np.linalg.norm(points[i] - points[j]) < 1e-9:
+                raise GeometryError(f"{name}s of legs {i + 1} and {j + 1} coincide at {points[i].tolist()}")
+
+
+@dataclass(frozen=True, eq=False)
+class Platform:
+    """An RSS platform: six legs, each a drive, a crank and a rod.
+
+    Build one with :meth:`paper`, :meth:`from_parameters`, :meth:`from_table`,
+    or directly from per-leg data. All arrays are copied and read-only.
+
+    Parameters
+    ----------
+    base_joints : array_like, shape (6, 3)
+        Drive centres A_i in the base frame [mm].
+    platform_joints : array_like, shape (6, 3)
+        Rod-end joints B~_i in the platform frame [mm].
+    crank_directions : array_like, shape (6, 3)
+        Horizontal unit vectors u_i spanning each crank plane with e_z.
+    crank_lengths, rod_lengths : array_like, shape (6,) or scalar
+        l1 = |A_i C_i| and l2 = |C_i B_i| [mm].
+    branches : array_like of int, shape (6,) or scalar
+        Assembly branch sigma_i = +1 or -1 (CONVENTIONS: default +1).
+    drive_limits : array_like, shape (6, 2) or (2,)
+        Lower and upper drive angle per leg [rad], within [-pi, pi].
+    name : str
+        A label for messages and figures.
+
+    Raises
+    ------
+    GeometryError
+        Non-finite or non-positive lengths, u_i not a horizontal unit vector,
+        coinciding joints, a branch other than +-1, or limits with lower > upper.
+
+    Examples
+    --------
+    >>> p = Platform.paper()
+    >>> p.base_joints.shape, float(p.rod_lengths[0])
+    ((6, 3), 168.0)
+    """
+
+    base_joints: np.ndarray
+    platform_joints: np.ndarray
+    crank_directions: np.ndarray
+    crank_lengths: np.ndarray
+    rod_lengths: np.ndarray
+    branches: np.ndarray = field(default=1)
+    drive_limits: np.ndarray = field(default=(-math.pi / 2, math.pi / 2))
+    name: str = "custom"
+
+    def __post_init__(self) -> None:
+        def put(attr, value):
+            object.__setattr__(self, attr, value)
+
+        put("base_joints", _frozen(self.base_joints, (N_LEGS, 3), "base_joint"))
+        put("platform_joints", _frozen(self.platform_joints, (N_LEGS, 3), "platform_joint"))
+        put("crank_directions", _frozen(self.crank_directions, (N_LEGS, 3), "crank_direction"))
+        put("crank_lengths", _frozen(self.crank_lengths, (N_LEGS,), "l1"))
+        put("rod_lengths", _frozen(self.rod_lengths, (N_LEGS,), "l2"))
+        put("branches", _frozen(self.branches, (N_LEGS,), "branch"))
+        put("drive_limits", _frozen(self.drive_limits, (N_LEGS, 2), "theta_limits"))
+
+        _check_finite(self.base_joints, "base_joint")
+        _check_finite(self.platform_joints, "platform_joint")
+        _check_finite(self.crank_directions, "crank_direction")
+        _check_positive(self.crank_lengths, "crank length l1")
+        _check_positive(self.rod_lengths, "rod length l2")
+        _check_finite(self.drive_limits, "theta_limits")
+        for i, u in enumerate(self.crank_directions):
+            if abs(u[2]) > 1e-9 or abs(np.linalg.norm(u) - 1.0) > 1e-9:
+                raise GeometryError(
+                    f"crank_direction of leg {i + 1} must be a horizontal unit vector, got {u.tolist()}"
+                )
+        for i, s in enumerate(self.branches):
+            if s not in (1.0, -1.0):
+                raise GeometryError(f"branch of leg {i + 1} must be +1 or -1, got {s}")
+        for i, (lo, hi) in enumerate(self.drive_limits):
+            if lo > hi:
+                raise GeometryError(f"theta_limits of leg {i + 1}: lower {lo} > upper {hi}")
+            if lo < -math.pi - 1e-12 or hi > math.pi + 1e-12:
+                raise GeometryError(f"theta_limits of leg {i + 1} must lie within [-pi, pi], got [{lo}, {hi}]")
+        _check_distinct(self.base_joints, "base_joint")
+        _check_distinct(self.platform_joints, "platform_joint")
+        legs = np.concatenate(
+            [
+                self.base_joints,
+                self.platform_joints,
+                self.crank_directions,
+                self.branches[:, None],
+                self.crank_lengths[:, None],
+                self.rod_lengths[:, None],
+                self.drive_limits,
+            ],
+            axis=1,
+        )
+        legs.setflags(write=False)
+        put("_legs", legs)
+
+    # ----------------------------------------------------------------- builders
+    @classmethod
+    def from_parameters(
+        cls,
+        R: float,
+        r: float,
+        phi_b: float,
+        phi_mp: float,
+        h_b: float,
+        h_mp: float,
+        l1: float,
+        l2: float,
+        *,
+        branches=1,
+        drive_limits=(-math.pi / 2, math.pi / 2),
+        name: str = "custom",
+    ) -> Platform:
+        """Build the paper's symmetric design from its eight parameters.
+
+        Parameters
+        ----------
+        R, r : float
+            Base and platform joint circle radii [mm].
+        phi_b, phi_mp : float
+            Angles of the first base and first platform joint [rad].
+        h_b : float
+            Height of the drive axes above the base frame [mm].
+        h_mp : float
+            Distance of the platform joints below O [mm].
+        l1, l2 : float
+            Crank and rod length [mm].
+        branches, drive_limits, name
+            As for :class:`Platform`.
+
+        Returns
+        -------
+        Platform
+
+        Raises
+        ------
+        GeometryError
+            Non-finite or non-positive radii or lengths, or a leg whose rod
+            lies exactly across its crank plane (no sign s_i can be chosen).
+
+        Examples
+        --------
+        >>> Platform.from_parameters(170, 160, np.pi / 6, np.pi / 18, 45, 15, 68, 168).name
+        'custom'
+        """
+        for key, value in (("R", R), ("r", r), ("h_b", h_b), ("h_mp", h_mp)):
+            if not np.isfinite(value):
+                raise GeometryError(f"{key} must be finite, got {value}")
+        for key, value in (("R", R), ("r", r)):
+            if value <= 0:
+                raise GeometryError(f"{key} must be positive, got {value}")
+        for key, value in (("phi_b", phi_b), ("phi_mp", phi_mp)):
+            if not np.isfinite(value):
+                raise GeometryError(f"{key} must be finite, got {value}")
+        g = joint_angle_pattern(phi_b)
+        d = joint_angle_pattern(phi_mp)
+        base = np.stack([R * np.cos(g), R * np.sin(g), np.full(N_LEGS, float(h_b))], axis=1)
+        top = np.stack([r * np.cos(d), r * np.sin(d), np.full(N_LEGS, -float(h_mp))], axis=1)
+        tangent = np.stack([-np.sin(g), np.cos(g), np.zeros(N_LEGS)], axis=1)
+        lean = np.einsum("ij,ij->i", tangent, top - base)
+        if np.any(np.abs(lean) < 1e-12):
+            leg = int(np.argmin(np.abs(lean))) + 1
+            raise GeometryError(f"leg {leg}: platform joint lies across the crank plane; no crank sign s_i")
+        return cls(base, top, np.sign(lean)[:, None] * tangent, l1, l2, branches, drive_limits, name)
+
+    @classmethod
+    def paper(cls) -> Platform:
+        """The platform of paper Table I, with sigma_i = +1 and +-90 degree drives.
+
+        Examples
+        --------
+        >>> Platform.paper().name
+        'paper'
+        """
+        return cls.from_parameters(**PAPER_PARAMETERS, name="paper")
+
+    @classmethod
+    def from_table(cls, table: Mapping) -> Platform:
+        """Build a platform from the ``[platform]`` table of a problem file.
+
+        Either ``preset = "paper"`` and/or Table I keys (``R, r, phi_b, phi_mp,
+        h_b, h_mp, l1, l2``; ``phi_b_deg, phi_mp_deg`` in degrees), or
+        ``legs``: six tables with ``base_joint``, ``platform_joint``,
+        ``crank_direction`` and optionally ``branch``, ``l1``, ``l2``,
+        ``theta_limits`` (rad) or ``theta_limits_deg``; ``l1``/``l2`` at the
+        top level apply to every leg. ``branch`` (one or six) and ``name``
+        are allowed in both forms. Without ``legs`` and with no preset, every
+        Table I key must be given.
+
+        Parameters
+        ----------
+        table : mapping
+            The parsed table.
+
+        Returns
+        -------
+        Platform
+
+        Raises
+        ------
+        GeometryError
+            Unknown keys (named), a mix of ``legs`` and Table I keys, a key
+            given both in rad and in degrees, or any construction error.
+
+        Examples
+        --------
+        >>> float(Platform.from_table({"preset": "paper", "l2": 170.0}).rod_lengths[0])
+        170.0
+        """
+        if not isinstance(table, Mapping):
+            raise GeometryError(f"[platform] must be a table, got {type(table).__name__}")
+        table = dict(table)
+        name = table.pop("name", None)
+        branches = table.pop("branch", 1)
+        if "legs" in table:
+            return cls._from_leg_tables(table, branches, name or "custom")
+        allowed = {"preset", *_PARAMETER_KEYS, *(k + "_deg" for k in _ANGLE_KEYS)}
+        unknown = sorted(set(table) - allowed)
+        if unknown:
+            raise GeometryError(f"unknown key {unknown[0]!r} in [platform]; allowed: {sorted(allowed | {'legs', 'branch', 'name'})}")
+        preset = table.pop("preset", None)
+        if preset is None:
+            params = {}
+        elif preset == "paper":
+            params = dict(PAPER_PARAMETERS)
+        else:
+            raise GeometryError(f"unknown platform preset {preset!r}; known: 'paper'")
+        for key in _ANGLE_KEYS:
+            if key in table and key + "_deg" in table:
+                raise GeometryError(f"give {key} or {key}_deg, not both")
+            if key + "_deg" in table:
+                table[key] = math.radians(_number(table.pop(key + "_deg"), key + "_deg"))
+        for key, value in table.items():
+            params[key] = _number(value, key)
+        missing = [k for k in _PARAMETER_KEYS if k not in params]
+        if missing:
+            raise GeometryError(f"[platform] is missing {missing} (or give preset = \"paper\")")
+        return cls.from_parameters(**params, branches=branches, name=name or (preset or "custom"))
+
+    @classmethod
+    def _from_leg_tables(cls, table: dict, branches, name: str) -> Platform:
+        legs = table.pop("legs")
+        l1 = table.pop("l1", None)
+        l2 = table.pop("l2", None)
+        if table:
+            raise GeometryError(f"key {sorted(table)[0]!r} in [platform] cannot be combined with 'legs'")
+        if not isinstance(legs, list) or len(legs) != N_LEGS:
+            raise GeometryError(f"[platform] legs must be a list of 6 tables, got {legs!r}")
+        columns: dict[str, list] = {k: [] for k in ("base_joint", "platform_joint", "crank_direction", "l1", "l2", "branch", "limits")}
+        for i, leg in enumerate(legs):
+            if not isinstance(leg, Mapping):
+                raise GeometryError(f"leg {i + 1} must be a table, got {leg!r}")
+            unknown = sorted(set(leg) - set(_LEG_KEYS))
+            if unknown:
+                raise GeometryError(f"unknown key {unknown[0]!r} in leg {i + 1}; allowed: {list(_LEG_KEYS)}")
+            for key in ("base_joint", "platform_joint", "crank_direction"):
+                if key not in leg:
+                    raise GeometryError(f"leg {i + 1} is missing {key!r}")
+                columns[key].append(leg[key])
+            for key, default in (("l1", l1), ("l2", l2)):
+                value = leg.get(key, default)
+                if value is None:
+                    raise GeometryError(f"leg {i + 1} has no {key!r} (give it per leg or in [platform])")
+                columns[key].append(_number(value, f"{key} of leg {i + 1}"))
+            b = leg.get("branch", branches if np.ndim(branches) == 0 else branches[i])
+            columns["branch"].append(b)
+            if "theta_limits" in leg and "theta_limits_deg" in leg:
+                raise GeometryError(f"leg {i + 1}: give theta_limits or theta_limits_deg, not both")
+            if "theta_limits_deg" in leg:
+                columns["limits"].append(np.radians(_pair(leg["theta_limits_deg"], f"theta_limits_deg of leg {i + 1}")))
+            else:
+                columns["limits"].append(_pair(leg.get("theta_limits", (-math.pi / 2, math.pi / 2)), f"theta_limits of leg {i + 1}"))
+        return cls(
+            columns["base_joint"],
+            columns["platform_joint"],
+            columns["crank_direction"],
+            columns["l1"],
+            columns["l2"],
+            columns["branch"],
+            columns["limits"],
+            name,
+        )
+
+    # ------------------------------------------------------------------ helpers
+    def with_drive_limits(self, drive_limits) -> Platform:
+        """A copy with other drive ranges.
+
+        Parameters
+        ----------
+        drive_limits : array_like, shape (6, 2) or (2,)
+            Lower and upper drive angle [rad].
+
+        Returns
+        -------
+        Platform
+
+        Examples
+        --------
+        >>> Platform.paper().with_drive_limits((-1.0, 1.0)).drive_limits[0].tolist()
+        [-1.0, 1.0]
+        """
+        return Platform(
+            self.base_joints,
+            self.platform_joints,
+            self.crank_directions,
+            self.crank_lengths,
+            self.rod_lengths,
+            self.branches,
+            drive_limits,
+            self.name,
+        )
+
+    @property
+    def home_position(self) -> np.ndarray:
+        """Position [mm] of the default forward-kinematics guess, shape (3,).
+
+        Zero orientation, above the centroid of the drives, at the mean height
+        where the rods close with every drive at the middle of its range.
+        """
+        mid = self.drive_limits.mean(axis=1)
+        tips = (
+            self.base_joints
+            + self.crank_lengths[:, None] * (np.sin(mid)[:, None] * self.crank_directions + np.cos(mid)[:, None] * np.array([0.0, 0.0, 1.0]))
+        )
+        centre = np.array([*self.base_joints[:, :2].mean(axis=0), 0.0])
+        horizontal = np.linalg.norm(tips[:, :2] - self.platform_joints[:, :2] - centre[:2], axis=1)
+        rise = np.sqrt(np.maximum(self.rod_lengths**2 - horizontal**2, 0.0))
+        centre[2] = float(np.mean(tips[:, 2] - self.platform_joints[:, 2] + rise))
+        centre.setflags(write=False)
+        return centre
+
+    @property
+    def legs(self) -> np.ndarray:
+        """Packed per-leg data for kernels, shape (6, 14), read-only.
+
+        Columns: A (3), B~ (3), u (3), sigma, l1, l2, theta_lo, theta_hi.
+        """
+        return self._legs
+
+
+def _number(value, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise GeometryError(f"{key} must be a number, got {value!r}")
+    return float(value)
+
+
+def _pair(value, key: str) -> tuple[float, float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise GeometryError(f"{key} must be [lower, upper], got {value!r}")
+    return _number(value[0], key), _number(value[1], key)
+
+
+@dataclass(frozen=True, eq=False)
+class MotionLimits:
+    """Drive speed, acceleration and jerk limits, per drive.
+
+    Parameters
+    ----------
+    velocity : float or array_like, shape (6,)
+        Largest |omega| [rad/s].
+    acceleration : float or array_like, shape (6,)
+        Largest |alpha| [rad/s^2].
+    jerk : float or array_like, shape (6,)
+        Largest |d alpha / dt| [rad/s^3]; ``inf`` for none.
+
+    Raises
+    ------
+    GeometryError
+        A limit that is not positive, or NaN.
+
+    Examples
+    --------
+    >>> MotionLimits(2.0, 20.0, 400.0).velocity.tolist()
+    [2.0, 2.0, 2.0, 2.0, 2.0, 2.0]
+    """
+
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray = field(default=math.inf)
+
+    def __post_init__(self) -> None:
+        for name in ("velocity", "acceleration", "jerk"):
+            arr = _frozen(getattr(self, name), (N_LEGS,), name)
+            bad = np.isnan(arr) | (arr <= 0)
+            if bad.any():
+                leg = int(np.argmax(bad)) + 1
+                raise GeometryError(f"{name} limit of drive {leg} must be positive, got {arr[leg - 1]}")
+            object.__setattr__(self, name, arr)

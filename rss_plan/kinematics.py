@@ -1,0 +1,695 @@
+"""Inverse and forward kinematics, Jacobians and singularity margins.
+
+The formulas are those of ``CONVENTIONS.md`` ("Inverse kinematics"): with
+``d = B_i - A_i``, ``k = (|d|^2 + l1^2 - l2^2) / (2 l1)``, ``a = d . u_i``,
+``b = d_z``, ``rho = hypot(a, b)``, a leg closes when ``|k| <= rho`` and then
+``theta_i = atan2(a, b) - sigma_i acos(k / rho)``. The kernel evaluates it as
+one ``atan2(a k - sigma b q, b k + sigma a q)`` with ``q = sqrt(rho^2 - k^2)``,
+the same angle, already in (-pi, pi].
+
+Pose batches are read by :func:`rss_plan.poses.pose_batch`.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .geometry import N_LEGS, Platform
+from .poses import MATRIX, NO_ROTATION, QUATERNION, RPY, PoseBatch, pose_batch, rotation_matrices
+
+__all__ = [
+    "LegStatus",
+    "IKResult",
+    "ik",
+    "FKStatus",
+    "FKResult",
+    "fk",
+    "JacobianResult",
+    "jacobian",
+    "crank_tips",
+    "platform_joints_world",
+    "closure_residual",
+    "drive_derivatives",
+]
+
+_EZ = np.array([0.0, 0.0, 1.0])
+_EZ.setflags(write=False)
+
+
+class LegStatus(enum.IntEnum):
+    """Why a leg is (not) fine at a pose."""
+
+    OK = 0
+    ROD_TOO_SHORT = 1  # k > rho: the rod cannot reach the platform joint
+    ROD_TOO_LONG = 2  # k < -rho: the platform joint is too near the drive
+    BELOW_LIMIT = 3  # closes, but theta < lower drive limit (C2)
+    ABOVE_LIMIT = 4  # closes, but theta > upper drive limit (C2)
+    NON_FINITE = 5  # NaN or inf in the pose, or a zero quaternion
+
+    @property
+    def reason(self) -> str:
+        """A short human-readable reason."""
+        return _REASONS[self]
+
+
+_REASONS = {
+    LegStatus.OK: "ok",
+    LegStatus.ROD_TOO_SHORT: "rod too short to close (C1)",
+    LegStatus.ROD_TOO_LONG: "rod too long to close (C1)",
+    LegStatus.BELOW_LIMIT: "below the lower drive limit (C2)",
+    LegStatus.ABOVE_LIMIT: "above the upper drive limit (C2)",
+    LegStatus.NON_FINITE: "non-finite or invalid pose",
+}
+
+
+# ---------------------------------------------------------------------------
+# kernel
+# ---------------------------------------------------------------------------
+@numba.njit(cache=True, inline="always")
+def _matrix(kind, o, j, m):
+    """Write the rotation of pose j into m (9,); return False if invalid."""
+    if kind == 0:
+        m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8] = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+        return True
+    if kind == 1:
+        cr, sr = math.cos(o[j, 0]), math.sin(o[j, 0])
+        cp, sp = math.cos(o[j, 1]), math.sin(o[j, 1])
+        cy, sy = math.cos(o[j, 2]), math.sin(o[j, 2])
+        m[0] = cy * cp
+        m[1] = cy * sp * sr - sy * cr
+        m[2] = cy * sp * cr + sy * sr
+        m[3] = sy * cp
+        m[4] = sy * sp * sr + cy * cr
+        m[5] = sy * sp * cr - cy * sr
+        m[6] = -sp
+        m[7] = cp * sr
+        m[8] = cp * cr
+        return True
+    if kind == 2:
+        x, y, z, w = o[j, 0], o[j, 1], o[j, 2], o[j, 3]
+        nn = x * x + y * y + z * z + w * w
+        if not nn > 0.0:
+            return False
+        s = 2.0 / nn
+        m[0] = 1.0 - s * (y * y + z * z)
+        m[1] = s * (x * y - z * w)
+        m[2] = s * (x * z + y * w)
+        m[3] = s * (x * y + z * w)
+        m[4] = 1.0 - s * (x * x + z * z)
+        m[5] = s * (y * z - x * w)
+        m[6] = s * (x * z - y * w)
+        m[7] = s * (y * z + x * w)
+        m[8] = 1.0 - s * (x * x + y * y)
+        return True
+    for q in range(9):
+        m[q] = o[j, q]
+    return True
+
+
+def _ik_loop(pos, kind, o, legs, planar, theta, status, margin):
+    n = pos.shape[0]
+    for j in numba.prange(n):
+        m = np.empty(9)
+        ok = _matrix(kind, o, j, m)
+        px, py, pz = pos[j, 0], pos[j, 1], pos[j, 2]
+        finite = ok and math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)
+        for q in range(9):
+            finite = finite and math.isfinite(m[q])
+        if not finite:
+            for i in range(6):
+                theta[j, i] = np.nan
+                margin[j, i] = np.nan
+                status[j, i] = 5
+            continue
+        for i in range(6):
+            bx, by, bz = legs[i, 3], legs[i, 4], legs[i, 5]
+            dx = m[0] * bx + m[1] * by + m[2] * bz + px - legs[i, 0]
+            dy = m[3] * bx + m[4] * by + m[5] * bz + py - legs[i, 1]
+            dz = m[6] * bx + m[7] * by + m[8] * bz + pz - legs[i, 2]
+            sigma, l1, l2 = legs[i, 9], legs[i, 10], legs[i, 11]
+            dd = dx * dx + dy * dy + dz * dz
+            k = (dd + l1 * l1 - l2 * l2) / (2.0 * l1)
+            a = dx * legs[i, 6] + dy * legs[i, 7]
+            b = dz
+            rho2 = dd if planar else a * a + b * b
+            q2 = rho2 - k * k
+            margin[j, i] = math.sqrt(rho2) - abs(k)
+            if q2 < 0.0:
+                theta[j, i] = np.nan
+                status[j, i] = 1 if k > 0.0 else 2
+                continue
+            if planar:
+                t = math.atan2(a, b) - sigma * math.acos(k / math.sqrt(rho2))
+                t = math.atan2(math.sin(t), math.cos(t))
+            else:
+                qq = math.sqrt(q2)
+                t = math.atan2(a * k - sigma * b * qq, b * k + sigma * a * qq)
+            theta[j, i] = t
+            if t < legs[i, 12]:
+                status[j, i] = 3
+            elif t > legs[i, 13]:
+                status[j, i] = 4
+            else:
+                status[j, i] = 0
+
+
+_ik_serial = numba.njit(cache=True)(_ik_loop)
+_ik_parallel = numba.njit(cache=True, parallel=True)(_ik_loop)
+_PARALLEL_FROM = 2048
+
+
+def _ik_flat(platform: Platform, batch: PoseBatch, planar: bool):
+    n = batch.positions.shape[0]
+    theta = np.empty((n, N_LEGS))
+    status = np.empty((n, N_LEGS), dtype=np.int8)
+    margin = np.empty((n, N_LEGS))
+    kernel = _ik_parallel if n >= _PARALLEL_FROM else _ik_serial
+    kernel(batch.positions, batch.kind, batch.orientation, platform.legs, planar, theta, status, margin)
+    return theta, status, margin
+
+
+# ---------------------------------------------------------------------------
+# inverse kinematics
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class IKResult:
+    """Drive angles of a pose batch, with per-leg reasons and margins.
+
+    Attributes
+    ----------
+    theta : ndarray, shape (..., 6)
+        Drive angles [rad], in (-pi, pi]; NaN where a leg cannot close.
+    status : ndarray of int8, shape (..., 6)
+        :class:`LegStatus` codes.
+    closure_margin : ndarray, shape (..., 6)
+        ``rho - |k|`` [mm]: positive while the leg closes (C1).
+    drive_limits : ndarray, shape (6, 2)
+        The platform's drive range [rad], for the limit margins.
+    method : str
+        ``"exact"`` or ``"paper"``.
+    """
+
+    theta: np.ndarray
+    status: np.ndarray
+    closure_margin: np.ndarray
+    drive_limits: np.ndarray
+    method: str = "exact"
+
+    @property
+    def reachable(self) -> np.ndarray:
+        """C1 holds (the leg closes), shape (..., 6)."""
+        return (self.status == LegStatus.OK) | (self.status == LegStatus.BELOW_LIMIT) | (self.status == LegStatus.ABOVE_LIMIT)
+
+    @property
+    def within_limits(self) -> np.ndarray:
+        """C1 and C2 hold, shape (..., 6)."""
+        return self.status == LegStatus.OK
+
+    @property
+    def feasible(self) -> np.ndarray:
+        """Every leg fine, shape (...)."""
+        return np.all(self.status == LegStatus.OK, axis=-1)
+
+    @property
+    def lower_margin(self) -> np.ndarray:
+        """``theta - theta_lo`` [rad], shape (..., 6); NaN where unreachable."""
+        return self.theta - self.drive_limits[:, 0]
+
+    @property
+    def upper_margin(self) -> np.ndarray:
+        """``theta_hi - theta`` [rad], shape (..., 6); NaN where unreachable."""
+        return self.drive_limits[:, 1] - self.theta
+
+    @property
+    def limit_margin(self) -> np.ndarray:
+        """Distance to the nearer drive limit [rad], negative outside, shape (..., 6)."""
+        return np.minimum(self.lower_margin, self.upper_margin)
+
+    def reasons(self) -> np.ndarray:
+        """Per-leg reason strings, shape (..., 6), object dtype."""
+        table = np.array([_REASONS[LegStatus(c)] for c in range(len(LegStatus))], dtype=object)
+        return table[self.status]
+
+
+def ik(platform: Platform, positions, orientation=None, *, method: str = "exact") -> IKResult:
+    """Drive angles for a batch of platform poses (paper eqs. (5)-(8), exact form).
+
+    Parameters
+    ----------
+    platform : Platform
+    positions : array_like, shape (..., 3)
+        Platform centre O in the base frame [mm].
+    orientation : None, array_like or Rotation, optional
+        Roll-pitch-yaw (..., 3) [rad], quaternion (..., 4), matrix (..., 3, 3)
+        or a scipy Rotation; see :mod:`rss_plan.poses`. Default zero.
+    method : {"exact", "paper"}
+        ``"exact"`` is the CONVENTIONS formula. ``"paper"`` is the paper's
+        planar form (eqs. (7)-(8): |A_iB_i| in place of rho), equal to the exact
+        one only when B_i lies in the crank plane; measure its error with
+        :func:`closure_residual`.
+
+    Returns
+    -------
+    IKResult
+        Leading shape that of the broadcast pose batch. Non-finite poses give
+        ``LegStatus.NON_FINITE``, not an exception.
+
+    Raises
+    ------
+    ValueError
+        Unreadable shapes or an unknown method.
+
+    Examples
+    --------
+    >>> r = ik(Platform.paper(), [0.0, 0.0, 250.0])
+    >>> round(float(np.degrees(r.theta[0])), 3), bool(r.feasible)
+    (-37.735, True)
+    """
+    if method not in ("exact", "paper"):
+        raise ValueError(f"unknown IK method {method!r}; expected 'exact' or 'paper'")
+    batch = pose_batch(positions, orientation)
+    theta, status, margin = _ik_flat(platform, batch, method == "paper")
+    shape = (*batch.shape, N_LEGS)
+    return IKResult(theta.reshape(shape), status.reshape(shape), margin.reshape(shape), platform.drive_limits, method)
+
+
+# ---------------------------------------------------------------------------
+# points of the mechanism
+# ---------------------------------------------------------------------------
+def _theta_array(theta) -> np.ndarray:
+    arr = np.asarray(theta, dtype=float)
+    if arr.ndim == 0 or arr.shape[-1] != N_LEGS:
+        raise ValueError(f"expected drive angles of shape (..., 6), got {arr.shape}")
+    return arr
+
+
+def _unit_crank(platform: Platform, theta: np.ndarray) -> np.ndarray:
+    s, c = np.sin(theta)[..., None], np.cos(theta)[..., None]
+    return s * platform.crank_directions + c * _EZ
+
+
+def crank_tips(platform: Platform, theta) -> np.ndarray:
+    """Crank tips C_i = A_i + l1 (sin theta u_i + cos theta e_z) [mm].
+
+    Parameters
+    ----------
+    platform : Platform
+    theta : array_like, shape (..., 6)
+        Drive angles [rad].
+
+    Returns
+    -------
+    ndarray, shape (..., 6, 3)
+
+    Examples
+    --------
+    >>> crank_tips(Platform.paper(), np.zeros(6))[0, 2]
+    np.float64(113.0)
+    """
+    theta = _theta_array(theta)
+    return platform.base_joints + platform.crank_lengths[:, None] * _unit_crank(platform, theta)
+
+
+def _joints(platform: Platform, batch: PoseBatch) -> tuple[np.ndarray, np.ndarray]:
+    rot = rotation_matrices(batch)
+    arm = np.einsum("nab,ib->nia", rot, platform.platform_joints)
+    return arm + batch.positions[:, None, :], arm
+
+
+def platform_joints_world(platform: Platform, positions, orientation=None) -> np.ndarray:
+    """Platform joints B_i in the base frame [mm].
+
+    Parameters
+    ----------
+    platform : Platform
+    positions, orientation
+        A pose batch, as for :func:`ik`.
+
+    Returns
+    -------
+    ndarray, shape (..., 6, 3)
+
+    Examples
+    --------
+    >>> platform_joints_world(Platform.paper(), [0, 0, 250])[0, 2]
+    np.float64(235.0)
+    """
+    batch = pose_batch(positions, orientation)
+    joints, _ = _joints(platform, batch)
+    return joints.reshape(*batch.shape, N_LEGS, 3)
+
+
+def closure_residual(platform: Platform, theta, positions, orientation=None) -> np.ndarray:
+    """``|C_i - B_i| - l2`` [mm]: how far drive angles are from closing a pose.
+
+    Parameters
+    ----------
+    platform : Platform
+    theta : array_like, shape (..., 6)
+        Drive angles [rad].
+    positions, orientation
+        A pose batch, as for :func:`ik`; broadcast against ``theta``.
+
+    Returns
+    -------
+    ndarray, shape (..., 6)
+
+    Examples
+    --------
+    >>> p = Platform.paper()
+    >>> float(np.abs(closure_residual(p, ik(p, [0, 0, 250]).theta, [0, 0, 250])).max()) < 1e-9
+    True
+    """
+    joints = platform_joints_world(platform, positions, orientation)
+    tips = crank_tips(platform, theta)
+    return np.linalg.norm(tips - joints, axis=-1) - platform.rod_lengths
+
+
+# ---------------------------------------------------------------------------
+# Jacobian and singularities
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class JacobianResult:
+    """The drive-rate Jacobian of a pose batch and its singularity margins.
+
+    ``omega = matrix @ [v; w]`` with v the velocity of O [mm/s] and w the
+    angular velocity [rad/s], both in the base frame.
+
+    Attributes
+    ----------
+    matrix : ndarray, shape (..., 6, 6)
+        Drive rates per twist (columns 0-2 rad/mm, 3-5 rad/rad); NaN rows for
+        legs that do not close.
+    theta : ndarray, shape (..., 6)
+        Drive angles at the poses [rad].
+    condition : ndarray, shape (...)
+        2-norm condition number of ``matrix`` with its angular columns divided
+        by the characteristic length (mean |B~_i|), so both blocks are in rad/mm.
+    crank_rod_margin : ndarray, shape (..., 6)
+        ``min(psi, pi - psi)`` [rad] with ``psi = acos(k / rho)``: zero where
+        crank and rod are aligned (a drive loses control of its leg).
+    platform_margin : ndarray, shape (...)
+        Smallest over largest singular value of the matrix of unit rod
+        directions and their moments (moments divided by the characteristic
+        length), in [0, 1]: zero at a platform (parallel) singularity.
+    """
+
+    matrix: np.ndarray
+    theta: np.ndarray
+    condition: np.ndarray
+    crank_rod_margin: np.ndarray
+    platform_margin: np.ndarray
+
+    def singularity(self, tolerance: float = 1e-6) -> np.ndarray:
+        """Kind of singularity at each pose, shape (...), strings.
+
+        ``"crank-rod"`` where some ``crank_rod_margin < tolerance``,
+        ``"platform"`` where ``platform_margin < tolerance``, ``"both"``, or
+        ``"none"``; ``"unreachable"`` where a leg does not close.
+        """
+        crank = np.any(self.crank_rod_margin < tolerance, axis=-1)
+        plat = self.platform_margin < tolerance
+        out = np.where(crank & plat, "both", np.where(crank, "crank-rod", np.where(plat, "platform", "none")))
+        return np.where(np.isnan(self.theta).any(axis=-1), "unreachable", out).astype(object)
+
+
+def _characteristic_length(platform: Platform) -> float:
+    return float(np.mean(np.linalg.norm(platform.platform_joints, axis=1)))
+
+
+def jacobian(platform: Platform, positions, orientation=None) -> JacobianResult:
+    """Drive-rate Jacobian, its condition number and singularity margins.
+
+    Parameters
+    ----------
+    platform : Platform
+    positions, orientation
+        A pose batch, as for :func:`ik`.
+
+    Returns
+    -------
+    JacobianResult
+        Leading shape that of the pose batch.
+
+    Examples
+    --------
+    >>> jacobian(Platform.paper(), [0, 0, 250]).matrix.shape
+    (6, 6)
+    """
+    batch = pose_batch(positions, orientation)
+    theta, _, _ = _ik_flat(platform, batch, False)
+    joints, arm = _joints(platform, batch)
+    rods = joints - crank_tips(platform, theta)  # n = B - C
+    moments = np.cross(arm, rods)
+    tangent = platform.crank_lengths[:, None] * (
+        np.cos(theta)[..., None] * platform.crank_directions - np.sin(theta)[..., None] * _EZ
+    )  # dC/dtheta
+    drive_gain = np.einsum("nia,nia->ni", rods, tangent)
+    wrench = np.concatenate([rods, moments], axis=-1)
+    matrix = wrench / drive_gain[..., None]
+    length = _characteristic_length(platform)
+    scale = np.array([1, 1, 1, 1 / length, 1 / length, 1 / length])
+    ok = np.isfinite(matrix).all(axis=(-1, -2))
+    condition = np.full(len(theta), np.inf)
+    platform_margin = np.zeros(len(theta))
+    if ok.any():
+        condition[ok] = np.linalg.cond(matrix[ok] * scale)
+        unit = wrench[ok] / np.linalg.norm(rods[ok], axis=-1)[..., None] * scale
+        sv = np.linalg.svd(unit, compute_uv=False)
+        platform_margin[ok] = sv[:, -1] / sv[:, 0]
+    d = joints - platform.base_joints
+    a = np.einsum("nia,ia->ni", d, platform.crank_directions)
+    rho = np.hypot(a, d[..., 2])
+    k = (np.einsum("nia,nia->ni", d, d) + platform.crank_lengths**2 - platform.rod_lengths**2) / (2 * platform.crank_lengths)
+    with np.errstate(invalid="ignore"):
+        psi = np.arccos(np.clip(k / rho, -1.0, 1.0))
+    crank_rod = np.where(np.isnan(theta), np.nan, np.minimum(psi, np.pi - psi))
+    shape = batch.shape
+    return JacobianResult(
+        matrix.reshape(*shape, N_LEGS, 6),
+        theta.reshape(*shape, N_LEGS),
+        condition.reshape(shape),
+        crank_rod.reshape(*shape, N_LEGS),
+        platform_margin.reshape(shape),
+    )
+
+
+def drive_derivatives(platform: Platform, positions, orientation, velocity, angular_velocity, acceleration, angular_acceleration):
+    """Drive angles and their first and second derivatives along a pose curve.
+
+    The derivatives are with respect to whatever parameter the pose curve's
+    derivatives are taken in (time, or a path parameter s), exact: from the
+    first and second derivatives of the closure ``|B_i - C_i|^2 = l2^2``.
+
+    Parameters
+    ----------
+    platform : Platform
+    positions, orientation
+        A pose batch, as for :func:`ik`.
+    velocity, acceleration : array_like, shape (..., 3)
+        dO/ds [mm/s] and d2O/ds2 [mm/s^2].
+    angular_velocity, angular_acceleration : array_like, shape (..., 3)
+        Angular velocity w and its derivative dw/ds in the base frame [rad/s, rad/s^2].
+
+    Returns
+    -------
+    theta, dtheta, ddtheta : ndarray, shape (..., 6)
+        [rad], [rad/s], [rad/s^2]; NaN for legs that do not close.
+
+    Examples
+    --------
+    >>> z = np.zeros(3)
+    >>> t, dt, ddt = drive_derivatives(Platform.paper(), [0, 0, 250], None, [0, 0, 1.0], z, z, z)
+    >>> bool(dt[0] > 0)
+    True
+    """
+    batch = pose_batch(positions, orientation)
+    n = batch.positions.shape[0]
+    shape = batch.shape
+    v, w, acc, wd = (
+        np.broadcast_to(np.asarray(x, dtype=float), (*shape, 3)).reshape(n, 3)
+        for x in (velocity, angular_velocity, acceleration, angular_acceleration)
+    )
+    theta, _, _ = _ik_flat(platform, batch, False)
+    joints, arm = _joints(platform, batch)
+    db = v[:, None, :] + np.cross(w[:, None, :], arm)  # dB/ds
+    ddb = acc[:, None, :] + np.cross(wd[:, None, :], arm) + np.cross(w[:, None, :], np.cross(w[:, None, :], arm))
+    crank = _unit_crank(platform, theta)
+    l1 = platform.crank_lengths
+    tips = platform.base_joints + l1[:, None] * crank
+    c_t = l1[:, None] * (np.cos(theta)[..., None] * platform.crank_directions - np.sin(theta)[..., None] * _EZ)
+    n_vec = joints - tips
+    dot = lambda x, y: np.einsum("nia,nia->ni", x, y)  # noqa: E731
+    g_t = -2 * dot(n_vec, c_t)
+    g_s = 2 * dot(n_vec, db)
+    dtheta = -g_s / g_t
+    g_tt = 2 * l1**2 + 2 * l1 * dot(n_vec, crank)
+    g_ts = -2 * dot(db, c_t)
+    g_ss = 2 * dot(db, db) + 2 * dot(n_vec, ddb)
+    ddtheta = -(g_tt * dtheta**2 + 2 * g_ts * dtheta + g_ss) / g_t
+    out = (*shape, N_LEGS)
+    return theta.reshape(out), dtheta.reshape(out), ddtheta.reshape(out)
+
+
+# ---------------------------------------------------------------------------
+# forward kinematics
+# ---------------------------------------------------------------------------
+class FKStatus(enum.IntEnum):
+    """Outcome of forward kinematics for one set of drive angles."""
+
+    CONVERGED = 0
+    NO_ASSEMBLY = 1  # Newton found no pose that closes all six rods
+    OTHER_BRANCH = 2  # the rods close, but some leg is on the other branch
+    NON_FINITE = 3  # NaN or inf in the drive angles or the guess
+
+    @property
+    def reason(self) -> str:
+        return {
+            0: "converged",
+            1: "no assembly found: the rods cannot all close (or Newton did not converge)",
+            2: "closes only with some leg on the other assembly branch",
+            3: "non-finite drive angles or guess",
+        }[int(self)]
+
+
+@dataclass(frozen=True, eq=False)
+class FKResult:
+    """Platform poses for drive angles.
+
+    Attributes
+    ----------
+    position : ndarray, shape (..., 3)
+        Platform centre O [mm].
+    orientation : ndarray, shape (..., 3)
+        Roll, pitch, yaw [rad].
+    matrix : ndarray, shape (..., 3, 3)
+        Rotation matrix of the platform.
+    status : ndarray of int8, shape (...)
+        :class:`FKStatus` codes.
+    residual_mm : ndarray, shape (...)
+        Largest ``| |C_i - B_i| - l2 |`` at the returned pose [mm].
+    iterations : ndarray of int, shape (...)
+        Newton iterations used.
+    """
+
+    position: np.ndarray
+    orientation: np.ndarray
+    matrix: np.ndarray
+    status: np.ndarray
+    residual_mm: np.ndarray
+    iterations: np.ndarray
+
+    @property
+    def converged(self) -> np.ndarray:
+        """A pose was found on the platform's branches, shape (...)."""
+        return self.status == FKStatus.CONVERGED
+
+
+def fk(platform: Platform, theta, guess=None, *, tol: float = 1e-10, max_iterations: int = 60) -> FKResult:
+    """Platform pose for drive angles, by Newton iteration on the six closures.
+
+    Parameters
+    ----------
+    platform : Platform
+    theta : array_like, shape (..., 6)
+        Drive angles [rad].
+    guess : tuple (positions, orientation), optional
+        Start pose(s), as for :func:`ik`, broadcast against ``theta``;
+        default the platform's home pose (:attr:`Platform.home_position`, zero
+        orientation). Newton finds the assembly nearest the guess.
+    tol : float
+        Closure tolerance [mm].
+    max_iterations : int
+        Newton iterations before giving up.
+
+    Returns
+    -------
+    FKResult
+        Non-finite angles, no assembly and the other branch are statuses, not
+        exceptions; their poses are NaN.
+
+    Raises
+    ------
+    ValueError
+        Shapes that are not ``(..., 6)`` or a guess that does not broadcast.
+
+    Examples
+    --------
+    >>> p = Platform.paper()
+    >>> r = fk(p, ik(p, [10.0, -5.0, 240.0]).theta)
+    >>> np.round(r.position, 6).tolist(), bool(r.converged)
+    ([10.0, -5.0, 240.0], True)
+    """
+    theta = _theta_array(theta)
+    if guess is None:
+        guess = (platform.home_position, None)
+    gbatch = pose_batch(*guess)
+    shape = np.broadcast_shapes(theta.shape[:-1], gbatch.shape)
+    n = int(np.prod(shape, dtype=np.int64))
+    theta_f = np.broadcast_to(theta, (*shape, N_LEGS)).reshape(n, N_LEGS)
+    pos = np.broadcast_to(gbatch.positions.reshape(*gbatch.shape, 3), (*shape, 3)).reshape(n, 3).copy()
+    rot = np.broadcast_to(rotation_matrices(gbatch).reshape(*gbatch.shape, 3, 3), (*shape, 3, 3)).reshape(n, 3, 3).copy()
+    finite = np.isfinite(theta_f).all(axis=1) & np.isfinite(pos).all(axis=1) & np.isfinite(rot).all(axis=(1, 2))
+    tips = crank_tips(platform, np.where(finite[:, None], theta_f, 0.0))
+    l2 = platform.rod_lengths
+    iterations = np.zeros(n, dtype=int)
+    residual = np.full(n, np.inf)
+    active = finite.copy()
+    for it in range(max_iterations + 1):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        arm = np.einsum("nab,ib->nia", rot[idx], platform.platform_joints)
+        rods = arm + pos[idx, None, :] - tips[idx]
+        length = np.linalg.norm(rods, axis=-1)
+        f = length - l2
+        residual[idx] = np.abs(f).max(axis=1)
+        done = residual[idx] <= tol
+        active[idx[done]] = False
+        if it == max_iterations:
+            break
+        go = ~done & np.isfinite(residual[idx])
+        active[idx[~np.isfinite(residual[idx])]] = False
+        idx = idx[go]
+        if idx.size == 0:
+            break
+        unit = rods[go] / length[go][..., None]
+        jac = np.concatenate([unit, np.cross(arm[go], unit)], axis=-1)
+        try:
+            step = np.linalg.solve(jac, -f[go][..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            step = np.stack([np.linalg.lstsq(j, -r, rcond=None)[0] for j, r in zip(jac, f[go])])
+        # Cap the step so a far guess cannot fly off to another assembly.
+        scale = np.minimum(1.0, np.minimum(20.0 / (np.linalg.norm(step[:, :3], axis=1) + 1e-300), 0.3 / (np.linalg.norm(step[:, 3:], axis=1) + 1e-300)))
+        step *= scale[:, None]
+        pos[idx] += step[:, :3]
+        rot[idx] = Rotation.from_rotvec(step[:, 3:]).as_matrix() @ rot[idx]
+        iterations[idx] += 1
+    status = np.where(finite, np.where(residual <= tol, FKStatus.CONVERGED, FKStatus.NO_ASSEMBLY), FKStatus.NON_FINITE).astype(np.int8)
+    conv = status == FKStatus.CONVERGED
+    rpy = np.full((n, 3), np.nan)
+    if conv.any():
+        rpy[conv] = Rotation.from_matrix(rot[conv]).as_euler("xyz")
+        back, _, _ = _ik_flat(platform, pose_batch(pos[conv], rpy[conv]), False)
+        gap = np.remainder(back - theta_f[conv] + np.pi, 2 * np.pi) - np.pi
+        wrong = ~(np.abs(gap) < 1e-6).all(axis=1)
+        status[np.flatnonzero(conv)[wrong]] = FKStatus.OTHER_BRANCH
+    bad = status != FKStatus.CONVERGED
+    pos[bad] = np.nan
+    rot[bad] = np.nan
+    rpy[bad] = np.nan
+    residual[~finite] = np.nan
+    return FKResult(
+        pos.reshape(*shape, 3),
+        rpy.reshape(*shape, 3),
+        rot.reshape(*shape, 3, 3),
+        status.reshape(shape),
+        residual.reshape(shape),
+        iterations.reshape(shape),
+    )

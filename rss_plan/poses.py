@@ -1,0 +1,148 @@
+"""Pose batches: positions plus orientations, read the one way rss_plan reads them.
+
+A pose batch is positions of shape ``(..., 3)`` [mm] and an orientation given as
+one of (CONVENTIONS: R = Rz(yaw) Ry(pitch) Rx(roll)):
+
+- ``None``: zero orientation;
+- roll, pitch, yaw, shape ``(..., 3)`` [rad];
+- quaternions ``(x, y, z, w)`` (scipy's order), shape ``(..., 4)``;
+- rotation matrices, shape ``(..., 3, 3)``, read as matrices only when the
+  array has more dimensions than ``positions`` (a ``(3, 3)`` array beside a
+  single position); otherwise a trailing 3 means roll-pitch-yaw;
+- a :class:`scipy.spatial.transform.Rotation` (single or 1-D stack).
+
+Orientation and positions broadcast against each other; results take the
+broadcast leading shape.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+__all__ = ["PoseBatch", "pose_batch", "rotation_matrices", "NO_ROTATION", "RPY", "QUATERNION", "MATRIX"]
+
+NO_ROTATION, RPY, QUATERNION, MATRIX = 0, 1, 2, 3
+_WIDTH = {NO_ROTATION: 0, RPY: 3, QUATERNION: 4, MATRIX: 9}
+
+
+@dataclass(frozen=True, eq=False)
+class PoseBatch:
+    """Flat, C-contiguous pose data for kernels.
+
+    Attributes
+    ----------
+    positions : ndarray, shape (n, 3)
+        Positions [mm].
+    kind : int
+        One of NO_ROTATION, RPY, QUATERNION, MATRIX.
+    orientation : ndarray, shape (n, w)
+        w = 0, 3, 4 or 9 by kind.
+    shape : tuple
+        The leading shape of the batch (``n = prod(shape)``).
+    """
+
+    positions: np.ndarray
+    kind: int
+    orientation: np.ndarray
+    shape: tuple
+
+
+def _as_float(values, what: str) -> np.ndarray:
+    try:
+        return np.asarray(values, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"expected {what} as numbers, got {values!r}") from exc
+
+
+def pose_batch(positions, orientation=None) -> PoseBatch:
+    """Read positions and an orientation into a flat :class:`PoseBatch`.
+
+    Parameters
+    ----------
+    positions : array_like, shape (..., 3)
+        Platform centre O in the base frame [mm].
+    orientation : None, array_like or Rotation
+        See the module docstring.
+
+    Returns
+    -------
+    PoseBatch
+
+    Raises
+    ------
+    ValueError
+        Shapes that are not ``(..., 3)`` positions or a readable orientation,
+        or that do not broadcast.
+
+    Examples
+    --------
+    >>> pose_batch([[0, 0, 250]] * 2, [0.1, 0, 0]).shape
+    (2,)
+    """
+    pos = _as_float(positions, "positions")
+    if pos.ndim == 0 or pos.shape[-1] != 3:
+        raise ValueError(f"expected positions of shape (..., 3), got {pos.shape}")
+    batch = pos.shape[:-1]
+    if orientation is None:
+        kind, data, obatch = NO_ROTATION, None, batch
+    elif isinstance(orientation, Rotation):
+        data = orientation.as_matrix()
+        kind, obatch = MATRIX, data.shape[:-2]
+        data = data.reshape(*obatch, 9)
+    else:
+        data = _as_float(orientation, "orientation")
+        if data.ndim >= 2 and data.shape[-2:] == (3, 3) and data.ndim > pos.ndim:
+            kind, obatch = MATRIX, data.shape[:-2]
+            data = data.reshape(*obatch, 9)
+        elif data.ndim >= 1 and data.shape[-1] == 3:
+            kind, obatch = RPY, data.shape[:-1]
+        elif data.ndim >= 1 and data.shape[-1] == 4:
+            kind, obatch = QUATERNION, data.shape[:-1]
+        else:
+            raise ValueError(
+                f"expected orientation of shape (..., 3) roll-pitch-yaw, (..., 4) quaternion "
+                f"or (..., 3, 3) matrix, got {data.shape}"
+            )
+    if obatch != batch:
+        try:
+            batch = np.broadcast_shapes(batch, obatch)
+        except ValueError:
+            raise ValueError(f"positions of shape {pos.shape} and orientation of shape {np.shape(orientation)} do not broadcast") from None
+        pos = np.broadcast_to(pos, (*batch, 3))
+        if data is not None:
+            data = np.broadcast_to(data, (*batch, data.shape[-1]))
+    n = math.prod(batch)
+    pos = np.ascontiguousarray(pos.reshape(n, 3))
+    data = np.empty((n, 0)) if data is None else np.ascontiguousarray(data.reshape(n, _WIDTH[kind]))
+    return PoseBatch(pos, kind, data, tuple(batch))
+
+
+def rotation_matrices(batch: PoseBatch) -> np.ndarray:
+    """Rotation matrices of a pose batch, shape (n, 3, 3).
+
+    Non-finite or zero quaternions give NaN matrices rather than an error.
+
+    Examples
+    --------
+    >>> rotation_matrices(pose_batch([0, 0, 250])).shape
+    (1, 3, 3)
+    """
+    n = batch.positions.shape[0]
+    if batch.kind == NO_ROTATION:
+        return np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+    if batch.kind == MATRIX:
+        return batch.orientation.reshape(n, 3, 3).copy()
+    out = np.full((n, 3, 3), np.nan)
+    data = batch.orientation
+    good = np.isfinite(data).all(axis=1)
+    if batch.kind == QUATERNION:
+        good &= np.linalg.norm(np.where(np.isfinite(data), data, 0.0), axis=1) > 0
+        if good.any():
+            out[good] = Rotation.from_quat(data[good]).as_matrix()
+    elif good.any():
+        out[good] = Rotation.from_euler("xyz", data[good]).as_matrix()
+    return out

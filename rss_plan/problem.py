@@ -1,0 +1,433 @@
+"""Problem files (TOML): one schema for every subcommand.
+
+The fixed keys are those of ``CONVENTIONS.md`` ("Problem files"); the
+additions are documented in ``problems/README.md``. Degrees appear only in
+keys ending in ``_deg`` and are converted here, at the edge. Every unknown key
+or wrong type raises :class:`ProblemFileError` naming the key and the file.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+from .errors import GeometryError, ProblemFileError
+from .geometry import N_LEGS, MotionLimits, Platform
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on 3.10 only
+    import tomli as tomllib
+
+__all__ = [
+    "Problem",
+    "OutputSpec",
+    "WorkspaceSpec",
+    "RepairSpec",
+    "StreamSpec",
+    "load_problem",
+    "problem_from_dict",
+    "POSE_COORDINATES",
+]
+
+POSE_COORDINATES = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+# ---------------------------------------------------------------------------
+# small readers: each names the key and the file in its error
+# ---------------------------------------------------------------------------
+class _Table:
+    """A TOML table being read: tracks which keys were used."""
+
+    def __init__(self, data, name: str, source: str):
+        if not isinstance(data, Mapping):
+            raise ProblemFileError(f"{source}: [{name}] must be a table, got {type(data).__name__}")
+        self.data = dict(data)
+        self.name = name
+        self.source = source
+        self.used: set[str] = set()
+
+    def where(self, key: str) -> str:
+        return f"{self.source}: [{self.name}] {key}"
+
+    def error(self, key: str, message: str) -> ProblemFileError:
+        return ProblemFileError(f"{self.where(key)}: {message}")
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def raw(self, key: str, default=None):
+        self.used.add(key)
+        return self.data.get(key, default)
+
+    def number(self, key: str, default=None, *, positive=False, nonnegative=False, allow_inf=False) -> float:
+        value = self.raw(key, default)
+        if value is None:
+            raise self.error(key, "is required")
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.error(key, f"must be a number, got {value!r}")
+        value = float(value)
+        if math.isnan(value) or (math.isinf(value) and not allow_inf):
+            raise self.error(key, f"must be finite, got {value}")
+        if positive and not value > 0:
+            raise self.error(key, f"must be positive, got {value}")
+        if nonnegative and not value >= 0:
+            raise self.error(key, f"must be >= 0, got {value}")
+        return value
+
+    def numbers(self, key: str, length: int | tuple[int, ...], default=None) -> np.ndarray:
+        value = self.raw(key, default)
+        lengths = (length,) if isinstance(length, int) else length
+        if value is None:
+            raise self.error(key, "is required")
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and 1 in lengths:
+            value = [value]
+        if not isinstance(value, (list, tuple)) or len(value) not in lengths:
+            raise self.error(key, f"must be a list of {' or '.join(map(str, lengths))} numbers, got {value!r}")
+        for v in value:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise self.error(key, f"must hold numbers only, got {v!r}")
+        arr = np.array(value, dtype=float)
+        if np.isnan(arr).any():
+            raise self.error(key, f"must not hold NaN, got {value!r}")
+        return arr
+
+    def interval(self, key: str, default=None) -> tuple[float, float]:
+        lo, hi = self.numbers(key, 2, default)
+        if not (np.isfinite(lo) and np.isfinite(hi)):
+            raise self.error(key, f"must be finite, got {[lo, hi]}")
+        if lo > hi:
+            raise self.error(key, f"lower {lo} > upper {hi}")
+        return float(lo), float(hi)
+
+    def boolean(self, key: str, default: bool) -> bool:
+        value = self.raw(key, default)
+        if not isinstance(value, bool):
+            raise self.error(key, f"must be true or false, got {value!r}")
+        return value
+
+    def string(self, key: str, default=None, choices=None) -> str:
+        value = self.raw(key, default)
+        if not isinstance(value, str):
+            raise self.error(key, f"must be a string, got {value!r}")
+        if choices is not None and value not in choices:
+            raise self.error(key, f"must be one of {list(choices)}, got {value!r}")
+        return value
+
+    def angles(self, key: str, length: int, default_deg=None) -> np.ndarray:
+        """Read ``key`` [rad] or ``key_deg`` [deg]; returns radians."""
+        if key in self.data and key + "_deg" in self.data:
+            raise self.error(key, f"give {key} or {key}_deg, not both")
+        if key + "_deg" in self.data or key not in self.data and default_deg is not None:
+            return np.radians(self.numbers(key + "_deg", length, default_deg))
+        return self.numbers(key, length)
+
+    def finish(self) -> None:
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            allowed = sorted(self.used)
+            raise self.error(unknown[0], f"unknown key; allowed here: {allowed}")
+
+
+# ---------------------------------------------------------------------------
+# the sections
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class OutputSpec:
+    """``[output]``: sample rate of trajectory files and the streaming control rate.
+
+    Attributes
+    ----------
+    rate_hz : float
+        Samples per second [Hz].
+    """
+
+    rate_hz: float = 1000.0
+
+
+@dataclass(frozen=True, eq=False)
+class WorkspaceSpec:
+    """``[workspace]``: the grid of the operating area zone.
+
+    Attributes
+    ----------
+    x, y, z : tuple of float
+        Ranges [mm], ends included.
+    step : float
+        Grid step [mm].
+    orientation : ndarray, shape (3,)
+        Fixed roll, pitch, yaw [rad].
+    """
+
+    x: tuple[float, float] = (-130.0, 130.0)
+    y: tuple[float, float] = (-130.0, 130.0)
+    z: tuple[float, float] = (210.0, 290.0)
+    step: float = 0.5
+    orientation: np.ndarray = field(default_factory=lambda: _readonly(np.zeros(3)))
+
+
+@dataclass(frozen=True, eq=False)
+class RepairSpec:
+    """``[repair]``: what the feasibility repair may change and what it keeps.
+
+    Attributes
+    ----------
+    free : tuple of str
+        Pose coordinates that may move, of ``x, y, z, roll, pitch, yaw``.
+    margin : float
+        Kept from each drive limit [rad] (file key ``margin_deg``).
+    smoothness : float
+        Weight of squared second differences.
+    max_deviation_mm : float
+        Largest position deviation per waypoint [mm]; ``inf`` for none.
+    fixed_endpoints : bool
+        Keep the first and last pose.
+    position_weight : float
+        Weight of squared position deviation [1/mm^2].
+    orientation_weight : float
+        Weight of squared orientation deviation [1/rad^2].
+    samples : int
+        Sample points of a parametric path in the repair NLP.
+    resolution : float
+        Largest step of the path parameter in the continuous check.
+    singularity_margin : float
+        Smallest crank-rod margin allowed by the check [rad] (file key
+        ``singularity_margin_deg``); 0 for none.
+    """
+
+    free: tuple[str, ...] = POSE_COORDINATES
+    margin: float = 0.0
+    smoothness: float = 0.0
+    max_deviation_mm: float = math.inf
+    fixed_endpoints: bool = True
+    position_weight: float = 1.0
+    orientation_weight: float = 1.0e4
+    samples: int = 200
+    resolution: float = 1.0e-3
+    singularity_margin: float = 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class StreamSpec:
+    """``[stream]``: guards of the online streamer.
+
+    Attributes
+    ----------
+    target_timeout_s : float
+        Stop (jerk-limited) when no target came for this long [s]; ``inf`` for never.
+    """
+
+    target_timeout_s: float = 0.5
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A parsed problem file.
+
+    Attributes
+    ----------
+    platform : Platform
+        With the drive range of ``[limits] theta_deg`` applied.
+    limits : MotionLimits
+        Drive speed, acceleration and jerk.
+    path : Mapping or None
+        The raw ``[path]`` table (read-only), for :mod:`rss_plan.paths`.
+    output, workspace, repair, stream
+        The other sections (defaults where the file has none).
+    source : Path or None
+        The file read; relative paths in it are relative to its folder.
+    """
+
+    platform: Platform
+    limits: MotionLimits
+    path: Mapping | None
+    output: OutputSpec
+    workspace: WorkspaceSpec
+    repair: RepairSpec
+    stream: StreamSpec
+    source: Path | None = None
+
+    @property
+    def name(self) -> str:
+        """The file's stem, or ``"problem"``."""
+        return self.source.stem if self.source is not None else "problem"
+
+    @property
+    def base_dir(self) -> Path:
+        """Folder that relative file names in the problem are read from."""
+        return self.source.parent if self.source is not None else Path.cwd()
+
+
+def _readonly(arr: np.ndarray) -> np.ndarray:
+    arr.setflags(write=False)
+    return arr
+
+
+def _platform(data, source: str, theta_range) -> Platform:
+    try:
+        platform = Platform.from_table(data) if data is not None else Platform.paper()
+        if theta_range is not None:
+            platform = platform.with_drive_limits(theta_range)
+    except GeometryError as exc:
+        raise ProblemFileError(f"{source}: [platform] {exc}") from None
+    return platform
+
+
+def _limits(t: _Table) -> tuple[MotionLimits, np.ndarray | None]:
+    theta_range = None
+    if t.has("theta") or t.has("theta_deg"):
+        lo, hi = (math.radians(v) for v in t.interval("theta_deg")) if t.has("theta_deg") else t.interval("theta")
+        theta_range = np.array([lo, hi])
+    velocity = t.numbers("velocity", (1, N_LEGS), [2.0])
+    acceleration = t.numbers("acceleration", (1, N_LEGS), [20.0])
+    jerk = t.numbers("jerk", (1, N_LEGS), [400.0])
+    t.raw("theta")
+    t.raw("theta_deg")
+    t.finish()
+    try:
+        return MotionLimits(velocity, acceleration, jerk), theta_range
+    except GeometryError as exc:
+        raise ProblemFileError(f"{t.source}: [limits] {exc}") from None
+
+
+def _output(t: _Table) -> OutputSpec:
+    spec = OutputSpec(rate_hz=t.number("rate_hz", 1000.0, positive=True))
+    t.finish()
+    return spec
+
+
+def _workspace(t: _Table) -> WorkspaceSpec:
+    spec = WorkspaceSpec(
+        x=t.interval("x", [-130.0, 130.0]),
+        y=t.interval("y", [-130.0, 130.0]),
+        z=t.interval("z", [210.0, 290.0]),
+        step=t.number("step", 0.5, positive=True),
+        orientation=_readonly(t.angles("orientation", 3, [0.0, 0.0, 0.0])),
+    )
+    t.finish()
+    return spec
+
+
+def _repair(t: _Table) -> RepairSpec:
+    free = t.raw("free", list(POSE_COORDINATES))
+    if not isinstance(free, list) or not all(isinstance(f, str) for f in free):
+        raise t.error("free", f"must be a list of names, got {free!r}")
+    for f in free:
+        if f not in POSE_COORDINATES:
+            raise t.error("free", f"unknown coordinate {f!r}; allowed: {list(POSE_COORDINATES)}")
+    samples = t.raw("samples", 200)
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 2:
+        raise t.error("samples", f"must be an integer >= 2, got {samples!r}")
+    spec = RepairSpec(
+        free=tuple(f for f in POSE_COORDINATES if f in free),
+        margin=math.radians(t.number("margin_deg", 0.0, nonnegative=True)),
+        smoothness=t.number("smoothness", 0.0, nonnegative=True),
+        max_deviation_mm=t.number("max_deviation_mm", math.inf, positive=True, allow_inf=True),
+        fixed_endpoints=t.boolean("fixed_endpoints", True),
+        position_weight=t.number("position_weight", 1.0, positive=True),
+        orientation_weight=t.number("orientation_weight", 1.0e4, positive=True),
+        samples=samples,
+        resolution=t.number("resolution", 1.0e-3, positive=True),
+        singularity_margin=math.radians(t.number("singularity_margin_deg", 0.0, nonnegative=True)),
+    )
+    t.finish()
+    return spec
+
+
+def _stream(t: _Table) -> StreamSpec:
+    spec = StreamSpec(target_timeout_s=t.number("target_timeout_s", 0.5, positive=True, allow_inf=True))
+    t.finish()
+    return spec
+
+
+_SECTIONS = ("platform", "limits", "path", "output", "workspace", "repair", "stream")
+
+
+def problem_from_dict(data: Mapping, source: str | Path | None = None) -> Problem:
+    """Build a :class:`Problem` from parsed TOML.
+
+    Parameters
+    ----------
+    data : mapping
+        The parsed document.
+    source : str or Path, optional
+        The file it came from, for messages and relative paths.
+
+    Returns
+    -------
+    Problem
+
+    Raises
+    ------
+    ProblemFileError
+        Unknown sections or keys, wrong types, invalid values; the message
+        names the key and the file.
+
+    Examples
+    --------
+    >>> problem_from_dict({"output": {"rate_hz": 500}}).output.rate_hz
+    500.0
+    """
+    where = str(source) if source is not None else "<problem>"
+    unknown = sorted(set(data) - set(_SECTIONS))
+    if unknown:
+        raise ProblemFileError(f"{where}: unknown section [{unknown[0]}]; allowed: {list(_SECTIONS)}")
+    limits, theta_range = _limits(_Table(data.get("limits", {}), "limits", where))
+    platform = _platform(data.get("platform"), where, theta_range)
+    path = data.get("path")
+    if path is not None:
+        path_table = _Table(path, "path", where)
+        path = MappingProxyType(path_table.data)
+    return Problem(
+        platform=platform,
+        limits=limits,
+        path=path,
+        output=_output(_Table(data.get("output", {}), "output", where)),
+        workspace=_workspace(_Table(data.get("workspace", {}), "workspace", where)),
+        repair=_repair(_Table(data.get("repair", {}), "repair", where)),
+        stream=_stream(_Table(data.get("stream", {}), "stream", where)),
+        source=Path(source) if source is not None else None,
+    )
+
+
+def load_problem(path: str | Path) -> Problem:
+    """Read a problem file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A TOML file.
+
+    Returns
+    -------
+    Problem
+
+    Raises
+    ------
+    ProblemFileError
+        A missing or unreadable file, TOML syntax errors, or any schema error.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "p.toml"
+    >>> _ = f.write_text('[limits]\\nvelocity = 3.0\\n')
+    >>> float(load_problem(f).limits.velocity[0])
+    3.0
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ProblemFileError(f"{path}: cannot read problem file ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ProblemFileError(f"{path}: not valid TOML: {exc}") from None
+    return problem_from_dict(data, path)
