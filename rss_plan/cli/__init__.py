@@ -1,7 +1,7 @@
 """The ``rss-plan`` command line.
 
-Each subcommand lives in a module of this package with a ``register(sub)``
-function; exit codes are 0 for success or a feasible answer, 1 for an
+Each subcommand lives in a module of this package (not starting with ``_``)
+that defines ``ORDER`` (its place in ``--help``) and ``register(sub)``; exit codes are 0 for success or a feasible answer, 1 for an
 infeasible one, 2 for usage and input errors.
 """
 
@@ -9,14 +9,18 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import pkgutil
 import sys
 
 from ..errors import RSSPlanError
 
 __all__ = ["main", "build_parser"]
 
-# Modules that add subcommands, in the order ``--help`` lists them.
-_COMMAND_MODULES = ("kinematics",)
+
+def _command_modules():
+    names = [m.name for m in pkgutil.iter_modules(__path__) if not m.name.startswith("_")]
+    modules = [importlib.import_module(f"{__name__}.{name}") for name in names]
+    return sorted(modules, key=lambda m: m.ORDER)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -27,8 +31,8 @@ def build_parser() -> argparse.ArgumentParser:
         "Units: mm, rad (deg with --deg), s.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in _COMMAND_MODULES:
-        importlib.import_module(f"{__name__}.{name}").register(sub)
+    for module in _command_modules():
+        module.register(sub)
     return parser
 
 

@@ -11,7 +11,9 @@ from ..kinematics import FKStatus, LegStatus, fk, ik, jacobian
 from ..problem import load_problem
 from ._common import dump_json
 
-__all__ = ["register"]
+__all__ = ["register", "ORDER"]
+
+ORDER = 10
 
 
 def _platform(args) -> Platform:
