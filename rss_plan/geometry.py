@@ -169,9 +169,7 @@ class Platform:
         _check_finite(self.drive_limits, "theta_limits")
         for i, u in enumerate(self.crank_directions):
             if abs(u[2]) > 1e-9 or abs(np.linalg.norm(u) - 1.0) > 1e-9:
-                raise GeometryError(
-                    f"crank_direction of leg {i + 1} must be a horizontal unit vector, got {u.tolist()}"
-                )
+                raise GeometryError(f"crank_direction of leg {i + 1} must be a horizontal unit vector, got {u.tolist()}")
         for i, s in enumerate(self.branches):
             if s not in (1.0, -1.0):
                 raise GeometryError(f"branch of leg {i + 1} must be +1 or -1, got {s}")
@@ -337,7 +335,7 @@ class Platform:
             params[key] = _number(value, key)
         missing = [k for k in _PARAMETER_KEYS if k not in params]
         if missing:
-            raise GeometryError(f"[platform] is missing {missing} (or give preset = \"paper\")")
+            raise GeometryError(f'[platform] is missing {missing} (or give preset = "paper")')
         return cls.from_parameters(**params, branches=branches, name=name or (preset or "custom"))
 
     @classmethod
@@ -421,9 +419,8 @@ class Platform:
         where the rods close with every drive at the middle of its range.
         """
         mid = self.drive_limits.mean(axis=1)
-        tips = (
-            self.base_joints
-            + self.crank_lengths[:, None] * (np.sin(mid)[:, None] * self.crank_directions + np.cos(mid)[:, None] * np.array([0.0, 0.0, 1.0]))
+        tips = self.base_joints + self.crank_lengths[:, None] * (
+            np.sin(mid)[:, None] * self.crank_directions + np.cos(mid)[:, None] * np.array([0.0, 0.0, 1.0])
         )
         centre = np.array([*self.base_joints[:, :2].mean(axis=0), 0.0])
         horizontal = np.linalg.norm(tips[:, :2] - self.platform_joints[:, :2] - centre[:2], axis=1)

@@ -21,7 +21,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .geometry import N_LEGS, Platform
-from .poses import MATRIX, NO_ROTATION, QUATERNION, RPY, PoseBatch, pose_batch, rotation_matrices
+from .poses import PoseBatch, pose_batch, rotation_matrices
 
 __all__ = [
     "LegStatus",
@@ -666,7 +666,9 @@ def fk(platform: Platform, theta, guess=None, *, tol: float = 1e-10, max_iterati
         except np.linalg.LinAlgError:
             step = np.stack([np.linalg.lstsq(j, -r, rcond=None)[0] for j, r in zip(jac, f[go])])
         # Cap the step so a far guess cannot fly off to another assembly.
-        scale = np.minimum(1.0, np.minimum(20.0 / (np.linalg.norm(step[:, :3], axis=1) + 1e-300), 0.3 / (np.linalg.norm(step[:, 3:], axis=1) + 1e-300)))
+        scale = np.minimum(
+            1.0, np.minimum(20.0 / (np.linalg.norm(step[:, :3], axis=1) + 1e-300), 0.3 / (np.linalg.norm(step[:, 3:], axis=1) + 1e-300))
+        )
         step *= scale[:, None]
         pos[idx] += step[:, :3]
         rot[idx] = Rotation.from_rotvec(step[:, 3:]).as_matrix() @ rot[idx]

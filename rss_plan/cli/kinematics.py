@@ -27,11 +27,17 @@ def _add_common(p) -> None:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("ik", help="drive angles for a platform pose", description="Inverse kinematics of one pose. Exit 0 when feasible, 1 when not.")
+    p = sub.add_parser(
+        "ik", help="drive angles for a platform pose", description="Inverse kinematics of one pose. Exit 0 when feasible, 1 when not."
+    )
     p.add_argument("pose", nargs="+", type=float, metavar="X Y Z [ROLL PITCH YAW]", help="position [mm] and optional roll, pitch, yaw")
     _add_common(p)
     p.set_defaults(func=_ik)
-    p = sub.add_parser("fk", help="platform pose for six drive angles", description="Forward kinematics (Newton from the home pose). Exit 0 when a pose is found, 1 when not.")
+    p = sub.add_parser(
+        "fk",
+        help="platform pose for six drive angles",
+        description="Forward kinematics (Newton from the home pose). Exit 0 when a pose is found, 1 when not.",
+    )
     p.add_argument("theta", nargs=6, type=float, metavar="T", help="drive angles theta_1 .. theta_6")
     _add_common(p)
     p.set_defaults(func=_fk)

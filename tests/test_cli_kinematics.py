@@ -1,0 +1,76 @@
+"""``rss-plan ik`` / ``fk``: output, JSON and exit codes."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from rss_plan.cli import main
+
+
+def run_json(capsys, argv):
+    code = main(argv)
+    return code, json.loads(capsys.readouterr().out)
+
+
+def test_ik_home_json(capsys):
+    code, out = run_json(capsys, ["ik", "0", "0", "250", "--json"])
+    assert code == 0 and out["feasible"] is True
+    np.testing.assert_allclose(out["theta_deg"], [-37.735] * 6, atol=1e-3)
+    assert out["status"] == ["ok"] * 6 and len(out["limit_margin"]) == 6
+
+
+def test_ik_infeasible_exits_one_with_reasons(capsys):
+    code, out = run_json(capsys, ["ik", "0", "0", "400", "--json"])
+    assert code == 1 and out["feasible"] is False
+    assert out["status"] == ["rod_too_short"] * 6 and out["theta"] == [None] * 6
+
+
+def test_ik_table_and_degrees(capsys):
+    assert main(["ik", "10", "-5", "240", "3", "-2", "5", "--deg"]) == 0
+    text = capsys.readouterr().out
+    assert "feasible: yes" in text and "theta [deg]" in text
+
+
+def test_ik_with_platform_file(tmp_path, capsys):
+    path = tmp_path / "narrow.toml"
+    path.write_text('[platform]\npreset = "paper"\n[limits]\ntheta_deg = [-30, 30]\n')
+    code, out = run_json(capsys, ["ik", "0", "0", "250", "--json", "--platform", str(path)])
+    assert code == 1 and out["status"] == ["below_limit"] * 6
+
+
+def test_fk_inverts_ik(capsys):
+    _, out = run_json(capsys, ["ik", "12", "-8", "245", "0.05", "0", "0.1", "--json"])
+    code, back = run_json(capsys, ["fk", *map(str, out["theta"]), "--json"])
+    assert code == 0 and back["converged"] is True and back["residual_mm"] < 1e-9
+    np.testing.assert_allclose(back["pose"], [12, -8, 245, 0.05, 0, 0.1], atol=1e-6)
+
+
+def test_fk_no_assembly_exits_one(capsys):
+    code, out = run_json(capsys, ["fk", "1.5", "-1.5", "1.5", "-1.5", "1.5", "-1.5", "--json"])
+    assert code == 1 and out["converged"] is False and out["pose"] == [None] * 6
+
+
+@pytest.mark.parametrize("argv", [["ik", "1", "2"], ["ik", "1", "2", "3", "4"], ["fk", "1", "2"], ["ik", "a", "b", "c"], ["bogus"]])
+def test_usage_errors_exit_two(argv, capsys):
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2
+    assert "error" in capsys.readouterr().err
+
+
+def test_bad_platform_file_exits_two(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text("[platform]\nR = -1\n")
+    assert main(["ik", "0", "0", "250", "--platform", str(path)]) == 2
+    assert "bad.toml" in capsys.readouterr().err
+
+
+def test_console_script_help_lists_subcommands():
+    out = subprocess.run([sys.executable, "-m", "rss_plan", "--help"], capture_output=True, text=True, check=True).stdout
+    for command in ("ik", "fk"):
+        assert f"    {command} " in out

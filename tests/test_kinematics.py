@@ -1,0 +1,297 @@
+"""Inverse and forward kinematics, Jacobians, singularity margins."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from rss_plan import (
+    FKStatus,
+    LegStatus,
+    Platform,
+    closure_residual,
+    crank_tips,
+    drive_derivatives,
+    fk,
+    ik,
+    jacobian,
+    platform_joints_world,
+)
+
+PAPER = Platform.paper()
+
+poses = st.tuples(
+    st.floats(-70, 70),
+    st.floats(-70, 70),
+    st.floats(212, 288),
+    st.floats(-0.3, 0.3),
+    st.floats(-0.3, 0.3),
+    st.floats(-0.5, 0.5),
+)
+
+
+def feasible_pose(pose):
+    pos, rpy = np.array(pose[:3]), np.array(pose[3:])
+    result = ik(PAPER, pos, rpy)
+    assume(bool(result.feasible))
+    return pos, rpy, result
+
+
+def test_home_pose_reference_angle():
+    theta = ik(PAPER, [0.0, 0.0, 250.0]).theta
+    np.testing.assert_allclose(np.degrees(theta), -37.735, atol=1e-3)
+
+
+def test_home_angle_from_first_principles():
+    # Leg 1 at the home pose, by the law of cosines in its crank plane.
+    p = PAPER
+    a_pt, b_pt, u = p.base_joints[0], p.platform_joints[0] + [0, 0, 250.0], p.crank_directions[0]
+    d = b_pt - a_pt
+    a, b = d @ u, d[2]
+    rho = math.hypot(a, b)
+    k = (d @ d + 68.0**2 - 168.0**2) / (2 * 68.0)
+    expected = math.atan2(a, b) - math.acos(k / rho)
+    assert ik(p, [0, 0, 250.0]).theta[0] == pytest.approx(expected, abs=1e-12)
+
+
+@settings(max_examples=150, deadline=None)
+@given(poses)
+def test_crank_tips_close_every_rod(pose):
+    pos, rpy, result = feasible_pose(pose)
+    tips = crank_tips(PAPER, result.theta)
+    joints = platform_joints_world(PAPER, pos, rpy)
+    err = np.abs(np.linalg.norm(tips - joints, axis=-1) - PAPER.rod_lengths)
+    assert err.max() < 1e-9
+    # sigma = +1 branch: theta lies below the in-plane angle of the rod end.
+    d = joints - PAPER.base_joints
+    phi = np.arctan2(np.einsum("ij,ij->i", d, PAPER.crank_directions), d[:, 2])
+    assert np.all(result.theta <= phi + 1e-12)
+
+
+@settings(max_examples=100, deadline=None)
+@given(poses)
+def test_fk_inverts_ik(pose):
+    pos, rpy, result = feasible_pose(pose)
+    back = fk(PAPER, result.theta)
+    assert bool(back.converged), FKStatus(int(back.status)).reason
+    assert np.abs(back.position - pos).max() < 1e-6
+    delta = Rotation.from_euler("xyz", back.orientation) * Rotation.from_euler("xyz", rpy).inv()
+    assert delta.magnitude() < 1e-9
+    np.testing.assert_allclose(back.orientation, rpy, atol=1e-9)
+    assert back.residual_mm < 1e-9
+
+
+@settings(max_examples=60, deadline=None)
+@given(poses, st.integers(0, 5))
+def test_jacobian_matches_finite_differences(pose, column):
+    pos, rpy, result = feasible_pose(pose)
+    jac = jacobian(PAPER, pos, rpy)
+    h = 1e-5
+    twist = np.zeros(6)
+    twist[column] = h
+    rot = Rotation.from_euler("xyz", rpy)
+
+    def theta_at(sign):
+        moved = Rotation.from_rotvec(sign * twist[3:]) * rot
+        return ik(PAPER, pos + sign * twist[:3], moved).theta
+
+    numeric = (theta_at(1) - theta_at(-1)) / (2 * h)
+    np.testing.assert_allclose(jac.matrix[:, column], numeric, rtol=1e-5, atol=1e-7)
+
+
+def test_jacobian_batch_shapes_and_margins():
+    rng = np.random.default_rng(3)
+    pos = rng.uniform([-30, -30, 230], [30, 30, 270], (4, 5, 3))
+    jac = jacobian(PAPER, pos, [0.05, 0.0, -0.1])
+    assert jac.matrix.shape == (4, 5, 6, 6) and jac.condition.shape == (4, 5)
+    assert jac.crank_rod_margin.shape == (4, 5, 6) and jac.platform_margin.shape == (4, 5)
+    assert np.all((jac.platform_margin > 0) & (jac.platform_margin <= 1))
+    assert np.all(jac.condition >= 1)
+    assert set(jac.singularity().ravel()) == {"none"}
+
+
+def test_crank_rod_singularity_at_the_closing_limit():
+    # Rise along z until leg closure fails; just below, crank and rod align.
+    lo, hi = 250.0, 400.0
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ik(PAPER, [0, 0, mid]).reachable.all() else (lo, mid)
+    jac = jacobian(PAPER, [0, 0, lo])
+    assert jac.crank_rod_margin.max() < 1e-5
+    assert jac.singularity() == "crank-rod"
+    assert ik(PAPER, [0, 0, lo]).closure_margin.max() < 1e-6
+    assert jacobian(PAPER, [0, 0, hi]).singularity() == "unreachable"
+
+
+def test_platform_margin_is_the_inverse_condition_of_the_unit_wrench_matrix():
+    pos, rpy = np.array([5.0, 8.0, 245.0]), np.array([0.1, -0.05, 0.2])
+    jac = jacobian(PAPER, pos, rpy)
+    joints = platform_joints_world(PAPER, pos, rpy)
+    rods = joints - crank_tips(PAPER, jac.theta)
+    unit = rods / np.linalg.norm(rods, axis=1, keepdims=True)
+    arm = joints - pos
+    length = np.mean(np.linalg.norm(PAPER.platform_joints, axis=1))
+    wrench = np.hstack([unit, np.cross(arm, unit) / length])
+    sv = np.linalg.svd(wrench, compute_uv=False)
+    assert jac.platform_margin == pytest.approx(sv[-1] / sv[0], rel=1e-10)
+
+
+def test_orientation_forms_agree():
+    pos = np.array([[10.0, -20.0, 240.0], [-15.0, 5.0, 260.0]])
+    rpy = np.array([[0.1, -0.2, 0.3], [-0.05, 0.1, -0.4]])
+    rot = Rotation.from_euler("xyz", rpy)
+    ref = ik(PAPER, pos, rpy).theta
+    for orientation in (rot, rot.as_quat(), rot.as_matrix(), 3.0 * rot.as_quat()):
+        np.testing.assert_allclose(ik(PAPER, pos, orientation).theta, ref, atol=1e-12)
+    single = ik(PAPER, pos[0], rot[0].as_matrix()).theta
+    np.testing.assert_allclose(single, ref[0], atol=1e-12)
+
+
+def test_roll_pitch_yaw_is_extrinsic_xyz():
+    rpy = np.array([0.2, -0.1, 0.3])
+    joints = platform_joints_world(PAPER, [0, 0, 250], rpy)
+    rx, ry, rz = (Rotation.from_rotvec(a * e) for a, e in zip(rpy, np.eye(3)))
+    expected = (rz * ry * rx).apply(np.array(PAPER.platform_joints)) + [0, 0, 250]
+    np.testing.assert_allclose(joints, expected, atol=1e-12)
+
+
+def test_batches_broadcast_and_match_single_calls():
+    rng = np.random.default_rng(7)
+    pos = rng.uniform([-40, -40, 220], [40, 40, 280], (3, 4, 3))
+    rpy = rng.uniform(-0.2, 0.2, (4, 3))
+    batch = ik(PAPER, pos, rpy)
+    assert batch.theta.shape == (3, 4, 6) and batch.feasible.shape == (3, 4)
+    for i in range(3):
+        for j in range(4):
+            np.testing.assert_array_equal(ik(PAPER, pos[i, j], rpy[j]).theta, batch.theta[i, j])
+    big = rng.uniform([-60, -60, 210], [60, 60, 290], (5000, 3))
+    small = np.concatenate([ik(PAPER, chunk).theta for chunk in np.array_split(big, 10)])
+    np.testing.assert_array_equal(ik(PAPER, big).theta, small)
+
+
+def test_statuses_say_why():
+    assert ik(PAPER, [0, 0, 400]).status.tolist() == [LegStatus.ROD_TOO_SHORT] * 6
+    assert ik(PAPER, [0, 0, 0]).status.tolist() == [LegStatus.ROD_TOO_LONG] * 6
+    narrow = PAPER.with_drive_limits((-0.5, 0.5))
+    r = ik(narrow, [0, 0, 250])
+    assert r.status.tolist() == [LegStatus.BELOW_LIMIT] * 6 and not r.feasible
+    assert np.all(r.reachable) and not np.any(r.within_limits)
+    np.testing.assert_allclose(r.lower_margin, r.theta + 0.5)
+    r = ik(PAPER.with_drive_limits((-1.5, -0.7)), [0, 0, 250])
+    assert r.status.tolist() == [LegStatus.ABOVE_LIMIT] * 6
+    assert r.reasons()[0] == "above the upper drive limit (C2)"
+    assert np.isnan(ik(PAPER, [0, 0, 400]).theta).all()
+
+
+def test_limits_are_inclusive():
+    theta = ik(PAPER, [0, 0, 250]).theta[0]
+    assert bool(ik(PAPER.with_drive_limits((theta, 1.0)), [0, 0, 250]).feasible)
+
+
+def test_non_finite_poses_give_a_status_not_an_exception():
+    pos = np.array([[0, 0, 250], [np.nan, 0, 250], [0, 0, np.inf], [0, 0, 250]])
+    rpy = np.array([[0, 0, 0], [0, 0, 0], [0, 0, 0], [0, np.nan, 0]])
+    r = ik(PAPER, pos, rpy)
+    assert r.feasible.tolist() == [True, False, False, False]
+    assert (r.status[1:] == LegStatus.NON_FINITE).all() and np.isnan(r.theta[1:]).all()
+    q = ik(PAPER, [0, 0, 250], [0, 0, 0, 0])
+    assert (q.status == LegStatus.NON_FINITE).all()
+
+
+@pytest.mark.parametrize(
+    "positions, orientation, message",
+    [
+        ([0, 0], None, r"expected positions of shape \(\.\.\., 3\), got \(2,\)"),
+        (5.0, None, r"expected positions of shape \(\.\.\., 3\), got \(\)"),
+        ([0, 0, 250], [0, 0], r"expected orientation of shape"),
+        ([[0, 0, 250]] * 3, [[0, 0, 0]] * 2, r"do not broadcast"),
+        (["a", 0, 1], None, r"expected positions as numbers"),
+    ],
+)
+def test_bad_shapes_are_refused(positions, orientation, message):
+    with pytest.raises(ValueError, match=message):
+        ik(PAPER, positions, orientation)
+
+
+def test_unknown_method_is_refused():
+    with pytest.raises(ValueError, match=r"unknown IK method 'planar'"):
+        ik(PAPER, [0, 0, 250], method="planar")
+
+
+def in_plane_platform() -> Platform:
+    # Platform joints placed in each leg's crank plane at the centred pose.
+    p = PAPER
+    top = p.base_joints + 60.0 * p.crank_directions
+    top[:, 2] = -15.0
+    return Platform(p.base_joints, top, p.crank_directions, 68.0, 168.0)
+
+
+def test_paper_form_equals_exact_form_in_the_crank_plane():
+    plat = in_plane_platform()
+    pos = np.stack([np.zeros(20), np.zeros(20), np.linspace(160, 240, 20)], axis=1)
+    exact, paper = ik(plat, pos), ik(plat, pos, method="paper")
+    assert exact.feasible.any()
+    np.testing.assert_allclose(paper.theta, exact.theta, atol=1e-12)
+    assert np.abs(closure_residual(plat, paper.theta, pos)[exact.reachable]).max() < 1e-9
+
+
+def test_paper_form_closure_error_is_measurable_out_of_plane():
+    pos = [0.0, 0.0, 250.0]
+    paper = ik(PAPER, pos, method="paper")
+    error = np.abs(closure_residual(PAPER, paper.theta, pos))
+    assert error.min() > 0.1  # the paper's joints lie off the crank plane: 0.23 mm at home
+    assert np.abs(closure_residual(PAPER, ik(PAPER, pos).theta, pos)).max() < 1e-9
+
+
+def test_fk_reports_what_it_cannot_do():
+    r = fk(PAPER, [np.nan, 0, 0, 0, 0, 0])
+    assert r.status == FKStatus.NON_FINITE and np.isnan(r.position).all()
+    # Cranks alternately far up and down: the rods cannot all close.
+    r = fk(PAPER, [1.5, -1.5, 1.5, -1.5, 1.5, -1.5])
+    assert not r.converged and r.status in (FKStatus.NO_ASSEMBLY, FKStatus.OTHER_BRANCH)
+    assert np.isnan(r.position).all()
+    with pytest.raises(ValueError, match=r"expected drive angles of shape \(\.\.\., 6\), got \(5,\)"):
+        fk(PAPER, np.zeros(5))
+
+
+def test_fk_batches_with_a_guess():
+    rng = np.random.default_rng(11)
+    pos = rng.uniform([-50, -50, 220], [50, 50, 280], (50, 3))
+    rpy = rng.uniform(-0.2, 0.2, (50, 3))
+    result = ik(PAPER, pos, rpy)
+    assert result.feasible.sum() > 20
+    r = fk(PAPER, result.theta, guess=(pos + 2.0, rpy * 0.9))
+    closes = result.reachable.all(axis=-1)  # beyond a drive limit, FK still finds the pose
+    np.testing.assert_array_equal(r.converged, closes)
+    assert (r.status[~closes] == FKStatus.NON_FINITE).all()
+    np.testing.assert_allclose(r.position[result.feasible], pos[result.feasible], atol=1e-6)
+    assert r.iterations.max() < 10
+
+
+def test_drive_derivatives_match_finite_differences():
+    s = np.linspace(0.0, 1.0, 7)
+    h = 1e-5
+
+    def curve(s):
+        position = np.stack([20 * np.sin(s), 10 * np.cos(2 * s), 240 + 5 * s], axis=-1)
+        rotvec = np.stack([0.1 * s, -0.05 * s**2, 0.2 * np.sin(s)], axis=-1)
+        return position, Rotation.from_rotvec(rotvec)
+
+    def theta(s):
+        p, r = curve(s)
+        return ik(PAPER, p, r).theta
+
+    p, r = curve(s)
+    dp = (curve(s + h)[0] - curve(s - h)[0]) / (2 * h)
+    ddp = (curve(s + h)[0] - 2 * p + curve(s - h)[0]) / h**2
+    omega = lambda t: (curve(t + h)[1] * curve(t - h)[1].inv()).as_rotvec() / (2 * h)  # noqa: E731
+    w = omega(s)
+    dw = (omega(s + 1e-3) - omega(s - 1e-3)) / 2e-3
+    th, dth, ddth = drive_derivatives(PAPER, p, r, dp, w, ddp, dw)
+    np.testing.assert_allclose(th, theta(s), atol=1e-12)
+    np.testing.assert_allclose(dth, (theta(s + h) - theta(s - h)) / (2 * h), rtol=1e-6, atol=1e-8)
+    d2 = (theta(s + 1e-3) - 2 * theta(s) + theta(s - 1e-3)) / 1e-6
+    np.testing.assert_allclose(ddth, d2, rtol=1e-4, atol=1e-5)

@@ -1,0 +1,94 @@
+"""Problem files: the fixed schema, defaults, and errors that name key and file."""
+
+import math
+
+import numpy as np
+import pytest
+
+from rss_plan import ProblemFileError
+from rss_plan.problem import load_problem, problem_from_dict
+
+
+def write(tmp_path, text, name="p.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_defaults_follow_conventions():
+    p = problem_from_dict({})
+    assert p.platform.name == "paper"
+    np.testing.assert_allclose(p.platform.drive_limits, [[-math.pi / 2, math.pi / 2]] * 6)
+    assert p.limits.velocity.tolist() == [2.0] * 6 and p.limits.jerk.tolist() == [400.0] * 6
+    assert p.output.rate_hz == 1000.0
+    assert p.workspace.x == (-130.0, 130.0) and p.workspace.z == (210.0, 290.0) and p.workspace.step == 0.5
+    assert p.repair.free == ("x", "y", "z", "roll", "pitch", "yaw") and p.repair.fixed_endpoints
+    assert math.isinf(p.repair.max_deviation_mm)
+
+
+def test_full_file(tmp_path):
+    path = write(
+        tmp_path,
+        """
+[platform]
+preset = "paper"
+l2 = 170.0
+phi_mp_deg = 12.0
+
+[limits]
+theta_deg = [-80, 85]
+velocity = [1, 2, 3, 4, 5, 6]
+acceleration = 10.0
+jerk = 100
+
+[output]
+rate_hz = 250
+
+[workspace]
+step = 2.0
+orientation_deg = [0, 0, 10]
+
+[repair]
+free = ["z"]
+margin_deg = 5.0
+max_deviation_mm = inf
+""",
+    )
+    p = load_problem(path)
+    assert p.platform.rod_lengths[0] == 170.0
+    np.testing.assert_allclose(np.degrees(p.platform.drive_limits[3]), [-80, 85])
+    assert p.limits.velocity.tolist() == [1, 2, 3, 4, 5, 6] and p.limits.acceleration[5] == 10.0
+    assert p.output.rate_hz == 250.0 and p.workspace.step == 2.0
+    assert p.workspace.orientation[2] == pytest.approx(math.radians(10))
+    assert p.repair.free == ("z",) and p.repair.margin == pytest.approx(math.radians(5))
+    assert p.name == "p" and p.base_dir == tmp_path
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("[limits]\nspeed = 2.0\n", r"p\.toml: \[limits\] speed: unknown key"),
+        ("[limitz]\n", r"p\.toml: unknown section \[limitz\]"),
+        ("[limits]\nvelocity = 'fast'\n", r"\[limits\] velocity: must be a list of 1 or 6 numbers"),
+        ("[limits]\nvelocity = [1, 2]\n", r"\[limits\] velocity: must be a list of 1 or 6 numbers"),
+        ("[limits]\nvelocity = -1.0\n", r"\[limits\] velocity limit of drive 1 must be positive"),
+        ("[limits]\ntheta_deg = [90, -90]\n", r"\[limits\] theta_deg: lower 90.0 > upper -90.0"),
+        ("[output]\nrate_hz = 0\n", r"\[output\] rate_hz: must be positive"),
+        ("[output]\nrate_hz = nan\n", r"\[output\] rate_hz: must be finite"),
+        ("[workspace]\nstep = true\n", r"\[workspace\] step: must be a number, got True"),
+        ("[repair]\nfree = ['w']\n", r"\[repair\] free: unknown coordinate 'w'"),
+        ("[repair]\nfixed_endpoints = 1\n", r"\[repair\] fixed_endpoints: must be true or false"),
+        ("[platform]\npreset = 'paper'\nlegz = 1\n", r"p\.toml: \[platform\] unknown key 'legz'"),
+        ("[platform]\npreset = 'paper'\nl1 = -5.0\n", r"p\.toml: \[platform\] crank length l1 of leg 1 must be positive"),
+        ("output = 3\n", r"\[output\] must be a table"),
+        ("[limits\n", r"p\.toml: not valid TOML"),
+    ],
+)
+def test_errors_name_key_and_file(tmp_path, text, message):
+    with pytest.raises(ProblemFileError, match=message):
+        load_problem(write(tmp_path, text))
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ProblemFileError, match=r"nothere\.toml: cannot read problem file"):
+        load_problem(tmp_path / "nothere.toml")
