@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 from _bench import Row, best_time, latencies_us
+from scipy.optimize import root
 from scipy.spatial.transform import Rotation
 
-from rss_plan import Platform, ik
+from rss_plan import Platform, crank_tips, fk, ik
 
 
 def numpy_ik(platform: Platform, positions: np.ndarray, rpy: np.ndarray):
@@ -24,6 +25,18 @@ def numpy_ik(platform: Platform, positions: np.ndarray, rpy: np.ndarray):
     reachable = np.abs(k) <= rho
     ok = reachable & (theta >= platform.drive_limits[:, 0]) & (theta <= platform.drive_limits[:, 1])
     return np.where(reachable, theta, np.nan), ok.all(axis=-1)
+
+
+def scipy_fk(platform: Platform, theta: np.ndarray, guess: np.ndarray) -> np.ndarray:
+    """Forward kinematics with scipy.optimize.root on the six closures (the baseline)."""
+    tips = crank_tips(platform, theta)
+    joints = np.array(platform.platform_joints)
+
+    def closure(x):
+        rods = Rotation.from_rotvec(x[3:]).apply(joints) + x[:3] - tips
+        return np.linalg.norm(rods, axis=1) - platform.rod_lengths
+
+    return root(closure, guess, tol=1e-12).x
 
 
 def run(quick: bool = False) -> list[Row]:
@@ -44,8 +57,17 @@ def run(quick: bool = False) -> list[Row]:
     ik(platform, x, o)
     single = latencies_us(lambda: ik(platform, x, o), calls)
     single_base = latencies_us(lambda: numpy_ik(platform, x, o), calls)
+    theta = ik(platform, x, o).theta
+    fk(platform, theta)
+    fk_calls = 500 if quick else 5000
+    fk_fast = latencies_us(lambda: fk(platform, theta), fk_calls)
+    start = np.array([*platform.home_position, 0.0, 0.0, 0.0])
+    fk_base = latencies_us(lambda: scipy_fk(platform, theta, start), fk_calls // 10)
+    found = scipy_fk(platform, theta, start)
+    assert np.abs(found[:3] - fk(platform, theta).position).max() < 1e-6
     return [
         Row(f"batch IK, {n:,} poses with orientation", fast, base, "s", ">= 5x"),
         Row("single-pose IK, median", float(np.median(single)), float(np.median(single_base)), "us", "<= 10 us"),
         Row("single-pose IK, p99", float(np.percentile(single, 99)), float(np.percentile(single_base, 99)), "us"),
+        Row("single-pose FK from home (vs scipy root), median", float(np.median(fk_fast)), float(np.median(fk_base)), "us"),
     ]

@@ -194,6 +194,7 @@ class Platform:
         )
         legs.setflags(write=False)
         put("_legs", legs)
+        put("_home", self._home_position())
 
     # ----------------------------------------------------------------- builders
     @classmethod
@@ -413,11 +414,14 @@ class Platform:
 
     @property
     def home_position(self) -> np.ndarray:
-        """Position [mm] of the default forward-kinematics guess, shape (3,).
+        """Position [mm] of the default forward-kinematics guess, shape (3,), read-only.
 
         Zero orientation, above the centroid of the drives, at the mean height
         where the rods close with every drive at the middle of its range.
         """
+        return self._home
+
+    def _home_position(self) -> np.ndarray:
         mid = self.drive_limits.mean(axis=1)
         tips = self.base_joints + self.crank_lengths[:, None] * (
             np.sin(mid)[:, None] * self.crank_directions + np.cos(mid)[:, None] * np.array([0.0, 0.0, 1.0])

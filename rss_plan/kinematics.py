@@ -18,7 +18,6 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .geometry import N_LEGS, Platform
 from .poses import PoseBatch, pose_batch, rotation_matrices
@@ -110,6 +109,16 @@ def _matrix(kind, o, j, m):
     for q in range(9):
         m[q] = o[j, q]
     return True
+
+
+@numba.njit(cache=True)
+def _matrices(kind, o, n):
+    """Row-major rotation matrices (n, 9); NaN rows for invalid orientations."""
+    out = np.empty((n, 9))
+    for j in range(n):
+        if not _matrix(kind, o, j, out[j]):
+            out[j, :] = np.nan
+    return out
 
 
 def _ik_loop(pos, kind, o, legs, planar, theta, status, margin):
@@ -540,6 +549,136 @@ def drive_derivatives(platform: Platform, positions, orientation, velocity, angu
 # ---------------------------------------------------------------------------
 # forward kinematics
 # ---------------------------------------------------------------------------
+@numba.njit(cache=True, inline="always")
+def _solve6(jac, rhs, out):
+    """Gaussian elimination with partial pivoting; False if singular."""
+    for c in range(6):
+        piv = c
+        for r in range(c + 1, 6):
+            if abs(jac[r, c]) > abs(jac[piv, c]):
+                piv = r
+        if not abs(jac[piv, c]) > 1e-12:
+            return False
+        if piv != c:
+            for q in range(6):
+                jac[c, q], jac[piv, q] = jac[piv, q], jac[c, q]
+            rhs[c], rhs[piv] = rhs[piv], rhs[c]
+        for r in range(c + 1, 6):
+            factor = jac[r, c] / jac[c, c]
+            for q in range(c, 6):
+                jac[r, q] -= factor * jac[c, q]
+            rhs[r] -= factor * rhs[c]
+    for c in range(5, -1, -1):
+        acc = rhs[c]
+        for q in range(c + 1, 6):
+            acc -= jac[c, q] * out[q]
+        out[c] = acc / jac[c, c]
+    return True
+
+
+def _fk_loop(theta, legs, tol, max_it, pos, rot, rpy, residual, iterations, status):
+    n = theta.shape[0]
+    for j in numba.prange(n):
+        finite = True
+        for i in range(6):
+            finite = finite and math.isfinite(theta[j, i])
+        for q in range(3):
+            finite = finite and math.isfinite(pos[j, q])
+        for q in range(9):
+            finite = finite and math.isfinite(rot[j, q])
+        status[j] = 3
+        residual[j] = np.nan
+        iterations[j] = 0
+        rpy[j, :] = np.nan
+        if not finite:
+            pos[j, :] = np.nan
+            rot[j, :] = np.nan
+            continue
+        tips = np.empty((6, 3))
+        for i in range(6):
+            st, ct, l1 = math.sin(theta[j, i]), math.cos(theta[j, i]), legs[i, 10]
+            tips[i, 0] = legs[i, 0] + l1 * st * legs[i, 6]
+            tips[i, 1] = legs[i, 1] + l1 * st * legs[i, 7]
+            tips[i, 2] = legs[i, 2] + l1 * ct
+        jac = np.empty((6, 6))
+        rhs = np.empty(6)
+        step = np.empty(6)
+        m = rot[j]
+        res = np.inf
+        it = 0
+        while True:
+            res = 0.0
+            for i in range(6):
+                bx, by, bz = legs[i, 3], legs[i, 4], legs[i, 5]
+                ax = m[0] * bx + m[1] * by + m[2] * bz
+                ay = m[3] * bx + m[4] * by + m[5] * bz
+                az = m[6] * bx + m[7] * by + m[8] * bz
+                rx, ry, rz = ax + pos[j, 0] - tips[i, 0], ay + pos[j, 1] - tips[i, 1], az + pos[j, 2] - tips[i, 2]
+                length = math.sqrt(rx * rx + ry * ry + rz * rz)
+                f = length - legs[i, 11]
+                res = max(res, abs(f))
+                rhs[i] = -f
+                ux, uy, uz = rx / length, ry / length, rz / length
+                jac[i, 0], jac[i, 1], jac[i, 2] = ux, uy, uz
+                jac[i, 3], jac[i, 4], jac[i, 5] = ay * uz - az * uy, az * ux - ax * uz, ax * uy - ay * ux
+            if not res > tol or it >= max_it or not _solve6(jac, rhs, step):
+                break
+            # Cap the step so a far guess cannot fly off to another assembly.
+            dp = math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2)
+            dw = math.sqrt(step[3] ** 2 + step[4] ** 2 + step[5] ** 2)
+            scale = min(1.0, 20.0 / (dp + 1e-300), 0.3 / (dw + 1e-300))
+            for q in range(3):
+                pos[j, q] += scale * step[q]
+            angle = scale * dw
+            if angle > 0.0:
+                kx, ky, kz = step[3] / dw, step[4] / dw, step[5] / dw
+                c, s_, v = math.cos(angle), math.sin(angle), 1.0 - math.cos(angle)
+                e = np.array(
+                    [
+                        c + kx * kx * v, kx * ky * v - kz * s_, kx * kz * v + ky * s_,
+                        ky * kx * v + kz * s_, c + ky * ky * v, ky * kz * v - kx * s_,
+                        kz * kx * v - ky * s_, kz * ky * v + kx * s_, c + kz * kz * v,
+                    ]
+                )  # fmt: skip
+                old = m.copy()
+                for r in range(3):
+                    for q in range(3):
+                        m[3 * r + q] = e[3 * r] * old[q] + e[3 * r + 1] * old[3 + q] + e[3 * r + 2] * old[6 + q]
+            it += 1
+        residual[j] = res
+        iterations[j] = it
+        if not res <= tol:
+            status[j] = 1
+            pos[j, :] = np.nan
+            rot[j, :] = np.nan
+            continue
+        status[j] = 0
+        for i in range(6):  # the pose must give these angles back on the platform's branches
+            bx, by, bz = legs[i, 3], legs[i, 4], legs[i, 5]
+            dx = m[0] * bx + m[1] * by + m[2] * bz + pos[j, 0] - legs[i, 0]
+            dy = m[3] * bx + m[4] * by + m[5] * bz + pos[j, 1] - legs[i, 1]
+            dz = m[6] * bx + m[7] * by + m[8] * bz + pos[j, 2] - legs[i, 2]
+            sigma, l1, l2 = legs[i, 9], legs[i, 10], legs[i, 11]
+            k = (dx * dx + dy * dy + dz * dz + l1 * l1 - l2 * l2) / (2.0 * l1)
+            a = dx * legs[i, 6] + dy * legs[i, 7]
+            qq = math.sqrt(max(a * a + dz * dz - k * k, 0.0))
+            back = math.atan2(a * k - sigma * dz * qq, dz * k + sigma * a * qq)
+            gap = (back - theta[j, i] + math.pi) % (2.0 * math.pi) - math.pi
+            if not abs(gap) < 1e-6:
+                status[j] = 2
+        if status[j] != 0:
+            pos[j, :] = np.nan
+            rot[j, :] = np.nan
+            continue
+        rpy[j, 0] = math.atan2(m[7], m[8])
+        rpy[j, 1] = math.asin(min(1.0, max(-1.0, -m[6])))
+        rpy[j, 2] = math.atan2(m[3], m[0])
+
+
+_fk_serial = numba.njit(cache=True)(_fk_loop)
+_fk_parallel = numba.njit(cache=True, parallel=True)(_fk_loop)
+
+
 class FKStatus(enum.IntEnum):
     """Outcome of forward kinematics for one set of drive angles."""
 
@@ -630,63 +769,23 @@ def fk(platform: Platform, theta, guess=None, *, tol: float = 1e-10, max_iterati
     if guess is None:
         guess = (platform.home_position, None)
     gbatch = pose_batch(*guess)
-    shape = np.broadcast_shapes(theta.shape[:-1], gbatch.shape)
-    n = int(np.prod(shape, dtype=np.int64))
-    theta_f = np.broadcast_to(theta, (*shape, N_LEGS)).reshape(n, N_LEGS)
-    pos = np.broadcast_to(gbatch.positions.reshape(*gbatch.shape, 3), (*shape, 3)).reshape(n, 3).copy()
-    rot = np.broadcast_to(rotation_matrices(gbatch).reshape(*gbatch.shape, 3, 3), (*shape, 3, 3)).reshape(n, 3, 3).copy()
-    finite = np.isfinite(theta_f).all(axis=1) & np.isfinite(pos).all(axis=1) & np.isfinite(rot).all(axis=(1, 2))
-    tips = crank_tips(platform, np.where(finite[:, None], theta_f, 0.0))
-    l2 = platform.rod_lengths
-    iterations = np.zeros(n, dtype=int)
-    residual = np.full(n, np.inf)
-    active = finite.copy()
-    for it in range(max_iterations + 1):
-        idx = np.flatnonzero(active)
-        if idx.size == 0:
-            break
-        arm = np.einsum("nab,ib->nia", rot[idx], platform.platform_joints)
-        rods = arm + pos[idx, None, :] - tips[idx]
-        length = np.linalg.norm(rods, axis=-1)
-        f = length - l2
-        residual[idx] = np.abs(f).max(axis=1)
-        done = residual[idx] <= tol
-        active[idx[done]] = False
-        if it == max_iterations:
-            break
-        go = ~done & np.isfinite(residual[idx])
-        active[idx[~np.isfinite(residual[idx])]] = False
-        idx = idx[go]
-        if idx.size == 0:
-            break
-        unit = rods[go] / length[go][..., None]
-        jac = np.concatenate([unit, np.cross(arm[go], unit)], axis=-1)
-        try:
-            step = np.linalg.solve(jac, -f[go][..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            step = np.stack([np.linalg.lstsq(j, -r, rcond=None)[0] for j, r in zip(jac, f[go])])
-        # Cap the step so a far guess cannot fly off to another assembly.
-        scale = np.minimum(
-            1.0, np.minimum(20.0 / (np.linalg.norm(step[:, :3], axis=1) + 1e-300), 0.3 / (np.linalg.norm(step[:, 3:], axis=1) + 1e-300))
-        )
-        step *= scale[:, None]
-        pos[idx] += step[:, :3]
-        rot[idx] = Rotation.from_rotvec(step[:, 3:]).as_matrix() @ rot[idx]
-        iterations[idx] += 1
-    status = np.where(finite, np.where(residual <= tol, FKStatus.CONVERGED, FKStatus.NO_ASSEMBLY), FKStatus.NON_FINITE).astype(np.int8)
-    conv = status == FKStatus.CONVERGED
-    rpy = np.full((n, 3), np.nan)
-    if conv.any():
-        rpy[conv] = Rotation.from_matrix(rot[conv]).as_euler("xyz")
-        back, _, _ = _ik_flat(platform, pose_batch(pos[conv], rpy[conv]), False)
-        gap = np.remainder(back - theta_f[conv] + np.pi, 2 * np.pi) - np.pi
-        wrong = ~(np.abs(gap) < 1e-6).all(axis=1)
-        status[np.flatnonzero(conv)[wrong]] = FKStatus.OTHER_BRANCH
-    bad = status != FKStatus.CONVERGED
-    pos[bad] = np.nan
-    rot[bad] = np.nan
-    rpy[bad] = np.nan
-    residual[~finite] = np.nan
+    rot = _matrices(gbatch.kind, gbatch.orientation, gbatch.positions.shape[0])
+    pos = gbatch.positions
+    shape = theta.shape[:-1]
+    if gbatch.shape != shape:
+        shape = np.broadcast_shapes(shape, gbatch.shape)
+        pos = np.broadcast_to(pos.reshape(*gbatch.shape, 3), (*shape, 3)).reshape(-1, 3)
+        rot = np.broadcast_to(rot.reshape(*gbatch.shape, 9), (*shape, 9)).reshape(-1, 9)
+    n = math.prod(shape)
+    theta_f = theta.reshape(n, N_LEGS) if theta.shape[:-1] == shape else np.broadcast_to(theta, (*shape, N_LEGS)).reshape(n, N_LEGS)
+    pos = pos.copy()  # the kernel iterates on these in place
+    rot = rot.copy()
+    residual = np.empty(n)
+    iterations = np.empty(n, dtype=np.int64)
+    status = np.empty(n, dtype=np.int8)
+    rpy = np.empty((n, 3))
+    kernel = _fk_parallel if n >= 64 else _fk_serial
+    kernel(np.ascontiguousarray(theta_f), platform.legs, float(tol), int(max_iterations), pos, rot, rpy, residual, iterations, status)
     return FKResult(
         pos.reshape(*shape, 3),
         rpy.reshape(*shape, 3),
