@@ -19,6 +19,7 @@ import numpy as np
 
 from .errors import GeometryError, ProblemFileError
 from .geometry import N_LEGS, MotionLimits, Platform
+from .paths import path_from_table
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -383,6 +384,8 @@ def problem_from_dict(data: Mapping, source: str | Path | None = None) -> Proble
     path = data.get("path")
     if path is not None:
         path_table = _Table(path, "path", where)
+        base_dir = Path(source).parent if source is not None else Path.cwd()
+        path_from_table(path_table.data, base_dir, where)  # validate now: errors name the key and file
         path = MappingProxyType(path_table.data)
     return Problem(
         platform=platform,

@@ -1,0 +1,249 @@
+"""Files of rss_plan: trajectory CSV (write and read) and waypoint CSV (read).
+
+The columns are those of ``CONVENTIONS.md`` ("Trajectory files"):
+``t, x, y, z, roll, pitch, yaw, theta_1..theta_6, omega_1..omega_6,
+alpha_1..alpha_6`` with t in s, positions in mm, angles in rad, drive rates in
+rad/s and rad/s^2. Waypoint files have the header ``x, y, z, roll, pitch,
+yaw`` (angles in rad); further columns are allowed and ignored.
+
+This module depends on numpy and :mod:`rss_plan.errors` only, so every part of
+the pipeline may read and write files through it.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ProblemFileError
+
+__all__ = [
+    "TRAJECTORY_COLUMNS",
+    "WAYPOINT_COLUMNS",
+    "TrajectoryTable",
+    "write_trajectory_csv",
+    "read_trajectory_csv",
+    "read_waypoints_csv",
+]
+
+#: Header of a trajectory file, in order.
+TRAJECTORY_COLUMNS: tuple[str, ...] = (
+    "t",
+    "x",
+    "y",
+    "z",
+    "roll",
+    "pitch",
+    "yaw",
+    *(f"theta_{i}" for i in range(1, 7)),
+    *(f"omega_{i}" for i in range(1, 7)),
+    *(f"alpha_{i}" for i in range(1, 7)),
+)
+
+#: Columns a waypoint file must have.
+WAYPOINT_COLUMNS: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+def _readonly(arr: np.ndarray) -> np.ndarray:
+    arr = np.ascontiguousarray(arr, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class TrajectoryTable:
+    """The columns of a trajectory file.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Time [s].
+    position : ndarray, shape (n, 3)
+        Platform centre O [mm].
+    orientation : ndarray, shape (n, 3)
+        Roll, pitch, yaw [rad].
+    theta, omega, alpha : ndarray, shape (n, 6)
+        Drive angles [rad], rates [rad/s] and accelerations [rad/s^2].
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    orientation: np.ndarray
+    theta: np.ndarray
+    omega: np.ndarray
+    alpha: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name, width in (("position", 3), ("orientation", 3), ("theta", 6), ("omega", 6), ("alpha", 6)):
+            object.__setattr__(self, name, _readonly(getattr(self, name)))
+            if getattr(self, name).shape != (len(self.t), width):
+                raise ValueError(f"expected {name} of shape ({len(self.t)}, {width}), got {getattr(self, name).shape}")
+        object.__setattr__(self, "t", _readonly(self.t))
+
+
+def write_trajectory_csv(path: str | Path, trajectory) -> Path:
+    """Write a trajectory file with the CONVENTIONS columns.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file to write; its folder is created.
+    trajectory : object
+        Anything with the attributes of :class:`TrajectoryTable` (``t`` (n,),
+        ``position`` (n, 3), ``orientation`` (n, 3), ``theta``, ``omega``,
+        ``alpha`` (n, 6)), such as a :class:`rss_plan.trajectory.TrajectoryResult`.
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Raises
+    ------
+    ValueError
+        Columns of the wrong shape, or non-finite values (which the file
+        would not carry faithfully).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> n = 3
+    >>> table = TrajectoryTable(np.arange(n) / 1000, np.zeros((n, 3)), np.zeros((n, 3)),
+    ...                         np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6)))
+    >>> out = write_trajectory_csv(Path(tempfile.mkdtemp()) / "t.csv", table)
+    >>> out.read_text().splitlines()[0].split(",")[:8]
+    ['t', 'x', 'y', 'z', 'roll', 'pitch', 'yaw', 'theta_1']
+    """
+    table = TrajectoryTable(
+        np.asarray(trajectory.t, dtype=float),
+        trajectory.position,
+        trajectory.orientation,
+        trajectory.theta,
+        trajectory.omega,
+        trajectory.alpha,
+    )
+    data = np.column_stack([table.t, table.position, table.orientation, table.theta, table.omega, table.alpha])
+    if not np.isfinite(data).all():
+        row = int(np.argmax(~np.isfinite(data).all(axis=1)))
+        raise ValueError(f"trajectory has non-finite values at sample {row} (t = {table.t[row]!r})")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savetxt(path, data, fmt="%.15g", delimiter=",", header=",".join(TRAJECTORY_COLUMNS), comments="")
+    return path
+
+
+def _read_rows(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ProblemFileError(f"{path}: cannot read file ({exc.strerror})") from None
+    rows = []
+    header: list[str] | None = None
+    for number, row in enumerate(csv.reader(text.splitlines()), start=1):
+        if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
+            continue
+        cells = [c.strip() for c in row]
+        if header is None:
+            header = cells
+        else:
+            rows.append((number, cells))
+    if header is None:
+        raise ProblemFileError(f"{path}: empty file, expected a header line")
+    return header, rows
+
+
+def _columns(path: Path, header: list[str], rows, names) -> np.ndarray:
+    missing = [n for n in names if n not in header]
+    if missing:
+        raise ProblemFileError(f"{path}: missing column {missing[0]!r}; the header must have {list(names)}, got {header}")
+    index = [header.index(n) for n in names]
+    out = np.empty((len(rows), len(names)))
+    for r, (number, cells) in enumerate(rows):
+        if len(cells) != len(header):
+            raise ProblemFileError(f"{path}: line {number}: expected {len(header)} values, got {len(cells)}")
+        for c, (name, i) in enumerate(zip(names, index)):
+            try:
+                value = float(cells[i])
+            except ValueError:
+                raise ProblemFileError(f"{path}: line {number}, column {name!r}: not a number: {cells[i]!r}") from None
+            if not math.isfinite(value):
+                raise ProblemFileError(f"{path}: line {number}, column {name!r}: must be finite, got {cells[i]!r}")
+            out[r, c] = value
+    return out
+
+
+def read_trajectory_csv(path: str | Path) -> TrajectoryTable:
+    """Read a trajectory file written by :func:`write_trajectory_csv`.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    TrajectoryTable
+
+    Raises
+    ------
+    ProblemFileError
+        An unreadable file, a missing column, or a value that is not a finite
+        number (the message names the line and column).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> n = 2
+    >>> table = TrajectoryTable(np.arange(n) / 10, np.ones((n, 3)), np.zeros((n, 3)),
+    ...                         np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6)))
+    >>> read_trajectory_csv(write_trajectory_csv(Path(tempfile.mkdtemp()) / "t.csv", table)).t.tolist()
+    [0.0, 0.1]
+    """
+    path = Path(path)
+    header, rows = _read_rows(path)
+    data = _columns(path, header, rows, TRAJECTORY_COLUMNS)
+    return TrajectoryTable(data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:13], data[:, 13:19], data[:, 19:25])
+
+
+def read_waypoints_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read a waypoint file (header ``x, y, z, roll, pitch, yaw``).
+
+    Lines that are blank or start with ``#`` are skipped; further columns
+    (such as ``theta_1..theta_6``) are ignored.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    positions : ndarray, shape (m, 3)
+        Waypoint positions [mm].
+    orientation : ndarray, shape (m, 3)
+        Roll, pitch, yaw [rad].
+
+    Raises
+    ------
+    ProblemFileError
+        An unreadable file, a missing column, a row of the wrong length, a
+        value that is not a finite number (naming line and column), or fewer
+        than two waypoints.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> f = Path(tempfile.mkdtemp()) / "w.csv"
+    >>> _ = f.write_text("x,y,z,roll,pitch,yaw\\n0,0,240,0,0,0\\n10,0,240,0,0,0.1\\n")
+    >>> p, o = read_waypoints_csv(f)
+    >>> p.shape, float(o[1, 2])
+    ((2, 3), 0.1)
+    """
+    path = Path(path)
+    header, rows = _read_rows(path)
+    data = _columns(path, header, rows, WAYPOINT_COLUMNS)
+    if len(data) < 2:
+        raise ProblemFileError(f"{path}: a waypoint path needs at least 2 waypoints, got {len(data)}")
+    return data[:, :3].copy(), data[:, 3:].copy()

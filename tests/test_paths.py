@@ -1,0 +1,258 @@
+"""Task paths: exact derivatives, safe expressions, waypoint interpolation, [path] tables."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from rss_plan.errors import ProblemFileError
+from rss_plan.io import read_waypoints_csv
+from rss_plan.paths import (
+    CirclePath,
+    Expression,
+    ExpressionPath,
+    HelixPath,
+    LinePath,
+    PathSample,
+    WaypointPath,
+    path_from_problem,
+    path_from_table,
+)
+from rss_plan.problem import load_problem, problem_from_dict
+
+WAYPOINTS = np.array([[0, 0, 240], [10, 0, 240], [10, 10, 250], [0, 5, 230], [-5, 0, 245.0]])
+WAYPOINT_RPY = np.array([[0, 0, 0], [0.1, 0, 0], [0, 0.2, 0.3], [0, 0, -0.4], [0.05, -0.1, 0.0]])
+
+PATHS = {
+    "helix": HelixPath(30, 0.4, 1.5, 225, 1, 20, orientation=[0.1, -0.05, 0.2], center=[3, -2]),
+    "line": LinePath([0, 0, 240], [10, 5, 250], [0.1, 0, 0], [0, 0.2, 0.3], s_start=-1, s_end=2),
+    "circle": CirclePath([5, 0, 240], 20, normal=[1, 1, 3], omega=2.0, phase=0.3, orientation=[0.1, 0, 0]),
+    "expression": ExpressionPath(
+        "20*sin(s)", "10*sin(2*s)/(1 + s**2)", "240 + sqrt(1 + s)**3 - exp(-s)", "0.1*sin(s)", "0.2*cos(s)", "atan(s) - tanh(s)",
+        s_start=0, s_end=6,
+    ),
+    "waypoints": WaypointPath(WAYPOINTS, WAYPOINT_RPY),
+    "waypoints2": WaypointPath(WAYPOINTS[:2], WAYPOINT_RPY[[0, 2]]),
+}
+
+
+def rotation_rate(a: PathSample, b: PathSample, h: float) -> np.ndarray:
+    """Base-frame angular velocity from two orientations 2h apart (central difference)."""
+    return (Rotation.from_euler("xyz", b.orientation) * Rotation.from_euler("xyz", a.orientation).inv()).as_rotvec() / (2 * h)
+
+
+@pytest.mark.parametrize("name", PATHS)
+def test_derivatives_match_finite_differences(name):
+    path = PATHS[name]
+    h = 1e-5
+    s = np.linspace(path.s_start + 10 * h, path.s_end - 10 * h, 22)  # off the waypoint knots
+    mid, up, down = path.evaluate(s), path.evaluate(s + h), path.evaluate(s - h)
+    scale = 1 + np.abs(mid.position).max()
+    np.testing.assert_allclose(mid.d_position, (up.position - down.position) / (2 * h), atol=1e-7 * scale)
+    np.testing.assert_allclose(mid.dd_position, (up.d_position - down.d_position) / (2 * h), atol=1e-6 * scale)
+    np.testing.assert_allclose(mid.omega, rotation_rate(down, up, h), atol=1e-8)
+    np.testing.assert_allclose(mid.d_omega, (up.omega - down.omega) / (2 * h), atol=1e-7)
+
+
+@pytest.mark.parametrize("name", PATHS)
+def test_sample_shapes_and_read_only(name):
+    sample = PATHS[name].sample(5)
+    for field in ("position", "orientation", "d_position", "dd_position", "omega", "d_omega"):
+        arr = getattr(sample, field)
+        assert arr.shape == (5, 3)
+        assert not arr.flags.writeable
+    assert sample.s[0] == PATHS[name].s_start and sample.s[-1] == PATHS[name].s_end
+
+
+def test_helix_is_the_papers_eq_9():
+    path = HelixPath(30.0, 0.4, 1.5, 225.0, 1.0, 20.0)
+    s = np.linspace(1, 20, 50)
+    p = path.evaluate(s).position
+    np.testing.assert_allclose(p, np.column_stack([30 * np.sin(0.4 * s), 30 * np.cos(0.4 * s), 1.5 * s + 225]), atol=1e-12)
+    assert path.waypoint_s is None
+
+
+def test_evaluate_rejects_bad_parameters():
+    path = PATHS["helix"]
+    with pytest.raises(ValueError, match=r"must lie in \[1, 20\]"):
+        path.evaluate([0.5])
+    with pytest.raises(ValueError, match="finite"):
+        path.evaluate([np.nan])
+    with pytest.raises(ValueError, match=r"shape \(n,\)"):
+        path.evaluate(np.ones((2, 2)))
+
+
+def test_waypoints_pass_through_their_poses_at_integer_s():
+    path = PATHS["waypoints"]
+    np.testing.assert_array_equal(path.waypoint_s, np.arange(5.0))
+    at = path.evaluate(path.waypoint_s)
+    np.testing.assert_allclose(at.position, WAYPOINTS, atol=1e-9)
+    angle = (Rotation.from_euler("xyz", at.orientation) * Rotation.from_euler("xyz", WAYPOINT_RPY).inv()).magnitude()
+    assert angle.max() < 1e-9
+
+
+def test_waypoint_path_is_c2_in_position_and_orientation():
+    path = PATHS["waypoints"]
+    eps = 1e-7
+    for j in (1.0, 2.0, 3.0):
+        left, right = path.evaluate([j - eps]), path.evaluate([j + eps])
+        np.testing.assert_allclose(left.dd_position, right.dd_position, atol=1e-4)
+        np.testing.assert_allclose(left.d_omega, right.d_omega, atol=1e-4)
+
+
+def test_two_waypoints_are_a_straight_segment_with_slerp():
+    path = PATHS["waypoints2"]
+    s = np.linspace(0, 1, 9)
+    sample = path.evaluate(s)
+    np.testing.assert_allclose(sample.position, WAYPOINTS[0] + s[:, None] * (WAYPOINTS[1] - WAYPOINTS[0]), atol=1e-12)
+    r0, r1 = Rotation.from_euler("xyz", WAYPOINT_RPY[0]), Rotation.from_euler("xyz", WAYPOINT_RPY[2])
+    slerp = (Rotation.from_rotvec(s[:, None] * (r1 * r0.inv()).as_rotvec()) * r0).as_matrix()
+    np.testing.assert_allclose(Rotation.from_euler("xyz", sample.orientation).as_matrix(), slerp, atol=1e-12)
+    np.testing.assert_allclose(sample.d_omega, 0.0)
+
+
+def test_waypoint_errors():
+    with pytest.raises(ValueError, match="at least 2 waypoints"):
+        WaypointPath([[0, 0, 240]])
+    with pytest.raises(ValueError, match=r"waypoints 1 and 2 are the same pose"):
+        WaypointPath([[0, 0, 240], [1, 0, 240], [1, 0, 240]])
+    with pytest.raises(ValueError, match=r"waypoint 1: position must be finite"):
+        WaypointPath([[0, 0, 240], [np.nan, 0, 240]])
+
+
+@pytest.mark.parametrize(
+    "text, value, slope",
+    [
+        ("3*s**2 - 2*s + 1", lambda s: 3 * s**2 - 2 * s + 1, lambda s: 6 * s - 2),
+        ("sin(s)*cos(2*s)", lambda s: np.sin(s) * np.cos(2 * s), lambda s: np.cos(s) * np.cos(2 * s) - 2 * np.sin(s) * np.sin(2 * s)),
+        ("exp(-s/2)/(1+s)", lambda s: np.exp(-s / 2) / (1 + s), lambda s: -np.exp(-s / 2) * (0.5 / (1 + s) + 1 / (1 + s) ** 2)),
+        ("(1+s)**s", lambda s: (1 + s) ** s, lambda s: (1 + s) ** s * (np.log(1 + s) + s / (1 + s))),
+        ("tan(s/3) + log(2+s) - asin(s/4) + acos(s/5)", None, None),
+        ("-(s - pi)**3 + e", lambda s: -((s - np.pi) ** 3) + np.e, lambda s: -3 * (s - np.pi) ** 2),
+    ],
+)
+def test_expression_values_and_symbolic_derivatives(text, value, slope):
+    f = Expression(text)
+    s = np.linspace(0.1, 2.5, 17)
+    if value is not None:
+        np.testing.assert_allclose(f(s), value(s), rtol=1e-12)
+        np.testing.assert_allclose(f.derivative()(s), slope(s), rtol=1e-11)
+    h, df = 1e-5, f.derivative()
+    np.testing.assert_allclose(df.derivative()(s), (df(s + h) - df(s - h)) / (2 * h), rtol=1e-6, atol=1e-8)
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("__import__('os').system('echo hi')", "may be called, by name"),
+        ("__import__('os')", "unknown function '__import__'"),
+        ("s.real", "Attribute is not allowed"),
+        ("(lambda: 1)()", "may be called, by name"),
+        ("[1, 2][0]", "Subscript is not allowed"),
+        ("s if s > 1 else 0", "IfExp is not allowed"),
+        ("s > 1", "Compare is not allowed"),
+        ("x + 1", "unknown name 'x'"),
+        ("open", "unknown name 'open'"),
+        ("s // 2", "FloorDiv is not allowed"),
+        ("'abc'", "only real numbers"),
+        ("1j * s", "only real numbers"),
+        ("sin(s, 2)", "exactly one argument"),
+        ("9.0 ** 9.0 ** 9.0", "not finite"),
+        ("sin(", "not a valid expression"),
+        ("s" + "+s" * 1500, "longer than"),
+    ],
+)
+def test_expression_rejects_everything_else(text, message):
+    with pytest.raises(ValueError, match=message):
+        Expression(text)
+
+
+def test_expression_path_rejects_undefined_points():
+    with pytest.raises(ValueError, match=r"z: 'sqrt\(s\)' is not finite at s = -1"):
+        ExpressionPath(0, 0, "sqrt(s)", s_start=-1, s_end=1)
+    with pytest.raises(ValueError, match="does not move"):
+        ExpressionPath(0, 0, 240, s_start=0, s_end=1)
+
+
+HELIX = {"kind": "helix", "radius": 30.0, "omega": 0.4, "pitch": 1.5, "z0": 225.0, "s": [1.0, 20.0]}
+
+
+@pytest.mark.parametrize(
+    "table, message",
+    [
+        ({}, r"p\.toml: \[path\] kind: is required"),
+        ({"kind": "spline"}, r"p\.toml: \[path\] kind: must be one of"),
+        ({**HELIX, "radiu": 3.0}, r"p\.toml: \[path\] radiu: unknown key"),
+        ({**HELIX, "radius": "30"}, r"p\.toml: \[path\] radius: must be a number"),
+        ({**HELIX, "radius": True}, r"p\.toml: \[path\] radius: must be a number"),
+        ({**HELIX, "s": [20.0, 1.0]}, r"p\.toml: \[path\] s: must be \[start, end\] with start < end"),
+        ({**HELIX, "orientation": [0, 0, 0], "orientation_deg": [0, 0, 0]}, r"\[path\] orientation: give orientation or orientation_deg"),
+        ({**HELIX, "radius": -1.0}, r"p\.toml: \[path\] kind = 'helix': helix radius must be >= 0"),
+        ({**HELIX, "max_speed_mm_s": 0.0}, r"\[path\] max_speed_mm_s: must be positive"),
+        ({"kind": "line", "start": [0, 0, 240]}, r"\[path\] end: is required"),
+        ({"kind": "circle", "center": [0, 0], "radius": 5.0}, r"\[path\] center: must be a list of 3 numbers"),
+        ({"kind": "expression", "x": "s", "y": "os.system(1)", "z": 240, "s": [0, 1]}, r"\[path\] y: only the functions"),
+        (
+            {"kind": "expression", "x": "s", "y": 0, "z": 240, "s": [0, 1], "roll": "s", "orientation_deg": [0, 0, 0]},
+            r"\[path\] roll: give",
+        ),
+        ({"kind": "expression", "x": "s", "y": [1], "z": 240, "s": [0, 1]}, r"\[path\] y: must be an expression string"),
+        ({"kind": "waypoints"}, r"\[path\] points: give exactly one of file, points, points_deg"),
+        ({"kind": "waypoints", "points": [[0, 0, 240]]}, r"\[path\] points: must be a list of at least 2"),
+        ({"kind": "waypoints", "points": [[0, 0, 240], [0, 0]]}, r"\[path\] points: waypoint 1: expected"),
+        ({"kind": "waypoints", "points": [[0, 0, 240], [1, 0, 240]], "s": [0, 1]}, r"\[path\] s: unknown key"),
+        ({"kind": "waypoints", "file": "missing.csv"}, r"missing\.csv: cannot read file"),
+    ],
+)
+def test_path_table_errors_name_key_and_file(table, message, tmp_path):
+    with pytest.raises(ProblemFileError, match=message):
+        path_from_table(table, tmp_path, "p.toml")
+
+
+def test_path_table_kinds_build_the_right_paths(tmp_path):
+    assert isinstance(path_from_table(HELIX), HelixPath)
+    circle = path_from_table({"kind": "circle", "center": [0, 0, 240], "radius": 20.0, "phase_deg": 90.0, "orientation_deg": [10, 0, 0]})
+    np.testing.assert_allclose(circle.evaluate([0.0]).position, [[0, 20, 240]], atol=1e-12)
+    np.testing.assert_allclose(circle.evaluate([0.0]).orientation, [[math.radians(10), 0, 0]])
+    line = {"kind": "line", "start": [0, 0, 240], "end": [10, 0, 240], "end_orientation_deg": [0, 0, 30], "max_speed_mm_s": 40}
+    line = path_from_table(line)
+    assert line.max_speed == 40.0
+    np.testing.assert_allclose(line.evaluate([1.0]).orientation, [[0, 0, math.radians(30)]], atol=1e-12)
+    w = path_from_table({"kind": "waypoints", "points_deg": [[0, 0, 240, 0, 0, 0], [10, 0, 240, 0, 0, 90], [10, 10, 240]]})
+    np.testing.assert_allclose(w.evaluate([1.0]).orientation, [[0, 0, math.pi / 2]], atol=1e-12)
+
+
+def test_waypoint_file_relative_to_the_problem(tmp_path):
+    rows = ["# a comment", "x, y, z, roll, pitch, yaw, theta_1", "0, 0, 240, 0, 0, 0, 9"]
+    rows += ["10, 0, 240, 0.1, 0, 0, 9", "5, 5, 245, 0, 0, 0.2, 9"]
+    (tmp_path / "task.csv").write_text("\n".join(rows) + "\n")
+    (tmp_path / "p.toml").write_text('[path]\nkind = "waypoints"\nfile = "task.csv"\n')
+    path = path_from_problem(load_problem(tmp_path / "p.toml"))
+    assert isinstance(path, WaypointPath) and path.s_end == 2.0
+    np.testing.assert_allclose(path.evaluate([1.0]).position, [[10, 0, 240]], atol=1e-12)
+
+
+def test_problem_load_validates_the_path(tmp_path):
+    (tmp_path / "p.toml").write_text('[path]\nkind = "helix"\nradius = 30.0\n')
+    with pytest.raises(ProblemFileError, match=r"p\.toml: \[path\] s: is required"):
+        load_problem(tmp_path / "p.toml")
+    with pytest.raises(ProblemFileError, match=r"no \[path\] table"):
+        path_from_problem(problem_from_dict({}))
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("x,y,z,roll,pitch\n0,0,240,0,0\n1,0,240,0,0\n", r"w\.csv: missing column 'yaw'"),
+        ("x,y,z,roll,pitch,yaw\n0,0,240,0,0,0\n1,0,two,0,0,0\n", r"w\.csv: line 3, column 'z': not a number: 'two'"),
+        ("x,y,z,roll,pitch,yaw\n0,0,240,0,0,0\n1,0,240,0,0\n", r"w\.csv: line 3: expected 6 values, got 5"),
+        ("x,y,z,roll,pitch,yaw\n0,0,240,0,0,nan\n1,0,240,0,0,0\n", r"line 2, column 'yaw': must be finite"),
+        ("x,y,z,roll,pitch,yaw\n0,0,240,0,0,0\n", r"at least 2 waypoints, got 1"),
+        ("", r"empty file"),
+    ],
+)
+def test_waypoint_csv_errors(text, message, tmp_path):
+    (tmp_path / "w.csv").write_text(text)
+    with pytest.raises(ProblemFileError, match=message):
+        read_waypoints_csv(tmp_path / "w.csv")
