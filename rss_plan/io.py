@@ -126,7 +126,7 @@ def write_trajectory_csv(path: str | Path, trajectory) -> Path:
         trajectory.omega,
         trajectory.alpha,
     )
-    data = np.column_stack([table.t, table.position, table.orientation, table.theta, table.omega, table.alpha])
+    data = np.column_stack([table.t, table.position, table.orientation, table.theta, table.omega, table.alpha]) + 0.0  # no "-0"
     if not np.isfinite(data).all():
         row = int(np.argmax(~np.isfinite(data).all(axis=1)))
         raise ValueError(f"trajectory has non-finite values at sample {row} (t = {table.t[row]!r})")

@@ -352,8 +352,9 @@ class _ConstAccelTiming:
         k = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, len(self.u) - 1)
         d = np.clip(t, 0.0, self.duration) - self.knots[k]
         u = self.u[k]
-        s = self.grid[k] + self.sd[k] * d + u * d * d / 2
-        sd = self.sd[k] + u * d
+        end = t >= self.duration  # exactly at the end of the path, at rest
+        s = np.where(end, self.grid[-1], self.grid[k] + self.sd[k] * d + u * d * d / 2)
+        sd = np.where(end, self.sd[-1], self.sd[k] + u * d)
         inside = (t >= 0) & (t <= self.duration)
         return np.clip(s, self.grid[0], self.grid[-1]), np.where(inside, sd, 0.0), np.where(inside, u, 0.0)
 
@@ -476,6 +477,7 @@ def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLi
         reason = _RETURN_CODES.get(code.name, f"toppra returned {code.name}")
         raise SolverError(f"time parameterisation failed ({code.name}): {reason}")
     sd = np.maximum(np.asarray(sd, dtype=float), 0.0)
+    sd[0] = sd[-1] = 0.0  # at rest at both ends, as asked of toppra
     if not (sd[1:-1] > 0).all():
         k = int(np.argmax(sd[1:-1] <= 0)) + 1
         raise SolverError(f"time parameterisation failed: the path velocity is zero at s = {grid[k]:.6g} (a singularity?)")
@@ -489,7 +491,9 @@ def _sample(joint_path: JointPath, timing, scale: float, rate_hz: float):
     scale = end / timing.duration
     t = np.arange(n + 1) / rate_hz
     t[-1] = end
-    s, sd, sdd = timing(t / scale)
+    tau = t / scale
+    tau[-1] = timing.duration
+    s, sd, sdd = timing(tau)
     sd, sdd = sd / scale, sdd / scale**2
     s[0], s[-1] = joint_path.task_path.s_start, joint_path.task_path.s_end
     sample, theta, dtheta, ddtheta = joint_path.evaluate(s)

@@ -1,0 +1,145 @@
+"""``rss-plan demo``: the paper's cases end to end, no arguments needed.
+
+Runs the paper's operating area zone (521 x 521 x 161 grid, zero
+orientation) and plans its spiral (eq. 9) with the limits CONVENTIONS
+assumes, time-optimal and jerk-limited; writes the figures, the trajectory
+CSV files and a short summary into one folder and prints where.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on 3.10 only
+    import tomli as tomllib
+
+from ..io import write_trajectory_csv
+from ..problem import problem_from_dict
+from ..trajectory import plan_problem
+from ._common import to_jsonable
+
+__all__ = ["register", "ORDER", "SPIRAL_PROBLEM", "run_demo"]
+
+ORDER = 90
+
+#: The problem of ``problems/paper_spiral.toml``, kept here so the demo runs from an installed package.
+SPIRAL_PROBLEM = """
+[platform]
+preset = "paper"
+
+[limits]
+theta_deg = [-90, 90]
+velocity = 2.0
+acceleration = 20.0
+jerk = 400.0
+
+[path]
+kind = "helix"
+radius = 30.0
+omega = 0.4
+pitch = 1.5
+z0 = 225.0
+s = [1.0, 20.0]
+orientation_deg = [0, 0, 0]
+
+[output]
+rate_hz = 1000
+"""
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "demo",
+        help="the paper's workspace and spiral, end to end (figures, CSV, summary)",
+        description="Compute the paper's operating area zone and plan its spiral (eq. 9) with 2 rad/s, 20 rad/s^2 "
+        "and 400 rad/s^3 per drive; write figures, trajectory CSV files and a summary into a folder.",
+    )
+    p.add_argument("--out", metavar="DIR", default="rss_plan_demo", help="output folder (default ./rss_plan_demo)")
+    p.set_defaults(func=_demo)
+
+
+def _workspace_figures(zone, out: Path) -> list[Path]:
+    """The workspace developer's figures, where their plotting module offers them."""
+    try:
+        from ..plots import workspace as plots
+    except ImportError:
+        return []
+    for name in ("workspace_figures", "plot_all", "figures"):
+        fn = getattr(plots, name, None)
+        if callable(fn):
+            files = fn(zone, out)
+            return [Path(f) for f in (files if isinstance(files, (list, tuple)) else [files])]
+    return []
+
+
+def run_demo(out: str | Path = "rss_plan_demo") -> dict:
+    """Run the demo into folder ``out``; returns the summary (also written as ``summary.json``).
+
+    Parameters
+    ----------
+    out : str or Path
+        Output folder, created when missing.
+
+    Returns
+    -------
+    dict
+        ``workspace``, ``spiral`` and ``spiral_jerk_limited`` summaries and ``files``.
+    """
+    from ..plots.trajectory import trajectory_figures
+    from ..workspace import workspace_from_problem
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    problem = problem_from_dict(tomllib.loads(SPIRAL_PROBLEM), out / "paper_spiral.toml")
+    files: list[Path] = []
+
+    t0 = time.perf_counter()
+    zone = workspace_from_problem(problem)
+    zone_seconds = time.perf_counter() - t0
+    files.extend(_workspace_figures(zone, out))
+
+    t0 = time.perf_counter()
+    spiral = plan_problem(problem)
+    plan_seconds = time.perf_counter() - t0
+    smooth = plan_problem(problem, jerk_limited=True)
+    files.append(write_trajectory_csv(out / "paper_spiral.csv", spiral))
+    files.append(write_trajectory_csv(out / "paper_spiral_jerk_limited.csv", smooth))
+    files.extend(trajectory_figures(spiral, problem.platform, out, zone=zone, name="paper_spiral"))
+    files.extend(trajectory_figures(smooth, problem.platform, out, zone=None, name="paper_spiral_jerk_limited")[2:])
+
+    summary = {
+        "workspace": {**zone.summary(), "seconds": zone_seconds},
+        "spiral": {**spiral.summary(), "planning_seconds": plan_seconds},
+        "spiral_jerk_limited": smooth.summary(),
+    }
+    lines = [
+        "rss-plan demo: the paper's operating area zone and its spiral (eq. 9)",
+        f"workspace: {zone.message} ({zone_seconds:.2f} s)",
+        f"spiral, time-optimal: {spiral.duration:.4f} s (toppra optimum {spiral.optimal_duration:.4f} s), "
+        f"largest |omega|/limit {spiral.max_velocity_ratio:.4f}, |alpha|/limit {spiral.max_acceleration_ratio:.4f}, "
+        f"planned in {plan_seconds:.3f} s",
+        f"spiral, jerk-limited: {smooth.duration:.4f} s (+{smooth.extra_duration:.4f} s), "
+        f"|jerk|/limit {smooth.max_jerk_ratio:.4f}, largest path deviation {smooth.max_path_deviation_mm:.2g} mm",
+        "limits: 2 rad/s, 20 rad/s^2, 400 rad/s^3 per drive; samples at 1000 Hz",
+    ]
+    (out / "summary.txt").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    files.append(out / "summary.txt")
+    summary["files"] = [str(f) for f in files] + [str(out / "summary.json")]
+    (out / "summary.json").write_text(json.dumps(to_jsonable(summary), indent=2) + "\n", encoding="utf-8")
+    summary["lines"] = lines
+    return summary
+
+
+def _demo(args) -> int:
+    summary = run_demo(args.out)
+    for line in summary["lines"]:
+        print(line)
+    print(f"wrote {len(summary['files'])} files into {Path(args.out).resolve()}:")
+    for f in summary["files"]:
+        print(f"  {Path(f).name}")
+    return 0

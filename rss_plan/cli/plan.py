@@ -1,0 +1,140 @@
+"""``rss-plan plan``: time a problem's task path within the drive limits and write the trajectory."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+from ..io import write_trajectory_csv
+from ..kinematics import ik
+from ..paths import path_from_problem
+from ..problem import load_problem
+from ..trajectory import InfeasiblePathError, plan_problem
+from ._common import dump_json
+
+__all__ = ["register", "ORDER", "zone_for_plot"]
+
+ORDER = 40
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "plan",
+        help="time-optimal trajectory along a problem's [path]",
+        description="Plan the problem's task path: exact joint path, toppra timing within the drive velocity and "
+        "acceleration limits (and jerk with --jerk), sampled at [output] rate_hz. Exit 0 when planned, "
+        "1 when the path is infeasible, 2 for input errors.",
+    )
+    p.add_argument("problem", metavar="PROBLEM", help="problem file (TOML) with a [path] table")
+    p.add_argument("--out", metavar="FILE.csv", help="write the trajectory CSV (columns of CONVENTIONS)")
+    p.add_argument("--plots", metavar="DIR", help="write the figures (path in the workspace, angles along s, drive profiles)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a text summary")
+    p.add_argument("--jerk", action="store_true", help="also hold the jerk limit of [limits] (smoothed timing)")
+    p.add_argument(
+        "--max-speed", type=float, metavar="MM_S", help="speed limit of the platform centre [mm/s] (overrides [path] max_speed_mm_s)"
+    )
+    p.add_argument("--gridpoints", type=int, metavar="N", help="toppra grid points (default: chosen from the joint path)")
+    p.set_defaults(func=_plan)
+
+
+def zone_for_plot(problem, orientation, step: float = 2.0):
+    """The operating area zone around a path, for figures: its bound surfaces z_min, z_max.
+
+    From :func:`rss_plan.workspace.workspace` on the problem's ``[workspace]``
+    ranges at ``step`` (coarser than the paper's 0.5 mm is plenty for a
+    figure), or, where that module is missing, from :func:`rss_plan.ik` on a
+    grid of the same ranges.
+
+    Parameters
+    ----------
+    problem : Problem
+    orientation : array_like, shape (3,)
+        Roll, pitch, yaw of the zone [rad].
+    step : float
+        Grid step [mm].
+
+    Returns
+    -------
+    object with ``x`` (nx,), ``y`` (ny,), ``z_min``, ``z_max`` (nx, ny) [mm]
+    """
+    spec = problem.workspace
+    try:
+        from ..workspace import workspace
+    except ImportError:
+        workspace = None
+    if workspace is not None:
+        return workspace(problem.platform, spec.x, spec.y, spec.z, max(step, spec.step), np.asarray(orientation, dtype=float))
+    axes = [np.arange(lo, hi + 1e-9, step) for lo, hi in (spec.x, spec.y, spec.z)]
+    gx, gy, gz = np.meshgrid(*axes, indexing="ij")
+    ok = ik(problem.platform, np.stack([gx, gy, gz], axis=-1), np.asarray(orientation, dtype=float)).feasible
+    z = np.where(ok, gz, np.nan)
+    with np.errstate(all="ignore"):
+        empty = ~ok.any(axis=2)
+        z_min = np.where(empty, np.nan, np.nanmin(np.where(empty[..., None], 0.0, z), axis=2))
+        z_max = np.where(empty, np.nan, np.nanmax(np.where(empty[..., None], 0.0, z), axis=2))
+    return SimpleNamespace(x=axes[0], y=axes[1], z_min=z_min, z_max=z_max)
+
+
+def _zone_orientation(problem, orientation: np.ndarray) -> np.ndarray:
+    """The path's orientation where it is fixed, else the problem's [workspace] orientation."""
+    if np.ptp(orientation, axis=0).max() < 1e-12:
+        return orientation[0]
+    return np.asarray(problem.workspace.orientation)
+
+
+def _plan(args) -> int:
+    problem = load_problem(args.problem)
+    path = path_from_problem(problem)
+    try:
+        result = plan_problem(problem, jerk_limited=args.jerk, max_speed=args.max_speed, gridpoints=args.gridpoints)
+    except InfeasiblePathError as exc:
+        if args.json:
+            print(
+                dump_json(
+                    {
+                        "feasible": False,
+                        "reason": str(exc),
+                        "s": exc.s,
+                        "pose": [*exc.position, *exc.orientation],
+                        "leg": exc.leg,
+                        "leg_reason": exc.reason,
+                    }
+                )
+            )
+        else:
+            print(f"rss-plan plan: {exc}", file=sys.stderr)
+        return 1
+    written = []
+    if args.out:
+        written.append(write_trajectory_csv(args.out, result))
+    if args.plots:
+        from ..plots.trajectory import trajectory_figures
+
+        zone = zone_for_plot(problem, _zone_orientation(problem, result.orientation))
+        written.extend(trajectory_figures(result, problem.platform, args.plots, zone=zone, name=problem.name))
+    summary = result.summary()
+    if args.json:
+        summary["problem"] = str(args.problem)
+        summary["path_kind"] = path.kind
+        summary["files"] = [str(p) for p in written]
+        print(dump_json(summary))
+    else:
+        print(f"{problem.name}: {path.kind} path, {result.message}")
+        print(
+            f"duration {result.duration:.4f} s ({result.samples} samples at {result.rate_hz:g} Hz), "
+            f"time-optimal {result.optimal_duration:.4f} s, extra {result.extra_duration:.4f} s"
+        )
+        print(
+            f"largest |omega|/limit {result.max_velocity_ratio:.4f}, |alpha|/limit {result.max_acceleration_ratio:.4f}, "
+            f"|jerk|/limit {result.max_jerk_ratio:.4g} (from sample differences)"
+        )
+        speed = f", limit {result.max_speed:g} mm/s" if math.isfinite(result.max_speed) else ""
+        peak = float(result.speed.max())
+        print(f"peak platform speed {peak:.1f} mm/s{speed}; largest path deviation {result.max_path_deviation_mm:.2g} mm")
+        for p in written:
+            print(f"wrote {Path(p)}")
+    return 0 if result.feasible else 1

@@ -1,0 +1,308 @@
+"""Offline trajectories: limits held at every sample, on the path, near the time optimum; CSV, CLI, demo."""
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rss_plan import MotionLimits, Platform, ik
+from rss_plan.cli import main
+from rss_plan.errors import SolverError
+from rss_plan.io import TRAJECTORY_COLUMNS, read_trajectory_csv, write_trajectory_csv
+from rss_plan.paths import HelixPath, LinePath, path_from_problem
+from rss_plan.problem import load_problem, problem_from_dict
+from rss_plan.trajectory import InfeasiblePathError, JointPath, TrajectoryStatus, plan_problem, plan_trajectory
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
+#: The problems of the trajectory planner (others in problems/ belong to other subcommands).
+PLANNED = ("paper_spiral", "tilted_circle", "figure_eight", "pick_and_place")
+PAPER = Platform.paper()
+LIMITS = MotionLimits(2.0, 20.0, 400.0)
+SPIRAL = HelixPath(30.0, 0.4, 1.5, 225.0, 1.0, 20.0)
+
+
+@pytest.fixture(scope="module")
+def planned():
+    out = {}
+    for name in PLANNED:
+        problem = load_problem(PROBLEMS / f"{name}.toml")
+        out[name] = (problem, plan_problem(problem), plan_problem(problem, jerk_limited=True))
+    return out
+
+
+def test_planned_problems_are_shipped():
+    for name in PLANNED:
+        assert (PROBLEMS / f"{name}.toml").is_file()
+
+
+@pytest.mark.parametrize("name", PLANNED)
+def test_limits_held_at_every_sample(planned, name):
+    problem, result, _ = planned[name]
+    assert result.status is TrajectoryStatus.TIME_OPTIMAL and result.feasible
+    assert np.abs(result.omega).max(axis=0).max() <= 2.0 * (1 + 1e-9)
+    assert np.all(np.abs(result.omega) <= problem.limits.velocity * (1 + 1e-9))
+    assert np.all(np.abs(result.alpha) <= problem.limits.acceleration * (1 + 1e-9))
+    # the limits are nearly reached: the timing is not merely safe but fast
+    assert result.max_velocity_ratio > 0.99 or result.max_acceleration_ratio > 0.99
+    # independent of the omega/alpha columns: differences of the sampled angles
+    dt = 1 / problem.output.rate_hz
+    velocity = np.diff(result.theta, axis=0) / dt
+    assert np.all(np.abs(velocity) <= problem.limits.velocity * 1.001)
+    mid = (result.theta[2:] - 2 * result.theta[1:-1] + result.theta[:-2]) / dt**2
+    assert np.all(np.abs(mid) <= problem.limits.acceleration * 1.001)
+
+
+@pytest.mark.parametrize("name", PLANNED)
+def test_samples_are_on_the_path_at_the_rate(planned, name):
+    problem, result, _ = planned[name]
+    path = path_from_problem(problem)
+    dt = 1 / problem.output.rate_hz
+    assert result.t[0] == 0.0 and np.allclose(np.diff(result.t), dt, rtol=0, atol=1e-12)
+    assert result.duration == pytest.approx((result.samples - 1) * dt, abs=1e-12)
+    assert result.s[0] == path.s_start and result.s[-1] == path.s_end
+    assert np.all(np.diff(result.s) >= 0)
+    np.testing.assert_array_equal(result.omega[[0, -1]], 0.0)
+    on_path = path.evaluate(result.s)
+    np.testing.assert_allclose(result.position, on_path.position, atol=1e-9)
+    np.testing.assert_allclose(result.orientation, on_path.orientation, atol=1e-12)
+    theta = ik(problem.platform, result.position, result.orientation)
+    assert theta.feasible.all()
+    assert np.abs(theta.theta - result.theta).max() < 1e-6
+    assert result.max_path_deviation_mm < 1e-6
+
+
+@pytest.mark.parametrize("name", PLANNED)
+def test_jerk_option_holds_the_jerk_limit(planned, name):
+    problem, optimal, result = planned[name]
+    assert result.status is TrajectoryStatus.JERK_LIMITED and result.feasible
+    dt = 1 / problem.output.rate_hz
+    jerk = np.diff(result.alpha, axis=0) / dt
+    assert np.all(np.abs(jerk) <= problem.limits.jerk * (1 + 1e-9))
+    third = np.diff(result.theta, n=3, axis=0) / dt**3  # independent of the alpha column
+    assert np.all(np.abs(third) <= problem.limits.jerk * 1.02)
+    assert np.all(np.abs(result.omega) <= problem.limits.velocity * (1 + 1e-9))
+    assert np.all(np.abs(result.alpha) <= problem.limits.acceleration * (1 + 1e-9))
+    np.testing.assert_array_equal(result.alpha[[0, -1]], 0.0)
+    assert optimal.max_jerk_ratio > 1  # toppra alone does not hold it
+    assert result.extra_duration > 0 and result.duration > optimal.duration
+    assert result.optimal_duration == optimal.optimal_duration
+    assert result.max_path_deviation_mm < 1e-6
+    np.testing.assert_allclose(result.position, path_from_problem(problem).evaluate(result.s).position, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", PLANNED)
+def test_duration_within_0p3_percent_of_the_optimum(planned, name):
+    problem, result, _ = planned[name]
+    fine = plan_problem(problem, gridpoints=12001)
+    assert result.duration <= fine.optimal_duration * 1.003
+    assert result.duration >= fine.optimal_duration * 0.999
+
+
+def test_spiral_is_the_papers_and_meets_the_targets(planned):
+    problem, result, _ = planned["paper_spiral"]
+    assert problem.limits.velocity.tolist() == [2.0] * 6 and problem.limits.jerk.tolist() == [400.0] * 6
+    assert problem.output.rate_hz == 1000.0
+    # pose columns on eq. (9), s recovered from z
+    x, y, z = result.position.T
+    s = (z - 225.0) / 1.5
+    assert np.abs(x - 30 * np.sin(0.4 * s)).max() < 1e-3 and np.abs(y - 30 * np.cos(0.4 * s)).max() < 1e-3
+    assert s[0] == pytest.approx(1.0) and s[-1] == pytest.approx(20.0)
+    np.testing.assert_array_equal(result.orientation, 0.0)
+    fine = plan_trajectory(PAPER, SPIRAL, LIMITS, gridpoints=30001)
+    assert result.duration <= 1.003 * fine.optimal_duration
+    assert result.max_velocity_ratio <= 1.001 and result.max_acceleration_ratio <= 1.001
+
+
+def test_timing_matches_toppras_const_accel_parametrizer():
+    import toppra.parametrizer  # the reference, not used by the test's subject beyond toppra itself
+
+    from rss_plan.trajectory import _ConstAccelTiming, _toppra_velocities, default_gridpoints
+
+    joint = JointPath(PAPER, SPIRAL)
+    grid = default_gridpoints(joint)
+    sd = _toppra_velocities(joint, grid, LIMITS, math.inf)
+    ours = _ConstAccelTiming(grid, sd)
+    theirs = toppra.parametrizer.ParametrizeConstAccel(joint, grid, sd)
+    assert ours.duration == pytest.approx(theirs.duration, rel=1e-12)
+    t = np.linspace(0, ours.duration, 101)
+    s, s_dot, _ = ours(t)
+    np.testing.assert_allclose(joint(s), theirs(t), atol=1e-9)
+    np.testing.assert_allclose(joint(s, 1) * s_dot[:, None], theirs(t, 1), atol=1e-8)
+
+
+def test_joint_path_derivatives_are_exact():
+    joint = JointPath(PAPER, SPIRAL)
+    s, h = np.linspace(1.5, 19.5, 13), 1e-5
+    np.testing.assert_allclose(joint(s, 1), (joint(s + h) - joint(s - h)) / (2 * h), atol=1e-8)
+    np.testing.assert_allclose(joint(s, 2), (joint(s + h, 1) - joint(s - h, 1)) / (2 * h), atol=1e-7)
+    assert joint(5.0).shape == (6,) and joint.dof == 6
+    np.testing.assert_array_equal(joint.path_interval, [1.0, 20.0])
+    assert joint.waypoints is None
+    with pytest.raises(ValueError, match="order 0, 1 and 2"):
+        joint(s, 3)
+
+
+def test_centre_speed_limit_is_held():
+    free = plan_trajectory(PAPER, SPIRAL, LIMITS)
+    slow = plan_trajectory(PAPER, SPIRAL, LIMITS, max_speed=120.0)
+    assert free.speed.max() > 200
+    assert slow.speed.max() <= 120.0 * (1 + 1e-9) and slow.speed.max() > 119.0
+    assert slow.duration > free.duration and slow.summary()["max_speed_mm_s"] == 120.0
+    speed = np.linalg.norm(np.diff(slow.position, axis=0), axis=1) * slow.rate_hz
+    assert speed.max() <= 120.0 * 1.001
+
+
+def test_waypoint_grid_includes_the_waypoints(planned):
+    problem, result, _ = planned["pick_and_place"]
+    from rss_plan.trajectory import default_gridpoints
+
+    grid = default_gridpoints(JointPath(problem.platform, path_from_problem(problem)))
+    assert set(np.arange(7.0)) <= set(grid.tolist())
+    assert result.gridpoints == len(grid)
+
+
+def test_infeasible_point_names_s_pose_leg_and_reason():
+    high = HelixPath(30.0, 0.4, 1.5, 280.0, 1.0, 20.0)
+    where = r"path infeasible at s = 1\b.*pose x, y, z = \(11\.6826, 27\.6318, 281\.5000\) mm.*leg \d: rod"
+    with pytest.raises(InfeasiblePathError, match=where) as err:
+        plan_trajectory(PAPER, high, LIMITS)
+    assert err.value.s == 1.0 and 1 <= err.value.leg <= 6 and "(C1)" in err.value.reason
+    narrow = PAPER.with_drive_limits(np.radians([-50.0, 90.0]))
+    with pytest.raises(InfeasiblePathError, match=r"below the lower drive limit \(C2\)"):
+        plan_trajectory(narrow, SPIRAL, LIMITS)
+
+
+def test_toppra_failure_is_a_solver_error(monkeypatch):
+    import toppra.algorithm
+
+    from rss_plan import trajectory
+
+    def fail(self, sd_start, sd_end, return_data=False):
+        self.problem_data.return_code = toppra.algorithm.ParameterizationReturnCode.FailUncontrollable
+        self.problem_data.sd_vec = None
+
+    monkeypatch.setattr(toppra.algorithm.TOPPRA, "compute_parameterization", fail)
+    with pytest.raises(SolverError, match=r"FailUncontrollable.*not controllable"):
+        trajectory.plan_trajectory(PAPER, SPIRAL, LIMITS)
+
+    def boom(self, sd_start, sd_end, return_data=False):
+        raise ValueError("bad input")
+
+    monkeypatch.setattr(toppra.algorithm.TOPPRA, "compute_parameterization", boom)
+    with pytest.raises(SolverError, match=r"toppra failed on \d+ grid points: ValueError: bad input"):
+        trajectory.plan_trajectory(PAPER, SPIRAL, LIMITS)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"rate_hz": 0.0}, "rate_hz must be positive"),
+        ({"max_speed": -1.0}, "max_speed must be positive"),
+        ({"gridpoints": 1}, "gridpoints must be an integer >= 2"),
+        ({"jerk_limited": True, "limits": MotionLimits(2.0, 20.0)}, "jerk_limited needs a finite jerk limit"),
+    ],
+)
+def test_bad_arguments(kwargs, message):
+    limits = kwargs.pop("limits", LIMITS)
+    with pytest.raises(ValueError, match=message):
+        plan_trajectory(PAPER, SPIRAL, limits, **kwargs)
+
+
+def test_other_rates_and_short_paths():
+    line = LinePath([0, 0, 240], [0.5, 0, 240])
+    result = plan_trajectory(PAPER, line, LIMITS, rate_hz=250.0)
+    assert np.allclose(np.diff(result.t), 1 / 250.0) and result.samples >= 2
+    assert result.feasible and result.s[-1] == 1.0
+
+
+def test_csv_round_trip_has_the_conventions_columns(planned, tmp_path):
+    _, result, _ = planned["tilted_circle"]
+    path = write_trajectory_csv(tmp_path / "out" / "t.csv", result)
+    header = path.read_text().splitlines()[0]
+    assert header == ",".join(TRAJECTORY_COLUMNS)
+    drives = [f"{c}_{i}" for c in ("theta", "omega", "alpha") for i in range(1, 7)]
+    assert header.split(",") == ["t", "x", "y", "z", "roll", "pitch", "yaw", *drives]
+    back = read_trajectory_csv(path)
+    for name in ("t", "position", "orientation", "theta", "omega", "alpha"):
+        np.testing.assert_allclose(getattr(back, name), getattr(result, name), rtol=1e-13, atol=1e-13)
+    assert "-0," not in path.read_text()
+
+
+def test_csv_writer_refuses_non_finite_values(tmp_path, planned):
+    _, result, _ = planned["paper_spiral"]
+
+    class Broken:
+        t, position, orientation, omega, alpha = result.t, result.position, result.orientation, result.omega, result.alpha
+        theta = np.where(np.arange(len(result.t))[:, None] == 3, np.nan, result.theta)
+
+    with pytest.raises(ValueError, match=r"non-finite values at sample 3"):
+        write_trajectory_csv(tmp_path / "t.csv", Broken())
+
+
+def test_cli_plan_json_csv_and_plots(tmp_path, capsys):
+    out = tmp_path / "spiral.csv"
+    code = main(["plan", str(PROBLEMS / "paper_spiral.toml"), "--out", str(out), "--plots", str(tmp_path / "figs"), "--json"])
+    assert code == 0
+    summary = json.loads(capsys.readouterr().out)
+    for key in ("duration_s", "samples", "max_velocity_ratio", "max_acceleration_ratio", "max_path_deviation_mm", "feasible"):
+        assert key in summary
+    assert summary["feasible"] is True and summary["samples"] == len(read_trajectory_csv(out).t)
+    assert summary["max_velocity_ratio"] <= 1.0 + 1e-9 and summary["max_acceleration_ratio"] <= 1.0 + 1e-9
+    figures = sorted(p.name for p in (tmp_path / "figs").glob("*.png"))
+    assert figures == ["paper_spiral_angles.png", "paper_spiral_path.png", "paper_spiral_profiles.png"]
+    assert all((tmp_path / "figs" / f).stat().st_size > 10_000 for f in figures)
+
+
+def test_cli_plan_text_and_jerk(capsys):
+    assert main(["plan", str(PROBLEMS / "figure_eight.toml"), "--jerk"]) == 0
+    text = capsys.readouterr().out
+    assert "jerk-limited" in text and "largest |omega|/limit" in text and "limit 300 mm/s" in text
+
+
+def test_cli_plan_infeasible_and_bad_input(tmp_path, capsys):
+    bad = tmp_path / "high.toml"
+    bad.write_text('[path]\nkind = "helix"\nradius = 30.0\nomega = 0.4\npitch = 1.5\nz0 = 280.0\ns = [1.0, 20.0]\n')
+    assert main(["plan", str(bad), "--json"]) == 1
+    answer = json.loads(capsys.readouterr().out)
+    assert answer["feasible"] is False and answer["s"] == 1.0 and "rod too short" in answer["leg_reason"]
+    typo = tmp_path / "typo.toml"
+    typo.write_text('[path]\nkind = "circle"\ncenter = [0, 0, 240]\nradius = 20.0\nradus = 3\n')
+    assert main(["plan", str(typo)]) == 2
+    assert "typo.toml: [path] radus: unknown key" in capsys.readouterr().err
+    nopath = tmp_path / "nopath.toml"
+    nopath.write_text("[output]\nrate_hz = 100\n")
+    assert main(["plan", str(nopath)]) == 2
+    assert "no [path] table" in capsys.readouterr().err
+
+
+def test_demo_problem_is_the_shipped_spiral():
+    from rss_plan.cli.demo import SPIRAL_PROBLEM
+
+    assert tomllib.loads(SPIRAL_PROBLEM) == tomllib.loads((PROBLEMS / "paper_spiral.toml").read_text())
+
+
+def test_demo_writes_figures_csv_and_summary(tmp_path, capsys):
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert str(out.resolve()) in printed
+    for name in ("paper_spiral.csv", "paper_spiral_jerk_limited.csv", "paper_spiral_path.png", "paper_spiral_angles.png",
+                 "paper_spiral_profiles.png", "paper_spiral_jerk_limited_profiles.png", "summary.txt", "summary.json"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["workspace"]["feasible_points"] == 11_115_277  # CONVENTIONS: 25.4 % of the paper's grid
+    assert summary["spiral"]["feasible"] and summary["spiral_jerk_limited"]["max_jerk_ratio"] <= 1 + 1e-9
+    assert read_trajectory_csv(out / "paper_spiral.csv").t[-1] == pytest.approx(summary["spiral"]["duration_s"])
+
+
+def test_plan_problem_needs_a_path():
+    with pytest.raises(Exception, match=r"no \[path\] table"):
+        plan_problem(problem_from_dict({}))
