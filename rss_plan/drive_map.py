@@ -1,0 +1,353 @@
+"""Drive command maps: drive angles to the units real drives take, and back.
+
+Per drive i, ``command_i = offset_i + sign_i * scale_i * theta_i`` with theta
+in rad (``CONVENTIONS.md``: theta_i = 0 is the crank straight up, positive
+toward u_i). ``scale`` is in command units per radian, ``offset`` is the
+command at theta = 0 and ``sign`` (+1 or -1) flips a drive mounted the other
+way round. Each drive has a valid command range; a value outside it, or a
+non-finite one, is refused in both directions with a :class:`CommandRangeError`
+naming the drive, the value and the range. With ``integer = True`` commands are
+rounded to whole units (encoder counts) and :meth:`DriveMap.to_theta` of a
+rounded command is within half a unit of the angle.
+
+Presets: :meth:`DriveMap.degrees`, :meth:`DriveMap.servo_us` (hobby and
+industrial servos: pulse width in microseconds around a centre),
+:meth:`DriveMap.encoder` (counts per revolution); or build one from the
+``[stream.drive_map]`` table of a problem file (:meth:`DriveMap.from_table`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import RSSPlanError
+
+__all__ = ["DriveMap", "CommandRangeError"]
+
+N_DRIVES = 6
+
+
+class CommandRangeError(RSSPlanError, ValueError):
+    """A drive command or angle outside what a drive map allows."""
+
+
+def _per_drive(values, name: str) -> np.ndarray:
+    try:
+        arr = np.array(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected one number or six, got {values!r}") from None
+    if arr.shape not in ((), (N_DRIVES,), (1,)):
+        raise ValueError(f"{name}: expected one number or six, got shape {arr.shape}")
+    arr = np.array(np.broadcast_to(arr.reshape(-1) if arr.ndim else arr, (N_DRIVES,)))
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class DriveMap:
+    """Affine map between drive angles and drive commands, per drive.
+
+    Parameters
+    ----------
+    scale : float or array_like, shape (6,)
+        Command units per radian, positive.
+    offset : float or array_like, shape (6,)
+        Command at theta = 0 [command units].
+    sign : float or array_like, shape (6,)
+        +1 or -1 per drive.
+    lower, upper : float or array_like, shape (6,)
+        Valid command range per drive [command units], ends included;
+        ``-inf`` / ``inf`` for none.
+    unit : str
+        A label (``"deg"``, ``"us"``, ``"counts"``, ...), for messages and files.
+    integer : bool
+        Round commands to whole units.
+
+    Raises
+    ------
+    ValueError
+        A non-positive or non-finite scale, a non-finite offset, a sign other
+        than +-1, NaN bounds or lower > upper.
+
+    Examples
+    --------
+    >>> m = DriveMap.degrees()
+    >>> m.to_command(np.full(6, np.pi / 2)).tolist()
+    [90.0, 90.0, 90.0, 90.0, 90.0, 90.0]
+    """
+
+    scale: np.ndarray
+    offset: np.ndarray = 0.0
+    sign: np.ndarray = 1.0
+    lower: np.ndarray = -math.inf
+    upper: np.ndarray = math.inf
+    unit: str = "rad"
+    integer: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("scale", "offset", "sign", "lower", "upper"):
+            object.__setattr__(self, name, _per_drive(getattr(self, name), name))
+        for i in range(N_DRIVES):
+            d = i + 1
+            if not (math.isfinite(self.scale[i]) and self.scale[i] > 0):
+                raise ValueError(f"scale of drive {d} must be a positive number of units per rad, got {self.scale[i]}")
+            if not math.isfinite(self.offset[i]):
+                raise ValueError(f"offset of drive {d} must be finite, got {self.offset[i]}")
+            if self.sign[i] not in (1.0, -1.0):
+                raise ValueError(f"sign of drive {d} must be +1 or -1, got {self.sign[i]}")
+            if math.isnan(self.lower[i]) or math.isnan(self.upper[i]) or self.lower[i] > self.upper[i]:
+                raise ValueError(
+                    f"command range of drive {d} must be [lower, upper] with lower <= upper, got [{self.lower[i]}, {self.upper[i]}]"
+                )
+        if not isinstance(self.unit, str) or not self.unit:
+            raise ValueError(f"unit must be a non-empty string, got {self.unit!r}")
+
+    # ---------------------------------------------------------------- presets
+    @classmethod
+    def degrees(cls, *, sign=1.0, offset_deg=0.0, lower=-math.inf, upper=math.inf) -> DriveMap:
+        """Commands in degrees: ``offset_deg + sign * degrees(theta)``.
+
+        Examples
+        --------
+        >>> DriveMap.degrees(sign=-1).to_command(np.full(6, 0.5)).round(4).tolist()[0]
+        -28.6479
+        """
+        return cls(180.0 / math.pi, offset_deg, sign, lower, upper, "deg")
+
+    @classmethod
+    def servo_us(cls, *, center_us=1500.0, us_per_rad=1000.0 / math.pi, sign=1.0, lower_us=1000.0, upper_us=2000.0) -> DriveMap:
+        """Servo pulse width in microseconds.
+
+        The default is the common servo: 1500 us at theta = 0 and 1000 /
+        2000 us at -/+ 90 degrees, valid range 1000 - 2000 us.
+
+        Examples
+        --------
+        >>> DriveMap.servo_us().to_command([0.0, np.pi / 4, -np.pi / 4, 0, 0, 0]).tolist()[:3]
+        [1500.0, 1750.0, 1250.0]
+        """
+        return cls(us_per_rad, center_us, sign, lower_us, upper_us, "us")
+
+    @classmethod
+    def encoder(cls, counts_per_rev: float, *, offset_counts=0.0, sign=1.0, lower=-math.inf, upper=math.inf) -> DriveMap:
+        """Encoder counts, ``counts_per_rev`` per revolution, rounded to whole counts.
+
+        Examples
+        --------
+        >>> DriveMap.encoder(4096).to_command(np.full(6, np.pi / 2)).tolist()[0]
+        1024.0
+        """
+        return cls(np.asarray(counts_per_rev, dtype=float) / (2 * math.pi), offset_counts, sign, lower, upper, "counts", True)
+
+    @classmethod
+    def from_table(cls, table: Mapping, where: str = "[stream.drive_map]") -> DriveMap:
+        """Build a map from a problem file table.
+
+        Keys: ``unit`` (label, default ``"rad"``), ``scale`` (units per rad,
+        one or six), ``offset`` (one or six, default 0), ``sign`` (one or six,
+        default 1), ``range`` (``[lower, upper]`` or six such pairs, default
+        none), ``integer`` (default false). Or ``preset = "degrees" |
+        "servo_us"`` and any of those keys to override.
+
+        Raises
+        ------
+        ValueError
+            Unknown keys (named) or invalid values, with ``where`` in the message.
+
+        Examples
+        --------
+        >>> DriveMap.from_table({"preset": "servo_us", "sign": [1, -1, 1, -1, 1, -1]}).sign.tolist()
+        [1.0, -1.0, 1.0, -1.0, 1.0, -1.0]
+        """
+        if not isinstance(table, Mapping):
+            raise ValueError(f"{where} must be a table, got {table!r}")
+        allowed = {"preset", "unit", "scale", "offset", "sign", "range", "integer"}
+        unknown = sorted(set(table) - allowed)
+        if unknown:
+            raise ValueError(f"{where}: unknown key {unknown[0]!r}; allowed: {sorted(allowed)}")
+        preset = table.get("preset")
+        if preset is None:
+            base = {"unit": "rad", "scale": 1.0, "offset": 0.0, "sign": 1.0, "range": None, "integer": False}
+            if "scale" not in table:
+                raise ValueError(f"{where}: scale (command units per rad) is required without a preset")
+        elif preset == "degrees":
+            base = {"unit": "deg", "scale": 180.0 / math.pi, "offset": 0.0, "sign": 1.0, "range": None, "integer": False}
+        elif preset == "servo_us":
+            base = {"unit": "us", "scale": 1000.0 / math.pi, "offset": 1500.0, "sign": 1.0, "range": [1000.0, 2000.0], "integer": False}
+        else:
+            raise ValueError(f"{where}: unknown preset {preset!r}; known: 'degrees', 'servo_us'")
+        spec = {**base, **{k: v for k, v in table.items() if k != "preset"}}
+        for key in ("scale", "offset", "sign"):
+            value = spec[key]
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+            ok = ok or (isinstance(value, list) and len(value) == N_DRIVES and _numeric_nested(value))
+            if not ok:
+                raise ValueError(f"{where}: {key} must be one number or a list of six, got {value!r}")
+        lower, upper = -math.inf, math.inf
+        rng = spec["range"]
+        if rng is not None:
+            arr = np.array(rng, dtype=float) if _numeric_nested(rng) else None
+            if arr is None or arr.shape not in ((2,), (N_DRIVES, 2)):
+                raise ValueError(f"{where}: range must be [lower, upper] or six such pairs, got {rng!r}")
+            lower, upper = (arr[0], arr[1]) if arr.shape == (2,) else (arr[:, 0], arr[:, 1])
+        if not isinstance(spec["integer"], bool):
+            raise ValueError(f"{where}: integer must be true or false, got {spec['integer']!r}")
+        if not isinstance(spec["unit"], str):
+            raise ValueError(f"{where}: unit must be a string, got {spec['unit']!r}")
+        try:
+            return cls(spec["scale"], spec["offset"], spec["sign"], lower, upper, spec["unit"], spec["integer"])
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+
+    # ---------------------------------------------------------------- mapping
+    def to_command(self, theta) -> np.ndarray:
+        """Drive angles to commands.
+
+        Parameters
+        ----------
+        theta : array_like, shape (..., 6)
+            Drive angles [rad].
+
+        Returns
+        -------
+        ndarray, shape (..., 6)
+            Commands [unit]; whole numbers when ``integer``.
+
+        Raises
+        ------
+        CommandRangeError
+            A non-finite angle or a command outside its drive's range.
+        ValueError
+            A shape that is not ``(..., 6)``.
+
+        Examples
+        --------
+        >>> DriveMap.servo_us().to_command(np.full(6, 2.0))
+        Traceback (most recent call last):
+        ...
+        rss_plan.drive_map.CommandRangeError: drive 1: theta = 2 rad gives 2136.62 us, outside the valid range [1000, 2000] us
+        """
+        theta = self._array(theta, "drive angles")
+        self._finite(theta, "theta", "rad")
+        command = self.offset + self.sign * self.scale * theta
+        if self.integer:
+            command = np.round(command)
+        bad = (command < self.lower) | (command > self.upper)
+        if bad.any():
+            idx = tuple(np.argwhere(bad)[0])
+            i = idx[-1]
+            raise CommandRangeError(
+                f"drive {i + 1}: theta = {theta[idx]:.6g} rad gives {command[idx]:.6g} {self.unit}, "
+                f"outside the valid range [{self.lower[i]:.6g}, {self.upper[i]:.6g}] {self.unit}"
+            )
+        return command
+
+    def to_theta(self, command) -> np.ndarray:
+        """Commands to drive angles.
+
+        Parameters
+        ----------
+        command : array_like, shape (..., 6)
+            Commands [unit].
+
+        Returns
+        -------
+        ndarray, shape (..., 6)
+            Drive angles [rad].
+
+        Raises
+        ------
+        CommandRangeError
+            A non-finite command or one outside its drive's range.
+        ValueError
+            A shape that is not ``(..., 6)``.
+
+        Examples
+        --------
+        >>> float(DriveMap.servo_us().to_theta([2000.0] * 6)[0]) == np.pi / 2
+        True
+        """
+        command = self._array(command, "commands")
+        self._finite(command, "command", self.unit)
+        bad = (command < self.lower) | (command > self.upper)
+        if bad.any():
+            idx = tuple(np.argwhere(bad)[0])
+            i = idx[-1]
+            raise CommandRangeError(
+                f"drive {i + 1}: command {command[idx]:.6g} {self.unit} is outside the valid range "
+                f"[{self.lower[i]:.6g}, {self.upper[i]:.6g}] {self.unit}"
+            )
+        return self.sign * (command - self.offset) / self.scale
+
+    def theta_range(self) -> np.ndarray:
+        """Drive angles [rad] that the command range allows, shape (6, 2).
+
+        Examples
+        --------
+        >>> np.degrees(DriveMap.servo_us().theta_range()[0]).round(6).tolist()
+        [-90.0, 90.0]
+        """
+        a = self.sign * (self.lower - self.offset) / self.scale
+        b = self.sign * (self.upper - self.offset) / self.scale
+        return np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
+
+    def check_covers(self, drive_limits) -> None:
+        """Raise unless every angle of the drive range maps to a valid command.
+
+        Parameters
+        ----------
+        drive_limits : array_like, shape (6, 2)
+            Lower and upper drive angle [rad] (``Platform.drive_limits``).
+
+        Raises
+        ------
+        CommandRangeError
+            Naming the first drive whose range does not fit.
+
+        Examples
+        --------
+        >>> DriveMap.servo_us().check_covers(np.tile([-np.pi / 2, np.pi / 2], (6, 1)))
+        >>> DriveMap.servo_us(upper_us=1900).check_covers(np.tile([-np.pi / 2, np.pi / 2], (6, 1)))  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        rss_plan.drive_map.CommandRangeError: drive 1: drive range [-1.5708, 1.5708] rad needs commands [1000, 2000] us, ...
+        """
+        limits = np.asarray(drive_limits, dtype=float).reshape(N_DRIVES, 2)
+        ends = self.offset[:, None] + (self.sign * self.scale)[:, None] * limits
+        if self.integer:
+            ends = np.round(ends)
+        lo, hi = ends.min(axis=1), ends.max(axis=1)
+        for i in range(N_DRIVES):
+            if lo[i] < self.lower[i] or hi[i] > self.upper[i]:
+                raise CommandRangeError(
+                    f"drive {i + 1}: drive range [{limits[i, 0]:.6g}, {limits[i, 1]:.6g}] rad needs commands "
+                    f"[{lo[i]:.6g}, {hi[i]:.6g}] {self.unit}, "
+                    f"outside the valid range [{self.lower[i]:.6g}, {self.upper[i]:.6g}] {self.unit}"
+                )
+
+    def _array(self, values, what: str) -> np.ndarray:
+        try:
+            arr = np.asarray(values, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"expected {what} as numbers, got {values!r}") from None
+        if arr.ndim == 0 or arr.shape[-1] != N_DRIVES:
+            raise ValueError(f"expected {what} of shape (..., 6), got {arr.shape}")
+        return arr
+
+    def _finite(self, arr: np.ndarray, name: str, unit: str) -> None:
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            idx = tuple(np.argwhere(bad)[0])
+            raise CommandRangeError(f"drive {idx[-1] + 1}: {name} = {arr[idx]} {unit} is not finite")
+
+
+def _numeric_nested(value) -> bool:
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, (int, float)):
+        return True
+    return isinstance(value, (list, tuple)) and all(_numeric_nested(v) for v in value)

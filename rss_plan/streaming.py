@@ -1,0 +1,1222 @@
+"""Online jerk-limited streaming of drive setpoints (ruckig).
+
+A :class:`Streamer` takes targets at any time (a platform pose, optionally
+with a twist, or six drive angles, optionally with drive rates) and gives one
+setpoint per control cycle: time, drive angles, rates and accelerations,
+the platform pose those angles assemble, and a :class:`StreamStatus`.
+This is the only module of rss_plan that imports ruckig.
+
+Design, and why
+---------------
+*Drive space, not Cartesian space.* ruckig plans the six drive angles
+directly, with the drives' own velocity, acceleration and jerk limits. The
+limits the issue asks for are drive limits; planning the pose with ruckig and
+mapping it through inverse kinematics would need pose-space limits that bound
+the drives' jerk over the whole workspace (third derivatives of IK), which
+are either unsafe or very conservative. In drive space ruckig's guarantees
+are exactly the ones wanted, and the mechanism is handled by the guards below.
+
+*Every plan is verified before a single setpoint of it is sent.* A new
+target gives a candidate trajectory from the current state (position,
+velocity, acceleration: continuous, so jerk stays bounded). It is accepted
+only if
+
+1. its position extrema (``Trajectory.position_extrema``: ruckig gives the
+   exact per-drive minimum and maximum) lie inside the drive range; free
+   ruckig has no position limits, so a candidate that overshoots is retried
+   with per-drive time-optimal profiles (no synchronisation) and otherwise
+   *deferred*;
+2. the platform assembles along it: drive configurations sampled along the
+   trajectory (at most ``check_step`` of drive travel apart, on the control
+   grid, plus every drive's extremum and the end) are solved by forward
+   kinematics, each warm-started from the previous sample (a compiled
+   Newton kernel, about a microsecond per sample), and each must close all
+   six rods on the platform's assembly branches, keep a crank-rod margin of
+   ``min_crank_rod_margin`` and a platform-singularity margin (Hadamard
+   ratio of the rod wrench matrix) of ``min_platform_margin``, and keep the
+   sign of that matrix's determinant (a sign change is a crossed platform
+   singularity, i.e. a change of assembly mode).
+
+A deferred target waits while the current (verified) plan goes on; it is
+retried every ``retry_cycles`` cycles and once the motion is at rest, when a
+rest-to-rest move has no overshoot. If even that fails it is rejected with
+its reason; a newer target supersedes it. Because the running plan is always
+a verified one and ends at rest (a target with a velocity is followed by a
+verified jerk-limited brake), motion always goes on toward the last accepted
+target, with no jump.
+
+*Every sent setpoint is checked once more* by the same forward-kinematics
+kernel, warm-started from the previous cycle's pose (one or two Newton
+steps). That gives each setpoint's pose and is an exact check of every
+setpoint, not only of the samples; a failure there (which the plan check
+makes very unlikely) is reported as a ``"fault"`` event and the setpoint's
+``assembled`` flag.
+
+*Stops* (on request, and when no valid target came for ``target_timeout``)
+are ruckig velocity-interface brakes to zero velocity, per drive
+time-optimal: that is the shortest stopping distance, so it cannot leave the
+drive range if the running plan did not; it is checked for assembly like any
+plan (falling back to a synchronised brake, and last to the running plan,
+which ends at rest).
+
+Cost: a cycle without a new target is a ruckig ``at_time`` plus one
+forward-kinematics step (about 10 us in all); a new target adds ruckig's
+calculation and the sampled check (tens of us for the short moves of a
+stream). ``benchmarks/bench_streaming.py`` measures it.
+
+Units: rad, rad/s, rad/s^2, mm, s; poses as in ``CONVENTIONS.md``.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+import ruckig
+
+from .geometry import N_LEGS, MotionLimits, Platform
+from .kinematics import LegStatus, ik
+
+__all__ = [
+    "StreamStatus",
+    "TargetStatus",
+    "ConfigStatus",
+    "Setpoint",
+    "Verdict",
+    "StreamEvent",
+    "Streamer",
+    "check_configurations",
+]
+
+log = logging.getLogger(__name__)
+
+_RANGE_TOL = 1e-9  # rad: ruckig lands on an in-range target to rounding, no more
+_SAMPLE_TOL = 1e-4  # mm: closure tolerance of intermediate plan samples (the margins keep Newton well conditioned)
+
+
+class StreamStatus(enum.IntEnum):
+    """What the streamer is doing at a setpoint."""
+
+    IDLE = 0  # at rest on the last accepted target
+    MOVING = 1  # on the way to a target
+    STOPPING = 2  # braking after a stop request or a target timeout
+    STOPPED = 3  # at rest after a stop; a stop request needs resume()
+
+
+class TargetStatus(enum.IntEnum):
+    """The answer to a submitted target."""
+
+    ACCEPTED = 0  # the motion now goes toward it
+    DEFERRED = 1  # valid, but it cannot be approached safely yet; retried
+    REJECTED = 2  # refused, with its reason; motion goes on as before
+
+
+class ConfigStatus(enum.IntEnum):
+    """Outcome of the assembly check of one drive configuration."""
+
+    OK = 0
+    NO_ASSEMBLY = 1
+    OTHER_BRANCH = 2
+    CRANK_ROD_SINGULAR = 3
+    PLATFORM_SINGULAR = 4
+    SINGULARITY_CROSSED = 5
+    NON_FINITE = 6
+
+    @property
+    def reason(self) -> str:
+        """A short human-readable reason."""
+        return {
+            0: "assembles",
+            1: "no platform pose closes all six rods",
+            2: "the rods close only with some leg on the other assembly branch",
+            3: "too near a crank-rod singularity",
+            4: "too near a platform singularity",
+            5: "crosses a platform singularity (change of assembly mode)",
+            6: "non-finite drive angles",
+        }[int(self)]
+
+
+# ---------------------------------------------------------------------------
+# compiled kernels: forward kinematics chains and drive rates
+# ---------------------------------------------------------------------------
+@numba.njit(cache=True, error_model="numpy")
+def _solve6(m, rhs, x):
+    """Gaussian elimination with partial pivoting; returns det(m). m, rhs are overwritten."""
+    det = 1.0
+    for c in range(6):
+        p = c
+        big = abs(m[c, c])
+        for r in range(c + 1, 6):
+            if abs(m[r, c]) > big:
+                big = abs(m[r, c])
+                p = r
+        if big == 0.0:
+            return 0.0
+        if p != c:
+            det = -det
+            for q in range(6):
+                m[c, q], m[p, q] = m[p, q], m[c, q]
+            rhs[c], rhs[p] = rhs[p], rhs[c]
+        det *= m[c, c]
+        for r in range(c + 1, 6):
+            f = m[r, c] / m[c, c]
+            for q in range(c, 6):
+                m[r, q] -= f * m[c, q]
+            rhs[r] -= f * rhs[c]
+    for c in range(5, -1, -1):
+        s = rhs[c]
+        for q in range(c + 1, 6):
+            s -= m[c, q] * x[q]
+        x[c] = s / m[c, c]
+    return det
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _rpy_to_matrix(roll, pitch, yaw, out):
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    out[0, 0] = cy * cp
+    out[0, 1] = cy * sp * sr - sy * cr
+    out[0, 2] = cy * sp * cr + sy * sr
+    out[1, 0] = sy * cp
+    out[1, 1] = sy * sp * sr + cy * cr
+    out[1, 2] = sy * sp * cr - cy * sr
+    out[2, 0] = -sp
+    out[2, 1] = cp * sr
+    out[2, 2] = cp * cr
+
+
+# Parameters of _chain, packed in one array (a numba call costs per argument).
+_P_LENGTH, _P_TOL, _P_SAMPLE_TOL, _P_MAX_ITER, _P_COS_CRANK, _P_PLATFORM, _P_SIGN, _P_ALL_POSES = range(8)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _chain(legs, thetas, pose0, params, out_pose, out_margins):
+    """Warm-started forward kinematics along drive configurations ``thetas`` (n, 6).
+
+    ``params`` holds (see ``_P_*``): the characteristic length [mm], the
+    closure tolerance of the last configuration and of the others [mm] (the
+    others only need to show that they assemble: the margins keep Newton
+    well conditioned), the Newton iterations per configuration, the cosine
+    of the smallest crank-rod margin, the smallest platform margin, the
+    determinant sign to keep (0 for any) and whether every pose is wanted.
+
+    Returns ``(first_bad, status, sign)``: the index of the first configuration
+    that fails (-1 when none does), its ConfigStatus code, and the sign of the
+    rod wrench determinant at the last good one. ``out_pose[s]`` gets x, y, z,
+    roll, pitch, yaw (every good row when asked, else the last row only) and
+    ``out_margins[s]`` the crank-rod and platform margins of each good row.
+    """
+    n = thetas.shape[0]
+    length, tol, sample_tol = params[_P_LENGTH], params[_P_TOL], params[_P_SAMPLE_TOL]
+    max_iter = int(params[_P_MAX_ITER])
+    cos_crank, min_platform, sign = params[_P_COS_CRANK], params[_P_PLATFORM], params[_P_SIGN]
+    all_poses = params[_P_ALL_POSES] != 0.0
+    p = pose0[:3].copy()
+    p1 = p.copy()  # positions of the last two good rows, for a linear predictor
+    p2 = p.copy()
+    rot = np.empty((3, 3))
+    _rpy_to_matrix(pose0[3], pose0[4], pose0[5], rot)
+    tips = np.empty((6, 3))
+    arm = np.empty((6, 3))
+    jac = np.empty((6, 6))
+    work = np.empty((6, 6))
+    f = np.empty(6)
+    step = np.empty(6)
+    sn = np.empty(6)
+    cs = np.empty(6)
+    dr = np.empty((3, 3))
+    nr = np.empty((3, 3))
+    for s in range(n):
+        if s >= 2:
+            for q in range(3):
+                p[q] = 2.0 * p1[q] - p2[q]
+        tol_s = tol if s == n - 1 else sample_tol
+        for i in range(6):
+            th = thetas[s, i]
+            if not math.isfinite(th):
+                return s, 6, sign
+            st, ct = math.sin(th), math.cos(th)
+            sn[i], cs[i] = st, ct
+            l1 = legs[i, 10]
+            tips[i, 0] = legs[i, 0] + l1 * st * legs[i, 6]
+            tips[i, 1] = legs[i, 1] + l1 * st * legs[i, 7]
+            tips[i, 2] = legs[i, 2] + l1 * (st * legs[i, 8] + ct)
+        converged = False
+        for it in range(max_iter + 1):
+            res = 0.0
+            for i in range(6):
+                for c in range(3):
+                    arm[i, c] = rot[c, 0] * legs[i, 3] + rot[c, 1] * legs[i, 4] + rot[c, 2] * legs[i, 5]
+                rx = arm[i, 0] + p[0] - tips[i, 0]
+                ry = arm[i, 1] + p[1] - tips[i, 1]
+                rz = arm[i, 2] + p[2] - tips[i, 2]
+                ln = math.sqrt(rx * rx + ry * ry + rz * rz)
+                f[i] = ln - legs[i, 11]
+                res = max(res, abs(f[i]))
+                ux, uy, uz = rx / ln, ry / ln, rz / ln
+                jac[i, 0], jac[i, 1], jac[i, 2] = ux, uy, uz
+                jac[i, 3] = arm[i, 1] * uz - arm[i, 2] * uy
+                jac[i, 4] = arm[i, 2] * ux - arm[i, 0] * uz
+                jac[i, 5] = arm[i, 0] * uy - arm[i, 1] * ux
+            if not math.isfinite(res):
+                break
+            if res <= tol_s:
+                converged = True
+                break
+            if it == max_iter:
+                break
+            for i in range(6):
+                f[i] = -f[i]
+                for q in range(6):
+                    work[i, q] = jac[i, q]
+            det = _solve6(work, f, step)
+            if det == 0.0:
+                break
+            # Cap the step so that Newton cannot jump to another assembly mode.
+            nv = math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2)
+            nw = math.sqrt(step[3] ** 2 + step[4] ** 2 + step[5] ** 2)
+            scale = min(1.0, 20.0 / (nv + 1e-300), 0.3 / (nw + 1e-300))
+            for q in range(3):
+                p[q] += scale * step[q]
+            wx, wy, wz = scale * step[3], scale * step[4], scale * step[5]
+            ang = math.sqrt(wx * wx + wy * wy + wz * wz)
+            if ang > 0.0:
+                kx, ky, kz = wx / ang, wy / ang, wz / ang
+                ca, sa = math.cos(ang), math.sin(ang)
+                va = 1.0 - ca
+                dr[0, 0] = ca + kx * kx * va
+                dr[0, 1] = kx * ky * va - kz * sa
+                dr[0, 2] = kx * kz * va + ky * sa
+                dr[1, 0] = ky * kx * va + kz * sa
+                dr[1, 1] = ca + ky * ky * va
+                dr[1, 2] = ky * kz * va - kx * sa
+                dr[2, 0] = kz * kx * va - ky * sa
+                dr[2, 1] = kz * ky * va + kx * sa
+                dr[2, 2] = ca + kz * kz * va
+                for a in range(3):
+                    for b in range(3):
+                        nr[a, b] = dr[a, 0] * rot[0, b] + dr[a, 1] * rot[1, b] + dr[a, 2] * rot[2, b]
+                for a in range(3):
+                    for b in range(3):
+                        rot[a, b] = nr[a, b]
+        if not converged:
+            return s, 1, sign
+        # Branch and crank-rod margin, without trigonometry: with phi the angle
+        # of B - A in the crank plane, theta = phi - sigma psi and psi in (0, pi),
+        # so sigma (a cos(theta) - b sin(theta)) = rho sin(psi) > 0 on the branch;
+        # psi's margin min(psi, pi - psi) >= m  <=>  |k| / rho <= cos(m).
+        worst = 0.0
+        for i in range(6):
+            dx = arm[i, 0] + p[0] - legs[i, 0]
+            dy = arm[i, 1] + p[1] - legs[i, 1]
+            dz = arm[i, 2] + p[2] - legs[i, 2]
+            l1, l2, sigma = legs[i, 10], legs[i, 11], legs[i, 9]
+            k = (dx * dx + dy * dy + dz * dz + l1 * l1 - l2 * l2) / (2.0 * l1)
+            a = dx * legs[i, 6] + dy * legs[i, 7]
+            b = dz
+            rho = math.sqrt(a * a + b * b)
+            if sigma * (a * cs[i] - b * sn[i]) <= 0.0:
+                return s, 2, sign
+            worst = max(worst, abs(k) / rho)
+        # Platform margin: Hadamard ratio of the rod wrench matrix (moments / length).
+        prod = 1.0
+        for i in range(6):
+            nn = 0.0
+            for q in range(6):
+                v = jac[i, q] if q < 3 else jac[i, q] / length
+                work[i, q] = v
+                nn += v * v
+            prod *= math.sqrt(nn)
+            f[i] = 0.0
+        det = _solve6(work, f, step)
+        ratio = abs(det) / prod
+        if worst > cos_crank:
+            return s, 3, sign
+        if ratio < min_platform:
+            return s, 4, sign
+        sg = 1.0 if det > 0.0 else -1.0
+        if sign != 0.0 and sg != sign:
+            return s, 5, sign
+        sign = sg
+        # Re-orthonormalise (Gram-Schmidt on the columns) against rounding drift.
+        n0 = math.sqrt(rot[0, 0] ** 2 + rot[1, 0] ** 2 + rot[2, 0] ** 2)
+        for c in range(3):
+            rot[c, 0] /= n0
+        d01 = rot[0, 0] * rot[0, 1] + rot[1, 0] * rot[1, 1] + rot[2, 0] * rot[2, 1]
+        for c in range(3):
+            rot[c, 1] -= d01 * rot[c, 0]
+        n1 = math.sqrt(rot[0, 1] ** 2 + rot[1, 1] ** 2 + rot[2, 1] ** 2)
+        for c in range(3):
+            rot[c, 1] /= n1
+        rot[0, 2] = rot[1, 0] * rot[2, 1] - rot[2, 0] * rot[1, 1]
+        rot[1, 2] = rot[2, 0] * rot[0, 1] - rot[0, 0] * rot[2, 1]
+        rot[2, 2] = rot[0, 0] * rot[1, 1] - rot[1, 0] * rot[0, 1]
+        if all_poses or s == n - 1:
+            out_pose[s, 0], out_pose[s, 1], out_pose[s, 2] = p[0], p[1], p[2]
+            out_pose[s, 3] = math.atan2(rot[2, 1], rot[2, 2])
+            out_pose[s, 4] = -math.asin(min(1.0, max(-1.0, rot[2, 0])))
+            out_pose[s, 5] = math.atan2(rot[1, 0], rot[0, 0])
+        out_margins[s, 0] = math.acos(min(1.0, worst))
+        out_margins[s, 1] = ratio
+        for q in range(3):
+            p2[q] = p1[q]
+            p1[q] = p[q]
+    return -1, 0, sign
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _drive_rates(legs, theta, pose, twist, out):
+    """omega = J @ [v; w] at a pose whose drive angles are theta (paper branch)."""
+    rot = np.empty((3, 3))
+    _rpy_to_matrix(pose[3], pose[4], pose[5], rot)
+    for i in range(6):
+        ax = rot[0, 0] * legs[i, 3] + rot[0, 1] * legs[i, 4] + rot[0, 2] * legs[i, 5]
+        ay = rot[1, 0] * legs[i, 3] + rot[1, 1] * legs[i, 4] + rot[1, 2] * legs[i, 5]
+        az = rot[2, 0] * legs[i, 3] + rot[2, 1] * legs[i, 4] + rot[2, 2] * legs[i, 5]
+        st, ct = math.sin(theta[i]), math.cos(theta[i])
+        l1 = legs[i, 10]
+        cx = legs[i, 0] + l1 * st * legs[i, 6]
+        cy = legs[i, 1] + l1 * st * legs[i, 7]
+        cz = legs[i, 2] + l1 * (st * legs[i, 8] + ct)
+        nx, ny, nz = ax + pose[0] - cx, ay + pose[1] - cy, az + pose[2] - cz
+        tx, ty, tz = l1 * ct * legs[i, 6], l1 * ct * legs[i, 7], l1 * (ct * legs[i, 8] - st)
+        gain = nx * tx + ny * ty + nz * tz
+        mx, my, mz = ay * nz - az * ny, az * nx - ax * nz, ax * ny - ay * nx
+        out[i] = (nx * twist[0] + ny * twist[1] + nz * twist[2] + mx * twist[3] + my * twist[4] + mz * twist[5]) / gain
+
+
+def _characteristic_length(platform: Platform) -> float:
+    return float(np.mean(np.linalg.norm(platform.platform_joints, axis=1)))
+
+
+def _chain_params(length, tol, sample_tol, max_iter, min_crank, min_platform, sign, all_poses) -> np.ndarray:
+    cos_crank = math.cos(min(float(min_crank), math.pi / 2))
+    return np.array([length, tol, sample_tol, max_iter, cos_crank, min_platform, sign, 1.0 if all_poses else 0.0])
+
+
+def check_configurations(platform: Platform, theta, guess, *, min_crank_rod_margin: float = 0.0, min_platform_margin: float = 0.0):
+    """Assembly check along a sequence of drive configurations (the streamer's guard).
+
+    Forward kinematics of each row of ``theta``, warm-started from the pose
+    found for the row before (the first from ``guess``), stopping at the
+    first row that does not assemble on the platform's branches, comes
+    nearer a singularity than the margins allow, or crosses a platform
+    singularity.
+
+    Parameters
+    ----------
+    platform : Platform
+    theta : array_like, shape (n, 6)
+        Drive configurations [rad], in the order the mechanism would pass them.
+    guess : array_like, shape (6,)
+        Pose near the first configuration: x, y, z [mm], roll, pitch, yaw [rad].
+    min_crank_rod_margin : float
+        Smallest allowed ``min(psi, pi - psi)`` of every leg [rad].
+    min_platform_margin : float
+        Smallest allowed Hadamard ratio ``|det W| / prod |W_i|`` of the rod
+        wrench matrix W (rows: rod direction, moment / mean platform radius),
+        in [0, 1]; zero at a platform singularity.
+
+    Returns
+    -------
+    first_bad : int
+        Index of the first configuration that fails, -1 if none does.
+    status : ConfigStatus
+        Why it fails (``OK`` if none does).
+    poses : ndarray, shape (n, 6)
+        Poses of the configurations before ``first_bad`` (NaN after).
+    margins : ndarray, shape (n, 2)
+        Crank-rod margin [rad] and platform margin of those configurations.
+
+    Raises
+    ------
+    ValueError
+        Wrong shapes or a non-finite guess.
+
+    Examples
+    --------
+    >>> p = Platform.paper()
+    >>> path = ik(p, [[0, 0, 250.0], [5.0, 0, 252.0]]).theta
+    >>> bad, status, poses, _ = check_configurations(p, path, [0, 0, 250, 0, 0, 0])
+    >>> bad, status.name, np.round(poses[-1, :3], 6).tolist()
+    (-1, 'OK', [5.0, 0.0, 252.0])
+    """
+    theta = np.ascontiguousarray(theta, dtype=float)
+    if theta.ndim != 2 or theta.shape[1] != N_LEGS:
+        raise ValueError(f"expected drive configurations of shape (n, 6), got {theta.shape}")
+    guess = np.asarray(guess, dtype=float)
+    if guess.shape != (6,) or not np.isfinite(guess).all():
+        raise ValueError(f"expected a finite guess pose of shape (6,), got {guess!r}")
+    poses = np.full((len(theta), 6), np.nan)
+    margins = np.full((len(theta), 2), np.nan)
+    params = _chain_params(_characteristic_length(platform), 1e-10, 1e-10, 60, min_crank_rod_margin, min_platform_margin, 0.0, True)
+    bad, code, _ = _chain(platform.legs, theta, guess, params, poses, margins)
+    if bad >= 0:
+        poses[bad:] = np.nan
+        margins[bad:] = np.nan
+    return int(bad), ConfigStatus(int(code)), poses, margins
+
+
+# ---------------------------------------------------------------------------
+# results
+# ---------------------------------------------------------------------------
+def _ro(values) -> np.ndarray:
+    arr = np.array(values, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Setpoint:
+    """One control cycle's drive command.
+
+    Attributes
+    ----------
+    t : float
+        Time [s] on the streamer's clock (cycle index times the period).
+    theta, omega, alpha : ndarray, shape (6,)
+        Drive angles [rad], rates [rad/s] and accelerations [rad/s^2].
+    position : ndarray, shape (3,)
+        Platform centre O these angles assemble [mm] (forward kinematics).
+    orientation : ndarray, shape (3,)
+        Roll, pitch, yaw of that pose [rad].
+    status : StreamStatus
+    assembled : bool
+        The per-cycle forward-kinematics check passed.
+    """
+
+    t: float
+    theta: np.ndarray
+    omega: np.ndarray
+    alpha: np.ndarray
+    position: np.ndarray
+    orientation: np.ndarray
+    status: StreamStatus
+    assembled: bool = True
+
+
+@dataclass(frozen=True, eq=False)
+class Verdict:
+    """The answer to :meth:`Streamer.submit_pose`, :meth:`Streamer.submit_theta` or :meth:`Streamer.stop`.
+
+    Attributes
+    ----------
+    status : TargetStatus
+    reason : str
+        Why it was deferred or rejected (``""`` when accepted).
+    tag : object
+        The tag given with the target (for example an input line number).
+    theta : ndarray or None, shape (6,)
+        The target's drive angles [rad], when they could be computed.
+    """
+
+    status: TargetStatus
+    reason: str = ""
+    tag: object = None
+    theta: np.ndarray | None = None
+
+    @property
+    def accepted(self) -> bool:
+        """The target is the one the motion now goes to."""
+        return self.status == TargetStatus.ACCEPTED
+
+
+@dataclass(frozen=True, eq=False)
+class StreamEvent:
+    """Something that happened between submissions, for the caller to report.
+
+    ``kind`` is one of ``"activated"`` (a deferred target became the active
+    one), ``"rejected"`` (a deferred target was dropped), ``"superseded"`` (a
+    deferred target was replaced by a newer one), ``"stopping"`` (a brake
+    began: reason ``"request"`` or ``"timeout"``), ``"stopped"`` (at rest after
+    it), ``"resumed"``, ``"settled"`` (at rest on the target) and ``"fault"``
+    (a sent setpoint failed the per-cycle assembly check).
+    """
+
+    t: float
+    kind: str
+    tag: object = None
+    reason: str = ""
+
+
+@dataclass(frozen=True, eq=False)
+class _Target:
+    theta: np.ndarray
+    omega: np.ndarray
+    pose: np.ndarray  # x, y, z, roll, pitch, yaw of the target
+    sign: float
+    tag: object
+    brake: object  # ruckig.Trajectory from the target state, or None at rest
+
+
+@dataclass(eq=False)
+class _Segment:
+    trajectory: object  # ruckig.Trajectory
+    start: float  # absolute time [s]
+    duration: float
+    end_theta: np.ndarray
+
+
+# ---------------------------------------------------------------------------
+# the streamer
+# ---------------------------------------------------------------------------
+class Streamer:
+    """Jerk-limited online motion of the six drives toward streamed targets.
+
+    Parameters
+    ----------
+    platform : Platform
+        Its ``drive_limits`` are the drive range no setpoint leaves.
+    limits : MotionLimits
+        Drive velocity, acceleration and jerk limits.
+    period : float
+        Control period [s] (default 1 ms).
+    initial_theta : array_like, shape (6,), optional
+        Drive angles at rest at t = 0 [rad].
+    initial_pose : array_like, shape (6,), optional
+        Or the pose at rest at t = 0: x, y, z [mm], roll, pitch, yaw [rad].
+        Default: the platform's home pose (:attr:`Platform.home_position`).
+    target_timeout : float
+        Brake to rest when no valid target came for this long [s]; ``inf``
+        for never.
+    check_step : float
+        Largest drive travel between two assembly-checked samples of a plan [rad].
+    min_crank_rod_margin : float
+        Smallest crank-rod margin a target or plan may reach [rad].
+    min_platform_margin : float
+        Smallest platform-singularity margin (Hadamard ratio, see
+        :func:`check_configurations`) a target or plan may reach.
+    retry_cycles : int
+        A deferred target is retried every this many cycles (and at rest).
+
+    Raises
+    ------
+    ValueError
+        A non-positive period, check_step or retry_cycles, negative margins,
+        or an initial state that is out of range, does not assemble or is
+        given twice.
+
+    Examples
+    --------
+    >>> from rss_plan import MotionLimits, Platform
+    >>> s = Streamer(Platform.paper(), MotionLimits(2.0, 20.0, 400.0))
+    >>> s.submit_pose([0.0, 0.0, 250.0]).status.name
+    'ACCEPTED'
+    >>> while s.step().status != StreamStatus.IDLE:
+    ...     pass
+    >>> round(float(np.degrees(s.setpoint.theta[0])), 3)
+    -37.735
+    """
+
+    def __init__(
+        self,
+        platform: Platform,
+        limits: MotionLimits,
+        period: float = 1e-3,
+        *,
+        initial_theta=None,
+        initial_pose=None,
+        target_timeout: float = math.inf,
+        check_step: float = math.radians(1.0),
+        min_crank_rod_margin: float = math.radians(0.1),
+        min_platform_margin: float = 1e-3,
+        retry_cycles: int = 10,
+    ):
+        if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
+            raise ValueError(f"period must be a positive number of seconds, got {period!r}")
+        if not check_step > 0 or not math.isfinite(check_step):
+            raise ValueError(f"check_step must be a positive angle [rad], got {check_step!r}")
+        if not (min_crank_rod_margin >= 0 and min_platform_margin >= 0):
+            raise ValueError(f"singularity margins must be >= 0, got {min_crank_rod_margin!r} and {min_platform_margin!r}")
+        if not (isinstance(retry_cycles, int) and retry_cycles >= 1):
+            raise ValueError(f"retry_cycles must be an integer >= 1, got {retry_cycles!r}")
+        if math.isnan(target_timeout) or target_timeout <= 0:
+            raise ValueError(f"target_timeout must be positive (inf for never), got {target_timeout!r}")
+        self.platform = platform
+        self.limits = limits
+        self.period = float(period)
+        self.target_timeout = float(target_timeout)
+        self.check_step = float(check_step)
+        self.min_crank_rod_margin = float(min_crank_rod_margin)
+        self.min_platform_margin = float(min_platform_margin)
+        self.retry_cycles = retry_cycles
+        self._lo = platform.drive_limits[:, 0].copy()
+        self._hi = platform.drive_limits[:, 1].copy()
+        self._legs = platform.legs
+        self._length = _characteristic_length(platform)
+        self._amax = float(np.max(limits.acceleration))
+        self._coarse_cycles = max(1, int(math.sqrt(2.0 * self.check_step / self._amax) / self.period))
+        self._otg = ruckig.Ruckig(N_LEGS, self.period)
+        self._inp = ruckig.InputParameter(N_LEGS)
+        self._inp.max_velocity = limits.velocity.tolist()
+        self._inp.max_acceleration = limits.acceleration.tolist()
+        self._inp.max_jerk = limits.jerk.tolist()
+        self._params = _chain_params(self._length, 1e-10, _SAMPLE_TOL, 60, self.min_crank_rod_margin, self.min_platform_margin, 0.0, False)
+        self._one_theta = np.empty((1, N_LEGS))
+        self._one_pose = np.empty((1, 6))
+        self._one_margin = np.empty((1, 2))
+
+        target = self._initial(initial_theta, initial_pose)
+        self._k = 0
+        self._p = target.theta.copy()
+        self._v = np.zeros(N_LEGS)
+        self._a = np.zeros(N_LEGS)
+        self._pose = target.pose.copy()
+        self._sign = target.sign
+        self._segments: list[_Segment] = []
+        self._target = target  # the last accepted target
+        self._pending: _Target | None = None
+        self._pending_since = 0
+        self._stop_requested = False
+        self._braking = False
+        self._status = StreamStatus.IDLE
+        self._last_valid = 0.0
+        self._events: list[StreamEvent] = []
+        self._setpoint = self._make_setpoint(True)
+
+    # ------------------------------------------------------------ construction
+    @classmethod
+    def from_problem(cls, problem, **overrides) -> Streamer:
+        """A streamer for a :class:`rss_plan.problem.Problem`.
+
+        The period is ``1 / [output] rate_hz``; timeout, initial pose and
+        check settings come from ``[stream]``; ``overrides`` win.
+
+        Examples
+        --------
+        >>> from rss_plan.problem import problem_from_dict
+        >>> Streamer.from_problem(problem_from_dict({"output": {"rate_hz": 500}})).period
+        0.002
+        """
+        spec = problem.stream
+        kwargs = {
+            "period": 1.0 / problem.output.rate_hz,
+            "target_timeout": spec.target_timeout_s,
+        }
+        for name in ("initial_pose", "check_step", "min_crank_rod_margin", "min_platform_margin"):
+            value = getattr(spec, name, None)
+            if value is not None:
+                kwargs[name] = value
+        kwargs.update(overrides)
+        return cls(problem.platform, problem.limits, **kwargs)
+
+    def _initial(self, theta, pose) -> _Target:
+        if theta is not None and pose is not None:
+            raise ValueError("give initial_theta or initial_pose, not both")
+        if theta is None:
+            pose = np.array([*self.platform.home_position, 0, 0, 0]) if pose is None else pose
+            target, reason = self._pose_target(pose, None, None)
+            if target is None:
+                raise ValueError(f"initial pose {np.asarray(pose).tolist()} cannot be the start: {reason}")
+            return target
+        guess = np.array([*self.platform.home_position, 0.0, 0.0, 0.0])
+        target, reason = self._theta_target(theta, None, None, guess)
+        if target is None:
+            raise ValueError(f"initial drive angles {np.asarray(theta).tolist()} cannot be the start: {reason}")
+        return target
+
+    # -------------------------------------------------------------- properties
+    @property
+    def time(self) -> float:
+        """Time of the current setpoint [s]."""
+        return self._k * self.period
+
+    @property
+    def setpoint(self) -> Setpoint:
+        """The current (last sent) setpoint; at t = 0 the initial rest state."""
+        return self._setpoint
+
+    @property
+    def status(self) -> StreamStatus:
+        return self._status
+
+    @property
+    def target_theta(self) -> np.ndarray:
+        """Drive angles of the last accepted target [rad], shape (6,)."""
+        return self._target.theta.copy()
+
+    @property
+    def pending(self) -> bool:
+        """A deferred target waits."""
+        return self._pending is not None
+
+    @property
+    def drive_range(self) -> np.ndarray:
+        """Lower and upper drive angle [rad], shape (6, 2)."""
+        return self.platform.drive_limits
+
+    def pop_events(self) -> list[StreamEvent]:
+        """The events since the last call, oldest first."""
+        events, self._events = self._events, []
+        return events
+
+    # ----------------------------------------------------------------- targets
+    def _config_check(self, theta, guess, sign, max_iter=60):
+        self._one_theta[0] = theta
+        params = self._params
+        params[_P_SIGN] = sign
+        params[_P_MAX_ITER] = max_iter
+        params[_P_SAMPLE_TOL] = 1e-10
+        return _chain(self._legs, self._one_theta, guess, params, self._one_pose, self._one_margin)
+
+    def _velocity_check(self, omega):
+        if not omega.any():
+            return None
+        over = np.abs(omega) > self.limits.velocity * (1 + 1e-12)
+        if over.any():
+            i = int(np.argmax(over))
+            return (
+                f"target velocity exceeds the drive velocity limit: drive {i + 1} "
+                f"|omega| = {abs(omega[i]):.6g} > {self.limits.velocity[i]:.6g} rad/s"
+            )
+        return None
+
+    def _finish_target(self, theta, omega, pose, sign, tag):
+        """Attach the brake that follows a target with a velocity (checked)."""
+        reason = self._velocity_check(omega)
+        if reason:
+            return None, reason
+        brake = None
+        if np.any(omega != 0.0):
+            brake = self._brake_trajectory(theta, omega, np.zeros(N_LEGS), ruckig.Synchronization.No)
+            if isinstance(brake, str):
+                return None, f"braking after the target velocity: {brake}"
+            extrema = brake.position_extrema
+            reason, _ = self._range_reason(extrema)
+            if reason:
+                return None, f"braking after the target velocity would leave the drive range: {reason}"
+            bad, reason, _, _ = self._check_trajectory(brake, extrema, pose, sign, theta)
+            if bad:
+                return None, f"braking after the target velocity: {reason}"
+        return _Target(_ro(theta), _ro(omega), _ro(pose), sign, tag, brake), None
+
+    def _pose_target(self, pose, twist, tag):
+        pose = np.asarray(pose, dtype=float)
+        if not np.isfinite(pose).all():
+            return None, "non-finite value in the pose"
+        result = ik(self.platform, pose[:3], pose[3:])
+        status = result.status
+        if status.any():  # some leg is not LegStatus.OK
+            i = int(np.argmax(status != LegStatus.OK))
+            code = LegStatus(int(status[i]))
+            kind = "out of drive range" if code in (LegStatus.BELOW_LIMIT, LegStatus.ABOVE_LIMIT) else "unreachable"
+            extra = ""
+            if kind == "out of drive range":
+                extra = f" (theta = {result.theta[i]:.6g} rad, range [{self._lo[i]:.6g}, {self._hi[i]:.6g}])"
+            return None, f"{kind}: leg {i + 1} {code.reason}{extra}"
+        theta = np.asarray(result.theta, dtype=float)
+        bad, code, sign = self._config_check(theta, pose, 0.0)
+        if bad >= 0:
+            return None, self._margin_reason(code)
+        omega = np.zeros(N_LEGS)
+        if twist is not None:
+            twist = np.asarray(twist, dtype=float)
+            if not np.isfinite(twist).all():
+                return None, "non-finite value in the velocity"
+            _drive_rates(self._legs, theta, pose, twist, omega)
+        return self._finish_target(theta, omega, self._one_pose[0].copy(), sign, tag)
+
+    def _margin_reason(self, code) -> str:
+        code = ConfigStatus(int(code))
+        if code == ConfigStatus.CRANK_ROD_SINGULAR:
+            crank = float(np.degrees(self.min_crank_rod_margin))
+            return f"{code.reason}: crank-rod margin below {crank:.3g} deg"
+        if code == ConfigStatus.PLATFORM_SINGULAR:
+            return f"{code.reason}: platform margin below {self.min_platform_margin:.3g}"
+        return f"unreachable: {code.reason}"
+
+    def _theta_target(self, theta, omega, tag, guess):
+        theta = np.asarray(theta, dtype=float)
+        if not np.isfinite(theta).all():
+            return None, "non-finite value in theta"
+        low, high = theta < self._lo, theta > self._hi
+        if low.any() or high.any():
+            i = int(np.argmax(low | high))
+            side = "below the lower" if low[i] else "above the upper"
+            return None, (
+                f"out of drive range: drive {i + 1} theta = {theta[i]:.6g} rad is {side} drive limit "
+                f"[{self._lo[i]:.6g}, {self._hi[i]:.6g}]"
+            )
+        bad, code, sign = self._config_check(theta, guess, 0.0)
+        if bad >= 0:
+            return None, self._margin_reason(code)
+        pose = self._one_pose[0].copy()
+        if omega is None:
+            omega = np.zeros(N_LEGS)
+        omega = np.asarray(omega, dtype=float)
+        if not np.isfinite(omega).all():
+            return None, "non-finite value in omega"
+        return self._finish_target(theta, omega, pose, sign, tag)
+
+    def submit_pose(self, position, orientation=None, *, velocity=None, angular_velocity=None, tag=None) -> Verdict:
+        """Stream toward a platform pose.
+
+        Parameters
+        ----------
+        position : array_like, shape (3,)
+            Platform centre O [mm].
+        orientation : array_like, shape (3,), optional
+            Roll, pitch, yaw [rad]; default zero.
+        velocity : array_like, shape (3,), optional
+            Velocity of O at the target [mm/s]; default zero (stop there).
+        angular_velocity : array_like, shape (3,), optional
+            Angular velocity at the target, base frame [rad/s].
+        tag : object
+            Returned in the verdict and in later events (e.g. a line number).
+
+        Returns
+        -------
+        Verdict
+            ACCEPTED, DEFERRED or REJECTED with the reason. A rejected target
+            changes nothing.
+
+        Raises
+        ------
+        ValueError
+            Arrays of the wrong length.
+
+        Examples
+        --------
+        >>> from rss_plan import MotionLimits, Platform
+        >>> s = Streamer(Platform.paper(), MotionLimits(2.0, 20.0, 400.0))
+        >>> s.submit_pose([500.0, 0.0, 250.0]).reason
+        'unreachable: leg 1 rod too short to close (C1)'
+        """
+        position = _vector(position, 3, "position")
+        orientation = np.zeros(3) if orientation is None else _vector(orientation, 3, "orientation")
+        twist = None
+        if velocity is not None or angular_velocity is not None:
+            v = np.zeros(3) if velocity is None else _vector(velocity, 3, "velocity")
+            w = np.zeros(3) if angular_velocity is None else _vector(angular_velocity, 3, "angular_velocity")
+            twist = np.concatenate([v, w])
+        if self._stop_requested:
+            return Verdict(TargetStatus.REJECTED, "stopped on request; resume() first", tag)
+        target, reason = self._pose_target(np.concatenate([position, orientation]), twist, tag)
+        return self._offer(target, reason, tag)
+
+    def submit_theta(self, theta, *, omega=None, tag=None) -> Verdict:
+        """Stream toward drive angles.
+
+        Parameters
+        ----------
+        theta : array_like, shape (6,)
+            Drive angles [rad].
+        omega : array_like, shape (6,), optional
+            Drive rates at the target [rad/s]; default zero.
+        tag : object
+            As for :meth:`submit_pose`.
+
+        Returns
+        -------
+        Verdict
+
+        Raises
+        ------
+        ValueError
+            Arrays of the wrong length.
+
+        Examples
+        --------
+        >>> from rss_plan import MotionLimits, Platform
+        >>> s = Streamer(Platform.paper(), MotionLimits(2.0, 20.0, 400.0))
+        >>> s.submit_theta([2.0] * 6).reason.split(":")[0]
+        'out of drive range'
+        """
+        theta = _vector(theta, N_LEGS, "theta")
+        omega = None if omega is None else _vector(omega, N_LEGS, "omega")
+        if self._stop_requested:
+            return Verdict(TargetStatus.REJECTED, "stopped on request; resume() first", tag)
+        target, reason = self._theta_target(theta, omega, tag, self._pose)
+        return self._offer(target, reason, tag)
+
+    def _offer(self, target, reason, tag) -> Verdict:
+        if target is None:
+            return Verdict(TargetStatus.REJECTED, reason, tag)
+        self._last_valid = self.time
+        if self._pending is not None:
+            self._events.append(StreamEvent(self.time, "superseded", self._pending.tag, "a newer target came"))
+            self._pending = None
+        reason = self._activate(target)
+        if reason is None:
+            return Verdict(TargetStatus.ACCEPTED, "", tag, target.theta)
+        self._pending = target
+        self._pending_since = self._k
+        return Verdict(TargetStatus.DEFERRED, reason, tag, target.theta)
+
+    # ------------------------------------------------------------------ plans
+    def _range_reason(self, extrema):
+        for i, ext in enumerate(extrema):
+            if ext.min < self._lo[i] - _RANGE_TOL:
+                return f"drive {i + 1} would reach {ext.min:.6g} rad < {self._lo[i]:.6g}", ext.t_min
+            if ext.max > self._hi[i] + _RANGE_TOL:
+                return f"drive {i + 1} would reach {ext.max:.6g} rad > {self._hi[i]:.6g}", ext.t_max
+        return None, None
+
+    def _calculate(self, p, v, a, control, target_p, target_v, sync):
+        inp = self._inp
+        inp.current_position = p.tolist()
+        inp.current_velocity = v.tolist()
+        inp.current_acceleration = a.tolist()
+        inp.control_interface = control
+        inp.synchronization = sync
+        if target_p is not None:
+            inp.target_position = target_p.tolist()
+        inp.target_velocity = target_v.tolist()
+        inp.target_acceleration = [0.0] * N_LEGS
+        trajectory = ruckig.Trajectory(N_LEGS)
+        try:
+            result = self._otg.calculate(inp, trajectory)
+        except RuntimeError as exc:  # ruckig raises on invalid input in some builds
+            return f"ruckig: {exc}"
+        if result not in (ruckig.Result.Working, ruckig.Result.Finished):
+            return f"ruckig could not plan it ({result.name})"
+        return trajectory
+
+    def _brake_trajectory(self, p, v, a, sync):
+        return self._calculate(p, v, a, ruckig.ControlInterface.Velocity, None, np.zeros(N_LEGS), sync)
+
+    def _samples(self, trajectory, extrema, start):
+        """Times and drive angles of a plan to check, in time order.
+
+        A coarse grid of step H (``A H^2 / 4 <= check_step / 2`` with A the
+        largest acceleration limit), each interval split so that the drive
+        travel bound ``|dp| + A h^2 / 4`` of every piece is at most
+        ``check_step``: every configuration of the plan then lies within about
+        ``check_step / 2`` per drive of a checked one. Plus every drive's
+        extremum and the end.
+        """
+        duration = trajectory.duration
+        at = trajectory.at_time
+        step = self.check_step
+        quarter_a = 0.25 * self._amax
+        big_h = self._coarse_cycles * self.period
+        coarse = [j * big_h for j in range(1, int(duration / big_h) + 1) if j * big_h < duration - 1e-12]
+        coarse.append(duration)
+        times, thetas = [], []
+        t_prev, p_prev = 0.0, start
+        for t in coarse:
+            p = at(t)[0]
+            h = t - t_prev
+            travel = max(abs(p[0] - p_prev[0]), abs(p[1] - p_prev[1]), abs(p[2] - p_prev[2]),
+                         abs(p[3] - p_prev[3]), abs(p[4] - p_prev[4]), abs(p[5] - p_prev[5]))
+            pieces = math.ceil((travel + quarter_a * h * h) / step)
+            for j in range(1, pieces):
+                tj = t_prev + h * j / pieces
+                times.append(tj)
+                thetas.append(at(tj)[0])
+            times.append(t)
+            thetas.append(p)
+            t_prev, p_prev = t, p
+        for e in extrema:
+            for t in (e.t_min, e.t_max):
+                if 1e-12 < t < duration - 1e-12:
+                    times.append(t)
+                    thetas.append(at(t)[0])
+        order = np.argsort(times, kind="stable")
+        return np.asarray(times)[order], np.asarray(thetas)[order]
+
+    def _check_trajectory(self, trajectory, extrema, pose, sign, start):
+        """Assembly along a trajectory; returns (failed, reason, end pose, end sign)."""
+        times, thetas = self._samples(trajectory, extrema, start)
+        poses = np.empty((len(times), 6))
+        margins = np.empty((len(times), 2))
+        params = self._params
+        params[_P_SIGN] = sign
+        params[_P_MAX_ITER] = 30
+        params[_P_SAMPLE_TOL] = _SAMPLE_TOL
+        bad, code, sign = _chain(self._legs, thetas, pose, params, poses, margins)
+        if bad >= 0:
+            return True, f"at +{times[bad]:.3f} s of the move: {ConfigStatus(int(code)).reason}", pose, sign
+        return False, "", poses[-1].copy(), sign
+
+    def _plan_to(self, target: _Target):
+        """Verified segments from the current state to the target, or a reason."""
+        reason = "no plan"
+        syncs = (ruckig.Synchronization.Time, ruckig.Synchronization.No)
+        for sync in syncs:
+            trajectory = self._calculate(self._p, self._v, self._a, ruckig.ControlInterface.Position, target.theta, target.omega, sync)
+            if isinstance(trajectory, str):
+                reason = trajectory
+                continue
+            extrema = trajectory.position_extrema
+            out, _ = self._range_reason(extrema)
+            if out:
+                reason = f"moving there from the current motion would leave the drive range: {out}"
+                continue
+            failed, why, _, _ = self._check_trajectory(trajectory, extrema, self._pose, self._sign, self._p)
+            if failed:
+                reason = f"moving there from the current motion would not keep the platform assembled: {why}"
+                break  # another synchronisation takes much the same path
+            segments = [_Segment(trajectory, self.time, trajectory.duration, target.theta)]
+            if target.brake is not None:
+                end = np.asarray(target.brake.at_time(target.brake.duration)[0])
+                segments.append(_Segment(target.brake, self.time + trajectory.duration, target.brake.duration, end))
+            return segments, None
+        return None, reason
+
+    def _activate(self, target: _Target):
+        segments, reason = self._plan_to(target)
+        if segments is None:
+            return reason
+        self._segments = segments
+        self._target = target
+        self._braking = False
+        self._status = StreamStatus.MOVING
+        return None
+
+    def _brake(self, why: str) -> None:
+        if self._pending is not None:
+            self._events.append(StreamEvent(self.time, "rejected", self._pending.tag, f"dropped by a stop ({why})"))
+            self._pending = None
+        if self._at_rest():
+            self._braking = False
+            return
+        self._events.append(StreamEvent(self.time, "stopping", None, why))
+        self._braking = True
+        self._status = StreamStatus.STOPPING
+        for sync in (ruckig.Synchronization.No, ruckig.Synchronization.Time):
+            trajectory = self._brake_trajectory(self._p, self._v, self._a, sync)
+            if isinstance(trajectory, str):
+                continue
+            extrema = trajectory.position_extrema
+            out, _ = self._range_reason(extrema)
+            failed, reason, _, _ = self._check_trajectory(trajectory, extrema, self._pose, self._sign, self._p)
+            if out is None and not failed:
+                end = np.asarray(trajectory.at_time(trajectory.duration)[0])
+                self._segments = [_Segment(trajectory, self.time, trajectory.duration, end)]
+                return
+            log.warning("brake with %s synchronisation rejected: %s", sync.name, out or reason)
+        log.warning("no verified brake from the current state; the running plan (which ends at rest) goes on")
+
+    def stop(self, tag=None) -> Verdict:
+        """Jerk-limited stop now; targets are refused until :meth:`resume`.
+
+        Returns
+        -------
+        Verdict
+            ACCEPTED (the brake began, or the motion was at rest already).
+
+        Examples
+        --------
+        >>> from rss_plan import MotionLimits, Platform
+        >>> s = Streamer(Platform.paper(), MotionLimits(2.0, 20.0, 400.0))
+        >>> _ = s.submit_pose([0.0, 0.0, 250.0]); _ = [s.step() for _ in range(50)]
+        >>> s.stop().accepted, s.step().status.name
+        (True, 'STOPPING')
+        """
+        self._stop_requested = True
+        self._brake("request")
+        if not self._braking:
+            self._status = StreamStatus.STOPPED
+        return Verdict(TargetStatus.ACCEPTED, "", tag)
+
+    def resume(self) -> None:
+        """Accept targets again after :meth:`stop`.
+
+        Examples
+        --------
+        >>> from rss_plan import MotionLimits, Platform
+        >>> s = Streamer(Platform.paper(), MotionLimits(2.0, 20.0, 400.0))
+        >>> _ = s.stop(); s.submit_pose([0, 0, 250.0]).status.name
+        'REJECTED'
+        >>> s.resume(); s.submit_pose([0, 0, 250.0]).status.name
+        'ACCEPTED'
+        """
+        if self._stop_requested:
+            self._stop_requested = False
+            self._events.append(StreamEvent(self.time, "resumed"))
+        self._last_valid = self.time
+
+    # ------------------------------------------------------------------ cycles
+    def _at_rest(self) -> bool:
+        return not self._segments
+
+    def step(self) -> Setpoint:
+        """Advance one control period and return its setpoint.
+
+        Returns
+        -------
+        Setpoint
+
+        Examples
+        --------
+        >>> from rss_plan import MotionLimits, Platform
+        >>> s = Streamer(Platform.paper(), MotionLimits(2.0, 20.0, 400.0))
+        >>> s.step().t
+        0.001
+        """
+        if self._pending is not None and (self._at_rest() or self._k - self._pending_since >= self.retry_cycles):
+            self._pending_since = self._k
+            self._retry_pending()
+        if not self._braking and not self._at_rest() and self.time - self._last_valid >= self.target_timeout:
+            self._brake("timeout")
+        self._k += 1
+        t = self.time
+        assembled = True
+        if self._segments:
+            seg = self._segments[0]
+            while t - seg.start >= seg.duration and len(self._segments) > 1:
+                self._segments.pop(0)
+                seg = self._segments[0]
+            if t - seg.start >= seg.duration:
+                self._p = seg.end_theta.copy()
+                self._v = np.zeros(N_LEGS)
+                self._a = np.zeros(N_LEGS)
+                self._segments = []
+            else:
+                p, v, a = seg.trajectory.at_time(t - seg.start)
+                # ruckig's rounding (1e-15) must not step outside an end of the range
+                self._p = np.minimum(np.maximum(np.array(p), self._lo), self._hi)
+                self._v = np.array(v)
+                self._a = np.array(a)
+            bad, code, sign = self._config_check(self._p, self._pose, self._sign, max_iter=30)
+            if bad < 0:
+                self._pose = self._one_pose[0].copy()
+                self._sign = sign
+            else:
+                assembled = False
+                reason = ConfigStatus(int(code)).reason
+                self._events.append(StreamEvent(t, "fault", None, reason))
+                log.error("setpoint at t = %.6f s failed the assembly check: %s", t, reason)
+            if not self._segments:
+                if self._braking:
+                    self._braking = False
+                    self._status = StreamStatus.STOPPED
+                    self._events.append(StreamEvent(t, "stopped"))
+                else:
+                    self._status = StreamStatus.IDLE
+                    self._events.append(StreamEvent(t, "settled", self._target.tag))
+        self._setpoint = self._make_setpoint(assembled)
+        return self._setpoint
+
+    def _retry_pending(self) -> None:
+        target = self._pending
+        reason = self._activate(target)
+        if reason is None:
+            self._pending = None
+            self._events.append(StreamEvent(self.time, "activated", target.tag))
+        elif self._at_rest():
+            self._pending = None
+            self._events.append(StreamEvent(self.time, "rejected", target.tag, reason))
+
+    def _make_setpoint(self, assembled: bool) -> Setpoint:
+        # The state arrays are replaced, never written, after this: views are safe.
+        for arr in (self._p, self._v, self._a, self._pose):
+            arr.setflags(write=False)
+        return Setpoint(self.time, self._p, self._v, self._a, self._pose[:3], self._pose[3:], self._status, assembled)
+
+
+def _vector(values, length: int, name: str) -> np.ndarray:
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"expected {name} as {length} numbers, got {values!r}") from None
+    if arr.shape != (length,):
+        raise ValueError(f"expected {name} of shape ({length},), got {arr.shape}")
+    return arr
