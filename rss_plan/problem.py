@@ -216,15 +216,35 @@ class RepairSpec:
 
 @dataclass(frozen=True, eq=False)
 class StreamSpec:
-    """``[stream]``: guards of the online streamer.
+    """``[stream]``: guards of the online streamer (:mod:`rss_plan.streaming`).
 
     Attributes
     ----------
     target_timeout_s : float
         Stop (jerk-limited) when no target came for this long [s]; ``inf`` for never.
+    initial_pose : ndarray, shape (6,), or None
+        Pose at rest at t = 0: x, y, z [mm], roll, pitch, yaw [rad] (file key
+        ``initial_pose``, or ``initial_pose_deg`` with the angles in degrees);
+        None for the platform's home pose.
+    check_step : float
+        Largest drive travel between assembly-checked samples of a plan [rad]
+        (file key ``check_step_deg``).
+    min_crank_rod_margin : float
+        Smallest crank-rod margin a target or plan may reach [rad] (file key
+        ``crank_rod_margin_deg``).
+    min_platform_margin : float
+        Smallest platform-singularity margin (Hadamard ratio, 0..1) a target or
+        plan may reach (file key ``platform_margin``).
+    drive_map : DriveMap or None
+        ``[stream.drive_map]``: setpoints in drive units (see :mod:`rss_plan.drive_map`).
     """
 
     target_timeout_s: float = 0.5
+    initial_pose: np.ndarray | None = None
+    check_step: float = math.radians(1.0)
+    min_crank_rod_margin: float = math.radians(0.1)
+    min_platform_margin: float = 1e-3
+    drive_map: object = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -342,7 +362,37 @@ def _repair(t: _Table) -> RepairSpec:
 
 
 def _stream(t: _Table) -> StreamSpec:
-    spec = StreamSpec(target_timeout_s=t.number("target_timeout_s", 0.5, positive=True, allow_inf=True))
+    from .drive_map import DriveMap  # a leaf module; imported here to keep this module's imports minimal
+
+    initial = None
+    if t.has("initial_pose") and t.has("initial_pose_deg"):
+        raise t.error("initial_pose", "give initial_pose or initial_pose_deg, not both")
+    for key, scale in (("initial_pose", 1.0), ("initial_pose_deg", math.pi / 180.0)):
+        if t.has(key):
+            pose = t.numbers(key, 6)
+            if not np.isfinite(pose).all():
+                raise t.error(key, f"must be finite, got {pose.tolist()}")
+            pose[3:] *= scale
+            initial = _readonly(pose)
+    t.raw("initial_pose")
+    t.raw("initial_pose_deg")
+    drive_map = None
+    t.raw("drive_map")
+    if t.has("drive_map"):
+        try:
+            drive_map = DriveMap.from_table(t.raw("drive_map"), f"{t.source}: [stream.drive_map]")
+        except ValueError as exc:
+            raise ProblemFileError(str(exc)) from None
+    spec = StreamSpec(
+        target_timeout_s=t.number("target_timeout_s", 0.5, positive=True, allow_inf=True),
+        initial_pose=initial,
+        check_step=math.radians(t.number("check_step_deg", 1.0, positive=True)),
+        min_crank_rod_margin=math.radians(t.number("crank_rod_margin_deg", 0.1, nonnegative=True)),
+        min_platform_margin=t.number("platform_margin", 1e-3, nonnegative=True),
+        drive_map=drive_map,
+    )
+    if spec.min_platform_margin >= 1.0:
+        raise t.error("platform_margin", f"must be below 1, got {spec.min_platform_margin}")
     t.finish()
     return spec
 
