@@ -90,7 +90,7 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
     dict
         ``workspace``, ``spiral`` and ``spiral_jerk_limited`` summaries and ``files``.
     """
-    from ..plots.trajectory import trajectory_figures
+    from ..plots.trajectory import plot_drive_profiles, trajectory_figures
     from ..workspace import workspace_from_problem
 
     out = Path(out)
@@ -110,7 +110,12 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
     files.append(write_trajectory_csv(out / "paper_spiral.csv", spiral))
     files.append(write_trajectory_csv(out / "paper_spiral_jerk_limited.csv", smooth))
     files.extend(trajectory_figures(spiral, problem.platform, out, zone=zone, name="paper_spiral"))
-    files.extend(trajectory_figures(smooth, problem.platform, out, zone=None, name="paper_spiral_jerk_limited")[2:])
+    jerk_figure = out / "paper_spiral_jerk_limited_profiles.png"
+    title = f"paper_spiral: jerk-limited, {smooth.duration:.3f} s"
+    files.append(
+        plot_drive_profiles(smooth.t, smooth.theta, smooth.omega, smooth.alpha, smooth.limits, jerk_figure,
+                            drive_limits=problem.platform.drive_limits, jerk=True, title=title)
+    )
 
     summary = {
         "workspace": {**zone.summary(), "seconds": zone_seconds},
