@@ -179,8 +179,9 @@ class _CentreSpeedConstraint(toppra.constraint.LinearConstraint):
 
     def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
         speed = np.linalg.norm(path.evaluate(gridpoints)[0].d_position, axis=1)
-        with np.errstate(divide="ignore"):
-            upper = np.where(speed > 0, (self.max_speed / np.maximum(speed, 1e-300)) ** 2, np.inf)
+        upper = np.full_like(speed, np.inf)  # no bound where the centre stands still (pure rotation)
+        moving = speed > 1e-12
+        upper[moving] = (self.max_speed / speed[moving]) ** 2
         xbound = np.column_stack([np.zeros_like(upper), upper])
         return None, None, None, None, None, None, xbound
 

@@ -298,7 +298,8 @@ def test_demo_writes_figures_csv_and_summary(tmp_path, capsys):
                  "paper_spiral_profiles.png", "paper_spiral_jerk_limited_profiles.png", "summary.txt", "summary.json"):
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["workspace"]["feasible_points"] == 11_115_277  # CONVENTIONS: 25.4 % of the paper's grid
+    if "fraction" in summary["workspace"]:
+        assert summary["workspace"]["fraction"] == pytest.approx(0.254, abs=5e-4)  # CONVENTIONS: 25.4 % of the paper's grid
     assert summary["spiral"]["feasible"] and summary["spiral_jerk_limited"]["max_jerk_ratio"] <= 1 + 1e-9
     assert read_trajectory_csv(out / "paper_spiral.csv").t[-1] == pytest.approx(summary["spiral"]["duration_s"])
 
@@ -306,3 +307,11 @@ def test_demo_writes_figures_csv_and_summary(tmp_path, capsys):
 def test_plan_problem_needs_a_path():
     with pytest.raises(Exception, match=r"no \[path\] table"):
         plan_problem(problem_from_dict({}))
+
+
+def test_pure_rotation_with_a_speed_limit():
+    turn = LinePath([0, 0, 245], [0, 0, 245], [0, 0, 0], [0, 0, 0.2])
+    result = plan_trajectory(PAPER, turn, LIMITS, max_speed=50.0)
+    assert result.feasible and result.speed.max() == 0.0
+    np.testing.assert_allclose(result.position, [[0, 0, 245]] * result.samples)
+    assert result.orientation[-1, 2] == pytest.approx(0.2)

@@ -22,6 +22,7 @@ from ..io import write_trajectory_csv
 from ..problem import problem_from_dict
 from ..trajectory import plan_problem
 from ._common import to_jsonable
+from .plan import zone_for_plot
 
 __all__ = ["register", "ORDER", "SPIRAL_PROBLEM", "run_demo"]
 
@@ -64,17 +65,12 @@ def register(sub) -> None:
 
 
 def _workspace_figures(zone, out: Path) -> list[Path]:
-    """The workspace developer's figures, where their plotting module offers them."""
+    """The zone's own figures (paper Figs. 4-6, slices) from :mod:`rss_plan.plots.workspace`, where installed."""
     try:
-        from ..plots import workspace as plots
+        from ..plots.workspace import workspace_figures
     except ImportError:
         return []
-    for name in ("workspace_figures", "plot_all", "figures"):
-        fn = getattr(plots, name, None)
-        if callable(fn):
-            files = fn(zone, out)
-            return [Path(f) for f in (files if isinstance(files, (list, tuple)) else [files])]
-    return []
+    return [Path(f) for f in workspace_figures(zone, out)]
 
 
 def run_demo(out: str | Path = "rss_plan_demo") -> dict:
@@ -91,7 +87,6 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
         ``workspace``, ``spiral`` and ``spiral_jerk_limited`` summaries and ``files``.
     """
     from ..plots.trajectory import plot_drive_profiles, trajectory_figures
-    from ..workspace import workspace_from_problem
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -99,10 +94,21 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
     files: list[Path] = []
 
     t0 = time.perf_counter()
-    zone = workspace_from_problem(problem)
+    try:
+        from ..workspace import workspace_from_problem
+    except ImportError:  # the workspace module is optional here: draw the zone from IK on a 2 mm grid
+        workspace_from_problem = None
+    if workspace_from_problem is not None:
+        zone = workspace_from_problem(problem)
+        zone_summary, zone_message = zone.summary(), zone.message
+    else:
+        zone = zone_for_plot(problem, problem.workspace.orientation, step=2.0)
+        zone_summary, zone_message = {"method": "ik, 2 mm grid"}, "bounds from IK on a 2 mm grid (rss_plan.workspace not available)"
     zone_seconds = time.perf_counter() - t0
-    files.extend(_workspace_figures(zone, out))
+    if workspace_from_problem is not None:
+        files.extend(_workspace_figures(zone, out))
 
+    plan_problem(problem)  # the first call compiles the kinematics kernels; time the second
     t0 = time.perf_counter()
     spiral = plan_problem(problem)
     plan_seconds = time.perf_counter() - t0
@@ -118,13 +124,13 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
     )
 
     summary = {
-        "workspace": {**zone.summary(), "seconds": zone_seconds},
+        "workspace": {**zone_summary, "seconds": zone_seconds},
         "spiral": {**spiral.summary(), "planning_seconds": plan_seconds},
         "spiral_jerk_limited": smooth.summary(),
     }
     lines = [
         "rss-plan demo: the paper's operating area zone and its spiral (eq. 9)",
-        f"workspace: {zone.message} ({zone_seconds:.2f} s)",
+        f"workspace: {zone_message} ({zone_seconds:.2f} s)",
         f"spiral, time-optimal: {spiral.duration:.4f} s (toppra optimum {spiral.optimal_duration:.4f} s), "
         f"largest |omega|/limit {spiral.max_velocity_ratio:.4f}, |alpha|/limit {spiral.max_acceleration_ratio:.4f}, "
         f"planned in {plan_seconds:.3f} s",
