@@ -277,6 +277,10 @@ def test_cli_plan_infeasible_and_bad_input(tmp_path, capsys):
     typo.write_text('[path]\nkind = "circle"\ncenter = [0, 0, 240]\nradius = 20.0\nradus = 3\n')
     assert main(["plan", str(typo)]) == 2
     assert "typo.toml: [path] radus: unknown key" in capsys.readouterr().err
+    assert main(["plan", str(PROBLEMS / "paper_spiral.toml"), "--gridpoints", "1"]) == 2
+    assert "gridpoints must be an integer >= 2" in capsys.readouterr().err
+    assert main(["plan", str(PROBLEMS / "paper_spiral.toml"), "--max-speed", "-5"]) == 2
+    assert "max_speed must be positive" in capsys.readouterr().err
     nopath = tmp_path / "nopath.toml"
     nopath.write_text("[output]\nrate_hz = 100\n")
     assert main(["plan", str(nopath)]) == 2

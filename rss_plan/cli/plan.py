@@ -108,6 +108,9 @@ def _plan(args) -> int:
         else:
             print(f"rss-plan plan: {exc}", file=sys.stderr)
         return 1
+    except ValueError as exc:  # bad option values (--gridpoints, --max-speed)
+        print(f"rss-plan plan: error: {exc}", file=sys.stderr)
+        return 2
     written = []
     if args.out:
         written.append(write_trajectory_csv(args.out, result))
