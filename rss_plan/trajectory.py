@@ -140,9 +140,10 @@ class JointPath(AbstractGeometricPath):
         key = s.tobytes()
         if key != self._key:
             sample = self.task_path.evaluate(s)
-            theta, dtheta, ddtheta = drive_derivatives(
-                self.platform, sample.position, sample.orientation, sample.d_position, sample.omega, sample.dd_position, sample.d_omega
-            )
+            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # non-finite values are checked by the planner
+                theta, dtheta, ddtheta = drive_derivatives(
+                    self.platform, sample.position, sample.orientation, sample.d_position, sample.omega, sample.dd_position, sample.d_omega
+                )
             self._cache = (sample, theta, dtheta, ddtheta)
             self._key = key
         return self._cache
@@ -599,8 +600,15 @@ def plan_trajectory(
         if isinstance(gridpoints, bool) or not isinstance(gridpoints, (int, np.integer)) or gridpoints < 2:
             raise ValueError(f"gridpoints must be an integer >= 2, got {gridpoints!r}")
         grid = np.linspace(path.s_start, path.s_end, int(gridpoints))
-    sample, theta, _, _ = joint_path.evaluate(grid)
+    sample, theta, dtheta, ddtheta = joint_path.evaluate(grid)
     _check_feasible(platform, sample, theta)
+    bad = ~(np.isfinite(dtheta) & np.isfinite(ddtheta))
+    if bad.any():
+        j, leg = np.argwhere(bad)[0]
+        raise InfeasiblePathError(
+            sample.s[j], sample.position[j], sample.orientation[j], leg + 1,
+            "drive rate unbounded along the path (a singular pose, or a path derivative that is not finite)",
+        )
     sd = _toppra_velocities(joint_path, grid, limits, max_speed)
     base = _ConstAccelTiming(grid, sd)
     optimal = base.duration

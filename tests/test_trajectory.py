@@ -319,3 +319,19 @@ def test_pure_rotation_with_a_speed_limit():
     assert result.feasible and result.speed.max() == 0.0
     np.testing.assert_allclose(result.position, [[0, 0, 245]] * result.samples)
     assert result.orientation[-1, 2] == pytest.approx(0.2)
+
+
+def test_unbounded_drive_rate_is_named():
+    from rss_plan.paths import TaskPath
+
+    class Kinked(TaskPath):
+        """A line whose tangent is not finite at s = 0.5 (as a bad custom path could be)."""
+
+        def _evaluate(self, s):
+            pos = np.column_stack([10 * s, 0 * s, 240 + 0 * s])
+            d = np.where(np.isclose(s, 0.5)[:, None], np.inf, [[10.0, 0.0, 0.0]])
+            zero = np.zeros_like(pos)
+            return pos, zero, d, zero, zero, zero
+
+    with pytest.raises(InfeasiblePathError, match=r"s = 0\.5\b.*drive rate unbounded"):
+        plan_trajectory(PAPER, Kinked(0.0, 1.0), LIMITS, gridpoints=201)
