@@ -11,9 +11,10 @@ The pipeline:
    IK samples in between;
 3. toppra (TOPP-RA) finds the fastest path velocity s'(s) under the drive
    velocity and acceleration limits (and optionally a speed limit of the
-   platform centre), on a grid fine enough that the duration is within about
-   0.1 % of the optimum; the timing between grid points is the constant
-   path acceleration of toppra's ``ParametrizeConstAccel``;
+   platform centre), on a grid fine enough that the duration is within 0.3 %
+   of the optimum (0.03 % to 0.11 % on the shipped problems, against a
+   40001-point grid); the timing between grid points is the constant path
+   acceleration of toppra's ``ParametrizeConstAccel``;
 4. the timing is sampled at the problem's rate. Time is stretched uniformly,
    by the least factor that makes the duration a whole number of sample
    periods and keeps every sample within the limits (this removes the small

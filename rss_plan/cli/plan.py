@@ -60,6 +60,13 @@ def zone_for_plot(problem, orientation, step: float = 2.0):
     Returns
     -------
     object with ``x`` (nx,), ``y`` (ny,), ``z_min``, ``z_max`` (nx, ny) [mm]
+
+    Examples
+    --------
+    >>> from rss_plan.problem import problem_from_dict
+    >>> prob = problem_from_dict({"workspace": {"x": [-10, 10], "y": [-10, 10], "z": [240, 260]}})
+    >>> float(zone_for_plot(prob, [0.0, 0.0, 0.0], step=5.0).z_max[2, 2])
+    260.0
     """
     spec = problem.workspace
     try:

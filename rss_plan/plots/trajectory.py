@@ -37,6 +37,14 @@ def plot_path_in_workspace(positions, zone=None, path: str | Path | None = None,
     Returns
     -------
     Path or matplotlib Figure
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> s = np.linspace(1, 20, 50)
+    >>> spiral = np.column_stack([30 * np.sin(0.4 * s), 30 * np.cos(0.4 * s), 1.5 * s + 225])
+    >>> plot_path_in_workspace(spiral, path=Path(tempfile.mkdtemp()) / "p.png").suffix
+    '.png'
     """
     positions = np.asarray(positions, dtype=float)
     fig = plt.figure(figsize=(8, 6.5))
@@ -78,6 +86,12 @@ def plot_angles_along_path(s, theta, path: str | Path | None = None, *, drive_li
     Returns
     -------
     Path or matplotlib Figure
+
+    Examples
+    --------
+    >>> fig = plot_angles_along_path(np.linspace(0, 1, 5), np.zeros((5, 6)))
+    >>> len(fig.axes[0].lines); plt.close(fig)
+    6
     """
     s, theta = np.asarray(s, dtype=float), np.degrees(np.asarray(theta, dtype=float))
     fig, ax = plt.subplots(figsize=(8, 4.5))
@@ -125,6 +139,14 @@ def plot_drive_profiles(t, theta, omega, alpha, limits, path: str | Path | None 
     Returns
     -------
     Path or matplotlib Figure
+
+    Examples
+    --------
+    >>> from rss_plan import MotionLimits
+    >>> t, z = np.linspace(0, 1, 11), np.zeros((11, 6))
+    >>> fig = plot_drive_profiles(t, z, z, z, MotionLimits(2.0, 20.0, 400.0), jerk=True)
+    >>> len(fig.axes); plt.close(fig)
+    4
     """
     t = np.asarray(t, dtype=float)
     rows = [
@@ -173,6 +195,16 @@ def trajectory_figures(result, platform, out_dir: str | Path, *, zone=None, name
     Returns
     -------
     list of Path
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from rss_plan import MotionLimits, Platform
+    >>> from rss_plan.paths import LinePath
+    >>> from rss_plan.trajectory import plan_trajectory
+    >>> r = plan_trajectory(Platform.paper(), LinePath([0, 0, 240], [20, 0, 245]), MotionLimits(2.0, 20.0, 400.0))
+    >>> [p.name for p in trajectory_figures(r, Platform.paper(), tempfile.mkdtemp(), name="line")]
+    ['line_path.png', 'line_angles.png', 'line_profiles.png']
     """
     out_dir = Path(out_dir)
     jerk = result.status.value == "jerk-limited"
