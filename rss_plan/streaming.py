@@ -27,8 +27,9 @@ only if
    with per-drive time-optimal profiles (no synchronisation) and otherwise
    *deferred*;
 2. the platform assembles along it: drive configurations sampled along the
-   trajectory (at most ``check_step`` of drive travel apart, on the control
-   grid, plus every drive's extremum and the end) are solved by forward
+   trajectory (dense enough that every configuration of the plan lies within
+   about ``check_step / 2`` per drive of a sample, from a bound on the drive
+   travel and the acceleration limit; the end included) are solved by forward
    kinematics, each warm-started from the previous sample (a compiled
    Newton kernel, about a microsecond per sample), and each must close all
    six rods on the platform's assembly branches, keep a crank-rod margin of
@@ -79,7 +80,7 @@ import numpy as np
 import ruckig
 
 from .geometry import N_LEGS, MotionLimits, Platform
-from .kinematics import LegStatus, ik
+from .kinematics import LegStatus
 
 __all__ = [
     "StreamStatus",
@@ -371,6 +372,46 @@ def _chain(legs, thetas, pose0, params, out_pose, out_margins):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _pose_ik(legs, pose, theta, status):
+    """Inverse kinematics of one finite pose, exactly as :func:`rss_plan.ik` (its LegStatus codes).
+
+    Returns True when every leg is OK. (The core function validates and
+    broadcasts batches; this is its formula for the one pose a target is,
+    about ten times cheaper per call. Tests hold the two equal.)
+    """
+    rot = np.empty((3, 3))
+    _rpy_to_matrix(pose[3], pose[4], pose[5], rot)
+    ok = True
+    for i in range(6):
+        bx, by, bz = legs[i, 3], legs[i, 4], legs[i, 5]
+        dx = rot[0, 0] * bx + rot[0, 1] * by + rot[0, 2] * bz + pose[0] - legs[i, 0]
+        dy = rot[1, 0] * bx + rot[1, 1] * by + rot[1, 2] * bz + pose[1] - legs[i, 1]
+        dz = rot[2, 0] * bx + rot[2, 1] * by + rot[2, 2] * bz + pose[2] - legs[i, 2]
+        sigma, l1, l2 = legs[i, 9], legs[i, 10], legs[i, 11]
+        k = (dx * dx + dy * dy + dz * dz + l1 * l1 - l2 * l2) / (2.0 * l1)
+        a = dx * legs[i, 6] + dy * legs[i, 7]
+        b = dz
+        q2 = a * a + b * b - k * k
+        if q2 < 0.0:
+            theta[i] = np.nan
+            status[i] = 1 if k > 0.0 else 2
+            ok = False
+            continue
+        qq = math.sqrt(q2)
+        t = math.atan2(a * k - sigma * b * qq, b * k + sigma * a * qq)
+        theta[i] = t
+        if t < legs[i, 12]:
+            status[i] = 3
+            ok = False
+        elif t > legs[i, 13]:
+            status[i] = 4
+            ok = False
+        else:
+            status[i] = 0
+    return ok
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _drive_rates(legs, theta, pose, twist, out):
     """omega = J @ [v; w] at a pose whose drive angles are theta (paper branch)."""
     rot = np.empty((3, 3))
@@ -441,6 +482,7 @@ def check_configurations(platform: Platform, theta, guess, *, min_crank_rod_marg
 
     Examples
     --------
+    >>> from rss_plan import ik
     >>> p = Platform.paper()
     >>> path = ik(p, [[0, 0, 250.0], [5.0, 0, 252.0]]).theta
     >>> bad, status, poses, _ = check_configurations(p, path, [0, 0, 250, 0, 0, 0])
@@ -648,6 +690,10 @@ class Streamer:
         self.retry_cycles = retry_cycles
         self._lo = platform.drive_limits[:, 0].copy()
         self._hi = platform.drive_limits[:, 1].copy()
+        self._vmax_list = (limits.velocity * (1 + 1e-12)).tolist()
+        self._lo_list = (self._lo - _RANGE_TOL).tolist()
+        self._range_min, self._range_max = float(self._lo.max()), float(self._hi.min())
+        self._hi_list = (self._hi + _RANGE_TOL).tolist()
         self._legs = platform.legs
         self._length = _characteristic_length(platform)
         self._amax = float(np.max(limits.acceleration))
@@ -659,6 +705,7 @@ class Streamer:
         self._inp.max_jerk = limits.jerk.tolist()
         self._params = _chain_params(self._length, 1e-10, _SAMPLE_TOL, 60, self.min_crank_rod_margin, self.min_platform_margin, 0.0, False)
         self._one_theta = np.empty((1, N_LEGS))
+        self._leg_status = np.empty(N_LEGS, dtype=np.int8)
         self._one_pose = np.empty((1, 6))
         self._one_margin = np.empty((1, 2))
 
@@ -765,25 +812,23 @@ class Streamer:
         params[_P_SAMPLE_TOL] = 1e-10
         return _chain(self._legs, self._one_theta, guess, params, self._one_pose, self._one_margin)
 
-    def _velocity_check(self, omega):
-        if not omega.any():
-            return None
-        over = np.abs(omega) > self.limits.velocity * (1 + 1e-12)
-        if over.any():
-            i = int(np.argmax(over))
-            return (
-                f"target velocity exceeds the drive velocity limit: drive {i + 1} "
-                f"|omega| = {abs(omega[i]):.6g} > {self.limits.velocity[i]:.6g} rad/s"
-            )
+    def _velocity_check(self, omega_list):
+        for i, (w, vmax) in enumerate(zip(omega_list, self._vmax_list)):
+            if abs(w) > vmax:
+                return (
+                    f"target velocity exceeds the drive velocity limit: drive {i + 1} "
+                    f"|omega| = {abs(w):.6g} > {self.limits.velocity[i]:.6g} rad/s"
+                )
         return None
 
     def _finish_target(self, theta, omega, pose, sign, tag):
         """Attach the brake that follows a target with a velocity (checked)."""
-        reason = self._velocity_check(omega)
+        omega_list = omega.tolist()
+        reason = self._velocity_check(omega_list)
         if reason:
             return None, reason
         brake = None
-        if np.any(omega != 0.0):
+        if any(omega_list):
             brake = self._brake_trajectory(theta, omega, np.zeros(N_LEGS), ruckig.Synchronization.No)
             if isinstance(brake, str):
                 return None, f"braking after the target velocity: {brake}"
@@ -791,33 +836,32 @@ class Streamer:
             reason, _ = self._range_reason(extrema)
             if reason:
                 return None, f"braking after the target velocity would leave the drive range: {reason}"
-            bad, reason, _, _ = self._check_trajectory(brake, extrema, pose, sign, theta)
+            bad, reason, _, _ = self._check_trajectory(brake, pose, sign, theta)
             if bad:
                 return None, f"braking after the target velocity: {reason}"
         return _Target(_ro(theta), _ro(omega), _ro(pose), sign, tag, brake), None
 
     def _pose_target(self, pose, twist, tag):
         pose = np.asarray(pose, dtype=float)
-        if not np.isfinite(pose).all():
+        if not math.isfinite(sum(pose.tolist())):  # NaN or inf somewhere (a sum of finite poses is finite)
             return None, "non-finite value in the pose"
-        result = ik(self.platform, pose[:3], pose[3:])
-        status = result.status
-        if status.any():  # some leg is not LegStatus.OK
+        theta = np.empty(N_LEGS)
+        if not _pose_ik(self._legs, pose, theta, self._leg_status):
+            status = self._leg_status
             i = int(np.argmax(status != LegStatus.OK))
             code = LegStatus(int(status[i]))
             kind = "out of drive range" if code in (LegStatus.BELOW_LIMIT, LegStatus.ABOVE_LIMIT) else "unreachable"
             extra = ""
             if kind == "out of drive range":
-                extra = f" (theta = {result.theta[i]:.6g} rad, range [{self._lo[i]:.6g}, {self._hi[i]:.6g}])"
+                extra = f" (theta = {theta[i]:.6g} rad, range [{self._lo[i]:.6g}, {self._hi[i]:.6g}])"
             return None, f"{kind}: leg {i + 1} {code.reason}{extra}"
-        theta = np.asarray(result.theta, dtype=float)
         bad, code, sign = self._config_check(theta, pose, 0.0)
         if bad >= 0:
             return None, self._margin_reason(code)
         omega = np.zeros(N_LEGS)
         if twist is not None:
             twist = np.asarray(twist, dtype=float)
-            if not np.isfinite(twist).all():
+            if not math.isfinite(sum(twist.tolist())):
                 return None, "non-finite value in the velocity"
             _drive_rates(self._legs, theta, pose, twist, omega)
         return self._finish_target(theta, omega, self._one_pose[0].copy(), sign, tag)
@@ -951,11 +995,12 @@ class Streamer:
 
     # ------------------------------------------------------------------ plans
     def _range_reason(self, extrema):
-        for i, ext in enumerate(extrema):
-            if ext.min < self._lo[i] - _RANGE_TOL:
-                return f"drive {i + 1} would reach {ext.min:.6g} rad < {self._lo[i]:.6g}", ext.t_min
-            if ext.max > self._hi[i] + _RANGE_TOL:
-                return f"drive {i + 1} would reach {ext.max:.6g} rad > {self._hi[i]:.6g}", ext.t_max
+        for i, (ext, lo, hi) in enumerate(zip(extrema, self._lo_list, self._hi_list)):
+            low, high = ext.min, ext.max
+            if low < lo:
+                return f"drive {i + 1} would reach {low:.6g} rad < {self._lo[i]:.6g}", ext.t_min
+            if high > hi:
+                return f"drive {i + 1} would reach {high:.6g} rad > {self._hi[i]:.6g}", ext.t_max
         return None, None
 
     def _calculate(self, p, v, a, control, target_p, target_v, sync):
@@ -981,49 +1026,42 @@ class Streamer:
     def _brake_trajectory(self, p, v, a, sync):
         return self._calculate(p, v, a, ruckig.ControlInterface.Velocity, None, np.zeros(N_LEGS), sync)
 
-    def _samples(self, trajectory, extrema, start):
-        """Times and drive angles of a plan to check, in time order.
+    def _samples(self, trajectory, start):
+        """Times and drive angles of a plan to check, in time order, the end included.
 
         A coarse grid of step H (``A H^2 / 4 <= check_step / 2`` with A the
-        largest acceleration limit), each interval split so that the drive
-        travel bound ``|dp| + A h^2 / 4`` of every piece is at most
-        ``check_step``: every configuration of the plan then lies within about
-        ``check_step / 2`` per drive of a checked one. Plus every drive's
-        extremum and the end.
+        largest acceleration limit), each interval split into n pieces so
+        that ``(|dp| + A H^2 / 4) / n <= check_step`` with dp the largest
+        drive change over it: a drive's deviation from the chord of an
+        interval is at most ``A H^2 / 8``, so every configuration of the plan
+        lies within about ``check_step / 2`` per drive of a checked one.
         """
         duration = trajectory.duration
         at = trajectory.at_time
         step = self.check_step
-        quarter_a = 0.25 * self._amax
         big_h = self._coarse_cycles * self.period
-        coarse = [j * big_h for j in range(1, int(duration / big_h) + 1) if j * big_h < duration - 1e-12]
-        coarse.append(duration)
+        bow = 0.25 * self._amax * big_h * big_h
+        n_coarse = max(1, math.ceil(duration / big_h - 1e-9))
+        big_h = duration / n_coarse
         times, thetas = [], []
         t_prev, p_prev = 0.0, start
-        for t in coarse:
+        for j in range(1, n_coarse + 1):
+            t = duration if j == n_coarse else j * big_h
             p = at(t)[0]
-            h = t - t_prev
-            travel = max(abs(p[0] - p_prev[0]), abs(p[1] - p_prev[1]), abs(p[2] - p_prev[2]),
-                         abs(p[3] - p_prev[3]), abs(p[4] - p_prev[4]), abs(p[5] - p_prev[5]))
-            pieces = math.ceil((travel + quarter_a * h * h) / step)
-            for j in range(1, pieces):
-                tj = t_prev + h * j / pieces
-                times.append(tj)
-                thetas.append(at(tj)[0])
+            travel = max([abs(x - y) for x, y in zip(p, p_prev)])
+            pieces = math.ceil((travel + bow) / step)
+            for i in range(1, pieces):
+                ti = t_prev + (t - t_prev) * i / pieces
+                times.append(ti)
+                thetas.append(at(ti)[0])
             times.append(t)
             thetas.append(p)
             t_prev, p_prev = t, p
-        for e in extrema:
-            for t in (e.t_min, e.t_max):
-                if 1e-12 < t < duration - 1e-12:
-                    times.append(t)
-                    thetas.append(at(t)[0])
-        order = np.argsort(times, kind="stable")
-        return np.asarray(times)[order], np.asarray(thetas)[order]
+        return times, np.array(thetas)
 
-    def _check_trajectory(self, trajectory, extrema, pose, sign, start):
+    def _check_trajectory(self, trajectory, pose, sign, start):
         """Assembly along a trajectory; returns (failed, reason, end pose, end sign)."""
-        times, thetas = self._samples(trajectory, extrema, start)
+        times, thetas = self._samples(trajectory, start)
         poses = np.empty((len(times), 6))
         margins = np.empty((len(times), 2))
         params = self._params
@@ -1049,7 +1087,7 @@ class Streamer:
             if out:
                 reason = f"moving there from the current motion would leave the drive range: {out}"
                 continue
-            failed, why, _, _ = self._check_trajectory(trajectory, extrema, self._pose, self._sign, self._p)
+            failed, why, _, _ = self._check_trajectory(trajectory, self._pose, self._sign, self._p)
             if failed:
                 reason = f"moving there from the current motion would not keep the platform assembled: {why}"
                 break  # another synchronisation takes much the same path
@@ -1086,7 +1124,7 @@ class Streamer:
                 continue
             extrema = trajectory.position_extrema
             out, _ = self._range_reason(extrema)
-            failed, reason, _, _ = self._check_trajectory(trajectory, extrema, self._pose, self._sign, self._p)
+            failed, reason, _, _ = self._check_trajectory(trajectory, self._pose, self._sign, self._p)
             if out is None and not failed:
                 end = np.asarray(trajectory.at_time(trajectory.duration)[0])
                 self._segments = [_Segment(trajectory, self.time, trajectory.duration, end)]
@@ -1171,8 +1209,10 @@ class Streamer:
                 self._segments = []
             else:
                 p, v, a = seg.trajectory.at_time(t - seg.start)
-                # ruckig's rounding (1e-15) must not step outside an end of the range
-                self._p = np.minimum(np.maximum(np.array(p), self._lo), self._hi)
+                if min(p) < self._range_min or max(p) > self._range_max:
+                    # ruckig's rounding (1e-15) must not step outside an end of the range
+                    p = np.minimum(np.maximum(p, self._lo), self._hi)
+                self._p = np.array(p)
                 self._v = np.array(v)
                 self._a = np.array(a)
             bad, code, sign = self._config_check(self._p, self._pose, self._sign, max_iter=30)

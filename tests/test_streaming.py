@@ -509,3 +509,20 @@ def test_cli_udp_input(tmp_path):
 def test_drive_map_is_used_from_the_problem():
     dm = load_problem(STREAM_PROBLEMS[0]).stream.drive_map
     assert isinstance(dm, DriveMap)
+
+
+def test_target_ik_kernel_equals_the_core_ik():
+    """The streamer's one-pose IK is the core formula: same angles, same leg statuses."""
+    from rss_plan.streaming import _pose_ik
+
+    platform = Platform.paper().with_drive_limits((-1.2, 0.3))
+    rng = np.random.default_rng(5)
+    poses = np.c_[rng.uniform([-160, -160, 180], [160, 160, 320], (400, 3)), rng.uniform(-0.4, 0.4, (400, 3))]
+    core = ik(platform, poses[:, :3], poses[:, 3:])
+    theta, status = np.empty(6), np.empty(6, dtype=np.int8)
+    for j, pose in enumerate(poses):
+        ok = _pose_ik(platform.legs, pose, theta, status)
+        assert ok == bool(core.feasible[j])
+        assert np.array_equal(status, core.status[j])
+        assert np.allclose(theta, core.theta[j], atol=1e-12, equal_nan=True)
+    assert 0 < core.feasible.sum() < len(poses)

@@ -1,0 +1,104 @@
+"""Per-cycle cost of the online streamer against a bare 6-DOF ruckig update, same target stream.
+
+The stream: 1 kHz control, 100 Hz pose targets with velocity along a
+Lissajous figure (IK, drive rates, ruckig plan, range and assembly checks on
+every target), a burst of three targets every second and a bad target
+(NaN or out of reach) every 0.5 s. A cycle's cost is that of everything the
+streamer does in it: the submissions that arrive plus ``step()``. The
+baseline is ``Ruckig.update`` + ``pass_to_input`` on the same drive targets
+(precomputed), which knows nothing of range, assembly or bad input.
+Wall-clock latencies on a shared machine include preemption; the thread CPU
+time row shows the cost without it.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import ruckig
+from _bench import Row
+
+from rss_plan import MotionLimits, Platform, ik
+from rss_plan.streaming import Streamer
+
+
+def _targets(cycles: int):
+    """(cycle, position, rpy, velocity) of the stream, in order."""
+    out = []
+    for k in range(10, cycles, 10):
+        t = k * 1e-3
+        pos = np.array([35 * np.sin(1.2 * t), 25 * np.sin(2.4 * t), 250 + 8 * np.sin(0.8 * t)])
+        vel = np.array([42 * np.cos(1.2 * t), 60 * np.cos(2.4 * t), 6.4 * np.cos(0.8 * t)])
+        rpy = np.array([0.0, 0.0, 0.1 * np.sin(1.2 * t)])
+        out.append((k, pos, rpy, vel))
+        if k % 1000 == 0:
+            for dz in (1.0, 2.0, 3.0):
+                out.append((k, pos + [0, 0, dz], rpy, None))
+        if k % 500 == 0:
+            out.append((k, np.array([np.nan, 0, 250.0]) if k % 1000 else np.array([200.0, 0, 250.0]), rpy, None))
+    return out
+
+
+def _streamer_cycles(platform, limits, targets, cycles, clock):
+    s = Streamer(platform, limits, initial_pose=[0, 0, 250, 0, 0, 0])
+    cost = np.empty(cycles)
+    j = 0
+    for k in range(cycles):
+        t0 = clock()
+        while j < len(targets) and targets[j][0] == k:
+            _, pos, rpy, vel = targets[j]
+            s.submit_pose(pos, rpy, velocity=vel)
+            j += 1
+        s.step()
+        cost[k] = clock() - t0
+    return cost * 1e6
+
+
+def _ruckig_cycles(platform, limits, targets, cycles, clock):
+    thetas = {}
+    for k, pos, rpy, _ in targets:
+        r = ik(platform, pos, rpy)
+        if r.feasible:
+            thetas[k] = r.theta.tolist()
+    otg = ruckig.Ruckig(6, 1e-3)
+    inp, out = ruckig.InputParameter(6), ruckig.OutputParameter(6)
+    inp.current_position = ik(platform, [0, 0, 250.0]).theta.tolist()
+    inp.current_velocity = [0.0] * 6
+    inp.current_acceleration = [0.0] * 6
+    inp.target_position = inp.current_position
+    inp.max_velocity = limits.velocity.tolist()
+    inp.max_acceleration = limits.acceleration.tolist()
+    inp.max_jerk = limits.jerk.tolist()
+    cost = np.empty(cycles)
+    for k in range(cycles):
+        t0 = clock()
+        if k in thetas:
+            inp.target_position = thetas[k]
+        otg.update(inp, out)
+        out.pass_to_input(inp)
+        cost[k] = clock() - t0
+    return cost * 1e6
+
+
+def run(quick: bool = False) -> list[Row]:
+    platform = Platform.paper()
+    limits = MotionLimits(2.0, 20.0, 400.0)
+    cycles = 3000 if quick else 20000
+    targets = _targets(cycles)
+    _streamer_cycles(platform, limits, targets[:50], 500, time.perf_counter)  # compile and warm up
+    wall = _streamer_cycles(platform, limits, targets, cycles, time.perf_counter)
+    base = _ruckig_cycles(platform, limits, targets, cycles, time.perf_counter)
+    cpu = _streamer_cycles(platform, limits, targets, cycles, time.thread_time)
+    base_cpu = _ruckig_cycles(platform, limits, targets, cycles, time.thread_time)
+    with_target = np.zeros(cycles, dtype=bool)
+    with_target[[k for k, *_ in targets if k < cycles]] = True
+    rows = [
+        Row("stream cycle, 100 Hz targets, median", float(np.median(wall)), float(np.median(base)), "us"),
+        Row("stream cycle, p99", float(np.percentile(wall, 99)), float(np.percentile(base, 99)), "us", "<= 100 us"),
+        Row("stream cycle, max", float(wall.max()), float(base.max()), "us"),
+        Row("stream cycle, p99 thread CPU time", float(np.percentile(cpu, 99)), float(np.percentile(base_cpu, 99)), "us", "<= 100 us"),
+        Row("stream cycle with a new target, median", float(np.median(wall[with_target])), float(np.median(base[with_target])), "us"),
+        Row("stream cycle without one, median", float(np.median(wall[~with_target])), float(np.median(base[~with_target])), "us"),
+    ]
+    return rows
