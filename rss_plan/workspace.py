@@ -113,7 +113,7 @@ def _rotation9(kind, o):
     return m, ok
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _leg_constants(m, legs, lc):
     """The columns of lc that do not depend on the column."""
     for i in range(6):
@@ -135,7 +135,7 @@ def _leg_constants(m, legs, lc):
         lc[i, 17] = math.cos(legs[i, 13])
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _column_constants(m, legs, px, py, lc):
     """The columns of lc that depend on the column (x, y) = (px, py)."""
     for i in range(6):
@@ -149,7 +149,7 @@ def _column_constants(m, legs, px, py, lc):
         lc[i, 3] = dx * legs[i, 6] + dy * legs[i, 7]
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _leg_status(lc, i, pz):
     """LegStatus code of leg i at height pz: bit for bit the IK kernel's."""
     dz = lc[i, 4] + pz - lc[i, 5]
@@ -171,7 +171,7 @@ def _leg_status(lc, i, pz):
     return 0
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _first_failing(lc, pz):
     """(leg, status) of the first leg that fails at height pz, or (-1, 0)."""
     for i in range(6):
@@ -181,7 +181,7 @@ def _first_failing(lc, pz):
     return -1, 0
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _add(bp, n, z, lo, hi):
     if z >= lo and z <= hi:
         bp[n] = z
@@ -189,7 +189,7 @@ def _add(bp, n, z, lo, hi):
     return n
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _breakpoints(lc, i, zlo, zhi, tau, bp):
     """Heights in [zlo, zhi] where leg i's status can change, sorted into bp; returns their count."""
     n = 0
@@ -232,7 +232,8 @@ def _breakpoints(lc, i, zlo, zhi, tau, bp):
                 # branch: sigma sin(atan2(a, b) - phi) = -sin(psi) < -1e-3, so the leg's
                 # own angle stays at least 2e-3 rad from phi near there
                 b = zr + ez
-                if sigma * (a * cp - b * sp) < -1e-3 * math.sqrt(a * a + b * b):
+                other = sigma * (a * cp - b * sp)
+                if other < 0.0 and other * other > 1e-6 * (a * a + b * b):
                     continue
                 n = _add(bp, n, zr, zlo, zhi)
         if abs(e2) < tau:  # nearly tangent: the distance to C(phi) has a small minimum
@@ -247,50 +248,15 @@ def _breakpoints(lc, i, zlo, zhi, tau, bp):
     return n
 
 
-@numba.njit(cache=True, inline="always")
-def _append(ns, ne, nn, s, e):
-    if nn > 0 and ne[nn - 1] == s - 1:
-        ne[nn - 1] = e
-        return nn
-    ns[nn] = s
-    ne[nn] = e
-    return nn + 1
-
-
-@numba.njit(cache=True, inline="always")
-def _piece(lc, i, zs, p, q, run, cs, ce, nc, ns, ne, nn, counts):
-    """Classify leg i on grid indices p..q within the current intervals; append the feasible ones.
-
-    counts: [0] leg evaluations, [1] runs whose ends disagreed (evaluated point by point).
-    """
-    for c in range(nc):
-        s = max(p, cs[c])
-        e = min(q, ce[c])
-        if s > e:
-            continue
-        if run:
-            ok_s = _leg_status(lc, i, zs[s]) == 0
-            ok_e = ok_s if e == s else _leg_status(lc, i, zs[e]) == 0
-            counts[0] += 1 if e == s else 2
-            if ok_s == ok_e:
-                if ok_s:
-                    nn = _append(ns, ne, nn, s, e)
-                continue
-            counts[1] += 1
-        for k in range(s, e + 1):
-            counts[0] += 1
-            if _leg_status(lc, i, zs[k]) == 0:
-                nn = _append(ns, ne, nn, k, k)
-    return nn
-
-
 @numba.njit(cache=True)
-def _classify_column(lc, zs, step, guard, tau, order, bps, nbs, cs, ce, ns, ne, counts):
+def _classify_column(lc, zs, step, guard, tau, order, cut, bps, nbs, cs, ce, ns, ne, pieces, counts):
     """Feasible index intervals of one column, in cs/ce; returns their count.
 
     Legs are taken in ``order``; the legs that cut the column are moved to its
     front for the next column (neighbouring columns are cut by the same legs).
-    The breakpoints of each leg looked at are left in bps (6, 16), their counts in nbs.
+    The breakpoints of each leg looked at are left in bps (6, 16), their counts
+    in nbs. counts: [0] leg evaluations, [1] runs whose ends disagreed (so
+    evaluated point by point). pieces is scratch of shape (40, 3).
     """
     nz = zs.shape[0]
     z0 = zs[0]
@@ -298,17 +264,19 @@ def _classify_column(lc, zs, step, guard, tau, order, bps, nbs, cs, ce, ns, ne, 
     cs[0] = 0
     ce[0] = nz - 1
     size = nz
-    cut = np.zeros(6, dtype=np.bool_)
+    cut[:] = False
     for oi in range(6):
         i = order[oi]
         bp = bps[i]
-        # only breakpoints near the points still feasible matter (and for the refinement,
-        # those up to the next grid point outside them)
+        # only breakpoints near the points still feasible matter (and, for the
+        # refinement, those up to the next grid point outside them)
         zlo = zs[max(cs[0] - 1, 0)] - guard
         zhi = zs[min(ce[nc - 1] + 1, nz - 1)] + guard
         nb = _breakpoints(lc, i, zlo, zhi, tau, bp)
         nbs[i] = nb
-        nn = 0
+        # pieces of the column: runs between breakpoints (pieces[:, 2] = 1) and the
+        # guards around them (grid points within `guard` of a breakpoint, = 0)
+        npc = 0
         pos = 0
         for j in range(nb + 1):
             if j < nb:
@@ -317,12 +285,50 @@ def _classify_column(lc, zs, step, guard, tau, order, bps, nbs, cs, ce, ns, ne, 
             else:
                 glo = nz
                 ghi = nz - 1
-            if glo - 1 >= pos:  # the run before this breakpoint's guard
-                nn = _piece(lc, i, zs, pos, glo - 1, True, cs, ce, nc, ns, ne, nn, counts)
+            if glo - 1 >= pos:
+                pieces[npc, 0], pieces[npc, 1], pieces[npc, 2] = pos, glo - 1, 1
+                npc += 1
             gs = max(pos, glo)
-            if ghi >= gs:  # the guard: grid points near the breakpoint, each evaluated
-                nn = _piece(lc, i, zs, gs, ghi, False, cs, ce, nc, ns, ne, nn, counts)
+            if ghi >= gs:
+                pieces[npc, 0], pieces[npc, 1], pieces[npc, 2] = gs, ghi, 0
+                npc += 1
             pos = max(pos, ghi + 1)
+        # classify each piece within the intervals still feasible
+        nn = 0
+        c0 = 0
+        for pc in range(npc):
+            p, q, run = pieces[pc, 0], pieces[pc, 1], pieces[pc, 2]
+            while c0 < nc and ce[c0] < p:
+                c0 += 1
+            for c in range(c0, nc):
+                if cs[c] > q:
+                    break
+                lo = max(p, cs[c])
+                hi = min(q, ce[c])
+                if run == 1:
+                    ok_lo = _leg_status(lc, i, zs[lo]) == 0
+                    ok_hi = ok_lo
+                    counts[0] += 1
+                    if hi > lo:
+                        ok_hi = _leg_status(lc, i, zs[hi]) == 0
+                        counts[0] += 1
+                    if ok_lo == ok_hi:
+                        if ok_lo:
+                            if nn > 0 and ne[nn - 1] == lo - 1:
+                                ne[nn - 1] = hi
+                            else:
+                                ns[nn], ne[nn] = lo, hi
+                                nn += 1
+                        continue
+                    counts[1] += 1  # the ends disagree: the structure does not hold here
+                for k in range(lo, hi + 1):
+                    counts[0] += 1
+                    if _leg_status(lc, i, zs[k]) == 0:
+                        if nn > 0 and ne[nn - 1] == k - 1:
+                            ne[nn - 1] = k
+                        else:
+                            ns[nn], ne[nn] = k, k
+                            nn += 1
         new_size = 0
         for c in range(nn):
             cs[c] = ns[c]
@@ -333,26 +339,29 @@ def _classify_column(lc, zs, step, guard, tau, order, bps, nbs, cs, ce, ns, ne, 
         size = new_size
         if nc == 0:
             break
-    new_order = np.empty(6, dtype=np.int64)
+    # stable partition: the legs that cut first
     q = 0
-    for first in (True, False):
-        for oi in range(6):
-            if cut[oi] == first:
-                new_order[q] = order[oi]
-                q += 1
-    order[:] = new_order
+    for oi in range(6):
+        if cut[oi]:
+            leg = order[oi]
+            for r in range(oi, q, -1):
+                order[r] = order[r - 1]
+                cut[r] = cut[r - 1]
+            order[q] = leg
+            cut[q] = True
+            q += 1
     return nc
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _feasible(lc, z):
     leg, _ = _first_failing(lc, z)
     return leg < 0
 
 
 @numba.njit(cache=True)
-def _gather(bps, nbs, lo, hi, out):
-    """The breakpoints of all legs within [lo, hi], sorted into out; returns their count."""
+def _gather(bps, nbs, lo, hi, out, out_leg):
+    """The breakpoints of all legs within [lo, hi], sorted into out (their legs in out_leg); returns their count."""
     n = 0
     for i in range(6):
         for j in range(nbs[i]):
@@ -361,31 +370,38 @@ def _gather(bps, nbs, lo, hi, out):
                 q = n - 1
                 while q >= 0 and out[q] > v:
                     out[q + 1] = out[q]
+                    out_leg[q + 1] = out_leg[q]
                     q -= 1
                 out[q + 1] = v
+                out_leg[q + 1] = i
                 n += 1
     return n
 
 
 @numba.njit(cache=True)
-def _refine_one(lc, z_in, z_out, cand, nc, delta):
+def _refine_one(lc, z_in, z_out, cand, cand_leg, nc, delta):
     """The zone's boundary between a feasible z_in and an infeasible z_out, to within delta.
 
     The breakpoints between them are tried first, the one nearest z_out first,
     each verified by a feasible point delta inside it and an infeasible one
     delta outside; when none verifies, the bracket is bisected to 2 delta.
-    Returns (z, leg, status) of the first leg failing just outside.
+    Returns (z, leg, status, bisected): the leg failing just outside (the
+    breakpoint's own leg when it fails there, else the first that does).
     """
     up = 1.0 if z_out > z_in else -1.0
     lo_z, hi_z = min(z_in, z_out), max(z_in, z_out)
     for j in range(nc):
-        c = cand[nc - 1 - j] if up > 0 else cand[j]
+        jj = nc - 1 - j if up > 0 else j
+        c = cand[jj]
         if c < lo_z or c > hi_z:
             continue
         if _feasible(lc, c - up * delta):
+            st = _leg_status(lc, cand_leg[jj], c + up * delta)
+            if st != 0:
+                return c, cand_leg[jj], st, False
             leg, st = _first_failing(lc, c + up * delta)
             if leg >= 0:
-                return c, leg, st
+                return c, leg, st, False
     inside, outside = z_in, z_out
     while abs(outside - inside) > 2.0 * delta:
         mid = 0.5 * (inside + outside)
@@ -394,32 +410,37 @@ def _refine_one(lc, z_in, z_out, cand, nc, delta):
         else:
             outside = mid
     leg, st = _first_failing(lc, outside)
-    return 0.5 * (inside + outside), leg, st
+    return 0.5 * (inside + outside), leg, st, True
 
 
 @numba.njit(cache=True)
-def _refine_column(lc, zs, kb, kt, bps, nbs, delta, cand, zr, bind, ix, iy):
+def _refine_column(lc, zs, kb, kt, bps, nbs, delta, cand, cand_leg, zr, bind, ix, iy):
+    """Refined bounds and bindings of one column; returns the number of bisections."""
     nz = zs.shape[0]
+    bisections = 0
     if kt == nz - 1:
         zr[ix, iy, 1] = zs[kt]
         bind[ix, iy, 2] = 0
         bind[ix, iy, 3] = 5
     else:
-        n = _gather(bps, nbs, zs[kt], zs[kt + 1], cand)
-        z, leg, st = _refine_one(lc, zs[kt], zs[kt + 1], cand, n, delta)
+        n = _gather(bps, nbs, zs[kt], zs[kt + 1], cand, cand_leg)
+        z, leg, st, bis = _refine_one(lc, zs[kt], zs[kt + 1], cand, cand_leg, n, delta)
         zr[ix, iy, 1] = z
         bind[ix, iy, 2] = leg + 1
         bind[ix, iy, 3] = st
+        bisections += bis
     if kb == 0:
         zr[ix, iy, 0] = zs[0]
         bind[ix, iy, 0] = 0
         bind[ix, iy, 1] = 5
     else:
-        n = _gather(bps, nbs, zs[kb - 1], zs[kb], cand)
-        z, leg, st = _refine_one(lc, zs[kb], zs[kb - 1], cand, n, delta)
+        n = _gather(bps, nbs, zs[kb - 1], zs[kb], cand, cand_leg)
+        z, leg, st, bis = _refine_one(lc, zs[kb], zs[kb - 1], cand, cand_leg, n, delta)
         zr[ix, iy, 0] = z
         bind[ix, iy, 0] = leg + 1
         bind[ix, iy, 1] = st
+        bisections += bis
+    return bisections
 
 
 @numba.njit(cache=True, parallel=True)
@@ -431,17 +452,21 @@ def _zone_fast(xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix0, ix1, m
         bps = np.empty((6, 16))
         nbs = np.zeros(6, dtype=np.int64)
         cand = np.empty(96)
+        cand_leg = np.empty(96, dtype=np.int64)
+        bisections = 0
         cs = np.empty(nz + 1, dtype=np.int64)
         ce = np.empty(nz + 1, dtype=np.int64)
         ns = np.empty(nz + 1, dtype=np.int64)
         ne = np.empty(nz + 1, dtype=np.int64)
         counts = np.zeros(2, dtype=np.int64)
         order = np.arange(6)
+        cut = np.zeros(6, dtype=np.bool_)
+        pieces = np.empty((40, 3), dtype=np.int64)
         holes = 0
         for iy in range(ny):
             _column_constants(m, legs, xs[ix], ys[iy], lc)
             nbs[:] = 0
-            nc = _classify_column(lc, zs, step, guard, tau, order, bps, nbs, cs, ce, ns, ne, counts)
+            nc = _classify_column(lc, zs, step, guard, tau, order, cut, bps, nbs, cs, ce, ns, ne, pieces, counts)
             if nc == 0:
                 lowest[ix, iy] = -1
                 highest[ix, iy] = -1
@@ -454,10 +479,11 @@ def _zone_fast(xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix0, ix1, m
             if nc > 1:
                 holes += 1
             if refine:
-                _refine_column(lc, zs, cs[0], ce[nc - 1], bps, nbs, delta, cand, zr, bind, ix, iy)
+                bisections += _refine_column(lc, zs, cs[0], ce[nc - 1], bps, nbs, delta, cand, cand_leg, zr, bind, ix, iy)
         stats[ix, 0] = counts[0]
         stats[ix, 1] = counts[1]
         stats[ix, 2] = holes
+        stats[ix, 3] = bisections
 
 
 @numba.njit(cache=True, parallel=True)
@@ -469,6 +495,8 @@ def _zone_sweep(xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, 
         bps = np.empty((6, 16))
         nbs = np.zeros(6, dtype=np.int64)
         cand = np.empty(96)
+        cand_leg = np.empty(96, dtype=np.int64)
+        bisections = 0
         evaluations = 0
         holes = 0
         for iy in range(ny):
@@ -496,10 +524,11 @@ def _zone_sweep(xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, 
             if refine and lo >= 0:
                 for i in range(6):
                     nbs[i] = _breakpoints(lc, i, zs[0] - guard, zs[nz - 1] + guard, tau, bps[i])
-                _refine_column(lc, zs, lo, hi, bps, nbs, delta, cand, zr, bind, ix, iy)
+                bisections += _refine_column(lc, zs, lo, hi, bps, nbs, delta, cand, cand_leg, zr, bind, ix, iy)
         stats[ix, 0] = evaluations
         stats[ix, 1] = 0
         stats[ix, 2] = holes
+        stats[ix, 3] = bisections
 
 
 # ---------------------------------------------------------------------------
@@ -556,6 +585,11 @@ class WorkspaceResult:
         evaluated point by point (0 for the sweep).
     multi_interval_columns : int
         Columns whose feasible heights are not one interval.
+    bisections : int
+        Refined bounds found by plain bisection because no breakpoint between
+        the two grid points verified.
+    platform_name : str
+        The platform's name.
     """
 
     x: np.ndarray
@@ -579,6 +613,7 @@ class WorkspaceResult:
     evaluations: int = 0
     fallback_runs: int = 0
     multi_interval_columns: int = 0
+    bisections: int = 0
     platform_name: str = field(default="custom")
 
     def __post_init__(self) -> None:
@@ -637,6 +672,22 @@ class WorkspaceResult:
             raise ValueError(f"z = {z} mm is outside the grid's z range [{self.z[0]}, {self.z[-1]}] mm")
         return int(np.clip(np.rint((z - self.z[0]) / self.step), 0, len(self.z) - 1))
 
+    def binding_counts(self) -> dict:
+        """Columns per binding condition, for the upper and the lower bound.
+
+        Returns
+        -------
+        dict
+            ``{"upper": {name: count}, "lower": {name: count}}`` over the
+            columns that hold a feasible point (names of :class:`Binding`, lower case).
+        """
+        found = np.isfinite(self.z_max_grid)
+        out = {}
+        for side, codes in (("upper", self.upper_binding), ("lower", self.lower_binding)):
+            values, counts = np.unique(codes[found], return_counts=True)
+            out[side] = {Binding(int(v)).name.lower(): int(c) for v, c in zip(values, counts, strict=True)}
+        return out
+
     def summary(self) -> dict:
         """Plain numbers for JSON: counts, volume, ranges, timing."""
         def span(a):
@@ -663,6 +714,8 @@ class WorkspaceResult:
             "evaluations": self.evaluations,
             "fallback_runs": self.fallback_runs,
             "multi_interval_columns": self.multi_interval_columns,
+            "bisections": self.bisections,
+            "binding_columns": self.binding_counts() if self.refined else None,
             "seconds": self.seconds,
         }
 
@@ -705,6 +758,7 @@ class WorkspaceResult:
             evaluations=np.int64(self.evaluations),
             fallback_runs=np.int64(self.fallback_runs),
             multi_interval_columns=np.int64(self.multi_interval_columns),
+            bisections=np.int64(self.bisections),
             platform_name=np.str_(self.platform_name),
         )
         return path
@@ -733,6 +787,7 @@ class WorkspaceResult:
                 evaluations=int(data["evaluations"]),
                 fallback_runs=int(data["fallback_runs"]),
                 multi_interval_columns=int(data["multi_interval_columns"]),
+                bisections=int(data["bisections"]),
                 platform_name=str(data["platform_name"]),
             )
 
@@ -890,7 +945,7 @@ def workspace(
     highest = np.empty((nx, ny), dtype=np.int64)
     zr = np.full((nx, ny, 2), np.nan)
     bind = np.zeros((nx, ny, 4), dtype=np.int8)
-    stats = np.zeros((nx, 3), dtype=np.int64)
+    stats = np.zeros((nx, 4), dtype=np.int64)
     chunk = nx if not progress else max(4 * numba.get_num_threads(), -(-nx // 40))
     from tqdm import tqdm
 
@@ -913,7 +968,7 @@ def workspace(
         z_min_grid=z_min_grid, z_max_grid=z_max_grid, z_min=zr[:, :, 0], z_max=zr[:, :, 1],
         lower_leg=bind[:, :, 0], lower_binding=bind[:, :, 1], upper_leg=bind[:, :, 2], upper_binding=bind[:, :, 3],
         seconds=seconds, method=method, refined=bool(refine), evaluations=int(totals[0]),
-        fallback_runs=int(totals[1]), multi_interval_columns=int(totals[2]), platform_name=platform.name,
+        fallback_runs=int(totals[1]), multi_interval_columns=int(totals[2]), bisections=int(totals[3]), platform_name=platform.name,
     )
     log.info("workspace: %s in %.3f s (%s, %d fallback runs)", result.message, seconds, method, result.fallback_runs)
     return result

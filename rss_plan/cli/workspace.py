@@ -1,0 +1,101 @@
+"""``rss-plan workspace``: the operating area zone of a problem's ``[workspace]`` grid."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+import numpy as np
+
+from ..geometry import Platform
+from ..problem import WorkspaceSpec, load_problem
+from ..workspace import Binding, WorkspaceStatus, workspace
+from ._common import dump_json
+
+__all__ = ["register", "ORDER"]
+
+ORDER = 20
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "workspace",
+        help="operating area zone on a grid (paper Figs. 4-6)",
+        description="Classify every grid point of the problem's [workspace] (default: the paper's grid, "
+        "x, y in [-130, 130], z in [210, 290] mm, step 0.5 mm, zero orientation) exactly as the per-point "
+        "IK does: all six legs close (C1) within the drive range (C2). Exit 0 when some point is feasible, "
+        "1 when none is, 2 for input errors.",
+    )
+    p.add_argument("problem", nargs="?", metavar="PROBLEM", help="problem file (TOML); its [platform], [limits] theta_deg "
+                   "and [workspace] are used (default: paper Table I and the paper's grid)")
+    p.add_argument("--step", type=float, metavar="MM", help="grid step [mm] (overrides [workspace] step)")
+    p.add_argument("--orientation-deg", type=float, nargs=3, metavar=("ROLL", "PITCH", "YAW"),
+                   help="fixed orientation [deg] (overrides [workspace] orientation_deg)")
+    p.add_argument("--out", metavar="FILE.npz", help="write the mask, axes, bounds and bindings as named arrays")
+    p.add_argument("--plots", metavar="DIR", help="write the figures: 3D zone, upper and lower bound contours, z slices")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a text summary")
+    p.add_argument("--method", choices=("fast", "sweep"), default="fast",
+                   help="fast: per-column breakpoints, verified (default); sweep: every grid point")
+    p.add_argument("--no-refine", action="store_true", help="skip the refined bounds and their binding conditions")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress bar on stderr for runs over a second (default: on, off with --json)")
+    p.set_defaults(func=_workspace)
+
+
+def _fmt_range(values) -> str:
+    return f"{values[0]:g} .. {values[1]:g} mm" if values[0] is not None else "none"
+
+
+def _workspace(args) -> int:
+    if args.problem:
+        problem = load_problem(args.problem)
+        platform, spec = problem.platform, problem.workspace
+    else:
+        platform, spec = Platform.paper(), WorkspaceSpec()
+    step = spec.step if args.step is None else args.step
+    if not (math.isfinite(step) and step > 0):
+        print(f"rss-plan workspace: error: --step must be a positive number of mm, got {step}", file=sys.stderr)
+        return 2
+    rpy = np.radians(args.orientation_deg) if args.orientation_deg is not None else np.asarray(spec.orientation)
+    progress = (not args.json) if args.progress is None else args.progress
+    try:
+        result = workspace(platform, spec.x, spec.y, spec.z, step, rpy, progress,
+                           method=args.method, refine=not args.no_refine)
+    except ValueError as exc:
+        print(f"rss-plan workspace: error: {exc}", file=sys.stderr)
+        return 2
+    files = {}
+    if args.out:
+        files["npz"] = str(result.save(args.out))
+    if args.plots:
+        from ..plots.workspace import workspace_figures
+
+        files["plots"] = [str(f) for f in workspace_figures(result, args.plots)]
+    summary = result.summary()
+    if args.json:
+        print(dump_json({**summary, "platform": platform.name, "files": files}))
+    else:
+        nx, ny, nz = result.shape
+        print(f"operating area zone: platform {platform.name}, roll pitch yaw = "
+              f"{np.round(np.degrees(result.orientation), 6).tolist()} deg")
+        print(f"grid: x {_fmt_range(summary['x_mm'])}, y {_fmt_range(summary['y_mm'])}, z {_fmt_range(summary['z_mm'])}, "
+              f"step {result.step:g} mm: {nx} x {ny} x {nz} = {result.total_points:,} points")
+        print(f"feasible: {result.count:,} points ({100 * result.fraction:.2f} %), volume {result.volume:.6g} mm^3 "
+              f"({result.volume / 1e3:.1f} cm^3)")
+        kind = "refined" if result.refined else "grid"
+        for side, key in (("upper bound z_max", "z_max"), ("lower bound z_min", "z_min")):
+            rng = summary[f"{key}_range_mm" if result.refined else f"{key}_grid_range_mm"]
+            line = f"{side} ({kind}): {_fmt_range(rng)}"
+            if result.refined and result.count:
+                counts = summary["binding_columns"]["upper" if key == "z_max" else "lower"]
+                cols = sum(counts.values())
+                parts = [f"{Binding[name.upper()].reason} {100 * c / cols:.1f} %" for name, c in counts.items()]
+                line += "; set by: " + ", ".join(parts)
+            print(line)
+        print(f"time: {result.seconds:.3f} s ({result.method}, {result.evaluations:,} leg evaluations, "
+              f"{result.fallback_runs} runs evaluated point by point, {result.multi_interval_columns} columns "
+              f"with more than one interval)")
+        for name, value in files.items():
+            print(f"wrote {name}: {value if isinstance(value, str) else ', '.join(value)}")
+    return 0 if result.status is WorkspaceStatus.FOUND else 1
