@@ -595,6 +595,8 @@ class _Target:
     sign: float
     tag: object
     brake: object  # ruckig.Trajectory from the target state, or None at rest
+    theta_list: list
+    omega_list: list
 
 
 @dataclass(eq=False)
@@ -703,6 +705,10 @@ class Streamer:
         self._inp.max_velocity = limits.velocity.tolist()
         self._inp.max_acceleration = limits.acceleration.tolist()
         self._inp.max_jerk = limits.jerk.tolist()
+        self._inp.target_acceleration = [0.0] * N_LEGS
+        self._control = self._inp.control_interface
+        self._sync = self._inp.synchronization
+        self._zeros = [0.0] * N_LEGS
         self._params = _chain_params(self._length, 1e-10, _SAMPLE_TOL, 60, self.min_crank_rod_margin, self.min_platform_margin, 0.0, False)
         self._one_theta = np.empty((1, N_LEGS))
         self._leg_status = np.empty(N_LEGS, dtype=np.int8)
@@ -714,6 +720,7 @@ class Streamer:
         self._p = target.theta.copy()
         self._v = np.zeros(N_LEGS)
         self._a = np.zeros(N_LEGS)
+        self._pl, self._vl, self._al = self._p.tolist(), self._zeros, self._zeros
         self._pose = target.pose.copy()
         self._sign = target.sign
         self._segments: list[_Segment] = []
@@ -829,7 +836,7 @@ class Streamer:
             return None, reason
         brake = None
         if any(omega_list):
-            brake = self._brake_trajectory(theta, omega, np.zeros(N_LEGS), ruckig.Synchronization.No)
+            brake = self._brake_trajectory(theta.tolist(), omega_list, self._zeros, ruckig.Synchronization.No)
             if isinstance(brake, str):
                 return None, f"braking after the target velocity: {brake}"
             extrema = brake.position_extrema
@@ -839,7 +846,10 @@ class Streamer:
             bad, reason, _, _ = self._check_trajectory(brake, pose, sign, theta)
             if bad:
                 return None, f"braking after the target velocity: {reason}"
-        return _Target(_ro(theta), _ro(omega), _ro(pose), sign, tag, brake), None
+        theta_list = theta.tolist()
+        for arr in (theta, omega, pose):
+            arr.setflags(write=False)
+        return _Target(theta, omega, pose, sign, tag, brake, theta_list, omega_list), None
 
     def _pose_target(self, pose, twist, tag):
         pose = np.asarray(pose, dtype=float)
@@ -876,7 +886,7 @@ class Streamer:
         return f"unreachable: {code.reason}"
 
     def _theta_target(self, theta, omega, tag, guess):
-        theta = np.asarray(theta, dtype=float)
+        theta = np.array(theta, dtype=float)  # a copy: it is made read-only below
         if not np.isfinite(theta).all():
             return None, "non-finite value in theta"
         low, high = theta < self._lo, theta > self._hi
@@ -893,7 +903,7 @@ class Streamer:
         pose = self._one_pose[0].copy()
         if omega is None:
             omega = np.zeros(N_LEGS)
-        omega = np.asarray(omega, dtype=float)
+        omega = np.array(omega, dtype=float)
         if not np.isfinite(omega).all():
             return None, "non-finite value in omega"
         return self._finish_target(theta, omega, pose, sign, tag)
@@ -1004,16 +1014,18 @@ class Streamer:
         return None, None
 
     def _calculate(self, p, v, a, control, target_p, target_v, sync):
+        """A ruckig trajectory from state (p, v, a) (lists or arrays), or the reason it failed."""
         inp = self._inp
-        inp.current_position = p.tolist()
-        inp.current_velocity = v.tolist()
-        inp.current_acceleration = a.tolist()
-        inp.control_interface = control
-        inp.synchronization = sync
+        inp.current_position = p
+        inp.current_velocity = v
+        inp.current_acceleration = a
+        if self._control != control:
+            inp.control_interface = self._control = control
+        if self._sync != sync:
+            inp.synchronization = self._sync = sync
         if target_p is not None:
-            inp.target_position = target_p.tolist()
-        inp.target_velocity = target_v.tolist()
-        inp.target_acceleration = [0.0] * N_LEGS
+            inp.target_position = target_p
+        inp.target_velocity = target_v
         trajectory = ruckig.Trajectory(N_LEGS)
         try:
             result = self._otg.calculate(inp, trajectory)
@@ -1024,7 +1036,7 @@ class Streamer:
         return trajectory
 
     def _brake_trajectory(self, p, v, a, sync):
-        return self._calculate(p, v, a, ruckig.ControlInterface.Velocity, None, np.zeros(N_LEGS), sync)
+        return self._calculate(p, v, a, ruckig.ControlInterface.Velocity, None, self._zeros, sync)
 
     def _samples(self, trajectory, start):
         """Times and drive angles of a plan to check, in time order, the end included.
@@ -1078,7 +1090,9 @@ class Streamer:
         reason = "no plan"
         syncs = (ruckig.Synchronization.Time, ruckig.Synchronization.No)
         for sync in syncs:
-            trajectory = self._calculate(self._p, self._v, self._a, ruckig.ControlInterface.Position, target.theta, target.omega, sync)
+            trajectory = self._calculate(
+                self._pl, self._vl, self._al, ruckig.ControlInterface.Position, target.theta_list, target.omega_list, sync
+            )
             if isinstance(trajectory, str):
                 reason = trajectory
                 continue
@@ -1119,7 +1133,7 @@ class Streamer:
         self._braking = True
         self._status = StreamStatus.STOPPING
         for sync in (ruckig.Synchronization.No, ruckig.Synchronization.Time):
-            trajectory = self._brake_trajectory(self._p, self._v, self._a, sync)
+            trajectory = self._brake_trajectory(self._pl, self._vl, self._al, sync)
             if isinstance(trajectory, str):
                 continue
             extrema = trajectory.position_extrema
@@ -1206,12 +1220,14 @@ class Streamer:
                 self._p = seg.end_theta.copy()
                 self._v = np.zeros(N_LEGS)
                 self._a = np.zeros(N_LEGS)
+                self._pl, self._vl, self._al = self._p.tolist(), self._zeros, self._zeros
                 self._segments = []
             else:
                 p, v, a = seg.trajectory.at_time(t - seg.start)
                 if min(p) < self._range_min or max(p) > self._range_max:
                     # ruckig's rounding (1e-15) must not step outside an end of the range
-                    p = np.minimum(np.maximum(p, self._lo), self._hi)
+                    p = np.minimum(np.maximum(p, self._lo), self._hi).tolist()
+                self._pl, self._vl, self._al = p, v, a
                 self._p = np.array(p)
                 self._v = np.array(v)
                 self._a = np.array(a)
