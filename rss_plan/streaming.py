@@ -102,7 +102,7 @@ _SAMPLE_TOL = 1e-4  # mm: closure tolerance of intermediate plan samples (the ma
 class StreamStatus(enum.IntEnum):
     """What the streamer is doing at a setpoint."""
 
-    IDLE = 0  # at rest on the last accepted target
+    IDLE = 0  # at rest on the last accepted target (past it, where the brake ended, if it had a velocity)
     MOVING = 1  # on the way to a target
     STOPPING = 2  # braking after a stop request or a target timeout
     STOPPED = 3  # at rest after a stop; a stop request needs resume()

@@ -492,9 +492,16 @@ def test_cli_udp_input(tmp_path):
     result = {}
     out = tmp_path / "o.jsonl"
     args = ["stream", str(STREAM_PROBLEMS[0]), "--udp", str(port), "--out", str(out)]
-    thread = threading.Thread(target=lambda: result.setdefault("code", cli_main(args)))
+    thread = threading.Thread(target=lambda: result.setdefault("code", cli_main(args)), daemon=True)
     thread.start()
-    time.sleep(0.5)
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline:  # wait until the stream has bound its port
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+            try:
+                probe.bind(("127.0.0.1", port))
+            except OSError:
+                break
+        time.sleep(0.05)
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx:
         tx.sendto(b'{"t": 0, "pose": [5, 0, 250, 0, 0, 0]}\nbad line\n', ("127.0.0.1", port))
         time.sleep(0.1)
@@ -526,3 +533,18 @@ def test_target_ik_kernel_equals_the_core_ik():
         assert np.array_equal(status, core.status[j])
         assert np.allclose(theta, core.theta[j], atol=1e-12, equal_nan=True)
     assert 0 < core.feasible.sum() < len(poses)
+
+
+def test_cli_reads_stdin_and_writes_stdout():
+    import subprocess
+    import sys
+
+    lines = '{"t": 0, "pose": [5, 0, 250, 0, 0, 0]}\n{"t": 0.01, "theta": [0, 0]}\n'
+    done = subprocess.run(
+        [sys.executable, "-m", "rss_plan", "stream", str(STREAM_PROBLEMS[0])], input=lines, capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    cycles, events = _parse_output(done.stdout)
+    assert events[0]["event"] == "rejected" and events[0]["line"] == 2
+    assert "2 lines read: 1 accepted, 1 rejected (wrong length 1)" in done.stderr
+    assert cycles[-1]["omega"] == [0.0] * 6
