@@ -78,6 +78,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 import ruckig
+from scipy.spatial.transform import Rotation
 
 from .geometry import N_LEGS, MotionLimits, Platform
 from .kinematics import LegStatus
@@ -915,8 +916,9 @@ class Streamer:
         ----------
         position : array_like, shape (3,)
             Platform centre O [mm].
-        orientation : array_like, shape (3,), optional
-            Roll, pitch, yaw [rad]; default zero.
+        orientation : array_like or Rotation, optional
+            Roll, pitch, yaw (3,) [rad], a quaternion (4,) (x, y, z, w), a
+            rotation matrix (3, 3) or a scipy ``Rotation``; default zero.
         velocity : array_like, shape (3,), optional
             Velocity of O at the target [mm/s]; default zero (stop there).
         angular_velocity : array_like, shape (3,), optional
@@ -943,7 +945,9 @@ class Streamer:
         'unreachable: leg 1 rod too short to close (C1)'
         """
         position = _vector(position, 3, "position")
-        orientation = np.zeros(3) if orientation is None else _vector(orientation, 3, "orientation")
+        orientation, reason = _rpy(orientation)
+        if reason:
+            return Verdict(TargetStatus.REJECTED, reason, tag)
         twist = None
         if velocity is not None or angular_velocity is not None:
             v = np.zeros(3) if velocity is None else _vector(velocity, 3, "velocity")
@@ -1266,6 +1270,31 @@ class Streamer:
         for arr in (self._p, self._v, self._a, self._pose):
             arr.setflags(write=False)
         return Setpoint(self.time, self._p, self._v, self._a, self._pose[:3], self._pose[3:], self._status, assembled)
+
+
+def _rpy(orientation):
+    """Roll, pitch, yaw (3,) of any orientation CONVENTIONS accepts, or the reason it is invalid."""
+    if orientation is None:
+        return np.zeros(3), None
+    if isinstance(orientation, Rotation):
+        if not orientation.single:
+            raise ValueError("expected a single Rotation as the orientation, got a stack")
+        return orientation.as_euler("xyz"), None
+    try:
+        arr = np.asarray(orientation, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"expected the orientation as numbers, got {orientation!r}") from None
+    if arr.shape == (3,):
+        return arr, None
+    if arr.shape not in ((4,), (3, 3)):
+        raise ValueError(f"expected an orientation of shape (3,) (rpy), (4,) (quaternion) or (3, 3) (matrix), got {arr.shape}")
+    if not np.isfinite(arr).all():
+        return None, "non-finite value in the orientation"
+    try:
+        rot = Rotation.from_quat(arr) if arr.shape == (4,) else Rotation.from_matrix(arr)
+    except ValueError as exc:
+        return None, f"invalid orientation: {exc}"
+    return rot.as_euler("xyz"), None
 
 
 def _vector(values, length: int, name: str) -> np.ndarray:

@@ -548,3 +548,23 @@ def test_cli_reads_stdin_and_writes_stdout():
     assert events[0]["event"] == "rejected" and events[0]["line"] == 2
     assert "2 lines read: 1 accepted, 1 rejected (wrong length 1)" in done.stderr
     assert cycles[-1]["omega"] == [0.0] * 6
+
+
+def test_orientation_in_any_form():
+    from scipy.spatial.transform import Rotation
+
+    platform = Platform.paper()
+    rpy = np.array([0.05, -0.04, 0.1])
+    rot = Rotation.from_euler("xyz", rpy)
+    thetas = []
+    for orientation in (rpy, rot, rot.as_quat(), rot.as_matrix()):
+        s = Streamer(platform, LIMITS)
+        verdict = s.submit_pose([10.0, 0.0, 250.0], orientation)
+        assert verdict.accepted
+        thetas.append(verdict.theta)
+    assert np.abs(np.array(thetas) - thetas[0]).max() < 1e-12
+    s = Streamer(platform, LIMITS)
+    assert s.submit_pose([10.0, 0.0, 250.0], [0, 0, 0, 0]).reason.startswith("invalid orientation")
+    assert s.submit_pose([10.0, 0.0, 250.0], [0, 0, math.nan, 1]).reason == "non-finite value in the orientation"
+    with pytest.raises(ValueError, match=r"orientation of shape \(3,\) \(rpy\), \(4,\)"):
+        s.submit_pose([10.0, 0.0, 250.0], [0, 0])
