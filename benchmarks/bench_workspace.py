@@ -59,8 +59,8 @@ def run(quick: bool = False) -> list[Row]:
     workspace(platform, x=(-5, 5), y=(-5, 5), z=(240, 260), step=5.0)  # compile
     workspace(platform, x=(-5, 5), y=(-5, 5), z=(240, 260), step=5.0, method="sweep")
 
-    fast = best_time(lambda: workspace(platform, **PAPER, step=step, refine=False))
-    refined = best_time(lambda: workspace(platform, **PAPER, step=step))
+    fast = best_time(lambda: workspace(platform, **PAPER, step=step, refine=False), repeat=5)
+    refined = best_time(lambda: workspace(platform, **PAPER, step=step), repeat=5)
     tracemalloc.start()
     result = workspace(platform, **PAPER, step=step)
     _, peak = tracemalloc.get_traced_memory()

@@ -100,9 +100,11 @@ class WorkspaceStatus(enum.Enum):
 # ---------------------------------------------------------------------------
 # Per-column, per-leg constants (a row of `lc`): dx, dy, dx^2 + dy^2, a = d . u,
 # the rotated joint's z (m6 bx + m7 by + m8 bz), A_z, sigma, l1, l2, theta_lo,
-# theta_hi, ez (b = z + ez), u_x, u_y, sin and cos of theta_lo and theta_hi.
-# Only the first eleven enter the status.
-_NC = 18
+# theta_hi, ez (b = z + ez), u_x, u_y, sin and cos of theta_lo and theta_hi, and
+# 1.0 where the drive range is exactly [-pi/2, pi/2]. Only columns 2-10 and 18
+# enter the status.
+_NC = 19
+_HALF_PI = math.pi / 2
 
 
 @numba.njit(cache=True)
@@ -133,6 +135,7 @@ def _leg_constants(m, legs, lc):
         lc[i, 15] = math.cos(legs[i, 12])
         lc[i, 16] = math.sin(legs[i, 13])
         lc[i, 17] = math.cos(legs[i, 13])
+        lc[i, 18] = 1.0 if legs[i, 12] == -_HALF_PI and legs[i, 13] == _HALF_PI else 0.0
 
 
 @numba.njit(cache=True)
@@ -163,7 +166,17 @@ def _leg_status(lc, i, pz):
     if q2 < 0.0:
         return 1 if k > 0.0 else 2
     qq = math.sqrt(q2)
-    t = math.atan2(a * k - sigma * b * qq, b * k + sigma * a * qq)
+    y = a * k - sigma * b * qq
+    x = b * k + sigma * a * qq
+    if lc[i, 18] != 0.0:
+        # drive range exactly [-pi/2, pi/2] (as floats): where x is clearly nonzero the
+        # kernel's t = atan2(y, x) is at least 1e-9 rad inside or outside it, so its
+        # comparisons are known without computing t; near x = 0, compute it
+        if x > 1e-9 * abs(y):
+            return 0
+        if x < -1e-9 * abs(y) and y != 0.0:
+            return 4 if y > 0.0 else 3
+    t = math.atan2(y, x)
     if t < lc[i, 9]:
         return 3
     if t > lc[i, 10]:

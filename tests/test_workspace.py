@@ -155,7 +155,7 @@ def test_columns_with_several_intervals_match_ik(paper):
 def test_run_whose_ends_disagree_is_evaluated_point_by_point(paper):
     """The structure check: a run spanning a transition is not filled from its ends."""
     zs = grid_axis(210.0, 290.0, 0.5)
-    lc = np.empty((6, 18))
+    lc = np.empty((6, 19))
     _leg_constants(np.eye(3).ravel(), paper.legs, lc)
     _column_constants(np.eye(3).ravel(), paper.legs, 0.0, 0.0, lc)
     args = dict(order=np.arange(6), cut=np.zeros(6, dtype=bool), bps=np.empty((6, 16)), nbs=np.zeros(6, dtype=np.int64),
@@ -182,6 +182,30 @@ def test_run_whose_ends_disagree_is_evaluated_point_by_point(paper):
     for c in range(nc):
         got[args["cs"][c]:args["ce"][c] + 1] = True
     np.testing.assert_array_equal(got, expected)
+
+
+def test_points_within_1e_10_mm_of_the_zone_boundary_match_ik(paper):
+    """Right at C1 and C2 boundaries (theta = -pi/2 within ~1e-12 rad), point for point."""
+    coarse = workspace(paper, **PAPER, step=8.0)
+    found = np.isfinite(coarse.z_max_grid)
+    for binding, bound in ((coarse.lower_binding, coarse.z_min), (coarse.upper_binding, coarse.z_max)):
+        for code in (Binding.BELOW_LIMIT, Binding.ROD_TOO_SHORT):
+            i, j = np.argwhere(found & (binding == code))[::7][:4].T
+            for x, y, zb in zip(coarse.x[i], coarse.y[j], bound[i, j], strict=True):
+                for method in ("fast", "sweep"):
+                    r = workspace(paper, x=(x, x), y=(y, y), z=(zb - 2e-10, zb + 2e-10), step=2e-12, method=method)
+                    expected = ik_mask(paper, r)
+                    assert expected.any() and not expected.all()
+                    np.testing.assert_array_equal(r.mask, expected)
+
+
+def test_progress_bar_chunks_give_the_same_result(paper, capsys):
+    plain = workspace(paper, **PAPER, step=2.0)
+    chunked = workspace(paper, **PAPER, step=2.0, progress=True)
+    np.testing.assert_array_equal(chunked.mask, plain.mask)
+    np.testing.assert_array_equal(chunked.z_max, plain.z_max)
+    np.testing.assert_array_equal(chunked.lower_binding, plain.lower_binding)
+    assert chunked.evaluations == plain.evaluations
 
 
 # ---------------------------------------------------------------------------
