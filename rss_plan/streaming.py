@@ -60,10 +60,12 @@ drive range if the running plan did not; it is checked for assembly like any
 plan (falling back to a synchronised brake, and last to the running plan,
 which ends at rest).
 
-Cost: a cycle without a new target is a ruckig ``at_time`` plus one
-forward-kinematics step (about 10 us in all); a new target adds ruckig's
-calculation and the sampled check (tens of us for the short moves of a
-stream). ``benchmarks/bench_streaming.py`` measures it.
+Cost (``benchmarks/bench_streaming.py``, a 100 Hz stream of poses with
+velocities at 1 kHz, on the project's shared 2-core machine): a cycle without
+a new target is a ruckig ``at_time`` plus one forward-kinematics step, about
+8 us; a cycle with a new target about 70 us (ruckig's time-synchronised
+calculation alone is about 12 us of it, the brake past a velocity target and
+the two sampled checks most of the rest); p99 over the stream about 80 us.
 
 Units: rad, rad/s, rad/s^2, mm, s; poses as in ``CONVENTIONS.md``.
 """
