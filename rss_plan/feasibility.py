@@ -1,0 +1,446 @@
+"""Continuous feasibility check of a task path (paper conditions C1 and C2).
+
+A pose is feasible when every leg closes (C1, ``|k| <= rho``) and every drive
+angle lies within its range (C2), see ``CONVENTIONS.md``. Along a task path
+``p(s)`` this module checks both, optionally with a drive margin (kept from
+each limit) and a singularity margin (smallest crank-rod angle,
+:attr:`rss_plan.JacobianResult.crank_rod_margin`), on the whole continuous
+path and not only at its waypoints:
+
+1. the path is sampled with a step of at most ``resolution`` in s (and at
+   every waypoint), so every violated stretch longer than ``resolution`` is
+   found;
+2. each change between violated and not violated, per leg and condition, is
+   located by bisection to ``tolerance`` (default ``resolution / 1000``).
+
+Every violated stretch is reported with its s range, the waypoints around
+it, the leg, the condition and its worst amount; so are the smallest margin
+of each condition and where it occurs.
+
+A task path is any object with ``s_start``, ``s_end``, ``waypoint_s``
+(ndarray or None) and ``evaluate(s)`` returning a sample with ``position``
+(n, 3) [mm] and ``orientation`` (n, 3) roll-pitch-yaw [rad] (the interface of
+:class:`rss_plan.paths.TaskPath`).
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import Platform
+from .kinematics import LegStatus, ik, jacobian
+
+__all__ = ["Condition", "CheckStatus", "Stretch", "MarginMinimum", "FeasibilityResult", "check_path", "check_problem"]
+
+log = logging.getLogger(__name__)
+
+_CHUNK = 100_000
+_BISECTIONS_MAX = 60
+
+
+class Condition(enum.Enum):
+    """What a violated stretch violates."""
+
+    CLOSURE = "C1"  # the leg cannot close: |k| > rho
+    LOWER_LIMIT = "C2-lower"  # theta below the lower drive limit (plus margin)
+    UPPER_LIMIT = "C2-upper"  # theta above the upper drive limit (less margin)
+    SINGULARITY = "singularity"  # crank-rod angle below the singularity margin
+
+    @property
+    def unit(self) -> str:
+        """Unit of margins and amounts of this condition: ``"mm"`` or ``"rad"``."""
+        return "mm" if self is Condition.CLOSURE else "rad"
+
+    @property
+    def description(self) -> str:
+        """A short human-readable description."""
+        return {
+            Condition.CLOSURE: "leg cannot close (C1)",
+            Condition.LOWER_LIMIT: "below the lower drive limit (C2)",
+            Condition.UPPER_LIMIT: "above the upper drive limit (C2)",
+            Condition.SINGULARITY: "crank-rod angle below the singularity margin",
+        }[self]
+
+
+_CONDITIONS = tuple(Condition)
+
+
+class CheckStatus(enum.Enum):
+    """Outcome of a feasibility check."""
+
+    FEASIBLE = "feasible"
+    INFEASIBLE = "infeasible"
+
+
+@dataclass(frozen=True, eq=False)
+class Stretch:
+    """One violated stretch of a path: one leg, one condition.
+
+    Attributes
+    ----------
+    s_start, s_end : float
+        First and last violated path parameter found; the true ends lie
+        within the check's ``tolerance`` outside them.
+    waypoints : tuple of int or None
+        Indices of the last waypoint at or before ``s_start`` and the first at
+        or after ``s_end``; None for a path without waypoints.
+    leg : int
+        Leg number, 1 to 6.
+    condition : Condition
+    worst : float
+        Largest amount beyond the bound over the stretch, > 0: millimetres
+        the leg is short of closing for C1, radians beyond the limit (less the
+        margin) for C2 and the singularity margin.
+    worst_s : float
+        Where ``worst`` occurs.
+    """
+
+    s_start: float
+    s_end: float
+    waypoints: tuple[int, int] | None
+    leg: int
+    condition: Condition
+    worst: float
+    worst_s: float
+
+    def describe(self) -> str:
+        """One line for people."""
+        where = f"s in [{self.s_start:.6g}, {self.s_end:.6g}]"
+        if self.waypoints is not None:
+            where += f" (waypoints {self.waypoints[0]}..{self.waypoints[1]})"
+        amount = f"{self.worst:.4g} mm" if self.condition is Condition.CLOSURE else f"{math.degrees(self.worst):.4g} deg"
+        return f"{where}: leg {self.leg} {self.condition.description}, worst {amount} at s={self.worst_s:.6g}"
+
+
+@dataclass(frozen=True, eq=False)
+class MarginMinimum:
+    """The smallest margin of one condition along a path.
+
+    Attributes
+    ----------
+    condition : Condition
+        ``CLOSURE`` (``rho - |k|`` [mm]), ``LOWER_LIMIT`` (drive-limit margin,
+        the nearer of both limits, less the drive margin [rad]) or
+        ``SINGULARITY`` (crank-rod angle less the singularity margin [rad]).
+    value : float
+        The margin; negative where violated; NaN where no leg closes.
+    s : float
+        Where it occurs (the sample, within ``resolution``).
+    leg : int
+        Leg number, 1 to 6.
+    """
+
+    condition: Condition
+    value: float
+    s: float
+    leg: int
+
+    @property
+    def unit(self) -> str:
+        """``"mm"`` or ``"rad"``."""
+        return self.condition.unit
+
+
+@dataclass(frozen=True, eq=False)
+class FeasibilityResult:
+    """Result of :func:`check_path`.
+
+    Attributes
+    ----------
+    status : CheckStatus
+    violations : tuple of Stretch
+        Every violated stretch, ordered by ``s_start``, then leg.
+    closure, limit, singularity : MarginMinimum or None
+        Smallest closure margin [mm], drive-limit margin less the drive margin
+        [rad] (over poses where the leg closes), and crank-rod margin less the
+        singularity margin [rad] (None when no singularity margin is asked).
+    s_start, s_end : float
+        The path parameter range checked.
+    resolution, tolerance : float
+        Largest sample step, and the bisection tolerance of stretch ends.
+    samples : int
+        Path evaluations used.
+    margin, singularity_margin : float
+        The margins asked for [rad].
+    message : str
+    """
+
+    status: CheckStatus
+    violations: tuple[Stretch, ...]
+    closure: MarginMinimum
+    limit: MarginMinimum
+    singularity: MarginMinimum | None
+    s_start: float
+    s_end: float
+    resolution: float
+    tolerance: float
+    samples: int
+    margin: float
+    singularity_margin: float
+    message: str
+
+    @property
+    def feasible(self) -> bool:
+        """No violated stretch."""
+        return self.status is CheckStatus.FEASIBLE
+
+    @property
+    def smallest(self) -> MarginMinimum:
+        """The binding margin: the closure margin where some leg does not close,
+        otherwise the smaller of the drive-limit and singularity margins [rad]."""
+        if not self.closure.value >= 0:
+            return self.closure
+        if self.singularity is not None and self.singularity.value < self.limit.value:
+            return self.singularity
+        return self.limit
+
+    def summary(self) -> str:
+        """Several lines for people: the verdict, the stretches, the smallest margins."""
+        lines = [self.message]
+        lines += ["  " + v.describe() for v in self.violations]
+        lines.append(f"  smallest closure margin {self.closure.value:.4g} mm (leg {self.closure.leg}, s={self.closure.s:.6g})")
+        lines.append(
+            f"  smallest drive-limit margin {math.degrees(self.limit.value):.4g} deg (leg {self.limit.leg}, s={self.limit.s:.6g})"
+        )
+        if self.singularity is not None:
+            lines.append(
+                f"  smallest crank-rod margin beyond the singularity margin {math.degrees(self.singularity.value):.4g} deg"
+                f" (leg {self.singularity.leg}, s={self.singularity.s:.6g})"
+            )
+        return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------
+# margins of a pose batch
+# ---------------------------------------------------------------------------
+def _poses(path, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    sample = path.evaluate(s)
+    pos = np.asarray(sample.position, dtype=float)
+    rpy = np.asarray(sample.orientation, dtype=float)
+    if pos.shape != (len(s), 3) or rpy.shape != (len(s), 3):
+        raise ValueError(f"path.evaluate returned positions {pos.shape} and orientation {rpy.shape}, expected ({len(s)}, 3)")
+    bad = ~(np.isfinite(pos).all(axis=1) & np.isfinite(rpy).all(axis=1))
+    if bad.any():
+        raise ValueError(f"the path is not finite at s={float(s[np.argmax(bad)])!r}")
+    return pos, rpy
+
+
+def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: float):
+    """Signed margins (n, 6, 4) per condition (>= 0 holds) and the violated mask."""
+    result = ik(platform, pos, rpy)
+    closes = result.status != LegStatus.ROD_TOO_SHORT
+    closes &= result.status != LegStatus.ROD_TOO_LONG
+    m = np.full((*result.theta.shape, 4), np.inf)
+    m[..., 0] = result.closure_margin
+    lower = np.where(closes, result.lower_margin - margin, np.inf)
+    upper = np.where(closes, result.upper_margin - margin, np.inf)
+    m[..., 1] = lower
+    m[..., 2] = upper
+    if singularity_margin > 0:
+        crank = jacobian(platform, pos, rpy).crank_rod_margin
+        m[..., 3] = np.where(closes, crank - singularity_margin, np.inf)
+    return m, m < 0
+
+
+def _evaluate(platform, path, s, margin, singularity_margin):
+    out_m = np.empty((len(s), 6, 4))
+    for i in range(0, len(s), _CHUNK):
+        pos, rpy = _poses(path, s[i : i + _CHUNK])
+        out_m[i : i + _CHUNK], _ = _margins(platform, pos, rpy, margin, singularity_margin)
+    return out_m
+
+
+def _bisect(platform, path, lo, hi, lo_state, leg, cond, tolerance, margin, singularity_margin):
+    """Shrink brackets [lo, hi] (arrays) whose ends differ in violation; returns them."""
+    lo, hi = lo.copy(), hi.copy()
+    for _ in range(_BISECTIONS_MAX):
+        wide = hi - lo > tolerance
+        if not wide.any():
+            break
+        idx = np.flatnonzero(wide)
+        mid = 0.5 * (lo[idx] + hi[idx])
+        pos, rpy = _poses(path, mid)
+        _, viol = _margins(platform, pos, rpy, margin, singularity_margin)
+        state = viol[np.arange(len(idx)), leg[idx], cond[idx]]
+        same = state == lo_state[idx]
+        lo[idx[same]] = mid[same]
+        hi[idx[~same]] = mid[~same]
+    return lo, hi
+
+
+def _check_number(value, name: str, *, positive: bool = False) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(value) or value < 0 or (positive and value == 0):
+        raise ValueError(f"{name} must be a finite number {'> 0' if positive else '>= 0'}, got {value}")
+    return value
+
+
+def check_path(
+    platform: Platform,
+    path,
+    *,
+    margin: float = 0.0,
+    singularity_margin: float = 0.0,
+    resolution: float = 1e-3,
+    tolerance: float | None = None,
+) -> FeasibilityResult:
+    """Check C1 and C2 (and margins) along a whole continuous task path.
+
+    Parameters
+    ----------
+    platform : Platform
+    path : TaskPath
+        Anything with ``s_start``, ``s_end``, ``waypoint_s`` and ``evaluate(s)``
+        (see the module docstring).
+    margin : float
+        Kept from each drive limit [rad].
+    singularity_margin : float
+        Smallest crank-rod angle allowed [rad]; 0 checks none.
+    resolution : float
+        Largest sample step of the path parameter: every violated stretch
+        longer than this is found.
+    tolerance : float, optional
+        Bisection tolerance of the stretch ends; default ``resolution / 1000``.
+
+    Returns
+    -------
+    FeasibilityResult
+
+    Raises
+    ------
+    ValueError
+        Negative or non-finite margins, a resolution that is not positive,
+        a path with ``s_end <= s_start`` or that evaluates to non-finite poses.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> class Rising:  # z from 250 to 300 mm on the axis: leaves at the top
+    ...     s_start, s_end, waypoint_s = 0.0, 1.0, None
+    ...     def evaluate(self, s):
+    ...         s = np.atleast_1d(s)
+    ...         pos = np.stack([0 * s, 0 * s, 250 + 50 * s], axis=1)
+    ...         return SimpleNamespace(position=pos, orientation=np.zeros_like(pos))
+    >>> r = check_path(Platform.paper(), Rising(), resolution=0.01)
+    >>> r.feasible, sorted({v.condition.value for v in r.violations})
+    (False, ['C1'])
+    >>> round(250 + 50 * r.violations[0].s_start, 2)  # the upper bound on the axis [mm]
+    288.38
+    """
+    margin = _check_number(margin, "margin")
+    singularity_margin = _check_number(singularity_margin, "singularity_margin")
+    resolution = _check_number(resolution, "resolution", positive=True)
+    tolerance = resolution * 1e-3 if tolerance is None else _check_number(tolerance, "tolerance", positive=True)
+    s0, s1 = float(path.s_start), float(path.s_end)
+    if not (math.isfinite(s0) and math.isfinite(s1) and s1 > s0):
+        raise ValueError(f"path parameter range must be finite with s_end > s_start, got [{s0}, {s1}]")
+    n = int(math.ceil((s1 - s0) / resolution)) + 1
+    s = np.linspace(s0, s1, n)
+    waypoint_s = None if path.waypoint_s is None else np.asarray(path.waypoint_s, dtype=float)
+    if waypoint_s is not None:
+        s = np.union1d(s, waypoint_s[(waypoint_s >= s0) & (waypoint_s <= s1)])
+    m = _evaluate(platform, path, s, margin, singularity_margin)
+    viol = m < 0
+    evaluations = len(s)
+
+    # every change of state between neighbouring samples, per leg and condition
+    k, leg, cond = np.nonzero(viol[1:] != viol[:-1])
+    lo_state = viol[k, leg, cond]
+    lo, hi = _bisect(platform, path, s[k], s[k + 1], lo_state, leg, cond, tolerance, margin, singularity_margin)
+    evaluations += int(np.sum(np.ceil(np.log2(np.maximum((s[k + 1] - s[k]) / tolerance, 1.0)))))
+    edge = np.where(lo_state, lo, hi)  # the violated side of each bracket
+
+    stretches = []
+    for li in range(6):
+        for ci, condition in enumerate(_CONDITIONS):
+            v = viol[:, li, ci]
+            if not v.any():
+                continue
+            sel = (leg == li) & (cond == ci)
+            changes, edges = k[sel], edge[sel]
+            starts = [s0] if v[0] else []
+            ends = []
+            for kk, e in zip(changes, edges):
+                (ends if v[kk] else starts).append(float(e))
+            if v[-1]:
+                ends.append(s1)
+            for a, b in zip(starts, ends):
+                inside = (s >= a) & (s <= b)
+                amounts = -m[inside, li, ci]
+                j = int(np.argmax(amounts)) if amounts.size else 0
+                worst_s = float(s[inside][j]) if amounts.size else a
+                worst = float(amounts[j]) if amounts.size else 0.0
+                stretches.append(Stretch(a, b, _waypoints(waypoint_s, a, b), li + 1, condition, worst, worst_s))
+    stretches.sort(key=lambda v: (v.s_start, v.leg))
+
+    closure = _minimum(m[..., 0], s, Condition.CLOSURE)
+    limit = _minimum(np.minimum(m[..., 1], m[..., 2]), s, Condition.LOWER_LIMIT)
+    singular = _minimum(m[..., 3], s, Condition.SINGULARITY) if singularity_margin > 0 else None
+    if stretches:
+        legs = sorted({v.leg for v in stretches})
+        message = f"infeasible: {len(stretches)} violated stretch(es), legs {legs}"
+        status = CheckStatus.INFEASIBLE
+    else:
+        message = f"feasible on s in [{s0:.6g}, {s1:.6g}] at resolution {resolution:g}"
+        status = CheckStatus.FEASIBLE
+    log.debug("check_path: %s (%d evaluations)", message, evaluations)
+    return FeasibilityResult(
+        status, tuple(stretches), closure, limit, singular, s0, s1, resolution, tolerance, evaluations,
+        margin, singularity_margin, message,
+    )  # fmt: skip
+
+
+def _waypoints(waypoint_s, a: float, b: float) -> tuple[int, int] | None:
+    if waypoint_s is None or len(waypoint_s) == 0:
+        return None
+    j0 = int(np.clip(np.searchsorted(waypoint_s, a, side="right") - 1, 0, len(waypoint_s) - 1))
+    j1 = int(np.clip(np.searchsorted(waypoint_s, b, side="left"), 0, len(waypoint_s) - 1))
+    return j0, j1
+
+
+def _minimum(values: np.ndarray, s: np.ndarray, condition: Condition) -> MarginMinimum:
+    finite = np.where(np.isfinite(values), values, np.inf)
+    if not np.isfinite(finite).any():
+        return MarginMinimum(condition, math.nan, float(s[0]), 1)
+    k, leg = np.unravel_index(int(np.argmin(finite)), finite.shape)
+    return MarginMinimum(condition, float(finite[k, leg]), float(s[k]), int(leg) + 1)
+
+
+def check_problem(problem, path=None) -> FeasibilityResult:
+    """Check a problem's task path with the margins and resolution of its ``[repair]`` table.
+
+    Parameters
+    ----------
+    problem : Problem
+    path : TaskPath, optional
+        Default: the problem's ``[path]`` (:func:`rss_plan.paths.path_from_problem`).
+
+    Returns
+    -------
+    FeasibilityResult
+
+    Raises
+    ------
+    ProblemFileError
+        The problem has no ``[path]`` or an invalid one.
+    """
+    if path is None:
+        from .paths import path_from_problem
+
+        path = path_from_problem(problem)
+    spec = problem.repair
+    return check_path(
+        problem.platform,
+        path,
+        margin=spec.margin,
+        singularity_margin=spec.singularity_margin,
+        resolution=spec.resolution,
+    )
