@@ -7,22 +7,37 @@ point (``CONVENTIONS.md``, "Inverse kinematics").
 
 Two methods give the same mask:
 
-- ``"sweep"`` evaluates the IK kernel's formulas at every grid point.
+- ``"sweep"`` evaluates every leg at every grid point (stopping at the first
+  leg that fails).
 - ``"fast"`` (the default) works per (x, y) column. Along a column only
-  ``b = d_z`` changes, so every place where a leg's status can change is a
+  ``b = d_z`` changes, so every height where a leg's status can change is a
   root of a quadratic known in closed form: ``|k| = rho`` (C1, a quadratic in
   ``b^2``), ``b = 0``, and ``|B - C(phi)| = l2`` for each drive limit ``phi``
-  (C2: the crank tip at the limit is a fixed point, the rod end meets it on a
-  sphere; nearly tangent spheres add their vertex). Grid points within a
-  guard distance of such a breakpoint are evaluated exactly. Between two
-  breakpoints the leg's status is constant, and its margins are smallest at
-  the ends of the run, so the run's first and last grid points are evaluated
-  exactly; when they agree the run is filled, when they do not (the structure
-  does not hold) every point of the run is evaluated. Legs are taken in turn
-  and only where the legs before them are still feasible.
+  (C2: the crank tip at a limit is a fixed point, the rod end meets it on a
+  sphere). Roots where clearly the other assembly branch is at the limit are
+  dropped, and near-tangent cases add the quadratic's vertex. Grid points
+  within a guard distance (5e-5 of the platform's size, 0.012 mm for the
+  paper's) of such a breakpoint are evaluated one by one. Between two
+  breakpoints the leg's status is constant and its margins are smallest at
+  the ends of the run, so the run's first and last grid points are evaluated;
+  when they agree the run is filled, when they do not (the structure does not
+  hold) every point of the run is evaluated (counted in ``fallback_runs``).
+  Legs are taken in turn, only where the legs before them are still feasible,
+  those that cut the previous column first.
 
-The evaluation is the IK kernel's arithmetic, operation for operation, at grid
-points ``lo + i * step``; the tests compare both methods with :func:`ik`.
+Each evaluation repeats the IK kernel's arithmetic (``kinematics._ik_loop``)
+operation for operation, at grid points ``lo + i * step``, so it gives the
+kernel's status bit for bit; where the drive range is exactly
+[-pi/2, pi/2], the final ``atan2`` is skipped when the sign of its second
+argument already decides the comparison (|t| at least 1e-9 rad from pi/2).
+The tests compare both methods with :func:`ik` on whole grids, sub-blocks of
+the paper's grid, points within 1e-10 mm of the boundary and several
+orientations and platforms.
+
+The refined bounds start from the breakpoints between the last feasible and
+the first infeasible grid point, each verified by a feasible point 5e-7 mm
+inside and an infeasible one 5e-7 mm outside, and bisect the bracket when
+none verifies (counted in ``bisections``).
 """
 
 from __future__ import annotations
@@ -592,7 +607,8 @@ class WorkspaceResult:
     refined : bool
         Whether ``z_min``, ``z_max`` and the bindings were computed.
     evaluations : int
-        Single-leg IK evaluations done.
+        Single-leg IK evaluations of the classification (not counting the
+        refinement's); 6 per grid point would be the full sweep.
     fallback_runs : int
         Runs between breakpoints whose ends disagreed and that were therefore
         evaluated point by point (0 for the sweep).
@@ -962,7 +978,7 @@ def workspace(
     chunk = nx if not progress else max(4 * numba.get_num_threads(), -(-nx // 40))
     from tqdm import tqdm
 
-    with tqdm(total=nx, unit="x", desc="workspace", file=sys.stderr, delay=1.0, disable=not progress, leave=False) as bar:
+    with tqdm(total=nx, unit=" x-slices", desc="workspace", file=sys.stderr, delay=1.0, disable=not progress, leave=False) as bar:
         for ix0 in range(0, nx, chunk):
             ix1 = min(nx, ix0 + chunk)
             if method == "fast":
