@@ -1094,7 +1094,9 @@ class Streamer:
     def _plan_to(self, target: _Target):
         """Verified segments from the current state to the target, or a reason."""
         reason = "no plan"
-        syncs = (ruckig.Synchronization.Time, ruckig.Synchronization.No)
+        # Without synchronisation every drive ends its own profile and then keeps
+        # its target velocity: fine for a target at rest, not for one with a velocity.
+        syncs = (ruckig.Synchronization.Time,) if target.brake is not None else (ruckig.Synchronization.Time, ruckig.Synchronization.No)
         for sync in syncs:
             trajectory = self._calculate(
                 self._pl, self._vl, self._al, ruckig.ControlInterface.Position, target.theta_list, target.omega_list, sync

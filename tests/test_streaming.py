@@ -57,6 +57,10 @@ def assert_setpoints_ok(platform: Platform, limits: MotionLimits, sps: list, per
     assert (np.abs(alpha) <= limits.acceleration * (1 + 1e-9)).all(), np.abs(alpha).max()
     jerk = np.abs(np.diff(alpha, axis=0)) / period
     assert (jerk <= limits.jerk * (1 + 1e-6)).all(), jerk.max()
+    # no jumps: theta, omega and alpha are one continuous motion (trapezoid rule, jerk-bounded error)
+    j = float(limits.jerk.max())
+    assert np.abs(np.diff(theta, axis=0) - 0.5 * (omega[1:] + omega[:-1]) * period).max() <= 2 * j * period**3 + 1e-12
+    assert np.abs(np.diff(omega, axis=0) - 0.5 * (alpha[1:] + alpha[:-1]) * period).max() <= 2 * j * period**2 + 1e-12
     lo, hi = platform.drive_limits[:, 0], platform.drive_limits[:, 1]
     assert (theta >= lo).all() and (theta <= hi).all()
     assert all(sp.assembled for sp in sps)
