@@ -51,7 +51,12 @@ def register(sub) -> None:
     p = sub.add_parser(
         "stream",
         help="jerk-limited drive setpoints from a stream of targets (ruckig)",
-        description=__doc__.split("\n\n")[0] + " Exit 0 when the stream ran (rejected lines are events), 2 on usage errors.",
+        description=(
+            'Targets in as JSON lines ({"t": s, "pose": [x, y, z, roll, pitch, yaw]} in mm and rad, optionally "velocity": '
+            '[vx, vy, vz, wx, wy, wz]; or {"t": s, "theta": [6 rad]}, optionally "omega"; or {"command": "stop" | "resume" | "end"}); '
+            'one setpoint per control cycle out ({"t", "theta", "omega", "alpha"}) and an event line for every refused input line. '
+            "Exit 0 when the stream ran (rejected lines are events), 2 on usage errors."
+        ),
     )
     p.add_argument("problem", metavar="PROBLEM", help="problem file: [platform], [limits], [output] rate_hz, [stream]")
     p.add_argument("--in", dest="input", metavar="FILE", help="input JSON lines (default stdin)")
