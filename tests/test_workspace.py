@@ -145,6 +145,28 @@ def test_other_platforms_match_ik(platform):
     np.testing.assert_array_equal(r.mask, ik_mask(platform, r))
 
 
+def test_random_platforms_grids_and_orientations_match_ik():
+    rng = np.random.default_rng(7)
+    checked = nonempty = 0
+    while checked < 16:
+        lo = rng.uniform(-math.pi, 0.3)
+        try:
+            platform = Platform.from_parameters(
+                rng.uniform(80, 250), rng.uniform(50, 220), rng.uniform(0.05, 1.0), rng.uniform(0.05, 1.0),
+                rng.uniform(0, 80), rng.uniform(0, 40), rng.uniform(30, 120), rng.uniform(100, 260),
+                branches=rng.choice([-1, 1], 6), drive_limits=(lo, rng.uniform(lo, math.pi)))
+        except ValueError:  # a leg across its crank plane: not a platform
+            continue
+        zc = float(platform.base_joints[0, 2]) + rng.uniform(50, 300)
+        orientation = rng.uniform(-0.3, 0.3, 3) if rng.random() < 0.6 else None
+        r = workspace(platform, (rng.uniform(-150, 0), rng.uniform(0, 150)), (rng.uniform(-150, 0), rng.uniform(0, 150)),
+                      (zc - rng.uniform(0, 150), zc + rng.uniform(0, 150)), rng.uniform(1.5, 6.0), orientation)
+        np.testing.assert_array_equal(r.mask, ik_mask(platform, r, orientation))
+        checked += 1
+        nonempty += r.count > 0
+    assert nonempty >= 4
+
+
 def test_columns_with_several_intervals_match_ik(paper):
     # a tall z range crosses the zone twice in some columns: the structure is not one interval there
     r = workspace(paper, x=(-130, 130), y=(-130, 130), z=(-50, 400), step=2.5)
