@@ -55,7 +55,20 @@ from .geometry import N_LEGS, Platform
 from .kinematics import LegStatus, ik, jacobian, platform_joints_world
 from .problem import POSE_COORDINATES, RepairSpec
 
-__all__ = ["RepairStatus", "RepairResult", "repair_poses", "repair_path", "repair_problem", "repair_nlp", "RepairNLP"]
+__all__ = [
+    "RepairStatus",
+    "RepairResult",
+    "repair_poses",
+    "repair_path",
+    "repair_problem",
+    "repair_nlp",
+    "RepairNLP",
+    "write_repair_csv",
+    "REPAIR_COLUMNS",
+]
+
+#: Columns of a repaired-path CSV: a waypoint file (CONVENTIONS) with the drive angles.
+REPAIR_COLUMNS: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw", *(f"theta_{i}" for i in range(1, 7)))
 
 log = logging.getLogger(__name__)
 
@@ -662,6 +675,11 @@ def repair_poses(
             binding = _binding(g, x_sol, lbx_r, ubx_r, lbg, ubg, nf, pinned, spec, s, bounded)
             message = f"no repair: IPOPT {solver_status}" + (f"; binding: {binding[0]}" if binding else "")
             return finish(RepairStatus.NO_REPAIR, message, pos, rpy, binding=binding, **done)
+        # samples the solver left at the task (to its tolerance) are the task exactly
+        near = (np.abs(pose - pose0)[:, :3].max(axis=1) < 1e-6) & (np.abs(pose - pose0)[:, 3:].max(axis=1) < 1e-9)
+        near &= ~_violated(platform, pose0, spec.margin, psi_min)
+        pose[near] = pose0[near]
+        pos, rpy = pose[:, :3], pose[:, 3:]
         bad = _pose_violations(platform, pos, rpy, spec.margin, spec.singularity_margin)
         if bad:
             why = tuple(f"sample {k} (s={s[k]:.6g}) leg {leg + 1}: {reason}" for k, leg, reason in bad)
@@ -671,7 +689,10 @@ def repair_poses(
         if branch_gap > 1e-6:
             message = f"no repair: the solution's drive angles differ from its IK by {branch_gap:.3g} rad (assembly branch)"
             return finish(RepairStatus.NO_REPAIR, message, pos, rpy, **done)
-        check = continuous(pos, rpy)
+        try:
+            check = continuous(pos, rpy)
+        except ValueError as exc:  # the waypoint path refuses the samples (two that coincide)
+            return finish(RepairStatus.NO_REPAIR, f"no repair: the repaired samples are no waypoint path: {exc}", pos, rpy, **done)
         if check is None or check.feasible:
             message = f"repaired: largest deviation {np.linalg.norm(pos - pos0, axis=1).max():.4g} mm ({rounds} round(s))"
             return finish(RepairStatus.REPAIRED, message, pos, rpy, check=check, binding=_active(x_sol, lbx_r, ubx_r, nf, s), **done)
@@ -782,3 +803,46 @@ def repair_problem(problem, path=None, **kwargs) -> RepairResult:
     return repair_path(problem.platform, path, problem.repair, **kwargs)
 
 
+
+
+def write_repair_csv(path, result: RepairResult):
+    """Write a repaired path: one row per sample, columns :data:`REPAIR_COLUMNS`.
+
+    The file is a waypoint file of ``CONVENTIONS.md`` (``[path] kind =
+    "waypoints"``, ``file = ...``), so ``rss-plan plan`` reads it directly;
+    the drive angles are the IK of each pose.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file; its folder is created.
+    result : RepairResult
+        A repaired (or already feasible) result.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ValueError
+        The result holds no repaired path (``NO_REPAIR``).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> z = np.array([250.0, 260.0, 270.0])
+    >>> r = repair_poses(Platform.paper(), np.stack([0 * z, 0 * z, z], axis=1), interpolate=False)
+    >>> f = write_repair_csv(pathlib.Path(tempfile.mkdtemp()) / "r.csv", r)
+    >>> f.read_text().splitlines()[0]
+    'x,y,z,roll,pitch,yaw,theta_1,theta_2,theta_3,theta_4,theta_5,theta_6'
+    """
+    from pathlib import Path
+
+    if not result.repaired:
+        raise ValueError(f"no repaired path to write: {result.message}")
+    data = np.column_stack([result.positions, result.orientation, result.theta]) + 0.0  # no "-0"
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savetxt(path, data, fmt="%.17g", delimiter=",", header=",".join(REPAIR_COLUMNS), comments="")
+    return path

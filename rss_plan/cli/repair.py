@@ -1,0 +1,149 @@
+"""``rss-plan check`` and ``rss-plan repair``: feasibility of a problem's task path, and its repair."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+from ..feasibility import check_problem
+from ..problem import load_problem
+from ._common import dump_json
+
+__all__ = ["register", "ORDER", "check_summary"]
+
+ORDER = 50
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "check",
+        help="is a problem's [path] feasible along its whole length?",
+        description="Check C1 and C2 (with [repair] margin_deg and singularity_margin_deg) along the whole continuous "
+        "task path, sampled at [repair] resolution of s with each change bisected. Exit 0 when feasible, 1 when not, "
+        "2 for input errors.",
+    )
+    p.add_argument("problem", metavar="PROBLEM", help="problem file (TOML) with a [path] table")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a text summary")
+    p.set_defaults(func=_check)
+    p = sub.add_parser(
+        "repair",
+        help="nearest feasible path to a problem's [path] (CasADi / IPOPT)",
+        description="Repair the task path with the [repair] table: the nearest feasible poses at the waypoints (or "
+        "[repair] samples points of a parametric path), re-checked along the path through them. The CSV (--out) "
+        "is a waypoint file for [path] kind = \"waypoints\". Exit 0 when a feasible path is returned, 1 when no "
+        "repair exists, 2 for input errors.",
+    )
+    p.add_argument("problem", metavar="PROBLEM", help="problem file (TOML) with [path] and [repair] tables")
+    p.add_argument("--out", metavar="FILE.csv", help="write the repaired path: x, y, z, roll, pitch, yaw, theta_1 .. theta_6")
+    p.add_argument("--plots", metavar="DIR", help="write the figures (paths in 3D, deviation, drive angles)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a text summary")
+    p.set_defaults(func=_repair)
+
+
+def _minimum(m):
+    if m is None:
+        return None
+    return {"condition": m.condition.value, "value": m.value, "unit": m.unit, "s": m.s, "leg": m.leg}
+
+
+def check_summary(result) -> dict:
+    """A JSON-ready dict of a :class:`rss_plan.feasibility.FeasibilityResult`."""
+    return {
+        "feasible": result.feasible,
+        "status": result.status.value,
+        "message": result.message,
+        "violations": [
+            {
+                "s_start": v.s_start,
+                "s_end": v.s_end,
+                "waypoints": list(v.waypoints) if v.waypoints is not None else None,
+                "leg": v.leg,
+                "condition": v.condition.value,
+                "worst": v.worst,
+                "unit": v.condition.unit,
+                "worst_s": v.worst_s,
+            }
+            for v in result.violations
+        ],
+        "smallest": _minimum(result.smallest),
+        "closure_margin": _minimum(result.closure),
+        "limit_margin": _minimum(result.limit),
+        "singularity_margin": _minimum(result.singularity),
+        "s_range": [result.s_start, result.s_end],
+        "resolution": result.resolution,
+        "tolerance": result.tolerance,
+        "evaluations": result.samples,
+        "margin_deg": math.degrees(result.margin),
+        "singularity_margin_deg": math.degrees(result.singularity_margin),
+    }
+
+
+def _check(args) -> int:
+    problem = load_problem(args.problem)
+    t0 = time.perf_counter()
+    result = check_problem(problem)
+    seconds = time.perf_counter() - t0
+    if args.json:
+        out = check_summary(result)
+        out["problem"] = str(args.problem)
+        out["seconds"] = seconds
+        print(dump_json(out))
+    else:
+        print(f"{problem.name}: {result.summary()}")
+        print(f"({result.samples} path evaluations, {seconds:.3f} s)")
+    return 0 if result.feasible else 1
+
+
+def _repair(args) -> int:
+    from ..repair import repair_problem, write_repair_csv
+
+    problem = load_problem(args.problem)
+    result = repair_problem(problem)
+    written = []
+    if args.out and result.repaired:
+        written.append(write_repair_csv(args.out, result))
+    if args.plots:
+        from ..plots.repair import repair_figures
+
+        written.extend(repair_figures(result, problem.platform, args.plots, name=problem.name, margin=problem.repair.margin))
+    feasible = result.repaired and (result.check is None or result.check.feasible)
+    if args.json:
+        print(
+            dump_json(
+                {
+                    "problem": str(args.problem),
+                    "feasible": feasible,
+                    "status": result.status.value,
+                    "message": result.message,
+                    "max_deviation_mm": result.max_deviation_mm,
+                    "mean_deviation_mm": result.mean_deviation_mm,
+                    "max_orientation_deviation_deg": math.degrees(float(result.orientation_deviation.max())),
+                    "solver_status": result.solver_status,
+                    "iterations": result.iterations,
+                    "rounds": result.rounds,
+                    "seconds": result.seconds,
+                    "samples": len(result.s),
+                    "free": list(problem.repair.free),
+                    "binding": list(result.binding),
+                    "check": check_summary(result.check) if result.check is not None else None,
+                    "files": [str(p) for p in written],
+                }
+            )
+        )
+    else:
+        print(f"{problem.name}: {result.message}")
+        print(
+            f"{len(result.s)} samples, free {', '.join(problem.repair.free)}; deviation max {result.max_deviation_mm:.4g} mm, "
+            f"mean {result.mean_deviation_mm:.4g} mm; IPOPT {result.solver_status or '-'}, {result.iterations} iterations, "
+            f"{result.rounds} round(s), {result.seconds:.3f} s"
+        )
+        for b in result.binding[:5]:
+            print(f"  binding: {b}")
+        if result.check is not None:
+            print("check of the returned path: " + result.check.message)
+        if args.out and not result.repaired:
+            print(f"not written: {args.out} (no repaired path)")
+        for p in written:
+            print(f"wrote {Path(p)}")
+    return 0 if feasible else 1
