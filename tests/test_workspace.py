@@ -148,7 +148,7 @@ def test_other_platforms_match_ik(platform):
 def test_random_platforms_grids_and_orientations_match_ik():
     rng = np.random.default_rng(7)
     checked = nonempty = 0
-    while checked < 16:
+    while nonempty < 8 and checked < 60:
         lo = rng.uniform(-math.pi, 0.3)
         try:
             platform = Platform.from_parameters(
@@ -164,7 +164,7 @@ def test_random_platforms_grids_and_orientations_match_ik():
         np.testing.assert_array_equal(r.mask, ik_mask(platform, r, orientation))
         checked += 1
         nonempty += r.count > 0
-    assert nonempty >= 4
+    assert nonempty == 8
 
 
 def test_columns_with_several_intervals_match_ik(paper):
