@@ -651,6 +651,11 @@ class WorkspaceResult:
             object.__setattr__(self, name, _readonly(getattr(self, name)))
 
     @property
+    def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The grid axes ``(x, y, z)`` [mm]."""
+        return self.x, self.y, self.z
+
+    @property
     def shape(self) -> tuple[int, int, int]:
         """Grid shape (nx, ny, nz)."""
         return self.mask.shape

@@ -60,7 +60,8 @@ def paper_zone(paper):
 def test_paper_grid_shape_count_and_volume(paper_zone):
     assert paper_zone.shape == (521, 521, 161)
     assert paper_zone.total_points == 43_702_001
-    assert paper_zone.x[0] == -130.0 and paper_zone.x[-1] == 130.0 and paper_zone.z[-1] == 290.0
+    x, _, z = paper_zone.axes
+    assert x[0] == -130.0 and x[-1] == 130.0 and z[0] == 210.0 and z[-1] == 290.0
     assert paper_zone.count == PAPER_FEASIBLE == int(paper_zone.mask.sum())
     assert round(100 * paper_zone.fraction, 1) == 25.4
     assert paper_zone.volume == pytest.approx(PAPER_FEASIBLE * 0.125)
