@@ -6,7 +6,8 @@ every target), a burst of three targets every second and a bad target
 (NaN or out of reach) every 0.5 s. A cycle's cost is that of everything the
 streamer does in it: the submissions that arrive plus ``step()``. The
 baseline is ``Ruckig.update`` + ``pass_to_input`` on the same drive targets
-(precomputed), which knows nothing of range, assembly or bad input.
+and target drive rates (precomputed), which knows nothing of range,
+assembly or bad input.
 Wall-clock latencies (perf_counter) on a shared machine include preemption:
 each figure is from the best (lowest p99) of three runs of the whole stream.
 """
@@ -19,7 +20,7 @@ import numpy as np
 import ruckig
 from _bench import Row
 
-from rss_plan import MotionLimits, Platform, ik
+from rss_plan import MotionLimits, Platform, ik, jacobian
 from rss_plan.streaming import Streamer
 
 
@@ -57,10 +58,13 @@ def _streamer_cycles(platform, limits, targets, cycles, clock):
 
 def _ruckig_cycles(platform, limits, targets, cycles, clock):
     thetas = {}
-    for k, pos, rpy, _ in targets:
+    for k, pos, rpy, vel in targets:
         r = ik(platform, pos, rpy)
         if r.feasible:
-            thetas[k] = r.theta.tolist()
+            twist = np.zeros(6) if vel is None else np.r_[vel, 0.0, 0.0, 0.0]
+            omega = jacobian(platform, pos, rpy).matrix @ twist
+            if np.all(np.abs(omega) <= limits.velocity):
+                thetas[k] = (r.theta.tolist(), omega.tolist())
     otg = ruckig.Ruckig(6, 1e-3)
     inp, out = ruckig.InputParameter(6), ruckig.OutputParameter(6)
     inp.current_position = ik(platform, [0, 0, 250.0]).theta.tolist()
@@ -74,7 +78,7 @@ def _ruckig_cycles(platform, limits, targets, cycles, clock):
     for k in range(cycles):
         t0 = clock()
         if k in thetas:
-            inp.target_position = thetas[k]
+            inp.target_position, inp.target_velocity = thetas[k]
         otg.update(inp, out)
         out.pass_to_input(inp)
         cost[k] = clock() - t0

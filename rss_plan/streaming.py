@@ -41,10 +41,19 @@ only if
 A deferred target waits while the current (verified) plan goes on; it is
 retried every ``retry_cycles`` cycles and once the motion is at rest, when a
 rest-to-rest move has no overshoot. If even that fails it is rejected with
-its reason; a newer target supersedes it. Because the running plan is always
-a verified one and ends at rest (a target with a velocity is followed by a
-verified jerk-limited brake), motion always goes on toward the last accepted
-target, with no jump.
+its reason (at once, if the motion is at rest already); a newer target
+supersedes it.
+
+A target with a velocity is passed with that velocity and followed, if no
+newer target comes, by a jerk-limited brake to rest. That brake is planned
+and checked (range and assembly) two cycles after the target was accepted,
+long before the reach ends (a reach shorter than that gets it at once), so
+that its cost does not add to the submission's cycle. If it is not safe --
+say the target lies at the workspace edge with an outward velocity -- the
+motion is re-planned to stop on the target instead (an ``"adjusted"``
+event), or brakes now if even that is not safe. Because the running plan is
+always a verified one and ends at rest, motion always goes on toward the
+last accepted target, with no jump.
 
 *Every sent setpoint is checked once more* by the same forward-kinematics
 kernel, warm-started from the previous cycle's pose (one or two Newton
@@ -63,9 +72,9 @@ which ends at rest).
 Cost (``benchmarks/bench_streaming.py``, a 100 Hz stream of poses with
 velocities at 1 kHz, on the project's shared 2-core machine): a cycle without
 a new target is a ruckig ``at_time`` plus one forward-kinematics step, about
-8 us; a cycle with a new target about 70 us (ruckig's time-synchronised
-calculation alone is about 12 us of it, the brake past a velocity target and
-the two sampled checks most of the rest); p99 over the stream about 80 us.
+8 us; a cycle with a new target about 50 us (ruckig's time-synchronised
+calculation alone is 10 - 25 us of it, the sampled check most of the rest);
+p99 over the stream about 65 us.
 
 Units: rad, rad/s, rad/s^2, mm, s; poses as in ``CONVENTIONS.md``.
 """
@@ -435,6 +444,21 @@ def _drive_rates(legs, theta, pose, twist, out):
         out[i] = (nx * twist[0] + ny * twist[1] + nz * twist[2] + mx * twist[3] + my * twist[4] + mz * twist[5]) / gain
 
 
+@numba.njit(cache=True, error_model="numpy")
+def _target(legs, pose, twist, params, theta, status, omega, out_pose, out_margins):
+    """A pose target in one call: IK, the assembly check at it and its drive rates.
+
+    Returns ``(ik_ok, first_bad, code, sign)`` as :func:`_pose_ik` and :func:`_chain`.
+    """
+    if not _pose_ik(legs, pose, theta, status):
+        return False, -1, 0, 0.0
+    bad, code, sign = _chain(legs, theta.reshape(1, 6), pose, params, out_pose, out_margins)
+    if bad >= 0:
+        return True, bad, code, sign
+    _drive_rates(legs, theta, pose, twist, omega)
+    return True, -1, 0, sign
+
+
 def _characteristic_length(platform: Platform) -> float:
     return float(np.mean(np.linalg.norm(platform.platform_joints, axis=1)))
 
@@ -580,7 +604,9 @@ class StreamEvent:
     one), ``"rejected"`` (a deferred target was dropped), ``"superseded"`` (a
     deferred target was replaced by a newer one), ``"stopping"`` (a brake
     began: reason ``"request"`` or ``"timeout"``), ``"stopped"`` (at rest after
-    it), ``"resumed"``, ``"settled"`` (at rest on the target) and ``"fault"``
+    it), ``"resumed"``, ``"settled"`` (at rest on the target), ``"adjusted"``
+    (the brake past a target's velocity is not safe: it is approached to rest
+    instead) and ``"fault"``
     (a sent setpoint failed the per-cycle assembly check).
     """
 
@@ -597,7 +623,7 @@ class _Target:
     pose: np.ndarray  # x, y, z, roll, pitch, yaw of the target
     sign: float
     tag: object
-    brake: object  # ruckig.Trajectory from the target state, or None at rest
+    moving: bool  # has a velocity: a brake past it follows (planned and checked one cycle later)
     theta_list: list
     omega_list: list
 
@@ -715,6 +741,7 @@ class Streamer:
         self._params = _chain_params(self._length, 1e-10, _SAMPLE_TOL, 60, self.min_crank_rod_margin, self.min_platform_margin, 0.0, False)
         self._one_theta = np.empty((1, N_LEGS))
         self._leg_status = np.empty(N_LEGS, dtype=np.int8)
+        self._zero_twist = np.zeros(6)
         self._one_pose = np.empty((1, 6))
         self._one_margin = np.empty((1, 2))
 
@@ -729,6 +756,8 @@ class Streamer:
         self._segments: list[_Segment] = []
         self._target = target  # the last accepted target
         self._pending: _Target | None = None
+        self._brake_todo: _Target | None = None
+        self._brake_at = 0
         self._pending_since = 0
         self._stop_requested = False
         self._braking = False
@@ -832,34 +861,46 @@ class Streamer:
         return None
 
     def _finish_target(self, theta, omega, pose, sign, tag):
-        """Attach the brake that follows a target with a velocity (checked)."""
         omega_list = omega.tolist()
         reason = self._velocity_check(omega_list)
         if reason:
             return None, reason
-        brake = None
-        if any(omega_list):
-            brake = self._brake_trajectory(theta.tolist(), omega_list, self._zeros, ruckig.Synchronization.No)
-            if isinstance(brake, str):
-                return None, f"braking after the target velocity: {brake}"
-            extrema = brake.position_extrema
-            reason, _ = self._range_reason(extrema)
-            if reason:
-                return None, f"braking after the target velocity would leave the drive range: {reason}"
-            bad, reason, _, _ = self._check_trajectory(brake, pose, sign, theta)
-            if bad:
-                return None, f"braking after the target velocity: {reason}"
         theta_list = theta.tolist()
         for arr in (theta, omega, pose):
             arr.setflags(write=False)
-        return _Target(theta, omega, pose, sign, tag, brake, theta_list, omega_list), None
+        return _Target(theta, omega, pose, sign, tag, any(omega_list), theta_list, omega_list), None
+
+    def _brake_past(self, target: _Target):
+        """The verified brake from a target's state (theta, omega, 0) to rest, or the reason there is none."""
+        brake = self._brake_trajectory(target.theta_list, target.omega_list, self._zeros, ruckig.Synchronization.No)
+        if isinstance(brake, str):
+            return None, brake
+        reason, _ = self._range_reason(brake.position_extrema)
+        if reason:
+            return None, f"it would leave the drive range: {reason}"
+        bad, reason, _, _ = self._check_trajectory(brake, target.pose, target.sign, target.theta)
+        if bad:
+            return None, reason
+        return brake, None
 
     def _pose_target(self, pose, twist, tag):
         pose = np.asarray(pose, dtype=float)
         if not math.isfinite(sum(pose.tolist())):  # NaN or inf somewhere (a sum of finite poses is finite)
             return None, "non-finite value in the pose"
+        if twist is None:
+            twist = self._zero_twist
+        else:
+            twist = np.asarray(twist, dtype=float)
+            if not math.isfinite(sum(twist.tolist())):
+                return None, "non-finite value in the velocity"
         theta = np.empty(N_LEGS)
-        if not _pose_ik(self._legs, pose, theta, self._leg_status):
+        omega = np.zeros(N_LEGS)
+        params = self._params
+        params[_P_SIGN] = 0.0
+        params[_P_MAX_ITER] = 60
+        params[_P_SAMPLE_TOL] = 1e-10
+        ik_ok, bad, code, sign = _target(self._legs, pose, twist, params, theta, self._leg_status, omega, self._one_pose, self._one_margin)
+        if not ik_ok:
             status = self._leg_status
             i = int(np.argmax(status != LegStatus.OK))
             code = LegStatus(int(status[i]))
@@ -868,15 +909,8 @@ class Streamer:
             if kind == "out of drive range":
                 extra = f" (theta = {theta[i]:.6g} rad, range [{self._lo[i]:.6g}, {self._hi[i]:.6g}])"
             return None, f"{kind}: leg {i + 1} {code.reason}{extra}"
-        bad, code, sign = self._config_check(theta, pose, 0.0)
         if bad >= 0:
             return None, self._margin_reason(code)
-        omega = np.zeros(N_LEGS)
-        if twist is not None:
-            twist = np.asarray(twist, dtype=float)
-            if not math.isfinite(sum(twist.tolist())):
-                return None, "non-finite value in the velocity"
-            _drive_rates(self._legs, theta, pose, twist, omega)
         return self._finish_target(theta, omega, self._one_pose[0].copy(), sign, tag)
 
     def _margin_reason(self, code) -> str:
@@ -1005,6 +1039,8 @@ class Streamer:
         reason = self._activate(target)
         if reason is None:
             return Verdict(TargetStatus.ACCEPTED, "", tag, target.theta)
+        if self._at_rest():  # waiting would not help: from rest is the best start there is
+            return Verdict(TargetStatus.REJECTED, reason, tag, target.theta)
         self._pending = target
         self._pending_since = self._k
         return Verdict(TargetStatus.DEFERRED, reason, tag, target.theta)
@@ -1096,7 +1132,7 @@ class Streamer:
         reason = "no plan"
         # Without synchronisation every drive ends its own profile and then keeps
         # its target velocity: fine for a target at rest, not for one with a velocity.
-        syncs = (ruckig.Synchronization.Time,) if target.brake is not None else (ruckig.Synchronization.Time, ruckig.Synchronization.No)
+        syncs = (ruckig.Synchronization.Time,) if target.moving else (ruckig.Synchronization.Time, ruckig.Synchronization.No)
         for sync in syncs:
             trajectory = self._calculate(
                 self._pl, self._vl, self._al, ruckig.ControlInterface.Position, target.theta_list, target.omega_list, sync
@@ -1113,11 +1149,7 @@ class Streamer:
             if failed:
                 reason = f"moving there from the current motion would not keep the platform assembled: {why}"
                 break  # another synchronisation takes much the same path
-            segments = [_Segment(trajectory, self.time, trajectory.duration, target.theta)]
-            if target.brake is not None:
-                end = np.asarray(target.brake.at_time(target.brake.duration)[0])
-                segments.append(_Segment(target.brake, self.time + trajectory.duration, target.brake.duration, end))
-            return segments, None
+            return [_Segment(trajectory, self.time, trajectory.duration, target.theta)], None
         return None, reason
 
     def _activate(self, target: _Target):
@@ -1126,11 +1158,42 @@ class Streamer:
             return reason
         self._segments = segments
         self._target = target
+        self._brake_todo = target if target.moving else None
+        # Check the brake one cycle later (its cost then falls in another cycle than the
+        # submission's), unless the reach is too short for that.
+        self._brake_at = self._k + 1 if segments[0].duration > 2.5 * self.period else self._k
         self._braking = False
         self._status = StreamStatus.MOVING
         return None
 
+    def _attach_brake(self) -> None:
+        """Plan and check the brake past the active target's velocity (two cycles after it was accepted).
+
+        Until the reach ends the brake is not needed, so its cost does not fall
+        in the cycle of the submission. If it is not safe, the motion is
+        re-planned to stop on the target instead, or (if even that fails)
+        brakes now.
+        """
+        target, self._brake_todo = self._brake_todo, None
+        brake, reason = self._brake_past(target)
+        reach = self._segments[0]
+        if brake is not None:
+            end = np.asarray(brake.at_time(brake.duration)[0])
+            self._segments.append(_Segment(brake, reach.start + reach.duration, brake.duration, end))
+            return
+        at_rest = _Target(target.theta, np.zeros(N_LEGS), target.pose, target.sign, target.tag, False, target.theta_list, self._zeros)
+        segments, why = self._plan_to(at_rest)
+        message = f"the brake past the target velocity is not safe ({reason}): "
+        if segments is not None:
+            self._segments = segments
+            self._target = at_rest
+            self._events.append(StreamEvent(self.time, "adjusted", target.tag, message + "stopping on the target instead"))
+            return
+        self._events.append(StreamEvent(self.time, "adjusted", target.tag, message + f"nor can it stop on the target ({why}): braking now"))
+        self._brake("unsafe target velocity")
+
     def _brake(self, why: str) -> None:
+        self._brake_todo = None
         if self._pending is not None:
             self._events.append(StreamEvent(self.time, "rejected", self._pending.tag, f"dropped by a stop ({why})"))
             self._pending = None
@@ -1214,6 +1277,8 @@ class Streamer:
         if self._pending is not None and (self._at_rest() or self._k - self._pending_since >= self.retry_cycles):
             self._pending_since = self._k
             self._retry_pending()
+        if self._brake_todo is not None and self._k >= self._brake_at:  # before the reach can end
+            self._attach_brake()
         if not self._braking and not self._at_rest() and self.time - self._last_valid >= self.target_timeout:
             self._brake("timeout")
         self._k += 1

@@ -184,7 +184,6 @@ def test_narrow_range_defers_overshooting_targets_and_never_leaves_the_range():
         (lambda s: s.submit_theta([2.0, 0, 0, 0, 0, 0]), "out of drive range: drive 1"),
         (lambda s: s.submit_theta([1.5] * 6), "unreachable|too near"),
         (lambda s: s.submit_pose([0, 0, 250], velocity=[400.0, 0, 0]), "velocity exceeds the drive velocity limit"),
-        (lambda s: s.submit_pose([EDGE_X - 0.5, 0, 250], velocity=[20.0, 0, 0]), "braking after the target velocity"),
     ],
 )
 def test_bad_targets_are_rejected_and_change_nothing(submit, match):
@@ -200,6 +199,48 @@ def test_bad_targets_are_rejected_and_change_nothing(submit, match):
     for _ in range(300):  # the motion goes on toward the last accepted target, exactly as without it
         pa, pb = a.step(), b.step()
         assert np.array_equal(pa.theta, pb.theta) and np.array_equal(pa.alpha, pb.alpha)
+
+
+def test_unsafe_brake_past_a_target_velocity_stops_on_the_target():
+    """At the workspace edge, moving outward: the brake past the target would leave the workspace."""
+    platform = Platform.paper()
+    s = Streamer(platform, LIMITS)
+    verdict = s.submit_pose([EDGE_X - 0.5, 0, 250], velocity=[20.0, 0, 0], tag="edge")
+    assert verdict.accepted
+    sps = [s.step(), s.step()]  # the brake past it is planned and checked in the second cycle
+    adjusted = [e for e in s.pop_events() if e.kind == "adjusted"]
+    assert len(adjusted) == 1 and adjusted[0].tag == "edge"
+    assert "the brake past the target velocity is not safe" in adjusted[0].reason
+    assert adjusted[0].reason.endswith("stopping on the target instead")
+    sps += run_until_rest(s)
+    assert_setpoints_ok(platform, LIMITS, sps)
+    assert np.array_equal(s.setpoint.theta, verdict.theta) and s.status == StreamStatus.IDLE
+    # the same target at rest needs no adjustment
+    s = Streamer(platform, LIMITS)
+    assert s.submit_pose([EDGE_X - 0.5, 0, 250]).accepted
+    run_until_rest(s)
+    assert not [e for e in s.pop_events() if e.kind == "adjusted"]
+
+
+def test_a_plan_that_would_leave_the_workspace_is_refused():
+    """Arriving at the edge with an inward velocity means swinging out past it first: no assembly there."""
+    platform = Platform.paper()
+    s = Streamer(platform, LIMITS)
+    verdict = s.submit_pose([EDGE_X - 0.5, 0, 250], velocity=[-20.0, 0, 0])
+    assert verdict.status == TargetStatus.REJECTED  # from rest: waiting would not help
+    assert "would not keep the platform assembled" in verdict.reason
+    assert s.status == StreamStatus.IDLE and np.array_equal(s.step().omega, np.zeros(6))
+    # while moving, the same target waits (deferred) and is refused once at rest
+    s = Streamer(platform, LIMITS)
+    assert s.submit_pose([-30.0, 0, 250]).accepted
+    sps = [s.step() for _ in range(100)]
+    verdict = s.submit_pose([EDGE_X - 0.5, 0, 250], velocity=[-20.0, 0, 0], tag="edge")
+    assert verdict.status == TargetStatus.DEFERRED and "would not keep the platform assembled" in verdict.reason
+    sps += run_until_rest(s)
+    rejected = [e for e in s.pop_events() if e.kind == "rejected"]
+    assert [e.tag for e in rejected] == ["edge"]
+    assert_setpoints_ok(platform, LIMITS, sps)
+    assert np.abs(s.setpoint.position - [-30.0, 0, 250]).max() < 1e-6
 
 
 def test_assembly_check_finds_leaving_the_workspace():

@@ -14,7 +14,8 @@ control cycle (``"command"`` too with ``--commands``), and events:
 ``{"event": "rejected", "line": N, "reason": ...}`` for every refused line,
 ``"deferred"`` / ``"activated"`` / ``"superseded"`` for a valid target that had
 to wait, and ``"stopping"``, ``"stopped"``, ``"settled"``, ``"resumed"``,
-``"fault"`` from the streamer. A summary goes to stderr.
+``"adjusted"`` (a target velocity that cannot be braked safely past the
+target: the target is approached to rest), ``"fault"`` from the streamer. A summary goes to stderr.
 
 Without ``--realtime`` the stream runs on the input's clock as fast as it
 can: a target with time t is applied at the first cycle at or after t. With
