@@ -871,16 +871,16 @@ class Streamer:
         return _Target(theta, omega, pose, sign, tag, any(omega_list), theta_list, omega_list), None
 
     def _brake_past(self, target: _Target):
-        """The verified brake from a target's state (theta, omega, 0) to rest, or the reason there is none."""
+        """The brake from a target's state (theta, omega, 0) to rest, and why it is not safe (None if it is)."""
         brake = self._brake_trajectory(target.theta_list, target.omega_list, self._zeros, ruckig.Synchronization.No)
         if isinstance(brake, str):
             return None, brake
         reason, _ = self._range_reason(brake.position_extrema)
         if reason:
-            return None, f"it would leave the drive range: {reason}"
+            return brake, f"it would leave the drive range: {reason}"
         bad, reason, _, _ = self._check_trajectory(brake, target.pose, target.sign, target.theta)
         if bad:
-            return None, reason
+            return brake, reason
         return brake, None
 
     def _pose_target(self, pose, twist, tag):
@@ -1177,9 +1177,13 @@ class Streamer:
         target, self._brake_todo = self._brake_todo, None
         brake, reason = self._brake_past(target)
         reach = self._segments[0]
-        if brake is not None:
+
+        def attach():
             end = np.asarray(brake.at_time(brake.duration)[0])
             self._segments.append(_Segment(brake, reach.start + reach.duration, brake.duration, end))
+
+        if reason is None:
+            attach()
             return
         at_rest = _Target(target.theta, np.zeros(N_LEGS), target.pose, target.sign, target.tag, False, target.theta_list, self._zeros)
         segments, why = self._plan_to(at_rest)
@@ -1190,16 +1194,20 @@ class Streamer:
             self._events.append(StreamEvent(self.time, "adjusted", target.tag, message + "stopping on the target instead"))
             return
         self._events.append(StreamEvent(self.time, "adjusted", target.tag, message + f"nor can it stop on the target ({why}): braking now"))
-        self._brake("unsafe target velocity")
+        if not self._brake("unsafe target velocity") and brake is not None:
+            # Nothing verified is left: keep the motion continuous and within the drive
+            # limits with the brake past the target; the per-cycle check reports faults.
+            log.error("no safe way to stop past target %r: braking past it unverified (%s)", target.tag, reason)
+            attach()
 
-    def _brake(self, why: str) -> None:
-        self._brake_todo = None
+    def _brake(self, why: str) -> bool:
+        """Begin a verified jerk-limited stop; False when none was found (the running plan goes on)."""
         if self._pending is not None:
             self._events.append(StreamEvent(self.time, "rejected", self._pending.tag, f"dropped by a stop ({why})"))
             self._pending = None
         if self._at_rest():
             self._braking = False
-            return
+            return True
         self._events.append(StreamEvent(self.time, "stopping", None, why))
         self._braking = True
         self._status = StreamStatus.STOPPING
@@ -1213,9 +1221,12 @@ class Streamer:
             if out is None and not failed:
                 end = np.asarray(trajectory.at_time(trajectory.duration)[0])
                 self._segments = [_Segment(trajectory, self.time, trajectory.duration, end)]
-                return
+                self._brake_todo = None
+                return True
             log.warning("brake with %s synchronisation rejected: %s", sync.name, out or reason)
-        log.warning("no verified brake from the current state; the running plan (which ends at rest) goes on")
+        # The running plan is verified and ends at rest (or gets its brake past its target soon).
+        log.warning("no verified brake from the current state; the running plan goes on")
+        return False
 
     def stop(self, tag=None) -> Verdict:
         """Jerk-limited stop now; targets are refused until :meth:`resume`.
