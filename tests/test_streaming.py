@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import ruckig
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from rss_plan import MotionLimits, Platform, closure_residual, fk, ik
 from rss_plan.cli import main as cli_main
@@ -613,3 +615,40 @@ def test_orientation_in_any_form():
     assert s.submit_pose([10.0, 0.0, 250.0], [0, 0, math.nan, 1]).reason == "non-finite value in the orientation"
     with pytest.raises(ValueError, match=r"orientation of shape \(3,\) \(rpy\), \(4,\)"):
         s.submit_pose([10.0, 0.0, 250.0], [0, 0])
+
+
+_finite = st.floats(-1.0, 1.0)
+_event = st.tuples(
+    st.integers(0, 40),  # cycles before it
+    st.sampled_from(["pose", "moving", "theta", "nan", "far", "stop-resume"]),
+    st.tuples(_finite, _finite, _finite, _finite),
+)
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(events=st.lists(_event, min_size=3, max_size=12), narrow=st.booleans())
+def test_hypothesis_streams_keep_every_limit(events, narrow):
+    platform = Platform.paper().with_drive_limits((-1.0, 0.05)) if narrow else Platform.paper()
+    s = Streamer(platform, LIMITS, initial_pose=[0, 0, 262.0, 0, 0, 0])
+    sps = [s.setpoint]
+    for wait, kind, (a, b, c, d) in events:
+        sps += [s.step() for _ in range(wait)]
+        if kind == "pose":
+            s.submit_pose([70 * a, 70 * b, 250 + 30 * c], [0.1 * d, 0, 0])
+        elif kind == "moving":
+            s.submit_pose([EDGE_X * a, 40 * b, 250 + 20 * c], velocity=[60 * d, 30 * a, 0])
+        elif kind == "theta":
+            s.submit_theta(np.full(6, -0.5) + 0.4 * np.array([a, b, c, d, a, b]))
+        elif kind == "nan":
+            assert s.submit_pose([math.nan, 0, 250]).status == TargetStatus.REJECTED
+        elif kind == "far":
+            assert s.submit_pose([300.0 * (1 + abs(a)), 0, 250]).status == TargetStatus.REJECTED
+        else:
+            s.stop()
+            sps.append(s.step())
+            s.resume()
+    final = s.submit_pose([0.0, 0.0, 258.0])
+    sps += run_until_rest(s)
+    assert_setpoints_ok(platform, LIMITS, sps)
+    if final.status == TargetStatus.ACCEPTED:
+        assert np.array_equal(s.setpoint.theta, final.theta)
