@@ -341,6 +341,15 @@ def repair_nlp(samples: int, free: tuple[str, ...], bounded: bool = False, singu
     return RepairNLP(samples, tuple(free), bounded, singular, solver, evaluate)
 
 
+def _ipopt(nlp: RepairNLP, x0, p, lbx, ubx, lbg, ubg):
+    """Solve with the NLP's IPOPT; returns the solution and IPOPT's stats."""
+    try:
+        sol = nlp.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    except RuntimeError as exc:  # casadi raises on evaluation errors it cannot recover from
+        raise SolverError(f"IPOPT could not be run on the repair NLP: {exc}") from None
+    return np.array(sol["x"]).ravel(), nlp.solver.stats()
+
+
 # ---------------------------------------------------------------------------
 # helpers
 # ---------------------------------------------------------------------------
@@ -487,6 +496,7 @@ def repair_poses(
     s=None,
     interpolate: bool = True,
     max_rounds: int = _ROUNDS,
+    solver=None,
 ) -> RepairResult:
     """The nearest feasible poses to a sampled task path (the NLP of the module docstring).
 
@@ -509,6 +519,10 @@ def repair_poses(
     max_rounds : int
         NLP solves at most (a round raises the margins of samples next to a
         violation between samples).
+    solver : callable, optional
+        ``solver(nlp, x0, p, lbx, ubx, lbg, ubg) -> (x, stats)`` solving the
+        :class:`RepairNLP` (stats: ``return_status``, ``iter_count``,
+        ``success``); default IPOPT. For comparisons on the same NLP.
 
     Returns
     -------
@@ -586,7 +600,7 @@ def repair_poses(
     def raise_margins(check, rounds, active_drive=None, active_branch=None):
         """Raise the margins of the samples around each violated stretch of the interpolated path.
 
-        By four times the stretch's worst amount, at least a floor that doubles
+        By twice the stretch's worst amount, at least a floor that doubles
         each round, on the samples at the ends of the stretch and on the whole
         run of samples next to them where the same constraint is active (the
         path between two samples on a curved bound leaves it on every interval).
@@ -603,10 +617,10 @@ def repair_poses(
                     hi_k += 1
             ks = np.arange(lo_k, hi_k + 1)
             if v.condition is Condition.CLOSURE:  # rho - |k| ~ (rho sin psi)^2 / (2 rho)
-                step = math.sqrt(2.0 * max(4.0 * v.worst, 1e-6 * grow) * _RHO_MM)
+                step = math.sqrt(2.0 * max(2.0 * v.worst, 1e-6 * grow) * _RHO_MM)
                 lever[ks, leg] += step / _RHO_MM if singular else step
             else:
-                amount = max(4.0 * v.worst, _MARGIN_STEP_RAD * grow)
+                amount = max(2.0 * v.worst, _MARGIN_STEP_RAD * grow)
                 if v.condition is Condition.SINGULARITY:
                     lever[ks, leg] += amount
                 else:
@@ -658,14 +672,11 @@ def repair_poses(
         if np.any(lbx_r[:, nf:] > ubx_r[:, nf:]):
             break
         x_start = np.clip(x_guess, lbx_r, ubx_r)
-        try:
-            sol = nlp.solver(x0=x_start.ravel(), p=p_vec, lbx=lbx_r.ravel(), ubx=ubx_r.ravel(), lbg=lbg.ravel(), ubg=ubg.ravel())
-        except RuntimeError as exc:  # casadi raises on evaluation errors it cannot recover from
-            raise SolverError(f"IPOPT could not be run on the repair NLP: {exc}") from None
-        stats = nlp.solver.stats()
+        x_vec, stats = (solver or _ipopt)(nlp, x_start.ravel(), p_vec, lbx_r.ravel(), ubx_r.ravel(), lbg.ravel(), ubg.ravel())
         solver_status = str(stats.get("return_status", ""))
         iterations += int(stats.get("iter_count", 0))
-        x_sol = np.array(sol["x"]).reshape(m, nf + N_LEGS)
+        x_sol = np.asarray(x_vec, dtype=float).reshape(m, nf + N_LEGS)
+        sol = {"x": x_sol.ravel()}
         pose = pose0.copy()
         pose[:, idx] = x_sol[:, :nf]
         pos, rpy = pose[:, :3], pose[:, 3:]

@@ -1,0 +1,106 @@
+"""Repairing a 1000-point path: the CasADi NLP with IPOPT against scipy.optimize on the same NLP.
+
+The task: a helix of 30 mm radius rising from z = 240 to 290 mm (above the
+zone near z = 278 mm), 1000 waypoints, x, y and z free, smoothness 1, the
+end allowed to move. Both solvers get the same NLP (variables, constraints,
+objective, bounds, warm start and exact derivatives: the casadi functions
+IPOPT uses) through :func:`rss_plan.repair.repair_poses`'s ``solver``
+argument, so the result of each is verified the same way. The baseline is
+scipy's ``trust-constr`` (sparse Jacobian and Hessian; SLSQP is dense in the
+9000 variables and does not finish); it gets a time budget, and its figure
+is the time it took (or the budget, when it stopped there).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+from _bench import Row
+from scipy.optimize import Bounds, NonlinearConstraint, minimize
+
+from rss_plan import Platform
+from rss_plan.problem import RepairSpec
+from rss_plan.repair import repair_nlp, repair_poses
+
+
+def helix(n: int) -> np.ndarray:
+    s = np.linspace(0.0, 20.0, n)
+    return np.column_stack([30 * np.sin(0.4 * s), 30 * np.cos(0.4 * s), 240 + 2.5 * s])
+
+
+def scipy_solver(budget_s: float):
+    """A ``solver`` for repair_poses: scipy trust-constr on the RepairNLP, exact sparse derivatives."""
+
+    def solve(nlp, x0, p, lbx, ubx, lbg, ubg):
+        grad_f = nlp.solver.get_function("nlp_grad_f")
+        jac_g = nlp.solver.get_function("nlp_jac_g")
+        hess_l = nlp.solver.get_function("nlp_hess_l")
+        ng = len(lbg)
+
+        def csc(m):
+            m = m.tocsc() if hasattr(m, "tocsc") else m
+            return sp.csc_matrix(m)
+
+        def full(triu):
+            h = csc(triu.sparse())
+            return h + h.T - sp.diags(h.diagonal())
+
+        fun = lambda x: float(grad_f(x, p)[0])  # noqa: E731
+        jac = lambda x: np.array(grad_f(x, p)[1]).ravel()  # noqa: E731
+        hess = lambda x: full(hess_l(x, p, 1.0, np.zeros(ng)))  # noqa: E731
+        g_fun = lambda x: np.array(jac_g(x, p)[0]).ravel()  # noqa: E731
+        g_jac = lambda x: csc(jac_g(x, p)[1].sparse())  # noqa: E731
+        g_hess = lambda x, v: full(hess_l(x, p, 0.0, v))  # noqa: E731
+        t0 = time.perf_counter()
+        stopped = {"budget": False}
+
+        def callback(xk, state):
+            if time.perf_counter() - t0 > budget_s:
+                stopped["budget"] = True
+                return True
+            return False
+
+        res = minimize(
+            fun, x0, jac=jac, hess=hess, method="trust-constr",
+            bounds=Bounds(lbx, ubx, keep_feasible=False),
+            constraints=[NonlinearConstraint(g_fun, lbg, ubg, jac=g_jac, hess=g_hess)],
+            options={"maxiter": 100000, "gtol": 1e-8, "xtol": 1e-12, "verbose": 0},
+            callback=callback,
+        )  # fmt: skip
+        ok = res.status in (1, 2) and res.constr_violation < 1e-6
+        status = "budget" if stopped["budget"] else res.message
+        return res.x, {"return_status": status, "iter_count": res.nit, "success": ok, "objective": res.fun}
+
+    return solve
+
+
+def run(quick: bool = False) -> list[Row]:
+    platform = Platform.paper()
+    n = 200 if quick else 1000
+    budget = 60.0 if quick else 300.0
+    positions = helix(n)
+    spec = RepairSpec(free=("x", "y", "z"), smoothness=1.0, fixed_endpoints=False, resolution=1e-2)
+    t0 = time.perf_counter()
+    repair_nlp(n, spec.free, False, False)
+    build = time.perf_counter() - t0
+    repair_poses(platform, positions, spec=spec, interpolate=False)  # warm: numba, casadi
+    t0 = time.perf_counter()
+    fast = repair_poses(platform, positions, spec=spec, interpolate=False)
+    t_fast = time.perf_counter() - t0
+    assert fast.repaired, fast.message
+    t0 = time.perf_counter()
+    full = repair_poses(platform, positions, spec=spec)
+    t_full = time.perf_counter() - t0
+    assert full.repaired and full.check.feasible, full.message
+    t0 = time.perf_counter()
+    base = repair_poses(platform, positions, spec=spec, interpolate=False, solver=scipy_solver(budget))
+    t_base = time.perf_counter() - t0
+    gap = float(np.abs(base.last_positions - fast.positions).max())
+    note = f"scipy {base.solver_status!s:.40}, {base.iterations} it; IPOPT {fast.iterations} it; gap {gap:.2g} mm"
+    return [
+        Row(f"repair NLP, {n} points (x, y, z free), IPOPT vs trust-constr", t_fast, t_base, "s", "<= 2 s, >= 10x; " + note),
+        Row(f"repair + re-check (resolution 0.01), {n} points", t_full, t_base, "s", f"{full.rounds} rounds"),
+        Row(f"NLP build (once per shape), {n} points", build, t_base, "s"),
+    ]
