@@ -738,15 +738,17 @@ def _binding(g, x, lbx, ubx, lbg, ubg, nf, pinned, spec, s, bounded) -> tuple[st
     branch = lbg[:, N_LEGS : 2 * N_LEGS] - g[:, N_LEGS : 2 * N_LEGS]
     dev = g[:, -1] - ubg[:, -1] if bounded else np.zeros(len(g))
     items = []
+    unit = "" if spec.singularity_margin > 0 else " mm"
     for k, leg in zip(*np.nonzero(close > 1e-6)):
-        items.append((close[k, leg], k, f"closure of leg {leg + 1}"))
+        items.append((close[k, leg], k, f"closure of leg {leg + 1} violated by {close[k, leg]:.3g} mm"))
     for k, leg in zip(*np.nonzero(branch > 1e-6)):
-        items.append((branch[k, leg], k, f"branch / crank-rod margin of leg {leg + 1}"))
+        items.append((branch[k, leg], k, f"branch / crank-rod margin of leg {leg + 1} violated by {branch[k, leg]:.3g}{unit}"))
     for k in np.flatnonzero(dev > 1e-6):
-        items.append((dev[k], k, "deviation bound"))
+        over = math.sqrt(g[k, -1]) - spec.max_deviation_mm
+        items.append((over, k, f"deviation bound exceeded by {over:.3g} mm"))
     items.sort(key=lambda t: -t[0])
     out = []
-    for amount, k, what in items[:10]:
+    for _, k, what in items[:10]:
         active = []
         if pinned[k]:
             active.append("fixed endpoint")
@@ -757,7 +759,7 @@ def _binding(g, x, lbx, ubx, lbg, ubg, nf, pinned, spec, s, bounded) -> tuple[st
         if limit.size:
             active.append(f"drive limit of legs {limit.tolist()}")
         tail = f" with {', '.join(active)} active" if active else ""
-        out.append(f"sample {k} (s={s[k]:.6g}): {what} violated by {amount:.3g}{tail}")
+        out.append(f"sample {k} (s={s[k]:.6g}): {what}{tail}")
     return tuple(out)
 
 

@@ -15,6 +15,7 @@ def _zone(platform, positions: np.ndarray, orientation: np.ndarray, step: float)
     """The zone's bound surfaces around the paths, at their mean orientation."""
     from ..workspace import workspace
 
+    step = max(step, float(np.ptp(positions, axis=0).max()) / 150.0)  # at most about 160 points per axis
     lo = np.floor(positions.min(axis=0) / step) * step - 4 * step
     hi = np.ceil(positions.max(axis=0) / step) * step + 4 * step
     lo[2], hi[2] = lo[2] - 30.0, hi[2] + 30.0
