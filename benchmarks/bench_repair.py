@@ -94,6 +94,11 @@ def run(quick: bool = False) -> list[Row]:
     full = repair_poses(platform, positions, spec=spec)
     t_full = time.perf_counter() - t0
     assert full.repaired and full.check.feasible, full.message
+    fine_spec = RepairSpec(free=spec.free, smoothness=spec.smoothness, fixed_endpoints=False)  # resolution 1e-3
+    t0 = time.perf_counter()
+    fine = repair_poses(platform, positions, spec=fine_spec)
+    t_fine = time.perf_counter() - t0
+    assert fine.repaired and fine.check.feasible, fine.message
     t0 = time.perf_counter()
     base = repair_poses(platform, positions, spec=spec, interpolate=False, solver=scipy_solver(budget))
     t_base = time.perf_counter() - t0
@@ -102,5 +107,6 @@ def run(quick: bool = False) -> list[Row]:
     return [
         Row(f"repair NLP, {n} points (x, y, z free), IPOPT vs trust-constr", t_fast, t_base, "s", "<= 2 s, >= 10x; " + note),
         Row(f"repair + re-check (resolution 0.01), {n} points", t_full, t_base, "s", f"{full.rounds} rounds"),
+        Row(f"repair + re-check (resolution 0.001), {n} points", t_fine, t_base, "s", f"{fine.rounds} rounds"),
         Row(f"NLP build (once per shape), {n} points", build, t_base, "s"),
     ]

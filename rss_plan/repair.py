@@ -78,6 +78,8 @@ _SAFETY_RAD = 1e-7
 #: its closure margin rho - |k| is then at least about 1e-6 mm.
 _LEVER_MIN_MM = 0.02
 _ROUNDS = 8
+#: The re-check of a round runs first at this many times the resolution; the returned path passes the full one.
+_COARSE = 20
 #: Smallest step of a raised drive margin [rad] (doubled each round).
 _MARGIN_STEP_RAD = 2e-6
 #: A typical rho (distance of a platform joint from its drive in the crank plane) [mm], for margin steps.
@@ -582,17 +584,17 @@ def repair_poses(
         return RepairResult(status, message, *arrays, solver_status, iterations, rounds, seconds, check, tuple(binding))
 
     def continuous(pos, rpy):
+        """The check of the path through the samples; a coarse check first, which finds most violations cheaply."""
         if not interpolate:
             return None
         from .paths import WaypointPath
 
-        return check_path(
-            platform,
-            WaypointPath(pos, rpy),
-            margin=spec.margin,
-            singularity_margin=spec.singularity_margin,
-            resolution=spec.resolution,
-        )
+        path = WaypointPath(pos, rpy)
+        for resolution in (_COARSE * spec.resolution, spec.resolution):
+            check = check_path(platform, path, margin=spec.margin, singularity_margin=spec.singularity_margin, resolution=resolution)
+            if not check.feasible:
+                break
+        return check
 
     extra = np.zeros((m, N_LEGS))  # drive margin added per sample and leg [rad]
     lever = np.full((m, N_LEGS), lever0)  # lower bound of the branch values
