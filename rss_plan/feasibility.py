@@ -431,6 +431,14 @@ def check_problem(problem, path=None) -> FeasibilityResult:
     ------
     ProblemFileError
         The problem has no ``[path]`` or an invalid one.
+
+    Examples
+    --------
+    >>> from rss_plan.problem import problem_from_dict
+    >>> problem = problem_from_dict({"path": {"kind": "line", "start": [0, 0, 250], "end": [0, 0, 300]}})
+    >>> r = check_problem(problem)
+    >>> r.feasible, r.violations[0].condition.value
+    (False, 'C1')
     """
     if path is None:
         from .paths import path_from_problem

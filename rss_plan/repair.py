@@ -480,6 +480,25 @@ def _validate_poses(positions, orientation) -> tuple[np.ndarray, np.ndarray]:
     return pos, rpy
 
 
+def _validate_spec(spec: RepairSpec) -> None:
+    """A RepairSpec built in code gets the checks a problem file gets."""
+    unknown = [c for c in spec.free if c not in POSE_COORDINATES]
+    if unknown:
+        raise ValueError(f"RepairSpec.free: unknown coordinate {unknown[0]!r}; allowed: {list(POSE_COORDINATES)}")
+    for name in ("margin", "smoothness", "singularity_margin"):
+        value = getattr(spec, name)
+        if not (math.isfinite(value) and value >= 0):
+            raise ValueError(f"RepairSpec.{name} must be finite and >= 0, got {value}")
+    for name in ("position_weight", "orientation_weight", "resolution"):
+        value = getattr(spec, name)
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"RepairSpec.{name} must be finite and > 0, got {value}")
+    if not spec.max_deviation_mm > 0:
+        raise ValueError(f"RepairSpec.max_deviation_mm must be > 0 (inf for none), got {spec.max_deviation_mm}")
+    if isinstance(spec.samples, bool) or not isinstance(spec.samples, (int, np.integer)) or spec.samples < 2:
+        raise ValueError(f"RepairSpec.samples must be an integer >= 2, got {spec.samples!r}")
+
+
 def _readonly(*arrays):
     for a in arrays:
         a.setflags(write=False)
@@ -549,6 +568,7 @@ def repair_poses(
     """
     t_start = time.perf_counter()
     spec = RepairSpec() if spec is None else spec
+    _validate_spec(spec)
     pos0, rpy0 = _validate_poses(positions, orientation)
     m = len(pos0)
     s = np.arange(m, dtype=float) if s is None else np.array(s, dtype=float)
@@ -781,8 +801,22 @@ def repair_path(platform: Platform, path, spec: RepairSpec | None = None, **kwar
     Returns
     -------
     RepairResult
+
+    Raises
+    ------
+    ValueError
+        An invalid spec, or a path that evaluates to non-finite poses.
+
+    Examples
+    --------
+    >>> from rss_plan.paths import LinePath
+    >>> line = LinePath([0.0, 0.0, 270.0], [0.0, 0.0, 295.0])  # leaves the zone at z = 288.38 mm
+    >>> r = repair_path(Platform.paper(), line, RepairSpec(free=("z",), fixed_endpoints=False, samples=6), interpolate=False)
+    >>> r.status.value, round(float(r.positions[-1, 2]), 2)
+    ('repaired', 288.38)
     """
     spec = RepairSpec() if spec is None else spec
+    _validate_spec(spec)
     if path.waypoint_s is not None:
         s = np.asarray(path.waypoint_s, dtype=float)
     else:
@@ -810,6 +844,13 @@ def repair_problem(problem, path=None, **kwargs) -> RepairResult:
     ------
     ProblemFileError
         No ``[path]``, or an invalid one.
+
+    Examples
+    --------
+    >>> from rss_plan.problem import problem_from_dict
+    >>> problem = problem_from_dict({"path": {"kind": "line", "start": [0, 0, 250], "end": [0, 0, 260]}})
+    >>> repair_problem(problem).status.value
+    'already_feasible'
     """
     if path is None:
         from .paths import path_from_problem

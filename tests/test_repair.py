@@ -111,7 +111,7 @@ def test_shipped_problems_are_repaired_checked_and_planned(problem_file, tmp_pat
 def test_margins_are_kept():
     problem = load_problem(PROBLEMS / "repair_tilted_circle.toml")
     spec = dataclasses.replace(problem.repair, margin=math.radians(4.0), singularity_margin=math.radians(18.5))
-    result = repair_problem(problem.__class__(**{**problem.__dict__, "repair": spec}))
+    result = repair_problem(dataclasses.replace(problem, repair=spec))
     assert result.status is RepairStatus.REPAIRED, result.message
     assert np.nanmin(ik(problem.platform, result.positions, result.orientation).limit_margin) >= math.radians(4.0) - 1e-9
     crank = jacobian(problem.platform, result.positions, result.orientation).crank_rod_margin
@@ -200,6 +200,13 @@ def test_bad_input_is_refused():
         repair_poses(PAPER, np.array([[0, 0, 250.0], [0, 0, 260]]), spec=RepairSpec(margin=math.radians(95)))
     with pytest.raises(ValueError, match="unknown pose coordinate"):
         repair_nlp(5, ("w",))
+    line = np.array([[0, 0, 250.0], [0, 0, 260]])
+    with pytest.raises(ValueError, match=r"RepairSpec.free: unknown coordinate 'q'"):
+        repair_poses(PAPER, line, spec=RepairSpec(free=("q",)))
+    with pytest.raises(ValueError, match=r"RepairSpec.smoothness must be finite and >= 0"):
+        repair_poses(PAPER, line, spec=RepairSpec(smoothness=-1.0))
+    with pytest.raises(ValueError, match=r"RepairSpec.samples must be an integer >= 2"):
+        repair_poses(PAPER, line, spec=RepairSpec(samples=1))
 
 
 def test_cli_repair(tmp_path, capsys):

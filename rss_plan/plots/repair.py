@@ -95,6 +95,15 @@ def plot_repair_deviation(result, path: str | Path | None = None, *, title: str 
     Returns
     -------
     Path or matplotlib Figure
+
+    Examples
+    --------
+    >>> from rss_plan import Platform
+    >>> from rss_plan.repair import repair_poses
+    >>> z = np.linspace(250.0, 290.0, 5)
+    >>> r = repair_poses(Platform.paper(), np.stack([0 * z, 0 * z, z], axis=1), interpolate=False)
+    >>> plot_repair_deviation(r).axes[0].get_ylabel()
+    'position deviation [mm]'
     """
     k = np.arange(len(result.s))
     fig, ax = plt.subplots(figsize=(8, 3.8))
@@ -131,6 +140,15 @@ def plot_repair_angles(result, platform, path: str | Path | None = None, *, marg
     Returns
     -------
     Path or matplotlib Figure
+
+    Examples
+    --------
+    >>> from rss_plan import Platform
+    >>> from rss_plan.repair import repair_poses
+    >>> z = np.linspace(250.0, 290.0, 5)
+    >>> r = repair_poses(Platform.paper(), np.stack([0 * z, 0 * z, z], axis=1), interpolate=False)
+    >>> len(plot_repair_angles(r, Platform.paper()).axes)
+    6
     """
     from ..kinematics import ik
 
@@ -177,6 +195,16 @@ def repair_figures(result, platform, out_dir: str | Path, *, name: str = "repair
     Returns
     -------
     list of Path
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from rss_plan import Platform
+    >>> from rss_plan.repair import repair_poses
+    >>> z = np.linspace(250.0, 290.0, 5)
+    >>> r = repair_poses(Platform.paper(), np.stack([0 * z, 0 * z, z], axis=1), interpolate=False)
+    >>> [p.name for p in repair_figures(r, Platform.paper(), tempfile.mkdtemp(), name="axis")]
+    ['axis_repair_paths.png', 'axis_repair_deviation.png', 'axis_repair_angles.png']
     """
     out = Path(out_dir)
     return [
