@@ -41,6 +41,8 @@ log = logging.getLogger(__name__)
 
 _CHUNK = 100_000
 _BISECTIONS_MAX = 60
+#: Most samples one check takes (about a minute of work).
+_MAX_SAMPLES = 50_000_000
 
 
 class Condition(enum.Enum):
@@ -247,14 +249,6 @@ def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: fl
     return m, m < 0
 
 
-def _evaluate(platform, path, s, margin, singularity_margin):
-    out_m = np.empty((len(s), 6, 4))
-    for i in range(0, len(s), _CHUNK):
-        pos, rpy = _poses(path, s[i : i + _CHUNK])
-        out_m[i : i + _CHUNK], _ = _margins(platform, pos, rpy, margin, singularity_margin)
-    return out_m
-
-
 def _bisect(platform, path, lo, hi, lo_state, leg, cond, tolerance, margin, singularity_margin):
     """Shrink brackets [lo, hi] (arrays) whose ends differ in violation; returns them."""
     lo, hi = lo.copy(), hi.copy()
@@ -343,47 +337,83 @@ def check_path(
     if not (math.isfinite(s0) and math.isfinite(s1) and s1 > s0):
         raise ValueError(f"path parameter range must be finite with s_end > s_start, got [{s0}, {s1}]")
     n = int(math.ceil((s1 - s0) / resolution)) + 1
-    s = np.linspace(s0, s1, n)
+    if n > _MAX_SAMPLES:
+        raise ValueError(f"resolution {resolution:g} needs {n:,} samples of s in [{s0:g}, {s1:g}]; at most {_MAX_SAMPLES:,}")
     waypoint_s = None if path.waypoint_s is None else np.asarray(path.waypoint_s, dtype=float)
-    if waypoint_s is not None:
-        s = np.union1d(s, waypoint_s[(waypoint_s >= s0) & (waypoint_s <= s1)])
-    m = _evaluate(platform, path, s, margin, singularity_margin)
-    viol = m < 0
-    evaluations = len(s)
+    inner = np.empty(0) if waypoint_s is None else np.sort(waypoint_s[(waypoint_s > s0) & (waypoint_s < s1)])
 
-    # every change of state between neighbouring samples, per leg and condition
-    k, leg, cond = np.nonzero(viol[1:] != viol[:-1])
-    lo_state = viol[k, leg, cond]
-    lo, hi = _bisect(platform, path, s[k], s[k + 1], lo_state, leg, cond, tolerance, margin, singularity_margin)
-    evaluations += int(np.sum(np.ceil(np.log2(np.maximum((s[k + 1] - s[k]) / tolerance, 1.0)))))
-    edge = np.where(lo_state, lo, hi)  # the violated side of each bracket
+    # Stream the samples in chunks: per leg and condition (24 columns), the runs of violated
+    # samples with the brackets of their ends, their worst margin, and the smallest margins.
+    runs = []  # [column, start bracket or None, end bracket or None, worst margin, worst s]
+    open_runs: dict[int, list] = {}
+    best = {c: (math.inf, s0, 0) for c in ("closure", "limit", "singularity")}
+    prev_s, prev_v = None, None
+    evaluations = 0
+    for i in range(0, n, _CHUNK):
+        grid = s0 + (s1 - s0) * np.arange(i, min(i + _CHUNK, n)) / (n - 1)
+        if i + _CHUNK >= n:
+            grid[-1] = s1
+        hi_s = grid[-1] if i + _CHUNK >= n else s0 + (s1 - s0) * min(i + _CHUNK, n) / (n - 1)
+        sc = np.union1d(grid, inner[(inner >= grid[0]) & (inner < hi_s)])
+        pos, rpy = _poses(path, sc)
+        m, v = _margins(platform, pos, rpy, margin, singularity_margin)
+        evaluations += len(sc)
+        for name, values in (("closure", m[..., 0]), ("limit", np.minimum(m[..., 1], m[..., 2])), ("singularity", m[..., 3])):
+            j = int(np.argmin(values))
+            k, leg = divmod(j, 6)
+            if values[k, leg] < best[name][0]:
+                best[name] = (float(values[k, leg]), float(sc[k]), int(leg))
+        mf, vf = m.reshape(len(sc), 24), v.reshape(len(sc), 24)
+        offset = 0 if prev_v is None else 1
+        ext_s = sc if prev_v is None else np.concatenate([[prev_s], sc])
+        ext_v = vf if prev_v is None else np.vstack([prev_v[None, :], vf])
+        for col in np.flatnonzero(ext_v.any(axis=0)):
+            col_v = ext_v[:, col]
+            cuts = np.flatnonzero(col_v[1:] != col_v[:-1]) + 1
+            for a, e in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(col_v)]])):
+                if not col_v[a]:
+                    continue
+                first = max(int(a), offset) - offset
+                seg = mf[first : e - offset, col]
+                if a == 0 and col in open_runs:
+                    run = open_runs.pop(col)
+                else:
+                    run = [int(col), None if a == 0 else (float(ext_s[a - 1]), float(ext_s[a])), None, math.inf, float(ext_s[a])]
+                if seg.size:
+                    j = int(np.argmin(seg))
+                    if seg[j] < run[3]:
+                        run[3], run[4] = float(seg[j]), float(sc[first + j])
+                if e == len(col_v):
+                    open_runs[int(col)] = run
+                else:
+                    run[2] = (float(ext_s[e - 1]), float(ext_s[e]))
+                    runs.append(run)
+        prev_s, prev_v = float(sc[-1]), vf[-1].copy()
+    runs.extend(open_runs.values())
 
+    # bisect the ends of every run (the violated side of each bracket is kept)
+    brackets = [(r[1], False, r[0], q, 0) for q, r in enumerate(runs) if r[1] is not None]
+    brackets += [(r[2], True, r[0], q, 1) for q, r in enumerate(runs) if r[2] is not None]
+    edges = {}
+    if brackets:
+        lo = np.array([b[0][0] for b in brackets])
+        hi = np.array([b[0][1] for b in brackets])
+        lo_state = np.array([b[1] for b in brackets])
+        col = np.array([b[2] for b in brackets])
+        evaluations += int(np.sum(np.ceil(np.log2(np.maximum((hi - lo) / tolerance, 1.0)))))
+        lo, hi = _bisect(platform, path, lo, hi, lo_state, col // 4, col % 4, tolerance, margin, singularity_margin)
+        for b, a, z in zip(brackets, lo, hi):
+            edges[(b[3], b[4])] = float(a if b[1] else z)
     stretches = []
-    for li in range(6):
-        for ci, condition in enumerate(_CONDITIONS):
-            v = viol[:, li, ci]
-            if not v.any():
-                continue
-            sel = (leg == li) & (cond == ci)
-            changes, edges = k[sel], edge[sel]
-            starts = [s0] if v[0] else []
-            ends = []
-            for kk, e in zip(changes, edges):
-                (ends if v[kk] else starts).append(float(e))
-            if v[-1]:
-                ends.append(s1)
-            for a, b in zip(starts, ends):
-                inside = (s >= a) & (s <= b)
-                amounts = -m[inside, li, ci]
-                j = int(np.argmax(amounts)) if amounts.size else 0
-                worst_s = float(s[inside][j]) if amounts.size else a
-                worst = float(amounts[j]) if amounts.size else 0.0
-                stretches.append(Stretch(a, b, _waypoints(waypoint_s, a, b), li + 1, condition, worst, worst_s))
+    for q, (col, _, _, worst_m, worst_s) in enumerate(runs):
+        a, b = edges.get((q, 0), s0), edges.get((q, 1), s1)
+        condition = _CONDITIONS[col % 4]
+        stretches.append(Stretch(a, b, _waypoints(waypoint_s, a, b), col // 4 + 1, condition, -worst_m, worst_s))
     stretches.sort(key=lambda v: (v.s_start, v.leg))
 
-    closure = _minimum(m[..., 0], s, Condition.CLOSURE)
-    limit = _minimum(np.minimum(m[..., 1], m[..., 2]), s, Condition.LOWER_LIMIT)
-    singular = _minimum(m[..., 3], s, Condition.SINGULARITY) if singularity_margin > 0 else None
+    closure = _minimum(best["closure"], Condition.CLOSURE)
+    limit = _minimum(best["limit"], Condition.LOWER_LIMIT)
+    singular = _minimum(best["singularity"], Condition.SINGULARITY) if singularity_margin > 0 else None
     if stretches:
         legs = sorted({v.leg for v in stretches})
         message = f"infeasible: {len(stretches)} violated stretch(es), legs {legs}"
@@ -406,12 +436,9 @@ def _waypoints(waypoint_s, a: float, b: float) -> tuple[int, int] | None:
     return j0, j1
 
 
-def _minimum(values: np.ndarray, s: np.ndarray, condition: Condition) -> MarginMinimum:
-    finite = np.where(np.isfinite(values), values, np.inf)
-    if not np.isfinite(finite).any():
-        return MarginMinimum(condition, math.nan, float(s[0]), 1)
-    k, leg = np.unravel_index(int(np.argmin(finite)), finite.shape)
-    return MarginMinimum(condition, float(finite[k, leg]), float(s[k]), int(leg) + 1)
+def _minimum(best: tuple[float, float, int], condition: Condition) -> MarginMinimum:
+    value, s, leg = best
+    return MarginMinimum(condition, value if math.isfinite(value) else math.nan, s, leg + 1)
 
 
 def check_problem(problem, path=None) -> FeasibilityResult:

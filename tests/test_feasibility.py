@@ -178,3 +178,23 @@ def test_cli_check_exit_codes_and_json(capsys):
     assert {v["leg"] for v in out["violations"]} == {1, 6}
     assert out["smallest"]["value"] < 0 and out["seconds"] > 0
     assert main(["check", str(PROBLEMS / "no_such_file.toml")]) == 2
+
+
+@pytest.mark.parametrize("chunk", [7, 50, 1000])
+def test_chunked_streaming_gives_the_same_answer(monkeypatch, chunk):
+    import rss_plan.feasibility as feasibility
+
+    path = HelixPath(30.0, 0.4, 2.5, 235.0, 0.0, 20.0)
+    whole = check_path(PAPER, path, margin=math.radians(3.0), resolution=2e-2)
+    monkeypatch.setattr(feasibility, "_CHUNK", chunk)
+    pieces = check_path(PAPER, path, margin=math.radians(3.0), resolution=2e-2)
+    assert len(pieces.violations) == len(whole.violations) > 0
+    for a, b in zip(pieces.violations, whole.violations):
+        assert (a.leg, a.condition, a.waypoints) == (b.leg, b.condition, b.waypoints)
+        assert a.s_start == b.s_start and a.s_end == b.s_end and a.worst == b.worst and a.worst_s == b.worst_s
+    assert pieces.limit.value == whole.limit.value and pieces.closure.s == whole.closure.s
+
+
+def test_too_fine_a_resolution_is_refused():
+    with pytest.raises(ValueError, match="needs .* samples"):
+        check_path(PAPER, HelixPath(30.0, 0.4, 1.5, 225.0, 1.0, 20.0), resolution=1e-7)
