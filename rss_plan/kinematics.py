@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from . import _kernels as _k
 from .geometry import N_LEGS, Platform
 from .poses import PoseBatch, pose_batch, rotation_matrices
 
@@ -70,53 +71,12 @@ _REASONS = {
 # ---------------------------------------------------------------------------
 # kernel
 # ---------------------------------------------------------------------------
-@numba.njit(cache=True, inline="always")
-def _matrix(kind, o, j, m):
-    """Write the rotation of pose j into m (9,); return False if invalid."""
-    if kind == 0:
-        m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8] = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
-        return True
-    if kind == 1:
-        cr, sr = math.cos(o[j, 0]), math.sin(o[j, 0])
-        cp, sp = math.cos(o[j, 1]), math.sin(o[j, 1])
-        cy, sy = math.cos(o[j, 2]), math.sin(o[j, 2])
-        m[0] = cy * cp
-        m[1] = cy * sp * sr - sy * cr
-        m[2] = cy * sp * cr + sy * sr
-        m[3] = sy * cp
-        m[4] = sy * sp * sr + cy * cr
-        m[5] = sy * sp * cr - cy * sr
-        m[6] = -sp
-        m[7] = cp * sr
-        m[8] = cp * cr
-        return True
-    if kind == 2:
-        x, y, z, w = o[j, 0], o[j, 1], o[j, 2], o[j, 3]
-        nn = x * x + y * y + z * z + w * w
-        if not nn > 0.0:
-            return False
-        s = 2.0 / nn
-        m[0] = 1.0 - s * (y * y + z * z)
-        m[1] = s * (x * y - z * w)
-        m[2] = s * (x * z + y * w)
-        m[3] = s * (x * y + z * w)
-        m[4] = 1.0 - s * (x * x + z * z)
-        m[5] = s * (y * z - x * w)
-        m[6] = s * (x * z - y * w)
-        m[7] = s * (y * z + x * w)
-        m[8] = 1.0 - s * (x * x + y * y)
-        return True
-    for q in range(9):
-        m[q] = o[j, q]
-    return True
-
-
 @numba.njit(cache=True)
 def _matrices(kind, o, n):
     """Row-major rotation matrices (n, 9); NaN rows for invalid orientations."""
     out = np.empty((n, 9))
     for j in range(n):
-        if not _matrix(kind, o, j, out[j]):
+        if not _k.pose_matrix(kind, o, j, out[j]):
             out[j, :] = np.nan
     return out
 
@@ -125,7 +85,7 @@ def _ik_loop(pos, kind, o, legs, planar, theta, status, margin):
     n = pos.shape[0]
     for j in numba.prange(n):
         m = np.empty(9)
-        ok = _matrix(kind, o, j, m)
+        ok = _k.pose_matrix(kind, o, j, m)
         px, py, pz = pos[j, 0], pos[j, 1], pos[j, 2]
         finite = ok and math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)
         for q in range(9):
@@ -134,38 +94,11 @@ def _ik_loop(pos, kind, o, legs, planar, theta, status, margin):
             for i in range(6):
                 theta[j, i] = np.nan
                 margin[j, i] = np.nan
-                status[j, i] = 5
+                status[j, i] = _k.NON_FINITE
             continue
         for i in range(6):
-            bx, by, bz = legs[i, 3], legs[i, 4], legs[i, 5]
-            dx = m[0] * bx + m[1] * by + m[2] * bz + px - legs[i, 0]
-            dy = m[3] * bx + m[4] * by + m[5] * bz + py - legs[i, 1]
-            dz = m[6] * bx + m[7] * by + m[8] * bz + pz - legs[i, 2]
-            sigma, l1, l2 = legs[i, 9], legs[i, 10], legs[i, 11]
-            dd = dx * dx + dy * dy + dz * dz
-            k = (dd + l1 * l1 - l2 * l2) / (2.0 * l1)
-            a = dx * legs[i, 6] + dy * legs[i, 7]
-            b = dz
-            rho2 = dd if planar else a * a + b * b
-            q2 = rho2 - k * k
-            margin[j, i] = math.sqrt(rho2) - abs(k)
-            if q2 < 0.0:
-                theta[j, i] = np.nan
-                status[j, i] = 1 if k > 0.0 else 2
-                continue
-            if planar:
-                t = math.atan2(a, b) - sigma * math.acos(k / math.sqrt(rho2))
-                t = math.atan2(math.sin(t), math.cos(t))
-            else:
-                qq = math.sqrt(q2)
-                t = math.atan2(a * k - sigma * b * qq, b * k + sigma * a * qq)
-            theta[j, i] = t
-            if t < legs[i, 12]:
-                status[j, i] = 3
-            elif t > legs[i, 13]:
-                status[j, i] = 4
-            else:
-                status[j, i] = 0
+            dx, dy, dz = _k.leg_vector(m, legs, i, px, py, pz)
+            theta[j, i], status[j, i], margin[j, i] = _k.leg_ik(legs, i, dx, dy, dz, planar)
 
 
 _ik_serial = numba.njit(cache=True)(_ik_loop)
@@ -549,33 +482,6 @@ def drive_derivatives(platform: Platform, positions, orientation, velocity, angu
 # ---------------------------------------------------------------------------
 # forward kinematics
 # ---------------------------------------------------------------------------
-@numba.njit(cache=True, inline="always")
-def _solve6(jac, rhs, out):
-    """Gaussian elimination with partial pivoting; False if singular."""
-    for c in range(6):
-        piv = c
-        for r in range(c + 1, 6):
-            if abs(jac[r, c]) > abs(jac[piv, c]):
-                piv = r
-        if not abs(jac[piv, c]) > 1e-12:
-            return False
-        if piv != c:
-            for q in range(6):
-                jac[c, q], jac[piv, q] = jac[piv, q], jac[c, q]
-            rhs[c], rhs[piv] = rhs[piv], rhs[c]
-        for r in range(c + 1, 6):
-            factor = jac[r, c] / jac[c, c]
-            for q in range(c, 6):
-                jac[r, q] -= factor * jac[c, q]
-            rhs[r] -= factor * rhs[c]
-    for c in range(5, -1, -1):
-        acc = rhs[c]
-        for q in range(c + 1, 6):
-            acc -= jac[c, q] * out[q]
-        out[c] = acc / jac[c, c]
-    return True
-
-
 def _fk_loop(theta, legs, tol, max_it, pos, rot, rpy, residual, iterations, status):
     n = theta.shape[0]
     for j in numba.prange(n):
@@ -596,6 +502,8 @@ def _fk_loop(theta, legs, tol, max_it, pos, rot, rpy, residual, iterations, stat
             continue
         tips = np.empty((6, 3))
         for i in range(6):
+            # Crank tip without u_z (|u_z| <= 1e-9 by Platform), as ik's a = d . u;
+            # the streamer's tips keep u_z, so this stays here.
             st, ct, l1 = math.sin(theta[j, i]), math.cos(theta[j, i]), legs[i, 10]
             tips[i, 0] = legs[i, 0] + l1 * st * legs[i, 6]
             tips[i, 1] = legs[i, 1] + l1 * st * legs[i, 7]
@@ -609,41 +517,17 @@ def _fk_loop(theta, legs, tol, max_it, pos, rot, rpy, residual, iterations, stat
         while True:
             res = 0.0
             for i in range(6):
-                bx, by, bz = legs[i, 3], legs[i, 4], legs[i, 5]
-                ax = m[0] * bx + m[1] * by + m[2] * bz
-                ay = m[3] * bx + m[4] * by + m[5] * bz
-                az = m[6] * bx + m[7] * by + m[8] * bz
-                rx, ry, rz = ax + pos[j, 0] - tips[i, 0], ay + pos[j, 1] - tips[i, 1], az + pos[j, 2] - tips[i, 2]
-                length = math.sqrt(rx * rx + ry * ry + rz * rz)
-                f = length - legs[i, 11]
+                f, _, _, _ = _k.rod_row(legs, i, m, pos[j, 0], pos[j, 1], pos[j, 2], tips[i, 0], tips[i, 1], tips[i, 2], jac)
                 res = max(res, abs(f))
                 rhs[i] = -f
-                ux, uy, uz = rx / length, ry / length, rz / length
-                jac[i, 0], jac[i, 1], jac[i, 2] = ux, uy, uz
-                jac[i, 3], jac[i, 4], jac[i, 5] = ay * uz - az * uy, az * ux - ax * uz, ax * uy - ay * ux
-            if not res > tol or it >= max_it or not _solve6(jac, rhs, step):
+            if not res > tol or it >= max_it or _k.solve6(jac, rhs, step, 1e-12) == 0.0:
                 break
-            # Cap the step so a far guess cannot fly off to another assembly.
-            dp = math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2)
-            dw = math.sqrt(step[3] ** 2 + step[4] ** 2 + step[5] ** 2)
-            scale = min(1.0, 20.0 / (dp + 1e-300), 0.3 / (dw + 1e-300))
+            scale, _, dw = _k.step_scale(step)
             for q in range(3):
                 pos[j, q] += scale * step[q]
             angle = scale * dw
             if angle > 0.0:
-                kx, ky, kz = step[3] / dw, step[4] / dw, step[5] / dw
-                c, s_, v = math.cos(angle), math.sin(angle), 1.0 - math.cos(angle)
-                e = np.array(
-                    [
-                        c + kx * kx * v, kx * ky * v - kz * s_, kx * kz * v + ky * s_,
-                        ky * kx * v + kz * s_, c + ky * ky * v, ky * kz * v - kx * s_,
-                        kz * kx * v - ky * s_, kz * ky * v + kx * s_, c + kz * kz * v,
-                    ]
-                )  # fmt: skip
-                old = m.copy()
-                for r in range(3):
-                    for q in range(3):
-                        m[3 * r + q] = e[3 * r] * old[q] + e[3 * r + 1] * old[3 + q] + e[3 * r + 2] * old[6 + q]
+                _k.rotate_by(m, step[3] / dw, step[4] / dw, step[5] / dw, angle)
             it += 1
         residual[j] = res
         iterations[j] = it
@@ -654,25 +538,18 @@ def _fk_loop(theta, legs, tol, max_it, pos, rot, rpy, residual, iterations, stat
             continue
         status[j] = 0
         for i in range(6):  # the pose must give these angles back on the platform's branches
-            bx, by, bz = legs[i, 3], legs[i, 4], legs[i, 5]
-            dx = m[0] * bx + m[1] * by + m[2] * bz + pos[j, 0] - legs[i, 0]
-            dy = m[3] * bx + m[4] * by + m[5] * bz + pos[j, 1] - legs[i, 1]
-            dz = m[6] * bx + m[7] * by + m[8] * bz + pos[j, 2] - legs[i, 2]
-            sigma, l1, l2 = legs[i, 9], legs[i, 10], legs[i, 11]
-            k = (dx * dx + dy * dy + dz * dz + l1 * l1 - l2 * l2) / (2.0 * l1)
+            dx, dy, dz = _k.leg_vector(m, legs, i, pos[j, 0], pos[j, 1], pos[j, 2])
+            k = _k.closure_k(dx * dx + dy * dy + dz * dz, legs[i, 10], legs[i, 11])
             a = dx * legs[i, 6] + dy * legs[i, 7]
-            qq = math.sqrt(max(a * a + dz * dz - k * k, 0.0))
-            back = math.atan2(a * k - sigma * dz * qq, dz * k + sigma * a * qq)
-            gap = (back - theta[j, i] + math.pi) % (2.0 * math.pi) - math.pi
+            y, x = _k.branch_yx(a, dz, k, legs[i, 9], math.sqrt(max(a * a + dz * dz - k * k, 0.0)))
+            gap = (math.atan2(y, x) - theta[j, i] + math.pi) % (2.0 * math.pi) - math.pi
             if not abs(gap) < 1e-6:
                 status[j] = 2
         if status[j] != 0:
             pos[j, :] = np.nan
             rot[j, :] = np.nan
             continue
-        rpy[j, 0] = math.atan2(m[7], m[8])
-        rpy[j, 1] = math.asin(min(1.0, max(-1.0, -m[6])))
-        rpy[j, 2] = math.atan2(m[3], m[0])
+        rpy[j, 0], rpy[j, 1], rpy[j, 2] = _k.matrix_rpy(m)
 
 
 _fk_serial = numba.njit(cache=True)(_fk_loop)

@@ -1,0 +1,250 @@
+"""Single-pose, single-leg numba kernels shared by kinematics, workspace and streaming.
+
+Private. Every function here is ``numba.njit(cache=True, inline="always")``:
+it is inlined into its caller's IR, so the caller's flags (``parallel``,
+``error_model``) apply and the arithmetic is the one written here, operation
+for operation, wherever it is used. That is what keeps
+:func:`rss_plan.workspace.zone` bit-identical to :func:`rss_plan.kinematics.ik`
+and the streamer's one-pose IK equal to the core's.
+
+Rotations are flat row-major ``(9,)`` arrays ``m`` (``m[3 r + c] = R[r, c]``).
+Legs are rows of :attr:`rss_plan.geometry.Platform.legs` (columns A 0:3,
+B~ 3:6, u 6:9, sigma 9, l1 10, l2 11, theta_lo 12, theta_hi 13).
+Status codes are those of :class:`rss_plan.kinematics.LegStatus`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+# LegStatus codes (kinematics.LegStatus; ints here, numba kernels cannot take the enum)
+OK, ROD_TOO_SHORT, ROD_TOO_LONG, BELOW_LIMIT, ABOVE_LIMIT, NON_FINITE = range(6)
+
+_kernel = numba.njit(cache=True, inline="always")
+
+
+# ---------------------------------------------------------------------------
+# rotations
+# ---------------------------------------------------------------------------
+@_kernel
+def rpy_matrix(roll, pitch, yaw, m):
+    """m (9,) <- Rz(yaw) Ry(pitch) Rx(roll) (CONVENTIONS), angles in rad."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    m[0] = cy * cp
+    m[1] = cy * sp * sr - sy * cr
+    m[2] = cy * sp * cr + sy * sr
+    m[3] = sy * cp
+    m[4] = sy * sp * sr + cy * cr
+    m[5] = sy * sp * cr - cy * sr
+    m[6] = -sp
+    m[7] = cp * sr
+    m[8] = cp * cr
+
+
+@_kernel
+def quat_matrix(x, y, z, w, m):
+    """m (9,) <- rotation of the quaternion (x, y, z, w) (scipy order, any norm); False if zero or NaN."""
+    nn = x * x + y * y + z * z + w * w
+    if not nn > 0.0:
+        return False
+    s = 2.0 / nn
+    m[0] = 1.0 - s * (y * y + z * z)
+    m[1] = s * (x * y - z * w)
+    m[2] = s * (x * z + y * w)
+    m[3] = s * (x * y + z * w)
+    m[4] = 1.0 - s * (x * x + z * z)
+    m[5] = s * (y * z - x * w)
+    m[6] = s * (x * z - y * w)
+    m[7] = s * (y * z + x * w)
+    m[8] = 1.0 - s * (x * x + y * y)
+    return True
+
+
+@_kernel
+def pose_matrix(kind, o, j, m):
+    """m (9,) <- rotation of row j of a PoseBatch orientation array.
+
+    ``kind`` as :attr:`rss_plan.poses.PoseBatch.kind`: 0 none (identity),
+    1 rpy (n, 3), 2 quaternion (n, 4), 3 matrix (n, 9). False if invalid.
+    """
+    if kind == 0:
+        m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8] = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+        return True
+    if kind == 1:
+        rpy_matrix(o[j, 0], o[j, 1], o[j, 2], m)
+        return True
+    if kind == 2:
+        return quat_matrix(o[j, 0], o[j, 1], o[j, 2], o[j, 3], m)
+    for q in range(9):
+        m[q] = o[j, q]
+    return True
+
+
+@_kernel
+def matrix_rpy(m):
+    """(roll, pitch, yaw) [rad] of a rotation m (9,), pitch clipped into [-pi/2, pi/2]."""
+    return math.atan2(m[7], m[8]), math.asin(min(1.0, max(-1.0, -m[6]))), math.atan2(m[3], m[0])
+
+
+@_kernel
+def rotate_by(m, kx, ky, kz, angle):
+    """m (9,) <- Rot(k, angle) m: the rotation about the unit axis k (Rodrigues) applied on the left."""
+    c, s, v = math.cos(angle), math.sin(angle), 1.0 - math.cos(angle)
+    e0, e1, e2 = c + kx * kx * v, kx * ky * v - kz * s, kx * kz * v + ky * s
+    e3, e4, e5 = ky * kx * v + kz * s, c + ky * ky * v, ky * kz * v - kx * s
+    e6, e7, e8 = kz * kx * v - ky * s, kz * ky * v + kx * s, c + kz * kz * v
+    m0, m1, m2, m3, m4, m5, m6, m7, m8 = m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8]
+    m[0] = e0 * m0 + e1 * m3 + e2 * m6
+    m[1] = e0 * m1 + e1 * m4 + e2 * m7
+    m[2] = e0 * m2 + e1 * m5 + e2 * m8
+    m[3] = e3 * m0 + e4 * m3 + e5 * m6
+    m[4] = e3 * m1 + e4 * m4 + e5 * m7
+    m[5] = e3 * m2 + e4 * m5 + e5 * m8
+    m[6] = e6 * m0 + e7 * m3 + e8 * m6
+    m[7] = e6 * m1 + e7 * m4 + e8 * m7
+    m[8] = e6 * m2 + e7 * m5 + e8 * m8
+
+
+# ---------------------------------------------------------------------------
+# one leg: inverse kinematics (CONVENTIONS "Inverse kinematics")
+# ---------------------------------------------------------------------------
+@_kernel
+def joint_arm(m, legs, i):
+    """R B~_i [mm]: the platform joint of leg i relative to O, in the base frame."""
+    bx, by, bz = legs[i, 3], legs[i, 4], legs[i, 5]
+    return m[0] * bx + m[1] * by + m[2] * bz, m[3] * bx + m[4] * by + m[5] * bz, m[6] * bx + m[7] * by + m[8] * bz
+
+
+@_kernel
+def leg_vector(m, legs, i, px, py, pz):
+    """d = B_i - A_i = R B~_i + O - A_i [mm] at the pose (O, m)."""
+    bx, by, bz = legs[i, 3], legs[i, 4], legs[i, 5]
+    dx = m[0] * bx + m[1] * by + m[2] * bz + px - legs[i, 0]
+    dy = m[3] * bx + m[4] * by + m[5] * bz + py - legs[i, 1]
+    dz = m[6] * bx + m[7] * by + m[8] * bz + pz - legs[i, 2]
+    return dx, dy, dz
+
+
+@_kernel
+def closure_k(dd, l1, l2):
+    """k = (|d|^2 + l1^2 - l2^2) / (2 l1) [mm], from dd = |d|^2."""
+    return (dd + l1 * l1 - l2 * l2) / (2.0 * l1)
+
+
+@_kernel
+def branch_yx(a, b, k, sigma, q):
+    """(y, x) with theta = atan2(y, x) = atan2(a, b) - sigma acos(k / rho), q = sqrt(rho^2 - k^2)."""
+    return a * k - sigma * b * q, b * k + sigma * a * q
+
+
+@_kernel
+def open_status(k):
+    """Status of a leg that does not close (q^2 < 0): ROD_TOO_SHORT for k > 0, else ROD_TOO_LONG."""
+    return ROD_TOO_SHORT if k > 0.0 else ROD_TOO_LONG
+
+
+@_kernel
+def limit_status(t, lo, hi):
+    """Status of a leg that closes at angle t [rad] against its drive range [lo, hi]."""
+    if t < lo:
+        return BELOW_LIMIT
+    if t > hi:
+        return ABOVE_LIMIT
+    return OK
+
+
+@_kernel
+def leg_ik(legs, i, dx, dy, dz, planar):
+    """(theta [rad], status, closure margin rho - |k| [mm]) of leg i with d = (dx, dy, dz).
+
+    theta is NaN where the leg does not close. ``planar`` is the paper's
+    form (rho = |d|, eqs. (7)-(8)) in place of the exact one.
+    """
+    sigma, l1, l2 = legs[i, 9], legs[i, 10], legs[i, 11]
+    dd = dx * dx + dy * dy + dz * dz
+    k = closure_k(dd, l1, l2)
+    a = dx * legs[i, 6] + dy * legs[i, 7]
+    b = dz
+    rho2 = dd if planar else a * a + b * b
+    q2 = rho2 - k * k
+    margin = math.sqrt(rho2) - abs(k)
+    if q2 < 0.0:
+        return math.nan, open_status(k), margin
+    if planar:
+        t = math.atan2(a, b) - sigma * math.acos(k / math.sqrt(rho2))
+        t = math.atan2(math.sin(t), math.cos(t))
+    else:
+        y, x = branch_yx(a, b, k, sigma, math.sqrt(q2))
+        t = math.atan2(y, x)
+    return t, limit_status(t, legs[i, 12], legs[i, 13]), margin
+
+
+# ---------------------------------------------------------------------------
+# forward kinematics pieces (Newton on the six rod closures)
+# ---------------------------------------------------------------------------
+@_kernel
+def rod_row(legs, i, m, px, py, pz, tx, ty, tz, jac):
+    """Closure |B_i - C_i| - l2 [mm] of leg i, its Jacobian row into jac[i] and R B~_i.
+
+    C_i = (tx, ty, tz) is the crank tip; the row is (u, R B~_i x u) with u the
+    unit rod direction, so that d(closure) = jac[i] . (dO, dw).
+    Returns (closure, ax, ay, az).
+    """
+    ax, ay, az = joint_arm(m, legs, i)
+    rx, ry, rz = ax + px - tx, ay + py - ty, az + pz - tz
+    length = math.sqrt(rx * rx + ry * ry + rz * rz)
+    ux, uy, uz = rx / length, ry / length, rz / length
+    jac[i, 0], jac[i, 1], jac[i, 2] = ux, uy, uz
+    jac[i, 3], jac[i, 4], jac[i, 5] = ay * uz - az * uy, az * ux - ax * uz, ax * uy - ay * ux
+    return length - legs[i, 11], ax, ay, az
+
+
+@_kernel
+def step_scale(step):
+    """(scale, |dp|, |dw|) of a Newton step (dp [mm], dw [rad]) capped at 20 mm and 0.3 rad.
+
+    The cap keeps a far guess from flying off to another assembly mode.
+    """
+    dp = math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2)
+    dw = math.sqrt(step[3] ** 2 + step[4] ** 2 + step[5] ** 2)
+    return min(1.0, 20.0 / (dp + 1e-300), 0.3 / (dw + 1e-300)), dp, dw
+
+
+@_kernel
+def solve6(a, rhs, x, tiny):
+    """Solve a (6, 6) x = rhs by Gaussian elimination with partial pivoting; return det(a).
+
+    a and rhs are overwritten. Returns 0.0 (x not written) as soon as a pivot
+    is not larger than ``tiny`` in magnitude.
+    """
+    det = 1.0
+    for c in range(6):
+        p = c
+        big = abs(a[c, c])
+        for r in range(c + 1, 6):
+            if abs(a[r, c]) > big:
+                big = abs(a[r, c])
+                p = r
+        if not big > tiny:
+            return 0.0
+        if p != c:
+            det = -det
+            for q in range(6):
+                a[c, q], a[p, q] = a[p, q], a[c, q]
+            rhs[c], rhs[p] = rhs[p], rhs[c]
+        det *= a[c, c]
+        for r in range(c + 1, 6):
+            f = a[r, c] / a[c, c]
+            for q in range(c, 6):
+                a[r, q] -= f * a[c, q]
+            rhs[r] -= f * rhs[c]
+    for c in range(5, -1, -1):
+        s = rhs[c]
+        for q in range(c + 1, 6):
+            s -= a[c, q] * x[q]
+        x[c] = s / a[c, c]
+    return det
