@@ -25,8 +25,9 @@ Two methods give the same mask:
   Legs are taken in turn, only where the legs before them are still feasible,
   those that cut the previous column first.
 
-Each evaluation repeats the IK kernel's arithmetic (``kinematics._ik_loop``)
-operation for operation, at grid points ``lo + i * step``, so it gives the
+Each evaluation uses the IK kernel's own single-leg pieces (``_kernels``:
+``closure_k``, ``branch_yx`` and the status codes, the same arithmetic
+operation for operation), at grid points ``lo + i * step``, so it gives the
 kernel's status bit for bit; where the drive range is exactly
 [-pi/2, pi/2], the final ``atan2`` is skipped when the sign of its second
 argument already decides the comparison (|t| at least 1e-9 rad from pi/2).
@@ -54,8 +55,8 @@ import numba
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from . import _kernels as _k
 from .geometry import Platform
-from .kinematics import _matrix
 from .poses import pose_batch
 
 __all__ = [
@@ -111,7 +112,7 @@ class WorkspaceStatus(enum.Enum):
 
 
 # ---------------------------------------------------------------------------
-# kernels: the arithmetic of kinematics._ik_loop, one leg at a time
+# kernels: the arithmetic of kinematics._ik_loop (the _kernels pieces), one leg at a time
 # ---------------------------------------------------------------------------
 # Per-column, per-leg constants (a row of `lc`): dx, dy, dx^2 + dy^2, a = d . u,
 # the rotated joint's z (m6 bx + m7 by + m8 bz), A_z, sigma, l1, l2, theta_lo,
@@ -126,7 +127,7 @@ _HALF_PI = math.pi / 2
 def _rotation9(kind, o):
     """The rotation matrix of one pose, exactly as the IK kernel builds it."""
     m = np.empty(9)
-    ok = _matrix(kind, o, 0, m)
+    ok = _k.pose_matrix(kind, o, 0, m)
     return m, ok
 
 
@@ -157,10 +158,8 @@ def _leg_constants(m, legs, lc):
 def _column_constants(m, legs, px, py, lc):
     """The columns of lc that depend on the column (x, y) = (px, py)."""
     for i in range(6):
-        bx, by, bz = legs[i, 3], legs[i, 4], legs[i, 5]
-        # the kernel's "m0 bx + m1 by + m2 bz + px - A_x": same operations, same order
-        dx = m[0] * bx + m[1] * by + m[2] * bz + px - legs[i, 0]
-        dy = m[3] * bx + m[4] * by + m[5] * bz + py - legs[i, 1]
+        # the kernel's d = R B~ + O - A (its z at pz = 0 is not used: see _leg_status)
+        dx, dy, _ = _k.leg_vector(m, legs, i, px, py, 0.0)
         lc[i, 0] = dx
         lc[i, 1] = dy
         lc[i, 2] = dx * dx + dy * dy
@@ -172,31 +171,25 @@ def _leg_status(lc, i, pz):
     """LegStatus code of leg i at height pz: bit for bit the IK kernel's."""
     dz = lc[i, 4] + pz - lc[i, 5]
     dd = lc[i, 2] + dz * dz  # the kernel's dx*dx + dy*dy + dz*dz, same order
-    sigma, l1, l2 = lc[i, 6], lc[i, 7], lc[i, 8]
-    k = (dd + l1 * l1 - l2 * l2) / (2.0 * l1)
+    # Not _kernels.leg_ik: dx, dy and the column sums are cached per column, and
+    # the atan2 below is skipped where the comparison is already known (speed).
+    k = _k.closure_k(dd, lc[i, 7], lc[i, 8])
     a = lc[i, 3]
     b = dz
     rho2 = a * a + b * b
     q2 = rho2 - k * k
     if q2 < 0.0:
-        return 1 if k > 0.0 else 2
-    qq = math.sqrt(q2)
-    y = a * k - sigma * b * qq
-    x = b * k + sigma * a * qq
+        return _k.open_status(k)
+    y, x = _k.branch_yx(a, b, k, lc[i, 6], math.sqrt(q2))
     if lc[i, 18] != 0.0:
         # drive range exactly [-pi/2, pi/2] (as floats): where x is clearly nonzero the
         # kernel's t = atan2(y, x) is at least 1e-9 rad inside or outside it, so its
         # comparisons are known without computing t; near x = 0, compute it
         if x > 1e-9 * abs(y):
-            return 0
+            return _k.OK
         if x < -1e-9 * abs(y) and y != 0.0:
-            return 4 if y > 0.0 else 3
-    t = math.atan2(y, x)
-    if t < lc[i, 9]:
-        return 3
-    if t > lc[i, 10]:
-        return 4
-    return 0
+            return _k.ABOVE_LIMIT if y > 0.0 else _k.BELOW_LIMIT
+    return _k.limit_status(math.atan2(y, x), lc[i, 9], lc[i, 10])
 
 
 @numba.njit(cache=True)
