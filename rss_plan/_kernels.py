@@ -248,3 +248,10 @@ def solve6(a, rhs, x, tiny):
             s -= a[c, q] * x[q]
         x[c] = s / a[c, c]
     return det
+
+
+@_kernel
+def crank_tip(legs, i, st, ct):
+    """C_i = A_i + l1 (sin(theta) u_i + cos(theta) e_z) [mm], from st, ct = sin, cos of theta."""
+    l1 = legs[i, 10]
+    return legs[i, 0] + l1 * st * legs[i, 6], legs[i, 1] + l1 * st * legs[i, 7], legs[i, 2] + l1 * (st * legs[i, 8] + ct)

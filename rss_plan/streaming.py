@@ -91,6 +91,7 @@ import numpy as np
 import ruckig
 from scipy.spatial.transform import Rotation
 
+from . import _kernels as _k
 from .geometry import N_LEGS, MotionLimits, Platform
 from .kinematics import LegStatus
 
@@ -156,54 +157,6 @@ class ConfigStatus(enum.IntEnum):
 # ---------------------------------------------------------------------------
 # compiled kernels: forward kinematics chains and drive rates
 # ---------------------------------------------------------------------------
-@numba.njit(cache=True, error_model="numpy")
-def _solve6(m, rhs, x):
-    """Gaussian elimination with partial pivoting; returns det(m). m, rhs are overwritten."""
-    det = 1.0
-    for c in range(6):
-        p = c
-        big = abs(m[c, c])
-        for r in range(c + 1, 6):
-            if abs(m[r, c]) > big:
-                big = abs(m[r, c])
-                p = r
-        if big == 0.0:
-            return 0.0
-        if p != c:
-            det = -det
-            for q in range(6):
-                m[c, q], m[p, q] = m[p, q], m[c, q]
-            rhs[c], rhs[p] = rhs[p], rhs[c]
-        det *= m[c, c]
-        for r in range(c + 1, 6):
-            f = m[r, c] / m[c, c]
-            for q in range(c, 6):
-                m[r, q] -= f * m[c, q]
-            rhs[r] -= f * rhs[c]
-    for c in range(5, -1, -1):
-        s = rhs[c]
-        for q in range(c + 1, 6):
-            s -= m[c, q] * x[q]
-        x[c] = s / m[c, c]
-    return det
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _rpy_to_matrix(roll, pitch, yaw, out):
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    out[0, 0] = cy * cp
-    out[0, 1] = cy * sp * sr - sy * cr
-    out[0, 2] = cy * sp * cr + sy * sr
-    out[1, 0] = sy * cp
-    out[1, 1] = sy * sp * sr + cy * cr
-    out[1, 2] = sy * sp * cr - cy * sr
-    out[2, 0] = -sp
-    out[2, 1] = cp * sr
-    out[2, 2] = cp * cr
-
-
 # Parameters of _chain, packed in one array (a numba call costs per argument).
 _P_LENGTH, _P_TOL, _P_SAMPLE_TOL, _P_MAX_ITER, _P_COS_CRANK, _P_PLATFORM, _P_SIGN, _P_ALL_POSES = range(8)
 
@@ -224,6 +177,15 @@ def _chain(legs, thetas, pose0, params, out_pose, out_margins):
     rod wrench determinant at the last good one. ``out_pose[s]`` gets x, y, z,
     roll, pitch, yaw (every good row when asked, else the last row only) and
     ``out_margins[s]`` the crank-rod and platform margins of each good row.
+
+    The Newton step is built from the core FK's pieces (``_kernels``), but the
+    loop is not :func:`rss_plan.kinematics.fk`'s: it keeps u_z in the crank
+    tips, stops on a non-finite residual, takes any nonzero pivot and forms
+    the rotation axis from the capped step (one rounding apart from fk's), it
+    predicts each start from the two poses before and needs the Jacobian
+    afterwards for the margins; sharing fk's loop would move every streamed
+    pose in its last bits and cost a Python-level fk call (about 10-16 us)
+    per cycle, more than a whole cycle without a target (about 8 us).
     """
     n = thetas.shape[0]
     length, tol, sample_tol = params[_P_LENGTH], params[_P_TOL], params[_P_SAMPLE_TOL]
@@ -233,8 +195,8 @@ def _chain(legs, thetas, pose0, params, out_pose, out_margins):
     p = pose0[:3].copy()
     p1 = p.copy()  # positions of the last two good rows, for a linear predictor
     p2 = p.copy()
-    rot = np.empty((3, 3))
-    _rpy_to_matrix(pose0[3], pose0[4], pose0[5], rot)
+    rot = np.empty(9)  # row-major
+    _k.rpy_matrix(pose0[3], pose0[4], pose0[5], rot)
     tips = np.empty((6, 3))
     arm = np.empty((6, 3))
     jac = np.empty((6, 6))
@@ -243,8 +205,6 @@ def _chain(legs, thetas, pose0, params, out_pose, out_margins):
     step = np.empty(6)
     sn = np.empty(6)
     cs = np.empty(6)
-    dr = np.empty((3, 3))
-    nr = np.empty((3, 3))
     for s in range(n):
         if s >= 2:
             for q in range(3):
@@ -256,27 +216,13 @@ def _chain(legs, thetas, pose0, params, out_pose, out_margins):
                 return s, 6, sign
             st, ct = math.sin(th), math.cos(th)
             sn[i], cs[i] = st, ct
-            l1 = legs[i, 10]
-            tips[i, 0] = legs[i, 0] + l1 * st * legs[i, 6]
-            tips[i, 1] = legs[i, 1] + l1 * st * legs[i, 7]
-            tips[i, 2] = legs[i, 2] + l1 * (st * legs[i, 8] + ct)
+            tips[i, 0], tips[i, 1], tips[i, 2] = _k.crank_tip(legs, i, st, ct)
         converged = False
         for it in range(max_iter + 1):
             res = 0.0
             for i in range(6):
-                for c in range(3):
-                    arm[i, c] = rot[c, 0] * legs[i, 3] + rot[c, 1] * legs[i, 4] + rot[c, 2] * legs[i, 5]
-                rx = arm[i, 0] + p[0] - tips[i, 0]
-                ry = arm[i, 1] + p[1] - tips[i, 1]
-                rz = arm[i, 2] + p[2] - tips[i, 2]
-                ln = math.sqrt(rx * rx + ry * ry + rz * rz)
-                f[i] = ln - legs[i, 11]
+                f[i], arm[i, 0], arm[i, 1], arm[i, 2] = _k.rod_row(legs, i, rot, p[0], p[1], p[2], tips[i, 0], tips[i, 1], tips[i, 2], jac)
                 res = max(res, abs(f[i]))
-                ux, uy, uz = rx / ln, ry / ln, rz / ln
-                jac[i, 0], jac[i, 1], jac[i, 2] = ux, uy, uz
-                jac[i, 3] = arm[i, 1] * uz - arm[i, 2] * uy
-                jac[i, 4] = arm[i, 2] * ux - arm[i, 0] * uz
-                jac[i, 5] = arm[i, 0] * uy - arm[i, 1] * ux
             if not math.isfinite(res):
                 break
             if res <= tol_s:
@@ -288,36 +234,15 @@ def _chain(legs, thetas, pose0, params, out_pose, out_margins):
                 f[i] = -f[i]
                 for q in range(6):
                     work[i, q] = jac[i, q]
-            det = _solve6(work, f, step)
-            if det == 0.0:
+            if _k.solve6(work, f, step, 0.0) == 0.0:
                 break
-            # Cap the step so that Newton cannot jump to another assembly mode.
-            nv = math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2)
-            nw = math.sqrt(step[3] ** 2 + step[4] ** 2 + step[5] ** 2)
-            scale = min(1.0, 20.0 / (nv + 1e-300), 0.3 / (nw + 1e-300))
+            scale, _, _ = _k.step_scale(step)
             for q in range(3):
                 p[q] += scale * step[q]
             wx, wy, wz = scale * step[3], scale * step[4], scale * step[5]
             ang = math.sqrt(wx * wx + wy * wy + wz * wz)
             if ang > 0.0:
-                kx, ky, kz = wx / ang, wy / ang, wz / ang
-                ca, sa = math.cos(ang), math.sin(ang)
-                va = 1.0 - ca
-                dr[0, 0] = ca + kx * kx * va
-                dr[0, 1] = kx * ky * va - kz * sa
-                dr[0, 2] = kx * kz * va + ky * sa
-                dr[1, 0] = ky * kx * va + kz * sa
-                dr[1, 1] = ca + ky * ky * va
-                dr[1, 2] = ky * kz * va - kx * sa
-                dr[2, 0] = kz * kx * va - ky * sa
-                dr[2, 1] = kz * ky * va + kx * sa
-                dr[2, 2] = ca + kz * kz * va
-                for a in range(3):
-                    for b in range(3):
-                        nr[a, b] = dr[a, 0] * rot[0, b] + dr[a, 1] * rot[1, b] + dr[a, 2] * rot[2, b]
-                for a in range(3):
-                    for b in range(3):
-                        rot[a, b] = nr[a, b]
+                _k.rotate_by(rot, wx / ang, wy / ang, wz / ang, ang)
         if not converged:
             return s, 1, sign
         # Branch and crank-rod margin, without trigonometry: with phi the angle
@@ -329,12 +254,11 @@ def _chain(legs, thetas, pose0, params, out_pose, out_margins):
             dx = arm[i, 0] + p[0] - legs[i, 0]
             dy = arm[i, 1] + p[1] - legs[i, 1]
             dz = arm[i, 2] + p[2] - legs[i, 2]
-            l1, l2, sigma = legs[i, 10], legs[i, 11], legs[i, 9]
-            k = (dx * dx + dy * dy + dz * dz + l1 * l1 - l2 * l2) / (2.0 * l1)
+            k = _k.closure_k(dx * dx + dy * dy + dz * dz, legs[i, 10], legs[i, 11])
             a = dx * legs[i, 6] + dy * legs[i, 7]
             b = dz
             rho = math.sqrt(a * a + b * b)
-            if sigma * (a * cs[i] - b * sn[i]) <= 0.0:
+            if legs[i, 9] * (a * cs[i] - b * sn[i]) <= 0.0:
                 return s, 2, sign
             worst = max(worst, abs(k) / rho)
         # Platform margin: Hadamard ratio of the rod wrench matrix (moments / length).
@@ -347,7 +271,7 @@ def _chain(legs, thetas, pose0, params, out_pose, out_margins):
                 nn += v * v
             prod *= math.sqrt(nn)
             f[i] = 0.0
-        det = _solve6(work, f, step)
+        det = _k.solve6(work, f, step, 0.0)
         ratio = abs(det) / prod
         if worst > cos_crank:
             return s, 3, sign
@@ -358,23 +282,21 @@ def _chain(legs, thetas, pose0, params, out_pose, out_margins):
             return s, 5, sign
         sign = sg
         # Re-orthonormalise (Gram-Schmidt on the columns) against rounding drift.
-        n0 = math.sqrt(rot[0, 0] ** 2 + rot[1, 0] ** 2 + rot[2, 0] ** 2)
+        n0 = math.sqrt(rot[0] ** 2 + rot[3] ** 2 + rot[6] ** 2)
         for c in range(3):
-            rot[c, 0] /= n0
-        d01 = rot[0, 0] * rot[0, 1] + rot[1, 0] * rot[1, 1] + rot[2, 0] * rot[2, 1]
+            rot[3 * c] /= n0
+        d01 = rot[0] * rot[1] + rot[3] * rot[4] + rot[6] * rot[7]
         for c in range(3):
-            rot[c, 1] -= d01 * rot[c, 0]
-        n1 = math.sqrt(rot[0, 1] ** 2 + rot[1, 1] ** 2 + rot[2, 1] ** 2)
+            rot[3 * c + 1] -= d01 * rot[3 * c]
+        n1 = math.sqrt(rot[1] ** 2 + rot[4] ** 2 + rot[7] ** 2)
         for c in range(3):
-            rot[c, 1] /= n1
-        rot[0, 2] = rot[1, 0] * rot[2, 1] - rot[2, 0] * rot[1, 1]
-        rot[1, 2] = rot[2, 0] * rot[0, 1] - rot[0, 0] * rot[2, 1]
-        rot[2, 2] = rot[0, 0] * rot[1, 1] - rot[1, 0] * rot[0, 1]
+            rot[3 * c + 1] /= n1
+        rot[2] = rot[3] * rot[7] - rot[6] * rot[4]
+        rot[5] = rot[6] * rot[1] - rot[0] * rot[7]
+        rot[8] = rot[0] * rot[4] - rot[3] * rot[1]
         if all_poses or s == n - 1:
             out_pose[s, 0], out_pose[s, 1], out_pose[s, 2] = p[0], p[1], p[2]
-            out_pose[s, 3] = math.atan2(rot[2, 1], rot[2, 2])
-            out_pose[s, 4] = -math.asin(min(1.0, max(-1.0, rot[2, 0])))
-            out_pose[s, 5] = math.atan2(rot[1, 0], rot[0, 0])
+            out_pose[s, 3], out_pose[s, 4], out_pose[s, 5] = _k.matrix_rpy(rot)
         out_margins[s, 0] = math.acos(min(1.0, worst))
         out_margins[s, 1] = ratio
         for q in range(3):
@@ -388,55 +310,32 @@ def _pose_ik(legs, pose, theta, status):
     """Inverse kinematics of one finite pose, exactly as :func:`rss_plan.ik` (its LegStatus codes).
 
     Returns True when every leg is OK. (The core function validates and
-    broadcasts batches; this is its formula for the one pose a target is,
-    about ten times cheaper per call. Tests hold the two equal.)
+    broadcasts batches; this is its kernel's formula (``_kernels.leg_ik``)
+    for the one pose a target is, about ten times cheaper per call. Tests
+    hold the two equal.)
     """
-    rot = np.empty((3, 3))
-    _rpy_to_matrix(pose[3], pose[4], pose[5], rot)
+    m = np.empty(9)
+    _k.rpy_matrix(pose[3], pose[4], pose[5], m)
     ok = True
     for i in range(6):
-        bx, by, bz = legs[i, 3], legs[i, 4], legs[i, 5]
-        dx = rot[0, 0] * bx + rot[0, 1] * by + rot[0, 2] * bz + pose[0] - legs[i, 0]
-        dy = rot[1, 0] * bx + rot[1, 1] * by + rot[1, 2] * bz + pose[1] - legs[i, 1]
-        dz = rot[2, 0] * bx + rot[2, 1] * by + rot[2, 2] * bz + pose[2] - legs[i, 2]
-        sigma, l1, l2 = legs[i, 9], legs[i, 10], legs[i, 11]
-        k = (dx * dx + dy * dy + dz * dz + l1 * l1 - l2 * l2) / (2.0 * l1)
-        a = dx * legs[i, 6] + dy * legs[i, 7]
-        b = dz
-        q2 = a * a + b * b - k * k
-        if q2 < 0.0:
-            theta[i] = np.nan
-            status[i] = 1 if k > 0.0 else 2
-            ok = False
-            continue
-        qq = math.sqrt(q2)
-        t = math.atan2(a * k - sigma * b * qq, b * k + sigma * a * qq)
+        dx, dy, dz = _k.leg_vector(m, legs, i, pose[0], pose[1], pose[2])
+        t, code, _ = _k.leg_ik(legs, i, dx, dy, dz, False)
         theta[i] = t
-        if t < legs[i, 12]:
-            status[i] = 3
-            ok = False
-        elif t > legs[i, 13]:
-            status[i] = 4
-            ok = False
-        else:
-            status[i] = 0
+        status[i] = code
+        ok = ok and code == _k.OK
     return ok
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _drive_rates(legs, theta, pose, twist, out):
     """omega = J @ [v; w] at a pose whose drive angles are theta (paper branch)."""
-    rot = np.empty((3, 3))
-    _rpy_to_matrix(pose[3], pose[4], pose[5], rot)
+    m = np.empty(9)
+    _k.rpy_matrix(pose[3], pose[4], pose[5], m)
     for i in range(6):
-        ax = rot[0, 0] * legs[i, 3] + rot[0, 1] * legs[i, 4] + rot[0, 2] * legs[i, 5]
-        ay = rot[1, 0] * legs[i, 3] + rot[1, 1] * legs[i, 4] + rot[1, 2] * legs[i, 5]
-        az = rot[2, 0] * legs[i, 3] + rot[2, 1] * legs[i, 4] + rot[2, 2] * legs[i, 5]
+        ax, ay, az = _k.joint_arm(m, legs, i)
         st, ct = math.sin(theta[i]), math.cos(theta[i])
+        cx, cy, cz = _k.crank_tip(legs, i, st, ct)
         l1 = legs[i, 10]
-        cx = legs[i, 0] + l1 * st * legs[i, 6]
-        cy = legs[i, 1] + l1 * st * legs[i, 7]
-        cz = legs[i, 2] + l1 * (st * legs[i, 8] + ct)
         nx, ny, nz = ax + pose[0] - cx, ay + pose[1] - cy, az + pose[2] - cz
         tx, ty, tz = l1 * ct * legs[i, 6], l1 * ct * legs[i, 7], l1 * (ct * legs[i, 8] - st)
         gain = nx * tx + ny * ty + nz * tz
