@@ -5,7 +5,7 @@ in rad (``CONVENTIONS.md``: theta_i = 0 is the crank straight up, positive
 toward u_i). ``scale`` is in command units per radian, ``offset`` is the
 command at theta = 0 and ``sign`` (+1 or -1) flips a drive mounted the other
 way round. Each drive has a valid command range; a value outside it, or a
-non-finite one, is refused in both directions with a :class:`CommandRangeError`
+non-finite one, is refused in both directions with a :class:`~rss_plan.errors.CommandRangeError`
 naming the drive, the value and the range. With ``integer = True`` commands are
 rounded to whole units (encoder counts) and :meth:`DriveMap.to_theta` of a
 rounded command is within half a unit of the angle.
@@ -24,15 +24,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import RSSPlanError
+from .errors import CommandRangeError
 
-__all__ = ["DriveMap", "CommandRangeError"]
+__all__ = ["DriveMap", "CommandRangeError"]  # CommandRangeError lives in rss_plan.errors
 
 N_DRIVES = 6
-
-
-class CommandRangeError(RSSPlanError, ValueError):
-    """A drive command or angle outside what a drive map allows."""
 
 
 def _per_drive(values, name: str) -> np.ndarray:
@@ -229,7 +225,7 @@ class DriveMap:
         >>> DriveMap.servo_us().to_command(np.full(6, 2.0))
         Traceback (most recent call last):
         ...
-        rss_plan.drive_map.CommandRangeError: drive 1: theta = 2 rad gives 2136.62 us, outside the valid range [1000, 2000] us
+        rss_plan.errors.CommandRangeError: drive 1: theta = 2 rad gives 2136.62 us, outside the valid range [1000, 2000] us
         """
         theta = self._array(theta, "drive angles")
         self._finite(theta, "theta", "rad")
@@ -314,7 +310,7 @@ class DriveMap:
         >>> DriveMap.servo_us(upper_us=1900).check_covers(np.tile([-np.pi / 2, np.pi / 2], (6, 1)))  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
-        rss_plan.drive_map.CommandRangeError: drive 1: drive range [-1.5708, 1.5708] rad needs commands [1000, 2000] us, ...
+        rss_plan.errors.CommandRangeError: drive 1: drive range [-1.5708, 1.5708] rad needs commands [1000, 2000] us, ...
         """
         limits = np.asarray(drive_limits, dtype=float).reshape(N_DRIVES, 2)
         ends = self.offset[:, None] + (self.sign * self.scale)[:, None] * limits

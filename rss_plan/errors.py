@@ -4,7 +4,7 @@ Misuse (bad shapes, unknown keys, invalid geometry) raises; an infeasible pose
 or path is a result, not an exception.
 """
 
-__all__ = ["RSSPlanError", "GeometryError", "ProblemFileError", "SolverError"]
+__all__ = ["RSSPlanError", "GeometryError", "ProblemFileError", "SolverError", "CommandRangeError"]
 
 
 class RSSPlanError(Exception):
@@ -21,3 +21,7 @@ class ProblemFileError(RSSPlanError, ValueError):
 
 class SolverError(RSSPlanError, RuntimeError):
     """A numerical solver failed in a way that is not a plain infeasibility."""
+
+
+class CommandRangeError(RSSPlanError, ValueError):
+    """A drive command or angle outside what a drive map allows (:mod:`rss_plan.drive_map`)."""
