@@ -11,6 +11,12 @@ Rotations are flat row-major ``(9,)`` arrays ``m`` (``m[3 r + c] = R[r, c]``).
 Legs are rows of :attr:`rss_plan.geometry.Platform.legs` (columns A 0:3,
 B~ 3:6, u 6:9, sigma 9, l1 10, l2 11, theta_lo 12, theta_hi 13).
 Status codes are those of :class:`rss_plan.kinematics.LegStatus`.
+
+Where a module keeps its own variant of a formula here (the workspace's
+cached per-column sums, the streamer's FK loop), a one-line comment there
+says why. Note on numba's cache: a cached caller does not notice an edit of
+this file alone; touch (or change) the calling modules too, or clear their
+``__pycache__/*.nbi``.
 """
 
 from __future__ import annotations

@@ -5,7 +5,9 @@ The formulas are those of ``CONVENTIONS.md`` ("Inverse kinematics"): with
 ``b = d_z``, ``rho = hypot(a, b)``, a leg closes when ``|k| <= rho`` and then
 ``theta_i = atan2(a, b) - sigma_i acos(k / rho)``. The kernel evaluates it as
 one ``atan2(a k - sigma b q, b k + sigma a q)`` with ``q = sqrt(rho^2 - k^2)``,
-the same angle, already in (-pi, pi].
+the same angle, already in (-pi, pi]. The single-pose formulas (rotations,
+the leg formula and its status codes, the Newton pieces of FK) are in
+:mod:`rss_plan._kernels`, shared with the workspace and the streamer.
 
 Pose batches are read by :func:`rss_plan.poses.pose_batch`.
 """

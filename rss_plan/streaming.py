@@ -93,7 +93,7 @@ from scipy.spatial.transform import Rotation
 
 from . import _kernels as _k
 from .geometry import N_LEGS, MotionLimits, Platform
-from .kinematics import LegStatus
+from .kinematics import LegStatus, _characteristic_length  # mean |B~_i|, the Jacobian's length scale
 
 __all__ = [
     "StreamStatus",
@@ -356,10 +356,6 @@ def _target(legs, pose, twist, params, theta, status, omega, out_pose, out_margi
         return True, bad, code, sign
     _drive_rates(legs, theta, pose, twist, omega)
     return True, -1, 0, sign
-
-
-def _characteristic_length(platform: Platform) -> float:
-    return float(np.mean(np.linalg.norm(platform.platform_joints, axis=1)))
 
 
 def _chain_params(length, tol, sample_tol, max_iter, min_crank, min_platform, sign, all_poses) -> np.ndarray:
