@@ -29,6 +29,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, RotationSpline
@@ -147,6 +148,41 @@ class TaskPath:
         >>> path.evaluate([0.0 + 1.0]).position.round(3).tolist()
         [[11.683, 27.632, 226.5]]
         """
+        s = self._parameters(s)
+        return PathSample(s, *self._evaluate(s))
+
+    def poses(self, s) -> tuple[np.ndarray, np.ndarray]:
+        """Poses at parameters s, without derivatives (what a feasibility check needs).
+
+        Equal to ``evaluate(s).position`` and ``evaluate(s).orientation``;
+        cheaper where the derivatives cost (waypoint paths).
+
+        Parameters
+        ----------
+        s : array_like, shape (n,)
+            As for :meth:`evaluate`.
+
+        Returns
+        -------
+        position : ndarray, shape (n, 3)
+            [mm].
+        orientation : ndarray, shape (n, 3)
+            Roll, pitch, yaw [rad].
+
+        Raises
+        ------
+        ValueError
+            As for :meth:`evaluate`.
+
+        Examples
+        --------
+        >>> pos, rpy = LinePath([0, 0, 240], [10, 0, 240]).poses([0.5])
+        >>> pos.tolist(), rpy.tolist()
+        ([[5.0, 0.0, 240.0]], [[0.0, 0.0, 0.0]])
+        """
+        return self._poses(self._parameters(s))
+
+    def _parameters(self, s) -> np.ndarray:
         s = np.atleast_1d(np.asarray(s, dtype=float))
         if s.ndim != 1:
             raise ValueError(f"expected path parameters of shape (n,), got {s.shape}")
@@ -155,8 +191,11 @@ class TaskPath:
         slack = 1e-9 * max(1.0, abs(self.s_start), abs(self.s_end))
         if s.size and (s.min() < self.s_start - slack or s.max() > self.s_end + slack):
             raise ValueError(f"path parameters must lie in [{self.s_start:g}, {self.s_end:g}], got [{s.min():g}, {s.max():g}]")
-        s = np.clip(s, self.s_start, self.s_end)
-        return PathSample(s, *self._evaluate(s))
+        return np.clip(s, self.s_start, self.s_end)
+
+    def _poses(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        pos, rpy = self._evaluate(s)[:2]
+        return np.asarray(pos, dtype=float), np.asarray(rpy, dtype=float)
 
     def sample(self, n: int) -> PathSample:
         """``n`` evenly spaced parameters from ``s_start`` to ``s_end``, ends included.
@@ -787,28 +826,102 @@ class WaypointPath(TaskPath):
         super().__init__(0.0, float(m - 1), np.arange(m, dtype=float), max_speed)
         self.positions = _readonly(positions)
         self.orientations = _readonly(orientation)
+        # A constant orientation (every row the same) is exact without the rotation spline:
+        # the spline through identical rotations is that rotation, at rest.
+        self._constant = bool(np.all(orientation == orientation[0]))
         rotations = Rotation.from_euler("xyz", orientation)
-        for j in range(m - 1):
-            turn = (rotations[j + 1] * rotations[j].inv()).magnitude()
-            if np.array_equal(positions[j], positions[j + 1]) and turn == 0:
-                raise ValueError(f"waypoints {j} and {j + 1} are the same pose; drop one")
+        turn = np.zeros(m - 1) if self._constant else (rotations[1:] * rotations[:-1].inv()).magnitude()
+        same = np.all(positions[1:] == positions[:-1], axis=1) & (turn == 0)
+        if same.any():
+            j = int(np.argmax(same))
+            raise ValueError(f"waypoints {j} and {j + 1} are the same pose; drop one")
         s = self.waypoint_s
         if m == 2:
             self._segment = LinePath(positions[0], positions[1], orientation[0], orientation[1], 0.0, 1.0)
-        else:
-            self._segment = None
-            self._spline = CubicSpline(s, positions, bc_type="natural")
-            self._rotations = RotationSpline(s, rotations)
+            return
+        self._segment = None
+        self._spline = CubicSpline(s, positions, bc_type="natural")
+        if self._constant:
+            self._rotations = None
+            return
+        self._rotations = RotationSpline(s, rotations)
+        # R(s) = R_j exp(r_j(s - s_j)) on [s_j, s_j+1], r_j a cubic (RotationSpline's PPoly):
+        # evaluated per interval here, with the polynomial in Horner form.
+        self._rot_knots = self._rotations.interpolator.x
+        self._rot_coeff = np.ascontiguousarray(np.moveaxis(self._rotations.interpolator.c, 0, -1))  # (m-1, 3, 4)
+        self._rot_matrices = rotations.as_matrix()
+
+    def _orientation(self, s: np.ndarray):
+        """Roll, pitch, yaw (n, 3) and the rotation matrices (None when constant)."""
+        if self._constant:
+            return np.broadcast_to(self.orientations[0], (len(s), 3)), None
+        rpy, mat = np.empty((len(s), 3)), np.empty((len(s), 3, 3))
+        _rotation_spline(s, self._rot_knots, self._rot_coeff, self._rot_matrices, rpy, mat)
+        return rpy, mat
+
+    def _poses(self, s):
+        if self._segment is not None:
+            return super()._poses(s)
+        return self._spline(s), self._orientation(s)[0]
 
     def _evaluate(self, s):
         if self._segment is not None:
             return self._segment._evaluate(s)
         pos, dpos, ddpos = (self._spline(s, k) for k in range(3))
-        rot = self._rotations(s)
+        rpy, mat = self._orientation(s)
+        if mat is None:
+            zero = np.zeros((len(s), 3))
+            return pos, rpy, dpos, ddpos, zero, zero.copy()
         # RotationSpline's rates are in the body frame (R = R_j exp(r)); turn them to the base frame.
-        omega = rot.apply(self._rotations(s, 1))
-        d_omega = rot.apply(self._rotations(s, 2))
-        return pos, rot.as_euler("xyz"), dpos, ddpos, omega, d_omega
+        omega = np.einsum("nab,nb->na", mat, self._rotations(s, 1))
+        d_omega = np.einsum("nab,nb->na", mat, self._rotations(s, 2))
+        return pos, rpy, dpos, ddpos, omega, d_omega
+
+
+@numba.njit(cache=True)
+def _rotation_spline(s, knots, coeff, matrices, rpy, mat):  # pragma: no cover - compiled
+    """Orientation of a rotation spline at s (n,): ``R = R_j exp(r_j(s - s_j))`` on ``[s_j, s_j+1]``.
+
+    ``r_j`` is the cubic rotation vector of interval j, ``coeff[j]`` (3, 4) with
+    the highest power first (scipy's ``RotationSpline.interpolator``), ``matrices``
+    (m, 3, 3) the waypoint rotations. Writes roll, pitch, yaw (n, 3) [rad] into
+    ``rpy`` (``R = Rz(yaw) Ry(pitch) Rx(roll)``, pitch in [-pi/2, pi/2], the
+    angles of ``Rotation.as_euler("xyz")``) and R into ``mat`` (n, 3, 3).
+    """
+    last = len(knots) - 2
+    e = np.empty((3, 3))
+    for i in range(len(s)):
+        j = min(max(np.searchsorted(knots, s[i], side="right") - 1, 0), last)
+        t = s[i] - knots[j]
+        c = coeff[j]
+        x = ((c[0, 0] * t + c[0, 1]) * t + c[0, 2]) * t + c[0, 3]
+        y = ((c[1, 0] * t + c[1, 1]) * t + c[1, 2]) * t + c[1, 3]
+        z = ((c[2, 0] * t + c[2, 1]) * t + c[2, 2]) * t + c[2, 3]
+        a2 = x * x + y * y + z * z
+        if a2 < 1e-8:  # sin(a)/a and (1 - cos(a))/a^2 by their series (error below 1e-17)
+            k1 = 1.0 - a2 / 6.0 + a2 * a2 / 120.0
+            k2 = 0.5 - a2 / 24.0 + a2 * a2 / 720.0
+        else:
+            a = math.sqrt(a2)
+            k1 = math.sin(a) / a
+            k2 = (1.0 - math.cos(a)) / a2
+        e[0, 0] = 1.0 - k2 * (y * y + z * z)
+        e[1, 1] = 1.0 - k2 * (x * x + z * z)
+        e[2, 2] = 1.0 - k2 * (x * x + y * y)
+        e[0, 1] = k2 * x * y - k1 * z
+        e[1, 0] = k2 * x * y + k1 * z
+        e[0, 2] = k2 * x * z + k1 * y
+        e[2, 0] = k2 * x * z - k1 * y
+        e[1, 2] = k2 * y * z - k1 * x
+        e[2, 1] = k2 * y * z + k1 * x
+        r = matrices[j]
+        for a_ in range(3):
+            for b_ in range(3):
+                mat[i, a_, b_] = r[a_, 0] * e[0, b_] + r[a_, 1] * e[1, b_] + r[a_, 2] * e[2, b_]
+        m = mat[i]
+        rpy[i, 0] = math.atan2(m[2, 1], m[2, 2])
+        rpy[i, 1] = math.atan2(-m[2, 0], math.hypot(m[2, 1], m[2, 2]))
+        rpy[i, 2] = math.atan2(m[1, 0], m[0, 0])
 
 
 # ---------------------------------------------------------------------------

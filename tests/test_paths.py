@@ -256,3 +256,55 @@ def test_waypoint_csv_errors(text, message, tmp_path):
     (tmp_path / "w.csv").write_text(text)
     with pytest.raises(ProblemFileError, match=message):
         read_waypoints_csv(tmp_path / "w.csv")
+
+
+def test_waypoint_orientation_matches_scipys_rotation_spline():
+    """The per-interval evaluation of the orientation spline is scipy's RotationSpline (to 1e-12)."""
+    from scipy.spatial.transform import RotationSpline
+
+    rng = np.random.default_rng(11)
+    m = 30
+    positions = np.column_stack([np.arange(m) * 3.0, rng.normal(0, 5, (m, 2))])
+    rpy = np.cumsum(rng.normal(0, 0.15, (m, 3)), axis=0)  # turns beyond +-pi in yaw somewhere
+    path = WaypointPath(positions, rpy)
+    spline = RotationSpline(np.arange(m, dtype=float), Rotation.from_euler("xyz", rpy))
+    s = np.concatenate([np.linspace(0, m - 1, 4001), np.arange(m, dtype=float), np.arange(m - 1) + 1e-13, [m - 1 - 1e-13]])
+    pos, ori = path.poses(s)
+    ref = spline(s)
+    assert (Rotation.from_euler("xyz", ori) * ref.inv()).magnitude().max() < 1e-12
+    np.testing.assert_allclose(ori, ref.as_euler("xyz"), rtol=0, atol=1e-12)
+    sample = path.evaluate(s)
+    np.testing.assert_array_equal(sample.position, pos)
+    np.testing.assert_array_equal(sample.orientation, ori)
+    np.testing.assert_allclose(sample.omega, ref.apply(spline(s, 1)), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sample.d_omega, ref.apply(spline(s, 2)), rtol=0, atol=1e-12)
+
+
+def test_constant_orientation_waypoints_are_exact_and_at_rest():
+    positions = WAYPOINTS.copy()
+    rpy = np.tile([0.1, -0.2, 0.3], (len(positions), 1))
+    path = WaypointPath(positions, rpy)
+    s = np.linspace(0, path.s_end, 101)
+    sample = path.evaluate(s)
+    np.testing.assert_array_equal(sample.orientation, np.tile(rpy[0], (101, 1)))
+    assert not sample.omega.any() and not sample.d_omega.any()
+    pos, ori = path.poses(s)
+    np.testing.assert_array_equal(pos, sample.position)
+    np.testing.assert_array_equal(ori, sample.orientation)
+    # the same as the general spline through (nearly) identical rotations
+    general = WaypointPath(positions, rpy + np.array([[0.0, 0.0, 1e-14]] + [[0.0, 0.0, 0.0]] * (len(rpy) - 1)))
+    np.testing.assert_allclose(general.evaluate(s).orientation, sample.orientation, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match=r"waypoints 2 and 3 are the same pose"):
+        WaypointPath(positions[[0, 1, 2, 2, 3]], rpy[[0, 1, 2, 2, 3]])
+
+
+@pytest.mark.parametrize("name", PATHS)
+def test_poses_are_the_positions_and_orientations_of_evaluate(name):
+    path = PATHS[name]
+    s = np.linspace(path.s_start, path.s_end, 37)
+    pos, rpy = path.poses(s)
+    sample = path.evaluate(s)
+    np.testing.assert_allclose(pos, sample.position, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rpy, sample.orientation, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match=r"must lie in"):
+        path.poses([path.s_end + 1.0])
