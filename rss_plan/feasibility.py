@@ -20,7 +20,8 @@ of each condition and where it occurs.
 A task path is any object with ``s_start``, ``s_end``, ``waypoint_s``
 (ndarray or None) and ``evaluate(s)`` returning a sample with ``position``
 (n, 3) [mm] and ``orientation`` (n, 3) roll-pitch-yaw [rad] (the interface of
-:class:`rss_plan.paths.TaskPath`).
+:class:`rss_plan.paths.TaskPath`); where it also has ``poses(s)`` returning
+``(position, orientation)``, the check uses that (no derivatives to compute).
 """
 
 from __future__ import annotations
@@ -33,9 +34,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import Platform
-from .kinematics import LegStatus, ik, jacobian
+from .kinematics import LegStatus, ik, platform_joints_world
 
-__all__ = ["Condition", "CheckStatus", "Stretch", "MarginMinimum", "FeasibilityResult", "check_path", "check_problem"]
+__all__ = ["Condition", "CheckStatus", "Stretch", "MarginMinimum", "FeasibilityResult", "check_path", "check_problem", "crank_rod_margin"]
 
 log = logging.getLogger(__name__)
 
@@ -221,9 +222,14 @@ class FeasibilityResult:
 # margins of a pose batch
 # ---------------------------------------------------------------------------
 def _poses(path, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    sample = path.evaluate(s)
-    pos = np.asarray(sample.position, dtype=float)
-    rpy = np.asarray(sample.orientation, dtype=float)
+    """Positions and orientations at s: ``path.poses(s)`` where it has one (no derivatives), else ``path.evaluate(s)``."""
+    if callable(getattr(path, "poses", None)):
+        pos, rpy = path.poses(s)
+    else:
+        sample = path.evaluate(s)
+        pos, rpy = sample.position, sample.orientation
+    pos = np.asarray(pos, dtype=float)
+    rpy = np.asarray(rpy, dtype=float)
     if pos.shape != (len(s), 3) or rpy.shape != (len(s), 3):
         raise ValueError(f"path.evaluate returned positions {pos.shape} and orientation {rpy.shape}, expected ({len(s)}, 3)")
     bad = ~(np.isfinite(pos).all(axis=1) & np.isfinite(rpy).all(axis=1))
@@ -232,20 +238,46 @@ def _poses(path, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return pos, rpy
 
 
+def crank_rod_margin(platform: Platform, pos: np.ndarray, rpy: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """Smallest crank-rod angle (n, 6) [rad]: :attr:`rss_plan.JacobianResult.crank_rod_margin` without the Jacobian.
+
+    ``min(psi, pi - psi) = acos(|k| / rho)`` of the closure (``psi = acos(k / rho)``);
+    NaN where ``theta`` is NaN (the leg does not close).
+
+    Examples
+    --------
+    >>> from rss_plan.kinematics import jacobian
+    >>> pos, rpy = np.array([[10.0, 0.0, 250.0]]), np.array([[0.1, 0.0, 0.0]])
+    >>> platform = Platform.paper()
+    >>> m = crank_rod_margin(platform, pos, rpy, ik(platform, pos, rpy).theta)
+    >>> bool(np.allclose(m, jacobian(platform, pos, rpy).crank_rod_margin, atol=1e-12))
+    True
+    """
+    d = platform_joints_world(platform, pos, rpy) - platform.base_joints
+    a = np.einsum("nia,ia->ni", d, platform.crank_directions)
+    rho = np.hypot(a, d[..., 2])
+    k = (np.einsum("nia,nia->ni", d, d) + platform.crank_lengths**2 - platform.rod_lengths**2) / (2 * platform.crank_lengths)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        psi = np.arccos(np.clip(k / rho, -1.0, 1.0))
+    return np.where(np.isnan(theta), np.nan, np.minimum(psi, np.pi - psi))
+
+
 def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: float):
     """Signed margins (n, 6, 4) per condition (>= 0 holds) and the violated mask."""
     result = ik(platform, pos, rpy)
-    closes = result.status != LegStatus.ROD_TOO_SHORT
-    closes &= result.status != LegStatus.ROD_TOO_LONG
-    m = np.full((*result.theta.shape, 4), np.inf)
+    status = result.status
+    opens = (status == LegStatus.ROD_TOO_SHORT) | (status == LegStatus.ROD_TOO_LONG)
+    m = np.empty((*result.theta.shape, 4))
     m[..., 0] = result.closure_margin
-    lower = np.where(closes, result.lower_margin - margin, np.inf)
-    upper = np.where(closes, result.upper_margin - margin, np.inf)
-    m[..., 1] = lower
-    m[..., 2] = upper
+    m[..., 1] = result.lower_margin
+    m[..., 2] = result.upper_margin
+    m[..., 1:3] -= margin
     if singularity_margin > 0:
-        crank = jacobian(platform, pos, rpy).crank_rod_margin
-        m[..., 3] = np.where(closes, crank - singularity_margin, np.inf)
+        m[..., 3] = crank_rod_margin(platform, pos, rpy, result.theta) - singularity_margin
+    else:
+        m[..., 3] = np.inf
+    if opens.any():
+        m[..., 1:][opens] = np.inf
     return m, m < 0
 
 
@@ -354,7 +386,7 @@ def check_path(
         if i + _CHUNK >= n:
             grid[-1] = s1
         hi_s = grid[-1] if i + _CHUNK >= n else s0 + (s1 - s0) * min(i + _CHUNK, n) / (n - 1)
-        sc = np.union1d(grid, inner[(inner >= grid[0]) & (inner < hi_s)])
+        sc = _merge(grid, inner[(inner >= grid[0]) & (inner < hi_s)])
         pos, rpy = _poses(path, sc)
         m, v = _margins(platform, pos, rpy, margin, singularity_margin)
         evaluations += len(sc)
@@ -426,6 +458,16 @@ def check_path(
         status, tuple(stretches), closure, limit, singular, s0, s1, resolution, tolerance, evaluations,
         margin, singularity_margin, message,
     )  # fmt: skip
+
+
+def _merge(grid: np.ndarray, extra: np.ndarray) -> np.ndarray:
+    """``np.union1d(grid, extra)`` for an increasing ``grid``, without sorting the grid again."""
+    extra = np.unique(extra)
+    if extra.size == 0:
+        return grid
+    at = np.searchsorted(grid, extra)
+    new = (at == len(grid)) | (grid[np.minimum(at, len(grid) - 1)] != extra)
+    return np.insert(grid, at[new], extra[new])
 
 
 def _waypoints(waypoint_s, a: float, b: float) -> tuple[int, int] | None:

@@ -198,3 +198,41 @@ def test_chunked_streaming_gives_the_same_answer(monkeypatch, chunk):
 def test_too_fine_a_resolution_is_refused():
     with pytest.raises(ValueError, match="needs .* samples"):
         check_path(PAPER, HelixPath(30.0, 0.4, 1.5, 225.0, 1.0, 20.0), resolution=1e-7)
+
+
+def test_crank_rod_margin_equals_the_jacobians():
+    from rss_plan.feasibility import crank_rod_margin
+
+    rng = np.random.default_rng(7)
+    pos = np.column_stack([rng.uniform(-60, 60, (400, 2)), rng.uniform(200, 320, 400)])  # some legs do not close
+    rpy = rng.uniform(-0.3, 0.3, (400, 3))
+    theta = ik(PAPER, pos, rpy).theta
+    expected = jacobian(PAPER, pos, rpy).crank_rod_margin
+    got = crank_rod_margin(PAPER, pos, rpy, theta)
+    assert np.isnan(expected).any() and np.isfinite(expected).any()
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(expected))
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+
+
+def test_merge_of_waypoints_into_the_grid_is_the_union():
+    from rss_plan.feasibility import _merge
+
+    rng = np.random.default_rng(3)
+    grid = np.linspace(0.0, 1.0, 101)
+    extra = np.concatenate([grid[[0, 5, 100]], rng.uniform(0, 1, 20), [0.5, 0.5 + 1e-15]])
+    np.testing.assert_array_equal(_merge(grid, extra), np.union1d(grid, extra))
+    assert _merge(grid, np.empty(0)) is grid
+
+
+def test_paths_with_poses_and_with_evaluate_only_check_alike():
+    """The check uses ``poses(s)`` where a path has it, ``evaluate(s)`` otherwise: the same verdicts."""
+    waypoints = np.array([[-10, 0, 270], [0, 0, 287.5], [10, 0, 280], [20, 5, 260]], dtype=float)
+    rpy = np.array([[0, 0, 0], [0.05, 0, 0], [0, 0.1, 0], [0, 0, 0.2]])
+    path = WaypointPath(waypoints, rpy)
+    plain = SimpleNamespace(s_start=path.s_start, s_end=path.s_end, waypoint_s=path.waypoint_s, evaluate=path.evaluate)
+    a = check_path(PAPER, path, resolution=1e-2)
+    b = check_path(PAPER, plain, resolution=1e-2)
+    assert not a.feasible and len(a.violations) == len(b.violations)
+    for u, v in zip(a.violations, b.violations):
+        assert (u.leg, u.condition, u.waypoints) == (v.leg, v.condition, v.waypoints)
+        assert abs(u.s_start - v.s_start) < 1e-12 and abs(u.s_end - v.s_end) < 1e-12 and abs(u.worst - v.worst) < 1e-9
