@@ -44,15 +44,15 @@ import functools
 import logging
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
 from .errors import SolverError
-from .feasibility import Condition, FeasibilityResult, check_path
+from .feasibility import Condition, FeasibilityResult, check_path, crank_rod_margin
 from .geometry import N_LEGS, Platform
-from .kinematics import LegStatus, ik, jacobian, platform_joints_world
+from .kinematics import LegStatus, ik, platform_joints_world
 from .problem import POSE_COORDINATES, RepairSpec
 
 __all__ = [
@@ -253,6 +253,8 @@ class RepairNLP:
         IPOPT (``nlpsol``), exact Hessian, MUMPS.
     evaluate : casadi.Function
         ``(x, p) -> (f, g)``.
+    options : dict
+        IPOPT's options of ``solver``.
     """
 
     samples: int
@@ -261,11 +263,53 @@ class RepairNLP:
     singular: bool
     solver: ca.Function
     evaluate: ca.Function
+    options: dict = field(default_factory=dict, repr=False)
+    _cache: dict = field(default_factory=dict, repr=False)
 
     @property
     def per_sample(self) -> tuple[int, int]:
         """Variables and constraints per sample."""
         return len(self.free) + N_LEGS, 2 * N_LEGS + int(self.bounded)
+
+    def warm_solver(self) -> ca.Function:
+        """IPOPT on the same NLP, warm-started from given multipliers (``lam_x0``, ``lam_g0``).
+
+        For a re-solve after a small change of the bounds (the rounds of
+        :func:`repair_poses`): it starts at a small barrier parameter from the
+        previous primal-dual solution, and takes a few iterations where a cold
+        start takes about twenty. Built on first use from ``solver``'s
+        derivative functions (no new derivatives), then cached.
+
+        Examples
+        --------
+        >>> repair_nlp(3, ("z",)).warm_solver().name()
+        'repair_warm'
+        """
+        if "warm" not in self._cache:
+            cold = self.solver
+            f, g = cold.get_function("nlp_f"), cold.get_function("nlp_g")
+            x, p = ca.MX.sym("x", cold.size1_in(0)), ca.MX.sym("p", cold.size1_in(1))
+            opts = {
+                "print_time": False,
+                "grad_f": cold.get_function("nlp_grad_f"),
+                "jac_g": cold.get_function("nlp_jac_g"),
+                "hess_lag": cold.get_function("nlp_hess_l"),
+                "ipopt": dict(self.options, **_WARM_START),
+            }
+            self._cache["warm"] = ca.nlpsol("repair_warm", "ipopt", {"x": x, "p": p, "f": f(x, p), "g": g(x, p)}, opts)
+        return self._cache["warm"]
+
+
+#: IPOPT options of a warm start from a previous primal-dual solution.
+_WARM_START = {
+    "warm_start_init_point": "yes",
+    "mu_init": 1e-6,
+    "warm_start_bound_push": 1e-9,
+    "warm_start_bound_frac": 1e-9,
+    "warm_start_slack_bound_push": 1e-9,
+    "warm_start_slack_bound_frac": 1e-9,
+    "warm_start_mult_bound_push": 1e-9,
+}
 
 
 @functools.lru_cache(maxsize=16)
@@ -340,16 +384,33 @@ def repair_nlp(samples: int, free: tuple[str, ...], bounded: bool = False, singu
     }
     solver = ca.nlpsol("repair", "ipopt", nlp, opts)
     evaluate = ca.Function("repair_nlp", [x, p], [f, ca.vec(g)])
-    return RepairNLP(samples, tuple(free), bounded, singular, solver, evaluate)
+    return RepairNLP(samples, tuple(free), bounded, singular, solver, evaluate, dict(opts["ipopt"]))
 
 
-def _ipopt(nlp: RepairNLP, x0, p, lbx, ubx, lbg, ubg):
-    """Solve with the NLP's IPOPT; returns the solution and IPOPT's stats."""
+def _ipopt(nlp: RepairNLP, x0, p, lbx, ubx, lbg, ubg, duals=None):
+    """Solve with the NLP's IPOPT; returns the solution and IPOPT's stats.
+
+    ``duals``: ``(lam_x, lam_g)`` of a previous solve, for a warm start
+    (:meth:`RepairNLP.warm_solver`); where that does not succeed, the cold
+    start is solved. The stats hold the multipliers (``lam_x``, ``lam_g``)
+    and the iterations of both (``iter_count``).
+    """
+    iterations = 0
     try:
+        if duals is not None:
+            warm = nlp.warm_solver()
+            sol = warm(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, lam_x0=duals[0], lam_g0=duals[1])
+            stats = dict(warm.stats())
+            if stats.get("success", False):
+                return np.array(sol["x"]).ravel(), dict(stats, lam_x=np.array(sol["lam_x"]).ravel(), lam_g=np.array(sol["lam_g"]).ravel())
+            log.debug("repair: warm start ended with %s; solving from a cold start", stats.get("return_status"))
+            iterations = int(stats.get("iter_count", 0))
         sol = nlp.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     except RuntimeError as exc:  # casadi raises on evaluation errors it cannot recover from
         raise SolverError(f"IPOPT could not be run on the repair NLP: {exc}") from None
-    return np.array(sol["x"]).ravel(), nlp.solver.stats()
+    stats = dict(nlp.solver.stats())
+    stats["iter_count"] = int(stats.get("iter_count", 0)) + iterations
+    return np.array(sol["x"]).ravel(), dict(stats, lam_x=np.array(sol["lam_x"]).ravel(), lam_g=np.array(sol["lam_g"]).ravel())
 
 
 # ---------------------------------------------------------------------------
@@ -434,7 +495,7 @@ def _violated(platform: Platform, pose: np.ndarray, drive_margin: float, psi_min
     with np.errstate(invalid="ignore"):
         bad = ~(result.limit_margin >= drive_margin).all(axis=1)
         if psi_min > 0:
-            bad |= ~(jacobian(platform, pose[:, :3], pose[:, 3:]).crank_rod_margin >= psi_min).all(axis=1)
+            bad |= ~(crank_rod_margin(platform, pose[:, :3], pose[:, 3:], result.theta) >= psi_min).all(axis=1)
     return bad
 
 
@@ -453,7 +514,7 @@ def _pose_violations(platform: Platform, pos, rpy, drive_margin, psi_min) -> lis
     with np.errstate(invalid="ignore"):
         lower = result.lower_margin - drive_margin
         upper = result.upper_margin - drive_margin
-        crank = jacobian(platform, pos, rpy).crank_rod_margin - psi_min
+        crank = crank_rod_margin(platform, pos, rpy, result.theta) - psi_min
     bad = ~closes | (lower < 0) | (upper < 0) | (crank < 0)
     for k, leg in zip(*np.nonzero(bad)):
         if not closes[k, leg]:
@@ -681,6 +742,7 @@ def repair_poses(
     ubx = np.concatenate([np.full((m, nf), np.inf), np.broadcast_to(hi, (m, N_LEGS))], axis=1)
     lbx[pinned, :nf] = ubx[pinned, :nf] = pose0[pinned][:, idx]
     iterations = 0
+    duals = None
     for rounds in range(1, max_rounds + 1):
         lbg = [np.zeros((m, N_LEGS)), lever]
         ubg = [np.zeros((m, N_LEGS)), np.full((m, N_LEGS), np.inf)]
@@ -694,7 +756,12 @@ def repair_poses(
         if np.any(lbx_r[:, nf:] > ubx_r[:, nf:]):
             break
         x_start = np.clip(x_guess, lbx_r, ubx_r)
-        x_vec, stats = (solver or _ipopt)(nlp, x_start.ravel(), p_vec, lbx_r.ravel(), ubx_r.ravel(), lbg.ravel(), ubg.ravel())
+        bounds = (lbx_r.ravel(), ubx_r.ravel(), lbg.ravel(), ubg.ravel())
+        if solver is None:  # rounds after the first start from the last primal-dual solution
+            x_vec, stats = _ipopt(nlp, x_start.ravel(), p_vec, *bounds, duals=duals)
+            duals = (stats["lam_x"], stats["lam_g"]) if stats.get("success", False) else None
+        else:
+            x_vec, stats = solver(nlp, x_start.ravel(), p_vec, *bounds)
         solver_status = str(stats.get("return_status", ""))
         iterations += int(stats.get("iter_count", 0))
         x_sol = np.asarray(x_vec, dtype=float).reshape(m, nf + N_LEGS)

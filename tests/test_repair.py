@@ -224,3 +224,24 @@ def test_cli_repair(tmp_path, capsys):
     )
     assert main(["repair", str(bad), "--out", str(tmp_path / "no.csv")]) == 1
     assert "no repair" in capsys.readouterr().out and not (tmp_path / "no.csv").exists()
+
+
+def test_warm_started_rounds_give_the_cold_solution():
+    """Rounds after the first start IPOPT from the last primal-dual solution: same repair as cold starts."""
+    from rss_plan.repair import _ipopt
+
+    s = np.linspace(0.0, 20.0, 60)
+    task = np.column_stack([30 * np.sin(0.4 * s), 30 * np.cos(0.4 * s), 240 + 2.5 * s])  # rises above the zone
+    spec = RepairSpec(free=("x", "y", "z"), smoothness=1.0, fixed_endpoints=False)
+    warm = repair_poses(PAPER, task, spec=spec)
+    cold = repair_poses(PAPER, task, spec=spec, solver=lambda nlp, *args: _ipopt(nlp, *args))  # no multipliers: cold
+    assert warm.status is cold.status is RepairStatus.REPAIRED
+    assert warm.rounds == cold.rounds >= 2  # a round after the first was warm-started
+    assert np.abs(warm.positions - cold.positions).max() < 1e-6
+    assert warm.check.feasible and warm.iterations < cold.iterations
+
+
+def test_warm_solver_is_built_once_from_the_cold_one():
+    nlp = repair_nlp(4, ("z",))
+    assert nlp.warm_solver() is nlp.warm_solver()
+    assert nlp.warm_solver().size1_in(0) == nlp.solver.size1_in(0)
