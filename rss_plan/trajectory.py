@@ -14,7 +14,12 @@ The pipeline:
    platform centre), on a grid fine enough that the duration is within 0.3 %
    of the optimum (0.03 % to 0.11 % on the shipped problems, against a
    40001-point grid); the timing between grid points is the constant path
-   acceleration of toppra's ``ParametrizeConstAccel``;
+   acceleration of toppra's ``ParametrizeConstAccel``. The waypoints of a
+   waypoint path are grid points, exactly, and no interval is shorter than
+   half a step; toppra works in a parameter scaled so that the busiest drive
+   turns about one radian per unit (:class:`_ScaledJointPath`): both keep
+   its LP solver well conditioned (tiny intervals, or s in waypoint counts,
+   made it fail with FailUncontrollable);
 4. the timing is sampled at the problem's rate. Time is stretched uniformly,
    by the least factor that makes the duration a whole number of sample
    periods and keeps every sample within the limits (this removes the small
@@ -65,6 +70,8 @@ logger = logging.getLogger(__name__)
 GRID_STEP_RAD = 1.0e-3
 MIN_GRIDPOINTS = 200
 MAX_GRIDPOINTS = 20000
+#: A uniform grid point closer than this many steps to a waypoint is replaced by the waypoint.
+WAYPOINT_MERGE = 0.5
 _RATIO_SLACK = 1e-9  # relative slack of the final check against the limits
 
 
@@ -170,8 +177,53 @@ class JointPath(AbstractGeometricPath):
         return None if s is None else (s, self(s))
 
 
+class _ScaledJointPath(AbstractGeometricPath):
+    """The joint path in the parameter toppra works in: ``sigma = (s - s_start) / scale``.
+
+    ``scale`` is chosen (:func:`_toppra_scale`) so that the busiest drive
+    turns about one radian per unit of sigma: toppra's squared path velocity
+    x = sigma'^2 is then of the order of the squared drive velocity limits
+    wherever the path moves, whatever the units of s. With s in raw units
+    (a waypoint path's s counts waypoints) x reaches 1e4 and more, and
+    toppra's LP solver (seidel, absolute tolerances) loses the controllable
+    sets on some grids (FailUncontrollable).
+    """
+
+    def __init__(self, joint_path: JointPath, scale: float):
+        self.joint_path = joint_path
+        self.s_start = float(joint_path.path_interval[0])
+        self.scale = float(scale)
+
+    def s(self, sigma) -> np.ndarray:
+        """The path parameter s at toppra's sigma."""
+        return self.s_start + np.asarray(sigma, dtype=float) * self.scale
+
+    def __call__(self, path_positions, order: int = 0) -> np.ndarray:
+        return self.joint_path(self.s(path_positions), order) * self.scale**order
+
+    @property
+    def dof(self) -> int:
+        return N_LEGS
+
+    @property
+    def path_interval(self) -> np.ndarray:
+        return (self.joint_path.path_interval - self.s_start) / self.scale
+
+    @property
+    def waypoints(self):
+        return None
+
+
+def _toppra_scale(joint_path: JointPath, grid: np.ndarray) -> float:
+    """ds per unit of toppra's sigma: the range of s over the busiest drive's total turn [rad] (trapezoid rule on the grid)."""
+    dtheta = joint_path.evaluate(grid)[2]
+    turn = float((0.5 * (np.abs(dtheta[1:]) + np.abs(dtheta[:-1])) * np.diff(grid)[:, None]).sum(axis=0).max())
+    span = float(grid[-1] - grid[0])
+    return span / turn if math.isfinite(turn) and turn > 1e-9 * span else 1.0
+
+
 class _CentreSpeedConstraint(toppra.constraint.LinearConstraint):
-    """|dO/dt| = |dO/ds| s' <= v_max: a bound on x = s'^2 at each grid point."""
+    """|dO/dt| = |dO/ds| s' <= v_max: a bound on x = sigma'^2 at each grid point (s = s_start + scale sigma)."""
 
     def __init__(self, max_speed: float):
         super().__init__()
@@ -180,7 +232,7 @@ class _CentreSpeedConstraint(toppra.constraint.LinearConstraint):
         self._format_string = f"    Platform centre speed limit: {max_speed} mm/s\n"
 
     def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
-        speed = np.linalg.norm(path.evaluate(gridpoints)[0].d_position, axis=1)
+        speed = np.linalg.norm(path.joint_path.evaluate(path.s(gridpoints))[0].d_position, axis=1) * path.scale  # per unit sigma
         upper = np.full_like(speed, np.inf)  # no bound where the centre stands still (pure rotation)
         moving = speed > 1e-12
         upper[moving] = (self.max_speed / speed[moving]) ** 2
@@ -410,7 +462,11 @@ def default_gridpoints(joint_path: JointPath) -> np.ndarray:
     """toppra grid: uniform in s, fine enough that no drive turns more than GRID_STEP_RAD per step.
 
     Waypoint parameters (where the third s-derivative of a spline jumps) are
-    always grid points. Between MIN_GRIDPOINTS and MAX_GRIDPOINTS points.
+    always grid points, exactly; a uniform point closer than
+    ``WAYPOINT_MERGE`` (half a step) to a waypoint is dropped for it, so
+    every interval is at least half a step and at most one and a half
+    (toppra fails on tiny intervals). About MIN_GRIDPOINTS to
+    MAX_GRIDPOINTS points, the waypoints included.
 
     Parameters
     ----------
@@ -443,11 +499,31 @@ def default_gridpoints(joint_path: JointPath) -> np.ndarray:
     n = int(np.clip(math.ceil(length / GRID_STEP_RAD), MIN_GRIDPOINTS, MAX_GRIDPOINTS))
     grid = np.linspace(path.s_start, path.s_end, n + 1)
     if path.waypoint_s is not None:
-        grid = np.union1d(grid, path.waypoint_s)
-        gaps = np.diff(grid)
-        grid = grid[np.concatenate([[True], gaps > 1e-9 * (path.s_end - path.s_start)])]
-        grid[-1] = path.s_end
+        grid = _merge_waypoints(grid, np.asarray(path.waypoint_s, dtype=float))
     return grid
+
+
+def _merge_waypoints(grid: np.ndarray, waypoint_s: np.ndarray) -> np.ndarray:
+    """The uniform grid with the waypoints in it, exactly, and no interval much shorter than a step.
+
+    A uniform point closer than ``WAYPOINT_MERGE`` steps to a waypoint gives
+    its place to the waypoint (tiny intervals make toppra's controllable sets
+    fail, FailUncontrollable); the ends stay. Waypoints within 1e-9 of the
+    range of an end or of each other count once.
+    """
+    s0, s1 = float(grid[0]), float(grid[-1])
+    step = (s1 - s0) / (len(grid) - 1)
+    slack = 1e-9 * (s1 - s0)
+    w = np.unique(waypoint_s[(waypoint_s > s0 + slack) & (waypoint_s < s1 - slack)])
+    if w.size == 0:
+        return grid
+    w = w[np.concatenate([[True], np.diff(w) > slack])]
+    at = np.searchsorted(w, grid)
+    gap_below = np.abs(grid - w[np.maximum(at - 1, 0)])
+    gap_above = np.abs(w[np.minimum(at, len(w) - 1)] - grid)
+    keep = np.minimum(gap_below, gap_above) >= WAYPOINT_MERGE * step
+    keep[[0, -1]] = True
+    return np.union1d(grid[keep], w)
 
 
 _RETURN_CODES = {
@@ -469,8 +545,11 @@ def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLi
     ]
     if math.isfinite(max_speed):
         constraints.append(_CentreSpeedConstraint(max_speed))
+    scale = _toppra_scale(joint_path, grid)
+    scaled = _ScaledJointPath(joint_path, scale)
     try:
-        algorithm = toppra.algorithm.TOPPRA(constraints, joint_path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
+        sigma = (grid - grid[0]) / scale
+        algorithm = toppra.algorithm.TOPPRA(constraints, scaled, gridpoints=sigma, parametrizer="ParametrizeConstAccel")
         algorithm.compute_parameterization(0.0, 0.0)
         sd = algorithm.problem_data.sd_vec
     except (ValueError, RuntimeError, ArithmeticError) as exc:
@@ -479,7 +558,7 @@ def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLi
     if code.name != "Ok" or sd is None or not np.isfinite(sd).all():
         reason = _RETURN_CODES.get(code.name, f"toppra returned {code.name}")
         raise SolverError(f"time parameterisation failed ({code.name}): {reason}")
-    sd = np.maximum(np.asarray(sd, dtype=float), 0.0)
+    sd = np.maximum(np.asarray(sd, dtype=float), 0.0) * scale  # ds/dt = scale dsigma/dt
     sd[0] = sd[-1] = 0.0  # at rest at both ends, as asked of toppra
     if not (sd[1:-1] > 0).all():
         k = int(np.argmax(sd[1:-1] <= 0)) + 1

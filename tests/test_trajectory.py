@@ -12,7 +12,7 @@ from rss_plan import MotionLimits, Platform, ik
 from rss_plan.cli import main
 from rss_plan.errors import SolverError
 from rss_plan.io import TRAJECTORY_COLUMNS, read_trajectory_csv, write_trajectory_csv
-from rss_plan.paths import HelixPath, LinePath, path_from_problem
+from rss_plan.paths import HelixPath, LinePath, TaskPath, WaypointPath, path_from_problem
 from rss_plan.problem import load_problem, problem_from_dict
 from rss_plan.trajectory import InfeasiblePathError, JointPath, TrajectoryStatus, plan_problem, plan_trajectory
 
@@ -335,3 +335,68 @@ def test_unbounded_drive_rate_is_named():
 
     with pytest.raises(InfeasiblePathError, match=r"s = 0\.5\b.*drive rate unbounded"):
         plan_trajectory(PAPER, Kinked(0.0, 1.0), LIMITS, gridpoints=201)
+
+
+class _Beside(TaskPath):
+    """A waypoint path through 120 points of a shipped problem's path, with its knot list
+    (``waypoint_s``) just beside the points of the uniform grid ``default_gridpoints`` takes."""
+
+    def __init__(self, name: str, offset: float):
+        import rss_plan.trajectory as trajectory
+
+        base = path_from_problem(load_problem(PROBLEMS / f"{name}.toml")).sample(120)
+        self.inner = WaypointPath(base.position, base.orientation)
+        super().__init__(self.inner.s_start, self.inner.s_end)
+        n = len(trajectory.default_gridpoints(JointPath(PAPER, self))) - 1  # the uniform grid of this path
+        self.step = self.s_end / n
+        self.waypoint_s = np.arange(1, n) * self.step + offset * self.step
+
+    def _evaluate(self, s):
+        return self.inner._evaluate(s)
+
+
+@pytest.mark.parametrize(
+    "name, offset", [("tilted_circle", 1e-4), ("figure_eight", 1e-3), ("pick_and_place", 1e-4), ("pick_and_place", -0.3)]
+)
+def test_waypoints_beside_grid_points_plan(name, offset):
+    """Waypoints a hair (or 0.3 steps) from the uniform grid points; each of these failed in toppra
+    (FailUncontrollable) before the grid merged near points and toppra got a scaled path parameter."""
+    import rss_plan.trajectory as trajectory
+
+    path = _Beside(name, offset)
+    grid = trajectory.default_gridpoints(JointPath(PAPER, path))
+    assert np.isin(path.waypoint_s, grid).all()  # the waypoints exactly
+    gaps = np.diff(grid)
+    assert gaps.min() >= 0.5 * path.step * (1 - 1e-9) and gaps.max() <= 1.5 * path.step * (1 + 1e-9)
+    result = plan_trajectory(PAPER, path, LIMITS, rate_hz=200)
+    assert result.feasible and result.gridpoints == len(grid)
+    fine = plan_trajectory(PAPER, path, LIMITS, rate_hz=200, gridpoints=12001)
+    assert abs(result.optimal_duration / fine.optimal_duration - 1) < 3e-3
+
+
+def test_toppra_parameter_is_scaled_to_drive_turns():
+    """toppra sees q(sigma) with s = s_start + scale sigma, the busiest drive turning about 1 rad per unit sigma."""
+    from rss_plan.trajectory import _ScaledJointPath, _toppra_scale
+
+    path = _Beside("tilted_circle", 0.0)
+    joint = JointPath(PAPER, path)
+    grid = np.linspace(path.s_start, path.s_end, 2001)
+    scale = _toppra_scale(joint, grid)
+    scaled = _ScaledJointPath(joint, scale)
+    sigma = (grid - path.s_start) / scale
+    turn = np.abs(np.diff(scaled(sigma), axis=0)).sum(axis=0).max()
+    assert turn == pytest.approx(sigma[-1], rel=1e-3)
+    np.testing.assert_allclose(scaled(sigma[:5]), joint(grid[:5]), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(scaled(sigma[:5], 1), joint(grid[:5], 1) * scale, rtol=1e-14)
+    np.testing.assert_allclose(scaled(sigma[:5], 2), joint(grid[:5], 2) * scale**2, rtol=1e-14)
+    np.testing.assert_allclose(scaled.path_interval, [0.0, sigma[-1]], rtol=1e-14)
+
+
+def test_waypoint_grid_merges_only_near_points():
+    from rss_plan.trajectory import _merge_waypoints
+
+    grid = np.linspace(0.0, 10.0, 11)
+    merged = _merge_waypoints(grid, np.array([0.0, 2.3, 4.6, 7.0 + 1e-12, 9.9, 10.0]))
+    # 2.3 replaces 2 (0.3 steps), 4.6 replaces 5 (0.4 steps), 7 + 1e-12 replaces 7; 9.9 joins, the end 10 stays
+    np.testing.assert_array_equal(merged, [0, 1, 2.3, 3, 4, 4.6, 6, 7.0 + 1e-12, 8, 9, 9.9, 10])
+    assert _merge_waypoints(grid, np.array([0.0, 10.0])) is grid
