@@ -230,12 +230,10 @@ def solve6(a, rhs, x, tiny):
     det = 1.0
     for c in range(6):
         p = c
-        big = abs(a[c, c])
-        for r in range(c + 1, 6):
-            if abs(a[r, c]) > big:
-                big = abs(a[r, c])
+        for r in range(c + 1, 6):  # (re-reading |a[p, c]| compiles faster than keeping it in a variable)
+            if abs(a[r, c]) > abs(a[p, c]):
                 p = r
-        if not big > tiny:
+        if not abs(a[p, c]) > tiny:
             return 0.0
         if p != c:
             det = -det
@@ -261,3 +259,10 @@ def crank_tip(legs, i, st, ct):
     """C_i = A_i + l1 (sin(theta) u_i + cos(theta) e_z) [mm], from st, ct = sin, cos of theta."""
     l1 = legs[i, 10]
     return legs[i, 0] + l1 * st * legs[i, 6], legs[i, 1] + l1 * st * legs[i, 7], legs[i, 2] + l1 * (st * legs[i, 8] + ct)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def solve6_call(a, rhs, x, tiny):
+    """:func:`solve6` as an ordinary call, not inlined: inlined twice into the
+    streamer's FK chain loop it makes that loop about 25 % slower."""
+    return solve6(a, rhs, x, tiny)

@@ -234,7 +234,7 @@ def _chain(legs, thetas, pose0, params, out_pose, out_margins):
                 f[i] = -f[i]
                 for q in range(6):
                     work[i, q] = jac[i, q]
-            if _k.solve6(work, f, step, 0.0) == 0.0:
+            if _k.solve6_call(work, f, step, 0.0) == 0.0:
                 break
             scale, _, _ = _k.step_scale(step)
             for q in range(3):
@@ -271,7 +271,7 @@ def _chain(legs, thetas, pose0, params, out_pose, out_margins):
                 nn += v * v
             prod *= math.sqrt(nn)
             f[i] = 0.0
-        det = _k.solve6(work, f, step, 0.0)
+        det = _k.solve6_call(work, f, step, 0.0)
         ratio = abs(det) / prod
         if worst > cos_crank:
             return s, 3, sign
