@@ -17,6 +17,19 @@ cached per-column sums, the streamer's FK loop), a one-line comment there
 says why. Note on numba's cache: a cached caller does not notice an edit of
 this file alone; touch (or change) the calling modules too, or clear their
 ``__pycache__/*.nbi``.
+
+Examples
+--------
+The one-leg formula is the core's, bit for bit:
+
+>>> import numpy as np
+>>> from rss_plan import Platform, ik
+>>> p = Platform.paper()
+>>> m = np.empty(9)
+>>> rpy_matrix(0.1, -0.05, 0.2, m)
+>>> t, code, margin = leg_ik(p.legs, 0, *leg_vector(m, p.legs, 0, 1.0, 2.0, 250.0), False)
+>>> bool(t == ik(p, [1.0, 2.0, 250.0], [0.1, -0.05, 0.2]).theta[0]), code
+(True, 0)
 """
 
 from __future__ import annotations
