@@ -83,8 +83,11 @@ def run(quick: bool = False) -> list[Row]:
     positions = helix(n)
     spec = RepairSpec(free=("x", "y", "z"), smoothness=1.0, fixed_endpoints=False, resolution=1e-2)
     t0 = time.perf_counter()
-    repair_nlp(n, spec.free, False, False)
+    nlp = repair_nlp(n, spec.free, False, False)
     build = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    nlp.warm_solver()  # the warm-started IPOPT of the rounds after the first (built once per shape too)
+    build_warm = time.perf_counter() - t0
     repair_poses(platform, positions, spec=spec, interpolate=False)  # warm: numba, casadi
     t0 = time.perf_counter()
     fast = repair_poses(platform, positions, spec=spec, interpolate=False)
@@ -108,5 +111,5 @@ def run(quick: bool = False) -> list[Row]:
         Row(f"repair NLP, {n} points (x, y, z free), IPOPT vs trust-constr", t_fast, t_base, "s", "<= 2 s, >= 10x; " + note),
         Row(f"repair + re-check (resolution 0.01), {n} points", t_full, t_base, "s", f"{full.rounds} rounds"),
         Row(f"repair + re-check (resolution 0.001), {n} points", t_fine, t_base, "s", f"{fine.rounds} rounds"),
-        Row(f"NLP build (once per shape), {n} points", build, t_base, "s"),
+        Row(f"NLP build (once per shape), {n} points", build, t_base, "s", f"+ {build_warm:.2f} s for the warm-start solver"),
     ]

@@ -33,8 +33,10 @@ continuous check (:func:`rss_plan.feasibility.check_path`) of the repaired
 path interpolated through its samples as the planner reads it
 (:class:`rss_plan.paths.WaypointPath`). Where that path leaves the feasible
 set between samples, the margins of the neighbouring samples are raised and
-the NLP solved again (a few rounds at most). A path that still fails is never
-returned as repaired.
+the NLP solved again (a few rounds at most; each round after the first
+starts IPOPT from the previous primal-dual solution at a small barrier
+parameter, :meth:`RepairNLP.warm_solver`, and from a cold start where that
+fails). A path that still fails is never returned as repaired.
 """
 
 from __future__ import annotations
