@@ -520,7 +520,8 @@ def _fk_loop(theta, legs, tol, max_it, pos, rot, rpy, residual, iterations, stat
             res = 0.0
             for i in range(6):
                 f, _, _, _ = _k.rod_row(legs, i, m, pos[j, 0], pos[j, 1], pos[j, 2], tips[i, 0], tips[i, 1], tips[i, 2], jac)
-                res = max(res, abs(f))
+                if not abs(f) <= res:  # also takes a NaN, which max() would drop
+                    res = abs(f)
                 rhs[i] = -f
             if not res > tol or it >= max_it or _k.solve6(jac, rhs, step, 1e-12) == 0.0:
                 break

@@ -222,7 +222,8 @@ def _chain(legs, thetas, pose0, params, out_pose, out_margins):
             res = 0.0
             for i in range(6):
                 f[i], arm[i, 0], arm[i, 1], arm[i, 2] = _k.rod_row(legs, i, rot, p[0], p[1], p[2], tips[i, 0], tips[i, 1], tips[i, 2], jac)
-                res = max(res, abs(f[i]))
+                if not abs(f[i]) <= res:  # also takes a NaN, which max() would drop
+                    res = abs(f[i])
             if not math.isfinite(res):
                 break
             if res <= tol_s:
