@@ -279,8 +279,8 @@ class RepairNLP:
         For a re-solve after a small change of the bounds (the rounds of
         :func:`repair_poses`): it starts at a small barrier parameter from the
         previous primal-dual solution, and takes a few iterations where a cold
-        start takes about twenty. Built on first use from ``solver``'s
-        derivative functions (no new derivatives), then cached.
+        start takes about twenty. Built on first use from the derivative
+        functions of ``solver`` (no new derivatives), then cached.
 
         Examples
         --------
@@ -288,17 +288,8 @@ class RepairNLP:
         'repair_warm'
         """
         if "warm" not in self._cache:
-            cold = self.solver
-            f, g = cold.get_function("nlp_f"), cold.get_function("nlp_g")
-            x, p = ca.MX.sym("x", cold.size1_in(0)), ca.MX.sym("p", cold.size1_in(1))
-            opts = {
-                "print_time": False,
-                "grad_f": cold.get_function("nlp_grad_f"),
-                "jac_g": cold.get_function("nlp_jac_g"),
-                "hess_lag": cold.get_function("nlp_hess_l"),
-                "ipopt": dict(self.options, **_WARM_START),
-            }
-            self._cache["warm"] = ca.nlpsol("repair_warm", "ipopt", {"x": x, "p": p, "f": f(x, p), "g": g(x, p)}, opts)
+            opts = {"print_time": False, **self._cache["derivatives"], "ipopt": dict(self.options, **_WARM_START)}
+            self._cache["warm"] = ca.nlpsol("repair_warm", "ipopt", self._cache["nlp"], opts)
         return self._cache["warm"]
 
 
@@ -348,31 +339,44 @@ def repair_nlp(samples: int, free: tuple[str, ...], bounded: bool = False, singu
     nf = len(idx)
     nx = nf + N_LEGS
     f_sample = _sample_function(idx, bounded, singular)
-    # An MX graph over a map of the per-sample SX function, expanded by nlpsol
-    # into one SX graph: quick to build, quick to evaluate, and its Jacobian and
-    # Hessian keep the per-sample (block-banded) sparsity.
+    ng = f_sample.size1_out(0)
+    # The derivatives IPOPT needs are built here, not by nlpsol (whose SX Jacobian and Hessian
+    # of the whole expanded graph took seconds): the constraints are a map of the per-sample SX
+    # function, so their Jacobian and the constraint part of the Lagrangian's Hessian are block
+    # diagonal, maps of per-sample SX derivatives; the objective is a small quadratic SX graph.
+    # Same values and sparsity as nlpsol's own (tested), built in a fraction of the time.
+    xs, ts, gs, ls = ca.SX.sym("x", nx), ca.SX.sym("task", 6), ca.SX.sym("geo", _NGEO), ca.SX.sym("lam", ng)
+    gk = f_sample(xs, ts, gs)
+    jac_sample = ca.Function("jac_sample", [xs, ts, gs], [gk, ca.jacobian(gk, xs)])  # g and its Jacobian in one pass
+    hess_sample = ca.Function("hess_sample", [xs, ts, gs, ls], [ca.triu(ca.hessian(ca.dot(ls, gk), xs)[0])])
+    np_ = 6 * samples + _NGEO + 3  # task poses, geometry, w_p, w_o, smoothness
+    x_sx, p_sx = ca.SX.sym("x", nx * samples), ca.SX.sym("p", np_)
+    f_sx = _objective(ca.reshape(x_sx, nx, samples), ca.reshape(p_sx[: 6 * samples], 6, samples), p_sx[np_ - 3 :], idx)
+    objective = ca.Function("objective", [x_sx, p_sx], [f_sx, ca.gradient(f_sx, x_sx)])
+    objective_hess = ca.Function("objective_hess", [x_sx, p_sx], [ca.triu(ca.hessian(f_sx, x_sx)[0])])
+
     x = ca.MX.sym("x", nx * samples)
-    task_v = ca.MX.sym("task", 6 * samples)
-    geo = ca.MX.sym("geo", _NGEO)
-    weights = ca.MX.sym("w", 3)  # w_p, w_o, smoothness
+    p = ca.MX.sym("p", np_)
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng * samples)
     xm = ca.reshape(x, nx, samples)
-    tm = ca.reshape(task_v, 6, samples)
-    g = f_sample.map(samples)(xm, tm, geo)
-    if nf:
-        w = ca.DM([1.0 if c < 3 else 0.0 for c in idx])
-        dev = xm[:nf, :] - ca.vertcat(*[tm[c, :] for c in idx])
-        wvec = ca.repmat(w * weights[0] + (1 - w) * weights[1], 1, samples)
-        f = ca.sum2(ca.sum1(wvec * dev**2))
-        if samples >= 3:
-            dd = dev[:, 2:] - 2 * dev[:, 1:-1] + dev[:, :-2]
-            f += weights[2] * ca.sum2(ca.sum1(wvec[:, 2:] * dd**2))
-    else:
-        f = ca.MX(0)
-    p = ca.vertcat(task_v, geo, weights)
-    nlp = {"x": x, "p": p, "f": f, "g": ca.vec(g)}
+    tm = ca.reshape(p[: 6 * samples], 6, samples)
+    geo = p[6 * samples : 6 * samples + _NGEO]
+    g = ca.vec(f_sample.map(samples)(xm, tm, geo))
+    f, grad = objective(x, p)
+    g_again, jac_blocks = jac_sample.map(samples)(xm, tm, geo)
+    jac = _block_diagonal(jac_sample.sparsity_out(1), jac_blocks, samples)
+    hess = lam_f * objective_hess(x, p) + _block_diagonal(
+        hess_sample.sparsity_out(0), hess_sample.map(samples)(xm, tm, geo, ca.reshape(lam_g, ng, samples)), samples
+    )
+    derivatives = {
+        "grad_f": ca.Function("nlp_grad_f", [x, p], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
+        "jac_g": ca.Function("nlp_jac_g", [x, p], [ca.vec(g_again), jac], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+    }
+    nlp = {"x": x, "p": p, "f": f, "g": g}
     opts = {
-        "expand": True,
         "print_time": False,
+        **derivatives,
         "ipopt": {
             "print_level": 0,
             "sb": "yes",
@@ -385,8 +389,34 @@ def repair_nlp(samples: int, free: tuple[str, ...], bounded: bool = False, singu
         },
     }
     solver = ca.nlpsol("repair", "ipopt", nlp, opts)
-    evaluate = ca.Function("repair_nlp", [x, p], [f, ca.vec(g)])
-    return RepairNLP(samples, tuple(free), bounded, singular, solver, evaluate, dict(opts["ipopt"]))
+    evaluate = ca.Function("repair_nlp", [x, p], [f, g])
+    cache = {"nlp": nlp, "derivatives": derivatives}
+    return RepairNLP(samples, tuple(free), bounded, singular, solver, evaluate, dict(opts["ipopt"]), cache)
+
+
+def _objective(xm, tm, weights, idx: tuple[int, ...]):
+    """``sum_k w |d_k|^2 + smoothness sum_k w |d_k+1 - 2 d_k + d_k-1|^2`` of the deviations d_k of the free coordinates (SX)."""
+    nf, samples = len(idx), xm.shape[1]
+    if nf == 0:
+        return ca.SX(0)
+    w = ca.DM([1.0 if c < 3 else 0.0 for c in idx])
+    dev = xm[:nf, :] - ca.vertcat(*[tm[c, :] for c in idx])
+    wvec = ca.repmat(w * weights[0] + (1 - w) * weights[1], 1, samples)
+    f = ca.sum2(ca.sum1(wvec * dev**2))
+    if samples >= 3:
+        dd = dev[:, 2:] - 2 * dev[:, 1:-1] + dev[:, :-2]
+        f += weights[2] * ca.sum2(ca.sum1(wvec[:, 2:] * dd**2))
+    return f
+
+
+def _block_diagonal(block: ca.Sparsity, blocks: ca.MX, count: int) -> ca.MX:
+    """The block-diagonal matrix of ``count`` blocks of sparsity ``block``, given side by side (a map's output).
+
+    The nonzeros of the blocks side by side, column by column, are those of the
+    block diagonal in its own (column-major) order.
+    """
+    sparsity = ca.diagcat(*([ca.DM(block, 1.0)] * count)).sparsity()
+    return ca.MX(sparsity, blocks.nz[:])
 
 
 def _ipopt(nlp: RepairNLP, x0, p, lbx, ubx, lbg, ubg, duals=None):

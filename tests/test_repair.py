@@ -245,3 +245,26 @@ def test_warm_solver_is_built_once_from_the_cold_one():
     nlp = repair_nlp(4, ("z",))
     assert nlp.warm_solver() is nlp.warm_solver()
     assert nlp.warm_solver().size1_in(0) == nlp.solver.size1_in(0)
+
+
+@pytest.mark.parametrize(
+    "samples, free, bounded, singular",
+    [(5, ("x", "y", "z"), False, False), (4, ("z", "roll", "yaw"), True, False), (2, ("x", "pitch"), False, True), (3, (), True, True)],
+)
+def test_derivatives_equal_casadis_own(samples, free, bounded, singular):
+    """The hand-built gradient, Jacobian and Hessian (maps of per-sample derivatives) are casadi's own, values and sparsity."""
+    import casadi as ca
+
+    nlp = repair_nlp(samples, free, bounded, singular)
+    auto = ca.nlpsol("auto", "ipopt", nlp._cache["nlp"], {"expand": True, "print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}})
+    rng = np.random.default_rng(samples)
+    x = rng.normal(size=nlp.solver.size1_in(0))
+    p = rng.normal(size=nlp.solver.size1_in(1))
+    lam = rng.normal(size=nlp.solver.size1_out(1))
+    for name, args in (("nlp_grad_f", (x, p)), ("nlp_jac_g", (x, p)), ("nlp_hess_l", (x, p, 0.7, lam))):
+        ours, theirs = nlp.solver.get_function(name)(*args), auto.get_function(name)(*args)
+        ours, theirs = (ours, theirs) if isinstance(ours, (list, tuple)) else ([ours], [theirs])
+        for a, b in zip(ours, theirs):
+            assert a.shape == b.shape
+            np.testing.assert_allclose(np.array(ca.densify(a)), np.array(ca.densify(b)), rtol=1e-12, atol=1e-12)
+            assert a.sparsity() == b.sparsity()
