@@ -25,8 +25,10 @@ The NLP, for samples k = 0 .. m-1 of a task path (its waypoints, or
 
 The NLP is built once per shape (number of samples, free coordinates) and
 cached; the geometry, task, weights and bounds are its parameters. IPOPT
-uses the exact Hessian and MUMPS on the sparse KKT system; it is warm-started
-from the task and its IK.
+uses the exact Hessian and MUMPS on the sparse KKT system; the constraint
+Jacobian and Hessian are block diagonal, built as maps of the per-sample SX
+derivatives (0.3 s for 1000 samples, where casadi's derivatives of the
+whole expanded graph took 3.3 s). It is warm-started from the task and its IK.
 
 Every solution is verified: by :func:`rss_plan.ik` at the samples, and by the
 continuous check (:func:`rss_plan.feasibility.check_path`) of the repaired
