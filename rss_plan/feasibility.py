@@ -31,6 +31,7 @@ import logging
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from .geometry import Platform
@@ -265,20 +266,41 @@ def crank_rod_margin(platform: Platform, pos: np.ndarray, rpy: np.ndarray, theta
 def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: float):
     """Signed margins (n, 6, 4) per condition (>= 0 holds) and the violated mask."""
     result = ik(platform, pos, rpy)
-    status = result.status
-    opens = (status == LegStatus.ROD_TOO_SHORT) | (status == LegStatus.ROD_TOO_LONG)
-    m = np.empty((*result.theta.shape, 4))
-    m[..., 0] = result.closure_margin
-    m[..., 1] = result.lower_margin
-    m[..., 2] = result.upper_margin
-    m[..., 1:3] -= margin
+    theta = np.ascontiguousarray(result.theta, dtype=float).reshape(-1, 6)
+    closure = np.ascontiguousarray(result.closure_margin, dtype=float).reshape(-1, 6)
+    status = np.ascontiguousarray(result.status).reshape(-1, 6)
+    m = np.empty((len(theta), 6, 4))
+    v = np.empty((len(theta), 6, 4), dtype=np.bool_)
+    limits = np.ascontiguousarray(platform.drive_limits, dtype=float)
+    _margin_kernel(theta, closure, status, int(LegStatus.ROD_TOO_SHORT), int(LegStatus.ROD_TOO_LONG), limits, float(margin), m, v)
     if singularity_margin > 0:
-        m[..., 3] = crank_rod_margin(platform, pos, rpy, result.theta) - singularity_margin
-    else:
-        m[..., 3] = np.inf
-    if opens.any():
-        m[..., 1:][opens] = np.inf
-    return m, m < 0
+        opens = (status == LegStatus.ROD_TOO_SHORT) | (status == LegStatus.ROD_TOO_LONG)
+        crank = crank_rod_margin(platform, pos, rpy, theta) - singularity_margin
+        m[..., 3] = np.where(opens, np.inf, crank)
+        v[..., 3] = m[..., 3] < 0
+    return m, v
+
+
+@numba.njit(cache=True)
+def _margin_kernel(theta, closure, status, too_short, too_long, limits, margin, m, v):  # pragma: no cover - compiled
+    """Columns of ``m`` (n, 6, 4): closure margin, lower and upper drive margin less ``margin``
+    (inf where the leg does not close; NaN where theta is NaN otherwise), inf (no singularity
+    margin); ``v = m < 0``."""
+    inf = np.inf
+    for j in range(theta.shape[0]):
+        for i in range(6):
+            opens = status[j, i] == too_short or status[j, i] == too_long
+            c = closure[j, i]
+            lower = inf if opens else theta[j, i] - limits[i, 0] - margin
+            upper = inf if opens else limits[i, 1] - theta[j, i] - margin
+            m[j, i, 0] = c
+            m[j, i, 1] = lower
+            m[j, i, 2] = upper
+            m[j, i, 3] = inf
+            v[j, i, 0] = c < 0
+            v[j, i, 1] = lower < 0
+            v[j, i, 2] = upper < 0
+            v[j, i, 3] = False
 
 
 def _bisect(platform, path, lo, hi, lo_state, leg, cond, tolerance, margin, singularity_margin):
