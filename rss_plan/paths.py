@@ -34,6 +34,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, RotationSpline
 
+from ._tables import TableReader
 from .errors import ProblemFileError
 from .io import read_waypoints_csv
 
@@ -927,36 +928,11 @@ def _rotation_spline(s, knots, coeff, matrices, rpy, mat):  # pragma: no cover -
 # ---------------------------------------------------------------------------
 # the [path] table of a problem file
 # ---------------------------------------------------------------------------
-class _Reader:
+class _Reader(TableReader):
     """Reads keys of the [path] table; errors name the key and the file."""
 
     def __init__(self, table: Mapping, source: str):
-        if not isinstance(table, Mapping):
-            raise ProblemFileError(f"{source}: [path] must be a table, got {type(table).__name__}")
-        self.data = dict(table)
-        self.source = source
-        self.used: set[str] = set()
-
-    def error(self, key: str, message: str) -> ProblemFileError:
-        return ProblemFileError(f"{self.source}: [path] {key}: {message}")
-
-    def has(self, key: str) -> bool:
-        return key in self.data
-
-    def raw(self, key: str, default=None):
-        self.used.add(key)
-        return self.data.get(key, default)
-
-    def number(self, key: str, default=None, *, allow_inf=False) -> float:
-        value = self.raw(key, default)
-        if value is None:
-            raise self.error(key, "is required")
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(key, f"must be a number, got {value!r}")
-        value = float(value)
-        if math.isnan(value) or (math.isinf(value) and not allow_inf):
-            raise self.error(key, f"must be finite, got {value}")
-        return value
+        super().__init__(table, "path", source)
 
     def numbers(self, key: str, length: int, default=None) -> np.ndarray:
         value = self.raw(key, default)
