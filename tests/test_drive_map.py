@@ -130,3 +130,10 @@ def test_from_table():
 def test_from_table_errors(table, match):
     with pytest.raises(ValueError, match=match):
         DriveMap.from_table(table)
+
+
+def test_command_range_error_is_part_of_the_exception_tree():
+    from rss_plan import errors
+
+    assert CommandRangeError is errors.CommandRangeError
+    assert issubclass(CommandRangeError, errors.RSSPlanError) and issubclass(CommandRangeError, ValueError)
