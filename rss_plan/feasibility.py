@@ -64,7 +64,7 @@ class Condition(enum.Enum):
     def description(self) -> str:
         """A short human-readable description."""
         return {
-            Condition.CLOSURE: "leg cannot close (C1)",
+            Condition.CLOSURE: "cannot close (C1)",
             Condition.LOWER_LIMIT: "below the lower drive limit (C2)",
             Condition.UPPER_LIMIT: "above the upper drive limit (C2)",
             Condition.SINGULARITY: "crank-rod angle below the singularity margin",
