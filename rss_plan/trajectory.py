@@ -12,14 +12,20 @@ The pipeline:
 3. toppra (TOPP-RA) finds the fastest path velocity s'(s) under the drive
    velocity and acceleration limits (and optionally a speed limit of the
    platform centre), on a grid fine enough that the duration is within 0.3 %
-   of the optimum (0.03 % to 0.11 % on the shipped problems, against a
-   40001-point grid); the timing between grid points is the constant path
+   of the optimum. The grid is graded (:func:`default_gridpoints`): a step h
+   keeps every drive's turn |q'| h within 1e-3 rad and its bend |q''| h^2
+   within 1e-6 rad, from the exact derivatives, so it is dense where the
+   drive angles change fast (a path repaired onto the workspace boundary)
+   and even in drive turn elsewhere (0.01 % to 0.04 % over the optimum on
+   the shipped problems, 0.03 % on a repaired 100-point helix and 0.2 % on
+   a repaired 1000-point one that a uniform grid of 20001 points left 2 %
+   over). The timing between grid points is the constant path
    acceleration of toppra's ``ParametrizeConstAccel``. The waypoints of a
    waypoint path are grid points, exactly, and no interval is shorter than
-   half a step; toppra works in a parameter scaled so that the busiest drive
-   turns about one radian per unit (:class:`_ScaledJointPath`): both keep
-   its LP solver well conditioned (tiny intervals, or s in waypoint counts,
-   made it fail with FailUncontrollable);
+   half the step there; toppra works in a parameter scaled so that the
+   busiest drive turns about one radian per unit (:class:`_ScaledJointPath`):
+   both keep its LP solver well conditioned (tiny intervals, or s in
+   waypoint counts, made it fail with FailUncontrollable);
 4. the timing is sampled at the problem's rate. Time is stretched uniformly,
    by the least factor that makes the duration a whole number of sample
    periods and keeps every sample within the limits (this removes the small
@@ -68,6 +74,8 @@ logger = logging.getLogger(__name__)
 
 #: Largest change of a drive angle between toppra grid points [rad]; sets the grid.
 GRID_STEP_RAD = 1.0e-3
+#: Largest bend |q''| h^2 of a drive angle over a grid step h [rad]; refines the grid where drive rates change fast.
+GRID_BEND_RAD = 1.0e-6
 MIN_GRIDPOINTS = 200
 MAX_GRIDPOINTS = 20000
 #: A uniform grid point closer than this many steps to a waypoint is replaced by the waypoint.
@@ -458,15 +466,55 @@ def _check_feasible(platform: Platform, sample: PathSample, theta: np.ndarray) -
     raise InfeasiblePathError(sample.s[j], sample.position[j], sample.orientation[j], leg + 1, LegStatus(int(result.status[leg])).reason)
 
 
+def _grid_density(dtheta: np.ndarray, ddtheta: np.ndarray) -> np.ndarray:
+    """Grid points per unit s wanted at each point: ``max_j max(|q_j'| / GRID_STEP_RAD, sqrt(|q_j''| / GRID_BEND_RAD))``.
+
+    Parameters
+    ----------
+    dtheta, ddtheta : ndarray, shape (n, 6)
+        Drive rates [rad per unit s] and their s-derivatives [rad per unit s^2].
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        [1 per unit s].
+    """
+    turn = np.abs(dtheta).max(axis=1) / GRID_STEP_RAD
+    bend = np.sqrt(np.abs(ddtheta).max(axis=1) / GRID_BEND_RAD)
+    return np.maximum(turn, bend)
+
+
+def _place(probe: np.ndarray, density: np.ndarray) -> np.ndarray:
+    """Grid points at equal steps of the integral of the density over the probe points (its trapezoid rule)."""
+    span = float(probe[-1] - probe[0])
+    mean = float((0.5 * (density[1:] + density[:-1]) * np.diff(probe)).sum()) / span
+    # a floor of a tenth of the mean: no interval more than about ten times the average
+    density = density + 0.1 * mean if math.isfinite(mean) and mean > 0 else np.ones_like(density)
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(probe))])
+    n = int(np.clip(math.ceil(cum[-1] - 1e-9), MIN_GRIDPOINTS, MAX_GRIDPOINTS))
+    grid = np.interp(np.linspace(0.0, cum[-1], n + 1), cum, probe)
+    grid[0], grid[-1] = probe[0], probe[-1]
+    return grid
+
+
 def default_gridpoints(joint_path: JointPath) -> np.ndarray:
-    """toppra grid: uniform in s, fine enough that no drive turns more than GRID_STEP_RAD per step.
+    """toppra grid, adapted to the path: per step, no drive turns more than GRID_STEP_RAD and no drive rate bends more than GRID_BEND_RAD.
+
+    The points are spaced by the density :func:`_grid_density` of the exact
+    drive derivatives: a step ``h`` keeps ``|q'| h <= GRID_STEP_RAD`` and
+    ``|q''| h^2 <= GRID_BEND_RAD`` for every drive (plus a floor of a tenth
+    of the mean density), so the grid is dense where the drive angles turn
+    or their rates change fast (near the workspace boundary) and uniform in
+    turn elsewhere. The density is taken on probe points (at least four per
+    waypoint interval); where a step of the grid still spans more than about
+    two units of the density, the probe is refined with the grid and the
+    points placed again (twice at most). About MIN_GRIDPOINTS to
+    MAX_GRIDPOINTS points, the waypoints included.
 
     Waypoint parameters (where the third s-derivative of a spline jumps) are
-    always grid points, exactly; a uniform point closer than
-    ``WAYPOINT_MERGE`` (half a step) to a waypoint is dropped for it, so
-    every interval is at least half a step and at most one and a half
-    (toppra fails on tiny intervals). About MIN_GRIDPOINTS to
-    MAX_GRIDPOINTS points, the waypoints included.
+    always grid points, exactly; a point closer than ``WAYPOINT_MERGE`` (half
+    the step there) to a waypoint is dropped for it, so no interval is
+    shorter than half its neighbours' step (toppra fails on tiny intervals).
 
     Parameters
     ----------
@@ -486,42 +534,51 @@ def default_gridpoints(joint_path: JointPath) -> np.ndarray:
     --------
     >>> from rss_plan.paths import HelixPath
     >>> grid = default_gridpoints(JointPath(Platform.paper(), HelixPath(30.0, 0.4, 1.5, 225.0, 1.0, 20.0)))
-    >>> bool(grid[0] == 1.0 and grid[-1] == 20.0 and len(grid) >= 200)
+    >>> bool(grid[0] == 1.0 and grid[-1] == 20.0 and len(grid) >= 200 and (np.diff(grid) > 0).all())
     True
     """
     path = joint_path.task_path
-    probe = np.linspace(path.s_start, path.s_end, 513)
-    sample, theta, dtheta, _ = joint_path.evaluate(probe)
+    waypoints = 0 if path.waypoint_s is None else len(path.waypoint_s)
+    probe = np.linspace(path.s_start, path.s_end, max(1025, 4 * waypoints + 1))
+    sample, theta, dtheta, ddtheta = joint_path.evaluate(probe)
     _check_feasible(joint_path.platform, sample, theta)
-    # total turn of the busiest drive (trapezoid rule; np.trapezoid is numpy >= 2 only)
-    steps = np.abs(dtheta[1:]) + np.abs(dtheta[:-1])
-    length = float((0.5 * steps * np.diff(probe)[:, None]).sum(axis=0).max())
-    n = int(np.clip(math.ceil(length / GRID_STEP_RAD), MIN_GRIDPOINTS, MAX_GRIDPOINTS))
-    grid = np.linspace(path.s_start, path.s_end, n + 1)
+    density = _grid_density(dtheta, ddtheta)
+    for attempt in range(3):
+        grid = _place(probe, density)
+        if attempt == 2 or len(grid) >= MAX_GRIDPOINTS + 1:
+            break
+        sample, theta, dtheta, ddtheta = joint_path.evaluate(grid)
+        _check_feasible(joint_path.platform, sample, theta)
+        on_grid = _grid_density(dtheta, ddtheta)
+        if float(np.max(0.5 * (on_grid[1:] + on_grid[:-1]) * np.diff(grid))) <= 2.0 or not np.isfinite(on_grid).all():
+            break
+        # a feature the probe missed: take the grid points into the probe and place again
+        probe, at = np.unique(np.concatenate([probe, grid]), return_index=True)
+        density = np.concatenate([density, on_grid])[at]
     if path.waypoint_s is not None:
         grid = _merge_waypoints(grid, np.asarray(path.waypoint_s, dtype=float))
     return grid
 
 
 def _merge_waypoints(grid: np.ndarray, waypoint_s: np.ndarray) -> np.ndarray:
-    """The uniform grid with the waypoints in it, exactly, and no interval much shorter than a step.
+    """The grid with the waypoints in it, exactly, and no interval much shorter than the step there.
 
-    A uniform point closer than ``WAYPOINT_MERGE`` steps to a waypoint gives
-    its place to the waypoint (tiny intervals make toppra's controllable sets
-    fail, FailUncontrollable); the ends stay. Waypoints within 1e-9 of the
-    range of an end or of each other count once.
+    A grid point closer to a waypoint than ``WAYPOINT_MERGE`` times the grid
+    interval that holds the waypoint gives its place to the waypoint (tiny
+    intervals make toppra's controllable sets fail, FailUncontrollable); the
+    ends stay. Waypoints within 1e-9 of the range of an end or of each other
+    count once.
     """
     s0, s1 = float(grid[0]), float(grid[-1])
-    step = (s1 - s0) / (len(grid) - 1)
     slack = 1e-9 * (s1 - s0)
     w = np.unique(waypoint_s[(waypoint_s > s0 + slack) & (waypoint_s < s1 - slack)])
     if w.size == 0:
         return grid
     w = w[np.concatenate([[True], np.diff(w) > slack])]
+    step = np.diff(grid)[np.clip(np.searchsorted(grid, w, side="right") - 1, 0, len(grid) - 2)]  # interval holding each waypoint
     at = np.searchsorted(w, grid)
-    gap_below = np.abs(grid - w[np.maximum(at - 1, 0)])
-    gap_above = np.abs(w[np.minimum(at, len(w) - 1)] - grid)
-    keep = np.minimum(gap_below, gap_above) >= WAYPOINT_MERGE * step
+    below, above = np.maximum(at - 1, 0), np.minimum(at, len(w) - 1)
+    keep = (np.abs(grid - w[below]) >= WAYPOINT_MERGE * step[below]) & (np.abs(w[above] - grid) >= WAYPOINT_MERGE * step[above])
     keep[[0, -1]] = True
     return np.union1d(grid[keep], w)
 
@@ -639,7 +696,8 @@ def plan_trajectory(
         Also hold the jerk limit (see the module notes); the result reports
         the extra duration and the largest path deviation.
     gridpoints : int, optional
-        toppra grid points (uniform in s); default :func:`default_gridpoints`.
+        toppra grid points, uniform in s; default the graded grid of
+        :func:`default_gridpoints`.
 
     Returns
     -------

@@ -339,7 +339,8 @@ def test_unbounded_drive_rate_is_named():
 
 class _Beside(TaskPath):
     """A waypoint path through 120 points of a shipped problem's path, with its knot list
-    (``waypoint_s``) just beside the points of the uniform grid ``default_gridpoints`` takes."""
+    (``waypoint_s``) just beside the interior points of the grid ``default_gridpoints`` takes
+    without them (``offset`` times the grid interval after the point, before it where negative)."""
 
     def __init__(self, name: str, offset: float):
         import rss_plan.trajectory as trajectory
@@ -347,9 +348,9 @@ class _Beside(TaskPath):
         base = path_from_problem(load_problem(PROBLEMS / f"{name}.toml")).sample(120)
         self.inner = WaypointPath(base.position, base.orientation)
         super().__init__(self.inner.s_start, self.inner.s_end)
-        n = len(trajectory.default_gridpoints(JointPath(PAPER, self))) - 1  # the uniform grid of this path
-        self.step = self.s_end / n
-        self.waypoint_s = np.arange(1, n) * self.step + offset * self.step
+        self.base_grid = trajectory.default_gridpoints(JointPath(PAPER, self))  # the grid of this path, no waypoints
+        gaps = np.diff(self.base_grid)
+        self.waypoint_s = self.base_grid[1:-1] + offset * (gaps[1:] if offset >= 0 else gaps[:-1])
 
     def _evaluate(self, s):
         return self.inner._evaluate(s)
@@ -359,15 +360,18 @@ class _Beside(TaskPath):
     "name, offset", [("tilted_circle", 1e-4), ("figure_eight", 1e-3), ("pick_and_place", 1e-4), ("pick_and_place", -0.3)]
 )
 def test_waypoints_beside_grid_points_plan(name, offset):
-    """Waypoints a hair (or 0.3 steps) from the uniform grid points; each of these failed in toppra
+    """Waypoints a hair (or 0.3 steps) from the grid points; each of these failed in toppra
     (FailUncontrollable) before the grid merged near points and toppra got a scaled path parameter."""
     import rss_plan.trajectory as trajectory
 
     path = _Beside(name, offset)
     grid = trajectory.default_gridpoints(JointPath(PAPER, path))
     assert np.isin(path.waypoint_s, grid).all()  # the waypoints exactly
-    gaps = np.diff(grid)
-    assert gaps.min() >= 0.5 * path.step * (1 - 1e-9) and gaps.max() <= 1.5 * path.step * (1 + 1e-9)
+    # every interval within half to one and a half of the grid step there (the grid without the waypoints)
+    base = path.base_grid
+    step = np.diff(base)[np.clip(np.searchsorted(base, 0.5 * (grid[1:] + grid[:-1])) - 1, 0, len(base) - 2)]
+    ratio = np.diff(grid) / step
+    assert ratio.min() >= 0.5 * (1 - 1e-3) and ratio.max() <= 1.5 * (1 + 1e-3)
     result = plan_trajectory(PAPER, path, LIMITS, rate_hz=200)
     assert result.feasible and result.gridpoints == len(grid)
     fine = plan_trajectory(PAPER, path, LIMITS, rate_hz=200, gridpoints=12001)
@@ -400,3 +404,47 @@ def test_waypoint_grid_merges_only_near_points():
     # 2.3 replaces 2 (0.3 steps), 4.6 replaces 5 (0.4 steps), 7 + 1e-12 replaces 7; 9.9 joins, the end 10 stays
     np.testing.assert_array_equal(merged, [0, 1, 2.3, 3, 4, 4.6, 6, 7.0 + 1e-12, 8, 9, 9.9, 10])
     assert _merge_waypoints(grid, np.array([0.0, 10.0])) is grid
+
+
+def test_merge_on_a_graded_grid_uses_the_step_there():
+    from rss_plan.trajectory import _merge_waypoints
+
+    grid = np.array([0.0, 1.0, 2.0, 4.0, 6.0, 8.0])
+    # 4.9 lies in [4, 6] (step 2): 4 is 0.9 from it (under a half step) and goes; 6 (1.1) stays.
+    # 1.4 lies in [1, 2] (step 1): 1 (0.4) goes, 2 (0.6) stays
+    np.testing.assert_array_equal(_merge_waypoints(grid, np.array([1.4, 4.9])), [0, 1.4, 2, 4.9, 6, 8])
+
+
+@pytest.fixture(scope="module")
+def boundary_path():
+    """A 100-point helix rising through the zone near z = 278 mm that the paper platform cannot
+    reach, repaired (x, y, z free) onto the edge of its workspace: the drive angles change fast there."""
+    from rss_plan.problem import RepairSpec
+    from rss_plan.repair import repair_poses
+
+    s = np.linspace(0.0, 20.0, 100)
+    helix = np.column_stack([30 * np.sin(0.4 * s), 30 * np.cos(0.4 * s), 240 + 2.5 * s])
+    spec = RepairSpec(free=("x", "y", "z"), smoothness=1.0, fixed_endpoints=False, resolution=1e-2)
+    repaired = repair_poses(PAPER, helix, spec=spec)
+    assert repaired.repaired, repaired.message
+    return WaypointPath(repaired.positions, repaired.orientation)
+
+
+def test_grid_adapts_to_a_path_on_the_workspace_boundary(boundary_path):
+    """On a uniform grid (1e-3 rad of turn per step) this path planned 0.6 % over the optimum."""
+    path = boundary_path
+    margin = ik(PAPER, path.sample(20001).position).closure_margin.min(axis=1)
+    assert margin.min() < 0.2  # [mm]: it does hug the boundary
+    result = plan_trajectory(PAPER, path, LIMITS)
+    fine = plan_trajectory(PAPER, path, LIMITS, gridpoints=40001)
+    assert result.feasible and result.time_scale < 1.003
+    assert fine.optimal_duration * 0.999 <= result.duration <= fine.optimal_duration * 1.003
+    # the grid is graded: its steps are shortest where the boundary is nearest
+    from rss_plan.trajectory import default_gridpoints
+
+    grid = default_gridpoints(JointPath(PAPER, path))
+    assert len(grid) == result.gridpoints and np.isin(np.arange(1, 99), grid).all()
+    gaps = np.diff(grid)
+    near = int(np.argmin(margin))
+    s_near = path.s_start + near / 20000 * (path.s_end - path.s_start)
+    assert gaps[np.searchsorted(grid, s_near) - 1] < 0.5 * np.median(gaps) and gaps.max() > 3 * gaps.min()
