@@ -448,3 +448,37 @@ def test_grid_adapts_to_a_path_on_the_workspace_boundary(boundary_path):
     near = int(np.argmin(margin))
     s_near = path.s_start + near / 20000 * (path.s_end - path.s_start)
     assert gaps[np.searchsorted(grid, s_near) - 1] < 0.5 * np.median(gaps) and gaps.max() > 3 * gaps.min()
+
+
+class _Bump(TaskPath):
+    """A 10 mm line with a narrow bump (gaussian, ``width`` in s) between two probe points of the grid."""
+
+    def __init__(self, width: float, height: float):
+        super().__init__(0.0, 1.0)
+        self.width, self.height, self.centre = width, height, 0.5 + 0.5 / 1024
+
+    def _evaluate(self, s):
+        u = (s - self.centre) / self.width
+        g = self.height * np.exp(-(u**2))
+        z = np.zeros_like(s)
+        pos = np.column_stack([10 * s + g, z, 240 + z])
+        d = np.column_stack([10 - 2 * u / self.width * g, z, z])
+        dd = np.column_stack([(4 * u**2 - 2) / self.width**2 * g, z, z])
+        return pos, np.zeros_like(pos), d, dd, np.zeros_like(pos), np.zeros_like(pos)
+
+
+def test_grid_refines_where_the_probe_missed_a_feature():
+    """The density is taken on 1025 probe points; a bump narrower than their spacing is found on
+    the grid and the points are placed again, until no step spans more than about two units."""
+    from rss_plan.trajectory import _grid_density, _place, default_gridpoints
+
+    path = _Bump(2e-4, 1e-3)
+    joint = JointPath(PAPER, path)
+    probe = np.linspace(0.0, 1.0, 1025)
+    once = _place(probe, _grid_density(*joint.evaluate(probe)[2:]))
+    grid = default_gridpoints(joint)
+    inside = lambda g: int(np.sum(np.abs(g - path.centre) < 2 * path.width))  # noqa: E731
+    assert inside(grid) >= 2 * inside(once) and inside(grid) >= 10
+    density = _grid_density(*joint.evaluate(grid)[2:])
+    assert np.max(0.5 * (density[1:] + density[:-1]) * np.diff(grid)) <= 2.0
+    assert grid[0] == 0.0 and grid[-1] == 1.0 and (np.diff(grid) > 0).all()
