@@ -232,9 +232,8 @@ class DriveMap:
         command = self.offset + self.sign * self.scale * theta
         if self.integer:
             command = np.round(command)
-        bad = (command < self.lower) | (command > self.upper)
-        if bad.any():
-            idx = tuple(np.argwhere(bad)[0])
+        idx = self._first_outside(command)
+        if idx is not None:
             i = idx[-1]
             raise CommandRangeError(
                 f"drive {i + 1}: theta = {theta[idx]:.6g} rad gives {command[idx]:.6g} {self.unit}, "
@@ -269,15 +268,19 @@ class DriveMap:
         """
         command = self._array(command, "commands")
         self._finite(command, "command", self.unit)
-        bad = (command < self.lower) | (command > self.upper)
-        if bad.any():
-            idx = tuple(np.argwhere(bad)[0])
+        idx = self._first_outside(command)
+        if idx is not None:
             i = idx[-1]
             raise CommandRangeError(
                 f"drive {i + 1}: command {command[idx]:.6g} {self.unit} is outside the valid range "
                 f"[{self.lower[i]:.6g}, {self.upper[i]:.6g}] {self.unit}"
             )
         return self.sign * (command - self.offset) / self.scale
+
+    def _first_outside(self, command: np.ndarray) -> tuple | None:
+        """Index of the first command outside its drive's valid range, or None."""
+        bad = (command < self.lower) | (command > self.upper)
+        return tuple(np.argwhere(bad)[0]) if bad.any() else None
 
     def theta_range(self) -> np.ndarray:
         """Drive angles [rad] that the command range allows, shape (6, 2).
