@@ -4,7 +4,7 @@ The task: a helix of 30 mm radius rising from z = 240 to 290 mm (above the
 zone near z = 278 mm), 1000 waypoints, x, y and z free, smoothness 1, the
 end allowed to move. Both solvers get the same NLP (variables, constraints,
 objective, bounds, warm start and exact derivatives: the casadi functions
-IPOPT uses) through :func:`rss_plan.repair.repair_poses`'s ``solver``
+IPOPT uses) through :func:`rss_plan.planning.repair.repair_poses`'s ``solver``
 argument, so the result of each is verified the same way. The baseline is
 scipy's ``trust-constr`` (sparse Jacobian and Hessian; SLSQP is dense in the
 9000 variables and does not finish); it gets a time budget, and its figure
@@ -21,8 +21,8 @@ from _bench import Row
 from scipy.optimize import Bounds, NonlinearConstraint, minimize
 
 from rss_plan import Platform
+from rss_plan.planning.repair import repair_nlp, repair_poses
 from rss_plan.problem import RepairSpec
-from rss_plan.repair import repair_nlp, repair_poses
 
 
 def helix(n: int) -> np.ndarray:

@@ -21,7 +21,7 @@ import ruckig
 from _bench import Row
 
 from rss_plan import MotionLimits, Platform, ik, jacobian
-from rss_plan.streaming import Streamer
+from rss_plan.planning.streaming import Streamer
 
 
 def _targets(cycles: int):

@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from rss_plan import MotionLimits, Platform
+from rss_plan.planning.streaming import Streamer, StreamStatus, TargetStatus
 from rss_plan.plots.stream import plot_stream
-from rss_plan.streaming import Streamer, StreamStatus, TargetStatus
 
 
 def lissajous(t: float):

@@ -31,9 +31,9 @@ import logging
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
+from ._kernels import check as _kk
 from .geometry import Platform
 from .kinematics import LegStatus, ik, platform_joints_world
 
@@ -272,35 +272,13 @@ def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: fl
     m = np.empty((len(theta), 6, 4))
     v = np.empty((len(theta), 6, 4), dtype=np.bool_)
     limits = np.ascontiguousarray(platform.drive_limits, dtype=float)
-    _margin_kernel(theta, closure, status, int(LegStatus.ROD_TOO_SHORT), int(LegStatus.ROD_TOO_LONG), limits, float(margin), m, v)
+    _kk.margin_kernel(theta, closure, status, int(LegStatus.ROD_TOO_SHORT), int(LegStatus.ROD_TOO_LONG), limits, float(margin), m, v)
     if singularity_margin > 0:
         opens = (status == LegStatus.ROD_TOO_SHORT) | (status == LegStatus.ROD_TOO_LONG)
         crank = crank_rod_margin(platform, pos, rpy, theta) - singularity_margin
         m[..., 3] = np.where(opens, np.inf, crank)
         v[..., 3] = m[..., 3] < 0
     return m, v
-
-
-@numba.njit(cache=True)
-def _margin_kernel(theta, closure, status, too_short, too_long, limits, margin, m, v):  # pragma: no cover - compiled
-    """Columns of ``m`` (n, 6, 4): closure margin, lower and upper drive margin less ``margin``
-    (inf where the leg does not close; NaN where theta is NaN otherwise), inf (no singularity
-    margin); ``v = m < 0``."""
-    inf = np.inf
-    for j in range(theta.shape[0]):
-        for i in range(6):
-            opens = status[j, i] == too_short or status[j, i] == too_long
-            c = closure[j, i]
-            lower = inf if opens else theta[j, i] - limits[i, 0] - margin
-            upper = inf if opens else limits[i, 1] - theta[j, i] - margin
-            m[j, i, 0] = c
-            m[j, i, 1] = lower
-            m[j, i, 2] = upper
-            m[j, i, 3] = inf
-            v[j, i, 0] = c < 0
-            v[j, i, 1] = lower < 0
-            v[j, i, 2] = upper < 0
-            v[j, i, 3] = False
 
 
 def _bisect(platform, path, lo, hi, lo_state, leg, cond, tolerance, margin, singularity_margin):
@@ -512,7 +490,7 @@ def check_problem(problem, path=None) -> FeasibilityResult:
     ----------
     problem : Problem
     path : TaskPath, optional
-        Default: the problem's ``[path]`` (:func:`rss_plan.paths.path_from_problem`).
+        Default: the problem's ``[path]`` (:meth:`rss_plan.problem.Problem.require_path`).
 
     Returns
     -------
@@ -532,9 +510,7 @@ def check_problem(problem, path=None) -> FeasibilityResult:
     (False, 'C1')
     """
     if path is None:
-        from .paths import path_from_problem
-
-        path = path_from_problem(problem)
+        path = problem.require_path()
     spec = problem.repair
     return check_path(
         problem.platform,

@@ -95,7 +95,7 @@ def write_trajectory_csv(path: str | Path, trajectory) -> Path:
     trajectory : object
         Anything with the attributes of :class:`TrajectoryTable` (``t`` (n,),
         ``position`` (n, 3), ``orientation`` (n, 3), ``theta``, ``omega``,
-        ``alpha`` (n, 6)), such as a :class:`rss_plan.trajectory.TrajectoryResult`.
+        ``alpha`` (n, 6)), such as a :class:`rss_plan.planning.timing.TrajectoryResult`.
 
     Returns
     -------

@@ -18,10 +18,10 @@ import enum
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
-from . import _kernels as _k
+from ._kernels import fk as _kf
+from ._kernels import ik as _ki
 from .geometry import N_LEGS, Platform
 from .poses import PoseBatch, pose_batch, rotation_matrices
 
@@ -73,38 +73,8 @@ _REASONS = {
 # ---------------------------------------------------------------------------
 # kernel
 # ---------------------------------------------------------------------------
-@numba.njit(cache=True)
-def _matrices(kind, o, n):
-    """Row-major rotation matrices (n, 9); NaN rows for invalid orientations."""
-    out = np.empty((n, 9))
-    for j in range(n):
-        if not _k.pose_matrix(kind, o, j, out[j]):
-            out[j, :] = np.nan
-    return out
 
 
-def _ik_loop(pos, kind, o, legs, planar, theta, status, margin):
-    n = pos.shape[0]
-    for j in numba.prange(n):
-        m = np.empty(9)
-        ok = _k.pose_matrix(kind, o, j, m)
-        px, py, pz = pos[j, 0], pos[j, 1], pos[j, 2]
-        finite = ok and math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)
-        for q in range(9):
-            finite = finite and math.isfinite(m[q])
-        if not finite:
-            for i in range(6):
-                theta[j, i] = np.nan
-                margin[j, i] = np.nan
-                status[j, i] = _k.NON_FINITE
-            continue
-        for i in range(6):
-            dx, dy, dz = _k.leg_vector(m, legs, i, px, py, pz)
-            theta[j, i], status[j, i], margin[j, i] = _k.leg_ik(legs, i, dx, dy, dz, planar)
-
-
-_ik_serial = numba.njit(cache=True)(_ik_loop)
-_ik_parallel = numba.njit(cache=True, parallel=True)(_ik_loop)
 _PARALLEL_FROM = 2048
 
 
@@ -113,7 +83,7 @@ def _ik_flat(platform: Platform, batch: PoseBatch, planar: bool):
     theta = np.empty((n, N_LEGS))
     status = np.empty((n, N_LEGS), dtype=np.int8)
     margin = np.empty((n, N_LEGS))
-    kernel = _ik_parallel if n >= _PARALLEL_FROM else _ik_serial
+    kernel = _ki.ik_parallel if n >= _PARALLEL_FROM else _ki.ik_serial
     kernel(batch.positions, batch.kind, batch.orientation, platform.legs, planar, theta, status, margin)
     return theta, status, margin
 
@@ -484,79 +454,6 @@ def drive_derivatives(platform: Platform, positions, orientation, velocity, angu
 # ---------------------------------------------------------------------------
 # forward kinematics
 # ---------------------------------------------------------------------------
-def _fk_loop(theta, legs, tol, max_it, pos, rot, rpy, residual, iterations, status):
-    n = theta.shape[0]
-    for j in numba.prange(n):
-        finite = True
-        for i in range(6):
-            finite = finite and math.isfinite(theta[j, i])
-        for q in range(3):
-            finite = finite and math.isfinite(pos[j, q])
-        for q in range(9):
-            finite = finite and math.isfinite(rot[j, q])
-        status[j] = 3
-        residual[j] = np.nan
-        iterations[j] = 0
-        rpy[j, :] = np.nan
-        if not finite:
-            pos[j, :] = np.nan
-            rot[j, :] = np.nan
-            continue
-        tips = np.empty((6, 3))
-        for i in range(6):
-            # Crank tip without u_z (|u_z| <= 1e-9 by Platform), as ik's a = d . u;
-            # the streamer's tips keep u_z, so this stays here.
-            st, ct, l1 = math.sin(theta[j, i]), math.cos(theta[j, i]), legs[i, 10]
-            tips[i, 0] = legs[i, 0] + l1 * st * legs[i, 6]
-            tips[i, 1] = legs[i, 1] + l1 * st * legs[i, 7]
-            tips[i, 2] = legs[i, 2] + l1 * ct
-        jac = np.empty((6, 6))
-        rhs = np.empty(6)
-        step = np.empty(6)
-        m = rot[j]
-        res = np.inf
-        it = 0
-        while True:
-            res = 0.0
-            for i in range(6):
-                f, _, _, _ = _k.rod_row(legs, i, m, pos[j, 0], pos[j, 1], pos[j, 2], tips[i, 0], tips[i, 1], tips[i, 2], jac)
-                if not abs(f) <= res:  # also takes a NaN, which max() would drop
-                    res = abs(f)
-                rhs[i] = -f
-            if not res > tol or it >= max_it or _k.solve6(jac, rhs, step, 1e-12) == 0.0:
-                break
-            scale, _, dw = _k.step_scale(step)
-            for q in range(3):
-                pos[j, q] += scale * step[q]
-            angle = scale * dw
-            if angle > 0.0:
-                _k.rotate_by(m, step[3] / dw, step[4] / dw, step[5] / dw, angle)
-            it += 1
-        residual[j] = res
-        iterations[j] = it
-        if not res <= tol:
-            status[j] = 1
-            pos[j, :] = np.nan
-            rot[j, :] = np.nan
-            continue
-        status[j] = 0
-        for i in range(6):  # the pose must give these angles back on the platform's branches
-            dx, dy, dz = _k.leg_vector(m, legs, i, pos[j, 0], pos[j, 1], pos[j, 2])
-            k = _k.closure_k(dx * dx + dy * dy + dz * dz, legs[i, 10], legs[i, 11])
-            a = dx * legs[i, 6] + dy * legs[i, 7]
-            y, x = _k.branch_yx(a, dz, k, legs[i, 9], math.sqrt(max(a * a + dz * dz - k * k, 0.0)))
-            gap = (math.atan2(y, x) - theta[j, i] + math.pi) % (2.0 * math.pi) - math.pi
-            if not abs(gap) < 1e-6:
-                status[j] = 2
-        if status[j] != 0:
-            pos[j, :] = np.nan
-            rot[j, :] = np.nan
-            continue
-        rpy[j, 0], rpy[j, 1], rpy[j, 2] = _k.matrix_rpy(m)
-
-
-_fk_serial = numba.njit(cache=True)(_fk_loop)
-_fk_parallel = numba.njit(cache=True, parallel=True)(_fk_loop)
 
 
 class FKStatus(enum.IntEnum):
@@ -649,7 +546,7 @@ def fk(platform: Platform, theta, guess=None, *, tol: float = 1e-10, max_iterati
     if guess is None:
         guess = (platform.home_position, None)
     gbatch = pose_batch(*guess)
-    rot = _matrices(gbatch.kind, gbatch.orientation, gbatch.positions.shape[0])
+    rot = _ki.matrices(gbatch.kind, gbatch.orientation, gbatch.positions.shape[0])
     pos = gbatch.positions
     shape = theta.shape[:-1]
     if gbatch.shape != shape:
@@ -664,7 +561,7 @@ def fk(platform: Platform, theta, guess=None, *, tol: float = 1e-10, max_iterati
     iterations = np.empty(n, dtype=np.int64)
     status = np.empty(n, dtype=np.int8)
     rpy = np.empty((n, 3))
-    kernel = _fk_parallel if n >= 64 else _fk_serial
+    kernel = _kf.fk_parallel if n >= 64 else _kf.fk_serial
     kernel(np.ascontiguousarray(theta_f), platform.legs, float(tol), int(max_iterations), pos, rot, rpy, residual, iterations, status)
     return FKResult(
         pos.reshape(*shape, 3),

@@ -16,10 +16,9 @@ from rss_plan.paths import (
     LinePath,
     PathSample,
     WaypointPath,
-    path_from_problem,
-    path_from_table,
 )
 from rss_plan.problem import load_problem, problem_from_dict
+from rss_plan.problem.path import path_from_table
 
 WAYPOINTS = np.array([[0, 0, 240], [10, 0, 240], [10, 10, 250], [0, 5, 230], [-5, 0, 245.0]])
 WAYPOINT_RPY = np.array([[0, 0, 0], [0.1, 0, 0], [0, 0.2, 0.3], [0, 0, -0.4], [0.05, -0.1, 0.0]])
@@ -228,7 +227,7 @@ def test_waypoint_file_relative_to_the_problem(tmp_path):
     rows += ["10, 0, 240, 0.1, 0, 0, 9", "5, 5, 245, 0, 0, 0.2, 9"]
     (tmp_path / "task.csv").write_text("\n".join(rows) + "\n")
     (tmp_path / "p.toml").write_text('[path]\nkind = "waypoints"\nfile = "task.csv"\n')
-    path = path_from_problem(load_problem(tmp_path / "p.toml"))
+    path = load_problem(tmp_path / "p.toml").require_path()
     assert isinstance(path, WaypointPath) and path.s_end == 2.0
     np.testing.assert_allclose(path.evaluate([1.0]).position, [[10, 0, 240]], atol=1e-12)
 
@@ -238,7 +237,7 @@ def test_problem_load_validates_the_path(tmp_path):
     with pytest.raises(ProblemFileError, match=r"p\.toml: \[path\] s: is required"):
         load_problem(tmp_path / "p.toml")
     with pytest.raises(ProblemFileError, match=r"no \[path\] table"):
-        path_from_problem(problem_from_dict({}))
+        problem_from_dict({}).require_path()
 
 
 @pytest.mark.parametrize(

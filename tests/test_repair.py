@@ -12,9 +12,9 @@ from rss_plan import Platform, closure_residual, ik, jacobian
 from rss_plan.cli import main
 from rss_plan.feasibility import check_path
 from rss_plan.io import read_waypoints_csv
-from rss_plan.paths import WaypointPath, path_from_problem
+from rss_plan.paths import WaypointPath
+from rss_plan.planning.repair import REPAIR_COLUMNS, RepairStatus, repair_nlp, repair_poses, repair_problem, write_repair_csv
 from rss_plan.problem import RepairSpec, load_problem, problem_from_dict
-from rss_plan.repair import REPAIR_COLUMNS, RepairStatus, repair_nlp, repair_poses, repair_problem, write_repair_csv
 
 PAPER = Platform.paper()
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
@@ -76,7 +76,7 @@ def test_z_only_repair_with_the_interpolated_check_stays_inside_the_projection()
 
 @pytest.mark.parametrize("problem_file", REPAIR_PROBLEMS, ids=lambda p: p.stem)
 def test_shipped_problems_are_repaired_checked_and_planned(problem_file, tmp_path):
-    from rss_plan.trajectory import plan_problem
+    from rss_plan.planning.timing import plan_problem
 
     problem = load_problem(problem_file)
     spec = problem.repair
@@ -159,7 +159,7 @@ def test_violation_between_feasible_waypoints_is_repaired():
 def test_no_repair_within_the_deviation_bound_says_why():
     problem = load_problem(PROBLEMS / "repair_line_sideways.toml")
     spec = dataclasses.replace(problem.repair, max_deviation_mm=2.0)
-    path = path_from_problem(problem)
+    path = problem.require_path()
     sample = path.evaluate(np.linspace(path.s_start, path.s_end, 30))
     result = repair_poses(problem.platform, sample.position, sample.orientation, spec)
     assert result.status is RepairStatus.NO_REPAIR and not result.repaired
@@ -228,7 +228,7 @@ def test_cli_repair(tmp_path, capsys):
 
 def test_warm_started_rounds_give_the_cold_solution():
     """Rounds after the first start IPOPT from the last primal-dual solution: same repair as cold starts."""
-    from rss_plan.repair import _ipopt
+    from rss_plan.planning.repair import _ipopt
 
     s = np.linspace(0.0, 20.0, 60)
     task = np.column_stack([30 * np.sin(0.4 * s), 30 * np.cos(0.4 * s), 240 + 2.5 * s])  # rises above the zone

@@ -1,4 +1,4 @@
-"""Online streaming (rss_plan.streaming and ``rss-plan stream``): limits, range, assembly, stops.
+"""Online streaming (rss_plan.planning.streaming and ``rss-plan stream``): limits, range, assembly, stops.
 
 The references are independent of the streamer: ruckig itself for the
 time-optimal duration, the core ``fk`` and ``closure_residual`` for assembly,
@@ -26,8 +26,8 @@ from rss_plan.cli import main as cli_main
 from rss_plan.cli.stream import parse_line, run_stream
 from rss_plan.drive_map import DriveMap
 from rss_plan.kinematics import FKStatus
+from rss_plan.planning.streaming import ConfigStatus, Streamer, StreamStatus, TargetStatus, check_configurations
 from rss_plan.problem import load_problem, problem_from_dict
-from rss_plan.streaming import ConfigStatus, Streamer, StreamStatus, TargetStatus, check_configurations
 
 ROOT = Path(__file__).resolve().parent.parent
 STREAM_PROBLEMS = sorted((ROOT / "problems").glob("stream_*.toml"))
@@ -567,7 +567,7 @@ def test_drive_map_is_used_from_the_problem():
 
 def test_target_ik_kernel_equals_the_core_ik():
     """The streamer's one-pose IK is the core formula: same angles, same leg statuses."""
-    from rss_plan.streaming import _pose_ik
+    from rss_plan._kernels.chain import pose_ik as _pose_ik
 
     platform = Platform.paper().with_drive_limits((-1.2, 0.3))
     rng = np.random.default_rng(5)

@@ -12,9 +12,9 @@ from rss_plan import MotionLimits, Platform, ik
 from rss_plan.cli import main
 from rss_plan.errors import SolverError
 from rss_plan.io import TRAJECTORY_COLUMNS, read_trajectory_csv, write_trajectory_csv
-from rss_plan.paths import HelixPath, LinePath, TaskPath, WaypointPath, path_from_problem
+from rss_plan.paths import HelixPath, LinePath, TaskPath, WaypointPath
+from rss_plan.planning.timing import InfeasiblePathError, JointPath, TrajectoryStatus, plan_problem, plan_trajectory
 from rss_plan.problem import load_problem, problem_from_dict
-from rss_plan.trajectory import InfeasiblePathError, JointPath, TrajectoryStatus, plan_problem, plan_trajectory
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -63,7 +63,7 @@ def test_limits_held_at_every_sample(planned, name):
 @pytest.mark.parametrize("name", PLANNED)
 def test_samples_are_on_the_path_at_the_rate(planned, name):
     problem, result, _ = planned[name]
-    path = path_from_problem(problem)
+    path = problem.require_path()
     dt = 1 / problem.output.rate_hz
     assert result.t[0] == 0.0 and np.allclose(np.diff(result.t), dt, rtol=0, atol=1e-12)
     assert result.duration == pytest.approx((result.samples - 1) * dt, abs=1e-12)
@@ -95,7 +95,7 @@ def test_jerk_option_holds_the_jerk_limit(planned, name):
     assert result.extra_duration > 0 and result.duration > optimal.duration
     assert result.optimal_duration == optimal.optimal_duration
     assert result.max_path_deviation_mm < 1e-6
-    np.testing.assert_allclose(result.position, path_from_problem(problem).evaluate(result.s).position, atol=1e-9)
+    np.testing.assert_allclose(result.position, problem.require_path().evaluate(result.s).position, atol=1e-9)
 
 
 @pytest.mark.parametrize("name", PLANNED)
@@ -124,7 +124,7 @@ def test_spiral_is_the_papers_and_meets_the_targets(planned):
 def test_timing_matches_toppras_const_accel_parametrizer():
     import toppra.parametrizer  # the reference, not used by the test's subject beyond toppra itself
 
-    from rss_plan.trajectory import _ConstAccelTiming, _toppra_velocities, default_gridpoints
+    from rss_plan.planning.timing import _ConstAccelTiming, _toppra_velocities, default_gridpoints
 
     joint = JointPath(PAPER, SPIRAL)
     grid = default_gridpoints(joint)
@@ -162,9 +162,9 @@ def test_centre_speed_limit_is_held():
 
 def test_waypoint_grid_includes_the_waypoints(planned):
     problem, result, _ = planned["pick_and_place"]
-    from rss_plan.trajectory import default_gridpoints
+    from rss_plan.planning.timing import default_gridpoints
 
-    grid = default_gridpoints(JointPath(problem.platform, path_from_problem(problem)))
+    grid = default_gridpoints(JointPath(problem.platform, problem.require_path()))
     assert set(np.arange(7.0)) <= set(grid.tolist())
     assert result.gridpoints == len(grid)
 
@@ -183,7 +183,7 @@ def test_infeasible_point_names_s_pose_leg_and_reason():
 def test_toppra_failure_is_a_solver_error(monkeypatch):
     import toppra.algorithm
 
-    from rss_plan import trajectory
+    from rss_plan.planning import timing as trajectory
 
     def fail(self, sd_start, sd_end, return_data=False):
         self.problem_data.return_code = toppra.algorithm.ParameterizationReturnCode.FailUncontrollable
@@ -343,9 +343,9 @@ class _Beside(TaskPath):
     without them (``offset`` times the grid interval after the point, before it where negative)."""
 
     def __init__(self, name: str, offset: float):
-        import rss_plan.trajectory as trajectory
+        import rss_plan.planning.timing as trajectory
 
-        base = path_from_problem(load_problem(PROBLEMS / f"{name}.toml")).sample(120)
+        base = load_problem(PROBLEMS / f"{name}.toml").require_path().sample(120)
         self.inner = WaypointPath(base.position, base.orientation)
         super().__init__(self.inner.s_start, self.inner.s_end)
         self.base_grid = trajectory.default_gridpoints(JointPath(PAPER, self))  # the grid of this path, no waypoints
@@ -362,7 +362,7 @@ class _Beside(TaskPath):
 def test_waypoints_beside_grid_points_plan(name, offset):
     """Waypoints a hair (or 0.3 steps) from the grid points; each of these failed in toppra
     (FailUncontrollable) before the grid merged near points and toppra got a scaled path parameter."""
-    import rss_plan.trajectory as trajectory
+    import rss_plan.planning.timing as trajectory
 
     path = _Beside(name, offset)
     grid = trajectory.default_gridpoints(JointPath(PAPER, path))
@@ -380,7 +380,7 @@ def test_waypoints_beside_grid_points_plan(name, offset):
 
 def test_toppra_parameter_is_scaled_to_drive_turns():
     """toppra sees q(sigma) with s = s_start + scale sigma, the busiest drive turning about 1 rad per unit sigma."""
-    from rss_plan.trajectory import _ScaledJointPath, _toppra_scale
+    from rss_plan.planning.timing import _ScaledJointPath, _toppra_scale
 
     path = _Beside("tilted_circle", 0.0)
     joint = JointPath(PAPER, path)
@@ -397,7 +397,7 @@ def test_toppra_parameter_is_scaled_to_drive_turns():
 
 
 def test_waypoint_grid_merges_only_near_points():
-    from rss_plan.trajectory import _merge_waypoints
+    from rss_plan.planning.timing import _merge_waypoints
 
     grid = np.linspace(0.0, 10.0, 11)
     merged = _merge_waypoints(grid, np.array([0.0, 2.3, 4.6, 7.0 + 1e-12, 9.9, 10.0]))
@@ -407,7 +407,7 @@ def test_waypoint_grid_merges_only_near_points():
 
 
 def test_merge_on_a_graded_grid_uses_the_step_there():
-    from rss_plan.trajectory import _merge_waypoints
+    from rss_plan.planning.timing import _merge_waypoints
 
     grid = np.array([0.0, 1.0, 2.0, 4.0, 6.0, 8.0])
     # 4.9 lies in [4, 6] (step 2): 4 is 0.9 from it (under a half step) and goes; 6 (1.1) stays.
@@ -419,8 +419,8 @@ def test_merge_on_a_graded_grid_uses_the_step_there():
 def boundary_path():
     """A 100-point helix rising through the zone near z = 278 mm that the paper platform cannot
     reach, repaired (x, y, z free) onto the edge of its workspace: the drive angles change fast there."""
+    from rss_plan.planning.repair import repair_poses
     from rss_plan.problem import RepairSpec
-    from rss_plan.repair import repair_poses
 
     s = np.linspace(0.0, 20.0, 100)
     helix = np.column_stack([30 * np.sin(0.4 * s), 30 * np.cos(0.4 * s), 240 + 2.5 * s])
@@ -440,7 +440,7 @@ def test_grid_adapts_to_a_path_on_the_workspace_boundary(boundary_path):
     assert result.feasible and result.time_scale < 1.003
     assert fine.optimal_duration * 0.999 <= result.duration <= fine.optimal_duration * 1.003
     # the grid is graded: its steps are shortest where the boundary is nearest
-    from rss_plan.trajectory import default_gridpoints
+    from rss_plan.planning.timing import default_gridpoints
 
     grid = default_gridpoints(JointPath(PAPER, path))
     assert len(grid) == result.gridpoints and np.isin(np.arange(1, 99), grid).all()
@@ -470,7 +470,7 @@ class _Bump(TaskPath):
 def test_grid_refines_where_the_probe_missed_a_feature():
     """The density is taken on 1025 probe points; a bump narrower than their spacing is found on
     the grid and the points are placed again, until no step spans more than about two units."""
-    from rss_plan.trajectory import _grid_density, _place, default_gridpoints
+    from rss_plan.planning.timing import _grid_density, _place, default_gridpoints
 
     path = _Bump(2e-4, 1e-3)
     joint = JointPath(PAPER, path)

@@ -11,6 +11,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from rss_plan import LegStatus, Platform, ik
+from rss_plan._kernels.zone import classify_column as _classify_column
+from rss_plan._kernels.zone import column_constants as _column_constants
+from rss_plan._kernels.zone import leg_constants as _leg_constants
 from rss_plan.cli import main as cli_main
 from rss_plan.problem import load_problem, problem_from_dict
 from rss_plan.workspace import (
@@ -18,9 +21,6 @@ from rss_plan.workspace import (
     Binding,
     WorkspaceResult,
     WorkspaceStatus,
-    _classify_column,
-    _column_constants,
-    _leg_constants,
     grid_axis,
     workspace,
     workspace_from_problem,

@@ -19,8 +19,8 @@ else:  # pragma: no cover - exercised on 3.10 only
     import tomli as tomllib
 
 from ..io import write_trajectory_csv
+from ..planning.timing import plan_problem
 from ..problem import problem_from_dict
-from ..trajectory import plan_problem
 from ._common import to_jsonable
 from .plan import zone_for_plot
 

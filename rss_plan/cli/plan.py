@@ -11,9 +11,8 @@ import numpy as np
 
 from ..io import write_trajectory_csv
 from ..kinematics import ik
-from ..paths import path_from_problem
+from ..planning.timing import InfeasiblePathError, plan_problem
 from ..problem import load_problem
-from ..trajectory import InfeasiblePathError, plan_problem
 from ._common import dump_json
 
 __all__ = ["register", "ORDER", "zone_for_plot"]
@@ -95,7 +94,7 @@ def _zone_orientation(problem, orientation: np.ndarray) -> np.ndarray:
 
 def _plan(args) -> int:
     problem = load_problem(args.problem)
-    path = path_from_problem(problem)
+    path = problem.require_path()
     try:
         result = plan_problem(problem, jerk_limited=args.jerk, max_speed=args.max_speed, gridpoints=args.gridpoints)
     except InfeasiblePathError as exc:

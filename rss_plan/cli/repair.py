@@ -96,7 +96,7 @@ def _check(args) -> int:
 
 
 def _repair(args) -> int:
-    from ..repair import repair_problem, write_repair_csv
+    from ..planning.repair import repair_problem, write_repair_csv
 
     problem = load_problem(args.problem)
     result = repair_problem(problem)

@@ -37,8 +37,8 @@ from collections import Counter, deque
 
 import numpy as np
 
+from ..planning.streaming import Streamer, StreamStatus, TargetStatus
 from ..problem import load_problem
-from ..streaming import Streamer, StreamStatus, TargetStatus
 
 __all__ = ["register", "ORDER", "run_stream", "parse_line"]
 

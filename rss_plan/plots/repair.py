@@ -44,7 +44,7 @@ def plot_repair_paths(result, platform, path: str | Path | None = None, *, step:
     >>> import tempfile
     >>> from rss_plan import Platform
     >>> from rss_plan.problem import RepairSpec
-    >>> from rss_plan.repair import repair_poses
+    >>> from rss_plan.planning.repair import repair_poses
     >>> z = np.linspace(270.0, 295.0, 6)
     >>> r = repair_poses(Platform.paper(), np.stack([z - 270, 0 * z, z], axis=1),
     ...                  spec=RepairSpec(free=("z",), fixed_endpoints=False), interpolate=False)
@@ -99,7 +99,7 @@ def plot_repair_deviation(result, path: str | Path | None = None, *, title: str 
     Examples
     --------
     >>> from rss_plan import Platform
-    >>> from rss_plan.repair import repair_poses
+    >>> from rss_plan.planning.repair import repair_poses
     >>> z = np.linspace(250.0, 290.0, 5)
     >>> r = repair_poses(Platform.paper(), np.stack([0 * z, 0 * z, z], axis=1), interpolate=False)
     >>> plot_repair_deviation(r).axes[0].get_ylabel()
@@ -144,7 +144,7 @@ def plot_repair_angles(result, platform, path: str | Path | None = None, *, marg
     Examples
     --------
     >>> from rss_plan import Platform
-    >>> from rss_plan.repair import repair_poses
+    >>> from rss_plan.planning.repair import repair_poses
     >>> z = np.linspace(250.0, 290.0, 5)
     >>> r = repair_poses(Platform.paper(), np.stack([0 * z, 0 * z, z], axis=1), interpolate=False)
     >>> len(plot_repair_angles(r, Platform.paper()).axes)
@@ -200,7 +200,7 @@ def repair_figures(result, platform, out_dir: str | Path, *, name: str = "repair
     --------
     >>> import tempfile
     >>> from rss_plan import Platform
-    >>> from rss_plan.repair import repair_poses
+    >>> from rss_plan.planning.repair import repair_poses
     >>> z = np.linspace(250.0, 290.0, 5)
     >>> r = repair_poses(Platform.paper(), np.stack([0 * z, 0 * z, z], axis=1), interpolate=False)
     >>> [p.name for p in repair_figures(r, Platform.paper(), tempfile.mkdtemp(), name="axis")]

@@ -178,7 +178,7 @@ def plot_drive_profiles(t, theta, omega, alpha, limits, path: str | Path | None 
 
 
 def trajectory_figures(result, platform, out_dir: str | Path, *, zone=None, name: str = "trajectory") -> list[Path]:
-    """The three figures of a :class:`rss_plan.trajectory.TrajectoryResult`, as PNG files.
+    """The three figures of a :class:`rss_plan.planning.timing.TrajectoryResult`, as PNG files.
 
     Parameters
     ----------
@@ -201,7 +201,7 @@ def trajectory_figures(result, platform, out_dir: str | Path, *, zone=None, name
     >>> import tempfile
     >>> from rss_plan import MotionLimits, Platform
     >>> from rss_plan.paths import LinePath
-    >>> from rss_plan.trajectory import plan_trajectory
+    >>> from rss_plan.planning.timing import plan_trajectory
     >>> r = plan_trajectory(Platform.paper(), LinePath([0, 0, 240], [20, 0, 245]), MotionLimits(2.0, 20.0, 400.0))
     >>> [p.name for p in trajectory_figures(r, Platform.paper(), tempfile.mkdtemp(), name="line")]
     ['line_path.png', 'line_angles.png', 'line_profiles.png']

@@ -55,10 +55,10 @@ import toppra.algorithm
 import toppra.constraint
 from toppra.interpolator import AbstractGeometricPath
 
-from .errors import RSSPlanError, SolverError
-from .geometry import N_LEGS, MotionLimits, Platform
-from .kinematics import LegStatus, drive_derivatives, fk, ik
-from .paths import PathSample, TaskPath, path_from_problem
+from ..errors import RSSPlanError, SolverError
+from ..geometry import N_LEGS, MotionLimits, Platform
+from ..kinematics import LegStatus, drive_derivatives, fk, ik
+from ..paths import PathSample, TaskPath
 
 __all__ = [
     "JointPath",
@@ -822,7 +822,7 @@ def plan_problem(problem, *, jerk_limited: bool = False, max_speed: float | None
     """
     return plan_trajectory(
         problem.platform,
-        path_from_problem(problem),
+        problem.require_path(),
         problem.limits,
         rate_hz=problem.output.rate_hz,
         max_speed=max_speed,

@@ -17,10 +17,12 @@ from types import MappingProxyType
 
 import numpy as np
 
+from ..errors import GeometryError, ProblemFileError
+from ..geometry import N_LEGS, MotionLimits, Platform
+from ..paths import TaskPath
+from ..planning.repair.spec import POSE_COORDINATES, RepairSpec
 from ._tables import TableReader as _Table
-from .errors import GeometryError, ProblemFileError
-from .geometry import N_LEGS, MotionLimits, Platform
-from .paths import path_from_table
+from .path import path_from_table
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -38,7 +40,6 @@ __all__ = [
     "POSE_COORDINATES",
 ]
 
-POSE_COORDINATES = ("x", "y", "z", "roll", "pitch", "yaw")
 
 
 # ---------------------------------------------------------------------------
@@ -79,49 +80,8 @@ class WorkspaceSpec:
 
 
 @dataclass(frozen=True, eq=False)
-class RepairSpec:
-    """``[repair]``: what the feasibility repair may change and what it keeps.
-
-    Attributes
-    ----------
-    free : tuple of str
-        Pose coordinates that may move, of ``x, y, z, roll, pitch, yaw``.
-    margin : float
-        Kept from each drive limit [rad] (file key ``margin_deg``).
-    smoothness : float
-        Weight of squared second differences.
-    max_deviation_mm : float
-        Largest position deviation per waypoint [mm]; ``inf`` for none.
-    fixed_endpoints : bool
-        Keep the first and last pose.
-    position_weight : float
-        Weight of squared position deviation [1/mm^2].
-    orientation_weight : float
-        Weight of squared orientation deviation [1/rad^2].
-    samples : int
-        Sample points of a parametric path in the repair NLP.
-    resolution : float
-        Largest step of the path parameter in the continuous check.
-    singularity_margin : float
-        Smallest crank-rod margin allowed by the check [rad] (file key
-        ``singularity_margin_deg``); 0 for none.
-    """
-
-    free: tuple[str, ...] = POSE_COORDINATES
-    margin: float = 0.0
-    smoothness: float = 0.0
-    max_deviation_mm: float = math.inf
-    fixed_endpoints: bool = True
-    position_weight: float = 1.0
-    orientation_weight: float = 1.0e4
-    samples: int = 200
-    resolution: float = 1.0e-3
-    singularity_margin: float = 0.0
-
-
-@dataclass(frozen=True, eq=False)
 class StreamSpec:
-    """``[stream]``: guards of the online streamer (:mod:`rss_plan.streaming`).
+    """``[stream]``: guards of the online streamer (:mod:`rss_plan.planning.streaming`).
 
     Attributes
     ----------
@@ -162,8 +122,10 @@ class Problem:
         With the drive range of ``[limits] theta_deg`` applied.
     limits : MotionLimits
         Drive speed, acceleration and jerk.
-    path : Mapping or None
-        The raw ``[path]`` table (read-only), for :mod:`rss_plan.paths`.
+    path : TaskPath or None
+        The ``[path]`` table, parsed once (:mod:`rss_plan.problem.path`).
+    path_table : Mapping or None
+        The raw ``[path]`` table (read-only).
     output, workspace, repair, stream
         The other sections (defaults where the file has none).
     source : Path or None
@@ -172,7 +134,8 @@ class Problem:
 
     platform: Platform
     limits: MotionLimits
-    path: Mapping | None
+    path: TaskPath | None
+    path_table: Mapping | None
     output: OutputSpec
     workspace: WorkspaceSpec
     repair: RepairSpec
@@ -188,6 +151,19 @@ class Problem:
     def base_dir(self) -> Path:
         """Folder that relative file names in the problem are read from."""
         return self.source.parent if self.source is not None else Path.cwd()
+
+    def require_path(self) -> TaskPath:
+        """The task path; a :class:`ProblemFileError` when the file has no ``[path]``.
+
+        Examples
+        --------
+        >>> problem_from_dict({"path": {"kind": "line", "start": [0, 0, 240], "end": [10, 0, 240]}}).require_path().kind
+        'line'
+        """
+        if self.path is None:
+            where = str(self.source) if self.source is not None else "<problem>"
+            raise ProblemFileError(f"{where}: no [path] table; a trajectory needs one (see problems/README.md)")
+        return self.path
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:
@@ -267,7 +243,7 @@ def _repair(t: _Table) -> RepairSpec:
 
 
 def _stream(t: _Table) -> StreamSpec:
-    from .drive_map import DriveMap  # a leaf module; imported here to keep this module's imports minimal
+    from ..drive_map import DriveMap  # a leaf module; imported here to keep this module's imports minimal
 
     initial = None
     if t.has("initial_pose") and t.has("initial_pose_deg"):
@@ -336,16 +312,17 @@ def problem_from_dict(data: Mapping, source: str | Path | None = None) -> Proble
         raise ProblemFileError(f"{where}: unknown section [{unknown[0]}]; allowed: {list(_SECTIONS)}")
     limits, theta_range = _limits(_Table(data.get("limits", {}), "limits", where))
     platform = _platform(data.get("platform"), where, theta_range)
-    path = data.get("path")
-    if path is not None:
-        path_table = _Table(path, "path", where)
+    path = path_table = None
+    if data.get("path") is not None:
+        table = _Table(data["path"], "path", where)
         base_dir = Path(source).parent if source is not None else Path.cwd()
-        path_from_table(path_table.data, base_dir, where)  # validate now: errors name the key and file
-        path = MappingProxyType(path_table.data)
+        path = path_from_table(table.data, base_dir, where)
+        path_table = MappingProxyType(table.data)
     return Problem(
         platform=platform,
         limits=limits,
         path=path,
+        path_table=path_table,
         output=_output(_Table(data.get("output", {}), "output", where)),
         workspace=_workspace(_Table(data.get("workspace", {}), "workspace", where)),
         repair=_repair(_Table(data.get("repair", {}), "repair", where)),

@@ -17,26 +17,20 @@ its derivative) per unit of s, in the base frame. The kinds:
   position (C2) and a :class:`scipy.spatial.transform.RotationSpline` in
   orientation (two waypoints: the straight segment with slerp).
 
-:func:`path_from_table` reads the ``[path]`` table of a problem file (schema in
-``problems/README.md``).
+The ``[path]`` table of a problem file is read by :mod:`rss_plan.problem.path`.
 """
 
 from __future__ import annotations
 
 import ast
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 
-import numba
 import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, RotationSpline
 
-from ._tables import TableReader
-from .errors import ProblemFileError
-from .io import read_waypoints_csv
+from .._kernels import spline as _ks
 
 __all__ = [
     "PathSample",
@@ -47,8 +41,6 @@ __all__ = [
     "ExpressionPath",
     "Expression",
     "WaypointPath",
-    "path_from_table",
-    "path_from_problem",
     "PATH_KINDS",
 ]
 
@@ -857,7 +849,7 @@ class WaypointPath(TaskPath):
         if self._constant:
             return np.broadcast_to(self.orientations[0], (len(s), 3)), None
         rpy, mat = np.empty((len(s), 3)), np.empty((len(s), 3, 3))
-        _rotation_spline(s, self._rot_knots, self._rot_coeff, self._rot_matrices, rpy, mat)
+        _ks.rotation_spline(s, self._rot_knots, self._rot_coeff, self._rot_matrices, rpy, mat)
         return rpy, mat
 
     def _poses(self, s):
@@ -879,285 +871,3 @@ class WaypointPath(TaskPath):
         return pos, rpy, dpos, ddpos, omega, d_omega
 
 
-@numba.njit(cache=True)
-def _rotation_spline(s, knots, coeff, matrices, rpy, mat):  # pragma: no cover - compiled
-    """Orientation of a rotation spline at s (n,): ``R = R_j exp(r_j(s - s_j))`` on ``[s_j, s_j+1]``.
-
-    ``r_j`` is the cubic rotation vector of interval j, ``coeff[j]`` (3, 4) with
-    the highest power first (scipy's ``RotationSpline.interpolator``), ``matrices``
-    (m, 3, 3) the waypoint rotations. Writes roll, pitch, yaw (n, 3) [rad] into
-    ``rpy`` (``R = Rz(yaw) Ry(pitch) Rx(roll)``, pitch in [-pi/2, pi/2], the
-    angles of ``Rotation.as_euler("xyz")``) and R into ``mat`` (n, 3, 3).
-    """
-    last = len(knots) - 2
-    e = np.empty((3, 3))
-    for i in range(len(s)):
-        j = min(max(np.searchsorted(knots, s[i], side="right") - 1, 0), last)
-        t = s[i] - knots[j]
-        c = coeff[j]
-        x = ((c[0, 0] * t + c[0, 1]) * t + c[0, 2]) * t + c[0, 3]
-        y = ((c[1, 0] * t + c[1, 1]) * t + c[1, 2]) * t + c[1, 3]
-        z = ((c[2, 0] * t + c[2, 1]) * t + c[2, 2]) * t + c[2, 3]
-        a2 = x * x + y * y + z * z
-        if a2 < 1e-8:  # sin(a)/a and (1 - cos(a))/a^2 by their series (error below 1e-17)
-            k1 = 1.0 - a2 / 6.0 + a2 * a2 / 120.0
-            k2 = 0.5 - a2 / 24.0 + a2 * a2 / 720.0
-        else:
-            a = math.sqrt(a2)
-            k1 = math.sin(a) / a
-            k2 = (1.0 - math.cos(a)) / a2
-        e[0, 0] = 1.0 - k2 * (y * y + z * z)
-        e[1, 1] = 1.0 - k2 * (x * x + z * z)
-        e[2, 2] = 1.0 - k2 * (x * x + y * y)
-        e[0, 1] = k2 * x * y - k1 * z
-        e[1, 0] = k2 * x * y + k1 * z
-        e[0, 2] = k2 * x * z + k1 * y
-        e[2, 0] = k2 * x * z - k1 * y
-        e[1, 2] = k2 * y * z - k1 * x
-        e[2, 1] = k2 * y * z + k1 * x
-        r = matrices[j]
-        for a_ in range(3):
-            for b_ in range(3):
-                mat[i, a_, b_] = r[a_, 0] * e[0, b_] + r[a_, 1] * e[1, b_] + r[a_, 2] * e[2, b_]
-        m = mat[i]
-        rpy[i, 0] = math.atan2(m[2, 1], m[2, 2])
-        rpy[i, 1] = math.atan2(-m[2, 0], math.hypot(m[2, 1], m[2, 2]))
-        rpy[i, 2] = math.atan2(m[1, 0], m[0, 0])
-
-
-# ---------------------------------------------------------------------------
-# the [path] table of a problem file
-# ---------------------------------------------------------------------------
-class _Reader(TableReader):
-    """Reads keys of the [path] table; errors name the key and the file."""
-
-    def __init__(self, table: Mapping, source: str):
-        super().__init__(table, "path", source)
-
-    def numbers(self, key: str, length: int, default=None) -> np.ndarray:
-        value = self.raw(key, default)
-        if value is None:
-            raise self.error(key, "is required")
-        if not isinstance(value, (list, tuple)) or len(value) != length:
-            raise self.error(key, f"must be a list of {length} numbers, got {value!r}")
-        for v in value:
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise self.error(key, f"must hold numbers only, got {v!r}")
-        arr = np.array(value, dtype=float)
-        if not np.isfinite(arr).all():
-            raise self.error(key, f"must hold finite numbers, got {value!r}")
-        return arr
-
-    def angles(self, key: str, length: int, default=None) -> np.ndarray | None:
-        """``key`` [rad] or ``key_deg`` [deg], not both; radians out."""
-        if self.has(key) and self.has(key + "_deg"):
-            raise self.error(key, f"give {key} or {key}_deg, not both")
-        if self.has(key + "_deg"):
-            return np.radians(self.numbers(key + "_deg", length))
-        if self.has(key):
-            return self.numbers(key, length)
-        self.used.update((key, key + "_deg"))
-        return None if default is None else np.asarray(default, dtype=float)
-
-    def angle(self, key: str, default: float) -> float:
-        if self.has(key) and self.has(key + "_deg"):
-            raise self.error(key, f"give {key} or {key}_deg, not both")
-        if self.has(key + "_deg"):
-            return math.radians(self.number(key + "_deg"))
-        self.used.add(key + "_deg")
-        return self.number(key, default)
-
-    def interval(self, key: str, default=None) -> tuple[float, float]:
-        lo, hi = self.numbers(key, 2, default)
-        if not lo < hi:
-            raise self.error(key, f"must be [start, end] with start < end, got {[lo, hi]}")
-        return float(lo), float(hi)
-
-    def expression(self, key: str, default=None):
-        value = self.raw(key, default)
-        if value is None:
-            raise self.error(key, "is required")
-        if isinstance(value, bool) or not isinstance(value, (str, int, float)):
-            raise self.error(key, f"must be an expression string or a number, got {value!r}")
-        return value
-
-    def finish(self) -> None:
-        unknown = sorted(set(self.data) - self.used)
-        if unknown:
-            raise self.error(unknown[0], f"unknown key for kind = {self.data.get('kind')!r}; allowed here: {sorted(self.used)}")
-
-
-def _helix(t: _Reader, max_speed: float) -> TaskPath:
-    s0, s1 = t.interval("s")
-    return HelixPath(
-        t.number("radius"),
-        t.number("omega"),
-        t.number("pitch"),
-        t.number("z0"),
-        s0,
-        s1,
-        orientation=t.angles("orientation", 3, [0.0, 0.0, 0.0]),
-        center=t.numbers("center", 2, [0.0, 0.0]),
-        max_speed=max_speed,
-    )
-
-
-def _line(t: _Reader, max_speed: float) -> TaskPath:
-    s0, s1 = t.interval("s", [0.0, 1.0])
-    return LinePath(
-        t.numbers("start", 3),
-        t.numbers("end", 3),
-        orientation=t.angles("orientation", 3, [0.0, 0.0, 0.0]),
-        end_orientation=t.angles("end_orientation", 3),
-        s_start=s0,
-        s_end=s1,
-        max_speed=max_speed,
-    )
-
-
-def _circle(t: _Reader, max_speed: float) -> TaskPath:
-    s0, s1 = t.interval("s", [0.0, 2 * math.pi])
-    return CirclePath(
-        t.numbers("center", 3),
-        t.number("radius"),
-        s0,
-        s1,
-        normal=t.numbers("normal", 3, [0.0, 0.0, 1.0]),
-        omega=t.number("omega", 1.0),
-        phase=t.angle("phase", 0.0),
-        orientation=t.angles("orientation", 3, [0.0, 0.0, 0.0]),
-        max_speed=max_speed,
-    )
-
-
-def _expression(t: _Reader, max_speed: float) -> TaskPath:
-    s0, s1 = t.interval("s")
-    fixed = t.angles("orientation", 3)
-    rpy_keys = [k for k in ("roll", "pitch", "yaw") if t.has(k)]
-    if fixed is not None and rpy_keys:
-        raise t.error(rpy_keys[0], "give roll/pitch/yaw expressions or a fixed orientation, not both")
-    rpy = [t.expression(k, 0.0) for k in ("roll", "pitch", "yaw")] if fixed is None else list(fixed)
-    xyz = [t.expression(k) for k in ("x", "y", "z")]
-    try:
-        return ExpressionPath(*xyz, *rpy, s_start=s0, s_end=s1, max_speed=max_speed)
-    except ValueError as exc:
-        key = str(exc).split(":")[0]
-        if key in ("x", "y", "z", "roll", "pitch", "yaw"):
-            raise t.error(key, str(exc)[len(key) + 2 :]) from None
-        raise ProblemFileError(f"{t.source}: [path] {exc}") from None
-
-
-def _waypoints(t: _Reader, max_speed: float, base_dir: Path) -> TaskPath:
-    given = [k for k in ("file", "points", "points_deg") if t.has(k)]
-    if len(given) != 1:
-        raise t.error("points", f"give exactly one of file, points, points_deg; got {given or 'none'}")
-    t.used.update(("file", "points", "points_deg"))
-    key = given[0]
-    if key == "file":
-        name = t.raw("file")
-        if not isinstance(name, str):
-            raise t.error("file", f"must be a file name, got {name!r}")
-        file = Path(name) if Path(name).is_absolute() else Path(base_dir) / name
-        positions, orientation = read_waypoints_csv(file)
-    else:
-        rows = t.raw(key)
-        if not isinstance(rows, list) or len(rows) < 2:
-            raise t.error(key, f"must be a list of at least 2 waypoints [x, y, z, roll, pitch, yaw], got {rows!r}")
-        for j, row in enumerate(rows):
-            ok = isinstance(row, list) and len(row) in (3, 6)
-            ok = ok and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in row)
-            if not ok:
-                raise t.error(key, f"waypoint {j}: expected [x, y, z] or [x, y, z, roll, pitch, yaw] of finite numbers, got {row!r}")
-        data = np.array([list(r) + [0.0] * (6 - len(r)) for r in rows], dtype=float)
-        positions, orientation = data[:, :3], data[:, 3:]
-        if key == "points_deg":
-            orientation = np.radians(orientation)
-    try:
-        return WaypointPath(positions, orientation, max_speed=max_speed)
-    except ValueError as exc:
-        raise t.error(key, str(exc)) from None
-
-
-def path_from_table(table: Mapping, base_dir: str | Path = ".", source: str = "<problem>") -> TaskPath:
-    """Build a task path from a ``[path]`` table (schema in ``problems/README.md``).
-
-    Parameters
-    ----------
-    table : mapping
-        The parsed ``[path]`` table; ``kind`` is one of :data:`PATH_KINDS`.
-    base_dir : str or Path
-        Folder that a waypoint ``file`` is relative to.
-    source : str
-        The problem file's name, for messages.
-
-    Returns
-    -------
-    TaskPath
-
-    Raises
-    ------
-    ProblemFileError
-        Unknown kinds or keys, wrong types, invalid values or unreadable
-        waypoint files; the message names the key and the file.
-
-    Examples
-    --------
-    >>> path = path_from_table({"kind": "helix", "radius": 30.0, "omega": 0.4, "pitch": 1.5,
-    ...                         "z0": 225.0, "s": [1.0, 20.0], "orientation_deg": [0, 0, 0]})
-    >>> type(path).__name__, path.s_start, path.s_end
-    ('HelixPath', 1.0, 20.0)
-    >>> path_from_table({"kind": "helix", "s": [1, 20], "radius": "30"}, source="p.toml")
-    Traceback (most recent call last):
-    ...
-    rss_plan.errors.ProblemFileError: p.toml: [path] radius: must be a number, got '30'
-    """
-    t = _Reader(table, source)
-    kind = t.raw("kind")
-    if kind is None:
-        raise t.error("kind", f"is required; one of {list(PATH_KINDS)}")
-    if kind not in PATH_KINDS:
-        raise t.error("kind", f"must be one of {list(PATH_KINDS)}, got {kind!r}")
-    max_speed = t.number("max_speed_mm_s", math.inf, allow_inf=True)
-    if not max_speed > 0:
-        raise t.error("max_speed_mm_s", f"must be positive, got {max_speed}")
-    try:
-        if kind == "waypoints":
-            path = _waypoints(t, max_speed, Path(base_dir))
-        else:
-            path = {"helix": _helix, "line": _line, "circle": _circle, "expression": _expression}[kind](t, max_speed)
-    except ProblemFileError:
-        raise
-    except ValueError as exc:
-        raise ProblemFileError(f"{source}: [path] kind = {kind!r}: {exc}") from None
-    t.finish()
-    return path
-
-
-def path_from_problem(problem) -> TaskPath:
-    """The task path of a :class:`rss_plan.problem.Problem`.
-
-    Parameters
-    ----------
-    problem : Problem
-        A loaded problem with a ``[path]`` table.
-
-    Returns
-    -------
-    TaskPath
-
-    Raises
-    ------
-    ProblemFileError
-        The problem has no ``[path]``, or the table is invalid.
-
-    Examples
-    --------
-    >>> from rss_plan.problem import problem_from_dict
-    >>> prob = problem_from_dict({"path": {"kind": "line", "start": [0, 0, 240], "end": [10, 0, 240]}})
-    >>> path_from_problem(prob).kind
-    'line'
-    """
-    where = str(problem.source) if problem.source is not None else "<problem>"
-    if problem.path is None:
-        raise ProblemFileError(f"{where}: no [path] table; a trajectory needs one (see problems/README.md)")
-    return path_from_table(problem.path, problem.base_dir, where)

@@ -53,11 +53,11 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .errors import SolverError
-from .feasibility import Condition, FeasibilityResult, check_path, crank_rod_margin
-from .geometry import N_LEGS, Platform
-from .kinematics import LegStatus, ik, platform_joints_world
-from .problem import POSE_COORDINATES, RepairSpec
+from ...errors import SolverError
+from ...feasibility import Condition, FeasibilityResult, check_path, crank_rod_margin
+from ...geometry import N_LEGS, Platform
+from ...kinematics import LegStatus, ik, platform_joints_world
+from .spec import POSE_COORDINATES, RepairSpec
 
 __all__ = [
     "RepairStatus",
@@ -702,7 +702,7 @@ def repair_poses(
         """The check of the path through the samples; a coarse check first, which finds most violations cheaply."""
         if not interpolate:
             return None
-        from .paths import WaypointPath
+        from ...paths import WaypointPath
 
         path = WaypointPath(pos, rpy)
         for resolution in (_COARSE * spec.resolution, spec.resolution):
@@ -954,9 +954,7 @@ def repair_problem(problem, path=None, **kwargs) -> RepairResult:
     'already_feasible'
     """
     if path is None:
-        from .paths import path_from_problem
-
-        path = path_from_problem(problem)
+        path = problem.require_path()
     return repair_path(problem.platform, path, problem.repair, **kwargs)
 
 

@@ -11,7 +11,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from .errors import ProblemFileError
+from ..errors import ProblemFileError
 
 __all__ = ["TableReader"]
 

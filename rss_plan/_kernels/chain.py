@@ -1,0 +1,211 @@
+"""The streaming guard's kernels: warm-started FK along drive configurations, one-pose IK and drive rates."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from . import leg as _k
+
+# Parameters of chain, packed in one array (a numba call costs per argument).
+P_LENGTH, P_TOL, P_SAMPLE_TOL, P_MAX_ITER, P_COS_CRANK, P_PLATFORM, P_SIGN, P_ALL_POSES = range(8)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def chain(legs, thetas, pose0, params, out_pose, out_margins):
+    """Warm-started forward kinematics along drive configurations ``thetas`` (n, 6).
+
+    ``params`` holds (see ``_P_*``): the characteristic length [mm], the
+    closure tolerance of the last configuration and of the others [mm] (the
+    others only need to show that they assemble: the margins keep Newton
+    well conditioned), the Newton iterations per configuration, the cosine
+    of the smallest crank-rod margin, the smallest platform margin, the
+    determinant sign to keep (0 for any) and whether every pose is wanted.
+
+    Returns ``(first_bad, status, sign)``: the index of the first configuration
+    that fails (-1 when none does), its ConfigStatus code, and the sign of the
+    rod wrench determinant at the last good one. ``out_pose[s]`` gets x, y, z,
+    roll, pitch, yaw (every good row when asked, else the last row only) and
+    ``out_margins[s]`` the crank-rod and platform margins of each good row.
+
+    The Newton step is built from the core FK's pieces (``_kernels``), but the
+    loop is not :func:`rss_plan.kinematics.fk`'s: it keeps u_z in the crank
+    tips, stops on a non-finite residual, takes any nonzero pivot and forms
+    the rotation axis from the capped step (one rounding apart from fk's), it
+    predicts each start from the two poses before and needs the Jacobian
+    afterwards for the margins; sharing fk's loop would move every streamed
+    pose in its last bits and cost a Python-level fk call (about 10-16 us)
+    per cycle, more than a whole cycle without a target (about 8 us).
+    """
+    n = thetas.shape[0]
+    length, tol, sample_tol = params[P_LENGTH], params[P_TOL], params[P_SAMPLE_TOL]
+    max_iter = int(params[P_MAX_ITER])
+    cos_crank, min_platform, sign = params[P_COS_CRANK], params[P_PLATFORM], params[P_SIGN]
+    all_poses = params[P_ALL_POSES] != 0.0
+    p = pose0[:3].copy()
+    p1 = p.copy()  # positions of the last two good rows, for a linear predictor
+    p2 = p.copy()
+    rot = np.empty(9)  # row-major
+    _k.rpy_matrix(pose0[3], pose0[4], pose0[5], rot)
+    tips = np.empty((6, 3))
+    arm = np.empty((6, 3))
+    jac = np.empty((6, 6))
+    work = np.empty((6, 6))
+    f = np.empty(6)
+    step = np.empty(6)
+    sn = np.empty(6)
+    cs = np.empty(6)
+    for s in range(n):
+        if s >= 2:
+            for q in range(3):
+                p[q] = 2.0 * p1[q] - p2[q]
+        tol_s = tol if s == n - 1 else sample_tol
+        for i in range(6):
+            th = thetas[s, i]
+            if not math.isfinite(th):
+                return s, 6, sign
+            st, ct = math.sin(th), math.cos(th)
+            sn[i], cs[i] = st, ct
+            tips[i, 0], tips[i, 1], tips[i, 2] = _k.crank_tip(legs, i, st, ct)
+        converged = False
+        for it in range(max_iter + 1):
+            res = 0.0
+            for i in range(6):
+                f[i], arm[i, 0], arm[i, 1], arm[i, 2] = _k.rod_row(legs, i, rot, p[0], p[1], p[2], tips[i, 0], tips[i, 1], tips[i, 2], jac)
+                if not abs(f[i]) <= res:  # also takes a NaN, which max() would drop
+                    res = abs(f[i])
+            if not math.isfinite(res):
+                break
+            if res <= tol_s:
+                converged = True
+                break
+            if it == max_iter:
+                break
+            for i in range(6):
+                f[i] = -f[i]
+                for q in range(6):
+                    work[i, q] = jac[i, q]
+            if _k.solve6_call(work, f, step, 0.0) == 0.0:
+                break
+            scale, _, _ = _k.step_scale(step)
+            for q in range(3):
+                p[q] += scale * step[q]
+            wx, wy, wz = scale * step[3], scale * step[4], scale * step[5]
+            ang = math.sqrt(wx * wx + wy * wy + wz * wz)
+            if ang > 0.0:
+                _k.rotate_by(rot, wx / ang, wy / ang, wz / ang, ang)
+        if not converged:
+            return s, 1, sign
+        # Branch and crank-rod margin, without trigonometry: with phi the angle
+        # of B - A in the crank plane, theta = phi - sigma psi and psi in (0, pi),
+        # so sigma (a cos(theta) - b sin(theta)) = rho sin(psi) > 0 on the branch;
+        # psi's margin min(psi, pi - psi) >= m  <=>  |k| / rho <= cos(m).
+        worst = 0.0
+        for i in range(6):
+            dx = arm[i, 0] + p[0] - legs[i, 0]
+            dy = arm[i, 1] + p[1] - legs[i, 1]
+            dz = arm[i, 2] + p[2] - legs[i, 2]
+            k = _k.closure_k(dx * dx + dy * dy + dz * dz, legs[i, 10], legs[i, 11])
+            a = dx * legs[i, 6] + dy * legs[i, 7]
+            b = dz
+            rho = math.sqrt(a * a + b * b)
+            if legs[i, 9] * (a * cs[i] - b * sn[i]) <= 0.0:
+                return s, 2, sign
+            worst = max(worst, abs(k) / rho)
+        # Platform margin: Hadamard ratio of the rod wrench matrix (moments / length).
+        prod = 1.0
+        for i in range(6):
+            nn = 0.0
+            for q in range(6):
+                v = jac[i, q] if q < 3 else jac[i, q] / length
+                work[i, q] = v
+                nn += v * v
+            prod *= math.sqrt(nn)
+            f[i] = 0.0
+        det = _k.solve6_call(work, f, step, 0.0)
+        ratio = abs(det) / prod
+        if worst > cos_crank:
+            return s, 3, sign
+        if ratio < min_platform:
+            return s, 4, sign
+        sg = 1.0 if det > 0.0 else -1.0
+        if sign != 0.0 and sg != sign:
+            return s, 5, sign
+        sign = sg
+        # Re-orthonormalise (Gram-Schmidt on the columns) against rounding drift.
+        n0 = math.sqrt(rot[0] ** 2 + rot[3] ** 2 + rot[6] ** 2)
+        for c in range(3):
+            rot[3 * c] /= n0
+        d01 = rot[0] * rot[1] + rot[3] * rot[4] + rot[6] * rot[7]
+        for c in range(3):
+            rot[3 * c + 1] -= d01 * rot[3 * c]
+        n1 = math.sqrt(rot[1] ** 2 + rot[4] ** 2 + rot[7] ** 2)
+        for c in range(3):
+            rot[3 * c + 1] /= n1
+        rot[2] = rot[3] * rot[7] - rot[6] * rot[4]
+        rot[5] = rot[6] * rot[1] - rot[0] * rot[7]
+        rot[8] = rot[0] * rot[4] - rot[3] * rot[1]
+        if all_poses or s == n - 1:
+            out_pose[s, 0], out_pose[s, 1], out_pose[s, 2] = p[0], p[1], p[2]
+            out_pose[s, 3], out_pose[s, 4], out_pose[s, 5] = _k.matrix_rpy(rot)
+        out_margins[s, 0] = math.acos(min(1.0, worst))
+        out_margins[s, 1] = ratio
+        for q in range(3):
+            p2[q] = p1[q]
+            p1[q] = p[q]
+    return -1, 0, sign
+
+
+@numba.njit(cache=True, error_model="numpy")
+def pose_ik(legs, pose, theta, status):
+    """Inverse kinematics of one finite pose, exactly as :func:`rss_plan.ik` (its LegStatus codes).
+
+    Returns True when every leg is OK. (The core function validates and
+    broadcasts batches; this is its kernel's formula (``_kernels.leg_ik``)
+    for the one pose a target is, about ten times cheaper per call. Tests
+    hold the two equal.)
+    """
+    m = np.empty(9)
+    _k.rpy_matrix(pose[3], pose[4], pose[5], m)
+    ok = True
+    for i in range(6):
+        dx, dy, dz = _k.leg_vector(m, legs, i, pose[0], pose[1], pose[2])
+        t, code, _ = _k.leg_ik(legs, i, dx, dy, dz, False)
+        theta[i] = t
+        status[i] = code
+        ok = ok and code == _k.OK
+    return ok
+
+
+@numba.njit(cache=True, error_model="numpy")
+def drive_rates(legs, theta, pose, twist, out):
+    """omega = J @ [v; w] at a pose whose drive angles are theta (paper branch)."""
+    m = np.empty(9)
+    _k.rpy_matrix(pose[3], pose[4], pose[5], m)
+    for i in range(6):
+        ax, ay, az = _k.joint_arm(m, legs, i)
+        st, ct = math.sin(theta[i]), math.cos(theta[i])
+        cx, cy, cz = _k.crank_tip(legs, i, st, ct)
+        l1 = legs[i, 10]
+        nx, ny, nz = ax + pose[0] - cx, ay + pose[1] - cy, az + pose[2] - cz
+        tx, ty, tz = l1 * ct * legs[i, 6], l1 * ct * legs[i, 7], l1 * (ct * legs[i, 8] - st)
+        gain = nx * tx + ny * ty + nz * tz
+        mx, my, mz = ay * nz - az * ny, az * nx - ax * nz, ax * ny - ay * nx
+        out[i] = (nx * twist[0] + ny * twist[1] + nz * twist[2] + mx * twist[3] + my * twist[4] + mz * twist[5]) / gain
+
+
+@numba.njit(cache=True, error_model="numpy")
+def target(legs, pose, twist, params, theta, status, omega, out_pose, out_margins):
+    """A pose target in one call: IK, the assembly check at it and its drive rates.
+
+    Returns ``(ik_ok, first_bad, code, sign)`` as :func:`pose_ik` and :func:`chain`.
+    """
+    if not pose_ik(legs, pose, theta, status):
+        return False, -1, 0, 0.0
+    bad, code, sign = chain(legs, theta.reshape(1, 6), pose, params, out_pose, out_margins)
+    if bad >= 0:
+        return True, bad, code, sign
+    drive_rates(legs, theta, pose, twist, omega)
+    return True, -1, 0, sign

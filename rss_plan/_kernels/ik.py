@@ -1,0 +1,46 @@
+"""Batched inverse kinematics: the one-leg formula of :mod:`.leg` over a pose batch."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from . import leg as _k
+
+
+@numba.njit(cache=True)
+def matrices(kind, o, n):
+    """Row-major rotation matrices (n, 9); NaN rows for invalid orientations."""
+    out = np.empty((n, 9))
+    for j in range(n):
+        if not _k.pose_matrix(kind, o, j, out[j]):
+            out[j, :] = np.nan
+    return out
+
+
+def ik_loop(pos, kind, o, legs, planar, theta, status, margin):
+    n = pos.shape[0]
+    for j in numba.prange(n):
+        m = np.empty(9)
+        ok = _k.pose_matrix(kind, o, j, m)
+        px, py, pz = pos[j, 0], pos[j, 1], pos[j, 2]
+        finite = ok and math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)
+        for q in range(9):
+            finite = finite and math.isfinite(m[q])
+        if not finite:
+            for i in range(6):
+                theta[j, i] = np.nan
+                margin[j, i] = np.nan
+                status[j, i] = _k.NON_FINITE
+            continue
+        for i in range(6):
+            dx, dy, dz = _k.leg_vector(m, legs, i, px, py, pz)
+            theta[j, i], status[j, i], margin[j, i] = _k.leg_ik(legs, i, dx, dy, dz, planar)
+
+
+ik_serial = numba.njit(cache=True)(ik_loop)
+
+
+ik_parallel = numba.njit(cache=True, parallel=True)(ik_loop)

@@ -1,0 +1,454 @@
+"""The operating-zone kernels: per-column breakpoints of each leg's status along z."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from . import leg as _k
+
+# Per-column, per-leg constants (a row of `lc`): dx, dy, dx^2 + dy^2, a = d . u,
+# the rotated joint's z (m6 bx + m7 by + m8 bz), A_z, sigma, l1, l2, theta_lo,
+# theta_hi, ez (b = z + ez), u_x, u_y, sin and cos of theta_lo and theta_hi, and
+# 1.0 where the drive range is exactly [-pi/2, pi/2]. Only columns 2-10 and 18
+# enter the status.
+NC = 19
+
+
+HALF_PI = math.pi / 2
+
+
+@numba.njit(cache=True)
+def rotation9(kind, o):
+    """The rotation matrix of one pose, exactly as the IK kernel builds it."""
+    m = np.empty(9)
+    ok = _k.pose_matrix(kind, o, 0, m)
+    return m, ok
+
+
+@numba.njit(cache=True)
+def leg_constants(m, legs, lc):
+    """The columns of lc that do not depend on the column."""
+    for i in range(6):
+        bx, by, bz = legs[i, 3], legs[i, 4], legs[i, 5]
+        mbz = m[6] * bx + m[7] * by + m[8] * bz
+        lc[i, 4] = mbz
+        lc[i, 5] = legs[i, 2]
+        lc[i, 6] = legs[i, 9]
+        lc[i, 7] = legs[i, 10]
+        lc[i, 8] = legs[i, 11]
+        lc[i, 9] = legs[i, 12]
+        lc[i, 10] = legs[i, 13]
+        lc[i, 11] = mbz - legs[i, 2]
+        lc[i, 12] = legs[i, 6]
+        lc[i, 13] = legs[i, 7]
+        lc[i, 14] = math.sin(legs[i, 12])
+        lc[i, 15] = math.cos(legs[i, 12])
+        lc[i, 16] = math.sin(legs[i, 13])
+        lc[i, 17] = math.cos(legs[i, 13])
+        lc[i, 18] = 1.0 if legs[i, 12] == -HALF_PI and legs[i, 13] == HALF_PI else 0.0
+
+
+@numba.njit(cache=True)
+def column_constants(m, legs, px, py, lc):
+    """The columns of lc that depend on the column (x, y) = (px, py)."""
+    for i in range(6):
+        # the kernel's d = R B~ + O - A (its z at pz = 0 is not used: see leg_status)
+        dx, dy, _ = _k.leg_vector(m, legs, i, px, py, 0.0)
+        lc[i, 0] = dx
+        lc[i, 1] = dy
+        lc[i, 2] = dx * dx + dy * dy
+        lc[i, 3] = dx * legs[i, 6] + dy * legs[i, 7]
+
+
+@numba.njit(cache=True)
+def leg_status(lc, i, pz):
+    """LegStatus code of leg i at height pz: bit for bit the IK kernel's."""
+    dz = lc[i, 4] + pz - lc[i, 5]
+    dd = lc[i, 2] + dz * dz  # the kernel's dx*dx + dy*dy + dz*dz, same order
+    # Not _kernels.leg_ik: dx, dy and the column sums are cached per column, and
+    # the atan2 below is skipped where the comparison is already known (speed).
+    k = _k.closure_k(dd, lc[i, 7], lc[i, 8])
+    a = lc[i, 3]
+    b = dz
+    rho2 = a * a + b * b
+    q2 = rho2 - k * k
+    if q2 < 0.0:
+        return _k.open_status(k)
+    y, x = _k.branch_yx(a, b, k, lc[i, 6], math.sqrt(q2))
+    if lc[i, 18] != 0.0:
+        # drive range exactly [-pi/2, pi/2] (as floats): where x is clearly nonzero the
+        # kernel's t = atan2(y, x) is at least 1e-9 rad inside or outside it, so its
+        # comparisons are known without computing t; near x = 0, compute it
+        if x > 1e-9 * abs(y):
+            return _k.OK
+        if x < -1e-9 * abs(y) and y != 0.0:
+            return _k.ABOVE_LIMIT if y > 0.0 else _k.BELOW_LIMIT
+    return _k.limit_status(math.atan2(y, x), lc[i, 9], lc[i, 10])
+
+
+@numba.njit(cache=True)
+def first_failing(lc, pz):
+    """(leg, status) of the first leg that fails at height pz, or (-1, 0)."""
+    for i in range(6):
+        s = leg_status(lc, i, pz)
+        if s != 0:
+            return i, s
+    return -1, 0
+
+
+@numba.njit(cache=True)
+def add(bp, n, z, lo, hi):
+    if z >= lo and z <= hi:
+        bp[n] = z
+        return n + 1
+    return n
+
+
+@numba.njit(cache=True)
+def breakpoints(lc, i, zlo, zhi, tau, bp):
+    """Heights in [zlo, zhi] where leg i's status can change, sorted into bp; returns their count."""
+    n = 0
+    dx, dy, hxy, a = lc[i, 0], lc[i, 1], lc[i, 2], lc[i, 3]
+    sigma, l1, l2, ez, ux, uy = lc[i, 6], lc[i, 7], lc[i, 8], lc[i, 11], lc[i, 12], lc[i, 13]
+    # C1: rho^2 - k^2 = a^2 + W - (W + s)^2 / L with W = b^2, L = 4 l1^2, s = dx^2 + dy^2 + l1^2 - l2^2
+    big = 4.0 * l1 * l1
+    s = hxy + l1 * l1 - l2 * l2
+    disc = big * (big - 4.0 * s + 4.0 * a * a)
+    if disc >= 0.0:
+        sq = math.sqrt(disc)
+        for w in (0.5 * ((big - 2.0 * s) - sq), 0.5 * ((big - 2.0 * s) + sq)):
+            if w >= 0.0:
+                r = math.sqrt(w)
+                n = add(bp, n, r - ez, zlo, zhi)
+                n = add(bp, n, -r - ez, zlo, zhi)
+    elif disc > -4.0 * big * tau:
+        # no root, but max(rho^2 - k^2) = disc / 4L is near zero: its vertex W = L/2 - s
+        w = 0.5 * big - s
+        if w >= 0.0:
+            r = math.sqrt(w)
+            n = add(bp, n, r - ez, zlo, zhi)
+            n = add(bp, n, -r - ez, zlo, zhi)
+    # b = 0, where W = b^2 turns back: the only other place rho^2 - k^2 can have an
+    # interior minimum on a run (it is concave in W)
+    n = add(bp, n, -ez, zlo, zhi)
+    # C2: at a limit angle phi the crank tip is a fixed point C(phi); the leg is at phi
+    # where |B - C(phi)| = l2, a quadratic in b with its vertex at b = l1 cos(phi).
+    # (theta's wrap at +-pi changes feasibility only when a limit is +-pi: that sphere.)
+    for j in range(2):
+        sp, cp = lc[i, 14 + 2 * j], lc[i, 15 + 2 * j]
+        ex = dx - l1 * sp * ux
+        ey = dy - l1 * sp * uy
+        e2 = l2 * l2 - ex * ex - ey * ey
+        centre = l1 * cp - ez
+        if e2 >= 0.0:
+            r = math.sqrt(e2)
+            for zr in (centre - r, centre + r):
+                # at a root one branch is at phi; skip it when that is clearly the other
+                # branch: sigma sin(atan2(a, b) - phi) = -sin(psi) < -1e-3, so the leg's
+                # own angle stays at least 2e-3 rad from phi near there
+                b = zr + ez
+                other = sigma * (a * cp - b * sp)
+                if other < 0.0 and other * other > 1e-6 * (a * a + b * b):
+                    continue
+                n = add(bp, n, zr, zlo, zhi)
+        if abs(e2) < tau:  # nearly tangent: the distance to C(phi) has a small minimum
+            n = add(bp, n, centre, zlo, zhi)
+    for p in range(1, n):  # insertion sort, at most 14 values
+        v = bp[p]
+        q = p - 1
+        while q >= 0 and bp[q] > v:
+            bp[q + 1] = bp[q]
+            q -= 1
+        bp[q + 1] = v
+    return n
+
+
+@numba.njit(cache=True)
+def classify_column(lc, zs, step, guard, tau, order, cut, bps, nbs, cs, ce, ns, ne, pieces, counts):
+    """Feasible index intervals of one column, in cs/ce; returns their count.
+
+    Legs are taken in ``order``; the legs that cut the column are moved to its
+    front for the next column (neighbouring columns are cut by the same legs).
+    The breakpoints of each leg looked at are left in bps (6, 16), their counts
+    in nbs. counts: [0] leg evaluations, [1] runs whose ends disagreed (so
+    evaluated point by point). pieces is scratch of shape (40, 3).
+    """
+    nz = zs.shape[0]
+    z0 = zs[0]
+    nc = 1
+    cs[0] = 0
+    ce[0] = nz - 1
+    size = nz
+    cut[:] = False
+    for oi in range(6):
+        i = order[oi]
+        bp = bps[i]
+        # only breakpoints near the points still feasible matter (and, for the
+        # refinement, those up to the next grid point outside them)
+        zlo = zs[max(cs[0] - 1, 0)] - guard
+        zhi = zs[min(ce[nc - 1] + 1, nz - 1)] + guard
+        nb = breakpoints(lc, i, zlo, zhi, tau, bp)
+        nbs[i] = nb
+        # pieces of the column: runs between breakpoints (pieces[:, 2] = 1) and the
+        # guards around them (grid points within `guard` of a breakpoint, = 0)
+        npc = 0
+        pos = 0
+        for j in range(nb + 1):
+            if j < nb:
+                glo = max(int(math.ceil((bp[j] - guard - z0) / step)), 0)
+                ghi = min(int(math.floor((bp[j] + guard - z0) / step)), nz - 1)
+            else:
+                glo = nz
+                ghi = nz - 1
+            if glo - 1 >= pos:
+                pieces[npc, 0], pieces[npc, 1], pieces[npc, 2] = pos, glo - 1, 1
+                npc += 1
+            gs = max(pos, glo)
+            if ghi >= gs:
+                pieces[npc, 0], pieces[npc, 1], pieces[npc, 2] = gs, ghi, 0
+                npc += 1
+            pos = max(pos, ghi + 1)
+        # classify each piece within the intervals still feasible
+        nn = 0
+        c0 = 0
+        for pc in range(npc):
+            p, q, run = pieces[pc, 0], pieces[pc, 1], pieces[pc, 2]
+            while c0 < nc and ce[c0] < p:
+                c0 += 1
+            for c in range(c0, nc):
+                if cs[c] > q:
+                    break
+                lo = max(p, cs[c])
+                hi = min(q, ce[c])
+                if run == 1:
+                    ok_lo = leg_status(lc, i, zs[lo]) == 0
+                    ok_hi = ok_lo
+                    counts[0] += 1
+                    if hi > lo:
+                        ok_hi = leg_status(lc, i, zs[hi]) == 0
+                        counts[0] += 1
+                    if ok_lo == ok_hi:
+                        if ok_lo:
+                            if nn > 0 and ne[nn - 1] == lo - 1:
+                                ne[nn - 1] = hi
+                            else:
+                                ns[nn], ne[nn] = lo, hi
+                                nn += 1
+                        continue
+                    counts[1] += 1  # the ends disagree: the structure does not hold here
+                for k in range(lo, hi + 1):
+                    counts[0] += 1
+                    if leg_status(lc, i, zs[k]) == 0:
+                        if nn > 0 and ne[nn - 1] == k - 1:
+                            ne[nn - 1] = k
+                        else:
+                            ns[nn], ne[nn] = k, k
+                            nn += 1
+        new_size = 0
+        for c in range(nn):
+            cs[c] = ns[c]
+            ce[c] = ne[c]
+            new_size += ne[c] - ns[c] + 1
+        nc = nn
+        cut[oi] = new_size < size
+        size = new_size
+        if nc == 0:
+            break
+    # stable partition: the legs that cut first
+    q = 0
+    for oi in range(6):
+        if cut[oi]:
+            leg = order[oi]
+            for r in range(oi, q, -1):
+                order[r] = order[r - 1]
+                cut[r] = cut[r - 1]
+            order[q] = leg
+            cut[q] = True
+            q += 1
+    return nc
+
+
+@numba.njit(cache=True)
+def feasible(lc, z):
+    leg, _ = first_failing(lc, z)
+    return leg < 0
+
+
+@numba.njit(cache=True)
+def gather(bps, nbs, lo, hi, out, out_leg):
+    """The breakpoints of all legs within [lo, hi], sorted into out (their legs in out_leg); returns their count."""
+    n = 0
+    for i in range(6):
+        for j in range(nbs[i]):
+            v = bps[i, j]
+            if v >= lo and v <= hi:
+                q = n - 1
+                while q >= 0 and out[q] > v:
+                    out[q + 1] = out[q]
+                    out_leg[q + 1] = out_leg[q]
+                    q -= 1
+                out[q + 1] = v
+                out_leg[q + 1] = i
+                n += 1
+    return n
+
+
+@numba.njit(cache=True)
+def refine_one(lc, z_in, z_out, cand, cand_leg, nc, delta):
+    """The zone's boundary between a feasible z_in and an infeasible z_out, to within delta.
+
+    The breakpoints between them are tried first, the one nearest z_out first,
+    each verified by a feasible point delta inside it and an infeasible one
+    delta outside; when none verifies, the bracket is bisected to 2 delta.
+    Returns (z, leg, status, bisected): the leg failing just outside (the
+    breakpoint's own leg when it fails there, else the first that does).
+    """
+    up = 1.0 if z_out > z_in else -1.0
+    lo_z, hi_z = min(z_in, z_out), max(z_in, z_out)
+    for j in range(nc):
+        jj = nc - 1 - j if up > 0 else j
+        c = cand[jj]
+        if c < lo_z or c > hi_z:
+            continue
+        if feasible(lc, c - up * delta):
+            st = leg_status(lc, cand_leg[jj], c + up * delta)
+            if st != 0:
+                return c, cand_leg[jj], st, False
+            leg, st = first_failing(lc, c + up * delta)
+            if leg >= 0:
+                return c, leg, st, False
+    inside, outside = z_in, z_out
+    while abs(outside - inside) > 2.0 * delta:
+        mid = 0.5 * (inside + outside)
+        if feasible(lc, mid):
+            inside = mid
+        else:
+            outside = mid
+    leg, st = first_failing(lc, outside)
+    return 0.5 * (inside + outside), leg, st, True
+
+
+@numba.njit(cache=True)
+def refine_column(lc, zs, kb, kt, bps, nbs, delta, cand, cand_leg, zr, bind, ix, iy):
+    """Refined bounds and bindings of one column; returns the number of bisections."""
+    nz = zs.shape[0]
+    bisections = 0
+    if kt == nz - 1:
+        zr[ix, iy, 1] = zs[kt]
+        bind[ix, iy, 2] = 0
+        bind[ix, iy, 3] = 5
+    else:
+        n = gather(bps, nbs, zs[kt], zs[kt + 1], cand, cand_leg)
+        z, leg, st, bis = refine_one(lc, zs[kt], zs[kt + 1], cand, cand_leg, n, delta)
+        zr[ix, iy, 1] = z
+        bind[ix, iy, 2] = leg + 1
+        bind[ix, iy, 3] = st
+        bisections += bis
+    if kb == 0:
+        zr[ix, iy, 0] = zs[0]
+        bind[ix, iy, 0] = 0
+        bind[ix, iy, 1] = 5
+    else:
+        n = gather(bps, nbs, zs[kb - 1], zs[kb], cand, cand_leg)
+        z, leg, st, bis = refine_one(lc, zs[kb], zs[kb - 1], cand, cand_leg, n, delta)
+        zr[ix, iy, 0] = z
+        bind[ix, iy, 0] = leg + 1
+        bind[ix, iy, 1] = st
+        bisections += bis
+    return bisections
+
+
+@numba.njit(cache=True, parallel=True)
+def zone_fast(xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats):
+    ny, nz = ys.shape[0], zs.shape[0]
+    for ix in numba.prange(ix0, ix1):
+        lc = np.empty((6, NC))
+        leg_constants(m, legs, lc)
+        bps = np.empty((6, 16))
+        nbs = np.zeros(6, dtype=np.int64)
+        cand = np.empty(96)
+        cand_leg = np.empty(96, dtype=np.int64)
+        bisections = 0
+        cs = np.empty(nz + 1, dtype=np.int64)
+        ce = np.empty(nz + 1, dtype=np.int64)
+        ns = np.empty(nz + 1, dtype=np.int64)
+        ne = np.empty(nz + 1, dtype=np.int64)
+        counts = np.zeros(2, dtype=np.int64)
+        order = np.arange(6)
+        cut = np.zeros(6, dtype=np.bool_)
+        pieces = np.empty((40, 3), dtype=np.int64)
+        holes = 0
+        for iy in range(ny):
+            column_constants(m, legs, xs[ix], ys[iy], lc)
+            nbs[:] = 0
+            nc = classify_column(lc, zs, step, guard, tau, order, cut, bps, nbs, cs, ce, ns, ne, pieces, counts)
+            if nc == 0:
+                lowest[ix, iy] = -1
+                highest[ix, iy] = -1
+                continue
+            for c in range(nc):
+                for k in range(cs[c], ce[c] + 1):
+                    mask[ix, iy, k] = True
+            lowest[ix, iy] = cs[0]
+            highest[ix, iy] = ce[nc - 1]
+            if nc > 1:
+                holes += 1
+            if refine:
+                bisections += refine_column(lc, zs, cs[0], ce[nc - 1], bps, nbs, delta, cand, cand_leg, zr, bind, ix, iy)
+        stats[ix, 0] = counts[0]
+        stats[ix, 1] = counts[1]
+        stats[ix, 2] = holes
+        stats[ix, 3] = bisections
+
+
+@numba.njit(cache=True, parallel=True)
+def zone_sweep(xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats):
+    ny, nz = ys.shape[0], zs.shape[0]
+    for ix in numba.prange(ix0, ix1):
+        lc = np.empty((6, NC))
+        leg_constants(m, legs, lc)
+        bps = np.empty((6, 16))
+        nbs = np.zeros(6, dtype=np.int64)
+        cand = np.empty(96)
+        cand_leg = np.empty(96, dtype=np.int64)
+        bisections = 0
+        evaluations = 0
+        holes = 0
+        for iy in range(ny):
+            column_constants(m, legs, xs[ix], ys[iy], lc)
+            lo, hi, runs, prev = -1, -1, 0, False
+            for k in range(nz):
+                ok = True
+                for i in range(6):
+                    evaluations += 1
+                    if leg_status(lc, i, zs[k]) != 0:
+                        ok = False
+                        break
+                mask[ix, iy, k] = ok
+                if ok:
+                    if lo < 0:
+                        lo = k
+                    hi = k
+                    if not prev:
+                        runs += 1
+                prev = ok
+            lowest[ix, iy] = lo
+            highest[ix, iy] = hi
+            if runs > 1:
+                holes += 1
+            if refine and lo >= 0:
+                for i in range(6):
+                    nbs[i] = breakpoints(lc, i, zs[0] - guard, zs[nz - 1] + guard, tau, bps[i])
+                bisections += refine_column(lc, zs, lo, hi, bps, nbs, delta, cand, cand_leg, zr, bind, ix, iy)
+        stats[ix, 0] = evaluations
+        stats[ix, 1] = 0
+        stats[ix, 2] = holes
+        stats[ix, 3] = bisections
+
+
+def num_threads() -> int:
+    """Threads the parallel zone kernels use (numba's setting)."""
+    return numba.get_num_threads()

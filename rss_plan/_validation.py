@@ -1,0 +1,142 @@
+"""One validator family for rss_plan's public entry points.
+
+Public functions turn their input into float arrays here, check shape,
+finiteness and range, and raise ``ValueError`` (or the error class they pass)
+with a message that says what was received and what is allowed. Kernels
+assume valid input.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["readonly", "as_float_array", "vector", "finite_number", "count", "per_drive"]
+
+
+def readonly(values, dtype=float) -> np.ndarray:
+    """A contiguous copy of ``values`` that cannot be written.
+
+    Examples
+    --------
+    >>> readonly([1, 2]).flags.writeable
+    False
+    """
+    arr = np.array(values, dtype=dtype, order="C")
+    arr.setflags(write=False)
+    return arr
+
+
+def as_float_array(values, name: str, error: type[Exception] = ValueError) -> np.ndarray:
+    """``values`` as a float array; ``error`` naming ``name`` when they are not numbers.
+
+    Strings, booleans inside a list and objects are refused (numpy would turn
+    ``"3"`` into 3.0).
+
+    Examples
+    --------
+    >>> as_float_array([1, 2.5], "position").tolist()
+    [1.0, 2.5]
+    >>> as_float_array(["1"], "position")
+    Traceback (most recent call last):
+    ...
+    ValueError: expected position as numbers, got ['1']
+    """
+    try:
+        arr = np.asarray(values)
+    except (TypeError, ValueError, OverflowError):
+        raise error(f"expected {name} as numbers, got {_show(values)}") from None
+    if arr.dtype.kind == "O":  # Python ints too large for int64, or mixed objects
+        if not all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) for v in arr.ravel()):
+            raise error(f"expected {name} as numbers, got {_show(values)}")
+    elif arr.dtype.kind not in "iuf":
+        raise error(f"expected {name} as numbers, got {_show(values)}")
+    try:
+        return arr.astype(float, copy=False)
+    except OverflowError:
+        raise error(f"{name}: a number is too large for a float: {_show(values)}") from None
+
+
+def vector(values, length: int, name: str, *, finite: bool = True, error: type[Exception] = ValueError) -> np.ndarray:
+    """A float vector of shape ``(length,)``, finite unless ``finite=False``.
+
+    Examples
+    --------
+    >>> vector([0, 0, 250], 3, "position").tolist()
+    [0.0, 0.0, 250.0]
+    >>> vector([0, 0], 3, "position")
+    Traceback (most recent call last):
+    ...
+    ValueError: expected position of shape (3,), got (2,)
+    """
+    arr = as_float_array(values, name, error)
+    if arr.shape != (length,):
+        raise error(f"expected {name} of shape ({length},), got {arr.shape}")
+    if finite and not np.isfinite(arr).all():
+        raise error(f"{name} must be finite, got {arr.tolist()}")
+    return arr
+
+
+def finite_number(value, name: str, *, lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False,
+                  allow_inf: bool = False, error: type[Exception] = ValueError) -> float:
+    """A real number in ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``); ``inf`` only with ``allow_inf``.
+
+    Examples
+    --------
+    >>> finite_number(2, "rate_hz", lo=0, lo_open=True)
+    2.0
+    >>> finite_number(0, "rate_hz", lo=0, lo_open=True)
+    Traceback (most recent call last):
+    ...
+    ValueError: rate_hz must be > 0, got 0.0
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise error(f"{name} must be a number, got {_show(value)}")
+    try:
+        v = float(value)
+    except OverflowError:
+        raise error(f"{name}: {_show(value)} is too large for a float") from None
+    if math.isnan(v) or (math.isinf(v) and not allow_inf):
+        raise error(f"{name} must be finite, got {v}")
+    if (lo_open and not v > lo) or v < lo:
+        raise error(f"{name} must be {'>' if lo_open else '>='} {lo:g}, got {v}")
+    if v > hi:
+        raise error(f"{name} must be <= {hi:g}, got {v}")
+    return v
+
+
+def count(value, name: str, *, lo: int = 0, hi: int | None = None, error: type[Exception] = ValueError) -> int:
+    """An integer in ``[lo, hi]`` (booleans and floats refused).
+
+    Examples
+    --------
+    >>> count(200, "samples", lo=2, hi=10**5)
+    200
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise error(f"{name} must be an integer, got {_show(value)}")
+    if value < lo or (hi is not None and value > hi):
+        allowed = f">= {lo}" if hi is None else f"from {lo} to {hi}"
+        raise error(f"{name} must be an integer {allowed}, got {_show(value)}")
+    return int(value)
+
+
+def per_drive(values, name: str, n: int = 6, error: type[Exception] = ValueError) -> np.ndarray:
+    """One value or ``n`` values, as a read-only ``(n,)`` float array (not checked for range).
+
+    Examples
+    --------
+    >>> per_drive(2.0, "velocity").tolist()
+    [2.0, 2.0, 2.0, 2.0, 2.0, 2.0]
+    """
+    arr = as_float_array(values, name, error)
+    if arr.shape not in ((), (1,), (n,)):
+        raise error(f"{name}: expected one number or {n}, got shape {arr.shape}")
+    return readonly(np.broadcast_to(arr.reshape(-1) if arr.ndim else arr, (n,)))
+
+
+def _show(value, most: int = 80) -> str:
+    """``repr`` cut to ``most`` characters (user input can be huge)."""
+    text = repr(value)
+    return text if len(text) <= most else text[: most - 3] + "..."

@@ -1,0 +1,224 @@
+"""The ``[path]`` table of a problem file: reads it into a task path.
+
+The schema is in ``problems/README.md``; every error names the key and the file.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ProblemFileError
+from ..io import read_waypoints_csv
+from ..paths import PATH_KINDS, CirclePath, ExpressionPath, HelixPath, LinePath, TaskPath, WaypointPath
+from ._tables import TableReader
+
+__all__ = ["path_from_table"]
+
+
+class _Reader(TableReader):
+    """Reads keys of the [path] table; errors name the key and the file."""
+
+    def __init__(self, table: Mapping, source: str):
+        super().__init__(table, "path", source)
+
+    def numbers(self, key: str, length: int, default=None) -> np.ndarray:
+        value = self.raw(key, default)
+        if value is None:
+            raise self.error(key, "is required")
+        if not isinstance(value, (list, tuple)) or len(value) != length:
+            raise self.error(key, f"must be a list of {length} numbers, got {value!r}")
+        for v in value:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise self.error(key, f"must hold numbers only, got {v!r}")
+        arr = np.array(value, dtype=float)
+        if not np.isfinite(arr).all():
+            raise self.error(key, f"must hold finite numbers, got {value!r}")
+        return arr
+
+    def angles(self, key: str, length: int, default=None) -> np.ndarray | None:
+        """``key`` [rad] or ``key_deg`` [deg], not both; radians out."""
+        if self.has(key) and self.has(key + "_deg"):
+            raise self.error(key, f"give {key} or {key}_deg, not both")
+        if self.has(key + "_deg"):
+            return np.radians(self.numbers(key + "_deg", length))
+        if self.has(key):
+            return self.numbers(key, length)
+        self.used.update((key, key + "_deg"))
+        return None if default is None else np.asarray(default, dtype=float)
+
+    def angle(self, key: str, default: float) -> float:
+        if self.has(key) and self.has(key + "_deg"):
+            raise self.error(key, f"give {key} or {key}_deg, not both")
+        if self.has(key + "_deg"):
+            return math.radians(self.number(key + "_deg"))
+        self.used.add(key + "_deg")
+        return self.number(key, default)
+
+    def interval(self, key: str, default=None) -> tuple[float, float]:
+        lo, hi = self.numbers(key, 2, default)
+        if not lo < hi:
+            raise self.error(key, f"must be [start, end] with start < end, got {[lo, hi]}")
+        return float(lo), float(hi)
+
+    def expression(self, key: str, default=None):
+        value = self.raw(key, default)
+        if value is None:
+            raise self.error(key, "is required")
+        if isinstance(value, bool) or not isinstance(value, (str, int, float)):
+            raise self.error(key, f"must be an expression string or a number, got {value!r}")
+        return value
+
+    def finish(self) -> None:
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            raise self.error(unknown[0], f"unknown key for kind = {self.data.get('kind')!r}; allowed here: {sorted(self.used)}")
+
+
+def _helix(t: _Reader, max_speed: float) -> TaskPath:
+    s0, s1 = t.interval("s")
+    return HelixPath(
+        t.number("radius"),
+        t.number("omega"),
+        t.number("pitch"),
+        t.number("z0"),
+        s0,
+        s1,
+        orientation=t.angles("orientation", 3, [0.0, 0.0, 0.0]),
+        center=t.numbers("center", 2, [0.0, 0.0]),
+        max_speed=max_speed,
+    )
+
+
+def _line(t: _Reader, max_speed: float) -> TaskPath:
+    s0, s1 = t.interval("s", [0.0, 1.0])
+    return LinePath(
+        t.numbers("start", 3),
+        t.numbers("end", 3),
+        orientation=t.angles("orientation", 3, [0.0, 0.0, 0.0]),
+        end_orientation=t.angles("end_orientation", 3),
+        s_start=s0,
+        s_end=s1,
+        max_speed=max_speed,
+    )
+
+
+def _circle(t: _Reader, max_speed: float) -> TaskPath:
+    s0, s1 = t.interval("s", [0.0, 2 * math.pi])
+    return CirclePath(
+        t.numbers("center", 3),
+        t.number("radius"),
+        s0,
+        s1,
+        normal=t.numbers("normal", 3, [0.0, 0.0, 1.0]),
+        omega=t.number("omega", 1.0),
+        phase=t.angle("phase", 0.0),
+        orientation=t.angles("orientation", 3, [0.0, 0.0, 0.0]),
+        max_speed=max_speed,
+    )
+
+
+def _expression(t: _Reader, max_speed: float) -> TaskPath:
+    s0, s1 = t.interval("s")
+    fixed = t.angles("orientation", 3)
+    rpy_keys = [k for k in ("roll", "pitch", "yaw") if t.has(k)]
+    if fixed is not None and rpy_keys:
+        raise t.error(rpy_keys[0], "give roll/pitch/yaw expressions or a fixed orientation, not both")
+    rpy = [t.expression(k, 0.0) for k in ("roll", "pitch", "yaw")] if fixed is None else list(fixed)
+    xyz = [t.expression(k) for k in ("x", "y", "z")]
+    try:
+        return ExpressionPath(*xyz, *rpy, s_start=s0, s_end=s1, max_speed=max_speed)
+    except ValueError as exc:
+        key = str(exc).split(":")[0]
+        if key in ("x", "y", "z", "roll", "pitch", "yaw"):
+            raise t.error(key, str(exc)[len(key) + 2 :]) from None
+        raise ProblemFileError(f"{t.source}: [path] {exc}") from None
+
+
+def _waypoints(t: _Reader, max_speed: float, base_dir: Path) -> TaskPath:
+    given = [k for k in ("file", "points", "points_deg") if t.has(k)]
+    if len(given) != 1:
+        raise t.error("points", f"give exactly one of file, points, points_deg; got {given or 'none'}")
+    t.used.update(("file", "points", "points_deg"))
+    key = given[0]
+    if key == "file":
+        name = t.raw("file")
+        if not isinstance(name, str):
+            raise t.error("file", f"must be a file name, got {name!r}")
+        file = Path(name) if Path(name).is_absolute() else Path(base_dir) / name
+        positions, orientation = read_waypoints_csv(file)
+    else:
+        rows = t.raw(key)
+        if not isinstance(rows, list) or len(rows) < 2:
+            raise t.error(key, f"must be a list of at least 2 waypoints [x, y, z, roll, pitch, yaw], got {rows!r}")
+        for j, row in enumerate(rows):
+            ok = isinstance(row, list) and len(row) in (3, 6)
+            ok = ok and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in row)
+            if not ok:
+                raise t.error(key, f"waypoint {j}: expected [x, y, z] or [x, y, z, roll, pitch, yaw] of finite numbers, got {row!r}")
+        data = np.array([list(r) + [0.0] * (6 - len(r)) for r in rows], dtype=float)
+        positions, orientation = data[:, :3], data[:, 3:]
+        if key == "points_deg":
+            orientation = np.radians(orientation)
+    try:
+        return WaypointPath(positions, orientation, max_speed=max_speed)
+    except ValueError as exc:
+        raise t.error(key, str(exc)) from None
+
+
+def path_from_table(table: Mapping, base_dir: str | Path = ".", source: str = "<problem>") -> TaskPath:
+    """Build a task path from a ``[path]`` table (schema in ``problems/README.md``).
+
+    Parameters
+    ----------
+    table : mapping
+        The parsed ``[path]`` table; ``kind`` is one of :data:`PATH_KINDS`.
+    base_dir : str or Path
+        Folder that a waypoint ``file`` is relative to.
+    source : str
+        The problem file's name, for messages.
+
+    Returns
+    -------
+    TaskPath
+
+    Raises
+    ------
+    ProblemFileError
+        Unknown kinds or keys, wrong types, invalid values or unreadable
+        waypoint files; the message names the key and the file.
+
+    Examples
+    --------
+    >>> path = path_from_table({"kind": "helix", "radius": 30.0, "omega": 0.4, "pitch": 1.5,
+    ...                         "z0": 225.0, "s": [1.0, 20.0], "orientation_deg": [0, 0, 0]})
+    >>> type(path).__name__, path.s_start, path.s_end
+    ('HelixPath', 1.0, 20.0)
+    >>> path_from_table({"kind": "helix", "s": [1, 20], "radius": "30"}, source="p.toml")
+    Traceback (most recent call last):
+    ...
+    rss_plan.errors.ProblemFileError: p.toml: [path] radius: must be a number, got '30'
+    """
+    t = _Reader(table, source)
+    kind = t.raw("kind")
+    if kind is None:
+        raise t.error("kind", f"is required; one of {list(PATH_KINDS)}")
+    if kind not in PATH_KINDS:
+        raise t.error("kind", f"must be one of {list(PATH_KINDS)}, got {kind!r}")
+    max_speed = t.number("max_speed_mm_s", math.inf, allow_inf=True)
+    if not max_speed > 0:
+        raise t.error("max_speed_mm_s", f"must be positive, got {max_speed}")
+    try:
+        if kind == "waypoints":
+            path = _waypoints(t, max_speed, Path(base_dir))
+        else:
+            path = {"helix": _helix, "line": _line, "circle": _circle, "expression": _expression}[kind](t, max_speed)
+    except ProblemFileError:
+        raise
+    except ValueError as exc:
+        raise ProblemFileError(f"{source}: [path] kind = {kind!r}: {exc}") from None
+    t.finish()
+    return path
