@@ -24,6 +24,7 @@ from .errors import ProblemFileError
 __all__ = [
     "TRAJECTORY_COLUMNS",
     "WAYPOINT_COLUMNS",
+    "TORQUE_COLUMNS",
     "TrajectoryTable",
     "write_trajectory_csv",
     "read_trajectory_csv",
@@ -43,6 +44,9 @@ TRAJECTORY_COLUMNS: tuple[str, ...] = (
     *(f"omega_{i}" for i in range(1, 7)),
     *(f"alpha_{i}" for i in range(1, 7)),
 )
+
+#: Drive torque columns [N·m], after the contract's columns when a trajectory has torques (CONVENTIONS "Dynamics").
+TORQUE_COLUMNS: tuple[str, ...] = tuple(f"tau_{i}" for i in range(1, 7))
 
 #: Columns a waypoint file must have.
 WAYPOINT_COLUMNS: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -68,6 +72,8 @@ class TrajectoryTable:
         Roll, pitch, yaw [rad].
     theta, omega, alpha : ndarray, shape (n, 6)
         Drive angles [rad], rates [rad/s] and accelerations [rad/s^2].
+    torque : ndarray, shape (n, 6), or None
+        Drive torques [N·m] (columns ``tau_1..tau_6``), when the file has them.
     """
 
     t: np.ndarray
@@ -76,9 +82,11 @@ class TrajectoryTable:
     theta: np.ndarray
     omega: np.ndarray
     alpha: np.ndarray
+    torque: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        for name, width in (("position", 3), ("orientation", 3), ("theta", 6), ("omega", 6), ("alpha", 6)):
+        widths = (("position", 3), ("orientation", 3), ("theta", 6), ("omega", 6), ("alpha", 6))
+        for name, width in widths + ((("torque", 6),) if self.torque is not None else ()):
             object.__setattr__(self, name, _readonly(getattr(self, name)))
             if getattr(self, name).shape != (len(self.t), width):
                 raise ValueError(f"expected {name} of shape ({len(self.t)}, {width}), got {getattr(self, name).shape}")
@@ -95,7 +103,8 @@ def write_trajectory_csv(path: str | Path, trajectory) -> Path:
     trajectory : object
         Anything with the attributes of :class:`TrajectoryTable` (``t`` (n,),
         ``position`` (n, 3), ``orientation`` (n, 3), ``theta``, ``omega``,
-        ``alpha`` (n, 6)), such as a :class:`rss_plan.planning.timing.TrajectoryResult`.
+        ``alpha`` (n, 6)), such as a :class:`rss_plan.planning.timing.TrajectoryResult`;
+        a ``torque`` (n, 6) that is not None adds the columns ``tau_1..tau_6``.
 
     Returns
     -------
@@ -125,14 +134,20 @@ def write_trajectory_csv(path: str | Path, trajectory) -> Path:
         trajectory.theta,
         trajectory.omega,
         trajectory.alpha,
+        getattr(trajectory, "torque", None),
     )
-    data = np.column_stack([table.t, table.position, table.orientation, table.theta, table.omega, table.alpha]) + 0.0  # no "-0"
+    columns = [table.t, table.position, table.orientation, table.theta, table.omega, table.alpha]
+    header = TRAJECTORY_COLUMNS
+    if table.torque is not None:
+        columns.append(table.torque)
+        header = TRAJECTORY_COLUMNS + TORQUE_COLUMNS
+    data = np.column_stack(columns) + 0.0  # no "-0"
     if not np.isfinite(data).all():
         row = int(np.argmax(~np.isfinite(data).all(axis=1)))
         raise ValueError(f"trajectory has non-finite values at sample {row} (t = {table.t[row]!r})")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savetxt(path, data, fmt="%.15g", delimiter=",", header=",".join(TRAJECTORY_COLUMNS), comments="")
+    np.savetxt(path, data, fmt="%.15g", delimiter=",", header=",".join(header), comments="")
     return path
 
 
@@ -204,8 +219,10 @@ def read_trajectory_csv(path: str | Path) -> TrajectoryTable:
     """
     path = Path(path)
     header, rows = _read_rows(path)
-    data = _columns(path, header, rows, TRAJECTORY_COLUMNS)
-    return TrajectoryTable(data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:13], data[:, 13:19], data[:, 19:25])
+    torque = set(TORQUE_COLUMNS) <= set(header)
+    data = _columns(path, header, rows, TRAJECTORY_COLUMNS + (TORQUE_COLUMNS if torque else ()))
+    return TrajectoryTable(data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:13], data[:, 13:19], data[:, 19:25],
+                           data[:, 25:31] if torque else None)
 
 
 def read_waypoints_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:

@@ -94,8 +94,8 @@ def test_spiral_torques_agree_with_mujoco(spiral_jerk):
 def spiral_jerk():
     from pathlib import Path
 
-    from rss_plan.problem import load_problem
     from rss_plan.planning.timing import plan_problem
+    from rss_plan.problem import load_problem
 
     problem = load_problem(Path(__file__).resolve().parents[1] / "problems" / "paper_spiral.toml")
     return plan_problem(problem, jerk_limited=True)

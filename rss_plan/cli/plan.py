@@ -144,6 +144,13 @@ def _plan(args) -> int:
         speed = f", limit {result.max_speed:g} mm/s" if math.isfinite(result.max_speed) else ""
         peak = float(result.speed.max())
         print(f"peak platform speed {peak:.1f} mm/s{speed}; largest path deviation {result.max_path_deviation_mm:.2g} mm")
+        if result.torque is not None:
+            line = f"peak drive torque {np.abs(result.torque).max():.4g} N·m"
+            binding = result.torque_binding
+            if binding is not None:
+                line += (f"; largest |tau|/limit {binding['ratio']:.4f}: drive {binding['drive']} at t = {binding['t']:.4f} s "
+                         f"(s = {binding['s']:.6g})")
+            print(line)
         for p in written:
             print(f"wrote {Path(p)}")
     return 0 if result.feasible else 1

@@ -39,6 +39,18 @@ differences of the sampled accelerations, is within the limit too. The
 trajectory stays on the task path; the result reports the extra duration
 and the largest deviation from the path.
 
+Torque: with a dynamics model and torque limits the drive torques along
+the path are ``tau(s) = a(s) s'' + b(s) s'^2 + c(s)`` exactly (the inverse
+dynamics of :mod:`rss_plan.dynamics` is linear in the accelerations and
+quadratic in the velocities). ``a``, ``b`` and ``c`` come from three
+vectorised inverse-dynamics calls over the whole grid (holding torque; unit
+path acceleration; unit path velocity with the path's curvature terms) and
+go to toppra as one linear constraint in (s'', s'^2), held at the grid
+points. The sampled trajectory is then stretched, like the other limits,
+until every sample's torque is within its limit: a stretch k scales the
+dynamic part ``tau - c`` by 1/k^2, so k^2 >= |tau - c| / (limit - |c|) is
+enough. The result names the drive whose torque binds, where and when.
+
 This is the only module of rss_plan that imports toppra.
 """
 
@@ -55,6 +67,7 @@ import toppra.algorithm
 import toppra.constraint
 from toppra.interpolator import AbstractGeometricPath
 
+from ..dynamics import drive_torques, torque_limits
 from ..errors import RSSPlanError, SolverError
 from ..geometry import N_LEGS, MotionLimits, Platform
 from ..kinematics import LegStatus, drive_derivatives, fk, ik
@@ -248,6 +261,44 @@ class _CentreSpeedConstraint(toppra.constraint.LinearConstraint):
         return None, None, None, None, None, None, xbound
 
 
+def _torque_terms(platform: Platform, model, sample: PathSample):
+    """``a, b, c`` (n, 6) of ``tau = a s'' + b s'^2 + c`` at path samples [N·m per unit s'', s'^2, 1]."""
+    pose = (platform, model, sample.position, sample.orientation)
+    zero = np.zeros((len(sample.position), 6))
+    first = np.hstack([sample.d_position, sample.omega])
+    second = np.hstack([sample.dd_position, sample.d_omega])
+    c = drive_torques(*pose, zero, zero)
+    return drive_torques(*pose, zero, first) - c, drive_torques(*pose, first, second) - c, c
+
+
+def _sample_torques(platform: Platform, model, sample: PathSample, s_dot, s_ddot):
+    """Drive torques at trajectory samples [N·m], and their holding part ``c``."""
+    d = np.hstack([sample.d_position, sample.omega])
+    twist = d * s_dot[:, None]
+    rate = np.hstack([sample.dd_position, sample.d_omega]) * s_dot[:, None] ** 2 + d * s_ddot[:, None]
+    tau = drive_torques(platform, model, sample.position, sample.orientation, twist, rate)
+    zero = np.zeros_like(twist)
+    return tau, drive_torques(platform, model, sample.position, sample.orientation, zero, zero)
+
+
+class _TorqueConstraint(toppra.constraint.LinearConstraint):
+    """|a(s) s'' + b(s) s'^2 + c(s)| <= limit per drive, at the grid points (s = s_start + scale sigma)."""
+
+    def __init__(self, platform: Platform, model, limit: np.ndarray):
+        super().__init__()
+        self.platform, self.model, self.limit = platform, model, limit
+        self.dof = N_LEGS
+        self.identical = True
+        self._format_string = f"    Drive torque limit: {limit.tolist()} N·m\n"
+
+    def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
+        sample = path.joint_path.evaluate(path.s(gridpoints))[0]
+        a, b, c = _torque_terms(self.platform, self.model, sample)
+        F = np.vstack([np.eye(N_LEGS), -np.eye(N_LEGS)])
+        g = np.concatenate([self.limit, self.limit])
+        return a * path.scale, b * path.scale**2, c, F, g, None, None
+
+
 class TrajectoryStatus(enum.Enum):
     """How a trajectory was timed."""
 
@@ -293,6 +344,11 @@ class TrajectoryResult:
         kinematics) and the task-path point of the same sample [mm].
     gridpoints : int
         toppra grid points.
+    torque : ndarray, shape (n, 6), or None
+        Drive torques [N·m] when planned with a dynamics model (the
+        ``tau_1..tau_6`` columns of the CSV).
+    torque_limit : ndarray, shape (6,), or None
+        Torque limits planned for [N·m].
     """
 
     status: TrajectoryStatus
@@ -313,12 +369,33 @@ class TrajectoryResult:
     time_scale: float
     max_path_deviation_mm: float
     gridpoints: int
+    torque: np.ndarray | None = None
+    torque_limit: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        for name in ("t", "s", "s_dot", "position", "orientation", "theta", "omega", "alpha", "speed"):
+        for name in ("t", "s", "s_dot", "position", "orientation", "theta", "omega", "alpha", "speed", "torque", "torque_limit"):
+            if getattr(self, name) is None:
+                continue
             arr = np.array(getattr(self, name), dtype=float)
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+
+    @property
+    def max_torque_ratio(self) -> float:
+        """Largest |tau_i| / limit_i over the samples (NaN without torques or limits)."""
+        if self.torque is None or self.torque_limit is None:
+            return math.nan
+        return float(np.max(np.abs(self.torque) / self.torque_limit))
+
+    @property
+    def torque_binding(self) -> dict | None:
+        """The sample and drive with the largest |tau| / limit: ``drive`` (1-6), ``t``, ``s``, ``ratio``, ``torque_nm``."""
+        if self.torque is None or self.torque_limit is None:
+            return None
+        ratio = np.abs(self.torque) / self.torque_limit
+        k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        return {"drive": int(i) + 1, "t": float(self.t[k]), "s": float(self.s[k]), "ratio": float(ratio[k, i]),
+                "torque_nm": float(self.torque[k, i])}
 
     @property
     def duration(self) -> float:
@@ -361,6 +438,8 @@ class TrajectoryResult:
     def feasible(self) -> bool:
         """Every sample within the velocity and acceleration limits (and jerk, when jerk-limited)."""
         ok = self.max_velocity_ratio <= 1 + 1e-6 and self.max_acceleration_ratio <= 1 + 1e-6
+        if self.torque_limit is not None:
+            ok = ok and self.max_torque_ratio <= 1 + 1e-6
         if self.status is TrajectoryStatus.JERK_LIMITED:
             ok = ok and self.max_jerk_ratio <= 1 + 1e-6
         return bool(ok)
@@ -386,6 +465,12 @@ class TrajectoryResult:
         }
         if math.isfinite(self.max_speed):
             out["max_speed_mm_s"] = self.max_speed
+        if self.torque is not None:
+            out["peak_torque_nm"] = float(np.abs(self.torque).max())
+        if self.torque_limit is not None:
+            out["torque_limit_nm"] = self.torque_limit.tolist()
+            out["max_torque_ratio"] = self.max_torque_ratio
+            out["torque_binding"] = self.torque_binding
         return out
 
 
@@ -592,7 +677,7 @@ _RETURN_CODES = {
 }
 
 
-def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLimits, max_speed: float) -> np.ndarray:
+def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLimits, max_speed: float, torque=None) -> np.ndarray:
     constraints = [
         toppra.constraint.JointVelocityConstraint(np.column_stack([-limits.velocity, limits.velocity])),
         toppra.constraint.JointAccelerationConstraint(
@@ -602,6 +687,8 @@ def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLi
     ]
     if math.isfinite(max_speed):
         constraints.append(_CentreSpeedConstraint(max_speed))
+    if torque is not None:
+        constraints.append(_TorqueConstraint(joint_path.platform, *torque))
     scale = _toppra_scale(joint_path, grid)
     scaled = _ScaledJointPath(joint_path, scale)
     try:
@@ -638,7 +725,7 @@ def _sample(joint_path: JointPath, timing, scale: float, rate_hz: float):
     sample, theta, dtheta, ddtheta = joint_path.evaluate(s)
     omega = dtheta * sd[:, None]
     alpha = ddtheta * sd[:, None] ** 2 + dtheta * sdd[:, None]
-    return scale, t, s, sd, sample, theta, omega, alpha
+    return scale, t, s, sd, sample, theta, omega, alpha, sdd
 
 
 def _ratios(limits: MotionLimits, omega, alpha, rate_hz: float, with_jerk: bool) -> float:
@@ -652,8 +739,19 @@ def _ratios(limits: MotionLimits, omega, alpha, rate_hz: float, with_jerk: bool)
     return float(need)
 
 
-def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, with_jerk: bool, max_speed: float):
-    """Sample the timing, stretched by the least factor that holds every limit at every sample."""
+def _torque_need(tau: np.ndarray, hold: np.ndarray, limit: np.ndarray) -> float:
+    """Stretch k that brings every torque within its limit: the dynamic part tau - c scales as 1/k^2."""
+    over = np.abs(tau) > limit
+    if not over.any():
+        return 1.0
+    return float(np.sqrt(np.max(np.abs(tau - hold)[over] / (limit - np.abs(hold))[over])))
+
+
+def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, with_jerk: bool, max_speed: float, torque=None):
+    """Sample the timing, stretched by the least factor that holds every limit at every sample.
+
+    Returns the samples of :func:`_sample` and the drive torques (None without a dynamics model).
+    """
     scale = 1.0
     for _ in range(12):
         fit = _sample(joint_path, timing, scale, rate_hz)
@@ -663,8 +761,13 @@ def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, wi
         if math.isfinite(max_speed):
             # toppra holds the speed limit at the grid points; this catches any excess between them
             need = max(need, float(np.max(np.linalg.norm(sample.d_position, axis=1) * s_dot)) / max_speed)
+        tau = None
+        if torque is not None:
+            tau, hold = _sample_torques(joint_path.platform, torque[0], sample, s_dot, fit[8])
+            if torque[1] is not None:
+                need = max(need, _torque_need(tau, hold, torque[1]))
         if need <= 1 + _RATIO_SLACK:
-            return fit
+            return (*fit[:8], tau)
         scale *= need * (1 + 1e-7)
     raise SolverError(f"could not stretch the timing to hold the limits at every sample (last stretch {scale:.6g})")
 
@@ -678,6 +781,8 @@ def plan_trajectory(
     max_speed: float | None = None,
     jerk_limited: bool = False,
     gridpoints: int | None = None,
+    dynamics=None,
+    torque_limit=None,
 ) -> TrajectoryResult:
     """Time a task path: fastest within the drive limits, sampled at ``rate_hz``.
 
@@ -698,6 +803,12 @@ def plan_trajectory(
     gridpoints : int, optional
         toppra grid points, uniform in s; default the graded grid of
         :func:`default_gridpoints`.
+    dynamics : DynamicsModel, optional
+        Masses and inertias (:mod:`rss_plan.dynamics`): the result carries the
+        drive torques.
+    torque_limit : array_like, shape (6,) or scalar, optional
+        Drive torque limits [N·m] (needs ``dynamics``): held at every sample;
+        the result names the binding drive.
 
     Returns
     -------
@@ -712,8 +823,9 @@ def plan_trajectory(
     SolverError
         toppra failed (its return code, explained).
     ValueError
-        A non-positive rate, speed limit or grid size, or ``jerk_limited``
-        with an infinite jerk limit.
+        A non-positive rate, speed limit or grid size, ``jerk_limited``
+        with an infinite jerk limit, a torque limit without a dynamics model,
+        or a path point whose holding torque alone exceeds the torque limit.
 
     Examples
     --------
@@ -731,6 +843,11 @@ def plan_trajectory(
         raise ValueError(f"max_speed must be positive [mm/s], got {max_speed}")
     if jerk_limited and not np.isfinite(limits.jerk).all():
         raise ValueError("jerk_limited needs a finite jerk limit for every drive, got jerk = " + str(limits.jerk.tolist()))
+    torque = None
+    if torque_limit is not None and dynamics is None:
+        raise ValueError("a torque limit needs a dynamics model (dynamics=DynamicsModel(...))")
+    if dynamics is not None:
+        torque = (dynamics, None if torque_limit is None else torque_limits(torque_limit))
     joint_path = JointPath(platform, path)
     if gridpoints is None:
         grid = default_gridpoints(joint_path)
@@ -747,17 +864,19 @@ def plan_trajectory(
             sample.s[j], sample.position[j], sample.orientation[j], leg + 1,
             "drive rate unbounded along the path (a singular pose, or a path derivative that is not finite)",
         )
-    sd = _toppra_velocities(joint_path, grid, limits, max_speed)
+    if torque is not None and torque[1] is not None:
+        _check_holding(platform, torque, sample)
+    sd = _toppra_velocities(joint_path, grid, limits, max_speed, torque if torque is not None and torque[1] is not None else None)
     base = _ConstAccelTiming(grid, sd)
     optimal = base.duration
     if jerk_limited:
         # The window trades smoothing (jerk) against lag (velocity): try a few, keep the fastest.
         widest = float(np.min(2 * limits.acceleration / limits.jerk))
-        fits = [_fit(joint_path, _SmoothedTiming(base, widest * 0.85**k), limits, rate_hz, True, max_speed) for k in range(7)]
+        fits = [_fit(joint_path, _SmoothedTiming(base, widest * 0.85**k), limits, rate_hz, True, max_speed, torque) for k in range(7)]
         fit = min(fits, key=lambda f: f[1][-1])
     else:
-        fit = _fit(joint_path, base, limits, rate_hz, False, max_speed)
-    scale, t, s, s_dot, sample, theta, omega, alpha = fit
+        fit = _fit(joint_path, base, limits, rate_hz, False, max_speed, torque)
+    scale, t, s, s_dot, sample, theta, omega, alpha, tau = fit
     speed = np.linalg.norm(sample.d_position, axis=1) * s_dot
     # Forward kinematics from a guess 1 mm and 0.01 rad off the path point, so the check is not trivial.
     back = fk(platform, theta, guess=(sample.position + 1.0, sample.orientation + 0.01))
@@ -768,6 +887,11 @@ def plan_trajectory(
         f"toppra optimum {optimal:.4f} s on {len(grid)} grid points, {t[-1] - optimal:.4f} s more (stretch {scale:.6f}); "
         f"largest path deviation {deviation:.2g} mm"
     )
+    if torque is not None and torque[1] is not None:
+        ratio = np.abs(tau) / torque[1]
+        k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        message += (f"; torque {'binds' if ratio[k, i] > 0.99 else 'does not bind'}: drive {i + 1} at t = {t[k]:.4f} s "
+                    f"(s = {s[k]:.6g}), {tau[k, i]:.4g} N·m = {100 * ratio[k, i]:.2f} % of its limit")
     logger.info(message)
     result = TrajectoryResult(
         status=status,
@@ -788,8 +912,22 @@ def plan_trajectory(
         time_scale=scale,
         max_path_deviation_mm=deviation,
         gridpoints=len(grid),
+        torque=tau,
+        torque_limit=None if torque is None else torque[1],
     )
     return result
+
+
+def _check_holding(platform: Platform, torque, sample: PathSample) -> None:
+    """Every grid point must be holdable: its static torque alone within the limit."""
+    model, limit = torque
+    zero = np.zeros((len(sample.position), 6))
+    hold = drive_torques(platform, model, sample.position, sample.orientation, zero, zero)
+    ratio = np.abs(hold) / limit
+    if (ratio >= 1).any():
+        k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        raise ValueError(f"the holding torque of drive {i + 1} at s = {sample.s[k]:.6g} is {hold[k, i]:.4g} N·m, "
+                         f"{100 * ratio[k, i]:.1f} % of its limit {limit[i]:.4g} N·m: no timing can hold the limit there")
 
 
 def plan_problem(problem, *, jerk_limited: bool = False, max_speed: float | None = None, gridpoints: int | None = None) -> TrajectoryResult:
@@ -800,7 +938,8 @@ def plan_problem(problem, *, jerk_limited: bool = False, max_speed: float | None
     problem : Problem
     jerk_limited, max_speed, gridpoints
         As for :func:`plan_trajectory` (``max_speed`` defaults to the path's
-        ``max_speed_mm_s``).
+        ``max_speed_mm_s``). The problem's ``[dynamics]`` and ``[limits]
+        torque`` are passed on.
 
     Returns
     -------
@@ -828,4 +967,6 @@ def plan_problem(problem, *, jerk_limited: bool = False, max_speed: float | None
         max_speed=max_speed,
         jerk_limited=jerk_limited,
         gridpoints=gridpoints,
+        dynamics=getattr(problem, "dynamics", None),
+        torque_limit=getattr(problem, "torque_limit", None),
     )

@@ -22,6 +22,7 @@ from ..geometry import N_LEGS, MotionLimits, Platform
 from ..paths import TaskPath
 from ..planning.repair.spec import POSE_COORDINATES, RepairSpec
 from ._tables import TableReader as _Table
+from .dynamics import dynamics_from_table, torque_limit_from_limits
 from .path import path_from_table
 
 if sys.version_info >= (3, 11):
@@ -130,6 +131,10 @@ class Problem:
         The other sections (defaults where the file has none).
     source : Path or None
         The file read; relative paths in it are relative to its folder.
+    dynamics : DynamicsModel or None
+        The ``[dynamics]`` table (:mod:`rss_plan.problem.dynamics`), None without one.
+    torque_limit : ndarray, shape (6,), or None
+        ``[limits] torque`` (or ``torque_kgcm``) in N·m, None without one.
     """
 
     platform: Platform
@@ -141,6 +146,8 @@ class Problem:
     repair: RepairSpec
     stream: StreamSpec
     source: Path | None = None
+    dynamics: object = None
+    torque_limit: np.ndarray | None = None
 
     @property
     def name(self) -> str:
@@ -181,7 +188,7 @@ def _platform(data, source: str, theta_range) -> Platform:
     return platform
 
 
-def _limits(t: _Table) -> tuple[MotionLimits, np.ndarray | None]:
+def _limits(t: _Table) -> tuple[MotionLimits, np.ndarray | None, np.ndarray | None]:
     theta_range = None
     if t.has("theta") or t.has("theta_deg"):
         lo, hi = (math.radians(v) for v in t.interval("theta_deg")) if t.has("theta_deg") else t.interval("theta")
@@ -189,11 +196,12 @@ def _limits(t: _Table) -> tuple[MotionLimits, np.ndarray | None]:
     velocity = t.numbers("velocity", (1, N_LEGS), [2.0])
     acceleration = t.numbers("acceleration", (1, N_LEGS), [20.0])
     jerk = t.numbers("jerk", (1, N_LEGS), [400.0])
+    torque = torque_limit_from_limits(t)
     t.raw("theta")
     t.raw("theta_deg")
     t.finish()
     try:
-        return MotionLimits(velocity, acceleration, jerk), theta_range
+        return MotionLimits(velocity, acceleration, jerk), theta_range, torque
     except GeometryError as exc:
         raise ProblemFileError(f"{t.source}: [limits] {exc}") from None
 
@@ -278,7 +286,7 @@ def _stream(t: _Table) -> StreamSpec:
     return spec
 
 
-_SECTIONS = ("platform", "limits", "path", "output", "workspace", "repair", "stream")
+_SECTIONS = ("platform", "limits", "path", "output", "workspace", "repair", "stream", "dynamics")
 
 
 def problem_from_dict(data: Mapping, source: str | Path | None = None) -> Problem:
@@ -310,7 +318,9 @@ def problem_from_dict(data: Mapping, source: str | Path | None = None) -> Proble
     unknown = sorted(set(data) - set(_SECTIONS))
     if unknown:
         raise ProblemFileError(f"{where}: unknown section [{unknown[0]}]; allowed: {list(_SECTIONS)}")
-    limits, theta_range = _limits(_Table(data.get("limits", {}), "limits", where))
+    limits, theta_range, torque_limit = _limits(_Table(data.get("limits", {}), "limits", where))
+    if torque_limit is not None and "dynamics" not in data:
+        raise ProblemFileError(f"{where}: [limits] torque needs a [dynamics] table (the masses the torques come from)")
     platform = _platform(data.get("platform"), where, theta_range)
     path = path_table = None
     if data.get("path") is not None:
@@ -328,6 +338,8 @@ def problem_from_dict(data: Mapping, source: str | Path | None = None) -> Proble
         repair=_repair(_Table(data.get("repair", {}), "repair", where)),
         stream=_stream(_Table(data.get("stream", {}), "stream", where)),
         source=Path(source) if source is not None else None,
+        dynamics=dynamics_from_table(data["dynamics"], where) if "dynamics" in data else None,
+        torque_limit=torque_limit,
     )
 
 
