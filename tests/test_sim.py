@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -92,8 +94,6 @@ def test_spiral_torques_agree_with_mujoco(spiral_jerk):
 
 @pytest.fixture(scope="module")
 def spiral_jerk():
-    from pathlib import Path
-
     from rss_plan.planning.timing import plan_problem
     from rss_plan.problem import load_problem
 
@@ -110,3 +110,25 @@ def test_bad_input_is_rejected():
         simulate(PLATFORM, RIG, hold(ik(PLATFORM, [0, 0, 250]).theta, [0, 0, 250], seconds=0.0))
     with pytest.raises(ValueError, match="does not assemble"):
         configuration(build(PLATFORM, RIG), [[0, 0, 400]])
+
+
+def test_cli_simulate(tmp_path, capsys):
+    import json
+
+    from rss_plan.cli import main
+    from rss_plan.io import read_trajectory_csv, write_trajectory_csv
+
+    problem = Path(__file__).resolve().parents[1] / "problems" / "payload_spiral.toml"
+    full = tmp_path / "full.csv"
+    assert main(["plan", str(problem), "--jerk", "--out", str(full)]) == 0
+    table = read_trajectory_csv(full)
+    head = TrajectoryTable(*(getattr(table, k)[:300] for k in ("t", "position", "orientation", "theta", "omega", "alpha", "torque")))
+    short = write_trajectory_csv(tmp_path / "short.csv", head)
+    capsys.readouterr()
+    assert main(["simulate", str(problem), str(short), "--json", "--plots", str(tmp_path / "figs"), "--ramp", "0.5"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "ok" and out["samples"] == 300 and out["torque_error_ratio"] < 0.02
+    assert all(Path(f).stat().st_size > 10_000 for f in out["files"]) and len(out["files"]) == 2
+    plain = Path(__file__).resolve().parents[1] / "problems" / "paper_spiral.toml"
+    assert main(["simulate", str(plain), str(short)]) == 2
+    assert "no [dynamics] table" in capsys.readouterr().err

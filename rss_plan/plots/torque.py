@@ -13,7 +13,7 @@ from matplotlib.ticker import MaxNLocator
 
 from . import plt, save
 
-__all__ = ["torque_map_figure", "torque_series_figure"]
+__all__ = ["torque_map_figure", "torque_series_figure", "simulation_figures"]
 
 _CMAP = "magma_r"
 
@@ -112,3 +112,40 @@ def torque_series_figure(t, torque, path: str | Path, *, reference=None, limit=N
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(title, fontsize=11)
     return save(fig, path)
+
+
+def simulation_figures(result, out_dir: str | Path, *, name: str = "trajectory", limit=None) -> list[Path]:
+    """Figures of a MuJoCo playback: drive torques (MuJoCo against rss_plan) and the platform tracking error.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        From :func:`rss_plan.sim.simulate`.
+    out_dir : str or Path
+    name : str
+        Prefix of the file names and title.
+    limit : array_like, shape (6,), optional
+        Torque limits to draw [N·m].
+
+    Returns
+    -------
+    list of Path
+    """
+    out_dir = Path(out_dir)
+    summary = result.summary()
+    torques = torque_series_figure(
+        result.t, result.model_torque, out_dir / f"{name}_sim_torques.png", reference=result.torque, limit=limit,
+        labels=("rss_plan inverse dynamics", "MuJoCo actuator force"),
+        title=f"{name}: drive torques, MuJoCo against rss_plan (largest difference {100 * summary['torque_error_ratio']:.2f} % "
+              f"of the {summary['peak_torque_nm']:.3f} N·m peak)",
+    )
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True, constrained_layout=True)
+    top.plot(result.t, result.position_error * 1e3, color="tab:blue")
+    top.set_ylabel("|O - O_plan| [µm]")
+    bottom.plot(result.t, np.degrees(result.orientation_error) * 3600, color="tab:green")
+    bottom.set_ylabel("orientation error [arcsec]")
+    bottom.set_xlabel("t [s]")
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{name}: platform pose in MuJoCo against the plan", fontsize=11)
+    return [torques, save(fig, out_dir / f"{name}_sim_tracking.png")]

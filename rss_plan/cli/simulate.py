@@ -1,0 +1,77 @@
+"""``rss-plan simulate``: play a planned trajectory in MuJoCo and compare it with the plan and the inverse dynamics."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+from ..io import read_trajectory_csv
+from ..problem import load_problem
+from ._common import dump_json
+
+__all__ = ["register", "ORDER"]
+
+ORDER = 45
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "simulate",
+        help="play a trajectory in MuJoCo: tracking error and drive torques against the inverse dynamics",
+        description="Build a MuJoCo model of the problem's platform with the masses of its [dynamics] table (hinged "
+        "cranks, ball-jointed rods closed onto the platform, PD drives), ramp the drives from the home pose to the "
+        "trajectory's first sample, play its (theta, omega) samples and report the platform's pose error against "
+        "the plan and MuJoCo's drive torques against rss_plan's inverse dynamics. Needs the extra rss_plan[sim] "
+        "(mujoco). Exit 0 when the simulation ran, 1 when it diverged, 2 for input errors.",
+    )
+    p.add_argument("problem", metavar="PROBLEM", help="problem file (TOML) with a [dynamics] table")
+    p.add_argument("trajectory", metavar="TRAJECTORY.csv", help="trajectory file (rss-plan plan --out)")
+    p.add_argument("--plots", metavar="DIR", help="write the figures: torques (MuJoCo and rss_plan) and the tracking error")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a text summary")
+    p.add_argument("--timestep", type=float, default=5e-5, metavar="S", help="MuJoCo time step [s] (default 5e-5)")
+    p.add_argument("--kp", type=float, default=1000.0, metavar="NM_RAD", help="drive position gain [N·m/rad] (default 1000)")
+    p.add_argument("--kv", type=float, default=3.0, metavar="NMS_RAD", help="drive velocity gain [N·m·s/rad] (default 3)")
+    p.add_argument("--ramp", type=float, default=1.0, metavar="S", help="ramp from the home pose to the first sample [s]")
+    p.set_defaults(func=_simulate)
+
+
+def _simulate(args) -> int:
+    problem = load_problem(args.problem)
+    if problem.dynamics is None:
+        print(f"rss-plan simulate: error: {args.problem}: no [dynamics] table; the simulation needs the masses "
+              "(see problems/README.md)", file=sys.stderr)
+        return 2
+    try:
+        from ..sim import simulate
+    except ImportError:
+        print("rss-plan simulate: error: MuJoCo is not installed; pip install 'rss_plan[sim]'", file=sys.stderr)
+        return 2
+    table = read_trajectory_csv(args.trajectory)
+    try:
+        result = simulate(problem.platform, problem.dynamics, table, timestep=args.timestep, kp=args.kp, kv=args.kv,
+                          ramp_s=args.ramp)
+    except ValueError as exc:
+        print(f"rss-plan simulate: error: {exc}", file=sys.stderr)
+        return 2
+    files = []
+    if args.plots:
+        from ..plots.torque import simulation_figures
+
+        files = simulation_figures(result, args.plots, name=problem.name, limit=problem.torque_limit)
+    summary = result.summary()
+    if args.json:
+        print(dump_json({**summary, "problem": str(args.problem), "trajectory": str(args.trajectory),
+                         "files": [str(f) for f in files]}))
+    else:
+        print(f"{problem.name}: {summary['samples']} samples over {summary['duration_s']:.4f} s played in MuJoCo "
+              f"after {summary['ramp_s']:g} s of ramp and settling: {summary['status']}")
+        if summary["status"] == "ok":
+            print(f"platform tracking error: largest {summary['max_position_error_mm']:.4f} mm, "
+                  f"{summary['max_orientation_error_deg']:.4f} deg")
+            print(f"drive torques: peak {summary['peak_torque_nm']:.4f} N·m (rss_plan), largest difference MuJoCo - rss_plan "
+                  f"{summary['max_torque_error_nm']:.4f} N·m = {100 * summary['torque_error_ratio']:.2f} % of the peak")
+        for f in files:
+            print(f"wrote {Path(f)}")
+    ok = summary["status"] == "ok" and math.isfinite(summary["torque_error_ratio"])
+    return 0 if ok else 1
