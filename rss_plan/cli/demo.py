@@ -73,6 +73,23 @@ def _workspace_figures(zone, out: Path) -> list[Path]:
     return [Path(f) for f in workspace_figures(zone, out)]
 
 
+def _torque_figure(out: Path):
+    """Holding torque over the paper's zone for the example payload of ``problems/payload_spiral.toml``."""
+    from ..dynamics import CrankBody, DynamicsModel, PayloadBody, RodBody, holding_torque_map, torque_limits
+    from ..geometry import Platform
+    from ..plots.torque import torque_map_figure
+
+    model = DynamicsModel(PayloadBody(2.0, [0.0, 0.0, 30.0], [0.010, 0.010, 0.018]), CrankBody(0.03, 30.0, 4e-5),
+                          RodBody(0.012, 0.5, 2.8e-5))
+    tmap = holding_torque_map(Platform.paper(), model, torque_limits(kgcm=4.5), step=2.0)
+    title = ("Holding torque of the paper's rig over its zone: 2 kg payload 30 mm above O, 30 g cranks, 12 g rods; "
+             f"limit 4.5 kg·cm (0.441 N·m); torque zone {100 * tmap.fraction_of_zone:.1f} % of the zone")
+    path = torque_map_figure(tmap, out / "paper_torque_zone.png", z=250.0, title=title)
+    line = (f"holding torque, 2 kg payload: up to {tmap.summary()['max_holding_torque_nm']:.3f} N·m over the zone; "
+            f"within 4.5 kg·cm at {100 * tmap.fraction_of_zone:.1f} % of its points (2 mm grid)")
+    return path, tmap.summary(), line
+
+
 def run_demo(out: str | Path = "rss_plan_demo") -> dict:
     """Run the demo into folder ``out``; returns the summary (also written as ``summary.json``).
 
@@ -84,7 +101,7 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
     Returns
     -------
     dict
-        ``workspace``, ``spiral`` and ``spiral_jerk_limited`` summaries and ``files``.
+        ``workspace``, ``spiral``, ``spiral_jerk_limited`` and ``torque_zone`` summaries and ``files``.
     """
     from ..plots.trajectory import plot_drive_profiles, trajectory_figures
 
@@ -123,7 +140,11 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
                             drive_limits=problem.platform.drive_limits, jerk=True, title=title)
     )
 
+    torque_path, torque_summary, torque_line = _torque_figure(out)
+    files.append(torque_path)
+
     summary = {
+        "torque_zone": torque_summary,
         "workspace": {**zone_summary, "seconds": zone_seconds},
         "spiral": {**spiral.summary(), "planning_seconds": plan_seconds},
         "spiral_jerk_limited": smooth.summary(),
@@ -137,6 +158,7 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
         f"spiral, jerk-limited: {smooth.duration:.4f} s (+{smooth.extra_duration:.4f} s), "
         f"|jerk|/limit {smooth.max_jerk_ratio:.4f}, largest path deviation {smooth.max_path_deviation_mm:.2g} mm",
         "limits: 2 rad/s, 20 rad/s^2, 400 rad/s^3 per drive; samples at 1000 Hz",
+        torque_line,
     ]
     (out / "summary.txt").write_text("\n".join(lines) + "\n", encoding="utf-8")
     files.append(out / "summary.txt")
