@@ -88,6 +88,8 @@ __all__ = [
     "drive_torques",
     "drive_torques_from_drives",
     "holding_torques",
+    "TorqueCheck",
+    "torque_check",
     "TorqueMapStatus",
     "TorqueMap",
     "holding_torque_map",
@@ -663,6 +665,85 @@ def _torques_of_drives(platform, model, pos, rot, theta, omega, alpha) -> np.nda
     drift = _kinetics(platform, model, pos, rot, theta, xi[:, :3], xi[:, 3:], zero, zero, with_torque=False)["alpha"]
     xi_rate = np.linalg.solve(jac, (alpha - drift)[..., None])[..., 0]
     return _kinetics(platform, model, pos, rot, theta, xi[:, :3], xi[:, 3:], xi_rate[:, :3], xi_rate[:, 3:])["torque"]
+
+
+@dataclass(frozen=True, eq=False)
+class TorqueCheck:
+    """Drive torques of a timed trajectory against torque limits.
+
+    Attributes
+    ----------
+    torque : ndarray, shape (n, 6)
+        Drive torques [N·m].
+    limit : ndarray, shape (6,)
+        Limits [N·m].
+    ratio : ndarray, shape (n,)
+        Worst |τ_i| / limit_i per sample.
+    drive : ndarray of int, shape (n,)
+        The drive (1-6) with that ratio.
+    """
+
+    torque: np.ndarray
+    limit: np.ndarray
+    ratio: np.ndarray
+    drive: np.ndarray
+
+    @property
+    def violations(self) -> int:
+        """Samples where some torque exceeds its limit."""
+        return int(np.count_nonzero(self.ratio > 1.0))
+
+    @property
+    def within_limits(self) -> bool:
+        """Every sample within every limit."""
+        return self.violations == 0
+
+    def summary(self, t=None) -> dict:
+        """Worst sample, its drive and the count of violating samples (``t`` [s] names the time)."""
+        k = int(np.argmax(self.ratio))
+        out = {"within_limits": self.within_limits, "violations": self.violations, "samples": len(self.ratio),
+               "max_ratio": float(self.ratio[k]), "worst_sample": k, "worst_drive": int(self.drive[k]),
+               "worst_torque_nm": float(self.torque[k, self.drive[k] - 1]), "limit_nm": self.limit.tolist()}
+        if t is not None:
+            out["worst_t"] = float(np.asarray(t)[k])
+        return out
+
+
+def torque_check(platform: Platform, model: DynamicsModel, theta, omega, alpha, limit, *, guess=None) -> TorqueCheck:
+    """Per-sample worst torque / limit of a drive trajectory.
+
+    Parameters
+    ----------
+    platform : Platform
+    model : DynamicsModel
+    theta, omega, alpha : array_like, shape (n, 6)
+        Drive angles [rad], rates [rad/s], accelerations [rad/s²].
+    limit : array_like, shape (6,) or scalar
+        Torque limits [N·m].
+    guess : tuple (positions, orientation), optional
+        As for :func:`drive_torques_from_drives`.
+
+    Returns
+    -------
+    TorqueCheck
+
+    Raises
+    ------
+    ValueError
+        As for :func:`drive_torques_from_drives` and :func:`torque_limits`.
+
+    Examples
+    --------
+    >>> p = Platform.paper()
+    >>> th = ik(p, [[0, 0, 250]] * 3).theta
+    >>> torque_check(p, DynamicsModel(PayloadBody(2.0)), th, 0 * th, 0 * th, 0.2).summary()["violations"]
+    3
+    """
+    limit = torque_limits(limit)
+    tau = drive_torques_from_drives(platform, model, theta, omega, alpha, guess=guess)
+    tau = tau.reshape(-1, N_LEGS)
+    ratios = np.abs(tau) / limit
+    return TorqueCheck(tau, limit, ratios.max(axis=1), np.argmax(ratios, axis=1) + 1)
 
 
 # ---------------------------------------------------------------------------

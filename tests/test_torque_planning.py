@@ -111,3 +111,25 @@ def test_dynamics_table_options():
     assert float(p.dynamics.rods.com_fraction[0]) == pytest.approx(0.6) and p.dynamics.rods.inertia is None
     assert p.dynamics.gravity.tolist() == [0, 0, -9.81]
     assert problem_from_dict(SPIRAL).dynamics is None
+
+
+def test_check_reports_torque_violations_of_a_timed_trajectory(tmp_path, capsys, payload_problem, unlimited):
+    import json
+
+    from rss_plan.cli import main
+
+    fast = write_trajectory_csv(tmp_path / "fast.csv", unlimited)
+    slow = write_trajectory_csv(tmp_path / "slow.csv", plan_problem(payload_problem))
+    problem = str(PROBLEMS / "payload_spiral.toml")
+    out_csv = tmp_path / "tq.csv"
+    assert main(["check", problem, "--trajectory", str(fast), "--json", "--torque-out", str(out_csv)]) == 1
+    report = json.loads(capsys.readouterr().out)
+    ratio = np.abs(unlimited.torque) / payload_problem.torque_limit
+    assert report["violations"] == int((ratio.max(1) > 1).sum()) > 0
+    assert report["worst_drive"] == int(np.unravel_index(ratio.argmax(), ratio.shape)[1]) + 1
+    assert report["max_ratio"] == pytest.approx(ratio.max(), rel=1e-6)
+    rows = np.loadtxt(out_csv, delimiter=",", skiprows=1)
+    np.testing.assert_allclose(rows[:, 7], ratio.max(1), rtol=1e-6)
+    assert main(["check", problem, "--trajectory", str(slow)]) == 0
+    assert "within the torque limits" in capsys.readouterr().out
+    assert main(["check", str(PROBLEMS / "paper_spiral.toml"), "--trajectory", str(fast)]) == 2

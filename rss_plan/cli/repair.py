@@ -25,6 +25,9 @@ def register(sub) -> None:
     )
     p.add_argument("problem", metavar="PROBLEM", help="problem file (TOML) with a [path] table")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a text summary")
+    p.add_argument("--trajectory", metavar="FILE.csv", help="instead, check the drive torques of a timed trajectory against "
+                   "[limits] torque with the masses of [dynamics]")
+    p.add_argument("--torque-out", metavar="FILE.csv", help="with --trajectory: write t, tau_1..tau_6, worst_ratio, worst_drive per sample")
     p.set_defaults(func=_check)
     p = sub.add_parser(
         "repair",
@@ -81,6 +84,10 @@ def check_summary(result) -> dict:
 
 def _check(args) -> int:
     problem = load_problem(args.problem)
+    if args.trajectory:
+        from ._torque_check import check_trajectory_torques
+
+        return check_trajectory_torques(problem, args)
     t0 = time.perf_counter()
     result = check_problem(problem)
     seconds = time.perf_counter() - t0
