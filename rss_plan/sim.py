@@ -25,7 +25,9 @@ bodies on soft constraints ring or diverge, so massless parts get
 ``MASS_FLOOR`` kg and ``INERTIA_FLOOR`` kg·m² (:func:`simulated_model` gives
 the model MuJoCo actually simulates; every comparison here uses it), and a
 rod's spin about its own axis (free in a ball-ball rod, no load, outside the
-dynamics model) gets ``INERTIA_FLOOR``.
+dynamics model) gets ``SPIN_INERTIA``: an axially symmetric rod's spin is
+decoupled and stays as it starts, so it only matters where a state is
+imposed with a spin rate (as :func:`configuration` does along a motion).
 
 Jumping the drive targets to a far pose can flip the assembly in simulation,
 so :func:`simulate` first ramps the targets from the home pose to the
@@ -50,6 +52,7 @@ __all__ = [
     "LOST_MM",
     "MASS_FLOOR",
     "INERTIA_FLOOR",
+    "SPIN_INERTIA",
     "SimModel",
     "simulated_model",
     "mjcf",
@@ -65,8 +68,10 @@ __all__ = [
 LOST_MM = 10.0
 #: Mass given to massless moving bodies [kg].
 MASS_FLOOR = 1e-3
-#: Inertia given to inertia-less moving bodies, and to each rod's spin [kg·m²].
+#: Inertia given to inertia-less moving bodies [kg·m²].
 INERTIA_FLOOR = 1e-5
+#: Inertia of each rod about its own axis [kg·m²].
+SPIN_INERTIA = 1e-9
 _M = 1e-3
 _EZ = np.array([0.0, 0.0, 1.0])
 
@@ -246,7 +251,7 @@ def mjcf(platform: Platform, model: DynamicsModel, *, timestep: float = 5e-5, kp
             f'      <body name="rod_{i + 1}" pos="0 0 {l1:.17g}" quat="{_fmt(_turn_z_to(rod_dir))}">',
             f'        <joint name="rod_ball_{i + 1}" type="ball"/>',
             f'        <inertial pos="0 0 {rods.com_fraction[i] * l2:.17g}" mass="{rod_mass:.17g}" '
-            f'diaginertia="{transverse:.17g} {transverse:.17g} {INERTIA_FLOOR:.17g}"/>',
+            f'diaginertia="{transverse:.17g} {transverse:.17g} {SPIN_INERTIA:.17g}"/>',
             f'        <geom type="capsule" fromto="0 0 0 0 0 {l2:.17g}" size="0.002" contype="0" conaffinity="0" rgba="0.7 0.7 0.7 1"/>',
             "      </body>",
             "    </body>",

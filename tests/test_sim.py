@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 pytest.importorskip("mujoco")
 
@@ -132,3 +133,49 @@ def test_cli_simulate(tmp_path, capsys):
     plain = Path(__file__).resolve().parents[1] / "problems" / "paper_spiral.toml"
     assert main(["simulate", str(plain), str(short)]) == 2
     assert "no [dynamics] table" in capsys.readouterr().err
+
+
+def test_dynamic_torques_agree_with_mujocos_equations_of_motion():
+    """No simulation: MuJoCo's M qacc + bias balanced by drive and constraint forces at exact, fast-moving states.
+
+    Velocities and accelerations of MuJoCo's coordinates come from central
+    differences of exact configurations (``configuration``), so the check
+    covers the velocity and acceleration terms independently of the PD drives.
+    """
+    import mujoco
+
+    from rss_plan.dynamics import drive_torques
+
+    sim = build(PLATFORM, RIG)
+    model, data = sim.model, mujoco.MjData(sim.model)
+    exact = simulated_model(PLATFORM, RIG)
+    rng = np.random.default_rng(3)
+    h = 1e-4
+    select = np.zeros((model.nv, 6))
+    select[sim.crank_dof, np.arange(6)] = 1.0
+    for t in rng.uniform(0, 3, 6):
+        # O on a circle at 0.3 m/s, turning about a tilted axis at up to 2 rad/s
+        ts = np.array([t - h, t, t + h])
+        w, axis = 6.0, np.array([0.3, -0.2, 0.93]) / np.linalg.norm([0.3, -0.2, 0.93])
+        pos = np.column_stack([40 * np.cos(w * ts), 40 * np.sin(w * ts), 245 + 5 * np.sin(2 * w * ts)])
+        vel = np.array([-40 * w * np.sin(w * t), 40 * w * np.cos(w * t), 10 * w * np.cos(2 * w * t)])
+        acc = np.array([-40 * w**2 * np.cos(w * t), -40 * w**2 * np.sin(w * t), -20 * w**2 * np.sin(2 * w * t)])
+        phi = 0.08 * np.sin(w * ts)
+        rot = Rotation.from_rotvec(phi[:, None] * axis).as_matrix()
+        twist = np.concatenate([vel, 0.08 * w * np.cos(w * t) * axis])
+        rate = np.concatenate([acc, -0.08 * w**2 * np.sin(w * t) * axis])
+        q = configuration(sim, pos, rot)
+        v1, v2 = np.zeros(model.nv), np.zeros(model.nv)
+        mujoco.mj_differentiatePos(model, v1, h, q[0], q[1])
+        mujoco.mj_differentiatePos(model, v2, h, q[1], q[2])
+        data.qpos[:], data.qvel[:] = q[1], 0.5 * (v1 + v2)
+        mujoco.mj_forward(model, data)
+        inertial = np.zeros(model.nv)
+        mujoco.mj_mulM(model, data, inertial, (v2 - v1) / h)
+        rows = np.flatnonzero(data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+        jac = data.efc_J[: data.nefc * model.nv].reshape(data.nefc, model.nv)[rows]
+        tau_mj = np.linalg.lstsq(np.hstack([select, jac.T]), inertial + data.qfrc_bias, rcond=None)[0][:6]
+        tau = drive_torques(PLATFORM, exact, pos[1], rot[1], twist, rate)
+        hold = holding_torques(PLATFORM, exact, pos[1], rot[1])
+        assert np.abs(tau - hold).max() > 0.05  # the motion matters
+        assert np.abs(tau_mj - tau).max() < 1e-5 * np.abs(tau - hold).max()
