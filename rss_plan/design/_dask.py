@@ -1,0 +1,126 @@
+"""The Dask executor: the only module of rss_plan that imports ``distributed``.
+
+Each design is one task, keyed by the study's fingerprint and the design id,
+so a result is taken once per design. A worker that dies (a killed process, a
+lost node) takes its running task with it; the scheduler gives the task to
+another worker (up to ``distributed.scheduler.allowed-failures`` times, 3 by
+default), and only a design that kills that many workers becomes an error row.
+At most a few tasks per worker are in flight, so an interrupted study leaves
+little work on the cluster.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Iterable, Iterator
+
+import distributed
+
+from .evaluate import Design, DesignStatus, _empty_row, evaluate_design, warm_up
+from .executors import Executor
+
+__all__ = ["DaskExecutor"]
+
+log = logging.getLogger(__name__)
+
+
+class _WarmUp(distributed.WorkerPlugin):
+    """Loads the compiled kernels on every worker that joins, before it runs a task."""
+
+    name = "rss-plan-design-warm-up"
+
+    def setup(self, worker) -> None:
+        seconds = warm_up()
+        log.info("worker %s: kernels ready in %.2f s", worker.address, seconds)
+
+
+class DaskExecutor(Executor):
+    """Evaluate designs on a Dask ``distributed`` cluster.
+
+    Parameters
+    ----------
+    address : str, optional
+        A running scheduler (``tcp://host:8786``), e.g. started with
+        ``dask scheduler`` and ``dask worker ... --nthreads 1``.
+    local_cluster : int, optional
+        Instead, start a ``distributed.LocalCluster`` of this many worker
+        processes with one thread each, its scheduler on 127.0.0.1 over tcp.
+    in_flight : int
+        Tasks kept submitted per worker.
+
+    Raises
+    ------
+    ValueError
+        Both or neither of address and local_cluster, or a worker count below 1.
+
+    Attributes
+    ----------
+    client : distributed.Client
+    cluster : distributed.LocalCluster or None
+    """
+
+    name = "dask"
+
+    def __init__(self, address: str | None = None, local_cluster: int | None = None, *, in_flight: int = 4):
+        if (address is None) == (local_cluster is None):
+            raise ValueError("give a scheduler address or a LocalCluster worker count, not both or neither")
+        self.cluster = None
+        if local_cluster is not None:
+            if isinstance(local_cluster, bool) or not isinstance(local_cluster, int) or local_cluster < 1:
+                raise ValueError(f"a LocalCluster needs at least 1 worker, got {local_cluster!r}")
+            self.cluster = distributed.LocalCluster(
+                n_workers=local_cluster, threads_per_worker=1, processes=True, host="127.0.0.1", protocol="tcp",
+                dashboard_address=None, silence_logs=logging.ERROR,
+            )
+            address = self.cluster.scheduler_address
+        self.client = distributed.Client(address)
+        self.client.register_plugin(_WarmUp())
+        self.address = address
+        self._in_flight = in_flight
+
+    @property
+    def workers(self) -> int:
+        """Workers connected now (at least 1)."""
+        return max(1, len(self.client.scheduler_info(n_workers=-1)["workers"]))
+
+    def worker_pids(self) -> dict[str, int]:
+        """Process id of each worker, by worker address."""
+        return self.client.run(os.getpid)
+
+    def map(self, study, designs: Iterable[Design]) -> Iterator[dict]:
+        todo = iter(designs)
+        prefix = f"rss-plan-design-{study.fingerprint}"
+        running = distributed.as_completed()
+        by_key = {}
+        window = self._in_flight * self.workers
+
+        def submit_more():
+            for design in todo:
+                future = self.client.submit(evaluate_design, study, design, single_thread=True,
+                                            key=f"{prefix}-{design.design_id}", pure=False)
+                by_key[future.key] = design
+                running.add(future)
+                if running.count() >= window:
+                    return
+
+        submit_more()
+        try:
+            for future in running:
+                design = by_key.pop(future.key)
+                try:
+                    row = future.result()
+                except distributed.KilledWorker as exc:
+                    row = _empty_row(study, design)
+                    row.update(status=DesignStatus.ERROR.value, reason=f"every worker that evaluated it died ({exc})")
+                future.release()
+                yield row
+                submit_more()
+        finally:
+            for future in running.futures:
+                future.cancel()
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()

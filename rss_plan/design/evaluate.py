@@ -1,0 +1,229 @@
+"""The metrics of one design: one row of a study's table.
+
+For each design (one value per Table I parameter) the row holds, besides the
+parameters, its status and the reason for it and the wall time:
+
+- ``count_o{k}``, ``volume_o{k}``: the operating zone at the study's
+  orientation k (the exact zone of :mod:`rss_plan.workspace` on the study's
+  ``[workspace]`` grid, ``count * step^3`` [mm^3]); ``count_all``,
+  ``volume_all``: the grid points reachable at every orientation (the
+  intersection of the masks on the same grid);
+- dexterity over a seeded subsample of the ``count_all`` points (seeded by the
+  study's seed and the design id, so every executor draws the same points),
+  at every orientation: ``condition_median`` and ``condition_p95`` of the
+  Jacobian's condition number (:func:`rss_plan.jacobian`, angular columns
+  scaled by the characteristic length), ``crank_rod_margin_min`` [rad] and
+  ``platform_margin_min`` (smallest singularity margins), and
+  ``dexterity_samples`` (poses evaluated);
+- with a task path: ``path_feasible``, ``path_limit_margin`` [rad] and
+  ``path_closure_margin`` [mm], the smallest margins of
+  :func:`rss_plan.feasibility.check_path` along the whole path, with the
+  margins and resolution of the study's ``[repair]`` table.
+
+A holding-torque metric needs a dynamics model, which rss_plan does not have
+yet; it is left out rather than estimated.
+
+A design that cannot be built, breaks a derived constraint, reaches no common
+point, or whose evaluation raises, is still a row: its :class:`DesignStatus`
+and reason say why, its metrics are missing (NaN).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import logging
+import time
+from typing import NamedTuple
+
+import numpy as np
+
+from .. import GeometryError, Platform, jacobian
+from ..feasibility import check_problem
+from ..workspace import workspace as operating_zone
+from .space import PARAMETERS
+
+__all__ = ["DesignStatus", "Design", "Column", "columns", "evaluate_design", "warm_up"]
+
+log = logging.getLogger(__name__)
+
+
+class DesignStatus(enum.Enum):
+    """Outcome of one design's evaluation."""
+
+    OK = "ok"
+    EMPTY = "empty"  # no grid point is reachable at every orientation
+    CONSTRAINT = "constraint"  # breaks a derived constraint of the space
+    GEOMETRY = "geometry"  # Platform.from_parameters refuses the parameters
+    ERROR = "error"  # the evaluation raised; the reason holds the exception
+
+
+class Design(NamedTuple):
+    """One design of a study: its id, parameter values and generation (NSGA-II; 0 for sweeps)."""
+
+    design_id: int
+    parameters: tuple[float, ...]
+    generation: int = 0
+
+
+class Column(NamedTuple):
+    """A column of the study table: name, kind (``int``, ``float``, ``bool``, ``str``) and unit."""
+
+    name: str
+    kind: str
+    unit: str = ""
+
+
+def columns(study) -> list[Column]:
+    """The columns of a study's table, in order.
+
+    Parameters
+    ----------
+    study : Study
+
+    Returns
+    -------
+    list of Column
+
+    Examples
+    --------
+    >>> from rss_plan.design.study import study_from_dict
+    >>> [c.name for c in columns(study_from_dict({"design": {}}))][:5]
+    ['design_id', 'generation', 'status', 'reason', 'seconds']
+    """
+    out = [Column("design_id", "int"), Column("generation", "int"), Column("status", "str"), Column("reason", "str"),
+           Column("seconds", "float", "s")]
+    out += [Column(p, "float", "rad" if p.startswith("phi") else "mm") for p in PARAMETERS]
+    for k in range(len(study.orientations)):
+        out += [Column(f"count_o{k}", "int"), Column(f"volume_o{k}", "float", "mm^3")]
+    out += [Column("count_all", "int"), Column("volume_all", "float", "mm^3"),
+            Column("dexterity_samples", "int"), Column("condition_median", "float"), Column("condition_p95", "float"),
+            Column("crank_rod_margin_min", "float", "rad"), Column("platform_margin_min", "float")]
+    if study.has_path:
+        out += [Column("path_feasible", "bool"), Column("path_limit_margin", "float", "rad"),
+                Column("path_closure_margin", "float", "mm")]
+    return out
+
+
+def _empty_row(study, design: Design) -> dict:
+    row = {c.name: (None if c.kind in ("int", "bool") else np.nan if c.kind == "float" else "") for c in columns(study)}
+    row.update(design_id=int(design.design_id), generation=int(design.generation), status=DesignStatus.OK.value)
+    row.update({p: float(v) for p, v in zip(PARAMETERS, design.parameters)})
+    return row
+
+
+def evaluate_design(study, design: Design, *, single_thread: bool = False) -> dict:
+    """Evaluate one design of a study: its row of the table.
+
+    Parameters
+    ----------
+    study : Study
+    design : Design
+    single_thread : bool
+        Run the compiled kernels on one thread (as a worker of a pool does,
+        one worker per core).
+
+    Returns
+    -------
+    dict
+        Column name to value (see :func:`columns`); ``None`` or NaN where a
+        metric was not computed.
+
+    Examples
+    --------
+    >>> from rss_plan.design.study import study_from_dict
+    >>> from rss_plan.design.space import paper_design
+    >>> s = study_from_dict({"design": {"dexterity_points": 20},
+    ...                      "workspace": {"x": [-20, 20], "y": [-20, 20], "z": [230, 270], "step": 10.0}})
+    >>> row = evaluate_design(s, Design(0, tuple(paper_design())))
+    >>> row["status"], row["count_all"], row["volume_all"]
+    ('ok', 125, 125000.0)
+    >>> evaluate_design(s, Design(1, (170, 160, 0.5, 0.2, 45, 15, 68, 60)))["reason"]
+    'rod l2 = 60 mm is not longer than crank l1 = 68 mm'
+    """
+    t0 = time.perf_counter()
+    row = _empty_row(study, design)
+    if single_thread:
+        _one_thread()
+    try:
+        _measure(study, design, row)
+    except Exception as exc:  # a design whose evaluation fails is a row, never a crashed study
+        log.warning("design %d: evaluation failed: %s", design.design_id, exc, exc_info=True)
+        row.update(status=DesignStatus.ERROR.value, reason=f"{type(exc).__name__}: {exc}")
+    row["seconds"] = time.perf_counter() - t0
+    return row
+
+
+def _measure(study, design: Design, row: dict) -> None:
+    params = dict(zip(PARAMETERS, (float(v) for v in design.parameters)))
+    try:
+        platform = Platform.from_parameters(**params, drive_limits=study.drive_limits, name=f"design {design.design_id}")
+    except GeometryError as exc:
+        row.update(status=DesignStatus.GEOMETRY.value, reason=str(exc))
+        return
+    violations = study.space.constraints.check(platform)
+    if violations:
+        row.update(status=DesignStatus.CONSTRAINT.value, reason="; ".join(v.message for v in violations))
+        return
+    grid = study.problem.workspace
+    common = None
+    for k, orientation in enumerate(study.orientations):
+        zone = operating_zone(platform, grid.x, grid.y, grid.z, grid.step, orientation, refine=False)
+        row[f"count_o{k}"], row[f"volume_o{k}"] = zone.count, zone.volume
+        common = zone.mask if common is None else common & zone.mask
+    count = int(np.count_nonzero(common))
+    row.update(count_all=count, volume_all=count * grid.step**3)
+    if study.has_path:
+        check = check_problem(dataclasses.replace(study.problem, platform=platform))
+        row.update(path_feasible=bool(check.feasible), path_limit_margin=float(check.limit.value),
+                   path_closure_margin=float(check.closure.value))
+    if count == 0:
+        row.update(status=DesignStatus.EMPTY.value, reason="no grid point is reachable at every orientation of the study")
+        row["dexterity_samples"] = 0
+        return
+    rng = np.random.default_rng([study.seed, int(design.design_id)])
+    flat = rng.choice(np.flatnonzero(common), size=min(study.dexterity_points, count), replace=False)
+    i, j, k = np.unravel_index(np.sort(flat), common.shape)
+    points = np.stack([zone.x[i], zone.y[j], zone.z[k]], axis=1)
+    cond, crank, plat = [], [], []
+    for orientation in study.orientations:
+        jac = jacobian(platform, points, orientation)
+        cond.append(jac.condition)
+        crank.append(np.min(jac.crank_rod_margin, axis=-1))
+        plat.append(jac.platform_margin)
+    cond = np.concatenate(cond)
+    row.update(dexterity_samples=int(cond.size), condition_median=float(np.median(cond)),
+               condition_p95=float(np.percentile(cond, 95)), crank_rod_margin_min=float(np.min(crank)),
+               platform_margin_min=float(np.min(plat)))
+
+
+def _one_thread() -> None:
+    # numba's thread count is per calling thread: a pool worker's task thread sets its own
+    import numba
+
+    if numba.get_num_threads() != 1:
+        numba.set_num_threads(1)
+
+
+def warm_up() -> float:
+    """Load (or compile) every compiled kernel a design evaluation uses; returns the seconds it took.
+
+    Workers call it once when they start, so the first design they evaluate
+    is not slower than the others (the kernels are cached on disk by numba).
+
+    Examples
+    --------
+    >>> warm_up() >= 0.0
+    True
+    """
+    from .space import paper_design
+    from .study import study_from_dict
+
+    t0 = time.perf_counter()
+    study = study_from_dict({
+        "design": {"dexterity_points": 2},
+        "workspace": {"x": [0, 0], "y": [0, 0], "z": [250, 251], "step": 1.0},
+        "path": {"kind": "line", "start": [0, 0, 250], "end": [0, 0, 251]},
+    })
+    evaluate_design(study, Design(0, tuple(paper_design())), single_thread=True)
+    return time.perf_counter() - t0

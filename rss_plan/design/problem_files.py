@@ -1,0 +1,102 @@
+"""The best designs of a study as problem files that every ``rss-plan`` subcommand reads.
+
+A written file has ``[platform]`` with the eight Table I keys (``R, r,
+phi_b_deg, phi_mp_deg, h_b, h_mp, l1, l2``) and the study's own ``[limits]``,
+``[workspace]`` (at the study's first orientation), ``[path]`` and
+``[repair]`` tables, as the study file gave them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+
+from .space import ANGLE_PARAMETERS, PARAMETERS
+
+__all__ = ["problem_text", "write_problem"]
+
+_METRICS = ("volume_all", "condition_median", "condition_p95", "crank_rod_margin_min", "path_feasible")
+
+
+def _value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ("nan" if math.isnan(v) else ("inf" if v > 0 else "-inf"))
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + "}"
+    raise TypeError(f"cannot write {type(v).__name__} {v!r} to TOML")
+
+
+def _key(k) -> str:
+    k = str(k)
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else json.dumps(k)
+
+
+def _table(name: str, table: dict) -> list[str]:
+    return [f"[{name}]", *(f"{_key(k)} = {_value(v)}" for k, v in table.items()), ""]
+
+
+def problem_text(study, row: dict) -> str:
+    """The problem file of one study row, as TOML text.
+
+    Parameters
+    ----------
+    study : Study
+    row : dict
+        A row of the study (its parameters and metrics).
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> from rss_plan.design.study import study_from_dict
+    >>> from rss_plan.design.space import paper_design, PARAMETERS
+    >>> s = study_from_dict({"design": {}, "workspace": {"step": 2.0}})
+    >>> text = problem_text(s, {"design_id": 0, "status": "ok", **dict(zip(PARAMETERS, paper_design()))})
+    >>> "phi_b_deg = 30.0" in text.splitlines()
+    True
+    """
+    platform = {"name": f"{study.name} design {row['design_id']}"}
+    for p in PARAMETERS:
+        if p in ANGLE_PARAMETERS:
+            platform[p + "_deg"] = float(np.degrees(row[p]))
+        else:
+            platform[p] = float(row[p])
+    sections = {k: dict(v) for k, v in study.sections.items()}
+    workspace = sections.setdefault("workspace", {})
+    workspace.pop("orientation", None)
+    workspace["orientation_deg"] = [float(v) for v in np.degrees(study.orientations[0])]
+    path = sections.get("path")
+    if path is not None and isinstance(path.get("file"), str) and study.source is not None:
+        path["file"] = str((study.source.parent / path["file"]).resolve())
+    lines = [f"# design {row['design_id']} of the study {study.name!r} (fingerprint {study.fingerprint})"]
+    for m in _METRICS:
+        if m in row and row[m] is not None:
+            lines.append(f"# {m} = {row[m]}")
+    lines.append("")
+    lines += _table("platform", platform)
+    for name in ("limits", "workspace", "path", "repair"):
+        if name in sections:
+            lines += _table(name, sections[name])
+    return "\n".join(lines)
+
+
+def write_problem(study, row: dict, path: str | Path) -> Path:
+    """Write one study row as a problem file; returns its path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(problem_text(study, row), encoding="utf-8")
+    return path

@@ -1,0 +1,353 @@
+"""Study files (TOML): the design space, the sampling or optimisation, and what to measure.
+
+The schema is documented in ``problems/README.md`` ("Design studies"). A study
+file has a ``[design]`` table (with ``[design.parameters]``,
+``[design.constraints]``, ``[design.objectives]`` and ``[design.nsga2]``) and
+the problem-file sections that every design shares: ``[limits]`` (the drive
+range), ``[workspace]`` (the grid), ``[path]`` (a task path whose reach is
+measured) and ``[repair]`` (its margins and resolution). Those are read by
+:func:`rss_plan.problem.problem_from_dict`, so they mean exactly what they
+mean in a problem file. Every unknown section or key is an error naming the
+key and the file.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .._tables import TableReader
+from ..errors import ProblemFileError
+from ..problem import problem_from_dict
+from .space import ANGLE_PARAMETERS, PARAMETERS, SAMPLERS, Constraints, DesignSpace, Parameter, ParameterKind
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on 3.10 only
+    import tomli as tomllib
+
+__all__ = ["Objective", "Study", "METHODS", "METRICS", "load_study", "study_from_dict"]
+
+#: Study methods: the sweeps of :data:`rss_plan.design.space.SAMPLERS` and NSGA-II.
+METHODS = (*SAMPLERS, "nsga2")
+#: Metrics that can be objectives (see :mod:`rss_plan.design.evaluate` for units).
+METRICS = ("volume_all", "volume_level", "condition_median", "condition_p95", "crank_rod_margin_min",
+           "platform_margin_min", "path_limit_margin", "path_closure_margin")
+_SECTIONS = ("design", "limits", "workspace", "path", "repair")
+_SENSES = ("min", "max")
+
+
+@dataclass(frozen=True)
+class Objective:
+    """One objective of a study: a metric column and whether to minimise or maximise it."""
+
+    metric: str
+    sense: str
+
+    @property
+    def sign(self) -> float:
+        """+1 to minimise, -1 to maximise (the optimiser minimises ``sign * value``)."""
+        return 1.0 if self.sense == "min" else -1.0
+
+
+@dataclass(frozen=True, eq=False)
+class Study:
+    """A parsed study file.
+
+    Attributes
+    ----------
+    name : str
+    space : DesignSpace
+    method : str
+        One of :data:`METHODS`.
+    samples : int
+        Designs of an ``lhs`` or ``sobol`` sweep.
+    levels : int
+        Values per range of a ``grid`` sweep.
+    seed : int
+        Seed of the sampler, the optimiser and the dexterity subsample.
+    baseline : bool
+        Evaluate the paper's Table I geometry as design 0 (the others follow).
+    orientations : ndarray, shape (k, 3)
+        Roll, pitch, yaw of each orientation of the study [rad]; the first is
+        the "level" one.
+    dexterity_points : int
+        Zone points (seeded subsample of the zone reachable at every
+        orientation) where the Jacobian is evaluated, at each orientation.
+    objectives : tuple of Objective
+        What the Pareto front and the optimiser rank by (at least two).
+    population, generations : int
+        NSGA-II population size and generations.
+    best : int
+        How many designs of the front to write as problem files.
+    scheduler : str or None
+        Address of a Dask scheduler to run on.
+    sections : dict
+        The shared problem-file sections (``limits``, ``workspace``, ``path``,
+        ``repair``) as read.
+    source : Path or None
+        The file read.
+    """
+
+    name: str
+    space: DesignSpace
+    method: str = "lhs"
+    samples: int = 16
+    levels: int = 3
+    seed: int = 0
+    baseline: bool = True
+    orientations: np.ndarray = field(default_factory=lambda: np.zeros((1, 3)))
+    dexterity_points: int = 200
+    objectives: tuple[Objective, ...] = (Objective("volume_all", "max"), Objective("condition_p95", "min"))
+    population: int = 16
+    generations: int = 5
+    best: int = 3
+    scheduler: str | None = None
+    sections: dict = field(default_factory=dict)
+    source: Path | None = None
+
+    def __post_init__(self) -> None:
+        o = np.array(self.orientations, dtype=float).reshape(-1, 3)
+        o.setflags(write=False)
+        object.__setattr__(self, "orientations", o)
+        object.__setattr__(self, "sections", copy.deepcopy(dict(self.sections)))
+        problem = problem_from_dict(self.sections, self.source)  # validates the shared sections
+        object.__setattr__(self, "_problem", problem)
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.pop("_problem")  # its [path] is a read-only mapping proxy; rebuilt on unpickling
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        object.__setattr__(self, "_problem", problem_from_dict(self.sections, self.source))
+
+    @property
+    def problem(self):
+        """The shared sections as a :class:`rss_plan.problem.Problem` (its platform is the paper's)."""
+        return self._problem
+
+    @property
+    def drive_limits(self) -> np.ndarray:
+        """Drive range of every design, shape (6, 2) [rad]."""
+        return self._problem.platform.drive_limits
+
+    @property
+    def has_path(self) -> bool:
+        return self._problem.path is not None
+
+    @property
+    def fingerprint(self) -> str:
+        """A hash of everything that decides the study's rows (not the scheduler or ``best``)."""
+        content = {
+            "space": [[p.name, p.kind.value, list(p.values)] for p in self.space.parameters],
+            "constraints": [self.space.constraints.rod_longer_than_crank, self.space.constraints.min_base_joint_gap,
+                            self.space.constraints.min_platform_joint_gap],
+            "method": self.method, "samples": self.samples, "levels": self.levels, "seed": self.seed,
+            "baseline": self.baseline, "orientations": self.orientations.tolist(),
+            "dexterity_points": self.dexterity_points, "objectives": [[o.metric, o.sense] for o in self.objectives],
+            "population": self.population, "generations": self.generations, "sections": self.sections,
+        }
+        return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def _parameter(t: TableReader, key: str) -> Parameter:
+    name = key.removesuffix("_deg")
+    scale = math.pi / 180.0 if key.endswith("_deg") else 1.0
+    value = t.raw(key)
+    if isinstance(value, bool):
+        raise t.error(key, f"must be a number, a range [lo, hi] or {{values = [...]}}, got {value!r}")
+    if isinstance(value, (int, float)):
+        kind, values = ParameterKind.FIXED, [value]
+    elif isinstance(value, list):
+        kind, values = ParameterKind.RANGE, value
+        lo_hi = t.interval(key)
+        if not lo_hi[0] < lo_hi[1]:
+            raise t.error(key, f"a range needs lo < hi, got {list(lo_hi)}")
+    elif isinstance(value, dict):
+        inner = TableReader(value, f"{t.name}.{key}", t.source)
+        values = inner.raw("values")
+        inner.finish()
+        if not isinstance(values, list) or not values or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+            raise inner.error("values", f"must be a non-empty list of numbers, got {values!r}")
+        kind = ParameterKind.CHOICE
+    else:
+        raise t.error(key, f"must be a number, a range [lo, hi] or {{values = [...]}}, got {value!r}")
+    values = [float(v) * scale for v in values]
+    if not all(math.isfinite(v) for v in values):
+        raise t.error(key, f"values must be finite, got {value!r}")
+    return Parameter(name, kind, tuple(values))
+
+
+def _parameters(t: TableReader) -> dict[str, Parameter]:
+    out = {}
+    for key in list(t.data):
+        name = key.removesuffix("_deg")
+        if name not in PARAMETERS or (key.endswith("_deg") and name not in ANGLE_PARAMETERS):
+            continue  # left for finish() to name
+        if name in ANGLE_PARAMETERS and not key.endswith("_deg"):
+            raise t.error(key, f"give the angle in degrees as {name}_deg")
+        out[name] = _parameter(t, key)
+    t.finish()
+    return out
+
+
+def _constraints(t: TableReader) -> Constraints:
+    c = Constraints(
+        rod_longer_than_crank=t.boolean("rod_longer_than_crank", True),
+        min_base_joint_gap=t.number("min_base_joint_gap", 10.0, nonnegative=True),
+        min_platform_joint_gap=t.number("min_platform_joint_gap", 10.0, nonnegative=True),
+    )
+    t.finish()
+    return c
+
+
+def _objectives(t: TableReader) -> tuple[Objective, ...]:
+    out = []
+    for key in list(t.data):
+        if key not in METRICS:
+            raise t.error(key, f"unknown metric; objectives can be: {list(METRICS)}")
+        out.append(Objective(key, t.string(key, choices=_SENSES)))
+    t.finish()
+    return tuple(out)
+
+
+def _integer(t: TableReader, key: str, default: int, lowest: int) -> int:
+    value = t.raw(key, default)
+    if isinstance(value, bool) or not isinstance(value, int) or value < lowest:
+        raise t.error(key, f"must be an integer >= {lowest}, got {value!r}")
+    return value
+
+
+def study_from_dict(data, source: str | Path | None = None) -> Study:
+    """Build a :class:`Study` from a parsed study file.
+
+    Parameters
+    ----------
+    data : mapping
+        The parsed TOML document.
+    source : str or Path, optional
+        The file it came from, for messages and relative paths.
+
+    Returns
+    -------
+    Study
+
+    Raises
+    ------
+    ProblemFileError
+        An unknown section or key (named, with the file), a wrong type, an
+        invalid value, fewer than two objectives, or an objective on the task
+        path when the study has no ``[path]``.
+
+    Examples
+    --------
+    >>> s = study_from_dict({"design": {"method": "grid", "levels": 2, "parameters": {"l2": [160, 176]}}})
+    >>> s.space.free_names, s.objectives[0].metric
+    (('l2',), 'volume_all')
+    >>> study_from_dict({"design": {"sample": 4}}, "s.toml")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    rss_plan.errors.ProblemFileError: s.toml: [design] sample: unknown key; allowed here: [...]
+    """
+    where = str(source) if source is not None else "<study>"
+    unknown = sorted(set(data) - set(_SECTIONS))
+    if unknown:
+        raise ProblemFileError(f"{where}: unknown section [{unknown[0]}]; allowed: {list(_SECTIONS)}")
+    if "design" not in data:
+        raise ProblemFileError(f"{where}: a study needs a [design] table (see problems/README.md)")
+    t = TableReader(data["design"], "design", where)
+    name = t.string("name", Path(source).stem if source is not None else "study")
+    method = t.string("method", "lhs", choices=METHODS)
+    space = DesignSpace(_parameters(TableReader(t.raw("parameters", {}), "design.parameters", where)),
+                        _constraints(TableReader(t.raw("constraints", {}), "design.constraints", where)))
+    objectives = _objectives(TableReader(t.raw("objectives", {"volume_all": "max", "condition_p95": "min"}),
+                                         "design.objectives", where))
+    if len(objectives) < 2:
+        raise t.error("objectives", f"a study needs at least two objectives for its Pareto front, got {len(objectives)}")
+    nsga = TableReader(t.raw("nsga2", {}), "design.nsga2", where)
+    population = _integer(nsga, "population", 16, 4)
+    generations = _integer(nsga, "generations", 5, 1)
+    nsga.finish()
+    samples = _integer(t, "samples", 16, 1)
+    if method == "sobol" and samples & (samples - 1):
+        raise t.error("samples", f"a Sobol sweep needs a power of 2 designs (its balance properties), got {samples}")
+    levels = _integer(t, "levels", 3, 2)
+    workspace = data.get("workspace", {})
+    t.raw("orientations_deg")
+    if t.has("orientations_deg"):
+        if isinstance(workspace, dict) and ("orientation_deg" in workspace or "orientation" in workspace):
+            raise t.error("orientations_deg", "give the study's orientations here or [workspace] orientation_deg, not both")
+        rows = t.raw("orientations_deg")
+        if not isinstance(rows, list) or not rows:
+            raise t.error("orientations_deg", f"must be a list of [roll, pitch, yaw] in degrees, got {rows!r}")
+        orientations = np.radians([TableReader({"o": r}, "design", where).numbers("o", 3) for r in rows])
+        if not np.isfinite(orientations).all():
+            raise t.error("orientations_deg", f"must be finite, got {rows!r}")
+    else:
+        orientations = None
+    scheduler = t.raw("scheduler")
+    if scheduler is not None and not isinstance(scheduler, str):
+        raise t.error("scheduler", f"must be an address such as 'tcp://host:8786', got {scheduler!r}")
+    sections = {k: data[k] for k in _SECTIONS[1:] if k in data}
+    if orientations is None:
+        orientations = problem_from_dict(sections, source).workspace.orientation[None, :]
+    study = dict(
+        name=name, space=space, method=method, samples=samples, levels=levels,
+        seed=_integer(t, "seed", 0, 0), baseline=t.boolean("baseline", True),
+        dexterity_points=_integer(t, "dexterity_points", 200, 1), objectives=objectives,
+        population=population, generations=generations, best=_integer(t, "best", 3, 0), scheduler=scheduler,
+        sections=sections, orientations=orientations,
+        source=Path(source) if source is not None else None,
+    )
+    t.finish()
+    result = Study(**study)
+    if not result.has_path and any(o.metric.startswith("path_") for o in objectives):
+        raise t.error("objectives", "an objective on the task path needs a [path] table")
+    return result
+
+
+def load_study(path: str | Path) -> Study:
+    """Read a study file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A TOML file.
+
+    Returns
+    -------
+    Study
+
+    Raises
+    ------
+    ProblemFileError
+        A missing or unreadable file, TOML syntax errors, or any schema error.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "s.toml"
+    >>> _ = f.write_text('[design]\\nmethod = "sobol"\\nsamples = 8\\n[design.parameters]\\nl1 = [60, 76]\\n')
+    >>> load_study(f).name
+    's'
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ProblemFileError(f"{path}: cannot read study file ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ProblemFileError(f"{path}: not valid TOML: {exc}") from None
+    return study_from_dict(data, path)
