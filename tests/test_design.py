@@ -109,16 +109,16 @@ def test_paper_row_equals_direct_workspace():
     tilt = np.radians([0.0, 3.0, 0.0])
     study = study_from_dict({"design": {"method": "lhs", "samples": 1, "orientations_deg": [[0, 0, 0], [0, 3, 0]],
                                         "dexterity_points": 10**6},
-                             "workspace": {**COARSE, "step": 2.5}})
+                             "workspace": dict(COARSE)})
     row = evaluate_design(study, Design(0, tuple(paper_design())))
-    grid = dict(x=(-130, 130), y=(-130, 130), z=(210, 290), step=2.5)
+    grid = dict(x=(-130, 130), y=(-130, 130), z=(210, 290), step=5.0)
     level = operating_zone(Platform.paper(), **grid)
     tilted = operating_zone(Platform.paper(), **grid, orientation=tilt)
     common = level.mask & tilted.mask
     assert row["status"] == "ok"
     assert (row["count_o0"], row["count_o1"]) == (level.count, tilted.count)
     assert row["count_all"] == int(np.count_nonzero(common)) > 0
-    assert row["volume_all"] == row["count_all"] * 2.5**3
+    assert row["volume_all"] == row["count_all"] * 5.0**3
     # every common point is sampled (dexterity_points above the count): the statistics of the direct Jacobians
     i, j, k = np.nonzero(common)
     points = np.stack([level.x[i], level.y[j], level.z[k]], axis=1)

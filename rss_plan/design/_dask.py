@@ -1,7 +1,8 @@
 """The Dask executor: the only module of rss_plan that imports ``distributed``.
 
-Each design is one task, keyed by the study's fingerprint and the design id,
-so a result is taken once per design. A worker that dies (a killed process, a
+Each task evaluates a few consecutive designs (as many as take about a
+quarter of a second, from the times measured so far), keyed by the study's
+fingerprint and its first design id, so a result is taken once per design. A worker that dies (a killed process, a
 lost node) takes its running task with it; the scheduler gives the task to
 another worker (up to ``distributed.scheduler.allowed-failures`` times, 3 by
 default), and only a design that kills that many workers becomes an error row.
@@ -11,6 +12,7 @@ little work on the cluster.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import os
 from collections.abc import Iterable, Iterator
@@ -23,6 +25,16 @@ from .executors import Executor
 __all__ = ["DaskExecutor"]
 
 log = logging.getLogger(__name__)
+
+
+#: Designs per task are chosen so that a task takes about this long [s] (Dask's own cost
+#: per task is a few ms; one design of a coarse grid can take less).
+_TASK_SECONDS = 0.25
+_MOST_PER_TASK = 64
+
+
+def _evaluate_chunk(study, chunk: list[Design]) -> list[dict]:
+    return [evaluate_design(study, design, single_thread=True) for design in chunk]
 
 
 class _WarmUp(distributed.WorkerPlugin):
@@ -47,7 +59,7 @@ class DaskExecutor(Executor):
         Instead, start a ``distributed.LocalCluster`` of this many worker
         processes with one thread each, its scheduler on 127.0.0.1 over tcp.
     in_flight : int
-        Tasks kept submitted per worker.
+        Tasks kept submitted per worker (each of one or more designs).
 
     Raises
     ------
@@ -62,7 +74,7 @@ class DaskExecutor(Executor):
 
     name = "dask"
 
-    def __init__(self, address: str | None = None, local_cluster: int | None = None, *, in_flight: int = 4):
+    def __init__(self, address: str | None = None, local_cluster: int | None = None, *, in_flight: int = 3):
         if (address is None) == (local_cluster is None):
             raise ValueError("give a scheduler address or a LocalCluster worker count, not both or neither")
         self.cluster = None
@@ -89,32 +101,48 @@ class DaskExecutor(Executor):
         return self.client.run(os.getpid)
 
     def map(self, study, designs: Iterable[Design]) -> Iterator[dict]:
+        designs = list(designs)
         todo = iter(designs)
+        left = len(designs)
         prefix = f"rss-plan-design-{study.fingerprint}"
-        running = distributed.as_completed()
-        by_key = {}
-        window = self._in_flight * self.workers
+        running = distributed.as_completed(with_results=True, raise_errors=False)  # results gathered in the background
+        by_key: dict[str, list[Design]] = {}
+        workers = self.workers  # asks the scheduler: once per map
+        window = self._in_flight * workers
+        per_design = None  # running mean of the evaluation time [s], for the chunk size
 
         def submit_more():
-            for design in todo:
-                future = self.client.submit(evaluate_design, study, design, single_thread=True,
-                                            key=f"{prefix}-{design.design_id}", pure=False)
-                by_key[future.key] = design
-                running.add(future)
-                if running.count() >= window:
+            nonlocal left
+            while running.count() < window:
+                size = 1 if per_design is None else int(min(_MOST_PER_TASK, max(1, _TASK_SECONDS / max(per_design, 1e-6))))
+                size = min(size, max(1, left // (2 * workers)))  # the last tasks stay small, so workers finish together
+                chunk = list(itertools.islice(todo, size))
+                if not chunk:
                     return
+                left -= len(chunk)
+                key = f"{prefix}-{chunk[0].design_id}+{len(chunk)}"
+                by_key[key] = chunk
+                running.add(self.client.submit(_evaluate_chunk, study, chunk, key=key, pure=False))
 
         submit_more()
         try:
-            for future in running:
-                design = by_key.pop(future.key)
-                try:
-                    row = future.result()
-                except distributed.KilledWorker as exc:
-                    row = _empty_row(study, design)
-                    row.update(status=DesignStatus.ERROR.value, reason=f"every worker that evaluated it died ({exc})")
+            for future, rows in running:
+                chunk = by_key.pop(future.key)
+                if future.status == "error":
+                    exc = future.exception()
+                    if not isinstance(exc, distributed.KilledWorker):
+                        raise exc
+                    rows = []
+                    for design in chunk:
+                        row = _empty_row(study, design)
+                        row.update(status=DesignStatus.ERROR.value, reason=f"every worker that evaluated it died ({exc})")
+                        rows.append(row)
                 future.release()
-                yield row
+                seconds = [r["seconds"] for r in rows if r["seconds"] == r["seconds"]]
+                if seconds:
+                    mean = sum(seconds) / len(seconds)
+                    per_design = mean if per_design is None else 0.7 * per_design + 0.3 * mean
+                yield from rows
                 submit_more()
         finally:
             for future in running.futures:

@@ -121,14 +121,11 @@ class Study:
         problem = problem_from_dict(self.sections, self.source)  # validates the shared sections
         object.__setattr__(self, "_problem", problem)
 
-    def __getstate__(self):
-        state = dict(self.__dict__)
-        state.pop("_problem")  # its [path] is a read-only mapping proxy; rebuilt on unpickling
-        return state
-
-    def __setstate__(self, state):
-        self.__dict__.update(state)
-        object.__setattr__(self, "_problem", problem_from_dict(self.sections, self.source))
+    def __reduce__(self):
+        # Sent with every task: a worker rebuilds a study once and reuses it for the
+        # tasks that follow (its [path] is a read-only mapping proxy, rebuilt here).
+        state = {k: v for k, v in self.__dict__.items() if k != "_problem"}
+        return _unpickle_study, (f"{self.fingerprint} {self.name} {self.source} {self.best} {self.scheduler}", state)
 
     @property
     def problem(self):
@@ -157,6 +154,18 @@ class Study:
             "population": self.population, "generations": self.generations, "sections": self.sections,
         }
         return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+_UNPICKLED: dict[str, Study] = {}
+
+
+def _unpickle_study(key: str, state: dict) -> Study:
+    study = _UNPICKLED.get(key)
+    if study is None:
+        study = Study(**state)
+        _UNPICKLED.clear()  # one study at a time is the common case; keep memory flat
+        _UNPICKLED[key] = study
+    return study
 
 
 def _parameter(t: TableReader, key: str) -> Parameter:
