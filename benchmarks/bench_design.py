@@ -40,38 +40,48 @@ def _study(samples: int, seed: int, cheap: bool = False):
     })
 
 
-def _rate(study, executor=None) -> float:
+def _rate(study, executor=None) -> tuple[float, float]:
+    """Designs per second of wall time, and the mean evaluation time of a design [s] (from its row)."""
     t0 = time.perf_counter()
     result = run_study(study, executor=executor)
-    return len(result.rows) / (time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    return len(result.rows) / wall, sum(r["seconds"] for r in result.rows) / len(result.rows)
+
+
+def _one_thread_rate(study) -> float:
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        return _rate(study)[0]
+    finally:
+        numba.set_num_threads(threads)
 
 
 def run(quick: bool = False) -> list[Row]:
-    n = 16 if quick else 64
-    warm = _study(2, 0)
-    run_study(warm)  # compile / load the kernels here
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)
-    one_core = _rate(_study(n, 1))
-    numba.set_num_threads(threads)
-    in_process = _rate(_study(n, 1))
+    n, rounds, cheap_n = (16, 1, 64) if quick else (64, 3, 256)
+    work, cheap = _study(n, 1), _study(cheap_n, 2, cheap=True)
+    run_study(_study(2, 0))  # compile / load the kernels here
+    # The rounds interleave the baseline and the cluster, and each keeps its best: the
+    # load of other work on the shared cores changes over minutes.
+    one_core, in_process, two_workers = [], [], []
     with DaskExecutor(local_cluster=2) as cluster:
-        run_study(warm, executor=cluster)
-        two_workers = _rate(_study(n, 1), cluster)
-    cheap_n = 64 if quick else 256
-    numba.set_num_threads(1)
-    cheap_local = _rate(_study(cheap_n, 2, cheap=True))
-    numba.set_num_threads(threads)
+        run_study(_study(2, 0), executor=cluster)
+        for _ in range(rounds):
+            one_core.append(_one_thread_rate(work))
+            in_process.append(_rate(work)[0])
+            two_workers.append(_rate(work, cluster)[0])
+    one_core, in_process, two_workers = max(one_core), max(in_process), max(two_workers)
     with DaskExecutor(local_cluster=1) as single:
         run_study(_study(4, 3, cheap=True), executor=single)
-        cheap_dask = _rate(_study(cheap_n, 2, cheap=True), single)
-    overhead_ms = 1e3 * (1 / cheap_dask - 1 / cheap_local)
+        local = max(_one_thread_rate(cheap) for _ in range(rounds))
+        dask_rate, dask_eval = max(_rate(cheap, single) for _ in range(rounds))
+    overhead_ms = 1e3 * (1 / dask_rate - dask_eval)
     efficiency = two_workers / (2 * one_core)
     return [
         Row("design: evaluations/s in-process, all threads", in_process, one_core, "eval/s",
-            f"vs 1 thread ({threads} numba threads)", higher_is_better=True),
+            f"vs in-process 1 thread ({numba.get_num_threads()} numba threads)", higher_is_better=True),
         Row("design: evaluations/s 2-worker LocalCluster", two_workers, one_core, "eval/s",
             f"vs in-process 1 thread; efficiency {efficiency:.2f} (target >= 0.8)", higher_is_better=True),
-        Row("design: Dask time per cheap design [ms]", 1e3 / cheap_dask, 1e3 / cheap_local, "ms",
-            f"in-process baseline; overhead {overhead_ms:.2f} ms per design"),
+        Row("design: Dask wall time per cheap design [ms]", 1e3 / dask_rate, 1e3 / local, "ms",
+            f"in-process 1 thread; Dask overhead {overhead_ms:.2f} ms per design (wall less evaluation)"),
     ]

@@ -18,7 +18,6 @@ from rss_plan.cli import main
 from rss_plan.design import (
     DaskExecutor,
     Design,
-    DesignStatus,
     ProcessExecutor,
     evaluate_design,
     load_study,
@@ -277,6 +276,7 @@ def test_nsga2_resumes_to_the_same_rows(tmp_path):
     ({"design": {"objectives": {"volume_all": "most", "condition_p95": "min"}}}, r"volume_all: must be one of"),
     ({"design": {"objectives": {"volume_all": "max"}}}, r"at least two objectives"),
     ({"design": {"objectives": {"volume_all": "max", "path_limit_margin": "max"}}}, r"needs a \[path\] table"),
+    ({"design": {"objectives": {"volume_o1": "max", "condition_p95": "min"}}}, r"volume_o1: the study has 1 orientations"),
     ({"design": {"constraints": {"min_base_joint_gap": -1.0}}}, r"min_base_joint_gap: must be >= 0"),
     ({"design": {"orientations_deg": [[0, 0, 0]]}, "workspace": {"orientation_deg": [1, 0, 0]}}, r"not both"),
     ({"design": {"orientations_deg": [[0, 0]]}}, r"must be a list of 3 numbers"),

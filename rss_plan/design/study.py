@@ -17,6 +17,7 @@ import copy
 import hashlib
 import json
 import math
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,7 +39,7 @@ __all__ = ["Objective", "Study", "METHODS", "METRICS", "load_study", "study_from
 #: Study methods: the sweeps of :data:`rss_plan.design.space.SAMPLERS` and NSGA-II.
 METHODS = (*SAMPLERS, "nsga2")
 #: Metrics that can be objectives (see :mod:`rss_plan.design.evaluate` for units).
-METRICS = ("volume_all", "volume_level", "condition_median", "condition_p95", "crank_rod_margin_min",
+METRICS = ("volume_all", "volume_o{k}", "condition_median", "condition_p95", "crank_rod_margin_min",
            "platform_margin_min", "path_limit_margin", "path_closure_margin")
 _SECTIONS = ("design", "limits", "workspace", "path", "repair")
 _SENSES = ("min", "max")
@@ -223,7 +224,7 @@ def _constraints(t: TableReader) -> Constraints:
 def _objectives(t: TableReader) -> tuple[Objective, ...]:
     out = []
     for key in list(t.data):
-        if key not in METRICS:
+        if key not in METRICS and not re.fullmatch(r"volume_o\d+", key):
             raise t.error(key, f"unknown metric; objectives can be: {list(METRICS)}")
         out.append(Objective(key, t.string(key, choices=_SENSES)))
     t.finish()
@@ -320,6 +321,9 @@ def study_from_dict(data, source: str | Path | None = None) -> Study:
     )
     t.finish()
     result = Study(**study)
+    for o in objectives:
+        if o.metric.startswith("volume_o") and int(o.metric[8:]) >= len(result.orientations):
+            raise t.error("objectives", f"{o.metric}: the study has {len(result.orientations)} orientations (volume_o0 ..)")
     if not result.has_path and any(o.metric.startswith("path_") for o in objectives):
         raise t.error("objectives", "an objective on the task path needs a [path] table")
     return result
