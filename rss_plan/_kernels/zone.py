@@ -452,3 +452,9 @@ def zone_sweep(xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, l
 def num_threads() -> int:
     """Threads the parallel zone kernels use (numba's setting)."""
     return numba.get_num_threads()
+
+
+def set_num_threads(n: int) -> None:
+    """Threads the parallel kernels use when called from this thread (numba's setting is per thread)."""
+    if numba.get_num_threads() != n:
+        numba.set_num_threads(n)

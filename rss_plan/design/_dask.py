@@ -83,7 +83,7 @@ class DaskExecutor(Executor):
                 raise ValueError(f"a LocalCluster needs at least 1 worker, got {local_cluster!r}")
             self.cluster = distributed.LocalCluster(
                 n_workers=local_cluster, threads_per_worker=1, processes=True, host="127.0.0.1", protocol="tcp",
-                dashboard_address=None, silence_logs=logging.ERROR,
+                dashboard_address=":0", silence_logs=logging.ERROR,  # any free port: no clash with a running cluster
             )
             address = self.cluster.scheduler_address
         self.client = distributed.Client(address)

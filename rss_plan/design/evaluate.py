@@ -39,6 +39,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import GeometryError, Platform, jacobian
+from .._kernels.zone import set_num_threads
 from ..feasibility import check_problem
 from ..workspace import workspace as operating_zone
 from .space import PARAMETERS
@@ -144,7 +145,7 @@ def evaluate_design(study, design: Design, *, single_thread: bool = False) -> di
     t0 = time.perf_counter()
     row = _empty_row(study, design)
     if single_thread:
-        _one_thread()
+        set_num_threads(1)  # numba's setting is per thread: a pool worker's task thread sets its own
     try:
         _measure(study, design, row)
     except Exception as exc:  # a design whose evaluation fails is a row, never a crashed study
@@ -195,14 +196,6 @@ def _measure(study, design: Design, row: dict) -> None:
     row.update(dexterity_samples=int(cond.size), condition_median=float(np.median(cond)),
                condition_p95=float(np.percentile(cond, 95)), crank_rod_margin_min=float(np.min(crank)),
                platform_margin_min=float(np.min(plat)))
-
-
-def _one_thread() -> None:
-    # numba's thread count is per calling thread: a pool worker's task thread sets its own
-    import numba
-
-    if numba.get_num_threads() != 1:
-        numba.set_num_threads(1)
 
 
 def warm_up() -> float:

@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .._tables import TableReader
 from ..errors import ProblemFileError
 from ..problem import problem_from_dict
+from ..problem._tables import TableReader
 from .space import ANGLE_PARAMETERS, PARAMETERS, SAMPLERS, Constraints, DesignSpace, Parameter, ParameterKind
 
 if sys.version_info >= (3, 11):
