@@ -241,6 +241,9 @@ def test_resume_after_interruption(reference, tmp_path):
     result = run_study(study, journal=journal, resume=True)
     assert (result.evaluated, result.reused) == (12, 5)
     same_rows(expected.rows, result.rows)
+    again = run_study(study, journal=journal, resume=True)  # the cut line is gone from the file
+    assert (again.evaluated, again.reused) == (0, 17)
+    assert len(journal.read_text().splitlines()) == 1 + 17
     other = small_study(seed=6)
     with pytest.raises(RSSPlanError, match="another study"):
         run_study(other, journal=journal, resume=True)
@@ -312,6 +315,7 @@ dexterity_points = 30
 [design.parameters]
 l1 = [58.0, 78.0]
 l2 = [150.0, 186.0]
+phi_b_deg = [24.0, 36.0]
 [workspace]
 step = 5.0
 [path]
@@ -337,7 +341,8 @@ end = [20, 0, 250]
     assert 1 <= len(summary["files"]["best"]) <= 2
     for path, design_id in zip(summary["files"]["best"], summary["best"]):
         problem = load_problem(path)
-        assert np.allclose(problem.platform.rod_lengths, rows[design_id]["l2"])
+        built = Platform.from_parameters(**{p: rows[design_id][p] for p in PARAMETERS})
+        assert np.array_equal(problem.platform.legs, built.legs)  # the same platform to the last bit
         assert main(["workspace", path, "--json", "--no-refine"]) == 0
         assert json.loads(capsys.readouterr().out)["feasible_points"] == rows[design_id]["count_o0"]
         assert main(["check", path]) in (0, 1)  # the path table came along
@@ -346,6 +351,31 @@ end = [20, 0, 250]
     assert "resume it (--resume)" in capsys.readouterr().err
     assert main([*args, "--resume"]) == 0
     assert json.loads(capsys.readouterr().out)["evaluated"] == 0
+
+
+def test_cli_on_a_scheduler_address(reference, cluster, tmp_path, capsys):
+    study_file = tmp_path / "small.toml"
+    study_file.write_text("""
+[design]
+method = "lhs"
+samples = 5
+seed = 4
+dexterity_points = 20
+[design.parameters]
+R = [150.0, 190.0]
+l2 = {values = [160.0, 168.0, 176.0]}
+[workspace]
+step = 5.0
+""")
+    out = tmp_path / "small.parquet"
+    assert main(["design", str(study_file), "--out", str(out), "--scheduler", cluster.address, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["executor"] == "dask (2 workers)"
+    from rss_plan.design.table import read_table
+
+    frame = read_table(out)
+    expected = run_study(load_study(study_file)).rows
+    assert frame["volume_all"].tolist() == [r["volume_all"] for r in expected]
+    assert frame["condition_p95"].tolist() == [r["condition_p95"] for r in expected]
 
 
 def test_shipped_study_loads():

@@ -38,6 +38,26 @@ def _value(v) -> str:
     raise TypeError(f"cannot write {type(v).__name__} {v!r} to TOML")
 
 
+def _degrees(angle: float) -> float:
+    """A degree value that the problem reader (``math.radians``) turns back into exactly ``angle`` [rad].
+
+    The shortest such value, when one lies within 32 ulps of ``degrees(angle)``;
+    every angle a study draws is ``radians`` of a degree value, so one does.
+    Otherwise (an angle given in radians elsewhere) the nearest degree value.
+    """
+    d = math.degrees(angle)
+    for digits in range(1, 18):
+        if math.radians(round(d, digits)) == angle:
+            return round(d, digits)
+    for direction in (math.inf, -math.inf):
+        candidate = d
+        for _ in range(32):
+            if math.radians(candidate) == angle:
+                return candidate
+            candidate = math.nextafter(candidate, direction)
+    return d
+
+
 def _key(k) -> str:
     k = str(k)
     return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else json.dumps(k)
@@ -72,7 +92,7 @@ def problem_text(study, row: dict) -> str:
     platform = {"name": f"{study.name} design {row['design_id']}"}
     for p in PARAMETERS:
         if p in ANGLE_PARAMETERS:
-            platform[p + "_deg"] = float(np.degrees(row[p]))
+            platform[p + "_deg"] = _degrees(float(row[p]))
         else:
             platform[p] = float(row[p])
     sections = {k: dict(v) for k, v in study.sections.items()}

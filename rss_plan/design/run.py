@@ -113,7 +113,8 @@ class Journal:
         self._file = self.path.open("a", encoding="utf-8")
 
     def _read(self, study) -> None:
-        lines = self.path.read_text(encoding="utf-8").splitlines()
+        data = self.path.read_bytes()
+        lines = data.decode("utf-8").splitlines()
         try:
             header = json.loads(lines[0])
         except (json.JSONDecodeError, IndexError):
@@ -127,14 +128,14 @@ class Journal:
             try:
                 row = json.loads(line)
             except json.JSONDecodeError:
-                if number == len(lines):  # the last line, cut by the interruption
-                    log.warning("%s: ignoring a truncated last line", self.path)
+                if number == len(lines) and not data.endswith(b"\n"):
+                    # the last line, cut by the interruption: drop it from the file too
+                    log.warning("%s: dropping a truncated last line", self.path)
+                    with self.path.open("r+b") as f:
+                        f.truncate(data.rfind(b"\n") + 1)
                     continue
                 raise RSSPlanError(f"{self.path}: line {number} is not JSON") from None
             self.rows.setdefault(int(row["design_id"]), self._restore(row))
-        if lines and not self.path.read_bytes().endswith(b"\n"):
-            with self.path.open("a", encoding="utf-8") as f:
-                f.write("\n")
 
     def _restore(self, row: dict) -> dict:
         return {k: (math.nan if v is None and self._kinds.get(k) == "float" else v) for k, v in row.items()}

@@ -64,12 +64,18 @@ class Parameter:
     kind : ParameterKind
     values : tuple of float
         ``(value,)`` when fixed, ``(lo, hi)`` for a range, the listed values
-        for a list [mm or rad].
+        for a list [mm or rad; deg when ``degrees``].
+    degrees : bool
+        The values of an angle are in degrees: designs are drawn in degrees
+        and converted with ``math.radians``, as a problem file's ``_deg`` key
+        is, so a design written back as a problem file is the same platform
+        to the last bit.
     """
 
     name: str
     kind: ParameterKind
     values: tuple[float, ...]
+    degrees: bool = False
 
     def __post_init__(self) -> None:
         if self.name not in PARAMETERS:
@@ -84,7 +90,12 @@ class Parameter:
             raise ValueError(f"{self.name}: a {self.kind.value} parameter takes {expected[self.kind]}, got {list(values)}")
         if self.kind is ParameterKind.CHOICE and not values:
             raise ValueError(f"{self.name}: a list parameter needs at least one value")
+        if self.degrees and self.name not in ANGLE_PARAMETERS:
+            raise ValueError(f"{self.name} is a length: it has no degrees")
         object.__setattr__(self, "values", values)
+
+    def _radians(self, values: np.ndarray) -> np.ndarray:
+        return np.radians(values) if self.degrees else values
 
     @property
     def free(self) -> bool:
@@ -108,18 +119,18 @@ class Parameter:
         """
         u = np.asarray(u, dtype=float)
         if self.kind is ParameterKind.FIXED:
-            return np.full(u.shape, self.values[0])
+            return self._radians(np.full(u.shape, self.values[0]))
         if self.kind is ParameterKind.RANGE:
             lo, hi = self.values
-            return lo + np.clip(u, 0.0, 1.0) * (hi - lo)
+            return self._radians(lo + np.clip(u, 0.0, 1.0) * (hi - lo))
         index = np.minimum((np.clip(u, 0.0, 1.0) * len(self.values)).astype(int), len(self.values) - 1)
-        return np.asarray(self.values)[index]
+        return self._radians(np.asarray(self.values)[index])
 
     def levels(self, n: int) -> np.ndarray:
-        """Grid levels: n evenly spaced values of a range (ends included), a list's values, or the fixed value."""
+        """Grid levels [mm or rad]: n evenly spaced values of a range (ends included), a list's values, or the fixed value."""
         if self.kind is ParameterKind.RANGE:
-            return np.linspace(self.values[0], self.values[1], n)
-        return np.asarray(self.values)
+            return self._radians(np.linspace(self.values[0], self.values[1], n))
+        return self._radians(np.asarray(self.values))
 
 
 class Violation(NamedTuple):

@@ -146,7 +146,7 @@ class Study:
     def fingerprint(self) -> str:
         """A hash of everything that decides the study's rows (not the scheduler or ``best``)."""
         content = {
-            "space": [[p.name, p.kind.value, list(p.values)] for p in self.space.parameters],
+            "space": [[p.name, p.kind.value, list(p.values), p.degrees] for p in self.space.parameters],
             "constraints": [self.space.constraints.rod_longer_than_crank, self.space.constraints.min_base_joint_gap,
                             self.space.constraints.min_platform_joint_gap],
             "method": self.method, "samples": self.samples, "levels": self.levels, "seed": self.seed,
@@ -171,7 +171,6 @@ def _unpickle_study(key: str, state: dict) -> Study:
 
 def _parameter(t: TableReader, key: str) -> Parameter:
     name = key.removesuffix("_deg")
-    scale = math.pi / 180.0 if key.endswith("_deg") else 1.0
     value = t.raw(key)
     if isinstance(value, bool):
         raise t.error(key, f"must be a number, a range [lo, hi] or {{values = [...]}}, got {value!r}")
@@ -192,10 +191,10 @@ def _parameter(t: TableReader, key: str) -> Parameter:
         kind = ParameterKind.CHOICE
     else:
         raise t.error(key, f"must be a number, a range [lo, hi] or {{values = [...]}}, got {value!r}")
-    values = [float(v) * scale for v in values]
+    values = [float(v) for v in values]
     if not all(math.isfinite(v) for v in values):
         raise t.error(key, f"values must be finite, got {value!r}")
-    return Parameter(name, kind, tuple(values))
+    return Parameter(name, kind, tuple(values), degrees=key.endswith("_deg"))
 
 
 def _parameters(t: TableReader) -> dict[str, Parameter]:

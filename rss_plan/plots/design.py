@@ -145,12 +145,15 @@ def design_figures(study, frame, front_ids, out_dir: str | Path) -> list[Path]:
     Returns
     -------
     list of Path
-        ``{name}_pareto.png`` and ``{name}_parallel.png``.
+        ``{name}_pareto.png`` and ``{name}_parallel.png``; none when no
+        design has status ok.
     """
     out_dir = Path(out_dir)
     ok = frame[frame["status"] == "ok"].reset_index(drop=True)
     objectives = [o.metric for o in study.objectives]
     ok = ok.dropna(subset=objectives).reset_index(drop=True)
+    if ok.empty:
+        return []  # no design works: nothing to draw
     ids = ok["design_id"].to_numpy()
     front = np.isin(ids, np.asarray(front_ids))
     highlight = int(np.flatnonzero(ids == 0)[0]) if study.baseline and (ids == 0).any() else None
