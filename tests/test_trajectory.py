@@ -12,7 +12,7 @@ from rss_plan import MotionLimits, Platform, ik
 from rss_plan.cli import main
 from rss_plan.errors import SolverError
 from rss_plan.io import TRAJECTORY_COLUMNS, read_trajectory_csv, write_trajectory_csv
-from rss_plan.paths import HelixPath, LinePath, TaskPath, WaypointPath
+from rss_plan.paths import BasePath, HelixPath, LinePath, WaypointPath
 from rss_plan.planning.timing import InfeasiblePathError, JointPath, TrajectoryStatus, plan_problem, plan_trajectory
 from rss_plan.problem import load_problem, problem_from_dict
 
@@ -322,9 +322,9 @@ def test_pure_rotation_with_a_speed_limit():
 
 
 def test_unbounded_drive_rate_is_named():
-    from rss_plan.paths import TaskPath
+    from rss_plan.paths import BasePath
 
-    class Kinked(TaskPath):
+    class Kinked(BasePath):
         """A line whose tangent is not finite at s = 0.5 (as a bad custom path could be)."""
 
         def _evaluate(self, s):
@@ -337,7 +337,7 @@ def test_unbounded_drive_rate_is_named():
         plan_trajectory(PAPER, Kinked(0.0, 1.0), LIMITS, gridpoints=201)
 
 
-class _Beside(TaskPath):
+class _Beside(BasePath):
     """A waypoint path through 120 points of a shipped problem's path, with its knot list
     (``waypoint_s``) just beside the interior points of the grid ``default_gridpoints`` takes
     without them (``offset`` times the grid interval after the point, before it where negative)."""
@@ -450,7 +450,7 @@ def test_grid_adapts_to_a_path_on_the_workspace_boundary(boundary_path):
     assert gaps[np.searchsorted(grid, s_near) - 1] < 0.5 * np.median(gaps) and gaps.max() > 3 * gaps.min()
 
 
-class _Bump(TaskPath):
+class _Bump(BasePath):
     """A 10 mm line with a narrow bump (gaussian, ``width`` in s) between two probe points of the grid."""
 
     def __init__(self, width: float, height: float):

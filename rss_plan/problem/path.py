@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import ProblemFileError
 from ..io import read_waypoints_csv
-from ..paths import PATH_KINDS, CirclePath, ExpressionPath, HelixPath, LinePath, TaskPath, WaypointPath
+from ..paths import PATH_KINDS, CirclePath, ExpressionError, ExpressionPath, HelixPath, LinePath, TaskPath, WaypointPath
 from ._tables import TableReader
 
 __all__ = ["path_from_table"]
@@ -26,17 +26,10 @@ class _Reader(TableReader):
         super().__init__(table, "path", source)
 
     def numbers(self, key: str, length: int, default=None) -> np.ndarray:
-        value = self.raw(key, default)
-        if value is None:
-            raise self.error(key, "is required")
-        if not isinstance(value, (list, tuple)) or len(value) != length:
-            raise self.error(key, f"must be a list of {length} numbers, got {value!r}")
-        for v in value:
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise self.error(key, f"must hold numbers only, got {v!r}")
-        arr = np.array(value, dtype=float)
+        """A list of ``length`` finite numbers (the shared reader checks the list, this the finiteness)."""
+        arr = super().numbers(key, length, default)
         if not np.isfinite(arr).all():
-            raise self.error(key, f"must hold finite numbers, got {value!r}")
+            raise self.error(key, f"must hold finite numbers, got {self.data.get(key, default)!r}")
         return arr
 
     def angles(self, key: str, length: int, default=None) -> np.ndarray | None:
@@ -131,10 +124,9 @@ def _expression(t: _Reader, max_speed: float) -> TaskPath:
     xyz = [t.expression(k) for k in ("x", "y", "z")]
     try:
         return ExpressionPath(*xyz, *rpy, s_start=s0, s_end=s1, max_speed=max_speed)
+    except ExpressionError as exc:
+        raise t.error(exc.key, exc.reason) from None
     except ValueError as exc:
-        key = str(exc).split(":")[0]
-        if key in ("x", "y", "z", "roll", "pitch", "yaw"):
-            raise t.error(key, str(exc)[len(key) + 2 :]) from None
         raise ProblemFileError(f"{t.source}: [path] {exc}") from None
 
 
