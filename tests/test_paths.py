@@ -11,6 +11,7 @@ from rss_plan.io import read_waypoints_csv
 from rss_plan.paths import (
     CirclePath,
     Expression,
+    ExpressionError,
     ExpressionPath,
     HelixPath,
     LinePath,
@@ -159,7 +160,7 @@ def test_expression_values_and_symbolic_derivatives(text, value, slope):
         ("sin(s, 2)", "exactly one argument"),
         ("9.0 ** 9.0 ** 9.0", "not finite"),
         ("sin(", "not a valid expression"),
-        ("s" + "+s" * 1500, "longer than"),
+        ("s" + "+s" * 5000, "longer than 10000 characters"),
     ],
 )
 def test_expression_rejects_everything_else(text, message):
@@ -307,3 +308,122 @@ def test_poses_are_the_positions_and_orientations_of_evaluate(name):
     np.testing.assert_allclose(rpy, sample.orientation, rtol=0, atol=1e-12)
     with pytest.raises(ValueError, match=r"must lie in"):
         path.poses([path.s_end + 1.0])
+
+
+def _random_expression(rng: np.random.Generator, depth: int) -> str:
+    """A random expression text in the language (mixed precedence, unary signs, calls)."""
+    if depth == 0 or rng.random() < 0.2:
+        return str(rng.choice(["s", "pi", "e", f"{rng.uniform(0.1, 3):.3f}", "2", "0.5e1"]))
+    kind = rng.integers(4)
+    a = _random_expression(rng, depth - 1)
+    if kind == 0:
+        return f"{rng.choice(['sin', 'cos', 'atan', 'exp', 'tanh'])}({a})"
+    if kind == 1:
+        return f"{rng.choice(['-', '+', '- -'])}{a}"
+    b = _random_expression(rng, depth - 1)
+    op = rng.choice(["+", "-", "*", "/", "**"]) if kind == 2 else rng.choice(["+", "*"])
+    if op == "**":
+        return f"({a}) ** {rng.choice(['2', '3', '-1', '0.5', '-s'])}"
+    return f"({a}) {op} {b}" if rng.random() < 0.5 else f"{a} {op} {b}"
+
+
+def test_expressions_agree_with_numpy_on_the_same_text():
+    """Parser precedence and associativity: the value of each text is Python's own (numpy names)."""
+    rng = np.random.default_rng(7)
+    names = {"s": None, "pi": np.pi, "e": np.e, "sin": np.sin, "cos": np.cos, "atan": np.arctan, "exp": np.exp, "tanh": np.tanh}
+    s = np.linspace(0.5, 1.5, 11)
+    checked = 0
+    for _ in range(300):
+        text = _random_expression(rng, 4)
+        with np.errstate(all="ignore"):
+            ref = np.broadcast_to(eval(text, {"__builtins__": {}}, {**names, "s": s}), s.shape)  # the test's own text
+        if not np.isfinite(ref).all() or np.abs(ref).max() > 1e12:
+            continue
+        try:
+            f = Expression(text)
+        except ValueError as exc:  # only a constant part that overflows may be refused
+            assert "not finite" in str(exc), text
+            continue
+        np.testing.assert_allclose(f(s), ref, rtol=1e-10, atol=1e-12, err_msg=text)
+        checked += 1
+    assert checked > 150
+    for text, value in [("-s**2", -4.0), ("2**-s", 0.25), ("2**-s**2", 2.0**-4), ("s**s**0.5", 2.0 ** 2.0**0.5), ("2*-3**2", -18.0),
+                        ("8/2/2", 2.0), ("8-2-2", 4.0), ("1_0.5e-1*s", 2.1), (".5+1.", 1.5), ("0x10", 16.0), ("(s\n + 1) # one", 3.0)]:
+        assert Expression(text)(np.array([2.0]))[0] == pytest.approx(value, rel=1e-15), text
+
+
+@pytest.mark.parametrize("n", [300, 3000])
+def test_long_products_and_their_derivatives_are_linear_in_size(n):
+    """s*s*...*s: exact values and derivatives, and a DAG whose size grows like n, not n^3."""
+    text = "*".join(["s"] * n)
+    f = Expression(text)
+    d1 = f.derivative()
+    d2 = d1.derivative()
+    s = np.linspace(0.9, 1.0, 201)
+    np.testing.assert_allclose(f(s), s**n, rtol=1e-11)
+    np.testing.assert_allclose(d1(s), n * s ** (n - 1), rtol=1e-11)
+    np.testing.assert_allclose(d2(s), n * (n - 1) * s ** (n - 2), rtol=1e-11)
+    assert f.node_count == n  # s and n - 1 products
+    assert d2.node_count <= 8 * n
+    path = ExpressionPath(text, 0, 245, s_start=0.9, s_end=1.0)
+    np.testing.assert_allclose(path.evaluate(s).dd_position[:, 0], n * (n - 1) * s ** (n - 2), rtol=1e-11)
+
+
+def test_equal_subterms_are_evaluated_once():
+    f = Expression("sin(2*pi*s) + sin(2*pi*s)**2 + cos(sin(2*pi*s))")
+    # s, 2*pi (folded), (2*pi)*s, sin, 2, **, +, cos, +: nine nodes (a tree would hold sin(2*pi*s) three times, 17)
+    assert f.node_count == 9
+    np.testing.assert_allclose(f(np.array([0.1])), [np.sin(0.2 * np.pi) * (1 + np.sin(0.2 * np.pi)) + np.cos(np.sin(0.2 * np.pi))])
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("(" * 100_000 + "s" + ")" * 100_000, "longer than 10000 characters"),
+        ("(" * 101 + "s" + ")" * 101, "nested too deeply: more than 100 levels"),
+        ("sin(" * 60 + "(" * 41 + "s" + ")" * 101, "nested too deeply"),
+        ("1" + "0" * 400 + " * s", "too large for a float"),
+        ("1e400 * s", "too large for a float"),
+        ("0x" + "f" * 400 + " * s", "too large for a float"),
+        ("*".join(["s"] * 3000) + " + x", "unknown name 'x'"),
+        ("s" + " + s" * 2000 + " +", "not a valid expression"),
+    ],
+)
+def test_expression_limits_are_clear_errors(text, message):
+    with pytest.raises(ValueError, match=message):
+        Expression(text)
+
+
+def test_expression_depth_at_the_limit_and_long_chains_are_accepted():
+    assert Expression("(" * 100 + "s" + ")" * 100)(np.array([3.0]))[0] == 3.0
+    assert Expression("-" * 9001 + "s")(np.array([3.0]))[0] == -3.0
+    assert Expression("**".join(["s"] * 3000)).derivative().node_count < 50_000
+    assert Expression("+".join(["sin(s)"] * 1400)).node_count < 5000
+
+
+def test_expression_numbers_too_large_for_a_float():
+    with pytest.raises(ValueError, match="too large for a float"):
+        Expression(10**400)
+    with pytest.raises(ExpressionError, match="z: number") as info:
+        ExpressionPath(0, 0, 10**400, s_start=0, s_end=1)
+    assert info.value.key == "z"
+
+
+def test_expression_errors_carry_the_coordinate():
+    with pytest.raises(ExpressionError) as info:
+        ExpressionPath("s", "os.system(1)", 240, s_start=0, s_end=1)
+    assert info.value.key == "y" and info.value.reason.startswith("only the functions")
+    assert str(info.value) == f"y: {info.value.reason}"
+    with pytest.raises(ExpressionError) as info:
+        ExpressionPath("s", 0, 240, pitch="asin(s)", s_start=0, s_end=2)
+    assert info.value.key == "pitch" and "not finite at s = 1.00391" in info.value.reason
+
+
+def test_a_pole_between_the_check_points_evaluates_to_non_finite_values_without_raising():
+    """1/(s - 0.3) loads (0.3 is not a check point); at 0.3 the path is inf/NaN, never an exception or a warning."""
+    path = ExpressionPath("1/(s-0.3)", 0, 245, yaw="0.1/(s-0.3)", s_start=0, s_end=1)
+    sample = path.evaluate([0.2, 0.3, 0.4])
+    assert np.isfinite(sample.position[[0, 2]]).all() and np.isinf(sample.position[1, 0])
+    assert not np.isfinite(sample.omega[1]).all() and np.isfinite(sample.omega[[0, 2]]).all()
+    pos, rpy = path.poses([0.3])
+    assert np.isinf(pos[0, 0]) and np.isinf(rpy[0, 2])

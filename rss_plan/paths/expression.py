@@ -71,25 +71,40 @@ class Expression:
     """
 
     def __init__(self, text: str | float):
+        self._graph = symbolic.Graph()
+        self._root = self._read(self._graph, text)
+        self._text = text if isinstance(text, str) else repr(float(text))
+        self._program = None
+
+    @staticmethod
+    def _read(graph: symbolic.Graph, text: str | float) -> int:
+        """The node of ``text`` (an expression or a number) in ``graph``."""
         if isinstance(text, bool):
             raise ValueError(f"expected an expression or a number, got {text!r}")
         if isinstance(text, (int, float)):
-            if not math.isfinite(float(text)):
+            try:
+                v = float(text)
+            except OverflowError:
+                raise ValueError(f"number {str(text)[:20]}... is too large for a float") from None
+            if not math.isfinite(v):
                 raise ValueError(f"number must be finite, got {text!r}")
-            self._tree = symbolic.const(text)
-            self.text = repr(float(text))
-            return
+            return graph.const(v)
         if not isinstance(text, str):
             raise ValueError(f"expected an expression or a number, got {text!r}")
-        self._tree = symbolic.parse(text)
-        self.text = text
+        return symbolic.parse(graph, text)
 
     @classmethod
-    def _from_tree(cls, tree) -> Expression:
+    def _node(cls, graph: symbolic.Graph, root: int, text: str | None = None) -> Expression:
         f = cls.__new__(cls)
-        f._tree = tree
-        f.text = symbolic.show(tree)
+        f._graph, f._root, f._text, f._program = graph, root, text, None
         return f
+
+    @property
+    def text(self) -> str:
+        """The expression as given; for a derivative its symbolic form, or ``d/ds(...)`` when that is long."""
+        if self._text is None:
+            self._text = self._graph.show(self._root) or "d/ds(...)"
+        return self._text
 
     def __repr__(self) -> str:
         return f"Expression({self.text!r})"
@@ -97,17 +112,26 @@ class Expression:
     @property
     def is_constant(self) -> bool:
         """The expression does not depend on s."""
-        return self._tree[0] == "const"
+        return self._graph.is_const(self._root)
+
+    @property
+    def node_count(self) -> int:
+        """Nodes an evaluation computes: the size of the expression as a DAG (equal subterms counted once)."""
+        return len(self._evaluation())
+
+    def _evaluation(self) -> symbolic.Program:
+        if self._program is None:
+            self._program = self._graph.program([self._root])
+        return self._program
 
     def derivative(self) -> Expression:
-        """d/ds of the expression (symbolic)."""
-        return Expression._from_tree(symbolic.derive(self._tree))
+        """d/ds of the expression (symbolic; it shares the subterms of this one)."""
+        return Expression._node(self._graph, self._graph.derive(self._root))
 
     def __call__(self, s: ArrayLike) -> np.ndarray:
         """Values at s, shape of s; NaN or inf where the expression is undefined (never raises for them)."""
         s = np.asarray(s, dtype=float)
-        with np.errstate(all="ignore"):
-            return np.broadcast_to(symbolic.evaluate(self._tree, s), s.shape).astype(float)
+        return self._evaluation()(s.reshape(-1))[0].reshape(s.shape)
 
 
 def _rpy_motion(rpy: np.ndarray, d_rpy: np.ndarray, dd_rpy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -176,32 +200,39 @@ class ExpressionPath(BasePath):
         max_speed: float = math.inf,
     ):
         super().__init__(s_start, s_end, None, max_speed)
+        graph = symbolic.Graph()  # one DAG for all six coordinates: shared subterms are evaluated once
         self.expressions: dict[str, Expression] = {}
-        derivatives = {}
+        roots = {}
         for name, text in zip(COORDINATES, (x, y, z, roll, pitch, yaw)):
             try:
-                f = Expression(text)
-                d = f.derivative()
-                derivatives[name] = (f, d, d.derivative())
+                f = Expression._read(graph, text)
+                d = graph.derive(f)
+                roots[name] = (f, d, graph.derive(d))
             except ValueError as exc:
                 raise ExpressionError(name, str(exc)) from None
-            self.expressions[name] = f
-        self._funcs = derivatives
+            self.expressions[name] = Expression._node(graph, f, text if isinstance(text, str) else repr(float(text)))
+        # evaluation order: position, velocity, acceleration of x y z, then of roll pitch yaw
+        slots = [(n, k) for group in (COORDINATES[:3], COORDINATES[3:]) for k in range(3) for n in group]
+        self._program = graph.program([roots[n][k] for n, k in slots])
+        self._pose_program = graph.program([roots[n][0] for n in COORDINATES])  # poses need no derivatives
         s = np.linspace(self.s_start, self.s_end, self._CHECK_POINTS)
-        for name, fs in derivatives.items():
-            for order, f in enumerate(fs):
-                bad = ~np.isfinite(f(s))
+        values = dict(zip(slots, self._program(s)))
+        for name in COORDINATES:
+            for k in range(3):
+                bad = ~np.isfinite(values[name, k])
                 if bad.any():
-                    what = ("", "the first derivative of ", "the second derivative of ")[order]
+                    what = ("", "the first derivative of ", "the second derivative of ")[k]
                     raise ExpressionError(name, f"{what}{self.expressions[name].text!r} is not finite at s = {s[np.argmax(bad)]:g}")
-        if all(derivatives[n][0].is_constant for n in derivatives):
+        if all(graph.is_const(roots[n][0]) for n in COORDINATES):
             raise ValueError("expression path does not move: every coordinate is constant")
 
-    def _evaluate(self, s: np.ndarray) -> tuple[np.ndarray, ...]:
-        def stack(names, order):
-            return np.column_stack([self._funcs[n][order](s) for n in names])
+    def _poses(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        v = self._pose_program(s)
+        return np.column_stack(v[:3]), np.column_stack(v[3:])
 
-        pos, dpos, ddpos = (stack("xyz", k) for k in range(3))
-        rpy, drpy, ddrpy = (stack(("roll", "pitch", "yaw"), k) for k in range(3))
-        omega, d_omega = _rpy_motion(rpy, drpy, ddrpy)
+    def _evaluate(self, s: np.ndarray) -> tuple[np.ndarray, ...]:
+        v = self._program(s)
+        pos, dpos, ddpos, rpy, drpy, ddrpy = (np.column_stack(v[k : k + 3]) for k in range(0, 18, 3))
+        with np.errstate(all="ignore"):  # non-finite orientations stay non-finite, without warnings
+            omega, d_omega = _rpy_motion(rpy, drpy, ddrpy)
         return pos, rpy, dpos, ddpos, omega, d_omega
