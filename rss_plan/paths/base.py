@@ -25,7 +25,16 @@ __all__ = ["PathKind", "PATH_KINDS", "PathSample", "Poses", "TaskPath", "BasePat
 
 
 class PathKind(str, enum.Enum):
-    """The kinds of task path, as named by ``[path] kind`` in a problem file."""
+    """The kinds of task path, as named by ``[path] kind`` in a problem file.
+
+    A ``str``: it equals, prints, formats and shows (``repr``) as its name in
+    the file, as ``kind`` did when it was a plain string.
+
+    Examples
+    --------
+    >>> PathKind("helix") == "helix", f"{PathKind.HELIX} path", PathKind.LINE
+    (True, 'helix path', 'line')
+    """
 
     HELIX = "helix"
     LINE = "line"
@@ -38,6 +47,9 @@ class PathKind(str, enum.Enum):
 
     def __format__(self, spec: str) -> str:
         return format(self.value, spec)
+
+    def __repr__(self) -> str:
+        return repr(self.value)
 
 
 PATH_KINDS = tuple(k.value for k in PathKind)
