@@ -427,3 +427,30 @@ def test_a_pole_between_the_check_points_evaluates_to_non_finite_values_without_
     assert not np.isfinite(sample.omega[1]).all() and np.isfinite(sample.omega[[0, 2]]).all()
     pos, rpy = path.poses([0.3])
     assert np.isinf(pos[0, 0]) and np.isinf(rpy[0, 2])
+
+
+def test_waypoint_angles_that_differ_by_whole_turns_are_the_same_orientation():
+    """yaw 0 and 2 pi at one position: the same pose (an error); while moving, a step of pi or more is refused."""
+    at = [[0, 0, 240], [0, 0, 240], [10, 0, 240]]
+    for turns in (1, -1, 3):
+        rpy = [[0, 0, 0], [0, 0, 2 * np.pi * turns], [0, 0, 2 * np.pi * turns]]
+        with pytest.raises(ValueError, match=r"waypoints 0 and 1 are the same pose \(their roll, pitch, yaw differ by whole turns"):
+            WaypointPath(at, rpy)
+    with pytest.raises(ValueError, match=r"waypoints 0 and 1 are the same pose \(.*whole turns"):
+        WaypointPath(at, [[0.1, 0, 0], [0.1 - 2 * np.pi, 0, 0], [0, 0, 0]])
+    with pytest.raises(ValueError, match=r"waypoints 1 and 2: yaw changes by 6\.28319 rad, half a turn or more"):
+        WaypointPath([[0, 0, 240], [10, 0, 240], [20, 0, 240]], [[0, 0, 0], [0, 0, 0], [0, 0, 2 * np.pi]])
+    with pytest.raises(ValueError, match=r"waypoints 0 and 1: pitch changes by -3\.14159 rad"):
+        WaypointPath([[0, 0, 240], [10, 0, 240]], [[0, 0, 0], [0, -np.pi, 0]])
+    with pytest.raises(ProblemFileError, match=r"\[path\] points_deg: waypoints 0 and 1 are the same pose"):
+        path_from_table({"kind": "waypoints", "points_deg": [[0, 0, 240, 0, 0, 0], [0, 0, 240, 0, 0, 360], [5, 0, 240, 0, 0, 0]]})
+
+
+def test_a_turn_of_more_than_pi_through_intermediate_waypoints_is_followed():
+    """Steps below pi each: the orientation follows them past pi (read back modulo 2 pi)."""
+    yaw = np.array([0.0, 2.0, 4.0, 6.0])
+    path = WaypointPath(np.column_stack([np.arange(4) * 10.0, np.zeros(4), np.full(4, 240.0)]), np.column_stack([0 * yaw, 0 * yaw, yaw]))
+    s = np.linspace(0, 3, 301)
+    got = np.unwrap(path.poses(s).orientation[:, 2])
+    np.testing.assert_allclose(got[::100], yaw, atol=1e-9)
+    assert np.all(np.diff(got) > 0)  # the same way round all along

@@ -39,12 +39,21 @@ class WaypointPath(BasePath):
     max_speed : float
         See :class:`~rss_plan.paths.TaskPath`.
 
+    Between consecutive waypoints the orientation turns the shortest way
+    (at most half a turn), as a rotation spline does: roll, pitch and yaw
+    name an orientation, and angles that differ by whole turns name the
+    same one. So two waypoints at the same position whose angles differ by
+    2 pi are the same pose (an error), and a change of an angle by pi or
+    more between consecutive waypoints is refused instead of being turned
+    the other way round: a larger turn takes waypoints in between.
+
     Raises
     ------
     ValueError
-        Wrong shapes, non-finite values, fewer than 2 waypoints, or two
+        Wrong shapes, non-finite values, fewer than 2 waypoints, two
         consecutive waypoints that are the same pose (the path would stop
-        there), naming the waypoint.
+        there) or whose roll, pitch or yaw differ by pi or more, naming the
+        waypoints.
 
     Examples
     --------
@@ -77,10 +86,7 @@ class WaypointPath(BasePath):
         self._constant = bool(np.all(orientation == orientation[0]))
         rotations = Rotation.from_euler("xyz", orientation)
         turn = np.zeros(m - 1) if self._constant else (rotations[1:] * rotations[:-1].inv()).magnitude()
-        same = np.all(positions[1:] == positions[:-1], axis=1) & (turn == 0)
-        if same.any():
-            j = int(np.argmax(same))
-            raise ValueError(f"waypoints {j} and {j + 1} are the same pose; drop one")
+        _check_steps(positions, orientation, turn)
         s = self.waypoint_s
         if m == 2:
             self._segment = LinePath(positions[0], positions[1], orientation[0], orientation[1], 0.0, 1.0)
@@ -122,3 +128,27 @@ class WaypointPath(BasePath):
         omega = np.einsum("nab,nb->na", mat, self._rotations(s, 1))
         d_omega = np.einsum("nab,nb->na", mat, self._rotations(s, 2))
         return pos, rpy, dpos, ddpos, omega, d_omega
+
+
+_SAME_TURN = 1e-12  # [rad]: rotations closer than this are one orientation (2 pi in yaw is ~2e-16 off)
+
+
+def _check_steps(positions: np.ndarray, orientation: np.ndarray, turn: np.ndarray) -> None:
+    """Refuse consecutive waypoints that are one pose, or whose angles ask for half a turn or more."""
+    same = np.all(positions[1:] == positions[:-1], axis=1) & (turn <= _SAME_TURN)
+    if same.any():
+        j = int(np.argmax(same))
+        whole_turns = "" if np.array_equal(orientation[j], orientation[j + 1]) else (
+            " (their roll, pitch, yaw differ by whole turns, which is the same orientation)"
+        )
+        raise ValueError(f"waypoints {j} and {j + 1} are the same pose{whole_turns}; drop one")
+    step = np.diff(orientation, axis=0)
+    far = np.abs(step) >= math.pi
+    if far.any():
+        j, k = (int(i) for i in np.argwhere(far)[0])
+        name = ("roll", "pitch", "yaw")[k]
+        raise ValueError(
+            f"waypoints {j} and {j + 1}: {name} changes by {step[j, k]:.6g} rad, half a turn or more; between waypoints "
+            f"the orientation turns the shortest way ({turn[j]:.3g} rad here), so give angles less than pi apart "
+            "and add waypoints for a larger turn"
+        )
