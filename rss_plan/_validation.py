@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-__all__ = ["readonly", "as_float_array", "vector", "finite_number", "count", "per_drive"]
+__all__ = ["readonly", "as_float_array", "vector", "finite_number", "count", "per_drive", "shown"]
 
 
 def readonly(values, dtype=float) -> np.ndarray:
@@ -134,6 +134,17 @@ def per_drive(values, name: str, n: int = 6, error: type[Exception] = ValueError
     if arr.shape not in ((), (1,), (n,)):
         raise error(f"{name}: expected one number or {n}, got shape {arr.shape}")
     return readonly(np.broadcast_to(arr.reshape(-1) if arr.ndim else arr, (n,)))
+
+
+def shown(value, most: int = 80) -> str:
+    """``repr(value)`` cut to ``most`` characters, for messages that echo user input (which can be huge).
+
+    Examples
+    --------
+    >>> shown([10**100], most=20)
+    '[1000000000000000...'
+    """
+    return _show(value, most)
 
 
 def _show(value, most: int = 80) -> str:
