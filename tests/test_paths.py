@@ -454,3 +454,18 @@ def test_a_turn_of_more_than_pi_through_intermediate_waypoints_is_followed():
     got = np.unwrap(path.poses(s).orientation[:, 2])
     np.testing.assert_allclose(got[::100], yaw, atol=1e-9)
     assert np.all(np.diff(got) > 0)  # the same way round all along
+
+
+@pytest.mark.parametrize(
+    "table, message",
+    [
+        ({**HELIX, "radius": 10**400}, r"\[path\] radius: must be finite, got 1000000000"),
+        ({**HELIX, "s": [1, 10**400]}, r"\[path\] s: must hold finite numbers"),
+        ({"kind": "waypoints", "points": [[0, 0, 240], [10**400, 0, 240]]},
+         r"\[path\] points: waypoint 1: expected .* got \[1000.*\.\.\.$"),
+        ({"kind": "expression", "x": 10**400, "y": 0, "z": 240, "s": [0, 1]}, r"\[path\] x: number 1000.*too large for a float"),
+    ],
+)
+def test_path_table_numbers_beyond_the_float_range(table, message):
+    with pytest.raises(ProblemFileError, match=message):
+        path_from_table(table, ".", "p.toml")

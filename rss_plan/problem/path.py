@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._validation import shown
 from ..errors import ProblemFileError
 from ..io import read_waypoints_csv
 from ..paths import PATH_KINDS, CirclePath, ExpressionError, ExpressionPath, HelixPath, LinePath, TaskPath, WaypointPath
@@ -25,8 +26,17 @@ class _Reader(TableReader):
     def __init__(self, table: Mapping, source: str):
         super().__init__(table, "path", source)
 
+    def number(self, key: str, default=None, **kwargs) -> float:
+        value = self.data.get(key, default)
+        if _huge(value):  # before the shared reader converts it to float
+            raise self.error(key, f"must be finite, got {shown(value)}")
+        return super().number(key, default, **kwargs)
+
     def numbers(self, key: str, length: int, default=None) -> np.ndarray:
         """A list of ``length`` finite numbers (the shared reader checks the list, this the finiteness)."""
+        value = self.data.get(key, default)
+        if isinstance(value, list) and any(_huge(v) for v in value):
+            raise self.error(key, f"must hold finite numbers, got {shown(value)}")
         arr = super().numbers(key, length, default)
         if not np.isfinite(arr).all():
             raise self.error(key, f"must hold finite numbers, got {self.data.get(key, default)!r}")
@@ -130,6 +140,21 @@ def _expression(t: _Reader, max_speed: float) -> TaskPath:
         raise ProblemFileError(f"{t.source}: [path] {exc}") from None
 
 
+def _finite(value) -> bool:
+    """A real number within the float range (a 400-digit TOML integer is not)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
+def _huge(value) -> bool:
+    """An integer beyond the float range (TOML integers have no bound)."""
+    return isinstance(value, int) and not isinstance(value, bool) and not _finite(value)
+
+
 def _waypoints(t: _Reader, max_speed: float, base_dir: Path) -> TaskPath:
     given = [k for k in ("file", "points", "points_deg") if t.has(k)]
     if len(given) != 1:
@@ -145,12 +170,10 @@ def _waypoints(t: _Reader, max_speed: float, base_dir: Path) -> TaskPath:
     else:
         rows = t.raw(key)
         if not isinstance(rows, list) or len(rows) < 2:
-            raise t.error(key, f"must be a list of at least 2 waypoints [x, y, z, roll, pitch, yaw], got {rows!r}")
+            raise t.error(key, f"must be a list of at least 2 waypoints [x, y, z, roll, pitch, yaw], got {shown(rows)}")
         for j, row in enumerate(rows):
-            ok = isinstance(row, list) and len(row) in (3, 6)
-            ok = ok and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in row)
-            if not ok:
-                raise t.error(key, f"waypoint {j}: expected [x, y, z] or [x, y, z, roll, pitch, yaw] of finite numbers, got {row!r}")
+            if not (isinstance(row, list) and len(row) in (3, 6) and all(_finite(v) for v in row)):
+                raise t.error(key, f"waypoint {j}: expected [x, y, z] or [x, y, z, roll, pitch, yaw] of finite numbers, got {shown(row)}")
         data = np.array([list(r) + [0.0] * (6 - len(r)) for r in rows], dtype=float)
         positions, orientation = data[:, :3], data[:, 3:]
         if key == "points_deg":
