@@ -469,3 +469,20 @@ def test_a_turn_of_more_than_pi_through_intermediate_waypoints_is_followed():
 def test_path_table_numbers_beyond_the_float_range(table, message):
     with pytest.raises(ProblemFileError, match=message):
         path_from_table(table, ".", "p.toml")
+
+
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda: HelixPath("30", 0.4, 1.5, 225, 1, 20), r"helix radius must be a number, got '30'"),
+        (lambda: CirclePath([0, 0, 240], True), r"circle radius must be a number, got True"),
+        (lambda: LinePath([0, 0, "240"], [0, 0, 250]), r"expected start as numbers"),
+        (lambda: LinePath([0, 0, 240], [0, 0, 250], s_end="2"), r"s_end must be a number, got '2'"),
+        (lambda: WaypointPath([["0", 0, 240], [1, 0, 240]]), r"expected waypoint positions as numbers"),
+        (lambda: WaypointPath([[0, 0, 240], [1, 0, 240]], [[0, 0, 0], [0, 0, "1"]]), r"expected waypoint orientation as numbers"),
+        (lambda: ExpressionPath("s", 0, 240, s_start=0, s_end=1, max_speed=10**400), r"max_speed: .* too large for a float"),
+    ],
+)
+def test_paths_refuse_strings_and_booleans_as_numbers(make, message):
+    with pytest.raises(ValueError, match=message):
+        make()

@@ -1,4 +1,10 @@
-"""Rotation-spline evaluation for waypoint paths."""
+"""Rotation-spline evaluation for waypoint paths, compiled with numba.
+
+A feasibility check asks a waypoint path for many orientations and no
+derivatives; scipy's ``RotationSpline`` builds ``Rotation`` objects per call.
+This kernel evaluates the same spline per interval from its coefficients
+(:class:`rss_plan.paths.WaypointPath` validates the input and calls it).
+"""
 
 from __future__ import annotations
 
@@ -9,7 +15,9 @@ import numpy as np
 
 
 @numba.njit(cache=True)
-def rotation_spline(s, knots, coeff, matrices, rpy, mat):  # pragma: no cover - compiled
+def rotation_spline(
+    s: np.ndarray, knots: np.ndarray, coeff: np.ndarray, matrices: np.ndarray, rpy: np.ndarray, mat: np.ndarray
+) -> None:  # pragma: no cover - compiled
     """Orientation of a rotation spline at s (n,): ``R = R_j exp(r_j(s - s_j))`` on ``[s_j, s_j+1]``.
 
     ``r_j`` is the cubic rotation vector of interval j, ``coeff[j]`` (3, 4) with

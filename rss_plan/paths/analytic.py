@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
-from .._validation import readonly, vector
+from .._validation import finite_number, readonly, vector
 from .base import BasePath, PathKind, fixed_orientation
 
 __all__ = ["HelixPath", "LinePath", "CirclePath"]
@@ -66,7 +66,8 @@ class HelixPath(BasePath):
         max_speed: float = math.inf,
     ):
         super().__init__(s_start, s_end, None, max_speed)
-        self.radius, self.omega, self.pitch, self.z0 = (float(v) for v in (radius, omega, pitch, z0))
+        values = zip((radius, omega, pitch, z0), ("radius", "omega", "pitch", "z0"))
+        self.radius, self.omega, self.pitch, self.z0 = (finite_number(v, f"helix {k}", allow_inf=True) for v, k in values)
         if not all(math.isfinite(v) for v in (self.radius, self.omega, self.pitch, self.z0)):
             raise ValueError("helix radius, omega, pitch and z0 must be finite")
         if self.radius < 0:
@@ -189,7 +190,9 @@ class CirclePath(BasePath):
     ):
         super().__init__(s_start, s_end, None, max_speed)
         self.center = readonly(vector(center, 3, "center"))
-        self.radius, self.omega, self.phase = float(radius), float(omega), float(phase)
+        self.radius, self.omega, self.phase = (
+            finite_number(v, f"circle {k}", allow_inf=True) for v, k in ((radius, "radius"), (omega, "omega"), (phase, "phase"))
+        )
         if not (math.isfinite(self.radius) and self.radius > 0):
             raise ValueError(f"circle radius must be positive [mm], got {radius}")
         if not (math.isfinite(self.omega) and self.omega != 0):

@@ -19,7 +19,7 @@ from typing import NamedTuple, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import readonly
+from .._validation import finite_number, readonly
 
 __all__ = ["PathKind", "PATH_KINDS", "PathSample", "Poses", "TaskPath", "BasePath"]
 
@@ -161,10 +161,10 @@ class BasePath:
     kind: str = "path"
 
     def __init__(self, s_start: float, s_end: float, waypoint_s: ArrayLike | None = None, max_speed: float = math.inf):
-        s_start, s_end = float(s_start), float(s_end)
+        s_start, s_end = (finite_number(v, k, allow_inf=True) for v, k in ((s_start, "s_start"), (s_end, "s_end")))
         if not (math.isfinite(s_start) and math.isfinite(s_end) and s_start < s_end):
             raise ValueError(f"expected finite s_start < s_end, got [{s_start}, {s_end}]")
-        max_speed = float(max_speed)
+        max_speed = finite_number(max_speed, "max_speed", allow_inf=True)
         if not max_speed > 0:
             raise ValueError(f"max_speed must be positive [mm/s], got {max_speed}")
         self.s_start = s_start
@@ -285,3 +285,4 @@ def fixed_orientation(rpy: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, 
     rpy = np.broadcast_to(np.asarray(rpy, dtype=float), (n, 3))
     zero = np.zeros((n, 3))
     return rpy, zero, zero
+

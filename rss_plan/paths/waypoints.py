@@ -16,7 +16,7 @@ from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, RotationSpline
 
 from .._kernels import spline as _ks
-from .._validation import readonly
+from .._validation import as_float_array, readonly
 from .analytic import LinePath
 from .base import BasePath, PathKind
 
@@ -65,13 +65,13 @@ class WaypointPath(BasePath):
     kind = PathKind.WAYPOINTS
 
     def __init__(self, positions: ArrayLike, orientation: ArrayLike | None = None, max_speed: float = math.inf):
-        positions = np.asarray(positions, dtype=float)
+        positions = as_float_array(positions, "waypoint positions")
         if positions.ndim != 2 or positions.shape[1] != 3:
             raise ValueError(f"expected waypoint positions of shape (m, 3), got {positions.shape}")
         m = len(positions)
         if m < 2:
             raise ValueError(f"a waypoint path needs at least 2 waypoints, got {m}")
-        orientation = np.zeros((m, 3)) if orientation is None else np.asarray(orientation, dtype=float)
+        orientation = np.zeros((m, 3)) if orientation is None else as_float_array(orientation, "waypoint orientation")
         if orientation.shape != (m, 3):
             raise ValueError(f"expected waypoint orientation of shape ({m}, 3), got {orientation.shape}")
         for name, arr in (("position", positions), ("orientation", orientation)):
