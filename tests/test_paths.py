@@ -486,3 +486,15 @@ def test_path_table_numbers_beyond_the_float_range(table, message):
 def test_paths_refuse_strings_and_booleans_as_numbers(make, message):
     with pytest.raises(ValueError, match=message):
         make()
+
+
+def test_long_parameter_arrays_are_evaluated_in_pieces_with_the_same_values():
+    s = np.linspace(0.0, 2.0, 9001)  # more than one evaluation chunk
+    f = Expression("exp(-s) * sin(3*s) + s**2 / (1 + s)")
+    np.testing.assert_allclose(f(s), np.exp(-s) * np.sin(3 * s) + s**2 / (1 + s), rtol=1e-13)
+    np.testing.assert_array_equal(f(s)[4000:4200], f(s[4000:4200]))
+    path = PATHS["expression"]
+    s = np.linspace(path.s_start, path.s_end, 9001)
+    whole, part = path.evaluate(s), path.evaluate(s[4090:4100])
+    np.testing.assert_array_equal(whole.dd_position[4090:4100], part.dd_position)
+    np.testing.assert_array_equal(path.poses(s).orientation, whole.orientation)
