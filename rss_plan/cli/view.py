@@ -1,0 +1,128 @@
+"""``rss-plan view``: the rig in 3D in one offline HTML file, at a pose, along a trajectory, or with a repair."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import ik
+from ..errors import ProblemFileError
+from ..feasibility import check_problem
+from ..io import read_trajectory_csv, read_waypoints_csv
+from ..paths import path_from_problem
+from ..problem import load_problem
+from ..rig import check_trajectory
+
+__all__ = ["register", "ORDER", "PATH_SAMPLES", "ZONE_POINTS"]
+
+ORDER = 80
+
+#: Points drawn along a problem's task path.
+PATH_SAMPLES = 800
+#: Grid points along the longest side of the zone's box.
+ZONE_POINTS = 60
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "view",
+        help="the rig in 3D (one offline HTML file): at a pose, animated along a trajectory, or with a repaired path",
+        description="Write one self-contained HTML file (plotly.js embedded; opens without a network) showing the "
+        "base, drives with their shaft axes, cranks, rods and platform, legs numbered and coloured by their closeness "
+        "to the drive range and closure limits; the problem's [path] with its violated stretches; the operating zone "
+        "at the path's orientation (the [workspace] box cut to what the rig can reach) as a translucent surface that "
+        "the legend shows and hides. With --trajectory: an animation (at most 300 frames, at most 30 per second of "
+        "trajectory time), play in real time or at 1/4 speed, pause, time slider. Needs the 'view' extra (plotly).",
+    )
+    p.add_argument("problem", metavar="PROBLEM", help="problem file (TOML): its [platform], [path] and [workspace]")
+    p.add_argument("--out", metavar="FILE.html", default="view.html", help="the HTML file to write (default view.html)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--trajectory", metavar="FILE.csv", help="animate along a trajectory CSV (t, x .. yaw, theta_1..6, ...)")
+    mode.add_argument("--repair", metavar="FILE.csv", help="draw a repaired path (rss-plan repair --out) beside the task path")
+    p.add_argument("--gif", metavar="FILE.gif", help="also write an animated GIF of the trajectory (needs --trajectory)")
+    p.add_argument("--no-zone", action="store_true", help="do not compute or draw the operating zone")
+    p.add_argument("--max-frames", type=int, default=None, metavar="N", help="most animation frames (default 300)")
+    p.set_defaults(func=_view)
+
+
+def _task_path(problem):
+    """The problem's path as drawn (points, violated stretches, legend note), and its orientations (n, 3) [rad]."""
+    from ..view import PathOverlay
+
+    if problem.path is None:
+        return None, None
+    path = path_from_problem(problem)
+    s = np.linspace(path.s_start, path.s_end, PATH_SAMPLES)
+    sample = path.evaluate(s)
+    check = check_problem(problem, path)
+    violated = np.zeros(len(s), dtype=bool)
+    for v in check.violations:
+        violated |= (s >= v.s_start) & (s <= v.s_end)
+    legs = sorted({(v.leg, v.condition.value) for v in check.violations})
+    note = "violated: " + ", ".join(f"leg {leg} {cond}" for leg, cond in legs) if legs else "violated stretches"
+    return PathOverlay(np.asarray(sample.position), violated, note), np.asarray(sample.orientation)
+
+
+def _zone_box(problem, reach: np.ndarray) -> np.ndarray:
+    """The problem's [workspace] box cut to the reachable box; the reachable box where they do not overlap."""
+    spec = problem.workspace
+    box = np.array([spec.x, spec.y, spec.z], dtype=float)
+    cut = np.stack([np.maximum(box[:, 0], reach[:, 0]), np.minimum(box[:, 1], reach[:, 1])], axis=1)
+    return cut if (cut[:, 1] > cut[:, 0]).all() else reach
+
+
+def _first_feasible_pose(platform, positions: np.ndarray, orientation: np.ndarray) -> np.ndarray:
+    ok = ik(platform, positions, orientation).feasible
+    if ok.any():
+        i = int(np.argmax(ok))
+        return np.concatenate([positions[i], orientation[i]])
+    return np.concatenate([platform.home_position, np.zeros(3)])
+
+
+def _view(args) -> int:
+    try:
+        from .. import view
+    except ImportError as exc:
+        raise ProblemFileError(f"the 3D viewer needs plotly: pip install 'rss_plan[view]' ({exc})") from None
+    if args.gif and not args.trajectory:
+        raise ProblemFileError("--gif needs --trajectory: a GIF shows the rig moving along a trajectory")
+    if args.max_frames is not None and args.max_frames < 2:
+        raise ProblemFileError(f"--max-frames must be at least 2, got {args.max_frames}")
+    problem = load_problem(args.problem)
+    platform = problem.platform
+    overlay, path_orientations = _task_path(problem)
+    table = read_trajectory_csv(args.trajectory) if args.trajectory else None
+    repaired = read_waypoints_csv(args.repair) if args.repair else None
+    if table is not None:
+        check_trajectory(platform, table, source=str(args.trajectory))
+        orientation = np.asarray(table.orientation[0])
+    elif repaired is not None:
+        orientation = repaired[1][0]
+    else:
+        orientation = path_orientations[0] if overlay is not None else np.asarray(problem.workspace.orientation)
+
+    zone = None
+    if not args.no_zone:
+        zone = view.zone_surfaces(platform, orientation, box=_zone_box(problem, view.reach_box(platform, orientation)), points=ZONE_POINTS)
+    caps = {} if args.max_frames is None else {"max_frames": args.max_frames}
+    title = problem.name
+    if table is not None:
+        fig = view.figure(platform, table, path=overlay, zone=zone, title=title, **caps)
+    else:
+        if repaired is not None:
+            pose = _first_feasible_pose(platform, *repaired)
+        elif overlay is not None:
+            pose = _first_feasible_pose(platform, overlay.positions, path_orientations)
+        else:
+            pose = np.concatenate([platform.home_position, orientation])
+        fig = view.figure(platform, pose=pose, path=overlay, zone=zone, repair=None if repaired is None else repaired[0], title=title)
+    out = view.write_html(fig, args.out)
+    frames = f"{len(fig.frames)} frames" if fig.frames else "one pose"
+    print(f"wrote {out} ({frames}, {out.stat().st_size / 1e6:.1f} MB)")
+    if overlay is not None and overlay.violated.any():
+        print(f"task path: {overlay.note}")
+    if args.gif:
+        from ..plots.animation import rig_animation
+
+        gif = rig_animation(platform, table, args.gif, path=None if overlay is None else overlay.positions, title=title)
+        print(f"wrote {gif} ({gif.stat().st_size / 1e3:.0f} kB)")
+    return 0
