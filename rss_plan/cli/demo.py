@@ -23,6 +23,7 @@ from ..problem import problem_from_dict
 from ..trajectory import plan_problem
 from ._common import to_jsonable
 from .plan import zone_for_plot
+from .view import write_views
 
 __all__ = ["register", "ORDER", "SPIRAL_PROBLEM", "run_demo"]
 
@@ -116,6 +117,7 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
     files.append(write_trajectory_csv(out / "paper_spiral.csv", spiral))
     files.append(write_trajectory_csv(out / "paper_spiral_jerk_limited.csv", smooth))
     files.extend(trajectory_figures(spiral, problem.platform, out, zone=zone, name="paper_spiral"))
+    files.extend(write_views(problem, spiral, out, name="paper_spiral"))  # view.html (with the view extra) and the GIF
     jerk_figure = out / "paper_spiral_jerk_limited_profiles.png"
     title = f"paper_spiral: jerk-limited, {smooth.duration:.3f} s"
     files.append(

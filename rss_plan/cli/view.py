@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import logging
+from pathlib import Path
+
 import numpy as np
 
 from .. import ik
@@ -12,7 +15,9 @@ from ..paths import path_from_problem
 from ..problem import load_problem
 from ..rig import check_trajectory
 
-__all__ = ["register", "ORDER", "PATH_SAMPLES", "ZONE_POINTS"]
+__all__ = ["register", "ORDER", "PATH_SAMPLES", "ZONE_POINTS", "build_figure", "write_views"]
+
+log = logging.getLogger(__name__)
 
 ORDER = 80
 
@@ -44,15 +49,23 @@ def register(sub) -> None:
     p.set_defaults(func=_view)
 
 
+def _path_points(problem):
+    """The problem's task path, its parameters s (PATH_SAMPLES,) and its poses there; None without a [path]."""
+    if problem.path is None:
+        return None
+    path = path_from_problem(problem)
+    s = np.linspace(path.s_start, path.s_end, PATH_SAMPLES)
+    return path, s, path.evaluate(s)
+
+
 def _task_path(problem):
     """The problem's path as drawn (points, violated stretches, legend note), and its orientations (n, 3) [rad]."""
     from ..view import PathOverlay
 
-    if problem.path is None:
+    points = _path_points(problem)
+    if points is None:
         return None, None
-    path = path_from_problem(problem)
-    s = np.linspace(path.s_start, path.s_end, PATH_SAMPLES)
-    sample = path.evaluate(s)
+    path, s, sample = points
     check = check_problem(problem, path)
     violated = np.zeros(len(s), dtype=bool)
     for v in check.violations:
@@ -78,51 +91,128 @@ def _first_feasible_pose(platform, positions: np.ndarray, orientation: np.ndarra
     return np.concatenate([platform.home_position, np.zeros(3)])
 
 
-def _view(args) -> int:
+def _viewer():
     try:
         from .. import view
     except ImportError as exc:
         raise ProblemFileError(f"the 3D viewer needs plotly: pip install 'rss_plan[view]' ({exc})") from None
-    if args.gif and not args.trajectory:
-        raise ProblemFileError("--gif needs --trajectory: a GIF shows the rig moving along a trajectory")
-    if args.max_frames is not None and args.max_frames < 2:
-        raise ProblemFileError(f"--max-frames must be at least 2, got {args.max_frames}")
-    problem = load_problem(args.problem)
+    return view
+
+
+def build_figure(problem, *, trajectory=None, repaired=None, zone: bool = True, max_frames: int | None = None,
+                 source: str = "trajectory"):
+    """The viewer's figure of a problem: at a pose, along a trajectory, or with a repaired path.
+
+    Parameters
+    ----------
+    problem : Problem
+        Its platform, ``[path]`` (drawn, with violated stretches) and ``[workspace]`` box.
+    trajectory : object, optional
+        A trajectory table (:func:`rss_plan.io.read_trajectory_csv`): the figure is an animation.
+    repaired : (ndarray, ndarray), optional
+        Positions (m, 3) [mm] and orientations (m, 3) [rad] of a repaired path
+        (:func:`rss_plan.io.read_waypoints_csv`).
+    zone : bool
+        Draw the operating zone at the orientation of the trajectory's, the
+        repaired path's or the task path's first pose.
+    max_frames : int, optional
+        Most animation frames (default :data:`rss_plan.rig.MAX_FRAMES`).
+    source : str
+        Name of the trajectory in messages.
+
+    Returns
+    -------
+    plotly.graph_objects.Figure
+
+    Raises
+    ------
+    ProblemFileError
+        plotly missing, a trajectory that does not belong to the platform, or a bad problem.
+    """
+    view = _viewer()
     platform = problem.platform
     overlay, path_orientations = _task_path(problem)
-    table = read_trajectory_csv(args.trajectory) if args.trajectory else None
-    repaired = read_waypoints_csv(args.repair) if args.repair else None
-    if table is not None:
-        check_trajectory(platform, table, source=str(args.trajectory))
-        orientation = np.asarray(table.orientation[0])
+    if trajectory is not None:
+        check_trajectory(platform, trajectory, source=source)
+        orientation = np.asarray(trajectory.orientation[0])
     elif repaired is not None:
         orientation = repaired[1][0]
     else:
         orientation = path_orientations[0] if overlay is not None else np.asarray(problem.workspace.orientation)
-
-    zone = None
-    if not args.no_zone:
-        zone = view.zone_surfaces(platform, orientation, box=_zone_box(problem, view.reach_box(platform, orientation)), points=ZONE_POINTS)
-    caps = {} if args.max_frames is None else {"max_frames": args.max_frames}
-    title = problem.name
-    if table is not None:
-        fig = view.figure(platform, table, path=overlay, zone=zone, title=title, **caps)
+    surfaces = None
+    if zone:
+        box = _zone_box(problem, view.reach_box(platform, orientation))
+        surfaces = view.zone_surfaces(platform, orientation, box=box, points=ZONE_POINTS)
+    caps = {} if max_frames is None else {"max_frames": max_frames}
+    if trajectory is not None:
+        return view.figure(platform, trajectory, path=overlay, zone=surfaces, title=problem.name, **caps)
+    if repaired is not None:
+        pose = _first_feasible_pose(platform, *repaired)
+    elif overlay is not None:
+        pose = _first_feasible_pose(platform, overlay.positions, path_orientations)
     else:
-        if repaired is not None:
-            pose = _first_feasible_pose(platform, *repaired)
-        elif overlay is not None:
-            pose = _first_feasible_pose(platform, overlay.positions, path_orientations)
-        else:
-            pose = np.concatenate([platform.home_position, orientation])
-        fig = view.figure(platform, pose=pose, path=overlay, zone=zone, repair=None if repaired is None else repaired[0], title=title)
+        pose = np.concatenate([platform.home_position, orientation])
+    return view.figure(platform, pose=pose, path=overlay, zone=surfaces, repair=None if repaired is None else repaired[0],
+                       title=problem.name)
+
+
+def write_views(problem, trajectory, out, name: str) -> list[Path]:
+    """``view.html`` (where plotly is installed) and ``{name}.gif`` of a trajectory, into folder ``out``.
+
+    Parameters
+    ----------
+    problem : Problem
+    trajectory : object
+        A trajectory of the problem's platform (``t``, ``position``, ``orientation``, ``theta``).
+    out : str or Path
+        Folder, created when missing.
+    name : str
+        Stem of the GIF file.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    from ..plots.animation import rig_animation
+
+    out = Path(out)
+    files = []
+    try:
+        fig = build_figure(problem, trajectory=trajectory)
+    except ProblemFileError as exc:
+        if "needs plotly" not in str(exc):
+            raise
+        log.warning("view.html not written: %s", exc)
+    else:
+        files.append(_viewer().write_html(fig, out / "view.html"))
+    points = _path_points(problem)
+    files.append(rig_animation(problem.platform, trajectory, out / f"{name}.gif", path=None if points is None else points[2].position,
+                               title=problem.name))
+    return files
+
+
+def _view(args) -> int:
+    if args.gif and not args.trajectory:
+        raise ProblemFileError("--gif needs --trajectory: a GIF shows the rig moving along a trajectory")
+    if args.max_frames is not None and args.max_frames < 2:
+        raise ProblemFileError(f"--max-frames must be at least 2, got {args.max_frames}")
+    view = _viewer()
+    problem = load_problem(args.problem)
+    table = read_trajectory_csv(args.trajectory) if args.trajectory else None
+    repaired = read_waypoints_csv(args.repair) if args.repair else None
+    fig = build_figure(problem, trajectory=table, repaired=repaired, zone=not args.no_zone, max_frames=args.max_frames,
+                       source=str(args.trajectory))
     out = view.write_html(fig, args.out)
     frames = f"{len(fig.frames)} frames" if fig.frames else "one pose"
     print(f"wrote {out} ({frames}, {out.stat().st_size / 1e6:.1f} MB)")
-    if overlay is not None and overlay.violated.any():
-        print(f"task path: {overlay.note}")
+    violated = [t.name for t in fig.data if t.name.startswith("violated:")]
+    if violated:
+        print(f"task path {violated[0]}")
     if args.gif:
         from ..plots.animation import rig_animation
 
-        gif = rig_animation(platform, table, args.gif, path=None if overlay is None else overlay.positions, title=title)
+        path = next((np.column_stack([t.x, t.y, t.z]) for t in fig.data if t.name == "task path"), None)
+        gif = rig_animation(problem.platform, table, args.gif, path=path, title=problem.name)
         print(f"wrote {gif} ({gif.stat().st_size / 1e3:.0f} kB)")
     return 0
