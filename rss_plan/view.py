@@ -132,8 +132,9 @@ def reach_box(platform: Platform, orientation=None) -> np.ndarray:
 def zone_surfaces(platform: Platform, orientation=None, *, box=None, points: int = 60) -> ZoneSurfaces:
     """The operating zone at a fixed orientation on a coarse grid, for :func:`figure`.
 
-    Computed by rss_plan's workspace on a grid over ``box`` whose longest
-    side has ``points`` points; its bounds are refined to the zone's boundary.
+    Computed by rss_plan's workspace on a grid that covers ``box`` (from its
+    lower corner; the longest side has ``points`` points); its bounds are
+    refined to the zone's boundary.
 
     Parameters
     ----------
@@ -169,7 +170,8 @@ def zone_surfaces(platform: Platform, orientation=None, *, box=None, points: int
     if int(points) < 8:
         raise ValueError(f"expected at least 8 grid points, got {points}")
     step = float(np.max(box[:, 1] - box[:, 0])) / (int(points) - 1)
-    zone = _zone_on_grid(platform, tuple(box[0]), tuple(box[1]), tuple(box[2]), step, rpy)
+    top = box[:, 0] + np.ceil((box[:, 1] - box[:, 0]) / step - 1e-9) * step  # the grid covers the box up to its roof
+    zone = _zone_on_grid(platform, (box[0, 0], top[0]), (box[1, 0], top[1]), (box[2, 0], top[2]), step, rpy)
     return ZoneSurfaces(np.asarray(zone.x), np.asarray(zone.y), np.asarray(zone.z_min), np.asarray(zone.z_max), rpy)
 
 
