@@ -11,7 +11,6 @@ from .. import ik
 from ..errors import ProblemFileError
 from ..feasibility import check_problem
 from ..io import read_trajectory_csv, read_waypoints_csv
-from ..paths import path_from_problem
 from ..problem import load_problem
 from ..rig import check_trajectory
 
@@ -51,9 +50,9 @@ def register(sub) -> None:
 
 def _path_points(problem):
     """The problem's task path, its parameters s (PATH_SAMPLES,) and its poses there; None without a [path]."""
-    if problem.path is None:
+    path = problem.path
+    if path is None:
         return None
-    path = path_from_problem(problem)
     s = np.linspace(path.s_start, path.s_end, PATH_SAMPLES)
     return path, s, path.evaluate(s)
 
