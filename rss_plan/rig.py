@@ -76,6 +76,12 @@ class RigGeometry(NamedTuple):
         B_i of each pose.
     centre : ndarray, shape (n, 3)
         Platform centre O of each pose.
+    base_outline : ndarray, shape (73, 3)
+        A closed circle in the plane z = 0, 15 % wider than the drive circle.
+    shaft_ends : ndarray, shape (6, 2, 3)
+        Ends of each drive's shaft as drawn: A_i -+ 0.35 l1 along its axis.
+    label_points : ndarray, shape (6, 3)
+        Where leg number i is written, just outside its drive.
     """
 
     base_joints: np.ndarray
@@ -83,6 +89,9 @@ class RigGeometry(NamedTuple):
     crank_tips: np.ndarray
     platform_joints: np.ndarray
     centre: np.ndarray
+    base_outline: np.ndarray
+    shaft_ends: np.ndarray
+    label_points: np.ndarray
 
 
 class Decimation(NamedTuple):
@@ -164,13 +173,22 @@ def rig_geometry(platform: Platform, theta, positions, orientation=None) -> RigG
     ((1, 6, 3), 168.0)
     """
     theta, positions, orientation = _batch(theta, positions, orientation)
+    base = np.asarray(platform.base_joints)
     axes = np.cross(platform.crank_directions, [0.0, 0.0, 1.0])
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    radius = 1.15 * float(np.max(np.linalg.norm(base[:, :2], axis=1)))
+    angle = np.linspace(0.0, 2 * math.pi, 73)
+    shaft = 0.35 * float(np.max(platform.crank_lengths))
+    outward = np.column_stack([base[:, :2] / np.linalg.norm(base[:, :2], axis=1, keepdims=True), np.zeros(6)])
     return RigGeometry(
-        base_joints=np.asarray(platform.base_joints),
-        shaft_axes=axes / np.linalg.norm(axes, axis=1, keepdims=True),
+        base_joints=base,
+        shaft_axes=axes,
         crank_tips=crank_tips(platform, theta),
         platform_joints=platform_joints_world(platform, positions, orientation),
         centre=positions,
+        base_outline=np.stack([radius * np.cos(angle), radius * np.sin(angle), np.zeros_like(angle)], axis=1),
+        shaft_ends=np.stack([base - shaft * axes, base + shaft * axes], axis=1),
+        label_points=base + 0.2 * radius * outward + [0.0, 0.0, 0.25 * shaft],
     )
 
 
@@ -185,13 +203,8 @@ def leg_closeness(platform: Platform, theta, positions, orientation=None) -> np.
 
     Parameters
     ----------
-    platform : Platform
-    theta : array_like, shape (n, 6) or (6,)
-        Drive angles [rad].
-    positions : array_like, shape (n, 3) or (3,)
-        Platform centre O [mm].
-    orientation : array_like, shape (n, 3) or (3,), optional
-        Roll, pitch, yaw [rad]; default zero.
+    platform, theta, positions, orientation
+        As for :func:`rig_geometry`.
 
     Returns
     -------

@@ -26,7 +26,6 @@ opens without a network.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import NamedTuple
 
@@ -185,14 +184,8 @@ def _segments(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
     return np.stack([starts, ends, gap], axis=1).reshape(-1, 3)
 
 
-def _static_traces(platform: Platform, geometry, zone: ZoneSurfaces | None, path: PathOverlay | None, repair) -> list:
+def _static_traces(geometry, zone: ZoneSurfaces | None, path: PathOverlay | None, repair) -> list:
     base = geometry.base_joints
-    radius = 1.15 * float(np.max(np.linalg.norm(base[:, :2], axis=1)))
-    angle = np.linspace(0.0, 2 * math.pi, 73)
-    disc = np.stack([radius * np.cos(angle), radius * np.sin(angle), np.zeros_like(angle)], axis=1)
-    shaft = 0.35 * float(np.max(platform.crank_lengths))
-    radial = np.column_stack([base[:, :2] / np.linalg.norm(base[:, :2], axis=1, keepdims=True), np.zeros(6)])
-    labels = base + 0.2 * radius * radial + np.array([0.0, 0.0, 0.25 * shaft])
     traces = []
     if zone is not None:
         rpy = ", ".join(f"{v:.3g}" for v in np.degrees(zone.orientation))
@@ -212,12 +205,12 @@ def _static_traces(platform: Platform, geometry, zone: ZoneSurfaces | None, path
     if repair is not None:
         traces.append(go.Scatter3d(**_xyz(repair), mode="lines", name="repaired path", line={"color": "#1f77b4", "width": 5}))
     traces += [
-        go.Scatter3d(**_xyz(disc), mode="lines", name="base", line={"color": "#555555", "width": 4}, hoverinfo="skip"),
+        go.Scatter3d(**_xyz(geometry.base_outline), mode="lines", name="base", line={"color": "#555555", "width": 4}, hoverinfo="skip"),
         go.Scatter3d(**_xyz(_segments(base * [1, 1, 0], base)), mode="lines", name="drive supports", showlegend=False,
                      line={"color": "#888888", "width": 5}, hoverinfo="skip"),
-        go.Scatter3d(**_xyz(_segments(base - shaft * geometry.shaft_axes, base + shaft * geometry.shaft_axes)), mode="lines",
+        go.Scatter3d(**_xyz(_segments(geometry.shaft_ends[:, 0], geometry.shaft_ends[:, 1])), mode="lines",
                      name="drive shaft axes", line={"color": "#222222", "width": 12}),
-        go.Scatter3d(**_xyz(labels), mode="text", text=[str(i) for i in range(1, 7)], name="leg numbers", showlegend=False,
+        go.Scatter3d(**_xyz(geometry.label_points), mode="text", text=[str(i) for i in range(1, 7)], name="leg numbers", showlegend=False,
                      textfont={"size": 16, "color": "#000000"}, hoverinfo="skip"),
     ]
     return traces
@@ -373,7 +366,7 @@ def figure(
 
     geometry = rig_geometry(platform, theta, position, rpy)
     colours = closeness_colours(leg_closeness(platform, theta, position, rpy))
-    fig = go.Figure(data=[*_static_traces(platform, geometry, zone, path, repair), *_dynamic_traces(geometry, colours, 0)])
+    fig = go.Figure(data=[*_static_traces(geometry, zone, path, repair), *_dynamic_traces(geometry, colours, 0)])
     dynamic = list(range(len(fig.data) - len(DYNAMIC_TRACE_NAMES), len(fig.data)))
     layout = {
         "scene": {"aspectmode": "data", "domain": {"x": [0.12, 1.0], "y": [0.0, 1.0]},

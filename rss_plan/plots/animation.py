@@ -9,7 +9,6 @@ than real time; the title says how much.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -99,24 +98,18 @@ def rig_animation(
     fig = plt.figure(figsize=size)
     ax = fig.add_subplot(projection="3d")
     base = rig.base_joints
-    radius = 1.15 * float(np.max(np.linalg.norm(base[:, :2], axis=1)))
-    angle = np.linspace(0.0, 2 * math.pi, 73)
-    ax.plot(radius * np.cos(angle), radius * np.sin(angle), 0 * angle, color="0.35", lw=1.2)
-    shaft = 0.35 * float(np.max(platform.crank_lengths))
+    ax.plot(*rig.base_outline.T, color="0.35", lw=1.2)
     for i in range(6):
-        a = base[i]
-        ax.plot([a[0], a[0]], [a[1], a[1]], [0.0, a[2]], color="0.55", lw=1.2)
-        ends = np.stack([a - shaft * rig.shaft_axes[i], a + shaft * rig.shaft_axes[i]])
-        ax.plot(*ends.T, color="0.1", lw=3.0)
-        ax.text(*(a + [0.2 * radius * a[0] / np.hypot(*a[:2]), 0.2 * radius * a[1] / np.hypot(*a[:2]), 10.0]), str(i + 1), fontsize=8)
+        ax.plot([base[i, 0]] * 2, [base[i, 1]] * 2, [0.0, base[i, 2]], color="0.55", lw=1.2)
+        ax.plot(*rig.shaft_ends[i].T, color="0.1", lw=3.0)
+        ax.text(*rig.label_points[i], str(i + 1), fontsize=8)
     if path is not None:
         ax.plot(*np.asarray(path, dtype=float).T, color="0.2", lw=1.0)
     legs = [ax.plot([], [], [], lw=2.5, marker="o", markersize=2.5)[0] for _ in range(6)]
     plate = Poly3DCollection([rig.platform_joints[0]], facecolor="#4a78b5", edgecolor="#1a3d6d", alpha=0.5)
     ax.add_collection3d(plate)
-    every = np.concatenate([base, rig.crank_tips.reshape(-1, 3), rig.platform_joints.reshape(-1, 3)])
+    every = np.concatenate([rig.base_outline, rig.crank_tips.reshape(-1, 3), rig.platform_joints.reshape(-1, 3)])
     lo, hi = every.min(axis=0), every.max(axis=0)
-    lo[:2], hi[:2] = np.minimum(lo[:2], -radius), np.maximum(hi[:2], radius)
     ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(0.0, hi[2]))
     ax.set_box_aspect(hi - [lo[0], lo[1], 0.0])
     ax.view_init(elev=22, azim=-50)
