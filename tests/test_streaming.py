@@ -26,7 +26,7 @@ from rss_plan.cli import main as cli_main
 from rss_plan.cli.stream import parse_line, run_stream
 from rss_plan.drive_map import DriveMap
 from rss_plan.kinematics import FKStatus
-from rss_plan.planning.streaming import ConfigStatus, Streamer, StreamStatus, TargetStatus, check_configurations
+from rss_plan.planning.streaming import ConfigStatus, EventKind, Streamer, StreamStatus, TargetStatus, check_configurations
 from rss_plan.problem import load_problem, problem_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -209,8 +209,12 @@ def test_unsafe_brake_past_a_target_velocity_stops_on_the_target():
     s = Streamer(platform, LIMITS)
     verdict = s.submit_pose([EDGE_X - 0.5, 0, 250], velocity=[20.0, 0, 0], tag="edge")
     assert verdict.accepted
-    sps = [s.step(), s.step()]  # the brake past it is planned and checked in the second cycle
-    adjusted = [e for e in s.pop_events() if e.kind == "adjusted"]
+    # The brake past it is planned and checked in the cycle after the submission's: not in the
+    # first step() after it, in the second.
+    sps = [s.step()]
+    assert not [e for e in s.pop_events() if e.kind == EventKind.ADJUSTED]
+    sps.append(s.step())
+    adjusted = [e for e in s.pop_events() if e.kind == EventKind.ADJUSTED]
     assert len(adjusted) == 1 and adjusted[0].tag == "edge"
     assert "the brake past the target velocity is not safe" in adjusted[0].reason
     assert adjusted[0].reason.endswith("stopping on the target instead")

@@ -26,6 +26,7 @@ until the motion has finished (the target timeout no longer applies).
 
 from __future__ import annotations
 
+import enum
 import json
 import math
 import queue
@@ -34,10 +35,11 @@ import sys
 import threading
 import time
 from collections import Counter, deque
+from typing import NamedTuple
 
 import numpy as np
 
-from ..planning.streaming import Streamer, StreamStatus, TargetStatus
+from ..planning.streaming import EventKind, Streamer, StreamStatus, TargetStatus
 from ..problem import load_problem
 
 __all__ = ["register", "ORDER", "run_stream", "parse_line"]
@@ -72,22 +74,103 @@ def register(sub) -> None:
 # ---------------------------------------------------------------------------
 # input lines
 # ---------------------------------------------------------------------------
+class LineReason(enum.Enum):
+    """Why the CLI refused an input line before the streamer saw it; :attr:`label` is its name in the summary."""
+
+    EMPTY = enum.auto()
+    BAD_JSON = enum.auto()
+    UNKNOWN_KEY = enum.auto()
+    NOT_ONE_KIND = enum.auto()  # none or several of pose, theta, command
+    BAD_TIME = enum.auto()
+    NON_FINITE = enum.auto()
+    MISSING_TIME = enum.auto()
+    MISPLACED_RATE = enum.auto()  # velocity with theta, omega with a pose, a rate with a command
+    NOT_NUMBERS = enum.auto()
+    WRONG_LENGTH = enum.auto()
+    UNKNOWN_COMMAND = enum.auto()
+    TIME_BACKWARDS = enum.auto()
+    TIME_JUMP = enum.auto()
+    AFTER_END = enum.auto()
+
+    @property
+    def label(self) -> str:
+        """The short name the summary counts it under."""
+        return _LINE_LABELS.get(self, "other")
+
+
+_LINE_LABELS = {
+    LineReason.BAD_JSON: "bad JSON",
+    LineReason.NON_FINITE: "non-finite",
+    LineReason.WRONG_LENGTH: "wrong length",
+    LineReason.TIME_BACKWARDS: "time going backwards",
+    LineReason.AFTER_END: "after the end command",
+}
+
+
+class LineRefusal(NamedTuple):
+    """A refused line: why (an enum) and the message."""
+
+    cause: LineReason
+    text: str
+
+
+class LineKind(str, enum.Enum):
+    """What an input line asks for."""
+
+    POSE = "pose"
+    THETA = "theta"
+    COMMAND = "command"
+
+
+class LineTarget(NamedTuple):
+    """A parsed input line (arrays in mm, rad, s; None where the line has no such key)."""
+
+    kind: LineKind
+    t: float | None
+    pose: np.ndarray | None = None
+    velocity: np.ndarray | None = None
+    theta: np.ndarray | None = None
+    omega: np.ndarray | None = None
+    command: str | None = None
+
+
+class ParsedLine(NamedTuple):
+    """The result of :func:`parse_line`: a target, or the refusal."""
+
+    target: LineTarget | None
+    refusal: LineRefusal | None
+
+
+def _refuse(cause: LineReason, text: str) -> ParsedLine:
+    return ParsedLine(None, LineRefusal(cause, text))
+
+
 def _numbers(obj, key: str, length: int):
     value = obj[key]
     if not isinstance(value, list):
-        return None, f"{key} must be a list of {length} numbers, got {type(value).__name__}"
+        return None, LineRefusal(LineReason.NOT_NUMBERS, f"{key} must be a list of {length} numbers, got {type(value).__name__}")
     if len(value) != length:
-        return None, f"wrong length: {key} has {len(value)} values, expected {length}"
+        return None, LineRefusal(LineReason.WRONG_LENGTH, f"wrong length: {key} has {len(value)} values, expected {length}")
     for v in value:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
-            return None, f"{key} must hold numbers only, got {v!r}"
+            return None, LineRefusal(LineReason.NOT_NUMBERS, f"{key} must hold numbers only, got {v!r}")
     arr = np.array(value, dtype=float)
     if not np.isfinite(arr).all():
-        return None, f"non-finite value in {key}: NaN or infinity"
+        return None, LineRefusal(LineReason.NON_FINITE, f"non-finite value in {key}: NaN or infinity")
     return arr, None
 
 
-def parse_line(text: str):
+def _arrays(obj, main: str, rate: str):
+    values, refusal = _numbers(obj, main, 6)
+    if refusal:
+        return None, None, refusal
+    rates = None
+    if rate in obj:
+        rates, refusal = _numbers(obj, rate, 6)
+    return values, rates, refusal
+
+
+def parse_line(text: str) -> ParsedLine:
     """Read one input line.
 
     Parameters
@@ -97,95 +180,60 @@ def parse_line(text: str):
 
     Returns
     -------
-    (dict, None) or (None, str)
-        The target (keys ``t`` and ``kind`` = ``"pose"``, ``"theta"`` or
-        ``"command"``, plus ``pose`` / ``velocity``, ``theta`` / ``omega`` or
-        ``command``), or the reason the line is refused.
+    ParsedLine
+        ``target`` (a :class:`LineTarget`: ``kind``, ``t`` and the arrays or
+        command of that kind) or ``refusal`` (a :class:`LineRefusal`: the
+        reason as an enum and as a message).
 
     Examples
     --------
-    >>> parse_line('{"t": 0.5, "pose": [0, 0, 250, 0, 0, 0]}')[0]["kind"]
+    >>> parse_line('{"t": 0.5, "pose": [0, 0, 250, 0, 0, 0]}').target.kind.value
     'pose'
-    >>> parse_line('{"t": 0.5, "theta": [0, 0]}')[1]
+    >>> parse_line('{"t": 0.5, "theta": [0, 0]}').refusal.text
     'wrong length: theta has 2 values, expected 6'
     """
     if not text.strip():
-        return None, "empty line"
+        return _refuse(LineReason.EMPTY, "empty line")
     try:
         obj = json.loads(text)
     except ValueError as exc:
-        return None, f"bad JSON: {exc}"
+        return _refuse(LineReason.BAD_JSON, f"bad JSON: {exc}")
     if not isinstance(obj, dict):
-        return None, f"bad JSON: expected an object, got {type(obj).__name__}"
+        return _refuse(LineReason.BAD_JSON, f"bad JSON: expected an object, got {type(obj).__name__}")
     unknown = sorted(set(obj) - set(_KEYS))
     if unknown:
-        return None, f"unknown key {unknown[0]!r}; allowed: {list(_KEYS)}"
+        return _refuse(LineReason.UNKNOWN_KEY, f"unknown key {unknown[0]!r}; allowed: {list(_KEYS)}")
     kinds = [k for k in ("pose", "theta", "command") if k in obj]
     if len(kinds) != 1:
-        return None, "expected exactly one of 'pose', 'theta', 'command'" + (f", got {kinds}" if kinds else "")
-    kind = kinds[0]
-    out = {"kind": kind, "t": None}
+        return _refuse(LineReason.NOT_ONE_KIND, "expected exactly one of 'pose', 'theta', 'command'" + (f", got {kinds}" if kinds else ""))
+    kind = LineKind(kinds[0])
+    t = None
     if "t" in obj:
         t = obj["t"]
         if isinstance(t, bool) or not isinstance(t, (int, float)):
-            return None, f"t must be a number of seconds, got {t!r}"
+            return _refuse(LineReason.BAD_TIME, f"t must be a number of seconds, got {t!r}")
         if not math.isfinite(t):
-            return None, f"non-finite value in t: {t}"
+            return _refuse(LineReason.NON_FINITE, f"non-finite value in t: {t}")
         if t < 0:
-            return None, f"t must be >= 0, got {t}"
-        out["t"] = float(t)
-    elif kind != "command":
-        return None, "missing 't' (seconds)"
-    if kind == "pose":
+            return _refuse(LineReason.BAD_TIME, f"t must be >= 0, got {t}")
+        t = float(t)
+    elif kind != LineKind.COMMAND:
+        return _refuse(LineReason.MISSING_TIME, "missing 't' (seconds)")
+    if kind == LineKind.POSE:
         if "omega" in obj:
-            return None, "'omega' goes with 'theta'; a pose takes 'velocity'"
-        out["pose"], reason = _numbers(obj, "pose", 6)
-        if reason:
-            return None, reason
-        out["velocity"] = None
+            return _refuse(LineReason.MISPLACED_RATE, "'omega' goes with 'theta'; a pose takes 'velocity'")
+        pose, velocity, refusal = _arrays(obj, "pose", "velocity")
+        return ParsedLine(None, refusal) if refusal else ParsedLine(LineTarget(kind, t, pose=pose, velocity=velocity), None)
+    if kind == LineKind.THETA:
         if "velocity" in obj:
-            out["velocity"], reason = _numbers(obj, "velocity", 6)
-            if reason:
-                return None, reason
-    elif kind == "theta":
-        if "velocity" in obj:
-            return None, "'velocity' goes with 'pose'; drive angles take 'omega'"
-        out["theta"], reason = _numbers(obj, "theta", 6)
-        if reason:
-            return None, reason
-        out["omega"] = None
-        if "omega" in obj:
-            out["omega"], reason = _numbers(obj, "omega", 6)
-            if reason:
-                return None, reason
-    else:
-        if "velocity" in obj or "omega" in obj:
-            return None, "a command takes no velocity"
-        if obj["command"] not in _COMMANDS:
-            return None, f"unknown command {obj['command']!r}; known: {list(_COMMANDS)}"
-        out["command"] = obj["command"]
-    return out, None
-
-
-def _category(reason: str) -> str:
-    for prefix, name in (
-        ("bad JSON", "bad JSON"),
-        ("wrong length", "wrong length"),
-        ("non-finite", "non-finite"),
-        ("unreachable", "unreachable"),
-        ("too near", "near a singularity"),
-        ("out of drive range", "out of drive range"),
-        ("time going backwards", "time going backwards"),
-        ("moving there", "no safe motion from the current state"),
-        ("braking after", "no safe brake after its velocity"),
-        ("target velocity", "velocity over the limit"),
-        ("stopped", "stopped on request"),
-        ("dropped by a stop", "dropped by a stop"),
-        ("after the end", "after the end command"),
-    ):
-        if reason.startswith(prefix):
-            return name
-    return "other"
+            return _refuse(LineReason.MISPLACED_RATE, "'velocity' goes with 'pose'; drive angles take 'omega'")
+        theta, omega, refusal = _arrays(obj, "theta", "omega")
+        return ParsedLine(None, refusal) if refusal else ParsedLine(LineTarget(kind, t, theta=theta, omega=omega), None)
+    if "velocity" in obj or "omega" in obj:
+        return _refuse(LineReason.MISPLACED_RATE, "a command takes no velocity")
+    if obj["command"] not in _COMMANDS:
+        return _refuse(LineReason.UNKNOWN_COMMAND, f"unknown command {obj['command']!r}; known: {list(_COMMANDS)}")
+    return ParsedLine(LineTarget(kind, t, command=obj["command"]), None)
 
 
 # ---------------------------------------------------------------------------
@@ -236,23 +284,23 @@ class _Run:
         obj["t"] = round(self.s.time if t is None else t, 9)
         self.write(json.dumps(obj) + "\n")
 
-    def _reject(self, number: int, reason: str) -> None:
-        self.rejected[_category(reason)] += 1
-        self._event("rejected", number, reason)
+    def _reject(self, number: int, label: str, reason: str) -> None:
+        self.rejected[label] += 1
+        self._event(EventKind.REJECTED.value, number, reason)
 
     def _drain_events(self) -> None:
         for e in self.s.pop_events():
-            if e.kind == "rejected":
-                self.rejected[_category(e.reason)] += 1
-            elif e.kind == "activated":
+            if e.kind == EventKind.REJECTED:
+                self.rejected[e.cause.label] += 1
+            elif e.kind == EventKind.ACTIVATED:
                 self.activated += 1
                 self.accepted += 1
                 self.last_accepted_line = e.tag
-            elif e.kind == "superseded":
+            elif e.kind == EventKind.SUPERSEDED:
                 self.superseded += 1
-            elif e.kind == "stopping":
+            elif e.kind == EventKind.STOPPING:
                 self.stops[e.reason] += 1
-            self._event(e.kind, e.tag, e.reason, e.t)
+            self._event(e.kind.value, e.tag, e.reason, e.t)
 
     def step(self) -> None:
         self._emit(self.s.step())
@@ -261,31 +309,33 @@ class _Run:
     # input
     def due(self, target) -> bool:
         """Has the stream clock reached the line's time?"""
-        return target["t"] is None or self.s.time >= target["t"] - 1e-9
+        return target.t is None or self.s.time >= target.t - 1e-9
 
     def read(self, number: int, text: str):
         """Parse and time-check a line; returns the target or None (rejected)."""
         self.lines += 1
-        target, reason = parse_line(text)
+        target, refusal = parse_line(text)
         if target is None:
-            self._reject(number, reason)
+            self._reject(number, refusal.cause.label, refusal.text)
             return None
-        t = target["t"]
+        t = target.t
         if t is not None and self.last_t is not None:
             if t < self.last_t:
-                self._reject(number, f"time going backwards: t = {t!r} s < {self.last_t!r} s of line {self.last_line}")
+                reason = f"time going backwards: t = {t!r} s < {self.last_t!r} s of line {self.last_line}"
+                self._reject(number, LineReason.TIME_BACKWARDS.label, reason)
                 return None
             if t - self.last_t > self.max_gap:
-                self._reject(number, f"time jumps ahead by {t - self.last_t:.6g} s > --max-gap {self.max_gap:g} s")
+                reason = f"time jumps ahead by {t - self.last_t:.6g} s > --max-gap {self.max_gap:g} s"
+                self._reject(number, LineReason.TIME_JUMP.label, reason)
                 return None
         if t is not None:
             self.last_t, self.last_line = t, number
         return target
 
     def apply(self, number: int, target) -> None:
-        kind = target["kind"]
-        if kind == "command":
-            command = target["command"]
+        kind = target.kind
+        if kind == LineKind.COMMAND:
+            command = target.command
             if command == "stop":
                 self.s.stop(tag=number)
             elif command == "resume":
@@ -295,13 +345,13 @@ class _Run:
             self.accepted += 1
             self._drain_events()
             return
-        if kind == "pose":
-            pose, vel = target["pose"], target["velocity"]
+        if kind == LineKind.POSE:
+            pose, vel = target.pose, target.velocity
             verdict = self.s.submit_pose(
                 pose[:3], pose[3:], velocity=None if vel is None else vel[:3], angular_velocity=None if vel is None else vel[3:], tag=number
             )
         else:
-            verdict = self.s.submit_theta(target["theta"], omega=target["omega"], tag=number)
+            verdict = self.s.submit_theta(target.theta, omega=target.omega, tag=number)
         self._drain_events()
         if verdict.status == TargetStatus.ACCEPTED:
             self.accepted += 1
@@ -310,7 +360,7 @@ class _Run:
             self.deferred += 1
             self._event("deferred", number, verdict.reason)
         else:
-            self._reject(number, verdict.reason)
+            self._reject(number, verdict.cause.label, verdict.reason)
 
     def finished(self) -> bool:
         return self.s.status in (StreamStatus.IDLE, StreamStatus.STOPPED) and not self.s.pending
@@ -371,7 +421,7 @@ def run_stream(streamer: Streamer, lines, write, *, drive_map=None, max_gap: flo
     for number, text in enumerate(lines, start=1):
         if run.ended:
             run.lines += 1
-            run._reject(number, "after the end command")
+            run._reject(number, LineReason.AFTER_END.label, "after the end command")
             continue
         target = run.read(number, text.rstrip("\r\n"))
         if target is None:
@@ -448,10 +498,14 @@ def _udp_reader(sock: socket.socket, q: queue.Queue, stop: threading.Event) -> N
         for text in data.decode("utf-8", errors="replace").splitlines():
             number += 1
             q.put((number, text))
-            if '"end"' in text and parse_line(text)[0] == {"kind": "command", "t": None, "command": "end"}:
+            if '"end"' in text and _is_end(parse_line(text).target):
                 q.put(None)
                 return
     q.put(None)
+
+
+def _is_end(target: LineTarget | None) -> bool:
+    return target is not None and target.kind == LineKind.COMMAND and target.command == "end" and target.t is None
 
 
 def _udp_address(text: str):

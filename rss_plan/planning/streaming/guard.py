@@ -1,0 +1,333 @@
+"""The streamer's guard: nothing is sent that leaves the drive range or the platform's assembly.
+
+A target is checked where it is (range, assembly on the platform's branches,
+singularity margins, velocity limit) and every candidate plan along the way
+(ruckig's exact position extrema against the range; forward kinematics of
+samples along it, each warm-started from the one before, with the compiled
+``_kernels.chain``). :func:`check_configurations` is the same assembly check
+for any sequence of drive configurations.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from ..._kernels import chain as _kc
+from ...geometry import N_LEGS, MotionLimits, Platform
+from ...kinematics import LegStatus, _characteristic_length  # mean |B~_i|, the Jacobian's length scale
+from .backend import Backend
+from .events import ConfigStatus, Refusal, RejectReason
+
+__all__ = ["ConfigCheck", "check_configurations", "Guard", "Target"]
+
+log = logging.getLogger(__name__)
+
+_RANGE_TOL = 1e-9  # rad: ruckig lands on an in-range target to rounding, no more
+_SAMPLE_TOL = 1e-4  # mm: closure tolerance of intermediate plan samples (the margins keep Newton well conditioned)
+
+
+def _chain_params(length, tol, sample_tol, max_iter, min_crank, min_platform, sign, all_poses) -> np.ndarray:
+    params = np.empty(8)
+    params[_kc.P_LENGTH], params[_kc.P_TOL], params[_kc.P_SAMPLE_TOL], params[_kc.P_MAX_ITER] = length, tol, sample_tol, max_iter
+    params[_kc.P_COS_CRANK] = math.cos(min(float(min_crank), math.pi / 2))
+    params[_kc.P_PLATFORM], params[_kc.P_SIGN], params[_kc.P_ALL_POSES] = min_platform, sign, 1.0 if all_poses else 0.0
+    return params
+
+
+class ConfigCheck(NamedTuple):
+    """The result of :func:`check_configurations`."""
+
+    first_bad: int  # index of the first configuration that fails, -1 if none does
+    status: ConfigStatus  # why it fails (OK if none does)
+    poses: np.ndarray  # (n, 6): poses of the configurations before first_bad (NaN after)
+    margins: np.ndarray  # (n, 2): crank-rod margin [rad] and platform margin of those configurations
+
+
+def check_configurations(
+    platform: Platform, theta, guess, *, min_crank_rod_margin: float = 0.0, min_platform_margin: float = 0.0
+) -> ConfigCheck:
+    """Assembly check along a sequence of drive configurations (the streamer's guard).
+
+    Forward kinematics of each row of ``theta``, warm-started from the pose
+    found for the row before (the first from ``guess``), stopping at the
+    first row that does not assemble on the platform's branches, comes
+    nearer a singularity than the margins allow, or crosses a platform
+    singularity.
+
+    Parameters
+    ----------
+    platform : Platform
+    theta : array_like, shape (n, 6)
+        Drive configurations [rad], in the order the mechanism would pass them.
+    guess : array_like, shape (6,)
+        Pose near the first configuration: x, y, z [mm], roll, pitch, yaw [rad].
+    min_crank_rod_margin : float
+        Smallest allowed ``min(psi, pi - psi)`` of every leg [rad].
+    min_platform_margin : float
+        Smallest allowed Hadamard ratio ``|det W| / prod |W_i|`` of the rod
+        wrench matrix W (rows: rod direction, moment / mean platform radius),
+        in [0, 1]; zero at a platform singularity.
+
+    Returns
+    -------
+    ConfigCheck
+        ``first_bad`` (index of the first configuration that fails, -1 if
+        none does), ``status`` (why, ``OK`` if none does), ``poses`` (n, 6)
+        of the configurations before ``first_bad`` (NaN after) and
+        ``margins`` (n, 2): their crank-rod margin [rad] and platform margin.
+
+    Raises
+    ------
+    ValueError
+        Wrong shapes or a non-finite guess.
+
+    Examples
+    --------
+    >>> from rss_plan import ik
+    >>> p = Platform.paper()
+    >>> path = ik(p, [[0, 0, 250.0], [5.0, 0, 252.0]]).theta
+    >>> check = check_configurations(p, path, [0, 0, 250, 0, 0, 0])
+    >>> check.first_bad, check.status.name, np.round(check.poses[-1, :3], 6).tolist()
+    (-1, 'OK', [5.0, 0.0, 252.0])
+    """
+    theta = np.ascontiguousarray(theta, dtype=float)
+    if theta.ndim != 2 or theta.shape[1] != N_LEGS:
+        raise ValueError(f"expected drive configurations of shape (n, 6), got {theta.shape}")
+    guess = np.asarray(guess, dtype=float)
+    if guess.shape != (6,) or not np.isfinite(guess).all():
+        raise ValueError(f"expected a finite guess pose of shape (6,), got {guess!r}")
+    poses = np.full((len(theta), 6), np.nan)
+    margins = np.full((len(theta), 2), np.nan)
+    params = _chain_params(_characteristic_length(platform), 1e-10, 1e-10, 60, min_crank_rod_margin, min_platform_margin, 0.0, True)
+    bad, code, _ = _kc.chain(platform.legs, theta, guess, params, poses, margins)
+    if bad >= 0:
+        poses[bad:] = np.nan
+        margins[bad:] = np.nan
+    return ConfigCheck(int(bad), ConfigStatus(int(code)), poses, margins)
+
+
+@dataclass(frozen=True, eq=False)
+class Target:
+    """A checked target: where it is in drive space and pose space, and what to do past it."""
+
+    theta: np.ndarray  # (6,) drive angles [rad]
+    omega: np.ndarray  # (6,) drive rates at the target [rad/s]
+    pose: np.ndarray  # (6,) x, y, z, roll, pitch, yaw of the target
+    sign: float  # sign of the rod wrench determinant there (the assembly mode)
+    tag: object
+    moving: bool  # has a velocity: a brake past it follows
+    theta_list: list
+    omega_list: list
+
+    def at_rest(self) -> Target:
+        """The same target with zero velocity."""
+        zeros = [0.0] * N_LEGS
+        return Target(self.theta, np.zeros(N_LEGS), self.pose, self.sign, self.tag, False, self.theta_list, zeros)
+
+
+class PlanCheck(NamedTuple):
+    """The outcome of :meth:`Guard.check_plan`."""
+
+    failed: bool
+    detail: str  # where and why it fails ("" if it does not)
+    end_pose: np.ndarray  # (6,) pose at the end of the plan (the start pose when it fails)
+    end_sign: float
+
+
+class Guard:
+    """Range and assembly checks of targets, plans and setpoints for one platform.
+
+    Parameters
+    ----------
+    platform : Platform
+    limits : MotionLimits
+    backend : Backend
+        Samples the plans to check.
+    min_crank_rod_margin, min_platform_margin : float
+        As for :func:`check_configurations`.
+    """
+
+    def __init__(self, platform: Platform, limits: MotionLimits, backend: Backend, min_crank_rod_margin: float, min_platform_margin: float):
+        self.platform = platform
+        self.limits = limits
+        self.backend = backend
+        self.min_crank_rod_margin = min_crank_rod_margin
+        self.min_platform_margin = min_platform_margin
+        self.lo = platform.drive_limits[:, 0].copy()
+        self.hi = platform.drive_limits[:, 1].copy()
+        self.range_min, self.range_max = float(self.lo.max()), float(self.hi.min())
+        self._vmax_list = (limits.velocity * (1 + 1e-12)).tolist()
+        self._lo_list = (self.lo - _RANGE_TOL).tolist()
+        self._hi_list = (self.hi + _RANGE_TOL).tolist()
+        self._legs = platform.legs
+        length = _characteristic_length(platform)
+        self._params = _chain_params(length, 1e-10, _SAMPLE_TOL, 60, min_crank_rod_margin, min_platform_margin, 0.0, False)
+        self._one_theta = np.empty((1, N_LEGS))
+        self._leg_status = np.empty(N_LEGS, dtype=np.int8)
+        self._zero_twist = np.zeros(6)
+        self.one_pose = np.empty((1, 6))  # the pose found by the last config() or target check
+        self._one_margin = np.empty((1, 2))
+
+    # ----------------------------------------------------------- one configuration
+    def config(self, theta, guess, sign, max_iter=60):
+        """Assembly of one configuration: (first_bad, code, sign), the pose in :attr:`one_pose`."""
+        self._one_theta[0] = theta
+        params = self._params
+        params[_kc.P_SIGN] = sign
+        params[_kc.P_MAX_ITER] = max_iter
+        params[_kc.P_SAMPLE_TOL] = 1e-10
+        return _kc.chain(self._legs, self._one_theta, guess, params, self.one_pose, self._one_margin)
+
+    def _margin_refusal(self, code) -> Refusal:
+        code = ConfigStatus(int(code))
+        if code == ConfigStatus.CRANK_ROD_SINGULAR:
+            crank = float(np.degrees(self.min_crank_rod_margin))
+            return Refusal(RejectReason.NEAR_SINGULARITY, f"a crank-rod singularity: crank-rod margin below {crank:.3g} deg")
+        if code == ConfigStatus.PLATFORM_SINGULAR:
+            return Refusal(RejectReason.NEAR_SINGULARITY, f"a platform singularity: platform margin below {self.min_platform_margin:.3g}")
+        return Refusal(RejectReason.UNREACHABLE, code.reason)
+
+    # ------------------------------------------------------------------ targets
+    def _finish(self, theta, omega, pose, sign, tag):
+        omega_list = omega.tolist()
+        for i, (w, vmax) in enumerate(zip(omega_list, self._vmax_list)):
+            if abs(w) > vmax:
+                detail = f"drive {i + 1} |omega| = {abs(w):.6g} > {self.limits.velocity[i]:.6g} rad/s"
+                return None, Refusal(RejectReason.VELOCITY_LIMIT, detail)
+        theta_list = theta.tolist()
+        for arr in (theta, omega, pose):
+            arr.setflags(write=False)
+        return Target(theta, omega, pose, sign, tag, any(omega_list), theta_list, omega_list), None
+
+    def pose_target(self, pose, twist, tag):
+        """The target at ``pose`` (6,) moving with ``twist`` (6,) or None: (Target, None) or (None, Refusal)."""
+        pose = np.asarray(pose, dtype=float)
+        if not math.isfinite(sum(pose.tolist())):  # NaN or inf somewhere (a sum of finite poses is finite)
+            return None, Refusal(RejectReason.NON_FINITE, "the pose")
+        if twist is None:
+            twist = self._zero_twist
+        else:
+            twist = np.asarray(twist, dtype=float)
+            if not math.isfinite(sum(twist.tolist())):
+                return None, Refusal(RejectReason.NON_FINITE, "the velocity")
+        theta = np.empty(N_LEGS)
+        omega = np.zeros(N_LEGS)
+        params = self._params
+        params[_kc.P_SIGN] = 0.0
+        params[_kc.P_MAX_ITER] = 60
+        params[_kc.P_SAMPLE_TOL] = 1e-10
+        status = self._leg_status
+        ik_ok, bad, code, sign = _kc.target(self._legs, pose, twist, params, theta, status, omega, self.one_pose, self._one_margin)
+        if not ik_ok:
+            i = int(np.argmax(status != LegStatus.OK))
+            leg = LegStatus(int(status[i]))
+            if leg in (LegStatus.BELOW_LIMIT, LegStatus.ABOVE_LIMIT):
+                detail = f"leg {i + 1} {leg.reason} (theta = {theta[i]:.6g} rad, range [{self.lo[i]:.6g}, {self.hi[i]:.6g}])"
+                return None, Refusal(RejectReason.OUT_OF_RANGE, detail)
+            return None, Refusal(RejectReason.UNREACHABLE, f"leg {i + 1} {leg.reason}")
+        if bad >= 0:
+            return None, self._margin_refusal(code)
+        return self._finish(theta, omega, self.one_pose[0].copy(), sign, tag)
+
+    def theta_target(self, theta, omega, tag, guess):
+        """The target at drive angles ``theta`` with rates ``omega`` (or None), its pose found from ``guess``."""
+        theta = np.array(theta, dtype=float)  # a copy: it is made read-only
+        if not np.isfinite(theta).all():
+            return None, Refusal(RejectReason.NON_FINITE, "theta")
+        low, high = theta < self.lo, theta > self.hi
+        if low.any() or high.any():
+            i = int(np.argmax(low | high))
+            side = "below the lower" if low[i] else "above the upper"
+            detail = f"drive {i + 1} theta = {theta[i]:.6g} rad is {side} drive limit [{self.lo[i]:.6g}, {self.hi[i]:.6g}]"
+            return None, Refusal(RejectReason.OUT_OF_RANGE, detail)
+        bad, code, sign = self.config(theta, guess, 0.0)
+        if bad >= 0:
+            return None, self._margin_refusal(code)
+        pose = self.one_pose[0].copy()
+        omega = np.zeros(N_LEGS) if omega is None else np.array(omega, dtype=float)
+        if not np.isfinite(omega).all():
+            return None, Refusal(RejectReason.NON_FINITE, "omega")
+        return self._finish(theta, omega, pose, sign, tag)
+
+    # -------------------------------------------------------------------- plans
+    def range_violation(self, trajectory) -> str | None:
+        """Where ``trajectory`` leaves the drive range (``None`` if it does not), from its exact extrema."""
+        for i, ((low, _, high, _), lo, hi) in enumerate(zip(self.backend.extrema(trajectory), self._lo_list, self._hi_list)):
+            if low < lo:
+                return f"drive {i + 1} would reach {low:.6g} rad < {self.lo[i]:.6g}"
+            if high > hi:
+                return f"drive {i + 1} would reach {high:.6g} rad > {self.hi[i]:.6g}"
+        return None
+
+    def check_plan(self, trajectory, pose, sign, start) -> PlanCheck:
+        """Assembly along ``trajectory`` from ``pose`` (6,) with determinant ``sign``, starting at drive angles ``start``."""
+        times, thetas = self.backend.samples(trajectory, start)
+        poses = np.empty((len(times), 6))
+        margins = np.empty((len(times), 2))
+        params = self._params
+        params[_kc.P_SIGN] = sign
+        params[_kc.P_MAX_ITER] = 30
+        params[_kc.P_SAMPLE_TOL] = _SAMPLE_TOL
+        bad, code, sign = _kc.chain(self._legs, thetas, pose, params, poses, margins)
+        if bad >= 0:
+            return PlanCheck(True, f"at +{times[bad]:.3f} s of the move: {ConfigStatus(int(code)).reason}", pose, sign)
+        return PlanCheck(False, "", poses[-1].copy(), sign)
+
+    # ---------------------------------------------------------- verified plans
+    def reach(self, state, pose, sign, target: Target):
+        """A verified plan from ``state`` (p, v, a: lists or arrays, at ``pose`` with ``sign``) to ``target``.
+
+        Returns ``(trajectory, None)`` or ``(None, Refusal)``. A candidate that
+        overshoots the drive range is retried without synchronisation (each
+        drive time-optimal on its own), which suits only a target at rest: a
+        drive that ends its profile early keeps its target velocity.
+        """
+        p, v, a = state
+        refusal = None
+        for synchronized in (True,) if target.moving else (True, False):
+            trajectory = self.backend.reach(p, v, a, target.theta_list, target.omega_list, synchronized=synchronized)
+            if isinstance(trajectory, Refusal):
+                refusal = trajectory
+                continue
+            out = self.range_violation(trajectory)
+            if out:
+                refusal = Refusal(RejectReason.PLAN_LEAVES_RANGE, out)
+                continue
+            check = self.check_plan(trajectory, pose, sign, p)
+            if check.failed:
+                refusal = Refusal(RejectReason.PLAN_LOSES_ASSEMBLY, check.detail)
+                break  # another synchronisation takes much the same path
+            return trajectory, None
+        return None, refusal
+
+    def brake_past(self, target: Target):
+        """The brake from a target's state (theta, omega, 0) to rest, and why it is not safe (``None`` if it is)."""
+        brake = self.backend.brake(target.theta_list, target.omega_list, [0.0] * N_LEGS, synchronized=False)
+        if isinstance(brake, Refusal):
+            return None, brake.text
+        out = self.range_violation(brake)
+        if out:
+            return brake, f"it would leave the drive range: {out}"
+        check = self.check_plan(brake, target.pose, target.sign, target.theta)
+        if check.failed:
+            return brake, check.detail
+        return brake, None
+
+    def brake_now(self, state, pose, sign):
+        """A verified jerk-limited brake to rest from ``state`` (per drive time-optimal, else synchronised), or None."""
+        p, v, a = state
+        for synchronized in (False, True):
+            trajectory = self.backend.brake(p, v, a, synchronized=synchronized)
+            if isinstance(trajectory, Refusal):
+                continue
+            out = self.range_violation(trajectory)
+            check = self.check_plan(trajectory, pose, sign, p)
+            if out is None and not check.failed:
+                return trajectory
+            log.warning("brake with %s synchronisation rejected: %s", "Time" if synchronized else "No", out or check.detail)
+        return None

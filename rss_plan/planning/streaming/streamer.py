@@ -1,0 +1,353 @@
+"""The public :class:`Streamer`: targets in at any time, one verified drive setpoint per control cycle out.
+
+A thin front end: it validates its arguments and the submitted arrays, and
+passes them to the guard (targets are checked there) and to the motion (the
+state machine that runs the verified plans).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..._validation import vector
+from ...geometry import N_LEGS, MotionLimits, Platform
+from .backend import Backend
+from .events import Refusal, RejectReason, Setpoint, StreamEvent, StreamStatus, TargetStatus, Verdict
+from .guard import Guard, Target
+from .motion import Motion
+
+if TYPE_CHECKING:
+    from ...problem import Problem
+
+__all__ = ["Streamer"]
+
+
+class Streamer:
+    """Jerk-limited online motion of the six drives toward streamed targets.
+
+    Parameters
+    ----------
+    platform : Platform
+        Its ``drive_limits`` are the drive range no setpoint leaves.
+    limits : MotionLimits
+        Drive velocity, acceleration and jerk limits.
+    period : float
+        Control period [s] (default 1 ms).
+    initial_theta : array_like, shape (6,), optional
+        Drive angles at rest at t = 0 [rad].
+    initial_pose : array_like, shape (6,), optional
+        Or the pose at rest at t = 0: x, y, z [mm], roll, pitch, yaw [rad].
+        Default: the platform's home pose (:attr:`Platform.home_position`).
+    target_timeout : float
+        Brake to rest when no valid target came for this long [s]; ``inf``
+        for never.
+    check_step : float
+        Largest drive travel between two assembly-checked samples of a plan [rad].
+    min_crank_rod_margin : float
+        Smallest crank-rod margin a target or plan may reach [rad].
+    min_platform_margin : float
+        Smallest platform-singularity margin (Hadamard ratio, see
+        :func:`check_configurations`) a target or plan may reach.
+    retry_cycles : int
+        A deferred target is retried every this many cycles (and at rest).
+
+    Raises
+    ------
+    ValueError
+        A non-positive period, check_step or retry_cycles, negative margins,
+        or an initial state that is out of range, does not assemble or is
+        given twice.
+
+    Examples
+    --------
+    >>> from rss_plan import MotionLimits, Platform
+    >>> s = Streamer(Platform.paper(), MotionLimits(2.0, 20.0, 400.0))
+    >>> s.submit_pose([0.0, 0.0, 250.0]).status.name
+    'ACCEPTED'
+    >>> while s.step().status != StreamStatus.IDLE:
+    ...     pass
+    >>> round(float(np.degrees(s.setpoint.theta[0])), 3)
+    -37.735
+    """
+
+    def __init__(
+        self,
+        platform: Platform,
+        limits: MotionLimits,
+        period: float = 1e-3,
+        *,
+        initial_theta=None,
+        initial_pose=None,
+        target_timeout: float = math.inf,
+        check_step: float = math.radians(1.0),
+        min_crank_rod_margin: float = math.radians(0.1),
+        min_platform_margin: float = 1e-3,
+        retry_cycles: int = 10,
+    ):
+        if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
+            raise ValueError(f"period must be a positive number of seconds, got {period!r}")
+        if not check_step > 0 or not math.isfinite(check_step):
+            raise ValueError(f"check_step must be a positive angle [rad], got {check_step!r}")
+        if not (min_crank_rod_margin >= 0 and min_platform_margin >= 0):
+            raise ValueError(f"singularity margins must be >= 0, got {min_crank_rod_margin!r} and {min_platform_margin!r}")
+        if not (isinstance(retry_cycles, int) and retry_cycles >= 1):
+            raise ValueError(f"retry_cycles must be an integer >= 1, got {retry_cycles!r}")
+        if math.isnan(target_timeout) or target_timeout <= 0:
+            raise ValueError(f"target_timeout must be positive (inf for never), got {target_timeout!r}")
+        self.platform = platform
+        self.limits = limits
+        self.period = float(period)
+        self.check_step = float(check_step)
+        self.min_crank_rod_margin = float(min_crank_rod_margin)
+        self.min_platform_margin = float(min_platform_margin)
+        self.retry_cycles = retry_cycles
+        backend = Backend(self.period, limits, self.check_step)
+        self._guard = Guard(platform, limits, backend, self.min_crank_rod_margin, self.min_platform_margin)
+        start = self._initial(initial_theta, initial_pose)
+        self._motion = Motion(self._guard, self.period, start, float(target_timeout), retry_cycles)
+
+    # ------------------------------------------------------------ construction
+    @classmethod
+    def from_problem(cls, problem: Problem, **overrides) -> Streamer:
+        """A streamer for a :class:`rss_plan.problem.Problem`.
+
+        The period is ``1 / [output] rate_hz``; timeout, initial pose and
+        check settings come from ``[stream]``; ``overrides`` win.
+
+        Examples
+        --------
+        >>> from rss_plan.problem import problem_from_dict
+        >>> Streamer.from_problem(problem_from_dict({"output": {"rate_hz": 500}})).period
+        0.002
+        """
+        spec = problem.stream
+        kwargs = {"period": 1.0 / problem.output.rate_hz, "target_timeout": spec.target_timeout_s}
+        for name in ("initial_pose", "check_step", "min_crank_rod_margin", "min_platform_margin"):
+            value = getattr(spec, name, None)
+            if value is not None:
+                kwargs[name] = value
+        kwargs.update(overrides)
+        return cls(problem.platform, problem.limits, **kwargs)
+
+    def _initial(self, theta, pose) -> Target:
+        if theta is not None and pose is not None:
+            raise ValueError("give initial_theta or initial_pose, not both")
+        home = np.array([*self.platform.home_position, 0.0, 0.0, 0.0])
+        if theta is None:
+            pose = home if pose is None else pose
+            target, refusal = self._guard.pose_target(pose, None, None)
+            what = f"initial pose {np.asarray(pose).tolist()}"
+        else:
+            target, refusal = self._guard.theta_target(theta, None, None, home)
+            what = f"initial drive angles {np.asarray(theta).tolist()}"
+        if target is None:
+            raise ValueError(f"{what} cannot be the start: {refusal.text}")
+        return target
+
+    # -------------------------------------------------------------- properties
+    @property
+    def time(self) -> float:
+        """Time of the current setpoint [s]."""
+        return self._motion.time
+
+    @property
+    def setpoint(self) -> Setpoint:
+        """The current (last sent) setpoint; at t = 0 the initial rest state."""
+        return self._motion.setpoint
+
+    @property
+    def status(self) -> StreamStatus:
+        """What the streamer is doing now."""
+        return self._motion.status
+
+    @property
+    def target_timeout(self) -> float:
+        """Brake when no valid target came for this long [s] (``inf``: never); may be changed."""
+        return self._motion.target_timeout
+
+    @target_timeout.setter
+    def target_timeout(self, value: float) -> None:
+        if math.isnan(value) or value <= 0:
+            raise ValueError(f"target_timeout must be positive (inf for never), got {value!r}")
+        self._motion.target_timeout = float(value)
+
+    @property
+    def target_theta(self) -> np.ndarray:
+        """Drive angles of the last accepted target [rad], shape (6,)."""
+        return self._motion.target.theta.copy()
+
+    @property
+    def pending(self) -> bool:
+        """A deferred target waits."""
+        return self._motion.pending is not None
+
+    @property
+    def drive_range(self) -> np.ndarray:
+        """Lower and upper drive angle [rad], shape (6, 2)."""
+        return self.platform.drive_limits
+
+    def pop_events(self) -> list[StreamEvent]:
+        """The events since the last call, oldest first."""
+        events, self._motion.events = self._motion.events, []
+        return events
+
+    # ----------------------------------------------------------------- targets
+    def submit_pose(self, position, orientation=None, *, velocity=None, angular_velocity=None, tag=None) -> Verdict:
+        """Stream toward a platform pose.
+
+        Parameters
+        ----------
+        position : array_like, shape (3,)
+            Platform centre O [mm].
+        orientation : array_like or Rotation, optional
+            Roll, pitch, yaw (3,) [rad], a quaternion (4,) (x, y, z, w), a
+            rotation matrix (3, 3) or a scipy ``Rotation``; default zero.
+        velocity : array_like, shape (3,), optional
+            Velocity of O at the target [mm/s]; default zero (stop there).
+        angular_velocity : array_like, shape (3,), optional
+            Angular velocity at the target, base frame [rad/s].
+        tag : object
+            Returned in the verdict and in later events (e.g. a line number).
+
+        Returns
+        -------
+        Verdict
+            ACCEPTED, DEFERRED or REJECTED with the reason. A rejected target
+            changes nothing.
+
+        Raises
+        ------
+        ValueError
+            Arrays of the wrong length.
+
+        Examples
+        --------
+        >>> from rss_plan import MotionLimits, Platform
+        >>> s = Streamer(Platform.paper(), MotionLimits(2.0, 20.0, 400.0))
+        >>> s.submit_pose([500.0, 0.0, 250.0]).reason
+        'unreachable: leg 1 rod too short to close (C1)'
+        """
+        position = vector(position, 3, "position", finite=False)
+        orientation, refusal = _rpy(orientation)
+        if refusal:
+            return Verdict.refused(TargetStatus.REJECTED, refusal, tag)
+        twist = None
+        if velocity is not None or angular_velocity is not None:
+            v = np.zeros(3) if velocity is None else vector(velocity, 3, "velocity", finite=False)
+            w = np.zeros(3) if angular_velocity is None else vector(angular_velocity, 3, "angular_velocity", finite=False)
+            twist = np.concatenate([v, w])
+        if self._motion.stop_requested:
+            return Verdict.refused(TargetStatus.REJECTED, Refusal(RejectReason.STOPPED), tag)
+        return self._motion.offer(*self._guard.pose_target(np.concatenate([position, orientation]), twist, tag), tag)
+
+    def submit_theta(self, theta, *, omega=None, tag=None) -> Verdict:
+        """Stream toward drive angles.
+
+        Parameters
+        ----------
+        theta : array_like, shape (6,)
+            Drive angles [rad].
+        omega : array_like, shape (6,), optional
+            Drive rates at the target [rad/s]; default zero.
+        tag : object
+            As for :meth:`submit_pose`.
+
+        Returns
+        -------
+        Verdict
+
+        Raises
+        ------
+        ValueError
+            Arrays of the wrong length.
+
+        Examples
+        --------
+        >>> from rss_plan import MotionLimits, Platform
+        >>> s = Streamer(Platform.paper(), MotionLimits(2.0, 20.0, 400.0))
+        >>> s.submit_theta([2.0] * 6).cause.name
+        'OUT_OF_RANGE'
+        """
+        theta = vector(theta, N_LEGS, "theta", finite=False)
+        omega = None if omega is None else vector(omega, N_LEGS, "omega", finite=False)
+        if self._motion.stop_requested:
+            return Verdict.refused(TargetStatus.REJECTED, Refusal(RejectReason.STOPPED), tag)
+        return self._motion.offer(*self._guard.theta_target(theta, omega, tag, self._motion.pose), tag)
+
+    def stop(self, tag=None) -> Verdict:
+        """Jerk-limited stop now; targets are refused until :meth:`resume`.
+
+        Returns
+        -------
+        Verdict
+            ACCEPTED (the brake began, or the motion was at rest already).
+
+        Examples
+        --------
+        >>> from rss_plan import MotionLimits, Platform
+        >>> s = Streamer(Platform.paper(), MotionLimits(2.0, 20.0, 400.0))
+        >>> _ = s.submit_pose([0.0, 0.0, 250.0]); _ = [s.step() for _ in range(50)]
+        >>> s.stop().accepted, s.step().status.name
+        (True, 'STOPPING')
+        """
+        self._motion.request_stop()
+        return Verdict(TargetStatus.ACCEPTED, tag=tag)
+
+    def resume(self) -> None:
+        """Accept targets again after :meth:`stop`.
+
+        Examples
+        --------
+        >>> from rss_plan import MotionLimits, Platform
+        >>> s = Streamer(Platform.paper(), MotionLimits(2.0, 20.0, 400.0))
+        >>> _ = s.stop(); s.submit_pose([0, 0, 250.0]).status.name
+        'REJECTED'
+        >>> s.resume(); s.submit_pose([0, 0, 250.0]).status.name
+        'ACCEPTED'
+        """
+        self._motion.resume()
+
+    def step(self) -> Setpoint:
+        """Advance one control period and return its setpoint.
+
+        Returns
+        -------
+        Setpoint
+
+        Examples
+        --------
+        >>> from rss_plan import MotionLimits, Platform
+        >>> s = Streamer(Platform.paper(), MotionLimits(2.0, 20.0, 400.0))
+        >>> s.step().t
+        0.001
+        """
+        return self._motion.step()
+
+
+def _rpy(orientation):
+    """Roll, pitch, yaw (3,) of any orientation CONVENTIONS accepts, or the Refusal of an invalid one."""
+    if orientation is None:
+        return np.zeros(3), None
+    if isinstance(orientation, Rotation):
+        if not orientation.single:
+            raise ValueError("expected a single Rotation as the orientation, got a stack")
+        return orientation.as_euler("xyz"), None
+    try:
+        arr = np.asarray(orientation, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"expected the orientation as numbers, got {orientation!r}") from None
+    if arr.shape == (3,):
+        return arr, None
+    if arr.shape not in ((4,), (3, 3)):
+        raise ValueError(f"expected an orientation of shape (3,) (rpy), (4,) (quaternion) or (3, 3) (matrix), got {arr.shape}")
+    if not np.isfinite(arr).all():
+        return None, Refusal(RejectReason.NON_FINITE, "the orientation")
+    try:
+        rot = Rotation.from_quat(arr) if arr.shape == (4,) else Rotation.from_matrix(arr)
+    except ValueError as exc:
+        return None, Refusal(RejectReason.INVALID_ORIENTATION, str(exc))
+    return rot.as_euler("xyz"), None
