@@ -26,7 +26,7 @@ from rss_plan.cli import main as cli_main
 from rss_plan.cli.stream import parse_line, run_stream
 from rss_plan.drive_map import DriveMap
 from rss_plan.kinematics import FKStatus
-from rss_plan.planning.streaming import ConfigStatus, EventKind, Streamer, StreamStatus, TargetStatus, check_configurations
+from rss_plan.planning.streaming import ConfigStatus, EventKind, RejectReason, Streamer, StreamStatus, TargetStatus, check_configurations
 from rss_plan.problem import load_problem, problem_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -340,9 +340,19 @@ def test_setpoints_are_read_only_and_typed():
     [
         ({"period": 0.0}, "period must be a positive"),
         ({"check_step": -1.0}, "check_step"),
-        ({"min_crank_rod_margin": -1.0}, "margins must be >= 0"),
+        ({"min_crank_rod_margin": -1.0}, "min_crank_rod_margin .* must be >= 0"),
         ({"retry_cycles": 0}, "retry_cycles"),
         ({"target_timeout": 0.0}, "target_timeout"),
+        ({"period": 1e-9}, "period must be a positive number of seconds from 1e-05 to 1"),
+        ({"period": 1000.0}, "period must be a positive number of seconds from 1e-05 to 1"),
+        ({"period": math.nan}, "period must be a positive"),
+        ({"check_step": 1e-9}, r"check_step \[rad\] must be >= 0.0001"),
+        ({"check_step": math.inf}, "check_step"),
+        ({"min_platform_margin": 1.0}, "min_platform_margin must be <= 1"),
+        ({"min_crank_rod_margin": math.nan}, "min_crank_rod_margin"),
+        ({"retry_cycles": 10**9}, "retry_cycles must be an integer from 1 to"),
+        ({"retry_cycles": 2.5}, "retry_cycles must be an integer"),
+        ({"target_timeout": math.nan}, "target_timeout"),
         ({"initial_pose": [500, 0, 250, 0, 0, 0]}, "initial pose .* cannot be the start: unreachable"),
         ({"initial_theta": [2.0] * 6}, "initial drive angles .* out of drive range"),
         ({"initial_theta": [0.0] * 6, "initial_pose": [0, 0, 250, 0, 0, 0]}, "not both"),
@@ -351,6 +361,34 @@ def test_setpoints_are_read_only_and_typed():
 def test_streamer_construction_errors(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Streamer(Platform.paper(), LIMITS, **kwargs)
+
+
+@pytest.mark.parametrize("name", ["velocity", "acceleration", "jerk"])
+def test_streamer_needs_finite_limits(name):
+    """Infinite limits would let ruckig jump (a move in one cycle): refused at construction."""
+    kwargs = {"velocity": 2.0, "acceleration": 20.0, "jerk": 400.0, name: math.inf}
+    with pytest.raises(ValueError, match=f"streaming needs finite drive limits: {name} of drive 1 is inf"):
+        Streamer(Platform.paper(), MotionLimits(**kwargs))
+
+
+@pytest.mark.parametrize("problem_rate", [0.001, 0.5, 1e9])
+def test_from_problem_refuses_a_stream_rate_out_of_range(problem_rate):
+    problem = problem_from_dict({"output": {"rate_hz": problem_rate}})
+    with pytest.raises(ValueError, match=r"\[output\] rate_hz of a stream must be from 1 to 100000 Hz"):
+        Streamer.from_problem(problem)
+
+
+def test_targets_ruckig_cannot_plan_are_rejected_and_the_motion_goes_on():
+    """A jerk limit so small that ruckig returns a code its Python enum lacks: each target is refused with a reason."""
+    platform = Platform.paper()
+    s = Streamer(platform, MotionLimits(2.0, 20.0, 1e-12))
+    start = s.setpoint.theta.copy()
+    for _ in range(3):
+        verdict = s.submit_pose([10.0, 0.0, 250.0])
+        assert verdict.status == TargetStatus.REJECTED and verdict.cause == RejectReason.NO_PLAN
+        assert verdict.reason.startswith("ruckig could not plan it (")
+        sps = [s.step() for _ in range(5)]
+        assert all(np.array_equal(sp.theta, start) and sp.status == StreamStatus.IDLE for sp in sps)
 
 
 def test_wrong_shapes_raise():

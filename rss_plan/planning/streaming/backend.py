@@ -64,8 +64,10 @@ class Backend:
         trajectory = ruckig.Trajectory(N_LEGS)
         try:
             result = self._otg.calculate(inp, trajectory)
-        except RuntimeError as exc:  # ruckig raises on invalid input in some builds
-            return Refusal(RejectReason.NO_PLAN, str(exc))
+        except (ruckig.RuckigError, RuntimeError) as exc:  # invalid input, e.g. numbers ruckig cannot handle
+            return Refusal(RejectReason.NO_PLAN, (str(exc).strip().splitlines() or [type(exc).__name__])[0])
+        except ValueError as exc:  # a result code the binding's Result enum lacks ("-101 is not a valid Result")
+            return Refusal(RejectReason.NO_PLAN, f"no valid result: {exc}")
         if result not in (ruckig.Result.Working, ruckig.Result.Finished):
             return Refusal(RejectReason.NO_PLAN, result.name)
         return trajectory

@@ -123,7 +123,7 @@ _REJECT_PROSE = {  # message template, summary label
         "moving there from the current motion would not keep the platform assembled: {}",
         "no safe motion from the current state",
     ),
-    RejectReason.NO_PLAN: ("ruckig could not plan it ({})", "other"),
+    RejectReason.NO_PLAN: ("ruckig could not plan it ({})", "no plan"),
     RejectReason.STOPPED: ("stopped on request; resume() first", "stopped on request"),
     RejectReason.DROPPED_BY_STOP: ("dropped by a stop ({})", "dropped by a stop"),
 }

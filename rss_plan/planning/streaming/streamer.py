@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..._validation import vector
+from ..._validation import count, finite_number, vector
 from ...geometry import N_LEGS, MotionLimits, Platform
 from .backend import Backend
 from .events import Refusal, RejectReason, Setpoint, StreamEvent, StreamStatus, TargetStatus, Verdict
@@ -23,7 +23,11 @@ from .motion import Motion
 if TYPE_CHECKING:
     from ...problem import Problem
 
-__all__ = ["Streamer"]
+__all__ = ["Streamer", "PERIOD_RANGE", "CHECK_STEP_RANGE"]
+
+PERIOD_RANGE = (1e-5, 1.0)  # s: control rates from 1 Hz to 100 kHz
+CHECK_STEP_RANGE = (1e-4, 0.5)  # rad: finer would cost too many samples per plan, coarser checks nothing
+_MAX_RETRY_CYCLES = 10**6
 
 
 class Streamer:
@@ -58,9 +62,11 @@ class Streamer:
     Raises
     ------
     ValueError
-        A non-positive period, check_step or retry_cycles, negative margins,
-        or an initial state that is out of range, does not assemble or is
-        given twice.
+        A period outside :data:`PERIOD_RANGE` or check_step outside
+        :data:`CHECK_STEP_RANGE`, a retry_cycles that is not an integer from
+        1 to 10**6, margins outside [0, pi/2) and [0, 1), a non-positive
+        target_timeout, limits that are not finite, or an initial state that
+        is out of range, does not assemble or is given twice.
 
     Examples
     --------
@@ -88,16 +94,7 @@ class Streamer:
         min_platform_margin: float = 1e-3,
         retry_cycles: int = 10,
     ):
-        if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
-            raise ValueError(f"period must be a positive number of seconds, got {period!r}")
-        if not check_step > 0 or not math.isfinite(check_step):
-            raise ValueError(f"check_step must be a positive angle [rad], got {check_step!r}")
-        if not (min_crank_rod_margin >= 0 and min_platform_margin >= 0):
-            raise ValueError(f"singularity margins must be >= 0, got {min_crank_rod_margin!r} and {min_platform_margin!r}")
-        if not (isinstance(retry_cycles, int) and retry_cycles >= 1):
-            raise ValueError(f"retry_cycles must be an integer >= 1, got {retry_cycles!r}")
-        if math.isnan(target_timeout) or target_timeout <= 0:
-            raise ValueError(f"target_timeout must be positive (inf for never), got {target_timeout!r}")
+        _check_arguments(limits, period, target_timeout, check_step, min_crank_rod_margin, min_platform_margin, retry_cycles)
         self.platform = platform
         self.limits = limits
         self.period = float(period)
@@ -115,8 +112,13 @@ class Streamer:
     def from_problem(cls, problem: Problem, **overrides) -> Streamer:
         """A streamer for a :class:`rss_plan.problem.Problem`.
 
-        The period is ``1 / [output] rate_hz``; timeout, initial pose and
+        The period is ``1 / [output] rate_hz`` (from 1 to 100000 Hz); timeout, initial pose and
         check settings come from ``[stream]``; ``overrides`` win.
+
+        Raises
+        ------
+        ValueError
+            A rate outside that range, or a setting the constructor refuses.
 
         Examples
         --------
@@ -125,7 +127,11 @@ class Streamer:
         0.002
         """
         spec = problem.stream
-        kwargs = {"period": 1.0 / problem.output.rate_hz, "target_timeout": spec.target_timeout_s}
+        rate = problem.output.rate_hz
+        lo, hi = 1.0 / PERIOD_RANGE[1], 1.0 / PERIOD_RANGE[0]
+        if not lo <= rate <= hi:
+            raise ValueError(f"[output] rate_hz of a stream must be from {lo:g} to {hi:g} Hz, got {rate!r}")
+        kwargs = {"period": 1.0 / rate, "target_timeout": spec.target_timeout_s}
         for name in ("initial_pose", "check_step", "min_crank_rod_margin", "min_platform_margin"):
             value = getattr(spec, name, None)
             if value is not None:
@@ -326,6 +332,25 @@ class Streamer:
         0.001
         """
         return self._motion.step()
+
+
+def _check_arguments(limits, period, target_timeout, check_step, min_crank_rod_margin, min_platform_margin, retry_cycles) -> None:
+    lo, hi = PERIOD_RANGE
+    if isinstance(period, bool) or not isinstance(period, (int, float)) or not (lo <= period <= hi):
+        rates = f"rates {1 / hi:g} to {1 / lo:g} Hz"
+        raise ValueError(f"period must be a positive number of seconds from {lo:g} to {hi:g} ({rates}), got {period!r}")
+    lo, hi = CHECK_STEP_RANGE
+    finite_number(check_step, "check_step [rad]", lo=lo, hi=hi)
+    finite_number(min_crank_rod_margin, "min_crank_rod_margin [rad]", lo=0.0, hi=math.pi / 2 - 1e-9)
+    finite_number(min_platform_margin, "min_platform_margin", lo=0.0, hi=1.0 - 1e-12)
+    count(retry_cycles, "retry_cycles", lo=1, hi=_MAX_RETRY_CYCLES)
+    if isinstance(target_timeout, bool) or not isinstance(target_timeout, (int, float)) or not target_timeout > 0:
+        raise ValueError(f"target_timeout must be positive (inf for never), got {target_timeout!r}")
+    for name in ("velocity", "acceleration", "jerk"):
+        values = getattr(limits, name)
+        if not np.isfinite(values).all():
+            drive = int(np.argmin(np.isfinite(values))) + 1
+            raise ValueError(f"streaming needs finite drive limits: {name} of drive {drive} is {values[drive - 1]}")
 
 
 def _rpy(orientation):
