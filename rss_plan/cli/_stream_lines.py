@@ -1,0 +1,184 @@
+"""Input lines of ``rss-plan stream``: bounded reading, per-line decoding, parsing into typed targets.
+
+Every way a line can be refused is a :class:`LineReason`; nothing a line holds
+(bytes that are not UTF-8, numbers too large for a float, nesting too deep
+for the JSON parser) escapes as an exception.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ["LineReason", "LineRefusal", "LineKind", "LineTarget", "ParsedLine", "parse_line"]
+
+_KEYS = ("t", "pose", "velocity", "theta", "omega", "command")
+_COMMANDS = ("stop", "resume", "end")
+
+
+class LineReason(enum.Enum):
+    """Why the CLI refused an input line before the streamer saw it; :attr:`label` is its name in the summary."""
+
+    EMPTY = enum.auto()
+    BAD_JSON = enum.auto()
+    UNKNOWN_KEY = enum.auto()
+    NOT_ONE_KIND = enum.auto()  # none or several of pose, theta, command
+    BAD_TIME = enum.auto()
+    NON_FINITE = enum.auto()
+    MISSING_TIME = enum.auto()
+    MISPLACED_RATE = enum.auto()  # velocity with theta, omega with a pose, a rate with a command
+    NOT_NUMBERS = enum.auto()
+    WRONG_LENGTH = enum.auto()
+    UNKNOWN_COMMAND = enum.auto()
+    TIME_BACKWARDS = enum.auto()
+    TIME_JUMP = enum.auto()
+    AFTER_END = enum.auto()
+
+    @property
+    def label(self) -> str:
+        """The short name the summary counts it under."""
+        return _LINE_LABELS.get(self, "other")
+
+
+_LINE_LABELS = {
+    LineReason.BAD_JSON: "bad JSON",
+    LineReason.NON_FINITE: "non-finite",
+    LineReason.WRONG_LENGTH: "wrong length",
+    LineReason.TIME_BACKWARDS: "time going backwards",
+    LineReason.AFTER_END: "after the end command",
+}
+
+
+class LineRefusal(NamedTuple):
+    """A refused line: why (an enum) and the message."""
+
+    cause: LineReason
+    text: str
+
+
+class LineKind(str, enum.Enum):
+    """What an input line asks for."""
+
+    POSE = "pose"
+    THETA = "theta"
+    COMMAND = "command"
+
+
+class LineTarget(NamedTuple):
+    """A parsed input line (arrays in mm, rad, s; None where the line has no such key)."""
+
+    kind: LineKind
+    t: float | None
+    pose: np.ndarray | None = None
+    velocity: np.ndarray | None = None
+    theta: np.ndarray | None = None
+    omega: np.ndarray | None = None
+    command: str | None = None
+
+
+class ParsedLine(NamedTuple):
+    """The result of :func:`parse_line`: a target, or the refusal."""
+
+    target: LineTarget | None
+    refusal: LineRefusal | None
+
+
+def _refuse(cause: LineReason, text: str) -> ParsedLine:
+    return ParsedLine(None, LineRefusal(cause, text))
+
+
+def _numbers(obj, key: str, length: int):
+    value = obj[key]
+    if not isinstance(value, list):
+        return None, LineRefusal(LineReason.NOT_NUMBERS, f"{key} must be a list of {length} numbers, got {type(value).__name__}")
+    if len(value) != length:
+        return None, LineRefusal(LineReason.WRONG_LENGTH, f"wrong length: {key} has {len(value)} values, expected {length}")
+    for v in value:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            return None, LineRefusal(LineReason.NOT_NUMBERS, f"{key} must hold numbers only, got {v!r}")
+    arr = np.array(value, dtype=float)
+    if not np.isfinite(arr).all():
+        return None, LineRefusal(LineReason.NON_FINITE, f"non-finite value in {key}: NaN or infinity")
+    return arr, None
+
+
+def _arrays(obj, main: str, rate: str):
+    values, refusal = _numbers(obj, main, 6)
+    if refusal:
+        return None, None, refusal
+    rates = None
+    if rate in obj:
+        rates, refusal = _numbers(obj, rate, 6)
+    return values, rates, refusal
+
+
+def parse_line(text: str) -> ParsedLine:
+    """Read one input line.
+
+    Parameters
+    ----------
+    text : str
+        The line, without its newline.
+
+    Returns
+    -------
+    ParsedLine
+        ``target`` (a :class:`LineTarget`: ``kind``, ``t`` and the arrays or
+        command of that kind) or ``refusal`` (a :class:`LineRefusal`: the
+        reason as an enum and as a message).
+
+    Examples
+    --------
+    >>> parse_line('{"t": 0.5, "pose": [0, 0, 250, 0, 0, 0]}').target.kind.value
+    'pose'
+    >>> parse_line('{"t": 0.5, "theta": [0, 0]}').refusal.text
+    'wrong length: theta has 2 values, expected 6'
+    """
+    if not text.strip():
+        return _refuse(LineReason.EMPTY, "empty line")
+    try:
+        obj = json.loads(text)
+    except ValueError as exc:
+        return _refuse(LineReason.BAD_JSON, f"bad JSON: {exc}")
+    if not isinstance(obj, dict):
+        return _refuse(LineReason.BAD_JSON, f"bad JSON: expected an object, got {type(obj).__name__}")
+    unknown = sorted(set(obj) - set(_KEYS))
+    if unknown:
+        return _refuse(LineReason.UNKNOWN_KEY, f"unknown key {unknown[0]!r}; allowed: {list(_KEYS)}")
+    kinds = [k for k in ("pose", "theta", "command") if k in obj]
+    if len(kinds) != 1:
+        return _refuse(LineReason.NOT_ONE_KIND, "expected exactly one of 'pose', 'theta', 'command'" + (f", got {kinds}" if kinds else ""))
+    kind = LineKind(kinds[0])
+    t = None
+    if "t" in obj:
+        t = obj["t"]
+        if isinstance(t, bool) or not isinstance(t, (int, float)):
+            return _refuse(LineReason.BAD_TIME, f"t must be a number of seconds, got {t!r}")
+        if not math.isfinite(t):
+            return _refuse(LineReason.NON_FINITE, f"non-finite value in t: {t}")
+        if t < 0:
+            return _refuse(LineReason.BAD_TIME, f"t must be >= 0, got {t}")
+        t = float(t)
+    elif kind != LineKind.COMMAND:
+        return _refuse(LineReason.MISSING_TIME, "missing 't' (seconds)")
+    if kind == LineKind.POSE:
+        if "omega" in obj:
+            return _refuse(LineReason.MISPLACED_RATE, "'omega' goes with 'theta'; a pose takes 'velocity'")
+        pose, velocity, refusal = _arrays(obj, "pose", "velocity")
+        return ParsedLine(None, refusal) if refusal else ParsedLine(LineTarget(kind, t, pose=pose, velocity=velocity), None)
+    if kind == LineKind.THETA:
+        if "velocity" in obj:
+            return _refuse(LineReason.MISPLACED_RATE, "'velocity' goes with 'pose'; drive angles take 'omega'")
+        theta, omega, refusal = _arrays(obj, "theta", "omega")
+        return ParsedLine(None, refusal) if refusal else ParsedLine(LineTarget(kind, t, theta=theta, omega=omega), None)
+    if "velocity" in obj or "omega" in obj:
+        return _refuse(LineReason.MISPLACED_RATE, "a command takes no velocity")
+    if obj["command"] not in _COMMANDS:
+        return _refuse(LineReason.UNKNOWN_COMMAND, f"unknown command {obj['command']!r}; known: {list(_COMMANDS)}")
+    return ParsedLine(LineTarget(kind, t, command=obj["command"]), None)
+
+
