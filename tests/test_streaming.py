@@ -694,3 +694,53 @@ def test_hypothesis_streams_keep_every_limit(events, narrow):
     assert_setpoints_ok(platform, LIMITS, sps)
     if final.status == TargetStatus.ACCEPTED:
         assert np.array_equal(s.setpoint.theta, final.theta)
+
+
+def test_run_superseded_deferred_targets_are_counted():
+    """A deferred target replaced by a newer one is 'superseded': accepted + rejected + superseded = lines read."""
+    lines = [
+        '{"t": 0, "pose": [-30, 0, 250, 0, 0, 0]}',
+        json.dumps({"t": 0.1, "pose": [EDGE_X - 0.5, 0, 250, 0, 0, 0], "velocity": [-20, 0, 0, 0, 0, 0]}),  # deferred
+        '{"t": 0.1, "pose": [0, 0, 250, 0, 0, 0]}',  # supersedes it
+    ]
+    out: list[str] = []
+    run = run_stream(Streamer.from_problem(load_problem(STREAM_PROBLEMS[0])), lines, out.append)
+    _, events = _parse_output("".join(out))
+    assert [e["line"] for e in events if e["event"] == "deferred"] == [2]
+    assert [e["line"] for e in events if e["event"] == "superseded"] == [2]
+    assert (run.accepted, sum(run.rejected.values()), run.superseded, run.unaccounted()) == (2, 0, 1, 0)
+    assert run.summary().startswith("rss-plan stream: 3 lines read: 2 accepted, 0 rejected, 1 superseded; 1 deferred")
+
+
+class _FullDisk:
+    """An output that fails once (as a full disk or a full pipe buffer does), then takes lines again."""
+
+    def __init__(self, fail_at: int):
+        self.lines: list[str] = []
+        self.fail_at = fail_at
+
+    def write(self, text: str) -> None:
+        if len(self.lines) == self.fail_at:
+            self.fail_at = -1
+            raise OSError(28, "No space left on device")
+        self.lines.append(text)
+
+
+def test_run_that_cannot_write_stops_first_and_writes_the_stop():
+    platform = Platform.paper()
+    lines = ['{"t": 0, "pose": [-60, 30, 240, 0, 0, 0]}', '{"t": 0.5, "pose": [0, 0, 250, 0, 0, 0]}']
+    sink = _FullDisk(fail_at=120)  # mid-motion
+    run = run_stream(Streamer.from_problem(load_problem(STREAM_PROBLEMS[0])), lines, sink.write)
+    assert run.failure is not None and "writing the output failed" in str(run.failure) and not run.failure.internal
+    assert run.finished() and run.s.status == StreamStatus.STOPPED
+    cycles, events = _parse_output("".join(sink.lines))
+    assert any(e["event"] == "stopping" and e["reason"] == "request" for e in events)
+    assert [e["line"] for e in events if e["event"] == "rejected"] == [2]  # read, never applied
+    assert run.unaccounted() == 0
+    # the written cycles (one lost) end at rest, within the limits, and assembled
+    omega = np.array([c["omega"] for c in cycles])
+    theta = np.array([c["theta"] for c in cycles])
+    assert np.abs(omega[len(omega) // 2]).max() > 0.3 and cycles[-1]["omega"] == [0.0] * 6 and cycles[-1]["alpha"] == [0.0] * 6
+    assert (np.abs(omega) <= LIMITS.velocity * (1 + 1e-9)).all()
+    r = fk(platform, theta[-1])
+    assert r.status == FKStatus.CONVERGED and np.abs(closure_residual(platform, theta[-1], r.position, r.orientation)).max() < 1e-6

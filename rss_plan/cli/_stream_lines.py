@@ -10,11 +10,14 @@ from __future__ import annotations
 import enum
 import json
 import math
-from typing import NamedTuple
+from collections.abc import Iterator
+from typing import BinaryIO, NamedTuple
 
 import numpy as np
 
-__all__ = ["LineReason", "LineRefusal", "LineKind", "LineTarget", "ParsedLine", "parse_line"]
+__all__ = ["LineReason", "LineRefusal", "LineKind", "LineTarget", "ParsedLine", "parse_line", "decode_line", "read_lines", "MAX_LINE_BYTES"]
+
+MAX_LINE_BYTES = 1 << 20  # a longer input line is refused without being kept
 
 _KEYS = ("t", "pose", "velocity", "theta", "omega", "command")
 _COMMANDS = ("stop", "resume", "end")
@@ -37,6 +40,11 @@ class LineReason(enum.Enum):
     TIME_BACKWARDS = enum.auto()
     TIME_JUMP = enum.auto()
     AFTER_END = enum.auto()
+    NOT_UTF8 = enum.auto()
+    TOO_LONG = enum.auto()  # over MAX_LINE_BYTES
+    TOO_LARGE = enum.auto()  # a number beyond the float range
+    INTERNAL = enum.auto()  # an unexpected error while handling the line (a defect: please report it)
+    NOT_APPLIED = enum.auto()  # read, but the stream stopped before its time came
 
     @property
     def label(self) -> str:
@@ -50,6 +58,11 @@ _LINE_LABELS = {
     LineReason.WRONG_LENGTH: "wrong length",
     LineReason.TIME_BACKWARDS: "time going backwards",
     LineReason.AFTER_END: "after the end command",
+    LineReason.NOT_UTF8: "not UTF-8",
+    LineReason.TOO_LONG: "too long",
+    LineReason.TOO_LARGE: "number too large",
+    LineReason.INTERNAL: "internal error",
+    LineReason.NOT_APPLIED: "not applied (the stream stopped)",
 }
 
 
@@ -99,8 +112,11 @@ def _numbers(obj, key: str, length: int):
         return None, LineRefusal(LineReason.WRONG_LENGTH, f"wrong length: {key} has {len(value)} values, expected {length}")
     for v in value:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
-            return None, LineRefusal(LineReason.NOT_NUMBERS, f"{key} must hold numbers only, got {v!r}")
-    arr = np.array(value, dtype=float)
+            return None, LineRefusal(LineReason.NOT_NUMBERS, f"{key} must hold numbers only, got {_show(v)}")
+    try:
+        arr = np.array([float(v) for v in value])
+    except OverflowError:
+        return None, LineRefusal(LineReason.TOO_LARGE, f"{key}: a number is too large for a float")
     if not np.isfinite(arr).all():
         return None, LineRefusal(LineReason.NON_FINITE, f"non-finite value in {key}: NaN or infinity")
     return arr, None
@@ -142,13 +158,15 @@ def parse_line(text: str) -> ParsedLine:
         return _refuse(LineReason.EMPTY, "empty line")
     try:
         obj = json.loads(text)
+    except RecursionError:
+        return _refuse(LineReason.BAD_JSON, "bad JSON: nested too deeply")
     except ValueError as exc:
         return _refuse(LineReason.BAD_JSON, f"bad JSON: {exc}")
     if not isinstance(obj, dict):
         return _refuse(LineReason.BAD_JSON, f"bad JSON: expected an object, got {type(obj).__name__}")
     unknown = sorted(set(obj) - set(_KEYS))
     if unknown:
-        return _refuse(LineReason.UNKNOWN_KEY, f"unknown key {unknown[0]!r}; allowed: {list(_KEYS)}")
+        return _refuse(LineReason.UNKNOWN_KEY, f"unknown key {_show(unknown[0])}; allowed: {list(_KEYS)}")
     kinds = [k for k in ("pose", "theta", "command") if k in obj]
     if len(kinds) != 1:
         return _refuse(LineReason.NOT_ONE_KIND, "expected exactly one of 'pose', 'theta', 'command'" + (f", got {kinds}" if kinds else ""))
@@ -157,7 +175,11 @@ def parse_line(text: str) -> ParsedLine:
     if "t" in obj:
         t = obj["t"]
         if isinstance(t, bool) or not isinstance(t, (int, float)):
-            return _refuse(LineReason.BAD_TIME, f"t must be a number of seconds, got {t!r}")
+            return _refuse(LineReason.BAD_TIME, f"t must be a number of seconds, got {_show(t)}")
+        try:
+            t = float(t)
+        except OverflowError:
+            return _refuse(LineReason.TOO_LARGE, "t: the number is too large for a float")
         if not math.isfinite(t):
             return _refuse(LineReason.NON_FINITE, f"non-finite value in t: {t}")
         if t < 0:
@@ -178,7 +200,56 @@ def parse_line(text: str) -> ParsedLine:
     if "velocity" in obj or "omega" in obj:
         return _refuse(LineReason.MISPLACED_RATE, "a command takes no velocity")
     if obj["command"] not in _COMMANDS:
-        return _refuse(LineReason.UNKNOWN_COMMAND, f"unknown command {obj['command']!r}; known: {list(_COMMANDS)}")
+        return _refuse(LineReason.UNKNOWN_COMMAND, f"unknown command {_show(obj['command'])}; known: {list(_COMMANDS)}")
     return ParsedLine(LineTarget(kind, t, command=obj["command"]), None)
 
 
+
+
+def _show(value, most: int = 80) -> str:
+    """``repr`` cut to ``most`` characters (a line can be huge)."""
+    text = repr(value)
+    return text if len(text) <= most else text[: most - 3] + "..."
+
+
+def read_lines(stream: BinaryIO, limit: int = MAX_LINE_BYTES) -> Iterator[bytes | LineRefusal]:
+    """The lines of a binary stream, each at most ``limit`` bytes; a longer one comes as its refusal.
+
+    Examples
+    --------
+    >>> import io
+    >>> [x if isinstance(x, bytes) else x.cause.name for x in read_lines(io.BytesIO(b"ab\\n" + b"x" * 9 + b"\\nc"), 4)]
+    [b'ab\\n', 'TOO_LONG', b'c']
+    """
+    while True:
+        line = stream.readline(limit + 1)
+        if not line:
+            return
+        if len(line) > limit and not line.endswith(b"\n"):
+            while True:  # skip the rest of it, a bounded piece at a time
+                rest = stream.readline(limit + 1)
+                if not rest or rest.endswith(b"\n"):
+                    break
+            yield LineRefusal(LineReason.TOO_LONG, f"line longer than {limit} bytes")
+        else:
+            yield line
+
+
+def decode_line(raw: str | bytes | LineRefusal) -> tuple[str | None, LineRefusal | None]:
+    """The text of one input line without its newline, or why it has none (not UTF-8, too long).
+
+    Examples
+    --------
+    >>> decode_line(b'{"command": "end"}\\r\\n')
+    ('{"command": "end"}', None)
+    >>> decode_line(b"\\xff{}")[1].text
+    'not UTF-8: byte 0xff at position 0'
+    """
+    if isinstance(raw, LineRefusal):
+        return None, raw
+    if isinstance(raw, bytes):
+        try:
+            raw = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            return None, LineRefusal(LineReason.NOT_UTF8, f"not UTF-8: byte 0x{raw[exc.start]:02x} at position {exc.start}")
+    return raw.rstrip("\r\n"), None

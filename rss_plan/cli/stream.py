@@ -22,23 +22,37 @@ can: a target with time t is applied at the first cycle at or after t. With
 ``--realtime`` cycles are paced by the wall clock and a line is applied when
 it has been read and its time has come. After the last input the stream runs
 until the motion has finished (the target timeout no longer applies).
+
+Bad input never ends the stream: a line that cannot be decoded (UTF-8, one
+line at a time), is longer than 1 MiB, parsed, or applied is rejected with
+its reason and the motion goes on; the first line's time is checked against
+t = 0 like every other against the one before (``--max-gap``). An error that
+ends the stream (the output fails, the input cannot be read, an interrupt,
+an internal fault) first runs the jerk-limited stop and writes it. Every line
+read ends as accepted, rejected or superseded; the summary counts each.
+Exit codes: 0 the stream ran, 2 usage errors and a stream ended by its input
+or output, 3 an internal error, 130 interrupted.
 """
 
 from __future__ import annotations
 
+import io
+import os
 import queue
 import socket
+import stat
 import sys
 import threading
 
 from ..planning.streaming import Streamer
 from ..problem import load_problem
-from ._stream_lines import parse_line
+from ._stream_lines import parse_line, read_lines
 from ._stream_run import file_reader, run_realtime, run_stream, udp_address, udp_reader
 
 __all__ = ["register", "ORDER", "run_stream", "parse_line"]
 
 ORDER = 50
+MAX_GAP_S = 86400.0  # the largest --max-gap [s]
 
 
 def register(sub) -> None:
@@ -49,7 +63,8 @@ def register(sub) -> None:
             'Targets in as JSON lines ({"t": s, "pose": [x, y, z, roll, pitch, yaw]} in mm and rad, optionally "velocity": '
             '[vx, vy, vz, wx, wy, wz]; or {"t": s, "theta": [6 rad]}, optionally "omega"; or {"command": "stop" | "resume" | "end"}); '
             'one setpoint per control cycle out ({"t", "theta", "omega", "alpha"}) and an event line for every refused input line. '
-            "Exit 0 when the stream ran (rejected lines are events), 2 on usage errors."
+            "Exit 0 when the stream ran (rejected lines are events), 2 on usage errors or a failed input or output (after a stop), "
+            "3 on an internal error (after a stop)."
         ),
     )
     p.add_argument("problem", metavar="PROBLEM", help="problem file: [platform], [limits], [output] rate_hz, [stream]")
@@ -58,8 +73,26 @@ def register(sub) -> None:
     p.add_argument("--realtime", action="store_true", help="pace the control cycles by the wall clock")
     p.add_argument("--udp", metavar="[HOST:]PORT", help="read targets from UDP datagrams (implies --realtime; HOST default 127.0.0.1)")
     p.add_argument("--commands", action="store_true", help='add "command": setpoints in drive units from [stream.drive_map]')
-    p.add_argument("--max-gap", type=float, default=60.0, metavar="S", help="refuse a line more than S s after the one before (default 60)")
+    p.add_argument(
+        "--max-gap", type=float, default=60.0, metavar="S",
+        help="refuse a line more than S s after the one before, or the first after t = 0 (default 60, at most 86400)",
+    )
     p.set_defaults(func=_main)
+
+
+def _error(message: str) -> int:
+    print(f"rss-plan stream: error: {message}", file=sys.stderr)
+    return 2
+
+
+def _same_file(source, output: str) -> bool:
+    """Would writing ``output`` overwrite the (regular) file being read?"""
+    try:
+        out = os.stat(output)
+        src = os.fstat(source.fileno())
+    except (OSError, ValueError, io.UnsupportedOperation):
+        return False
+    return stat.S_ISREG(src.st_mode) and os.path.samestat(src, out)
 
 
 def _main(args) -> int:
@@ -68,69 +101,100 @@ def _main(args) -> int:
     if args.commands:
         drive_map = problem.stream.drive_map
         if drive_map is None:
-            print(f"rss-plan stream: error: --commands needs a [stream.drive_map] table in {args.problem}", file=sys.stderr)
-            return 2
+            return _error(f"--commands needs a [stream.drive_map] table in {args.problem}")
         try:
             drive_map.check_covers(problem.platform.drive_limits)
         except ValueError as exc:
-            print(f"rss-plan stream: error: [stream.drive_map] does not cover the drive range: {exc}", file=sys.stderr)
-            return 2
-    if not args.max_gap > 0:
-        print(f"rss-plan stream: error: --max-gap must be positive, got {args.max_gap}", file=sys.stderr)
-        return 2
+            return _error(f"[stream.drive_map] does not cover the drive range: {exc}")
+    if not 0 < args.max_gap <= MAX_GAP_S:
+        return _error(f"--max-gap must be a number of seconds in (0, {MAX_GAP_S:g}], got {args.max_gap}")
     try:
         streamer = Streamer.from_problem(problem)
     except ValueError as exc:
-        print(f"rss-plan stream: error: {exc}", file=sys.stderr)
-        return 2
+        return _error(str(exc))
     if args.udp and args.input:
-        print("rss-plan stream: error: give --in or --udp, not both", file=sys.stderr)
-        return 2
+        return _error("give --in or --udp, not both")
     try:
-        source = open(args.input, encoding="utf-8") if args.input else sys.stdin  # noqa: SIM115
+        source = open(args.input, "rb") if args.input else sys.stdin.buffer  # noqa: SIM115
     except OSError as exc:
-        print(f"rss-plan stream: error: cannot read {args.input}: {exc.strerror}", file=sys.stderr)
-        return 2
+        return _error(f"cannot read {args.input}: {exc.strerror}")
     try:
-        sink = open(args.output, "w", encoding="utf-8") if args.output else sys.stdout  # noqa: SIM115
-    except OSError as exc:
-        print(f"rss-plan stream: error: cannot write {args.output}: {exc.strerror}", file=sys.stderr)
-        return 2
-    try:
-        if args.udp:
-            host, port = udp_address(args.udp)
-            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            sock.bind((host, port))
-            print(f"rss-plan stream: listening on udp://{host}:{port}; send {{\"command\": \"end\"}} to finish", file=sys.stderr)
-            q: queue.Queue = queue.Queue()
-            stop = threading.Event()
-            thread = threading.Thread(target=udp_reader, args=(sock, q, stop), daemon=True)
-            thread.start()
-            try:
-                run = run_realtime(streamer, q, sink.write, drive_map=drive_map, max_gap=args.max_gap)
-            finally:
-                stop.set()
-                sock.close()
-        elif args.realtime:
-            q = queue.Queue()
-            threading.Thread(target=file_reader, args=(source, q), daemon=True).start()
-            run = run_realtime(streamer, q, sink.write, drive_map=drive_map, max_gap=args.max_gap)
-        else:
-            run = run_stream(streamer, source, sink.write, drive_map=drive_map, max_gap=args.max_gap)
-        sink.flush()
-    except KeyboardInterrupt:
-        print("rss-plan stream: interrupted", file=sys.stderr)
-        return 130
-    except ValueError as exc:
-        print(f"rss-plan stream: error: {exc}", file=sys.stderr)
-        return 2
+        if args.output and not args.udp and _same_file(source, args.output):
+            return _error(f"--out {args.output} is the input file: writing it would destroy what is being read")
+        try:
+            sink = open(args.output, "w", encoding="utf-8") if args.output else sys.stdout  # noqa: SIM115
+        except OSError as exc:
+            return _error(f"cannot write {args.output}: {exc.strerror}")
+        try:
+            run = _run(args, streamer, source, sink, drive_map)
+            if run is None:
+                return 2
+            if run.failure is None:
+                sink.flush()
+        finally:
+            _close(sink, args.output)
     finally:
-        if args.output:
-            sink.close()
         if args.input:
             source.close()
+    return _report(run, sink)
+
+
+def _run(args, streamer, source, sink, drive_map):
+    kwargs = {"drive_map": drive_map, "max_gap": args.max_gap}
+    if args.udp:
+        try:
+            host, port = udp_address(args.udp)
+        except ValueError as exc:
+            _error(str(exc))
+            return None
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            sock.bind((host, port))
+        except (OSError, OverflowError) as exc:
+            sock.close()
+            _error(f"cannot listen on udp://{host}:{port}: {getattr(exc, 'strerror', None) or exc}")
+            return None
+        print(f"rss-plan stream: listening on udp://{host}:{port}; send {{\"command\": \"end\"}} to finish", file=sys.stderr)
+        q: queue.Queue = queue.Queue()
+        stop = threading.Event()
+        threading.Thread(target=udp_reader, args=(sock, q, stop), daemon=True).start()
+        try:
+            return run_realtime(streamer, q, sink.write, **kwargs)
+        finally:
+            stop.set()
+            sock.close()
+    if args.realtime:
+        q = queue.Queue()
+        threading.Thread(target=file_reader, args=(read_lines(source), q), daemon=True).start()
+        return run_realtime(streamer, q, sink.write, **kwargs)
+    return run_stream(streamer, read_lines(source), sink.write, **kwargs)
+
+
+def _close(sink, output) -> None:
+    try:
+        if output:
+            sink.close()
+        else:
+            sink.flush()
+    except (OSError, ValueError):
+        if not output:  # stdout is gone: let the interpreter's final flush not complain
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+
+
+def _report(run, sink) -> int:
     summary = run.summary()
-    if getattr(run, "late", 0):
+    if run.late:
         summary += f"\n  {run.late} cycles ran late of the wall clock"
     print(summary, file=sys.stderr)
-    return 0
+    failure = run.failure
+    if failure is None:
+        return 0
+    stopped = "the drives were brought to rest by a jerk-limited stop" if run.finished() else "the drives could not be stopped"
+    if run.interrupted:
+        print(f"rss-plan stream: interrupted; {stopped}", file=sys.stderr)
+        return 130
+    if failure.internal:
+        print(f"rss-plan stream: internal error: {failure}; {stopped}. This is a defect of rss_plan: please report it.", file=sys.stderr)
+        return 3
+    print(f"rss-plan stream: error: {failure}; {stopped}", file=sys.stderr)
+    return 2
