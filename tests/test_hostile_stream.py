@@ -207,6 +207,16 @@ def test_a_jerk_too_small_for_ruckig_rejects_each_target(tmp_path):
     assert "no plan 2" in done.stderr.decode()
 
 
+def test_limits_so_small_that_a_move_takes_hours_are_refused_per_target(tmp_path):
+    """jerk = 1e-10 rad/s^3: ruckig plans the 10 mm move, but it would take thousands of seconds (gigabytes of setpoints)."""
+    (tmp_path / "p.toml").write_text("[limits]\njerk = 1e-10\n")
+    done = cli(tmp_path / "p.toml", stdin=b'{"t": 0, "pose": [10, 0, 250, 0, 0, 0]}\n', timeout=60)
+    assert done.returncode == 0 and len(done.stdout) < 10_000
+    _, events = parse_output(done.stdout)
+    assert events[0]["event"] == "rejected" and events[0]["reason"].startswith("the move would take too long: ")
+    assert events[0]["reason"].endswith(" s > 600 s")
+
+
 # ---------------------------------------------------------------------------
 # errors that end the stream: the stop runs first
 # ---------------------------------------------------------------------------

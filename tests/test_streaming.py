@@ -353,6 +353,8 @@ def test_setpoints_are_read_only_and_typed():
         ({"retry_cycles": 10**9}, "retry_cycles must be an integer from 1 to"),
         ({"retry_cycles": 2.5}, "retry_cycles must be an integer"),
         ({"target_timeout": math.nan}, "target_timeout"),
+        ({"max_move": 0.0}, r"max_move \[s\] must be > 0"),
+        ({"max_move": 1e9}, r"max_move \[s\] must be <= 86400"),
         ({"initial_pose": [500, 0, 250, 0, 0, 0]}, "initial pose .* cannot be the start: unreachable"),
         ({"initial_theta": [2.0] * 6}, "initial drive angles .* out of drive range"),
         ({"initial_theta": [0.0] * 6, "initial_pose": [0, 0, 250, 0, 0, 0]}, "not both"),

@@ -150,10 +150,16 @@ class Guard:
         Samples the plans to check.
     min_crank_rod_margin, min_platform_margin : float
         As for :func:`check_configurations`.
+    max_move : float
+        Longest plan accepted [s] (a bound on the output a target can cause).
     """
 
-    def __init__(self, platform: Platform, limits: MotionLimits, backend: Backend, min_crank_rod_margin: float, min_platform_margin: float):
+    def __init__(
+        self, platform: Platform, limits: MotionLimits, backend: Backend, min_crank_rod_margin: float, min_platform_margin: float,
+        max_move: float = 600.0,
+    ):
         self.platform = platform
+        self.max_move = max_move
         self.limits = limits
         self.backend = backend
         self.min_crank_rod_margin = min_crank_rod_margin
@@ -294,6 +300,8 @@ class Guard:
             if isinstance(trajectory, Refusal):
                 refusal = trajectory
                 continue
+            if trajectory.duration > self.max_move:
+                return None, Refusal(RejectReason.PLAN_TOO_LONG, f"{trajectory.duration:.6g} s > {self.max_move:g} s")
             out = self.range_violation(trajectory)
             if out:
                 refusal = Refusal(RejectReason.PLAN_LEAVES_RANGE, out)

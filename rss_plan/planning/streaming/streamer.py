@@ -58,6 +58,9 @@ class Streamer:
         :func:`check_configurations`) a target or plan may reach.
     retry_cycles : int
         A deferred target is retried every this many cycles (and at rest).
+    max_move : float
+        A target whose plan would take longer is refused [s], at most 86400:
+        this bounds the setpoints one target can cause (tiny limits).
 
     Raises
     ------
@@ -65,8 +68,9 @@ class Streamer:
         A period outside :data:`PERIOD_RANGE` or check_step outside
         :data:`CHECK_STEP_RANGE`, a retry_cycles that is not an integer from
         1 to 10**6, margins outside [0, pi/2) and [0, 1), a non-positive
-        target_timeout, limits that are not finite, or an initial state that
-        is out of range, does not assemble or is given twice.
+        target_timeout, max_move outside (0, 86400], limits that are not
+        finite, or an initial state that is out of range, does not assemble
+        or is given twice.
 
     Examples
     --------
@@ -93,8 +97,10 @@ class Streamer:
         min_crank_rod_margin: float = math.radians(0.1),
         min_platform_margin: float = 1e-3,
         retry_cycles: int = 10,
+        max_move: float = 600.0,
     ):
         _check_arguments(limits, period, target_timeout, check_step, min_crank_rod_margin, min_platform_margin, retry_cycles)
+        finite_number(max_move, "max_move [s]", lo=0.0, lo_open=True, hi=86400.0)
         self.platform = platform
         self.limits = limits
         self.period = float(period)
@@ -103,7 +109,8 @@ class Streamer:
         self.min_platform_margin = float(min_platform_margin)
         self.retry_cycles = retry_cycles
         backend = Backend(self.period, limits, self.check_step)
-        self._guard = Guard(platform, limits, backend, self.min_crank_rod_margin, self.min_platform_margin)
+        self.max_move = float(max_move)
+        self._guard = Guard(platform, limits, backend, self.min_crank_rod_margin, self.min_platform_margin, self.max_move)
         start = self._initial(initial_theta, initial_pose)
         self._motion = Motion(self._guard, self.period, start, float(target_timeout), retry_cycles)
 
