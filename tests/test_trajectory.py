@@ -2,18 +2,19 @@
 
 import json
 import math
+import re
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from rss_plan import MotionLimits, Platform, ik
+from rss_plan import LegStatus, MotionLimits, Platform, ik
 from rss_plan.cli import main
 from rss_plan.errors import SolverError
 from rss_plan.io import TRAJECTORY_COLUMNS, read_trajectory_csv, write_trajectory_csv
 from rss_plan.paths import HelixPath, LinePath, TaskPath, WaypointPath
-from rss_plan.planning.timing import InfeasiblePathError, JointPath, TrajectoryStatus, plan_problem, plan_trajectory
+from rss_plan.planning.timing import InfeasibleReason, JointPath, TrajectoryStatus, plan_problem, plan_trajectory
 from rss_plan.problem import load_problem, problem_from_dict
 
 if sys.version_info >= (3, 11):
@@ -124,7 +125,8 @@ def test_spiral_is_the_papers_and_meets_the_targets(planned):
 def test_timing_matches_toppras_const_accel_parametrizer():
     import toppra.parametrizer  # the reference, not used by the test's subject beyond toppra itself
 
-    from rss_plan.planning.timing import _ConstAccelTiming, _toppra_velocities, default_gridpoints
+    from rss_plan.planning.grid import default_gridpoints
+    from rss_plan.planning.timing import _ConstAccelTiming, _toppra_velocities
 
     joint = JointPath(PAPER, SPIRAL)
     grid = default_gridpoints(joint)
@@ -162,7 +164,7 @@ def test_centre_speed_limit_is_held():
 
 def test_waypoint_grid_includes_the_waypoints(planned):
     problem, result, _ = planned["pick_and_place"]
-    from rss_plan.planning.timing import default_gridpoints
+    from rss_plan.planning.grid import default_gridpoints
 
     grid = default_gridpoints(JointPath(problem.platform, problem.require_path()))
     assert set(np.arange(7.0)) <= set(grid.tolist())
@@ -172,12 +174,20 @@ def test_waypoint_grid_includes_the_waypoints(planned):
 def test_infeasible_point_names_s_pose_leg_and_reason():
     high = HelixPath(30.0, 0.4, 1.5, 280.0, 1.0, 20.0)
     where = r"path infeasible at s = 1\b.*pose x, y, z = \(11\.6826, 27\.6318, 281\.5000\) mm.*leg \d: rod"
-    with pytest.raises(InfeasiblePathError, match=where) as err:
-        plan_trajectory(PAPER, high, LIMITS)
-    assert err.value.s == 1.0 and 1 <= err.value.leg <= 6 and "(C1)" in err.value.reason
+    result = plan_trajectory(PAPER, high, LIMITS)
+    assert result.status is TrajectoryStatus.INFEASIBLE and not result.feasible and result.samples == 0
+    assert re.search(where, result.message)
+    point = result.infeasible
+    assert point.s == 1.0 and 1 <= point.leg <= 6 and "(C1)" in point.reason.text
+    assert point.reason in (InfeasibleReason.ROD_TOO_SHORT, InfeasibleReason.ROD_TOO_LONG)
+    np.testing.assert_allclose(point.position, high.evaluate(np.array([1.0])).position[0])
+    # the leg named is one that fails there, for the reason named
+    assert LegStatus(int(ik(PAPER, point.position, point.orientation).status[point.leg - 1])).name == point.reason.name
     narrow = PAPER.with_drive_limits(np.radians([-50.0, 90.0]))
-    with pytest.raises(InfeasiblePathError, match=r"below the lower drive limit \(C2\)"):
-        plan_trajectory(narrow, SPIRAL, LIMITS)
+    below = plan_trajectory(narrow, SPIRAL, LIMITS)
+    assert below.status is TrajectoryStatus.INFEASIBLE and below.infeasible.reason is InfeasibleReason.BELOW_LIMIT
+    assert re.search(r"below the lower drive limit \(C2\)", below.message)
+    assert math.isnan(below.duration) and below.summary()["leg_reason"] == "below the lower drive limit (C2)"
 
 
 def test_toppra_failure_is_a_solver_error(monkeypatch):
@@ -333,8 +343,9 @@ def test_unbounded_drive_rate_is_named():
             zero = np.zeros_like(pos)
             return pos, zero, d, zero, zero, zero
 
-    with pytest.raises(InfeasiblePathError, match=r"s = 0\.5\b.*drive rate unbounded"):
-        plan_trajectory(PAPER, Kinked(0.0, 1.0), LIMITS, gridpoints=201)
+    result = plan_trajectory(PAPER, Kinked(0.0, 1.0), LIMITS, gridpoints=201)
+    assert result.status is TrajectoryStatus.INFEASIBLE and result.infeasible.reason is InfeasibleReason.UNBOUNDED_RATE
+    assert re.search(r"s = 0\.5\b.*drive rate unbounded", result.message) and result.infeasible.s == 0.5
 
 
 class _Beside(TaskPath):
@@ -397,7 +408,7 @@ def test_toppra_parameter_is_scaled_to_drive_turns():
 
 
 def test_waypoint_grid_merges_only_near_points():
-    from rss_plan.planning.timing import _merge_waypoints
+    from rss_plan.planning.grid import _merge_waypoints
 
     grid = np.linspace(0.0, 10.0, 11)
     merged = _merge_waypoints(grid, np.array([0.0, 2.3, 4.6, 7.0 + 1e-12, 9.9, 10.0]))
@@ -407,7 +418,7 @@ def test_waypoint_grid_merges_only_near_points():
 
 
 def test_merge_on_a_graded_grid_uses_the_step_there():
-    from rss_plan.planning.timing import _merge_waypoints
+    from rss_plan.planning.grid import _merge_waypoints
 
     grid = np.array([0.0, 1.0, 2.0, 4.0, 6.0, 8.0])
     # 4.9 lies in [4, 6] (step 2): 4 is 0.9 from it (under a half step) and goes; 6 (1.1) stays.
@@ -440,7 +451,7 @@ def test_grid_adapts_to_a_path_on_the_workspace_boundary(boundary_path):
     assert result.feasible and result.time_scale < 1.003
     assert fine.optimal_duration * 0.999 <= result.duration <= fine.optimal_duration * 1.003
     # the grid is graded: its steps are shortest where the boundary is nearest
-    from rss_plan.planning.timing import default_gridpoints
+    from rss_plan.planning.grid import default_gridpoints
 
     grid = default_gridpoints(JointPath(PAPER, path))
     assert len(grid) == result.gridpoints and np.isin(np.arange(1, 99), grid).all()
@@ -470,7 +481,7 @@ class _Bump(TaskPath):
 def test_grid_refines_where_the_probe_missed_a_feature():
     """The density is taken on 1025 probe points; a bump narrower than their spacing is found on
     the grid and the points are placed again, until no step spans more than about two units."""
-    from rss_plan.planning.timing import _grid_density, _place, default_gridpoints
+    from rss_plan.planning.grid import _grid_density, _place, default_gridpoints
 
     path = _Bump(2e-4, 1e-3)
     joint = JointPath(PAPER, path)

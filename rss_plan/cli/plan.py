@@ -11,7 +11,7 @@ import numpy as np
 
 from ..io import write_trajectory_csv
 from ..kinematics import ik
-from ..planning.timing import InfeasiblePathError, plan_problem
+from ..planning.timing import TrajectoryStatus, plan_problem
 from ..problem import load_problem
 from ._common import dump_json
 
@@ -97,26 +97,15 @@ def _plan(args) -> int:
     path = problem.require_path()
     try:
         result = plan_problem(problem, jerk_limited=args.jerk, max_speed=args.max_speed, gridpoints=args.gridpoints)
-    except InfeasiblePathError as exc:
-        if args.json:
-            print(
-                dump_json(
-                    {
-                        "feasible": False,
-                        "reason": str(exc),
-                        "s": exc.s,
-                        "pose": [*exc.position, *exc.orientation],
-                        "leg": exc.leg,
-                        "leg_reason": exc.reason,
-                    }
-                )
-            )
-        else:
-            print(f"rss-plan plan: {exc}", file=sys.stderr)
-        return 1
     except ValueError as exc:  # bad option values (--gridpoints, --max-speed)
         print(f"rss-plan plan: error: {exc}", file=sys.stderr)
         return 2
+    if result.status is TrajectoryStatus.INFEASIBLE:
+        if args.json:
+            print(dump_json(result.summary()))
+        else:
+            print(f"rss-plan plan: {result.message}", file=sys.stderr)
+        return 1
     written = []
     if args.out:
         written.append(write_trajectory_csv(args.out, result))

@@ -1,53 +1,31 @@
 """Offline trajectories: task path -> exact joint path -> time-optimal timing (toppra).
 
-The pipeline:
+1. The joint path q(s) = IK(p(s)) with its exact s-derivatives
+   (:func:`rss_plan.kinematics.drive_derivatives`) is toppra's geometric path
+   (:class:`JointPath`): the drives follow the task path itself, not a spline
+   through a few IK samples.
+2. toppra finds the fastest path velocity under the drive velocity and
+   acceleration limits (and a platform-centre speed limit) on the graded grid
+   of :mod:`rss_plan.planning.grid`, in a parameter scaled so the busiest drive
+   turns about one radian per unit (:class:`_ScaledJointPath`), which keeps its
+   LP solver well conditioned; between grid points the path acceleration is
+   constant (toppra's ``ParametrizeConstAccel``).
+3. The timing is sampled at the rate and stretched uniformly by the least
+   factor that makes the duration a whole number of periods and holds every
+   limit at every sample.
 
-1. the task path p(s) (:mod:`rss_plan.paths`) gives poses and their exact
-   s-derivatives;
-2. the joint path q(s) = IK(p(s)) with its exact first and second
-   s-derivatives (:func:`rss_plan.kinematics.drive_derivatives`) is handed to
-   toppra as a geometric path of its own (:class:`JointPath`), so the timed
-   trajectory stays on the Cartesian path: there is no spline through a few
-   IK samples in between;
-3. toppra (TOPP-RA) finds the fastest path velocity s'(s) under the drive
-   velocity and acceleration limits (and optionally a speed limit of the
-   platform centre), on a grid fine enough that the duration is within 0.3 %
-   of the optimum. The grid is graded (:func:`default_gridpoints`): a step h
-   keeps every drive's turn |q'| h within 1e-3 rad and its bend |q''| h^2
-   within 1e-6 rad, from the exact derivatives, so it is dense where the
-   drive angles change fast (a path repaired onto the workspace boundary)
-   and even in drive turn elsewhere (0.01 % to 0.04 % over the optimum on
-   the shipped problems, 0.03 % on a repaired 100-point helix and 0.2 % on
-   a repaired 1000-point one that a uniform grid of 20001 points left 2 %
-   over). The timing between grid points is the constant path
-   acceleration of toppra's ``ParametrizeConstAccel``. The waypoints of a
-   waypoint path are grid points, exactly, and no interval is shorter than
-   half the step there; toppra works in a parameter scaled so that the
-   busiest drive turns about one radian per unit (:class:`_ScaledJointPath`):
-   both keep its LP solver well conditioned (tiny intervals, or s in
-   waypoint counts, made it fail with FailUncontrollable);
-4. the timing is sampled at the problem's rate. Time is stretched uniformly,
-   by the least factor that makes the duration a whole number of sample
-   periods and keeps every sample within the limits (this removes the small
-   excess toppra's discretisation allows between grid points).
-
-Jerk: toppra's path acceleration jumps at grid points. With
-``jerk_limited=True`` the timing s(t) is smoothed by a moving average over a
-window of ``2 a_max / j_max`` (its path acceleration then changes at a
-bounded rate) and stretched uniformly until the drive jerk, taken from the
-differences of the sampled accelerations, is within the limit too. The
-trajectory stays on the task path; the result reports the extra duration
-and the largest deviation from the path.
-
-This is the only module of rss_plan that imports toppra.
+With ``jerk_limited=True`` the timing is smoothed by a moving average over
+about ``2 a_max / j_max`` and stretched until the jerk of the sampled
+accelerations is within the limit; the trajectory stays on the task path.
+An infeasible point of the path is a result (status ``INFEASIBLE``), not an
+exception. This is the only module of rss_plan that imports toppra.
 """
 
 from __future__ import annotations
 
-import enum
 import logging
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import toppra
@@ -55,16 +33,20 @@ import toppra.algorithm
 import toppra.constraint
 from toppra.interpolator import AbstractGeometricPath
 
-from ..errors import RSSPlanError, SolverError
+from ..errors import SolverError
 from ..geometry import N_LEGS, MotionLimits, Platform
-from ..kinematics import LegStatus, drive_derivatives, fk, ik
+from ..kinematics import drive_derivatives, fk
 from ..paths import PathSample, TaskPath
+from .grid import InfeasibleJointPathError, default_gridpoints, require_feasible
+from .trajectory_result import InfeasiblePoint, InfeasibleReason, TrajectoryResult, TrajectoryStatus
 
 __all__ = [
     "JointPath",
+    "JointSample",
     "TrajectoryStatus",
     "TrajectoryResult",
-    "InfeasiblePathError",
+    "InfeasiblePoint",
+    "InfeasibleReason",
     "plan_trajectory",
     "plan_problem",
     "default_gridpoints",
@@ -72,45 +54,16 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
-#: Largest change of a drive angle between toppra grid points [rad]; sets the grid.
-GRID_STEP_RAD = 1.0e-3
-#: Largest bend |q''| h^2 of a drive angle over a grid step h [rad]; refines the grid where drive rates change fast.
-GRID_BEND_RAD = 1.0e-6
-MIN_GRIDPOINTS = 200
-MAX_GRIDPOINTS = 20000
-#: A uniform grid point closer than this many steps to a waypoint is replaced by the waypoint.
-WAYPOINT_MERGE = 0.5
 _RATIO_SLACK = 1e-9  # relative slack of the final check against the limits
 
 
-class InfeasiblePathError(RSSPlanError, ValueError):
-    """A point of the task path that the platform cannot reach within its drive range.
+class JointSample(NamedTuple):
+    """A task-path sample with the drive angles there and their s-derivatives (:meth:`JointPath.evaluate`)."""
 
-    Attributes
-    ----------
-    s : float
-        Path parameter of the first such point.
-    position : ndarray, shape (3,)
-        [mm].
-    orientation : ndarray, shape (3,)
-        Roll, pitch, yaw [rad].
-    leg : int
-        The first leg at fault, 1..6.
-    reason : str
-        Why (a :class:`rss_plan.kinematics.LegStatus` reason).
-    """
-
-    def __init__(self, s: float, position, orientation, leg: int, reason: str):
-        self.s = float(s)
-        self.position = np.array(position, dtype=float)
-        self.orientation = np.array(orientation, dtype=float)
-        self.leg = int(leg)
-        self.reason = reason
-        pose = ", ".join(f"{v:.4f}" for v in self.position)
-        rpy = ", ".join(f"{math.degrees(v):.3f}" for v in self.orientation)
-        super().__init__(
-            f"path infeasible at s = {self.s:.6g}: pose x, y, z = ({pose}) mm, roll, pitch, yaw = ({rpy}) deg: leg {self.leg}: {reason}"
-        )
+    sample: PathSample
+    theta: np.ndarray  # (n, 6) [rad]; NaN where a leg does not close
+    dtheta: np.ndarray  # (n, 6) [rad per unit s]
+    ddtheta: np.ndarray  # (n, 6) [rad per unit s^2]
 
 
 class JointPath(AbstractGeometricPath):
@@ -139,7 +92,7 @@ class JointPath(AbstractGeometricPath):
         self._key = None
         self._cache = None
 
-    def evaluate(self, s) -> tuple[PathSample, np.ndarray, np.ndarray, np.ndarray]:
+    def evaluate(self, s) -> JointSample:
         """Task-path sample and drive angles with their s-derivatives at s.
 
         Parameters
@@ -148,9 +101,10 @@ class JointPath(AbstractGeometricPath):
 
         Returns
         -------
-        sample : PathSample
-        theta, dtheta, ddtheta : ndarray, shape (n, 6)
-            [rad], [rad per unit s], [rad per unit s^2]; NaN where a leg does not close.
+        JointSample
+            ``sample`` (PathSample), ``theta``, ``dtheta``, ``ddtheta``, shape
+            (n, 6) [rad], [rad per unit s], [rad per unit s^2]; NaN where a leg
+            does not close.
         """
         s = np.atleast_1d(np.asarray(s, dtype=float))
         key = s.tobytes()
@@ -160,7 +114,7 @@ class JointPath(AbstractGeometricPath):
                 theta, dtheta, ddtheta = drive_derivatives(
                     self.platform, sample.position, sample.orientation, sample.d_position, sample.omega, sample.dd_position, sample.d_omega
                 )
-            self._cache = (sample, theta, dtheta, ddtheta)
+            self._cache = JointSample(sample, theta, dtheta, ddtheta)
             self._key = key
         return self._cache
 
@@ -248,147 +202,6 @@ class _CentreSpeedConstraint(toppra.constraint.LinearConstraint):
         return None, None, None, None, None, None, xbound
 
 
-class TrajectoryStatus(enum.Enum):
-    """How a trajectory was timed."""
-
-    TIME_OPTIMAL = "time-optimal"  # toppra's timing: velocity and acceleration limits
-    JERK_LIMITED = "jerk-limited"  # smoothed toppra timing: velocity, acceleration and jerk limits
-
-
-@dataclass(frozen=True, eq=False)
-class TrajectoryResult:
-    """A timed trajectory along a task path, sampled at a fixed rate.
-
-    Attributes
-    ----------
-    status : TrajectoryStatus
-    message : str
-        One line on what was done.
-    t : ndarray, shape (n,)
-        Sample times [s], from 0 at the rate; the last is the end time.
-    s, s_dot : ndarray, shape (n,)
-        Path parameter and its rate [1/s].
-    position : ndarray, shape (n, 3)
-        Platform centre on the task path [mm].
-    orientation : ndarray, shape (n, 3)
-        Roll, pitch, yaw [rad].
-    theta, omega, alpha : ndarray, shape (n, 6)
-        Drive angles [rad], rates [rad/s] and accelerations [rad/s^2] (exact,
-        from the joint path's s-derivatives and the timing).
-    limits : MotionLimits
-        The limits planned for.
-    speed : ndarray, shape (n,)
-        Platform-centre speed [mm/s] (exact path tangent times s_dot).
-    max_speed : float
-        Platform-centre speed limit [mm/s] (``inf`` for none).
-    rate_hz : float
-        Sample rate [Hz].
-    optimal_duration : float
-        toppra's time-optimal duration for the velocity and acceleration
-        limits, before any stretch [s].
-    time_scale : float
-        Uniform stretch applied to the timing (>= 1).
-    max_path_deviation_mm : float
-        Largest distance between the pose the drive angles give (forward
-        kinematics) and the task-path point of the same sample [mm].
-    gridpoints : int
-        toppra grid points.
-    """
-
-    status: TrajectoryStatus
-    message: str
-    t: np.ndarray
-    s: np.ndarray
-    s_dot: np.ndarray
-    position: np.ndarray
-    orientation: np.ndarray
-    theta: np.ndarray
-    omega: np.ndarray
-    alpha: np.ndarray
-    speed: np.ndarray
-    limits: MotionLimits
-    max_speed: float
-    rate_hz: float
-    optimal_duration: float
-    time_scale: float
-    max_path_deviation_mm: float
-    gridpoints: int
-
-    def __post_init__(self) -> None:
-        for name in ("t", "s", "s_dot", "position", "orientation", "theta", "omega", "alpha", "speed"):
-            arr = np.array(getattr(self, name), dtype=float)
-            arr.setflags(write=False)
-            object.__setattr__(self, name, arr)
-
-    @property
-    def duration(self) -> float:
-        """End time [s]."""
-        return float(self.t[-1])
-
-    @property
-    def extra_duration(self) -> float:
-        """``duration - optimal_duration`` [s]: the cost of sampling, the jerk limit and the stretch."""
-        return self.duration - self.optimal_duration
-
-    @property
-    def samples(self) -> int:
-        return len(self.t)
-
-    @property
-    def jerk(self) -> np.ndarray:
-        """Drive jerk from the differences of the sampled accelerations [rad/s^3], shape (n - 1, 6)."""
-        return np.diff(self.alpha, axis=0) * self.rate_hz
-
-    @property
-    def max_velocity_ratio(self) -> float:
-        """Largest |omega| / limit over the samples."""
-        return float(np.max(np.abs(self.omega) / self.limits.velocity))
-
-    @property
-    def max_acceleration_ratio(self) -> float:
-        """Largest |alpha| / limit over the samples."""
-        return float(np.max(np.abs(self.alpha) / self.limits.acceleration))
-
-    @property
-    def max_jerk_ratio(self) -> float:
-        """Largest |jerk| / limit over the sample differences (0 where the jerk limit is inf)."""
-        if len(self.t) < 2:
-            return 0.0
-        return float(np.max(np.abs(self.jerk) / self.limits.jerk))
-
-
-    @property
-    def feasible(self) -> bool:
-        """Every sample within the velocity and acceleration limits (and jerk, when jerk-limited)."""
-        ok = self.max_velocity_ratio <= 1 + 1e-6 and self.max_acceleration_ratio <= 1 + 1e-6
-        if self.status is TrajectoryStatus.JERK_LIMITED:
-            ok = ok and self.max_jerk_ratio <= 1 + 1e-6
-        return bool(ok)
-
-    def summary(self) -> dict:
-        """The figures of a trajectory as plain values (the ``--json`` of ``rss-plan plan``)."""
-        out = {
-            "status": self.status.value,
-            "feasible": self.feasible,
-            "duration_s": self.duration,
-            "optimal_duration_s": self.optimal_duration,
-            "extra_duration_s": self.extra_duration,
-            "samples": self.samples,
-            "rate_hz": self.rate_hz,
-            "max_velocity_ratio": self.max_velocity_ratio,
-            "max_acceleration_ratio": self.max_acceleration_ratio,
-            "max_jerk_ratio": self.max_jerk_ratio,
-            "max_path_deviation_mm": self.max_path_deviation_mm,
-            "peak_speed_mm_s": float(self.speed.max()),
-            "time_scale": self.time_scale,
-            "gridpoints": self.gridpoints,
-            "message": self.message,
-        }
-        if math.isfinite(self.max_speed):
-            out["max_speed_mm_s"] = self.max_speed
-        return out
-
-
 # ---------------------------------------------------------------------------
 # timing: piecewise-constant path acceleration (toppra's ParametrizeConstAccel)
 # ---------------------------------------------------------------------------
@@ -454,135 +267,6 @@ class _SmoothedTiming:
 # ---------------------------------------------------------------------------
 # the planner
 # ---------------------------------------------------------------------------
-def _check_feasible(platform: Platform, sample: PathSample, theta: np.ndarray) -> None:
-    lo, hi = platform.drive_limits[:, 0], platform.drive_limits[:, 1]
-    bad = ~np.isfinite(theta).all(axis=1) | (theta < lo).any(axis=1) | (theta > hi).any(axis=1)
-    if not bad.any():
-        return
-    j = int(np.argmax(bad))
-    result = ik(platform, sample.position[j], sample.orientation[j])
-    legs = np.flatnonzero(result.status != LegStatus.OK)
-    leg = int(legs[0]) if legs.size else int(np.argmax(~np.isfinite(theta[j])))
-    raise InfeasiblePathError(sample.s[j], sample.position[j], sample.orientation[j], leg + 1, LegStatus(int(result.status[leg])).reason)
-
-
-def _grid_density(dtheta: np.ndarray, ddtheta: np.ndarray) -> np.ndarray:
-    """Grid points per unit s wanted at each point: ``max_j max(|q_j'| / GRID_STEP_RAD, sqrt(|q_j''| / GRID_BEND_RAD))``.
-
-    Parameters
-    ----------
-    dtheta, ddtheta : ndarray, shape (n, 6)
-        Drive rates [rad per unit s] and their s-derivatives [rad per unit s^2].
-
-    Returns
-    -------
-    ndarray, shape (n,)
-        [1 per unit s].
-    """
-    turn = np.abs(dtheta).max(axis=1) / GRID_STEP_RAD
-    bend = np.sqrt(np.abs(ddtheta).max(axis=1) / GRID_BEND_RAD)
-    return np.maximum(turn, bend)
-
-
-def _place(probe: np.ndarray, density: np.ndarray) -> np.ndarray:
-    """Grid points at equal steps of the integral of the density over the probe points (its trapezoid rule)."""
-    span = float(probe[-1] - probe[0])
-    mean = float((0.5 * (density[1:] + density[:-1]) * np.diff(probe)).sum()) / span
-    # a floor of a tenth of the mean: no interval more than about ten times the average
-    density = density + 0.1 * mean if math.isfinite(mean) and mean > 0 else np.ones_like(density)
-    cum = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(probe))])
-    n = int(np.clip(math.ceil(cum[-1] - 1e-9), MIN_GRIDPOINTS, MAX_GRIDPOINTS))
-    grid = np.interp(np.linspace(0.0, cum[-1], n + 1), cum, probe)
-    grid[0], grid[-1] = probe[0], probe[-1]
-    return grid
-
-
-def default_gridpoints(joint_path: JointPath) -> np.ndarray:
-    """toppra grid, adapted to the path: per step, no drive turns more than GRID_STEP_RAD and no drive rate bends more than GRID_BEND_RAD.
-
-    The points are spaced by the density :func:`_grid_density` of the exact
-    drive derivatives: a step ``h`` keeps ``|q'| h <= GRID_STEP_RAD`` and
-    ``|q''| h^2 <= GRID_BEND_RAD`` for every drive (plus a floor of a tenth
-    of the mean density), so the grid is dense where the drive angles turn
-    or their rates change fast (near the workspace boundary) and uniform in
-    turn elsewhere. The density is taken on probe points (at least four per
-    waypoint interval); where a step of the grid still spans more than about
-    two units of the density, the probe is refined with the grid and the
-    points placed again (twice at most). About MIN_GRIDPOINTS to
-    MAX_GRIDPOINTS points, the waypoints included.
-
-    Waypoint parameters (where the third s-derivative of a spline jumps) are
-    always grid points, exactly; a point closer than ``WAYPOINT_MERGE`` (half
-    the step there) to a waypoint is dropped for it, so no interval is
-    shorter than half its neighbours' step (toppra fails on tiny intervals).
-
-    Parameters
-    ----------
-    joint_path : JointPath
-
-    Returns
-    -------
-    ndarray, shape (N + 1,)
-        Increasing, from ``s_start`` to ``s_end``.
-
-    Raises
-    ------
-    InfeasiblePathError
-        A probe point of the path is infeasible.
-
-    Examples
-    --------
-    >>> from rss_plan.paths import HelixPath
-    >>> grid = default_gridpoints(JointPath(Platform.paper(), HelixPath(30.0, 0.4, 1.5, 225.0, 1.0, 20.0)))
-    >>> bool(grid[0] == 1.0 and grid[-1] == 20.0 and len(grid) >= 200 and (np.diff(grid) > 0).all())
-    True
-    """
-    path = joint_path.task_path
-    waypoints = 0 if path.waypoint_s is None else len(path.waypoint_s)
-    probe = np.linspace(path.s_start, path.s_end, max(1025, 4 * waypoints + 1))
-    sample, theta, dtheta, ddtheta = joint_path.evaluate(probe)
-    _check_feasible(joint_path.platform, sample, theta)
-    density = _grid_density(dtheta, ddtheta)
-    for attempt in range(3):
-        grid = _place(probe, density)
-        if attempt == 2 or len(grid) >= MAX_GRIDPOINTS + 1:
-            break
-        sample, theta, dtheta, ddtheta = joint_path.evaluate(grid)
-        _check_feasible(joint_path.platform, sample, theta)
-        on_grid = _grid_density(dtheta, ddtheta)
-        if float(np.max(0.5 * (on_grid[1:] + on_grid[:-1]) * np.diff(grid))) <= 2.0 or not np.isfinite(on_grid).all():
-            break
-        # a feature the probe missed: take the grid points into the probe and place again
-        probe, at = np.unique(np.concatenate([probe, grid]), return_index=True)
-        density = np.concatenate([density, on_grid])[at]
-    if path.waypoint_s is not None:
-        grid = _merge_waypoints(grid, np.asarray(path.waypoint_s, dtype=float))
-    return grid
-
-
-def _merge_waypoints(grid: np.ndarray, waypoint_s: np.ndarray) -> np.ndarray:
-    """The grid with the waypoints in it, exactly, and no interval much shorter than the step there.
-
-    A grid point closer to a waypoint than ``WAYPOINT_MERGE`` times the grid
-    interval that holds the waypoint gives its place to the waypoint (tiny
-    intervals make toppra's controllable sets fail, FailUncontrollable); the
-    ends stay. Waypoints within 1e-9 of the range of an end or of each other
-    count once.
-    """
-    s0, s1 = float(grid[0]), float(grid[-1])
-    slack = 1e-9 * (s1 - s0)
-    w = np.unique(waypoint_s[(waypoint_s > s0 + slack) & (waypoint_s < s1 - slack)])
-    if w.size == 0:
-        return grid
-    w = w[np.concatenate([[True], np.diff(w) > slack])]
-    step = np.diff(grid)[np.clip(np.searchsorted(grid, w, side="right") - 1, 0, len(grid) - 2)]  # interval holding each waypoint
-    at = np.searchsorted(w, grid)
-    below, above = np.maximum(at - 1, 0), np.minimum(at, len(w) - 1)
-    keep = (np.abs(grid - w[below]) >= WAYPOINT_MERGE * step[below]) & (np.abs(w[above] - grid) >= WAYPOINT_MERGE * step[above])
-    keep[[0, -1]] = True
-    return np.union1d(grid[keep], w)
-
-
 _RETURN_CODES = {
     "FailUncontrollable": "no velocity profile satisfies the limits along the path (toppra: not controllable); "
     "the path may pass too near a singularity, or a limit is too tight",
@@ -623,7 +307,20 @@ def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLi
     return sd
 
 
-def _sample(joint_path: JointPath, timing, scale: float, rate_hz: float):
+class _Fit(NamedTuple):
+    """A timing sampled at the rate (:func:`_sample`)."""
+
+    scale: float  # the uniform stretch applied
+    t: np.ndarray  # (n,) [s]
+    s: np.ndarray  # (n,)
+    s_dot: np.ndarray  # (n,) [1/s]
+    sample: PathSample
+    theta: np.ndarray  # (n, 6) [rad]
+    omega: np.ndarray  # (n, 6) [rad/s]
+    alpha: np.ndarray  # (n, 6) [rad/s^2]
+
+
+def _sample(joint_path: JointPath, timing, scale: float, rate_hz: float) -> _Fit:
     """Sample the stretched timing t -> timing(t / scale) at the rate, with the last sample at the end."""
     n = max(1, math.ceil(timing.duration * scale * rate_hz - 1e-9))
     end = n / rate_hz
@@ -638,7 +335,7 @@ def _sample(joint_path: JointPath, timing, scale: float, rate_hz: float):
     sample, theta, dtheta, ddtheta = joint_path.evaluate(s)
     omega = dtheta * sd[:, None]
     alpha = ddtheta * sd[:, None] ** 2 + dtheta * sdd[:, None]
-    return scale, t, s, sd, sample, theta, omega, alpha
+    return _Fit(scale, t, s, sd, sample, theta, omega, alpha)
 
 
 def _ratios(limits: MotionLimits, omega, alpha, rate_hz: float, with_jerk: bool) -> float:
@@ -652,21 +349,45 @@ def _ratios(limits: MotionLimits, omega, alpha, rate_hz: float, with_jerk: bool)
     return float(need)
 
 
-def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, with_jerk: bool, max_speed: float):
+def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, with_jerk: bool, max_speed: float) -> _Fit:
     """Sample the timing, stretched by the least factor that holds every limit at every sample."""
     scale = 1.0
     for _ in range(12):
         fit = _sample(joint_path, timing, scale, rate_hz)
-        scale, sample, s_dot, omega, alpha = fit[0], fit[4], fit[3], fit[6], fit[7]
-        _check_feasible(joint_path.platform, sample, fit[5])
-        need = _ratios(limits, omega, alpha, rate_hz, with_jerk)
+        scale = fit.scale
+        require_feasible(joint_path.platform, fit.sample, fit.theta)
+        need = _ratios(limits, fit.omega, fit.alpha, rate_hz, with_jerk)
         if math.isfinite(max_speed):
             # toppra holds the speed limit at the grid points; this catches any excess between them
-            need = max(need, float(np.max(np.linalg.norm(sample.d_position, axis=1) * s_dot)) / max_speed)
+            need = max(need, float(np.max(np.linalg.norm(fit.sample.d_position, axis=1) * fit.s_dot)) / max_speed)
         if need <= 1 + _RATIO_SLACK:
             return fit
         scale *= need * (1 + 1e-7)
     raise SolverError(f"could not stretch the timing to hold the limits at every sample (last stretch {scale:.6g})")
+
+
+def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_speed: float, jerk_limited: bool, gridpoints: int | None):
+    """The grid, toppra's optimal duration and the sampled timing; raises InfeasibleJointPathError at an infeasible point."""
+    path = joint_path.task_path
+    grid = default_gridpoints(joint_path) if gridpoints is None else np.linspace(path.s_start, path.s_end, int(gridpoints))
+    sample, theta, dtheta, ddtheta = joint_path.evaluate(grid)
+    require_feasible(joint_path.platform, sample, theta)
+    bad = ~(np.isfinite(dtheta) & np.isfinite(ddtheta))
+    if bad.any():
+        j, leg = np.argwhere(bad)[0]
+        point = InfeasiblePoint(float(sample.s[j]), sample.position[j].copy(), sample.orientation[j].copy(), int(leg) + 1,
+                                InfeasibleReason.UNBOUNDED_RATE)
+        raise InfeasibleJointPathError(point)
+    sd = _toppra_velocities(joint_path, grid, limits, max_speed)
+    base = _ConstAccelTiming(grid, sd)
+    if jerk_limited:
+        # The window trades smoothing (jerk) against lag (velocity): try a few, keep the fastest.
+        widest = float(np.min(2 * limits.acceleration / limits.jerk))
+        fits = [_fit(joint_path, _SmoothedTiming(base, widest * 0.85**k), limits, rate_hz, True, max_speed) for k in range(7)]
+        fit = min(fits, key=lambda f: f.t[-1])
+    else:
+        fit = _fit(joint_path, base, limits, rate_hz, False, max_speed)
+    return grid, base.duration, fit
 
 
 def plan_trajectory(
@@ -702,13 +423,14 @@ def plan_trajectory(
     Returns
     -------
     TrajectoryResult
-        Starting and ending at rest.
+        Starting and ending at rest; status ``INFEASIBLE`` (no samples) where a
+        point of the path (probe, grid point or sample) has a leg that cannot
+        close or leaves its drive range, or an unbounded drive rate:
+        :attr:`~TrajectoryResult.infeasible` names s, the pose, the leg and the
+        reason.
 
     Raises
     ------
-    InfeasiblePathError
-        A point of the path (grid point or sample) where a leg cannot close or
-        leaves its drive range; the message names s, the pose, the leg and the reason.
     SolverError
         toppra failed (its return code, explained).
     ValueError
@@ -731,32 +453,14 @@ def plan_trajectory(
         raise ValueError(f"max_speed must be positive [mm/s], got {max_speed}")
     if jerk_limited and not np.isfinite(limits.jerk).all():
         raise ValueError("jerk_limited needs a finite jerk limit for every drive, got jerk = " + str(limits.jerk.tolist()))
+    if gridpoints is not None and (isinstance(gridpoints, bool) or not isinstance(gridpoints, (int, np.integer)) or gridpoints < 2):
+        raise ValueError(f"gridpoints must be an integer >= 2, got {gridpoints!r}")
     joint_path = JointPath(platform, path)
-    if gridpoints is None:
-        grid = default_gridpoints(joint_path)
-    else:
-        if isinstance(gridpoints, bool) or not isinstance(gridpoints, (int, np.integer)) or gridpoints < 2:
-            raise ValueError(f"gridpoints must be an integer >= 2, got {gridpoints!r}")
-        grid = np.linspace(path.s_start, path.s_end, int(gridpoints))
-    sample, theta, dtheta, ddtheta = joint_path.evaluate(grid)
-    _check_feasible(platform, sample, theta)
-    bad = ~(np.isfinite(dtheta) & np.isfinite(ddtheta))
-    if bad.any():
-        j, leg = np.argwhere(bad)[0]
-        raise InfeasiblePathError(
-            sample.s[j], sample.position[j], sample.orientation[j], leg + 1,
-            "drive rate unbounded along the path (a singular pose, or a path derivative that is not finite)",
-        )
-    sd = _toppra_velocities(joint_path, grid, limits, max_speed)
-    base = _ConstAccelTiming(grid, sd)
-    optimal = base.duration
-    if jerk_limited:
-        # The window trades smoothing (jerk) against lag (velocity): try a few, keep the fastest.
-        widest = float(np.min(2 * limits.acceleration / limits.jerk))
-        fits = [_fit(joint_path, _SmoothedTiming(base, widest * 0.85**k), limits, rate_hz, True, max_speed) for k in range(7)]
-        fit = min(fits, key=lambda f: f[1][-1])
-    else:
-        fit = _fit(joint_path, base, limits, rate_hz, False, max_speed)
+    try:
+        grid, optimal, fit = _timed(joint_path, limits, rate_hz, max_speed, jerk_limited, gridpoints)
+    except InfeasibleJointPathError as exc:
+        logger.info(exc.point.describe())
+        return TrajectoryResult.of_infeasible(exc.point, limits, max_speed=max_speed, rate_hz=rate_hz)
     scale, t, s, s_dot, sample, theta, omega, alpha = fit
     speed = np.linalg.norm(sample.d_position, axis=1) * s_dot
     # Forward kinematics from a guess 1 mm and 0.01 rad off the path point, so the check is not trivial.
@@ -810,7 +514,7 @@ def plan_problem(problem, *, jerk_limited: bool = False, max_speed: float | None
     ------
     ProblemFileError
         No ``[path]``.
-    InfeasiblePathError, SolverError, ValueError
+    SolverError, ValueError
         As for :func:`plan_trajectory`.
 
     Examples

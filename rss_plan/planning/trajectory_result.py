@@ -1,0 +1,248 @@
+"""The result of :func:`rss_plan.planning.timing.plan_trajectory`: a status, and the timed trajectory or the point that stops it.
+
+Kept apart from the planner so that reading a result needs no toppra.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from ..geometry import MotionLimits
+from ..kinematics import LegStatus
+
+__all__ = ["TrajectoryStatus", "InfeasibleReason", "InfeasiblePoint", "TrajectoryResult"]
+
+
+class TrajectoryStatus(enum.Enum):
+    """How a trajectory was timed, or that it could not be."""
+
+    TIME_OPTIMAL = "time-optimal"  # toppra's timing: velocity and acceleration limits
+    JERK_LIMITED = "jerk-limited"  # smoothed toppra timing: velocity, acceleration and jerk limits
+    INFEASIBLE = "infeasible"  # a point of the path the platform cannot reach: see TrajectoryResult.infeasible
+
+
+class InfeasibleReason(enum.Enum):
+    """Why a point of a task path cannot be planned (the leg statuses of :class:`rss_plan.LegStatus`, and one more)."""
+
+    ROD_TOO_SHORT = "rod_too_short"
+    ROD_TOO_LONG = "rod_too_long"
+    BELOW_LIMIT = "below_limit"
+    ABOVE_LIMIT = "above_limit"
+    NON_FINITE = "non_finite"
+    UNBOUNDED_RATE = "unbounded_rate"
+
+    @classmethod
+    def from_leg_status(cls, status: LegStatus) -> InfeasibleReason:
+        """The reason of a leg status that is not OK (an OK leg with a non-finite angle is NON_FINITE)."""
+        return cls.NON_FINITE if status is LegStatus.OK else cls[status.name]
+
+    @property
+    def text(self) -> str:
+        """The reason for people."""
+        if self is InfeasibleReason.UNBOUNDED_RATE:
+            return "drive rate unbounded along the path (a singular pose, or a path derivative that is not finite)"
+        return LegStatus[self.name].reason
+
+
+class InfeasiblePoint(NamedTuple):
+    """The first point of a task path the planner cannot time.
+
+    Attributes
+    ----------
+    s : float
+        Path parameter.
+    position : ndarray, shape (3,)
+        [mm].
+    orientation : ndarray, shape (3,)
+        Roll, pitch, yaw [rad].
+    leg : int
+        The first leg at fault, 1..6.
+    reason : InfeasibleReason
+    """
+
+    s: float
+    position: np.ndarray
+    orientation: np.ndarray
+    leg: int
+    reason: InfeasibleReason
+
+    def describe(self) -> str:
+        """One line: s, the pose (angles in deg), the leg and the reason."""
+        pose = ", ".join(f"{v:.4f}" for v in self.position)
+        rpy = ", ".join(f"{math.degrees(v):.3f}" for v in self.orientation)
+        where = f"pose x, y, z = ({pose}) mm, roll, pitch, yaw = ({rpy}) deg"
+        return f"path infeasible at s = {self.s:.6g}: {where}: leg {self.leg}: {self.reason.text}"
+
+
+@dataclass(frozen=True, eq=False)
+class TrajectoryResult:
+    """A timed trajectory along a task path, sampled at a fixed rate, or why there is none.
+
+    With status ``INFEASIBLE`` the arrays have no samples, :attr:`infeasible`
+    names the point, and the figures that need samples are NaN.
+
+    Attributes
+    ----------
+    status : TrajectoryStatus
+    message : str
+        One line on what was done (the infeasible point's description when INFEASIBLE).
+    t : ndarray, shape (n,)
+        Sample times [s], from 0 at the rate; the last is the end time.
+    s, s_dot : ndarray, shape (n,)
+        Path parameter and its rate [1/s].
+    position : ndarray, shape (n, 3)
+        Platform centre on the task path [mm].
+    orientation : ndarray, shape (n, 3)
+        Roll, pitch, yaw [rad].
+    theta, omega, alpha : ndarray, shape (n, 6)
+        Drive angles [rad], rates [rad/s] and accelerations [rad/s^2] (exact,
+        from the joint path's s-derivatives and the timing).
+    speed : ndarray, shape (n,)
+        Platform-centre speed [mm/s] (exact path tangent times s_dot).
+    limits : MotionLimits
+        The limits planned for.
+    max_speed : float
+        Platform-centre speed limit [mm/s] (``inf`` for none).
+    rate_hz : float
+        Sample rate [Hz].
+    optimal_duration : float
+        toppra's time-optimal duration for the velocity and acceleration
+        limits, before any stretch [s].
+    time_scale : float
+        Uniform stretch applied to the timing (>= 1).
+    max_path_deviation_mm : float
+        Largest distance between the pose the drive angles give (forward
+        kinematics) and the task-path point of the same sample [mm].
+    gridpoints : int
+        toppra grid points.
+    infeasible : InfeasiblePoint or None
+        The point that stops the planner (status ``INFEASIBLE``), else None.
+    """
+
+    status: TrajectoryStatus
+    message: str
+    t: np.ndarray
+    s: np.ndarray
+    s_dot: np.ndarray
+    position: np.ndarray
+    orientation: np.ndarray
+    theta: np.ndarray
+    omega: np.ndarray
+    alpha: np.ndarray
+    speed: np.ndarray
+    limits: MotionLimits
+    max_speed: float
+    rate_hz: float
+    optimal_duration: float
+    time_scale: float
+    max_path_deviation_mm: float
+    gridpoints: int
+    infeasible: InfeasiblePoint | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("t", "s", "s_dot", "position", "orientation", "theta", "omega", "alpha", "speed"):
+            arr = np.array(getattr(self, name), dtype=float)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    @classmethod
+    def of_infeasible(cls, point: InfeasiblePoint, limits: MotionLimits, *, max_speed: float, rate_hz: float, gridpoints: int = 0):
+        """The result for a path that cannot be planned: no samples, the point, status INFEASIBLE."""
+        nan = math.nan
+        one, three, six = np.zeros(0), np.zeros((0, 3)), np.zeros((0, 6))
+        return cls(
+            TrajectoryStatus.INFEASIBLE, point.describe(), one, one, one, three, three, six, six, six, one,
+            limits, max_speed, rate_hz, nan, nan, nan, gridpoints, point,
+        )  # fmt: skip
+
+    @property
+    def duration(self) -> float:
+        """End time [s] (NaN without samples)."""
+        return float(self.t[-1]) if len(self.t) else math.nan
+
+    @property
+    def extra_duration(self) -> float:
+        """``duration - optimal_duration`` [s]: the cost of sampling, the jerk limit and the stretch."""
+        return self.duration - self.optimal_duration
+
+    @property
+    def samples(self) -> int:
+        return len(self.t)
+
+    @property
+    def jerk(self) -> np.ndarray:
+        """Drive jerk from the differences of the sampled accelerations [rad/s^3], shape (n - 1, 6)."""
+        return np.diff(self.alpha, axis=0) * self.rate_hz
+
+    def _ratio(self, values: np.ndarray, limit: np.ndarray) -> float:
+        return float(np.max(np.abs(values) / limit)) if len(values) else math.nan
+
+    @property
+    def max_velocity_ratio(self) -> float:
+        """Largest |omega| / limit over the samples."""
+        return self._ratio(self.omega, self.limits.velocity)
+
+    @property
+    def max_acceleration_ratio(self) -> float:
+        """Largest |alpha| / limit over the samples."""
+        return self._ratio(self.alpha, self.limits.acceleration)
+
+    @property
+    def max_jerk_ratio(self) -> float:
+        """Largest |jerk| / limit over the sample differences (0 where the jerk limit is inf)."""
+        if len(self.t) < 2:
+            return 0.0
+        return self._ratio(self.jerk, self.limits.jerk)
+
+    @property
+    def feasible(self) -> bool:
+        """Planned, and every sample within the velocity and acceleration limits (and jerk, when jerk-limited)."""
+        if self.status is TrajectoryStatus.INFEASIBLE:
+            return False
+        ok = self.max_velocity_ratio <= 1 + 1e-6 and self.max_acceleration_ratio <= 1 + 1e-6
+        if self.status is TrajectoryStatus.JERK_LIMITED:
+            ok = ok and self.max_jerk_ratio <= 1 + 1e-6
+        return bool(ok)
+
+    def summary(self) -> dict:
+        """The figures of a trajectory as plain values (the ``--json`` of ``rss-plan plan``).
+
+        For an infeasible path: ``feasible`` (False), ``reason`` (the
+        message), ``s``, ``pose`` (x, y, z [mm], roll, pitch, yaw [rad]),
+        ``leg`` and ``leg_reason``.
+        """
+        point = self.infeasible
+        if point is not None:
+            return {
+                "feasible": False,
+                "reason": self.message,
+                "s": point.s,
+                "pose": [*point.position.tolist(), *point.orientation.tolist()],
+                "leg": point.leg,
+                "leg_reason": point.reason.text,
+            }
+        out = {
+            "status": self.status.value,
+            "feasible": self.feasible,
+            "duration_s": self.duration,
+            "optimal_duration_s": self.optimal_duration,
+            "extra_duration_s": self.extra_duration,
+            "samples": self.samples,
+            "rate_hz": self.rate_hz,
+            "max_velocity_ratio": self.max_velocity_ratio,
+            "max_acceleration_ratio": self.max_acceleration_ratio,
+            "max_jerk_ratio": self.max_jerk_ratio,
+            "max_path_deviation_mm": self.max_path_deviation_mm,
+            "peak_speed_mm_s": float(self.speed.max()),
+            "time_scale": self.time_scale,
+            "gridpoints": self.gridpoints,
+            "message": self.message,
+        }
+        if math.isfinite(self.max_speed):
+            out["max_speed_mm_s"] = self.max_speed
+        return out
