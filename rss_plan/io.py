@@ -1,10 +1,11 @@
-"""Files of rss_plan: trajectory CSV (write and read) and waypoint CSV (read).
+"""Files of rss_plan: trajectory CSV (write and read), waypoint CSV (read) and repaired-path CSV (write).
 
 The columns are those of ``CONVENTIONS.md`` ("Trajectory files"):
 ``t, x, y, z, roll, pitch, yaw, theta_1..theta_6, omega_1..omega_6,
 alpha_1..alpha_6`` with t in s, positions in mm, angles in rad, drive rates in
 rad/s and rad/s^2. Waypoint files have the header ``x, y, z, roll, pitch,
-yaw`` (angles in rad); further columns are allowed and ignored.
+yaw`` (angles in rad); further columns are allowed and ignored. A repaired
+path is a waypoint file with the drive angles ``theta_1..theta_6``.
 
 This module depends on numpy and :mod:`rss_plan.errors` only, so every part of
 the pipeline may read and write files through it.
@@ -28,6 +29,8 @@ __all__ = [
     "write_trajectory_csv",
     "read_trajectory_csv",
     "read_waypoints_csv",
+    "REPAIR_COLUMNS",
+    "write_repair_csv",
 ]
 
 #: Header of a trajectory file, in order.
@@ -46,6 +49,9 @@ TRAJECTORY_COLUMNS: tuple[str, ...] = (
 
 #: Columns a waypoint file must have.
 WAYPOINT_COLUMNS: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
+
+#: Columns of a repaired-path CSV: a waypoint file with the drive angles.
+REPAIR_COLUMNS: tuple[str, ...] = (*WAYPOINT_COLUMNS, *(f"theta_{i}" for i in range(1, 7)))
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:
@@ -133,6 +139,50 @@ def write_trajectory_csv(path: str | Path, trajectory) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savetxt(path, data, fmt="%.15g", delimiter=",", header=",".join(TRAJECTORY_COLUMNS), comments="")
+    return path
+
+
+def write_repair_csv(path: str | Path, result) -> Path:
+    """Write a repaired path: one row per sample, columns :data:`REPAIR_COLUMNS`.
+
+    The file is a waypoint file of ``CONVENTIONS.md`` (``[path] kind =
+    "waypoints"``, ``file = ...``), so ``rss-plan plan`` reads it directly;
+    the drive angles are the IK of each pose.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file; its folder is created.
+    result : RepairResult
+        A repaired (or already feasible) :class:`rss_plan.planning.repair.RepairResult`
+        (``repaired``, ``message``, ``positions`` and ``orientation`` (m, 3), ``theta`` (m, 6)).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ValueError
+        The result holds no repaired path (``NO_REPAIR``).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from rss_plan import Platform
+    >>> from rss_plan.planning.repair import repair_poses
+    >>> z = np.array([250.0, 260.0, 270.0])
+    >>> r = repair_poses(Platform.paper(), np.stack([0 * z, 0 * z, z], axis=1), interpolate=False)
+    >>> f = write_repair_csv(Path(tempfile.mkdtemp()) / "r.csv", r)
+    >>> f.read_text().splitlines()[0]
+    'x,y,z,roll,pitch,yaw,theta_1,theta_2,theta_3,theta_4,theta_5,theta_6'
+    """
+    if not result.repaired:
+        raise ValueError(f"no repaired path to write: {result.message}")
+    data = np.column_stack([result.positions, result.orientation, result.theta]) + 0.0  # no "-0"
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savetxt(path, data, fmt="%.17g", delimiter=",", header=",".join(REPAIR_COLUMNS), comments="")
     return path
 
 

@@ -11,9 +11,9 @@ import pytest
 from rss_plan import Platform, closure_residual, ik, jacobian
 from rss_plan.cli import main
 from rss_plan.feasibility import check_path
-from rss_plan.io import read_waypoints_csv
+from rss_plan.io import REPAIR_COLUMNS, read_waypoints_csv, write_repair_csv
 from rss_plan.paths import WaypointPath
-from rss_plan.planning.repair import REPAIR_COLUMNS, RepairStatus, repair_nlp, repair_poses, repair_problem, write_repair_csv
+from rss_plan.planning.repair import RepairReason, RepairStatus, repair_nlp, repair_poses, repair_problem
 from rss_plan.problem import RepairSpec, load_problem, problem_from_dict
 
 PAPER = Platform.paper()
@@ -228,13 +228,13 @@ def test_cli_repair(tmp_path, capsys):
 
 def test_warm_started_rounds_give_the_cold_solution():
     """Rounds after the first start IPOPT from the last primal-dual solution: same repair as cold starts."""
-    from rss_plan.planning.repair import _ipopt
+    from rss_plan.planning.repair.nlp import ipopt_solve
 
     s = np.linspace(0.0, 20.0, 60)
     task = np.column_stack([30 * np.sin(0.4 * s), 30 * np.cos(0.4 * s), 240 + 2.5 * s])  # rises above the zone
     spec = RepairSpec(free=("x", "y", "z"), smoothness=1.0, fixed_endpoints=False)
     warm = repair_poses(PAPER, task, spec=spec)
-    cold = repair_poses(PAPER, task, spec=spec, solver=lambda nlp, *args: _ipopt(nlp, *args))  # no multipliers: cold
+    cold = repair_poses(PAPER, task, spec=spec, solver=lambda nlp, *args: ipopt_solve(nlp, *args))  # no multipliers: cold
     assert warm.status is cold.status is RepairStatus.REPAIRED
     assert warm.rounds == cold.rounds >= 2  # a round after the first was warm-started
     assert np.abs(warm.positions - cold.positions).max() < 1e-6
@@ -268,3 +268,35 @@ def test_derivatives_equal_casadis_own(samples, free, bounded, singular):
             assert a.shape == b.shape
             np.testing.assert_allclose(np.array(ca.densify(a)), np.array(ca.densify(b)), rtol=1e-12, atol=1e-12)
             assert a.sparsity() == b.sparsity()
+
+
+def test_margins_that_close_a_drive_range_give_no_repair_with_a_reason():
+    """Two poses on leg 1's constant-angle sphere, leg 1's drive range 1e-6 rad wide: both samples are
+    feasible, the path between them is not, and the margin the rounds must add leaves no range (this
+    crashed with UnboundLocalError)."""
+    from rss_plan import crank_tips
+
+    p0 = np.array([0.0, 0.0, 250.0])
+    theta = ik(PAPER, p0).theta
+    centre = crank_tips(PAPER, theta)[0] - PAPER.platform_joints[0]  # |p + B~_1 - C_1| = l2 on this sphere
+    turn = np.array([[math.cos(0.15), -math.sin(0.15), 0.0], [math.sin(0.15), math.cos(0.15), 0.0], [0.0, 0.0, 1.0]])
+    poses = np.stack([p0, centre + turn @ (p0 - centre)])
+    limits = np.array(PAPER.drive_limits)
+    limits[0] = [theta[0] - 5e-7, theta[0] + 5e-7]
+    narrow = PAPER.with_drive_limits(limits)
+    assert ik(narrow, poses).feasible.all()  # both samples on the sphere, inside the narrow range
+    assert np.abs(ik(narrow, poses).theta[:, 0] - theta[0]).max() < 1e-9
+    assert not check_path(narrow, WaypointPath(poses)).feasible  # the chord between them leaves it
+    result = repair_poses(narrow, poses, spec=RepairSpec(free=("x", "y", "z")))
+    assert result.status is RepairStatus.NO_REPAIR and result.reason is RepairReason.NO_DRIVE_RANGE_LEFT
+    assert "leave no drive range" in result.message and "leg 1" in result.message
+    assert np.isnan(result.positions).all() and result.binding
+
+
+def test_no_repair_results_carry_their_reason():
+    z = np.linspace(270.0, 300.0, 8)
+    task = np.column_stack([0 * z, 0 * z, z])
+    assert repair_poses(PAPER, task, spec=RepairSpec(free=("z",)), interpolate=False).reason is RepairReason.FIXED_ENDPOINT
+    assert repair_poses(PAPER, task, spec=RepairSpec(free=()), interpolate=False).reason is RepairReason.NOTHING_FREE
+    fine = repair_poses(PAPER, task, spec=RepairSpec(free=("z",), fixed_endpoints=False), interpolate=False)
+    assert fine.status is RepairStatus.REPAIRED and fine.reason is None

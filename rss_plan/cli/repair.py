@@ -96,7 +96,8 @@ def _check(args) -> int:
 
 
 def _repair(args) -> int:
-    from ..planning.repair import repair_problem, write_repair_csv
+    from ..io import write_repair_csv
+    from ..planning.repair import repair_problem
 
     problem = load_problem(args.problem)
     result = repair_problem(problem)

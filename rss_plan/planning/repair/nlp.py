@@ -1,0 +1,309 @@
+"""The repair NLP in CasADi, built once per shape, and its IPOPT solve. The only module of rss_plan that imports casadi.
+
+For samples k = 0 .. m-1 with task poses ``(p0_k, o0_k)``:
+
+- variables: the free pose coordinates of each sample and its six drive angles;
+- closure of every chain, ``(|C_i(theta_ki) - B_i(pose_k)|^2 - l2^2) / (2 l2) = 0``;
+- the assembly branch: ``sigma_i (B_i - A_i) . dc_i/dtheta`` (``rho sin(psi)``,
+  or ``sin(psi)`` with a singularity margin) bounded below, so a solution's
+  drive angle is the :func:`rss_plan.ik` angle of its pose;
+- the drive range (less margins) as bounds on theta; optionally
+  ``|p_k - p0_k|^2 <= max_deviation_mm^2``;
+- objective: weighted squared deviations plus ``smoothness`` times those of
+  their second differences in k.
+
+The geometry, task, weights and bounds are parameters. IPOPT gets hand-built
+block-diagonal derivatives (maps of per-sample SX derivatives, the same
+values and sparsity as casadi's own), which build much faster than
+derivatives of the whole expanded graph.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ...errors import SolverError
+from ...geometry import N_LEGS, Platform
+from .spec import POSE_COORDINATES
+
+__all__ = ["RepairNLP", "repair_nlp", "geometry_vector", "ipopt_solve"]
+
+log = logging.getLogger(__name__)
+
+
+def _rotation(rpy):
+    r, p, y = rpy[0], rpy[1], rpy[2]
+    cr, sr, cp, sp, cy, sy = ca.cos(r), ca.sin(r), ca.cos(p), ca.sin(p), ca.cos(y), ca.sin(y)
+    return ca.vertcat(
+        ca.horzcat(cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+        ca.horzcat(sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+        ca.horzcat(-sp, cp * sr, cp * cr),
+    )
+
+
+_NGEO = 12 * N_LEGS  # A (18), B~ (18), u (18), sigma, l1, l2
+
+
+def geometry_vector(platform: Platform) -> np.ndarray:
+    """The platform as the NLP's geometry parameters (72): A, B~, u (18 each), sigma, l1, l2 (6 each)."""
+    return np.concatenate(
+        [
+            platform.base_joints.ravel(),
+            platform.platform_joints.ravel(),
+            platform.crank_directions.ravel(),
+            platform.branches,
+            platform.crank_lengths,
+            platform.rod_lengths,
+        ]
+    )
+
+
+def _sample_function(free: tuple[int, ...], bounded: bool, singular: bool) -> ca.Function:
+    """Constraints of one sample: closure (6), branch (6) and, when bounded, the squared deviation (1).
+
+    The branch constraint is ``sigma_i (B_i - A_i) . dc_i/dtheta``, which is
+    ``rho sin(psi)`` [mm] at closure; divided by ``rho`` (so ``sin(psi)``)
+    when a singularity margin is asked.
+    """
+    nf = len(free)
+    x = ca.SX.sym("x", nf + N_LEGS)
+    task = ca.SX.sym("task", 6)
+    geo = ca.SX.sym("geo", _NGEO)
+    pose = [task[j] for j in range(6)]
+    for j, c in enumerate(free):
+        pose[c] = x[j]
+    pos = ca.vertcat(*pose[:3])
+    rot = _rotation(pose[3:])
+    theta = x[nf:]
+    a_, bt, u = (ca.reshape(geo[18 * q : 18 * (q + 1)], 3, 6) for q in range(3))
+    sigma, l1, l2 = geo[54:60], geo[60:66], geo[66:72]
+    closure, branch = [], []
+    for i in range(N_LEGS):
+        d = rot @ bt[:, i] + pos - a_[:, i]  # B_i - A_i
+        st, ct = ca.sin(theta[i]), ca.cos(theta[i])
+        a = d[0] * u[0, i] + d[1] * u[1, i]  # d . u_i (u_i is horizontal)
+        rx, ry, rz = d[0] - l1[i] * st * u[0, i], d[1] - l1[i] * st * u[1, i], d[2] - l1[i] * ct  # B_i - C_i
+        closure.append((rx * rx + ry * ry + rz * rz - l2[i] ** 2) / (2 * l2[i]))
+        lever = sigma[i] * (a * ct - d[2] * st)  # sigma (B_i - A_i) . dc/dtheta
+        branch.append(lever / ca.sqrt(a * a + d[2] * d[2]) if singular else lever)
+    g = [*closure, *branch]
+    if bounded:
+        dev = pos - task[:3]
+        g.append(ca.dot(dev, dev))
+    return ca.Function("sample", [x, task, geo], [ca.vertcat(*g)])
+
+
+@dataclass(frozen=True, eq=False)
+class RepairNLP:
+    """The repair NLP of one shape, built by :func:`repair_nlp`.
+
+    Variables ``x``: per sample (column-major, sample after sample) the free
+    pose coordinates then theta_1..6. Parameters ``p``: the task poses (6 per
+    sample: x, y, z, roll, pitch, yaw), the geometry (72), then ``w_p, w_o,
+    smoothness``. Constraints ``g``: per sample the six closures [mm], six
+    branch values and, when ``bounded``, the squared position deviation [mm^2].
+
+    Attributes
+    ----------
+    samples : int
+    free : tuple of str
+    bounded, singular : bool
+        With a deviation constraint; branch values as ``sin(psi)`` (True) or
+        ``rho sin(psi)`` [mm] (False).
+    solver : casadi.Function
+        IPOPT (``nlpsol``), exact Hessian, MUMPS.
+    evaluate : casadi.Function
+        ``(x, p) -> (f, g)``.
+    options : dict
+        IPOPT's options of ``solver``.
+    """
+
+    samples: int
+    free: tuple[str, ...]
+    bounded: bool
+    singular: bool
+    solver: ca.Function
+    evaluate: ca.Function
+    options: dict = field(default_factory=dict, repr=False)
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def per_sample(self) -> tuple[int, int]:
+        """Variables and constraints per sample."""
+        return len(self.free) + N_LEGS, 2 * N_LEGS + int(self.bounded)
+
+    def warm_solver(self) -> ca.Function:
+        """IPOPT on the same NLP, warm-started from given multipliers (``lam_x0``, ``lam_g0``).
+
+        For a re-solve after a small change of the bounds (the rounds of
+        :func:`~rss_plan.planning.repair.repair_poses`): it starts at a small barrier parameter from the
+        previous primal-dual solution, and takes a few iterations where a cold
+        start takes about twenty. Built on first use from the derivative
+        functions of ``solver`` (no new derivatives), then cached.
+
+        Examples
+        --------
+        >>> repair_nlp(3, ("z",)).warm_solver().name()
+        'repair_warm'
+        """
+        if "warm" not in self._cache:
+            opts = {"print_time": False, **self._cache["derivatives"], "ipopt": dict(self.options, **_WARM_START)}
+            self._cache["warm"] = ca.nlpsol("repair_warm", "ipopt", self._cache["nlp"], opts)
+        return self._cache["warm"]
+
+
+#: IPOPT options of a warm start from a previous primal-dual solution.
+_WARM_START = {
+    "warm_start_init_point": "yes",
+    "mu_init": 1e-6,
+    "warm_start_bound_push": 1e-9,
+    "warm_start_bound_frac": 1e-9,
+    "warm_start_slack_bound_push": 1e-9,
+    "warm_start_slack_bound_frac": 1e-9,
+    "warm_start_mult_bound_push": 1e-9,
+}
+
+
+@functools.lru_cache(maxsize=16)
+def repair_nlp(samples: int, free: tuple[str, ...], bounded: bool = False, singular: bool = False) -> RepairNLP:
+    """The repair NLP for one shape, built once and cached.
+
+    Parameters
+    ----------
+    samples : int
+        Number of samples m (>= 2).
+    free : tuple of str
+        Free pose coordinates, in the order of ``POSE_COORDINATES``.
+    bounded : bool
+        Include the per-sample deviation constraint.
+    singular : bool
+        Branch values as ``sin(psi)`` (for a singularity margin).
+
+    Returns
+    -------
+    RepairNLP
+
+    Examples
+    --------
+    >>> nlp = repair_nlp(3, ("z",))
+    >>> nlp.per_sample, nlp.evaluate.size1_in(0)  # one free coordinate and six drive angles per sample
+    ((7, 12), 21)
+    """
+    if samples < 2:
+        raise ValueError(f"the repair needs at least 2 samples, got {samples}")
+    unknown = [c for c in free if c not in POSE_COORDINATES]
+    if unknown:
+        raise ValueError(f"unknown pose coordinate {unknown[0]!r}; allowed: {list(POSE_COORDINATES)}")
+    idx = tuple(POSE_COORDINATES.index(c) for c in free)
+    nf = len(idx)
+    nx = nf + N_LEGS
+    f_sample = _sample_function(idx, bounded, singular)
+    ng = f_sample.size1_out(0)
+    # The derivatives IPOPT needs are built here, not by nlpsol (whose SX Jacobian and Hessian
+    # of the whole expanded graph took seconds): the constraints are a map of the per-sample SX
+    # function, so their Jacobian and the constraint part of the Lagrangian's Hessian are block
+    # diagonal, maps of per-sample SX derivatives; the objective is a small quadratic SX graph.
+    # Same values and sparsity as nlpsol's own (tested), built in a fraction of the time.
+    xs, ts, gs, ls = ca.SX.sym("x", nx), ca.SX.sym("task", 6), ca.SX.sym("geo", _NGEO), ca.SX.sym("lam", ng)
+    gk = f_sample(xs, ts, gs)
+    jac_sample = ca.Function("jac_sample", [xs, ts, gs], [gk, ca.jacobian(gk, xs)])  # g and its Jacobian in one pass
+    hess_sample = ca.Function("hess_sample", [xs, ts, gs, ls], [ca.triu(ca.hessian(ca.dot(ls, gk), xs)[0])])
+    np_ = 6 * samples + _NGEO + 3  # task poses, geometry, w_p, w_o, smoothness
+    x_sx, p_sx = ca.SX.sym("x", nx * samples), ca.SX.sym("p", np_)
+    f_sx = _objective(ca.reshape(x_sx, nx, samples), ca.reshape(p_sx[: 6 * samples], 6, samples), p_sx[np_ - 3 :], idx)
+    objective = ca.Function("objective", [x_sx, p_sx], [f_sx, ca.gradient(f_sx, x_sx)])
+    objective_hess = ca.Function("objective_hess", [x_sx, p_sx], [ca.triu(ca.hessian(f_sx, x_sx)[0])])
+
+    x = ca.MX.sym("x", nx * samples)
+    p = ca.MX.sym("p", np_)
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng * samples)
+    xm = ca.reshape(x, nx, samples)
+    tm = ca.reshape(p[: 6 * samples], 6, samples)
+    geo = p[6 * samples : 6 * samples + _NGEO]
+    g = ca.vec(f_sample.map(samples)(xm, tm, geo))
+    f, grad = objective(x, p)
+    g_again, jac_blocks = jac_sample.map(samples)(xm, tm, geo)
+    jac = _block_diagonal(jac_sample.sparsity_out(1), jac_blocks, samples)
+    hess = lam_f * objective_hess(x, p) + _block_diagonal(
+        hess_sample.sparsity_out(0), hess_sample.map(samples)(xm, tm, geo, ca.reshape(lam_g, ng, samples)), samples
+    )
+    derivatives = {
+        "grad_f": ca.Function("nlp_grad_f", [x, p], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
+        "jac_g": ca.Function("nlp_jac_g", [x, p], [ca.vec(g_again), jac], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+    }
+    nlp = {"x": x, "p": p, "f": f, "g": g}
+    opts = {
+        "print_time": False,
+        **derivatives,
+        "ipopt": {
+            "print_level": 0,
+            "sb": "yes",
+            "linear_solver": "mumps",
+            "hessian_approximation": "exact",
+            "tol": 1e-10,
+            "constr_viol_tol": 1e-10,
+            "max_iter": 500,
+            "mu_strategy": "adaptive",
+        },
+    }
+    solver = ca.nlpsol("repair", "ipopt", nlp, opts)
+    evaluate = ca.Function("repair_nlp", [x, p], [f, g])
+    cache = {"nlp": nlp, "derivatives": derivatives}
+    return RepairNLP(samples, tuple(free), bounded, singular, solver, evaluate, dict(opts["ipopt"]), cache)
+
+
+def _objective(xm, tm, weights, idx: tuple[int, ...]):
+    """``sum_k w |d_k|^2 + smoothness sum_k w |d_k+1 - 2 d_k + d_k-1|^2`` of the deviations d_k of the free coordinates (SX)."""
+    nf, samples = len(idx), xm.shape[1]
+    if nf == 0:
+        return ca.SX(0)
+    w = ca.DM([1.0 if c < 3 else 0.0 for c in idx])
+    dev = xm[:nf, :] - ca.vertcat(*[tm[c, :] for c in idx])
+    wvec = ca.repmat(w * weights[0] + (1 - w) * weights[1], 1, samples)
+    f = ca.sum2(ca.sum1(wvec * dev**2))
+    if samples >= 3:
+        dd = dev[:, 2:] - 2 * dev[:, 1:-1] + dev[:, :-2]
+        f += weights[2] * ca.sum2(ca.sum1(wvec[:, 2:] * dd**2))
+    return f
+
+
+def _block_diagonal(block: ca.Sparsity, blocks: ca.MX, count: int) -> ca.MX:
+    """The block-diagonal matrix of ``count`` blocks of sparsity ``block``, given side by side (a map's output).
+
+    The nonzeros of the blocks side by side, column by column, are those of the
+    block diagonal in its own (column-major) order.
+    """
+    sparsity = ca.diagcat(*([ca.DM(block, 1.0)] * count)).sparsity()
+    return ca.MX(sparsity, blocks.nz[:])
+
+
+def ipopt_solve(nlp: RepairNLP, x0, p, lbx, ubx, lbg, ubg, duals=None) -> tuple[np.ndarray, dict]:
+    """Solve with the NLP's IPOPT; returns the solution and IPOPT's stats.
+
+    ``duals``: ``(lam_x, lam_g)`` of a previous solve, for a warm start
+    (:meth:`RepairNLP.warm_solver`); where that does not succeed, the cold
+    start is solved. The stats hold the multipliers (``lam_x``, ``lam_g``)
+    and the iterations of both (``iter_count``).
+    """
+    iterations = 0
+    try:
+        if duals is not None:
+            warm = nlp.warm_solver()
+            sol = warm(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, lam_x0=duals[0], lam_g0=duals[1])
+            stats = dict(warm.stats())
+            if stats.get("success", False):
+                return np.array(sol["x"]).ravel(), dict(stats, lam_x=np.array(sol["lam_x"]).ravel(), lam_g=np.array(sol["lam_g"]).ravel())
+            log.debug("repair: warm start ended with %s; solving from a cold start", stats.get("return_status"))
+            iterations = int(stats.get("iter_count", 0))
+        sol = nlp.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    except RuntimeError as exc:  # casadi raises on evaluation errors it cannot recover from
+        raise SolverError(f"IPOPT could not be run on the repair NLP: {exc}") from None
+    stats = dict(nlp.solver.stats())
+    stats["iter_count"] = int(stats.get("iter_count", 0)) + iterations
+    return np.array(sol["x"]).ravel(), dict(stats, lam_x=np.array(sol["lam_x"]).ravel(), lam_g=np.array(sol["lam_g"]).ravel())
