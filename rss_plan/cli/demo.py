@@ -21,8 +21,8 @@ else:  # pragma: no cover - exercised on 3.10 only
 from ..io import write_trajectory_csv
 from ..planning.timing import plan_problem
 from ..problem import problem_from_dict
+from ..workspace import workspace_from_problem
 from ._common import to_jsonable
-from .plan import zone_for_plot
 
 __all__ = ["register", "ORDER", "SPIRAL_PROBLEM", "run_demo"]
 
@@ -64,15 +64,6 @@ def register(sub) -> None:
     p.set_defaults(func=_demo)
 
 
-def _workspace_figures(zone, out: Path) -> list[Path]:
-    """The zone's own figures (paper Figs. 4-6, slices) from :mod:`rss_plan.plots.workspace`, where installed."""
-    try:
-        from ..plots.workspace import workspace_figures
-    except ImportError:
-        return []
-    return [Path(f) for f in workspace_figures(zone, out)]
-
-
 def run_demo(out: str | Path = "rss_plan_demo") -> dict:
     """Run the demo into folder ``out``; returns the summary (also written as ``summary.json``).
 
@@ -86,7 +77,11 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
     dict
         ``workspace``, ``spiral`` and ``spiral_jerk_limited`` summaries and ``files``.
     """
+    from ..plots import use_file_backend
     from ..plots.trajectory import plot_drive_profiles, trajectory_figures
+    from ..plots.workspace import workspace_figures
+
+    use_file_backend()
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -94,19 +89,9 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
     files: list[Path] = []
 
     t0 = time.perf_counter()
-    try:
-        from ..workspace import workspace_from_problem
-    except ImportError:  # the workspace module is optional here: draw the zone from IK on a 2 mm grid
-        workspace_from_problem = None
-    if workspace_from_problem is not None:
-        zone = workspace_from_problem(problem)
-        zone_summary, zone_message = zone.summary(), zone.message
-    else:
-        zone = zone_for_plot(problem, problem.workspace.orientation, step=2.0)
-        zone_summary, zone_message = {"method": "ik, 2 mm grid"}, "bounds from IK on a 2 mm grid (rss_plan.workspace not available)"
+    zone = workspace_from_problem(problem)
     zone_seconds = time.perf_counter() - t0
-    if workspace_from_problem is not None:
-        files.extend(_workspace_figures(zone, out))
+    files.extend(Path(f) for f in workspace_figures(zone, out))
 
     plan_problem(problem)  # the first call compiles the kinematics kernels; time the second
     t0 = time.perf_counter()
@@ -124,13 +109,13 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
     )
 
     summary = {
-        "workspace": {**zone_summary, "seconds": zone_seconds},
+        "workspace": {**zone.summary(), "seconds": zone_seconds},
         "spiral": {**spiral.summary(), "planning_seconds": plan_seconds},
         "spiral_jerk_limited": smooth.summary(),
     }
     lines = [
         "rss-plan demo: the paper's operating area zone and its spiral (eq. 9)",
-        f"workspace: {zone_message} ({zone_seconds:.2f} s)",
+        f"workspace: {zone.message} ({zone_seconds:.2f} s)",
         f"spiral, time-optimal: {spiral.duration:.4f} s (toppra optimum {spiral.optimal_duration:.4f} s), "
         f"largest |omega|/limit {spiral.max_velocity_ratio:.4f}, |alpha|/limit {spiral.max_acceleration_ratio:.4f}, "
         f"planned in {plan_seconds:.3f} s",

@@ -5,14 +5,13 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 
 from ..io import write_trajectory_csv
-from ..kinematics import ik
 from ..planning.timing import TrajectoryStatus, plan_problem
 from ..problem import load_problem
+from ..workspace import workspace as operating_zone
 from ._common import dump_json
 
 __all__ = ["register", "ORDER", "zone_for_plot"]
@@ -41,12 +40,9 @@ def register(sub) -> None:
 
 
 def zone_for_plot(problem, orientation, step: float = 2.0):
-    """The operating area zone around a path, for figures: its bound surfaces z_min, z_max.
+    """The operating area zone around a path, for figures: the problem's ``[workspace]`` ranges at ``step``.
 
-    From :func:`rss_plan.workspace.workspace` on the problem's ``[workspace]``
-    ranges at ``step`` (coarser than the paper's 0.5 mm is plenty for a
-    figure), or, where that module is missing, from :func:`rss_plan.ik` on a
-    grid of the same ranges.
+    Coarser than the paper's 0.5 mm is plenty for a figure.
 
     Parameters
     ----------
@@ -54,11 +50,12 @@ def zone_for_plot(problem, orientation, step: float = 2.0):
     orientation : array_like, shape (3,)
         Roll, pitch, yaw of the zone [rad].
     step : float
-        Grid step [mm].
+        Grid step [mm] (at least the problem's own step).
 
     Returns
     -------
-    object with ``x`` (nx,), ``y`` (ny,), ``z_min``, ``z_max`` (nx, ny) [mm]
+    WorkspaceResult
+        With ``x`` (nx,), ``y`` (ny,), ``z_min``, ``z_max`` (nx, ny) [mm].
 
     Examples
     --------
@@ -68,21 +65,7 @@ def zone_for_plot(problem, orientation, step: float = 2.0):
     260.0
     """
     spec = problem.workspace
-    try:
-        from ..workspace import workspace
-    except ImportError:
-        workspace = None
-    if workspace is not None:
-        return workspace(problem.platform, spec.x, spec.y, spec.z, max(step, spec.step), np.asarray(orientation, dtype=float))
-    axes = [np.arange(lo, hi + 1e-9, step) for lo, hi in (spec.x, spec.y, spec.z)]
-    gx, gy, gz = np.meshgrid(*axes, indexing="ij")
-    ok = ik(problem.platform, np.stack([gx, gy, gz], axis=-1), np.asarray(orientation, dtype=float)).feasible
-    z = np.where(ok, gz, np.nan)
-    with np.errstate(all="ignore"):
-        empty = ~ok.any(axis=2)
-        z_min = np.where(empty, np.nan, np.nanmin(np.where(empty[..., None], 0.0, z), axis=2))
-        z_max = np.where(empty, np.nan, np.nanmax(np.where(empty[..., None], 0.0, z), axis=2))
-    return SimpleNamespace(x=axes[0], y=axes[1], z_min=z_min, z_max=z_max)
+    return operating_zone(problem.platform, spec.x, spec.y, spec.z, max(step, spec.step), np.asarray(orientation, dtype=float))
 
 
 def _zone_orientation(problem, orientation: np.ndarray) -> np.ndarray:
@@ -110,8 +93,10 @@ def _plan(args) -> int:
     if args.out:
         written.append(write_trajectory_csv(args.out, result))
     if args.plots:
+        from ..plots import use_file_backend
         from ..plots.trajectory import trajectory_figures
 
+        use_file_backend()
         zone = zone_for_plot(problem, _zone_orientation(problem, result.orientation))
         written.extend(trajectory_figures(result, problem.platform, args.plots, zone=zone, name=problem.name))
     summary = result.summary()

@@ -105,9 +105,13 @@ def _repair(args) -> int:
     if args.out and result.repaired:
         written.append(write_repair_csv(args.out, result))
     if args.plots:
+        from ..planning.repair.figure_data import repair_figure_data
+        from ..plots import use_file_backend
         from ..plots.repair import repair_figures
 
-        written.extend(repair_figures(result, problem.platform, args.plots, name=problem.name, margin=problem.repair.margin))
+        use_file_backend()
+        data = repair_figure_data(result, problem.platform)
+        written.extend(repair_figures(result, data, args.plots, name=problem.name, margin=problem.repair.margin))
     feasible = result.repaired and (result.check is None or result.check.feasible)
     if args.json:
         print(
@@ -116,6 +120,7 @@ def _repair(args) -> int:
                     "problem": str(args.problem),
                     "feasible": feasible,
                     "status": result.status.value,
+                    "reason": result.reason.value if result.reason is not None else None,
                     "message": result.message,
                     "max_deviation_mm": result.max_deviation_mm,
                     "mean_deviation_mm": result.mean_deviation_mm,

@@ -1,7 +1,9 @@
 """Figures (matplotlib, PNG). The only part of rss_plan that imports matplotlib.
 
-Each submodule draws the figures of one part of the pipeline and saves them
-with :func:`save`; the Agg backend is used so no screen is needed.
+Each submodule draws the results it is given (it computes nothing) and saves
+them with :func:`save`. Importing it leaves the application's matplotlib
+backend alone; a program that only writes files, like the CLI, calls
+:func:`use_file_backend` first.
 """
 
 from __future__ import annotations
@@ -9,12 +11,21 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import matplotlib.pyplot as plt
 
-matplotlib.use("Agg")
+__all__ = ["save", "plt", "use_file_backend"]
 
-import matplotlib.pyplot as plt  # noqa: E402
 
-__all__ = ["save", "plt"]
+def use_file_backend() -> None:
+    """Switch matplotlib to its Agg backend: figures go to files, no screen is needed.
+
+    Examples
+    --------
+    >>> use_file_backend()
+    >>> matplotlib.get_backend().lower()
+    'agg'
+    """
+    matplotlib.use("Agg")
 
 
 def save(fig, path: str | Path, dpi: int = 120) -> Path:

@@ -1,4 +1,8 @@
-"""Figures of a path repair: task and repaired path in the zone, deviation per sample, drive angles."""
+"""Figures of a path repair: task and repaired path in the zone, deviation per sample, drive angles.
+
+They draw a :class:`~rss_plan.planning.repair.RepairResult` and the
+:class:`~rss_plan.planning.repair.figure_data.RepairFigureData` computed for it.
+"""
 
 from __future__ import annotations
 
@@ -11,28 +15,16 @@ from . import plt, save
 __all__ = ["plot_repair_paths", "plot_repair_deviation", "plot_repair_angles", "repair_figures"]
 
 
-def _zone(platform, positions: np.ndarray, orientation: np.ndarray, step: float):
-    """The zone's bound surfaces around the paths, at their mean orientation."""
-    from ..workspace import workspace
-
-    step = max(step, float(np.ptp(positions, axis=0).max()) / 150.0)  # at most about 160 points per axis
-    lo = np.floor(positions.min(axis=0) / step) * step - 4 * step
-    hi = np.ceil(positions.max(axis=0) / step) * step + 4 * step
-    lo[2], hi[2] = lo[2] - 30.0, hi[2] + 30.0
-    return workspace(platform, (lo[0], hi[0]), (lo[1], hi[1]), (lo[2], hi[2]), step, orientation, refine=False)
-
-
-def plot_repair_paths(result, platform, path: str | Path | None = None, *, step: float = 2.0, title: str = "Task and repaired path"):
+def plot_repair_paths(result, data, path: str | Path | None = None, *, title: str = "Task and repaired path"):
     """Task and repaired path in 3D with the zone's bound surfaces around them.
 
     Parameters
     ----------
     result : RepairResult
-    platform : Platform
+    data : RepairFigureData
+        The zone and the feasible task samples (:func:`rss_plan.planning.repair.figure_data.repair_figure_data`).
     path : str or Path, optional
         Where to save the PNG; the figure is returned open when None.
-    step : float
-        Grid step of the zone drawn [mm].
     title : str
 
     Returns
@@ -45,23 +37,24 @@ def plot_repair_paths(result, platform, path: str | Path | None = None, *, step:
     >>> from rss_plan import Platform
     >>> from rss_plan.problem import RepairSpec
     >>> from rss_plan.planning.repair import repair_poses
+    >>> from rss_plan.planning.repair.figure_data import repair_figure_data
     >>> z = np.linspace(270.0, 295.0, 6)
     >>> r = repair_poses(Platform.paper(), np.stack([z - 270, 0 * z, z], axis=1),
     ...                  spec=RepairSpec(free=("z",), fixed_endpoints=False), interpolate=False)
-    >>> plot_repair_paths(r, Platform.paper(), Path(tempfile.mkdtemp()) / "p.png", step=5.0).suffix
+    >>> data = repair_figure_data(r, Platform.paper(), step=5.0)
+    >>> plot_repair_paths(r, data, Path(tempfile.mkdtemp()) / "p.png").suffix
     '.png'
     """
     from .workspace import draw_workspace_bounds
 
     task = np.asarray(result.task_positions)
     done = np.asarray(result.last_positions)
-    orientation = np.asarray(result.task_orientation).mean(axis=0)
-    zone = _zone(platform, np.concatenate([task, done]), orientation, step)
+    orientation = np.asarray(data.orientation)
     fig = plt.figure(figsize=(8.5, 6.5))
     ax = fig.add_subplot(projection="3d")
-    draw_workspace_bounds(ax, zone, refined=False, alpha=0.18, color="tab:gray")
+    draw_workspace_bounds(ax, data.zone, refined=False, alpha=0.18, color="tab:gray")
     ax.plot(*task.T, color="tab:red", linestyle="--", linewidth=1.8, label="task")
-    bad = ~_feasible(platform, task, result.task_orientation)
+    bad = ~np.asarray(data.task_feasible)
     if bad.any():
         ax.scatter(*task[bad].T, color="tab:red", marker="x", s=14, label="infeasible task samples")
     label = "repaired" if result.repaired else "last iterate (no repair)"
@@ -74,12 +67,6 @@ def plot_repair_paths(result, platform, path: str | Path | None = None, *, step:
     ax.legend(loc="upper left", fontsize=8)
     ax.view_init(elev=22, azim=-60)
     return save(fig, path) if path is not None else fig
-
-
-def _feasible(platform, positions, orientation) -> np.ndarray:
-    from ..kinematics import ik
-
-    return ik(platform, positions, orientation).feasible
 
 
 def plot_repair_deviation(result, path: str | Path | None = None, *, title: str = "Deviation from the task"):
@@ -124,13 +111,14 @@ def plot_repair_deviation(result, path: str | Path | None = None, *, title: str 
     return save(fig, path) if path is not None else fig
 
 
-def plot_repair_angles(result, platform, path: str | Path | None = None, *, margin: float = 0.0, title: str = "Drive angles"):
+def plot_repair_angles(result, data, path: str | Path | None = None, *, margin: float = 0.0, title: str = "Drive angles"):
     """Drive angles of the task (IK; gaps where a leg cannot close) and of the repaired path, with the range.
 
     Parameters
     ----------
     result : RepairResult
-    platform : Platform
+    data : RepairFigureData
+        The IK of the task and of the last iterate, and the drive range.
     path : str or Path, optional
         Where to save the PNG; the figure is returned open when None.
     margin : float
@@ -146,16 +134,15 @@ def plot_repair_angles(result, platform, path: str | Path | None = None, *, marg
     >>> from rss_plan import Platform
     >>> from rss_plan.planning.repair import repair_poses
     >>> z = np.linspace(250.0, 290.0, 5)
+    >>> from rss_plan.planning.repair.figure_data import repair_figure_data
     >>> r = repair_poses(Platform.paper(), np.stack([0 * z, 0 * z, z], axis=1), interpolate=False)
-    >>> len(plot_repair_angles(r, Platform.paper()).axes)
+    >>> len(plot_repair_angles(r, repair_figure_data(r, Platform.paper(), step=5.0)).axes)
     6
     """
-    from ..kinematics import ik
-
     k = np.arange(len(result.s))
-    task = np.degrees(ik(platform, result.task_positions, result.task_orientation).theta)
-    done = np.degrees(ik(platform, result.last_positions, result.last_orientation).theta)
-    limits = np.degrees(platform.drive_limits)
+    task = np.degrees(data.task_theta)
+    done = np.degrees(data.last_theta)
+    limits = np.degrees(data.drive_limits)
     fig, axes = plt.subplots(2, 3, figsize=(11, 5.8), sharex=True, sharey=True)
     for i, ax in enumerate(axes.ravel()):
         ax.plot(k, task[:, i], color="tab:red", linestyle="--", linewidth=1.2, label="task")
@@ -179,13 +166,13 @@ def plot_repair_angles(result, platform, path: str | Path | None = None, *, marg
     return save(fig, path) if path is not None else fig
 
 
-def repair_figures(result, platform, out_dir: str | Path, *, name: str = "repair", margin: float = 0.0) -> list[Path]:
+def repair_figures(result, data, out_dir: str | Path, *, name: str = "repair", margin: float = 0.0) -> list[Path]:
     """Write the three figures of a repair into ``out_dir``; returns their paths.
 
     Parameters
     ----------
     result : RepairResult
-    platform : Platform
+    data : RepairFigureData
     out_dir : str or Path
     name : str
         File-name prefix.
@@ -202,13 +189,15 @@ def repair_figures(result, platform, out_dir: str | Path, *, name: str = "repair
     >>> from rss_plan import Platform
     >>> from rss_plan.planning.repair import repair_poses
     >>> z = np.linspace(250.0, 290.0, 5)
+    >>> from rss_plan.planning.repair.figure_data import repair_figure_data
     >>> r = repair_poses(Platform.paper(), np.stack([0 * z, 0 * z, z], axis=1), interpolate=False)
-    >>> [p.name for p in repair_figures(r, Platform.paper(), tempfile.mkdtemp(), name="axis")]
+    >>> data = repair_figure_data(r, Platform.paper(), step=5.0)
+    >>> [p.name for p in repair_figures(r, data, tempfile.mkdtemp(), name="axis")]
     ['axis_repair_paths.png', 'axis_repair_deviation.png', 'axis_repair_angles.png']
     """
     out = Path(out_dir)
     return [
-        plot_repair_paths(result, platform, out / f"{name}_repair_paths.png", title=f"{name}: task and repaired path"),
+        plot_repair_paths(result, data, out / f"{name}_repair_paths.png", title=f"{name}: task and repaired path"),
         plot_repair_deviation(result, out / f"{name}_repair_deviation.png", title=f"{name}: deviation"),
-        plot_repair_angles(result, platform, out / f"{name}_repair_angles.png", margin=margin, title=f"{name}: drive angles"),
+        plot_repair_angles(result, data, out / f"{name}_repair_angles.png", margin=margin, title=f"{name}: drive angles"),
     ]

@@ -1,0 +1,38 @@
+"""The figures draw what they are given: importing them keeps the application's backend; the CLI asks for files."""
+
+import subprocess
+import sys
+
+import numpy as np
+
+from rss_plan import Platform
+from rss_plan.planning.repair import RepairSpec, repair_poses
+from rss_plan.planning.repair.figure_data import repair_figure_data
+
+
+def test_import_leaves_the_backend_alone():
+    code = (
+        "import matplotlib; matplotlib.use('svg'); import rss_plan.plots.repair, rss_plan.plots.trajectory; "
+        "print(matplotlib.get_backend()); rss_plan.plots.use_file_backend(); print(matplotlib.get_backend())"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert [b.lower() for b in done.stdout.split()] == ["svg", "agg"]
+
+
+def test_repair_figure_data_is_the_ik_of_both_paths(tmp_path):
+    from rss_plan import ik
+    from rss_plan.plots.repair import repair_figures
+
+    z = np.linspace(270.0, 295.0, 6)
+    task = np.stack([z - 270, 0 * z, z], axis=1)
+    result = repair_poses(Platform.paper(), task, spec=RepairSpec(free=("z",), fixed_endpoints=False), interpolate=False)
+    data = repair_figure_data(result, Platform.paper(), step=5.0)
+    np.testing.assert_array_equal(data.task_feasible, ik(Platform.paper(), task).feasible)
+    np.testing.assert_allclose(data.last_theta, ik(Platform.paper(), result.last_positions).theta)
+    # the zone holds both paths in x and y, with 30 mm to spare in z
+    assert data.zone.x[0] <= task[:, 0].min() and data.zone.x[-1] >= task[:, 0].max()
+    assert data.zone.z[0] <= task[:, 2].min() - 30 and data.zone.z[-1] >= task[:, 2].max() + 30
+    files = repair_figures(result, data, tmp_path, name="t")
+    assert [f.name for f in files] == ["t_repair_paths.png", "t_repair_deviation.png", "t_repair_angles.png"]
+    assert all(f.stat().st_size > 10_000 for f in files)
