@@ -1,8 +1,12 @@
 """The ``rss-plan`` command line.
 
 Each subcommand lives in a module of this package (not starting with ``_``)
-that defines ``ORDER`` (its place in ``--help``) and ``register(sub)``; exit codes are 0 for success or a feasible answer, 1 for an
-infeasible one, 2 for usage and input errors.
+that defines ``ORDER`` (its place in ``--help``) and ``register(sub)``.
+
+Exit codes: 0 for success or a feasible answer, 1 for an infeasible one, 2 for
+usage and input errors (one line on stderr naming the file, key or value),
+3 for an internal error (one line with the exception, and a request to file
+an issue). The CLI never shows a traceback.
 """
 
 from __future__ import annotations
@@ -14,7 +18,16 @@ import sys
 
 from ..errors import RSSPlanError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "EXIT_INPUT", "EXIT_INTERNAL", "error_line"]
+
+#: Exit code of a usage or input error.
+EXIT_INPUT = 2
+#: Exit code of an internal error (a defect of rss_plan, not of the input).
+EXIT_INTERNAL = 3
+#: Longest message printed: an error about a huge input must not echo it.
+_MAX_MESSAGE = 500
+#: Errors that bad input raises from the standard library (files, numbers, nesting, memory), reported as input errors.
+_INPUT_ERRORS = (RSSPlanError, ValueError, OverflowError, RecursionError, MemoryError, OSError)
 
 
 def _command_modules():
@@ -36,8 +49,59 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(text: str) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= _MAX_MESSAGE else text[: _MAX_MESSAGE - 3] + "..."
+
+
+def error_line(exc: BaseException, source: str | None = None) -> tuple[int, str]:
+    """The exit code and the one line the CLI prints for an exception that ends a command.
+
+    Parameters
+    ----------
+    exc : BaseException
+    source : str, optional
+        The input being handled (the problem file), named where the
+        exception itself names none (decoding, nesting, memory, overflow).
+
+    Returns
+    -------
+    code : int
+        :data:`EXIT_INPUT` for input errors (rss_plan's own, ``ValueError``,
+        and ``OverflowError``, ``RecursionError``, ``MemoryError``,
+        ``OSError`` raised by the input), :data:`EXIT_INTERNAL` otherwise.
+    line : str
+        ``error: ...`` or ``internal error: ...``, one line, at most 500 characters.
+
+    Examples
+    --------
+    >>> error_line(ValueError("rate_hz must be positive"))
+    (2, 'error: rate_hz must be positive')
+    >>> error_line(FileNotFoundError(2, "No such file or directory", "p.toml"))
+    (2, 'error: p.toml: No such file or directory')
+    >>> error_line(KeyError("x"))[0]
+    3
+    """
+    of = f"{source}: " if source else ""
+    if isinstance(exc, UnicodeDecodeError):
+        return EXIT_INPUT, _one_line(f"error: {of}not {exc.encoding} text (a bad byte at offset {exc.start})")
+    if isinstance(exc, OSError) and exc.strerror:
+        name = f"{exc.filename}: " if exc.filename is not None else of
+        return EXIT_INPUT, _one_line(f"error: {name}{exc.strerror}")
+    if isinstance(exc, RecursionError):
+        return EXIT_INPUT, f"error: {of}the input is nested too deeply"
+    if isinstance(exc, MemoryError):
+        return EXIT_INPUT, f"error: {of}the input needs more memory than is available"
+    if isinstance(exc, OverflowError):
+        return EXIT_INPUT, _one_line(f"error: {of}a number is too large: {exc}")
+    if isinstance(exc, _INPUT_ERRORS):
+        return EXIT_INPUT, _one_line(f"error: {exc}")
+    message = f"internal error: {type(exc).__name__}: {exc}"
+    return EXIT_INTERNAL, _one_line(message) + " (please file an issue with the command and input)"
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run ``rss-plan`` with ``argv``; returns the exit code."""
+    """Run ``rss-plan`` with ``argv``; returns the exit code (see the module notes)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
@@ -45,8 +109,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args))
-    except RSSPlanError as exc:
-        print(f"rss-plan {args.command}: error: {exc}", file=sys.stderr)
-        return 2
     except BrokenPipeError:
         return 0
+    except KeyboardInterrupt:
+        return 130
+    except Exception as exc:  # noqa: BLE001 - the CLI reports every error in one line, never a traceback
+        source = getattr(args, "problem", None)
+        code, line = error_line(exc, str(source) if source is not None else None)
+        print(f"rss-plan {args.command}: {line}", file=sys.stderr)
+        return code
