@@ -218,12 +218,27 @@ def test_toppra_failure_is_a_solver_error(monkeypatch):
         ({"max_speed": -1.0}, "max_speed must be positive"),
         ({"gridpoints": 1}, "gridpoints must be an integer >= 2"),
         ({"jerk_limited": True, "limits": MotionLimits(2.0, 20.0)}, "jerk_limited needs a finite jerk limit"),
+        ({"rate_hz": 0.001}, r"rate_hz must be within \[1, 1e\+06\] Hz, got 0.001"),
+        ({"rate_hz": 1e9}, r"rate_hz must be within .* got 1e\+09"),
+        ({"gridpoints": 100_000_000}, r"gridpoints must be at most 524288 \(a memory budget of 2 GiB\)"),
+        ({"limits": MotionLimits(math.inf, 20.0)}, "needs a finite velocity limit for every drive"),
+        ({"limits": MotionLimits(2.0, [20.0] * 5 + [math.inf])}, "needs a finite acceleration limit for every drive"),
     ],
 )
 def test_bad_arguments(kwargs, message):
     limits = kwargs.pop("limits", LIMITS)
     with pytest.raises(ValueError, match=message):
         plan_trajectory(PAPER, SPIRAL, limits, **kwargs)
+
+
+def test_too_many_samples_are_refused_before_sampling():
+    """A slow drive at a high rate: the duration times the rate exceeds the sample budget, known after toppra."""
+    from rss_plan.planning.timing import MAX_POINTS
+
+    slow = MotionLimits(0.002, 20.0, 400.0)
+    with pytest.raises(ValueError, match=rf"would have \d+ samples at 100000 Hz, more than {MAX_POINTS}"):
+        plan_trajectory(PAPER, SPIRAL, slow, rate_hz=1e5)
+    assert plan_trajectory(PAPER, SPIRAL, slow, rate_hz=100.0).samples <= MAX_POINTS  # the same path at a lower rate
 
 
 def test_other_rates_and_short_paths():

@@ -50,11 +50,22 @@ __all__ = [
     "plan_trajectory",
     "plan_problem",
     "default_gridpoints",
+    "MAX_POINTS",
+    "RATE_RANGE_HZ",
 ]
 
 logger = logging.getLogger(__name__)
 
 _RATIO_SLACK = 1e-9  # relative slack of the final check against the limits
+
+#: Memory the planner's per-point arrays may take [bytes]; bounds the grid and the samples before they are allocated.
+MEMORY_BUDGET_BYTES = 2 * 1024**3
+#: Bytes per toppra grid point and per output sample (all their arrays, toppra's included), rounded up.
+_BYTES_PER_POINT = 4096
+#: Most grid points (``gridpoints``) and most samples (duration times rate) of one trajectory.
+MAX_POINTS = MEMORY_BUDGET_BYTES // _BYTES_PER_POINT
+#: Sample rates [Hz] plan_trajectory accepts.
+RATE_RANGE_HZ = (1.0, 1.0e6)
 
 
 class JointSample(NamedTuple):
@@ -323,6 +334,9 @@ class _Fit(NamedTuple):
 def _sample(joint_path: JointPath, timing, scale: float, rate_hz: float) -> _Fit:
     """Sample the stretched timing t -> timing(t / scale) at the rate, with the last sample at the end."""
     n = max(1, math.ceil(timing.duration * scale * rate_hz - 1e-9))
+    if n + 1 > MAX_POINTS:
+        raise ValueError(f"the trajectory of {timing.duration * scale:.6g} s would have {n + 1} samples at {rate_hz:g} Hz, more than "
+                         f"{MAX_POINTS} (a memory budget of {MEMORY_BUDGET_BYTES / 1024**3:g} GiB); lower the rate")
     end = n / rate_hz
     scale = end / timing.duration
     t = np.arange(n + 1) / rate_hz
@@ -434,8 +448,11 @@ def plan_trajectory(
     SolverError
         toppra failed (its return code, explained).
     ValueError
-        A non-positive rate, speed limit or grid size, or ``jerk_limited``
-        with an infinite jerk limit.
+        A rate outside :data:`RATE_RANGE_HZ`; a non-positive speed limit; a
+        grid size below 2 or above :data:`MAX_POINTS`; a trajectory of more
+        than :data:`MAX_POINTS` samples (duration times rate, refused before
+        it is sampled); an infinite velocity or acceleration limit; or
+        ``jerk_limited`` with an infinite jerk limit.
 
     Examples
     --------
@@ -448,6 +465,13 @@ def plan_trajectory(
     rate_hz = float(rate_hz)
     if not (math.isfinite(rate_hz) and rate_hz > 0):
         raise ValueError(f"rate_hz must be positive and finite, got {rate_hz}")
+    if not RATE_RANGE_HZ[0] <= rate_hz <= RATE_RANGE_HZ[1]:
+        raise ValueError(f"rate_hz must be within [{RATE_RANGE_HZ[0]:g}, {RATE_RANGE_HZ[1]:g}] Hz, got {rate_hz:g}")
+    for name in ("velocity", "acceleration"):
+        value = getattr(limits, name)
+        if not np.isfinite(value).all():
+            raise ValueError(f"plan_trajectory needs a finite {name} limit for every drive (an infinite one has no time-optimal "
+                             f"timing), got {name} = {value.tolist()}")
     max_speed = path.max_speed if max_speed is None else float(max_speed)
     if not max_speed > 0:
         raise ValueError(f"max_speed must be positive [mm/s], got {max_speed}")
@@ -455,6 +479,9 @@ def plan_trajectory(
         raise ValueError("jerk_limited needs a finite jerk limit for every drive, got jerk = " + str(limits.jerk.tolist()))
     if gridpoints is not None and (isinstance(gridpoints, bool) or not isinstance(gridpoints, (int, np.integer)) or gridpoints < 2):
         raise ValueError(f"gridpoints must be an integer >= 2, got {gridpoints!r}")
+    if gridpoints is not None and gridpoints > MAX_POINTS:
+        raise ValueError(f"gridpoints must be at most {MAX_POINTS} (a memory budget of {MEMORY_BUDGET_BYTES / 1024**3:g} GiB), "
+                         f"got {gridpoints}")
     joint_path = JointPath(platform, path)
     try:
         grid, optimal, fit = _timed(joint_path, limits, rate_hz, max_speed, jerk_limited, gridpoints)
