@@ -300,3 +300,29 @@ def test_no_repair_results_carry_their_reason():
     assert repair_poses(PAPER, task, spec=RepairSpec(free=()), interpolate=False).reason is RepairReason.NOTHING_FREE
     fine = repair_poses(PAPER, task, spec=RepairSpec(free=("z",), fixed_endpoints=False), interpolate=False)
     assert fine.status is RepairStatus.REPAIRED and fine.reason is None
+
+
+def test_sample_counts_are_bounded_before_the_nlp_is_built():
+    from rss_plan.planning.repair.solve import MAX_SAMPLES
+
+    assert MAX_SAMPLES == 16384
+    line = np.array([[0, 0, 250.0], [0, 0, 260]])
+    with pytest.raises(ValueError, match=r"\[repair\] samples\) must be at most 16384 \(a memory budget of 2 GiB\), got 100000"):
+        repair_poses(PAPER, line, spec=RepairSpec(samples=100_000))
+    many = np.column_stack([np.zeros(MAX_SAMPLES + 1), np.zeros(MAX_SAMPLES + 1), np.linspace(250, 260, MAX_SAMPLES + 1)])
+    with pytest.raises(ValueError, match=r"at most 16384 samples"):
+        repair_poses(PAPER, many)
+    with pytest.raises(ValueError, match=r"leg 1's range is 180 deg, so \[repair\] margin_deg must be below 90"):
+        repair_poses(PAPER, line, spec=RepairSpec(margin=math.radians(90)))
+
+
+def test_nearest_feasible_row_without_an_m_by_m_table():
+    from rss_plan.planning.repair.start import _nearest
+
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        m = int(rng.integers(2, 400))
+        feasible = np.sort(rng.choice(m, size=int(rng.integers(1, m)), replace=False))
+        todo = np.setdiff1d(np.arange(m), feasible)
+        reference = feasible[np.abs(feasible[None, :] - todo[:, None]).argmin(axis=1)]  # the table it replaces
+        np.testing.assert_array_equal(_nearest(feasible, todo), reference)

@@ -27,7 +27,7 @@ from .result import RepairReason, RepairResult, RepairStatus
 from .spec import POSE_COORDINATES, RepairSpec
 from .start import branch_guess, feasible_start, pose_violations, rotation_angle, violated
 
-__all__ = ["repair_poses", "repair_path", "repair_problem"]
+__all__ = ["repair_poses", "repair_path", "repair_problem", "MAX_SAMPLES"]
 
 log = logging.getLogger(__name__)
 
@@ -43,12 +43,20 @@ _COARSE = 20
 _MARGIN_STEP_RAD = 2e-6
 #: A typical rho (distance of a platform joint from its drive in the crank plane) [mm], for margin steps.
 _RHO_MM = 200.0
+#: Memory the repair NLP may take [bytes], and what one sample takes (the NLP, its derivatives and IPOPT's KKT system, rounded up).
+MEMORY_BUDGET_BYTES = 2 * 1024**3
+_BYTES_PER_SAMPLE = 128 * 1024
+#: Most samples (waypoints, or ``[repair] samples``) of one repair: refused before the NLP is built.
+MAX_SAMPLES = MEMORY_BUDGET_BYTES // _BYTES_PER_SAMPLE
 
 
 def _validate_poses(positions, orientation) -> tuple[np.ndarray, np.ndarray]:
     pos = np.array(positions, dtype=float)
     if pos.ndim != 2 or pos.shape[1] != 3 or pos.shape[0] < 2:
         raise ValueError(f"expected positions of shape (m, 3) with m >= 2, got {pos.shape}")
+    if pos.shape[0] > MAX_SAMPLES:
+        raise ValueError(f"a repair takes at most {MAX_SAMPLES} samples (a memory budget of {MEMORY_BUDGET_BYTES / 1024**3:g} GiB), "
+                         f"got {pos.shape[0]}")
     rpy = np.zeros_like(pos) if orientation is None else np.array(orientation, dtype=float)
     if rpy.shape != pos.shape:
         raise ValueError(f"expected orientation (roll, pitch, yaw) of shape {pos.shape}, got {rpy.shape}")
@@ -76,6 +84,9 @@ def _validate_spec(spec: RepairSpec) -> None:
         raise ValueError(f"RepairSpec.max_deviation_mm must be > 0 (inf for none), got {spec.max_deviation_mm}")
     if isinstance(spec.samples, bool) or not isinstance(spec.samples, (int, np.integer)) or spec.samples < 2:
         raise ValueError(f"RepairSpec.samples must be an integer >= 2, got {spec.samples!r}")
+    if spec.samples > MAX_SAMPLES:
+        raise ValueError(f"RepairSpec.samples ([repair] samples) must be at most {MAX_SAMPLES} "
+                         f"(a memory budget of {MEMORY_BUDGET_BYTES / 1024**3:g} GiB), got {spec.samples}")
 
 
 def repair_poses(
@@ -124,7 +135,8 @@ def repair_poses(
     Raises
     ------
     ValueError
-        Shapes, non-finite poses, ``max_rounds < 1``.
+        Shapes, non-finite poses, more than :data:`MAX_SAMPLES` samples, a
+        margin that leaves no drive range, ``max_rounds < 1``.
     SolverError
         IPOPT could not be run at all.
 
@@ -152,7 +164,10 @@ def repair_poses(
     lo = platform.drive_limits[:, 0] + spec.margin + _SAFETY_RAD
     hi = platform.drive_limits[:, 1] - spec.margin - _SAFETY_RAD
     if np.any(lo > hi):
-        raise ValueError(f"margin {math.degrees(spec.margin):.4g} deg leaves no drive range")
+        leg = int(np.argmax(lo > hi))
+        width = math.degrees(platform.drive_limits[leg, 1] - platform.drive_limits[leg, 0])
+        raise ValueError(f"margin {math.degrees(spec.margin):.4g} deg leaves no drive range: leg {leg + 1}'s range is {width:.4g} deg, "
+                         f"so [repair] margin_deg must be below {width / 2:.4g}")
     if spec.singularity_margin >= math.pi / 2:
         raise ValueError(f"singularity margin must be below 90 deg, got {math.degrees(spec.singularity_margin):.4g} deg")
     singular = spec.singularity_margin > 0
@@ -389,6 +404,7 @@ def repair_path(platform: Platform, path, spec: RepairSpec | None = None, **kwar
     Returns
     -------
     RepairResult
+        As :func:`repair_poses`.
 
     Raises
     ------

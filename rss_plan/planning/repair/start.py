@@ -57,7 +57,7 @@ def feasible_start(platform: Platform, pose0: np.ndarray, idx: list[int], pinned
     candidates = [np.concatenate([_central_position(platform), np.zeros(3)])]
     feasible_rows = np.flatnonzero(ok)
     if feasible_rows.size:
-        nearest = feasible_rows[np.abs(feasible_rows[None, :] - todo[:, None]).argmin(axis=1)]
+        nearest = _nearest(feasible_rows, todo)
         candidates.append(pose0[nearest])
     candidates.append(np.concatenate([platform.home_position, np.zeros(3)]))
     anchors = pose0[todo].copy()
@@ -82,6 +82,14 @@ def feasible_start(platform: Platform, pose0: np.ndarray, idx: list[int], pinned
     t = np.minimum(hi + 0.02 * (1 - hi), 1.0)
     pose[todo] = start + t[:, None] * (anchors - start)
     return pose
+
+
+def _nearest(rows: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """For each of ``at``, the nearest of the sorted ``rows`` (the lower on a tie), in O(m log m), not an m x m table."""
+    k = np.searchsorted(rows, at)
+    below = rows[np.maximum(k - 1, 0)]
+    above = rows[np.minimum(k, len(rows) - 1)]
+    return np.where(np.abs(at - below) <= np.abs(above - at), below, above)
 
 
 def _central_position(platform: Platform) -> np.ndarray:
