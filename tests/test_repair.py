@@ -302,6 +302,26 @@ def test_no_repair_results_carry_their_reason():
     assert fine.status is RepairStatus.REPAIRED and fine.reason is None
 
 
+def test_samples_too_coarse_for_the_task_are_no_repair_not_nothing_to_repair(tmp_path, capsys):
+    """Two samples of repair_tilted_circle pass (and so does the path through them), the circle does not."""
+    from rss_plan.feasibility import check_problem
+
+    problem = load_problem(PROBLEMS / "repair_tilted_circle.toml")
+    coarse = dataclasses.replace(problem, repair=dataclasses.replace(problem.repair, samples=2))
+    task = check_problem(coarse)
+    assert not task.feasible and len(task.violations) >= 2
+    result = repair_problem(coarse)
+    assert result.status is RepairStatus.NO_REPAIR and result.reason is RepairReason.TOO_COARSE
+    assert "too coarse" in result.message and "raise [repair] samples" in result.message
+    assert result.check is not None and not result.check.feasible and np.isnan(result.positions).all()
+    assert len(result.binding) == len(task.violations)
+    bad = tmp_path / "coarse.toml"
+    bad.write_text((PROBLEMS / "repair_tilted_circle.toml").read_text().replace("samples = 120", "samples = 2"))
+    out = tmp_path / "never.csv"
+    assert main(["repair", str(bad), "--out", str(out)]) == 1
+    assert "too coarse" in capsys.readouterr().out and not out.exists()
+
+
 def test_sample_counts_are_bounded_before_the_nlp_is_built():
     from rss_plan.planning.repair.solve import MAX_SAMPLES
 

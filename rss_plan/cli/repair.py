@@ -97,7 +97,7 @@ def _check(args) -> int:
 
 def _repair(args) -> int:
     from ..io import write_repair_csv
-    from ..planning.repair import repair_problem
+    from ..planning.repair import RepairReason, repair_problem
 
     problem = load_problem(args.problem)
     result = repair_problem(problem)
@@ -147,7 +147,8 @@ def _repair(args) -> int:
         for b in result.binding[:5]:
             print(f"  binding: {b}")
         if result.check is not None:
-            print("check of the returned path: " + result.check.message)
+            what = "the task" if result.reason is RepairReason.TOO_COARSE else "the returned path"
+            print(f"check of {what}: " + result.check.message)
         if args.out and not result.repaired:
             print(f"not written: {args.out} (no repaired path)")
         for p in written:

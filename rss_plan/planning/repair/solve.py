@@ -12,6 +12,7 @@ as repaired; a repair that cannot proceed is ``NO_REPAIR`` with a
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
@@ -404,7 +405,10 @@ def repair_path(platform: Platform, path, spec: RepairSpec | None = None, **kwar
     Returns
     -------
     RepairResult
-        As :func:`repair_poses`.
+        As :func:`repair_poses`; and, when the path through the samples is
+        checked (``interpolate``), ``NO_REPAIR`` with reason ``TOO_COARSE``
+        where the samples pass but the task itself does not: the samples
+        cannot represent the task (more ``spec.samples`` are needed).
 
     Raises
     ------
@@ -426,7 +430,21 @@ def repair_path(platform: Platform, path, spec: RepairSpec | None = None, **kwar
     else:
         s = np.linspace(float(path.s_start), float(path.s_end), spec.samples)
     sample = path.evaluate(s)
-    return repair_poses(platform, sample.position, sample.orientation, spec, s=s, **kwargs)
+    result = repair_poses(platform, sample.position, sample.orientation, spec, s=s, **kwargs)
+    if result.status is not RepairStatus.ALREADY_FEASIBLE or not kwargs.get("interpolate", True):
+        return result
+    task = check_path(platform, path, margin=spec.margin, singularity_margin=spec.singularity_margin, resolution=spec.resolution)
+    if task.feasible:
+        return result
+    # the samples (and the path through them) pass, the task does not: "nothing to repair" would be false
+    reason = RepairReason.TOO_COARSE
+    message = (f"no repair: {reason.text}: the task violates {task.violations[0].describe()}, but its {len(s)} samples and "
+               f"the path through them do not; raise [repair] samples")
+    nan = np.full_like(result.positions, np.nan)
+    return dataclasses.replace(
+        result, status=RepairStatus.NO_REPAIR, reason=reason, message=message, positions=readonly(nan), orientation=readonly(nan),
+        theta=readonly(np.full_like(result.theta, np.nan)), check=task, binding=tuple(v.describe() for v in task.violations),
+    )  # fmt: skip
 
 
 def repair_problem(problem, path=None, **kwargs) -> RepairResult:
