@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import csv
 import math
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -186,19 +187,61 @@ def write_repair_csv(path: str | Path, result) -> Path:
     return path
 
 
-def _read_rows(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
+#: Largest CSV file read [bytes]; larger files (or endless ones, such as a device) are refused before they are read whole.
+MAX_CSV_BYTES = 256 * 1024**2
+#: Largest CSV cell [characters] (the csv module's own limit).
+MAX_CSV_CELL = 128 * 1024
+#: Longest excerpt of a file's content quoted in an error message [characters].
+_EXCERPT = 60
+
+
+def _excerpt(text: str) -> str:
+    """A short quote of file content for a message: repr, cut to a few dozen characters."""
+    text = str(text)
+    return repr(text) if len(text) <= _EXCERPT else repr(text[:_EXCERPT]) + f"... ({len(text)} characters)"
+
+
+def _read_text(path: Path) -> str:
+    """The UTF-8 text of a regular file of at most MAX_CSV_BYTES, read with a bound."""
     try:
-        text = path.read_text(encoding="utf-8")
+        info = path.stat()
+        if not stat.S_ISREG(info.st_mode):
+            raise ProblemFileError(f"{path}: not a regular file")
+        if info.st_size > MAX_CSV_BYTES:
+            raise ProblemFileError(f"{path}: file of {info.st_size} bytes, larger than the {MAX_CSV_BYTES} bytes a CSV may have")
+        with path.open("rb") as f:
+            data = f.read(MAX_CSV_BYTES + 1)
     except OSError as exc:
         raise ProblemFileError(f"{path}: cannot read file ({exc.strerror})") from None
+    if len(data) > MAX_CSV_BYTES:
+        raise ProblemFileError(f"{path}: larger than the {MAX_CSV_BYTES} bytes a CSV may have")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise ProblemFileError(f"{path}: line {line}: not UTF-8 text (a bad byte at offset {exc.start})") from None
+
+
+def _read_rows(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
+    text = _read_text(path)
     rows = []
     header: list[str] | None = None
-    for number, row in enumerate(csv.reader(text.splitlines()), start=1):
+    reader = csv.reader(text.splitlines())
+    while True:
+        try:
+            row = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as exc:  # a cell over the csv module's limit, a NUL byte, ...
+            why = f"{exc}; cells have at most {MAX_CSV_CELL} characters"
+            raise ProblemFileError(f"{path}: line {reader.line_num}: not a CSV row ({why})") from None
+        number = reader.line_num
         if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
             continue
         cells = [c.strip() for c in row]
         if header is None:
             header = cells
+            _check_header(path, number, header)
         else:
             rows.append((number, cells))
     if header is None:
@@ -206,10 +249,19 @@ def _read_rows(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     return header, rows
 
 
+def _check_header(path: Path, number: int, header: list[str]) -> None:
+    seen: dict[str, int] = {}
+    for i, name in enumerate(header, start=1):
+        if name and name in seen:
+            raise ProblemFileError(f"{path}: line {number}: duplicate column {_excerpt(name)} (columns {seen[name]} and {i})")
+        seen[name] = i
+
+
 def _columns(path: Path, header: list[str], rows, names) -> np.ndarray:
     missing = [n for n in names if n not in header]
     if missing:
-        raise ProblemFileError(f"{path}: missing column {missing[0]!r}; the header must have {list(names)}, got {header}")
+        got = repr(header) if len(repr(header)) <= 2 * _EXCERPT else _excerpt(",".join(header))
+        raise ProblemFileError(f"{path}: missing column {missing[0]!r}; the header must have {list(names)}, got {got}")
     index = [header.index(n) for n in names]
     out = np.empty((len(rows), len(names)))
     for r, (number, cells) in enumerate(rows):
@@ -219,9 +271,9 @@ def _columns(path: Path, header: list[str], rows, names) -> np.ndarray:
             try:
                 value = float(cells[i])
             except ValueError:
-                raise ProblemFileError(f"{path}: line {number}, column {name!r}: not a number: {cells[i]!r}") from None
+                raise ProblemFileError(f"{path}: line {number}, column {name!r}: not a number: {_excerpt(cells[i])}") from None
             if not math.isfinite(value):
-                raise ProblemFileError(f"{path}: line {number}, column {name!r}: must be finite, got {cells[i]!r}")
+                raise ProblemFileError(f"{path}: line {number}, column {name!r}: must be finite, got {_excerpt(cells[i])}")
             out[r, c] = value
     return out
 
@@ -240,8 +292,9 @@ def read_trajectory_csv(path: str | Path) -> TrajectoryTable:
     Raises
     ------
     ProblemFileError
-        An unreadable file, a missing column, or a value that is not a finite
-        number (the message names the line and column).
+        As :func:`read_waypoints_csv`: an unreadable or oversized file, a
+        duplicate or missing column, or a value that is not a finite number
+        (the message names the line and column).
 
     Examples
     --------
@@ -278,9 +331,11 @@ def read_waypoints_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     Raises
     ------
     ProblemFileError
-        An unreadable file, a missing column, a row of the wrong length, a
-        value that is not a finite number (naming line and column), or fewer
-        than two waypoints.
+        An unreadable, non-UTF-8 or non-regular file, one over
+        :data:`MAX_CSV_BYTES`, a cell over :data:`MAX_CSV_CELL` characters, a
+        duplicate or missing column, a row of the wrong length, a value that is
+        not a finite number (naming line and column; file content is quoted
+        only as a short excerpt), or fewer than two waypoints.
 
     Examples
     --------

@@ -508,3 +508,45 @@ def test_grid_refines_where_the_probe_missed_a_feature():
     density = _grid_density(*joint.evaluate(grid)[2:])
     assert np.max(0.5 * (density[1:] + density[:-1]) * np.diff(grid)) <= 2.0
     assert grid[0] == 0.0 and grid[-1] == 1.0 and (np.diff(grid) > 0).all()
+
+
+def test_waypoint_csv_refuses_hostile_files_in_one_line(tmp_path):
+    """Cells over the csv limit, a duplicate column, an unrelated file (quoted only as a short excerpt), a device."""
+    from rss_plan.errors import ProblemFileError
+    from rss_plan.io import MAX_CSV_CELL, read_waypoints_csv
+
+    big = tmp_path / "big.csv"
+    big.write_text("x,y,z,roll,pitch,yaw\n" + "1" * (MAX_CSV_CELL + 1) + ",0,0,0,0,0\n0,0,250,0,0,0\n")
+    with pytest.raises(ProblemFileError, match=r"big\.csv: line 2: not a CSV row .*at most 131072 characters"):
+        read_waypoints_csv(big)
+    dup = tmp_path / "dup.csv"
+    dup.write_text("x,y,z,roll,pitch,yaw,x\n0,0,250,0,0,0,1\n0,0,251,0,0,0,1\n")
+    with pytest.raises(ProblemFileError, match=r"dup\.csv: line 1: duplicate column 'x' \(columns 1 and 7\)"):
+        read_waypoints_csv(dup)
+    secret = "token_" + "abcdefghij" * 400
+    other = tmp_path / "notes.csv"
+    other.write_text(secret + "\nsecond line\n")
+    with pytest.raises(ProblemFileError, match=r"missing column 'x'") as err:
+        read_waypoints_csv(other)
+    assert secret not in str(err.value) and len(str(err.value)) < 400 and "(4006 characters)" in str(err.value)
+    cell = tmp_path / "cell.csv"
+    cell.write_text("x,y,z,roll,pitch,yaw\n0,0,250,0,0,0\n" + "n" * 5000 + ",0,250,0,0,0\n")
+    with pytest.raises(ProblemFileError, match=r"line 3, column 'x': not a number") as err:
+        read_waypoints_csv(cell)
+    assert len(str(err.value)) < 400
+    with pytest.raises(ProblemFileError, match=r"not a regular file"):
+        read_waypoints_csv("/dev/zero")
+    latin = tmp_path / "latin.csv"
+    latin.write_bytes(b"x,y,z,roll,pitch,yaw\n0,0,250,0,0,0\n0,0,\xe9,0,0,0\n")
+    with pytest.raises(ProblemFileError, match=r"latin\.csv: line 3: not UTF-8 text"):
+        read_waypoints_csv(latin)
+
+
+def test_oversized_csv_is_refused_before_it_is_read(tmp_path, monkeypatch):
+    import rss_plan.io as io
+
+    monkeypatch.setattr(io, "MAX_CSV_BYTES", 64)  # the bound, made small enough to test
+    f = tmp_path / "long.csv"
+    f.write_text("x,y,z,roll,pitch,yaw\n" + "0,0,250,0,0,0\n" * 10)
+    with pytest.raises(io.ProblemFileError, match=r"long\.csv: file of 161 bytes, larger than the 64 bytes"):
+        io.read_waypoints_csv(f)
