@@ -1,13 +1,16 @@
-"""Helpers shared by the subcommands: JSON output and number formatting."""
+"""Helpers shared by the subcommands: JSON output, number formatting and output files."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 
 import numpy as np
 
-__all__ = ["to_jsonable", "dump_json"]
+from ..errors import RSSPlanError
+
+__all__ = ["to_jsonable", "dump_json", "writing"]
 
 
 def to_jsonable(value):
@@ -31,3 +34,22 @@ def to_jsonable(value):
 def dump_json(obj) -> str:
     """One line of strict JSON (no NaN)."""
     return json.dumps(to_jsonable(obj), allow_nan=False)
+
+
+@contextlib.contextmanager
+def writing(option: str, target):
+    """Turn an OSError while writing an output into one error naming the option and the path.
+
+    Examples
+    --------
+    >>> with writing("--out", "/no/such/dir/t.csv"):
+    ...     raise FileNotFoundError(2, "No such file or directory", "/no/such/dir")
+    Traceback (most recent call last):
+    ...
+    rss_plan.errors.RSSPlanError: cannot write --out /no/such/dir/t.csv: /no/such/dir: No such file or directory
+    """
+    try:
+        yield
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename is not None and str(exc.filename) != str(target) else ""
+        raise RSSPlanError(f"cannot write {option} {target}: {where}{exc.strerror or exc}") from None

@@ -12,7 +12,7 @@ from ..io import write_trajectory_csv
 from ..planning.timing import TrajectoryStatus, plan_problem
 from ..problem import load_problem
 from ..workspace import workspace as operating_zone
-from ._common import dump_json
+from ._common import dump_json, writing
 
 __all__ = ["register", "ORDER", "zone_for_plot"]
 
@@ -91,14 +91,16 @@ def _plan(args) -> int:
         return 1
     written = []
     if args.out:
-        written.append(write_trajectory_csv(args.out, result))
+        with writing("--out", args.out):
+            written.append(write_trajectory_csv(args.out, result))
     if args.plots:
         from ..plots import use_file_backend
         from ..plots.trajectory import trajectory_figures
 
         use_file_backend()
         zone = zone_for_plot(problem, _zone_orientation(problem, result.orientation))
-        written.extend(trajectory_figures(result, problem.platform, args.plots, zone=zone, name=problem.name))
+        with writing("--plots", args.plots):
+            written.extend(trajectory_figures(result, problem.platform, args.plots, zone=zone, name=problem.name))
     summary = result.summary()
     if args.json:
         summary["problem"] = str(args.problem)

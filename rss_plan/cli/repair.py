@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..feasibility import check_problem
 from ..problem import load_problem
-from ._common import dump_json
+from ._common import dump_json, writing
 
 __all__ = ["register", "ORDER", "check_summary"]
 
@@ -103,7 +103,8 @@ def _repair(args) -> int:
     result = repair_problem(problem)
     written = []
     if args.out and result.repaired:
-        written.append(write_repair_csv(args.out, result))
+        with writing("--out", args.out):
+            written.append(write_repair_csv(args.out, result))
     if args.plots:
         from ..planning.repair.figure_data import repair_figure_data
         from ..plots import use_file_backend
@@ -111,7 +112,8 @@ def _repair(args) -> int:
 
         use_file_backend()
         data = repair_figure_data(result, problem.platform)
-        written.extend(repair_figures(result, data, args.plots, name=problem.name, margin=problem.repair.margin))
+        with writing("--plots", args.plots):
+            written.extend(repair_figures(result, data, args.plots, name=problem.name, margin=problem.repair.margin))
     feasible = result.repaired and (result.check is None or result.check.feasible)
     if args.json:
         print(
