@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import logging
 import math
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import toppra
@@ -53,6 +53,9 @@ __all__ = [
     "MAX_POINTS",
     "RATE_RANGE_HZ",
 ]
+
+if TYPE_CHECKING:
+    from ..problem import Problem
 
 logger = logging.getLogger(__name__)
 
@@ -523,7 +526,9 @@ def plan_trajectory(
     return result
 
 
-def plan_problem(problem, *, jerk_limited: bool = False, max_speed: float | None = None, gridpoints: int | None = None) -> TrajectoryResult:
+def plan_problem(
+    problem: Problem, *, jerk_limited: bool = False, max_speed: float | None = None, gridpoints: int | None = None
+) -> TrajectoryResult:
     """Plan the ``[path]`` of a problem with its platform, limits and rate.
 
     Parameters

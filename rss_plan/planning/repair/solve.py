@@ -16,8 +16,11 @@ import dataclasses
 import logging
 import math
 import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from ..._validation import readonly
 from ...feasibility import Condition, check_path
@@ -29,6 +32,10 @@ from .spec import POSE_COORDINATES, RepairSpec
 from .start import branch_guess, feasible_start, pose_violations, rotation_angle, violated
 
 __all__ = ["repair_poses", "repair_path", "repair_problem", "MAX_SAMPLES"]
+
+if TYPE_CHECKING:
+    from ...paths import TaskPath
+    from ...problem import Problem
 
 log = logging.getLogger(__name__)
 
@@ -92,16 +99,16 @@ def _validate_spec(spec: RepairSpec) -> None:
 
 def repair_poses(
     platform: Platform,
-    positions,
-    orientation=None,
+    positions: npt.ArrayLike,
+    orientation: npt.ArrayLike | None = None,
     spec: RepairSpec | None = None,
     *,
-    s=None,
+    s: npt.ArrayLike | None = None,
     interpolate: bool = True,
     max_rounds: int = _ROUNDS,
-    solver=None,
+    solver: Callable | None = None,
 ) -> RepairResult:
-    """The nearest feasible poses to a sampled task path (the NLP of the module docstring).
+    """The nearest feasible poses to a sampled task path (the NLP of :mod:`rss_plan.planning.repair.nlp`).
 
     Parameters
     ----------
@@ -389,7 +396,7 @@ def _binding(g, x, lbx, ubx, lbg, ubg, nf, pinned, spec, s, bounded) -> tuple[st
     return tuple(out)
 
 
-def repair_path(platform: Platform, path, spec: RepairSpec | None = None, **kwargs) -> RepairResult:
+def repair_path(platform: Platform, path: TaskPath, spec: RepairSpec | None = None, **kwargs) -> RepairResult:
     """Repair a task path: its waypoints, or ``spec.samples`` samples of a parametric path.
 
     Parameters
@@ -447,7 +454,7 @@ def repair_path(platform: Platform, path, spec: RepairSpec | None = None, **kwar
     )  # fmt: skip
 
 
-def repair_problem(problem, path=None, **kwargs) -> RepairResult:
+def repair_problem(problem: Problem, path: TaskPath | None = None, **kwargs) -> RepairResult:
     """Repair a problem's task path with its ``[repair]`` table.
 
     Parameters
