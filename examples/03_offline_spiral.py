@@ -8,10 +8,8 @@ limit, and writes the 1 kHz trajectory CSV into the current folder.
 
 import numpy as np
 
-from rss_plan import MotionLimits, Platform, fk
+from rss_plan import HelixPath, MotionLimits, Platform, fk, plan_trajectory
 from rss_plan.io import read_trajectory_csv, write_trajectory_csv
-from rss_plan.paths import HelixPath
-from rss_plan.planning.timing import plan_trajectory
 
 
 def main() -> None:

@@ -12,13 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rss_plan import MotionLimits, Platform
-from rss_plan.feasibility import check_path
+from rss_plan import HelixPath, MotionLimits, Platform, RepairSpec, WaypointPath, check_path, plan_trajectory, repair_path
 from rss_plan.io import write_repair_csv
-from rss_plan.paths import HelixPath, WaypointPath
-from rss_plan.planning.repair import repair_path
-from rss_plan.planning.timing import plan_trajectory
-from rss_plan.problem import RepairSpec
 
 
 def main() -> None:
