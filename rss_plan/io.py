@@ -1,10 +1,11 @@
-"""Files of rss_plan: trajectory CSV (write and read) and waypoint CSV (read).
+"""Files of rss_plan: trajectory CSV (write and read), waypoint CSV (read) and repaired-path CSV (write).
 
 The columns are those of ``CONVENTIONS.md`` ("Trajectory files"):
 ``t, x, y, z, roll, pitch, yaw, theta_1..theta_6, omega_1..omega_6,
 alpha_1..alpha_6`` with t in s, positions in mm, angles in rad, drive rates in
 rad/s and rad/s^2. Waypoint files have the header ``x, y, z, roll, pitch,
-yaw`` (angles in rad); further columns are allowed and ignored.
+yaw`` (angles in rad); further columns are allowed and ignored. A repaired
+path is a waypoint file with the drive angles ``theta_1..theta_6``.
 
 This module depends on numpy and :mod:`rss_plan.errors` only, so every part of
 the pipeline may read and write files through it.
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import csv
 import math
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,6 +30,8 @@ __all__ = [
     "write_trajectory_csv",
     "read_trajectory_csv",
     "read_waypoints_csv",
+    "REPAIR_COLUMNS",
+    "write_repair_csv",
 ]
 
 #: Header of a trajectory file, in order.
@@ -46,6 +50,9 @@ TRAJECTORY_COLUMNS: tuple[str, ...] = (
 
 #: Columns a waypoint file must have.
 WAYPOINT_COLUMNS: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
+
+#: Columns of a repaired-path CSV: a waypoint file with the drive angles.
+REPAIR_COLUMNS: tuple[str, ...] = (*WAYPOINT_COLUMNS, *(f"theta_{i}" for i in range(1, 7)))
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:
@@ -136,19 +143,105 @@ def write_trajectory_csv(path: str | Path, trajectory) -> Path:
     return path
 
 
-def _read_rows(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
+def write_repair_csv(path: str | Path, result) -> Path:
+    """Write a repaired path: one row per sample, columns :data:`REPAIR_COLUMNS`.
+
+    The file is a waypoint file of ``CONVENTIONS.md`` (``[path] kind =
+    "waypoints"``, ``file = ...``), so ``rss-plan plan`` reads it directly;
+    the drive angles are the IK of each pose.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file; its folder is created.
+    result : RepairResult
+        A repaired (or already feasible) :class:`rss_plan.planning.repair.RepairResult`
+        (``repaired``, ``message``, ``positions`` and ``orientation`` (m, 3), ``theta`` (m, 6)).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ValueError
+        The result holds no repaired path (``NO_REPAIR``).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from rss_plan import Platform
+    >>> from rss_plan.planning.repair import repair_poses
+    >>> z = np.array([250.0, 260.0, 270.0])
+    >>> r = repair_poses(Platform.paper(), np.stack([0 * z, 0 * z, z], axis=1), interpolate=False)
+    >>> f = write_repair_csv(Path(tempfile.mkdtemp()) / "r.csv", r)
+    >>> f.read_text().splitlines()[0]
+    'x,y,z,roll,pitch,yaw,theta_1,theta_2,theta_3,theta_4,theta_5,theta_6'
+    """
+    if not result.repaired:
+        raise ValueError(f"no repaired path to write: {result.message}")
+    data = np.column_stack([result.positions, result.orientation, result.theta]) + 0.0  # no "-0"
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savetxt(path, data, fmt="%.17g", delimiter=",", header=",".join(REPAIR_COLUMNS), comments="")
+    return path
+
+
+#: Largest CSV file read [bytes]; larger files (or endless ones, such as a device) are refused before they are read whole.
+MAX_CSV_BYTES = 256 * 1024**2
+#: Largest CSV cell [characters] (the csv module's own limit).
+MAX_CSV_CELL = 128 * 1024
+#: Longest excerpt of a file's content quoted in an error message [characters].
+_EXCERPT = 60
+
+
+def _excerpt(text: str) -> str:
+    """A short quote of file content for a message: repr, cut to a few dozen characters."""
+    text = str(text)
+    return repr(text) if len(text) <= _EXCERPT else repr(text[:_EXCERPT]) + f"... ({len(text)} characters)"
+
+
+def _read_text(path: Path) -> str:
+    """The UTF-8 text of a regular file of at most MAX_CSV_BYTES, read with a bound."""
     try:
-        text = path.read_text(encoding="utf-8")
+        info = path.stat()
+        if not stat.S_ISREG(info.st_mode):
+            raise ProblemFileError(f"{path}: not a regular file")
+        if info.st_size > MAX_CSV_BYTES:
+            raise ProblemFileError(f"{path}: file of {info.st_size} bytes, larger than the {MAX_CSV_BYTES} bytes a CSV may have")
+        with path.open("rb") as f:
+            data = f.read(MAX_CSV_BYTES + 1)
     except OSError as exc:
         raise ProblemFileError(f"{path}: cannot read file ({exc.strerror})") from None
+    if len(data) > MAX_CSV_BYTES:
+        raise ProblemFileError(f"{path}: larger than the {MAX_CSV_BYTES} bytes a CSV may have")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise ProblemFileError(f"{path}: line {line}: not UTF-8 text (a bad byte at offset {exc.start})") from None
+
+
+def _read_rows(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
+    text = _read_text(path)
     rows = []
     header: list[str] | None = None
-    for number, row in enumerate(csv.reader(text.splitlines()), start=1):
+    reader = csv.reader(text.splitlines())
+    while True:
+        try:
+            row = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as exc:  # a cell over the csv module's limit, a NUL byte, ...
+            why = f"{exc}; cells have at most {MAX_CSV_CELL} characters"
+            raise ProblemFileError(f"{path}: line {reader.line_num}: not a CSV row ({why})") from None
+        number = reader.line_num
         if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
             continue
         cells = [c.strip() for c in row]
         if header is None:
             header = cells
+            _check_header(path, number, header)
         else:
             rows.append((number, cells))
     if header is None:
@@ -156,10 +249,19 @@ def _read_rows(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     return header, rows
 
 
+def _check_header(path: Path, number: int, header: list[str]) -> None:
+    seen: dict[str, int] = {}
+    for i, name in enumerate(header, start=1):
+        if name and name in seen:
+            raise ProblemFileError(f"{path}: line {number}: duplicate column {_excerpt(name)} (columns {seen[name]} and {i})")
+        seen[name] = i
+
+
 def _columns(path: Path, header: list[str], rows, names) -> np.ndarray:
     missing = [n for n in names if n not in header]
     if missing:
-        raise ProblemFileError(f"{path}: missing column {missing[0]!r}; the header must have {list(names)}, got {header}")
+        got = repr(header) if len(repr(header)) <= 2 * _EXCERPT else _excerpt(",".join(header))
+        raise ProblemFileError(f"{path}: missing column {missing[0]!r}; the header must have {list(names)}, got {got}")
     index = [header.index(n) for n in names]
     out = np.empty((len(rows), len(names)))
     for r, (number, cells) in enumerate(rows):
@@ -169,9 +271,9 @@ def _columns(path: Path, header: list[str], rows, names) -> np.ndarray:
             try:
                 value = float(cells[i])
             except ValueError:
-                raise ProblemFileError(f"{path}: line {number}, column {name!r}: not a number: {cells[i]!r}") from None
+                raise ProblemFileError(f"{path}: line {number}, column {name!r}: not a number: {_excerpt(cells[i])}") from None
             if not math.isfinite(value):
-                raise ProblemFileError(f"{path}: line {number}, column {name!r}: must be finite, got {cells[i]!r}")
+                raise ProblemFileError(f"{path}: line {number}, column {name!r}: must be finite, got {_excerpt(cells[i])}")
             out[r, c] = value
     return out
 
@@ -190,8 +292,9 @@ def read_trajectory_csv(path: str | Path) -> TrajectoryTable:
     Raises
     ------
     ProblemFileError
-        An unreadable file, a missing column, or a value that is not a finite
-        number (the message names the line and column).
+        As :func:`read_waypoints_csv`: an unreadable or oversized file, a
+        duplicate or missing column, or a value that is not a finite number
+        (the message names the line and column).
 
     Examples
     --------
@@ -228,9 +331,11 @@ def read_waypoints_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     Raises
     ------
     ProblemFileError
-        An unreadable file, a missing column, a row of the wrong length, a
-        value that is not a finite number (naming line and column), or fewer
-        than two waypoints.
+        An unreadable, non-UTF-8 or non-regular file, one over
+        :data:`MAX_CSV_BYTES`, a cell over :data:`MAX_CSV_CELL` characters, a
+        duplicate or missing column, a row of the wrong length, a value that is
+        not a finite number (naming line and column; file content is quoted
+        only as a short excerpt), or fewer than two waypoints.
 
     Examples
     --------

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..feasibility import check_problem
 from ..problem import load_problem
-from ._common import dump_json
+from ._common import dump_json, writing
 
 __all__ = ["register", "ORDER", "check_summary"]
 
@@ -96,17 +96,24 @@ def _check(args) -> int:
 
 
 def _repair(args) -> int:
-    from ..planning.repair import repair_problem, write_repair_csv
+    from ..io import write_repair_csv
+    from ..planning.repair import RepairReason, repair_problem
 
     problem = load_problem(args.problem)
     result = repair_problem(problem)
     written = []
     if args.out and result.repaired:
-        written.append(write_repair_csv(args.out, result))
+        with writing("--out", args.out):
+            written.append(write_repair_csv(args.out, result))
     if args.plots:
+        from ..planning.repair.figure_data import repair_figure_data
+        from ..plots import use_file_backend
         from ..plots.repair import repair_figures
 
-        written.extend(repair_figures(result, problem.platform, args.plots, name=problem.name, margin=problem.repair.margin))
+        use_file_backend()
+        data = repair_figure_data(result, problem.platform)
+        with writing("--plots", args.plots):
+            written.extend(repair_figures(result, data, args.plots, name=problem.name, margin=problem.repair.margin))
     feasible = result.repaired and (result.check is None or result.check.feasible)
     if args.json:
         print(
@@ -115,6 +122,7 @@ def _repair(args) -> int:
                     "problem": str(args.problem),
                     "feasible": feasible,
                     "status": result.status.value,
+                    "reason": result.reason.value if result.reason is not None else None,
                     "message": result.message,
                     "max_deviation_mm": result.max_deviation_mm,
                     "mean_deviation_mm": result.mean_deviation_mm,
@@ -141,7 +149,8 @@ def _repair(args) -> int:
         for b in result.binding[:5]:
             print(f"  binding: {b}")
         if result.check is not None:
-            print("check of the returned path: " + result.check.message)
+            what = "the task" if result.reason is RepairReason.TOO_COARSE else "the returned path"
+            print(f"check of {what}: " + result.check.message)
         if args.out and not result.repaired:
             print(f"not written: {args.out} (no repaired path)")
         for p in written:
