@@ -2,18 +2,19 @@
 
 import json
 import math
+import re
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from rss_plan import MotionLimits, Platform, ik
+from rss_plan import LegStatus, MotionLimits, Platform, ik
 from rss_plan.cli import main
 from rss_plan.errors import SolverError
 from rss_plan.io import TRAJECTORY_COLUMNS, read_trajectory_csv, write_trajectory_csv
-from rss_plan.paths import HelixPath, LinePath, TaskPath, WaypointPath
-from rss_plan.planning.timing import InfeasiblePathError, JointPath, TrajectoryStatus, plan_problem, plan_trajectory
+from rss_plan.paths import BasePath, HelixPath, LinePath, WaypointPath
+from rss_plan.planning.timing import InfeasibleReason, JointPath, TrajectoryStatus, plan_problem, plan_trajectory
 from rss_plan.problem import load_problem, problem_from_dict
 
 if sys.version_info >= (3, 11):
@@ -124,7 +125,8 @@ def test_spiral_is_the_papers_and_meets_the_targets(planned):
 def test_timing_matches_toppras_const_accel_parametrizer():
     import toppra.parametrizer  # the reference, not used by the test's subject beyond toppra itself
 
-    from rss_plan.planning.timing import _ConstAccelTiming, _toppra_velocities, default_gridpoints
+    from rss_plan.planning.grid import default_gridpoints
+    from rss_plan.planning.timing import _ConstAccelTiming, _toppra_velocities
 
     joint = JointPath(PAPER, SPIRAL)
     grid = default_gridpoints(joint)
@@ -162,7 +164,7 @@ def test_centre_speed_limit_is_held():
 
 def test_waypoint_grid_includes_the_waypoints(planned):
     problem, result, _ = planned["pick_and_place"]
-    from rss_plan.planning.timing import default_gridpoints
+    from rss_plan.planning.grid import default_gridpoints
 
     grid = default_gridpoints(JointPath(problem.platform, problem.require_path()))
     assert set(np.arange(7.0)) <= set(grid.tolist())
@@ -172,12 +174,20 @@ def test_waypoint_grid_includes_the_waypoints(planned):
 def test_infeasible_point_names_s_pose_leg_and_reason():
     high = HelixPath(30.0, 0.4, 1.5, 280.0, 1.0, 20.0)
     where = r"path infeasible at s = 1\b.*pose x, y, z = \(11\.6826, 27\.6318, 281\.5000\) mm.*leg \d: rod"
-    with pytest.raises(InfeasiblePathError, match=where) as err:
-        plan_trajectory(PAPER, high, LIMITS)
-    assert err.value.s == 1.0 and 1 <= err.value.leg <= 6 and "(C1)" in err.value.reason
+    result = plan_trajectory(PAPER, high, LIMITS)
+    assert result.status is TrajectoryStatus.INFEASIBLE and not result.feasible and result.samples == 0
+    assert re.search(where, result.message)
+    point = result.infeasible
+    assert point.s == 1.0 and 1 <= point.leg <= 6 and "(C1)" in point.reason.text
+    assert point.reason in (InfeasibleReason.ROD_TOO_SHORT, InfeasibleReason.ROD_TOO_LONG)
+    np.testing.assert_allclose(point.position, high.evaluate(np.array([1.0])).position[0])
+    # the leg named is one that fails there, for the reason named
+    assert LegStatus(int(ik(PAPER, point.position, point.orientation).status[point.leg - 1])).name == point.reason.name
     narrow = PAPER.with_drive_limits(np.radians([-50.0, 90.0]))
-    with pytest.raises(InfeasiblePathError, match=r"below the lower drive limit \(C2\)"):
-        plan_trajectory(narrow, SPIRAL, LIMITS)
+    below = plan_trajectory(narrow, SPIRAL, LIMITS)
+    assert below.status is TrajectoryStatus.INFEASIBLE and below.infeasible.reason is InfeasibleReason.BELOW_LIMIT
+    assert re.search(r"below the lower drive limit \(C2\)", below.message)
+    assert math.isnan(below.duration) and below.summary()["leg_reason"] == "below the lower drive limit (C2)"
 
 
 def test_toppra_failure_is_a_solver_error(monkeypatch):
@@ -208,12 +218,27 @@ def test_toppra_failure_is_a_solver_error(monkeypatch):
         ({"max_speed": -1.0}, "max_speed must be positive"),
         ({"gridpoints": 1}, "gridpoints must be an integer >= 2"),
         ({"jerk_limited": True, "limits": MotionLimits(2.0, 20.0)}, "jerk_limited needs a finite jerk limit"),
+        ({"rate_hz": 0.001}, r"rate_hz must be within \[1, 1e\+06\] Hz, got 0.001"),
+        ({"rate_hz": 1e9}, r"rate_hz must be within .* got 1e\+09"),
+        ({"gridpoints": 100_000_000}, r"gridpoints must be at most 524288 \(a memory budget of 2 GiB\)"),
+        ({"limits": MotionLimits(math.inf, 20.0)}, "needs a finite velocity limit for every drive"),
+        ({"limits": MotionLimits(2.0, [20.0] * 5 + [math.inf])}, "needs a finite acceleration limit for every drive"),
     ],
 )
 def test_bad_arguments(kwargs, message):
     limits = kwargs.pop("limits", LIMITS)
     with pytest.raises(ValueError, match=message):
         plan_trajectory(PAPER, SPIRAL, limits, **kwargs)
+
+
+def test_too_many_samples_are_refused_before_sampling():
+    """A slow drive at a high rate: the duration times the rate exceeds the sample budget, known after toppra."""
+    from rss_plan.planning.timing import MAX_POINTS
+
+    slow = MotionLimits(0.002, 20.0, 400.0)
+    with pytest.raises(ValueError, match=rf"would have \d+ samples at 100000 Hz, more than {MAX_POINTS}"):
+        plan_trajectory(PAPER, SPIRAL, slow, rate_hz=1e5)
+    assert plan_trajectory(PAPER, SPIRAL, slow, rate_hz=100.0).samples <= MAX_POINTS  # the same path at a lower rate
 
 
 def test_other_rates_and_short_paths():
@@ -322,9 +347,9 @@ def test_pure_rotation_with_a_speed_limit():
 
 
 def test_unbounded_drive_rate_is_named():
-    from rss_plan.paths import TaskPath
+    from rss_plan.paths import BasePath
 
-    class Kinked(TaskPath):
+    class Kinked(BasePath):
         """A line whose tangent is not finite at s = 0.5 (as a bad custom path could be)."""
 
         def _evaluate(self, s):
@@ -333,11 +358,12 @@ def test_unbounded_drive_rate_is_named():
             zero = np.zeros_like(pos)
             return pos, zero, d, zero, zero, zero
 
-    with pytest.raises(InfeasiblePathError, match=r"s = 0\.5\b.*drive rate unbounded"):
-        plan_trajectory(PAPER, Kinked(0.0, 1.0), LIMITS, gridpoints=201)
+    result = plan_trajectory(PAPER, Kinked(0.0, 1.0), LIMITS, gridpoints=201)
+    assert result.status is TrajectoryStatus.INFEASIBLE and result.infeasible.reason is InfeasibleReason.UNBOUNDED_RATE
+    assert re.search(r"s = 0\.5\b.*drive rate unbounded", result.message) and result.infeasible.s == 0.5
 
 
-class _Beside(TaskPath):
+class _Beside(BasePath):
     """A waypoint path through 120 points of a shipped problem's path, with its knot list
     (``waypoint_s``) just beside the interior points of the grid ``default_gridpoints`` takes
     without them (``offset`` times the grid interval after the point, before it where negative)."""
@@ -397,7 +423,7 @@ def test_toppra_parameter_is_scaled_to_drive_turns():
 
 
 def test_waypoint_grid_merges_only_near_points():
-    from rss_plan.planning.timing import _merge_waypoints
+    from rss_plan.planning.grid import _merge_waypoints
 
     grid = np.linspace(0.0, 10.0, 11)
     merged = _merge_waypoints(grid, np.array([0.0, 2.3, 4.6, 7.0 + 1e-12, 9.9, 10.0]))
@@ -407,7 +433,7 @@ def test_waypoint_grid_merges_only_near_points():
 
 
 def test_merge_on_a_graded_grid_uses_the_step_there():
-    from rss_plan.planning.timing import _merge_waypoints
+    from rss_plan.planning.grid import _merge_waypoints
 
     grid = np.array([0.0, 1.0, 2.0, 4.0, 6.0, 8.0])
     # 4.9 lies in [4, 6] (step 2): 4 is 0.9 from it (under a half step) and goes; 6 (1.1) stays.
@@ -440,7 +466,7 @@ def test_grid_adapts_to_a_path_on_the_workspace_boundary(boundary_path):
     assert result.feasible and result.time_scale < 1.003
     assert fine.optimal_duration * 0.999 <= result.duration <= fine.optimal_duration * 1.003
     # the grid is graded: its steps are shortest where the boundary is nearest
-    from rss_plan.planning.timing import default_gridpoints
+    from rss_plan.planning.grid import default_gridpoints
 
     grid = default_gridpoints(JointPath(PAPER, path))
     assert len(grid) == result.gridpoints and np.isin(np.arange(1, 99), grid).all()
@@ -450,7 +476,7 @@ def test_grid_adapts_to_a_path_on_the_workspace_boundary(boundary_path):
     assert gaps[np.searchsorted(grid, s_near) - 1] < 0.5 * np.median(gaps) and gaps.max() > 3 * gaps.min()
 
 
-class _Bump(TaskPath):
+class _Bump(BasePath):
     """A 10 mm line with a narrow bump (gaussian, ``width`` in s) between two probe points of the grid."""
 
     def __init__(self, width: float, height: float):
@@ -470,7 +496,7 @@ class _Bump(TaskPath):
 def test_grid_refines_where_the_probe_missed_a_feature():
     """The density is taken on 1025 probe points; a bump narrower than their spacing is found on
     the grid and the points are placed again, until no step spans more than about two units."""
-    from rss_plan.planning.timing import _grid_density, _place, default_gridpoints
+    from rss_plan.planning.grid import _grid_density, _place, default_gridpoints
 
     path = _Bump(2e-4, 1e-3)
     joint = JointPath(PAPER, path)
@@ -482,3 +508,45 @@ def test_grid_refines_where_the_probe_missed_a_feature():
     density = _grid_density(*joint.evaluate(grid)[2:])
     assert np.max(0.5 * (density[1:] + density[:-1]) * np.diff(grid)) <= 2.0
     assert grid[0] == 0.0 and grid[-1] == 1.0 and (np.diff(grid) > 0).all()
+
+
+def test_waypoint_csv_refuses_hostile_files_in_one_line(tmp_path):
+    """Cells over the csv limit, a duplicate column, an unrelated file (quoted only as a short excerpt), a device."""
+    from rss_plan.errors import ProblemFileError
+    from rss_plan.io import MAX_CSV_CELL, read_waypoints_csv
+
+    big = tmp_path / "big.csv"
+    big.write_text("x,y,z,roll,pitch,yaw\n" + "1" * (MAX_CSV_CELL + 1) + ",0,0,0,0,0\n0,0,250,0,0,0\n")
+    with pytest.raises(ProblemFileError, match=r"big\.csv: line 2: not a CSV row .*at most 131072 characters"):
+        read_waypoints_csv(big)
+    dup = tmp_path / "dup.csv"
+    dup.write_text("x,y,z,roll,pitch,yaw,x\n0,0,250,0,0,0,1\n0,0,251,0,0,0,1\n")
+    with pytest.raises(ProblemFileError, match=r"dup\.csv: line 1: duplicate column 'x' \(columns 1 and 7\)"):
+        read_waypoints_csv(dup)
+    secret = "token_" + "abcdefghij" * 400
+    other = tmp_path / "notes.csv"
+    other.write_text(secret + "\nsecond line\n")
+    with pytest.raises(ProblemFileError, match=r"missing column 'x'") as err:
+        read_waypoints_csv(other)
+    assert secret not in str(err.value) and len(str(err.value)) < 400 and "(4006 characters)" in str(err.value)
+    cell = tmp_path / "cell.csv"
+    cell.write_text("x,y,z,roll,pitch,yaw\n0,0,250,0,0,0\n" + "n" * 5000 + ",0,250,0,0,0\n")
+    with pytest.raises(ProblemFileError, match=r"line 3, column 'x': not a number") as err:
+        read_waypoints_csv(cell)
+    assert len(str(err.value)) < 400
+    with pytest.raises(ProblemFileError, match=r"not a regular file"):
+        read_waypoints_csv("/dev/zero")
+    latin = tmp_path / "latin.csv"
+    latin.write_bytes(b"x,y,z,roll,pitch,yaw\n0,0,250,0,0,0\n0,0,\xe9,0,0,0\n")
+    with pytest.raises(ProblemFileError, match=r"latin\.csv: line 3: not UTF-8 text"):
+        read_waypoints_csv(latin)
+
+
+def test_oversized_csv_is_refused_before_it_is_read(tmp_path, monkeypatch):
+    import rss_plan.io as io
+
+    monkeypatch.setattr(io, "MAX_CSV_BYTES", 64)  # the bound, made small enough to test
+    f = tmp_path / "long.csv"
+    f.write_text("x,y,z,roll,pitch,yaw\n" + "0,0,250,0,0,0\n" * 10)
+    with pytest.raises(io.ProblemFileError, match=r"long\.csv: file of 161 bytes, larger than the 64 bytes"):
+        io.read_waypoints_csv(f)
