@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-__all__ = ["readonly", "as_float_array", "vector", "finite_number", "count", "per_drive"]
+__all__ = ["readonly", "as_float_array", "vector", "finite_number", "count", "per_drive", "broadcast"]
 
 
 def readonly(values, dtype=float) -> np.ndarray:
@@ -134,6 +134,25 @@ def per_drive(values, name: str, n: int = 6, error: type[Exception] = ValueError
     if arr.shape not in ((), (1,), (n,)):
         raise error(f"{name}: expected one number or {n}, got shape {arr.shape}")
     return readonly(np.broadcast_to(arr.reshape(-1) if arr.ndim else arr, (n,)))
+
+
+def broadcast(values, shape: tuple[int, ...], name: str, error: type[Exception] = ValueError) -> np.ndarray:
+    """``values`` broadcast to ``shape``, as a read-only float array (not checked for range).
+
+    Examples
+    --------
+    >>> broadcast((-1.0, 1.0), (6, 2), "theta_limits").shape
+    (6, 2)
+    >>> broadcast(np.zeros((5, 3)), (6, 3), "base_joint")
+    Traceback (most recent call last):
+    ...
+    ValueError: base_joint: expected shape (6, 3) (or one value), got (5, 3)
+    """
+    arr = as_float_array(values, name, error)
+    try:
+        return readonly(np.broadcast_to(arr, shape))
+    except ValueError:
+        raise error(f"{name}: expected shape {shape} (or one value), got {arr.shape}") from None
 
 
 def _show(value, most: int = 80) -> str:
