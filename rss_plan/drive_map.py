@@ -12,35 +12,24 @@ rounded command is within half a unit of the angle.
 
 Presets: :meth:`DriveMap.degrees`, :meth:`DriveMap.servo_us` (hobby and
 industrial servos: pulse width in microseconds around a centre),
-:meth:`DriveMap.encoder` (counts per revolution); or build one from the
-``[stream.drive_map]`` table of a problem file (:meth:`DriveMap.from_table`).
+:meth:`DriveMap.encoder` (counts per revolution); or read one from the
+``[stream.drive_map]`` table of a problem file
+(:func:`rss_plan.problem.stream.drive_map_from_table`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
+from ._validation import as_float_array, per_drive
 from .errors import CommandRangeError
 
 __all__ = ["DriveMap", "CommandRangeError"]  # CommandRangeError lives in rss_plan.errors
 
 N_DRIVES = 6
-
-
-def _per_drive(values, name: str) -> np.ndarray:
-    try:
-        arr = np.array(values, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected one number or six, got {values!r}") from None
-    if arr.shape not in ((), (N_DRIVES,), (1,)):
-        raise ValueError(f"{name}: expected one number or six, got shape {arr.shape}")
-    arr = np.array(np.broadcast_to(arr.reshape(-1) if arr.ndim else arr, (N_DRIVES,)))
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,7 +75,7 @@ class DriveMap:
 
     def __post_init__(self) -> None:
         for name in ("scale", "offset", "sign", "lower", "upper"):
-            object.__setattr__(self, name, _per_drive(getattr(self, name), name))
+            object.__setattr__(self, name, per_drive(getattr(self, name), name, N_DRIVES))
         for i in range(N_DRIVES):
             d = i + 1
             if not (math.isfinite(self.scale[i]) and self.scale[i] > 0):
@@ -138,66 +127,6 @@ class DriveMap:
         1024.0
         """
         return cls(np.asarray(counts_per_rev, dtype=float) / (2 * math.pi), offset_counts, sign, lower, upper, "counts", True)
-
-    @classmethod
-    def from_table(cls, table: Mapping, where: str = "[stream.drive_map]") -> DriveMap:
-        """Build a map from a problem file table.
-
-        Keys: ``unit`` (label, default ``"rad"``), ``scale`` (units per rad,
-        one or six), ``offset`` (one or six, default 0), ``sign`` (one or six,
-        default 1), ``range`` (``[lower, upper]`` or six such pairs, default
-        none), ``integer`` (default false). Or ``preset = "degrees" |
-        "servo_us"`` and any of those keys to override.
-
-        Raises
-        ------
-        ValueError
-            Unknown keys (named) or invalid values, with ``where`` in the message.
-
-        Examples
-        --------
-        >>> DriveMap.from_table({"preset": "servo_us", "sign": [1, -1, 1, -1, 1, -1]}).sign.tolist()
-        [1.0, -1.0, 1.0, -1.0, 1.0, -1.0]
-        """
-        if not isinstance(table, Mapping):
-            raise ValueError(f"{where} must be a table, got {table!r}")
-        allowed = {"preset", "unit", "scale", "offset", "sign", "range", "integer"}
-        unknown = sorted(set(table) - allowed)
-        if unknown:
-            raise ValueError(f"{where}: unknown key {unknown[0]!r}; allowed: {sorted(allowed)}")
-        preset = table.get("preset")
-        if preset is None:
-            base = {"unit": "rad", "scale": 1.0, "offset": 0.0, "sign": 1.0, "range": None, "integer": False}
-            if "scale" not in table:
-                raise ValueError(f"{where}: scale (command units per rad) is required without a preset")
-        elif preset == "degrees":
-            base = {"unit": "deg", "scale": 180.0 / math.pi, "offset": 0.0, "sign": 1.0, "range": None, "integer": False}
-        elif preset == "servo_us":
-            base = {"unit": "us", "scale": 1000.0 / math.pi, "offset": 1500.0, "sign": 1.0, "range": [1000.0, 2000.0], "integer": False}
-        else:
-            raise ValueError(f"{where}: unknown preset {preset!r}; known: 'degrees', 'servo_us'")
-        spec = {**base, **{k: v for k, v in table.items() if k != "preset"}}
-        for key in ("scale", "offset", "sign"):
-            value = spec[key]
-            ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-            ok = ok or (isinstance(value, list) and len(value) == N_DRIVES and _numeric_nested(value))
-            if not ok:
-                raise ValueError(f"{where}: {key} must be one number or a list of six, got {value!r}")
-        lower, upper = -math.inf, math.inf
-        rng = spec["range"]
-        if rng is not None:
-            arr = np.array(rng, dtype=float) if _numeric_nested(rng) else None
-            if arr is None or arr.shape not in ((2,), (N_DRIVES, 2)):
-                raise ValueError(f"{where}: range must be [lower, upper] or six such pairs, got {rng!r}")
-            lower, upper = (arr[0], arr[1]) if arr.shape == (2,) else (arr[:, 0], arr[:, 1])
-        if not isinstance(spec["integer"], bool):
-            raise ValueError(f"{where}: integer must be true or false, got {spec['integer']!r}")
-        if not isinstance(spec["unit"], str):
-            raise ValueError(f"{where}: unit must be a string, got {spec['unit']!r}")
-        try:
-            return cls(spec["scale"], spec["offset"], spec["sign"], lower, upper, spec["unit"], spec["integer"])
-        except ValueError as exc:
-            raise ValueError(f"{where}: {exc}") from None
 
     # ---------------------------------------------------------------- mapping
     def to_command(self, theta) -> np.ndarray:
@@ -329,10 +258,7 @@ class DriveMap:
                 )
 
     def _array(self, values, what: str) -> np.ndarray:
-        try:
-            arr = np.asarray(values, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"expected {what} as numbers, got {values!r}") from None
+        arr = as_float_array(values, what)
         if arr.ndim == 0 or arr.shape[-1] != N_DRIVES:
             raise ValueError(f"expected {what} of shape (..., 6), got {arr.shape}")
         return arr
@@ -343,10 +269,3 @@ class DriveMap:
             idx = tuple(np.argwhere(bad)[0])
             raise CommandRangeError(f"drive {idx[-1] + 1}: {name} = {arr[idx]} {unit} is not finite")
 
-
-def _numeric_nested(value) -> bool:
-    if isinstance(value, bool):
-        return False
-    if isinstance(value, (int, float)):
-        return True
-    return isinstance(value, (list, tuple)) and all(_numeric_nested(v) for v in value)

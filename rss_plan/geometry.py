@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._validation import broadcast, per_drive
 from .errors import GeometryError
 
 __all__ = ["Platform", "MotionLimits", "joint_angle_pattern", "PAPER_PARAMETERS", "N_LEGS"]
@@ -31,20 +32,6 @@ PAPER_PARAMETERS: Mapping[str, float] = {
     "l1": 68.0,
     "l2": 168.0,
 }
-
-_PARAMETER_KEYS = tuple(PAPER_PARAMETERS)
-_ANGLE_KEYS = ("phi_b", "phi_mp")
-_LEG_KEYS = (
-    "base_joint",
-    "platform_joint",
-    "crank_direction",
-    "branch",
-    "l1",
-    "l2",
-    "theta_limits",
-    "theta_limits_deg",
-)
-
 
 def joint_angle_pattern(phi: float) -> np.ndarray:
     """Angles of the six joints around their circle.
@@ -66,19 +53,6 @@ def joint_angle_pattern(phi: float) -> np.ndarray:
     """
     t = 2 * np.pi / 3
     return np.array([phi, t - phi, t + phi, 2 * t - phi, 2 * t + phi, -phi])
-
-
-def _frozen(values, shape, name: str) -> np.ndarray:
-    try:
-        arr = np.array(values, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise GeometryError(f"{name}: expected numbers of shape {shape}, got {values!r}") from exc
-    try:
-        arr = np.array(np.broadcast_to(arr, shape))
-    except ValueError:
-        raise GeometryError(f"{name}: expected shape {shape} (or one value), got {arr.shape}") from None
-    arr.setflags(write=False)
-    return arr
 
 
 def _check_finite(arr: np.ndarray, name: str) -> None:
@@ -107,8 +81,9 @@ def _check_distinct(points: np.ndarray, name: str) -> None:
 class Platform:
     """An RSS platform: six legs, each a drive, a crank and a rod.
 
-    Build one with :meth:`paper`, :meth:`from_parameters`, :meth:`from_table`,
-    or directly from per-leg data. All arrays are copied and read-only.
+    Build one with :meth:`paper`, :meth:`from_parameters`, or directly from
+    per-leg data (a problem file's ``[platform]`` table is read by
+    :func:`rss_plan.problem.platform.platform_from_table`). All arrays are copied and read-only.
 
     Parameters
     ----------
@@ -153,13 +128,13 @@ class Platform:
         def put(attr, value):
             object.__setattr__(self, attr, value)
 
-        put("base_joints", _frozen(self.base_joints, (N_LEGS, 3), "base_joint"))
-        put("platform_joints", _frozen(self.platform_joints, (N_LEGS, 3), "platform_joint"))
-        put("crank_directions", _frozen(self.crank_directions, (N_LEGS, 3), "crank_direction"))
-        put("crank_lengths", _frozen(self.crank_lengths, (N_LEGS,), "l1"))
-        put("rod_lengths", _frozen(self.rod_lengths, (N_LEGS,), "l2"))
-        put("branches", _frozen(self.branches, (N_LEGS,), "branch"))
-        put("drive_limits", _frozen(self.drive_limits, (N_LEGS, 2), "theta_limits"))
+        put("base_joints", broadcast(self.base_joints, (N_LEGS, 3), "base_joint", GeometryError))
+        put("platform_joints", broadcast(self.platform_joints, (N_LEGS, 3), "platform_joint", GeometryError))
+        put("crank_directions", broadcast(self.crank_directions, (N_LEGS, 3), "crank_direction", GeometryError))
+        put("crank_lengths", broadcast(self.crank_lengths, (N_LEGS,), "l1", GeometryError))
+        put("rod_lengths", broadcast(self.rod_lengths, (N_LEGS,), "l2", GeometryError))
+        put("branches", broadcast(self.branches, (N_LEGS,), "branch", GeometryError))
+        put("drive_limits", broadcast(self.drive_limits, (N_LEGS, 2), "theta_limits", GeometryError))
 
         _check_finite(self.base_joints, "base_joint")
         _check_finite(self.platform_joints, "platform_joint")
@@ -276,113 +251,6 @@ class Platform:
         """
         return cls.from_parameters(**PAPER_PARAMETERS, name="paper")
 
-    @classmethod
-    def from_table(cls, table: Mapping) -> Platform:
-        """Build a platform from the ``[platform]`` table of a problem file.
-
-        Either ``preset = "paper"`` and/or Table I keys (``R, r, phi_b, phi_mp,
-        h_b, h_mp, l1, l2``; ``phi_b_deg, phi_mp_deg`` in degrees), or
-        ``legs``: six tables with ``base_joint``, ``platform_joint``,
-        ``crank_direction`` and optionally ``branch``, ``l1``, ``l2``,
-        ``theta_limits`` (rad) or ``theta_limits_deg``; ``l1``/``l2`` at the
-        top level apply to every leg. ``branch`` (one or six) and ``name``
-        are allowed in both forms. Without ``legs`` and with no preset, every
-        Table I key must be given.
-
-        Parameters
-        ----------
-        table : mapping
-            The parsed table.
-
-        Returns
-        -------
-        Platform
-
-        Raises
-        ------
-        GeometryError
-            Unknown keys (named), a mix of ``legs`` and Table I keys, a key
-            given both in rad and in degrees, or any construction error.
-
-        Examples
-        --------
-        >>> float(Platform.from_table({"preset": "paper", "l2": 170.0}).rod_lengths[0])
-        170.0
-        """
-        if not isinstance(table, Mapping):
-            raise GeometryError(f"[platform] must be a table, got {type(table).__name__}")
-        table = dict(table)
-        name = table.pop("name", None)
-        branches = table.pop("branch", 1)
-        if "legs" in table:
-            return cls._from_leg_tables(table, branches, name or "custom")
-        allowed = {"preset", *_PARAMETER_KEYS, *(k + "_deg" for k in _ANGLE_KEYS)}
-        unknown = sorted(set(table) - allowed)
-        if unknown:
-            raise GeometryError(f"unknown key {unknown[0]!r} in [platform]; allowed: {sorted(allowed | {'legs', 'branch', 'name'})}")
-        preset = table.pop("preset", None)
-        if preset is None:
-            params = {}
-        elif preset == "paper":
-            params = dict(PAPER_PARAMETERS)
-        else:
-            raise GeometryError(f"unknown platform preset {preset!r}; known: 'paper'")
-        for key in _ANGLE_KEYS:
-            if key in table and key + "_deg" in table:
-                raise GeometryError(f"give {key} or {key}_deg, not both")
-            if key + "_deg" in table:
-                table[key] = math.radians(_number(table.pop(key + "_deg"), key + "_deg"))
-        for key, value in table.items():
-            params[key] = _number(value, key)
-        missing = [k for k in _PARAMETER_KEYS if k not in params]
-        if missing:
-            raise GeometryError(f'[platform] is missing {missing} (or give preset = "paper")')
-        return cls.from_parameters(**params, branches=branches, name=name or (preset or "custom"))
-
-    @classmethod
-    def _from_leg_tables(cls, table: dict, branches, name: str) -> Platform:
-        legs = table.pop("legs")
-        l1 = table.pop("l1", None)
-        l2 = table.pop("l2", None)
-        if table:
-            raise GeometryError(f"key {sorted(table)[0]!r} in [platform] cannot be combined with 'legs'")
-        if not isinstance(legs, list) or len(legs) != N_LEGS:
-            raise GeometryError(f"[platform] legs must be a list of 6 tables, got {legs!r}")
-        columns: dict[str, list] = {k: [] for k in ("base_joint", "platform_joint", "crank_direction", "l1", "l2", "branch", "limits")}
-        for i, leg in enumerate(legs):
-            if not isinstance(leg, Mapping):
-                raise GeometryError(f"leg {i + 1} must be a table, got {leg!r}")
-            unknown = sorted(set(leg) - set(_LEG_KEYS))
-            if unknown:
-                raise GeometryError(f"unknown key {unknown[0]!r} in leg {i + 1}; allowed: {list(_LEG_KEYS)}")
-            for key in ("base_joint", "platform_joint", "crank_direction"):
-                if key not in leg:
-                    raise GeometryError(f"leg {i + 1} is missing {key!r}")
-                columns[key].append(leg[key])
-            for key, default in (("l1", l1), ("l2", l2)):
-                value = leg.get(key, default)
-                if value is None:
-                    raise GeometryError(f"leg {i + 1} has no {key!r} (give it per leg or in [platform])")
-                columns[key].append(_number(value, f"{key} of leg {i + 1}"))
-            b = leg.get("branch", branches if np.ndim(branches) == 0 else branches[i])
-            columns["branch"].append(b)
-            if "theta_limits" in leg and "theta_limits_deg" in leg:
-                raise GeometryError(f"leg {i + 1}: give theta_limits or theta_limits_deg, not both")
-            if "theta_limits_deg" in leg:
-                columns["limits"].append(np.radians(_pair(leg["theta_limits_deg"], f"theta_limits_deg of leg {i + 1}")))
-            else:
-                columns["limits"].append(_pair(leg.get("theta_limits", (-math.pi / 2, math.pi / 2)), f"theta_limits of leg {i + 1}"))
-        return cls(
-            columns["base_joint"],
-            columns["platform_joint"],
-            columns["crank_direction"],
-            columns["l1"],
-            columns["l2"],
-            columns["branch"],
-            columns["limits"],
-            name,
-        )
-
     # ------------------------------------------------------------------ helpers
     def with_drive_limits(self, drive_limits) -> Platform:
         """A copy with other drive ranges.
@@ -442,18 +310,6 @@ class Platform:
         return self._legs
 
 
-def _number(value, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise GeometryError(f"{key} must be a number, got {value!r}")
-    return float(value)
-
-
-def _pair(value, key: str) -> tuple[float, float]:
-    if not isinstance(value, (list, tuple)) or len(value) != 2:
-        raise GeometryError(f"{key} must be [lower, upper], got {value!r}")
-    return _number(value[0], key), _number(value[1], key)
-
-
 @dataclass(frozen=True, eq=False)
 class MotionLimits:
     """Drive speed, acceleration and jerk limits, per drive.
@@ -484,7 +340,7 @@ class MotionLimits:
 
     def __post_init__(self) -> None:
         for name in ("velocity", "acceleration", "jerk"):
-            arr = _frozen(getattr(self, name), (N_LEGS,), name)
+            arr = per_drive(getattr(self, name), name, N_LEGS, GeometryError)
             bad = np.isnan(arr) | (arr <= 0)
             if bad.any():
                 leg = int(np.argmax(bad)) + 1

@@ -9,6 +9,7 @@ import pytest
 
 from rss_plan import Platform
 from rss_plan.drive_map import CommandRangeError, DriveMap
+from rss_plan.problem.stream import drive_map_from_table
 
 SIGNS = np.array([1, -1, 1, -1, 1, -1], dtype=float)
 
@@ -87,7 +88,7 @@ def test_check_covers_the_drive_range():
         ({"scale": 1.0, "sign": [1, 1, 0, 1, 1, 1]}, r"sign of drive 3 must be \+1 or -1"),
         ({"scale": 1.0, "offset": math.nan}, "offset of drive 1 must be finite"),
         ({"scale": 1.0, "lower": 5.0, "upper": 1.0}, "lower <= upper"),
-        ({"scale": [1, 2]}, "expected one number or six"),
+        ({"scale": [1, 2]}, "expected one number or 6"),
         ({"scale": 1.0, "unit": ""}, "unit must be a non-empty string"),
     ],
 )
@@ -105,13 +106,13 @@ def test_wrong_shapes():
 
 def test_from_table():
     table = {"unit": "counts", "scale": 1000.0, "offset": [1, 2, 3, 4, 5, 6], "range": [[-2000, 2000]] * 6, "integer": True}
-    dm = DriveMap.from_table(table)
+    dm = drive_map_from_table(table)
     assert dm.unit == "counts" and dm.integer and dm.offset.tolist() == [1, 2, 3, 4, 5, 6]
     assert dm.to_command(np.full(6, 0.0012)).tolist() == [2.0, 3.0, 4.0, 5.0, 6.0, 7.0]
-    servo = DriveMap.from_table({"preset": "servo_us", "sign": SIGNS.tolist(), "range": [900, 2100]})
+    servo = drive_map_from_table({"preset": "servo_us", "sign": SIGNS.tolist(), "range": [900, 2100]})
     assert servo.lower.tolist() == [900.0] * 6
     assert np.allclose(servo.to_command(np.full(6, math.pi / 2)), 1500 + 500 * SIGNS)
-    deg = DriveMap.from_table({"preset": "degrees"})
+    deg = drive_map_from_table({"preset": "degrees"})
     assert deg.to_command(np.full(6, math.pi)).tolist() == pytest.approx([180.0] * 6)
 
 
@@ -129,7 +130,7 @@ def test_from_table():
 )
 def test_from_table_errors(table, match):
     with pytest.raises(ValueError, match=match):
-        DriveMap.from_table(table)
+        drive_map_from_table(table)
 
 
 def test_command_range_error_is_part_of_the_exception_tree():

@@ -7,19 +7,7 @@ import numpy as np
 import pytest
 
 from rss_plan import GeometryError, MotionLimits, Platform, ik
-from rss_plan.geometry import PAPER_PARAMETERS, joint_angle_pattern
-
-
-def leg_tables(p: Platform):
-    return [
-        {
-            "base_joint": p.base_joints[i].tolist(),
-            "platform_joint": p.platform_joints[i].tolist(),
-            "crank_direction": p.crank_directions[i].tolist(),
-            "theta_limits_deg": np.degrees(p.drive_limits[i]).tolist(),
-        }
-        for i in range(6)
-    ]
+from rss_plan.geometry import joint_angle_pattern
 
 
 def test_paper_joints_follow_table_one():
@@ -46,32 +34,6 @@ def test_crank_planes_are_tangent_and_lean_toward_own_rod():
     assert np.all(np.einsum("ij,ij->i", p.crank_directions, p.platform_joints - p.base_joints) > 0)
     # The sign alternates around the base for the paper's paired joints.
     np.testing.assert_array_equal(np.einsum("ij,ij->i", p.crank_directions, tangent), [-1, 1, -1, 1, -1, 1])
-
-
-def test_table_forms_agree_with_paper():
-    paper = Platform.paper()
-    pose = ([12.0, -7.0, 240.0], [0.05, -0.1, 0.2])
-    ref = ik(paper, *pose).theta
-    deg = {k: v for k, v in PAPER_PARAMETERS.items() if not k.startswith("phi")}
-    deg.update(phi_b_deg=30.0, phi_mp_deg=10.0)
-    for table in (
-        {"preset": "paper"},
-        dict(PAPER_PARAMETERS),
-        deg,
-        {"legs": leg_tables(paper), "l1": 68.0, "l2": 168.0},
-    ):
-        np.testing.assert_allclose(ik(Platform.from_table(table), *pose).theta, ref, atol=1e-12)
-
-
-def test_overrides_and_per_leg_limits():
-    p = Platform.from_table({"preset": "paper", "l2": 170.0, "branch": -1})
-    assert p.rod_lengths.tolist() == [170.0] * 6 and p.branches.tolist() == [-1.0] * 6
-    legs = leg_tables(Platform.paper())
-    legs[2]["theta_limits_deg"] = [-45, 60]
-    legs[4]["l2"] = 150.0
-    q = Platform.from_table({"legs": legs, "l1": 68.0, "l2": 168.0})
-    np.testing.assert_allclose(np.degrees(q.drive_limits[2]), [-45, 60])
-    assert q.rod_lengths[4] == 150.0 and q.rod_lengths[0] == 168.0
 
 
 def test_arrays_are_read_only_and_platform_frozen():
@@ -110,7 +72,7 @@ def _args(**change):
         (dict(drive_limits=(1.0, -1.0)), r"theta_limits of leg 1: lower 1.0 > upper -1.0"),
         (dict(drive_limits=(-4.0, 1.0)), r"within \[-pi, pi\]"),
         (dict(base_joints=np.zeros((5, 3))), r"base_joint: expected shape \(6, 3\)"),
-        (dict(base_joints="abc"), r"base_joint: expected numbers"),
+        (dict(base_joints="abc"), r"expected base_joint as numbers"),
     ],
 )
 def test_invalid_values_are_refused_naming_field_and_leg(change, message):
@@ -137,38 +99,6 @@ def test_duplicate_joints_are_refused():
     b[0] = b[3]
     with pytest.raises(GeometryError, match=r"platform_joints of legs 1 and 4 coincide"):
         Platform(**_args(platform_joints=b))
-
-
-@pytest.mark.parametrize(
-    "table, message",
-    [
-        ({"preset": "paper", "R2": 1.0}, r"unknown key 'R2' in \[platform\]"),
-        ({"preset": "hexapod"}, r"unknown platform preset 'hexapod'"),
-        ({"R": 170.0}, r"\[platform\] is missing"),
-        ({"preset": "paper", "l1": "long"}, r"l1 must be a number, got 'long'"),
-        ({"preset": "paper", "phi_b": 0.5, "phi_b_deg": 30}, r"give phi_b or phi_b_deg, not both"),
-        ({"preset": "paper", "r": -3.0}, r"r must be positive"),
-        ({"legs": [{}] * 6, "R": 1.0}, r"key 'R' in \[platform\] cannot be combined with 'legs'"),
-        ({"legs": [{}] * 5}, r"legs must be a list of 6 tables"),
-    ],
-)
-def test_table_errors_name_the_key(table, message):
-    with pytest.raises(GeometryError, match=message):
-        Platform.from_table(table)
-
-
-def test_leg_table_errors_name_the_leg():
-    legs = leg_tables(Platform.paper())
-    legs[1]["stiffness"] = 3
-    with pytest.raises(GeometryError, match=r"unknown key 'stiffness' in leg 2"):
-        Platform.from_table({"legs": legs, "l1": 68.0, "l2": 168.0})
-    legs = leg_tables(Platform.paper())
-    del legs[4]["crank_direction"]
-    with pytest.raises(GeometryError, match=r"leg 5 is missing 'crank_direction'"):
-        Platform.from_table({"legs": legs, "l1": 68.0, "l2": 168.0})
-    legs = leg_tables(Platform.paper())
-    with pytest.raises(GeometryError, match=r"leg 1 has no 'l2'"):
-        Platform.from_table({"legs": legs, "l1": 68.0})
 
 
 def test_motion_limits():

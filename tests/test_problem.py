@@ -5,8 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from rss_plan import ProblemFileError
+from rss_plan import Platform, ProblemFileError, ik
+from rss_plan.geometry import PAPER_PARAMETERS
 from rss_plan.problem import load_problem, problem_from_dict
+from rss_plan.problem.platform import platform_from_table
 
 
 def write(tmp_path, text, name="p.toml"):
@@ -92,3 +94,73 @@ def test_errors_name_key_and_file(tmp_path, text, message):
 def test_missing_file(tmp_path):
     with pytest.raises(ProblemFileError, match=r"nothere\.toml: cannot read problem file"):
         load_problem(tmp_path / "nothere.toml")
+
+
+def leg_tables(p: Platform):
+    return [
+        {
+            "base_joint": p.base_joints[i].tolist(),
+            "platform_joint": p.platform_joints[i].tolist(),
+            "crank_direction": p.crank_directions[i].tolist(),
+            "theta_limits_deg": np.degrees(p.drive_limits[i]).tolist(),
+        }
+        for i in range(6)
+    ]
+
+
+def test_table_forms_agree_with_paper():
+    paper = Platform.paper()
+    pose = ([12.0, -7.0, 240.0], [0.05, -0.1, 0.2])
+    ref = ik(paper, *pose).theta
+    deg = {k: v for k, v in PAPER_PARAMETERS.items() if not k.startswith("phi")}
+    deg.update(phi_b_deg=30.0, phi_mp_deg=10.0)
+    for table in (
+        {"preset": "paper"},
+        dict(PAPER_PARAMETERS),
+        deg,
+        {"legs": leg_tables(paper), "l1": 68.0, "l2": 168.0},
+    ):
+        np.testing.assert_allclose(ik(platform_from_table(table), *pose).theta, ref, atol=1e-12)
+
+
+def test_overrides_and_per_leg_limits():
+    p = platform_from_table({"preset": "paper", "l2": 170.0, "branch": -1})
+    assert p.rod_lengths.tolist() == [170.0] * 6 and p.branches.tolist() == [-1.0] * 6
+    legs = leg_tables(Platform.paper())
+    legs[2]["theta_limits_deg"] = [-45, 60]
+    legs[4]["l2"] = 150.0
+    q = platform_from_table({"legs": legs, "l1": 68.0, "l2": 168.0})
+    np.testing.assert_allclose(np.degrees(q.drive_limits[2]), [-45, 60])
+    assert q.rod_lengths[4] == 150.0 and q.rod_lengths[0] == 168.0
+
+
+@pytest.mark.parametrize(
+    "table, message",
+    [
+        ({"preset": "paper", "R2": 1.0}, r"unknown key 'R2' in \[platform\]"),
+        ({"preset": "hexapod"}, r"unknown platform preset 'hexapod'"),
+        ({"R": 170.0}, r"\[platform\] is missing"),
+        ({"preset": "paper", "l1": "long"}, r"l1 must be a number, got 'long'"),
+        ({"preset": "paper", "phi_b": 0.5, "phi_b_deg": 30}, r"give phi_b or phi_b_deg, not both"),
+        ({"preset": "paper", "r": -3.0}, r"r must be positive"),
+        ({"legs": [{}] * 6, "R": 1.0}, r"key 'R' in \[platform\] cannot be combined with 'legs'"),
+        ({"legs": [{}] * 5}, r"legs must be a list of 6 tables"),
+    ],
+)
+def test_table_errors_name_the_key(table, message):
+    with pytest.raises(ProblemFileError, match=message):
+        platform_from_table(table)
+
+
+def test_leg_table_errors_name_the_leg():
+    legs = leg_tables(Platform.paper())
+    legs[1]["stiffness"] = 3
+    with pytest.raises(ProblemFileError, match=r"unknown key 'stiffness' in leg 2"):
+        platform_from_table({"legs": legs, "l1": 68.0, "l2": 168.0})
+    legs = leg_tables(Platform.paper())
+    del legs[4]["crank_direction"]
+    with pytest.raises(ProblemFileError, match=r"leg 5 is missing 'crank_direction'"):
+        platform_from_table({"legs": legs, "l1": 68.0, "l2": 168.0})
+    legs = leg_tables(Platform.paper())
+    with pytest.raises(ProblemFileError, match=r"leg 1 has no 'l2'"):
+        platform_from_table({"legs": legs, "l1": 68.0})

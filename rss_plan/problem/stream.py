@@ -1,0 +1,180 @@
+"""The ``[stream]`` table and its ``[stream.drive_map]``: guards of the online streamer, drive units."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import readonly
+from ..drive_map import N_DRIVES, DriveMap
+from ..errors import ProblemFileError
+from .tables import TableReader
+
+__all__ = ["StreamSpec", "read_stream", "drive_map_from_table"]
+
+
+@dataclass(frozen=True, eq=False)
+class StreamSpec:
+    """``[stream]``: guards of the online streamer (:mod:`rss_plan.planning.streaming`).
+
+    Attributes
+    ----------
+    target_timeout_s : float
+        Stop (jerk-limited) when no target came for this long [s]; ``inf`` for never.
+    initial_pose : ndarray, shape (6,), or None
+        Pose at rest at t = 0: x, y, z [mm], roll, pitch, yaw [rad] (file key
+        ``initial_pose``, or ``initial_pose_deg`` with the angles in degrees);
+        None for the platform's home pose.
+    check_step : float
+        Largest drive travel between assembly-checked samples of a plan [rad]
+        (file key ``check_step_deg``).
+    min_crank_rod_margin : float
+        Smallest crank-rod margin a target or plan may reach [rad] (file key
+        ``crank_rod_margin_deg``).
+    min_platform_margin : float
+        Smallest platform-singularity margin (Hadamard ratio, 0..1) a target or
+        plan may reach (file key ``platform_margin``).
+    drive_map : DriveMap or None
+        ``[stream.drive_map]``: setpoints in drive units (see :mod:`rss_plan.drive_map`).
+    """
+
+    target_timeout_s: float = 0.5
+    initial_pose: np.ndarray | None = None
+    check_step: float = math.radians(1.0)
+    min_crank_rod_margin: float = math.radians(0.1)
+    min_platform_margin: float = 1e-3
+    drive_map: DriveMap | None = None
+
+
+def read_stream(t: TableReader) -> StreamSpec:
+    """Read the ``[stream]`` table.
+
+    Parameters
+    ----------
+    t : TableReader
+        The table, named ``stream``.
+
+    Returns
+    -------
+    StreamSpec
+
+    Raises
+    ------
+    ProblemFileError
+        Naming the file, the section and the key.
+
+    Examples
+    --------
+    >>> read_stream(TableReader({"target_timeout_s": 2.0}, "stream", "p.toml")).target_timeout_s
+    2.0
+    """
+    initial = None
+    if t.has("initial_pose") and t.has("initial_pose_deg"):
+        raise t.error("initial_pose", "give initial_pose or initial_pose_deg, not both")
+    for key, scale in (("initial_pose", 1.0), ("initial_pose_deg", math.pi / 180.0)):
+        if t.has(key):
+            pose = t.numbers(key, 6)
+            if not np.isfinite(pose).all():
+                raise t.error(key, f"must be finite, got {pose.tolist()}")
+            pose[3:] *= scale
+            initial = readonly(pose)
+    t.raw("initial_pose")
+    t.raw("initial_pose_deg")
+    drive_map = None
+    t.raw("drive_map")
+    if t.has("drive_map"):
+        drive_map = drive_map_from_table(t.raw("drive_map"), f"{t.source}: [stream.drive_map]")
+    spec = StreamSpec(
+        target_timeout_s=t.number("target_timeout_s", 0.5, positive=True, allow_inf=True),
+        initial_pose=initial,
+        check_step=math.radians(t.number("check_step_deg", 1.0, positive=True)),
+        min_crank_rod_margin=math.radians(t.number("crank_rod_margin_deg", 0.1, nonnegative=True)),
+        min_platform_margin=t.number("platform_margin", 1e-3, nonnegative=True),
+        drive_map=drive_map,
+    )
+    if spec.min_platform_margin >= 1.0:
+        raise t.error("platform_margin", f"must be below 1, got {spec.min_platform_margin}")
+    t.finish()
+    return spec
+
+
+def drive_map_from_table(table: Mapping, where: str = "[stream.drive_map]") -> DriveMap:
+    """Build a drive map from the ``[stream.drive_map]`` table of a problem file.
+
+    Keys: ``unit`` (label, default ``"rad"``), ``scale`` (units per rad,
+    one or six), ``offset`` (one or six, default 0), ``sign`` (one or six,
+    default 1), ``range`` (``[lower, upper]`` or six such pairs, default
+    none), ``integer`` (default false). Or ``preset = "degrees" |
+    "servo_us"`` and any of those keys to override.
+
+    Parameters
+    ----------
+    table : mapping
+        The parsed table.
+    where : str
+        File and section, the prefix of every message.
+
+    Returns
+    -------
+    DriveMap
+
+    Raises
+    ------
+    ProblemFileError
+        Unknown keys (named) or invalid values, with ``where`` in the message.
+
+    Examples
+    --------
+    >>> drive_map_from_table({"preset": "servo_us", "sign": [1, -1, 1, -1, 1, -1]}).sign.tolist()
+    [1.0, -1.0, 1.0, -1.0, 1.0, -1.0]
+    """
+    if not isinstance(table, Mapping):
+        raise ProblemFileError(f"{where} must be a table, got {table!r}")
+    allowed = {"preset", "unit", "scale", "offset", "sign", "range", "integer"}
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise ProblemFileError(f"{where}: unknown key {unknown[0]!r}; allowed: {sorted(allowed)}")
+    preset = table.get("preset")
+    if preset is None:
+        base = {"unit": "rad", "scale": 1.0, "offset": 0.0, "sign": 1.0, "range": None, "integer": False}
+        if "scale" not in table:
+            raise ProblemFileError(f"{where}: scale (command units per rad) is required without a preset")
+    elif preset == "degrees":
+        base = {"unit": "deg", "scale": 180.0 / math.pi, "offset": 0.0, "sign": 1.0, "range": None, "integer": False}
+    elif preset == "servo_us":
+        base = {"unit": "us", "scale": 1000.0 / math.pi, "offset": 1500.0, "sign": 1.0, "range": [1000.0, 2000.0], "integer": False}
+    else:
+        raise ProblemFileError(f"{where}: unknown preset {preset!r}; known: 'degrees', 'servo_us'")
+    spec = {**base, **{k: v for k, v in table.items() if k != "preset"}}
+    for key in ("scale", "offset", "sign"):
+        value = spec[key]
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        ok = ok or (isinstance(value, list) and len(value) == N_DRIVES and _numeric_nested(value))
+        if not ok:
+            raise ProblemFileError(f"{where}: {key} must be one number or a list of six, got {value!r}")
+    lower, upper = -math.inf, math.inf
+    rng = spec["range"]
+    if rng is not None:
+        arr = np.array(rng, dtype=float) if _numeric_nested(rng) else None
+        if arr is None or arr.shape not in ((2,), (N_DRIVES, 2)):
+            raise ProblemFileError(f"{where}: range must be [lower, upper] or six such pairs, got {rng!r}")
+        lower, upper = (arr[0], arr[1]) if arr.shape == (2,) else (arr[:, 0], arr[:, 1])
+    if not isinstance(spec["integer"], bool):
+        raise ProblemFileError(f"{where}: integer must be true or false, got {spec['integer']!r}")
+    if not isinstance(spec["unit"], str):
+        raise ProblemFileError(f"{where}: unit must be a string, got {spec['unit']!r}")
+    try:
+        return DriveMap(spec["scale"], spec["offset"], spec["sign"], lower, upper, spec["unit"], spec["integer"])
+    except ValueError as exc:
+        raise ProblemFileError(f"{where}: {exc}") from None
+
+
+def _numeric_nested(value) -> bool:
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, (int, float)):
+        return True
+    return isinstance(value, (list, tuple)) and all(_numeric_nested(v) for v in value)
