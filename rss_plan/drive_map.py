@@ -23,6 +23,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._validation import as_float_array, per_drive
 from .errors import CommandRangeError
@@ -93,7 +94,8 @@ class DriveMap:
 
     # ---------------------------------------------------------------- presets
     @classmethod
-    def degrees(cls, *, sign=1.0, offset_deg=0.0, lower=-math.inf, upper=math.inf) -> DriveMap:
+    def degrees(cls, *, sign: ArrayLike = 1.0, offset_deg: ArrayLike = 0.0, lower: ArrayLike = -math.inf,
+                upper: ArrayLike = math.inf) -> DriveMap:
         """Commands in degrees: ``offset_deg + sign * degrees(theta)``.
 
         Examples
@@ -104,7 +106,8 @@ class DriveMap:
         return cls(180.0 / math.pi, offset_deg, sign, lower, upper, "deg")
 
     @classmethod
-    def servo_us(cls, *, center_us=1500.0, us_per_rad=1000.0 / math.pi, sign=1.0, lower_us=1000.0, upper_us=2000.0) -> DriveMap:
+    def servo_us(cls, *, center_us: ArrayLike = 1500.0, us_per_rad: ArrayLike = 1000.0 / math.pi, sign: ArrayLike = 1.0,
+                 lower_us: ArrayLike = 1000.0, upper_us: ArrayLike = 2000.0) -> DriveMap:
         """Servo pulse width in microseconds.
 
         The default is the common servo: 1500 us at theta = 0 and 1000 /
@@ -118,7 +121,8 @@ class DriveMap:
         return cls(us_per_rad, center_us, sign, lower_us, upper_us, "us")
 
     @classmethod
-    def encoder(cls, counts_per_rev: float, *, offset_counts=0.0, sign=1.0, lower=-math.inf, upper=math.inf) -> DriveMap:
+    def encoder(cls, counts_per_rev: ArrayLike, *, offset_counts: ArrayLike = 0.0, sign: ArrayLike = 1.0,
+                lower: ArrayLike = -math.inf, upper: ArrayLike = math.inf) -> DriveMap:
         """Encoder counts, ``counts_per_rev`` per revolution, rounded to whole counts.
 
         Examples
@@ -129,7 +133,7 @@ class DriveMap:
         return cls(np.asarray(counts_per_rev, dtype=float) / (2 * math.pi), offset_counts, sign, lower, upper, "counts", True)
 
     # ---------------------------------------------------------------- mapping
-    def to_command(self, theta) -> np.ndarray:
+    def to_command(self, theta: ArrayLike) -> np.ndarray:
         """Drive angles to commands.
 
         Parameters
@@ -170,7 +174,7 @@ class DriveMap:
             )
         return command
 
-    def to_theta(self, command) -> np.ndarray:
+    def to_theta(self, command: ArrayLike) -> np.ndarray:
         """Commands to drive angles.
 
         Parameters
@@ -223,7 +227,7 @@ class DriveMap:
         b = self.sign * (self.upper - self.offset) / self.scale
         return np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
 
-    def check_covers(self, drive_limits) -> None:
+    def check_covers(self, drive_limits: ArrayLike) -> None:
         """Raise unless every angle of the drive range maps to a valid command.
 
         Parameters
@@ -257,7 +261,7 @@ class DriveMap:
                     f"outside the valid range [{self.lower[i]:.6g}, {self.upper[i]:.6g}] {self.unit}"
                 )
 
-    def _array(self, values, what: str) -> np.ndarray:
+    def _array(self, values: ArrayLike, what: str) -> np.ndarray:
         arr = as_float_array(values, what)
         if arr.ndim == 0 or arr.shape[-1] != N_DRIVES:
             raise ValueError(f"expected {what} of shape (..., 6), got {arr.shape}")

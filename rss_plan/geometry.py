@@ -13,6 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._validation import broadcast, per_drive
 from .errors import GeometryError
@@ -125,7 +126,7 @@ class Platform:
     name: str = "custom"
 
     def __post_init__(self) -> None:
-        def put(attr, value):
+        def put(attr: str, value: object) -> None:
             object.__setattr__(self, attr, value)
 
         put("base_joints", broadcast(self.base_joints, (N_LEGS, 3), "base_joint", GeometryError))
@@ -184,8 +185,8 @@ class Platform:
         l1: float,
         l2: float,
         *,
-        branches=1,
-        drive_limits=(-math.pi / 2, math.pi / 2),
+        branches: ArrayLike = 1,
+        drive_limits: ArrayLike = (-math.pi / 2, math.pi / 2),
         name: str = "custom",
     ) -> Platform:
         """Build the paper's symmetric design from its eight parameters.
@@ -252,7 +253,7 @@ class Platform:
         return cls.from_parameters(**PAPER_PARAMETERS, name="paper")
 
     # ------------------------------------------------------------------ helpers
-    def with_drive_limits(self, drive_limits) -> Platform:
+    def with_drive_limits(self, drive_limits: ArrayLike) -> Platform:
         """A copy with other drive ranges.
 
         Parameters

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 
 import numpy as np
@@ -16,17 +17,17 @@ __all__ = ["register", "ORDER"]
 ORDER = 10
 
 
-def _platform(args) -> Platform:
+def _platform(args: argparse.Namespace) -> Platform:
     return load_problem(args.platform).platform if args.platform else Platform.paper()
 
 
-def _add_common(p) -> None:
+def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--deg", action="store_true", help="angles in degrees (default radians)")
     p.add_argument("--platform", metavar="FILE", help="problem file whose [platform] and [limits] theta are used (default: paper Table I)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "ik", help="drive angles for a platform pose", description="Inverse kinematics of one pose. Exit 0 when feasible, 1 when not."
     )
@@ -43,7 +44,7 @@ def register(sub) -> None:
     p.set_defaults(func=_fk)
 
 
-def _ik(args) -> int:
+def _ik(args: argparse.Namespace) -> int:
     if len(args.pose) not in (3, 6):
         print(f"rss-plan ik: error: expected X Y Z or X Y Z ROLL PITCH YAW, got {len(args.pose)} numbers", file=sys.stderr)
         return 2
@@ -88,7 +89,7 @@ def _ik(args) -> int:
     return 0 if feasible else 1
 
 
-def _fk(args) -> int:
+def _fk(args: argparse.Namespace) -> int:
     platform = _platform(args)
     theta = np.array(args.theta)
     if args.deg:

@@ -18,7 +18,7 @@ __all__ = ["register", "ORDER"]
 ORDER = 20
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "workspace",
         help="operating area zone on a grid (paper Figs. 4-6)",
@@ -43,11 +43,11 @@ def register(sub) -> None:
     p.set_defaults(func=_workspace)
 
 
-def _fmt_range(values) -> str:
+def _fmt_range(values: tuple) -> str:
     return f"{values[0]:g} .. {values[1]:g} mm" if values[0] is not None else "none"
 
 
-def _workspace(args) -> int:
+def _workspace(args: argparse.Namespace) -> int:
     if args.problem:
         problem = load_problem(args.problem)
         platform, spec = problem.platform, problem.workspace

@@ -6,7 +6,8 @@ Shared by every section reader of :mod:`rss_plan.problem`, the ``[path]`` reader
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -18,7 +19,7 @@ __all__ = ["TableReader"]
 class TableReader:
     """A TOML table being read: tracks which keys were used."""
 
-    def __init__(self, data, name: str, source: str):
+    def __init__(self, data: object, name: str, source: str) -> None:
         if not isinstance(data, Mapping):
             raise ProblemFileError(f"{source}: [{name}] must be a table, got {type(data).__name__}")
         self.data = dict(data)
@@ -38,11 +39,12 @@ class TableReader:
     def has(self, key: str) -> bool:
         return key in self.data
 
-    def raw(self, key: str, default=None):
+    def raw(self, key: str, default: object = None) -> Any:
         self.used.add(key)
         return self.data.get(key, default)
 
-    def number(self, key: str, default=None, *, positive=False, nonnegative=False, allow_inf=False) -> float:
+    def number(self, key: str, default: float | None = None, *, positive: bool = False, nonnegative: bool = False,
+               allow_inf: bool = False) -> float:
         value = self.raw(key, default)
         if value is None:
             raise self.error(key, "is required")
@@ -57,7 +59,7 @@ class TableReader:
             raise self.error(key, f"must be >= 0, got {value}")
         return value
 
-    def numbers(self, key: str, length: int | tuple[int, ...], default=None) -> np.ndarray:
+    def numbers(self, key: str, length: int | tuple[int, ...], default: list | None = None) -> np.ndarray:
         value = self.raw(key, default)
         lengths = (length,) if isinstance(length, int) else length
         if value is None:
@@ -74,7 +76,7 @@ class TableReader:
             raise self.error(key, f"must not hold NaN, got {value!r}")
         return arr
 
-    def interval(self, key: str, default=None) -> tuple[float, float]:
+    def interval(self, key: str, default: list | None = None) -> tuple[float, float]:
         lo, hi = self.numbers(key, 2, default)
         if not (np.isfinite(lo) and np.isfinite(hi)):
             raise self.error(key, f"must be finite, got {[lo, hi]}")
@@ -88,7 +90,7 @@ class TableReader:
             raise self.error(key, f"must be true or false, got {value!r}")
         return value
 
-    def string(self, key: str, default=None, choices=None) -> str:
+    def string(self, key: str, default: str | None = None, choices: Sequence[str] | None = None) -> str:
         value = self.raw(key, default)
         if not isinstance(value, str):
             raise self.error(key, f"must be a string, got {value!r}")
@@ -96,7 +98,7 @@ class TableReader:
             raise self.error(key, f"must be one of {list(choices)}, got {value!r}")
         return value
 
-    def angles(self, key: str, length: int, default_deg=None) -> np.ndarray:
+    def angles(self, key: str, length: int, default_deg: list | None = None) -> np.ndarray:
         """Read ``key`` [rad] or ``key_deg`` [deg]; returns radians."""
         if key in self.data and key + "_deg" in self.data:
             raise self.error(key, f"give {key} or {key}_deg, not both")
