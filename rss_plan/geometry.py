@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import broadcast, per_drive
+from ._validation import as_float_array, broadcast, per_drive
 from .errors import GeometryError
 
 __all__ = ["Platform", "MotionLimits", "joint_angle_pattern", "PAPER_PARAMETERS", "N_LEGS"]
@@ -213,8 +213,9 @@ class Platform:
         Raises
         ------
         GeometryError
-            Non-finite or non-positive radii or lengths, or a leg whose rod
-            lies exactly across its crank plane (no sign s_i can be chosen).
+            Non-finite or non-positive radii or lengths (named), or a leg
+            whose platform joint has no offset along its crank plane (no
+            crank side s_i can be chosen).
 
         Examples
         --------
@@ -230,6 +231,10 @@ class Platform:
         for key, value in (("phi_b", phi_b), ("phi_mp", phi_mp)):
             if not np.isfinite(value):
                 raise GeometryError(f"{key} must be finite, got {value}")
+        for key, what, value in (("l1", "crank length", l1), ("l2", "rod length", l2)):
+            arr = as_float_array(value, key, GeometryError)
+            if not (np.isfinite(arr).all() and (arr > 0).all()):
+                raise GeometryError(f"{key}: {what} must be a positive number of mm, got {value}")
         g = joint_angle_pattern(phi_b)
         d = joint_angle_pattern(phi_mp)
         base = np.stack([R * np.cos(g), R * np.sin(g), np.full(N_LEGS, float(h_b))], axis=1)
@@ -238,7 +243,10 @@ class Platform:
         lean = np.einsum("ij,ij->i", tangent, top - base)
         if np.any(np.abs(lean) < 1e-12):
             leg = int(np.argmin(np.abs(lean))) + 1
-            raise GeometryError(f"leg {leg}: platform joint lies across the crank plane; no crank sign s_i")
+            raise GeometryError(
+                f"leg {leg}: the platform joint has no offset along the crank plane (it lies straight out from "
+                "the drive axis), so the side the crank turns to (s_i) is undefined; change R, r, phi_b or phi_mp"
+            )
         return cls(base, top, np.sign(lean)[:, None] * tangent, l1, l2, branches, drive_limits, name)
 
     @classmethod

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from rss_plan import Platform, ProblemFileError, ik
+from rss_plan import GeometryError, Platform, ProblemFileError, ik
 from rss_plan.geometry import PAPER_PARAMETERS
 from rss_plan.problem import load_problem, problem_from_dict
 from rss_plan.problem.platform import platform_from_table
@@ -75,13 +75,16 @@ max_deviation_mm = inf
         ("[limits]\nvelocity = [1, 2]\n", r"\[limits\] velocity: must be a list of 1 or 6 numbers"),
         ("[limits]\nvelocity = -1.0\n", r"\[limits\] velocity limit of drive 1 must be positive"),
         ("[limits]\ntheta_deg = [90, -90]\n", r"\[limits\] theta_deg: lower 90.0 > upper -90.0"),
+        ("[limits]\ntheta_deg = [-200, 90]\n", r"\[limits\] theta_deg: must lie within \[-180, 180\] deg"),
+        ("[limits]\ntheta = [-1, 4]\n", r"\[limits\] theta: must lie within \[-3.14159, 3.14159\] rad"),
+        ("[limits]\ntheta = [-1, 1]\ntheta_deg = [-1, 1]\n", r"\[limits\] theta: give theta or theta_deg, not both"),
         ("[output]\nrate_hz = 0\n", r"\[output\] rate_hz: must be positive"),
         ("[output]\nrate_hz = nan\n", r"\[output\] rate_hz: must be finite"),
         ("[workspace]\nstep = true\n", r"\[workspace\] step: must be a number, got True"),
         ("[repair]\nfree = ['w']\n", r"\[repair\] free: unknown coordinate 'w'"),
         ("[repair]\nfixed_endpoints = 1\n", r"\[repair\] fixed_endpoints: must be true or false"),
-        ("[platform]\npreset = 'paper'\nlegz = 1\n", r"p\.toml: \[platform\] unknown key 'legz'"),
-        ("[platform]\npreset = 'paper'\nl1 = -5.0\n", r"p\.toml: \[platform\] crank length l1 of leg 1 must be positive"),
+        ("[platform]\npreset = 'paper'\nlegz = 1\n", r"p\.toml: \[platform\] legz: unknown key"),
+        ("[platform]\npreset = 'paper'\nl1 = -5.0\n", r"p\.toml: \[platform\] l1: crank length must be positive, got -5\.0"),
         ("output = 3\n", r"\[output\] must be a table"),
         ("[limits\n", r"p\.toml: not valid TOML"),
     ],
@@ -137,14 +140,14 @@ def test_overrides_and_per_leg_limits():
 @pytest.mark.parametrize(
     "table, message",
     [
-        ({"preset": "paper", "R2": 1.0}, r"unknown key 'R2' in \[platform\]"),
+        ({"preset": "paper", "R2": 1.0}, r"\[platform\] R2: unknown key"),
         ({"preset": "hexapod"}, r"unknown platform preset 'hexapod'"),
         ({"R": 170.0}, r"\[platform\] is missing"),
-        ({"preset": "paper", "l1": "long"}, r"l1 must be a number, got 'long'"),
+        ({"preset": "paper", "l1": "long"}, r"\[platform\] l1: must be a number, got 'long'"),
         ({"preset": "paper", "phi_b": 0.5, "phi_b_deg": 30}, r"give phi_b or phi_b_deg, not both"),
-        ({"preset": "paper", "r": -3.0}, r"r must be positive"),
-        ({"legs": [{}] * 6, "R": 1.0}, r"key 'R' in \[platform\] cannot be combined with 'legs'"),
-        ({"legs": [{}] * 5}, r"legs must be a list of 6 tables"),
+        ({"preset": "paper", "r": -3.0}, r"\[platform\] r: must be positive"),
+        ({"legs": [{}] * 6, "R": 1.0}, r"\[platform\] R: cannot be combined with legs"),
+        ({"legs": [{}] * 5}, r"\[platform\] legs: must be a list of 6 tables"),
     ],
 )
 def test_table_errors_name_the_key(table, message):
@@ -155,12 +158,37 @@ def test_table_errors_name_the_key(table, message):
 def test_leg_table_errors_name_the_leg():
     legs = leg_tables(Platform.paper())
     legs[1]["stiffness"] = 3
-    with pytest.raises(ProblemFileError, match=r"unknown key 'stiffness' in leg 2"):
+    with pytest.raises(ProblemFileError, match=r"\[platform\.legs\] leg 2, stiffness: unknown key"):
         platform_from_table({"legs": legs, "l1": 68.0, "l2": 168.0})
     legs = leg_tables(Platform.paper())
     del legs[4]["crank_direction"]
-    with pytest.raises(ProblemFileError, match=r"leg 5 is missing 'crank_direction'"):
+    with pytest.raises(ProblemFileError, match=r"\[platform\.legs\] leg 5, crank_direction: is required"):
         platform_from_table({"legs": legs, "l1": 68.0, "l2": 168.0})
     legs = leg_tables(Platform.paper())
-    with pytest.raises(ProblemFileError, match=r"leg 1 has no 'l2'"):
+    with pytest.raises(ProblemFileError, match=r"\[platform\.legs\] leg 1, l2: rod length is required"):
         platform_from_table({"legs": legs, "l1": 68.0})
+
+
+def test_platform_errors_name_the_section_once(tmp_path):
+    for text in ("[platform]\npreset = 'paper'\nlegz = 1\n", "[platform]\npreset = 'paper'\nl2 = 0\n", "[platform]\nR = 1.0\n"):
+        with pytest.raises(ProblemFileError) as info:
+            load_problem(write(tmp_path, text))
+        assert str(info.value).count("[platform]") == 1, str(info.value)
+
+
+@pytest.mark.parametrize("key, what", [("l1", "crank length"), ("l2", "rod length")])
+@pytest.mark.parametrize("value", [0.0, -68.0, math.nan, math.inf])
+def test_a_bad_length_is_named_as_such(key, what, value):
+    # Even on a design whose joints give no crank side, the length is the first thing named.
+    table = {"preset": "paper", "phi_mp_deg": 30.0, "r": 170.0, key: value}
+    with pytest.raises(ProblemFileError, match=rf"\[platform\] {key}: {what} must be"):
+        platform_from_table(table)
+    with pytest.raises(ProblemFileError, match=rf"\[platform\] {key}: {what} must be"):
+        platform_from_table({**PAPER_PARAMETERS, key: value})
+    with pytest.raises(GeometryError, match=rf"{key}: {what} must be"):
+        Platform.from_parameters(**{**PAPER_PARAMETERS, "phi_mp": math.pi / 6, "r": 170.0, key: value})
+
+
+def test_a_joint_without_crank_side_says_which_keys_to_change():
+    with pytest.raises(ProblemFileError, match=r"\[platform\] leg 1: the platform joint has no offset .* change R, r, phi_b or phi_mp"):
+        platform_from_table({"preset": "paper", "phi_mp_deg": 30.0, "r": 170.0})

@@ -92,9 +92,14 @@ def read_limits(t: TableReader) -> LimitsSection:
     3.0
     """
     theta_range = None
+    if t.has("theta") and t.has("theta_deg"):
+        raise t.error("theta", "give theta or theta_deg, not both")
     if t.has("theta") or t.has("theta_deg"):
-        lo, hi = (math.radians(v) for v in t.interval("theta_deg")) if t.has("theta_deg") else t.interval("theta")
-        theta_range = readonly([lo, hi])
+        key, unit, scale = ("theta_deg", "deg", math.pi / 180.0) if t.has("theta_deg") else ("theta", "rad", 1.0)
+        lo, hi = t.interval(key)
+        if lo * scale < -math.pi - 1e-12 or hi * scale > math.pi + 1e-12:
+            raise t.error(key, f"must lie within [{-math.pi / scale:.6g}, {math.pi / scale:.6g}] {unit}, got {[lo, hi]}")
+        theta_range = readonly([lo * scale, hi * scale])
     velocity = t.numbers("velocity", (1, N_LEGS), [2.0])
     acceleration = t.numbers("acceleration", (1, N_LEGS), [20.0])
     jerk = t.numbers("jerk", (1, N_LEGS), [400.0])

@@ -12,23 +12,16 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from ..errors import GeometryError, ProblemFileError
+from ..errors import GeometryError
 from ..geometry import N_LEGS, PAPER_PARAMETERS, Platform
+from .tables import TableReader
 
 __all__ = ["platform_from_table"]
 
-_PARAMETER_KEYS = tuple(PAPER_PARAMETERS)
 _ANGLE_KEYS = ("phi_b", "phi_mp")
-_LEG_KEYS = (
-    "base_joint",
-    "platform_joint",
-    "crank_direction",
-    "branch",
-    "l1",
-    "l2",
-    "theta_limits",
-    "theta_limits_deg",
-)
+_LENGTH_KEYS = ("l1", "l2")
+_POSITIVE_KEYS = ("R", "r")
+_PRESETS = {"paper": PAPER_PARAMETERS}
 
 
 def platform_from_table(table: Mapping | None, source: str = "<problem>") -> Platform:
@@ -57,86 +50,107 @@ def platform_from_table(table: Mapping | None, source: str = "<problem>") -> Pla
     Raises
     ------
     ProblemFileError
-        Unknown keys (named), a mix of ``legs`` and Table I keys, a key
-        given both in rad and in degrees, or any construction error.
+        Naming the file, the section (``[platform]`` or ``[platform.legs]``
+        with the leg) and the key: unknown keys, a mix of ``legs`` and Table I
+        keys, a key given both in rad and in degrees, invalid values, or a
+        geometry no mechanism can have.
 
     Examples
     --------
     >>> float(platform_from_table({"preset": "paper", "l2": 170.0}).rod_lengths[0])
     170.0
+    >>> platform_from_table({"preset": "paper", "l1": -5}, "p.toml")
+    Traceback (most recent call last):
+    ...
+    rss_plan.errors.ProblemFileError: p.toml: [platform] l1: crank length must be positive, got -5.0
     """
     if table is None:
         return Platform.paper()
+    t = TableReader(table, "platform", source)
+    name = t.raw("name")
+    if name is not None and not isinstance(name, str):
+        raise t.error("name", f"must be a string, got {name!r}")
+    branches = _branches(t, "branch", 1.0)
     try:
-        return _from_table(table)
+        if t.has("legs"):
+            return _from_leg_tables(t, branches, name or "custom")
+        return _from_parameters(t, branches, name)
     except GeometryError as exc:
-        raise ProblemFileError(f"{source}: [platform] {exc}") from None
+        raise t.section_error(str(exc)) from None
 
 
-def _from_table(table: Mapping) -> Platform:
-    if not isinstance(table, Mapping):
-        raise GeometryError(f"[platform] must be a table, got {type(table).__name__}")
-    table = dict(table)
-    name = table.pop("name", None)
-    branches = table.pop("branch", 1)
-    if "legs" in table:
-        return _from_leg_tables(table, branches, name or "custom")
-    allowed = {"preset", *_PARAMETER_KEYS, *(k + "_deg" for k in _ANGLE_KEYS)}
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise GeometryError(f"unknown key {unknown[0]!r} in [platform]; allowed: {sorted(allowed | {'legs', 'branch', 'name'})}")
-    preset = table.pop("preset", None)
-    if preset is None:
-        params = {}
-    elif preset == "paper":
-        params = dict(PAPER_PARAMETERS)
-    else:
-        raise GeometryError(f"unknown platform preset {preset!r}; known: 'paper'")
+def _branches(t: TableReader, key: str, default: float | np.ndarray, lengths: tuple[int, ...] = (1, N_LEGS)) -> np.ndarray:
+    """One (or six, where ``lengths`` allows) assembly branches, each +1 or -1."""
+    if not t.has(key):
+        t.raw(key)
+        return np.broadcast_to(np.asarray(default, dtype=float), (N_LEGS,))
+    values = t.numbers(key, lengths)
+    if not np.isin(values, (1.0, -1.0)).all():
+        raise t.error(key, f"must be +1 or -1, got {t.raw(key)!r}")
+    return np.broadcast_to(values, (N_LEGS,))
+
+
+def _length(t: TableReader, key: str, default: float | None = None) -> float:
+    what = {"l1": "crank length", "l2": "rod length"}[key]
+    value = t.raw(key, default)
+    if value is None:
+        raise t.error(key, f"{what} is required (give it per leg or in [platform])")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise t.error(key, f"{what} must be finite, got {value}")
+    value = t.number(key, default)
+    if not value > 0:
+        raise t.error(key, f"{what} must be positive, got {value}")
+    return value
+
+
+def _from_parameters(t: TableReader, branches: np.ndarray, name: str | None) -> Platform:
+    preset = t.raw("preset")
+    if preset is not None and preset not in _PRESETS:
+        raise t.error("preset", f"unknown platform preset {preset!r}; known: {sorted(_PRESETS)}")
+    params = dict(_PRESETS[preset]) if preset is not None else {}
     for key in _ANGLE_KEYS:
-        if key in table and key + "_deg" in table:
-            raise GeometryError(f"give {key} or {key}_deg, not both")
-        if key + "_deg" in table:
-            table[key] = math.radians(_number(table.pop(key + "_deg"), key + "_deg"))
-    for key, value in table.items():
-        params[key] = _number(value, key)
-    missing = [k for k in _PARAMETER_KEYS if k not in params]
+        if t.has(key) and t.has(key + "_deg"):
+            raise t.error(key, f"give {key} or {key}_deg, not both")
+        if t.has(key + "_deg"):
+            params[key] = math.radians(t.number(key + "_deg"))
+        t.raw(key + "_deg")
+    for key in PAPER_PARAMETERS:
+        if t.has(key):
+            params[key] = _length(t, key) if key in _LENGTH_KEYS else t.number(key, positive=key in _POSITIVE_KEYS)
+        t.raw(key)
+    t.raw("legs")
+    t.finish()
+    missing = [k for k in PAPER_PARAMETERS if k not in params]
     if missing:
-        raise GeometryError(f'[platform] is missing {missing} (or give preset = "paper")')
+        raise t.section_error(f'is missing {missing} (or give preset = "paper")')
     return Platform.from_parameters(**params, branches=branches, name=name or (preset or "custom"))
 
 
-def _from_leg_tables(table: dict, branches, name: str) -> Platform:
-    legs = table.pop("legs")
-    l1 = table.pop("l1", None)
-    l2 = table.pop("l2", None)
-    if table:
-        raise GeometryError(f"key {sorted(table)[0]!r} in [platform] cannot be combined with 'legs'")
+def _from_leg_tables(t: TableReader, branches: np.ndarray, name: str) -> Platform:
+    legs = t.raw("legs")
+    for key in sorted(t.data):
+        if key not in ("legs", "l1", "l2", "branch", "name"):
+            raise t.error(key, "cannot be combined with legs (give it per leg, or use the Table I form)")
     if not isinstance(legs, list) or len(legs) != N_LEGS:
-        raise GeometryError(f"[platform] legs must be a list of 6 tables, got {legs!r}")
+        raise t.error("legs", f"must be a list of 6 tables, got {legs!r}")
+    shared = {key: _length(t, key) if t.has(key) else None for key in _LENGTH_KEYS}
     columns: dict[str, list] = {k: [] for k in ("base_joint", "platform_joint", "crank_direction", "l1", "l2", "branch", "limits")}
     for i, leg in enumerate(legs):
-        if not isinstance(leg, Mapping):
-            raise GeometryError(f"leg {i + 1} must be a table, got {leg!r}")
-        unknown = sorted(set(leg) - set(_LEG_KEYS))
-        if unknown:
-            raise GeometryError(f"unknown key {unknown[0]!r} in leg {i + 1}; allowed: {list(_LEG_KEYS)}")
+        lt = TableReader(leg, "platform.legs", t.source, item=f"leg {i + 1}")
         for key in ("base_joint", "platform_joint", "crank_direction"):
-            if key not in leg:
-                raise GeometryError(f"leg {i + 1} is missing {key!r}")
-            columns[key].append(leg[key])
-        for key, default in (("l1", l1), ("l2", l2)):
-            value = leg.get(key, default)
-            if value is None:
-                raise GeometryError(f"leg {i + 1} has no {key!r} (give it per leg or in [platform])")
-            columns[key].append(_number(value, f"{key} of leg {i + 1}"))
-        b = leg.get("branch", branches if np.ndim(branches) == 0 else branches[i])
-        columns["branch"].append(b)
-        if "theta_limits" in leg and "theta_limits_deg" in leg:
-            raise GeometryError(f"leg {i + 1}: give theta_limits or theta_limits_deg, not both")
-        if "theta_limits_deg" in leg:
-            columns["limits"].append(np.radians(_pair(leg["theta_limits_deg"], f"theta_limits_deg of leg {i + 1}")))
+            columns[key].append(_point(lt, key))
+        for key in _LENGTH_KEYS:
+            columns[key].append(_length(lt, key, shared[key]))
+        columns["branch"].append(_branches(lt, "branch", branches[i], (1,))[0])
+        if lt.has("theta_limits") and lt.has("theta_limits_deg"):
+            raise lt.error("theta_limits", "give theta_limits or theta_limits_deg, not both")
+        if lt.has("theta_limits_deg"):
+            columns["limits"].append(np.radians(lt.interval("theta_limits_deg")))
         else:
-            columns["limits"].append(_pair(leg.get("theta_limits", (-math.pi / 2, math.pi / 2)), f"theta_limits of leg {i + 1}"))
+            columns["limits"].append(lt.interval("theta_limits", [-math.pi / 2, math.pi / 2]))
+        lt.raw("theta_limits")
+        lt.raw("theta_limits_deg")
+        lt.finish()
     return Platform(
         columns["base_joint"],
         columns["platform_joint"],
@@ -149,13 +163,10 @@ def _from_leg_tables(table: dict, branches, name: str) -> Platform:
     )
 
 
-def _number(value, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise GeometryError(f"{key} must be a number, got {value!r}")
-    return float(value)
-
-
-def _pair(value, key: str) -> tuple[float, float]:
-    if not isinstance(value, (list, tuple)) or len(value) != 2:
-        raise GeometryError(f"{key} must be [lower, upper], got {value!r}")
-    return _number(value[0], key), _number(value[1], key)
+def _point(t: TableReader, key: str) -> np.ndarray:
+    if not t.has(key):
+        raise t.error(key, "is required")
+    value = t.numbers(key, 3)
+    if not np.isfinite(value).all():
+        raise t.error(key, f"must be finite, got {value.tolist()}")
+    return value

@@ -19,22 +19,25 @@ __all__ = ["TableReader"]
 class TableReader:
     """A TOML table being read: tracks which keys were used."""
 
-    def __init__(self, data: object, name: str, source: str) -> None:
-        if not isinstance(data, Mapping):
-            raise ProblemFileError(f"{source}: [{name}] must be a table, got {type(data).__name__}")
-        self.data = dict(data)
+    def __init__(self, data: object, name: str, source: str, item: str = "") -> None:
         self.name = name
         self.source = source
+        self.item = item
+        if not isinstance(data, Mapping):
+            raise self.section_error(f"must be a table, got {type(data).__name__}")
+        self.data = dict(data)
         self.used: set[str] = set()
 
     def where(self, key: str) -> str:
-        return f"{self.source}: [{self.name}] {key}"
+        """``file: [section] key``, with the item (``leg 2``) of an array of tables."""
+        return f"{self.source}: [{self.name}] {self.item + ', ' if self.item else ''}{key}"
 
     def error(self, key: str, message: str) -> ProblemFileError:
         return ProblemFileError(f"{self.where(key)}: {message}")
 
     def section_error(self, message: str) -> ProblemFileError:
-        return ProblemFileError(f"{self.source}: [{self.name}] {message}")
+        """An error about the table as a whole (``message`` names the keys)."""
+        return ProblemFileError(f"{self.source}: [{self.name}] {self.item + ': ' if self.item else ''}{message}")
 
     def has(self, key: str) -> bool:
         return key in self.data
