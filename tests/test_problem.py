@@ -192,3 +192,24 @@ def test_a_bad_length_is_named_as_such(key, what, value):
 def test_a_joint_without_crank_side_says_which_keys_to_change():
     with pytest.raises(ProblemFileError, match=r"\[platform\] leg 1: the platform joint has no offset .* change R, r, phi_b or phi_mp"):
         platform_from_table({"preset": "paper", "phi_mp_deg": 30.0, "r": 170.0})
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        (b"[limits]\nvelocity = 2.0 # \xff\xfe\n", r"p\.toml: not UTF-8 text \(byte 0xff on line 2\)"),
+        (b"# " + b"x" * (1 << 20) + b"\n", r"p\.toml: problem file larger than 1 MiB; refused"),
+        (b"a = " + b"1" * 5000 + b"\n", r"p\.toml: not valid TOML here: an integer literal too long"),
+        (b"a = " + b"[" * 100000 + b"\n", r"p\.toml: not valid TOML here: arrays or tables nested too deeply"),
+    ],
+)
+def test_hostile_files_are_refused_naming_the_file(tmp_path, content, message):
+    path = tmp_path / "p.toml"
+    path.write_bytes(content)
+    with pytest.raises(ProblemFileError, match=message):
+        load_problem(path)
+
+
+def test_an_endless_device_is_refused_unread():
+    with pytest.raises(ProblemFileError, match=r"/dev/zero: problem file larger than 1 MiB"):
+        load_problem("/dev/zero")

@@ -42,7 +42,11 @@ __all__ = [
     "load_problem",
     "problem_from_dict",
     "POSE_COORDINATES",
+    "MAX_PROBLEM_BYTES",
 ]
+
+#: Largest problem file read [bytes]; a bigger one (or an endless device) is refused unread.
+MAX_PROBLEM_BYTES = 1 << 20
 
 
 @dataclass(frozen=True, eq=False)
@@ -189,12 +193,29 @@ def load_problem(path: str | Path) -> Problem:
     3.0
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ProblemFileError(f"{path}: cannot read problem file ({exc.strerror})") from None
+    text = _read_text(path)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ProblemFileError(f"{path}: not valid TOML: {exc}") from None
+    except ValueError:  # an integer literal beyond Python's digit limit for int(str)
+        raise ProblemFileError(f"{path}: not valid TOML here: an integer literal too long to read (over 4300 digits)") from None
+    except RecursionError:
+        raise ProblemFileError(f"{path}: not valid TOML here: arrays or tables nested too deeply") from None
     return problem_from_dict(data, path)
+
+
+def _read_text(path: Path) -> str:
+    """The file as UTF-8 text, reading at most :data:`MAX_PROBLEM_BYTES` + 1 bytes."""
+    try:
+        with open(path, "rb") as f:
+            raw = f.read(MAX_PROBLEM_BYTES + 1)
+    except OSError as exc:
+        raise ProblemFileError(f"{path}: cannot read problem file ({exc.strerror})") from None
+    if len(raw) > MAX_PROBLEM_BYTES:
+        raise ProblemFileError(f"{path}: problem file larger than {MAX_PROBLEM_BYTES >> 20} MiB; refused")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        raise ProblemFileError(f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} on line {line})") from None
