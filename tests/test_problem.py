@@ -194,6 +194,87 @@ def test_a_joint_without_crank_side_says_which_keys_to_change():
         platform_from_table({"preset": "paper", "phi_mp_deg": 30.0, "r": 170.0})
 
 
+# ---------------------------------------------------------------------------
+# issue 15: every number is checked for type, finiteness and its documented range
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        ({"output": {"rate_hz": 0.001}}, r"\[output\] rate_hz: must be from 1 to 100000 Hz, got 0\.001"),
+        ({"output": {"rate_hz": 1e9}}, r"\[output\] rate_hz: must be from 1 to 100000 Hz"),
+        ({"stream": {"check_step_deg": 1e-9}}, r"\[stream\] check_step_deg: must be from 0\.01 to 10 deg"),
+        ({"stream": {"target_timeout_s": 1e-9}}, r"\[stream\] target_timeout_s: must be from 0\.001 to 1e\+06 s"),
+        ({"stream": {"crank_rod_margin_deg": 90}}, r"\[stream\] crank_rod_margin_deg: must be at most 45 deg"),
+        ({"stream": {"initial_pose": [0, 0, 1e9, 0, 0, 0]}}, r"\[stream\] initial_pose: x, y, z must be within"),
+        ({"repair": {"margin_deg": 90}}, r"\[repair\] margin_deg: must be at most 45 deg, got 90"),
+        ({"repair": {"singularity_margin_deg": 46}}, r"\[repair\] singularity_margin_deg: must be at most 45 deg"),
+        ({"repair": {"samples": 100000}}, r"\[repair\] samples: must be an integer from 2 to 10000, got 100000"),
+        ({"repair": {"samples": 2.5}}, r"\[repair\] samples: must be an integer"),
+        ({"repair": {"resolution": 1e-12}}, r"\[repair\] resolution: must be from 1e-06 to 1000"),
+        ({"repair": {"position_weight": 1e300}}, r"\[repair\] position_weight: must be from 1e-06 to 1e\+12 per mm\^2"),
+        ({"repair": {"max_deviation_mm": 1e300}}, r"\[repair\] max_deviation_mm: must be at most 100000 mm"),
+        ({"limits": {"velocity": math.inf}}, r"\[limits\] velocity: must be at most 1000 rad/s, got inf"),
+        ({"limits": {"jerk": 1e12}}, r"\[limits\] jerk: must be at most 1e\+09 rad/s\^3"),
+        ({"workspace": {"step": 1e-9}}, r"\[workspace\] step: must be from 0\.001 to 10000 mm"),
+        ({"workspace": {"step": 0.01}}, r"\[workspace\] step: a grid of [\d,]+ points is more than 1,000,000,000"),
+        ({"workspace": {"x": [-1e300, 0]}}, r"\[workspace\] x: must be from -100000 to 100000 mm"),
+        ({"workspace": {"orientation_deg": [0, 0, 1e6]}}, r"\[workspace\] orientation_deg: must be from -360 to 360 deg"),
+        ({"platform": {"preset": "paper", "l1": 1e300}}, r"\[platform\] l1: must be at most 100000 mm"),
+        ({"platform": {"preset": "paper", "h_b": -1e9}}, r"\[platform\] h_b: must be from -100000 to 100000 mm"),
+        ({"platform": {"preset": "paper", "phi_b_deg": 1e5}}, r"\[platform\] phi_b_deg: must be from -360 to 360 deg"),
+        ({"platform": {"preset": ["paper"]}}, r"\[platform\] preset: unknown platform preset \['paper'\]"),
+        ({"stream": {"drive_map": {"scale": 1e300}}}, r"\[stream\.drive_map\]: scale must be at most 1e\+09"),
+        ({"stream": {"drive_map": {"scale": 1, "range": [0, 10**400]}}}, r"\[stream\.drive_map\]: range must hold numbers a float"),
+    ],
+)
+def test_numbers_outside_their_documented_range_are_refused(data, message):
+    with pytest.raises(ProblemFileError, match=message):
+        problem_from_dict(data, "p.toml")
+
+
+@pytest.mark.parametrize(
+    "data, key",
+    [
+        ({"output": {"rate_hz": 10**400}}, r"\[output\] rate_hz"),
+        ({"limits": {"velocity": [10**400] * 6}}, r"\[limits\] velocity"),
+        ({"workspace": {"z": [0, 10**400]}}, r"\[workspace\] z"),
+        ({"platform": {"preset": "paper", "R": -(10**400)}}, r"\[platform\] R"),
+        ({"repair": {"samples": 10**400}}, r"\[repair\] samples"),
+        ({"stream": {"initial_pose": [0, 0, 10**400, 0, 0, 0]}}, r"\[stream\] initial_pose"),
+        ({"stream": {"drive_map": {"scale": 10**400}}}, r"\[stream\.drive_map\]: scale"),
+    ],
+)
+def test_huge_integers_name_the_key(data, key):
+    with pytest.raises(ProblemFileError, match=key) as info:
+        problem_from_dict(data, "p.toml")
+    assert "digits" in str(info.value) and len(str(info.value)) < 400
+
+
+def test_margin_must_leave_part_of_the_drive_range():
+    with pytest.raises(ProblemFileError, match=r"\[repair\] margin_deg: 10 deg .* must be below 10 deg"):
+        problem_from_dict({"limits": {"theta_deg": [-10, 10]}, "repair": {"margin_deg": 10}})
+    spec = problem_from_dict({"limits": {"theta_deg": [-10, 10]}, "repair": {"margin_deg": 9}}).repair
+    assert spec.margin == pytest.approx(math.radians(9))
+
+
+def test_resolution_is_refused_when_the_check_would_take_too_many_steps():
+    helix = {"kind": "helix", "radius": 30.0, "omega": 0.4, "pitch": 1.5, "z0": 225.0, "s": [0.0, 20.0]}
+    with pytest.raises(ProblemFileError, match=r"\[repair\] resolution: 1e-06 over s in \[0, 20\] is 2e\+07 check steps"):
+        problem_from_dict({"path": helix, "repair": {"resolution": 1e-6}})
+    assert problem_from_dict({"path": helix, "repair": {"resolution": 1e-5}}).repair.resolution == 1e-5
+
+
+def test_platform_leg_numbers_are_range_checked():
+    legs = leg_tables(Platform.paper())
+    legs[3]["base_joint"] = [1e9, 0, 0]
+    with pytest.raises(ProblemFileError, match=r"\[platform\.legs\] leg 4, base_joint: must be from -100000 to 100000 mm"):
+        platform_from_table({"legs": legs, "l1": 68.0, "l2": 168.0})
+    legs = leg_tables(Platform.paper())
+    legs[0]["theta_limits_deg"] = [-270, 0]
+    with pytest.raises(ProblemFileError, match=r"\[platform\.legs\] leg 1, theta_limits_deg: must be from -180 to 180 deg"):
+        platform_from_table({"legs": legs, "l1": 68.0, "l2": 168.0})
+
+
 @pytest.mark.parametrize(
     "content, message",
     [

@@ -11,6 +11,7 @@ the section and the key.
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -24,7 +25,7 @@ from ..planning.repair.spec import POSE_COORDINATES, RepairSpec
 from .limits import OutputSpec, WorkspaceSpec, read_limits, read_output, read_workspace
 from .path import path_from_table
 from .platform import platform_from_table
-from .repair import read_repair
+from .repair import MAX_CHECK_STEPS, read_repair
 from .stream import StreamSpec, read_stream
 from .tables import TableReader
 
@@ -154,6 +155,8 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
         base_dir = Path(source).parent if source is not None else Path.cwd()
         path = path_from_table(table.data, base_dir, where)
         path_table = MappingProxyType(table.data)
+    repair = read_repair(TableReader(data.get("repair", {}), "repair", where))
+    _check_repair(repair, platform, path, where)
     return Problem(
         platform=platform,
         limits=limits.motion,
@@ -161,10 +164,27 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
         path_table=path_table,
         output=read_output(TableReader(data.get("output", {}), "output", where)),
         workspace=read_workspace(TableReader(data.get("workspace", {}), "workspace", where)),
-        repair=read_repair(TableReader(data.get("repair", {}), "repair", where)),
+        repair=repair,
         stream=read_stream(TableReader(data.get("stream", {}), "stream", where)),
         source=Path(source) if source is not None else None,
     )
+
+
+def _check_repair(repair: RepairSpec, platform: Platform, path: TaskPath | None, where: str) -> None:
+    """The ``[repair]`` numbers that depend on other sections: margin within the drive range, check size."""
+    width = float((platform.drive_limits[:, 1] - platform.drive_limits[:, 0]).min())
+    if 2 * repair.margin >= width > 0:
+        raise ProblemFileError(
+            f"{where}: [repair] margin_deg: {math.degrees(repair.margin):g} deg from each drive limit leaves nothing of "
+            f"the narrowest drive range ({math.degrees(width):g} deg); it must be below {math.degrees(width) / 2:g} deg"
+        )
+    if path is not None:
+        steps = (path.s_end - path.s_start) / repair.resolution
+        if steps > MAX_CHECK_STEPS:
+            raise ProblemFileError(
+                f"{where}: [repair] resolution: {repair.resolution:g} over s in [{path.s_start:g}, {path.s_end:g}] is "
+                f"{steps:.3g} check steps, more than {MAX_CHECK_STEPS:.0e}; use a larger resolution"
+            )
 
 
 def load_problem(path: str | Path) -> Problem:

@@ -16,7 +16,29 @@ from ..errors import GeometryError
 from ..geometry import N_LEGS, MotionLimits
 from .tables import TableReader
 
-__all__ = ["OutputSpec", "WorkspaceSpec", "LimitsSection", "read_limits", "read_output", "read_workspace"]
+__all__ = [
+    "OutputSpec",
+    "WorkspaceSpec",
+    "LimitsSection",
+    "read_limits",
+    "read_output",
+    "read_workspace",
+    "grid_points",
+    "grid_error",
+    "MAX_GRID_POINTS",
+    "RATE_HZ",
+    "STEP_MM",
+    "COORDINATE_MM",
+]
+
+#: Documented ranges of the numbers of these sections (``problems/README.md``).
+RATE_HZ = (1.0, 1.0e5)
+VELOCITY_MAX = 1.0e3  # rad/s
+ACCELERATION_MAX = 1.0e6  # rad/s^2
+JERK_MAX = 1.0e9  # rad/s^3
+STEP_MM = (1.0e-3, 1.0e4)
+COORDINATE_MM = 1.0e5  # |x|, |y|, |z| of a grid bound
+MAX_GRID_POINTS = 10**9  # one byte of mask each, and the zone's per-column arrays besides
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,9 +122,9 @@ def read_limits(t: TableReader) -> LimitsSection:
         if lo * scale < -math.pi - 1e-12 or hi * scale > math.pi + 1e-12:
             raise t.error(key, f"must lie within [{-math.pi / scale:.6g}, {math.pi / scale:.6g}] {unit}, got {[lo, hi]}")
         theta_range = readonly([lo * scale, hi * scale])
-    velocity = t.numbers("velocity", (1, N_LEGS), [2.0])
-    acceleration = t.numbers("acceleration", (1, N_LEGS), [20.0])
-    jerk = t.numbers("jerk", (1, N_LEGS), [400.0])
+    velocity = t.numbers("velocity", (1, N_LEGS), [2.0], hi=VELOCITY_MAX, unit=" rad/s")
+    acceleration = t.numbers("acceleration", (1, N_LEGS), [20.0], hi=ACCELERATION_MAX, unit=" rad/s^2")
+    jerk = t.numbers("jerk", (1, N_LEGS), [400.0], hi=JERK_MAX, unit=" rad/s^3")
     t.raw("theta")
     t.raw("theta_deg")
     t.finish()
@@ -120,7 +142,7 @@ def read_output(t: TableReader) -> OutputSpec:
     >>> read_output(TableReader({"rate_hz": 500}, "output", "p.toml")).rate_hz
     500.0
     """
-    spec = OutputSpec(rate_hz=t.number("rate_hz", 1000.0, positive=True))
+    spec = OutputSpec(rate_hz=t.number("rate_hz", 1000.0, positive=True, lo=RATE_HZ[0], hi=RATE_HZ[1], unit=" Hz"))
     t.finish()
     return spec
 
@@ -133,12 +155,47 @@ def read_workspace(t: TableReader) -> WorkspaceSpec:
     >>> read_workspace(TableReader({"step": 2.0}, "workspace", "p.toml")).step
     2.0
     """
+    box = {"lo": -COORDINATE_MM, "hi": COORDINATE_MM, "unit": " mm"}
     spec = WorkspaceSpec(
-        x=t.interval("x", [-130.0, 130.0]),
-        y=t.interval("y", [-130.0, 130.0]),
-        z=t.interval("z", [210.0, 290.0]),
-        step=t.number("step", 0.5, positive=True),
+        x=t.interval("x", [-130.0, 130.0], **box),
+        y=t.interval("y", [-130.0, 130.0], **box),
+        z=t.interval("z", [210.0, 290.0], **box),
+        step=t.number("step", 0.5, positive=True, lo=STEP_MM[0], hi=STEP_MM[1], unit=" mm"),
         orientation=readonly(t.angles("orientation", 3, [0.0, 0.0, 0.0])),
     )
     t.finish()
+    problem = grid_error(spec.x, spec.y, spec.z, spec.step)
+    if problem is not None:
+        raise t.error("step", problem)
     return spec
+
+
+def grid_points(x: tuple[float, float], y: tuple[float, float], z: tuple[float, float], step: float) -> int:
+    """Number of points of the zone grid, computed before anything is allocated.
+
+    Each axis has ``floor((hi - lo) / step) + 1`` points (as
+    :func:`rss_plan.workspace.grid_axis`).
+
+    Examples
+    --------
+    >>> grid_points((-130, 130), (-130, 130), (210, 290), 0.5)
+    43702001
+    """
+    total = 1
+    for lo, hi in (x, y, z):
+        total *= math.floor((hi - lo) / step + 1e-9) + 1
+    return total
+
+
+def grid_error(x: tuple[float, float], y: tuple[float, float], z: tuple[float, float], step: float) -> str | None:
+    """Why this grid is refused (more than :data:`MAX_GRID_POINTS` points), or None.
+
+    Examples
+    --------
+    >>> grid_error((-130, 130), (-130, 130), (210, 290), 0.001)
+    'a grid of 5,408,109,200,600,001 points is more than 1,000,000,000; use a larger step or smaller ranges'
+    """
+    total = grid_points(x, y, z, step)
+    if total > MAX_GRID_POINTS:
+        return f"a grid of {total:,} points is more than {MAX_GRID_POINTS:,}; use a larger step or smaller ranges"
+    return None

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import GeometryError
 from ..geometry import N_LEGS, PAPER_PARAMETERS, Platform
-from .tables import TableReader
+from .tables import TableReader, shown
 
 __all__ = ["platform_from_table"]
 
@@ -22,7 +22,9 @@ _ANGLE_KEYS = ("phi_b", "phi_mp")
 _LENGTH_KEYS = ("l1", "l2")
 _POSITIVE_KEYS = ("R", "r")
 _PRESETS = {"paper": PAPER_PARAMETERS}
-
+#: Documented ranges (``problems/README.md``): lengths and coordinates [mm], angles.
+LENGTH_MM = 1.0e5
+PHI_DEG = 360.0
 
 def platform_from_table(table: Mapping | None, source: str = "<problem>") -> Platform:
     """Build a platform from the ``[platform]`` table of a problem file.
@@ -69,7 +71,7 @@ def platform_from_table(table: Mapping | None, source: str = "<problem>") -> Pla
     t = TableReader(table, "platform", source)
     name = t.raw("name")
     if name is not None and not isinstance(name, str):
-        raise t.error("name", f"must be a string, got {name!r}")
+        raise t.error("name", f"must be a string, got {shown(name)}")
     branches = _branches(t, "branch", 1.0)
     try:
         if t.has("legs"):
@@ -86,7 +88,7 @@ def _branches(t: TableReader, key: str, default: float | np.ndarray, lengths: tu
         return np.broadcast_to(np.asarray(default, dtype=float), (N_LEGS,))
     values = t.numbers(key, lengths)
     if not np.isin(values, (1.0, -1.0)).all():
-        raise t.error(key, f"must be +1 or -1, got {t.raw(key)!r}")
+        raise t.error(key, f"must be +1 or -1, got {shown(t.raw(key))}")
     return np.broadcast_to(values, (N_LEGS,))
 
 
@@ -97,7 +99,7 @@ def _length(t: TableReader, key: str, default: float | None = None) -> float:
         raise t.error(key, f"{what} is required (give it per leg or in [platform])")
     if isinstance(value, float) and not math.isfinite(value):
         raise t.error(key, f"{what} must be finite, got {value}")
-    value = t.number(key, default)
+    value = t.number(key, default, hi=LENGTH_MM, unit=" mm")
     if not value > 0:
         raise t.error(key, f"{what} must be positive, got {value}")
     return value
@@ -105,18 +107,22 @@ def _length(t: TableReader, key: str, default: float | None = None) -> float:
 
 def _from_parameters(t: TableReader, branches: np.ndarray, name: str | None) -> Platform:
     preset = t.raw("preset")
-    if preset is not None and preset not in _PRESETS:
-        raise t.error("preset", f"unknown platform preset {preset!r}; known: {sorted(_PRESETS)}")
+    if preset is not None and (not isinstance(preset, str) or preset not in _PRESETS):
+        raise t.error("preset", f"unknown platform preset {shown(preset)}; known: {sorted(_PRESETS)}")
     params = dict(_PRESETS[preset]) if preset is not None else {}
     for key in _ANGLE_KEYS:
         if t.has(key) and t.has(key + "_deg"):
             raise t.error(key, f"give {key} or {key}_deg, not both")
         if t.has(key + "_deg"):
-            params[key] = math.radians(t.number(key + "_deg"))
+            params[key] = math.radians(t.number(key + "_deg", lo=-PHI_DEG, hi=PHI_DEG, unit=" deg"))
+        elif t.has(key):
+            limit = math.radians(PHI_DEG)
+            params[key] = t.number(key, lo=-limit, hi=limit, unit=" rad")
         t.raw(key + "_deg")
     for key in PAPER_PARAMETERS:
-        if t.has(key):
-            params[key] = _length(t, key) if key in _LENGTH_KEYS else t.number(key, positive=key in _POSITIVE_KEYS)
+        if t.has(key) and key not in _ANGLE_KEYS:
+            params[key] = _length(t, key) if key in _LENGTH_KEYS else t.number(
+                key, positive=key in _POSITIVE_KEYS, lo=-LENGTH_MM, hi=LENGTH_MM, unit=" mm")
         t.raw(key)
     t.raw("legs")
     t.finish()
@@ -132,7 +138,7 @@ def _from_leg_tables(t: TableReader, branches: np.ndarray, name: str) -> Platfor
         if key not in ("legs", "l1", "l2", "branch", "name"):
             raise t.error(key, "cannot be combined with legs (give it per leg, or use the Table I form)")
     if not isinstance(legs, list) or len(legs) != N_LEGS:
-        raise t.error("legs", f"must be a list of 6 tables, got {legs!r}")
+        raise t.error("legs", f"must be a list of 6 tables, got {shown(legs)}")
     shared = {key: _length(t, key) if t.has(key) else None for key in _LENGTH_KEYS}
     columns: dict[str, list] = {k: [] for k in ("base_joint", "platform_joint", "crank_direction", "l1", "l2", "branch", "limits")}
     for i, leg in enumerate(legs):
@@ -145,9 +151,9 @@ def _from_leg_tables(t: TableReader, branches: np.ndarray, name: str) -> Platfor
         if lt.has("theta_limits") and lt.has("theta_limits_deg"):
             raise lt.error("theta_limits", "give theta_limits or theta_limits_deg, not both")
         if lt.has("theta_limits_deg"):
-            columns["limits"].append(np.radians(lt.interval("theta_limits_deg")))
+            columns["limits"].append(np.radians(lt.interval("theta_limits_deg", lo=-180.0, hi=180.0, unit=" deg")))
         else:
-            columns["limits"].append(lt.interval("theta_limits", [-math.pi / 2, math.pi / 2]))
+            columns["limits"].append(lt.interval("theta_limits", [-math.pi / 2, math.pi / 2], lo=-math.pi, hi=math.pi, unit=" rad"))
         lt.raw("theta_limits")
         lt.raw("theta_limits_deg")
         lt.finish()
@@ -166,7 +172,7 @@ def _from_leg_tables(t: TableReader, branches: np.ndarray, name: str) -> Platfor
 def _point(t: TableReader, key: str) -> np.ndarray:
     if not t.has(key):
         raise t.error(key, "is required")
-    value = t.numbers(key, 3)
+    value = t.numbers(key, 3, lo=-LENGTH_MM, hi=LENGTH_MM, unit=" mm")
     if not np.isfinite(value).all():
         raise t.error(key, f"must be finite, got {value.tolist()}")
     return value

@@ -11,9 +11,17 @@ import numpy as np
 from .._validation import readonly
 from ..drive_map import N_DRIVES, DriveMap
 from ..errors import ProblemFileError
-from .tables import TableReader
+from .tables import TableReader, shown
 
 __all__ = ["StreamSpec", "read_stream", "drive_map_from_table"]
+
+#: Documented ranges (``problems/README.md``).
+TIMEOUT_S = (1.0e-3, 1.0e6)
+CHECK_STEP_DEG = (0.01, 10.0)
+MARGIN_DEG = 45.0
+POSITION_MM = 1.0e5
+SCALE_MAX = 1.0e9  # command units per rad
+COMMAND_MAX = 1.0e15  # |offset| and |range ends| [command units]
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,6 +87,11 @@ def read_stream(t: TableReader) -> StreamSpec:
             pose = t.numbers(key, 6)
             if not np.isfinite(pose).all():
                 raise t.error(key, f"must be finite, got {pose.tolist()}")
+            limit = 360.0 if scale != 1.0 else 2 * math.pi
+            if np.abs(pose[:3]).max() > POSITION_MM or np.abs(pose[3:]).max() > limit:
+                unit = "deg" if scale != 1.0 else "rad"
+                raise t.error(key, f"x, y, z must be within +-{POSITION_MM:g} mm and roll, pitch, yaw within "
+                                   f"+-{limit:g} {unit}, got {pose.tolist()}")
             pose[3:] *= scale
             initial = readonly(pose)
     t.raw("initial_pose")
@@ -88,10 +101,12 @@ def read_stream(t: TableReader) -> StreamSpec:
     if t.has("drive_map"):
         drive_map = drive_map_from_table(t.raw("drive_map"), f"{t.source}: [stream.drive_map]")
     spec = StreamSpec(
-        target_timeout_s=t.number("target_timeout_s", 0.5, positive=True, allow_inf=True),
+        target_timeout_s=t.number("target_timeout_s", 0.5, positive=True, allow_inf=True, lo=TIMEOUT_S[0], hi=TIMEOUT_S[1],
+                                  unit=" s (or inf)"),
         initial_pose=initial,
-        check_step=math.radians(t.number("check_step_deg", 1.0, positive=True)),
-        min_crank_rod_margin=math.radians(t.number("crank_rod_margin_deg", 0.1, nonnegative=True)),
+        check_step=math.radians(t.number("check_step_deg", 1.0, positive=True, lo=CHECK_STEP_DEG[0], hi=CHECK_STEP_DEG[1],
+                                         unit=" deg")),
+        min_crank_rod_margin=math.radians(t.number("crank_rod_margin_deg", 0.1, nonnegative=True, hi=MARGIN_DEG, unit=" deg")),
         min_platform_margin=t.number("platform_margin", 1e-3, nonnegative=True),
         drive_map=drive_map,
     )
@@ -154,13 +169,19 @@ def drive_map_from_table(table: Mapping, where: str = "[stream.drive_map]") -> D
         ok = isinstance(value, (int, float)) and not isinstance(value, bool)
         ok = ok or (isinstance(value, list) and len(value) == N_DRIVES and _numeric_nested(value))
         if not ok:
-            raise ProblemFileError(f"{where}: {key} must be one number or a list of six, got {value!r}")
+            raise ProblemFileError(f"{where}: {key} must be one number or a list of six, got {shown(value)}")
+        spec[key] = _values(value, where, key)
+    if np.abs(spec["scale"]).max() > SCALE_MAX or np.abs(spec["offset"]).max() > COMMAND_MAX:
+        key, bound = ("scale", SCALE_MAX) if np.abs(spec["scale"]).max() > SCALE_MAX else ("offset", COMMAND_MAX)
+        raise ProblemFileError(f"{where}: {key} must be at most {bound:g} in size, got {spec[key].tolist()}")
     lower, upper = -math.inf, math.inf
     rng = spec["range"]
     if rng is not None:
-        arr = np.array(rng, dtype=float) if _numeric_nested(rng) else None
+        arr = _values(rng, where, "range") if _numeric_nested(rng) else None
         if arr is None or arr.shape not in ((2,), (N_DRIVES, 2)):
-            raise ProblemFileError(f"{where}: range must be [lower, upper] or six such pairs, got {rng!r}")
+            raise ProblemFileError(f"{where}: range must be [lower, upper] or six such pairs, got {shown(rng)}")
+        if (np.abs(arr[np.isfinite(arr)]) > COMMAND_MAX).any():
+            raise ProblemFileError(f"{where}: range ends must be at most {COMMAND_MAX:g} in size (or +-inf), got {arr.tolist()}")
         lower, upper = (arr[0], arr[1]) if arr.shape == (2,) else (arr[:, 0], arr[:, 1])
     if not isinstance(spec["integer"], bool):
         raise ProblemFileError(f"{where}: integer must be true or false, got {spec['integer']!r}")
@@ -172,7 +193,17 @@ def drive_map_from_table(table: Mapping, where: str = "[stream.drive_map]") -> D
         raise ProblemFileError(f"{where}: {exc}") from None
 
 
-def _numeric_nested(value) -> bool:
+def _values(value: object, where: str, key: str) -> np.ndarray:
+    """Numbers (nested lists) as a float array; a TOML integer too large for a float is refused."""
+    try:
+        return np.array(value, dtype=float)
+    except OverflowError:
+        raise ProblemFileError(f"{where}: {key} must hold numbers a float can hold, got {shown(value)}") from None
+    except ValueError:  # ragged lists
+        raise ProblemFileError(f"{where}: {key} must be one number, a list of six or [lower, upper] pairs, got {shown(value)}") from None
+
+
+def _numeric_nested(value: object) -> bool:
     if isinstance(value, bool):
         return False
     if isinstance(value, (int, float)):

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import ProblemFileError
 
-__all__ = ["TableReader"]
+__all__ = ["TableReader", "shown"]
 
 
 class TableReader:
@@ -47,22 +47,25 @@ class TableReader:
         return self.data.get(key, default)
 
     def number(self, key: str, default: float | None = None, *, positive: bool = False, nonnegative: bool = False,
-               allow_inf: bool = False) -> float:
+               allow_inf: bool = False, lo: float | None = None, hi: float | None = None, unit: str = "") -> float:
+        """A real number; ``inf`` only with ``allow_inf`` (and then past ``hi``); ``[lo, hi]`` when given."""
         value = self.raw(key, default)
         if value is None:
             raise self.error(key, "is required")
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(key, f"must be a number, got {value!r}")
-        value = float(value)
-        if math.isnan(value) or (math.isinf(value) and not allow_inf):
-            raise self.error(key, f"must be finite, got {value}")
-        if positive and not value > 0:
-            raise self.error(key, f"must be positive, got {value}")
-        if nonnegative and not value >= 0:
-            raise self.error(key, f"must be >= 0, got {value}")
-        return value
+        v = self._float(key, value, lo, hi, unit)
+        if math.isnan(v) or (math.isinf(v) and not allow_inf):
+            raise self.error(key, f"must be finite, got {v}")
+        if positive and not v > 0:
+            raise self.error(key, f"must be positive, got {v}")
+        if nonnegative and not v >= 0:
+            raise self.error(key, f"must be >= 0, got {v}")
+        if not (allow_inf and v == math.inf):
+            self._check_range(key, v, lo, hi, unit)
+        return v
 
-    def numbers(self, key: str, length: int | tuple[int, ...], default: list | None = None) -> np.ndarray:
+    def numbers(self, key: str, length: int | tuple[int, ...], default: list | None = None, *,
+                lo: float | None = None, hi: float | None = None, unit: str = "") -> np.ndarray:
+        """A list of ``length`` numbers (one of the lengths given); NaN refused, each in ``[lo, hi]`` when given."""
         value = self.raw(key, default)
         lengths = (length,) if isinstance(length, int) else length
         if value is None:
@@ -70,22 +73,48 @@ class TableReader:
         if isinstance(value, (int, float)) and not isinstance(value, bool) and 1 in lengths:
             value = [value]
         if not isinstance(value, (list, tuple)) or len(value) not in lengths:
-            raise self.error(key, f"must be a list of {' or '.join(map(str, lengths))} numbers, got {value!r}")
+            raise self.error(key, f"must be a list of {' or '.join(map(str, lengths))} numbers, got {shown(value)}")
         for v in value:
             if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise self.error(key, f"must hold numbers only, got {v!r}")
-        arr = np.array(value, dtype=float)
+                raise self.error(key, f"must hold numbers only, got {shown(v)}")
+        arr = np.array([self._float(key, v, lo, hi, unit) for v in value], dtype=float)
         if np.isnan(arr).any():
-            raise self.error(key, f"must not hold NaN, got {value!r}")
+            raise self.error(key, f"must not hold NaN, got {shown(value)}")
+        for v in arr:
+            self._check_range(key, float(v), lo, hi, unit)
         return arr
 
-    def interval(self, key: str, default: list | None = None) -> tuple[float, float]:
-        lo, hi = self.numbers(key, 2, default)
-        if not (np.isfinite(lo) and np.isfinite(hi)):
-            raise self.error(key, f"must be finite, got {[lo, hi]}")
-        if lo > hi:
-            raise self.error(key, f"lower {lo} > upper {hi}")
-        return float(lo), float(hi)
+    def interval(self, key: str, default: list | None = None, *, lo: float | None = None, hi: float | None = None,
+                 unit: str = "") -> tuple[float, float]:
+        """``[lower, upper]``, finite, lower <= upper, both in ``[lo, hi]`` when given."""
+        a, b = self.numbers(key, 2, default)
+        if not (np.isfinite(a) and np.isfinite(b)):
+            raise self.error(key, f"must be finite, got {[a, b]}")
+        if a > b:
+            raise self.error(key, f"lower {a} > upper {b}")
+        for v in (a, b):
+            self._check_range(key, float(v), lo, hi, unit)
+        return float(a), float(b)
+
+    def count(self, key: str, default: int, *, lo: int, hi: int) -> int:
+        """An integer in ``[lo, hi]`` (floats and booleans refused)."""
+        value = self.raw(key, default)
+        if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+            raise self.error(key, f"must be an integer from {lo} to {hi}, got {shown(value)}")
+        return value
+
+    def _float(self, key: str, value: int | float, lo: float | None, hi: float | None, unit: str) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.error(key, f"must be a number, got {shown(value)}")
+        try:
+            return float(value)
+        except OverflowError:  # TOML integers have no size limit
+            allowed = f"; allowed: {_range(lo, hi, unit)}" if lo is not None or hi is not None else ""
+            raise self.error(key, f"must be a number a float can hold, got {shown(value)}{allowed}") from None
+
+    def _check_range(self, key: str, v: float, lo: float | None, hi: float | None, unit: str) -> None:
+        if (lo is not None and v < lo) or (hi is not None and v > hi):
+            raise self.error(key, f"must be {_range(lo, hi, unit)}, got {v:g}")
 
     def boolean(self, key: str, default: bool) -> bool:
         value = self.raw(key, default)
@@ -101,16 +130,45 @@ class TableReader:
             raise self.error(key, f"must be one of {list(choices)}, got {value!r}")
         return value
 
-    def angles(self, key: str, length: int, default_deg: list | None = None) -> np.ndarray:
-        """Read ``key`` [rad] or ``key_deg`` [deg]; returns radians."""
+    def angles(self, key: str, length: int, default_deg: list | None = None, *, limit_deg: float = 360.0) -> np.ndarray:
+        """Read ``key`` [rad] or ``key_deg`` [deg], each within +-``limit_deg`` degrees; returns radians."""
         if key in self.data and key + "_deg" in self.data:
             raise self.error(key, f"give {key} or {key}_deg, not both")
         if key + "_deg" in self.data or key not in self.data and default_deg is not None:
-            return np.radians(self.numbers(key + "_deg", length, default_deg))
-        return self.numbers(key, length)
+            return np.radians(self.numbers(key + "_deg", length, default_deg, lo=-limit_deg, hi=limit_deg, unit=" deg"))
+        limit = math.radians(limit_deg)
+        return self.numbers(key, length, lo=-limit, hi=limit, unit=" rad")
 
     def finish(self) -> None:
         unknown = sorted(set(self.data) - self.used)
         if unknown:
             allowed = sorted(self.used)
             raise self.error(unknown[0], f"unknown key; allowed here: {allowed}")
+
+
+def _range(lo: float | None, hi: float | None, unit: str) -> str:
+    if lo is None:
+        return f"at most {hi:g}{unit}"
+    if hi is None:
+        return f"at least {lo:g}{unit}"
+    return f"from {lo:g} to {hi:g}{unit}"
+
+
+def shown(value: object, most: int = 80) -> str:
+    """``repr`` of a file value, cut to ``most`` characters; a huge integer by its digit count.
+
+    Examples
+    --------
+    >>> shown(10**400)
+    'an integer of 401 digits'
+    >>> len(shown(list(range(1000))))
+    80
+    """
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 64:
+        digits = value.bit_length() * math.log10(2)
+        return f"an integer of {len(str(abs(value)))} digits" if digits < 4000 else f"an integer of about {digits:.0f} digits"
+    try:
+        text = repr(value)
+    except ValueError:  # a list holding an integer too long for repr
+        return f"a {type(value).__name__} holding a huge integer"
+    return text if len(text) <= most else text[: most - 3] + "..."
