@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 import numpy as np
@@ -44,9 +45,28 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_fk)
 
 
+#: Largest |coordinate| [mm] and |angle| [rad] taken on the command line (beyond them the
+#: kinematics would square numbers past float range; no platform is that large).
+POSITION_MM = 1.0e5
+ANGLE_RAD = 2 * math.pi
+
+
+def _bad_numbers(command: str, values: list[float], names: list[str], limits: list[float], units: list[str]) -> bool:
+    """Print one error line and return True when a value is not finite or beyond its limit."""
+    for value, name, limit, unit in zip(values, names, limits, units):
+        if not (math.isfinite(value) and abs(value) <= limit):
+            print(f"rss-plan {command}: error: {name} must be a finite number within +-{limit:g} {unit}, got {value}", file=sys.stderr)
+            return True
+    return False
+
+
 def _ik(args: argparse.Namespace) -> int:
     if len(args.pose) not in (3, 6):
         print(f"rss-plan ik: error: expected X Y Z or X Y Z ROLL PITCH YAW, got {len(args.pose)} numbers", file=sys.stderr)
+        return 2
+    angle, unit = (math.degrees(ANGLE_RAD), "deg") if args.deg else (ANGLE_RAD, "rad")
+    names = ["X", "Y", "Z", "ROLL", "PITCH", "YAW"]
+    if _bad_numbers("ik", args.pose, names, [POSITION_MM] * 3 + [angle] * 3, ["mm"] * 3 + [unit] * 3):
         return 2
     platform = _platform(args)
     position = np.array(args.pose[:3])
@@ -90,6 +110,9 @@ def _ik(args: argparse.Namespace) -> int:
 
 
 def _fk(args: argparse.Namespace) -> int:
+    angle, unit = (math.degrees(ANGLE_RAD), "deg") if args.deg else (ANGLE_RAD, "rad")
+    if _bad_numbers("fk", args.theta, [f"theta_{i + 1}" for i in range(6)], [angle] * 6, [unit] * 6):
+        return 2
     platform = _platform(args)
     theta = np.array(args.theta)
     if args.deg:
