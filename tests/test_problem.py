@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rss_plan import GeometryError, Platform, ProblemFileError, ik
 from rss_plan.geometry import PAPER_PARAMETERS
@@ -190,7 +192,7 @@ def test_a_bad_length_is_named_as_such(key, what, value):
 
 
 def test_a_joint_without_crank_side_says_which_keys_to_change():
-    with pytest.raises(ProblemFileError, match=r"\[platform\] leg 1: the platform joint has no offset .* change R, r, phi_b or phi_mp"):
+    with pytest.raises(ProblemFileError, match=r"\[platform\] phi_mp_deg = 30.0, r = 170.0: leg 1: the platform joint has no offset"):
         platform_from_table({"preset": "paper", "phi_mp_deg": 30.0, "r": 170.0})
 
 
@@ -294,3 +296,64 @@ def test_hostile_files_are_refused_naming_the_file(tmp_path, content, message):
 def test_an_endless_device_is_refused_unread():
     with pytest.raises(ProblemFileError, match=r"/dev/zero: problem file larger than 1 MiB"):
         load_problem("/dev/zero")
+
+
+# ---------------------------------------------------------------------------
+# property: any value for any numeric key gives a Problem or an error naming the key
+# ---------------------------------------------------------------------------
+_LEGS = leg_tables(Platform.paper())
+_SCALAR, _PAIR, _TRIPLE, _SIX = (1,), (2,), (3,), (6,)
+#: (section, key, shapes it takes, the rest of the section)
+NUMERIC_KEYS = [
+    *[("platform", k, _SCALAR, {"preset": "paper"}) for k in ("R", "r", "h_b", "h_mp", "l1", "l2", "phi_b", "phi_mp",
+                                                               "phi_b_deg", "phi_mp_deg")],
+    ("platform", "branch", _SCALAR + _SIX, {"preset": "paper"}),
+    ("platform", "l1", _SCALAR, {"legs": _LEGS, "l2": 168.0}),
+    *[("limits", k, _SCALAR + _SIX, {}) for k in ("velocity", "acceleration", "jerk")],
+    ("limits", "theta", _PAIR, {}),
+    ("limits", "theta_deg", _PAIR, {}),
+    ("output", "rate_hz", _SCALAR, {}),
+    *[("workspace", k, _PAIR, {"step": 5.0}) for k in ("x", "y", "z")],
+    ("workspace", "step", _SCALAR, {}),
+    ("workspace", "orientation", _TRIPLE, {}),
+    ("workspace", "orientation_deg", _TRIPLE, {}),
+    *[("repair", k, _SCALAR, {}) for k in ("margin_deg", "singularity_margin_deg", "smoothness", "max_deviation_mm",
+                                            "position_weight", "orientation_weight", "samples", "resolution")],
+    *[("stream", k, _SCALAR, {}) for k in ("target_timeout_s", "check_step_deg", "crank_rod_margin_deg", "platform_margin")],
+    ("stream", "initial_pose", _SIX, {}),
+    ("stream", "initial_pose_deg", _SIX, {}),
+    *[("stream.drive_map", k, _SCALAR + _SIX, {"scale": 100.0}) for k in ("scale", "offset", "sign")],
+    ("stream.drive_map", "range", _PAIR, {"scale": 100.0}),
+]
+_NUMBER = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(min_value=-(10**400), max_value=10**400),
+    st.sampled_from([0, 1, -1, 0.5, 2, 200, 1e-7, 1e6, 10**400, -(10**400), math.nan, math.inf, -math.inf]),
+)
+
+
+def _document(section, key, rest, value):
+    table = {**rest, key: value}
+    if section == "stream.drive_map":
+        return {"stream": {"drive_map": table}}
+    return {section: table}
+
+
+@pytest.mark.parametrize("section, key, shapes, rest", NUMERIC_KEYS, ids=lambda v: v if isinstance(v, str) else "")
+@settings(max_examples=60, deadline=None)
+@given(data=st.data())
+def test_any_number_gives_a_problem_or_an_error_naming_the_key(section, key, shapes, rest, data):
+    n = data.draw(st.sampled_from(shapes))
+    value = data.draw(_NUMBER) if n == 1 else data.draw(st.lists(_NUMBER, min_size=n, max_size=n))
+    try:
+        problem = problem_from_dict(_document(section, key, rest, value), "p.toml")
+    except ProblemFileError as exc:
+        message = str(exc)
+        assert message.startswith("p.toml: "), message
+        assert f"[{section}" in message and key in message, message
+        assert "Traceback" not in message and len(message) < 1000
+    else:
+        assert isinstance(problem.platform, Platform)
+        numbers = value if isinstance(value, list) else [value]
+        if not (section == "repair" and key == "max_deviation_mm" or key in ("target_timeout_s", "range")):
+            assert all(math.isfinite(v) for v in numbers), f"{section}.{key} = {value!r} was accepted"

@@ -129,7 +129,11 @@ def _from_parameters(t: TableReader, branches: np.ndarray, name: str | None) -> 
     missing = [k for k in PAPER_PARAMETERS if k not in params]
     if missing:
         raise t.section_error(f'is missing {missing} (or give preset = "paper")')
-    return Platform.from_parameters(**params, branches=branches, name=name or (preset or "custom"))
+    try:
+        return Platform.from_parameters(**params, branches=branches, name=name or (preset or "custom"))
+    except GeometryError as exc:  # a design the given keys make impossible: name them
+        given = ", ".join(f"{k} = {t.data[k]!r}" for k in sorted(t.data) if k not in ("preset", "name", "legs"))
+        raise t.section_error(f"{given or 'preset = ' + repr(preset)}: {exc}") from None
 
 
 def _from_leg_tables(t: TableReader, branches: np.ndarray, name: str) -> Platform:
