@@ -218,7 +218,7 @@ def test_a_joint_without_crank_side_says_which_keys_to_change():
         ({"limits": {"velocity": math.inf}}, r"\[limits\] velocity: must be at most 1000 rad/s, got inf"),
         ({"limits": {"jerk": 1e12}}, r"\[limits\] jerk: must be at most 1e\+09 rad/s\^3"),
         ({"workspace": {"step": 1e-9}}, r"\[workspace\] step: must be from 0\.001 to 10000 mm"),
-        ({"workspace": {"step": 0.01}}, r"\[workspace\] step: a grid of [\d,]+ points is more than 1,000,000,000"),
+        ({"workspace": {"step": 0.01}}, r"\[workspace\] step: a grid of [\d,]+ points is too large \(at most 1,000,000,000\)"),
         ({"workspace": {"x": [-1e300, 0]}}, r"\[workspace\] x: must be from -100000 to 100000 mm"),
         ({"workspace": {"orientation_deg": [0, 0, 1e6]}}, r"\[workspace\] orientation_deg: must be from -360 to 360 deg"),
         ({"platform": {"preset": "paper", "l1": 1e300}}, r"\[platform\] l1: must be at most 100000 mm"),

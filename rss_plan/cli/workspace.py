@@ -58,13 +58,13 @@ def _workspace(args: argparse.Namespace) -> int:
     if not (math.isfinite(step) and step > 0):
         print(f"rss-plan workspace: error: --step must be a positive number of mm, got {step}", file=sys.stderr)
         return 2
-    lo, hi = STEP_MM
-    if not lo <= step <= hi:
-        print(f"rss-plan workspace: error: --step must be from {lo:g} to {hi:g} mm, got {step:g}", file=sys.stderr)
-        return 2
     too_big = grid_error(spec.x, spec.y, spec.z, step)
     if too_big is not None:
         print(f"rss-plan workspace: error: --step {step:g}: {too_big}", file=sys.stderr)
+        return 2
+    lo, hi = STEP_MM
+    if not lo <= step <= hi:
+        print(f"rss-plan workspace: error: --step must be from {lo:g} to {hi:g} mm, got {step:g}", file=sys.stderr)
         return 2
     if args.orientation_deg is not None and not all(math.isfinite(a) and abs(a) <= 360.0 for a in args.orientation_deg):
         print(f"rss-plan workspace: error: --orientation-deg must be three finite angles within +-360 deg, "

@@ -183,7 +183,7 @@ def grid_points(x: tuple[float, float], y: tuple[float, float], z: tuple[float, 
     """
     total = 1
     for lo, hi in (x, y, z):
-        total *= math.floor((hi - lo) / step + 1e-9) + 1
+        total *= math.floor(min((hi - lo) / step, 1e300) + 1e-9) + 1  # a subnormal step makes the ratio inf
     return total
 
 
@@ -192,10 +192,11 @@ def grid_error(x: tuple[float, float], y: tuple[float, float], z: tuple[float, f
 
     Examples
     --------
-    >>> grid_error((-130, 130), (-130, 130), (210, 290), 0.001)
-    'a grid of 5,408,109,200,600,001 points is more than 1,000,000,000; use a larger step or smaller ranges'
+    >>> grid_error((-130, 130), (-130, 130), (210, 290), 0.01)
+    'a grid of 5,409,092,060,001 points is too large (at most 1,000,000,000); use a larger step or smaller ranges'
     """
     total = grid_points(x, y, z, step)
     if total > MAX_GRID_POINTS:
-        return f"a grid of {total:,} points is more than {MAX_GRID_POINTS:,}; use a larger step or smaller ranges"
+        shown = f"{total:,}" if total < 10**15 else f"about 1e{len(str(total)) - 1}"
+        return f"a grid of {shown} points is too large (at most {MAX_GRID_POINTS:,}); use a larger step or smaller ranges"
     return None
