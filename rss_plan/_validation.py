@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-__all__ = ["readonly", "as_float_array", "vector", "finite_number", "count", "per_drive", "broadcast"]
+__all__ = ["readonly", "as_float_array", "vector", "finite_number", "count", "per_drive", "broadcast", "shown"]
 
 
 def readonly(values, dtype=float) -> np.ndarray:
@@ -155,7 +155,22 @@ def broadcast(values, shape: tuple[int, ...], name: str, error: type[Exception] 
         raise error(f"{name}: expected shape {shape} (or one value), got {arr.shape}") from None
 
 
+def shown(value, most: int = 80) -> str:
+    """``repr(value)`` cut to ``most`` characters, for messages that echo user input (which can be huge).
+
+    Examples
+    --------
+    >>> shown([10**100], most=20)
+    '[1000000000000000...'
+    """
+    return _show(value, most)
+
+
 def _show(value, most: int = 80) -> str:
     """``repr`` cut to ``most`` characters (user input can be huge)."""
-    text = repr(value)
+    try:
+        text = repr(value)
+    except ValueError:  # an integer beyond Python's digit limit for str(), alone or in a container
+        return f"an integer of about {value.bit_length() * math.log10(2):.0f} digits" if isinstance(value, int) else (
+            f"a {type(value).__name__} holding a huge integer")
     return text if len(text) <= most else text[: most - 3] + "..."

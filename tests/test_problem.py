@@ -249,7 +249,7 @@ def test_numbers_outside_their_documented_range_are_refused(data, message):
 def test_huge_integers_name_the_key(data, key):
     with pytest.raises(ProblemFileError, match=key) as info:
         problem_from_dict(data, "p.toml")
-    assert "digits" in str(info.value) and len(str(info.value)) < 400
+    assert len(str(info.value)) < 300, "a huge integer is shown cut short"
 
 
 def test_margin_must_leave_part_of_the_drive_range():

@@ -12,9 +12,10 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from .._validation import shown
 from ..errors import GeometryError
 from ..geometry import N_LEGS, PAPER_PARAMETERS, Platform
-from .tables import TableReader, shown
+from .tables import TableReader
 
 __all__ = ["platform_from_table"]
 

@@ -8,10 +8,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import readonly
+from .._validation import readonly, shown
 from ..drive_map import N_DRIVES, DriveMap
 from ..errors import ProblemFileError
-from .tables import TableReader, shown
+from .tables import TableReader
 
 __all__ = ["StreamSpec", "read_stream", "drive_map_from_table"]
 

@@ -11,9 +11,10 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import shown
 from ..errors import ProblemFileError
 
-__all__ = ["TableReader", "shown"]
+__all__ = ["TableReader"]
 
 
 class TableReader:
@@ -110,7 +111,8 @@ class TableReader:
             return float(value)
         except OverflowError:  # TOML integers have no size limit
             allowed = f"; allowed: {_range(lo, hi, unit)}" if lo is not None or hi is not None else ""
-            raise self.error(key, f"must be a number a float can hold, got {shown(value)}{allowed}") from None
+            digits = len(str(abs(value))) if value.bit_length() < 13000 else round(value.bit_length() * math.log10(2))
+            raise self.error(key, f"must be a number a float can hold, got an integer of {digits} digits{allowed}") from None
 
     def _check_range(self, key: str, v: float, lo: float | None, hi: float | None, unit: str) -> None:
         if (lo is not None and v < lo) or (hi is not None and v > hi):
@@ -153,22 +155,3 @@ def _range(lo: float | None, hi: float | None, unit: str) -> str:
         return f"at least {lo:g}{unit}"
     return f"from {lo:g} to {hi:g}{unit}"
 
-
-def shown(value: object, most: int = 80) -> str:
-    """``repr`` of a file value, cut to ``most`` characters; a huge integer by its digit count.
-
-    Examples
-    --------
-    >>> shown(10**400)
-    'an integer of 401 digits'
-    >>> len(shown(list(range(1000))))
-    80
-    """
-    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 64:
-        digits = value.bit_length() * math.log10(2)
-        return f"an integer of {len(str(abs(value)))} digits" if digits < 4000 else f"an integer of about {digits:.0f} digits"
-    try:
-        text = repr(value)
-    except ValueError:  # a list holding an integer too long for repr
-        return f"a {type(value).__name__} holding a huge integer"
-    return text if len(text) <= most else text[: most - 3] + "..."
