@@ -26,7 +26,7 @@ from rss_plan.cli import main as cli_main
 from rss_plan.cli.stream import parse_line, run_stream
 from rss_plan.drive_map import DriveMap
 from rss_plan.kinematics import FKStatus
-from rss_plan.planning.streaming import ConfigStatus, Streamer, StreamStatus, TargetStatus, check_configurations
+from rss_plan.planning.streaming import ConfigStatus, EventKind, RejectReason, Streamer, StreamStatus, TargetStatus, check_configurations
 from rss_plan.problem import load_problem, problem_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -209,8 +209,12 @@ def test_unsafe_brake_past_a_target_velocity_stops_on_the_target():
     s = Streamer(platform, LIMITS)
     verdict = s.submit_pose([EDGE_X - 0.5, 0, 250], velocity=[20.0, 0, 0], tag="edge")
     assert verdict.accepted
-    sps = [s.step(), s.step()]  # the brake past it is planned and checked in the second cycle
-    adjusted = [e for e in s.pop_events() if e.kind == "adjusted"]
+    # The brake past it is planned and checked in the cycle after the submission's: not in the
+    # first step() after it, in the second.
+    sps = [s.step()]
+    assert not [e for e in s.pop_events() if e.kind == EventKind.ADJUSTED]
+    sps.append(s.step())
+    adjusted = [e for e in s.pop_events() if e.kind == EventKind.ADJUSTED]
     assert len(adjusted) == 1 and adjusted[0].tag == "edge"
     assert "the brake past the target velocity is not safe" in adjusted[0].reason
     assert adjusted[0].reason.endswith("stopping on the target instead")
@@ -336,9 +340,21 @@ def test_setpoints_are_read_only_and_typed():
     [
         ({"period": 0.0}, "period must be a positive"),
         ({"check_step": -1.0}, "check_step"),
-        ({"min_crank_rod_margin": -1.0}, "margins must be >= 0"),
+        ({"min_crank_rod_margin": -1.0}, "min_crank_rod_margin .* must be >= 0"),
         ({"retry_cycles": 0}, "retry_cycles"),
         ({"target_timeout": 0.0}, "target_timeout"),
+        ({"period": 1e-9}, "period must be a positive number of seconds from 1e-05 to 1"),
+        ({"period": 1000.0}, "period must be a positive number of seconds from 1e-05 to 1"),
+        ({"period": math.nan}, "period must be a positive"),
+        ({"check_step": 1e-9}, r"check_step \[rad\] must be >= 0.0001"),
+        ({"check_step": math.inf}, "check_step"),
+        ({"min_platform_margin": 1.0}, "min_platform_margin must be <= 1"),
+        ({"min_crank_rod_margin": math.nan}, "min_crank_rod_margin"),
+        ({"retry_cycles": 10**9}, "retry_cycles must be an integer from 1 to"),
+        ({"retry_cycles": 2.5}, "retry_cycles must be an integer"),
+        ({"target_timeout": math.nan}, "target_timeout"),
+        ({"max_move": 0.0}, r"max_move \[s\] must be > 0"),
+        ({"max_move": 1e9}, r"max_move \[s\] must be <= 86400"),
         ({"initial_pose": [500, 0, 250, 0, 0, 0]}, "initial pose .* cannot be the start: unreachable"),
         ({"initial_theta": [2.0] * 6}, "initial drive angles .* out of drive range"),
         ({"initial_theta": [0.0] * 6, "initial_pose": [0, 0, 250, 0, 0, 0]}, "not both"),
@@ -347,6 +363,34 @@ def test_setpoints_are_read_only_and_typed():
 def test_streamer_construction_errors(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Streamer(Platform.paper(), LIMITS, **kwargs)
+
+
+@pytest.mark.parametrize("name", ["velocity", "acceleration", "jerk"])
+def test_streamer_needs_finite_limits(name):
+    """Infinite limits would let ruckig jump (a move in one cycle): refused at construction."""
+    kwargs = {"velocity": 2.0, "acceleration": 20.0, "jerk": 400.0, name: math.inf}
+    with pytest.raises(ValueError, match=f"streaming needs finite drive limits: {name} of drive 1 is inf"):
+        Streamer(Platform.paper(), MotionLimits(**kwargs))
+
+
+@pytest.mark.parametrize("problem_rate", [0.001, 0.5, 1e9])
+def test_from_problem_refuses_a_stream_rate_out_of_range(problem_rate):
+    problem = problem_from_dict({"output": {"rate_hz": problem_rate}})
+    with pytest.raises(ValueError, match=r"\[output\] rate_hz of a stream must be from 1 to 100000 Hz"):
+        Streamer.from_problem(problem)
+
+
+def test_targets_ruckig_cannot_plan_are_rejected_and_the_motion_goes_on():
+    """A jerk limit so small that ruckig returns a code its Python enum lacks: each target is refused with a reason."""
+    platform = Platform.paper()
+    s = Streamer(platform, MotionLimits(2.0, 20.0, 1e-12))
+    start = s.setpoint.theta.copy()
+    for _ in range(3):
+        verdict = s.submit_pose([10.0, 0.0, 250.0])
+        assert verdict.status == TargetStatus.REJECTED and verdict.cause == RejectReason.NO_PLAN
+        assert verdict.reason.startswith("ruckig could not plan it (")
+        sps = [s.step() for _ in range(5)]
+        assert all(np.array_equal(sp.theta, start) and sp.status == StreamStatus.IDLE for sp in sps)
 
 
 def test_wrong_shapes_raise():
@@ -652,3 +696,53 @@ def test_hypothesis_streams_keep_every_limit(events, narrow):
     assert_setpoints_ok(platform, LIMITS, sps)
     if final.status == TargetStatus.ACCEPTED:
         assert np.array_equal(s.setpoint.theta, final.theta)
+
+
+def test_run_superseded_deferred_targets_are_counted():
+    """A deferred target replaced by a newer one is 'superseded': accepted + rejected + superseded = lines read."""
+    lines = [
+        '{"t": 0, "pose": [-30, 0, 250, 0, 0, 0]}',
+        json.dumps({"t": 0.1, "pose": [EDGE_X - 0.5, 0, 250, 0, 0, 0], "velocity": [-20, 0, 0, 0, 0, 0]}),  # deferred
+        '{"t": 0.1, "pose": [0, 0, 250, 0, 0, 0]}',  # supersedes it
+    ]
+    out: list[str] = []
+    run = run_stream(Streamer.from_problem(load_problem(STREAM_PROBLEMS[0])), lines, out.append)
+    _, events = _parse_output("".join(out))
+    assert [e["line"] for e in events if e["event"] == "deferred"] == [2]
+    assert [e["line"] for e in events if e["event"] == "superseded"] == [2]
+    assert (run.accepted, sum(run.rejected.values()), run.superseded, run.unaccounted()) == (2, 0, 1, 0)
+    assert run.summary().startswith("rss-plan stream: 3 lines read: 2 accepted, 0 rejected, 1 superseded; 1 deferred")
+
+
+class _FullDisk:
+    """An output that fails once (as a full disk or a full pipe buffer does), then takes lines again."""
+
+    def __init__(self, fail_at: int):
+        self.lines: list[str] = []
+        self.fail_at = fail_at
+
+    def write(self, text: str) -> None:
+        if len(self.lines) == self.fail_at:
+            self.fail_at = -1
+            raise OSError(28, "No space left on device")
+        self.lines.append(text)
+
+
+def test_run_that_cannot_write_stops_first_and_writes_the_stop():
+    platform = Platform.paper()
+    lines = ['{"t": 0, "pose": [-60, 30, 240, 0, 0, 0]}', '{"t": 0.5, "pose": [0, 0, 250, 0, 0, 0]}']
+    sink = _FullDisk(fail_at=120)  # mid-motion
+    run = run_stream(Streamer.from_problem(load_problem(STREAM_PROBLEMS[0])), lines, sink.write)
+    assert run.failure is not None and "writing the output failed" in str(run.failure) and not run.failure.internal
+    assert run.finished() and run.s.status == StreamStatus.STOPPED
+    cycles, events = _parse_output("".join(sink.lines))
+    assert any(e["event"] == "stopping" and e["reason"] == "request" for e in events)
+    assert [e["line"] for e in events if e["event"] == "rejected"] == [2]  # read, never applied
+    assert run.unaccounted() == 0
+    # the written cycles (one lost) end at rest, within the limits, and assembled
+    omega = np.array([c["omega"] for c in cycles])
+    theta = np.array([c["theta"] for c in cycles])
+    assert np.abs(omega[len(omega) // 2]).max() > 0.3 and cycles[-1]["omega"] == [0.0] * 6 and cycles[-1]["alpha"] == [0.0] * 6
+    assert (np.abs(omega) <= LIMITS.velocity * (1 + 1e-9)).all()
+    r = fk(platform, theta[-1])
+    assert r.status == FKStatus.CONVERGED and np.abs(closure_residual(platform, theta[-1], r.position, r.orientation)).max() < 1e-6
