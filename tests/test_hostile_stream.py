@@ -178,10 +178,10 @@ def test_udp_on_an_address_that_cannot_be_bound(address):
 
 
 @pytest.mark.parametrize(("text", "fragment"), [
-    ("[output]\nrate_hz = 0.001\n", b"rate_hz of a stream must be from 1 to 100000 Hz, got 0.001"),
-    ("[output]\nrate_hz = 1e9\n", b"rate_hz of a stream must be from 1 to 100000 Hz, got 1000000000.0"),
-    ("[limits]\nvelocity = inf\n", b"streaming needs finite drive limits: velocity"),
-    ("[limits]\njerk = inf\n", b"streaming needs finite drive limits: jerk"),
+    ("[output]\nrate_hz = 0.001\n", b"[output] rate_hz: must be from 1 to 100000 Hz, got 0.001"),
+    ("[output]\nrate_hz = 1e9\n", b"[output] rate_hz: must be from 1 to 100000 Hz, got 1e+09"),
+    ("[limits]\nvelocity = inf\n", b"[limits] velocity: must be at most 1000 rad/s, got inf"),
+    ("[limits]\njerk = inf\n", b"[limits] jerk: must be at most 1e+09 rad/s^3, got inf"),
 ])
 def test_stream_settings_out_of_range_are_refused(tmp_path, text, fragment):
     (tmp_path / "p.toml").write_text(text)

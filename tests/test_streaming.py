@@ -7,6 +7,7 @@ finite differences of the sent accelerations for jerk.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import re
@@ -27,7 +28,7 @@ from rss_plan.cli.stream import parse_line, run_stream
 from rss_plan.drive_map import DriveMap
 from rss_plan.kinematics import FKStatus
 from rss_plan.planning.streaming import ConfigStatus, EventKind, RejectReason, Streamer, StreamStatus, TargetStatus, check_configurations
-from rss_plan.problem import load_problem, problem_from_dict
+from rss_plan.problem import OutputSpec, load_problem, problem_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
 STREAM_PROBLEMS = sorted((ROOT / "problems").glob("stream_*.toml"))
@@ -375,7 +376,10 @@ def test_streamer_needs_finite_limits(name):
 
 @pytest.mark.parametrize("problem_rate", [0.001, 0.5, 1e9])
 def test_from_problem_refuses_a_stream_rate_out_of_range(problem_rate):
-    problem = problem_from_dict({"output": {"rate_hz": problem_rate}})
+    # A problem file refuses such a rate when it is read; a Problem built in Python is refused by the streamer.
+    with pytest.raises(ValueError, match=r"\[output\] rate_hz: must be from 1 to 100000 Hz"):
+        problem_from_dict({"output": {"rate_hz": problem_rate}})
+    problem = dataclasses.replace(problem_from_dict({}), output=OutputSpec(rate_hz=problem_rate))
     with pytest.raises(ValueError, match=r"\[output\] rate_hz of a stream must be from 1 to 100000 Hz"):
         Streamer.from_problem(problem)
 
