@@ -26,7 +26,7 @@ import numpy as np
 
 from ..errors import ProblemFileError
 from ..problem import problem_from_dict
-from ..problem._tables import TableReader
+from ..problem.tables import TableReader
 from .space import ANGLE_PARAMETERS, PARAMETERS, SAMPLERS, Constraints, DesignSpace, Parameter, ParameterKind
 
 if sys.version_info >= (3, 11):

@@ -15,7 +15,7 @@ from .._validation import shown
 from ..errors import ProblemFileError
 from ..io import read_waypoints_csv
 from ..paths import PATH_KINDS, CirclePath, ExpressionError, ExpressionPath, HelixPath, LinePath, TaskPath, WaypointPath
-from ._tables import TableReader
+from .tables import TableReader
 
 __all__ = ["path_from_table"]
 
