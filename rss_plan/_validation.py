@@ -15,15 +15,22 @@ import numpy as np
 __all__ = ["readonly", "as_float_array", "vector", "finite_number", "count", "per_drive"]
 
 
-def readonly(values, dtype=float) -> np.ndarray:
+def readonly(values, dtype=float, *, copy: bool = True) -> np.ndarray:
     """A contiguous copy of ``values`` that cannot be written.
+
+    With ``copy=False`` an array that is already contiguous and of ``dtype``
+    (``None``: any) is not copied but frozen in place (for large result
+    arrays the function that made them owns).
 
     Examples
     --------
     >>> readonly([1, 2]).flags.writeable
     False
+    >>> a = np.zeros(3, dtype=np.int8)
+    >>> readonly(a, None, copy=False) is a, a.flags.writeable
+    (True, False)
     """
-    arr = np.array(values, dtype=dtype, order="C")
+    arr = np.array(values, dtype=dtype, order="C") if copy else np.ascontiguousarray(values, dtype=dtype)
     arr.setflags(write=False)
     return arr
 
