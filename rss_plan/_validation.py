@@ -12,7 +12,11 @@ import math
 
 import numpy as np
 
-__all__ = ["readonly", "as_float_array", "vector", "finite_number", "count", "per_drive"]
+__all__ = ["readonly", "as_float_array", "vector", "finite_number", "count", "per_drive", "memory_budget", "check_allocation"]
+
+#: Share of the memory a process may use (the smaller of the machine's RAM and its address-space
+#: limit, less what it already maps) that one computation may allocate by default.
+MEMORY_SHARE = 0.5
 
 
 def readonly(values, dtype=float, *, copy: bool = True) -> np.ndarray:
@@ -141,6 +145,52 @@ def per_drive(values, name: str, n: int = 6, error: type[Exception] = ValueError
     if arr.shape not in ((), (1,), (n,)):
         raise error(f"{name}: expected one number or {n}, got shape {arr.shape}")
     return readonly(np.broadcast_to(arr.reshape(-1) if arr.ndim else arr, (n,)))
+
+
+def memory_budget() -> int:
+    """Bytes one computation may allocate by default: ``MEMORY_SHARE`` of what the process can use.
+
+    What it can use is the machine's physical memory, or, where an address-space
+    limit (``RLIMIT_AS``, ``ulimit -v``) is set, that limit less the address
+    space already mapped, whichever is smaller.
+
+    Examples
+    --------
+    >>> memory_budget() > 0
+    True
+    """
+    import os
+    import resource
+
+    try:
+        usable = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):  # not POSIX: assume 8 GiB
+        usable = 8 * 2**30
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft != resource.RLIM_INFINITY:
+        try:
+            with open("/proc/self/statm") as f:
+                mapped = int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+        except (OSError, ValueError, IndexError):
+            mapped = 0
+        usable = min(usable, max(soft - mapped, 0))
+    return int(MEMORY_SHARE * usable)
+
+
+def check_allocation(nbytes: float, what: str, budget: float | None = None, error: type[Exception] = ValueError) -> None:
+    """Refuse, before allocating, a computation of ``nbytes`` above ``budget`` (default :func:`memory_budget`).
+
+    Examples
+    --------
+    >>> check_allocation(1e3, "a grid of 10 points")
+    >>> check_allocation(4e9, "a grid of 4,000,000,000 points", budget=2**30)
+    Traceback (most recent call last):
+    ...
+    ValueError: a grid of 4,000,000,000 points needs about 3.73 GiB, more than the memory budget of 1 GiB
+    """
+    budget = memory_budget() if budget is None else budget
+    if not nbytes <= budget:
+        raise error(f"{what} needs about {nbytes / 2**30:.3g} GiB, more than the memory budget of {budget / 2**30:.3g} GiB")
 
 
 def _show(value, most: int = 80) -> str:
