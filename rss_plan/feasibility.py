@@ -30,12 +30,14 @@ import enum
 import logging
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from ._kernels import check as _kk
+from ._validation import finite_number
 from .geometry import Platform
-from .kinematics import LegStatus, ik, platform_joints_world
+from .kinematics import LegStatus, crank_rod_margin, ik
 
 __all__ = ["Condition", "CheckStatus", "Stretch", "MarginMinimum", "FeasibilityResult", "check_path", "check_problem", "crank_rod_margin"]
 
@@ -220,6 +222,38 @@ class FeasibilityResult:
 
 
 # ---------------------------------------------------------------------------
+# internal records of the sampling pass
+# ---------------------------------------------------------------------------
+@dataclass(eq=False)
+class _Run:
+    """A run of violated samples of one (leg, condition) column, grown while sampling."""
+
+    column: int  # 4 * leg + condition index
+    start: tuple[float, float] | None  # (last good s, first violated s); None: from s_start
+    end: tuple[float, float] | None  # (last violated s, first good s); None: to s_end
+    worst: float  # smallest (most negative) margin
+    worst_s: float
+
+
+class _Bracket(NamedTuple):
+    """One end of a run, to bisect."""
+
+    bracket: tuple[float, float]
+    violated_below: bool  # the lower end of the bracket is the violated side
+    column: int
+    run: int  # index into the runs
+    side: int  # 0 start, 1 end
+
+
+class _Best(NamedTuple):
+    """The smallest margin of one condition so far."""
+
+    value: float
+    s: float
+    leg: int  # 0-based
+
+
+# ---------------------------------------------------------------------------
 # margins of a pose batch
 # ---------------------------------------------------------------------------
 def _poses(path, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -237,30 +271,6 @@ def _poses(path, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if bad.any():
         raise ValueError(f"the path is not finite at s={float(s[np.argmax(bad)])!r}")
     return pos, rpy
-
-
-def crank_rod_margin(platform: Platform, pos: np.ndarray, rpy: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """Smallest crank-rod angle (n, 6) [rad]: :attr:`rss_plan.JacobianResult.crank_rod_margin` without the Jacobian.
-
-    ``min(psi, pi - psi) = acos(|k| / rho)`` of the closure (``psi = acos(k / rho)``);
-    NaN where ``theta`` is NaN (the leg does not close).
-
-    Examples
-    --------
-    >>> from rss_plan.kinematics import jacobian
-    >>> pos, rpy = np.array([[10.0, 0.0, 250.0]]), np.array([[0.1, 0.0, 0.0]])
-    >>> platform = Platform.paper()
-    >>> m = crank_rod_margin(platform, pos, rpy, ik(platform, pos, rpy).theta)
-    >>> bool(np.allclose(m, jacobian(platform, pos, rpy).crank_rod_margin, atol=1e-12))
-    True
-    """
-    d = platform_joints_world(platform, pos, rpy) - platform.base_joints
-    a = np.einsum("nia,ia->ni", d, platform.crank_directions)
-    rho = np.hypot(a, d[..., 2])
-    k = (np.einsum("nia,nia->ni", d, d) + platform.crank_lengths**2 - platform.rod_lengths**2) / (2 * platform.crank_lengths)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        psi = np.arccos(np.clip(k / rho, -1.0, 1.0))
-    return np.where(np.isnan(theta), np.nan, np.minimum(psi, np.pi - psi))
 
 
 def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: float):
@@ -297,16 +307,6 @@ def _bisect(platform, path, lo, hi, lo_state, leg, cond, tolerance, margin, sing
         lo[idx[same]] = mid[same]
         hi[idx[~same]] = mid[~same]
     return lo, hi
-
-
-def _check_number(value, name: str, *, positive: bool = False) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(value) or value < 0 or (positive and value == 0):
-        raise ValueError(f"{name} must be a finite number {'> 0' if positive else '>= 0'}, got {value}")
-    return value
 
 
 def check_path(
@@ -361,10 +361,10 @@ def check_path(
     >>> round(250 + 50 * r.violations[0].s_start, 2)  # the upper bound on the axis [mm]
     288.38
     """
-    margin = _check_number(margin, "margin")
-    singularity_margin = _check_number(singularity_margin, "singularity_margin")
-    resolution = _check_number(resolution, "resolution", positive=True)
-    tolerance = resolution * 1e-3 if tolerance is None else _check_number(tolerance, "tolerance", positive=True)
+    margin = finite_number(margin, "margin", lo=0.0)
+    singularity_margin = finite_number(singularity_margin, "singularity_margin", lo=0.0)
+    resolution = finite_number(resolution, "resolution", lo=0.0, lo_open=True)
+    tolerance = resolution * 1e-3 if tolerance is None else finite_number(tolerance, "tolerance", lo=0.0, lo_open=True)
     s0, s1 = float(path.s_start), float(path.s_end)
     if not (math.isfinite(s0) and math.isfinite(s1) and s1 > s0):
         raise ValueError(f"path parameter range must be finite with s_end > s_start, got [{s0}, {s1}]")
@@ -376,9 +376,9 @@ def check_path(
 
     # Stream the samples in chunks: per leg and condition (24 columns), the runs of violated
     # samples with the brackets of their ends, their worst margin, and the smallest margins.
-    runs = []  # [column, start bracket or None, end bracket or None, worst margin, worst s]
-    open_runs: dict[int, list] = {}
-    best = {c: (math.inf, s0, 0) for c in ("closure", "limit", "singularity")}
+    runs: list[_Run] = []
+    open_runs: dict[int, _Run] = {}
+    best = {c: _Best(math.inf, s0, 0) for c in ("closure", "limit", "singularity")}
     prev_s, prev_v = None, None
     evaluations = 0
     for i in range(0, n, _CHUNK):
@@ -393,8 +393,8 @@ def check_path(
         for name, values in (("closure", m[..., 0]), ("limit", np.minimum(m[..., 1], m[..., 2])), ("singularity", m[..., 3])):
             j = int(np.argmin(values))
             k, leg = divmod(j, 6)
-            if values[k, leg] < best[name][0]:
-                best[name] = (float(values[k, leg]), float(sc[k]), int(leg))
+            if values[k, leg] < best[name].value:
+                best[name] = _Best(float(values[k, leg]), float(sc[k]), int(leg))
         mf, vf = m.reshape(len(sc), 24), v.reshape(len(sc), 24)
         offset = 0 if prev_v is None else 1
         ext_s = sc if prev_v is None else np.concatenate([[prev_s], sc])
@@ -410,37 +410,37 @@ def check_path(
                 if a == 0 and col in open_runs:
                     run = open_runs.pop(col)
                 else:
-                    run = [int(col), None if a == 0 else (float(ext_s[a - 1]), float(ext_s[a])), None, math.inf, float(ext_s[a])]
+                    run = _Run(int(col), None if a == 0 else (float(ext_s[a - 1]), float(ext_s[a])), None, math.inf, float(ext_s[a]))
                 if seg.size:
                     j = int(np.argmin(seg))
-                    if seg[j] < run[3]:
-                        run[3], run[4] = float(seg[j]), float(sc[first + j])
+                    if seg[j] < run.worst:
+                        run.worst, run.worst_s = float(seg[j]), float(sc[first + j])
                 if e == len(col_v):
                     open_runs[int(col)] = run
                 else:
-                    run[2] = (float(ext_s[e - 1]), float(ext_s[e]))
+                    run.end = (float(ext_s[e - 1]), float(ext_s[e]))
                     runs.append(run)
         prev_s, prev_v = float(sc[-1]), vf[-1].copy()
     runs.extend(open_runs.values())
 
     # bisect the ends of every run (the violated side of each bracket is kept)
-    brackets = [(r[1], False, r[0], q, 0) for q, r in enumerate(runs) if r[1] is not None]
-    brackets += [(r[2], True, r[0], q, 1) for q, r in enumerate(runs) if r[2] is not None]
+    brackets = [_Bracket(r.start, False, r.column, q, 0) for q, r in enumerate(runs) if r.start is not None]
+    brackets += [_Bracket(r.end, True, r.column, q, 1) for q, r in enumerate(runs) if r.end is not None]
     edges = {}
     if brackets:
-        lo = np.array([b[0][0] for b in brackets])
-        hi = np.array([b[0][1] for b in brackets])
-        lo_state = np.array([b[1] for b in brackets])
-        col = np.array([b[2] for b in brackets])
+        lo = np.array([b.bracket[0] for b in brackets])
+        hi = np.array([b.bracket[1] for b in brackets])
+        lo_state = np.array([b.violated_below for b in brackets])
+        col = np.array([b.column for b in brackets])
         evaluations += int(np.sum(np.ceil(np.log2(np.maximum((hi - lo) / tolerance, 1.0)))))
         lo, hi = _bisect(platform, path, lo, hi, lo_state, col // 4, col % 4, tolerance, margin, singularity_margin)
         for b, a, z in zip(brackets, lo, hi):
-            edges[(b[3], b[4])] = float(a if b[1] else z)
+            edges[(b.run, b.side)] = float(a if b.violated_below else z)
     stretches = []
-    for q, (col, _, _, worst_m, worst_s) in enumerate(runs):
+    for q, run in enumerate(runs):
         a, b = edges.get((q, 0), s0), edges.get((q, 1), s1)
-        condition = _CONDITIONS[col % 4]
-        stretches.append(Stretch(a, b, _waypoints(waypoint_s, a, b), col // 4 + 1, condition, -worst_m, worst_s))
+        condition = _CONDITIONS[run.column % 4]
+        stretches.append(Stretch(a, b, _waypoints(waypoint_s, a, b), run.column // 4 + 1, condition, -run.worst, run.worst_s))
     stretches.sort(key=lambda v: (v.s_start, v.leg))
 
     closure = _minimum(best["closure"], Condition.CLOSURE)
@@ -478,9 +478,9 @@ def _waypoints(waypoint_s, a: float, b: float) -> tuple[int, int] | None:
     return j0, j1
 
 
-def _minimum(best: tuple[float, float, int], condition: Condition) -> MarginMinimum:
-    value, s, leg = best
-    return MarginMinimum(condition, value if math.isfinite(value) else math.nan, s, leg + 1)
+def _minimum(best: _Best, condition: Condition) -> MarginMinimum:
+    value = best.value if math.isfinite(best.value) else math.nan
+    return MarginMinimum(condition, value, best.s, best.leg + 1)
 
 
 def check_problem(problem, path=None) -> FeasibilityResult:

@@ -35,6 +35,7 @@ __all__ = [
     "JacobianResult",
     "jacobian",
     "crank_tips",
+    "crank_rod_margin",
     "platform_joints_world",
     "closure_residual",
     "drive_derivatives",
@@ -333,6 +334,44 @@ class JacobianResult:
         return np.where(np.isnan(self.theta).any(axis=-1), "unreachable", out).astype(object)
 
 
+def _crank_rod(platform: Platform, batch: PoseBatch, theta: np.ndarray) -> np.ndarray:
+    """Crank-rod angles (n, 6) [rad] of a pose batch (the kernel's one formula); NaN where theta is."""
+    out = np.empty((batch.positions.shape[0], N_LEGS))
+    _ki.crank_rod_angles(batch.positions, batch.kind, batch.orientation, platform.legs, out)
+    return np.where(np.isnan(theta), np.nan, out)
+
+
+def crank_rod_margin(platform: Platform, positions, orientation, theta) -> np.ndarray:
+    """Smallest crank-rod angle per leg [rad]: :attr:`JacobianResult.crank_rod_margin` without the Jacobian.
+
+    ``min(psi, pi - psi) = acos(|k| / rho)`` of the closure (``psi = acos(k / rho)``).
+
+    Parameters
+    ----------
+    platform : Platform
+    positions, orientation
+        A pose batch, as for :func:`ik`.
+    theta : array_like, shape (..., 6)
+        The poses' drive angles [rad] (from :func:`ik`); the margin is NaN
+        where they are NaN (the leg does not close).
+
+    Returns
+    -------
+    ndarray, shape (n, 6)
+        ``n`` the size of the flattened pose batch.
+
+    Examples
+    --------
+    >>> pos, rpy = np.array([[10.0, 0.0, 250.0]]), np.array([[0.1, 0.0, 0.0]])
+    >>> p = Platform.paper()
+    >>> m = crank_rod_margin(p, pos, rpy, ik(p, pos, rpy).theta)
+    >>> bool(np.allclose(m, jacobian(p, pos, rpy).crank_rod_margin, atol=1e-12))
+    True
+    """
+    batch = pose_batch(positions, orientation)
+    return _crank_rod(platform, batch, np.asarray(theta, dtype=float).reshape(-1, N_LEGS))
+
+
 def _characteristic_length(platform: Platform) -> float:
     return float(np.mean(np.linalg.norm(platform.platform_joints, axis=1)))
 
@@ -377,13 +416,7 @@ def jacobian(platform: Platform, positions, orientation=None) -> JacobianResult:
         unit = wrench[ok] / np.linalg.norm(rods[ok], axis=-1)[..., None] * scale
         sv = np.linalg.svd(unit, compute_uv=False)
         platform_margin[ok] = sv[:, -1] / sv[:, 0]
-    d = joints - platform.base_joints
-    a = np.einsum("nia,ia->ni", d, platform.crank_directions)
-    rho = np.hypot(a, d[..., 2])
-    k = (np.einsum("nia,nia->ni", d, d) + platform.crank_lengths**2 - platform.rod_lengths**2) / (2 * platform.crank_lengths)
-    with np.errstate(invalid="ignore"):
-        psi = np.arccos(np.clip(k / rho, -1.0, 1.0))
-    crank_rod = np.where(np.isnan(theta), np.nan, np.minimum(psi, np.pi - psi))
+    crank_rod = _crank_rod(platform, batch, theta)
     shape = batch.shape
     return JacobianResult(
         matrix.reshape(*shape, N_LEGS, 6),

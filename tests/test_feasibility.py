@@ -145,9 +145,9 @@ def test_shipped_repair_problems_are_infeasible(problem):
 
 def test_errors_name_what_is_wrong():
     path = HelixPath(30.0, 0.4, 1.5, 225.0, 1.0, 20.0)
-    with pytest.raises(ValueError, match="margin must be a finite number >= 0"):
+    with pytest.raises(ValueError, match="margin must be >= 0"):
         check_path(PAPER, path, margin=-0.1)
-    with pytest.raises(ValueError, match="resolution must be a finite number > 0"):
+    with pytest.raises(ValueError, match="resolution must be > 0"):
         check_path(PAPER, path, resolution=0.0)
     with pytest.raises(ValueError, match="singularity_margin must be a number"):
         check_path(PAPER, path, singularity_margin="x")

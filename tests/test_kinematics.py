@@ -295,3 +295,20 @@ def test_drive_derivatives_match_finite_differences():
     np.testing.assert_allclose(dth, (theta(s + h) - theta(s - h)) / (2 * h), rtol=1e-6, atol=1e-8)
     d2 = (theta(s + 1e-3) - 2 * theta(s) + theta(s - 1e-3)) / 1e-6
     np.testing.assert_allclose(ddth, d2, rtol=1e-4, atol=1e-5)
+
+
+def test_leg_column_constants_read_the_platform_fields():
+    """The kernels' LEG_* columns are where Platform.legs packs each field."""
+    from rss_plan._kernels import leg as k
+
+    p = Platform.from_parameters(200, 120, 0.3, 0.2, 30, 10, 80, 190, branches=[1, -1, 1, -1, 1, -1],
+                                 drive_limits=(-1.0, 1.2))
+    legs = p.legs
+    np.testing.assert_array_equal(legs[:, [k.LEG_AX, k.LEG_AY, k.LEG_AZ]], p.base_joints)
+    np.testing.assert_array_equal(legs[:, [k.LEG_BX, k.LEG_BY, k.LEG_BZ]], p.platform_joints)
+    np.testing.assert_array_equal(legs[:, [k.LEG_UX, k.LEG_UY, k.LEG_UZ]], p.crank_directions)
+    np.testing.assert_array_equal(legs[:, k.LEG_SIGMA], p.branches)
+    np.testing.assert_array_equal(legs[:, k.LEG_L1], p.crank_lengths)
+    np.testing.assert_array_equal(legs[:, k.LEG_L2], p.rod_lengths)
+    np.testing.assert_array_equal(legs[:, [k.LEG_LO, k.LEG_HI]], p.drive_limits)
+    assert legs.shape[1] == k.LEG_COLUMNS

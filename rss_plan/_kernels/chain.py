@@ -7,7 +7,9 @@ import math
 import numba
 import numpy as np
 
+from . import fk as _kf
 from . import leg as _k
+from .leg import LEG_AX, LEG_AY, LEG_AZ, LEG_L1, LEG_SIGMA, LEG_UX, LEG_UY, LEG_UZ
 
 # Parameters of chain, packed in one array (a numba call costs per argument).
 P_LENGTH, P_TOL, P_SAMPLE_TOL, P_MAX_ITER, P_COS_CRANK, P_PLATFORM, P_SIGN, P_ALL_POSES = range(8)
@@ -17,7 +19,7 @@ P_LENGTH, P_TOL, P_SAMPLE_TOL, P_MAX_ITER, P_COS_CRANK, P_PLATFORM, P_SIGN, P_AL
 def chain(legs, thetas, pose0, params, out_pose, out_margins):
     """Warm-started forward kinematics along drive configurations ``thetas`` (n, 6).
 
-    ``params`` holds (see ``_P_*``): the characteristic length [mm], the
+    ``params`` holds (see ``P_*``): the characteristic length [mm], the
     closure tolerance of the last configuration and of the others [mm] (the
     others only need to show that they assemble: the margins keep Newton
     well conditioned), the Newton iterations per configuration, the cosine
@@ -30,14 +32,11 @@ def chain(legs, thetas, pose0, params, out_pose, out_margins):
     roll, pitch, yaw (every good row when asked, else the last row only) and
     ``out_margins[s]`` the crank-rod and platform margins of each good row.
 
-    The Newton step is built from the core FK's pieces (``_kernels``), but the
-    loop is not :func:`rss_plan.kinematics.fk`'s: it keeps u_z in the crank
-    tips, stops on a non-finite residual, takes any nonzero pivot and forms
-    the rotation axis from the capped step (one rounding apart from fk's), it
-    predicts each start from the two poses before and needs the Jacobian
-    afterwards for the margins; sharing fk's loop would move every streamed
-    pose in its last bits and cost a Python-level fk call (about 10-16 us)
-    per cycle, more than a whole cycle without a target (about 8 us).
+    Each configuration runs the one FK Newton iteration
+    (:func:`rss_plan._kernels.fk.newton`, also behind :func:`rss_plan.kinematics.fk`)
+    from a start predicted from the two poses before; it stays a kernel of its
+    own so that a cycle costs one numba call, not a Python-level fk call per
+    configuration.
     """
     n = thetas.shape[0]
     length, tol, sample_tol = params[P_LENGTH], params[P_TOL], params[P_SAMPLE_TOL]
@@ -69,34 +68,8 @@ def chain(legs, thetas, pose0, params, out_pose, out_margins):
             st, ct = math.sin(th), math.cos(th)
             sn[i], cs[i] = st, ct
             tips[i, 0], tips[i, 1], tips[i, 2] = _k.crank_tip(legs, i, st, ct)
-        converged = False
-        for it in range(max_iter + 1):
-            res = 0.0
-            for i in range(6):
-                f[i], arm[i, 0], arm[i, 1], arm[i, 2] = _k.rod_row(legs, i, rot, p[0], p[1], p[2], tips[i, 0], tips[i, 1], tips[i, 2], jac)
-                if not abs(f[i]) <= res:  # also takes a NaN, which max() would drop
-                    res = abs(f[i])
-            if not math.isfinite(res):
-                break
-            if res <= tol_s:
-                converged = True
-                break
-            if it == max_iter:
-                break
-            for i in range(6):
-                f[i] = -f[i]
-                for q in range(6):
-                    work[i, q] = jac[i, q]
-            if _k.solve6_call(work, f, step, 0.0) == 0.0:
-                break
-            scale, _, _ = _k.step_scale(step)
-            for q in range(3):
-                p[q] += scale * step[q]
-            wx, wy, wz = scale * step[3], scale * step[4], scale * step[5]
-            ang = math.sqrt(wx * wx + wy * wy + wz * wz)
-            if ang > 0.0:
-                _k.rotate_by(rot, wx / ang, wy / ang, wz / ang, ang)
-        if not converged:
+        res, _ = _kf.newton(legs, tips, p, rot, tol_s, max_iter, 0.0, jac, work, f, step, arm)
+        if not res <= tol_s:
             return s, 1, sign
         # Branch and crank-rod margin, without trigonometry: with phi the angle
         # of B - A in the crank plane, theta = phi - sigma psi and psi in (0, pi),
@@ -104,16 +77,11 @@ def chain(legs, thetas, pose0, params, out_pose, out_margins):
         # psi's margin min(psi, pi - psi) >= m  <=>  |k| / rho <= cos(m).
         worst = 0.0
         for i in range(6):
-            dx = arm[i, 0] + p[0] - legs[i, 0]
-            dy = arm[i, 1] + p[1] - legs[i, 1]
-            dz = arm[i, 2] + p[2] - legs[i, 2]
-            k = _k.closure_k(dx * dx + dy * dy + dz * dz, legs[i, 10], legs[i, 11])
-            a = dx * legs[i, 6] + dy * legs[i, 7]
-            b = dz
-            rho = math.sqrt(a * a + b * b)
-            if legs[i, 9] * (a * cs[i] - b * sn[i]) <= 0.0:
+            a, b, ratio = _k.crank_rod(legs, i, arm[i, 0] + p[0] - legs[i, LEG_AX], arm[i, 1] + p[1] - legs[i, LEG_AY],
+                                       arm[i, 2] + p[2] - legs[i, LEG_AZ])
+            if legs[i, LEG_SIGMA] * (a * cs[i] - b * sn[i]) <= 0.0:
                 return s, 2, sign
-            worst = max(worst, abs(k) / rho)
+            worst = max(worst, ratio)
         # Platform margin: Hadamard ratio of the rod wrench matrix (moments / length).
         prod = 1.0
         for i in range(6):
@@ -188,9 +156,9 @@ def drive_rates(legs, theta, pose, twist, out):
         ax, ay, az = _k.joint_arm(m, legs, i)
         st, ct = math.sin(theta[i]), math.cos(theta[i])
         cx, cy, cz = _k.crank_tip(legs, i, st, ct)
-        l1 = legs[i, 10]
+        l1 = legs[i, LEG_L1]
         nx, ny, nz = ax + pose[0] - cx, ay + pose[1] - cy, az + pose[2] - cz
-        tx, ty, tz = l1 * ct * legs[i, 6], l1 * ct * legs[i, 7], l1 * (ct * legs[i, 8] - st)
+        tx, ty, tz = l1 * ct * legs[i, LEG_UX], l1 * ct * legs[i, LEG_UY], l1 * (ct * legs[i, LEG_UZ] - st)
         gain = nx * tx + ny * ty + nz * tz
         mx, my, mz = ay * nz - az * ny, az * nx - ax * nz, ax * ny - ay * nx
         out[i] = (nx * twist[0] + ny * twist[1] + nz * twist[2] + mx * twist[3] + my * twist[4] + mz * twist[5]) / gain

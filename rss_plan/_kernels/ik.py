@@ -44,3 +44,21 @@ ik_serial = numba.njit(cache=True)(ik_loop)
 
 
 ik_parallel = numba.njit(cache=True, parallel=True)(ik_loop)
+
+
+@numba.njit(cache=True)
+def crank_rod_angles(pos, kind, o, legs, out):
+    """out (n, 6) <- each leg's crank-rod angle min(psi, pi - psi) [rad] (:func:`.leg.crank_rod`).
+
+    0 where the leg does not close (|k| > rho); NaN for an invalid pose.
+    """
+    m = np.empty(9)
+    for j in range(pos.shape[0]):
+        ok = _k.pose_matrix(kind, o, j, m)
+        for i in range(6):
+            if not ok:
+                out[j, i] = np.nan
+                continue
+            dx, dy, dz = _k.leg_vector(m, legs, i, pos[j, 0], pos[j, 1], pos[j, 2])
+            _, _, ratio = _k.crank_rod(legs, i, dx, dy, dz)
+            out[j, i] = math.acos(min(1.0, ratio))

@@ -8,15 +8,12 @@ for operation, wherever it is used. That is what keeps
 and the streamer's one-pose IK equal to the core's.
 
 Rotations are flat row-major ``(9,)`` arrays ``m`` (``m[3 r + c] = R[r, c]``).
-Legs are rows of :attr:`rss_plan.geometry.Platform.legs` (columns A 0:3,
-B~ 3:6, u 6:9, sigma 9, l1 10, l2 11, theta_lo 12, theta_hi 13).
-Status codes are those of :class:`rss_plan.kinematics.LegStatus`.
+Legs are rows of :attr:`rss_plan.geometry.Platform.legs`, read through the
+``LEG_*`` column constants below. Status codes are those of
+:class:`rss_plan.kinematics.LegStatus`.
 
 Where a module keeps its own variant of a formula here (the workspace's
-cached per-column sums, the streamer's FK loop), a one-line comment there
-says why. Note on numba's cache: a cached caller does not notice an edit of
-this file alone; touch (or change) the calling modules too, or clear their
-``__pycache__/*.nbi``.
+cached per-column sums), a one-line comment there says why.
 
 Examples
 --------
@@ -40,6 +37,14 @@ import numba
 
 # LegStatus codes (kinematics.LegStatus; ints here, numba kernels cannot take the enum)
 OK, ROD_TOO_SHORT, ROD_TOO_LONG, BELOW_LIMIT, ABOVE_LIMIT, NON_FINITE = range(6)
+
+# Columns of Platform.legs (geometry.Platform packs them in this order): the base joint A,
+# the platform joint B~ (platform frame), the crank direction u, the branch sigma, the crank
+# and rod lengths l1, l2 and the drive range [theta_lo, theta_hi]. Numba reads module-level
+# ints as compile-time constants.
+(LEG_AX, LEG_AY, LEG_AZ, LEG_BX, LEG_BY, LEG_BZ, LEG_UX, LEG_UY, LEG_UZ,
+ LEG_SIGMA, LEG_L1, LEG_L2, LEG_LO, LEG_HI) = range(14)
+LEG_COLUMNS = 14
 
 _kernel = numba.njit(cache=True, inline="always")
 
@@ -134,17 +139,17 @@ def rotate_by(m, kx, ky, kz, angle):
 @_kernel
 def joint_arm(m, legs, i):
     """R B~_i [mm]: the platform joint of leg i relative to O, in the base frame."""
-    bx, by, bz = legs[i, 3], legs[i, 4], legs[i, 5]
+    bx, by, bz = legs[i, LEG_BX], legs[i, LEG_BY], legs[i, LEG_BZ]
     return m[0] * bx + m[1] * by + m[2] * bz, m[3] * bx + m[4] * by + m[5] * bz, m[6] * bx + m[7] * by + m[8] * bz
 
 
 @_kernel
 def leg_vector(m, legs, i, px, py, pz):
     """d = B_i - A_i = R B~_i + O - A_i [mm] at the pose (O, m)."""
-    bx, by, bz = legs[i, 3], legs[i, 4], legs[i, 5]
-    dx = m[0] * bx + m[1] * by + m[2] * bz + px - legs[i, 0]
-    dy = m[3] * bx + m[4] * by + m[5] * bz + py - legs[i, 1]
-    dz = m[6] * bx + m[7] * by + m[8] * bz + pz - legs[i, 2]
+    bx, by, bz = legs[i, LEG_BX], legs[i, LEG_BY], legs[i, LEG_BZ]
+    dx = m[0] * bx + m[1] * by + m[2] * bz + px - legs[i, LEG_AX]
+    dy = m[3] * bx + m[4] * by + m[5] * bz + py - legs[i, LEG_AY]
+    dz = m[6] * bx + m[7] * by + m[8] * bz + pz - legs[i, LEG_AZ]
     return dx, dy, dz
 
 
@@ -183,10 +188,10 @@ def leg_ik(legs, i, dx, dy, dz, planar):
     theta is NaN where the leg does not close. ``planar`` is the paper's
     form (rho = |d|, eqs. (7)-(8)) in place of the exact one.
     """
-    sigma, l1, l2 = legs[i, 9], legs[i, 10], legs[i, 11]
+    sigma, l1, l2 = legs[i, LEG_SIGMA], legs[i, LEG_L1], legs[i, LEG_L2]
     dd = dx * dx + dy * dy + dz * dz
     k = closure_k(dd, l1, l2)
-    a = dx * legs[i, 6] + dy * legs[i, 7]
+    a = dx * legs[i, LEG_UX] + dy * legs[i, LEG_UY]
     b = dz
     rho2 = dd if planar else a * a + b * b
     q2 = rho2 - k * k
@@ -199,7 +204,7 @@ def leg_ik(legs, i, dx, dy, dz, planar):
     else:
         y, x = branch_yx(a, b, k, sigma, math.sqrt(q2))
         t = math.atan2(y, x)
-    return t, limit_status(t, legs[i, 12], legs[i, 13]), margin
+    return t, limit_status(t, legs[i, LEG_LO], legs[i, LEG_HI]), margin
 
 
 # ---------------------------------------------------------------------------
@@ -219,7 +224,7 @@ def rod_row(legs, i, m, px, py, pz, tx, ty, tz, jac):
     ux, uy, uz = rx / length, ry / length, rz / length
     jac[i, 0], jac[i, 1], jac[i, 2] = ux, uy, uz
     jac[i, 3], jac[i, 4], jac[i, 5] = ay * uz - az * uy, az * ux - ax * uz, ax * uy - ay * ux
-    return length - legs[i, 11], ax, ay, az
+    return length - legs[i, LEG_L2], ax, ay, az
 
 
 @_kernel
@@ -270,8 +275,22 @@ def solve6(a, rhs, x, tiny):
 @_kernel
 def crank_tip(legs, i, st, ct):
     """C_i = A_i + l1 (sin(theta) u_i + cos(theta) e_z) [mm], from st, ct = sin, cos of theta."""
-    l1 = legs[i, 10]
-    return legs[i, 0] + l1 * st * legs[i, 6], legs[i, 1] + l1 * st * legs[i, 7], legs[i, 2] + l1 * (st * legs[i, 8] + ct)
+    l1 = legs[i, LEG_L1]
+    return (legs[i, LEG_AX] + l1 * st * legs[i, LEG_UX], legs[i, LEG_AY] + l1 * st * legs[i, LEG_UY],
+            legs[i, LEG_AZ] + l1 * (st * legs[i, LEG_UZ] + ct))
+
+
+@_kernel
+def crank_rod(legs, i, dx, dy, dz):
+    """(a, b, |k| / rho) of leg i with d = (dx, dy, dz): the crank-rod angle's one formula.
+
+    With psi = acos(k / rho) the angle between crank and rod seen from the
+    crank plane, ``min(psi, pi - psi) = acos(|k| / rho)``: zero where crank and
+    rod are aligned. ``|k| / rho > 1`` where the leg does not close.
+    """
+    k = closure_k(dx * dx + dy * dy + dz * dz, legs[i, LEG_L1], legs[i, LEG_L2])
+    a = dx * legs[i, LEG_UX] + dy * legs[i, LEG_UY]
+    return a, dz, abs(k) / math.sqrt(a * a + dz * dz)
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -8,12 +8,16 @@ import numba
 import numpy as np
 
 from . import leg as _k
+from .leg import LEG_AZ, LEG_BX, LEG_BY, LEG_BZ, LEG_HI, LEG_L1, LEG_L2, LEG_LO, LEG_SIGMA, LEG_UX, LEG_UY
 
-# Per-column, per-leg constants (a row of `lc`): dx, dy, dx^2 + dy^2, a = d . u,
-# the rotated joint's z (m6 bx + m7 by + m8 bz), A_z, sigma, l1, l2, theta_lo,
-# theta_hi, ez (b = z + ez), u_x, u_y, sin and cos of theta_lo and theta_hi, and
-# 1.0 where the drive range is exactly [-pi/2, pi/2]. Only columns 2-10 and 18
-# enter the status.
+# Columns of a leg's row of `lc`, the per-column, per-leg constants. Set per column
+# (column_constants): d's x and y, dx^2 + dy^2 and a = d . u. Set once (leg_constants):
+# the rotated platform joint's z (m6 bx + m7 by + m8 bz), A_z, sigma, l1, l2, the drive
+# range, ez (b = d_z = z + ez), u_x, u_y, sin and cos of both drive limits, and 1.0
+# where the drive range is exactly [-pi/2, pi/2]. Only HXY, A, MBZ .. HI and HALF_PI_RANGE
+# enter the status; the others only the breakpoints.
+(LC_DX, LC_DY, LC_HXY, LC_A, LC_MBZ, LC_AZ, LC_SIGMA, LC_L1, LC_L2, LC_LO, LC_HI, LC_EZ,
+ LC_UX, LC_UY, LC_SIN_LO, LC_COS_LO, LC_SIN_HI, LC_COS_HI, LC_HALF_PI_RANGE) = range(19)
 NC = 19
 
 
@@ -32,23 +36,24 @@ def rotation9(kind, o):
 def leg_constants(m, legs, lc):
     """The columns of lc that do not depend on the column."""
     for i in range(6):
-        bx, by, bz = legs[i, 3], legs[i, 4], legs[i, 5]
+        bx, by, bz = legs[i, LEG_BX], legs[i, LEG_BY], legs[i, LEG_BZ]
         mbz = m[6] * bx + m[7] * by + m[8] * bz
-        lc[i, 4] = mbz
-        lc[i, 5] = legs[i, 2]
-        lc[i, 6] = legs[i, 9]
-        lc[i, 7] = legs[i, 10]
-        lc[i, 8] = legs[i, 11]
-        lc[i, 9] = legs[i, 12]
-        lc[i, 10] = legs[i, 13]
-        lc[i, 11] = mbz - legs[i, 2]
-        lc[i, 12] = legs[i, 6]
-        lc[i, 13] = legs[i, 7]
-        lc[i, 14] = math.sin(legs[i, 12])
-        lc[i, 15] = math.cos(legs[i, 12])
-        lc[i, 16] = math.sin(legs[i, 13])
-        lc[i, 17] = math.cos(legs[i, 13])
-        lc[i, 18] = 1.0 if legs[i, 12] == -HALF_PI and legs[i, 13] == HALF_PI else 0.0
+        lo, hi = legs[i, LEG_LO], legs[i, LEG_HI]
+        lc[i, LC_MBZ] = mbz
+        lc[i, LC_AZ] = legs[i, LEG_AZ]
+        lc[i, LC_SIGMA] = legs[i, LEG_SIGMA]
+        lc[i, LC_L1] = legs[i, LEG_L1]
+        lc[i, LC_L2] = legs[i, LEG_L2]
+        lc[i, LC_LO] = lo
+        lc[i, LC_HI] = hi
+        lc[i, LC_EZ] = mbz - legs[i, LEG_AZ]
+        lc[i, LC_UX] = legs[i, LEG_UX]
+        lc[i, LC_UY] = legs[i, LEG_UY]
+        lc[i, LC_SIN_LO] = math.sin(lo)
+        lc[i, LC_COS_LO] = math.cos(lo)
+        lc[i, LC_SIN_HI] = math.sin(hi)
+        lc[i, LC_COS_HI] = math.cos(hi)
+        lc[i, LC_HALF_PI_RANGE] = 1.0 if lo == -HALF_PI and hi == HALF_PI else 0.0
 
 
 @numba.njit(cache=True)
@@ -57,28 +62,28 @@ def column_constants(m, legs, px, py, lc):
     for i in range(6):
         # the kernel's d = R B~ + O - A (its z at pz = 0 is not used: see leg_status)
         dx, dy, _ = _k.leg_vector(m, legs, i, px, py, 0.0)
-        lc[i, 0] = dx
-        lc[i, 1] = dy
-        lc[i, 2] = dx * dx + dy * dy
-        lc[i, 3] = dx * legs[i, 6] + dy * legs[i, 7]
+        lc[i, LC_DX] = dx
+        lc[i, LC_DY] = dy
+        lc[i, LC_HXY] = dx * dx + dy * dy
+        lc[i, LC_A] = dx * legs[i, LEG_UX] + dy * legs[i, LEG_UY]
 
 
 @numba.njit(cache=True)
 def leg_status(lc, i, pz):
     """LegStatus code of leg i at height pz: bit for bit the IK kernel's."""
-    dz = lc[i, 4] + pz - lc[i, 5]
-    dd = lc[i, 2] + dz * dz  # the kernel's dx*dx + dy*dy + dz*dz, same order
+    dz = lc[i, LC_MBZ] + pz - lc[i, LC_AZ]
+    dd = lc[i, LC_HXY] + dz * dz  # the kernel's dx*dx + dy*dy + dz*dz, same order
     # Not _kernels.leg_ik: dx, dy and the column sums are cached per column, and
     # the atan2 below is skipped where the comparison is already known (speed).
-    k = _k.closure_k(dd, lc[i, 7], lc[i, 8])
-    a = lc[i, 3]
+    k = _k.closure_k(dd, lc[i, LC_L1], lc[i, LC_L2])
+    a = lc[i, LC_A]
     b = dz
     rho2 = a * a + b * b
     q2 = rho2 - k * k
     if q2 < 0.0:
         return _k.open_status(k)
-    y, x = _k.branch_yx(a, b, k, lc[i, 6], math.sqrt(q2))
-    if lc[i, 18] != 0.0:
+    y, x = _k.branch_yx(a, b, k, lc[i, LC_SIGMA], math.sqrt(q2))
+    if lc[i, LC_HALF_PI_RANGE] != 0.0:
         # drive range exactly [-pi/2, pi/2] (as floats): where x is clearly nonzero the
         # kernel's t = atan2(y, x) is at least 1e-9 rad inside or outside it, so its
         # comparisons are known without computing t; near x = 0, compute it
@@ -86,7 +91,7 @@ def leg_status(lc, i, pz):
             return _k.OK
         if x < -1e-9 * abs(y) and y != 0.0:
             return _k.ABOVE_LIMIT if y > 0.0 else _k.BELOW_LIMIT
-    return _k.limit_status(math.atan2(y, x), lc[i, 9], lc[i, 10])
+    return _k.limit_status(math.atan2(y, x), lc[i, LC_LO], lc[i, LC_HI])
 
 
 @numba.njit(cache=True)
@@ -111,8 +116,9 @@ def add(bp, n, z, lo, hi):
 def breakpoints(lc, i, zlo, zhi, tau, bp):
     """Heights in [zlo, zhi] where leg i's status can change, sorted into bp; returns their count."""
     n = 0
-    dx, dy, hxy, a = lc[i, 0], lc[i, 1], lc[i, 2], lc[i, 3]
-    sigma, l1, l2, ez, ux, uy = lc[i, 6], lc[i, 7], lc[i, 8], lc[i, 11], lc[i, 12], lc[i, 13]
+    dx, dy, hxy, a = lc[i, LC_DX], lc[i, LC_DY], lc[i, LC_HXY], lc[i, LC_A]
+    sigma, l1, l2, ez = lc[i, LC_SIGMA], lc[i, LC_L1], lc[i, LC_L2], lc[i, LC_EZ]
+    ux, uy = lc[i, LC_UX], lc[i, LC_UY]
     # C1: rho^2 - k^2 = a^2 + W - (W + s)^2 / L with W = b^2, L = 4 l1^2, s = dx^2 + dy^2 + l1^2 - l2^2
     big = 4.0 * l1 * l1
     s = hxy + l1 * l1 - l2 * l2
@@ -138,7 +144,7 @@ def breakpoints(lc, i, zlo, zhi, tau, bp):
     # where |B - C(phi)| = l2, a quadratic in b with its vertex at b = l1 cos(phi).
     # (theta's wrap at +-pi changes feasibility only when a limit is +-pi: that sphere.)
     for j in range(2):
-        sp, cp = lc[i, 14 + 2 * j], lc[i, 15 + 2 * j]
+        sp, cp = lc[i, LC_SIN_LO + 2 * j], lc[i, LC_COS_LO + 2 * j]
         ex = dx - l1 * sp * ux
         ey = dy - l1 * sp * uy
         e2 = l2 * l2 - ex * ex - ey * ey
@@ -447,6 +453,31 @@ def zone_sweep(xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, l
         stats[ix, 1] = 0
         stats[ix, 2] = holes
         stats[ix, 3] = bisections
+
+
+def column_table(m, legs, px, py):
+    """The per-leg constants ``lc`` (6, NC) of the column (px, py) [mm] at the rotation m (9,)."""
+    lc = np.empty((6, NC))
+    leg_constants(m, legs, lc)
+    column_constants(m, legs, px, py, lc)
+    return lc
+
+
+def classify_one(lc, zs, step, guard, tau):
+    """One column through :func:`classify_column`: (feasible mask (nz,), runs evaluated point by point).
+
+    The single-column entry point (zone_fast runs classify_column over many):
+    lets a test give it a table whose breakpoints are off on purpose.
+    """
+    nz = zs.shape[0]
+    cs, ce, ns, ne = (np.empty(nz + 1, dtype=np.int64) for _ in range(4))
+    counts = np.zeros(2, dtype=np.int64)
+    nc = classify_column(lc, zs, step, guard, tau, np.arange(6), np.zeros(6, dtype=np.bool_), np.empty((6, 16)),
+                         np.zeros(6, dtype=np.int64), cs, ce, ns, ne, np.empty((40, 3), dtype=np.int64), counts)
+    feasible = np.zeros(nz, dtype=np.bool_)
+    for c in range(nc):
+        feasible[cs[c]:ce[c] + 1] = True
+    return feasible, int(counts[1])
 
 
 def num_threads() -> int:
