@@ -14,14 +14,14 @@ import numpy as np
 from rss_plan import ik
 from rss_plan.plots.workspace import workspace_figures
 from rss_plan.problem import load_problem
-from rss_plan.workspace import Binding, workspace, workspace_from_problem
+from rss_plan.workspace import Binding, operating_zone, operating_zone_from_problem
 
 PROBLEM = Path(__file__).resolve().parent.parent / "problems" / "paper_workspace.toml"
 
 
 def main(out_dir: str | Path = "workspace_figures") -> None:
     problem = load_problem(PROBLEM)
-    zone = workspace_from_problem(problem)
+    zone = operating_zone_from_problem(problem)
     nx, ny, nz = zone.shape
     print(f"grid {nx} x {ny} x {nz} = {zone.total_points:,} points, step {zone.step} mm, computed in {zone.seconds:.2f} s")
     print(f"feasible: {zone.count:,} points = {100 * zone.fraction:.2f} % of the grid, volume {zone.volume / 1e3:,.1f} cm^3")
@@ -45,7 +45,7 @@ def main(out_dir: str | Path = "workspace_figures") -> None:
     print(f"2000 random grid points: mask agrees with ik point for point: {agree}")
 
     # the same grid with the platform tilted by 5 degrees of roll
-    tilted = workspace(problem.platform, step=1.0, orientation=np.radians([5.0, 0.0, 0.0]))
+    tilted = operating_zone(problem.platform, step=1.0, orientation=np.radians([5.0, 0.0, 0.0]))
     print(f"tilted 5 deg in roll (step 1 mm): {100 * tilted.fraction:.2f} % of the grid, volume {tilted.volume / 1e3:,.1f} cm^3")
 
     for path in workspace_figures(zone, out_dir):

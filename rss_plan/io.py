@@ -247,3 +247,105 @@ def read_waypoints_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     if len(data) < 2:
         raise ProblemFileError(f"{path}: a waypoint path needs at least 2 waypoints, got {len(data)}")
     return data[:, :3].copy(), data[:, 3:].copy()
+
+
+# ---------------------------------------------------------------------------
+# operating-zone files (NPZ with named arrays)
+# ---------------------------------------------------------------------------
+#: The arrays of a zone file, as the :class:`rss_plan.workspace.ZoneResult` attributes of these names.
+ZONE_ARRAYS: tuple[str, ...] = ("x", "y", "z", "rotation", "mask", "z_min_grid", "z_max_grid", "z_min", "z_max",
+                                "lower_leg", "upper_leg", "lower_binding", "upper_binding")
+
+__all__ += ["ZONE_ARRAYS", "write_zone_npz", "read_zone_npz"]
+
+
+def write_zone_npz(path: str | Path, zone) -> Path:
+    """Write an operating zone as ``.npz`` with named arrays.
+
+    Arrays: ``x, y, z, rotation, mask, z_min_grid, z_max_grid, z_min, z_max,
+    lower_leg, upper_leg, lower_binding, upper_binding`` as the attributes of
+    :class:`rss_plan.workspace.ZoneResult`, plus ``orientation_rpy`` [rad],
+    ``step`` [mm], ``count``, ``volume_mm3``, ``seconds``, ``method``,
+    ``refined``, ``evaluations``, ``fallback_runs``, ``multi_interval_columns``,
+    ``bisections`` and ``platform_name``.
+
+    Parameters
+    ----------
+    path : str or Path
+        Target file (``.npz`` is added when missing); its folder is created.
+    zone : ZoneResult
+        From :func:`rss_plan.workspace.operating_zone`.
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from rss_plan import Platform
+    >>> from rss_plan.workspace import operating_zone
+    >>> zone = operating_zone(Platform.paper(), x=(0, 0), y=(0, 0), z=(250, 251), step=1.0)
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     read_zone_npz(write_zone_npz(Path(folder) / "zone", zone)).count
+    2
+    """
+    path = Path(path)
+    if path.suffix != ".npz":
+        path = path.with_name(path.name + ".npz")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(
+        path,
+        **{name: getattr(zone, name) for name in ZONE_ARRAYS},
+        orientation_rpy=zone.orientation,
+        step=np.float64(zone.step),
+        count=np.int64(zone.count),
+        volume_mm3=np.float64(zone.volume),
+        seconds=np.float64(zone.seconds),
+        method=np.str_(zone.method),
+        refined=np.bool_(zone.refined),
+        evaluations=np.int64(zone.evaluations),
+        fallback_runs=np.int64(zone.fallback_runs),
+        multi_interval_columns=np.int64(zone.multi_interval_columns),
+        bisections=np.int64(zone.bisections),
+        platform_name=np.str_(zone.platform_name),
+    )
+    return path
+
+
+def read_zone_npz(path: str | Path):
+    """Read an operating zone written by :func:`write_zone_npz`.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    ZoneResult
+
+    Raises
+    ------
+    ValueError
+        A file without the arrays :func:`write_zone_npz` writes.
+    """
+    from .workspace import ZoneResult  # here, not at the top: this module stays below the pipeline
+
+    with np.load(path, allow_pickle=False) as data:
+        missing = [n for n in (*ZONE_ARRAYS, "step", "count") if n not in data]
+        if missing:
+            raise ValueError(f"{path}: not a workspace result, missing arrays {missing}")
+        return ZoneResult(
+            **{name: data[name] for name in ZONE_ARRAYS},
+            step=float(data["step"]),
+            count=int(data["count"]),
+            seconds=float(data["seconds"]),
+            method=str(data["method"]),
+            refined=bool(data["refined"]),
+            evaluations=int(data["evaluations"]),
+            fallback_runs=int(data["fallback_runs"]),
+            multi_interval_columns=int(data["multi_interval_columns"]),
+            bisections=int(data["bisections"]),
+            platform_name=str(data["platform_name"]),
+        )

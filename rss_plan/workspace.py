@@ -49,21 +49,21 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ._kernels import zone as _kz
+from ._validation import readonly
 from .geometry import Platform
 from .poses import pose_batch
 
 __all__ = [
     "Binding",
-    "WorkspaceStatus",
-    "WorkspaceResult",
-    "workspace",
-    "workspace_from_problem",
+    "ZoneStatus",
+    "ZoneResult",
+    "operating_zone",
+    "operating_zone_from_problem",
     "grid_axis",
 ]
 
@@ -103,7 +103,7 @@ _BINDING_REASONS = {
 }
 
 
-class WorkspaceStatus(enum.Enum):
+class ZoneStatus(enum.Enum):
     """Whether the grid holds any feasible point."""
 
     FOUND = "found"
@@ -111,21 +111,10 @@ class WorkspaceStatus(enum.Enum):
 
 
 # ---------------------------------------------------------------------------
-# kernels: the arithmetic of kinematics._ik_loop (the _kernels pieces), one leg at a time
-# ---------------------------------------------------------------------------
-
-
-# ---------------------------------------------------------------------------
 # the result
 # ---------------------------------------------------------------------------
-def _readonly(arr: np.ndarray) -> np.ndarray:
-    arr = np.ascontiguousarray(arr)
-    arr.setflags(write=False)
-    return arr
-
-
 @dataclass(frozen=True, eq=False)
-class WorkspaceResult:
+class ZoneResult:
     """The operating area zone on a grid, with its bound surfaces.
 
     Attributes
@@ -204,7 +193,7 @@ class WorkspaceResult:
     def __post_init__(self) -> None:
         for name in ("x", "y", "z", "rotation", "mask", "z_min_grid", "z_max_grid", "z_min", "z_max",
                      "lower_leg", "upper_leg", "lower_binding", "upper_binding"):
-            object.__setattr__(self, name, _readonly(getattr(self, name)))
+            object.__setattr__(self, name, readonly(getattr(self, name), None, copy=False))
 
     @property
     def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -232,9 +221,9 @@ class WorkspaceResult:
         return self.count * self.step**3
 
     @property
-    def status(self) -> WorkspaceStatus:
+    def status(self) -> ZoneStatus:
         """FOUND when any grid point is feasible."""
-        return WorkspaceStatus.FOUND if self.count else WorkspaceStatus.EMPTY
+        return ZoneStatus.FOUND if self.count else ZoneStatus.EMPTY
 
     @property
     def message(self) -> str:
@@ -308,78 +297,6 @@ class WorkspaceResult:
             "binding_columns": self.binding_counts() if self.refined else None,
             "seconds": self.seconds,
         }
-
-    _ARRAYS = ("x", "y", "z", "rotation", "mask", "z_min_grid", "z_max_grid", "z_min", "z_max",
-               "lower_leg", "upper_leg", "lower_binding", "upper_binding")
-
-    def save(self, path: str | Path) -> Path:
-        """Write the result as ``.npz`` with named arrays.
-
-        Arrays: ``x, y, z, rotation, mask, z_min_grid, z_max_grid, z_min, z_max,
-        lower_leg, upper_leg, lower_binding, upper_binding`` as above, plus
-        ``orientation_rpy`` [rad], ``step`` [mm], ``count``, ``volume_mm3``,
-        ``seconds``, ``method``, ``refined``.
-
-        Parameters
-        ----------
-        path : str or Path
-            Target file (``.npz`` is added by numpy when missing).
-
-        Returns
-        -------
-        Path
-            The file written.
-        """
-        path = Path(path)
-        if path.suffix != ".npz":
-            path = path.with_name(path.name + ".npz")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        arrays = {name: getattr(self, name) for name in self._ARRAYS}
-        np.savez_compressed(
-            path,
-            **arrays,
-            orientation_rpy=self.orientation,
-            step=np.float64(self.step),
-            count=np.int64(self.count),
-            volume_mm3=np.float64(self.volume),
-            seconds=np.float64(self.seconds),
-            method=np.str_(self.method),
-            refined=np.bool_(self.refined),
-            evaluations=np.int64(self.evaluations),
-            fallback_runs=np.int64(self.fallback_runs),
-            multi_interval_columns=np.int64(self.multi_interval_columns),
-            bisections=np.int64(self.bisections),
-            platform_name=np.str_(self.platform_name),
-        )
-        return path
-
-    @classmethod
-    def load(cls, path: str | Path) -> WorkspaceResult:
-        """Read a result written by :meth:`save`.
-
-        Raises
-        ------
-        ValueError
-            A file without the arrays :meth:`save` writes.
-        """
-        with np.load(path, allow_pickle=False) as data:
-            missing = [n for n in (*cls._ARRAYS, "step", "count") if n not in data]
-            if missing:
-                raise ValueError(f"{path}: not a workspace result, missing arrays {missing}")
-            arrays = {name: data[name] for name in cls._ARRAYS}
-            return cls(
-                **arrays,
-                step=float(data["step"]),
-                count=int(data["count"]),
-                seconds=float(data["seconds"]),
-                method=str(data["method"]),
-                refined=bool(data["refined"]),
-                evaluations=int(data["evaluations"]),
-                fallback_runs=int(data["fallback_runs"]),
-                multi_interval_columns=int(data["multi_interval_columns"]),
-                bisections=int(data["bisections"]),
-                platform_name=str(data["platform_name"]),
-            )
 
 
 # ---------------------------------------------------------------------------
@@ -457,7 +374,7 @@ def _characteristic_length(platform: Platform) -> float:
     ))
 
 
-def workspace(
+def operating_zone(
     platform: Platform,
     x=(-130.0, 130.0),
     y=(-130.0, 130.0),
@@ -468,7 +385,7 @@ def workspace(
     *,
     method: str = "fast",
     refine: bool = True,
-) -> WorkspaceResult:
+) -> ZoneResult:
     """The operating area zone on a grid (paper section III.B), exactly as :func:`ik` classifies it.
 
     Parameters
@@ -494,7 +411,7 @@ def workspace(
 
     Returns
     -------
-    WorkspaceResult
+    ZoneResult
 
     Raises
     ------
@@ -507,7 +424,7 @@ def workspace(
 
     Examples
     --------
-    >>> r = workspace(Platform.paper(), x=(-10, 10), y=(-10, 10), z=(240, 260), step=5.0)
+    >>> r = operating_zone(Platform.paper(), x=(-10, 10), y=(-10, 10), z=(240, 260), step=5.0)
     >>> r.shape, r.count, r.volume
     ((5, 5, 5), 125, 15625.0)
     """
@@ -553,7 +470,7 @@ def workspace(
     z_max_grid = np.where(empty, np.nan, zs[np.maximum(highest, 0)])
     seconds = time.perf_counter() - t0
     totals = stats.sum(axis=0)
-    result = WorkspaceResult(
+    result = ZoneResult(
         x=xs, y=ys, z=zs, step=step, rotation=m.reshape(3, 3), mask=mask, count=count,
         z_min_grid=z_min_grid, z_max_grid=z_max_grid, z_min=zr[:, :, 0], z_max=zr[:, :, 1],
         lower_leg=bind[:, :, 0], lower_binding=bind[:, :, 1], upper_leg=bind[:, :, 2], upper_binding=bind[:, :, 3],
@@ -564,7 +481,7 @@ def workspace(
     return result
 
 
-def workspace_from_problem(problem, *, progress: bool = False, method: str = "fast", refine: bool = True) -> WorkspaceResult:
+def operating_zone_from_problem(problem, *, progress: bool = False, method: str = "fast", refine: bool = True) -> ZoneResult:
     """The zone of a problem file's ``[workspace]`` grid, for its platform and drive range.
 
     Parameters
@@ -572,19 +489,19 @@ def workspace_from_problem(problem, *, progress: bool = False, method: str = "fa
     problem : Problem
         From :func:`rss_plan.problem.load_problem`.
     progress, method, refine
-        As for :func:`workspace`.
+        As for :func:`operating_zone`.
 
     Returns
     -------
-    WorkspaceResult
+    ZoneResult
 
     Examples
     --------
     >>> from rss_plan.problem import problem_from_dict
     >>> p = problem_from_dict({"workspace": {"x": [0, 0], "y": [0, 0], "z": [250, 251], "step": 1.0}})
-    >>> workspace_from_problem(p).count
+    >>> operating_zone_from_problem(p).count
     2
     """
     spec = problem.workspace
-    return workspace(problem.platform, spec.x, spec.y, spec.z, spec.step, np.asarray(spec.orientation),
+    return operating_zone(problem.platform, spec.x, spec.y, spec.z, spec.step, np.asarray(spec.orientation),
                      progress, method=method, refine=refine)

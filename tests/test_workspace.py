@@ -11,19 +11,16 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from rss_plan import LegStatus, Platform, ik
-from rss_plan._kernels.zone import classify_column as _classify_column
-from rss_plan._kernels.zone import column_constants as _column_constants
-from rss_plan._kernels.zone import leg_constants as _leg_constants
+from rss_plan._kernels import zone as _kz
 from rss_plan.cli import main as cli_main
+from rss_plan.io import read_zone_npz, write_zone_npz
 from rss_plan.problem import load_problem, problem_from_dict
 from rss_plan.workspace import (
-    MAX_POINTS,
     Binding,
-    WorkspaceResult,
-    WorkspaceStatus,
+    ZoneStatus,
     grid_axis,
-    workspace,
-    workspace_from_problem,
+    operating_zone,
+    operating_zone_from_problem,
 )
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -51,7 +48,7 @@ def paper():
 
 @pytest.fixture(scope="module")
 def paper_zone(paper):
-    return workspace(paper)
+    return operating_zone(paper)
 
 
 # ---------------------------------------------------------------------------
@@ -65,7 +62,7 @@ def test_paper_grid_shape_count_and_volume(paper_zone):
     assert paper_zone.count == PAPER_FEASIBLE == int(paper_zone.mask.sum())
     assert round(100 * paper_zone.fraction, 1) == 25.4
     assert paper_zone.volume == pytest.approx(PAPER_FEASIBLE * 0.125)
-    assert paper_zone.status is WorkspaceStatus.FOUND
+    assert paper_zone.status is ZoneStatus.FOUND
     assert paper_zone.fallback_runs == 0 and paper_zone.multi_interval_columns == 0
 
 
@@ -94,7 +91,7 @@ def test_paper_grid_boundary_points_match_ik(paper, paper_zone):
 
 @pytest.mark.parametrize("method", ["fast", "sweep"])
 def test_coarse_paper_grid_matches_ik(paper, method):
-    r = workspace(paper, **PAPER, step=2.0, method=method)
+    r = operating_zone(paper, **PAPER, step=2.0, method=method)
     np.testing.assert_array_equal(r.mask, ik_mask(paper, r))
 
 
@@ -109,7 +106,7 @@ ORIENTATIONS = {
 @pytest.mark.parametrize("name", list(ORIENTATIONS))
 def test_fixed_orientations_match_ik(paper, name):
     orientation = ORIENTATIONS[name]
-    r = workspace(paper, **PAPER, step=1.7, orientation=orientation)  # 1.7: axes not exact in binary
+    r = operating_zone(paper, **PAPER, step=1.7, orientation=orientation)  # 1.7: axes not exact in binary
     expected = ik_mask(paper, r, orientation)
     assert expected.any() and not expected.all()
     np.testing.assert_array_equal(r.mask, expected)
@@ -122,8 +119,8 @@ def test_fixed_orientations_match_ik(paper, name):
 def test_random_orientations_match_ik_and_sweep(paper):
     rng = np.random.default_rng(11)
     for rpy in rng.uniform(-0.15, 0.15, (4, 3)):
-        fast = workspace(paper, x=(-100, 100), y=(-90, 110), z=(205, 295), step=2.5, orientation=rpy)
-        sweep = workspace(paper, x=(-100, 100), y=(-90, 110), z=(205, 295), step=2.5, orientation=rpy, method="sweep")
+        fast = operating_zone(paper, x=(-100, 100), y=(-90, 110), z=(205, 295), step=2.5, orientation=rpy)
+        sweep = operating_zone(paper, x=(-100, 100), y=(-90, 110), z=(205, 295), step=2.5, orientation=rpy, method="sweep")
         np.testing.assert_array_equal(fast.mask, ik_mask(paper, fast, rpy))
         np.testing.assert_array_equal(fast.mask, sweep.mask)
         np.testing.assert_array_equal(fast.z_max, sweep.z_max)
@@ -142,7 +139,7 @@ def test_random_orientations_match_ik_and_sweep(paper):
     ids=["limits_pi", "limits_asym", "limits_thin", "branch_minus", "branch_mixed", "other_geometry"],
 )
 def test_other_platforms_match_ik(platform):
-    r = workspace(platform, x=(-140, 140), y=(-140, 140), z=(150, 320), step=3.0)
+    r = operating_zone(platform, x=(-140, 140), y=(-140, 140), z=(150, 320), step=3.0)
     np.testing.assert_array_equal(r.mask, ik_mask(platform, r))
 
 
@@ -160,7 +157,7 @@ def test_random_platforms_grids_and_orientations_match_ik():
             continue
         zc = float(platform.base_joints[0, 2]) + rng.uniform(50, 300)
         orientation = rng.uniform(-0.3, 0.3, 3) if rng.random() < 0.6 else None
-        r = workspace(platform, (rng.uniform(-150, 0), rng.uniform(0, 150)), (rng.uniform(-150, 0), rng.uniform(0, 150)),
+        r = operating_zone(platform, (rng.uniform(-150, 0), rng.uniform(0, 150)), (rng.uniform(-150, 0), rng.uniform(0, 150)),
                       (zc - rng.uniform(0, 150), zc + rng.uniform(0, 150)), rng.uniform(1.5, 6.0), orientation)
         np.testing.assert_array_equal(r.mask, ik_mask(platform, r, orientation))
         checked += 1
@@ -170,61 +167,58 @@ def test_random_platforms_grids_and_orientations_match_ik():
 
 def test_columns_with_several_intervals_match_ik(paper):
     # a tall z range crosses the zone twice in some columns: the structure is not one interval there
-    r = workspace(paper, x=(-130, 130), y=(-130, 130), z=(-50, 400), step=2.5)
+    r = operating_zone(paper, x=(-130, 130), y=(-130, 130), z=(-50, 400), step=2.5)
     assert r.multi_interval_columns > 0
     np.testing.assert_array_equal(r.mask, ik_mask(paper, r))
 
 
+def test_centre_column_matches_ik_without_fallback(paper):
+    """The column over the centre, alone and on a fine grid: the breakpoints hold, no run falls back."""
+    for method in ("fast", "sweep"):
+        r = operating_zone(paper, x=(0, 0), y=(0, 0), z=(210, 290), step=0.05, method=method)
+        expected = ik_mask(paper, r)
+        assert expected.any() and not expected.all()
+        np.testing.assert_array_equal(r.mask, expected)
+        assert r.fallback_runs == 0 and r.multi_interval_columns == 0
+
+
 def test_run_whose_ends_disagree_is_evaluated_point_by_point(paper):
-    """The structure check: a run spanning a transition is not filled from its ends."""
+    """The structure check: a run spanning a transition is not filled from its ends.
+
+    Breakpoints computed for a column 1e6 mm off (its ez shifted: ez enters
+    only the breakpoints, not the status) hide the column's transitions inside
+    runs; the runs' ends disagree and are evaluated point by point, exactly.
+    """
     zs = grid_axis(210.0, 290.0, 0.5)
-    lc = np.empty((6, 19))
-    _leg_constants(np.eye(3).ravel(), paper.legs, lc)
-    _column_constants(np.eye(3).ravel(), paper.legs, 0.0, 0.0, lc)
-    args = dict(order=np.arange(6), cut=np.zeros(6, dtype=bool), bps=np.empty((6, 16)), nbs=np.zeros(6, dtype=np.int64),
-                cs=np.empty(200, dtype=np.int64), ce=np.empty(200, dtype=np.int64), ns=np.empty(200, dtype=np.int64),
-                ne=np.empty(200, dtype=np.int64), pieces=np.empty((40, 3), dtype=np.int64))
-    counts = np.zeros(2, dtype=np.int64)
-    # with the breakpoints (a guard of 1e-9 mm, no vertices) the runs' ends agree: no fallback
-    nc = _classify_column(lc, zs, 0.5, 1e-9, 0.0, args["order"], args["cut"], args["bps"], args["nbs"], args["cs"],
-                          args["ce"], args["ns"], args["ne"], args["pieces"], counts)
-    assert nc == 1 and counts[1] == 0
     expected = ik(paper, np.stack([np.zeros_like(zs), np.zeros_like(zs), zs], axis=-1)).feasible
-    got = np.zeros(len(zs), dtype=bool)
-    got[args["cs"][0]:args["ce"][0] + 1] = True
-    np.testing.assert_array_equal(got, expected)
-    # now hide the breakpoints (a guard far off the column): the top transition lies inside one
-    # run, the run's ends disagree, and the run is evaluated point by point, still exactly
-    counts[:] = 0
-    lc_bad = lc.copy()
-    lc_bad[:, 11] += 1e6  # ez enters only the breakpoints, not the status
-    nc = _classify_column(lc_bad, zs, 0.5, 1e-9, 0.0, np.arange(6), args["cut"], args["bps"], args["nbs"], args["cs"],
-                          args["ce"], args["ns"], args["ne"], args["pieces"], counts)
-    assert counts[1] >= 1
-    got[:] = False
-    for c in range(nc):
-        got[args["cs"][c]:args["ce"][c] + 1] = True
-    np.testing.assert_array_equal(got, expected)
+    table = _kz.column_table(np.eye(3).ravel(), paper.legs, 0.0, 0.0)
+    feasible, fallback_runs = _kz.classify_one(table, zs, 0.5, 1e-9, 0.0)
+    np.testing.assert_array_equal(feasible, expected)
+    assert fallback_runs == 0
+    table[:, _kz.LC_EZ] += 1e6
+    feasible, fallback_runs = _kz.classify_one(table, zs, 0.5, 1e-9, 0.0)
+    assert fallback_runs >= 1
+    np.testing.assert_array_equal(feasible, expected)
 
 
 def test_points_within_1e_10_mm_of_the_zone_boundary_match_ik(paper):
     """Right at C1 and C2 boundaries (theta = -pi/2 within ~1e-12 rad), point for point."""
-    coarse = workspace(paper, **PAPER, step=8.0)
+    coarse = operating_zone(paper, **PAPER, step=8.0)
     found = np.isfinite(coarse.z_max_grid)
     for binding, bound in ((coarse.lower_binding, coarse.z_min), (coarse.upper_binding, coarse.z_max)):
         for code in (Binding.BELOW_LIMIT, Binding.ROD_TOO_SHORT):
             i, j = np.argwhere(found & (binding == code))[::7][:4].T
             for x, y, zb in zip(coarse.x[i], coarse.y[j], bound[i, j], strict=True):
                 for method in ("fast", "sweep"):
-                    r = workspace(paper, x=(x, x), y=(y, y), z=(zb - 2e-10, zb + 2e-10), step=2e-12, method=method)
+                    r = operating_zone(paper, x=(x, x), y=(y, y), z=(zb - 2e-10, zb + 2e-10), step=2e-12, method=method)
                     expected = ik_mask(paper, r)
                     assert expected.any() and not expected.all()
                     np.testing.assert_array_equal(r.mask, expected)
 
 
 def test_progress_bar_chunks_give_the_same_result(paper, capsys):
-    plain = workspace(paper, **PAPER, step=2.0)
-    chunked = workspace(paper, **PAPER, step=2.0, progress=True)
+    plain = operating_zone(paper, **PAPER, step=2.0)
+    chunked = operating_zone(paper, **PAPER, step=2.0, progress=True)
     np.testing.assert_array_equal(chunked.mask, plain.mask)
     np.testing.assert_array_equal(chunked.z_max, plain.z_max)
     np.testing.assert_array_equal(chunked.lower_binding, plain.lower_binding)
@@ -246,7 +240,7 @@ def test_grid_bounds_are_the_extreme_feasible_heights(paper_zone):
 
 @pytest.mark.parametrize("orientation", [None, np.array([0.05, -0.03, 0.1])], ids=["zero", "tilted"])
 def test_refined_bounds_within_a_step_and_1e4_inside_outside(paper, orientation):
-    r = workspace(paper, **PAPER, step=2.0, orientation=orientation)
+    r = operating_zone(paper, **PAPER, step=2.0, orientation=orientation)
     found = np.isfinite(r.z_max_grid)
     assert np.array_equal(np.isfinite(r.z_max), found) and np.array_equal(np.isfinite(r.z_min), found)
     X, Y = np.meshgrid(r.x, r.y, indexing="ij")
@@ -294,7 +288,7 @@ def test_refined_bound_over_the_centre_is_the_ik_boundary(paper, paper_zone):
 
 
 def test_without_refinement_bounds_are_nan(paper):
-    r = workspace(paper, **PAPER, step=4.0, refine=False)
+    r = operating_zone(paper, **PAPER, step=4.0, refine=False)
     assert not r.refined and np.isnan(r.z_max).all() and np.isnan(r.z_min).all()
     assert np.isfinite(r.z_max_grid).any()
     assert np.all(r.upper_binding == Binding.NONE)
@@ -304,22 +298,22 @@ def test_without_refinement_bounds_are_nan(paper):
 # result object, files, problem
 # ---------------------------------------------------------------------------
 def test_result_arrays_are_read_only(paper):
-    r = workspace(paper, x=(-10, 10), y=(-10, 10), z=(240, 260), step=5.0)
+    r = operating_zone(paper, x=(-10, 10), y=(-10, 10), z=(240, 260), step=5.0)
     for name in ("mask", "x", "z_max", "upper_leg", "rotation"):
         with pytest.raises(ValueError, match="read-only"):
             getattr(r, name)[0] = 0
 
 
 def test_empty_zone_is_a_result(paper):
-    r = workspace(paper, x=(-10, 10), y=(-10, 10), z=(400, 420), step=5.0)
-    assert r.status is WorkspaceStatus.EMPTY and r.count == 0 and r.volume == 0.0
+    r = operating_zone(paper, x=(-10, 10), y=(-10, 10), z=(400, 420), step=5.0)
+    assert r.status is ZoneStatus.EMPTY and r.count == 0 and r.volume == 0.0
     assert np.isnan(r.z_max).all() and np.all(r.upper_binding == Binding.NONE)
     assert "no feasible point" in r.message
 
 
 def test_npz_round_trip_with_named_arrays(paper, tmp_path):
-    r = workspace(paper, **PAPER, step=4.0, orientation=[0.02, 0.0, 0.1])
-    path = r.save(tmp_path / "zone")
+    r = operating_zone(paper, **PAPER, step=4.0, orientation=[0.02, 0.0, 0.1])
+    path = write_zone_npz(tmp_path / "zone", r)
     assert path.suffix == ".npz"
     with np.load(path) as data:
         for name in ("x", "y", "z", "mask", "z_max", "z_min", "z_max_grid", "z_min_grid", "upper_leg",
@@ -327,7 +321,7 @@ def test_npz_round_trip_with_named_arrays(paper, tmp_path):
             assert name in data.files
         assert data["mask"].shape == r.shape and int(data["count"]) == r.count
         np.testing.assert_allclose(data["orientation_rpy"], [0.02, 0.0, 0.1])
-    back = WorkspaceResult.load(path)
+    back = read_zone_npz(path)
     np.testing.assert_array_equal(back.mask, r.mask)
     np.testing.assert_array_equal(back.z_max, r.z_max)
     assert back.volume == r.volume and back.method == r.method
@@ -336,7 +330,7 @@ def test_npz_round_trip_with_named_arrays(paper, tmp_path):
 def test_load_rejects_other_npz(tmp_path):
     np.savez(tmp_path / "other.npz", a=np.zeros(3))
     with pytest.raises(ValueError, match="not a workspace result"):
-        WorkspaceResult.load(tmp_path / "other.npz")
+        read_zone_npz(tmp_path / "other.npz")
 
 
 def test_paper_problem_file_is_the_paper_case(paper_zone):
@@ -345,7 +339,7 @@ def test_paper_problem_file_is_the_paper_case(paper_zone):
     assert (spec.x, spec.y, spec.z, spec.step) == ((-130.0, 130.0), (-130.0, 130.0), (210.0, 290.0), 0.5)
     np.testing.assert_array_equal(spec.orientation, 0.0)
     np.testing.assert_allclose(problem.platform.drive_limits, [[-math.pi / 2, math.pi / 2]] * 6)
-    r = workspace_from_problem(problem, refine=False)
+    r = operating_zone_from_problem(problem, refine=False)
     assert r.count == paper_zone.count
 
 
@@ -354,7 +348,7 @@ def test_problem_orientation_and_drive_range_are_used():
         "limits": {"theta_deg": [-60, 60]},
         "workspace": {"x": [-60, 60], "y": [-60, 60], "z": [210, 290], "step": 3.0, "orientation_deg": [3, -2, 10]},
     })
-    r = workspace_from_problem(problem)
+    r = operating_zone_from_problem(problem)
     rpy = np.radians([3, -2, 10])
     np.testing.assert_allclose(r.orientation, rpy, atol=1e-12)
     np.testing.assert_array_equal(r.mask, ik_mask(problem.platform, r, rpy))
@@ -388,16 +382,12 @@ def test_grid_axis_includes_both_ends():
 )
 def test_bad_input_is_rejected_with_a_message(paper, kwargs, match):
     with pytest.raises(ValueError, match=match):
-        workspace(paper, **kwargs)
+        operating_zone(paper, **kwargs)
 
 
 def test_not_a_platform_is_rejected():
     with pytest.raises(TypeError, match="expected a Platform, got dict"):
-        workspace({"R": 170})
-
-
-def test_max_points_is_large_enough_for_the_paper_grid():
-    assert MAX_POINTS > 43_702_001 * 10
+        operating_zone({"R": 170})
 
 
 # ---------------------------------------------------------------------------
@@ -415,7 +405,7 @@ def test_cli_json_out_and_plots(tmp_path, capsys):
     assert data["total_points"] == 66 * 66 * 21
     assert data["volume_mm3"] == data["feasible_points"] * 64.0
     assert captured.err == ""  # no progress bar with --json
-    assert out.exists() and WorkspaceResult.load(out).count == data["feasible_points"]
+    assert out.exists() and read_zone_npz(out).count == data["feasible_points"]
     names = sorted(Path(p).name for p in data["files"]["plots"])
     assert names == ["workspace_lower_bound.png", "workspace_slices.png", "workspace_upper_bound.png", "workspace_zone.png"]
     assert all(Path(p).stat().st_size > 10_000 for p in data["files"]["plots"])

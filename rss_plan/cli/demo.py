@@ -95,7 +95,7 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
 
     t0 = time.perf_counter()
     try:
-        from ..workspace import workspace_from_problem
+        from ..workspace import operating_zone_from_problem as workspace_from_problem
     except ImportError:  # the workspace module is optional here: draw the zone from IK on a 2 mm grid
         workspace_from_problem = None
     if workspace_from_problem is not None:

@@ -43,7 +43,7 @@ def register(sub) -> None:
 def zone_for_plot(problem, orientation, step: float = 2.0):
     """The operating area zone around a path, for figures: its bound surfaces z_min, z_max.
 
-    From :func:`rss_plan.workspace.workspace` on the problem's ``[workspace]``
+    From :func:`rss_plan.workspace.operating_zone` on the problem's ``[workspace]``
     ranges at ``step`` (coarser than the paper's 0.5 mm is plenty for a
     figure), or, where that module is missing, from :func:`rss_plan.ik` on a
     grid of the same ranges.
@@ -69,7 +69,7 @@ def zone_for_plot(problem, orientation, step: float = 2.0):
     """
     spec = problem.workspace
     try:
-        from ..workspace import workspace
+        from ..workspace import operating_zone as workspace
     except ImportError:
         workspace = None
     if workspace is not None:

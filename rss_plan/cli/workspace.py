@@ -9,8 +9,9 @@ import sys
 import numpy as np
 
 from ..geometry import Platform
+from ..io import write_zone_npz
 from ..problem import WorkspaceSpec, load_problem
-from ..workspace import Binding, WorkspaceStatus, workspace
+from ..workspace import Binding, ZoneStatus, operating_zone
 from ._common import dump_json
 
 __all__ = ["register", "ORDER"]
@@ -60,14 +61,14 @@ def _workspace(args) -> int:
     rpy = np.radians(args.orientation_deg) if args.orientation_deg is not None else np.asarray(spec.orientation)
     progress = (not args.json) if args.progress is None else args.progress
     try:
-        result = workspace(platform, spec.x, spec.y, spec.z, step, rpy, progress,
-                           method=args.method, refine=not args.no_refine)
+        result = operating_zone(platform, spec.x, spec.y, spec.z, step, rpy, progress,
+                                method=args.method, refine=not args.no_refine)
     except ValueError as exc:
         print(f"rss-plan workspace: error: {exc}", file=sys.stderr)
         return 2
     files = {}
     if args.out:
-        files["npz"] = str(result.save(args.out))
+        files["npz"] = str(write_zone_npz(args.out, result))
     if args.plots:
         from ..plots.workspace import workspace_figures
 
@@ -98,4 +99,4 @@ def _workspace(args) -> int:
               f"with more than one interval)")
         for name, value in files.items():
             print(f"wrote {name}: {value if isinstance(value, str) else ', '.join(value)}")
-    return 0 if result.status is WorkspaceStatus.FOUND else 1
+    return 0 if result.status is ZoneStatus.FOUND else 1

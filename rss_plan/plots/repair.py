@@ -13,7 +13,7 @@ __all__ = ["plot_repair_paths", "plot_repair_deviation", "plot_repair_angles", "
 
 def _zone(platform, positions: np.ndarray, orientation: np.ndarray, step: float):
     """The zone's bound surfaces around the paths, at their mean orientation."""
-    from ..workspace import workspace
+    from ..workspace import operating_zone as workspace
 
     step = max(step, float(np.ptp(positions, axis=0).max()) / 150.0)  # at most about 160 points per axis
     lo = np.floor(positions.min(axis=0) / step) * step - 4 * step

@@ -26,9 +26,9 @@ def plot_path_in_workspace(positions, zone=None, path: str | Path | None = None,
     ----------
     positions : array_like, shape (n, 3)
         Platform-centre positions along the path [mm].
-    zone : WorkspaceResult, optional
+    zone : ZoneResult, optional
         Anything with ``x`` (nx,), ``y`` (ny,) [mm] and ``z_min``, ``z_max``
-        (nx, ny) [mm, NaN outside] (:func:`rss_plan.workspace.workspace`):
+        (nx, ny) [mm, NaN outside] (:func:`rss_plan.workspace.operating_zone`):
         its lower and upper bound surfaces are drawn, see-through.
     path : str or Path, optional
         Where to save the PNG; the figure is returned open when None.
@@ -187,7 +187,7 @@ def trajectory_figures(result, platform, out_dir: str | Path, *, zone=None, name
         For the drive range.
     out_dir : str or Path
         Folder for ``NAME_path.png``, ``NAME_angles.png``, ``NAME_profiles.png``.
-    zone : WorkspaceResult, optional
+    zone : ZoneResult, optional
         Drawn around the path (see :func:`plot_path_in_workspace`).
     name : str
         File name prefix.

@@ -1,7 +1,7 @@
 """Figures of the operating area zone: the paper's Figs. 4-6 and a z-slice view.
 
 All lengths on the axes are millimetres. The figures take a
-:class:`rss_plan.workspace.WorkspaceResult`.
+:class:`rss_plan.workspace.ZoneResult`.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ def draw_workspace_bounds(ax, result, *, refined: bool = True, stride: int | Non
     ----------
     ax : mpl_toolkits.mplot3d.Axes3D
         Target axes (``fig.add_subplot(projection="3d")``).
-    result : WorkspaceResult
+    result : ZoneResult
     refined : bool
         Draw the refined bounds (when computed) instead of the grid bounds.
     stride : int, optional
@@ -66,8 +66,8 @@ def draw_workspace_bounds(ax, result, *, refined: bool = True, stride: int | Non
     Examples
     --------
     >>> from rss_plan import Platform
-    >>> from rss_plan.workspace import workspace
-    >>> r = workspace(Platform.paper(), x=(-20, 20), y=(-20, 20), z=(240, 260), step=5.0)
+    >>> from rss_plan.workspace import operating_zone
+    >>> r = operating_zone(Platform.paper(), x=(-20, 20), y=(-20, 20), z=(240, 260), step=5.0)
     >>> fig = plt.figure(); ax = fig.add_subplot(projection="3d")
     >>> len(draw_workspace_bounds(ax, r)); plt.close(fig)
     2
@@ -101,7 +101,7 @@ def zone_figure(result, path: str | Path, *, refined: bool = True) -> Path:
 
     Parameters
     ----------
-    result : WorkspaceResult
+    result : ZoneResult
     path : str or Path
         PNG to write.
     refined : bool
@@ -137,7 +137,7 @@ def bound_contour_figure(result, path: str | Path, which: str = "upper", *, refi
 
     Parameters
     ----------
-    result : WorkspaceResult
+    result : ZoneResult
     path : str or Path
         PNG to write.
     which : {"upper", "lower"}
@@ -184,7 +184,7 @@ def slice_figure(result, path: str | Path, heights=None) -> Path:
 
     Parameters
     ----------
-    result : WorkspaceResult
+    result : ZoneResult
     path : str or Path
         PNG to write.
     heights : sequence of float, optional
@@ -227,7 +227,7 @@ def workspace_figures(result, out_dir: str | Path) -> list[Path]:
 
     Parameters
     ----------
-    result : WorkspaceResult
+    result : ZoneResult
     out_dir : str or Path
         Folder for the PNGs (created).
 
