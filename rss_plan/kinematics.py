@@ -53,7 +53,7 @@ class LegStatus(enum.IntEnum):
     ROD_TOO_LONG = 2  # k < -rho: the platform joint is too near the drive
     BELOW_LIMIT = 3  # closes, but theta < lower drive limit (C2)
     ABOVE_LIMIT = 4  # closes, but theta > upper drive limit (C2)
-    NON_FINITE = 5  # NaN or inf in the pose, or a zero quaternion
+    NON_FINITE = 5  # NaN or inf in the pose, a zero quaternion, or a pose too far out to compute
 
     @property
     def reason(self) -> str:
@@ -67,7 +67,7 @@ _REASONS = {
     LegStatus.ROD_TOO_LONG: "rod too long to close (C1)",
     LegStatus.BELOW_LIMIT: "below the lower drive limit (C2)",
     LegStatus.ABOVE_LIMIT: "above the upper drive limit (C2)",
-    LegStatus.NON_FINITE: "non-finite or invalid pose",
+    LegStatus.NON_FINITE: "non-finite, invalid or out-of-range pose",
 }
 
 

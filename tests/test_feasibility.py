@@ -236,3 +236,20 @@ def test_paths_with_poses_and_with_evaluate_only_check_alike():
     for u, v in zip(a.violations, b.violations):
         assert (u.leg, u.condition, u.waypoints) == (v.leg, v.condition, v.waypoints)
         assert abs(u.s_start - v.s_start) < 1e-12 and abs(u.s_end - v.s_end) < 1e-12 and abs(u.worst - v.worst) < 1e-9
+
+
+def test_a_path_leaving_for_1e200_is_infeasible_c1():
+    """Poses whose |d|^2 overflows are NON_FINITE in ik: the check counts them as not closing."""
+    class Away:
+        s_start, s_end, waypoint_s = 0.0, 1.0, None
+
+        def evaluate(self, s):
+            s = np.atleast_1d(s)
+            pos = np.stack([1e200 * s, 0 * s, 250 + 0 * s], axis=1)
+            return SimpleNamespace(position=pos, orientation=np.zeros_like(pos))
+
+    r = check_path(PAPER, Away(), resolution=0.01)
+    assert not r.feasible
+    c1 = [v for v in r.violations if v.condition is Condition.CLOSURE]
+    assert c1 and all(v.s_end == 1.0 for v in c1)
+    assert max(v.s_start for v in c1) <= r.tolerance  # it leaves at once: 1e200 * s is far out for any s > 1e-197

@@ -312,3 +312,28 @@ def test_leg_column_constants_read_the_platform_fields():
     np.testing.assert_array_equal(legs[:, k.LEG_L2], p.rod_lengths)
     np.testing.assert_array_equal(legs[:, [k.LEG_LO, k.LEG_HI]], p.drive_limits)
     assert legs.shape[1] == k.LEG_COLUMNS
+
+
+# ---------------------------------------------------------------------------
+# extremes (issue 15): never feasible with non-finite angles, only proper rotations
+# ---------------------------------------------------------------------------
+def test_poses_beyond_overflow_are_never_feasible():
+    rng = np.random.default_rng(15)
+    far = rng.choice([-1.0, 1.0], (400, 3)) * 10.0 ** rng.uniform(100, 308, (400, 3))
+    far[:100, 1:] = [0.0, 250.0]  # far along x only
+    r = ik(PAPER, far, rng.uniform(-0.3, 0.3, (400, 3)))
+    assert not r.feasible.any()
+    ok = r.status == LegStatus.OK
+    assert not ok.any()
+    # an angle is reported only where it is a number; NON_FINITE carries no margin
+    assert np.all(np.isfinite(r.theta) == r.reachable)
+    non_finite = r.status == LegStatus.NON_FINITE
+    assert np.isnan(r.closure_margin[non_finite]).all()
+    r = ik(PAPER, [1e200, 0.0, 250.0])
+    assert np.all(r.status == LegStatus.NON_FINITE) and "out-of-range" in r.reasons()[0]
+
+
+def test_far_poses_that_still_compute_are_c1():
+    r = ik(PAPER, [[1e150, 0.0, 250.0], [0.0, 1e100, 250.0], [0.0, 0.0, -1e120]])
+    assert np.all(r.status == LegStatus.ROD_TOO_SHORT)
+    assert not r.feasible.any()

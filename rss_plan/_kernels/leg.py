@@ -173,12 +173,16 @@ def open_status(k):
 
 @_kernel
 def limit_status(t, lo, hi):
-    """Status of a leg that closes at angle t [rad] against its drive range [lo, hi]."""
+    """Status of a leg that closes at angle t [rad] against its drive range [lo, hi].
+
+    NON_FINITE for a NaN t: a pose so far out (beyond about 1e154 mm) that
+    |d|^2 overflows gives inf - inf on the way, never an angle within limits.
+    """
     if t < lo:
         return BELOW_LIMIT
     if t > hi:
         return ABOVE_LIMIT
-    return OK
+    return OK if t == t else NON_FINITE
 
 
 @_kernel
@@ -186,7 +190,8 @@ def leg_ik(legs, i, dx, dy, dz, planar):
     """(theta [rad], status, closure margin rho - |k| [mm]) of leg i with d = (dx, dy, dz).
 
     theta is NaN where the leg does not close. ``planar`` is the paper's
-    form (rho = |d|, eqs. (7)-(8)) in place of the exact one.
+    form (rho = |d|, eqs. (7)-(8)) in place of the exact one. Non-finite
+    intermediate results (|d|^2 overflowing) give NaN, NON_FINITE, NaN.
     """
     sigma, l1, l2 = legs[i, LEG_SIGMA], legs[i, LEG_L1], legs[i, LEG_L2]
     dd = dx * dx + dy * dy + dz * dz
@@ -204,7 +209,10 @@ def leg_ik(legs, i, dx, dy, dz, planar):
     else:
         y, x = branch_yx(a, b, k, sigma, math.sqrt(q2))
         t = math.atan2(y, x)
-    return t, limit_status(t, legs[i, LEG_LO], legs[i, LEG_HI]), margin
+    status = limit_status(t, legs[i, LEG_LO], legs[i, LEG_HI])
+    if status == NON_FINITE:
+        return math.nan, status, math.nan
+    return t, status, margin
 
 
 # ---------------------------------------------------------------------------

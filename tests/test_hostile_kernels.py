@@ -1,0 +1,57 @@
+"""Hostile input to ik, workspace and check through the real CLI: exit codes, messages, no traceback.
+
+Each case runs ``python -m rss_plan ...`` in a subprocess with its address
+space limited to 2 GiB and a time limit: a refusal must come before any large
+allocation, and never as a traceback.
+"""
+
+from __future__ import annotations
+
+import resource
+import subprocess
+import sys
+
+import pytest
+
+MEMORY_LIMIT = 2 * 2**30
+TIMEOUT_S = 300
+
+
+def _limit_memory() -> None:
+    resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "rss_plan", *args], capture_output=True, text=True,
+                          timeout=TIMEOUT_S, preexec_fn=_limit_memory, check=False)
+
+
+def _problem(tmp_path, name: str, text: str) -> str:
+    path = tmp_path / name
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.mark.parametrize("x", ["1e200", "1e155", "1e400", "1e300"])
+def test_ik_far_beyond_reach_is_infeasible_never_ok(x):
+    """|d|^2 overflows beyond ~1e154 mm: no leg may be 'ok' with theta NaN."""
+    r = run_cli("ik", x, "0", "250")
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "feasible: no" in r.stdout
+    legs = [line for line in r.stdout.splitlines() if line.strip()[:1].isdigit()]
+    assert len(legs) == 6 and not any(line.rstrip().endswith(" ok") for line in legs)
+    assert "Traceback" not in r.stderr
+
+
+def test_ik_just_inside_overflow_is_a_c1_answer():
+    r = run_cli("ik", "1e150", "0", "250")
+    assert r.returncode == 1 and "rod too short to close (C1)" in r.stdout
+    assert "Traceback" not in r.stderr
+
+
+def test_check_of_a_path_leaving_for_1e200_reports_c1(tmp_path):
+    problem = _problem(tmp_path, "far.toml", '[path]\nkind = "line"\nstart = [0, 0, 250]\nend = [1e200, 0, 250]\n')
+    r = run_cli("check", problem, "--json")
+    assert r.returncode == 1, r.stderr
+    assert '"C1"' in r.stdout and '"feasible": false' in r.stdout
+    assert "Traceback" not in r.stderr
