@@ -23,7 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-__all__ = ["PoseBatch", "pose_batch", "rotation_matrices", "NO_ROTATION", "RPY", "QUATERNION", "MATRIX"]
+from ._validation import as_float_array
+
+__all__ = ["PoseBatch", "pose_batch", "rotation_matrices", "NO_ROTATION", "RPY", "QUATERNION", "MATRIX",
+           "ORTHONORMAL_TOLERANCE"]
 
 NO_ROTATION, RPY, QUATERNION, MATRIX = 0, 1, 2, 3
 _WIDTH = {NO_ROTATION: 0, RPY: 3, QUATERNION: 4, MATRIX: 9}
@@ -51,11 +54,26 @@ class PoseBatch:
     shape: tuple
 
 
-def _as_float(values, what: str) -> np.ndarray:
-    try:
-        return np.asarray(values, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"expected {what} as numbers, got {values!r}") from exc
+#: Largest deviation from orthonormality, max |R^T R - I|, a rotation matrix may have.
+ORTHONORMAL_TOLERANCE = 1e-6
+
+
+def _check_proper(matrices: np.ndarray) -> None:
+    """Refuse finite (n, 3, 3) matrices that are not proper rotations (orthonormal, det +1)."""
+    finite = np.isfinite(matrices).all(axis=(-1, -2))
+    m = matrices[finite]
+    if m.size == 0:
+        return
+    gap = np.abs(np.einsum("nji,njk->nik", m, m) - np.eye(3)).max(axis=(-1, -2))
+    det = np.linalg.det(m)
+    bad = ~((gap <= ORTHONORMAL_TOLERANCE) & (det > 0))
+    if bad.any():
+        j = int(np.argmax(bad))
+        index = int(np.flatnonzero(finite)[j])
+        what = "a reflection (det < 0)" if det[j] < 0 and gap[j] <= ORTHONORMAL_TOLERANCE else (
+            f"not orthonormal (max |R^T R - I| = {gap[j]:.3g}, at most {ORTHONORMAL_TOLERANCE:g})")
+        raise ValueError(f"orientation matrix {index} is not a proper rotation: {what}, det = {det[j]:.6g}; "
+                         f"got {np.round(m[j], 6).tolist()}")
 
 
 def pose_batch(positions, orientation=None) -> PoseBatch:
@@ -75,15 +93,17 @@ def pose_batch(positions, orientation=None) -> PoseBatch:
     Raises
     ------
     ValueError
-        Shapes that are not ``(..., 3)`` positions or a readable orientation,
-        or that do not broadcast.
+        Values that are not numbers (strings included), shapes that are not
+        ``(..., 3)`` positions or a readable orientation, shapes that do not
+        broadcast, or a finite rotation matrix that is not a proper rotation
+        (orthonormal within ``ORTHONORMAL_TOLERANCE``, determinant +1).
 
     Examples
     --------
     >>> pose_batch([[0, 0, 250]] * 2, [0.1, 0, 0]).shape
     (2,)
     """
-    pos = _as_float(positions, "positions")
+    pos = as_float_array(positions, "positions")
     if pos.ndim == 0 or pos.shape[-1] != 3:
         raise ValueError(f"expected positions of shape (..., 3), got {pos.shape}")
     batch = pos.shape[:-1]
@@ -94,9 +114,10 @@ def pose_batch(positions, orientation=None) -> PoseBatch:
         kind, obatch = MATRIX, data.shape[:-2]
         data = data.reshape(*obatch, 9)
     else:
-        data = _as_float(orientation, "orientation")
+        data = as_float_array(orientation, "orientation")
         if data.ndim >= 2 and data.shape[-2:] == (3, 3) and data.ndim > pos.ndim:
             kind, obatch = MATRIX, data.shape[:-2]
+            _check_proper(data.reshape(-1, 3, 3))
             data = data.reshape(*obatch, 9)
         elif data.ndim >= 1 and data.shape[-1] == 3:
             kind, obatch = RPY, data.shape[:-1]

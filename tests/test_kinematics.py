@@ -337,3 +337,39 @@ def test_far_poses_that_still_compute_are_c1():
     r = ik(PAPER, [[1e150, 0.0, 250.0], [0.0, 1e100, 250.0], [0.0, 0.0, -1e120]])
     assert np.all(r.status == LegStatus.ROD_TOO_SHORT)
     assert not r.feasible.any()
+
+
+@pytest.mark.parametrize(
+    ("matrix", "match"),
+    [
+        (np.diag([1.0, 1.0, -1.0]), "a reflection"),
+        (-np.eye(3), "a reflection"),
+        (1.1 * np.eye(3), "not orthonormal"),
+        (np.array([[1.0, 0.1, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]), "not orthonormal"),
+        (np.zeros((3, 3)), "not orthonormal"),
+    ],
+)
+def test_orientation_matrices_must_be_proper_rotations(matrix, match):
+    with pytest.raises(ValueError, match=f"not a proper rotation: {match}"):
+        ik(PAPER, [0.0, 0.0, 250.0], matrix)
+    batch = np.stack([np.eye(3), matrix])
+    with pytest.raises(ValueError, match="orientation matrix 1 is not a proper rotation"):
+        ik(PAPER, [[0.0, 0.0, 250.0]] * 2, batch)
+
+
+def test_rotation_matrices_within_tolerance_and_non_finite_ones_are_read():
+    rng = np.random.default_rng(4)
+    rot = Rotation.from_euler("xyz", rng.uniform(-0.2, 0.2, (20, 3))).as_matrix()
+    noisy = rot + rng.uniform(-1e-8, 1e-8, rot.shape)
+    pos = np.tile([0.0, 0.0, 250.0], (20, 1))
+    np.testing.assert_allclose(ik(PAPER, pos, noisy).theta, ik(PAPER, pos, rot).theta, atol=1e-6)
+    nan = ik(PAPER, [0.0, 0.0, 250.0], np.full((3, 3), np.nan))
+    assert np.all(nan.status == LegStatus.NON_FINITE)
+
+
+@pytest.mark.parametrize("positions", [["0", "0", "250"], [0, 0, "250"], "0 0 250", [0, 0, 10**400]])
+def test_positions_that_are_not_numbers_are_refused(positions):
+    with pytest.raises(ValueError, match="positions"):
+        ik(PAPER, positions)
+    with pytest.raises(ValueError, match="orientation"):
+        ik(PAPER, [0.0, 0.0, 250.0], ["0.1", "0", "0"])
