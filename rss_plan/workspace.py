@@ -54,7 +54,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ._kernels import zone as _kz
-from ._validation import readonly
+from ._validation import check_allocation, readonly
 from .geometry import Platform
 from .poses import pose_batch
 
@@ -73,6 +73,11 @@ log = logging.getLogger(__name__)
 REFINE_TOLERANCE = 1e-6
 #: Largest grid the mask may have [points] (one byte each).
 MAX_POINTS = 4 * 10**9
+#: Largest |coordinate| and step of a grid [mm]: far beyond any platform, and |d|^2 stays finite.
+MAX_COORDINATE = 1e9
+#: Bytes the computation allocates per grid point, per (x, y) column and per z value and thread
+#: (the mask; bounds, bindings and their result copies; the column scratch).
+_BYTES_PER_POINT, _BYTES_PER_COLUMN, _BYTES_PER_HEIGHT = 1, 128, 64
 
 _METHODS = ("fast", "sweep")
 
@@ -325,25 +330,42 @@ def grid_axis(lo: float, hi: float, step: float, name: str = "axis") -> np.ndarr
     Raises
     ------
     ValueError
-        A non-finite bound or step, ``lo > hi``, or a step that is not positive.
+        A non-finite bound or step, ``lo > hi``, a bound beyond ``MAX_COORDINATE``,
+        a step that is not positive or above ``MAX_COORDINATE``, or more than
+        ``MAX_POINTS`` points.
 
     Examples
     --------
     >>> grid_axis(-130.0, 130.0, 0.5).shape
     (521,)
     """
+    lo, step, n = _axis(lo, hi, step, name)
+    return lo + np.arange(n) * step
+
+
+def _axis(lo, hi, step, name: str) -> tuple[float, float, int]:
+    """(lo, step, number of points) of a grid axis, checked, without allocating it."""
+    if any(isinstance(v, (str, bytes, bool)) for v in (lo, hi, step)):
+        raise ValueError(f"{name}: expected numbers for the range and step, got {lo!r}, {hi!r}, {step!r}")
     try:
         lo, hi, step = float(lo), float(hi), float(step)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ValueError(f"{name}: expected numbers for the range and step, got {lo!r}, {hi!r}, {step!r}") from None
     if not (math.isfinite(lo) and math.isfinite(hi)):
         raise ValueError(f"{name} range must be finite, got [{lo}, {hi}]")
     if lo > hi:
         raise ValueError(f"{name} range: lower {lo} > upper {hi}")
+    if max(abs(lo), abs(hi)) > MAX_COORDINATE:
+        raise ValueError(f"{name} range must lie within +-{MAX_COORDINATE:g} mm, got [{lo:g}, {hi:g}]")
     if not (math.isfinite(step) and step > 0):
         raise ValueError(f"grid step must be a positive number of mm, got {step}")
-    n = int(math.floor((hi - lo) / step + 1e-9)) + 1
-    return lo + np.arange(n) * step
+    if step > MAX_COORDINATE:
+        raise ValueError(f"grid step must be at most {MAX_COORDINATE:g} mm, got {step:g}")
+    points = (hi - lo) / step + 1e-9
+    if not points < MAX_POINTS:  # before int(): the count of a tiny step is not an integer one can allocate
+        raise ValueError(f"a grid with {points:.3g} points along {name} is too large (at most {MAX_POINTS:,} in all); "
+                         "use a larger step or smaller ranges")
+    return lo, step, int(math.floor(points)) + 1
 
 
 def _pair(value, name: str) -> tuple[float, float]:
@@ -385,6 +407,7 @@ def operating_zone(
     *,
     method: str = "fast",
     refine: bool = True,
+    max_memory: float | None = None,
 ) -> ZoneResult:
     """The operating area zone on a grid (paper section III.B), exactly as :func:`ik` classifies it.
 
@@ -408,6 +431,10 @@ def operating_zone(
     refine : bool
         Also compute the refined bounds ``z_min``, ``z_max`` and their binding
         legs and conditions.
+    max_memory : float, optional
+        Memory budget [bytes]; a grid that needs more is refused before
+        anything is allocated. Default :func:`rss_plan._validation.memory_budget`
+        (half of the RAM, or of the address-space limit where one is set).
 
     Returns
     -------
@@ -418,9 +445,11 @@ def operating_zone(
     TypeError
         ``platform`` is not a :class:`Platform`.
     ValueError
-        A range that is not (lo, hi) with finite lo <= hi, a step that is not
-        positive, a grid above ``MAX_POINTS`` points, an orientation that is
-        not one finite rotation, or an unknown method.
+        A range that is not (lo, hi) with finite lo <= hi within
+        ``MAX_COORDINATE``, a step that is not positive or above
+        ``MAX_COORDINATE``, a grid above ``MAX_POINTS`` points or
+        ``max_memory``, an orientation that is not one finite proper rotation,
+        or an unknown method.
 
     Examples
     --------
@@ -432,13 +461,14 @@ def operating_zone(
         raise TypeError(f"expected a Platform, got {type(platform).__name__}")
     if method not in _METHODS:
         raise ValueError(f"unknown workspace method {method!r}; expected one of {list(_METHODS)}")
-    xs = grid_axis(*_pair(x, "x"), step, "x")
-    ys = grid_axis(*_pair(y, "y"), step, "y")
-    zs = grid_axis(*_pair(z, "z"), step, "z")
-    nx, ny, nz = len(xs), len(ys), len(zs)
+    axes = [_axis(*_pair(v, name), step, name) for v, name in ((x, "x"), (y, "y"), (z, "z"))]
+    nx, ny, nz = (n for _, _, n in axes)
     total = nx * ny * nz
     if total > MAX_POINTS:
         raise ValueError(f"a grid of {total:,} points is too large (at most {MAX_POINTS:,}); use a larger step or smaller ranges")
+    need = _BYTES_PER_POINT * total + _BYTES_PER_COLUMN * nx * ny + _BYTES_PER_HEIGHT * nz * _kz.num_threads()
+    check_allocation(need, f"a grid of {total:,} points ({nx} x {ny} x {nz})", max_memory)
+    xs, ys, zs = (lo + np.arange(n) * h for lo, h, n in axes)
     m, _ = _orientation(orientation)
     legs = np.ascontiguousarray(platform.legs)
     guard = 5e-5 * _characteristic_length(platform)
@@ -481,14 +511,15 @@ def operating_zone(
     return result
 
 
-def operating_zone_from_problem(problem, *, progress: bool = False, method: str = "fast", refine: bool = True) -> ZoneResult:
+def operating_zone_from_problem(problem, *, progress: bool = False, method: str = "fast", refine: bool = True,
+                                max_memory: float | None = None) -> ZoneResult:
     """The zone of a problem file's ``[workspace]`` grid, for its platform and drive range.
 
     Parameters
     ----------
     problem : Problem
         From :func:`rss_plan.problem.load_problem`.
-    progress, method, refine
+    progress, method, refine, max_memory
         As for :func:`operating_zone`.
 
     Returns
@@ -504,4 +535,4 @@ def operating_zone_from_problem(problem, *, progress: bool = False, method: str 
     """
     spec = problem.workspace
     return operating_zone(problem.platform, spec.x, spec.y, spec.z, spec.step, np.asarray(spec.orientation),
-                     progress, method=method, refine=refine)
+                          progress, method=method, refine=refine, max_memory=max_memory)

@@ -49,6 +49,30 @@ def test_ik_just_inside_overflow_is_a_c1_answer():
     assert "Traceback" not in r.stderr
 
 
+@pytest.mark.parametrize(
+    ("step", "fragment"),
+    [
+        ("1e-8", "points along x is too large"),
+        ("1e-6", "is too large"),
+        ("1e-3", "is too large"),
+        ("1e300", "grid step must be at most"),
+        ("0.12", "more than the memory budget"),  # 3.1e9 points: under MAX_POINTS, over the 2 GiB limit
+    ],
+)
+def test_workspace_grid_refused_before_allocation(step, fragment):
+    r = run_cli("workspace", "--step", step, "--json")
+    assert r.returncode == 2, r.stderr
+    assert fragment in r.stderr and "Traceback" not in r.stderr
+    assert r.stdout == ""
+
+
+def test_workspace_coordinates_beyond_the_bound_are_refused(tmp_path):
+    problem = _problem(tmp_path, "far.toml", "[workspace]\nx = [1e200, 1e200]\ny = [0, 0]\nz = [250, 250]\nstep = 1.0\n")
+    r = run_cli("workspace", problem)
+    assert r.returncode == 2 and "x range must lie within" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
 def test_check_of_a_path_leaving_for_1e200_reports_c1(tmp_path):
     problem = _problem(tmp_path, "far.toml", '[path]\nkind = "line"\nstart = [0, 0, 250]\nend = [1e200, 0, 250]\n')
     r = run_cli("check", problem, "--json")

@@ -430,3 +430,47 @@ def test_cli_infeasible_grid_exits_1(tmp_path, capsys):
 def test_cli_bad_step_exits_2(argv, match, capsys):
     assert cli_main(["workspace", *argv]) == 2
     assert match in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------
+# sizes and extremes (issue 15): refused before anything is allocated
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"step": 1e-8}, "points along x is too large"),
+        ({"step": 5e-324}, "points along x is too large"),
+        ({"step": 1e-6}, "is too large"),
+        ({"step": 1e300}, "grid step must be at most 1e\\+09 mm"),
+        ({"x": (1e200, 1e200)}, "x range must lie within"),
+        ({"z": (250.0, 2e9)}, "z range must lie within"),
+        ({"y": ("0", "1")}, "y: expected numbers"),
+        ({"step": "0.5"}, "expected numbers"),
+        ({"orientation": np.diag([1.0, 1.0, -1.0])}, "not a proper rotation: a reflection"),
+    ],
+)
+def test_bad_grids_are_refused_before_allocating(paper, kwargs, match):
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        with pytest.raises(ValueError, match=match):
+            operating_zone(paper, **kwargs)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 2**20  # bytes: nothing grid-sized was allocated
+
+
+def test_memory_budget_refuses_a_grid_that_would_fit_max_points(paper):
+    with pytest.raises(ValueError, match=r"a grid of 43,702,001 points \(521 x 521 x 161\) needs about .* memory budget"):
+        operating_zone(paper, max_memory=40e6)
+    r = operating_zone(paper, step=4.0, max_memory=40e6)  # the same budget holds a coarser grid
+    assert r.count > 0
+
+
+def test_far_but_computable_grid_is_empty_like_ik(paper):
+    r = operating_zone(paper, x=(9e8, 9e8), y=(-9e8, 9e8), z=(-9e8, 9e8), step=3e8)
+    assert r.status is ZoneStatus.EMPTY
+    np.testing.assert_array_equal(r.mask, ik_mask(paper, r))
+    assert np.isfinite(r.volume)
