@@ -36,6 +36,7 @@ import numpy as np
 
 from ._kernels import check as _kk
 from ._validation import finite_number
+from .errors import ProblemFileError
 from .geometry import Platform
 from .kinematics import LegStatus, crank_rod_margin, ik
 
@@ -368,9 +369,11 @@ def check_path(
     s0, s1 = float(path.s_start), float(path.s_end)
     if not (math.isfinite(s0) and math.isfinite(s1) and s1 > s0):
         raise ValueError(f"path parameter range must be finite with s_end > s_start, got [{s0}, {s1}]")
-    n = int(math.ceil((s1 - s0) / resolution)) + 1
-    if n > _MAX_SAMPLES:
-        raise ValueError(f"resolution {resolution:g} needs {n:,} samples of s in [{s0:g}, {s1:g}]; at most {_MAX_SAMPLES:,}")
+    steps = (s1 - s0) / resolution  # a float first: a tiny resolution gives inf, which int() cannot take
+    if not steps < _MAX_SAMPLES:
+        raise ValueError(f"resolution {resolution:g} needs {steps + 1:.4g} samples of s in [{s0:g}, {s1:g}]; "
+                         f"at most {_MAX_SAMPLES:,}")
+    n = int(math.ceil(steps)) + 1
     waypoint_s = None if path.waypoint_s is None else np.asarray(path.waypoint_s, dtype=float)
     inner = np.empty(0) if waypoint_s is None else np.sort(waypoint_s[(waypoint_s > s0) & (waypoint_s < s1)])
 
@@ -499,7 +502,9 @@ def check_problem(problem, path=None) -> FeasibilityResult:
     Raises
     ------
     ProblemFileError
-        The problem has no ``[path]`` or an invalid one.
+        The problem has no ``[path]`` or an invalid one, or its ``[repair]``
+        margins or resolution are refused by :func:`check_path` (a resolution
+        too fine for the path's range, for one).
 
     Examples
     --------
@@ -512,10 +517,16 @@ def check_problem(problem, path=None) -> FeasibilityResult:
     if path is None:
         path = problem.require_path()
     spec = problem.repair
-    return check_path(
-        problem.platform,
-        path,
-        margin=spec.margin,
-        singularity_margin=spec.singularity_margin,
-        resolution=spec.resolution,
-    )
+    try:
+        return check_path(
+            problem.platform,
+            path,
+            margin=spec.margin,
+            singularity_margin=spec.singularity_margin,
+            resolution=spec.resolution,
+        )
+    except ProblemFileError:
+        raise
+    except ValueError as exc:  # the file's [repair] numbers or [path]: the file's error, named as such
+        where = f"{problem.source}: " if problem.source is not None else ""
+        raise ProblemFileError(f"{where}[repair] / [path]: {exc}") from None

@@ -253,3 +253,19 @@ def test_a_path_leaving_for_1e200_is_infeasible_c1():
     c1 = [v for v in r.violations if v.condition is Condition.CLOSURE]
     assert c1 and all(v.s_end == 1.0 for v in c1)
     assert max(v.s_start for v in c1) <= r.tolerance  # it leaves at once: 1e200 * s is far out for any s > 1e-197
+
+
+@pytest.mark.parametrize("resolution", [1e-300, 5e-324])
+def test_a_resolution_too_fine_for_a_float_count_is_refused(resolution):
+    with pytest.raises(ValueError, match="needs .* samples"):
+        check_path(PAPER, HelixPath(30.0, 0.4, 1.5, 225.0, 1.0, 20.0), resolution=resolution)
+
+
+def test_check_problem_names_the_file_for_its_resolution(tmp_path):
+    from rss_plan import ProblemFileError
+    from rss_plan.problem import load_problem as load
+
+    path = tmp_path / "fine.toml"
+    path.write_text('[path]\nkind = "line"\nstart = [0, 0, 250]\nend = [0, 0, 260]\n[repair]\nresolution = 1e-300\n')
+    with pytest.raises(ProblemFileError, match=r"fine\.toml: \[repair\] / \[path\]: resolution 1e-300 needs"):
+        check_problem(load(path))

@@ -79,3 +79,13 @@ def test_check_of_a_path_leaving_for_1e200_reports_c1(tmp_path):
     assert r.returncode == 1, r.stderr
     assert '"C1"' in r.stdout and '"feasible": false' in r.stdout
     assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("resolution", ["1e-300", "1e-9"])
+def test_check_with_too_fine_a_resolution_is_refused(tmp_path, resolution):
+    problem = _problem(tmp_path, "fine.toml", '[path]\nkind = "line"\nstart = [0, 0, 250]\nend = [0, 0, 260]\n'
+                                              f"[repair]\nresolution = {resolution}\n")
+    r = run_cli("check", problem)
+    assert r.returncode == 2, r.stderr
+    assert "resolution" in r.stderr and "samples" in r.stderr and "fine.toml" in r.stderr
+    assert "Traceback" not in r.stderr
