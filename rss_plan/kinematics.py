@@ -74,8 +74,6 @@ _REASONS = {
 # ---------------------------------------------------------------------------
 # kernel
 # ---------------------------------------------------------------------------
-
-
 _PARALLEL_FROM = 2048
 
 
@@ -344,7 +342,7 @@ def _crank_rod(platform: Platform, batch: PoseBatch, theta: np.ndarray) -> np.nd
 def crank_rod_margin(platform: Platform, positions, orientation, theta) -> np.ndarray:
     """Smallest crank-rod angle per leg [rad]: :attr:`JacobianResult.crank_rod_margin` without the Jacobian.
 
-    ``min(psi, pi - psi) = acos(|k| / rho)`` of the closure (``psi = acos(k / rho)``).
+    ``min(psi, pi - psi) = acos(|k| / rho)`` with ``psi = acos(k / rho)``.
 
     Parameters
     ----------
@@ -487,8 +485,6 @@ def drive_derivatives(platform: Platform, positions, orientation, velocity, angu
 # ---------------------------------------------------------------------------
 # forward kinematics
 # ---------------------------------------------------------------------------
-
-
 class FKStatus(enum.IntEnum):
     """Outcome of forward kinematics for one set of drive angles."""
 
