@@ -207,6 +207,11 @@ def _unit_crank(platform: Platform, theta: np.ndarray) -> np.ndarray:
     return s * platform.crank_directions + c * _EZ
 
 
+def _crank_tangent(platform: Platform, theta: np.ndarray) -> np.ndarray:
+    """dC_i/dtheta_i = l1 (cos theta u_i - sin theta e_z) [mm/rad], shape (..., 6, 3)."""
+    return platform.crank_lengths[:, None] * (np.cos(theta)[..., None] * platform.crank_directions - np.sin(theta)[..., None] * _EZ)
+
+
 def crank_tips(platform: Platform, theta) -> np.ndarray:
     """Crank tips C_i = A_i + l1 (sin theta u_i + cos theta e_z) [mm].
 
@@ -398,9 +403,7 @@ def jacobian(platform: Platform, positions, orientation=None) -> JacobianResult:
     joints, arm = _joints(platform, batch)
     rods = joints - crank_tips(platform, theta)  # n = B - C
     moments = np.cross(arm, rods)
-    tangent = platform.crank_lengths[:, None] * (
-        np.cos(theta)[..., None] * platform.crank_directions - np.sin(theta)[..., None] * _EZ
-    )  # dC/dtheta
+    tangent = _crank_tangent(platform, theta)
     drive_gain = np.einsum("nia,nia->ni", rods, tangent)
     wrench = np.concatenate([rods, moments], axis=-1)
     matrix = wrench / drive_gain[..., None]
@@ -468,7 +471,7 @@ def drive_derivatives(platform: Platform, positions, orientation, velocity, angu
     crank = _unit_crank(platform, theta)
     l1 = platform.crank_lengths
     tips = platform.base_joints + l1[:, None] * crank
-    c_t = l1[:, None] * (np.cos(theta)[..., None] * platform.crank_directions - np.sin(theta)[..., None] * _EZ)
+    c_t = _crank_tangent(platform, theta)
     n_vec = joints - tips
     dot = lambda x, y: np.einsum("nia,nia->ni", x, y)  # noqa: E731
     g_t = -2 * dot(n_vec, c_t)
