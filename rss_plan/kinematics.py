@@ -35,6 +35,7 @@ __all__ = [
     "JacobianResult",
     "jacobian",
     "crank_tips",
+    "crank_rod_margin",
     "platform_joints_world",
     "closure_residual",
     "drive_derivatives",
@@ -52,7 +53,7 @@ class LegStatus(enum.IntEnum):
     ROD_TOO_LONG = 2  # k < -rho: the platform joint is too near the drive
     BELOW_LIMIT = 3  # closes, but theta < lower drive limit (C2)
     ABOVE_LIMIT = 4  # closes, but theta > upper drive limit (C2)
-    NON_FINITE = 5  # NaN or inf in the pose, or a zero quaternion
+    NON_FINITE = 5  # NaN or inf in the pose, a zero quaternion, or a pose too far out to compute
 
     @property
     def reason(self) -> str:
@@ -66,15 +67,13 @@ _REASONS = {
     LegStatus.ROD_TOO_LONG: "rod too long to close (C1)",
     LegStatus.BELOW_LIMIT: "below the lower drive limit (C2)",
     LegStatus.ABOVE_LIMIT: "above the upper drive limit (C2)",
-    LegStatus.NON_FINITE: "non-finite or invalid pose",
+    LegStatus.NON_FINITE: "non-finite, invalid or out-of-range pose",
 }
 
 
 # ---------------------------------------------------------------------------
 # kernel
 # ---------------------------------------------------------------------------
-
-
 _PARALLEL_FROM = 2048
 
 
@@ -208,6 +207,11 @@ def _unit_crank(platform: Platform, theta: np.ndarray) -> np.ndarray:
     return s * platform.crank_directions + c * _EZ
 
 
+def _crank_tangent(platform: Platform, theta: np.ndarray) -> np.ndarray:
+    """dC_i/dtheta_i = l1 (cos theta u_i - sin theta e_z) [mm/rad], shape (..., 6, 3)."""
+    return platform.crank_lengths[:, None] * (np.cos(theta)[..., None] * platform.crank_directions - np.sin(theta)[..., None] * _EZ)
+
+
 def crank_tips(platform: Platform, theta) -> np.ndarray:
     """Crank tips C_i = A_i + l1 (sin theta u_i + cos theta e_z) [mm].
 
@@ -333,6 +337,44 @@ class JacobianResult:
         return np.where(np.isnan(self.theta).any(axis=-1), "unreachable", out).astype(object)
 
 
+def _crank_rod(platform: Platform, batch: PoseBatch, theta: np.ndarray) -> np.ndarray:
+    """Crank-rod angles (n, 6) [rad] of a pose batch (the kernel's one formula); NaN where theta is."""
+    out = np.empty((batch.positions.shape[0], N_LEGS))
+    _ki.crank_rod_angles(batch.positions, batch.kind, batch.orientation, platform.legs, out)
+    return np.where(np.isnan(theta), np.nan, out)
+
+
+def crank_rod_margin(platform: Platform, positions, orientation, theta) -> np.ndarray:
+    """Smallest crank-rod angle per leg [rad]: :attr:`JacobianResult.crank_rod_margin` without the Jacobian.
+
+    ``min(psi, pi - psi) = acos(|k| / rho)`` with ``psi = acos(k / rho)``.
+
+    Parameters
+    ----------
+    platform : Platform
+    positions, orientation
+        A pose batch, as for :func:`ik`.
+    theta : array_like, shape (..., 6)
+        The poses' drive angles [rad] (from :func:`ik`); the margin is NaN
+        where they are NaN (the leg does not close).
+
+    Returns
+    -------
+    ndarray, shape (n, 6)
+        ``n`` the size of the flattened pose batch.
+
+    Examples
+    --------
+    >>> pos, rpy = np.array([[10.0, 0.0, 250.0]]), np.array([[0.1, 0.0, 0.0]])
+    >>> p = Platform.paper()
+    >>> m = crank_rod_margin(p, pos, rpy, ik(p, pos, rpy).theta)
+    >>> bool(np.allclose(m, jacobian(p, pos, rpy).crank_rod_margin, atol=1e-12))
+    True
+    """
+    batch = pose_batch(positions, orientation)
+    return _crank_rod(platform, batch, np.asarray(theta, dtype=float).reshape(-1, N_LEGS))
+
+
 def _characteristic_length(platform: Platform) -> float:
     return float(np.mean(np.linalg.norm(platform.platform_joints, axis=1)))
 
@@ -361,9 +403,7 @@ def jacobian(platform: Platform, positions, orientation=None) -> JacobianResult:
     joints, arm = _joints(platform, batch)
     rods = joints - crank_tips(platform, theta)  # n = B - C
     moments = np.cross(arm, rods)
-    tangent = platform.crank_lengths[:, None] * (
-        np.cos(theta)[..., None] * platform.crank_directions - np.sin(theta)[..., None] * _EZ
-    )  # dC/dtheta
+    tangent = _crank_tangent(platform, theta)
     drive_gain = np.einsum("nia,nia->ni", rods, tangent)
     wrench = np.concatenate([rods, moments], axis=-1)
     matrix = wrench / drive_gain[..., None]
@@ -377,13 +417,7 @@ def jacobian(platform: Platform, positions, orientation=None) -> JacobianResult:
         unit = wrench[ok] / np.linalg.norm(rods[ok], axis=-1)[..., None] * scale
         sv = np.linalg.svd(unit, compute_uv=False)
         platform_margin[ok] = sv[:, -1] / sv[:, 0]
-    d = joints - platform.base_joints
-    a = np.einsum("nia,ia->ni", d, platform.crank_directions)
-    rho = np.hypot(a, d[..., 2])
-    k = (np.einsum("nia,nia->ni", d, d) + platform.crank_lengths**2 - platform.rod_lengths**2) / (2 * platform.crank_lengths)
-    with np.errstate(invalid="ignore"):
-        psi = np.arccos(np.clip(k / rho, -1.0, 1.0))
-    crank_rod = np.where(np.isnan(theta), np.nan, np.minimum(psi, np.pi - psi))
+    crank_rod = _crank_rod(platform, batch, theta)
     shape = batch.shape
     return JacobianResult(
         matrix.reshape(*shape, N_LEGS, 6),
@@ -437,7 +471,7 @@ def drive_derivatives(platform: Platform, positions, orientation, velocity, angu
     crank = _unit_crank(platform, theta)
     l1 = platform.crank_lengths
     tips = platform.base_joints + l1[:, None] * crank
-    c_t = l1[:, None] * (np.cos(theta)[..., None] * platform.crank_directions - np.sin(theta)[..., None] * _EZ)
+    c_t = _crank_tangent(platform, theta)
     n_vec = joints - tips
     dot = lambda x, y: np.einsum("nia,nia->ni", x, y)  # noqa: E731
     g_t = -2 * dot(n_vec, c_t)
@@ -454,8 +488,6 @@ def drive_derivatives(platform: Platform, positions, orientation, velocity, angu
 # ---------------------------------------------------------------------------
 # forward kinematics
 # ---------------------------------------------------------------------------
-
-
 class FKStatus(enum.IntEnum):
     """Outcome of forward kinematics for one set of drive angles."""
 

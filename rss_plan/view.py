@@ -160,7 +160,7 @@ def zone_surfaces(platform: Platform, orientation=None, *, box=None, points: int
     >>> bool(np.nanmax(z.z_max) > 250.0 > np.nanmin(z.z_min))
     True
     """
-    from .workspace import workspace as _zone_on_grid  # to become rss_plan's operating_zone()
+    from .workspace import operating_zone as _zone_on_grid
 
     rpy = _orientation3(orientation)
     box = reach_box(platform, rpy) if box is None else np.asarray(box, dtype=float)

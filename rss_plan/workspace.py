@@ -49,21 +49,21 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ._kernels import zone as _kz
+from ._validation import check_allocation, readonly
 from .geometry import Platform
 from .poses import pose_batch
 
 __all__ = [
     "Binding",
-    "WorkspaceStatus",
-    "WorkspaceResult",
-    "workspace",
-    "workspace_from_problem",
+    "ZoneStatus",
+    "ZoneResult",
+    "operating_zone",
+    "operating_zone_from_problem",
     "grid_axis",
 ]
 
@@ -73,6 +73,11 @@ log = logging.getLogger(__name__)
 REFINE_TOLERANCE = 1e-6
 #: Largest grid the mask may have [points] (one byte each).
 MAX_POINTS = 4 * 10**9
+#: Largest |coordinate| and step of a grid [mm]: far beyond any platform, and |d|^2 stays finite.
+MAX_COORDINATE = 1e9
+#: Bytes the computation allocates per grid point, per (x, y) column and per z value and thread
+#: (the mask; bounds, bindings and their result copies; the column scratch).
+_BYTES_PER_POINT, _BYTES_PER_COLUMN, _BYTES_PER_HEIGHT = 1, 128, 64
 
 _METHODS = ("fast", "sweep")
 
@@ -103,7 +108,7 @@ _BINDING_REASONS = {
 }
 
 
-class WorkspaceStatus(enum.Enum):
+class ZoneStatus(enum.Enum):
     """Whether the grid holds any feasible point."""
 
     FOUND = "found"
@@ -111,21 +116,10 @@ class WorkspaceStatus(enum.Enum):
 
 
 # ---------------------------------------------------------------------------
-# kernels: the arithmetic of kinematics._ik_loop (the _kernels pieces), one leg at a time
-# ---------------------------------------------------------------------------
-
-
-# ---------------------------------------------------------------------------
 # the result
 # ---------------------------------------------------------------------------
-def _readonly(arr: np.ndarray) -> np.ndarray:
-    arr = np.ascontiguousarray(arr)
-    arr.setflags(write=False)
-    return arr
-
-
 @dataclass(frozen=True, eq=False)
-class WorkspaceResult:
+class ZoneResult:
     """The operating area zone on a grid, with its bound surfaces.
 
     Attributes
@@ -204,7 +198,7 @@ class WorkspaceResult:
     def __post_init__(self) -> None:
         for name in ("x", "y", "z", "rotation", "mask", "z_min_grid", "z_max_grid", "z_min", "z_max",
                      "lower_leg", "upper_leg", "lower_binding", "upper_binding"):
-            object.__setattr__(self, name, _readonly(getattr(self, name)))
+            object.__setattr__(self, name, readonly(getattr(self, name), None, copy=False))
 
     @property
     def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -232,9 +226,9 @@ class WorkspaceResult:
         return self.count * self.step**3
 
     @property
-    def status(self) -> WorkspaceStatus:
+    def status(self) -> ZoneStatus:
         """FOUND when any grid point is feasible."""
-        return WorkspaceStatus.FOUND if self.count else WorkspaceStatus.EMPTY
+        return ZoneStatus.FOUND if self.count else ZoneStatus.EMPTY
 
     @property
     def message(self) -> str:
@@ -309,78 +303,6 @@ class WorkspaceResult:
             "seconds": self.seconds,
         }
 
-    _ARRAYS = ("x", "y", "z", "rotation", "mask", "z_min_grid", "z_max_grid", "z_min", "z_max",
-               "lower_leg", "upper_leg", "lower_binding", "upper_binding")
-
-    def save(self, path: str | Path) -> Path:
-        """Write the result as ``.npz`` with named arrays.
-
-        Arrays: ``x, y, z, rotation, mask, z_min_grid, z_max_grid, z_min, z_max,
-        lower_leg, upper_leg, lower_binding, upper_binding`` as above, plus
-        ``orientation_rpy`` [rad], ``step`` [mm], ``count``, ``volume_mm3``,
-        ``seconds``, ``method``, ``refined``.
-
-        Parameters
-        ----------
-        path : str or Path
-            Target file (``.npz`` is added by numpy when missing).
-
-        Returns
-        -------
-        Path
-            The file written.
-        """
-        path = Path(path)
-        if path.suffix != ".npz":
-            path = path.with_name(path.name + ".npz")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        arrays = {name: getattr(self, name) for name in self._ARRAYS}
-        np.savez_compressed(
-            path,
-            **arrays,
-            orientation_rpy=self.orientation,
-            step=np.float64(self.step),
-            count=np.int64(self.count),
-            volume_mm3=np.float64(self.volume),
-            seconds=np.float64(self.seconds),
-            method=np.str_(self.method),
-            refined=np.bool_(self.refined),
-            evaluations=np.int64(self.evaluations),
-            fallback_runs=np.int64(self.fallback_runs),
-            multi_interval_columns=np.int64(self.multi_interval_columns),
-            bisections=np.int64(self.bisections),
-            platform_name=np.str_(self.platform_name),
-        )
-        return path
-
-    @classmethod
-    def load(cls, path: str | Path) -> WorkspaceResult:
-        """Read a result written by :meth:`save`.
-
-        Raises
-        ------
-        ValueError
-            A file without the arrays :meth:`save` writes.
-        """
-        with np.load(path, allow_pickle=False) as data:
-            missing = [n for n in (*cls._ARRAYS, "step", "count") if n not in data]
-            if missing:
-                raise ValueError(f"{path}: not a workspace result, missing arrays {missing}")
-            arrays = {name: data[name] for name in cls._ARRAYS}
-            return cls(
-                **arrays,
-                step=float(data["step"]),
-                count=int(data["count"]),
-                seconds=float(data["seconds"]),
-                method=str(data["method"]),
-                refined=bool(data["refined"]),
-                evaluations=int(data["evaluations"]),
-                fallback_runs=int(data["fallback_runs"]),
-                multi_interval_columns=int(data["multi_interval_columns"]),
-                bisections=int(data["bisections"]),
-                platform_name=str(data["platform_name"]),
-            )
-
 
 # ---------------------------------------------------------------------------
 # the entry points
@@ -408,25 +330,42 @@ def grid_axis(lo: float, hi: float, step: float, name: str = "axis") -> np.ndarr
     Raises
     ------
     ValueError
-        A non-finite bound or step, ``lo > hi``, or a step that is not positive.
+        A non-finite bound or step, ``lo > hi``, a bound beyond ``MAX_COORDINATE``,
+        a step that is not positive or above ``MAX_COORDINATE``, or more than
+        ``MAX_POINTS`` points.
 
     Examples
     --------
     >>> grid_axis(-130.0, 130.0, 0.5).shape
     (521,)
     """
+    lo, step, n = _axis(lo, hi, step, name)
+    return lo + np.arange(n) * step
+
+
+def _axis(lo, hi, step, name: str) -> tuple[float, float, int]:
+    """(lo, step, number of points) of a grid axis, checked, without allocating it."""
+    if any(isinstance(v, (str, bytes, bool)) for v in (lo, hi, step)):
+        raise ValueError(f"{name}: expected numbers for the range and step, got {lo!r}, {hi!r}, {step!r}")
     try:
         lo, hi, step = float(lo), float(hi), float(step)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ValueError(f"{name}: expected numbers for the range and step, got {lo!r}, {hi!r}, {step!r}") from None
     if not (math.isfinite(lo) and math.isfinite(hi)):
         raise ValueError(f"{name} range must be finite, got [{lo}, {hi}]")
     if lo > hi:
         raise ValueError(f"{name} range: lower {lo} > upper {hi}")
+    if max(abs(lo), abs(hi)) > MAX_COORDINATE:
+        raise ValueError(f"{name} range must lie within +-{MAX_COORDINATE:g} mm, got [{lo:g}, {hi:g}]")
     if not (math.isfinite(step) and step > 0):
         raise ValueError(f"grid step must be a positive number of mm, got {step}")
-    n = int(math.floor((hi - lo) / step + 1e-9)) + 1
-    return lo + np.arange(n) * step
+    if step > MAX_COORDINATE:
+        raise ValueError(f"grid step must be at most {MAX_COORDINATE:g} mm, got {step:g}")
+    points = (hi - lo) / step + 1e-9
+    if not points < MAX_POINTS:  # before int(): the count of a tiny step is not an integer one can allocate
+        raise ValueError(f"a grid with {points:.3g} points along {name} is too large (at most {MAX_POINTS:,} in all); "
+                         "use a larger step or smaller ranges")
+    return lo, step, int(math.floor(points)) + 1
 
 
 def _pair(value, name: str) -> tuple[float, float]:
@@ -457,7 +396,7 @@ def _characteristic_length(platform: Platform) -> float:
     ))
 
 
-def workspace(
+def operating_zone(
     platform: Platform,
     x=(-130.0, 130.0),
     y=(-130.0, 130.0),
@@ -468,7 +407,8 @@ def workspace(
     *,
     method: str = "fast",
     refine: bool = True,
-) -> WorkspaceResult:
+    max_memory: float | None = None,
+) -> ZoneResult:
     """The operating area zone on a grid (paper section III.B), exactly as :func:`ik` classifies it.
 
     Parameters
@@ -491,23 +431,29 @@ def workspace(
     refine : bool
         Also compute the refined bounds ``z_min``, ``z_max`` and their binding
         legs and conditions.
+    max_memory : float, optional
+        Memory budget [bytes]; a grid that needs more is refused before
+        anything is allocated. Default :func:`rss_plan._validation.memory_budget`
+        (half of the RAM, or of the address-space limit where one is set).
 
     Returns
     -------
-    WorkspaceResult
+    ZoneResult
 
     Raises
     ------
     TypeError
         ``platform`` is not a :class:`Platform`.
     ValueError
-        A range that is not (lo, hi) with finite lo <= hi, a step that is not
-        positive, a grid above ``MAX_POINTS`` points, an orientation that is
-        not one finite rotation, or an unknown method.
+        A range that is not (lo, hi) with finite lo <= hi within
+        ``MAX_COORDINATE``, a step that is not positive or above
+        ``MAX_COORDINATE``, a grid above ``MAX_POINTS`` points or
+        ``max_memory``, an orientation that is not one finite proper rotation,
+        or an unknown method.
 
     Examples
     --------
-    >>> r = workspace(Platform.paper(), x=(-10, 10), y=(-10, 10), z=(240, 260), step=5.0)
+    >>> r = operating_zone(Platform.paper(), x=(-10, 10), y=(-10, 10), z=(240, 260), step=5.0)
     >>> r.shape, r.count, r.volume
     ((5, 5, 5), 125, 15625.0)
     """
@@ -515,13 +461,14 @@ def workspace(
         raise TypeError(f"expected a Platform, got {type(platform).__name__}")
     if method not in _METHODS:
         raise ValueError(f"unknown workspace method {method!r}; expected one of {list(_METHODS)}")
-    xs = grid_axis(*_pair(x, "x"), step, "x")
-    ys = grid_axis(*_pair(y, "y"), step, "y")
-    zs = grid_axis(*_pair(z, "z"), step, "z")
-    nx, ny, nz = len(xs), len(ys), len(zs)
+    axes = [_axis(*_pair(v, name), step, name) for v, name in ((x, "x"), (y, "y"), (z, "z"))]
+    nx, ny, nz = (n for _, _, n in axes)
     total = nx * ny * nz
     if total > MAX_POINTS:
         raise ValueError(f"a grid of {total:,} points is too large (at most {MAX_POINTS:,}); use a larger step or smaller ranges")
+    need = _BYTES_PER_POINT * total + _BYTES_PER_COLUMN * nx * ny + _BYTES_PER_HEIGHT * nz * _kz.num_threads()
+    check_allocation(need, f"a grid of {total:,} points ({nx} x {ny} x {nz})", max_memory)
+    xs, ys, zs = (lo + np.arange(n) * h for lo, h, n in axes)
     m, _ = _orientation(orientation)
     legs = np.ascontiguousarray(platform.legs)
     guard = 5e-5 * _characteristic_length(platform)
@@ -553,7 +500,7 @@ def workspace(
     z_max_grid = np.where(empty, np.nan, zs[np.maximum(highest, 0)])
     seconds = time.perf_counter() - t0
     totals = stats.sum(axis=0)
-    result = WorkspaceResult(
+    result = ZoneResult(
         x=xs, y=ys, z=zs, step=step, rotation=m.reshape(3, 3), mask=mask, count=count,
         z_min_grid=z_min_grid, z_max_grid=z_max_grid, z_min=zr[:, :, 0], z_max=zr[:, :, 1],
         lower_leg=bind[:, :, 0], lower_binding=bind[:, :, 1], upper_leg=bind[:, :, 2], upper_binding=bind[:, :, 3],
@@ -564,27 +511,28 @@ def workspace(
     return result
 
 
-def workspace_from_problem(problem, *, progress: bool = False, method: str = "fast", refine: bool = True) -> WorkspaceResult:
+def operating_zone_from_problem(problem, *, progress: bool = False, method: str = "fast", refine: bool = True,
+                                max_memory: float | None = None) -> ZoneResult:
     """The zone of a problem file's ``[workspace]`` grid, for its platform and drive range.
 
     Parameters
     ----------
     problem : Problem
         From :func:`rss_plan.problem.load_problem`.
-    progress, method, refine
-        As for :func:`workspace`.
+    progress, method, refine, max_memory
+        As for :func:`operating_zone`.
 
     Returns
     -------
-    WorkspaceResult
+    ZoneResult
 
     Examples
     --------
     >>> from rss_plan.problem import problem_from_dict
     >>> p = problem_from_dict({"workspace": {"x": [0, 0], "y": [0, 0], "z": [250, 251], "step": 1.0}})
-    >>> workspace_from_problem(p).count
+    >>> operating_zone_from_problem(p).count
     2
     """
     spec = problem.workspace
-    return workspace(problem.platform, spec.x, spec.y, spec.z, spec.step, np.asarray(spec.orientation),
-                     progress, method=method, refine=refine)
+    return operating_zone(problem.platform, spec.x, spec.y, spec.z, spec.step, np.asarray(spec.orientation),
+                          progress, method=method, refine=refine, max_memory=max_memory)

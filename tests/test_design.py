@@ -29,7 +29,7 @@ from rss_plan.design import (
 from rss_plan.design.space import PARAMETERS, paper_design
 from rss_plan.feasibility import check_problem
 from rss_plan.problem import load_problem, problem_from_dict
-from rss_plan.workspace import workspace as operating_zone
+from rss_plan.workspace import operating_zone
 
 ROOT = Path(__file__).resolve().parents[1]
 COARSE = {"x": [-130.0, 130.0], "y": [-130.0, 130.0], "z": [210.0, 290.0], "step": 5.0}

@@ -295,3 +295,81 @@ def test_drive_derivatives_match_finite_differences():
     np.testing.assert_allclose(dth, (theta(s + h) - theta(s - h)) / (2 * h), rtol=1e-6, atol=1e-8)
     d2 = (theta(s + 1e-3) - 2 * theta(s) + theta(s - 1e-3)) / 1e-6
     np.testing.assert_allclose(ddth, d2, rtol=1e-4, atol=1e-5)
+
+
+def test_leg_column_constants_read_the_platform_fields():
+    """The kernels' LEG_* columns are where Platform.legs packs each field."""
+    from rss_plan._kernels import leg as k
+
+    p = Platform.from_parameters(200, 120, 0.3, 0.2, 30, 10, 80, 190, branches=[1, -1, 1, -1, 1, -1],
+                                 drive_limits=(-1.0, 1.2))
+    legs = p.legs
+    np.testing.assert_array_equal(legs[:, [k.LEG_AX, k.LEG_AY, k.LEG_AZ]], p.base_joints)
+    np.testing.assert_array_equal(legs[:, [k.LEG_BX, k.LEG_BY, k.LEG_BZ]], p.platform_joints)
+    np.testing.assert_array_equal(legs[:, [k.LEG_UX, k.LEG_UY, k.LEG_UZ]], p.crank_directions)
+    np.testing.assert_array_equal(legs[:, k.LEG_SIGMA], p.branches)
+    np.testing.assert_array_equal(legs[:, k.LEG_L1], p.crank_lengths)
+    np.testing.assert_array_equal(legs[:, k.LEG_L2], p.rod_lengths)
+    np.testing.assert_array_equal(legs[:, [k.LEG_LO, k.LEG_HI]], p.drive_limits)
+    assert legs.shape[1] == k.LEG_COLUMNS
+
+
+# ---------------------------------------------------------------------------
+# extremes (issue 15): never feasible with non-finite angles, only proper rotations
+# ---------------------------------------------------------------------------
+def test_poses_beyond_overflow_are_never_feasible():
+    rng = np.random.default_rng(15)
+    far = rng.choice([-1.0, 1.0], (400, 3)) * 10.0 ** rng.uniform(100, 308, (400, 3))
+    far[:100, 1:] = [0.0, 250.0]  # far along x only
+    r = ik(PAPER, far, rng.uniform(-0.3, 0.3, (400, 3)))
+    assert not r.feasible.any()
+    ok = r.status == LegStatus.OK
+    assert not ok.any()
+    # an angle is reported only where it is a number; NON_FINITE carries no margin
+    assert np.all(np.isfinite(r.theta) == r.reachable)
+    non_finite = r.status == LegStatus.NON_FINITE
+    assert np.isnan(r.closure_margin[non_finite]).all()
+    r = ik(PAPER, [1e200, 0.0, 250.0])
+    assert np.all(r.status == LegStatus.NON_FINITE) and "out-of-range" in r.reasons()[0]
+
+
+def test_far_poses_that_still_compute_are_c1():
+    r = ik(PAPER, [[1e150, 0.0, 250.0], [0.0, 1e100, 250.0], [0.0, 0.0, -1e120]])
+    assert np.all(r.status == LegStatus.ROD_TOO_SHORT)
+    assert not r.feasible.any()
+
+
+@pytest.mark.parametrize(
+    ("matrix", "match"),
+    [
+        (np.diag([1.0, 1.0, -1.0]), "a reflection"),
+        (-np.eye(3), "a reflection"),
+        (1.1 * np.eye(3), "not orthonormal"),
+        (np.array([[1.0, 0.1, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]), "not orthonormal"),
+        (np.zeros((3, 3)), "not orthonormal"),
+    ],
+)
+def test_orientation_matrices_must_be_proper_rotations(matrix, match):
+    with pytest.raises(ValueError, match=f"not a proper rotation: {match}"):
+        ik(PAPER, [0.0, 0.0, 250.0], matrix)
+    batch = np.stack([np.eye(3), matrix])
+    with pytest.raises(ValueError, match="orientation matrix 1 is not a proper rotation"):
+        ik(PAPER, [[0.0, 0.0, 250.0]] * 2, batch)
+
+
+def test_rotation_matrices_within_tolerance_and_non_finite_ones_are_read():
+    rng = np.random.default_rng(4)
+    rot = Rotation.from_euler("xyz", rng.uniform(-0.2, 0.2, (20, 3))).as_matrix()
+    noisy = rot + rng.uniform(-1e-8, 1e-8, rot.shape)
+    pos = np.tile([0.0, 0.0, 250.0], (20, 1))
+    np.testing.assert_allclose(ik(PAPER, pos, noisy).theta, ik(PAPER, pos, rot).theta, atol=1e-6)
+    nan = ik(PAPER, [0.0, 0.0, 250.0], np.full((3, 3), np.nan))
+    assert np.all(nan.status == LegStatus.NON_FINITE)
+
+
+@pytest.mark.parametrize("positions", [["0", "0", "250"], [0, 0, "250"], "0 0 250", [0, 0, 10**400]])
+def test_positions_that_are_not_numbers_are_refused(positions):
+    with pytest.raises(ValueError, match="positions"):
+        ik(PAPER, positions)
+    with pytest.raises(ValueError, match="orientation"):
+        ik(PAPER, [0.0, 0.0, 250.0], ["0.1", "0", "0"])

@@ -21,7 +21,7 @@ else:  # pragma: no cover - exercised on 3.10 only
 from ..io import write_trajectory_csv
 from ..planning.timing import plan_problem
 from ..problem import problem_from_dict
-from ..workspace import workspace_from_problem
+from ..workspace import operating_zone_from_problem
 from ._common import to_jsonable
 from .view import write_views
 
@@ -90,7 +90,7 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
     files: list[Path] = []
 
     t0 = time.perf_counter()
-    zone = workspace_from_problem(problem)
+    zone = operating_zone_from_problem(problem)
     zone_seconds = time.perf_counter() - t0
     files.extend(Path(f) for f in workspace_figures(zone, out))
 

@@ -11,7 +11,7 @@ import numpy as np
 from ..io import write_trajectory_csv
 from ..planning.timing import TrajectoryStatus, plan_problem
 from ..problem import load_problem
-from ..workspace import workspace as operating_zone
+from ..workspace import operating_zone
 from ._common import dump_json, writing
 
 __all__ = ["register", "ORDER", "zone_for_plot"]
@@ -54,7 +54,7 @@ def zone_for_plot(problem, orientation, step: float = 2.0):
 
     Returns
     -------
-    WorkspaceResult
+    ZoneResult
         With ``x`` (nx,), ``y`` (ny,), ``z_min``, ``z_max`` (nx, ny) [mm].
 
     Examples

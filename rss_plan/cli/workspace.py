@@ -9,9 +9,10 @@ import sys
 import numpy as np
 
 from ..geometry import Platform
+from ..io import write_zone_npz
 from ..problem import WorkspaceSpec, load_problem
 from ..problem.limits import STEP_MM, grid_error
-from ..workspace import Binding, WorkspaceStatus, workspace
+from ..workspace import Binding, ZoneStatus, operating_zone
 from ._common import dump_json
 
 __all__ = ["register", "ORDER"]
@@ -73,14 +74,14 @@ def _workspace(args: argparse.Namespace) -> int:
     rpy = np.radians(args.orientation_deg) if args.orientation_deg is not None else np.asarray(spec.orientation)
     progress = (not args.json) if args.progress is None else args.progress
     try:
-        result = workspace(platform, spec.x, spec.y, spec.z, step, rpy, progress,
-                           method=args.method, refine=not args.no_refine)
+        result = operating_zone(platform, spec.x, spec.y, spec.z, step, rpy, progress,
+                                method=args.method, refine=not args.no_refine)
     except ValueError as exc:
         print(f"rss-plan workspace: error: {exc}", file=sys.stderr)
         return 2
     files = {}
     if args.out:
-        files["npz"] = str(result.save(args.out))
+        files["npz"] = str(write_zone_npz(args.out, result))
     if args.plots:
         from ..plots.workspace import workspace_figures
 
@@ -111,4 +112,4 @@ def _workspace(args: argparse.Namespace) -> int:
               f"with more than one interval)")
         for name, value in files.items():
             print(f"wrote {name}: {value if isinstance(value, str) else ', '.join(value)}")
-    return 0 if result.status is WorkspaceStatus.FOUND else 1
+    return 0 if result.status is ZoneStatus.FOUND else 1

@@ -41,7 +41,7 @@ import numpy as np
 from .. import GeometryError, Platform, jacobian
 from .._kernels.zone import set_num_threads
 from ..feasibility import check_problem
-from ..workspace import workspace as operating_zone
+from ..workspace import operating_zone
 from .space import PARAMETERS
 
 __all__ = ["DesignStatus", "Design", "Column", "columns", "evaluate_design", "warm_up"]

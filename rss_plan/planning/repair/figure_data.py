@@ -12,7 +12,7 @@ import numpy as np
 
 from ...geometry import Platform
 from ...kinematics import ik
-from ...workspace import workspace as _operating_zone
+from ...workspace import operating_zone as _operating_zone
 from .result import RepairResult
 
 __all__ = ["RepairFigureData", "repair_figure_data"]
@@ -23,7 +23,7 @@ class RepairFigureData(NamedTuple):
 
     Attributes
     ----------
-    zone : WorkspaceResult
+    zone : ZoneResult
         The zone around both paths, at ``orientation``, grid bounds only.
     orientation : ndarray, shape (3,)
         Roll, pitch, yaw of the zone [rad] (the task's mean).
