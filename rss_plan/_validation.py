@@ -12,18 +12,30 @@ import math
 
 import numpy as np
 
-__all__ = ["readonly", "as_float_array", "vector", "finite_number", "count", "per_drive"]
+__all__ = ["readonly", "as_float_array", "vector", "finite_number", "count", "per_drive", "broadcast", "shown",
+           "memory_budget", "check_allocation"]
+
+#: Share of the memory a process may use (the smaller of the machine's RAM and its address-space
+#: limit, less what it already maps) that one computation may allocate by default.
+MEMORY_SHARE = 0.5
 
 
-def readonly(values, dtype=float) -> np.ndarray:
+def readonly(values, dtype=float, *, copy: bool = True) -> np.ndarray:
     """A contiguous copy of ``values`` that cannot be written.
+
+    With ``copy=False`` an array that is already contiguous and of ``dtype``
+    (``None``: any) is not copied but frozen in place (for large result
+    arrays the function that made them owns).
 
     Examples
     --------
     >>> readonly([1, 2]).flags.writeable
     False
+    >>> a = np.zeros(3, dtype=np.int8)
+    >>> readonly(a, None, copy=False) is a, a.flags.writeable
+    (True, False)
     """
-    arr = np.array(values, dtype=dtype, order="C")
+    arr = np.array(values, dtype=dtype, order="C") if copy else np.ascontiguousarray(values, dtype=dtype)
     arr.setflags(write=False)
     return arr
 
@@ -136,7 +148,87 @@ def per_drive(values, name: str, n: int = 6, error: type[Exception] = ValueError
     return readonly(np.broadcast_to(arr.reshape(-1) if arr.ndim else arr, (n,)))
 
 
+def broadcast(values, shape: tuple[int, ...], name: str, error: type[Exception] = ValueError) -> np.ndarray:
+    """``values`` broadcast to ``shape``, as a read-only float array (not checked for range).
+
+    Examples
+    --------
+    >>> broadcast((-1.0, 1.0), (6, 2), "theta_limits").shape
+    (6, 2)
+    >>> broadcast(np.zeros((5, 3)), (6, 3), "base_joint")
+    Traceback (most recent call last):
+    ...
+    ValueError: base_joint: expected shape (6, 3) (or one value), got (5, 3)
+    """
+    arr = as_float_array(values, name, error)
+    try:
+        return readonly(np.broadcast_to(arr, shape))
+    except ValueError:
+        raise error(f"{name}: expected shape {shape} (or one value), got {arr.shape}") from None
+
+
+def shown(value, most: int = 80) -> str:
+    """``repr(value)`` cut to ``most`` characters, for messages that echo user input (which can be huge).
+
+    Examples
+    --------
+    >>> shown([10**100], most=20)
+    '[1000000000000000...'
+    """
+    return _show(value, most)
+
+
+def memory_budget() -> int:
+    """Bytes one computation may allocate by default: ``MEMORY_SHARE`` of what the process can use.
+
+    What it can use is the machine's physical memory, or, where an address-space
+    limit (``RLIMIT_AS``, ``ulimit -v``) is set, that limit less the address
+    space already mapped, whichever is smaller.
+
+    Examples
+    --------
+    >>> memory_budget() > 0
+    True
+    """
+    import os
+    import resource
+
+    try:
+        usable = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):  # not POSIX: assume 8 GiB
+        usable = 8 * 2**30
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft != resource.RLIM_INFINITY:
+        try:
+            with open("/proc/self/statm") as f:
+                mapped = int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+        except (OSError, ValueError, IndexError):
+            mapped = 0
+        usable = min(usable, max(soft - mapped, 0))
+    return int(MEMORY_SHARE * usable)
+
+
+def check_allocation(nbytes: float, what: str, budget: float | None = None, error: type[Exception] = ValueError) -> None:
+    """Refuse, before allocating, a computation of ``nbytes`` above ``budget`` (default :func:`memory_budget`).
+
+    Examples
+    --------
+    >>> check_allocation(1e3, "a grid of 10 points")
+    >>> check_allocation(4e9, "a grid of 4,000,000,000 points", budget=2**30)
+    Traceback (most recent call last):
+    ...
+    ValueError: a grid of 4,000,000,000 points needs about 3.73 GiB, more than the memory budget of 1 GiB
+    """
+    budget = memory_budget() if budget is None else budget
+    if not nbytes <= budget:
+        raise error(f"{what} needs about {nbytes / 2**30:.3g} GiB, more than the memory budget of {budget / 2**30:.3g} GiB")
+
+
 def _show(value, most: int = 80) -> str:
     """``repr`` cut to ``most`` characters (user input can be huge)."""
-    text = repr(value)
+    try:
+        text = repr(value)
+    except ValueError:  # an integer beyond Python's digit limit for str(), alone or in a container
+        return f"an integer of about {value.bit_length() * math.log10(2):.0f} digits" if isinstance(value, int) else (
+            f"a {type(value).__name__} holding a huge integer")
     return text if len(text) <= most else text[: most - 3] + "..."

@@ -763,8 +763,8 @@ class TorqueMap:
 
     Attributes
     ----------
-    zone : WorkspaceResult
-        The operating zone (:func:`rss_plan.workspace.workspace`).
+    zone : ZoneResult
+        The operating zone (:func:`rss_plan.workspace.operating_zone`).
     limit : ndarray, shape (6,)
         Torque limits [N·m].
     peak : ndarray, shape (nx, ny, nz)
@@ -848,7 +848,7 @@ def holding_torque_map(platform: Platform, model: DynamicsModel, limit, x=(-130.
     step : float
         Grid step [mm] (default 2).
     orientation : None, array_like or Rotation
-        One fixed orientation, as for :func:`rss_plan.workspace.workspace`.
+        One fixed orientation, as for :func:`rss_plan.workspace.operating_zone`.
     chunk : int
         Grid points per vectorised batch (bounds memory).
 
@@ -868,13 +868,13 @@ def holding_torque_map(platform: Platform, model: DynamicsModel, limit, x=(-130.
     >>> tm.zone.count, tm.count <= tm.zone.count
     (125, True)
     """
-    from .workspace import workspace
+    from .workspace import operating_zone
 
     _check_model(platform, model)
     limit = torque_limits(limit)
     if not (isinstance(chunk, int) and chunk > 0):
         raise ValueError(f"chunk must be a positive int, got {chunk!r}")
-    zone = workspace(platform, x, y, z, step, orientation, refine=False)
+    zone = operating_zone(platform, x, y, z, step, orientation, refine=False)
     peak = np.full(zone.shape, np.nan)
     ratio = np.full(zone.shape, np.nan)
     drive = np.zeros(zone.shape, dtype=np.int8)

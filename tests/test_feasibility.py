@@ -145,9 +145,9 @@ def test_shipped_repair_problems_are_infeasible(problem):
 
 def test_errors_name_what_is_wrong():
     path = HelixPath(30.0, 0.4, 1.5, 225.0, 1.0, 20.0)
-    with pytest.raises(ValueError, match="margin must be a finite number >= 0"):
+    with pytest.raises(ValueError, match="margin must be >= 0"):
         check_path(PAPER, path, margin=-0.1)
-    with pytest.raises(ValueError, match="resolution must be a finite number > 0"):
+    with pytest.raises(ValueError, match="resolution must be > 0"):
         check_path(PAPER, path, resolution=0.0)
     with pytest.raises(ValueError, match="singularity_margin must be a number"):
         check_path(PAPER, path, singularity_margin="x")
@@ -236,3 +236,36 @@ def test_paths_with_poses_and_with_evaluate_only_check_alike():
     for u, v in zip(a.violations, b.violations):
         assert (u.leg, u.condition, u.waypoints) == (v.leg, v.condition, v.waypoints)
         assert abs(u.s_start - v.s_start) < 1e-12 and abs(u.s_end - v.s_end) < 1e-12 and abs(u.worst - v.worst) < 1e-9
+
+
+def test_a_path_leaving_for_1e200_is_infeasible_c1():
+    """Poses whose |d|^2 overflows are NON_FINITE in ik: the check counts them as not closing."""
+    class Away:
+        s_start, s_end, waypoint_s = 0.0, 1.0, None
+
+        def evaluate(self, s):
+            s = np.atleast_1d(s)
+            pos = np.stack([1e200 * s, 0 * s, 250 + 0 * s], axis=1)
+            return SimpleNamespace(position=pos, orientation=np.zeros_like(pos))
+
+    r = check_path(PAPER, Away(), resolution=0.01)
+    assert not r.feasible
+    c1 = [v for v in r.violations if v.condition is Condition.CLOSURE]
+    assert c1 and all(v.s_end == 1.0 for v in c1)
+    assert max(v.s_start for v in c1) <= r.tolerance  # it leaves at once: 1e200 * s is far out for any s > 1e-197
+
+
+@pytest.mark.parametrize("resolution", [1e-300, 5e-324])
+def test_a_resolution_too_fine_for_a_float_count_is_refused(resolution):
+    with pytest.raises(ValueError, match="needs .* samples"):
+        check_path(PAPER, HelixPath(30.0, 0.4, 1.5, 225.0, 1.0, 20.0), resolution=resolution)
+
+
+def test_check_problem_names_the_file_for_its_resolution(tmp_path):
+    from rss_plan import ProblemFileError
+    from rss_plan.problem import load_problem as load
+
+    path = tmp_path / "fine.toml"
+    path.write_text('[path]\nkind = "line"\nstart = [0, 0, 250]\nend = [0, 0, 260]\n[repair]\nresolution = 1e-300\n')
+    with pytest.raises(ProblemFileError, match=r"fine\.toml: \[repair\] / \[path\]: resolution 1e-300 needs"):
+        check_problem(load(path))

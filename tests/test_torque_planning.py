@@ -49,8 +49,8 @@ def test_a_torque_limit_below_the_optimum_slows_the_spiral_and_holds(payload_pro
     binding = limited.torque_binding
     ratio = np.abs(tau) / p.torque_limit
     k, i = np.unravel_index(np.argmax(ratio), ratio.shape)
-    assert binding["drive"] == i + 1 and binding["t"] == limited.t[k]
-    assert binding["ratio"] > 0.99  # it binds: the timing is not slower than it must be
+    assert binding.drive == i + 1 and binding.t == limited.t[k]
+    assert binding.ratio > 0.99  # it binds: the timing is not slower than it must be
     assert f"drive {i + 1}" in limited.message and "binds" in limited.message
     assert limited.feasible
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..dynamics import torque_check
 from ..io import read_trajectory_csv
-from ._common import dump_json
+from ._common import dump_json, writing
 
 __all__ = ["check_trajectory_torques"]
 
@@ -30,10 +30,11 @@ def check_trajectory_torques(problem, args) -> int:
     files = []
     if args.torque_out:
         path = Path(args.torque_out)
-        path.parent.mkdir(parents=True, exist_ok=True)
         header = ",".join(["t", *(f"tau_{i}" for i in range(1, 7)), "worst_ratio", "worst_drive"])
-        np.savetxt(path, np.column_stack([table.t, result.torque, result.ratio, result.drive]) + 0.0, fmt="%.15g", delimiter=",",
-                   header=header, comments="")
+        with writing("--torque-out", path):
+            path.parent.mkdir(parents=True, exist_ok=True)
+            np.savetxt(path, np.column_stack([table.t, result.torque, result.ratio, result.drive]) + 0.0, fmt="%.15g",
+                       delimiter=",", header=header, comments="")
         files.append(str(path))
     summary = result.summary(table.t)
     if args.json:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+import math
 import sys
 
 import numpy as np
@@ -16,17 +18,17 @@ __all__ = ["register", "ORDER"]
 ORDER = 10
 
 
-def _platform(args) -> Platform:
+def _platform(args: argparse.Namespace) -> Platform:
     return load_problem(args.platform).platform if args.platform else Platform.paper()
 
 
-def _add_common(p) -> None:
+def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--deg", action="store_true", help="angles in degrees (default radians)")
     p.add_argument("--platform", metavar="FILE", help="problem file whose [platform] and [limits] theta are used (default: paper Table I)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "ik", help="drive angles for a platform pose", description="Inverse kinematics of one pose. Exit 0 when feasible, 1 when not."
     )
@@ -43,9 +45,28 @@ def register(sub) -> None:
     p.set_defaults(func=_fk)
 
 
-def _ik(args) -> int:
+#: Largest |coordinate| [mm] and |angle| [rad] taken on the command line (beyond them the
+#: kinematics would square numbers past float range; no platform is that large).
+POSITION_MM = 1.0e5
+ANGLE_RAD = 2 * math.pi
+
+
+def _bad_numbers(command: str, values: list[float], names: list[str], limits: list[float], units: list[str]) -> bool:
+    """Print one error line and return True when a value is not finite or beyond its limit."""
+    for value, name, limit, unit in zip(values, names, limits, units):
+        if not (math.isfinite(value) and abs(value) <= limit):
+            print(f"rss-plan {command}: error: {name} must be a finite number within +-{limit:g} {unit}, got {value}", file=sys.stderr)
+            return True
+    return False
+
+
+def _ik(args: argparse.Namespace) -> int:
     if len(args.pose) not in (3, 6):
         print(f"rss-plan ik: error: expected X Y Z or X Y Z ROLL PITCH YAW, got {len(args.pose)} numbers", file=sys.stderr)
+        return 2
+    angle, unit = (math.degrees(ANGLE_RAD), "deg") if args.deg else (ANGLE_RAD, "rad")
+    names = ["X", "Y", "Z", "ROLL", "PITCH", "YAW"]
+    if _bad_numbers("ik", args.pose, names, [POSITION_MM] * 3 + [angle] * 3, ["mm"] * 3 + [unit] * 3):
         return 2
     platform = _platform(args)
     position = np.array(args.pose[:3])
@@ -88,7 +109,10 @@ def _ik(args) -> int:
     return 0 if feasible else 1
 
 
-def _fk(args) -> int:
+def _fk(args: argparse.Namespace) -> int:
+    angle, unit = (math.degrees(ANGLE_RAD), "deg") if args.deg else (ANGLE_RAD, "rad")
+    if _bad_numbers("fk", args.theta, [f"theta_{i + 1}" for i in range(6)], [angle] * 6, [unit] * 6):
+        return 2
     platform = _platform(args)
     theta = np.array(args.theta)
     if args.deg:

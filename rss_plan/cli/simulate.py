@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..io import read_trajectory_csv
 from ..problem import load_problem
-from ._common import dump_json
+from ._common import dump_json, writing
 
 __all__ = ["register", "ORDER"]
 
@@ -56,9 +56,12 @@ def _simulate(args) -> int:
         return 2
     files = []
     if args.plots:
+        from ..plots import use_file_backend
         from ..plots.torque import simulation_figures
 
-        files = simulation_figures(result, args.plots, name=problem.name, limit=problem.torque_limit)
+        use_file_backend()
+        with writing("--plots", args.plots):
+            files = simulation_figures(result, args.plots, name=problem.name, limit=problem.torque_limit)
     summary = result.summary()
     if args.json:
         print(dump_json({**summary, "problem": str(args.problem), "trajectory": str(args.trajectory),

@@ -1,43 +1,22 @@
 """Offline trajectories: task path -> exact joint path -> time-optimal timing (toppra).
 
-The pipeline:
+1. The joint path q(s) = IK(p(s)) with its exact s-derivatives
+   (:func:`rss_plan.kinematics.drive_derivatives`) is toppra's geometric path
+   (:class:`JointPath`): the drives follow the task path itself, not a spline
+   through a few IK samples.
+2. toppra finds the fastest path velocity under the drive velocity and
+   acceleration limits (and a platform-centre speed limit) on the graded grid
+   of :mod:`rss_plan.planning.grid`, in a parameter scaled so the busiest drive
+   turns about one radian per unit (:class:`_ScaledJointPath`), which keeps its
+   LP solver well conditioned; between grid points the path acceleration is
+   constant (toppra's ``ParametrizeConstAccel``).
+3. The timing is sampled at the rate and stretched uniformly by the least
+   factor that makes the duration a whole number of periods and holds every
+   limit at every sample.
 
-1. the task path p(s) (:mod:`rss_plan.paths`) gives poses and their exact
-   s-derivatives;
-2. the joint path q(s) = IK(p(s)) with its exact first and second
-   s-derivatives (:func:`rss_plan.kinematics.drive_derivatives`) is handed to
-   toppra as a geometric path of its own (:class:`JointPath`), so the timed
-   trajectory stays on the Cartesian path: there is no spline through a few
-   IK samples in between;
-3. toppra (TOPP-RA) finds the fastest path velocity s'(s) under the drive
-   velocity and acceleration limits (and optionally a speed limit of the
-   platform centre), on a grid fine enough that the duration is within 0.3 %
-   of the optimum. The grid is graded (:func:`default_gridpoints`): a step h
-   keeps every drive's turn |q'| h within 1e-3 rad and its bend |q''| h^2
-   within 1e-6 rad, from the exact derivatives, so it is dense where the
-   drive angles change fast (a path repaired onto the workspace boundary)
-   and even in drive turn elsewhere (0.01 % to 0.04 % over the optimum on
-   the shipped problems, 0.03 % on a repaired 100-point helix and 0.2 % on
-   a repaired 1000-point one that a uniform grid of 20001 points left 2 %
-   over). The timing between grid points is the constant path
-   acceleration of toppra's ``ParametrizeConstAccel``. The waypoints of a
-   waypoint path are grid points, exactly, and no interval is shorter than
-   half the step there; toppra works in a parameter scaled so that the
-   busiest drive turns about one radian per unit (:class:`_ScaledJointPath`):
-   both keep its LP solver well conditioned (tiny intervals, or s in
-   waypoint counts, made it fail with FailUncontrollable);
-4. the timing is sampled at the problem's rate. Time is stretched uniformly,
-   by the least factor that makes the duration a whole number of sample
-   periods and keeps every sample within the limits (this removes the small
-   excess toppra's discretisation allows between grid points).
-
-Jerk: toppra's path acceleration jumps at grid points. With
-``jerk_limited=True`` the timing s(t) is smoothed by a moving average over a
-window of ``2 a_max / j_max`` (its path acceleration then changes at a
-bounded rate) and stretched uniformly until the drive jerk, taken from the
-differences of the sampled accelerations, is within the limit too. The
-trajectory stays on the task path; the result reports the extra duration
-and the largest deviation from the path.
+With ``jerk_limited=True`` the timing is smoothed by a moving average over
+about ``2 a_max / j_max`` and stretched until the jerk of the sampled
+accelerations is within the limit; the trajectory stays on the task path.
 
 Torque: with a dynamics model and torque limits the drive torques along
 the path are ``tau(s) = a(s) s'' + b(s) s'^2 + c(s)`` exactly (the inverse
@@ -51,15 +30,15 @@ until every sample's torque is within its limit: a stretch k scales the
 dynamic part ``tau - c`` by 1/k^2, so k^2 >= |tau - c| / (limit - |c|) is
 enough. The result names the drive whose torque binds, where and when.
 
-This is the only module of rss_plan that imports toppra.
+An infeasible point of the path is a result (status ``INFEASIBLE``), not an
+exception. This is the only module of rss_plan that imports toppra.
 """
 
 from __future__ import annotations
 
-import enum
 import logging
 import math
-from dataclasses import dataclass
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import toppra
@@ -67,63 +46,52 @@ import toppra.algorithm
 import toppra.constraint
 from toppra.interpolator import AbstractGeometricPath
 
-from ..dynamics import drive_torques, torque_limits
-from ..errors import RSSPlanError, SolverError
+from ..dynamics import DynamicsModel, drive_torques, torque_limits
+from ..errors import SolverError
 from ..geometry import N_LEGS, MotionLimits, Platform
-from ..kinematics import LegStatus, drive_derivatives, fk, ik
+from ..kinematics import drive_derivatives, fk
 from ..paths import PathSample, TaskPath
+from .grid import InfeasibleJointPathError, default_gridpoints, require_feasible
+from .trajectory_result import InfeasiblePoint, InfeasibleReason, TrajectoryResult, TrajectoryStatus
 
 __all__ = [
     "JointPath",
+    "JointSample",
     "TrajectoryStatus",
     "TrajectoryResult",
-    "InfeasiblePathError",
+    "InfeasiblePoint",
+    "InfeasibleReason",
     "plan_trajectory",
     "plan_problem",
     "default_gridpoints",
+    "MAX_POINTS",
+    "RATE_RANGE_HZ",
 ]
+
+if TYPE_CHECKING:
+    from ..problem import Problem
 
 logger = logging.getLogger(__name__)
 
-#: Largest change of a drive angle between toppra grid points [rad]; sets the grid.
-GRID_STEP_RAD = 1.0e-3
-#: Largest bend |q''| h^2 of a drive angle over a grid step h [rad]; refines the grid where drive rates change fast.
-GRID_BEND_RAD = 1.0e-6
-MIN_GRIDPOINTS = 200
-MAX_GRIDPOINTS = 20000
-#: A uniform grid point closer than this many steps to a waypoint is replaced by the waypoint.
-WAYPOINT_MERGE = 0.5
 _RATIO_SLACK = 1e-9  # relative slack of the final check against the limits
 
+#: Memory the planner's per-point arrays may take [bytes]; bounds the grid and the samples before they are allocated.
+MEMORY_BUDGET_BYTES = 2 * 1024**3
+#: Bytes per toppra grid point and per output sample (all their arrays, toppra's included), rounded up.
+_BYTES_PER_POINT = 4096
+#: Most grid points (``gridpoints``) and most samples (duration times rate) of one trajectory.
+MAX_POINTS = MEMORY_BUDGET_BYTES // _BYTES_PER_POINT
+#: Sample rates [Hz] plan_trajectory accepts.
+RATE_RANGE_HZ = (1.0, 1.0e6)
 
-class InfeasiblePathError(RSSPlanError, ValueError):
-    """A point of the task path that the platform cannot reach within its drive range.
 
-    Attributes
-    ----------
-    s : float
-        Path parameter of the first such point.
-    position : ndarray, shape (3,)
-        [mm].
-    orientation : ndarray, shape (3,)
-        Roll, pitch, yaw [rad].
-    leg : int
-        The first leg at fault, 1..6.
-    reason : str
-        Why (a :class:`rss_plan.kinematics.LegStatus` reason).
-    """
+class JointSample(NamedTuple):
+    """A task-path sample with the drive angles there and their s-derivatives (:meth:`JointPath.evaluate`)."""
 
-    def __init__(self, s: float, position, orientation, leg: int, reason: str):
-        self.s = float(s)
-        self.position = np.array(position, dtype=float)
-        self.orientation = np.array(orientation, dtype=float)
-        self.leg = int(leg)
-        self.reason = reason
-        pose = ", ".join(f"{v:.4f}" for v in self.position)
-        rpy = ", ".join(f"{math.degrees(v):.3f}" for v in self.orientation)
-        super().__init__(
-            f"path infeasible at s = {self.s:.6g}: pose x, y, z = ({pose}) mm, roll, pitch, yaw = ({rpy}) deg: leg {self.leg}: {reason}"
-        )
+    sample: PathSample
+    theta: np.ndarray  # (n, 6) [rad]; NaN where a leg does not close
+    dtheta: np.ndarray  # (n, 6) [rad per unit s]
+    ddtheta: np.ndarray  # (n, 6) [rad per unit s^2]
 
 
 class JointPath(AbstractGeometricPath):
@@ -152,7 +120,7 @@ class JointPath(AbstractGeometricPath):
         self._key = None
         self._cache = None
 
-    def evaluate(self, s) -> tuple[PathSample, np.ndarray, np.ndarray, np.ndarray]:
+    def evaluate(self, s) -> JointSample:
         """Task-path sample and drive angles with their s-derivatives at s.
 
         Parameters
@@ -161,9 +129,10 @@ class JointPath(AbstractGeometricPath):
 
         Returns
         -------
-        sample : PathSample
-        theta, dtheta, ddtheta : ndarray, shape (n, 6)
-            [rad], [rad per unit s], [rad per unit s^2]; NaN where a leg does not close.
+        JointSample
+            ``sample`` (PathSample), ``theta``, ``dtheta``, ``ddtheta``, shape
+            (n, 6) [rad], [rad per unit s], [rad per unit s^2]; NaN where a leg
+            does not close.
         """
         s = np.atleast_1d(np.asarray(s, dtype=float))
         key = s.tobytes()
@@ -173,7 +142,7 @@ class JointPath(AbstractGeometricPath):
                 theta, dtheta, ddtheta = drive_derivatives(
                     self.platform, sample.position, sample.orientation, sample.d_position, sample.omega, sample.dd_position, sample.d_omega
                 )
-            self._cache = (sample, theta, dtheta, ddtheta)
+            self._cache = JointSample(sample, theta, dtheta, ddtheta)
             self._key = key
         return self._cache
 
@@ -261,7 +230,14 @@ class _CentreSpeedConstraint(toppra.constraint.LinearConstraint):
         return None, None, None, None, None, None, xbound
 
 
-def _torque_terms(platform: Platform, model, sample: PathSample):
+class _Torque(NamedTuple):
+    """The dynamics model a trajectory is planned with, and its torque limits [N·m] (None: torques reported, not limited)."""
+
+    model: DynamicsModel
+    limit: np.ndarray | None
+
+
+def _torque_terms(platform: Platform, model: DynamicsModel, sample: PathSample):
     """``a, b, c`` (n, 6) of ``tau = a s'' + b s'^2 + c`` at path samples [N·m per unit s'', s'^2, 1]."""
     pose = (platform, model, sample.position, sample.orientation)
     zero = np.zeros((len(sample.position), 6))
@@ -271,7 +247,7 @@ def _torque_terms(platform: Platform, model, sample: PathSample):
     return drive_torques(*pose, zero, first) - c, drive_torques(*pose, first, second) - c, c
 
 
-def _sample_torques(platform: Platform, model, sample: PathSample, s_dot, s_ddot):
+def _sample_torques(platform: Platform, model: DynamicsModel, sample: PathSample, s_dot, s_ddot):
     """Drive torques at trajectory samples [N·m], and their holding part ``c``."""
     d = np.hstack([sample.d_position, sample.omega])
     twist = d * s_dot[:, None]
@@ -284,7 +260,7 @@ def _sample_torques(platform: Platform, model, sample: PathSample, s_dot, s_ddot
 class _TorqueConstraint(toppra.constraint.LinearConstraint):
     """|a(s) s'' + b(s) s'^2 + c(s)| <= limit per drive, at the grid points (s = s_start + scale sigma)."""
 
-    def __init__(self, platform: Platform, model, limit: np.ndarray):
+    def __init__(self, platform: Platform, model: DynamicsModel, limit: np.ndarray):
         super().__init__()
         self.platform, self.model, self.limit = platform, model, limit
         self.dof = N_LEGS
@@ -299,179 +275,15 @@ class _TorqueConstraint(toppra.constraint.LinearConstraint):
         return a * path.scale, b * path.scale**2, c, F, g, None, None
 
 
-class TrajectoryStatus(enum.Enum):
-    """How a trajectory was timed."""
-
-    TIME_OPTIMAL = "time-optimal"  # toppra's timing: velocity and acceleration limits
-    JERK_LIMITED = "jerk-limited"  # smoothed toppra timing: velocity, acceleration and jerk limits
-
-
-@dataclass(frozen=True, eq=False)
-class TrajectoryResult:
-    """A timed trajectory along a task path, sampled at a fixed rate.
-
-    Attributes
-    ----------
-    status : TrajectoryStatus
-    message : str
-        One line on what was done.
-    t : ndarray, shape (n,)
-        Sample times [s], from 0 at the rate; the last is the end time.
-    s, s_dot : ndarray, shape (n,)
-        Path parameter and its rate [1/s].
-    position : ndarray, shape (n, 3)
-        Platform centre on the task path [mm].
-    orientation : ndarray, shape (n, 3)
-        Roll, pitch, yaw [rad].
-    theta, omega, alpha : ndarray, shape (n, 6)
-        Drive angles [rad], rates [rad/s] and accelerations [rad/s^2] (exact,
-        from the joint path's s-derivatives and the timing).
-    limits : MotionLimits
-        The limits planned for.
-    speed : ndarray, shape (n,)
-        Platform-centre speed [mm/s] (exact path tangent times s_dot).
-    max_speed : float
-        Platform-centre speed limit [mm/s] (``inf`` for none).
-    rate_hz : float
-        Sample rate [Hz].
-    optimal_duration : float
-        toppra's time-optimal duration for the velocity and acceleration
-        limits, before any stretch [s].
-    time_scale : float
-        Uniform stretch applied to the timing (>= 1).
-    max_path_deviation_mm : float
-        Largest distance between the pose the drive angles give (forward
-        kinematics) and the task-path point of the same sample [mm].
-    gridpoints : int
-        toppra grid points.
-    torque : ndarray, shape (n, 6), or None
-        Drive torques [N·m] when planned with a dynamics model (the
-        ``tau_1..tau_6`` columns of the CSV).
-    torque_limit : ndarray, shape (6,), or None
-        Torque limits planned for [N·m].
-    """
-
-    status: TrajectoryStatus
-    message: str
-    t: np.ndarray
-    s: np.ndarray
-    s_dot: np.ndarray
-    position: np.ndarray
-    orientation: np.ndarray
-    theta: np.ndarray
-    omega: np.ndarray
-    alpha: np.ndarray
-    speed: np.ndarray
-    limits: MotionLimits
-    max_speed: float
-    rate_hz: float
-    optimal_duration: float
-    time_scale: float
-    max_path_deviation_mm: float
-    gridpoints: int
-    torque: np.ndarray | None = None
-    torque_limit: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
-        for name in ("t", "s", "s_dot", "position", "orientation", "theta", "omega", "alpha", "speed", "torque", "torque_limit"):
-            if getattr(self, name) is None:
-                continue
-            arr = np.array(getattr(self, name), dtype=float)
-            arr.setflags(write=False)
-            object.__setattr__(self, name, arr)
-
-    @property
-    def max_torque_ratio(self) -> float:
-        """Largest |tau_i| / limit_i over the samples (NaN without torques or limits)."""
-        if self.torque is None or self.torque_limit is None:
-            return math.nan
-        return float(np.max(np.abs(self.torque) / self.torque_limit))
-
-    @property
-    def torque_binding(self) -> dict | None:
-        """The sample and drive with the largest |tau| / limit: ``drive`` (1-6), ``t``, ``s``, ``ratio``, ``torque_nm``."""
-        if self.torque is None or self.torque_limit is None:
-            return None
-        ratio = np.abs(self.torque) / self.torque_limit
+def _check_holding(platform: Platform, torque: _Torque, sample: PathSample) -> None:
+    """Every grid point must be holdable: its static torque alone within the limit (a ValueError: the input asks the impossible)."""
+    zero = np.zeros((len(sample.position), 6))
+    hold = drive_torques(platform, torque.model, sample.position, sample.orientation, zero, zero)
+    ratio = np.abs(hold) / torque.limit
+    if (ratio >= 1).any():
         k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-        return {"drive": int(i) + 1, "t": float(self.t[k]), "s": float(self.s[k]), "ratio": float(ratio[k, i]),
-                "torque_nm": float(self.torque[k, i])}
-
-    @property
-    def duration(self) -> float:
-        """End time [s]."""
-        return float(self.t[-1])
-
-    @property
-    def extra_duration(self) -> float:
-        """``duration - optimal_duration`` [s]: the cost of sampling, the jerk limit and the stretch."""
-        return self.duration - self.optimal_duration
-
-    @property
-    def samples(self) -> int:
-        return len(self.t)
-
-    @property
-    def jerk(self) -> np.ndarray:
-        """Drive jerk from the differences of the sampled accelerations [rad/s^3], shape (n - 1, 6)."""
-        return np.diff(self.alpha, axis=0) * self.rate_hz
-
-    @property
-    def max_velocity_ratio(self) -> float:
-        """Largest |omega| / limit over the samples."""
-        return float(np.max(np.abs(self.omega) / self.limits.velocity))
-
-    @property
-    def max_acceleration_ratio(self) -> float:
-        """Largest |alpha| / limit over the samples."""
-        return float(np.max(np.abs(self.alpha) / self.limits.acceleration))
-
-    @property
-    def max_jerk_ratio(self) -> float:
-        """Largest |jerk| / limit over the sample differences (0 where the jerk limit is inf)."""
-        if len(self.t) < 2:
-            return 0.0
-        return float(np.max(np.abs(self.jerk) / self.limits.jerk))
-
-
-    @property
-    def feasible(self) -> bool:
-        """Every sample within the velocity and acceleration limits (and jerk, when jerk-limited)."""
-        ok = self.max_velocity_ratio <= 1 + 1e-6 and self.max_acceleration_ratio <= 1 + 1e-6
-        if self.torque_limit is not None:
-            ok = ok and self.max_torque_ratio <= 1 + 1e-6
-        if self.status is TrajectoryStatus.JERK_LIMITED:
-            ok = ok and self.max_jerk_ratio <= 1 + 1e-6
-        return bool(ok)
-
-    def summary(self) -> dict:
-        """The figures of a trajectory as plain values (the ``--json`` of ``rss-plan plan``)."""
-        out = {
-            "status": self.status.value,
-            "feasible": self.feasible,
-            "duration_s": self.duration,
-            "optimal_duration_s": self.optimal_duration,
-            "extra_duration_s": self.extra_duration,
-            "samples": self.samples,
-            "rate_hz": self.rate_hz,
-            "max_velocity_ratio": self.max_velocity_ratio,
-            "max_acceleration_ratio": self.max_acceleration_ratio,
-            "max_jerk_ratio": self.max_jerk_ratio,
-            "max_path_deviation_mm": self.max_path_deviation_mm,
-            "peak_speed_mm_s": float(self.speed.max()),
-            "time_scale": self.time_scale,
-            "gridpoints": self.gridpoints,
-            "message": self.message,
-        }
-        if math.isfinite(self.max_speed):
-            out["max_speed_mm_s"] = self.max_speed
-        if self.torque is not None:
-            out["peak_torque_nm"] = float(np.abs(self.torque).max())
-        if self.torque_limit is not None:
-            out["torque_limit_nm"] = self.torque_limit.tolist()
-            out["max_torque_ratio"] = self.max_torque_ratio
-            out["torque_binding"] = self.torque_binding
-        return out
+        raise ValueError(f"the holding torque of drive {i + 1} at s = {sample.s[k]:.6g} is {hold[k, i]:.4g} N·m, "
+                         f"{100 * ratio[k, i]:.1f} % of its limit {torque.limit[i]:.4g} N·m: no timing can hold the limit there")
 
 
 # ---------------------------------------------------------------------------
@@ -539,135 +351,6 @@ class _SmoothedTiming:
 # ---------------------------------------------------------------------------
 # the planner
 # ---------------------------------------------------------------------------
-def _check_feasible(platform: Platform, sample: PathSample, theta: np.ndarray) -> None:
-    lo, hi = platform.drive_limits[:, 0], platform.drive_limits[:, 1]
-    bad = ~np.isfinite(theta).all(axis=1) | (theta < lo).any(axis=1) | (theta > hi).any(axis=1)
-    if not bad.any():
-        return
-    j = int(np.argmax(bad))
-    result = ik(platform, sample.position[j], sample.orientation[j])
-    legs = np.flatnonzero(result.status != LegStatus.OK)
-    leg = int(legs[0]) if legs.size else int(np.argmax(~np.isfinite(theta[j])))
-    raise InfeasiblePathError(sample.s[j], sample.position[j], sample.orientation[j], leg + 1, LegStatus(int(result.status[leg])).reason)
-
-
-def _grid_density(dtheta: np.ndarray, ddtheta: np.ndarray) -> np.ndarray:
-    """Grid points per unit s wanted at each point: ``max_j max(|q_j'| / GRID_STEP_RAD, sqrt(|q_j''| / GRID_BEND_RAD))``.
-
-    Parameters
-    ----------
-    dtheta, ddtheta : ndarray, shape (n, 6)
-        Drive rates [rad per unit s] and their s-derivatives [rad per unit s^2].
-
-    Returns
-    -------
-    ndarray, shape (n,)
-        [1 per unit s].
-    """
-    turn = np.abs(dtheta).max(axis=1) / GRID_STEP_RAD
-    bend = np.sqrt(np.abs(ddtheta).max(axis=1) / GRID_BEND_RAD)
-    return np.maximum(turn, bend)
-
-
-def _place(probe: np.ndarray, density: np.ndarray) -> np.ndarray:
-    """Grid points at equal steps of the integral of the density over the probe points (its trapezoid rule)."""
-    span = float(probe[-1] - probe[0])
-    mean = float((0.5 * (density[1:] + density[:-1]) * np.diff(probe)).sum()) / span
-    # a floor of a tenth of the mean: no interval more than about ten times the average
-    density = density + 0.1 * mean if math.isfinite(mean) and mean > 0 else np.ones_like(density)
-    cum = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(probe))])
-    n = int(np.clip(math.ceil(cum[-1] - 1e-9), MIN_GRIDPOINTS, MAX_GRIDPOINTS))
-    grid = np.interp(np.linspace(0.0, cum[-1], n + 1), cum, probe)
-    grid[0], grid[-1] = probe[0], probe[-1]
-    return grid
-
-
-def default_gridpoints(joint_path: JointPath) -> np.ndarray:
-    """toppra grid, adapted to the path: per step, no drive turns more than GRID_STEP_RAD and no drive rate bends more than GRID_BEND_RAD.
-
-    The points are spaced by the density :func:`_grid_density` of the exact
-    drive derivatives: a step ``h`` keeps ``|q'| h <= GRID_STEP_RAD`` and
-    ``|q''| h^2 <= GRID_BEND_RAD`` for every drive (plus a floor of a tenth
-    of the mean density), so the grid is dense where the drive angles turn
-    or their rates change fast (near the workspace boundary) and uniform in
-    turn elsewhere. The density is taken on probe points (at least four per
-    waypoint interval); where a step of the grid still spans more than about
-    two units of the density, the probe is refined with the grid and the
-    points placed again (twice at most). About MIN_GRIDPOINTS to
-    MAX_GRIDPOINTS points, the waypoints included.
-
-    Waypoint parameters (where the third s-derivative of a spline jumps) are
-    always grid points, exactly; a point closer than ``WAYPOINT_MERGE`` (half
-    the step there) to a waypoint is dropped for it, so no interval is
-    shorter than half its neighbours' step (toppra fails on tiny intervals).
-
-    Parameters
-    ----------
-    joint_path : JointPath
-
-    Returns
-    -------
-    ndarray, shape (N + 1,)
-        Increasing, from ``s_start`` to ``s_end``.
-
-    Raises
-    ------
-    InfeasiblePathError
-        A probe point of the path is infeasible.
-
-    Examples
-    --------
-    >>> from rss_plan.paths import HelixPath
-    >>> grid = default_gridpoints(JointPath(Platform.paper(), HelixPath(30.0, 0.4, 1.5, 225.0, 1.0, 20.0)))
-    >>> bool(grid[0] == 1.0 and grid[-1] == 20.0 and len(grid) >= 200 and (np.diff(grid) > 0).all())
-    True
-    """
-    path = joint_path.task_path
-    waypoints = 0 if path.waypoint_s is None else len(path.waypoint_s)
-    probe = np.linspace(path.s_start, path.s_end, max(1025, 4 * waypoints + 1))
-    sample, theta, dtheta, ddtheta = joint_path.evaluate(probe)
-    _check_feasible(joint_path.platform, sample, theta)
-    density = _grid_density(dtheta, ddtheta)
-    for attempt in range(3):
-        grid = _place(probe, density)
-        if attempt == 2 or len(grid) >= MAX_GRIDPOINTS + 1:
-            break
-        sample, theta, dtheta, ddtheta = joint_path.evaluate(grid)
-        _check_feasible(joint_path.platform, sample, theta)
-        on_grid = _grid_density(dtheta, ddtheta)
-        if float(np.max(0.5 * (on_grid[1:] + on_grid[:-1]) * np.diff(grid))) <= 2.0 or not np.isfinite(on_grid).all():
-            break
-        # a feature the probe missed: take the grid points into the probe and place again
-        probe, at = np.unique(np.concatenate([probe, grid]), return_index=True)
-        density = np.concatenate([density, on_grid])[at]
-    if path.waypoint_s is not None:
-        grid = _merge_waypoints(grid, np.asarray(path.waypoint_s, dtype=float))
-    return grid
-
-
-def _merge_waypoints(grid: np.ndarray, waypoint_s: np.ndarray) -> np.ndarray:
-    """The grid with the waypoints in it, exactly, and no interval much shorter than the step there.
-
-    A grid point closer to a waypoint than ``WAYPOINT_MERGE`` times the grid
-    interval that holds the waypoint gives its place to the waypoint (tiny
-    intervals make toppra's controllable sets fail, FailUncontrollable); the
-    ends stay. Waypoints within 1e-9 of the range of an end or of each other
-    count once.
-    """
-    s0, s1 = float(grid[0]), float(grid[-1])
-    slack = 1e-9 * (s1 - s0)
-    w = np.unique(waypoint_s[(waypoint_s > s0 + slack) & (waypoint_s < s1 - slack)])
-    if w.size == 0:
-        return grid
-    w = w[np.concatenate([[True], np.diff(w) > slack])]
-    step = np.diff(grid)[np.clip(np.searchsorted(grid, w, side="right") - 1, 0, len(grid) - 2)]  # interval holding each waypoint
-    at = np.searchsorted(w, grid)
-    below, above = np.maximum(at - 1, 0), np.minimum(at, len(w) - 1)
-    keep = (np.abs(grid - w[below]) >= WAYPOINT_MERGE * step[below]) & (np.abs(w[above] - grid) >= WAYPOINT_MERGE * step[above])
-    keep[[0, -1]] = True
-    return np.union1d(grid[keep], w)
-
-
 _RETURN_CODES = {
     "FailUncontrollable": "no velocity profile satisfies the limits along the path (toppra: not controllable); "
     "the path may pass too near a singularity, or a limit is too tight",
@@ -677,7 +360,8 @@ _RETURN_CODES = {
 }
 
 
-def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLimits, max_speed: float, torque=None) -> np.ndarray:
+def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLimits, max_speed: float,
+                       torque: _Torque | None = None) -> np.ndarray:
     constraints = [
         toppra.constraint.JointVelocityConstraint(np.column_stack([-limits.velocity, limits.velocity])),
         toppra.constraint.JointAccelerationConstraint(
@@ -687,8 +371,8 @@ def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLi
     ]
     if math.isfinite(max_speed):
         constraints.append(_CentreSpeedConstraint(max_speed))
-    if torque is not None:
-        constraints.append(_TorqueConstraint(joint_path.platform, *torque))
+    if torque is not None and torque.limit is not None:
+        constraints.append(_TorqueConstraint(joint_path.platform, torque.model, torque.limit))
     scale = _toppra_scale(joint_path, grid)
     scaled = _ScaledJointPath(joint_path, scale)
     try:
@@ -710,9 +394,27 @@ def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLi
     return sd
 
 
-def _sample(joint_path: JointPath, timing, scale: float, rate_hz: float):
+class _Fit(NamedTuple):
+    """A timing sampled at the rate (:func:`_sample`)."""
+
+    scale: float  # the uniform stretch applied
+    t: np.ndarray  # (n,) [s]
+    s: np.ndarray  # (n,)
+    s_dot: np.ndarray  # (n,) [1/s]
+    sample: PathSample
+    theta: np.ndarray  # (n, 6) [rad]
+    omega: np.ndarray  # (n, 6) [rad/s]
+    alpha: np.ndarray  # (n, 6) [rad/s^2]
+    s_ddot: np.ndarray  # (n,) [1/s^2]
+    torque: np.ndarray | None = None  # (n, 6) [N·m], with a dynamics model (:func:`_fit`)
+
+
+def _sample(joint_path: JointPath, timing, scale: float, rate_hz: float) -> _Fit:
     """Sample the stretched timing t -> timing(t / scale) at the rate, with the last sample at the end."""
     n = max(1, math.ceil(timing.duration * scale * rate_hz - 1e-9))
+    if n + 1 > MAX_POINTS:
+        raise ValueError(f"the trajectory of {timing.duration * scale:.6g} s would have {n + 1} samples at {rate_hz:g} Hz, more than "
+                         f"{MAX_POINTS} (a memory budget of {MEMORY_BUDGET_BYTES / 1024**3:g} GiB); lower the rate")
     end = n / rate_hz
     scale = end / timing.duration
     t = np.arange(n + 1) / rate_hz
@@ -725,7 +427,7 @@ def _sample(joint_path: JointPath, timing, scale: float, rate_hz: float):
     sample, theta, dtheta, ddtheta = joint_path.evaluate(s)
     omega = dtheta * sd[:, None]
     alpha = ddtheta * sd[:, None] ** 2 + dtheta * sdd[:, None]
-    return scale, t, s, sd, sample, theta, omega, alpha, sdd
+    return _Fit(scale, t, s, sd, sample, theta, omega, alpha, sdd)
 
 
 def _ratios(limits: MotionLimits, omega, alpha, rate_hz: float, with_jerk: bool) -> float:
@@ -747,29 +449,54 @@ def _torque_need(tau: np.ndarray, hold: np.ndarray, limit: np.ndarray) -> float:
     return float(np.sqrt(np.max(np.abs(tau - hold)[over] / (limit - np.abs(hold))[over])))
 
 
-def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, with_jerk: bool, max_speed: float, torque=None):
-    """Sample the timing, stretched by the least factor that holds every limit at every sample.
-
-    Returns the samples of :func:`_sample` and the drive torques (None without a dynamics model).
-    """
+def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, with_jerk: bool, max_speed: float,
+         torque: _Torque | None = None) -> _Fit:
+    """Sample the timing, stretched by the least factor that holds every limit at every sample (with the torques, given a model)."""
     scale = 1.0
     for _ in range(12):
         fit = _sample(joint_path, timing, scale, rate_hz)
-        scale, sample, s_dot, omega, alpha = fit[0], fit[4], fit[3], fit[6], fit[7]
-        _check_feasible(joint_path.platform, sample, fit[5])
-        need = _ratios(limits, omega, alpha, rate_hz, with_jerk)
+        scale = fit.scale
+        require_feasible(joint_path.platform, fit.sample, fit.theta)
+        need = _ratios(limits, fit.omega, fit.alpha, rate_hz, with_jerk)
         if math.isfinite(max_speed):
             # toppra holds the speed limit at the grid points; this catches any excess between them
-            need = max(need, float(np.max(np.linalg.norm(sample.d_position, axis=1) * s_dot)) / max_speed)
-        tau = None
+            need = max(need, float(np.max(np.linalg.norm(fit.sample.d_position, axis=1) * fit.s_dot)) / max_speed)
         if torque is not None:
-            tau, hold = _sample_torques(joint_path.platform, torque[0], sample, s_dot, fit[8])
-            if torque[1] is not None:
-                need = max(need, _torque_need(tau, hold, torque[1]))
+            tau, hold = _sample_torques(joint_path.platform, torque.model, fit.sample, fit.s_dot, fit.s_ddot)
+            fit = fit._replace(torque=tau)
+            if torque.limit is not None:
+                need = max(need, _torque_need(tau, hold, torque.limit))
         if need <= 1 + _RATIO_SLACK:
-            return (*fit[:8], tau)
+            return fit
         scale *= need * (1 + 1e-7)
     raise SolverError(f"could not stretch the timing to hold the limits at every sample (last stretch {scale:.6g})")
+
+
+def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_speed: float, jerk_limited: bool, gridpoints: int | None,
+           torque: _Torque | None = None):
+    """The grid, toppra's optimal duration and the sampled timing; raises InfeasibleJointPathError at an infeasible point."""
+    path = joint_path.task_path
+    grid = default_gridpoints(joint_path) if gridpoints is None else np.linspace(path.s_start, path.s_end, int(gridpoints))
+    sample, theta, dtheta, ddtheta = joint_path.evaluate(grid)
+    require_feasible(joint_path.platform, sample, theta)
+    bad = ~(np.isfinite(dtheta) & np.isfinite(ddtheta))
+    if bad.any():
+        j, leg = np.argwhere(bad)[0]
+        point = InfeasiblePoint(float(sample.s[j]), sample.position[j].copy(), sample.orientation[j].copy(), int(leg) + 1,
+                                InfeasibleReason.UNBOUNDED_RATE)
+        raise InfeasibleJointPathError(point)
+    if torque is not None and torque.limit is not None:
+        _check_holding(joint_path.platform, torque, sample)
+    sd = _toppra_velocities(joint_path, grid, limits, max_speed, torque)
+    base = _ConstAccelTiming(grid, sd)
+    if jerk_limited:
+        # The window trades smoothing (jerk) against lag (velocity): try a few, keep the fastest.
+        widest = float(np.min(2 * limits.acceleration / limits.jerk))
+        fits = [_fit(joint_path, _SmoothedTiming(base, widest * 0.85**k), limits, rate_hz, True, max_speed, torque) for k in range(7)]
+        fit = min(fits, key=lambda f: f.t[-1])
+    else:
+        fit = _fit(joint_path, base, limits, rate_hz, False, max_speed, torque)
+    return grid, base.duration, fit
 
 
 def plan_trajectory(
@@ -781,7 +508,7 @@ def plan_trajectory(
     max_speed: float | None = None,
     jerk_limited: bool = False,
     gridpoints: int | None = None,
-    dynamics=None,
+    dynamics: DynamicsModel | None = None,
     torque_limit=None,
 ) -> TrajectoryResult:
     """Time a task path: fastest within the drive limits, sampled at ``rate_hz``.
@@ -813,19 +540,24 @@ def plan_trajectory(
     Returns
     -------
     TrajectoryResult
-        Starting and ending at rest.
+        Starting and ending at rest; status ``INFEASIBLE`` (no samples) where a
+        point of the path (probe, grid point or sample) has a leg that cannot
+        close or leaves its drive range, or an unbounded drive rate:
+        :attr:`~TrajectoryResult.infeasible` names s, the pose, the leg and the
+        reason.
 
     Raises
     ------
-    InfeasiblePathError
-        A point of the path (grid point or sample) where a leg cannot close or
-        leaves its drive range; the message names s, the pose, the leg and the reason.
     SolverError
         toppra failed (its return code, explained).
     ValueError
-        A non-positive rate, speed limit or grid size, ``jerk_limited``
-        with an infinite jerk limit, a torque limit without a dynamics model,
-        or a path point whose holding torque alone exceeds the torque limit.
+        A rate outside :data:`RATE_RANGE_HZ`; a non-positive speed limit; a
+        grid size below 2 or above :data:`MAX_POINTS`; a trajectory of more
+        than :data:`MAX_POINTS` samples (duration times rate, refused before
+        it is sampled); an infinite velocity or acceleration limit;
+        ``jerk_limited`` with an infinite jerk limit; a torque limit without
+        a dynamics model, or one that is not positive and finite; or a path
+        point whose holding torque alone exceeds the torque limit.
 
     Examples
     --------
@@ -838,45 +570,34 @@ def plan_trajectory(
     rate_hz = float(rate_hz)
     if not (math.isfinite(rate_hz) and rate_hz > 0):
         raise ValueError(f"rate_hz must be positive and finite, got {rate_hz}")
+    if not RATE_RANGE_HZ[0] <= rate_hz <= RATE_RANGE_HZ[1]:
+        raise ValueError(f"rate_hz must be within [{RATE_RANGE_HZ[0]:g}, {RATE_RANGE_HZ[1]:g}] Hz, got {rate_hz:g}")
+    for name in ("velocity", "acceleration"):
+        value = getattr(limits, name)
+        if not np.isfinite(value).all():
+            raise ValueError(f"plan_trajectory needs a finite {name} limit for every drive (an infinite one has no time-optimal "
+                             f"timing), got {name} = {value.tolist()}")
     max_speed = path.max_speed if max_speed is None else float(max_speed)
     if not max_speed > 0:
         raise ValueError(f"max_speed must be positive [mm/s], got {max_speed}")
     if jerk_limited and not np.isfinite(limits.jerk).all():
         raise ValueError("jerk_limited needs a finite jerk limit for every drive, got jerk = " + str(limits.jerk.tolist()))
-    torque = None
+    if gridpoints is not None and (isinstance(gridpoints, bool) or not isinstance(gridpoints, (int, np.integer)) or gridpoints < 2):
+        raise ValueError(f"gridpoints must be an integer >= 2, got {gridpoints!r}")
+    if gridpoints is not None and gridpoints > MAX_POINTS:
+        raise ValueError(f"gridpoints must be at most {MAX_POINTS} (a memory budget of {MEMORY_BUDGET_BYTES / 1024**3:g} GiB), "
+                         f"got {gridpoints}")
     if torque_limit is not None and dynamics is None:
         raise ValueError("a torque limit needs a dynamics model (dynamics=DynamicsModel(...))")
-    if dynamics is not None:
-        torque = (dynamics, None if torque_limit is None else torque_limits(torque_limit))
+    torque = None if dynamics is None else _Torque(dynamics, None if torque_limit is None else torque_limits(torque_limit))
     joint_path = JointPath(platform, path)
-    if gridpoints is None:
-        grid = default_gridpoints(joint_path)
-    else:
-        if isinstance(gridpoints, bool) or not isinstance(gridpoints, (int, np.integer)) or gridpoints < 2:
-            raise ValueError(f"gridpoints must be an integer >= 2, got {gridpoints!r}")
-        grid = np.linspace(path.s_start, path.s_end, int(gridpoints))
-    sample, theta, dtheta, ddtheta = joint_path.evaluate(grid)
-    _check_feasible(platform, sample, theta)
-    bad = ~(np.isfinite(dtheta) & np.isfinite(ddtheta))
-    if bad.any():
-        j, leg = np.argwhere(bad)[0]
-        raise InfeasiblePathError(
-            sample.s[j], sample.position[j], sample.orientation[j], leg + 1,
-            "drive rate unbounded along the path (a singular pose, or a path derivative that is not finite)",
-        )
-    if torque is not None and torque[1] is not None:
-        _check_holding(platform, torque, sample)
-    sd = _toppra_velocities(joint_path, grid, limits, max_speed, torque if torque is not None and torque[1] is not None else None)
-    base = _ConstAccelTiming(grid, sd)
-    optimal = base.duration
-    if jerk_limited:
-        # The window trades smoothing (jerk) against lag (velocity): try a few, keep the fastest.
-        widest = float(np.min(2 * limits.acceleration / limits.jerk))
-        fits = [_fit(joint_path, _SmoothedTiming(base, widest * 0.85**k), limits, rate_hz, True, max_speed, torque) for k in range(7)]
-        fit = min(fits, key=lambda f: f[1][-1])
-    else:
-        fit = _fit(joint_path, base, limits, rate_hz, False, max_speed, torque)
-    scale, t, s, s_dot, sample, theta, omega, alpha, tau = fit
+    try:
+        grid, optimal, fit = _timed(joint_path, limits, rate_hz, max_speed, jerk_limited, gridpoints, torque)
+    except InfeasibleJointPathError as exc:
+        logger.info(exc.point.describe())
+        return TrajectoryResult.of_infeasible(exc.point, limits, max_speed=max_speed, rate_hz=rate_hz)
+    scale, t, s, s_dot, sample, theta, omega, alpha, tau = (fit.scale, fit.t, fit.s, fit.s_dot, fit.sample, fit.theta, fit.omega,
+                                                            fit.alpha, fit.torque)
     speed = np.linalg.norm(sample.d_position, axis=1) * s_dot
     # Forward kinematics from a guess 1 mm and 0.01 rad off the path point, so the check is not trivial.
     back = fk(platform, theta, guess=(sample.position + 1.0, sample.orientation + 0.01))
@@ -887,8 +608,8 @@ def plan_trajectory(
         f"toppra optimum {optimal:.4f} s on {len(grid)} grid points, {t[-1] - optimal:.4f} s more (stretch {scale:.6f}); "
         f"largest path deviation {deviation:.2g} mm"
     )
-    if torque is not None and torque[1] is not None:
-        ratio = np.abs(tau) / torque[1]
+    if torque is not None and torque.limit is not None:
+        ratio = np.abs(tau) / torque.limit
         k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
         message += (f"; torque {'binds' if ratio[k, i] > 0.99 else 'does not bind'}: drive {i + 1} at t = {t[k]:.4f} s "
                     f"(s = {s[k]:.6g}), {tau[k, i]:.4g} N·m = {100 * ratio[k, i]:.2f} % of its limit")
@@ -913,24 +634,14 @@ def plan_trajectory(
         max_path_deviation_mm=deviation,
         gridpoints=len(grid),
         torque=tau,
-        torque_limit=None if torque is None else torque[1],
+        torque_limit=None if torque is None else torque.limit,
     )
     return result
 
 
-def _check_holding(platform: Platform, torque, sample: PathSample) -> None:
-    """Every grid point must be holdable: its static torque alone within the limit."""
-    model, limit = torque
-    zero = np.zeros((len(sample.position), 6))
-    hold = drive_torques(platform, model, sample.position, sample.orientation, zero, zero)
-    ratio = np.abs(hold) / limit
-    if (ratio >= 1).any():
-        k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-        raise ValueError(f"the holding torque of drive {i + 1} at s = {sample.s[k]:.6g} is {hold[k, i]:.4g} N·m, "
-                         f"{100 * ratio[k, i]:.1f} % of its limit {limit[i]:.4g} N·m: no timing can hold the limit there")
-
-
-def plan_problem(problem, *, jerk_limited: bool = False, max_speed: float | None = None, gridpoints: int | None = None) -> TrajectoryResult:
+def plan_problem(
+    problem: Problem, *, jerk_limited: bool = False, max_speed: float | None = None, gridpoints: int | None = None
+) -> TrajectoryResult:
     """Plan the ``[path]`` of a problem with its platform, limits and rate.
 
     Parameters
@@ -949,7 +660,7 @@ def plan_problem(problem, *, jerk_limited: bool = False, max_speed: float | None
     ------
     ProblemFileError
         No ``[path]``.
-    InfeasiblePathError, SolverError, ValueError
+    SolverError, ValueError
         As for :func:`plan_trajectory`.
 
     Examples
@@ -967,6 +678,6 @@ def plan_problem(problem, *, jerk_limited: bool = False, max_speed: float | None
         max_speed=max_speed,
         jerk_limited=jerk_limited,
         gridpoints=gridpoints,
-        dynamics=getattr(problem, "dynamics", None),
-        torque_limit=getattr(problem, "torque_limit", None),
+        dynamics=problem.dynamics,
+        torque_limit=problem.torque_limit,
     )

@@ -38,7 +38,7 @@ import numpy as np
 from ..dynamics import KGCM, STANDARD_GRAVITY, CrankBody, DynamicsModel, PayloadBody, RodBody
 from ..errors import ProblemFileError
 from ..geometry import N_LEGS
-from ._tables import TableReader
+from .tables import TableReader
 
 __all__ = ["dynamics_from_table", "torque_limit_from_limits"]
 

@@ -11,10 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .._validation import shown
 from ..errors import ProblemFileError
 from ..io import read_waypoints_csv
-from ..paths import PATH_KINDS, CirclePath, ExpressionPath, HelixPath, LinePath, TaskPath, WaypointPath
-from ._tables import TableReader
+from ..paths import PATH_KINDS, CirclePath, ExpressionError, ExpressionPath, HelixPath, LinePath, TaskPath, WaypointPath
+from .tables import TableReader
 
 __all__ = ["path_from_table"]
 
@@ -25,18 +26,20 @@ class _Reader(TableReader):
     def __init__(self, table: Mapping, source: str):
         super().__init__(table, "path", source)
 
+    def number(self, key: str, default=None, **kwargs) -> float:
+        value = self.data.get(key, default)
+        if _huge(value):  # before the shared reader converts it to float
+            raise self.error(key, f"must be finite, got {shown(value)}")
+        return super().number(key, default, **kwargs)
+
     def numbers(self, key: str, length: int, default=None) -> np.ndarray:
-        value = self.raw(key, default)
-        if value is None:
-            raise self.error(key, "is required")
-        if not isinstance(value, (list, tuple)) or len(value) != length:
-            raise self.error(key, f"must be a list of {length} numbers, got {value!r}")
-        for v in value:
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise self.error(key, f"must hold numbers only, got {v!r}")
-        arr = np.array(value, dtype=float)
+        """A list of ``length`` finite numbers (the shared reader checks the list, this the finiteness)."""
+        value = self.data.get(key, default)
+        if isinstance(value, list) and any(_huge(v) for v in value):
+            raise self.error(key, f"must hold finite numbers, got {shown(value)}")
+        arr = super().numbers(key, length, default)
         if not np.isfinite(arr).all():
-            raise self.error(key, f"must hold finite numbers, got {value!r}")
+            raise self.error(key, f"must hold finite numbers, got {self.data.get(key, default)!r}")
         return arr
 
     def angles(self, key: str, length: int, default=None) -> np.ndarray | None:
@@ -131,11 +134,25 @@ def _expression(t: _Reader, max_speed: float) -> TaskPath:
     xyz = [t.expression(k) for k in ("x", "y", "z")]
     try:
         return ExpressionPath(*xyz, *rpy, s_start=s0, s_end=s1, max_speed=max_speed)
+    except ExpressionError as exc:
+        raise t.error(exc.key, exc.reason) from None
     except ValueError as exc:
-        key = str(exc).split(":")[0]
-        if key in ("x", "y", "z", "roll", "pitch", "yaw"):
-            raise t.error(key, str(exc)[len(key) + 2 :]) from None
         raise ProblemFileError(f"{t.source}: [path] {exc}") from None
+
+
+def _finite(value) -> bool:
+    """A real number within the float range (a 400-digit TOML integer is not)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
+def _huge(value) -> bool:
+    """An integer beyond the float range (TOML integers have no bound)."""
+    return isinstance(value, int) and not isinstance(value, bool) and not _finite(value)
 
 
 def _waypoints(t: _Reader, max_speed: float, base_dir: Path) -> TaskPath:
@@ -153,12 +170,10 @@ def _waypoints(t: _Reader, max_speed: float, base_dir: Path) -> TaskPath:
     else:
         rows = t.raw(key)
         if not isinstance(rows, list) or len(rows) < 2:
-            raise t.error(key, f"must be a list of at least 2 waypoints [x, y, z, roll, pitch, yaw], got {rows!r}")
+            raise t.error(key, f"must be a list of at least 2 waypoints [x, y, z, roll, pitch, yaw], got {shown(rows)}")
         for j, row in enumerate(rows):
-            ok = isinstance(row, list) and len(row) in (3, 6)
-            ok = ok and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in row)
-            if not ok:
-                raise t.error(key, f"waypoint {j}: expected [x, y, z] or [x, y, z, roll, pitch, yaw] of finite numbers, got {row!r}")
+            if not (isinstance(row, list) and len(row) in (3, 6) and all(_finite(v) for v in row)):
+                raise t.error(key, f"waypoint {j}: expected [x, y, z] or [x, y, z, roll, pitch, yaw] of finite numbers, got {shown(row)}")
         data = np.array([list(r) + [0.0] * (6 - len(r)) for r in rows], dtype=float)
         positions, orientation = data[:, :3], data[:, 3:]
         if key == "points_deg":
