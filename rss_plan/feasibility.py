@@ -268,10 +268,7 @@ def _poses(path, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     rpy = np.asarray(rpy, dtype=float)
     if pos.shape != (len(s), 3) or rpy.shape != (len(s), 3):
         raise ValueError(f"path.evaluate returned positions {pos.shape} and orientation {rpy.shape}, expected ({len(s)}, 3)")
-    bad = ~(np.isfinite(pos).all(axis=1) & np.isfinite(rpy).all(axis=1))
-    if bad.any():
-        raise ValueError(f"the path is not finite at s={float(s[np.argmax(bad)])!r}")
-    return pos, rpy
+    return pos, rpy  # a non-finite pose is a NON_FINITE leg status: a violation (C1), never feasible
 
 
 def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: float):

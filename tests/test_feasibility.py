@@ -158,8 +158,10 @@ def test_errors_name_what_is_wrong():
             out.position[np.atleast_1d(s) > 1.5] = np.nan
             return out
 
-    with pytest.raises(ValueError, match="not finite at s="):
-        check_path(PAPER, Broken(), resolution=0.01)
+    # a path that is undefined somewhere is infeasible there (every leg, C1), not an error
+    undefined = [v for v in check_path(PAPER, Broken(), resolution=0.01).violations if v.s_end == 2.0]
+    assert sorted(v.leg for v in undefined) == [1, 2, 3, 4, 5, 6]
+    assert all(v.condition is Condition.CLOSURE and 1.5 <= v.s_start <= 1.5 + 1e-4 and v.worst == np.inf for v in undefined)
 
     class Backwards(Bulge):
         s_start, s_end = 2.0, 0.0

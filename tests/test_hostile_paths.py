@@ -102,7 +102,6 @@ def test_hostile_path_tables(name, tmp_path):
     _assert_outcome(_run(tmp_path, text, command), code, fragment)
 
 
-@pytest.mark.xfail(strict=True, reason="rss_plan.feasibility raises on non-finite poses; it must count them as infeasible")
 @pytest.mark.parametrize("name", UNDEFINED_IN_CHECK)
 def test_undefined_points_of_a_path_are_infeasible_in_check(name, tmp_path):
     text, command, code, fragment = UNDEFINED_IN_CHECK[name]
