@@ -264,10 +264,17 @@ def test_a_resolution_too_fine_for_a_float_count_is_refused(resolution):
 
 
 def test_check_problem_names_the_file_for_its_resolution(tmp_path):
+    import dataclasses
+
+    from rss_plan import RepairSpec
     from rss_plan import ProblemFileError
     from rss_plan.problem import load_problem as load
 
     path = tmp_path / "fine.toml"
     path.write_text('[path]\nkind = "line"\nstart = [0, 0, 250]\nend = [0, 0, 260]\n[repair]\nresolution = 1e-300\n')
+    with pytest.raises(ProblemFileError, match=r"fine\.toml: \[repair\] resolution: must be from"):
+        load(path)  # the file's reader refuses it first
+    path.write_text('[path]\nkind = "line"\nstart = [0, 0, 250]\nend = [0, 0, 260]\n')
+    problem = dataclasses.replace(load(path), repair=RepairSpec(resolution=1e-300))  # built in code
     with pytest.raises(ProblemFileError, match=r"fine\.toml: \[repair\] / \[path\]: resolution 1e-300 needs"):
-        check_problem(load(path))
+        check_problem(problem)
