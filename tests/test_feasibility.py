@@ -266,8 +266,7 @@ def test_a_resolution_too_fine_for_a_float_count_is_refused(resolution):
 def test_check_problem_names_the_file_for_its_resolution(tmp_path):
     import dataclasses
 
-    from rss_plan import RepairSpec
-    from rss_plan import ProblemFileError
+    from rss_plan import ProblemFileError, RepairSpec
     from rss_plan.problem import load_problem as load
 
     path = tmp_path / "fine.toml"
