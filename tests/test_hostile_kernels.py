@@ -34,29 +34,31 @@ def _problem(tmp_path, name: str, text: str) -> str:
 
 @pytest.mark.parametrize("x", ["1e200", "1e155", "1e400", "1e300"])
 def test_ik_far_beyond_reach_is_infeasible_never_ok(x):
-    """|d|^2 overflows beyond ~1e154 mm: no leg may be 'ok' with theta NaN."""
+    """|d|^2 overflows beyond ~1e154 mm: no leg may be 'ok' with theta NaN (the API), and the CLI refuses such input."""
+    from rss_plan import LegStatus, Platform, ik
+
+    result = ik(Platform.paper(), [float(x), 0.0, 250.0])
+    assert not result.feasible and not (result.status == LegStatus.OK).any()
     r = run_cli("ik", x, "0", "250")
-    assert r.returncode == 1, r.stdout + r.stderr
-    assert "feasible: no" in r.stdout
-    legs = [line for line in r.stdout.splitlines() if line.strip()[:1].isdigit()]
-    assert len(legs) == 6 and not any(line.rstrip().endswith(" ok") for line in legs)
+    assert r.returncode == 2 and "must be a finite number within" in r.stderr, r.stdout + r.stderr
     assert "Traceback" not in r.stderr
 
 
 def test_ik_just_inside_overflow_is_a_c1_answer():
-    r = run_cli("ik", "1e150", "0", "250")
-    assert r.returncode == 1 and "rod too short to close (C1)" in r.stdout
-    assert "Traceback" not in r.stderr
+    from rss_plan import LegStatus, Platform, ik
+
+    result = ik(Platform.paper(), [1e150, 0.0, 250.0])
+    assert (result.status == LegStatus.ROD_TOO_SHORT).all() and not result.feasible
 
 
 @pytest.mark.parametrize(
     ("step", "fragment"),
     [
-        ("1e-8", "points along x is too large"),
+        ("1e-8", "is too large"),
         ("1e-6", "is too large"),
         ("1e-3", "is too large"),
-        ("1e300", "grid step must be at most"),
-        ("0.12", "more than the memory budget"),  # 3.1e9 points: under MAX_POINTS, over the 2 GiB limit
+        ("1e300", "--step must be from"),
+        ("0.12", "is too large"),  # 3.1e9 points: refused by the command before the zone is asked
     ],
 )
 def test_workspace_grid_refused_before_allocation(step, fragment):
@@ -69,7 +71,7 @@ def test_workspace_grid_refused_before_allocation(step, fragment):
 def test_workspace_coordinates_beyond_the_bound_are_refused(tmp_path):
     problem = _problem(tmp_path, "far.toml", "[workspace]\nx = [1e200, 1e200]\ny = [0, 0]\nz = [250, 250]\nstep = 1.0\n")
     r = run_cli("workspace", problem)
-    assert r.returncode == 2 and "x range must lie within" in r.stderr
+    assert r.returncode == 2 and "[workspace] x: must be from -100000 to 100000" in r.stderr
     assert "Traceback" not in r.stderr
 
 
@@ -87,5 +89,5 @@ def test_check_with_too_fine_a_resolution_is_refused(tmp_path, resolution):
                                               f"[repair]\nresolution = {resolution}\n")
     r = run_cli("check", problem)
     assert r.returncode == 2, r.stderr
-    assert "resolution" in r.stderr and "samples" in r.stderr and "fine.toml" in r.stderr
+    assert "[repair] resolution: must be from" in r.stderr and "fine.toml" in r.stderr
     assert "Traceback" not in r.stderr
