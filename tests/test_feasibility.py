@@ -158,8 +158,10 @@ def test_errors_name_what_is_wrong():
             out.position[np.atleast_1d(s) > 1.5] = np.nan
             return out
 
-    with pytest.raises(ValueError, match="not finite at s="):
-        check_path(PAPER, Broken(), resolution=0.01)
+    # a path that is undefined somewhere is infeasible there (every leg, C1), not an error
+    undefined = [v for v in check_path(PAPER, Broken(), resolution=0.01).violations if v.s_end == 2.0]
+    assert sorted(v.leg for v in undefined) == [1, 2, 3, 4, 5, 6]
+    assert all(v.condition is Condition.CLOSURE and 1.5 <= v.s_start <= 1.5 + 1e-4 and v.worst == np.inf for v in undefined)
 
     class Backwards(Bulge):
         s_start, s_end = 2.0, 0.0
@@ -262,10 +264,16 @@ def test_a_resolution_too_fine_for_a_float_count_is_refused(resolution):
 
 
 def test_check_problem_names_the_file_for_its_resolution(tmp_path):
-    from rss_plan import ProblemFileError
+    import dataclasses
+
+    from rss_plan import ProblemFileError, RepairSpec
     from rss_plan.problem import load_problem as load
 
     path = tmp_path / "fine.toml"
     path.write_text('[path]\nkind = "line"\nstart = [0, 0, 250]\nend = [0, 0, 260]\n[repair]\nresolution = 1e-300\n')
+    with pytest.raises(ProblemFileError, match=r"fine\.toml: \[repair\] resolution: must be from"):
+        load(path)  # the file's reader refuses it first
+    path.write_text('[path]\nkind = "line"\nstart = [0, 0, 250]\nend = [0, 0, 260]\n')
+    problem = dataclasses.replace(load(path), repair=RepairSpec(resolution=1e-300))  # built in code
     with pytest.raises(ProblemFileError, match=r"fine\.toml: \[repair\] / \[path\]: resolution 1e-300 needs"):
-        check_problem(load(path))
+        check_problem(problem)

@@ -155,6 +155,8 @@ def torque_limit_from_limits(t: TableReader) -> np.ndarray | None:
     """
     if t.has("torque") and t.has("torque_kgcm"):
         raise t.error("torque", "give torque [N·m] or torque_kgcm [kg·cm], not both")
+    t.raw("torque")  # both named among the allowed keys of an unknown-key message
+    t.raw("torque_kgcm")
     if not (t.has("torque") or t.has("torque_kgcm")):
         return None
     key, scale = ("torque", 1.0) if t.has("torque") else ("torque_kgcm", KGCM)
