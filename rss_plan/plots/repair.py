@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import plt, save
+from . import _axes_3d, _finish_3d, _save_or_return, plt
 
 __all__ = ["plot_repair_paths", "plot_repair_deviation", "plot_repair_angles", "repair_figures"]
 
@@ -50,8 +50,7 @@ def plot_repair_paths(result, data, path: str | Path | None = None, *, title: st
     task = np.asarray(result.task_positions)
     done = np.asarray(result.last_positions)
     orientation = np.asarray(data.orientation)
-    fig = plt.figure(figsize=(8.5, 6.5))
-    ax = fig.add_subplot(projection="3d")
+    fig, ax = _axes_3d((8.5, 6.5))
     draw_workspace_bounds(ax, data.zone, refined=False, alpha=0.18, color="tab:gray")
     ax.plot(*task.T, color="tab:red", linestyle="--", linewidth=1.8, label="task")
     bad = ~np.asarray(data.task_feasible)
@@ -59,14 +58,9 @@ def plot_repair_paths(result, data, path: str | Path | None = None, *, title: st
         ax.scatter(*task[bad].T, color="tab:red", marker="x", s=14, label="infeasible task samples")
     label = "repaired" if result.repaired else "last iterate (no repair)"
     ax.plot(*done.T, color="tab:blue", linewidth=2.2, label=label)
-    ax.set_xlabel("x [mm]")
-    ax.set_ylabel("y [mm]")
-    ax.set_zlabel("z [mm]")
     rpy = np.degrees(orientation).round(1).tolist()
-    ax.set_title(f"{title}\n(zone bounds in grey, at roll/pitch/yaw {rpy} deg)", fontsize=10)
-    ax.legend(loc="upper left", fontsize=8)
-    ax.view_init(elev=22, azim=-60)
-    return save(fig, path) if path is not None else fig
+    _finish_3d(ax, f"{title}\n(zone bounds in grey, at roll/pitch/yaw {rpy} deg)", fontsize=10)
+    return _save_or_return(fig, path)
 
 
 def plot_repair_deviation(result, path: str | Path | None = None, *, title: str = "Deviation from the task"):
@@ -108,7 +102,7 @@ def plot_repair_deviation(result, path: str | Path | None = None, *, title: str 
         handles, labels = handles + h2, labels + l2
     ax.legend(handles, labels, loc="upper left", fontsize=8)
     ax.set_title(f"{title}: max {result.max_deviation_mm:.3g} mm, mean {result.mean_deviation_mm:.3g} mm", fontsize=10)
-    return save(fig, path) if path is not None else fig
+    return _save_or_return(fig, path)
 
 
 def plot_repair_angles(result, data, path: str | Path | None = None, *, margin: float = 0.0, title: str = "Drive angles"):
@@ -163,7 +157,7 @@ def plot_repair_angles(result, data, path: str | Path | None = None, *, margin: 
     axes[0, 0].set_ylim(limits.min() - pad, limits.max() + pad)
     fig.suptitle(title)
     fig.tight_layout()
-    return save(fig, path) if path is not None else fig
+    return _save_or_return(fig, path)
 
 
 def repair_figures(result, data, out_dir: str | Path, *, name: str = "repair", margin: float = 0.0) -> list[Path]:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import plt, save
+from . import _save_or_return, plt
 
 __all__ = ["plot_stream"]
 
@@ -103,4 +103,4 @@ def plot_stream(
     axes[-1].set_xlabel("t [s]")
     axes[0].set_title(title)
     fig.tight_layout()
-    return save(fig, path) if path is not None else fig
+    return _save_or_return(fig, path)

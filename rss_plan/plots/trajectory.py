@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import plt, save
+from . import _axes_3d, _finish_3d, _save_or_return, plt
 
 __all__ = ["plot_path_in_workspace", "plot_angles_along_path", "plot_drive_profiles", "trajectory_figures"]
 
@@ -47,8 +47,7 @@ def plot_path_in_workspace(positions, zone=None, path: str | Path | None = None,
     '.png'
     """
     positions = np.asarray(positions, dtype=float)
-    fig = plt.figure(figsize=(8, 6.5))
-    ax = fig.add_subplot(projection="3d")
+    fig, ax = _axes_3d((8, 6.5))
     if zone is not None:
         ix, iy = _thin(len(zone.x), 70), _thin(len(zone.y), 70)
         gx, gy = np.meshgrid(np.asarray(zone.x)[ix], np.asarray(zone.y)[iy], indexing="ij")
@@ -59,13 +58,8 @@ def plot_path_in_workspace(positions, zone=None, path: str | Path | None = None,
     ax.plot(positions[:, 0], positions[:, 1], positions[:, 2], color="tab:red", linewidth=2.5, label="task path")
     ax.scatter(*positions[0], color="black", s=30, label="start")
     ax.scatter(*positions[-1], color="tab:red", marker="s", s=30, label="end")
-    ax.set_xlabel("x [mm]")
-    ax.set_ylabel("y [mm]")
-    ax.set_zlabel("z [mm]")
-    ax.set_title(title)
-    ax.legend(loc="upper left", fontsize=8)
-    ax.view_init(elev=22, azim=-60)
-    return save(fig, path) if path is not None else fig
+    _finish_3d(ax, title)
+    return _save_or_return(fig, path)
 
 
 def plot_angles_along_path(s, theta, path: str | Path | None = None, *, drive_limits=None, title: str = "Drive angles along the path"):
@@ -104,7 +98,7 @@ def plot_angles_along_path(s, theta, path: str | Path | None = None, *, drive_li
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(ncol=6, fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.15))
-    return save(fig, path) if path is not None else fig
+    return _save_or_return(fig, path)
 
 
 def _limit_lines(ax, limits: np.ndarray, values: np.ndarray) -> None:
@@ -174,7 +168,7 @@ def plot_drive_profiles(t, theta, omega, alpha, limits, path: str | Path | None 
     axes[-1].set_xlabel("time [s]")
     axes[0].legend(ncol=6, fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.12))
     fig.tight_layout()
-    return save(fig, path) if path is not None else fig
+    return _save_or_return(fig, path)
 
 
 def trajectory_figures(result, platform, out_dir: str | Path, *, zone=None, name: str = "trajectory") -> list[Path]:
