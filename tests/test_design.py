@@ -300,6 +300,14 @@ def test_load_study_errors(tmp_path):
         load_study(bad)
     with pytest.raises(ProblemFileError, match="cannot read study file"):
         load_study(tmp_path / "missing.toml")
+    big = tmp_path / "big.toml"
+    big.write_bytes(b"# " + b"x" * (1 << 20) + b"\n")
+    with pytest.raises(ProblemFileError, match=r"big\.toml: study file larger than 1 MiB; refused"):
+        load_study(big)
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes(b'[design]\nmethod = "sobol"\n# caf\xe9\n')
+    with pytest.raises(ProblemFileError, match=r"latin\.toml: not UTF-8 text \(byte 0xe9 on line 3\)"):
+        load_study(latin)
 
 
 # --------------------------------------------------------------------- the CLI

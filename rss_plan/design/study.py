@@ -18,21 +18,15 @@ import hashlib
 import json
 import math
 import re
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import ProblemFileError
-from ..problem import problem_from_dict
+from ..problem import problem_from_dict, read_toml_file
 from ..problem.tables import TableReader
 from .space import ANGLE_PARAMETERS, PARAMETERS, SAMPLERS, Constraints, DesignSpace, Parameter, ParameterKind
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on 3.10 only
-    import tomli as tomllib
 
 __all__ = ["Objective", "Study", "METHODS", "METRICS", "load_study", "study_from_dict"]
 
@@ -354,12 +348,4 @@ def load_study(path: str | Path) -> Study:
     's'
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ProblemFileError(f"{path}: cannot read study file ({exc.strerror})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ProblemFileError(f"{path}: not valid TOML: {exc}") from None
-    return study_from_dict(data, path)
+    return study_from_dict(read_toml_file(path, "study"), path)

@@ -42,11 +42,12 @@ __all__ = [
     "StreamSpec",
     "load_problem",
     "problem_from_dict",
+    "read_toml_file",
     "POSE_COORDINATES",
     "MAX_PROBLEM_BYTES",
 ]
 
-#: Largest problem file read [bytes]; a bigger one (or an endless device) is refused unread.
+#: Largest problem (or study) file read [bytes]; a bigger one (or an endless device) is refused unread.
 MAX_PROBLEM_BYTES = 1 << 20
 
 
@@ -213,27 +214,59 @@ def load_problem(path: str | Path) -> Problem:
     3.0
     """
     path = Path(path)
-    text = _read_text(path)
+    return problem_from_dict(read_toml_file(path), path)
+
+
+def read_toml_file(path: str | Path, kind: str = "problem") -> dict:
+    """Parse a TOML file read with a bound: the one reader of problem and study files.
+
+    Parameters
+    ----------
+    path : str or Path
+        A TOML file (UTF-8, at most :data:`MAX_PROBLEM_BYTES`).
+    kind : str
+        What the file is ("problem", "study"), for the messages.
+
+    Returns
+    -------
+    dict
+        The parsed document.
+
+    Raises
+    ------
+    ProblemFileError
+        A missing, unreadable, too large or non-UTF-8 file, or TOML syntax
+        errors (an over-long integer literal, too deep nesting), naming the file.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "s.toml"
+    >>> _ = f.write_text('[design]\\nsamples = 8\\n')
+    >>> read_toml_file(f, "study")
+    {'design': {'samples': 8}}
+    """
+    path = Path(path)
+    text = _read_text(path, kind)
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ProblemFileError(f"{path}: not valid TOML: {exc}") from None
     except ValueError:  # an integer literal beyond Python's digit limit for int(str)
         raise ProblemFileError(f"{path}: not valid TOML here: an integer literal too long to read (over 4300 digits)") from None
     except RecursionError:
         raise ProblemFileError(f"{path}: not valid TOML here: arrays or tables nested too deeply") from None
-    return problem_from_dict(data, path)
 
 
-def _read_text(path: Path) -> str:
+def _read_text(path: Path, kind: str) -> str:
     """The file as UTF-8 text, reading at most :data:`MAX_PROBLEM_BYTES` + 1 bytes."""
     try:
         with open(path, "rb") as f:
             raw = f.read(MAX_PROBLEM_BYTES + 1)
     except OSError as exc:
-        raise ProblemFileError(f"{path}: cannot read problem file ({exc.strerror})") from None
+        raise ProblemFileError(f"{path}: cannot read {kind} file ({exc.strerror})") from None
     if len(raw) > MAX_PROBLEM_BYTES:
-        raise ProblemFileError(f"{path}: problem file larger than {MAX_PROBLEM_BYTES >> 20} MiB; refused")
+        raise ProblemFileError(f"{path}: {kind} file larger than {MAX_PROBLEM_BYTES >> 20} MiB; refused")
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as exc:
