@@ -294,25 +294,16 @@ def test_fuzz_over_stdin(seed):
     assert_setpoints_ok(cycles)
 
 
-def test_fuzz_over_udp(tmp_path):
+def test_fuzz_over_udp(tmp_path, udp_port, wait_until_bound):
     lines = _fuzz_lines(np.random.default_rng(7), 120)
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
+    port = udp_port
     out = tmp_path / "o.jsonl"
     proc = subprocess.Popen(
         [sys.executable, "-m", "rss_plan", "stream", str(PROBLEM), "--udp", str(port), "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=_limit_memory,
     )
     try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:  # wait until the stream listens
-            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
-                try:
-                    probe.bind(("127.0.0.1", port))
-                except OSError:
-                    break
-            time.sleep(0.05)
+        wait_until_bound(port, 60)  # wait until the stream listens
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx:
             for raw in lines:  # one line per datagram; the lines' t are relative to the stream's clock
                 tx.sendto(raw[:60_000], ("127.0.0.1", port))

@@ -580,23 +580,14 @@ def test_cli_realtime_follows_the_wall_clock(tmp_path):
     assert elapsed >= cycles[-1]["t"] * 0.9  # paced: not faster than the stream clock
 
 
-def test_cli_udp_input(tmp_path):
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
+def test_cli_udp_input(tmp_path, udp_port, wait_until_bound):
+    port = udp_port
     result = {}
     out = tmp_path / "o.jsonl"
     args = ["stream", str(STREAM_PROBLEMS[0]), "--udp", str(port), "--out", str(out)]
     thread = threading.Thread(target=lambda: result.setdefault("code", cli_main(args)), daemon=True)
     thread.start()
-    deadline = time.monotonic() + 20
-    while time.monotonic() < deadline:  # wait until the stream has bound its port
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
-            try:
-                probe.bind(("127.0.0.1", port))
-            except OSError:
-                break
-        time.sleep(0.05)
+    wait_until_bound(port, 20)  # wait until the stream has bound its port
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx:
         tx.sendto(b'{"t": 0, "pose": [5, 0, 250, 0, 0, 0]}\nbad line\n', ("127.0.0.1", port))
         time.sleep(0.1)
