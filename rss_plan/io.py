@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._textfile import read_text_bounded
 from .errors import ProblemFileError
 
 __all__ = [
@@ -205,21 +206,19 @@ def _read_text(path: Path) -> str:
     """The UTF-8 text of a regular file of at most MAX_CSV_BYTES, read with a bound."""
     try:
         info = path.stat()
-        if not stat.S_ISREG(info.st_mode):
-            raise ProblemFileError(f"{path}: not a regular file")
-        if info.st_size > MAX_CSV_BYTES:
-            raise ProblemFileError(f"{path}: file of {info.st_size} bytes, larger than the {MAX_CSV_BYTES} bytes a CSV may have")
-        with path.open("rb") as f:
-            data = f.read(MAX_CSV_BYTES + 1)
     except OSError as exc:
         raise ProblemFileError(f"{path}: cannot read file ({exc.strerror})") from None
-    if len(data) > MAX_CSV_BYTES:
-        raise ProblemFileError(f"{path}: larger than the {MAX_CSV_BYTES} bytes a CSV may have")
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = data.count(b"\n", 0, exc.start) + 1
-        raise ProblemFileError(f"{path}: line {line}: not UTF-8 text (a bad byte at offset {exc.start})") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise ProblemFileError(f"{path}: not a regular file")
+    if info.st_size > MAX_CSV_BYTES:
+        raise ProblemFileError(f"{path}: file of {info.st_size} bytes, larger than the {MAX_CSV_BYTES} bytes a CSV may have")
+    return read_text_bounded(
+        path,
+        MAX_CSV_BYTES,
+        unreadable="cannot read file ({strerror})",
+        too_large=f"larger than the {MAX_CSV_BYTES} bytes a CSV may have",
+        not_utf8="line {line}: not UTF-8 text (a bad byte at offset {offset})",
+    )
 
 
 def _read_rows(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
 
+from .._textfile import read_text_bounded
 from ..errors import GeometryError, ProblemFileError
 from ..geometry import MotionLimits, Platform
 from ..paths import TaskPath
@@ -260,15 +261,10 @@ def read_toml_file(path: str | Path, kind: str = "problem") -> dict:
 
 def _read_text(path: Path, kind: str) -> str:
     """The file as UTF-8 text, reading at most :data:`MAX_PROBLEM_BYTES` + 1 bytes."""
-    try:
-        with open(path, "rb") as f:
-            raw = f.read(MAX_PROBLEM_BYTES + 1)
-    except OSError as exc:
-        raise ProblemFileError(f"{path}: cannot read {kind} file ({exc.strerror})") from None
-    if len(raw) > MAX_PROBLEM_BYTES:
-        raise ProblemFileError(f"{path}: {kind} file larger than {MAX_PROBLEM_BYTES >> 20} MiB; refused")
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = raw.count(b"\n", 0, exc.start) + 1
-        raise ProblemFileError(f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} on line {line})") from None
+    return read_text_bounded(
+        path,
+        MAX_PROBLEM_BYTES,
+        unreadable=f"cannot read {kind} file ({{strerror}})",
+        too_large=f"{kind} file larger than {MAX_PROBLEM_BYTES >> 20} MiB; refused",
+        not_utf8="not UTF-8 text (byte 0x{byte:02x} on line {line})",
+    )
