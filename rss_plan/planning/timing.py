@@ -18,17 +18,8 @@ With ``jerk_limited=True`` the timing is smoothed by a moving average over
 about ``2 a_max / j_max`` and stretched until the jerk of the sampled
 accelerations is within the limit; the trajectory stays on the task path.
 
-Torque: with a dynamics model and torque limits the drive torques along
-the path are ``tau(s) = a(s) s'' + b(s) s'^2 + c(s)`` exactly (the inverse
-dynamics of :mod:`rss_plan.dynamics` is linear in the accelerations and
-quadratic in the velocities). ``a``, ``b`` and ``c`` come from three
-vectorised inverse-dynamics calls over the whole grid (holding torque; unit
-path acceleration; unit path velocity with the path's curvature terms) and
-go to toppra as one linear constraint in (s'', s'^2), held at the grid
-points. The sampled trajectory is then stretched, like the other limits,
-until every sample's torque is within its limit: a stretch k scales the
-dynamic part ``tau - c`` by 1/k^2, so k^2 >= |tau - c| / (limit - |c|) is
-enough. The result names the drive whose torque binds, where and when.
+Torque limits (:mod:`.torque`) go to toppra as one linear constraint in
+(s'', s'^2), and the samples are stretched until each torque is within its limit.
 
 An infeasible point of the path is a result (status ``INFEASIBLE``), not an
 exception. This is the only module of rss_plan that imports toppra.
@@ -46,11 +37,12 @@ import toppra.algorithm
 import toppra.constraint
 from toppra.interpolator import AbstractGeometricPath
 
-from ..dynamics import DynamicsModel, drive_torques, torque_limits
+from ..dynamics import DynamicsModel, torque_limits
 from ..errors import SolverError
 from ..geometry import N_LEGS, MotionLimits, Platform
 from ..kinematics import drive_derivatives, fk
 from ..paths import PathSample, TaskPath
+from . import torque as _tq
 from .grid import InfeasibleJointPathError, default_gridpoints, require_feasible
 from .trajectory_result import InfeasiblePoint, InfeasibleReason, TrajectoryResult, TrajectoryStatus
 
@@ -230,33 +222,6 @@ class _CentreSpeedConstraint(toppra.constraint.LinearConstraint):
         return None, None, None, None, None, None, xbound
 
 
-class _Torque(NamedTuple):
-    """The dynamics model a trajectory is planned with, and its torque limits [N·m] (None: torques reported, not limited)."""
-
-    model: DynamicsModel
-    limit: np.ndarray | None
-
-
-def _torque_terms(platform: Platform, model: DynamicsModel, sample: PathSample):
-    """``a, b, c`` (n, 6) of ``tau = a s'' + b s'^2 + c`` at path samples [N·m per unit s'', s'^2, 1]."""
-    pose = (platform, model, sample.position, sample.orientation)
-    zero = np.zeros((len(sample.position), 6))
-    first = np.hstack([sample.d_position, sample.omega])
-    second = np.hstack([sample.dd_position, sample.d_omega])
-    c = drive_torques(*pose, zero, zero)
-    return drive_torques(*pose, zero, first) - c, drive_torques(*pose, first, second) - c, c
-
-
-def _sample_torques(platform: Platform, model: DynamicsModel, sample: PathSample, s_dot, s_ddot):
-    """Drive torques at trajectory samples [N·m], and their holding part ``c``."""
-    d = np.hstack([sample.d_position, sample.omega])
-    twist = d * s_dot[:, None]
-    rate = np.hstack([sample.dd_position, sample.d_omega]) * s_dot[:, None] ** 2 + d * s_ddot[:, None]
-    tau = drive_torques(platform, model, sample.position, sample.orientation, twist, rate)
-    zero = np.zeros_like(twist)
-    return tau, drive_torques(platform, model, sample.position, sample.orientation, zero, zero)
-
-
 class _TorqueConstraint(toppra.constraint.LinearConstraint):
     """|a(s) s'' + b(s) s'^2 + c(s)| <= limit per drive, at the grid points (s = s_start + scale sigma)."""
 
@@ -269,21 +234,10 @@ class _TorqueConstraint(toppra.constraint.LinearConstraint):
 
     def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
         sample = path.joint_path.evaluate(path.s(gridpoints))[0]
-        a, b, c = _torque_terms(self.platform, self.model, sample)
+        a, b, c = _tq.torque_terms(self.platform, self.model, sample)
         F = np.vstack([np.eye(N_LEGS), -np.eye(N_LEGS)])
         g = np.concatenate([self.limit, self.limit])
         return a * path.scale, b * path.scale**2, c, F, g, None, None
-
-
-def _check_holding(platform: Platform, torque: _Torque, sample: PathSample) -> None:
-    """Every grid point must be holdable: its static torque alone within the limit (a ValueError: the input asks the impossible)."""
-    zero = np.zeros((len(sample.position), 6))
-    hold = drive_torques(platform, torque.model, sample.position, sample.orientation, zero, zero)
-    ratio = np.abs(hold) / torque.limit
-    if (ratio >= 1).any():
-        k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-        raise ValueError(f"the holding torque of drive {i + 1} at s = {sample.s[k]:.6g} is {hold[k, i]:.4g} N·m, "
-                         f"{100 * ratio[k, i]:.1f} % of its limit {torque.limit[i]:.4g} N·m: no timing can hold the limit there")
 
 
 # ---------------------------------------------------------------------------
@@ -361,7 +315,7 @@ _RETURN_CODES = {
 
 
 def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLimits, max_speed: float,
-                       torque: _Torque | None = None) -> np.ndarray:
+                       torque: _tq.Torque | None = None) -> np.ndarray:
     constraints = [
         toppra.constraint.JointVelocityConstraint(np.column_stack([-limits.velocity, limits.velocity])),
         toppra.constraint.JointAccelerationConstraint(
@@ -441,16 +395,8 @@ def _ratios(limits: MotionLimits, omega, alpha, rate_hz: float, with_jerk: bool)
     return float(need)
 
 
-def _torque_need(tau: np.ndarray, hold: np.ndarray, limit: np.ndarray) -> float:
-    """Stretch k that brings every torque within its limit: the dynamic part tau - c scales as 1/k^2."""
-    over = np.abs(tau) > limit
-    if not over.any():
-        return 1.0
-    return float(np.sqrt(np.max(np.abs(tau - hold)[over] / (limit - np.abs(hold))[over])))
-
-
 def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, with_jerk: bool, max_speed: float,
-         torque: _Torque | None = None) -> _Fit:
+         torque: _tq.Torque | None = None) -> _Fit:
     """Sample the timing, stretched by the least factor that holds every limit at every sample (with the torques, given a model)."""
     scale = 1.0
     for _ in range(12):
@@ -462,10 +408,10 @@ def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, wi
             # toppra holds the speed limit at the grid points; this catches any excess between them
             need = max(need, float(np.max(np.linalg.norm(fit.sample.d_position, axis=1) * fit.s_dot)) / max_speed)
         if torque is not None:
-            tau, hold = _sample_torques(joint_path.platform, torque.model, fit.sample, fit.s_dot, fit.s_ddot)
+            tau, hold = _tq.sample_torques(joint_path.platform, torque.model, fit.sample, fit.s_dot, fit.s_ddot)
             fit = fit._replace(torque=tau)
             if torque.limit is not None:
-                need = max(need, _torque_need(tau, hold, torque.limit))
+                need = max(need, _tq.torque_need(tau, hold, torque.limit))
         if need <= 1 + _RATIO_SLACK:
             return fit
         scale *= need * (1 + 1e-7)
@@ -473,7 +419,7 @@ def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, wi
 
 
 def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_speed: float, jerk_limited: bool, gridpoints: int | None,
-           torque: _Torque | None = None):
+           torque: _tq.Torque | None = None):
     """The grid, toppra's optimal duration and the sampled timing; raises InfeasibleJointPathError at an infeasible point."""
     path = joint_path.task_path
     grid = default_gridpoints(joint_path) if gridpoints is None else np.linspace(path.s_start, path.s_end, int(gridpoints))
@@ -486,7 +432,7 @@ def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_spee
                                 InfeasibleReason.UNBOUNDED_RATE)
         raise InfeasibleJointPathError(point)
     if torque is not None and torque.limit is not None:
-        _check_holding(joint_path.platform, torque, sample)
+        _tq.check_holding(joint_path.platform, torque, sample)
     sd = _toppra_velocities(joint_path, grid, limits, max_speed, torque)
     base = _ConstAccelTiming(grid, sd)
     if jerk_limited:
@@ -589,7 +535,7 @@ def plan_trajectory(
                          f"got {gridpoints}")
     if torque_limit is not None and dynamics is None:
         raise ValueError("a torque limit needs a dynamics model (dynamics=DynamicsModel(...))")
-    torque = None if dynamics is None else _Torque(dynamics, None if torque_limit is None else torque_limits(torque_limit))
+    torque = None if dynamics is None else _tq.Torque(dynamics, None if torque_limit is None else torque_limits(torque_limit))
     joint_path = JointPath(platform, path)
     try:
         grid, optimal, fit = _timed(joint_path, limits, rate_hz, max_speed, jerk_limited, gridpoints, torque)
