@@ -1,0 +1,358 @@
+"""Inverse dynamics by virtual work through the exact Jacobian: drive torques, holding torques, torque checks."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..geometry import N_LEGS, Platform
+from ..kinematics import fk, ik
+from ..poses import pose_batch, rotation_matrices
+from .model import _EZ, _MM, DynamicsModel, torque_limits
+
+
+def _dot(x, y):
+    return np.einsum("...a,...a->...", x, y)
+
+
+def _kinetics(platform: Platform, model: DynamicsModel, pos, rot, theta, v, w, acc, wd, *, with_torque: bool = True):
+    """Drive torques [N·m], rates and the leg kinematics of flat batches, SI inside.
+
+    pos (n, 3) [mm], rot (n, 3, 3), theta (n, 6) [rad]; v, acc (n, 3) [mm/s, mm/s²];
+    w, wd (n, 3) [rad/s, rad/s²]. Returns a dict of arrays.
+    """
+    m = _MM
+    u = platform.crank_directions
+    l1 = platform.crank_lengths * m
+    l2 = platform.rod_lengths * m
+    v, acc = v * m, acc * m
+    arm = np.einsum("nab,ib->nia", rot, platform.platform_joints) * m  # B - O
+    joints = pos[:, None, :] * m + arm
+    s, c = np.sin(theta)[..., None], np.cos(theta)[..., None]
+    radial = s * u + c * _EZ  # unit crank
+    tangent = c * u - s * _EZ  # d(radial)/dtheta
+    tips = platform.base_joints * m + l1[:, None] * radial
+    rods = joints - tips
+    gain = l1 * _dot(rods, tangent)  # n . dC/dtheta [m^2]
+    wv, wdv = w[:, None, :], wd[:, None, :]
+    jv = v[:, None, :] + np.cross(wv, arm)  # dB/dt
+    ja = acc[:, None, :] + np.cross(wdv, arm) + np.cross(wv, np.cross(wv, arm))
+    omega = _dot(rods, jv) / gain
+    rod_rate = jv - l1[:, None] * omega[..., None] * tangent
+    alpha = (_dot(rods, ja) + _dot(rod_rate, rod_rate) + l1 * omega**2 * _dot(rods, radial)) / gain
+    out = {"theta": theta, "omega": omega, "alpha": alpha, "arm": arm, "joints": joints, "tips": tips, "rods": rods,
+           "radial": radial, "tangent": tangent, "gain": gain, "joint_velocity": jv,
+           "tip_velocity": l1[:, None] * omega[..., None] * tangent}
+    if not with_torque:
+        return out
+    g = model.gravity
+    # platform with payload: the wrench about O that moves it
+    body = model.payload
+    com = np.einsum("nab,b->na", rot, body.com * m)
+    com_acc = acc + np.cross(wd, com) + np.cross(w, np.cross(w, com))
+    inertia = np.einsum("nab,bc,ndc->nad", rot, body.inertia, rot)
+    force = body.mass * (com_acc - g)
+    iw = np.einsum("nab,nb->na", inertia, w)
+    moment = np.einsum("nab,nb->na", inertia, wd) + np.cross(w, iw) + np.cross(com, force)
+    # rods: their inertial force minus weight, shared between the ends
+    rod = model.rods
+    tip_acc = l1[:, None] * (alpha[..., None] * tangent - omega[..., None] ** 2 * radial)
+    lam = rod.com_fraction[:, None]
+    rod_force = rod.mass[:, None] * ((1 - lam) * tip_acc + lam * ja - g)
+    pair = (rod.transverse_inertia(platform.rod_lengths) / l2**2)[:, None] * (ja - tip_acc)
+    at_joint = lam * rod_force + pair
+    at_tip = (1 - lam) * rod_force - pair
+    force = force + at_joint.sum(axis=1)
+    moment = moment + np.cross(arm, at_joint).sum(axis=1)
+    crank = model.cranks
+    own = (crank.shaft_inertia * alpha - crank.mass * crank.com_distance * m * _dot(tangent, g)
+           + l1 * _dot(at_tip, tangent))
+    lines = np.concatenate([rods, np.cross(arm, rods)], axis=-1).transpose(0, 2, 1)  # columns [n_i; a_i x n_i]
+    wrench = np.concatenate([force, moment], axis=-1)
+    scalars = np.linalg.solve(lines, wrench[..., None])[..., 0]
+    out["torque"] = own + gain * scalars
+    return out
+
+
+_CHUNK = 4096  # samples per pass: the (chunk, 6, 3) temporaries stay in cache (4-5x faster than one pass)
+
+
+def _torques_flat(platform, model, pos, rot, theta, v, w, acc, wd) -> np.ndarray:
+    out = np.empty_like(theta)
+    for k in range(0, len(theta), _CHUNK):
+        part = slice(k, k + _CHUNK)
+        out[part] = _kinetics(platform, model, pos[part], rot[part], theta[part], v[part], w[part], acc[part], wd[part])["torque"]
+    return out
+
+
+def _vectors(values, shape, name: str) -> np.ndarray:
+    arr = np.asarray(values, dtype=float)
+    try:
+        arr = np.broadcast_to(arr, (*shape, 3))
+    except ValueError:
+        raise ValueError(f"expected {name} of shape (..., 3) matching the poses {shape}, got {arr.shape}") from None
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite")
+    return arr.reshape(-1, 3)
+
+
+def _check_model(platform, model) -> None:
+    if not isinstance(platform, Platform):
+        raise TypeError(f"expected a Platform, got {type(platform).__name__}")
+    if not isinstance(model, DynamicsModel):
+        raise TypeError(f"expected a DynamicsModel, got {type(model).__name__}")
+
+
+def _unreachable(theta: np.ndarray, what: str) -> None:
+    bad = ~np.isfinite(theta).all(axis=-1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        legs = [int(i) + 1 for i in np.flatnonzero(~np.isfinite(theta[k]))]
+        raise ValueError(f"{what} {k}: legs {legs} do not close; torques exist only where the platform is assembled")
+
+
+def drive_torques(platform: Platform, model: DynamicsModel, positions, orientation, twist, twist_rate) -> np.ndarray:
+    """Drive torques along a pose trajectory [N·m].
+
+    Parameters
+    ----------
+    platform : Platform
+    model : DynamicsModel
+    positions, orientation
+        A pose batch, as for :func:`rss_plan.ik` (positions (..., 3) [mm]).
+    twist : array_like, shape (..., 6)
+        (v, w): velocity of O [mm/s] and angular velocity [rad/s], base frame.
+    twist_rate : array_like, shape (..., 6)
+        Its time derivative (dv/dt [mm/s²], dw/dt [rad/s²]).
+
+    Returns
+    -------
+    ndarray, shape (..., 6)
+        Torque each drive applies to its crank [N·m], positive toward
+        increasing θ (CONVENTIONS).
+
+    Raises
+    ------
+    ValueError
+        Bad shapes, non-finite values, or a pose where a leg does not close.
+
+    Examples
+    --------
+    >>> from rss_plan.dynamics import DynamicsModel, PayloadBody
+    >>> p, m = Platform.paper(), DynamicsModel(PayloadBody(1.0))
+    >>> up = drive_torques(p, m, [0, 0, 250], None, np.zeros(6), [0, 0, 1000.0, 0, 0, 0])  # 1 m/s² up
+    >>> still = holding_torques(p, m, [0, 0, 250])
+    >>> np.round(up / still, 4).tolist() == [round(1 + 1 / 9.80665, 4)] * 6
+    True
+    """
+    _check_model(platform, model)
+    batch = pose_batch(positions, orientation)
+    shape = batch.shape
+    twist = np.asarray(twist, dtype=float)
+    twist_rate = np.asarray(twist_rate, dtype=float)
+    for name, arr in (("twist", twist), ("twist_rate", twist_rate)):
+        if arr.ndim == 0 or arr.shape[-1] != 6:
+            raise ValueError(f"expected {name} of shape (..., 6), got {arr.shape}")
+    v = _vectors(twist[..., :3], shape, "twist (linear part)")
+    w = _vectors(twist[..., 3:], shape, "twist (angular part)")
+    acc = _vectors(twist_rate[..., :3], shape, "twist_rate (linear part)")
+    wd = _vectors(twist_rate[..., 3:], shape, "twist_rate (angular part)")
+    theta = ik(platform, positions, orientation).theta.reshape(-1, N_LEGS)
+    _unreachable(theta, "pose")
+    rot = rotation_matrices(batch)
+    return _torques_flat(platform, model, batch.positions, rot, theta, v, w, acc, wd).reshape(*shape, N_LEGS)
+
+
+def holding_torques(platform: Platform, model: DynamicsModel, positions, orientation=None) -> np.ndarray:
+    """Static drive torques that hold the platform still at poses [N·m].
+
+    Parameters
+    ----------
+    platform : Platform
+    model : DynamicsModel
+    positions, orientation
+        A pose batch, as for :func:`rss_plan.ik`.
+
+    Returns
+    -------
+    ndarray, shape (..., 6)
+        [N·m], positive toward increasing θ.
+
+    Raises
+    ------
+    ValueError
+        Bad shapes or a pose where a leg does not close.
+
+    Examples
+    --------
+    >>> from rss_plan.dynamics import DynamicsModel, PayloadBody
+    >>> p = Platform.paper()
+    >>> tau = holding_torques(p, DynamicsModel(PayloadBody(2.0)), [0, 0, 250])
+    >>> round(float(tau[0]), 4)   # the six drives share the weight alike
+    0.2604
+    """
+    zero = np.zeros(6)
+    return drive_torques(platform, model, positions, orientation, zero, zero)
+
+
+def drive_torques_from_drives(platform: Platform, model: DynamicsModel, theta, omega, alpha, *, guess=None) -> np.ndarray:
+    """Drive torques along a drive trajectory (θ, ω, α) [N·m].
+
+    The pose comes from forward kinematics; the platform's twist from
+    ``ω = J ξ`` and its rate from ``α = J ξ̇ + J̇ ξ`` (solved exactly with the
+    closure's second derivatives).
+
+    Parameters
+    ----------
+    platform : Platform
+    model : DynamicsModel
+    theta, omega, alpha : array_like, shape (..., 6)
+        Drive angles [rad], rates [rad/s], accelerations [rad/s²].
+    guess : tuple (positions, orientation), optional
+        Start of forward kinematics, as for :func:`rss_plan.fk`.
+
+    Returns
+    -------
+    ndarray, shape (..., 6)
+        [N·m].
+
+    Raises
+    ------
+    ValueError
+        Bad shapes, non-finite values, or angles with no assembly on the
+        platform's branches.
+
+    Examples
+    --------
+    >>> from rss_plan.dynamics import DynamicsModel, PayloadBody
+    >>> p, m = Platform.paper(), DynamicsModel(PayloadBody(1.0))
+    >>> theta = ik(p, [0, 0, 250]).theta
+    >>> tau = drive_torques_from_drives(p, m, theta, np.zeros(6), np.zeros(6))
+    >>> bool(np.allclose(tau, holding_torques(p, m, [0, 0, 250])))
+    True
+    """
+    _check_model(platform, model)
+    theta = np.asarray(theta, dtype=float)
+    if theta.ndim == 0 or theta.shape[-1] != N_LEGS:
+        raise ValueError(f"expected theta of shape (..., 6), got {theta.shape}")
+    shape = theta.shape[:-1]
+    rates = []
+    for name, arr in (("omega", omega), ("alpha", alpha)):
+        arr = np.asarray(arr, dtype=float)
+        try:
+            arr = np.broadcast_to(arr, theta.shape)
+        except ValueError:
+            raise ValueError(f"expected {name} of shape {theta.shape}, got {arr.shape}") from None
+        if not np.isfinite(arr).all():
+            raise ValueError(f"{name} must be finite")
+        rates.append(arr.reshape(-1, N_LEGS))
+    pose = fk(platform, theta, guess)
+    if not pose.converged.all():
+        k = int(np.argmax(~pose.converged.reshape(-1)))
+        raise ValueError(f"sample {k}: forward kinematics found no assembly ({pose.status.reshape(-1)[k]!r})")
+    pos = pose.position.reshape(-1, 3)
+    rot = pose.matrix.reshape(-1, 3, 3)
+    flat = theta.reshape(-1, N_LEGS)
+    out = np.empty_like(flat)
+    for k in range(0, len(flat), _CHUNK):
+        part = slice(k, k + _CHUNK)
+        out[part] = _torques_of_drives(platform, model, pos[part], rot[part], flat[part], rates[0][part], rates[1][part])
+    return out.reshape(*shape, N_LEGS)
+
+
+def _torques_of_drives(platform, model, pos, rot, theta, omega, alpha) -> np.ndarray:
+    zero = np.zeros((len(theta), 3))
+    # omega = J xi; alpha = J xi' + (alpha with xi' = 0)
+    legs = _kinetics(platform, model, pos, rot, theta, zero, zero, zero, zero, with_torque=False)
+    lines = np.concatenate([legs["rods"], np.cross(legs["arm"], legs["rods"])], axis=-1)
+    jac = lines / legs["gain"][..., None] * np.array([_MM] * 3 + [1.0] * 3)  # rad per (mm, rad)
+    xi = np.linalg.solve(jac, omega[..., None])[..., 0]
+    drift = _kinetics(platform, model, pos, rot, theta, xi[:, :3], xi[:, 3:], zero, zero, with_torque=False)["alpha"]
+    xi_rate = np.linalg.solve(jac, (alpha - drift)[..., None])[..., 0]
+    return _kinetics(platform, model, pos, rot, theta, xi[:, :3], xi[:, 3:], xi_rate[:, :3], xi_rate[:, 3:])["torque"]
+
+
+@dataclass(frozen=True, eq=False)
+class TorqueCheck:
+    """Drive torques of a timed trajectory against torque limits.
+
+    Attributes
+    ----------
+    torque : ndarray, shape (n, 6)
+        Drive torques [N·m].
+    limit : ndarray, shape (6,)
+        Limits [N·m].
+    ratio : ndarray, shape (n,)
+        Worst |τ_i| / limit_i per sample.
+    drive : ndarray of int, shape (n,)
+        The drive (1-6) with that ratio.
+    """
+
+    torque: np.ndarray
+    limit: np.ndarray
+    ratio: np.ndarray
+    drive: np.ndarray
+
+    @property
+    def violations(self) -> int:
+        """Samples where some torque exceeds its limit."""
+        return int(np.count_nonzero(self.ratio > 1.0))
+
+    @property
+    def within_limits(self) -> bool:
+        """Every sample within every limit."""
+        return self.violations == 0
+
+    def summary(self, t=None) -> dict:
+        """Worst sample, its drive and the count of violating samples (``t`` [s] names the time)."""
+        k = int(np.argmax(self.ratio))
+        out = {"within_limits": self.within_limits, "violations": self.violations, "samples": len(self.ratio),
+               "max_ratio": float(self.ratio[k]), "worst_sample": k, "worst_drive": int(self.drive[k]),
+               "worst_torque_nm": float(self.torque[k, self.drive[k] - 1]), "limit_nm": self.limit.tolist()}
+        if t is not None:
+            out["worst_t"] = float(np.asarray(t)[k])
+        return out
+
+
+def torque_check(platform: Platform, model: DynamicsModel, theta, omega, alpha, limit, *, guess=None) -> TorqueCheck:
+    """Per-sample worst torque / limit of a drive trajectory.
+
+    Parameters
+    ----------
+    platform : Platform
+    model : DynamicsModel
+    theta, omega, alpha : array_like, shape (n, 6)
+        Drive angles [rad], rates [rad/s], accelerations [rad/s²].
+    limit : array_like, shape (6,) or scalar
+        Torque limits [N·m].
+    guess : tuple (positions, orientation), optional
+        As for :func:`drive_torques_from_drives`.
+
+    Returns
+    -------
+    TorqueCheck
+
+    Raises
+    ------
+    ValueError
+        As for :func:`drive_torques_from_drives` and :func:`torque_limits`.
+
+    Examples
+    --------
+    >>> from rss_plan.dynamics import DynamicsModel, PayloadBody
+    >>> p = Platform.paper()
+    >>> th = ik(p, [[0, 0, 250]] * 3).theta
+    >>> torque_check(p, DynamicsModel(PayloadBody(2.0)), th, 0 * th, 0 * th, 0.2).summary()["violations"]
+    3
+    """
+    limit = torque_limits(limit)
+    tau = drive_torques_from_drives(platform, model, theta, omega, alpha, guess=guess)
+    tau = tau.reshape(-1, N_LEGS)
+    ratios = np.abs(tau) / limit
+    return TorqueCheck(tau, limit, ratios.max(axis=1), np.argmax(ratios, axis=1) + 1)
+
+
+# ---------------------------------------------------------------------------
+# static torque maps over the operating zone
+# ---------------------------------------------------------------------------
