@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ._textfile import read_text_bounded
+from ._validation import readonly
 from .errors import ProblemFileError
 
 __all__ = [
@@ -60,12 +61,6 @@ WAYPOINT_COLUMNS: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
 REPAIR_COLUMNS: tuple[str, ...] = (*WAYPOINT_COLUMNS, *(f"theta_{i}" for i in range(1, 7)))
 
 
-def _readonly(arr: np.ndarray) -> np.ndarray:
-    arr = np.ascontiguousarray(arr, dtype=float)
-    arr.setflags(write=False)
-    return arr
-
-
 @dataclass(frozen=True, eq=False)
 class TrajectoryTable:
     """The columns of a trajectory file.
@@ -95,10 +90,10 @@ class TrajectoryTable:
     def __post_init__(self) -> None:
         widths = (("position", 3), ("orientation", 3), ("theta", 6), ("omega", 6), ("alpha", 6))
         for name, width in widths + ((("torque", 6),) if self.torque is not None else ()):
-            object.__setattr__(self, name, _readonly(getattr(self, name)))
+            object.__setattr__(self, name, readonly(getattr(self, name)))
             if getattr(self, name).shape != (len(self.t), width):
                 raise ValueError(f"expected {name} of shape ({len(self.t)}, {width}), got {getattr(self, name).shape}")
-        object.__setattr__(self, "t", _readonly(self.t))
+        object.__setattr__(self, "t", readonly(self.t))
 
 
 def write_trajectory_csv(path: str | Path, trajectory) -> Path:

@@ -15,6 +15,8 @@ from typing import BinaryIO, NamedTuple
 
 import numpy as np
 
+from .._validation import shown
+
 __all__ = ["LineReason", "LineRefusal", "LineKind", "LineTarget", "ParsedLine", "parse_line", "decode_line", "read_lines", "MAX_LINE_BYTES"]
 
 MAX_LINE_BYTES = 1 << 20  # a longer input line is refused without being kept
@@ -112,7 +114,7 @@ def _numbers(obj, key: str, length: int):
         return None, LineRefusal(LineReason.WRONG_LENGTH, f"wrong length: {key} has {len(value)} values, expected {length}")
     for v in value:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
-            return None, LineRefusal(LineReason.NOT_NUMBERS, f"{key} must hold numbers only, got {_show(v)}")
+            return None, LineRefusal(LineReason.NOT_NUMBERS, f"{key} must hold numbers only, got {shown(v)}")
     try:
         arr = np.array([float(v) for v in value])
     except OverflowError:
@@ -166,7 +168,7 @@ def parse_line(text: str) -> ParsedLine:
         return _refuse(LineReason.BAD_JSON, f"bad JSON: expected an object, got {type(obj).__name__}")
     unknown = sorted(set(obj) - set(_KEYS))
     if unknown:
-        return _refuse(LineReason.UNKNOWN_KEY, f"unknown key {_show(unknown[0])}; allowed: {list(_KEYS)}")
+        return _refuse(LineReason.UNKNOWN_KEY, f"unknown key {shown(unknown[0])}; allowed: {list(_KEYS)}")
     kinds = [k for k in ("pose", "theta", "command") if k in obj]
     if len(kinds) != 1:
         return _refuse(LineReason.NOT_ONE_KIND, "expected exactly one of 'pose', 'theta', 'command'" + (f", got {kinds}" if kinds else ""))
@@ -175,7 +177,7 @@ def parse_line(text: str) -> ParsedLine:
     if "t" in obj:
         t = obj["t"]
         if isinstance(t, bool) or not isinstance(t, (int, float)):
-            return _refuse(LineReason.BAD_TIME, f"t must be a number of seconds, got {_show(t)}")
+            return _refuse(LineReason.BAD_TIME, f"t must be a number of seconds, got {shown(t)}")
         try:
             t = float(t)
         except OverflowError:
@@ -200,16 +202,10 @@ def parse_line(text: str) -> ParsedLine:
     if "velocity" in obj or "omega" in obj:
         return _refuse(LineReason.MISPLACED_RATE, "a command takes no velocity")
     if obj["command"] not in _COMMANDS:
-        return _refuse(LineReason.UNKNOWN_COMMAND, f"unknown command {_show(obj['command'])}; known: {list(_COMMANDS)}")
+        return _refuse(LineReason.UNKNOWN_COMMAND, f"unknown command {shown(obj['command'])}; known: {list(_COMMANDS)}")
     return ParsedLine(LineTarget(kind, t, command=obj["command"]), None)
 
 
-
-
-def _show(value, most: int = 80) -> str:
-    """``repr`` cut to ``most`` characters (a line can be huge)."""
-    text = repr(value)
-    return text if len(text) <= most else text[: most - 3] + "..."
 
 
 def read_lines(stream: BinaryIO, limit: int = MAX_LINE_BYTES) -> Iterator[bytes | LineRefusal]:
