@@ -228,7 +228,7 @@ def test_cli_repair(tmp_path, capsys):
 
 def test_warm_started_rounds_give_the_cold_solution():
     """Rounds after the first start IPOPT from the last primal-dual solution: same repair as cold starts."""
-    from rss_plan.planning.repair.nlp import ipopt_solve
+    from rss_plan.planning.nlp import ipopt_solve
 
     s = np.linspace(0.0, 20.0, 60)
     task = np.column_stack([30 * np.sin(0.4 * s), 30 * np.cos(0.4 * s), 240 + 2.5 * s])  # rises above the zone

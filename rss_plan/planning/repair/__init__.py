@@ -1,7 +1,7 @@
 """Repair of task paths: the nearest feasible path, by a CasADi NLP solved with IPOPT.
 
 - :mod:`.spec`: :class:`RepairSpec`, what the repair may change (``[repair]``);
-- :mod:`.nlp`: the NLP and its IPOPT solve (the only importer of casadi);
+- :mod:`rss_plan.planning.nlp`: the NLP and its IPOPT solve (the only importer of casadi);
 - :mod:`.solve`: :func:`repair_poses`, :func:`repair_path`, :func:`repair_problem` and the rounds;
 - :mod:`.start`: pose checks and the warm start; :mod:`.result`: :class:`RepairResult`.
 
@@ -30,10 +30,10 @@ __all__ = [
     "RepairNLP",
 ]
 
-_LAZY = {"repair_poses": "solve", "repair_path": "solve", "repair_problem": "solve", "repair_nlp": "nlp", "RepairNLP": "nlp"}
+_LAZY = {"repair_poses": ".solve", "repair_path": ".solve", "repair_problem": ".solve", "repair_nlp": "..nlp", "RepairNLP": "..nlp"}
 
 
 def __getattr__(name: str):
     if name in _LAZY:
-        return getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
+        return getattr(importlib.import_module(_LAZY[name], __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -26,7 +26,7 @@ from ..._validation import readonly
 from ...feasibility import Condition, check_path
 from ...geometry import N_LEGS, Platform
 from ...kinematics import ik
-from .nlp import geometry_vector, ipopt_solve, repair_nlp
+from ..nlp import geometry_vector, ipopt_solve, repair_nlp
 from .result import RepairReason, RepairResult, RepairStatus
 from .spec import POSE_COORDINATES, RepairSpec
 from .start import branch_guess, feasible_start, pose_violations, rotation_angle, violated

@@ -1,4 +1,6 @@
-"""The repair NLP in CasADi, built once per shape, and its IPOPT solve. The only module of rss_plan that imports casadi.
+"""The NLPs of rss_plan in CasADi, built once per shape, and their IPOPT solve. The only module of rss_plan that imports casadi.
+
+The repair NLP (:mod:`rss_plan.planning.repair`):
 
 For samples k = 0 .. m-1 with task poses ``(p0_k, o0_k)``:
 
@@ -27,9 +29,9 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from ...errors import SolverError
-from ...geometry import N_LEGS, Platform
-from .spec import POSE_COORDINATES
+from ..errors import SolverError
+from ..geometry import N_LEGS, Platform
+from .repair.spec import POSE_COORDINATES
 
 __all__ = ["RepairNLP", "repair_nlp", "geometry_vector", "ipopt_solve"]
 
