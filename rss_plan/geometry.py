@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import as_float_array, broadcast, per_drive
+from ._validation import as_float_array, broadcast, per_drive, readonly, vector
+from .drive_map import DriveMap
 from .errors import GeometryError
 
 __all__ = ["Platform", "MotionLimits", "joint_angle_pattern", "PAPER_PARAMETERS", "N_LEGS"]
@@ -102,6 +103,13 @@ class Platform:
         Lower and upper drive angle per leg [rad], within [-pi, pi].
     name : str
         A label for messages and figures.
+    drives : DriveMap or None
+        The user's drive convention (sign, zero offset, unit per drive): how
+        each theta_i reads on the real drive. None: drive angles are only the
+        contract's theta.
+    home : array_like, shape (6,) or None
+        The home pose ``(x, y, z, roll, pitch, yaw)`` [mm, rad]; None: derived
+        (:attr:`home_pose`).
 
     Raises
     ------
@@ -124,6 +132,8 @@ class Platform:
     branches: np.ndarray = field(default=1)
     drive_limits: np.ndarray = field(default=(-math.pi / 2, math.pi / 2))
     name: str = "custom"
+    drives: DriveMap | None = None
+    home: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         def put(attr: str, value: object) -> None:
@@ -137,6 +147,10 @@ class Platform:
         put("branches", broadcast(self.branches, (N_LEGS,), "branch", GeometryError))
         put("drive_limits", broadcast(self.drive_limits, (N_LEGS, 2), "theta_limits", GeometryError))
 
+        if self.drives is not None and not isinstance(self.drives, DriveMap):
+            raise GeometryError(f"drives must be a DriveMap or None, got {type(self.drives).__name__}")
+        if self.home is not None:
+            put("home", readonly(vector(self.home, 6, "home pose", error=GeometryError)))
         _check_finite(self.base_joints, "base_joint")
         _check_finite(self.platform_joints, "platform_joint")
         _check_finite(self.crank_directions, "crank_direction")
@@ -278,27 +292,26 @@ class Platform:
         >>> Platform.paper().with_drive_limits((-1.0, 1.0)).drive_limits[0].tolist()
         [-1.0, 1.0]
         """
-        return Platform(
-            self.base_joints,
-            self.platform_joints,
-            self.crank_directions,
-            self.crank_lengths,
-            self.rod_lengths,
-            self.branches,
-            drive_limits,
-            self.name,
-        )
+        return replace(self, drive_limits=drive_limits)
 
     @property
     def home_position(self) -> np.ndarray:
-        """Position [mm] of the default forward-kinematics guess, shape (3,), read-only.
+        """Position [mm] of the home pose (:attr:`home_pose`), shape (3,), read-only."""
+        return self._home[:3]
 
-        Zero orientation, above the centroid of the drives, at the mean height
-        where the rods close with every drive at the middle of its range.
+    @property
+    def home_pose(self) -> np.ndarray:
+        """The home pose ``(x, y, z, roll, pitch, yaw)`` [mm, rad], shape (6,), read-only.
+
+        The given :attr:`home`, or else: zero orientation, above the centroid
+        of the drives, at the mean height where the rods close with every
+        drive at the middle of its range.
         """
         return self._home
 
     def _home_position(self) -> np.ndarray:
+        if self.home is not None:
+            return self.home
         mid = self.drive_limits.mean(axis=1)
         tips = self.base_joints + self.crank_lengths[:, None] * (
             np.sin(mid)[:, None] * self.crank_directions + np.cos(mid)[:, None] * np.array([0.0, 0.0, 1.0])
@@ -307,8 +320,9 @@ class Platform:
         horizontal = np.linalg.norm(tips[:, :2] - self.platform_joints[:, :2] - centre[:2], axis=1)
         rise = np.sqrt(np.maximum(self.rod_lengths**2 - horizontal**2, 0.0))
         centre[2] = float(np.mean(tips[:, 2] - self.platform_joints[:, 2] + rise))
-        centre.setflags(write=False)
-        return centre
+        pose = np.concatenate([centre, np.zeros(3)])
+        pose.setflags(write=False)
+        return pose
 
     @property
     def legs(self) -> np.ndarray:
