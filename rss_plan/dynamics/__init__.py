@@ -65,8 +65,9 @@ two ends (the ``± (I_t / l2²) (B̈ - C̈)`` pair), are replaced by those of th
 two point masses. A :class:`RodBody` with an explicit ``inertia`` keeps them.
 """
 
-from .inverse import TorqueCheck, drive_torques, drive_torques_from_drives, holding_torques, torque_check
-from .model import KGCM, STANDARD_GRAVITY, CrankBody, DynamicsModel, PayloadBody, RodBody, torque_limits
+from .inverse import TorqueCheck, drive_torques, drive_torques_from_drives, holding_torques, torque_check, torque_ratios
+from .model import (KGCM, STANDARD_GRAVITY, CrankBody, DynamicsModel, PayloadBody, RodBody, no_load_speeds, torque_capacity,
+                    torque_limits)
 from .torque_map import TorqueMap, TorqueMapStatus, holding_torque_map
 
 __all__ = [
@@ -77,6 +78,9 @@ __all__ = [
     "RodBody",
     "DynamicsModel",
     "torque_limits",
+    "no_load_speeds",
+    "torque_capacity",
+    "torque_ratios",
     "drive_torques",
     "drive_torques_from_drives",
     "holding_torques",

@@ -9,11 +9,18 @@ import numpy as np
 from ..geometry import N_LEGS, Platform
 from ..kinematics import fk, ik
 from ..poses import pose_batch, rotation_matrices
-from .model import _EZ, _MM, DynamicsModel, torque_limits
+from .model import _EZ, _MM, DynamicsModel, no_load_speeds, torque_capacity, torque_limits
 
 
 def _dot(x, y):
     return np.einsum("...a,...a->...", x, y)
+
+
+def _cross(x, y):
+    """``np.cross`` over the last axis of size 3, written out: several times faster on the small batches of the streamer's guard."""
+    x0, x1, x2 = x[..., 0], x[..., 1], x[..., 2]
+    y0, y1, y2 = y[..., 0], y[..., 1], y[..., 2]
+    return np.stack([x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0], axis=-1)
 
 
 def _kinetics(platform: Platform, model: DynamicsModel, pos, rot, theta, v, w, acc, wd, *, with_torque: bool = True):
@@ -36,8 +43,8 @@ def _kinetics(platform: Platform, model: DynamicsModel, pos, rot, theta, v, w, a
     rods = joints - tips
     gain = l1 * _dot(rods, tangent)  # n . dC/dtheta [m^2]
     wv, wdv = w[:, None, :], wd[:, None, :]
-    jv = v[:, None, :] + np.cross(wv, arm)  # dB/dt
-    ja = acc[:, None, :] + np.cross(wdv, arm) + np.cross(wv, np.cross(wv, arm))
+    jv = v[:, None, :] + _cross(wv, arm)  # dB/dt
+    ja = acc[:, None, :] + _cross(wdv, arm) + _cross(wv, _cross(wv, arm))
     omega = _dot(rods, jv) / gain
     rod_rate = jv - l1[:, None] * omega[..., None] * tangent
     alpha = (_dot(rods, ja) + _dot(rod_rate, rod_rate) + l1 * omega**2 * _dot(rods, radial)) / gain
@@ -50,11 +57,11 @@ def _kinetics(platform: Platform, model: DynamicsModel, pos, rot, theta, v, w, a
     # platform with payload: the wrench about O that moves it
     body = model.payload
     com = np.einsum("nab,b->na", rot, body.com * m)
-    com_acc = acc + np.cross(wd, com) + np.cross(w, np.cross(w, com))
+    com_acc = acc + _cross(wd, com) + _cross(w, _cross(w, com))
     inertia = np.einsum("nab,bc,ndc->nad", rot, body.inertia, rot)
     force = body.mass * (com_acc - g)
     iw = np.einsum("nab,nb->na", inertia, w)
-    moment = np.einsum("nab,nb->na", inertia, wd) + np.cross(w, iw) + np.cross(com, force)
+    moment = np.einsum("nab,nb->na", inertia, wd) + _cross(w, iw) + _cross(com, force)
     # rods: their inertial force minus weight, shared between the ends
     rod = model.rods
     tip_acc = l1[:, None] * (alpha[..., None] * tangent - omega[..., None] ** 2 * radial)
@@ -64,11 +71,11 @@ def _kinetics(platform: Platform, model: DynamicsModel, pos, rot, theta, v, w, a
     at_joint = lam * rod_force + pair
     at_tip = (1 - lam) * rod_force - pair
     force = force + at_joint.sum(axis=1)
-    moment = moment + np.cross(arm, at_joint).sum(axis=1)
+    moment = moment + _cross(arm, at_joint).sum(axis=1)
     crank = model.cranks
     own = (crank.shaft_inertia * alpha - crank.mass * crank.com_distance * m * _dot(tangent, g)
            + l1 * _dot(at_tip, tangent))
-    lines = np.concatenate([rods, np.cross(arm, rods)], axis=-1).transpose(0, 2, 1)  # columns [n_i; a_i x n_i]
+    lines = np.concatenate([rods, _cross(arm, rods)], axis=-1).transpose(0, 2, 1)  # columns [n_i; a_i x n_i]
     wrench = np.concatenate([force, moment], axis=-1)
     scalars = np.linalg.solve(lines, wrench[..., None])[..., 0]
     out["torque"] = own + gain * scalars
@@ -265,7 +272,7 @@ def _torques_of_drives(platform, model, pos, rot, theta, omega, alpha) -> np.nda
     zero = np.zeros((len(theta), 3))
     # omega = J xi; alpha = J xi' + (alpha with xi' = 0)
     legs = _kinetics(platform, model, pos, rot, theta, zero, zero, zero, zero, with_torque=False)
-    lines = np.concatenate([legs["rods"], np.cross(legs["arm"], legs["rods"])], axis=-1)
+    lines = np.concatenate([legs["rods"], _cross(legs["arm"], legs["rods"])], axis=-1)
     jac = lines / legs["gain"][..., None] * np.array([_MM] * 3 + [1.0] * 3)  # rad per (mm, rad)
     xi = np.linalg.solve(jac, omega[..., None])[..., 0]
     drift = _kinetics(platform, model, pos, rot, theta, xi[:, :3], xi[:, 3:], zero, zero, with_torque=False)["alpha"]
@@ -282,9 +289,12 @@ class TorqueCheck:
     torque : ndarray, shape (n, 6)
         Drive torques [N·m].
     limit : ndarray, shape (6,)
-        Limits [N·m].
+        Limits [N·m] (the stall torques, with a speed-torque line).
     ratio : ndarray, shape (n,)
-        Worst |τ_i| / limit_i per sample.
+        Worst |τ_i| / capacity_i per sample: the capacity is the limit, or
+        with a no-load speed the speed-torque line
+        ``limit * (1 - |ω_i| / no_load_speed_i)`` at the sample's rate (inf
+        where the capacity is zero and the torque is not).
     drive : ndarray of int, shape (n,)
         The drive (1-6) with that ratio.
     """
@@ -315,8 +325,9 @@ class TorqueCheck:
         return out
 
 
-def torque_check(platform: Platform, model: DynamicsModel, theta, omega, alpha, limit, *, guess=None) -> TorqueCheck:
-    """Per-sample worst torque / limit of a drive trajectory.
+def torque_check(platform: Platform, model: DynamicsModel, theta, omega, alpha, limit, *, guess=None,
+                 no_load_speed=None) -> TorqueCheck:
+    """Per-sample worst torque / limit of a drive trajectory, against a flat limit or a speed-torque line.
 
     Parameters
     ----------
@@ -328,6 +339,9 @@ def torque_check(platform: Platform, model: DynamicsModel, theta, omega, alpha, 
         Torque limits [N·m].
     guess : tuple (positions, orientation), optional
         As for :func:`drive_torques_from_drives`.
+    no_load_speed : array_like, shape (6,) or scalar, optional
+        No-load speeds [rad/s]: each sample is checked exactly against the
+        speed-torque line ``|τ_i| <= limit_i (1 - |ω_i| / no_load_speed_i)``.
 
     Returns
     -------
@@ -347,12 +361,37 @@ def torque_check(platform: Platform, model: DynamicsModel, theta, omega, alpha, 
     3
     """
     limit = torque_limits(limit)
+    speed = None if no_load_speed is None else no_load_speeds(no_load_speed)
     tau = drive_torques_from_drives(platform, model, theta, omega, alpha, guess=guess)
     tau = tau.reshape(-1, N_LEGS)
-    ratios = np.abs(tau) / limit
+    ratios = torque_ratios(tau, np.asarray(omega, dtype=float).reshape(-1, N_LEGS), limit, speed)
     return TorqueCheck(tau, limit, ratios.max(axis=1), np.argmax(ratios, axis=1) + 1)
 
 
-# ---------------------------------------------------------------------------
-# static torque maps over the operating zone
-# ---------------------------------------------------------------------------
+def torque_ratios(tau, omega, limit, no_load_speed=None) -> np.ndarray:
+    """``|tau| / capacity`` per sample and drive (:func:`~rss_plan.dynamics.torque_capacity`; inf where it is zero).
+
+    Parameters
+    ----------
+    tau, omega : array_like, shape (..., 6)
+        Drive torques [N·m] and rates [rad/s].
+    limit : array_like, shape (6,)
+        Stall torques [N·m].
+    no_load_speed : array_like, shape (6,), or None
+        No-load speeds [rad/s]; None for the flat limit.
+
+    Returns
+    -------
+    ndarray, shape (..., 6)
+
+    Examples
+    --------
+    >>> torque_ratios([[0.15] * 6], [[2.0] * 6], np.full(6, 0.4), np.full(6, 8.0)).round(6).tolist()[0][0]
+    0.5
+    """
+    tau = np.abs(np.asarray(tau, dtype=float))
+    capacity = torque_capacity(limit, no_load_speed, omega)
+    out = np.full(np.broadcast_shapes(tau.shape, capacity.shape), np.inf)
+    np.divide(tau, capacity, out=out, where=capacity > 0)
+    out[(capacity <= 0) & (tau == 0)] = 0.0
+    return out

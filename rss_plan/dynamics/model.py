@@ -318,6 +318,60 @@ def torque_limits(value=None, *, kgcm=None) -> np.ndarray:
     return _array(value, (N_LEGS,), "torque limit [N·m]", positive=True)
 
 
-# ---------------------------------------------------------------------------
-# inverse dynamics
-# ---------------------------------------------------------------------------
+def no_load_speeds(value) -> np.ndarray:
+    """Per-drive no-load speeds [rad/s] of the speed-torque line, one or six positive finite numbers.
+
+    Parameters
+    ----------
+    value : array_like, shape (6,) or scalar
+        The speed at which each drive's torque falls to zero [rad/s].
+
+    Returns
+    -------
+    ndarray, shape (6,)
+        Read-only.
+
+    Raises
+    ------
+    ValueError
+        A value that is not a positive finite number, or a wrong length.
+
+    Examples
+    --------
+    >>> no_load_speeds(6.0).tolist()[:2]
+    [6.0, 6.0]
+    """
+    return _array(value, (N_LEGS,), "no-load speed [rad/s]", positive=True)
+
+
+def torque_capacity(limit, no_load_speed, omega) -> np.ndarray:
+    """The torque each drive can give at its speed: ``limit * max(0, 1 - |omega| / no_load_speed)`` [N·m].
+
+    The speed-torque line of a DC drive: the stall torque ``limit`` at rest,
+    falling linearly to zero at the no-load speed. Without a no-load speed
+    (None) the capacity is the flat ``limit`` at every speed.
+
+    Parameters
+    ----------
+    limit : array_like, shape (6,)
+        Stall torques [N·m] (:func:`torque_limits`).
+    no_load_speed : array_like, shape (6,), or None
+        No-load speeds [rad/s] (:func:`no_load_speeds`).
+    omega : array_like, shape (..., 6)
+        Drive rates [rad/s].
+
+    Returns
+    -------
+    ndarray, shape (..., 6)
+        [N·m], >= 0.
+
+    Examples
+    --------
+    >>> torque_capacity(np.full(6, 0.4), np.full(6, 8.0), [[2.0] * 6]).round(6).tolist()[0][:2]
+    [0.3, 0.3]
+    """
+    limit = np.asarray(limit, dtype=float)
+    omega = np.asarray(omega, dtype=float)
+    if no_load_speed is None:
+        return np.broadcast_to(limit, omega.shape).copy()
+    return limit * np.maximum(0.0, 1.0 - np.abs(omega) / np.asarray(no_load_speed, dtype=float))

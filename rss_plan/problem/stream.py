@@ -47,6 +47,8 @@ class StreamSpec:
         plan may reach (file key ``platform_margin``).
     drive_map : DriveMap or None
         ``[stream.drive_map]``: setpoints in drive units (see :mod:`rss_plan.drive_map`).
+    torque_guard : bool
+        Refuse plans whose drive torques would exceed ``[limits] torque`` (needs ``[dynamics]``).
     """
 
     target_timeout_s: float = 0.5
@@ -55,6 +57,7 @@ class StreamSpec:
     min_crank_rod_margin: float = math.radians(0.1)
     min_platform_margin: float = 1e-3
     drive_map: DriveMap | None = None
+    torque_guard: bool = False
 
 
 def read_stream(t: TableReader) -> StreamSpec:
@@ -109,6 +112,7 @@ def read_stream(t: TableReader) -> StreamSpec:
         min_crank_rod_margin=math.radians(t.number("crank_rod_margin_deg", 0.1, nonnegative=True, hi=MARGIN_DEG, unit=" deg")),
         min_platform_margin=t.number("platform_margin", 1e-3, nonnegative=True),
         drive_map=drive_map,
+        torque_guard=t.boolean("torque_guard", False),
     )
     if spec.min_platform_margin >= 1.0:
         raise t.error("platform_margin", f"must be below 1, got {spec.min_platform_margin}")

@@ -90,6 +90,7 @@ class RejectReason(enum.Enum):
     PLAN_LOSES_ASSEMBLY = enum.auto()  # the plan from the current state does not stay assembled
     NO_PLAN = enum.auto()  # ruckig found no trajectory
     PLAN_TOO_LONG = enum.auto()  # the move would take longer than the streamer's max_move
+    TORQUE_LIMIT = enum.auto()  # the plan's drive torques would exceed the torque limit (the optional torque guard)
     STOPPED = enum.auto()  # a stop request is in force
     DROPPED_BY_STOP = enum.auto()  # a deferred target was dropped by a stop
 
@@ -126,6 +127,7 @@ _REJECT_PROSE = {  # message template, summary label
     ),
     RejectReason.NO_PLAN: ("ruckig could not plan it ({})", "no plan"),
     RejectReason.PLAN_TOO_LONG: ("the move would take too long: {}", "move too long"),
+    RejectReason.TORQUE_LIMIT: ("moving there would need more drive torque than the limit: {}", "torque over the limit"),
     RejectReason.STOPPED: ("stopped on request; resume() first", "stopped on request"),
     RejectReason.DROPPED_BY_STOP: ("dropped by a stop ({})", "dropped by a stop"),
 }

@@ -178,6 +178,8 @@ class Guard:
         self._zero_twist = np.zeros(6)
         self.one_pose = np.empty((1, 6))  # the pose found by the last config() or target check
         self._one_margin = np.empty((1, 2))
+        self.torque = None  # an optional TorqueGuard (.torque_guard): candidate plans are refused for torque too
+        self._checked = None  # (times, poses) of the last plan that passed check_plan
 
     # ----------------------------------------------------------- one configuration
     def config(self, theta, guess, sign, max_iter=60):
@@ -279,10 +281,16 @@ class Guard:
         params[_kc.P_SIGN] = sign
         params[_kc.P_MAX_ITER] = 30
         params[_kc.P_SAMPLE_TOL] = _SAMPLE_TOL
+        params[_kc.P_ALL_POSES] = 0.0 if self.torque is None else 1.0  # the torque guard starts its poses from them
         bad, code, sign = _kc.chain(self._legs, thetas, pose, params, poses, margins)
         if bad >= 0:
             return PlanCheck(True, f"at +{times[bad]:.3f} s of the move: {ConfigStatus(int(code)).reason}", pose, sign)
+        self._checked = (times, poses)
         return PlanCheck(False, "", poses[-1].copy(), sign)
+
+    def torque_refusal(self, trajectory) -> Refusal | None:
+        """The torque guard's refusal of the plan that last passed :meth:`check_plan` (None: no guard, or within)."""
+        return None if self.torque is None else self.torque.check(trajectory, *self._checked)
 
     # ---------------------------------------------------------- verified plans
     def reach(self, state, pose, sign, target: Target):
@@ -291,7 +299,9 @@ class Guard:
         Returns ``(trajectory, None)`` or ``(None, Refusal)``. A candidate that
         overshoots the drive range is retried without synchronisation (each
         drive time-optimal on its own), which suits only a target at rest: a
-        drive that ends its profile early keeps its target velocity.
+        drive that ends its profile early keeps its target velocity. With a
+        torque guard (:attr:`torque`) a candidate over the torque limit is
+        refused like one that leaves the range.
         """
         p, v, a = state
         refusal = None
@@ -310,7 +320,9 @@ class Guard:
             if check.failed:
                 refusal = Refusal(RejectReason.PLAN_LOSES_ASSEMBLY, check.detail)
                 break  # another synchronisation takes much the same path
-            return trajectory, None
+            refusal = self.torque_refusal(trajectory)
+            if refusal is None:
+                return trajectory, None
         return None, refusal
 
     def brake_past(self, target: Target):
@@ -324,7 +336,8 @@ class Guard:
         check = self.check_plan(brake, target.pose, target.sign, target.theta)
         if check.failed:
             return brake, check.detail
-        return brake, None
+        torque = self.torque_refusal(brake)
+        return brake, None if torque is None else torque.text
 
     def brake_now(self, state, pose, sign):
         """A verified jerk-limited brake to rest from ``state`` (per drive time-optimal, else synchronised), or None."""

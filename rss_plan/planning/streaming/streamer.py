@@ -19,8 +19,10 @@ from .backend import Backend
 from .events import Refusal, RejectReason, Setpoint, StreamEvent, StreamStatus, TargetStatus, Verdict
 from .guard import Guard, Target
 from .motion import Motion
+from .torque_guard import TorqueGuard
 
 if TYPE_CHECKING:
+    from ...dynamics import DynamicsModel
     from ...problem import Problem
 
 __all__ = ["Streamer", "PERIOD_RANGE", "CHECK_STEP_RANGE"]
@@ -61,6 +63,16 @@ class Streamer:
     max_move : float
         A target whose plan would take longer is refused [s], at most 86400:
         this bounds the setpoints one target can cause (tiny limits).
+    dynamics : DynamicsModel, optional
+        Masses and inertias (:mod:`rss_plan.dynamics`), for ``torque_limit``.
+    torque_limit : array_like, shape (6,) or scalar, optional
+        Turns the torque guard on (off by default; :mod:`.torque_guard`):
+        a candidate plan whose drive torques would exceed these limits [N·m]
+        is refused (``RejectReason.TORQUE_LIMIT``) or deferred, like one that
+        leaves the drive range. Needs ``dynamics``.
+    no_load_speed : array_like, shape (6,) or scalar, optional
+        With ``torque_limit`` as the stall torques: the no-load speeds [rad/s]
+        of each drive's speed-torque line ``|tau| <= limit (1 - |omega| / no_load_speed)``.
 
     Raises
     ------
@@ -70,7 +82,8 @@ class Streamer:
         1 to 10**6, margins outside [0, pi/2) and [0, 1), a non-positive
         target_timeout, max_move outside (0, 86400], limits that are not
         finite, or an initial state that is out of range, does not assemble
-        or is given twice.
+        or is given twice; a torque limit without dynamics, a no-load speed
+        without a torque limit, or either not positive and finite.
 
     Examples
     --------
@@ -98,6 +111,9 @@ class Streamer:
         min_platform_margin: float = 1e-3,
         retry_cycles: int = 10,
         max_move: float = 600.0,
+        dynamics: DynamicsModel | None = None,
+        torque_limit=None,
+        no_load_speed=None,
     ):
         _check_arguments(limits, period, target_timeout, check_step, min_crank_rod_margin, min_platform_margin, retry_cycles)
         finite_number(max_move, "max_move [s]", lo=0.0, lo_open=True, hi=86400.0)
@@ -111,6 +127,7 @@ class Streamer:
         backend = Backend(self.period, limits, self.check_step)
         self.max_move = float(max_move)
         self._guard = Guard(platform, limits, backend, self.min_crank_rod_margin, self.min_platform_margin, self.max_move)
+        self._guard.torque = _torque_guard(platform, dynamics, torque_limit, no_load_speed)
         start = self._initial(initial_theta, initial_pose)
         self._motion = Motion(self._guard, self.period, start, float(target_timeout), retry_cycles)
 
@@ -120,12 +137,15 @@ class Streamer:
         """A streamer for a :class:`rss_plan.problem.Problem`.
 
         The period is ``1 / [output] rate_hz`` (from 1 to 100000 Hz); timeout, initial pose and
-        check settings come from ``[stream]``; ``overrides`` win.
+        check settings come from ``[stream]``; ``overrides`` win. ``[stream] torque_guard = true``
+        turns the torque guard on with ``[dynamics]``, ``[limits] torque`` (or ``torque_kgcm``)
+        and ``no_load_speed``.
 
         Raises
         ------
         ValueError
-            A rate outside that range, or a setting the constructor refuses.
+            A rate outside that range, a torque guard without ``[dynamics]`` or a torque limit,
+            or a setting the constructor refuses.
 
         Examples
         --------
@@ -143,6 +163,12 @@ class Streamer:
             value = getattr(spec, name, None)
             if value is not None:
                 kwargs[name] = value
+        if getattr(spec, "torque_guard", False):
+            if problem.dynamics is None or problem.torque_limit is None:
+                where = problem.source if problem.source is not None else "<problem>"
+                raise ValueError(f"{where}: [stream] torque_guard needs a [dynamics] table and [limits] torque (or torque_kgcm)")
+            kwargs.update(dynamics=problem.dynamics, torque_limit=problem.torque_limit,
+                          no_load_speed=getattr(problem, "no_load_speed", None))
         kwargs.update(overrides)
         return cls(problem.platform, problem.limits, **kwargs)
 
@@ -339,6 +365,16 @@ class Streamer:
         0.001
         """
         return self._motion.step()
+
+
+def _torque_guard(platform, dynamics, torque_limit, no_load_speed) -> TorqueGuard | None:
+    if torque_limit is None:
+        if no_load_speed is not None:
+            raise ValueError("no_load_speed is the speed-torque line of a torque limit: give torque_limit (the stall torques) too")
+        return None
+    if dynamics is None:
+        raise ValueError("the torque guard (torque_limit) needs dynamics=DynamicsModel(...): the masses the torques come from")
+    return TorqueGuard(platform, dynamics, torque_limit, no_load_speed)
 
 
 def _check_arguments(limits, period, target_timeout, check_step, min_crank_rod_margin, min_platform_margin, retry_cycles) -> None:
