@@ -320,9 +320,11 @@ class Guard:
             if check.failed:
                 refusal = Refusal(RejectReason.PLAN_LOSES_ASSEMBLY, check.detail)
                 break  # another synchronisation takes much the same path
-            refusal = self.torque_refusal(trajectory)
-            if refusal is None:
+            torque = self.torque_refusal(trajectory)
+            if torque is None:
                 return trajectory, None
+            if refusal is None or refusal.cause is not RejectReason.TORQUE_LIMIT:  # name the first candidate's torque
+                refusal = torque
         return None, refusal
 
     def brake_past(self, target: Target):

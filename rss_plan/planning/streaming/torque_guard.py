@@ -97,7 +97,7 @@ class TorqueGuard:
         capacity = float(torque_capacity(self.limit, self.no_load_speed, omega[k])[i])
         where = f"at +{t[k]:.3f} s of the move"
         line = "" if self.no_load_speed is None else f" at |omega| = {abs(omega[k, i]):.4g} rad/s on its speed-torque line"
-        return Refusal(RejectReason.TORQUE_LIMIT, f"drive {i + 1} would need {abs(tau[k, i]):.4g} N·m {where}, over its limit "
+        return Refusal(RejectReason.TORQUE_LIMIT, f"drive {i + 1} needs {abs(tau[k, i]):.4g} N·m {where}, over its limit "
                                                    f"{capacity:.4g} N·m{line}")
 
 
