@@ -10,11 +10,17 @@ and target drive rates (precomputed), which knows nothing of range,
 assembly or bad input.
 Wall-clock latencies (perf_counter) on a shared machine include preemption:
 each figure is from the best (lowest p99) of three runs of the whole stream.
+
+The torque guard's rows run the same stream twice more with the 2 kg payload of
+``problems/payload_spiral.toml``, guard off (the baseline) and on with a
+1 N·m limit per drive (every candidate plan gets its inverse-dynamics torques;
+few are refused, so the figure is the check's cost, not that of retries).
 """
 
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 import ruckig
@@ -22,6 +28,9 @@ from _bench import Row
 
 from rss_plan import MotionLimits, Platform, ik, jacobian
 from rss_plan.planning.streaming import Streamer
+from rss_plan.problem import load_problem
+
+PAYLOAD = Path(__file__).resolve().parents[1] / "problems" / "payload_spiral.toml"
 
 
 def _targets(cycles: int):
@@ -41,8 +50,8 @@ def _targets(cycles: int):
     return out
 
 
-def _streamer_cycles(platform, limits, targets, cycles, clock):
-    s = Streamer(platform, limits, initial_pose=[0, 0, 250, 0, 0, 0])
+def _streamer_cycles(platform, limits, targets, cycles, clock, **torque):
+    s = Streamer(platform, limits, initial_pose=[0, 0, 250, 0, 0, 0], **torque)
     cost = np.empty(cycles)
     j = 0
     for k in range(cycles):
@@ -108,4 +117,24 @@ def run(quick: bool = False) -> list[Row]:
         Row("stream cycle with a new target, median", float(np.median(wall[with_target])), float(np.median(base[with_target])), "us"),
         Row("stream cycle without one, median", float(np.median(wall[~with_target])), float(np.median(base[~with_target])), "us"),
     ]
+    rows += _torque_guard_rows(platform, limits, targets, cycles, with_target)
     return rows
+
+
+def _torque_guard_rows(platform, limits, targets, cycles, with_target) -> list[Row]:
+    """p99 per cycle and per cycle with a new target, torque guard on against off, same stream, same run."""
+    dynamics = load_problem(PAYLOAD).dynamics
+    guard = {"dynamics": dynamics, "torque_limit": 1.0}
+    _streamer_cycles(platform, limits, targets[:50], 500, time.perf_counter, **guard)  # warm up
+
+    def best(**kwargs):
+        runs = [_streamer_cycles(platform, limits, targets, cycles, time.perf_counter, **kwargs) for _ in range(3)]
+        return min(runs, key=lambda c: np.percentile(c, 99))
+
+    off, on = best(dynamics=dynamics), best(**guard)
+    return [
+        Row("stream cycle p99, torque guard on (baseline: off)", float(np.percentile(on, 99)), float(np.percentile(off, 99)), "us",
+            "cost of the guard"),
+        Row("stream cycle with a new target p99, guard on (baseline: off)", float(np.percentile(on[with_target], 99)),
+            float(np.percentile(off[with_target], 99)), "us", "cost per target"),
+    ]

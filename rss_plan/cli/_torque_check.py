@@ -1,4 +1,8 @@
-"""``rss-plan check PROBLEM --trajectory FILE.csv``: drive torques of a timed trajectory against the problem's limits."""
+"""``rss-plan check PROBLEM --trajectory FILE.csv``: drive torques of a timed trajectory against the problem's limits.
+
+With ``[limits] no_load_speed`` each sample is checked exactly against the speed-torque line
+``|tau_i| <= torque_i (1 - |omega_i| / no_load_speed_i)`` at its own ``omega``.
+"""
 
 from __future__ import annotations
 
@@ -23,7 +27,7 @@ def check_trajectory_torques(problem, args) -> int:
     table = read_trajectory_csv(args.trajectory)
     try:
         result = torque_check(problem.platform, problem.dynamics, table.theta, table.omega, table.alpha, problem.torque_limit,
-                              guess=(table.position, table.orientation))
+                              guess=(table.position, table.orientation), no_load_speed=problem.no_load_speed)
     except ValueError as exc:
         print(f"rss-plan check: error: {args.trajectory}: {exc}", file=sys.stderr)
         return 2

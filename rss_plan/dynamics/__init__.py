@@ -66,8 +66,7 @@ two point masses. A :class:`RodBody` with an explicit ``inertia`` keeps them.
 """
 
 from .inverse import TorqueCheck, drive_torques, drive_torques_from_drives, holding_torques, torque_check, torque_ratios
-from .model import (KGCM, STANDARD_GRAVITY, CrankBody, DynamicsModel, PayloadBody, RodBody, no_load_speeds, torque_capacity,
-                    torque_limits)
+from .model import KGCM, STANDARD_GRAVITY, CrankBody, DynamicsModel, PayloadBody, RodBody, no_load_speeds, torque_capacity, torque_limits
 from .torque_map import TorqueMap, TorqueMapStatus, holding_torque_map
 
 __all__ = [

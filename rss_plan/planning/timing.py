@@ -37,7 +37,7 @@ import toppra.algorithm
 import toppra.constraint
 from toppra.interpolator import AbstractGeometricPath
 
-from ..dynamics import DynamicsModel, torque_limits
+from ..dynamics import DynamicsModel, no_load_speeds, torque_limits, torque_ratios
 from ..errors import SolverError
 from ..geometry import N_LEGS, MotionLimits, Platform
 from ..kinematics import drive_derivatives, fk
@@ -223,21 +223,22 @@ class _CentreSpeedConstraint(toppra.constraint.LinearConstraint):
 
 
 class _TorqueConstraint(toppra.constraint.LinearConstraint):
-    """|a(s) s'' + b(s) s'^2 + c(s)| <= limit per drive, at the grid points (s = s_start + scale sigma)."""
+    """|a(s) s'' + b(s) s'^2 + c(s)| <= limit per drive at the grid points, or under the tangents of the
+    speed-torque line at ``sd0`` (ds/dt at the grid points), conservatively (:mod:`.torque`)."""
 
-    def __init__(self, platform: Platform, model: DynamicsModel, limit: np.ndarray):
+    def __init__(self, platform: Platform, torque: _tq.Torque, sd0=None):
         super().__init__()
-        self.platform, self.model, self.limit = platform, model, limit
+        self.platform, self.torque, self.sd0 = platform, torque, sd0
         self.dof = N_LEGS
         self.identical = True
-        self._format_string = f"    Drive torque limit: {limit.tolist()} N·m\n"
+        line = "" if sd0 is None else f" on the speed-torque line to {torque.no_load_speed.tolist()} rad/s"
+        self._format_string = f"    Drive torque limit: {torque.limit.tolist()} N·m{line}\n"
 
     def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
-        sample = path.joint_path.evaluate(path.s(gridpoints))[0]
-        a, b, c = _tq.torque_terms(self.platform, self.model, sample)
-        F = np.vstack([np.eye(N_LEGS), -np.eye(N_LEGS)])
-        g = np.concatenate([self.limit, self.limit])
-        return a * path.scale, b * path.scale**2, c, F, g, None, None
+        joint = path.joint_path.evaluate(path.s(gridpoints))
+        params = _tq.constraint_params(self.platform, self.torque, joint.sample, joint.dtheta, path.scale, self.sd0)
+        # interpolation: each interval's acceleration is held at both its ends, not only at its start
+        return toppra.constraint.canlinear_colloc_to_interpolate(*params, None, None, gridpoints, identical=True)
 
 
 # ---------------------------------------------------------------------------
@@ -315,7 +316,7 @@ _RETURN_CODES = {
 
 
 def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLimits, max_speed: float,
-                       torque: _tq.Torque | None = None) -> np.ndarray:
+                       torque: _tq.Torque | None = None, sd0=None) -> np.ndarray:
     constraints = [
         toppra.constraint.JointVelocityConstraint(np.column_stack([-limits.velocity, limits.velocity])),
         toppra.constraint.JointAccelerationConstraint(
@@ -326,7 +327,7 @@ def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLi
     if math.isfinite(max_speed):
         constraints.append(_CentreSpeedConstraint(max_speed))
     if torque is not None and torque.limit is not None:
-        constraints.append(_TorqueConstraint(joint_path.platform, torque.model, torque.limit))
+        constraints.append(_TorqueConstraint(joint_path.platform, torque, sd0))
     scale = _toppra_scale(joint_path, grid)
     scaled = _ScaledJointPath(joint_path, scale)
     try:
@@ -411,7 +412,7 @@ def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, wi
             tau, hold = _tq.sample_torques(joint_path.platform, torque.model, fit.sample, fit.s_dot, fit.s_ddot)
             fit = fit._replace(torque=tau)
             if torque.limit is not None:
-                need = max(need, _tq.torque_need(tau, hold, torque.limit))
+                need = max(need, _tq.torque_need(tau, hold, torque, fit.omega))
         if need <= 1 + _RATIO_SLACK:
             return fit
         scale *= need * (1 + 1e-7)
@@ -435,6 +436,12 @@ def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_spee
         _tq.check_holding(joint_path.platform, torque, sample)
     sd = _toppra_velocities(joint_path, grid, limits, max_speed, torque)
     base = _ConstAccelTiming(grid, sd)
+    if torque is not None and torque.limit is not None and torque.no_load_speed is not None:
+        for _ in range(_tq.LINE_ITERATIONS):  # tangents of the speed-torque line at the last solution (.torque)
+            sd = _toppra_velocities(joint_path, grid, limits, max_speed, torque, sd)
+            done, base = abs(_ConstAccelTiming(grid, sd).duration / base.duration - 1) < 1e-3, _ConstAccelTiming(grid, sd)
+            if done:
+                break
     if jerk_limited:
         # The window trades smoothing (jerk) against lag (velocity): try a few, keep the fastest.
         widest = float(np.min(2 * limits.acceleration / limits.jerk))
@@ -456,6 +463,7 @@ def plan_trajectory(
     gridpoints: int | None = None,
     dynamics: DynamicsModel | None = None,
     torque_limit=None,
+    no_load_speed=None,
 ) -> TrajectoryResult:
     """Time a task path: fastest within the drive limits, sampled at ``rate_hz``.
 
@@ -482,6 +490,11 @@ def plan_trajectory(
     torque_limit : array_like, shape (6,) or scalar, optional
         Drive torque limits [N·m] (needs ``dynamics``): held at every sample;
         the result names the binding drive.
+    no_load_speed : array_like, shape (6,) or scalar, optional
+        No-load speeds [rad/s] (needs ``torque_limit``, then the stall
+        torques): every sample is held within the speed-torque line
+        ``|tau| <= limit (1 - |omega| / no_load_speed)``; toppra gets it
+        conservatively, as tangents (see :mod:`rss_plan.planning.torque`).
 
     Returns
     -------
@@ -535,7 +548,10 @@ def plan_trajectory(
                          f"got {gridpoints}")
     if torque_limit is not None and dynamics is None:
         raise ValueError("a torque limit needs a dynamics model (dynamics=DynamicsModel(...))")
-    torque = None if dynamics is None else _tq.Torque(dynamics, None if torque_limit is None else torque_limits(torque_limit))
+    if no_load_speed is not None and torque_limit is None:
+        raise ValueError("a no-load speed needs a torque limit (torque_limit=..., the stall torques)")
+    torque = None if dynamics is None else _tq.Torque(dynamics, None if torque_limit is None else torque_limits(torque_limit),
+                                                      None if no_load_speed is None else no_load_speeds(no_load_speed))
     joint_path = JointPath(platform, path)
     try:
         grid, optimal, fit = _timed(joint_path, limits, rate_hz, max_speed, jerk_limited, gridpoints, torque)
@@ -555,10 +571,11 @@ def plan_trajectory(
         f"largest path deviation {deviation:.2g} mm"
     )
     if torque is not None and torque.limit is not None:
-        ratio = np.abs(tau) / torque.limit
+        ratio = torque_ratios(tau, omega, torque.limit, torque.no_load_speed)
         k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        line = "" if torque.no_load_speed is None else f" on its speed-torque line at {abs(omega[k, i]):.4g} rad/s"
         message += (f"; torque {'binds' if ratio[k, i] > 0.99 else 'does not bind'}: drive {i + 1} at t = {t[k]:.4f} s "
-                    f"(s = {s[k]:.6g}), {tau[k, i]:.4g} N·m = {100 * ratio[k, i]:.2f} % of its limit")
+                    f"(s = {s[k]:.6g}), {tau[k, i]:.4g} N·m = {100 * ratio[k, i]:.2f} % of its limit{line}")
     logger.info(message)
     result = TrajectoryResult(
         status=status,
@@ -581,6 +598,7 @@ def plan_trajectory(
         gridpoints=len(grid),
         torque=tau,
         torque_limit=None if torque is None else torque.limit,
+        no_load_speed=None if torque is None else torque.no_load_speed,
     )
     return result
 
@@ -596,7 +614,7 @@ def plan_problem(
     jerk_limited, max_speed, gridpoints
         As for :func:`plan_trajectory` (``max_speed`` defaults to the path's
         ``max_speed_mm_s``). The problem's ``[dynamics]`` and ``[limits]
-        torque`` are passed on.
+        torque`` (and ``no_load_speed``) are passed on.
 
     Returns
     -------
@@ -626,4 +644,5 @@ def plan_problem(
         gridpoints=gridpoints,
         dynamics=problem.dynamics,
         torque_limit=problem.torque_limit,
+        no_load_speed=problem.no_load_speed,
     )

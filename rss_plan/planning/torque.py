@@ -16,6 +16,29 @@ points. The sampled trajectory is then stretched, like the other limits,
 until every sample's torque is within its limit: a stretch k scales the
 dynamic part ``tau - c`` by 1/k^2, so k^2 >= |tau - c| / (limit - |c|) is
 enough. The result names the drive whose torque binds, where and when.
+
+The speed-torque line (optional, ``no_load_speed``)
+---------------------------------------------------
+``|tau_i| <= tau_stall_i (1 - |omega_i| / omega0_i)`` with ``omega_i =
+q_i'(s) s'``. toppra's constraints are linear in (u = s'', x = s'^2), but
+``|omega_i| = |q_i'| sqrt(x)`` is not linear in x, and the true set of
+allowed (u, x) at a grid point is not convex. It is handled
+**conservatively**: ``sqrt(x)`` is replaced by its tangent at a point x0,
+``sqrt(x) <= sqrt(x0) / 2 + x / (2 sqrt(x0))`` (sqrt is concave, so the
+tangent lies above it for every x and touches it at x0), which gives the
+linear constraint ``±tau(u, x) + k_i (sqrt(x0) / 2 + x / (2 sqrt(x0))) <=
+tau_stall_i`` with ``k_i = tau_stall_i |q_i'| / omega0_i``. Every (u, x) it
+allows is within the line. x0 (per drive and grid point) is toppra's own
+solution, first with the flat limit (the stall torque, which allows more
+than the line), then each solution under the tangents in turn
+(:data:`LINE_ITERATIONS` at most, until the duration changes by less than
+0.1 %), but never above the speed at which the line leaves only the holding
+torque: there rest (u = x = 0) stays inside the tangent bound, so toppra
+always has a timing. Each bound touches the line where the last timing ran. The
+samples are then stretched until each is within the line exactly, like the
+flat limit: with a stretch k the dynamic part scales as 1/k^2 and the speed
+as 1/k, so ``|tau - c| y^2 + (tau_stall |omega| / omega0) y <= tau_stall - |c|``
+with y = 1/k is solved for y per sample.
 """
 
 from __future__ import annotations
@@ -24,16 +47,21 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..dynamics import DynamicsModel, drive_torques
-from ..geometry import Platform
+from ..dynamics import DynamicsModel, drive_torques, torque_ratios
+from ..geometry import N_LEGS, Platform
 from ..paths import PathSample
+
+#: Most toppra solves under the tangents of the speed-torque line (after the one with the flat limit).
+LINE_ITERATIONS = 3
 
 
 class Torque(NamedTuple):
-    """The dynamics model a trajectory is planned with, and its torque limits [N·m] (None: torques reported, not limited)."""
+    """The dynamics model a trajectory is planned with, its torque limits [N·m] (None: torques reported, not limited),
+    and the no-load speeds [rad/s] of a speed-torque line (None: a flat limit)."""
 
     model: DynamicsModel
     limit: np.ndarray | None
+    no_load_speed: np.ndarray | None = None
 
 
 def torque_terms(platform: Platform, model: DynamicsModel, sample: PathSample):
@@ -67,9 +95,39 @@ def check_holding(platform: Platform, torque: Torque, sample: PathSample) -> Non
                          f"{100 * ratio[k, i]:.1f} % of its limit {torque.limit[i]:.4g} N·m: no timing can hold the limit there")
 
 
-def torque_need(tau: np.ndarray, hold: np.ndarray, limit: np.ndarray) -> float:
-    """Stretch k that brings every torque within its limit: the dynamic part tau - c scales as 1/k^2."""
-    over = np.abs(tau) > limit
+def torque_need(tau: np.ndarray, hold: np.ndarray, torque: Torque, omega: np.ndarray) -> float:
+    """Stretch k that brings every torque within its limit or line: tau - c scales as 1/k^2, omega as 1/k."""
+    over = torque_ratios(tau, omega, torque.limit, torque.no_load_speed) > 1
     if not over.any():
         return 1.0
-    return float(np.sqrt(np.max(np.abs(tau - hold)[over] / (limit - np.abs(hold))[over])))
+    a = np.abs(tau - hold)[over]
+    b = 0.0 if torque.no_load_speed is None else (torque.limit * np.abs(omega) / torque.no_load_speed)[over]
+    c = np.broadcast_to(torque.limit, tau.shape)[over] - np.abs(hold[over])
+    y = 2 * c / (b + np.sqrt(b * b + 4 * a * c))  # the root of a y^2 + b y = c, y = 1/k
+    return float(1.0 / y.min())
+
+
+def constraint_params(platform: Platform, torque: Torque, sample: PathSample, dtheta: np.ndarray, scale: float, sd0=None):
+    """toppra's ``a, b, c, F, g`` of the torque limit at grid points, in sigma = (s - s_start) / scale.
+
+    Rows ``F (a u + b x + c) <= g`` with F the identity: ``+tau`` and ``-tau`` per drive, each plus the
+    tangent bound of the speed-torque line at ``x0 = (sd0 / scale)^2`` (see the module notes) when the
+    torque has a no-load speed and ``sd0`` (ds/dt at the grid points, from an earlier solve) is given.
+    """
+    a, b, c = torque_terms(platform, torque.model, sample)
+    a, b = a * scale, b * scale**2
+    aa, bb, cc = np.hstack([a, -a]), np.hstack([b, -b]), np.hstack([c, -c])
+    if torque.no_load_speed is not None and sd0 is not None:
+        k = torque.limit * np.abs(dtheta) * scale / torque.no_load_speed  # (n, 6): |omega_i| = (k_i / limit_i) sqrt(x)
+        moving = k > 0
+        x0 = np.ones_like(k)  # where a drive does not move, the line does not enter (k = 0)
+        # the tangent point: the last solution, but below the speed where the line leaves only the holding torque
+        room = np.clip(1 - np.abs(c) / torque.limit, 0.0, 1.0)
+        cap = np.divide(room * torque.limit, k, out=np.zeros_like(k), where=moving) ** 2
+        last = np.broadcast_to(((np.asarray(sd0, dtype=float) / scale) ** 2)[:, None], k.shape)
+        x0[moving] = np.minimum(last, cap)[moving]
+        x0 = np.maximum(x0, 1e-12 * max(float(x0.max()), 1e-300))  # at rest (the ends) the tangent is vertical
+        root = np.sqrt(x0)
+        bb = bb + np.tile(k / (2 * root), 2)
+        cc = cc + np.tile(k * root / 2, 2)
+    return aa, bb, cc, np.eye(2 * N_LEGS), np.tile(torque.limit, 2)

@@ -12,6 +12,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..dynamics import torque_ratios
 from ..geometry import MotionLimits
 from ..kinematics import LegStatus
 
@@ -150,7 +151,9 @@ class TrajectoryResult:
         Drive torques [N·m] when planned with a dynamics model (the
         ``tau_1..tau_6`` columns of the CSV).
     torque_limit : ndarray, shape (6,), or None
-        Torque limits planned for [N·m].
+        Torque limits planned for [N·m] (the stall torques, with ``no_load_speed``).
+    no_load_speed : ndarray, shape (6,), or None
+        No-load speeds of the speed-torque line planned for [rad/s].
     """
 
     status: TrajectoryStatus
@@ -174,9 +177,11 @@ class TrajectoryResult:
     infeasible: InfeasiblePoint | None = None
     torque: np.ndarray | None = None
     torque_limit: np.ndarray | None = None
+    no_load_speed: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        for name in ("t", "s", "s_dot", "position", "orientation", "theta", "omega", "alpha", "speed", "torque", "torque_limit"):
+        for name in ("t", "s", "s_dot", "position", "orientation", "theta", "omega", "alpha", "speed", "torque", "torque_limit",
+                     "no_load_speed"):
             if getattr(self, name) is None:
                 continue
             arr = np.array(getattr(self, name), dtype=float)
@@ -232,19 +237,25 @@ class TrajectoryResult:
             return 0.0
         return self._ratio(self.jerk, self.limits.jerk)
 
+    def _torque_ratios(self) -> np.ndarray:
+        """|tau| / capacity per sample and drive: the limit, or the speed-torque line at the sample's omega."""
+        return torque_ratios(self.torque, self.omega, self.torque_limit, self.no_load_speed)
+
     @property
     def max_torque_ratio(self) -> float:
-        """Largest |tau_i| / limit_i over the samples (NaN without torques, limits or samples)."""
-        if self.torque is None or self.torque_limit is None:
+        """Largest |tau_i| / limit_i over the samples, the limit on the speed-torque line at the sample's
+        speed with ``no_load_speed`` (NaN without torques, limits or samples)."""
+        if self.torque is None or self.torque_limit is None or not len(self.t):
             return math.nan
-        return self._ratio(self.torque, self.torque_limit)
+        return float(self._torque_ratios().max())
 
     @property
     def torque_binding(self) -> TorqueBinding | None:
-        """The sample and drive with the largest |tau| / limit (None without torques, limits or samples)."""
+        """The sample and drive with the largest |tau| / limit (on the speed-torque line with ``no_load_speed``;
+        None without torques, limits or samples)."""
         if self.torque is None or self.torque_limit is None or not len(self.t):
             return None
-        ratio = np.abs(self.torque) / self.torque_limit
+        ratio = self._torque_ratios()
         k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
         return TorqueBinding(int(i) + 1, float(self.t[k]), float(self.s[k]), float(ratio[k, i]), float(self.torque[k, i]))
 
@@ -300,6 +311,8 @@ class TrajectoryResult:
             out["peak_torque_nm"] = float(np.abs(self.torque).max())
         if self.torque_limit is not None:
             out["torque_limit_nm"] = self.torque_limit.tolist()
+            if self.no_load_speed is not None:
+                out["no_load_speed_rad_s"] = self.no_load_speed.tolist()
             out["max_torque_ratio"] = self.max_torque_ratio
             out["torque_binding"] = self.torque_binding._asdict()
         return out

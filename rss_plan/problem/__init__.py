@@ -84,6 +84,8 @@ class Problem:
         The ``[dynamics]`` table (:mod:`rss_plan.problem.dynamics`), None without one.
     torque_limit : ndarray, shape (6,), or None
         ``[limits] torque`` (or ``torque_kgcm``) in N·m, None without one.
+    no_load_speed : ndarray, shape (6,), or None
+        ``[limits] no_load_speed`` [rad/s]: the speed-torque line, None without one.
     """
 
     platform: Platform
@@ -97,6 +99,7 @@ class Problem:
     source: Path | None = None
     dynamics: DynamicsModel | None = None
     torque_limit: np.ndarray | None = None
+    no_load_speed: np.ndarray | None = None
 
     @property
     def name(self) -> str:
@@ -183,6 +186,7 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
         source=Path(source) if source is not None else None,
         dynamics=dynamics_from_table(data["dynamics"], where) if "dynamics" in data else None,
         torque_limit=limits.torque,
+        no_load_speed=limits.no_load_speed,
     )
 
 

@@ -40,9 +40,22 @@ from ..errors import ProblemFileError
 from ..geometry import N_LEGS
 from .tables import TableReader
 
-__all__ = ["dynamics_from_table", "torque_limit_from_limits"]
+__all__ = ["dynamics_from_table", "torque_limit_from_limits", "no_load_speed_from_limits"]
 
 _PARTS = ("payload", "crank", "rod")
+
+#: Documented ranges of the numbers (``problems/README.md``, "Number ranges").
+MASS_KG = (0.0, 1.0e3)
+LENGTH_MM = 1.0e5  # |com|, |com_distance|
+INERTIA_KGM2 = 1.0e4  # moments (and |products|) of inertia
+GEAR_RATIO = (1.0e-3, 1.0e6)
+GRAVITY_M_S2 = 1.0e3  # |each component|
+TORQUE_NM = (1.0e-9, 1.0e6)
+TORQUE_KGCM = (1.0e-8, 1.0e7)
+NO_LOAD_SPEED = (1.0e-6, 1.0e4)  # rad/s
+_MASS = {"lo": MASS_KG[0], "hi": MASS_KG[1], "unit": " kg"}
+_INERTIA = {"lo": 0.0, "hi": INERTIA_KGM2, "unit": " kg·m²"}
+_LENGTH = {"lo": -LENGTH_MM, "hi": LENGTH_MM, "unit": " mm"}
 
 
 def _body(reader: TableReader, build):
@@ -53,9 +66,11 @@ def _body(reader: TableReader, build):
 
 
 def _payload(t: TableReader) -> PayloadBody:
-    mass = t.number("mass", 0.0, nonnegative=True)
-    com = t.numbers("com", 3, [0.0, 0.0, 0.0])
-    inertia = t.numbers("inertia", (3, 6), [0.0, 0.0, 0.0])
+    mass = t.number("mass", 0.0, nonnegative=True, **_MASS)
+    com = t.numbers("com", 3, [0.0, 0.0, 0.0], **_LENGTH)
+    inertia = t.numbers("inertia", (3, 6), [0.0, 0.0, 0.0], lo=-INERTIA_KGM2, hi=INERTIA_KGM2, unit=" kg·m²")
+    if (inertia[:3] < 0).any():
+        raise t.error("inertia", f"the moments (the first three) must be >= 0, got {inertia.tolist()}")
     if len(inertia) == 6:
         xx, yy, zz, xy, xz, yz = inertia
         inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
@@ -63,13 +78,15 @@ def _payload(t: TableReader) -> PayloadBody:
     return _body(t, lambda: PayloadBody(mass, com, inertia))
 
 
-def _per_leg(t: TableReader, key: str, default: float) -> np.ndarray:
-    return t.numbers(key, (1, N_LEGS), [default])
+def _per_leg(t: TableReader, key: str, default: float, bounds: dict) -> np.ndarray:
+    return t.numbers(key, (1, N_LEGS), [default], **bounds)
 
 
 def _crank(t: TableReader) -> CrankBody:
-    values = {key: _per_leg(t, key, default) for key, default in
-              (("mass", 0.0), ("com_distance", 0.0), ("inertia", 0.0), ("rotor_inertia", 0.0), ("gear_ratio", 1.0))}
+    gear = {"lo": GEAR_RATIO[0], "hi": GEAR_RATIO[1]}
+    values = {key: _per_leg(t, key, default, bounds) for key, default, bounds in
+              (("mass", 0.0, _MASS), ("com_distance", 0.0, _LENGTH), ("inertia", 0.0, _INERTIA), ("rotor_inertia", 0.0, _INERTIA),
+               ("gear_ratio", 1.0, gear))}
     t.finish()
     return _body(t, lambda: CrankBody(**{k: v if len(v) == N_LEGS else v[0] for k, v in values.items()}))
 
@@ -80,14 +97,14 @@ def _rod(t: TableReader) -> RodBody:
         for key in ("mass", "com_fraction", "inertia"):
             if t.has(key):
                 raise t.error(key, "give either mass, com_fraction and inertia or crank_end_mass and platform_end_mass, not both")
-        crank_end = _per_leg(t, "crank_end_mass", 0.0)
-        platform_end = _per_leg(t, "platform_end_mass", 0.0)
+        crank_end = _per_leg(t, "crank_end_mass", 0.0, _MASS)
+        platform_end = _per_leg(t, "platform_end_mass", 0.0, _MASS)
         t.finish()
         return _body(t, lambda: RodBody.split(crank_end if len(crank_end) > 1 else crank_end[0],
                                               platform_end if len(platform_end) > 1 else platform_end[0]))
-    mass = _per_leg(t, "mass", 0.0)
-    fraction = _per_leg(t, "com_fraction", 0.5)
-    inertia = _per_leg(t, "inertia", 0.0) if t.has("inertia") else None
+    mass = _per_leg(t, "mass", 0.0, _MASS)
+    fraction = _per_leg(t, "com_fraction", 0.5, {"lo": 0.0, "hi": 1.0})
+    inertia = _per_leg(t, "inertia", 0.0, _INERTIA) if t.has("inertia") else None
     t.finish()
     one = lambda v: v if v is None or len(v) > 1 else v[0]  # noqa: E731
     return _body(t, lambda: RodBody(one(mass), one(fraction), one(inertia)))
@@ -121,7 +138,7 @@ def dynamics_from_table(data, source: str) -> DynamicsModel:
     (2.0, 0.01)
     """
     t = TableReader(data, "dynamics", source)
-    gravity = t.numbers("gravity", 3, [0.0, 0.0, -STANDARD_GRAVITY])
+    gravity = t.numbers("gravity", 3, [0.0, 0.0, -STANDARD_GRAVITY], lo=-GRAVITY_M_S2, hi=GRAVITY_M_S2, unit=" m/s²")
     parts = {}
     for part, read in zip(_PARTS, (_payload, _crank, _rod)):
         table = t.raw(part, {})
@@ -159,10 +176,49 @@ def torque_limit_from_limits(t: TableReader) -> np.ndarray | None:
     t.raw("torque_kgcm")
     if not (t.has("torque") or t.has("torque_kgcm")):
         return None
-    key, scale = ("torque", 1.0) if t.has("torque") else ("torque_kgcm", KGCM)
+    key, scale, (lo, hi), unit = (("torque", 1.0, TORQUE_NM, " N·m") if t.has("torque") else
+                                  ("torque_kgcm", KGCM, TORQUE_KGCM, " kg·cm"))
     values = t.numbers(key, (1, N_LEGS))
     if not (np.isfinite(values).all() and (values > 0).all()):
         raise t.error(key, f"must be positive and finite, got {values.tolist()}")
+    values = t.numbers(key, (1, N_LEGS), lo=lo, hi=hi, unit=unit)
     limit = np.broadcast_to(values * scale, (N_LEGS,)).copy()
     limit.setflags(write=False)
     return limit
+
+
+def no_load_speed_from_limits(t: TableReader, torque: np.ndarray | None) -> np.ndarray | None:
+    """Read ``no_load_speed`` [rad/s] from a ``[limits]`` reader: the speed-torque line, with ``torque`` as the stall torque.
+
+    Parameters
+    ----------
+    t : TableReader
+        The ``[limits]`` table (the key is marked as used).
+    torque : ndarray, shape (6,), or None
+        The torque limit read from the same table.
+
+    Returns
+    -------
+    ndarray, shape (6,), or None
+        Read-only, None when the key is absent.
+
+    Raises
+    ------
+    ProblemFileError
+        The key without a torque limit, or a value outside :data:`NO_LOAD_SPEED`.
+
+    Examples
+    --------
+    >>> t = TableReader({"torque": 0.4, "no_load_speed": 6.0}, "limits", "p.toml")
+    >>> no_load_speed_from_limits(t, torque_limit_from_limits(t)).tolist()[0]
+    6.0
+    """
+    if not t.has("no_load_speed"):
+        t.raw("no_load_speed")
+        return None
+    if torque is None:
+        raise t.error("no_load_speed", "is the speed-torque line of a torque limit: give torque (or torque_kgcm), the stall torque, too")
+    values = t.numbers("no_load_speed", (1, N_LEGS), lo=NO_LOAD_SPEED[0], hi=NO_LOAD_SPEED[1], unit=" rad/s")
+    speed = np.broadcast_to(values, (N_LEGS,)).copy()
+    speed.setflags(write=False)
+    return speed

@@ -16,7 +16,7 @@ import numpy as np
 from .._validation import readonly
 from ..errors import GeometryError
 from ..geometry import N_LEGS, MotionLimits
-from .dynamics import torque_limit_from_limits
+from .dynamics import no_load_speed_from_limits, torque_limit_from_limits
 from .tables import TableReader
 
 __all__ = [
@@ -90,11 +90,14 @@ class LimitsSection:
         Lower and upper drive angle [rad] (``theta`` or ``theta_deg``), for every drive.
     torque : ndarray, shape (6,), or None
         Drive torque limits [N·m] (``torque``, or ``torque_kgcm`` in kg·cm), None without one.
+    no_load_speed : ndarray, shape (6,), or None
+        No-load speeds of the speed-torque line [rad/s] (``no_load_speed``), None without one.
     """
 
     motion: MotionLimits
     theta_range: np.ndarray | None
     torque: np.ndarray | None = None
+    no_load_speed: np.ndarray | None = None
 
 
 def read_limits(t: TableReader) -> LimitsSection:
@@ -132,11 +135,12 @@ def read_limits(t: TableReader) -> LimitsSection:
     acceleration = t.numbers("acceleration", (1, N_LEGS), [20.0], hi=ACCELERATION_MAX, unit=" rad/s^2")
     jerk = t.numbers("jerk", (1, N_LEGS), [400.0], hi=JERK_MAX, unit=" rad/s^3")
     torque = torque_limit_from_limits(t)
+    no_load_speed = no_load_speed_from_limits(t, torque)
     t.raw("theta")
     t.raw("theta_deg")
     t.finish()
     try:
-        return LimitsSection(MotionLimits(velocity, acceleration, jerk), theta_range, torque)
+        return LimitsSection(MotionLimits(velocity, acceleration, jerk), theta_range, torque, no_load_speed)
     except GeometryError as exc:
         raise t.section_error(str(exc)) from None
 

@@ -163,12 +163,12 @@ class Streamer:
             value = getattr(spec, name, None)
             if value is not None:
                 kwargs[name] = value
-        if getattr(spec, "torque_guard", False):
+        if spec.torque_guard:
             if problem.dynamics is None or problem.torque_limit is None:
                 where = problem.source if problem.source is not None else "<problem>"
                 raise ValueError(f"{where}: [stream] torque_guard needs a [dynamics] table and [limits] torque (or torque_kgcm)")
             kwargs.update(dynamics=problem.dynamics, torque_limit=problem.torque_limit,
-                          no_load_speed=getattr(problem, "no_load_speed", None))
+                          no_load_speed=problem.no_load_speed)
         kwargs.update(overrides)
         return cls(problem.platform, problem.limits, **kwargs)
 
