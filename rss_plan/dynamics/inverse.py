@@ -168,7 +168,9 @@ def drive_torques(platform: Platform, model: DynamicsModel, positions, orientati
     theta = ik(platform, positions, orientation).theta.reshape(-1, N_LEGS)
     _unreachable(theta, "pose")
     rot = rotation_matrices(batch)
-    return _torques_flat(platform, model, batch.positions, rot, theta, v, w, acc, wd).reshape(*shape, N_LEGS)
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = _torques_flat(platform, model, batch.positions, rot, theta, v, w, acc, wd)
+    return _finite(out, "pose").reshape(*shape, N_LEGS)
 
 
 def holding_torques(platform: Platform, model: DynamicsModel, positions, orientation=None) -> np.ndarray:
@@ -262,10 +264,20 @@ def drive_torques_from_drives(platform: Platform, model: DynamicsModel, theta, o
     rot = pose.matrix.reshape(-1, 3, 3)
     flat = theta.reshape(-1, N_LEGS)
     out = np.empty_like(flat)
-    for k in range(0, len(flat), _CHUNK):
-        part = slice(k, k + _CHUNK)
-        out[part] = _torques_of_drives(platform, model, pos[part], rot[part], flat[part], rates[0][part], rates[1][part])
-    return out.reshape(*shape, N_LEGS)
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(0, len(flat), _CHUNK):
+            part = slice(k, k + _CHUNK)
+            out[part] = _torques_of_drives(platform, model, pos[part], rot[part], flat[part], rates[0][part], rates[1][part])
+    return _finite(out, "sample").reshape(*shape, N_LEGS)
+
+
+def _finite(tau: np.ndarray, what: str) -> np.ndarray:
+    """``tau`` (n, 6), or a ValueError naming the first sample whose torques overflow (rates beyond a float's range)."""
+    bad = ~np.isfinite(tau).all(axis=-1)
+    if bad.any():
+        raise ValueError(f"{what} {int(np.argmax(bad))}: the drive torques are not finite (the rates or accelerations are too "
+                         "large for the arithmetic)")
+    return tau
 
 
 def _torques_of_drives(platform, model, pos, rot, theta, omega, alpha) -> np.ndarray:
@@ -362,6 +374,8 @@ def torque_check(platform: Platform, model: DynamicsModel, theta, omega, alpha, 
     """
     limit = torque_limits(limit)
     speed = None if no_load_speed is None else no_load_speeds(no_load_speed)
+    if np.size(theta) == 0:
+        raise ValueError("a torque check needs at least one sample, got none")
     tau = drive_torques_from_drives(platform, model, theta, omega, alpha, guess=guess)
     tau = tau.reshape(-1, N_LEGS)
     ratios = torque_ratios(tau, np.asarray(omega, dtype=float).reshape(-1, N_LEGS), limit, speed)
