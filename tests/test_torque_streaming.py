@@ -151,3 +151,23 @@ def test_cli_stream_reports_the_torque_refusal_as_a_rejected_event(tmp_path):
     assert [e["line"] for e in rejected] == [1]
     assert "more drive torque than the limit" in rejected[0]["reason"]
     assert "torque over the limit" in err  # the summary counts it under its label
+
+
+def test_small_batches_take_the_compiled_path_and_agree_with_the_numpy_one():
+    from rss_plan import Platform, ik
+    from rss_plan.dynamics import CrankBody, DynamicsModel, PayloadBody, RodBody
+
+    platform = Platform.paper()
+    rng = np.random.default_rng(8)
+    inertia = [[0.01, 0.001, 0.0], [0.001, 0.012, -0.002], [0.0, -0.002, 0.018]]
+    model = DynamicsModel(PayloadBody(2.0, [5, -3, 30], inertia), CrankBody(rng.uniform(0.01, 0.05, 6), 30, 6e-5, 1e-7, 50),
+                          RodBody(0.012, rng.uniform(0.2, 0.8, 6), 2.8e-5), gravity=[0.3, -0.2, -9.8])
+    pos = rng.uniform([-30, -30, 230], [30, 30, 270], (600, 3))
+    rpy = rng.uniform(-0.1, 0.1, (600, 3))
+    ok = ik(platform, pos, rpy).feasible
+    pos, rpy = pos[ok][:300], rpy[ok][:300]
+    theta = ik(platform, pos, rpy).theta
+    omega, alpha = rng.normal(0, 1, theta.shape), rng.normal(0, 10, theta.shape)
+    big = drive_torques_from_drives(platform, model, theta, omega, alpha, guess=(pos, rpy))  # > 256 samples: numpy
+    small = drive_torques_from_drives(platform, model, theta[:200], omega[:200], alpha[:200], guess=(pos[:200], rpy[:200]))
+    np.testing.assert_allclose(small, big[:200], rtol=0, atol=1e-12 * np.abs(big).max())

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
+from .._kernels import dynamics as _kd
 from ..geometry import N_LEGS, Platform
 from ..kinematics import fk, ik
 from ..poses import pose_batch, rotation_matrices
@@ -264,11 +266,35 @@ def drive_torques_from_drives(platform: Platform, model: DynamicsModel, theta, o
     rot = pose.matrix.reshape(-1, 3, 3)
     flat = theta.reshape(-1, N_LEGS)
     out = np.empty_like(flat)
-    with np.errstate(over="ignore", invalid="ignore"):
-        for k in range(0, len(flat), _CHUNK):
-            part = slice(k, k + _CHUNK)
-            out[part] = _torques_of_drives(platform, model, pos[part], rot[part], flat[part], rates[0][part], rates[1][part])
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        if len(flat) <= _SMALL:
+            _compiled(platform, model, pos, rot, flat, rates[0], rates[1], out)
+        else:
+            for k in range(0, len(flat), _CHUNK):
+                part = slice(k, k + _CHUNK)
+                out[part] = _torques_of_drives(platform, model, pos[part], rot[part], flat[part], rates[0][part], rates[1][part])
     return _finite(out, "sample").reshape(*shape, N_LEGS)
+
+
+_SMALL = 256  # samples: up to here one compiled call per sample beats ~200 numpy calls (the streamer's torque guard)
+
+
+@functools.lru_cache(maxsize=16)
+def _packed(platform: Platform, model: DynamicsModel):
+    """The model as :mod:`rss_plan._kernels.dynamics` reads it (platform and model compare by identity)."""
+    rods = model.rods
+    return _kd.pack_model(model.cranks.shaft_inertia, model.cranks.mass * model.cranks.com_distance * _MM, rods.mass,
+                          rods.com_fraction, rods.transverse_inertia(platform.rod_lengths) / (platform.rod_lengths * _MM) ** 2,
+                          model.payload.mass, model.payload.com * _MM, model.payload.inertia, model.gravity)
+
+
+def _compiled(platform, model, pos, rot, theta, omega, alpha, out) -> None:
+    """The per-sample compiled inverse dynamics into ``out`` (NaN from a sample where a matrix is singular)."""
+    legs, body = _packed(platform, model)
+    bad = _kd.drive_torques(platform.legs, legs, body, np.ascontiguousarray(pos), np.ascontiguousarray(rot),
+                            np.ascontiguousarray(theta), np.ascontiguousarray(omega), np.ascontiguousarray(alpha), out)
+    if bad >= 0:
+        out[bad:] = np.nan
 
 
 def _finite(tau: np.ndarray, what: str) -> np.ndarray:
