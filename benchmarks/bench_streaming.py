@@ -15,6 +15,9 @@ The torque guard's rows run the same stream twice more with the 2 kg payload of
 ``problems/payload_spiral.toml``, guard off (the baseline) and on with a
 1 N·m limit per drive (every candidate plan gets its inverse-dynamics torques;
 few are refused, so the figure is the check's cost, not that of retries).
+These two rows count each cycle's thread CPU time (``time.thread_time``), not
+wall time: with other jobs on the machine a cycle that takes a millisecond is
+often preempted, and the p99 of wall time then measures the machine's load.
 """
 
 from __future__ import annotations
@@ -128,13 +131,13 @@ def _torque_guard_rows(platform, limits, targets, cycles, with_target) -> list[R
     _streamer_cycles(platform, limits, targets[:50], 500, time.perf_counter, **guard)  # warm up
 
     def best(**kwargs):
-        runs = [_streamer_cycles(platform, limits, targets, cycles, time.perf_counter, **kwargs) for _ in range(3)]
+        runs = [_streamer_cycles(platform, limits, targets, cycles, time.thread_time, **kwargs) for _ in range(3)]
         return min(runs, key=lambda c: np.percentile(c, 99))
 
     off, on = best(dynamics=dynamics), best(**guard)
     return [
-        Row("stream cycle p99, torque guard on (baseline: off)", float(np.percentile(on, 99)), float(np.percentile(off, 99)), "us",
+        Row("stream cycle p99 (CPU), torque guard on (baseline: off)", float(np.percentile(on, 99)), float(np.percentile(off, 99)), "us",
             "cost of the guard"),
-        Row("stream cycle with a new target p99, guard on (baseline: off)", float(np.percentile(on[with_target], 99)),
+        Row("cycle with a new target p99 (CPU), guard on (baseline: off)", float(np.percentile(on[with_target], 99)),
             float(np.percentile(off[with_target], 99)), "us", "cost per target"),
     ]

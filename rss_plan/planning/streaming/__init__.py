@@ -35,9 +35,15 @@ setpoint's ``assembled`` flag. *Stops* (on request, or after
 ``target_timeout`` without a valid target) are per-drive time-optimal brakes,
 checked like any plan.
 
+*Optionally, torque* (``torque_guard``, off by default): with
+``Streamer(..., dynamics=..., torque_limit=...)`` every candidate plan also
+gets its drive torques by inverse dynamics and is refused
+(``RejectReason.TORQUE_LIMIT``) over the limit or the speed-torque line.
+
 Modules: ``streamer`` (the state machine), ``guard`` (range and assembly
-checks), ``backend`` (the only importer of ruckig), ``events`` (enums and
-records). Units: rad, rad/s, rad/s^2, mm, s; poses as in ``CONVENTIONS.md``.
+checks), ``torque_guard`` (the optional torque check), ``backend`` (the only
+importer of ruckig), ``events`` (enums and records). Units: rad, rad/s,
+rad/s^2, mm, s; poses as in ``CONVENTIONS.md``.
 """
 
 from .events import (

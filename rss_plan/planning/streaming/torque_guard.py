@@ -78,11 +78,9 @@ class TorqueGuard:
         poses : ndarray, shape (n, 6)
             The poses found there (x, y, z [mm], roll, pitch, yaw [rad]).
         """
-        t = np.union1d(np.asarray(times, dtype=float), _switch_times(trajectory))
-        states = [trajectory.at_time(float(x)) for x in t]
-        theta = np.array([s[0] for s in states])
-        omega = np.array([s[1] for s in states])
-        alpha = np.array([s[2] for s in states])
+        t = np.unique(np.concatenate([times, _switch_times(trajectory)]))
+        at = trajectory.at_time
+        theta, omega, alpha = (np.array(x) for x in zip(*[at(x) for x in t.tolist()]))
         nearest = np.clip(np.searchsorted(np.asarray(times, dtype=float), t), 0, len(poses) - 1)
         guess = poses[nearest]
         try:
@@ -100,12 +98,14 @@ class TorqueGuard:
                                                    f"{capacity:.4g} N·m{line}")
 
 
-def _switch_times(trajectory) -> np.ndarray:
+def _switch_times(trajectory) -> list[float]:
     """Times of every phase switch of every drive's ruckig profile (brake pre-phases included), within the plan."""
     out = []
+    duration = trajectory.duration
     for profile in trajectory.profiles[0][:N_LEGS]:  # one section: the streamer plans no intermediate waypoints
-        start = float(profile.brake.duration)
-        out.append(np.cumsum(profile.brake.t))
-        out.append(start + np.cumsum(profile.t))
-    t = np.concatenate(out) if out else np.empty(0)
-    return t[(t > 0) & (t < trajectory.duration)]
+        t = 0.0
+        for dt in (*profile.brake.t, *profile.t):
+            t += dt
+            if 0.0 < t < duration:
+                out.append(t)
+    return out
