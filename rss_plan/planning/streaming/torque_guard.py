@@ -78,17 +78,17 @@ class TorqueGuard:
         poses : ndarray, shape (n, 6)
             The poses found there (x, y, z [mm], roll, pitch, yaw [rad]).
         """
-        t = np.unique(np.concatenate([times, _switch_times(trajectory)]))
+        t = sorted({*times, *_switch_times(trajectory)})
         at = trajectory.at_time
-        theta, omega, alpha = (np.array(x) for x in zip(*[at(x) for x in t.tolist()]))
-        nearest = np.clip(np.searchsorted(np.asarray(times, dtype=float), t), 0, len(poses) - 1)
-        guess = poses[nearest]
+        theta, omega, alpha = (np.array(x) for x in zip(*[at(x) for x in t]))
+        guess = poses[np.minimum(np.searchsorted(times, t), len(poses) - 1)]
         try:
             tau = drive_torques_from_drives(self.platform, self.model, theta, omega, alpha, guess=(guess[:, :3], guess[:, 3:]))
         except ValueError as exc:  # a sample between the checked ones that forward kinematics cannot place
             return Refusal(RejectReason.TORQUE_LIMIT, f"its drive torques cannot be computed ({exc})")
-        ratio = torque_ratios(tau, omega, self.limit, self.no_load_speed)
-        k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        ratio = np.abs(tau) / self.limit if self.no_load_speed is None else torque_ratios(tau, omega, self.limit, self.no_load_speed)
+        worst = int(ratio.argmax())
+        k, i = divmod(worst, N_LEGS)
         if ratio[k, i] <= 1.0:
             return None
         capacity = float(torque_capacity(self.limit, self.no_load_speed, omega[k])[i])
