@@ -33,6 +33,14 @@ own axis is free in a ball-ball rod, carries no load and is taken as zero (its
 axial inertia does not enter, exactly so for an axially symmetric rod that
 does not spin).
 
+Torque limits
+-------------
+:func:`torque_limits` gives per-drive limits in N·m (from N·m or kg·cm). A
+drive may also have a speed-torque line: with no-load speeds
+(:func:`no_load_speeds`) the limit is the stall torque and the drive gives
+``limit (1 - |ω| / no_load_speed)`` at speed ω (:func:`torque_capacity`);
+:func:`torque_ratios` and :func:`torque_check` hold samples to it exactly.
+
 The method
 ----------
 Virtual work through the exact Jacobian. With the platform twist ξ = (v, w)
