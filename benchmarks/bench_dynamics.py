@@ -1,4 +1,5 @@
-"""Inverse dynamics of many samples against a per-sample numpy version; torque-limited planning against unlimited."""
+"""Inverse dynamics of many samples against a per-sample numpy version; torque-limited planning against unlimited, and
+under a speed-torque line against the flat limit."""
 
 from __future__ import annotations
 
@@ -83,7 +84,10 @@ def run(quick: bool = False) -> list[Row]:
     plan_trajectory(*args)  # compile and warm caches
     unlimited = best_time(lambda: plan_trajectory(*args), repeat=2)
     limited = best_time(lambda: plan_trajectory(*args, dynamics=problem.dynamics, torque_limit=problem.torque_limit), repeat=2)
+    line = best_time(lambda: plan_trajectory(*args, dynamics=problem.dynamics, torque_limit=problem.torque_limit,
+                                             no_load_speed=8.0), repeat=2)
     return [
         Row(f"inverse dynamics, {n:.0e} samples (baseline: per-sample x {n:.0e})", fast, per_sample * n, "s", ">= 10x"),
         Row("payload spiral: torque-limited plan (baseline: unlimited)", limited, unlimited, "s", "cost of the torque limit"),
+        Row("payload spiral: speed-torque line, 8 rad/s (baseline: flat limit)", line, limited, "s", "cost of the tangent solves"),
     ]
