@@ -19,7 +19,9 @@ about ``2 a_max / j_max`` and stretched until the jerk of the sampled
 accelerations is within the limit; the trajectory stays on the task path.
 
 Torque limits (:mod:`.torque`) go to toppra as one linear constraint in
-(s'', s'^2), and the samples are stretched until each torque is within its limit.
+(s'', s'^2), held at both ends of each grid interval, and the samples are
+stretched until each torque is within its limit; a speed-torque line goes to
+toppra conservatively, as tangents at toppra's own previous solution.
 
 An infeasible point of the path is a result (status ``INFEASIBLE``), not an
 exception. This is the only module of rss_plan that imports toppra.
