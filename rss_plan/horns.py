@@ -1,0 +1,418 @@
+"""A platform described by what was built: servo shafts, horns and servo conventions.
+
+:func:`platform_from_horns` takes, per leg, the drive's shaft axis, the horn
+(crank) direction at the servo's zero, the servo's positive direction, its
+zero offset and range, and derives what ``CONVENTIONS.md`` needs: the crank
+plane (u_i, w_i), the drive range as a theta arc, the assembly branch sigma_i
+(at the home pose) and the :class:`~rss_plan.drive_map.DriveMap` that turns
+theta into the servo's reading (``Platform.drives``). The home pose is given,
+or solved by forward kinematics with every horn at its servo zero.
+
+Servo reading v_i (the angle the servo reports, [rad] in the API) and theta_i:
+the horn at reading v is the horn at zero turned by ``servo_sign * (v - zero)``
+about ``shaft_axis`` by the right-hand rule. ``problems/README.md`` ("The horn
+form") works one leg through.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import logging
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._validation import broadcast, readonly, vector
+from .drive_map import DriveMap
+from .errors import GeometryError
+from .geometry import N_LEGS, Platform
+
+__all__ = ["platform_from_horns", "HornLeg", "horn_legs", "COMMAND_UNITS", "PERPENDICULAR_TOLERANCE_DEG"]
+
+_log = logging.getLogger(__name__)
+
+#: Command units of the resulting DriveMap.
+COMMAND_UNITS = ("rad", "deg", "us", "counts")
+#: A horn direction may lean this far out of the plane normal to its shaft [deg] (it is projected into it).
+PERPENDICULAR_TOLERANCE_DEG = 0.5
+#: Defaults for ``unit = "us"``: a hobby servo, 1500 us at reading 0, 1000 / 2000 us at -+90 deg.
+SERVO_US_CENTRE = 1500.0
+SERVO_US_PER_RAD = 1000.0 / math.pi
+#: A reading this close to its range's end counts as inside [rad].
+_RANGE_TOL = 1e-9
+_EZ = np.array([0.0, 0.0, 1.0])
+
+#: True once Platform takes ``zero_directions`` (general shaft axes, drive ranges as arcs); until then
+#: only horizontal shafts (w_i = e_z) and drive ranges within [-pi, pi] are built.
+GENERAL_SHAFTS = "zero_directions" in {f.name for f in dataclasses.fields(Platform)}
+
+
+class HornLeg(NamedTuple):
+    """What :func:`horn_legs` derives for one leg (all in the base frame)."""
+
+    crank_direction: np.ndarray  #: u_i, shape (3,): theta grows from w_i toward it
+    zero_direction: np.ndarray  #: w_i, shape (3,): the crank at theta = 0
+    theta_zero: float  #: theta of the horn at the servo's zero [rad]
+    drive_sign: float  #: d theta / d reading, +1 or -1
+    theta_range: tuple[float, float]  #: the drive range as a theta arc (lo, hi) [rad]
+
+
+def _wrap(angle):
+    """Angle(s) into [-pi, pi)."""
+    return (np.asarray(angle) + math.pi) % (2 * math.pi) - math.pi
+
+
+def _unit_rows(values: ArrayLike, name: str) -> np.ndarray:
+    arr = np.array(broadcast(values, (N_LEGS, 3), name, GeometryError))
+    for i, v in enumerate(arr):
+        if not np.isfinite(v).all():
+            raise GeometryError(f"{name} of leg {i + 1} is not finite: {v.tolist()}")
+        norm = float(np.linalg.norm(v))
+        if not norm > 1e-9 or not math.isfinite(norm):
+            raise GeometryError(f"{name} of leg {i + 1} must be a non-zero direction, got {v.tolist()}")
+        arr[i] = v / norm
+    return arr
+
+
+def _per_leg(values: ArrayLike, name: str) -> np.ndarray:
+    arr = np.array(broadcast(values, (N_LEGS,), name, GeometryError))
+    for i, v in enumerate(arr):
+        if not math.isfinite(v):
+            raise GeometryError(f"{name} of leg {i + 1} is not finite: {v}")
+    return arr
+
+
+def _servo_ranges(values: ArrayLike) -> np.ndarray:
+    arr = np.array(broadcast(values, (N_LEGS, 2), "servo_range", GeometryError))
+    for i, (lo, hi) in enumerate(arr):
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise GeometryError(f"servo_range of leg {i + 1} is not finite: {[lo, hi]}")
+        if not lo < hi or hi - lo > 2 * math.pi + 1e-12:
+            raise GeometryError(
+                f"servo_range of leg {i + 1} must be [lo, hi] with lo < hi and hi - lo <= 2 pi (360 deg), "
+                f"got [{math.degrees(lo):.6g}, {math.degrees(hi):.6g}] deg")
+    return arr
+
+
+def horn_legs(base_joints: ArrayLike, platform_joints: ArrayLike, shaft_axes: ArrayLike, horn_directions: ArrayLike,
+              servo_signs: ArrayLike = 1, servo_zero_offsets: ArrayLike = 0.0,
+              servo_ranges: ArrayLike = (-math.pi / 2, math.pi / 2)) -> list[HornLeg]:
+    """Derive each leg's crank plane, zero angle and theta range from its horn description.
+
+    w_i is e_z projected into the plane normal to the shaft (for a vertical
+    shaft: the horn direction); u_i is normal to w_i and the shaft, on the
+    side of the leg's rod (``u_i . (B~_i - A_i) > 0``, as ``CONVENTIONS.md``;
+    where that is zero, ``u_i = shaft x w_i``). theta = theta_zero +
+    drive_sign * (reading - zero), and the theta arc is the servo range mapped
+    so that its middle lies in [-pi, pi).
+
+    Parameters
+    ----------
+    base_joints, platform_joints, shaft_axes, horn_directions, servo_signs, servo_zero_offsets, servo_ranges
+        As for :func:`platform_from_horns`.
+
+    Returns
+    -------
+    list of HornLeg
+        Six, leg 1 first.
+
+    Raises
+    ------
+    GeometryError
+        As :func:`platform_from_horns` for these inputs.
+
+    Examples
+    --------
+    >>> legs = horn_legs([[100, 0, 0]] * 6, [[100, 50, 0]] * 6, [1, 0, 0], [0, 1, 0])
+    >>> legs[0].crank_direction.tolist(), round(math.degrees(legs[0].theta_zero), 6)
+    ([0.0, 1.0, 0.0], 90.0)
+    """
+    base = np.asarray(broadcast(base_joints, (N_LEGS, 3), "base_joint", GeometryError))
+    top = np.asarray(broadcast(platform_joints, (N_LEGS, 3), "platform_joint", GeometryError))
+    axes = _unit_rows(shaft_axes, "shaft_axis")
+    raw_horns = np.array(broadcast(horn_directions, (N_LEGS, 3), "horn_direction", GeometryError))
+    horns = _unit_rows(raw_horns, "horn_direction")
+    signs = _per_leg(servo_signs, "servo_sign")
+    zeros = _per_leg(servo_zero_offsets, "servo_zero")
+    ranges = _servo_ranges(servo_ranges)
+    legs = []
+    for i in range(N_LEGS):
+        leg = i + 1
+        if signs[i] not in (1.0, -1.0):
+            raise GeometryError(f"servo_sign of leg {leg} must be +1 or -1, got {signs[i]}")
+        a, h = axes[i], horns[i]
+        off_plane = math.degrees(math.asin(min(1.0, abs(float(h @ a)))))
+        if off_plane > 90.0 - 1e-6:
+            raise GeometryError(f"horn_direction of leg {leg} is parallel to its shaft_axis {a.tolist()}: "
+                                "the horn must point across the shaft")
+        if off_plane > PERPENDICULAR_TOLERANCE_DEG:
+            raise GeometryError(
+                f"horn_direction of leg {leg} is {off_plane:.3g} deg out of the plane normal to its shaft_axis "
+                f"(at most {PERPENDICULAR_TOLERANCE_DEG} deg allowed): horn {raw_horns[i].tolist()}, shaft {a.tolist()}")
+        h = h - (h @ a) * a
+        h /= np.linalg.norm(h)
+        w = _EZ - a[2] * a
+        w = h if np.linalg.norm(w) < 1e-9 else w / np.linalg.norm(w)
+        if not GENERAL_SHAFTS and np.abs(w - _EZ).max() > 1e-9:
+            raise GeometryError(
+                f"shaft_axis of leg {leg} is not horizontal ({a.tolist()}): non-horizontal shafts are not supported "
+                "yet (they need general shaft axes in Platform)")
+        u = np.cross(a, w)
+        lean = float(u @ (top[i] - base[i]))
+        if lean < -1e-9:
+            u = -u
+        drive_sign = float(np.cross(w, u) @ a) * signs[i]
+        lo, hi = ranges[i]
+        middle = 0.5 * (lo + hi)
+        theta_h = math.atan2(float(h @ u), float(h @ w))
+        theta_mid = float(_wrap(theta_h + drive_sign * (middle - zeros[i])))
+        theta_zero = theta_mid - drive_sign * (middle - zeros[i])
+        half = 0.5 * (hi - lo)
+        arc = (theta_mid - half, theta_mid + half)
+        legs.append(HornLeg(readonly(u), readonly(w), theta_zero, drive_sign, arc))
+    return legs
+
+
+def _command_map(legs: list[HornLeg], zeros: np.ndarray, ranges: np.ndarray, unit: str,
+                 command_scale: float | None, command_offset: float | None) -> DriveMap:
+    """The DriveMap with ``to_command(theta)`` = the command of the servo reading at theta."""
+    if unit not in COMMAND_UNITS:
+        raise GeometryError(f"unit must be one of {list(COMMAND_UNITS)}, got {unit!r}")
+    if unit in ("rad", "deg"):
+        if command_scale is not None or command_offset is not None:
+            raise GeometryError(f"command_scale and command_offset are for unit 'us' or 'counts', not {unit!r} "
+                                "(the command is the servo reading)")
+        scale, offset = (1.0 if unit == "rad" else 180.0 / math.pi), 0.0
+    elif unit == "us":
+        scale = SERVO_US_PER_RAD if command_scale is None else command_scale
+        offset = SERVO_US_CENTRE if command_offset is None else command_offset
+    else:
+        if command_scale is None:
+            raise GeometryError("unit 'counts' needs command_scale (counts per rad of servo reading)")
+        scale, offset = command_scale, 0.0 if command_offset is None else command_offset
+    scale = _per_leg(scale, "command_scale")
+    offset = _per_leg(offset, "command_offset")
+    if not (scale > 0).all():
+        raise GeometryError(f"command_scale must be positive (command units per rad), got {scale.tolist()}")
+    sign = np.array([leg.drive_sign for leg in legs])
+    theta_zero = np.array([leg.theta_zero for leg in legs])
+    # command = offset + scale * reading, reading = zero + sign * (theta - theta_zero)
+    try:
+        return DriveMap(scale, offset + scale * (zeros - sign * theta_zero), sign,
+                        offset + scale * ranges[:, 0], offset + scale * ranges[:, 1], unit, unit == "counts")
+    except ValueError as exc:
+        raise GeometryError(f"drive map: {exc}") from None
+
+
+def _build(base, top, legs: list[HornLeg], l1, l2, branches, name: str, drives=None, home=None, *,
+           probe: bool = False) -> Platform:
+    """The Platform; a ``probe`` (for the home and branch search) has the drive range -pi..pi."""
+    extra = {"zero_directions": np.array([leg.zero_direction for leg in legs])} if GENERAL_SHAFTS else {}
+    arcs = np.array([leg.theta_range for leg in legs])
+    if probe:
+        arcs = (-math.pi, math.pi)
+    elif not GENERAL_SHAFTS:
+        for i, (lo, hi) in enumerate(arcs):
+            if lo < -math.pi - 1e-12 or hi > math.pi + 1e-12:
+                raise GeometryError(
+                    f"leg {i + 1}: its servo range gives theta from {math.degrees(lo):.6g} to {math.degrees(hi):.6g} deg, "
+                    "across +-180 deg: drive ranges as arcs are not supported yet")
+    return Platform(base, top, np.array([leg.crank_direction for leg in legs]), l1, l2, branches, arcs, name, drives,
+                    home, **extra)
+
+
+def _crank_tips(platform: Platform, theta: np.ndarray) -> np.ndarray:
+    from .kinematics import crank_tips
+
+    return crank_tips(platform, theta)
+
+
+def _solve_home(probe: Platform, theta_zero: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The pose where every drive is at ``theta_zero`` (forward kinematics from above the drives' centroid), and its branches."""
+    from .kinematics import FKStatus, fk, ik
+
+    tips = _crank_tips(probe, theta_zero)
+    centre = probe.base_joints[:, :2].mean(axis=0)
+    horizontal = np.linalg.norm(tips[:, :2] - probe.platform_joints[:, :2] - centre, axis=1)
+    rise = np.sqrt(np.maximum(probe.rod_lengths**2 - horizontal**2, 0.0))
+    guess = np.array([*centre, float(np.mean(tips[:, 2] - probe.platform_joints[:, 2] + rise))])
+    # fk keeps a pose only on the platform's branches; the Newton iteration does not depend on them, so
+    # start with the branches that suit the guess and try the others only when those are refused.
+    theta_up, theta_down = (ik(dataclasses.replace(probe, branches=sigma), guess).theta for sigma in (1.0, -1.0))
+    near = np.where(np.abs(_wrap(theta_up - theta_zero)) <= np.abs(_wrap(theta_down - theta_zero)), 1.0, -1.0)
+    candidates = itertools.chain([near], (np.array(c) for c in itertools.product((1.0, -1.0), repeat=N_LEGS)))
+    for branches in candidates:
+        result = fk(dataclasses.replace(probe, branches=branches), theta_zero, (guess, None))
+        if result.status == FKStatus.CONVERGED:
+            return np.concatenate([result.position, result.orientation]), branches
+        if result.status != FKStatus.OTHER_BRANCH:
+            break
+    raise GeometryError(
+        "no home pose: with every horn at its servo zero the rods cannot all close (forward kinematics from "
+        f"{np.round(guess, 3).tolist()} mm found no assembly); check the lengths, the joints and the horn directions, "
+        "or give home")
+
+
+def _readings(legs: list[HornLeg], zeros: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """Servo readings [rad] of drive angles, each taken on its leg's arc."""
+    out = np.empty(N_LEGS)
+    for i, leg in enumerate(legs):
+        middle = 0.5 * (leg.theta_range[0] + leg.theta_range[1])
+        t = middle + float(_wrap(theta[i] - middle))
+        out[i] = zeros[i] + leg.drive_sign * (t - leg.theta_zero)
+    return out
+
+
+def _branches_at_home(probe: Platform, legs: list[HornLeg], zeros: np.ndarray, ranges: np.ndarray,
+                      home: np.ndarray) -> np.ndarray:
+    """Per leg the assembly whose reading at a given home is in range (both: the one nearer the range's middle)."""
+    from .kinematics import ik
+
+    pose = (home[:3], home[3:])
+    found = {sigma: ik(dataclasses.replace(probe, branches=sigma), *pose) for sigma in (1.0, -1.0)}
+    readings = {sigma: _readings(legs, zeros, r.theta) for sigma, r in found.items()}
+    branches = np.ones(N_LEGS)
+    for i in range(N_LEGS):
+        leg = i + 1
+        if not found[1.0].reachable[i]:
+            raise GeometryError(
+                f"leg {leg}: at the home pose {np.round(home, 6).tolist()} its rod cannot close "
+                f"({found[1.0].reasons()[i]}); check its joints, l1, l2 and the home pose")
+        lo, hi = ranges[i]
+        middle = 0.5 * (lo + hi)
+        fits = [s for s in (1.0, -1.0) if lo - _RANGE_TOL <= readings[s][i] <= hi + _RANGE_TOL]
+        if fits:
+            branches[i] = min(fits, key=lambda s: abs(readings[s][i] - middle))
+            continue
+        one, other = (math.degrees(readings[s][i]) for s in (1.0, -1.0))
+        raise GeometryError(
+            f"leg {leg}: at the home pose neither assembly fits its servo range [{math.degrees(lo):.6g}, "
+            f"{math.degrees(hi):.6g}] deg: the crank needs the servo at {one:.6g} deg, or at {other:.6g} deg in the "
+            "folded assembly (the crank mirrored through the line from its shaft to its rod end). The description of "
+            f"leg {leg} is most likely flipped: negate its horn_direction (where the horn points at the servo's zero) "
+            "or its servo_sign (the servo's positive direction), or check servo_zero, servo_range and the home pose")
+    return branches
+
+
+def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaft_axes: ArrayLike,
+                        horn_directions: ArrayLike, *, crank_lengths: ArrayLike, rod_lengths: ArrayLike,
+                        servo_signs: ArrayLike = 1, servo_zero_offsets: ArrayLike = 0.0,
+                        servo_ranges: ArrayLike = (-math.pi / 2, math.pi / 2), unit: str = "deg",
+                        command_scale: ArrayLike | None = None, command_offset: ArrayLike | None = None,
+                        home: ArrayLike | None = None, name: str = "custom") -> Platform:
+    """A platform from what was built: shafts, horns at the servo zero, servo signs, zeros and ranges.
+
+    Derives u_i, w_i and the theta arcs (:func:`horn_legs`), the home pose
+    (given, or solved: forward kinematics with every horn at its servo zero,
+    from a guess above the centroid of the drives), the branch sigma_i at home
+    (derived home: the assembly forward kinematics found, every reading at its
+    zero; given home: per leg the assembly whose reading lies in its servo
+    range, the one nearer the range's middle when both do) and ``Platform.drives``, a :class:`~rss_plan.drive_map.DriveMap`
+    whose ``to_command(theta)`` is the servo's reading (in ``unit``) at theta.
+
+    Parameters
+    ----------
+    base_joints : array_like, shape (6, 3)
+        Drive centres A_i (the horn's pivot on its shaft) in the base frame [mm].
+    platform_joints : array_like, shape (6, 3)
+        Rod-end joints B~_i in the platform frame [mm].
+    shaft_axes : array_like, shape (6, 3) or (3,)
+        Drive shaft directions (normalised here); the servo's positive
+        direction is stated relative to them by ``servo_signs``.
+    horn_directions : array_like, shape (6, 3) or (3,)
+        Where each horn (crank) points at its servo's zero. Normal to its
+        shaft within 0.5 deg (it is projected into that plane); more, or
+        parallel, is an error.
+    crank_lengths, rod_lengths : array_like, shape (6,) or scalar
+        l1 (shaft to the horn's rod joint) and l2 (rod) [mm].
+    servo_signs : array_like, shape (6,) or scalar
+        +1: a larger reading turns the horn by the right-hand rule about its
+        shaft axis; -1: the other way.
+    servo_zero_offsets : array_like, shape (6,) or scalar
+        The reading with the horn at ``horn_directions`` [rad].
+    servo_ranges : array_like, shape (6, 2) or (2,)
+        Allowed readings ``(lo, hi)`` [rad], lo < hi, hi - lo <= 2 pi.
+    unit : {"rad", "deg", "us", "counts"}
+        Unit of the DriveMap's commands: the reading in rad or deg, or
+        ``command_offset + command_scale * reading`` in servo pulse us
+        (default 1500 us + 1000/pi us per rad) or encoder counts (rounded;
+        ``command_scale`` required).
+    command_scale, command_offset : array_like, shape (6,) or scalar, optional
+        For ``"us"`` and ``"counts"``: command units per rad of reading, and
+        the command at reading 0.
+    home : array_like, shape (6,), optional
+        The home pose ``(x, y, z, roll, pitch, yaw)`` [mm, rad]; default solved.
+    name : str
+        A label.
+
+    Returns
+    -------
+    Platform
+        With ``drives`` and ``home`` set; ``ik`` on it gives theta on the
+        derived branches and ``drives.to_command(theta)`` the readings.
+
+    Raises
+    ------
+    GeometryError
+        Bad shapes or values (naming the leg), a horn along or out of the
+        plane of its shaft, no home pose, a leg whose rod cannot close at
+        home, a leg where neither the described nor the folded assembly fits its
+        servo range at home (naming the leg, the reading each needs and what to flip),
+        or a non-horizontal shaft or a range across +-180 deg before
+        Platform supports them (:data:`GENERAL_SHAFTS`).
+
+    Examples
+    --------
+    A leg of the paper's platform, horn level toward u_i at the servo's zero,
+    the servo reading 90 deg - theta:
+
+    >>> from rss_plan import ik
+    >>> p = Platform.paper()
+    >>> axes = np.cross([0.0, 0.0, 1.0], p.crank_directions)
+    >>> q = platform_from_horns(p.base_joints, p.platform_joints, axes, p.crank_directions,
+    ...     crank_lengths=68.0, rod_lengths=168.0, servo_signs=-1, servo_zero_offsets=0.0,
+    ...     servo_ranges=(0.0, np.pi), home=[0, 0, 250, 0, 0, 0])
+    >>> theta = ik(q, [0.0, 0.0, 250.0]).theta
+    >>> round(float(np.degrees(theta[0])), 3), round(float(q.drives.to_command(theta)[0]), 3)
+    (-37.735, 127.735)
+    """
+    base = np.asarray(broadcast(base_joints, (N_LEGS, 3), "base_joint", GeometryError))
+    top = np.asarray(broadcast(platform_joints, (N_LEGS, 3), "platform_joint", GeometryError))
+    for arr, key in ((base, "base_joint"), (top, "platform_joint")):
+        bad = ~np.isfinite(arr).all(axis=1)
+        if bad.any():
+            leg = int(np.argmax(bad))
+            raise GeometryError(f"{key} of leg {leg + 1} is not finite: {arr[leg].tolist()}")
+    legs = horn_legs(base, top, shaft_axes, horn_directions, servo_signs, servo_zero_offsets, servo_ranges)
+    zeros = _per_leg(servo_zero_offsets, "servo_zero")
+    ranges = _servo_ranges(servo_ranges)
+    drives = _command_map(legs, zeros, ranges, unit, command_scale, command_offset)
+    probe = _build(base, top, legs, crank_lengths, rod_lengths, 1.0, name, probe=True)
+    if home is None:
+        outside = [i + 1 for i in range(N_LEGS) if not ranges[i, 0] <= zeros[i] <= ranges[i, 1]]
+        if outside:
+            raise GeometryError(f"leg {outside[0]}: its servo zero {math.degrees(zeros[outside[0] - 1]):.6g} deg is outside "
+                                "its servo range, so the home pose cannot be derived from the servo zeros; give home")
+        pose, branches = _solve_home(probe, np.array([leg.theta_zero for leg in legs]))
+    else:
+        pose = vector(home, 6, "home pose", error=GeometryError)
+        branches = _branches_at_home(probe, legs, zeros, ranges, pose)
+    platform = _build(base, top, legs, crank_lengths, rod_lengths, branches, name, drives, pose)
+    _check_home(platform)
+    return platform
+
+
+def _check_home(platform: Platform) -> None:
+    """Every leg closes and is within its drive range at the home pose, and its reading maps back."""
+    from .kinematics import ik
+
+    home = platform.home_pose
+    result = ik(platform, home[:3], home[3:])
+    bad = ~result.within_limits
+    if bad.any():
+        leg = int(np.argmax(bad))
+        raise GeometryError(f"leg {leg + 1}: at the home pose {np.round(home, 6).tolist()}: {result.reasons()[leg]}")
+    _log.debug("home %s, theta %s", home.tolist(), result.theta.tolist())

@@ -1,0 +1,187 @@
+"""The horn form: a platform described by shafts, horns at the servo zero and servo conventions."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rss_plan import ik
+from rss_plan.errors import GeometryError
+from rss_plan.geometry import Platform
+from rss_plan.horns import GENERAL_SHAFTS, horn_legs, platform_from_horns
+from rss_plan.kinematics import crank_tips
+
+PAPER = Platform.paper()
+EZ = np.array([0.0, 0.0, 1.0])
+# The paper's platform told as horns: the horn level toward u_i at the servo's zero, the servo turning it
+# down as the reading grows (servo = 90 deg - theta), range 0..180 deg.
+PAPER_AXES = np.cross(EZ, PAPER.crank_directions)
+PAPER_HORNS = dict(crank_lengths=68.0, rod_lengths=168.0, servo_signs=-1, servo_zero_offsets=0.0,
+                   servo_ranges=(0.0, math.pi), home=[0, 0, 250, 0, 0, 0], name="paper-horns")
+
+
+def random_poses(rng, n, spread=25.0, tilt=0.08, z=(225.0, 270.0)):
+    pos = np.column_stack([rng.uniform(-spread, spread, (n, 2)), rng.uniform(*z, n)])
+    return pos, rng.uniform(-tilt, tilt, (n, 3))
+
+
+def horn_readings(platform, theta, axes, horns, signs, zeros, ranges):
+    """Servo readings measured on the mechanism: the angle the horn turned from its zero, about the shaft."""
+    tips = crank_tips(platform, theta)
+    crank = (tips - platform.base_joints) / platform.crank_lengths[:, None]
+    turned = np.arctan2(np.einsum("...ij,ij->...i", np.cross(horns, crank), axes), np.einsum("ij,...ij->...i", horns, crank))
+    reading = zeros + signs * turned
+    middle = ranges.mean(axis=-1)
+    return middle + (reading - middle + math.pi) % (2 * math.pi) - math.pi
+
+
+def test_paper_told_as_horns_reproduces_paper_ik_and_servo_readings():
+    rng = np.random.default_rng(10)
+    q = platform_from_horns(PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, PAPER.crank_directions, **PAPER_HORNS)
+    np.testing.assert_array_equal(q.branches, 1.0)
+    np.testing.assert_allclose(q.crank_directions, PAPER.crank_directions, atol=1e-15)
+    np.testing.assert_allclose(q.drive_limits, PAPER.drive_limits, atol=1e-12)
+    assert q.drives.unit == "deg"
+    pos, rpy = random_poses(rng, 400)
+    ref, got = ik(PAPER, pos, rpy), ik(q, pos, rpy)
+    np.testing.assert_array_equal(got.status, ref.status)
+    ok = ref.feasible
+    assert ok.sum() > 100
+    theta = got.theta[ok]
+    np.testing.assert_allclose(theta, ref.theta[ok], atol=1e-12)
+    servo = q.drives.to_command(theta)
+    np.testing.assert_allclose(servo, 90.0 - np.degrees(ref.theta[ok]), atol=1e-9)
+    measured = horn_readings(q, theta, PAPER_AXES, PAPER.crank_directions, -1.0, 0.0, np.tile([0.0, math.pi], (6, 1)))
+    np.testing.assert_allclose(servo, np.degrees(measured), atol=1e-9)
+    np.testing.assert_allclose(q.drives.to_theta(servo), theta, atol=1e-12)
+
+
+@pytest.mark.parametrize("leg", [1, 4])
+def test_flipped_horn_is_refused_naming_the_leg(leg):
+    horns = np.array(PAPER.crank_directions)
+    horns[leg - 1] *= -1
+    with pytest.raises(GeometryError, match=rf"leg {leg}: at the home pose neither assembly fits .*folded.*"
+                                            rf"negate its horn_direction .* or its servo_sign"):
+        platform_from_horns(PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, horns, **PAPER_HORNS)
+    # the advice works: flipping the servo sign of that leg instead describes the paper's leg again
+    signs = -np.ones(6)
+    signs[leg - 1] = 1.0
+    q = platform_from_horns(PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, horns,
+                            **{**PAPER_HORNS, "servo_signs": signs})
+    pos, rpy = random_poses(np.random.default_rng(leg), 50)
+    np.testing.assert_allclose(ik(q, pos, rpy).theta, ik(PAPER, pos, rpy).theta, atol=1e-12)
+
+
+def hobby_rig(rng, home_z=140.0, l1=25.0, l2=130.0, sign_pattern=(1, -1, 1, -1, 1, -1)):
+    """A hobby layout built from its home: shafts in pairs, horns level, rods near vertical at home."""
+    pair = np.repeat(np.radians([90.0, 210.0, 330.0]), 2) + np.tile(np.radians([-12.0, 12.0]), 3)
+    base = np.column_stack([80.0 * np.cos(pair), 80.0 * np.sin(pair), np.zeros(6)])
+    centre = np.repeat(np.radians([90.0, 210.0, 330.0]), 2)
+    tangent = np.column_stack([-np.sin(centre), np.cos(centre), np.zeros(6)])  # one shaft direction per pair
+    axes = tangent * np.array(sign_pattern)[:, None]
+    outward = np.column_stack([np.cos(pair), np.sin(pair), np.zeros(6)])
+    horns = outward - np.einsum("ij,ij->i", outward, axes)[:, None] * axes
+    horns /= np.linalg.norm(horns, axis=1)[:, None]
+    lean = rng.uniform(-0.25, 0.25, (6, 2))
+    rod = np.column_stack([lean, np.ones(6)])
+    rod /= np.linalg.norm(rod, axis=1)[:, None]
+    top = base + l1 * horns + l2 * rod - [0.0, 0.0, home_z]
+    return base, top, axes, horns, l1, l2
+
+
+def test_derived_home_is_the_pose_with_every_horn_at_its_zero():
+    rng = np.random.default_rng(3)
+    base, top, axes, horns, l1, l2 = hobby_rig(rng)
+    signs = np.array([1, -1, 1, -1, 1, -1.0])
+    zeros = np.radians(rng.uniform(-10, 10, 6))
+    ranges = np.column_stack([zeros - 1.3, zeros + 1.2])
+    q = platform_from_horns(base, top, axes, horns, crank_lengths=l1, rod_lengths=l2, servo_signs=signs,
+                            servo_zero_offsets=zeros, servo_ranges=ranges, unit="rad")
+    np.testing.assert_allclose(q.home_pose, [0, 0, 140.0, 0, 0, 0], atol=1e-7)
+    home = ik(q, q.home_pose[:3], q.home_pose[3:])
+    assert bool(home.feasible)
+    np.testing.assert_allclose(q.drives.to_command(home.theta), zeros, atol=1e-9)
+    np.testing.assert_allclose(crank_tips(q, home.theta), base + l1 * horns, atol=1e-6)
+    # every reading, measured on the mechanism, is what the drive map says, on random poses
+    pos, rpy = random_poses(rng, 300, spread=15.0, tilt=0.1, z=(125.0, 150.0))
+    result = ik(q, pos, rpy)
+    ok = result.feasible
+    assert ok.sum() > 50
+    measured = horn_readings(q, result.theta[ok], axes, horns, signs, zeros, ranges)
+    np.testing.assert_allclose(q.drives.to_command(result.theta[ok]), measured, atol=1e-9)
+
+
+def test_command_units():
+    rng = np.random.default_rng(4)
+    base, top, axes, horns, l1, l2 = hobby_rig(rng)
+    common = dict(crank_lengths=l1, rod_lengths=l2)
+    deg = platform_from_horns(base, top, axes, horns, **common)
+    us = platform_from_horns(base, top, axes, horns, unit="us", **common)
+    counts = platform_from_horns(base, top, axes, horns, unit="counts", command_scale=4096 / (2 * math.pi),
+                                 command_offset=2048, **common)
+    pos, rpy = random_poses(rng, 100, spread=10.0, tilt=0.05, z=(130.0, 150.0))
+    theta = ik(deg, pos, rpy).theta
+    theta = theta[np.isfinite(theta).all(axis=1) & ik(deg, pos, rpy).feasible]
+    reading = np.radians(deg.drives.to_command(theta))
+    np.testing.assert_allclose(us.drives.to_command(theta), 1500 + 1000 / math.pi * reading, atol=1e-9)
+    np.testing.assert_array_equal(counts.drives.to_command(theta), np.round(2048 + 4096 / (2 * math.pi) * reading))
+    assert us.drives.lower.tolist() == [1000.0] * 6 and us.drives.upper.tolist() == [2000.0] * 6
+    with pytest.raises(GeometryError, match="unit 'counts' needs command_scale"):
+        platform_from_horns(base, top, axes, horns, unit="counts", **common)
+    with pytest.raises(GeometryError, match="unit must be one of"):
+        platform_from_horns(base, top, axes, horns, unit="pulses", **common)
+
+
+def test_horn_and_shaft_checks():
+    rng = np.random.default_rng(5)
+    base, top, axes, horns, l1, l2 = hobby_rig(rng)
+    common = dict(crank_lengths=l1, rod_lengths=l2)
+    bad = horns.copy()
+    bad[2] = axes[2] * 3.0
+    with pytest.raises(GeometryError, match="horn_direction of leg 3 is parallel to its shaft_axis"):
+        platform_from_horns(base, top, axes, bad, **common)
+    tilted = horns.copy()
+    tilted[4] = horns[4] + math.tan(math.radians(0.8)) * axes[4]
+    with pytest.raises(GeometryError, match=r"horn_direction of leg 5 is 0.8 deg out of the plane"):
+        platform_from_horns(base, top, axes, tilted, **common)
+    tilted[4] = horns[4] + math.tan(math.radians(0.3)) * axes[4]  # within 0.5 deg: projected
+    q = platform_from_horns(base, top, axes, tilted, **common)
+    np.testing.assert_allclose(q.home_pose, platform_from_horns(base, top, axes, horns, **common).home_pose, atol=1e-9)
+    zero = horns.copy()
+    zero[0] = 0.0
+    with pytest.raises(GeometryError, match="horn_direction of leg 1 must be a non-zero direction"):
+        platform_from_horns(base, top, axes, zero, **common)
+    with pytest.raises(GeometryError, match="servo_sign of leg 2 must be"):
+        platform_from_horns(base, top, axes, horns, servo_signs=[1, 0.5, 1, 1, 1, 1], **common)
+    with pytest.raises(GeometryError, match="servo_range of leg 1 must be"):
+        platform_from_horns(base, top, axes, horns, servo_ranges=(1.0, -1.0), **common)
+    with pytest.raises(GeometryError, match="servo zero .* is outside its servo range"):
+        platform_from_horns(base, top, axes, horns, servo_ranges=(0.1, 1.0), **common)
+
+
+@pytest.mark.skipif(GENERAL_SHAFTS, reason="general shaft axes are supported")
+def test_non_horizontal_shaft_is_refused_until_general_shafts():
+    rng = np.random.default_rng(6)
+    base, top, axes, horns, l1, l2 = hobby_rig(rng)
+    tipped = axes.copy()
+    tipped[1] = axes[1] * math.cos(0.3) + EZ * math.sin(0.3)
+    horns2 = horns.copy()
+    horns2[1] = np.cross(tipped[1], np.cross(horns[1], tipped[1]))
+    with pytest.raises(GeometryError, match="shaft_axis of leg 2 is not horizontal .* not supported yet"):
+        platform_from_horns(base, top, tipped, horns2, crank_lengths=l1, rod_lengths=l2)
+
+
+def test_no_home_when_the_rods_cannot_close():
+    rng = np.random.default_rng(7)
+    base, top, axes, horns, l1, l2 = hobby_rig(rng)
+    with pytest.raises(GeometryError, match="no home pose: with every horn at its servo zero the rods cannot all close"):
+        platform_from_horns(base, top * [4.0, 4.0, 1.0], axes, horns, crank_lengths=l1, rod_lengths=l2)
+
+
+def test_horn_legs_zero_direction_and_sign():
+    legs = horn_legs(PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, PAPER.crank_directions, -1, 0.0, (0.0, math.pi))
+    for leg in legs:
+        np.testing.assert_allclose(leg.zero_direction, EZ)
+        assert leg.drive_sign == -1.0 and abs(leg.theta_zero - math.pi / 2) < 1e-12
