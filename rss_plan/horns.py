@@ -252,8 +252,8 @@ def _solve_home(probe: Platform, theta_zero: np.ndarray) -> tuple[np.ndarray, np
             break
     raise GeometryError(
         "no home pose: with every horn at its servo zero the rods cannot all close (forward kinematics from "
-        f"{np.round(guess, 3).tolist()} mm found no assembly); check the lengths, the joints and the horn directions, "
-        "or give home")
+        f"{np.round(guess, 3).tolist()} mm found no assembly); check the lengths, the joints and the horn directions "
+        "(a horn_direction negated by mistake does this), or give home")
 
 
 def _readings(legs: list[HornLeg], zeros: np.ndarray, theta: np.ndarray) -> np.ndarray:
@@ -302,7 +302,7 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
                         servo_signs: ArrayLike = 1, servo_zero_offsets: ArrayLike = 0.0,
                         servo_ranges: ArrayLike = (-math.pi / 2, math.pi / 2), unit: str = "deg",
                         command_scale: ArrayLike | None = None, command_offset: ArrayLike | None = None,
-                        home: ArrayLike | None = None, name: str = "custom") -> Platform:
+                        home: ArrayLike | None = None, mixed_assemblies: bool = False, name: str = "custom") -> Platform:
     """A platform from what was built: shafts, horns at the servo zero, servo signs, zeros and ranges.
 
     Derives u_i, w_i and the theta arcs (:func:`horn_legs`), the home pose
@@ -345,6 +345,12 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
         the command at reading 0.
     home : array_like, shape (6,), optional
         The home pose ``(x, y, z, roll, pitch, yaw)`` [mm, rad]; default solved.
+    mixed_assemblies : bool
+        Allow legs in mirrored assemblies (sigma_i not all equal). A rig
+        built to one design has every leg alike (sigma is the same under the
+        rotations and mirror images that map its legs onto each other), so by
+        default a leg whose derived assembly differs from the others is an
+        error: its description is most likely flipped.
     name : str
         A label.
 
@@ -400,9 +406,29 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
     else:
         pose = vector(home, 6, "home pose", error=GeometryError)
         branches = _branches_at_home(probe, legs, zeros, ranges, pose)
+    if not mixed_assemblies:
+        _check_alike(branches, base, top, legs)
     platform = _build(base, top, legs, crank_lengths, rod_lengths, branches, name, drives, pose)
     _check_home(platform)
     return platform
+
+
+def _check_alike(branches: np.ndarray, base: np.ndarray, top: np.ndarray, legs: list[HornLeg]) -> None:
+    """Every leg in the same assembly (sigma relative to the u_i that leans toward its rod)."""
+    leaning = [i for i, leg in enumerate(legs) if abs(float(leg.crank_direction @ (top[i] - base[i]))) > 1e-9]
+    groups = {s: [i + 1 for i in leaning if branches[i] == s] for s in (1.0, -1.0)}
+    if groups[1.0] and groups[-1.0]:
+        few, many = sorted(groups.values(), key=len)
+        if len(few) == len(many):
+            what = f"legs {few} and legs {many} are in mirrored assemblies"
+        else:
+            subject = f"legs {', '.join(map(str, few))} are" if len(few) > 1 else f"leg {few[0]} is"
+            what = f"{subject} in the folded assembly relative to legs {many}"
+        raise GeometryError(
+            f"at the home pose {what} (the crank mirrored through the line from its shaft to its rod end). A rig "
+            f"built to one design has every leg alike, so the description of leg {few[0]} is most likely flipped: "
+            "negate its horn_direction (where the horn points at the servo's zero) or its servo_sign (the servo's "
+            "positive direction); if the legs really are assembled differently, allow mixed assemblies")
 
 
 def _check_home(platform: Platform) -> None:

@@ -84,7 +84,7 @@ def hobby_rig(rng, home_z=140.0, l1=25.0, l2=130.0, sign_pattern=(1, -1, 1, -1, 
     outward = np.column_stack([np.cos(pair), np.sin(pair), np.zeros(6)])
     horns = outward - np.einsum("ij,ij->i", outward, axes)[:, None] * axes
     horns /= np.linalg.norm(horns, axis=1)[:, None]
-    lean = rng.uniform(-0.25, 0.25, (6, 2))
+    lean = rng.uniform(-0.1, 0.1, (6, 2))  # rods near vertical: every leg leans toward its horn (one design)
     rod = np.column_stack([lean, np.ones(6)])
     rod /= np.linalg.norm(rod, axis=1)[:, None]
     top = base + l1 * horns + l2 * rod - [0.0, 0.0, home_z]
@@ -185,3 +185,24 @@ def test_horn_legs_zero_direction_and_sign():
     for leg in legs:
         np.testing.assert_allclose(leg.zero_direction, EZ)
         assert leg.drive_sign == -1.0 and abs(leg.theta_zero - math.pi / 2) < 1e-12
+
+
+@pytest.mark.parametrize("home", [None, [0, 0, 140.0, 0, 0, 0]])
+def test_one_flipped_horn_of_a_hobby_rig_is_never_a_silent_folded_leg(home):
+    rng = np.random.default_rng(3)
+    base, top, axes, horns, l1, l2 = hobby_rig(rng)
+    good = platform_from_horns(base, top, axes, horns, crank_lengths=l1, rod_lengths=l2, home=home)
+    assert len(set(good.branches.tolist())) == 1
+    for leg in range(1, 7):
+        flipped = horns.copy()
+        flipped[leg - 1] *= -1
+        with pytest.raises(GeometryError) as info:
+            platform_from_horns(base, top, axes, flipped, crank_lengths=l1, rod_lengths=l2, home=home)
+        message = str(info.value)
+        assert ("no home pose" in message and "negated" in message) or (
+            f"leg {leg} is in the folded assembly relative to legs" in message and "negate its horn_direction" in message)
+        # allowed on purpose, the folded leg is built (when a home exists)
+        if "folded" in message:
+            q = platform_from_horns(base, top, axes, flipped, crank_lengths=l1, rod_lengths=l2, home=home,
+                                    mixed_assemblies=True)
+            assert q.branches[leg - 1] == -good.branches[leg - 1]
