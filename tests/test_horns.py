@@ -206,3 +206,99 @@ def test_one_flipped_horn_of_a_hobby_rig_is_never_a_silent_folded_leg(home):
             q = platform_from_horns(base, top, axes, flipped, crank_lengths=l1, rod_lengths=l2, home=home,
                                     mixed_assemblies=True)
             assert q.branches[leg - 1] == -good.branches[leg - 1]
+
+
+# ---------------------------------------------------------------------------
+# problem files: the horn form of [[platform.legs]], home, [drives]
+# ---------------------------------------------------------------------------
+from rss_plan.errors import ProblemFileError  # noqa: E402
+from rss_plan.problem import problem_from_dict  # noqa: E402
+
+
+def horn_leg_tables(base, top, axes, horns, **per_leg):
+    legs = [{"base_joint": base[i].tolist(), "platform_joint": top[i].tolist(), "shaft_axis": axes[i].tolist(),
+             "horn_direction": horns[i].tolist()} for i in range(6)]
+    for key, values in per_leg.items():
+        for leg, value in zip(legs, values):
+            leg[key] = value
+    return legs
+
+
+def test_horn_form_in_a_file_is_platform_from_horns():
+    legs = horn_leg_tables(PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, PAPER.crank_directions,
+                           servo_sign=[-1] * 6)
+    doc = {"platform": {"legs": legs, "l1": 68.0, "l2": 168.0, "servo_range_deg": [0, 180], "home_deg": [0, 0, 250, 0, 0, 0]}}
+    p = problem_from_dict(doc, "p.toml").platform
+    q = platform_from_horns(PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, PAPER.crank_directions, **PAPER_HORNS)
+    pos, rpy = random_poses(np.random.default_rng(11), 100)
+    np.testing.assert_array_equal(ik(p, pos, rpy).theta, ik(q, pos, rpy).theta)
+    assert p.drives.unit == "deg" and np.array_equal(p.drives.offset, q.drives.offset)
+    doc["drives"] = {"unit": "us", "offset": 1520}
+    us = problem_from_dict(doc, "p.toml").platform.drives
+    np.testing.assert_allclose(us.to_command(np.zeros(6)), 1520 + 1000 / math.pi * (math.pi / 2))  # theta 0 reads 90 deg
+
+
+def test_peer_style_horn_as_crank_direction_is_an_error_or_the_same_angles(caplog):
+    """Issue 10: the horn direction entered as crank_direction with the default branch is never silently folded."""
+    rng = np.random.default_rng(12)
+    base, top, axes, horns, l1, l2 = hobby_rig(rng)
+    home = [0, 0, 140.0, 0, 0, 0]
+    horn_form = problem_from_dict({"platform": {"legs": horn_leg_tables(base, top, axes, horns), "l1": l1, "l2": l2,
+                                                "home": home}}, "p.toml").platform
+    crank_legs = [{"base_joint": base[i].tolist(), "platform_joint": top[i].tolist(),
+                   "crank_direction": horns[i].tolist()} for i in range(6)]
+    with pytest.raises(ProblemFileError, match=r"p\.toml: \[platform\] leg 1: at the home pose .* "
+                                               r"default branch \+1 tilts the crank .* horn form"):
+        problem_from_dict({"platform": {"legs": crank_legs, "l1": l1, "l2": l2, "home": home}}, "p.toml")
+    # without a home there is nothing to check it against: a warning says so
+    with caplog.at_level("WARNING", logger="rss_plan.problem.platform"):
+        problem_from_dict({"platform": {"legs": crank_legs, "l1": l1, "l2": l2}}, "p.toml")
+    assert "p.toml: [platform] legs: no branch and no home given" in caplog.text and "horn form" in caplog.text
+    # what the message offers: the branch stated; then the crank form gives the horn form's angles
+    stated = problem_from_dict({"platform": {"legs": crank_legs, "l1": l1, "l2": l2, "home": home, "branch": -1}},
+                               "p.toml").platform
+    pos, rpy = random_poses(rng, 200, spread=12.0, tilt=0.08, z=(128.0, 150.0))
+    a, b = ik(horn_form, pos, rpy), ik(stated, pos, rpy)
+    ok = a.reachable
+    assert ok.all(axis=1).sum() > 50
+    np.testing.assert_allclose(b.theta[ok], a.theta[ok], atol=1e-12)
+    # the peer's home has every horn level: the horn form reads every servo at its zero there
+    at_home = ik(horn_form, home[:3], home[3:])
+    np.testing.assert_allclose(horn_form.drives.to_command(at_home.theta), 0.0, atol=1e-9)
+
+
+def test_crank_form_paper_keeps_working_and_a_given_home_needs_the_branch_stated():
+    legs = [{"base_joint": PAPER.base_joints[i].tolist(), "platform_joint": PAPER.platform_joints[i].tolist(),
+             "crank_direction": PAPER.crank_directions[i].tolist()} for i in range(6)]
+    p = problem_from_dict({"platform": {"legs": legs, "l1": 68.0, "l2": 168.0}}, "p.toml").platform
+    np.testing.assert_array_equal(p.branches, 1.0)
+    with pytest.raises(ProblemFileError, match=r"leg 1: at the home pose \[0.0, 0.0, 250.0, .*give branch"):
+        problem_from_dict({"platform": {"legs": legs, "l1": 68.0, "l2": 168.0, "home": [0, 0, 250, 0, 0, 0]}}, "p.toml")
+    q = problem_from_dict({"platform": {"legs": legs, "l1": 68.0, "l2": 168.0, "home": [0, 0, 250, 0, 0, 0],
+                                        "branch": 1}}, "p.toml").platform
+    np.testing.assert_array_equal(q.home_pose, [0, 0, 250, 0, 0, 0])
+
+
+@pytest.mark.parametrize("doc, message", [
+    ({"platform": {"preset": "paper"}, "drives": {"unit": "deg"}, "stream": {"drive_map": {"unit": "deg"}}},
+     r"p\.toml: \[drives\] and \[stream\.drive_map\] both given"),
+    ({"platform": {"legs": "HORNS", "l1": 68, "l2": 168, "servo_range_deg": [0, 180], "home": [0, 0, 250, 0, 0, 0]},
+      "drives": {"unit": "deg", "sign": -1}}, r"\[drives\]: sign: with the horn form .* servo_sign"),
+    ({"platform": {"legs": "HORNS", "l1": 68, "l2": 168, "branch": 1}}, r"\[platform\] branch: cannot be combined with the horn form"),
+    ({"platform": {"legs": "MIXED", "l1": 68, "l2": 168}}, r"\[platform\.legs\] leg 2, crank_direction: belongs to the crank form"),
+    ({"platform": {"legs": "HORNS", "l1": 68, "l2": 168, "servo_range_deg": [90, -90]}}, r"servo_range_deg: must be \[lo, hi\]"),
+    ({"platform": {"legs": "HORNS", "l1": 68, "l2": 168, "home": [0, 0, 250, 0, 0]}}, r"\[platform\] home: must be a list of 6"),
+    ({"platform": {"preset": "paper", "home": [0, 0, 250], "home_deg": [0, 0, 250]}}, r"give home or home_deg, not both"),
+    ({"platform": {"preset": "paper"}, "drives": {"unit": "us", "range": [1100, 1900]}},
+     r"\[drives\] range: drive 1: drive range .* outside the valid range \[1100, 1900\] us"),
+])
+def test_horn_form_file_errors(doc, message):
+    horns = horn_leg_tables(PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, PAPER.crank_directions,
+                            servo_sign=[-1] * 6)
+    if doc["platform"].get("legs") == "HORNS":
+        doc["platform"]["legs"] = horns
+    elif doc["platform"].get("legs") == "MIXED":
+        horns[1] = {**{k: horns[1][k] for k in ("base_joint", "platform_joint")}, "crank_direction": [0, 1, 0]}
+        doc["platform"]["legs"] = horns
+    with pytest.raises(ProblemFileError, match=message):
+        problem_from_dict(doc, "p.toml")

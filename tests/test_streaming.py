@@ -433,7 +433,7 @@ def test_stream_problem_builds_a_streamer(path):
         ({"check_step_deg": 0}, "check_step_deg: must be positive"),
         ({"platform_margin": 1.5}, "platform_margin: must be below 1"),
         ({"drive_map": {"preset": "servo_us", "bogus": 1}}, r"\[stream.drive_map\]: unknown key 'bogus'"),
-        ({"drive_map": {"unit": "deg"}}, "scale .* is required"),
+        ({"drive_map": {"unit": "furlong"}}, "scale .* is required"),
     ],
 )
 def test_stream_table_errors(table, match):
@@ -549,7 +549,7 @@ def test_cli_commands_need_a_drive_map(tmp_path, capsys):
     (tmp_path / "p.toml").write_text("[output]\nrate_hz = 500\n")
     (tmp_path / "in.jsonl").write_text("")
     assert cli_main(["stream", str(tmp_path / "p.toml"), "--in", str(tmp_path / "in.jsonl"), "--commands"]) == 2
-    assert "needs a [stream.drive_map]" in capsys.readouterr().err
+    assert "needs a [drives] table" in capsys.readouterr().err
 
 
 def test_cli_stop_command_and_end(tmp_path, capsys):

@@ -72,7 +72,7 @@ def register(sub) -> None:
     p.add_argument("--out", dest="output", metavar="FILE", help="output JSON lines (default stdout)")
     p.add_argument("--realtime", action="store_true", help="pace the control cycles by the wall clock")
     p.add_argument("--udp", metavar="[HOST:]PORT", help="read targets from UDP datagrams (implies --realtime; HOST default 127.0.0.1)")
-    p.add_argument("--commands", action="store_true", help='add "command": setpoints in drive units from [stream.drive_map]')
+    p.add_argument("--commands", action="store_true", help='add "command": setpoints in drive units (the platform\'s [drives])')
     p.add_argument(
         "--max-gap", type=float, default=60.0, metavar="S",
         help="refuse a line more than S s after the one before, or the first after t = 0 (default 60, at most 86400)",
@@ -99,13 +99,10 @@ def _main(args) -> int:
     problem = load_problem(args.problem)
     drive_map = None
     if args.commands:
-        drive_map = problem.stream.drive_map
+        drive_map = problem.platform.drives  # covers the drive range: checked when the file was read
         if drive_map is None:
-            return _error(f"--commands needs a [stream.drive_map] table in {args.problem}")
-        try:
-            drive_map.check_covers(problem.platform.drive_limits)
-        except ValueError as exc:
-            return _error(f"[stream.drive_map] does not cover the drive range: {exc}")
+            return _error(f"--commands needs a [drives] table (or [stream.drive_map], its old name, or the horn form of "
+                          f"[platform.legs]) in {args.problem}")
     if not 0 < args.max_gap <= MAX_GAP_S:
         return _error(f"--max-gap must be a number of seconds in (0, {MAX_GAP_S:g}], got {args.max_gap}")
     try:

@@ -3,7 +3,7 @@
 The fixed keys are those of ``CONVENTIONS.md`` ("Problem files"); the
 additions are documented in ``problems/README.md``. One module per section
 (``platform``, ``limits`` with ``[output]`` and ``[workspace]``, ``path``,
-``stream``, ``repair``, ``dynamics``) over one table reader (``tables``). Degrees appear
+``stream``, ``repair``, ``dynamics``, ``drives``) over one table reader (``tables``). Degrees appear
 only in keys ending in ``_deg`` and are converted there, at the edge. Every
 unknown key or wrong type raises :class:`ProblemFileError` naming the file,
 the section and the key.
@@ -26,6 +26,7 @@ from ..errors import GeometryError, ProblemFileError
 from ..geometry import MotionLimits, Platform
 from ..paths import TaskPath
 from ..planning.repair.spec import POSE_COORDINATES, RepairSpec
+from .drives import check_drive_range, drives_table
 from .dynamics import dynamics_from_table
 from .limits import OutputSpec, WorkspaceSpec, read_limits, read_output, read_workspace
 from .path import path_from_table
@@ -63,7 +64,7 @@ class Problem:
     Attributes
     ----------
     platform : Platform
-        With the drive range of ``[limits] theta_deg`` applied.
+        With the drive range of ``[limits] theta_deg`` applied, and ``[drives]`` as its ``drives``.
     limits : MotionLimits
         Drive speed, acceleration and jerk.
     path : TaskPath or None
@@ -122,7 +123,7 @@ class Problem:
         return self.path
 
 
-_SECTIONS = ("platform", "limits", "path", "output", "workspace", "repair", "stream", "dynamics")
+_SECTIONS = ("platform", "drives", "limits", "path", "output", "workspace", "repair", "stream", "dynamics")
 
 
 def problem_from_dict(data: Mapping[str, object], source: str | Path | None = None) -> Problem:
@@ -155,12 +156,15 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
     if unknown:
         raise ProblemFileError(f"{where}: unknown section [{unknown[0]}]; allowed: {list(_SECTIONS)}")
     limits = read_limits(TableReader(data.get("limits", {}), "limits", where))
-    platform = platform_from_table(data.get("platform"), where)
+    drives = drives_table(data, where)
+    platform = platform_from_table(data.get("platform"), where, drives)
     if limits.theta_range is not None:
         try:
             platform = platform.with_drive_limits(limits.theta_range)
         except GeometryError as exc:
             raise ProblemFileError(f"{where}: [platform] {exc}") from None
+    if drives is not None:
+        check_drive_range(platform, drives.where)
     if limits.torque is not None and "dynamics" not in data:
         raise ProblemFileError(f"{where}: [limits] torque needs a [dynamics] table (the masses the torques come from)")
     path = path_table = None
@@ -179,7 +183,7 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
         output=read_output(TableReader(data.get("output", {}), "output", where)),
         workspace=read_workspace(TableReader(data.get("workspace", {}), "workspace", where)),
         repair=repair,
-        stream=read_stream(TableReader(data.get("stream", {}), "stream", where)),
+        stream=read_stream(TableReader(data.get("stream", {}), "stream", where), platform.drives),
         source=Path(source) if source is not None else None,
         dynamics=dynamics_from_table(data["dynamics"], where) if "dynamics" in data else None,
         torque_limit=limits.torque,

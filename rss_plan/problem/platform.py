@@ -1,43 +1,70 @@
 """The ``[platform]`` table of a problem file: reads it into a :class:`~rss_plan.geometry.Platform`.
 
-Two forms (``problems/README.md``): the paper's eight Table I parameters
-(optionally from ``preset = "paper"``, angles also as ``*_deg``), or six
-per-leg tables under ``legs``. Degrees are converted here, at the edge.
+Three forms (``problems/README.md``): the paper's eight Table I parameters
+(optionally from a ``preset``, angles also as ``*_deg``), or six per-leg
+tables under ``legs``, each either in the crank form (``crank_direction``:
+CONVENTIONS' u_i) or in the horn form (``shaft_axis``, ``horn_direction`` and
+the servo's conventions, :func:`rss_plan.horns.platform_from_horns`). Any form
+takes ``home`` (or ``home_deg``) and the drive convention of ``[drives]``
+(:mod:`rss_plan.problem.drives`). Degrees are converted here, at the edge.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import logging
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from .._validation import shown
+from .._validation import readonly, shown
 from ..errors import GeometryError
 from ..geometry import N_LEGS, PAPER_PARAMETERS, Platform
+from .drives import DrivesTable, drive_map_from_table, horn_command_keys
 from .tables import TableReader
 
 __all__ = ["platform_from_table"]
 
+_log = logging.getLogger(__name__)
+
 _ANGLE_KEYS = ("phi_b", "phi_mp")
 _LENGTH_KEYS = ("l1", "l2")
 _POSITIVE_KEYS = ("R", "r")
-_PRESETS = {"paper": PAPER_PARAMETERS}
+#: Platform presets: Table I parameters (any Table I key overrides them) or a builder of a whole Platform.
+_PRESETS: dict[str, Mapping[str, float] | Callable[[], Platform]] = {"paper": PAPER_PARAMETERS}
 #: Documented ranges (``problems/README.md``): lengths and coordinates [mm], angles.
 LENGTH_MM = 1.0e5
 PHI_DEG = 360.0
+SERVO_RANGE_END_DEG = 720.0
+#: Keys of the horn form that may also be given once in [platform] for every leg.
+_SHARED_HORN_KEYS = ("servo_sign", "servo_zero", "servo_zero_deg", "servo_range", "servo_range_deg")
+#: A default-branch crank this far [deg] past its shaft's vertical plane, away from crank_direction, is refused.
+CRANK_SIDE_DEG = 1.0
 
-def platform_from_table(table: Mapping | None, source: str = "<problem>") -> Platform:
+
+def platform_from_table(table: Mapping | None, source: str = "<problem>", drives: DrivesTable | None = None) -> Platform:
     """Build a platform from the ``[platform]`` table of a problem file.
 
-    Either ``preset = "paper"`` and/or Table I keys (``R, r, phi_b, phi_mp,
-    h_b, h_mp, l1, l2``; ``phi_b_deg, phi_mp_deg`` in degrees), or
-    ``legs``: six tables with ``base_joint``, ``platform_joint``,
-    ``crank_direction`` and optionally ``branch``, ``l1``, ``l2``,
-    ``theta_limits`` (rad) or ``theta_limits_deg``; ``l1``/``l2`` at the
-    top level apply to every leg. ``branch`` (one or six) and ``name``
-    are allowed in both forms. Without ``legs`` and with no preset, every
-    Table I key must be given. No table (None) is the paper's platform.
+    Either a ``preset`` (``"paper"``) and/or Table I keys (``R, r, phi_b,
+    phi_mp, h_b, h_mp, l1, l2``; ``phi_b_deg, phi_mp_deg`` in degrees), or
+    ``legs``: six tables, each in the crank form (``base_joint``,
+    ``platform_joint``, ``crank_direction`` and optionally ``branch``,
+    ``theta_limits`` (rad) or ``theta_limits_deg``) or all in the horn form
+    (``base_joint``, ``platform_joint``, ``shaft_axis``, ``horn_direction`` and
+    optionally ``servo_sign``, ``servo_zero(_deg)``, ``servo_range(_deg)``,
+    which may also be given once in [platform]); ``l1``/``l2`` per leg or at
+    the top level. ``name`` and ``home`` (``[x, y, z, roll, pitch, yaw]``, mm
+    and rad; ``home_deg`` with the angles in degrees) in every form,
+    ``branch`` (one or six) in the Table I and crank forms,
+    ``mixed_assemblies`` in the horn form. Without ``legs`` and with no
+    preset, every Table I key must be given. No table (None) is the paper's
+    platform.
+
+    In the crank form, a leg whose branch is not given and whose crank at
+    home would point more than 1 deg past its shaft, away from
+    ``crank_direction``, while the other assembly would point toward it, is
+    refused: ``crank_direction`` was probably entered as a horn direction.
 
     Parameters
     ----------
@@ -45,6 +72,9 @@ def platform_from_table(table: Mapping | None, source: str = "<problem>") -> Pla
         The parsed table.
     source : str
         The problem file's name, for messages.
+    drives : DrivesTable, optional
+        The ``[drives]`` table (:func:`rss_plan.problem.drives.drives_table`):
+        ``Platform.drives``.
 
     Returns
     -------
@@ -55,31 +85,62 @@ def platform_from_table(table: Mapping | None, source: str = "<problem>") -> Pla
     ProblemFileError
         Naming the file, the section (``[platform]`` or ``[platform.legs]``
         with the leg) and the key: unknown keys, a mix of ``legs`` and Table I
-        keys, a key given both in rad and in degrees, invalid values, or a
-        geometry no mechanism can have.
+        keys or of the leg forms, a key given both in rad and in degrees,
+        invalid values, or a geometry no mechanism can have.
 
     Examples
     --------
     >>> float(platform_from_table({"preset": "paper", "l2": 170.0}).rod_lengths[0])
     170.0
+    >>> platform_from_table({"preset": "paper", "home_deg": [0, 0, 250, 0, 0, 5]}).home_pose.round(4).tolist()
+    [0.0, 0.0, 250.0, 0.0, 0.0, 0.0873]
     >>> platform_from_table({"preset": "paper", "l1": -5}, "p.toml")
     Traceback (most recent call last):
     ...
     rss_plan.errors.ProblemFileError: p.toml: [platform] l1: crank length must be positive, got -5.0
     """
     if table is None:
-        return Platform.paper()
+        table = {"preset": "paper"}
     t = TableReader(table, "platform", source)
     name = t.raw("name")
     if name is not None and not isinstance(name, str):
         raise t.error("name", f"must be a string, got {shown(name)}")
-    branches = _branches(t, "branch", 1.0)
+    home = _home(t)
     try:
+        if t.has("legs") and _horn_form(t.raw("legs")):
+            return _from_horn_legs(t, name or "custom", home, drives)
+        branches = _branches(t, "branch", 1.0)
         if t.has("legs"):
-            return _from_leg_tables(t, branches, name or "custom")
-        return _from_parameters(t, branches, name)
+            platform = _from_leg_tables(t, branches, name or "custom")
+        else:
+            platform = _from_parameters(t, branches, name)
+        if home is not None:
+            platform = dataclasses.replace(platform, home=home)
+        if t.has("legs"):
+            _check_crank_side(platform, t)
     except GeometryError as exc:
         raise t.section_error(str(exc)) from None
+    if drives is not None:
+        platform = dataclasses.replace(platform, drives=drive_map_from_table(*drives))
+    return platform
+
+
+def _home(t: TableReader) -> np.ndarray | None:
+    """``home`` [mm, rad] or ``home_deg`` [mm, deg], as a read-only pose [mm, rad]; None without."""
+    if t.has("home") and t.has("home_deg"):
+        raise t.error("home", "give home or home_deg, not both")
+    for key, limit in (("home", 2 * math.pi), ("home_deg", 360.0)):
+        t.raw(key)
+        if t.has(key):
+            pose = t.numbers(key, 6)
+            unit = "rad" if key == "home" else "deg"
+            if not np.isfinite(pose).all() or np.abs(pose[:3]).max() > LENGTH_MM or np.abs(pose[3:]).max() > limit:
+                raise t.error(key, f"must be [x, y, z, roll, pitch, yaw] with x, y, z within +-{LENGTH_MM:g} mm and the "
+                                   f"angles within +-{limit:g} {unit}, got {shown(t.raw(key))}")
+            if key == "home_deg":
+                pose[3:] = np.radians(pose[3:])
+            return readonly(pose)
+    return None
 
 
 def _branches(t: TableReader, key: str, default: float | np.ndarray, lengths: tuple[int, ...] = (1, N_LEGS)) -> np.ndarray:
@@ -110,7 +171,15 @@ def _from_parameters(t: TableReader, branches: np.ndarray, name: str | None) -> 
     preset = t.raw("preset")
     if preset is not None and (not isinstance(preset, str) or preset not in _PRESETS):
         raise t.error("preset", f"unknown platform preset {shown(preset)}; known: {sorted(_PRESETS)}")
-    params = dict(_PRESETS[preset]) if preset is not None else {}
+    built = _PRESETS[preset] if preset is not None else None
+    if callable(built):
+        for key in sorted(t.data):
+            if key not in ("preset", "name", "home", "home_deg"):
+                raise t.error(key, f"cannot be combined with preset = {preset!r} (a whole platform; only name and home "
+                                   "may be added)")
+        platform = built()
+        return dataclasses.replace(platform, name=name) if name else platform
+    params = dict(built) if built is not None else {}
     for key in _ANGLE_KEYS:
         if t.has(key) and t.has(key + "_deg"):
             raise t.error(key, f"give {key} or {key}_deg, not both")
@@ -140,7 +209,7 @@ def _from_parameters(t: TableReader, branches: np.ndarray, name: str | None) -> 
 def _from_leg_tables(t: TableReader, branches: np.ndarray, name: str) -> Platform:
     legs = t.raw("legs")
     for key in sorted(t.data):
-        if key not in ("legs", "l1", "l2", "branch", "name"):
+        if key not in ("legs", "l1", "l2", "branch", "name", "home", "home_deg"):
             raise t.error(key, "cannot be combined with legs (give it per leg, or use the Table I form)")
     if not isinstance(legs, list) or len(legs) != N_LEGS:
         raise t.error("legs", f"must be a list of 6 tables, got {shown(legs)}")
@@ -181,3 +250,117 @@ def _point(t: TableReader, key: str) -> np.ndarray:
     if not np.isfinite(value).all():
         raise t.error(key, f"must be finite, got {value.tolist()}")
     return value
+
+
+def _horn_form(legs: object) -> bool:
+    """Whether ``legs`` are in the horn form (some leg names a shaft_axis or a horn_direction)."""
+    return isinstance(legs, list) and any(isinstance(leg, Mapping) and ("horn_direction" in leg or "shaft_axis" in leg)
+                                          for leg in legs)
+
+
+def _check_crank_side(platform: Platform, t: TableReader) -> None:
+    """Crank form: refuse a default branch that is the folded assembly of the home pose.
+
+    A horn direction entered as ``crank_direction`` gives that. At a given
+    ``home``: the default-branch crank tilts more than ``CRANK_SIDE_DEG`` from
+    straight up away from u_i while the other assembly's tilts toward it. At
+    the derived home (drives at mid-range): the other assembly is nearer the
+    mid-range angles that home was derived from.
+    """
+    from ..kinematics import ik
+
+    given = [t.has("branch") or "branch" in leg for leg in t.raw("legs")]
+    if platform.home is None and not any(given):
+        _log.warning(
+            "%s: [platform] legs: no branch and no home given: branch +1 is assumed for every leg, unchecked. A branch "
+            "means something only together with the sign of crank_direction (CONVENTIONS' u_i, leaning toward its rod), "
+            "and a horn direction entered as crank_direction gives the folded assembly; give home (then rss_plan checks "
+            "the branch there) or branch, or describe the legs by shaft_axis and horn_direction (the horn form)", t.source)
+    home = platform.home_pose
+    here = ik(platform, home[:3], home[3:])
+    other = ik(dataclasses.replace(platform, branches=-platform.branches), home[:3], home[3:])
+    middle = platform.drive_limits.mean(axis=1)
+    past = math.sin(math.radians(CRANK_SIDE_DEG))
+    for i in range(N_LEGS):
+        if given[i] or not here.reachable[i]:
+            continue
+        theta, flipped = float(here.theta[i]), float(other.theta[i])
+        if platform.home is not None:
+            folded = math.sin(theta) < -past and math.sin(flipped) > 0
+            why = (f"tilts the crank {math.degrees(-theta):.4g} deg from straight up away from crank_direction "
+                   f"(theta = {math.degrees(theta):.6g} deg); the other assembly would tilt it toward crank_direction")
+        else:
+            folded = abs(theta - middle[i]) > abs(flipped - middle[i])
+            why = (f"gives theta = {math.degrees(theta):.6g} deg, though this home was derived with every drive at the "
+                   f"middle of its range ({math.degrees(middle[i]):.6g} deg); the other assembly is nearer it")
+        if folded:
+            raise GeometryError(
+                f"leg {i + 1}: at the home pose {np.round(home, 6).tolist()} the default branch "
+                f"{platform.branches[i]:+.0f} {why} (theta = {math.degrees(flipped):.6g} deg). crank_direction is "
+                "CONVENTIONS' u_i (theta grows toward it), not where a horn points: if it is your horn direction, "
+                "describe the leg by shaft_axis and horn_direction (the horn form, problems/README.md); if this "
+                "assembly is what you built, give branch for the leg (or in [platform])")
+
+
+def _from_horn_legs(t: TableReader, name: str, home: np.ndarray | None, drives: DrivesTable | None) -> Platform:
+    """The horn form: :func:`rss_plan.horns.platform_from_horns` from six leg tables."""
+    from ..horns import platform_from_horns
+
+    legs = t.raw("legs")
+    for key in sorted(t.data):
+        if key not in ("legs", "l1", "l2", "name", "home", "home_deg", "mixed_assemblies", *_SHARED_HORN_KEYS):
+            raise t.error(key, "cannot be combined with the horn form of legs (give it per leg; the branch is derived)")
+    if len(legs) != N_LEGS:
+        raise t.error("legs", f"must be a list of 6 tables, got {shown(legs)}")
+    lengths = {key: _length(t, key) if t.has(key) else None for key in _LENGTH_KEYS}
+    shared = _servo_keys(t, {"servo_sign": 1.0, "servo_zero": 0.0, "servo_range": (-math.pi / 2, math.pi / 2)})
+    mixed = t.boolean("mixed_assemblies", False)
+    columns: dict[str, list] = {k: [] for k in ("base_joint", "platform_joint", "shaft_axis", "horn_direction", "l1", "l2",
+                                                 "servo_sign", "servo_zero", "servo_range")}
+    for i, leg in enumerate(legs):
+        lt = TableReader(leg, "platform.legs", t.source, item=f"leg {i + 1}")
+        if lt.has("crank_direction") or lt.has("branch") or lt.has("theta_limits") or lt.has("theta_limits_deg"):
+            key = next(k for k in ("crank_direction", "branch", "theta_limits", "theta_limits_deg") if lt.has(k))
+            raise lt.error(key, "belongs to the crank form; these legs are in the horn form (shaft_axis, horn_direction, "
+                                "servo_*): give every leg in one form")
+        for key in ("base_joint", "platform_joint", "shaft_axis", "horn_direction"):
+            columns[key].append(_point(lt, key))
+        for key in _LENGTH_KEYS:
+            columns[key].append(_length(lt, key, lengths[key]))
+        for key, value in _servo_keys(lt, shared).items():
+            columns[key].append(value)
+        lt.finish()
+    keys = horn_command_keys(drives)
+    return platform_from_horns(
+        columns["base_joint"], columns["platform_joint"], columns["shaft_axis"], columns["horn_direction"],
+        crank_lengths=columns["l1"], rod_lengths=columns["l2"], servo_signs=columns["servo_sign"],
+        servo_zero_offsets=columns["servo_zero"], servo_ranges=columns["servo_range"], home=home,
+        mixed_assemblies=mixed, name=name, **keys)
+
+
+def _servo_keys(t: TableReader, defaults: Mapping[str, object]) -> dict[str, object]:
+    """``servo_sign``, ``servo_zero`` [rad] and ``servo_range`` [rad] of a leg (or [platform]), over ``defaults``."""
+    out = dict(defaults)
+    if t.has("servo_sign"):
+        sign = t.number("servo_sign")
+        if sign not in (1.0, -1.0):
+            raise t.error("servo_sign", f"must be +1 or -1, got {shown(t.raw('servo_sign'))}")
+        out["servo_sign"] = sign
+    t.raw("servo_sign")
+    for key, lo, hi in (("servo_zero", -PHI_DEG, PHI_DEG), ("servo_range", -SERVO_RANGE_END_DEG, SERVO_RANGE_END_DEG)):
+        if t.has(key) and t.has(key + "_deg"):
+            raise t.error(key, f"give {key} or {key}_deg, not both")
+        for name, scale in ((key, math.radians(1.0)), (key + "_deg", 1.0)):
+            t.raw(name)
+            if not t.has(name):
+                continue
+            unit = " deg" if scale == 1.0 else " rad"
+            if key == "servo_zero":
+                out[key] = math.radians(t.number(name, lo=lo * scale, hi=hi * scale, unit=unit) / scale)
+                continue
+            a, b = t.numbers(name, 2, lo=lo * scale, hi=hi * scale, unit=unit)
+            if not (math.isfinite(a) and math.isfinite(b)) or not a < b or b - a > 360.0 * scale * (1 + 1e-12):
+                raise t.error(name, f"must be [lo, hi] with lo < hi and hi - lo at most 360 deg (2 pi rad), got "
+                                    f"{shown(t.raw(name))}")
+            out[key] = (math.radians(a / scale), math.radians(b / scale))
+    return out

@@ -1,27 +1,28 @@
-"""The ``[stream]`` table and its ``[stream.drive_map]``: guards of the online streamer, drive units."""
+"""The ``[stream]`` table: guards of the online streamer.
+
+Its ``[stream.drive_map]`` is the old name of ``[drives]`` (:mod:`rss_plan.problem.drives`), read there into
+``Platform.drives``.
+"""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import readonly, shown
-from ..drive_map import N_DRIVES, DriveMap
-from ..errors import ProblemFileError
+from .._validation import readonly
+from ..drive_map import DriveMap
+from .drives import drive_map_from_table
 from .tables import TableReader
 
-__all__ = ["StreamSpec", "read_stream", "drive_map_from_table"]
+__all__ = ["StreamSpec", "read_stream", "drive_map_from_table"]  # drive_map_from_table: from .drives
 
 #: Documented ranges (``problems/README.md``).
 TIMEOUT_S = (1.0e-3, 1.0e6)
 CHECK_STEP_DEG = (0.01, 10.0)
 MARGIN_DEG = 45.0
 POSITION_MM = 1.0e5
-SCALE_MAX = 1.0e9  # command units per rad
-COMMAND_MAX = 1.0e15  # |offset| and |range ends| [command units]
 
 
 @dataclass(frozen=True, eq=False)
@@ -46,7 +47,8 @@ class StreamSpec:
         Smallest platform-singularity margin (Hadamard ratio, 0..1) a target or
         plan may reach (file key ``platform_margin``).
     drive_map : DriveMap or None
-        ``[stream.drive_map]``: setpoints in drive units (see :mod:`rss_plan.drive_map`).
+        The platform's drives (``[drives]`` or its old name ``[stream.drive_map]``):
+        setpoints in drive units (see :mod:`rss_plan.drive_map`).
     """
 
     target_timeout_s: float = 0.5
@@ -57,13 +59,16 @@ class StreamSpec:
     drive_map: DriveMap | None = None
 
 
-def read_stream(t: TableReader) -> StreamSpec:
+def read_stream(t: TableReader, drives: DriveMap | None = None) -> StreamSpec:
     """Read the ``[stream]`` table.
 
     Parameters
     ----------
     t : TableReader
-        The table, named ``stream``.
+        The table, named ``stream``. Its ``drive_map`` is read by
+        :func:`rss_plan.problem.drives.drives_table` into the platform.
+    drives : DriveMap, optional
+        The platform's drives, kept as :attr:`StreamSpec.drive_map`.
 
     Returns
     -------
@@ -96,10 +101,7 @@ def read_stream(t: TableReader) -> StreamSpec:
             initial = readonly(pose)
     t.raw("initial_pose")
     t.raw("initial_pose_deg")
-    drive_map = None
     t.raw("drive_map")
-    if t.has("drive_map"):
-        drive_map = drive_map_from_table(t.raw("drive_map"), f"{t.source}: [stream.drive_map]")
     spec = StreamSpec(
         target_timeout_s=t.number("target_timeout_s", 0.5, positive=True, allow_inf=True, lo=TIMEOUT_S[0], hi=TIMEOUT_S[1],
                                   unit=" s (or inf)"),
@@ -108,104 +110,9 @@ def read_stream(t: TableReader) -> StreamSpec:
                                          unit=" deg")),
         min_crank_rod_margin=math.radians(t.number("crank_rod_margin_deg", 0.1, nonnegative=True, hi=MARGIN_DEG, unit=" deg")),
         min_platform_margin=t.number("platform_margin", 1e-3, nonnegative=True),
-        drive_map=drive_map,
+        drive_map=drives,
     )
     if spec.min_platform_margin >= 1.0:
         raise t.error("platform_margin", f"must be below 1, got {spec.min_platform_margin}")
     t.finish()
     return spec
-
-
-def drive_map_from_table(table: Mapping, where: str = "[stream.drive_map]") -> DriveMap:
-    """Build a drive map from the ``[stream.drive_map]`` table of a problem file.
-
-    Keys: ``unit`` (label, default ``"rad"``), ``scale`` (units per rad,
-    one or six), ``offset`` (one or six, default 0), ``sign`` (one or six,
-    default 1), ``range`` (``[lower, upper]`` or six such pairs, default
-    none), ``integer`` (default false). Or ``preset = "degrees" |
-    "servo_us"`` and any of those keys to override.
-
-    Parameters
-    ----------
-    table : mapping
-        The parsed table.
-    where : str
-        File and section, the prefix of every message.
-
-    Returns
-    -------
-    DriveMap
-
-    Raises
-    ------
-    ProblemFileError
-        Unknown keys (named) or invalid values, with ``where`` in the message.
-
-    Examples
-    --------
-    >>> drive_map_from_table({"preset": "servo_us", "sign": [1, -1, 1, -1, 1, -1]}).sign.tolist()
-    [1.0, -1.0, 1.0, -1.0, 1.0, -1.0]
-    """
-    if not isinstance(table, Mapping):
-        raise ProblemFileError(f"{where} must be a table, got {table!r}")
-    allowed = {"preset", "unit", "scale", "offset", "sign", "range", "integer"}
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise ProblemFileError(f"{where}: unknown key {unknown[0]!r}; allowed: {sorted(allowed)}")
-    preset = table.get("preset")
-    if preset is None:
-        base = {"unit": "rad", "scale": 1.0, "offset": 0.0, "sign": 1.0, "range": None, "integer": False}
-        if "scale" not in table:
-            raise ProblemFileError(f"{where}: scale (command units per rad) is required without a preset")
-    elif preset == "degrees":
-        base = {"unit": "deg", "scale": 180.0 / math.pi, "offset": 0.0, "sign": 1.0, "range": None, "integer": False}
-    elif preset == "servo_us":
-        base = {"unit": "us", "scale": 1000.0 / math.pi, "offset": 1500.0, "sign": 1.0, "range": [1000.0, 2000.0], "integer": False}
-    else:
-        raise ProblemFileError(f"{where}: unknown preset {preset!r}; known: 'degrees', 'servo_us'")
-    spec = {**base, **{k: v for k, v in table.items() if k != "preset"}}
-    for key in ("scale", "offset", "sign"):
-        value = spec[key]
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-        ok = ok or (isinstance(value, list) and len(value) == N_DRIVES and _numeric_nested(value))
-        if not ok:
-            raise ProblemFileError(f"{where}: {key} must be one number or a list of six, got {shown(value)}")
-        spec[key] = _values(value, where, key)
-    if np.abs(spec["scale"]).max() > SCALE_MAX or np.abs(spec["offset"]).max() > COMMAND_MAX:
-        key, bound = ("scale", SCALE_MAX) if np.abs(spec["scale"]).max() > SCALE_MAX else ("offset", COMMAND_MAX)
-        raise ProblemFileError(f"{where}: {key} must be at most {bound:g} in size, got {spec[key].tolist()}")
-    lower, upper = -math.inf, math.inf
-    rng = spec["range"]
-    if rng is not None:
-        arr = _values(rng, where, "range") if _numeric_nested(rng) else None
-        if arr is None or arr.shape not in ((2,), (N_DRIVES, 2)):
-            raise ProblemFileError(f"{where}: range must be [lower, upper] or six such pairs, got {shown(rng)}")
-        if (np.abs(arr[np.isfinite(arr)]) > COMMAND_MAX).any():
-            raise ProblemFileError(f"{where}: range ends must be at most {COMMAND_MAX:g} in size (or +-inf), got {arr.tolist()}")
-        lower, upper = (arr[0], arr[1]) if arr.shape == (2,) else (arr[:, 0], arr[:, 1])
-    if not isinstance(spec["integer"], bool):
-        raise ProblemFileError(f"{where}: integer must be true or false, got {spec['integer']!r}")
-    if not isinstance(spec["unit"], str):
-        raise ProblemFileError(f"{where}: unit must be a string, got {spec['unit']!r}")
-    try:
-        return DriveMap(spec["scale"], spec["offset"], spec["sign"], lower, upper, spec["unit"], spec["integer"])
-    except ValueError as exc:
-        raise ProblemFileError(f"{where}: {exc}") from None
-
-
-def _values(value: object, where: str, key: str) -> np.ndarray:
-    """Numbers (nested lists) as a float array; a TOML integer too large for a float is refused."""
-    try:
-        return np.array(value, dtype=float)
-    except OverflowError:
-        raise ProblemFileError(f"{where}: {key} must hold numbers a float can hold, got {shown(value)}") from None
-    except ValueError:  # ragged lists
-        raise ProblemFileError(f"{where}: {key} must be one number, a list of six or [lower, upper] pairs, got {shown(value)}") from None
-
-
-def _numeric_nested(value: object) -> bool:
-    if isinstance(value, bool):
-        return False
-    if isinstance(value, (int, float)):
-        return True
-    return isinstance(value, (list, tuple)) and all(_numeric_nested(v) for v in value)
