@@ -6,15 +6,22 @@ toward u_i). ``scale`` is in command units per radian, ``offset`` is the
 command at theta = 0 and ``sign`` (+1 or -1) flips a drive mounted the other
 way round. Each drive has a valid command range; a value outside it, or a
 non-finite one, is refused in both directions with a :class:`~rss_plan.errors.CommandRangeError`
-naming the drive, the value and the range. With ``integer = True`` commands are
+naming the drive, the value and the range (a command past a range end by at most
+:data:`ROUNDING_RAD` worth of angle is rounding, and is set to that end). With ``integer = True`` commands are
 rounded to whole units (encoder counts) and :meth:`DriveMap.to_theta` of a
 rounded command is within half a unit of the angle.
+
+It is a platform's ``Platform.drives`` (the user's drive convention, used by
+``ik``, ``fk``, ``plan``, ``check`` and ``stream``): read from ``[drives]``
+(:func:`rss_plan.problem.drives.drive_map_from_table`) or derived from the
+horn form (:func:`rss_plan.horns.platform_from_horns`). Columns in its units are
+``servo_1..6`` for angle units (rad, deg) and ``command_1..6`` otherwise
+(:attr:`DriveMap.column_prefix`).
 
 Presets: :meth:`DriveMap.degrees`, :meth:`DriveMap.servo_us` (hobby and
 industrial servos: pulse width in microseconds around a centre),
 :meth:`DriveMap.encoder` (counts per revolution); or read one from the
-``[stream.drive_map]`` table of a problem file
-(:func:`rss_plan.problem.stream.drive_map_from_table`).
+``[drives]`` table of a problem file.
 """
 
 from __future__ import annotations
@@ -28,9 +35,13 @@ from numpy.typing import ArrayLike
 from ._validation import as_float_array, per_drive
 from .errors import CommandRangeError
 
-__all__ = ["DriveMap", "CommandRangeError"]  # CommandRangeError lives in rss_plan.errors
+__all__ = ["DriveMap", "CommandRangeError", "ANGLE_UNITS", "ROUNDING_RAD"]  # CommandRangeError lives in rss_plan.errors
 
 N_DRIVES = 6
+#: Units whose values are angles: their columns are ``servo_1..6``; any other unit's are ``command_1..6``.
+ANGLE_UNITS = ("rad", "deg")
+#: A command past its range by at most this much angle [rad] (times the scale) is rounding: it is set to the range end.
+ROUNDING_RAD = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
@@ -133,13 +144,17 @@ class DriveMap:
         return cls(np.asarray(counts_per_rev, dtype=float) / (2 * math.pi), offset_counts, sign, lower, upper, "counts", True)
 
     # ---------------------------------------------------------------- mapping
-    def to_command(self, theta: ArrayLike) -> np.ndarray:
+    def to_command(self, theta: ArrayLike, *, checked: bool = True) -> np.ndarray:
         """Drive angles to commands.
 
         Parameters
         ----------
         theta : array_like, shape (..., 6)
             Drive angles [rad].
+        checked : bool
+            Refuse non-finite angles and commands outside the range (default).
+            ``False`` maps every angle (NaN stays NaN), to report values that
+            are out of range.
 
         Returns
         -------
@@ -159,10 +174,18 @@ class DriveMap:
         Traceback (most recent call last):
         ...
         rss_plan.errors.CommandRangeError: drive 1: theta = 2 rad gives 2136.62 us, outside the valid range [1000, 2000] us
+        >>> DriveMap.servo_us().to_command(np.full(6, 2.0), checked=False).round(2).tolist()[0]
+        2136.62
         """
         theta = self._array(theta, "drive angles")
+        if not checked:
+            command = self.offset + self.sign * self.scale * theta
+            return np.round(command) if self.integer else command
         self._finite(theta, "theta", "rad")
         command = self.offset + self.sign * self.scale * theta
+        slack = ROUNDING_RAD * self.scale
+        command = np.where((command < self.lower) & (command >= self.lower - slack), self.lower, command)
+        command = np.where((command > self.upper) & (command <= self.upper + slack), self.upper, command)
         if self.integer:
             command = np.round(command)
         idx = self._first_outside(command)
@@ -209,6 +232,17 @@ class DriveMap:
                 f"[{self.lower[i]:.6g}, {self.upper[i]:.6g}] {self.unit}"
             )
         return self.sign * (command - self.offset) / self.scale
+
+    @property
+    def column_prefix(self) -> str:
+        """``"servo"`` for angle units (rad, deg), ``"command"`` otherwise: file columns are ``<prefix>_1..6``.
+
+        Examples
+        --------
+        >>> DriveMap.degrees().column_prefix, DriveMap.servo_us().column_prefix
+        ('servo', 'command')
+        """
+        return "servo" if self.unit in ANGLE_UNITS else "command"
 
     def _first_outside(self, command: np.ndarray) -> tuple | None:
         """Index of the first command outside its drive's valid range, or None."""

@@ -5,7 +5,11 @@ The columns are those of ``CONVENTIONS.md`` ("Trajectory files"):
 alpha_1..alpha_6`` with t in s, positions in mm, angles in rad, drive rates in
 rad/s and rad/s^2. Waypoint files have the header ``x, y, z, roll, pitch,
 yaw`` (angles in rad); further columns are allowed and ignored. A repaired
-path is a waypoint file with the drive angles ``theta_1..theta_6``.
+path is a waypoint file with the drive angles ``theta_1..theta_6``. A
+trajectory of a platform with drives (``Platform.drives``) also has the drive
+angles in the user's units, after the contract's columns (and the torques):
+``servo_1..servo_6`` for angle units (rad, deg) or ``command_1..command_6``
+(servo pulses, counts) (``CONVENTIONS.md``, "Drives in the user's units").
 
 This module depends on numpy and :mod:`rss_plan.errors` only, so every part of
 the pipeline may read and write files through it.
@@ -29,6 +33,7 @@ __all__ = [
     "TRAJECTORY_COLUMNS",
     "WAYPOINT_COLUMNS",
     "TORQUE_COLUMNS",
+    "drive_columns",
     "TrajectoryTable",
     "write_trajectory_csv",
     "read_trajectory_csv",
@@ -54,6 +59,23 @@ TRAJECTORY_COLUMNS: tuple[str, ...] = (
 #: Drive torque columns [N·m], after the contract's columns when a trajectory has torques (CONVENTIONS "Dynamics").
 TORQUE_COLUMNS: tuple[str, ...] = tuple(f"tau_{i}" for i in range(1, 7))
 
+
+
+def drive_columns(prefix: str) -> tuple[str, ...]:
+    """The six columns of drive values in the user's units: ``prefix`` is ``"servo"`` or ``"command"``.
+
+    Examples
+    --------
+    >>> drive_columns("servo")[:2]
+    ('servo_1', 'servo_2')
+    """
+    if prefix not in _DRIVE_PREFIXES:
+        raise ValueError(f"drive column prefix must be one of {list(_DRIVE_PREFIXES)}, got {prefix!r}")
+    return tuple(f"{prefix}_{i}" for i in range(1, 7))
+
+
+_DRIVE_PREFIXES = ("servo", "command")
+
 #: Columns a waypoint file must have.
 WAYPOINT_COLUMNS: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
 
@@ -77,6 +99,11 @@ class TrajectoryTable:
         Drive angles [rad], rates [rad/s] and accelerations [rad/s^2].
     torque : ndarray, shape (n, 6), or None
         Drive torques [N·m] (columns ``tau_1..tau_6``), when the file has them.
+    drive_values : ndarray, shape (n, 6), or None
+        The drive angles in the user's units (columns ``servo_1..6`` or
+        ``command_1..6``), when the file has them.
+    drive_prefix : str or None
+        ``"servo"`` or ``"command"``: which of those columns.
     """
 
     t: np.ndarray
@@ -86,17 +113,24 @@ class TrajectoryTable:
     omega: np.ndarray
     alpha: np.ndarray
     torque: np.ndarray | None = None
+    drive_values: np.ndarray | None = None
+    drive_prefix: str | None = None
 
     def __post_init__(self) -> None:
         widths = (("position", 3), ("orientation", 3), ("theta", 6), ("omega", 6), ("alpha", 6))
-        for name, width in widths + ((("torque", 6),) if self.torque is not None else ()):
+        widths += tuple((name, 6) for name in ("torque", "drive_values") if getattr(self, name) is not None)
+        if (self.drive_values is None) != (self.drive_prefix is None):
+            raise ValueError("drive_values and drive_prefix go together")
+        if self.drive_prefix is not None:
+            drive_columns(self.drive_prefix)
+        for name, width in widths:
             object.__setattr__(self, name, readonly(getattr(self, name)))
             if getattr(self, name).shape != (len(self.t), width):
                 raise ValueError(f"expected {name} of shape ({len(self.t)}, {width}), got {getattr(self, name).shape}")
         object.__setattr__(self, "t", readonly(self.t))
 
 
-def write_trajectory_csv(path: str | Path, trajectory) -> Path:
+def write_trajectory_csv(path: str | Path, trajectory, drives=None) -> Path:
     """Write a trajectory file with the CONVENTIONS columns.
 
     Parameters
@@ -108,6 +142,10 @@ def write_trajectory_csv(path: str | Path, trajectory) -> Path:
         ``position`` (n, 3), ``orientation`` (n, 3), ``theta``, ``omega``,
         ``alpha`` (n, 6)), such as a :class:`rss_plan.planning.timing.TrajectoryResult`;
         a ``torque`` (n, 6) that is not None adds the columns ``tau_1..tau_6``.
+    drives : DriveMap, optional
+        The platform's drives (``Platform.drives``): adds the columns
+        ``servo_1..6`` or ``command_1..6`` (:attr:`~rss_plan.drive_map.DriveMap.column_prefix`)
+        with ``drives.to_command(theta)``, last.
 
     Returns
     -------
@@ -118,7 +156,8 @@ def write_trajectory_csv(path: str | Path, trajectory) -> Path:
     ------
     ValueError
         Columns of the wrong shape, or non-finite values (which the file
-        would not carry faithfully).
+        would not carry faithfully); a :class:`~rss_plan.errors.CommandRangeError`
+        when a drive angle has no command in ``drives``.
 
     Examples
     --------
@@ -143,7 +182,10 @@ def write_trajectory_csv(path: str | Path, trajectory) -> Path:
     header = TRAJECTORY_COLUMNS
     if table.torque is not None:
         columns.append(table.torque)
-        header = TRAJECTORY_COLUMNS + TORQUE_COLUMNS
+        header += TORQUE_COLUMNS
+    if drives is not None:
+        columns.append(drives.to_command(table.theta))
+        header += drive_columns(drives.column_prefix)
     data = np.column_stack(columns) + 0.0  # no "-0"
     if not np.isfinite(data).all():
         row = int(np.argmax(~np.isfinite(data).all(axis=1)))
@@ -313,13 +355,20 @@ def read_trajectory_csv(path: str | Path) -> TrajectoryTable:
     ...                         np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6)))
     >>> read_trajectory_csv(write_trajectory_csv(Path(tempfile.mkdtemp()) / "t.csv", table)).t.tolist()
     [0.0, 0.1]
+    >>> from rss_plan.drive_map import DriveMap
+    >>> back = read_trajectory_csv(write_trajectory_csv(Path(tempfile.mkdtemp()) / "t.csv", table, DriveMap.servo_us()))
+    >>> back.drive_prefix, back.drive_values[0].tolist()
+    ('command', [1500.0, 1500.0, 1500.0, 1500.0, 1500.0, 1500.0])
     """
     path = Path(path)
     header, rows = _read_rows(path)
     torque = set(TORQUE_COLUMNS) <= set(header)
-    data = _columns(path, header, rows, TRAJECTORY_COLUMNS + (TORQUE_COLUMNS if torque else ()))
+    prefix = next((p for p in _DRIVE_PREFIXES if set(drive_columns(p)) <= set(header)), None)
+    names = TRAJECTORY_COLUMNS + (TORQUE_COLUMNS if torque else ()) + (drive_columns(prefix) if prefix else ())
+    data = _columns(path, header, rows, names)
+    extra = data[:, 25:]
     return TrajectoryTable(data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:13], data[:, 13:19], data[:, 19:25],
-                           data[:, 25:31] if torque else None)
+                           extra[:, :6] if torque else None, extra[:, -6:] if prefix else None, prefix)
 
 
 def read_waypoints_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:

@@ -12,6 +12,7 @@ from ..geometry import Platform
 from ..kinematics import FKStatus, LegStatus, fk, ik, jacobian
 from ..problem import load_problem
 from ._common import dump_json
+from ._drives import drive_label, drive_values
 
 __all__ = ["register", "ORDER"]
 
@@ -40,7 +41,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="platform pose for six drive angles",
         description="Forward kinematics (Newton from the home pose). Exit 0 when a pose is found, 1 when not.",
     )
-    p.add_argument("theta", nargs=6, type=float, metavar="T", help="drive angles theta_1 .. theta_6")
+    p.add_argument("theta", nargs=6, type=float, metavar="T", help="drive angles theta_1 .. theta_6 (with --servo: drive values)")
+    p.add_argument("--servo", action="store_true", help="the six values are drive values in the unit of the platform's drives "
+                   "([drives] or the horn form), not theta")
     _add_common(p)
     p.set_defaults(func=_fk)
 
@@ -49,6 +52,16 @@ def register(sub: argparse._SubParsersAction) -> None:
 #: kinematics would square numbers past float range; no platform is that large).
 POSITION_MM = 1.0e5
 ANGLE_RAD = 2 * math.pi
+#: Largest |drive value| taken with ``fk --servo`` [drive units] (the [drives] offset and range bound).
+COMMAND_MAX = 1.0e15
+
+
+def _drives_json(platform: Platform, theta: np.ndarray) -> dict:
+    """``{"drives": {"unit", "column", "values"}}`` when the platform has drives, else nothing."""
+    if platform.drives is None:
+        return {}
+    drives = platform.drives
+    return {"drives": {"unit": drives.unit, "column": drives.column_prefix, "values": drive_values(drives, theta)}}
 
 
 def _bad_numbers(command: str, values: list[float], names: list[str], limits: list[float], units: list[str]) -> bool:
@@ -92,6 +105,7 @@ def _ik(args: argparse.Namespace) -> int:
                     "crank_rod_margin": jac.crank_rod_margin,
                     "platform_margin": jac.platform_margin,
                     "condition": jac.condition,
+                    **_drives_json(platform, result.theta),
                 }
             )
         )
@@ -99,11 +113,15 @@ def _ik(args: argparse.Namespace) -> int:
         unit = "deg" if args.deg else "rad"
         conv = np.degrees if args.deg else (lambda x: x)
         print(f"pose  x y z = {position.tolist()} mm   roll pitch yaw = {conv(rpy).round(6).tolist()} {unit}")
-        print(f"{'leg':>3}  {'theta [' + unit + ']':>14}  {'limit margin':>13}  {'closure [mm]':>12}  status")
+        drives = platform.drives
+        values = drive_values(drives, result.theta) if drives is not None else None
+        head = f"  {drive_label(drives):>14}" if drives is not None else ""
+        print(f"{'leg':>3}  {'theta [' + unit + ']':>14}{head}  {'limit margin':>13}  {'closure [mm]':>12}  status")
         for i, s in enumerate(status):
             theta = conv(result.theta[i])
             margin = conv(result.limit_margin[i])
-            print(f"{i + 1:>3}  {theta:>14.6f}  {margin:>13.6f}  {result.closure_margin[i]:>12.4f}  {s.reason}")
+            value = f"  {values[i]:>14.6f}" if values is not None else ""
+            print(f"{i + 1:>3}  {theta:>14.6f}{value}  {margin:>13.6f}  {result.closure_margin[i]:>12.4f}  {s.reason}")
         cond = float(jac.condition)
         print(f"feasible: {'yes' if feasible else 'no'}   condition number: {cond:.3g}   platform margin: {float(jac.platform_margin):.3g}")
     return 0 if feasible else 1
@@ -111,11 +129,19 @@ def _ik(args: argparse.Namespace) -> int:
 
 def _fk(args: argparse.Namespace) -> int:
     angle, unit = (math.degrees(ANGLE_RAD), "deg") if args.deg else (ANGLE_RAD, "rad")
-    if _bad_numbers("fk", args.theta, [f"theta_{i + 1}" for i in range(6)], [angle] * 6, [unit] * 6):
+    if args.servo:
+        angle, unit = COMMAND_MAX, "drive units"
+    if _bad_numbers("fk", args.theta, [f"{'value' if args.servo else 'theta'}_{i + 1}" for i in range(6)], [angle] * 6, [unit] * 6):
         return 2
     platform = _platform(args)
     theta = np.array(args.theta)
-    if args.deg:
+    if args.servo:
+        if platform.drives is None:
+            print("rss-plan fk: error: --servo needs a platform with drives ([drives] or the horn form of [platform.legs] "
+                  "in the --platform file)", file=sys.stderr)
+            return 2
+        theta = platform.drives.to_theta(theta)
+    elif args.deg:
         theta = np.radians(theta)
     result = fk(platform, theta)
     status = FKStatus(int(result.status))
@@ -125,6 +151,7 @@ def _fk(args: argparse.Namespace) -> int:
             dump_json(
                 {
                     "theta": theta,
+                    **_drives_json(platform, theta),
                     "pose": [*result.position, *result.orientation],
                     "converged": converged,
                     "status": status.name.lower(),
@@ -137,6 +164,8 @@ def _fk(args: argparse.Namespace) -> int:
     else:
         unit = "deg" if args.deg else "rad"
         rpy = np.degrees(result.orientation) if args.deg else result.orientation
+        if args.servo:
+            print(f"theta = {np.round(np.degrees(theta) if args.deg else theta, 9).tolist()} {unit}")
         if converged:
             print(f"x y z = {np.round(result.position, 6).tolist()} mm")
             print(f"roll pitch yaw = {np.round(rpy, 9).tolist()} {unit}")

@@ -28,7 +28,8 @@ def register(sub) -> None:
         "1 when the path is infeasible, 2 for input errors.",
     )
     p.add_argument("problem", metavar="PROBLEM", help="problem file (TOML) with a [path] table")
-    p.add_argument("--out", metavar="FILE.csv", help="write the trajectory CSV (columns of CONVENTIONS)")
+    p.add_argument("--out", metavar="FILE.csv", help="write the trajectory CSV (columns of CONVENTIONS; with the "
+                   "platform's drives also servo_1..6 or command_1..6 in their unit)")
     p.add_argument("--plots", metavar="DIR", help="write the figures (path in the workspace, angles along s, drive profiles)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a text summary")
     p.add_argument("--jerk", action="store_true", help="also hold the jerk limit of [limits] (smoothed timing)")
@@ -92,7 +93,7 @@ def _plan(args) -> int:
     written = []
     if args.out:
         with writing("--out", args.out):
-            written.append(write_trajectory_csv(args.out, result))
+            written.append(write_trajectory_csv(args.out, result, problem.platform.drives))
     if args.plots:
         from ..plots import use_file_backend
         from ..plots.trajectory import trajectory_figures

@@ -9,6 +9,7 @@ from pathlib import Path
 from ..feasibility import check_problem
 from ..problem import load_problem
 from ._common import dump_json, writing
+from ._drives import describe_violation_value, violation_values
 
 __all__ = ["register", "ORDER", "check_summary"]
 
@@ -91,13 +92,17 @@ def _check(args) -> int:
     t0 = time.perf_counter()
     result = check_problem(problem)
     seconds = time.perf_counter() - t0
+    drive_notes = violation_values(problem, result)  # the limit violations in the drives' units
     if args.json:
         out = check_summary(result)
         out["problem"] = str(args.problem)
         out["seconds"] = seconds
+        out["drive_values"] = drive_notes
         print(dump_json(out))
     else:
         print(f"{problem.name}: {result.summary()}")
+        for note in drive_notes:
+            print(describe_violation_value(note))
         print(f"({result.samples} path evaluations, {seconds:.3f} s)")
     return 0 if result.feasible else 1
 

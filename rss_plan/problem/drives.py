@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .._validation import shown
-from ..drive_map import N_DRIVES, DriveMap
+from ..drive_map import ANGLE_UNITS, N_DRIVES, ROUNDING_RAD, DriveMap
 from ..errors import CommandRangeError, ProblemFileError
 from ..geometry import Platform
 
@@ -26,8 +26,6 @@ __all__ = ["DrivesTable", "drives_table", "drive_map_from_table", "horn_command_
 #: Documented ranges (``problems/README.md``).
 SCALE_MAX = 1.0e9  # command units per rad
 COMMAND_MAX = 1.0e15  # |offset| and |range ends| [command units]
-#: Units whose columns are ``servo_1..6`` (angles); any other unit writes ``command_1..6``.
-ANGLE_UNITS = ("rad", "deg")
 #: Scale [unit per rad] of the units that have one; ``counts`` (and any other label) needs ``scale``.
 _UNIT_SCALE = {"rad": 1.0, "deg": 180.0 / math.pi, "us": 1000.0 / math.pi}
 _KEYS = ("preset", "unit", "scale", "offset", "sign", "range", "integer")
@@ -234,8 +232,8 @@ def check_drive_range(platform: Platform, where: str) -> None:
     """
     if platform.drives is None:
         return
-    # a drive range given in degrees maps to its command range only up to rounding: allow 1e-12 rad
-    limits = np.asarray(platform.drive_limits) + [1e-12, -1e-12]
+    # a drive range given in degrees maps to its command range only up to rounding, which to_command absorbs
+    limits = np.asarray(platform.drive_limits) + [ROUNDING_RAD, -ROUNDING_RAD]
     try:
         platform.drives.check_covers(limits)
     except CommandRangeError as exc:
