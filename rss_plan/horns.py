@@ -290,10 +290,9 @@ def _branches_at_home(probe: Platform, legs: list[HornLeg], zeros: np.ndarray, r
         one, other = (math.degrees(readings[s][i]) for s in (1.0, -1.0))
         raise GeometryError(
             f"leg {leg}: at the home pose neither assembly fits its servo range [{math.degrees(lo):.6g}, "
-            f"{math.degrees(hi):.6g}] deg: the crank needs the servo at {one:.6g} deg, or at {other:.6g} deg in the "
-            "folded assembly (the crank mirrored through the line from its shaft to its rod end). The description of "
-            f"leg {leg} is most likely flipped: negate its horn_direction (where the horn points at the servo's zero) "
-            "or its servo_sign (the servo's positive direction), or check servo_zero, servo_range and the home pose")
+            f"{math.degrees(hi):.6g}] deg: the crank needs the servo at {one:.6g} deg, or at {other:.6g} deg folded "
+            "(mirrored through the line from shaft to rod end). Most likely the leg is described flipped: negate its "
+            "horn_direction or its servo_sign (or check servo_zero, servo_range and home)")
     return branches
 
 
@@ -425,10 +424,10 @@ def _check_alike(branches: np.ndarray, base: np.ndarray, top: np.ndarray, legs: 
             subject = f"legs {', '.join(map(str, few))} are" if len(few) > 1 else f"leg {few[0]} is"
             what = f"{subject} in the folded assembly relative to legs {many}"
         raise GeometryError(
-            f"at the home pose {what} (the crank mirrored through the line from its shaft to its rod end). A rig "
-            f"built to one design has every leg alike, so the description of leg {few[0]} is most likely flipped: "
-            "negate its horn_direction (where the horn points at the servo's zero) or its servo_sign (the servo's "
-            "positive direction); if the legs really are assembled differently, allow mixed assemblies")
+            f"at the home pose {what} (the crank mirrored through the line from shaft to rod end). A rig built to one "
+            f"design has every leg alike, so leg {few[0]} is most likely described flipped: negate its horn_direction "
+            "(where the horn points at the servo's zero) or its servo_sign; if the legs really differ, allow "
+            "mixed_assemblies")
 
 
 def _check_home(platform: Platform) -> None:

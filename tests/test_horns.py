@@ -63,7 +63,7 @@ def test_flipped_horn_is_refused_naming_the_leg(leg):
     horns = np.array(PAPER.crank_directions)
     horns[leg - 1] *= -1
     with pytest.raises(GeometryError, match=rf"leg {leg}: at the home pose neither assembly fits .*folded.*"
-                                            rf"negate its horn_direction .* or its servo_sign"):
+                                            rf"negate its horn_direction or its servo_sign"):
         platform_from_horns(PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, horns, **PAPER_HORNS)
     # the advice works: flipping the servo sign of that leg instead describes the paper's leg again
     signs = -np.ones(6)

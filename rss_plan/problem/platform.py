@@ -287,19 +287,18 @@ def _check_crank_side(platform: Platform, t: TableReader) -> None:
         theta, flipped = float(here.theta[i]), float(other.theta[i])
         if platform.home is not None:
             folded = math.sin(theta) < -past and math.sin(flipped) > 0
-            why = (f"tilts the crank {math.degrees(-theta):.4g} deg from straight up away from crank_direction "
-                   f"(theta = {math.degrees(theta):.6g} deg); the other assembly would tilt it toward crank_direction")
+            why = (f"tilts the crank {math.degrees(-theta):.4g} deg from straight up away from crank_direction (theta = "
+                   f"{math.degrees(theta):.4g} deg), the other assembly toward it")
         else:
             folded = abs(theta - middle[i]) > abs(flipped - middle[i])
-            why = (f"gives theta = {math.degrees(theta):.6g} deg, though this home was derived with every drive at the "
-                   f"middle of its range ({math.degrees(middle[i]):.6g} deg); the other assembly is nearer it")
+            why = (f"gives theta = {math.degrees(theta):.4g} deg, farther than the other assembly from the middle of the "
+                   f"drive range this home was derived from")
         if folded:
             raise GeometryError(
                 f"leg {i + 1}: at the home pose {np.round(home, 6).tolist()} the default branch "
-                f"{platform.branches[i]:+.0f} {why} (theta = {math.degrees(flipped):.6g} deg). crank_direction is "
-                "CONVENTIONS' u_i (theta grows toward it), not where a horn points: if it is your horn direction, "
-                "describe the leg by shaft_axis and horn_direction (the horn form, problems/README.md); if this "
-                "assembly is what you built, give branch for the leg (or in [platform])")
+                f"{platform.branches[i]:+.0f} {why} (theta = {math.degrees(flipped):.4g} deg): if crank_direction is "
+                "where your horn points, use the horn form (shaft_axis, horn_direction); if this assembly is what you "
+                "built, give branch")
 
 
 def _from_horn_legs(t: TableReader, name: str, home: np.ndarray | None, drives: DrivesTable | None) -> Platform:
