@@ -302,3 +302,38 @@ def test_horn_form_file_errors(doc, message):
         doc["platform"]["legs"] = horns
     with pytest.raises(ProblemFileError, match=message):
         problem_from_dict(doc, "p.toml")
+
+
+def test_the_worked_example_of_problems_readme():
+    """The numbers problems/README.md gives for leg 1 (and 2) of hobby_horns.toml."""
+    from pathlib import Path
+
+    from rss_plan.problem import load_problem
+
+    p = load_problem(Path(__file__).resolve().parent.parent / "problems" / "hobby_horns.toml").platform
+    np.testing.assert_allclose(p.crank_directions[0], [0, -1, 0], atol=1e-15)
+    np.testing.assert_allclose(np.degrees(p.drive_limits[0]), [0, 180], atol=1e-12)
+    d = p.drives
+    assert d.unit == "us" and d.sign[:2].tolist() == [1.0, -1.0]
+    np.testing.assert_allclose(d.scale[0], 1000 / math.pi)
+    np.testing.assert_allclose(d.offset[:2], [1000.0, 2000.0], atol=1e-9)
+    np.testing.assert_allclose([d.lower[0], d.upper[0]], [1000.0, 2000.0])
+    assert (np.abs(p.home_pose - [0, -0.00025, 146.2895, 1.3e-7, 0, 0]) <= [1e-9, 1e-5, 1e-4, 1e-8, 1e-9, 1e-9]).all()
+    np.testing.assert_array_equal(p.branches, -1.0)
+    theta = ik(p, [0, 0, 150]).theta
+    assert round(math.degrees(theta[0]), 2) == 81.39
+    np.testing.assert_allclose(d.to_command(theta)[:2], [1452.17, 1547.83], atol=0.005)
+
+
+def test_draw_horn_leg_example(tmp_path):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    out = tmp_path / "leg.png"
+    done = subprocess.run([sys.executable, str(root / "examples" / "draw_horn_leg.py"), str(root / "problems" / "hobby_horns.toml"),
+                           "2", str(out)], capture_output=True, text=True, timeout=300, env=dict(os.environ, MPLBACKEND="Agg"))
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f"wrote {out}" in done.stdout
