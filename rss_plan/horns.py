@@ -29,6 +29,7 @@ from ._validation import broadcast, readonly, vector
 from .drive_map import DriveMap
 from .errors import GeometryError
 from .geometry import N_LEGS, Platform
+from .kinematics import FKStatus, crank_tips, fk, ik
 
 __all__ = ["platform_from_horns", "HornLeg", "horn_legs", "COMMAND_UNITS", "PERPENDICULAR_TOLERANCE_DEG"]
 
@@ -224,17 +225,9 @@ def _build(base, top, legs: list[HornLeg], l1, l2, branches, name: str, drives=N
                     home, **extra)
 
 
-def _crank_tips(platform: Platform, theta: np.ndarray) -> np.ndarray:
-    from .kinematics import crank_tips
-
-    return crank_tips(platform, theta)
-
-
 def _solve_home(probe: Platform, theta_zero: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The pose where every drive is at ``theta_zero`` (forward kinematics from above the drives' centroid), and its branches."""
-    from .kinematics import FKStatus, fk, ik
-
-    tips = _crank_tips(probe, theta_zero)
+    tips = crank_tips(probe, theta_zero)
     centre = probe.base_joints[:, :2].mean(axis=0)
     horizontal = np.linalg.norm(tips[:, :2] - probe.platform_joints[:, :2] - centre, axis=1)
     rise = np.sqrt(np.maximum(probe.rod_lengths**2 - horizontal**2, 0.0))
@@ -269,8 +262,6 @@ def _readings(legs: list[HornLeg], zeros: np.ndarray, theta: np.ndarray) -> np.n
 def _branches_at_home(probe: Platform, legs: list[HornLeg], zeros: np.ndarray, ranges: np.ndarray,
                       home: np.ndarray) -> np.ndarray:
     """Per leg the assembly whose reading at a given home is in range (both: the one nearer the range's middle)."""
-    from .kinematics import ik
-
     pose = (home[:3], home[3:])
     found = {sigma: ik(dataclasses.replace(probe, branches=sigma), *pose) for sigma in (1.0, -1.0)}
     readings = {sigma: _readings(legs, zeros, r.theta) for sigma, r in found.items()}
@@ -432,8 +423,6 @@ def _check_alike(branches: np.ndarray, base: np.ndarray, top: np.ndarray, legs: 
 
 def _check_home(platform: Platform) -> None:
     """Every leg closes and is within its drive range at the home pose, and its reading maps back."""
-    from .kinematics import ik
-
     home = platform.home_pose
     result = ik(platform, home[:3], home[3:])
     bad = ~result.within_limits

@@ -19,6 +19,7 @@ from .._validation import shown
 from ..drive_map import ANGLE_UNITS, N_DRIVES, ROUNDING_RAD, DriveMap
 from ..errors import CommandRangeError, ProblemFileError
 from ..geometry import Platform
+from ..horns import COMMAND_UNITS
 
 __all__ = ["DrivesTable", "drives_table", "drive_map_from_table", "horn_command_keys", "check_drive_range",
            "ANGLE_UNITS", "SCALE_MAX", "COMMAND_MAX"]
@@ -171,8 +172,6 @@ def horn_command_keys(drives: DrivesTable | None) -> dict:
     >>> horn_command_keys(DrivesTable({"unit": "us", "offset": 1520}, "p.toml: [drives]"))
     {'unit': 'us', 'command_scale': None, 'command_offset': 1520.0}
     """
-    from ..horns import COMMAND_UNITS
-
     if drives is None:
         return {}
     table, where = drives

@@ -21,6 +21,8 @@ import numpy as np
 from .._validation import readonly, shown
 from ..errors import GeometryError
 from ..geometry import N_LEGS, PAPER_PARAMETERS, Platform
+from ..horns import platform_from_horns
+from ..kinematics import ik
 from .drives import DrivesTable, drive_map_from_table, horn_command_keys
 from .tables import TableReader
 
@@ -267,8 +269,6 @@ def _check_crank_side(platform: Platform, t: TableReader) -> None:
     the derived home (drives at mid-range): the other assembly is nearer the
     mid-range angles that home was derived from.
     """
-    from ..kinematics import ik
-
     given = [t.has("branch") or "branch" in leg for leg in t.raw("legs")]
     if platform.home is None and not any(given):
         _log.warning(
@@ -303,8 +303,6 @@ def _check_crank_side(platform: Platform, t: TableReader) -> None:
 
 def _from_horn_legs(t: TableReader, name: str, home: np.ndarray | None, drives: DrivesTable | None) -> Platform:
     """The horn form: :func:`rss_plan.horns.platform_from_horns` from six leg tables."""
-    from ..horns import platform_from_horns
-
     legs = t.raw("legs")
     for key in sorted(t.data):
         if key not in ("legs", "l1", "l2", "name", "home", "home_deg", "mixed_assemblies", *_SHARED_HORN_KEYS):
