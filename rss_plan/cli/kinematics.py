@@ -25,7 +25,8 @@ def _platform(args: argparse.Namespace) -> Platform:
 
 def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--deg", action="store_true", help="angles in degrees (default radians)")
-    p.add_argument("--platform", metavar="FILE", help="problem file whose [platform] and [limits] theta are used (default: paper Table I)")
+    p.add_argument("--platform", metavar="FILE", help="problem file whose [platform], drives and [limits] theta are used "
+                   "(default: paper Table I)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
 
 
