@@ -164,7 +164,7 @@ def horn_legs(base_joints: ArrayLike, platform_joints: ArrayLike, shaft_axes: Ar
         lean = float(u @ (top[i] - base[i]))
         if lean < -1e-9:
             u = -u
-        drive_sign = float(np.cross(w, u) @ a) * signs[i]
+        drive_sign = math.copysign(1.0, float(np.cross(w, u) @ a)) * signs[i]  # exactly +-1 (the product is +-1 up to rounding)
         lo, hi = ranges[i]
         middle = 0.5 * (lo + hi)
         theta_h = math.atan2(float(h @ u), float(h @ w))
