@@ -55,6 +55,13 @@ _LAZY = {
     "Streamer": ".planning.streaming",
     "load_problem": ".problem",
     "Problem": ".problem",
+    "paired_layout": ".layouts",
+    "stewartjs_hexagonal": ".layouts",
+    "stewartjs_circular": ".layouts",
+    "nichub_config_1": ".layouts",
+    "stewart_py": ".layouts",
+    "stewart_py_readme": ".layouts",
+    "PRESETS": ".layouts",
 }
 
 __all__ = [

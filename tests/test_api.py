@@ -36,3 +36,10 @@ def test_pipeline_through_the_flat_api():
     result = rss_plan.plan_trajectory(platform, path, rss_plan.MotionLimits(2.0, 20.0), rate_hz=200)
     assert result.status is rss_plan.TrajectoryStatus.TIME_OPTIMAL
     assert abs(result.omega).max() <= 2.0 * (1 + 1e-6)
+
+
+def test_published_presets_through_the_flat_api():
+    platform = rss_plan.PRESETS["stewartjs-hexagonal"]()
+    result = rss_plan.ik(platform, platform.home[:3])
+    assert result.feasible
+    assert platform.drives.to_command(result.theta) == pytest.approx([0.28275406324] * 6, abs=1e-10)  # 16.2 deg, as Stewart.js

@@ -11,12 +11,16 @@ command them; rss_plan's angle is ``platform.drives.to_command(ik(...).theta)``.
 """
 
 import math
+import re
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import rss_plan
-from rss_plan import GeometryError, fk, ik
+from rss_plan import GeometryError, ProblemFileError, fk, ik, load_problem
 from rss_plan.horns import platform_from_horns
 from rss_plan.layouts import (
     PRESETS,
@@ -27,6 +31,7 @@ from rss_plan.layouts import (
     stewartjs_circular,
     stewartjs_hexagonal,
 )
+from rss_plan.problem.platform import platform_from_table
 
 N_POSES = 2000
 TOL = 1e-9
@@ -433,3 +438,68 @@ def test_one_negated_horn_is_an_error_naming_that_leg(name):
         platform_from_horns(p.base_joints, p.platform_joints, axes, wrong, crank_lengths=p.crank_lengths,
                             rod_lengths=p.rod_lengths, servo_zero_offsets=zero, servo_ranges=np.stack([lo, hi], 1),
                             unit="rad", home=p.home)
+
+
+# --------------------------------------------------------------------------- problem files
+PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
+
+
+def test_a_problem_file_names_a_published_preset():
+    p = platform_from_table({"preset": "stewartjs-hexagonal"})
+    assert p.name == "stewartjs-hexagonal" and p.home[2] == pytest.approx(133.4291276284121, abs=1e-12)
+    q = platform_from_table({"preset": "nichub-config-1", "name": "mine", "home": [1.0, 0.0, 135.0, 0.0, 0.0, 0.1]})
+    assert q.name == "mine" and q.home.tolist() == [1.0, 0.0, 135.0, 0.0, 0.0, 0.1]
+    np.testing.assert_array_equal(q.base_joints, nichub_config_1().base_joints)
+
+
+@pytest.mark.parametrize(
+    ("table", "match"),
+    [
+        ({"preset": "stewartjs-hexagonal", "l1": 40.0}, r"\[platform\] l1: does not apply to preset = 'stewartjs-hexagonal'"),
+        ({"preset": "nichub-config-1", "branch": 1}, r"\[platform\] branch: does not apply"),
+        ({"preset": "stewart-py-readme", "legs": []}, r"\[platform\] legs: does not apply"),
+        ({"preset": "stewartjs-hexagonal", "home": [0, 0, 300, 0, 0, 0]}, r"home: is not a pose of .*leg 1 is rod too short"),
+        ({"preset": "stewartjs-hexagonal", "home": [0, 0, 130]}, r"home: must be a list of 6 numbers"),
+        ({"preset": "stewartjs-hexagonal", "home": [0, 0, 130, 0, 0, 7]}, r"home: roll, pitch and yaw are in rad"),
+        ({"preset": "stewartjs"}, r"unknown platform preset 'stewartjs'; known: \[.*'stewartjs-hexagonal'"),
+    ],
+)
+def test_a_preset_table_with_keys_it_does_not_take_is_an_error(table, match):
+    with pytest.raises(ProblemFileError, match=match):
+        platform_from_table(table, "p.toml")
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "rss_plan", *args], capture_output=True, text=True, timeout=300)
+
+
+@pytest.mark.parametrize("name", ["stewartjs_workspace", "nichub_workspace"])
+def test_shipped_workspace_problems_run(name, tmp_path):
+    done = run_cli("workspace", str(PROBLEMS / f"{name}.toml"), "--out", str(tmp_path / "zone.npz"))
+    assert done.returncode == 0, done.stderr[-2000:]
+    share = float(re.search(r"feasible: [\d,]+ points \(([\d.]+) %\)", done.stdout).group(1))
+    assert 20 < share < 80  # the grid frames the zone: neither empty nor all of it
+    problem = load_problem(PROBLEMS / f"{name}.toml")
+    assert ik(problem.platform, problem.platform.home[:3]).feasible  # the home lies in the zone
+
+
+@pytest.mark.parametrize("name", ["stewartjs_circle", "nichub_circle"])
+def test_shipped_circles_plan_clear_of_singularities(name, tmp_path):
+    problem = load_problem(PROBLEMS / f"{name}.toml")
+    poses = problem.require_path().poses(np.linspace(problem.path.s_start, problem.path.s_end, 3601))
+    assert rss_plan.jacobian(problem.platform, *poses).platform_margin.min() > 0.02
+    out = tmp_path / "circle.csv"
+    done = run_cli("plan", str(PROBLEMS / f"{name}.toml"), "--out", str(out))
+    assert done.returncode == 0, done.stderr[-2000:]
+    table = np.genfromtxt(out, delimiter=",", names=True)
+    theta = np.stack([table[f"theta_{i}"] for i in range(1, 7)], axis=1)
+    assert problem.platform.drives.to_command(theta).shape == theta.shape  # every sample within the servo range
+
+
+def test_the_singular_circle_crosses_a_platform_singularity():
+    # problems/stewartjs_singular_circle.toml is every pose reachable, but its platform margin falls to ~1e-6:
+    # the case a singularity guard must refuse (the one of issue 10)
+    problem = load_problem(PROBLEMS / "stewartjs_singular_circle.toml")
+    poses = problem.require_path().poses(np.linspace(problem.path.s_start, problem.path.s_end, 3601))
+    assert ik(problem.platform, *poses).feasible.all()
+    assert rss_plan.jacobian(problem.platform, *poses).platform_margin.min() < 1e-4

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import replace
 
 import numpy as np
 
@@ -37,7 +38,10 @@ def platform_from_table(table: Mapping | None, source: str = "<problem>") -> Pla
     ``theta_limits`` (rad) or ``theta_limits_deg``; ``l1``/``l2`` at the
     top level apply to every leg. ``branch`` (one or six) and ``name``
     are allowed in both forms. Without ``legs`` and with no preset, every
-    Table I key must be given. No table (None) is the paper's platform.
+    Table I key must be given. No table (None) is the paper's platform. A
+    published rig's preset (:data:`rss_plan.layouts.PRESETS`, e.g.
+    ``"stewartjs-hexagonal"``) takes only ``name`` and ``home``
+    (``[x, y, z, roll, pitch, yaw]``, mm and rad).
 
     Parameters
     ----------
@@ -73,6 +77,8 @@ def platform_from_table(table: Mapping | None, source: str = "<problem>") -> Pla
     name = t.raw("name")
     if name is not None and not isinstance(name, str):
         raise t.error("name", f"must be a string, got {shown(name)}")
+    if isinstance(t.raw("preset"), str) and t.raw("preset") in _published_presets():
+        return _from_published_preset(t, name)
     branches = _branches(t, "branch", 1.0)
     try:
         if t.has("legs"):
@@ -80,6 +86,39 @@ def platform_from_table(table: Mapping | None, source: str = "<problem>") -> Pla
         return _from_parameters(t, branches, name)
     except GeometryError as exc:
         raise t.section_error(str(exc)) from None
+
+
+def _published_presets() -> Mapping:
+    from ..layouts import PRESETS
+
+    return PRESETS
+
+
+def _from_published_preset(t: TableReader, name: str | None) -> Platform:
+    """A published rig (:data:`rss_plan.layouts.PRESETS`); only ``name`` and ``home`` may be given with it."""
+    preset = t.raw("preset")
+    for key in sorted(t.data):
+        if key not in ("preset", "name", "home"):
+            raise t.error(key, f"does not apply to preset = {preset!r}: it is a published rig's own layout, not the "
+                               "paper's Table I form; only name and home may be given with it")
+    platform = _published_presets()[preset]()
+    changes: dict = {"name": name} if name is not None else {}
+    if t.has("home"):
+        home = t.numbers("home", 6, lo=-LENGTH_MM, hi=LENGTH_MM, unit=" mm or rad")
+        if np.abs(home[3:]).max() > math.radians(PHI_DEG):
+            raise t.error("home", f"roll, pitch and yaw are in rad, within +-2 pi; got {home[3:].tolist()}")
+        changes["home"] = home
+    t.finish()
+    if not changes:
+        return platform
+    platform = replace(platform, **changes)
+    from ..kinematics import ik
+
+    at_home = ik(platform, platform.home[:3], platform.home[3:])
+    if not at_home.feasible:
+        leg = int(np.argmin(at_home.within_limits))
+        raise t.error("home", f"is not a pose of {preset!r}: leg {leg + 1} is {at_home.reasons()[leg]} there")
+    return platform
 
 
 def _branches(t: TableReader, key: str, default: float | np.ndarray, lengths: tuple[int, ...] = (1, N_LEGS)) -> np.ndarray:
@@ -109,7 +148,7 @@ def _length(t: TableReader, key: str, default: float | None = None) -> float:
 def _from_parameters(t: TableReader, branches: np.ndarray, name: str | None) -> Platform:
     preset = t.raw("preset")
     if preset is not None and (not isinstance(preset, str) or preset not in _PRESETS):
-        raise t.error("preset", f"unknown platform preset {shown(preset)}; known: {sorted(_PRESETS)}")
+        raise t.error("preset", f"unknown platform preset {shown(preset)}; known: {sorted([*_PRESETS, *_published_presets()])}")
     params = dict(_PRESETS[preset]) if preset is not None else {}
     for key in _ANGLE_KEYS:
         if t.has(key) and t.has(key + "_deg"):
