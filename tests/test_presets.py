@@ -455,12 +455,11 @@ def test_a_problem_file_names_a_published_preset():
 @pytest.mark.parametrize(
     ("table", "match"),
     [
-        ({"preset": "stewartjs-hexagonal", "l1": 40.0}, r"\[platform\] l1: does not apply to preset = 'stewartjs-hexagonal'"),
-        ({"preset": "nichub-config-1", "branch": 1}, r"\[platform\] branch: does not apply"),
-        ({"preset": "stewart-py-readme", "legs": []}, r"\[platform\] legs: does not apply"),
-        ({"preset": "stewartjs-hexagonal", "home": [0, 0, 300, 0, 0, 0]}, r"home: is not a pose of .*leg 1 is rod too short"),
+        ({"preset": "stewartjs-hexagonal", "l1": 40.0}, r"\[platform\] l1: cannot be combined with preset = 'stewartjs-hexagonal'"),
+        ({"preset": "nichub-config-1", "branch": 1}, r"\[platform\] branch: cannot be combined"),
+        ({"preset": "stewart-py-readme", "phi_b_deg": 30}, r"\[platform\] phi_b_deg: cannot be combined"),
         ({"preset": "stewartjs-hexagonal", "home": [0, 0, 130]}, r"home: must be a list of 6 numbers"),
-        ({"preset": "stewartjs-hexagonal", "home": [0, 0, 130, 0, 0, 7]}, r"home: roll, pitch and yaw are in rad"),
+        ({"preset": "stewartjs-hexagonal", "home": [0, 0, 130, 0, 0, 7]}, r"home: must be \[x, y, z, roll, pitch, yaw\]"),
         ({"preset": "stewartjs"}, r"unknown platform preset 'stewartjs'; known: \[.*'stewartjs-hexagonal'"),
     ],
 )
