@@ -236,6 +236,15 @@ def _eisele_home(args: tuple, layout: dict) -> np.ndarray:
     return np.array([0.0, 0.0, math.sqrt(square), 0.0, 0.0, 0.0])
 
 
+def _stewartjs_layout(horn_direction: int, horn_length: float, rod_length: float, servo_range: ArrayLike, name: str,
+                      **placement) -> dict:
+    """The :func:`paired_layout` keywords both Stewart.js layouts share (``hornDirection`` checked)."""
+    if horn_direction not in (0, 1):
+        raise GeometryError(f"horn_direction must be 0 (away from the partner) or 1 (toward it), got {horn_direction!r}")
+    return {"horns": _HORN_SIDES[horn_direction], "crank_length": horn_length, "rod_length": rod_length,
+            "servo_range": servo_range, "name": name, **placement}
+
+
 def stewartjs_hexagonal(
     *,
     base_radius: float = 80.0,
@@ -300,20 +309,12 @@ def stewartjs_hexagonal(
     >>> round(float(p.home[2]), 4), p.name
     (133.4291, 'stewartjs-hexagonal')
     """
-    if horn_direction not in (0, 1):
-        raise GeometryError(f"horn_direction must be 0 (away from the partner) or 1 (toward it), got {horn_direction!r}")
     r_b, s_b = _positive(base_radius, "base_radius"), _positive(shaft_distance, "shaft_distance")
     r_p, s_p = _positive(platform_radius, "platform_radius"), _positive(anchor_distance, "anchor_distance")
     anchor = math.atan2(s_p, r_p)
-    layout = {
-        "rotation": math.pi / 3,
-        "leg_order": (1, 0, 3, 2, 5, 4),  # Stewart.js numbers the counter-clockwise leg of a pair first
-        "horns": _HORN_SIDES[horn_direction],
-        "crank_length": horn_length,
-        "rod_length": rod_length,
-        "servo_range": servo_range,
-        "name": name,
-    }
+    # Stewart.js numbers the counter-clockwise leg of a pair first
+    layout = _stewartjs_layout(horn_direction, horn_length, rod_length, servo_range, name, rotation=math.pi / 3,
+                               leg_order=(1, 0, 3, 2, 5, 4))
     args = (math.hypot(r_b, s_b), math.atan2(s_b, r_b), math.hypot(r_p, s_p), math.pi / 3 - anchor if platform_turn else anchor)
     return paired_layout(*args, **layout, home=_eisele_home(args, layout))
 
@@ -364,18 +365,10 @@ def stewartjs_circular(
     >>> round(float(stewartjs_circular().home[2]), 3)
     126.845
     """
-    if horn_direction not in (0, 1):
-        raise GeometryError(f"horn_direction must be 0 (away from the partner) or 1 (toward it), got {horn_direction!r}")
     r_b = _positive(base_radius, "base_radius")
-    layout = {
-        "shafts": "joint",
-        "leg_order": (1, 2, 3, 4, 5, 0),  # Stewart.js starts at the counter-clockwise leg of the pair at 0 deg
-        "horns": _HORN_SIDES[horn_direction],
-        "crank_length": horn_length,
-        "rod_length": rod_length,
-        "servo_range": servo_range,
-        "name": name,
-    }
+    # Stewart.js starts at the counter-clockwise leg of the pair at 0 deg
+    layout = _stewartjs_layout(horn_direction, horn_length, rod_length, servo_range, name, shafts="joint",
+                               leg_order=(1, 2, 3, 4, 5, 0))
     args = (r_b, _positive(shaft_distance, "shaft_distance") / r_b / 2, _positive(platform_radius, "platform_radius"),
             math.pi / 3 - _positive(anchor_distance, "anchor_distance") / r_b / 2)
     return paired_layout(*args, **layout, home=_eisele_home(args, layout))
