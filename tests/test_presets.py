@@ -361,6 +361,28 @@ def test_stewart_py_ik_equals_stewart_py(args):
     assert_agree(feasible, command, peer_ok, angles)
 
 
+def _arcs_supported() -> bool:
+    try:
+        rss_plan.Platform.paper().with_drive_limits((-4.0, 1.0))  # a range across -180 deg
+    except GeometryError:
+        return False
+    return True
+
+
+@pytest.mark.skipif(not _arcs_supported(), reason="drive ranges across +-180 deg arrive with the core branch")
+def test_stewart_py_with_the_whole_turn_equals_stewart_py_with_no_range():
+    # Stewart_Py itself checks no servo range: with the whole turn allowed, reachable is the arcsin argument alone
+    rng = np.random.default_rng(15)
+    platform = stewart_py(66, 50, 30, 130, 0.2269, 0.82, 5 * np.pi / 6, servo_range=(-np.pi, np.pi))
+    base, plat, beta = stewart_py_geometry(66, 50, 0.2269, 0.82, 5 * np.pi / 6)
+    trans = rng.uniform([-60, -60, -50], [60, 60, 50], size=(N_POSES, 3))
+    rotation = rng.uniform(-1, 1, size=(N_POSES, 3)) * np.radians([30, 30, 60])
+    angles, peer_ok = stewart_py_angles(base, plat, beta, stewart_py_home(base, plat, 30, 130), 30, 130, trans, rotation,
+                                        servo_range=(-np.pi, np.pi))
+    feasible, command = ours(platform, trans, rotation)
+    assert_agree(feasible, command, peer_ok, angles)
+
+
 def negated_horns(p, servo_zero, servo_range, *, lift=True):
     """The description of ``p`` (shafts ``h x e_z``, sign +1) with every horn at servo zero negated.
 
