@@ -76,7 +76,7 @@ def _choice(value: str, name: str, allowed: tuple[str, ...]) -> str:
     return value
 
 
-class PairedGeometry(NamedTuple):
+class _PairedGeometry(NamedTuple):
     """The joints and drive directions of a paired layout, shape (6, 3) each, legs in final order."""
 
     base_joints: np.ndarray
@@ -87,7 +87,7 @@ class PairedGeometry(NamedTuple):
 
 
 def _paired_geometry(base_radius, base_half_angle, platform_radius, platform_half_angle, rotation, leg_order, horns,
-                     shafts, base_height, platform_height) -> PairedGeometry:
+                     shafts, base_height, platform_height) -> _PairedGeometry:
     radii = (_positive(base_radius, "base_radius"), _positive(platform_radius, "platform_radius"))
     gamma_b = finite_number(base_half_angle, "base_half_angle", error=GeometryError)
     gamma_p = finite_number(platform_half_angle, "platform_half_angle", error=GeometryError)
@@ -110,7 +110,7 @@ def _paired_geometry(base_radius, base_half_angle, platform_radius, platform_hal
     base = np.stack([radii[0] * np.cos(base_angle), radii[0] * np.sin(base_angle), zeros + h_b], axis=1)
     top = np.stack([radii[1] * np.cos(top_angle), radii[1] * np.sin(top_angle), zeros - h_p], axis=1)
     # about the radial shaft r a right-handed turn lifts the horn h t (r x t = e_z) when h = +1
-    return PairedGeometry(base[order], top[order], radial[order], horn_side[order, None] * tangent[order], horn_side[order])
+    return _PairedGeometry(base[order], top[order], radial[order], horn_side[order, None] * tangent[order], horn_side[order])
 
 
 def paired_layout(
@@ -206,7 +206,10 @@ def paired_layout(
     """
     geometry = _paired_geometry(base_radius, base_half_angle, platform_radius, platform_half_angle, rotation, leg_order,
                                 horns, shafts, base_height, platform_height)
-    up = np.broadcast_to(np.asarray(servo_up), (N_LEGS,))
+    try:
+        up = np.broadcast_to(np.asarray(servo_up), (N_LEGS,))
+    except ValueError:
+        up = np.zeros(N_LEGS)
     if not np.isin(up, (1, -1)).all():
         raise GeometryError(f"servo_up must be +1 or -1 per leg, got {np.asarray(servo_up).tolist()}")
     return platform_from_horns(

@@ -435,6 +435,33 @@ def test_a_flipped_description_that_fits_no_assembly_is_an_error_naming_the_leg(
     np.testing.assert_allclose(np.degrees(folded.drives.to_command(ik(folded, folded.home[:3]).theta)), -27.5863903, atol=1e-6)
 
 
+@pytest.mark.parametrize("horns", ["outward", "inward"])
+def test_paired_layout_home_is_solved_with_every_horn_level(horns):
+    p = paired_layout(70.0, 0.25, 50.0, 0.8, crank_length=20.0, rod_length=120.0, rotation=0.3, horns=horns,
+                      base_height=5.0, platform_height=3.0, servo_zero=0.2, servo_range=(-1.0, 1.5))
+    at_home = ik(p, p.home[:3], p.home[3:])
+    assert at_home.feasible
+    np.testing.assert_allclose(p.drives.to_command(at_home.theta), 0.2, atol=1e-9)
+    tips = rss_plan.crank_tips(p, at_home.theta)
+    np.testing.assert_allclose(tips[:, 2], 5.0, atol=1e-9)  # level horns, at the shafts' height
+    centre = 0.3 + (np.arange(6) // 2) * 2 * np.pi / 3
+    tangent = np.stack([-np.sin(centre), np.cos(centre)], axis=1)
+    side = np.where(np.arange(6) % 2 == 0, -1.0, 1.0) * (1 if horns == "outward" else -1)
+    np.testing.assert_allclose((tips - p.base_joints)[:, :2] / 20.0, side[:, None] * tangent, atol=1e-9)
+
+
+def test_paired_layout_leg_order_renumbers_the_legs():
+    kw = {"crank_length": 20.0, "rod_length": 120.0, "home": [0, 0, 110, 0, 0, 0]}
+    order = (3, 2, 5, 4, 1, 0)
+    a = paired_layout(70.0, 0.25, 50.0, 0.8, **kw)
+    b = paired_layout(70.0, 0.25, 50.0, 0.8, leg_order=order, **kw)
+    np.testing.assert_allclose(b.base_joints, a.base_joints[list(order)])
+    np.testing.assert_allclose(b.platform_joints, a.platform_joints[list(order)])
+    pose = ([3.0, -2.0, 112.0], [0.02, -0.03, 0.1])
+    np.testing.assert_allclose(b.drives.to_command(ik(b, *pose).theta), a.drives.to_command(ik(a, *pose).theta)[list(order)],
+                               atol=1e-12)
+
+
 def test_paired_layout_refuses_bad_words_and_orders():
     kw = {"crank_length": 20.0, "rod_length": 120.0}
     with pytest.raises(GeometryError, match="horns must be one of"):
