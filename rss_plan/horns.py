@@ -29,6 +29,7 @@ from ._validation import broadcast, readonly, vector
 from .drive_map import DriveMap
 from .errors import GeometryError
 from .geometry import N_LEGS, Platform
+from .kinematics import FKStatus, crank_tips, fk, ik
 
 __all__ = ["platform_from_horns", "HornLeg", "horn_legs", "COMMAND_UNITS", "PERPENDICULAR_TOLERANCE_DEG"]
 
@@ -164,7 +165,7 @@ def horn_legs(base_joints: ArrayLike, platform_joints: ArrayLike, shaft_axes: Ar
         lean = float(u @ (top[i] - base[i]))
         if lean < -1e-9:
             u = -u
-        drive_sign = math.copysign(1.0, float(np.cross(w, u) @ a)) * signs[i]  # exactly +-1 (the product is +-1 up to rounding)
+        drive_sign = math.copysign(1.0, float(np.cross(w, u) @ a)) * signs[i]
         lo, hi = ranges[i]
         middle = 0.5 * (lo + hi)
         theta_h = math.atan2(float(h @ u), float(h @ w))
@@ -224,17 +225,9 @@ def _build(base, top, legs: list[HornLeg], l1, l2, branches, name: str, drives=N
                     home, **extra)
 
 
-def _crank_tips(platform: Platform, theta: np.ndarray) -> np.ndarray:
-    from .kinematics import crank_tips
-
-    return crank_tips(platform, theta)
-
-
 def _solve_home(probe: Platform, theta_zero: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The pose where every drive is at ``theta_zero`` (forward kinematics from above the drives' centroid), and its branches."""
-    from .kinematics import FKStatus, fk, ik
-
-    tips = _crank_tips(probe, theta_zero)
+    tips = crank_tips(probe, theta_zero)
     centre = probe.base_joints[:, :2].mean(axis=0)
     horizontal = np.linalg.norm(tips[:, :2] - probe.platform_joints[:, :2] - centre, axis=1)
     rise = np.sqrt(np.maximum(probe.rod_lengths**2 - horizontal**2, 0.0))
@@ -269,8 +262,6 @@ def _readings(legs: list[HornLeg], zeros: np.ndarray, theta: np.ndarray) -> np.n
 def _branches_at_home(probe: Platform, legs: list[HornLeg], zeros: np.ndarray, ranges: np.ndarray,
                       home: np.ndarray) -> np.ndarray:
     """Per leg the assembly whose reading at a given home is in range (both: the one nearer the range's middle)."""
-    from .kinematics import ik
-
     pose = (home[:3], home[3:])
     found = {sigma: ik(dataclasses.replace(probe, branches=sigma), *pose) for sigma in (1.0, -1.0)}
     readings = {sigma: _readings(legs, zeros, r.theta) for sigma, r in found.items()}
@@ -290,10 +281,9 @@ def _branches_at_home(probe: Platform, legs: list[HornLeg], zeros: np.ndarray, r
         one, other = (math.degrees(readings[s][i]) for s in (1.0, -1.0))
         raise GeometryError(
             f"leg {leg}: at the home pose neither assembly fits its servo range [{math.degrees(lo):.6g}, "
-            f"{math.degrees(hi):.6g}] deg: the crank needs the servo at {one:.6g} deg, or at {other:.6g} deg in the "
-            "folded assembly (the crank mirrored through the line from its shaft to its rod end). The description of "
-            f"leg {leg} is most likely flipped: negate its horn_direction (where the horn points at the servo's zero) "
-            "or its servo_sign (the servo's positive direction), or check servo_zero, servo_range and the home pose")
+            f"{math.degrees(hi):.6g}] deg: the crank needs the servo at {one:.6g} deg, or at {other:.6g} deg folded "
+            "(mirrored through the line from shaft to rod end). Most likely the leg is described flipped: negate its "
+            "horn_direction or its servo_sign (or check servo_zero, servo_range and home)")
     return branches
 
 
@@ -425,16 +415,14 @@ def _check_alike(branches: np.ndarray, base: np.ndarray, top: np.ndarray, legs: 
             subject = f"legs {', '.join(map(str, few))} are" if len(few) > 1 else f"leg {few[0]} is"
             what = f"{subject} in the folded assembly relative to legs {many}"
         raise GeometryError(
-            f"at the home pose {what} (the crank mirrored through the line from its shaft to its rod end). A rig "
-            f"built to one design has every leg alike, so the description of leg {few[0]} is most likely flipped: "
-            "negate its horn_direction (where the horn points at the servo's zero) or its servo_sign (the servo's "
-            "positive direction); if the legs really are assembled differently, allow mixed assemblies")
+            f"at the home pose {what} (the crank mirrored through the line from shaft to rod end). A rig built to one "
+            f"design has every leg alike, so leg {few[0]} is most likely described flipped: negate its horn_direction "
+            "(where the horn points at the servo's zero) or its servo_sign; if the legs really differ, allow "
+            "mixed_assemblies")
 
 
 def _check_home(platform: Platform) -> None:
     """Every leg closes and is within its drive range at the home pose, and its reading maps back."""
-    from .kinematics import ik
-
     home = platform.home_pose
     result = ik(platform, home[:3], home[3:])
     bad = ~result.within_limits
