@@ -23,6 +23,7 @@ from ..errors import GeometryError
 from ..geometry import N_LEGS, PAPER_PARAMETERS, Platform
 from ..horns import platform_from_horns
 from ..kinematics import ik
+from ..layouts import PRESETS as PUBLISHED_PRESETS
 from .drives import DrivesTable, drive_map_from_table, horn_command_keys
 from .tables import TableReader
 
@@ -34,7 +35,7 @@ _ANGLE_KEYS = ("phi_b", "phi_mp")
 _LENGTH_KEYS = ("l1", "l2")
 _POSITIVE_KEYS = ("R", "r")
 #: Platform presets: Table I parameters (any Table I key overrides them) or a builder of a whole Platform.
-_PRESETS: dict[str, Mapping[str, float] | Callable[[], Platform]] = {"paper": PAPER_PARAMETERS}
+_PRESETS: dict[str, Mapping[str, float] | Callable[[], Platform]] = {"paper": PAPER_PARAMETERS, **PUBLISHED_PRESETS}
 #: Documented ranges (``problems/README.md``): lengths and coordinates [mm], angles.
 LENGTH_MM = 1.0e5
 PHI_DEG = 360.0
