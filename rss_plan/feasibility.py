@@ -3,9 +3,11 @@
 A pose is feasible when every leg closes (C1, ``|k| <= rho``) and every drive
 angle lies within its range (C2), see ``CONVENTIONS.md``. Along a task path
 ``p(s)`` this module checks both, optionally with a drive margin (kept from
-each limit) and a singularity margin (smallest crank-rod angle,
-:attr:`rss_plan.JacobianResult.crank_rod_margin`), on the whole continuous
-path and not only at its waypoints:
+each limit), a singularity margin (smallest crank-rod angle,
+:attr:`rss_plan.JacobianResult.crank_rod_margin`) and a platform margin
+(smallest Hadamard ratio of the rod wrench matrix,
+:func:`rss_plan.singularity.platform_margin`, the streamer's guard), on the
+whole continuous path and not only at its waypoints:
 
 1. the path is sampled with a step of at most ``resolution`` in s (and at
    every waypoint), so every violated stretch longer than ``resolution`` is
@@ -14,8 +16,9 @@ path and not only at its waypoints:
    located by bisection to ``tolerance`` (default ``resolution / 1000``).
 
 Every violated stretch is reported with its s range, the waypoints around
-it, the leg, the condition and its worst amount; so are the smallest margin
-of each condition and where it occurs.
+it, the leg, the condition, its worst amount and the pose there; so are the
+smallest margin of each condition and where it occurs.
+:func:`check_problem` applies the problem's ``[limits]`` singularity guard.
 
 A task path is any object with ``s_start``, ``s_end``, ``waypoint_s``
 (ndarray or None) and ``evaluate(s)`` returning a sample with ``position``
@@ -39,6 +42,7 @@ from ._validation import finite_number
 from .errors import ProblemFileError
 from .geometry import Platform
 from .kinematics import LegStatus, crank_rod_margin, ik
+from .singularity import platform_margin as _platform_margin
 
 __all__ = ["Condition", "CheckStatus", "Stretch", "MarginMinimum", "FeasibilityResult", "check_path", "check_problem", "crank_rod_margin"]
 
@@ -57,11 +61,12 @@ class Condition(enum.Enum):
     LOWER_LIMIT = "C2-lower"  # theta below the lower drive limit (plus margin)
     UPPER_LIMIT = "C2-upper"  # theta above the upper drive limit (less margin)
     SINGULARITY = "singularity"  # crank-rod angle below the singularity margin
+    PLATFORM = "platform-singularity"  # platform margin (Hadamard ratio) below the guard: the whole platform, no leg
 
     @property
     def unit(self) -> str:
-        """Unit of margins and amounts of this condition: ``"mm"`` or ``"rad"``."""
-        return "mm" if self is Condition.CLOSURE else "rad"
+        """Unit of margins and amounts of this condition: ``"mm"``, ``"rad"`` or ``"ratio"`` (platform margin)."""
+        return {Condition.CLOSURE: "mm", Condition.PLATFORM: "ratio"}.get(self, "rad")
 
     @property
     def description(self) -> str:
@@ -71,10 +76,12 @@ class Condition(enum.Enum):
             Condition.LOWER_LIMIT: "below the lower drive limit (C2)",
             Condition.UPPER_LIMIT: "above the upper drive limit (C2)",
             Condition.SINGULARITY: "crank-rod angle below the singularity margin",
+            Condition.PLATFORM: "platform singularity margin below the guard",
         }[self]
 
 
 _CONDITIONS = tuple(Condition)
+_NC = len(_CONDITIONS)  # margin columns per leg; the platform margin sits in leg 1's column, reported without a leg
 
 
 class CheckStatus(enum.Enum):
@@ -97,14 +104,17 @@ class Stretch:
         Indices of the last waypoint at or before ``s_start`` and the first at
         or after ``s_end``; None for a path without waypoints.
     leg : int
-        Leg number, 1 to 6.
+        Leg number, 1 to 6; 0 for ``PLATFORM`` (a margin of the whole platform).
     condition : Condition
     worst : float
         Largest amount beyond the bound over the stretch, > 0: millimetres
         the leg is short of closing for C1, radians beyond the limit (less the
-        margin) for C2 and the singularity margin.
+        margin) for C2 and the singularity margin, the guard less the platform
+        margin for ``PLATFORM``.
     worst_s : float
         Where ``worst`` occurs.
+    worst_pose : ndarray, shape (6,), or None
+        The pose at ``worst_s``: x, y, z [mm], roll, pitch, yaw [rad].
     """
 
     s_start: float
@@ -114,14 +124,30 @@ class Stretch:
     condition: Condition
     worst: float
     worst_s: float
+    worst_pose: np.ndarray | None = None
 
     def describe(self) -> str:
         """One line for people."""
         where = f"s in [{self.s_start:.6g}, {self.s_end:.6g}]"
         if self.waypoints is not None:
             where += f" (waypoints {self.waypoints[0]}..{self.waypoints[1]})"
-        amount = f"{self.worst:.4g} mm" if self.condition is Condition.CLOSURE else f"{math.degrees(self.worst):.4g} deg"
-        return f"{where}: leg {self.leg} {self.condition.description}, worst {amount} at s={self.worst_s:.6g}"
+        if self.condition is Condition.CLOSURE:
+            amount = f"{self.worst:.4g} mm"
+        elif self.condition is Condition.PLATFORM:
+            amount = f"{self.worst:.4g} below the guard"
+        else:
+            amount = f"{math.degrees(self.worst):.4g} deg"
+        who = "the" if self.condition is Condition.PLATFORM else f"leg {self.leg}"
+        line = f"{where}: {who} {self.condition.description}, worst {amount} at s={self.worst_s:.6g}"
+        if self.worst_pose is not None and self.condition in (Condition.PLATFORM, Condition.SINGULARITY):
+            line += " " + _pose_text(self.worst_pose)
+        return line
+
+
+def _pose_text(pose: np.ndarray) -> str:
+    xyz = ", ".join(f"{v:.4f}" for v in pose[:3])
+    rpy = ", ".join(f"{math.degrees(v):.3f}" for v in pose[3:])
+    return f"(pose x, y, z = ({xyz}) mm, roll, pitch, yaw = ({rpy}) deg)"
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,14 +158,15 @@ class MarginMinimum:
     ----------
     condition : Condition
         ``CLOSURE`` (``rho - |k|`` [mm]), ``LOWER_LIMIT`` (drive-limit margin,
-        the nearer of both limits, less the drive margin [rad]) or
-        ``SINGULARITY`` (crank-rod angle less the singularity margin [rad]).
+        the nearer of both limits, less the drive margin [rad]),
+        ``SINGULARITY`` (crank-rod angle less the singularity margin [rad]) or
+        ``PLATFORM`` (platform margin less the guard).
     value : float
         The margin; negative where violated; NaN where no leg closes.
     s : float
         Where it occurs (the sample, within ``resolution``).
     leg : int
-        Leg number, 1 to 6.
+        Leg number, 1 to 6 (0 for ``PLATFORM``).
     """
 
     condition: Condition
@@ -175,6 +202,10 @@ class FeasibilityResult:
     margin, singularity_margin : float
         The margins asked for [rad].
     message : str
+    platform : MarginMinimum or None
+        Smallest platform margin less ``platform_margin`` (None when none is asked).
+    platform_margin : float
+        The smallest platform margin asked for (Hadamard ratio; 0: none).
     """
 
     status: CheckStatus
@@ -190,6 +221,8 @@ class FeasibilityResult:
     margin: float
     singularity_margin: float
     message: str
+    platform: MarginMinimum | None = None
+    platform_margin: float = 0.0
 
     @property
     def feasible(self) -> bool:
@@ -219,6 +252,9 @@ class FeasibilityResult:
                 f"  smallest crank-rod margin beyond the singularity margin {math.degrees(self.singularity.value):.4g} deg"
                 f" (leg {self.singularity.leg}, s={self.singularity.s:.6g})"
             )
+        if self.platform is not None:
+            lines.append(f"  smallest platform margin {self.platform.value + self.platform_margin:.4g} "
+                         f"(guard {self.platform_margin:.3g}, s={self.platform.s:.6g})")
         return "\n".join(lines)
 
 
@@ -271,16 +307,22 @@ def _poses(path, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return pos, rpy  # a non-finite pose is a NON_FINITE leg status: a violation (C1), never feasible
 
 
-def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: float):
-    """Signed margins (n, 6, 4) per condition (>= 0 holds) and the violated mask."""
+def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: float, platform_margin: float):
+    """Signed margins (n, 6, 5) per condition (>= 0 holds) and the violated mask."""
     result = ik(platform, pos, rpy)
     theta = np.ascontiguousarray(result.theta, dtype=float).reshape(-1, 6)
     closure = np.ascontiguousarray(result.closure_margin, dtype=float).reshape(-1, 6)
     status = np.ascontiguousarray(result.status).reshape(-1, 6)
-    m = np.empty((len(theta), 6, 4))
-    v = np.empty((len(theta), 6, 4), dtype=np.bool_)
+    m4 = np.empty((len(theta), 6, 4))
+    v4 = np.empty((len(theta), 6, 4), dtype=np.bool_)
     limits = np.ascontiguousarray(platform.drive_limits, dtype=float)
-    _kk.margin_kernel(theta, closure, status, int(LegStatus.ROD_TOO_SHORT), int(LegStatus.ROD_TOO_LONG), limits, float(margin), m, v)
+    _kk.margin_kernel(theta, closure, status, int(LegStatus.ROD_TOO_SHORT), int(LegStatus.ROD_TOO_LONG), limits, float(margin), m4, v4)
+    m = np.concatenate([m4, np.full((len(theta), 6, 1), np.inf)], axis=2)
+    v = np.concatenate([v4, np.zeros((len(theta), 6, 1), dtype=np.bool_)], axis=2)
+    if platform_margin > 0:  # NaN where a leg does not close: that is C1's violation, not this one
+        plat = _platform_margin(platform, pos, rpy, theta) - platform_margin
+        m[:, 0, 4] = np.where(np.isnan(plat), np.inf, plat)
+        v[:, 0, 4] = m[:, 0, 4] < 0
     if singularity_margin > 0:
         opens = (status == LegStatus.ROD_TOO_SHORT) | (status == LegStatus.ROD_TOO_LONG)
         crank = crank_rod_margin(platform, pos, rpy, theta) - singularity_margin
@@ -289,7 +331,7 @@ def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: fl
     return m, v
 
 
-def _bisect(platform, path, lo, hi, lo_state, leg, cond, tolerance, margin, singularity_margin):
+def _bisect(platform, path, lo, hi, lo_state, leg, cond, tolerance, margin, singularity_margin, platform_margin):
     """Shrink brackets [lo, hi] (arrays) whose ends differ in violation; returns them."""
     lo, hi = lo.copy(), hi.copy()
     for _ in range(_BISECTIONS_MAX):
@@ -299,7 +341,7 @@ def _bisect(platform, path, lo, hi, lo_state, leg, cond, tolerance, margin, sing
         idx = np.flatnonzero(wide)
         mid = 0.5 * (lo[idx] + hi[idx])
         pos, rpy = _poses(path, mid)
-        _, viol = _margins(platform, pos, rpy, margin, singularity_margin)
+        _, viol = _margins(platform, pos, rpy, margin, singularity_margin, platform_margin)
         state = viol[np.arange(len(idx)), leg[idx], cond[idx]]
         same = state == lo_state[idx]
         lo[idx[same]] = mid[same]
@@ -315,6 +357,7 @@ def check_path(
     singularity_margin: float = 0.0,
     resolution: float = 1e-3,
     tolerance: float | None = None,
+    platform_margin: float = 0.0,
 ) -> FeasibilityResult:
     """Check C1 and C2 (and margins) along a whole continuous task path.
 
@@ -333,6 +376,9 @@ def check_path(
         longer than this is found.
     tolerance : float, optional
         Bisection tolerance of the stretch ends; default ``resolution / 1000``.
+    platform_margin : float
+        Smallest platform margin allowed (Hadamard ratio, below 1,
+        :func:`rss_plan.singularity.platform_margin`); 0 checks none.
 
     Returns
     -------
@@ -341,7 +387,7 @@ def check_path(
     Raises
     ------
     ValueError
-        Negative or non-finite margins, a resolution that is not positive,
+        Negative or non-finite margins (a platform margin of 1 or more), a resolution that is not positive,
         a path with ``s_end <= s_start`` or that evaluates to non-finite poses.
 
     Examples
@@ -361,6 +407,7 @@ def check_path(
     """
     margin = finite_number(margin, "margin", lo=0.0)
     singularity_margin = finite_number(singularity_margin, "singularity_margin", lo=0.0)
+    platform_margin = finite_number(platform_margin, "platform_margin", lo=0.0, hi=1.0 - 1e-12)
     resolution = finite_number(resolution, "resolution", lo=0.0, lo_open=True)
     tolerance = resolution * 1e-3 if tolerance is None else finite_number(tolerance, "tolerance", lo=0.0, lo_open=True)
     s0, s1 = float(path.s_start), float(path.s_end)
@@ -374,11 +421,11 @@ def check_path(
     waypoint_s = None if path.waypoint_s is None else np.asarray(path.waypoint_s, dtype=float)
     inner = np.empty(0) if waypoint_s is None else np.sort(waypoint_s[(waypoint_s > s0) & (waypoint_s < s1)])
 
-    # Stream the samples in chunks: per leg and condition (24 columns), the runs of violated
+    # Stream the samples in chunks: per leg and condition (6 * _NC columns), the runs of violated
     # samples with the brackets of their ends, their worst margin, and the smallest margins.
     runs: list[_Run] = []
     open_runs: dict[int, _Run] = {}
-    best = {c: _Best(math.inf, s0, 0) for c in ("closure", "limit", "singularity")}
+    best = {c: _Best(math.inf, s0, 0) for c in ("closure", "limit", "singularity", "platform")}
     prev_s, prev_v = None, None
     evaluations = 0
     for i in range(0, n, _CHUNK):
@@ -388,14 +435,15 @@ def check_path(
         hi_s = grid[-1] if i + _CHUNK >= n else s0 + (s1 - s0) * min(i + _CHUNK, n) / (n - 1)
         sc = _merge(grid, inner[(inner >= grid[0]) & (inner < hi_s)])
         pos, rpy = _poses(path, sc)
-        m, v = _margins(platform, pos, rpy, margin, singularity_margin)
+        m, v = _margins(platform, pos, rpy, margin, singularity_margin, platform_margin)
         evaluations += len(sc)
-        for name, values in (("closure", m[..., 0]), ("limit", np.minimum(m[..., 1], m[..., 2])), ("singularity", m[..., 3])):
+        limit = np.minimum(m[..., 1], m[..., 2])
+        for name, values in (("closure", m[..., 0]), ("limit", limit), ("singularity", m[..., 3]), ("platform", m[..., 4])):
             j = int(np.argmin(values))
             k, leg = divmod(j, 6)
             if values[k, leg] < best[name].value:
                 best[name] = _Best(float(values[k, leg]), float(sc[k]), int(leg))
-        mf, vf = m.reshape(len(sc), 24), v.reshape(len(sc), 24)
+        mf, vf = m.reshape(len(sc), 6 * _NC), v.reshape(len(sc), 6 * _NC)
         offset = 0 if prev_v is None else 1
         ext_s = sc if prev_v is None else np.concatenate([[prev_s], sc])
         ext_v = vf if prev_v is None else np.vstack([prev_v[None, :], vf])
@@ -433,22 +481,32 @@ def check_path(
         lo_state = np.array([b.violated_below for b in brackets])
         col = np.array([b.column for b in brackets])
         evaluations += int(np.sum(np.ceil(np.log2(np.maximum((hi - lo) / tolerance, 1.0)))))
-        lo, hi = _bisect(platform, path, lo, hi, lo_state, col // 4, col % 4, tolerance, margin, singularity_margin)
+        lo, hi = _bisect(platform, path, lo, hi, lo_state, col // _NC, col % _NC, tolerance, margin, singularity_margin,
+                         platform_margin)
         for b, a, z in zip(brackets, lo, hi):
             edges[(b.run, b.side)] = float(a if b.violated_below else z)
     stretches = []
+    worst_poses = _worst_poses(path, [run.worst_s for run in runs])
     for q, run in enumerate(runs):
         a, b = edges.get((q, 0), s0), edges.get((q, 1), s1)
-        condition = _CONDITIONS[run.column % 4]
-        stretches.append(Stretch(a, b, _waypoints(waypoint_s, a, b), run.column // 4 + 1, condition, -run.worst, run.worst_s))
+        condition = _CONDITIONS[run.column % _NC]
+        leg = 0 if condition is Condition.PLATFORM else run.column // _NC + 1
+        stretches.append(Stretch(a, b, _waypoints(waypoint_s, a, b), leg, condition, -run.worst, run.worst_s, worst_poses[q]))
     stretches.sort(key=lambda v: (v.s_start, v.leg))
 
     closure = _minimum(best["closure"], Condition.CLOSURE)
     limit = _minimum(best["limit"], Condition.LOWER_LIMIT)
     singular = _minimum(best["singularity"], Condition.SINGULARITY) if singularity_margin > 0 else None
+    plat = None
+    if platform_margin > 0:
+        plat = _minimum(best["platform"], Condition.PLATFORM)
+        plat = MarginMinimum(Condition.PLATFORM, plat.value, plat.s, 0)
     if stretches:
-        legs = sorted({v.leg for v in stretches})
-        message = f"infeasible: {len(stretches)} violated stretch(es), legs {legs}"
+        legs = sorted({v.leg for v in stretches if v.leg})
+        what = [f"legs {legs}"] if legs else []
+        if any(v.condition is Condition.PLATFORM for v in stretches):
+            what.append("the platform singularity guard")
+        message = f"infeasible: {len(stretches)} violated stretch(es), {' and '.join(what)}"
         status = CheckStatus.INFEASIBLE
     else:
         message = f"feasible on s in [{s0:.6g}, {s1:.6g}] at resolution {resolution:g}"
@@ -456,8 +514,18 @@ def check_path(
     log.debug("check_path: %s (%d evaluations)", message, evaluations)
     return FeasibilityResult(
         status, tuple(stretches), closure, limit, singular, s0, s1, resolution, tolerance, evaluations,
-        margin, singularity_margin, message,
+        margin, singularity_margin, message, plat, platform_margin,
     )  # fmt: skip
+
+
+def _worst_poses(path, s_values: list[float]) -> list[np.ndarray | None]:
+    """The poses (6,) at ``s_values`` (one path evaluation), read-only."""
+    if not s_values:
+        return []
+    pos, rpy = _poses(path, np.asarray(s_values, dtype=float))
+    out = np.concatenate([pos, rpy], axis=1)
+    out.setflags(write=False)
+    return list(out)
 
 
 def _merge(grid: np.ndarray, extra: np.ndarray) -> np.ndarray:
@@ -484,7 +552,11 @@ def _minimum(best: _Best, condition: Condition) -> MarginMinimum:
 
 
 def check_problem(problem, path=None) -> FeasibilityResult:
-    """Check a problem's task path with the margins and resolution of its ``[repair]`` table.
+    """Check a problem's task path with the margins and resolution of its ``[repair]`` table and its guard.
+
+    The singularity margin is the larger of ``[repair] singularity_margin_deg``
+    and ``[limits] min_crank_rod_deg``; the platform margin is ``[limits]
+    min_platform_margin`` (:attr:`rss_plan.problem.Problem.guard`).
 
     Parameters
     ----------
@@ -514,13 +586,15 @@ def check_problem(problem, path=None) -> FeasibilityResult:
     if path is None:
         path = problem.require_path()
     spec = problem.repair
+    guard = problem.guard
     try:
         return check_path(
             problem.platform,
             path,
             margin=spec.margin,
-            singularity_margin=spec.singularity_margin,
+            singularity_margin=max(spec.singularity_margin, guard.min_crank_rod),
             resolution=spec.resolution,
+            platform_margin=guard.min_platform_margin,
         )
     except ProblemFileError:
         raise

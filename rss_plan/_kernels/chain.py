@@ -9,6 +9,7 @@ import numpy as np
 
 from . import fk as _kf
 from . import leg as _k
+from . import singular as _ks
 from .leg import LEG_AX, LEG_AY, LEG_AZ, LEG_L1, LEG_SIGMA, LEG_UX, LEG_UY, LEG_UZ
 
 # Parameters of chain, packed in one array (a numba call costs per argument).
@@ -83,17 +84,7 @@ def chain(legs, thetas, pose0, params, out_pose, out_margins):
                 return s, 2, sign
             worst = max(worst, ratio)
         # Platform margin: Hadamard ratio of the rod wrench matrix (moments / length).
-        prod = 1.0
-        for i in range(6):
-            nn = 0.0
-            for q in range(6):
-                v = jac[i, q] if q < 3 else jac[i, q] / length
-                work[i, q] = v
-                nn += v * v
-            prod *= math.sqrt(nn)
-            f[i] = 0.0
-        det = _k.solve6_call(work, f, step, 0.0)
-        ratio = abs(det) / prod
+        ratio, det = _ks.wrench_ratio(jac, length, work, f, step)
         if worst > cos_crank:
             return s, 3, sign
         if ratio < min_platform:

@@ -42,7 +42,9 @@ from ..errors import SolverError
 from ..geometry import N_LEGS, MotionLimits, Platform
 from ..kinematics import drive_derivatives, fk
 from ..paths import PathSample, TaskPath
+from ..singularity import SingularityGuard
 from . import torque as _tq
+from .guard_check import first_guard_violation
 from .grid import InfeasibleJointPathError, default_gridpoints, require_feasible
 from .trajectory_result import InfeasiblePoint, InfeasibleReason, TrajectoryResult, TrajectoryStatus
 
@@ -456,6 +458,8 @@ def plan_trajectory(
     gridpoints: int | None = None,
     dynamics: DynamicsModel | None = None,
     torque_limit=None,
+    guard: SingularityGuard | None = None,
+    guard_resolution: float | None = None,
 ) -> TrajectoryResult:
     """Time a task path: fastest within the drive limits, sampled at ``rate_hz``.
 
@@ -482,13 +486,20 @@ def plan_trajectory(
     torque_limit : array_like, shape (6,) or scalar, optional
         Drive torque limits [N·m] (needs ``dynamics``): held at every sample;
         the result names the binding drive.
+    guard : SingularityGuard, optional
+        Smallest platform and crank-rod margins (:mod:`rss_plan.singularity`);
+        default :class:`~rss_plan.singularity.SingularityGuard` () (on),
+        ``SingularityGuard(0, 0)`` for none.
+    guard_resolution : float, optional
+        Largest step of s of the guard's continuous check
+        (:func:`~rss_plan.planning.guard_check.guard_resolution`).
 
     Returns
     -------
     TrajectoryResult
         Starting and ending at rest; status ``INFEASIBLE`` (no samples) where a
         point of the path (probe, grid point or sample) has a leg that cannot
-        close or leaves its drive range, or an unbounded drive rate:
+        close or leaves its drive range, falls below the singularity guard, or an unbounded drive rate:
         :attr:`~TrajectoryResult.infeasible` names s, the pose, the leg and the
         reason.
 
@@ -536,6 +547,10 @@ def plan_trajectory(
     if torque_limit is not None and dynamics is None:
         raise ValueError("a torque limit needs a dynamics model (dynamics=DynamicsModel(...))")
     torque = None if dynamics is None else _tq.Torque(dynamics, None if torque_limit is None else torque_limits(torque_limit))
+    below = first_guard_violation(platform, path, SingularityGuard() if guard is None else guard, guard_resolution)
+    if below is not None:
+        logger.info(below.describe())
+        return TrajectoryResult.of_infeasible(below, limits, max_speed=max_speed, rate_hz=rate_hz)
     joint_path = JointPath(platform, path)
     try:
         grid, optimal, fit = _timed(joint_path, limits, rate_hz, max_speed, jerk_limited, gridpoints, torque)
@@ -595,8 +610,9 @@ def plan_problem(
     problem : Problem
     jerk_limited, max_speed, gridpoints
         As for :func:`plan_trajectory` (``max_speed`` defaults to the path's
-        ``max_speed_mm_s``). The problem's ``[dynamics]`` and ``[limits]
-        torque`` are passed on.
+        ``max_speed_mm_s``). The problem's ``[dynamics]``, ``[limits]
+        torque`` and singularity guard (checked at ``[repair] resolution``,
+        as ``rss-plan check`` does) are passed on.
 
     Returns
     -------
@@ -626,4 +642,6 @@ def plan_problem(
         gridpoints=gridpoints,
         dynamics=problem.dynamics,
         torque_limit=problem.torque_limit,
+        guard=problem.guard,
+        guard_resolution=problem.repair.resolution,
     )

@@ -35,6 +35,8 @@ class InfeasibleReason(enum.Enum):
     ABOVE_LIMIT = "above_limit"
     NON_FINITE = "non_finite"
     UNBOUNDED_RATE = "unbounded_rate"
+    PLATFORM_SINGULARITY = "platform_singularity"  # the [limits] singularity guard (rss_plan.singularity)
+    CRANK_ROD_SINGULARITY = "crank_rod_singularity"
 
     @classmethod
     def from_leg_status(cls, status: LegStatus) -> InfeasibleReason:
@@ -46,6 +48,10 @@ class InfeasibleReason(enum.Enum):
         """The reason for people."""
         if self is InfeasibleReason.UNBOUNDED_RATE:
             return "drive rate unbounded along the path (a singular pose, or a path derivative that is not finite)"
+        if self is InfeasibleReason.PLATFORM_SINGULARITY:
+            return "platform singularity margin below the guard ([limits] min_platform_margin)"
+        if self is InfeasibleReason.CRANK_ROD_SINGULARITY:
+            return "crank-rod margin below the guard ([limits] min_crank_rod_deg)"
         return LegStatus[self.name].reason
 
 
@@ -61,8 +67,10 @@ class InfeasiblePoint(NamedTuple):
     orientation : ndarray, shape (3,)
         Roll, pitch, yaw [rad].
     leg : int
-        The first leg at fault, 1..6.
+        The first leg at fault, 1..6; 0 for the platform singularity guard (no one leg).
     reason : InfeasibleReason
+    detail : str
+        More on the reason (the guard's value and the worst margin), or "".
     """
 
     s: float
@@ -70,13 +78,16 @@ class InfeasiblePoint(NamedTuple):
     orientation: np.ndarray
     leg: int
     reason: InfeasibleReason
+    detail: str = ""
 
     def describe(self) -> str:
         """One line: s, the pose (angles in deg), the leg and the reason."""
         pose = ", ".join(f"{v:.4f}" for v in self.position)
         rpy = ", ".join(f"{math.degrees(v):.3f}" for v in self.orientation)
         where = f"pose x, y, z = ({pose}) mm, roll, pitch, yaw = ({rpy}) deg"
-        return f"path infeasible at s = {self.s:.6g}: {where}: leg {self.leg}: {self.reason.text}"
+        who = f"leg {self.leg}" if self.leg else "platform"
+        detail = f" ({self.detail})" if self.detail else ""
+        return f"path infeasible at s = {self.s:.6g}: {where}: {who}: {self.reason.text}{detail}"
 
 
 class TorqueBinding(NamedTuple):
@@ -276,6 +287,8 @@ class TrajectoryResult:
                 "pose": [*point.position.tolist(), *point.orientation.tolist()],
                 "leg": point.leg,
                 "leg_reason": point.reason.text,
+                "condition": point.reason.value,
+                "detail": point.detail,
             }
         out = {
             "status": self.status.value,

@@ -25,9 +25,10 @@ from ..dynamics import DynamicsModel
 from ..errors import GeometryError, ProblemFileError
 from ..geometry import MotionLimits, Platform
 from ..paths import TaskPath
+from ..singularity import SingularityGuard
 from ..planning.repair.spec import POSE_COORDINATES, RepairSpec
 from .dynamics import dynamics_from_table
-from .limits import OutputSpec, WorkspaceSpec, read_limits, read_output, read_workspace
+from .limits import OutputSpec, WorkspaceSpec, drive_range_override, read_limits, read_output, read_workspace
 from .path import path_from_table
 from .platform import platform_from_table
 from .repair import MAX_CHECK_STEPS, read_repair
@@ -84,6 +85,11 @@ class Problem:
         The ``[dynamics]`` table (:mod:`rss_plan.problem.dynamics`), None without one.
     torque_limit : ndarray, shape (6,), or None
         ``[limits] torque`` (or ``torque_kgcm``) in N·m, None without one.
+    guard : SingularityGuard
+        ``[limits] min_platform_margin`` and ``min_crank_rod_deg`` (on by default).
+    notes : tuple of str
+        What the file changes that a reader may not expect (a ``[limits] theta``
+        replacing per-leg drive ranges); ``plan``, ``check`` and ``workspace`` show them.
     """
 
     platform: Platform
@@ -97,6 +103,8 @@ class Problem:
     source: Path | None = None
     dynamics: DynamicsModel | None = None
     torque_limit: np.ndarray | None = None
+    guard: SingularityGuard = SingularityGuard()
+    notes: tuple[str, ...] = ()
 
     @property
     def name(self) -> str:
@@ -156,6 +164,7 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
         raise ProblemFileError(f"{where}: unknown section [{unknown[0]}]; allowed: {list(_SECTIONS)}")
     limits = read_limits(TableReader(data.get("limits", {}), "limits", where))
     platform = platform_from_table(data.get("platform"), where)
+    override = drive_range_override(platform, limits)
     if limits.theta_range is not None:
         try:
             platform = platform.with_drive_limits(limits.theta_range)
@@ -183,6 +192,8 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
         source=Path(source) if source is not None else None,
         dynamics=dynamics_from_table(data["dynamics"], where) if "dynamics" in data else None,
         torque_limit=limits.torque,
+        guard=limits.guard,
+        notes=() if override is None else (f"{where}: {override}",),
     )
 
 

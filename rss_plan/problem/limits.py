@@ -3,7 +3,10 @@
 The torque keys of ``[limits]`` are read by :mod:`rss_plan.problem.dynamics`.
 
 Three small sections that each become one value object; degrees
-(``theta_deg``, ``orientation_deg``) are converted here.
+(``theta_deg``, ``min_crank_rod_deg``, ``orientation_deg``) are converted here.
+``[limits]`` also holds the singularity guard (``min_platform_margin``,
+``min_crank_rod_deg``, :class:`rss_plan.singularity.SingularityGuard`), and
+:func:`drive_range_override` says what a ``[limits] theta`` replaces.
 """
 
 from __future__ import annotations
@@ -15,7 +18,8 @@ import numpy as np
 
 from .._validation import readonly
 from ..errors import GeometryError
-from ..geometry import N_LEGS, MotionLimits
+from ..geometry import N_LEGS, MotionLimits, Platform
+from ..singularity import CRANK_ROD_DEFAULT, PLATFORM_MARGIN_DEFAULT, SingularityGuard
 from .dynamics import torque_limit_from_limits
 from .tables import TableReader
 
@@ -24,6 +28,7 @@ __all__ = [
     "WorkspaceSpec",
     "LimitsSection",
     "read_limits",
+    "drive_range_override",
     "read_output",
     "read_workspace",
     "grid_points",
@@ -41,6 +46,8 @@ ACCELERATION_MAX = 1.0e6  # rad/s^2
 JERK_MAX = 1.0e9  # rad/s^3
 STEP_MM = (1.0e-3, 1.0e4)
 COORDINATE_MM = 1.0e5  # |x|, |y|, |z| of a grid bound
+PLATFORM_MARGIN_MAX = 0.5  # a Hadamard ratio above this refuses most poses of any rig
+CRANK_ROD_DEG_MAX = 45.0
 MAX_GRID_POINTS = 10**9  # one byte of mask each, and the zone's per-column arrays besides
 
 
@@ -90,11 +97,17 @@ class LimitsSection:
         Lower and upper drive angle [rad] (``theta`` or ``theta_deg``), for every drive.
     torque : ndarray, shape (6,), or None
         Drive torque limits [N·m] (``torque``, or ``torque_kgcm`` in kg·cm), None without one.
+    guard : SingularityGuard
+        ``min_platform_margin`` and ``min_crank_rod_deg`` (defaults on).
+    theta_key : str or None
+        The key the drive range came from (``"theta"`` or ``"theta_deg"``), for messages.
     """
 
     motion: MotionLimits
     theta_range: np.ndarray | None
     torque: np.ndarray | None = None
+    guard: SingularityGuard = field(default_factory=SingularityGuard)
+    theta_key: str | None = None
 
 
 def read_limits(t: TableReader) -> LimitsSection:
@@ -132,13 +145,65 @@ def read_limits(t: TableReader) -> LimitsSection:
     acceleration = t.numbers("acceleration", (1, N_LEGS), [20.0], hi=ACCELERATION_MAX, unit=" rad/s^2")
     jerk = t.numbers("jerk", (1, N_LEGS), [400.0], hi=JERK_MAX, unit=" rad/s^3")
     torque = torque_limit_from_limits(t)
+    guard = SingularityGuard(
+        t.number("min_platform_margin", PLATFORM_MARGIN_DEFAULT, nonnegative=True, hi=PLATFORM_MARGIN_MAX),
+        math.radians(t.number("min_crank_rod_deg", math.degrees(CRANK_ROD_DEFAULT), nonnegative=True, hi=CRANK_ROD_DEG_MAX,
+                              unit=" deg")),
+    )
     t.raw("theta")
     t.raw("theta_deg")
     t.finish()
     try:
-        return LimitsSection(MotionLimits(velocity, acceleration, jerk), theta_range, torque)
+        return LimitsSection(MotionLimits(velocity, acceleration, jerk), theta_range, torque, guard,
+                             ("theta_deg" if t.has("theta_deg") else "theta") if theta_range is not None else None)
     except GeometryError as exc:
         raise t.section_error(str(exc)) from None
+
+
+def drive_range_override(platform: Platform, limits: LimitsSection) -> str | None:
+    """The note that ``[limits] theta`` / ``theta_deg`` replaces drive ranges, or None when it changes none.
+
+    The range of ``[limits]`` is an explicit override of every leg's own
+    range (the preset's, or the per-leg ranges of ``[platform]``); the
+    problem keeps the note (:attr:`rss_plan.problem.Problem.notes`) and
+    ``plan``, ``check`` and ``workspace`` show it.
+
+    Parameters
+    ----------
+    platform : Platform
+        The platform as ``[platform]`` describes it.
+    limits : LimitsSection
+
+    Returns
+    -------
+    str or None
+
+    Examples
+    --------
+    >>> t = TableReader({"theta_deg": [-60, 60]}, "limits", "p.toml")
+    >>> drive_range_override(Platform.paper(), read_limits(t))
+    '[limits] theta_deg = [-60, 60] deg replaces the drive range of legs 1-6 (was [-90, 90] deg)'
+    >>> drive_range_override(Platform.paper(), read_limits(TableReader({"theta_deg": [-90, 90]}, "limits", "p.toml"))) is None
+    True
+    """
+    if limits.theta_range is None:
+        return None
+    new = np.asarray(limits.theta_range, dtype=float)
+    old = platform.drive_limits
+    changed = np.flatnonzero(np.abs(old - new).max(axis=1) > 1e-12)
+    if changed.size == 0:
+        return None
+    deg = limits.theta_key == "theta_deg"
+    scale, unit = (180.0 / math.pi, "deg") if deg else (1.0, "rad")
+
+    def show(pair) -> str:
+        return "[" + ", ".join(f"{v * scale:.6g}" for v in pair) + f"] {unit}"
+
+    runs = [f"{changed[0] + 1}-{changed[-1] + 1}"] if np.all(np.diff(changed) == 1) and changed.size > 1 else [str(i + 1) for i in changed]
+    legs = f"leg{'s' if changed.size > 1 else ''} {', '.join(runs)}"
+    olds = {show(old[i]) for i in changed}
+    was = olds.pop() if len(olds) == 1 else "; ".join(f"leg {i + 1} {show(old[i])}" for i in changed)
+    return f"[limits] {limits.theta_key} = {show(new)} replaces the drive range of {legs} (was {was})"
 
 
 def read_output(t: TableReader) -> OutputSpec:

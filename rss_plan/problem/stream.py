@@ -39,12 +39,12 @@ class StreamSpec:
     check_step : float
         Largest drive travel between assembly-checked samples of a plan [rad]
         (file key ``check_step_deg``).
-    min_crank_rod_margin : float
+    min_crank_rod_margin : float or None
         Smallest crank-rod margin a target or plan may reach [rad] (file key
-        ``crank_rod_margin_deg``).
-    min_platform_margin : float
+        ``crank_rod_margin_deg``); None: ``[limits] min_crank_rod_deg``.
+    min_platform_margin : float or None
         Smallest platform-singularity margin (Hadamard ratio, 0..1) a target or
-        plan may reach (file key ``platform_margin``).
+        plan may reach (file key ``platform_margin``); None: ``[limits] min_platform_margin``.
     drive_map : DriveMap or None
         ``[stream.drive_map]``: setpoints in drive units (see :mod:`rss_plan.drive_map`).
     """
@@ -52,8 +52,8 @@ class StreamSpec:
     target_timeout_s: float = 0.5
     initial_pose: np.ndarray | None = None
     check_step: float = math.radians(1.0)
-    min_crank_rod_margin: float = math.radians(0.1)
-    min_platform_margin: float = 1e-3
+    min_crank_rod_margin: float | None = None
+    min_platform_margin: float | None = None
     drive_map: DriveMap | None = None
 
 
@@ -106,11 +106,12 @@ def read_stream(t: TableReader) -> StreamSpec:
         initial_pose=initial,
         check_step=math.radians(t.number("check_step_deg", 1.0, positive=True, lo=CHECK_STEP_DEG[0], hi=CHECK_STEP_DEG[1],
                                          unit=" deg")),
-        min_crank_rod_margin=math.radians(t.number("crank_rod_margin_deg", 0.1, nonnegative=True, hi=MARGIN_DEG, unit=" deg")),
-        min_platform_margin=t.number("platform_margin", 1e-3, nonnegative=True),
+        min_crank_rod_margin=(math.radians(t.number("crank_rod_margin_deg", nonnegative=True, hi=MARGIN_DEG, unit=" deg"))
+                              if t.has("crank_rod_margin_deg") else None),
+        min_platform_margin=t.number("platform_margin", nonnegative=True) if t.has("platform_margin") else None,
         drive_map=drive_map,
     )
-    if spec.min_platform_margin >= 1.0:
+    if spec.min_platform_margin is not None and spec.min_platform_margin >= 1.0:
         raise t.error("platform_margin", f"must be below 1, got {spec.min_platform_margin}")
     t.finish()
     return spec

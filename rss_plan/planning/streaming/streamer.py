@@ -15,6 +15,7 @@ from scipy.spatial.transform import Rotation
 
 from ..._validation import count, finite_number, vector
 from ...geometry import N_LEGS, MotionLimits, Platform
+from ...singularity import CRANK_ROD_DEFAULT, PLATFORM_MARGIN_DEFAULT
 from .backend import Backend
 from .events import Refusal, RejectReason, Setpoint, StreamEvent, StreamStatus, TargetStatus, Verdict
 from .guard import Guard, Target
@@ -94,8 +95,8 @@ class Streamer:
         initial_pose=None,
         target_timeout: float = math.inf,
         check_step: float = math.radians(1.0),
-        min_crank_rod_margin: float = math.radians(0.1),
-        min_platform_margin: float = 1e-3,
+        min_crank_rod_margin: float = CRANK_ROD_DEFAULT,
+        min_platform_margin: float = PLATFORM_MARGIN_DEFAULT,
         retry_cycles: int = 10,
         max_move: float = 600.0,
     ):
@@ -120,7 +121,8 @@ class Streamer:
         """A streamer for a :class:`rss_plan.problem.Problem`.
 
         The period is ``1 / [output] rate_hz`` (from 1 to 100000 Hz); timeout, initial pose and
-        check settings come from ``[stream]``; ``overrides`` win.
+        check settings come from ``[stream]``, the margins from ``[stream]`` where it gives them,
+        else from the ``[limits]`` singularity guard; ``overrides`` win.
 
         Raises
         ------
@@ -138,7 +140,8 @@ class Streamer:
         lo, hi = 1.0 / PERIOD_RANGE[1], 1.0 / PERIOD_RANGE[0]
         if not lo <= rate <= hi:
             raise ValueError(f"[output] rate_hz of a stream must be from {lo:g} to {hi:g} Hz, got {rate!r}")
-        kwargs = {"period": 1.0 / rate, "target_timeout": spec.target_timeout_s}
+        kwargs = {"period": 1.0 / rate, "target_timeout": spec.target_timeout_s,
+                  "min_crank_rod_margin": problem.guard.min_crank_rod, "min_platform_margin": problem.guard.min_platform_margin}
         for name in ("initial_pose", "check_step", "min_crank_rod_margin", "min_platform_margin"):
             value = getattr(spec, name, None)
             if value is not None:
