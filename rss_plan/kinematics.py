@@ -549,8 +549,9 @@ def fk(platform: Platform, theta, guess=None, *, tol: float = 1e-10, max_iterati
         Drive angles [rad].
     guess : tuple (positions, orientation), optional
         Start pose(s), as for :func:`ik`, broadcast against ``theta``;
-        default the platform's home pose (:attr:`Platform.home_position`, zero
-        orientation). Newton finds the assembly nearest the guess.
+        default the platform's home pose (:attr:`Platform.home_pose`). Newton
+        finds an assembly near the guess (:func:`rss_plan.assemblies.fk_nearest`
+        compares it with the others around and reports singularities).
     tol : float
         Closure tolerance [mm].
     max_iterations : int
@@ -576,7 +577,7 @@ def fk(platform: Platform, theta, guess=None, *, tol: float = 1e-10, max_iterati
     """
     theta = _theta_array(theta)
     if guess is None:
-        guess = (platform.home_position, None)
+        guess = (platform.home_pose[:3], platform.home_pose[3:])
     gbatch = pose_batch(*guess)
     rot = _ki.matrices(gbatch.kind, gbatch.orientation, gbatch.positions.shape[0])
     pos = gbatch.positions

@@ -5,12 +5,13 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import sys
 
 import numpy as np
 
 from ..errors import RSSPlanError
 
-__all__ = ["to_jsonable", "dump_json", "writing"]
+__all__ = ["to_jsonable", "dump_json", "writing", "print_notes"]
 
 
 def to_jsonable(value):
@@ -34,6 +35,14 @@ def to_jsonable(value):
 def dump_json(obj) -> str:
     """One line of strict JSON (no NaN)."""
     return json.dumps(to_jsonable(obj), allow_nan=False)
+
+
+def print_notes(command: str, problem) -> list[str]:
+    """Print a problem's notes (:attr:`rss_plan.problem.Problem.notes`) on stderr; returns them for the JSON."""
+    notes = list(problem.notes)
+    for note in notes:
+        print(f"rss-plan {command}: note: {note}", file=sys.stderr)
+    return notes
 
 
 @contextlib.contextmanager

@@ -5,11 +5,13 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from types import SimpleNamespace
 
 import numpy as np
 
 from ..geometry import Platform
-from ..kinematics import FKStatus, LegStatus, fk, ik, jacobian
+from ..assemblies import fk_nearest
+from ..kinematics import LegStatus, ik, jacobian
 from ..problem import load_problem
 from ._common import dump_json
 
@@ -38,9 +40,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "fk",
         help="platform pose for six drive angles",
-        description="Forward kinematics (Newton from the home pose). Exit 0 when a pose is found, 1 when not.",
+        description="Forward kinematics: Newton from the guess (default the home pose) and from 30 starts around it; "
+        "prints the assembly nearest the guess and warns when it is near a platform singularity ([limits] "
+        "min_platform_margin) or another assembly lies within 25 mm. Exit 0 when a pose is found, 1 when not.",
     )
     p.add_argument("theta", nargs=6, type=float, metavar="T", help="drive angles theta_1 .. theta_6")
+    p.add_argument("--guess", metavar="X,Y,Z,ROLL,PITCH,YAW", help="start pose [mm, and rad or deg with --deg] (default: home)")
     _add_common(p)
     p.set_defaults(func=_fk)
 
@@ -113,13 +118,30 @@ def _fk(args: argparse.Namespace) -> int:
     angle, unit = (math.degrees(ANGLE_RAD), "deg") if args.deg else (ANGLE_RAD, "rad")
     if _bad_numbers("fk", args.theta, [f"theta_{i + 1}" for i in range(6)], [angle] * 6, [unit] * 6):
         return 2
-    platform = _platform(args)
+    guess = None
+    if args.guess is not None:
+        try:
+            guess = [float(v) for v in args.guess.split(",")]
+        except ValueError:
+            guess = []
+        if len(guess) != 6:
+            print(f"rss-plan fk: error: --guess must be six numbers x,y,z,roll,pitch,yaw, got {args.guess[:80]!r}", file=sys.stderr)
+            return 2
+        if _bad_numbers("fk", guess, ["--guess x", "y", "z", "roll", "pitch", "yaw"], [POSITION_MM] * 3 + [angle] * 3,
+                        ["mm"] * 3 + [unit] * 3):
+            return 2
+        guess = np.array(guess)
+        if args.deg:
+            guess[3:] = np.radians(guess[3:])
+    problem = load_problem(args.platform) if args.platform else None
+    platform = problem.platform if problem is not None else Platform.paper()
     theta = np.array(args.theta)
     if args.deg:
         theta = np.radians(theta)
-    result = fk(platform, theta)
-    status = FKStatus(int(result.status))
-    converged = bool(result.converged)
+    near = fk_nearest(platform, theta, guess, guard=problem.guard if problem is not None else None)
+    status = near.status
+    converged = near.converged
+    result = SimpleNamespace(position=near.pose[:3], orientation=near.pose[3:], residual_mm=near.residual_mm)
     if args.json:
         print(
             dump_json(
@@ -130,7 +152,15 @@ def _fk(args: argparse.Namespace) -> int:
                     "status": status.name.lower(),
                     "reason": status.reason,
                     "residual_mm": result.residual_mm,
-                    "iterations": result.iterations,
+                    "guess": near.guess,
+                    "guess_distance_mm": near.guess_distance_mm,
+                    "platform_margin": near.platform_margin,
+                    "near_singularity": near.near_singularity,
+                    "other_assembly": near.other_pose,
+                    "other_assembly_mm": near.other_distance_mm,
+                    "other_assembly_close": near.other_close,
+                    "assemblies_found": near.assemblies,
+                    "warnings": near.warnings(),
                 }
             )
         )
@@ -140,5 +170,9 @@ def _fk(args: argparse.Namespace) -> int:
         if converged:
             print(f"x y z = {np.round(result.position, 6).tolist()} mm")
             print(f"roll pitch yaw = {np.round(rpy, 9).tolist()} {unit}")
-        print(f"status: {status.reason}   residual: {float(result.residual_mm):.3g} mm   iterations: {int(result.iterations)}")
+            print(f"platform margin: {near.platform_margin:.3g}   {near.assemblies} assembl{'y' if near.assemblies == 1 else 'ies'} "
+                  f"found from 31 starts; this one {near.guess_distance_mm:.3g} mm from the guess")
+        print(f"status: {status.reason}   residual: {float(result.residual_mm):.3g} mm")
+        for line in near.warnings():
+            print(f"warning: {line}")
     return 0 if converged else 1

@@ -12,7 +12,7 @@ from ..io import write_trajectory_csv
 from ..planning.timing import TrajectoryStatus, plan_problem
 from ..problem import load_problem
 from ..workspace import operating_zone
-from ._common import dump_json, writing
+from ._common import dump_json, print_notes, writing
 
 __all__ = ["register", "ORDER", "zone_for_plot"]
 
@@ -77,6 +77,7 @@ def _zone_orientation(problem, orientation: np.ndarray) -> np.ndarray:
 
 def _plan(args) -> int:
     problem = load_problem(args.problem)
+    notes = print_notes("plan", problem)
     path = problem.require_path()
     try:
         result = plan_problem(problem, jerk_limited=args.jerk, max_speed=args.max_speed, gridpoints=args.gridpoints)
@@ -85,7 +86,7 @@ def _plan(args) -> int:
         return 2
     if result.status is TrajectoryStatus.INFEASIBLE:
         if args.json:
-            print(dump_json(result.summary()))
+            print(dump_json({**result.summary(), "notes": notes}))
         else:
             print(f"rss-plan plan: {result.message}", file=sys.stderr)
         return 1
@@ -106,6 +107,7 @@ def _plan(args) -> int:
         summary["problem"] = str(args.problem)
         summary["path_kind"] = path.kind
         summary["files"] = [str(p) for p in written]
+        summary["notes"] = notes
         print(dump_json(summary))
     else:
         print(f"{problem.name}: {path.kind} path, {result.message}")

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..feasibility import check_problem
 from ..problem import load_problem
-from ._common import dump_json, writing
+from ._common import dump_json, print_notes, writing
 
 __all__ = ["register", "ORDER", "check_summary"]
 
@@ -19,7 +19,8 @@ def register(sub) -> None:
     p = sub.add_parser(
         "check",
         help="is a problem's [path] feasible along its whole length?",
-        description="Check C1 and C2 (with [repair] margin_deg and singularity_margin_deg) along the whole continuous "
+        description="Check C1 and C2 (with [repair] margin_deg and singularity_margin_deg) and the [limits] singularity "
+        "guard (min_platform_margin, min_crank_rod_deg) along the whole continuous "
         "task path, sampled at [repair] resolution of s with each change bisected. Exit 0 when feasible, 1 when not, "
         "2 for input errors.",
     )
@@ -66,6 +67,7 @@ def check_summary(result) -> dict:
                 "worst": v.worst,
                 "unit": v.condition.unit,
                 "worst_s": v.worst_s,
+                "worst_pose": v.worst_pose,
             }
             for v in result.violations
         ],
@@ -73,6 +75,8 @@ def check_summary(result) -> dict:
         "closure_margin": _minimum(result.closure),
         "limit_margin": _minimum(result.limit),
         "singularity_margin": _minimum(result.singularity),
+        "platform_margin": _minimum(result.platform),
+        "min_platform_margin": result.platform_margin,
         "s_range": [result.s_start, result.s_end],
         "resolution": result.resolution,
         "tolerance": result.tolerance,
@@ -88,6 +92,7 @@ def _check(args) -> int:
         from ._torque_check import check_trajectory_torques
 
         return check_trajectory_torques(problem, args)
+    notes = print_notes("check", problem)
     t0 = time.perf_counter()
     result = check_problem(problem)
     seconds = time.perf_counter() - t0
@@ -95,6 +100,7 @@ def _check(args) -> int:
         out = check_summary(result)
         out["problem"] = str(args.problem)
         out["seconds"] = seconds
+        out["notes"] = notes
         print(dump_json(out))
     else:
         print(f"{problem.name}: {result.summary()}")

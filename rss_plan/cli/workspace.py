@@ -12,8 +12,9 @@ from ..geometry import Platform
 from ..io import write_zone_npz
 from ..problem import WorkspaceSpec, load_problem
 from ..problem.limits import STEP_MM, grid_error
+from ..singularity import SingularityGuard, auto_stride, zone_guard
 from ..workspace import Binding, ZoneStatus, operating_zone
-from ._common import dump_json
+from ._common import dump_json, print_notes
 
 __all__ = ["register", "ORDER"]
 
@@ -40,6 +41,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--method", choices=("fast", "sweep"), default="fast",
                    help="fast: per-column breakpoints, verified (default); sweep: every grid point")
     p.add_argument("--no-refine", action="store_true", help="skip the refined bounds and their binding conditions")
+    p.add_argument("--guard-stride", type=int, metavar="N", help="evaluate the [limits] singularity guard at every N-th x and "
+                   "y (1: every feasible point, exact; default: the smallest N that evaluates about 1.5 M points)")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress bar on stderr for runs over a second (default: on, off with --json)")
     p.set_defaults(func=_workspace)
@@ -52,9 +55,14 @@ def _fmt_range(values: tuple) -> str:
 def _workspace(args: argparse.Namespace) -> int:
     if args.problem:
         problem = load_problem(args.problem)
-        platform, spec = problem.platform, problem.workspace
+        platform, spec, guard = problem.platform, problem.workspace, problem.guard
+        notes = print_notes("workspace", problem)
     else:
-        platform, spec = Platform.paper(), WorkspaceSpec()
+        platform, spec, guard, notes = Platform.paper(), WorkspaceSpec(), SingularityGuard(), []
+    if args.guard_stride is not None and not 1 <= args.guard_stride <= 10**6:
+        print(f"rss-plan workspace: error: --guard-stride must be an integer from 1 to 1000000, got {args.guard_stride}",
+              file=sys.stderr)
+        return 2
     step = spec.step if args.step is None else args.step
     if not (math.isfinite(step) and step > 0):
         print(f"rss-plan workspace: error: --step must be a positive number of mm, got {step}", file=sys.stderr)
@@ -79,6 +87,7 @@ def _workspace(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"rss-plan workspace: error: {exc}", file=sys.stderr)
         return 2
+    guarded = zone_guard(platform, result, guard, stride=args.guard_stride or auto_stride(result.count))
     files = {}
     if args.out:
         files["npz"] = str(write_zone_npz(args.out, result))
@@ -88,7 +97,7 @@ def _workspace(args: argparse.Namespace) -> int:
         files["plots"] = [str(f) for f in workspace_figures(result, args.plots)]
     summary = result.summary()
     if args.json:
-        print(dump_json({**summary, "platform": platform.name, "files": files}))
+        print(dump_json({**summary, "guard": guarded.summary(), "platform": platform.name, "files": files, "notes": notes}))
     else:
         nx, ny, nz = result.shape
         print(f"operating area zone: platform {platform.name}, roll pitch yaw = "
@@ -107,6 +116,7 @@ def _workspace(args: argparse.Namespace) -> int:
                 parts = [f"{Binding[name.upper()].reason} {100 * c / cols:.1f} %" for name, c in counts.items()]
                 line += "; set by: " + ", ".join(parts)
             print(line)
+        print(guarded.describe() + f" ({guarded.seconds:.3f} s)")
         print(f"time: {result.seconds:.3f} s ({result.method}, {result.evaluations:,} leg evaluations, "
               f"{result.fallback_runs} runs evaluated point by point, {result.multi_interval_columns} columns "
               f"with more than one interval)")
