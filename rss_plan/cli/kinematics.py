@@ -9,8 +9,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from ..geometry import Platform
 from ..assemblies import fk_nearest
+from ..geometry import Platform
 from ..kinematics import LegStatus, ik, jacobian
 from ..problem import load_problem
 from ._common import dump_json

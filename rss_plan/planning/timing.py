@@ -44,8 +44,8 @@ from ..kinematics import drive_derivatives, fk
 from ..paths import PathSample, TaskPath
 from ..singularity import SingularityGuard
 from . import torque as _tq
-from .guard_check import first_guard_violation
 from .grid import InfeasibleJointPathError, default_gridpoints, require_feasible
+from .guard_check import first_guard_violation
 from .trajectory_result import InfeasiblePoint, InfeasibleReason, TrajectoryResult, TrajectoryStatus
 
 __all__ = [

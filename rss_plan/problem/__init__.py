@@ -25,8 +25,8 @@ from ..dynamics import DynamicsModel
 from ..errors import GeometryError, ProblemFileError
 from ..geometry import MotionLimits, Platform
 from ..paths import TaskPath
-from ..singularity import SingularityGuard
 from ..planning.repair.spec import POSE_COORDINATES, RepairSpec
+from ..singularity import SingularityGuard
 from .dynamics import dynamics_from_table
 from .limits import OutputSpec, WorkspaceSpec, drive_range_override, read_limits, read_output, read_workspace
 from .path import path_from_table
