@@ -60,7 +60,7 @@ def _directions(platform: Platform) -> tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 def _drive_units(platform: Platform, theta: np.ndarray) -> np.ndarray | None:
-    """Drive angles (..., 6) in the user's drive units (:attr:`Platform.drives`), or None without a drive map."""
+    """Drive angles (..., 6) [rad] in the user's drive units (:attr:`Platform.drives`), or None without a drive map."""
     drives = platform.drives
     if drives is None:
         return None
@@ -96,7 +96,7 @@ def rig_report(platform: Platform, guard: SingularityGuard | None = None) -> dic
     crank = crank_rod_margin(platform, home[:3], home[3:], theta)[0]
     plat = float(platform_margin(platform, home[:3], home[3:], theta))
     limits = np.asarray(platform.drive_limits, dtype=float)
-    units = _drive_units(platform, limits)
+    units = None if platform.drives is None else _drive_units(platform, limits.T).T
     home_units = _drive_units(platform, theta)
     unit = platform.drives.unit if platform.drives is not None else None
     legs = []

@@ -45,7 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "min_platform_margin) or another assembly lies within 25 mm. Exit 0 when a pose is found, 1 when not.",
     )
     p.add_argument("theta", nargs=6, type=float, metavar="T", help="drive angles theta_1 .. theta_6")
-    p.add_argument("--guess", metavar="X,Y,Z,ROLL,PITCH,YAW", help="start pose [mm, and rad or deg with --deg] (default: home)")
+    p.add_argument("--guess", metavar="X,Y,Z,ROLL,PITCH,YAW",
+                   help="start pose [mm, and rad or deg with --deg] (default: home); write --guess=-5,0,250,0,0,0 "
+                   "when the first number is negative")
     _add_common(p)
     p.set_defaults(func=_fk)
 
