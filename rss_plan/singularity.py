@@ -50,7 +50,7 @@ PLATFORM_MARGIN_DEFAULT = 1e-3
 #: Default smallest crank-rod margin [rad] (0.1 deg).
 CRANK_ROD_DEFAULT = math.radians(0.1)
 #: Feasible points :func:`auto_stride` aims to evaluate (about a second).
-GUARD_POINTS = 1_500_000
+GUARD_POINTS = 500_000
 
 
 def _mean_platform_radius(platform: Platform) -> float:
@@ -243,7 +243,7 @@ def auto_stride(feasible: int, budget: int = GUARD_POINTS) -> int:
     Examples
     --------
     >>> auto_stride(11_115_277), auto_stride(5_000)
-    (3, 1)
+    (5, 1)
     """
     return max(1, math.ceil(math.sqrt(feasible / budget)))
 

@@ -42,7 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="fast: per-column breakpoints, verified (default); sweep: every grid point")
     p.add_argument("--no-refine", action="store_true", help="skip the refined bounds and their binding conditions")
     p.add_argument("--guard-stride", type=int, metavar="N", help="evaluate the [limits] singularity guard at every N-th x and "
-                   "y (1: every feasible point, exact; default: the smallest N that evaluates about 1.5 M points)")
+                   "y (1: every feasible point, exact; default: the smallest N that evaluates about 0.5 M points)")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress bar on stderr for runs over a second (default: on, off with --json)")
     p.set_defaults(func=_workspace)
