@@ -254,7 +254,7 @@ def zone_guard(platform: Platform, zone, guard: SingularityGuard | None = None, 
     The feasible points of ``zone.mask`` (at every ``stride``-th x and y) are
     evaluated, compiled and in parallel over x-slices: their crank-rod
     margins and their platform margin. On the paper's 0.5 mm grid (11.1 M
-    feasible points) stride 1 takes about 25 times as long as the zone
+    feasible points) stride 1 takes about 20 times as long as the zone
     itself (``benchmarks/bench_guard.py``); :func:`auto_stride` picks a stride
     for a budget of points.
 
