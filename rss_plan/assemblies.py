@@ -27,7 +27,7 @@ from scipy.spatial.transform import Rotation
 
 from ._validation import finite_number, vector
 from .geometry import N_LEGS, Platform
-from .kinematics import FKStatus, fk
+from .kinematics import FKStatus, _characteristic_length, fk
 from .singularity import SingularityGuard, platform_margin
 
 __all__ = ["FKNearest", "fk_nearest", "CLOSE_ASSEMBLY_MM", "GUESS_OFFSETS", "pose_distance"]
@@ -84,7 +84,7 @@ def pose_distance(platform: Platform, a, b) -> np.ndarray:
     a, b = np.broadcast_arrays(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
     shape = a.shape[:-1]
     a, b = a.reshape(-1, 6), b.reshape(-1, 6)
-    length = float(np.mean(np.linalg.norm(platform.platform_joints, axis=1)))
+    length = _characteristic_length(platform)
     turn = (Rotation.from_euler("xyz", a[:, 3:]).inv() * Rotation.from_euler("xyz", b[:, 3:])).magnitude()
     return (np.linalg.norm(a[:, :3] - b[:, :3], axis=1) + length * turn).reshape(shape)
 

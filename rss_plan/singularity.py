@@ -31,6 +31,7 @@ import numpy as np
 from ._kernels import singular as _ks
 from ._validation import count, finite_number
 from .geometry import N_LEGS, Platform
+from .kinematics import _characteristic_length, ik  # mean |B~_i|: the length W's moments are divided by (as the streamer)
 from .poses import pose_batch
 
 __all__ = [
@@ -51,11 +52,6 @@ PLATFORM_MARGIN_DEFAULT = 1e-3
 CRANK_ROD_DEFAULT = math.radians(0.1)
 #: Feasible points :func:`auto_stride` aims to evaluate (about a second).
 GUARD_POINTS = 500_000
-
-
-def _mean_platform_radius(platform: Platform) -> float:
-    """Mean |B~_i| [mm]: the length the moments of W are divided by (as the streamer's guard)."""
-    return float(np.mean(np.linalg.norm(platform.platform_joints, axis=1)))
 
 
 @dataclass(frozen=True)
@@ -143,8 +139,6 @@ def platform_margin(platform: Platform, positions, orientation=None, theta=None)
     batch = pose_batch(positions, orientation)
     n = batch.positions.shape[0]
     if theta is None:
-        from .kinematics import ik  # kinematics imports nothing from here; kept local to keep the layering one-way
-
         theta = ik(platform, positions, orientation).theta
     theta = np.asarray(theta, dtype=float)
     if theta.shape[-1:] != (N_LEGS,):
@@ -152,7 +146,7 @@ def platform_margin(platform: Platform, positions, orientation=None, theta=None)
     theta = np.ascontiguousarray(np.broadcast_to(theta, (*batch.shape, N_LEGS)).reshape(n, N_LEGS))
     out = np.empty(n)
     _ks.pose_margins(batch.positions, batch.kind, batch.orientation, np.ascontiguousarray(platform.legs), theta,
-                     _mean_platform_radius(platform), out)
+                     _characteristic_length(platform), out)
     return out.reshape(batch.shape)
 
 
@@ -295,7 +289,7 @@ def zone_guard(platform: Platform, zone, guard: SingularityGuard | None = None, 
     smallest = np.full((rows, 2), np.inf)
     m = np.ascontiguousarray(np.asarray(zone.rotation, dtype=float).reshape(9))
     _ks.zone_margins(zone.x, zone.y, zone.z, m, np.ascontiguousarray(platform.legs), zone.mask, stride,
-                     _mean_platform_radius(platform), math.cos(guard.min_crank_rod), guard.min_platform_margin, below, smallest)
+                     _characteristic_length(platform), math.cos(guard.min_crank_rod), guard.min_platform_margin, below, smallest)
     n = below.sum(axis=0)
     return ZoneGuard(guard, int(zone.count), stride, int(n[0]), int(n[1]), int(n[2]), int(n[3]),
                      float(smallest[:, 0].min()), float(smallest[:, 1].min()), time.perf_counter() - t0)
