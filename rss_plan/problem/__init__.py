@@ -26,9 +26,10 @@ from ..errors import GeometryError, ProblemFileError
 from ..geometry import MotionLimits, Platform
 from ..paths import TaskPath
 from ..planning.repair.spec import POSE_COORDINATES, RepairSpec
+from ..singularity import SingularityGuard
 from .drives import check_drive_range, drives_table
 from .dynamics import dynamics_from_table
-from .limits import OutputSpec, WorkspaceSpec, read_limits, read_output, read_workspace
+from .limits import OutputSpec, WorkspaceSpec, drive_range_override, read_limits, read_output, read_workspace
 from .path import path_from_table
 from .platform import platform_from_table
 from .repair import MAX_CHECK_STEPS, read_repair
@@ -87,6 +88,11 @@ class Problem:
         ``[limits] torque`` (or ``torque_kgcm``) in N·m, None without one.
     no_load_speed : ndarray, shape (6,), or None
         ``[limits] no_load_speed`` [rad/s]: the speed-torque line, None without one.
+    guard : SingularityGuard
+        ``[limits] min_platform_margin`` and ``min_crank_rod_deg`` (on by default).
+    notes : tuple of str
+        What the file changes that a reader may not expect (a ``[limits] theta``
+        replacing per-leg drive ranges); ``plan``, ``check`` and ``workspace`` show them.
     """
 
     platform: Platform
@@ -101,6 +107,8 @@ class Problem:
     dynamics: DynamicsModel | None = None
     torque_limit: np.ndarray | None = None
     no_load_speed: np.ndarray | None = None
+    guard: SingularityGuard = SingularityGuard()
+    notes: tuple[str, ...] = ()
 
     @property
     def name(self) -> str:
@@ -161,6 +169,7 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
     limits = read_limits(TableReader(data.get("limits", {}), "limits", where))
     drives = drives_table(data, where)
     platform = platform_from_table(data.get("platform"), where, drives)
+    override = drive_range_override(platform, limits)
     if limits.theta_range is not None:
         try:
             platform = platform.with_drive_limits(limits.theta_range)
@@ -191,6 +200,8 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
         dynamics=dynamics_from_table(data["dynamics"], where) if "dynamics" in data else None,
         torque_limit=limits.torque,
         no_load_speed=limits.no_load_speed,
+        guard=limits.guard,
+        notes=() if override is None else (f"{where}: {override}",),
     )
 
 
