@@ -47,7 +47,7 @@ __all__ = [
 ]
 
 #: Default smallest platform margin (Hadamard ratio); see problems/README.md for why.
-PLATFORM_MARGIN_DEFAULT = 1e-3
+PLATFORM_MARGIN_DEFAULT = 1e-5
 #: Default smallest crank-rod margin [rad] (0.1 deg).
 CRANK_ROD_DEFAULT = math.radians(0.1)
 #: Feasible points :func:`auto_stride` aims to evaluate (about a second).
@@ -76,7 +76,7 @@ class SingularityGuard:
     --------
     >>> g = SingularityGuard()
     >>> g.min_platform_margin, round(math.degrees(g.min_crank_rod), 6), g.active
-    (0.001, 0.1, True)
+    (1e-05, 0.1, True)
     >>> SingularityGuard(0.0, 0.0).active
     False
     """

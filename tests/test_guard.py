@@ -18,7 +18,8 @@ from rss_plan.workspace import operating_zone
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 NEAR = Path(__file__).resolve().parent / "data" / "near_singular_line.toml"
-SHIPPED_PATHS = sorted(p for p in PROBLEMS.glob("*.toml") if "[path]" in p.read_text() and "[design]" not in p.read_text())
+SHIPPED_PATHS = sorted(p for p in PROBLEMS.glob("*.toml") if "[path]" in p.read_text() and "[design]" not in p.read_text()
+                       and "singular" not in p.stem)
 
 
 def hadamard_reference(platform, pos, rpy, theta):
@@ -201,10 +202,10 @@ def test_the_streamer_takes_the_limits_guard_unless_stream_gives_one():
 
 def test_the_streamer_refuses_a_near_singular_target_by_the_limits_guard(tmp_path):
     on = Streamer.from_problem(load_problem(NEAR), target_timeout=math.inf)
-    verdict = on.submit_pose([0.0, 0.0, 270.0])  # platform margin 2e-4 there
+    verdict = on.submit_pose([0.0, 0.0, 263.0])  # platform margin 2.5e-7 there
     assert verdict.status.name == "REJECTED" and "platform singularity" in verdict.reason
     off = Streamer.from_problem(near_problem(tmp_path, min_platform_margin=0), target_timeout=math.inf)
-    assert off.submit_pose([0.0, 0.0, 270.0]).status.name == "ACCEPTED"
+    assert off.submit_pose([0.0, 0.0, 263.0]).status.name == "ACCEPTED"
 
 
 def test_a_limits_theta_override_says_so_and_per_leg_ranges_stay_without_one():
@@ -220,3 +221,12 @@ def test_a_limits_theta_override_says_so_and_per_leg_ranges_stay_without_one():
     assert "[limits] theta_deg = [-60, 60] deg replaces the drive range of legs 1-6" in note and "leg 1 [-80, 85] deg" in note
     same = problem_from_dict({"limits": {"theta_deg": [-90, 90]}})
     assert same.notes == ()
+
+
+def test_the_shipped_near_singular_circle_is_refused_by_the_default_guard():
+    """problems/stewartjs_singular_circle.toml: the Stewart.js rig's 15 mm circle of issue 10."""
+    problem = load_problem(PROBLEMS / "stewartjs_singular_circle.toml")
+    hits = [v for v in check_problem(problem).violations if v.condition is Condition.PLATFORM]
+    assert hits and min(v.worst for v in hits) < 0
+    point = plan_problem(problem).infeasible
+    assert point is not None and "platform singularity margin below the guard" in plan_problem(problem).message
