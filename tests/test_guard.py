@@ -227,6 +227,6 @@ def test_the_shipped_near_singular_circle_is_refused_by_the_default_guard():
     """problems/stewartjs_singular_circle.toml: the Stewart.js rig's 15 mm circle of issue 10."""
     problem = load_problem(PROBLEMS / "stewartjs_singular_circle.toml")
     hits = [v for v in check_problem(problem).violations if v.condition is Condition.PLATFORM]
-    assert hits and min(v.worst for v in hits) < 0
+    assert hits and min(v.worst for v in hits) < problem.guard.min_platform_margin
     point = plan_problem(problem).infeasible
     assert point is not None and "platform singularity margin below the guard" in plan_problem(problem).message
