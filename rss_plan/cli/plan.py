@@ -31,7 +31,9 @@ def register(sub) -> None:
     p.add_argument("--out", metavar="FILE.csv", help="write the trajectory CSV (columns of CONVENTIONS)")
     p.add_argument("--plots", metavar="DIR", help="write the figures (path in the workspace, angles along s, drive profiles)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a text summary")
-    p.add_argument("--jerk", action="store_true", help="also hold the jerk limit of [limits] (smoothed timing)")
+    p.add_argument("--jerk", action="store_true", help="also hold the jerk limit of [limits] (jerk-limited time-optimal timing)")
+    p.add_argument("--jerk-method", choices=("optimal", "smoothing"), default="optimal",
+                   help="with --jerk: the NLP (default; the smoothing is its fallback) or the smoothed toppra timing")
     p.add_argument(
         "--max-speed", type=float, metavar="MM_S", help="speed limit of the platform centre [mm/s] (overrides [path] max_speed_mm_s)"
     )
@@ -79,7 +81,8 @@ def _plan(args) -> int:
     problem = load_problem(args.problem)
     path = problem.require_path()
     try:
-        result = plan_problem(problem, jerk_limited=args.jerk, max_speed=args.max_speed, gridpoints=args.gridpoints)
+        result = plan_problem(problem, jerk_limited=args.jerk, max_speed=args.max_speed, gridpoints=args.gridpoints,
+                              jerk=args.jerk_method)
     except ValueError as exc:  # bad option values (--gridpoints, --max-speed)
         print(f"rss-plan plan: error: {exc}", file=sys.stderr)
         return 2
@@ -117,6 +120,12 @@ def _plan(args) -> int:
             f"largest |omega|/limit {result.max_velocity_ratio:.4f}, |alpha|/limit {result.max_acceleration_ratio:.4f}, "
             f"|jerk|/limit {result.max_jerk_ratio:.4g} (from sample differences)"
         )
+        if result.jerk_report is not None:
+            j = result.jerk_report
+            print(f"jerk-limited by {j.method}" + (f" (IPOPT {j.solver_status}, {j.iterations} iterations, {j.intervals} intervals)"
+                                                    if j.requested == "optimal" else "")
+                  + f", {100 * (result.duration / result.optimal_duration - 1):.2f} % over the velocity/acceleration optimum, "
+                  f"final stretch {j.stretch:.5f}" + (f"; FALLBACK: {j.reason}" if j.fallback else ""))
         speed = f", limit {result.max_speed:g} mm/s" if math.isfinite(result.max_speed) else ""
         peak = float(result.speed.max())
         print(f"peak platform speed {peak:.1f} mm/s{speed}; largest path deviation {result.max_path_deviation_mm:.2g} mm")

@@ -14,9 +14,11 @@
    factor that makes the duration a whole number of periods and holds every
    limit at every sample.
 
-With ``jerk_limited=True`` the timing is smoothed by a moving average over
-about ``2 a_max / j_max`` and stretched until the jerk of the sampled
-accelerations is within the limit; the trajectory stays on the task path.
+With ``jerk_limited=True`` the timing is the jerk-limited time-optimal one of
+:mod:`.jerk` (an NLP warm-started from toppra's timing smoothed by a moving
+average over about ``2 a_max / j_max``); where it fails, or with
+``jerk="smoothing"``, the smoothed timing itself, stretched until the jerk of
+the sampled accelerations is within the limit. Both stay on the task path.
 
 Torque limits (:mod:`.torque`) go to toppra as one linear constraint in
 (s'', s'^2), and the samples are stretched until each torque is within its limit.
@@ -42,6 +44,7 @@ from ..errors import SolverError
 from ..geometry import N_LEGS, MotionLimits, Platform
 from ..kinematics import drive_derivatives, fk
 from ..paths import PathSample, TaskPath
+from . import jerk as _jk
 from . import torque as _tq
 from .grid import InfeasibleJointPathError, default_gridpoints, require_feasible
 from .trajectory_result import InfeasiblePoint, InfeasibleReason, TrajectoryResult, TrajectoryStatus
@@ -418,9 +421,10 @@ def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, wi
     raise SolverError(f"could not stretch the timing to hold the limits at every sample (last stretch {scale:.6g})")
 
 
-def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_speed: float, jerk_limited: bool, gridpoints: int | None,
-           torque: _tq.Torque | None = None):
-    """The grid, toppra's optimal duration and the sampled timing; raises InfeasibleJointPathError at an infeasible point."""
+def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_speed: float, jerk: _jk.JerkOptions | None,
+           gridpoints: int | None, torque: _tq.Torque | None = None):
+    """The grid, toppra's optimal duration, the sampled timing and the jerk report (None without jerk limit); raises
+    InfeasibleJointPathError at an infeasible point."""
     path = joint_path.task_path
     grid = default_gridpoints(joint_path) if gridpoints is None else np.linspace(path.s_start, path.s_end, int(gridpoints))
     sample, theta, dtheta, ddtheta = joint_path.evaluate(grid)
@@ -435,14 +439,21 @@ def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_spee
         _tq.check_holding(joint_path.platform, torque, sample)
     sd = _toppra_velocities(joint_path, grid, limits, max_speed, torque)
     base = _ConstAccelTiming(grid, sd)
-    if jerk_limited:
-        # The window trades smoothing (jerk) against lag (velocity): try a few, keep the fastest.
-        widest = float(np.min(2 * limits.acceleration / limits.jerk))
+    if jerk is None:
+        return grid, base.duration, _fit(joint_path, base, limits, rate_hz, False, max_speed, torque), None
+    widest = float(np.min(2 * limits.acceleration / limits.jerk))
+
+    def smoothing():  # the window trades smoothing (jerk) against lag (velocity): try a few, keep the fastest
         fits = [_fit(joint_path, _SmoothedTiming(base, widest * 0.85**k), limits, rate_hz, True, max_speed, torque) for k in range(7)]
-        fit = min(fits, key=lambda f: f.t[-1])
-    else:
-        fit = _fit(joint_path, base, limits, rate_hz, False, max_speed, torque)
-    return grid, base.duration, fit
+        return min(fits, key=lambda f: f.t[-1])
+
+    def solve():
+        return _jk.solve_jerk_timing(joint_path, limits, _SmoothedTiming(base, widest), _toppra_scale(joint_path, grid),
+                                     max_speed=max_speed, torque=torque, options=jerk)
+
+    fit, report = _jk.jerk_fit(jerk, solve=solve, smoothing=smoothing,
+                               fit=lambda timing: _fit(joint_path, timing, limits, rate_hz, True, max_speed, torque))
+    return grid, base.duration, fit, report
 
 
 def plan_trajectory(
@@ -456,6 +467,7 @@ def plan_trajectory(
     gridpoints: int | None = None,
     dynamics: DynamicsModel | None = None,
     torque_limit=None,
+    jerk: _jk.JerkOptions | str = "optimal",
 ) -> TrajectoryResult:
     """Time a task path: fastest within the drive limits, sampled at ``rate_hz``.
 
@@ -472,7 +484,9 @@ def plan_trajectory(
         (``inf``: none).
     jerk_limited : bool
         Also hold the jerk limit (see the module notes); the result reports
-        the extra duration and the largest path deviation.
+        the extra duration, the largest path deviation and, in
+        :attr:`~TrajectoryResult.jerk_report`, the method, the solver status and
+        whether the fallback was used.
     gridpoints : int, optional
         toppra grid points, uniform in s; default the graded grid of
         :func:`default_gridpoints`.
@@ -482,6 +496,11 @@ def plan_trajectory(
     torque_limit : array_like, shape (6,) or scalar, optional
         Drive torque limits [N·m] (needs ``dynamics``): held at every sample;
         the result names the binding drive.
+    jerk : JerkOptions or str
+        With ``jerk_limited``: ``"optimal"`` (the jerk-limited time-optimal
+        NLP, falling back to the smoothing), ``"smoothing"`` (toppra's timing
+        smoothed and stretched), or :class:`~rss_plan.planning.jerk.JerkOptions`
+        (iteration limit, boundary states).
 
     Returns
     -------
@@ -502,8 +521,9 @@ def plan_trajectory(
         than :data:`MAX_POINTS` samples (duration times rate, refused before
         it is sampled); an infinite velocity or acceleration limit;
         ``jerk_limited`` with an infinite jerk limit; a torque limit without
-        a dynamics model, or one that is not positive and finite; or a path
-        point whose holding torque alone exceeds the torque limit.
+        a dynamics model, or one that is not positive and finite; a path
+        point whose holding torque alone exceeds the torque limit; an unknown
+        jerk method.
 
     Examples
     --------
@@ -536,9 +556,10 @@ def plan_trajectory(
     if torque_limit is not None and dynamics is None:
         raise ValueError("a torque limit needs a dynamics model (dynamics=DynamicsModel(...))")
     torque = None if dynamics is None else _tq.Torque(dynamics, None if torque_limit is None else torque_limits(torque_limit))
+    jerk = jerk if isinstance(jerk, _jk.JerkOptions) else _jk.JerkOptions(method=jerk)
     joint_path = JointPath(platform, path)
     try:
-        grid, optimal, fit = _timed(joint_path, limits, rate_hz, max_speed, jerk_limited, gridpoints, torque)
+        grid, optimal, fit, report = _timed(joint_path, limits, rate_hz, max_speed, jerk if jerk_limited else None, gridpoints, torque)
     except InfeasibleJointPathError as exc:
         logger.info(exc.point.describe())
         return TrajectoryResult.of_infeasible(exc.point, limits, max_speed=max_speed, rate_hz=rate_hz)
@@ -554,6 +575,9 @@ def plan_trajectory(
         f"toppra optimum {optimal:.4f} s on {len(grid)} grid points, {t[-1] - optimal:.4f} s more (stretch {scale:.6f}); "
         f"largest path deviation {deviation:.2g} mm"
     )
+    if report is not None:
+        message += f"; jerk: {report.method}" + (f" (IPOPT {report.solver_status})" if report.requested == "optimal" else "")
+        message += f", fallback: {report.reason}" if report.fallback else ""
     if torque is not None and torque.limit is not None:
         ratio = np.abs(tau) / torque.limit
         k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
@@ -581,19 +605,21 @@ def plan_trajectory(
         gridpoints=len(grid),
         torque=tau,
         torque_limit=None if torque is None else torque.limit,
+        jerk_report=report,
     )
     return result
 
 
 def plan_problem(
-    problem: Problem, *, jerk_limited: bool = False, max_speed: float | None = None, gridpoints: int | None = None
+    problem: Problem, *, jerk_limited: bool = False, max_speed: float | None = None, gridpoints: int | None = None,
+    jerk: _jk.JerkOptions | str = "optimal",
 ) -> TrajectoryResult:
     """Plan the ``[path]`` of a problem with its platform, limits and rate.
 
     Parameters
     ----------
     problem : Problem
-    jerk_limited, max_speed, gridpoints
+    jerk_limited, max_speed, gridpoints, jerk
         As for :func:`plan_trajectory` (``max_speed`` defaults to the path's
         ``max_speed_mm_s``). The problem's ``[dynamics]`` and ``[limits]
         torque`` are passed on.
@@ -626,4 +652,5 @@ def plan_problem(
         gridpoints=gridpoints,
         dynamics=problem.dynamics,
         torque_limit=problem.torque_limit,
+        jerk=jerk,
     )

@@ -15,14 +15,14 @@ import numpy as np
 from ..geometry import MotionLimits
 from ..kinematics import LegStatus
 
-__all__ = ["TrajectoryStatus", "InfeasibleReason", "InfeasiblePoint", "TorqueBinding", "TrajectoryResult"]
+__all__ = ["TrajectoryStatus", "InfeasibleReason", "InfeasiblePoint", "TorqueBinding", "JerkReport", "TrajectoryResult"]
 
 
 class TrajectoryStatus(enum.Enum):
     """How a trajectory was timed, or that it could not be."""
 
     TIME_OPTIMAL = "time-optimal"  # toppra's timing: velocity and acceleration limits
-    JERK_LIMITED = "jerk-limited"  # smoothed toppra timing: velocity, acceleration and jerk limits
+    JERK_LIMITED = "jerk-limited"  # velocity, acceleration and jerk limits: see TrajectoryResult.jerk_report for how
     INFEASIBLE = "infeasible"  # a point of the path the platform cannot reach: see TrajectoryResult.infeasible
 
 
@@ -103,6 +103,46 @@ class TorqueBinding(NamedTuple):
     torque_nm: float
 
 
+class JerkReport(NamedTuple):
+    """How a jerk-limited trajectory was timed (:attr:`TrajectoryResult.jerk_report`).
+
+    Attributes
+    ----------
+    method : str
+        What timed the samples: ``"optimal"`` (the jerk-limited time-optimal
+        NLP of :mod:`rss_plan.planning.jerk`) or ``"smoothing"`` (toppra's
+        timing smoothed and stretched).
+    requested : str
+        The method asked for.
+    solver_status : str
+        IPOPT's return status (``""`` when the smoothing was asked for, ``"not run"``
+        when the NLP could not be set up).
+    fallback : bool
+        The NLP was asked for but the smoothing was returned.
+    reason : str
+        Why the fallback (``""`` without one).
+    iterations, intervals : int
+        IPOPT iterations and NLP intervals (0 when not run).
+    nlp_duration : float
+        The NLP's duration before sampling and stretching [s] (NaN when not run).
+    stretch : float
+        The final uniform stretch of the returned timing (>= 1).
+    solve_seconds : float
+        Wall time of the NLP route, fallback included [s].
+    """
+
+    method: str
+    requested: str
+    solver_status: str
+    fallback: bool
+    reason: str
+    iterations: int
+    intervals: int
+    nlp_duration: float
+    stretch: float
+    solve_seconds: float
+
+
 @dataclass(frozen=True, eq=False)
 class TrajectoryResult:
     """A timed trajectory along a task path, sampled at a fixed rate, or why there is none.
@@ -151,6 +191,8 @@ class TrajectoryResult:
         ``tau_1..tau_6`` columns of the CSV).
     torque_limit : ndarray, shape (6,), or None
         Torque limits planned for [N·m].
+    jerk_report : JerkReport or None
+        How the jerk limit was held (status ``JERK_LIMITED``), else None.
     """
 
     status: TrajectoryStatus
@@ -174,6 +216,7 @@ class TrajectoryResult:
     infeasible: InfeasiblePoint | None = None
     torque: np.ndarray | None = None
     torque_limit: np.ndarray | None = None
+    jerk_report: JerkReport | None = None
 
     def __post_init__(self) -> None:
         for name in ("t", "s", "s_dot", "position", "orientation", "theta", "omega", "alpha", "speed", "torque", "torque_limit"):
@@ -294,6 +337,8 @@ class TrajectoryResult:
             "gridpoints": self.gridpoints,
             "message": self.message,
         }
+        if self.jerk_report is not None:
+            out["jerk"] = dict(self.jerk_report._asdict(), gap_to_optimum=self.duration / self.optimal_duration - 1)
         if math.isfinite(self.max_speed):
             out["max_speed_mm_s"] = self.max_speed
         if self.torque is not None:
