@@ -94,6 +94,10 @@ class JerkOptions:
     intervals : int or None
         NLP intervals; default about one per ``KNOT_STEP_S`` of the warm
         start, within ``MIN_INTERVALS`` and ``MAX_INTERVALS``.
+    refine : bool
+        Where the NLP's timing needs a final stretch above ``REFINE_STRETCH``,
+        add knots where the samples broke a limit and solve once more
+        (shorter trajectories, about twice the time on such paths).
 
     Examples
     --------
@@ -106,6 +110,7 @@ class JerkOptions:
     start: BoundaryState = REST
     end: BoundaryState = REST
     intervals: int | None = None
+    refine: bool = True
 
     def __post_init__(self) -> None:
         try:
@@ -336,7 +341,7 @@ def _warm_values(warm, knots: np.ndarray):
 
 
 def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, max_speed: float = math.inf,
-                      torque: _tq.Torque | None = None, options: JerkOptions = JerkOptions()) -> JerkSolution:
+                      torque: _tq.Torque | None = None, options: JerkOptions = JerkOptions(), knots=None) -> JerkSolution:
     """The jerk-limited time-optimal timing along a joint path (the NLP of :func:`rss_plan.planning.nlp.jerk_nlp`).
 
     Parameters
@@ -354,6 +359,9 @@ def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, m
     torque : Torque, optional
         Dynamics model and torque limits.
     options : JerkOptions
+    knots : array_like, shape (N + 1,), optional
+        The knots, increasing from ``s_start`` to ``s_end`` (default: evenly
+        spaced in the warm start's time, and some waypoints).
 
     Returns
     -------
@@ -379,7 +387,7 @@ def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, m
     from . import nlp as _nlp  # casadi, only when the optimal method runs
 
     t_start = time.perf_counter()
-    knots = _knots(joint_path, warm, limits, options.intervals)
+    knots = _knots(joint_path, warm, limits, options.intervals) if knots is None else np.asarray(knots, dtype=float)
     n = len(knots) - 1
     sample, dq, ddq, d3_after, d3_before = _at_knots(joint_path, knots)
     if not all(np.isfinite(x).all() for x in (dq, ddq, d3_after, d3_before)):
@@ -443,19 +451,49 @@ def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, m
 MAX_STRETCH = 1.05
 
 
-def jerk_fit(options: JerkOptions, *, solve, fit, smoothing):
+def refined_knots(timing: CubicTiming, fitted, limits: MotionLimits, rate_hz: float) -> np.ndarray:
+    """The knots of a timing with the midpoints of the intervals (and their neighbours) where its samples broke a limit.
+
+    ``fitted`` is the timing sampled and stretched by ``k = fitted.scale``: a
+    sample broke a limit before the stretch where its velocity, acceleration
+    or jerk ratio exceeds ``1/k``, ``1/k^2`` or ``1/k^3``.
+    """
+    k = float(fitted.scale)
+    rv = np.max(np.abs(fitted.omega) / limits.velocity, axis=1)
+    ra = np.max(np.abs(fitted.alpha) / limits.acceleration, axis=1)
+    rj = np.max(np.abs(np.diff(fitted.alpha, axis=0)) * rate_hz / limits.jerk, axis=1)
+    t = np.asarray(fitted.t) / k
+    times = np.concatenate([t[(rv > 1 / k) | (ra > 1 / k**2)], 0.5 * (t[1:] + t[:-1])[rj > 1 / k**3]])
+    n = len(timing.j)
+    at = np.clip(np.searchsorted(timing.knots, times, side="right") - 1, 0, n - 1)
+    at = np.unique(np.clip(np.concatenate([at - 1, at, at + 1]), 0, n - 1))
+    return np.union1d(timing.s, 0.5 * (timing.s[at] + timing.s[at + 1]))
+
+
+#: Largest final uniform stretch of the NLP's timing that is accepted (beyond it, the fallback).
+MAX_STRETCH = 1.05
+#: A stretch above this refines the knots where the samples broke a limit, and solves once more.
+REFINE_STRETCH = 1.002
+
+
+def jerk_fit(options: JerkOptions, *, solve, fit, smoothing, refine=None):
     """The jerk-limited timing by the asked method, with the smoothing as the fallback of the NLP; and its :class:`JerkReport`.
 
     Parameters
     ----------
     options : JerkOptions
     solve : callable
-        ``solve() -> JerkSolution`` (:func:`solve_jerk_timing` on the path).
+        ``solve(knots=None, warm=None) -> JerkSolution`` (:func:`solve_jerk_timing`
+        on the path, from its own warm start and knots by default).
     fit : callable
         ``fit(timing)``: the timing sampled at the rate and stretched until
         every sample holds every limit (:mod:`rss_plan.planning.timing`).
     smoothing : callable
         ``smoothing()``: today's smoothed toppra timing, fitted.
+    refine : callable, optional
+        ``refine(timing, fitted) -> knots`` (:func:`refined_knots`): where the
+        fitted NLP timing needed a stretch above ``REFINE_STRETCH``, it is
+        solved once more on these knots, from itself, and the shorter kept.
 
     Returns
     -------
@@ -480,6 +518,13 @@ def jerk_fit(options: JerkOptions, *, solve, fit, smoothing):
             reason = f"IPOPT ended with {sol.status} after {sol.iterations} iterations"
         else:
             fitted = fit(sol.timing)
+            if refine is not None and options.refine and fitted.scale > REFINE_STRETCH:
+                again = solve(knots=refine(sol.timing, fitted), warm=sol.timing)
+                iterations += again.iterations
+                if again.success:
+                    fitted_again = fit(again.timing)
+                    if fitted_again.t[-1] < fitted.t[-1]:
+                        fitted, intervals, nlp_duration = fitted_again, again.intervals, again.timing.duration
             if fitted.scale <= MAX_STRETCH:
                 return fitted, JerkReport("optimal", "optimal", status, False, "", iterations, intervals, nlp_duration,
                                           float(fitted.scale), time.perf_counter() - t0)

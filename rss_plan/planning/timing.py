@@ -447,12 +447,13 @@ def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_spee
         fits = [_fit(joint_path, _SmoothedTiming(base, widest * 0.85**k), limits, rate_hz, True, max_speed, torque) for k in range(7)]
         return min(fits, key=lambda f: f.t[-1])
 
-    def solve():
-        return _jk.solve_jerk_timing(joint_path, limits, _SmoothedTiming(base, widest), _toppra_scale(joint_path, grid),
-                                     max_speed=max_speed, torque=torque, options=jerk)
+    def solve(knots=None, warm=None):
+        return _jk.solve_jerk_timing(joint_path, limits, _SmoothedTiming(base, widest) if warm is None else warm,
+                                     _toppra_scale(joint_path, grid), max_speed=max_speed, torque=torque, options=jerk, knots=knots)
 
     fit, report = _jk.jerk_fit(jerk, solve=solve, smoothing=smoothing,
-                               fit=lambda timing: _fit(joint_path, timing, limits, rate_hz, True, max_speed, torque))
+                               fit=lambda timing: _fit(joint_path, timing, limits, rate_hz, True, max_speed, torque),
+                               refine=lambda timing, fitted: _jk.refined_knots(timing, fitted, limits, rate_hz))
     return grid, base.duration, fit, report
 
 
