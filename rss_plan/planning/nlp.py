@@ -473,22 +473,10 @@ def jerk_nlp(intervals: int, torque: bool = False, max_iter: int = 500) -> JerkN
         "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [ca.triu(hess_parts[0] + hess_parts[1])],
                                 ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
     }
-    opts = {
-        "print_time": False,
-        **derivatives,
-        "ipopt": {
-            "print_level": 0,
-            "sb": "yes",
-            "linear_solver": "mumps",
-            "hessian_approximation": "exact",
-            "tol": 1e-8,
-            "constr_viol_tol": 1e-9,
-            "max_iter": int(max_iter),
-            "mu_strategy": "monotone",  # from a near-feasible warm start: fewer iterations than adaptive
-            "mu_init": 1e-3,
-        },
-    }
-    solver = ca.nlpsol("jerk_timing", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
+    # MUMPS, exact Hessian; a monotone barrier from mu = 1e-3 takes fewer iterations than the adaptive one from the warm start
+    ipopt = {"print_level": 0, "sb": "yes", "linear_solver": "mumps", "hessian_approximation": "exact", "tol": 1e-8,
+             "constr_viol_tol": 1e-9, "max_iter": int(max_iter), "mu_strategy": "monotone", "mu_init": 1e-3}
+    solver = ca.nlpsol("jerk_timing", "ipopt", {"x": x, "p": p, "f": f, "g": g}, {"print_time": False, **derivatives, "ipopt": ipopt})
     return JerkNLP(n, torque, solver)
 
 
