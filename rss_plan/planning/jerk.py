@@ -472,8 +472,8 @@ def refined_knots(timing: CubicTiming, fitted, limits: MotionLimits, rate_hz: fl
 
 #: Largest final uniform stretch of the NLP's timing that is accepted (beyond it, the fallback).
 MAX_STRETCH = 1.05
-#: A stretch above this refines the knots where the samples broke a limit, and solves once more.
-REFINE_STRETCH = 1.002
+#: A stretch above this (1 %) refines the knots where the samples broke a limit, and solves once more.
+REFINE_STRETCH = 1.01
 
 
 def jerk_fit(options: JerkOptions, *, solve, fit, smoothing, refine=None):
