@@ -474,7 +474,7 @@ def jerk_nlp(intervals: int, torque: bool = False, max_iter: int = 500) -> JerkN
                                 ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
     }
     # MUMPS, exact Hessian; a monotone barrier from mu = 1e-3 takes fewer iterations than the adaptive one from the warm start
-    ipopt = {"print_level": 0, "sb": "yes", "linear_solver": "mumps", "hessian_approximation": "exact", "tol": 1e-8,
+    ipopt = {"print_level": 0, "sb": "yes", "linear_solver": "mumps", "hessian_approximation": "exact", "tol": 1e-6,
              "constr_viol_tol": 1e-9, "max_iter": int(max_iter), "mu_strategy": "monotone", "mu_init": 1e-3}
     solver = ca.nlpsol("jerk_timing", "ipopt", {"x": x, "p": p, "f": f, "g": g}, {"print_time": False, **derivatives, "ipopt": ipopt})
     return JerkNLP(n, torque, solver)
