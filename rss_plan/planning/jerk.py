@@ -9,8 +9,9 @@ s-derivatives give the drive rates of a timing s(t):
 q' and q'' are :func:`rss_plan.kinematics.drive_derivatives`; q''' is the
 third derivative of the closure ``|B_i - C_i|^2 = l2^2``
 (:func:`drive_third_derivative`), with the path's third derivatives p''' and
-w'' taken by differences of its exact second ones inside one smooth piece
-(:func:`joint_third_derivative`).
+w'' taken by one-sided differences of its exact second ones inside one
+smooth piece (:func:`joint_third_derivative`; exact for a cubic spline's
+position, second order otherwise: the paths give no third derivatives).
 
 The timing is a cubic in t between knots s_0 < ... < s_N (constant path jerk
 over each interval, whose duration is a variable): the NLP
@@ -22,6 +23,13 @@ evenly spaced in the time of the warm start (toppra's timing smoothed by a
 moving average, :mod:`rss_plan.planning.timing`), with the waypoints of a
 spline where q''' jumps noticeably; q''' is taken inside the smooth piece of
 each side of a knot.
+
+The timing is then sampled at the rate and stretched uniformly until every
+sample holds every limit (:mod:`rss_plan.planning.timing`); where that takes
+more than ``REFINE_STRETCH``, knots are added where the samples broke a
+limit and the NLP is solved once more. Where IPOPT fails, or the stretch
+exceeds ``MAX_STRETCH``, :func:`jerk_fit` returns the smoothing method's
+timing instead and says why (:class:`~rss_plan.planning.trajectory_result.JerkReport`).
 No casadi and no toppra here.
 """
 
