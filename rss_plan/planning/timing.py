@@ -14,9 +14,11 @@
    factor that makes the duration a whole number of periods and holds every
    limit at every sample.
 
-With ``jerk_limited=True`` the timing is smoothed by a moving average over
-about ``2 a_max / j_max`` and stretched until the jerk of the sampled
-accelerations is within the limit; the trajectory stays on the task path.
+With ``jerk_limited=True`` the timing is the jerk-limited time-optimal one of
+:mod:`.jerk` (an NLP warm-started from toppra's timing smoothed by a moving
+average over about ``2 a_max / j_max``); where it fails, or with
+``jerk="smoothing"``, the smoothed timing itself, stretched until the jerk of
+the sampled accelerations is within the limit. Both stay on the task path.
 
 Torque limits (:mod:`.torque`) go to toppra as one linear constraint in
 (s'', s'^2), held at both ends of each grid interval, and the samples are
@@ -45,6 +47,7 @@ from ..geometry import N_LEGS, MotionLimits, Platform
 from ..kinematics import drive_derivatives, fk
 from ..paths import PathSample, TaskPath
 from ..singularity import SingularityGuard
+from . import jerk as _jk
 from . import torque as _tq
 from .grid import InfeasibleJointPathError, default_gridpoints, require_feasible
 from .guard_check import first_guard_violation
@@ -423,9 +426,10 @@ def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, wi
     raise SolverError(f"could not stretch the timing to hold the limits at every sample (last stretch {scale:.6g})")
 
 
-def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_speed: float, jerk_limited: bool, gridpoints: int | None,
-           torque: _tq.Torque | None = None):
-    """The grid, toppra's optimal duration and the sampled timing; raises InfeasibleJointPathError at an infeasible point."""
+def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_speed: float, jerk: _jk.JerkOptions | None,
+           gridpoints: int | None, torque: _tq.Torque | None = None):
+    """The grid, toppra's optimal duration, the sampled timing and the jerk report (None without jerk limit); raises
+    InfeasibleJointPathError at an infeasible point."""
     path = joint_path.task_path
     grid = default_gridpoints(joint_path) if gridpoints is None else np.linspace(path.s_start, path.s_end, int(gridpoints))
     sample, theta, dtheta, ddtheta = joint_path.evaluate(grid)
@@ -446,14 +450,22 @@ def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_spee
             done, base = abs(_ConstAccelTiming(grid, sd).duration / base.duration - 1) < 1e-3, _ConstAccelTiming(grid, sd)
             if done:
                 break
-    if jerk_limited:
-        # The window trades smoothing (jerk) against lag (velocity): try a few, keep the fastest.
-        widest = float(np.min(2 * limits.acceleration / limits.jerk))
+    if jerk is None:
+        return grid, base.duration, _fit(joint_path, base, limits, rate_hz, False, max_speed, torque), None
+    widest = float(np.min(2 * limits.acceleration / limits.jerk))
+
+    def smoothing():  # the window trades smoothing (jerk) against lag (velocity): try a few, keep the fastest
         fits = [_fit(joint_path, _SmoothedTiming(base, widest * 0.85**k), limits, rate_hz, True, max_speed, torque) for k in range(7)]
-        fit = min(fits, key=lambda f: f.t[-1])
-    else:
-        fit = _fit(joint_path, base, limits, rate_hz, False, max_speed, torque)
-    return grid, base.duration, fit
+        return min(fits, key=lambda f: f.t[-1])
+
+    def solve(knots=None, warm=None):
+        return _jk.solve_jerk_timing(joint_path, limits, _SmoothedTiming(base, widest) if warm is None else warm,
+                                     _toppra_scale(joint_path, grid), max_speed=max_speed, torque=torque, options=jerk, knots=knots)
+
+    fit, report = _jk.jerk_fit(jerk, solve=solve, smoothing=smoothing,
+                               fit=lambda timing: _fit(joint_path, timing, limits, rate_hz, True, max_speed, torque),
+                               refine=lambda timing, fitted: _jk.refined_knots(timing, fitted, limits, rate_hz))
+    return grid, base.duration, fit, report
 
 
 def plan_trajectory(
@@ -470,6 +482,7 @@ def plan_trajectory(
     no_load_speed=None,
     guard: SingularityGuard | None = None,
     guard_resolution: float | None = None,
+    jerk: _jk.JerkOptions | str = "optimal",
 ) -> TrajectoryResult:
     """Time a task path: fastest within the drive limits, sampled at ``rate_hz``.
 
@@ -486,7 +499,9 @@ def plan_trajectory(
         (``inf``: none).
     jerk_limited : bool
         Also hold the jerk limit (see the module notes); the result reports
-        the extra duration and the largest path deviation.
+        the extra duration, the largest path deviation and, in
+        :attr:`~TrajectoryResult.jerk_report`, the method, the solver status and
+        whether the fallback was used.
     gridpoints : int, optional
         toppra grid points, uniform in s; default the graded grid of
         :func:`default_gridpoints`.
@@ -508,6 +523,11 @@ def plan_trajectory(
     guard_resolution : float, optional
         Largest step of s of the guard's continuous check
         (:func:`~rss_plan.planning.guard_check.guard_resolution`).
+    jerk : JerkOptions or str
+        With ``jerk_limited``: ``"optimal"`` (the jerk-limited time-optimal
+        NLP, falling back to the smoothing), ``"smoothing"`` (toppra's timing
+        smoothed and stretched), or :class:`~rss_plan.planning.jerk.JerkOptions`
+        (iteration limit, boundary states).
 
     Returns
     -------
@@ -528,8 +548,9 @@ def plan_trajectory(
         than :data:`MAX_POINTS` samples (duration times rate, refused before
         it is sampled); an infinite velocity or acceleration limit;
         ``jerk_limited`` with an infinite jerk limit; a torque limit without
-        a dynamics model, or one that is not positive and finite; or a path
-        point whose holding torque alone exceeds the torque limit.
+        a dynamics model, or one that is not positive and finite; a path
+        point whose holding torque alone exceeds the torque limit; an unknown
+        jerk method.
 
     Examples
     --------
@@ -569,9 +590,10 @@ def plan_trajectory(
     if below is not None:
         logger.info(below.describe())
         return TrajectoryResult.of_infeasible(below, limits, max_speed=max_speed, rate_hz=rate_hz)
+    jerk = jerk if isinstance(jerk, _jk.JerkOptions) else _jk.JerkOptions(method=jerk)
     joint_path = JointPath(platform, path)
     try:
-        grid, optimal, fit = _timed(joint_path, limits, rate_hz, max_speed, jerk_limited, gridpoints, torque)
+        grid, optimal, fit, report = _timed(joint_path, limits, rate_hz, max_speed, jerk if jerk_limited else None, gridpoints, torque)
     except InfeasibleJointPathError as exc:
         logger.info(exc.point.describe())
         return TrajectoryResult.of_infeasible(exc.point, limits, max_speed=max_speed, rate_hz=rate_hz)
@@ -587,6 +609,9 @@ def plan_trajectory(
         f"toppra optimum {optimal:.4f} s on {len(grid)} grid points, {t[-1] - optimal:.4f} s more (stretch {scale:.6f}); "
         f"largest path deviation {deviation:.2g} mm"
     )
+    if report is not None:
+        message += f"; jerk: {report.method}" + (f" (IPOPT {report.solver_status})" if report.requested == "optimal" else "")
+        message += f", fallback: {report.reason}" if report.fallback else ""
     if torque is not None and torque.limit is not None:
         ratio = torque_ratios(tau, omega, torque.limit, torque.no_load_speed)
         k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
@@ -616,19 +641,21 @@ def plan_trajectory(
         torque=tau,
         torque_limit=None if torque is None else torque.limit,
         no_load_speed=None if torque is None else torque.no_load_speed,
+        jerk_report=report,
     )
     return result
 
 
 def plan_problem(
-    problem: Problem, *, jerk_limited: bool = False, max_speed: float | None = None, gridpoints: int | None = None
+    problem: Problem, *, jerk_limited: bool = False, max_speed: float | None = None, gridpoints: int | None = None,
+    jerk: _jk.JerkOptions | str = "optimal",
 ) -> TrajectoryResult:
     """Plan the ``[path]`` of a problem with its platform, limits and rate.
 
     Parameters
     ----------
     problem : Problem
-    jerk_limited, max_speed, gridpoints
+    jerk_limited, max_speed, gridpoints, jerk
         As for :func:`plan_trajectory` (``max_speed`` defaults to the path's
         ``max_speed_mm_s``). The problem's ``[dynamics]`` and ``[limits]
         torque`` (and ``no_load_speed``) are passed on.
@@ -667,4 +694,5 @@ def plan_problem(
         no_load_speed=problem.no_load_speed,
         guard=problem.guard,
         guard_resolution=problem.repair.resolution,
+        jerk=jerk,
     )
