@@ -4,6 +4,14 @@ Frames, symbols and signs are those of ``CONVENTIONS.md`` (base frame z up
 toward the platform; leg i has base joint A_i, platform joint B~_i in the
 platform frame, crank-plane direction u_i and assembly branch sigma_i).
 Lengths are in mm, angles in rad.
+
+General drive shafts: each leg may also have its own zero direction w_i (the
+unit direction of the crank at theta_i = 0; default e_z, CONVENTIONS' vertical
+crank), with u_i a unit vector perpendicular to it. The crank is then
+``C_i = A_i + l1 (sin(theta_i) u_i + cos(theta_i) w_i)``: it turns in the plane
+spanned by w_i and u_i, about the shaft axis ``w_i x u_i``
+(:attr:`Platform.shaft_axes`; positive theta is the right-hand rotation about
+it), and the IK's ``b`` is ``d . w_i`` (``d_z`` by default).
 """
 
 from __future__ import annotations
@@ -22,6 +30,9 @@ from .errors import GeometryError
 __all__ = ["Platform", "MotionLimits", "joint_angle_pattern", "PAPER_PARAMETERS", "N_LEGS"]
 
 N_LEGS = 6
+
+_EZ = np.array([0.0, 0.0, 1.0])
+_EZ.setflags(write=False)
 
 #: Paper Table I (lengths in mm, angles in rad).
 PAPER_PARAMETERS: Mapping[str, float] = {
@@ -94,7 +105,8 @@ class Platform:
     platform_joints : array_like, shape (6, 3)
         Rod-end joints B~_i in the platform frame [mm].
     crank_directions : array_like, shape (6, 3)
-        Horizontal unit vectors u_i spanning each crank plane with e_z.
+        Unit vectors u_i spanning each crank plane with w_i and
+        perpendicular to it (horizontal when ``zero_directions`` is None).
     crank_lengths, rod_lengths : array_like, shape (6,) or scalar
         l1 = |A_i C_i| and l2 = |C_i B_i| [mm].
     branches : array_like of int, shape (6,) or scalar
@@ -110,12 +122,17 @@ class Platform:
     home : array_like, shape (6,) or None
         The home pose ``(x, y, z, roll, pitch, yaw)`` [mm, rad]; None: derived
         (:attr:`home_pose`).
+    zero_directions : array_like, shape (6, 3) or None
+        Unit directions w_i of the cranks at theta_i = 0; None: e_z for every
+        leg (CONVENTIONS).
 
     Raises
     ------
     GeometryError
-        Non-finite or non-positive lengths, u_i not a horizontal unit vector,
-        coinciding joints, a branch other than +-1, or limits with lower > upper.
+        Non-finite or non-positive lengths, u_i not a unit vector
+        perpendicular to w_i (horizontal by default), w_i not a unit vector,
+        coinciding joints, a branch other than +-1, or limits with lower > upper,
+        naming the leg.
 
     Examples
     --------
@@ -134,6 +151,7 @@ class Platform:
     name: str = "custom"
     drives: DriveMap | None = None
     home: np.ndarray | None = None
+    zero_directions: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         def put(attr: str, value: object) -> None:
@@ -157,9 +175,21 @@ class Platform:
         _check_positive(self.crank_lengths, "crank length l1")
         _check_positive(self.rod_lengths, "rod length l2")
         _check_finite(self.drive_limits, "theta_limits")
-        for i, u in enumerate(self.crank_directions):
-            if abs(u[2]) > 1e-9 or abs(np.linalg.norm(u) - 1.0) > 1e-9:
-                raise GeometryError(f"crank_direction of leg {i + 1} must be a horizontal unit vector, got {u.tolist()}")
+        if self.zero_directions is None:
+            zero = np.tile(_EZ, (N_LEGS, 1))
+            for i, u in enumerate(self.crank_directions):
+                if abs(u[2]) > 1e-9 or abs(np.linalg.norm(u) - 1.0) > 1e-9:
+                    raise GeometryError(f"crank_direction of leg {i + 1} must be a horizontal unit vector, got {u.tolist()}")
+        else:
+            zero = broadcast(self.zero_directions, (N_LEGS, 3), "zero_direction", GeometryError)
+            put("zero_directions", zero)
+            _check_finite(zero, "zero_direction")
+            for i, (u, w) in enumerate(zip(self.crank_directions, zero, strict=True)):
+                if abs(np.linalg.norm(w) - 1.0) > 1e-9:
+                    raise GeometryError(f"zero_direction of leg {i + 1} must be a unit vector, got {w.tolist()}")
+                if abs(np.linalg.norm(u) - 1.0) > 1e-9 or abs(float(u @ w)) > 1e-9:
+                    raise GeometryError(f"crank_direction of leg {i + 1} must be a unit vector perpendicular to its "
+                                        f"zero_direction {w.tolist()}, got {u.tolist()}")
         for i, s in enumerate(self.branches):
             if s not in (1.0, -1.0):
                 raise GeometryError(f"branch of leg {i + 1} must be +1 or -1, got {s}")
@@ -170,11 +200,17 @@ class Platform:
                 raise GeometryError(f"theta_limits of leg {i + 1} must lie within [-pi, pi], got [{lo}, {hi}]")
         _check_distinct(self.base_joints, "base_joint")
         _check_distinct(self.platform_joints, "platform_joint")
+        zero = readonly(zero)
+        put("_zero", zero)
+        shafts = np.cross(zero, self.crank_directions)
+        put("_shafts", readonly(shafts / np.linalg.norm(shafts, axis=1, keepdims=True)))
+        put("_vertical", bool(np.all(zero == _EZ) and np.all(self.crank_directions[:, 2] == 0.0)))
         legs = np.concatenate(
             [
                 self.base_joints,
                 self.platform_joints,
                 self.crank_directions,
+                zero,
                 self.branches[:, None],
                 self.crank_lengths[:, None],
                 self.rod_lengths[:, None],
@@ -314,7 +350,7 @@ class Platform:
             return self.home
         mid = self.drive_limits.mean(axis=1)
         tips = self.base_joints + self.crank_lengths[:, None] * (
-            np.sin(mid)[:, None] * self.crank_directions + np.cos(mid)[:, None] * np.array([0.0, 0.0, 1.0])
+            np.sin(mid)[:, None] * self.crank_directions + np.cos(mid)[:, None] * self._zero
         )
         centre = np.array([*self.base_joints[:, :2].mean(axis=0), 0.0])
         horizontal = np.linalg.norm(tips[:, :2] - self.platform_joints[:, :2] - centre[:2], axis=1)
@@ -325,10 +361,39 @@ class Platform:
         return pose
 
     @property
-    def legs(self) -> np.ndarray:
-        """Packed per-leg data for kernels, shape (6, 14), read-only.
+    def crank_zero_directions(self) -> np.ndarray:
+        """The zero directions w_i (``zero_directions``, or e_z for every leg), shape (6, 3), read-only."""
+        return self._zero
 
-        Columns: A (3), B~ (3), u (3), sigma, l1, l2, theta_lo, theta_hi.
+    @property
+    def shaft_axes(self) -> np.ndarray:
+        """Unit drive shaft axes ``w_i x u_i``, shape (6, 3), read-only.
+
+        Positive theta_i is the right-hand rotation of the crank about its
+        axis: it turns the crank from w_i (theta = 0) toward u_i (theta = pi/2).
+
+        Examples
+        --------
+        >>> p = Platform.paper()
+        >>> bool(np.allclose(p.shaft_axes, np.cross([0.0, 0.0, 1.0], p.crank_directions)))
+        True
+        """
+        return self._shafts
+
+    @property
+    def vertical_cranks(self) -> bool:
+        """True when every w_i is exactly e_z and every u_i exactly horizontal (CONVENTIONS' cranks).
+
+        The operating zone's column breakpoints hold only then.
+        """
+        return self._vertical
+
+    @property
+    def legs(self) -> np.ndarray:
+        """Packed per-leg data for kernels, shape (6, 17), read-only.
+
+        Columns (``rss_plan._kernels.leg.LEG_*``): A (3), B~ (3), u (3),
+        w (3), sigma, l1, l2, theta_lo, theta_hi.
         """
         return self._legs
 

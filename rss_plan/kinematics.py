@@ -2,10 +2,12 @@
 
 The formulas are those of ``CONVENTIONS.md`` ("Inverse kinematics"): with
 ``d = B_i - A_i``, ``k = (|d|^2 + l1^2 - l2^2) / (2 l1)``, ``a = d . u_i``,
-``b = d_z``, ``rho = hypot(a, b)``, a leg closes when ``|k| <= rho`` and then
-``theta_i = atan2(a, b) - sigma_i acos(k / rho)``. The kernel evaluates it as
-one ``atan2(a k - sigma b q, b k + sigma a q)`` with ``q = sqrt(rho^2 - k^2)``,
-the same angle, already in (-pi, pi]. The single-pose formulas (rotations,
+``b = d . w_i`` (``d_z`` for the default zero direction w_i = e_z,
+:mod:`rss_plan.geometry`), ``rho = hypot(a, b)``, a leg closes when
+``|k| <= rho`` and then ``theta_i = atan2(a, b) - sigma_i acos(k / rho)``.
+The kernel evaluates it as one ``atan2(a k - sigma b q, b k + sigma a q)``
+with ``q = sqrt(rho^2 - k^2)``, the same angle, already in (-pi, pi]. The
+single-pose formulas (rotations,
 the leg formula and its status codes, the Newton pieces of FK) are in
 :mod:`rss_plan._kernels`, shared with the workspace and the streamer.
 
@@ -40,10 +42,6 @@ __all__ = [
     "closure_residual",
     "drive_derivatives",
 ]
-
-_EZ = np.array([0.0, 0.0, 1.0])
-_EZ.setflags(write=False)
-
 
 class LegStatus(enum.IntEnum):
     """Why a leg is (not) fine at a pose."""
@@ -204,16 +202,17 @@ def _theta_array(theta) -> np.ndarray:
 
 def _unit_crank(platform: Platform, theta: np.ndarray) -> np.ndarray:
     s, c = np.sin(theta)[..., None], np.cos(theta)[..., None]
-    return s * platform.crank_directions + c * _EZ
+    return s * platform.crank_directions + c * platform.crank_zero_directions
 
 
 def _crank_tangent(platform: Platform, theta: np.ndarray) -> np.ndarray:
-    """dC_i/dtheta_i = l1 (cos theta u_i - sin theta e_z) [mm/rad], shape (..., 6, 3)."""
-    return platform.crank_lengths[:, None] * (np.cos(theta)[..., None] * platform.crank_directions - np.sin(theta)[..., None] * _EZ)
+    """dC_i/dtheta_i = l1 (cos theta u_i - sin theta w_i) [mm/rad], shape (..., 6, 3)."""
+    c, s = np.cos(theta)[..., None], np.sin(theta)[..., None]
+    return platform.crank_lengths[:, None] * (c * platform.crank_directions - s * platform.crank_zero_directions)
 
 
 def crank_tips(platform: Platform, theta) -> np.ndarray:
-    """Crank tips C_i = A_i + l1 (sin theta u_i + cos theta e_z) [mm].
+    """Crank tips C_i = A_i + l1 (sin theta u_i + cos theta w_i) [mm] (w_i = e_z by default).
 
     Parameters
     ----------

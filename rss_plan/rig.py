@@ -174,8 +174,7 @@ def rig_geometry(platform: Platform, theta, positions, orientation=None) -> RigG
     """
     theta, positions, orientation = _batch(theta, positions, orientation)
     base = np.asarray(platform.base_joints)
-    axes = np.cross(platform.crank_directions, [0.0, 0.0, 1.0])
-    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    axes = np.array(platform.shaft_axes)
     radius = 1.15 * float(np.max(np.linalg.norm(base[:, :2], axis=1)))
     angle = np.linspace(0.0, 2 * math.pi, 73)
     shaft = 0.35 * float(np.max(platform.crank_lengths))

@@ -171,10 +171,20 @@ def simulated_model(platform: Platform, model: DynamicsModel) -> DynamicsModel:
     return DynamicsModel(payload, cranks, RodBody(rod_mass, rods.com_fraction, rod_inertia), model.gravity)
 
 
+def _zero_frames(platform: Platform) -> np.ndarray:
+    """World rotations (6, 3, 3) of the crank frames at theta = 0: local z along the crank (w_i).
+
+    The identity for the default w_i = e_z; else the frame (u_i, w_i x u_i, w_i).
+    """
+    w, u = platform.crank_zero_directions, platform.crank_directions
+    frames = np.stack([u, platform.shaft_axes, w], axis=-1)
+    return np.where(np.all(w == _EZ, axis=1)[:, None, None], np.eye(3), frames)
+
+
 def _leg_frames(platform: Platform, theta: np.ndarray):
     """Drive axes (6, 3) and world rotations of the crank frames (6, 3, 3) at ``theta`` (6,)."""
-    axes = np.cross(_EZ, platform.crank_directions)
-    return axes, np.stack([_axis_rotation(axes[i], theta[i]) for i in range(N_LEGS)])
+    axes, zero = platform.shaft_axes, _zero_frames(platform)
+    return axes, np.stack([_axis_rotation(axes[i], theta[i]) @ zero[i] for i in range(N_LEGS)])
 
 
 def mjcf(platform: Platform, model: DynamicsModel, *, timestep: float = 5e-5, kp: float = 1000.0, kv: float = 3.0,
@@ -358,12 +368,13 @@ def configuration(sim: SimModel, positions, orientation=None) -> np.ndarray:
     tips = crank_tips(platform, theta)
     joints = platform_joints_world(platform, positions, rot)
     axes, home_frames = _leg_frames(platform, sim.home_theta)
+    zero = _zero_frames(platform)
     home_rods = platform_joints_world(platform, platform.home_position) - crank_tips(platform, sim.home_theta)
     qpos = np.tile(sim.model.qpos0, (n, 1))
     for i in range(N_LEGS):
         qpos[:, sim.crank_qpos[i]] = theta[:, i]
         rest = _quat_matrix(_turn_z_to(home_frames[i].T @ home_rods[i]))  # the rod's frame in the crank's, at qpos0
-        frame = _axis_rotation(axes[i], theta[:, i]) @ rest  # (n, 3, 3): the rod's frame with the ball at rest
+        frame = _axis_rotation(axes[i], theta[:, i]) @ zero[i] @ rest  # (n, 3, 3): the rod's frame with the ball at rest
         direction = np.einsum("nba,nb->na", frame, joints[:, i] - tips[:, i])
         qpos[:, sim.rod_qpos[i]:sim.rod_qpos[i] + 4] = _turn_z_to(direction)
     a = sim.platform_qpos

@@ -39,6 +39,14 @@ The refined bounds start from the breakpoints between the last feasible and
 the first infeasible grid point, each verified by a feasible point 5e-7 mm
 inside and an infeasible one 5e-7 mm outside, and bisect the bracket when
 none verifies (counted in ``bisections``).
+
+Both column methods need vertical cranks (every zero direction w_i = e_z and
+u_i horizontal, :attr:`~rss_plan.geometry.Platform.vertical_cranks`), the
+CONVENTIONS geometry. For a platform with general shaft axes ``b = d . w_i``
+and ``a = d . u_i`` both change along a column, and either method runs the
+general path instead (``method = "general"`` in the result): the IK kernel's
+own leg formula at every grid point, in parallel over x slices, with the
+refined bounds by bisection. Its mask is :func:`ik`'s point for point.
 """
 
 from __future__ import annotations
@@ -153,7 +161,8 @@ class ZoneResult:
     seconds : float
         Wall time of the computation [s].
     method : str
-        ``"fast"`` or ``"sweep"``.
+        ``"fast"`` or ``"sweep"``; ``"general"`` for a platform without
+        vertical cranks (module docstring).
     refined : bool
         Whether ``z_min``, ``z_max`` and the bindings were computed.
     evaluations : int
@@ -427,7 +436,8 @@ def operating_zone(
     method : {"fast", "sweep"}
         ``"fast"``: per-column breakpoints with exact evaluation where the
         status can change (see the module docstring); ``"sweep"``: every grid
-        point. Both give the same mask.
+        point. Both give the same mask. A platform without vertical cranks
+        runs the general pointwise path for either.
     refine : bool
         Also compute the refined bounds ``z_min``, ``z_max`` and their binding
         legs and conditions.
@@ -484,6 +494,8 @@ def operating_zone(
     bind = np.zeros((nx, ny, 4), dtype=np.int8)
     stats = np.zeros((nx, 4), dtype=np.int64)
     chunk = nx if not progress else max(4 * _kz.num_threads(), -(-nx // 40))
+    if not platform.vertical_cranks:
+        method = "general"
     from tqdm import tqdm
 
     with tqdm(total=nx, unit=" x-slices", desc="workspace", file=sys.stderr, delay=1.0, disable=not progress, leave=False) as bar:
@@ -491,6 +503,8 @@ def operating_zone(
             ix1 = min(nx, ix0 + chunk)
             if method == "fast":
                 _kz.zone_fast(xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats)
+            elif method == "general":
+                _kz.zone_general(xs, ys, zs, m, legs, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats)
             else:
                 _kz.zone_sweep(xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats)
             bar.update(ix1 - ix0)

@@ -9,7 +9,7 @@ import numpy as np
 
 from . import fk as _kf
 from . import leg as _k
-from .leg import LEG_AX, LEG_AY, LEG_AZ, LEG_L1, LEG_SIGMA, LEG_UX, LEG_UY, LEG_UZ
+from .leg import LEG_AX, LEG_AY, LEG_AZ, LEG_L1, LEG_SIGMA, LEG_UX, LEG_UY, LEG_UZ, LEG_WX, LEG_WY, LEG_WZ
 
 # Parameters of chain, packed in one array (a numba call costs per argument).
 P_LENGTH, P_TOL, P_SAMPLE_TOL, P_MAX_ITER, P_COS_CRANK, P_PLATFORM, P_SIGN, P_ALL_POSES = range(8)
@@ -158,7 +158,10 @@ def drive_rates(legs, theta, pose, twist, out):
         cx, cy, cz = _k.crank_tip(legs, i, st, ct)
         l1 = legs[i, LEG_L1]
         nx, ny, nz = ax + pose[0] - cx, ay + pose[1] - cy, az + pose[2] - cz
-        tx, ty, tz = l1 * ct * legs[i, LEG_UX], l1 * ct * legs[i, LEG_UY], l1 * (ct * legs[i, LEG_UZ] - st)
+        # dC/dtheta = l1 (cos theta u - sin theta w)
+        tx = l1 * ct * legs[i, LEG_UX] - l1 * st * legs[i, LEG_WX]
+        ty = l1 * ct * legs[i, LEG_UY] - l1 * st * legs[i, LEG_WY]
+        tz = l1 * (ct * legs[i, LEG_UZ] - st * legs[i, LEG_WZ])
         gain = nx * tx + ny * ty + nz * tz
         mx, my, mz = ay * nz - az * ny, az * nx - ax * nz, ax * ny - ay * nx
         out[i] = (nx * twist[0] + ny * twist[1] + nz * twist[2] + mx * twist[3] + my * twist[4] + mz * twist[5]) / gain

@@ -15,7 +15,7 @@ import numba
 import numpy as np
 
 from . import leg as _k
-from .leg import LEG_L1, LEG_L2, LEG_SIGMA, LEG_UX, LEG_UY
+from .leg import LEG_L1, LEG_L2, LEG_SIGMA
 
 #: Pivot threshold of fk's elimination: a smaller pivot stops Newton (a singular rod Jacobian).
 FK_PIVOT = 1e-12
@@ -96,8 +96,8 @@ def fk_loop(theta, legs, tol, max_it, pos, rot, rpy, residual, iterations, statu
         for i in range(6):  # the pose must give these angles back on the platform's branches
             dx, dy, dz = _k.leg_vector(m, legs, i, pos[j, 0], pos[j, 1], pos[j, 2])
             k = _k.closure_k(dx * dx + dy * dy + dz * dz, legs[i, LEG_L1], legs[i, LEG_L2])
-            a = dx * legs[i, LEG_UX] + dy * legs[i, LEG_UY]
-            y, x = _k.branch_yx(a, dz, k, legs[i, LEG_SIGMA], math.sqrt(max(a * a + dz * dz - k * k, 0.0)))
+            a, b = _k.crank_plane(legs, i, dx, dy, dz)
+            y, x = _k.branch_yx(a, b, k, legs[i, LEG_SIGMA], math.sqrt(max(a * a + b * b - k * k, 0.0)))
             gap = (math.atan2(y, x) - theta[j, i] + math.pi) % (2.0 * math.pi) - math.pi
             if not abs(gap) < 1e-6:
                 status[j] = 2

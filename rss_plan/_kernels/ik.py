@@ -1,4 +1,7 @@
-"""Batched inverse kinematics: the one-leg formula of :mod:`.leg` over a pose batch."""
+"""Batched inverse kinematics: the one-leg formula of :mod:`.leg` over a pose batch.
+
+The crank plane of each leg is that of its shaft axis (:func:`.leg.crank_plane`).
+"""
 
 from __future__ import annotations
 

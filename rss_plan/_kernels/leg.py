@@ -39,12 +39,13 @@ import numba
 OK, ROD_TOO_SHORT, ROD_TOO_LONG, BELOW_LIMIT, ABOVE_LIMIT, NON_FINITE = range(6)
 
 # Columns of Platform.legs (geometry.Platform packs them in this order): the base joint A,
-# the platform joint B~ (platform frame), the crank direction u, the branch sigma, the crank
-# and rod lengths l1, l2 and the drive range [theta_lo, theta_hi]. Numba reads module-level
+# the platform joint B~ (platform frame), the crank direction u, the crank's zero direction w
+# (e_z by default), the branch sigma, the crank and rod lengths l1, l2 and the drive range
+# [theta_lo, theta_hi]. Numba reads module-level
 # ints as compile-time constants.
-(LEG_AX, LEG_AY, LEG_AZ, LEG_BX, LEG_BY, LEG_BZ, LEG_UX, LEG_UY, LEG_UZ,
- LEG_SIGMA, LEG_L1, LEG_L2, LEG_LO, LEG_HI) = range(14)
-LEG_COLUMNS = 14
+(LEG_AX, LEG_AY, LEG_AZ, LEG_BX, LEG_BY, LEG_BZ, LEG_UX, LEG_UY, LEG_UZ, LEG_WX, LEG_WY, LEG_WZ,
+ LEG_SIGMA, LEG_L1, LEG_L2, LEG_LO, LEG_HI) = range(17)
+LEG_COLUMNS = 17
 
 _kernel = numba.njit(cache=True, inline="always")
 
@@ -160,6 +161,24 @@ def closure_k(dd, l1, l2):
 
 
 @_kernel
+def crank_plane(legs, i, dx, dy, dz):
+    """(a, b) = (d . u_i, d . w_i) [mm]: d in leg i's crank plane.
+
+    Written so that with the default w = e_z and a horizontal u it is the
+    CONVENTIONS ``(dx ux + dy uy, dz)`` bit for bit (no terms in zeros added).
+    """
+    a = dx * legs[i, LEG_UX] + dy * legs[i, LEG_UY]
+    uz = legs[i, LEG_UZ]
+    if uz != 0.0:
+        a += dz * uz
+    b = dz * legs[i, LEG_WZ]
+    wx, wy = legs[i, LEG_WX], legs[i, LEG_WY]
+    if wx != 0.0 or wy != 0.0:
+        b += dx * wx + dy * wy
+    return a, b
+
+
+@_kernel
 def branch_yx(a, b, k, sigma, q):
     """(y, x) with theta = atan2(y, x) = atan2(a, b) - sigma acos(k / rho), q = sqrt(rho^2 - k^2)."""
     return a * k - sigma * b * q, b * k + sigma * a * q
@@ -196,8 +215,7 @@ def leg_ik(legs, i, dx, dy, dz, planar):
     sigma, l1, l2 = legs[i, LEG_SIGMA], legs[i, LEG_L1], legs[i, LEG_L2]
     dd = dx * dx + dy * dy + dz * dz
     k = closure_k(dd, l1, l2)
-    a = dx * legs[i, LEG_UX] + dy * legs[i, LEG_UY]
-    b = dz
+    a, b = crank_plane(legs, i, dx, dy, dz)
     rho2 = dd if planar else a * a + b * b
     q2 = rho2 - k * k
     margin = math.sqrt(rho2) - abs(k)
@@ -282,10 +300,14 @@ def solve6(a, rhs, x, tiny):
 
 @_kernel
 def crank_tip(legs, i, st, ct):
-    """C_i = A_i + l1 (sin(theta) u_i + cos(theta) e_z) [mm], from st, ct = sin, cos of theta."""
+    """C_i = A_i + l1 (sin(theta) u_i + cos(theta) w_i) [mm], from st, ct = sin, cos of theta.
+
+    (The x and y terms in w come last, so that with w = e_z they add exact zeros.)
+    """
     l1 = legs[i, LEG_L1]
-    return (legs[i, LEG_AX] + l1 * st * legs[i, LEG_UX], legs[i, LEG_AY] + l1 * st * legs[i, LEG_UY],
-            legs[i, LEG_AZ] + l1 * (st * legs[i, LEG_UZ] + ct))
+    return (legs[i, LEG_AX] + l1 * st * legs[i, LEG_UX] + l1 * ct * legs[i, LEG_WX],
+            legs[i, LEG_AY] + l1 * st * legs[i, LEG_UY] + l1 * ct * legs[i, LEG_WY],
+            legs[i, LEG_AZ] + l1 * (st * legs[i, LEG_UZ] + ct * legs[i, LEG_WZ]))
 
 
 @_kernel
@@ -297,8 +319,8 @@ def crank_rod(legs, i, dx, dy, dz):
     rod are aligned. ``|k| / rho > 1`` where the leg does not close.
     """
     k = closure_k(dx * dx + dy * dy + dz * dz, legs[i, LEG_L1], legs[i, LEG_L2])
-    a = dx * legs[i, LEG_UX] + dy * legs[i, LEG_UY]
-    return a, dz, abs(k) / math.sqrt(a * a + dz * dz)
+    a, b = crank_plane(legs, i, dx, dy, dz)
+    return a, b, abs(k) / math.sqrt(a * a + b * b)
 
 
 @numba.njit(cache=True, error_model="numpy")

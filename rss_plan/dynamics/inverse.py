@@ -9,7 +9,7 @@ import numpy as np
 from ..geometry import N_LEGS, Platform
 from ..kinematics import fk, ik
 from ..poses import pose_batch, rotation_matrices
-from .model import _EZ, _MM, DynamicsModel, torque_limits
+from .model import _MM, DynamicsModel, torque_limits
 
 
 def _dot(x, y):
@@ -30,8 +30,9 @@ def _kinetics(platform: Platform, model: DynamicsModel, pos, rot, theta, v, w, a
     arm = np.einsum("nab,ib->nia", rot, platform.platform_joints) * m  # B - O
     joints = pos[:, None, :] * m + arm
     s, c = np.sin(theta)[..., None], np.cos(theta)[..., None]
-    radial = s * u + c * _EZ  # unit crank
-    tangent = c * u - s * _EZ  # d(radial)/dtheta
+    zero = platform.crank_zero_directions  # w_i, the crank at theta = 0
+    radial = s * u + c * zero  # unit crank
+    tangent = c * u - s * zero  # d(radial)/dtheta
     tips = platform.base_joints * m + l1[:, None] * radial
     rods = joints - tips
     gain = l1 * _dot(rods, tangent)  # n . dC/dtheta [m^2]

@@ -48,16 +48,17 @@ def _rotation(rpy):
     )
 
 
-_NGEO = 12 * N_LEGS  # A (18), B~ (18), u (18), sigma, l1, l2
+_NGEO = 15 * N_LEGS  # A (18), B~ (18), u (18), w (18), sigma, l1, l2
 
 
 def geometry_vector(platform: Platform) -> np.ndarray:
-    """The platform as the NLP's geometry parameters (72): A, B~, u (18 each), sigma, l1, l2 (6 each)."""
+    """The platform as the NLP's geometry parameters (90): A, B~, u, w (18 each), sigma, l1, l2 (6 each)."""
     return np.concatenate(
         [
             platform.base_joints.ravel(),
             platform.platform_joints.ravel(),
             platform.crank_directions.ravel(),
+            platform.crank_zero_directions.ravel(),
             platform.branches,
             platform.crank_lengths,
             platform.rod_lengths,
@@ -82,17 +83,17 @@ def _sample_function(free: tuple[int, ...], bounded: bool, singular: bool) -> ca
     pos = ca.vertcat(*pose[:3])
     rot = _rotation(pose[3:])
     theta = x[nf:]
-    a_, bt, u = (ca.reshape(geo[18 * q : 18 * (q + 1)], 3, 6) for q in range(3))
-    sigma, l1, l2 = geo[54:60], geo[60:66], geo[66:72]
+    a_, bt, u, w = (ca.reshape(geo[18 * q : 18 * (q + 1)], 3, 6) for q in range(4))
+    sigma, l1, l2 = geo[72:78], geo[78:84], geo[84:90]
     closure, branch = [], []
     for i in range(N_LEGS):
         d = rot @ bt[:, i] + pos - a_[:, i]  # B_i - A_i
         st, ct = ca.sin(theta[i]), ca.cos(theta[i])
-        a = d[0] * u[0, i] + d[1] * u[1, i]  # d . u_i (u_i is horizontal)
-        rx, ry, rz = d[0] - l1[i] * st * u[0, i], d[1] - l1[i] * st * u[1, i], d[2] - l1[i] * ct  # B_i - C_i
-        closure.append((rx * rx + ry * ry + rz * rz - l2[i] ** 2) / (2 * l2[i]))
-        lever = sigma[i] * (a * ct - d[2] * st)  # sigma (B_i - A_i) . dc/dtheta
-        branch.append(lever / ca.sqrt(a * a + d[2] * d[2]) if singular else lever)
+        a, b = ca.dot(d, u[:, i]), ca.dot(d, w[:, i])  # d . u_i, d . w_i
+        r = d - l1[i] * (st * u[:, i] + ct * w[:, i])  # B_i - C_i
+        closure.append((ca.dot(r, r) - l2[i] ** 2) / (2 * l2[i]))
+        lever = sigma[i] * (a * ct - b * st)  # sigma (B_i - A_i) . dc/dtheta
+        branch.append(lever / ca.sqrt(a * a + b * b) if singular else lever)
     g = [*closure, *branch]
     if bounded:
         dev = pos - task[:3]
@@ -106,7 +107,7 @@ class RepairNLP:
 
     Variables ``x``: per sample (column-major, sample after sample) the free
     pose coordinates then theta_1..6. Parameters ``p``: the task poses (6 per
-    sample: x, y, z, roll, pitch, yaw), the geometry (72), then ``w_p, w_o,
+    sample: x, y, z, roll, pitch, yaw), the geometry (90), then ``w_p, w_o,
     smoothness``. Constraints ``g``: per sample the six closures [mm], six
     branch values and, when ``bounded``, the squared position deviation [mm^2].
 

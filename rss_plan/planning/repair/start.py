@@ -30,7 +30,7 @@ def branch_guess(platform: Platform, pos: np.ndarray, rpy: np.ndarray) -> np.nda
     if missing.any():
         d = platform_joints_world(platform, pos, rpy) - platform.base_joints
         a = np.einsum("nia,ia->ni", d, platform.crank_directions)
-        b = d[..., 2]
+        b = np.einsum("nia,ia->ni", d, platform.crank_zero_directions)
         rho = np.hypot(a, b)
         k = (np.sum(d**2, axis=-1) + platform.crank_lengths**2 - platform.rod_lengths**2) / (2 * platform.crank_lengths)
         guess = np.arctan2(a, b) - platform.branches * np.arccos(np.clip(k / rho, -1.0, 1.0))
