@@ -233,7 +233,10 @@ class DriveMap:
         Parameters
         ----------
         drive_limits : array_like, shape (6, 2)
-            Lower and upper drive angle [rad] (``Platform.drive_limits``).
+            Lower and upper drive angle [rad] (``Platform.drive_limits``): an
+            arc, possibly across +-180 deg; theta is reported on the arc's own
+            unwrapping (:mod:`rss_plan.geometry`), so its commands lie between
+            those of the two ends.
 
         Raises
         ------

@@ -12,6 +12,16 @@ crank), with u_i a unit vector perpendicular to it. The crank is then
 spanned by w_i and u_i, about the shaft axis ``w_i x u_i``
 (:attr:`Platform.shaft_axes`; positive theta is the right-hand rotation about
 it), and the IK's ``b`` is ``d . w_i`` (``d_z`` by default).
+
+Drive ranges are arcs of the circle: ``drive_limits[i] = (lo, hi)`` with
+``0 <= hi - lo <= 2 pi`` and both ends within [-2 pi, 2 pi], so a range may
+cross +-180 deg (a crank hanging down, ``(pi/2, 3 pi/2)``) or be a 270 deg
+servo (``(-pi/4, 5 pi/4)``). A drive angle is reported on the arc's own
+unwrapping: ``theta = mid + wrap(theta_raw - mid)`` with ``mid = (lo + hi) / 2``
+and wrap into (-pi, pi], and it is within range when ``lo <= theta <= hi``
+there. For a range symmetric about 0 (every range within [-pi, pi] centred on
+0) that is the plain angle in (-pi, pi], as before; for other ranges the angle
+of a leg outside its range can read outside (-pi, pi].
 """
 
 from __future__ import annotations
@@ -112,7 +122,8 @@ class Platform:
     branches : array_like of int, shape (6,) or scalar
         Assembly branch sigma_i = +1 or -1 (CONVENTIONS: default +1).
     drive_limits : array_like, shape (6, 2) or (2,)
-        Lower and upper drive angle per leg [rad], within [-pi, pi].
+        Lower and upper drive angle per leg [rad]: an arc (module docstring),
+        ``0 <= hi - lo <= 2 pi``, both within [-2 pi, 2 pi].
     name : str
         A label for messages and figures.
     drives : DriveMap or None
@@ -131,7 +142,8 @@ class Platform:
     GeometryError
         Non-finite or non-positive lengths, u_i not a unit vector
         perpendicular to w_i (horizontal by default), w_i not a unit vector,
-        coinciding joints, a branch other than +-1, or limits with lower > upper,
+        coinciding joints, a branch other than +-1, or a drive range that is
+        not an arc (lower > upper, wider than 2 pi, or an end beyond +-2 pi),
         naming the leg.
 
     Examples
@@ -196,8 +208,11 @@ class Platform:
         for i, (lo, hi) in enumerate(self.drive_limits):
             if lo > hi:
                 raise GeometryError(f"theta_limits of leg {i + 1}: lower {lo} > upper {hi}")
-            if lo < -math.pi - 1e-12 or hi > math.pi + 1e-12:
-                raise GeometryError(f"theta_limits of leg {i + 1} must lie within [-pi, pi], got [{lo}, {hi}]")
+            if hi - lo > 2 * math.pi + 1e-12:
+                raise GeometryError(f"theta_limits of leg {i + 1}: an arc of at most 2 pi (360 deg), got [{lo}, {hi}] "
+                                    f"({math.degrees(hi - lo):.6g} deg wide)")
+            if lo < -2 * math.pi - 1e-12 or hi > 2 * math.pi + 1e-12:
+                raise GeometryError(f"theta_limits of leg {i + 1} must lie within [-2 pi, 2 pi], got [{lo}, {hi}]")
         _check_distinct(self.base_joints, "base_joint")
         _check_distinct(self.platform_joints, "platform_joint")
         zero = readonly(zero)
@@ -215,6 +230,7 @@ class Platform:
                 self.crank_lengths[:, None],
                 self.rod_lengths[:, None],
                 self.drive_limits,
+                self.drive_limits.mean(axis=1)[:, None],
             ],
             axis=1,
         )
@@ -390,10 +406,11 @@ class Platform:
 
     @property
     def legs(self) -> np.ndarray:
-        """Packed per-leg data for kernels, shape (6, 17), read-only.
+        """Packed per-leg data for kernels, shape (6, 18), read-only.
 
         Columns (``rss_plan._kernels.leg.LEG_*``): A (3), B~ (3), u (3),
-        w (3), sigma, l1, l2, theta_lo, theta_hi.
+        w (3), sigma, l1, l2, theta_lo, theta_hi and the middle of the drive
+        range (lo + hi) / 2, on which theta is unwrapped.
         """
         return self._legs
 

@@ -6,8 +6,9 @@ The formulas are those of ``CONVENTIONS.md`` ("Inverse kinematics"): with
 :mod:`rss_plan.geometry`), ``rho = hypot(a, b)``, a leg closes when
 ``|k| <= rho`` and then ``theta_i = atan2(a, b) - sigma_i acos(k / rho)``.
 The kernel evaluates it as one ``atan2(a k - sigma b q, b k + sigma a q)``
-with ``q = sqrt(rho^2 - k^2)``, the same angle, already in (-pi, pi]. The
-single-pose formulas (rotations,
+with ``q = sqrt(rho^2 - k^2)``, the same angle in (-pi, pi], then puts it on
+the drive range's arc (``mid + wrap(theta - mid)``, unchanged for a range
+symmetric about 0). The single-pose formulas (rotations,
 the leg formula and its status codes, the Newton pieces of FK) are in
 :mod:`rss_plan._kernels`, shared with the workspace and the streamer.
 
@@ -95,7 +96,9 @@ class IKResult:
     Attributes
     ----------
     theta : ndarray, shape (..., 6)
-        Drive angles [rad], in (-pi, pi]; NaN where a leg cannot close.
+        Drive angles [rad] on each drive range's arc (within (mid - pi,
+        mid + pi], mid the middle of the range; (-pi, pi] for a range
+        symmetric about 0); NaN where a leg cannot close.
     status : ndarray of int8, shape (..., 6)
         :class:`LegStatus` codes.
     closure_margin : ndarray, shape (..., 6)

@@ -47,6 +47,9 @@ and ``a = d . u_i`` both change along a column, and either method runs the
 general path instead (``method = "general"`` in the result): the IK kernel's
 own leg formula at every grid point, in parallel over x slices, with the
 refined bounds by bisection. Its mask is :func:`ik`'s point for point.
+
+Drive ranges are arcs (:mod:`rss_plan.geometry`): a leg is within its range
+when its angle on the arc's unwrapping lies in [lo, hi], in every method.
 """
 
 from __future__ import annotations

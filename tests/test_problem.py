@@ -272,8 +272,8 @@ def test_platform_leg_numbers_are_range_checked():
     with pytest.raises(ProblemFileError, match=r"\[platform\.legs\] leg 4, base_joint: must be from -100000 to 100000 mm"):
         platform_from_table({"legs": legs, "l1": 68.0, "l2": 168.0})
     legs = leg_tables(Platform.paper())
-    legs[0]["theta_limits_deg"] = [-270, 0]
-    with pytest.raises(ProblemFileError, match=r"\[platform\.legs\] leg 1, theta_limits_deg: must be from -180 to 180 deg"):
+    legs[0]["theta_limits_deg"] = [-400, 0]
+    with pytest.raises(ProblemFileError, match=r"\[platform\.legs\] leg 1, theta_limits_deg: must be from -360 to 360 deg"):
         platform_from_table({"legs": legs, "l1": 68.0, "l2": 168.0})
 
 

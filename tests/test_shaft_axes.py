@@ -324,13 +324,15 @@ def test_mujoco_statics_agree_on_tilted_shafts():
     np.testing.assert_allclose(static_drive_torques(sim, pos, rpy), exact, rtol=1e-6, atol=1e-9)
 
 
-def test_repair_on_rezeroed_cranks_matches_the_papers():
+def test_repair_on_rezeroed_cranks_and_an_arc_matches_the_papers():
     pytest.importorskip("casadi")
     from rss_plan.planning.repair import RepairStatus, repair_poses
     from rss_plan.problem import RepairSpec
 
-    delta = np.radians([20.0, -70.0, 85.0, 90.0, -45.0, 75.0])
+    delta = np.radians([200.0, -170.0, 185.0, 90.0, -45.0, 175.0])  # several ranges now cross 180 deg
     other = rezeroed(PAPER, delta)
+    lo, hi = other.drive_limits[:, 0], other.drive_limits[:, 1]
+    assert (((lo < math.pi) & (math.pi < hi)) | ((lo < -math.pi) & (-math.pi < hi))).sum() >= 3
     s = np.linspace(0.0, 1.0, 25)
     pos = np.column_stack([30 * np.sin(3 * s), 30 * np.cos(3 * s), 270 + 25 * s])  # leaves the zone at the top
     spec = RepairSpec(free=("x", "y", "z"), fixed_endpoints=False)

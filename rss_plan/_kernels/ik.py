@@ -1,6 +1,7 @@
 """Batched inverse kinematics: the one-leg formula of :mod:`.leg` over a pose batch.
 
-The crank plane of each leg is that of its shaft axis (:func:`.leg.crank_plane`).
+Angles come out on each drive range's arc (:func:`.leg.on_arc`), for any
+shaft axis (:func:`.leg.crank_plane`).
 """
 
 from __future__ import annotations

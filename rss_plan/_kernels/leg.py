@@ -40,12 +40,14 @@ OK, ROD_TOO_SHORT, ROD_TOO_LONG, BELOW_LIMIT, ABOVE_LIMIT, NON_FINITE = range(6)
 
 # Columns of Platform.legs (geometry.Platform packs them in this order): the base joint A,
 # the platform joint B~ (platform frame), the crank direction u, the crank's zero direction w
-# (e_z by default), the branch sigma, the crank and rod lengths l1, l2 and the drive range
-# [theta_lo, theta_hi]. Numba reads module-level
+# (e_z by default), the branch sigma, the crank and rod lengths l1, l2, the drive range
+# [theta_lo, theta_hi] and its middle (theta is unwrapped about it). Numba reads module-level
 # ints as compile-time constants.
 (LEG_AX, LEG_AY, LEG_AZ, LEG_BX, LEG_BY, LEG_BZ, LEG_UX, LEG_UY, LEG_UZ, LEG_WX, LEG_WY, LEG_WZ,
- LEG_SIGMA, LEG_L1, LEG_L2, LEG_LO, LEG_HI) = range(17)
-LEG_COLUMNS = 17
+ LEG_SIGMA, LEG_L1, LEG_L2, LEG_LO, LEG_HI, LEG_MID) = range(18)
+LEG_COLUMNS = 18
+
+TWO_PI = 2.0 * math.pi
 
 _kernel = numba.njit(cache=True, inline="always")
 
@@ -179,6 +181,22 @@ def crank_plane(legs, i, dx, dy, dz):
 
 
 @_kernel
+def on_arc(t, mid):
+    """The angle t [rad] (in (-pi, pi]) on the drive range's own unwrapping: ``mid + wrap(t - mid)``.
+
+    ``mid`` is the middle of the range (``LEG_MID``); the result differs from
+    t by a multiple of 2 pi and lies in (mid - pi, mid + pi]. t itself where
+    mid is 0 (every range symmetric about 0); NaN stays NaN.
+    """
+    if mid != 0.0:
+        while t - mid > math.pi:
+            t -= TWO_PI
+        while t - mid <= -math.pi:
+            t += TWO_PI
+    return t
+
+
+@_kernel
 def branch_yx(a, b, k, sigma, q):
     """(y, x) with theta = atan2(y, x) = atan2(a, b) - sigma acos(k / rho), q = sqrt(rho^2 - k^2)."""
     return a * k - sigma * b * q, b * k + sigma * a * q
@@ -208,7 +226,8 @@ def limit_status(t, lo, hi):
 def leg_ik(legs, i, dx, dy, dz, planar):
     """(theta [rad], status, closure margin rho - |k| [mm]) of leg i with d = (dx, dy, dz).
 
-    theta is NaN where the leg does not close. ``planar`` is the paper's
+    theta is on the drive range's unwrapping (:func:`on_arc`), NaN where the
+    leg does not close. ``planar`` is the paper's
     form (rho = |d|, eqs. (7)-(8)) in place of the exact one. Non-finite
     intermediate results (|d|^2 overflowing) give NaN, NON_FINITE, NaN.
     """
@@ -227,6 +246,7 @@ def leg_ik(legs, i, dx, dy, dz, planar):
     else:
         y, x = branch_yx(a, b, k, sigma, math.sqrt(q2))
         t = math.atan2(y, x)
+    t = on_arc(t, legs[i, LEG_MID])
     status = limit_status(t, legs[i, LEG_LO], legs[i, LEG_HI])
     if status == NON_FINITE:
         return math.nan, status, math.nan

@@ -17,17 +17,18 @@ import numba
 import numpy as np
 
 from . import leg as _k
-from .leg import LEG_AZ, LEG_BX, LEG_BY, LEG_BZ, LEG_HI, LEG_L1, LEG_L2, LEG_LO, LEG_SIGMA, LEG_UX, LEG_UY
+from .leg import LEG_AZ, LEG_BX, LEG_BY, LEG_BZ, LEG_HI, LEG_L1, LEG_L2, LEG_LO, LEG_MID, LEG_SIGMA, LEG_UX, LEG_UY
 
 # Columns of a leg's row of `lc`, the per-column, per-leg constants. Set per column
 # (column_constants): d's x and y, dx^2 + dy^2 and a = d . u. Set once (leg_constants):
 # the rotated platform joint's z (m6 bx + m7 by + m8 bz), A_z, sigma, l1, l2, the drive
-# range, ez (b = d_z = z + ez), u_x, u_y, sin and cos of both drive limits, and 1.0
-# where the drive range is exactly [-pi/2, pi/2]. Only HXY, A, MBZ .. HI and HALF_PI_RANGE
-# enter the status; the others only the breakpoints.
+# range, ez (b = d_z = z + ez), u_x, u_y, sin and cos of both drive limits, 1.0
+# where the drive range is exactly [-pi/2, pi/2], and the middle of the range (theta's
+# unwrapping). Only HXY, A, MBZ .. HI, HALF_PI_RANGE and MID enter the status; the others
+# only the breakpoints.
 (LC_DX, LC_DY, LC_HXY, LC_A, LC_MBZ, LC_AZ, LC_SIGMA, LC_L1, LC_L2, LC_LO, LC_HI, LC_EZ,
- LC_UX, LC_UY, LC_SIN_LO, LC_COS_LO, LC_SIN_HI, LC_COS_HI, LC_HALF_PI_RANGE) = range(19)
-NC = 19
+ LC_UX, LC_UY, LC_SIN_LO, LC_COS_LO, LC_SIN_HI, LC_COS_HI, LC_HALF_PI_RANGE, LC_MID) = range(20)
+NC = 20
 
 
 HALF_PI = math.pi / 2
@@ -63,6 +64,7 @@ def leg_constants(m, legs, lc):
         lc[i, LC_SIN_HI] = math.sin(hi)
         lc[i, LC_COS_HI] = math.cos(hi)
         lc[i, LC_HALF_PI_RANGE] = 1.0 if lo == -HALF_PI and hi == HALF_PI else 0.0
+        lc[i, LC_MID] = legs[i, LEG_MID]
 
 
 @numba.njit(cache=True)
@@ -100,7 +102,7 @@ def leg_status(lc, i, pz):
             return _k.OK
         if x < -1e-9 * abs(y) and y != 0.0:
             return _k.ABOVE_LIMIT if y > 0.0 else _k.BELOW_LIMIT
-    return _k.limit_status(math.atan2(y, x), lc[i, LC_LO], lc[i, LC_HI])
+    return _k.limit_status(_k.on_arc(math.atan2(y, x), lc[i, LC_MID]), lc[i, LC_LO], lc[i, LC_HI])
 
 
 @numba.njit(cache=True)
@@ -151,7 +153,8 @@ def breakpoints(lc, i, zlo, zhi, tau, bp):
     n = add(bp, n, -ez, zlo, zhi)
     # C2: at a limit angle phi the crank tip is a fixed point C(phi); the leg is at phi
     # where |B - C(phi)| = l2, a quadratic in b with its vertex at b = l1 cos(phi).
-    # (theta's wrap at +-pi changes feasibility only when a limit is +-pi: that sphere.)
+    # (theta's wrap, at mid +- pi on the arc's unwrapping, changes feasibility only when a
+    # limit is there, a range of width 2 pi: that sphere.)
     for j in range(2):
         sp, cp = lc[i, LC_SIN_LO + 2 * j], lc[i, LC_COS_LO + 2 * j]
         ex = dx - l1 * sp * ux
@@ -419,6 +422,26 @@ def zone_fast(xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix0, ix1, ma
         stats[ix, 3] = bisections
 
 
+@numba.njit(cache=True)
+def track_run(ok, prev, k, lo, hi, runs):
+    """A column swept upward: (lowest, highest feasible index, feasible runs, ok) after grid point k."""
+    if ok:
+        if lo < 0:
+            lo = k
+        hi = k
+        if not prev:
+            runs += 1
+    return lo, hi, runs, ok
+
+
+@numba.njit(cache=True)
+def end_column(lowest, highest, ix, iy, lo, hi, runs):
+    """Store a swept column's lowest and highest feasible index; 1 when its feasible points are not one run."""
+    lowest[ix, iy] = lo
+    highest[ix, iy] = hi
+    return 1 if runs > 1 else 0
+
+
 @numba.njit(cache=True, parallel=True)
 def zone_sweep(xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats):
     ny, nz = ys.shape[0], zs.shape[0]
@@ -443,17 +466,8 @@ def zone_sweep(xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, l
                         ok = False
                         break
                 mask[ix, iy, k] = ok
-                if ok:
-                    if lo < 0:
-                        lo = k
-                    hi = k
-                    if not prev:
-                        runs += 1
-                prev = ok
-            lowest[ix, iy] = lo
-            highest[ix, iy] = hi
-            if runs > 1:
-                holes += 1
+                lo, hi, runs, prev = track_run(ok, prev, k, lo, hi, runs)
+            holes += end_column(lowest, highest, ix, iy, lo, hi, runs)
             if refine and lo >= 0:
                 for i in range(6):
                     nbs[i] = breakpoints(lc, i, zs[0] - guard, zs[nz - 1] + guard, tau, bps[i])
@@ -510,17 +524,8 @@ def zone_general(xs, ys, zs, m, legs, delta, refine, ix0, ix1, mask, lowest, hig
                 evaluations += 6 if leg < 0 else leg + 1
                 ok = leg < 0
                 mask[ix, iy, k] = ok
-                if ok:
-                    if lo < 0:
-                        lo = k
-                    hi = k
-                    if not prev:
-                        runs += 1
-                prev = ok
-            lowest[ix, iy] = lo
-            highest[ix, iy] = hi
-            if runs > 1:
-                holes += 1
+                lo, hi, runs, prev = track_run(ok, prev, k, lo, hi, runs)
+            holes += end_column(lowest, highest, ix, iy, lo, hi, runs)
             if not refine or lo < 0:
                 continue
             if hi == nz - 1:

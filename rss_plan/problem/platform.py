@@ -156,9 +156,9 @@ def _from_leg_tables(t: TableReader, branches: np.ndarray, name: str) -> Platfor
         if lt.has("theta_limits") and lt.has("theta_limits_deg"):
             raise lt.error("theta_limits", "give theta_limits or theta_limits_deg, not both")
         if lt.has("theta_limits_deg"):
-            columns["limits"].append(np.radians(lt.interval("theta_limits_deg", lo=-180.0, hi=180.0, unit=" deg")))
+            columns["limits"].append(np.radians(lt.interval("theta_limits_deg", lo=-360.0, hi=360.0, unit=" deg")))
         else:
-            columns["limits"].append(lt.interval("theta_limits", [-math.pi / 2, math.pi / 2], lo=-math.pi, hi=math.pi, unit=" rad"))
+            columns["limits"].append(lt.interval("theta_limits", [-math.pi / 2, math.pi / 2], lo=-2 * math.pi, hi=2 * math.pi, unit=" rad"))
         lt.raw("theta_limits")
         lt.raw("theta_limits_deg")
         lt.finish()

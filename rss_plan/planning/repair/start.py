@@ -34,7 +34,8 @@ def branch_guess(platform: Platform, pos: np.ndarray, rpy: np.ndarray) -> np.nda
         rho = np.hypot(a, b)
         k = (np.sum(d**2, axis=-1) + platform.crank_lengths**2 - platform.rod_lengths**2) / (2 * platform.crank_lengths)
         guess = np.arctan2(a, b) - platform.branches * np.arccos(np.clip(k / rho, -1.0, 1.0))
-        guess = np.remainder(guess + np.pi, 2 * np.pi) - np.pi
+        mid = platform.drive_limits.mean(axis=1)  # on the drive range's arc, as ik reports theta
+        guess = mid + np.remainder(guess - mid + np.pi, 2 * np.pi) - np.pi
         theta[missing] = guess[missing]
     return np.clip(theta, platform.drive_limits[:, 0], platform.drive_limits[:, 1])
 
