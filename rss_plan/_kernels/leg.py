@@ -188,11 +188,15 @@ def on_arc(t, mid):
     t by a multiple of 2 pi and lies in (mid - pi, mid + pi]. t itself where
     mid is 0 (every range symmetric about 0); NaN stays NaN.
     """
-    if mid != 0.0:
-        while t - mid > math.pi:
+    if mid != 0.0:  # t - mid lies in (-3 pi, 3 pi]: at most two turns
+        if t - mid > math.pi:
             t -= TWO_PI
-        while t - mid <= -math.pi:
+            if t - mid > math.pi:
+                t -= TWO_PI
+        elif t - mid <= -math.pi:
             t += TWO_PI
+            if t - mid <= -math.pi:
+                t += TWO_PI
     return t
 
 

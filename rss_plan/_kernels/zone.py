@@ -79,9 +79,13 @@ def column_constants(m, legs, px, py, lc):
         lc[i, LC_A] = dx * legs[i, LEG_UX] + dy * legs[i, LEG_UY]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def leg_status(lc, i, pz):
-    """LegStatus code of leg i at height pz: bit for bit the IK kernel's."""
+    """LegStatus code of leg i at height pz: bit for bit the IK kernel's.
+
+    Inlined into every caller (numba IR): called, with its drive-range arc
+    test, it made the per-point sweep about half again slower.
+    """
     dz = lc[i, LC_MBZ] + pz - lc[i, LC_AZ]
     dd = lc[i, LC_HXY] + dz * dz  # the kernel's dx*dx + dy*dy + dz*dz, same order
     # Not _kernels.leg_ik: dx, dy and the column sums are cached per column, and
