@@ -46,9 +46,6 @@ SERVO_US_PER_RAD = 1000.0 / math.pi
 _RANGE_TOL = 1e-9
 _EZ = np.array([0.0, 0.0, 1.0])
 
-#: True once Platform takes ``zero_directions`` (general shaft axes, drive ranges as arcs); until then
-#: only horizontal shafts (w_i = e_z) and drive ranges within [-pi, pi] are built.
-GENERAL_SHAFTS = "zero_directions" in {f.name for f in dataclasses.fields(Platform)}
 
 
 class HornLeg(NamedTuple):
@@ -157,10 +154,6 @@ def horn_legs(base_joints: ArrayLike, platform_joints: ArrayLike, shaft_axes: Ar
         h /= np.linalg.norm(h)
         w = _EZ - a[2] * a
         w = h if np.linalg.norm(w) < 1e-9 else w / np.linalg.norm(w)
-        if not GENERAL_SHAFTS and np.abs(w - _EZ).max() > 1e-9:
-            raise GeometryError(
-                f"shaft_axis of leg {leg} is not horizontal ({a.tolist()}): non-horizontal shafts are not supported "
-                "yet (they need general shaft axes in Platform)")
         u = np.cross(a, w)
         lean = float(u @ (top[i] - base[i]))
         if lean < -1e-9:
@@ -211,18 +204,9 @@ def _command_map(legs: list[HornLeg], zeros: np.ndarray, ranges: np.ndarray, uni
 def _build(base, top, legs: list[HornLeg], l1, l2, branches, name: str, drives=None, home=None, *,
            probe: bool = False) -> Platform:
     """The Platform; a ``probe`` (for the home and branch search) has the drive range -pi..pi."""
-    extra = {"zero_directions": np.array([leg.zero_direction for leg in legs])} if GENERAL_SHAFTS else {}
-    arcs = np.array([leg.theta_range for leg in legs])
-    if probe:
-        arcs = (-math.pi, math.pi)
-    elif not GENERAL_SHAFTS:
-        for i, (lo, hi) in enumerate(arcs):
-            if lo < -math.pi - 1e-12 or hi > math.pi + 1e-12:
-                raise GeometryError(
-                    f"leg {i + 1}: its servo range gives theta from {math.degrees(lo):.6g} to {math.degrees(hi):.6g} deg, "
-                    "across +-180 deg: drive ranges as arcs are not supported yet")
+    arcs = (-math.pi, math.pi) if probe else np.array([leg.theta_range for leg in legs])
     return Platform(base, top, np.array([leg.crank_direction for leg in legs]), l1, l2, branches, arcs, name, drives,
-                    home, **extra)
+                    home, zero_directions=np.array([leg.zero_direction for leg in legs]))
 
 
 def _solve_home(probe: Platform, theta_zero: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -356,9 +340,7 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
         Bad shapes or values (naming the leg), a horn along or out of the
         plane of its shaft, no home pose, a leg whose rod cannot close at
         home, a leg where neither the described nor the folded assembly fits its
-        servo range at home (naming the leg, the reading each needs and what to flip),
-        or a non-horizontal shaft or a range across +-180 deg before
-        Platform supports them (:data:`GENERAL_SHAFTS`).
+        servo range at home (naming the leg, the reading each needs and what to flip).
 
     Examples
     --------

@@ -14,7 +14,7 @@ from rss_plan import Platform, fk, ik
 from rss_plan.assemblies import CLOSE_ASSEMBLY_MM, fk_nearest, pose_distance
 from rss_plan.kinematics import closure_residual
 from rss_plan.problem import load_problem
-from rss_plan.singularity import GUARD_OFF
+from rss_plan.singularity import GUARD_OFF, SingularityGuard
 
 NEAR = Path(__file__).resolve().parent / "data" / "near_singular_line.toml"
 # A pose of the near-singular rig whose drive angles have a second assembly about 156 mm away (found by a seeded search).
@@ -84,11 +84,11 @@ def test_fk_nearest_returns_the_assembly_nearest_the_guess_and_reports_the_other
 
 def test_fk_nearest_flags_a_pose_near_a_platform_singularity():
     platform = load_problem(NEAR).platform
-    theta = ik(platform, [0.0, 0.0, 258.0]).theta
-    r = fk_nearest(platform, theta, [0.0, 0.0, 258.0, 0.0, 0.0, 0.0])
-    assert r.converged and r.platform_margin < 1e-3 and r.near_singularity
+    theta = ik(platform, [0.0, 0.0, 261.0]).theta
+    r = fk_nearest(platform, theta, [0.0, 0.0, 261.0, 0.0, 0.0, 0.0])
+    assert r.converged and r.platform_margin < 1e-5 and r.near_singularity
     assert "near a platform singularity" in r.warnings()[0]
-    assert not fk_nearest(platform, theta, [0.0, 0.0, 258.0, 0.0, 0.0, 0.0], guard=GUARD_OFF).near_singularity
+    assert not fk_nearest(platform, theta, [0.0, 0.0, 261.0, 0.0, 0.0, 0.0], guard=GUARD_OFF).near_singularity
 
 
 def test_fk_nearest_refuses_bad_input():
@@ -113,10 +113,10 @@ def test_cli_fk_guess_picks_the_assembly_and_reports_margin_and_neighbour():
         found[name] = np.array(out["pose"])
         assert out["platform_margin"] == pytest.approx(
             fk_nearest(platform, theta, guess).platform_margin, rel=1e-6)
-        assert out["near_singularity"] is (out["platform_margin"] < 1e-3)
+        assert out["near_singularity"] is (out["platform_margin"] < SingularityGuard().min_platform_margin)
         assert out["assemblies_found"] >= 1
     assert np.allclose(found["near"], TWO_POSE, atol=1e-5) and np.allclose(found["other"], other, atol=1e-5)
-    text = cli("fk", "--platform", NEAR, "--guess", "0,0,258,0,0,0", "--", *ik(platform, [0.0, 0.0, 258.0]).theta)
+    text = cli("fk", "--platform", NEAR, "--guess", "0,0,261,0,0,0", "--", *ik(platform, [0.0, 0.0, 261.0]).theta)
     assert text.returncode == 0 and "warning: near a platform singularity" in text.stdout
     deg = cli("fk", "--deg", "--guess", "0,0,250,0,0,0", *np.degrees(ik(Platform.paper(), [0, 0, 250.0]).theta))
     assert deg.returncode == 0 and "x y z = [0.0, 0.0, 250.0] mm" in deg.stdout.replace("-0.0", "0.0")

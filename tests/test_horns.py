@@ -10,7 +10,7 @@ import pytest
 from rss_plan import ik
 from rss_plan.errors import GeometryError
 from rss_plan.geometry import Platform
-from rss_plan.horns import GENERAL_SHAFTS, horn_legs, platform_from_horns
+from rss_plan.horns import horn_legs, platform_from_horns
 from rss_plan.kinematics import crank_tips
 
 PAPER = Platform.paper()
@@ -161,16 +161,30 @@ def test_horn_and_shaft_checks():
         platform_from_horns(base, top, axes, horns, servo_ranges=(0.1, 1.0), **common)
 
 
-@pytest.mark.skipif(GENERAL_SHAFTS, reason="general shaft axes are supported")
-def test_non_horizontal_shaft_is_refused_until_general_shafts():
+def test_tilted_shafts_give_the_servo_readings_measured_on_the_mechanism():
+    """Shafts tipped 0.3 rad out of the horizontal (and one per pair the other way): the readings still match."""
     rng = np.random.default_rng(6)
     base, top, axes, horns, l1, l2 = hobby_rig(rng)
-    tipped = axes.copy()
-    tipped[1] = axes[1] * math.cos(0.3) + EZ * math.sin(0.3)
-    horns2 = horns.copy()
-    horns2[1] = np.cross(tipped[1], np.cross(horns[1], tipped[1]))
-    with pytest.raises(GeometryError, match="shaft_axis of leg 2 is not horizontal .* not supported yet"):
-        platform_from_horns(base, top, tipped, horns2, crank_lengths=l1, rod_lengths=l2)
+    tipped = axes * math.cos(0.3) + np.outer([1, -1, 1, -1, 1, -1], EZ) * math.sin(0.3)
+    horns2 = np.cross(tipped, np.cross(horns, tipped))  # each horn turned into the plane normal to its shaft
+    horns2 /= np.linalg.norm(horns2, axis=1)[:, None]
+    signs = np.array([1, -1, 1, -1, 1, -1.0])
+    zeros = np.zeros(6)
+    ranges = np.column_stack([zeros - 1.4, zeros + 1.4])
+    q = platform_from_horns(base, top, tipped, horns2, crank_lengths=l1, rod_lengths=l2, servo_signs=signs,
+                            servo_zero_offsets=zeros, servo_ranges=ranges, unit="rad")
+    assert not q.vertical_cranks
+    # theta turns about the shaft, one way or the other (the drive map's sign says which)
+    np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", q.shaft_axes, tipped)), 1.0, atol=1e-12)
+    home = ik(q, q.home_pose[:3], q.home_pose[3:])
+    assert bool(home.feasible)
+    np.testing.assert_allclose(q.drives.to_command(home.theta), zeros, atol=1e-9)
+    pos, rpy = random_poses(rng, 300, spread=15.0, tilt=0.1, z=(q.home_pose[2] - 12, q.home_pose[2] + 8))
+    result = ik(q, pos, rpy)
+    ok = result.feasible
+    assert ok.sum() > 50
+    measured = horn_readings(q, result.theta[ok], tipped, horns2, signs, zeros, ranges)
+    np.testing.assert_allclose(q.drives.to_command(result.theta[ok]), measured, atol=1e-9)
 
 
 def test_no_home_when_the_rods_cannot_close():

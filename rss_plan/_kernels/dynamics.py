@@ -15,7 +15,7 @@ import math
 import numba
 import numpy as np
 
-from .leg import LEG_AX, LEG_AY, LEG_AZ, LEG_BX, LEG_BY, LEG_BZ, LEG_L1, LEG_UX, LEG_UY, LEG_UZ, solve6
+from .leg import LEG_AX, LEG_AY, LEG_AZ, LEG_BX, LEG_BY, LEG_BZ, LEG_L1, LEG_UX, LEG_UY, LEG_UZ, LEG_WX, LEG_WY, LEG_WZ, solve6
 
 # Columns of the per-leg model rows (pack_model): shaft inertia [kg m^2], crank mass times com distance [kg m],
 # rod mass [kg], rod com fraction, rod transverse inertia over l2^2 [kg].
@@ -65,8 +65,9 @@ def drive_torques(legs, model, body, pos, rot, theta, omega, alpha, out):
                 arm[i, r] = rot[s, r, 0] * bx + rot[s, r, 1] * by + rot[s, r, 2] * bz
             st, ct = math.sin(theta[s, i]), math.cos(theta[s, i])
             ux, uy, uz = legs[i, LEG_UX], legs[i, LEG_UY], legs[i, LEG_UZ]
-            rad[i, 0], rad[i, 1], rad[i, 2] = st * ux, st * uy, st * uz + ct
-            tan[i, 0], tan[i, 1], tan[i, 2] = ct * ux, ct * uy, ct * uz - st
+            wx0, wy0, wz0 = legs[i, LEG_WX], legs[i, LEG_WY], legs[i, LEG_WZ]  # the crank at theta = 0
+            rad[i, 0], rad[i, 1], rad[i, 2] = st * ux + ct * wx0, st * uy + ct * wy0, st * uz + ct * wz0
+            tan[i, 0], tan[i, 1], tan[i, 2] = ct * ux - st * wx0, ct * uy - st * wy0, ct * uz - st * wz0
             l1 = legs[i, LEG_L1] * _MM
             rod[i, 0] = px + arm[i, 0] - (legs[i, LEG_AX] * _MM + l1 * rad[i, 0])
             rod[i, 1] = py + arm[i, 1] - (legs[i, LEG_AY] * _MM + l1 * rad[i, 1])

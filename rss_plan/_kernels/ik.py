@@ -1,4 +1,8 @@
-"""Batched inverse kinematics: the one-leg formula of :mod:`.leg` over a pose batch."""
+"""Batched inverse kinematics: the one-leg formula of :mod:`.leg` over a pose batch.
+
+Angles come out on each drive range's arc (:func:`.leg.on_arc`), for any
+shaft axis (:func:`.leg.crank_plane`).
+"""
 
 from __future__ import annotations
 

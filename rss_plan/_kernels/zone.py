@@ -1,4 +1,13 @@
-"""The operating-zone kernels: per-column breakpoints of each leg's status along z."""
+"""The operating-zone kernels: per-column breakpoints of each leg's status along z, and the general path.
+
+The column kernels (:func:`zone_fast`, :func:`zone_sweep`) hold only for
+vertical cranks (every w_i = e_z and u_i horizontal,
+:attr:`rss_plan.geometry.Platform.vertical_cranks`): there ``b = d_z`` and
+``a = d . u`` does not change along a column. For any other platform
+:func:`zone_general` evaluates the IK kernel's own leg formula
+(:func:`rss_plan._kernels.leg.leg_ik`) at every grid point, in parallel over
+x slices, and refines the bounds by bisection.
+"""
 
 from __future__ import annotations
 
@@ -8,17 +17,18 @@ import numba
 import numpy as np
 
 from . import leg as _k
-from .leg import LEG_AZ, LEG_BX, LEG_BY, LEG_BZ, LEG_HI, LEG_L1, LEG_L2, LEG_LO, LEG_SIGMA, LEG_UX, LEG_UY
+from .leg import LEG_AZ, LEG_BX, LEG_BY, LEG_BZ, LEG_HI, LEG_L1, LEG_L2, LEG_LO, LEG_MID, LEG_SIGMA, LEG_UX, LEG_UY
 
 # Columns of a leg's row of `lc`, the per-column, per-leg constants. Set per column
 # (column_constants): d's x and y, dx^2 + dy^2 and a = d . u. Set once (leg_constants):
 # the rotated platform joint's z (m6 bx + m7 by + m8 bz), A_z, sigma, l1, l2, the drive
-# range, ez (b = d_z = z + ez), u_x, u_y, sin and cos of both drive limits, and 1.0
-# where the drive range is exactly [-pi/2, pi/2]. Only HXY, A, MBZ .. HI and HALF_PI_RANGE
-# enter the status; the others only the breakpoints.
+# range, ez (b = d_z = z + ez), u_x, u_y, sin and cos of both drive limits, 1.0
+# where the drive range is exactly [-pi/2, pi/2], and the middle of the range (theta's
+# unwrapping). Only HXY, A, MBZ .. HI, HALF_PI_RANGE and MID enter the status; the others
+# only the breakpoints.
 (LC_DX, LC_DY, LC_HXY, LC_A, LC_MBZ, LC_AZ, LC_SIGMA, LC_L1, LC_L2, LC_LO, LC_HI, LC_EZ,
- LC_UX, LC_UY, LC_SIN_LO, LC_COS_LO, LC_SIN_HI, LC_COS_HI, LC_HALF_PI_RANGE) = range(19)
-NC = 19
+ LC_UX, LC_UY, LC_SIN_LO, LC_COS_LO, LC_SIN_HI, LC_COS_HI, LC_HALF_PI_RANGE, LC_MID) = range(20)
+NC = 20
 
 
 HALF_PI = math.pi / 2
@@ -54,6 +64,7 @@ def leg_constants(m, legs, lc):
         lc[i, LC_SIN_HI] = math.sin(hi)
         lc[i, LC_COS_HI] = math.cos(hi)
         lc[i, LC_HALF_PI_RANGE] = 1.0 if lo == -HALF_PI and hi == HALF_PI else 0.0
+        lc[i, LC_MID] = legs[i, LEG_MID]
 
 
 @numba.njit(cache=True)
@@ -68,9 +79,13 @@ def column_constants(m, legs, px, py, lc):
         lc[i, LC_A] = dx * legs[i, LEG_UX] + dy * legs[i, LEG_UY]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def leg_status(lc, i, pz):
-    """LegStatus code of leg i at height pz: bit for bit the IK kernel's."""
+    """LegStatus code of leg i at height pz: bit for bit the IK kernel's.
+
+    Inlined into every caller (numba IR): called, with its drive-range arc
+    test, it made the per-point sweep about half again slower.
+    """
     dz = lc[i, LC_MBZ] + pz - lc[i, LC_AZ]
     dd = lc[i, LC_HXY] + dz * dz  # the kernel's dx*dx + dy*dy + dz*dz, same order
     # Not _kernels.leg_ik: dx, dy and the column sums are cached per column, and
@@ -91,7 +106,7 @@ def leg_status(lc, i, pz):
             return _k.OK
         if x < -1e-9 * abs(y) and y != 0.0:
             return _k.ABOVE_LIMIT if y > 0.0 else _k.BELOW_LIMIT
-    return _k.limit_status(math.atan2(y, x), lc[i, LC_LO], lc[i, LC_HI])
+    return _k.limit_status(_k.on_arc(math.atan2(y, x), lc[i, LC_MID]), lc[i, LC_LO], lc[i, LC_HI])
 
 
 @numba.njit(cache=True)
@@ -142,7 +157,8 @@ def breakpoints(lc, i, zlo, zhi, tau, bp):
     n = add(bp, n, -ez, zlo, zhi)
     # C2: at a limit angle phi the crank tip is a fixed point C(phi); the leg is at phi
     # where |B - C(phi)| = l2, a quadratic in b with its vertex at b = l1 cos(phi).
-    # (theta's wrap at +-pi changes feasibility only when a limit is +-pi: that sphere.)
+    # (theta's wrap, at mid +- pi on the arc's unwrapping, changes feasibility only when a
+    # limit is there, a range of width 2 pi: that sphere.)
     for j in range(2):
         sp, cp = lc[i, LC_SIN_LO + 2 * j], lc[i, LC_COS_LO + 2 * j]
         ex = dx - l1 * sp * ux
@@ -410,6 +426,26 @@ def zone_fast(xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix0, ix1, ma
         stats[ix, 3] = bisections
 
 
+@numba.njit(cache=True)
+def track_run(ok, prev, k, lo, hi, runs):
+    """A column swept upward: (lowest, highest feasible index, feasible runs, ok) after grid point k."""
+    if ok:
+        if lo < 0:
+            lo = k
+        hi = k
+        if not prev:
+            runs += 1
+    return lo, hi, runs, ok
+
+
+@numba.njit(cache=True)
+def end_column(lowest, highest, ix, iy, lo, hi, runs):
+    """Store a swept column's lowest and highest feasible index; 1 when its feasible points are not one run."""
+    lowest[ix, iy] = lo
+    highest[ix, iy] = hi
+    return 1 if runs > 1 else 0
+
+
 @numba.njit(cache=True, parallel=True)
 def zone_sweep(xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats):
     ny, nz = ys.shape[0], zs.shape[0]
@@ -434,21 +470,88 @@ def zone_sweep(xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, l
                         ok = False
                         break
                 mask[ix, iy, k] = ok
-                if ok:
-                    if lo < 0:
-                        lo = k
-                    hi = k
-                    if not prev:
-                        runs += 1
-                prev = ok
-            lowest[ix, iy] = lo
-            highest[ix, iy] = hi
-            if runs > 1:
-                holes += 1
+                lo, hi, runs, prev = track_run(ok, prev, k, lo, hi, runs)
+            holes += end_column(lowest, highest, ix, iy, lo, hi, runs)
             if refine and lo >= 0:
                 for i in range(6):
                     nbs[i] = breakpoints(lc, i, zs[0] - guard, zs[nz - 1] + guard, tau, bps[i])
                 bisections += refine_column(lc, zs, lo, hi, bps, nbs, delta, cand, cand_leg, zr, bind, ix, iy)
+        stats[ix, 0] = evaluations
+        stats[ix, 1] = 0
+        stats[ix, 2] = holes
+        stats[ix, 3] = bisections
+
+
+@numba.njit(cache=True)
+def point_failing(m, legs, px, py, pz):
+    """(leg, status) of the first leg that fails at the point (px, py, pz) [mm], or (-1, 0): the IK kernel's own formula."""
+    for i in range(6):
+        dx, dy, dz = _k.leg_vector(m, legs, i, px, py, pz)
+        _, code, _ = _k.leg_ik(legs, i, dx, dy, dz, False)
+        if code != 0:
+            return i, code
+    return -1, 0
+
+
+@numba.njit(cache=True)
+def refine_general(m, legs, px, py, z_in, z_out, delta):
+    """The zone's boundary between a feasible z_in and an infeasible z_out, by bisection to 2 delta: (z, leg, status)."""
+    inside, outside = z_in, z_out
+    while abs(outside - inside) > 2.0 * delta:
+        mid = 0.5 * (inside + outside)
+        if point_failing(m, legs, px, py, mid)[0] < 0:
+            inside = mid
+        else:
+            outside = mid
+    leg, st = point_failing(m, legs, px, py, outside)
+    return 0.5 * (inside + outside), leg, st
+
+
+@numba.njit(cache=True, parallel=True)
+def zone_general(xs, ys, zs, m, legs, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats):
+    """The zone of any platform: every grid point through the IK kernel's leg formula (first failing leg stops it).
+
+    Same outputs as :func:`zone_fast`; the refined bounds are bisected
+    (every one counts in ``stats[:, 3]``).
+    """
+    ny, nz = ys.shape[0], zs.shape[0]
+    for ix in numba.prange(ix0, ix1):
+        px = xs[ix]
+        evaluations = 0
+        holes = 0
+        bisections = 0
+        for iy in range(ny):
+            py = ys[iy]
+            lo, hi, runs, prev = -1, -1, 0, False
+            for k in range(nz):
+                leg, _ = point_failing(m, legs, px, py, zs[k])
+                evaluations += 6 if leg < 0 else leg + 1
+                ok = leg < 0
+                mask[ix, iy, k] = ok
+                lo, hi, runs, prev = track_run(ok, prev, k, lo, hi, runs)
+            holes += end_column(lowest, highest, ix, iy, lo, hi, runs)
+            if not refine or lo < 0:
+                continue
+            if hi == nz - 1:
+                zr[ix, iy, 1] = zs[hi]
+                bind[ix, iy, 2] = 0
+                bind[ix, iy, 3] = 5
+            else:
+                z, leg, st = refine_general(m, legs, px, py, zs[hi], zs[hi + 1], delta)
+                zr[ix, iy, 1] = z
+                bind[ix, iy, 2] = leg + 1
+                bind[ix, iy, 3] = st
+                bisections += 1
+            if lo == 0:
+                zr[ix, iy, 0] = zs[0]
+                bind[ix, iy, 0] = 0
+                bind[ix, iy, 1] = 5
+            else:
+                z, leg, st = refine_general(m, legs, px, py, zs[lo], zs[lo - 1], delta)
+                zr[ix, iy, 0] = z
+                bind[ix, iy, 0] = leg + 1
+                bind[ix, iy, 1] = st
+                bisections += 1
         stats[ix, 0] = evaluations
         stats[ix, 1] = 0
         stats[ix, 2] = holes

@@ -30,11 +30,12 @@ def branch_guess(platform: Platform, pos: np.ndarray, rpy: np.ndarray) -> np.nda
     if missing.any():
         d = platform_joints_world(platform, pos, rpy) - platform.base_joints
         a = np.einsum("nia,ia->ni", d, platform.crank_directions)
-        b = d[..., 2]
+        b = np.einsum("nia,ia->ni", d, platform.crank_zero_directions)
         rho = np.hypot(a, b)
         k = (np.sum(d**2, axis=-1) + platform.crank_lengths**2 - platform.rod_lengths**2) / (2 * platform.crank_lengths)
         guess = np.arctan2(a, b) - platform.branches * np.arccos(np.clip(k / rho, -1.0, 1.0))
-        guess = np.remainder(guess + np.pi, 2 * np.pi) - np.pi
+        mid = platform.drive_limits.mean(axis=1)  # on the drive range's arc, as ik reports theta
+        guess = mid + np.remainder(guess - mid + np.pi, 2 * np.pi) - np.pi
         theta[missing] = guess[missing]
     return np.clip(theta, platform.drive_limits[:, 0], platform.drive_limits[:, 1])
 
