@@ -20,8 +20,15 @@ parameters, its status and the reason for it and the wall time:
   :func:`rss_plan.feasibility.check_path` along the whole path, with the
   margins and resolution of the study's ``[repair]`` table.
 
-A holding-torque metric needs a dynamics model, which rss_plan does not have
-yet; it is left out rather than estimated.
+- with a ``[dynamics]`` table (the payload, cranks and rods of
+  :mod:`rss_plan.dynamics`): ``holding_torque_max`` [N·m], the largest
+  static holding torque ``|tau_i|`` (:func:`rss_plan.dynamics.holding_torques`)
+  over the drives and over the ``count_all`` points of the sub-grid of every
+  ``torque_stride``-th grid point along each axis (from the grid's lower
+  corner), at every orientation of the study; ``holding_torque_drive``
+  (1-6), the drive that needs it; ``holding_torque_points``, the poses
+  evaluated. Without a ``[dynamics]`` table these columns are not in the
+  table.
 
 A design that cannot be built, breaks a derived constraint, reaches no common
 point, or whose evaluation raises, is still a row: its :class:`DesignStatus`
@@ -40,6 +47,7 @@ import numpy as np
 
 from .. import GeometryError, Platform, jacobian
 from .._kernels.zone import set_num_threads
+from ..dynamics import holding_torques
 from ..feasibility import check_problem
 from ..workspace import operating_zone
 from .space import PARAMETERS
@@ -103,6 +111,9 @@ def columns(study) -> list[Column]:
     if study.has_path:
         out += [Column("path_feasible", "bool"), Column("path_limit_margin", "float", "rad"),
                 Column("path_closure_margin", "float", "mm")]
+    if study.has_dynamics:
+        out += [Column("holding_torque_points", "int"), Column("holding_torque_max", "float", "N·m"),
+                Column("holding_torque_drive", "int")]
     return out
 
 
@@ -182,6 +193,8 @@ def _measure(study, design: Design, row: dict) -> None:
         row.update(status=DesignStatus.EMPTY.value, reason="no grid point is reachable at every orientation of the study")
         row["dexterity_samples"] = 0
         return
+    if study.has_dynamics:
+        _holding(study, platform, common, zone, row)
     rng = np.random.default_rng([study.seed, int(design.design_id)])
     flat = rng.choice(np.flatnonzero(common), size=min(study.dexterity_points, count), replace=False)
     i, j, k = np.unravel_index(np.sort(flat), common.shape)
@@ -196,6 +209,24 @@ def _measure(study, design: Design, row: dict) -> None:
     row.update(dexterity_samples=int(cond.size), condition_median=float(np.median(cond)),
                condition_p95=float(np.percentile(cond, 95)), crank_rod_margin_min=float(np.min(crank)),
                platform_margin_min=float(np.min(plat)))
+
+
+def _holding(study, platform, common: np.ndarray, zone, row: dict) -> None:
+    """The largest holding torque over the sub-grid of the common zone, at every orientation (one batch)."""
+    s = study.torque_stride
+    sub = np.zeros_like(common)
+    sub[::s, ::s, ::s] = common[::s, ::s, ::s]
+    i, j, k = np.nonzero(sub)
+    points = np.stack([zone.x[i], zone.y[j], zone.z[k]], axis=1)
+    n, m = len(points), len(study.orientations)
+    row["holding_torque_points"] = n * m
+    if n == 0:  # the common zone misses the sub-grid: nothing measured, and the row says so
+        row["reason"] = f"no point of the common zone lies on the torque sub-grid (torque_stride = {s})"
+        return
+    rpy = np.repeat(study.orientations, n, axis=0)  # every point at orientation 0, then every point at 1, ...
+    tau = np.abs(holding_torques(platform, study.dynamics, np.tile(points, (m, 1)), rpy))
+    worst = int(np.argmax(tau))
+    row.update(holding_torque_max=float(tau.flat[worst]), holding_torque_drive=worst % tau.shape[1] + 1)
 
 
 def warm_up() -> float:

@@ -2,8 +2,8 @@
 
 A written file has ``[platform]`` with the eight Table I keys (``R, r,
 phi_b_deg, phi_mp_deg, h_b, h_mp, l1, l2``) and the study's own ``[limits]``,
-``[workspace]`` (at the study's first orientation), ``[path]`` and
-``[repair]`` tables, as the study file gave them.
+``[workspace]`` (at the study's first orientation), ``[path]``, ``[repair]``
+and ``[dynamics]`` tables, as the study file gave them.
 """
 
 from __future__ import annotations
@@ -19,7 +19,8 @@ from .space import ANGLE_PARAMETERS, PARAMETERS
 
 __all__ = ["problem_text", "write_problem"]
 
-_METRICS = ("volume_all", "condition_median", "condition_p95", "crank_rod_margin_min", "path_feasible")
+_METRICS = ("volume_all", "condition_median", "condition_p95", "crank_rod_margin_min", "path_feasible",
+            "holding_torque_max", "holding_torque_drive")
 
 
 def _value(v) -> str:
@@ -108,7 +109,7 @@ def problem_text(study, row: dict) -> str:
             lines.append(f"# {m} = {row[m]}")
     lines.append("")
     lines += _table("platform", platform)
-    for name in ("limits", "workspace", "path", "repair"):
+    for name in ("limits", "workspace", "path", "repair", "dynamics"):
         if name in sections:
             lines += _table(name, sections[name])
     return "\n".join(lines)

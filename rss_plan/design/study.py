@@ -5,7 +5,8 @@ file has a ``[design]`` table (with ``[design.parameters]``,
 ``[design.constraints]``, ``[design.objectives]`` and ``[design.nsga2]``) and
 the problem-file sections that every design shares: ``[limits]`` (the drive
 range), ``[workspace]`` (the grid), ``[path]`` (a task path whose reach is
-measured) and ``[repair]`` (its margins and resolution). Those are read by
+measured), ``[repair]`` (its margins and resolution) and ``[dynamics]`` (the
+payload, cranks and rods whose holding torques are measured). Those are read by
 :func:`rss_plan.problem.problem_from_dict`, so they mean exactly what they
 mean in a problem file. Every unknown section or key is an error naming the
 key and the file.
@@ -34,8 +35,8 @@ __all__ = ["Objective", "Study", "METHODS", "METRICS", "load_study", "study_from
 METHODS = (*SAMPLERS, "nsga2")
 #: Metrics that can be objectives (see :mod:`rss_plan.design.evaluate` for units).
 METRICS = ("volume_all", "volume_o{k}", "condition_median", "condition_p95", "crank_rod_margin_min",
-           "platform_margin_min", "path_limit_margin", "path_closure_margin")
-_SECTIONS = ("design", "limits", "workspace", "path", "repair")
+           "platform_margin_min", "path_limit_margin", "path_closure_margin", "holding_torque_max")
+_SECTIONS = ("design", "limits", "workspace", "path", "repair", "dynamics")
 _SENSES = ("min", "max")
 
 
@@ -76,6 +77,11 @@ class Study:
     dexterity_points : int
         Zone points (seeded subsample of the zone reachable at every
         orientation) where the Jacobian is evaluated, at each orientation.
+    torque_stride : int
+        The holding torques (with a ``[dynamics]`` table) are evaluated on
+        every ``torque_stride``-th point of the ``[workspace]`` grid along each
+        axis, from its lower corner: 1 is the whole grid, 2 the grid of twice
+        the step (an eighth of the points).
     objectives : tuple of Objective
         What the Pareto front and the optimiser rank by (at least two).
     population, generations : int
@@ -86,7 +92,7 @@ class Study:
         Address of a Dask scheduler to run on.
     sections : dict
         The shared problem-file sections (``limits``, ``workspace``, ``path``,
-        ``repair``) as read.
+        ``repair``, ``dynamics``) as read.
     source : Path or None
         The file read.
     """
@@ -100,6 +106,7 @@ class Study:
     baseline: bool = True
     orientations: np.ndarray = field(default_factory=lambda: np.zeros((1, 3)))
     dexterity_points: int = 200
+    torque_stride: int = 1
     objectives: tuple[Objective, ...] = (Objective("volume_all", "max"), Objective("condition_p95", "min"))
     population: int = 16
     generations: int = 5
@@ -114,6 +121,10 @@ class Study:
         object.__setattr__(self, "orientations", o)
         object.__setattr__(self, "sections", copy.deepcopy(dict(self.sections)))
         problem = problem_from_dict(self.sections, self.source)  # validates the shared sections
+        if problem.torque_limit is not None:
+            where = self.source if self.source is not None else "<study>"
+            raise ProblemFileError(f"{where}: [limits] torque: a study measures the largest holding torque itself "
+                                   "(holding_torque_max, N·m) and does not use a torque limit; remove the key")
         object.__setattr__(self, "_problem", problem)
 
     def __reduce__(self):
@@ -137,6 +148,15 @@ class Study:
         return self._problem.path is not None
 
     @property
+    def dynamics(self):
+        """The ``[dynamics]`` table as a :class:`rss_plan.dynamics.DynamicsModel`, None without one."""
+        return self._problem.dynamics
+
+    @property
+    def has_dynamics(self) -> bool:
+        return self._problem.dynamics is not None
+
+    @property
     def fingerprint(self) -> str:
         """A hash of everything that decides the study's rows (not the scheduler or ``best``)."""
         content = {
@@ -148,6 +168,8 @@ class Study:
             "dexterity_points": self.dexterity_points, "objectives": [[o.metric, o.sense] for o in self.objectives],
             "population": self.population, "generations": self.generations, "sections": self.sections,
         }
+        if self.has_dynamics:  # only then does it decide rows (and earlier journals keep their fingerprint)
+            content["torque_stride"] = self.torque_stride
         return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
@@ -249,8 +271,9 @@ def study_from_dict(data, source: str | Path | None = None) -> Study:
     ------
     ProblemFileError
         An unknown section or key (named, with the file), a wrong type, an
-        invalid value, fewer than two objectives, or an objective on the task
-        path when the study has no ``[path]``.
+        invalid value, fewer than two objectives, an objective on the task
+        path when the study has no ``[path]`` or on the holding torque when it
+        has no ``[dynamics]``, or a ``[limits]`` torque limit (not used).
 
     Examples
     --------
@@ -307,7 +330,8 @@ def study_from_dict(data, source: str | Path | None = None) -> Study:
     study = dict(
         name=name, space=space, method=method, samples=samples, levels=levels,
         seed=_integer(t, "seed", 0, 0), baseline=t.boolean("baseline", True),
-        dexterity_points=_integer(t, "dexterity_points", 200, 1), objectives=objectives,
+        dexterity_points=_integer(t, "dexterity_points", 200, 1), torque_stride=_integer(t, "torque_stride", 1, 1),
+        objectives=objectives,
         population=population, generations=generations, best=_integer(t, "best", 3, 0), scheduler=scheduler,
         sections=sections, orientations=orientations,
         source=Path(source) if source is not None else None,
@@ -319,6 +343,8 @@ def study_from_dict(data, source: str | Path | None = None) -> Study:
             raise t.error("objectives", f"{o.metric}: the study has {len(result.orientations)} orientations (volume_o0 ..)")
     if not result.has_path and any(o.metric.startswith("path_") for o in objectives):
         raise t.error("objectives", "an objective on the task path needs a [path] table")
+    if not result.has_dynamics and any(o.metric.startswith("holding_") for o in objectives):
+        raise t.error("objectives", "holding_torque_max needs a [dynamics] table (the payload whose torques are measured)")
     return result
 
 

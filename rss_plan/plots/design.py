@@ -23,6 +23,7 @@ _DISPLAY = {
     "crank_rod_margin_min": (180.0 / np.pi, "deg"),
     "path_limit_margin": (180.0 / np.pi, "deg"),
     "path_closure_margin": (1.0, "mm"),
+    "holding_torque": (1.0, "N·m"),
 }
 _LENGTHS = ("R", "r", "h_b", "h_mp", "l1", "l2")
 
