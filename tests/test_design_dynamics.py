@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import math
 import pickle
-import tomllib
 
 import numpy as np
 import pytest
+import tomllib
 
 from rss_plan import Platform, ProblemFileError
 from rss_plan.design import Design, evaluate_design, pareto_front, run_study, study_from_dict

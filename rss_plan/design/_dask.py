@@ -1,9 +1,10 @@
 """The Dask executor: the only module of rss_plan that imports ``distributed``.
 
 Each task evaluates a few consecutive designs (as many as take about a
-quarter of a second, from the times measured so far), keyed by the study's
-fingerprint and its first design id, so a result is taken once per design. A worker that dies (a killed process, a
-lost node) takes its running task with it; the scheduler gives the task to
+second, from the times measured so far, and fewer towards the end so the
+workers finish together), keyed by the study's fingerprint and its first
+design id, so a result is taken once per design. A worker that dies (a killed
+process, a lost node) takes its running task with it; the scheduler gives the task to
 another worker (up to ``distributed.scheduler.allowed-failures`` times, 3 by
 default), and only a design that kills that many workers becomes an error row.
 At most a few tasks per worker are in flight, so an interrupted study leaves
@@ -17,6 +18,7 @@ import logging
 import os
 from collections.abc import Iterable, Iterator
 
+import dask.config
 import distributed
 
 from .evaluate import Design, DesignStatus, _empty_row, evaluate_design, warm_up
@@ -27,9 +29,25 @@ __all__ = ["DaskExecutor"]
 log = logging.getLogger(__name__)
 
 
-#: Designs per task are chosen so that a task takes about this long [s] (Dask's own cost
-#: per task is a few ms; one design of a coarse grid can take less).
-_TASK_SECONDS = 0.25
+#: Dask settings of the LocalCluster a study starts. Every Dask server wakes up 50 times a
+#: second to check its event loop (``tick``), twice a second for system statistics, ten times a
+#: second (the nannies) to watch worker memory, and each worker samples its task thread's stack
+#: every 10 ms for the dashboard's profile. Measured on a 2-core machine, an idle 2-worker
+#: LocalCluster used 13 % of a core with Dask's defaults and 2 % with these (the worker profile
+#: also walks the deep stack of a busy evaluation 100 times a second). A cluster the study
+#: connects to keeps its own settings (see the README).
+QUIET = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+
+#: Designs per task are chosen so that a task takes about this long [s]. Dask's own cost per
+#: task, measured on the 2-core machine with no-op tasks, is 5-9 ms of processor time (scheduler,
+#: client and worker together), more than a tenth of a design's ~50 ms: one design per task
+#: lost 15 % of the cluster's throughput. At one second a task, it is under 1 %.
+_TASK_SECONDS = 1.0
 _MOST_PER_TASK = 64
 
 
@@ -57,7 +75,8 @@ class DaskExecutor(Executor):
         ``dask scheduler`` and ``dask worker ... --nthreads 1``.
     local_cluster : int, optional
         Instead, start a ``distributed.LocalCluster`` of this many worker
-        processes with one thread each, its scheduler on 127.0.0.1 over tcp.
+        processes with one thread each, its scheduler on 127.0.0.1 over tcp,
+        with Dask's periodic housekeeping slowed down (:data:`QUIET`).
     in_flight : int
         Tasks kept submitted per worker (each of one or more designs).
 
@@ -81,10 +100,11 @@ class DaskExecutor(Executor):
         if local_cluster is not None:
             if isinstance(local_cluster, bool) or not isinstance(local_cluster, int) or local_cluster < 1:
                 raise ValueError(f"a LocalCluster needs at least 1 worker, got {local_cluster!r}")
-            self.cluster = distributed.LocalCluster(
-                n_workers=local_cluster, threads_per_worker=1, processes=True, host="127.0.0.1", protocol="tcp",
-                dashboard_address=":0", silence_logs=logging.ERROR,  # any free port: no clash with a running cluster
-            )
+            with dask.config.set(QUIET):  # read when the scheduler and the nannies start (and passed to the workers)
+                self.cluster = distributed.LocalCluster(
+                    n_workers=local_cluster, threads_per_worker=1, processes=True, host="127.0.0.1", protocol="tcp",
+                    dashboard_address=":0", silence_logs=logging.ERROR,  # any free port: no clash with a running cluster
+                )
             address = self.cluster.scheduler_address
         self.client = distributed.Client(address)
         self.client.register_plugin(_WarmUp())
