@@ -1,7 +1,8 @@
 """The metrics of one design: one row of a study's table.
 
-For each design (one value per Table I parameter) the row holds, besides the
-parameters, its status and the reason for it and the wall time:
+For each design (one value per parameter of the space's family: Table I or
+the paired layout) the row holds, besides the parameters, its status and the
+reason for it and the wall time:
 
 - ``count_o{k}``, ``volume_o{k}``: the operating zone at the study's
   orientation k (the exact zone of :mod:`rss_plan.workspace` on the study's
@@ -45,12 +46,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .. import GeometryError, Platform, jacobian
+from .. import GeometryError, jacobian
 from .._kernels.zone import set_num_threads
 from ..dynamics import holding_torques
 from ..feasibility import check_problem
 from ..workspace import operating_zone
-from .space import PARAMETERS
 
 __all__ = ["DesignStatus", "Design", "Column", "columns", "evaluate_design", "warm_up"]
 
@@ -102,7 +102,8 @@ def columns(study) -> list[Column]:
     """
     out = [Column("design_id", "int"), Column("generation", "int"), Column("status", "str"), Column("reason", "str"),
            Column("seconds", "float", "s")]
-    out += [Column(p, "float", "rad" if p.startswith("phi") else "mm") for p in PARAMETERS]
+    family = study.space.family
+    out += [Column(p, "float", family.unit(p)) for p in family.parameters]
     for k in range(len(study.orientations)):
         out += [Column(f"count_o{k}", "int"), Column(f"volume_o{k}", "float", "mm^3")]
     out += [Column("count_all", "int"), Column("volume_all", "float", "mm^3"),
@@ -120,7 +121,7 @@ def columns(study) -> list[Column]:
 def _empty_row(study, design: Design) -> dict:
     row = {c.name: (None if c.kind in ("int", "bool") else np.nan if c.kind == "float" else "") for c in columns(study)}
     row.update(design_id=int(design.design_id), generation=int(design.generation), status=DesignStatus.OK.value)
-    row.update({p: float(v) for p, v in zip(PARAMETERS, design.parameters)})
+    row.update({p: float(v) for p, v in zip(study.space.names, design.parameters)})
     return row
 
 
@@ -167,9 +168,8 @@ def evaluate_design(study, design: Design, *, single_thread: bool = False) -> di
 
 
 def _measure(study, design: Design, row: dict) -> None:
-    params = dict(zip(PARAMETERS, (float(v) for v in design.parameters)))
     try:
-        platform = Platform.from_parameters(**params, drive_limits=study.drive_limits, name=f"design {design.design_id}")
+        platform = study.space.build(design.parameters, study.drive_limits, f"design {design.design_id}")
     except GeometryError as exc:
         row.update(status=DesignStatus.GEOMETRY.value, reason=str(exc))
         return

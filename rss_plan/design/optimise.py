@@ -22,7 +22,6 @@ from pymoo.problems.static import StaticProblem
 
 from .evaluate import Design
 from .pareto import objective_matrix
-from .space import paper_design
 
 __all__ = ["optimise"]
 
@@ -60,7 +59,7 @@ def optimise(study, evaluate: Callable[[list[Design]], dict[int, dict]]) -> int:
     algorithm.setup(problem, termination=("n_gen", study.generations), seed=study.seed, verbose=False)
     next_id = 0
     if study.baseline:
-        evaluate([Design(0, tuple(float(v) for v in paper_design()), -1)])
+        evaluate([Design(0, tuple(float(v) for v in space.family.baseline_design()), -1)])
         next_id = 1
     generation = 0
     while algorithm.has_next():

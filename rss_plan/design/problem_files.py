@@ -1,7 +1,11 @@
 """The best designs of a study as problem files that every ``rss-plan`` subcommand reads.
 
 A written file has ``[platform]`` with the eight Table I keys (``R, r,
-phi_b_deg, phi_mp_deg, h_b, h_mp, l1, l2``) and the study's own ``[limits]``,
+phi_b_deg, phi_mp_deg, h_b, h_mp, l1, l2``), or for a paired layout the six
+legs that the layout built (``[[platform.legs]]``: joints, crank direction,
+lengths, branch and drive range, and the ``home`` pose; the layout's
+parameters and its servo convention are in the comment at the top), and the
+study's own ``[limits]``,
 ``[workspace]`` (at the study's first orientation), ``[path]``, ``[repair]``
 and ``[dynamics]`` tables, as the study file gave them.
 """
@@ -15,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .space import ANGLE_PARAMETERS, PARAMETERS
+from .families import TABLE_I
 
 __all__ = ["problem_text", "write_problem"]
 
@@ -90,12 +94,20 @@ def problem_text(study, row: dict) -> str:
     >>> "phi_b_deg = 30.0" in text.splitlines()
     True
     """
-    platform = {"name": f"{study.name} design {row['design_id']}"}
-    for p in PARAMETERS:
-        if p in ANGLE_PARAMETERS:
-            platform[p + "_deg"] = _degrees(float(row[p]))
-        else:
-            platform[p] = float(row[p])
+    family = study.space.family
+    label = f"{study.name} design {row['design_id']}"
+    platform: dict = {"name": label}
+    legs: list[dict] = []
+    if family is TABLE_I:
+        for p in family.parameters:
+            platform[p + "_deg" if p in family.angles else p] = _degrees(float(row[p])) if p in family.angles else float(row[p])
+    else:
+        built = study.space.build([row[p] for p in family.parameters], study.drive_limits, label)
+        platform["home"] = [float(v) for v in built.home]
+        legs = [{"base_joint": built.base_joints[i].tolist(), "platform_joint": built.platform_joints[i].tolist(),
+                 "crank_direction": built.crank_directions[i].tolist(), "l1": float(built.crank_lengths[i]),
+                 "l2": float(built.rod_lengths[i]), "branch": float(built.branches[i]),
+                 "theta_limits": built.drive_limits[i].tolist()} for i in range(len(built.base_joints))]
     sections = {k: dict(v) for k, v in study.sections.items()}
     workspace = sections.setdefault("workspace", {})
     workspace.pop("orientation", None)
@@ -104,11 +116,17 @@ def problem_text(study, row: dict) -> str:
     if path is not None and isinstance(path.get("file"), str) and study.source is not None:
         path["file"] = str((study.source.parent / path["file"]).resolve())
     lines = [f"# design {row['design_id']} of the study {study.name!r} (fingerprint {study.fingerprint})"]
+    if legs:
+        lines.append(f"# a {family.name} layout ({study.space.options.describe()}): "
+                     + ", ".join(f"{p} = {row[p]!r}" for p in family.parameters))
+        lines.append("# its servo convention (drive map) is not written: theta is the drive angle of CONVENTIONS.md")
     for m in _METRICS:
         if m in row and row[m] is not None:
             lines.append(f"# {m} = {row[m]}")
     lines.append("")
     lines += _table("platform", platform)
+    for leg in legs:
+        lines += _table("[platform.legs]", leg)
     for name in ("limits", "workspace", "path", "repair", "dynamics"):
         if name in sections:
             lines += _table(name, sections[name])

@@ -27,7 +27,6 @@ from ..errors import RSSPlanError
 from .evaluate import Design, DesignStatus, columns
 from .executors import Executor, InProcessExecutor
 from .pareto import objective_matrix, pareto_front
-from .space import PARAMETERS, paper_design
 
 __all__ = ["StudyResult", "Journal", "study_designs", "run_study"]
 
@@ -155,7 +154,7 @@ class Journal:
 
 
 def study_designs(study) -> list[Design]:
-    """The designs of a sweep study in id order (the baseline, when asked, is design 0).
+    """The designs of a sweep study in id order (the family's baseline, when asked, is design 0).
 
     Parameters
     ----------
@@ -182,7 +181,7 @@ def study_designs(study) -> list[Design]:
         raise ValueError("the designs of an NSGA-II study depend on its rows; run it with run_study")
     params = study.space.sample(study.method, study.samples, study.seed, study.levels)
     if study.baseline:
-        params = np.vstack([paper_design(), params])
+        params = np.vstack([study.space.family.baseline_design(), params])
     return [Design(i, tuple(float(v) for v in p)) for i, p in enumerate(params)]
 
 
@@ -249,7 +248,7 @@ def run_study(
         out = {}
         for d in batch:
             if d.design_id in done:
-                _check_same(done[d.design_id], d, book)
+                _check_same(done[d.design_id], d, book, study.space.names)
                 out[d.design_id] = done[d.design_id]
         bar.update(len(out))
         for row in executor.map(study, [d for d in batch if d.design_id not in done]):
@@ -281,8 +280,8 @@ def run_study(
     return StudyResult(study, rows, evaluated, min(reused, len(rows)), seconds, f"{executor.name} ({executor.workers} workers)")
 
 
-def _check_same(row: dict, design: Design, book) -> None:
-    stored = [row[p] for p in PARAMETERS]
+def _check_same(row: dict, design: Design, book, names) -> None:
+    stored = [row.get(p) for p in names]
     if stored != [float(v) for v in design.parameters] or row["generation"] != design.generation:
         where = book.path if book is not None else "the journal"
         raise RSSPlanError(f"{where}: design {design.design_id} has other parameters than this run asks for; "

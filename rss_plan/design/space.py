@@ -1,8 +1,10 @@
-"""The design space: the eight parameters of paper Table I, each fixed, a range or a list.
+"""The design space: the parameters of a geometry family, each fixed, a range or a list.
 
-A design is one value per parameter, in the order of
-:meth:`rss_plan.Platform.from_parameters`: ``R, r, phi_b, phi_mp, h_b, h_mp,
-l1, l2`` (mm and rad, ``CONVENTIONS.md``). Samplers draw points of the unit
+A design is one value per parameter of the space's family
+(:mod:`rss_plan.design.families`): by default the eight of paper Table I in
+the order of :meth:`rss_plan.Platform.from_parameters`, ``R, r, phi_b,
+phi_mp, h_b, h_mp, l1, l2`` (mm and rad, ``CONVENTIONS.md``), or the nine
+of the paired hobby layout. Samplers draw points of the unit
 cube over the free parameters (those with a range or a list) and
 :meth:`DesignSpace.decode` maps them to designs, so grids, Latin hypercubes,
 Sobol sequences and the optimiser share one mapping.
@@ -24,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.stats import qmc
 
-from ..geometry import PAPER_PARAMETERS
+from .families import FAMILIES, TABLE_I, Family, PairedOptions
 
 __all__ = [
     "PARAMETERS",
@@ -37,10 +39,10 @@ __all__ = [
     "SAMPLERS",
 ]
 
-#: The eight Table I parameters, in the order of ``Platform.from_parameters``.
-PARAMETERS = ("R", "r", "phi_b", "phi_mp", "h_b", "h_mp", "l1", "l2")
+#: The eight Table I parameters, in the order of ``Platform.from_parameters`` (the default family).
+PARAMETERS = TABLE_I.parameters
 #: The angles among them [rad] (``_deg`` keys in study and problem files).
-ANGLE_PARAMETERS = ("phi_b", "phi_mp")
+ANGLE_PARAMETERS = TABLE_I.angles
 #: Sampling methods of a sweep.
 SAMPLERS = ("grid", "lhs", "sobol")
 
@@ -60,7 +62,7 @@ class Parameter:
     Attributes
     ----------
     name : str
-        One of :data:`PARAMETERS`.
+        A parameter of the space's family (:data:`PARAMETERS` for Table I).
     kind : ParameterKind
     values : tuple of float
         ``(value,)`` when fixed, ``(lo, hi)`` for a range, the listed values
@@ -78,8 +80,8 @@ class Parameter:
     degrees: bool = False
 
     def __post_init__(self) -> None:
-        if self.name not in PARAMETERS:
-            raise ValueError(f"unknown design parameter {self.name!r}; expected one of {list(PARAMETERS)}")
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"a design parameter needs a name, got {self.name!r}")
         values = tuple(float(v) for v in self.values)
         if not all(math.isfinite(v) for v in values):
             raise ValueError(f"{self.name}: values must be finite, got {list(values)}")
@@ -90,8 +92,6 @@ class Parameter:
             raise ValueError(f"{self.name}: a {self.kind.value} parameter takes {expected[self.kind]}, got {list(values)}")
         if self.kind is ParameterKind.CHOICE and not values:
             raise ValueError(f"{self.name}: a list parameter needs at least one value")
-        if self.degrees and self.name not in ANGLE_PARAMETERS:
-            raise ValueError(f"{self.name} is a length: it has no degrees")
         object.__setattr__(self, "values", values)
 
     def _radians(self, values: np.ndarray) -> np.ndarray:
@@ -215,46 +215,84 @@ def _closest_pair(points: np.ndarray) -> tuple[float, int, int]:
 
 @dataclass(frozen=True)
 class DesignSpace:
-    """The eight Table I parameters (fixed, a range or a list) and the derived constraints.
+    """The parameters of a geometry family (each fixed, a range or a list) and the derived constraints.
 
-    Parameters not given are fixed at their paper Table I value.
+    Parameters not given are fixed at the family's baseline value (paper
+    Table I for ``table1``).
 
     Parameters
     ----------
     parameters : mapping of str to Parameter, or tuple of Parameter
-        Any of :data:`PARAMETERS`.
+        Any parameters of the family (:data:`PARAMETERS` for Table I).
     constraints : Constraints
+    family : Family or str
+        ``"table1"`` (default) or ``"paired"`` (:mod:`rss_plan.design.families`).
+    options : PairedOptions, optional
+        The fixed settings of a paired layout (default :class:`PairedOptions`).
 
     Raises
     ------
     ValueError
-        An unknown or repeated parameter name.
+        An unknown or repeated parameter name, degrees for a length, an
+        unknown family, or options for a family that has none.
 
     Examples
     --------
     >>> space = DesignSpace({"l2": Parameter("l2", ParameterKind.RANGE, (150.0, 190.0))})
     >>> space.free_names, space.decode([[0.5]])[0].tolist()[-1]
     (('l2',), 170.0)
+    >>> DesignSpace((Parameter("rod_length", ParameterKind.RANGE, (100.0, 160.0)),), family="paired").names[5]
+    'rod_length'
     """
 
     parameters: tuple[Parameter, ...]
     constraints: Constraints = field(default_factory=Constraints)
+    family: Family = TABLE_I
+    options: PairedOptions | None = None
 
     def __post_init__(self) -> None:
+        family = self.family
+        if isinstance(family, str):
+            if family not in FAMILIES:
+                raise ValueError(f"unknown geometry family {family!r}; expected one of {list(FAMILIES)}")
+            family = FAMILIES[family]
+        if not isinstance(family, Family):
+            raise TypeError(f"expected a Family or its name, got {type(family).__name__}")
+        options = self.options
+        if family.name == "paired":
+            options = options if options is not None else PairedOptions()
+        elif options is not None:
+            raise ValueError(f"the {family.name} family has no layout options")
         given = list(self.parameters.values()) if isinstance(self.parameters, Mapping) else list(self.parameters)
         by_name: dict[str, Parameter] = {}
         for p in given:
             if not isinstance(p, Parameter):
                 raise TypeError(f"expected Parameter objects, got {type(p).__name__}")
+            if p.name not in family.parameters:
+                raise ValueError(f"unknown design parameter {p.name!r} of the {family.name} family; "
+                                 f"expected one of {list(family.parameters)}")
+            if p.degrees and p.name not in family.angles:
+                raise ValueError(f"{p.name} is a length: it has no degrees")
             if p.name in by_name:
                 raise ValueError(f"design parameter {p.name!r} given twice")
             by_name[p.name] = p
-        full = tuple(by_name.get(n, Parameter(n, ParameterKind.FIXED, (PAPER_PARAMETERS[n],))) for n in PARAMETERS)
+        full = tuple(by_name.get(n, Parameter(n, ParameterKind.FIXED, (family.baseline[n],))) for n in family.parameters)
         object.__setattr__(self, "parameters", full)
+        object.__setattr__(self, "family", family)
+        object.__setattr__(self, "options", options)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Every parameter of the family, in the order of a design's values."""
+        return self.family.parameters
+
+    def build(self, values, drive_limits, name: str):
+        """The platform of one design (:meth:`Family.build` with the space's options); raises GeometryError."""
+        return self.family.build(values, drive_limits=drive_limits, options=self.options, name=name)
 
     @property
     def free(self) -> tuple[Parameter, ...]:
-        """The parameters that vary, in :data:`PARAMETERS` order."""
+        """The parameters that vary, in the family's order."""
         return tuple(p for p in self.parameters if p.free)
 
     @property
@@ -276,8 +314,8 @@ class DesignSpace:
 
         Returns
         -------
-        ndarray, shape (n, 8)
-            Parameter values in :data:`PARAMETERS` order [mm, rad].
+        ndarray, shape (n, len(names))
+            Parameter values in the family's order [mm, rad].
 
         Raises
         ------
@@ -287,7 +325,7 @@ class DesignSpace:
         u = np.asarray(u, dtype=float)
         if u.ndim != 2 or u.shape[1] != self.dimension:
             raise ValueError(f"expected unit-cube points of shape (n, {self.dimension}), got {u.shape}")
-        out = np.empty((len(u), len(PARAMETERS)))
+        out = np.empty((len(u), len(self.names)))
         k = 0
         for j, p in enumerate(self.parameters):
             out[:, j] = p.decode(u[:, k] if p.free else np.zeros(len(u)))
@@ -313,7 +351,7 @@ class DesignSpace:
 
         Returns
         -------
-        ndarray, shape (m, 8)
+        ndarray, shape (m, len(names))
             Parameter values [mm, rad].
 
         Raises
@@ -334,7 +372,7 @@ class DesignSpace:
             if levels < 2:
                 raise ValueError(f"a grid needs at least 2 levels per range, got {levels}")
             axes = [p.levels(levels) for p in self.parameters]
-            return np.array(list(itertools.product(*axes)), dtype=float).reshape(-1, len(PARAMETERS))
+            return np.array(list(itertools.product(*axes)), dtype=float).reshape(-1, len(self.names))
         if n < 1:
             raise ValueError(f"a sweep needs at least one design, got {n}")
         if self.dimension == 0:
@@ -352,4 +390,4 @@ class DesignSpace:
 
 def paper_design() -> np.ndarray:
     """The paper's Table I as a design, shape (8,) [mm, rad]."""
-    return np.array([PAPER_PARAMETERS[n] for n in PARAMETERS])
+    return TABLE_I.baseline_design()

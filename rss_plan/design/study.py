@@ -27,7 +27,8 @@ import numpy as np
 from ..errors import ProblemFileError
 from ..problem import problem_from_dict, read_toml_file
 from ..problem.tables import TableReader
-from .space import ANGLE_PARAMETERS, PARAMETERS, SAMPLERS, Constraints, DesignSpace, Parameter, ParameterKind
+from .families import FAMILIES, Family, PairedOptions
+from .space import SAMPLERS, Constraints, DesignSpace, Parameter, ParameterKind
 
 __all__ = ["Objective", "Study", "METHODS", "METRICS", "load_study", "study_from_dict"]
 
@@ -170,6 +171,8 @@ class Study:
         }
         if self.has_dynamics:  # only then does it decide rows (and earlier journals keep their fingerprint)
             content["torque_stride"] = self.torque_stride
+        if self.space.family.name != "table1":
+            content["family"] = [self.space.family.name, self.space.options.describe()]
         return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
@@ -213,17 +216,47 @@ def _parameter(t: TableReader, key: str) -> Parameter:
     return Parameter(name, kind, tuple(values), degrees=key.endswith("_deg"))
 
 
-def _parameters(t: TableReader) -> dict[str, Parameter]:
+def _parameters(t: TableReader, family: Family) -> dict[str, Parameter]:
     out = {}
     for key in list(t.data):
         name = key.removesuffix("_deg")
-        if name not in PARAMETERS or (key.endswith("_deg") and name not in ANGLE_PARAMETERS):
+        if name not in family.parameters or (key.endswith("_deg") and name not in family.angles):
             continue  # left for finish() to name
-        if name in ANGLE_PARAMETERS and not key.endswith("_deg"):
+        if name in family.angles and not key.endswith("_deg"):
             raise t.error(key, f"give the angle in degrees as {name}_deg")
         out[name] = _parameter(t, key)
     t.finish()
     return out
+
+
+def _paired_options(t: TableReader) -> PairedOptions:
+    horns = t.string("horns", "outward", choices=("outward", "inward"))
+    shafts = t.string("shafts", "pair", choices=("pair", "joint"))
+    lo, hi = t.interval("servo_range_deg", [-90.0, 90.0])
+    if not (lo < hi <= lo + 360.0):
+        raise t.error("servo_range_deg", f"needs lo < hi <= lo + 360, got {[lo, hi]}")
+    t.finish()
+    return PairedOptions(horns, shafts, (math.radians(lo), math.radians(hi)))
+
+
+def _space(t: TableReader, data, where: str) -> DesignSpace:
+    """The [design] layout, its options table and [design.parameters] / [design.constraints] as a DesignSpace."""
+    layout = t.string("layout", "table1", choices=tuple(FAMILIES))
+    family = FAMILIES[layout]
+    t.raw("paired")
+    if layout == "paired":
+        options = _paired_options(TableReader(t.raw("paired", {}), "design.paired", where))
+        limits = data.get("limits")
+        if isinstance(limits, dict) and any(k.startswith("theta") for k in limits):
+            raise ProblemFileError(f"{where}: [limits] theta_deg: a paired layout's drive range is its servo range; "
+                                   "give [design.paired] servo_range_deg instead")
+    else:
+        if t.has("paired"):
+            raise t.error("paired", 'layout options need layout = "paired"')
+        options = None
+    return DesignSpace(_parameters(TableReader(t.raw("parameters", {}), "design.parameters", where), family),
+                       _constraints(TableReader(t.raw("constraints", {}), "design.constraints", where)),
+                       family, options)
 
 
 def _constraints(t: TableReader) -> Constraints:
@@ -294,8 +327,7 @@ def study_from_dict(data, source: str | Path | None = None) -> Study:
     t = TableReader(data["design"], "design", where)
     name = t.string("name", Path(source).stem if source is not None else "study")
     method = t.string("method", "lhs", choices=METHODS)
-    space = DesignSpace(_parameters(TableReader(t.raw("parameters", {}), "design.parameters", where)),
-                        _constraints(TableReader(t.raw("constraints", {}), "design.constraints", where)))
+    space = _space(t, data, where)
     objectives = _objectives(TableReader(t.raw("objectives", {"volume_all": "max", "condition_p95": "min"}),
                                          "design.objectives", where))
     if len(objectives) < 2:
