@@ -1,6 +1,6 @@
 """Design studies: geometry evaluations per second in-process and on a 2-worker Dask LocalCluster.
 
-The work is a Sobol sweep of the shipped study's family (six free Table I
+The work is a Sobol sweep (128 designs) of the shipped study's family (six free Table I
 parameters, the paper's zone box at 4 mm, five orientations, the paper's
 spiral). The baseline of the scaling row is the same sweep in this process
 on one compiled-kernel thread (one core); the LocalCluster has two worker
@@ -111,7 +111,7 @@ def _evaluation_cpu(study) -> float:
 
 
 def run(quick: bool = False) -> list[Row]:
-    n, rounds, cheap_n = (16, 1, 64) if quick else (64, 3, 256)
+    n, rounds, cheap_n = (16, 1, 64) if quick else (128, 3, 256)
     work, cheap = _study(n, 1), _study(cheap_n, 2, cheap=True)
     run_study(_study(2, 0))  # compile / load the kernels here
     # The rounds interleave the baseline, the ceiling and the cluster, and each keeps its

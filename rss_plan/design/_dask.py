@@ -1,8 +1,8 @@
 """The Dask executor: the only module of rss_plan that imports ``distributed``.
 
 Each task evaluates a few consecutive designs (as many as take about a
-second, from the times measured so far, and fewer towards the end so the
-workers finish together), keyed by the study's fingerprint and its first
+second of processor time, from the times measured so far, and fewer towards
+the end so the workers finish together), keyed by the study's fingerprint and its first
 design id, so a result is taken once per design. A worker that dies (a killed
 process, a lost node) takes its running task with it; the scheduler gives the task to
 another worker (up to ``distributed.scheduler.allowed-failures`` times, 3 by
@@ -16,7 +16,9 @@ from __future__ import annotations
 import itertools
 import logging
 import os
+import time
 from collections.abc import Iterable, Iterator
+from typing import NamedTuple
 
 import dask.config
 import distributed
@@ -43,16 +45,26 @@ QUIET = {
     "distributed.worker.memory.monitor-interval": "1s",
 }
 
-#: Designs per task are chosen so that a task takes about this long [s]. Dask's own cost per
-#: task, measured on the 2-core machine with no-op tasks, is 5-9 ms of processor time (scheduler,
-#: client and worker together), more than a tenth of a design's ~50 ms: one design per task
-#: lost 15 % of the cluster's throughput. At one second a task, it is under 1 %.
+#: Designs per task are chosen so that a task takes about this much processor time [s]. Dask's
+#: own cost per task, measured on the 2-core machine with no-op tasks, is 5-9 ms of processor time
+#: (scheduler, client and worker together), more than a tenth of a design's ~50 ms: one design per
+#: task lost 15 % of the cluster's throughput. At one second a task, it is about 1 %. Processor
+#: time, not wall time: on a loaded machine a design's wall time grows several-fold while Dask's
+#: cost per task, also processor time, does not shrink, so sizing by wall time made tasks small
+#: exactly when the cores were scarce.
 _TASK_SECONDS = 1.0
 _MOST_PER_TASK = 64
 
 
-def _evaluate_chunk(study, chunk: list[Design]) -> list[dict]:
-    return [evaluate_design(study, design, single_thread=True) for design in chunk]
+class _Chunk(NamedTuple):
+    rows: list[dict]
+    cpu_seconds: float  # processor time of the task's thread for the whole chunk [s]
+
+
+def _evaluate_chunk(study, chunk: list[Design]) -> _Chunk:
+    t0 = time.thread_time()
+    rows = [evaluate_design(study, design, single_thread=True) for design in chunk]
+    return _Chunk(rows, time.thread_time() - t0)
 
 
 class _WarmUp(distributed.WorkerPlugin):
@@ -128,12 +140,12 @@ class DaskExecutor(Executor):
         running = distributed.as_completed(with_results=True, raise_errors=False)  # results gathered in the background
         by_key: dict[str, list[Design]] = {}
         workers = self.workers  # asks the scheduler: once per map
-        window = self._in_flight * workers
-        per_design = None  # running mean of the evaluation time [s], for the chunk size
+        per_design = None  # running mean of a design's processor time [s], for the chunk size
 
         def submit_more():
             nonlocal left
-            while running.count() < window:
+            # one single-design task per worker until a first time is known, then a few tasks each
+            while running.count() < (workers if per_design is None else self._in_flight * workers):
                 size = 1 if per_design is None else int(min(_MOST_PER_TASK, max(1, _TASK_SECONDS / max(per_design, 1e-6))))
                 size = min(size, max(1, left // (2 * workers)))  # the last tasks stay small, so workers finish together
                 chunk = list(itertools.islice(todo, size))
@@ -146,7 +158,7 @@ class DaskExecutor(Executor):
 
         submit_more()
         try:
-            for future, rows in running:
+            for future, result in running:
                 chunk = by_key.pop(future.key)
                 if future.status == "error":
                     exc = future.exception()
@@ -157,11 +169,11 @@ class DaskExecutor(Executor):
                         row = _empty_row(study, design)
                         row.update(status=DesignStatus.ERROR.value, reason=f"every worker that evaluated it died ({exc})")
                         rows.append(row)
-                future.release()
-                seconds = [r["seconds"] for r in rows if r["seconds"] == r["seconds"]]
-                if seconds:
-                    mean = sum(seconds) / len(seconds)
+                else:
+                    rows = result.rows
+                    mean = result.cpu_seconds / len(rows)
                     per_design = mean if per_design is None else 0.7 * per_design + 0.3 * mean
+                future.release()
                 yield from rows
                 submit_more()
         finally:
