@@ -146,7 +146,8 @@ def run(quick: bool = False) -> list[Row]:
             f"vs in-process 1 thread; efficiency {efficiency:.2f} (target >= 0.8), {two_workers / ceiling:.2f} of the ceiling",
             higher_is_better=True),
         Row("design: CPU per design, LocalCluster (all processes)", 1e3 * cluster_cpu, 1e3 * own_cpu, "ms CPU",
-            f"evaluation's own CPU in-process; Dask's cost {1e3 * (cluster_cpu - own_cpu):.1f} ms CPU per design"),
+            f"evaluation's own CPU in-process; Dask's cost {1e3 * (cluster_cpu - own_cpu):.1f} ms CPU per design "
+            f"(CPU efficiency {own_cpu / cluster_cpu:.2f})"),
         Row("design: Dask wall time per cheap design [ms]", 1e3 / dask_rate, 1e3 / local, "ms",
             f"in-process 1 thread; Dask overhead {overhead_ms:.2f} ms per design (wall less evaluation)"),
     ]
