@@ -1,7 +1,8 @@
 """The metrics of one design: one row of a study's table.
 
-For each design (one value per Table I parameter) the row holds, besides the
-parameters, its status and the reason for it and the wall time:
+For each design (one value per parameter of the space's family: Table I or
+the paired layout) the row holds, besides the parameters, its status and the
+reason for it and the wall time:
 
 - ``count_o{k}``, ``volume_o{k}``: the operating zone at the study's
   orientation k (the exact zone of :mod:`rss_plan.workspace` on the study's
@@ -20,8 +21,15 @@ parameters, its status and the reason for it and the wall time:
   :func:`rss_plan.feasibility.check_path` along the whole path, with the
   margins and resolution of the study's ``[repair]`` table.
 
-A holding-torque metric needs a dynamics model, which rss_plan does not have
-yet; it is left out rather than estimated.
+- with a ``[dynamics]`` table (the payload, cranks and rods of
+  :mod:`rss_plan.dynamics`): ``holding_torque_max`` [N·m], the largest
+  static holding torque ``|tau_i|`` (:func:`rss_plan.dynamics.holding_torques`)
+  over the drives and over the ``count_all`` points of the sub-grid of every
+  ``torque_stride``-th grid point along each axis (from the grid's lower
+  corner), at every orientation of the study; ``holding_torque_drive``
+  (1-6), the drive that needs it; ``holding_torque_points``, the poses
+  evaluated. Without a ``[dynamics]`` table these columns are not in the
+  table.
 
 A design that cannot be built, breaks a derived constraint, reaches no common
 point, or whose evaluation raises, is still a row: its :class:`DesignStatus`
@@ -38,11 +46,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .. import GeometryError, Platform, jacobian
+from .. import GeometryError, jacobian
 from .._kernels.zone import set_num_threads
+from ..dynamics import holding_torques
 from ..feasibility import check_problem
 from ..workspace import operating_zone
-from .space import PARAMETERS
 
 __all__ = ["DesignStatus", "Design", "Column", "columns", "evaluate_design", "warm_up"]
 
@@ -94,7 +102,8 @@ def columns(study) -> list[Column]:
     """
     out = [Column("design_id", "int"), Column("generation", "int"), Column("status", "str"), Column("reason", "str"),
            Column("seconds", "float", "s")]
-    out += [Column(p, "float", "rad" if p.startswith("phi") else "mm") for p in PARAMETERS]
+    family = study.space.family
+    out += [Column(p, "float", family.unit(p)) for p in family.parameters]
     for k in range(len(study.orientations)):
         out += [Column(f"count_o{k}", "int"), Column(f"volume_o{k}", "float", "mm^3")]
     out += [Column("count_all", "int"), Column("volume_all", "float", "mm^3"),
@@ -103,13 +112,16 @@ def columns(study) -> list[Column]:
     if study.has_path:
         out += [Column("path_feasible", "bool"), Column("path_limit_margin", "float", "rad"),
                 Column("path_closure_margin", "float", "mm")]
+    if study.has_dynamics:
+        out += [Column("holding_torque_points", "int"), Column("holding_torque_max", "float", "N·m"),
+                Column("holding_torque_drive", "int")]
     return out
 
 
 def _empty_row(study, design: Design) -> dict:
     row = {c.name: (None if c.kind in ("int", "bool") else np.nan if c.kind == "float" else "") for c in columns(study)}
     row.update(design_id=int(design.design_id), generation=int(design.generation), status=DesignStatus.OK.value)
-    row.update({p: float(v) for p, v in zip(PARAMETERS, design.parameters)})
+    row.update({p: float(v) for p, v in zip(study.space.names, design.parameters)})
     return row
 
 
@@ -156,9 +168,8 @@ def evaluate_design(study, design: Design, *, single_thread: bool = False) -> di
 
 
 def _measure(study, design: Design, row: dict) -> None:
-    params = dict(zip(PARAMETERS, (float(v) for v in design.parameters)))
     try:
-        platform = Platform.from_parameters(**params, drive_limits=study.drive_limits, name=f"design {design.design_id}")
+        platform = study.space.build(design.parameters, study.drive_limits, f"design {design.design_id}")
     except GeometryError as exc:
         row.update(status=DesignStatus.GEOMETRY.value, reason=str(exc))
         return
@@ -182,6 +193,8 @@ def _measure(study, design: Design, row: dict) -> None:
         row.update(status=DesignStatus.EMPTY.value, reason="no grid point is reachable at every orientation of the study")
         row["dexterity_samples"] = 0
         return
+    if study.has_dynamics:
+        _holding(study, platform, common, zone, row)
     rng = np.random.default_rng([study.seed, int(design.design_id)])
     flat = rng.choice(np.flatnonzero(common), size=min(study.dexterity_points, count), replace=False)
     i, j, k = np.unravel_index(np.sort(flat), common.shape)
@@ -196,6 +209,24 @@ def _measure(study, design: Design, row: dict) -> None:
     row.update(dexterity_samples=int(cond.size), condition_median=float(np.median(cond)),
                condition_p95=float(np.percentile(cond, 95)), crank_rod_margin_min=float(np.min(crank)),
                platform_margin_min=float(np.min(plat)))
+
+
+def _holding(study, platform, common: np.ndarray, zone, row: dict) -> None:
+    """The largest holding torque over the sub-grid of the common zone, at every orientation (one batch)."""
+    s = study.torque_stride
+    sub = np.zeros_like(common)
+    sub[::s, ::s, ::s] = common[::s, ::s, ::s]
+    i, j, k = np.nonzero(sub)
+    points = np.stack([zone.x[i], zone.y[j], zone.z[k]], axis=1)
+    n, m = len(points), len(study.orientations)
+    row["holding_torque_points"] = n * m
+    if n == 0:  # the common zone misses the sub-grid: nothing measured, and the row says so
+        row["reason"] = f"no point of the common zone lies on the torque sub-grid (torque_stride = {s})"
+        return
+    rpy = np.repeat(study.orientations, n, axis=0)  # every point at orientation 0, then every point at 1, ...
+    tau = np.abs(holding_torques(platform, study.dynamics, np.tile(points, (m, 1)), rpy))
+    worst = int(np.argmax(tau))
+    row.update(holding_torque_max=float(tau.flat[worst]), holding_torque_drive=worst % tau.shape[1] + 1)
 
 
 def warm_up() -> float:
