@@ -239,9 +239,9 @@ def _print_report(report: dict) -> None:
         print(f"{leg['leg']:>3}  {_fmt(leg['base_joint_mm']):>24}  {_fmt(leg['platform_joint_mm']):>26}  "
               f"{_fmt(leg['crank_direction'], 3):>21}  {_fmt(leg['shaft_axis'], 3):>21}  {leg['l1_mm']:>6.2f}  "
               f"{leg['l2_mm']:>6.2f}  {leg['branch']:>+5d}")
-    head = f"{'leg':>3}  {'range [rad]':>20}  {'range [deg]':>18}"
+    head = f"{'leg':>3}  {'theta range [rad]':>20}  {'theta range [deg]':>18}"
     if unit is not None:
-        head += f"  {'range [' + unit + ']':>22}"
+        head += f"  {'drive range [' + unit + ']':>22}"
     head += f"  {'home theta [deg]':>16}  {'limit margin [deg]':>18}  {'crank-rod [deg]':>15}  status"
     print(head)
     for leg in report["legs"]:
