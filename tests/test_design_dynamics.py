@@ -102,7 +102,7 @@ def test_holding_torque_as_an_objective():
 def test_study_dynamics_is_read_as_a_problem_file_reads_it():
     with pytest.raises(ProblemFileError, match=r"s.toml: \[dynamics.payload\] mas: unknown key"):
         study({"payload": {"mas": 2.0}})
-    with pytest.raises(ProblemFileError, match=r"s.toml: \[dynamics.crank\] crank mass must be >= 0"):
+    with pytest.raises(ProblemFileError, match=r"s.toml: \[dynamics.crank\] mass: must be from 0 to 1000 kg"):
         study({"crank": {"mass": -1.0}})
     with pytest.raises(ProblemFileError, match=r"\[design\] torque_stride: must be an integer >= 1"):
         study(stride=0)

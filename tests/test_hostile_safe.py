@@ -74,7 +74,8 @@ def test_every_command_reading_limits_refuses_a_bad_guard(tmp_path, command):
 def test_plan_and_check_refuse_the_near_singular_path_with_the_guards_reason(tmp_path):
     plan = run_cli("plan", NEAR)
     expect(plan, 1, "platform singularity margin below the guard")
-    assert "s = 0.353" in plan.stderr and "pose x, y, z = (0.0000, 0.0000, 274.40" in plan.stderr
+    # the line runs from z = 285 to 255: the Hadamard ratio falls below 1e-5 at z = 265.28 (s = 0.6573)
+    assert "s = 0.657" in plan.stderr and "pose x, y, z = (0.0000, 0.0000, 265.2" in plan.stderr
     check = run_cli("check", NEAR, "--json")
     assert check.returncode == 1
     out = json.loads(check.stdout)
