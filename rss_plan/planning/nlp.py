@@ -11,13 +11,20 @@ For samples k = 0 .. m-1 with task poses ``(p0_k, o0_k)``:
   drive angle is the :func:`rss_plan.ik` angle of its pose;
 - the drive range (less margins) as bounds on theta; optionally
   ``|p_k - p0_k|^2 <= max_deviation_mm^2``;
-- objective: weighted squared deviations plus ``smoothness`` times those of
-  their second differences in k.
+- objective: weighted squared deviations (from reference poses: the task, or
+  the repaired samples the path is repaired from) plus ``smoothness`` times
+  those of their second differences in k;
+- with ``between = q > 0``, the same closure, branch and drive range at q
+  intermediate samples of each waypoint interval of the path through the
+  samples (:class:`rss_plan.paths.WaypointPath`), each with its own drive
+  angles, whose poses are sparse linear maps of the waypoint variables (the
+  spline's moments are variables; :mod:`rss_plan.planning.repair.between`).
 
 The geometry, task, weights and bounds are parameters. IPOPT gets hand-built
 block-diagonal derivatives (maps of per-sample SX derivatives, the same
-values and sparsity as casadi's own), which build much faster than
-derivatives of the whole expanded graph.
+values and sparsity as casadi's own; the intermediate samples' linear rows a
+constant sparse matrix), which build much faster than derivatives of the
+whole expanded graph.
 """
 
 from __future__ import annotations
@@ -31,6 +38,7 @@ import numpy as np
 
 from ..errors import SolverError
 from ..geometry import N_LEGS, Platform
+from .repair.between import NLPLayout, linear_rows, nlp_layout
 from .repair.spec import POSE_COORDINATES
 
 __all__ = ["RepairNLP", "repair_nlp", "geometry_vector", "ipopt_solve"]
@@ -107,8 +115,12 @@ class RepairNLP:
     Variables ``x``: per sample (column-major, sample after sample) the free
     pose coordinates then theta_1..6. Parameters ``p``: the task poses (6 per
     sample: x, y, z, roll, pitch, yaw), the geometry (72), then ``w_p, w_o,
-    smoothness``. Constraints ``g``: per sample the six closures [mm], six
+    smoothness`` and the reference poses of the objective (6 per sample; the
+    task, or the poses a path is repaired from). Constraints ``g``: per sample the six closures [mm], six
     branch values and, when ``bounded``, the squared position deviation [mm^2].
+    With intermediate samples (``between > 0``) the variables, task poses and
+    constraints of the intermediate samples follow those of the waypoints,
+    then the spline's moments and the linear rows, as :attr:`layout` says.
 
     Attributes
     ----------
@@ -123,6 +135,10 @@ class RepairNLP:
         ``(x, p) -> (f, g)``.
     options : dict
         IPOPT's options of ``solver``.
+    between : int
+        Intermediate samples per waypoint interval (0: the samples alone).
+    intervals : tuple of int
+        The waypoint intervals with intermediate samples.
     """
 
     samples: int
@@ -133,6 +149,13 @@ class RepairNLP:
     evaluate: ca.Function
     options: dict = field(default_factory=dict, repr=False)
     _cache: dict = field(default_factory=dict, repr=False)
+    between: int = 0
+    intervals: tuple[int, ...] = ()
+
+    @property
+    def layout(self) -> NLPLayout:
+        """Where the variables and linear rows are (:class:`~rss_plan.planning.repair.between.NLPLayout`)."""
+        return nlp_layout(self.samples, self.between, tuple(POSE_COORDINATES.index(c) for c in self.free), self.intervals)
 
     @property
     def per_sample(self) -> tuple[int, int]:
@@ -172,19 +195,32 @@ _WARM_START = {
 
 
 @functools.lru_cache(maxsize=16)
-def repair_nlp(samples: int, free: tuple[str, ...], bounded: bool = False, singular: bool = False) -> RepairNLP:
+def repair_nlp(
+    samples: int, free: tuple[str, ...], bounded: bool = False, singular: bool = False, between: int = 0,
+    intervals: tuple[int, ...] | None = None,
+) -> RepairNLP:  # fmt: skip
     """The repair NLP for one shape, built once and cached.
 
     Parameters
     ----------
     samples : int
-        Number of samples m (>= 2).
+        Number of samples (waypoints) m (>= 2).
     free : tuple of str
         Free pose coordinates, in the order of ``POSE_COORDINATES``.
     bounded : bool
         Include the per-sample deviation constraint.
     singular : bool
         Branch values as ``sin(psi)`` (for a singularity margin).
+    between : int
+        Intermediate samples per waypoint interval (``q``, >= 0): with ``q >
+        0`` the NLP holds closure, branch and drive range also at ``q`` evenly
+        spaced points of the waypoint path between each pair of waypoints,
+        whose poses are linear maps of the variables
+        (:mod:`rss_plan.planning.repair.between`, layout
+        :class:`~rss_plan.planning.repair.between.NLPLayout`).
+    intervals : tuple of int, optional
+        The waypoint intervals ``[i, i + 1]`` that get the intermediate
+        samples (sorted, distinct); default all. Part of the shape.
 
     Returns
     -------
@@ -195,49 +231,68 @@ def repair_nlp(samples: int, free: tuple[str, ...], bounded: bool = False, singu
     >>> nlp = repair_nlp(3, ("z",))
     >>> nlp.per_sample, nlp.evaluate.size1_in(0)  # one free coordinate and six drive angles per sample
     ((7, 12), 21)
+    >>> repair_nlp(3, ("z",), between=1).evaluate.size1_in(0)  # + 2 intermediates (z, 6 angles) + 1 moment
+    36
     """
     if samples < 2:
         raise ValueError(f"the repair needs at least 2 samples, got {samples}")
     unknown = [c for c in free if c not in POSE_COORDINATES]
     if unknown:
         raise ValueError(f"unknown pose coordinate {unknown[0]!r}; allowed: {list(POSE_COORDINATES)}")
+    if isinstance(between, bool) or not isinstance(between, (int, np.integer)) or between < 0:
+        raise ValueError(f"between must be an integer >= 0, got {between!r}")
     idx = tuple(POSE_COORDINATES.index(c) for c in free)
-    nf = len(idx)
-    nx = nf + N_LEGS
-    f_sample = _sample_function(idx, bounded, singular)
-    ng = f_sample.size1_out(0)
+    layout = nlp_layout(samples, int(between), idx, intervals)
+    nx, n_between = layout.waypoint_vars, layout.between
     # The derivatives IPOPT needs are built here, not by nlpsol (whose SX Jacobian and Hessian
-    # of the whole expanded graph took seconds): the constraints are a map of the per-sample SX
-    # function, so their Jacobian and the constraint part of the Lagrangian's Hessian are block
-    # diagonal, maps of per-sample SX derivatives; the objective is a small quadratic SX graph.
+    # of the whole expanded graph took seconds): the nonlinear constraints are maps of per-sample
+    # SX functions, so their Jacobian and the constraint part of the Lagrangian's Hessian are block
+    # diagonal, maps of per-sample SX derivatives; the linear rows of the intermediate samples are
+    # a constant sparse matrix; the objective is a small quadratic SX graph.
     # Same values and sparsity as nlpsol's own (tested), built in a fraction of the time.
-    xs, ts, gs, ls = ca.SX.sym("x", nx), ca.SX.sym("task", 6), ca.SX.sym("geo", _NGEO), ca.SX.sym("lam", ng)
-    gk = f_sample(xs, ts, gs)
-    jac_sample = ca.Function("jac_sample", [xs, ts, gs], [gk, ca.jacobian(gk, xs)])  # g and its Jacobian in one pass
-    hess_sample = ca.Function("hess_sample", [xs, ts, gs, ls], [ca.triu(ca.hessian(ca.dot(ls, gk), xs)[0])])
-    np_ = 6 * samples + _NGEO + 3  # task poses, geometry, w_p, w_o, smoothness
+    waypoint = _SampleDerivatives.of(idx, bounded, singular)
+    w0 = 6 * (samples + n_between) + _NGEO  # task poses (waypoints, intermediates), geometry; then the weights, the reference
+    np_ = w0 + 3 + 6 * samples
     x_sx, p_sx = ca.SX.sym("x", nx * samples), ca.SX.sym("p", np_)
-    f_sx = _objective(ca.reshape(x_sx, nx, samples), ca.reshape(p_sx[: 6 * samples], 6, samples), p_sx[np_ - 3 :], idx)
+    f_sx = _objective(ca.reshape(x_sx, nx, samples), ca.reshape(p_sx[w0 + 3 :], 6, samples), p_sx[w0 : w0 + 3], idx)
     objective = ca.Function("objective", [x_sx, p_sx], [f_sx, ca.gradient(f_sx, x_sx)])
     objective_hess = ca.Function("objective_hess", [x_sx, p_sx], [ca.triu(ca.hessian(f_sx, x_sx)[0])])
 
-    x = ca.MX.sym("x", nx * samples)
+    x = ca.MX.sym("x", layout.variables)
     p = ca.MX.sym("p", np_)
-    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng * samples)
-    xm = ca.reshape(x, nx, samples)
-    tm = ca.reshape(p[: 6 * samples], 6, samples)
-    geo = p[6 * samples : 6 * samples + _NGEO]
-    g = ca.vec(f_sample.map(samples)(xm, tm, geo))
-    f, grad = objective(x, p)
-    g_again, jac_blocks = jac_sample.map(samples)(xm, tm, geo)
-    jac = _block_diagonal(jac_sample.sparsity_out(1), jac_blocks, samples)
-    hess = lam_f * objective_hess(x, p) + _block_diagonal(
-        hess_sample.sparsity_out(0), hess_sample.map(samples)(xm, tm, geo, ca.reshape(lam_g, ng, samples)), samples
-    )
+    geo = p[6 * (samples + n_between) : 6 * (samples + n_between) + _NGEO]
+    groups = [(waypoint, samples, x[: nx * samples], p[: 6 * samples])]
+    if n_between:
+        inner = _SampleDerivatives.of(layout.between_idx, False, singular)
+        groups.append((inner, n_between, x[nx * samples : layout.moment_offset], p[6 * samples : 6 * (samples + n_between)]))
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", sum(d.constraints * k for d, k, _, _ in groups) + _rows(layout))
+    g, g_again, jac, hess, row = [], [], [], [], 0
+    for d, count, xv, tv in groups:
+        xm, tm = ca.reshape(xv, d.variables, count), ca.reshape(tv, 6, count)
+        g.append(ca.vec(d.sample.map(count)(xm, tm, geo)))
+        values, blocks = d.jacobian.map(count)(xm, tm, geo)
+        g_again.append(ca.vec(values))
+        jac.append(_block_diagonal(d.jacobian.sparsity_out(1), blocks, count))
+        lam = ca.reshape(lam_g[row : row + d.constraints * count], d.constraints, count)
+        hess.append(_block_diagonal(d.hessian.sparsity_out(0), d.hessian.map(count)(xm, tm, geo, lam), count))
+        row += d.constraints * count
+    f, grad = objective(x[: nx * samples], p)
+    hess[0] = lam_f * objective_hess(x[: nx * samples], p) + hess[0]
+    n_moments = layout.variables - layout.moment_offset
+    if n_between:
+        linear = _constant(linear_rows(layout))
+        g.append(ca.mtimes(linear, x))
+        g_again.append(g[-1])
+        jac = [ca.vertcat(ca.horzcat(ca.diagcat(*jac), ca.MX(row, n_moments)), linear)]
+        hess = [ca.diagcat(*hess, ca.MX(n_moments, n_moments))]
+        grad = ca.vertcat(grad, ca.MX.zeros(layout.variables - nx * samples, 1))  # dense, as casadi's own
+    g, g_again = ca.vertcat(*g), ca.vertcat(*g_again)
     derivatives = {
         "grad_f": ca.Function("nlp_grad_f", [x, p], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
-        "jac_g": ca.Function("nlp_jac_g", [x, p], [ca.vec(g_again), jac], ["x", "p"], ["g", "jac_g_x"]),
-        "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+        "jac_g": ca.Function("nlp_jac_g", [x, p], [g_again, ca.diagcat(*jac)], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function(
+            "nlp_hess_l", [x, p, lam_f, lam_g], [ca.diagcat(*hess)], ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]
+        ),
     }
     nlp = {"x": x, "p": p, "f": f, "g": g}
     opts = {
@@ -257,7 +312,43 @@ def repair_nlp(samples: int, free: tuple[str, ...], bounded: bool = False, singu
     solver = ca.nlpsol("repair", "ipopt", nlp, opts)
     evaluate = ca.Function("repair_nlp", [x, p], [f, g])
     cache = {"nlp": nlp, "derivatives": derivatives}
-    return RepairNLP(samples, tuple(free), bounded, singular, solver, evaluate, dict(opts["ipopt"]), cache)
+    return RepairNLP(samples, tuple(free), bounded, singular, solver, evaluate, dict(opts["ipopt"]), cache, int(between), layout.intervals)
+
+
+@dataclass(frozen=True)
+class _SampleDerivatives:
+    """One sample's constraints and their derivatives (SX), for maps over the samples of a kind."""
+
+    sample: ca.Function
+    jacobian: ca.Function  # (x, task, geo) -> (g, dg/dx)
+    hessian: ca.Function  # (x, task, geo, lam) -> triu of d2(lam . g)/dx2
+    variables: int
+    constraints: int
+
+    @staticmethod
+    def of(idx: tuple[int, ...], bounded: bool, singular: bool) -> _SampleDerivatives:
+        f_sample = _sample_function(idx, bounded, singular)
+        nx, ng = f_sample.size1_in(0), f_sample.size1_out(0)
+        xs, ts, gs, ls = ca.SX.sym("x", nx), ca.SX.sym("task", 6), ca.SX.sym("geo", _NGEO), ca.SX.sym("lam", ng)
+        gk = f_sample(xs, ts, gs)
+        jac = ca.Function("jac_sample", [xs, ts, gs], [gk, ca.jacobian(gk, xs)])  # g and its Jacobian in one pass
+        hess = ca.Function("hess_sample", [xs, ts, gs, ls], [ca.triu(ca.hessian(ca.dot(ls, gk), xs)[0])])
+        return _SampleDerivatives(f_sample, jac, hess, nx, ng)
+
+
+def _rows(layout) -> int:
+    """Linear rows of the intermediate samples (0 without any)."""
+    if not layout.between:
+        return 0
+    return len(layout.position) * (max(layout.waypoints - 2, 0) + layout.between) + layout.orientation_rows
+
+
+def _constant(matrix) -> ca.DM:
+    """A scipy sparse matrix as a casadi DM of the same sparsity."""
+    csc = matrix.tocsc()
+    csc.sort_indices()
+    sparsity = ca.Sparsity(csc.shape[0], csc.shape[1], csc.indptr.tolist(), csc.indices.tolist())
+    return ca.DM(sparsity, csc.data.tolist())
 
 
 def _objective(xm, tm, weights, idx: tuple[int, ...]):
