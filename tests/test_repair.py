@@ -67,9 +67,9 @@ def test_z_only_repair_with_the_interpolated_check_stays_inside_the_projection()
     task = result.task_positions
     bound = z_max_by_bisection(problem.platform, task, result.task_orientation)
     feasible = ik(problem.platform, task, result.task_orientation).feasible
-    np.testing.assert_array_equal(result.positions[feasible], task[feasible])
-    below = bound[~feasible] - result.positions[~feasible, 2]
-    assert below.min() > -1e-6 and below.max() < 0.5  # inside the bound, by what the spline between samples needs
+    below = np.minimum(bound, task[:, 2]) - result.positions[:, 2]  # below the projection onto the bound
+    assert below[~feasible].min() > -1e-6 and below.max() < 0.1  # inside the bound, by what the spline between samples needs
+    assert np.abs(below[feasible]).max() < 0.1  # feasible samples move only next to the bound (tests/test_repair_nearest.py)
     again = check_path(problem.platform, WaypointPath(result.positions, result.orientation), resolution=problem.repair.resolution)
     assert again.feasible
 
@@ -248,14 +248,20 @@ def test_warm_solver_is_built_once_from_the_cold_one():
 
 
 @pytest.mark.parametrize(
-    "samples, free, bounded, singular",
-    [(5, ("x", "y", "z"), False, False), (4, ("z", "roll", "yaw"), True, False), (2, ("x", "pitch"), False, True), (3, (), True, True)],
-)
-def test_derivatives_equal_casadis_own(samples, free, bounded, singular):
-    """The hand-built gradient, Jacobian and Hessian (maps of per-sample derivatives) are casadi's own, values and sparsity."""
+    "samples, free, bounded, singular, between, intervals",
+    [
+        (5, ("x", "y", "z"), False, False, 0, None), (4, ("z", "roll", "yaw"), True, False, 0, None),
+        (2, ("x", "pitch"), False, True, 0, None), (3, (), True, True, 0, None),
+        (5, ("x", "y", "z"), False, False, 3, None), (6, ("z", "roll", "yaw"), True, False, 2, (0, 3, 4)),
+        (2, ("x", "pitch"), False, True, 1, None), (4, ("yaw",), False, True, 3, (1,)),
+    ],
+)  # fmt: skip
+def test_derivatives_equal_casadis_own(samples, free, bounded, singular, between, intervals):
+    """The hand-built gradient, Jacobian and Hessian (maps of per-sample derivatives, the intermediate samples'
+    constant linear rows) are casadi's own, values and sparsity."""
     import casadi as ca
 
-    nlp = repair_nlp(samples, free, bounded, singular)
+    nlp = repair_nlp(samples, free, bounded, singular, between, intervals)
     auto = ca.nlpsol("auto", "ipopt", nlp._cache["nlp"], {"expand": True, "print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}})
     rng = np.random.default_rng(samples)
     x = rng.normal(size=nlp.solver.size1_in(0))
@@ -270,10 +276,11 @@ def test_derivatives_equal_casadis_own(samples, free, bounded, singular):
             assert a.sparsity() == b.sparsity()
 
 
-def test_margins_that_close_a_drive_range_give_no_repair_with_a_reason():
+def test_a_chord_that_leaves_a_narrow_drive_range_between_fixed_endpoints_is_no_repair_with_a_reason():
     """Two poses on leg 1's constant-angle sphere, leg 1's drive range 1e-6 rad wide: both samples are
-    feasible, the path between them is not, and the margin the rounds must add leaves no range (this
-    crashed with UnboundLocalError)."""
+    feasible, the chord between them is not, and with both ends fixed nothing can move: no repair, and the
+    binding constraint is named at the intermediate sample between them (this crashed with UnboundLocalError
+    when the rounds raised margins). With the ends free the chord is repaired and passes the check."""
     from rss_plan import crank_tips
 
     p0 = np.array([0.0, 0.0, 250.0])
@@ -288,9 +295,13 @@ def test_margins_that_close_a_drive_range_give_no_repair_with_a_reason():
     assert np.abs(ik(narrow, poses).theta[:, 0] - theta[0]).max() < 1e-9
     assert not check_path(narrow, WaypointPath(poses)).feasible  # the chord between them leaves it
     result = repair_poses(narrow, poses, spec=RepairSpec(free=("x", "y", "z")))
-    assert result.status is RepairStatus.NO_REPAIR and result.reason is RepairReason.NO_DRIVE_RANGE_LEFT
-    assert "leave no drive range" in result.message and "leg 1" in result.message
+    assert result.status is RepairStatus.NO_REPAIR and result.reason is RepairReason.SOLVER_FAILED
+    assert "between samples 0 and 1" in result.message and "leg 1" in result.message
+    assert "fixed endpoint" in result.message and "drive limit of legs [1]" in result.message
     assert np.isnan(result.positions).all() and result.binding
+    free = repair_poses(narrow, poses, spec=RepairSpec(free=("x", "y", "z"), fixed_endpoints=False))
+    assert free.status is RepairStatus.REPAIRED and free.check.feasible
+    assert ik(narrow, free.positions).feasible.all()
 
 
 def test_no_repair_results_carry_their_reason():

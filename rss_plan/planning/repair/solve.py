@@ -27,6 +27,7 @@ from ...feasibility import Condition, check_path
 from ...geometry import N_LEGS, Platform
 from ...kinematics import ik
 from ..nlp import geometry_vector, ipopt_solve, repair_nlp
+from .between import between_count, between_s, orientation_offsets, spline_moments
 from .result import RepairReason, RepairResult, RepairStatus
 from .spec import POSE_COORDINATES, RepairSpec
 from .start import branch_guess, feasible_start, pose_violations, rotation_angle, violated
@@ -47,6 +48,10 @@ _LEVER_MIN_MM = 0.02
 _ROUNDS = 8
 #: The re-check of a round runs first at this many times the resolution; the returned path passes the full one.
 _COARSE = 20
+#: What a round adds next to a stretch left between the NLP's samples, in units of the stretch's worst amount.
+_RAISE = 1.25
+#: Intervals on each side of a violated one that get intermediate samples too (the repair moves its neighbours).
+_GROW = 3
 #: Smallest step of a raised drive margin [rad] (doubled each round).
 _MARGIN_STEP_RAD = 2e-6
 #: A typical rho (distance of a platform joint from its drive in the crank plane) [mm], for margin steps.
@@ -209,38 +214,6 @@ def repair_poses(
                 break
         return check
 
-    extra = np.zeros((m, N_LEGS))  # drive margin added per sample and leg [rad]
-    lever = np.full((m, N_LEGS), lever0)  # lower bound of the branch values
-
-    def raise_margins(check, rounds, active_drive=None, active_branch=None):
-        """Raise the margins of the samples around each violated stretch of the interpolated path.
-
-        By twice the stretch's worst amount, at least a floor that doubles
-        each round, on the samples at the ends of the stretch and on the whole
-        run of samples next to them where the same constraint is active (the
-        path between two samples on a curved bound leaves it on every interval).
-        """
-        grow = 2.0 ** max(rounds - 1, 0)
-        for v in check.violations:
-            leg = v.leg - 1
-            lo_k, hi_k = max(int(math.floor(v.s_start)), 0), min(int(math.ceil(v.s_end)), m - 1)
-            active = active_drive if v.condition in (Condition.LOWER_LIMIT, Condition.UPPER_LIMIT) else active_branch
-            if active is not None:
-                while lo_k > 0 and active[lo_k - 1, leg]:
-                    lo_k -= 1
-                while hi_k < m - 1 and active[hi_k + 1, leg]:
-                    hi_k += 1
-            ks = np.arange(lo_k, hi_k + 1)
-            if v.condition is Condition.CLOSURE:  # rho - |k| ~ (rho sin psi)^2 / (2 rho)
-                step = math.sqrt(2.0 * max(2.0 * v.worst, 1e-6 * grow) * _RHO_MM)
-                lever[ks, leg] += step / _RHO_MM if singular else step
-            else:
-                amount = max(2.0 * v.worst, _MARGIN_STEP_RAD * grow)
-                if v.condition is Condition.SINGULARITY:
-                    lever[ks, leg] += amount
-                else:
-                    extra[ks, leg] += amount
-
     check = None
     # already feasible: nothing to do
     samples_ok = not pose_violations(platform, pos0, rpy0, spec.margin, spec.singularity_margin)
@@ -248,7 +221,6 @@ def repair_poses(
         check = continuous(pos0, rpy0)
         if check is None or check.feasible:
             return finish(RepairStatus.ALREADY_FEASIBLE, "the task is feasible; nothing to repair", pos0, rpy0, check=check)
-        raise_margins(check, 0)  # violations between feasible samples only
 
     # fixed coordinates of an infeasible sample: no repair can exist
     if nf == 0:
@@ -265,57 +237,91 @@ def repair_poses(
             message = f"no repair: {why}; set fixed_endpoints = false to let it move"
             return finish(RepairStatus.NO_REPAIR, message, pos0, rpy0, reason=RepairReason.FIXED_ENDPOINT, binding=(why,))
 
-    nlp = repair_nlp(m, free, bounded, singular)
-    ng = nlp.per_sample[1]
-    task_vec = np.concatenate([pos0, rpy0], axis=1).ravel()
-    p_vec = np.concatenate([task_vec, geometry_vector(platform), [spec.position_weight, spec.orientation_weight, spec.smoothness]])
+    # The NLP holds the constraints at the samples and, where the path between them leaves the feasible set,
+    # at q points of those intervals (and their neighbours); intervals are added where a round finds more.
+    q = between_count(spec.resolution) if interpolate else 0
     pose0 = np.concatenate([pos0, rpy0], axis=1)
-    start = feasible_start(platform, pose0, idx, pinned, spec.margin + 2 * _SAFETY_RAD, 1.5 * psi_min)
-    x_guess = np.concatenate([start[:, idx], branch_guess(platform, start[:, :3], start[:, 3:])], axis=1)
-    lbx = np.concatenate([np.full((m, nf), -np.inf), np.broadcast_to(lo, (m, N_LEGS))], axis=1)
-    ubx = np.concatenate([np.full((m, nf), np.inf), np.broadcast_to(hi, (m, N_LEGS))], axis=1)
-    lbx[pinned, :nf] = ubx[pinned, :nf] = pose0[pinned][:, idx]
-    iterations = 0
-    duals = None
+    weights = [spec.position_weight, spec.orientation_weight, spec.smoothness]
+    # With intermediate samples, the path is repaired from the nearest feasible samples (the NLP at the samples
+    # alone: for z only, their exact projection onto the zone's bound), and stays as near them as it can.
+    ref, first = pose0, None
+    if q and not samples_ok:
+        first = repair_poses(platform, pos0, rpy0, spec, s=s, interpolate=False, max_rounds=1, solver=solver)
+        if not first.repaired:
+            return first
+        ref = np.concatenate([first.positions, first.orientation], axis=1)
+        try:
+            check = continuous(ref[:, :3], ref[:, 3:])
+        except ValueError as exc:  # the waypoint path refuses the samples (two that coincide)
+            message = f"no repair: the repaired samples are no waypoint path: {exc}"
+            return finish(RepairStatus.NO_REPAIR, message, ref[:, :3], ref[:, 3:], reason=RepairReason.NOT_A_WAYPOINT_PATH,
+                          solver_status=first.solver_status, iterations=first.iterations, rounds=first.rounds)  # fmt: skip
+        if check.feasible:
+            return dataclasses.replace(first, check=check, seconds=time.perf_counter() - t_start)
+    intervals = _intervals(check.violations, m) if q else ()
+    start = ref if q else feasible_start(platform, pose0, idx, pinned, spec.margin + 2 * _SAFETY_RAD, 1.5 * psi_min)
+    geometry = geometry_vector(platform)
+    # per waypoint and leg, and per interval with intermediate samples (q, 6): added drive margin [rad], branch bound
+    extra_w, lever_w = np.zeros((m, N_LEGS)), np.full((m, N_LEGS), lever0)
+    extra_i, lever_i = {}, {}
+    nlp = lay = None
+    iterations = 0 if first is None else first.iterations
+    duals, x_sol = None, None
     pos, rpy = pos0, rpy0  # the last iterate (and its check) of the rounds, the task before the first
     done = dict(solver_status="", iterations=0, rounds=0)
     for rounds in range(1, max_rounds + 1):
-        lbg = [np.zeros((m, N_LEGS)), lever]
-        ubg = [np.zeros((m, N_LEGS)), np.full((m, N_LEGS), np.inf)]
-        if bounded:
-            lbg.append(np.full((m, 1), -np.inf))
-            ubg.append(np.full((m, 1), spec.max_deviation_mm**2))
-        lbg, ubg = np.concatenate(lbg, axis=1), np.concatenate(ubg, axis=1)
-        lbx_r, ubx_r = lbx.copy(), ubx.copy()
-        lbx_r[:, nf:] += extra
-        ubx_r[:, nf:] -= extra
-        closed = lbx_r[:, nf:] > ubx_r[:, nf:]
+        if nlp is None or lay.intervals != intervals:  # a new shape: intervals added (the first round builds)
+            nlp = repair_nlp(m, free, bounded, singular, q, intervals)
+            lay, n, ng = nlp.layout, nlp.layout.between, nlp.per_sample[1]
+            try:
+                between = _Between(lay, pose0, s)
+            except ValueError as exc:  # the path through the task's samples cannot be built (two that coincide)
+                message = f"no repair: the task's samples are no waypoint path: {exc}"
+                return finish(RepairStatus.NO_REPAIR, message, pos0, rpy0, reason=RepairReason.NOT_A_WAYPOINT_PATH)
+            p_vec = np.concatenate([pose0.ravel(), between.task.ravel(), geometry, weights, ref.ravel()])
+            x_guess = between.guess(platform, start, None if x_sol is None else x_sol[: m * lay.waypoint_vars])
+            rhs = between.orientation_rhs(start)
+            theta_cols = np.concatenate([np.arange(m)[:, None] * lay.waypoint_vars + nf, m * lay.waypoint_vars
+                                         + np.arange(n)[:, None] * lay.between_vars + len(lay.between_idx)]) + np.arange(N_LEGS)
+            lbx, ubx = np.full(lay.variables, -np.inf), np.full(lay.variables, np.inf)
+            pin_cols = (np.flatnonzero(pinned)[:, None] * lay.waypoint_vars + np.arange(nf)).ravel()
+            lbx[pin_cols] = ubx[pin_cols] = pose0[pinned][:, idx].ravel()
+            duals = None
+        for i in intervals:
+            extra_i.setdefault(i, np.zeros((q, N_LEGS)))
+            lever_i.setdefault(i, np.full((q, N_LEGS), lever0))
+        extra = np.concatenate([extra_w, *(extra_i[i] for i in intervals)])
+        lever = np.concatenate([lever_w, *(lever_i[i] for i in intervals)])
+        lbx[theta_cols], ubx[theta_cols] = lo + extra, hi - extra
+        closed = lbx[theta_cols] > ubx[theta_cols]
         if closed.any():  # the raised margins leave a drive no range: no round can follow
             k, leg = (int(v) for v in np.argwhere(closed)[0])
             width = math.degrees(platform.drive_limits[leg, 1] - platform.drive_limits[leg, 0])
             raised = math.degrees(extra[k, leg])
-            why = f"sample {k} (s={s[k]:.6g}) leg {leg + 1}: drive range {width:.4g} deg, margin raised by {raised:.3g} deg"
+            why = f"{between.label(k)} leg {leg + 1}: drive range {width:.4g} deg, margin raised by {raised:.3g} deg"
             reason = RepairReason.NO_DRIVE_RANGE_LEFT
             message = f"no repair: {reason.text}: {why}"
             return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=reason, check=check, binding=(why,), **done)
-        x_start = np.clip(x_guess, lbx_r, ubx_r)
-        bounds = (lbx_r.ravel(), ubx_r.ravel(), lbg.ravel(), ubg.ravel())
+        lbg, ubg = _constraint_bounds(m, n, lever, bounded, spec.max_deviation_mm, nlp.evaluate.size1_out(1), rhs)
+        x_start = np.clip(x_guess, lbx, ubx)
         if solver is None:  # rounds after the first start from the last primal-dual solution
-            x_vec, stats = ipopt_solve(nlp, x_start.ravel(), p_vec, *bounds, duals=duals)
+            x_sol, stats = ipopt_solve(nlp, x_start, p_vec, lbx, ubx, lbg, ubg, duals=duals)
             duals = (stats["lam_x"], stats["lam_g"]) if stats.get("success", False) else None
         else:
-            x_vec, stats = solver(nlp, x_start.ravel(), p_vec, *bounds)
+            x_sol, stats = solver(nlp, x_start, p_vec, lbx, ubx, lbg, ubg)
+        x_sol = np.asarray(x_sol, dtype=float).ravel()
         solver_status = str(stats.get("return_status", ""))
         iterations += int(stats.get("iter_count", 0))
-        x_sol = np.asarray(x_vec, dtype=float).reshape(m, nf + N_LEGS)
-        sol = {"x": x_sol.ravel()}
         pose = pose0.copy()
-        pose[:, idx] = x_sol[:, :nf]
+        pose[:, idx] = x_sol[: m * lay.waypoint_vars].reshape(m, lay.waypoint_vars)[:, :nf]
         pos, rpy = pose[:, :3], pose[:, 3:]
-        done = dict(solver_status=solver_status, iterations=iterations, rounds=rounds)
+        done = dict(solver_status=solver_status, iterations=iterations, rounds=rounds + (0 if first is None else first.rounds))
+        g = np.array(nlp.evaluate(x_sol, p_vec)[1]).ravel()
+        g_legs = np.concatenate([g[: m * ng].reshape(m, ng)[:, : 2 * N_LEGS], g[m * ng : m * ng + 2 * N_LEGS * n].reshape(n, 2 * N_LEGS)])
+        theta = x_sol[theta_cols]
         if not stats.get("success", False):
-            g = np.array(nlp.evaluate(sol["x"], p_vec)[1]).reshape(m, ng)
-            binding = _binding(g, x_sol, lbx_r, ubx_r, lbg, ubg, nf, pinned, spec, s, bounded)
+            dev2 = g[: m * ng].reshape(m, ng)[:, -1] if bounded else None
+            binding = _binding(g_legs, dev2, theta, lbx[theta_cols], ubx[theta_cols], lever, pinned, spec, between)
             message = f"no repair: IPOPT {solver_status}" + (f"; binding: {binding[0]}" if binding else "")
             return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=RepairReason.SOLVER_FAILED, binding=binding, **done)
         # samples the solver left at the task (to its tolerance) are the task exactly
@@ -328,7 +334,7 @@ def repair_poses(
             why = tuple(f"sample {k} (s={s[k]:.6g}) leg {leg + 1}: {reason}" for k, leg, reason in bad)
             message = f"no repair: IPOPT reported {solver_status}, but the IK of its poses fails: {why[0]}"
             return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=RepairReason.IK_DISAGREES, binding=why, **done)
-        branch_gap = float(np.abs(ik(platform, pos, rpy).theta - x_sol[:, nf:]).max())
+        branch_gap = float(np.abs(ik(platform, pos, rpy).theta - theta[:m]).max())
         if branch_gap > 1e-6:
             message = f"no repair: the solution's drive angles differ from its IK by {branch_gap:.3g} rad (assembly branch)"
             return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=RepairReason.BRANCH_DISAGREES, **done)
@@ -338,38 +344,184 @@ def repair_poses(
             message = f"no repair: the repaired samples are no waypoint path: {exc}"
             return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=RepairReason.NOT_A_WAYPOINT_PATH, **done)
         if check is None or check.feasible:
-            message = f"repaired: largest deviation {np.linalg.norm(pos - pos0, axis=1).max():.4g} mm ({rounds} round(s))"
-            return finish(RepairStatus.REPAIRED, message, pos, rpy, check=check, binding=_active(x_sol, lbx_r, ubx_r, nf, s), **done)
-        theta = x_sol[:, nf:]
-        active_drive = (theta - lbx_r[:, nf:] < 1e-6) | (ubx_r[:, nf:] - theta < 1e-6)
-        g = np.array(nlp.evaluate(sol["x"], p_vec)[1]).reshape(m, ng)
-        active_branch = g[:, N_LEGS : 2 * N_LEGS] - lever < 1e-6 * (1.0 if singular else _RHO_MM)
-        raise_margins(check, rounds, active_drive, active_branch)
+            message = f"repaired: largest deviation {np.linalg.norm(pos - pos0, axis=1).max():.4g} mm ({done['rounds']} round(s))"
+            binding = _active(theta[:m], lbx[theta_cols][:m], ubx[theta_cols][:m], s)
+            return finish(RepairStatus.REPAIRED, message, pos, rpy, check=check, binding=binding, **done)
+        # violations where the NLP has intermediate samples: tighten there; elsewhere: add intermediate samples there
+        covered = set(intervals)
+        inside = [v for v in check.violations if set(_intervals((v,), m, grow=0)) <= covered]
+        outside = [v for v in check.violations if not set(_intervals((v,), m, grow=0)) <= covered]
+        if q == 0:  # no intermediate samples (a check coarser than the waypoints): margins at the waypoints
+            inside, outside = list(check.violations), []
+        _tighten(inside, rounds, between, extra, lever, g_legs[:, N_LEGS:], singular)
+        extra_w, lever_w = extra[:m], lever[:m]
+        for slot, i in enumerate(intervals):
+            extra_i[i], lever_i[i] = extra[m + slot * q : m + (slot + 1) * q], lever[m + slot * q : m + (slot + 1) * q]
+        if outside:
+            intervals = tuple(sorted(covered | set(_intervals(outside, m))))
+        start = pose
         x_guess = x_sol
-        log.debug("repair round %d: %d violated stretch(es) between samples; margins raised", rounds, len(check.violations))
+        rhs = between.orientation_rhs(pose)
+        log.debug("repair round %d: %d violated stretch(es) between samples (%d in intervals without intermediate samples)",
+                  rounds, len(check.violations), len(outside))  # fmt: skip
     return finish(
         RepairStatus.NO_REPAIR,
-        f"no repair: after {rounds} round(s) the path through the repaired samples still violates: {check.violations[0].describe()}",
+        f"no repair: after {done['rounds']} round(s) the path through the repaired samples still violates: "
+        f"{check.violations[0].describe()}",
         pos, rpy, reason=RepairReason.STILL_VIOLATED, check=check, binding=tuple(v.describe() for v in check.violations), **done,
     )  # fmt: skip
 
 
-def _active(x, lbx, ubx, nf, s, tol=1e-6) -> tuple[str, ...]:
-    """Drive bounds that are active at a solution."""
-    theta = x[:, nf:]
+def _intervals(violations, m: int, grow: int = _GROW) -> tuple[int, ...]:
+    """The waypoint intervals [i, i + 1] that the stretches touch, and ``grow`` intervals on each side."""
+    out = set()
+    for v in violations:
+        a = int(math.floor(v.s_start + 1e-12))
+        b = max(int(math.ceil(v.s_end - 1e-12)) - 1, a)
+        out.update(range(max(a - grow, 0), min(b + grow, m - 2) + 1))
+    return tuple(sorted(out))
+
+
+class _Between:
+    """The intermediate samples of the NLP: their task poses, start values, orientation linearisation and names."""
+
+    def __init__(self, layout, pose0: np.ndarray, s: np.ndarray):
+        self.layout, self.s = layout, s
+        self.s_between = between_s(layout.waypoints, layout.q, layout.intervals)
+        self.task = self.spline_poses(pose0) if layout.between else np.zeros((0, 6))
+        self.slot = {i: k for k, i in enumerate(layout.intervals)}
+
+    def spline_poses(self, pose: np.ndarray) -> np.ndarray:
+        """Poses (n, 6) of the waypoint path through ``pose`` (m, 6) at the intermediate samples."""
+        from ...paths import WaypointPath
+
+        return np.concatenate(WaypointPath(pose[:, :3], pose[:, 3:]).poses(self.s_between), axis=1)
+
+    def guess(self, platform: Platform, pose: np.ndarray, waypoint_x: np.ndarray | None = None) -> np.ndarray:
+        """A start for every variable: the waypoints ``pose`` (m, 6) (or their variables ``waypoint_x``), the path through
+        them with its intermediate poses moved into the feasible set, its moments."""
+        lay = self.layout
+        if waypoint_x is None:
+            waypoint_x = np.concatenate([pose[:, lay.idx], branch_guess(platform, pose[:, :3], pose[:, 3:])], axis=1).ravel()
+        parts = [waypoint_x]
+        if lay.between:
+            try:
+                inner = self.spline_poses(pose)
+            except ValueError:  # the start's waypoints coincide: the task's path instead
+                inner = self.task
+            free = np.zeros(len(inner), dtype=bool)
+            inner = feasible_start(platform, inner, list(lay.between_idx), free, 2 * _SAFETY_RAD, 2.0 * _LEVER_MIN_MM / 150.0)
+            parts.append(np.concatenate([inner[:, lay.between_idx], branch_guess(platform, inner[:, :3], inner[:, 3:])], axis=1).ravel())
+            parts.append(spline_moments(pose[:, lay.position]).T.ravel())
+        return np.concatenate(parts)
+
+    def orientation_rhs(self, pose: np.ndarray) -> np.ndarray:
+        """Right sides (3n,) of the linearised orientation rows about the waypoints ``pose`` (m, 6)."""
+        lay = self.layout
+        if not lay.orientation_rows:
+            return np.zeros(0)
+        try:
+            spline = self.spline_poses(pose)[:, 3:]
+        except ValueError:
+            spline = self.task[:, 3:]
+        offsets = orientation_offsets(pose[:, 3:], spline, lay.q, lay.intervals)
+        fixed = [c - 3 for c in range(3, 6) if c not in lay.orientation]
+        offsets[:, fixed] += (spline - offsets)[:, fixed]  # a fixed coordinate's row has no waypoint terms
+        return offsets.ravel()
+
+    def grid(self, k: int) -> int | None:
+        """Sample index (waypoints, then intermediates) of point k of the grid of s = k / (q + 1); None where the NLP has none."""
+        q = self.layout.q
+        i, j = divmod(k, q + 1)
+        if j == 0:
+            return i
+        return self.layout.waypoints + self.slot[i] * q + j - 1 if i in self.slot else None
+
+    def label(self, k: int) -> str:
+        """A sample for people: a waypoint's index and s, or an intermediate's interval and s."""
+        m, q = self.layout.waypoints, self.layout.q
+        if k < m:
+            return f"sample {k} (s={self.s[k]:.6g})"
+        slot, j = divmod(k - m, q)
+        i = self.layout.intervals[slot]
+        t = (j + 1) / (q + 1)
+        return f"between samples {i} and {i + 1} (s={self.s[i] + t * (self.s[i + 1] - self.s[i]):.6g})"
+
+    def neighbours(self, k: int) -> tuple[int, ...]:
+        """The waypoints whose pose decides sample k most: itself, or the ends of its interval."""
+        m = self.layout.waypoints
+        if k < m:
+            return (k,)
+        i = self.layout.intervals[(k - m) // self.layout.q]
+        return (i, i + 1)
+
+
+def _constraint_bounds(m, n, lever, bounded, max_dev, total, rhs):
+    """lbg, ubg: closures = 0, branch values >= lever, deviation <= max_dev^2, linear rows = 0 (orientation: rhs)."""
+    zeros = np.zeros((m + n, N_LEGS))
+    lbw, ubw = [zeros[:m], lever[:m]], [zeros[:m], np.full((m, N_LEGS), np.inf)]
+    if bounded:
+        lbw.append(np.full((m, 1), -np.inf))
+        ubw.append(np.full((m, 1), max_dev**2))
+    lbi, ubi = np.concatenate([zeros[m:], lever[m:]], axis=1), np.concatenate([zeros[m:], np.full((n, N_LEGS), np.inf)], axis=1)
+    head_l = np.concatenate([np.concatenate(lbw, axis=1).ravel(), lbi.ravel()])
+    head_u = np.concatenate([np.concatenate(ubw, axis=1).ravel(), ubi.ravel()])
+    linear = np.zeros(total - len(head_l))
+    if rhs.size:
+        linear[-rhs.size :] = rhs
+    return np.concatenate([head_l, linear]), np.concatenate([head_u, linear])
+
+
+def _tighten(violations, rounds, between: _Between, extra, lever, branch, singular) -> None:
+    """Tighten the samples next to each violated stretch left between the NLP's samples.
+
+    The NLP's samples bracketing a stretch get its worst amount (times
+    :data:`_RAISE`, at least a floor that doubles each round) as extra
+    margin: the drive range, the crank-rod angle, or the closure margin
+    ``rho - |k|``, which is about ``L^2 / (2 rho)`` for the branch value
+    ``L = rho sin(psi)`` (``sin(psi)`` with a singularity margin), so ``L``
+    is raised to ``sqrt(L^2 + 2 rho dw)`` from its value at the solution.
+    """
+    q1 = between.layout.q + 1
+    last = (between.layout.waypoints - 1) * q1
+    grow = 2.0 ** (rounds - 1)
+    for v in violations:
+        leg = v.leg - 1
+        lo_k = min(max(int(math.floor(v.s_start * q1 + 1e-9)), 0), last)
+        hi_k = min(max(int(math.ceil(v.s_end * q1 - 1e-9)), lo_k), last)
+        ks = np.array([k for k in (between.grid(k) for k in range(lo_k, hi_k + 1)) if k is not None])
+        if v.condition is Condition.CLOSURE:
+            dw = max(_RAISE * v.worst, 1e-6 * grow)  # [mm]
+            now = np.maximum(branch[ks, leg], lever[ks, leg])
+            lever[ks, leg] = np.sqrt(now**2 + (2.0 * dw / _RHO_MM if singular else 2.0 * dw * _RHO_MM))
+        else:
+            amount = max(_RAISE * v.worst, _MARGIN_STEP_RAD * grow)
+            if v.condition is Condition.SINGULARITY:
+                lever[ks, leg] = np.maximum(branch[ks, leg], lever[ks, leg]) + amount
+            else:
+                extra[ks, leg] += amount
+
+
+def _active(theta, lbt, ubt, s, tol=1e-6) -> tuple[str, ...]:
+    """Drive bounds that are active at the waypoints of a solution."""
     out = []
-    for k, leg in zip(*np.nonzero(theta - lbx[:, nf:] < tol)):
+    for k, leg in zip(*np.nonzero(theta - lbt < tol)):
         out.append(f"sample {k} (s={s[k]:.6g}) leg {leg + 1}: lower drive limit")
-    for k, leg in zip(*np.nonzero(ubx[:, nf:] - theta < tol)):
+    for k, leg in zip(*np.nonzero(ubt - theta < tol)):
         out.append(f"sample {k} (s={s[k]:.6g}) leg {leg + 1}: upper drive limit")
     return tuple(out)
 
 
-def _binding(g, x, lbx, ubx, lbg, ubg, nf, pinned, spec, s, bounded) -> tuple[str, ...]:
-    """The most violated constraints at IPOPT's last iterate, worst first, with the bounds active there."""
-    close = np.abs(g[:, :N_LEGS])
-    branch = lbg[:, N_LEGS : 2 * N_LEGS] - g[:, N_LEGS : 2 * N_LEGS]
-    dev = g[:, -1] - ubg[:, -1] if bounded else np.zeros(len(g))
+def _binding(g_legs, dev2, theta, lbt, ubt, lever, pinned, spec, between: _Between) -> tuple[str, ...]:
+    """The most violated constraints at IPOPT's last iterate, worst first, with the bounds active there.
+
+    Over every sample of the NLP (waypoints and intermediates); an
+    intermediate sample lists what is active at the waypoints of its interval.
+    """
+    m = len(pinned)
+    close = np.abs(g_legs[:, :N_LEGS])
+    branch = lever - g_legs[:, N_LEGS:]
+    dev = dev2 - spec.max_deviation_mm**2 if dev2 is not None else np.zeros(m)
     items = []
     unit = "" if spec.singularity_margin > 0 else " mm"
     for k, leg in zip(*np.nonzero(close > 1e-6)):
@@ -377,22 +529,22 @@ def _binding(g, x, lbx, ubx, lbg, ubg, nf, pinned, spec, s, bounded) -> tuple[st
     for k, leg in zip(*np.nonzero(branch > 1e-6)):
         items.append((branch[k, leg], k, f"branch / crank-rod margin of leg {leg + 1} violated by {branch[k, leg]:.3g}{unit}"))
     for k in np.flatnonzero(dev > 1e-6):
-        over = math.sqrt(g[k, -1]) - spec.max_deviation_mm
+        over = math.sqrt(dev2[k]) - spec.max_deviation_mm
         items.append((over, k, f"deviation bound exceeded by {over:.3g} mm"))
     items.sort(key=lambda t: -t[0])
     out = []
     for _, k, what in items[:10]:
         active = []
-        if pinned[k]:
+        ends = between.neighbours(k)
+        if pinned[list(ends)].any():
             active.append("fixed endpoint")
-        if bounded and g[k, -1] >= spec.max_deviation_mm**2 * (1 - 1e-6):
+        if dev2 is not None and any(dev2[j] >= spec.max_deviation_mm**2 * (1 - 1e-6) for j in ends):
             active.append(f"max_deviation_mm = {spec.max_deviation_mm:g}")
-        theta = x[k, nf:]
-        limit = np.flatnonzero((theta - lbx[k, nf:] < 1e-6) | (ubx[k, nf:] - theta < 1e-6)) + 1
+        limit = np.flatnonzero((theta[k] - lbt[k] < 1e-6) | (ubt[k] - theta[k] < 1e-6)) + 1
         if limit.size:
             active.append(f"drive limit of legs {limit.tolist()}")
         tail = f" with {', '.join(active)} active" if active else ""
-        out.append(f"sample {k} (s={s[k]:.6g}): {what}{tail}")
+        out.append(f"{between.label(k)}: {what}{tail}")
     return tuple(out)
 
 
