@@ -207,7 +207,7 @@ class NLPLayout(NamedTuple):
     theta_1..6), ``n = len(intervals) q`` intermediate blocks (the free position
     coordinates, then roll, pitch, yaw when any orientation is free, then
     theta_1..6), then the interior moments of each free position coordinate
-    (coordinate after coordinate, ``m - 2`` each; none when ``q = 0``). Linear rows: the moment
+    (coordinate after coordinate, ``m - 2`` each; none without intermediate samples). Linear rows: the moment
     systems, then the intermediate positions (coordinate after coordinate),
     then the intermediate orientations (sample after sample, roll, pitch, yaw),
     all ``= 0`` except the orientation rows, whose right side is the
@@ -242,7 +242,7 @@ class NLPLayout(NamedTuple):
 
     @property
     def variables(self) -> int:
-        return self.moment_offset + (len(self.position) * max(self.waypoints - 2, 0) if self.q else 0)
+        return self.moment_offset + (len(self.position) * max(self.waypoints - 2, 0) if self.between else 0)
 
     @property
     def orientation_rows(self) -> int:

@@ -49,7 +49,7 @@ _ROUNDS = 8
 #: The re-check of a round runs first at this many times the resolution; the returned path passes the full one.
 _COARSE = 20
 #: What a round adds next to a stretch left between the NLP's samples, in units of the stretch's worst amount.
-_RAISE = 1.25
+_RAISE = 2.0
 #: Intervals on each side of a violated one that get intermediate samples too (the repair moves its neighbours).
 _GROW = 3
 #: Smallest step of a raised drive margin [rad] (doubled each round).
@@ -286,7 +286,9 @@ def repair_poses(
             lbx, ubx = np.full(lay.variables, -np.inf), np.full(lay.variables, np.inf)
             pin_cols = (np.flatnonzero(pinned)[:, None] * lay.waypoint_vars + np.arange(nf)).ravel()
             lbx[pin_cols] = ubx[pin_cols] = pose0[pinned][:, idx].ravel()
-            duals = None
+            # from the samples' solution, zero multipliers and a small barrier parameter (a warm start): the start is
+            # on the bound where the projection is, so a cold start's barrier would first push it well inside
+            duals = (np.zeros(lay.variables), np.zeros(nlp.evaluate.size1_out(1))) if q else None
         for i in intervals:
             extra_i.setdefault(i, np.zeros((q, N_LEGS)))
             lever_i.setdefault(i, np.full((q, N_LEGS), lever0))
@@ -373,12 +375,17 @@ def repair_poses(
 
 
 def _intervals(violations, m: int, grow: int = _GROW) -> tuple[int, ...]:
-    """The waypoint intervals [i, i + 1] that the stretches touch, and ``grow`` intervals on each side."""
+    """The waypoint intervals [i, i + 1] that the stretches touch, ``grow`` intervals on each side, and the gaps
+    of at most ``2 grow + 1`` intervals between them."""
     out = set()
     for v in violations:
         a = int(math.floor(v.s_start + 1e-12))
         b = max(int(math.ceil(v.s_end - 1e-12)) - 1, a)
         out.update(range(max(a - grow, 0), min(b + grow, m - 2) + 1))
+    chosen = sorted(out)
+    for a, b in zip(chosen[:-1], chosen[1:]):  # close short gaps: the path between two repaired stretches moves too
+        if 1 < b - a <= 2 * grow + 1:
+            out.update(range(a + 1, b))
     return tuple(sorted(out))
 
 
