@@ -9,6 +9,14 @@ argument, so the result of each is verified the same way. The baseline is
 scipy's ``trust-constr`` (sparse Jacobian and Hessian; SLSQP is dense in the
 9000 variables and does not finish); it gets a time budget, and its figure
 is the time it took (or the budget, when it stopped there).
+
+The nearest repair (issue 14): a z-only repair of a 150-waypoint helix that
+rises above the zone, against the exact projection of its waypoints onto the
+zone's upper bound (:mod:`rss_plan.planning.repair.assess`): the largest drop
+of a repaired waypoint below its projection against 1.5 times the worst drop
+that one interval of the projection's path needs (its two end waypoints
+lowered together), and the largest move of a waypoint two or more intervals
+from every violating interval against 1e-3 mm.
 """
 
 from __future__ import annotations
@@ -21,7 +29,10 @@ from _bench import Row
 from scipy.optimize import Bounds, NonlinearConstraint, minimize
 
 from rss_plan import Platform
+from rss_plan.feasibility import check_path
+from rss_plan.paths import WaypointPath
 from rss_plan.planning.repair import repair_nlp, repair_poses
+from rss_plan.planning.repair.assess import interval_drop, projection_z
 from rss_plan.problem import RepairSpec
 
 
@@ -76,6 +87,31 @@ def scipy_solver(budget_s: float):
     return solve
 
 
+def nearest_rows(platform: Platform, m: int = 150) -> list[Row]:
+    """The z-only helix above the zone: how far below the exact projection the repair puts its waypoints."""
+    u = np.linspace(0.0, 1.0, m)
+    task = np.column_stack([32 * np.cos(3 * np.pi * u), 32 * np.sin(3 * np.pi * u), 262 + 28 * u])
+    proj = projection_z(platform, task)
+    projected = task.copy()
+    projected[:, 2] = proj
+    check = check_path(platform, WaypointPath(projected), resolution=1e-3)
+    bad = sorted({j for v in check.violations for j in range(v.waypoints[0], v.waypoints[1])})
+    need = max(interval_drop(platform, projected, None, j) for j in bad)
+    t0 = time.perf_counter()
+    result = repair_poses(platform, task, spec=RepairSpec(free=("z",), fixed_endpoints=False, resolution=1e-3))
+    seconds = time.perf_counter() - t0
+    assert result.repaired, result.message
+    below = proj - result.positions[:, 2]
+    distance = np.array([min(min(abs(k - j), abs(k - j - 1)) for j in bad) for k in range(m)])
+    far, near = np.abs(below[distance >= 2]).max(), np.abs(below[distance == 1]).max()
+    note = f"{len(bad)} of {m - 1} intervals leave the zone; worst need {need:.4f} mm; {result.rounds} rounds, {seconds:.2f} s"
+    return [
+        Row(f"z-only helix ({m} wp): largest drop below projection [mm]", float(below.max()), 1.5 * need, "mm", "ratio >= 1; " + note),
+        Row("z-only helix: largest move, 2+ intervals from a violation [mm]", float(max(far, 1e-12)), 1e-3, "mm",
+            f"ratio >= 1; next to one: {near:.2g} mm"),
+    ]  # fmt: skip
+
+
 def run(quick: bool = False) -> list[Row]:
     platform = Platform.paper()
     n = 200 if quick else 1000
@@ -112,4 +148,5 @@ def run(quick: bool = False) -> list[Row]:
         Row(f"repair + re-check (resolution 0.01), {n} points", t_full, t_base, "s", f"{full.rounds} rounds"),
         Row(f"repair + re-check (resolution 0.001), {n} points", t_fine, t_base, "s", f"{fine.rounds} rounds"),
         Row(f"NLP build (once per shape), {n} points", build, t_base, "s", f"+ {build_warm:.2f} s for the warm-start solver"),
+        *nearest_rows(platform),
     ]

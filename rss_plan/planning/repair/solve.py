@@ -1,13 +1,18 @@
-"""The repair: nearest feasible poses to a sampled task path (the NLP of :mod:`.nlp`), verified and re-solved in rounds.
+"""The repair: the nearest feasible path to a sampled task path (the NLP of :mod:`rss_plan.planning.nlp`), verified.
 
-Every solution is verified by :func:`rss_plan.ik` at the samples and by the
-continuous check (:func:`rss_plan.feasibility.check_path`) of the path
-through them as the planner reads it (:class:`rss_plan.paths.WaypointPath`).
-Where that path leaves the feasible set between samples, the margins of the
-neighbouring samples are raised and the NLP solved again, warm-started from
-the previous primal-dual solution. A path that still fails is never returned
-as repaired; a repair that cannot proceed is ``NO_REPAIR`` with a
-:class:`RepairReason`.
+First the nearest feasible samples (the NLP at the samples alone). Where the
+path through them as the planner reads it (:class:`rss_plan.paths.WaypointPath`)
+leaves the feasible set between samples (the continuous check,
+:func:`rss_plan.feasibility.check_path`), the path is repaired again from
+those samples with the continuous path in the NLP: the constraints also at
+``q`` points of the intervals where it leaves and of their neighbours
+(:mod:`.between`), the objective measured from the nearest samples. What the
+check still finds between the NLP's points is taken by small rounds
+(warm-started from the previous primal-dual solution) that tighten the
+points next to it, or add intervals where there were none. Every solution is
+verified by :func:`rss_plan.ik` at the samples and by the check; a path that
+still fails is never returned as repaired; a repair that cannot proceed is
+``NO_REPAIR`` with a :class:`RepairReason`.
 """
 
 from __future__ import annotations
@@ -113,7 +118,11 @@ def repair_poses(
     max_rounds: int = _ROUNDS,
     solver: Callable | None = None,
 ) -> RepairResult:
-    """The nearest feasible poses to a sampled task path (the NLP of :mod:`rss_plan.planning.repair.nlp`).
+    """The nearest feasible path through poses near a sampled task path (the NLP of :mod:`rss_plan.planning.nlp`).
+
+    With ``interpolate``, nearest among the waypoint paths that pass the
+    continuous check at ``spec.resolution``: first the nearest feasible
+    samples, then the path nearest to them (module docstring).
 
     Parameters
     ----------
@@ -130,13 +139,13 @@ def repair_poses(
     interpolate : bool
         Check (and fix) the repaired path between samples, as the waypoint
         path through the samples (:class:`rss_plan.paths.WaypointPath`). With
-        False only the samples are checked.
+        False only the samples are checked (the nearest feasible samples).
     max_rounds : int
-        NLP solves at most (a round raises the margins of samples next to a
-        violation between samples).
+        NLP solves at most with the path between samples (a round tightens the
+        NLP's points next to a violation left between them, or adds intervals).
     solver : callable, optional
         ``solver(nlp, x0, p, lbx, ubx, lbg, ubg) -> (x, stats)`` solving the
-        :class:`~rss_plan.planning.repair.nlp.RepairNLP` (stats: ``return_status``, ``iter_count``,
+        :class:`~rss_plan.planning.nlp.RepairNLP` (stats: ``return_status``, ``iter_count``,
         ``success``); default IPOPT. For comparisons on the same NLP.
 
     Returns
