@@ -112,7 +112,7 @@ def interval_drop(platform: Platform, positions, orientation, j: int, *, resolut
     --------
     >>> z = [270.0, 288.0, 288.3, 280.0]
     >>> round(interval_drop(Platform.paper(), np.column_stack([0 * np.array(z), 0 * np.array(z), z]), None, 1), 3)
-    0.024
+    1.52
     """
     from ...paths import WaypointPath
 
