@@ -28,14 +28,24 @@ import numpy as np
 import numpy.typing as npt
 
 from ..._validation import readonly
-from ...feasibility import Condition, check_path
+from ...feasibility import check_path
 from ...geometry import N_LEGS, Platform
 from ...kinematics import ik
 from ..nlp import geometry_vector, ipopt_solve, repair_nlp
-from .between import between_count, between_s, orientation_offsets, spline_moments
+from .between import between_count
 from .result import RepairReason, RepairResult, RepairStatus
+from .rounds import (
+    _LEVER_MIN_MM,
+    _SAFETY_RAD,
+    Between,
+    active_drive_bounds,
+    binding_constraints,
+    constraint_bounds,
+    tighten,
+    touched_intervals,
+)
 from .spec import POSE_COORDINATES, RepairSpec
-from .start import branch_guess, feasible_start, pose_violations, rotation_angle, violated
+from .start import feasible_start, pose_violations, rotation_angle, violated
 
 __all__ = ["repair_poses", "repair_path", "repair_problem", "MAX_SAMPLES"]
 
@@ -45,22 +55,9 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-#: Kept inside every bound so the IK of the solution is inside too, not on it by a rounding error.
-_SAFETY_RAD = 1e-7
-#: Smallest rho sin(psi) of a solution when no singularity margin is asked [mm]:
-#: its closure margin rho - |k| is then at least about 1e-6 mm.
-_LEVER_MIN_MM = 0.02
 _ROUNDS = 8
 #: The re-check of a round runs first at this many times the resolution; the returned path passes the full one.
 _COARSE = 20
-#: What a round adds next to a stretch left between the NLP's samples, in units of the stretch's worst amount.
-_RAISE = 2.0
-#: Intervals on each side of a violated one that get intermediate samples too (the repair moves its neighbours).
-_GROW = 3
-#: Smallest step of a raised drive margin [rad] (doubled each round).
-_MARGIN_STEP_RAD = 2e-6
-#: A typical rho (distance of a platform joint from its drive in the crank plane) [mm], for margin steps.
-_RHO_MM = 200.0
 #: Memory the repair NLP may take [bytes], and what one sample takes (the NLP, its derivatives and IPOPT's KKT system, rounded up).
 MEMORY_BUDGET_BYTES = 2 * 1024**3
 _BYTES_PER_SAMPLE = 128 * 1024
@@ -267,7 +264,7 @@ def repair_poses(
                           solver_status=first.solver_status, iterations=first.iterations, rounds=first.rounds)  # fmt: skip
         if check.feasible:
             return dataclasses.replace(first, check=check, seconds=time.perf_counter() - t_start)
-    intervals = _intervals(check.violations, m) if q else ()
+    intervals = touched_intervals(check.violations, m) if q else ()
     start = ref if q else feasible_start(platform, pose0, idx, pinned, spec.margin + 2 * _SAFETY_RAD, 1.5 * psi_min)
     geometry = geometry_vector(platform)
     # per waypoint and leg, and per interval with intermediate samples (q, 6): added drive margin [rad], branch bound
@@ -283,7 +280,7 @@ def repair_poses(
             nlp = repair_nlp(m, free, bounded, singular, q, intervals)
             lay, n, ng = nlp.layout, nlp.layout.between, nlp.per_sample[1]
             try:
-                between = _Between(lay, pose0, s)
+                between = Between(lay, pose0, s)
             except ValueError as exc:  # the path through the task's samples cannot be built (two that coincide)
                 message = f"no repair: the task's samples are no waypoint path: {exc}"
                 return finish(RepairStatus.NO_REPAIR, message, pos0, rpy0, reason=RepairReason.NOT_A_WAYPOINT_PATH)
@@ -313,7 +310,7 @@ def repair_poses(
             reason = RepairReason.NO_DRIVE_RANGE_LEFT
             message = f"no repair: {reason.text}: {why}"
             return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=reason, check=check, binding=(why,), **done)
-        lbg, ubg = _constraint_bounds(m, n, lever, bounded, spec.max_deviation_mm, nlp.evaluate.size1_out(1), rhs)
+        lbg, ubg = constraint_bounds(m, n, lever, bounded, spec.max_deviation_mm, nlp.evaluate.size1_out(1), rhs)
         x_start = np.clip(x_guess, lbx, ubx)
         if solver is None:  # rounds after the first start from the last primal-dual solution
             x_sol, stats = ipopt_solve(nlp, x_start, p_vec, lbx, ubx, lbg, ubg, duals=duals)
@@ -332,7 +329,7 @@ def repair_poses(
         theta = x_sol[theta_cols]
         if not stats.get("success", False):
             dev2 = g[: m * ng].reshape(m, ng)[:, -1] if bounded else None
-            binding = _binding(g_legs, dev2, theta, lbx[theta_cols], ubx[theta_cols], lever, pinned, spec, between)
+            binding = binding_constraints(g_legs, dev2, theta, lbx[theta_cols], ubx[theta_cols], lever, pinned, spec, between)
             message = f"no repair: IPOPT {solver_status}" + (f"; binding: {binding[0]}" if binding else "")
             return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=RepairReason.SOLVER_FAILED, binding=binding, **done)
         # samples the solver left at the task (to its tolerance) are the task exactly
@@ -356,20 +353,20 @@ def repair_poses(
             return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=RepairReason.NOT_A_WAYPOINT_PATH, **done)
         if check is None or check.feasible:
             message = f"repaired: largest deviation {np.linalg.norm(pos - pos0, axis=1).max():.4g} mm ({done['rounds']} round(s))"
-            binding = _active(theta[:m], lbx[theta_cols][:m], ubx[theta_cols][:m], s)
+            binding = active_drive_bounds(theta[:m], lbx[theta_cols][:m], ubx[theta_cols][:m], s)
             return finish(RepairStatus.REPAIRED, message, pos, rpy, check=check, binding=binding, **done)
         # violations where the NLP has intermediate samples: tighten there; elsewhere: add intermediate samples there
         covered = set(intervals)
-        inside = [v for v in check.violations if set(_intervals((v,), m, grow=0)) <= covered]
-        outside = [v for v in check.violations if not set(_intervals((v,), m, grow=0)) <= covered]
+        inside = [v for v in check.violations if set(touched_intervals((v,), m, grow=0)) <= covered]
+        outside = [v for v in check.violations if not set(touched_intervals((v,), m, grow=0)) <= covered]
         if q == 0:  # no intermediate samples (a check coarser than the waypoints): margins at the waypoints
             inside, outside = list(check.violations), []
-        _tighten(inside, rounds, between, extra, lever, g_legs[:, N_LEGS:], singular)
+        tighten(inside, rounds, between, extra, lever, g_legs[:, N_LEGS:], singular)
         extra_w, lever_w = extra[:m], lever[:m]
         for slot, i in enumerate(intervals):
             extra_i[i], lever_i[i] = extra[m + slot * q : m + (slot + 1) * q], lever[m + slot * q : m + (slot + 1) * q]
         if outside:
-            intervals = tuple(sorted(covered | set(_intervals(outside, m))))
+            intervals = tuple(sorted(covered | set(touched_intervals(outside, m))))
         start = pose
         x_guess = x_sol
         rhs = between.orientation_rhs(pose)
@@ -381,187 +378,6 @@ def repair_poses(
         f"{check.violations[0].describe()}",
         pos, rpy, reason=RepairReason.STILL_VIOLATED, check=check, binding=tuple(v.describe() for v in check.violations), **done,
     )  # fmt: skip
-
-
-def _intervals(violations, m: int, grow: int = _GROW) -> tuple[int, ...]:
-    """The waypoint intervals [i, i + 1] that the stretches touch, ``grow`` intervals on each side, and the gaps
-    of at most ``2 grow + 1`` intervals between them."""
-    out = set()
-    for v in violations:
-        a = int(math.floor(v.s_start + 1e-12))
-        b = max(int(math.ceil(v.s_end - 1e-12)) - 1, a)
-        out.update(range(max(a - grow, 0), min(b + grow, m - 2) + 1))
-    chosen = sorted(out)
-    for a, b in zip(chosen[:-1], chosen[1:]):  # close short gaps: the path between two repaired stretches moves too
-        if 1 < b - a <= 2 * grow + 1:
-            out.update(range(a + 1, b))
-    return tuple(sorted(out))
-
-
-class _Between:
-    """The intermediate samples of the NLP: their task poses, start values, orientation linearisation and names."""
-
-    def __init__(self, layout, pose0: np.ndarray, s: np.ndarray):
-        self.layout, self.s = layout, s
-        self.s_between = between_s(layout.waypoints, layout.q, layout.intervals)
-        self.task = self.spline_poses(pose0) if layout.between else np.zeros((0, 6))
-        self.slot = {i: k for k, i in enumerate(layout.intervals)}
-
-    def spline_poses(self, pose: np.ndarray) -> np.ndarray:
-        """Poses (n, 6) of the waypoint path through ``pose`` (m, 6) at the intermediate samples."""
-        from ...paths import WaypointPath
-
-        return np.concatenate(WaypointPath(pose[:, :3], pose[:, 3:]).poses(self.s_between), axis=1)
-
-    def guess(self, platform: Platform, pose: np.ndarray, waypoint_x: np.ndarray | None = None) -> np.ndarray:
-        """A start for every variable: the waypoints ``pose`` (m, 6) (or their variables ``waypoint_x``), the path through
-        them with its intermediate poses moved into the feasible set, its moments."""
-        lay = self.layout
-        if waypoint_x is None:
-            waypoint_x = np.concatenate([pose[:, lay.idx], branch_guess(platform, pose[:, :3], pose[:, 3:])], axis=1).ravel()
-        parts = [waypoint_x]
-        if lay.between:
-            try:
-                inner = self.spline_poses(pose)
-            except ValueError:  # the start's waypoints coincide: the task's path instead
-                inner = self.task
-            free = np.zeros(len(inner), dtype=bool)
-            inner = feasible_start(platform, inner, list(lay.between_idx), free, 2 * _SAFETY_RAD, 2.0 * _LEVER_MIN_MM / 150.0)
-            parts.append(np.concatenate([inner[:, lay.between_idx], branch_guess(platform, inner[:, :3], inner[:, 3:])], axis=1).ravel())
-            parts.append(spline_moments(pose[:, lay.position]).T.ravel())
-        return np.concatenate(parts)
-
-    def orientation_rhs(self, pose: np.ndarray) -> np.ndarray:
-        """Right sides (3n,) of the linearised orientation rows about the waypoints ``pose`` (m, 6)."""
-        lay = self.layout
-        if not lay.orientation_rows:
-            return np.zeros(0)
-        try:
-            spline = self.spline_poses(pose)[:, 3:]
-        except ValueError:
-            spline = self.task[:, 3:]
-        offsets = orientation_offsets(pose[:, 3:], spline, lay.q, lay.intervals)
-        fixed = [c - 3 for c in range(3, 6) if c not in lay.orientation]
-        offsets[:, fixed] += (spline - offsets)[:, fixed]  # a fixed coordinate's row has no waypoint terms
-        return offsets.ravel()
-
-    def grid(self, k: int) -> int | None:
-        """Sample index (waypoints, then intermediates) of point k of the grid of s = k / (q + 1); None where the NLP has none."""
-        q = self.layout.q
-        i, j = divmod(k, q + 1)
-        if j == 0:
-            return i
-        return self.layout.waypoints + self.slot[i] * q + j - 1 if i in self.slot else None
-
-    def label(self, k: int) -> str:
-        """A sample for people: a waypoint's index and s, or an intermediate's interval and s."""
-        m, q = self.layout.waypoints, self.layout.q
-        if k < m:
-            return f"sample {k} (s={self.s[k]:.6g})"
-        slot, j = divmod(k - m, q)
-        i = self.layout.intervals[slot]
-        t = (j + 1) / (q + 1)
-        return f"between samples {i} and {i + 1} (s={self.s[i] + t * (self.s[i + 1] - self.s[i]):.6g})"
-
-    def neighbours(self, k: int) -> tuple[int, ...]:
-        """The waypoints whose pose decides sample k most: itself, or the ends of its interval."""
-        m = self.layout.waypoints
-        if k < m:
-            return (k,)
-        i = self.layout.intervals[(k - m) // self.layout.q]
-        return (i, i + 1)
-
-
-def _constraint_bounds(m, n, lever, bounded, max_dev, total, rhs):
-    """lbg, ubg: closures = 0, branch values >= lever, deviation <= max_dev^2, linear rows = 0 (orientation: rhs)."""
-    zeros = np.zeros((m + n, N_LEGS))
-    lbw, ubw = [zeros[:m], lever[:m]], [zeros[:m], np.full((m, N_LEGS), np.inf)]
-    if bounded:
-        lbw.append(np.full((m, 1), -np.inf))
-        ubw.append(np.full((m, 1), max_dev**2))
-    lbi, ubi = np.concatenate([zeros[m:], lever[m:]], axis=1), np.concatenate([zeros[m:], np.full((n, N_LEGS), np.inf)], axis=1)
-    head_l = np.concatenate([np.concatenate(lbw, axis=1).ravel(), lbi.ravel()])
-    head_u = np.concatenate([np.concatenate(ubw, axis=1).ravel(), ubi.ravel()])
-    linear = np.zeros(total - len(head_l))
-    if rhs.size:
-        linear[-rhs.size :] = rhs
-    return np.concatenate([head_l, linear]), np.concatenate([head_u, linear])
-
-
-def _tighten(violations, rounds, between: _Between, extra, lever, branch, singular) -> None:
-    """Tighten the samples next to each violated stretch left between the NLP's samples.
-
-    The NLP's samples bracketing a stretch get its worst amount (times
-    :data:`_RAISE`, at least a floor that doubles each round) as extra
-    margin: the drive range, the crank-rod angle, or the closure margin
-    ``rho - |k|``, which is about ``L^2 / (2 rho)`` for the branch value
-    ``L = rho sin(psi)`` (``sin(psi)`` with a singularity margin), so ``L``
-    is raised to ``sqrt(L^2 + 2 rho dw)`` from its value at the solution.
-    """
-    q1 = between.layout.q + 1
-    last = (between.layout.waypoints - 1) * q1
-    grow = 2.0 ** (rounds - 1)
-    for v in violations:
-        leg = v.leg - 1
-        lo_k = min(max(int(math.floor(v.s_start * q1 + 1e-9)), 0), last)
-        hi_k = min(max(int(math.ceil(v.s_end * q1 - 1e-9)), lo_k), last)
-        ks = np.array([k for k in (between.grid(k) for k in range(lo_k, hi_k + 1)) if k is not None])
-        if v.condition is Condition.CLOSURE:
-            dw = max(_RAISE * v.worst, 1e-6 * grow)  # [mm]
-            now = np.maximum(branch[ks, leg], lever[ks, leg])
-            lever[ks, leg] = np.sqrt(now**2 + (2.0 * dw / _RHO_MM if singular else 2.0 * dw * _RHO_MM))
-        else:
-            amount = max(_RAISE * v.worst, _MARGIN_STEP_RAD * grow)
-            if v.condition is Condition.SINGULARITY:
-                lever[ks, leg] = np.maximum(branch[ks, leg], lever[ks, leg]) + amount
-            else:
-                extra[ks, leg] += amount
-
-
-def _active(theta, lbt, ubt, s, tol=1e-6) -> tuple[str, ...]:
-    """Drive bounds that are active at the waypoints of a solution."""
-    out = []
-    for k, leg in zip(*np.nonzero(theta - lbt < tol)):
-        out.append(f"sample {k} (s={s[k]:.6g}) leg {leg + 1}: lower drive limit")
-    for k, leg in zip(*np.nonzero(ubt - theta < tol)):
-        out.append(f"sample {k} (s={s[k]:.6g}) leg {leg + 1}: upper drive limit")
-    return tuple(out)
-
-
-def _binding(g_legs, dev2, theta, lbt, ubt, lever, pinned, spec, between: _Between) -> tuple[str, ...]:
-    """The most violated constraints at IPOPT's last iterate, worst first, with the bounds active there.
-
-    Over every sample of the NLP (waypoints and intermediates); an
-    intermediate sample lists what is active at the waypoints of its interval.
-    """
-    m = len(pinned)
-    close = np.abs(g_legs[:, :N_LEGS])
-    branch = lever - g_legs[:, N_LEGS:]
-    dev = dev2 - spec.max_deviation_mm**2 if dev2 is not None else np.zeros(m)
-    items = []
-    unit = "" if spec.singularity_margin > 0 else " mm"
-    for k, leg in zip(*np.nonzero(close > 1e-6)):
-        items.append((close[k, leg], k, f"closure of leg {leg + 1} violated by {close[k, leg]:.3g} mm"))
-    for k, leg in zip(*np.nonzero(branch > 1e-6)):
-        items.append((branch[k, leg], k, f"branch / crank-rod margin of leg {leg + 1} violated by {branch[k, leg]:.3g}{unit}"))
-    for k in np.flatnonzero(dev > 1e-6):
-        over = math.sqrt(dev2[k]) - spec.max_deviation_mm
-        items.append((over, k, f"deviation bound exceeded by {over:.3g} mm"))
-    items.sort(key=lambda t: -t[0])
-    out = []
-    for _, k, what in items[:10]:
-        active = []
-        ends = between.neighbours(k)
-        if pinned[list(ends)].any():
-            active.append("fixed endpoint")
-        if dev2 is not None and any(dev2[j] >= spec.max_deviation_mm**2 * (1 - 1e-6) for j in ends):
-            active.append(f"max_deviation_mm = {spec.max_deviation_mm:g}")
-        limit = np.flatnonzero((theta[k] - lbt[k] < 1e-6) | (ubt[k] - theta[k] < 1e-6)) + 1
-        if limit.size:
-            active.append(f"drive limit of legs {limit.tolist()}")
-        tail = f" with {', '.join(active)} active" if active else ""
-        out.append(f"{between.label(k)}: {what}{tail}")
-    return tuple(out)
 
 
 def repair_path(platform: Platform, path: TaskPath, spec: RepairSpec | None = None, **kwargs) -> RepairResult:
