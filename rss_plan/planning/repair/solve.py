@@ -56,6 +56,10 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 _ROUNDS = 8
+#: Waypoints each side of the path's repaired intervals that move when the path is repaired from the nearest samples
+#: (the others stay at those samples: they are feasible, and the path's spline is local, each waypoint further out
+#: changing an interval's moments by about a quarter of what the one before does).
+_WINDOW = 8
 #: The re-check of a round runs first at this many times the resolution; the returned path passes the full one.
 _COARSE = 20
 #: Memory the repair NLP may take [bytes], and what one sample takes (the NLP, its derivatives and IPOPT's KKT system, rounded up).
@@ -63,6 +67,14 @@ MEMORY_BUDGET_BYTES = 2 * 1024**3
 _BYTES_PER_SAMPLE = 128 * 1024
 #: Most samples (waypoints, or ``[repair] samples``) of one repair: refused before the NLP is built.
 MAX_SAMPLES = MEMORY_BUDGET_BYTES // _BYTES_PER_SAMPLE
+
+
+def window(intervals: tuple[int, ...], m: int, reach: int = _WINDOW) -> np.ndarray:
+    """The waypoints (mask, shape (m,)) within ``reach`` waypoints of an interval of ``intervals``."""
+    near = np.zeros(m, dtype=bool)
+    for i in intervals:
+        near[max(i - reach, 0) : min(i + 1 + reach, m - 1) + 1] = True
+    return near
 
 
 def _validate_poses(positions, orientation) -> tuple[np.ndarray, np.ndarray]:
@@ -292,6 +304,10 @@ def repair_poses(
             lbx, ubx = np.full(lay.variables, -np.inf), np.full(lay.variables, np.inf)
             pin_cols = (np.flatnonzero(pinned)[:, None] * lay.waypoint_vars + np.arange(nf)).ravel()
             lbx[pin_cols] = ubx[pin_cols] = pose0[pinned][:, idx].ravel()
+            if first is not None:  # from the nearest samples: only a window about the intervals moves (module docstring)
+                held = ~window(intervals, m)
+                held_cols = (np.flatnonzero(held)[:, None] * lay.waypoint_vars + np.arange(nf)).ravel()
+                lbx[held_cols] = ubx[held_cols] = ref[held][:, idx].ravel()
             # from the samples' solution, zero multipliers and a small barrier parameter (a warm start): the start is
             # on the bound where the projection is, so a cold start's barrier would first push it well inside
             duals = (np.zeros(lay.variables), np.zeros(nlp.evaluate.size1_out(1))) if q else None
