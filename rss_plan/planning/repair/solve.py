@@ -9,7 +9,11 @@ those samples with the continuous path in the NLP: the constraints also at
 (:mod:`.between`), the objective measured from the nearest samples. What the
 check still finds between the NLP's points is taken by small rounds
 (warm-started from the previous primal-dual solution) that tighten the
-points next to it, or add intervals where there were none. Every solution is
+points next to it, or add intervals where there were none. Only the
+waypoints within :data:`_WINDOW` of those intervals move (the others stay at
+the nearest samples, which are feasible); where they are at most half the
+path, the NLP is built on that window alone, its ends inside the path held,
+and the whole path is checked after (the whole NLP where that fails). Every solution is
 verified by :func:`rss_plan.ik` at the samples and by the check; a path that
 still fails is never returned as repaired; a repair that cannot proceed is
 ``NO_REPAIR`` with a :class:`RepairReason`.
@@ -77,6 +81,25 @@ def window(intervals: tuple[int, ...], m: int, reach: int = _WINDOW) -> np.ndarr
     return near
 
 
+def _repair_window(platform, pos0, rpy0, spec, s, ref, intervals, **kwargs):
+    """The repair from the nearest samples ``ref`` (m, 6) on the window of the waypoints within :data:`_WINDOW` of
+    ``intervals`` alone: ``((a, b), result)`` for waypoints ``a .. b``, or None where the window is the whole path or
+    its repair fails.
+
+    The window's ends inside the path are held at the nearest samples; the path through the window's waypoints is the
+    path through all of them there up to the spline's end conditions, whose effect on the intervals (``_WINDOW``
+    waypoints inside) is ``0.27 ** _WINDOW`` of the moments at the ends; the caller checks the whole path.
+    """
+    m = len(pos0)
+    near = np.flatnonzero(window(intervals, m))
+    a, b = int(near[0]), int(near[-1])
+    if b - a + 1 > m // 2:
+        return None
+    _window_args = ref[a : b + 1], tuple(i - a for i in intervals), (a > 0, b < m - 1)
+    result = repair_poses(platform, pos0[a : b + 1], rpy0[a : b + 1], spec, s=s[a : b + 1], _window=_window_args, **kwargs)
+    return ((a, b), result) if result.status is RepairStatus.REPAIRED else None
+
+
 def _validate_poses(positions, orientation) -> tuple[np.ndarray, np.ndarray]:
     pos = np.array(positions, dtype=float)
     if pos.ndim != 2 or pos.shape[1] != 3 or pos.shape[0] < 2:
@@ -126,6 +149,7 @@ def repair_poses(
     interpolate: bool = True,
     max_rounds: int = _ROUNDS,
     solver: Callable | None = None,
+    _window: tuple | None = None,
 ) -> RepairResult:
     """The nearest feasible path through poses near a sampled task path (the NLP of :mod:`rss_plan.planning.nlp`).
 
@@ -156,6 +180,9 @@ def repair_poses(
         ``solver(nlp, x0, p, lbx, ubx, lbg, ubg) -> (x, stats)`` solving the
         :class:`~rss_plan.planning.nlp.RepairNLP` (stats: ``return_status``, ``iter_count``,
         ``success``); default IPOPT. For comparisons on the same NLP.
+    _window : tuple, optional
+        Internal: ``(reference, intervals, hold)`` of a window of a longer
+        path repaired from its nearest samples (:func:`_repair_window`).
 
     Returns
     -------
@@ -235,7 +262,7 @@ def repair_poses(
     check = None
     # already feasible: nothing to do
     samples_ok = not pose_violations(platform, pos0, rpy0, spec.margin, spec.singularity_margin)
-    if samples_ok:
+    if samples_ok and _window is None:
         check = continuous(pos0, rpy0)
         if check is None or check.feasible:
             return finish(RepairStatus.ALREADY_FEASIBLE, "the task is feasible; nothing to repair", pos0, rpy0, check=check)
@@ -254,6 +281,8 @@ def repair_poses(
             why = f"fixed endpoint {k} (s={s[k]:.6g}) is infeasible: leg {leg + 1} {reason}"
             message = f"no repair: {why}; set fixed_endpoints = false to let it move"
             return finish(RepairStatus.NO_REPAIR, message, pos0, rpy0, reason=RepairReason.FIXED_ENDPOINT, binding=(why,))
+    if _window is not None:  # a window's ends inside the longer path are held at its nearest samples
+        pinned[[0, -1]] |= np.asarray(_window[2], dtype=bool)
 
     # The NLP holds the constraints at the samples and, where the path between them leaves the feasible set,
     # at q points of those intervals (and their neighbours); intervals are added where a round finds more.
@@ -263,7 +292,9 @@ def repair_poses(
     # With intermediate samples, the path is repaired from the nearest feasible samples (the NLP at the samples
     # alone: for z only, their exact projection onto the zone's bound), and stays as near them as it can.
     ref, first = pose0, None
-    if q and not samples_ok:
+    if _window is not None:
+        ref = _window[0]
+    elif q and not samples_ok:
         first = repair_poses(platform, pos0, rpy0, spec, s=s, interpolate=False, max_rounds=1, solver=solver)
         if not first.repaired:
             return first
@@ -276,7 +307,21 @@ def repair_poses(
                           solver_status=first.solver_status, iterations=first.iterations, rounds=first.rounds)  # fmt: skip
         if check.feasible:
             return dataclasses.replace(first, check=check, seconds=time.perf_counter() - t_start)
-    intervals = touched_intervals(check.violations, m) if q else ()
+    intervals = _window[1] if _window is not None else touched_intervals(check.violations, m) if q else ()
+    if first is not None:
+        inner = _repair_window(platform, pos0, rpy0, spec, s, ref, intervals, max_rounds=max_rounds, solver=solver)
+        if inner is not None:
+            (a, b), r_in = inner
+            pose = ref.copy()
+            pose[a : b + 1] = np.concatenate([r_in.positions, r_in.orientation], axis=1)
+            check = continuous(pose[:, :3], pose[:, 3:])
+            done = dict(solver_status=r_in.solver_status, iterations=first.iterations + r_in.iterations,
+                        rounds=first.rounds + r_in.rounds)  # fmt: skip
+            if check.feasible:
+                message = (f"repaired: largest deviation {np.linalg.norm(pose[:, :3] - pos0, axis=1).max():.4g} mm "
+                           f"({done['rounds']} round(s))")  # fmt: skip
+                return finish(RepairStatus.REPAIRED, message, pose[:, :3], pose[:, 3:], check=check, binding=r_in.binding, **done)
+            log.debug("repair: the window [%d, %d] fails the check of the whole path; repairing the whole path", a, b)
     start = ref if q else feasible_start(platform, pose0, idx, pinned, spec.margin + 2 * _SAFETY_RAD, 1.5 * psi_min)
     geometry = geometry_vector(platform)
     # per waypoint and leg, and per interval with intermediate samples (q, 6): added drive margin [rad], branch bound
@@ -303,8 +348,8 @@ def repair_poses(
                                          + np.arange(n)[:, None] * lay.between_vars + len(lay.between_idx)]) + np.arange(N_LEGS)
             lbx, ubx = np.full(lay.variables, -np.inf), np.full(lay.variables, np.inf)
             pin_cols = (np.flatnonzero(pinned)[:, None] * lay.waypoint_vars + np.arange(nf)).ravel()
-            lbx[pin_cols] = ubx[pin_cols] = pose0[pinned][:, idx].ravel()
-            if first is not None:  # from the nearest samples: only a window about the intervals moves (module docstring)
+            lbx[pin_cols] = ubx[pin_cols] = ref[pinned][:, idx].ravel()
+            if first is not None or _window is not None:  # from the nearest samples: a window about the intervals moves
                 held = ~window(intervals, m)
                 held_cols = (np.flatnonzero(held)[:, None] * lay.waypoint_vars + np.arange(nf)).ravel()
                 lbx[held_cols] = ubx[held_cols] = ref[held][:, idx].ravel()
