@@ -1,13 +1,22 @@
-"""The repair: nearest feasible poses to a sampled task path (the NLP of :mod:`.nlp`), verified and re-solved in rounds.
+"""The repair: the nearest feasible path to a sampled task path (the NLP of :mod:`rss_plan.planning.nlp`), verified.
 
-Every solution is verified by :func:`rss_plan.ik` at the samples and by the
-continuous check (:func:`rss_plan.feasibility.check_path`) of the path
-through them as the planner reads it (:class:`rss_plan.paths.WaypointPath`).
-Where that path leaves the feasible set between samples, the margins of the
-neighbouring samples are raised and the NLP solved again, warm-started from
-the previous primal-dual solution. A path that still fails is never returned
-as repaired; a repair that cannot proceed is ``NO_REPAIR`` with a
-:class:`RepairReason`.
+First the nearest feasible samples (the NLP at the samples alone). Where the
+path through them as the planner reads it (:class:`rss_plan.paths.WaypointPath`)
+leaves the feasible set between samples (the continuous check,
+:func:`rss_plan.feasibility.check_path`), the path is repaired again from
+those samples with the continuous path in the NLP: the constraints also at
+``q`` points of the intervals where it leaves and of their neighbours
+(:mod:`.between`), the objective measured from the nearest samples. What the
+check still finds between the NLP's points is taken by small rounds
+(warm-started from the previous primal-dual solution) that tighten the
+points next to it, or add intervals where there were none. Only the
+waypoints within :data:`_WINDOW` of those intervals move (the others stay at
+the nearest samples, which are feasible); where they are at most half the
+path, the NLP is built on that window alone, its ends inside the path held,
+and the whole path is checked after (the whole NLP where that fails). Every solution is
+verified by :func:`rss_plan.ik` at the samples and by the check; a path that
+still fails is never returned as repaired; a repair that cannot proceed is
+``NO_REPAIR`` with a :class:`RepairReason`.
 """
 
 from __future__ import annotations
@@ -23,13 +32,24 @@ import numpy as np
 import numpy.typing as npt
 
 from ..._validation import readonly
-from ...feasibility import Condition, check_path
+from ...feasibility import check_path
 from ...geometry import N_LEGS, Platform
 from ...kinematics import ik
 from ..nlp import geometry_vector, ipopt_solve, repair_nlp
+from .between import between_count
 from .result import RepairReason, RepairResult, RepairStatus
+from .rounds import (
+    _LEVER_MIN_MM,
+    _SAFETY_RAD,
+    Between,
+    active_drive_bounds,
+    binding_constraints,
+    constraint_bounds,
+    tighten,
+    touched_intervals,
+)
 from .spec import POSE_COORDINATES, RepairSpec
-from .start import branch_guess, feasible_start, pose_violations, rotation_angle, violated
+from .start import feasible_start, pose_violations, rotation_angle, violated
 
 __all__ = ["repair_poses", "repair_path", "repair_problem", "MAX_SAMPLES"]
 
@@ -39,23 +59,45 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-#: Kept inside every bound so the IK of the solution is inside too, not on it by a rounding error.
-_SAFETY_RAD = 1e-7
-#: Smallest rho sin(psi) of a solution when no singularity margin is asked [mm]:
-#: its closure margin rho - |k| is then at least about 1e-6 mm.
-_LEVER_MIN_MM = 0.02
 _ROUNDS = 8
+#: Waypoints each side of the path's repaired intervals that move when the path is repaired from the nearest samples
+#: (the others stay at those samples: they are feasible, and the path's spline is local, each waypoint further out
+#: changing an interval's moments by about a quarter of what the one before does).
+_WINDOW = 8
 #: The re-check of a round runs first at this many times the resolution; the returned path passes the full one.
 _COARSE = 20
-#: Smallest step of a raised drive margin [rad] (doubled each round).
-_MARGIN_STEP_RAD = 2e-6
-#: A typical rho (distance of a platform joint from its drive in the crank plane) [mm], for margin steps.
-_RHO_MM = 200.0
 #: Memory the repair NLP may take [bytes], and what one sample takes (the NLP, its derivatives and IPOPT's KKT system, rounded up).
 MEMORY_BUDGET_BYTES = 2 * 1024**3
 _BYTES_PER_SAMPLE = 128 * 1024
 #: Most samples (waypoints, or ``[repair] samples``) of one repair: refused before the NLP is built.
 MAX_SAMPLES = MEMORY_BUDGET_BYTES // _BYTES_PER_SAMPLE
+
+
+def window(intervals: tuple[int, ...], m: int, reach: int = _WINDOW) -> np.ndarray:
+    """The waypoints (mask, shape (m,)) within ``reach`` waypoints of an interval of ``intervals``."""
+    near = np.zeros(m, dtype=bool)
+    for i in intervals:
+        near[max(i - reach, 0) : min(i + 1 + reach, m - 1) + 1] = True
+    return near
+
+
+def _repair_window(platform, pos0, rpy0, spec, s, ref, intervals, **kwargs):
+    """The repair from the nearest samples ``ref`` (m, 6) on the window of the waypoints within :data:`_WINDOW` of
+    ``intervals`` alone: ``((a, b), result)`` for waypoints ``a .. b``, or None where the window is the whole path or
+    its repair fails.
+
+    The window's ends inside the path are held at the nearest samples; the path through the window's waypoints is the
+    path through all of them there up to the spline's end conditions, whose effect on the intervals (``_WINDOW``
+    waypoints inside) is ``0.27 ** _WINDOW`` of the moments at the ends; the caller checks the whole path.
+    """
+    m = len(pos0)
+    near = np.flatnonzero(window(intervals, m))
+    a, b = int(near[0]), int(near[-1])
+    if b - a + 1 > m // 2:
+        return None
+    _window_args = ref[a : b + 1], tuple(i - a for i in intervals), (a > 0, b < m - 1)
+    result = repair_poses(platform, pos0[a : b + 1], rpy0[a : b + 1], spec, s=s[a : b + 1], _window=_window_args, **kwargs)
+    return ((a, b), result) if result.status is RepairStatus.REPAIRED else None
 
 
 def _validate_poses(positions, orientation) -> tuple[np.ndarray, np.ndarray]:
@@ -107,8 +149,13 @@ def repair_poses(
     interpolate: bool = True,
     max_rounds: int = _ROUNDS,
     solver: Callable | None = None,
+    _window: tuple | None = None,
 ) -> RepairResult:
-    """The nearest feasible poses to a sampled task path (the NLP of :mod:`rss_plan.planning.repair.nlp`).
+    """The nearest feasible path through poses near a sampled task path (the NLP of :mod:`rss_plan.planning.nlp`).
+
+    With ``interpolate``, nearest among the waypoint paths that pass the
+    continuous check at ``spec.resolution``: first the nearest feasible
+    samples, then the path nearest to them (module docstring).
 
     Parameters
     ----------
@@ -125,14 +172,17 @@ def repair_poses(
     interpolate : bool
         Check (and fix) the repaired path between samples, as the waypoint
         path through the samples (:class:`rss_plan.paths.WaypointPath`). With
-        False only the samples are checked.
+        False only the samples are checked (the nearest feasible samples).
     max_rounds : int
-        NLP solves at most (a round raises the margins of samples next to a
-        violation between samples).
+        NLP solves at most with the path between samples (a round tightens the
+        NLP's points next to a violation left between them, or adds intervals).
     solver : callable, optional
         ``solver(nlp, x0, p, lbx, ubx, lbg, ubg) -> (x, stats)`` solving the
-        :class:`~rss_plan.planning.repair.nlp.RepairNLP` (stats: ``return_status``, ``iter_count``,
+        :class:`~rss_plan.planning.nlp.RepairNLP` (stats: ``return_status``, ``iter_count``,
         ``success``); default IPOPT. For comparisons on the same NLP.
+    _window : tuple, optional
+        Internal: ``(reference, intervals, hold)`` of a window of a longer
+        path repaired from its nearest samples (:func:`_repair_window`).
 
     Returns
     -------
@@ -209,46 +259,13 @@ def repair_poses(
                 break
         return check
 
-    extra = np.zeros((m, N_LEGS))  # drive margin added per sample and leg [rad]
-    lever = np.full((m, N_LEGS), lever0)  # lower bound of the branch values
-
-    def raise_margins(check, rounds, active_drive=None, active_branch=None):
-        """Raise the margins of the samples around each violated stretch of the interpolated path.
-
-        By twice the stretch's worst amount, at least a floor that doubles
-        each round, on the samples at the ends of the stretch and on the whole
-        run of samples next to them where the same constraint is active (the
-        path between two samples on a curved bound leaves it on every interval).
-        """
-        grow = 2.0 ** max(rounds - 1, 0)
-        for v in check.violations:
-            leg = v.leg - 1
-            lo_k, hi_k = max(int(math.floor(v.s_start)), 0), min(int(math.ceil(v.s_end)), m - 1)
-            active = active_drive if v.condition in (Condition.LOWER_LIMIT, Condition.UPPER_LIMIT) else active_branch
-            if active is not None:
-                while lo_k > 0 and active[lo_k - 1, leg]:
-                    lo_k -= 1
-                while hi_k < m - 1 and active[hi_k + 1, leg]:
-                    hi_k += 1
-            ks = np.arange(lo_k, hi_k + 1)
-            if v.condition is Condition.CLOSURE:  # rho - |k| ~ (rho sin psi)^2 / (2 rho)
-                step = math.sqrt(2.0 * max(2.0 * v.worst, 1e-6 * grow) * _RHO_MM)
-                lever[ks, leg] += step / _RHO_MM if singular else step
-            else:
-                amount = max(2.0 * v.worst, _MARGIN_STEP_RAD * grow)
-                if v.condition is Condition.SINGULARITY:
-                    lever[ks, leg] += amount
-                else:
-                    extra[ks, leg] += amount
-
     check = None
     # already feasible: nothing to do
     samples_ok = not pose_violations(platform, pos0, rpy0, spec.margin, spec.singularity_margin)
-    if samples_ok:
+    if samples_ok and _window is None:
         check = continuous(pos0, rpy0)
         if check is None or check.feasible:
             return finish(RepairStatus.ALREADY_FEASIBLE, "the task is feasible; nothing to repair", pos0, rpy0, check=check)
-        raise_margins(check, 0)  # violations between feasible samples only
 
     # fixed coordinates of an infeasible sample: no repair can exist
     if nf == 0:
@@ -264,58 +281,116 @@ def repair_poses(
             why = f"fixed endpoint {k} (s={s[k]:.6g}) is infeasible: leg {leg + 1} {reason}"
             message = f"no repair: {why}; set fixed_endpoints = false to let it move"
             return finish(RepairStatus.NO_REPAIR, message, pos0, rpy0, reason=RepairReason.FIXED_ENDPOINT, binding=(why,))
+    if _window is not None:  # a window's ends inside the longer path are held at its nearest samples
+        pinned[[0, -1]] |= np.asarray(_window[2], dtype=bool)
 
-    nlp = repair_nlp(m, free, bounded, singular)
-    ng = nlp.per_sample[1]
-    task_vec = np.concatenate([pos0, rpy0], axis=1).ravel()
-    p_vec = np.concatenate([task_vec, geometry_vector(platform), [spec.position_weight, spec.orientation_weight, spec.smoothness]])
+    # The NLP holds the constraints at the samples and, where the path between them leaves the feasible set,
+    # at q points of those intervals (and their neighbours); intervals are added where a round finds more.
+    q = between_count(spec.resolution) if interpolate else 0
     pose0 = np.concatenate([pos0, rpy0], axis=1)
-    start = feasible_start(platform, pose0, idx, pinned, spec.margin + 2 * _SAFETY_RAD, 1.5 * psi_min)
-    x_guess = np.concatenate([start[:, idx], branch_guess(platform, start[:, :3], start[:, 3:])], axis=1)
-    lbx = np.concatenate([np.full((m, nf), -np.inf), np.broadcast_to(lo, (m, N_LEGS))], axis=1)
-    ubx = np.concatenate([np.full((m, nf), np.inf), np.broadcast_to(hi, (m, N_LEGS))], axis=1)
-    lbx[pinned, :nf] = ubx[pinned, :nf] = pose0[pinned][:, idx]
-    iterations = 0
-    duals = None
+    weights = [spec.position_weight, spec.orientation_weight, spec.smoothness]
+    # With intermediate samples, the path is repaired from the nearest feasible samples (the NLP at the samples
+    # alone: for z only, their exact projection onto the zone's bound), and stays as near them as it can.
+    ref, first = pose0, None
+    if _window is not None:
+        ref = _window[0]
+    elif q and not samples_ok:
+        first = repair_poses(platform, pos0, rpy0, spec, s=s, interpolate=False, max_rounds=1, solver=solver)
+        if not first.repaired:
+            return first
+        ref = np.concatenate([first.positions, first.orientation], axis=1)
+        try:
+            check = continuous(ref[:, :3], ref[:, 3:])
+        except ValueError as exc:  # the waypoint path refuses the samples (two that coincide)
+            message = f"no repair: the repaired samples are no waypoint path: {exc}"
+            return finish(RepairStatus.NO_REPAIR, message, ref[:, :3], ref[:, 3:], reason=RepairReason.NOT_A_WAYPOINT_PATH,
+                          solver_status=first.solver_status, iterations=first.iterations, rounds=first.rounds)  # fmt: skip
+        if check.feasible:
+            return dataclasses.replace(first, check=check, seconds=time.perf_counter() - t_start)
+    intervals = _window[1] if _window is not None else touched_intervals(check.violations, m) if q else ()
+    if first is not None:
+        inner = _repair_window(platform, pos0, rpy0, spec, s, ref, intervals, max_rounds=max_rounds, solver=solver)
+        if inner is not None:
+            (a, b), r_in = inner
+            pose = ref.copy()
+            pose[a : b + 1] = np.concatenate([r_in.positions, r_in.orientation], axis=1)
+            check = continuous(pose[:, :3], pose[:, 3:])
+            done = dict(solver_status=r_in.solver_status, iterations=first.iterations + r_in.iterations,
+                        rounds=first.rounds + r_in.rounds)  # fmt: skip
+            if check.feasible:
+                message = (f"repaired: largest deviation {np.linalg.norm(pose[:, :3] - pos0, axis=1).max():.4g} mm "
+                           f"({done['rounds']} round(s))")  # fmt: skip
+                return finish(RepairStatus.REPAIRED, message, pose[:, :3], pose[:, 3:], check=check, binding=r_in.binding, **done)
+            log.debug("repair: the window [%d, %d] fails the check of the whole path; repairing the whole path", a, b)
+    start = ref if q else feasible_start(platform, pose0, idx, pinned, spec.margin + 2 * _SAFETY_RAD, 1.5 * psi_min)
+    geometry = geometry_vector(platform)
+    # per waypoint and leg, and per interval with intermediate samples (q, 6): added drive margin [rad], branch bound
+    extra_w, lever_w = np.zeros((m, N_LEGS)), np.full((m, N_LEGS), lever0)
+    extra_i, lever_i = {}, {}
+    nlp = lay = None
+    iterations = 0 if first is None else first.iterations
+    duals, x_sol = None, None
     pos, rpy = pos0, rpy0  # the last iterate (and its check) of the rounds, the task before the first
     done = dict(solver_status="", iterations=0, rounds=0)
     for rounds in range(1, max_rounds + 1):
-        lbg = [np.zeros((m, N_LEGS)), lever]
-        ubg = [np.zeros((m, N_LEGS)), np.full((m, N_LEGS), np.inf)]
-        if bounded:
-            lbg.append(np.full((m, 1), -np.inf))
-            ubg.append(np.full((m, 1), spec.max_deviation_mm**2))
-        lbg, ubg = np.concatenate(lbg, axis=1), np.concatenate(ubg, axis=1)
-        lbx_r, ubx_r = lbx.copy(), ubx.copy()
-        lbx_r[:, nf:] += extra
-        ubx_r[:, nf:] -= extra
-        closed = lbx_r[:, nf:] > ubx_r[:, nf:]
+        if nlp is None or lay.intervals != intervals:  # a new shape: intervals added (the first round builds)
+            nlp = repair_nlp(m, free, bounded, singular, q, intervals)
+            lay, n, ng = nlp.layout, nlp.layout.between, nlp.per_sample[1]
+            try:
+                between = Between(lay, pose0, s)
+            except ValueError as exc:  # the path through the task's samples cannot be built (two that coincide)
+                message = f"no repair: the task's samples are no waypoint path: {exc}"
+                return finish(RepairStatus.NO_REPAIR, message, pos0, rpy0, reason=RepairReason.NOT_A_WAYPOINT_PATH)
+            p_vec = np.concatenate([pose0.ravel(), between.task.ravel(), geometry, weights, ref.ravel()])
+            x_guess = between.guess(platform, start, None if x_sol is None else x_sol[: m * lay.waypoint_vars])
+            rhs = between.orientation_rhs(start)
+            theta_cols = np.concatenate([np.arange(m)[:, None] * lay.waypoint_vars + nf, m * lay.waypoint_vars
+                                         + np.arange(n)[:, None] * lay.between_vars + len(lay.between_idx)]) + np.arange(N_LEGS)
+            lbx, ubx = np.full(lay.variables, -np.inf), np.full(lay.variables, np.inf)
+            pin_cols = (np.flatnonzero(pinned)[:, None] * lay.waypoint_vars + np.arange(nf)).ravel()
+            lbx[pin_cols] = ubx[pin_cols] = ref[pinned][:, idx].ravel()
+            if first is not None or _window is not None:  # from the nearest samples: a window about the intervals moves
+                held = ~window(intervals, m)
+                held_cols = (np.flatnonzero(held)[:, None] * lay.waypoint_vars + np.arange(nf)).ravel()
+                lbx[held_cols] = ubx[held_cols] = ref[held][:, idx].ravel()
+            # from the samples' solution, zero multipliers and a small barrier parameter (a warm start): the start is
+            # on the bound where the projection is, so a cold start's barrier would first push it well inside
+            duals = (np.zeros(lay.variables), np.zeros(nlp.evaluate.size1_out(1))) if q else None
+        for i in intervals:
+            extra_i.setdefault(i, np.zeros((q, N_LEGS)))
+            lever_i.setdefault(i, np.full((q, N_LEGS), lever0))
+        extra = np.concatenate([extra_w, *(extra_i[i] for i in intervals)])
+        lever = np.concatenate([lever_w, *(lever_i[i] for i in intervals)])
+        lbx[theta_cols], ubx[theta_cols] = lo + extra, hi - extra
+        closed = lbx[theta_cols] > ubx[theta_cols]
         if closed.any():  # the raised margins leave a drive no range: no round can follow
             k, leg = (int(v) for v in np.argwhere(closed)[0])
             width = math.degrees(platform.drive_limits[leg, 1] - platform.drive_limits[leg, 0])
             raised = math.degrees(extra[k, leg])
-            why = f"sample {k} (s={s[k]:.6g}) leg {leg + 1}: drive range {width:.4g} deg, margin raised by {raised:.3g} deg"
+            why = f"{between.label(k)} leg {leg + 1}: drive range {width:.4g} deg, margin raised by {raised:.3g} deg"
             reason = RepairReason.NO_DRIVE_RANGE_LEFT
             message = f"no repair: {reason.text}: {why}"
             return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=reason, check=check, binding=(why,), **done)
-        x_start = np.clip(x_guess, lbx_r, ubx_r)
-        bounds = (lbx_r.ravel(), ubx_r.ravel(), lbg.ravel(), ubg.ravel())
+        lbg, ubg = constraint_bounds(m, n, lever, bounded, spec.max_deviation_mm, nlp.evaluate.size1_out(1), rhs)
+        x_start = np.clip(x_guess, lbx, ubx)
         if solver is None:  # rounds after the first start from the last primal-dual solution
-            x_vec, stats = ipopt_solve(nlp, x_start.ravel(), p_vec, *bounds, duals=duals)
+            x_sol, stats = ipopt_solve(nlp, x_start, p_vec, lbx, ubx, lbg, ubg, duals=duals)
             duals = (stats["lam_x"], stats["lam_g"]) if stats.get("success", False) else None
         else:
-            x_vec, stats = solver(nlp, x_start.ravel(), p_vec, *bounds)
+            x_sol, stats = solver(nlp, x_start, p_vec, lbx, ubx, lbg, ubg)
+        x_sol = np.asarray(x_sol, dtype=float).ravel()
         solver_status = str(stats.get("return_status", ""))
         iterations += int(stats.get("iter_count", 0))
-        x_sol = np.asarray(x_vec, dtype=float).reshape(m, nf + N_LEGS)
-        sol = {"x": x_sol.ravel()}
         pose = pose0.copy()
-        pose[:, idx] = x_sol[:, :nf]
+        pose[:, idx] = x_sol[: m * lay.waypoint_vars].reshape(m, lay.waypoint_vars)[:, :nf]
         pos, rpy = pose[:, :3], pose[:, 3:]
-        done = dict(solver_status=solver_status, iterations=iterations, rounds=rounds)
+        done = dict(solver_status=solver_status, iterations=iterations, rounds=rounds + (0 if first is None else first.rounds))
+        g = np.array(nlp.evaluate(x_sol, p_vec)[1]).ravel()
+        g_legs = np.concatenate([g[: m * ng].reshape(m, ng)[:, : 2 * N_LEGS], g[m * ng : m * ng + 2 * N_LEGS * n].reshape(n, 2 * N_LEGS)])
+        theta = x_sol[theta_cols]
         if not stats.get("success", False):
-            g = np.array(nlp.evaluate(sol["x"], p_vec)[1]).reshape(m, ng)
-            binding = _binding(g, x_sol, lbx_r, ubx_r, lbg, ubg, nf, pinned, spec, s, bounded)
+            dev2 = g[: m * ng].reshape(m, ng)[:, -1] if bounded else None
+            binding = binding_constraints(g_legs, dev2, theta, lbx[theta_cols], ubx[theta_cols], lever, pinned, spec, between)
             message = f"no repair: IPOPT {solver_status}" + (f"; binding: {binding[0]}" if binding else "")
             return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=RepairReason.SOLVER_FAILED, binding=binding, **done)
         # samples the solver left at the task (to its tolerance) are the task exactly
@@ -328,7 +403,7 @@ def repair_poses(
             why = tuple(f"sample {k} (s={s[k]:.6g}) leg {leg + 1}: {reason}" for k, leg, reason in bad)
             message = f"no repair: IPOPT reported {solver_status}, but the IK of its poses fails: {why[0]}"
             return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=RepairReason.IK_DISAGREES, binding=why, **done)
-        branch_gap = float(np.abs(ik(platform, pos, rpy).theta - x_sol[:, nf:]).max())
+        branch_gap = float(np.abs(ik(platform, pos, rpy).theta - theta[:m]).max())
         if branch_gap > 1e-6:
             message = f"no repair: the solution's drive angles differ from its IK by {branch_gap:.3g} rad (assembly branch)"
             return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=RepairReason.BRANCH_DISAGREES, **done)
@@ -338,62 +413,32 @@ def repair_poses(
             message = f"no repair: the repaired samples are no waypoint path: {exc}"
             return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=RepairReason.NOT_A_WAYPOINT_PATH, **done)
         if check is None or check.feasible:
-            message = f"repaired: largest deviation {np.linalg.norm(pos - pos0, axis=1).max():.4g} mm ({rounds} round(s))"
-            return finish(RepairStatus.REPAIRED, message, pos, rpy, check=check, binding=_active(x_sol, lbx_r, ubx_r, nf, s), **done)
-        theta = x_sol[:, nf:]
-        active_drive = (theta - lbx_r[:, nf:] < 1e-6) | (ubx_r[:, nf:] - theta < 1e-6)
-        g = np.array(nlp.evaluate(sol["x"], p_vec)[1]).reshape(m, ng)
-        active_branch = g[:, N_LEGS : 2 * N_LEGS] - lever < 1e-6 * (1.0 if singular else _RHO_MM)
-        raise_margins(check, rounds, active_drive, active_branch)
+            message = f"repaired: largest deviation {np.linalg.norm(pos - pos0, axis=1).max():.4g} mm ({done['rounds']} round(s))"
+            binding = active_drive_bounds(theta[:m], lbx[theta_cols][:m], ubx[theta_cols][:m], s)
+            return finish(RepairStatus.REPAIRED, message, pos, rpy, check=check, binding=binding, **done)
+        # violations where the NLP has intermediate samples: tighten there; elsewhere: add intermediate samples there
+        covered = set(intervals)
+        inside = [v for v in check.violations if set(touched_intervals((v,), m, grow=0)) <= covered]
+        outside = [v for v in check.violations if not set(touched_intervals((v,), m, grow=0)) <= covered]
+        if q == 0:  # no intermediate samples (a check coarser than the waypoints): margins at the waypoints
+            inside, outside = list(check.violations), []
+        tighten(inside, rounds, between, extra, lever, g_legs[:, N_LEGS:], singular)
+        extra_w, lever_w = extra[:m], lever[:m]
+        for slot, i in enumerate(intervals):
+            extra_i[i], lever_i[i] = extra[m + slot * q : m + (slot + 1) * q], lever[m + slot * q : m + (slot + 1) * q]
+        if outside:
+            intervals = tuple(sorted(covered | set(touched_intervals(outside, m))))
+        start = pose
         x_guess = x_sol
-        log.debug("repair round %d: %d violated stretch(es) between samples; margins raised", rounds, len(check.violations))
+        rhs = between.orientation_rhs(pose)
+        log.debug("repair round %d: %d violated stretch(es) between samples (%d in intervals without intermediate samples)",
+                  rounds, len(check.violations), len(outside))  # fmt: skip
     return finish(
         RepairStatus.NO_REPAIR,
-        f"no repair: after {rounds} round(s) the path through the repaired samples still violates: {check.violations[0].describe()}",
+        f"no repair: after {done['rounds']} round(s) the path through the repaired samples still violates: "
+        f"{check.violations[0].describe()}",
         pos, rpy, reason=RepairReason.STILL_VIOLATED, check=check, binding=tuple(v.describe() for v in check.violations), **done,
     )  # fmt: skip
-
-
-def _active(x, lbx, ubx, nf, s, tol=1e-6) -> tuple[str, ...]:
-    """Drive bounds that are active at a solution."""
-    theta = x[:, nf:]
-    out = []
-    for k, leg in zip(*np.nonzero(theta - lbx[:, nf:] < tol)):
-        out.append(f"sample {k} (s={s[k]:.6g}) leg {leg + 1}: lower drive limit")
-    for k, leg in zip(*np.nonzero(ubx[:, nf:] - theta < tol)):
-        out.append(f"sample {k} (s={s[k]:.6g}) leg {leg + 1}: upper drive limit")
-    return tuple(out)
-
-
-def _binding(g, x, lbx, ubx, lbg, ubg, nf, pinned, spec, s, bounded) -> tuple[str, ...]:
-    """The most violated constraints at IPOPT's last iterate, worst first, with the bounds active there."""
-    close = np.abs(g[:, :N_LEGS])
-    branch = lbg[:, N_LEGS : 2 * N_LEGS] - g[:, N_LEGS : 2 * N_LEGS]
-    dev = g[:, -1] - ubg[:, -1] if bounded else np.zeros(len(g))
-    items = []
-    unit = "" if spec.singularity_margin > 0 else " mm"
-    for k, leg in zip(*np.nonzero(close > 1e-6)):
-        items.append((close[k, leg], k, f"closure of leg {leg + 1} violated by {close[k, leg]:.3g} mm"))
-    for k, leg in zip(*np.nonzero(branch > 1e-6)):
-        items.append((branch[k, leg], k, f"branch / crank-rod margin of leg {leg + 1} violated by {branch[k, leg]:.3g}{unit}"))
-    for k in np.flatnonzero(dev > 1e-6):
-        over = math.sqrt(g[k, -1]) - spec.max_deviation_mm
-        items.append((over, k, f"deviation bound exceeded by {over:.3g} mm"))
-    items.sort(key=lambda t: -t[0])
-    out = []
-    for _, k, what in items[:10]:
-        active = []
-        if pinned[k]:
-            active.append("fixed endpoint")
-        if bounded and g[k, -1] >= spec.max_deviation_mm**2 * (1 - 1e-6):
-            active.append(f"max_deviation_mm = {spec.max_deviation_mm:g}")
-        theta = x[k, nf:]
-        limit = np.flatnonzero((theta - lbx[k, nf:] < 1e-6) | (ubx[k, nf:] - theta < 1e-6)) + 1
-        if limit.size:
-            active.append(f"drive limit of legs {limit.tolist()}")
-        tail = f" with {', '.join(active)} active" if active else ""
-        out.append(f"sample {k} (s={s[k]:.6g}): {what}{tail}")
-    return tuple(out)
 
 
 def repair_path(platform: Platform, path: TaskPath, spec: RepairSpec | None = None, **kwargs) -> RepairResult:
