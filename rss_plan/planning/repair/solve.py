@@ -502,6 +502,10 @@ def repair_path(platform: Platform, path: TaskPath, spec: RepairSpec | None = No
 def repair_problem(problem: Problem, path: TaskPath | None = None, **kwargs) -> RepairResult:
     """Repair a problem's task path with its ``[repair]`` table.
 
+    The crank-rod margin kept is the larger of ``[repair]
+    singularity_margin_deg`` and the ``[limits]`` guard's ``min_crank_rod_deg``,
+    as ``rss-plan check`` and ``rss-plan plan`` use, so a repaired path plans.
+
     Parameters
     ----------
     problem : Problem
@@ -528,4 +532,7 @@ def repair_problem(problem: Problem, path: TaskPath | None = None, **kwargs) -> 
     """
     if path is None:
         path = problem.require_path()
-    return repair_path(problem.platform, path, problem.repair, **kwargs)
+    spec = problem.repair
+    if problem.guard.min_crank_rod > spec.singularity_margin:
+        spec = dataclasses.replace(spec, singularity_margin=problem.guard.min_crank_rod)
+    return repair_path(problem.platform, path, spec, **kwargs)
