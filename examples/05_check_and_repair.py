@@ -14,6 +14,7 @@ import numpy as np
 
 from rss_plan import HelixPath, MotionLimits, Platform, RepairSpec, WaypointPath, check_path, plan_trajectory, repair_path
 from rss_plan.io import write_repair_csv
+from rss_plan.singularity import SingularityGuard
 
 
 def main() -> None:
@@ -25,7 +26,8 @@ def main() -> None:
     for v in check.violations:
         print(f"  {v.describe()}")
 
-    spec = RepairSpec(free=("z",), fixed_endpoints=False, samples=120)
+    # keep the crank-rod margin that plan_trajectory's default singularity guard asks (0.1 deg)
+    spec = RepairSpec(free=("z",), fixed_endpoints=False, samples=120, singularity_margin=SingularityGuard().min_crank_rod)
     result = repair_path(platform, helix, spec)
     print(f"repair: {result.message}; IPOPT {result.solver_status}, {result.iterations} iterations, {result.seconds:.2f} s")
     moved = result.deviation_mm > 0

@@ -450,7 +450,11 @@ def boundary_path():
 
     s = np.linspace(0.0, 20.0, 100)
     helix = np.column_stack([30 * np.sin(0.4 * s), 30 * np.cos(0.4 * s), 240 + 2.5 * s])
-    spec = RepairSpec(free=("x", "y", "z"), smoothness=1.0, fixed_endpoints=False, resolution=1e-2)
+    from rss_plan.singularity import SingularityGuard
+
+    # the crank-rod margin of plan_trajectory's default guard is kept, so the path plans
+    spec = RepairSpec(free=("x", "y", "z"), smoothness=1.0, fixed_endpoints=False, resolution=1e-2,
+                      singularity_margin=SingularityGuard().min_crank_rod)
     repaired = repair_poses(PAPER, helix, spec=spec)
     assert repaired.repaired, repaired.message
     return WaypointPath(repaired.positions, repaired.orientation)
@@ -481,8 +485,10 @@ def test_grid_adapts_to_a_path_on_the_workspace_boundary(boundary_path):
     grid = default_gridpoints(JointPath(PAPER, path))
     assert len(grid) == result.gridpoints and np.isin(np.arange(1, 99), grid).all()
     gaps = np.diff(grid)
-    near = int(np.argmin(margin))
-    s_near = path.s_start + near / 20000 * (path.s_end - path.s_start)
+    # where the drive angles turn fastest along s (the grid's own criterion, |q'| h), the steps are shortest
+    dense_s = np.linspace(path.s_start, path.s_end, 20001)
+    _, _, dq, _ = JointPath(PAPER, path).evaluate(dense_s)
+    s_near = dense_s[int(np.argmax(np.abs(dq).max(axis=1)))]
     assert gaps[np.searchsorted(grid, s_near) - 1] < 0.5 * np.median(gaps) and gaps.max() > 3 * gaps.min()
 
 
