@@ -22,9 +22,12 @@ derivatives of the whole expanded graph.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import functools
 import logging
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -489,6 +492,33 @@ def _jerk_selection(n: int) -> ca.DM:
     return ca.DM(ca.Sparsity.triplet(6 * n, 4 * (n + 1), rows.tolist(), cols.tolist()), 1.0)
 
 
+@functools.lru_cache(maxsize=1)
+def _casadi_openblas():
+    """casadi's own OpenBLAS (the file MUMPS links to: the wheel holds three copies, not links), or None where this build has none."""
+    try:
+        lib = ctypes.CDLL(str(Path(ca.__file__).parent / "libcasadi-tp-openblas.so.0"))
+        lib.openblas_get_num_threads.restype = ctypes.c_int
+        lib.openblas_set_num_threads.argtypes = [ctypes.c_int]
+        return lib
+    except (OSError, AttributeError):
+        return None
+
+
+@contextlib.contextmanager
+def _one_blas_thread():
+    """MUMPS with a single BLAS thread: its fronts on these banded KKT systems are small, and
+    OpenBLAS's threads only spin (about twice the CPU time, and more wall time on a loaded machine)."""
+    lib = _casadi_openblas()
+    before = lib.openblas_get_num_threads() if lib is not None else 1
+    if lib is not None and before != 1:
+        lib.openblas_set_num_threads(1)
+    try:
+        yield
+    finally:
+        if lib is not None and before != 1:
+            lib.openblas_set_num_threads(before)
+
+
 def jerk_solve(nlp: JerkNLP, x0, p, lbx, ubx, lbg, ubg) -> tuple[np.ndarray, dict]:
     """Solve the jerk NLP with IPOPT from ``x0``; returns the solution and IPOPT's stats (``return_status``, ``success``, ``iter_count``).
 
@@ -498,7 +528,8 @@ def jerk_solve(nlp: JerkNLP, x0, p, lbx, ubx, lbg, ubg) -> tuple[np.ndarray, dic
         IPOPT could not be run (an evaluation error it cannot recover from).
     """
     try:
-        sol = nlp.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        with _one_blas_thread():
+            sol = nlp.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     except RuntimeError as exc:
         raise SolverError(f"IPOPT could not be run on the jerk NLP: {exc}") from None
     return np.array(sol["x"]).ravel(), dict(nlp.solver.stats())
