@@ -66,6 +66,8 @@ JUMP_KNOT = 0.01
 #: smoothed toppra timing breaks the jerk limit; from 1.3 times slower IPOPT takes about 40 % fewer
 #: iterations on the 1000-point repaired helix (42 instead of 74) and 25 instead of 30 on the paper spiral.
 WARM_STRETCH = 1.3
+#: IPOPT's first barrier parameter when the warm start is an NLP solution (:class:`CubicTiming`, the refinement).
+REFINE_MU = 1e-5
 #: IPOPT return statuses taken as solved.
 SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
@@ -443,7 +445,8 @@ def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, m
     if with_torque:
         ta, tb, tc = _tq.torque_terms(joint_path.platform, torque.model, sample)
         tq = np.hstack([ta * scale, tb * scale**2, tc]) / np.tile(torque.limit, 3)
-    nlp = _nlp.jerk_nlp(n, with_torque, int(options.max_iter))
+    # from an NLP solution (the refinement) the barrier starts low: 26 instead of 34 iterations on the repaired helix
+    nlp = _nlp.jerk_nlp(n, with_torque, int(options.max_iter), REFINE_MU if isinstance(warm, CubicTiming) else 1e-3)
     per = [q1[:-1], q2[:-1], q3a, q1[1:], q2[1:], q3b, np.diff(sigma)[:, None], dt_w[:, None]]
     if with_torque:
         per.append(tq[:-1])
