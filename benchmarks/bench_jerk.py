@@ -168,10 +168,11 @@ def run(quick: bool = False) -> list[Row]:
         plan_problem(helix, jerk_limited=True)
         h_new, th_new = _timed(lambda: plan_problem(helix, jerk_limited=True))
         h_old, th_old = _timed(lambda: plan_problem(helix, jerk_limited=True, jerk="smoothing"))
-        h_acc = plan_problem(helix)
+        h_acc, th_acc = _timed(lambda: plan_problem(helix))  # the floor: grid, guard check, toppra, sampling
     r = h_new.jerk_report
     points = len(helix.require_path().waypoint_s)
     rows.append(Row(f"plan --jerk repaired helix ({points} points): NLP vs smoothing (CPU s)", th_new, th_old, "s",
-                    f"< 2 s; durations {h_new.duration:.4f} vs {h_old.duration:.4f} s (v-a optimum {h_acc.duration:.4f}); "
+                    f"< 2 s; durations {h_new.duration:.4f} vs {h_old.duration:.4f} s (v-a optimum {h_acc.duration:.4f}, "
+                    f"planned in {th_acc:.2f} CPU s); "
                     f"{r.method}, {r.solver_status}, {r.intervals} intervals, stretch {r.stretch:.4f}; {_check(h_new)}"))
     return rows
