@@ -29,9 +29,12 @@ whole expanded graph.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import functools
 import logging
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -502,7 +505,7 @@ class JerkNLP:
 
 
 @functools.lru_cache(maxsize=8)
-def jerk_nlp(intervals: int, torque: bool = False, max_iter: int = 500) -> JerkNLP:
+def jerk_nlp(intervals: int, torque: bool = False, max_iter: int = 500, mu_init: float = 1e-3) -> JerkNLP:
     """The jerk-limited timing NLP with ``intervals`` intervals, built once and cached.
 
     Parameters
@@ -513,6 +516,9 @@ def jerk_nlp(intervals: int, torque: bool = False, max_iter: int = 500) -> JerkN
         Include torque constraints.
     max_iter : int
         IPOPT's iteration limit.
+    mu_init : float
+        IPOPT's first barrier parameter (monotone barrier): 1e-3 from a
+        rough warm start, smaller from a solution on other knots.
 
     Returns
     -------
@@ -567,7 +573,7 @@ def jerk_nlp(intervals: int, torque: bool = False, max_iter: int = 500) -> JerkN
     }
     # MUMPS, exact Hessian; a monotone barrier from mu = 1e-3 takes fewer iterations than the adaptive one from the warm start
     ipopt = {"print_level": 0, "sb": "yes", "linear_solver": "mumps", "hessian_approximation": "exact", "tol": 1e-6,
-             "constr_viol_tol": 1e-9, "max_iter": int(max_iter), "mu_strategy": "monotone", "mu_init": 1e-3}
+             "constr_viol_tol": 1e-9, "max_iter": int(max_iter), "mu_strategy": "monotone", "mu_init": float(mu_init)}
     solver = ca.nlpsol("jerk_timing", "ipopt", {"x": x, "p": p, "f": f, "g": g}, {"print_time": False, **derivatives, "ipopt": ipopt})
     return JerkNLP(n, torque, solver)
 
@@ -580,6 +586,33 @@ def _jerk_selection(n: int) -> ca.DM:
     return ca.DM(ca.Sparsity.triplet(6 * n, 4 * (n + 1), rows.tolist(), cols.tolist()), 1.0)
 
 
+@functools.lru_cache(maxsize=1)
+def _casadi_openblas():
+    """casadi's own OpenBLAS (the file MUMPS links to: the wheel holds three copies, not links), or None where this build has none."""
+    try:
+        lib = ctypes.CDLL(str(Path(ca.__file__).parent / "libcasadi-tp-openblas.so.0"))
+        lib.openblas_get_num_threads.restype = ctypes.c_int
+        lib.openblas_set_num_threads.argtypes = [ctypes.c_int]
+        return lib
+    except (OSError, AttributeError):
+        return None
+
+
+@contextlib.contextmanager
+def _one_blas_thread():
+    """MUMPS with a single BLAS thread: its fronts on these banded KKT systems are small, and
+    OpenBLAS's threads only spin (about twice the CPU time, and more wall time on a loaded machine)."""
+    lib = _casadi_openblas()
+    before = lib.openblas_get_num_threads() if lib is not None else 1
+    if lib is not None and before != 1:
+        lib.openblas_set_num_threads(1)
+    try:
+        yield
+    finally:
+        if lib is not None and before != 1:
+            lib.openblas_set_num_threads(before)
+
+
 def jerk_solve(nlp: JerkNLP, x0, p, lbx, ubx, lbg, ubg) -> tuple[np.ndarray, dict]:
     """Solve the jerk NLP with IPOPT from ``x0``; returns the solution and IPOPT's stats (``return_status``, ``success``, ``iter_count``).
 
@@ -589,7 +622,8 @@ def jerk_solve(nlp: JerkNLP, x0, p, lbx, ubx, lbg, ubg) -> tuple[np.ndarray, dic
         IPOPT could not be run (an evaluation error it cannot recover from).
     """
     try:
-        sol = nlp.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        with _one_blas_thread():
+            sol = nlp.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     except RuntimeError as exc:
         raise SolverError(f"IPOPT could not be run on the jerk NLP: {exc}") from None
     return np.array(sol["x"]).ravel(), dict(nlp.solver.stats())
