@@ -66,8 +66,15 @@ JUMP_KNOT = 0.01
 #: smoothed toppra timing breaks the jerk limit; from 1.3 times slower IPOPT takes about 40 % fewer
 #: iterations on the 1000-point repaired helix (42 instead of 74) and 25 instead of 30 on the paper spiral.
 WARM_STRETCH = 1.3
-#: IPOPT's first barrier parameter when the warm start is an NLP solution (:class:`CubicTiming`, the refinement).
+#: IPOPT's first barrier parameter when the warm start is an NLP solution (:class:`CubicTiming`: the coarse
+#: solve's or, in the refinement, the first solution).
 REFINE_MU = 1e-5
+#: The first solve is on COARSE_DIV times fewer knots (at least MIN_COARSE), evenly spaced in the warm start's
+#: time; its solution places the knots (evenly in its own time, which is close to the optimum's) and starts
+#: the solve on them. Knots placed in the smoothed toppra timing's time crowd where the jerk limit slows the
+#: optimum least, and spread (up to 9 ms) where it binds: on the 1000-point repaired helix the samples then
+#: needed a stretch of 1.08 (refined to 1.018), against 1.022 from the coarse solve's knots.
+COARSE_DIV, MIN_COARSE = 4, 40
 #: IPOPT return statuses taken as solved.
 SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
@@ -307,9 +314,9 @@ def _knots(joint_path, warm, limits: MotionLimits, intervals: int | None) -> np.
         # a jump of q''' at a waypoint inside an interval would not be seen at the interval's ends
         w = np.asarray(path.waypoint_s, dtype=float)
         h = np.full(len(w) - 2, min(1e-3 * span, float(np.min(np.diff(w))) / 4))
+        v = _warm_values(warm, w)[1][1:-1]  # at all waypoints: _warm_values puts its first and last at the ends of the timing
         w = w[1:-1]
         jump = np.abs(joint_third_derivative(joint_path, w, h) - joint_third_derivative(joint_path, w, -h))
-        v = _warm_values(warm, w)[1]
         s = np.concatenate([s, w[np.max(jump / limits.jerk, axis=1) * v**3 > JUMP_KNOT]])
     s = np.unique(np.clip(s, path.s_start, path.s_end))
     s = s[np.concatenate([[True], np.diff(s) > 1e-9 * span])]
@@ -380,8 +387,10 @@ def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, m
         Finite velocity, acceleration and jerk limits.
     warm
         A timing to start from (``duration`` and ``s, s', s'' = warm(t)``),
-        rest to rest; it sets the knots. Without ``knots``, IPOPT starts
-        from it stretched by ``WARM_STRETCH`` (the same knots).
+        rest to rest. Without ``knots``, IPOPT starts from it stretched by
+        ``WARM_STRETCH``; without ``options.intervals`` too, first on the
+        coarse knots (:data:`COARSE_DIV`), whose solution then places the
+        knots and starts the solve on them (``iterations`` counts both).
     scale : float
         ds per unit of the NLP's parameter (about one radian of the busiest drive per unit).
     max_speed : float
@@ -414,13 +423,45 @@ def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, m
     >>> sol.success, bool(sol.timing.duration < warm.duration)
     (True, True)
     """
+    t_start = time.perf_counter()
+    coarse = None
+    if knots is None:
+        warm = _StretchedTiming(warm, WARM_STRETCH)
+        if options.intervals is None:
+            try:
+                coarse = _solve(joint_path, limits, warm, scale, max_speed, torque, options, _coarse_knots(joint_path, warm))
+            except SolverError as exc:  # the solve on the knots of the warm start itself says whether it fails too
+                logger.info("jerk NLP: the coarse solve failed (%s); knots from the warm start", exc)
+            if coarse is not None and coarse.success:
+                warm = coarse.timing
+        knots = _knots(joint_path, warm, limits, options.intervals)
+    sol = _solve(joint_path, limits, warm, scale, max_speed, torque, options, np.asarray(knots, dtype=float))
+    if coarse is not None:
+        sol = sol._replace(iterations=sol.iterations + coarse.iterations)
+    sol = sol._replace(seconds=time.perf_counter() - t_start)
+    logger.info("jerk NLP: %s after %d iterations%s, %d intervals, %.4f s trajectory, %.3f s", sol.status, sol.iterations,
+                "" if coarse is None else f" (with {coarse.iterations} on {coarse.intervals} coarse intervals, {coarse.status})",
+                sol.intervals, sol.timing.duration, sol.seconds)
+    return sol
+
+
+def _coarse_knots(joint_path, warm) -> np.ndarray:
+    """``COARSE_DIV`` times fewer knots than :func:`_knots` (at least ``MIN_COARSE``), evenly spaced in the warm start's time."""
+    path = joint_path.task_path
+    fine = int(np.clip(math.ceil(warm.duration / KNOT_STEP_S), MIN_INTERVALS, MAX_INTERVALS))
+    s = warm(np.linspace(0.0, warm.duration, max(MIN_COARSE, fine // COARSE_DIV) + 1))[0]
+    s = np.unique(np.clip(s, path.s_start, path.s_end))
+    s = s[np.concatenate([[True], np.diff(s) > 1e-9 * (path.s_end - path.s_start)])]
+    s[0], s[-1] = path.s_start, path.s_end
+    return s
+
+
+def _solve(joint_path, limits: MotionLimits, warm, scale: float, max_speed: float, torque, options: JerkOptions,
+           knots: np.ndarray) -> JerkSolution:
+    """One IPOPT solve of the jerk NLP on the given knots, from the warm start (see :func:`solve_jerk_timing`)."""
     from . import nlp as _nlp  # casadi, only when the optimal method runs
 
     t_start = time.perf_counter()
-    if knots is None:
-        knots = _knots(joint_path, warm, limits, options.intervals)
-        warm = _StretchedTiming(warm, WARM_STRETCH)
-    knots = np.asarray(knots, dtype=float)
     n = len(knots) - 1
     sample, dq, ddq, d3_after, d3_before = _at_knots(joint_path, knots)
     if not all(np.isfinite(x).all() for x in (dq, ddq, d3_after, d3_before)):
@@ -475,14 +516,7 @@ def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, m
     t = np.concatenate([[0.0], np.cumsum(dt)])
     timing = CubicTiming(t, knots, v * scale, a * scale, jk * scale)
     status = str(stats.get("return_status", "unknown"))
-    seconds = time.perf_counter() - t_start
-    logger.info("jerk NLP: %s after %d iterations, %d intervals, %.4f s trajectory (warm start %.4f s), %.3f s",
-                status, int(stats.get("iter_count", 0)), n, timing.duration, warm.duration, seconds)
-    return JerkSolution(timing, status, status in SOLVED, int(stats.get("iter_count", 0)), n, seconds)
-
-
-#: Largest final uniform stretch of the NLP's timing that is accepted (beyond it, the fallback).
-MAX_STRETCH = 1.05
+    return JerkSolution(timing, status, status in SOLVED, int(stats.get("iter_count", 0)), n, time.perf_counter() - t_start)
 
 
 def refined_knots(timing: CubicTiming, fitted, limits: MotionLimits, rate_hz: float) -> np.ndarray:
@@ -506,8 +540,10 @@ def refined_knots(timing: CubicTiming, fitted, limits: MotionLimits, rate_hz: fl
 
 #: Largest final uniform stretch of the NLP's timing that is accepted (beyond it, the fallback).
 MAX_STRETCH = 1.05
-#: A stretch above this (1 %) refines the knots where the samples broke a limit, and solves once more.
-REFINE_STRETCH = 1.01
+#: A stretch above this (3 %) refines the knots where the samples broke a limit, and solves once more. The
+#: solve on the coarse solution's knots needs less (1.001 on the paper spiral, 1.022 on the 1000-point repaired
+#: helix, where refining would give 1.7 % shorter for about 0.8 s more CPU time).
+REFINE_STRETCH = 1.03
 
 
 def jerk_fit(options: JerkOptions, *, solve, fit, smoothing, refine=None):
