@@ -18,11 +18,13 @@ over each interval, whose duration is a variable): the NLP
 (:func:`rss_plan.planning.nlp.jerk_nlp`) minimises the sum of the interval
 durations subject to the exact kinematics of the cubic and the drive
 velocity, acceleration and jerk limits (and torque limits and the
-platform-centre speed limit) at both ends of every interval. The knots are
-evenly spaced in the time of the warm start (toppra's timing smoothed by a
-moving average, :mod:`rss_plan.planning.timing`), with the waypoints of a
-spline where q''' jumps noticeably; q''' is taken inside the smooth piece of
-each side of a knot.
+platform-centre speed limit) at both ends of every interval. IPOPT first
+solves it on ``COARSE_DIV`` times fewer knots evenly spaced in the time of
+the warm start (toppra's timing smoothed by a moving average,
+:mod:`rss_plan.planning.timing`, slowed by ``WARM_STRETCH``); the knots are
+then evenly spaced in the time of that coarse solution, with the waypoints
+of a spline where q''' jumps noticeably, and the NLP is solved on them from
+it. q''' is taken inside the smooth piece of each side of a knot.
 
 The timing is then sampled at the rate and stretched uniformly until every
 sample holds every limit (:mod:`rss_plan.planning.timing`); where that takes
