@@ -181,3 +181,28 @@ def test_jerk_options_refuse_bad_values():
         JerkOptions(start=BoundaryState(-1.0, 0.0))
     with pytest.raises(ValueError, match="unknown jerk method"):
         plan_trajectory(PAPER, LinePath([0, 0, 240], [10, 0, 250]), LIMITS, jerk_limited=True, jerk="nlp")
+
+
+def test_waypoints_where_q3_jumps_are_knots_also_next_to_the_ends():
+    """A waypoint is a knot where q''' jumps by more than JUMP_KNOT of the jerk limit at the warm start's rate there;
+    the rate is read at the waypoint itself, also for the first and last inner waypoints (once read as the rest at the ends)."""
+    from rss_plan.planning.jerk import JUMP_KNOT, _knots
+
+    rng = np.random.default_rng(11)
+    m = 12
+    u = np.arange(m)
+    pos = np.column_stack([18 * np.sin(0.6 * u), 14 * np.cos(0.6 * u), 245 + 2 * u]) + rng.normal(0, 0.5, (m, 3))
+    jp = JointPath(PAPER, WaypointPath(pos))
+    # a warm start from rest to rest (toppra-like: piecewise constant acceleration, smoothed), moving at every inner waypoint
+    from rss_plan.planning.timing import _ConstAccelTiming, _SmoothedTiming
+
+    warm = _SmoothedTiming(_ConstAccelTiming(np.linspace(0.0, m - 1.0, 6), np.array([0.0, 6.0, 6.0, 6.0, 6.0, 0.0])), 0.05)
+    duration = warm.duration
+    knots = _knots(jp, warm, LIMITS, 20)
+    w = np.arange(1, m - 1, dtype=float)
+    h = 0.25
+    jump = np.abs(joint_third_derivative(jp, w, h) - joint_third_derivative(jp, w, -h)).max(axis=1)
+    v = warm(np.interp(w, warm(np.linspace(0, duration, 2001))[0], np.linspace(0, duration, 2001)))[1]
+    expected = w[jump / LIMITS.jerk.min() * v**3 > JUMP_KNOT]
+    assert {1.0, float(m - 2)} <= set(expected.tolist()), "the case needs knots next to both ends"
+    assert np.isin(expected, knots).all()
