@@ -37,6 +37,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import _check_grid as _grid
 from ._kernels import check as _kk
 from ._validation import finite_number
 from .errors import ProblemFileError
@@ -290,6 +291,65 @@ class _Best(NamedTuple):
     leg: int  # 0-based
 
 
+_BEST = tuple(_grid.GROUPS)  # the smallest margins reported: closure, limit, singularity, platform
+
+
+def _update_best(best: dict[str, _Best], sc: np.ndarray, m: np.ndarray) -> None:
+    """Fold the margins ``m`` (n, 6, _NC) at ``sc`` into ``best``: the smallest value, the first s and leg of a tie."""
+    for name, cols in _grid.GROUPS.items():
+        values = m[:, :, cols[0]] if len(cols) == 1 else np.minimum(m[:, :, cols[0]], m[:, :, cols[1]])
+        values = np.where(np.isnan(values), np.inf, values)
+        j = int(np.argmin(values))
+        k, leg = divmod(j, 6)
+        value, s = float(values[k, leg]), float(sc[k])
+        if value < best[name].value or (value == best[name].value and s < best[name].s):
+            best[name] = _Best(value, s, int(leg))
+
+
+class _RunTracker:
+    """The runs of violated samples per column, fed with increasing chunks of samples."""
+
+    def __init__(self):
+        self.runs: list[_Run] = []
+        self.open: dict[int, _Run] = {}
+        self.prev_s: float | None = None
+        self.prev_v: np.ndarray | None = None
+
+    def feed(self, sc: np.ndarray, m: np.ndarray, v: np.ndarray) -> None:
+        """The next samples ``sc`` (after every one fed so far), their margins and violated masks (n, 6, _NC)."""
+        mf, vf = m.reshape(len(sc), 6 * _NC), v.reshape(len(sc), 6 * _NC)
+        prev_s, prev_v = self.prev_s, self.prev_v
+        offset = 0 if prev_v is None else 1
+        ext_s = sc if prev_v is None else np.concatenate([[prev_s], sc])
+        ext_v = vf if prev_v is None else np.vstack([prev_v[None, :], vf])
+        for col in np.flatnonzero(ext_v.any(axis=0)):
+            col_v = ext_v[:, col]
+            cuts = np.flatnonzero(col_v[1:] != col_v[:-1]) + 1
+            for a, e in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(col_v)]])):
+                if not col_v[a]:
+                    continue
+                first = max(int(a), offset) - offset
+                seg = mf[first : e - offset, col]
+                if a == 0 and col in self.open:
+                    run = self.open.pop(col)
+                else:
+                    run = _Run(int(col), None if a == 0 else (float(ext_s[a - 1]), float(ext_s[a])), None, math.inf, float(ext_s[a]))
+                if seg.size:
+                    j = int(np.argmin(seg))
+                    if seg[j] < run.worst:
+                        run.worst, run.worst_s = float(seg[j]), float(sc[first + j])
+                if e == len(col_v):
+                    self.open[int(col)] = run
+                else:
+                    run.end = (float(ext_s[e - 1]), float(ext_s[e]))
+                    self.runs.append(run)
+        self.prev_s, self.prev_v = float(sc[-1]), vf[-1].copy()
+
+    def finish(self) -> list[_Run]:
+        """Every run, those still open at the end last."""
+        return self.runs + list(self.open.values())
+
+
 # ---------------------------------------------------------------------------
 # margins of a pose batch
 # ---------------------------------------------------------------------------
@@ -307,8 +367,16 @@ def _poses(path, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return pos, rpy  # a non-finite pose is a NON_FINITE leg status: a violation (C1), never feasible
 
 
-def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: float, platform_margin: float):
-    """Signed margins (n, 6, 5) per condition (>= 0 holds) and the violated mask."""
+class _Margins(NamedTuple):
+    """Margins of a batch of poses."""
+
+    m: np.ndarray  # (n, 6, _NC) signed margins per condition: >= 0 holds; +inf where not checked
+    v: np.ndarray  # (n, 6, _NC) violated: m < 0
+    status: np.ndarray  # (n, 6) LegStatus of the IK
+
+
+def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: float, platform_margin: float) -> _Margins:
+    """Signed margins (n, 6, 5) per condition (>= 0 holds), the violated mask and the IK status."""
     result = ik(platform, pos, rpy)
     theta = np.ascontiguousarray(result.theta, dtype=float).reshape(-1, 6)
     closure = np.ascontiguousarray(result.closure_margin, dtype=float).reshape(-1, 6)
@@ -328,7 +396,7 @@ def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: fl
         crank = crank_rod_margin(platform, pos, rpy, theta) - singularity_margin
         m[..., 3] = np.where(opens, np.inf, crank)
         v[..., 3] = m[..., 3] < 0
-    return m, v
+    return _Margins(m, v, status)
 
 
 def _bisect(platform, path, lo, hi, lo_state, leg, cond, tolerance, margin, singularity_margin, platform_margin):
@@ -341,7 +409,7 @@ def _bisect(platform, path, lo, hi, lo_state, leg, cond, tolerance, margin, sing
         idx = np.flatnonzero(wide)
         mid = 0.5 * (lo[idx] + hi[idx])
         pos, rpy = _poses(path, mid)
-        _, viol = _margins(platform, pos, rpy, margin, singularity_margin, platform_margin)
+        viol = _margins(platform, pos, rpy, margin, singularity_margin, platform_margin).v
         state = viol[np.arange(len(idx)), leg[idx], cond[idx]]
         same = state == lo_state[idx]
         lo[idx[same]] = mid[same]
@@ -358,6 +426,7 @@ def check_path(
     resolution: float = 1e-3,
     tolerance: float | None = None,
     platform_margin: float = 0.0,
+    adaptive: bool = True,
 ) -> FeasibilityResult:
     """Check C1 and C2 (and margins) along a whole continuous task path.
 
@@ -420,56 +489,27 @@ def check_path(
     n = int(math.ceil(steps)) + 1
     waypoint_s = None if path.waypoint_s is None else np.asarray(path.waypoint_s, dtype=float)
     inner = np.empty(0) if waypoint_s is None else np.sort(waypoint_s[(waypoint_s > s0) & (waypoint_s < s1)])
+    grid = _grid.DenseGrid(s0, s1, n, inner)
 
-    # Stream the samples in chunks: per leg and condition (6 * _NC columns), the runs of violated
-    # samples with the brackets of their ends, their worst margin, and the smallest margins.
-    runs: list[_Run] = []
-    open_runs: dict[int, _Run] = {}
-    best = {c: _Best(math.inf, s0, 0) for c in ("closure", "limit", "singularity", "platform")}
-    prev_s, prev_v = None, None
+    # Per leg and condition (6 * _NC columns): the runs of violated samples with the brackets of
+    # their ends and their worst margin; and the smallest margin of each condition.
+    best = {c: _Best(math.inf, s0, 0) for c in _BEST}
     evaluations = 0
-    for i in range(0, n, _CHUNK):
-        grid = s0 + (s1 - s0) * np.arange(i, min(i + _CHUNK, n)) / (n - 1)
-        if i + _CHUNK >= n:
-            grid[-1] = s1
-        hi_s = grid[-1] if i + _CHUNK >= n else s0 + (s1 - s0) * min(i + _CHUNK, n) / (n - 1)
-        sc = _merge(grid, inner[(inner >= grid[0]) & (inner < hi_s)])
+
+    def margins_at(sc: np.ndarray) -> _Margins:
+        nonlocal evaluations
         pos, rpy = _poses(path, sc)
-        m, v = _margins(platform, pos, rpy, margin, singularity_margin, platform_margin)
+        out = _margins(platform, pos, rpy, margin, singularity_margin, platform_margin)
         evaluations += len(sc)
-        limit = np.minimum(m[..., 1], m[..., 2])
-        for name, values in (("closure", m[..., 0]), ("limit", limit), ("singularity", m[..., 3]), ("platform", m[..., 4])):
-            j = int(np.argmin(values))
-            k, leg = divmod(j, 6)
-            if values[k, leg] < best[name].value:
-                best[name] = _Best(float(values[k, leg]), float(sc[k]), int(leg))
-        mf, vf = m.reshape(len(sc), 6 * _NC), v.reshape(len(sc), 6 * _NC)
-        offset = 0 if prev_v is None else 1
-        ext_s = sc if prev_v is None else np.concatenate([[prev_s], sc])
-        ext_v = vf if prev_v is None else np.vstack([prev_v[None, :], vf])
-        for col in np.flatnonzero(ext_v.any(axis=0)):
-            col_v = ext_v[:, col]
-            cuts = np.flatnonzero(col_v[1:] != col_v[:-1]) + 1
-            for a, e in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(col_v)]])):
-                if not col_v[a]:
-                    continue
-                first = max(int(a), offset) - offset
-                seg = mf[first : e - offset, col]
-                if a == 0 and col in open_runs:
-                    run = open_runs.pop(col)
-                else:
-                    run = _Run(int(col), None if a == 0 else (float(ext_s[a - 1]), float(ext_s[a])), None, math.inf, float(ext_s[a]))
-                if seg.size:
-                    j = int(np.argmin(seg))
-                    if seg[j] < run.worst:
-                        run.worst, run.worst_s = float(seg[j]), float(sc[first + j])
-                if e == len(col_v):
-                    open_runs[int(col)] = run
-                else:
-                    run.end = (float(ext_s[e - 1]), float(ext_s[e]))
-                    runs.append(run)
-        prev_s, prev_v = float(sc[-1]), vf[-1].copy()
-    runs.extend(open_runs.values())
+        _update_best(best, sc, out.m)
+        return out
+
+    segments = _grid.refined_segments(grid, margins_at, best) if adaptive else [(s0, s1)]
+    tracker = _RunTracker()
+    for a, b in segments:
+        for sc in grid.chunks(a, b, _CHUNK):
+            tracker.feed(sc, *margins_at(sc)[:2])
+    runs = tracker.finish()
 
     # bisect the ends of every run (the violated side of each bracket is kept)
     brackets = [_Bracket(r.start, False, r.column, q, 0) for q, r in enumerate(runs) if r.start is not None]
@@ -492,7 +532,7 @@ def check_path(
         condition = _CONDITIONS[run.column % _NC]
         leg = 0 if condition is Condition.PLATFORM else run.column // _NC + 1
         stretches.append(Stretch(a, b, _waypoints(waypoint_s, a, b), leg, condition, -run.worst, run.worst_s, worst_poses[q]))
-    stretches.sort(key=lambda v: (v.s_start, v.leg))
+    stretches.sort(key=lambda v: (v.s_start, v.leg, _CONDITIONS.index(v.condition)))
 
     closure = _minimum(best["closure"], Condition.CLOSURE)
     limit = _minimum(best["limit"], Condition.LOWER_LIMIT)
@@ -528,14 +568,7 @@ def _worst_poses(path, s_values: list[float]) -> list[np.ndarray | None]:
     return list(out)
 
 
-def _merge(grid: np.ndarray, extra: np.ndarray) -> np.ndarray:
-    """``np.union1d(grid, extra)`` for an increasing ``grid``, without sorting the grid again."""
-    extra = np.unique(extra)
-    if extra.size == 0:
-        return grid
-    at = np.searchsorted(grid, extra)
-    new = (at == len(grid)) | (grid[np.minimum(at, len(grid) - 1)] != extra)
-    return np.insert(grid, at[new], extra[new])
+_merge = _grid.merge  # the union of the grid and the waypoints (tests use it by this name)
 
 
 def _waypoints(waypoint_s, a: float, b: float) -> tuple[int, int] | None:

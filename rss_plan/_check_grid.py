@@ -1,0 +1,226 @@
+"""Sample grids of the continuous feasibility check (:func:`rss_plan.feasibility.check_path`).
+
+The dense grid is ``s_i = s0 + (s1 - s0) i / (n - 1)``, ``i = 0 .. n - 1``
+(its last point exactly ``s1``), merged with the waypoints strictly inside
+``(s0, s1)``. The adaptive check samples a coarse subset of it first (every
+``COARSE_STEPS``-th dense point, and the waypoints), bounds each margin
+between neighbouring coarse samples, and samples the dense grid only on the
+coarse intervals whose bound does not keep it clear (:func:`interval_bounds`,
+:func:`refine_intervals`).
+
+The bound on a coarse interval ``[s_k, s_k+1]`` of length ``h`` and one margin
+column ``f``: a function whose second derivative is at most ``M`` in size on
+the interval stays above its chord less ``M h^2 / 8``, so above
+``min(f_k, f_k+1) - M h^2 / 8``. ``M`` is estimated by the largest second
+divided difference ``2 f[s_j-1, s_j, s_j+1]`` of the coarse samples at
+``j = k-1 .. k+2`` (two on each side; at the first and last sample, where
+there is none, by the linear extrapolation ``2 D_1 - D_2`` of the two
+nearest: the slope term), taken ``SAFETY`` times. The estimate holds where the
+margin's second derivative changes by less than a factor ``SAFETY`` within two
+coarse steps, i.e. for paths whose features are wider than a few coarse
+steps; the waypoints are coarse samples, so a waypoint spline's pieces are
+sampled on their own.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+
+import numpy as np
+
+#: Dense steps per coarse step of the adaptive check (H = COARSE_STEPS * resolution).
+COARSE_STEPS = 32
+#: Factor on the estimated second derivative in the bound between coarse samples (at least 4).
+SAFETY = 8.0
+#: Coarse samples per margin evaluation (bounded memory: the margins of a chunk are (chunk, 6, 5) floats).
+COARSE_CHUNK = 50_000
+#: Fewer coarse intervals than this: the check samples the dense grid everywhere.
+MIN_INTERVALS = 4
+
+
+class DenseGrid:
+    """The dense sample grid of a check: ``n`` points on ``[s0, s1]`` and the waypoints inside.
+
+    Parameters
+    ----------
+    s0, s1 : float
+        The path parameter range, ``s1 > s0``.
+    n : int
+        Dense grid points, >= 2.
+    inner : ndarray, shape (w,)
+        Sorted waypoint parameters strictly inside ``(s0, s1)``.
+    """
+
+    def __init__(self, s0: float, s1: float, n: int, inner: np.ndarray):
+        self.s0, self.s1, self.n, self.inner = s0, s1, n, inner
+
+    def values(self, i0: int, i1: int) -> np.ndarray:
+        """Grid points ``i0 .. i1 - 1`` (the last one exactly ``s1``)."""
+        grid = self.s0 + (self.s1 - self.s0) * np.arange(i0, i1) / (self.n - 1)
+        if i1 == self.n and i1 > i0:
+            grid[-1] = self.s1
+        return grid
+
+    def chunks(self, a: float, b: float, chunk: int) -> Iterator[np.ndarray]:
+        """The samples in ``[a, b]`` (grid points and waypoints, increasing, each once), in chunks of about ``chunk``."""
+        scale = (self.n - 1) / (self.s1 - self.s0)
+        i_lo = max(0, int(math.floor((a - self.s0) * scale)) - 1)
+        i_hi = min(self.n, int(math.ceil((b - self.s0) * scale)) + 2)
+        for i in range(i_lo, i_hi, chunk):
+            last = i + chunk >= i_hi
+            grid = self.values(i, min(i + chunk, i_hi))
+            lo_s = a if i == i_lo else grid[0]
+            hi_s = b if last else float(self.values(i + chunk, i + chunk + 1)[0])
+            grid = grid[(grid >= a) & (grid <= b)]
+            wp = self.inner[(self.inner >= lo_s) & ((self.inner <= hi_s) if last else (self.inner < hi_s))]
+            samples = merge(grid, wp)
+            if samples.size:
+                yield samples
+
+    def coarse(self, step: int) -> np.ndarray:
+        """Every ``step``-th grid point and the last, without those nearer than half a coarse step
+        to a waypoint, merged with the waypoints: increasing, first ``s0``, last ``s1``."""
+        idx = np.arange(0, self.n, step)
+        if idx[-1] != self.n - 1:
+            idx = np.append(idx, self.n - 1)
+        grid = self.s0 + (self.s1 - self.s0) * idx / (self.n - 1)
+        grid[-1] = self.s1
+        if self.inner.size:
+            half = 0.5 * step * (self.s1 - self.s0) / (self.n - 1)
+            at = np.searchsorted(self.inner, grid)
+            below, above = self.inner[np.maximum(at - 1, 0)], self.inner[np.minimum(at, len(self.inner) - 1)]
+            gap = np.minimum(np.abs(grid - below), np.abs(above - grid))
+            keep = gap >= half
+            keep[0] = keep[-1] = True
+            grid = grid[keep]
+        return merge(grid, self.inner)
+
+
+def merge(grid: np.ndarray, extra: np.ndarray) -> np.ndarray:
+    """``np.union1d(grid, extra)`` for an increasing ``grid``, without sorting the grid again."""
+    extra = np.unique(extra)
+    if extra.size == 0:
+        return grid
+    if grid.size == 0:
+        return extra
+    at = np.searchsorted(grid, extra)
+    new = (at == len(grid)) | (grid[np.minimum(at, len(grid) - 1)] != extra)
+    return np.insert(grid, at[new], extra[new])
+
+
+def interval_bounds(s: np.ndarray, m: np.ndarray, first: bool, last: bool, safety: float = SAFETY):
+    """Lower bounds of each margin column between neighbouring coarse samples, and the intervals to sample densely.
+
+    Parameters
+    ----------
+    s : ndarray, shape (c,)
+        Coarse samples, increasing; the intervals bounded are those between
+        ``s[2] .. s[c-3]`` (two samples of context each side), or from
+        ``s[0]`` where ``first`` (the path's start), to ``s[c-1]`` where
+        ``last``.
+    m : ndarray, shape (c, 6, 5)
+        The check's signed margins at ``s`` (>= 0 holds; +inf where a
+        column is not checked or does not apply).
+    first, last : bool
+        ``s[0]`` is the path's start, ``s[c-1]`` its end.
+    safety : float
+        Factor on the estimated second derivative.
+
+    Returns
+    -------
+    lower : ndarray, shape (q, 6, 5)
+        Lower bound of each column on each interval (+inf where both ends
+        are +inf, -inf where no bound holds).
+    hard : ndarray of bool, shape (q,)
+        Intervals sampled densely whatever the bound: a leg does not close
+        (or its margin is not finite) at an end or at the neighbouring
+        samples, or a column is finite at one end only.
+    """
+    c = len(s)
+    lo_k = 0 if first else 2
+    hi_k = c - 1 if last else c - 3  # intervals lo_k .. hi_k - 1
+    f = m.reshape(c, -1)
+    h = np.diff(s)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        slope = np.diff(f, axis=0) / h[:, None]
+        d2 = np.full_like(f, np.nan)
+        d2[1:-1] = 2.0 * (slope[1:] - slope[:-1]) / (h[1:] + h[:-1])[:, None]
+        if first and c >= 4:
+            d2[0] = 2.0 * d2[1] - d2[2]
+        if last and c >= 4:
+            d2[-1] = 2.0 * d2[-2] - d2[-3]
+        a = np.abs(d2)
+    k = np.arange(lo_k, hi_k)
+    window = np.stack([a[np.clip(k + d, 0, c - 1)] for d in (-1, 0, 1, 2)])
+    curv = window.max(axis=0)
+    fa, fb = f[k], f[k + 1]
+    both_inf = np.isposinf(fa) & np.isposinf(fb)
+    with np.errstate(invalid="ignore", over="ignore"):
+        lower = np.minimum(fa, fb) - safety * curv * (h[k] ** 2)[:, None] / 8.0
+    lower = np.where(both_inf, np.inf, np.where(np.isfinite(lower), lower, -np.inf))
+    opens = ~(m[:, :, 0] >= 0)  # a leg that does not close (or whose closure margin is NaN)
+    near = np.stack([opens[np.clip(k + d, 0, c - 1)] for d in (-1, 0, 1, 2)]).any(axis=(0, 2))
+    finite_end = np.isfinite(fa) | np.isfinite(fb)
+    hard = near | (finite_end & ~(np.isfinite(fa) & np.isfinite(fb))).any(axis=1)
+    return lower.reshape(len(k), *m.shape[1:]), hard
+
+
+#: Margin columns of each reported minimum, in the order of the check's ``best`` table:
+#: closure, drive limit (lower and upper), crank-rod singularity, platform.
+GROUPS = {"closure": (0,), "limit": (1, 2), "singularity": (3,), "platform": (4,)}
+
+
+def refined_segments(grid: DenseGrid, margins_at, best: dict, step: int = COARSE_STEPS,
+                     safety: float = SAFETY) -> list[tuple[float, float]]:
+    """The stretches of s ``[a, b]`` (coarse samples) the adaptive check samples densely.
+
+    A coarse interval is sampled densely where a column's lower bound
+    (:func:`interval_bounds`) is <= 0 (it may be violated between the samples;
+    a violated or non-finite sample at an end always is), where a leg does
+    not close near it, and where the bound of a condition's columns lies
+    below the smallest coarse margin of that condition or the interval
+    touches the sample of that smallest margin (the reported minima are then
+    those of the dense grid).
+
+    Parameters
+    ----------
+    grid : DenseGrid
+    margins_at : callable
+        ``margins_at(s)`` returns the check's margins (first field ``m``,
+        shape (len(s), 6, 5)) and records the smallest ones in ``best``.
+    best : dict
+        ``{name: (value, s, leg)}`` for the names of :data:`GROUPS`, updated
+        by ``margins_at``.
+    step : int
+        Dense steps per coarse step.
+    safety : float
+        Factor on the estimated second derivative (>= 4).
+
+    Returns
+    -------
+    list of (float, float)
+        Increasing, disjoint stretches, each from one coarse sample to a later one.
+    """
+    cs = grid.coarse(step)
+    q = len(cs) - 1
+    if q < MIN_INTERVALS:
+        return [(grid.s0, grid.s1)]
+    lower = np.empty((q, len(GROUPS)))
+    hard = np.empty(q, dtype=bool)
+    for a in range(0, q, COARSE_CHUNK):
+        b = min(a + COARSE_CHUNK, q)
+        j0, j1 = max(0, a - 2), min(len(cs), b + 3)
+        bound, hard[a:b] = interval_bounds(cs[j0:j1], margins_at(cs[j0:j1]).m, a == 0, b == q, safety)
+        for g, cols in enumerate(GROUPS.values()):
+            lower[a:b, g] = bound[:, :, list(cols)].min(axis=(1, 2))
+    smallest = np.array([best[name][0] for name in GROUPS])
+    smallest = np.where(np.isfinite(smallest), smallest, -np.inf)
+    refine = hard | (lower <= 0).any(axis=1) | (lower < smallest).any(axis=1)
+    for name in GROUPS:
+        value, s_best = best[name][0], best[name][1]
+        if math.isfinite(value):
+            k = int(np.searchsorted(cs, s_best))
+            refine[max(k - 1, 0) : k + 1] = True
+    cuts = np.flatnonzero(np.diff(np.concatenate([[False], refine, [False]]).astype(np.int8)))
+    return [(float(cs[a]), float(cs[b])) for a, b in zip(cuts[::2], cuts[1::2])]
