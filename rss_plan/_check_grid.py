@@ -35,6 +35,9 @@ COARSE_STEPS = 32
 SAFETY = 8.0
 #: Coarse samples per margin evaluation (bounded memory: the margins of a chunk are (chunk, 6, 5) floats).
 COARSE_CHUNK = 50_000
+#: The reported smallest margins are those of the dense grid to this much (absolute, in each margin's unit):
+#: a flat stretch at the smallest margin is not sampled densely for a difference in the last bits.
+MIN_TOLERANCE = 1e-10
 #: Fewer coarse intervals than this: the check samples the dense grid everywhere.
 MIN_INTERVALS = 4
 
@@ -179,9 +182,9 @@ def refined_segments(grid: DenseGrid, margins_at, best: dict, step: int = COARSE
     (:func:`interval_bounds`) is <= 0 (it may be violated between the samples;
     a violated or non-finite sample at an end always is), where a leg does
     not close near it, and where the bound of a condition's columns lies
-    below the smallest coarse margin of that condition or the interval
-    touches the sample of that smallest margin (the reported minima are then
-    those of the dense grid).
+    below the smallest coarse margin of that condition (less
+    :data:`MIN_TOLERANCE`) or the interval touches the sample of that
+    smallest margin (the reported minima are then those of the dense grid).
 
     Parameters
     ----------
@@ -215,7 +218,7 @@ def refined_segments(grid: DenseGrid, margins_at, best: dict, step: int = COARSE
         for g, cols in enumerate(GROUPS.values()):
             lower[a:b, g] = bound[:, :, list(cols)].min(axis=(1, 2))
     smallest = np.array([best[name][0] for name in GROUPS])
-    smallest = np.where(np.isfinite(smallest), smallest, -np.inf)
+    smallest = np.where(np.isfinite(smallest), smallest - MIN_TOLERANCE, -np.inf)
     refine = hard | (lower <= 0).any(axis=1) | (lower < smallest).any(axis=1)
     for name in GROUPS:
         value, s_best = best[name][0], best[name][1]
