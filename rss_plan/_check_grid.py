@@ -143,7 +143,19 @@ def interval_bounds(s: np.ndarray, m: np.ndarray, first: bool, last: bool, safet
     c = len(s)
     lo_k = 0 if first else 2
     hi_k = c - 1 if last else c - 3  # intervals lo_k .. hi_k - 1
-    f = m.reshape(c, -1)
+    k = np.arange(lo_k, hi_k)
+    opens = ~(m[:, :, 0] >= 0)  # a leg that does not close (or whose closure margin is NaN)
+    near = np.stack([opens[np.clip(k + d, 0, c - 1)] for d in (-1, 0, 1, 2)]).any(axis=(0, 2))
+    flat = m.reshape(c, -1)
+    active = ~np.isposinf(flat).all(axis=0)  # columns not checked (+inf everywhere) are bounded by +inf
+    lower = np.full((len(k), flat.shape[1]), np.inf)
+    lower[:, active], hard = _bounds(s, flat[:, active], k, first, last, safety)
+    return lower.reshape(len(k), *m.shape[1:]), hard | near
+
+
+def _bounds(s: np.ndarray, f: np.ndarray, k: np.ndarray, first: bool, last: bool, safety: float):
+    """:func:`interval_bounds` of the columns of ``f`` (c, p) on the intervals ``k``, and those finite at one end only."""
+    c = len(s)
     h = np.diff(s)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         slope = np.diff(f, axis=0) / h[:, None]
@@ -154,19 +166,16 @@ def interval_bounds(s: np.ndarray, m: np.ndarray, first: bool, last: bool, safet
         if last and c >= 4:
             d2[-1] = 2.0 * d2[-2] - d2[-3]
         a = np.abs(d2)
-    k = np.arange(lo_k, hi_k)
-    window = np.stack([a[np.clip(k + d, 0, c - 1)] for d in (-1, 0, 1, 2)])
-    curv = window.max(axis=0)
+    curv = a[np.clip(k - 1, 0, c - 1)]
+    for d in (0, 1, 2):  # the largest of the 4 second differences around the interval (NaN propagates: no bound)
+        curv = np.maximum(curv, a[np.clip(k + d, 0, c - 1)])
     fa, fb = f[k], f[k + 1]
     both_inf = np.isposinf(fa) & np.isposinf(fb)
     with np.errstate(invalid="ignore", over="ignore"):
         lower = np.minimum(fa, fb) - safety * curv * (h[k] ** 2)[:, None] / 8.0
     lower = np.where(both_inf, np.inf, np.where(np.isfinite(lower), lower, -np.inf))
-    opens = ~(m[:, :, 0] >= 0)  # a leg that does not close (or whose closure margin is NaN)
-    near = np.stack([opens[np.clip(k + d, 0, c - 1)] for d in (-1, 0, 1, 2)]).any(axis=(0, 2))
-    finite_end = np.isfinite(fa) | np.isfinite(fb)
-    hard = near | (finite_end & ~(np.isfinite(fa) & np.isfinite(fb))).any(axis=1)
-    return lower.reshape(len(k), *m.shape[1:]), hard
+    one_end = (np.isfinite(fa) | np.isfinite(fb)) & ~(np.isfinite(fa) & np.isfinite(fb))
+    return lower, one_end.any(axis=1)
 
 
 #: Margin columns of each reported minimum, in the order of the check's ``best`` table:

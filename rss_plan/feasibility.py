@@ -11,7 +11,10 @@ whole continuous path and not only at its waypoints:
 
 1. the path is sampled with a step of at most ``resolution`` in s (and at
    every waypoint), so every violated stretch longer than ``resolution`` is
-   found;
+   found; adaptively by default: first every 32nd sample (and every
+   waypoint), then the full grid only on the coarse intervals where some
+   margin could reach its bound between coarse samples, by a bound on its
+   second derivative (:mod:`rss_plan._check_grid`, :func:`check_path`);
 2. each change between violated and not violated, per leg and condition, is
    located by bisection to ``tolerance`` (default ``resolution / 1000``).
 
@@ -199,7 +202,7 @@ class FeasibilityResult:
     resolution, tolerance : float
         Largest sample step, and the bisection tolerance of stretch ends.
     samples : int
-        Path evaluations used.
+        Path evaluations used (coarse and dense samples and bisections).
     margin, singularity_margin : float
         The margins asked for [rad].
     message : str
@@ -448,16 +451,48 @@ def check_path(
     platform_margin : float
         Smallest platform margin allowed (Hadamard ratio, below 1,
         :func:`rss_plan.singularity.platform_margin`); 0 checks none.
+    adaptive : bool
+        Sample the full grid only where a margin could reach its bound
+        (default); False samples it everywhere (the dense check, the
+        reference: slower, the same answer on paths whose margins vary
+        smoothly on the scale of the coarse step, see Notes).
 
     Returns
     -------
     FeasibilityResult
+        ``samples`` counts the path evaluations: the dense grid's size
+        (plus the bisections) without ``adaptive``, often a few per cent of
+        it with.
 
     Raises
     ------
     ValueError
         Negative or non-finite margins (a platform margin of 1 or more), a resolution that is not positive,
         a path with ``s_end <= s_start`` or that evaluates to non-finite poses.
+
+    Notes
+    -----
+    The adaptive check samples the dense grid ``s0 + (s1 - s0) i / (n - 1)``
+    first at every ``H = 32`` th point and at every waypoint (grid points
+    within ``H / 2`` of a waypoint left out), computes every margin column
+    there (closure, both drive limits, crank-rod and platform margin of each
+    leg) and bounds each column ``f`` on each coarse interval ``[s_k, s_k+1]``
+    of length ``h``: with ``M`` the largest second divided difference
+    ``|2 f[s_j-1, s_j, s_j+1]|`` at ``j = k-1 .. k+2`` (linearly extrapolated
+    at the path's ends), ``f >= min(f_k, f_k+1) - 8 M h^2 / 8`` there (a
+    function with ``|f''| <= M`` lies above its chord less ``M h^2 / 8``;
+    the factor 8 is the safety on the estimate of ``M``). The interval is
+    sampled at the full resolution where that bound is <= 0, where it lies
+    below the smallest coarse margin of the column's condition (so the
+    reported smallest margins are the dense grid's, to 1e-10), next to the
+    sample of each smallest margin, and always where a leg does not close at
+    or next to an end, a margin is not finite at one end, or an end is
+    violated. Every sample of the dense grid in those intervals is taken and
+    every crossing is bisected as by the dense check, so the stretches are
+    the same. The estimate of ``M`` holds where the margins' second
+    derivatives change by less than the safety factor within two coarse
+    steps: a path whose pose turns on a scale finer than a few ``H`` between
+    its waypoints needs ``adaptive=False``.
 
     Examples
     --------
@@ -473,6 +508,11 @@ def check_path(
     (False, ['C1'])
     >>> round(250 + 50 * r.violations[0].s_start, 2)  # the upper bound on the axis [mm]
     288.38
+    >>> from rss_plan.paths import HelixPath
+    >>> helix = HelixPath(radius=20.0, omega=1.0, pitch=2.0, z0=250.0, s_start=0.0, s_end=12.0)
+    >>> fast, dense = (check_path(Platform.paper(), helix, adaptive=a) for a in (True, False))
+    >>> fast.feasible == dense.feasible, abs(fast.limit.value - dense.limit.value) < 1e-9, fast.samples < dense.samples / 10
+    (True, True, True)
     """
     margin = finite_number(margin, "margin", lo=0.0)
     singularity_margin = finite_number(singularity_margin, "singularity_margin", lo=0.0)

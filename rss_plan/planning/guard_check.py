@@ -4,7 +4,9 @@
 refuses a point that leaves the drive range: an ``INFEASIBLE`` result whose
 :class:`~rss_plan.planning.trajectory_result.InfeasiblePoint` names s, the
 pose, the condition and the margins. The path is checked continuously by
-:func:`rss_plan.feasibility.check_path` (sampled, every crossing bisected).
+:func:`rss_plan.feasibility.check_path` (sampled, every crossing bisected;
+adaptively: the full resolution only where a margin nears its bound, so a
+dense waypoint path costs a few per cent of the dense grid's samples).
 """
 
 from __future__ import annotations
