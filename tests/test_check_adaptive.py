@@ -15,7 +15,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from rss_plan import Platform, ik
+from rss_plan import Platform
 from rss_plan._check_grid import COARSE_STEPS, DenseGrid
 from rss_plan.feasibility import Condition, check_path
 from rss_plan.paths import LinePath, WaypointPath
@@ -153,11 +153,9 @@ def test_small_random_steps_inside_the_zone_agree(seed):
 
 
 def _axis_top() -> float:
-    lo, hi = 250.0, 320.0
-    for _ in range(80):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if bool(ik(PAPER, [0.0, 0.0, mid]).feasible) else (lo, mid)
-    return lo
+    """The zone's upper end on the base axis at zero orientation [mm]: where a vertical line leaves it (dense check, to 7e-6 mm)."""
+    dense = check_path(PAPER, LinePath([0, 0, 250], [0, 0, 320]), resolution=1e-4, adaptive=False)
+    return 250.0 + 70.0 * min(v.s_start for v in dense.violations)
 
 
 def _coarse(path, resolution):
