@@ -1,4 +1,4 @@
-"""Sample grids of the continuous feasibility check (:func:`rss_plan.feasibility.check_path`).
+"""Sample grids of the continuous feasibility check (:func:`rss_plan.feasibility.check_path`), and its runs.
 
 The dense grid is ``s_i = s0 + (s1 - s0) i / (n - 1)``, ``i = 0 .. n - 1``
 (its last point exactly ``s1``), merged with the waypoints strictly inside
@@ -20,12 +20,17 @@ margin's second derivative changes by less than a factor ``SAFETY`` within two
 coarse steps, i.e. for paths whose features are wider than a few coarse
 steps; the waypoints are coarse samples, so a waypoint spline's pieces are
 sampled on their own.
+
+:class:`RunTracker` follows the runs of violated samples of each margin
+column through the samples, fed in increasing chunks (the coarse intervals
+left out lie between samples that hold every margin).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -183,7 +188,7 @@ def _bounds(s: np.ndarray, f: np.ndarray, k: np.ndarray, first: bool, last: bool
 GROUPS = {"closure": (0,), "limit": (1, 2), "singularity": (3,), "platform": (4,)}
 
 
-def refined_segments(grid: DenseGrid, margins_at, best: dict, step: int = COARSE_STEPS,
+def refined_segments(grid: DenseGrid, margins_at, best: dict, finite_at=None, step: int = COARSE_STEPS,
                      safety: float = SAFETY) -> list[tuple[float, float]]:
     """The stretches of s ``[a, b]`` (coarse samples) the adaptive check samples densely.
 
@@ -204,6 +209,11 @@ def refined_segments(grid: DenseGrid, margins_at, best: dict, step: int = COARSE
     best : dict
         ``{name: (value, s, leg)}`` for the names of :data:`GROUPS`, updated
         by ``margins_at``.
+    finite_at : callable, optional
+        ``finite_at(s)``: bool (len(s),), the path's pose at s is finite.
+        Given, it is asked on the whole dense grid (in chunks), and every
+        coarse interval with a non-finite pose is sampled densely (a hole of
+        the path at one grid point, which no margin's neighbours show).
     step : int
         Dense steps per coarse step.
     safety : float
@@ -226,6 +236,10 @@ def refined_segments(grid: DenseGrid, margins_at, best: dict, step: int = COARSE
         bound, hard[a:b] = interval_bounds(cs[j0:j1], margins_at(cs[j0:j1]).m, a == 0, b == q, safety)
         for g, cols in enumerate(GROUPS.values()):
             lower[a:b, g] = bound[:, :, list(cols)].min(axis=(1, 2))
+    if finite_at is not None:
+        for chunk in grid.chunks(grid.s0, grid.s1, COARSE_CHUNK * step):
+            holes = chunk[~finite_at(chunk)]
+            hard[np.clip(np.searchsorted(cs, holes, side="right") - 1, 0, q - 1)] = True
     smallest = np.array([best[name][0] for name in GROUPS])
     smallest = np.where(np.isfinite(smallest), smallest - MIN_TOLERANCE, -np.inf)
     refine = hard | (lower <= 0).any(axis=1) | (lower < smallest).any(axis=1)
@@ -236,3 +250,58 @@ def refined_segments(grid: DenseGrid, margins_at, best: dict, step: int = COARSE
             refine[max(k - 1, 0) : k + 1] = True
     cuts = np.flatnonzero(np.diff(np.concatenate([[False], refine, [False]]).astype(np.int8)))
     return [(float(cs[a]), float(cs[b])) for a, b in zip(cuts[::2], cuts[1::2])]
+
+
+@dataclass(eq=False)
+class Run:
+    """A run of violated samples of one (leg, condition) column, grown while sampling."""
+
+    column: int  # 5 * leg + condition index (the margin's column in m.reshape(n, 30))
+    start: tuple[float, float] | None  # (last good s, first violated s); None: from s_start
+    end: tuple[float, float] | None  # (last violated s, first good s); None: to s_end
+    worst: float  # smallest (most negative) margin
+    worst_s: float
+
+
+class RunTracker:
+    """The runs of violated samples per column, fed with increasing chunks of samples."""
+
+    def __init__(self):
+        self.runs: list[Run] = []
+        self.open: dict[int, Run] = {}
+        self.prev_s: float | None = None
+        self.prev_v: np.ndarray | None = None
+
+    def feed(self, sc: np.ndarray, m: np.ndarray, v: np.ndarray) -> None:
+        """The next samples ``sc`` (after every one fed so far), their margins and violated masks (n, 6, 5)."""
+        mf, vf = m.reshape(len(sc), -1), v.reshape(len(sc), -1)
+        prev_s, prev_v = self.prev_s, self.prev_v
+        offset = 0 if prev_v is None else 1
+        ext_s = sc if prev_v is None else np.concatenate([[prev_s], sc])
+        ext_v = vf if prev_v is None else np.vstack([prev_v[None, :], vf])
+        for col in np.flatnonzero(ext_v.any(axis=0)):
+            col_v = ext_v[:, col]
+            cuts = np.flatnonzero(col_v[1:] != col_v[:-1]) + 1
+            for a, e in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(col_v)]])):
+                if not col_v[a]:
+                    continue
+                first = max(int(a), offset) - offset
+                seg = mf[first : e - offset, col]
+                if a == 0 and col in self.open:
+                    run = self.open.pop(col)
+                else:
+                    run = Run(int(col), None if a == 0 else (float(ext_s[a - 1]), float(ext_s[a])), None, math.inf, float(ext_s[a]))
+                if seg.size:
+                    j = int(np.argmin(seg))
+                    if seg[j] < run.worst:
+                        run.worst, run.worst_s = float(seg[j]), float(sc[first + j])
+                if e == len(col_v):
+                    self.open[int(col)] = run
+                else:
+                    run.end = (float(ext_s[e - 1]), float(ext_s[e]))
+                    self.runs.append(run)
+        self.prev_s, self.prev_v = float(sc[-1]), vf[-1].copy()
+
+    def finish(self) -> list[Run]:
+        """Every run, those still open at the end last."""
+        return self.runs + list(self.open.values())

@@ -33,6 +33,7 @@ A task path is any object with ``s_start``, ``s_end``, ``waypoint_s``
 from __future__ import annotations
 
 import enum
+import functools
 import logging
 import math
 from dataclasses import dataclass
@@ -46,6 +47,7 @@ from ._validation import finite_number
 from .errors import ProblemFileError
 from .geometry import Platform
 from .kinematics import LegStatus, crank_rod_margin, ik
+from .paths import CirclePath, HelixPath, LinePath, WaypointPath
 from .singularity import platform_margin as _platform_margin
 
 __all__ = ["Condition", "CheckStatus", "Stretch", "MarginMinimum", "FeasibilityResult", "check_path", "check_problem", "crank_rod_margin"]
@@ -202,7 +204,8 @@ class FeasibilityResult:
     resolution, tolerance : float
         Largest sample step, and the bisection tolerance of stretch ends.
     samples : int
-        Path evaluations used (coarse and dense samples and bisections).
+        Poses whose margins were computed (coarse and dense samples and
+        bisections; not the adaptive check's scan of the poses for holes).
     margin, singularity_margin : float
         The margins asked for [rad].
     message : str
@@ -265,17 +268,6 @@ class FeasibilityResult:
 # ---------------------------------------------------------------------------
 # internal records of the sampling pass
 # ---------------------------------------------------------------------------
-@dataclass(eq=False)
-class _Run:
-    """A run of violated samples of one (leg, condition) column, grown while sampling."""
-
-    column: int  # 4 * leg + condition index
-    start: tuple[float, float] | None  # (last good s, first violated s); None: from s_start
-    end: tuple[float, float] | None  # (last violated s, first good s); None: to s_end
-    worst: float  # smallest (most negative) margin
-    worst_s: float
-
-
 class _Bracket(NamedTuple):
     """One end of a run, to bisect."""
 
@@ -307,50 +299,6 @@ def _update_best(best: dict[str, _Best], sc: np.ndarray, m: np.ndarray) -> None:
         value, s = float(values[k, leg]), float(sc[k])
         if value < best[name].value or (value == best[name].value and s < best[name].s):
             best[name] = _Best(value, s, int(leg))
-
-
-class _RunTracker:
-    """The runs of violated samples per column, fed with increasing chunks of samples."""
-
-    def __init__(self):
-        self.runs: list[_Run] = []
-        self.open: dict[int, _Run] = {}
-        self.prev_s: float | None = None
-        self.prev_v: np.ndarray | None = None
-
-    def feed(self, sc: np.ndarray, m: np.ndarray, v: np.ndarray) -> None:
-        """The next samples ``sc`` (after every one fed so far), their margins and violated masks (n, 6, _NC)."""
-        mf, vf = m.reshape(len(sc), 6 * _NC), v.reshape(len(sc), 6 * _NC)
-        prev_s, prev_v = self.prev_s, self.prev_v
-        offset = 0 if prev_v is None else 1
-        ext_s = sc if prev_v is None else np.concatenate([[prev_s], sc])
-        ext_v = vf if prev_v is None else np.vstack([prev_v[None, :], vf])
-        for col in np.flatnonzero(ext_v.any(axis=0)):
-            col_v = ext_v[:, col]
-            cuts = np.flatnonzero(col_v[1:] != col_v[:-1]) + 1
-            for a, e in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(col_v)]])):
-                if not col_v[a]:
-                    continue
-                first = max(int(a), offset) - offset
-                seg = mf[first : e - offset, col]
-                if a == 0 and col in self.open:
-                    run = self.open.pop(col)
-                else:
-                    run = _Run(int(col), None if a == 0 else (float(ext_s[a - 1]), float(ext_s[a])), None, math.inf, float(ext_s[a]))
-                if seg.size:
-                    j = int(np.argmin(seg))
-                    if seg[j] < run.worst:
-                        run.worst, run.worst_s = float(seg[j]), float(sc[first + j])
-                if e == len(col_v):
-                    self.open[int(col)] = run
-                else:
-                    run.end = (float(ext_s[e - 1]), float(ext_s[e]))
-                    self.runs.append(run)
-        self.prev_s, self.prev_v = float(sc[-1]), vf[-1].copy()
-
-    def finish(self) -> list[_Run]:
-        """Every run, those still open at the end last."""
-        return self.runs + list(self.open.values())
 
 
 # ---------------------------------------------------------------------------
@@ -460,9 +408,9 @@ def check_path(
     Returns
     -------
     FeasibilityResult
-        ``samples`` counts the path evaluations: the dense grid's size
-        (plus the bisections) without ``adaptive``, often a few per cent of
-        it with.
+        ``samples`` counts the poses whose margins were computed: the dense
+        grid's size (plus the bisections) without ``adaptive``, often a few
+        per cent of it with.
 
     Raises
     ------
@@ -487,7 +435,12 @@ def check_path(
     reported smallest margins are the dense grid's, to 1e-10), next to the
     sample of each smallest margin, and always where a leg does not close at
     or next to an end, a margin is not finite at one end, or an end is
-    violated. Every sample of the dense grid in those intervals is taken and
+    violated; and where the path's pose is not finite at some point of the
+    dense grid: the poses (no IK) are evaluated on the whole dense grid, but
+    for rss_plan's waypoint, line, circle and helix paths (finite by
+    construction) and a path with ``finite_poses = True``, so a hole of an
+    expression at one grid point is found as the dense check finds it.
+    Every sample of the dense grid in those intervals is taken and
     every crossing is bisected as by the dense check, so the stretches are
     the same. The estimate of ``M`` holds where the margins' second
     derivatives change by less than the safety factor within two coarse
@@ -544,8 +497,12 @@ def check_path(
         _update_best(best, sc, out.m)
         return out
 
-    segments = _grid.refined_segments(grid, margins_at, best) if adaptive else [(s0, s1)]
-    tracker = _RunTracker()
+    if adaptive:
+        finite_at = None if _finite_by_construction(path) else functools.partial(_finite_poses, path)
+        segments = _grid.refined_segments(grid, margins_at, best, finite_at)
+    else:
+        segments = [(s0, s1)]
+    tracker = _grid.RunTracker()
     for a, b in segments:
         for sc in grid.chunks(a, b, _CHUNK):
             tracker.feed(sc, *margins_at(sc)[:2])
@@ -596,6 +553,17 @@ def check_path(
         status, tuple(stretches), closure, limit, singular, s0, s1, resolution, tolerance, evaluations,
         margin, singularity_margin, message, plat, platform_margin,
     )  # fmt: skip
+
+
+def _finite_by_construction(path) -> bool:
+    """rss_plan's waypoint, line, circle and helix paths (finite wherever defined), or a path that says so."""
+    return isinstance(path, (WaypointPath, LinePath, CirclePath, HelixPath)) or getattr(path, "finite_poses", False) is True
+
+
+def _finite_poses(path, s: np.ndarray) -> np.ndarray:
+    """Which poses of ``path`` at ``s`` are finite (n,)."""
+    pos, rpy = _poses(path, s)
+    return np.isfinite(pos).all(axis=1) & np.isfinite(rpy).all(axis=1)
 
 
 def _worst_poses(path, s_values: list[float]) -> list[np.ndarray | None]:

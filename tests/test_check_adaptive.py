@@ -57,7 +57,13 @@ def assert_same(platform, path, strict=True, **kw):
 
 
 class Counting:
-    """A task path that counts the points it is evaluated at (and hides ``poses``, so every evaluation passes here)."""
+    """A task path that counts the points it is evaluated at (and hides ``poses``, so every evaluation passes here).
+
+    It wraps a waypoint path, finite wherever it is defined, and says so (``finite_poses``): the adaptive check
+    then evaluates it at its coarse and refined samples only, without a scan of the dense grid for holes.
+    """
+
+    finite_poses = True
 
     def __init__(self, path):
         self.path, self.points = path, 0
@@ -227,19 +233,21 @@ def test_singular_circle_agrees_and_the_guard_refuses_it():
     assert point is not None and abs(point.s - first.s_start) <= 2 * dense.tolerance
 
 
-@pytest.mark.parametrize("where", ["waypoint", "stretch"])
+@pytest.mark.parametrize("where", ["waypoint", "grid point", "stretch"])
 def test_non_finite_poses_are_violations_in_both(where):
-    """NaN in the pose: only at the waypoint s = 0.5, or on s in [0.3, 0.45]."""
+    """NaN in the pose: only at the waypoint s = 0.5, only at the grid point s = 0.3 (a hole no margin around it
+    shows: the adaptive check finds it by its scan of the poses), or on s in [0.3, 0.45]."""
 
     def position(s):
         z = 260.0 + 10 * s
-        bad = s == 0.5 if where == "waypoint" else (s >= 0.3) & (s <= 0.45)
+        bad = {"waypoint": s == 0.5, "grid point": s == 0.3, "stretch": (s >= 0.3) & (s <= 0.45)}[where]
         return np.column_stack([0 * s, 0 * s, np.where(bad, np.nan, z)])
 
     path = Custom(position, waypoint_s=np.array([0.0, 0.5, 1.0]))
     fast, dense = assert_same(PAPER, path)
     assert not dense.feasible and {v.condition for v in dense.violations} == {Condition.CLOSURE}
     assert len(dense.violations) == 6
+    assert fast.samples < dense.samples / 2 or where == "stretch"  # poses whose margins were computed
 
 
 def test_short_paths_and_coarse_resolutions_fall_back_to_the_dense_grid():
