@@ -86,6 +86,21 @@ class DenseGrid:
             if samples.size:
                 yield samples
 
+    def batches(self, segments: list[tuple[float, float]], chunk: int) -> Iterator[np.ndarray]:
+        """The samples of increasing disjoint ``segments`` (:meth:`chunks`), joined into batches of about ``chunk``
+        (one margin evaluation each: a batch may span the gaps between segments)."""
+        parts: list[np.ndarray] = []
+        size = 0
+        for a, b in segments:
+            for part in self.chunks(a, b, chunk):
+                parts.append(part)
+                size += len(part)
+                if size >= chunk:
+                    yield np.concatenate(parts)
+                    parts, size = [], 0
+        if parts:
+            yield np.concatenate(parts)
+
     def coarse(self, step: int) -> np.ndarray:
         """Every ``step``-th grid point and the last, without those nearer than half a coarse step
         to a waypoint, merged with the waypoints: increasing, first ``s0``, last ``s1``."""

@@ -503,9 +503,8 @@ def check_path(
     else:
         segments = [(s0, s1)]
     tracker = _grid.RunTracker()
-    for a, b in segments:
-        for sc in grid.chunks(a, b, _CHUNK):
-            tracker.feed(sc, *margins_at(sc)[:2])
+    for sc in grid.batches(segments, _CHUNK):  # between two segments: samples that hold every margin
+        tracker.feed(sc, *margins_at(sc)[:2])
     runs = tracker.finish()
 
     # bisect the ends of every run (the violated side of each bracket is kept)
