@@ -209,6 +209,7 @@ def test_a_narrow_bump_of_a_smooth_path_is_found():
     """Two smooth bumps in z on the axis: a wide one far out of the zone (the smallest closure margin), and one
     a few coarse steps wide whose top leaves the zone on a stretch narrower than a coarse step, between coarse samples."""
     top = _axis_top()
+    between = 0
     for c in (0.3137, 0.5, 0.5161):
         def position(s, c=c):
             z = top - 15 + 15.02 * _bump(s, c, 0.15) + 30 * _bump(s, 1.6, 0.3)
@@ -219,6 +220,9 @@ def test_a_narrow_bump_of_a_smooth_path_is_found():
         narrow = [v for v in dense.violations if v.s_end < 1.0]
         assert narrow and max(v.s_end - v.s_start for v in narrow) < COARSE_STEPS * 1e-3
         assert dense.closure.s > 1.0 and fast.samples < 0.8 * dense.samples
+        coarse = _coarse(path, 1e-3)
+        between += not any(((coarse >= v.s_start) & (coarse <= v.s_end)).any() for v in narrow)
+    assert between >= 1  # found by the bound alone: no coarse sample is violated, and it is not the smallest margin
 
 
 def test_singular_circle_agrees_and_the_guard_refuses_it():
