@@ -6,16 +6,19 @@ The dense grid is ``s_i = s0 + (s1 - s0) i / (n - 1)``, ``i = 0 .. n - 1``
 ``COARSE_STEPS``-th dense point, and the waypoints), bounds each margin
 between neighbouring coarse samples, and samples the dense grid only on the
 coarse intervals whose bound does not keep it clear (:func:`interval_bounds`,
-:func:`refine_intervals`).
+:func:`refined_segments`), and where the pose is not finite at some
+dense point (for paths not finite by construction, their poses are scanned
+on the whole dense grid, without IK).
 
 The bound on a coarse interval ``[s_k, s_k+1]`` of length ``h`` and one margin
 column ``f``: a function whose second derivative is at most ``M`` in size on
 the interval stays above its chord less ``M h^2 / 8``, so above
 ``min(f_k, f_k+1) - M h^2 / 8``. ``M`` is estimated by the largest second
 divided difference ``2 f[s_j-1, s_j, s_j+1]`` of the coarse samples at
-``j = k-1 .. k+2`` (two on each side; at the first and last sample, where
-there is none, by the linear extrapolation ``2 D_1 - D_2`` of the two
-nearest: the slope term), taken ``SAFETY`` times. The estimate holds where the
+``j = k-1 .. k+2`` (the interval's ends and one sample beyond each, across
+waypoints too; at the path's first and last sample, which have none, the
+linear extrapolation ``2 D_1 - D_2`` of the two nearest: the slope term),
+taken ``SAFETY`` times. The estimate holds where the
 margin's second derivative changes by less than a factor ``SAFETY`` within two
 coarse steps, i.e. for paths whose features are wider than a few coarse
 steps; the waypoints are coarse samples, so a waypoint spline's pieces are
