@@ -135,7 +135,7 @@ def merge(grid: np.ndarray, extra: np.ndarray) -> np.ndarray:
     return np.insert(grid, at[new], extra[new])
 
 
-def interval_bounds(s: np.ndarray, m: np.ndarray, first: bool, last: bool, safety: float = SAFETY):
+def interval_bounds(s: np.ndarray, m: np.ndarray, status: np.ndarray, first: bool, last: bool, safety: float = SAFETY):
     """Lower bounds of each margin column between neighbouring coarse samples, and the intervals to sample densely.
 
     Parameters
@@ -148,6 +148,8 @@ def interval_bounds(s: np.ndarray, m: np.ndarray, first: bool, last: bool, safet
     m : ndarray, shape (c, 6, 5)
         The check's signed margins at ``s`` (>= 0 holds; +inf where a
         column is not checked or does not apply).
+    status : ndarray, shape (c, 6)
+        The legs' IK status (:class:`rss_plan.LegStatus`) at ``s``.
     first, last : bool
         ``s[0]`` is the path's start, ``s[c-1]`` its end.
     safety : float
@@ -161,7 +163,8 @@ def interval_bounds(s: np.ndarray, m: np.ndarray, first: bool, last: bool, safet
     hard : ndarray of bool, shape (q,)
         Intervals sampled densely whatever the bound: a leg does not close
         (or its margin is not finite) at an end or at the neighbouring
-        samples, or a column is finite at one end only.
+        samples, a leg's IK status differs between the ends, or a column is
+        finite at one end only.
     """
     c = len(s)
     lo_k = 0 if first else 2
@@ -173,7 +176,8 @@ def interval_bounds(s: np.ndarray, m: np.ndarray, first: bool, last: bool, safet
     active = ~np.isposinf(flat).all(axis=0)  # columns not checked (+inf everywhere) are bounded by +inf
     lower = np.full((len(k), flat.shape[1]), np.inf)
     lower[:, active], hard = _bounds(s, flat[:, active], k, first, last, safety)
-    return lower.reshape(len(k), *m.shape[1:]), hard | near
+    changes = (status[k] != status[k + 1]).any(axis=1)
+    return lower.reshape(len(k), *m.shape[1:]), hard | near | changes
 
 
 def _bounds(s: np.ndarray, f: np.ndarray, k: np.ndarray, first: bool, last: bool, safety: float):
@@ -222,8 +226,9 @@ def refined_segments(grid: DenseGrid, margins_at, best: dict, finite_at=None, st
     ----------
     grid : DenseGrid
     margins_at : callable
-        ``margins_at(s)`` returns the check's margins (first field ``m``,
-        shape (len(s), 6, 5)) and records the smallest ones in ``best``.
+        ``margins_at(s)`` returns the check's margins (fields ``m``, shape
+        (len(s), 6, 5), and ``status``, (len(s), 6)) and records the smallest
+        ones in ``best``.
     best : dict
         ``{name: (value, s, leg)}`` for the names of :data:`GROUPS`, updated
         by ``margins_at``.
@@ -251,7 +256,8 @@ def refined_segments(grid: DenseGrid, margins_at, best: dict, finite_at=None, st
     for a in range(0, q, COARSE_CHUNK):
         b = min(a + COARSE_CHUNK, q)
         j0, j1 = max(0, a - 2), min(len(cs), b + 3)
-        bound, hard[a:b] = interval_bounds(cs[j0:j1], margins_at(cs[j0:j1]).m, a == 0, b == q, safety)
+        margins = margins_at(cs[j0:j1])
+        bound, hard[a:b] = interval_bounds(cs[j0:j1], margins.m, margins.status, a == 0, b == q, safety)
         for g, cols in enumerate(GROUPS.values()):
             lower[a:b, g] = bound[:, :, list(cols)].min(axis=(1, 2))
     if finite_at is not None:
