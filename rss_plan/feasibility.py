@@ -47,7 +47,6 @@ from ._validation import finite_number
 from .errors import ProblemFileError
 from .geometry import Platform
 from .kinematics import LegStatus, crank_rod_margin, ik
-from .paths import CirclePath, HelixPath, LinePath, WaypointPath
 from .singularity import platform_margin as _platform_margin
 
 __all__ = ["Condition", "CheckStatus", "Stretch", "MarginMinimum", "FeasibilityResult", "check_path", "check_problem", "crank_rod_margin"]
@@ -556,6 +555,8 @@ def check_path(
 
 def _finite_by_construction(path) -> bool:
     """rss_plan's waypoint, line, circle and helix paths (finite wherever defined), or a path that says so."""
+    from .paths import CirclePath, HelixPath, LinePath, WaypointPath  # loaded by whoever made such a path
+
     return isinstance(path, (WaypointPath, LinePath, CirclePath, HelixPath)) or getattr(path, "finite_poses", False) is True
 
 
