@@ -11,7 +11,10 @@ whole continuous path and not only at its waypoints:
 
 1. the path is sampled with a step of at most ``resolution`` in s (and at
    every waypoint), so every violated stretch longer than ``resolution`` is
-   found;
+   found; adaptively by default: first every 32nd sample (and every
+   waypoint), then the full grid only on the coarse intervals where some
+   margin could reach its bound between coarse samples, by a bound on its
+   second derivative (:mod:`rss_plan._check_grid`, :func:`check_path`);
 2. each change between violated and not violated, per leg and condition, is
    located by bisection to ``tolerance`` (default ``resolution / 1000``).
 
@@ -30,6 +33,7 @@ A task path is any object with ``s_start``, ``s_end``, ``waypoint_s``
 from __future__ import annotations
 
 import enum
+import functools
 import logging
 import math
 from dataclasses import dataclass
@@ -37,6 +41,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import _check_grid as _grid
 from ._kernels import check as _kk
 from ._validation import finite_number
 from .errors import ProblemFileError
@@ -198,7 +203,8 @@ class FeasibilityResult:
     resolution, tolerance : float
         Largest sample step, and the bisection tolerance of stretch ends.
     samples : int
-        Path evaluations used.
+        Poses whose margins were computed (coarse and dense samples and
+        bisections; not the adaptive check's scan of the poses for holes).
     margin, singularity_margin : float
         The margins asked for [rad].
     message : str
@@ -261,17 +267,6 @@ class FeasibilityResult:
 # ---------------------------------------------------------------------------
 # internal records of the sampling pass
 # ---------------------------------------------------------------------------
-@dataclass(eq=False)
-class _Run:
-    """A run of violated samples of one (leg, condition) column, grown while sampling."""
-
-    column: int  # 4 * leg + condition index
-    start: tuple[float, float] | None  # (last good s, first violated s); None: from s_start
-    end: tuple[float, float] | None  # (last violated s, first good s); None: to s_end
-    worst: float  # smallest (most negative) margin
-    worst_s: float
-
-
 class _Bracket(NamedTuple):
     """One end of a run, to bisect."""
 
@@ -288,6 +283,21 @@ class _Best(NamedTuple):
     value: float
     s: float
     leg: int  # 0-based
+
+
+_BEST = tuple(_grid.GROUPS)  # the smallest margins reported: closure, limit, singularity, platform
+
+
+def _update_best(best: dict[str, _Best], sc: np.ndarray, m: np.ndarray) -> None:
+    """Fold the margins ``m`` (n, 6, _NC) at ``sc`` into ``best``: the smallest value, the first s and leg of a tie."""
+    for name, cols in _grid.GROUPS.items():
+        values = m[:, :, cols[0]] if len(cols) == 1 else np.minimum(m[:, :, cols[0]], m[:, :, cols[1]])
+        values = np.where(np.isnan(values), np.inf, values)
+        j = int(np.argmin(values))
+        k, leg = divmod(j, 6)
+        value, s = float(values[k, leg]), float(sc[k])
+        if value < best[name].value or (value == best[name].value and s < best[name].s):
+            best[name] = _Best(value, s, int(leg))
 
 
 # ---------------------------------------------------------------------------
@@ -307,8 +317,16 @@ def _poses(path, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return pos, rpy  # a non-finite pose is a NON_FINITE leg status: a violation (C1), never feasible
 
 
-def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: float, platform_margin: float):
-    """Signed margins (n, 6, 5) per condition (>= 0 holds) and the violated mask."""
+class _Margins(NamedTuple):
+    """Margins of a batch of poses."""
+
+    m: np.ndarray  # (n, 6, _NC) signed margins per condition: >= 0 holds; +inf where not checked
+    v: np.ndarray  # (n, 6, _NC) violated: m < 0
+    status: np.ndarray  # (n, 6) LegStatus of the IK
+
+
+def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: float, platform_margin: float) -> _Margins:
+    """Signed margins (n, 6, 5) per condition (>= 0 holds), the violated mask and the IK status."""
     result = ik(platform, pos, rpy)
     theta = np.ascontiguousarray(result.theta, dtype=float).reshape(-1, 6)
     closure = np.ascontiguousarray(result.closure_margin, dtype=float).reshape(-1, 6)
@@ -328,7 +346,7 @@ def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: fl
         crank = crank_rod_margin(platform, pos, rpy, theta) - singularity_margin
         m[..., 3] = np.where(opens, np.inf, crank)
         v[..., 3] = m[..., 3] < 0
-    return m, v
+    return _Margins(m, v, status)
 
 
 def _bisect(platform, path, lo, hi, lo_state, leg, cond, tolerance, margin, singularity_margin, platform_margin):
@@ -341,7 +359,7 @@ def _bisect(platform, path, lo, hi, lo_state, leg, cond, tolerance, margin, sing
         idx = np.flatnonzero(wide)
         mid = 0.5 * (lo[idx] + hi[idx])
         pos, rpy = _poses(path, mid)
-        _, viol = _margins(platform, pos, rpy, margin, singularity_margin, platform_margin)
+        viol = _margins(platform, pos, rpy, margin, singularity_margin, platform_margin).v
         state = viol[np.arange(len(idx)), leg[idx], cond[idx]]
         same = state == lo_state[idx]
         lo[idx[same]] = mid[same]
@@ -358,6 +376,7 @@ def check_path(
     resolution: float = 1e-3,
     tolerance: float | None = None,
     platform_margin: float = 0.0,
+    adaptive: bool = True,
 ) -> FeasibilityResult:
     """Check C1 and C2 (and margins) along a whole continuous task path.
 
@@ -379,16 +398,53 @@ def check_path(
     platform_margin : float
         Smallest platform margin allowed (Hadamard ratio, below 1,
         :func:`rss_plan.singularity.platform_margin`); 0 checks none.
+    adaptive : bool
+        Sample the full grid only where a margin could reach its bound
+        (default); False samples it everywhere (the dense check, the
+        reference: slower, the same answer on paths whose margins vary
+        smoothly on the scale of the coarse step, see Notes).
 
     Returns
     -------
     FeasibilityResult
+        ``samples`` counts the poses whose margins were computed: the dense
+        grid's size (plus the bisections) without ``adaptive``, often a few
+        per cent of it with.
 
     Raises
     ------
     ValueError
         Negative or non-finite margins (a platform margin of 1 or more), a resolution that is not positive,
         a path with ``s_end <= s_start`` or that evaluates to non-finite poses.
+
+    Notes
+    -----
+    The adaptive check samples the dense grid ``s0 + (s1 - s0) i / (n - 1)``
+    first at every ``H = 32`` th point and at every waypoint (grid points
+    within ``H / 2`` of a waypoint left out), computes every margin column
+    there (closure, both drive limits, crank-rod and platform margin of each
+    leg) and bounds each column ``f`` on each coarse interval ``[s_k, s_k+1]``
+    of length ``h``: with ``M`` the largest second divided difference
+    ``|2 f[s_j-1, s_j, s_j+1]|`` at ``j = k-1 .. k+2`` (linearly extrapolated
+    at the path's ends), ``f >= min(f_k, f_k+1) - 8 M h^2 / 8`` there (a
+    function with ``|f''| <= M`` lies above its chord less ``M h^2 / 8``;
+    the factor 8 is the safety on the estimate of ``M``). The interval is
+    sampled at the full resolution where that bound is <= 0, where it lies
+    below the smallest coarse margin of the column's condition (so the
+    reported smallest margins are the dense grid's, to 1e-10), next to the
+    sample of each smallest margin, and always where a leg does not close at
+    or next to an end, a margin is not finite at one end, or an end is
+    violated; and where the path's pose is not finite at some point of the
+    dense grid: the poses (no IK) are evaluated on the whole dense grid, but
+    for rss_plan's waypoint, line, circle and helix paths (finite by
+    construction) and a path with ``finite_poses = True``, so a hole of an
+    expression at one grid point is found as the dense check finds it.
+    Every sample of the dense grid in those intervals is taken and
+    every crossing is bisected as by the dense check, so the stretches are
+    the same. The estimate of ``M`` holds where the margins' second
+    derivatives change by less than the safety factor within two coarse
+    steps: a path whose pose turns on a scale finer than a few ``H`` between
+    its waypoints needs ``adaptive=False``.
 
     Examples
     --------
@@ -404,6 +460,11 @@ def check_path(
     (False, ['C1'])
     >>> round(250 + 50 * r.violations[0].s_start, 2)  # the upper bound on the axis [mm]
     288.38
+    >>> from rss_plan.paths import HelixPath
+    >>> helix = HelixPath(radius=20.0, omega=1.0, pitch=2.0, z0=250.0, s_start=0.0, s_end=12.0)
+    >>> fast, dense = (check_path(Platform.paper(), helix, adaptive=a) for a in (True, False))
+    >>> fast.feasible == dense.feasible, abs(fast.limit.value - dense.limit.value) < 1e-9, fast.samples < dense.samples / 10
+    (True, True, True)
     """
     margin = finite_number(margin, "margin", lo=0.0)
     singularity_margin = finite_number(singularity_margin, "singularity_margin", lo=0.0)
@@ -420,56 +481,30 @@ def check_path(
     n = int(math.ceil(steps)) + 1
     waypoint_s = None if path.waypoint_s is None else np.asarray(path.waypoint_s, dtype=float)
     inner = np.empty(0) if waypoint_s is None else np.sort(waypoint_s[(waypoint_s > s0) & (waypoint_s < s1)])
+    grid = _grid.DenseGrid(s0, s1, n, inner)
 
-    # Stream the samples in chunks: per leg and condition (6 * _NC columns), the runs of violated
-    # samples with the brackets of their ends, their worst margin, and the smallest margins.
-    runs: list[_Run] = []
-    open_runs: dict[int, _Run] = {}
-    best = {c: _Best(math.inf, s0, 0) for c in ("closure", "limit", "singularity", "platform")}
-    prev_s, prev_v = None, None
+    # Per leg and condition (6 * _NC columns): the runs of violated samples with the brackets of
+    # their ends and their worst margin; and the smallest margin of each condition.
+    best = {c: _Best(math.inf, s0, 0) for c in _BEST}
     evaluations = 0
-    for i in range(0, n, _CHUNK):
-        grid = s0 + (s1 - s0) * np.arange(i, min(i + _CHUNK, n)) / (n - 1)
-        if i + _CHUNK >= n:
-            grid[-1] = s1
-        hi_s = grid[-1] if i + _CHUNK >= n else s0 + (s1 - s0) * min(i + _CHUNK, n) / (n - 1)
-        sc = _merge(grid, inner[(inner >= grid[0]) & (inner < hi_s)])
+
+    def margins_at(sc: np.ndarray) -> _Margins:
+        nonlocal evaluations
         pos, rpy = _poses(path, sc)
-        m, v = _margins(platform, pos, rpy, margin, singularity_margin, platform_margin)
+        out = _margins(platform, pos, rpy, margin, singularity_margin, platform_margin)
         evaluations += len(sc)
-        limit = np.minimum(m[..., 1], m[..., 2])
-        for name, values in (("closure", m[..., 0]), ("limit", limit), ("singularity", m[..., 3]), ("platform", m[..., 4])):
-            j = int(np.argmin(values))
-            k, leg = divmod(j, 6)
-            if values[k, leg] < best[name].value:
-                best[name] = _Best(float(values[k, leg]), float(sc[k]), int(leg))
-        mf, vf = m.reshape(len(sc), 6 * _NC), v.reshape(len(sc), 6 * _NC)
-        offset = 0 if prev_v is None else 1
-        ext_s = sc if prev_v is None else np.concatenate([[prev_s], sc])
-        ext_v = vf if prev_v is None else np.vstack([prev_v[None, :], vf])
-        for col in np.flatnonzero(ext_v.any(axis=0)):
-            col_v = ext_v[:, col]
-            cuts = np.flatnonzero(col_v[1:] != col_v[:-1]) + 1
-            for a, e in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(col_v)]])):
-                if not col_v[a]:
-                    continue
-                first = max(int(a), offset) - offset
-                seg = mf[first : e - offset, col]
-                if a == 0 and col in open_runs:
-                    run = open_runs.pop(col)
-                else:
-                    run = _Run(int(col), None if a == 0 else (float(ext_s[a - 1]), float(ext_s[a])), None, math.inf, float(ext_s[a]))
-                if seg.size:
-                    j = int(np.argmin(seg))
-                    if seg[j] < run.worst:
-                        run.worst, run.worst_s = float(seg[j]), float(sc[first + j])
-                if e == len(col_v):
-                    open_runs[int(col)] = run
-                else:
-                    run.end = (float(ext_s[e - 1]), float(ext_s[e]))
-                    runs.append(run)
-        prev_s, prev_v = float(sc[-1]), vf[-1].copy()
-    runs.extend(open_runs.values())
+        _update_best(best, sc, out.m)
+        return out
+
+    if adaptive:
+        finite_at = None if _finite_by_construction(path) else functools.partial(_finite_poses, path)
+        segments = _grid.refined_segments(grid, margins_at, best, finite_at)
+    else:
+        segments = [(s0, s1)]
+    tracker = _grid.RunTracker()
+    for sc in grid.batches(segments, _CHUNK):  # between two segments: samples that hold every margin
+        tracker.feed(sc, *margins_at(sc)[:2])
+    runs = tracker.finish()
 
     # bisect the ends of every run (the violated side of each bracket is kept)
     brackets = [_Bracket(r.start, False, r.column, q, 0) for q, r in enumerate(runs) if r.start is not None]
@@ -492,7 +527,7 @@ def check_path(
         condition = _CONDITIONS[run.column % _NC]
         leg = 0 if condition is Condition.PLATFORM else run.column // _NC + 1
         stretches.append(Stretch(a, b, _waypoints(waypoint_s, a, b), leg, condition, -run.worst, run.worst_s, worst_poses[q]))
-    stretches.sort(key=lambda v: (v.s_start, v.leg))
+    stretches.sort(key=lambda v: (v.s_start, v.leg, _CONDITIONS.index(v.condition)))
 
     closure = _minimum(best["closure"], Condition.CLOSURE)
     limit = _minimum(best["limit"], Condition.LOWER_LIMIT)
@@ -518,6 +553,19 @@ def check_path(
     )  # fmt: skip
 
 
+def _finite_by_construction(path) -> bool:
+    """rss_plan's waypoint, line, circle and helix paths (finite wherever defined), or a path that says so."""
+    from .paths import CirclePath, HelixPath, LinePath, WaypointPath  # loaded by whoever made such a path
+
+    return isinstance(path, (WaypointPath, LinePath, CirclePath, HelixPath)) or getattr(path, "finite_poses", False) is True
+
+
+def _finite_poses(path, s: np.ndarray) -> np.ndarray:
+    """Which poses of ``path`` at ``s`` are finite (n,)."""
+    pos, rpy = _poses(path, s)
+    return np.isfinite(pos).all(axis=1) & np.isfinite(rpy).all(axis=1)
+
+
 def _worst_poses(path, s_values: list[float]) -> list[np.ndarray | None]:
     """The poses (6,) at ``s_values`` (one path evaluation), read-only."""
     if not s_values:
@@ -528,14 +576,7 @@ def _worst_poses(path, s_values: list[float]) -> list[np.ndarray | None]:
     return list(out)
 
 
-def _merge(grid: np.ndarray, extra: np.ndarray) -> np.ndarray:
-    """``np.union1d(grid, extra)`` for an increasing ``grid``, without sorting the grid again."""
-    extra = np.unique(extra)
-    if extra.size == 0:
-        return grid
-    at = np.searchsorted(grid, extra)
-    new = (at == len(grid)) | (grid[np.minimum(at, len(grid) - 1)] != extra)
-    return np.insert(grid, at[new], extra[new])
+_merge = _grid.merge  # the union of the grid and the waypoints (tests use it by this name)
 
 
 def _waypoints(waypoint_s, a: float, b: float) -> tuple[int, int] | None:
