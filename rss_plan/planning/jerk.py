@@ -75,7 +75,9 @@ REFINE_MU = 1e-5
 #: time; its solution places the knots (evenly in its own time, which is close to the optimum's) and starts
 #: the solve on them. Knots placed in the smoothed toppra timing's time crowd where the jerk limit slows the
 #: optimum least, and spread (up to 9 ms) where it binds: on the 1000-point repaired helix the samples then
-#: needed a stretch of 1.08 (refined to 1.018), against 1.022 from the coarse solve's knots.
+#: needed a stretch of 1.08 (refined to 1.018), against 1.017 from the coarse solve's knots. The coarse knots
+#: include the same waypoints (where q''' jumps): without them its solution breaks the jerk limit there up to 24
+#: times over, and the solve on the fine knots starts further from feasible.
 COARSE_DIV, MIN_COARSE = 4, 40
 #: IPOPT return statuses taken as solved.
 SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -431,7 +433,7 @@ def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, m
         warm = _StretchedTiming(warm, WARM_STRETCH)
         if options.intervals is None:
             try:
-                coarse = _solve(joint_path, limits, warm, scale, max_speed, torque, options, _coarse_knots(joint_path, warm))
+                coarse = _solve(joint_path, limits, warm, scale, max_speed, torque, options, _coarse_knots(joint_path, warm, limits))
             except SolverError as exc:  # the solve on the knots of the warm start itself says whether it fails too
                 logger.info("jerk NLP: the coarse solve failed (%s); knots from the warm start", exc)
             if coarse is not None and coarse.success:
@@ -447,15 +449,10 @@ def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, m
     return sol
 
 
-def _coarse_knots(joint_path, warm) -> np.ndarray:
-    """``COARSE_DIV`` times fewer knots than :func:`_knots` (at least ``MIN_COARSE``), evenly spaced in the warm start's time."""
-    path = joint_path.task_path
+def _coarse_knots(joint_path, warm, limits: MotionLimits) -> np.ndarray:
+    """:func:`_knots` with ``COARSE_DIV`` times fewer evenly spaced ones (at least ``MIN_COARSE``); the same waypoints."""
     fine = int(np.clip(math.ceil(warm.duration / KNOT_STEP_S), MIN_INTERVALS, MAX_INTERVALS))
-    s = warm(np.linspace(0.0, warm.duration, max(MIN_COARSE, fine // COARSE_DIV) + 1))[0]
-    s = np.unique(np.clip(s, path.s_start, path.s_end))
-    s = s[np.concatenate([[True], np.diff(s) > 1e-9 * (path.s_end - path.s_start)])]
-    s[0], s[-1] = path.s_start, path.s_end
-    return s
+    return _knots(joint_path, warm, limits, max(MIN_COARSE, fine // COARSE_DIV))
 
 
 def _solve(joint_path, limits: MotionLimits, warm, scale: float, max_speed: float, torque, options: JerkOptions,
