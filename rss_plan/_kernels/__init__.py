@@ -22,3 +22,20 @@ cached caller therefore does not see an edit of ``leg.py`` or ``fk.py``
 alone: delete the package's caches (``rss_plan/_kernels/__pycache__/*.nb[ci]``)
 after such an edit.
 """
+
+import types as _types
+
+
+def parallel_twin(func):
+    """A copy of ``func`` under its own name, for its ``parallel=True`` dispatcher.
+
+    numba's disk cache names a compiled function by its qualified name and
+    first line, not by its flags: a serial and a parallel dispatcher of the
+    same function share one cache entry, and whichever was saved first is
+    what both load (the serial kernel of a small batch then runs the
+    parallel code, and waits for its threads on a loaded machine).
+    """
+    twin = _types.FunctionType(func.__code__, func.__globals__, func.__name__ + "_parallel", func.__defaults__, func.__closure__)
+    twin.__qualname__ = func.__qualname__ + "_parallel"
+    twin.__doc__ = func.__doc__
+    return twin

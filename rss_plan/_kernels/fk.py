@@ -15,6 +15,7 @@ import numba
 import numpy as np
 
 from . import leg as _k
+from . import parallel_twin
 from .leg import LEG_L1, LEG_L2, LEG_SIGMA
 
 #: Pivot threshold of fk's elimination: a smaller pivot stops Newton (a singular rod Jacobian).
@@ -111,4 +112,4 @@ def fk_loop(theta, legs, tol, max_it, pos, rot, rpy, residual, iterations, statu
 fk_serial = numba.njit(cache=True)(fk_loop)
 
 
-fk_parallel = numba.njit(cache=True, parallel=True)(fk_loop)
+fk_parallel = numba.njit(cache=True, parallel=True)(parallel_twin(fk_loop))  # its own cache entry

@@ -12,6 +12,7 @@ import numba
 import numpy as np
 
 from . import leg as _k
+from . import parallel_twin
 
 
 @numba.njit(cache=True)
@@ -47,7 +48,7 @@ def ik_loop(pos, kind, o, legs, planar, theta, status, margin):
 ik_serial = numba.njit(cache=True)(ik_loop)
 
 
-ik_parallel = numba.njit(cache=True, parallel=True)(ik_loop)
+ik_parallel = numba.njit(cache=True, parallel=True)(parallel_twin(ik_loop))  # its own cache entry
 
 
 @numba.njit(cache=True)
