@@ -388,6 +388,11 @@ def ipopt_solve(nlp: RepairNLP, x0, p, lbx, ubx, lbg, ubg, duals=None) -> tuple[
     start is solved. The stats hold the multipliers (``lam_x``, ``lam_g``)
     and the iterations of both (``iter_count``).
     """
+    with _one_blas_thread():
+        return _ipopt_solve(nlp, x0, p, lbx, ubx, lbg, ubg, duals)
+
+
+def _ipopt_solve(nlp: RepairNLP, x0, p, lbx, ubx, lbg, ubg, duals):
     iterations = 0
     try:
         if duals is not None:
