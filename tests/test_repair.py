@@ -226,19 +226,36 @@ def test_cli_repair(tmp_path, capsys):
     assert "no repair" in capsys.readouterr().out and not (tmp_path / "no.csv").exists()
 
 
-def test_warm_started_rounds_give_the_cold_solution():
-    """Rounds after the first start IPOPT from the last primal-dual solution: same repair as cold starts."""
-    from rss_plan.planning.nlp import ipopt_solve
+def test_warm_started_rounds_give_the_cold_solution(monkeypatch):
+    """Rounds after the first start IPOPT from the last primal-dual solution: same repair as cold starts, fewer iterations.
 
+    Every IPOPT solve of both repairs is recorded (iterations, and whether it had multipliers
+    of a previous round); the solves with them take fewer iterations than the same rounds cold.
+    """
+    from rss_plan.planning import nlp as nlp_module
+    from rss_plan.planning.repair import solve
+
+    solves = []
+
+    def recorded(nlp, *args, duals=None):
+        x, stats = nlp_module.ipopt_solve(nlp, *args, duals=duals)
+        solves.append((int(stats["iter_count"]), duals is not None and bool(np.any(duals[1]))))
+        return x, stats
+
+    monkeypatch.setattr(solve, "ipopt_solve", recorded)
     s = np.linspace(0.0, 20.0, 60)
     task = np.column_stack([30 * np.sin(0.4 * s), 30 * np.cos(0.4 * s), 240 + 2.5 * s])  # rises above the zone
     spec = RepairSpec(free=("x", "y", "z"), smoothness=1.0, fixed_endpoints=False)
     warm = repair_poses(PAPER, task, spec=spec)
-    cold = repair_poses(PAPER, task, spec=spec, solver=lambda nlp, *args: ipopt_solve(nlp, *args))  # no multipliers: cold
+    warm_solves, solves[:] = list(solves), []
+    cold = repair_poses(PAPER, task, spec=spec, solver=lambda nlp, *args: recorded(nlp, *args))  # no multipliers: cold
     assert warm.status is cold.status is RepairStatus.REPAIRED
     assert warm.rounds == cold.rounds >= 2  # a round after the first was warm-started
     assert np.abs(warm.positions - cold.positions).max() < 1e-6
-    assert warm.check.feasible and warm.iterations < cold.iterations
+    assert len(warm_solves) == len(solves) and not any(again for _, again in solves)
+    rounds = [k for k, (_, again) in enumerate(warm_solves) if again]
+    assert rounds and warm.check.feasible
+    assert sum(warm_solves[k][0] for k in rounds) < sum(solves[k][0] for k in rounds)
 
 
 def test_warm_solver_is_built_once_from_the_cold_one():

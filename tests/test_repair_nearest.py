@@ -21,11 +21,20 @@ from rss_plan.planning.repair.between import (
 PAPER = Platform.paper()
 
 
-def helix_above(m=150):
-    """Our own case: 1.5 turns of 32 mm radius rising from z = 262 to 290 mm, above the zone's top (about 279-283 mm here)."""
+def helix_above(m=150, radius=32.0, z0=262.0, z1=290.0, turns=1.5):
+    """Our own case: by default 1.5 turns of 32 mm radius rising from z = 262 to 290 mm, above the zone's top (about 279-283 mm here)."""
     u = np.linspace(0.0, 1.0, m)
-    angle = 3.0 * np.pi * u
-    return np.column_stack([32 * np.cos(angle), 32 * np.sin(angle), 262 + 28 * u])
+    angle = 2.0 * np.pi * turns * u
+    return np.column_stack([radius * np.cos(angle), radius * np.sin(angle), z0 + (z1 - z0) * u])
+
+
+def intervals_away(bad, m):
+    """For each waypoint, the intervals between it and the nearest of the intervals ``bad`` (0: it ends one)."""
+    return np.array([min(min(abs(k - j), abs(k - j - 1)) for j in bad) for k in range(m)])
+
+
+def violated_intervals(check):
+    return sorted({j for v in check.violations for j in range(v.waypoints[0], v.waypoints[1])})
 
 
 @pytest.mark.parametrize("m, q", [(2, 3), (3, 1), (7, 2), (40, 3)])
@@ -93,7 +102,8 @@ def test_upper_bound_is_the_last_feasible_z():
     assert not ik(PAPER, np.column_stack([xy[:, :2], bound + 2e-6]), rpy).feasible.any()
 
 
-def test_z_only_repair_of_a_helix_above_the_zone_is_the_nearest():
+@pytest.mark.parametrize("helix", [{}, {"m": 240, "radius": 20.0, "z0": 258.0, "z1": 293.0, "turns": 2.0}], ids=["150", "240"])
+def test_z_only_repair_of_a_helix_above_the_zone_is_the_nearest(helix):
     """The repaired waypoints sit below their exact projection only by what the spline between them needs.
 
     The projection of waypoint k is the largest feasible z at its x, y and orientation
@@ -105,14 +115,15 @@ def test_z_only_repair_of_a_helix_above_the_zone_is_the_nearest():
 
     - The largest distance of a repaired waypoint below its projection is at most 1.5 R
       (the margin rounds this replaces put every violating waypoint about 0.36 mm below
-      it, 11 R, on this case).
-    - No repaired waypoint is above its projection by more than 0.1 R; waypoints two or
-      more intervals away from any violating interval stay on the projection within
-      1e-3 mm, and the ones next to a violating interval (whose own intervals are
-      feasible) within 0.1 R: the least-squares nearest path spreads a correction to the
-      next waypoints through the spline's coupling (about 5 % of it per waypoint).
+      it, 11 R, on the 150-waypoint case; the NLP with the path between samples 1.12 R).
+    - No repaired waypoint is above its projection by more than 0.1 R; waypoints whose
+      neighbouring intervals are feasible under the projection (one or more intervals
+      away from a violating one) stay on it within 1e-3 mm: their deviation weighs 100
+      times more (``solve.deviation_factors``); with equal weights the least-squares
+      nearest path spread a correction of about 1.6e-3 mm to the next waypoints through
+      the spline's coupling.
     """
-    task = helix_above()
+    task = helix_above(**helix)
     m = len(task)
     proj = projection_z(PAPER, task)
     above = task[:, 2] > proj
@@ -121,7 +132,7 @@ def test_z_only_repair_of_a_helix_above_the_zone_is_the_nearest():
     projected[:, 2] = proj
     check = check_path(PAPER, WaypointPath(projected), resolution=1e-3)
     assert not check.feasible
-    bad = sorted({j for v in check.violations for j in range(v.waypoints[0], v.waypoints[1])})
+    bad = violated_intervals(check)
     assert 5 < len(bad) < m - 1  # only some intervals
     drops = np.array([interval_drop(PAPER, projected, None, j, resolution=1e-3, tolerance=1e-6) for j in bad])
     assert np.isfinite(drops).all() and (drops > 0).all()
@@ -135,7 +146,26 @@ def test_z_only_repair_of_a_helix_above_the_zone_is_the_nearest():
     below = proj - result.positions[:, 2]
     assert below.max() <= 1.5 * worst
     assert below.min() >= -0.1 * worst
-    distance = np.array([min(min(abs(k - j), abs(k - j - 1)) for j in bad) for k in range(m)])  # intervals to a violating one
-    clean = distance >= 1  # both neighbouring intervals feasible under the projection
-    assert np.abs(below[distance >= 2]).max() <= 1e-3
-    assert np.abs(below[clean]).max() <= 0.1 * worst
+    clean = intervals_away(bad, m) >= 1  # both neighbouring intervals feasible under the projection
+    assert np.abs(below[clean]).max() <= 1e-3
+    assert below[~clean].max() > 0.5 * worst  # the ends of the violating intervals carry the correction
+
+
+def test_an_xyz_repair_keeps_waypoints_of_clean_intervals_at_the_nearest_samples():
+    """x, y and z free: the nearest samples (the NLP at the samples alone) are the reference; the
+    waypoints whose neighbouring intervals pass the check under them stay there within 1e-3 mm,
+    the repaired path passes the check, and the ends of the violating intervals are what moves."""
+    task = helix_above(200, radius=24.0, z0=258.0, z1=292.0)
+    m = len(task)
+    spec = RepairSpec(free=("x", "y", "z"), fixed_endpoints=False, resolution=1e-3)
+    nearest = repair_poses(PAPER, task, spec=spec, interpolate=False)
+    assert nearest.repaired
+    bad = violated_intervals(check_path(PAPER, WaypointPath(nearest.positions), resolution=1e-3))
+    assert 5 < len(bad) < m // 2
+    result = repair_poses(PAPER, task, spec=spec)
+    assert result.status is RepairStatus.REPAIRED, result.message
+    assert check_path(PAPER, WaypointPath(result.positions), resolution=1e-3).feasible
+    moved = np.linalg.norm(result.positions - nearest.positions, axis=1)
+    clean = intervals_away(bad, m) >= 1
+    assert moved[clean].max() <= 1e-3
+    assert moved[~clean].max() > 10 * moved[clean].max()

@@ -12,8 +12,9 @@ For samples k = 0 .. m-1 with task poses ``(p0_k, o0_k)``:
 - the drive range (less margins) as bounds on theta; optionally
   ``|p_k - p0_k|^2 <= max_deviation_mm^2``;
 - objective: weighted squared deviations (from reference poses: the task, or
-  the repaired samples the path is repaired from) plus ``smoothness`` times
-  those of their second differences in k;
+  the repaired samples the path is repaired from), each sample's times its
+  own factor ``c_k`` (a parameter), plus ``smoothness`` times those of their
+  second differences in k;
 - with ``between = q > 0``, the same closure, branch and drive range at q
   intermediate samples of each waypoint interval of the path through the
   samples (:class:`rss_plan.paths.WaypointPath`), each with its own drive
@@ -119,8 +120,9 @@ class RepairNLP:
     Variables ``x``: per sample (column-major, sample after sample) the free
     pose coordinates then theta_1..6. Parameters ``p``: the task poses (6 per
     sample: x, y, z, roll, pitch, yaw), the geometry (90), then ``w_p, w_o,
-    smoothness`` and the reference poses of the objective (6 per sample; the
-    task, or the poses a path is repaired from). Constraints ``g``: per sample the six closures [mm], six
+    smoothness``, the reference poses of the objective (6 per sample; the
+    task, or the poses a path is repaired from), then each sample's factor
+    ``c_k`` of its deviation term (1 per sample). Constraints ``g``: per sample the six closures [mm], six
     branch values and, when ``bounded``, the squared position deviation [mm^2].
     With intermediate samples (``between > 0``) the variables, task poses and
     constraints of the intermediate samples follow those of the waypoints,
@@ -256,9 +258,11 @@ def repair_nlp(
     # Same values and sparsity as nlpsol's own (tested), built in a fraction of the time.
     waypoint = _SampleDerivatives.of(idx, bounded, singular)
     w0 = 6 * (samples + n_between) + _NGEO  # task poses (waypoints, intermediates), geometry; then the weights, the reference
-    np_ = w0 + 3 + 6 * samples
+    w1 = w0 + 3 + 6 * samples  # then the per-sample factors
+    np_ = w1 + samples
     x_sx, p_sx = ca.SX.sym("x", nx * samples), ca.SX.sym("p", np_)
-    f_sx = _objective(ca.reshape(x_sx, nx, samples), ca.reshape(p_sx[w0 + 3 :], 6, samples), p_sx[w0 : w0 + 3], idx)
+    ref_sx = ca.reshape(p_sx[w0 + 3 : w1], 6, samples)
+    f_sx = _objective(ca.reshape(x_sx, nx, samples), ref_sx, p_sx[w0 : w0 + 3], idx, p_sx[w1:].T)
     objective = ca.Function("objective", [x_sx, p_sx], [f_sx, ca.gradient(f_sx, x_sx)])
     objective_hess = ca.Function("objective_hess", [x_sx, p_sx], [ca.triu(ca.hessian(f_sx, x_sx)[0])])
 
@@ -355,15 +359,18 @@ def _constant(matrix) -> ca.DM:
     return ca.DM(sparsity, csc.data.tolist())
 
 
-def _objective(xm, tm, weights, idx: tuple[int, ...]):
-    """``sum_k w |d_k|^2 + smoothness sum_k w |d_k+1 - 2 d_k + d_k-1|^2`` of the deviations d_k of the free coordinates (SX)."""
+def _objective(xm, tm, weights, idx: tuple[int, ...], factors):
+    """``sum_k c_k w |d_k|^2 + smoothness sum_k w |d_k+1 - 2 d_k + d_k-1|^2`` of the deviations d_k of the free coordinates (SX).
+
+    ``factors``: the per-sample ``c_k``, a row (1, samples).
+    """
     nf, samples = len(idx), xm.shape[1]
     if nf == 0:
         return ca.SX(0)
     w = ca.DM([1.0 if c < 3 else 0.0 for c in idx])
     dev = xm[:nf, :] - ca.vertcat(*[tm[c, :] for c in idx])
     wvec = ca.repmat(w * weights[0] + (1 - w) * weights[1], 1, samples)
-    f = ca.sum2(ca.sum1(wvec * dev**2))
+    f = ca.sum2(factors * ca.sum1(wvec * dev**2))
     if samples >= 3:
         dd = dev[:, 2:] - 2 * dev[:, 1:-1] + dev[:, :-2]
         f += weights[2] * ca.sum2(ca.sum1(wvec[:, 2:] * dd**2))

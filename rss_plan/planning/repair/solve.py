@@ -64,6 +64,10 @@ _ROUNDS = 8
 #: (the others stay at those samples: they are feasible, and the path's spline is local, each waypoint further out
 #: changing an interval's moments by about a quarter of what the one before does).
 _WINDOW = 8
+#: Factor of the deviation weight of a waypoint neither of whose intervals has failed a check of the repair
+#: (:func:`deviation_factors`): such waypoints stay where the path is repaired from, to about 1 / _CLEAN_WEIGHT of
+#: what the least-squares objective would otherwise spread to them through the spline's coupling.
+_CLEAN_WEIGHT = 100.0
 #: The re-check of a round runs first at this many times the resolution; the returned path passes the full one.
 _COARSE = 20
 #: Memory the repair NLP may take [bytes], and what one sample takes (the NLP, its derivatives and IPOPT's KKT system, rounded up).
@@ -81,10 +85,24 @@ def window(intervals: tuple[int, ...], m: int, reach: int = _WINDOW) -> np.ndarr
     return near
 
 
-def _repair_window(platform, pos0, rpy0, spec, s, ref, intervals, **kwargs):
+def deviation_factors(violated, m: int, clean: float = _CLEAN_WEIGHT) -> np.ndarray:
+    """The factor (m,) of each waypoint's deviation weight: 1 at the ends of the ``violated`` intervals, ``clean`` elsewhere.
+
+    Examples
+    --------
+    >>> deviation_factors({2}, 6).tolist()
+    [100.0, 100.0, 1.0, 1.0, 100.0, 100.0]
+    """
+    factors = np.full(m, float(clean))
+    ends = np.asarray(sorted(violated), dtype=int)
+    factors[ends], factors[ends + 1] = 1.0, 1.0
+    return factors
+
+
+def _repair_window(platform, pos0, rpy0, spec, s, ref, intervals, violated, **kwargs):
     """The repair from the nearest samples ``ref`` (m, 6) on the window of the waypoints within :data:`_WINDOW` of
     ``intervals`` alone: ``((a, b), result)`` for waypoints ``a .. b``, or None where the window is the whole path or
-    its repair fails.
+    its repair fails. ``violated``: the intervals that failed the check (:func:`deviation_factors`).
 
     The window's ends inside the path are held at the nearest samples; the path through the window's waypoints is the
     path through all of them there up to the spline's end conditions, whose effect on the intervals (``_WINDOW``
@@ -95,7 +113,8 @@ def _repair_window(platform, pos0, rpy0, spec, s, ref, intervals, **kwargs):
     a, b = int(near[0]), int(near[-1])
     if b - a + 1 > m // 2:
         return None
-    _window_args = ref[a : b + 1], tuple(i - a for i in intervals), (a > 0, b < m - 1)
+    inside = tuple(i - a for i in violated if a <= i < b)
+    _window_args = ref[a : b + 1], tuple(i - a for i in intervals), (a > 0, b < m - 1), inside
     result = repair_poses(platform, pos0[a : b + 1], rpy0[a : b + 1], spec, s=s[a : b + 1], _window=_window_args, **kwargs)
     return ((a, b), result) if result.status is RepairStatus.REPAIRED else None
 
@@ -181,7 +200,7 @@ def repair_poses(
         :class:`~rss_plan.planning.nlp.RepairNLP` (stats: ``return_status``, ``iter_count``,
         ``success``); default IPOPT. For comparisons on the same NLP.
     _window : tuple, optional
-        Internal: ``(reference, intervals, hold)`` of a window of a longer
+        Internal: ``(reference, intervals, hold, violated)`` of a window of a longer
         path repaired from its nearest samples (:func:`_repair_window`).
 
     Returns
@@ -308,8 +327,10 @@ def repair_poses(
         if check.feasible:
             return dataclasses.replace(first, check=check, seconds=time.perf_counter() - t_start)
     intervals = _window[1] if _window is not None else touched_intervals(check.violations, m) if q else ()
+    # the intervals that failed a check so far: their waypoints move freely, the others weigh _CLEAN_WEIGHT times more
+    failed = set(_window[3] if _window is not None else touched_intervals(check.violations, m, grow=0) if q else ())
     if first is not None:
-        inner = _repair_window(platform, pos0, rpy0, spec, s, ref, intervals, max_rounds=max_rounds, solver=solver)
+        inner = _repair_window(platform, pos0, rpy0, spec, s, ref, intervals, failed, max_rounds=max_rounds, solver=solver)
         if inner is not None:
             (a, b), r_in = inner
             pose = ref.copy()
@@ -341,7 +362,7 @@ def repair_poses(
             except ValueError as exc:  # the path through the task's samples cannot be built (two that coincide)
                 message = f"no repair: the task's samples are no waypoint path: {exc}"
                 return finish(RepairStatus.NO_REPAIR, message, pos0, rpy0, reason=RepairReason.NOT_A_WAYPOINT_PATH)
-            p_vec = np.concatenate([pose0.ravel(), between.task.ravel(), geometry, weights, ref.ravel()])
+            p_head = np.concatenate([pose0.ravel(), between.task.ravel(), geometry, weights, ref.ravel()])
             x_guess = between.guess(platform, start, None if x_sol is None else x_sol[: m * lay.waypoint_vars])
             rhs = between.orientation_rhs(start)
             theta_cols = np.concatenate([np.arange(m)[:, None] * lay.waypoint_vars + nf, m * lay.waypoint_vars
@@ -359,6 +380,7 @@ def repair_poses(
         for i in intervals:
             extra_i.setdefault(i, np.zeros((q, N_LEGS)))
             lever_i.setdefault(i, np.full((q, N_LEGS), lever0))
+        p_vec = np.concatenate([p_head, deviation_factors(failed, m) if q else np.ones(m)])
         extra = np.concatenate([extra_w, *(extra_i[i] for i in intervals)])
         lever = np.concatenate([lever_w, *(lever_i[i] for i in intervals)])
         lbx[theta_cols], ubx[theta_cols] = lo + extra, hi - extra
@@ -428,6 +450,7 @@ def repair_poses(
             extra_i[i], lever_i[i] = extra[m + slot * q : m + (slot + 1) * q], lever[m + slot * q : m + (slot + 1) * q]
         if outside:
             intervals = tuple(sorted(covered | set(touched_intervals(outside, m))))
+        failed |= set(touched_intervals(check.violations, m, grow=0))
         start = pose
         x_guess = x_sol
         rhs = between.orientation_rhs(pose)
