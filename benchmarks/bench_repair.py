@@ -15,8 +15,10 @@ rises above the zone, against the exact projection of its waypoints onto the
 zone's upper bound (:mod:`rss_plan.planning.repair.assess`): the largest drop
 of a repaired waypoint below its projection against 1.5 times the worst drop
 that one interval of the projection's path needs (its two end waypoints
-lowered together), and the largest move of a waypoint two or more intervals
-from every violating interval against 1e-3 mm.
+lowered together), and the largest move of a waypoint one, and two or more,
+intervals from every violating interval (whose own intervals pass under the
+projection) against 1e-3 mm; each with the figure of equal deviation weights
+(before clean waypoints weighed 100 times more) measured in the same run.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from scipy.optimize import Bounds, NonlinearConstraint, minimize
 from rss_plan import Platform
 from rss_plan.feasibility import check_path
 from rss_plan.paths import WaypointPath
-from rss_plan.planning.repair import repair_nlp, repair_poses
+from rss_plan.planning.repair import repair_nlp, repair_poses, solve
 from rss_plan.planning.repair.assess import interval_drop, projection_z
 from rss_plan.problem import RepairSpec
 
@@ -88,7 +90,11 @@ def scipy_solver(budget_s: float):
 
 
 def nearest_rows(platform: Platform, m: int = 150) -> list[Row]:
-    """The z-only helix above the zone: how far below the exact projection the repair puts its waypoints."""
+    """The z-only helix above the zone: how far below the exact projection the repair puts its waypoints.
+
+    The repair as shipped, and the same with equal deviation weights (``solve._CLEAN_WEIGHT = 1``, the
+    objective before waypoints of clean intervals weighed more), both in this run.
+    """
     u = np.linspace(0.0, 1.0, m)
     task = np.column_stack([32 * np.cos(3 * np.pi * u), 32 * np.sin(3 * np.pi * u), 262 + 28 * u])
     proj = projection_z(platform, task)
@@ -97,18 +103,32 @@ def nearest_rows(platform: Platform, m: int = 150) -> list[Row]:
     check = check_path(platform, WaypointPath(projected), resolution=1e-3)
     bad = sorted({j for v in check.violations for j in range(v.waypoints[0], v.waypoints[1])})
     need = max(interval_drop(platform, projected, None, j) for j in bad)
-    t0 = time.perf_counter()
-    result = repair_poses(platform, task, spec=RepairSpec(free=("z",), fixed_endpoints=False, resolution=1e-3))
-    seconds = time.perf_counter() - t0
-    assert result.repaired, result.message
-    below = proj - result.positions[:, 2]
     distance = np.array([min(min(abs(k - j), abs(k - j - 1)) for j in bad) for k in range(m)])
-    far, near = np.abs(below[distance >= 2]).max(), np.abs(below[distance == 1]).max()
-    note = f"{len(bad)} of {m - 1} intervals leave the zone; worst need {need:.4f} mm; {result.rounds} rounds, {seconds:.2f} s"
+    spec = RepairSpec(free=("z",), fixed_endpoints=False, resolution=1e-3)
+
+    def figures():
+        t0 = time.perf_counter()
+        result = repair_poses(platform, task, spec=spec)
+        seconds = time.perf_counter() - t0
+        assert result.repaired and result.check.feasible, result.message
+        below = proj - result.positions[:, 2]
+        return below.max(), np.abs(below[distance == 1]).max(), np.abs(below[distance >= 2]).max(), result.rounds, seconds
+
+    drop, near, far, rounds, seconds = figures()
+    clean_weight = solve._CLEAN_WEIGHT
+    try:
+        solve._CLEAN_WEIGHT = 1.0
+        drop_eq, near_eq, far_eq, _, _ = figures()
+    finally:
+        solve._CLEAN_WEIGHT = clean_weight
+    note = f"{len(bad)} of {m - 1} intervals leave the zone; worst need {need:.4f} mm; {rounds} rounds, {seconds:.2f} s"
     return [
-        Row(f"z-only helix ({m} wp): largest drop below projection [mm]", float(below.max()), 1.5 * need, "mm", "ratio >= 1; " + note),
+        Row(f"z-only helix ({m} wp): largest drop below projection [mm]", float(drop), 1.5 * need, "mm",
+            f"ratio >= 1 ({drop / need:.3g} R; equal weights {drop_eq / need:.3g} R); " + note),
+        Row("z-only helix: largest move, 1 interval from a violation [mm]", float(max(near, 1e-12)), 1e-3, "mm",
+            f"ratio >= 1; equal weights {near_eq:.2g} mm"),
         Row("z-only helix: largest move, 2+ intervals from a violation [mm]", float(max(far, 1e-12)), 1e-3, "mm",
-            f"ratio >= 1; next to one: {near:.2g} mm"),
+            f"ratio >= 1; equal weights {far_eq:.2g} mm"),
     ]  # fmt: skip
 
 
@@ -129,9 +149,9 @@ def run(quick: bool = False) -> list[Row]:
     fast = repair_poses(platform, positions, spec=spec, interpolate=False)
     t_fast = time.perf_counter() - t0
     assert fast.repaired, fast.message
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     full = repair_poses(platform, positions, spec=spec)
-    t_full = time.perf_counter() - t0
+    t_full, c_full = time.perf_counter() - t0, time.process_time() - c0
     assert full.repaired and full.check.feasible, full.message
     fine_spec = RepairSpec(free=spec.free, smoothness=spec.smoothness, fixed_endpoints=False)  # resolution 1e-3
     t0 = time.perf_counter()
@@ -145,7 +165,8 @@ def run(quick: bool = False) -> list[Row]:
     note = f"scipy {base.solver_status!s:.40}, {base.iterations} it; IPOPT {fast.iterations} it; gap {gap:.2g} mm"
     return [
         Row(f"repair NLP, {n} points (x, y, z free), IPOPT vs trust-constr", t_fast, t_base, "s", "<= 2 s, >= 10x; " + note),
-        Row(f"repair + re-check (resolution 0.01), {n} points", t_full, t_base, "s", f"{full.rounds} rounds"),
+        Row(f"repair + re-check (resolution 0.01), {n} points", t_full, t_base, "s",
+            f"<= 2 s; {full.rounds} rounds, {c_full:.2f} s CPU"),
         Row(f"repair + re-check (resolution 0.001), {n} points", t_fine, t_base, "s", f"{fine.rounds} rounds"),
         Row(f"NLP build (once per shape), {n} points", build, t_base, "s", f"+ {build_warm:.2f} s for the warm-start solver"),
         *nearest_rows(platform),

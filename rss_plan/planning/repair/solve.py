@@ -6,7 +6,15 @@ leaves the feasible set between samples (the continuous check,
 :func:`rss_plan.feasibility.check_path`), the path is repaired again from
 those samples with the continuous path in the NLP: the constraints also at
 ``q`` points of the intervals where it leaves and of their neighbours
-(:mod:`.between`), the objective measured from the nearest samples. What the
+(:mod:`.between`), the objective measured from the nearest samples. In
+that objective a waypoint neither of whose intervals has failed a check (the
+check of the path it is repaired from, and those of the rounds) weighs
+:data:`_CLEAN_WEIGHT` times more (:func:`deviation_factors`): the nearest
+path in least squares would otherwise lower such neighbours of a violating
+interval a little, since through the natural spline's coupling they help
+to lower it; with the factor they stay at their samples (to about 1 /
+:data:`_CLEAN_WEIGHT` of that) and the ends of the violating intervals carry
+the correction. What the
 check still finds between the NLP's points is taken by small rounds
 (warm-started from the previous primal-dual solution) that tighten the
 points next to it, or add intervals where there were none. Only the
@@ -85,15 +93,16 @@ def window(intervals: tuple[int, ...], m: int, reach: int = _WINDOW) -> np.ndarr
     return near
 
 
-def deviation_factors(violated, m: int, clean: float = _CLEAN_WEIGHT) -> np.ndarray:
-    """The factor (m,) of each waypoint's deviation weight: 1 at the ends of the ``violated`` intervals, ``clean`` elsewhere.
+def deviation_factors(violated, m: int, clean: float | None = None) -> np.ndarray:
+    """The factor (m,) of each waypoint's deviation weight: 1 at the ends of the ``violated`` intervals, ``clean``
+    (default :data:`_CLEAN_WEIGHT`) elsewhere.
 
     Examples
     --------
     >>> deviation_factors({2}, 6).tolist()
     [100.0, 100.0, 1.0, 1.0, 100.0, 100.0]
     """
-    factors = np.full(m, float(clean))
+    factors = np.full(m, float(_CLEAN_WEIGHT if clean is None else clean))
     ends = np.asarray(sorted(violated), dtype=int)
     factors[ends], factors[ends + 1] = 1.0, 1.0
     return factors
