@@ -334,7 +334,9 @@ class _SampleDerivatives:
     constraints: int
 
     @staticmethod
+    @functools.lru_cache(maxsize=32)
     def of(idx: tuple[int, ...], bounded: bool, singular: bool) -> _SampleDerivatives:
+        """Built once per kind of sample (the NLPs of every shape share it)."""
         f_sample = _sample_function(idx, bounded, singular)
         nx, ng = f_sample.size1_in(0), f_sample.size1_out(0)
         xs, ts, gs, ls = ca.SX.sym("x", nx), ca.SX.sym("task", 6), ca.SX.sym("geo", _NGEO), ca.SX.sym("lam", ng)
