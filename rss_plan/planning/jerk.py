@@ -79,6 +79,8 @@ REFINE_MU = 1e-5
 #: include the same waypoints (where q''' jumps): without them its solution breaks the jerk limit there up to 24
 #: times over, and the solve on the fine knots starts further from feasible.
 COARSE_DIV, MIN_COARSE = 4, 40
+#: IPOPT's tolerance for the coarse solve (its solution only places the knots and starts the solve on them).
+COARSE_TOL = 1e-4
 #: IPOPT return statuses taken as solved.
 SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
@@ -312,16 +314,25 @@ def _knots(joint_path, warm, limits: MotionLimits, intervals: int | None) -> np.
     """Knots evenly spaced in the warm start's time, and the waypoints where q''' jumps by more than JUMP_KNOT of the jerk limit."""
     path = joint_path.task_path
     n = intervals or int(np.clip(math.ceil(warm.duration / KNOT_STEP_S), MIN_INTERVALS, MAX_INTERVALS))
-    s = warm(np.linspace(0.0, warm.duration, n + 1))[0]
+    times = np.linspace(0.0, warm.duration, n + 1)
+    s = warm(times)[0]
     span = path.s_end - path.s_start
     if path.waypoint_s is not None and len(path.waypoint_s) > 2:
         # a jump of q''' at a waypoint inside an interval would not be seen at the interval's ends
         w = np.asarray(path.waypoint_s, dtype=float)
         h = np.full(len(w) - 2, min(1e-3 * span, float(np.min(np.diff(w))) / 4))
-        v = _warm_values(warm, w)[1][1:-1]  # at all waypoints: _warm_values puts its first and last at the ends of the timing
+        t_w, v = (x[1:-1] for x in _warm_values(warm, w)[:2])  # at all waypoints: _warm_values puts its first and last at the ends
         w = w[1:-1]
         jump = np.abs(joint_third_derivative(joint_path, w, h) - joint_third_derivative(joint_path, w, -h))
-        s = np.concatenate([s, w[np.max(jump / limits.jerk, axis=1) * v**3 > JUMP_KNOT]])
+        knot = np.max(jump / limits.jerk, axis=1) * v**3 > JUMP_KNOT
+        # an evenly spaced knot within a third of the spacing of a waypoint knot adds an interval, not accuracy
+        step = warm.duration / n
+        near = np.zeros(n + 1, dtype=bool)
+        if knot.any():
+            idx = np.rint(t_w[knot] / step).astype(int)
+            near[np.clip(idx, 0, n)] = np.abs(idx * step - t_w[knot]) < step / 3
+        near[[0, -1]] = False
+        s = np.concatenate([s[~near], w[knot]])
     s = np.unique(np.clip(s, path.s_start, path.s_end))
     s = s[np.concatenate([[True], np.diff(s) > 1e-9 * span])]
     s[0], s[-1] = path.s_start, path.s_end
@@ -433,7 +444,8 @@ def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, m
         warm = _StretchedTiming(warm, WARM_STRETCH)
         if options.intervals is None:
             try:
-                coarse = _solve(joint_path, limits, warm, scale, max_speed, torque, options, _coarse_knots(joint_path, warm, limits))
+                coarse = _solve(joint_path, limits, warm, scale, max_speed, torque, options, _coarse_knots(joint_path, warm, limits),
+                                COARSE_TOL)
             except SolverError as exc:  # the solve on the knots of the warm start itself says whether it fails too
                 logger.info("jerk NLP: the coarse solve failed (%s); knots from the warm start", exc)
             if coarse is not None and coarse.success:
@@ -456,7 +468,7 @@ def _coarse_knots(joint_path, warm, limits: MotionLimits) -> np.ndarray:
 
 
 def _solve(joint_path, limits: MotionLimits, warm, scale: float, max_speed: float, torque, options: JerkOptions,
-           knots: np.ndarray) -> JerkSolution:
+           knots: np.ndarray, tol: float = 1e-6) -> JerkSolution:
     """One IPOPT solve of the jerk NLP on the given knots, from the warm start (see :func:`solve_jerk_timing`)."""
     from . import nlp as _nlp  # casadi, only when the optimal method runs
 
@@ -486,7 +498,7 @@ def _solve(joint_path, limits: MotionLimits, warm, scale: float, max_speed: floa
         ta, tb, tc = _tq.torque_terms(joint_path.platform, torque.model, sample)
         tq = np.hstack([ta * scale, tb * scale**2, tc]) / np.tile(torque.limit, 3)
     # from an NLP solution (the refinement) the barrier starts low: 26 instead of 34 iterations on the repaired helix
-    nlp = _nlp.jerk_nlp(n, with_torque, int(options.max_iter), REFINE_MU if isinstance(warm, CubicTiming) else 1e-3)
+    nlp = _nlp.jerk_nlp(n, with_torque, int(options.max_iter), REFINE_MU if isinstance(warm, CubicTiming) else 1e-3, tol)
     per = [q1[:-1], q2[:-1], q3a, q1[1:], q2[1:], q3b, np.diff(sigma)[:, None], dt_w[:, None]]
     if with_torque:
         per.append(tq[:-1])

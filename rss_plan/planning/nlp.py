@@ -519,7 +519,7 @@ class JerkNLP:
 
 
 @functools.lru_cache(maxsize=8)
-def jerk_nlp(intervals: int, torque: bool = False, max_iter: int = 500, mu_init: float = 1e-3) -> JerkNLP:
+def jerk_nlp(intervals: int, torque: bool = False, max_iter: int = 500, mu_init: float = 1e-3, tol: float = 1e-6) -> JerkNLP:
     """The jerk-limited timing NLP with ``intervals`` intervals, built once and cached.
 
     Parameters
@@ -533,6 +533,9 @@ def jerk_nlp(intervals: int, torque: bool = False, max_iter: int = 500, mu_init:
     mu_init : float
         IPOPT's first barrier parameter (monotone barrier): 1e-3 from a
         rough warm start, smaller from a solution on other knots.
+    tol : float
+        IPOPT's convergence tolerance (coarser for a solve that only starts
+        another).
 
     Returns
     -------
@@ -586,7 +589,7 @@ def jerk_nlp(intervals: int, torque: bool = False, max_iter: int = 500, mu_init:
                                 ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
     }
     # MUMPS, exact Hessian; a monotone barrier from mu = 1e-3 takes fewer iterations than the adaptive one from the warm start
-    ipopt = {"print_level": 0, "sb": "yes", "linear_solver": "mumps", "hessian_approximation": "exact", "tol": 1e-6,
+    ipopt = {"print_level": 0, "sb": "yes", "linear_solver": "mumps", "hessian_approximation": "exact", "tol": float(tol),
              "constr_viol_tol": 1e-9, "max_iter": int(max_iter), "mu_strategy": "monotone", "mu_init": float(mu_init)}
     solver = ca.nlpsol("jerk_timing", "ipopt", {"x": x, "p": p, "f": f, "g": g}, {"print_time": False, **derivatives, "ipopt": ipopt})
     return JerkNLP(n, torque, solver)
