@@ -124,6 +124,16 @@ def _timed(fn):
     return out, time.process_time() - t0
 
 
+def _wall(fn, repeats: int = 3) -> float:
+    """The least wall time of ``repeats`` calls [s] (what a user waits; the kernels may use both cores)."""
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
 def _repaired_helix(tmp: Path, samples: int) -> Path:
     """The repaired helix of problems/repair_helix_above.toml with ``samples`` points, as a waypoint problem file."""
     text = (PROBLEMS / "repair_helix_above.toml").read_text().replace("samples = 120", f"samples = {samples}")
@@ -169,10 +179,12 @@ def run(quick: bool = False) -> list[Row]:
         h_new, th_new = _timed(lambda: plan_problem(helix, jerk_limited=True))
         h_old, th_old = _timed(lambda: plan_problem(helix, jerk_limited=True, jerk="smoothing"))
         h_acc, th_acc = _timed(lambda: plan_problem(helix))  # the floor: grid, guard check, toppra, sampling
+        wall = _wall(lambda: plan_problem(helix, jerk_limited=True))
     r = h_new.jerk_report
     points = len(helix.require_path().waypoint_s)
     rows.append(Row(f"plan --jerk repaired helix ({points} points): NLP vs smoothing (CPU s)", th_new, th_old, "s",
-                    f"< 2 s; durations {h_new.duration:.4f} vs {h_old.duration:.4f} s (v-a optimum {h_acc.duration:.4f}, "
+                    f"< 2 s (wall {wall:.2f} s, best of 3); durations {h_new.duration:.4f} vs {h_old.duration:.4f} s "
+                    f"(v-a optimum {h_acc.duration:.4f}, "
                     f"planned in {th_acc:.2f} CPU s); "
                     f"{r.method}, {r.solver_status}, {r.intervals} intervals, stretch {r.stretch:.4f}; {_check(h_new)}"))
     return rows
