@@ -46,6 +46,8 @@ COARSE_CHUNK = 50_000
 #: The reported smallest margins are those of the dense grid to this much (absolute, in each margin's unit):
 #: a flat stretch at the smallest margin is not sampled densely for a difference in the last bits.
 MIN_TOLERANCE = 1e-10
+#: Coarse intervals of each waypoint piece at least (its dense points where it has fewer).
+MIN_PER_PIECE = 4
 #: Fewer coarse intervals than this: the check samples the dense grid everywhere.
 MIN_INTERVALS = 4
 
@@ -120,7 +122,26 @@ class DenseGrid:
             keep = gap >= half
             keep[0] = keep[-1] = True
             grid = grid[keep]
-        return merge(grid, self.inner)
+        return merge(merge(grid, self._per_piece(grid)), self.inner)
+
+    def _per_piece(self, grid: np.ndarray) -> np.ndarray:
+        """Dense grid points that give every waypoint piece at least ``MIN_PER_PIECE`` coarse intervals (about
+        evenly spaced; all its dense points where it has fewer): a spline's pieces bend on their own, and the
+        bound's second differences must see each piece from inside, not only at its waypoints."""
+        if self.inner.size == 0:
+            return np.empty(0)
+        ends = np.concatenate([[self.s0], self.inner, [self.s1]])
+        inside = np.searchsorted(grid, ends[1:], side="left") - np.searchsorted(grid, ends[:-1], side="right")
+        short = np.flatnonzero(inside < MIN_PER_PIECE - 1)
+        if short.size == 0:
+            return np.empty(0)
+        scale = (self.n - 1) / (self.s1 - self.s0)
+        a, b = (ends[short] - self.s0) * scale, (ends[short + 1] - self.s0) * scale  # the pieces in dense index units
+        k = np.arange(1, MIN_PER_PIECE) / MIN_PER_PIECE
+        idx = np.rint(a[:, None] + (b - a)[:, None] * k[None, :]).astype(np.int64).ravel()
+        idx = np.unique(idx[(idx > 0) & (idx < self.n - 1)])
+        s = self.s0 + (self.s1 - self.s0) * idx / (self.n - 1)
+        return s[~np.isin(s, self.inner)]
 
 
 def merge(grid: np.ndarray, extra: np.ndarray) -> np.ndarray:
@@ -249,7 +270,7 @@ def refined_segments(grid: DenseGrid, margins_at, best: dict, finite_at=None, st
     """
     cs = grid.coarse(step)
     q = len(cs) - 1
-    if q < MIN_INTERVALS:
+    if q < MIN_INTERVALS or len(cs) > (grid.n + grid.inner.size) / 4:  # the coarse grid would save little
         return [(grid.s0, grid.s1)]
     lower = np.empty((q, len(GROUPS)))
     hard = np.empty(q, dtype=bool)

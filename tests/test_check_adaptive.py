@@ -52,7 +52,9 @@ def assert_same(platform, path, strict=True, **kw):
         else:
             assert abs(a.value - d.value) <= 1e-9, (name, a, d)
             assert (a.s, a.leg) == (d.s, d.leg) or abs(a.value - d.value) <= 1e-9 and not strict, (name, a, d)
-    assert fast.samples <= 1.1 * dense.samples  # the coarse grid costs 1/32 more where everything is refined
+    # where everything is refined the coarse grid costs 1/32 more, or up to 1/4 more where each waypoint piece
+    # gets its own coarse samples (beyond that the check samples densely at once)
+    assert fast.samples <= 1.3 * dense.samples
     return fast, dense
 
 
@@ -260,3 +262,28 @@ def test_short_paths_and_coarse_resolutions_fall_back_to_the_dense_grid():
     fast, dense = assert_same(PAPER, path, resolution=0.05)
     assert fast.samples == dense.samples
 
+
+
+def _top_of_zone(platform, xy, lo=200.0, hi=320.0, iterations=50):
+    """The largest feasible z at each (x, y) at zero orientation (bisection on ik's feasibility)."""
+    from rss_plan import ik
+
+    lo, hi = np.full(len(xy), lo), np.full(len(xy), hi)
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        ok = ik(platform, np.column_stack([xy, mid])).feasible
+        lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+    return lo
+
+
+@pytest.mark.parametrize("resolution", [0.2, 0.05, 0.01])
+def test_waypoints_on_the_zone_boundary_coarse_resolution(resolution):
+    """Waypoints on the zone's top: the spline between them leaves it by a hair in some pieces. At a resolution
+    of a few steps per piece the coarse grid once held only the waypoints (32 steps are longer than a piece),
+    whose margins say nothing of the bulge between them; each piece now gets coarse samples of its own."""
+    m = 120
+    u = np.linspace(0.0, 1.0, m)
+    xy = np.column_stack([32 * np.cos(3 * np.pi * u), 32 * np.sin(3 * np.pi * u)])
+    pos = np.column_stack([xy, _top_of_zone(PAPER, xy) - 1e-9])
+    fast, dense = assert_same(PAPER, WaypointPath(pos), resolution=resolution, strict=False)
+    assert not dense.feasible  # the case: pieces leave the zone between feasible waypoints
