@@ -21,8 +21,9 @@ linear extrapolation ``2 D_1 - D_2`` of the two nearest: the slope term),
 taken ``SAFETY`` times. The estimate holds where the
 margin's second derivative changes by less than a factor ``SAFETY`` within two
 coarse steps, i.e. for paths whose features are wider than a few coarse
-steps; the waypoints are coarse samples, so a waypoint spline's pieces are
-sampled on their own.
+steps; the waypoints are coarse samples, and every piece between two of them
+has at least ``MIN_PER_PIECE`` coarse intervals (a spline's pieces bend on
+their own, so the second differences must see each from inside).
 
 :class:`RunTracker` follows the runs of violated samples of each margin
 column through the samples, fed in increasing chunks (the coarse intervals
