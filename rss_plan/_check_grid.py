@@ -233,7 +233,7 @@ GROUPS = {"closure": (0,), "limit": (1, 2), "singularity": (3,), "platform": (4,
 
 
 def refined_segments(grid: DenseGrid, margins_at, best: dict, finite_at=None, step: int = COARSE_STEPS,
-                     safety: float = SAFETY) -> list[tuple[float, float]]:
+                     safety: float = SAFETY, chunk: int = COARSE_CHUNK) -> list[tuple[float, float]]:
     """The stretches of s ``[a, b]`` (coarse samples) the adaptive check samples densely.
 
     A coarse interval is sampled densely where a column's lower bound
@@ -263,6 +263,9 @@ def refined_segments(grid: DenseGrid, margins_at, best: dict, finite_at=None, st
         Dense steps per coarse step.
     safety : float
         Factor on the estimated second derivative (>= 4).
+    chunk : int
+        Coarse intervals per margin evaluation (about; the last chunk takes
+        a remainder of one).
 
     Returns
     -------
@@ -275,13 +278,17 @@ def refined_segments(grid: DenseGrid, margins_at, best: dict, finite_at=None, st
         return [(grid.s0, grid.s1)]
     lower = np.empty((q, len(GROUPS)))
     hard = np.empty(q, dtype=bool)
-    for a in range(0, q, COARSE_CHUNK):
-        b = min(a + COARSE_CHUNK, q)
+    a = 0
+    while a < q:
+        b = min(a + chunk, q)
+        if q - b < 2:  # a chunk ending one interval short of the last has no second sample of context after it
+            b = q
         j0, j1 = max(0, a - 2), min(len(cs), b + 3)
         margins = margins_at(cs[j0:j1])
         bound, hard[a:b] = interval_bounds(cs[j0:j1], margins.m, margins.status, a == 0, b == q, safety)
         for g, cols in enumerate(GROUPS.values()):
             lower[a:b, g] = bound[:, :, list(cols)].min(axis=(1, 2))
+        a = b
     if finite_at is not None:
         for chunk in grid.chunks(grid.s0, grid.s1, COARSE_CHUNK * step):
             holes = chunk[~finite_at(chunk)]

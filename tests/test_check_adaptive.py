@@ -287,3 +287,19 @@ def test_waypoints_on_the_zone_boundary_coarse_resolution(resolution):
     pos = np.column_stack([xy, _top_of_zone(PAPER, xy) - 1e-9])
     fast, dense = assert_same(PAPER, WaypointPath(pos), resolution=resolution, strict=False)
     assert not dense.feasible  # the case: pieces leave the zone between feasible waypoints
+
+
+@pytest.mark.parametrize("intervals", [50_000, 50_001, 50_002])
+def test_a_coarse_grid_one_interval_past_a_chunk(intervals):
+    """The coarse margins are evaluated in chunks of COARSE_CHUNK intervals with two samples of context each side;
+    a last chunk of one interval once had none after it (a broadcast error). A line at 1/1024 per step, 32 steps per
+    coarse interval: ``intervals`` coarse intervals exactly."""
+    from rss_plan._check_grid import COARSE_CHUNK
+
+    assert COARSE_CHUNK == 50_000
+    res = 1.0 / 1024
+    length = COARSE_STEPS * intervals * res
+    path = LinePath([0.0, 0.0, 245.0], [5.0, 0.0, 250.0], s_start=0.0, s_end=length)
+    result = check_path(PAPER, path, resolution=res)
+    assert result.feasible
+    assert result.samples < (intervals * COARSE_STEPS) / 10
