@@ -145,6 +145,64 @@ class DenseGrid:
         return s[~np.isin(s, self.inner)]
 
 
+#: A coarse interval does not resolve the pose where the trapezoid rule on the path's own derivatives misses the
+#: chord (of the position, or the rotation angle) by more than this fraction of the largest step they give.
+UNRESOLVED = 0.25
+
+
+def unresolved_intervals(s: np.ndarray, position, d_position, rotation, omega) -> np.ndarray:
+    """Coarse intervals on which the samples do not resolve the pose: bool, shape (len(s) - 1,).
+
+    The margins are smooth functions of the pose, and the bound of
+    :func:`interval_bounds` reads their second differences at the coarse
+    samples; it cannot see a pose that turns on the scale of one coarse step
+    (a circle whose period is near the step comes back to the same phase at
+    every sample). The path's derivatives show it: where the position moves
+    smoothly, ``p_k+1 - p_k`` is ``h (p'_k + p'_k+1) / 2`` to within
+    ``h^3 |p'''| / 12``, and likewise the angle of ``R_k^T R_k+1`` and
+    ``h (|w_k| + |w_k+1|) / 2``. An interval is unresolved where either misses
+    by more than ``UNRESOLVED`` of ``h`` times the larger rate (a circle: a
+    step of about 1.7 rad of its phase), or where a value is not finite.
+
+    Parameters
+    ----------
+    s : ndarray, shape (n,)
+        Increasing coarse samples.
+    position, d_position : ndarray, shape (n, 3)
+        Position [mm] and its s-derivative [mm per unit].
+    rotation : ndarray, shape (n, 3, 3)
+        Orientation matrices.
+    omega : ndarray, shape (n, 3)
+        Angular velocity per unit of s [rad per unit].
+
+    Returns
+    -------
+    ndarray of bool, shape (n - 1,)
+
+    Examples
+    --------
+    >>> s = np.linspace(0.0, 1.0, 5)
+    >>> ph = 2 * np.pi * 4 * s  # a circle turning once per step: every sample at the same phase
+    >>> pos = np.stack([np.cos(ph), np.sin(ph), 0 * s], axis=1)
+    >>> d = 8 * np.pi * np.stack([-np.sin(ph), np.cos(ph), 0 * s], axis=1)
+    >>> unresolved_intervals(s, pos, d, np.broadcast_to(np.eye(3), (5, 3, 3)), np.zeros((5, 3))).tolist()
+    [True, True, True, True]
+    """
+    h = np.diff(s)[:, None]
+    dp = np.diff(position, axis=0)
+    mean = 0.5 * (d_position[1:] + d_position[:-1]) * h
+    rate = np.maximum(np.linalg.norm(d_position[1:], axis=1), np.linalg.norm(d_position[:-1], axis=1)) * h[:, 0]
+    bad_p = np.linalg.norm(dp - mean, axis=1) > UNRESOLVED * rate + 1e-12 * (1.0 + np.abs(position[1:]).max(axis=1))
+    rel = np.einsum("nji,njk->nik", rotation[:-1], rotation[1:])
+    angle = np.arccos(np.clip(0.5 * (np.trace(rel, axis1=1, axis2=2) - 1.0), -1.0, 1.0))
+    w = np.linalg.norm(omega, axis=1)
+    turn = 0.5 * (w[1:] + w[:-1]) * h[:, 0]
+    bad_r = np.abs(angle - turn) > UNRESOLVED * np.maximum(w[1:], w[:-1]) * h[:, 0] + 1e-9
+    values = (position, d_position, omega)
+    finite = np.logical_and.reduce([np.isfinite(v).all(axis=1) for v in values]) & np.isfinite(rotation).all(axis=(1, 2))
+    return bad_p | bad_r | ~(finite[1:] & finite[:-1])
+
+
 def merge(grid: np.ndarray, extra: np.ndarray) -> np.ndarray:
     """``np.union1d(grid, extra)`` for an increasing ``grid``, without sorting the grid again."""
     extra = np.unique(extra)
@@ -233,7 +291,7 @@ GROUPS = {"closure": (0,), "limit": (1, 2), "singularity": (3,), "platform": (4,
 
 
 def refined_segments(grid: DenseGrid, margins_at, best: dict, finite_at=None, step: int = COARSE_STEPS,
-                     safety: float = SAFETY, chunk: int = COARSE_CHUNK) -> list[tuple[float, float]]:
+                     safety: float = SAFETY, chunk: int = COARSE_CHUNK, unresolved_at=None) -> list[tuple[float, float]]:
     """The stretches of s ``[a, b]`` (coarse samples) the adaptive check samples densely.
 
     A coarse interval is sampled densely where a column's lower bound
@@ -266,6 +324,10 @@ def refined_segments(grid: DenseGrid, margins_at, best: dict, finite_at=None, st
     chunk : int
         Coarse intervals per margin evaluation (about; the last chunk takes
         a remainder of one).
+    unresolved_at : callable, optional
+        ``unresolved_at(cs)``: bool (len(cs) - 1,), the pose is not resolved
+        by the coarse samples ``cs`` on that interval
+        (:func:`unresolved_intervals`); those are sampled densely.
 
     Returns
     -------
@@ -289,6 +351,8 @@ def refined_segments(grid: DenseGrid, margins_at, best: dict, finite_at=None, st
         for g, cols in enumerate(GROUPS.values()):
             lower[a:b, g] = bound[:, :, list(cols)].min(axis=(1, 2))
         a = b
+    if unresolved_at is not None:
+        hard |= unresolved_at(cs)
     if finite_at is not None:
         for chunk in grid.chunks(grid.s0, grid.s1, COARSE_CHUNK * step):
             holes = chunk[~finite_at(chunk)]

@@ -441,10 +441,16 @@ def check_path(
     expression at one grid point is found as the dense check finds it.
     Every sample of the dense grid in those intervals is taken and
     every crossing is bisected as by the dense check, so the stretches are
-    the same. The estimate of ``M`` holds where the margins' second
-    derivatives change by less than the safety factor within two coarse
-    steps: a path whose pose turns on a scale finer than a few ``H`` between
-    its waypoints needs ``adaptive=False``.
+    the same. Every waypoint piece has at least 4 coarse intervals, and an
+    interval on which the path's own derivatives (``d_position``, ``omega``
+    of its samples) miss the chord of its position or rotation by a quarter
+    of a step is sampled densely too (a pose that turns on the scale of one
+    coarse step, e.g. a helix whose period is near it, comes back to about
+    the same pose at every coarse sample). The estimate of ``M`` holds where
+    the margins' second derivatives change by less than the safety factor
+    within two coarse steps: a path whose evaluate gives no derivatives and
+    whose pose turns on a scale finer than a few ``H`` needs
+    ``adaptive=False``.
 
     Examples
     --------
@@ -498,7 +504,7 @@ def check_path(
 
     if adaptive:
         finite_at = None if _finite_by_construction(path) else functools.partial(_finite_poses, path)
-        segments = _grid.refined_segments(grid, margins_at, best, finite_at)
+        segments = _grid.refined_segments(grid, margins_at, best, finite_at, unresolved_at=functools.partial(_unresolved, path))
     else:
         segments = [(s0, s1)]
     tracker = _grid.RunTracker()
@@ -551,6 +557,24 @@ def check_path(
         status, tuple(stretches), closure, limit, singular, s0, s1, resolution, tolerance, evaluations,
         margin, singularity_margin, message, plat, platform_margin,
     )  # fmt: skip
+
+
+def _unresolved(path, cs: np.ndarray) -> np.ndarray:
+    """The coarse intervals whose samples do not resolve the pose (:func:`rss_plan._check_grid.unresolved_intervals`),
+    from the path's own derivatives; none are known for a path whose ``evaluate`` gives no ``d_position`` and
+    ``omega`` (its margins' second differences alone decide)."""
+    from .poses import pose_batch, rotation_matrices
+
+    sample = path.evaluate(cs)
+    d_position, omega = getattr(sample, "d_position", None), getattr(sample, "omega", None)
+    if d_position is None or omega is None:
+        return np.zeros(len(cs) - 1, dtype=bool)
+    position = np.asarray(sample.position, dtype=float)
+    rpy = np.asarray(sample.orientation, dtype=float)
+    with np.errstate(invalid="ignore"):
+        rotation = rotation_matrices(pose_batch(np.where(np.isfinite(position), position, 0.0), np.where(np.isfinite(rpy), rpy, 0.0)))
+        rotation = np.where(np.isfinite(rpy).all(axis=1)[:, None, None], rotation, np.nan)
+        return _grid.unresolved_intervals(cs, position, np.asarray(d_position, dtype=float), rotation, np.asarray(omega, dtype=float))
 
 
 def _finite_by_construction(path) -> bool:

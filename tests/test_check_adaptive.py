@@ -303,3 +303,19 @@ def test_a_coarse_grid_one_interval_past_a_chunk(intervals):
     result = check_path(PAPER, path, resolution=res)
     assert result.feasible
     assert result.samples < (intervals * COARSE_STEPS) / 10
+
+
+@pytest.mark.parametrize("turns_per_step", [1.0, 0.97, 0.5])
+def test_a_helix_turning_on_the_scale_of_a_coarse_step(turns_per_step):
+    """A helix whose period is near the coarse step comes back to about the same phase at every coarse sample, where
+    the margins' second differences are about 0 (found by review: whole turns went unchecked). The path's own
+    derivatives show it (:func:`rss_plan._check_grid.unresolved_intervals`): those intervals are sampled densely."""
+    from rss_plan.paths import HelixPath
+
+    res, length = 1e-3, 3.2
+    n = int(math.ceil(length / res)) + 1
+    step = COARSE_STEPS * length / (n - 1)
+    path = HelixPath(radius=60.0, omega=2 * math.pi * turns_per_step / step, pitch=1.0, z0=250.0, s_start=0.0, s_end=length,
+                     center=(0.0, -20.0))
+    fast, dense = assert_same(PAPER, path, resolution=res, strict=False)
+    assert not dense.feasible and len(dense.violations) > 50
