@@ -206,3 +206,23 @@ def test_waypoints_where_q3_jumps_are_knots_also_next_to_the_ends():
     expected = w[jump / LIMITS.jerk.min() * v**3 > JUMP_KNOT]
     assert {1.0, float(m - 2)} <= set(expected.tolist()), "the case needs knots next to both ends"
     assert np.isin(expected, knots).all()
+
+
+@pytest.mark.parametrize("max_iter", [15, 25])
+def test_the_coarse_and_the_fine_solve_share_the_iteration_limit(max_iter):
+    """``max_iter`` bounds the coarse solve and the solve on the knots it places together (found by review: each
+    had its own, and pick_and_place at 15 ran 27 iterations and succeeded)."""
+    problem = load_problem(PROBLEMS / "pick_and_place.toml")
+    free = plan_problem(problem, jerk_limited=True).jerk_report
+    assert free.iterations > max_iter  # the case: more than the limit without it
+    report = plan_problem(problem, jerk_limited=True, jerk=JerkOptions(max_iter=max_iter, refine=False)).jerk_report
+    assert report.iterations <= max_iter
+    assert report.fallback and "Maximum_Iterations_Exceeded" in report.reason
+
+
+def test_an_infeasible_start_falls_back_without_the_fine_solve():
+    """A start state no drive can hold: the coarse solve finds the problem infeasible and the fallback follows at once."""
+    problem = load_problem(PROBLEMS / "pick_and_place.toml")
+    report = plan_problem(problem, jerk_limited=True, jerk=JerkOptions(start=BoundaryState(50.0, 0.0))).jerk_report
+    assert report.fallback and report.solver_status == "Infeasible_Problem_Detected"
+    assert report.intervals < 200  # the coarse solve's (the fine one would have about 380)

@@ -112,8 +112,9 @@ class JerkOptions:
     method : JerkMethod or str
         ``"optimal"`` (default) or ``"smoothing"``.
     max_iter : int
-        IPOPT's iteration limit (>= 1); when it is reached the smoothing is
-        returned instead (the fallback).
+        IPOPT's iteration limit (>= 1), shared by the coarse solve and the
+        solve on the knots it places (the refinement has its own); when it
+        is reached the smoothing is returned instead (the fallback).
     start, end : BoundaryState
         Path velocity and acceleration at the ends (default at rest); only
         the optimal method holds other states (its fallback starts and ends
@@ -440,18 +441,22 @@ def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, m
     """
     t_start = time.perf_counter()
     coarse = None
+    budget = int(options.max_iter)
     if knots is None:
-        warm = _StretchedTiming(warm, WARM_STRETCH)
+        base, warm = warm, _StretchedTiming(warm, WARM_STRETCH)  # the knots follow the warm start's own duration
         if options.intervals is None:
             try:
-                coarse = _solve(joint_path, limits, warm, scale, max_speed, torque, options, _coarse_knots(joint_path, warm, limits),
+                coarse = _solve(joint_path, limits, warm, scale, max_speed, torque, options, _coarse_knots(joint_path, base, limits),
                                 COARSE_TOL)
             except SolverError as exc:  # the solve on the knots of the warm start itself says whether it fails too
                 logger.info("jerk NLP: the coarse solve failed (%s); knots from the warm start", exc)
+            if coarse is not None and (coarse.status in _GIVE_UP or coarse.iterations >= budget):
+                return coarse._replace(seconds=time.perf_counter() - t_start)  # the finer problem would not do better
             if coarse is not None and coarse.success:
-                warm = coarse.timing
-        knots = _knots(joint_path, warm, limits, options.intervals)
-    sol = _solve(joint_path, limits, warm, scale, max_speed, torque, options, np.asarray(knots, dtype=float))
+                base = warm = coarse.timing
+            budget -= 0 if coarse is None else coarse.iterations  # the two solves share the iteration limit
+        knots = _knots(joint_path, base, limits, options.intervals)
+    sol = _solve(joint_path, limits, warm, scale, max_speed, torque, options, np.asarray(knots, dtype=float), max_iter=max(budget, 1))
     if coarse is not None:
         sol = sol._replace(iterations=sol.iterations + coarse.iterations)
     sol = sol._replace(seconds=time.perf_counter() - t_start)
@@ -461,6 +466,10 @@ def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, m
     return sol
 
 
+#: IPOPT statuses of the coarse solve after which the solve on finer knots is not tried (the fallback follows).
+_GIVE_UP = ("Infeasible_Problem_Detected", "Maximum_Iterations_Exceeded", "Maximum_CpuTime_Exceeded")
+
+
 def _coarse_knots(joint_path, warm, limits: MotionLimits) -> np.ndarray:
     """:func:`_knots` with ``COARSE_DIV`` times fewer evenly spaced ones (at least ``MIN_COARSE``); the same waypoints."""
     fine = int(np.clip(math.ceil(warm.duration / KNOT_STEP_S), MIN_INTERVALS, MAX_INTERVALS))
@@ -468,7 +477,7 @@ def _coarse_knots(joint_path, warm, limits: MotionLimits) -> np.ndarray:
 
 
 def _solve(joint_path, limits: MotionLimits, warm, scale: float, max_speed: float, torque, options: JerkOptions,
-           knots: np.ndarray, tol: float = 1e-6) -> JerkSolution:
+           knots: np.ndarray, tol: float = 1e-6, max_iter: int | None = None) -> JerkSolution:
     """One IPOPT solve of the jerk NLP on the given knots, from the warm start (see :func:`solve_jerk_timing`)."""
     from . import nlp as _nlp  # casadi, only when the optimal method runs
 
@@ -498,7 +507,8 @@ def _solve(joint_path, limits: MotionLimits, warm, scale: float, max_speed: floa
         ta, tb, tc = _tq.torque_terms(joint_path.platform, torque.model, sample)
         tq = np.hstack([ta * scale, tb * scale**2, tc]) / np.tile(torque.limit, 3)
     # from an NLP solution (the refinement) the barrier starts low: 26 instead of 34 iterations on the repaired helix
-    nlp = _nlp.jerk_nlp(n, with_torque, int(options.max_iter), REFINE_MU if isinstance(warm, CubicTiming) else 1e-3, tol)
+    limit = int(options.max_iter if max_iter is None else max_iter)
+    nlp = _nlp.jerk_nlp(n, with_torque, limit, REFINE_MU if isinstance(warm, CubicTiming) else 1e-3, tol)
     per = [q1[:-1], q2[:-1], q3a, q1[1:], q2[1:], q3b, np.diff(sigma)[:, None], dt_w[:, None]]
     if with_torque:
         per.append(tq[:-1])
