@@ -565,6 +565,8 @@ def _unresolved(path, cs: np.ndarray) -> np.ndarray:
     ``omega`` (its margins' second differences alone decide)."""
     from .poses import pose_batch, rotation_matrices
 
+    if not callable(getattr(path, "evaluate", None)):  # a path of poses alone (``poses(s)``)
+        return np.zeros(len(cs) - 1, dtype=bool)
     sample = path.evaluate(cs)
     d_position, omega = getattr(sample, "d_position", None), getattr(sample, "omega", None)
     if d_position is None or omega is None:

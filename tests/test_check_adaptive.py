@@ -319,3 +319,17 @@ def test_a_helix_turning_on_the_scale_of_a_coarse_step(turns_per_step):
                      center=(0.0, -20.0))
     fast, dense = assert_same(PAPER, path, resolution=res, strict=False)
     assert not dense.feasible and len(dense.violations) > 50
+
+
+def test_a_path_of_poses_alone():
+    """check_path takes a path with ``poses(s)`` and no ``evaluate`` (as the repair's one-interval view does): no
+    derivatives, so the margins' bound alone decides; the same answer as the dense check."""
+
+    class Poses:
+        s_start, s_end, waypoint_s = 0.0, 1.0, None
+
+        def poses(self, s):
+            s = np.atleast_1d(np.asarray(s, dtype=float))
+            return np.stack([20 * np.sin(3 * s), 0 * s, 250 + 45 * s], axis=1), np.zeros((len(s), 3))
+
+    assert_same(PAPER, Poses(), resolution=1e-3)

@@ -76,11 +76,16 @@ def projection_z(platform: Platform, positions, orientation=None, *, tolerance: 
 class _Interval:
     """One interval [j, j + 1] of a waypoint path, as a task path for :func:`rss_plan.feasibility.check_path`."""
 
+    finite_poses = True  # a waypoint path's piece
+
     def __init__(self, path, j: int):
         self.path, self.s_start, self.s_end, self.waypoint_s = path, float(j), float(j + 1), None
 
     def poses(self, s):
         return self.path.poses(s)
+
+    def evaluate(self, s):
+        return self.path.evaluate(s)
 
 
 def interval_drop(platform: Platform, positions, orientation, j: int, *, resolution: float = 1e-3, tolerance: float = 1e-6,
