@@ -569,7 +569,8 @@ def _unresolved(path, cs: np.ndarray) -> np.ndarray:
         return np.zeros(len(cs) - 1, dtype=bool)
     sample = path.evaluate(cs)
     d_position, omega = getattr(sample, "d_position", None), getattr(sample, "omega", None)
-    if d_position is None or omega is None:
+    shapes = [np.shape(x) for x in (d_position, omega)]
+    if d_position is None or omega is None or any(shape != (len(cs), 3) for shape in shapes):  # none to read
         return np.zeros(len(cs) - 1, dtype=bool)
     position = np.asarray(sample.position, dtype=float)
     rpy = np.asarray(sample.orientation, dtype=float)

@@ -333,3 +333,18 @@ def test_a_path_of_poses_alone():
             return np.stack([20 * np.sin(3 * s), 0 * s, 250 + 45 * s], axis=1), np.zeros((len(s), 3))
 
     assert_same(PAPER, Poses(), resolution=1e-3)
+
+
+def test_a_path_whose_derivatives_are_not_per_sample():
+    """A custom path's evaluate may give derivative fields of another shape (or none): they are not read, and the
+    check still agrees with the dense one (no error)."""
+
+    class Odd:
+        s_start, s_end, waypoint_s = 0.0, 1.0, None
+
+        def evaluate(self, s):
+            s = np.atleast_1d(np.asarray(s, dtype=float))
+            pos = np.stack([20 * np.sin(3 * s), 0 * s, 250 + 45 * s], axis=1)
+            return SimpleNamespace(position=pos, orientation=np.zeros_like(pos), d_position=np.zeros(3), omega=np.zeros(3))
+
+    assert_same(PAPER, Odd(), resolution=1e-3)
