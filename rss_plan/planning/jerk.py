@@ -311,10 +311,15 @@ class JerkSolution(NamedTuple):
     seconds: float  # wall time of building the problem and solving it
 
 
+def _interval_count(duration: float) -> int:
+    """Evenly spaced NLP intervals for a timing of ``duration`` [s]: one per ``KNOT_STEP_S``, within the bounds."""
+    return int(np.clip(math.ceil(duration / KNOT_STEP_S), MIN_INTERVALS, MAX_INTERVALS))
+
+
 def _knots(joint_path, warm, limits: MotionLimits, intervals: int | None) -> np.ndarray:
     """Knots evenly spaced in the warm start's time, and the waypoints where q''' jumps by more than JUMP_KNOT of the jerk limit."""
     path = joint_path.task_path
-    n = intervals or int(np.clip(math.ceil(warm.duration / KNOT_STEP_S), MIN_INTERVALS, MAX_INTERVALS))
+    n = intervals or _interval_count(warm.duration)
     times = np.linspace(0.0, warm.duration, n + 1)
     s = warm(times)[0]
     span = path.s_end - path.s_start
@@ -472,8 +477,7 @@ _GIVE_UP = ("Infeasible_Problem_Detected", "Maximum_Iterations_Exceeded", "Maxim
 
 def _coarse_knots(joint_path, warm, limits: MotionLimits) -> np.ndarray:
     """:func:`_knots` with ``COARSE_DIV`` times fewer evenly spaced ones (at least ``MIN_COARSE``); the same waypoints."""
-    fine = int(np.clip(math.ceil(warm.duration / KNOT_STEP_S), MIN_INTERVALS, MAX_INTERVALS))
-    return _knots(joint_path, warm, limits, max(MIN_COARSE, fine // COARSE_DIV))
+    return _knots(joint_path, warm, limits, max(MIN_COARSE, _interval_count(warm.duration) // COARSE_DIV))
 
 
 def _solve(joint_path, limits: MotionLimits, warm, scale: float, max_speed: float, torque, options: JerkOptions,
@@ -506,7 +510,7 @@ def _solve(joint_path, limits: MotionLimits, warm, scale: float, max_speed: floa
     if with_torque:
         ta, tb, tc = _tq.torque_terms(joint_path.platform, torque.model, sample)
         tq = np.hstack([ta * scale, tb * scale**2, tc]) / np.tile(torque.limit, 3)
-    # from an NLP solution (the refinement) the barrier starts low: 26 instead of 34 iterations on the repaired helix
+    # from an NLP solution (the coarse solve's, or the first one in the refinement) the barrier starts low
     limit = int(options.max_iter if max_iter is None else max_iter)
     nlp = _nlp.jerk_nlp(n, with_torque, limit, REFINE_MU if isinstance(warm, CubicTiming) else 1e-3, tol)
     per = [q1[:-1], q2[:-1], q3a, q1[1:], q2[1:], q3b, np.diff(sigma)[:, None], dt_w[:, None]]
@@ -562,8 +566,8 @@ def refined_knots(timing: CubicTiming, fitted, limits: MotionLimits, rate_hz: fl
 #: Largest final uniform stretch of the NLP's timing that is accepted (beyond it, the fallback).
 MAX_STRETCH = 1.05
 #: A stretch above this (3 %) refines the knots where the samples broke a limit, and solves once more. The
-#: solve on the coarse solution's knots needs less (1.001 on the paper spiral, 1.022 on the 1000-point repaired
-#: helix, where refining would give 1.7 % shorter for about 0.8 s more CPU time).
+#: solve on the coarse solution's knots needs less (1.001 on the paper spiral, 1.007 on the 1000-point repaired
+#: helix; refining there would take about 0.8 s more CPU time).
 REFINE_STRETCH = 1.03
 
 
