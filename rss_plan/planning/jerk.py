@@ -334,9 +334,8 @@ def _knots(joint_path, warm, limits: MotionLimits, intervals: int | None) -> np.
         # an evenly spaced knot within a third of the spacing of a waypoint knot adds an interval, not accuracy
         step = warm.duration / n
         near = np.zeros(n + 1, dtype=bool)
-        if knot.any():
-            idx = np.rint(t_w[knot] / step).astype(int)
-            near[np.clip(idx, 0, n)] = np.abs(idx * step - t_w[knot]) < step / 3
+        idx = np.rint(t_w[knot] / step).astype(int)
+        near[np.clip(idx[np.abs(idx * step - t_w[knot]) < step / 3], 0, n)] = True
         near[[0, -1]] = False
         s = np.concatenate([s[~near], w[knot]])
     s = np.unique(np.clip(s, path.s_start, path.s_end))
