@@ -7,12 +7,11 @@ the section and key, for problem files) and no traceback.
 
 from __future__ import annotations
 
-import resource
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from _cli import limit_memory, rss_plan_command
 
 from rss_plan.io import write_trajectory_csv
 from rss_plan.paths import LinePath
@@ -21,17 +20,11 @@ from rss_plan.problem import load_problem
 
 ROOT = Path(__file__).resolve().parents[1]
 PAYLOAD = ROOT / "problems" / "payload_spiral.toml"
-MEMORY = 2 << 30
 TIMEOUT = 300
 
 
-def _limit_memory():
-    resource.setrlimit(resource.RLIMIT_AS, (MEMORY, MEMORY))
-
-
 def run_cli(*args):
-    proc = subprocess.run([sys.executable, "-m", "rss_plan", *map(str, args)], capture_output=True, timeout=TIMEOUT,
-                          preexec_fn=_limit_memory)
+    proc = subprocess.run(rss_plan_command(*args), capture_output=True, timeout=TIMEOUT, preexec_fn=limit_memory)
     return proc.returncode, proc.stdout.decode("utf-8", "replace"), proc.stderr.decode("utf-8", "replace")
 
 
@@ -101,8 +94,7 @@ def test_hostile_dynamics_tables_exit_2_naming_file_and_key(tmp_path, content, f
 def test_torque_guard_without_dynamics_is_refused_by_stream(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text("[platform]\npreset = 'paper'\n[stream]\ntorque_guard = true\n")
-    proc = subprocess.run([sys.executable, "-m", "rss_plan", "stream", str(path)], input=b"", capture_output=True, timeout=TIMEOUT,
-                          preexec_fn=_limit_memory)
+    proc = subprocess.run(rss_plan_command("stream", path), input=b"", capture_output=True, timeout=TIMEOUT, preexec_fn=limit_memory)
     err = proc.stderr.decode()
     assert_refused(proc.returncode, err, "[stream] torque_guard needs a [dynamics] table and [limits] torque")
     assert str(path) in err

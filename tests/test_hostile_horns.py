@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import math
 import re
-import resource
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from _cli import limit_memory, rss_plan_command
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -24,17 +23,11 @@ from rss_plan.errors import ProblemFileError
 from rss_plan.geometry import Platform
 from rss_plan.problem import load_problem, problem_from_dict, read_toml_file
 
-MEMORY = 2 << 30
 TIMEOUT = 120
 
 
-def _limit_memory():
-    resource.setrlimit(resource.RLIMIT_AS, (MEMORY, MEMORY))
-
-
 def run_cli(*args):
-    proc = subprocess.run([sys.executable, "-m", "rss_plan", *map(str, args)], capture_output=True, timeout=TIMEOUT,
-                          preexec_fn=_limit_memory)
+    proc = subprocess.run(rss_plan_command(*args), capture_output=True, timeout=TIMEOUT, preexec_fn=limit_memory)
     return proc.returncode, proc.stdout.decode("utf-8", "replace"), proc.stderr.decode("utf-8", "replace")
 
 

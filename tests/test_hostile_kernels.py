@@ -7,23 +7,17 @@ allocation, and never as a traceback.
 
 from __future__ import annotations
 
-import resource
 import subprocess
-import sys
 
 import pytest
+from _cli import limit_memory, rss_plan_command
 
-MEMORY_LIMIT = 2 * 2**30
 TIMEOUT_S = 300
 
 
-def _limit_memory() -> None:
-    resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
-
-
 def run_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "rss_plan", *args], capture_output=True, text=True,
-                          timeout=TIMEOUT_S, preexec_fn=_limit_memory, check=False)
+    return subprocess.run(rss_plan_command(*args), capture_output=True, text=True, timeout=TIMEOUT_S, preexec_fn=limit_memory,
+                          check=False)
 
 
 def _problem(tmp_path, name: str, text: str) -> str:

@@ -8,18 +8,12 @@ wrong), 1 an infeasible answer, 0 a feasible one.
 
 from __future__ import annotations
 
-import resource
 import subprocess
-import sys
 
 import pytest
+from _cli import limit_memory, rss_plan_command
 
-MEMORY = 2 * 1024**3  # [bytes]
 TIMEOUT = 300  # [s], generous: a shared machine; the old parser needed minutes or ran out of stack
-
-
-def _limit_memory() -> None:
-    resource.setrlimit(resource.RLIMIT_AS, (MEMORY, MEMORY))
 
 
 def _expression_problem(x: str, s: str = "[0.0, 1.0]", extra: str = "") -> str:
@@ -29,10 +23,10 @@ def _expression_problem(x: str, s: str = "[0.0, 1.0]", extra: str = "") -> str:
 def _run(tmp_path, text: str, command: str = "check") -> subprocess.CompletedProcess:
     problem = tmp_path / "hostile.toml"
     problem.write_text(text)
-    args = [sys.executable, "-m", "rss_plan", command, str(problem)]
+    args = rss_plan_command(command, problem)
     if command == "plan":
         args += ["--out", str(tmp_path / "out.csv")]
-    return subprocess.run(args, capture_output=True, text=True, timeout=TIMEOUT, preexec_fn=_limit_memory, cwd=tmp_path)
+    return subprocess.run(args, capture_output=True, text=True, timeout=TIMEOUT, preexec_fn=limit_memory, cwd=tmp_path)
 
 
 CASES = {

@@ -5,28 +5,21 @@ limit and a time limit, and asserts the exit code, a fragment of the one-line
 message and that no traceback appears.
 """
 
-import resource
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from _cli import limit_memory, rss_plan_command
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 SPIRAL = (PROBLEMS / "paper_spiral.toml").read_text()
 CIRCLE = (PROBLEMS / "repair_tilted_circle.toml").read_text()
-LIMIT_BYTES = 2 * 1024**3
 LINE = '[path]\nkind = "line"\nstart = [0, 0, 240]\nend = [10, 0, 240]\n'
-
-
-def _limit_memory():
-    resource.setrlimit(resource.RLIMIT_AS, (LIMIT_BYTES, LIMIT_BYTES))
 
 
 def run_cli(*args, cwd=None, timeout=240):
     done = subprocess.run(
-        [sys.executable, "-m", "rss_plan", *map(str, args)],
-        capture_output=True, text=True, timeout=timeout, preexec_fn=_limit_memory, cwd=cwd,
+        rss_plan_command(*args), capture_output=True, text=True, timeout=timeout, preexec_fn=limit_memory, cwd=cwd,
     )  # fmt: skip
     assert "Traceback" not in done.stderr, done.stderr[-3000:]
     return done

@@ -6,29 +6,23 @@ file, section and key (or the flag), and no traceback.
 """
 
 import math
-import resource
 import subprocess
-import sys
 
 import pytest
+from _cli import limit_memory, rss_plan_command
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-MEMORY = 2 << 30
 TIMEOUT = 120
-
-
-def _limit_memory():
-    resource.setrlimit(resource.RLIMIT_AS, (MEMORY, MEMORY))
 
 
 def run_cli(*args, stdin=b""):
     proc = subprocess.run(
-        [sys.executable, "-m", "rss_plan", *map(str, args)],
+        rss_plan_command(*args),
         input=stdin,
         capture_output=True,
         timeout=TIMEOUT,
-        preexec_fn=_limit_memory,
+        preexec_fn=limit_memory,
     )
     return proc.returncode, proc.stdout.decode("utf-8", "replace"), proc.stderr.decode("utf-8", "replace")
 

@@ -6,27 +6,20 @@ and that no traceback appears.
 """
 
 import json
-import resource
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from _cli import limit_memory, rss_plan_command
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 NEAR = Path(__file__).resolve().parent / "data" / "near_singular_line.toml"
-LIMIT_BYTES = 2 * 1024**3
 LINE = '[path]\nkind = "line"\nstart = [0, 0, 240]\nend = [10, 0, 240]\n'
 THETA = ["--", "-0.6586"] + ["-0.6586"] * 5
 
 
-def _limit_memory():
-    resource.setrlimit(resource.RLIMIT_AS, (LIMIT_BYTES, LIMIT_BYTES))
-
-
 def run_cli(*args, timeout=240):
-    done = subprocess.run([sys.executable, "-m", "rss_plan", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, preexec_fn=_limit_memory)
+    done = subprocess.run(rss_plan_command(*args), capture_output=True, text=True, timeout=timeout, preexec_fn=limit_memory)
     assert "Traceback" not in done.stderr, done.stderr[-3000:]
     return done
 

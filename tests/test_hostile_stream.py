@@ -12,15 +12,14 @@ from __future__ import annotations
 
 import json
 import re
-import resource
 import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from _cli import limit_memory, rss_plan_command
 
 from rss_plan import Platform, closure_residual, fk, ik
 from rss_plan.kinematics import FKStatus
@@ -28,18 +27,13 @@ from rss_plan.problem import load_problem
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEM = ROOT / "problems" / "stream_paper.toml"
-MEMORY = 2 << 30  # bytes of address space for each run
 BIG = "1" + "0" * 400  # an integer too large for a float
-
-
-def _limit_memory() -> None:
-    resource.setrlimit(resource.RLIMIT_AS, (MEMORY, MEMORY))
 
 
 def cli(*args, stdin: bytes = b"", timeout: float = 120, stdout=subprocess.PIPE) -> subprocess.CompletedProcess:
     done = subprocess.run(
-        [sys.executable, "-m", "rss_plan", "stream", *map(str, args)],
-        input=stdin, stdout=stdout, stderr=subprocess.PIPE, timeout=timeout, preexec_fn=_limit_memory,
+        rss_plan_command("stream", *args),
+        input=stdin, stdout=stdout, stderr=subprocess.PIPE, timeout=timeout, preexec_fn=limit_memory,
     )
     assert "Traceback" not in done.stderr.decode(errors="replace"), done.stderr.decode(errors="replace")
     return done
@@ -234,8 +228,8 @@ def test_an_input_that_fails_to_read_ends_with_a_stop(realtime):
 def test_a_closed_output_ends_with_a_stop_and_a_message():
     lines = b'{"t": 0, "pose": [-60, 30, 240, 0, 0, 0]}\n{"t": 5, "pose": [0, 0, 250, 0, 0, 0]}\n'
     proc = subprocess.Popen(
-        [sys.executable, "-m", "rss_plan", "stream", str(PROBLEM)],
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=_limit_memory,
+        rss_plan_command("stream", PROBLEM),
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=limit_memory,
     )
     proc.stdin.write(lines)
     proc.stdin.close()
@@ -299,8 +293,8 @@ def test_fuzz_over_udp(tmp_path, udp_port, wait_until_bound):
     port = udp_port
     out = tmp_path / "o.jsonl"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "rss_plan", "stream", str(PROBLEM), "--udp", str(port), "--out", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=_limit_memory,
+        rss_plan_command("stream", PROBLEM, "--udp", port, "--out", out),
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=limit_memory,
     )
     try:
         wait_until_bound(port, 60)  # wait until the stream listens
