@@ -22,10 +22,10 @@ from pathlib import Path
 from _bench import Row
 from bench_jerk import PROBLEMS, _repaired_helix
 
-from rss_plan.feasibility import check_path
+from rss_plan.analysis.feasibility import check_path
 from rss_plan.planning import guard_check
 from rss_plan.planning.repair import assess, repair_problem, solve
-from rss_plan.planning.timing import plan_problem
+from rss_plan.planning.timing.optimal import plan_problem
 from rss_plan.problem import load_problem
 
 

@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from rss_plan import Platform, ik
 from rss_plan.dynamics import CrankBody, DynamicsModel, PayloadBody, RodBody, drive_torques
-from rss_plan.planning.timing import plan_trajectory
+from rss_plan.planning.timing.optimal import plan_trajectory
 from rss_plan.problem import load_problem
 
 PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "payload_spiral.toml"

@@ -13,9 +13,9 @@ import numpy as np
 from _bench import Row, best_time
 
 from rss_plan import Platform, ik
-from rss_plan.kinematics import crank_rod_margin, crank_tips, platform_joints_world
-from rss_plan.singularity import auto_stride, zone_guard
-from rss_plan.workspace import operating_zone
+from rss_plan.analysis.workspace import operating_zone
+from rss_plan.kinematics.core import crank_rod_margin, crank_tips, platform_joints_world
+from rss_plan.kinematics.singularity import auto_stride, zone_guard
 
 PAPER = {"x": (-130.0, 130.0), "y": (-130.0, 130.0), "z": (210.0, 290.0)}
 

@@ -31,7 +31,7 @@ from _bench import Row
 from scipy.optimize import Bounds, NonlinearConstraint, minimize
 
 from rss_plan import Platform
-from rss_plan.feasibility import check_path
+from rss_plan.analysis.feasibility import check_path
 from rss_plan.paths import WaypointPath
 from rss_plan.planning.repair import repair_nlp, repair_poses, solve
 from rss_plan.planning.repair.assess import interval_drop, projection_z

@@ -19,7 +19,7 @@ from scipy.spatial import cKDTree
 
 from rss_plan import MotionLimits, Platform, fk, ik
 from rss_plan.paths import HelixPath
-from rss_plan.planning.timing import plan_trajectory
+from rss_plan.planning.timing.optimal import plan_trajectory
 
 RATE = 1000.0
 

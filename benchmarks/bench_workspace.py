@@ -17,7 +17,7 @@ import numpy as np
 from _bench import Row, best_time
 
 from rss_plan import Platform, ik
-from rss_plan.workspace import operating_zone
+from rss_plan.analysis.workspace import operating_zone
 
 PAPER = {"x": (-130.0, 130.0), "y": (-130.0, 130.0), "z": (210.0, 290.0)}
 

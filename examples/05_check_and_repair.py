@@ -14,7 +14,7 @@ import numpy as np
 
 from rss_plan import HelixPath, MotionLimits, Platform, RepairSpec, WaypointPath, check_path, plan_trajectory, repair_path
 from rss_plan.io import write_repair_csv
-from rss_plan.singularity import SingularityGuard
+from rss_plan.kinematics.singularity import SingularityGuard
 
 
 def main() -> None:

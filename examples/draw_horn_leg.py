@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from rss_plan import ik
-from rss_plan.kinematics import crank_tips, platform_joints_world
+from rss_plan.kinematics.core import crank_tips, platform_joints_world
 from rss_plan.plots import plt, save, use_file_backend
 from rss_plan.problem import load_problem, read_toml_file
 

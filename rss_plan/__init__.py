@@ -13,11 +13,9 @@ first use of its name, so ``import rss_plan`` stays light.
 
 from __future__ import annotations
 
-import importlib
-
+from ._lazy import install_moved_modules, lazy_names
 from .errors import GeometryError, ProblemFileError, RSSPlanError, SolverError
-from .geometry import MotionLimits, Platform
-from .kinematics import (
+from .kinematics.core import (
     FKResult,
     FKStatus,
     IKResult,
@@ -31,19 +29,20 @@ from .kinematics import (
     jacobian,
     platform_joints_world,
 )
+from .platform.geometry import MotionLimits, Platform
 
 # name -> module that defines it, imported on first access
 _LAZY = {
-    "operating_zone": ".workspace",
-    "ZoneResult": ".workspace",
+    "operating_zone": ".analysis.workspace",
+    "ZoneResult": ".analysis.workspace",
     "TaskPath": ".paths",
     "HelixPath": ".paths",
     "LinePath": ".paths",
     "CirclePath": ".paths",
     "WaypointPath": ".paths",
     "ExpressionPath": ".paths",
-    "check_path": ".feasibility",
-    "FeasibilityResult": ".feasibility",
+    "check_path": ".analysis.feasibility",
+    "FeasibilityResult": ".analysis.feasibility",
     "plan_trajectory": ".planning.timing",
     "TrajectoryResult": ".planning.timing",
     "TrajectoryStatus": ".planning.timing",
@@ -55,13 +54,13 @@ _LAZY = {
     "Streamer": ".planning.streaming",
     "load_problem": ".problem",
     "Problem": ".problem",
-    "paired_layout": ".layouts",
-    "stewartjs_hexagonal": ".layouts",
-    "stewartjs_circular": ".layouts",
-    "nichub_config_1": ".layouts",
-    "stewart_py": ".layouts",
-    "stewart_py_readme": ".layouts",
-    "PRESETS": ".layouts",
+    "paired_layout": ".rigs.layouts",
+    "stewartjs_hexagonal": ".rigs.layouts",
+    "stewartjs_circular": ".rigs.layouts",
+    "nichub_config_1": ".rigs.layouts",
+    "stewart_py": ".rigs.layouts",
+    "stewart_py_readme": ".rigs.layouts",
+    "PRESETS": ".rigs.layouts",
 }
 
 __all__ = [
@@ -89,14 +88,5 @@ __all__ = [
 __version__ = "0.1.0"
 
 
-def __getattr__(name: str):
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'rss_plan' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module, __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_names(__name__, _LAZY)
+install_moved_modules()

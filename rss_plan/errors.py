@@ -24,4 +24,4 @@ class SolverError(RSSPlanError, RuntimeError):
 
 
 class CommandRangeError(RSSPlanError, ValueError):
-    """A drive command or angle outside what a drive map allows (:mod:`rss_plan.drive_map`)."""
+    """A drive command or angle outside what a drive map allows (:mod:`rss_plan.platform.drive_map`)."""

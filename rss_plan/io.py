@@ -140,11 +140,11 @@ def write_trajectory_csv(path: str | Path, trajectory, drives=None) -> Path:
     trajectory : object
         Anything with the attributes of :class:`TrajectoryTable` (``t`` (n,),
         ``position`` (n, 3), ``orientation`` (n, 3), ``theta``, ``omega``,
-        ``alpha`` (n, 6)), such as a :class:`rss_plan.planning.timing.TrajectoryResult`;
+        ``alpha`` (n, 6)), such as a :class:`rss_plan.planning.timing.optimal.TrajectoryResult`;
         a ``torque`` (n, 6) that is not None adds the columns ``tau_1..tau_6``.
     drives : DriveMap, optional
         The platform's drives (``Platform.drives``): adds the columns
-        ``servo_1..6`` or ``command_1..6`` (:attr:`~rss_plan.drive_map.DriveMap.column_prefix`)
+        ``servo_1..6`` or ``command_1..6`` (:attr:`~rss_plan.platform.drive_map.DriveMap.column_prefix`)
         with ``drives.to_command(theta)``, last.
 
     Returns
@@ -355,7 +355,7 @@ def read_trajectory_csv(path: str | Path) -> TrajectoryTable:
     ...                         np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6)))
     >>> read_trajectory_csv(write_trajectory_csv(Path(tempfile.mkdtemp()) / "t.csv", table)).t.tolist()
     [0.0, 0.1]
-    >>> from rss_plan.drive_map import DriveMap
+    >>> from rss_plan.platform.drive_map import DriveMap
     >>> back = read_trajectory_csv(write_trajectory_csv(Path(tempfile.mkdtemp()) / "t.csv", table, DriveMap.servo_us()))
     >>> back.drive_prefix, back.drive_values[0].tolist()
     ('command', [1500.0, 1500.0, 1500.0, 1500.0, 1500.0, 1500.0])
@@ -417,7 +417,7 @@ def read_waypoints_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
 # ---------------------------------------------------------------------------
 # operating-zone files (NPZ with named arrays)
 # ---------------------------------------------------------------------------
-#: The arrays of a zone file, as the :class:`rss_plan.workspace.ZoneResult` attributes of these names.
+#: The arrays of a zone file, as the :class:`rss_plan.analysis.workspace.ZoneResult` attributes of these names.
 ZONE_ARRAYS: tuple[str, ...] = ("x", "y", "z", "rotation", "mask", "z_min_grid", "z_max_grid", "z_min", "z_max",
                                 "lower_leg", "upper_leg", "lower_binding", "upper_binding")
 
@@ -429,7 +429,7 @@ def write_zone_npz(path: str | Path, zone) -> Path:
 
     Arrays: ``x, y, z, rotation, mask, z_min_grid, z_max_grid, z_min, z_max,
     lower_leg, upper_leg, lower_binding, upper_binding`` as the attributes of
-    :class:`rss_plan.workspace.ZoneResult`, plus ``orientation_rpy`` [rad],
+    :class:`rss_plan.analysis.workspace.ZoneResult`, plus ``orientation_rpy`` [rad],
     ``step`` [mm], ``count``, ``volume_mm3``, ``seconds``, ``method``,
     ``refined``, ``evaluations``, ``fallback_runs``, ``multi_interval_columns``,
     ``bisections`` and ``platform_name``.
@@ -439,7 +439,7 @@ def write_zone_npz(path: str | Path, zone) -> Path:
     path : str or Path
         Target file (``.npz`` is added when missing); its folder is created.
     zone : ZoneResult
-        From :func:`rss_plan.workspace.operating_zone`.
+        From :func:`rss_plan.analysis.workspace.operating_zone`.
 
     Returns
     -------
@@ -450,7 +450,7 @@ def write_zone_npz(path: str | Path, zone) -> Path:
     --------
     >>> import tempfile
     >>> from rss_plan import Platform
-    >>> from rss_plan.workspace import operating_zone
+    >>> from rss_plan.analysis.workspace import operating_zone
     >>> zone = operating_zone(Platform.paper(), x=(0, 0), y=(0, 0), z=(250, 251), step=1.0)
     >>> with tempfile.TemporaryDirectory() as folder:
     ...     read_zone_npz(write_zone_npz(Path(folder) / "zone", zone)).count
@@ -495,7 +495,7 @@ def read_zone_npz(path: str | Path):
     ValueError
         A file without the arrays :func:`write_zone_npz` writes.
     """
-    from .workspace import ZoneResult  # here, not at the top: this module stays below the pipeline
+    from .analysis.workspace import ZoneResult  # here, not at the top: this module stays below the pipeline
 
     with np.load(path, allow_pickle=False) as data:
         missing = [n for n in (*ZONE_ARRAYS, "step", "count") if n not in data]

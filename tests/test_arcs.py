@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from rss_plan import LegStatus, MotionLimits, Platform, fk, ik
+from rss_plan.analysis.workspace import operating_zone
 from rss_plan.cli import main
-from rss_plan.drive_map import DriveMap
 from rss_plan.errors import CommandRangeError, GeometryError
 from rss_plan.paths import HelixPath
-from rss_plan.planning.timing import TrajectoryStatus, plan_trajectory
-from rss_plan.workspace import operating_zone
+from rss_plan.planning.timing.optimal import TrajectoryStatus, plan_trajectory
+from rss_plan.platform.drive_map import DriveMap
 
 PAPER = Platform.paper()
 MIRROR = np.array([1.0, 1.0, -1.0])

@@ -1,6 +1,6 @@
 """The adaptive continuous check finds what the dense check finds, with far fewer samples.
 
-Every test runs :func:`rss_plan.feasibility.check_path` twice, ``adaptive=True``
+Every test runs :func:`rss_plan.analysis.feasibility.check_path` twice, ``adaptive=True``
 (the default: a coarse grid, the dense grid only where a margin could reach
 its bound between coarse samples) and ``adaptive=False`` (the dense grid
 everywhere, the reference), and compares the results: the same verdict, the
@@ -16,13 +16,13 @@ import numpy as np
 import pytest
 
 from rss_plan import Platform
-from rss_plan._check_grid import COARSE_STEPS, DenseGrid
-from rss_plan.feasibility import Condition, check_path
+from rss_plan.analysis._check_grid import COARSE_STEPS, DenseGrid
+from rss_plan.analysis.feasibility import Condition, check_path
+from rss_plan.kinematics.singularity import SingularityGuard
 from rss_plan.paths import LinePath, WaypointPath
-from rss_plan.planning.guard_check import first_guard_violation, guard_resolution
 from rss_plan.planning.repair import repair_problem
+from rss_plan.planning.timing.guard_check import first_guard_violation, guard_resolution
 from rss_plan.problem import load_problem
-from rss_plan.singularity import SingularityGuard
 
 PAPER = Platform.paper()
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
@@ -294,7 +294,7 @@ def test_a_coarse_grid_one_interval_past_a_chunk(intervals):
     """The coarse margins are evaluated in chunks of COARSE_CHUNK intervals with two samples of context each side;
     a last chunk of one interval once had none after it (a broadcast error). A line at 1/1024 per step, 32 steps per
     coarse interval: ``intervals`` coarse intervals exactly."""
-    from rss_plan._check_grid import COARSE_CHUNK
+    from rss_plan.analysis._check_grid import COARSE_CHUNK
 
     assert COARSE_CHUNK == 50_000
     res = 1.0 / 1024
@@ -309,7 +309,7 @@ def test_a_coarse_grid_one_interval_past_a_chunk(intervals):
 def test_a_helix_turning_on_the_scale_of_a_coarse_step(turns_per_step):
     """A helix whose period is near the coarse step comes back to about the same phase at every coarse sample, where
     the margins' second differences are about 0 (found by review: whole turns went unchecked). The path's own
-    derivatives show it (:func:`rss_plan._check_grid.unresolved_intervals`): those intervals are sampled densely."""
+    derivatives show it (:func:`rss_plan.analysis._check_grid.unresolved_intervals`): those intervals are sampled densely."""
     from rss_plan.paths import HelixPath
 
     res, length = 1e-3, 3.2

@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 
 from rss_plan import Platform, ProblemFileError, RSSPlanError, jacobian
+from rss_plan.analysis.feasibility import check_problem
+from rss_plan.analysis.workspace import operating_zone
 from rss_plan.cli import main
 from rss_plan.design import (
     DaskExecutor,
@@ -27,9 +29,7 @@ from rss_plan.design import (
     study_from_dict,
 )
 from rss_plan.design.space import PARAMETERS, paper_design
-from rss_plan.feasibility import check_problem
 from rss_plan.problem import load_problem, problem_from_dict
-from rss_plan.workspace import operating_zone
 
 ROOT = Path(__file__).resolve().parents[1]
 COARSE = {"x": [-130.0, 130.0], "y": [-130.0, 130.0], "z": [210.0, 290.0], "step": 5.0}

@@ -1,4 +1,4 @@
-"""Design studies over the paired hobby layout (rss_plan.layouts.paired_layout), against the layouts and presets directly."""
+"""Design studies over the paired hobby layout (rss_plan.rigs.layouts.paired_layout), against the layouts and presets directly."""
 
 from __future__ import annotations
 
@@ -11,14 +11,14 @@ import pytest
 import tomllib
 
 from rss_plan import ProblemFileError
+from rss_plan.analysis.workspace import operating_zone
 from rss_plan.cli import main
 from rss_plan.design import ProcessExecutor, evaluate_design, run_study, study_designs, study_from_dict
 from rss_plan.design.evaluate import columns
 from rss_plan.design.families import PAIRED
 from rss_plan.design.problem_files import problem_text
-from rss_plan.layouts import paired_layout, stewartjs_hexagonal
 from rss_plan.problem import problem_from_dict
-from rss_plan.workspace import operating_zone
+from rss_plan.rigs.layouts import paired_layout, stewartjs_hexagonal
 
 GRID = {"x": [-60.0, 60.0], "y": [-60.0, 60.0], "z": [90.0, 190.0], "step": 5.0}
 TILTS = [[0, 0, 0], [0, 6, 0]]

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from rss_plan import Platform
-from rss_plan.drive_map import CommandRangeError, DriveMap
+from rss_plan.platform.drive_map import CommandRangeError, DriveMap
 from rss_plan.problem.stream import drive_map_from_table
 
 SIGNS = np.array([1, -1, 1, -1, 1, -1], dtype=float)

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from rss_plan import LegStatus, Platform, ik, jacobian
+from rss_plan.analysis.feasibility import CheckStatus, Condition, check_path, check_problem
 from rss_plan.cli import main
-from rss_plan.feasibility import CheckStatus, Condition, check_path, check_problem
 from rss_plan.paths import HelixPath, WaypointPath
 from rss_plan.problem import load_problem
 
@@ -184,7 +184,7 @@ def test_cli_check_exit_codes_and_json(capsys):
 
 @pytest.mark.parametrize("chunk", [7, 50, 1000])
 def test_chunked_streaming_gives_the_same_answer(monkeypatch, chunk):
-    import rss_plan.feasibility as feasibility
+    import rss_plan.analysis.feasibility as feasibility
 
     path = HelixPath(30.0, 0.4, 2.5, 235.0, 0.0, 20.0)
     whole = check_path(PAPER, path, margin=math.radians(3.0), resolution=2e-2)
@@ -203,7 +203,7 @@ def test_too_fine_a_resolution_is_refused():
 
 
 def test_crank_rod_margin_equals_the_jacobians():
-    from rss_plan.feasibility import crank_rod_margin
+    from rss_plan.analysis.feasibility import crank_rod_margin
 
     rng = np.random.default_rng(7)
     pos = np.column_stack([rng.uniform(-60, 60, (400, 2)), rng.uniform(200, 320, 400)])  # some legs do not close
@@ -217,7 +217,7 @@ def test_crank_rod_margin_equals_the_jacobians():
 
 
 def test_merge_of_waypoints_into_the_grid_is_the_union():
-    from rss_plan.feasibility import _merge
+    from rss_plan.analysis.feasibility import _merge
 
     rng = np.random.default_rng(3)
     grid = np.linspace(0.0, 1.0, 101)

@@ -11,10 +11,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from rss_plan import Platform, fk, ik
-from rss_plan.assemblies import CLOSE_ASSEMBLY_MM, fk_nearest, pose_distance
-from rss_plan.kinematics import closure_residual
+from rss_plan.kinematics.assemblies import CLOSE_ASSEMBLY_MM, fk_nearest, pose_distance
+from rss_plan.kinematics.core import closure_residual
+from rss_plan.kinematics.singularity import GUARD_OFF, SingularityGuard
 from rss_plan.problem import load_problem
-from rss_plan.singularity import GUARD_OFF, SingularityGuard
 
 NEAR = Path(__file__).resolve().parent / "data" / "near_singular_line.toml"
 # A pose of the near-singular rig whose drive angles have a second assembly about 156 mm away (found by a seeded search).

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from rss_plan import GeometryError, MotionLimits, Platform, ik
-from rss_plan.geometry import joint_angle_pattern
+from rss_plan.platform.geometry import joint_angle_pattern
 
 
 def test_paper_joints_follow_table_one():

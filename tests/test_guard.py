@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 
 from rss_plan import Platform, ik
+from rss_plan.analysis.feasibility import Condition, check_path, check_problem
+from rss_plan.analysis.workspace import operating_zone
 from rss_plan.errors import ProblemFileError
-from rss_plan.feasibility import Condition, check_path, check_problem
-from rss_plan.kinematics import crank_rod_margin, crank_tips, platform_joints_world
+from rss_plan.kinematics.core import crank_rod_margin, crank_tips, platform_joints_world
+from rss_plan.kinematics.singularity import GUARD_OFF, SingularityGuard, platform_margin, zone_guard
 from rss_plan.planning.streaming import Streamer, check_configurations
-from rss_plan.planning.timing import InfeasibleReason, TrajectoryStatus, plan_problem
+from rss_plan.planning.timing.optimal import InfeasibleReason, TrajectoryStatus, plan_problem
 from rss_plan.problem import load_problem, problem_from_dict
-from rss_plan.singularity import GUARD_OFF, SingularityGuard, platform_margin, zone_guard
-from rss_plan.workspace import operating_zone
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 NEAR = Path(__file__).resolve().parent / "data" / "near_singular_line.toml"

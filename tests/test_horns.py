@@ -9,9 +9,9 @@ import pytest
 
 from rss_plan import ik
 from rss_plan.errors import GeometryError
-from rss_plan.geometry import Platform
-from rss_plan.horns import horn_legs, platform_from_horns
-from rss_plan.kinematics import crank_tips
+from rss_plan.kinematics.core import crank_tips
+from rss_plan.platform.geometry import Platform
+from rss_plan.rigs.horns import horn_legs, platform_from_horns
 
 PAPER = Platform.paper()
 EZ = np.array([0.0, 0.0, 1.0])

@@ -15,7 +15,7 @@ from _cli import limit_memory, rss_plan_command
 
 from rss_plan.io import write_trajectory_csv
 from rss_plan.paths import LinePath
-from rss_plan.planning.timing import plan_trajectory
+from rss_plan.planning.timing.optimal import plan_trajectory
 from rss_plan.problem import load_problem
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -20,7 +20,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rss_plan.errors import ProblemFileError
-from rss_plan.geometry import Platform
+from rss_plan.platform.geometry import Platform
 from rss_plan.problem import load_problem, problem_from_dict, read_toml_file
 
 TIMEOUT = 120

@@ -75,7 +75,7 @@ CASES = {
 }
 
 # A pole or a hole exactly on the check's grid (s = 0.3 with resolution 0.001): the path evaluates to
-# inf/NaN there without raising; rss_plan.feasibility must report it as a violated stretch (issue 15).
+# inf/NaN there without raising; rss_plan.analysis.feasibility must report it as a violated stretch (issue 15).
 UNDEFINED_IN_CHECK = {
     "a pole between the check points": (_expression_problem('"1/(s - 0.3)"'), "check", 1, "0.3"),
     "a hole between the check points": (_expression_problem('"10 * (s - 0.3) / (s - 0.3)"', extra='yaw = "0.1 * s"\n'), "check", 1, "0.3"),

@@ -22,7 +22,7 @@ import pytest
 from _cli import limit_memory, rss_plan_command
 
 from rss_plan import Platform, closure_residual, fk, ik
-from rss_plan.kinematics import FKStatus
+from rss_plan.kinematics.core import FKStatus
 from rss_plan.problem import load_problem
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from rss_plan import Platform, ik
-from rss_plan.cli.info import rig_drawing_data, rig_report
-from rss_plan.drive_map import DriveMap
-from rss_plan.kinematics import crank_rod_margin, crank_tips
-from rss_plan.singularity import SingularityGuard, platform_margin
+from rss_plan.kinematics.core import crank_rod_margin, crank_tips
+from rss_plan.kinematics.singularity import SingularityGuard, platform_margin
+from rss_plan.platform.drive_map import DriveMap
+from rss_plan.rigs.report import rig_drawing_data, rig_report
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 NEAR = Path(__file__).resolve().parent / "data" / "near_singular_line.toml"

@@ -1,4 +1,4 @@
-"""Jerk-limited time-optimal timing (rss_plan.planning.jerk): q''', the NLP's trajectories, the fallback."""
+"""Jerk-limited time-optimal timing (rss_plan.planning.timing.jerk): q''', the NLP's trajectories, the fallback."""
 
 from __future__ import annotations
 
@@ -8,16 +8,16 @@ import numpy as np
 import pytest
 
 from rss_plan import MotionLimits, Platform
-from rss_plan.kinematics import crank_tips, drive_derivatives, platform_joints_world
+from rss_plan.kinematics.core import crank_tips, drive_derivatives, platform_joints_world
 from rss_plan.paths import HelixPath, LinePath, WaypointPath
-from rss_plan.planning.jerk import (
+from rss_plan.planning.timing.jerk import (
     BoundaryState,
     CubicTiming,
     JerkOptions,
     drive_third_derivative,
     joint_third_derivative,
 )
-from rss_plan.planning.timing import JointPath, plan_problem, plan_trajectory
+from rss_plan.planning.timing.optimal import JointPath, plan_problem, plan_trajectory
 from rss_plan.problem import load_problem
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
@@ -186,7 +186,7 @@ def test_jerk_options_refuse_bad_values():
 def test_waypoints_where_q3_jumps_are_knots_also_next_to_the_ends():
     """A waypoint is a knot where q''' jumps by more than JUMP_KNOT of the jerk limit at the warm start's rate there;
     the rate is read at the waypoint itself, also for the first and last inner waypoints (once read as the rest at the ends)."""
-    from rss_plan.planning.jerk import JUMP_KNOT, _knots
+    from rss_plan.planning.timing.jerk import JUMP_KNOT, _knots
 
     rng = np.random.default_rng(11)
     m = 12
@@ -194,7 +194,7 @@ def test_waypoints_where_q3_jumps_are_knots_also_next_to_the_ends():
     pos = np.column_stack([18 * np.sin(0.6 * u), 14 * np.cos(0.6 * u), 245 + 2 * u]) + rng.normal(0, 0.5, (m, 3))
     jp = JointPath(PAPER, WaypointPath(pos))
     # a warm start from rest to rest (toppra-like: piecewise constant acceleration, smoothed), moving at every inner waypoint
-    from rss_plan.planning.timing import _ConstAccelTiming, _SmoothedTiming
+    from rss_plan.planning.timing.optimal import _ConstAccelTiming, _SmoothedTiming
 
     warm = _SmoothedTiming(_ConstAccelTiming(np.linspace(0.0, m - 1.0, 6), np.array([0.0, 6.0, 6.0, 6.0, 6.0, 0.0])), 0.05)
     duration = warm.duration

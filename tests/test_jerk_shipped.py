@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rss_plan.kinematics import crank_tips, platform_joints_world
-from rss_plan.planning.timing import plan_problem
+from rss_plan.kinematics.core import crank_tips, platform_joints_world
+from rss_plan.planning.timing.optimal import plan_problem
 from rss_plan.problem import load_problem
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"

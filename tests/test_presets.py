@@ -21,8 +21,9 @@ import pytest
 
 import rss_plan
 from rss_plan import GeometryError, ProblemFileError, fk, ik, load_problem
-from rss_plan.horns import platform_from_horns
-from rss_plan.layouts import (
+from rss_plan.problem.platform import platform_from_table
+from rss_plan.rigs.horns import platform_from_horns
+from rss_plan.rigs.layouts import (
     PRESETS,
     nichub_config_1,
     paired_layout,
@@ -31,7 +32,6 @@ from rss_plan.layouts import (
     stewartjs_circular,
     stewartjs_hexagonal,
 )
-from rss_plan.problem.platform import platform_from_table
 
 N_POSES = 2000
 TOL = 1e-9

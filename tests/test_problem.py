@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rss_plan import GeometryError, Platform, ProblemFileError, ik
-from rss_plan.geometry import PAPER_PARAMETERS
+from rss_plan.platform.geometry import PAPER_PARAMETERS
 from rss_plan.problem import load_problem, problem_from_dict
 from rss_plan.problem.platform import platform_from_table
 

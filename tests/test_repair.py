@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from rss_plan import Platform, closure_residual, ik, jacobian
+from rss_plan.analysis.feasibility import check_path
 from rss_plan.cli import main
-from rss_plan.feasibility import check_path
 from rss_plan.io import REPAIR_COLUMNS, read_waypoints_csv, write_repair_csv
 from rss_plan.paths import WaypointPath
 from rss_plan.planning.repair import RepairReason, RepairStatus, repair_nlp, repair_poses, repair_problem
@@ -76,7 +76,7 @@ def test_z_only_repair_with_the_interpolated_check_stays_inside_the_projection()
 
 @pytest.mark.parametrize("problem_file", REPAIR_PROBLEMS, ids=lambda p: p.stem)
 def test_shipped_problems_are_repaired_checked_and_planned(problem_file, tmp_path):
-    from rss_plan.planning.timing import plan_problem
+    from rss_plan.planning.timing.optimal import plan_problem
 
     problem = load_problem(problem_file)
     spec = problem.repair
@@ -332,7 +332,7 @@ def test_no_repair_results_carry_their_reason():
 
 def test_samples_too_coarse_for_the_task_are_no_repair_not_nothing_to_repair(tmp_path, capsys):
     """Two samples of repair_tilted_circle pass (and so does the path through them), the circle does not."""
-    from rss_plan.feasibility import check_problem
+    from rss_plan.analysis.feasibility import check_problem
 
     problem = load_problem(PROBLEMS / "repair_tilted_circle.toml")
     coarse = dataclasses.replace(problem, repair=dataclasses.replace(problem.repair, samples=2))

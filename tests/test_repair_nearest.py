@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from rss_plan import Platform, ik
-from rss_plan.feasibility import check_path
+from rss_plan.analysis.feasibility import check_path
 from rss_plan.paths import WaypointPath
 from rss_plan.planning.repair import RepairSpec, RepairStatus, repair_nlp, repair_poses
 from rss_plan.planning.repair.assess import interval_drop, projection_z, upper_bound_z

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rss_plan import Platform
-from rss_plan.feasibility import check_path
+from rss_plan.analysis.feasibility import check_path
 from rss_plan.paths import WaypointPath
 from rss_plan.planning.repair import repair_poses, rounds, solve
 from rss_plan.problem import RepairSpec

@@ -10,9 +10,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from rss_plan import Platform, closure_residual, crank_tips, drive_derivatives, fk, ik, jacobian
+from rss_plan.analysis.workspace import operating_zone
 from rss_plan.errors import GeometryError
-from rss_plan.kinematics import LegStatus
-from rss_plan.workspace import operating_zone
+from rss_plan.kinematics.core import LegStatus
 
 PAPER = Platform.paper()
 HOME = np.array([0.0, 0.0, 250.0])
@@ -314,7 +314,7 @@ def test_rezeroed_cranks_need_the_same_holding_torques():
 def test_mujoco_statics_agree_on_tilted_shafts():
     pytest.importorskip("mujoco")
     from rss_plan.dynamics import holding_torques
-    from rss_plan.sim import build, configuration, simulated_model, static_drive_torques
+    from rss_plan.dynamics.sim import build, configuration, simulated_model, static_drive_torques
 
     platform = dataclasses.replace(TILTED, home=[0.0, 0.0, 250.0, 0.0, 0.0, 0.0])
     pos, rpy = feasible_poses(platform, np.random.default_rng(12), 6)

@@ -12,8 +12,8 @@ pytest.importorskip("mujoco")
 
 from rss_plan import Platform, ik  # noqa: E402
 from rss_plan.dynamics import CrankBody, DynamicsModel, PayloadBody, RodBody, holding_torques  # noqa: E402
+from rss_plan.dynamics.sim import build, configuration, mjcf, simulate, simulated_model, static_drive_torques  # noqa: E402
 from rss_plan.io import TrajectoryTable  # noqa: E402
-from rss_plan.sim import build, configuration, mjcf, simulate, simulated_model, static_drive_torques  # noqa: E402
 
 PLATFORM = Platform.paper()
 PAYLOAD = PayloadBody(1.5, [8.0, -5.0, 35.0], [[0.006, 0.0003, 0.0], [0.0003, 0.0055, -0.0002], [0.0, -0.0002, 0.01]])
@@ -95,7 +95,7 @@ def test_spiral_torques_agree_with_mujoco(spiral_jerk):
 
 @pytest.fixture(scope="module")
 def spiral_jerk():
-    from rss_plan.planning.timing import plan_problem
+    from rss_plan.planning.timing.optimal import plan_problem
     from rss_plan.problem import load_problem
 
     problem = load_problem(Path(__file__).resolve().parents[1] / "problems" / "paper_spiral.toml")

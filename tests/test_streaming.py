@@ -25,9 +25,9 @@ from hypothesis import strategies as st
 from rss_plan import MotionLimits, Platform, closure_residual, fk, ik
 from rss_plan.cli import main as cli_main
 from rss_plan.cli.stream import parse_line, run_stream
-from rss_plan.drive_map import DriveMap
-from rss_plan.kinematics import FKStatus
+from rss_plan.kinematics.core import FKStatus
 from rss_plan.planning.streaming import ConfigStatus, EventKind, RejectReason, Streamer, StreamStatus, TargetStatus, check_configurations
+from rss_plan.platform.drive_map import DriveMap
 from rss_plan.problem import OutputSpec, load_problem, problem_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -12,7 +12,7 @@ from rss_plan.cli import main
 from rss_plan.dynamics import drive_torques_from_drives
 from rss_plan.errors import ProblemFileError
 from rss_plan.io import write_trajectory_csv
-from rss_plan.planning.timing import plan_trajectory
+from rss_plan.planning.timing.optimal import plan_trajectory
 from rss_plan.problem import load_problem, problem_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -10,7 +10,7 @@ import pytest
 from rss_plan.dynamics import KGCM, drive_torques_from_drives
 from rss_plan.errors import ProblemFileError
 from rss_plan.io import read_trajectory_csv, write_trajectory_csv
-from rss_plan.planning.timing import plan_problem, plan_trajectory
+from rss_plan.planning.timing.optimal import plan_problem, plan_trajectory
 from rss_plan.problem import load_problem, problem_from_dict
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"

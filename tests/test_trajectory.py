@@ -14,7 +14,7 @@ from rss_plan.cli import main
 from rss_plan.errors import SolverError
 from rss_plan.io import TRAJECTORY_COLUMNS, read_trajectory_csv, write_trajectory_csv
 from rss_plan.paths import BasePath, HelixPath, LinePath, WaypointPath
-from rss_plan.planning.timing import InfeasibleReason, JointPath, TrajectoryStatus, plan_problem, plan_trajectory
+from rss_plan.planning.timing.optimal import InfeasibleReason, JointPath, TrajectoryStatus, plan_problem, plan_trajectory
 from rss_plan.problem import load_problem, problem_from_dict
 
 if sys.version_info >= (3, 11):
@@ -125,8 +125,8 @@ def test_spiral_is_the_papers_and_meets_the_targets(planned):
 def test_timing_matches_toppras_const_accel_parametrizer():
     import toppra.parametrizer  # the reference, not used by the test's subject beyond toppra itself
 
-    from rss_plan.planning.grid import default_gridpoints
-    from rss_plan.planning.timing import _ConstAccelTiming, _toppra_velocities
+    from rss_plan.planning.timing.grid import default_gridpoints
+    from rss_plan.planning.timing.optimal import _ConstAccelTiming, _toppra_velocities
 
     joint = JointPath(PAPER, SPIRAL)
     grid = default_gridpoints(joint)
@@ -164,7 +164,7 @@ def test_centre_speed_limit_is_held():
 
 def test_waypoint_grid_includes_the_waypoints(planned):
     problem, result, _ = planned["pick_and_place"]
-    from rss_plan.planning.grid import default_gridpoints
+    from rss_plan.planning.timing.grid import default_gridpoints
 
     grid = default_gridpoints(JointPath(problem.platform, problem.require_path()))
     assert set(np.arange(7.0)) <= set(grid.tolist())
@@ -233,7 +233,7 @@ def test_bad_arguments(kwargs, message):
 
 def test_too_many_samples_are_refused_before_sampling():
     """A slow drive at a high rate: the duration times the rate exceeds the sample budget, known after toppra."""
-    from rss_plan.planning.timing import MAX_POINTS
+    from rss_plan.planning.timing.optimal import MAX_POINTS
 
     slow = MotionLimits(0.002, 20.0, 400.0)
     with pytest.raises(ValueError, match=rf"would have \d+ samples at 100000 Hz, more than {MAX_POINTS}"):
@@ -369,7 +369,7 @@ class _Beside(BasePath):
     without them (``offset`` times the grid interval after the point, before it where negative)."""
 
     def __init__(self, name: str, offset: float):
-        import rss_plan.planning.timing as trajectory
+        import rss_plan.planning.timing.optimal as trajectory
 
         base = load_problem(PROBLEMS / f"{name}.toml").require_path().sample(120)
         self.inner = WaypointPath(base.position, base.orientation)
@@ -388,7 +388,7 @@ class _Beside(BasePath):
 def test_waypoints_beside_grid_points_plan(name, offset):
     """Waypoints a hair (or 0.3 steps) from the grid points; each of these failed in toppra
     (FailUncontrollable) before the grid merged near points and toppra got a scaled path parameter."""
-    import rss_plan.planning.timing as trajectory
+    import rss_plan.planning.timing.optimal as trajectory
 
     path = _Beside(name, offset)
     grid = trajectory.default_gridpoints(JointPath(PAPER, path))
@@ -406,7 +406,7 @@ def test_waypoints_beside_grid_points_plan(name, offset):
 
 def test_toppra_parameter_is_scaled_to_drive_turns():
     """toppra sees q(sigma) with s = s_start + scale sigma, the busiest drive turning about 1 rad per unit sigma."""
-    from rss_plan.planning.timing import _ScaledJointPath, _toppra_scale
+    from rss_plan.planning.timing.optimal import _ScaledJointPath, _toppra_scale
 
     path = _Beside("tilted_circle", 0.0)
     joint = JointPath(PAPER, path)
@@ -423,7 +423,7 @@ def test_toppra_parameter_is_scaled_to_drive_turns():
 
 
 def test_waypoint_grid_merges_only_near_points():
-    from rss_plan.planning.grid import _merge_waypoints
+    from rss_plan.planning.timing.grid import _merge_waypoints
 
     grid = np.linspace(0.0, 10.0, 11)
     merged = _merge_waypoints(grid, np.array([0.0, 2.3, 4.6, 7.0 + 1e-12, 9.9, 10.0]))
@@ -433,7 +433,7 @@ def test_waypoint_grid_merges_only_near_points():
 
 
 def test_merge_on_a_graded_grid_uses_the_step_there():
-    from rss_plan.planning.grid import _merge_waypoints
+    from rss_plan.planning.timing.grid import _merge_waypoints
 
     grid = np.array([0.0, 1.0, 2.0, 4.0, 6.0, 8.0])
     # 4.9 lies in [4, 6] (step 2): 4 is 0.9 from it (under a half step) and goes; 6 (1.1) stays.
@@ -450,7 +450,7 @@ def boundary_path():
 
     s = np.linspace(0.0, 20.0, 100)
     helix = np.column_stack([30 * np.sin(0.4 * s), 30 * np.cos(0.4 * s), 240 + 2.5 * s])
-    from rss_plan.singularity import SingularityGuard
+    from rss_plan.kinematics.singularity import SingularityGuard
 
     # the crank-rod margin of plan_trajectory's default guard is kept, so the path plans
     spec = RepairSpec(free=("x", "y", "z"), smoothness=1.0, fixed_endpoints=False, resolution=1e-2,
@@ -480,7 +480,7 @@ def test_grid_adapts_to_a_path_on_the_workspace_boundary(boundary_path):
     excess, uniform_excess = (r.duration / fine.optimal_duration - 1 for r in (result, uniform))
     assert -1e-3 <= excess < min(0.1 * uniform_excess, 0.01)
     # the grid is graded: its steps are shortest where the boundary is nearest
-    from rss_plan.planning.grid import default_gridpoints
+    from rss_plan.planning.timing.grid import default_gridpoints
 
     grid = default_gridpoints(JointPath(PAPER, path))
     assert len(grid) == result.gridpoints and np.isin(np.arange(1, 99), grid).all()
@@ -512,7 +512,7 @@ class _Bump(BasePath):
 def test_grid_refines_where_the_probe_missed_a_feature():
     """The density is taken on 1025 probe points; a bump narrower than their spacing is found on
     the grid and the points are placed again, until no step spans more than about two units."""
-    from rss_plan.planning.grid import _grid_density, _place, default_gridpoints
+    from rss_plan.planning.timing.grid import _grid_density, _place, default_gridpoints
 
     path = _Bump(2e-4, 1e-3)
     joint = JointPath(PAPER, path)

@@ -17,11 +17,11 @@ from rss_plan import Platform, closure_residual, crank_tips, ik, platform_joints
 from rss_plan.cli import main
 from rss_plan.errors import ProblemFileError
 from rss_plan.io import TRAJECTORY_COLUMNS, TrajectoryTable, write_trajectory_csv
-from rss_plan.rig import MAX_FRAMES, check_trajectory, decimate, leg_closeness
+from rss_plan.rigs.scene import MAX_FRAMES, check_trajectory, decimate, leg_closeness
 
 plotly = pytest.importorskip("plotly", reason="the view extra (plotly) is not installed")
 
-from rss_plan.view import DYNAMIC_TRACE_NAMES, LEG_TRACE_NAMES, figure, write_html, zone_surfaces  # noqa: E402
+from rss_plan.plots.view import DYNAMIC_TRACE_NAMES, LEG_TRACE_NAMES, figure, write_html, zone_surfaces  # noqa: E402
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 PAPER = Platform.paper()
@@ -187,7 +187,8 @@ def test_trajectory_of_another_platform_and_bad_values_are_refused():
 
 
 def test_import_rss_plan_does_not_load_plotly():
-    code = "import sys, rss_plan, rss_plan.rig, rss_plan.io; print(json.dumps([m for m in ('plotly', 'matplotlib') if m in sys.modules]))"
+    code = ("import sys, rss_plan, rss_plan.rigs.scene, rss_plan.io; "
+            "print(json.dumps([m for m in ('plotly', 'matplotlib') if m in sys.modules]))")
     out = subprocess.run([sys.executable, "-c", "import json; " + code], capture_output=True, text=True, check=True).stdout
     assert json.loads(out) == []
 

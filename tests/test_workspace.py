@@ -12,16 +12,16 @@ from scipy.spatial.transform import Rotation
 
 from rss_plan import LegStatus, Platform, ik
 from rss_plan._kernels import zone as _kz
-from rss_plan.cli import main as cli_main
-from rss_plan.io import read_zone_npz, write_zone_npz
-from rss_plan.problem import load_problem, problem_from_dict
-from rss_plan.workspace import (
+from rss_plan.analysis.workspace import (
     Binding,
     ZoneStatus,
     grid_axis,
     operating_zone,
     operating_zone_from_problem,
 )
+from rss_plan.cli import main as cli_main
+from rss_plan.io import read_zone_npz, write_zone_npz
+from rss_plan.problem import load_problem, problem_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_PROBLEM = ROOT / "problems" / "paper_workspace.toml"

@@ -13,7 +13,7 @@ functions; see each module's docstring:
 - :mod:`.spline`: rotation-spline evaluation.
 
 Packed arrays are read through named column constants (``leg.LEG_*`` for
-:attr:`rss_plan.geometry.Platform.legs`, ``zone.LC_*``), never bare numbers.
+:attr:`rss_plan.platform.geometry.Platform.legs`, ``zone.LC_*``), never bare numbers.
 
 For whoever edits these files: numba caches each compiled function on disk
 keyed by the timestamp of its own source file, and the kernels here inline

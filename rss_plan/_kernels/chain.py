@@ -34,7 +34,7 @@ def chain(legs, thetas, pose0, params, out_pose, out_margins):
     ``out_margins[s]`` the crank-rod and platform margins of each good row.
 
     Each configuration runs the one FK Newton iteration
-    (:func:`rss_plan._kernels.fk.newton`, also behind :func:`rss_plan.kinematics.fk`)
+    (:func:`rss_plan._kernels.fk.newton`, also behind :func:`rss_plan.kinematics.core.fk`)
     from a start predicted from the two poses before; it stays a kernel of its
     own so that a cycle costs one numba call, not a Python-level fk call per
     configuration.

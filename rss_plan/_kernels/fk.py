@@ -1,6 +1,6 @@
 """Forward kinematics: the one Newton iteration on the six rod closures, and its batched front end.
 
-:func:`newton` is the iteration both :func:`rss_plan.kinematics.fk` (through
+:func:`newton` is the iteration both :func:`rss_plan.kinematics.core.fk` (through
 :func:`fk_loop`, one pose per batch row) and the streaming guard
 (:func:`rss_plan._kernels.chain.chain`, warm-started along drive
 configurations) run; they differ only in the tolerances and the pivot

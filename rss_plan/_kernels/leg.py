@@ -4,13 +4,13 @@ Private. Every function here is ``numba.njit(cache=True, inline="always")``:
 it is inlined into its caller's IR, so the caller's flags (``parallel``,
 ``error_model``) apply and the arithmetic is the one written here, operation
 for operation, wherever it is used. That is what keeps
-:func:`rss_plan.workspace.zone` bit-identical to :func:`rss_plan.kinematics.ik`
+:func:`rss_plan.analysis.workspace.zone` bit-identical to :func:`rss_plan.kinematics.core.ik`
 and the streamer's one-pose IK equal to the core's.
 
 Rotations are flat row-major ``(9,)`` arrays ``m`` (``m[3 r + c] = R[r, c]``).
-Legs are rows of :attr:`rss_plan.geometry.Platform.legs`, read through the
+Legs are rows of :attr:`rss_plan.platform.geometry.Platform.legs`, read through the
 ``LEG_*`` column constants below. Status codes are those of
-:class:`rss_plan.kinematics.LegStatus`.
+:class:`rss_plan.kinematics.core.LegStatus`.
 
 Where a module keeps its own variant of a formula here (the workspace's
 cached per-column sums), a one-line comment there says why.
@@ -95,7 +95,7 @@ def quat_matrix(x, y, z, w, m):
 def pose_matrix(kind, o, j, m):
     """m (9,) <- rotation of row j of a PoseBatch orientation array.
 
-    ``kind`` as :attr:`rss_plan.poses.PoseBatch.kind`: 0 none (identity),
+    ``kind`` as :attr:`rss_plan.kinematics.poses.PoseBatch.kind`: 0 none (identity),
     1 rpy (n, 3), 2 quaternion (n, 4), 3 matrix (n, 9). False if invalid.
     """
     if kind == 0:

@@ -3,9 +3,9 @@
 :func:`wrench_ratio` is the margin the streaming guard
 (:func:`rss_plan._kernels.chain.chain`) checks along every plan; the batch
 kernels here evaluate the same function at given poses
-(:func:`pose_margins`, behind :func:`rss_plan.singularity.platform_margin`)
+(:func:`pose_margins`, behind :func:`rss_plan.kinematics.singularity.platform_margin`)
 and over the feasible points of an operating area zone
-(:func:`zone_margins`, behind :func:`rss_plan.singularity.zone_guard`).
+(:func:`zone_margins`, behind :func:`rss_plan.kinematics.singularity.zone_guard`).
 """
 
 from __future__ import annotations

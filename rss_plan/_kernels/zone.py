@@ -2,7 +2,7 @@
 
 The column kernels (:func:`zone_fast`, :func:`zone_sweep`) hold only for
 vertical cranks (every w_i = e_z and u_i horizontal,
-:attr:`rss_plan.geometry.Platform.vertical_cranks`): there ``b = d_z`` and
+:attr:`rss_plan.platform.geometry.Platform.vertical_cranks`): there ``b = d_z`` and
 ``a = d . u`` does not change along a column. For any other platform
 :func:`zone_general` evaluates the IK kernel's own leg formula
 (:func:`rss_plan._kernels.leg.leg_ik`) at every grid point, in parallel over

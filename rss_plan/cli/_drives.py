@@ -9,8 +9,8 @@ import math
 
 import numpy as np
 
-from ..drive_map import DriveMap
-from ..kinematics import ik
+from ..kinematics.core import ik
+from ..platform.drive_map import DriveMap
 
 __all__ = ["drive_label", "drive_values", "violation_values", "describe_violation_value"]
 

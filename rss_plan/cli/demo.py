@@ -18,10 +18,10 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on 3.10 only
     import tomli as tomllib
 
+from ..analysis.workspace import operating_zone_from_problem
 from ..io import write_trajectory_csv
-from ..planning.timing import plan_problem
+from ..planning.timing.optimal import plan_problem
 from ..problem import problem_from_dict
-from ..workspace import operating_zone_from_problem
 from ._common import to_jsonable
 from .view import write_views
 
@@ -68,7 +68,7 @@ def register(sub) -> None:
 def _torque_figure(out: Path):
     """Holding torque over the paper's zone for the example payload of ``problems/payload_spiral.toml``."""
     from ..dynamics import CrankBody, DynamicsModel, PayloadBody, RodBody, holding_torque_map, torque_limits
-    from ..geometry import Platform
+    from ..platform.geometry import Platform
     from ..plots.torque import torque_map_figure
 
     model = DynamicsModel(PayloadBody(2.0, [0.0, 0.0, 30.0], [0.010, 0.010, 0.018]), CrankBody(0.03, 30.0, 4e-5),

@@ -9,9 +9,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from ..assemblies import fk_nearest
-from ..geometry import Platform
-from ..kinematics import LegStatus, ik, jacobian
+from ..kinematics.assemblies import fk_nearest
+from ..kinematics.core import LegStatus, ik, jacobian
+from ..platform.geometry import Platform
 from ..problem import load_problem
 from ._common import dump_json
 from ._drives import drive_label, drive_values

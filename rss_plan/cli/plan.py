@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.workspace import operating_zone
 from ..io import write_trajectory_csv
-from ..planning.timing import TrajectoryStatus, plan_problem
+from ..planning.timing.optimal import TrajectoryStatus, plan_problem
 from ..problem import load_problem
-from ..workspace import operating_zone
 from ._common import dump_json, print_notes, writing
 
 __all__ = ["register", "ORDER", "zone_for_plot"]

@@ -6,7 +6,7 @@ import math
 import time
 from pathlib import Path
 
-from ..feasibility import check_problem
+from ..analysis.feasibility import check_problem
 from ..problem import load_problem
 from ._common import dump_json, print_notes, writing
 from ._drives import describe_violation_value, violation_values
@@ -53,7 +53,7 @@ def _minimum(m):
 
 
 def check_summary(result) -> dict:
-    """A JSON-ready dict of a :class:`rss_plan.feasibility.FeasibilityResult`."""
+    """A JSON-ready dict of a :class:`rss_plan.analysis.feasibility.FeasibilityResult`."""
     return {
         "feasible": result.feasible,
         "status": result.status.value,

@@ -43,7 +43,7 @@ def _simulate(args) -> int:
               "(see problems/README.md)", file=sys.stderr)
         return 2
     try:
-        from ..sim import simulate
+        from ..dynamics.sim import simulate
     except ImportError:
         print("rss-plan simulate: error: MuJoCo is not installed; pip install 'rss_plan[sim]'", file=sys.stderr)
         return 2

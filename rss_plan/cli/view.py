@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 
 from .. import ik
+from ..analysis.feasibility import check_problem
 from ..errors import ProblemFileError
-from ..feasibility import check_problem
 from ..io import read_trajectory_csv, read_waypoints_csv
 from ..problem import load_problem
-from ..rig import check_trajectory
+from ..rigs.scene import check_trajectory
 
 __all__ = ["register", "ORDER", "PATH_SAMPLES", "ZONE_POINTS", "build_figure", "write_views"]
 
@@ -59,7 +59,7 @@ def _path_points(problem):
 
 def _task_path(problem):
     """The problem's path as drawn (points, violated stretches, legend note), and its orientations (n, 3) [rad]."""
-    from ..view import PathOverlay
+    from ..plots.view import PathOverlay
 
     points = _path_points(problem)
     if points is None:
@@ -92,7 +92,7 @@ def _first_feasible_pose(platform, positions: np.ndarray, orientation: np.ndarra
 
 def _viewer():
     try:
-        from .. import view
+        from ..plots import view
     except ImportError as exc:
         raise ProblemFileError(f"the 3D viewer needs plotly: pip install 'rss_plan[view]' ({exc})") from None
     return view
@@ -115,7 +115,7 @@ def build_figure(problem, *, trajectory=None, repaired=None, zone: bool = True, 
         Draw the operating zone at the orientation of the trajectory's, the
         repaired path's or the task path's first pose.
     max_frames : int, optional
-        Most animation frames (default :data:`rss_plan.rig.MAX_FRAMES`).
+        Most animation frames (default :data:`rss_plan.rigs.scene.MAX_FRAMES`).
     source : str
         Name of the trajectory in messages.
 

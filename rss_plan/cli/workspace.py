@@ -8,12 +8,12 @@ import sys
 
 import numpy as np
 
-from ..geometry import Platform
+from ..analysis.workspace import Binding, ZoneStatus, operating_zone
 from ..io import write_zone_npz
+from ..kinematics.singularity import SingularityGuard, auto_stride, zone_guard
+from ..platform.geometry import Platform
 from ..problem import WorkspaceSpec, load_problem
 from ..problem.limits import STEP_MM, grid_error
-from ..singularity import SingularityGuard, auto_stride, zone_guard
-from ..workspace import Binding, ZoneStatus, operating_zone
 from ._common import dump_json, print_notes
 
 __all__ = ["register", "ORDER"]

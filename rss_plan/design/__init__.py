@@ -1,7 +1,7 @@
 """Design studies: geometry sweeps and multi-objective optimisation over the Table I parameters or a hobby layout's.
 
 - :mod:`~rss_plan.design.families`: the geometry families (paper Table I, the
-  paired layout of :mod:`rss_plan.layouts`);
+  paired layout of :mod:`rss_plan.rigs.layouts`);
 - :mod:`~rss_plan.design.space`: the design space (each parameter fixed, a
   range or a list) and its derived constraints;
 - :mod:`~rss_plan.design.study`: study files (TOML);

@@ -5,7 +5,7 @@ the paired layout) the row holds, besides the parameters, its status and the
 reason for it and the wall time:
 
 - ``count_o{k}``, ``volume_o{k}``: the operating zone at the study's
-  orientation k (the exact zone of :mod:`rss_plan.workspace` on the study's
+  orientation k (the exact zone of :mod:`rss_plan.analysis.workspace` on the study's
   ``[workspace]`` grid, ``count * step^3`` [mm^3]); ``count_all``,
   ``volume_all``: the grid points reachable at every orientation (the
   intersection of the masks on the same grid);
@@ -18,7 +18,7 @@ reason for it and the wall time:
   ``dexterity_samples`` (poses evaluated);
 - with a task path: ``path_feasible``, ``path_limit_margin`` [rad] and
   ``path_closure_margin`` [mm], the smallest margins of
-  :func:`rss_plan.feasibility.check_path` along the whole path, with the
+  :func:`rss_plan.analysis.feasibility.check_path` along the whole path, with the
   margins and resolution of the study's ``[repair]`` table.
 
 - with a ``[dynamics]`` table (the payload, cranks and rods of
@@ -48,9 +48,9 @@ import numpy as np
 
 from .. import GeometryError, jacobian
 from .._kernels.zone import set_num_threads
+from ..analysis.feasibility import check_problem
+from ..analysis.workspace import operating_zone
 from ..dynamics import holding_torques
-from ..feasibility import check_problem
-from ..workspace import operating_zone
 
 __all__ = ["DesignStatus", "Design", "Column", "columns", "evaluate_design", "warm_up"]
 

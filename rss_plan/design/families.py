@@ -1,14 +1,14 @@
-"""Geometry families of a design space: paper Table I, and the paired hobby layout of :mod:`rss_plan.layouts`.
+"""Geometry families of a design space: paper Table I, and the paired hobby layout of :mod:`rss_plan.rigs.layouts`.
 
 A family names its parameters (the columns of a study's table, in order),
 which of them are angles (``_deg`` keys in a study file), the values of the
 parameters a study does not vary (its baseline design), and how one design's
-values become a :class:`~rss_plan.geometry.Platform`.
+values become a :class:`~rss_plan.platform.geometry.Platform`.
 
 - ``table1`` (the default): the eight parameters of paper Table I through
   :meth:`Platform.from_parameters`; the drive range is the study's
   ``[limits] theta_deg``; the baseline is the paper's geometry.
-- ``paired``: :func:`rss_plan.layouts.paired_layout`, the servos in three
+- ``paired``: :func:`rss_plan.rigs.layouts.paired_layout`, the servos in three
   pairs with their horns horizontal at servo zero. Its nine numeric
   arguments are the parameters; the horn side, the shaft mode and the servo
   range are fixed for a study (:class:`PairedOptions`); the drive range is
@@ -26,7 +26,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ..geometry import PAPER_PARAMETERS, Platform
+from ..platform.geometry import PAPER_PARAMETERS, Platform
 
 __all__ = ["Family", "PairedOptions", "FAMILIES", "TABLE_I", "PAIRED"]
 
@@ -136,7 +136,7 @@ def _table1(params, drive_limits, options, name) -> Platform:
 
 
 def _paired(params, drive_limits, options, name) -> Platform:
-    from ..layouts import paired_layout  # the layout generators load only for a paired study
+    from ..rigs.layouts import paired_layout  # the layout generators load only for a paired study
 
     options = options or PairedOptions()
     args = [params.pop(k) for k in ("base_radius", "base_half_angle", "platform_radius", "platform_half_angle")]
@@ -147,7 +147,7 @@ def _paired(params, drive_limits, options, name) -> Platform:
 TABLE_I = Family("table1", tuple(PAPER_PARAMETERS), ("phi_b", "phi_mp"), MappingProxyType(dict(PAPER_PARAMETERS)),
                  "paper Table I", _table1)
 
-# Stewart.js initHexagonal() defaults (rss_plan.layouts.stewartjs_hexagonal): shafts 20 mm either side of
+# Stewart.js initHexagonal() defaults (rss_plan.rigs.layouts.stewartjs_hexagonal): shafts 20 mm either side of
 # the midpoints of hexagon sides 80 mm from the centre, anchors 20 mm either side of the platform sides'
 # midpoints 50 mm from the centre (the platform turned), horns 50 mm, rods 130 mm, first pair at 60 deg.
 PAIRED = Family(

@@ -8,9 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._kernels import dynamics as _kd
-from ..geometry import N_LEGS, Platform
-from ..kinematics import fk, ik
-from ..poses import pose_batch, rotation_matrices
+from ..kinematics.core import fk, ik
+from ..kinematics.poses import pose_batch, rotation_matrices
+from ..platform.geometry import N_LEGS, Platform
 from .model import _MM, DynamicsModel, no_load_speeds, torque_capacity, torque_limits
 
 

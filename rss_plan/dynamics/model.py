@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..geometry import N_LEGS
+from ..platform.geometry import N_LEGS
 
 KGCM = 0.0980665
 #: Standard gravity [m/s²].

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import Platform
+from ..platform.geometry import Platform
 from .inverse import _check_model, holding_torques
 from .model import DynamicsModel, torque_limits
 
@@ -28,7 +28,7 @@ class TorqueMap:
     Attributes
     ----------
     zone : ZoneResult
-        The operating zone (:func:`rss_plan.workspace.operating_zone`).
+        The operating zone (:func:`rss_plan.analysis.workspace.operating_zone`).
     limit : ndarray, shape (6,)
         Torque limits [N·m].
     peak : ndarray, shape (nx, ny, nz)
@@ -112,7 +112,7 @@ def holding_torque_map(platform: Platform, model: DynamicsModel, limit, x=(-130.
     step : float
         Grid step [mm] (default 2).
     orientation : None, array_like or Rotation
-        One fixed orientation, as for :func:`rss_plan.workspace.operating_zone`.
+        One fixed orientation, as for :func:`rss_plan.analysis.workspace.operating_zone`.
     chunk : int
         Grid points per vectorised batch (bounds memory).
 
@@ -133,7 +133,7 @@ def holding_torque_map(platform: Platform, model: DynamicsModel, limit, x=(-130.
     >>> tm.zone.count, tm.count <= tm.zone.count
     (125, True)
     """
-    from ..workspace import operating_zone
+    from ..analysis.workspace import operating_zone
 
     _check_model(platform, model)
     limit = torque_limits(limit)

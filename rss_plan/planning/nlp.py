@@ -41,7 +41,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import SolverError
-from ..geometry import N_LEGS, Platform
+from ..platform.geometry import N_LEGS, Platform
 from .repair.between import NLPLayout, linear_rows, nlp_layout
 from .repair.spec import POSE_COORDINATES
 
@@ -421,7 +421,7 @@ def _ipopt_solve(nlp: RepairNLP, x0, p, lbx, ubx, lbg, ubg, duals):
 
 
 # ---------------------------------------------------------------------------
-# The jerk-limited timing NLP (:mod:`rss_plan.planning.jerk`)
+# The jerk-limited timing NLP (:mod:`rss_plan.planning.timing.jerk`)
 # ---------------------------------------------------------------------------
 # Knots sigma_0 < ... < sigma_N of a scaled path parameter; s(t) is a cubic in t between knots
 # (constant path jerk J_i over the interval's time dt_i), so with v = sigma', a = sigma'' at the knots

@@ -1,7 +1,7 @@
 """An animated GIF of the rig along a trajectory (matplotlib animation, Pillow writer).
 
 For places an HTML file does not go (a README, a chat, a slide). The rig is
-the one of :mod:`rss_plan.rig` (and of the 3D viewer :mod:`rss_plan.view`):
+the one of :mod:`rss_plan.rigs.scene` (and of the 3D viewer :mod:`rss_plan.plots.view`):
 drives, cranks and rods coloured by their closeness to a limit, the platform,
 and the task path. A trajectory longer than ``max_seconds`` plays faster
 than real time; the title says how much.
@@ -15,8 +15,8 @@ import numpy as np
 from matplotlib.animation import PillowWriter
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from ..rig import check_trajectory, closeness_colours, decimate, leg_closeness, rig_geometry
-from . import plt
+from ..rigs.scene import check_trajectory, closeness_colours, decimate, leg_closeness, rig_geometry
+from ._figure import plt
 
 __all__ = ["rig_animation"]
 
@@ -41,7 +41,7 @@ def rig_animation(
     trajectory : object
         With ``t`` (n,) [s], ``position`` (n, 3) [mm], ``orientation`` (n, 3)
         [rad] and ``theta`` (n, 6) [rad]; checked by
-        :func:`rss_plan.rig.check_trajectory`.
+        :func:`rss_plan.rigs.scene.check_trajectory`.
     out : str or Path
         The GIF file; its folder is created.
     path : array_like, shape (m, 3), optional
@@ -64,7 +64,7 @@ def rig_animation(
     Raises
     ------
     ProblemFileError
-        A trajectory that :func:`rss_plan.rig.check_trajectory` refuses.
+        A trajectory that :func:`rss_plan.rigs.scene.check_trajectory` refuses.
     ValueError
         ``fps`` or ``max_seconds`` not positive.
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import plt, save
+from ._figure import plt, save
 
 __all__ = ["pareto_figure", "parallel_figure", "design_figures"]
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _axes_3d, _finish_3d, _save_or_return, plt
+from ._figure import _axes_3d, _finish_3d, _save_or_return, plt
 
 __all__ = ["plot_repair_paths", "plot_repair_deviation", "plot_repair_angles", "repair_figures"]
 

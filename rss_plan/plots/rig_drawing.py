@@ -1,6 +1,6 @@
 """The drawing of ``rss-plan info``: the rig at home, top view and side view, to hold next to the hardware.
 
-It draws a :class:`rss_plan.cli.info.RigDrawing` (computed there; nothing is
+It draws a :class:`rss_plan.rigs.report.RigDrawing` (computed there; nothing is
 computed here): the base circle, each drive's shaft, its crank (horn) at home,
 where the horn points at the drive's zero (theta = 0, dashed), an arrow of
 positive rotation (increasing theta), the rods, the platform outline and the
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import plt, save
+from ._figure import plt, save
 
 __all__ = ["rig_figure"]
 
@@ -83,7 +83,7 @@ def rig_figure(drawing, path: str | Path | None = None):
     Parameters
     ----------
     drawing : RigDrawing
-        From :func:`rss_plan.cli.info.rig_drawing_data`.
+        From :func:`rss_plan.rigs.report.rig_drawing_data`.
     path : str or Path, optional
         Save the PNG there (and return the path); else return the open figure.
 
@@ -94,7 +94,7 @@ def rig_figure(drawing, path: str | Path | None = None):
     Examples
     --------
     >>> from rss_plan import Platform
-    >>> from rss_plan.cli.info import rig_drawing_data
+    >>> from rss_plan.rigs.report import rig_drawing_data
     >>> fig = rig_figure(rig_drawing_data(Platform.paper()))
     >>> [ax.get_title().split(":")[0] for ax in fig.axes]
     ['top view (from +z, looking down)', 'side view (from -y)']

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _save_or_return, plt
+from ._figure import _save_or_return, plt
 
 __all__ = ["plot_stream"]
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from . import plt, save
+from ._figure import plt, save
 
 __all__ = ["torque_map_figure", "torque_series_figure", "simulation_figures"]
 
@@ -120,7 +120,7 @@ def simulation_figures(result, out_dir: str | Path, *, name: str = "trajectory",
     Parameters
     ----------
     result : SimulationResult
-        From :func:`rss_plan.sim.simulate`.
+        From :func:`rss_plan.dynamics.sim.simulate`.
     out_dir : str or Path
     name : str
         Prefix of the file names and title.

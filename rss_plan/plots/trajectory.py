@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _axes_3d, _finish_3d, _save_or_return, plt
+from ._figure import _axes_3d, _finish_3d, _save_or_return, plt
 
 __all__ = ["plot_path_in_workspace", "plot_angles_along_path", "plot_drive_profiles", "trajectory_figures"]
 
@@ -28,7 +28,7 @@ def plot_path_in_workspace(positions, zone=None, path: str | Path | None = None,
         Platform-centre positions along the path [mm].
     zone : ZoneResult, optional
         Anything with ``x`` (nx,), ``y`` (ny,) [mm] and ``z_min``, ``z_max``
-        (nx, ny) [mm, NaN outside] (:func:`rss_plan.workspace.operating_zone`):
+        (nx, ny) [mm, NaN outside] (:func:`rss_plan.analysis.workspace.operating_zone`):
         its lower and upper bound surfaces are drawn, see-through.
     path : str or Path, optional
         Where to save the PNG; the figure is returned open when None.
@@ -172,7 +172,7 @@ def plot_drive_profiles(t, theta, omega, alpha, limits, path: str | Path | None 
 
 
 def trajectory_figures(result, platform, out_dir: str | Path, *, zone=None, name: str = "trajectory") -> list[Path]:
-    """The three figures of a :class:`rss_plan.planning.timing.TrajectoryResult`, as PNG files.
+    """The three figures of a :class:`rss_plan.planning.timing.optimal.TrajectoryResult`, as PNG files.
 
     Parameters
     ----------
@@ -195,7 +195,7 @@ def trajectory_figures(result, platform, out_dir: str | Path, *, zone=None, name
     >>> import tempfile
     >>> from rss_plan import MotionLimits, Platform
     >>> from rss_plan.paths import LinePath
-    >>> from rss_plan.planning.timing import plan_trajectory
+    >>> from rss_plan.planning.timing.optimal import plan_trajectory
     >>> r = plan_trajectory(Platform.paper(), LinePath([0, 0, 240], [20, 0, 245]), MotionLimits(2.0, 20.0, 400.0))
     >>> [p.name for p in trajectory_figures(r, Platform.paper(), tempfile.mkdtemp(), name="line")]
     ['line_path.png', 'line_angles.png', 'line_profiles.png']

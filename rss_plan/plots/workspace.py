@@ -1,7 +1,7 @@
 """Figures of the operating area zone: the paper's Figs. 4-6 and a z-slice view.
 
 All lengths on the axes are millimetres. The figures take a
-:class:`rss_plan.workspace.ZoneResult`.
+:class:`rss_plan.analysis.workspace.ZoneResult`.
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import plt, save
+from ._figure import plt, save
 
 __all__ = [
     "workspace_figures",
@@ -66,7 +66,7 @@ def draw_workspace_bounds(ax, result, *, refined: bool = True, stride: int | Non
     Examples
     --------
     >>> from rss_plan import Platform
-    >>> from rss_plan.workspace import operating_zone
+    >>> from rss_plan.analysis.workspace import operating_zone
     >>> r = operating_zone(Platform.paper(), x=(-20, 20), y=(-20, 20), z=(240, 260), step=5.0)
     >>> fig = plt.figure(); ax = fig.add_subplot(projection="3d")
     >>> len(draw_workspace_bounds(ax, r)); plt.close(fig)

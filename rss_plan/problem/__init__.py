@@ -23,10 +23,10 @@ import numpy as np
 from .._textfile import read_text_bounded
 from ..dynamics import DynamicsModel
 from ..errors import GeometryError, ProblemFileError
-from ..geometry import MotionLimits, Platform
+from ..kinematics.singularity import SingularityGuard
 from ..paths import TaskPath
 from ..planning.repair.spec import POSE_COORDINATES, RepairSpec
-from ..singularity import SingularityGuard
+from ..platform.geometry import MotionLimits, Platform
 from .drives import check_drive_range, drives_table
 from .dynamics import dynamics_from_table
 from .limits import OutputSpec, WorkspaceSpec, drive_range_override, read_limits, read_output, read_workspace

@@ -1,6 +1,6 @@
 """The ``[drives]`` table (alias ``[stream.drive_map]``): the one drive convention of a problem's platform.
 
-It becomes ``Platform.drives``, a :class:`~rss_plan.drive_map.DriveMap`
+It becomes ``Platform.drives``, a :class:`~rss_plan.platform.drive_map.DriveMap`
 (``command = offset + sign * scale * theta``), used by ``ik``, ``fk``,
 ``plan``, ``check``, ``stream`` and the Python API. With the horn form of
 ``[[platform.legs]]`` the sign, zero and range come from the legs and
@@ -16,10 +16,10 @@ from typing import NamedTuple
 import numpy as np
 
 from .._validation import shown
-from ..drive_map import ANGLE_UNITS, N_DRIVES, ROUNDING_RAD, DriveMap
 from ..errors import CommandRangeError, ProblemFileError
-from ..geometry import Platform
-from ..horns import COMMAND_UNITS
+from ..platform.drive_map import ANGLE_UNITS, N_DRIVES, ROUNDING_RAD, DriveMap
+from ..platform.geometry import Platform
+from ..rigs.horns import COMMAND_UNITS
 
 __all__ = ["DrivesTable", "drives_table", "drive_map_from_table", "horn_command_keys", "check_drive_range",
            "ANGLE_UNITS", "SCALE_MAX", "COMMAND_MAX"]
@@ -160,7 +160,7 @@ def drive_map_from_table(table: Mapping, where: str = "[drives]") -> DriveMap:
 
 
 def horn_command_keys(drives: DrivesTable | None) -> dict:
-    """The keywords of :func:`~rss_plan.horns.platform_from_horns` that a ``[drives]`` table gives for the horn form.
+    """The keywords of :func:`~rss_plan.rigs.horns.platform_from_horns` that a ``[drives]`` table gives for the horn form.
 
     Only ``unit`` (``"rad"``, ``"deg"`` default, ``"us"``, ``"counts"``) and,
     for us and counts, ``scale`` (units per rad of servo reading) and

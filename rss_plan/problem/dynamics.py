@@ -37,7 +37,7 @@ import numpy as np
 
 from ..dynamics import KGCM, STANDARD_GRAVITY, CrankBody, DynamicsModel, PayloadBody, RodBody
 from ..errors import ProblemFileError
-from ..geometry import N_LEGS
+from ..platform.geometry import N_LEGS
 from .tables import TableReader
 
 __all__ = ["dynamics_from_table", "torque_limit_from_limits", "no_load_speed_from_limits"]

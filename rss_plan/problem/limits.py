@@ -5,7 +5,7 @@ The torque keys of ``[limits]`` are read by :mod:`rss_plan.problem.dynamics`.
 Three small sections that each become one value object; degrees
 (``theta_deg``, ``min_crank_rod_deg``, ``orientation_deg``) are converted here.
 ``[limits]`` also holds the singularity guard (``min_platform_margin``,
-``min_crank_rod_deg``, :class:`rss_plan.singularity.SingularityGuard`), and
+``min_crank_rod_deg``, :class:`rss_plan.kinematics.singularity.SingularityGuard`), and
 :func:`drive_range_override` says what a ``[limits] theta`` replaces.
 """
 
@@ -18,8 +18,8 @@ import numpy as np
 
 from .._validation import readonly
 from ..errors import GeometryError
-from ..geometry import N_LEGS, MotionLimits, Platform
-from ..singularity import CRANK_ROD_DEFAULT, PLATFORM_MARGIN_DEFAULT, SingularityGuard
+from ..kinematics.singularity import CRANK_ROD_DEFAULT, PLATFORM_MARGIN_DEFAULT, SingularityGuard
+from ..platform.geometry import N_LEGS, MotionLimits, Platform
 from .dynamics import no_load_speed_from_limits, torque_limit_from_limits
 from .tables import TableReader
 
@@ -250,7 +250,7 @@ def grid_points(x: tuple[float, float], y: tuple[float, float], z: tuple[float, 
     """Number of points of the zone grid, computed before anything is allocated.
 
     Each axis has ``floor((hi - lo) / step) + 1`` points (as
-    :func:`rss_plan.workspace.grid_axis`).
+    :func:`rss_plan.analysis.workspace.grid_axis`).
 
     Examples
     --------

@@ -1,10 +1,10 @@
-"""The ``[platform]`` table of a problem file: reads it into a :class:`~rss_plan.geometry.Platform`.
+"""The ``[platform]`` table of a problem file: reads it into a :class:`~rss_plan.platform.geometry.Platform`.
 
 Three forms (``problems/README.md``): the paper's eight Table I parameters
 (optionally from a ``preset``, angles also as ``*_deg``), or six per-leg
 tables under ``legs``, each either in the crank form (``crank_direction``:
 CONVENTIONS' u_i) or in the horn form (``shaft_axis``, ``horn_direction`` and
-the servo's conventions, :func:`rss_plan.horns.platform_from_horns`). Any form
+the servo's conventions, :func:`rss_plan.rigs.horns.platform_from_horns`). Any form
 takes ``home`` (or ``home_deg``) and the drive convention of ``[drives]``
 (:mod:`rss_plan.problem.drives`). Degrees are converted here, at the edge.
 """
@@ -20,10 +20,10 @@ import numpy as np
 
 from .._validation import readonly, shown
 from ..errors import GeometryError
-from ..geometry import N_LEGS, PAPER_PARAMETERS, Platform
-from ..horns import platform_from_horns
-from ..kinematics import ik
-from ..layouts import PRESETS as PUBLISHED_PRESETS
+from ..kinematics.core import ik
+from ..platform.geometry import N_LEGS, PAPER_PARAMETERS, Platform
+from ..rigs.horns import platform_from_horns
+from ..rigs.layouts import PRESETS as PUBLISHED_PRESETS
 from .drives import DrivesTable, drive_map_from_table, horn_command_keys
 from .tables import TableReader
 
@@ -303,7 +303,7 @@ def _check_crank_side(platform: Platform, t: TableReader) -> None:
 
 
 def _from_horn_legs(t: TableReader, name: str, home: np.ndarray | None, drives: DrivesTable | None) -> Platform:
-    """The horn form: :func:`rss_plan.horns.platform_from_horns` from six leg tables."""
+    """The horn form: :func:`rss_plan.rigs.horns.platform_from_horns` from six leg tables."""
     legs = t.raw("legs")
     for key in sorted(t.data):
         if key not in ("legs", "l1", "l2", "name", "home", "home_deg", "mixed_assemblies", *_SHARED_HORN_KEYS):

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import readonly
-from ..drive_map import DriveMap
+from ..platform.drive_map import DriveMap
 from .drives import drive_map_from_table
 from .tables import TableReader
 
@@ -48,7 +48,7 @@ class StreamSpec:
         plan may reach (file key ``platform_margin``); None: ``[limits] min_platform_margin``.
     drive_map : DriveMap or None
         The platform's drives (``[drives]`` or its old name ``[stream.drive_map]``):
-        setpoints in drive units (see :mod:`rss_plan.drive_map`).
+        setpoints in drive units (see :mod:`rss_plan.platform.drive_map`).
     torque_guard : bool
         Refuse plans whose drive torques would exceed ``[limits] torque`` (needs ``[dynamics]``).
     """

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...feasibility import check_path
-from ...geometry import Platform
-from ...kinematics import ik
+from ...analysis.feasibility import check_path
+from ...kinematics.core import ik
+from ...platform.geometry import Platform
 
 __all__ = ["upper_bound_z", "projection_z", "interval_drop"]
 
@@ -74,7 +74,7 @@ def projection_z(platform: Platform, positions, orientation=None, *, tolerance: 
 
 
 class _Interval:
-    """One interval [j, j + 1] of a waypoint path, as a task path for :func:`rss_plan.feasibility.check_path`."""
+    """One interval [j, j + 1] of a waypoint path, as a task path for :func:`rss_plan.analysis.feasibility.check_path`."""
 
     finite_poses = True  # a waypoint path's piece
 
@@ -93,7 +93,7 @@ def interval_drop(platform: Platform, positions, orientation, j: int, *, resolut
     """The z drop of waypoints j and j + 1 (together, the rest kept) that makes interval [j, j + 1] feasible [mm].
 
     The interval of the waypoint path (:class:`rss_plan.paths.WaypointPath`)
-    is checked with :func:`rss_plan.feasibility.check_path` at
+    is checked with :func:`rss_plan.analysis.feasibility.check_path` at
     ``resolution``; the drop is found by bisection to ``tolerance``.
 
     Parameters

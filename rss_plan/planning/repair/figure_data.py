@@ -10,9 +10,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ...geometry import Platform
-from ...kinematics import ik
-from ...workspace import operating_zone as _operating_zone
+from ...analysis.workspace import operating_zone as _operating_zone
+from ...kinematics.core import ik
+from ...platform.geometry import Platform
 from .result import RepairResult
 
 __all__ = ["RepairFigureData", "repair_figure_data"]

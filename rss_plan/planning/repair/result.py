@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...feasibility import FeasibilityResult
+from ...analysis.feasibility import FeasibilityResult
 
 __all__ = ["RepairStatus", "RepairReason", "RepairResult"]
 

@@ -9,8 +9,8 @@ import math
 
 import numpy as np
 
-from ...feasibility import Condition
-from ...geometry import N_LEGS, Platform
+from ...analysis.feasibility import Condition
+from ...platform.geometry import N_LEGS, Platform
 from .between import between_s, orientation_offsets, spline_moments
 from .start import branch_guess, feasible_start
 

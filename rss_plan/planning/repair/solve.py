@@ -3,7 +3,7 @@
 First the nearest feasible samples (the NLP at the samples alone). Where the
 path through them as the planner reads it (:class:`rss_plan.paths.WaypointPath`)
 leaves the feasible set between samples (the continuous check,
-:func:`rss_plan.feasibility.check_path`), the path is repaired again from
+:func:`rss_plan.analysis.feasibility.check_path`), the path is repaired again from
 those samples with the continuous path in the NLP: the constraints also at
 ``q`` points of the intervals where it leaves and of their neighbours
 (:mod:`.between`), the objective measured from the nearest samples. In
@@ -40,9 +40,9 @@ import numpy as np
 import numpy.typing as npt
 
 from ..._validation import readonly
-from ...feasibility import check_path
-from ...geometry import N_LEGS, Platform
-from ...kinematics import ik
+from ...analysis.feasibility import check_path
+from ...kinematics.core import ik
+from ...platform.geometry import N_LEGS, Platform
 from ..nlp import geometry_vector, ipopt_solve, repair_nlp
 from .between import between_count
 from .result import RepairReason, RepairResult, RepairStatus

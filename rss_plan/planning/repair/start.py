@@ -7,9 +7,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ...feasibility import crank_rod_margin
-from ...geometry import Platform
-from ...kinematics import LegStatus, ik, platform_joints_world
+from ...analysis.feasibility import crank_rod_margin
+from ...kinematics.core import LegStatus, ik, platform_joints_world
+from ...platform.geometry import Platform
 
 __all__ = ["PoseViolation", "branch_guess", "feasible_start", "violated", "pose_violations", "rotation_angle"]
 

@@ -15,7 +15,7 @@ import math
 import numpy as np
 import ruckig
 
-from ...geometry import N_LEGS, MotionLimits
+from ...platform.geometry import N_LEGS, MotionLimits
 from .events import Refusal, RejectReason
 
 __all__ = ["Backend"]

@@ -18,8 +18,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ..._kernels import chain as _kc
-from ...geometry import N_LEGS, MotionLimits, Platform
-from ...kinematics import LegStatus, _characteristic_length  # mean |B~_i|, the Jacobian's length scale
+from ...kinematics.core import LegStatus, _characteristic_length  # mean |B~_i|, the Jacobian's length scale
+from ...platform.geometry import N_LEGS, MotionLimits, Platform
 from .backend import Backend
 from .events import ConfigStatus, Refusal, RejectReason
 

@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ...geometry import N_LEGS
+from ...platform.geometry import N_LEGS
 from .events import ConfigStatus, EventKind, Refusal, RejectReason, Setpoint, StopReason, StreamEvent, StreamStatus, TargetStatus, Verdict
 from .guard import Guard, Target
 

@@ -14,8 +14,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..._validation import count, finite_number, vector
-from ...geometry import N_LEGS, MotionLimits, Platform
-from ...singularity import CRANK_ROD_DEFAULT, PLATFORM_MARGIN_DEFAULT
+from ...kinematics.singularity import CRANK_ROD_DEFAULT, PLATFORM_MARGIN_DEFAULT
+from ...platform.geometry import N_LEGS, MotionLimits, Platform
 from .backend import Backend
 from .events import Refusal, RejectReason, Setpoint, StreamEvent, StreamStatus, TargetStatus, Verdict
 from .guard import Guard, Target

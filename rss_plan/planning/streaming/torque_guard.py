@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...dynamics import DynamicsModel, drive_torques_from_drives, no_load_speeds, torque_capacity, torque_limits, torque_ratios
-from ...geometry import N_LEGS, Platform
+from ...platform.geometry import N_LEGS, Platform
 from .events import Refusal, RejectReason
 
 __all__ = ["TorqueGuard"]

@@ -1,10 +1,10 @@
 """The singularity guard of the planner: the first stretch of a task path below the ``[limits]`` guard.
 
-:func:`rss_plan.planning.timing.plan_trajectory` refuses such a path as it
+:func:`rss_plan.planning.timing.optimal.plan_trajectory` refuses such a path as it
 refuses a point that leaves the drive range: an ``INFEASIBLE`` result whose
-:class:`~rss_plan.planning.trajectory_result.InfeasiblePoint` names s, the
+:class:`~rss_plan.planning.timing.result.InfeasiblePoint` names s, the
 pose, the condition and the margins. The path is checked continuously by
-:func:`rss_plan.feasibility.check_path` (sampled, every crossing bisected;
+:func:`rss_plan.analysis.feasibility.check_path` (sampled, every crossing bisected;
 adaptively: the full resolution only where a margin nears its bound, so a
 dense waypoint path costs a few per cent of the dense grid's samples).
 """
@@ -15,10 +15,10 @@ import math
 
 import numpy as np
 
-from ..feasibility import Condition, check_path
-from ..geometry import Platform
-from ..singularity import SingularityGuard
-from .trajectory_result import InfeasiblePoint, InfeasibleReason
+from ...analysis.feasibility import Condition, check_path
+from ...kinematics.singularity import SingularityGuard
+from ...platform.geometry import Platform
+from .result import InfeasiblePoint, InfeasibleReason
 
 __all__ = ["first_guard_violation", "guard_resolution"]
 

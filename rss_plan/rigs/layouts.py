@@ -6,7 +6,7 @@ pair's centre angle), the horns point along the tangent there, away from or
 toward the partner, and a servo angle is read from the horizontal horn.
 :func:`paired_layout` builds such a rig from its polar description (radii,
 half angles, pattern rotation, leg order, horn side, servo convention) through
-:func:`rss_plan.horns.platform_from_horns`, so u_i, the branch and the drive
+:func:`rss_plan.rigs.horns.platform_from_horns`, so u_i, the branch and the drive
 map are derived from what was built, never guessed.
 
 The presets reproduce the geometry that three open-source projects define in
@@ -36,9 +36,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import finite_number
-from .errors import GeometryError
-from .geometry import N_LEGS, Platform
+from .._validation import finite_number
+from ..errors import GeometryError
+from ..platform.geometry import N_LEGS, Platform
 from .horns import platform_from_horns
 
 __all__ = [

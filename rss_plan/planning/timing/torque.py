@@ -47,9 +47,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..dynamics import DynamicsModel, drive_torques, torque_ratios
-from ..geometry import N_LEGS, Platform
-from ..paths import PathSample
+from ...dynamics import DynamicsModel, drive_torques, torque_ratios
+from ...paths import PathSample
+from ...platform.geometry import N_LEGS, Platform
 
 #: Most toppra solves under the tangents of the speed-torque line (after the one with the flat limit).
 LINE_ITERATIONS = 3

@@ -44,9 +44,9 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .dynamics import CrankBody, DynamicsModel, PayloadBody, RodBody, drive_torques_from_drives
-from .geometry import N_LEGS, Platform
-from .kinematics import crank_tips, ik, platform_joints_world
+from ..kinematics.core import crank_tips, ik, platform_joints_world
+from ..platform.geometry import N_LEGS, Platform
+from . import CrankBody, DynamicsModel, PayloadBody, RodBody, drive_torques_from_drives
 
 __all__ = [
     "LOST_MM",

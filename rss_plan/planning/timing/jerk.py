@@ -6,7 +6,7 @@ s-derivatives give the drive rates of a timing s(t):
     q_dot = q' s_dot,   q_ddot = q'' s_dot^2 + q' s_ddot,
     q_dddot = q''' s_dot^3 + 3 q'' s_dot s_ddot + q' s_dddot.
 
-q' and q'' are :func:`rss_plan.kinematics.drive_derivatives`; q''' is the
+q' and q'' are :func:`rss_plan.kinematics.core.drive_derivatives`; q''' is the
 third derivative of the closure ``|B_i - C_i|^2 = l2^2``
 (:func:`drive_third_derivative`), with the path's third derivatives p''' and
 w'' taken by one-sided differences of its exact second ones inside one
@@ -21,17 +21,17 @@ velocity, acceleration and jerk limits (and torque limits and the
 platform-centre speed limit) at both ends of every interval. IPOPT first
 solves it on ``COARSE_DIV`` times fewer knots evenly spaced in the time of
 the warm start (toppra's timing smoothed by a moving average,
-:mod:`rss_plan.planning.timing`, slowed by ``WARM_STRETCH``); the knots are
+:mod:`rss_plan.planning.timing.optimal`, slowed by ``WARM_STRETCH``); the knots are
 then evenly spaced in the time of that coarse solution, with the waypoints
 of a spline where q''' jumps noticeably, and the NLP is solved on them from
 it. q''' is taken inside the smooth piece of each side of a knot.
 
 The timing is then sampled at the rate and stretched uniformly until every
-sample holds every limit (:mod:`rss_plan.planning.timing`); where that takes
+sample holds every limit (:mod:`rss_plan.planning.timing.optimal`); where that takes
 more than ``REFINE_STRETCH``, knots are added where the samples broke a
 limit and the NLP is solved once more. Where IPOPT fails, or the stretch
 exceeds ``MAX_STRETCH``, :func:`jerk_fit` returns the smoothing method's
-timing instead and says why (:class:`~rss_plan.planning.trajectory_result.JerkReport`).
+timing instead and says why (:class:`~rss_plan.planning.timing.result.JerkReport`).
 No casadi and no toppra here.
 """
 
@@ -46,12 +46,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import SolverError
-from ..geometry import MotionLimits, Platform
-from ..kinematics import crank_tips, platform_joints_world
-from ..paths import PathSample
+from ...errors import SolverError
+from ...kinematics.core import crank_tips, platform_joints_world
+from ...paths import PathSample
+from ...platform.geometry import MotionLimits, Platform
 from . import torque as _tq
-from .trajectory_result import JerkReport
+from .result import JerkReport
 
 __all__ = ["JerkMethod", "BoundaryState", "REST", "JerkOptions", "JerkReport", "JerkSolution", "CubicTiming",
            "drive_third_derivative", "joint_third_derivative", "solve_jerk_timing", "jerk_fit"]
@@ -179,7 +179,7 @@ def drive_third_derivative(platform: Platform, sample: PathSample, theta, dtheta
         The pose curve at n points with its first and second derivatives.
     theta, dtheta, ddtheta : ndarray, shape (n, 6)
         Drive angles and their first two derivatives there
-        (:func:`rss_plan.kinematics.drive_derivatives`) [rad, rad per unit, rad per unit^2].
+        (:func:`rss_plan.kinematics.core.drive_derivatives`) [rad, rad per unit, rad per unit^2].
     d3_position, dd_omega : array_like, shape (n, 3)
         Third derivative of the position [mm per unit^3] and second
         derivative of the angular velocity (base frame) [rad per unit^3].
@@ -191,7 +191,7 @@ def drive_third_derivative(platform: Platform, sample: PathSample, theta, dtheta
 
     Examples
     --------
-    >>> from rss_plan.kinematics import drive_derivatives
+    >>> from rss_plan.kinematics.core import drive_derivatives
     >>> from rss_plan.paths import LinePath
     >>> smp = LinePath([0, 0, 240], [0, 0, 260]).evaluate([0.5])
     >>> q = drive_derivatives(Platform.paper(), smp.position, smp.orientation, smp.d_position, smp.omega, smp.dd_position, smp.d_omega)
@@ -243,7 +243,7 @@ def joint_third_derivative(joint_path, s, step) -> np.ndarray:
     Examples
     --------
     >>> from rss_plan.paths import HelixPath
-    >>> from rss_plan.planning.timing import JointPath
+    >>> from rss_plan.planning.timing.optimal import JointPath
     >>> jp = JointPath(Platform.paper(), HelixPath(30.0, 0.4, 1.5, 225.0, 1.0, 20.0))
     >>> joint_third_derivative(jp, [2.0, 3.0], 1e-3).shape
     (2, 6)
@@ -435,7 +435,7 @@ def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, m
     Examples
     --------
     >>> from rss_plan.paths import LinePath
-    >>> from rss_plan.planning.timing import JointPath, _ConstAccelTiming, _SmoothedTiming
+    >>> from rss_plan.planning.timing.optimal import JointPath, _ConstAccelTiming, _SmoothedTiming
     >>> jp = JointPath(Platform.paper(), LinePath([0, 0, 240], [10, 0, 250]))
     >>> grid = np.linspace(0.0, 1.0, 5)
     >>> warm = _SmoothedTiming(_ConstAccelTiming(grid, np.array([0.0, 2.0, 2.0, 2.0, 0.0])), 0.1)
@@ -482,7 +482,7 @@ def _coarse_knots(joint_path, warm, limits: MotionLimits) -> np.ndarray:
 def _solve(joint_path, limits: MotionLimits, warm, scale: float, max_speed: float, torque, options: JerkOptions,
            knots: np.ndarray, tol: float = 1e-6, max_iter: int | None = None) -> JerkSolution:
     """One IPOPT solve of the jerk NLP on the given knots, from the warm start (see :func:`solve_jerk_timing`)."""
-    from . import nlp as _nlp  # casadi, only when the optimal method runs
+    from .. import nlp as _nlp  # casadi, only when the optimal method runs
 
     t_start = time.perf_counter()
     n = len(knots) - 1
@@ -581,7 +581,7 @@ def jerk_fit(options: JerkOptions, *, solve, fit, smoothing, refine=None):
         on the path, from its own warm start and knots by default).
     fit : callable
         ``fit(timing)``: the timing sampled at the rate and stretched until
-        every sample holds every limit (:mod:`rss_plan.planning.timing`).
+        every sample holds every limit (:mod:`rss_plan.planning.timing.optimal`).
     smoothing : callable
         ``smoothing()``: today's smoothed toppra timing, fitted.
     refine : callable, optional

@@ -2,7 +2,7 @@
 
 A grid point O_k is in the zone when all six legs close (paper condition C1)
 with their drive angles inside the drive limits (C2), at one fixed
-orientation: the classification of :func:`rss_plan.kinematics.ik`, point for
+orientation: the classification of :func:`rss_plan.kinematics.core.ik`, point for
 point (``CONVENTIONS.md``, "Inverse kinematics").
 
 Two methods give the same mask:
@@ -41,14 +41,14 @@ inside and an infeasible one 5e-7 mm outside, and bisect the bracket when
 none verifies (counted in ``bisections``).
 
 Both column methods need vertical cranks (every zero direction w_i = e_z and
-u_i horizontal, :attr:`~rss_plan.geometry.Platform.vertical_cranks`), the
+u_i horizontal, :attr:`~rss_plan.platform.geometry.Platform.vertical_cranks`), the
 CONVENTIONS geometry. For a platform with general shaft axes ``b = d . w_i``
 and ``a = d . u_i`` both change along a column, and either method runs the
 general path instead (``method = "general"`` in the result): the IK kernel's
 own leg formula at every grid point, in parallel over x slices, with the
 refined bounds by bisection. Its mask is :func:`ik`'s point for point.
 
-Drive ranges are arcs (:mod:`rss_plan.geometry`): a leg is within its range
+Drive ranges are arcs (:mod:`rss_plan.platform.geometry`): a leg is within its range
 when its angle on the arc's unwrapping lies in [lo, hi], in every method.
 """
 
@@ -64,10 +64,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ._kernels import zone as _kz
-from ._validation import check_allocation, readonly
-from .geometry import Platform
-from .poses import pose_batch
+from .._kernels import zone as _kz
+from .._validation import check_allocation, readonly
+from ..kinematics.poses import pose_batch
+from ..platform.geometry import Platform
 
 __all__ = [
     "Binding",
@@ -94,7 +94,7 @@ _METHODS = ("fast", "sweep")
 
 
 class Binding(enum.IntEnum):
-    """What ends the zone at a bound point (codes 1-4 are those of :class:`~rss_plan.kinematics.LegStatus`)."""
+    """What ends the zone at a bound point (codes 1-4 are those of :class:`~rss_plan.kinematics.core.LegStatus`)."""
 
     NONE = 0  # the column holds no feasible point
     ROD_TOO_SHORT = 1  # C1: the rod cannot reach the platform joint

@@ -1,4 +1,4 @@
-"""The result of :func:`rss_plan.planning.timing.plan_trajectory`: a status, and the timed trajectory or the point that stops it.
+"""The result of :func:`rss_plan.planning.timing.optimal.plan_trajectory`: a status, and the timed trajectory or the point that stops it.
 
 Kept apart from the planner so that reading a result needs no toppra.
 """
@@ -12,9 +12,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..dynamics import torque_ratios
-from ..geometry import MotionLimits
-from ..kinematics import LegStatus
+from ...dynamics import torque_ratios
+from ...kinematics.core import LegStatus
+from ...platform.geometry import MotionLimits
 
 __all__ = ["TrajectoryStatus", "InfeasibleReason", "InfeasiblePoint", "TorqueBinding", "JerkReport", "TrajectoryResult"]
 
@@ -36,7 +36,7 @@ class InfeasibleReason(enum.Enum):
     ABOVE_LIMIT = "above_limit"
     NON_FINITE = "non_finite"
     UNBOUNDED_RATE = "unbounded_rate"
-    PLATFORM_SINGULARITY = "platform_singularity"  # the [limits] singularity guard (rss_plan.singularity)
+    PLATFORM_SINGULARITY = "platform_singularity"  # the [limits] singularity guard (rss_plan.kinematics.singularity)
     CRANK_ROD_SINGULARITY = "crank_rod_singularity"
 
     @classmethod
@@ -122,7 +122,7 @@ class JerkReport(NamedTuple):
     ----------
     method : str
         What timed the samples: ``"optimal"`` (the jerk-limited time-optimal
-        NLP of :mod:`rss_plan.planning.jerk`) or ``"smoothing"`` (toppra's
+        NLP of :mod:`rss_plan.planning.timing.jerk`) or ``"smoothing"`` (toppra's
         timing smoothed and stretched).
     requested : str
         The method asked for.

@@ -7,7 +7,7 @@ turn elsewhere; the waypoints of a waypoint path are grid points, and no
 interval is much shorter than the step there (toppra's LP solver fails on
 tiny intervals). Also the feasibility test of sampled joint paths that the
 planner and the grid share. No toppra here: the joint path is any object with
-``platform``, ``task_path`` and ``evaluate(s)`` (:class:`rss_plan.planning.timing.JointPath`).
+``platform``, ``task_path`` and ``evaluate(s)`` (:class:`rss_plan.planning.timing.optimal.JointPath`).
 """
 
 from __future__ import annotations
@@ -16,11 +16,11 @@ import math
 
 import numpy as np
 
-from ..errors import RSSPlanError
-from ..geometry import Platform
-from ..kinematics import LegStatus, ik
-from ..paths import PathSample
-from .trajectory_result import InfeasiblePoint, InfeasibleReason
+from ...errors import RSSPlanError
+from ...kinematics.core import LegStatus, ik
+from ...paths import PathSample
+from ...platform.geometry import Platform
+from .result import InfeasiblePoint, InfeasibleReason
 
 __all__ = [
     "GRID_STEP_RAD",
@@ -47,7 +47,7 @@ WAYPOINT_MERGE = 0.5
 class InfeasibleJointPathError(RSSPlanError, ValueError):
     """A joint path given to :func:`default_gridpoints` with a point the platform cannot reach.
 
-    (:func:`rss_plan.planning.timing.plan_trajectory` returns such a path as
+    (:func:`rss_plan.planning.timing.optimal.plan_trajectory` returns such a path as
     an ``INFEASIBLE`` result instead.)
 
     Attributes
@@ -171,7 +171,7 @@ def default_gridpoints(joint_path) -> np.ndarray:
     Examples
     --------
     >>> from rss_plan.paths import HelixPath
-    >>> from rss_plan.planning.timing import JointPath
+    >>> from rss_plan.planning.timing.optimal import JointPath
     >>> grid = default_gridpoints(JointPath(Platform.paper(), HelixPath(30.0, 0.4, 1.5, 225.0, 1.0, 20.0)))
     >>> bool(grid[0] == 1.0 and grid[-1] == 20.0 and len(grid) >= 200 and (np.diff(grid) > 0).all())
     True

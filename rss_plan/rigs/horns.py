@@ -4,7 +4,7 @@
 (crank) direction at the servo's zero, the servo's positive direction, its
 zero offset and range, and derives what ``CONVENTIONS.md`` needs: the crank
 plane (u_i, w_i), the drive range as a theta arc, the assembly branch sigma_i
-(at the home pose) and the :class:`~rss_plan.drive_map.DriveMap` that turns
+(at the home pose) and the :class:`~rss_plan.platform.drive_map.DriveMap` that turns
 theta into the servo's reading (``Platform.drives``). The home pose is given,
 or solved by forward kinematics with every horn at its servo zero.
 
@@ -25,11 +25,11 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import broadcast, readonly, vector
-from .drive_map import DriveMap
-from .errors import GeometryError
-from .geometry import N_LEGS, Platform
-from .kinematics import FKStatus, crank_tips, fk, ik
+from .._validation import broadcast, readonly, vector
+from ..errors import GeometryError
+from ..kinematics.core import FKStatus, crank_tips, fk, ik
+from ..platform.drive_map import DriveMap
+from ..platform.geometry import N_LEGS, Platform
 
 __all__ = ["platform_from_horns", "HornLeg", "horn_legs", "COMMAND_UNITS", "PERPENDICULAR_TOLERANCE_DEG"]
 
@@ -284,7 +284,7 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
     from a guess above the centroid of the drives), the branch sigma_i at home
     (derived home: the assembly forward kinematics found, every reading at its
     zero; given home: per leg the assembly whose reading lies in its servo
-    range, the one nearer the range's middle when both do) and ``Platform.drives``, a :class:`~rss_plan.drive_map.DriveMap`
+    range, the one nearer the range's middle when both do) and ``Platform.drives``, a :class:`~rss_plan.platform.drive_map.DriveMap`
     whose ``to_command(theta)`` is the servo's reading (in ``unit``) at theta.
 
     Parameters

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ._validation import as_float_array
+from .._validation import as_float_array
 
 __all__ = ["PoseBatch", "pose_batch", "rotation_matrices", "NO_ROTATION", "RPY", "QUATERNION", "MATRIX",
            "ORTHONORMAL_TOLERANCE"]

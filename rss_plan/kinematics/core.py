@@ -3,7 +3,7 @@
 The formulas are those of ``CONVENTIONS.md`` ("Inverse kinematics"): with
 ``d = B_i - A_i``, ``k = (|d|^2 + l1^2 - l2^2) / (2 l1)``, ``a = d . u_i``,
 ``b = d . w_i`` (``d_z`` for the default zero direction w_i = e_z,
-:mod:`rss_plan.geometry`), ``rho = hypot(a, b)``, a leg closes when
+:mod:`rss_plan.platform.geometry`), ``rho = hypot(a, b)``, a leg closes when
 ``|k| <= rho`` and then ``theta_i = atan2(a, b) - sigma_i acos(k / rho)``.
 The kernel evaluates it as one ``atan2(a k - sigma b q, b k + sigma a q)``
 with ``q = sqrt(rho^2 - k^2)``, the same angle in (-pi, pi], then puts it on
@@ -12,7 +12,7 @@ symmetric about 0). The single-pose formulas (rotations,
 the leg formula and its status codes, the Newton pieces of FK) are in
 :mod:`rss_plan._kernels`, shared with the workspace and the streamer.
 
-Pose batches are read by :func:`rss_plan.poses.pose_batch`.
+Pose batches are read by :func:`rss_plan.kinematics.poses.pose_batch`.
 """
 
 from __future__ import annotations
@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import fk as _kf
-from ._kernels import ik as _ki
-from .geometry import N_LEGS, Platform
+from .._kernels import fk as _kf
+from .._kernels import ik as _ki
+from ..platform.geometry import N_LEGS, Platform
 from .poses import PoseBatch, pose_batch, rotation_matrices
 
 __all__ = [
@@ -161,7 +161,7 @@ def ik(platform: Platform, positions, orientation=None, *, method: str = "exact"
         Platform centre O in the base frame [mm].
     orientation : None, array_like or Rotation, optional
         Roll-pitch-yaw (..., 3) [rad], quaternion (..., 4), matrix (..., 3, 3)
-        or a scipy Rotation; see :mod:`rss_plan.poses`. Default zero.
+        or a scipy Rotation; see :mod:`rss_plan.kinematics.poses`. Default zero.
     method : {"exact", "paper"}
         ``"exact"`` is the CONVENTIONS formula. ``"paper"`` is the paper's
         planar form (eqs. (7)-(8): |A_iB_i| in place of rho), equal to the exact
@@ -552,7 +552,7 @@ def fk(platform: Platform, theta, guess=None, *, tol: float = 1e-10, max_iterati
     guess : tuple (positions, orientation), optional
         Start pose(s), as for :func:`ik`, broadcast against ``theta``;
         default the platform's home pose (:attr:`Platform.home_pose`). Newton
-        finds an assembly near the guess (:func:`rss_plan.assemblies.fk_nearest`
+        finds an assembly near the guess (:func:`rss_plan.kinematics.assemblies.fk_nearest`
         compares it with the others around and reports singularities).
     tol : float
         Closure tolerance [mm].

@@ -2,7 +2,7 @@
 
 Everything a picture of the platform needs, computed by rss_plan's own
 kinematics (:func:`rss_plan.crank_tips`, :func:`rss_plan.platform_joints_world`,
-:func:`rss_plan.ik` margins) and shared by the 3D viewer (:mod:`rss_plan.view`,
+:func:`rss_plan.ik` margins) and shared by the 3D viewer (:mod:`rss_plan.plots.view`,
 plotly) and the GIF writer (:mod:`rss_plan.plots.animation`, matplotlib). No
 plotting library is imported here.
 
@@ -25,9 +25,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .errors import ProblemFileError
-from .geometry import Platform
-from .kinematics import closure_residual, crank_tips, ik, platform_joints_world
+from ..errors import ProblemFileError
+from ..kinematics.core import closure_residual, crank_tips, ik, platform_joints_world
+from ..platform.geometry import Platform
 
 __all__ = [
     "MAX_FRAMES",

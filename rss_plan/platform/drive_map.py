@@ -14,7 +14,7 @@ rounded command is within half a unit of the angle.
 It is a platform's ``Platform.drives`` (the user's drive convention, used by
 ``ik``, ``fk``, ``plan``, ``check`` and ``stream``): read from ``[drives]``
 (:func:`rss_plan.problem.drives.drive_map_from_table`) or derived from the
-horn form (:func:`rss_plan.horns.platform_from_horns`). Columns in its units are
+horn form (:func:`rss_plan.rigs.horns.platform_from_horns`). Columns in its units are
 ``servo_1..6`` for angle units (rad, deg) and ``command_1..6`` otherwise
 (:attr:`DriveMap.column_prefix`).
 
@@ -32,8 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import as_float_array, per_drive
-from .errors import CommandRangeError
+from .._validation import as_float_array, per_drive
+from ..errors import CommandRangeError
 
 __all__ = ["DriveMap", "CommandRangeError", "ANGLE_UNITS", "ROUNDING_RAD"]  # CommandRangeError lives in rss_plan.errors
 
@@ -269,7 +269,7 @@ class DriveMap:
         drive_limits : array_like, shape (6, 2)
             Lower and upper drive angle [rad] (``Platform.drive_limits``): an
             arc, possibly across +-180 deg; theta is reported on the arc's own
-            unwrapping (:mod:`rss_plan.geometry`), so its commands lie between
+            unwrapping (:mod:`rss_plan.platform.geometry`), so its commands lie between
             those of the two ends.
 
         Raises

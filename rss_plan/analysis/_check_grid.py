@@ -1,4 +1,4 @@
-"""Sample grids of the continuous feasibility check (:func:`rss_plan.feasibility.check_path`), and its runs.
+"""Sample grids of the continuous feasibility check (:func:`rss_plan.analysis.feasibility.check_path`), and its runs.
 
 The dense grid is ``s_i = s0 + (s1 - s0) i / (n - 1)``, ``i = 0 .. n - 1``
 (its last point exactly ``s1``), merged with the waypoints strictly inside

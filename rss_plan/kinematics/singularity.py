@@ -11,12 +11,12 @@ Two margins measure how near a pose is to a singularity (``problems/README.md``,
   (:func:`rss_plan.planning.streaming.check_configurations`), one compiled
   function (:func:`rss_plan._kernels.singular.wrench_ratio`);
 - the **crank-rod margin** ``min(psi, pi - psi)`` of every leg [rad]
-  (:func:`rss_plan.kinematics.crank_rod_margin`), zero where crank and rod are
+  (:func:`rss_plan.kinematics.core.crank_rod_margin`), zero where crank and rod are
   aligned and the drive loses control of its leg.
 
 :class:`SingularityGuard` holds the smallest values allowed; its defaults are
-on, and ``0`` turns either off. :func:`rss_plan.feasibility.check_path`,
-:func:`rss_plan.planning.timing.plan_trajectory`, the streamer and
+on, and ``0`` turns either off. :func:`rss_plan.analysis.feasibility.check_path`,
+:func:`rss_plan.planning.timing.optimal.plan_trajectory`, the streamer and
 :func:`zone_guard` (the part of an operating area zone the guard keeps) apply it.
 """
 
@@ -28,10 +28,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import singular as _ks
-from ._validation import count, finite_number
-from .geometry import N_LEGS, Platform
-from .kinematics import _characteristic_length, ik  # mean |B~_i|: the length W's moments are divided by (as the streamer)
+from .._kernels import singular as _ks
+from .._validation import count, finite_number
+from ..platform.geometry import N_LEGS, Platform
+from .core import _characteristic_length, ik  # mean |B~_i|: the length W's moments are divided by (as the streamer)
 from .poses import pose_batch
 
 __all__ = [
@@ -257,7 +257,7 @@ def zone_guard(platform: Platform, zone, guard: SingularityGuard | None = None, 
     platform : Platform
         The platform the zone was computed for.
     zone : ZoneResult
-        From :func:`rss_plan.workspace.operating_zone`.
+        From :func:`rss_plan.analysis.workspace.operating_zone`.
     guard : SingularityGuard, optional
         Default :class:`SingularityGuard` ().
     stride : int
@@ -274,7 +274,7 @@ def zone_guard(platform: Platform, zone, guard: SingularityGuard | None = None, 
 
     Examples
     --------
-    >>> from rss_plan.workspace import operating_zone
+    >>> from rss_plan.analysis.workspace import operating_zone
     >>> zone = operating_zone(Platform.paper(), x=(-10, 10), y=(-10, 10), z=(240, 260), step=5.0)
     >>> g = zone_guard(Platform.paper(), zone)
     >>> g.feasible, g.guarded, g.exact

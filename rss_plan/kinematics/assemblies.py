@@ -6,7 +6,7 @@ runs Newton from one guess; :func:`fk_nearest` runs it from the guess and
 from :data:`GUESS_OFFSETS` around it (one batched call), keeps the distinct
 assemblies found, returns the one nearest the guess, and reports
 
-- the **platform margin** there (:func:`rss_plan.singularity.platform_margin`)
+- the **platform margin** there (:func:`rss_plan.kinematics.singularity.platform_margin`)
   and whether it is below the singularity guard (near a platform
   singularity, where two assemblies meet);
 - the **nearest other assembly** found and its distance, flagged when it is
@@ -25,9 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ._validation import finite_number, vector
-from .geometry import N_LEGS, Platform
-from .kinematics import FKStatus, _characteristic_length, fk
+from .._validation import finite_number, vector
+from ..platform.geometry import N_LEGS, Platform
+from .core import FKStatus, _characteristic_length, fk
 from .singularity import SingularityGuard, platform_margin
 
 __all__ = ["FKNearest", "fk_nearest", "CLOSE_ASSEMBLY_MM", "GUESS_OFFSETS", "pose_distance"]

@@ -6,7 +6,7 @@ angle lies within its range (C2), see ``CONVENTIONS.md``. Along a task path
 each limit), a singularity margin (smallest crank-rod angle,
 :attr:`rss_plan.JacobianResult.crank_rod_margin`) and a platform margin
 (smallest Hadamard ratio of the rod wrench matrix,
-:func:`rss_plan.singularity.platform_margin`, the streamer's guard), on the
+:func:`rss_plan.kinematics.singularity.platform_margin`, the streamer's guard), on the
 whole continuous path and not only at its waypoints:
 
 1. the path is sampled with a step of at most ``resolution`` in s (and at
@@ -14,7 +14,7 @@ whole continuous path and not only at its waypoints:
    found; adaptively by default: first every 32nd sample (and every
    waypoint), then the full grid only on the coarse intervals where some
    margin could reach its bound between coarse samples, by a bound on its
-   second derivative (:mod:`rss_plan._check_grid`, :func:`check_path`);
+   second derivative (:mod:`rss_plan.analysis._check_grid`, :func:`check_path`);
 2. each change between violated and not violated, per leg and condition, is
    located by bisection to ``tolerance`` (default ``resolution / 1000``).
 
@@ -41,13 +41,13 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .._kernels import check as _kk
+from .._validation import finite_number
+from ..errors import ProblemFileError
+from ..kinematics.core import LegStatus, crank_rod_margin, ik
+from ..kinematics.singularity import platform_margin as _platform_margin
+from ..platform.geometry import Platform
 from . import _check_grid as _grid
-from ._kernels import check as _kk
-from ._validation import finite_number
-from .errors import ProblemFileError
-from .geometry import Platform
-from .kinematics import LegStatus, crank_rod_margin, ik
-from .singularity import platform_margin as _platform_margin
 
 __all__ = ["Condition", "CheckStatus", "Stretch", "MarginMinimum", "FeasibilityResult", "check_path", "check_problem", "crank_rod_margin"]
 
@@ -397,7 +397,7 @@ def check_path(
         Bisection tolerance of the stretch ends; default ``resolution / 1000``.
     platform_margin : float
         Smallest platform margin allowed (Hadamard ratio, below 1,
-        :func:`rss_plan.singularity.platform_margin`); 0 checks none.
+        :func:`rss_plan.kinematics.singularity.platform_margin`); 0 checks none.
     adaptive : bool
         Sample the full grid only where a margin could reach its bound
         (default); False samples it everywhere (the dense check, the
@@ -560,10 +560,10 @@ def check_path(
 
 
 def _unresolved(path, cs: np.ndarray) -> np.ndarray:
-    """The coarse intervals whose samples do not resolve the pose (:func:`rss_plan._check_grid.unresolved_intervals`),
+    """The coarse intervals whose samples do not resolve the pose (:func:`rss_plan.analysis._check_grid.unresolved_intervals`),
     from the path's own derivatives; none are known for a path whose ``evaluate`` gives no ``d_position`` and
     ``omega`` (its margins' second differences alone decide)."""
-    from .poses import pose_batch, rotation_matrices
+    from ..kinematics.poses import pose_batch, rotation_matrices
 
     if not callable(getattr(path, "evaluate", None)):  # a path of poses alone (``poses(s)``)
         return np.zeros(len(cs) - 1, dtype=bool)
@@ -582,7 +582,7 @@ def _unresolved(path, cs: np.ndarray) -> np.ndarray:
 
 def _finite_by_construction(path) -> bool:
     """rss_plan's waypoint, line, circle and helix paths (finite wherever defined), or a path that says so."""
-    from .paths import CirclePath, HelixPath, LinePath, WaypointPath  # loaded by whoever made such a path
+    from ..paths import CirclePath, HelixPath, LinePath, WaypointPath  # loaded by whoever made such a path
 
     return isinstance(path, (WaypointPath, LinePath, CirclePath, HelixPath)) or getattr(path, "finite_poses", False) is True
 

@@ -1,12 +1,12 @@
 """Offline trajectories: task path -> exact joint path -> time-optimal timing (toppra).
 
 1. The joint path q(s) = IK(p(s)) with its exact s-derivatives
-   (:func:`rss_plan.kinematics.drive_derivatives`) is toppra's geometric path
+   (:func:`rss_plan.kinematics.core.drive_derivatives`) is toppra's geometric path
    (:class:`JointPath`): the drives follow the task path itself, not a spline
    through a few IK samples.
 2. toppra finds the fastest path velocity under the drive velocity and
    acceleration limits (and a platform-centre speed limit) on the graded grid
-   of :mod:`rss_plan.planning.grid`, in a parameter scaled so the busiest drive
+   of :mod:`rss_plan.planning.timing.grid`, in a parameter scaled so the busiest drive
    turns about one radian per unit (:class:`_ScaledJointPath`), which keeps its
    LP solver well conditioned; between grid points the path acceleration is
    constant (toppra's ``ParametrizeConstAccel``).
@@ -41,17 +41,17 @@ import toppra.algorithm
 import toppra.constraint
 from toppra.interpolator import AbstractGeometricPath
 
-from ..dynamics import DynamicsModel, no_load_speeds, torque_limits, torque_ratios
-from ..errors import SolverError
-from ..geometry import N_LEGS, MotionLimits, Platform
-from ..kinematics import drive_derivatives, fk
-from ..paths import PathSample, TaskPath
-from ..singularity import SingularityGuard
+from ...dynamics import DynamicsModel, no_load_speeds, torque_limits, torque_ratios
+from ...errors import SolverError
+from ...kinematics.core import drive_derivatives, fk
+from ...kinematics.singularity import SingularityGuard
+from ...paths import PathSample, TaskPath
+from ...platform.geometry import N_LEGS, MotionLimits, Platform
 from . import jerk as _jk
 from . import torque as _tq
 from .grid import InfeasibleJointPathError, default_gridpoints, require_feasible
 from .guard_check import first_guard_violation
-from .trajectory_result import InfeasiblePoint, InfeasibleReason, TrajectoryResult, TrajectoryStatus
+from .result import InfeasiblePoint, InfeasibleReason, TrajectoryResult, TrajectoryStatus
 
 __all__ = [
     "JointPath",
@@ -68,7 +68,7 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
-    from ..problem import Problem
+    from ...problem import Problem
 
 logger = logging.getLogger(__name__)
 
@@ -98,7 +98,7 @@ class JointPath(AbstractGeometricPath):
 
     ``path(s, order)`` is the drive angles (order 0) or their exact first or
     second s-derivative (orders 1, 2), from the closure equations through
-    :func:`rss_plan.kinematics.drive_derivatives`.
+    :func:`rss_plan.kinematics.core.drive_derivatives`.
 
     Parameters
     ----------
@@ -515,18 +515,18 @@ def plan_trajectory(
         No-load speeds [rad/s] (needs ``torque_limit``, then the stall
         torques): every sample is held within the speed-torque line
         ``|tau| <= limit (1 - |omega| / no_load_speed)``; toppra gets it
-        conservatively, as tangents (see :mod:`rss_plan.planning.torque`).
+        conservatively, as tangents (see :mod:`rss_plan.planning.timing.torque`).
     guard : SingularityGuard, optional
-        Smallest platform and crank-rod margins (:mod:`rss_plan.singularity`);
-        default :class:`~rss_plan.singularity.SingularityGuard` () (on),
+        Smallest platform and crank-rod margins (:mod:`rss_plan.kinematics.singularity`);
+        default :class:`~rss_plan.kinematics.singularity.SingularityGuard` () (on),
         ``SingularityGuard(0, 0)`` for none.
     guard_resolution : float, optional
         Largest step of s of the guard's continuous check
-        (:func:`~rss_plan.planning.guard_check.guard_resolution`).
+        (:func:`~rss_plan.planning.timing.guard_check.guard_resolution`).
     jerk : JerkOptions or str
         With ``jerk_limited``: ``"optimal"`` (the jerk-limited time-optimal
         NLP, falling back to the smoothing), ``"smoothing"`` (toppra's timing
-        smoothed and stretched), or :class:`~rss_plan.planning.jerk.JerkOptions`
+        smoothed and stretched), or :class:`~rss_plan.planning.timing.jerk.JerkOptions`
         (iteration limit, boundary states).
 
     Returns

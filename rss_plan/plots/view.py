@@ -3,19 +3,19 @@
 The only module of rss_plan that imports plotly (the ``view`` extra:
 ``pip install "rss_plan[view]"``); ``import rss_plan`` does not load it.
 
-:func:`figure` draws, from rss_plan's own kinematics (:mod:`rss_plan.rig`):
+:func:`figure` draws, from rss_plan's own kinematics (:mod:`rss_plan.rigs.scene`):
 the base disc, the six drives with their shaft axes, cranks A_i C_i, rods
 C_i B_i and the platform B_1..B_6, legs numbered at their drives and coloured
 from green (far from every limit) to red (at the drive range or the closure
-limit C1, :func:`rss_plan.rig.leg_closeness`). Optional layers: a task path
+limit C1, :func:`rss_plan.rigs.scene.leg_closeness`). Optional layers: a task path
 with its violated stretches marked, a repaired path, and the operating zone at
 one orientation as two translucent surfaces (its lowest and highest bounds,
 :func:`zone_surfaces`) that one legend entry shows and hides.
 
 Given a trajectory, the figure is an animation: at most
-:data:`rss_plan.rig.MAX_FRAMES` (300) frames and at most
-:data:`rss_plan.rig.MAX_FPS` (30) per second of trajectory time, evenly spaced
-(:func:`rss_plan.rig.decimate`); play at real time (each frame lasts the real
+:data:`rss_plan.rigs.scene.MAX_FRAMES` (300) frames and at most
+:data:`rss_plan.rigs.scene.MAX_FPS` (30) per second of trajectory time, evenly spaced
+(:func:`rss_plan.rigs.scene.decimate`); play at real time (each frame lasts the real
 time between its samples) or at a quarter of it, pause, and a time slider.
 The title shows the current t and drive angles. A 10 s trajectory writes a
 file of about 6 MB, most of it plotly.js itself.
@@ -32,9 +32,9 @@ from typing import NamedTuple
 import numpy as np
 import plotly.graph_objects as go
 
-from .geometry import Platform
-from .kinematics import ik, platform_joints_world
-from .rig import MAX_FPS, MAX_FRAMES, check_trajectory, closeness_colours, decimate, leg_closeness, rig_geometry
+from ..kinematics.core import ik, platform_joints_world
+from ..platform.geometry import Platform
+from ..rigs.scene import MAX_FPS, MAX_FRAMES, check_trajectory, closeness_colours, decimate, leg_closeness, rig_geometry
 
 __all__ = ["ZoneSurfaces", "PathOverlay", "reach_box", "zone_surfaces", "figure", "write_html", "LEG_TRACE_NAMES", "DYNAMIC_TRACE_NAMES"]
 
@@ -160,7 +160,7 @@ def zone_surfaces(platform: Platform, orientation=None, *, box=None, points: int
     >>> bool(np.nanmax(z.z_max) > 250.0 > np.nanmin(z.z_min))
     True
     """
-    from .workspace import operating_zone as _zone_on_grid
+    from ..analysis.workspace import operating_zone as _zone_on_grid
 
     rpy = _orientation3(orientation)
     box = reach_box(platform, rpy) if box is None else np.asarray(box, dtype=float)
@@ -295,8 +295,8 @@ def figure(
         With ``t`` (n,) [s], ``position`` (n, 3) [mm], ``orientation`` (n, 3)
         [rad] and ``theta`` (n, 6) [rad], such as
         :func:`rss_plan.io.read_trajectory_csv`'s table or a planned
-        trajectory; checked by :func:`rss_plan.rig.check_trajectory`. Gives an
-        animation of its decimated samples (:func:`rss_plan.rig.decimate`).
+        trajectory; checked by :func:`rss_plan.rigs.scene.check_trajectory`. Gives an
+        animation of its decimated samples (:func:`rss_plan.rigs.scene.decimate`).
     pose : array_like, shape (3,) or (6,), optional
         Without a trajectory: the pose to draw, position [mm] and optionally
         roll, pitch, yaw [rad]. Default the platform's home position at zero

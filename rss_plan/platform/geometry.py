@@ -33,9 +33,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import as_float_array, broadcast, per_drive, readonly, vector
+from .._validation import as_float_array, broadcast, per_drive, readonly, vector
+from ..errors import GeometryError
 from .drive_map import DriveMap
-from .errors import GeometryError
 
 __all__ = ["Platform", "MotionLimits", "joint_angle_pattern", "PAPER_PARAMETERS", "N_LEGS"]
 

@@ -1,0 +1,56 @@
+"""The figure machinery every plot module shares: matplotlib, saving, the file backend, 3D axes.
+
+Importing it leaves the application's matplotlib backend alone; a program that
+only writes files, like the CLI, calls :func:`use_file_backend` first.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+import matplotlib.pyplot as plt
+
+__all__ = ["save", "plt", "use_file_backend"]
+
+
+def use_file_backend() -> None:
+    """Switch matplotlib to its Agg backend: figures go to files, no screen is needed.
+
+    Examples
+    --------
+    >>> use_file_backend()
+    >>> matplotlib.get_backend().lower()
+    'agg'
+    """
+    matplotlib.use("Agg")
+
+
+def save(fig, path: str | Path, dpi: int = 120) -> Path:
+    """Save a figure as PNG, creating its folder, close it, and return the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def _save_or_return(fig, path: str | Path | None):
+    """Save ``fig`` with :func:`save` when ``path`` is given (returning the path), else return it open."""
+    return save(fig, path) if path is not None else fig
+
+
+def _axes_3d(figsize: tuple[float, float]):
+    """A new figure of ``figsize`` [in] with one 3D axes; returns ``(fig, ax)``."""
+    fig = plt.figure(figsize=figsize)
+    return fig, fig.add_subplot(projection="3d")
+
+
+def _finish_3d(ax, title: str, **title_kw) -> None:
+    """Label a path figure's 3D axes in mm, title it, put the legend upper left and set the shared view."""
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_zlabel("z [mm]")
+    ax.set_title(title, **title_kw)
+    ax.legend(loc="upper left", fontsize=8)
+    ax.view_init(elev=22, azim=-60)
