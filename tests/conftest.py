@@ -1,4 +1,5 @@
-"""Shared test fixtures: a free local UDP port, and a wait until a stream has bound it."""
+"""Shared test fixtures: the paper's platform, the problems folder, a free local UDP port, and a wait until a
+stream has bound it."""
 
 from __future__ import annotations
 
@@ -7,6 +8,22 @@ import time
 from collections.abc import Callable
 
 import pytest
+
+from rss_plan import Platform
+
+from _repo import PROBLEMS_DIR
+
+
+@pytest.fixture(scope="session")
+def paper_platform() -> Platform:
+    """The paper's Table I platform (frozen, so one for the whole session)."""
+    return Platform.paper()
+
+
+@pytest.fixture(scope="session")
+def problems_dir():
+    """The folder of the shipped problem files."""
+    return PROBLEMS_DIR
 
 
 @pytest.fixture

@@ -3,11 +3,12 @@
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples").glob("[0-9]*.py"))
+from _repo import ROOT
+
+EXAMPLES = sorted(((ROOT / "examples")).glob("[0-9]*.py"))
 
 
 def test_there_are_examples():

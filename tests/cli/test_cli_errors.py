@@ -1,0 +1,48 @@
+"""The CLI ends every error in one line: input errors exit 2, internal errors exit 3 and ask for an issue."""
+
+
+import pytest
+
+from rss_plan.cli import EXIT_INPUT, EXIT_INTERNAL, error_line, main
+
+from _repo import PROBLEMS_DIR
+
+PROBLEMS = PROBLEMS_DIR
+
+
+def test_an_internal_error_is_reported_as_such(monkeypatch, capsys):
+    import rss_plan.cli.plan as plan_cli
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("float division by zero")
+
+    monkeypatch.setattr(plan_cli, "plan_problem", broken)
+    assert main(["plan", str(PROBLEMS / "paper_spiral.toml")]) == EXIT_INTERNAL == 3
+    err = capsys.readouterr().err
+    assert err.startswith("rss-plan plan: internal error: ZeroDivisionError: float division by zero")
+    assert "please file an issue" in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_a_file_that_is_not_utf8_is_an_input_error(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(b'[path]\nkind = "line"\n# \xff\n')
+    assert main(["plan", str(bad)]) == EXIT_INPUT == 2
+    err = capsys.readouterr().err
+    assert "bad.toml" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    "exc, code, fragment",
+    [
+        (RecursionError("maximum recursion depth exceeded"), 2, "p.toml: the input is nested too deeply"),
+        (MemoryError(), 2, "p.toml: the input needs more memory"),
+        (OverflowError("int too large to convert to float"), 2, "p.toml: a number is too large"),
+        (PermissionError(13, "Permission denied", "/out/t.csv"), 2, "error: /out/t.csv: Permission denied"),
+        (ValueError("x\n" * 1000), 2, "error: x x x"),
+        (KeyError("theta"), 3, "internal error: KeyError: 'theta'"),
+    ],
+)
+def test_error_lines(exc, code, fragment):
+    got, line = error_line(exc, "p.toml")
+    assert got == code and fragment in line
+    assert "\n" not in line and len(line) <= 560

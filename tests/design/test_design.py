@@ -1,0 +1,399 @@
+"""Design studies: space, metrics against direct computations, executors (a real Dask LocalCluster), faults, resume."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rss_plan import Platform, ProblemFileError, RSSPlanError, jacobian
+from rss_plan.analysis.workspace import operating_zone
+from rss_plan.cli import main
+from rss_plan.design import (
+    DaskExecutor,
+    Design,
+    ProcessExecutor,
+    evaluate_design,
+    load_study,
+    pareto_front,
+    run_study,
+    study_designs,
+    study_from_dict,
+)
+from rss_plan.design.space import PARAMETERS, paper_design
+from rss_plan.problem import check_problem, load_problem, problem_from_dict
+
+from _repo import ROOT
+
+COARSE = {"x": [-130.0, 130.0], "y": [-130.0, 130.0], "z": [210.0, 290.0], "step": 5.0}
+SPIRAL = {"kind": "helix", "radius": 30.0, "omega": 0.4, "pitch": 1.5, "z0": 225.0, "s": [1.0, 20.0]}
+
+
+def small_study(**design):
+    base = {"method": "sobol", "samples": 16, "seed": 5, "dexterity_points": 60,
+            "orientations_deg": [[0, 0, 0], [4, 0, 0]],
+            "parameters": {"l1": [55.0, 80.0], "l2": [150.0, 190.0], "phi_b_deg": [5.0, 55.0]},
+            "constraints": {"min_base_joint_gap": 60.0}}
+    base.update(design)
+    return study_from_dict({"design": base, "workspace": dict(COARSE), "path": dict(SPIRAL)})
+
+
+def same_rows(a, b):
+    """Rows equal column for column (NaN equal to NaN), except the wall time."""
+    assert [r["design_id"] for r in a] == [r["design_id"] for r in b]
+    for x, y in zip(a, b):
+        assert x.keys() == y.keys()
+        for k in x:
+            if k == "seconds":
+                continue
+            both_nan = isinstance(x[k], float) and isinstance(y[k], float) and math.isnan(x[k]) and math.isnan(y[k])
+            assert both_nan or x[k] == y[k], (x["design_id"], k, x[k], y[k])
+
+
+@pytest.fixture(scope="module")
+def reference():
+    study = small_study()
+    return study, run_study(study)
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with DaskExecutor(local_cluster=2) as executor:
+        yield executor
+
+
+# ---------------------------------------------------------------- the space
+def test_lhs_is_stratified_and_seeded():
+    study = study_from_dict({"design": {"method": "lhs", "samples": 10, "seed": 2, "baseline": False,
+                                        "parameters": {"R": [150, 190], "l2": {"values": [160, 168, 176]}}}})
+    params = np.array([d.parameters for d in study_designs(study)])
+    strata = np.floor((params[:, 0] - 150) / 40 * 10).astype(int)
+    assert sorted(strata.tolist()) == list(range(10))  # one design per tenth of the range
+    assert set(params[:, 7].tolist()) <= {160.0, 168.0, 176.0}
+    fixed = [i for i, p in enumerate(PARAMETERS) if p not in ("R", "l2")]
+    assert np.array_equal(params[:, fixed], np.broadcast_to(paper_design()[fixed], (10, len(fixed))))
+    again = np.array([d.parameters for d in study_designs(study)])
+    assert np.array_equal(params, again)
+
+
+def test_grid_is_every_combination():
+    study = study_from_dict({"design": {"method": "grid", "levels": 3, "baseline": True,
+                                        "parameters": {"l1": [60, 76], "r": {"values": [150, 160]}}}})
+    designs = study_designs(study)
+    assert len(designs) == 1 + 3 * 2
+    assert designs[0].parameters == tuple(paper_design())
+    combos = {(d.parameters[1], d.parameters[6]) for d in designs[1:]}
+    assert combos == {(r, l1) for r in (150.0, 160.0) for l1 in (60.0, 68.0, 76.0)}
+
+
+def test_pareto_front_against_pairwise_dominance():
+    rng = np.random.default_rng(4)
+    F = np.round(rng.random((300, 3)) * 20)  # ties included
+    mask = pareto_front(F)
+    for i in range(len(F)):
+        dominated = np.any(np.all(F <= F[i], axis=1) & np.any(F < F[i], axis=1))
+        duplicate_before = np.any(np.all(F[:i] == F[i], axis=1))
+        assert mask[i] == (not dominated and not duplicate_before)
+
+
+# ------------------------------------------------------- metrics of one design
+def test_paper_row_equals_direct_workspace():
+    tilt = np.radians([0.0, 3.0, 0.0])
+    study = study_from_dict({"design": {"method": "lhs", "samples": 1, "orientations_deg": [[0, 0, 0], [0, 3, 0]],
+                                        "dexterity_points": 10**6},
+                             "workspace": dict(COARSE)})
+    row = evaluate_design(study, Design(0, tuple(paper_design())))
+    grid = dict(x=(-130, 130), y=(-130, 130), z=(210, 290), step=5.0)
+    level = operating_zone(Platform.paper(), **grid)
+    tilted = operating_zone(Platform.paper(), **grid, orientation=tilt)
+    common = level.mask & tilted.mask
+    assert row["status"] == "ok"
+    assert (row["count_o0"], row["count_o1"]) == (level.count, tilted.count)
+    assert row["count_all"] == int(np.count_nonzero(common)) > 0
+    assert row["volume_all"] == row["count_all"] * 5.0**3
+    # every common point is sampled (dexterity_points above the count): the statistics of the direct Jacobians
+    i, j, k = np.nonzero(common)
+    points = np.stack([level.x[i], level.y[j], level.z[k]], axis=1)
+    jacs = [jacobian(Platform.paper(), points, o) for o in (np.zeros(3), tilt)]
+    cond = np.concatenate([jac.condition for jac in jacs])
+    assert row["dexterity_samples"] == cond.size
+    assert row["condition_median"] == pytest.approx(np.median(cond), rel=1e-12)
+    assert row["condition_p95"] == pytest.approx(np.percentile(cond, 95), rel=1e-12)
+    assert row["crank_rod_margin_min"] == pytest.approx(min(np.min(jac.crank_rod_margin) for jac in jacs), rel=1e-12)
+    assert row["platform_margin_min"] == pytest.approx(min(np.min(jac.platform_margin) for jac in jacs), rel=1e-12)
+
+
+def test_paper_row_equals_rss_plan_workspace_cli(tmp_path, capsys):
+    study = study_from_dict({"design": {"method": "lhs", "samples": 1}, "workspace": {**COARSE, "step": 2.0}})
+    row = evaluate_design(study, Design(0, tuple(paper_design())))
+    problem = tmp_path / "paper.toml"
+    problem.write_text('[platform]\npreset = "paper"\n[workspace]\nstep = 2.0\n')
+    assert main(["workspace", str(problem), "--json", "--no-refine"]) == 0
+    assert json.loads(capsys.readouterr().out)["feasible_points"] == row["count_o0"]
+
+
+def test_path_reach_equals_check_path():
+    study = small_study()
+    for params in (paper_design(), [170, 160, math.pi / 6, math.pi / 18, 45, 15, 60, 150]):
+        row = evaluate_design(study, Design(0, tuple(float(v) for v in params)))
+        direct = check_problem(problem_from_dict({"platform": dict(zip(PARAMETERS, map(float, params))), "path": SPIRAL}))
+        assert row["path_feasible"] == direct.feasible
+        assert row["path_limit_margin"] == direct.limit.value
+        assert row["path_closure_margin"] == direct.closure.value
+    assert evaluate_design(study, Design(0, tuple(paper_design())))["path_feasible"] is True
+
+
+def test_failing_geometries_are_rows():
+    study = small_study(method="grid", levels=2)
+    cases = {
+        "constraint": (170, 160, math.pi / 6, math.pi / 18, 45, 15, 80, 70),  # rod shorter than crank
+        "geometry": (170, 160, 0.0, math.pi / 18, 45, 15, 68, 168),  # joints 1 and 6 coincide
+        "empty": (170, 160, math.pi / 6, math.pi / 18, 45, 15, 68, 600),  # the zone is far above the grid
+    }
+    for status, params in cases.items():
+        row = evaluate_design(study, Design(7, tuple(float(v) for v in params)))
+        assert row["status"] == status, row
+        assert row["reason"]
+        assert row["design_id"] == 7 and row["seconds"] >= 0
+    row = evaluate_design(study, Design(1, cases["constraint"]))
+    assert "not longer than crank" in row["reason"] and math.isnan(row["volume_all"]) and row["count_all"] is None
+    gap = evaluate_design(study, Design(2, (170, 160, math.radians(8), math.pi / 18, 45, 15, 68, 168)))
+    assert gap["status"] == "constraint" and "drive centres of legs" in gap["reason"]
+    assert evaluate_design(study, Design(3, cases["empty"]))["count_all"] == 0
+
+
+def test_study_with_failing_designs_keeps_every_row(reference):
+    study, result = reference
+    assert [r["design_id"] for r in result.rows] == list(range(17))
+    counts = result.status_counts()
+    assert counts["ok"] > 0 and counts["constraint"] > 0 and sum(counts.values()) == 17
+    assert set(result.front.tolist()) <= {r["design_id"] for r in result.rows if r["status"] == "ok"}
+
+
+# ------------------------------------------------------------------ executors
+def test_local_cluster_matches_in_process(reference, cluster):
+    study, expected = reference
+    assert cluster.workers == 2
+    assert cluster.address.startswith("tcp://127.0.0.1:")
+    result = run_study(study, executor=cluster)
+    same_rows(expected.rows, result.rows)
+    assert result.executor == "dask (2 workers)"
+
+
+def test_local_processes_match_in_process(reference):
+    study, expected = reference
+    with ProcessExecutor(2) as executor:
+        same_rows(expected.rows, run_study(study, executor=executor).rows)
+
+
+def test_killed_worker_loses_and_duplicates_nothing(reference, cluster, tmp_path):
+    study, expected = reference
+    before = cluster.worker_pids()
+    killed = []
+
+    def kill_one(row):
+        if not killed:
+            pid = next(iter(before.values()))
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+    journal = tmp_path / "rows.jsonl"
+    result = run_study(study, executor=cluster, journal=journal, on_row=kill_one)
+    same_rows(expected.rows, result.rows)
+    ids = [json.loads(line)["design_id"] for line in journal.read_text().splitlines()[1:]]
+    assert sorted(ids) == list(range(17))  # each design exactly once in the journal
+    assert killed and killed[0] not in cluster.worker_pids().values()  # that process is gone (the nanny started another)
+
+
+# --------------------------------------------------------------------- resume
+class Interrupt(Exception):
+    pass
+
+
+def interrupt_after(n):
+    seen = []
+
+    def hook(row):
+        seen.append(row["design_id"])
+        if len(seen) == n:
+            raise Interrupt
+
+    return hook
+
+
+def test_resume_after_interruption(reference, tmp_path):
+    study, expected = reference
+    journal = tmp_path / "study.rows.jsonl"
+    with pytest.raises(Interrupt):
+        run_study(study, journal=journal, on_row=interrupt_after(5))
+    assert len(journal.read_text().splitlines()) == 1 + 5
+    with journal.open("a") as f:
+        f.write('{"design_id": 9, "status": "o')  # a line cut by the interruption
+    with pytest.raises(RSSPlanError, match="resume it"):
+        run_study(study, journal=journal)
+    result = run_study(study, journal=journal, resume=True)
+    assert (result.evaluated, result.reused) == (12, 5)
+    same_rows(expected.rows, result.rows)
+    again = run_study(study, journal=journal, resume=True)  # the cut line is gone from the file
+    assert (again.evaluated, again.reused) == (0, 17)
+    assert len(journal.read_text().splitlines()) == 1 + 17
+    other = small_study(seed=6)
+    with pytest.raises(RSSPlanError, match="another study"):
+        run_study(other, journal=journal, resume=True)
+
+
+def test_nsga2_resumes_to_the_same_rows(tmp_path):
+    study = small_study(method="nsga2", nsga2={"population": 6, "generations": 3})
+    full = run_study(study)
+    assert len(full.rows) == 1 + 18 and {r["generation"] for r in full.rows} == {-1, 0, 1, 2}
+    journal = tmp_path / "nsga.rows.jsonl"
+    with pytest.raises(Interrupt):
+        run_study(study, journal=journal, on_row=interrupt_after(9))
+    resumed = run_study(study, journal=journal, resume=True)
+    assert resumed.reused == 9 and resumed.evaluated == 10
+    same_rows(full.rows, resumed.rows)
+    # the optimiser improves on its first generation: the front holds later designs
+    gen = {r["design_id"]: r["generation"] for r in full.rows}
+    assert max(gen[i] for i in full.front) >= 1
+
+
+# ------------------------------------------------------------- study files
+@pytest.mark.parametrize("data, match", [
+    ({"design": {}, "desgin": {}}, r"unknown section \[desgin\]"),
+    ({"design": {"samples": 8, "sampels": 3}}, r"\[design\] sampels: unknown key"),
+    ({"design": {"parameters": {"L1": [60, 70]}}}, r"\[design.parameters\] L1: unknown key"),
+    ({"design": {"parameters": {"phi_b": [0.3, 0.6]}}}, r"phi_b: give the angle in degrees as phi_b_deg"),
+    ({"design": {"parameters": {"l1": [80, 60]}}}, r"l1: lower 80.0 > upper 60.0"),
+    ({"design": {"parameters": {"l1": {"value": [60]}}}}, r"\[design.parameters.l1\] value: unknown key"),
+    ({"design": {"parameters": {"l1": "68"}}}, r"l1: must be a number, a range"),
+    ({"design": {"method": "sobol", "samples": 12}}, r"samples: a Sobol sweep needs a power of 2"),
+    ({"design": {"method": "random"}}, r"method: must be one of"),
+    ({"design": {"objectives": {"volume": "max", "condition_p95": "min"}}}, r"objectives\] volume: unknown metric"),
+    ({"design": {"objectives": {"volume_all": "most", "condition_p95": "min"}}}, r"volume_all: must be one of"),
+    ({"design": {"objectives": {"volume_all": "max"}}}, r"at least two objectives"),
+    ({"design": {"objectives": {"volume_all": "max", "path_limit_margin": "max"}}}, r"needs a \[path\] table"),
+    ({"design": {"objectives": {"volume_o1": "max", "condition_p95": "min"}}}, r"volume_o1: the study has 1 orientations"),
+    ({"design": {"constraints": {"min_base_joint_gap": -1.0}}}, r"min_base_joint_gap: must be >= 0"),
+    ({"design": {"orientations_deg": [[0, 0, 0]]}, "workspace": {"orientation_deg": [1, 0, 0]}}, r"not both"),
+    ({"design": {"orientations_deg": [[0, 0]]}}, r"must be a list of 3 numbers"),
+    ({"design": {"nsga2": {"population": 2}}}, r"\[design.nsga2\] population: must be an integer >= 4"),
+    ({"design": {}, "workspace": {"stepp": 2.0}}, r"\[workspace\] stepp: unknown key"),
+    ({"workspace": {}}, r"needs a \[design\] table"),
+])
+def test_study_file_errors_name_key_and_file(data, match):
+    with pytest.raises(ProblemFileError, match=match) as info:
+        study_from_dict(data, "study.toml")
+    assert str(info.value).startswith("study.toml")
+
+
+def test_load_study_errors(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[design\n")
+    with pytest.raises(ProblemFileError, match="bad.toml: not valid TOML"):
+        load_study(bad)
+    with pytest.raises(ProblemFileError, match="cannot read study file"):
+        load_study(tmp_path / "missing.toml")
+    big = tmp_path / "big.toml"
+    big.write_bytes(b"# " + b"x" * (1 << 20) + b"\n")
+    with pytest.raises(ProblemFileError, match=r"big\.toml: study file larger than 1 MiB; refused"):
+        load_study(big)
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes(b'[design]\nmethod = "sobol"\n# caf\xe9\n')
+    with pytest.raises(ProblemFileError, match=r"latin\.toml: not UTF-8 text \(byte 0xe9 on line 3\)"):
+        load_study(latin)
+
+
+# --------------------------------------------------------------------- the CLI
+def test_cli_writes_table_figures_and_problem_files(tmp_path, capsys):
+    study_file = tmp_path / "tiny.toml"
+    study_file.write_text("""
+[design]
+method = "lhs"
+samples = 6
+seed = 1
+best = 2
+dexterity_points = 30
+[design.parameters]
+l1 = [58.0, 78.0]
+l2 = [150.0, 186.0]
+phi_b_deg = [24.0, 36.0]
+[workspace]
+step = 5.0
+[path]
+kind = "line"
+start = [0, 0, 240]
+end = [20, 0, 250]
+""")
+    out = tmp_path / "res" / "tiny.parquet"
+    args = ["design", str(study_file), "--out", str(out), "--plots", str(tmp_path / "figs"), "--json"]
+    assert main(args) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["designs"] == 7 and summary["evaluated"] == 7
+    from rss_plan.design.table import read_table
+
+    frame = read_table(out)
+    assert frame["design_id"].tolist() == list(range(7))
+    assert read_table(out.with_suffix(".csv"))["count_all"].tolist() == frame["count_all"].tolist()
+    study = load_study(study_file)
+    rows = {r["design_id"]: r for r in run_study(study).rows}
+    assert frame["count_o0"].tolist() == [rows[i]["count_o0"] for i in range(7)]
+    for png in summary["files"]["plots"]:
+        assert Path(png).stat().st_size > 10_000
+    assert 1 <= len(summary["files"]["best"]) <= 2
+    for path, design_id in zip(summary["files"]["best"], summary["best"]):
+        problem = load_problem(path)
+        built = Platform.from_parameters(**{p: rows[design_id][p] for p in PARAMETERS})
+        assert np.array_equal(problem.platform.legs, built.legs)  # the same platform to the last bit
+        assert main(["workspace", path, "--json", "--no-refine"]) == 0
+        assert json.loads(capsys.readouterr().out)["feasible_points"] == rows[design_id]["count_o0"]
+        assert main(["check", path]) in (0, 1)  # the path table came along
+        capsys.readouterr()
+    assert main(args) == 2  # the journal exists: refuse without --resume
+    assert "resume it (--resume)" in capsys.readouterr().err
+    assert main([*args, "--resume"]) == 0
+    assert json.loads(capsys.readouterr().out)["evaluated"] == 0
+
+
+def test_cli_on_a_scheduler_address(reference, cluster, tmp_path, capsys):
+    study_file = tmp_path / "small.toml"
+    study_file.write_text("""
+[design]
+method = "lhs"
+samples = 5
+seed = 4
+dexterity_points = 20
+[design.parameters]
+R = [150.0, 190.0]
+l2 = {values = [160.0, 168.0, 176.0]}
+[workspace]
+step = 5.0
+""")
+    out = tmp_path / "small.parquet"
+    assert main(["design", str(study_file), "--out", str(out), "--scheduler", cluster.address, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["executor"] == "dask (2 workers)"
+    from rss_plan.design.table import read_table
+
+    frame = read_table(out)
+    expected = run_study(load_study(study_file)).rows
+    assert frame["volume_all"].tolist() == [r["volume_all"] for r in expected]
+    assert frame["condition_p95"].tolist() == [r["condition_p95"] for r in expected]
+
+
+def test_shipped_study_loads():
+    study = load_study(ROOT / "problems" / "design_paper_family.toml")
+    assert study.method == "nsga2" and study.baseline and len(study.orientations) == 5
+    assert study.has_path and study.space.dimension == 6
+
+
+def test_import_rss_plan_stays_light():
+    code = ("import sys, rss_plan, rss_plan.design; "
+            "print(sorted(m for m in ('dask', 'distributed', 'pymoo', 'pandas', 'pyarrow') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
