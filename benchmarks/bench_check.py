@@ -24,9 +24,8 @@ from bench_jerk import PROBLEMS, _repaired_helix
 
 from rss_plan.analysis.feasibility import check_path
 from rss_plan.planning import guard_check
-from rss_plan.planning.repair import assess, repair_problem, solve
-from rss_plan.planning.timing.optimal import plan_problem
-from rss_plan.problem import load_problem
+from rss_plan.planning.repair import assess, solve
+from rss_plan.problem import load_problem, plan_problem, repair_problem
 
 
 def _cpu(fn, repeat: int = 3):

@@ -33,9 +33,7 @@ from _bench import Row
 
 from rss_plan import ik
 from rss_plan.io import write_repair_csv
-from rss_plan.planning.repair import repair_problem
-from rss_plan.planning.timing.optimal import plan_problem
-from rss_plan.problem import load_problem
+from rss_plan.problem import load_problem, plan_problem, repair_problem
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 

@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from rss_plan import ik
-from rss_plan.analysis.workspace import Binding, operating_zone, operating_zone_from_problem
+from rss_plan.analysis.workspace import Binding, operating_zone
 from rss_plan.plots.workspace import workspace_figures
-from rss_plan.problem import load_problem
+from rss_plan.problem import load_problem, operating_zone_from_problem
 
 PROBLEM = Path(__file__).resolve().parent.parent / "problems" / "paper_workspace.toml"
 

@@ -43,13 +43,12 @@ import numpy as np
 
 from .._kernels import check as _kk
 from .._validation import finite_number
-from ..errors import ProblemFileError
 from ..kinematics.core import LegStatus, crank_rod_margin, ik
 from ..kinematics.singularity import platform_margin as _platform_margin
 from ..platform.geometry import Platform
 from . import _check_grid as _grid
 
-__all__ = ["Condition", "CheckStatus", "Stretch", "MarginMinimum", "FeasibilityResult", "check_path", "check_problem", "crank_rod_margin"]
+__all__ = ["Condition", "CheckStatus", "Stretch", "MarginMinimum", "FeasibilityResult", "check_path", "crank_rod_margin"]
 
 log = logging.getLogger(__name__)
 
@@ -618,54 +617,3 @@ def _minimum(best: _Best, condition: Condition) -> MarginMinimum:
     value = best.value if math.isfinite(best.value) else math.nan
     return MarginMinimum(condition, value, best.s, best.leg + 1)
 
-
-def check_problem(problem, path=None) -> FeasibilityResult:
-    """Check a problem's task path with the margins and resolution of its ``[repair]`` table and its guard.
-
-    The singularity margin is the larger of ``[repair] singularity_margin_deg``
-    and ``[limits] min_crank_rod_deg``; the platform margin is ``[limits]
-    min_platform_margin`` (:attr:`rss_plan.problem.Problem.guard`).
-
-    Parameters
-    ----------
-    problem : Problem
-    path : TaskPath, optional
-        Default: the problem's ``[path]`` (:meth:`rss_plan.problem.Problem.require_path`).
-
-    Returns
-    -------
-    FeasibilityResult
-
-    Raises
-    ------
-    ProblemFileError
-        The problem has no ``[path]`` or an invalid one, or its ``[repair]``
-        margins or resolution are refused by :func:`check_path` (a resolution
-        too fine for the path's range, for one).
-
-    Examples
-    --------
-    >>> from rss_plan.problem import problem_from_dict
-    >>> problem = problem_from_dict({"path": {"kind": "line", "start": [0, 0, 250], "end": [0, 0, 300]}})
-    >>> r = check_problem(problem)
-    >>> r.feasible, r.violations[0].condition.value
-    (False, 'C1')
-    """
-    if path is None:
-        path = problem.require_path()
-    spec = problem.repair
-    guard = problem.guard
-    try:
-        return check_path(
-            problem.platform,
-            path,
-            margin=spec.margin,
-            singularity_margin=max(spec.singularity_margin, guard.min_crank_rod),
-            resolution=spec.resolution,
-            platform_margin=guard.min_platform_margin,
-        )
-    except ProblemFileError:
-        raise
-    except ValueError as exc:  # the file's [repair] numbers or [path]: the file's error, named as such
-        where = f"{problem.source}: " if problem.source is not None else ""
-        raise ProblemFileError(f"{where}[repair] / [path]: {exc}") from None

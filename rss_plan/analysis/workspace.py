@@ -74,7 +74,6 @@ __all__ = [
     "ZoneStatus",
     "ZoneResult",
     "operating_zone",
-    "operating_zone_from_problem",
     "grid_axis",
 ]
 
@@ -527,29 +526,3 @@ def operating_zone(
     log.info("workspace: %s in %.3f s (%s, %d fallback runs)", result.message, seconds, method, result.fallback_runs)
     return result
 
-
-def operating_zone_from_problem(problem, *, progress: bool = False, method: str = "fast", refine: bool = True,
-                                max_memory: float | None = None) -> ZoneResult:
-    """The zone of a problem file's ``[workspace]`` grid, for its platform and drive range.
-
-    Parameters
-    ----------
-    problem : Problem
-        From :func:`rss_plan.problem.load_problem`.
-    progress, method, refine, max_memory
-        As for :func:`operating_zone`.
-
-    Returns
-    -------
-    ZoneResult
-
-    Examples
-    --------
-    >>> from rss_plan.problem import problem_from_dict
-    >>> p = problem_from_dict({"workspace": {"x": [0, 0], "y": [0, 0], "z": [250, 251], "step": 1.0}})
-    >>> operating_zone_from_problem(p).count
-    2
-    """
-    spec = problem.workspace
-    return operating_zone(problem.platform, spec.x, spec.y, spec.z, spec.step, np.asarray(spec.orientation),
-                          progress, method=method, refine=refine, max_memory=max_memory)

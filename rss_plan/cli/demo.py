@@ -18,10 +18,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on 3.10 only
     import tomli as tomllib
 
-from ..analysis.workspace import operating_zone_from_problem
 from ..io import write_trajectory_csv
-from ..planning.timing.optimal import plan_problem
-from ..problem import problem_from_dict
+from ..problem import operating_zone_from_problem, plan_problem, problem_from_dict
 from ._common import to_jsonable
 from .view import write_views
 

@@ -8,13 +8,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.workspace import operating_zone
 from ..io import write_trajectory_csv
-from ..planning.timing.optimal import TrajectoryStatus, plan_problem
-from ..problem import load_problem
+from ..planning.timing.result import TrajectoryStatus
+from ..problem import load_problem, plan_problem, zone_for_plot
 from ._common import dump_json, print_notes, writing
 
-__all__ = ["register", "ORDER", "zone_for_plot"]
+__all__ = ["register", "ORDER"]
 
 ORDER = 40
 
@@ -40,35 +39,6 @@ def register(sub) -> None:
     )
     p.add_argument("--gridpoints", type=int, metavar="N", help="toppra grid points (default: chosen from the joint path)")
     p.set_defaults(func=_plan)
-
-
-def zone_for_plot(problem, orientation, step: float = 2.0):
-    """The operating area zone around a path, for figures: the problem's ``[workspace]`` ranges at ``step``.
-
-    Coarser than the paper's 0.5 mm is plenty for a figure.
-
-    Parameters
-    ----------
-    problem : Problem
-    orientation : array_like, shape (3,)
-        Roll, pitch, yaw of the zone [rad].
-    step : float
-        Grid step [mm] (at least the problem's own step).
-
-    Returns
-    -------
-    ZoneResult
-        With ``x`` (nx,), ``y`` (ny,), ``z_min``, ``z_max`` (nx, ny) [mm].
-
-    Examples
-    --------
-    >>> from rss_plan.problem import problem_from_dict
-    >>> prob = problem_from_dict({"workspace": {"x": [-10, 10], "y": [-10, 10], "z": [240, 260]}})
-    >>> float(zone_for_plot(prob, [0.0, 0.0, 0.0], step=5.0).z_max[2, 2])
-    260.0
-    """
-    spec = problem.workspace
-    return operating_zone(problem.platform, spec.x, spec.y, spec.z, max(step, spec.step), np.asarray(orientation, dtype=float))
 
 
 def _zone_orientation(problem, orientation: np.ndarray) -> np.ndarray:

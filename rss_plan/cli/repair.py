@@ -6,8 +6,7 @@ import math
 import time
 from pathlib import Path
 
-from ..analysis.feasibility import check_problem
-from ..problem import load_problem
+from ..problem import check_problem, load_problem
 from ._common import dump_json, print_notes, writing
 from ._drives import describe_violation_value, violation_values
 
@@ -115,7 +114,8 @@ def _check(args) -> int:
 
 def _repair(args) -> int:
     from ..io import write_repair_csv
-    from ..planning.repair import RepairReason, repair_problem
+    from ..planning.repair import RepairReason
+    from ..problem import repair_problem
 
     problem = load_problem(args.problem)
     result = repair_problem(problem)

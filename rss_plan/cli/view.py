@@ -8,10 +8,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import ik
-from ..analysis.feasibility import check_problem
 from ..errors import ProblemFileError
 from ..io import read_trajectory_csv, read_waypoints_csv
-from ..problem import load_problem
+from ..problem import check_problem, load_problem
 from ..rigs.scene import check_trajectory
 
 __all__ = ["register", "ORDER", "PATH_SAMPLES", "ZONE_POINTS", "build_figure", "write_views"]

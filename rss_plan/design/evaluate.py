@@ -48,9 +48,9 @@ import numpy as np
 
 from .. import GeometryError, jacobian
 from .._kernels.zone import set_num_threads
-from ..analysis.feasibility import check_problem
 from ..analysis.workspace import operating_zone
 from ..dynamics import holding_torques
+from ..problem import check_problem
 
 __all__ = ["DesignStatus", "Design", "Column", "columns", "evaluate_design", "warm_up"]
 

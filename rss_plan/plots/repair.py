@@ -35,7 +35,7 @@ def plot_repair_paths(result, data, path: str | Path | None = None, *, title: st
     --------
     >>> import tempfile
     >>> from rss_plan import Platform
-    >>> from rss_plan.problem import RepairSpec
+    >>> from rss_plan.planning.repair import RepairSpec
     >>> from rss_plan.planning.repair import repair_poses
     >>> from rss_plan.planning.repair.figure_data import repair_figure_data
     >>> z = np.linspace(270.0, 295.0, 6)

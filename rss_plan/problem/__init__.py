@@ -20,12 +20,13 @@ from types import MappingProxyType
 
 import numpy as np
 
+from .._lazy import lazy_names
 from .._textfile import read_text_bounded
 from ..dynamics import DynamicsModel
 from ..errors import GeometryError, ProblemFileError
 from ..kinematics.singularity import SingularityGuard
 from ..paths import TaskPath
-from ..planning.repair.spec import POSE_COORDINATES, RepairSpec
+from ..planning.repair import POSE_COORDINATES, RepairSpec
 from ..platform.geometry import MotionLimits, Platform
 from .drives import check_drive_range, drives_table
 from .dynamics import dynamics_from_table
@@ -41,6 +42,10 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on 3.10 only
     import tomli as tomllib
 
+# the problem as planner arguments (:mod:`.run`), loaded on first use: they import the planners
+_RUN = {name: ".run" for name in ("plan_problem", "check_problem", "repair_problem", "streamer_arguments",
+                                   "streamer_from_problem", "operating_zone_from_problem", "zone_for_plot")}
+
 __all__ = [
     "Problem",
     "OutputSpec",
@@ -52,6 +57,7 @@ __all__ = [
     "read_toml_file",
     "POSE_COORDINATES",
     "MAX_PROBLEM_BYTES",
+    *_RUN,
 ]
 
 #: Largest problem (or study) file read [bytes]; a bigger one (or an endless device) is refused unread.
@@ -119,6 +125,12 @@ class Problem:
     def base_dir(self) -> Path:
         """Folder that relative file names in the problem are read from."""
         return self.source.parent if self.source is not None else Path.cwd()
+
+    def streamer_arguments(self, **overrides) -> tuple[Platform, MotionLimits, dict]:
+        """The arguments of a :class:`rss_plan.Streamer` for this problem (:func:`.run.streamer_arguments`)."""
+        from .run import streamer_arguments
+
+        return streamer_arguments(self, **overrides)
 
     def require_path(self) -> TaskPath:
         """The task path; a :class:`ProblemFileError` when the file has no ``[path]``.
@@ -301,3 +313,6 @@ def _read_text(path: Path, kind: str) -> str:
         too_large=f"{kind} file larger than {MAX_PROBLEM_BYTES >> 20} MiB; refused",
         not_utf8="not UTF-8 text (byte 0x{byte:02x} on line {line})",
     )
+
+
+__getattr__, __dir__ = lazy_names(__name__, _RUN)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from .._validation import shown
-from ..planning.repair.spec import POSE_COORDINATES, RepairSpec
+from ..planning.repair import POSE_COORDINATES, RepairSpec
 from .tables import TableReader
 
 __all__ = ["read_repair", "MAX_SAMPLES", "MAX_CHECK_STEPS"]

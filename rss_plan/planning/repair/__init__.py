@@ -2,7 +2,7 @@
 
 - :mod:`.spec`: :class:`RepairSpec`, what the repair may change (``[repair]``);
 - :mod:`rss_plan.planning.nlp`: the NLP and its IPOPT solve (the only importer of casadi);
-- :mod:`.solve`: :func:`repair_poses`, :func:`repair_path`, :func:`repair_problem` and the rounds;
+- :mod:`.solve`: :func:`repair_poses`, :func:`repair_path` and the rounds;
 - :mod:`.start`: pose checks and the warm start; :mod:`.result`: :class:`RepairResult`.
 
 The solver modules load on first use, so reading a ``[repair]`` table or a
@@ -25,12 +25,11 @@ __all__ = [
     "RepairResult",
     "repair_poses",
     "repair_path",
-    "repair_problem",
     "repair_nlp",
     "RepairNLP",
 ]
 
-_LAZY = {"repair_poses": ".solve", "repair_path": ".solve", "repair_problem": ".solve", "repair_nlp": "..nlp", "RepairNLP": "..nlp"}
+_LAZY = {"repair_poses": ".solve", "repair_path": ".solve", "repair_nlp": "..nlp", "RepairNLP": "..nlp"}
 
 
 def __getattr__(name: str):

@@ -59,11 +59,10 @@ from .rounds import (
 from .spec import POSE_COORDINATES, RepairSpec
 from .start import feasible_start, pose_violations, rotation_angle, violated
 
-__all__ = ["repair_poses", "repair_path", "repair_problem", "MAX_SAMPLES"]
+__all__ = ["repair_poses", "repair_path", "MAX_SAMPLES"]
 
 if TYPE_CHECKING:
     from ...paths import TaskPath
-    from ...problem import Problem
 
 log = logging.getLogger(__name__)
 
@@ -530,41 +529,3 @@ def repair_path(platform: Platform, path: TaskPath, spec: RepairSpec | None = No
         theta=readonly(np.full_like(result.theta, np.nan)), check=task, binding=tuple(v.describe() for v in task.violations),
     )  # fmt: skip
 
-
-def repair_problem(problem: Problem, path: TaskPath | None = None, **kwargs) -> RepairResult:
-    """Repair a problem's task path with its ``[repair]`` table.
-
-    The crank-rod margin kept is the larger of ``[repair]
-    singularity_margin_deg`` and the ``[limits]`` guard's ``min_crank_rod_deg``,
-    as ``rss-plan check`` and ``rss-plan plan`` use, so a repaired path plans.
-
-    Parameters
-    ----------
-    problem : Problem
-    path : TaskPath, optional
-        Default: the problem's ``[path]``.
-    **kwargs
-        Passed to :func:`repair_poses`.
-
-    Returns
-    -------
-    RepairResult
-
-    Raises
-    ------
-    ProblemFileError
-        No ``[path]``, or an invalid one.
-
-    Examples
-    --------
-    >>> from rss_plan.problem import problem_from_dict
-    >>> problem = problem_from_dict({"path": {"kind": "line", "start": [0, 0, 250], "end": [0, 0, 260]}})
-    >>> repair_problem(problem).status.value
-    'already_feasible'
-    """
-    if path is None:
-        path = problem.require_path()
-    spec = problem.repair
-    if problem.guard.min_crank_rod > spec.singularity_margin:
-        spec = dataclasses.replace(spec, singularity_margin=problem.guard.min_crank_rod)
-    return repair_path(problem.platform, path, spec, **kwargs)

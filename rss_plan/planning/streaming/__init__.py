@@ -59,7 +59,7 @@ from .events import (
     Verdict,
 )
 from .guard import ConfigCheck, check_configurations
-from .streamer import Streamer
+from .streamer import CHECK_STEP_RANGE, PERIOD_RANGE, Streamer
 
 __all__ = [
     "StreamStatus",
@@ -73,6 +73,8 @@ __all__ = [
     "Verdict",
     "StreamEvent",
     "Streamer",
+    "PERIOD_RANGE",
+    "CHECK_STEP_RANGE",
     "ConfigCheck",
     "check_configurations",
 ]

@@ -24,7 +24,6 @@ from .torque_guard import TorqueGuard
 
 if TYPE_CHECKING:
     from ...dynamics import DynamicsModel
-    from ...problem import Problem
 
 __all__ = ["Streamer", "PERIOD_RANGE", "CHECK_STEP_RANGE"]
 
@@ -134,46 +133,15 @@ class Streamer:
 
     # ------------------------------------------------------------ construction
     @classmethod
-    def from_problem(cls, problem: Problem, **overrides) -> Streamer:
-        """A streamer for a :class:`rss_plan.problem.Problem`.
+    def from_problem(cls, problem, **overrides) -> Streamer:
+        """A streamer for a :class:`rss_plan.problem.Problem`, as :func:`rss_plan.problem.streamer_from_problem`.
 
-        The period is ``1 / [output] rate_hz`` (from 1 to 100000 Hz); timeout, initial pose and
-        check settings come from ``[stream]``, the margins from ``[stream]`` where it gives them,
-        else from the ``[limits]`` singularity guard; ``overrides`` win. ``[stream] torque_guard = true``
-        turns the torque guard on with ``[dynamics]``, ``[limits] torque`` (or ``torque_kgcm``)
-        and ``no_load_speed``.
-
-        Raises
-        ------
-        ValueError
-            A rate outside that range, a torque guard without ``[dynamics]`` or a torque limit,
-            or a setting the constructor refuses.
-
-        Examples
-        --------
-        >>> from rss_plan.problem import problem_from_dict
-        >>> Streamer.from_problem(problem_from_dict({"output": {"rate_hz": 500}})).period
-        0.002
+        The problem file becomes planner arguments in :mod:`rss_plan.problem.run`; this asks the
+        problem for them (:meth:`rss_plan.problem.Problem.streamer_arguments`) and builds ``cls``:
+        ``Streamer.from_problem(rss_plan.load_problem("problems/stream_paper.toml"))``.
         """
-        spec = problem.stream
-        rate = problem.output.rate_hz
-        lo, hi = 1.0 / PERIOD_RANGE[1], 1.0 / PERIOD_RANGE[0]
-        if not lo <= rate <= hi:
-            raise ValueError(f"[output] rate_hz of a stream must be from {lo:g} to {hi:g} Hz, got {rate!r}")
-        kwargs = {"period": 1.0 / rate, "target_timeout": spec.target_timeout_s,
-                  "min_crank_rod_margin": problem.guard.min_crank_rod, "min_platform_margin": problem.guard.min_platform_margin}
-        for name in ("initial_pose", "check_step", "min_crank_rod_margin", "min_platform_margin"):
-            value = getattr(spec, name, None)
-            if value is not None:
-                kwargs[name] = value
-        if spec.torque_guard:
-            if problem.dynamics is None or problem.torque_limit is None:
-                where = problem.source if problem.source is not None else "<problem>"
-                raise ValueError(f"{where}: [stream] torque_guard needs a [dynamics] table and [limits] torque (or torque_kgcm)")
-            kwargs.update(dynamics=problem.dynamics, torque_limit=problem.torque_limit,
-                          no_load_speed=problem.no_load_speed)
-        kwargs.update(overrides)
-        return cls(problem.platform, problem.limits, **kwargs)
+        platform, limits, kwargs = problem.streamer_arguments(**overrides)
+        return cls(platform, limits, **kwargs)
 
     def _initial(self, theta, pose) -> Target:
         if theta is not None and pose is not None:

@@ -11,7 +11,6 @@ from ..._lazy import lazy_names
 
 _NAMES = {
     "plan_trajectory": ".optimal",
-    "plan_problem": ".optimal",
     "JointPath": ".optimal",
     "JointSample": ".optimal",
     "default_gridpoints": ".optimal",

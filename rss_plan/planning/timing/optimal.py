@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import logging
 import math
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 import toppra
@@ -61,14 +61,10 @@ __all__ = [
     "InfeasiblePoint",
     "InfeasibleReason",
     "plan_trajectory",
-    "plan_problem",
     "default_gridpoints",
     "MAX_POINTS",
     "RATE_RANGE_HZ",
 ]
-
-if TYPE_CHECKING:
-    from ...problem import Problem
 
 logger = logging.getLogger(__name__)
 
@@ -645,54 +641,3 @@ def plan_trajectory(
     )
     return result
 
-
-def plan_problem(
-    problem: Problem, *, jerk_limited: bool = False, max_speed: float | None = None, gridpoints: int | None = None,
-    jerk: _jk.JerkOptions | str = "optimal",
-) -> TrajectoryResult:
-    """Plan the ``[path]`` of a problem with its platform, limits and rate.
-
-    Parameters
-    ----------
-    problem : Problem
-    jerk_limited, max_speed, gridpoints, jerk
-        As for :func:`plan_trajectory` (``max_speed`` defaults to the path's
-        ``max_speed_mm_s``). The problem's ``[dynamics]`` and ``[limits]
-        torque`` (and ``no_load_speed``) are passed on.
-        ``max_speed_mm_s``). The problem's ``[dynamics]``, ``[limits]
-        torque`` and singularity guard (checked at ``[repair] resolution``,
-        as ``rss-plan check`` does) are passed on.
-
-    Returns
-    -------
-    TrajectoryResult
-
-    Raises
-    ------
-    ProblemFileError
-        No ``[path]``.
-    SolverError, ValueError
-        As for :func:`plan_trajectory`.
-
-    Examples
-    --------
-    >>> from rss_plan.problem import problem_from_dict
-    >>> prob = problem_from_dict({"path": {"kind": "line", "start": [0, 0, 240], "end": [20, 0, 250]}})
-    >>> plan_problem(prob).t[0]
-    np.float64(0.0)
-    """
-    return plan_trajectory(
-        problem.platform,
-        problem.require_path(),
-        problem.limits,
-        rate_hz=problem.output.rate_hz,
-        max_speed=max_speed,
-        jerk_limited=jerk_limited,
-        gridpoints=gridpoints,
-        dynamics=problem.dynamics,
-        torque_limit=problem.torque_limit,
-        no_load_speed=problem.no_load_speed,
-        guard=problem.guard,
-        guard_resolution=problem.repair.resolution,
-        jerk=jerk,
-    )

@@ -1,0 +1,304 @@
+"""The problem file becomes planner arguments here, and only here: plan, check, repair, stream and the zone of a
+:class:`rss_plan.problem.Problem`.
+
+Each function reads the tables a planner needs (``[path]``, ``[limits]``, ``[output]``, ``[repair]``,
+``[stream]``, ``[workspace]``, ``[dynamics]``) and calls the planner with rss_plan's own types; the planners
+know no problem file. The planners load on first use, so reading a problem imports no planning library.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..errors import ProblemFileError
+
+if TYPE_CHECKING:
+    from ..analysis.feasibility import FeasibilityResult
+    from ..analysis.workspace import ZoneResult
+    from ..paths import TaskPath
+    from ..planning.repair import RepairResult
+    from ..planning.timing import JerkOptions, TrajectoryResult
+    from ..platform.geometry import MotionLimits, Platform
+    from . import Problem
+
+__all__ = [
+    "plan_problem",
+    "check_problem",
+    "repair_problem",
+    "streamer_arguments",
+    "streamer_from_problem",
+    "operating_zone_from_problem",
+    "zone_for_plot",
+]
+
+
+
+def plan_problem(
+    problem: Problem, *, jerk_limited: bool = False, max_speed: float | None = None, gridpoints: int | None = None,
+    jerk: JerkOptions | str = "optimal",
+) -> TrajectoryResult:
+    """Plan the ``[path]`` of a problem with its platform, limits and rate.
+
+    Parameters
+    ----------
+    problem : Problem
+    jerk_limited, max_speed, gridpoints, jerk
+        As for :func:`plan_trajectory` (``max_speed`` defaults to the path's
+        ``max_speed_mm_s``). The problem's ``[dynamics]`` and ``[limits]
+        torque`` (and ``no_load_speed``) are passed on.
+        ``max_speed_mm_s``). The problem's ``[dynamics]``, ``[limits]
+        torque`` and singularity guard (checked at ``[repair] resolution``,
+        as ``rss-plan check`` does) are passed on.
+
+    Returns
+    -------
+    TrajectoryResult
+
+    Raises
+    ------
+    ProblemFileError
+        No ``[path]``.
+    SolverError, ValueError
+        As for :func:`plan_trajectory`.
+
+    Examples
+    --------
+    >>> from rss_plan.problem import problem_from_dict
+    >>> prob = problem_from_dict({"path": {"kind": "line", "start": [0, 0, 240], "end": [20, 0, 250]}})
+    >>> plan_problem(prob).t[0]
+    np.float64(0.0)
+    """
+    from ..planning.timing import plan_trajectory
+
+    return plan_trajectory(
+        problem.platform,
+        problem.require_path(),
+        problem.limits,
+        rate_hz=problem.output.rate_hz,
+        max_speed=max_speed,
+        jerk_limited=jerk_limited,
+        gridpoints=gridpoints,
+        dynamics=problem.dynamics,
+        torque_limit=problem.torque_limit,
+        no_load_speed=problem.no_load_speed,
+        guard=problem.guard,
+        guard_resolution=problem.repair.resolution,
+        jerk=jerk,
+    )
+
+
+def check_problem(problem, path=None) -> FeasibilityResult:
+    """Check a problem's task path with the margins and resolution of its ``[repair]`` table and its guard.
+
+    The singularity margin is the larger of ``[repair] singularity_margin_deg``
+    and ``[limits] min_crank_rod_deg``; the platform margin is ``[limits]
+    min_platform_margin`` (:attr:`rss_plan.problem.Problem.guard`).
+
+    Parameters
+    ----------
+    problem : Problem
+    path : TaskPath, optional
+        Default: the problem's ``[path]`` (:meth:`rss_plan.problem.Problem.require_path`).
+
+    Returns
+    -------
+    FeasibilityResult
+
+    Raises
+    ------
+    ProblemFileError
+        The problem has no ``[path]`` or an invalid one, or its ``[repair]``
+        margins or resolution are refused by :func:`check_path` (a resolution
+        too fine for the path's range, for one).
+
+    Examples
+    --------
+    >>> from rss_plan.problem import problem_from_dict
+    >>> problem = problem_from_dict({"path": {"kind": "line", "start": [0, 0, 250], "end": [0, 0, 300]}})
+    >>> r = check_problem(problem)
+    >>> r.feasible, r.violations[0].condition.value
+    (False, 'C1')
+    """
+    from ..analysis.feasibility import check_path
+
+    if path is None:
+        path = problem.require_path()
+    spec = problem.repair
+    guard = problem.guard
+    try:
+        return check_path(
+            problem.platform,
+            path,
+            margin=spec.margin,
+            singularity_margin=max(spec.singularity_margin, guard.min_crank_rod),
+            resolution=spec.resolution,
+            platform_margin=guard.min_platform_margin,
+        )
+    except ProblemFileError:
+        raise
+    except ValueError as exc:  # the file's [repair] numbers or [path]: the file's error, named as such
+        where = f"{problem.source}: " if problem.source is not None else ""
+        raise ProblemFileError(f"{where}[repair] / [path]: {exc}") from None
+
+
+def repair_problem(problem: Problem, path: TaskPath | None = None, **kwargs) -> RepairResult:
+    """Repair a problem's task path with its ``[repair]`` table.
+
+    The crank-rod margin kept is the larger of ``[repair]
+    singularity_margin_deg`` and the ``[limits]`` guard's ``min_crank_rod_deg``,
+    as ``rss-plan check`` and ``rss-plan plan`` use, so a repaired path plans.
+
+    Parameters
+    ----------
+    problem : Problem
+    path : TaskPath, optional
+        Default: the problem's ``[path]``.
+    **kwargs
+        Passed to :func:`repair_poses`.
+
+    Returns
+    -------
+    RepairResult
+
+    Raises
+    ------
+    ProblemFileError
+        No ``[path]``, or an invalid one.
+
+    Examples
+    --------
+    >>> from rss_plan.problem import problem_from_dict
+    >>> problem = problem_from_dict({"path": {"kind": "line", "start": [0, 0, 250], "end": [0, 0, 260]}})
+    >>> repair_problem(problem).status.value
+    'already_feasible'
+    """
+    from ..planning.repair import repair_path
+
+    if path is None:
+        path = problem.require_path()
+    spec = problem.repair
+    if problem.guard.min_crank_rod > spec.singularity_margin:
+        spec = dataclasses.replace(spec, singularity_margin=problem.guard.min_crank_rod)
+    return repair_path(problem.platform, path, spec, **kwargs)
+
+
+def streamer_arguments(problem: Problem, **overrides) -> tuple[Platform, MotionLimits, dict]:
+    """The arguments of a :class:`rss_plan.Streamer` for a problem: ``(platform, limits, keywords)``.
+
+    The period is ``1 / [output] rate_hz`` (from 1 to 100000 Hz); timeout, initial pose and
+    check settings come from ``[stream]``, the margins from ``[stream]`` where it gives them,
+    else from the ``[limits]`` singularity guard; ``overrides`` win. ``[stream] torque_guard = true``
+    turns the torque guard on with ``[dynamics]``, ``[limits] torque`` (or ``torque_kgcm``)
+    and ``no_load_speed``.
+
+    Raises
+    ------
+    ValueError
+        A rate outside that range, a torque guard without ``[dynamics]`` or a torque limit,
+        or a setting the constructor refuses.
+
+    Examples
+    --------
+    >>> from rss_plan.problem import problem_from_dict
+    >>> streamer_arguments(problem_from_dict({"output": {"rate_hz": 500}}))[2]["period"]
+    0.002
+    """
+    from ..planning.streaming import PERIOD_RANGE
+
+    spec = problem.stream
+    rate = problem.output.rate_hz
+    lo, hi = 1.0 / PERIOD_RANGE[1], 1.0 / PERIOD_RANGE[0]
+    if not lo <= rate <= hi:
+        raise ValueError(f"[output] rate_hz of a stream must be from {lo:g} to {hi:g} Hz, got {rate!r}")
+    kwargs = {"period": 1.0 / rate, "target_timeout": spec.target_timeout_s,
+              "min_crank_rod_margin": problem.guard.min_crank_rod, "min_platform_margin": problem.guard.min_platform_margin}
+    for name in ("initial_pose", "check_step", "min_crank_rod_margin", "min_platform_margin"):
+        value = getattr(spec, name, None)
+        if value is not None:
+            kwargs[name] = value
+    if spec.torque_guard:
+        if problem.dynamics is None or problem.torque_limit is None:
+            where = problem.source if problem.source is not None else "<problem>"
+            raise ValueError(f"{where}: [stream] torque_guard needs a [dynamics] table and [limits] torque (or torque_kgcm)")
+        kwargs.update(dynamics=problem.dynamics, torque_limit=problem.torque_limit,
+                      no_load_speed=problem.no_load_speed)
+    kwargs.update(overrides)
+    return problem.platform, problem.limits, kwargs
+
+
+def streamer_from_problem(problem: Problem, **overrides):
+    """A :class:`rss_plan.Streamer` for a problem (:func:`streamer_arguments`; ``overrides`` win).
+
+    Examples
+    --------
+    >>> from rss_plan.problem import problem_from_dict
+    >>> streamer_from_problem(problem_from_dict({"output": {"rate_hz": 500}})).period
+    0.002
+    """
+    from ..planning.streaming import Streamer
+
+    platform, limits, kwargs = streamer_arguments(problem, **overrides)
+    return Streamer(platform, limits, **kwargs)
+
+
+def operating_zone_from_problem(problem, *, progress: bool = False, method: str = "fast", refine: bool = True,
+                                max_memory: float | None = None) -> ZoneResult:
+    """The zone of a problem file's ``[workspace]`` grid, for its platform and drive range.
+
+    Parameters
+    ----------
+    problem : Problem
+        From :func:`rss_plan.problem.load_problem`.
+    progress, method, refine, max_memory
+        As for :func:`operating_zone`.
+
+    Returns
+    -------
+    ZoneResult
+
+    Examples
+    --------
+    >>> from rss_plan.problem import problem_from_dict
+    >>> p = problem_from_dict({"workspace": {"x": [0, 0], "y": [0, 0], "z": [250, 251], "step": 1.0}})
+    >>> operating_zone_from_problem(p).count
+    2
+    """
+    from ..analysis.workspace import operating_zone
+
+    spec = problem.workspace
+    return operating_zone(problem.platform, spec.x, spec.y, spec.z, spec.step, np.asarray(spec.orientation),
+                          progress, method=method, refine=refine, max_memory=max_memory)
+
+
+def zone_for_plot(problem, orientation, step: float = 2.0):
+    """The operating area zone around a path, for figures: the problem's ``[workspace]`` ranges at ``step``.
+
+    Coarser than the paper's 0.5 mm is plenty for a figure.
+
+    Parameters
+    ----------
+    problem : Problem
+    orientation : array_like, shape (3,)
+        Roll, pitch, yaw of the zone [rad].
+    step : float
+        Grid step [mm] (at least the problem's own step).
+
+    Returns
+    -------
+    ZoneResult
+        With ``x`` (nx,), ``y`` (ny,), ``z_min``, ``z_max`` (nx, ny) [mm].
+
+    Examples
+    --------
+    >>> from rss_plan.problem import problem_from_dict
+    >>> prob = problem_from_dict({"workspace": {"x": [-10, 10], "y": [-10, 10], "z": [240, 260]}})
+    >>> float(zone_for_plot(prob, [0.0, 0.0, 0.0], step=5.0).z_max[2, 2])
+    260.0
+    """
+    from ..analysis.workspace import operating_zone
+
+    spec = problem.workspace
+    return operating_zone(problem.platform, spec.x, spec.y, spec.z, max(step, spec.step), np.asarray(orientation, dtype=float))
