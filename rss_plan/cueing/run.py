@@ -1,0 +1,364 @@
+"""A cueing run: telemetry samples in, cue poses through the workspace limiter into a :class:`Streamer`, setpoints out.
+
+:class:`CueSession` is the machinery shared by files (:func:`cue`, on the telemetry's clock) and
+live sources (:mod:`.live`, on the wall clock): it checks each sample, steps the cue model, limits
+the pose and submits it, and sends the platform to neutral when the source fails:
+
+- a refused sample (:class:`SampleReason`) changes nothing and is reported;
+- no valid sample for ``[cueing] timeout_s`` (a source that stopped, or a burst of bad samples),
+  or a step between samples longer than that (a gap): the neutral pose is submitted (a
+  jerk-limited move to rest there) and the cue model starts again from rest at the next sample;
+  if nothing comes at all the streamer's own target timeout brakes it;
+- the end of the source: neutral, then the stream runs until it is at rest.
+
+On a file's clock, after a gap the platform first comes to rest at neutral and the stream's
+clock then resumes at the next sample (a gap of hours is not run cycle by cycle).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from .. import MotionLimits, Platform, Streamer
+from ..planning.streaming import EventKind, StreamStatus, TargetStatus
+from .config import CueConfig, CueMethod
+from .limiter import WorkspaceLimiter
+from .telemetry import SampleChecker, SampleRefusal, TelemetrySample
+from .washout import Washout
+
+__all__ = ["CueModel", "METHODS", "CueSession", "CueStatus", "CueResult", "SetpointLog", "cue", "MAX_SETTLE_S"]
+
+#: Longest a stream may take to come to rest at neutral [s] (after a gap or at the end).
+MAX_SETTLE_S = 600.0
+
+
+class CueModel(Protocol):
+    """What a cueing method provides: cue poses from samples, restartable from rest."""
+
+    def step(self, t: float, a: np.ndarray, w: np.ndarray):  # -> an object with .pose (6,) and .tilt (2,)
+        ...
+
+    def reset(self) -> None: ...
+
+
+#: ``[cueing] method`` -> the model's factory; a new method adds its member to :class:`CueMethod` and an entry here.
+METHODS: dict[CueMethod, Callable[[CueConfig], CueModel]] = {CueMethod.WASHOUT: Washout}
+
+
+class CueStatus(enum.Enum):
+    """How a run ended."""
+
+    COMPLETED = "completed"  # the source ended; the platform is at rest at neutral
+    NOT_AT_REST = "not at rest"  # the stream did not come to rest within MAX_SETTLE_S (a defect or tiny limits)
+
+
+@dataclass
+class SetpointLog:
+    """The streamed setpoints, one row per control cycle (arrays once the run has ended)."""
+
+    t: list = field(default_factory=list)
+    theta: list = field(default_factory=list)
+    omega: list = field(default_factory=list)
+    alpha: list = field(default_factory=list)
+    position: list = field(default_factory=list)
+    orientation: list = field(default_factory=list)
+
+    def add(self, sp) -> None:
+        self.t.append(sp.t)
+        self.theta.append(sp.theta)
+        self.omega.append(sp.omega)
+        self.alpha.append(sp.alpha)
+        self.position.append(sp.position)
+        self.orientation.append(sp.orientation)
+
+    def arrays(self) -> SetpointLog:
+        return SetpointLog(*(np.array(getattr(self, k), dtype=float) for k in
+                             ("t", "theta", "omega", "alpha", "position", "orientation")))
+
+
+@dataclass(frozen=True, eq=False)
+class CueResult:
+    """The outcome of :func:`cue`.
+
+    Attributes
+    ----------
+    status : CueStatus
+    t : ndarray, shape (n,)
+        Times of the accepted samples [s], on the telemetry's clock.
+    stream_t : ndarray, shape (n,)
+        When each was submitted, on the stream's clock [s].
+    acceleration, angular_velocity : ndarray, shape (n, 3)
+        The vehicle's samples [m/s^2], [rad/s].
+    cue, command : ndarray, shape (n, 6)
+        The cue pose and what was sent after the limiter (absolute; mm, rad).
+    scale : ndarray, shape (n,)
+        The limiter's scale (1: unchanged).
+    tilt : ndarray, shape (n, 2)
+        Roll and pitch of the tilt coordination [rad].
+    refused : tuple of SampleRefusal
+        Every refused line or datagram.
+    neutral : tuple of (float, str)
+        Stream time [s] and reason of each move to neutral.
+    stream_rejected : int
+        Cue poses the streamer refused (the motion went on toward the one before).
+    setpoints : SetpointLog
+        Every streamed setpoint (arrays).
+    """
+
+    status: CueStatus
+    t: np.ndarray
+    stream_t: np.ndarray
+    acceleration: np.ndarray
+    angular_velocity: np.ndarray
+    cue: np.ndarray
+    command: np.ndarray
+    scale: np.ndarray
+    tilt: np.ndarray
+    refused: tuple
+    neutral: tuple
+    stream_rejected: int
+    setpoints: SetpointLog
+
+    @property
+    def limited_fraction(self) -> float:
+        """Fraction of accepted samples the limiter changed."""
+        return float(np.mean(self.scale < 1.0)) if self.scale.size else 0.0
+
+
+class CueSession:
+    """One run's state: the checker, the cue model, the limiter and the streamer.
+
+    Parameters
+    ----------
+    streamer : Streamer
+        At rest; its platform and margins are the limiter's.
+    config : CueConfig
+    on_setpoint : callable, optional
+        Called with every setpoint (after the first, the initial state, which is logged too).
+    on_event : callable, optional
+        Called with a dict per event: ``{"event": "rejected", "line": N, "reason": ...}`` for a
+        refused sample or cue, ``{"event": "neutral", "reason": ...}``, and the streamer's events.
+    """
+
+    def __init__(self, streamer: Streamer, config: CueConfig, *, on_setpoint=None, on_event=None):
+        self.s = streamer
+        self.config = config
+        self.model = METHODS[config.method](config)
+        self.limiter = WorkspaceLimiter(streamer.platform, config.neutral, config.margin,
+                                        min_crank_rod_margin=streamer.min_crank_rod_margin,
+                                        min_platform_margin=streamer.min_platform_margin)
+        self.checker = SampleChecker(config.max_acceleration, config.max_angular_velocity)
+        self.on_setpoint = on_setpoint or (lambda sp: None)
+        self.on_event = on_event or (lambda e: None)
+        self.log = SetpointLog()
+        self.log.add(streamer.setpoint)
+        self.rows: list[tuple] = []
+        self.refused: list[SampleRefusal] = []
+        self.neutral_events: list[tuple[float, str]] = []
+        self.stream_rejected = 0
+        self.last_valid_time: float | None = None  # stream time of the last accepted sample
+        self.last_t: float | None = None  # its telemetry time
+        self._prev_cmd: np.ndarray | None = None
+        self.at_neutral = True
+
+    # ---------------------------------------------------------------- events
+    def _event(self, obj: dict) -> None:
+        obj.setdefault("t", round(self.s.time, 9))
+        self.on_event(obj)
+
+    def _drain(self) -> None:
+        for e in self.s.pop_events():
+            if e.kind == EventKind.REJECTED:
+                self.stream_rejected += 1
+            obj = {"event": e.kind.value, "t": round(e.t, 9)}
+            if e.tag is not None:
+                obj["line"] = e.tag
+            if e.reason:
+                obj["reason"] = e.reason
+            self._event(obj)
+
+    def refuse(self, r: SampleRefusal) -> None:
+        """Report a refused line or datagram."""
+        self.refused.append(r)
+        self._event({"event": "rejected", "line": r.tag, "reason": r.text})
+
+    # ---------------------------------------------------------------- motion
+    def step(self) -> None:
+        """One control cycle; sends the platform to neutral when the source has been silent too long."""
+        if (not self.at_neutral and self.last_valid_time is not None
+                and self.s.time - self.last_valid_time >= self.config.timeout - 1e-12):
+            self.go_neutral(f"no valid telemetry for {self.config.timeout:g} s")
+        sp = self.s.step()
+        self.log.add(sp)
+        self.on_setpoint(sp)
+        self._drain()
+
+    def go_neutral(self, reason: str) -> None:
+        """Submit the neutral pose (a jerk-limited move to rest) and restart the cue model from rest."""
+        self.model.reset()
+        self._prev_cmd = None
+        self.at_neutral = True
+        n = self.config.neutral
+        verdict = self.s.submit_pose(n[:3], n[3:], tag="neutral")
+        self.neutral_events.append((self.s.time, reason))
+        self._event({"event": "neutral", "reason": reason})
+        if not verdict.accepted and verdict.status != TargetStatus.DEFERRED:
+            self.s.stop()  # cannot happen for a feasible neutral pose; brake rather than wander
+        self._drain()
+
+    def offer(self, sample: TelemetrySample | SampleRefusal) -> bool:
+        """Check a sample and, if good, cue it now (at the stream's current time); True when accepted."""
+        if isinstance(sample, SampleRefusal):
+            self.refuse(sample)
+            return False
+        refusal = self.checker.check(sample)
+        if refusal is not None:
+            self.refuse(refusal)
+            return False
+        if self.last_t is not None and sample.t - self.last_t > self.config.timeout:
+            if not self.at_neutral:
+                self.go_neutral(f"gap of {sample.t - self.last_t:.6g} s in the telemetry")
+            self.model.reset()
+        h = None if self.last_t is None or not self.model_started() else sample.t - self.last_t
+        out = self.model.step(sample.t, sample.a, sample.w)
+        limited = self.limiter.limit(out.pose)
+        cmd = limited.pose
+        velocity = angular = None
+        if self._prev_cmd is not None and h:
+            velocity = (cmd[:3] - self._prev_cmd[:3]) / h
+            angular = rotation_vector(rpy_matrix(cmd[3:]) @ rpy_matrix(self._prev_cmd[3:]).T) / h
+        verdict = self.s.submit_pose(cmd[:3], cmd[3:], velocity=velocity, angular_velocity=angular, tag=sample.tag)
+        if verdict.status == TargetStatus.REJECTED and velocity is not None:
+            verdict = self.s.submit_pose(cmd[:3], cmd[3:], tag=sample.tag)  # to rest there instead
+        if verdict.status == TargetStatus.REJECTED:
+            self.stream_rejected += 1
+            self._event({"event": "rejected", "line": sample.tag, "reason": f"cue refused by the stream: {verdict.reason}"})
+        self._drain()
+        self._prev_cmd = cmd
+        self.at_neutral = False
+        self.last_valid_time = self.s.time
+        self.last_t = sample.t
+        self.rows.append((sample.t, self.s.time, sample.a, sample.w, out.pose, cmd, limited.scale, out.tilt))
+        return True
+
+    def model_started(self) -> bool:
+        return getattr(self.model, "started", True)
+
+    def settle(self) -> bool:
+        """Neutral (if not there), then cycles until the stream is at rest; False if that takes over MAX_SETTLE_S."""
+        if not self.at_neutral:
+            self.go_neutral("end of telemetry")
+        self.s.target_timeout = math.inf
+        for _ in range(int(MAX_SETTLE_S / self.s.period)):
+            if self.s.status in (StreamStatus.IDLE, StreamStatus.STOPPED) and not self.s.pending:
+                return True
+            self.step()
+        return False
+
+    def result(self, at_rest: bool) -> CueResult:
+        n = len(self.rows)
+        cols = list(zip(*self.rows)) if n else [[]] * 8
+        shapes = ((n,), (n,), (n, 3), (n, 3), (n, 6), (n, 6), (n,), (n, 2))
+        arrays = [np.array(c, dtype=float).reshape(shape) for c, shape in zip(cols, shapes)]
+        return CueResult(CueStatus.COMPLETED if at_rest else CueStatus.NOT_AT_REST, *arrays, tuple(self.refused),
+                         tuple(self.neutral_events), self.stream_rejected, self.log.arrays())
+
+
+def rpy_matrix(rpy) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) (``CONVENTIONS.md``) of rpy (..., 3) [rad], shape (..., 3, 3)."""
+    rpy = np.asarray(rpy, dtype=float)
+    cr, cp, cy = np.cos(rpy[..., 0]), np.cos(rpy[..., 1]), np.cos(rpy[..., 2])
+    sr, sp, sy = np.sin(rpy[..., 0]), np.sin(rpy[..., 1]), np.sin(rpy[..., 2])
+    return np.stack([
+        np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
+        np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
+        np.stack([-sp, cp * sr, cp * cr], -1),
+    ], -2)
+
+
+def rotation_vector(R: np.ndarray) -> np.ndarray:
+    """Axis times angle [rad] of a rotation matrix (3, 3) turning by less than pi."""
+    angle = math.acos(max(-1.0, min(1.0, (R[0, 0] + R[1, 1] + R[2, 2] - 1.0) / 2.0)))
+    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return axis * (0.5 if angle < 1e-8 else angle / (2.0 * math.sin(angle)))
+
+
+def _samples(telemetry) -> Iterable[TelemetrySample | SampleRefusal]:
+    if isinstance(telemetry, tuple) and len(telemetry) == 3:
+        t, a, w = (np.asarray(x, dtype=float) for x in telemetry)
+        n = t.shape[0] if t.ndim == 1 else -1
+        if t.ndim != 1 or a.shape != (n, 3) or w.shape != (n, 3):
+            raise ValueError(f"expected telemetry (t (n,), a (n, 3), w (n, 3)), got {t.shape}, {a.shape}, {w.shape}")
+        return (TelemetrySample(float(t[k]), a[k], w[k], k + 1) for k in range(n))
+    return telemetry
+
+
+def cue(platform: Platform, telemetry, config: CueConfig, *, limits: MotionLimits | None = None,
+        streamer: Streamer | None = None, period: float = 1e-3, on_setpoint=None, on_event=None) -> CueResult:
+    """Cue a telemetry record on the platform, on the telemetry's own clock (as fast as it computes).
+
+    Parameters
+    ----------
+    platform : Platform
+    telemetry : iterable of TelemetrySample or SampleRefusal, or (t, a, w)
+        Samples in arrival order (:func:`rss_plan.cueing.read_telemetry_file`), or arrays
+        t (n,) [s], a (n, 3) [m/s^2], w (n, 3) [rad/s].
+    config : CueConfig
+    limits : MotionLimits, optional
+        Drive limits for the streamer made here (needed without ``streamer``).
+    streamer : Streamer, optional
+        At rest at ``config.neutral``; default ``Streamer(platform, limits, period)`` starting there,
+        with a target timeout of twice ``config.timeout``.
+    period : float
+        Control period of the streamer made here [s].
+    on_setpoint, on_event : callable, optional
+        See :class:`CueSession`.
+
+    Returns
+    -------
+    CueResult
+
+    Raises
+    ------
+    ValueError
+        Bad arrays, no limits without a streamer, a streamer of another platform or a neutral
+        pose that is not feasible.
+
+    Examples
+    --------
+    >>> t = np.arange(100) * 0.01
+    >>> a = np.zeros((100, 3)); a[10:60, 0] = -6.0          # half a second of braking
+    >>> r = cue(Platform.paper(), (t, a, np.zeros((100, 3))), CueConfig(), limits=MotionLimits(2.0, 20.0, 400.0))
+    >>> r.status.name, bool(r.cue[40, 4] > 0), len(r.refused)  # pitched nose down... as a rising pitch angle
+    ('COMPLETED', True, 0)
+    """
+    if streamer is None:
+        if limits is None:
+            raise ValueError("give the drive limits (limits=MotionLimits(...)) or a streamer")
+        n = config.neutral
+        streamer = Streamer(platform, limits, period, initial_pose=n, target_timeout=2 * config.timeout)
+    elif streamer.platform is not platform:
+        raise ValueError("the streamer drives another platform than the one given")
+    session = CueSession(streamer, config, on_setpoint=on_setpoint, on_event=on_event)
+    t0 = None
+    for sample in _samples(telemetry):
+        if isinstance(sample, TelemetrySample) and t0 is None and math.isfinite(sample.t):
+            t0 = sample.t - streamer.time
+        if isinstance(sample, TelemetrySample) and t0 is not None and math.isfinite(sample.t):
+            last = session.last_t
+            if last is not None and sample.t - last > config.timeout and sample.t > last:
+                # a gap: to neutral at rest first, then the stream's clock resumes at this sample
+                while streamer.time - (last - t0) < config.timeout - 1e-12:
+                    session.step()
+                session.settle()
+                t0 = sample.t - streamer.time
+            while streamer.time < sample.t - t0 - 1e-9 and (last is None or sample.t > last):
+                session.step()
+        session.offer(sample)
+    return session.result(session.settle())

@@ -1,0 +1,216 @@
+"""Telemetry samples, why a sample is refused, and the file sources (CSV, JSON lines).
+
+A sample is ``t, ax, ay, az, wx, wy, wz``: time [s], the vehicle's acceleration without gravity
+[m/s^2] and its angular velocity [rad/s], in the vehicle frame of ``CONVENTIONS.md`` (x forward,
+y left, z up). Bad input never raises out of a source: every line or datagram that is not a
+usable sample becomes a :class:`SampleRefusal` with its :class:`SampleReason`, and the run goes on.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+import math
+from collections.abc import Iterator
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = [
+    "TelemetrySample",
+    "SampleReason",
+    "SampleRefusal",
+    "SampleChecker",
+    "COLUMNS",
+    "read_telemetry_file",
+    "parse_csv_line",
+    "parse_json_line",
+    "MAX_LINE_BYTES",
+]
+
+#: The columns (CSV header) and keys (JSON lines) of a sample.
+COLUMNS = ("t", "ax", "ay", "az", "wx", "wy", "wz")
+#: Longest line read [bytes]; a longer one is refused (and skipped to its end).
+MAX_LINE_BYTES = 1 << 16
+
+
+class TelemetrySample(NamedTuple):
+    """One vehicle sample; ``tag`` is its line (files) or datagram number (UDP), from 1."""
+
+    t: float
+    a: np.ndarray  # (3,) [m/s^2], without gravity
+    w: np.ndarray  # (3,) [rad/s]
+    tag: int = 0
+
+
+class SampleReason(str, enum.Enum):
+    """Why a line or datagram was refused (the value is the label the summary counts)."""
+
+    MALFORMED = "malformed"  # not the format: wrong columns, not numbers, not JSON
+    TRUNCATED = "truncated"  # a datagram shorter than its layout
+    FOREIGN = "foreign"  # a datagram of another kind (another packet id, another game)
+    NON_FINITE = "non-finite"  # NaN or infinity
+    TIME_NOT_INCREASING = "time not increasing"  # t at or before the previous sample's
+    TOO_LARGE = "too large"  # a component over the configured maximum
+    TOO_LONG = "too long"  # a line over MAX_LINE_BYTES
+
+
+class SampleRefusal(NamedTuple):
+    """A refused line or datagram: its number, the reason and a message."""
+
+    tag: int
+    reason: SampleReason
+    detail: str
+
+    @property
+    def text(self) -> str:
+        return f"{self.reason.value}: {self.detail}"
+
+
+class SampleChecker:
+    """Checks samples in arrival order: finite, time increasing, components within the maxima.
+
+    Parameters
+    ----------
+    max_acceleration : float
+        Largest |a| component [m/s^2].
+    max_angular_velocity : float
+        Largest |w| component [rad/s].
+
+    Examples
+    --------
+    >>> c = SampleChecker(100.0, 20.0)
+    >>> c.check(TelemetrySample(0.0, np.zeros(3), np.zeros(3), 1)) is None
+    True
+    >>> c.check(TelemetrySample(0.0, np.zeros(3), np.zeros(3), 2)).reason.value
+    'time not increasing'
+    """
+
+    def __init__(self, max_acceleration: float, max_angular_velocity: float):
+        self.max_acceleration = max_acceleration
+        self.max_angular_velocity = max_angular_velocity
+        self.last_t: float | None = None
+        self.last_tag: int | None = None
+
+    def check(self, s: TelemetrySample) -> SampleRefusal | None:
+        """None for a good sample (and its time becomes the last one), else the refusal."""
+        values = [s.t, *s.a.tolist(), *s.w.tolist()]
+        if not all(math.isfinite(v) for v in values):
+            bad = [name for name, v in zip(COLUMNS, values) if not math.isfinite(v)]
+            return SampleRefusal(s.tag, SampleReason.NON_FINITE, f"{', '.join(bad)} not finite")
+        if self.last_t is not None and s.t <= self.last_t:
+            return SampleRefusal(s.tag, SampleReason.TIME_NOT_INCREASING,
+                                 f"t = {s.t!r} s is not after {self.last_t!r} s of sample {self.last_tag}")
+        peak_a = float(np.abs(s.a).max())
+        peak_w = float(np.abs(s.w).max())
+        if peak_a > self.max_acceleration or peak_w > self.max_angular_velocity:
+            return SampleRefusal(s.tag, SampleReason.TOO_LARGE,
+                                 f"|a| {peak_a:.6g} m/s^2 (at most {self.max_acceleration:g}), |w| {peak_w:.6g} rad/s "
+                                 f"(at most {self.max_angular_velocity:g})")
+        self.last_t, self.last_tag = s.t, s.tag
+        return None
+
+
+def _numbers(values, tag: int) -> TelemetrySample | SampleRefusal:
+    try:
+        v = [float(x) for x in values]
+    except (TypeError, ValueError, OverflowError):
+        return SampleRefusal(tag, SampleReason.MALFORMED, f"not numbers: {str(values)[:80]}")
+    return TelemetrySample(v[0], np.array(v[1:4]), np.array(v[4:7]), tag)
+
+
+def parse_csv_line(text: str, index: tuple[int, ...], tag: int) -> TelemetrySample | SampleRefusal:
+    """A CSV data line with the columns at ``index`` (positions of :data:`COLUMNS` in the header)."""
+    cells = [c.strip() for c in text.split(",")]
+    if len(cells) <= max(index):
+        return SampleRefusal(tag, SampleReason.MALFORMED, f"{len(cells)} cells, the header needs {max(index) + 1}")
+    return _numbers([cells[i] for i in index], tag)
+
+
+def parse_json_line(text: str, tag: int) -> TelemetrySample | SampleRefusal:
+    """A JSON object with the keys :data:`COLUMNS` (numbers; other keys ignored)."""
+    try:
+        obj = json.loads(text)
+    except (ValueError, RecursionError):
+        return SampleRefusal(tag, SampleReason.MALFORMED, "not JSON")
+    if not isinstance(obj, dict):
+        return SampleRefusal(tag, SampleReason.MALFORMED, f"expected a JSON object, got {type(obj).__name__}")
+    missing = [k for k in COLUMNS if k not in obj]
+    if missing:
+        return SampleRefusal(tag, SampleReason.MALFORMED, f"missing keys {missing}")
+    values = [obj[k] for k in COLUMNS]
+    if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values):
+        return SampleRefusal(tag, SampleReason.MALFORMED, "values must be numbers")
+    return _numbers(values, tag)
+
+
+def _lines(path: Path) -> Iterator[tuple[int, str | None]]:
+    """(number, text) of each line, text None for a line over the bound or not UTF-8."""
+    with open(path, "rb") as f:
+        number = 0
+        while True:
+            raw = f.readline(MAX_LINE_BYTES + 1)
+            if not raw:
+                return
+            number += 1
+            if len(raw) > MAX_LINE_BYTES and not raw.endswith(b"\n"):
+                while True:  # skip the rest of the long line
+                    more = f.readline(MAX_LINE_BYTES)
+                    if not more or more.endswith(b"\n"):
+                        break
+                yield number, None
+                continue
+            try:
+                yield number, raw.decode("utf-8")
+            except UnicodeDecodeError:
+                yield number, ""
+
+
+def read_telemetry_file(path: str | Path) -> Iterator[TelemetrySample | SampleRefusal]:
+    """Samples (or refusals) of a CSV or JSON-lines file, in file order; tags are line numbers.
+
+    The format is the suffix's (``.csv``; ``.jsonl``, ``.ndjson``, ``.json``) or else the first
+    non-blank line's (``{`` starts JSON lines). A CSV's first line is its header and must name
+    every column of :data:`COLUMNS` (in any order; others are ignored). Blank lines and lines
+    starting with ``#`` are skipped.
+
+    Raises
+    ------
+    ValueError
+        A CSV header without the columns (naming the file and the missing columns).
+    OSError
+        The file cannot be read.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "d.csv"
+    >>> _ = f.write_text("t,ax,ay,az,wx,wy,wz\\n0,0,0,0,0,0,0\\n0.01,1,x,0,0,0,0\\n")
+    >>> [type(s).__name__ for s in read_telemetry_file(f)]
+    ['TelemetrySample', 'SampleRefusal']
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    kind = "csv" if suffix == ".csv" else "json" if suffix in (".jsonl", ".ndjson", ".json") else None
+    index = None
+    for number, text in _lines(path):
+        if text is None:
+            yield SampleRefusal(number, SampleReason.TOO_LONG, f"longer than {MAX_LINE_BYTES} bytes")
+            continue
+        line = text.strip()
+        if not line or line.startswith("#"):
+            continue
+        if kind is None:
+            kind = "json" if line.startswith("{") else "csv"
+        if kind == "json":
+            yield parse_json_line(line, number)
+            continue
+        if index is None:
+            header = [c.strip() for c in line.split(",")]
+            missing = [c for c in COLUMNS if c not in header]
+            if missing:
+                raise ValueError(f"{path}: line {number}: the CSV header must name {list(COLUMNS)}; missing {missing}")
+            index = tuple(header.index(c) for c in COLUMNS)
+            continue
+        yield parse_csv_line(line, index, number)

@@ -1,0 +1,180 @@
+"""The classical washout (Reid and Nahon) with tilt coordination, exactly as ``CONVENTIONS.md`` and issue 24 define it.
+
+Per sample, with ``a`` the vehicle's acceleration without gravity [m/s^2] and ``w`` its angular
+velocity [rad/s] in the vehicle frame (x forward, y left, z up):
+
+- translation, per axis: ``X(s) = k A(s) s / ((s^2 + 2 zeta omega s + omega^2)(s + omega_b))`` [m],
+  added in mm to the neutral position;
+- tilt coordination, x and y: ``a~ = omega^2 / (s^2 + 2 zeta omega s + omega^2)`` of ``k a``, then
+  ``pitch = -asin(a~_x / g)``, ``roll = +asin(a~_y / g)`` (the ratio clipped to [-1, 1]), each moved
+  toward its target by at most ``rate_limit * h`` per sample;
+- rotation, per axis: ``Theta(s) = k Omega(s) s / (s^2 + 2 zeta omega s + omega^2)`` [rad], added to
+  the tilt (roll, pitch) and to the neutral yaw.
+
+Filters are Tustin-discretised at each sample interval (:mod:`.filters`), from rest at the first
+sample (its output is the rest output: the neutral pose).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from .config import GRAVITY, CueConfig
+from .filters import FilterBank
+
+__all__ = ["Washout", "WashoutStep", "WashoutTrace", "washout_response", "channel_transfer_functions"]
+
+
+def channel_transfer_functions(config: CueConfig) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """The eight channels' ``(num, den, gain)`` (s-polynomials, highest power first).
+
+    Order: translation x, y, z (input a), tilt x, y (input a_x, a_y), rotation x, y, z (input w).
+
+    Examples
+    --------
+    >>> tfs = channel_transfer_functions(CueConfig())
+    >>> len(tfs), tfs[0][0].tolist()
+    (8, [1.0, 0.0])
+    """
+    w = config.washout
+    out = []
+    tr = w.translation
+    for i in range(3):
+        den = np.polymul([1.0, 2 * tr.zeta[i] * tr.omega[i], tr.omega[i] ** 2], [1.0, tr.omega_b[i]])
+        out.append((np.array([1.0, 0.0]), den, float(tr.gain[i])))
+    ti = w.tilt
+    for i in range(2):
+        out.append((np.array([ti.omega[i] ** 2]), np.array([1.0, 2 * ti.zeta[i] * ti.omega[i], ti.omega[i] ** 2]),
+                    float(ti.gain[i])))
+    ro = w.rotation
+    for i in range(3):
+        out.append((np.array([1.0, 0.0]), np.array([1.0, 2 * ro.zeta[i] * ro.omega[i], ro.omega[i] ** 2]),
+                    float(ro.gain[i])))
+    return out
+
+
+class WashoutStep(NamedTuple):
+    """One sample's washout output."""
+
+    pose: np.ndarray  # (6,) the cue pose: x, y, z [mm], roll, pitch, yaw [rad], absolute
+    displacement: np.ndarray  # (3,) translation channel [m]
+    tilt_accel: np.ndarray  # (2,) low-passed k a_x, k a_y [m/s^2]
+    tilt: np.ndarray  # (2,) roll, pitch of the tilt after the rate limit [rad]
+    rotation: np.ndarray  # (3,) rotation channel roll, pitch, yaw [rad]
+
+
+class Washout:
+    """The washout's state: feed it samples in time order with :meth:`step`.
+
+    Parameters
+    ----------
+    config : CueConfig
+
+    Examples
+    --------
+    >>> w = Washout(CueConfig())
+    >>> w.step(0.0, [0, 0, 0], [0, 0, 0]).pose.tolist()
+    [0.0, 0.0, 250.0, 0.0, 0.0, 0.0]
+    >>> bool(w.step(0.01, [-5.0, 0, 0], [0, 0, 0]).displacement[0] < 0)
+    True
+    """
+
+    def __init__(self, config: CueConfig):
+        self.config = config
+        tfs = channel_transfer_functions(config)
+        self._bank = FilterBank([(num, den) for num, den, _ in tfs])
+        self._gain = np.array([g for _, _, g in tfs])
+        self._rate = config.washout.tilt.rate_limit
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to rest: the next sample starts the filters again (its cue is the neutral pose)."""
+        self._bank.reset()
+        self._tilt = np.zeros(2)
+        self._t = None
+
+    @property
+    def started(self) -> bool:
+        """A sample has been taken since the last reset."""
+        return self._t is not None
+
+    def step(self, t: float, a, w) -> WashoutStep:
+        """The cue for the sample at time ``t`` [s] with acceleration ``a`` (3,) [m/s^2] and rates ``w`` (3,) [rad/s].
+
+        The caller checks the sample (finite, ``t`` after the previous one): see :mod:`.telemetry`.
+        """
+        a = np.asarray(a, dtype=float)
+        w = np.asarray(w, dtype=float)
+        u = self._gain * np.concatenate([a, a[:2], w])
+        if self._t is None:
+            y = self._bank.hold(u)
+            h = 0.0
+        else:
+            h = t - self._t
+            y = self._bank.step(u, h)
+        self._t = t
+        ratio = np.clip(y[3:5] / GRAVITY, -1.0, 1.0)
+        target = np.array([np.arcsin(ratio[1]), -np.arcsin(ratio[0])])  # roll from a~_y, pitch from a~_x
+        limit = self._rate * h
+        self._tilt = self._tilt + np.clip(target - self._tilt, -limit, limit)
+        rotation = y[5:8]
+        pose = self.config.neutral.copy()
+        pose[:3] += 1000.0 * y[:3]
+        pose[3:5] += self._tilt + rotation[:2]
+        pose[5] += rotation[2]
+        return WashoutStep(pose, y[:3].copy(), y[3:5].copy(), self._tilt.copy(), rotation.copy())
+
+
+class WashoutTrace(NamedTuple):
+    """:func:`washout_response` over a whole record."""
+
+    pose: np.ndarray  # (n, 6)
+    displacement: np.ndarray  # (n, 3) [m]
+    tilt_accel: np.ndarray  # (n, 2) [m/s^2]
+    tilt: np.ndarray  # (n, 2) [rad]
+    rotation: np.ndarray  # (n, 3) [rad]
+
+
+def washout_response(config: CueConfig, t, a, w) -> WashoutTrace:
+    """The washout of a whole record from rest (no limiter, no platform).
+
+    Parameters
+    ----------
+    config : CueConfig
+    t : array_like, shape (n,)
+        Strictly increasing sample times [s].
+    a : array_like, shape (n, 3)
+        Vehicle acceleration without gravity [m/s^2].
+    w : array_like, shape (n, 3)
+        Vehicle angular velocity [rad/s].
+
+    Returns
+    -------
+    WashoutTrace
+
+    Raises
+    ------
+    ValueError
+        Wrong shapes, non-finite values or times that do not increase.
+
+    Examples
+    --------
+    >>> t = np.arange(5) * 0.01
+    >>> washout_response(CueConfig(), t, np.zeros((5, 3)), np.zeros((5, 3))).pose.shape
+    (5, 6)
+    """
+    t = np.asarray(t, dtype=float)
+    a = np.asarray(a, dtype=float)
+    w = np.asarray(w, dtype=float)
+    n = t.shape[0] if t.ndim == 1 else -1
+    if t.ndim != 1 or a.shape != (n, 3) or w.shape != (n, 3):
+        raise ValueError(f"expected t (n,), a (n, 3), w (n, 3), got {t.shape}, {a.shape}, {w.shape}")
+    if not (np.isfinite(t).all() and np.isfinite(a).all() and np.isfinite(w).all()):
+        raise ValueError("the record holds NaN or infinite values")
+    if n > 1 and not (np.diff(t) > 0).all():
+        raise ValueError("sample times must increase strictly")
+    washout = Washout(config)
+    steps = [washout.step(float(t[k]), a[k], w[k]) for k in range(n)]
+    return WashoutTrace(*(np.array([s[i] for s in steps]).reshape(n, -1) for i in range(5)))
