@@ -8,13 +8,22 @@ the cue model (:mod:`.washout`, the classical washout over :mod:`.filters`; ``ME
 clock) -> :mod:`.report` (felt motion). Frames, units and signs: ``CONVENTIONS.md``, "Motion cueing".
 """
 
-from .config import GRAVITY, CueConfig, CueMethod, RotationChannel, TiltChannel, TranslationChannel, WashoutConfig
-from .limiter import Limited, WorkspaceLimiter
-from .report import FeltMotion, felt_motion
-from .run import METHODS, CueModel, CueResult, CueSession, CueStatus, SetpointLog, cue
-from .telemetry import SampleChecker, SampleReason, SampleRefusal, TelemetrySample, read_telemetry_file
-from .washout import Washout, WashoutStep, WashoutTrace, channel_transfer_functions, washout_response
+from __future__ import annotations
 
+import importlib
+
+from .config import GRAVITY, CueConfig, CueMethod, RotationChannel, TiltChannel, TranslationChannel, WashoutConfig
+
+# name -> module, imported on first use (the problem reader imports .config only: no streamer, no ruckig)
+_LAZY = {
+    **dict.fromkeys(("Limited", "WorkspaceLimiter"), ".limiter"),
+    **dict.fromkeys(("FeltMotion", "felt_motion"), ".report"),
+    **dict.fromkeys(("METHODS", "CueModel", "CueResult", "CueSession", "CueStatus", "SetpointLog", "cue"), ".run"),
+    **dict.fromkeys(("SampleChecker", "SampleReason", "SampleRefusal", "TelemetrySample", "read_telemetry_file"),
+                    ".telemetry"),
+    **dict.fromkeys(("Washout", "WashoutStep", "WashoutTrace", "channel_transfer_functions", "washout_response"),
+                    ".washout"),
+}
 __all__ = [
     "GRAVITY",
     "CueConfig",
@@ -45,3 +54,16 @@ __all__ = [
     "FeltMotion",
     "felt_motion",
 ]
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'rss_plan.cueing' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

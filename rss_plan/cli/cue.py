@@ -1,0 +1,155 @@
+"""``rss-plan cue``: vehicle telemetry in, motion cues inside the exact workspace, drive setpoints out.
+
+``--telemetry`` is a CSV or JSON-lines file (``t, ax, ay, az, wx, wy, wz``; run on the file's clock,
+as fast as it computes) or a live UDP source ``udp:f1``, ``udp:outsim``, ``udp:xplane``
+(``[:[HOST:]PORT]``; run on the wall clock for ``--duration`` seconds). ``--out`` gets one JSON
+line per control cycle (``{"t", "theta", "omega", "alpha"}``, as ``rss-plan stream``) and an
+event line for each refused sample (``{"event": "rejected", "line": N, "reason": ...}``), each
+move to neutral (``"neutral"``) and the streamer's events. The felt-motion report goes to stderr
+(or stdout with ``--json``). Exit 0 when the run ended at rest, 1 when it did not, 2 for input errors.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+import numpy as np
+
+from ..planning.streaming import Streamer
+from ..problem import load_problem
+from ._common import dump_json, print_notes, writing
+
+__all__ = ["register", "ORDER"]
+
+ORDER = 55
+MAX_DURATION_S = 86400.0
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "cue",
+        help="motion cueing: vehicle telemetry to drive setpoints (classical washout, exact workspace limiter)",
+        description="Turn vehicle telemetry (t, ax, ay, az [m/s^2, without gravity], wx, wy, wz [rad/s]; x forward, "
+        "y left, z up) into cue poses by the problem's [cueing] method, pull each back inside the exact workspace, "
+        "and stream them through the jerk-limited guards. Exit 0 when the stream ended at rest, 1 when not, "
+        "2 for input errors.",
+    )
+    p.add_argument("problem", metavar="PROBLEM", help="problem file with a [cueing] table (and [limits], [output] rate_hz, [stream])")
+    p.add_argument("--telemetry", required=True, metavar="SOURCE",
+                   help="FILE.csv / FILE.jsonl, or udp:f1 | udp:outsim | udp:xplane [:[HOST:]PORT]")
+    p.add_argument("--out", required=True, metavar="SETPOINTS", help="JSON lines: setpoints and events")
+    p.add_argument("--poses-out", metavar="CSV", help="t, x..yaw (cue), x_cmd..yaw_cmd (sent), scale per accepted sample")
+    p.add_argument("--plots", metavar="PNG", help="vehicle against platform per axis")
+    p.add_argument("--duration", type=float, default=60.0, metavar="S", help="live sources: run this long (default 60 s)")
+    p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    p.set_defaults(func=_main)
+
+
+def _fmt(arr) -> str:
+    return "[" + ", ".join(repr(v) for v in arr.tolist()) + "]"
+
+
+def _main(args) -> int:
+    from ..cueing.run import CueSession, CueStatus, cue
+    from ..cueing.report import felt_motion
+    from ..cueing.telemetry import read_telemetry_file
+    from ..cueing.udp import UdpSource, parse_source
+
+    problem = load_problem(args.problem)
+    print_notes("cue", problem)
+    config = problem.cueing
+    if config is None:
+        raise ValueError(f"{args.problem}: no [cueing] table; cueing needs one (see problems/README.md)")
+    spec = parse_source(args.telemetry)
+    if spec is not None and not 0 < args.duration <= MAX_DURATION_S:
+        raise ValueError(f"--duration must be in (0, {MAX_DURATION_S:g}] s, got {args.duration}")
+    streamer = Streamer.from_problem(problem, initial_pose=config.neutral)
+    with writing("--out", args.out):
+        out = open(args.out, "w", encoding="utf-8")  # noqa: SIM115 - closed below, after the run
+    with out:
+        def on_setpoint(sp):
+            out.write(f'{{"t": {round(sp.t, 9)!r}, "theta": {_fmt(sp.theta)}, "omega": {_fmt(sp.omega)}, '
+                      f'"alpha": {_fmt(sp.alpha)}}}\n')
+
+        def on_event(e):
+            out.write(json.dumps(e) + "\n")
+
+        on_setpoint(streamer.setpoint)
+        latency = None
+        with writing("--out", args.out):
+            if spec is None:
+                result = cue(problem.platform, read_telemetry_file(args.telemetry), config, streamer=streamer,
+                             on_setpoint=on_setpoint, on_event=on_event)
+            else:
+                from ..cueing.live import run_live
+
+                session = CueSession(streamer, config, on_setpoint=on_setpoint, on_event=on_event)
+                source = UdpSource(spec, rate_hz=100)
+                result, latency = run_live(session, source, args.duration)
+    felt = felt_motion(result)
+    if args.poses_out:
+        with writing("--poses-out", args.poses_out):
+            _write_poses(args.poses_out, result)
+    if args.plots:
+        from ..plots import use_file_backend
+        from ..plots.cueing import cueing_figure
+
+        use_file_backend()
+        with writing("--plots", args.plots):
+            cueing_figure(result, felt, args.plots, title=f"{problem.name}: {args.telemetry}")
+    report = {
+        "status": result.status.value,
+        "samples": int(result.t.size),
+        "refused": len(result.refused),
+        "refused_by_reason": _count(result.refused),
+        "neutral": [{"t": t, "reason": r} for t, r in result.neutral],
+        "stream_rejected": result.stream_rejected,
+        "setpoints": int(result.setpoints.t.size),
+        **felt.as_dict(),
+        "peak_limit_use": _limit_use(problem.platform, result.setpoints.theta),
+    }
+    if latency is not None and latency.size:
+        report["latency_p99_ms"] = float(np.percentile(latency, 99) * 1e3)
+    if args.json:
+        print(dump_json(report))
+    else:
+        _print_report(report)
+    return 0 if result.status == CueStatus.COMPLETED else 1
+
+
+def _count(refused) -> dict:
+    counts: dict[str, int] = {}
+    for r in refused:
+        counts[r.reason.value] = counts.get(r.reason.value, 0) + 1
+    return counts
+
+
+def _limit_use(platform, theta: np.ndarray) -> float:
+    """Largest drive angle as a fraction of the way from the range's middle to its end (1: at a limit)."""
+    lim = platform.drive_limits
+    mid, half = lim.mean(axis=1), (lim[:, 1] - lim[:, 0]) / 2
+    return float((np.abs(theta - mid) / half).max()) if theta.size else 0.0
+
+
+def _write_poses(path: str, result) -> None:
+    header = "t,x,y,z,roll,pitch,yaw,x_cmd,y_cmd,z_cmd,roll_cmd,pitch_cmd,yaw_cmd,scale"
+    data = np.column_stack([result.t, result.cue, result.command, result.scale])
+    np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.9g")
+
+
+def _print_report(r: dict) -> None:
+    f, w = r["force_rmse"], r["rate_rmse"]
+    lines = [
+        f"rss-plan cue: {r['samples']} samples cued, {r['refused']} refused {r['refused_by_reason'] or ''}; "
+        f"{len(r['neutral'])} moves to neutral; {r['stream_rejected']} cues refused by the stream",
+        f"  specific force RMSE x, y, z: {f[0]:.4g}, {f[1]:.4g}, {f[2]:.4g} m/s^2; angular velocity RMSE "
+        f"{math.degrees(w[0]):.4g}, {math.degrees(w[1]):.4g}, {math.degrees(w[2]):.4g} deg/s",
+        f"  limiter touched {100 * r['limited_fraction']:.2f} % of samples; peak tilt rate "
+        f"{r['peak_tilt_rate_deg_s']:.4g} deg/s; peak drive use {100 * r['peak_limit_use']:.1f} % of the half range",
+        f"  {r['setpoints']} setpoints; final: {r['status']}",
+    ]
+    if "latency_p99_ms" in r:
+        lines.append(f"  telemetry to setpoint latency p99 {r['latency_p99_ms']:.3g} ms")
+    print("\n".join(lines), file=sys.stderr)

@@ -1,0 +1,288 @@
+"""Live telemetry from games over UDP, decoded from their published packet layouts into the vehicle frame.
+
+The vehicle frame is ``CONVENTIONS.md``'s: x forward, y left, z up; acceleration without gravity
+[m/s^2], angular velocity [rad/s]. Per game (all little-endian):
+
+**Codemasters/EA F1 (F1 23, F1 24, F1 25; default port 20777)**: the motion packet (packet id 0,
+1349 bytes): the 29-byte ``PacketHeader`` (``m_packetFormat`` 2023-2025, ..., ``m_sessionTime``,
+..., ``m_playerCarIndex``) and 22 ``CarMotionData`` of 60 bytes (world position, world velocity,
+int16 forward and right directions, ``m_gForceLateral``, ``m_gForceLongitudinal``,
+``m_gForceVertical``, ``m_yaw``, ``m_pitch``, ``m_roll``). The player's car is read:
+``t = m_sessionTime``; ``ax = gForceLongitudinal g``, ``ay = -gForceLateral g`` (the game's lateral
+axis is its right direction), ``az = gForceVertical g`` (taken as without gravity, like the
+contract's telemetry); the motion packet carries no rates, so ``wx, wy, wz`` are the changes of
+roll, pitch and yaw between consecutive packets over the session-time step (wrapped to
++-pi; zero for the first packet), a small-angle reading of body rates with the game's angles
+taken as right-handed about x forward, y left, z up. Other packet ids (the game sends all its
+packets to the same port) and other formats are refused as foreign.
+
+**Live for Speed OutSim (``OutSimPack``, 64 bytes, or 68 with an OutSim ID; default port 4123)**:
+``Time`` (ms), ``AngVel`` (3 floats), ``Heading``, ``Pitch``, ``Roll`` (rad), ``Accel``, ``Vel``
+(3 floats), ``Pos`` (3 int, 1 m = 65536). LFS's world axes are x right, y forward, z up (at
+heading 0 the car faces +y); the car's orientation is ``Rz(heading) Rx(pitch) Ry(roll)``.
+``AngVel`` and ``Accel`` (world frame, without gravity) are turned into the car's axes by the
+transpose of that matrix and then into the vehicle frame: ``x = car y``, ``y = -car x``,
+``z = car z``. ``t = Time / 1000``. OutSim2 packs (``OutSim Opts``, starting ``LFST``) are refused.
+
+**X-Plane (RREF; X-Plane listens on port 49000)**: the source sends one ``RREF\\0`` request per
+data reference (``<4sxii400s``: ``RREF``, a zero byte, int32 frequency [Hz], int32 index, the
+name zero-padded to 400 bytes) and reads responses ``RREF`` + one byte + (int32 index, float32
+value) pairs; closing sends the requests again with frequency 0. Subscribed, by index:
+0 ``sim/time/total_running_time_sec`` (t), 1 ``sim/flightmodel/forces/g_axil``,
+2 ``sim/flightmodel/forces/g_side``, 3 ``sim/flightmodel/forces/g_nrml``,
+4 ``sim/flightmodel/position/P``, 5 ``.../Q``, 6 ``.../R`` (body rates, deg/s, aircraft axes
+x forward, y right, z down). Mapping: ``ax = g_axil g``, ``ay = -g_side g``,
+``az = (g_nrml - 1) g`` (1 g in level flight), ``wx = P``, ``wy = -Q``, ``wz = -R`` (in rad/s).
+A response must carry all seven indices.
+
+The signs of the F1 g-forces and angles and of X-Plane's ``g_axil`` and ``g_side`` are read from
+the published field comments; check them on a rig (a braking car must pitch the seat forward).
+"""
+
+from __future__ import annotations
+
+import math
+import socket
+import struct
+import time
+from typing import NamedTuple
+
+import numpy as np
+
+from .config import GRAVITY
+from .telemetry import SampleReason, SampleRefusal, TelemetrySample
+
+__all__ = ["F1Decoder", "OutSimDecoder", "XPlaneDecoder", "UdpSource", "parse_source", "UdpSpec",
+           "F1_HEADER", "F1_CAR", "F1_MOTION_SIZE", "OUTSIM", "XPLANE_DATAREFS", "rref_request"]
+
+F1_HEADER = struct.Struct("<HBBBBBQfIIBB")  # 29 bytes
+F1_CAR = struct.Struct("<6f6h6f")  # 60 bytes
+F1_CARS = 22
+F1_MOTION_SIZE = F1_HEADER.size + F1_CARS * F1_CAR.size  # 1349
+F1_FORMATS = (2023, 2024, 2025)
+OUTSIM = struct.Struct("<I3f3f3f3f3i")  # 64 bytes (+4 with an ID)
+XPLANE_DATAREFS = (
+    "sim/time/total_running_time_sec",
+    "sim/flightmodel/forces/g_axil",
+    "sim/flightmodel/forces/g_side",
+    "sim/flightmodel/forces/g_nrml",
+    "sim/flightmodel/position/P",
+    "sim/flightmodel/position/Q",
+    "sim/flightmodel/position/R",
+)
+_RREF = struct.Struct("<4sxii400s")
+_PAIR = struct.Struct("<if")
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+class F1Decoder:
+    """Codemasters/EA F1 motion packets (see the module notes)."""
+
+    name = "f1"
+    default_port = 20777
+
+    def __init__(self):
+        self._prev: tuple[float, np.ndarray] | None = None
+
+    def decode(self, data: bytes, tag: int) -> TelemetrySample | SampleRefusal:
+        if len(data) < F1_HEADER.size:
+            return SampleRefusal(tag, SampleReason.TRUNCATED, f"{len(data)} bytes, shorter than the F1 header")
+        fmt, _year, _maj, _min, _ver, pid, _uid, t, _frame, _overall, player, _second = F1_HEADER.unpack_from(data)
+        if fmt not in F1_FORMATS:
+            return SampleRefusal(tag, SampleReason.FOREIGN, f"packet format {fmt}, expected one of {list(F1_FORMATS)}")
+        if pid != 0:
+            return SampleRefusal(tag, SampleReason.FOREIGN, f"F1 packet id {pid}, not a motion packet (0)")
+        if len(data) != F1_MOTION_SIZE:
+            reason = SampleReason.TRUNCATED if len(data) < F1_MOTION_SIZE else SampleReason.MALFORMED
+            return SampleRefusal(tag, reason, f"motion packet of {len(data)} bytes, expected {F1_MOTION_SIZE}")
+        if player >= F1_CARS:
+            return SampleRefusal(tag, SampleReason.MALFORMED, f"player car index {player} >= {F1_CARS}")
+        car = F1_CAR.unpack_from(data, F1_HEADER.size + player * F1_CAR.size)
+        g_lat, g_long, g_vert, yaw, pitch, roll = car[12:18]
+        a = np.array([g_long, -g_lat, g_vert]) * GRAVITY
+        angles = np.array([roll, pitch, yaw])
+        w = np.zeros(3)
+        if self._prev is not None and t > self._prev[0] and np.isfinite(angles).all():
+            w = np.array([_wrap(v) for v in (angles - self._prev[1])]) / (t - self._prev[0])
+        if math.isfinite(t) and np.isfinite(angles).all():
+            self._prev = (float(t), angles)
+        return TelemetrySample(float(t), a, w, tag)
+
+
+class OutSimDecoder:
+    """Live for Speed ``OutSimPack`` (see the module notes)."""
+
+    name = "outsim"
+    default_port = 4123
+
+    def decode(self, data: bytes, tag: int) -> TelemetrySample | SampleRefusal:
+        if data[:4] == b"LFST":
+            return SampleRefusal(tag, SampleReason.FOREIGN, "an OutSim2 pack (OutSim Opts set); set OutSim Opts 0")
+        if len(data) < OUTSIM.size:
+            return SampleRefusal(tag, SampleReason.TRUNCATED, f"{len(data)} bytes, an OutSimPack has {OUTSIM.size}")
+        if len(data) not in (OUTSIM.size, OUTSIM.size + 4):
+            return SampleRefusal(tag, SampleReason.MALFORMED, f"{len(data)} bytes, expected {OUTSIM.size} or {OUTSIM.size + 4}")
+        v = OUTSIM.unpack_from(data)
+        ms, angvel, (heading, pitch, roll), accel = v[0], np.array(v[1:4]), v[4:7], np.array(v[7:10])
+        ch, sh, cp, sp, cr, sr = (math.cos(heading), math.sin(heading), math.cos(pitch), math.sin(pitch),
+                                  math.cos(roll), math.sin(roll))
+        rz = np.array([[ch, -sh, 0], [sh, ch, 0], [0, 0, 1.0]])
+        rx = np.array([[1.0, 0, 0], [0, cp, -sp], [0, sp, cp]])
+        ry = np.array([[cr, 0, sr], [0, 1.0, 0], [-sr, 0, cr]])
+        world_to_car = (rz @ rx @ ry).T
+        car_a, car_w = world_to_car @ accel, world_to_car @ angvel
+        to_vehicle = np.array([[0, 1.0, 0], [-1.0, 0, 0], [0, 0, 1.0]])
+        return TelemetrySample(ms / 1000.0, to_vehicle @ car_a, to_vehicle @ car_w, tag)
+
+
+class XPlaneDecoder:
+    """X-Plane RREF responses for :data:`XPLANE_DATAREFS` (see the module notes)."""
+
+    name = "xplane"
+    default_port = 49000
+
+    def decode(self, data: bytes, tag: int) -> TelemetrySample | SampleRefusal:
+        if data[:4] != b"RREF":
+            return SampleRefusal(tag, SampleReason.FOREIGN, f"not an RREF response (starts {data[:5]!r})")
+        body = data[5:]
+        if len(body) % _PAIR.size:
+            return SampleRefusal(tag, SampleReason.TRUNCATED, f"RREF body of {len(body)} bytes, not whole (index, value) pairs")
+        values = {}
+        for k in range(len(body) // _PAIR.size):
+            index, value = _PAIR.unpack_from(body, k * _PAIR.size)
+            values[index] = value
+        missing = [i for i in range(len(XPLANE_DATAREFS)) if i not in values]
+        if missing:
+            return SampleRefusal(tag, SampleReason.MALFORMED, f"RREF response without indices {missing}")
+        t, g_axil, g_side, g_nrml, p, q, r = (values[i] for i in range(len(XPLANE_DATAREFS)))
+        a = np.array([g_axil, -g_side, g_nrml - 1.0]) * GRAVITY
+        w = np.radians([p, -q, -r])
+        return TelemetrySample(float(t), a, w, tag)
+
+
+def rref_request(index: int, dataref: str, frequency: int) -> bytes:
+    """One X-Plane RREF request datagram (413 bytes); frequency 0 ends the subscription.
+
+    Examples
+    --------
+    >>> d = rref_request(1, "sim/flightmodel/forces/g_axil", 100)
+    >>> len(d), d[:5]
+    (413, b'RREF\\x00')
+    """
+    return _RREF.pack(b"RREF", frequency, index, dataref.encode("ascii"))
+
+
+_DECODERS = {"f1": F1Decoder, "outsim": OutSimDecoder, "xplane": XPlaneDecoder}
+
+
+class UdpSpec(NamedTuple):
+    """A parsed ``udp:GAME[:[HOST:]PORT]``: for F1 and OutSim the address listened on, for X-Plane the sim's."""
+
+    game: str
+    host: str
+    port: int
+
+
+def parse_source(text: str) -> UdpSpec | None:
+    """The UDP source of ``--telemetry udp:GAME[:[HOST:]PORT]``, None when ``text`` is a file name.
+
+    Raises
+    ------
+    ValueError
+        An unknown game or a bad port, naming the option.
+
+    Examples
+    --------
+    >>> parse_source("udp:f1")
+    UdpSpec(game='f1', host='127.0.0.1', port=20777)
+    >>> parse_source("udp:xplane:192.168.1.5:49000").host
+    '192.168.1.5'
+    >>> parse_source("drive.csv") is None
+    True
+    """
+    if not text.startswith("udp:"):
+        return None
+    game, _, rest = text[4:].partition(":")
+    if game not in _DECODERS:
+        raise ValueError(f"--telemetry {text!r}: unknown game {game!r}; expected udp:f1, udp:outsim or udp:xplane")
+    host, port = "127.0.0.1", _DECODERS[game].default_port
+    if rest:
+        h, _, p = rest.rpartition(":")
+        host = h or host
+        try:
+            port = int(p)
+        except ValueError:
+            raise ValueError(f"--telemetry {text!r}: expected udp:{game}[:[HOST:]PORT]") from None
+        if not 0 < port < 65536:
+            raise ValueError(f"--telemetry {text!r}: port must be in 1..65535, got {port}")
+    return UdpSpec(game, host, port)
+
+
+class UdpSource:
+    """A non-blocking UDP telemetry source: :meth:`poll` returns what has arrived, decoded.
+
+    Parameters
+    ----------
+    spec : UdpSpec
+    rate_hz : int
+        X-Plane only: the subscription frequency asked for.
+    max_datagrams : int
+        Most datagrams read by one poll (the rest wait for the next).
+    """
+
+    def __init__(self, spec: UdpSpec, *, rate_hz: int = 100, max_datagrams: int = 64):
+        self.spec = spec
+        self.decoder = _DECODERS[spec.game]()
+        self.max_datagrams = max_datagrams
+        self.count = 0
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            if spec.game == "xplane":
+                self.sock.bind(("0.0.0.0" if spec.host not in ("127.0.0.1", "localhost") else "127.0.0.1", 0))
+                self._subscribe(rate_hz)
+            else:
+                self.sock.bind((spec.host, spec.port))
+            self.sock.setblocking(False)
+        except OSError:
+            self.sock.close()
+            raise
+
+    @property
+    def address(self) -> tuple[str, int]:
+        """The local address the source reads."""
+        return self.sock.getsockname()
+
+    def _subscribe(self, frequency: int) -> None:
+        for index, name in enumerate(XPLANE_DATAREFS):
+            self.sock.sendto(rref_request(index, name, frequency), (self.spec.host, self.spec.port))
+
+    def poll(self) -> list[tuple[float, TelemetrySample | SampleRefusal]]:
+        """(arrival time by ``time.perf_counter``, decoded datagram) of each datagram waiting, oldest first."""
+        out = []
+        for _ in range(self.max_datagrams):
+            try:
+                data, _ = self.sock.recvfrom(65536)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:  # e.g. ICMP port unreachable after a send to a closed X-Plane port
+                break
+            arrived = time.perf_counter()
+            self.count += 1
+            try:
+                item = self.decoder.decode(data, self.count)
+            except (struct.error, ValueError, OverflowError) as exc:  # never let a datagram end the loop
+                item = SampleRefusal(self.count, SampleReason.MALFORMED, f"undecodable ({exc})")
+            out.append((arrived, item))
+        return out
+
+    def close(self) -> None:
+        """Stop the X-Plane subscription (frequency 0) and close the socket."""
+        try:
+            if self.spec.game == "xplane":
+                self._subscribe(0)
+        except OSError:
+            pass
+        self.sock.close()
