@@ -348,11 +348,13 @@ def cue(platform: Platform, telemetry, config: CueConfig, *, limits: MotionLimit
     session = CueSession(streamer, config, on_setpoint=on_setpoint, on_event=on_event)
     t0 = None
     for sample in _samples(telemetry):
-        if isinstance(sample, TelemetrySample) and t0 is None and math.isfinite(sample.t):
+        timed = isinstance(sample, TelemetrySample) and math.isfinite(sample.t)
+        if timed and t0 is None:
             t0 = sample.t - streamer.time
-        if isinstance(sample, TelemetrySample) and t0 is not None and math.isfinite(sample.t):
+        if timed:
             last = session.last_t
-            if last is not None and sample.t - last > config.timeout and sample.t > last:
+            good = session.checker.check(sample, peek=True) is None
+            if good and last is not None and sample.t - last > config.timeout:
                 # a gap: to neutral at rest first, then the stream's clock resumes at this sample
                 while streamer.time - (last - t0) < config.timeout - 1e-12:
                     session.step()

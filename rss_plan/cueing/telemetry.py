@@ -93,8 +93,8 @@ class SampleChecker:
         self.last_t: float | None = None
         self.last_tag: int | None = None
 
-    def check(self, s: TelemetrySample) -> SampleRefusal | None:
-        """None for a good sample (and its time becomes the last one), else the refusal."""
+    def check(self, s: TelemetrySample, *, peek: bool = False) -> SampleRefusal | None:
+        """None for a good sample (and its time becomes the last one, unless ``peek``), else the refusal."""
         values = [s.t, *s.a.tolist(), *s.w.tolist()]
         if not all(math.isfinite(v) for v in values):
             bad = [name for name, v in zip(COLUMNS, values) if not math.isfinite(v)]
@@ -108,7 +108,8 @@ class SampleChecker:
             return SampleRefusal(s.tag, SampleReason.TOO_LARGE,
                                  f"|a| {peak_a:.6g} m/s^2 (at most {self.max_acceleration:g}), |w| {peak_w:.6g} rad/s "
                                  f"(at most {self.max_angular_velocity:g})")
-        self.last_t, self.last_tag = s.t, s.tag
+        if not peek:
+            self.last_t, self.last_tag = s.t, s.tag
         return None
 
 

@@ -117,7 +117,7 @@ class Washout:
         self._t = t
         ratio = np.clip(y[3:5] / GRAVITY, -1.0, 1.0)
         target = np.array([np.arcsin(ratio[1]), -np.arcsin(ratio[0])])  # roll from a~_y, pitch from a~_x
-        limit = self._rate * h
+        limit = self._rate * h if h > 0 else 0.0  # (an infinite rate times a zero step is no step)
         self._tilt = self._tilt + np.clip(target - self._tilt, -limit, limit)
         rotation = y[5:8]
         pose = self.config.neutral.copy()
