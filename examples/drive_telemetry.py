@@ -37,7 +37,9 @@ def drive(rate_hz: float = 100.0, duration: float = 20.0):
 def main() -> None:
     t, a, w = drive()
     path = Path(__file__).resolve().parent / "drive.csv"
-    np.savetxt(path, np.column_stack([t, a, w]), delimiter=",", header="t,ax,ay,az,wx,wy,wz", comments="", fmt="%.6g")
+    np.savetxt(
+        path, np.column_stack([t, a, w]), delimiter=",", header="t,ax,ay,az,wx,wy,wz", comments="", fmt="%.6g"
+    )
     print(f"wrote {path}: {t.size} samples at 100 Hz, {t[-1]:g} s")
 
 

@@ -36,13 +36,25 @@ def register(sub) -> None:
         "and stream them through the jerk-limited guards. Exit 0 when the stream ended at rest, 1 when not, "
         "2 for input errors.",
     )
-    p.add_argument("problem", metavar="PROBLEM", help="problem file with a [cueing] table (and [limits], [output] rate_hz, [stream])")
-    p.add_argument("--telemetry", required=True, metavar="SOURCE",
-                   help="FILE.csv / FILE.jsonl, or udp:f1 | udp:outsim | udp:xplane [:[HOST:]PORT]")
+    p.add_argument(
+        "problem",
+        metavar="PROBLEM",
+        help="problem file with a [cueing] table (and [limits], [output] rate_hz, [stream])",
+    )
+    p.add_argument(
+        "--telemetry",
+        required=True,
+        metavar="SOURCE",
+        help="FILE.csv / FILE.jsonl, or udp:f1 | udp:outsim | udp:xplane [:[HOST:]PORT]",
+    )
     p.add_argument("--out", required=True, metavar="SETPOINTS", help="JSON lines: setpoints and events")
-    p.add_argument("--poses-out", metavar="CSV", help="t, x..yaw (cue), x_cmd..yaw_cmd (sent), scale per accepted sample")
+    p.add_argument(
+        "--poses-out", metavar="CSV", help="t, x..yaw (cue), x_cmd..yaw_cmd (sent), scale per accepted sample"
+    )
     p.add_argument("--plots", metavar="PNG", help="vehicle against platform per axis")
-    p.add_argument("--duration", type=float, default=60.0, metavar="S", help="live sources: run this long (default 60 s)")
+    p.add_argument(
+        "--duration", type=float, default=60.0, metavar="S", help="live sources: run this long (default 60 s)"
+    )
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     p.set_defaults(func=_main)
 
@@ -52,8 +64,8 @@ def _fmt(arr) -> str:
 
 
 def _main(args) -> int:
-    from ..cueing.run import CueSession, CueStatus, cue
     from ..cueing.report import felt_motion
+    from ..cueing.run import CueSession, CueStatus, cue
     from ..cueing.telemetry import read_telemetry_file
     from ..cueing.udp import UdpSource, parse_source
 
@@ -69,9 +81,12 @@ def _main(args) -> int:
     with writing("--out", args.out):
         out = open(args.out, "w", encoding="utf-8")  # noqa: SIM115 - closed below, after the run
     with out:
+
         def on_setpoint(sp):
-            out.write(f'{{"t": {round(sp.t, 9)!r}, "theta": {_fmt(sp.theta)}, "omega": {_fmt(sp.omega)}, '
-                      f'"alpha": {_fmt(sp.alpha)}}}\n')
+            out.write(
+                f'{{"t": {round(sp.t, 9)!r}, "theta": {_fmt(sp.theta)}, "omega": {_fmt(sp.omega)}, '
+                f'"alpha": {_fmt(sp.alpha)}}}\n'
+            )
 
         def on_event(e):
             out.write(json.dumps(e) + "\n")
@@ -80,8 +95,14 @@ def _main(args) -> int:
         latency = None
         with writing("--out", args.out):
             if spec is None:
-                result = cue(problem.platform, read_telemetry_file(args.telemetry), config, streamer=streamer,
-                             on_setpoint=on_setpoint, on_event=on_event)
+                result = cue(
+                    problem.platform,
+                    read_telemetry_file(args.telemetry),
+                    config,
+                    streamer=streamer,
+                    on_setpoint=on_setpoint,
+                    on_event=on_event,
+                )
             else:
                 from ..cueing.live import run_live
 

@@ -12,17 +12,31 @@ from __future__ import annotations
 
 import importlib
 
-from .config import GRAVITY, CueConfig, CueMethod, RotationChannel, TiltChannel, TranslationChannel, WashoutConfig
+from .config import (
+    GRAVITY,
+    CueConfig,
+    CueMethod,
+    RotationChannel,
+    TiltChannel,
+    TranslationChannel,
+    WashoutConfig,
+)
 
 # name -> module, imported on first use (the problem reader imports .config only: no streamer, no ruckig)
 _LAZY = {
     **dict.fromkeys(("Limited", "WorkspaceLimiter"), ".limiter"),
     **dict.fromkeys(("FeltMotion", "felt_motion"), ".report"),
-    **dict.fromkeys(("METHODS", "CueModel", "CueResult", "CueSession", "CueStatus", "SetpointLog", "cue"), ".run"),
-    **dict.fromkeys(("SampleChecker", "SampleReason", "SampleRefusal", "TelemetrySample", "read_telemetry_file"),
-                    ".telemetry"),
-    **dict.fromkeys(("Washout", "WashoutStep", "WashoutTrace", "channel_transfer_functions", "washout_response"),
-                    ".washout"),
+    **dict.fromkeys(
+        ("METHODS", "CueModel", "CueResult", "CueSession", "CueStatus", "SetpointLog", "cue"), ".run"
+    ),
+    **dict.fromkeys(
+        ("SampleChecker", "SampleReason", "SampleRefusal", "TelemetrySample", "read_telemetry_file"),
+        ".telemetry",
+    ),
+    **dict.fromkeys(
+        ("Washout", "WashoutStep", "WashoutTrace", "channel_transfer_functions", "washout_response"),
+        ".washout",
+    ),
 }
 __all__ = [
     "GRAVITY",

@@ -101,7 +101,9 @@ class TiltChannel:
         object.__setattr__(self, "zeta", _per_axis(self.zeta, 2, "tilt zeta", positive=True))
         rate = float(self.rate_limit)
         if not rate > 0 or math.isnan(rate):
-            raise ValueError(f"tilt rate_limit must be positive [rad/s] (inf for none), got {self.rate_limit!r}")
+            raise ValueError(
+                f"tilt rate_limit must be positive [rad/s] (inf for none), got {self.rate_limit!r}"
+            )
         object.__setattr__(self, "rate_limit", rate)
 
 
@@ -168,10 +170,16 @@ class CueConfig:
         object.__setattr__(self, "method", CueMethod(self.method))
         neutral = np.array(self.neutral, dtype=float).reshape(-1)
         if neutral.shape != (6,) or not np.isfinite(neutral).all():
-            raise ValueError(f"neutral: expected 6 finite numbers (x, y, z mm, roll, pitch, yaw rad), got {neutral.tolist()}")
+            raise ValueError(
+                f"neutral: expected 6 finite numbers (x, y, z mm, roll, pitch, yaw rad), got {neutral.tolist()}"
+            )
         object.__setattr__(self, "neutral", readonly(neutral))
-        for name, lo, hi in (("margin", 0.0, math.pi / 4), ("timeout", 1e-3, 3600.0),
-                             ("max_acceleration", 1e-3, 1e4), ("max_angular_velocity", 1e-3, 1e3)):
+        for name, lo, hi in (
+            ("margin", 0.0, math.pi / 4),
+            ("timeout", 1e-3, 3600.0),
+            ("max_acceleration", 1e-3, 1e4),
+            ("max_angular_velocity", 1e-3, 1e3),
+        ):
             value = float(getattr(self, name))
             if not lo <= value <= hi:
                 raise ValueError(f"{name} must be from {lo:g} to {hi:g}, got {getattr(self, name)!r}")

@@ -75,9 +75,9 @@ class FilterBank:
         i = 0
         for j, (A, B, C, D) in enumerate(blocks):
             k = A.shape[0]
-            self.A[i:i + k, i:i + k] = A
-            self.B[i:i + k, j] = B
-            self.C[j, i:i + k] = C
+            self.A[i : i + k, i : i + k] = A
+            self.B[i : i + k, j] = B
+            self.C[j, i : i + k] = C
             self.D[j] = D
             i += k
         self._h = None

@@ -66,8 +66,15 @@ class WorkspaceLimiter:
     (True, True)
     """
 
-    def __init__(self, platform: Platform, neutral, margin: float, *, min_crank_rod_margin: float = 0.0,
-                 min_platform_margin: float = 0.0):
+    def __init__(
+        self,
+        platform: Platform,
+        neutral,
+        margin: float,
+        *,
+        min_crank_rod_margin: float = 0.0,
+        min_platform_margin: float = 0.0,
+    ):
         self.platform = platform
         self.neutral = np.array(neutral, dtype=float)
         lim = platform.drive_limits
@@ -78,8 +85,10 @@ class WorkspaceLimiter:
             raise ValueError(f"a drive-limit margin of {np.degrees(margin):g} deg leaves no drive range")
         ok, theta = self._feasible(self.neutral[None, :])
         if not ok[0] or not self._assembles(self.neutral, theta[0]):
-            raise ValueError(f"the neutral pose {self.neutral.tolist()} is not feasible with a drive margin of "
-                             f"{np.degrees(margin):g} deg and the stream's singularity margins")
+            raise ValueError(
+                f"the neutral pose {self.neutral.tolist()} is not feasible with a drive margin of "
+                f"{np.degrees(margin):g} deg and the stream's singularity margins"
+            )
         self._neutral_theta = theta[0]
         self._coarse = (np.linspace(0.0, 1.0, GRID), None)
 
@@ -91,8 +100,13 @@ class WorkspaceLimiter:
         return ok, theta
 
     def _assembles(self, pose: np.ndarray, theta: np.ndarray) -> bool:
-        check = check_configurations(self.platform, theta[None, :], pose, min_crank_rod_margin=self.margins[0],
-                                     min_platform_margin=self.margins[1])
+        check = check_configurations(
+            self.platform,
+            theta[None, :],
+            pose,
+            min_crank_rod_margin=self.margins[0],
+            min_platform_margin=self.margins[1],
+        )
         return check.status == ConfigStatus.OK
 
     def limit(self, pose: np.ndarray) -> Limited:
@@ -103,15 +117,22 @@ class WorkspaceLimiter:
         d = pose - self.neutral
         s, th = self._coarse
         ok, theta = self._feasible(self.neutral + s[:, None] * d)
-        j = int(np.argmin(ok)) if not ok.all() else GRID - 1  # all feasible: the assembly check failed at the cue
+        j = (
+            int(np.argmin(ok)) if not ok.all() else GRID - 1
+        )  # all feasible: the assembly check failed at the cue
         fine = np.linspace(s[j - 1], s[j], FINE)[1:]
         ok_fine, theta_fine = self._feasible(self.neutral + fine[:, None] * d)
         k = int(np.argmin(ok_fine)) if not ok_fine.all() else fine.size
         scales = np.concatenate([s[:j], fine[:k]])
         thetas = np.concatenate([theta[:j], theta_fine[:k]])
         # the assembly margins along the same line, warm-started outward from neutral: keep the last point that passes
-        check = check_configurations(self.platform, thetas, self.neutral, min_crank_rod_margin=self.margins[0],
-                                     min_platform_margin=self.margins[1])
+        check = check_configurations(
+            self.platform,
+            thetas,
+            self.neutral,
+            min_crank_rod_margin=self.margins[0],
+            min_platform_margin=self.margins[1],
+        )
         last = scales.size - 1 if check.first_bad < 0 else check.first_bad - 1
         if last <= 0:
             return Limited(self.neutral.copy(), 0.0, self._neutral_theta.copy())

@@ -51,8 +51,12 @@ class FeltMotion:
 
     def as_dict(self) -> dict:
         """The figures (not the series), for JSON."""
-        return {"force_rmse": self.force_rmse.tolist(), "rate_rmse": self.rate_rmse.tolist(),
-                "limited_fraction": self.limited_fraction, "peak_tilt_rate_deg_s": float(np.degrees(self.peak_tilt_rate))}
+        return {
+            "force_rmse": self.force_rmse.tolist(),
+            "rate_rmse": self.rate_rmse.tolist(),
+            "limited_fraction": self.limited_fraction,
+            "peak_tilt_rate_deg_s": float(np.degrees(self.peak_tilt_rate)),
+        }
 
 
 def felt_motion(result: CueResult) -> FeltMotion:
@@ -87,19 +91,39 @@ def felt_motion(result: CueResult) -> FeltMotion:
         accel[1:-1] = (position[2:] - 2 * position[1:-1] + position[:-2]) / period**2
         dR = (R[2:] - R[:-2]) / (2 * period)
         omega = np.einsum("nji,njk->nik", R[1:-1], dR)  # R^T Rdot, skew
-        rate[1:-1] = 0.5 * np.stack([omega[:, 2, 1] - omega[:, 1, 2], omega[:, 0, 2] - omega[:, 2, 0],
-                                     omega[:, 1, 0] - omega[:, 0, 1]], -1)
+        rate[1:-1] = 0.5 * np.stack(
+            [
+                omega[:, 2, 1] - omega[:, 1, 2],
+                omega[:, 0, 2] - omega[:, 2, 0],
+                omega[:, 1, 0] - omega[:, 0, 1],
+            ],
+            -1,
+        )
     force = np.einsum("nji,nj->ni", R, accel + np.array([0.0, 0.0, GRAVITY]))
     idx = np.clip(np.rint(result.stream_t / period).astype(int), 0, max(m - 1, 0))
     vehicle_force = result.acceleration + np.array([0.0, 0.0, GRAVITY])
     platform_force, platform_rate = force[idx], rate[idx]
     n = result.t.size
     with np.errstate(invalid="ignore"):
-        force_rmse = np.sqrt(np.mean((platform_force - vehicle_force) ** 2, axis=0)) if n else np.full(3, np.nan)
-        rate_rmse = np.sqrt(np.mean((platform_rate - result.angular_velocity) ** 2, axis=0)) if n else np.full(3, np.nan)
+        force_rmse = (
+            np.sqrt(np.mean((platform_force - vehicle_force) ** 2, axis=0)) if n else np.full(3, np.nan)
+        )
+        rate_rmse = (
+            np.sqrt(np.mean((platform_rate - result.angular_velocity) ** 2, axis=0))
+            if n
+            else np.full(3, np.nan)
+        )
     tilt_rate = 0.0
     if n > 1:
         dt = np.diff(result.t)
         tilt_rate = float((np.abs(np.diff(result.tilt, axis=0)) / dt[:, None]).max())
-    return FeltMotion(vehicle_force, platform_force, result.angular_velocity, platform_rate, force_rmse, rate_rmse,
-                      result.limited_fraction, tilt_rate)
+    return FeltMotion(
+        vehicle_force,
+        platform_force,
+        result.angular_velocity,
+        platform_rate,
+        force_rmse,
+        rate_rmse,
+        result.limited_fraction,
+        tilt_rate,
+    )

@@ -32,7 +32,16 @@ from .limiter import WorkspaceLimiter
 from .telemetry import SampleChecker, SampleRefusal, TelemetrySample
 from .washout import Washout
 
-__all__ = ["CueModel", "METHODS", "CueSession", "CueStatus", "CueResult", "SetpointLog", "cue", "MAX_SETTLE_S"]
+__all__ = [
+    "CueModel",
+    "METHODS",
+    "CueSession",
+    "CueStatus",
+    "CueResult",
+    "SetpointLog",
+    "cue",
+    "MAX_SETTLE_S",
+]
 
 #: Longest a stream may take to come to rest at neutral [s] (after a gap or at the end).
 MAX_SETTLE_S = 600.0
@@ -55,7 +64,9 @@ class CueStatus(enum.Enum):
     """How a run ended."""
 
     COMPLETED = "completed"  # the source ended; the platform is at rest at neutral
-    NOT_AT_REST = "not at rest"  # the stream did not come to rest within MAX_SETTLE_S (a defect or tiny limits)
+    NOT_AT_REST = (
+        "not at rest"  # the stream did not come to rest within MAX_SETTLE_S (a defect or tiny limits)
+    )
 
 
 @dataclass
@@ -78,8 +89,12 @@ class SetpointLog:
         self.orientation.append(sp.orientation)
 
     def arrays(self) -> SetpointLog:
-        return SetpointLog(*(np.array(getattr(self, k), dtype=float) for k in
-                             ("t", "theta", "omega", "alpha", "position", "orientation")))
+        return SetpointLog(
+            *(
+                np.array(getattr(self, k), dtype=float)
+                for k in ("t", "theta", "omega", "alpha", "position", "orientation")
+            )
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,9 +165,13 @@ class CueSession:
         self.s = streamer
         self.config = config
         self.model = METHODS[config.method](config)
-        self.limiter = WorkspaceLimiter(streamer.platform, config.neutral, config.margin,
-                                        min_crank_rod_margin=streamer.min_crank_rod_margin,
-                                        min_platform_margin=streamer.min_platform_margin)
+        self.limiter = WorkspaceLimiter(
+            streamer.platform,
+            config.neutral,
+            config.margin,
+            min_crank_rod_margin=streamer.min_crank_rod_margin,
+            min_platform_margin=streamer.min_platform_margin,
+        )
         self.checker = SampleChecker(config.max_acceleration, config.max_angular_velocity)
         self.on_setpoint = on_setpoint or (lambda sp: None)
         self.on_event = on_event or (lambda e: None)
@@ -191,8 +210,11 @@ class CueSession:
     # ---------------------------------------------------------------- motion
     def step(self) -> None:
         """One control cycle; sends the platform to neutral when the source has been silent too long."""
-        if (not self.at_neutral and self.last_valid_time is not None
-                and self.s.time - self.last_valid_time >= self.config.timeout - 1e-12):
+        if (
+            not self.at_neutral
+            and self.last_valid_time is not None
+            and self.s.time - self.last_valid_time >= self.config.timeout - 1e-12
+        ):
             self.go_neutral(f"no valid telemetry for {self.config.timeout:g} s")
         sp = self.s.step()
         self.log.add(sp)
@@ -233,12 +255,20 @@ class CueSession:
         if self._prev_cmd is not None and h:
             velocity = (cmd[:3] - self._prev_cmd[:3]) / h
             angular = rotation_vector(rpy_matrix(cmd[3:]) @ rpy_matrix(self._prev_cmd[3:]).T) / h
-        verdict = self.s.submit_pose(cmd[:3], cmd[3:], velocity=velocity, angular_velocity=angular, tag=sample.tag)
+        verdict = self.s.submit_pose(
+            cmd[:3], cmd[3:], velocity=velocity, angular_velocity=angular, tag=sample.tag
+        )
         if verdict.status == TargetStatus.REJECTED and velocity is not None:
             verdict = self.s.submit_pose(cmd[:3], cmd[3:], tag=sample.tag)  # to rest there instead
         if verdict.status == TargetStatus.REJECTED:
             self.stream_rejected += 1
-            self._event({"event": "rejected", "line": sample.tag, "reason": f"cue refused by the stream: {verdict.reason}"})
+            self._event(
+                {
+                    "event": "rejected",
+                    "line": sample.tag,
+                    "reason": f"cue refused by the stream: {verdict.reason}",
+                }
+            )
         self._drain()
         self._prev_cmd = cmd
         self.at_neutral = False
@@ -266,8 +296,14 @@ class CueSession:
         cols = list(zip(*self.rows)) if n else [[]] * 8
         shapes = ((n,), (n,), (n, 3), (n, 3), (n, 6), (n, 6), (n,), (n, 2))
         arrays = [np.array(c, dtype=float).reshape(shape) for c, shape in zip(cols, shapes)]
-        return CueResult(CueStatus.COMPLETED if at_rest else CueStatus.NOT_AT_REST, *arrays, tuple(self.refused),
-                         tuple(self.neutral_events), self.stream_rejected, self.log.arrays())
+        return CueResult(
+            CueStatus.COMPLETED if at_rest else CueStatus.NOT_AT_REST,
+            *arrays,
+            tuple(self.refused),
+            tuple(self.neutral_events),
+            self.stream_rejected,
+            self.log.arrays(),
+        )
 
 
 def rpy_matrix(rpy) -> np.ndarray:
@@ -275,11 +311,14 @@ def rpy_matrix(rpy) -> np.ndarray:
     rpy = np.asarray(rpy, dtype=float)
     cr, cp, cy = np.cos(rpy[..., 0]), np.cos(rpy[..., 1]), np.cos(rpy[..., 2])
     sr, sp, sy = np.sin(rpy[..., 0]), np.sin(rpy[..., 1]), np.sin(rpy[..., 2])
-    return np.stack([
-        np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
-        np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
-        np.stack([-sp, cp * sr, cp * cr], -1),
-    ], -2)
+    return np.stack(
+        [
+            np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
+            np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
+            np.stack([-sp, cp * sr, cp * cr], -1),
+        ],
+        -2,
+    )
 
 
 def rotation_vector(R: np.ndarray) -> np.ndarray:
@@ -294,13 +333,24 @@ def _samples(telemetry) -> Iterable[TelemetrySample | SampleRefusal]:
         t, a, w = (np.asarray(x, dtype=float) for x in telemetry)
         n = t.shape[0] if t.ndim == 1 else -1
         if t.ndim != 1 or a.shape != (n, 3) or w.shape != (n, 3):
-            raise ValueError(f"expected telemetry (t (n,), a (n, 3), w (n, 3)), got {t.shape}, {a.shape}, {w.shape}")
+            raise ValueError(
+                f"expected telemetry (t (n,), a (n, 3), w (n, 3)), got {t.shape}, {a.shape}, {w.shape}"
+            )
         return (TelemetrySample(float(t[k]), a[k], w[k], k + 1) for k in range(n))
     return telemetry
 
 
-def cue(platform: Platform, telemetry, config: CueConfig, *, limits: MotionLimits | None = None,
-        streamer: Streamer | None = None, period: float = 1e-3, on_setpoint=None, on_event=None) -> CueResult:
+def cue(
+    platform: Platform,
+    telemetry,
+    config: CueConfig,
+    *,
+    limits: MotionLimits | None = None,
+    streamer: Streamer | None = None,
+    period: float = 1e-3,
+    on_setpoint=None,
+    on_event=None,
+) -> CueResult:
     """Cue a telemetry record on the platform, on the telemetry's own clock (as fast as it computes).
 
     Parameters

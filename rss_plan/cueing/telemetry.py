@@ -100,14 +100,20 @@ class SampleChecker:
             bad = [name for name, v in zip(COLUMNS, values) if not math.isfinite(v)]
             return SampleRefusal(s.tag, SampleReason.NON_FINITE, f"{', '.join(bad)} not finite")
         if self.last_t is not None and s.t <= self.last_t:
-            return SampleRefusal(s.tag, SampleReason.TIME_NOT_INCREASING,
-                                 f"t = {s.t!r} s is not after {self.last_t!r} s of sample {self.last_tag}")
+            return SampleRefusal(
+                s.tag,
+                SampleReason.TIME_NOT_INCREASING,
+                f"t = {s.t!r} s is not after {self.last_t!r} s of sample {self.last_tag}",
+            )
         peak_a = float(np.abs(s.a).max())
         peak_w = float(np.abs(s.w).max())
         if peak_a > self.max_acceleration or peak_w > self.max_angular_velocity:
-            return SampleRefusal(s.tag, SampleReason.TOO_LARGE,
-                                 f"|a| {peak_a:.6g} m/s^2 (at most {self.max_acceleration:g}), |w| {peak_w:.6g} rad/s "
-                                 f"(at most {self.max_angular_velocity:g})")
+            return SampleRefusal(
+                s.tag,
+                SampleReason.TOO_LARGE,
+                f"|a| {peak_a:.6g} m/s^2 (at most {self.max_acceleration:g}), |w| {peak_w:.6g} rad/s "
+                f"(at most {self.max_angular_velocity:g})",
+            )
         if not peek:
             self.last_t, self.last_tag = s.t, s.tag
         return None
@@ -125,7 +131,9 @@ def parse_csv_line(text: str, index: tuple[int, ...], tag: int) -> TelemetrySamp
     """A CSV data line with the columns at ``index`` (positions of :data:`COLUMNS` in the header)."""
     cells = [c.strip() for c in text.split(",")]
     if len(cells) <= max(index):
-        return SampleRefusal(tag, SampleReason.MALFORMED, f"{len(cells)} cells, the header needs {max(index) + 1}")
+        return SampleRefusal(
+            tag, SampleReason.MALFORMED, f"{len(cells)} cells, the header needs {max(index) + 1}"
+        )
     return _numbers([cells[i] for i in index], tag)
 
 
@@ -211,7 +219,9 @@ def read_telemetry_file(path: str | Path) -> Iterator[TelemetrySample | SampleRe
             header = [c.strip() for c in line.split(",")]
             missing = [c for c in COLUMNS if c not in header]
             if missing:
-                raise ValueError(f"{path}: line {number}: the CSV header must name {list(COLUMNS)}; missing {missing}")
+                raise ValueError(
+                    f"{path}: line {number}: the CSV header must name {list(COLUMNS)}; missing {missing}"
+                )
             index = tuple(header.index(c) for c in COLUMNS)
             continue
         yield parse_csv_line(line, index, number)

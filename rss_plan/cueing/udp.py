@@ -52,8 +52,20 @@ import numpy as np
 from .config import GRAVITY
 from .telemetry import SampleReason, SampleRefusal, TelemetrySample
 
-__all__ = ["F1Decoder", "OutSimDecoder", "XPlaneDecoder", "UdpSource", "parse_source", "UdpSpec",
-           "F1_HEADER", "F1_CAR", "F1_MOTION_SIZE", "OUTSIM", "XPLANE_DATAREFS", "rref_request"]
+__all__ = [
+    "F1Decoder",
+    "OutSimDecoder",
+    "XPlaneDecoder",
+    "UdpSource",
+    "parse_source",
+    "UdpSpec",
+    "F1_HEADER",
+    "F1_CAR",
+    "F1_MOTION_SIZE",
+    "OUTSIM",
+    "XPLANE_DATAREFS",
+    "rref_request",
+]
 
 F1_HEADER = struct.Struct("<HBBBBBQfIIBB")  # 29 bytes
 F1_CAR = struct.Struct("<6f6h6f")  # 60 bytes
@@ -89,15 +101,23 @@ class F1Decoder:
 
     def decode(self, data: bytes, tag: int) -> TelemetrySample | SampleRefusal:
         if len(data) < F1_HEADER.size:
-            return SampleRefusal(tag, SampleReason.TRUNCATED, f"{len(data)} bytes, shorter than the F1 header")
-        fmt, _year, _maj, _min, _ver, pid, _uid, t, _frame, _overall, player, _second = F1_HEADER.unpack_from(data)
+            return SampleRefusal(
+                tag, SampleReason.TRUNCATED, f"{len(data)} bytes, shorter than the F1 header"
+            )
+        fmt, _year, _maj, _min, _ver, pid, _uid, t, _frame, _overall, player, _second = F1_HEADER.unpack_from(
+            data
+        )
         if fmt not in F1_FORMATS:
-            return SampleRefusal(tag, SampleReason.FOREIGN, f"packet format {fmt}, expected one of {list(F1_FORMATS)}")
+            return SampleRefusal(
+                tag, SampleReason.FOREIGN, f"packet format {fmt}, expected one of {list(F1_FORMATS)}"
+            )
         if pid != 0:
             return SampleRefusal(tag, SampleReason.FOREIGN, f"F1 packet id {pid}, not a motion packet (0)")
         if len(data) != F1_MOTION_SIZE:
             reason = SampleReason.TRUNCATED if len(data) < F1_MOTION_SIZE else SampleReason.MALFORMED
-            return SampleRefusal(tag, reason, f"motion packet of {len(data)} bytes, expected {F1_MOTION_SIZE}")
+            return SampleRefusal(
+                tag, reason, f"motion packet of {len(data)} bytes, expected {F1_MOTION_SIZE}"
+            )
         if player >= F1_CARS:
             return SampleRefusal(tag, SampleReason.MALFORMED, f"player car index {player} >= {F1_CARS}")
         car = F1_CAR.unpack_from(data, F1_HEADER.size + player * F1_CAR.size)
@@ -120,15 +140,27 @@ class OutSimDecoder:
 
     def decode(self, data: bytes, tag: int) -> TelemetrySample | SampleRefusal:
         if data[:4] == b"LFST":
-            return SampleRefusal(tag, SampleReason.FOREIGN, "an OutSim2 pack (OutSim Opts set); set OutSim Opts 0")
+            return SampleRefusal(
+                tag, SampleReason.FOREIGN, "an OutSim2 pack (OutSim Opts set); set OutSim Opts 0"
+            )
         if len(data) < OUTSIM.size:
-            return SampleRefusal(tag, SampleReason.TRUNCATED, f"{len(data)} bytes, an OutSimPack has {OUTSIM.size}")
+            return SampleRefusal(
+                tag, SampleReason.TRUNCATED, f"{len(data)} bytes, an OutSimPack has {OUTSIM.size}"
+            )
         if len(data) not in (OUTSIM.size, OUTSIM.size + 4):
-            return SampleRefusal(tag, SampleReason.MALFORMED, f"{len(data)} bytes, expected {OUTSIM.size} or {OUTSIM.size + 4}")
+            return SampleRefusal(
+                tag, SampleReason.MALFORMED, f"{len(data)} bytes, expected {OUTSIM.size} or {OUTSIM.size + 4}"
+            )
         v = OUTSIM.unpack_from(data)
         ms, angvel, (heading, pitch, roll), accel = v[0], np.array(v[1:4]), v[4:7], np.array(v[7:10])
-        ch, sh, cp, sp, cr, sr = (math.cos(heading), math.sin(heading), math.cos(pitch), math.sin(pitch),
-                                  math.cos(roll), math.sin(roll))
+        ch, sh, cp, sp, cr, sr = (
+            math.cos(heading),
+            math.sin(heading),
+            math.cos(pitch),
+            math.sin(pitch),
+            math.cos(roll),
+            math.sin(roll),
+        )
         rz = np.array([[ch, -sh, 0], [sh, ch, 0], [0, 0, 1.0]])
         rx = np.array([[1.0, 0, 0], [0, cp, -sp], [0, sp, cp]])
         ry = np.array([[cr, 0, sr], [0, 1.0, 0], [-sr, 0, cr]])
@@ -149,7 +181,9 @@ class XPlaneDecoder:
             return SampleRefusal(tag, SampleReason.FOREIGN, f"not an RREF response (starts {data[:5]!r})")
         body = data[5:]
         if len(body) % _PAIR.size:
-            return SampleRefusal(tag, SampleReason.TRUNCATED, f"RREF body of {len(body)} bytes, not whole (index, value) pairs")
+            return SampleRefusal(
+                tag, SampleReason.TRUNCATED, f"RREF body of {len(body)} bytes, not whole (index, value) pairs"
+            )
         values = {}
         for k in range(len(body) // _PAIR.size):
             index, value = _PAIR.unpack_from(body, k * _PAIR.size)
@@ -207,7 +241,9 @@ def parse_source(text: str) -> UdpSpec | None:
         return None
     game, _, rest = text[4:].partition(":")
     if game not in _DECODERS:
-        raise ValueError(f"--telemetry {text!r}: unknown game {game!r}; expected udp:f1, udp:outsim or udp:xplane")
+        raise ValueError(
+            f"--telemetry {text!r}: unknown game {game!r}; expected udp:f1, udp:outsim or udp:xplane"
+        )
     host, port = "127.0.0.1", _DECODERS[game].default_port
     if rest:
         h, _, p = rest.rpartition(":")

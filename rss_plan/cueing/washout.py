@@ -46,12 +46,22 @@ def channel_transfer_functions(config: CueConfig) -> list[tuple[np.ndarray, np.n
         out.append((np.array([1.0, 0.0]), den, float(tr.gain[i])))
     ti = w.tilt
     for i in range(2):
-        out.append((np.array([ti.omega[i] ** 2]), np.array([1.0, 2 * ti.zeta[i] * ti.omega[i], ti.omega[i] ** 2]),
-                    float(ti.gain[i])))
+        out.append(
+            (
+                np.array([ti.omega[i] ** 2]),
+                np.array([1.0, 2 * ti.zeta[i] * ti.omega[i], ti.omega[i] ** 2]),
+                float(ti.gain[i]),
+            )
+        )
     ro = w.rotation
     for i in range(3):
-        out.append((np.array([1.0, 0.0]), np.array([1.0, 2 * ro.zeta[i] * ro.omega[i], ro.omega[i] ** 2]),
-                    float(ro.gain[i])))
+        out.append(
+            (
+                np.array([1.0, 0.0]),
+                np.array([1.0, 2 * ro.zeta[i] * ro.omega[i], ro.omega[i] ** 2]),
+                float(ro.gain[i]),
+            )
+        )
     return out
 
 

@@ -40,15 +40,23 @@ def cueing_figure(result, felt, path: str | Path, title: str = "motion cueing") 
         ax.plot(t, np.degrees(felt.vehicle_rate[:, i]), color="0.4", lw=1.0, label="vehicle")
         ax.plot(t, np.degrees(felt.platform_rate[:, i]), color="tab:orange", lw=1.0, label="platform")
         ax.set_ylabel(f"ω_{'xyz'[i]} [deg/s]")
-        ax.text(0.01, 0.85, f"RMSE {np.degrees(felt.rate_rmse[i]):.3g} deg/s", transform=ax.transAxes, fontsize=8)
+        ax.text(
+            0.01, 0.85, f"RMSE {np.degrees(felt.rate_rmse[i]):.3g} deg/s", transform=ax.transAxes, fontsize=8
+        )
     axes[0].legend(loc="upper right", fontsize=8)
     axes[3].legend(loc="upper right", fontsize=8)
     axes[6].plot(t, result.scale, color="tab:red", lw=1.0)
     axes[6].set_ylim(-0.05, 1.05)
     axes[6].set_ylabel("limiter scale")
     axes[6].set_xlabel("telemetry time [s]")
-    axes[6].text(0.01, 0.1, f"limited {100 * felt.limited_fraction:.1f} % of samples; peak tilt rate "
-                 f"{np.degrees(felt.peak_tilt_rate):.3g} deg/s", transform=axes[6].transAxes, fontsize=8)
+    axes[6].text(
+        0.01,
+        0.1,
+        f"limited {100 * felt.limited_fraction:.1f} % of samples; peak tilt rate "
+        f"{np.degrees(felt.peak_tilt_rate):.3g} deg/s",
+        transform=axes[6].transAxes,
+        fontsize=8,
+    )
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.suptitle(title)

@@ -13,7 +13,14 @@ import math
 
 import numpy as np
 
-from ..cueing.config import CueConfig, CueMethod, RotationChannel, TiltChannel, TranslationChannel, WashoutConfig
+from ..cueing.config import (
+    CueConfig,
+    CueMethod,
+    RotationChannel,
+    TiltChannel,
+    TranslationChannel,
+    WashoutConfig,
+)
 from .tables import TableReader
 
 __all__ = ["read_cueing"]
@@ -37,8 +44,11 @@ def _channel(t: TableReader, name: str):
             kwargs[key] = values
     if name == "tilt":
         if t.has("rate_limit_deg_s"):
-            kwargs["rate_limit"] = math.radians(t.number("rate_limit_deg_s", positive=True, allow_inf=True, lo=1e-3,
-                                                         hi=1e3, unit=" deg/s (or inf)"))
+            kwargs["rate_limit"] = math.radians(
+                t.number(
+                    "rate_limit_deg_s", positive=True, allow_inf=True, lo=1e-3, hi=1e3, unit=" deg/s (or inf)"
+                )
+            )
     t.finish()
     return cls(**kwargs)
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _cli import rss_plan_command
 
 from rss_plan import MotionLimits, Platform, ik
 from rss_plan.cueing import CueConfig, SampleReason, TelemetrySample, WorkspaceLimiter, cue, felt_motion
@@ -15,14 +16,13 @@ from rss_plan.cueing.telemetry import SampleRefusal, read_telemetry_file
 from rss_plan.errors import ProblemFileError
 from rss_plan.problem import problem_from_dict
 
-from _cli import rss_plan_command
-
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = Platform.paper()
 
 
 def _run(args):
     return subprocess.run(rss_plan_command(*args), cwd=ROOT, capture_output=True, text=True, timeout=300)
+
 
 LIMITS = MotionLimits(4.0, 60.0, 2000.0)
 NEUTRAL = np.array([0.0, 0.0, 250.0, 0.0, 0.0, 0.0])
@@ -36,15 +36,19 @@ def test_limiter_pulls_back_along_the_line_to_the_last_feasible_point():
         cue_pose = NEUTRAL + rng.normal(0, 1, 6) * [150, 150, 60, 0.5, 0.5, 0.8]
         out = lim.limit(cue_pose)
         d = cue_pose - NEUTRAL
-        np.testing.assert_allclose(out.pose, NEUTRAL + out.scale * d, atol=1e-9)  # on the line, not clipped per axis
+        np.testing.assert_allclose(
+            out.pose, NEUTRAL + out.scale * d, atol=1e-9
+        )  # on the line, not clipped per axis
         theta = ik(PAPER, out.pose[:3], out.pose[3:]).theta
         assert np.all(theta >= PAPER.drive_limits[:, 0] + margin - 1e-12)
         assert np.all(theta <= PAPER.drive_limits[:, 1] - margin + 1e-12)
         if out.scale < 1:  # a little further out is infeasible: the last feasible point, not any feasible one
             further = NEUTRAL + min(1.0, out.scale + 2.0 / (16 * 32)) * d
             r = ik(PAPER, further[:3], further[3:])
-            inside = r.reachable.all() and np.all((r.theta >= PAPER.drive_limits[:, 0] + margin)
-                                                   & (r.theta <= PAPER.drive_limits[:, 1] - margin))
+            inside = r.reachable.all() and np.all(
+                (r.theta >= PAPER.drive_limits[:, 0] + margin)
+                & (r.theta <= PAPER.drive_limits[:, 1] - margin)
+            )
             assert not inside or out.scale > 0.9
 
 
@@ -65,7 +69,9 @@ def _drive(n=160, rate=100.0):
 
 def test_drive_through_the_limiter_keeps_every_drive_limit():
     # gains far too large for the rig: the limiter must work on many samples
-    config = CueConfig(washout=WashoutConfig(translation=TranslationChannel(gain=2.0, omega=3.0, zeta=1.0, omega_b=0.5)))
+    config = CueConfig(
+        washout=WashoutConfig(translation=TranslationChannel(gain=2.0, omega=3.0, zeta=1.0, omega_b=0.5))
+    )
     r = cue(PAPER, _drive(), config, limits=LIMITS, period=2e-3)
     assert r.status.name == "COMPLETED"
     assert r.limited_fraction > 0.2
@@ -97,12 +103,20 @@ def test_bad_telemetry_is_refused_with_a_reason_and_the_platform_eased_to_neutra
     samples.append(TelemetrySample(0.2, np.zeros(3), np.zeros(3), 62))  # time going back
     samples.append(TelemetrySample(0.62, np.array([1e6, 0, 0]), np.zeros(3), 63))  # huge
     samples.append(SampleRefusal(64, SampleReason.TRUNCATED, "12 bytes"))  # a truncated datagram
-    samples += [TelemetrySample(float(t[k]), np.full(3, np.nan), w[k], k + 1) for k in range(63, 120)]  # a bad burst
-    samples += [TelemetrySample(float(t[k]) + 5.0, a[k], w[k], k + 1) for k in range(120, 140)]  # after a 5 s gap
+    samples += [
+        TelemetrySample(float(t[k]), np.full(3, np.nan), w[k], k + 1) for k in range(63, 120)
+    ]  # a bad burst
+    samples += [
+        TelemetrySample(float(t[k]) + 5.0, a[k], w[k], k + 1) for k in range(120, 140)
+    ]  # after a 5 s gap
     r = cue(PAPER, samples, CueConfig(), limits=LIMITS, period=2e-3)
     reasons = [x.reason for x in r.refused]
-    assert reasons[:4] == [SampleReason.NON_FINITE, SampleReason.TIME_NOT_INCREASING, SampleReason.TOO_LARGE,
-                           SampleReason.TRUNCATED]
+    assert reasons[:4] == [
+        SampleReason.NON_FINITE,
+        SampleReason.TIME_NOT_INCREASING,
+        SampleReason.TOO_LARGE,
+        SampleReason.TRUNCATED,
+    ]
     assert all(x.text for x in r.refused)
     why = [reason for _, reason in r.neutral]
     assert any("no valid telemetry" in x for x in why)  # the burst: to neutral
@@ -117,15 +131,23 @@ def test_bad_telemetry_is_refused_with_a_reason_and_the_platform_eased_to_neutra
 
 def test_file_sources(tmp_path):
     csv = tmp_path / "d.csv"
-    csv.write_text("wz,t,ax,ay,az,wx,wy,extra\n0,0,0,0,0,0,0,9\n0.1,0.01,1,2,3,0,0,9\n0.1,0.02,x,2,3,0,0,9\n1,2\n")
+    csv.write_text(
+        "wz,t,ax,ay,az,wx,wy,extra\n0,0,0,0,0,0,0,9\n0.1,0.01,1,2,3,0,0,9\n0.1,0.02,x,2,3,0,0,9\n1,2\n"
+    )
     items = list(read_telemetry_file(csv))
     assert isinstance(items[1], TelemetrySample) and items[1].a.tolist() == [1, 2, 3] and items[1].w[2] == 0.1
     assert [i.reason for i in items[2:]] == [SampleReason.MALFORMED, SampleReason.MALFORMED]
     jl = tmp_path / "d.jsonl"
-    jl.write_text('{"t": 0, "ax": 0, "ay": 0, "az": 0, "wx": 0, "wy": 0, "wz": 0}\n[1]\n{"t": 1}\n' + "x" * 70000 + "\n")
+    jl.write_text(
+        '{"t": 0, "ax": 0, "ay": 0, "az": 0, "wx": 0, "wy": 0, "wz": 0}\n[1]\n{"t": 1}\n' + "x" * 70000 + "\n"
+    )
     items = list(read_telemetry_file(jl))
     assert isinstance(items[0], TelemetrySample)
-    assert [i.reason for i in items[1:]] == [SampleReason.MALFORMED, SampleReason.MALFORMED, SampleReason.TOO_LONG]
+    assert [i.reason for i in items[1:]] == [
+        SampleReason.MALFORMED,
+        SampleReason.MALFORMED,
+        SampleReason.TOO_LONG,
+    ]
     bad = tmp_path / "b.csv"
     bad.write_text("t,ax\n0,0\n")
     with pytest.raises(ValueError, match="missing"):
@@ -133,17 +155,27 @@ def test_file_sources(tmp_path):
 
 
 def test_problem_tables():
-    p = problem_from_dict({"cueing": {"neutral_deg": [0, 0, 245, 0, 5, 0], "tilt": {"gain": 0.3, "zeta": [0.9],
-                                      "rate_limit_deg_s": 2.5}, "translation": {"omega": [4, 5, 6]}}}, "p.toml")
+    p = problem_from_dict(
+        {
+            "cueing": {
+                "neutral_deg": [0, 0, 245, 0, 5, 0],
+                "tilt": {"gain": 0.3, "zeta": [0.9], "rate_limit_deg_s": 2.5},
+                "translation": {"omega": [4, 5, 6]},
+            }
+        },
+        "p.toml",
+    )
     c = p.cueing
     assert c.neutral[4] == pytest.approx(math.radians(5)) and c.washout.tilt.gain.tolist() == [0.3, 0.3]
     assert c.washout.tilt.zeta.tolist() == [0.9, 0.9] and c.washout.translation.omega.tolist() == [4, 5, 6]
     assert c.washout.tilt.rate_limit == pytest.approx(math.radians(2.5))
-    for table, match in (({"colour": 1}, r"\[cueing\] colour: unknown key"),
-                         ({"rotation": {"gian": 1}}, r"\[cueing.rotation\] gian: unknown key"),
-                         ({"translation": {"gain": [1, 2]}}, r"\[cueing.translation\] gain: must be a list of 1 or 3"),
-                         ({"method": "mpc2"}, r"method: must be one of"),
-                         ({"tilt": {"omega": -1}}, r"\[cueing.tilt\] omega")):
+    for table, match in (
+        ({"colour": 1}, r"\[cueing\] colour: unknown key"),
+        ({"rotation": {"gian": 1}}, r"\[cueing.rotation\] gian: unknown key"),
+        ({"translation": {"gain": [1, 2]}}, r"\[cueing.translation\] gain: must be a list of 1 or 3"),
+        ({"method": "mpc2"}, r"method: must be one of"),
+        ({"tilt": {"omega": -1}}, r"\[cueing.tilt\] omega"),
+    ):
         with pytest.raises(ProblemFileError, match=match):
             problem_from_dict({"cueing": table}, "p.toml")
 
@@ -155,8 +187,21 @@ def test_cli_cue(tmp_path):
     with open(drive, "a") as f:
         f.write("1.3,nan,0,0,0,0,0\n")
     out, poses, png = tmp_path / "sp.jsonl", tmp_path / "poses.csv", tmp_path / "cue.png"
-    done = _run(["cue", "problems/cue_paper.toml", "--telemetry", str(drive), "--out", str(out),
-                             "--poses-out", str(poses), "--plots", str(png), "--json"])
+    done = _run(
+        [
+            "cue",
+            "problems/cue_paper.toml",
+            "--telemetry",
+            str(drive),
+            "--out",
+            str(out),
+            "--poses-out",
+            str(poses),
+            "--plots",
+            str(png),
+            "--json",
+        ]
+    )
     assert done.returncode == 0, done.stderr
     report = json.loads(done.stdout)
     assert report["samples"] == 120 and report["refused_by_reason"] == {"non-finite": 1}
@@ -165,8 +210,22 @@ def test_cli_cue(tmp_path):
     assert any(x.get("event") == "rejected" and x["line"] == 122 for x in lines)
     assert [x for x in lines if "omega" in x][-1]["omega"] == [0.0] * 6
     header = poses.read_text().splitlines()[0].split(",")
-    assert header == ["t", "x", "y", "z", "roll", "pitch", "yaw", "x_cmd", "y_cmd", "z_cmd", "roll_cmd", "pitch_cmd",
-                      "yaw_cmd", "scale"]
+    assert header == [
+        "t",
+        "x",
+        "y",
+        "z",
+        "roll",
+        "pitch",
+        "yaw",
+        "x_cmd",
+        "y_cmd",
+        "z_cmd",
+        "roll_cmd",
+        "pitch_cmd",
+        "yaw_cmd",
+        "scale",
+    ]
     assert png.stat().st_size > 10000
 
 

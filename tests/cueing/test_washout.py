@@ -4,16 +4,20 @@ import numpy as np
 import pytest
 import scipy.signal as sg
 
-from rss_plan.cueing import CueConfig, GRAVITY, TiltChannel, WashoutConfig, washout_response
+from rss_plan.cueing import GRAVITY, CueConfig, TiltChannel, WashoutConfig, washout_response
 from rss_plan.cueing.config import RotationChannel, TranslationChannel
 
 RATE = 100.0
 N = 600
-CONFIG = CueConfig(washout=WashoutConfig(
-    translation=TranslationChannel(gain=[0.2, 0.3, 0.1], omega=[4.0, 3.0, 6.0], zeta=[1.0, 0.7, 0.9], omega_b=[0.5, 0.3, 1.0]),
-    tilt=TiltChannel(gain=[0.4, 0.3], omega=[3.0, 2.0], zeta=[1.0, 0.8], rate_limit=np.inf),
-    rotation=RotationChannel(gain=[0.5, 0.4, 0.3], omega=[1.0, 1.5, 2.0], zeta=[1.0, 0.9, 0.7]),
-))
+CONFIG = CueConfig(
+    washout=WashoutConfig(
+        translation=TranslationChannel(
+            gain=[0.2, 0.3, 0.1], omega=[4.0, 3.0, 6.0], zeta=[1.0, 0.7, 0.9], omega_b=[0.5, 0.3, 1.0]
+        ),
+        tilt=TiltChannel(gain=[0.4, 0.3], omega=[3.0, 2.0], zeta=[1.0, 0.8], rate_limit=np.inf),
+        rotation=RotationChannel(gain=[0.5, 0.4, 0.3], omega=[1.0, 1.5, 2.0], zeta=[1.0, 0.9, 0.7]),
+    )
+)
 
 
 def _inputs(kind):
@@ -42,7 +46,9 @@ def test_translation_channel(kind, axis):
     ref = _reference([1, 0], den, tr.gain[axis], a[:, axis])
     got = washout_response(CONFIG, t, a, np.zeros((N, 3)))
     assert np.abs(got.displacement[:, axis] - ref).max() <= 0.01 * np.abs(ref).max()
-    np.testing.assert_allclose(got.pose[:, axis], CONFIG.neutral[axis] + 1000 * ref, atol=0.01 * 1000 * np.abs(ref).max())
+    np.testing.assert_allclose(
+        got.pose[:, axis], CONFIG.neutral[axis] + 1000 * ref, atol=0.01 * 1000 * np.abs(ref).max()
+    )
     others = [i for i in range(3) if i != axis]
     assert np.abs(got.displacement[:, others]).max() == 0.0
 
@@ -54,10 +60,14 @@ def test_rotation_channel(kind, axis):
     w = np.zeros((N, 3))
     w[:, axis] = 0.4 * u
     ro = CONFIG.washout.rotation
-    ref = _reference([1, 0], [1, 2 * ro.zeta[axis] * ro.omega[axis], ro.omega[axis] ** 2], ro.gain[axis], w[:, axis])
+    ref = _reference(
+        [1, 0], [1, 2 * ro.zeta[axis] * ro.omega[axis], ro.omega[axis] ** 2], ro.gain[axis], w[:, axis]
+    )
     got = washout_response(CONFIG, t, np.zeros((N, 3)), w)
     assert np.abs(got.rotation[:, axis] - ref).max() <= 0.01 * np.abs(ref).max()
-    assert np.abs(got.pose[:, 3 + axis] - ref).max() <= 0.01 * np.abs(ref).max()  # no tilt here: the angle is the channel
+    assert (
+        np.abs(got.pose[:, 3 + axis] - ref).max() <= 0.01 * np.abs(ref).max()
+    )  # no tilt here: the angle is the channel
 
 
 @pytest.mark.parametrize("kind", ["step", "multisine"])
@@ -67,11 +77,17 @@ def test_tilt_channel(kind, axis):
     a = np.zeros((N, 3))
     a[:, axis] = 2.0 * u
     ti = CONFIG.washout.tilt
-    ref = _reference([ti.omega[axis] ** 2], [1, 2 * ti.zeta[axis] * ti.omega[axis], ti.omega[axis] ** 2], ti.gain[axis],
-                     a[:, axis])
+    ref = _reference(
+        [ti.omega[axis] ** 2],
+        [1, 2 * ti.zeta[axis] * ti.omega[axis], ti.omega[axis] ** 2],
+        ti.gain[axis],
+        a[:, axis],
+    )
     got = washout_response(CONFIG, t, a, np.zeros((N, 3)))
     assert np.abs(got.tilt_accel[:, axis] - ref).max() <= 0.01 * np.abs(ref).max()
-    angle = -np.arcsin(ref / GRAVITY) if axis == 0 else np.arcsin(ref / GRAVITY)  # pitch from a_x, roll from a_y
+    angle = (
+        -np.arcsin(ref / GRAVITY) if axis == 0 else np.arcsin(ref / GRAVITY)
+    )  # pitch from a_x, roll from a_y
     column = 1 if axis == 0 else 0  # tilt holds (roll, pitch)
     # no rate limit here; the first sample is the rest state
     assert np.abs(got.tilt[1:, column] - angle[1:]).max() <= 0.01 * np.abs(angle).max()
@@ -83,12 +99,18 @@ def test_tilt_sign_follows_the_contract():
     a[:, 0] = -5.0 * u  # braking: the seat pitches so that gravity pushes the rider forward
     got = washout_response(CONFIG, t, a, np.zeros((N, 3)))
     pitch = got.pose[-1, 4]
-    assert pitch > 0 and -GRAVITY * np.sin(pitch) < 0  # R^T g gives f_x = -g sin(pitch): forward push, as braking
+    assert (
+        pitch > 0 and -GRAVITY * np.sin(pitch) < 0
+    )  # R^T g gives f_x = -g sin(pitch): forward push, as braking
 
 
 def test_tilt_rate_limit_held():
-    config = CueConfig(washout=WashoutConfig(tilt=TiltChannel(gain=1.0, omega=10.0, zeta=1.0, rate_limit=np.radians(3.0))))
-    t = np.cumsum(np.r_[0.0, np.random.default_rng(1).uniform(0.005, 0.02, N - 1)])  # changing sample interval
+    config = CueConfig(
+        washout=WashoutConfig(tilt=TiltChannel(gain=1.0, omega=10.0, zeta=1.0, rate_limit=np.radians(3.0)))
+    )
+    t = np.cumsum(
+        np.r_[0.0, np.random.default_rng(1).uniform(0.005, 0.02, N - 1)]
+    )  # changing sample interval
     a = np.zeros((N, 3))
     a[50:, 0] = 6.0
     a[200:, 1] = -4.0 * np.sin(3 * t[200:])
@@ -106,7 +128,9 @@ def test_changing_interval_follows_the_continuous_filter():
     a[:, 0] = u
     tr = CONFIG.washout.translation
     den = np.polymul([1, 2 * tr.zeta[0] * tr.omega[0], tr.omega[0] ** 2], [1, tr.omega_b[0]])
-    fine = np.arange(0.0, t[-1], 2e-4)  # the continuous filter on a fine grid, the input linear between samples
+    fine = np.arange(
+        0.0, t[-1], 2e-4
+    )  # the continuous filter on a fine grid, the input linear between samples
     _, y, _ = sg.lsim((tr.gain[0] * np.array([1.0, 0.0]), den), np.interp(fine, t, u), fine)
     ref = np.interp(t, fine, y)
     got = washout_response(CONFIG, t, a, np.zeros_like(a))
