@@ -22,6 +22,7 @@ import numpy as np
 
 from .._lazy import lazy_names
 from .._textfile import read_text_bounded
+from ..cueing.config import CueConfig
 from ..dynamics import DynamicsModel
 from ..errors import GeometryError, ProblemFileError
 from ..kinematics.singularity import SingularityGuard
@@ -29,6 +30,7 @@ from ..paths import TaskPath
 from ..planning.repair import POSE_COORDINATES, RepairSpec
 from ..platform.geometry import MotionLimits, Platform
 from .drives import check_drive_range, drives_table
+from .cueing import read_cueing
 from .dynamics import dynamics_from_table
 from .limits import OutputSpec, WorkspaceSpec, drive_range_override, read_limits, read_output, read_workspace
 from .path import path_from_table
@@ -96,6 +98,8 @@ class Problem:
         ``[limits] no_load_speed`` [rad/s]: the speed-torque line, None without one.
     guard : SingularityGuard
         ``[limits] min_platform_margin`` and ``min_crank_rod_deg`` (on by default).
+    cueing : CueConfig or None
+        The ``[cueing]`` tables (:mod:`rss_plan.problem.cueing`), None without them.
     notes : tuple of str
         What the file changes that a reader may not expect (a ``[limits] theta``
         replacing per-leg drive ranges); ``plan``, ``check`` and ``workspace`` show them.
@@ -115,6 +119,7 @@ class Problem:
     no_load_speed: np.ndarray | None = None
     guard: SingularityGuard = SingularityGuard()
     notes: tuple[str, ...] = ()
+    cueing: CueConfig | None = None
 
     @property
     def name(self) -> str:
@@ -146,7 +151,7 @@ class Problem:
         return self.path
 
 
-_SECTIONS = ("platform", "drives", "limits", "path", "output", "workspace", "repair", "stream", "dynamics")
+_SECTIONS = ("platform", "drives", "limits", "path", "output", "workspace", "repair", "stream", "dynamics", "cueing")
 
 
 def problem_from_dict(data: Mapping[str, object], source: str | Path | None = None) -> Problem:
@@ -214,6 +219,7 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
         no_load_speed=limits.no_load_speed,
         guard=limits.guard,
         notes=() if override is None else (f"{where}: {override}",),
+        cueing=read_cueing(data["cueing"], where, platform.home_position) if "cueing" in data else None,
     )
 
 
