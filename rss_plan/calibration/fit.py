@@ -1,0 +1,507 @@
+"""Servo zero errors, flipped servos and swapped channels from measured poses.
+
+:func:`calibrate` fits, for each candidate wiring (:func:`~rss_plan.calibration.model.candidate_wirings`),
+the six zero errors by least squares over the exact forward kinematics
+(:mod:`rss_plan.calibration.model`), weighting each measured coordinate by
+its measurement error. All candidates are fitted at once (a batched
+Levenberg-Marquardt on the analytic sensitivities). The wiring is the one with
+the smallest Bayesian information criterion
+``N log(RSS / N) + k log N`` (N measured values, RSS the weighted residual sum,
+k = 6 offsets + one per fault): a fault must pay for itself in residual, so a
+correctly wired rig is not called miswired by noise, and no single residual is
+compared with a threshold. The chosen wiring is then refitted with
+:func:`scipy.optimize.least_squares`, the measurement error of positions and of
+angles estimated from its residuals, and the standard errors taken from the
+Jacobian and that residual variance. Directions of the offsets that the data
+cannot fix (near-null directions of the Jacobian) are named by leg.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .. import Platform
+from .measurements import Measurements, measure_column
+from .model import POSE_COORDINATES, DriveModel, Wiring, candidate_wirings, predict_poses, with_lengths
+
+__all__ = ["calibrate", "CalibrationResult", "CalibrationStatus", "WiringScore", "LengthFit",
+           "UNDETERMINED_SE_DEG", "LENGTH_SE_MM"]
+
+_log = logging.getLogger(__name__)
+
+N_LEGS = 6
+#: An offset (or a combination of offsets) whose standard error is above this is reported as not determined [deg].
+UNDETERMINED_SE_DEG = 1.0
+#: Crank and rod lengths join the fit only when every one's standard error is below this [mm].
+LENGTH_SE_MM = 0.5
+_MAX_ITERATIONS = 40
+_PRUNE_AFTER = 3
+_PRUNE_MARGIN = 200.0
+_RANK_TOLERANCE = 1e-9
+
+
+class CalibrationStatus(enum.Enum):
+    """Outcome of a calibration."""
+
+    OK = "ok"  #: every offset determined
+    UNDETERMINED = "undetermined"  #: some offsets (combinations) are not determined by the measurements
+    NO_FIT = "no fit"  #: no candidate wiring assembles at every measured pose
+
+
+class WiringScore(NamedTuple):
+    """A candidate wiring, its weighted residual cost and its information criterion (smaller is better)."""
+
+    wiring: Wiring
+    cost: float
+    criterion: float
+
+
+@dataclass(frozen=True, eq=False)
+class LengthFit:
+    """Fitted crank and rod lengths.
+
+    Attributes
+    ----------
+    crank_mm, rod_mm : ndarray, shape (6,)
+        l1 and l2 [mm].
+    crank_se_mm, rod_se_mm : ndarray, shape (6,)
+        Their standard errors [mm].
+    """
+
+    crank_mm: np.ndarray
+    rod_mm: np.ndarray
+    crank_se_mm: np.ndarray
+    rod_se_mm: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class CalibrationResult:
+    """What :func:`calibrate` found.
+
+    Attributes
+    ----------
+    status : CalibrationStatus
+    wiring : Wiring
+        The chosen wiring.
+    offsets : ndarray, shape (6,)
+        Zero errors per servo: the true reading minus the commanded one [rad].
+    offsets_se : ndarray, shape (6,)
+        Their standard errors [rad].
+    residuals : dict
+        Per measured coordinate: ``rms`` and ``max`` (absolute) residual and its ``unit`` (mm or deg).
+    condition : float
+        2-norm condition number of the weighted Jacobian (offsets in deg, lengths in mm).
+    sigma : dict
+        Measurement error estimated from the residuals: ``mm`` and ``deg`` (None where not measured).
+    notes : tuple of str
+        Plain sentences: undetermined offsets and which poses to add, the evidence for a miswiring.
+    undetermined : tuple of ndarray
+        Unit directions (shape (6,), over the offsets) that the data does not determine.
+    candidates : tuple of WiringScore
+        Every candidate compared, best first.
+    lengths : LengthFit or None
+        With ``lengths=True`` and when the data carries them.
+    sign, offset : ndarray, shape (6,)
+        The drive map's sign and offset that describe the rig (``command = offset + sign * scale * theta``).
+    message : str
+    """
+
+    status: CalibrationStatus
+    wiring: Wiring
+    offsets: np.ndarray
+    offsets_se: np.ndarray
+    residuals: dict
+    condition: float
+    sigma: dict
+    notes: tuple[str, ...]
+    undetermined: tuple[np.ndarray, ...]
+    candidates: tuple[WiringScore, ...]
+    lengths: LengthFit | None
+    sign: np.ndarray
+    offset: np.ndarray
+    message: str
+
+    @property
+    def offsets_deg(self) -> np.ndarray:
+        """Zero errors [deg], shape (6,)."""
+        return np.degrees(self.offsets)
+
+    @property
+    def offsets_se_deg(self) -> np.ndarray:
+        """Standard errors of the zero errors [deg], shape (6,)."""
+        return np.degrees(self.offsets_se)
+
+    @property
+    def flipped_legs(self) -> list[int]:
+        """Legs (1-based) whose servo turns the other way."""
+        return list(self.wiring.flipped)
+
+    @property
+    def swapped_channels(self) -> list[list[int]]:
+        """Pairs of legs (1-based) whose commands arrive on each other's servo."""
+        return [list(pair) for pair in self.wiring.swapped]
+
+
+# ---------------------------------------------------------------------------
+# the residual machinery, batched over candidates
+# ---------------------------------------------------------------------------
+def _sigmas(meas: Measurements, sigma_mm: float, sigma_deg: float) -> np.ndarray:
+    return np.where(meas.angular, math.radians(sigma_deg), sigma_mm)
+
+
+def _difference(predicted: np.ndarray, meas: Measurements) -> np.ndarray:
+    """Predicted minus measured, angles wrapped into [-pi, pi), shape (..., n, m)."""
+    diff = predicted[..., meas.indices] - meas.values
+    return np.where(meas.angular, (diff + math.pi) % (2 * math.pi) - math.pi, diff)
+
+
+class _Batch:
+    """The candidates' residuals and Jacobians (offsets in rad) for one set of measurements."""
+
+    def __init__(self, platform: Platform, model: DriveModel, meas: Measurements, wirings: list[Wiring],
+                 sigma: np.ndarray):
+        self.platform, self.meas, self.sigma = platform, meas, sigma
+        flips = np.array([w.flips for w in wirings])
+        perms = np.array([w.permutation for w in wirings])
+        received = meas.commands[:, perms].transpose(1, 0, 2)  # (K, n, 6)
+        self.gain = model.sign * flips  # d theta / d delta, (K, 6)
+        self.base = model.theta_reference + self.gain[:, None, :] * (received - model.reference) / model.scale
+        self.home = np.asarray(platform.home_pose, dtype=float)
+        self.faults = np.array([w.faults for w in wirings])
+
+    def evaluate(self, which: np.ndarray, delta: np.ndarray, guess: np.ndarray):
+        """Cost (k,), weighted residuals (k, n m), Jacobian (k, n m, 6) and poses (k, n, 6) of candidates ``which``."""
+        base, gain = self.base[which], self.gain[which]
+        k, n = base.shape[:2]
+        theta = base + gain[:, None, :] * delta[:, None, :]
+        pred = predict_poses(self.platform, theta.reshape(-1, N_LEGS), guess.reshape(-1, N_LEGS))
+        pose = pred.pose.reshape(k, n, N_LEGS)
+        ok = pred.converged.reshape(k, n).all(axis=1)
+        r = _difference(pose, self.meas) / self.sigma
+        jac = pred.d_theta.reshape(k, n, N_LEGS, N_LEGS)[:, :, self.meas.indices, :]
+        jac = jac * gain[:, None, None, :] / self.sigma[None, None, :, None]
+        r = np.where(ok[:, None, None], r, 0.0).reshape(k, -1)
+        jac = np.where(ok[:, None, None, None], jac, 0.0).reshape(k, -1, N_LEGS)
+        cost = np.where(ok, np.einsum("ki,ki->k", r, r), np.inf)
+        pose = np.where(np.isfinite(pose), pose, self.home)
+        return cost, r, jac, pose
+
+
+def _screen(batch: _Batch, n_parameters: int) -> tuple[np.ndarray, np.ndarray]:
+    """Batched Levenberg-Marquardt from zero offsets: the cost and offsets [rad] of each candidate.
+
+    Each iteration evaluates only the candidates still improving. After
+    ``_PRUNE_AFTER`` iterations a candidate whose information criterion is more
+    than ``_PRUNE_MARGIN`` above the best one's is set aside with the cost it
+    reached (it cannot win: a difference of 10 is already decisive).
+    """
+    k = batch.base.shape[0]
+    n_values = batch.meas.values.size
+    faults = batch.faults
+    delta = np.zeros((k, N_LEGS))
+    everyone = np.arange(k)
+    guess = np.broadcast_to(batch.home, (*batch.base.shape[:2], N_LEGS))
+    cost, r, jac, pose = batch.evaluate(everyone, delta, guess)
+    damping = np.full(k, 1e-4)
+    eye = np.eye(N_LEGS)
+    active = np.isfinite(cost)
+    for iteration in range(_MAX_ITERATIONS):
+        if iteration == _PRUNE_AFTER:
+            crit = _criterion(cost, n_values, faults, n_parameters)
+            active &= crit <= crit.min() + _PRUNE_MARGIN
+        which = np.flatnonzero(active)
+        if not len(which):
+            break
+        a_jac, a_r = jac[which], r[which]
+        normal = np.einsum("kia,kib->kab", a_jac, a_jac)
+        grad = np.einsum("kia,ki->ka", a_jac, a_r)
+        diag = np.einsum("kaa->ka", normal)
+        lhs = normal + (damping[which, None] * diag + 1e-12 * (1.0 + diag.max(axis=1, keepdims=True)))[:, :, None] * eye
+        step = -np.linalg.solve(lhs, grad[..., None])[..., 0]
+        t_cost, t_r, t_jac, t_pose = batch.evaluate(which, delta[which] + step, pose[which])
+        better = t_cost < cost[which]
+        win = which[better]
+        gain = cost[win] - t_cost[better]
+        delta[win] += step[better]
+        r[win], jac[win], pose[win], cost[win] = t_r[better], t_jac[better], t_pose[better], t_cost[better]
+        damping[win] = np.maximum(damping[win] / 3, 1e-9)
+        damping[which[~better]] *= 4
+        done = np.zeros(k, dtype=bool)
+        done[win] = gain <= 1e-9 * (cost[win] + 1e-12)
+        done[which] |= (np.abs(step).max(axis=1) < 1e-11) | (damping[which] > 1e8)
+        active &= ~done
+    return cost, delta
+
+
+def _criterion(cost: np.ndarray, n_values: int, faults: np.ndarray, n_parameters: int) -> np.ndarray:
+    """BIC with the measurement error's scale estimated: ``N log(RSS / N) + k log N``."""
+    with np.errstate(divide="ignore"):
+        fit = n_values * np.log(np.maximum(cost, 1e-300) / n_values)
+    return np.where(np.isfinite(cost), fit + (n_parameters + faults) * math.log(n_values), np.inf)
+
+
+# ---------------------------------------------------------------------------
+# the final fit
+# ---------------------------------------------------------------------------
+class _Final:
+    """Residuals and Jacobian of one wiring, parameters offsets [deg] then length changes [mm]."""
+
+    def __init__(self, platform: Platform, model: DriveModel, meas: Measurements, wiring: Wiring, lengths: bool):
+        self.platform, self.meas, self.lengths = platform, meas, lengths
+        received = meas.commands[:, wiring.permutation]
+        self.gain = model.sign * wiring.flips
+        self.base = model.theta_reference + self.gain * (received - model.reference) / model.scale
+        self.guess = np.broadcast_to(np.asarray(platform.home_pose, dtype=float), (len(received), N_LEGS)).copy()
+        self.sigma = np.ones(len(meas.coordinates))
+        self._cache: tuple | None = None
+
+    def _at(self, x: np.ndarray):
+        if self._cache is not None and np.array_equal(self._cache[0], x):
+            return self._cache[1]
+        platform = self.platform
+        if self.lengths:
+            platform = with_lengths(platform, platform.crank_lengths + x[6:12], platform.rod_lengths + x[12:18])
+        theta = self.base + self.gain * np.radians(x[:6])
+        pred = predict_poses(platform, theta, self.guess, lengths=self.lengths)
+        if pred.converged.all():
+            self.guess = pred.pose.copy()
+        self._cache = (x.copy(), pred)
+        return pred
+
+    def residuals(self, x: np.ndarray) -> np.ndarray:
+        pred = self._at(x)
+        if not pred.converged.all():
+            return np.full(self.meas.values.size, 1e6)
+        return (_difference(pred.pose, self.meas) / self.sigma).ravel()
+
+    def difference(self, x: np.ndarray) -> np.ndarray:
+        return _difference(self._at(x).pose, self.meas)
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        pred = self._at(x)
+        idx = self.meas.indices
+        blocks = [pred.d_theta[:, idx, :] * self.gain * (math.pi / 180)]
+        if self.lengths:
+            blocks += [pred.d_crank[:, idx, :], pred.d_rod[:, idx, :]]
+        jac = np.concatenate(blocks, axis=2) / self.sigma[None, :, None]
+        jac = np.where(np.isfinite(jac), jac, 0.0)
+        return jac.reshape(-1, jac.shape[2])
+
+    def solve(self, x0: np.ndarray) -> np.ndarray:
+        return least_squares(self.residuals, x0, jac=self.jacobian, method="lm", xtol=1e-12, ftol=1e-12, gtol=1e-12).x
+
+
+def _group_sigmas(diff: np.ndarray, meas: Measurements, n_parameters: int, prior: np.ndarray) -> np.ndarray:
+    """Measurement error of positions and of angles from the residuals (each group its share of the dof)."""
+    sigma = prior.copy()
+    n_values = diff.size
+    for group in (~meas.angular, meas.angular):
+        if not group.any():
+            continue
+        part = diff[:, group]
+        dof = part.size * (1 - n_parameters / n_values)
+        estimate = math.sqrt(float(np.sum(part**2)) / max(dof, 1e-9))
+        sigma[group] = max(estimate, 1e-6 * float(prior[group][0]))
+    return sigma
+
+
+def _motion_words(model_jac: np.ndarray, direction: np.ndarray, prior_mm: float, prior_deg: float) -> list[str]:
+    """The pose coordinates a change of offsets along ``direction`` moves most, as measurement units see them."""
+    motion = np.abs(np.einsum("nkj,j->nk", model_jac, np.radians(direction))).mean(axis=0)
+    visible = motion / np.array([prior_mm] * 3 + [math.radians(prior_deg)] * 3)
+    order = np.argsort(visible)[::-1]
+    top = [POSE_COORDINATES[k] for k in order[:2] if visible[k] >= 0.2 * visible[order[0]]]
+    return top
+
+
+def _undetermined_notes(jac_all: np.ndarray, weighted: np.ndarray, scale: float, meas: Measurements,
+                        prior_mm: float, prior_deg: float) -> tuple[list[str], list[np.ndarray]]:
+    """Sentences for the offset directions the data does not determine, and those directions."""
+    block = weighted[:, :N_LEGS]
+    _, sv, vt = np.linalg.svd(block, full_matrices=False)
+    notes, directions = [], []
+    measured = ", ".join(measure_column(c) for c in meas.coordinates)
+    for s, v in zip(sv, vt, strict=True):
+        se = scale / s if s > _RANK_TOLERANCE * sv[0] else math.inf
+        if se <= UNDETERMINED_SE_DEG:
+            continue
+        v = v / np.linalg.norm(v) * (1 if v[np.argmax(np.abs(v))] > 0 else -1)
+        directions.append(v)
+        legs = [i + 1 for i in np.flatnonzero(np.abs(v) >= 0.25)]
+        combo = ", ".join(f"{v[i - 1]:+.2f}" for i in legs)
+        moved = _motion_words(jac_all, v, prior_mm, prior_deg)
+        unmeasured = [c for c in moved if c not in meas.coordinates]
+        what = "standard error " + ("unbounded: the data carries none of it" if not math.isfinite(se) else f"{se:.3g} deg")
+        if unmeasured:
+            add = (f"add poses where {' and '.join(measure_column(c) for c in unmeasured)} "
+                   f"{'is' if len(unmeasured) == 1 else 'are'} measured")
+        else:
+            add = "add poses that move the platform further from home (more tilt and height)"
+        notes.append(
+            f"the offsets of legs {', '.join(map(str, legs))} together (a change of {combo} deg) are not determined "
+            f"by {measured} ({what}); it moves the platform mainly in {' and '.join(moved)}: {add}, or plan poses "
+            f"for these measurements with `rss-plan calibrate PROBLEM --plan N --measure ...`")
+    return notes, directions
+
+
+def _residual_table(diff: np.ndarray, meas: Measurements) -> dict:
+    out = {}
+    for k, coord in enumerate(meas.coordinates):
+        values = np.degrees(diff[:, k]) if meas.angular[k] else diff[:, k]
+        out[measure_column(coord)] = {"rms": float(np.sqrt(np.mean(values**2))), "max": float(np.abs(values).max()),
+                                      "unit": "deg" if meas.angular[k] else "mm"}
+    return out
+
+
+def calibrate(platform: Platform, measurements: Measurements, *, model: DriveModel | None = None,
+              sigma_mm: float = 0.1, sigma_deg: float = 0.1, lengths: bool = False,
+              wirings: list[Wiring] | None = None) -> CalibrationResult:
+    """Fit the servos' zero errors and find flipped servos and swapped channels.
+
+    Parameters
+    ----------
+    platform : Platform
+        As described (its ``drives`` map the commands).
+    measurements : Measurements
+    model : DriveModel, optional
+        Default :meth:`DriveModel.from_platform`.
+    sigma_mm, sigma_deg : float
+        Expected measurement error of positions [mm] and angles [deg]: the
+        weights of the comparison of wirings (the final fit estimates both
+        from its residuals).
+    lengths : bool
+        Fit the crank and rod lengths too, kept when every one has a standard
+        error below ``LENGTH_SE_MM``.
+    wirings : list of Wiring, optional
+        The candidates; default :func:`candidate_wirings` (112).
+
+    Returns
+    -------
+    CalibrationResult
+
+    Raises
+    ------
+    ValueError
+        Non-positive sigmas, fewer measured values than unknowns.
+
+    Examples
+    --------
+    >>> from rss_plan import load_problem
+    >>> from rss_plan.calibration import Wiring, simulate_measurements, near_home_poses, pose_commands
+    >>> p = load_problem("problems/hobby_horns.toml").platform
+    >>> rng = np.random.default_rng(0)
+    >>> c = pose_commands(p, near_home_poses(p, 24, rng))
+    >>> truth = np.radians([1.0, -2.0, 0.5, 3.0, -1.0, 2.0])
+    >>> m = simulate_measurements(p, c, ("x", "y", "z", "roll", "pitch", "yaw"), offsets=truth, rng=rng,
+    ...                           wiring=Wiring((2,)), sigma_mm=0.1, sigma_deg=0.05)
+    >>> r = calibrate(p, m)
+    >>> r.flipped_legs, bool(np.abs(r.offsets_deg - np.degrees(truth)).max() < 0.2)
+    ([2], True)
+    """
+    for name, value in (("sigma_mm", sigma_mm), ("sigma_deg", sigma_deg)):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be a positive number, got {value}")
+    model = DriveModel.from_platform(platform) if model is None else model
+    wirings = candidate_wirings() if wirings is None else list(wirings)
+    if not wirings:
+        raise ValueError("no candidate wirings given")
+    meas = measurements
+    n_values = meas.values.size
+    n_parameters = N_LEGS + (2 * N_LEGS if lengths else 0)
+    if n_values <= n_parameters:
+        raise ValueError(f"{meas.values.shape[0]} poses of {len(meas.coordinates)} measured coordinates give {n_values} "
+                         f"values for {n_parameters} unknowns")
+    prior = _sigmas(meas, sigma_mm, sigma_deg)
+    cost, deltas = _screen(_Batch(platform, model, meas, wirings, prior), N_LEGS)
+    faults = np.array([w.faults for w in wirings])
+    crit = _criterion(cost, n_values, faults, N_LEGS)
+    order = np.argsort(crit, kind="stable")
+    scores = tuple(WiringScore(wirings[k], float(cost[k]), float(crit[k])) for k in order)
+    empty = np.full(N_LEGS, np.nan)
+    if not np.isfinite(crit[order[0]]):
+        message = "no candidate wiring assembles the platform at every measured pose: check the commands and the problem file"
+        return CalibrationResult(CalibrationStatus.NO_FIT, Wiring(), empty, empty, {}, math.inf, {}, (message,), (),
+                                 scores, None, model.sign.copy(), empty, message)
+    best = int(order[0])
+    wiring = wirings[best]
+    notes: list[str] = []
+    runner = next((s for s in scores[1:] if np.isfinite(s.criterion)), None)
+    if wiring.faults:
+        described = next(s for s in scores if s.wiring.faults == 0)
+        notes.append(f"wiring: {wiring.describe()} (information criterion {described.criterion - scores[0].criterion:.1f} "
+                     f"below the wiring as described)")
+    if runner is not None and runner.criterion - scores[0].criterion < 10:
+        notes.append(f"the next best wiring ({runner.wiring.describe()}) is close (information criterion "
+                     f"{runner.criterion - scores[0].criterion:.1f} higher): measure more poses to tell them apart")
+
+    fit = _Final(platform, model, meas, wiring, False)
+    fit.sigma = prior
+    x = fit.solve(np.degrees(deltas[best]))
+    fit.sigma = _group_sigmas(fit.difference(x), meas, N_LEGS, prior)
+    x = fit.solve(x)
+    length_fit = None
+    if lengths:
+        long_fit, x_long, note = _fit_lengths(platform, model, meas, wiring, x, prior)
+        if long_fit is None:
+            notes.append(note)
+        else:
+            fit, x = long_fit, x_long
+    diff = fit.difference(x)
+    weighted = fit.jacobian(x)
+    r = fit.residuals(x)
+    n_par = weighted.shape[1]
+    scale = math.sqrt(float(r @ r) / (n_values - n_par))
+    cov = scale**2 * np.linalg.pinv(weighted.T @ weighted, rcond=1e-14)
+    se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    sv = np.linalg.svd(weighted, compute_uv=False)
+    condition = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+    judge = max(scale, 1.0)  # the stated measurement error bounds the judgement from below
+    all_jac = fit._at(x).d_theta * fit.gain * (math.pi / 180)
+    und_notes, directions = _undetermined_notes(all_jac, weighted, judge, meas, sigma_mm, sigma_deg)
+    notes = und_notes + notes
+    offsets = np.radians(x[:N_LEGS])
+    sign, offset = model.corrected(wiring, offsets)
+    status = CalibrationStatus.UNDETERMINED if directions else CalibrationStatus.OK
+    sig = {"mm": None, "deg": None}
+    for group, key in ((~meas.angular, "mm"), (meas.angular, "deg")):
+        if group.any():
+            value = float(fit.sigma[group][0]) * scale
+            sig[key] = math.degrees(value) if key == "deg" else value
+    if fit.lengths:
+        length_fit = LengthFit(platform.crank_lengths + x[6:12], platform.rod_lengths + x[12:18], se[6:12], se[12:18])
+    message = (f"wiring {wiring.describe()}; offsets fitted to {meas.values.shape[0]} poses"
+               + ("" if not directions else f"; {len(directions)} combination(s) of offsets not determined"))
+    return CalibrationResult(status, wiring, offsets, np.radians(se[:N_LEGS]), _residual_table(diff, meas), condition,
+                             sig, tuple(notes), tuple(directions), scores, length_fit, sign, offset, message)
+
+
+def _fit_lengths(platform: Platform, model: DriveModel, meas: Measurements, wiring: Wiring, x_offsets: np.ndarray,
+                 prior: np.ndarray):
+    """Offsets with crank and rod lengths: (the fit, its parameters, None) when they are determined, else (None, None, note)."""
+    n_values = meas.values.size
+    if n_values <= 3 * N_LEGS:
+        return None, None, (f"crank and rod lengths not fitted: {n_values} measured values for {3 * N_LEGS} unknowns")
+    fit = _Final(platform, model, meas, wiring, True)
+    fit.sigma = prior
+    x = fit.solve(np.concatenate([x_offsets, np.zeros(2 * N_LEGS)]))
+    fit.sigma = _group_sigmas(fit.difference(x), meas, 3 * N_LEGS, prior)
+    x = fit.solve(x)
+    weighted = fit.jacobian(x)
+    r = fit.residuals(x)
+    scale = math.sqrt(float(r @ r) / (n_values - weighted.shape[1]))
+    cov = scale**2 * np.linalg.pinv(weighted.T @ weighted, rcond=1e-14)
+    se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    worst = int(np.argmax(se[6:]))
+    if not np.all(se[6:] < LENGTH_SE_MM):
+        kind = "crank" if worst < N_LEGS else "rod"
+        return None, None, (f"crank and rod lengths not fitted: the data cannot carry them (the {kind} length of leg "
+                            f"{worst % N_LEGS + 1} would have a standard error of {se[6 + worst]:.3g} mm, above "
+                            f"{LENGTH_SE_MM} mm); measure full poses (x, y, z and the three angles) over a wider range")
+    return fit, x, None

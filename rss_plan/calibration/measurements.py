@@ -1,0 +1,177 @@
+"""Measured poses: the CSV that ``rss-plan calibrate`` reads, checked row by row.
+
+One row per measured pose: ``c1..c6`` (the commands sent on channels 1..6, in
+the platform's drive units) and any subset of ``x, y, z`` [mm] and
+``roll_deg, pitch_deg, yaw_deg`` [deg] (what was measured; CONVENTIONS'
+base frame and R = Rz(yaw) Ry(pitch) Rx(roll)). Columns named ``nominal_*``
+(written by ``--plan``: the pose the commands are meant to give) are read
+over; any other column is refused. Lines starting with ``#`` are comments.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ProblemFileError
+from ..io import _read_rows
+from .model import POSE_COORDINATES, DriveModel
+
+__all__ = ["Measurements", "read_measurements_csv", "COMMAND_COLUMNS", "MEASURE_COLUMNS", "measure_column"]
+
+N_LEGS = 6
+COMMAND_COLUMNS = tuple(f"c{i}" for i in range(1, N_LEGS + 1))
+#: Column of each pose coordinate in a measurement CSV: mm for x, y, z, degrees for the angles.
+MEASURE_COLUMNS = {"x": "x", "y": "y", "z": "z", "roll": "roll_deg", "pitch": "pitch_deg", "yaw": "yaw_deg"}
+_COLUMN_COORDINATE = {v: k for k, v in MEASURE_COLUMNS.items()}
+
+
+def measure_column(coordinate: str) -> str:
+    """The CSV column of a pose coordinate (``"roll"`` -> ``"roll_deg"``)."""
+    return MEASURE_COLUMNS[coordinate]
+
+
+@dataclass(frozen=True, eq=False)
+class Measurements:
+    """Measured poses and the commands that were sent.
+
+    Parameters
+    ----------
+    commands : array_like, shape (n, 6)
+        Commands sent on channels 1..6 [command units].
+    coordinates : tuple of str
+        The measured pose coordinates, a subset of ``POSE_COORDINATES`` in that order.
+    values : array_like, shape (n, m)
+        Measured values, one column per coordinate [mm, rad].
+
+    Raises
+    ------
+    ValueError
+        Shapes that do not match, unknown or repeated coordinates, non-finite values.
+
+    Examples
+    --------
+    >>> m = Measurements(np.full((2, 6), 1500.0), ("z",), [[146.0], [147.0]])
+    >>> m.values.shape
+    (2, 1)
+    """
+
+    commands: np.ndarray
+    coordinates: tuple[str, ...]
+    values: np.ndarray
+
+    def __post_init__(self) -> None:
+        commands = np.array(self.commands, dtype=float)
+        values = np.array(self.values, dtype=float)
+        coords = tuple(self.coordinates)
+        if commands.ndim != 2 or commands.shape[1] != N_LEGS:
+            raise ValueError(f"expected commands of shape (n, 6), got {commands.shape}")
+        unknown = [c for c in coords if c not in POSE_COORDINATES]
+        if unknown or len(set(coords)) != len(coords) or not coords:
+            raise ValueError(f"coordinates must be distinct names from {list(POSE_COORDINATES)}, got {list(coords)}")
+        order = sorted(range(len(coords)), key=lambda k: POSE_COORDINATES.index(coords[k]))
+        if values.shape != (commands.shape[0], len(coords)):
+            raise ValueError(f"expected values of shape ({commands.shape[0]}, {len(coords)}), got {values.shape}")
+        if not (np.isfinite(commands).all() and np.isfinite(values).all()):
+            raise ValueError("commands and measured values must be finite")
+        values = values[:, order]
+        for a in (commands, values):
+            a.setflags(write=False)
+        object.__setattr__(self, "commands", commands)
+        object.__setattr__(self, "values", values)
+        object.__setattr__(self, "coordinates", tuple(coords[k] for k in order))
+
+    @property
+    def indices(self) -> np.ndarray:
+        """Indices of the measured coordinates in ``POSE_COORDINATES``, shape (m,)."""
+        return np.array([POSE_COORDINATES.index(c) for c in self.coordinates])
+
+    @property
+    def angular(self) -> np.ndarray:
+        """Which measured coordinates are angles, shape (m,) of bool."""
+        return self.indices >= 3
+
+
+def read_measurements_csv(path: str | Path, model: DriveModel | None = None, *, unknowns: int = N_LEGS) -> Measurements:
+    """Read and check a measurement CSV (module docstring).
+
+    Parameters
+    ----------
+    path : str or Path
+    model : DriveModel, optional
+        The platform's drives: commands outside their range are refused.
+    unknowns : int
+        Number of parameters to fit: fewer measured values than this plus one are refused.
+
+    Returns
+    -------
+    Measurements
+
+    Raises
+    ------
+    ProblemFileError
+        One line naming the file and the line or column: a missing or unknown
+        column, a cell that is empty, not a number or not finite, a command
+        outside its range, two rows with the same commands, or too few poses.
+    """
+    path = Path(path)
+    header, rows = _read_rows(path)
+    for name in header:
+        if name not in COMMAND_COLUMNS and name not in _COLUMN_COORDINATE and not name.startswith("nominal_"):
+            allowed = [*COMMAND_COLUMNS, *MEASURE_COLUMNS.values()]
+            raise ProblemFileError(f"{path}: unknown column {name[:40]!r}; allowed: {allowed} (and nominal_* columns, "
+                                   "which are read over)")
+    missing = [c for c in COMMAND_COLUMNS if c not in header]
+    if missing:
+        raise ProblemFileError(f"{path}: missing column {missing[0]!r}: the commands sent go in c1..c6")
+    measured = [c for c in MEASURE_COLUMNS.values() if c in header]
+    if not measured:
+        raise ProblemFileError(f"{path}: no measured column; give any of {list(MEASURE_COLUMNS.values())}")
+    if not rows:
+        raise ProblemFileError(f"{path}: no rows after the header")
+    names = [*COMMAND_COLUMNS, *measured]
+    index = [header.index(n) for n in names]
+    data = np.empty((len(rows), len(names)))
+    for r, (number, cells) in enumerate(rows):
+        if len(cells) != len(header):
+            raise ProblemFileError(f"{path}: line {number}: expected {len(header)} values, got {len(cells)}")
+        for k, (name, i) in enumerate(zip(names, index, strict=True)):
+            cell = cells[i]
+            if not cell:
+                raise ProblemFileError(f"{path}: line {number}, column {name!r}: empty (fill in what was measured, "
+                                       "or drop the column)")
+            try:
+                value = float(cell)
+            except ValueError:
+                raise ProblemFileError(f"{path}: line {number}, column {name!r}: not a number: {cell[:40]!r}") from None
+            if not math.isfinite(value):
+                raise ProblemFileError(f"{path}: line {number}, column {name!r}: must be finite, got {cell[:40]!r}")
+            data[r, k] = value
+    commands = data[:, :N_LEGS]
+    if model is not None:
+        bad = (commands < model.lower) | (commands > model.upper)
+        if bad.any():
+            r, j = (int(v) for v in np.argwhere(bad)[0])
+            raise ProblemFileError(
+                f"{path}: line {rows[r][0]}, column 'c{j + 1}': command {commands[r, j]:.6g} {model.unit} is outside the "
+                f"drive's range [{model.lower[j]:.6g}, {model.upper[j]:.6g}] {model.unit}")
+    seen: dict[tuple, int] = {}
+    for r, row in enumerate(commands):
+        key = tuple(row.tolist())
+        if key in seen:
+            raise ProblemFileError(f"{path}: line {rows[r][0]}: the same commands as line {seen[key]} (a duplicate row; "
+                                   "average repeated measurements of one pose into one row)")
+        seen[key] = rows[r][0]
+    n_values = len(rows) * len(measured)
+    if n_values <= unknowns:
+        need = unknowns // len(measured) + 1
+        raise ProblemFileError(f"{path}: {len(rows)} poses of {len(measured)} measured coordinates give {n_values} values "
+                               f"for {unknowns} unknowns; measure at least {need} poses")
+    values = data[:, N_LEGS:].copy()
+    coords = [_COLUMN_COORDINATE[c] for c in measured]
+    angular = np.array([POSE_COORDINATES.index(c) >= 3 for c in coords])
+    values[:, angular] = np.radians(values[:, angular])
+    return Measurements(commands, tuple(coords), values)

@@ -1,0 +1,245 @@
+"""Poses to measure: feasible poses with margin, and a D-optimal choice that makes every offset identifiable.
+
+:func:`plan_poses` draws random poses in a box (the problem's operating zone,
+tilted by up to ``tilt_deg``), keeps those that are feasible with a margin
+(every drive ``margin_deg`` inside its range, every crank ``margin_deg`` away
+from its rod's line, the commands inside the drives' range), and picks N of
+them greedily so that each adds the most information (the log-determinant of
+``J^T J``, J the weighted sensitivities of the measured coordinates to the six
+offsets): a D-optimal design.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import Platform, ik, jacobian
+from .measurements import COMMAND_COLUMNS, measure_column
+from .model import POSE_COORDINATES, DriveModel, predict_poses
+
+__all__ = ["near_home_poses", "feasible_poses", "pose_commands", "plan_poses", "PosePlan", "write_plan_csv", "plan_csv_text"]
+
+N_LEGS = 6
+
+
+def feasible_poses(platform: Platform, candidates: np.ndarray, *, margin_deg: float = 5.0,
+                   model: DriveModel | None = None) -> np.ndarray:
+    """Which poses are feasible with a margin, shape (n,) of bool.
+
+    Parameters
+    ----------
+    platform : Platform
+    candidates : ndarray, shape (n, 6)
+        Poses x, y, z [mm], roll, pitch, yaw [rad].
+    margin_deg : float
+        Kept from each drive limit, and the smallest crank-rod angle [deg].
+    model : DriveModel, optional
+        The drives: a margin's worth of angle inside their command range too.
+    """
+    jac = jacobian(platform, candidates[:, :3], candidates[:, 3:])
+    result = ik(platform, candidates[:, :3], candidates[:, 3:])
+    margin = math.radians(margin_deg)
+    ok = result.feasible & (np.nan_to_num(result.limit_margin, nan=-1.0) >= margin).all(axis=1)
+    ok &= (np.nan_to_num(jac.crank_rod_margin, nan=-1.0) >= margin).all(axis=1)
+    if model is not None:
+        theta = np.nan_to_num(result.theta)
+        for side in (-1, 1):
+            c = model.commands(theta + side * margin)
+            ok &= ((c >= model.lower) & (c <= model.upper)).all(axis=1)
+    return ok
+
+
+def _draw(rng: np.random.Generator, n: int, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    return rng.uniform(low, high, size=(n, N_LEGS))
+
+
+def near_home_poses(platform: Platform, n: int, rng: np.random.Generator, *, span_mm: float = 8.0,
+                    span_deg: float = 6.0, margin_deg: float = 5.0) -> np.ndarray:
+    """Random feasible poses within ``span_mm`` and ``span_deg`` of the home pose.
+
+    Parameters
+    ----------
+    platform : Platform
+    n : int
+        Number of poses.
+    rng : numpy.random.Generator
+    span_mm, span_deg : float
+        Half-widths of the box about home, per position coordinate [mm] and angle [deg].
+    margin_deg : float
+        As for :func:`feasible_poses`.
+
+    Returns
+    -------
+    ndarray, shape (n, 6)
+        x, y, z [mm], roll, pitch, yaw [rad].
+
+    Raises
+    ------
+    ValueError
+        Too few feasible poses in the box.
+
+    Examples
+    --------
+    >>> near_home_poses(Platform.paper(), 3, np.random.default_rng(0)).shape
+    (3, 6)
+    """
+    home = np.asarray(platform.home_pose, dtype=float)
+    half = np.array([span_mm] * 3 + [math.radians(span_deg)] * 3)
+    model = DriveModel.from_platform(platform)
+    out: list[np.ndarray] = []
+    for _ in range(20):
+        cand = _draw(rng, max(4 * n, 64), home - half, home + half)
+        out.extend(cand[feasible_poses(platform, cand, margin_deg=margin_deg, model=model)])
+        if len(out) >= n:
+            return np.array(out[:n])
+    raise ValueError(f"only {len(out)} of {n} poses within {span_mm} mm and {span_deg} deg of home are feasible "
+                     f"with a {margin_deg} deg margin")
+
+
+def pose_commands(platform: Platform, poses: np.ndarray, model: DriveModel | None = None) -> np.ndarray:
+    """The described commands of poses (inverse kinematics and the drives), shape (n, 6) [command units].
+
+    Raises
+    ------
+    ValueError
+        A pose that is not feasible.
+    """
+    model = DriveModel.from_platform(platform) if model is None else model
+    result = ik(platform, poses[:, :3], poses[:, 3:])
+    if not result.feasible.all():
+        k = int(np.argmin(result.feasible))
+        raise ValueError(f"pose {k + 1} is not feasible: {np.round(poses[k], 6).tolist()}")
+    return model.commands(result.theta)
+
+
+@dataclass(frozen=True, eq=False)
+class PosePlan:
+    """Poses chosen for a calibration.
+
+    Attributes
+    ----------
+    poses : ndarray, shape (n, 6)
+        The nominal poses (x, y, z [mm], roll, pitch, yaw [rad]).
+    commands : ndarray, shape (n, 6)
+        Their commands [command units], rounded as the CSV writes them.
+    coordinates : tuple of str
+        The coordinates to measure.
+    predicted_se_deg : ndarray, shape (6,)
+        Standard error of each offset that the plan gives at the stated measurement errors [deg].
+    candidates : int
+        Number of feasible candidate poses it chose from.
+    """
+
+    poses: np.ndarray
+    commands: np.ndarray
+    coordinates: tuple[str, ...]
+    predicted_se_deg: np.ndarray
+    candidates: int
+
+
+def _round(model: DriveModel, commands: np.ndarray) -> np.ndarray:
+    return np.round(commands) if model.unit == "counts" else np.round(commands, 3)
+
+
+def plan_poses(platform: Platform, n: int, coordinates, rng: np.random.Generator, *,
+               box: np.ndarray | None = None, tilt_deg: float = 10.0, margin_deg: float = 5.0,
+               sigma_mm: float = 0.1, sigma_deg: float = 0.1, candidates: int = 2000) -> PosePlan:
+    """Greedy D-optimal choice of ``n`` feasible poses for the measured ``coordinates``.
+
+    Parameters
+    ----------
+    platform : Platform
+    n : int
+        Number of poses, at least 1.
+    coordinates : sequence of str
+        Names from ``POSE_COORDINATES`` that will be measured.
+    rng : numpy.random.Generator
+    box : ndarray, shape (3, 2), optional
+        x, y, z ranges [mm] to draw positions from (the operating zone); default home +- 10 mm.
+    tilt_deg : float
+        Largest roll, pitch and yaw drawn [deg], about zero.
+    margin_deg : float
+        As for :func:`feasible_poses`.
+    sigma_mm, sigma_deg : float
+        Measurement errors, for the weights and ``predicted_se_deg``.
+    candidates : int
+        Random poses drawn before the feasibility test.
+
+    Returns
+    -------
+    PosePlan
+
+    Raises
+    ------
+    ValueError
+        Unknown coordinates, or fewer feasible candidates than ``n``.
+
+    Examples
+    --------
+    >>> plan = plan_poses(Platform.paper(), 8, ("z", "roll", "pitch"), np.random.default_rng(1), candidates=400)
+    >>> plan.commands.shape, bool(plan.predicted_se_deg.max() < 1.0)
+    ((8, 6), True)
+    """
+    coords = tuple(coordinates)
+    if not coords or any(c not in POSE_COORDINATES for c in coords) or len(set(coords)) != len(coords):
+        raise ValueError(f"measured coordinates must be distinct names from {list(POSE_COORDINATES)}, got {list(coords)}")
+    if n < 1:
+        raise ValueError(f"the number of poses must be at least 1, got {n}")
+    model = DriveModel.from_platform(platform)
+    home = np.asarray(platform.home_pose, dtype=float)
+    if box is None:
+        box = np.stack([home[:3] - 10.0, home[:3] + 10.0], axis=1)
+    tilt = math.radians(tilt_deg)
+    low = np.concatenate([box[:, 0], [-tilt] * 3])
+    high = np.concatenate([box[:, 1], [tilt] * 3])
+    cand = _draw(rng, candidates, low, high)
+    cand = np.concatenate([home[None], cand])
+    cand = cand[feasible_poses(platform, cand, margin_deg=margin_deg, model=model)]
+    if len(cand) < n:
+        raise ValueError(f"only {len(cand)} of {candidates} random poses in the zone are feasible with a "
+                         f"{margin_deg} deg margin; {n} are needed: lower --margin-deg or widen the zone")
+    commands = _round(model, model.commands(ik(platform, cand[:, :3], cand[:, 3:]).theta))
+    theta = model.theta_reference + model.sign * (commands - model.reference) / model.scale
+    pred = predict_poses(platform, theta, cand)
+    keep = pred.converged
+    cand, commands, pred_jac = cand[keep], commands[keep], pred.d_theta[keep]
+    idx = [POSE_COORDINATES.index(c) for c in coords]
+    sigma = np.array([sigma_mm if POSE_COORDINATES.index(c) < 3 else math.radians(sigma_deg) for c in coords])
+    jac = pred_jac[:, idx, :] * model.sign * (math.pi / 180) / sigma[None, :, None]  # per deg of offset
+    info = np.eye(N_LEGS) * 1e-9
+    chosen: list[int] = []
+    available = np.ones(len(cand), dtype=bool)
+    eye = np.eye(len(idx))
+    for _ in range(n):
+        inv = np.linalg.inv(info)
+        gain = np.linalg.slogdet(eye + np.einsum("cia,ab,cjb->cij", jac, inv, jac))[1]
+        gain[~available] = -np.inf
+        k = int(np.argmax(gain))
+        chosen.append(k)
+        available[k] = False
+        info = info + jac[k].T @ jac[k]
+    se = np.sqrt(np.diag(np.linalg.inv(info)))
+    return PosePlan(cand[chosen], commands[chosen], coords, se, int(len(cand)))
+
+
+def plan_csv_text(plan: PosePlan) -> str:
+    """A plan as a measurement CSV: ``c1..c6``, the ``nominal_*`` pose (mm, deg), empty measured columns."""
+    nominal = [f"nominal_{measure_column(c)}" for c in POSE_COORDINATES]
+    measured = [measure_column(c) for c in plan.coordinates]
+    lines = [",".join([*COMMAND_COLUMNS, *nominal, *measured])]
+    for pose, cmd in zip(plan.poses, plan.commands, strict=True):
+        shown = np.concatenate([pose[:3], np.degrees(pose[3:])])
+        cells = [f"{v:.10g}" for v in cmd] + [f"{v:.4f}" for v in shown] + [""] * len(measured)
+        lines.append(",".join(cells))
+    return "\n".join(lines) + "\n"
+
+
+def write_plan_csv(path: str | Path, plan: PosePlan) -> Path:
+    """Write :func:`plan_csv_text` to ``path``; returns the path."""
+    path = Path(path)
+    path.write_text(plan_csv_text(plan), encoding="utf-8")
+    return path

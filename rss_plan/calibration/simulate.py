@@ -1,0 +1,88 @@
+"""Simulated rigs: the measurements a rig with given zero errors and wiring would give, with noise.
+
+For tests, benchmarks and for trying a measurement plan before building: the
+true drive angles of the commands (:func:`~rss_plan.calibration.model.true_theta`),
+the pose by exact forward kinematics, and Gaussian noise on what is measured.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import Platform, fk
+from .measurements import Measurements
+from .model import POSE_COORDINATES, DriveModel, Wiring, true_theta
+
+__all__ = ["simulate_measurements", "RigDoesNotAssemble"]
+
+N_LEGS = 6
+
+
+class RigDoesNotAssemble(ValueError):
+    """The simulated rig cannot reach some commanded pose (its drive angles leave the range or do not close)."""
+
+
+def simulate_measurements(platform: Platform, commands, coordinates, *, rng: np.random.Generator,
+                          wiring: Wiring = Wiring(), offsets=None, sigma_mm: float = 0.1, sigma_deg: float = 0.1,
+                          model: DriveModel | None = None) -> Measurements:
+    """Measurements of a simulated rig.
+
+    Parameters
+    ----------
+    platform : Platform
+        The rig as described.
+    commands : array_like, shape (n, 6)
+        Commands sent on channels 1..6 [command units].
+    coordinates : sequence of str
+        Measured coordinates, names from ``POSE_COORDINATES``.
+    rng : numpy.random.Generator
+    wiring : Wiring
+        The rig's true wiring.
+    offsets : array_like, shape (6,), optional
+        The rig's true zero errors [rad]; default zero.
+    sigma_mm, sigma_deg : float
+        Standard deviation of the Gaussian noise on positions [mm] and angles [deg].
+    model : DriveModel, optional
+        Default :meth:`DriveModel.from_platform`.
+
+    Returns
+    -------
+    Measurements
+
+    Raises
+    ------
+    RigDoesNotAssemble
+        A true drive angle outside the drive range, or no assembly at some pose.
+
+    Examples
+    --------
+    >>> from rss_plan import load_problem
+    >>> p = load_problem("problems/hobby_horns.toml").platform
+    >>> m = simulate_measurements(p, np.full((2, 6), 1500.0), ("z",), rng=np.random.default_rng(0), sigma_mm=0.0)
+    >>> round(float(m.values[0, 0]), 2)
+    146.29
+    """
+    model = DriveModel.from_platform(platform) if model is None else model
+    commands = np.asarray(commands, dtype=float)
+    offsets = np.zeros(N_LEGS) if offsets is None else np.asarray(offsets, dtype=float)
+    theta = true_theta(model, commands, wiring, offsets)
+    lo, hi = platform.drive_limits[:, 0], platform.drive_limits[:, 1]
+    outside = (theta < lo) | (theta > hi)
+    if outside.any():
+        k, j = (int(v) for v in np.argwhere(outside)[0])
+        raise RigDoesNotAssemble(f"pose {k + 1}: leg {j + 1} would turn to {math.degrees(theta[k, j]):.4g} deg, outside "
+                                 "its drive range")
+    result = fk(platform, theta)
+    if not result.converged.all():
+        k = int(np.argmin(result.converged))
+        raise RigDoesNotAssemble(f"pose {k + 1}: the rig does not assemble ({FK_REASON})")
+    pose = np.concatenate([result.position, result.orientation], axis=1)
+    idx = [POSE_COORDINATES.index(c) for c in coordinates]
+    noise = np.array([sigma_mm if i < 3 else math.radians(sigma_deg) for i in idx])
+    values = pose[:, idx] + rng.normal(size=(len(pose), len(idx))) * noise
+    return Measurements(commands, tuple(coordinates), values)
+
+
+FK_REASON = "forward kinematics finds no pose on the platform's branches"
