@@ -393,17 +393,18 @@ def calibrate(platform: Platform, measurements: Measurements, *, model: DriveMod
 
     Examples
     --------
-    >>> from rss_plan import load_problem
+    >>> from dataclasses import replace
+    >>> from rss_plan.drive_map import DriveMap
     >>> from rss_plan.calibration import Wiring, simulate_measurements, near_home_poses, pose_commands
-    >>> p = load_problem("problems/hobby_horns.toml").platform
+    >>> p = replace(Platform.paper(), home=[0, 0, 250, 0, 0, 0], drives=DriveMap.degrees())
     >>> rng = np.random.default_rng(0)
     >>> c = pose_commands(p, near_home_poses(p, 24, rng))
     >>> truth = np.radians([1.0, -2.0, 0.5, 3.0, -1.0, 2.0])
     >>> m = simulate_measurements(p, c, ("x", "y", "z", "roll", "pitch", "yaw"), offsets=truth, rng=rng,
-    ...                           wiring=Wiring((2,)), sigma_mm=0.1, sigma_deg=0.05)
+    ...                           wiring=Wiring((), ((3, 6),)), sigma_mm=0.1, sigma_deg=0.05)
     >>> r = calibrate(p, m)
-    >>> r.flipped_legs, bool(np.abs(r.offsets_deg - np.degrees(truth)).max() < 0.2)
-    ([2], True)
+    >>> r.swapped_channels, r.flipped_legs, bool(np.abs(r.offsets_deg - np.degrees(truth)).max() < 0.2)
+    ([[3, 6]], [], True)
     """
     for name, value in (("sigma_mm", sigma_mm), ("sigma_deg", sigma_deg)):
         if not (math.isfinite(value) and value > 0):

@@ -25,6 +25,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from ..drive_map import DriveMap
+from ..errors import CommandRangeError
 from .fit import CalibrationResult
 from .model import DriveModel
 
@@ -86,7 +87,8 @@ def _numbers(values: np.ndarray, integer: bool = False) -> str:
                            for v in values) + "]"
 
 
-def drives_fragment(result: CalibrationResult, drives: DriveMap, model: DriveModel, data: Mapping, source: str) -> str:
+def drives_fragment(result: CalibrationResult, drives: DriveMap, model: DriveModel, data: Mapping, source: str,
+                    drive_limits: np.ndarray | None = None) -> str:
     """The fragment's text (module docstring).
 
     Parameters
@@ -100,6 +102,9 @@ def drives_fragment(result: CalibrationResult, drives: DriveMap, model: DriveMod
         The parsed problem file.
     source : str
         Names of the problem and measurement files, for the first comment.
+    drive_limits : ndarray, shape (6, 2), optional
+        The platform's drive range [rad]: a comment says when the corrected
+        map's command range no longer covers it (the file would be refused).
 
     Returns
     -------
@@ -145,4 +150,11 @@ def drives_fragment(result: CalibrationResult, drives: DriveMap, model: DriveMod
         pairs = ", ".join(_numbers(np.array([lo, hi])) for lo, hi in zip(drives.lower, drives.upper, strict=True))
         lines.append(f"range = [{pairs}]")
     lines.append(f"integer = {'true' if drives.integer else 'false'}")
+    if drive_limits is not None:
+        try:
+            DriveMap(drives.scale, offset, sign, drives.lower, drives.upper, drives.unit, drives.integer).check_covers(
+                drive_limits)
+        except CommandRangeError as exc:
+            lines.insert(lines.index("[drives]"), f"# note: with these offsets the command range no longer covers the drive range ({exc}): "
+                         "narrow [limits] theta_deg by the offsets, or widen range if the drive allows it")
     return "\n".join(lines) + "\n"

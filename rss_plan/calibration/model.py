@@ -182,10 +182,11 @@ class DriveModel:
 
         Examples
         --------
-        >>> from rss_plan import load_problem
-        >>> m = DriveModel.from_platform(load_problem("problems/hobby_horns.toml").platform)
-        >>> m.reference.tolist(), m.unit
-        ([1500.0, 1500.0, 1500.0, 1500.0, 1500.0, 1500.0], 'us')
+        >>> from dataclasses import replace
+        >>> from rss_plan.drive_map import DriveMap
+        >>> m = DriveModel.from_platform(replace(Platform.paper(), drives=DriveMap.servo_us(sign=-1)))
+        >>> m.reference.tolist(), m.sign.tolist()[0], m.unit
+        ([1500.0, 1500.0, 1500.0, 1500.0, 1500.0, 1500.0], -1.0, 'us')
         """
         drives = platform.drives
         if drives is None:
@@ -196,8 +197,9 @@ class DriveModel:
             lower, upper, unit = drives.lower.copy(), drives.upper.copy(), drives.unit
         if reference is None:
             mid_theta = platform.drive_limits.mean(axis=1)
-            reference = np.where(np.isfinite(lower) & np.isfinite(upper), (lower + upper) / 2,
-                                 offset + sign * scale * mid_theta)
+            finite = np.isfinite(lower) & np.isfinite(upper)
+            reference = offset + sign * scale * mid_theta
+            reference[finite] = (lower[finite] + upper[finite]) / 2
         reference = np.asarray(reference, dtype=float).reshape(N_LEGS)
         theta_reference = sign * (reference - offset) / scale
         arrays = [scale, sign, reference, theta_reference, lower, upper]
@@ -248,11 +250,12 @@ def true_theta(model: DriveModel, commands, wiring: Wiring, offsets) -> np.ndarr
 
     Examples
     --------
-    >>> from rss_plan import load_problem
-    >>> m = DriveModel.from_platform(load_problem("problems/hobby_horns.toml").platform)
-    >>> c = np.full(6, 1500.0)
-    >>> bool(np.allclose(true_theta(m, c, Wiring(), np.zeros(6)), m.theta_reference))
-    True
+    >>> from dataclasses import replace
+    >>> from rss_plan.drive_map import DriveMap
+    >>> m = DriveModel.from_platform(replace(Platform.paper(), drives=DriveMap.servo_us()))
+    >>> c = np.array([1600.0, 1500, 1500, 1500, 1500, 1500])
+    >>> np.degrees(true_theta(m, c, Wiring((1,)), np.radians([2.0, 0, 0, 0, 0, 0]))).round(3).tolist()[0]
+    -20.0
     """
     commands = np.asarray(commands, dtype=float)
     received = commands[..., wiring.permutation]

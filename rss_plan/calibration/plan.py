@@ -180,7 +180,9 @@ def plan_poses(platform: Platform, n: int, coordinates, rng: np.random.Generator
 
     Examples
     --------
-    >>> plan = plan_poses(Platform.paper(), 8, ("z", "roll", "pitch"), np.random.default_rng(1), candidates=400)
+    >>> from dataclasses import replace
+    >>> p = replace(Platform.paper(), home=[0, 0, 250, 0, 0, 0])
+    >>> plan = plan_poses(p, 8, ("z", "roll", "pitch"), np.random.default_rng(1), candidates=400)
     >>> plan.commands.shape, bool(plan.predicted_se_deg.max() < 1.0)
     ((8, 6), True)
     """

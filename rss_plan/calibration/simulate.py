@@ -58,11 +58,12 @@ def simulate_measurements(platform: Platform, commands, coordinates, *, rng: np.
 
     Examples
     --------
-    >>> from rss_plan import load_problem
-    >>> p = load_problem("problems/hobby_horns.toml").platform
+    >>> from dataclasses import replace
+    >>> from rss_plan.drive_map import DriveMap
+    >>> p = replace(Platform.paper(), drives=DriveMap.servo_us())
     >>> m = simulate_measurements(p, np.full((2, 6), 1500.0), ("z",), rng=np.random.default_rng(0), sigma_mm=0.0)
-    >>> round(float(m.values[0, 0]), 2)
-    146.29
+    >>> bool(abs(m.values[0, 0] - p.home_pose[2]) < 1e-6)
+    True
     """
     model = DriveModel.from_platform(platform) if model is None else model
     commands = np.asarray(commands, dtype=float)

@@ -95,7 +95,8 @@ def _calibrate(args: argparse.Namespace) -> int:
                            lengths=args.lengths)
     files = {}
     if args.write and result.status is not cal.CalibrationStatus.NO_FIT and platform.drives is not None:
-        text = drives_fragment(result, platform.drives, model, data, f"{args.problem}, {args.measurements}")
+        text = drives_fragment(result, platform.drives, model, data, f"{args.problem}, {args.measurements}",
+                               platform.drive_limits)
         with writing("--write", args.write):
             Path(args.write).write_text(text, encoding="utf-8")
         files["write"] = str(args.write)

@@ -1,0 +1,235 @@
+"""Calibration on simulated rigs: offsets, standard errors, wirings, undetermined offsets, the drives fragment."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rss_plan import Platform, load_problem
+from rss_plan.calibration import (
+    POSE_COORDINATES,
+    CalibrationStatus,
+    DriveModel,
+    Wiring,
+    calibrate,
+    candidate_wirings,
+    near_home_poses,
+    plan_poses,
+    pose_commands,
+    predict_poses,
+    simulate_measurements,
+    true_theta,
+)
+from rss_plan.calibration.fragment import drives_fragment, horn_reference
+from rss_plan.calibration.model import with_lengths
+from rss_plan.drive_map import DriveMap
+from rss_plan.problem import problem_from_dict
+
+HOBBY = Path(__file__).resolve().parents[2] / "problems" / "hobby_horns.toml"
+FULL = POSE_COORDINATES
+IMU = ("z", "roll", "pitch")
+
+
+@pytest.fixture(scope="module")
+def hobby():
+    return load_problem(HOBBY).platform
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return replace(Platform.paper(), home=[0, 0, 250, 0, 0, 0], drives=DriveMap.degrees(lower=-90, upper=90))
+
+
+def _rig(platform, seed, n=24):
+    rng = np.random.default_rng(seed)
+    commands = pose_commands(platform, near_home_poses(platform, n, rng))
+    return rng, commands, rng.uniform(-3, 3, 6)
+
+
+def test_sensitivities_match_finite_differences(hobby):
+    rng, commands, _ = _rig(hobby, 1, 3)
+    theta = true_theta(DriveModel.from_platform(hobby), commands, Wiring(), np.zeros(6))
+    pred = predict_poses(hobby, theta, lengths=True)
+    h = 1e-6
+    for j in range(6):
+        bumped = theta.copy()
+        bumped[:, j] += h
+        fd = (predict_poses(hobby, bumped, pred.pose).pose - pred.pose) / h
+        assert np.abs(fd - pred.d_theta[:, :, j]).max() < 1e-3 * np.abs(pred.d_theta).max()
+    l1 = hobby.crank_lengths.copy()
+    l1[2] += h
+    fd = (predict_poses(with_lengths(hobby, l1, hobby.rod_lengths), theta, pred.pose).pose - pred.pose) / h
+    assert np.abs(fd - pred.d_crank[:, :, 2]).max() < 1e-5
+
+
+@pytest.mark.parametrize("name", ["hobby", "paper"])
+def test_full_pose_offsets_within_0_2_deg(name, request):
+    platform = request.getfixturevalue(name)
+    rng, commands, truth = _rig(platform, 2)
+    meas = simulate_measurements(platform, commands, FULL, offsets=np.radians(truth), rng=rng, sigma_mm=0.1,
+                                 sigma_deg=0.05)
+    result = calibrate(platform, meas)
+    assert result.status is CalibrationStatus.OK
+    assert result.wiring == Wiring()
+    assert np.abs(result.offsets_deg - truth).max() < 0.2
+    assert set(result.residuals) == {"x", "y", "z", "roll_deg", "pitch_deg", "yaw_deg"}
+    assert 0.03 < result.residuals["yaw_deg"]["rms"] < 0.08
+    assert 1 <= result.condition < 1e3
+
+
+def test_roll_pitch_z_within_max_of_0_2_deg_and_3_se(hobby):
+    rng, commands, truth = _rig(hobby, 3)
+    meas = simulate_measurements(hobby, commands, IMU, offsets=np.radians(truth), rng=rng, sigma_mm=0.2, sigma_deg=0.1)
+    result = calibrate(hobby, meas)
+    assert result.wiring == Wiring()
+    bound = np.maximum(0.2, 3 * result.offsets_se_deg)
+    assert (np.abs(result.offsets_deg - truth) <= bound).all()
+
+
+@pytest.mark.parametrize("coords, sigma_mm, sigma_deg", [(FULL, 0.1, 0.05), (IMU, 0.2, 0.1)])
+def test_standard_errors_are_honest(hobby, coords, sigma_mm, sigma_deg):
+    rng, commands, truth = _rig(hobby, 4)
+    fits, errors = [], []
+    for _ in range(30):
+        meas = simulate_measurements(hobby, commands, coords, offsets=np.radians(truth), rng=rng, sigma_mm=sigma_mm,
+                                     sigma_deg=sigma_deg)
+        result = calibrate(hobby, meas, wirings=[Wiring()])
+        fits.append(result.offsets_deg)
+        errors.append(result.offsets_se_deg)
+    spread = np.std(fits, axis=0, ddof=1)
+    se = np.mean(errors, axis=0)
+    assert (spread / se < 2).all() and (se / spread < 2).all(), (spread, se)
+
+
+@pytest.mark.parametrize("wiring", [Wiring((4,)), Wiring((), ((2, 5),)), Wiring((1,), ((3, 6),))])
+def test_hobby_miswiring_named_and_offsets_within_0_2_deg(hobby, wiring):
+    rng, commands, truth = _rig(hobby, 5)
+    meas = simulate_measurements(hobby, commands, FULL, wiring=wiring, offsets=np.radians(truth), rng=rng,
+                                 sigma_mm=0.1, sigma_deg=0.05)
+    result = calibrate(hobby, meas)
+    assert result.flipped_legs == list(wiring.flipped)
+    assert result.swapped_channels == [list(p) for p in wiring.swapped]
+    assert np.abs(result.offsets_deg - truth).max() < 0.2
+    assert any("wiring:" in note for note in result.notes)
+
+
+def test_paper_swap_named_from_imu_and_ruler(paper):
+    rng, commands, truth = _rig(paper, 6)
+    meas = simulate_measurements(paper, commands, IMU, wiring=Wiring((), ((1, 4),)), offsets=np.radians(truth), rng=rng,
+                                 sigma_mm=0.2, sigma_deg=0.1)
+    assert calibrate(paper, meas).swapped_channels == [[1, 4]]
+
+
+def test_z_only_reports_undetermined_offsets_by_leg(hobby):
+    rng, commands, truth = _rig(hobby, 7)
+    meas = simulate_measurements(hobby, commands, ("z",), offsets=np.radians(truth), rng=rng, sigma_mm=0.2)
+    result = calibrate(hobby, meas, wirings=[Wiring()])
+    assert result.status is CalibrationStatus.UNDETERMINED
+    assert result.undetermined
+    for direction in result.undetermined:
+        se = result.offsets_se_deg
+        assert np.abs(direction).max() <= 1 and se.max() > 1.0
+    note = result.notes[0]
+    assert note.startswith("the offsets of legs ") and "not determined by z" in note and "add poses where" in note
+
+
+def test_planned_poses_make_imu_offsets_identifiable(hobby):
+    plan = plan_poses(hobby, 12, IMU, np.random.default_rng(8), candidates=600)
+    assert plan.predicted_se_deg.max() < 0.5
+    assert len({tuple(c) for c in plan.commands.tolist()}) == 12
+    model = DriveModel.from_platform(hobby)
+    assert ((plan.commands >= model.lower) & (plan.commands <= model.upper)).all()
+    rng = np.random.default_rng(9)
+    truth = rng.uniform(-3, 3, 6)
+    meas = simulate_measurements(hobby, plan.commands, IMU, offsets=np.radians(truth), rng=rng, sigma_mm=0.2,
+                                 sigma_deg=0.1)
+    result = calibrate(hobby, meas, wirings=[Wiring()])
+    assert result.status is CalibrationStatus.OK
+    assert (np.abs(result.offsets_deg - truth) <= np.maximum(0.2, 3 * result.offsets_se_deg)).all()
+
+
+def test_lengths_join_the_fit_with_full_poses(hobby):
+    rng = np.random.default_rng(10)
+    true = with_lengths(hobby, hobby.crank_lengths + rng.uniform(-0.5, 0.5, 6), hobby.rod_lengths + rng.uniform(-0.5, 0.5, 6))
+    commands = pose_commands(hobby, near_home_poses(hobby, 40, rng, span_mm=15, span_deg=10))
+    truth = rng.uniform(-3, 3, 6)
+    meas = simulate_measurements(true, commands, FULL, offsets=np.radians(truth), rng=rng, sigma_mm=0.05, sigma_deg=0.02)
+    result = calibrate(hobby, meas, lengths=True, wirings=[Wiring()])
+    assert result.lengths is not None
+    assert np.abs(result.lengths.crank_mm - true.crank_lengths).max() < 4 * result.lengths.crank_se_mm.max()
+    assert np.abs(result.lengths.rod_mm - true.rod_lengths).max() < 4 * result.lengths.rod_se_mm.max()
+    imu = simulate_measurements(true, commands, ("z",), offsets=np.radians(truth), rng=rng, sigma_mm=0.2)
+    short = calibrate(hobby, imu, lengths=True, wirings=[Wiring()])
+    assert short.lengths is None and any("lengths not fitted" in n for n in short.notes)
+
+
+def _apply_fragment(data: dict, text: str) -> dict:
+    """The problem with the fragment's [drives] and its servo_sign comments applied."""
+    fragment = tomllib.loads(text)
+    out = {**data, "drives": fragment["drives"]}
+    legs = [dict(leg) for leg in data["platform"].get("legs", [])]
+    for line in text.splitlines():
+        if "set servo_sign = " in line:
+            leg = int(line.split("(number ")[1].split(")")[0])
+            legs[leg - 1]["servo_sign"] = int(line.split("set servo_sign = ")[1].split()[0])
+    if legs:
+        out["platform"] = {**data["platform"], "legs": legs}
+    return out
+
+
+def test_horn_fragment_describes_the_rig_as_it_is(hobby):
+    data = tomllib.loads(HOBBY.read_text())
+    model = DriveModel.from_platform(hobby, horn_reference(data))
+    rng, commands, truth = _rig(hobby, 11)
+    wiring = Wiring((3,))
+    meas = simulate_measurements(hobby, commands, FULL, wiring=wiring, offsets=np.radians(truth), rng=rng,
+                                 sigma_mm=0.1, sigma_deg=0.05)
+    result = calibrate(hobby, meas, model=model)
+    text = drives_fragment(result, hobby.drives, model, data, "test")
+    assert "set servo_sign = -1 (was 1)" in text
+    fixed = problem_from_dict(_apply_fragment(data, text), HOBBY).platform
+    rig_theta = true_theta(model, commands, wiring, np.radians(truth))
+    assert np.degrees(np.abs(fixed.drives.to_theta(commands) - rig_theta)).max() < 0.2
+
+
+def test_table_fragment_fixes_sign_offset_and_names_the_swap(paper):
+    data = {"platform": {"preset": "paper", "home": [0, 0, 250, 0, 0, 0], "branch": 1}, "drives": {"unit": "deg"}}
+    platform = problem_from_dict(data).platform
+    model = DriveModel.from_platform(platform)
+    rng, commands, truth = _rig(platform, 12)
+    wiring = Wiring((), ((2, 5),))
+    meas = simulate_measurements(platform, commands, FULL, wiring=wiring, offsets=np.radians(truth), rng=rng)
+    result = calibrate(platform, meas, model=model)
+    text = drives_fragment(result, platform.drives, model, data, "test")
+    assert "channels 2 and 5 are swapped" in text
+    fixed = problem_from_dict({**data, "drives": tomllib.loads(text)["drives"]}).platform
+    rig_theta = true_theta(model, commands, wiring, np.radians(truth))
+    assert np.degrees(np.abs(fixed.drives.to_theta(commands[:, wiring.permutation]) - rig_theta)).max() < 0.2
+    ranged = {**data, "drives": {"unit": "deg", "range": [-90, 90]}}
+    platform = problem_from_dict(ranged).platform
+    text = drives_fragment(result, platform.drives, model, ranged, "test", platform.drive_limits)
+    assert "# note: with these offsets the command range no longer covers the drive range" in text
+    assert tomllib.loads(text)["drives"]["range"] == [[-90, 90]] * 6
+
+
+def test_wiring_validation():
+    assert len(candidate_wirings()) == 112
+    with pytest.raises(ValueError, match="numbered 1 to 6"):
+        Wiring((7,))
+    with pytest.raises(ValueError, match="each leg in at most one pair"):
+        Wiring((), ((1, 2), (2, 3)))
+    assert Wiring((), ((5, 2),)).swapped == ((2, 5),)
+
+
+def test_bad_sigma_and_too_few_values(hobby):
+    rng, commands, _ = _rig(hobby, 13, 6)
+    meas = simulate_measurements(hobby, commands, ("z",), rng=rng)
+    with pytest.raises(ValueError, match="sigma_mm must be a positive number"):
+        calibrate(hobby, meas, sigma_mm=math.nan)
+    with pytest.raises(ValueError, match="6 values for 6 unknowns"):
+        calibrate(hobby, meas)
