@@ -49,6 +49,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="FILE.csv", help="with --plan: the CSV to write")
     p.add_argument("--tilt-deg", type=float, default=10.0, metavar="DEG",
                    help="with --plan: largest roll, pitch and yaw of the poses (default 10)")
+    p.add_argument("--span-mm", type=float, metavar="MM",
+                   help="with --plan: keep positions within MM of home as well as inside the zone (a rig whose wiring "
+                   "is in doubt may not reach far poses)")
     p.add_argument("--margin-deg", type=float, default=5.0, metavar="DEG",
                    help="with --plan: margin to every drive limit and crank-rod alignment (default 5)")
     p.add_argument("--seed", type=int, default=0, help="with --plan: random seed of the candidate poses (default 0)")
@@ -182,6 +185,14 @@ def _plan(args: argparse.Namespace, platform, data, notes) -> int:
     workspace = data.get("workspace")
     if isinstance(workspace, dict) and all(k in workspace for k in ("x", "y", "z")):
         box = np.array([workspace["x"], workspace["y"], workspace["z"]], dtype=float)
+    if args.span_mm is not None:
+        if not (math.isfinite(args.span_mm) and args.span_mm > 0):
+            return _fail(f"--span-mm must be a positive number of mm, got {args.span_mm}")
+        home = np.asarray(platform.home_pose[:3], dtype=float)
+        near = np.stack([home - args.span_mm, home + args.span_mm], axis=1)
+        box = near if box is None else np.stack([np.maximum(box[:, 0], near[:, 0]), np.minimum(box[:, 1], near[:, 1])], 1)
+        if (box[:, 0] > box[:, 1]).any():
+            return _fail(f"--span-mm {args.span_mm:g}: no position within it lies inside the [workspace] zone")
     plan = cal.plan_poses(platform, args.plan, coords, np.random.default_rng(args.seed), box=box, tilt_deg=args.tilt_deg,
                           margin_deg=args.margin_deg, sigma_mm=args.sigma_mm, sigma_deg=args.sigma_deg)
     if args.out:
