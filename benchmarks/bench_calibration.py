@@ -1,4 +1,4 @@
-"""Miswiring detection by ``calibrate`` on the hobby rig: 1000 random miswirings and correctly wired rigs among them.
+"""Miswiring detection by ``calibrate`` on the hobby rig: 1000 random miswirings, correct rigs among them.
 
 Each simulated rig (``problems/hobby_horns.toml``) has random zero errors of
 +-3 deg, 24 random poses near home, and is measured the hobby way: z with a
@@ -42,8 +42,16 @@ def _rig(platform, wiring, rng):
         commands = pose_commands(platform, near_home_poses(platform, 24, rng))
         truth = rng.uniform(-3, 3, 6)
         try:
-            meas = simulate_measurements(platform, commands, MEASURED, wiring=wiring, offsets=np.radians(truth), rng=rng,
-                                         sigma_mm=0.2, sigma_deg=0.1)
+            meas = simulate_measurements(
+                platform,
+                commands,
+                MEASURED,
+                wiring=wiring,
+                offsets=np.radians(truth),
+                rng=rng,
+                sigma_mm=0.2,
+                sigma_deg=0.1,
+            )
             return meas, redraws
         except RigDoesNotAssemble:
             redraws += 1
@@ -80,12 +88,32 @@ def run(quick: bool = False) -> list[Row]:
     single = (time.process_time() - t0) / 5
     for truth, found in misses[:5]:
         print(f"  missed: {truth} -> found {found}")
-    print(f"  {n_miswired} miswirings, {n_correct} correct rigs, {redraws} rigs redrawn (could not reach their poses)")
+    print(
+        f"  {n_miswired} miswirings, {n_correct} correct rigs, {redraws} rigs redrawn (could not reach "
+        f"their poses)"
+    )
     return [
-        Row(f"miswirings named exactly ({n_miswired} random, z/roll/pitch, 24 poses)", 100 * named / n_miswired, 99.0, "%",
-            ">= 99 %", higher_is_better=True),
-        Row(f"correct rigs called correct ({n_correct}, no false alarm)", 100 * clean / n_correct, 100.0, "%",
-            "100 %", higher_is_better=True),
-        Row("calibration CPU time, 112 wirings, against the described wiring alone", float(np.median(cpu)), single, "s",
-            "median; well under 1 s"),
+        Row(
+            f"miswirings named exactly ({n_miswired} random, z/roll/pitch, 24 poses)",
+            100 * named / n_miswired,
+            99.0,
+            "%",
+            ">= 99 %",
+            higher_is_better=True,
+        ),
+        Row(
+            f"correct rigs called correct ({n_correct}, no false alarm)",
+            100 * clean / n_correct,
+            100.0,
+            "%",
+            "100 %",
+            higher_is_better=True,
+        ),
+        Row(
+            "calibration CPU time, 112 wirings, against the described wiring alone",
+            float(np.median(cpu)),
+            single,
+            "s",
+            "median; well under 1 s",
+        ),
     ]

@@ -18,9 +18,18 @@ scipy is imported here (``least_squares``) only when this package is.
 from __future__ import annotations
 
 from .fit import CalibrationResult, CalibrationStatus, LengthFit, WiringScore, calibrate
+from .jog import NAMED_POSES, JogKind, JogPlanner, JogRefused, JogStep
 from .measurements import Measurements, read_measurements_csv
 from .model import POSE_COORDINATES, DriveModel, Wiring, candidate_wirings, predict_poses, true_theta
-from .plan import PosePlan, feasible_poses, near_home_poses, plan_csv_text, plan_poses, pose_commands, write_plan_csv
+from .plan import (
+    PosePlan,
+    feasible_poses,
+    near_home_poses,
+    plan_csv_text,
+    plan_poses,
+    pose_commands,
+    write_plan_csv,
+)
 from .simulate import RigDoesNotAssemble, simulate_measurements
 
 __all__ = [
@@ -46,4 +55,9 @@ __all__ = [
     "plan_csv_text",
     "simulate_measurements",
     "RigDoesNotAssemble",
+    "JogPlanner",
+    "JogStep",
+    "JogKind",
+    "JogRefused",
+    "NAMED_POSES",
 ]

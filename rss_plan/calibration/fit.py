@@ -31,13 +31,20 @@ from .. import Platform
 from .measurements import Measurements, measure_column
 from .model import POSE_COORDINATES, DriveModel, Wiring, candidate_wirings, predict_poses, with_lengths
 
-__all__ = ["calibrate", "CalibrationResult", "CalibrationStatus", "WiringScore", "LengthFit",
-           "UNDETERMINED_SE_DEG", "LENGTH_SE_MM"]
+__all__ = [
+    "calibrate",
+    "CalibrationResult",
+    "CalibrationStatus",
+    "WiringScore",
+    "LengthFit",
+    "UNDETERMINED_SE_DEG",
+    "LENGTH_SE_MM",
+]
 
 _log = logging.getLogger(__name__)
 
 N_LEGS = 6
-#: An offset (or a combination of offsets) whose standard error is above this is reported as not determined [deg].
+#: A combination of offsets whose standard error is above this is reported as not determined [deg].
 UNDETERMINED_SE_DEG = 1.0
 #: Crank and rod lengths join the fit only when every one's standard error is below this [mm].
 LENGTH_SE_MM = 0.5
@@ -165,8 +172,14 @@ def _difference(predicted: np.ndarray, meas: Measurements) -> np.ndarray:
 class _Batch:
     """The candidates' residuals and Jacobians (offsets in rad) for one set of measurements."""
 
-    def __init__(self, platform: Platform, model: DriveModel, meas: Measurements, wirings: list[Wiring],
-                 sigma: np.ndarray):
+    def __init__(
+        self,
+        platform: Platform,
+        model: DriveModel,
+        meas: Measurements,
+        wirings: list[Wiring],
+        sigma: np.ndarray,
+    ):
         self.platform, self.meas, self.sigma = platform, meas, sigma
         flips = np.array([w.flips for w in wirings])
         perms = np.array([w.permutation for w in wirings])
@@ -177,7 +190,7 @@ class _Batch:
         self.faults = np.array([w.faults for w in wirings])
 
     def evaluate(self, which: np.ndarray, delta: np.ndarray, guess: np.ndarray):
-        """Cost (k,), weighted residuals (k, n m), Jacobian (k, n m, 6) and poses (k, n, 6) of candidates ``which``."""
+        """Cost (k,), weighted residuals (k, n m), Jacobian (k, n m, 6), poses (k, n, 6) of ``which``."""
         base, gain = self.base[which], self.gain[which]
         k, n = base.shape[:2]
         theta = base + gain[:, None, :] * delta[:, None, :]
@@ -223,7 +236,11 @@ def _screen(batch: _Batch, n_parameters: int) -> tuple[np.ndarray, np.ndarray]:
         normal = np.einsum("kia,kib->kab", a_jac, a_jac)
         grad = np.einsum("kia,ki->ka", a_jac, a_r)
         diag = np.einsum("kaa->ka", normal)
-        lhs = normal + (damping[which, None] * diag + 1e-12 * (1.0 + diag.max(axis=1, keepdims=True)))[:, :, None] * eye
+        lhs = (
+            normal
+            + (damping[which, None] * diag + 1e-12 * (1.0 + diag.max(axis=1, keepdims=True)))[:, :, None]
+            * eye
+        )
         step = -np.linalg.solve(lhs, grad[..., None])[..., 0]
         t_cost, t_r, t_jac, t_pose = batch.evaluate(which, delta[which] + step, pose[which])
         better = t_cost < cost[which]
@@ -253,12 +270,16 @@ def _criterion(cost: np.ndarray, n_values: int, faults: np.ndarray, n_parameters
 class _Final:
     """Residuals and Jacobian of one wiring, parameters offsets [deg] then length changes [mm]."""
 
-    def __init__(self, platform: Platform, model: DriveModel, meas: Measurements, wiring: Wiring, lengths: bool):
+    def __init__(
+        self, platform: Platform, model: DriveModel, meas: Measurements, wiring: Wiring, lengths: bool
+    ):
         self.platform, self.meas, self.lengths = platform, meas, lengths
         received = meas.commands[:, wiring.permutation]
         self.gain = model.sign * wiring.flips
         self.base = model.theta_reference + self.gain * (received - model.reference) / model.scale
-        self.guess = np.broadcast_to(np.asarray(platform.home_pose, dtype=float), (len(received), N_LEGS)).copy()
+        self.guess = np.broadcast_to(
+            np.asarray(platform.home_pose, dtype=float), (len(received), N_LEGS)
+        ).copy()
         self.sigma = np.ones(len(meas.coordinates))
         self._cache: tuple | None = None
 
@@ -267,7 +288,9 @@ class _Final:
             return self._cache[1]
         platform = self.platform
         if self.lengths:
-            platform = with_lengths(platform, platform.crank_lengths + x[6:12], platform.rod_lengths + x[12:18])
+            platform = with_lengths(
+                platform, platform.crank_lengths + x[6:12], platform.rod_lengths + x[12:18]
+            )
         theta = self.base + self.gain * np.radians(x[:6])
         pred = predict_poses(platform, theta, self.guess, lengths=self.lengths)
         if pred.converged.all():
@@ -295,7 +318,9 @@ class _Final:
         return jac.reshape(-1, jac.shape[2])
 
     def solve(self, x0: np.ndarray) -> np.ndarray:
-        return least_squares(self.residuals, x0, jac=self.jacobian, method="lm", xtol=1e-12, ftol=1e-12, gtol=1e-12).x
+        return least_squares(
+            self.residuals, x0, jac=self.jacobian, method="lm", xtol=1e-12, ftol=1e-12, gtol=1e-12
+        ).x
 
 
 def _group_sigmas(diff: np.ndarray, meas: Measurements, n_parameters: int, prior: np.ndarray) -> np.ndarray:
@@ -312,8 +337,10 @@ def _group_sigmas(diff: np.ndarray, meas: Measurements, n_parameters: int, prior
     return sigma
 
 
-def _motion_words(model_jac: np.ndarray, direction: np.ndarray, prior_mm: float, prior_deg: float) -> list[str]:
-    """The pose coordinates a change of offsets along ``direction`` moves most, as measurement units see them."""
+def _motion_words(
+    model_jac: np.ndarray, direction: np.ndarray, prior_mm: float, prior_deg: float
+) -> list[str]:
+    """The pose coordinates a change of offsets along ``direction`` moves most, in measurement units."""
     motion = np.abs(np.einsum("nkj,j->nk", model_jac, np.radians(direction))).mean(axis=0)
     visible = motion / np.array([prior_mm] * 3 + [math.radians(prior_deg)] * 3)
     order = np.argsort(visible)[::-1]
@@ -321,8 +348,14 @@ def _motion_words(model_jac: np.ndarray, direction: np.ndarray, prior_mm: float,
     return top
 
 
-def _undetermined_notes(jac_all: np.ndarray, weighted: np.ndarray, scale: float, meas: Measurements,
-                        prior_mm: float, prior_deg: float) -> tuple[list[str], list[np.ndarray]]:
+def _undetermined_notes(
+    jac_all: np.ndarray,
+    weighted: np.ndarray,
+    scale: float,
+    meas: Measurements,
+    prior_mm: float,
+    prior_deg: float,
+) -> tuple[list[str], list[np.ndarray]]:
     """Sentences for the offset directions the data does not determine, and those directions."""
     block = weighted[:, :N_LEGS]
     _, sv, vt = np.linalg.svd(block, full_matrices=False)
@@ -338,16 +371,23 @@ def _undetermined_notes(jac_all: np.ndarray, weighted: np.ndarray, scale: float,
         combo = ", ".join(f"{v[i - 1]:+.2f}" for i in legs)
         moved = _motion_words(jac_all, v, prior_mm, prior_deg)
         unmeasured = [c for c in moved if c not in meas.coordinates]
-        what = "standard error " + ("unbounded: the data carries none of it" if not math.isfinite(se) else f"{se:.3g} deg")
+        what = "standard error " + (
+            "unbounded: the data carries none of it" if not math.isfinite(se) else f"{se:.3g} deg"
+        )
         if unmeasured:
-            add = (f"add poses where {' and '.join(measure_column(c) for c in unmeasured)} "
-                   f"{'is' if len(unmeasured) == 1 else 'are'} measured")
+            add = (
+                f"add poses where {' and '.join(measure_column(c) for c in unmeasured)} "
+                f"{'is' if len(unmeasured) == 1 else 'are'} measured"
+            )
         else:
             add = "add poses that move the platform further from home (more tilt and height)"
         notes.append(
-            f"the offsets of legs {', '.join(map(str, legs))} together (a change of {combo} deg) are not determined "
-            f"by {measured} ({what}); it moves the platform mainly in {' and '.join(moved)}: {add}, or plan poses "
-            f"for these measurements with `rss-plan calibrate PROBLEM --plan N --measure ...`")
+            f"the offsets of legs {', '.join(map(str, legs))} together (a change of {combo} deg) are "
+            f"not determined "
+            f"by {measured} ({what}); it moves the platform mainly in {' and '.join(moved)}: {add}, or "
+            f"plan poses "
+            f"for these measurements with `rss-plan calibrate PROBLEM --plan N --measure ...`"
+        )
     return notes, directions
 
 
@@ -355,14 +395,24 @@ def _residual_table(diff: np.ndarray, meas: Measurements) -> dict:
     out = {}
     for k, coord in enumerate(meas.coordinates):
         values = np.degrees(diff[:, k]) if meas.angular[k] else diff[:, k]
-        out[measure_column(coord)] = {"rms": float(np.sqrt(np.mean(values**2))), "max": float(np.abs(values).max()),
-                                      "unit": "deg" if meas.angular[k] else "mm"}
+        out[measure_column(coord)] = {
+            "rms": float(np.sqrt(np.mean(values**2))),
+            "max": float(np.abs(values).max()),
+            "unit": "deg" if meas.angular[k] else "mm",
+        }
     return out
 
 
-def calibrate(platform: Platform, measurements: Measurements, *, model: DriveModel | None = None,
-              sigma_mm: float = 0.1, sigma_deg: float = 0.1, lengths: bool = False,
-              wirings: list[Wiring] | None = None) -> CalibrationResult:
+def calibrate(
+    platform: Platform,
+    measurements: Measurements,
+    *,
+    model: DriveModel | None = None,
+    sigma_mm: float = 0.1,
+    sigma_deg: float = 0.1,
+    lengths: bool = False,
+    wirings: list[Wiring] | None = None,
+) -> CalibrationResult:
     """Fit the servos' zero errors and find flipped servos and swapped channels.
 
     Parameters
@@ -417,8 +467,10 @@ def calibrate(platform: Platform, measurements: Measurements, *, model: DriveMod
     n_values = meas.values.size
     n_parameters = N_LEGS + (2 * N_LEGS if lengths else 0)
     if n_values <= n_parameters:
-        raise ValueError(f"{meas.values.shape[0]} poses of {len(meas.coordinates)} measured coordinates give {n_values} "
-                         f"values for {n_parameters} unknowns")
+        raise ValueError(
+            f"{meas.values.shape[0]} poses of {len(meas.coordinates)} measured coordinates give {n_values} "
+            f"values for {n_parameters} unknowns"
+        )
     prior = _sigmas(meas, sigma_mm, sigma_deg)
     cost, deltas = _screen(_Batch(platform, model, meas, wirings, prior), N_LEGS)
     faults = np.array([w.faults for w in wirings])
@@ -427,20 +479,42 @@ def calibrate(platform: Platform, measurements: Measurements, *, model: DriveMod
     scores = tuple(WiringScore(wirings[k], float(cost[k]), float(crit[k])) for k in order)
     empty = np.full(N_LEGS, np.nan)
     if not np.isfinite(crit[order[0]]):
-        message = "no candidate wiring assembles the platform at every measured pose: check the commands and the problem file"
-        return CalibrationResult(CalibrationStatus.NO_FIT, Wiring(), empty, empty, {}, math.inf, {}, (message,), (),
-                                 scores, None, model.sign.copy(), empty, message)
+        message = (
+            "no candidate wiring assembles the platform at every measured pose: "
+            "check the commands and the problem file"
+        )
+        return CalibrationResult(
+            CalibrationStatus.NO_FIT,
+            Wiring(),
+            empty,
+            empty,
+            {},
+            math.inf,
+            {},
+            (message,),
+            (),
+            scores,
+            None,
+            model.sign.copy(),
+            empty,
+            message,
+        )
     best = int(order[0])
     wiring = wirings[best]
     notes: list[str] = []
     runner = next((s for s in scores[1:] if np.isfinite(s.criterion)), None)
     if wiring.faults:
         described = next(s for s in scores if s.wiring.faults == 0)
-        notes.append(f"wiring: {wiring.describe()} (information criterion {described.criterion - scores[0].criterion:.1f} "
-                     f"below the wiring as described)")
+        notes.append(
+            f"wiring: {wiring.describe()} (information criterion "
+            f"{described.criterion - scores[0].criterion:.1f} "
+            f"below the wiring as described)"
+        )
     if runner is not None and runner.criterion - scores[0].criterion < 10:
-        notes.append(f"the next best wiring ({runner.wiring.describe()}) is close (information criterion "
-                     f"{runner.criterion - scores[0].criterion:.1f} higher): measure more poses to tell them apart")
+        notes.append(
+            f"the next best wiring ({runner.wiring.describe()}) is close (information criterion "
+            f"{runner.criterion - scores[0].criterion:.1f} higher): measure more poses to tell them apart"
+        )
 
     fit = _Final(platform, model, meas, wiring, False)
     fit.sigma = prior
@@ -476,19 +550,46 @@ def calibrate(platform: Platform, measurements: Measurements, *, model: DriveMod
             value = float(fit.sigma[group][0]) * scale
             sig[key] = math.degrees(value) if key == "deg" else value
     if fit.lengths:
-        length_fit = LengthFit(platform.crank_lengths + x[6:12], platform.rod_lengths + x[12:18], se[6:12], se[12:18])
-    message = (f"wiring {wiring.describe()}; offsets fitted to {meas.values.shape[0]} poses"
-               + ("" if not directions else f"; {len(directions)} combination(s) of offsets not determined"))
-    return CalibrationResult(status, wiring, offsets, np.radians(se[:N_LEGS]), _residual_table(diff, meas), condition,
-                             sig, tuple(notes), tuple(directions), scores, length_fit, sign, offset, message)
+        length_fit = LengthFit(
+            platform.crank_lengths + x[6:12], platform.rod_lengths + x[12:18], se[6:12], se[12:18]
+        )
+    message = f"wiring {wiring.describe()}; offsets fitted to {meas.values.shape[0]} poses" + (
+        "" if not directions else f"; {len(directions)} combination(s) of offsets not determined"
+    )
+    return CalibrationResult(
+        status,
+        wiring,
+        offsets,
+        np.radians(se[:N_LEGS]),
+        _residual_table(diff, meas),
+        condition,
+        sig,
+        tuple(notes),
+        tuple(directions),
+        scores,
+        length_fit,
+        sign,
+        offset,
+        message,
+    )
 
 
-def _fit_lengths(platform: Platform, model: DriveModel, meas: Measurements, wiring: Wiring, x_offsets: np.ndarray,
-                 prior: np.ndarray):
-    """Offsets with crank and rod lengths: (the fit, its parameters, None) when they are determined, else (None, None, note)."""
+def _fit_lengths(
+    platform: Platform,
+    model: DriveModel,
+    meas: Measurements,
+    wiring: Wiring,
+    x_offsets: np.ndarray,
+    prior: np.ndarray,
+):
+    """Offsets with crank and rod lengths: (fit, parameters, None), or (None, None, note) if undetermined."""
     n_values = meas.values.size
     if n_values <= 3 * N_LEGS:
-        return None, None, (f"crank and rod lengths not fitted: {n_values} measured values for {3 * N_LEGS} unknowns")
+        return (
+            None,
+            None,
+            (f"crank and rod lengths not fitted: {n_values} measured values for {3 * N_LEGS} unknowns"),
+        )
     fit = _Final(platform, model, meas, wiring, True)
     fit.sigma = prior
     x = fit.solve(np.concatenate([x_offsets, np.zeros(2 * N_LEGS)]))
@@ -502,7 +603,13 @@ def _fit_lengths(platform: Platform, model: DriveModel, meas: Measurements, wiri
     worst = int(np.argmax(se[6:]))
     if not np.all(se[6:] < LENGTH_SE_MM):
         kind = "crank" if worst < N_LEGS else "rod"
-        return None, None, (f"crank and rod lengths not fitted: the data cannot carry them (the {kind} length of leg "
-                            f"{worst % N_LEGS + 1} would have a standard error of {se[6 + worst]:.3g} mm, above "
-                            f"{LENGTH_SE_MM} mm); measure full poses (x, y, z and the three angles) over a wider range")
+        return (
+            None,
+            None,
+            (
+                f"crank and rod lengths not fitted: the data cannot carry them (the {kind} length of leg "
+                f"{worst % N_LEGS + 1} would have a standard error of {se[6 + worst]:.3g} mm, above "
+                f"{LENGTH_SE_MM} mm); measure full poses (x, y, z and the three angles) over a wider range"
+            ),
+        )
     return fit, x, None

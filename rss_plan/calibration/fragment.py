@@ -35,11 +35,12 @@ N_LEGS = 6
 
 
 def horn_form(data: Mapping) -> bool:
-    """Whether a parsed problem file describes its legs in the horn form (``shaft_axis`` / ``horn_direction``)."""
+    """Whether a parsed problem file gives its legs in the horn form (``shaft_axis``, ``horn_direction``)."""
     platform = data.get("platform")
     legs = platform.get("legs") if isinstance(platform, Mapping) else None
-    return isinstance(legs, list) and any(isinstance(leg, Mapping) and ("shaft_axis" in leg or "horn_direction" in leg)
-                                          for leg in legs)
+    return isinstance(legs, list) and any(
+        isinstance(leg, Mapping) and ("shaft_axis" in leg or "horn_direction" in leg) for leg in legs
+    )
 
 
 def _six(value, default: float) -> np.ndarray:
@@ -48,7 +49,7 @@ def _six(value, default: float) -> np.ndarray:
 
 
 def horn_reference(data: Mapping) -> np.ndarray:
-    """The command at each servo's reading 0 in the horn form: the centre a flipped servo turns about, shape (6,).
+    """The command at each servo's reading 0 in the horn form (where a flipped servo turns about), shape (6,).
 
     ``[drives] offset`` (default 1500 for us, 0 for counts; the reading itself for deg and rad, so 0).
     """
@@ -83,12 +84,24 @@ def _servo_signs(data: Mapping) -> np.ndarray:
 def _numbers(values: np.ndarray, integer: bool = False) -> str:
     if integer:
         return "[" + ", ".join(str(int(round(v))) for v in values) + "]"
-    return "[" + ", ".join(f"{v:.6f}".rstrip("0").rstrip(".") if math.isfinite(v) else ("inf" if v > 0 else "-inf")
-                           for v in values) + "]"
+    return (
+        "["
+        + ", ".join(
+            f"{v:.6f}".rstrip("0").rstrip(".") if math.isfinite(v) else ("inf" if v > 0 else "-inf")
+            for v in values
+        )
+        + "]"
+    )
 
 
-def drives_fragment(result: CalibrationResult, drives: DriveMap, model: DriveModel, data: Mapping, source: str,
-                    drive_limits: np.ndarray | None = None) -> str:
+def drives_fragment(
+    result: CalibrationResult,
+    drives: DriveMap,
+    model: DriveModel,
+    data: Mapping,
+    source: str,
+    drive_limits: np.ndarray | None = None,
+) -> str:
     """The fragment's text (module docstring).
 
     Parameters
@@ -111,13 +124,17 @@ def drives_fragment(result: CalibrationResult, drives: DriveMap, model: DriveMod
     str
     """
     delta = result.offsets
-    lines = [f"# rss-plan calibrate: {source}",
-             "# zero error of each servo (true reading minus commanded) [deg]: "
-             + ", ".join(f"{v:+.3f}" for v in np.degrees(delta)),
-             "# standard errors [deg]: " + ", ".join(f"{v:.3f}" for v in np.degrees(result.offsets_se))]
+    lines = [
+        f"# rss-plan calibrate: {source}",
+        "# zero error of each servo (true reading minus commanded) [deg]: "
+        + ", ".join(f"{v:+.3f}" for v in np.degrees(delta)),
+        "# standard errors [deg]: " + ", ".join(f"{v:.3f}" for v in np.degrees(result.offsets_se)),
+    ]
     for a, b in result.wiring.swapped:
-        lines.append(f"# channels {a} and {b} are swapped: swap the cables of the servos of legs {a} and {b} "
-                     f"(leg {a}'s servo belongs on channel {a})")
+        lines.append(
+            f"# channels {a} and {b} are swapped: swap the cables of the servos of legs {a} and {b} "
+            f"(leg {a}'s servo belongs on channel {a})"
+        )
     for note in result.notes:
         lines.append(f"# note: {note}")
     horn = horn_form(data)
@@ -125,8 +142,10 @@ def drives_fragment(result: CalibrationResult, drives: DriveMap, model: DriveMod
     if horn:
         signs = _servo_signs(data)
         for leg in flipped:
-            lines.append(f"# leg {leg}'s servo turns the other way: in its [[platform.legs]] table (number {leg}) "
-                         f"set servo_sign = {int(-signs[leg - 1])} (was {int(signs[leg - 1])})")
+            lines.append(
+                f"# leg {leg}'s servo turns the other way: in its [[platform.legs]] table (number {leg}) "
+                f"set servo_sign = {int(-signs[leg - 1])} (was {int(signs[leg - 1])})"
+            )
         table = data.get("drives") if isinstance(data.get("drives"), Mapping) else {}
         unit = table.get("unit", "deg")
         if unit in ("us", "counts"):
@@ -134,7 +153,9 @@ def drives_fragment(result: CalibrationResult, drives: DriveMap, model: DriveMod
             lines += ["[drives]", f'unit = "{unit}"']
             if "scale" in table:
                 lines.append(f"scale = {_numbers(_six(table['scale'], 0.0))}")
-            lines.append(f"offset = {_numbers(offset, unit == 'counts')}  # the command at each servo's reading 0")
+            lines.append(
+                f"offset = {_numbers(offset, unit == 'counts')}  # the command at each servo's reading 0"
+            )
         else:
             zero = _servo_zero_deg(data) - np.degrees(delta)
             lines.append(f"# unit {unit!r} takes no [drives] offset; in each [[platform.legs]] table set:")
@@ -142,19 +163,32 @@ def drives_fragment(result: CalibrationResult, drives: DriveMap, model: DriveMod
         return "\n".join(lines) + "\n"
     sign, offset = result.sign, result.offset
     for leg in flipped:
-        lines.append(f"# leg {leg}'s servo turns the other way: its sign is now {int(sign[leg - 1])} "
-                     f"(was {int(drives.sign[leg - 1])})")
-    lines += ["[drives]", f'unit = "{drives.unit}"', f"scale = {_numbers(drives.scale)}",
-              f"offset = {_numbers(offset, drives.integer)}", f"sign = {_numbers(sign, True)}"]
+        lines.append(
+            f"# leg {leg}'s servo turns the other way: its sign is now {int(sign[leg - 1])} "
+            f"(was {int(drives.sign[leg - 1])})"
+        )
+    lines += [
+        "[drives]",
+        f'unit = "{drives.unit}"',
+        f"scale = {_numbers(drives.scale)}",
+        f"offset = {_numbers(offset, drives.integer)}",
+        f"sign = {_numbers(sign, True)}",
+    ]
     if np.isfinite(drives.lower).any() or np.isfinite(drives.upper).any():
-        pairs = ", ".join(_numbers(np.array([lo, hi])) for lo, hi in zip(drives.lower, drives.upper, strict=True))
+        pairs = ", ".join(
+            _numbers(np.array([lo, hi])) for lo, hi in zip(drives.lower, drives.upper, strict=True)
+        )
         lines.append(f"range = [{pairs}]")
     lines.append(f"integer = {'true' if drives.integer else 'false'}")
     if drive_limits is not None:
         try:
-            DriveMap(drives.scale, offset, sign, drives.lower, drives.upper, drives.unit, drives.integer).check_covers(
-                drive_limits)
+            DriveMap(
+                drives.scale, offset, sign, drives.lower, drives.upper, drives.unit, drives.integer
+            ).check_covers(drive_limits)
         except CommandRangeError as exc:
-            lines.insert(lines.index("[drives]"), f"# note: with these offsets the command range no longer covers the drive range ({exc}): "
-                         "narrow [limits] theta_deg by the offsets, or widen range if the drive allows it")
+            lines.insert(
+                lines.index("[drives]"),
+                f"# note: with these offsets the command range no longer covers the drive range ({exc}): "
+                "narrow [limits] theta_deg by the offsets, or widen range if the drive allows it",
+            )
     return "\n".join(lines) + "\n"

@@ -71,10 +71,14 @@ class Measurements:
             raise ValueError(f"expected commands of shape (n, 6), got {commands.shape}")
         unknown = [c for c in coords if c not in POSE_COORDINATES]
         if unknown or len(set(coords)) != len(coords) or not coords:
-            raise ValueError(f"coordinates must be distinct names from {list(POSE_COORDINATES)}, got {list(coords)}")
+            raise ValueError(
+                f"coordinates must be distinct names from {list(POSE_COORDINATES)}, got {list(coords)}"
+            )
         order = sorted(range(len(coords)), key=lambda k: POSE_COORDINATES.index(coords[k]))
         if values.shape != (commands.shape[0], len(coords)):
-            raise ValueError(f"expected values of shape ({commands.shape[0]}, {len(coords)}), got {values.shape}")
+            raise ValueError(
+                f"expected values of shape ({commands.shape[0]}, {len(coords)}), got {values.shape}"
+            )
         if not (np.isfinite(commands).all() and np.isfinite(values).all()):
             raise ValueError("commands and measured values must be finite")
         values = values[:, order]
@@ -95,7 +99,9 @@ class Measurements:
         return self.indices >= 3
 
 
-def read_measurements_csv(path: str | Path, model: DriveModel | None = None, *, unknowns: int = N_LEGS) -> Measurements:
+def read_measurements_csv(
+    path: str | Path, model: DriveModel | None = None, *, unknowns: int = N_LEGS
+) -> Measurements:
     """Read and check a measurement CSV (module docstring).
 
     Parameters
@@ -122,8 +128,10 @@ def read_measurements_csv(path: str | Path, model: DriveModel | None = None, *, 
     for name in header:
         if name not in COMMAND_COLUMNS and name not in _COLUMN_COORDINATE and not name.startswith("nominal_"):
             allowed = [*COMMAND_COLUMNS, *MEASURE_COLUMNS.values()]
-            raise ProblemFileError(f"{path}: unknown column {name[:40]!r}; allowed: {allowed} (and nominal_* columns, "
-                                   "which are read over)")
+            raise ProblemFileError(
+                f"{path}: unknown column {name[:40]!r}; allowed: {allowed} (and nominal_* columns, "
+                "which are read over)"
+            )
     missing = [c for c in COMMAND_COLUMNS if c not in header]
     if missing:
         raise ProblemFileError(f"{path}: missing column {missing[0]!r}: the commands sent go in c1..c6")
@@ -141,14 +149,20 @@ def read_measurements_csv(path: str | Path, model: DriveModel | None = None, *, 
         for k, (name, i) in enumerate(zip(names, index, strict=True)):
             cell = cells[i]
             if not cell:
-                raise ProblemFileError(f"{path}: line {number}, column {name!r}: empty (fill in what was measured, "
-                                       "or drop the column)")
+                raise ProblemFileError(
+                    f"{path}: line {number}, column {name!r}: empty (fill in what was measured, "
+                    "or drop the column)"
+                )
             try:
                 value = float(cell)
             except ValueError:
-                raise ProblemFileError(f"{path}: line {number}, column {name!r}: not a number: {cell[:40]!r}") from None
+                raise ProblemFileError(
+                    f"{path}: line {number}, column {name!r}: not a number: {cell[:40]!r}"
+                ) from None
             if not math.isfinite(value):
-                raise ProblemFileError(f"{path}: line {number}, column {name!r}: must be finite, got {cell[:40]!r}")
+                raise ProblemFileError(
+                    f"{path}: line {number}, column {name!r}: must be finite, got {cell[:40]!r}"
+                )
             data[r, k] = value
     commands = data[:, :N_LEGS]
     if model is not None:
@@ -156,20 +170,26 @@ def read_measurements_csv(path: str | Path, model: DriveModel | None = None, *, 
         if bad.any():
             r, j = (int(v) for v in np.argwhere(bad)[0])
             raise ProblemFileError(
-                f"{path}: line {rows[r][0]}, column 'c{j + 1}': command {commands[r, j]:.6g} {model.unit} is outside the "
-                f"drive's range [{model.lower[j]:.6g}, {model.upper[j]:.6g}] {model.unit}")
+                f"{path}: line {rows[r][0]}, column 'c{j + 1}': command {commands[r, j]:.6g} "
+                f"{model.unit} is outside the "
+                f"drive's range [{model.lower[j]:.6g}, {model.upper[j]:.6g}] {model.unit}"
+            )
     seen: dict[tuple, int] = {}
     for r, row in enumerate(commands):
         key = tuple(row.tolist())
         if key in seen:
-            raise ProblemFileError(f"{path}: line {rows[r][0]}: the same commands as line {seen[key]} (a duplicate row; "
-                                   "average repeated measurements of one pose into one row)")
+            raise ProblemFileError(
+                f"{path}: line {rows[r][0]}: the same commands as line {seen[key]} (a duplicate row; "
+                "average repeated measurements of one pose into one row)"
+            )
         seen[key] = rows[r][0]
     n_values = len(rows) * len(measured)
     if n_values <= unknowns:
         need = unknowns // len(measured) + 1
-        raise ProblemFileError(f"{path}: {len(rows)} poses of {len(measured)} measured coordinates give {n_values} values "
-                               f"for {unknowns} unknowns; measure at least {need} poses")
+        raise ProblemFileError(
+            f"{path}: {len(rows)} poses of {len(measured)} measured coordinates give {n_values} values "
+            f"for {unknowns} unknowns; measure at least {need} poses"
+        )
     values = data[:, N_LEGS:].copy()
     coords = [_COLUMN_COORDINATE[c] for c in measured]
     angular = np.array([POSE_COORDINATES.index(c) >= 3 for c in coords])

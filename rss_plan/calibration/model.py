@@ -31,8 +31,16 @@ import numpy as np
 
 from .. import Platform, crank_tips, fk
 
-__all__ = ["Wiring", "DriveModel", "POSE_COORDINATES", "candidate_wirings", "true_theta", "predict_poses",
-           "PosePrediction", "with_lengths"]
+__all__ = [
+    "Wiring",
+    "DriveModel",
+    "POSE_COORDINATES",
+    "candidate_wirings",
+    "true_theta",
+    "predict_poses",
+    "PosePrediction",
+    "with_lengths",
+]
 
 N_LEGS = 6
 #: Pose coordinates in their order: x, y, z [mm], roll, pitch, yaw [rad] (CONVENTIONS: R = Rz Ry Rx).
@@ -71,7 +79,9 @@ class Wiring:
         if len(set(flipped)) != len(flipped):
             raise ValueError(f"a leg is flipped twice in {flipped}")
         if len(set(legs)) != len(legs) or any(a == b for a, b in pairs):
-            raise ValueError(f"swapped pairs must be of two different legs, each leg in at most one pair, got {pairs}")
+            raise ValueError(
+                f"swapped pairs must be of two different legs, each leg in at most one pair, got {pairs}"
+            )
         object.__setattr__(self, "flipped", flipped)
         object.__setattr__(self, "swapped", pairs)
 
@@ -209,7 +219,9 @@ class DriveModel:
 
     def commands(self, theta) -> np.ndarray:
         """Described commands of drive angles (no range check), shape of ``theta`` (..., 6)."""
-        return self.reference + self.sign * self.scale * (np.asarray(theta, dtype=float) - self.theta_reference)
+        return self.reference + self.sign * self.scale * (
+            np.asarray(theta, dtype=float) - self.theta_reference
+        )
 
     def corrected(self, wiring: Wiring, offsets) -> tuple[np.ndarray, np.ndarray]:
         """The drive map's ``sign`` and ``offset`` that describe the rig as it is.
@@ -227,7 +239,11 @@ class DriveModel:
             ``command = offset + sign * scale * theta``.
         """
         sign = self.sign * wiring.flips
-        offset = self.reference - sign * self.scale * self.theta_reference - self.scale * np.asarray(offsets, dtype=float)
+        offset = (
+            self.reference
+            - sign * self.scale * self.theta_reference
+            - self.scale * np.asarray(offsets, dtype=float)
+        )
         return sign, offset
 
 
@@ -259,7 +275,9 @@ def true_theta(model: DriveModel, commands, wiring: Wiring, offsets) -> np.ndarr
     """
     commands = np.asarray(commands, dtype=float)
     received = commands[..., wiring.permutation]
-    return model.theta_reference + model.sign * wiring.flips * ((received - model.reference) / model.scale + offsets)
+    return model.theta_reference + model.sign * wiring.flips * (
+        (received - model.reference) / model.scale + offsets
+    )
 
 
 def with_lengths(platform: Platform, crank_lengths, rod_lengths) -> Platform:
@@ -337,7 +355,9 @@ def predict_poses(platform: Platform, theta, guess=None, *, lengths: bool = Fals
     closure = np.concatenate([rods, np.cross(arm, rods)], axis=-1)  # (n, 6 legs, 6 twist)
     s, c = np.sin(theta)[..., None], np.cos(theta)[..., None]
     unit = s * platform.crank_directions + c * platform.crank_zero_directions
-    tangent = platform.crank_lengths[:, None] * (c * platform.crank_directions - s * platform.crank_zero_directions)
+    tangent = platform.crank_lengths[:, None] * (
+        c * platform.crank_directions - s * platform.crank_zero_directions
+    )
     inverse = np.full_like(closure, np.nan)
     if ok.any():
         inverse[ok] = np.linalg.inv(closure[ok])

@@ -21,13 +21,22 @@ from .. import Platform, ik, jacobian
 from .measurements import COMMAND_COLUMNS, measure_column
 from .model import POSE_COORDINATES, DriveModel, predict_poses
 
-__all__ = ["near_home_poses", "feasible_poses", "pose_commands", "plan_poses", "PosePlan", "write_plan_csv", "plan_csv_text"]
+__all__ = [
+    "near_home_poses",
+    "feasible_poses",
+    "pose_commands",
+    "plan_poses",
+    "PosePlan",
+    "write_plan_csv",
+    "plan_csv_text",
+]
 
 N_LEGS = 6
 
 
-def feasible_poses(platform: Platform, candidates: np.ndarray, *, margin_deg: float = 5.0,
-                   model: DriveModel | None = None) -> np.ndarray:
+def feasible_poses(
+    platform: Platform, candidates: np.ndarray, *, margin_deg: float = 5.0, model: DriveModel | None = None
+) -> np.ndarray:
     """Which poses are feasible with a margin, shape (n,) of bool.
 
     Parameters
@@ -57,8 +66,15 @@ def _draw(rng: np.random.Generator, n: int, low: np.ndarray, high: np.ndarray) -
     return rng.uniform(low, high, size=(n, N_LEGS))
 
 
-def near_home_poses(platform: Platform, n: int, rng: np.random.Generator, *, span_mm: float = 8.0,
-                    span_deg: float = 6.0, margin_deg: float = 5.0) -> np.ndarray:
+def near_home_poses(
+    platform: Platform,
+    n: int,
+    rng: np.random.Generator,
+    *,
+    span_mm: float = 8.0,
+    span_deg: float = 6.0,
+    margin_deg: float = 5.0,
+) -> np.ndarray:
     """Random feasible poses within ``span_mm`` and ``span_deg`` of the home pose.
 
     Parameters
@@ -96,8 +112,10 @@ def near_home_poses(platform: Platform, n: int, rng: np.random.Generator, *, spa
         out.extend(cand[feasible_poses(platform, cand, margin_deg=margin_deg, model=model)])
         if len(out) >= n:
             return np.array(out[:n])
-    raise ValueError(f"only {len(out)} of {n} poses within {span_mm} mm and {span_deg} deg of home are feasible "
-                     f"with a {margin_deg} deg margin")
+    raise ValueError(
+        f"only {len(out)} of {n} poses within {span_mm} mm and {span_deg} deg of home are feasible "
+        f"with a {margin_deg} deg margin"
+    )
 
 
 def pose_commands(platform: Platform, poses: np.ndarray, model: DriveModel | None = None) -> np.ndarray:
@@ -145,9 +163,19 @@ def _round(model: DriveModel, commands: np.ndarray) -> np.ndarray:
     return np.round(commands) if model.unit == "counts" else np.round(commands, 3)
 
 
-def plan_poses(platform: Platform, n: int, coordinates, rng: np.random.Generator, *,
-               box: np.ndarray | None = None, tilt_deg: float = 10.0, margin_deg: float = 5.0,
-               sigma_mm: float = 0.1, sigma_deg: float = 0.1, candidates: int = 2000) -> PosePlan:
+def plan_poses(
+    platform: Platform,
+    n: int,
+    coordinates,
+    rng: np.random.Generator,
+    *,
+    box: np.ndarray | None = None,
+    tilt_deg: float = 10.0,
+    margin_deg: float = 5.0,
+    sigma_mm: float = 0.1,
+    sigma_deg: float = 0.1,
+    candidates: int = 2000,
+) -> PosePlan:
     """Greedy D-optimal choice of ``n`` feasible poses for the measured ``coordinates``.
 
     Parameters
@@ -188,7 +216,9 @@ def plan_poses(platform: Platform, n: int, coordinates, rng: np.random.Generator
     """
     coords = tuple(coordinates)
     if not coords or any(c not in POSE_COORDINATES for c in coords) or len(set(coords)) != len(coords):
-        raise ValueError(f"measured coordinates must be distinct names from {list(POSE_COORDINATES)}, got {list(coords)}")
+        raise ValueError(
+            f"measured coordinates must be distinct names from {list(POSE_COORDINATES)}, got {list(coords)}"
+        )
     if n < 1:
         raise ValueError(f"the number of poses must be at least 1, got {n}")
     model = DriveModel.from_platform(platform)
@@ -202,8 +232,10 @@ def plan_poses(platform: Platform, n: int, coordinates, rng: np.random.Generator
     cand = np.concatenate([home[None], cand])
     cand = cand[feasible_poses(platform, cand, margin_deg=margin_deg, model=model)]
     if len(cand) < n:
-        raise ValueError(f"only {len(cand)} of {candidates} random poses in the zone are feasible with a "
-                         f"{margin_deg} deg margin; {n} are needed: lower --margin-deg or widen the zone")
+        raise ValueError(
+            f"only {len(cand)} of {candidates} random poses in the zone are feasible with a "
+            f"{margin_deg} deg margin; {n} are needed: lower --margin-deg or widen the zone"
+        )
     commands = _round(model, model.commands(ik(platform, cand[:, :3], cand[:, 3:]).theta))
     theta = model.theta_reference + model.sign * (commands - model.reference) / model.scale
     pred = predict_poses(platform, theta, cand)

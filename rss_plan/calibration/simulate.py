@@ -21,12 +21,21 @@ N_LEGS = 6
 
 
 class RigDoesNotAssemble(ValueError):
-    """The simulated rig cannot reach some commanded pose (its drive angles leave the range or do not close)."""
+    """The simulated rig cannot reach a commanded pose (drive angles out of range, or no assembly)."""
 
 
-def simulate_measurements(platform: Platform, commands, coordinates, *, rng: np.random.Generator,
-                          wiring: Wiring = Wiring(), offsets=None, sigma_mm: float = 0.1, sigma_deg: float = 0.1,
-                          model: DriveModel | None = None) -> Measurements:
+def simulate_measurements(
+    platform: Platform,
+    commands,
+    coordinates,
+    *,
+    rng: np.random.Generator,
+    wiring: Wiring | None = None,
+    offsets=None,
+    sigma_mm: float = 0.1,
+    sigma_deg: float = 0.1,
+    model: DriveModel | None = None,
+) -> Measurements:
     """Measurements of a simulated rig.
 
     Parameters
@@ -38,8 +47,8 @@ def simulate_measurements(platform: Platform, commands, coordinates, *, rng: np.
     coordinates : sequence of str
         Measured coordinates, names from ``POSE_COORDINATES``.
     rng : numpy.random.Generator
-    wiring : Wiring
-        The rig's true wiring.
+    wiring : Wiring, optional
+        The rig's true wiring; default as described.
     offsets : array_like, shape (6,), optional
         The rig's true zero errors [rad]; default zero.
     sigma_mm, sigma_deg : float
@@ -61,11 +70,13 @@ def simulate_measurements(platform: Platform, commands, coordinates, *, rng: np.
     >>> from dataclasses import replace
     >>> from rss_plan.drive_map import DriveMap
     >>> p = replace(Platform.paper(), drives=DriveMap.servo_us())
-    >>> m = simulate_measurements(p, np.full((2, 6), 1500.0), ("z",), rng=np.random.default_rng(0), sigma_mm=0.0)
+    >>> rng = np.random.default_rng(0)
+    >>> m = simulate_measurements(p, np.full((2, 6), 1500.0), ("z",), rng=rng, sigma_mm=0.0)
     >>> bool(abs(m.values[0, 0] - p.home_pose[2]) < 1e-6)
     True
     """
     model = DriveModel.from_platform(platform) if model is None else model
+    wiring = Wiring() if wiring is None else wiring
     commands = np.asarray(commands, dtype=float)
     offsets = np.zeros(N_LEGS) if offsets is None else np.asarray(offsets, dtype=float)
     theta = true_theta(model, commands, wiring, offsets)
@@ -73,8 +84,10 @@ def simulate_measurements(platform: Platform, commands, coordinates, *, rng: np.
     outside = (theta < lo) | (theta > hi)
     if outside.any():
         k, j = (int(v) for v in np.argwhere(outside)[0])
-        raise RigDoesNotAssemble(f"pose {k + 1}: leg {j + 1} would turn to {math.degrees(theta[k, j]):.4g} deg, outside "
-                                 "its drive range")
+        raise RigDoesNotAssemble(
+            f"pose {k + 1}: leg {j + 1} would turn to {math.degrees(theta[k, j]):.4g} deg, outside "
+            "its drive range"
+        )
     result = fk(platform, theta)
     if not result.converged.all():
         k = int(np.argmin(result.converged))

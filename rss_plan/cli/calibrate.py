@@ -20,41 +20,86 @@ __all__ = ["register", "ORDER"]
 
 ORDER = 60
 
-_MEASURE_NAMES = {"x": "x", "y": "y", "z": "z", "roll": "roll", "pitch": "pitch", "yaw": "yaw", "roll_deg": "roll",
-                  "pitch_deg": "pitch", "yaw_deg": "yaw"}
+_MEASURE_NAMES = {
+    "x": "x",
+    "y": "y",
+    "z": "z",
+    "roll": "roll",
+    "pitch": "pitch",
+    "yaw": "yaw",
+    "roll_deg": "roll",
+    "pitch_deg": "pitch",
+    "yaw_deg": "yaw",
+}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "calibrate",
         help="servo zero errors, flipped servos and swapped channels from measured poses",
-        description="Least squares over the exact forward kinematics: from a CSV of measured poses (c1..c6, the "
-        "commands sent in the platform's drive units, and any of x, y, z [mm], roll_deg, pitch_deg, yaw_deg) find each "
-        "servo's zero error (true reading minus commanded, deg) with its standard error, and the wiring (a flipped "
+        description="Least squares over the exact forward kinematics: from a CSV of measured poses "
+        "(c1..c6, the "
+        "commands sent in the platform's drive units, and any of x, y, z [mm], roll_deg, pitch_deg, "
+        "yaw_deg) find each "
+        "servo's zero error (true reading minus commanded, deg) with its standard error, and the wiring "
+        "(a flipped "
         "servo, a swapped pair of channels, or one of each) whose fit is best by an information criterion. "
-        "With --plan N, write N poses to measure instead. Exit 0 when every offset is determined, 1 when some are "
+        "With --plan N, write N poses to measure instead. Exit 0 when every offset is determined, 1 "
+        "when some are "
         "not (or nothing fits), 2 for input errors.",
     )
-    p.add_argument("problem", metavar="PROBLEM", help="problem file (TOML) describing the rig and its [drives]")
+    p.add_argument(
+        "problem", metavar="PROBLEM", help="problem file (TOML) describing the rig and its [drives]"
+    )
     p.add_argument("measurements", nargs="?", metavar="MEASUREMENTS.csv", help="the measured poses")
-    p.add_argument("--json", action="store_true", help="print one JSON object (offsets_deg, offsets_se_deg, "
-                   "flipped_legs, swapped_channels, residuals, condition, notes, ...)")
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON object (offsets_deg, offsets_se_deg, "
+        "flipped_legs, swapped_channels, residuals, condition, notes, ...)",
+    )
     p.add_argument("--write", metavar="FILE", help="write the corrected [drives] as a problem-file fragment")
-    p.add_argument("--lengths", action="store_true", help="fit crank and rod lengths too, when the data carries them")
-    p.add_argument("--sigma-mm", type=float, default=0.1, metavar="MM", help="expected position error (default 0.1)")
-    p.add_argument("--sigma-deg", type=float, default=0.1, metavar="DEG", help="expected angle error (default 0.1)")
+    p.add_argument(
+        "--lengths", action="store_true", help="fit crank and rod lengths too, when the data carries them"
+    )
+    p.add_argument(
+        "--sigma-mm", type=float, default=0.1, metavar="MM", help="expected position error (default 0.1)"
+    )
+    p.add_argument(
+        "--sigma-deg", type=float, default=0.1, metavar="DEG", help="expected angle error (default 0.1)"
+    )
     p.add_argument("--plan", type=int, metavar="N", help="write N poses to measure (CSV on stdout, or --out)")
-    p.add_argument("--measure", default="z,roll,pitch", metavar="LIST",
-                   help="with --plan: the coordinates that will be measured (default z,roll,pitch)")
+    p.add_argument(
+        "--measure",
+        default="z,roll,pitch",
+        metavar="LIST",
+        help="with --plan: the coordinates that will be measured (default z,roll,pitch)",
+    )
     p.add_argument("--out", metavar="FILE.csv", help="with --plan: the CSV to write")
-    p.add_argument("--tilt-deg", type=float, default=10.0, metavar="DEG",
-                   help="with --plan: largest roll, pitch and yaw of the poses (default 10)")
-    p.add_argument("--span-mm", type=float, metavar="MM",
-                   help="with --plan: keep positions within MM of home as well as inside the zone (a rig whose wiring "
-                   "is in doubt may not reach far poses)")
-    p.add_argument("--margin-deg", type=float, default=5.0, metavar="DEG",
-                   help="with --plan: margin to every drive limit and crank-rod alignment (default 5)")
-    p.add_argument("--seed", type=int, default=0, help="with --plan: random seed of the candidate poses (default 0)")
+    p.add_argument(
+        "--tilt-deg",
+        type=float,
+        default=10.0,
+        metavar="DEG",
+        help="with --plan: largest roll, pitch and yaw of the poses (default 10)",
+    )
+    p.add_argument(
+        "--span-mm",
+        type=float,
+        metavar="MM",
+        help="with --plan: keep positions within MM of home as well as inside the zone (a rig whose wiring "
+        "is in doubt may not reach far poses)",
+    )
+    p.add_argument(
+        "--margin-deg",
+        type=float,
+        default=5.0,
+        metavar="DEG",
+        help="with --plan: margin to every drive limit and crank-rod alignment (default 5)",
+    )
+    p.add_argument(
+        "--seed", type=int, default=0, help="with --plan: random seed of the candidate poses (default 0)"
+    )
     p.set_defaults(func=_calibrate)
 
 
@@ -94,12 +139,19 @@ def _calibrate(args: argparse.Namespace) -> int:
         notes.append(f"{args.problem} has no [drives]: the commands c1..c6 are taken as theta in rad")
     unknowns = 18 if args.lengths else 6
     meas = cal.read_measurements_csv(args.measurements, model, unknowns=unknowns)
-    result = cal.calibrate(platform, meas, model=model, sigma_mm=args.sigma_mm, sigma_deg=args.sigma_deg,
-                           lengths=args.lengths)
+    result = cal.calibrate(
+        platform, meas, model=model, sigma_mm=args.sigma_mm, sigma_deg=args.sigma_deg, lengths=args.lengths
+    )
     files = {}
     if args.write and result.status is not cal.CalibrationStatus.NO_FIT and platform.drives is not None:
-        text = drives_fragment(result, platform.drives, model, data, f"{args.problem}, {args.measurements}",
-                               platform.drive_limits)
+        text = drives_fragment(
+            result,
+            platform.drives,
+            model,
+            data,
+            f"{args.problem}, {args.measurements}",
+            platform.drive_limits,
+        )
         with writing("--write", args.write):
             Path(args.write).write_text(text, encoding="utf-8")
         files["write"] = str(args.write)
@@ -119,12 +171,23 @@ def _calibrate(args: argparse.Namespace) -> int:
         "condition": result.condition,
         "sigma_estimated": result.sigma,
         "drives": {"sign": result.sign, "offset": result.offset},
-        "wirings": [{"wiring": s.wiring.describe(), "flipped_legs": list(s.wiring.flipped),
-                     "swapped_channels": [list(p) for p in s.wiring.swapped], "criterion": s.criterion}
-                    for s in result.candidates[:5]],
-        "lengths": None if result.lengths is None else {
-            "crank_mm": result.lengths.crank_mm, "crank_se_mm": result.lengths.crank_se_mm,
-            "rod_mm": result.lengths.rod_mm, "rod_se_mm": result.lengths.rod_se_mm},
+        "wirings": [
+            {
+                "wiring": s.wiring.describe(),
+                "flipped_legs": list(s.wiring.flipped),
+                "swapped_channels": [list(p) for p in s.wiring.swapped],
+                "criterion": s.criterion,
+            }
+            for s in result.candidates[:5]
+        ],
+        "lengths": None
+        if result.lengths is None
+        else {
+            "crank_mm": result.lengths.crank_mm,
+            "crank_se_mm": result.lengths.crank_se_mm,
+            "rod_mm": result.lengths.rod_mm,
+            "rod_se_mm": result.lengths.rod_se_mm,
+        },
         "notes": [*notes, *result.notes],
         "files": files,
     }
@@ -138,23 +201,33 @@ def _calibrate(args: argparse.Namespace) -> int:
 def _print_text(result, meas, model, files, cal) -> None:
     from ..calibration.measurements import measure_column
 
-    print(f"calibration from {meas.commands.shape[0]} poses measuring "
-          f"{', '.join(measure_column(c) for c in meas.coordinates)}: {result.status.value}")
+    print(
+        f"calibration from {meas.commands.shape[0]} poses measuring "
+        f"{', '.join(measure_column(c) for c in meas.coordinates)}: {result.status.value}"
+    )
     if result.status is cal.CalibrationStatus.NO_FIT:
         print(result.message)
         return
-    print(f"wiring: {result.wiring.describe()} (flipped legs {result.flipped_legs or 'none'}, swapped channels "
-          f"{result.swapped_channels or 'none'})")
+    print(
+        f"wiring: {result.wiring.describe()} (flipped legs {result.flipped_legs or 'none'}, swapped channels "
+        f"{result.swapped_channels or 'none'})"
+    )
     print("leg  offset [deg]  se [deg]  corrected offset [" + model.unit + "]  sign")
     for i in range(6):
-        print(f"{i + 1:>3}  {result.offsets_deg[i]:+12.3f}  {result.offsets_se_deg[i]:8.3f}  {result.offset[i]:>24.6g}  "
-              f"{int(result.sign[i]):+d}")
+        print(
+            f"{i + 1:>3}  {result.offsets_deg[i]:+12.3f}  {result.offsets_se_deg[i]:8.3f}  "
+            f"{result.offset[i]:>24.6g}  "
+            f"{int(result.sign[i]):+d}"
+        )
     for name, row in result.residuals.items():
         print(f"residual {name}: rms {row['rms']:.4g} {row['unit']}, max {row['max']:.4g} {row['unit']}")
     print(f"condition of the fit: {result.condition:.4g}")
     if result.lengths is not None:
         lf = result.lengths
-        print("crank lengths [mm]: " + ", ".join(f"{v:.3f}+-{s:.3f}" for v, s in zip(lf.crank_mm, lf.crank_se_mm)))
+        print(
+            "crank lengths [mm]: "
+            + ", ".join(f"{v:.3f}+-{s:.3f}" for v, s in zip(lf.crank_mm, lf.crank_se_mm))
+        )
         print("rod lengths [mm]: " + ", ".join(f"{v:.3f}+-{s:.3f}" for v, s in zip(lf.rod_mm, lf.rod_se_mm)))
     for note in result.notes:
         print(f"note: {note}")
@@ -176,7 +249,9 @@ def _plan(args: argparse.Namespace, platform, data, notes) -> int:
     for word in args.measure.split(","):
         name = _MEASURE_NAMES.get(word.strip())
         if name is None:
-            return _fail(f"--measure: unknown coordinate {word.strip()[:40]!r}; known: x, y, z, roll, pitch, yaw")
+            return _fail(
+                f"--measure: unknown coordinate {word.strip()[:40]!r}; known: x, y, z, roll, pitch, yaw"
+            )
         if name in coords:
             return _fail(f"--measure: {name} given twice")
         coords.append(name)
@@ -190,22 +265,45 @@ def _plan(args: argparse.Namespace, platform, data, notes) -> int:
             return _fail(f"--span-mm must be a positive number of mm, got {args.span_mm}")
         home = np.asarray(platform.home_pose[:3], dtype=float)
         near = np.stack([home - args.span_mm, home + args.span_mm], axis=1)
-        box = near if box is None else np.stack([np.maximum(box[:, 0], near[:, 0]), np.minimum(box[:, 1], near[:, 1])], 1)
+        box = (
+            near
+            if box is None
+            else np.stack([np.maximum(box[:, 0], near[:, 0]), np.minimum(box[:, 1], near[:, 1])], 1)
+        )
         if (box[:, 0] > box[:, 1]).any():
-            return _fail(f"--span-mm {args.span_mm:g}: no position within it lies inside the [workspace] zone")
-    plan = cal.plan_poses(platform, args.plan, coords, np.random.default_rng(args.seed), box=box, tilt_deg=args.tilt_deg,
-                          margin_deg=args.margin_deg, sigma_mm=args.sigma_mm, sigma_deg=args.sigma_deg)
+            return _fail(
+                f"--span-mm {args.span_mm:g}: no position within it lies inside the [workspace] zone"
+            )
+    plan = cal.plan_poses(
+        platform,
+        args.plan,
+        coords,
+        np.random.default_rng(args.seed),
+        box=box,
+        tilt_deg=args.tilt_deg,
+        margin_deg=args.margin_deg,
+        sigma_mm=args.sigma_mm,
+        sigma_deg=args.sigma_deg,
+    )
     if args.out:
         with writing("--out", args.out):
             cal.write_plan_csv(args.out, plan)
     else:
         sys.stdout.write(plan_csv_text(plan))
     worst = float(plan.predicted_se_deg.max())
-    message = (f"{args.plan} poses from {plan.candidates} feasible candidates; predicted standard error of the offsets "
-               f"at {args.sigma_mm:g} mm / {args.sigma_deg:g} deg: {', '.join(f'{v:.3g}' for v in plan.predicted_se_deg)} deg")
+    message = (
+        f"{args.plan} poses from {plan.candidates} feasible candidates; predicted standard error of the "
+        f"offsets "
+        f"at {args.sigma_mm:g} mm / {args.sigma_deg:g} deg: "
+        f"{', '.join(f'{v:.3g}' for v in plan.predicted_se_deg)} deg"
+    )
     print(f"rss-plan calibrate: {message}", file=sys.stderr)
     if worst > UNDETERMINED_SE_DEG:
-        print(f"rss-plan calibrate: note: with only {', '.join(coords)} some offsets stay undetermined (standard error "
-              f"up to {worst:.3g} deg): plan more poses or measure more coordinates", file=sys.stderr)
+        print(
+            f"rss-plan calibrate: note: with only {', '.join(coords)} some offsets stay undetermined "
+            f"(standard error "
+            f"up to {worst:.3g} deg): plan more poses or measure more coordinates",
+            file=sys.stderr,
+        )
         return 1
     return 0

@@ -1,14 +1,14 @@
-"""``rss-plan calibrate``: the measurement CSV refused with one line naming the row or column, --plan, --json, --write."""
+"""``rss-plan calibrate``: bad measurement CSVs refused naming the row or column; --plan, --json, --write."""
 
 from __future__ import annotations
 
 import json
 import subprocess
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+import tomllib
 from _cli import limit_memory, rss_plan_command
 
 from rss_plan import load_problem
@@ -27,8 +27,13 @@ HEADER = "c1,c2,c3,c4,c5,c6,z,roll_deg,pitch_deg"
 
 
 def _run(*args, timeout=60):
-    return subprocess.run(rss_plan_command("calibrate", *args), capture_output=True, text=True, timeout=timeout,
-                          preexec_fn=limit_memory)
+    return subprocess.run(
+        rss_plan_command("calibrate", *args),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        preexec_fn=limit_memory,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -42,20 +47,33 @@ def _rows(hobby, n=4):
     return [",".join(f"{v:.3f}" for v in c) + f",{146 + k},0.{k},-0.{k}" for k, c in enumerate(commands)]
 
 
-@pytest.mark.parametrize("edit, match", [
-    (lambda h, r: (h.replace("c3,", ""), [x.split(",", 3)[0] + "," + ",".join(x.split(",")[3:]) for x in r]),
-     "missing column 'c3'"),
-    (lambda h, r: (h, [r[0].replace(",146,", ",nan,"), *r[1:]]), r"line 2, column 'z': must be finite"),
-    (lambda h, r: (h, [r[0], r[1]]), "2 poses of 3 measured coordinates give 6 values for 6 unknowns"),
-    (lambda h, r: (h, ["2100" + r[0][r[0].index(","):], *r[1:]]),
-     r"line 2, column 'c1': command 2100 us is outside the drive's range \[1000, 2000\] us"),
-    (lambda h, r: (h, [*r, r[1].replace(",147,", ",147.5,")]), "line 6: the same commands as line 3"),
-    (lambda h, r: (h, [r[0], "hello,world", *r[1:]]), "line 3: expected 9 values, got 2"),
-    (lambda h, r: (h, [r[0], r[1].replace(",147,", ",abc,"), *r[2:]]), r"line 3, column 'z': not a number: 'abc'"),
-    (lambda h, r: (h + ",temperature", [x + ",20" for x in r]), "unknown column 'temperature'"),
-    (lambda h, r: (h, [r[0].replace(",146,", ",,"), *r[1:]]), r"line 2, column 'z': empty"),
-    (lambda h, r: ("c1,c2,c3,c4,c5,c6", [x.rsplit(",", 3)[0] for x in r]), "no measured column"),
-])
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (
+            lambda h, r: (
+                h.replace("c3,", ""),
+                [x.split(",", 3)[0] + "," + ",".join(x.split(",")[3:]) for x in r],
+            ),
+            "missing column 'c3'",
+        ),
+        (lambda h, r: (h, [r[0].replace(",146,", ",nan,"), *r[1:]]), r"line 2, column 'z': must be finite"),
+        (lambda h, r: (h, [r[0], r[1]]), "2 poses of 3 measured coordinates give 6 values for 6 unknowns"),
+        (
+            lambda h, r: (h, ["2100" + r[0][r[0].index(",") :], *r[1:]]),
+            r"line 2, column 'c1': command 2100 us is outside the drive's range \[1000, 2000\] us",
+        ),
+        (lambda h, r: (h, [*r, r[1].replace(",147,", ",147.5,")]), "line 6: the same commands as line 3"),
+        (lambda h, r: (h, [r[0], "hello,world", *r[1:]]), "line 3: expected 9 values, got 2"),
+        (
+            lambda h, r: (h, [r[0], r[1].replace(",147,", ",abc,"), *r[2:]]),
+            r"line 3, column 'z': not a number: 'abc'",
+        ),
+        (lambda h, r: (h + ",temperature", [x + ",20" for x in r]), "unknown column 'temperature'"),
+        (lambda h, r: (h, [r[0].replace(",146,", ",,"), *r[1:]]), r"line 2, column 'z': empty"),
+        (lambda h, r: ("c1,c2,c3,c4,c5,c6", [x.rsplit(",", 3)[0] for x in r]), "no measured column"),
+    ],
+)
 def test_bad_csv_refused_naming_the_row_or_column(tmp_path, hobby, edit, match):
     header, rows = edit(HEADER, _rows(hobby))
     path = tmp_path / "m.csv"
@@ -75,28 +93,53 @@ def test_garbage_bytes_and_the_cli_line(tmp_path):
 
 def test_plan_then_calibrate_json_and_write(tmp_path, hobby):
     plan = tmp_path / "plan.csv"
-    proc = _run(HOBBY, "--plan", 24, "--measure", "z,roll,pitch", "--out", plan, "--span-mm", 8,
-                "--tilt-deg", 6)
+    proc = _run(
+        HOBBY, "--plan", 24, "--measure", "z,roll,pitch", "--out", plan, "--span-mm", 8, "--tilt-deg", 6
+    )
     assert proc.returncode == 0, proc.stderr
     header = plan.read_text().splitlines()[0].split(",")
-    assert header[:6] == ["c1", "c2", "c3", "c4", "c5", "c6"] and header[-3:] == ["z", "roll_deg", "pitch_deg"]
+    assert header[:6] == ["c1", "c2", "c3", "c4", "c5", "c6"] and header[-3:] == [
+        "z",
+        "roll_deg",
+        "pitch_deg",
+    ]
     commands = np.loadtxt(plan, delimiter=",", skiprows=1, usecols=range(6))
     rng = np.random.default_rng(1)
     truth = rng.uniform(-3, 3, 6)
-    meas = simulate_measurements(hobby, commands, ("z", "roll", "pitch"), wiring=Wiring((5,), ((1, 3),)),
-                                 offsets=np.radians(truth), rng=rng, sigma_mm=0.2, sigma_deg=0.1)
+    meas = simulate_measurements(
+        hobby,
+        commands,
+        ("z", "roll", "pitch"),
+        wiring=Wiring((5,), ((1, 3),)),
+        offsets=np.radians(truth),
+        rng=rng,
+        sigma_mm=0.2,
+        sigma_deg=0.1,
+    )
     filled = tmp_path / "measured.csv"
-    rows = [",".join([*(f"{v:.3f}" for v in c), f"{m[0]:.3f}", *(f"{np.degrees(a):.4f}" for a in m[1:])])
-            for c, m in zip(commands, meas.values)]
+    rows = [
+        ",".join([*(f"{v:.3f}" for v in c), f"{m[0]:.3f}", *(f"{np.degrees(a):.4f}" for a in m[1:])])
+        for c, m in zip(commands, meas.values)
+    ]
     filled.write_text("\n".join([",".join(header[:6] + header[-3:]), *rows]) + "\n")
     fragment = tmp_path / "drives.toml"
     proc = _run(HOBBY, filled, "--json", "--write", fragment)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
-    for key in ("offsets_deg", "offsets_se_deg", "flipped_legs", "swapped_channels", "residuals", "condition", "notes"):
+    for key in (
+        "offsets_deg",
+        "offsets_se_deg",
+        "flipped_legs",
+        "swapped_channels",
+        "residuals",
+        "condition",
+        "notes",
+    ):
         assert key in out
     assert out["flipped_legs"] == [5] and out["swapped_channels"] == [[1, 3]]
-    assert (np.abs(np.array(out["offsets_deg"]) - truth) <= np.maximum(0.2, 3 * np.array(out["offsets_se_deg"]))).all()
+    assert (
+        np.abs(np.array(out["offsets_deg"]) - truth) <= np.maximum(0.2, 3 * np.array(out["offsets_se_deg"]))
+    ).all()
     text = fragment.read_text()
     assert "set servo_sign = -1 (was 1)" in text and "channels 1 and 3 are swapped" in text
     assert len(tomllib.loads(text)["drives"]["offset"]) == 6

@@ -1,14 +1,14 @@
-"""Calibration on simulated rigs: offsets, standard errors, wirings, undetermined offsets, the drives fragment."""
+"""Calibration on simulated rigs: offsets, standard errors, wirings, undetermined offsets, fragments."""
 
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+import tomllib
 
 from rss_plan import Platform, load_problem
 from rss_plan.calibration import (
@@ -71,8 +71,9 @@ def test_sensitivities_match_finite_differences(hobby):
 def test_full_pose_offsets_within_0_2_deg(name, request):
     platform = request.getfixturevalue(name)
     rng, commands, truth = _rig(platform, 2)
-    meas = simulate_measurements(platform, commands, FULL, offsets=np.radians(truth), rng=rng, sigma_mm=0.1,
-                                 sigma_deg=0.05)
+    meas = simulate_measurements(
+        platform, commands, FULL, offsets=np.radians(truth), rng=rng, sigma_mm=0.1, sigma_deg=0.05
+    )
     result = calibrate(platform, meas)
     assert result.status is CalibrationStatus.OK
     assert result.wiring == Wiring()
@@ -84,7 +85,9 @@ def test_full_pose_offsets_within_0_2_deg(name, request):
 
 def test_roll_pitch_z_within_max_of_0_2_deg_and_3_se(hobby):
     rng, commands, truth = _rig(hobby, 3)
-    meas = simulate_measurements(hobby, commands, IMU, offsets=np.radians(truth), rng=rng, sigma_mm=0.2, sigma_deg=0.1)
+    meas = simulate_measurements(
+        hobby, commands, IMU, offsets=np.radians(truth), rng=rng, sigma_mm=0.2, sigma_deg=0.1
+    )
     result = calibrate(hobby, meas)
     assert result.wiring == Wiring()
     bound = np.maximum(0.2, 3 * result.offsets_se_deg)
@@ -96,8 +99,15 @@ def test_standard_errors_are_honest(hobby, coords, sigma_mm, sigma_deg):
     rng, commands, truth = _rig(hobby, 4)
     fits, errors = [], []
     for _ in range(30):
-        meas = simulate_measurements(hobby, commands, coords, offsets=np.radians(truth), rng=rng, sigma_mm=sigma_mm,
-                                     sigma_deg=sigma_deg)
+        meas = simulate_measurements(
+            hobby,
+            commands,
+            coords,
+            offsets=np.radians(truth),
+            rng=rng,
+            sigma_mm=sigma_mm,
+            sigma_deg=sigma_deg,
+        )
         result = calibrate(hobby, meas, wirings=[Wiring()])
         fits.append(result.offsets_deg)
         errors.append(result.offsets_se_deg)
@@ -109,8 +119,9 @@ def test_standard_errors_are_honest(hobby, coords, sigma_mm, sigma_deg):
 @pytest.mark.parametrize("wiring", [Wiring((4,)), Wiring((), ((2, 5),)), Wiring((1,), ((3, 6),))])
 def test_hobby_miswiring_named_and_offsets_within_0_2_deg(hobby, wiring):
     rng, commands, truth = _rig(hobby, 5)
-    meas = simulate_measurements(hobby, commands, FULL, wiring=wiring, offsets=np.radians(truth), rng=rng,
-                                 sigma_mm=0.1, sigma_deg=0.05)
+    meas = simulate_measurements(
+        hobby, commands, FULL, wiring=wiring, offsets=np.radians(truth), rng=rng, sigma_mm=0.1, sigma_deg=0.05
+    )
     result = calibrate(hobby, meas)
     assert result.flipped_legs == list(wiring.flipped)
     assert result.swapped_channels == [list(p) for p in wiring.swapped]
@@ -120,8 +131,16 @@ def test_hobby_miswiring_named_and_offsets_within_0_2_deg(hobby, wiring):
 
 def test_paper_swap_named_from_imu_and_ruler(paper):
     rng, commands, truth = _rig(paper, 6)
-    meas = simulate_measurements(paper, commands, IMU, wiring=Wiring((), ((1, 4),)), offsets=np.radians(truth), rng=rng,
-                                 sigma_mm=0.2, sigma_deg=0.1)
+    meas = simulate_measurements(
+        paper,
+        commands,
+        IMU,
+        wiring=Wiring((), ((1, 4),)),
+        offsets=np.radians(truth),
+        rng=rng,
+        sigma_mm=0.2,
+        sigma_deg=0.1,
+    )
     assert calibrate(paper, meas).swapped_channels == [[1, 4]]
 
 
@@ -135,7 +154,11 @@ def test_z_only_reports_undetermined_offsets_by_leg(hobby):
         se = result.offsets_se_deg
         assert np.abs(direction).max() <= 1 and se.max() > 1.0
     note = result.notes[0]
-    assert note.startswith("the offsets of legs ") and "not determined by z" in note and "add poses where" in note
+    assert (
+        note.startswith("the offsets of legs ")
+        and "not determined by z" in note
+        and "add poses where" in note
+    )
 
 
 def test_planned_poses_make_imu_offsets_identifiable(hobby):
@@ -146,8 +169,9 @@ def test_planned_poses_make_imu_offsets_identifiable(hobby):
     assert ((plan.commands >= model.lower) & (plan.commands <= model.upper)).all()
     rng = np.random.default_rng(9)
     truth = rng.uniform(-3, 3, 6)
-    meas = simulate_measurements(hobby, plan.commands, IMU, offsets=np.radians(truth), rng=rng, sigma_mm=0.2,
-                                 sigma_deg=0.1)
+    meas = simulate_measurements(
+        hobby, plan.commands, IMU, offsets=np.radians(truth), rng=rng, sigma_mm=0.2, sigma_deg=0.1
+    )
     result = calibrate(hobby, meas, wirings=[Wiring()])
     assert result.status is CalibrationStatus.OK
     assert (np.abs(result.offsets_deg - truth) <= np.maximum(0.2, 3 * result.offsets_se_deg)).all()
@@ -155,10 +179,14 @@ def test_planned_poses_make_imu_offsets_identifiable(hobby):
 
 def test_lengths_join_the_fit_with_full_poses(hobby):
     rng = np.random.default_rng(10)
-    true = with_lengths(hobby, hobby.crank_lengths + rng.uniform(-0.5, 0.5, 6), hobby.rod_lengths + rng.uniform(-0.5, 0.5, 6))
+    true = with_lengths(
+        hobby, hobby.crank_lengths + rng.uniform(-0.5, 0.5, 6), hobby.rod_lengths + rng.uniform(-0.5, 0.5, 6)
+    )
     commands = pose_commands(hobby, near_home_poses(hobby, 40, rng, span_mm=15, span_deg=10))
     truth = rng.uniform(-3, 3, 6)
-    meas = simulate_measurements(true, commands, FULL, offsets=np.radians(truth), rng=rng, sigma_mm=0.05, sigma_deg=0.02)
+    meas = simulate_measurements(
+        true, commands, FULL, offsets=np.radians(truth), rng=rng, sigma_mm=0.05, sigma_deg=0.02
+    )
     result = calibrate(hobby, meas, lengths=True, wirings=[Wiring()])
     assert result.lengths is not None
     assert np.abs(result.lengths.crank_mm - true.crank_lengths).max() < 4 * result.lengths.crank_se_mm.max()
@@ -187,8 +215,9 @@ def test_horn_fragment_describes_the_rig_as_it_is(hobby):
     model = DriveModel.from_platform(hobby, horn_reference(data))
     rng, commands, truth = _rig(hobby, 11)
     wiring = Wiring((3,))
-    meas = simulate_measurements(hobby, commands, FULL, wiring=wiring, offsets=np.radians(truth), rng=rng,
-                                 sigma_mm=0.1, sigma_deg=0.05)
+    meas = simulate_measurements(
+        hobby, commands, FULL, wiring=wiring, offsets=np.radians(truth), rng=rng, sigma_mm=0.1, sigma_deg=0.05
+    )
     result = calibrate(hobby, meas, model=model)
     text = drives_fragment(result, hobby.drives, model, data, "test")
     assert "set servo_sign = -1 (was 1)" in text
@@ -198,7 +227,10 @@ def test_horn_fragment_describes_the_rig_as_it_is(hobby):
 
 
 def test_table_fragment_fixes_sign_offset_and_names_the_swap(paper):
-    data = {"platform": {"preset": "paper", "home": [0, 0, 250, 0, 0, 0], "branch": 1}, "drives": {"unit": "deg"}}
+    data = {
+        "platform": {"preset": "paper", "home": [0, 0, 250, 0, 0, 0], "branch": 1},
+        "drives": {"unit": "deg"},
+    }
     platform = problem_from_dict(data).platform
     model = DriveModel.from_platform(platform)
     rng, commands, truth = _rig(platform, 12)
