@@ -323,16 +323,24 @@ class _Final:
         ).x
 
 
-def _group_sigmas(diff: np.ndarray, meas: Measurements, n_parameters: int, prior: np.ndarray) -> np.ndarray:
-    """Measurement error of positions and of angles from the residuals (each group its share of the dof)."""
+def _group_sigmas(fit: _Final, x: np.ndarray, meas: Measurements, prior: np.ndarray) -> np.ndarray:
+    """Measurement error of positions and of angles from the residuals at ``x``.
+
+    Each group's degrees of freedom are its values less its share of the fit:
+    the sum of its rows' leverages (the diagonal of the hat matrix of the
+    weighted Jacobian), so a group that the offsets move strongly is not
+    taken for more precise than it is.
+    """
+    diff = fit.difference(x)
+    jac = fit.jacobian(x)
+    q, _ = np.linalg.qr(jac)
+    leverage = np.einsum("ij,ij->i", q, q).reshape(diff.shape)
     sigma = prior.copy()
-    n_values = diff.size
     for group in (~meas.angular, meas.angular):
         if not group.any():
             continue
-        part = diff[:, group]
-        dof = part.size * (1 - n_parameters / n_values)
-        estimate = math.sqrt(float(np.sum(part**2)) / max(dof, 1e-9))
+        dof = diff[:, group].size - float(leverage[:, group].sum())
+        estimate = math.sqrt(float(np.sum(diff[:, group] ** 2)) / max(dof, 1e-9))
         sigma[group] = max(estimate, 1e-6 * float(prior[group][0]))
     return sigma
 
@@ -503,13 +511,15 @@ def calibrate(
     wiring = wirings[best]
     notes: list[str] = []
     runner = next((s for s in scores[1:] if np.isfinite(s.criterion)), None)
-    if wiring.faults:
-        described = next(s for s in scores if s.wiring.faults == 0)
+    described = next((s for s in scores if s.wiring.faults == 0), None)
+    if wiring.faults and described is not None:
         notes.append(
             f"wiring: {wiring.describe()} (information criterion "
             f"{described.criterion - scores[0].criterion:.1f} "
             f"below the wiring as described)"
         )
+    elif wiring.faults:
+        notes.append(f"wiring: {wiring.describe()} (the best of the candidates given)")
     if runner is not None and runner.criterion - scores[0].criterion < 10:
         notes.append(
             f"the next best wiring ({runner.wiring.describe()}) is close (information criterion "
@@ -519,7 +529,7 @@ def calibrate(
     fit = _Final(platform, model, meas, wiring, False)
     fit.sigma = prior
     x = fit.solve(np.degrees(deltas[best]))
-    fit.sigma = _group_sigmas(fit.difference(x), meas, N_LEGS, prior)
+    fit.sigma = _group_sigmas(fit, x, meas, prior)
     x = fit.solve(x)
     length_fit = None
     if lengths:
@@ -593,7 +603,7 @@ def _fit_lengths(
     fit = _Final(platform, model, meas, wiring, True)
     fit.sigma = prior
     x = fit.solve(np.concatenate([x_offsets, np.zeros(2 * N_LEGS)]))
-    fit.sigma = _group_sigmas(fit.difference(x), meas, 3 * N_LEGS, prior)
+    fit.sigma = _group_sigmas(fit, x, meas, prior)
     x = fit.solve(x)
     weighted = fit.jacobian(x)
     r = fit.residuals(x)
