@@ -383,3 +383,45 @@ class JogPlanner:
     def park(self, start: np.ndarray) -> JogStep:
         """From rest at ``start`` back to home (the initial pose)."""
         return self.to_pose("home", start)
+
+    def interrupted(self, step: JogStep, index: int) -> list[JogStep]:
+        """What to send after an interruption (Ctrl-C, an exit) at setpoint ``index`` of ``step``.
+
+        The rest of the current move (it ends at rest, within every limit, in
+        at most a few tenths of a second at the default share of the limits),
+        then the park move home. Every setpoint sent stays one that was checked.
+
+        Parameters
+        ----------
+        step : JogStep
+            The move being sent.
+        index : int
+            The last setpoint sent, 0-based.
+
+        Returns
+        -------
+        list of JogStep
+            The rest of ``step`` (its setpoints after ``index``), then the park move.
+
+        Examples
+        --------
+        >>> jog = JogPlanner(Platform.paper(), MotionLimits(2.0, 20.0, 400.0), 100.0)
+        >>> step = jog.leg_step(2, 2.0, jog.home_theta)
+        >>> rest, park = jog.interrupted(step, 3)
+        >>> len(rest.t) == len(step.t) - 4, bool(np.allclose(park.end, jog.home_theta))
+        (True, True)
+        """
+        if not 0 <= index < len(step.t):
+            raise ValueError(f"index must be from 0 to {len(step.t) - 1}, got {index}")
+        k = index + 1
+        rest = JogStep(
+            step.kind,
+            step.name,
+            step.sentence,
+            step.t[k:] - step.t[index],
+            step.theta[k:],
+            step.omega[k:],
+            step.alpha[k:],
+            step.commands[k:],
+        )
+        return [rest, self.park(step.end)]

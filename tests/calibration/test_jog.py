@@ -100,3 +100,13 @@ def test_raw_command_to_one_channel(hobby, planner):
         planner.raw_command(2, 2100.0, planner.home_theta)
     with pytest.raises(ValueError, match="channels are numbered 1 to 6"):
         planner.raw_command(7, 1500.0, planner.home_theta)
+
+
+def test_interrupted_finishes_the_move_then_parks(planner, sequence):
+    step = next(s for s in sequence if s.name == "+pitch")
+    rest, park = planner.interrupted(step, len(step.t) // 2)
+    assert np.allclose(rest.theta[-1], step.end) and np.allclose(rest.omega[-1], 0)
+    assert np.allclose(park.theta[0], step.end) and np.allclose(park.end, planner.home_theta)
+    assert park.kind is JogKind.POSE and park.name == "home"
+    with pytest.raises(ValueError, match="index must be from 0 to"):
+        planner.interrupted(step, len(step.t))
