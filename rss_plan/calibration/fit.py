@@ -51,6 +51,8 @@ LENGTH_SE_MM = 0.5
 _MAX_ITERATIONS = 40
 _PRUNE_AFTER = 3
 _PRUNE_MARGIN = 200.0
+#: Residuals this many times the stated measurement error get a note: the model does not explain the data.
+_POOR_FIT = 5.0
 _RANK_TOLERANCE = 1e-9
 
 
@@ -559,6 +561,14 @@ def calibrate(
         if group.any():
             value = float(fit.sigma[group][0]) * scale
             sig[key] = math.degrees(value) if key == "deg" else value
+    for key, stated in (("mm", sigma_mm), ("deg", sigma_deg)):
+        if sig[key] is not None and sig[key] > _POOR_FIT * stated:
+            notes.append(
+                f"the residuals ({sig[key]:.3g} {key}) are {sig[key] / stated:.0f} times the stated "
+                f"measurement error ({stated:g} {key}): the rig is not explained by any candidate wiring "
+                "(check the problem file, the frame and units of the measurements, and a fault beyond "
+                "one flip and one swap)"
+            )
     if fit.lengths:
         length_fit = LengthFit(
             platform.crank_lengths + x[6:12], platform.rod_lengths + x[12:18], se[6:12], se[12:18]

@@ -265,3 +265,12 @@ def test_bad_sigma_and_too_few_values(hobby):
         calibrate(hobby, meas, sigma_mm=math.nan)
     with pytest.raises(ValueError, match="6 values for 6 unknowns"):
         calibrate(hobby, meas)
+
+
+def test_a_fault_beyond_the_candidates_is_said_to_be_unexplained(hobby):
+    rng, commands, truth = _rig(hobby, 14)
+    wiring = Wiring((1, 4), ((2, 3),))  # two flips: not among the candidates
+    meas = simulate_measurements(hobby, commands, FULL, wiring=wiring, offsets=np.radians(truth), rng=rng)
+    result = calibrate(hobby, meas)
+    assert result.wiring != wiring
+    assert any("not explained by any candidate wiring" in note for note in result.notes)
