@@ -549,9 +549,13 @@ def calibrate(
     se = np.sqrt(np.maximum(np.diag(cov), 0.0))
     sv = np.linalg.svd(weighted, compute_uv=False)
     condition = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
-    judge = max(scale, 1.0)  # the stated measurement error bounds the judgement from below
+    # judged at the larger of the estimated and the stated measurement error (noise-free data decides nothing)
+    judged = np.maximum(fit.sigma * scale, prior)
+    judge_jac = (
+        weighted.reshape(-1, len(meas.coordinates), n_par) * (fit.sigma / judged)[None, :, None]
+    ).reshape(weighted.shape)
     all_jac = fit._at(x).d_theta * fit.gain * (math.pi / 180)
-    und_notes, directions = _undetermined_notes(all_jac, weighted, judge, meas, sigma_mm, sigma_deg)
+    und_notes, directions = _undetermined_notes(all_jac, judge_jac, 1.0, meas, sigma_mm, sigma_deg)
     notes = und_notes + notes
     offsets = np.radians(x[:N_LEGS])
     sign, offset = model.corrected(wiring, offsets)

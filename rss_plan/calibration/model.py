@@ -347,7 +347,7 @@ def predict_poses(platform: Platform, theta, guess=None, *, lengths: bool = Fals
     theta = np.asarray(theta, dtype=float).reshape(-1, N_LEGS)
     start = None if guess is None else (guess[:, :3], guess[:, 3:])
     result = fk(platform, theta, start)
-    ok = result.converged
+    ok = result.converged.copy()
     pos, rot, rpy = result.position, result.matrix, result.orientation
     arm = np.einsum("nab,ib->nia", rot, platform.platform_joints)
     tips = crank_tips(platform, theta)
@@ -360,7 +360,14 @@ def predict_poses(platform: Platform, theta, guess=None, *, lengths: bool = Fals
     )
     inverse = np.full_like(closure, np.nan)
     if ok.any():
-        inverse[ok] = np.linalg.inv(closure[ok])
+        try:
+            inverse[ok] = np.linalg.inv(closure[ok])
+        except np.linalg.LinAlgError:  # a pose exactly at a platform singularity: no sensitivities there
+            for k in np.flatnonzero(ok):
+                try:
+                    inverse[k] = np.linalg.inv(closure[k])
+                except np.linalg.LinAlgError:
+                    ok[k] = False
 
     def sensitivity(gain: np.ndarray) -> np.ndarray:
         twist = inverse * gain[:, None, :]

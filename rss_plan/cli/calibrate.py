@@ -157,6 +157,8 @@ def _calibrate(args: argparse.Namespace) -> int:
         files["write"] = str(args.write)
     elif args.write and platform.drives is None:
         notes.append("--write needs a [drives] table in the problem file: nothing written")
+    elif args.write:
+        notes.append("--write: nothing written, no wiring fits")
     out = {
         "status": result.status.value,
         "message": result.message,
