@@ -454,7 +454,7 @@ def calibrate(
     Examples
     --------
     >>> from dataclasses import replace
-    >>> from rss_plan.drive_map import DriveMap
+    >>> from rss_plan.platform.drive_map import DriveMap
     >>> from rss_plan.calibration import Wiring, simulate_measurements, near_home_poses, pose_commands
     >>> p = replace(Platform.paper(), home=[0, 0, 250, 0, 0, 0], drives=DriveMap.degrees())
     >>> rng = np.random.default_rng(0)

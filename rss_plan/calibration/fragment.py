@@ -24,8 +24,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from ..drive_map import DriveMap
 from ..errors import CommandRangeError
+from ..platform.drive_map import DriveMap
 from .fit import CalibrationResult
 from .model import DriveModel
 

@@ -193,7 +193,7 @@ class DriveModel:
         Examples
         --------
         >>> from dataclasses import replace
-        >>> from rss_plan.drive_map import DriveMap
+        >>> from rss_plan.platform.drive_map import DriveMap
         >>> m = DriveModel.from_platform(replace(Platform.paper(), drives=DriveMap.servo_us(sign=-1)))
         >>> m.reference.tolist(), m.sign.tolist()[0], m.unit
         ([1500.0, 1500.0, 1500.0, 1500.0, 1500.0, 1500.0], -1.0, 'us')
@@ -267,7 +267,7 @@ def true_theta(model: DriveModel, commands, wiring: Wiring, offsets) -> np.ndarr
     Examples
     --------
     >>> from dataclasses import replace
-    >>> from rss_plan.drive_map import DriveMap
+    >>> from rss_plan.platform.drive_map import DriveMap
     >>> m = DriveModel.from_platform(replace(Platform.paper(), drives=DriveMap.servo_us()))
     >>> c = np.array([1600.0, 1500, 1500, 1500, 1500, 1500])
     >>> np.degrees(true_theta(m, c, Wiring((1,)), np.radians([2.0, 0, 0, 0, 0, 0]))).round(3).tolist()[0]

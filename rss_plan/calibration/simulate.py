@@ -68,7 +68,7 @@ def simulate_measurements(
     Examples
     --------
     >>> from dataclasses import replace
-    >>> from rss_plan.drive_map import DriveMap
+    >>> from rss_plan.platform.drive_map import DriveMap
     >>> p = replace(Platform.paper(), drives=DriveMap.servo_us())
     >>> rng = np.random.default_rng(0)
     >>> m = simulate_measurements(p, np.full((2, 6), 1500.0), ("z",), rng=rng, sigma_mm=0.0)

@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomllib
-from _cli import limit_memory, rss_plan_command
 
 from rss_plan import load_problem
 from rss_plan.calibration import (
@@ -21,6 +20,8 @@ from rss_plan.calibration import (
     simulate_measurements,
 )
 from rss_plan.errors import ProblemFileError
+
+from _cli import limit_memory, rss_plan_command
 
 HOBBY = Path(__file__).resolve().parents[2] / "problems" / "hobby_horns.toml"
 HEADER = "c1,c2,c3,c4,c5,c6,z,roll_deg,pitch_deg"

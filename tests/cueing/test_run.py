@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _cli import rss_plan_command
 
 from rss_plan import MotionLimits, Platform, ik
 from rss_plan.cueing import CueConfig, SampleReason, TelemetrySample, WorkspaceLimiter, cue, felt_motion
@@ -15,6 +14,8 @@ from rss_plan.cueing.config import TranslationChannel, WashoutConfig
 from rss_plan.cueing.telemetry import SampleRefusal, read_telemetry_file
 from rss_plan.errors import ProblemFileError
 from rss_plan.problem import problem_from_dict
+
+from _cli import rss_plan_command
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = Platform.paper()
