@@ -29,8 +29,8 @@ from ..kinematics.singularity import SingularityGuard
 from ..paths import TaskPath
 from ..planning.repair import POSE_COORDINATES, RepairSpec
 from ..platform.geometry import MotionLimits, Platform
-from .drives import check_drive_range, drives_table
 from .cueing import read_cueing
+from .drives import check_drive_range, drives_table
 from .dynamics import dynamics_from_table
 from .limits import OutputSpec, WorkspaceSpec, drive_range_override, read_limits, read_output, read_workspace
 from .path import path_from_table
