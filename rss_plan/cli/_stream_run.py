@@ -22,6 +22,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..planning.streaming import EventKind, Streamer, StreamStatus, TargetStatus
+from ._stream_device import DeviceFailed
 from ._stream_lines import LineKind, LineReason, LineTarget, decode_line, parse_line
 
 __all__ = ["run_stream", "run_realtime", "file_reader", "udp_reader", "udp_address", "StreamFailure"]
@@ -56,8 +57,10 @@ def _fmt(arr) -> str:
 class _Run:
     """One stream: feeds lines to a Streamer, writes what comes out, counts what became of each line."""
 
-    def __init__(self, streamer: Streamer, write, drive_map=None, max_gap: float = 60.0):
+    def __init__(self, streamer: Streamer, write, drive_map=None, max_gap: float = 60.0, drive=None):
         self.s = streamer
+        self.drive = drive  # a DeviceDrive (rss_plan.cli._stream_device), or None
+        self.t0 = 0.0  # stream time of the input's t = 0 (after a device's start move)
         self.write = write
         self.drive_map = drive_map
         self.max_gap = max_gap
@@ -124,16 +127,20 @@ class _Run:
                 self.superseded += 1
             elif e.kind == EventKind.STOPPING:
                 self.stops[e.reason] += 1
+            if self.drive is not None:
+                self.drive.on_event(self, e)
             self._event(e.kind.value, e.tag, e.reason, e.t)
 
     def step(self) -> None:
         self._emit(self.s.step())
         self._drain_events()
+        if self.drive is not None:
+            self.drive.after_step(self)
 
     # input
     def due(self, target: LineTarget) -> bool:
         """Has the stream clock reached the line's time?"""
-        return target.t is None or self.s.time >= target.t - 1e-9
+        return target.t is None or self.s.time >= self.t0 + target.t - 1e-9
 
     def _internal(self, number: int, exc: Exception) -> None:
         log.debug("line %d failed", number, exc_info=True)
@@ -163,7 +170,7 @@ class _Run:
         t = target.t
         if t is not None:
             # The first line is measured from the stream's clock, each other from the line before.
-            ref = self.last_t if self.last_t is not None else self.s.time
+            ref = self.last_t if self.last_t is not None else self.s.time - self.t0
             if self.last_t is not None and t < self.last_t:
                 reason = f"time going backwards: t = {t!r} s < {self.last_t!r} s of line {self.last_line}"
                 self._reject(number, LineReason.TIME_BACKWARDS, reason)
@@ -206,6 +213,8 @@ class _Run:
         if verdict.status == TargetStatus.ACCEPTED:
             self.accepted += 1
             self.last_accepted_line = number
+            if self.drive is not None:
+                self.drive.target_accepted(self)
         elif verdict.status == TargetStatus.DEFERRED:
             self.deferred += 1
         else:
@@ -230,6 +239,8 @@ class _Run:
         self.s.target_timeout = math.inf
         while not self.finished():
             self.step()
+        if self.drive is not None:
+            self.drive.park(self, "the end of the input")
 
     def abort(self, failure: StreamFailure) -> None:
         """End the stream after ``failure``: run the jerk-limited stop to rest, writing it as far as the output takes it."""
@@ -244,6 +255,10 @@ class _Run:
                 if self.finished():
                     break
                 self.step()
+            if self.drive is not None:
+                self.drive.park(self, f"the stream stopped ({failure})")
+        except KeyboardInterrupt:  # a second interrupt during the stop: leave the drives where the stop got them
+            self.failure = StreamFailure(f"{failure}; interrupted again during the stop")
         except Exception as exc:  # the streamer itself fails: nothing verified is left to run
             log.debug("the stop after a failure failed", exc_info=True)
             self.failure = StreamFailure(f"{failure}; the stop could not be run either ({type(exc).__name__}: {exc})", True)
@@ -279,6 +294,8 @@ def _guarded(run: _Run, body) -> _Run:
         body()
     except StreamFailure as exc:
         run.abort(exc)
+    except DeviceFailed as exc:
+        run.abort(StreamFailure(f"device: {exc}"))
     except KeyboardInterrupt:
         run.interrupted = True
         run.abort(StreamFailure("interrupted"))
@@ -344,9 +361,13 @@ def run_stream(streamer: Streamer, lines, write, *, drive_map=None, max_gap: flo
     return _guarded(run, body)
 
 
-def run_realtime(streamer: Streamer, source, write, *, drive_map=None, max_gap: float = 60.0) -> _Run:
-    """Cycles paced by the wall clock; ``source`` is a queue of (number, line), None at the end, or a reader's failure."""
-    run = _Run(streamer, write, drive_map, max_gap)
+def run_realtime(streamer: Streamer, source, write, *, drive_map=None, max_gap: float = 60.0, drive=None) -> _Run:
+    """Cycles paced by the wall clock; ``source`` is a queue of (number, line), None at the end, or a reader's failure.
+
+    With ``drive`` (a :class:`~rss_plan.cli._stream_device.DeviceDrive`) its pacer keeps the time and writes
+    the frames, the run begins with its start move and ends with its park.
+    """
+    run = _Run(streamer, write, drive_map, max_gap, drive)
     waiting: deque = deque()
 
     def take() -> bool:
@@ -369,6 +390,8 @@ def run_realtime(streamer: Streamer, source, write, *, drive_map=None, max_gap: 
     def body():
         done = False
         period = streamer.period
+        if drive is not None:
+            drive.begin(run)
         start = time.perf_counter()
         k = 0
         while True:
@@ -382,10 +405,14 @@ def run_realtime(streamer: Streamer, source, write, *, drive_map=None, max_gap: 
                     waiting.clear()
                     run.drop_held(LineReason.AFTER_END, "after the end command")
             if done and not waiting and run.finished():
+                if drive is not None:
+                    drive.park(run, "the end of the input")
                 break
             if done and not waiting:
                 run.s.target_timeout = math.inf
             run.step()
+            if drive is not None:
+                continue  # its pacer waited
             k += 1
             wake = start + k * period
             slack = wake - time.perf_counter()

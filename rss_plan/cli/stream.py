@@ -32,6 +32,13 @@ an internal fault) first runs the jerk-limited stop and writes it. Every line
 read ends as accepted, rejected or superseded; the summary counts each.
 Exit codes: 0 the stream ran, 2 usage errors and a stream ended by its input
 or output, 3 an internal error, 130 interrupted.
+
+With a device (``[device]`` in the problem file, or ``--device KIND:PORT[,key=value...]``;
+kinds maestro, dynamixel, feetech, motion4sim-direct, motion4sim-position, template, udp)
+the stream is paced by the wall clock and every 1 / rate_hz s the latest setpoint goes
+on the wire through the platform's ``[drives]`` map (``rss_plan.devices``, and
+``rss_plan.cli._stream_device`` for the start, the frames and the park). SIGTERM is
+then an interrupt like SIGINT: the drives brake and park.
 """
 
 from __future__ import annotations
@@ -39,13 +46,20 @@ from __future__ import annotations
 import io
 import os
 import queue
+import signal
 import socket
 import stat
 import sys
 import threading
 
+import numpy as np
+
+from ..devices import KIND_NAMES, DeviceError, DeviceLink, device_table_from_option, make_device
 from ..planning.streaming import Streamer
 from ..problem import load_problem
+from ..problem.device import read_device
+from ..problem.tables import TableReader
+from ._stream_device import DeviceDrive
 from ._stream_lines import parse_line, read_lines
 from ._stream_run import file_reader, run_realtime, run_stream, udp_address, udp_reader
 
@@ -64,15 +78,23 @@ def register(sub) -> None:
             '[vx, vy, vz, wx, wy, wz]; or {"t": s, "theta": [6 rad]}, optionally "omega"; or {"command": "stop" | "resume" | "end"}); '
             'one setpoint per control cycle out ({"t", "theta", "omega", "alpha"}) and an event line for every refused input line. '
             "Exit 0 when the stream ran (rejected lines are events), 2 on usage errors or a failed input or output (after a stop), "
-            "3 on an internal error (after a stop)."
+            "3 on an internal error (after a stop). With a [device] table or --device (maestro, dynamixel, feetech, "
+            "motion4sim-direct, motion4sim-position, template, udp) the setpoints go on the wire at rate_hz, paced by the "
+            "wall clock, with a safe start and a park at the end, after a stop or timeout, and on SIGINT/SIGTERM."
         ),
     )
-    p.add_argument("problem", metavar="PROBLEM", help="problem file: [platform], [limits], [output] rate_hz, [stream]")
+    p.add_argument("problem", metavar="PROBLEM", help="problem file: [platform], [limits], [output] rate_hz, [stream], [device]")
     p.add_argument("--in", dest="input", metavar="FILE", help="input JSON lines (default stdin)")
     p.add_argument("--out", dest="output", metavar="FILE", help="output JSON lines (default stdout)")
     p.add_argument("--realtime", action="store_true", help="pace the control cycles by the wall clock")
     p.add_argument("--udp", metavar="[HOST:]PORT", help="read targets from UDP datagrams (implies --realtime; HOST default 127.0.0.1)")
     p.add_argument("--commands", action="store_true", help='add "command": setpoints in drive units (the platform\'s [drives])')
+    p.add_argument(
+        "--device", metavar="KIND:PORT[,key=value...]",
+        help=f"drive a controller (instead of the file's [device]): KIND one of {', '.join(KIND_NAMES)}; PORT a serial "
+        "device, loop:// or host:port; keys as in [device] (baud, channels=[...], rate_hz, park, query, ...). "
+        "Implies --realtime and --commands; frames are logged as \"sent\" events",
+    )
     p.add_argument(
         "--max-gap", type=float, default=60.0, metavar="S",
         help="refuse a line more than S s after the one before, or the first after t = 0 (default 60, at most 86400)",
@@ -97,20 +119,94 @@ def _same_file(source, output: str) -> bool:
 
 def _main(args) -> int:
     problem = load_problem(args.problem)
+    spec = problem.device
+    if args.device:
+        try:
+            spec = read_device(TableReader(device_table_from_option(args.device), "device", "--device"))
+        except ValueError as exc:
+            return _error(str(exc))
+    if spec is not None:
+        args.commands = args.realtime = True
     drive_map = None
     if args.commands:
         drive_map = problem.platform.drives  # covers the drive range: checked when the file was read
+        if drive_map is None and spec is not None:
+            return _error(f"a device needs the platform's drive units: a [drives] table (or the horn form of "
+                          f"[platform.legs]) in {args.problem}")
         if drive_map is None:
             return _error(f"--commands needs a [drives] table (or [stream.drive_map], its old name, or the horn form of "
                           f"[platform.legs]) in {args.problem}")
     if not 0 < args.max_gap <= MAX_GAP_S:
         return _error(f"--max-gap must be a number of seconds in (0, {MAX_GAP_S:g}], got {args.max_gap}")
+    if args.udp and args.input:
+        return _error("give --in or --udp, not both")
+    if spec is not None:
+        return _with_device(args, problem, spec, drive_map)
     try:
         streamer = Streamer.from_problem(problem)
     except ValueError as exc:
         return _error(str(exc))
-    if args.udp and args.input:
-        return _error("give --in or --udp, not both")
+    return _stream(args, streamer, drive_map)
+
+
+def _with_device(args, problem, spec, drive_map) -> int:
+    """Open the device, find the start, run the stream on it, close it whatever happens."""
+    try:
+        initial = Streamer.from_problem(problem)  # checks the stream's settings and its initial pose
+    except ValueError as exc:
+        return _error(str(exc))
+    sp = initial.setpoint
+    start_pose = np.concatenate([sp.position, sp.orientation])
+    _warm_up(problem, start_pose)
+    park = start_pose if spec.park_pose is None else np.asarray(spec.park_pose)
+    if spec.park_pose is not None:
+        try:
+            Streamer.from_problem(problem, initial_pose=park)
+        except ValueError as exc:
+            return _error(f"[device] park {np.round(park, 6).tolist()}: {exc}")
+    try:
+        device = make_device(spec, drive_map)
+        if hasattr(device, "neutral"):
+            device.neutral = start_pose
+        link = DeviceLink(device, drive_map)
+        link.open()
+    except DeviceError as exc:
+        return _error(f"device {spec.kind.value} on {spec.port}: {exc}")
+    previous = signal.getsignal(signal.SIGTERM)
+    try:
+        try:
+            theta = link.start_theta()
+        except DeviceError as exc:
+            return _error(f"device {spec.kind.value} on {spec.port}: {exc}")
+        if theta is None:
+            streamer = initial
+        else:
+            try:
+                streamer = Streamer.from_problem(problem, initial_theta=theta, initial_pose=None)
+            except ValueError as exc:
+                return _error(f"device {spec.kind.value} on {spec.port}: the drives' position cannot be the start ({exc}); "
+                              "refusing to start")
+        drive = DeviceDrive(link, streamer.period, park, None if theta is None else start_pose)
+        signal.signal(signal.SIGTERM, _terminate)
+        return _stream(args, streamer, drive_map, drive)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        link.close()
+
+
+def _warm_up(problem, pose) -> None:
+    """Compile the streamer's kernels before the clock starts (the first target would stall the paced loop)."""
+    s = Streamer.from_problem(problem, initial_pose=pose)
+    s.submit_pose(pose[:3] + [0.0, 0.0, 0.5], pose[3:])
+    for _ in range(3):
+        s.step()
+
+
+def _terminate(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _stream(args, streamer, drive_map, drive=None) -> int:
     try:
         source = open(args.input, "rb") if args.input else sys.stdin.buffer  # noqa: SIM115
     except OSError as exc:
@@ -123,7 +219,7 @@ def _main(args) -> int:
         except OSError as exc:
             return _error(f"cannot write {args.output}: {exc.strerror}")
         try:
-            run = _run(args, streamer, source, sink, drive_map)
+            run = _run(args, streamer, source, sink, drive_map, drive)
             if run is None:
                 return 2
             if run.failure is None:
@@ -133,11 +229,13 @@ def _main(args) -> int:
     finally:
         if args.input:
             source.close()
-    return _report(run, sink)
+    return _report(run, sink, drive)
 
 
-def _run(args, streamer, source, sink, drive_map):
+def _run(args, streamer, source, sink, drive_map, drive=None):
     kwargs = {"drive_map": drive_map, "max_gap": args.max_gap}
+    if drive is not None:
+        kwargs["drive"] = drive
     if args.udp:
         try:
             host, port = udp_address(args.udp)
@@ -178,10 +276,12 @@ def _close(sink, output) -> None:
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
 
 
-def _report(run, sink) -> int:
+def _report(run, sink, drive=None) -> int:
     summary = run.summary()
     if run.late:
         summary += f"\n  {run.late} cycles ran late of the wall clock"
+    if drive is not None:
+        summary += "\n" + drive.summary()
     print(summary, file=sys.stderr)
     failure = run.failure
     if failure is None:

@@ -24,9 +24,11 @@ from .._textfile import read_text_bounded
 from ..dynamics import DynamicsModel
 from ..errors import GeometryError, ProblemFileError
 from ..geometry import MotionLimits, Platform
+from ..devices.spec import DeviceSpec
 from ..paths import TaskPath
 from ..planning.repair.spec import POSE_COORDINATES, RepairSpec
 from ..singularity import SingularityGuard
+from .device import read_device
 from .drives import check_drive_range, drives_table
 from .dynamics import dynamics_from_table
 from .limits import OutputSpec, WorkspaceSpec, drive_range_override, read_limits, read_output, read_workspace
@@ -90,6 +92,8 @@ class Problem:
         ``[limits] no_load_speed`` [rad/s]: the speed-torque line, None without one.
     guard : SingularityGuard
         ``[limits] min_platform_margin`` and ``min_crank_rod_deg`` (on by default).
+    device : DeviceSpec or None
+        The ``[device]`` table (:mod:`rss_plan.problem.device`): the controller ``stream`` drives.
     notes : tuple of str
         What the file changes that a reader may not expect (a ``[limits] theta``
         replacing per-leg drive ranges); ``plan``, ``check`` and ``workspace`` show them.
@@ -109,6 +113,7 @@ class Problem:
     no_load_speed: np.ndarray | None = None
     guard: SingularityGuard = SingularityGuard()
     notes: tuple[str, ...] = ()
+    device: DeviceSpec | None = None
 
     @property
     def name(self) -> str:
@@ -134,7 +139,7 @@ class Problem:
         return self.path
 
 
-_SECTIONS = ("platform", "drives", "limits", "path", "output", "workspace", "repair", "stream", "dynamics")
+_SECTIONS = ("platform", "drives", "limits", "path", "output", "workspace", "repair", "stream", "dynamics", "device")
 
 
 def problem_from_dict(data: Mapping[str, object], source: str | Path | None = None) -> Problem:
@@ -202,6 +207,7 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
         no_load_speed=limits.no_load_speed,
         guard=limits.guard,
         notes=() if override is None else (f"{where}: {override}",),
+        device=read_device(TableReader(data["device"], "device", where)) if "device" in data else None,
     )
 
 

@@ -1,0 +1,167 @@
+"""A device on ``rss-plan stream``: wall-clock pacing, frames on the wire, the safe start and the park.
+
+The stream's own run (:mod:`rss_plan.cli._stream_run`) calls the hooks of a
+:class:`DeviceDrive`: :meth:`~DeviceDrive.begin` before the first input line (the
+start move), :meth:`~DeviceDrive.after_step` after every control cycle (wait for
+the cycle's deadline, sending the latest setpoint at each frame deadline on the
+way), :meth:`~DeviceDrive.on_event` for the streamer's events (a target timeout
+parks), and :meth:`~DeviceDrive.park` at the end, after a stop and on an interrupt.
+
+Every frame is logged as ``{"event": "sent", "t": s, "command": [6]}`` (the
+commands as quantised, in drive units). A device that fails ends the run: the
+link writes nothing more, so the device holds the last frame sent.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..devices import DeviceError, DeviceLink, Pacer
+from ..planning.streaming import EventKind, StopReason, TargetStatus
+
+__all__ = ["DeviceDrive", "DeviceFailed"]
+
+_MAX_PARK_S = 600.0  # stream time a park may take at most [s]
+
+
+def _fmt(arr) -> str:
+    return "[" + ", ".join(repr(v) for v in arr.tolist()) + "]"
+
+
+class DeviceFailed(Exception):
+    """Raised through the run when the device fails (turned into the run's failure there)."""
+
+
+class DeviceDrive:
+    """The device side of a stream.
+
+    Parameters
+    ----------
+    link : DeviceLink
+        Open.
+    period : float
+        The stream's control period [s].
+    park_pose : ndarray, shape (6,)
+        Where the rig goes at the end and after a target timeout [mm, rad].
+    start_pose : ndarray, shape (6,), or None
+        The stream's initial pose, moved to from where the drives reported they are;
+        None when the streamer starts at the declared initial pose (the drives cannot report).
+    """
+
+    def __init__(self, link: DeviceLink, period: float, park_pose: np.ndarray, start_pose: np.ndarray | None):
+        self.link = link
+        self.pacer = Pacer(period, link.period_ns)
+        self.park_pose = np.asarray(park_pose, dtype=float)
+        self.start_pose = None if start_pose is None else np.asarray(start_pose, dtype=float)
+        self.park_due = False
+        self.parked = False
+        self.note = ""  # what happened to the park, for the summary
+        self.refused = False  # the start move was refused: nothing moves, no park either
+        self._timeout = math.inf
+        self._run = None
+
+    # --------------------------------------------------------------- frames
+    def _frame(self) -> None:
+        run = self._run
+        sp = run.s.setpoint
+        try:
+            frame = self.link.send(sp.t, sp.theta, np.concatenate([sp.position, sp.orientation]))
+        except DeviceError as exc:
+            if run._aborting:
+                self.note = f"the device failed while stopping ({exc}); it holds the last frame sent"
+                return
+            raise DeviceFailed(str(exc)) from None
+        run._out(f'{{"event": "sent", "t": {round(frame.t, 9)!r}, "command": {_fmt(frame.command)}}}\n')
+
+    def after_step(self, run) -> None:
+        """Wait for the next control deadline, writing frames on the way; start a park after a timeout stop."""
+        if self.link.failed:
+            return
+        self._run = run
+        if self.pacer.wait(self._frame):
+            run.late += 1
+        if self.park_due and run.finished():
+            self.park_due = False
+            self._submit_park(run, "no target came for the target timeout")
+
+    def on_event(self, run, event) -> None:
+        if event.kind == EventKind.STOPPING and event.reason == StopReason.TIMEOUT.value:
+            self.park_due = True
+
+    def target_accepted(self, run) -> None:
+        """A new target after a park: the stream's target timeout applies again."""
+        if self._timeout != math.inf:
+            run.s.target_timeout, self._timeout = self._timeout, math.inf
+
+    # ---------------------------------------------------------------- start
+    def begin(self, run) -> None:
+        """Start the clock; move from the drives' reported position to the initial pose (jerk-limited)."""
+        self._run = run
+        self.pacer.start()
+        if self.start_pose is None:
+            run._event("start", reason="from the declared initial pose: the drives cannot report their position "
+                                       "(power the rig at rest there)")
+            return
+        theta = run.s.setpoint.theta
+        run._event("start", reason=f"from the drives' position (theta {np.round(theta, 6).tolist()} rad) to the initial pose")
+        timeout, run.s.target_timeout = run.s.target_timeout, math.inf
+        p = self.start_pose
+        verdict = run.s.submit_pose(p[:3], p[3:], tag="start")
+        run._drain_events()
+        if verdict.status == TargetStatus.REJECTED:
+            self.refused = True
+            raise DeviceFailed(f"refusing to start: no safe move from the drives' position to the initial pose ({verdict.reason})")
+        while not run.finished():
+            run.step()
+        run.s.target_timeout = timeout
+        run.t0 = run.s.time
+        run._event("started", reason="at the initial pose: the stream's t = 0 is now")
+
+    # ----------------------------------------------------------------- park
+    def _submit_park(self, run, why: str) -> bool:
+        if run.s.target_timeout != math.inf:  # kept for the targets after a park
+            self._timeout = run.s.target_timeout
+        run.s.target_timeout = math.inf
+        run.s.resume()  # after a stop request: the park is a target like any other
+        p = self.park_pose
+        verdict = run.s.submit_pose(p[:3], p[3:], tag="park")
+        run._drain_events()
+        if verdict.status == TargetStatus.REJECTED:
+            self.note = f"the park pose was refused ({verdict.reason}); stopped where the stop ended"
+            run._event("park_refused", reason=verdict.reason)
+            return False
+        run._event("parking", reason=why)
+        return True
+
+    def park(self, run, why: str) -> None:
+        """Move to the park pose and wait there at rest (at the end, after a stop); nothing after a device failure."""
+        if self.link.failed or self.parked or self.refused:
+            return
+        self._run = run
+        try:
+            if not self._submit_park(run, why):
+                return
+            for _ in range(int(_MAX_PARK_S / run.s.period)):
+                if run.finished() or self.link.failed:
+                    break
+                run.step()
+            if not self.link.failed:
+                self.parked = True
+                self.note = "parked"
+                run._event("parked")
+        except KeyboardInterrupt:
+            self.note = "the park was interrupted; the device holds the last frame sent"
+        except DeviceFailed as exc:
+            self.note = f"the device failed while parking ({exc}); it holds the last frame sent"
+
+    def summary(self) -> str:
+        last = self.link.last
+        held = f"; last frame t = {last.t:.6g} s: {np.round(last.command, 4).tolist()} {self.link.drive_map.unit}" if last else ""
+        skipped = f", {self.pacer.skipped} frames skipped (the loop ran late)" if self.pacer.skipped else ""
+        if self.pacer.slips:
+            skipped += f", the clock moved on {self.pacer.slips} times (the loop stalled)"
+        return (f"  device {self.link.device.spec.kind.value} on {self.link.device.spec.port}: {self.link.frames} frames"
+                f"{skipped}{held}" + (f"; {self.note}" if self.note else ""))
+

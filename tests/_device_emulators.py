@@ -1,0 +1,253 @@
+"""Device emulators for the drive-output tests, written from the vendors' documented protocols, not from rss_plan's encoders.
+
+Each runs on a pseudo-terminal (``os.openpty``): the device under test opens the slave's path
+like a serial port, the emulator reads and answers on the master in a thread, decoding every
+byte, and records what it was told with the time it arrived. Faults are switches on the
+emulator: ``close()`` mid-run (the port vanishes), ``error_bits`` (an error status),
+``garbage`` (a reply that is not one), ``silent`` (no replies).
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import struct
+import threading
+import time
+import tty
+
+__all__ = ["PtyEmulator", "MaestroEmulator", "Motion4SimEmulator", "TemplateEmulator"]
+
+
+class PtyEmulator:
+    """A thread that reads the master side of a pty and hands the bytes to :meth:`feed`."""
+
+    def __init__(self):
+        self.master, self.slave = os.openpty()
+        tty.setraw(self.slave)
+        tty.setraw(self.master)
+        self.path = os.ttyname(self.slave)
+        self.lock = threading.Lock()
+        self._stop = threading.Event()
+        self.closed = False
+        self.bytes_in = 0
+        self._thread = threading.Thread(target=self._loop, daemon=True)
+        self._thread.start()
+
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            try:
+                ready, _, _ = select.select([self.master], [], [], 0.02)
+            except (OSError, ValueError):
+                return
+            if not ready:
+                continue
+            try:
+                data = os.read(self.master, 4096)
+            except OSError:
+                return
+            now = time.perf_counter_ns()
+            with self.lock:
+                self.bytes_in += len(data)
+                for b in data:
+                    self.feed(b, now)
+
+    def reply(self, data: bytes) -> None:
+        if not self.closed:
+            os.write(self.master, data)
+
+    def feed(self, byte: int, now_ns: int) -> None:  # pragma: no cover - each emulator decodes
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """The device goes away: both ends of the pty are closed under the program writing to it."""
+        if self.closed:
+            return
+        self.closed = True
+        self._stop.set()
+        self._thread.join(1.0)
+        for fd in (self.master, self.slave):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+
+class MaestroEmulator(PtyEmulator):
+    """A Pololu Maestro, from the user's guide's "Serial Servo Commands".
+
+    Command bytes have the top bit set, data bytes have it clear. Compact protocol:
+    0x84 Set Target (channel, low 7 bits, high 7 bits; quarter-us), 0x9F Set Multiple
+    Targets (count, first channel, then low/high per target), 0x87 Set Speed, 0x89 Set
+    Acceleration, 0x90 Get Position (reply: low byte, high byte), 0xA1 Get Errors
+    (reply: low byte, high byte; reading clears them). Pololu protocol: 0xAA, device
+    number, then the command byte with its top bit cleared. A data byte where a command
+    should be is a serial protocol error (bit 4).
+
+    ``targets`` records (arrival ns, channel, quarter-us) for every target set.
+    """
+
+    _LENGTHS = {0x84: 3, 0x87: 3, 0x89: 3, 0x90: 1, 0xA1: 0}
+
+    def __init__(self, positions=None, device_number: int = 12, channels: int = 24):
+        self.position = list(positions) if positions is not None else [0] * channels
+        self.speed = [0] * channels
+        self.acceleration = [0] * channels
+        self.device_number = device_number
+        self.targets: list[tuple[int, int, int]] = []
+        self.queries = []
+        self.error_bits = 0
+        self.silent = False
+        self.garbage = False
+        self.protocol_errors = 0
+        self._buf: list[int] = []
+        self._prefix: list[int] | None = None
+        self._for_me = True
+        super().__init__()
+
+    def _need(self, cmd: int) -> int | None:
+        if cmd == 0x9F:
+            return None if len(self._buf) < 2 else 2 + 2 * self._buf[1]
+        return self._LENGTHS.get(cmd)
+
+    def _error(self) -> None:
+        self.error_bits |= 1 << 4  # serial protocol error
+        self.protocol_errors += 1
+
+    def feed(self, byte: int, now_ns: int) -> None:
+        if self._prefix is not None:  # inside 0xAA, device number, command & 0x7F
+            self._prefix.append(byte)
+            if len(self._prefix) == 2:
+                device, cmd7 = self._prefix
+                self._prefix = None
+                self._for_me = device == self.device_number
+                self._begin(cmd7 | 0x80, now_ns)
+            return
+        if not self._buf:
+            if byte == 0xAA:
+                self._prefix = []
+            elif byte < 0x80:
+                self._error()
+            else:
+                self._for_me = True
+                self._begin(byte, now_ns)
+            return
+        if byte >= 0x80:  # a command byte before the last command's data were complete
+            self._error()
+            self._buf.clear()
+            self.feed(byte, now_ns)
+            return
+        self._buf.append(byte)
+        self._complete(now_ns)
+
+    def _begin(self, cmd: int, now_ns: int) -> None:
+        if cmd not in self._LENGTHS and cmd != 0x9F:
+            self._error()
+            return
+        self._buf = [cmd]
+        self._complete(now_ns)
+
+    def _complete(self, now_ns: int) -> None:
+        buf = self._buf
+        need = self._need(buf[0])
+        if need is None or len(buf) - 1 < need:
+            return
+        cmd, data = buf[0], buf[1:]
+        self._buf = []
+        if self._for_me:
+            self._execute(cmd, data, now_ns)
+
+    def _execute(self, cmd: int, data: list[int], now_ns: int) -> None:
+        if cmd == 0x84:
+            ch, value = data[0], data[1] | data[2] << 7
+            self.position[ch] = value
+            self.targets.append((now_ns, ch, value))
+        elif cmd == 0x9F:
+            count, first = data[0], data[1]
+            for k in range(count):
+                value = data[2 + 2 * k] | data[3 + 2 * k] << 7
+                self.position[first + k] = value
+                self.targets.append((now_ns, first + k, value))
+        elif cmd == 0x87:
+            self.speed[data[0]] = data[1] | data[2] << 7
+        elif cmd == 0x89:
+            self.acceleration[data[0]] = data[1] | data[2] << 7
+        elif cmd == 0x90:
+            self.queries.append(("position", data[0]))
+            if not self.silent:
+                v = self.position[data[0]]
+                self.reply(bytes([v & 0xFF, v >> 8 & 0xFF]))
+        elif cmd == 0xA1:
+            self.queries.append(("errors", None))
+            if not self.silent:
+                bits, self.error_bits = self.error_bits, 0
+                self.reply(bytes([bits & 0xFF, bits >> 8 & 0xFF]) + (b"\x55" if self.garbage else b""))
+
+    def frames(self, channels) -> list[tuple[int, list[float]]]:
+        """The targets grouped in frames of the six channels, in order: (ns of the frame's last byte, [us per leg])."""
+        with self.lock:
+            targets = list(self.targets)
+        out, current, stamp = [], {}, 0
+        for ns, ch, value in targets:
+            if ch in current:  # a channel again before the frame was complete
+                raise AssertionError(f"channel {ch} set twice within one frame")
+            current[ch] = value / 4.0
+            stamp = ns
+            if len(current) == 6:
+                out.append((stamp, [current[c] for c in channels]))
+                current = {}
+        return out
+
+
+class Motion4SimEmulator(PtyEmulator):
+    """A motion4sim controller in Direct Mode (docs.motion4sim.com): FF FF, eight 24-bit big-endian axes, 0A 0D.
+
+    ``frames`` records (ns, [eight axis values]); a byte sequence that does not frame is counted in ``bad``.
+    Position Mode (``position=True``): FC FC, eight 4-byte values (six float32 little-endian), 0A 0D.
+    """
+
+    def __init__(self, position: bool = False):
+        self.position = position
+        self.head = b"\xfc\xfc" if position else b"\xff\xff"
+        self.size = 36 if position else 28
+        self.frames: list[tuple[int, list]] = []
+        self.bad = 0
+        self._buf = bytearray()
+        super().__init__()
+
+    def feed(self, byte: int, now_ns: int) -> None:
+        buf = self._buf
+        buf.append(byte)
+        if len(buf) <= 2 and buf[: len(buf)] != self.head[: len(buf)]:
+            self.bad += 1
+            buf.clear()
+            return
+        if len(buf) < self.size:
+            return
+        frame = bytes(buf)
+        buf.clear()
+        if frame[-2:] != b"\x0a\x0d":
+            self.bad += 1
+            return
+        body = frame[2:-2]
+        if self.position:
+            values = list(struct.unpack("<6f", body[:24]))
+        else:
+            values = [int.from_bytes(body[3 * k: 3 * k + 3], "big") for k in range(8)]
+        self.frames.append((now_ns, values))
+
+
+class TemplateEmulator(PtyEmulator):
+    """A firmware reading lines like ``A<Axis1a>B<Axis2a>...\\n`` with decimal values (SimTools' interface output)."""
+
+    def __init__(self):
+        self.lines: list[tuple[int, bytes]] = []
+        self._buf = bytearray()
+        super().__init__()
+
+    def feed(self, byte: int, now_ns: int) -> None:
+        if byte == 0x0A:
+            self.lines.append((now_ns, bytes(self._buf)))
+            self._buf.clear()
+        else:
+            self._buf.append(byte)
