@@ -233,7 +233,7 @@ class Motion4SimEmulator(PtyEmulator):
         if self.position:
             values = list(struct.unpack("<6f", body[:24]))
         else:
-            values = [int.from_bytes(body[3 * k: 3 * k + 3], "big") for k in range(8)]
+            values = [int.from_bytes(body[3 * k : 3 * k + 3], "big") for k in range(8)]
         self.frames.append((now_ns, values))
 
 

@@ -18,10 +18,11 @@ import math
 
 import numpy as np
 
-from ..devices import DeviceError, DeviceLink, Pacer
-from ..planning.streaming import EventKind, StopReason, TargetStatus
+from ..devices import DeviceError, DeviceLink, DeviceSpec, Pacer, make_device
+from ..drive_map import DriveMap
+from ..planning.streaming import EventKind, StopReason, Streamer, TargetStatus
 
-__all__ = ["DeviceDrive", "DeviceFailed"]
+__all__ = ["DeviceDrive", "DeviceFailed", "open_drive"]
 
 _MAX_PARK_S = 600.0  # stream time a park may take at most [s]
 
@@ -62,6 +63,11 @@ class DeviceDrive:
         self._timeout = math.inf
         self._run = None
 
+    @property
+    def where(self) -> str:
+        spec = self.link.device.spec
+        return f"{spec.kind.value} on {spec.port}"
+
     # --------------------------------------------------------------- frames
     def _frame(self) -> None:
         run = self._run
@@ -72,7 +78,7 @@ class DeviceDrive:
             if run._aborting:
                 self.note = f"the device failed while stopping ({exc}); it holds the last frame sent"
                 return
-            raise DeviceFailed(str(exc)) from None
+            raise DeviceFailed(str(exc.located(self.where))) from None
         run._out(f'{{"event": "sent", "t": {round(frame.t, 9)!r}, "command": {_fmt(frame.command)}}}\n')
 
     def after_step(self, run) -> None:
@@ -101,18 +107,26 @@ class DeviceDrive:
         self._run = run
         self.pacer.start()
         if self.start_pose is None:
-            run._event("start", reason="from the declared initial pose: the drives cannot report their position "
-                                       "(power the rig at rest there)")
+            run._event(
+                "start",
+                reason="from the declared initial pose: the drives cannot report their position "
+                "(power the rig at rest there)",
+            )
             return
         theta = run.s.setpoint.theta
-        run._event("start", reason=f"from the drives' position (theta {np.round(theta, 6).tolist()} rad) to the initial pose")
+        run._event(
+            "start",
+            reason=f"from the drives' position (theta {np.round(theta, 6).tolist()} rad) to the initial pose",
+        )
         timeout, run.s.target_timeout = run.s.target_timeout, math.inf
         p = self.start_pose
         verdict = run.s.submit_pose(p[:3], p[3:], tag="start")
         run._drain_events()
         if verdict.status == TargetStatus.REJECTED:
             self.refused = True
-            raise DeviceFailed(f"refusing to start: no safe move from the drives' position to the initial pose ({verdict.reason})")
+            raise DeviceFailed(
+                f"{self.where}: refusing to start: no safe move from the drives' position to the initial pose ({verdict.reason})"
+            )
         while not run.finished():
             run.step()
         run.s.target_timeout = timeout
@@ -158,10 +172,88 @@ class DeviceDrive:
 
     def summary(self) -> str:
         last = self.link.last
-        held = f"; last frame t = {last.t:.6g} s: {np.round(last.command, 4).tolist()} {self.link.drive_map.unit}" if last else ""
+        held = (
+            f"; last frame t = {last.t:.6g} s: {np.round(last.command, 4).tolist()} {self.link.drive_map.unit}"
+            if last
+            else ""
+        )
         skipped = f", {self.pacer.skipped} frames skipped (the loop ran late)" if self.pacer.skipped else ""
         if self.pacer.slips:
             skipped += f", the clock moved on {self.pacer.slips} times (the loop stalled)"
-        return (f"  device {self.link.device.spec.kind.value} on {self.link.device.spec.port}: {self.link.frames} frames"
-                f"{skipped}{held}" + (f"; {self.note}" if self.note else ""))
+        return f"  device {self.where}: {self.link.frames} frames{skipped}{held}" + (
+            f"; {self.note}" if self.note else ""
+        )
 
+
+def open_drive(problem, spec: DeviceSpec, drive_map: DriveMap) -> tuple[Streamer, DeviceDrive]:
+    """Open the device of a stream and find its start: the streamer to run and the drive that writes it.
+
+    Where the drives report their position the streamer starts there and the drive's
+    start move goes to the stream's initial pose; elsewhere it starts at that pose.
+
+    Parameters
+    ----------
+    problem : Problem
+    spec : DeviceSpec
+    drive_map : DriveMap
+        The platform's drives.
+
+    Returns
+    -------
+    streamer : Streamer
+    drive : DeviceDrive
+        Its link is open: close it (``drive.link.close()``) when the stream is over.
+
+    Raises
+    ------
+    DeviceError
+        The device cannot be opened or set up, or reports a position outside the range (the
+        message names the kind, port and leg); nothing was written.
+    ValueError
+        The stream's settings, a park pose that cannot be a rest, or a reported position that does
+        not assemble (refusing to start).
+    """
+    initial = Streamer.from_problem(problem)  # checks the stream's settings and its initial pose
+    sp = initial.setpoint
+    start_pose = np.concatenate([sp.position, sp.orientation])
+    park = start_pose if spec.park_pose is None else np.asarray(spec.park_pose)
+    if spec.park_pose is not None:
+        try:
+            Streamer.from_problem(problem, initial_pose=park)
+        except ValueError as exc:
+            raise ValueError(f"[device] park {np.round(park, 6).tolist()}: {exc}") from None
+    _warm_up(problem, start_pose)
+    where = f"device {spec.kind.value} on {spec.port}"
+    try:
+        device = make_device(spec, drive_map)
+    except DeviceError as exc:
+        raise exc.located(where) from None
+    if hasattr(device, "neutral"):
+        device.neutral = start_pose
+    link = DeviceLink(device, drive_map)
+    try:
+        link.open()
+        theta = link.start_theta()
+        streamer = initial
+        if theta is not None:
+            try:
+                streamer = Streamer.from_problem(problem, initial_theta=theta, initial_pose=None)
+            except ValueError as exc:
+                raise ValueError(
+                    f"{where}: the drives' position cannot be the start ({exc}); refusing to start"
+                ) from None
+    except DeviceError as exc:
+        link.close()
+        raise exc.located(where) from None
+    except BaseException:
+        link.close()
+        raise
+    return streamer, DeviceDrive(link, streamer.period, park, None if theta is None else start_pose)
+
+
+def _warm_up(problem, pose: np.ndarray) -> None:
+    """Compile the streamer's kernels before the clock starts (the first target would stall the paced loop)."""
+    s = Streamer.from_problem(problem, initial_pose=pose)
+    s.submit_pose(pose[:3] + [0.0, 0.0, 0.5], pose[3:])
+    for _ in range(3):
+        s.step()

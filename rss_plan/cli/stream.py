@@ -52,14 +52,12 @@ import stat
 import sys
 import threading
 
-import numpy as np
-
-from ..devices import KIND_NAMES, DeviceError, DeviceLink, device_table_from_option, make_device
+from ..devices import KIND_NAMES, DeviceError, device_table_from_option
 from ..planning.streaming import Streamer
 from ..problem import load_problem
 from ..problem.device import read_device
 from ..problem.tables import TableReader
-from ._stream_device import DeviceDrive
+from ._stream_device import open_drive
 from ._stream_lines import parse_line, read_lines
 from ._stream_run import file_reader, run_realtime, run_stream, udp_address, udp_reader
 
@@ -152,54 +150,16 @@ def _main(args) -> int:
 def _with_device(args, problem, spec, drive_map) -> int:
     """Open the device, find the start, run the stream on it, close it whatever happens."""
     try:
-        initial = Streamer.from_problem(problem)  # checks the stream's settings and its initial pose
-    except ValueError as exc:
+        streamer, drive = open_drive(problem, spec, drive_map)
+    except (DeviceError, ValueError) as exc:
         return _error(str(exc))
-    sp = initial.setpoint
-    start_pose = np.concatenate([sp.position, sp.orientation])
-    _warm_up(problem, start_pose)
-    park = start_pose if spec.park_pose is None else np.asarray(spec.park_pose)
-    if spec.park_pose is not None:
-        try:
-            Streamer.from_problem(problem, initial_pose=park)
-        except ValueError as exc:
-            return _error(f"[device] park {np.round(park, 6).tolist()}: {exc}")
-    try:
-        device = make_device(spec, drive_map)
-        if hasattr(device, "neutral"):
-            device.neutral = start_pose
-        link = DeviceLink(device, drive_map)
-        link.open()
-    except DeviceError as exc:
-        return _error(f"device {spec.kind.value} on {spec.port}: {exc}")
     previous = signal.getsignal(signal.SIGTERM)
     try:
-        try:
-            theta = link.start_theta()
-        except DeviceError as exc:
-            return _error(f"device {spec.kind.value} on {spec.port}: {exc}")
-        if theta is None:
-            streamer = initial
-        else:
-            try:
-                streamer = Streamer.from_problem(problem, initial_theta=theta, initial_pose=None)
-            except ValueError as exc:
-                return _error(f"device {spec.kind.value} on {spec.port}: the drives' position cannot be the start ({exc}); "
-                              "refusing to start")
-        drive = DeviceDrive(link, streamer.period, park, None if theta is None else start_pose)
         signal.signal(signal.SIGTERM, _terminate)
         return _stream(args, streamer, drive_map, drive)
     finally:
         signal.signal(signal.SIGTERM, previous)
-        link.close()
-
-
-def _warm_up(problem, pose) -> None:
-    """Compile the streamer's kernels before the clock starts (the first target would stall the paced loop)."""
-    s = Streamer.from_problem(problem, initial_pose=pose)
-    s.submit_pose(pose[:3] + [0.0, 0.0, 0.5], pose[3:])
-    for _ in range(3):
-        s.step()
+        drive.link.close()
 
 
 def _terminate(signum, frame):
@@ -287,6 +247,14 @@ def _report(run, sink, drive=None) -> int:
     if failure is None:
         return 0
     stopped = "the drives were brought to rest by a jerk-limited stop" if run.finished() else "the drives could not be stopped"
+    if drive is not None and drive.link.failed:
+        last = drive.link.last
+        stopped = ("nothing more was written: the device holds the last frame sent"
+                   + (f" (t = {last.t:.6g} s)" if last is not None else " (none was)"))
+    elif drive is not None and drive.refused:
+        stopped = "nothing was moved"
+    elif drive is not None and drive.note:
+        stopped += f"; {drive.note}"
     if run.interrupted:
         print(f"rss-plan stream: interrupted; {stopped}", file=sys.stderr)
         return 130

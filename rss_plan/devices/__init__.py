@@ -23,8 +23,19 @@ from .link import DeviceLink, Frame
 from .pacer import Pacer
 from .spec import KIND_NAMES, DeviceKind, DeviceSpec, device_table_from_option
 
-__all__ = ["Device", "DeviceError", "DeviceFault", "DeviceKind", "DeviceSpec", "DeviceLink", "Frame", "Pacer",
-           "KIND_NAMES", "device_table_from_option", "make_device"]
+__all__ = [
+    "Device",
+    "DeviceError",
+    "DeviceFault",
+    "DeviceKind",
+    "DeviceSpec",
+    "DeviceLink",
+    "Frame",
+    "Pacer",
+    "KIND_NAMES",
+    "device_table_from_option",
+    "make_device",
+]
 
 
 def make_device(spec: DeviceSpec, drive_map: DriveMap) -> Device:
@@ -64,6 +75,10 @@ def make_device(spec: DeviceSpec, drive_map: DriveMap) -> Device:
         return FeetechDevice(spec, drive_map)
     from . import frames
 
-    cls = {DeviceKind.MOTION4SIM_DIRECT: frames.Motion4SimDirect, DeviceKind.MOTION4SIM_POSITION: frames.Motion4SimPosition,
-           DeviceKind.TEMPLATE: frames.TemplateDevice, DeviceKind.UDP: frames.UdpDevice}[kind]
+    cls = {
+        DeviceKind.MOTION4SIM_DIRECT: frames.Motion4SimDirect,
+        DeviceKind.MOTION4SIM_POSITION: frames.Motion4SimPosition,
+        DeviceKind.TEMPLATE: frames.TemplateDevice,
+        DeviceKind.UDP: frames.UdpDevice,
+    }[kind]
     return cls(spec, drive_map)

@@ -21,7 +21,9 @@ def _serial():
     try:
         import serial
     except ImportError:
-        raise DeviceError(DeviceFault.OPEN, "pyserial is not installed: pip install 'rss_plan[devices]'") from None
+        raise DeviceError(
+            DeviceFault.OPEN, "pyserial is not installed: pip install 'rss_plan[devices]'"
+        ) from None
     return serial
 
 
@@ -45,8 +47,9 @@ class SerialPort:
     def open(self) -> None:
         serial = _serial()
         try:
-            self._port = serial.serial_for_url(self.url, baudrate=self.baud, timeout=self.timeout_s,
-                                               write_timeout=self.timeout_s)
+            self._port = serial.serial_for_url(
+                self.url, baudrate=self.baud, timeout=self.timeout_s, write_timeout=self.timeout_s
+            )
         except (serial.SerialException, OSError, ValueError) as exc:
             raise DeviceError(DeviceFault.OPEN, f"{self.url}: {exc}") from None
 
@@ -63,15 +66,21 @@ class SerialPort:
         try:
             n = port.write(data)
         except serial.SerialTimeoutException:
-            raise DeviceError(DeviceFault.WRITE_TIMEOUT, f"{self.url}: {len(data)} bytes not taken within "
-                                                         f"{self.timeout_s:g} s") from None
+            raise DeviceError(
+                DeviceFault.WRITE_TIMEOUT,
+                f"{self.url}: {len(data)} bytes not taken within {self.timeout_s:g} s",
+            ) from None
         except queue.Full:  # loop:// with nobody reading: its buffer is full
-            raise DeviceError(DeviceFault.WRITE_TIMEOUT, f"{self.url}: {len(data)} bytes not taken within "
-                                                         f"{self.timeout_s:g} s") from None
+            raise DeviceError(
+                DeviceFault.WRITE_TIMEOUT,
+                f"{self.url}: {len(data)} bytes not taken within {self.timeout_s:g} s",
+            ) from None
         except serial.PortNotOpenError:
             raise DeviceError(DeviceFault.VANISHED, f"{self.url} was closed") from None
         except (serial.SerialException, OSError) as exc:
-            raise DeviceError(DeviceFault.VANISHED if _gone(exc) else DeviceFault.WRITE, f"{self.url}: {exc}") from None
+            raise DeviceError(
+                DeviceFault.VANISHED if _gone(exc) else DeviceFault.WRITE, f"{self.url}: {exc}"
+            ) from None
         if n is not None and n != len(data):
             raise DeviceError(DeviceFault.WRITE, f"{self.url}: wrote {n} of {len(data)} bytes")
 
@@ -109,4 +118,8 @@ def _gone(exc: Exception) -> bool:
     code = getattr(exc, "errno", None)
     text = str(exc).lower()
     return code in (errno.EIO, errno.ENXIO, errno.ENODEV, errno.EBADF) or (
-        "disconnected" in text or "returned no data" in text or "multiple access" in text or "bad file" in text)
+        "disconnected" in text
+        or "returned no data" in text
+        or "multiple access" in text
+        or "bad file" in text
+    )

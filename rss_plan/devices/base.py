@@ -37,21 +37,30 @@ class DeviceFault(str, enum.Enum):
     NO_REPLY = "the device did not answer"
     OUT_OF_RANGE = "a command outside the range"
     SETUP = "the device does not fit the platform"
+    START = "cannot start there"
 
 
 class DeviceError(RSSPlanError, RuntimeError):
     """A device that cannot be written or read as it must: ``fault`` says how, the message what and where."""
 
-    def __init__(self, fault: DeviceFault, message: str):
-        super().__init__(f"{fault.value}: {message}")
+    def __init__(self, fault: DeviceFault, message: str, where: str = ""):
+        super().__init__(f"{where + ': ' if where else ''}{fault.value}: {message}")
         self.fault = fault
+        self.detail = message
+
+    def located(self, where: str) -> DeviceError:
+        """The same error, its message starting with ``where`` (the device and port)."""
+        return DeviceError(self.fault, self.detail, where)
 
 
 def check_drive_unit(drive_map: DriveMap, units: tuple[str, ...], kind: str) -> None:
     """Raise a SETUP :class:`DeviceError` unless the drive map's unit is one of ``units``."""
     if drive_map.unit not in units:
-        raise DeviceError(DeviceFault.SETUP, f"a {kind} device takes commands in {' or '.join(units)}; the [drives] unit "
-                                             f"is {drive_map.unit!r} (set [drives] unit = {units[0]!r})")
+        raise DeviceError(
+            DeviceFault.SETUP,
+            f"a {kind} device takes commands in {' or '.join(units)}; the [drives] unit "
+            f"is {drive_map.unit!r} (set [drives] unit = {units[0]!r})",
+        )
 
 
 class Device(abc.ABC):
@@ -133,8 +142,11 @@ class Device(abc.ABC):
         bad = (value < lo) | (value > hi)
         if bad.any():
             i = int(np.argmax(bad))
-            raise DeviceError(DeviceFault.OUT_OF_RANGE, f"leg {i + 1}: {command[i]:.6g} {self.drive_map.unit} has no wire value "
-                                                        f"inside the range [{lo[i]:.6g}, {hi[i]:.6g}]; not written")
+            raise DeviceError(
+                DeviceFault.OUT_OF_RANGE,
+                f"leg {i + 1}: {command[i]:.6g} {self.drive_map.unit} has no wire value "
+                f"inside the range [{lo[i]:.6g}, {hi[i]:.6g}]; not written",
+            )
         self._check_wire(wire, command)
         return wire, value
 
@@ -149,8 +161,10 @@ class Device(abc.ABC):
 
     def describe(self) -> str:
         """One line for ``info``: the kind, port, channels, rate and one wire step."""
-        return (f"{self.spec.kind.value} on {self.spec.port}, channels {list(self.spec.channels)} (legs 1..6), "
-                f"{self.spec.rate_hz:g} frames/s, one step = {self.resolution_text}")
+        return (
+            f"{self.spec.kind.value} on {self.spec.port}, channels {list(self.spec.channels)} (legs 1..6), "
+            f"{self.spec.rate_hz:g} frames/s, one step = {self.resolution_text}"
+        )
 
     def __enter__(self) -> Device:
         self.open()

@@ -35,8 +35,17 @@ from ._serial import SerialPort
 from .base import Device, DeviceError, DeviceFault
 from .spec import DeviceSpec
 
-__all__ = ["Motion4SimDirect", "Motion4SimPosition", "TemplateDevice", "UdpDevice", "UdpPort", "direct_frame",
-           "position_frame", "Template", "udp_address"]
+__all__ = [
+    "Motion4SimDirect",
+    "Motion4SimPosition",
+    "TemplateDevice",
+    "UdpDevice",
+    "UdpPort",
+    "direct_frame",
+    "position_frame",
+    "Template",
+    "udp_address",
+]
 
 _MIDDLE_24 = 0x7FFFFF
 
@@ -76,7 +85,9 @@ class UdpPort:
         try:
             self._sock.send(data)
         except TimeoutError:
-            raise DeviceError(DeviceFault.WRITE_TIMEOUT, f"udp://{self.url}: not sent within {self.timeout_s:g} s") from None
+            raise DeviceError(
+                DeviceFault.WRITE_TIMEOUT, f"udp://{self.url}: not sent within {self.timeout_s:g} s"
+            ) from None
         except ConnectionRefusedError:
             return  # nobody listens yet: a datagram is lost, as UDP does
         except OSError as exc:
@@ -90,7 +101,7 @@ class UdpPort:
 
 def _transport(spec: DeviceSpec):
     if spec.port.startswith("udp://"):
-        return UdpPort(spec.port[len("udp://"):], spec.timeout_s)
+        return UdpPort(spec.port[len("udp://") :], spec.timeout_s)
     return SerialPort(spec.port, spec.baud, spec.timeout_s)
 
 
@@ -103,8 +114,11 @@ class _RangeMapped(Device):
         super().__init__(spec, drive_map)
         lo, hi = drive_map.lower, drive_map.upper
         if not (np.isfinite(lo).all() and np.isfinite(hi).all()) or (hi <= lo).any():
-            raise DeviceError(DeviceFault.SETUP, f"a {spec.kind.value} device maps the [drives] range onto its "
-                                                 "values: give [drives] range as finite [lower, upper] with lower < upper")
+            raise DeviceError(
+                DeviceFault.SETUP,
+                f"a {spec.kind.value} device maps the [drives] range onto its "
+                "values: give [drives] range as finite [lower, upper] with lower < upper",
+            )
         self.full = (1 << self.bits) - 1
         self.resolution = (hi - lo) / self.full
         self.resolution_text = f"1/{self.full} of the [drives] range ({self.bits} bits)"
@@ -123,7 +137,9 @@ class _RangeMapped(Device):
         bad = (wire < 0) | (wire > self.full)
         if bad.any():
             i = int(np.argmax(bad))
-            raise DeviceError(DeviceFault.OUT_OF_RANGE, f"leg {i + 1}: {command[i]:.6g} is outside the range; not written")
+            raise DeviceError(
+                DeviceFault.OUT_OF_RANGE, f"leg {i + 1}: {command[i]:.6g} is outside the range; not written"
+            )
 
     def slots(self, wire: np.ndarray, fill: int) -> list[int]:
         """The eight axis values, leg k's in slot ``channels[k]``, ``fill`` elsewhere."""
@@ -187,8 +203,11 @@ class _Exact(Device):
         bad = (command < lo) | (command > hi) | ~np.isfinite(command)
         if bad.any():
             i = int(np.argmax(bad))
-            raise DeviceError(DeviceFault.OUT_OF_RANGE, f"leg {i + 1}: {command[i]:.6g} {self.drive_map.unit} is outside "
-                                                        f"[{lo[i]:.6g}, {hi[i]:.6g}]; not written")
+            raise DeviceError(
+                DeviceFault.OUT_OF_RANGE,
+                f"leg {i + 1}: {command[i]:.6g} {self.drive_map.unit} is outside "
+                f"[{lo[i]:.6g}, {hi[i]:.6g}]; not written",
+            )
         return command.copy(), command.copy()
 
     def open(self) -> None:
@@ -250,7 +269,7 @@ class Template:
         self.parts: list[bytes | int] = []
         pos = 0
         for m in _TOKEN.finditer(text):
-            self._literal(text[pos:m.start()])
+            self._literal(text[pos : m.start()])
             token = m.group(1)
             axis = re.fullmatch(r"Axis([0-9]+)a", token)
             if axis and 1 <= int(axis.group(1)) <= 8:
@@ -258,8 +277,11 @@ class Template:
             elif re.fullmatch(r"[0-9]{1,3}", token) and int(token) <= 255:
                 self.parts.append(bytes([int(token)]))
             else:
-                raise DeviceError(DeviceFault.SETUP, f"template: unknown placeholder <{token}>; known: <Axis1a> .. <Axis8a> "
-                                                     "and <0> .. <255> (a byte)")
+                raise DeviceError(
+                    DeviceFault.SETUP,
+                    f"template: unknown placeholder <{token}>; known: <Axis1a> .. <Axis8a> "
+                    "and <0> .. <255> (a byte)",
+                )
             pos = m.end()
         self._literal(text[pos:])
         self.axes = sorted({p for p in self.parts if isinstance(p, int)})
@@ -270,8 +292,10 @@ class Template:
             try:
                 self.parts.append(text.encode("latin-1"))
             except UnicodeEncodeError as exc:
-                raise DeviceError(DeviceFault.SETUP, f"template: character {text[exc.start]!r} is not one byte "
-                                                     "(Latin-1); write a byte as <N>") from None
+                raise DeviceError(
+                    DeviceFault.SETUP,
+                    f"template: character {text[exc.start]!r} is not one byte (Latin-1); write a byte as <N>",
+                ) from None
 
     def render(self, values: dict[int, int]) -> bytes:
         """The frame for axis values {axis number: value}."""
@@ -299,8 +323,11 @@ class TemplateDevice(_RangeMapped):
         self.template = Template(spec.option("template"), self.bits, spec.option("output", "decimal"))
         missing = [ch for ch in spec.channels if ch not in self.template.axes]
         if missing:
-            raise DeviceError(DeviceFault.SETUP, f"template: channels {missing} (legs "
-                                                 f"{[spec.channels.index(ch) + 1 for ch in missing]}) have no <Axis{missing[0]}a>")
+            raise DeviceError(
+                DeviceFault.SETUP,
+                f"template: channels {missing} (legs "
+                f"{[spec.channels.index(ch) + 1 for ch in missing]}) have no <Axis{missing[0]}a>",
+            )
         self.middle = self.full // 2
 
     def _send(self, wire: np.ndarray, pose: np.ndarray) -> None:

@@ -74,7 +74,7 @@ class DeviceLink:
         Raises
         ------
         DeviceError
-            SETUP: a reported position outside the drive map's range (the message names the leg);
+            START: a reported position outside the drive map's range (the message names the leg);
             a failure of the port.
         """
         present = self.device.read_commands()
@@ -83,8 +83,11 @@ class DeviceLink:
         try:
             return self.drive_map.to_theta(present)
         except CommandRangeError as exc:
-            raise DeviceError(DeviceFault.SETUP, f"the drives report {np.round(present, 4).tolist()} "
-                                                 f"{self.drive_map.unit}: {exc}; refusing to start") from None
+            raise DeviceError(
+                DeviceFault.START,
+                f"the drives report {np.round(present, 4).tolist()} "
+                f"{self.drive_map.unit}: {exc}; refusing to start",
+            ) from None
 
     def send(self, t: float, theta: np.ndarray, pose: np.ndarray) -> Frame:
         """Check, quantise and write the frame of one setpoint.

@@ -26,17 +26,35 @@ from ._serial import SerialPort
 from .base import Device, DeviceError, DeviceFault, check_drive_unit
 from .spec import DeviceSpec
 
-__all__ = ["MaestroDevice", "set_target", "set_multiple_targets", "set_speed", "set_acceleration", "get_position",
-           "get_errors", "pololu_form", "MODELS", "ERROR_BITS"]
+__all__ = [
+    "MaestroDevice",
+    "set_target",
+    "set_multiple_targets",
+    "set_speed",
+    "set_acceleration",
+    "get_position",
+    "get_errors",
+    "pololu_form",
+    "MODELS",
+    "ERROR_BITS",
+]
 
 log = logging.getLogger(__name__)
 
 #: Channels of each model.
 MODELS = {"micro": 6, "mini12": 12, "mini18": 18, "mini24": 24}
 #: The Get Errors bits (user's guide, "Errors").
-ERROR_BITS = ("serial signal error", "serial overrun error", "serial buffer full", "serial CRC error",
-              "serial protocol error", "serial timeout error", "script stack error", "script call stack error",
-              "script program counter error")
+ERROR_BITS = (
+    "serial signal error",
+    "serial overrun error",
+    "serial buffer full",
+    "serial CRC error",
+    "serial protocol error",
+    "serial timeout error",
+    "script stack error",
+    "script call stack error",
+    "script program counter error",
+)
 _MAX_TARGET = 16383  # 14 bits of quarter-us
 
 
@@ -117,7 +135,10 @@ class MaestroDevice(Device):
         self.device_number = spec.option("device")
         top = MODELS[self.model] - 1
         if max(spec.channels) > top:
-            raise DeviceError(DeviceFault.SETUP, f"channels {list(spec.channels)}: a {self.model} Maestro has channels 0..{top}")
+            raise DeviceError(
+                DeviceFault.SETUP,
+                f"channels {list(spec.channels)}: a {self.model} Maestro has channels 0..{top}",
+            )
         ch = list(spec.channels)
         self.consecutive = self.model != "micro" and ch == list(range(ch[0], ch[0] + 6))
         self.readable = spec.query
@@ -149,8 +170,11 @@ class MaestroDevice(Device):
         bad = (wire < 1) | (wire > _MAX_TARGET)
         if bad.any():
             i = int(np.argmax(bad))
-            raise DeviceError(DeviceFault.OUT_OF_RANGE, f"leg {i + 1}: {command[i]:.6g} us is beyond a Maestro target "
-                                                        f"(0.25 .. 4095.75 us); not written")
+            raise DeviceError(
+                DeviceFault.OUT_OF_RANGE,
+                f"leg {i + 1}: {command[i]:.6g} us is beyond a Maestro target "
+                f"(0.25 .. 4095.75 us); not written",
+            )
 
     def frame_bytes(self, wire: np.ndarray) -> bytes:
         """The bytes of one frame of six targets (quarter-us, in leg order)."""
@@ -169,27 +193,46 @@ class MaestroDevice(Device):
         reply = self.port.read(2)
         if len(reply) == 0:
             if not self._silent_warned:
-                log.warning("maestro on %s did not answer %s within %g s (wired transmit-only? set query = false)",
-                            self.spec.port, what, self.spec.timeout_s)
+                log.warning(
+                    "maestro on %s did not answer %s within %g s (wired transmit-only? set query = false)",
+                    self.spec.port,
+                    what,
+                    self.spec.timeout_s,
+                )
                 self._silent_warned = True
             return None
         if len(reply) != 2:
-            raise DeviceError(DeviceFault.GARBAGE, f"{self.spec.port}: {what} answered {reply.hex(' ')} (expected 2 bytes)")
+            raise DeviceError(
+                DeviceFault.GARBAGE, f"{self.spec.port}: {what} answered {reply.hex(' ')} (expected 2 bytes)"
+            )
         return reply
 
     def _check_errors(self) -> None:
+        waiting = self.port.raw.in_waiting
+        if waiting:  # bytes nobody asked for (the end of an over-long reply, line noise)
+            raise DeviceError(
+                DeviceFault.GARBAGE,
+                f"{self.spec.port}: unasked bytes {self.port.read(waiting).hex(' ')} "
+                "before Get Errors (expected 2 bytes per reply)",
+            )
         reply = self._reply(get_errors(), "Get Errors")
         if reply is None:
             return
         if self.port.raw.in_waiting:
             extra = self.port.read(self.port.raw.in_waiting)
-            raise DeviceError(DeviceFault.GARBAGE, f"{self.spec.port}: Get Errors answered "
-                                                   f"{(reply + extra).hex(' ')} (expected 2 bytes)")
+            raise DeviceError(
+                DeviceFault.GARBAGE,
+                f"{self.spec.port}: Get Errors answered {(reply + extra).hex(' ')} (expected 2 bytes)",
+            )
         bits = reply[0] | reply[1] << 8
         if bits:
-            names = [name for k, name in enumerate(ERROR_BITS) if bits >> k & 1] or [f"unknown bits 0x{bits:04x}"]
-            raise DeviceError(DeviceFault.ERROR_STATUS, f"{self.spec.port}: the Maestro reports 0x{bits:04x} "
-                                                        f"({', '.join(names)})")
+            names = [name for k, name in enumerate(ERROR_BITS) if bits >> k & 1] or [
+                f"unknown bits 0x{bits:04x}"
+            ]
+            raise DeviceError(
+                DeviceFault.ERROR_STATUS,
+                f"{self.spec.port}: the Maestro reports 0x{bits:04x} ({', '.join(names)})",
+            )
 
     def read_commands(self) -> np.ndarray | None:
         """Get Position of each leg's channel [us]; None when the Maestro does not answer (a warning)."""

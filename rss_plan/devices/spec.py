@@ -23,7 +23,14 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on 3.10 only
     import tomli as tomllib
 
-__all__ = ["DeviceKind", "DeviceSpec", "device_table_from_option", "KIND_NAMES", "TEMPLATE_OUTPUTS", "UDP_FORMATS"]
+__all__ = [
+    "DeviceKind",
+    "DeviceSpec",
+    "device_table_from_option",
+    "KIND_NAMES",
+    "TEMPLATE_OUTPUTS",
+    "UDP_FORMATS",
+]
 
 
 class DeviceKind(str, enum.Enum):
@@ -118,7 +125,9 @@ class DeviceSpec:
         if not isinstance(self.port, str) or not self.port:
             raise ValueError(f"port must be a non-empty string, got {self.port!r}")
         if len(self.channels) != 6 or len(set(self.channels)) != 6:
-            raise ValueError(f"channels must be six different numbers, one per leg, got {list(self.channels)}")
+            raise ValueError(
+                f"channels must be six different numbers, one per leg, got {list(self.channels)}"
+            )
         if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 1000.0):
             raise ValueError(f"rate_hz must be from 1 to 1000 Hz, got {self.rate_hz!r}")
         if self.park_pose is not None:
@@ -155,7 +164,9 @@ def device_table_from_option(text: str) -> dict:
     """
     kind, sep, rest = text.partition(":")
     if not sep or not kind or not rest:
-        raise ValueError(f"--device expects KIND:PORT[,key=value...] with KIND one of {list(KIND_NAMES)}, got {text!r}")
+        raise ValueError(
+            f"--device expects KIND:PORT[,key=value...] with KIND one of {list(KIND_NAMES)}, got {text!r}"
+        )
     items = _split_items(rest)
     table: dict = {"kind": kind, "port": items[0]}
     for item in items[1:]:

@@ -61,7 +61,9 @@ def read_device(t: TableReader) -> DeviceSpec:
         raise t.error("kind", f"is required: one of {list(KIND_NAMES)}")
     port = t.string("port") if t.has("port") else None
     if not port:
-        raise t.error("port", "is required: a serial device (/dev/ttyACM0, COM3), a pyserial URL (loop://) or host:port")
+        raise t.error(
+            "port", "is required: a serial device (/dev/ttyACM0, COM3), a pyserial URL (loop://) or host:port"
+        )
     baud = t.count("baud", kind.default_baud, lo=300, hi=20_000_000)
     channels = _channels(t, kind)
     rate = t.number("rate_hz", kind.default_rate_hz, lo=1.0, hi=1000.0, unit=" Hz")
@@ -76,7 +78,9 @@ def read_device(t: TableReader) -> DeviceSpec:
             park = pose
     query = t.boolean("query", False)
     if query and kind != DeviceKind.MAESTRO:
-        raise t.error("query", "is a Maestro key (Dynamixel and Feetech are always read; frame protocols cannot be)")
+        raise t.error(
+            "query", "is a Maestro key (Dynamixel and Feetech are always read; frame protocols cannot be)"
+        )
     timeout = t.number("timeout_s", 0.1, lo=1e-3, hi=10.0, unit=" s")
     options = _options(t, kind)
     t.finish()  # another kind's key is unknown here
@@ -89,8 +93,11 @@ def read_device(t: TableReader) -> DeviceSpec:
 def _channels(t: TableReader, kind: DeviceKind) -> tuple[int, ...]:
     lo, hi = kind.channel_range
     value = t.raw("channels", list(kind.default_channels))
-    if (not isinstance(value, list) or len(value) != 6
-            or any(isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi for v in value)):
+    if (
+        not isinstance(value, list)
+        or len(value) != 6
+        or any(isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi for v in value)
+    ):
         raise t.error("channels", f"must be six integers from {lo} to {hi} (leg 1 first), got {value!r}")
     if len(set(value)) != 6:
         raise t.error("channels", f"must be six different channels, got {value}")
@@ -112,11 +119,12 @@ def _options(t: TableReader, kind: DeviceKind) -> dict:
         out["profile"] = t.boolean("profile", True)
     elif kind == DeviceKind.TEMPLATE:
         if not t.has("template"):
-            raise t.error("template", 'is required, e.g. "<Axis1a><Axis2a><Axis3a><Axis4a><Axis5a><Axis6a><10>"')
+            raise t.error(
+                "template", 'is required, e.g. "<Axis1a><Axis2a><Axis3a><Axis4a><Axis5a><Axis6a><10>"'
+            )
         out["template"] = t.string("template")
         out["bits"] = t.count("bits", 16, lo=1, hi=32)
         out["output"] = t.string("output", "decimal", TEMPLATE_OUTPUTS)
     elif kind == DeviceKind.UDP:
         out["format"] = t.string("format", "json", UDP_FORMATS)
     return out
-
