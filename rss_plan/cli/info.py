@@ -264,16 +264,46 @@ def _print_report(report: dict) -> None:
               f"(guard {m['min_platform_margin']:.3g}): {'within' if m['within_guard'] else 'BELOW'} the guard")
     else:
         print("margins at home: the home pose is not feasible (see the status column)")
+    device = report.get("device")
+    if device is not None:
+        print(f"device: {device['line']}")
+        if "step_deg" in device:
+            print("  one wire step per leg: " + ", ".join(f"{d:.4g}" for d in device["step_deg"]) + " deg of drive angle")
+
+
+def device_report(problem) -> dict | None:
+    """The ``[device]`` of a problem and one wire step of it, in drive units and in drive angle; None without one.
+
+    Raises
+    ------
+    DeviceError
+        A device that does not fit the platform's drives (named).
+    """
+    spec, drives = problem.device, problem.platform.drives
+    if spec is None:
+        return None
+    if drives is None:
+        return {"kind": spec.kind.value, "port": spec.port, "line": f"{spec.kind.value} on {spec.port}: needs [drives]"}
+    from ..devices import make_device
+
+    device = make_device(spec, drives)
+    step_deg = np.degrees(np.asarray(device.resolution, dtype=float) / drives.scale)
+    return {"kind": spec.kind.value, "port": spec.port, "channels": list(spec.channels), "rate_hz": spec.rate_hz,
+            "step": device.resolution_text, "step_drive": np.asarray(device.resolution, dtype=float),
+            "step_deg": step_deg, "line": device.describe()}
 
 
 def _info(args) -> int:
+    device = None
     if args.problem:
         problem = load_problem(args.problem)
         platform, guard = problem.platform, problem.guard
         notes = print_notes("info", problem)
+        device = device_report(problem)
     else:
         platform, guard, notes = Platform.paper(), SingularityGuard(), []
     report = rig_report(platform, guard)
+    report["device"] = device
     files = []
     if args.out:
         from ..plots import use_file_backend

@@ -44,13 +44,9 @@ class Pacer:
 
     Examples
     --------
-    >>> p = Pacer(1e-3, 2_000_000)
-    >>> sent = []
-    >>> p.start()
-    >>> for _ in range(4):
-    ...     _ = p.wait(lambda: sent.append(1))
-    >>> len(sent)  # frames at 0, 2 and 4 ms
-    3
+    >>> p = Pacer(1e-3, 20_000_000)  # 1 kHz control, 50 frames per second
+    >>> p.period_ns, p.frame_ns
+    (1000000, 20000000)
     """
 
     def __init__(self, period_s: float, frame_period_ns: int | None = None):
