@@ -62,6 +62,7 @@ class DeviceDrive:
         self.refused = False  # the start move was refused: nothing moves, no park either
         self._timeout = math.inf
         self._run = None
+        self.history: list | None = None  # (pacer frame index, Frame, target theta) per frame, when a caller sets a list
 
     @property
     def where(self) -> str:
@@ -79,6 +80,8 @@ class DeviceDrive:
                 self.note = f"the device failed while stopping ({exc}); it holds the last frame sent"
                 return
             raise DeviceFailed(str(exc.located(self.where))) from None
+        if self.history is not None:
+            self.history.append((self.pacer.frame - 1, frame, run.s.target_theta))
         run._out(f'{{"event": "sent", "t": {round(frame.t, 9)!r}, "command": {_fmt(frame.command)}}}\n')
 
     def after_step(self, run) -> None:
