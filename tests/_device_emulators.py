@@ -16,7 +16,7 @@ import threading
 import time
 import tty
 
-__all__ = ["PtyEmulator", "MaestroEmulator", "Motion4SimEmulator", "TemplateEmulator"]
+__all__ = ["PtyEmulator", "MaestroEmulator", "Motion4SimEmulator", "TemplateEmulator", "DynamixelEmulator", "FeetechEmulator"]
 
 
 class PtyEmulator:
@@ -251,3 +251,126 @@ class TemplateEmulator(PtyEmulator):
             self._buf.clear()
         else:
             self._buf.append(byte)
+
+
+def dynamixel_crc(data: bytes) -> int:
+    """CRC-16 of Protocol 2.0 (e-Manual, "CRC calculation"): polynomial 0x8005, initial 0, MSB first."""
+    crc = 0
+    for byte in data:
+        crc ^= byte << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x8005) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
+    return crc
+
+
+class DynamixelEmulator(PtyEmulator):
+    """Dynamixel X servos on Protocol 2.0 (e-Manual): FF FF FD 00, id, length (LE), instruction, params, CRC (LE).
+
+    Answers Read (0x02) and Write (0x03) with a status packet (0x55, error, params), takes
+    Sync Write (0x83) silently; a control table of 256 bytes per id. ``goals`` records
+    (ns, {id: goal}) per sync write; ``error`` is the status error byte sent with every reply.
+    """
+
+    def __init__(self, ids=(1, 2, 3, 4, 5, 6), present=None):
+        self.tables = {i: bytearray(256) for i in ids}
+        for i, p in zip(ids, present if present is not None else [2048] * len(ids)):
+            self.tables[i][132:136] = int(p).to_bytes(4, "little", signed=True)
+        self.goals: list[tuple[int, dict]] = []
+        self.error = 0
+        self.bad = 0
+        self._buf = bytearray()
+        super().__init__()
+
+    def feed(self, byte: int, now_ns: int) -> None:
+        buf = self._buf
+        buf.append(byte)
+        if len(buf) <= 4 and bytes(buf) != b"\xff\xff\xfd\x00"[: len(buf)]:
+            self.bad += 1
+            buf.clear()
+            return
+        if len(buf) < 7:
+            return
+        length = buf[5] | buf[6] << 8
+        if len(buf) < 7 + length:
+            return
+        packet = bytes(buf)
+        buf.clear()
+        if dynamixel_crc(packet[:-2]) != (packet[-2] | packet[-1] << 8):
+            self.bad += 1
+            return
+        body = packet[7:-2].replace(b"\xff\xff\xfd\xfd", b"\xff\xff\xfd")  # byte stuffing removed
+        self._execute(packet[4], body[0], body[1:], now_ns)
+
+    def _status(self, ident: int, params: bytes = b"") -> None:
+        body = bytes([0x55, self.error]) + params
+        packet = b"\xff\xff\xfd\x00" + bytes([ident]) + (len(body) + 2).to_bytes(2, "little") + body
+        self.reply(packet + dynamixel_crc(packet).to_bytes(2, "little"))
+
+    def _execute(self, ident: int, instruction: int, params: bytes, now_ns: int) -> None:
+        if instruction == 0x83:
+            address, size = params[0] | params[1] << 8, params[2] | params[3] << 8
+            goals = {}
+            for k in range(4, len(params), 1 + size):
+                i, data = params[k], params[k + 1: k + 1 + size]
+                self.tables[i][address: address + size] = data
+                goals[i] = int.from_bytes(data, "little", signed=True)
+            self.goals.append((now_ns, goals))
+        elif ident in self.tables and instruction == 0x02:
+            address, size = params[0] | params[1] << 8, params[2] | params[3] << 8
+            self._status(ident, bytes(self.tables[ident][address: address + size]))
+        elif ident in self.tables and instruction == 0x03:
+            address = params[0] | params[1] << 8
+            self.tables[ident][address: address + len(params) - 2] = params[2:]
+            self._status(ident)
+
+
+class FeetechEmulator(PtyEmulator):
+    """Feetech STS servos (SCS protocol, as in the STS memory table's manual): FF FF, id, length, instruction,
+    params, checksum ~(id + length + instruction + params) & 0xFF; words little-endian (STS).
+
+    Answers Read (0x02) and Write (0x03) with a status packet (error byte, params), takes Sync Write (0x83).
+    """
+
+    def __init__(self, ids=(1, 2, 3, 4, 5, 6), present=None):
+        self.tables = {i: bytearray(128) for i in ids}
+        for i, p in zip(ids, present if present is not None else [2048] * len(ids)):
+            self.tables[i][56:58] = int(p).to_bytes(2, "little")
+        self.goals: list[tuple[int, dict]] = []
+        self.error = 0
+        self.bad = 0
+        self._buf = bytearray()
+        super().__init__()
+
+    def feed(self, byte: int, now_ns: int) -> None:
+        buf = self._buf
+        buf.append(byte)
+        if len(buf) <= 2 and byte != 0xFF:
+            self.bad += 1
+            buf.clear()
+            return
+        if len(buf) < 4 or len(buf) < 4 + buf[3]:
+            return
+        packet = bytes(buf)
+        buf.clear()
+        ident, length, instruction, params = packet[2], packet[3], packet[4], packet[5:-1]
+        if (~(ident + length + instruction + sum(params))) & 0xFF != packet[-1]:
+            self.bad += 1
+            return
+        if instruction == 0x83:
+            address, size = params[0], params[1]
+            goals = {}
+            for k in range(2, len(params), 1 + size):
+                i, data = params[k], params[k + 1: k + 1 + size]
+                self.tables[i][address: address + size] = data
+                goals[i] = int.from_bytes(data, "little")
+            self.goals.append((now_ns, goals))
+        elif ident in self.tables and instruction == 0x02:
+            self._status(ident, bytes(self.tables[ident][params[0]: params[0] + params[1]]))
+        elif ident in self.tables and instruction == 0x03:
+            self.tables[ident][params[0]: params[0] + len(params) - 1] = params[1:]
+            self._status(ident)
+
+    def _status(self, ident: int, params: bytes = b"") -> None:
+        length = len(params) + 2
+        checksum = (~(ident + length + self.error + sum(params))) & 0xFF
+        self.reply(bytes([0xFF, 0xFF, ident, length, self.error]) + params + bytes([checksum]))

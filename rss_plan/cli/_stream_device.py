@@ -228,7 +228,7 @@ def open_drive(problem, spec: DeviceSpec, drive_map: DriveMap) -> tuple[Streamer
     _warm_up(problem, start_pose)
     where = f"device {spec.kind.value} on {spec.port}"
     try:
-        device = make_device(spec, drive_map)
+        device = make_device(spec, drive_map, problem.limits)
     except DeviceError as exc:
         raise exc.located(where) from None
     if hasattr(device, "neutral"):

@@ -38,7 +38,7 @@ __all__ = [
 ]
 
 
-def make_device(spec: DeviceSpec, drive_map: DriveMap) -> Device:
+def make_device(spec: DeviceSpec, drive_map: DriveMap, limits=None) -> Device:
     """The adapter for ``spec.kind``, not yet open.
 
     Parameters
@@ -47,6 +47,8 @@ def make_device(spec: DeviceSpec, drive_map: DriveMap) -> Device:
     drive_map : DriveMap
         The platform's drives; its unit must suit the protocol (us for a Maestro,
         counts for Dynamixel and Feetech; a finite range for motion4sim Direct and templates).
+    limits : MotionLimits, optional
+        The drive limits, for Dynamixel's profile velocity and acceleration.
 
     Raises
     ------
@@ -68,11 +70,11 @@ def make_device(spec: DeviceSpec, drive_map: DriveMap) -> Device:
     if kind == DeviceKind.DYNAMIXEL:
         from .dynamixel import DynamixelDevice
 
-        return DynamixelDevice(spec, drive_map)
+        return DynamixelDevice(spec, drive_map, limits)
     if kind == DeviceKind.FEETECH:
         from .feetech import FeetechDevice
 
-        return FeetechDevice(spec, drive_map)
+        return FeetechDevice(spec, drive_map, limits)
     from . import frames
 
     cls = {

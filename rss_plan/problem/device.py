@@ -19,7 +19,7 @@ __all__ = ["read_device", "KIND_KEYS"]
 KIND_KEYS = {
     DeviceKind.MAESTRO: ("model", "device", "speed", "acceleration"),
     DeviceKind.DYNAMIXEL: ("profile",),
-    DeviceKind.FEETECH: (),
+    DeviceKind.FEETECH: ("model",),
     DeviceKind.MOTION4SIM_DIRECT: (),
     DeviceKind.MOTION4SIM_POSITION: (),
     DeviceKind.TEMPLATE: ("template", "bits", "output"),
@@ -117,6 +117,8 @@ def _options(t: TableReader, kind: DeviceKind) -> dict:
                 out[key] = t.count(key, 0, lo=0, hi=16383 if key == "speed" else 255)
     elif kind == DeviceKind.DYNAMIXEL:
         out["profile"] = t.boolean("profile", True)
+    elif kind == DeviceKind.FEETECH:
+        out["model"] = t.string("model", "sts", ("sts", "scs"))
     elif kind == DeviceKind.TEMPLATE:
         if not t.has("template"):
             raise t.error(

@@ -1,0 +1,174 @@
+"""Smart servos on a half-duplex bus (Dynamixel, Feetech): the part their two SDK adapters share.
+
+Each frame is one Sync Write of the goal position of the six ids; positions are read
+back at the start (present position), a reply's error byte is a fault, a status
+packet that does not come is a warning at the start (the stream then starts from the
+declared pose) and a write that the SDK reports as failed ends the run. The SDKs'
+own waits are bounded (their packet timeouts), so nothing hangs.
+"""
+
+from __future__ import annotations
+
+import abc
+import logging
+import math
+
+import numpy as np
+
+from ..drive_map import DriveMap
+from .base import Device, DeviceError, DeviceFault, check_drive_unit
+from .spec import DeviceSpec
+
+__all__ = ["BusServo"]
+
+log = logging.getLogger(__name__)
+
+
+class BusServo(Device):
+    """A Sync-Write servo bus through a vendor SDK (subclasses name the SDK, the addresses and the byte order)."""
+
+    readable = True
+    resolution_text = "1 count"
+    name = ""
+    TORQUE_ENABLE = 0
+    GOAL = 0
+    GOAL_BYTES = 2
+    PRESENT = 0
+    PRESENT_BYTES = 2
+    MAX_COUNT = 4095
+
+    def __init__(self, spec: DeviceSpec, drive_map: DriveMap, limits=None):
+        super().__init__(spec, drive_map)
+        check_drive_unit(drive_map, ("counts",), spec.kind.value)
+        self.limits = limits
+        self.port = None
+        self.ph = None
+        self.sync = None
+        self._added = False
+        self._enabled = False
+
+    # ---------------------------------------------------------------- SDK
+    @abc.abstractmethod
+    def _sdk(self):
+        """The SDK module."""
+
+    @abc.abstractmethod
+    def _handler(self, sdk):
+        """The SDK's packet handler."""
+
+    @abc.abstractmethod
+    def _goal_bytes(self, value: int) -> list[int]:
+        """The goal position's bytes in the protocol's order."""
+
+    def _setup(self) -> None:
+        """Protocol settings written at open (before torque is on)."""
+
+    def _present(self, value: int) -> int:
+        """A present-position register's value as a signed count."""
+        return value
+
+    def _check(self, result: int, error: int, what: str, ident: int) -> None:
+        sdk = self._sdk()
+        if result != sdk.COMM_SUCCESS:
+            raise DeviceError(DeviceFault.NO_REPLY, f"{self.spec.port}: id {ident}: {what}: {self.ph.getTxRxResult(result)}")
+        if error:
+            raise DeviceError(DeviceFault.ERROR_STATUS, f"{self.spec.port}: id {ident}: {what}: error 0x{error:02x} "
+                                                        f"{self.ph.getRxPacketError(error)}")
+
+    # ----------------------------------------------------------- interface
+    def open(self) -> None:
+        sdk = self._sdk()
+        try:
+            self.port = sdk.PortHandler(self.spec.port)
+            if not self.port.setBaudRate(self.spec.baud):
+                raise DeviceError(DeviceFault.OPEN, f"{self.spec.port}: the SDK does not support {self.spec.baud} baud")
+        except DeviceError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - pyserial's errors, through the SDK
+            raise DeviceError(DeviceFault.OPEN, f"{self.spec.port}: {exc}") from None
+        self.is_open = True
+        self.ph = self._handler(sdk)
+        self.sync = sdk.GroupSyncWrite(self.port, self.ph, self.GOAL, self.GOAL_BYTES)
+        self._guarded(self._setup)
+
+    def enable(self) -> None:
+        """Torque on for every leg."""
+
+        def on():
+            for ident in self.spec.channels:
+                result, error = self.ph.write1ByteTxRx(self.port, ident, self.TORQUE_ENABLE, 1)
+                self._check(result, error, "torque enable", ident)
+        self._guarded(on)
+
+    def _guarded(self, fn):
+        try:
+            return fn()
+        except DeviceError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - the port failing inside the SDK
+            raise DeviceError(DeviceFault.VANISHED, f"{self.spec.port}: {type(exc).__name__}: {exc}") from None
+
+    def to_wire(self, command: np.ndarray) -> np.ndarray:
+        return np.floor(np.asarray(command, dtype=float) + 0.5).astype(np.int64)
+
+    def from_wire(self, wire: np.ndarray) -> np.ndarray:
+        return np.asarray(wire, dtype=float)
+
+    def _check_wire(self, wire: np.ndarray, command: np.ndarray) -> None:
+        bad = (wire < 0) | (wire > self.MAX_COUNT)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise DeviceError(DeviceFault.OUT_OF_RANGE, f"leg {i + 1}: {command[i]:.6g} counts is beyond a {self.name} goal "
+                                                        f"(0 .. {self.MAX_COUNT}); not written")
+
+    def _send(self, wire: np.ndarray, pose: np.ndarray) -> None:
+        if not self._enabled:  # torque on with the first frame: after the start position was read
+            self.enable()
+            self._enabled = True
+
+        def send():
+            for ident, value in zip(self.spec.channels, wire):
+                data = self._goal_bytes(int(value))
+                if not (self.sync.changeParam(ident, data) if self._added else self.sync.addParam(ident, data)):
+                    raise DeviceError(DeviceFault.WRITE, f"{self.spec.port}: id {ident}: the SDK refused the goal {value}")
+            self._added = True
+            result = self.sync.txPacket()
+            if result != self._sdk().COMM_SUCCESS:
+                raise DeviceError(DeviceFault.WRITE, f"{self.spec.port}: sync write: {self.ph.getTxRxResult(result)}")
+        self._guarded(send)
+
+    def read_commands(self) -> np.ndarray | None:
+        """Present position of each id [counts]; None (a warning) when an id does not answer."""
+        sdk = self._sdk()
+        read = self.ph.read4ByteTxRx if self.PRESENT_BYTES == 4 else self.ph.read2ByteTxRx
+        out = np.empty(6)
+        for i, ident in enumerate(self.spec.channels):
+            value, result, error = self._guarded(lambda ident=ident: read(self.port, ident, self.PRESENT))
+            if result != sdk.COMM_SUCCESS:
+                log.warning("%s id %d on %s did not report its position (%s): starting from the declared initial pose",
+                            self.name, ident, self.spec.port, self.ph.getTxRxResult(result))
+                return None
+            self._check(result, error, "present position", ident)
+            out[i] = self._present(value)
+        return out
+
+    def close(self) -> None:
+        """Close the port; torque stays on: the rig holds its last frame (the park pose after a normal end)."""
+        port, self.port = self.port, None
+        self.is_open = False
+        if port is not None:
+            try:
+                port.closePort()
+            except Exception:  # noqa: BLE001 - a port that went away
+                log.debug("closing %s failed", self.spec.port, exc_info=True)
+
+
+def profile_units(limit_rad: np.ndarray, drive_map: DriveMap, counts_per_rev: float, unit_rev_per_min_n: float,
+                  per_min: int) -> list[int]:
+    """A profile register's value per leg: a drive limit [rad/s or rad/s^2] on the shaft, rounded up to whole units.
+
+    The shaft turns ``scale / (counts_per_rev / 2 pi)`` shaft radians per radian of theta.
+    """
+    shaft = np.asarray(limit_rad, dtype=float) * drive_map.scale / (counts_per_rev / (2 * math.pi))
+    rev = shaft / (2 * math.pi) * 60.0 ** per_min
+    return [int(math.ceil(v / unit_rev_per_min_n)) for v in rev]

@@ -1,0 +1,117 @@
+"""Dynamixel Protocol 2.0 and Feetech STS through their SDKs, against emulators of the documented packets."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from _device_emulators import DynamixelEmulator, FeetechEmulator, dynamixel_crc
+
+from rss_plan import MotionLimits
+from rss_plan.devices import DeviceError, DeviceFault, DeviceKind, DeviceLink, DeviceSpec, make_device
+from rss_plan.drive_map import DriveMap
+
+COUNTS = DriveMap.encoder(4096, offset_counts=2048, sign=[1, -1, 1, -1, 1, -1], lower=1024, upper=3072)
+LIMITS = MotionLimits(2.0, 20.0, 400.0)
+
+
+def _spec(kind, port, **options):
+    return DeviceSpec(kind, port, 1000000 if kind == DeviceKind.FEETECH else 57600, (1, 2, 3, 4, 5, 6), 100.0,
+                      None, False, 0.05, options)
+
+
+def _wait_for(predicate, seconds=2.0):
+    end = time.monotonic() + seconds
+    while not predicate() and time.monotonic() < end:
+        time.sleep(0.002)
+    return predicate()
+
+
+def test_dynamixel_crc_of_the_manuals_example():
+    # e-Manual, Protocol 2.0, Ping instruction example: FF FF FD 00 01 03 00 01 -> CRC 19 4E
+    assert dynamixel_crc(bytes([0xFF, 0xFF, 0xFD, 0x00, 0x01, 0x03, 0x00, 0x01])) == 0x4E19
+
+
+@pytest.mark.parametrize(("kind", "emulator_class"), [(DeviceKind.DYNAMIXEL, DynamixelEmulator),
+                                                      (DeviceKind.FEETECH, FeetechEmulator)])
+def test_start_position_frames_and_torque(kind, emulator_class):
+    present = [2048, 2100, 1990, 2048, 2500, 1600]
+    emu = emulator_class(present=present)
+    link = DeviceLink(make_device(_spec(kind, emu.path), COUNTS, LIMITS), COUNTS)
+    try:
+        link.open()
+        theta = link.start_theta()
+        np.testing.assert_allclose(COUNTS.to_command(theta), present)
+        rng = np.random.default_rng(2)
+        sent = [link.send(0.0, rng.uniform(-1.5, 1.5, 6), np.zeros(6)) for _ in range(3)]
+        assert _wait_for(lambda: len(emu.goals) == 3)
+    finally:
+        link.close()
+        emu.close()
+    assert emu.bad == 0
+    for frame, (_, goals) in zip(sent, emu.goals):
+        assert [goals[i] for i in range(1, 7)] == frame.command.tolist()
+    torque = 64 if kind == DeviceKind.DYNAMIXEL else 40
+    assert all(emu.tables[i][torque] == 1 for i in range(1, 7))
+
+
+def test_dynamixel_profile_from_the_limits():
+    emu = DynamixelEmulator()
+    link = DeviceLink(make_device(_spec(DeviceKind.DYNAMIXEL, emu.path), COUNTS, LIMITS), COUNTS)
+    try:
+        link.open()
+    finally:
+        link.close()
+        emu.close()
+    velocity = int.from_bytes(emu.tables[1][112:116], "little")
+    acceleration = int.from_bytes(emu.tables[1][108:112], "little")
+    assert velocity == math.ceil(2.0 * 60 / (2 * math.pi) / 0.229)  # 2 rad/s in 0.229 rev/min
+    assert acceleration == math.ceil(20.0 * 3600 / (2 * math.pi) / 214.577)
+
+
+def test_an_error_byte_in_a_reply_is_a_fault():
+    emu = DynamixelEmulator()
+    emu.error = 0x80  # hardware error alert
+    link = DeviceLink(make_device(_spec(DeviceKind.DYNAMIXEL, emu.path, profile=False), COUNTS), COUNTS)
+    try:
+        link.open()
+        with pytest.raises(DeviceError, match="error 0x80") as info:
+            link.start_theta()
+        assert info.value.fault == DeviceFault.ERROR_STATUS
+    finally:
+        link.close()
+        emu.close()
+
+
+def test_a_silent_bus_starts_from_the_declared_pose_with_a_warning(caplog):
+    emu = FeetechEmulator(ids=(7,))  # none of the ids answers
+    link = DeviceLink(make_device(_spec(DeviceKind.FEETECH, emu.path), COUNTS), COUNTS)
+    try:
+        link.open()
+        assert link.start_theta() is None
+    finally:
+        link.close()
+        emu.close()
+    assert "did not report its position" in caplog.text
+
+
+def test_a_bus_whose_port_vanishes_is_a_fault():
+    emu = FeetechEmulator()
+    link = DeviceLink(make_device(_spec(DeviceKind.FEETECH, emu.path), COUNTS), COUNTS)
+    try:
+        link.open()
+        link.send(0.0, np.zeros(6), np.zeros(6))
+        emu.close()
+        with pytest.raises(DeviceError) as info:
+            for _ in range(20):
+                link.send(0.0, np.zeros(6), np.zeros(6))
+        assert info.value.fault in (DeviceFault.VANISHED, DeviceFault.WRITE)
+    finally:
+        link.close()
+
+
+def test_bus_servos_take_counts():
+    with pytest.raises(DeviceError, match="takes commands in counts"):
+        make_device(_spec(DeviceKind.DYNAMIXEL, "/dev/null"), DriveMap.servo_us())
