@@ -1,4 +1,4 @@
-"""Frames on the wire from ``rss-plan stream``'s own run: spacing, drift and target-to-wire latency at 50, 100, 333 Hz.
+"""Frames on the wire from ``rss-plan stream``'s own run: spacing, drift, target-to-wire latency.
 
 The stream is the CLI's (``open_drive`` + ``run_realtime``): the paper's platform at
 1 kHz control, a 4 mm step target every 0.5 s from a feeder thread, a Maestro on a
@@ -57,8 +57,15 @@ def _stream(rate: float, seconds: float):
     master, slave = os.openpty()
     drain = subprocess.Popen(["cat"], stdin=master, stdout=subprocess.DEVNULL)
     problem = load_problem(PROBLEM)
-    spec = DeviceSpec(DeviceKind.MAESTRO, os.ttyname(slave), 115200, (0, 1, 2, 3, 4, 5), rate, timeout_s=0.5,
-                      options={"model": "micro"})
+    spec = DeviceSpec(
+        DeviceKind.MAESTRO,
+        os.ttyname(slave),
+        115200,
+        (0, 1, 2, 3, 4, 5),
+        rate,
+        timeout_s=0.5,
+        options={"model": "micro"},
+    )
     streamer, drive = open_drive(problem, spec, problem.platform.drives)
     drive.history = []
     q: queue.Queue = queue.Queue()
@@ -110,7 +117,9 @@ def run(quick: bool = False) -> list[Row]:
         consecutive = np.diff(index) == 1
         gaps = np.diff(sent)[consecutive]
         offsets = sent - (drive.pacer.start_ns + index * period_ns)
-        moved = np.r_[False, (target[1:] != target[:-1]).any(axis=1)]  # the first frame of a plan to a new target
+        moved = np.r_[
+            False, (target[1:] != target[:-1]).any(axis=1)
+        ]  # the first frame of a plan to a new target
         latency = []
         for t in puts:
             first = np.nonzero((sent > t) & moved)[0]
@@ -119,15 +128,37 @@ def run(quick: bool = False) -> list[Row]:
         latency = np.array(latency)
         name = f"{rate:g} Hz"
         rows += [
-            Row(f"device frames {name}: spacing error p99", float(np.percentile(np.abs(gaps - period_ns), 99) / 1e6),
-                _spacing_p99_ms(naive, period_ns), "ms", "< 1 ms"),
-            Row(f"device frames {name}: drift over {seconds:g} s", abs(_drift_ms(offsets, sent)) + 1e-6,
-                abs(_drift_ms(naive_offsets, naive)) + 1e-6, "ms", "none"),
-            Row(f"device frames {name}: target to wire p50", float(np.median(latency)), period_ns / 1e6, "ms"),
-            Row(f"device frames {name}: target to wire p99", float(np.percentile(latency, 99)), period_ns / 1e6, "ms",
-                "<= one frame + one cycle"),
-            Row(f"device frames {name}: frames sent (baseline: due)", float(drive.link.frames),
-                float(drive.link.frames + drive.pacer.skipped), "count", f"all; {drive.pacer.slips} clock slips",
-                higher_is_better=True),
+            Row(
+                f"device frames {name}: spacing error p99",
+                float(np.percentile(np.abs(gaps - period_ns), 99) / 1e6),
+                _spacing_p99_ms(naive, period_ns),
+                "ms",
+                "< 1 ms",
+            ),
+            Row(
+                f"device frames {name}: drift over {seconds:g} s",
+                abs(_drift_ms(offsets, sent)) + 1e-6,
+                abs(_drift_ms(naive_offsets, naive)) + 1e-6,
+                "ms",
+                "none",
+            ),
+            Row(
+                f"device frames {name}: target to wire p50", float(np.median(latency)), period_ns / 1e6, "ms"
+            ),
+            Row(
+                f"device frames {name}: target to wire p99",
+                float(np.percentile(latency, 99)),
+                period_ns / 1e6,
+                "ms",
+                "<= one frame + one cycle",
+            ),
+            Row(
+                f"device frames {name}: frames sent (baseline: due)",
+                float(drive.link.frames),
+                float(drive.link.frames + drive.pacer.skipped),
+                "count",
+                f"all; {drive.pacer.slips} clock slips",
+                higher_is_better=True,
+            ),
         ]
     return rows

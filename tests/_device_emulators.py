@@ -1,4 +1,4 @@
-"""Device emulators for the drive-output tests, written from the vendors' documented protocols, not from rss_plan's encoders.
+"""Device emulators for the drive-output tests, from the vendors' documented protocols (not our encoders).
 
 Each runs on a pseudo-terminal (``os.openpty``): the device under test opens the slave's path
 like a serial port, the emulator reads and answers on the master in a thread, decoding every
@@ -16,7 +16,14 @@ import threading
 import time
 import tty
 
-__all__ = ["PtyEmulator", "MaestroEmulator", "Motion4SimEmulator", "TemplateEmulator", "DynamixelEmulator", "FeetechEmulator"]
+__all__ = [
+    "PtyEmulator",
+    "MaestroEmulator",
+    "Motion4SimEmulator",
+    "TemplateEmulator",
+    "DynamixelEmulator",
+    "FeetechEmulator",
+]
 
 
 class PtyEmulator:
@@ -184,7 +191,7 @@ class MaestroEmulator(PtyEmulator):
                 self.reply(bytes([bits & 0xFF, bits >> 8 & 0xFF]) + (b"\x55" if self.garbage else b""))
 
     def frames(self, channels) -> list[tuple[int, list[float]]]:
-        """The targets grouped in frames of the six channels, in order: (ns of the frame's last byte, [us per leg])."""
+        """Targets grouped in frames of the six channels, in order: (ns of the last byte, [us per leg])."""
         with self.lock:
             targets = list(self.targets)
         out, current, stamp = [], {}, 0
@@ -200,7 +207,7 @@ class MaestroEmulator(PtyEmulator):
 
 
 class Motion4SimEmulator(PtyEmulator):
-    """A motion4sim controller in Direct Mode (docs.motion4sim.com): FF FF, eight 24-bit big-endian axes, 0A 0D.
+    """A motion4sim controller, Direct Mode (docs.motion4sim.com): FF FF, eight 24-bit BE axes, 0A 0D.
 
     ``frames`` records (ns, [eight axis values]); a byte sequence that does not frame is counted in ``bad``.
     Position Mode (``position=True``): FC FC, eight 4-byte values (six float32 little-endian), 0A 0D.
@@ -238,7 +245,7 @@ class Motion4SimEmulator(PtyEmulator):
 
 
 class TemplateEmulator(PtyEmulator):
-    """A firmware reading lines like ``A<Axis1a>B<Axis2a>...\\n`` with decimal values (SimTools' interface output)."""
+    """A firmware reading lines like ``A<Axis1a>B<Axis2a>...\\n``, decimal values (SimTools' output)."""
 
     def __init__(self):
         self.lines: list[tuple[int, bytes]] = []
@@ -264,7 +271,7 @@ def dynamixel_crc(data: bytes) -> int:
 
 
 class DynamixelEmulator(PtyEmulator):
-    """Dynamixel X servos on Protocol 2.0 (e-Manual): FF FF FD 00, id, length (LE), instruction, params, CRC (LE).
+    """Dynamixel X servos, Protocol 2.0 (e-Manual): FF FF FD 00, id, length, instruction, params, CRC.
 
     Answers Read (0x02) and Write (0x03) with a status packet (0x55, error, params), takes
     Sync Write (0x83) silently; a control table of 256 bytes per id. ``goals`` records
@@ -311,16 +318,16 @@ class DynamixelEmulator(PtyEmulator):
             address, size = params[0] | params[1] << 8, params[2] | params[3] << 8
             goals = {}
             for k in range(4, len(params), 1 + size):
-                i, data = params[k], params[k + 1: k + 1 + size]
-                self.tables[i][address: address + size] = data
+                i, data = params[k], params[k + 1 : k + 1 + size]
+                self.tables[i][address : address + size] = data
                 goals[i] = int.from_bytes(data, "little", signed=True)
             self.goals.append((now_ns, goals))
         elif ident in self.tables and instruction == 0x02:
             address, size = params[0] | params[1] << 8, params[2] | params[3] << 8
-            self._status(ident, bytes(self.tables[ident][address: address + size]))
+            self._status(ident, bytes(self.tables[ident][address : address + size]))
         elif ident in self.tables and instruction == 0x03:
             address = params[0] | params[1] << 8
-            self.tables[ident][address: address + len(params) - 2] = params[2:]
+            self.tables[ident][address : address + len(params) - 2] = params[2:]
             self._status(ident)
 
 
@@ -360,14 +367,14 @@ class FeetechEmulator(PtyEmulator):
             address, size = params[0], params[1]
             goals = {}
             for k in range(2, len(params), 1 + size):
-                i, data = params[k], params[k + 1: k + 1 + size]
-                self.tables[i][address: address + size] = data
+                i, data = params[k], params[k + 1 : k + 1 + size]
+                self.tables[i][address : address + size] = data
                 goals[i] = int.from_bytes(data, "little")
             self.goals.append((now_ns, goals))
         elif ident in self.tables and instruction == 0x02:
-            self._status(ident, bytes(self.tables[ident][params[0]: params[0] + params[1]]))
+            self._status(ident, bytes(self.tables[ident][params[0] : params[0] + params[1]]))
         elif ident in self.tables and instruction == 0x03:
-            self.tables[ident][params[0]: params[0] + len(params) - 1] = params[1:]
+            self.tables[ident][params[0] : params[0] + len(params) - 1] = params[1:]
             self._status(ident)
 
     def _status(self, ident: int, params: bytes = b"") -> None:

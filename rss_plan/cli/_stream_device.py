@@ -62,7 +62,9 @@ class DeviceDrive:
         self.refused = False  # the start move was refused: nothing moves, no park either
         self._timeout = math.inf
         self._run = None
-        self.history: list | None = None  # (pacer frame index, Frame, target theta) per frame, when a caller sets a list
+        self.history: list | None = (
+            None  # (pacer frame index, Frame, target theta) per frame, when a caller sets a list
+        )
 
     @property
     def where(self) -> str:
@@ -85,7 +87,7 @@ class DeviceDrive:
         run._out(f'{{"event": "sent", "t": {round(frame.t, 9)!r}, "command": {_fmt(frame.command)}}}\n')
 
     def after_step(self, run) -> None:
-        """Wait for the next control deadline, writing frames on the way; start a park after a timeout stop."""
+        """Wait for the next control deadline, writing frames on the way; park after a timeout stop."""
         if self.link.failed:
             return
         self._run = run
@@ -128,7 +130,9 @@ class DeviceDrive:
         if verdict.status == TargetStatus.REJECTED:
             self.refused = True
             raise DeviceFailed(
-                f"{self.where}: refusing to start: no safe move from the drives' position to the initial pose ({verdict.reason})"
+                f"{self.where}: refusing to start: no safe move from the drives' position to the initial "
+                "pose "
+                f"({verdict.reason})"
             )
         while not run.finished():
             run.step()
@@ -153,7 +157,7 @@ class DeviceDrive:
         return True
 
     def park(self, run, why: str) -> None:
-        """Move to the park pose and wait there at rest (at the end, after a stop); nothing after a device failure."""
+        """Move to the park pose and wait there at rest; nothing after a device failure."""
         if self.link.failed or self.parked or self.refused:
             return
         self._run = run
@@ -176,7 +180,8 @@ class DeviceDrive:
     def summary(self) -> str:
         last = self.link.last
         held = (
-            f"; last frame t = {last.t:.6g} s: {np.round(last.command, 4).tolist()} {self.link.drive_map.unit}"
+            f"; last frame t = {last.t:.6g} s: {np.round(last.command, 4).tolist()} "
+            f"{self.link.drive_map.unit}"
             if last
             else ""
         )
@@ -255,7 +260,7 @@ def open_drive(problem, spec: DeviceSpec, drive_map: DriveMap) -> tuple[Streamer
 
 
 def _warm_up(problem, pose: np.ndarray) -> None:
-    """Compile the streamer's kernels before the clock starts (the first target would stall the paced loop)."""
+    """Compile the streamer's kernels before the clock starts (a first target would stall the loop)."""
     s = Streamer.from_problem(problem, initial_pose=pose)
     s.submit_pose(pose[:3] + [0.0, 0.0, 0.5], pose[3:])
     for _ in range(3):

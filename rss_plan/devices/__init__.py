@@ -59,7 +59,8 @@ def make_device(spec: DeviceSpec, drive_map: DriveMap, limits=None) -> Device:
     --------
     >>> from rss_plan.drive_map import DriveMap
     >>> spec = DeviceSpec(DeviceKind.MAESTRO, "loop://", 115200, (0, 1, 2, 3, 4, 5), 50.0)
-    >>> make_device(spec, DriveMap.servo_us()).quantise([1500.1, 1500.2, 1000, 2000, 1234.567, 1500])[1].tolist()
+    >>> device = make_device(spec, DriveMap.servo_us())
+    >>> device.quantise([1500.1, 1500.2, 1000, 2000, 1234.567, 1500])[1].tolist()
     [1500.0, 1500.25, 1000.0, 2000.0, 1234.5, 1500.0]
     """
     kind = spec.kind

@@ -25,7 +25,7 @@ log = logging.getLogger(__name__)
 
 
 class BusServo(Device):
-    """A Sync-Write servo bus through a vendor SDK (subclasses name the SDK, the addresses and the byte order)."""
+    """A Sync-Write servo bus through a vendor SDK (subclasses name the SDK, addresses, byte order)."""
 
     readable = True
     resolution_text = "1 count"
@@ -70,10 +70,15 @@ class BusServo(Device):
     def _check(self, result: int, error: int, what: str, ident: int) -> None:
         sdk = self._sdk()
         if result != sdk.COMM_SUCCESS:
-            raise DeviceError(DeviceFault.NO_REPLY, f"{self.spec.port}: id {ident}: {what}: {self.ph.getTxRxResult(result)}")
+            raise DeviceError(
+                DeviceFault.NO_REPLY, f"{self.spec.port}: id {ident}: {what}: {self.ph.getTxRxResult(result)}"
+            )
         if error:
-            raise DeviceError(DeviceFault.ERROR_STATUS, f"{self.spec.port}: id {ident}: {what}: error 0x{error:02x} "
-                                                        f"{self.ph.getRxPacketError(error)}")
+            raise DeviceError(
+                DeviceFault.ERROR_STATUS,
+                f"{self.spec.port}: id {ident}: {what}: error 0x{error:02x} "
+                f"{self.ph.getRxPacketError(error)}",
+            )
 
     # ----------------------------------------------------------- interface
     def open(self) -> None:
@@ -81,7 +86,9 @@ class BusServo(Device):
         try:
             self.port = sdk.PortHandler(self.spec.port)
             if not self.port.setBaudRate(self.spec.baud):
-                raise DeviceError(DeviceFault.OPEN, f"{self.spec.port}: the SDK does not support {self.spec.baud} baud")
+                raise DeviceError(
+                    DeviceFault.OPEN, f"{self.spec.port}: the SDK does not support {self.spec.baud} baud"
+                )
         except DeviceError:
             raise
         except Exception as exc:  # noqa: BLE001 - pyserial's errors, through the SDK
@@ -98,6 +105,7 @@ class BusServo(Device):
             for ident in self.spec.channels:
                 result, error = self.ph.write1ByteTxRx(self.port, ident, self.TORQUE_ENABLE, 1)
                 self._check(result, error, "torque enable", ident)
+
         self._guarded(on)
 
     def _guarded(self, fn):
@@ -106,7 +114,9 @@ class BusServo(Device):
         except DeviceError:
             raise
         except Exception as exc:  # noqa: BLE001 - the port failing inside the SDK
-            raise DeviceError(DeviceFault.VANISHED, f"{self.spec.port}: {type(exc).__name__}: {exc}") from None
+            raise DeviceError(
+                DeviceFault.VANISHED, f"{self.spec.port}: {type(exc).__name__}: {exc}"
+            ) from None
 
     def to_wire(self, command: np.ndarray) -> np.ndarray:
         return np.floor(np.asarray(command, dtype=float) + 0.5).astype(np.int64)
@@ -118,8 +128,11 @@ class BusServo(Device):
         bad = (wire < 0) | (wire > self.MAX_COUNT)
         if bad.any():
             i = int(np.argmax(bad))
-            raise DeviceError(DeviceFault.OUT_OF_RANGE, f"leg {i + 1}: {command[i]:.6g} counts is beyond a {self.name} goal "
-                                                        f"(0 .. {self.MAX_COUNT}); not written")
+            raise DeviceError(
+                DeviceFault.OUT_OF_RANGE,
+                f"leg {i + 1}: {command[i]:.6g} counts is beyond a {self.name} goal "
+                f"(0 .. {self.MAX_COUNT}); not written",
+            )
 
     def _send(self, wire: np.ndarray, pose: np.ndarray) -> None:
         if not self._enabled:  # torque on with the first frame: after the start position was read
@@ -129,12 +142,19 @@ class BusServo(Device):
         def send():
             for ident, value in zip(self.spec.channels, wire):
                 data = self._goal_bytes(int(value))
-                if not (self.sync.changeParam(ident, data) if self._added else self.sync.addParam(ident, data)):
-                    raise DeviceError(DeviceFault.WRITE, f"{self.spec.port}: id {ident}: the SDK refused the goal {value}")
+                if not (
+                    self.sync.changeParam(ident, data) if self._added else self.sync.addParam(ident, data)
+                ):
+                    raise DeviceError(
+                        DeviceFault.WRITE, f"{self.spec.port}: id {ident}: the SDK refused the goal {value}"
+                    )
             self._added = True
             result = self.sync.txPacket()
             if result != self._sdk().COMM_SUCCESS:
-                raise DeviceError(DeviceFault.WRITE, f"{self.spec.port}: sync write: {self.ph.getTxRxResult(result)}")
+                raise DeviceError(
+                    DeviceFault.WRITE, f"{self.spec.port}: sync write: {self.ph.getTxRxResult(result)}"
+                )
+
         self._guarded(send)
 
     def read_commands(self) -> np.ndarray | None:
@@ -145,15 +165,20 @@ class BusServo(Device):
         for i, ident in enumerate(self.spec.channels):
             value, result, error = self._guarded(lambda ident=ident: read(self.port, ident, self.PRESENT))
             if result != sdk.COMM_SUCCESS:
-                log.warning("%s id %d on %s did not report its position (%s): starting from the declared initial pose",
-                            self.name, ident, self.spec.port, self.ph.getTxRxResult(result))
+                log.warning(
+                    "%s id %d on %s did not report its position (%s): starting from the declared pose",
+                    self.name,
+                    ident,
+                    self.spec.port,
+                    self.ph.getTxRxResult(result),
+                )
                 return None
             self._check(result, error, "present position", ident)
             out[i] = self._present(value)
         return out
 
     def close(self) -> None:
-        """Close the port; torque stays on: the rig holds its last frame (the park pose after a normal end)."""
+        """Close the port; torque stays on: the rig holds its last frame (after a normal end: the park)."""
         port, self.port = self.port, None
         self.is_open = False
         if port is not None:
@@ -163,12 +188,13 @@ class BusServo(Device):
                 log.debug("closing %s failed", self.spec.port, exc_info=True)
 
 
-def profile_units(limit_rad: np.ndarray, drive_map: DriveMap, counts_per_rev: float, unit_rev_per_min_n: float,
-                  per_min: int) -> list[int]:
-    """A profile register's value per leg: a drive limit [rad/s or rad/s^2] on the shaft, rounded up to whole units.
+def profile_units(
+    limit_rad: np.ndarray, drive_map: DriveMap, counts_per_rev: float, unit_rev_per_min_n: float, per_min: int
+) -> list[int]:
+    """A profile register's value per leg: a drive limit [rad/s or rad/s^2] on the shaft, rounded up.
 
     The shaft turns ``scale / (counts_per_rev / 2 pi)`` shaft radians per radian of theta.
     """
     shaft = np.asarray(limit_rad, dtype=float) * drive_map.scale / (counts_per_rev / (2 * math.pi))
-    rev = shaft / (2 * math.pi) * 60.0 ** per_min
+    rev = shaft / (2 * math.pi) * 60.0**per_min
     return [int(math.ceil(v / unit_rev_per_min_n)) for v in rev]

@@ -28,7 +28,7 @@ def _serial():
 
 
 class SerialPort:
-    """A serial port (``/dev/ttyACM0``, ``COM3``, ``loop://``, ``socket://host:port``), opened on :meth:`open`.
+    """A serial port (``/dev/ttyACM0``, ``COM3``, ``loop://``, ``socket://h:p``), opened on :meth:`open`.
 
     Parameters
     ----------

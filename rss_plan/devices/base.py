@@ -150,11 +150,11 @@ class Device(abc.ABC):
         self._check_wire(wire, command)
         return wire, value
 
-    def _check_wire(self, wire: np.ndarray, command: np.ndarray) -> None:
+    def _check_wire(self, wire: np.ndarray, command: np.ndarray) -> None:  # noqa: B027 - optional: none by default
         """Raise OUT_OF_RANGE for wire values the protocol cannot carry."""
 
     def write(self, wire: np.ndarray, pose: np.ndarray, t: float = 0.0) -> None:
-        """Send one frame of quantised wire values (from :meth:`quantise`); ``pose`` (6,) and ``t`` [s] are the setpoint's."""
+        """Send one frame of wire values (from :meth:`quantise`); ``pose`` (6,), ``t`` [s]: the setpoint's."""
         self.t = t
         self._send(wire, pose)
         self.frames += 1

@@ -50,9 +50,12 @@ class DynamixelDevice(BusServo):
     def _setup(self) -> None:
         if not self.spec.option("profile", True) or self.limits is None:
             return
-        velocity = profile_units(np.asarray(self.limits.velocity), self.drive_map, _COUNTS_PER_REV, _VELOCITY_UNIT, 1)
-        acceleration = profile_units(np.asarray(self.limits.acceleration), self.drive_map, _COUNTS_PER_REV,
-                                     _ACCELERATION_UNIT, 2)
+        velocity = profile_units(
+            np.asarray(self.limits.velocity), self.drive_map, _COUNTS_PER_REV, _VELOCITY_UNIT, 1
+        )
+        acceleration = profile_units(
+            np.asarray(self.limits.acceleration), self.drive_map, _COUNTS_PER_REV, _ACCELERATION_UNIT, 2
+        )
         for ident, v, a in zip(self.spec.channels, velocity, acceleration):
             result, error = self.ph.write4ByteTxRx(self.port, ident, 108, a)
             self._check(result, error, "profile acceleration", ident)

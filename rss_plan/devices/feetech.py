@@ -1,4 +1,4 @@
-"""Feetech STS / SCS serial bus servos, through ``scservo_sdk`` (feetech-servo-sdk; the one module that imports it).
+"""Feetech STS / SCS bus servos, through ``scservo_sdk`` (feetech-servo-sdk; the one module importing it).
 
 Memory table (STS3215 and kin): Torque Enable 40 (1 byte), Goal Position 42 (2 bytes),
 Present Position 56 (2 bytes); 4096 counts per turn. STS words are little-endian, SCS

@@ -63,7 +63,7 @@ def udp_address(text: str, what: str) -> tuple[str, int]:
 
 
 class UdpPort:
-    """Datagrams to one address, with the interface of :class:`~rss_plan.devices._serial.SerialPort` (write only)."""
+    """Datagrams to one address, with the interface of ``SerialPort`` (write only)."""
 
     def __init__(self, address: str, timeout_s: float):
         self.url = address

@@ -2,8 +2,8 @@
 
 A :class:`DeviceSpec` comes from the ``[device]`` table of a problem file
 (:func:`rss_plan.problem.device.read_device`) or from ``--device KIND:PORT[,key=value...]``
-(:func:`device_table_from_option`, then the same reader). It holds no open port: :func:`rss_plan.devices.open_device`
-opens one.
+(:func:`device_table_from_option`, then the same reader). It holds no open port:
+:func:`rss_plan.devices.make_device` builds the adapter that opens one.
 """
 
 from __future__ import annotations

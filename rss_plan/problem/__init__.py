@@ -21,10 +21,10 @@ from types import MappingProxyType
 import numpy as np
 
 from .._textfile import read_text_bounded
+from ..devices.spec import DeviceSpec
 from ..dynamics import DynamicsModel
 from ..errors import GeometryError, ProblemFileError
 from ..geometry import MotionLimits, Platform
-from ..devices.spec import DeviceSpec
 from ..paths import TaskPath
 from ..planning.repair.spec import POSE_COORDINATES, RepairSpec
 from ..singularity import SingularityGuard

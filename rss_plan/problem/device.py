@@ -48,13 +48,14 @@ def read_device(t: TableReader) -> DeviceSpec:
 
     Examples
     --------
-    >>> spec = read_device(TableReader({"kind": "maestro", "port": "loop://", "rate_hz": 100}, "device", "p.toml"))
+    >>> table = {"kind": "maestro", "port": "loop://", "rate_hz": 100}
+    >>> spec = read_device(TableReader(table, "device", "p.toml"))
     >>> spec.kind.value, spec.channels, spec.rate_hz
     ('maestro', (0, 1, 2, 3, 4, 5), 100.0)
     >>> read_device(TableReader({"kind": "maestro", "port": "loop://", "bits": 8}, "device", "p.toml"))
     Traceback (most recent call last):
     ...
-    rss_plan.errors.ProblemFileError: p.toml: [device] bits: unknown key; allowed here: ['acceleration', 'baud', ...
+    rss_plan.errors.ProblemFileError: p.toml: [device] bits: unknown key; allowed here: ['acceleration', ...
     """
     kind = DeviceKind(t.string("kind", None, KIND_NAMES)) if t.has("kind") else None
     if kind is None:

@@ -18,8 +18,17 @@ LIMITS = MotionLimits(2.0, 20.0, 400.0)
 
 
 def _spec(kind, port, **options):
-    return DeviceSpec(kind, port, 1000000 if kind == DeviceKind.FEETECH else 57600, (1, 2, 3, 4, 5, 6), 100.0,
-                      None, False, 0.05, options)
+    return DeviceSpec(
+        kind,
+        port,
+        1000000 if kind == DeviceKind.FEETECH else 57600,
+        (1, 2, 3, 4, 5, 6),
+        100.0,
+        None,
+        False,
+        0.05,
+        options,
+    )
 
 
 def _wait_for(predicate, seconds=2.0):
@@ -34,8 +43,10 @@ def test_dynamixel_crc_of_the_manuals_example():
     assert dynamixel_crc(bytes([0xFF, 0xFF, 0xFD, 0x00, 0x01, 0x03, 0x00, 0x01])) == 0x4E19
 
 
-@pytest.mark.parametrize(("kind", "emulator_class"), [(DeviceKind.DYNAMIXEL, DynamixelEmulator),
-                                                      (DeviceKind.FEETECH, FeetechEmulator)])
+@pytest.mark.parametrize(
+    ("kind", "emulator_class"),
+    [(DeviceKind.DYNAMIXEL, DynamixelEmulator), (DeviceKind.FEETECH, FeetechEmulator)],
+)
 def test_start_position_frames_and_torque(kind, emulator_class):
     present = [2048, 2100, 1990, 2048, 2500, 1600]
     emu = emulator_class(present=present)

@@ -31,7 +31,7 @@ def _wait_for(predicate, seconds=2.0):
 
 
 def test_motion4sim_direct_golden_frame():
-    # docs.motion4sim.com, Direct Motion Mode: <255><255>, eight 3-byte axes high byte first, <10><13>; 28 bytes.
+    # docs.motion4sim.com, Direct Motion Mode: <255><255>, eight 3-byte axes high byte first, <10><13>
     frame = direct_frame([0, 0x7FFFFF, 0xFFFFFF, 1, 2, 3, 0x7FFFFF, 0x7FFFFF])
     assert len(frame) == 28
     assert frame[:8] == bytes([0xFF, 0xFF, 0x00, 0x00, 0x00, 0x7F, 0xFF, 0xFF])
@@ -48,12 +48,16 @@ def test_motion4sim_middle_of_the_range_is_0x7fffff():
 def test_motion4sim_position_golden_frame():
     frame = position_frame(1.5, -2.0, 10.0, 3.0, 0.5, -0.25)
     assert len(frame) == 36 and frame[:2] == b"\xfc\xfc" and frame[-2:] == b"\x0a\x0d"
-    assert struct.unpack("<6f", frame[2:26]) == (1.5, -2.0, 10.0, 3.0, 0.5, -0.25) and frame[26:34] == bytes(8)
+    assert struct.unpack("<6f", frame[2:26]) == (1.5, -2.0, 10.0, 3.0, 0.5, -0.25) and frame[26:34] == bytes(
+        8
+    )
 
 
 def test_motion4sim_direct_frames_through_an_emulator():
     emu = Motion4SimEmulator()
-    link = DeviceLink(make_device(_spec(DeviceKind.MOTION4SIM_DIRECT, emu.path, (8, 7, 6, 5, 4, 3)), SERVO), SERVO)
+    link = DeviceLink(
+        make_device(_spec(DeviceKind.MOTION4SIM_DIRECT, emu.path, (8, 7, 6, 5, 4, 3)), SERVO), SERVO
+    )
     link.open()
     rng = np.random.default_rng(5)
     sent = []
@@ -145,13 +149,17 @@ def test_udp_frames(fmt):
 
 def test_device_table_keys_are_checked():
     base = {"drives": {"preset": "servo_us"}}
-    ok = problem_from_dict({**base, "device": {"kind": "template", "port": "loop://", "template": "<Axis1a>"}})
+    ok = problem_from_dict(
+        {**base, "device": {"kind": "template", "port": "loop://", "template": "<Axis1a>"}}
+    )
     assert ok.device.option("bits") == 16
     with pytest.raises(ValueError, match=r"p.toml: \[device\] template: is required"):
         problem_from_dict({**base, "device": {"kind": "template", "port": "loop://"}}, "p.toml")
     with pytest.raises(ValueError, match=r"p.toml: \[device\] query: is a Maestro key"):
         problem_from_dict({**base, "device": {"kind": "udp", "port": "h:1", "query": True}}, "p.toml")
     with pytest.raises(ValueError, match=r"p.toml: \[device\] channels: must be six different"):
-        problem_from_dict({**base, "device": {"kind": "maestro", "port": "x", "channels": [0, 0, 1, 2, 3, 4]}}, "p.toml")
+        problem_from_dict(
+            {**base, "device": {"kind": "maestro", "port": "x", "channels": [0, 0, 1, 2, 3, 4]}}, "p.toml"
+        )
     with pytest.raises(ValueError, match=r"p.toml: \[device\] model: must be one of"):
         problem_from_dict({**base, "device": {"kind": "maestro", "port": "x", "model": "mega"}}, "p.toml")

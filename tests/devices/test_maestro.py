@@ -1,4 +1,4 @@
-"""Pololu Maestro: golden bytes from the user's guide, frames decoded by an emulator, quantisation, queries and faults."""
+"""Pololu Maestro: golden bytes from the user's guide, frames through an emulator, quantisation, faults."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``rss-plan stream`` driving a Maestro emulator on a pseudo-terminal: frames, pacing, range, start, park and faults."""
+"""``rss-plan stream`` driving a Maestro emulator on a pty: frames, pacing, range, start, park, faults."""
 
 from __future__ import annotations
 
@@ -68,7 +68,7 @@ def _log(path):
 
 
 def _quarter(us):
-    """To the nearest quarter-microsecond (a park compares within one step: IK here and in the stream differ in the last bits)."""
+    """To the nearest quarter-us (a park is compared within one step: the IKs differ in the last bit)."""
     return np.floor(np.asarray(us) * 4 + 0.5) / 4
 
 
