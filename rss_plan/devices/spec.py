@@ -105,7 +105,8 @@ class DeviceSpec:
     options : mapping
         The protocol's own keys (read-only), already checked: ``device`` (Maestro's
         device number, Pololu protocol), ``model`` ("micro" or "mini"), ``speed``,
-        ``acceleration`` (Maestro units); ``profile`` (Dynamixel); ``template``, ``bits``, ``output``
+        ``acceleration`` (Maestro units); ``profile`` (Dynamixel); ``model`` ("sts" or "scs", Feetech);
+        ``template``, ``bits``, ``output``
         (template); ``format`` (udp).
     """
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _cli import limit_memory, rss_plan_command
-from _device_emulators import MaestroEmulator
+from _device_emulators import DynamixelEmulator, FeetechEmulator, MaestroEmulator, Motion4SimEmulator
 
 from rss_plan import ik
 from rss_plan.cli import main
@@ -289,3 +289,36 @@ def _wait(predicate, seconds=20.0):
     while not predicate() and time.monotonic() < end:
         time.sleep(0.005)
     return predicate()
+
+
+COUNTS_DRIVES = """[stream.drive_map]
+unit = "counts"
+scale = 651.8986469044033             # 4096 counts per turn
+offset = 2048
+sign = [1, -1, 1, -1, 1, -1]
+range = [1024, 3072]
+"""
+
+
+@pytest.mark.parametrize("kind", ["motion4sim-direct", "dynamixel", "feetech"])
+def test_other_protocols_through_the_stream_agree_with_their_emulators(tmp_path, kind):
+    counts = kind != "motion4sim-direct"
+    emu = {"motion4sim-direct": Motion4SimEmulator, "dynamixel": DynamixelEmulator, "feetech": FeetechEmulator}[kind]()
+    try:
+        text = STREAM
+        if counts:
+            text = STREAM[: STREAM.index("[stream.drive_map]")] + COUNTS_DRIVES
+        path = tmp_path / "rig.toml"
+        path.write_text(text + f'\n[device]\nkind = "{kind}"\nport = "{emu.path}"\nrate_hz = 100\n')
+        run, drive, out = _in_process(path, _targets(tmp_path, 0.3))
+    finally:
+        emu.close()
+    assert run.failure is None, run.failure
+    sent = [o["command"] for o in out if o.get("event") == "sent"]
+    if kind == "motion4sim-direct":
+        decoded = [[1000.0 + axes[k] / 0xFFFFFF * 1000.0 for k in range(6)] for _, axes in emu.frames]
+        np.testing.assert_allclose(decoded, sent, atol=1e-9)
+    else:
+        assert [[goals[i] for i in range(1, 7)] for _, goals in emu.goals] == sent
+        assert any(o.get("event") == "started" for o in out)  # the bus reported its position: a start move ran
+    assert len(sent) > 20 and out[-1]["event"] == "parked"
