@@ -284,6 +284,7 @@ class DynamixelEmulator(PtyEmulator):
             self.tables[i][132:136] = int(p).to_bytes(4, "little", signed=True)
         self.goals: list[tuple[int, dict]] = []
         self.error = 0
+        self.corrupt = False  # replies with a wrong CRC
         self.bad = 0
         self._buf = bytearray()
         super().__init__()
@@ -311,7 +312,7 @@ class DynamixelEmulator(PtyEmulator):
     def _status(self, ident: int, params: bytes = b"") -> None:
         body = bytes([0x55, self.error]) + params
         packet = b"\xff\xff\xfd\x00" + bytes([ident]) + (len(body) + 2).to_bytes(2, "little") + body
-        self.reply(packet + dynamixel_crc(packet).to_bytes(2, "little"))
+        self.reply(packet + (dynamixel_crc(packet) ^ (0x5A5A if self.corrupt else 0)).to_bytes(2, "little"))
 
     def _execute(self, ident: int, instruction: int, params: bytes, now_ns: int) -> None:
         if instruction == 0x83:

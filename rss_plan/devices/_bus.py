@@ -12,6 +12,7 @@ from __future__ import annotations
 import abc
 import logging
 import math
+import sys
 
 import numpy as np
 
@@ -69,6 +70,10 @@ class BusServo(Device):
 
     def _check(self, result: int, error: int, what: str, ident: int) -> None:
         sdk = self._sdk()
+        if result == sdk.COMM_RX_CORRUPT:
+            raise DeviceError(
+                DeviceFault.GARBAGE, f"{self.spec.port}: id {ident}: {what}: {self.ph.getTxRxResult(result)}"
+            )
         if result != sdk.COMM_SUCCESS:
             raise DeviceError(
                 DeviceFault.NO_REPLY, f"{self.spec.port}: id {ident}: {what}: {self.ph.getTxRxResult(result)}"
@@ -94,6 +99,9 @@ class BusServo(Device):
         except Exception as exc:  # noqa: BLE001 - pyserial's errors, through the SDK
             raise DeviceError(DeviceFault.OPEN, f"{self.spec.port}: {exc}") from None
         self.is_open = True
+        # The SDKs wait 2 * LATENCY_TIMER + 2 ms for a reply (a global of their port_handler): >= timeout_s.
+        handler_module = sys.modules[type(self.port).__module__]
+        handler_module.LATENCY_TIMER = max(handler_module.LATENCY_TIMER, self.spec.timeout_s * 500.0)
         self.ph = self._handler(sdk)
         self.sync = sdk.GroupSyncWrite(self.port, self.ph, self.GOAL, self.GOAL_BYTES)
         self._guarded(self._setup)
@@ -158,13 +166,13 @@ class BusServo(Device):
         self._guarded(send)
 
     def read_commands(self) -> np.ndarray | None:
-        """Present position of each id [counts]; None (a warning) when an id does not answer."""
+        """Present position of each id [counts]; None (a warning) when one is silent; garbled: a fault."""
         sdk = self._sdk()
         read = self.ph.read4ByteTxRx if self.PRESENT_BYTES == 4 else self.ph.read2ByteTxRx
         out = np.empty(6)
         for i, ident in enumerate(self.spec.channels):
             value, result, error = self._guarded(lambda ident=ident: read(self.port, ident, self.PRESENT))
-            if result != sdk.COMM_SUCCESS:
+            if result == sdk.COMM_RX_TIMEOUT:
                 log.warning(
                     "%s id %d on %s did not report its position (%s): starting from the declared pose",
                     self.name,

@@ -96,6 +96,20 @@ def test_an_error_byte_in_a_reply_is_a_fault():
         emu.close()
 
 
+def test_a_garbled_reply_is_a_fault():
+    emu = DynamixelEmulator()
+    emu.corrupt = True
+    link = DeviceLink(make_device(_spec(DeviceKind.DYNAMIXEL, emu.path, profile=False), COUNTS), COUNTS)
+    try:
+        link.open()
+        with pytest.raises(DeviceError, match="Incorrect status packet") as info:
+            link.start_theta()
+        assert info.value.fault == DeviceFault.GARBAGE
+    finally:
+        link.close()
+        emu.close()
+
+
 def test_a_silent_bus_starts_from_the_declared_pose_with_a_warning(caplog):
     emu = FeetechEmulator(ids=(7,))  # none of the ids answers
     link = DeviceLink(make_device(_spec(DeviceKind.FEETECH, emu.path), COUNTS), COUNTS)

@@ -303,7 +303,11 @@ range = [1024, 3072]
 @pytest.mark.parametrize("kind", ["motion4sim-direct", "dynamixel", "feetech"])
 def test_other_protocols_through_the_stream_agree_with_their_emulators(tmp_path, kind):
     counts = kind != "motion4sim-direct"
-    emu = {"motion4sim-direct": Motion4SimEmulator, "dynamixel": DynamixelEmulator, "feetech": FeetechEmulator}[kind]()
+    emu = {
+        "motion4sim-direct": Motion4SimEmulator,
+        "dynamixel": DynamixelEmulator,
+        "feetech": FeetechEmulator,
+    }[kind]()
     try:
         text = STREAM
         if counts:
@@ -320,5 +324,7 @@ def test_other_protocols_through_the_stream_agree_with_their_emulators(tmp_path,
         np.testing.assert_allclose(decoded, sent, atol=1e-9)
     else:
         assert [[goals[i] for i in range(1, 7)] for _, goals in emu.goals] == sent
-        assert any(o.get("event") == "started" for o in out)  # the bus reported its position: a start move ran
+        assert any(
+            o.get("event") == "started" for o in out
+        )  # the bus reported its position: a start move ran
     assert len(sent) > 20 and out[-1]["event"] == "parked"
