@@ -156,6 +156,11 @@ class DeviceDrive:
         run._event("parking", reason=why)
         return True
 
+    def _last_frame(self) -> None:
+        """One more frame at the next deadline: the rest the motion ended in (reached between two frames)."""
+        self.pacer.frame_due_wait()
+        self._frame()
+
     def park(self, run, why: str) -> None:
         """Move to the park pose and wait there at rest; nothing after a device failure."""
         if self.link.failed or self.parked or self.refused:
@@ -168,6 +173,8 @@ class DeviceDrive:
                 if run.finished() or self.link.failed:
                     break
                 run.step()
+            if not self.link.failed:
+                self._last_frame()
             if not self.link.failed:
                 self.parked = True
                 self.note = "parked"

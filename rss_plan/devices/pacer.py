@@ -67,6 +67,11 @@ class Pacer:
     def next_frame_ns(self) -> int:
         return self.start_ns + self.frame * self.frame_ns
 
+    def frame_due_wait(self) -> None:
+        """Wait for the next frame deadline and count that frame as sent (for a last frame after the loop)."""
+        sleep_until(max(self.next_frame_ns(), time.perf_counter_ns()), FRAME_SPIN_NS)
+        self.frame += 1
+
     def wait(self, on_frame: Callable[[], None] | None = None) -> bool:
         """Wait for the next control deadline, calling ``on_frame`` at each frame deadline before it.
 

@@ -52,7 +52,8 @@ def read_device(t: TableReader) -> DeviceSpec:
     >>> spec = read_device(TableReader(table, "device", "p.toml"))
     >>> spec.kind.value, spec.channels, spec.rate_hz
     ('maestro', (0, 1, 2, 3, 4, 5), 100.0)
-    >>> read_device(TableReader({"kind": "maestro", "port": "loop://", "bits": 8}, "device", "p.toml"))
+    >>> bad = {"kind": "maestro", "port": "loop://", "bits": 8}
+    >>> read_device(TableReader(bad, "device", "p.toml"))  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
     rss_plan.errors.ProblemFileError: p.toml: [device] bits: unknown key; allowed here: ['acceleration', ...

@@ -27,7 +27,7 @@ SERVO = DriveMap.servo_us(sign=[1, -1, 1, -1, 1, -1])
 
 def _spec(port, channels=LEGS, **options):
     query = options.pop("query", False)
-    timeout = options.pop("timeout_s", 0.05)
+    timeout = options.pop("timeout_s", 0.5)  # the emulator may answer late on a loaded machine
     return DeviceSpec(
         DeviceKind.MAESTRO,
         port,

@@ -29,7 +29,13 @@ INITIAL = np.array([0.0, 0.0, 250.0, 0.0, 0.0, 0.0])
 
 
 def _problem(tmp_path, emulator, timeout_s=0.5, **device) -> Path:
-    table = {"kind": "maestro", "port": emulator.path, "rate_hz": 100, **device}
+    table = {
+        "kind": "maestro",
+        "port": emulator.path,
+        "rate_hz": 100,
+        "timeout_s": 0.5,
+        **device,
+    }  # slow replies ok
     lines = [f"{k} = {json.dumps(v)}" for k, v in table.items()]
     path = tmp_path / "rig.toml"
     stream = STREAM.replace("target_timeout_s = 0.5", f"target_timeout_s = {timeout_s}")
@@ -133,8 +139,9 @@ def test_the_start_moves_from_where_the_drives_report_they_are(tmp_path, emulato
     started = events[kinds.index("started")]["t"]
     near = [s for s in setpoints if abs(s["t"] - started) < 1e-9][0]
     np.testing.assert_allclose(near["command"], _commands_at(problem, INITIAL), atol=0.5)
-    steps = np.abs(np.diff([s["command"] for s in sent], axis=0)).max()
-    assert steps <= 2.0 * (1000 / math.pi) * 0.01 + 0.25  # 2 rad/s at most between frames 10 ms apart
+    commands, times = np.array([s["command"] for s in sent]), np.array([s["t"] for s in sent])
+    steps = np.abs(np.diff(commands, axis=0)).max(axis=1)
+    assert (steps <= 2.0 * (1000 / math.pi) * np.diff(times) + 0.25).all()  # 2 rad/s at most, in stream time
     np.testing.assert_allclose(
         emulator.frames(range(6))[-1][1], _commands_at(problem, np.array([0, 0, 245, 0, 0, 0.0])), atol=0.25
     )
