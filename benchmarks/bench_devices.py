@@ -9,7 +9,9 @@ its write returned (``perf_counter_ns``).
   baseline is a bare ``time.sleep(1 / rate_hz)`` loop on the same machine in the same
   run (what a hand-written writer does), target under 1 ms;
 - drift: the frames' offset from their deadlines at the end minus at the start (the
-  median of each second) [ms]; the baseline is the sleep loop's, which accumulates;
+  median of each second) [ms]; the baseline is the sleep loop's, which accumulates. A
+  stall of more than 50 ms moves the clock on (a slip, counted in the last row); the
+  offsets are measured from the clock as moved;
 - latency: from a target put on the stream's queue to the first frame written from
   the plan toward it (read, checked, planned, then the next frame deadline), p50 and
   p99 [ms]; the baseline is one frame period (a target waits for the next frame at
@@ -109,14 +111,15 @@ def run(quick: bool = False) -> list[Row]:
         naive = _sleep_loop(rate, min(seconds, 10.0))
         naive_offsets = naive - (naive[0] + np.arange(len(naive)) * period_ns)
         drive, puts = _stream(rate, seconds)
-        index = np.array([i for i, _, _ in drive.history])
-        sent = np.array([f.sent_ns for _, f, _ in drive.history])
-        target = np.array([theta for _, _, theta in drive.history])
+        index = np.array([h[0] for h in drive.history])
+        sent = np.array([h[1].sent_ns for h in drive.history])
+        target = np.array([h[2] for h in drive.history])
+        start = np.array([h[3] for h in drive.history])  # the clock's zero, moved on by each slip
         during = sent < puts[-1] + int(STEP_S * 1e9)  # the stream, not its park
-        index, sent, target = index[during], sent[during], target[during]
+        index, sent, target, start = index[during], sent[during], target[during], start[during]
         consecutive = np.diff(index) == 1
         gaps = np.diff(sent)[consecutive]
-        offsets = sent - (drive.pacer.start_ns + index * period_ns)
+        offsets = sent - (start + index * period_ns)
         moved = np.r_[
             False, (target[1:] != target[:-1]).any(axis=1)
         ]  # the first frame of a plan to a new target

@@ -63,7 +63,7 @@ class DeviceDrive:
         self._timeout = math.inf
         self._run = None
         self.history: list | None = (
-            None  # (pacer frame index, Frame, target theta) per frame, when a caller sets a list
+            None  # (frame index, Frame, target theta, clock start ns) per frame, when a caller sets a list
         )
 
     @property
@@ -83,7 +83,7 @@ class DeviceDrive:
                 return
             raise DeviceFailed(str(exc.located(self.where))) from None
         if self.history is not None:
-            self.history.append((self.pacer.frame - 1, frame, run.s.target_theta))
+            self.history.append((self.pacer.frame - 1, frame, run.s.target_theta, self.pacer.start_ns))
         run._out(f'{{"event": "sent", "t": {round(frame.t, 9)!r}, "command": {_fmt(frame.command)}}}\n')
 
     def after_step(self, run) -> None:
