@@ -23,6 +23,7 @@ import numpy as np
 from .._lazy import lazy_names
 from .._textfile import read_text_bounded
 from ..cueing.config import CueConfig
+from ..devices.spec import DeviceSpec
 from ..dynamics import DynamicsModel
 from ..errors import GeometryError, ProblemFileError
 from ..kinematics.singularity import SingularityGuard
@@ -30,6 +31,7 @@ from ..paths import TaskPath
 from ..planning.repair import POSE_COORDINATES, RepairSpec
 from ..platform.geometry import MotionLimits, Platform
 from .cueing import read_cueing
+from .device import read_device
 from .drives import check_drive_range, drives_table
 from .dynamics import dynamics_from_table
 from .limits import OutputSpec, WorkspaceSpec, drive_range_override, read_limits, read_output, read_workspace
@@ -100,6 +102,8 @@ class Problem:
         ``[limits] min_platform_margin`` and ``min_crank_rod_deg`` (on by default).
     cueing : CueConfig or None
         The ``[cueing]`` tables (:mod:`rss_plan.problem.cueing`), None without them.
+    device : DeviceSpec or None
+        The ``[device]`` table (:mod:`rss_plan.problem.device`): the controller ``stream`` drives.
     notes : tuple of str
         What the file changes that a reader may not expect (a ``[limits] theta``
         replacing per-leg drive ranges); ``plan``, ``check`` and ``workspace`` show them.
@@ -120,6 +124,7 @@ class Problem:
     guard: SingularityGuard = SingularityGuard()
     notes: tuple[str, ...] = ()
     cueing: CueConfig | None = None
+    device: DeviceSpec | None = None
 
     @property
     def name(self) -> str:
@@ -151,7 +156,8 @@ class Problem:
         return self.path
 
 
-_SECTIONS = ("platform", "drives", "limits", "path", "output", "workspace", "repair", "stream", "dynamics", "cueing")
+_SECTIONS = ("platform", "drives", "limits", "path", "output", "workspace", "repair", "stream", "dynamics", "cueing",
+             "device")
 
 
 def problem_from_dict(data: Mapping[str, object], source: str | Path | None = None) -> Problem:
@@ -220,6 +226,7 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
         guard=limits.guard,
         notes=() if override is None else (f"{where}: {override}",),
         cueing=read_cueing(data["cueing"], where, platform.home_position) if "cueing" in data else None,
+        device=read_device(TableReader(data["device"], "device", where)) if "device" in data else None,
     )
 
 
