@@ -22,6 +22,7 @@ often preempted, and the p99 of wall time then measures the machine's load.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 
@@ -121,7 +122,60 @@ def run(quick: bool = False) -> list[Row]:
         Row("stream cycle without one, median", float(np.median(wall[~with_target])), float(np.median(base[~with_target])), "us"),
     ]
     rows += _torque_guard_rows(platform, limits, targets, cycles, with_target)
+    rows += payload_stream_rows(6000 if not quick else 2000)
     return rows
+
+
+def _payload_cycles(problem, targets, cycles, **overrides):
+    """CPU time of each cycle [us] of ``Streamer.from_problem(problem)`` on the stream, whether it had a target, refusals."""
+    s = Streamer.from_problem(problem, initial_pose=[0, 0, 250, 0, 0, 0], **overrides)
+    cost = np.empty(cycles)
+    new = np.zeros(cycles, dtype=bool)
+    refused = j = 0
+    clock = time.thread_time_ns
+    for k in range(cycles):
+        t0 = clock()
+        while j < len(targets) and targets[j][0] == k:
+            _, pos, rpy, vel = targets[j]
+            refused += not s.submit_pose(pos, rpy, velocity=vel).accepted
+            new[k] = True
+            j += 1
+        s.step()
+        cost[k] = clock() - t0
+    return cost / 1e3, new, refused
+
+
+def payload_stream_rows(cycles: int = 6000) -> list[Row]:
+    """Issue 26's stream: ``problems/payload_spiral.toml`` with ``[stream] torque_guard = true`` (its 4.5 kg·cm drives).
+
+    100 Hz targets along the Lissajous figure with a burst each second, as
+    above; every guard on (range, assembly, singularity margins, torque).
+    The baseline is the same stream with the torque guard off, same run.
+    CPU time per cycle (``time.thread_time_ns``); each figure is the median of
+    three runs.
+    """
+    problem = load_problem(PAYLOAD)
+    problem = dataclasses.replace(problem, stream=dataclasses.replace(problem.stream, torque_guard=True))
+    targets = _targets(cycles)
+    _payload_cycles(problem, targets[:60], 600)  # compile and warm up
+    _payload_cycles(problem, targets[:60], 600, torque_limit=None, dynamics=None)
+    on = [_payload_cycles(problem, targets, cycles) for _ in range(3)]
+    off = [_payload_cycles(problem, targets, cycles, torque_limit=None, dynamics=None) for _ in range(3)]
+
+    def fig(runs, f):
+        return float(np.median([f(c, n) for c, n, _ in runs]))
+
+    p99 = (lambda c, n: np.percentile(c, 99))
+    p99_new = (lambda c, n: np.percentile(c[n], 99))
+    worst = (lambda c, n: c.max())
+    refused = on[0][2]
+    total = sum(1 for k, *_ in targets if k < cycles)
+    where = f"payload stream, torque guard on ({refused}/{total} refused)"
+    return [
+        Row(f"{where}: cycle p99 (CPU)", fig(on, p99), fig(off, p99), "us", "<= 100 us; baseline: guard off"),
+        Row(f"{where}: new-target cycle p99 (CPU)", fig(on, p99_new), fig(off, p99_new), "us", "<= 300 us"),
+        Row(f"{where}: worst cycle of {cycles} (CPU)", fig(on, worst), fig(off, worst), "us", "<= 500 us"),
+    ]
 
 
 def _torque_guard_rows(platform, limits, targets, cycles, with_target) -> list[Row]:

@@ -61,11 +61,15 @@ def test_a_target_needing_more_torque_is_refused_with_the_reason_and_accepted_wi
     theta, omega, alpha, poses = _run(s)
     tau = _torques(p, theta, omega, alpha, poses)
     ratio = np.abs(tau) / p.torque_limit
-    k, i = np.unravel_index(np.argmax(ratio), ratio.shape)
-    assert ratio[k, i] > 1.02
-    assert verdict.reason.split(": drive ")[1].startswith(f"{i + 1} needs ")  # the guard names the drive that exceeds it
+    assert ratio.max() > 1.02
+    # the guard refuses at the first sample over the limit and names the drive that exceeds it there: the
+    # streamed motion of that drive really goes over, and no further than the guard's figure allows
+    i = int(verdict.reason.split(": drive ")[1].split(" needs ")[0]) - 1
     needed = float(verdict.reason.split(" needs ")[1].split(" N·m")[0])
-    assert needed == pytest.approx(abs(tau[k, i]), rel=0.02)
+    at = float(verdict.reason.split(" at +")[1].split(" s of")[0])
+    assert p.torque_limit[i] < needed <= np.abs(tau[:, i]).max() * 1.02
+    k = int(round(at / s.period))  # the streamed sample at the refusal's time (the same motion, 1 ms apart)
+    assert abs(tau[k, i]) == pytest.approx(needed, rel=0.05)
 
 
 def test_accepted_plans_stay_within_the_limit_and_refusals_come_through_the_events(payload):

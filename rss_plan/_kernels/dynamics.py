@@ -44,18 +44,20 @@ def drive_torques(legs, model, body, pos, rot, theta, omega, alpha, out):
     Returns the index of the first sample whose Jacobian or rod matrix is
     singular (-1 when none is); its torques and those after it are not written.
     """
-    arm = np.empty((6, 3))
-    rad = np.empty((6, 3))
-    tan = np.empty((6, 3))
-    rod = np.empty((6, 3))
-    gain = np.empty(6)
-    jac = np.empty((6, 6))
-    rhs = np.empty(6)
-    xi = np.empty(6)
-    xid = np.empty(6)
-    f = np.empty(6)
-    iw = np.empty(3)
-    idw = np.empty(3)
+    return drive_torques_in(legs, model, body, pos, rot, theta, omega, alpha, out, scratch())
+
+
+@numba.njit(cache=True)
+def scratch():
+    """The work arrays of :func:`drive_torques_in`, for a caller that calls it often on few samples."""
+    return (np.empty((6, 3)), np.empty((6, 3)), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty((6, 6)),
+            np.empty((6, 6)), np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(3), np.empty(3))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def drive_torques_in(legs, model, body, pos, rot, theta, omega, alpha, out, work):
+    """:func:`drive_torques` with its work arrays given (:func:`scratch`): no allocation."""
+    arm, rad, tan, rod, gain, jac, a, rhs, xi, xid, f, iw, idw = work
     gx, gy, gz = body[B_GRAVITY], body[B_GRAVITY + 1], body[B_GRAVITY + 2]
     for s in range(theta.shape[0]):
         px, py, pz = pos[s, 0] * _MM, pos[s, 1] * _MM, pos[s, 2] * _MM
@@ -79,7 +81,7 @@ def drive_torques(legs, model, body, pos, rot, theta, omega, alpha, out):
             jac[i, 0], jac[i, 1], jac[i, 2] = rod[i, 0] / gain[i], rod[i, 1] / gain[i], rod[i, 2] / gain[i]
             jac[i, 3], jac[i, 4], jac[i, 5] = mx / gain[i], my / gain[i], mz / gain[i]
             rhs[i] = omega[s, i]
-        a = jac.copy()
+        a[:, :] = jac
         if solve6(a, rhs, xi, 1e-300) == 0.0:
             return s
         # alpha = J xi' + drift(xi): the drift is the drive acceleration with xi' = 0
@@ -94,7 +96,7 @@ def drive_torques(legs, model, body, pos, rot, theta, omega, alpha, out):
             drift = (rod[i, 0] * jax + rod[i, 1] * jay + rod[i, 2] * jaz + rx * rx + ry * ry + rz * rz
                      + l1 * om * om * (rod[i, 0] * rad[i, 0] + rod[i, 1] * rad[i, 1] + rod[i, 2] * rad[i, 2])) / gain[i]
             rhs[i] = alpha[s, i] - drift
-        a = jac.copy()
+        a[:, :] = jac
         if solve6(a, rhs, xid, 1e-300) == 0.0:
             return s
         vx, vy, vz, wx, wy, wz = xi[0], xi[1], xi[2], xi[3], xi[4], xi[5]

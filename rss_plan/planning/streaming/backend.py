@@ -15,10 +15,13 @@ import math
 import numpy as np
 import ruckig
 
+from ..._kernels import plan as _kp
 from ...geometry import N_LEGS, MotionLimits
 from .events import Refusal, RejectReason
 
 __all__ = ["Backend"]
+
+_NO_BRAKE = [0.0] * (_kp.PW - _kp.PR_BJ - 1)
 
 
 class Backend:
@@ -39,6 +42,8 @@ class Backend:
         self.check_step = check_step
         self._amax = float(np.max(limits.acceleration))
         self._coarse_cycles = max(1, int(math.sqrt(2.0 * check_step / self._amax) / period))
+        self.coarse_step = self._coarse_cycles * period  # H of samples() [s] before it divides the plan evenly
+        self.bow = 0.25 * self._amax * self.coarse_step * self.coarse_step  # A H^2 / 4 [rad]
         self._otg = ruckig.Ruckig(N_LEGS, period)
         self._inp = ruckig.InputParameter(N_LEGS)
         self._inp.max_velocity = limits.velocity.tolist()
@@ -90,6 +95,33 @@ class Backend:
     def extrema(trajectory) -> list[tuple[float, float, float, float]]:
         """Per drive (min, time of min, max, time of max) of the positions along ``trajectory`` (exact)."""
         return [(b.min, b.t_min, b.max, b.t_max) for b in trajectory.position_extrema]
+
+    @staticmethod
+    def packed(trajectory) -> np.ndarray:
+        """The six drives' profiles of ``trajectory`` as :mod:`rss_plan._kernels.plan` reads them, shape (6, PW).
+
+        The brake pre-profile's jerks, accelerations, velocities and positions
+        are read only where it has a duration (they are not used otherwise).
+        """
+        flat = []
+        for q in trajectory.profiles[0][:N_LEGS]:  # one section: the streamer plans no intermediate waypoints
+            flat += q.t
+            flat += q.j
+            flat += q.a
+            flat += q.v
+            flat += q.p
+            brake = q.brake
+            duration = brake.duration
+            flat += brake.t
+            if duration > 0.0:
+                flat += brake.j
+                flat += brake.a
+                flat += brake.v
+                flat += brake.p
+            else:
+                flat += _NO_BRAKE
+            flat.append(duration)
+        return np.array(flat).reshape(N_LEGS, _kp.PW)
 
     @staticmethod
     def end(trajectory) -> np.ndarray:

@@ -18,6 +18,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..._kernels import chain as _kc
+from ..._kernels import plan as _kp
 from ...geometry import N_LEGS, MotionLimits, Platform
 from ...kinematics import LegStatus, _characteristic_length  # mean |B~_i|, the Jacobian's length scale
 from .backend import Backend
@@ -179,7 +180,8 @@ class Guard:
         self.one_pose = np.empty((1, 6))  # the pose found by the last config() or target check
         self._one_margin = np.empty((1, 2))
         self.torque = None  # an optional TorqueGuard (.torque_guard): candidate plans are refused for torque too
-        self._checked = None  # (times, poses) of the last plan that passed check_plan
+        self._torque_outcome = None  # (TQ_* code, sample) of the last plan that passed check_plan(torque=True)
+        self._no_torque = (np.zeros((N_LEGS, 5)), np.zeros(16), np.ones(N_LEGS), np.zeros(N_LEGS), np.empty(8))
 
     # ----------------------------------------------------------- one configuration
     def config(self, theta, guess, sign, max_iter=60):
@@ -272,25 +274,35 @@ class Guard:
                 return f"drive {i + 1} would reach {high:.6g} rad > {self.hi[i]:.6g}"
         return None
 
-    def check_plan(self, trajectory, pose, sign, start) -> PlanCheck:
-        """Assembly along ``trajectory`` from ``pose`` (6,) with determinant ``sign``, starting at drive angles ``start``."""
-        times, thetas = self.backend.samples(trajectory, start)
-        poses = np.empty((len(times), 6))
-        margins = np.empty((len(times), 2))
+    def check_plan(self, trajectory, pose, sign, start, torque: bool = False) -> PlanCheck:
+        """Assembly along ``trajectory`` from ``pose`` (6,) with determinant ``sign``, starting at drive angles ``start``.
+
+        One compiled call (:func:`rss_plan._kernels.plan.verify`) samples the
+        plan by the rule of :meth:`Backend.samples`, runs the chain along the
+        samples (stopping at the first that fails) and, with ``torque`` and a
+        torque guard, checks the drive torques of a plan that passed
+        (:meth:`torque_refusal` then reads the outcome).
+        """
+        backend = self.backend
+        prof = backend.packed(trajectory)
         params = self._params
         params[_kc.P_SIGN] = sign
         params[_kc.P_MAX_ITER] = 30
         params[_kc.P_SAMPLE_TOL] = _SAMPLE_TOL
-        params[_kc.P_ALL_POSES] = 0.0 if self.torque is None else 1.0  # the torque guard starts its poses from them
-        bad, code, sign = _kc.chain(self._legs, thetas, pose, params, poses, margins)
+        guard = self.torque if torque else None
+        params[_kc.P_ALL_POSES] = 0.0 if guard is None else 1.0  # the torque check starts its poses from them
+        model, body, limit, no_load, out = self._no_torque if guard is None else guard.kernel_args
+        times, poses, bad, code, sign, tq_code, tq_k = _kp.verify(
+            self._legs, prof, trajectory.duration, np.asarray(start, dtype=float), backend.coarse_step, backend.bow,
+            backend.check_step, pose, params, guard is not None, model, body, limit, no_load, out)
         if bad >= 0:
             return PlanCheck(True, f"at +{times[bad]:.3f} s of the move: {ConfigStatus(int(code)).reason}", pose, sign)
-        self._checked = (times, poses)
+        self._torque_outcome = None if guard is None else (tq_code, tq_k)
         return PlanCheck(False, "", poses[-1].copy(), sign)
 
     def torque_refusal(self, trajectory) -> Refusal | None:
-        """The torque guard's refusal of the plan that last passed :meth:`check_plan` (None: no guard, or within)."""
-        return None if self.torque is None else self.torque.check(trajectory, *self._checked)
+        """The torque guard's refusal of the plan that last passed :meth:`check_plan` with ``torque`` (None: within)."""
+        return None if self._torque_outcome is None else self.torque.refusal(*self._torque_outcome)
 
     # ---------------------------------------------------------- verified plans
     def reach(self, state, pose, sign, target: Target):
@@ -316,7 +328,7 @@ class Guard:
             if out:
                 refusal = Refusal(RejectReason.PLAN_LEAVES_RANGE, out)
                 continue
-            check = self.check_plan(trajectory, pose, sign, p)
+            check = self.check_plan(trajectory, pose, sign, p, torque=True)
             if check.failed:
                 refusal = Refusal(RejectReason.PLAN_LOSES_ASSEMBLY, check.detail)
                 break  # another synchronisation takes much the same path
@@ -335,7 +347,7 @@ class Guard:
         out = self.range_violation(brake)
         if out:
             return brake, f"it would leave the drive range: {out}"
-        check = self.check_plan(brake, target.pose, target.sign, target.theta)
+        check = self.check_plan(brake, target.pose, target.sign, target.theta, torque=True)
         if check.failed:
             return brake, check.detail
         torque = self.torque_refusal(brake)

@@ -3,16 +3,20 @@
 Off by default (``Streamer(..., dynamics=..., torque_limit=...)`` or
 ``[stream] torque_guard = true`` turns it on). For every candidate plan that
 has passed the range and assembly checks, the drive trajectory (θ, ω, α) is
-taken from ruckig at the assembly check's samples and at every phase switch
-of every drive's profile (where the jerk changes: the accelerations, and with
-them the inertial torques, peak there; a drive's velocity peaks where its
-acceleration crosses zero, at a switch too), and :mod:`rss_plan.dynamics`
-gives the drive torques by inverse dynamics, each sample's pose from forward
-kinematics warm-started at the nearest assembly-checked pose. A plan with
-some ``|τ_i|`` above the drive's capacity (its limit, or with a no-load speed
-the speed-torque line ``limit (1 - |ω_i| / no_load_speed_i)``) is refused
-with :attr:`~.events.RejectReason.TORQUE_LIMIT`, naming the drive, the torque
-and the capacity. Between those samples the torque is not bounded exactly:
+evaluated from ruckig's profiles (exactly as its ``at_time``) at the assembly
+check's samples and at every phase switch of every drive's profile (where the
+jerk changes: the accelerations, and with them the inertial torques, peak
+there; a drive's velocity peaks where its acceleration crosses zero, at a
+switch too), and the drive torques come from the inverse dynamics of
+:mod:`rss_plan.dynamics`, each sample's pose from forward kinematics
+warm-started at the next assembly-checked pose; all of it in one compiled
+call (:func:`rss_plan._kernels.plan.torque_check`), in time order. The first
+sample with some ``|τ_i|`` above the drive's capacity (its limit, or with a
+no-load speed the speed-torque line ``limit (1 - |ω_i| / no_load_speed_i)``)
+refuses the plan with :attr:`~.events.RejectReason.TORQUE_LIMIT`, naming the
+drive with the largest ratio there, its torque, the time and the capacity; a
+refusal therefore costs at most what an acceptance does (one FK solve and one
+inverse dynamics a sample). Between those samples the torque is not bounded exactly:
 the accelerations are linear there and the configuration moves at most
 ``check_step / 2``, so the excess is small, not zero.
 
@@ -24,7 +28,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...dynamics import DynamicsModel, drive_torques_from_drives, no_load_speeds, torque_capacity, torque_limits, torque_ratios
+from ..._kernels import plan as _kp
+from ...dynamics import DynamicsModel, no_load_speeds, torque_limits
+from ...dynamics.inverse import _packed  # the model as the dynamics kernel reads it
 from ...geometry import N_LEGS, Platform
 from .events import Refusal, RejectReason
 
@@ -65,47 +71,29 @@ class TorqueGuard:
         self.model = model
         self.limit = torque_limits(limit)
         self.no_load_speed = None if no_load_speed is None else no_load_speeds(no_load_speed)
+        self._no_load = np.zeros(N_LEGS) if self.no_load_speed is None else self.no_load_speed
+        self._out = np.empty(8)
 
-    def check(self, trajectory, times, poses) -> Refusal | None:
-        """The refusal of ``trajectory`` (a ruckig plan) for torque, or None.
+    @property
+    def kernel_args(self):
+        """(model rows, body row, limits, no-load speeds or zeros, out (8,)) as :func:`rss_plan._kernels.plan.verify` reads them."""
+        legs, body = _packed(self.platform, self.model)
+        return legs, body, self.limit, self._no_load, self._out
 
-        Parameters
-        ----------
-        trajectory
-            The candidate (``at_time``, ``profiles``, ``duration``).
-        times : sequence of float, length n
-            The assembly check's sample times [s], increasing.
-        poses : ndarray, shape (n, 6)
-            The poses found there (x, y, z [mm], roll, pitch, yaw [rad]).
-        """
-        t = sorted({*times, *_switch_times(trajectory)})
-        at = trajectory.at_time
-        theta, omega, alpha = (np.array(x) for x in zip(*[at(x) for x in t]))
-        guess = poses[np.minimum(np.searchsorted(times, t), len(poses) - 1)]
-        try:
-            tau = drive_torques_from_drives(self.platform, self.model, theta, omega, alpha, guess=(guess[:, :3], guess[:, 3:]))
-        except ValueError as exc:  # a sample between the checked ones that forward kinematics cannot place
-            return Refusal(RejectReason.TORQUE_LIMIT, f"its drive torques cannot be computed ({exc})")
-        ratio = np.abs(tau) / self.limit if self.no_load_speed is None else torque_ratios(tau, omega, self.limit, self.no_load_speed)
-        worst = int(ratio.argmax())
-        k, i = divmod(worst, N_LEGS)
-        if ratio[k, i] <= 1.0:
+    def refusal(self, code: int, k: int) -> Refusal | None:
+        """The refusal for the torque check's outcome ``code`` (``TQ_*``) at torque sample ``k``, or None (within)."""
+        if code == _kp.TQ_OK:
             return None
-        capacity = float(torque_capacity(self.limit, self.no_load_speed, omega[k])[i])
-        where = f"at +{t[k]:.3f} s of the move"
-        line = "" if self.no_load_speed is None else f" at |omega| = {abs(omega[k, i]):.4g} rad/s on its speed-torque line"
-        return Refusal(RejectReason.TORQUE_LIMIT, f"drive {i + 1} needs {abs(tau[k, i]):.4g} N·m {where}, over its limit "
+        out = self._out
+        if code == _kp.TQ_NO_POSE:  # a sample between the checked ones that forward kinematics cannot place
+            why = f"sample {k}: forward kinematics found no assembly ({np.int8(out[1])!r})"
+            return Refusal(RejectReason.TORQUE_LIMIT, f"its drive torques cannot be computed ({why})")
+        if code == _kp.TQ_NOT_FINITE:
+            why = (f"sample {k}: the drive torques are not finite (the rates or accelerations are too large for the "
+                   "arithmetic)")
+            return Refusal(RejectReason.TORQUE_LIMIT, f"its drive torques cannot be computed ({why})")
+        t, tau, omega, capacity, i = out[0], out[1], out[2], out[3], int(out[4])
+        where = f"at +{t:.3f} s of the move"
+        line = "" if self.no_load_speed is None else f" at |omega| = {abs(omega):.4g} rad/s on its speed-torque line"
+        return Refusal(RejectReason.TORQUE_LIMIT, f"drive {i + 1} needs {abs(tau):.4g} N·m {where}, over its limit "
                                                    f"{capacity:.4g} N·m{line}")
-
-
-def _switch_times(trajectory) -> list[float]:
-    """Times of every phase switch of every drive's ruckig profile (brake pre-phases included), within the plan."""
-    out = []
-    duration = trajectory.duration
-    for profile in trajectory.profiles[0][:N_LEGS]:  # one section: the streamer plans no intermediate waypoints
-        t = 0.0
-        for dt in (*profile.brake.t, *profile.t):
-            t += dt
-            if 0.0 < t < duration:
-                out.append(t)
-    return out

@@ -1,0 +1,313 @@
+"""The streaming guard's plan kernels: a ruckig plan sampled, assembly- and torque-checked in compiled code.
+
+Private. :class:`rss_plan.planning.streaming.backend.Backend` packs a plan's
+per-drive profiles (:data:`PW` columns a drive, ``PR_*``), and these kernels
+evaluate them exactly as ruckig's ``Trajectory.at_time`` does (the same
+arithmetic in the same order: the tests hold them equal bit for bit), so that
+a candidate plan costs one numba call instead of a Python call per sample:
+
+- :func:`samples`: the assembly check's sample times and drive angles (the
+  rule of ``Backend.samples``);
+- :func:`verify`: the warm-started chain along them
+  (:func:`rss_plan._kernels.chain.chain`), stopping at the first sample that
+  fails, then (with the torque guard) the drive torques at those samples and
+  at every phase switch of every drive (:func:`torque_times`), stopping at the
+  first sample over the capacity.
+
+Each costs at most a bounded amount of work a sample (one Newton solve, one
+inverse dynamics), and the samples of a plan are bounded by its duration and
+travel (``Backend.samples``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from . import chain as _kc
+from . import dynamics as _kd
+from . import fk as _kf
+from . import leg as _k
+from .leg import LEG_L1, LEG_L2, LEG_SIGMA
+
+# Columns of one drive's packed profile: the 7 phase durations, jerks, and the 8 accelerations, velocities and
+# positions at the phase starts (and the end), the brake pre-profile's 2 durations, jerks, accelerations,
+# velocities and positions, and the brake's duration.
+PR_T, PR_J, PR_A, PR_V, PR_P = 0, 7, 14, 22, 30
+PR_BT, PR_BJ, PR_BA, PR_BV, PR_BP, PR_BD = 38, 40, 42, 44, 46, 48
+PW = 49
+
+# torque_check's outcome codes
+TQ_OK, TQ_OVER, TQ_NO_POSE, TQ_NOT_FINITE = 0, 1, 2, 3
+
+
+@numba.njit(cache=True, inline="always")
+def _integrate(t, p0, v0, a0, j):
+    # ruckig's integrate(): the same expression, in the same order
+    return p0 + t * (v0 + t * (a0 / 2 + t * j / 6)), v0 + t * (a0 + t * j / 2), a0 + t * j
+
+
+@numba.njit(cache=True, error_model="numpy")
+def drive_state(prof, d, duration, time):
+    """Position, velocity, acceleration of drive ``d`` at ``time`` [s] (ruckig's ``at_time``, one section)."""
+    t_sum = 0.0
+    for q in range(7):
+        t_sum += prof[d, PR_T + q]
+    bd = prof[d, PR_BD]
+    if time >= duration:
+        t_diff = time - (bd + t_sum)
+        return _integrate(t_diff, prof[d, PR_P + 7], prof[d, PR_V + 7], prof[d, PR_A + 7], 0.0)
+    t_diff = time
+    if bd > 0.0:
+        if t_diff < bd:
+            index = 0 if t_diff < prof[d, PR_BT] else 1
+            if index > 0:
+                t_diff -= prof[d, PR_BT]
+            return _integrate(
+                t_diff,
+                prof[d, PR_BP + index],
+                prof[d, PR_BV + index],
+                prof[d, PR_BA + index],
+                prof[d, PR_BJ + index],
+            )
+        t_diff -= bd
+    if t_diff >= t_sum:
+        return _integrate(t_diff - t_sum, prof[d, PR_P + 7], prof[d, PR_V + 7], prof[d, PR_A + 7], 0.0)
+    # upper_bound over the cumulative phase ends
+    index = 0
+    start = 0.0
+    acc = 0.0
+    while index < 7:
+        acc += prof[d, PR_T + index]
+        if acc > t_diff:
+            break
+        start = acc
+        index += 1
+    if index > 0:
+        t_diff -= start
+    return _integrate(
+        t_diff, prof[d, PR_P + index], prof[d, PR_V + index], prof[d, PR_A + index], prof[d, PR_J + index]
+    )
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _positions(prof, duration, time, out):
+    for d in range(6):
+        out[d] = drive_state(prof, d, duration, time)[0]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def samples(prof, duration, start, coarse_h, bow, step):
+    """The assembly check's sample times (n,) and drive angles (n, 6), the rule of ``Backend.samples``."""
+    n_coarse = max(1, int(math.ceil(duration / coarse_h - 1e-9)))
+    big_h = duration / n_coarse
+    p_prev = start.copy()
+    p = np.empty(6)
+    # first pass: how many
+    count = 0
+    for j in range(1, n_coarse + 1):
+        t = duration if j == n_coarse else j * big_h
+        _positions(prof, duration, t, p)
+        travel = 0.0
+        for d in range(6):
+            travel = max(travel, abs(p[d] - p_prev[d]))
+        count += int(math.ceil((travel + bow) / step))
+        p_prev[:] = p
+    times = np.empty(count)
+    thetas = np.empty((count, 6))
+    p_prev[:] = start
+    t_prev = 0.0
+    k = 0
+    for j in range(1, n_coarse + 1):
+        t = duration if j == n_coarse else j * big_h
+        _positions(prof, duration, t, p)
+        travel = 0.0
+        for d in range(6):
+            travel = max(travel, abs(p[d] - p_prev[d]))
+        pieces = int(math.ceil((travel + bow) / step))
+        for i in range(1, pieces):
+            ti = t_prev + (t - t_prev) * i / pieces
+            times[k] = ti
+            _positions(prof, duration, ti, thetas[k])
+            k += 1
+        times[k] = t
+        thetas[k, :] = p
+        k += 1
+        t_prev = t
+        p_prev[:] = p
+    return times, thetas
+
+
+@numba.njit(cache=True, error_model="numpy")
+def torque_times(prof, duration, times):
+    """The sorted, distinct union of ``times`` and every drive's phase switches strictly inside the plan."""
+    n = times.shape[0]
+    out = np.empty(n + 6 * 9)
+    out[:n] = times
+    k = n
+    for d in range(6):
+        t = 0.0
+        for q in range(2):
+            t += prof[d, PR_BT + q]
+            if 0.0 < t < duration:
+                out[k] = t
+                k += 1
+        for q in range(7):
+            t += prof[d, PR_T + q]
+            if 0.0 < t < duration:
+                out[k] = t
+                k += 1
+    srt = np.sort(out[:k])
+    m = 0
+    for q in range(k):
+        if m == 0 or srt[q] != srt[m - 1]:
+            srt[m] = srt[q]
+            m += 1
+    return srt[:m]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _fk_from(legs, theta, pos, rot, tol, max_it, jac, work, rhs, step, arm, tips):
+    """:func:`rss_plan.kinematics.fk` of one configuration from the pose (pos (3,), rot (9,)), in place.
+
+    Returns its FKStatus code.
+    """
+    for i in range(6):
+        tips[i, 0], tips[i, 1], tips[i, 2] = _k.crank_tip(legs, i, math.sin(theta[i]), math.cos(theta[i]))
+    res, _ = _kf.newton(legs, tips, pos, rot, tol, max_it, _kf.FK_PIVOT, jac, work, rhs, step, arm)
+    if not res <= tol:
+        return 1
+    for i in range(6):  # the pose must give these angles back on the platform's branches
+        dx, dy, dz = _k.leg_vector(rot, legs, i, pos[0], pos[1], pos[2])
+        kk = _k.closure_k(dx * dx + dy * dy + dz * dz, legs[i, LEG_L1], legs[i, LEG_L2])
+        a, b = _k.crank_plane(legs, i, dx, dy, dz)
+        y, x = _k.branch_yx(a, b, kk, legs[i, LEG_SIGMA], math.sqrt(max(a * a + b * b - kk * kk, 0.0)))
+        gap = (math.atan2(y, x) - theta[i] + math.pi) % (2.0 * math.pi) - math.pi
+        if not abs(gap) < 1e-6:
+            return 2
+    return 0
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _torque_at(legs, model, body, prof, duration, t, guess, limit, no_load, flat, out, w, hist):
+    """Torque check at time ``t``: a ``TQ_*`` code, ``out`` as for :func:`verify`.
+
+    The pose comes from forward kinematics started at the position predicted
+    from the last two torque samples' poses (``hist``: their count, the two
+    positions and the last rotation, updated here), and if that does not
+    converge on the branches, from the checked pose ``guess`` (6,) as
+    :func:`rss_plan.kinematics.fk` would; either way to fk's tolerance.
+    """
+    pos, rot, th, om, al, tau, rot9, jac, work, rhs, step, arm, tips, dw = w
+    for d in range(6):
+        th[0, d], om[0, d], al[0, d] = drive_state(prof, d, duration, t)
+    status = 1
+    if hist[0] >= 1.0:
+        for q in range(3):
+            pos[0, q] = 2.0 * hist[1 + q] - hist[4 + q] if hist[0] >= 2.0 else hist[1 + q]
+        for q in range(9):
+            rot9[q] = hist[7 + q]
+        status = _fk_from(legs, th[0], pos[0], rot9, 1e-10, 60, jac, work, rhs, step, arm, tips)
+    if status != 0:
+        pos[0, 0], pos[0, 1], pos[0, 2] = guess[0], guess[1], guess[2]
+        _k.rpy_matrix(guess[3], guess[4], guess[5], rot9)
+        status = _fk_from(legs, th[0], pos[0], rot9, 1e-10, 60, jac, work, rhs, step, arm, tips)
+    if status != 0:
+        out[0] = t
+        out[1] = status
+        return TQ_NO_POSE
+    for q in range(3):
+        hist[4 + q] = hist[1 + q]
+        hist[1 + q] = pos[0, q]
+    for q in range(9):
+        hist[7 + q] = rot9[q]
+    hist[0] += 1.0
+    for r in range(3):
+        for c in range(3):
+            rot[0, r, c] = rot9[3 * r + c]
+    bad = _kd.drive_torques_in(legs, model, body, pos, rot, th, om, al, tau, dw)
+    finite = bad < 0
+    for i in range(6):
+        finite = finite and math.isfinite(tau[0, i])
+    if not finite:
+        out[0] = t
+        return TQ_NOT_FINITE
+    worst = -1.0
+    wi = 0
+    for i in range(6):
+        cap = limit[i] if flat else limit[i] * max(0.0, 1.0 - abs(om[0, i]) / no_load[i])
+        mag = abs(tau[0, i])
+        ratio = mag / cap if cap > 0.0 else (0.0 if mag == 0.0 else math.inf)
+        if ratio > worst:
+            worst, wi = ratio, i
+    if worst > 1.0:
+        cap = limit[wi] if flat else limit[wi] * max(0.0, 1.0 - abs(om[0, wi]) / no_load[wi])
+        out[0], out[1], out[2], out[3], out[4] = t, tau[0, wi], om[0, wi], cap, wi
+        return TQ_OVER
+    return TQ_OK
+
+
+@numba.njit(cache=True, error_model="numpy")
+def verify(
+    legs, prof, duration, start, coarse_h, bow, step, pose0, params, torque, model, body, limit, no_load, out
+):
+    """A candidate plan's assembly check and (``torque`` True) torque check, in time order, in one call.
+
+    The samples are those of :func:`samples`, the chain :func:`rss_plan._kernels.chain.chain`; a plan that
+    passes the chain then has its torques checked at :func:`torque_times` in
+    time order, the pose of a torque sample in ``(times[s - 1], times[s]]``
+    by forward kinematics from the pose of sample ``s`` (the checked pose at
+    or after it, as ``searchsorted``). The first torque sample over the
+    capacity ends the check. ``no_load`` (6,) holds the no-load speeds, zeros for a flat limit.
+
+    Returns ``(times, poses, first_bad, code, sign, tq_code, tq_k)``: the
+    chain's outcome as :func:`check_samples`, the torque check's ``TQ_*``
+    code and the index of its sample in the union (-1 when within). ``out``
+    (8,) gets, for ``TQ_OVER``, the sample's time, the worst drive's torque,
+    rate and capacity, and its index; for ``TQ_NO_POSE`` the time and the
+    FKStatus code.
+    """
+    times, thetas = samples(prof, duration, start, coarse_h, bow, step)
+    n = times.shape[0]
+    poses = np.empty((n, 6))
+    margins = np.empty((n, 2))
+    tq_code, tq_k = TQ_OK, -1
+    if not torque:
+        bad, code, sign = _kc.chain(legs, thetas, pose0, params, poses, margins)
+        return times, poses, bad, code, sign, tq_code, tq_k
+    ts = torque_times(prof, duration, times)
+    w = (
+        np.empty((1, 3)),
+        np.empty((1, 3, 3)),
+        np.empty((1, 6)),
+        np.empty((1, 6)),
+        np.empty((1, 6)),
+        np.empty((1, 6)),
+        np.empty(9),
+        np.empty((6, 6)),
+        np.empty((6, 6)),
+        np.empty(6),
+        np.empty(6),
+        np.empty((6, 3)),
+        np.empty((6, 3)),
+        _kd.scratch(),
+    )
+    flat = True
+    for i in range(6):
+        flat = flat and no_load[i] == 0.0
+    bad, code, sign = _kc.chain(legs, thetas, pose0, params, poses, margins)
+    if bad >= 0:  # refused for its assembly: the torques are not looked at
+        return times, poses, bad, code, sign, tq_code, tq_k
+    hist = np.zeros(16)
+    k = 0
+    for s in range(n):
+        while k < ts.shape[0] and ts[k] <= times[s]:
+            tq_code = _torque_at(
+                legs, model, body, prof, duration, ts[k], poses[s], limit, no_load, flat, out, w, hist
+            )
+            if tq_code != TQ_OK:
+                return times, poses, bad, code, sign, tq_code, k
+            k += 1
+    return times, poses, bad, code, sign, tq_code, tq_k
