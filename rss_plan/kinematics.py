@@ -23,10 +23,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import fk as _kf
-from ._kernels import ik as _ki
+from ._kernels import lazy_kernels
 from .geometry import N_LEGS, Platform
-from .poses import PoseBatch, pose_batch, rotation_matrices
+from .poses import NO_ROTATION, RPY, PoseBatch, pose_batch, rotation_matrices
+
+_kf = lazy_kernels("fk")  # numba is imported, and the kernels loaded, on first use (import rss_plan stays light)
+_ki = lazy_kernels("ik")
 
 __all__ = [
     "LegStatus",
@@ -187,10 +189,62 @@ def ik(platform: Platform, positions, orientation=None, *, method: str = "exact"
     """
     if method not in ("exact", "paper"):
         raise ValueError(f"unknown IK method {method!r}; expected 'exact' or 'paper'")
+    one = _one_pose(positions, orientation)
+    if one is not None:  # one pose of plain numbers: the same kernel, without the batch machinery
+        theta, status, margin = np.empty(N_LEGS), np.empty(N_LEGS, dtype=np.int8), np.empty(N_LEGS)
+        _ki.ik_one(*one, platform.legs, method == "paper", theta, status, margin)
+        return _ik_result(theta, status, margin, platform.drive_limits, method)
     batch = pose_batch(positions, orientation)
     theta, status, margin = _ik_flat(platform, batch, method == "paper")
     shape = (*batch.shape, N_LEGS)
     return IKResult(theta.reshape(shape), status.reshape(shape), margin.reshape(shape), platform.drive_limits, method)
+
+
+_NUMBERS = (float, int)
+
+
+def _one_pose(positions, orientation):
+    """(x, y, z, kind, roll, pitch, yaw) of one pose of plain numbers, as :func:`pose_batch` would read it.
+
+    Positions of 3 numbers (a list, tuple or 1-d numeric array) with no
+    orientation or 3 roll-pitch-yaw numbers; None for anything else (the
+    batch path reads, and refuses, it). Python ints beyond a float's range
+    also take the batch path, which names them.
+    """
+    if isinstance(positions, np.ndarray):
+        if positions.shape != (3,) or positions.dtype.kind not in "fi":
+            return None
+        positions = positions.tolist()
+    elif type(positions) not in (list, tuple) or len(positions) != 3:
+        return None
+    x, y, z = positions
+    if type(x) not in _NUMBERS or type(y) not in _NUMBERS or type(z) not in _NUMBERS:
+        return None
+    if orientation is None:
+        r = p = w = 0.0
+        kind = NO_ROTATION
+    else:
+        if isinstance(orientation, np.ndarray):
+            if orientation.shape != (3,) or orientation.dtype.kind not in "fi":
+                return None
+            orientation = orientation.tolist()
+        elif type(orientation) not in (list, tuple) or len(orientation) != 3:
+            return None
+        r, p, w = orientation
+        if type(r) not in _NUMBERS or type(p) not in _NUMBERS or type(w) not in _NUMBERS:
+            return None
+        kind = RPY
+    try:
+        return float(x), float(y), float(z), kind, float(r), float(p), float(w)
+    except OverflowError:
+        return None
+
+
+def _ik_result(theta, status, margin, limits, method):
+    """An :class:`IKResult` without the dataclass's frozen ``__init__`` (the single-pose path; same fields)."""
+    out = object.__new__(IKResult)
+    out.__dict__.update(theta=theta, status=status, closure_margin=margin, drive_limits=limits, method=method)
+    return out
 
 
 # ---------------------------------------------------------------------------

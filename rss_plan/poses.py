@@ -18,10 +18,10 @@ broadcast leading shape.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ._validation import as_float_array
 
@@ -76,6 +76,19 @@ def _check_proper(matrices: np.ndarray) -> None:
                          f"got {np.round(m[j], 6).tolist()}")
 
 
+def _rotation():
+    """scipy's ``Rotation``, imported on first use (``import rss_plan`` stays light)."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation
+
+
+def _is_rotation(value) -> bool:
+    """``value`` is a scipy ``Rotation`` (if scipy's module is not loaded yet, nothing is one)."""
+    module = sys.modules.get("scipy.spatial.transform")
+    return module is not None and isinstance(value, module.Rotation)
+
+
 def pose_batch(positions, orientation=None) -> PoseBatch:
     """Read positions and an orientation into a flat :class:`PoseBatch`.
 
@@ -109,7 +122,7 @@ def pose_batch(positions, orientation=None) -> PoseBatch:
     batch = pos.shape[:-1]
     if orientation is None:
         kind, data, obatch = NO_ROTATION, None, batch
-    elif isinstance(orientation, Rotation):
+    elif _is_rotation(orientation):
         data = orientation.as_matrix()
         kind, obatch = MATRIX, data.shape[:-2]
         data = data.reshape(*obatch, 9)
@@ -163,7 +176,7 @@ def rotation_matrices(batch: PoseBatch) -> np.ndarray:
     if batch.kind == QUATERNION:
         good &= np.linalg.norm(np.where(np.isfinite(data), data, 0.0), axis=1) > 0
         if good.any():
-            out[good] = Rotation.from_quat(data[good]).as_matrix()
+            out[good] = _rotation().from_quat(data[good]).as_matrix()
     elif good.any():
-        out[good] = Rotation.from_euler("xyz", data[good]).as_matrix()
+        out[good] = _rotation().from_euler("xyz", data[good]).as_matrix()
     return out

@@ -23,7 +23,28 @@ alone: delete the package's caches (``rss_plan/_kernels/__pycache__/*.nb[ci]``)
 after such an edit.
 """
 
+import importlib.util as _importlib_util
+import sys as _sys
 import types as _types
+
+
+def lazy_kernels(name: str) -> _types.ModuleType:
+    """The kernel module ``rss_plan._kernels.<name>``, executed (numba imported) on first attribute access.
+
+    For the modules that ``import rss_plan`` loads: the package import then
+    costs no numba import, and a program that never computes compiles and
+    loads nothing.
+    """
+    full = f"{__name__}.{name}"
+    if full in _sys.modules:
+        return _sys.modules[full]
+    spec = _importlib_util.find_spec(full)
+    loader = _importlib_util.LazyLoader(spec.loader)
+    spec.loader = loader
+    module = _importlib_util.module_from_spec(spec)
+    _sys.modules[full] = module
+    loader.exec_module(module)
+    return module
 
 
 def parallel_twin(func):

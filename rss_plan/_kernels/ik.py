@@ -48,6 +48,32 @@ def ik_loop(pos, kind, o, legs, planar, theta, status, margin):
 ik_serial = numba.njit(cache=True)(ik_loop)
 
 
+@numba.njit(cache=True)
+def ik_one(px, py, pz, kind, roll, pitch, yaw, legs, planar, theta, status, margin):
+    """:func:`ik_loop` of one pose given as numbers (``kind`` 0: no rotation, 1: roll, pitch, yaw), into (6,) rows.
+
+    The same formulas in the same order, for the single-pose path of
+    :func:`rss_plan.ik`: no pose batch to build, six scalars to pass.
+    """
+    m = np.empty(9)
+    if kind == 0:
+        m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8] = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+    else:
+        _k.rpy_matrix(roll, pitch, yaw, m)
+    finite = math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)
+    for q in range(9):
+        finite = finite and math.isfinite(m[q])
+    if not finite:
+        for i in range(6):
+            theta[i] = np.nan
+            margin[i] = np.nan
+            status[i] = _k.NON_FINITE
+        return
+    for i in range(6):
+        dx, dy, dz = _k.leg_vector(m, legs, i, px, py, pz)
+        theta[i], status[i], margin[i] = _k.leg_ik(legs, i, dx, dy, dz, planar)
+
+
 ik_parallel = numba.njit(cache=True, parallel=True)(parallel_twin(ik_loop))  # its own cache entry
 
 
