@@ -46,6 +46,36 @@ def latencies_us(fn, n: int) -> np.ndarray:
     return out * 1e6
 
 
+def cpu_latencies_us(fn, n: int) -> np.ndarray:
+    """CPU time of this thread for each of ``n`` calls [us] (``time.thread_time_ns``: not the machine's load)."""
+    out = np.empty(n)
+    clock = time.thread_time_ns
+    for i in range(n):
+        t0 = clock()
+        fn()
+        out[i] = clock() - t0
+    return out / 1e3
+
+
+def child_cpu_seconds(argv: list[str], env=None) -> float:
+    """User + system CPU time [s] of running ``argv`` to its end (a fresh interpreter, for import and cold-start figures)."""
+    import resource
+    import subprocess
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run(argv, check=True, env=env, stdout=subprocess.DEVNULL)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def markdown_table(rows: list[Row]) -> str:
+    """The rows as the README's performance table (GitHub markdown)."""
+    lines = ["| benchmark | value | baseline (same run) | ratio | target |", "| --- | ---: | ---: | ---: | --- |"]
+    for r in rows:
+        lines.append(f"| {r.name} | {r.value:.4g} {r.unit} | {r.baseline:.4g} {r.unit} | {r.ratio:.2f}x | {r.target} |")
+    return "\n".join(lines)
+
+
 def print_table(rows: list[Row]) -> None:
     print(f"{'benchmark':<52} {'value':>14} {'baseline':>14} {'unit':<8} {'ratio':>9}  target")
     for r in rows:

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
-from _bench import Row, best_time, latencies_us
+from _bench import Row, best_time, child_cpu_seconds, cpu_latencies_us, latencies_us
 from scipy.optimize import root
 from scipy.spatial.transform import Rotation
 
@@ -57,6 +59,12 @@ def run(quick: bool = False) -> list[Row]:
     ik(platform, x, o)
     single = latencies_us(lambda: ik(platform, x, o), calls)
     single_base = latencies_us(lambda: numpy_ik(platform, x, o), calls)
+    one_cpu = cpu_latencies_us(lambda: ik(platform, x, o), calls)
+    xb, ob = x[None], o[None]  # a batch of one: the batch path, same kernel
+    batch_cpu = cpu_latencies_us(lambda: ik(platform, xb, ob), calls)
+    assert np.array_equal(ik(platform, x, o).theta, ik(platform, xb, ob).theta[0])
+    imports = [child_cpu_seconds([sys.executable, "-c", "import rss_plan"]) for _ in range(3)]
+    numpy_imports = [child_cpu_seconds([sys.executable, "-c", "import numpy"]) for _ in range(3)]
     theta = ik(platform, x, o).theta
     fk(platform, theta)
     fk_calls = 500 if quick else 5000
@@ -66,8 +74,12 @@ def run(quick: bool = False) -> list[Row]:
     found = scipy_fk(platform, theta, start)
     assert np.abs(found[:3] - fk(platform, theta).position).max() < 1e-6
     return [
-        Row(f"batch IK, {n:,} poses with orientation", fast, base, "s", ">= 5x"),
+        Row(f"batch IK, {n:,} poses with orientation", fast, base, "s", "<= 0.1 s, >= 5x"),
         Row("single-pose IK, median", float(np.median(single)), float(np.median(single_base)), "us", "<= 10 us"),
         Row("single-pose IK, p99", float(np.percentile(single, 99)), float(np.percentile(single_base, 99)), "us"),
+        Row("single-pose IK, CPU median (baseline: a batch of one)", float(np.median(one_cpu)), float(np.median(batch_cpu)), "us",
+            "<= 3 us"),
+        Row("import rss_plan, CPU of a fresh interpreter (baseline: import numpy)", float(np.median(imports)),
+            float(np.median(numpy_imports)), "s", "<= 0.5 s"),
         Row("single-pose FK from home (vs scipy root), median", float(np.median(fk_fast)), float(np.median(fk_base)), "us"),
     ]

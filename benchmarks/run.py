@@ -15,12 +15,13 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from _bench import Row, print_table  # noqa: E402
+from _bench import Row, markdown_table, print_table  # noqa: E402
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
+    parser.add_argument("--markdown", metavar="FILE", help="also write the table as markdown (the README's performance table)")
     parser.add_argument("only", nargs="*", help="names of benchmark modules to run (default all)")
     args = parser.parse_args(argv)
     rows: list[Row] = []
@@ -33,6 +34,8 @@ def main(argv=None) -> int:
         print(f"running {path.stem} ...", file=sys.stderr, flush=True)
         rows.extend(module.run(quick=args.quick))
     print_table(rows)
+    if args.markdown:
+        Path(args.markdown).write_text(markdown_table(rows) + "\n", encoding="utf-8")
     return 0
 
 
