@@ -9,6 +9,8 @@ functions; see each module's docstring:
 - :mod:`.fk`: the one FK Newton iteration and batched forward kinematics;
 - :mod:`.zone`: the operating-zone column kernels;
 - :mod:`.chain`: the streaming guard (FK along drive configurations);
+- :mod:`.plan`: a streamed plan's samples, chain and torque check in one call
+  (ruckig's profiles evaluated as its ``at_time``);
 - :mod:`.check`: the feasibility check's margins;
 - :mod:`.spline`: rotation-spline evaluation.
 
