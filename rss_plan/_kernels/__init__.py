@@ -9,6 +9,8 @@ functions; see each module's docstring:
 - :mod:`.fk`: the one FK Newton iteration and batched forward kinematics;
 - :mod:`.zone`: the operating-zone column kernels;
 - :mod:`.chain`: the streaming guard (FK along drive configurations);
+- :mod:`.plan`: a streamed plan's samples, chain and torque check in one call
+  (ruckig's profiles evaluated as its ``at_time``);
 - :mod:`.check`: the feasibility check's margins;
 - :mod:`.spline`: rotation-spline evaluation.
 
@@ -23,7 +25,28 @@ alone: delete the package's caches (``rss_plan/_kernels/__pycache__/*.nb[ci]``)
 after such an edit.
 """
 
+import importlib.util as _importlib_util
+import sys as _sys
 import types as _types
+
+
+def lazy_kernels(name: str) -> _types.ModuleType:
+    """The kernel module ``rss_plan._kernels.<name>``, executed (numba imported) on first attribute access.
+
+    For the modules that ``import rss_plan`` loads: the package import then
+    costs no numba import, and a program that never computes compiles and
+    loads nothing.
+    """
+    full = f"{__name__}.{name}"
+    if full in _sys.modules:
+        return _sys.modules[full]
+    spec = _importlib_util.find_spec(full)
+    loader = _importlib_util.LazyLoader(spec.loader)
+    spec.loader = loader
+    module = _importlib_util.module_from_spec(spec)
+    _sys.modules[full] = module
+    loader.exec_module(module)
+    return module
 
 
 def parallel_twin(func):
