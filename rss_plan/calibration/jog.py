@@ -113,6 +113,8 @@ class JogPlanner:
         Share of each speed, acceleration and jerk limit the moves use, in (0, 1].
     margin_deg : float
         Kept from every drive limit and crank-rod alignment [deg].
+    park_pose : array_like, shape (6,), optional
+        Where :meth:`park` goes: x, y, z [mm], roll, pitch, yaw [rad]; default the home pose.
 
     Examples
     --------
@@ -131,6 +133,7 @@ class JogPlanner:
         *,
         fraction: float = 0.25,
         margin_deg: float = 3.0,
+        park_pose=None,
     ):
         if not (math.isfinite(rate_hz) and 1.0 <= rate_hz <= 10000.0):
             raise ValueError(f"rate_hz must be from 1 to 10000, got {rate_hz}")
@@ -154,6 +157,21 @@ class JogPlanner:
             )
         self.home_theta = result.theta.copy()
         self.home_theta.setflags(write=False)
+        self.park_theta = None
+        if park_pose is not None:
+            park = np.asarray(park_pose, dtype=float)
+            if park.shape != (6,) or not np.isfinite(park).all():
+                raise ValueError(
+                    f"park_pose must be six finite numbers, got {np.asarray(park_pose).tolist()}"
+                )
+            result = ik(platform, park[:3], park[3:])
+            if not result.feasible:
+                raise JogRefused(
+                    f"the park pose {np.round(park, 6).tolist()} is not feasible "
+                    f"({', '.join(sorted(set(result.reasons().tolist())))})"
+                )
+            self.park_theta = result.theta.copy()
+            self.park_theta.setflags(write=False)
 
     # ------------------------------------------------------------ profiles
     def _duration(self, distance: np.ndarray) -> float:
@@ -349,17 +367,23 @@ class JogPlanner:
             f"seen from above",
         }
         target = "go to home" if name == "home" else what[name[1:]]
+        return self._step(
+            JogKind.POSE,
+            name,
+            f"{name}: the platform should {target}; {self._horns(start, goal)}",
+            [self._move(start, goal)],
+        )
+
+    def _horns(self, start: np.ndarray, goal: np.ndarray) -> str:
+        """Which horn tips rise, drop or swing from ``start`` to ``goal``."""
         moves = {"rise": [], "drop": [], "swing": []}
         for leg in range(1, N_LEGS + 1):
             verb, size = self._horn_words(leg, start, goal)
             if size >= 0.05:
                 moves["swing" if verb.startswith("swing") else verb].append(str(leg))
-        horns = (
+        return (
             "; ".join(f"horn tips of legs {', '.join(v)} should {k}" for k, v in moves.items() if v)
             or "no horn moves"
-        )
-        return self._step(
-            JogKind.POSE, name, f"{name}: the platform should {target}; {horns}", [self._move(start, goal)]
         )
 
     def bring_up(
@@ -381,15 +405,23 @@ class JogPlanner:
         return steps
 
     def park(self, start: np.ndarray) -> JogStep:
-        """From rest at ``start`` back to home (the initial pose)."""
-        return self.to_pose("home", start)
+        """From rest at ``start`` to the park pose (``park_pose``; by default home, the initial pose)."""
+        if self.park_theta is None:
+            return self.to_pose("home", start)
+        start = np.asarray(start, dtype=float)
+        return self._step(
+            JogKind.POSE,
+            "park",
+            f"park: the platform should go to the park pose; {self._horns(start, self.park_theta)}",
+            [self._move(start, self.park_theta)],
+        )
 
     def interrupted(self, step: JogStep, index: int) -> list[JogStep]:
         """What to send after an interruption (Ctrl-C, an exit) at setpoint ``index`` of ``step``.
 
         The rest of the current move (it ends at rest, within every limit, in
         at most a few tenths of a second at the default share of the limits),
-        then the park move home. Every setpoint sent stays one that was checked.
+        then the park move (home unless ``park_pose``). Every setpoint sent stays one that was checked.
 
         Parameters
         ----------
@@ -401,7 +433,7 @@ class JogPlanner:
         Returns
         -------
         list of JogStep
-            The rest of ``step`` (its setpoints after ``index``), then the park move.
+            The rest of ``step`` (its setpoints after ``index``), then the park move (:meth:`park`).
 
         Examples
         --------
