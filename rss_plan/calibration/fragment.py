@@ -14,7 +14,8 @@ spell out the sign and channel fixes:
   corrected ``servo_zero_deg`` of each leg, as comments, for each
   ``[[platform.legs]]`` table.
 
-Swapped channels are a wiring fix: swap the two servos' cables (a comment).
+Swapped channels are a wiring fix: swap the two servos' cables, or, with a
+``[device]`` table, exchange the two entries of its ``channels`` (comments).
 """
 
 from __future__ import annotations
@@ -81,6 +82,24 @@ def _servo_signs(data: Mapping) -> np.ndarray:
     return signs
 
 
+def _device_channels(data: Mapping) -> list[int] | None:
+    """The problem's ``[device] channels`` (its kind's default when not given), or None without a device."""
+    device = data.get("device")
+    if not isinstance(device, Mapping):
+        return None
+    channels = device.get("channels")
+    if isinstance(channels, list) and len(channels) == N_LEGS and all(isinstance(c, int) for c in channels):
+        return list(channels)
+    if channels is not None:
+        return None  # not a valid table: the problem loader names it
+    from ..devices.spec import DeviceKind
+
+    try:
+        return list(DeviceKind(device.get("kind")).default_channels)
+    except ValueError:
+        return None
+
+
 def _numbers(values: np.ndarray, integer: bool = False) -> str:
     if integer:
         return "[" + ", ".join(str(int(round(v))) for v in values) + "]"
@@ -130,11 +149,19 @@ def drives_fragment(
         + ", ".join(f"{v:+.3f}" for v in np.degrees(delta)),
         "# standard errors [deg]: " + ", ".join(f"{v:.3f}" for v in np.degrees(result.offsets_se)),
     ]
+    channels = _device_channels(data)
     for a, b in result.wiring.swapped:
         lines.append(
             f"# channels {a} and {b} are swapped: swap the cables of the servos of legs {a} and {b} "
             f"(leg {a}'s servo belongs on channel {a})"
         )
+        if channels is not None:
+            fixed = list(channels)
+            fixed[a - 1], fixed[b - 1] = fixed[b - 1], fixed[a - 1]
+            lines.append(
+                f"#   or leave the cables and exchange entries {a} and {b} of [device] channels: "
+                f"channels = {_numbers(np.array(fixed), True)}"
+            )
     for note in result.notes:
         lines.append(f"# note: {note}")
     horn = horn_form(data)

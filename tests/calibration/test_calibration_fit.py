@@ -238,7 +238,13 @@ def test_table_fragment_fixes_sign_offset_and_names_the_swap(paper):
     meas = simulate_measurements(platform, commands, FULL, wiring=wiring, offsets=np.radians(truth), rng=rng)
     result = calibrate(platform, meas, model=model)
     text = drives_fragment(result, platform.drives, model, data, "test")
-    assert "channels 2 and 5 are swapped" in text
+    assert "channels 2 and 5 are swapped" in text and "[device] channels" not in text  # no device
+    for device, channels in (
+        ({"kind": "maestro", "port": "loop://", "channels": [5, 4, 3, 2, 1, 0]}, "[5, 1, 3, 2, 4, 0]"),
+        ({"kind": "dynamixel", "port": "loop://"}, "[1, 5, 3, 4, 2, 6]"),  # the kind's default ids
+    ):
+        other = drives_fragment(result, platform.drives, model, {**data, "device": device}, "test")
+        assert f"exchange entries 2 and 5 of [device] channels: channels = {channels}" in other
     fixed = problem_from_dict({**data, "drives": tomllib.loads(text)["drives"]}).platform
     rig_theta = true_theta(model, commands, wiring, np.radians(truth))
     assert np.degrees(np.abs(fixed.drives.to_theta(commands[:, wiring.permutation]) - rig_theta)).max() < 0.2
