@@ -27,7 +27,7 @@ from rss_plan.calibration import (
 )
 from rss_plan.calibration.fragment import drives_fragment, horn_reference
 from rss_plan.calibration.model import with_lengths
-from rss_plan.drive_map import DriveMap
+from rss_plan.platform.drive_map import DriveMap
 from rss_plan.problem import problem_from_dict
 
 HOBBY = Path(__file__).resolve().parents[2] / "problems" / "hobby_horns.toml"
