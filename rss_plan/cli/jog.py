@@ -235,7 +235,7 @@ def plan_steps(planner: JogPlanner, items, start: np.ndarray, args) -> list[JogS
     try:
         steps = [planner.to_pose("home", start)]
     except JogRefused as exc:
-        raise JogRefused(f"the start, from where the drives are to home: {exc}") from None
+        raise JogRefused(f"the move to home from where the drives are: {exc}") from None
     for k, item in enumerate(items, start=1):
         here = steps[-1].end
         try:
@@ -430,17 +430,25 @@ def _main(args) -> int:
         for n, step in enumerate(steps[1:], start=1):
             print(f"{_label(n, len(steps) - 2)} ({step.t[-1]:.3g} s): {step.sentence}")
         return 0
+    log = None
+    if args.out:
+        with writing("--out", args.out):
+            log = open(args.out, "w", encoding="utf-8")  # noqa: SIM115 - closed below, after the device
     try:
-        link, start = _open(spec, platform.drives, problem.limits, platform.home_pose)
-    except DeviceError as exc:
-        return _fail(str(exc))
-    try:
-        if args.out:
-            with writing("--out", args.out), open(args.out, "w", encoding="utf-8") as log:
-                return _jog(args, planner, items, spec, link, start, log)
-        return _jog(args, planner, items, spec, link, start, None)
+        try:
+            link, start = _open(spec, platform.drives, problem.limits, platform.home_pose)
+        except DeviceError as exc:
+            return _fail(str(exc))
+        try:
+            return _jog(args, planner, items, spec, link, start, log)
+        finally:
+            link.close()
     finally:
-        link.close()
+        if log is not None:
+            try:
+                log.close()
+            except OSError as exc:
+                print(f"rss-plan jog: error: closing --out {args.out} failed: {exc}", file=sys.stderr)
 
 
 def _jog(args, planner, items, spec, link, start, log) -> int:
@@ -470,7 +478,7 @@ def _jog(args, planner, items, spec, link, start, log) -> int:
             signal.signal(s, run.request)
         drive.pacer.start()
         for n, step in enumerate(steps):
-            if n:
+            if n or start is not None:
                 print(f"{_label(n, moves)}: {step.sentence}{_channel(step, spec)}", flush=True)
             run.event("step", index=n, name=step.name, sentence=step.sentence)
             index = run.send(step, 1, poses[n])
@@ -508,7 +516,7 @@ def _jog(args, planner, items, spec, link, start, log) -> int:
 
 
 def _label(n: int, moves: int) -> str:
-    return f"step {n}/{moves}" if n <= moves else "park"
+    return "start" if n == 0 else f"step {n}/{moves}" if n <= moves else "park"
 
 
 def _channel(step: JogStep, spec) -> str:

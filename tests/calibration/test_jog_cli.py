@@ -218,6 +218,7 @@ def test_refused_moves_and_bad_options_move_nothing(tmp_path, emulator, capsys):
         (["--raw", "3", "nan"], "--raw 1 (3 nan): the command must be finite"),
         (["--fraction", "0"], "--fraction must be in (0, 1]"),
         (["--device", "maestro"], "--device expects KIND:PORT"),
+        (["--out", str(tmp_path / "no" / "log.jsonl")], "cannot write --out"),
     ):
         assert main(["jog", rig, *argv]) == 2, argv
         err = capsys.readouterr().err

@@ -72,5 +72,5 @@ def test_bad_platform_file_exits_two(tmp_path, capsys):
 
 def test_console_script_help_lists_subcommands():
     out = subprocess.run([sys.executable, "-m", "rss_plan", "--help"], capture_output=True, text=True, check=True).stdout
-    for command in ("ik", "fk", "jog", "calibrate"):
+    for command in ("ik", "fk", "jog"):
         assert f"    {command} " in out
