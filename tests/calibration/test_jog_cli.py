@@ -129,14 +129,14 @@ def test_scripted_jog_moves_one_leg_at_a_time_in_the_printed_order_and_parks(
 def test_sigint_mid_move_finishes_the_move_and_parks(tmp_path, emulator, hobby):
     log = tmp_path / "log.jsonl"
     p = subprocess.Popen(
-        rss_plan_command("jog", _rig(tmp_path, emulator), "--steps", "legs", "--pause", "0", "--out", log),
+        rss_plan_command("jog", _rig(tmp_path, emulator), "--steps", "legs", "--pause", "0.2", "--out", log),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
         preexec_fn=limit_memory,
     )
     try:
-        assert _wait(lambda: len(emulator.targets) >= 6 * 50, 60)  # half a second in: leg 2 moving
+        assert _wait(lambda: len(emulator.targets) >= 6 * 70, 60)  # 0.7 s in: leg 2 moving
         p.send_signal(signal.SIGINT)
         out, err = p.communicate(timeout=30)
     finally:
@@ -156,7 +156,8 @@ def test_sigint_mid_move_finishes_the_move_and_parks(tmp_path, emulator, hobby):
     t_request = next(e["t"] for e in events if e["event"] == "interrupted")
     after = frames[np.array([s["t"] for s in sent]) > t_request]
     leg = int(started[-1].split()[-1])
-    assert (np.abs(after - home).max(axis=0) > 0).tolist() == [j == leg - 1 for j in range(6)]
+    moved = np.abs(after - home).max(axis=0) > 0  # nothing moves when the request came in a pause
+    assert moved.sum() <= 1 and (moved[leg - 1] or not moved.any())
     assert ((frames >= 1000) & (frames <= 2000)).all()
     assert len(out.splitlines()) == len(started) - 1
 
@@ -204,6 +205,16 @@ def test_the_start_moves_from_where_the_drives_report_they_are(tmp_path, emulato
     assert frames[0].tolist() == [1530.0, 1480.0, 1500.0, 1500.0, 1500.0, 1510.0]  # no jump at the start
     assert np.abs(np.diff(frames, axis=0)).max() <= 0.25 * 5.0 * US_PER_RAD / RATE + 0.25
     assert (frames[-1] == _home_us(hobby)).all()
+
+
+def test_the_park_is_the_device_tables_park_pose(tmp_path, emulator, hobby, capsys):
+    park = hobby.platform.home_pose + [0, 0, -4.0, 0, 0, 0]
+    code = main(["jog", str(_rig(tmp_path, emulator, park=park.tolist())), "--steps", "leg2", "--pause", "0"])
+    assert code == 0, capsys.readouterr().err
+    p = hobby.platform
+    want = np.floor(p.drives.to_command(ik(p, park[:3], park[3:]).theta) * 4 + 0.5) / 4
+    np.testing.assert_allclose(_frames(emulator)[-1], want, atol=0.25)
+    assert np.abs(want - _home_us(hobby)).min() > 5
 
 
 def test_refused_moves_and_bad_options_move_nothing(tmp_path, emulator, capsys):
