@@ -32,16 +32,45 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import as_float_array, per_drive
+from ._validation import as_float_array, per_drive, readonly
 from .errors import CommandRangeError
 
-__all__ = ["DriveMap", "CommandRangeError", "ANGLE_UNITS", "ROUNDING_RAD"]  # CommandRangeError lives in rss_plan.errors
+__all__ = ["DriveMap", "CommandRangeError", "ANGLE_UNITS", "ROUNDING_RAD", "whole_units_inward"]  # CommandRangeError lives in rss_plan.errors
 
 N_DRIVES = 6
 #: Units whose values are angles: their columns are ``servo_1..6``; any other unit's are ``command_1..6``.
 ANGLE_UNITS = ("rad", "deg")
 #: A command past its range by at most this much angle [rad] (times the scale) is rounding: it is set to the range end.
 ROUNDING_RAD = 1e-9
+#: A range end of an integer map this near a whole number (relative, at least 1 unit) is that number.
+WHOLE_TOL = 1e-9
+
+
+def whole_units_inward(lower: ArrayLike, upper: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """A command range rounded inward to whole units: ``ceil(lower)``, ``floor(upper)``.
+
+    An end within :data:`WHOLE_TOL` of a whole number (float noise of a
+    product such as ``1500 + 1000/pi * pi/2``) is that number.
+
+    Parameters
+    ----------
+    lower, upper : array_like, shape (6,)
+        Range ends [command units]; infinite ends stay.
+
+    Returns
+    -------
+    lower, upper : ndarray, shape (6,)
+
+    Examples
+    --------
+    >>> [a.tolist() for a in whole_units_inward([-1570.8, 999.9999999999], [1570.8, 2000.0000000001])]
+    [[-1570.0, 1000.0], [1570.0, 2000.0]]
+    """
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    with np.errstate(invalid="ignore"):
+        tol_lo = WHOLE_TOL * np.maximum(1.0, np.abs(np.where(np.isfinite(lower), lower, 0.0)))
+        tol_hi = WHOLE_TOL * np.maximum(1.0, np.abs(np.where(np.isfinite(upper), upper, 0.0)))
+        return np.ceil(lower - tol_lo), np.floor(upper + tol_hi)
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,14 +90,21 @@ class DriveMap:
         ``-inf`` / ``inf`` for none.
     unit : str
         A label (``"deg"``, ``"us"``, ``"counts"``, ...), for messages and files.
+    zero_theta : array_like, shape (6,), optional
+        theta [rad] of each drive at the user's own zero (the servo zero of
+        the horn form, :func:`rss_plan.horns.platform_from_horns`), for
+        drawings and reports; None: not stated.
     integer : bool
-        Round commands to whole units.
+        Round commands to whole units. The command range is then rounded
+        inward to whole units (:func:`whole_units_inward`), so that every
+        command in it, rounded, stays in it.
 
     Raises
     ------
     ValueError
         A non-positive or non-finite scale, a non-finite offset, a sign other
-        than +-1, NaN bounds or lower > upper.
+        than +-1, NaN bounds or lower > upper (or, with ``integer``, no whole
+        unit in the range).
 
     Examples
     --------
@@ -84,10 +120,16 @@ class DriveMap:
     upper: np.ndarray = math.inf
     unit: str = "rad"
     integer: bool = False
+    zero_theta: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         for name in ("scale", "offset", "sign", "lower", "upper"):
             object.__setattr__(self, name, per_drive(getattr(self, name), name, N_DRIVES))
+        if self.zero_theta is not None:
+            zero = per_drive(self.zero_theta, "zero_theta", N_DRIVES)
+            if not np.isfinite(zero).all():
+                raise ValueError(f"zero_theta must be finite, got {zero.tolist()}")
+            object.__setattr__(self, "zero_theta", zero)
         for i in range(N_DRIVES):
             d = i + 1
             if not (math.isfinite(self.scale[i]) and self.scale[i] > 0):
@@ -102,6 +144,14 @@ class DriveMap:
                 )
         if not isinstance(self.unit, str) or not self.unit:
             raise ValueError(f"unit must be a non-empty string, got {self.unit!r}")
+        if self.integer:
+            lower, upper = whole_units_inward(self.lower, self.upper)
+            for i in range(N_DRIVES):
+                if lower[i] > upper[i]:
+                    raise ValueError(f"command range of drive {i + 1} holds no whole count: "
+                                     f"[{self.lower[i]}, {self.upper[i]}] {self.unit}")
+            object.__setattr__(self, "lower", readonly(lower))
+            object.__setattr__(self, "upper", readonly(upper))
 
     # ---------------------------------------------------------------- presets
     @classmethod

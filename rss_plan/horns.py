@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validation import broadcast, readonly, vector
-from .drive_map import DriveMap
+from .drive_map import DriveMap, whole_units_inward
 from .errors import GeometryError
 from .geometry import N_LEGS, Platform
 from .kinematics import FKStatus, crank_tips, fk, ik
@@ -42,6 +42,9 @@ PERPENDICULAR_TOLERANCE_DEG = 0.5
 #: Defaults for ``unit = "us"``: a hobby servo, 1500 us at reading 0, 1000 / 2000 us at -+90 deg.
 SERVO_US_CENTRE = 1500.0
 SERVO_US_PER_RAD = 1000.0 / math.pi
+#: A rod end whose lean ``u_i . (B~_i - A_i)`` is at most this share of ``|B~_i - A_i|`` (0.057 deg) has no lean:
+#: its u_i is ``shaft x w_i`` and it takes no part in the legs-alike check (typed coordinates carry rounding noise).
+LEAN_SHARE = 1e-3
 #: A reading this close to its range's end counts as inside [rad].
 _RANGE_TOL = 1e-9
 _EZ = np.array([0.0, 0.0, 1.0])
@@ -103,7 +106,7 @@ def horn_legs(base_joints: ArrayLike, platform_joints: ArrayLike, shaft_axes: Ar
     w_i is e_z projected into the plane normal to the shaft (for a vertical
     shaft: the horn direction); u_i is normal to w_i and the shaft, on the
     side of the leg's rod (``u_i . (B~_i - A_i) > 0``, as ``CONVENTIONS.md``;
-    where that is zero, ``u_i = shaft x w_i``). theta = theta_zero +
+    where that lean is at most :data:`LEAN_SHARE` of ``|B~_i - A_i|``, ``u_i = shaft x w_i``). theta = theta_zero +
     drive_sign * (reading - zero), and the theta arc is the servo range mapped
     so that its middle lies in [-pi, pi).
 
@@ -156,7 +159,7 @@ def horn_legs(base_joints: ArrayLike, platform_joints: ArrayLike, shaft_axes: Ar
         w = h if np.linalg.norm(w) < 1e-9 else w / np.linalg.norm(w)
         u = np.cross(a, w)
         lean = float(u @ (top[i] - base[i]))
-        if lean < -1e-9:
+        if lean < -LEAN_SHARE * float(np.linalg.norm(top[i] - base[i])):
             u = -u
         drive_sign = math.copysign(1.0, float(np.cross(w, u) @ a)) * signs[i]
         lo, hi = ranges[i]
@@ -170,9 +173,8 @@ def horn_legs(base_joints: ArrayLike, platform_joints: ArrayLike, shaft_axes: Ar
     return legs
 
 
-def _command_map(legs: list[HornLeg], zeros: np.ndarray, ranges: np.ndarray, unit: str,
-                 command_scale: float | None, command_offset: float | None) -> DriveMap:
-    """The DriveMap with ``to_command(theta)`` = the command of the servo reading at theta."""
+def _command_units(unit: str, command_scale, command_offset) -> tuple[np.ndarray, np.ndarray]:
+    """Per leg the command units per rad of servo reading and the command at reading 0."""
     if unit not in COMMAND_UNITS:
         raise GeometryError(f"unit must be one of {list(COMMAND_UNITS)}, got {unit!r}")
     if unit in ("rad", "deg"):
@@ -191,12 +193,30 @@ def _command_map(legs: list[HornLeg], zeros: np.ndarray, ranges: np.ndarray, uni
     offset = _per_leg(offset, "command_offset")
     if not (scale > 0).all():
         raise GeometryError(f"command_scale must be positive (command units per rad), got {scale.tolist()}")
+    return scale, offset
+
+
+def _whole_count_ranges(ranges: np.ndarray, scale: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """Servo ranges [rad] narrowed to the readings of whole counts (the count range rounded inward)."""
+    lower, upper = whole_units_inward(offset + scale * ranges[:, 0], offset + scale * ranges[:, 1])
+    for i in range(N_LEGS):
+        if not lower[i] < upper[i]:
+            raise GeometryError(f"servo_range of leg {i + 1} holds fewer than two whole counts: "
+                                f"[{offset[i] + scale[i] * ranges[i, 0]:.6g}, {offset[i] + scale[i] * ranges[i, 1]:.6g}]"
+                                " counts")
+    return np.column_stack([(lower - offset) / scale, (upper - offset) / scale])
+
+
+def _command_map(legs: list[HornLeg], zeros: np.ndarray, ranges: np.ndarray, unit: str, scale: np.ndarray,
+                 offset: np.ndarray) -> DriveMap:
+    """The DriveMap with ``to_command(theta)`` = the command of the servo reading at theta."""
     sign = np.array([leg.drive_sign for leg in legs])
     theta_zero = np.array([leg.theta_zero for leg in legs])
     # command = offset + scale * reading, reading = zero + sign * (theta - theta_zero)
     try:
         return DriveMap(scale, offset + scale * (zeros - sign * theta_zero), sign,
-                        offset + scale * ranges[:, 0], offset + scale * ranges[:, 1], unit, unit == "counts")
+                        offset + scale * ranges[:, 0], offset + scale * ranges[:, 1], unit, unit == "counts",
+                        zero_theta=theta_zero)
     except ValueError as exc:
         raise GeometryError(f"drive map: {exc}") from None
 
@@ -313,7 +333,8 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
         Unit of the DriveMap's commands: the reading in rad or deg, or
         ``command_offset + command_scale * reading`` in servo pulse us
         (default 1500 us + 1000/pi us per rad) or encoder counts (rounded;
-        ``command_scale`` required).
+        ``command_scale`` required; the servo range is narrowed to the
+        readings of whole counts, its count range rounded inward).
     command_scale, command_offset : array_like, shape (6,) or scalar, optional
         For ``"us"`` and ``"counts"``: command units per rad of reading, and
         the command at reading 0.
@@ -364,10 +385,13 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
         if bad.any():
             leg = int(np.argmax(bad))
             raise GeometryError(f"{key} of leg {leg + 1} is not finite: {arr[leg].tolist()}")
-    legs = horn_legs(base, top, shaft_axes, horn_directions, servo_signs, servo_zero_offsets, servo_ranges)
     zeros = _per_leg(servo_zero_offsets, "servo_zero")
     ranges = _servo_ranges(servo_ranges)
-    drives = _command_map(legs, zeros, ranges, unit, command_scale, command_offset)
+    scale, offset = _command_units(unit, command_scale, command_offset)
+    if unit == "counts":  # whole counts only: the range rounded inward, so that every feasible angle converts
+        ranges = _whole_count_ranges(ranges, scale, offset)
+    legs = horn_legs(base, top, shaft_axes, horn_directions, servo_signs, servo_zero_offsets, ranges)
+    drives = _command_map(legs, zeros, ranges, unit, scale, offset)
     probe = _build(base, top, legs, crank_lengths, rod_lengths, 1.0, name, probe=True)
     if home is None:
         outside = [i + 1 for i in range(N_LEGS) if not ranges[i, 0] <= zeros[i] <= ranges[i, 1]]
@@ -386,8 +410,9 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
 
 
 def _check_alike(branches: np.ndarray, base: np.ndarray, top: np.ndarray, legs: list[HornLeg]) -> None:
-    """Every leg in the same assembly (sigma relative to the u_i that leans toward its rod)."""
-    leaning = [i for i, leg in enumerate(legs) if abs(float(leg.crank_direction @ (top[i] - base[i]))) > 1e-9]
+    """Every leg in the same assembly (sigma relative to the u_i that leans toward its rod); legs without lean take no part."""
+    leaning = [i for i, leg in enumerate(legs)
+               if abs(float(leg.crank_direction @ (top[i] - base[i]))) > LEAN_SHARE * float(np.linalg.norm(top[i] - base[i]))]
     groups = {s: [i + 1 for i in leaning if branches[i] == s] for s in (1.0, -1.0)}
     if groups[1.0] and groups[-1.0]:
         few, many = sorted(groups.values(), key=len)

@@ -102,7 +102,7 @@ def test_cli_info_prints_the_table_and_draws_the_paired_rig(tmp_path):
     done = cli("info", problem, "--out", png)
     assert done.returncode == 0, done.stderr
     out = done.stdout
-    assert "platform paired-hexagonal" in out and "home pose (derived)" in out and "within the guard" in out
+    assert "platform paired-hexagonal" in out and "home pose (derived from mid-range)" in out and "within the guard" in out
     rows = [line for line in out.splitlines() if line.strip().startswith(("1 ", "2 ", "3 ", "4 ", "5 ", "6 "))]
     assert len(rows) == 12  # the geometry table and the range table
     assert "90.000" in rows[6]  # horns horizontal at home: theta = 90 deg

@@ -67,6 +67,26 @@ def _drive_units(platform: Platform, theta: np.ndarray) -> np.ndarray | None:
     return drives.offset + drives.sign * drives.scale * theta
 
 
+#: A home whose drive angles are this near the drives' zero_theta [rad] is the servo-zero home.
+_ZERO_HOME_RAD = 1e-9
+
+
+def _home_source(platform: Platform, theta: np.ndarray) -> str:
+    """Where the home pose comes from: ``"derived from mid-range"``, ``"derived from servo zero"`` or ``"given"``.
+
+    The horn form sets the home it derives (every servo at its zero, ``Platform.drives.zero_theta``), so a home
+    whose drive angles are those, to :data:`_ZERO_HOME_RAD`, is labelled derived.
+    """
+    if platform.home is None:
+        return "derived from mid-range"
+    zero = None if platform.drives is None else platform.drives.zero_theta
+    if zero is not None and np.isfinite(theta).all():
+        off = (theta - zero + math.pi) % (2 * math.pi) - math.pi
+        if np.abs(off).max() <= _ZERO_HOME_RAD:
+            return "derived from servo zero"
+    return "given"
+
+
 def rig_report(platform: Platform, guard: SingularityGuard | None = None) -> dict:
     """Everything ``rss-plan info`` prints, as plain values (angles in rad and deg, lengths in mm).
 
@@ -79,7 +99,8 @@ def rig_report(platform: Platform, guard: SingularityGuard | None = None) -> dic
     Returns
     -------
     dict
-        ``platform``, ``legs`` (six dicts), ``home``, ``conventions`` (lines),
+        ``platform``, ``legs`` (six dicts), ``home`` (``source``: ``"given"``,
+        ``"derived from servo zero"`` or ``"derived from mid-range"``), ``conventions`` (lines),
         ``margins`` (at home) and ``drive_unit`` (None without :attr:`Platform.drives`).
 
     Examples
@@ -139,7 +160,8 @@ def rig_report(platform: Platform, guard: SingularityGuard | None = None) -> dic
     return {
         "platform": platform.name,
         "legs": legs,
-        "home": {"pose": home, "position_mm": home[:3], "orientation_deg": np.degrees(home[3:]), "given": platform.home is not None},
+        "home": {"pose": home, "position_mm": home[:3], "orientation_deg": np.degrees(home[3:]),
+                 "given": _home_source(platform, theta) == "given", "source": _home_source(platform, theta)},
         "conventions": conventions,
         "drive_unit": unit,
         "margins": {
@@ -252,7 +274,7 @@ def _print_report(report: dict) -> None:
                  f"{leg['home_crank_rod_margin_deg']:>15.3f}  {leg['home_status']}")
         print(line)
     home = report["home"]
-    print(f"home pose ({'given' if home['given'] else 'derived'}): x, y, z = {_fmt(home['position_mm'], 4)} mm, "
+    print(f"home pose ({home['source']}): x, y, z = {_fmt(home['position_mm'], 4)} mm, "
           f"roll, pitch, yaw = {_fmt(home['orientation_deg'], 4)} deg")
     print("conventions:")
     for line in report["conventions"]:
