@@ -288,6 +288,13 @@ class Platform:
         >>> Platform.from_parameters(170, 160, np.pi / 6, np.pi / 18, 45, 15, 68, 168).name
         'custom'
         """
+        scalars = {}
+        for key, value in (("R", R), ("r", r), ("h_b", h_b), ("h_mp", h_mp), ("phi_b", phi_b), ("phi_mp", phi_mp)):
+            arr = as_float_array(value, key, GeometryError)
+            if arr.shape != ():
+                raise GeometryError(f"{key} must be one number, got shape {arr.shape}")
+            scalars[key] = float(arr)
+        R, r, h_b, h_mp, phi_b, phi_mp = (scalars[k] for k in ("R", "r", "h_b", "h_mp", "phi_b", "phi_mp"))
         for key, value in (("R", R), ("r", r), ("h_b", h_b), ("h_mp", h_mp)):
             if not np.isfinite(value):
                 raise GeometryError(f"{key} must be finite, got {value}")

@@ -31,7 +31,8 @@ from .errors import GeometryError
 from .geometry import N_LEGS, Platform
 from .kinematics import FKStatus, crank_tips, fk, ik
 
-__all__ = ["platform_from_horns", "HornLeg", "horn_legs", "COMMAND_UNITS", "PERPENDICULAR_TOLERANCE_DEG"]
+__all__ = ["platform_from_horns", "HornLeg", "horn_legs", "servo_signs_from_lift", "COMMAND_UNITS",
+           "PERPENDICULAR_TOLERANCE_DEG", "SERVO_POSITIVE"]
 
 _log = logging.getLogger(__name__)
 
@@ -96,6 +97,58 @@ def _servo_ranges(values: ArrayLike) -> np.ndarray:
                 f"servo_range of leg {i + 1} must be [lo, hi] with lo < hi and hi - lo <= 2 pi (360 deg), "
                 f"got [{math.degrees(lo):.6g}, {math.degrees(hi):.6g}] deg")
     return arr
+
+
+#: Below this |(shaft x horn) . e_z| a larger reading moves the horn tip level at the servo zero: "up" means nothing.
+_LEVEL_MOTION = 1e-3
+#: ``servo_positive`` values: which way a larger reading moves the horn tip at the servo zero.
+SERVO_POSITIVE = ("up", "down")
+
+
+def servo_signs_from_lift(shaft_axes: ArrayLike, horn_directions: ArrayLike, positive: str | list) -> np.ndarray:
+    """``servo_sign`` per leg from "a larger reading lifts (``"up"``) or lowers (``"down"``) the horn tip".
+
+    At the servo zero the tip moves along ``shaft x horn`` for ``servo_sign =
+    +1`` (right-hand rule), so the sign is that of its vertical component,
+    negated for ``"down"``; the shaft's own direction does not matter.
+
+    Parameters
+    ----------
+    shaft_axes, horn_directions : array_like, shape (6, 3) or (3,)
+    positive : {"up", "down"} or a list of six
+
+    Returns
+    -------
+    ndarray, shape (6,)
+        +1 or -1.
+
+    Raises
+    ------
+    GeometryError
+        A value other than "up" / "down", or a leg whose horn tip moves level
+        at its zero (a vertical shaft, or a horn pointing up or down).
+
+    Examples
+    --------
+    >>> servo_signs_from_lift([[1, 0, 0], [-1, 0, 0]] * 3, [0, -1, 0], "up").tolist()
+    [-1.0, 1.0, -1.0, 1.0, -1.0, 1.0]
+    """
+    words = [positive] * N_LEGS if isinstance(positive, str) else list(positive)
+    if len(words) != N_LEGS or any(w not in SERVO_POSITIVE for w in words):
+        raise GeometryError(f"servo_positive must be 'up' or 'down' (one or six), got {positive!r}")
+    axes = _unit_rows(shaft_axes, "shaft_axis")
+    horns = _unit_rows(horn_directions, "horn_direction")
+    return np.array([lift_sign(axes[i], horns[i], words[i], i + 1) for i in range(N_LEGS)])
+
+
+def lift_sign(shaft_axis: np.ndarray, horn_direction: np.ndarray, positive: str, leg: int) -> float:
+    """One leg's ``servo_sign`` for ``positive`` = "up" / "down" (:func:`servo_signs_from_lift`); unit vectors in."""
+    lift = float(np.cross(shaft_axis, horn_direction)[2])
+    if abs(lift) < _LEVEL_MOTION:
+        raise GeometryError(f"servo_positive of leg {leg}: at the servo zero its horn tip moves level (shaft "
+                            f"{np.round(shaft_axis, 6).tolist()}, horn {np.round(horn_direction, 6).tolist()}), so up and "
+                            "down say nothing; give servo_sign")
+    return math.copysign(1.0, lift) * (1.0 if positive == "up" else -1.0)
 
 
 def horn_legs(base_joints: ArrayLike, platform_joints: ArrayLike, shaft_axes: ArrayLike, horn_directions: ArrayLike,
@@ -281,6 +334,13 @@ def _branches_at_home(probe: Platform, legs: list[HornLeg], zeros: np.ndarray, r
         fits = [s for s in (1.0, -1.0) if lo - _RANGE_TOL <= readings[s][i] <= hi + _RANGE_TOL]
         if fits:
             branches[i] = min(fits, key=lambda s: abs(readings[s][i] - middle))
+            if len(fits) == 2 and hi - lo >= 2 * math.pi - 1e-9:
+                chosen, other = readings[branches[i]][i], readings[-branches[i]][i]
+                _log.warning(
+                    "leg %d: its servo range [%.6g, %.6g] deg is a full turn, so both assemblies fit at the home pose; "
+                    "chose the one with the servo at %.6g deg (nearer the range's middle), not the folded one at %.6g "
+                    "deg. For the other, narrow servo_range to exclude %.6g deg", leg, math.degrees(lo), math.degrees(hi),
+                    math.degrees(chosen), math.degrees(other), math.degrees(chosen))
             continue
         one, other = (math.degrees(readings[s][i]) for s in (1.0, -1.0))
         raise GeometryError(
@@ -296,7 +356,7 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
                         servo_signs: ArrayLike = 1, servo_zero_offsets: ArrayLike = 0.0,
                         servo_ranges: ArrayLike = (-math.pi / 2, math.pi / 2), unit: str = "deg",
                         command_scale: ArrayLike | None = None, command_offset: ArrayLike | None = None,
-                        home: ArrayLike | None = None, mixed_assemblies: bool = False, name: str = "custom") -> Platform:
+                        command_range: ArrayLike | None = None, home: ArrayLike | None = None, mixed_assemblies: bool = False, name: str = "custom") -> Platform:
     """A platform from what was built: shafts, horns at the servo zero, servo signs, zeros and ranges.
 
     Derives u_i, w_i and the theta arcs (:func:`horn_legs`), the home pose
@@ -322,9 +382,11 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
         parallel, is an error.
     crank_lengths, rod_lengths : array_like, shape (6,) or scalar
         l1 (shaft to the horn's rod joint) and l2 (rod) [mm].
-    servo_signs : array_like, shape (6,) or scalar
+    servo_signs : array_like, shape (6,) or scalar, or "up" / "down" (one or six)
         +1: a larger reading turns the horn by the right-hand rule about its
-        shaft axis; -1: the other way.
+        shaft axis; -1: the other way. ``"up"``: a larger reading lifts the
+        horn tip (at the servo zero), ``"down"``: lowers it; the sign is
+        derived (:func:`servo_signs_from_lift`).
     servo_zero_offsets : array_like, shape (6,) or scalar
         The reading with the horn at ``horn_directions`` [rad].
     servo_ranges : array_like, shape (6, 2) or (2,)
@@ -338,6 +400,10 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
     command_scale, command_offset : array_like, shape (6,) or scalar, optional
         For ``"us"`` and ``"counts"``: command units per rad of reading, and
         the command at reading 0.
+    command_range : array_like, shape (6, 2) or (2,), optional
+        A command clamp ``(lower, upper)`` in ``unit`` (say 800 - 2200 us):
+        the servo ranges are the readings it allows (``servo_ranges`` is then
+        not used).
     home : array_like, shape (6,), optional
         The home pose ``(x, y, z, roll, pitch, yaw)`` [mm, rad]; default solved.
     mixed_assemblies : bool
@@ -385,9 +451,15 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
         if bad.any():
             leg = int(np.argmax(bad))
             raise GeometryError(f"{key} of leg {leg + 1} is not finite: {arr[leg].tolist()}")
+    if isinstance(servo_signs, str) or (isinstance(servo_signs, (list, tuple)) and servo_signs
+                                        and all(isinstance(v, str) for v in servo_signs)):
+        servo_signs = servo_signs_from_lift(shaft_axes, horn_directions, servo_signs)
     zeros = _per_leg(servo_zero_offsets, "servo_zero")
-    ranges = _servo_ranges(servo_ranges)
     scale, offset = _command_units(unit, command_scale, command_offset)
+    if command_range is not None:  # a clamp in command units: the readings it allows
+        clamp = np.array(broadcast(command_range, (N_LEGS, 2), "command_range", GeometryError))
+        servo_ranges = (clamp - offset[:, None]) / scale[:, None]
+    ranges = _servo_ranges(servo_ranges)
     if unit == "counts":  # whole counts only: the range rounded inward, so that every feasible angle converts
         ranges = _whole_count_ranges(ranges, scale, offset)
     legs = horn_legs(base, top, shaft_axes, horn_directions, servo_signs, servo_zero_offsets, ranges)

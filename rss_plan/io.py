@@ -37,6 +37,8 @@ __all__ = [
     "TrajectoryTable",
     "write_trajectory_csv",
     "read_trajectory_csv",
+    "check_trajectory_rates",
+    "read_repair_csv",
     "read_waypoints_csv",
     "REPAIR_COLUMNS",
     "write_repair_csv",
@@ -274,7 +276,7 @@ def _read_text(path: Path) -> str:
 
 
 def _read_rows(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
-    text = _read_text(path)
+    text = _read_text(path).removeprefix("\ufeff")  # the byte order mark a spreadsheet may save
     rows = []
     header: list[str] | None = None
     reader = csv.reader(text.splitlines())
@@ -329,7 +331,93 @@ def _columns(path: Path, header: list[str], rows, names) -> np.ndarray:
     return out
 
 
-def read_trajectory_csv(path: str | Path) -> TrajectoryTable:
+#: Rate consistency (:func:`check_trajectory_rates`): the share of a step's rates, and the absolute floor, allowed.
+RATE_SHARE = 0.01
+RATE_FLOOR = 1e-6  # rad/s, rad/s^2
+#: Most rows of a trajectory file (a 1000 Hz plan of about 17 minutes).
+MAX_TRAJECTORY_ROWS = 1_000_000
+
+
+def check_trajectory_rates(table: TrajectoryTable, where: str = "trajectory") -> None:
+    """Refuse a trajectory whose time or drive rates contradict its drive angles.
+
+    The one check of every command that reads a trajectory (``check
+    --trajectory``, ``simulate``, ``view``): time strictly increasing, and
+    per step k -> k+1 of length h the mean rates agree with the samples'
+    own: ``(theta[k+1] - theta[k]) / h`` lies between ``omega[k]`` and
+    ``omega[k+1]``, widened by ``h/2 max(|alpha[k]|, |alpha[k+1]|)`` (the
+    most a rate can overshoot its ends within a step), and ``(omega[k+1] -
+    omega[k]) / h`` between ``alpha[k]`` and ``alpha[k+1]``, widened by the
+    largest change of alpha over the neighbouring steps (a jerk-limited
+    acceleration peaks between samples); both also by :data:`RATE_SHARE` of
+    the drive's largest rate over the trajectory and :data:`RATE_FLOOR`. This holds
+    for every timing rss_plan writes (piecewise-constant or continuous
+    acceleration) and catches rates zeroed, a path squeezed into less time,
+    jumps between rows and rows out of order.
+
+    Parameters
+    ----------
+    table : TrajectoryTable
+    where : str
+        The file, for messages.
+
+    Raises
+    ------
+    ProblemFileError
+        Naming the file, the rows (1 = the first sample), the drive and the values.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 1.0, 101)
+    >>> th = np.tile(0.5 * t[:, None] ** 2, 6)
+    >>> ok = TrajectoryTable(t, np.zeros((101, 3)), np.zeros((101, 3)), th, np.tile(t[:, None], 6), np.ones((101, 6)))
+    >>> check_trajectory_rates(ok)
+    >>> check_trajectory_rates(TrajectoryTable(t, ok.position, ok.orientation, th, 0 * th, 0 * th), "t.csv")
+    ... # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    rss_plan.errors.ProblemFileError: t.csv: samples 1-2, drive 1: theta changes at 0.005 rad/s on average, ...
+    """
+    t = np.asarray(table.t, dtype=float)
+    if len(t) > MAX_TRAJECTORY_ROWS:
+        raise ProblemFileError(f"{where}: {len(t)} samples, more than the {MAX_TRAJECTORY_ROWS} a trajectory may have")
+    if len(t) < 2:
+        raise ProblemFileError(f"{where}: a trajectory needs at least 2 samples, got {len(t)}")
+    h = np.diff(t)
+    if not (h > 0).all():
+        k = int(np.argmax(~(h > 0)))
+        raise ProblemFileError(f"{where}: samples {k + 1}-{k + 2}: time must increase strictly, got t = {t[k]!r} "
+                               f"then {t[k + 1]!r} s")
+    theta, omega, alpha = (np.asarray(a, dtype=float) for a in (table.theta, table.omega, table.alpha))
+    step = h[:, None]
+    for name, value, rate, width in (("theta", theta, omega, 0.5 * step * np.maximum(np.abs(alpha[:-1]), np.abs(alpha[1:]))),
+                                     ("omega", omega, alpha, _neighbour_change(alpha))):
+        mean = np.diff(value, axis=0) / step
+        scale = np.abs(rate).max(axis=0)
+        slack = width + RATE_SHARE * scale + RATE_FLOOR + 1e-12 * np.abs(value[1:]) / step
+        low = np.minimum(rate[:-1], rate[1:]) - slack
+        high = np.maximum(rate[:-1], rate[1:]) + slack
+        bad = (mean < low) | (mean > high)
+        if bad.any():
+            k, i = (int(v) for v in np.argwhere(bad)[0])
+            what = "omega" if name == "theta" else "alpha"
+            unit = "rad/s" if name == "theta" else "rad/s^2"
+            raise ProblemFileError(
+                f"{where}: samples {k + 1}-{k + 2}, drive {i + 1}: {name} changes at {mean[k, i]:.6g} {unit} on average, "
+                f"but {what}_{i + 1} is {rate[k, i]:.6g} and {rate[k + 1, i]:.6g} {unit} there: the rate columns do not "
+                f"match theta(t) (rates changed, time rescaled, rows out of order or a jump)")
+
+
+def _neighbour_change(alpha: np.ndarray) -> np.ndarray:
+    """Per step (n - 1, 6): the largest |change of alpha| over that step and the steps on either side."""
+    change = np.abs(np.diff(alpha, axis=0))
+    widest = change.copy()
+    widest[1:] = np.maximum(widest[1:], change[:-1])
+    widest[:-1] = np.maximum(widest[:-1], change[1:])
+    return widest
+
+
+def read_trajectory_csv(path: str | Path, *, check_rates: bool = True) -> TrajectoryTable:
     """Read a trajectory file written by :func:`write_trajectory_csv`.
 
     Parameters
@@ -340,12 +428,16 @@ def read_trajectory_csv(path: str | Path) -> TrajectoryTable:
     -------
     TrajectoryTable
 
+    check_rates : bool
+        Check time and rates (:func:`check_trajectory_rates`, default).
+
     Raises
     ------
     ProblemFileError
         As :func:`read_waypoints_csv`: an unreadable or oversized file, a
         duplicate or missing column, or a value that is not a finite number
-        (the message names the line and column).
+        (the message names the line and column); fewer than two samples, time
+        not strictly increasing or rates that contradict theta(t).
 
     Examples
     --------
@@ -365,10 +457,15 @@ def read_trajectory_csv(path: str | Path) -> TrajectoryTable:
     torque = set(TORQUE_COLUMNS) <= set(header)
     prefix = next((p for p in _DRIVE_PREFIXES if set(drive_columns(p)) <= set(header)), None)
     names = TRAJECTORY_COLUMNS + (TORQUE_COLUMNS if torque else ()) + (drive_columns(prefix) if prefix else ())
+    if len(rows) > MAX_TRAJECTORY_ROWS:
+        raise ProblemFileError(f"{path}: {len(rows)} samples, more than the {MAX_TRAJECTORY_ROWS} a trajectory may have")
     data = _columns(path, header, rows, names)
     extra = data[:, 25:]
-    return TrajectoryTable(data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:13], data[:, 13:19], data[:, 19:25],
-                           extra[:, :6] if torque else None, extra[:, -6:] if prefix else None, prefix)
+    table = TrajectoryTable(data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:13], data[:, 13:19], data[:, 19:25],
+                            extra[:, :6] if torque else None, extra[:, -6:] if prefix else None, prefix)
+    if check_rates:
+        check_trajectory_rates(table, str(path))
+    return table
 
 
 def read_waypoints_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
@@ -412,6 +509,39 @@ def read_waypoints_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     if len(data) < 2:
         raise ProblemFileError(f"{path}: a waypoint path needs at least 2 waypoints, got {len(data)}")
     return data[:, :3].copy(), data[:, 3:].copy()
+
+
+def read_repair_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read a repaired-path file (:func:`write_repair_csv`): every column of :data:`REPAIR_COLUMNS` checked.
+
+    Returns
+    -------
+    positions : ndarray, shape (m, 3)
+        [mm].
+    orientation : ndarray, shape (m, 3)
+        Roll, pitch, yaw [rad].
+
+    Raises
+    ------
+    ProblemFileError
+        As :func:`read_waypoints_csv`, for the drive angle columns too.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> f = Path(tempfile.mkdtemp()) / "r.csv"
+    >>> _ = f.write_text(",".join(REPAIR_COLUMNS) + "\\n" + "0,0,240,0,0,0" + ",0" * 6 + "\\n1,0,240,0,0,0,nan" + ",0" * 5)
+    >>> read_repair_csv(f)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    rss_plan.errors.ProblemFileError: ...: line 3, column 'theta_1': must be finite, got 'nan'
+    """
+    path = Path(path)
+    header, rows = _read_rows(path)
+    data = _columns(path, header, rows, REPAIR_COLUMNS)
+    if len(data) < 2:
+        raise ProblemFileError(f"{path}: a repaired path needs at least 2 samples, got {len(data)}")
+    return data[:, :3].copy(), data[:, 3:6].copy()
 
 
 # ---------------------------------------------------------------------------

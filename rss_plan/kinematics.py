@@ -25,6 +25,7 @@ import numpy as np
 
 from ._kernels import fk as _kf
 from ._kernels import ik as _ki
+from ._validation import as_float_array
 from .geometry import N_LEGS, Platform
 from .poses import PoseBatch, pose_batch, rotation_matrices
 
@@ -185,6 +186,7 @@ def ik(platform: Platform, positions, orientation=None, *, method: str = "exact"
     >>> round(float(np.degrees(r.theta[0])), 3), bool(r.feasible)
     (-37.735, True)
     """
+    _require_platform(platform)
     if method not in ("exact", "paper"):
         raise ValueError(f"unknown IK method {method!r}; expected 'exact' or 'paper'")
     batch = pose_batch(positions, orientation)
@@ -196,8 +198,14 @@ def ik(platform: Platform, positions, orientation=None, *, method: str = "exact"
 # ---------------------------------------------------------------------------
 # points of the mechanism
 # ---------------------------------------------------------------------------
+def _require_platform(platform) -> None:
+    """A TypeError naming what was passed where a :class:`~rss_plan.Platform` belongs."""
+    if not isinstance(platform, Platform):
+        raise TypeError(f"expected a Platform (rss_plan.Platform), got {type(platform).__name__}")
+
+
 def _theta_array(theta) -> np.ndarray:
-    arr = np.asarray(theta, dtype=float)
+    arr = as_float_array(theta, "drive angles")
     if arr.ndim == 0 or arr.shape[-1] != N_LEGS:
         raise ValueError(f"expected drive angles of shape (..., 6), got {arr.shape}")
     return arr
@@ -232,6 +240,7 @@ def crank_tips(platform: Platform, theta) -> np.ndarray:
     >>> crank_tips(Platform.paper(), np.zeros(6))[0, 2]
     np.float64(113.0)
     """
+    _require_platform(platform)
     theta = _theta_array(theta)
     return platform.base_joints + platform.crank_lengths[:, None] * _unit_crank(platform, theta)
 
@@ -260,6 +269,7 @@ def platform_joints_world(platform: Platform, positions, orientation=None) -> np
     >>> platform_joints_world(Platform.paper(), [0, 0, 250])[0, 2]
     np.float64(235.0)
     """
+    _require_platform(platform)
     batch = pose_batch(positions, orientation)
     joints, _ = _joints(platform, batch)
     return joints.reshape(*batch.shape, N_LEGS, 3)
@@ -286,6 +296,7 @@ def closure_residual(platform: Platform, theta, positions, orientation=None) -> 
     >>> float(np.abs(closure_residual(p, ik(p, [0, 0, 250]).theta, [0, 0, 250])).max()) < 1e-9
     True
     """
+    _require_platform(platform)
     joints = platform_joints_world(platform, positions, orientation)
     tips = crank_tips(platform, theta)
     return np.linalg.norm(tips - joints, axis=-1) - platform.rod_lengths
@@ -373,6 +384,7 @@ def crank_rod_margin(platform: Platform, positions, orientation, theta) -> np.nd
     >>> bool(np.allclose(m, jacobian(p, pos, rpy).crank_rod_margin, atol=1e-12))
     True
     """
+    _require_platform(platform)
     batch = pose_batch(positions, orientation)
     return _crank_rod(platform, batch, np.asarray(theta, dtype=float).reshape(-1, N_LEGS))
 
@@ -400,6 +412,7 @@ def jacobian(platform: Platform, positions, orientation=None) -> JacobianResult:
     >>> jacobian(Platform.paper(), [0, 0, 250]).matrix.shape
     (6, 6)
     """
+    _require_platform(platform)
     batch = pose_batch(positions, orientation)
     theta, _, _ = _ik_flat(platform, batch, False)
     joints, arm = _joints(platform, batch)
@@ -459,6 +472,7 @@ def drive_derivatives(platform: Platform, positions, orientation, velocity, angu
     >>> bool(dt[0] > 0)
     True
     """
+    _require_platform(platform)
     batch = pose_batch(positions, orientation)
     n = batch.positions.shape[0]
     shape = batch.shape
@@ -568,7 +582,11 @@ def fk(platform: Platform, theta, guess=None, *, tol: float = 1e-10, max_iterati
     Raises
     ------
     ValueError
-        Shapes that are not ``(..., 6)`` or a guess that does not broadcast.
+        Shapes that are not ``(..., 6)``, values that are not numbers, a
+        guess that does not broadcast or is not finite, or a ``tol`` or
+        ``max_iterations`` out of range.
+    TypeError
+        ``platform`` is not a Platform.
 
     Examples
     --------
@@ -577,10 +595,19 @@ def fk(platform: Platform, theta, guess=None, *, tol: float = 1e-10, max_iterati
     >>> np.round(r.position, 6).tolist(), bool(r.converged)
     ([10.0, -5.0, 240.0], True)
     """
+    _require_platform(platform)
     theta = _theta_array(theta)
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (math.isfinite(tol) and tol > 0):
+        raise ValueError(f"tol must be a finite number > 0 mm, got {tol!r}")
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or not 1 <= max_iterations <= 10_000:
+        raise ValueError(f"max_iterations must be a whole number from 1 to 10000, got {max_iterations!r}")
     if guess is None:
         guess = (platform.home_pose[:3], platform.home_pose[3:])
+    if not isinstance(guess, (tuple, list)) or len(guess) != 2:
+        raise ValueError(f"guess must be a tuple (positions, orientation), got {type(guess).__name__}")
     gbatch = pose_batch(*guess)
+    if not (np.isfinite(gbatch.positions).all() and np.isfinite(gbatch.orientation).all()):
+        raise ValueError("guess: the start pose must be finite")
     rot = _ki.matrices(gbatch.kind, gbatch.orientation, gbatch.positions.shape[0])
     pos = gbatch.positions
     shape = theta.shape[:-1]

@@ -39,6 +39,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -62,10 +63,18 @@ __all__ = [
     "SimulationStatus",
     "SimulationResult",
     "simulate",
+    "step_count",
+    "StepCount",
+    "MAX_STEPS",
+    "SETTLE_S",
 ]
 
 #: Distance from the plan [mm] beyond which a simulation counts as diverged (the assembly was lost).
 LOST_MM = 10.0
+#: Default settling time after the ramp [s].
+SETTLE_S = 0.5
+#: Most physics steps a simulation may take (ramp, settling and trajectory): refused before the first step.
+MAX_STEPS = 5_000_000
 #: Mass given to massless moving bodies [kg].
 MASS_FLOOR = 1e-3
 #: Inertia given to inertia-less moving bodies [kg·m²].
@@ -517,8 +526,34 @@ def _smoothstep(x):
     return x**3 * (10 - 15 * x + 6 * x**2), 30 * x**2 * (1 - x) ** 2
 
 
+class StepCount(NamedTuple):
+    """Physics steps of a simulation, known before the first (:func:`step_count`)."""
+
+    lead: float  #: ramp and settling steps
+    trajectory: float  #: steps along the trajectory (at least one per sample interval)
+    widest: int  #: index k of the sample interval k -> k+1 that takes the most steps
+
+    @property
+    def total(self) -> float:
+        """All steps."""
+        return self.lead + self.trajectory
+
+
+def step_count(t: np.ndarray, timestep: float, ramp_s: float, settle_s: float) -> StepCount:
+    """The physics steps :func:`simulate` takes for sample times ``t`` [s] (floats: no overflow on absurd input).
+
+    Examples
+    --------
+    >>> step_count(np.array([0.0, 0.5, 1.0]), 1e-3, 1.0, 0.5)
+    StepCount(lead=1500.0, trajectory=1000.0, widest=0)
+    """
+    h = np.diff(np.asarray(t, dtype=float))
+    sub = np.maximum(1.0, np.round(h / timestep))
+    return StepCount(float(np.round((ramp_s + settle_s) / timestep)), float(sub.sum()), int(np.argmax(sub)) if len(sub) else 0)
+
+
 def simulate(platform: Platform, model: DynamicsModel, trajectory, *, timestep: float = 5e-5, kp: float = 1000.0, kv: float = 3.0,
-             ramp_s: float = 1.0, settle_s: float = 0.5, constraint_timeconst: float | None = None) -> SimulationResult:
+             ramp_s: float = 1.0, settle_s: float = SETTLE_S, constraint_timeconst: float | None = None) -> SimulationResult:
     """Play a planned trajectory in MuJoCo and compare it with the plan and the inverse dynamics.
 
     The drive targets ramp from the home pose to the trajectory's first sample
@@ -545,7 +580,8 @@ def simulate(platform: Platform, model: DynamicsModel, trajectory, *, timestep: 
     ------
     ValueError
         Fewer than two samples, times that do not increase, non-positive
-        ramp time, or a first sample that does not assemble.
+        ramp time, a run of more than :data:`MAX_STEPS` physics steps, or a
+        first sample that does not assemble.
 
     Examples
     --------
@@ -564,8 +600,14 @@ def simulate(platform: Platform, model: DynamicsModel, trajectory, *, timestep: 
     alpha = np.asarray(trajectory.alpha, dtype=float)
     if len(t) < 2 or not (np.diff(t) > 0).all():
         raise ValueError("expected a trajectory of at least two samples with increasing times")
-    if not (ramp_s > 0 and settle_s >= 0):
-        raise ValueError(f"ramp_s must be > 0 and settle_s >= 0, got {ramp_s!r}, {settle_s!r}")
+    if not (math.isfinite(ramp_s) and math.isfinite(settle_s) and ramp_s > 0 and settle_s >= 0):
+        raise ValueError(f"ramp_s must be finite and > 0 and settle_s finite and >= 0, got {ramp_s!r}, {settle_s!r}")
+    if not (math.isfinite(timestep) and timestep > 0):
+        raise ValueError(f"timestep must be a finite number > 0 s, got {timestep!r}")
+    steps = step_count(t, timestep, ramp_s, settle_s)
+    if steps.total > MAX_STEPS:
+        raise ValueError(f"the simulation would take {steps.total:.3g} physics steps ({steps.lead:.3g} for ramp and "
+                         f"settling, {steps.trajectory:.3g} along the trajectory), more than the {MAX_STEPS:g} allowed")
     sim = build(platform, model, timestep=timestep, kp=kp, kv=kv, constraint_timeconst=constraint_timeconst)
     mj = sim.model
     data = mujoco.MjData(mj)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -60,10 +61,11 @@ def test_jerk_limited_with_torque_limit(payload_problem):
     assert limited.max_torque_ratio <= 1 + 1e-6 and limited.max_jerk_ratio <= 1 + 1e-6
 
 
-def test_holding_torque_above_the_limit_is_an_error_naming_the_drive(payload_problem):
+def test_holding_torque_above_the_limit_is_infeasible_naming_the_drive(payload_problem):
     p = payload_problem
-    with pytest.raises(ValueError, match=r"holding torque of drive \d at s = .* no timing can hold"):
-        plan_trajectory(p.platform, p.require_path(), p.limits, dynamics=p.dynamics, torque_limit=0.1)
+    result = plan_trajectory(p.platform, p.require_path(), p.limits, dynamics=p.dynamics, torque_limit=0.1)
+    assert result.status.name == "INFEASIBLE" and result.infeasible.reason.name == "HOLDING_TORQUE"
+    assert re.search(r"no timing can hold .*holding torque of drive \d is", result.message)
     with pytest.raises(ValueError, match="needs a dynamics model"):
         plan_trajectory(p.platform, p.require_path(), p.limits, torque_limit=1.0)
 

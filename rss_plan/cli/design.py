@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..errors import RSSPlanError
 from ._common import dump_json
 
 __all__ = ["register", "ORDER"]
@@ -41,25 +42,32 @@ def register(sub) -> None:
 
 
 def _design(args) -> int:
-    from ..design.executors import make_executor
+    from ..design.executors import MAX_LOCAL_WORKERS, make_executor
     from ..design.problem_files import write_problem
     from ..design.run import run_study
     from ..design.study import load_study
     from ..design.table import study_frame, write_table
 
-    study = load_study(args.study)
     out = Path(args.out)
     if out.suffix != ".parquet":
         print(f"rss-plan design: error: --out must name a .parquet file, got {out}", file=sys.stderr)
         return 2
     for flag in ("local_cluster", "processes"):
         n = getattr(args, flag)
-        if n is not None and n < 1:
-            print(f"rss-plan design: error: --{flag.replace('_', '-')} needs at least 1 worker, got {n}", file=sys.stderr)
+        if n is not None and not 1 <= n <= MAX_LOCAL_WORKERS:
+            print(f"rss-plan design: error: --{flag.replace('_', '-')} needs 1 to {MAX_LOCAL_WORKERS} workers (four per "
+                  f"core of this machine), got {n}", file=sys.stderr)
             return 2
+    study = load_study(args.study)
     scheduler = None if args.in_process or args.local_cluster or args.processes else (args.scheduler or study.scheduler)
     progress = (not args.json) if args.progress is None else args.progress
-    with make_executor(scheduler=scheduler, local_cluster=args.local_cluster, processes=args.processes) as executor:
+    try:
+        executor = make_executor(scheduler=scheduler, local_cluster=args.local_cluster, processes=args.processes)
+    except RSSPlanError as exc:
+        option = "--scheduler" if args.scheduler else f"{args.study}: [design] scheduler"
+        print(f"rss-plan design: error: {option}: {exc}", file=sys.stderr)
+        return 2
+    with executor:
         result = run_study(study, executor=executor, journal=out.with_suffix(".rows.jsonl"), resume=args.resume,
                            progress=progress)
     frame = study_frame(study, result.rows)

@@ -137,9 +137,9 @@ def _ik(args: argparse.Namespace) -> int:
 
 def _fk(args: argparse.Namespace) -> int:
     angle, unit = (math.degrees(ANGLE_RAD), "deg") if args.deg else (ANGLE_RAD, "rad")
-    if args.servo:
-        angle, unit = COMMAND_MAX, "drive units"
-    if _bad_numbers("fk", args.theta, [f"{'value' if args.servo else 'theta'}_{i + 1}" for i in range(6)], [angle] * 6, [unit] * 6):
+    value, value_unit = (COMMAND_MAX, "drive units") if args.servo else (angle, unit)
+    if _bad_numbers("fk", args.theta, [f"{'value' if args.servo else 'theta'}_{i + 1}" for i in range(6)], [value] * 6,
+                    [value_unit] * 6):
         return 2
     guess = None
     if args.guess is not None:
@@ -150,7 +150,7 @@ def _fk(args: argparse.Namespace) -> int:
         if len(guess) != 6:
             print(f"rss-plan fk: error: --guess must be six numbers x,y,z,roll,pitch,yaw, got {args.guess[:80]!r}", file=sys.stderr)
             return 2
-        if _bad_numbers("fk", guess, ["--guess x", "y", "z", "roll", "pitch", "yaw"], [POSITION_MM] * 3 + [angle] * 3,
+        if _bad_numbers("fk", guess, [f"--guess {c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")], [POSITION_MM] * 3 + [angle] * 3,
                         ["mm"] * 3 + [unit] * 3):
             return 2
         guess = np.array(guess)

@@ -13,6 +13,8 @@ from ._common import dump_json, writing
 __all__ = ["register", "ORDER"]
 
 ORDER = 45
+#: Default MuJoCo time step [s].
+TIMESTEP = 5e-5
 
 
 def register(sub) -> None:
@@ -29,11 +31,34 @@ def register(sub) -> None:
     p.add_argument("trajectory", metavar="TRAJECTORY.csv", help="trajectory file (rss-plan plan --out)")
     p.add_argument("--plots", metavar="DIR", help="write the figures: torques (MuJoCo and rss_plan) and the tracking error")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a text summary")
-    p.add_argument("--timestep", type=float, default=5e-5, metavar="S", help="MuJoCo time step [s] (default 5e-5)")
+    p.add_argument("--timestep", type=float, default=TIMESTEP, metavar="S", help="MuJoCo time step [s] (default 5e-5)")
     p.add_argument("--kp", type=float, default=1000.0, metavar="NM_RAD", help="drive position gain [N·m/rad] (default 1000)")
     p.add_argument("--kv", type=float, default=3.0, metavar="NMS_RAD", help="drive velocity gain [N·m·s/rad] (default 3)")
     p.add_argument("--ramp", type=float, default=1.0, metavar="S", help="ramp from the home pose to the first sample [s]")
     p.set_defaults(func=_simulate)
+
+
+def _too_many_steps(args, t) -> str | None:
+    """Why the run would take more physics steps than ``MAX_STEPS`` (naming the option or the file), or None."""
+    from ..sim import MAX_STEPS, SETTLE_S, step_count
+
+    steps = step_count(t, args.timestep, args.ramp, SETTLE_S)
+    if steps.total <= MAX_STEPS:
+        return None
+    k = steps.widest
+    gap, span = float(t[k + 1] - t[k]), float(t[-1] - t[0])
+    # the input that is absurd at the default time step is named; otherwise the time step is too small
+    if steps.lead >= steps.trajectory:
+        culprit = f"--ramp {args.ramp:g} s" if (args.ramp + SETTLE_S) / TIMESTEP > MAX_STEPS else f"--timestep {args.timestep:g} s"
+    elif gap / TIMESTEP > MAX_STEPS / 2:
+        culprit = f"{args.trajectory}: samples {k + 1}-{k + 2} are {gap:.6g} s apart"
+    elif span / TIMESTEP > MAX_STEPS / 2:
+        culprit = f"{args.trajectory}: {span:.6g} s long"
+    else:
+        culprit = f"--timestep {args.timestep:g} s"
+    return (f"{culprit}: the run would take {steps.total:.3g} physics steps of {args.timestep:g} s ({steps.lead:.3g} for "
+            f"ramp and settling, {steps.trajectory:.3g} along the trajectory), more than the {MAX_STEPS:g} allowed; "
+            "raise --timestep or shorten --ramp or the trajectory")
 
 
 def _simulate(args) -> int:
@@ -47,7 +72,15 @@ def _simulate(args) -> int:
     except ImportError:
         print("rss-plan simulate: error: MuJoCo is not installed; pip install 'rss_plan[sim]'", file=sys.stderr)
         return 2
+    for option, value in (("--timestep", args.timestep), ("--ramp", args.ramp), ("--kp", args.kp), ("--kv", args.kv)):
+        if not (math.isfinite(value) and value > 0):
+            print(f"rss-plan simulate: error: {option} must be a finite number > 0, got {value!r}", file=sys.stderr)
+            return 2
     table = read_trajectory_csv(args.trajectory)
+    refused = _too_many_steps(args, table.t)
+    if refused:
+        print(f"rss-plan simulate: error: {refused}", file=sys.stderr)
+        return 2
     try:
         result = simulate(problem.platform, problem.dynamics, table, timestep=args.timestep, kp=args.kp, kv=args.kv,
                           ramp_s=args.ramp)

@@ -10,9 +10,10 @@ import numpy as np
 from .. import ik
 from ..errors import ProblemFileError
 from ..feasibility import check_problem
-from ..io import read_trajectory_csv, read_waypoints_csv
+from ..io import read_repair_csv, read_trajectory_csv
 from ..problem import load_problem
 from ..rig import check_trajectory
+from ._common import writing
 
 __all__ = ["register", "ORDER", "PATH_SAMPLES", "ZONE_POINTS", "build_figure", "write_views"]
 
@@ -110,7 +111,7 @@ def build_figure(problem, *, trajectory=None, repaired=None, zone: bool = True, 
         A trajectory table (:func:`rss_plan.io.read_trajectory_csv`): the figure is an animation.
     repaired : (ndarray, ndarray), optional
         Positions (m, 3) [mm] and orientations (m, 3) [rad] of a repaired path
-        (:func:`rss_plan.io.read_waypoints_csv`).
+        (:func:`rss_plan.io.read_repair_csv`).
     zone : bool
         Draw the operating zone at the orientation of the trajectory's, the
         repaired path's or the task path's first pose.
@@ -199,10 +200,14 @@ def _view(args) -> int:
     view = _viewer()
     problem = load_problem(args.problem)
     table = read_trajectory_csv(args.trajectory) if args.trajectory else None
-    repaired = read_waypoints_csv(args.repair) if args.repair else None
+    repaired = read_repair_csv(args.repair) if args.repair else None
+    out_path = Path(args.out)
+    if out_path.is_dir():
+        raise ProblemFileError(f"--out {args.out}: is a directory; give the HTML file to write (e.g. {out_path / 'view.html'})")
     fig = build_figure(problem, trajectory=table, repaired=repaired, zone=not args.no_zone, max_frames=args.max_frames,
                        source=str(args.trajectory))
-    out = view.write_html(fig, args.out)
+    with writing("--out", args.out):
+        out = view.write_html(fig, args.out)
     frames = f"{len(fig.frames)} frames" if fig.frames else "one pose"
     print(f"wrote {out} ({frames}, {out.stat().st_size / 1e6:.1f} MB)")
     violated = [t.name for t in fig.data if t.name.startswith("violated:")]

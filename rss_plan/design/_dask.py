@@ -23,6 +23,7 @@ from typing import NamedTuple
 import dask.config
 import distributed
 
+from ..errors import RSSPlanError
 from .evaluate import Design, DesignStatus, _empty_row, evaluate_design, warm_up
 from .executors import Executor
 
@@ -105,7 +106,8 @@ class DaskExecutor(Executor):
 
     name = "dask"
 
-    def __init__(self, address: str | None = None, local_cluster: int | None = None, *, in_flight: int = 3):
+    def __init__(self, address: str | None = None, local_cluster: int | None = None, *, in_flight: int = 3,
+                 connect_timeout: float = 10.0):
         if (address is None) == (local_cluster is None):
             raise ValueError("give a scheduler address or a LocalCluster worker count, not both or neither")
         self.cluster = None
@@ -118,7 +120,13 @@ class DaskExecutor(Executor):
                     dashboard_address=":0", silence_logs=logging.ERROR,  # any free port: no clash with a running cluster
                 )
             address = self.cluster.scheduler_address
-        self.client = distributed.Client(address)
+        try:
+            self.client = distributed.Client(address, timeout=connect_timeout)
+        except (OSError, TimeoutError, ValueError) as exc:  # refused, unreachable, silent, or not an address
+            if self.cluster is not None:
+                self.cluster.close()
+            why = "not a scheduler address" if isinstance(exc, ValueError) else f"no answer within {connect_timeout:g} s"
+            raise RSSPlanError(f"Dask scheduler {address}: {why} ({str(exc)[:200]})") from None
         self.client.register_plugin(_WarmUp())
         self.address = address
         self._in_flight = in_flight

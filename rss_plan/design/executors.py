@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import os
 from collections.abc import Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -118,7 +119,14 @@ class ProcessExecutor(Executor):
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
-def make_executor(*, scheduler: str | None = None, local_cluster: int | None = None, processes: int | None = None) -> Executor:
+#: Most local workers (processes or LocalCluster workers): four per core, at least 4.
+MAX_LOCAL_WORKERS = max(4, 4 * (os.cpu_count() or 1))
+#: How long to wait for a Dask scheduler to answer [s].
+CONNECT_TIMEOUT_S = 10.0
+
+
+def make_executor(*, scheduler: str | None = None, local_cluster: int | None = None, processes: int | None = None,
+                  connect_timeout: float = CONNECT_TIMEOUT_S) -> Executor:
     """The executor a study asks for: Dask at ``scheduler``, a Dask ``LocalCluster``, local processes, or in-process.
 
     Parameters
@@ -129,6 +137,8 @@ def make_executor(*, scheduler: str | None = None, local_cluster: int | None = N
         Start a ``distributed.LocalCluster`` of this many worker processes.
     processes : int, optional
         Local ``concurrent.futures`` processes.
+    connect_timeout : float
+        Seconds to wait for the scheduler to answer.
 
     Returns
     -------
@@ -137,7 +147,9 @@ def make_executor(*, scheduler: str | None = None, local_cluster: int | None = N
     Raises
     ------
     ValueError
-        More than one of them, or a count below 1.
+        More than one of them, or a count below 1 or above :data:`MAX_LOCAL_WORKERS`.
+    RSSPlanError
+        A scheduler that does not answer within ``connect_timeout``.
 
     Examples
     --------
@@ -147,10 +159,14 @@ def make_executor(*, scheduler: str | None = None, local_cluster: int | None = N
     given = [k for k, v in (("scheduler", scheduler), ("local_cluster", local_cluster), ("processes", processes)) if v is not None]
     if len(given) > 1:
         raise ValueError(f"give one of scheduler, local_cluster and processes, got {given}")
+    for name, n in (("local_cluster", local_cluster), ("processes", processes)):
+        if n is not None and (isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_LOCAL_WORKERS):
+            raise ValueError(f"{name} must be a whole number of workers from 1 to {MAX_LOCAL_WORKERS} (four per core "
+                             f"of this machine), got {n!r}")
     if scheduler is not None or local_cluster is not None:
         from ._dask import DaskExecutor
 
-        return DaskExecutor(address=scheduler, local_cluster=local_cluster)
+        return DaskExecutor(address=scheduler, local_cluster=local_cluster, connect_timeout=connect_timeout)
     if processes is not None:
         return ProcessExecutor(processes)
     return InProcessExecutor()

@@ -78,6 +78,12 @@ class StudyResult:
         return counts
 
 
+#: Largest journal read on --resume [bytes].
+MAX_JOURNAL_BYTES = 512 * 1024**2
+#: JSON types a journal value of each column kind may have (None: a missing value).
+_JSON_KINDS = {"int": (int,), "float": (int, float), "bool": (bool,), "str": (str,)}
+
+
 class Journal:
     """The rows of a study on disk, appended one per finished design.
 
@@ -112,8 +118,14 @@ class Journal:
         self._file = self.path.open("a", encoding="utf-8")
 
     def _read(self, study) -> None:
+        size = self.path.stat().st_size
+        if size > MAX_JOURNAL_BYTES:
+            raise RSSPlanError(f"{self.path}: a journal of {size} bytes, more than the {MAX_JOURNAL_BYTES} one may have")
         data = self.path.read_bytes()
-        lines = data.decode("utf-8").splitlines()
+        try:
+            lines = data.decode("utf-8").splitlines()
+        except UnicodeDecodeError as exc:
+            raise RSSPlanError(f"{self.path}: not a design study journal (not UTF-8 text at byte {exc.start})") from None
         try:
             header = json.loads(lines[0])
         except (json.JSONDecodeError, IndexError):
@@ -134,7 +146,27 @@ class Journal:
                         f.truncate(data.rfind(b"\n") + 1)
                     continue
                 raise RSSPlanError(f"{self.path}: line {number} is not JSON") from None
+            why = self._bad_row(row)
+            if why:
+                raise RSSPlanError(f"{self.path}: line {number}: not a row of this study ({why}); remove the journal or "
+                                   "give another --out")
             self.rows.setdefault(int(row["design_id"]), self._restore(row))
+
+    def _bad_row(self, row: object) -> str | None:
+        """Why a journal line is not a row of this study's columns (None when it is)."""
+        if not isinstance(row, dict):
+            return f"a {type(row).__name__}, not an object"
+        ident = row.get("design_id")
+        if isinstance(ident, bool) or not isinstance(ident, int) or ident < 0:
+            return f"design_id must be a whole number >= 0, got {str(ident)[:40]!r}"
+        for key, value in row.items():
+            kind = self._kinds.get(key)
+            if kind is None:
+                return f"unknown column {key[:40]!r}"
+            allowed = _JSON_KINDS[kind]
+            if value is not None and (not isinstance(value, allowed) or (kind != "bool" and isinstance(value, bool))):
+                return f"column {key!r} must be {kind}, got {str(value)[:40]!r}"
+        return None
 
     def _restore(self, row: dict) -> dict:
         return {k: (math.nan if v is None and self._kinds.get(k) == "float" else v) for k, v in row.items()}

@@ -279,10 +279,19 @@ def _objectives(t: TableReader) -> tuple[Objective, ...]:
     return tuple(out)
 
 
-def _integer(t: TableReader, key: str, default: int, lowest: int) -> int:
+#: Most designs a study may have (a sweep's samples or grid, NSGA-II's population times generations).
+MAX_DESIGNS = 1_000_000
+#: Most dexterity points per orientation.
+MAX_DEXTERITY_POINTS = 1_000_000
+#: Largest seed (numpy's generators take any size; 2**63 keeps it a TOML integer).
+MAX_SEED = 2**63 - 1
+
+
+def _integer(t: TableReader, key: str, default: int, lowest: int, highest: int | None = None) -> int:
     value = t.raw(key, default)
-    if isinstance(value, bool) or not isinstance(value, int) or value < lowest:
-        raise t.error(key, f"must be an integer >= {lowest}, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, int) or value < lowest or (highest is not None and value > highest):
+        allowed = f">= {lowest}" if highest is None else f"from {lowest} to {highest}"
+        raise t.error(key, f"must be an integer {allowed}, got {value!r}")
     return value
 
 
@@ -333,13 +342,19 @@ def study_from_dict(data, source: str | Path | None = None) -> Study:
     if len(objectives) < 2:
         raise t.error("objectives", f"a study needs at least two objectives for its Pareto front, got {len(objectives)}")
     nsga = TableReader(t.raw("nsga2", {}), "design.nsga2", where)
-    population = _integer(nsga, "population", 16, 4)
-    generations = _integer(nsga, "generations", 5, 1)
+    population = _integer(nsga, "population", 16, 4, MAX_DESIGNS)
+    generations = _integer(nsga, "generations", 5, 1, MAX_DESIGNS)
+    if method == "nsga2" and population * generations > MAX_DESIGNS:
+        raise nsga.error("generations", f"population {population} times generations {generations} is "
+                                        f"{population * generations} designs, more than the {MAX_DESIGNS} a study may have")
     nsga.finish()
-    samples = _integer(t, "samples", 16, 1)
+    samples = _integer(t, "samples", 16, 1, MAX_DESIGNS)
     if method == "sobol" and samples & (samples - 1):
         raise t.error("samples", f"a Sobol sweep needs a power of 2 designs (its balance properties), got {samples}")
-    levels = _integer(t, "levels", 3, 2)
+    levels = _integer(t, "levels", 3, 2, MAX_DESIGNS)
+    if method == "grid" and levels ** len(space.free_names) > MAX_DESIGNS:
+        raise t.error("levels", f"{levels} levels over {len(space.free_names)} parameters is "
+                                f"{levels ** len(space.free_names)} designs, more than the {MAX_DESIGNS} a study may have")
     workspace = data.get("workspace", {})
     t.raw("orientations_deg")
     if t.has("orientations_deg"):
@@ -361,8 +376,8 @@ def study_from_dict(data, source: str | Path | None = None) -> Study:
         orientations = problem_from_dict(sections, source).workspace.orientation[None, :]
     study = dict(
         name=name, space=space, method=method, samples=samples, levels=levels,
-        seed=_integer(t, "seed", 0, 0), baseline=t.boolean("baseline", True),
-        dexterity_points=_integer(t, "dexterity_points", 200, 1), torque_stride=_integer(t, "torque_stride", 1, 1),
+        seed=_integer(t, "seed", 0, 0, MAX_SEED), baseline=t.boolean("baseline", True),
+        dexterity_points=_integer(t, "dexterity_points", 200, 1, MAX_DEXTERITY_POINTS), torque_stride=_integer(t, "torque_stride", 1, 1),
         objectives=objectives,
         population=population, generations=generations, best=_integer(t, "best", 3, 0), scheduler=scheduler,
         sections=sections, orientations=orientations,

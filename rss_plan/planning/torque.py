@@ -50,6 +50,8 @@ import numpy as np
 from ..dynamics import DynamicsModel, drive_torques, torque_ratios
 from ..geometry import N_LEGS, Platform
 from ..paths import PathSample
+from .grid import InfeasibleJointPathError
+from .trajectory_result import InfeasiblePoint, InfeasibleReason
 
 #: Most toppra solves under the tangents of the speed-torque line (after the one with the flat limit).
 LINE_ITERATIONS = 3
@@ -85,14 +87,18 @@ def sample_torques(platform: Platform, model: DynamicsModel, sample: PathSample,
 
 
 def check_holding(platform: Platform, torque: Torque, sample: PathSample) -> None:
-    """Every grid point must be holdable: its static torque alone within the limit (a ValueError: the input asks the impossible)."""
+    """Every grid point must be holdable: its static torque alone within the limit (else InfeasibleJointPathError:
+    the path is infeasible, whatever the timing)."""
     zero = np.zeros((len(sample.position), 6))
     hold = drive_torques(platform, torque.model, sample.position, sample.orientation, zero, zero)
     ratio = np.abs(hold) / torque.limit
     if (ratio >= 1).any():
         k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-        raise ValueError(f"the holding torque of drive {i + 1} at s = {sample.s[k]:.6g} is {hold[k, i]:.4g} N·m, "
-                         f"{100 * ratio[k, i]:.1f} % of its limit {torque.limit[i]:.4g} N·m: no timing can hold the limit there")
+        detail = (f"the holding torque of drive {i + 1} is {hold[k, i]:.4g} N·m, {100 * ratio[k, i]:.1f} % of its limit "
+                  f"{torque.limit[i]:.4g} N·m")
+        raise InfeasibleJointPathError(InfeasiblePoint(float(sample.s[k]), sample.position[k].copy(),
+                                                       sample.orientation[k].copy(), int(i) + 1,
+                                                       InfeasibleReason.HOLDING_TORQUE, detail))
 
 
 def torque_need(tau: np.ndarray, hold: np.ndarray, torque: Torque, omega: np.ndarray) -> float:

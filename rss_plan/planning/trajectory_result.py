@@ -38,6 +38,7 @@ class InfeasibleReason(enum.Enum):
     UNBOUNDED_RATE = "unbounded_rate"
     PLATFORM_SINGULARITY = "platform_singularity"  # the [limits] singularity guard (rss_plan.singularity)
     CRANK_ROD_SINGULARITY = "crank_rod_singularity"
+    HOLDING_TORQUE = "holding_torque"  # the static torque alone is over [limits] torque: no timing holds it
 
     @classmethod
     def from_leg_status(cls, status: LegStatus) -> InfeasibleReason:
@@ -53,6 +54,8 @@ class InfeasibleReason(enum.Enum):
             return "platform singularity margin below the guard ([limits] min_platform_margin)"
         if self is InfeasibleReason.CRANK_ROD_SINGULARITY:
             return "crank-rod margin below the guard ([limits] min_crank_rod_deg)"
+        if self is InfeasibleReason.HOLDING_TORQUE:
+            return "holding torque over the drive's torque limit ([limits] torque): no timing can hold the limit there"
         return LegStatus[self.name].reason
 
 

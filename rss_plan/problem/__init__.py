@@ -187,6 +187,9 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
         path_table = MappingProxyType(table.data)
     repair = read_repair(TableReader(data.get("repair", {}), "repair", where))
     _check_repair(repair, platform, path, where)
+    dynamics = dynamics_from_table(data["dynamics"], where) if "dynamics" in data else None
+    if dynamics is not None:
+        _check_payload_reach(dynamics, platform, where)
     return Problem(
         platform=platform,
         limits=limits.motion,
@@ -197,12 +200,28 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
         repair=repair,
         stream=read_stream(TableReader(data.get("stream", {}), "stream", where), platform.drives),
         source=Path(source) if source is not None else None,
-        dynamics=dynamics_from_table(data["dynamics"], where) if "dynamics" in data else None,
+        dynamics=dynamics,
         torque_limit=limits.torque,
         no_load_speed=limits.no_load_speed,
         guard=limits.guard,
         notes=() if override is None else (f"{where}: {override}",),
     )
+
+
+#: A payload centre of mass farther from O than this many platform joint radii is refused (a unit slip, not a payload).
+PAYLOAD_REACH = 10.0
+
+
+def _check_payload_reach(dynamics: DynamicsModel, platform: Platform, where: str) -> None:
+    """Refuse a payload centre of mass far outside the platform (``[dynamics.payload] com``, mm in the platform frame)."""
+    radius = float(np.linalg.norm(platform.platform_joints, axis=1).max())
+    com = np.asarray(dynamics.payload.com, dtype=float)
+    distance = float(np.linalg.norm(com))
+    if dynamics.payload.mass > 0 and distance > PAYLOAD_REACH * radius:
+        raise ProblemFileError(
+            f"{where}: [dynamics.payload] com: {com.tolist()} mm is {distance:.6g} mm from the platform centre O, more "
+            f"than {PAYLOAD_REACH:g} times the platform's joint radius ({radius:.6g} mm): a payload outside the platform "
+            "(com is in mm, in the platform frame)")
 
 
 def _check_repair(repair: RepairSpec, platform: Platform, path: TaskPath | None, where: str) -> None:

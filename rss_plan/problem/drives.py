@@ -162,10 +162,12 @@ def drive_map_from_table(table: Mapping, where: str = "[drives]") -> DriveMap:
 def horn_command_keys(drives: DrivesTable | None) -> dict:
     """The keywords of :func:`~rss_plan.horns.platform_from_horns` that a ``[drives]`` table gives for the horn form.
 
-    Only ``unit`` (``"rad"``, ``"deg"`` default, ``"us"``, ``"counts"``) and,
-    for us and counts, ``scale`` (units per rad of servo reading) and
-    ``offset`` (the command at reading 0): sign, zero and range are each
-    leg's ``servo_sign``, ``servo_zero`` and ``servo_range``.
+    Only ``unit`` (``"rad"``, ``"deg"`` default, ``"us"``, ``"counts"``),
+    for us and counts ``scale`` (units per rad of servo reading) and
+    ``offset`` (the command at reading 0), one or six, and ``range`` (the
+    command clamp in these units, ``[lower, upper]`` or six pairs: it becomes
+    every leg's servo range, ``command_range``): sign and zero are each leg's
+    ``servo_sign`` (or ``servo_positive``) and ``servo_zero``.
 
     Examples
     --------
@@ -177,14 +179,15 @@ def horn_command_keys(drives: DrivesTable | None) -> dict:
     table, where = drives
     if not isinstance(table, Mapping):
         raise ProblemFileError(f"{where} must be a table, got {shown(table)}")
-    from_legs = {"sign": "servo_sign", "range": "servo_range", "preset": "the legs' servo_* keys",
+    from_legs = {"sign": "servo_sign (or servo_positive)", "preset": "the legs' servo_* keys",
                  "integer": "the unit (counts are whole numbers)"}
     for key in sorted(table):
         if key in from_legs:
             raise ProblemFileError(f"{where}: {key}: with the horn form of [[platform.legs]] this comes from "
-                                   f"{from_legs[key]}; here give only unit, scale and offset")
-        if key not in ("unit", "scale", "offset"):
-            raise ProblemFileError(f"{where}: unknown key {key!r}; allowed with the horn form: ['offset', 'scale', 'unit']")
+                                   f"{from_legs[key]}; here give only unit, scale, offset and range")
+        if key not in ("unit", "scale", "offset", "range"):
+            raise ProblemFileError(f"{where}: unknown key {key!r}; allowed with the horn form: "
+                                   "['offset', 'range', 'scale', 'unit']")
     unit = table.get("unit", "deg")
     if unit not in COMMAND_UNITS:
         raise ProblemFileError(f"{where}: unit must be one of {list(COMMAND_UNITS)}, got {shown(unit)}")
@@ -201,6 +204,16 @@ def horn_command_keys(drives: DrivesTable | None) -> dict:
             out["command_" + key] = float(value[0]) if np.ptp(value) == 0 else value
     if unit == "counts" and out["command_scale"] is None:
         raise ProblemFileError(f"{where}: scale (counts per rad of servo reading) is required for unit 'counts'")
+    if "range" in table:
+        rng = table["range"]
+        arr = _values(rng, where, "range") if _numeric_nested(rng) else None
+        if arr is None or arr.shape not in ((2,), (N_DRIVES, 2)):
+            raise ProblemFileError(f"{where}: range must be [lower, upper] or six such pairs, got {shown(rng)}")
+        arr = np.broadcast_to(arr, (N_DRIVES, 2))
+        if not np.isfinite(arr).all() or np.abs(arr).max() > COMMAND_MAX or not (arr[:, 0] < arr[:, 1]).all():
+            raise ProblemFileError(f"{where}: range must be finite [lower, upper] with lower < upper, each end at most "
+                                   f"{COMMAND_MAX:g} in size, got {shown(rng)}")
+        out["command_range"] = arr
     return out
 
 

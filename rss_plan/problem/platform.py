@@ -21,7 +21,7 @@ import numpy as np
 from .._validation import readonly, shown
 from ..errors import GeometryError
 from ..geometry import N_LEGS, PAPER_PARAMETERS, Platform
-from ..horns import platform_from_horns
+from ..horns import SERVO_POSITIVE, lift_sign, platform_from_horns
 from ..kinematics import ik
 from ..layouts import PRESETS as PUBLISHED_PRESETS
 from .drives import DrivesTable, drive_map_from_table, horn_command_keys
@@ -41,7 +41,7 @@ LENGTH_MM = 1.0e5
 PHI_DEG = 360.0
 SERVO_RANGE_END_DEG = 720.0
 #: Keys of the horn form that may also be given once in [platform] for every leg.
-_SHARED_HORN_KEYS = ("servo_sign", "servo_zero", "servo_zero_deg", "servo_range", "servo_range_deg")
+_SHARED_HORN_KEYS = ("servo_sign", "servo_positive", "servo_zero", "servo_zero_deg", "servo_range", "servo_range_deg")
 #: A default-branch crank this far [deg] past its shaft's vertical plane, away from crank_direction, is refused.
 CRANK_SIDE_DEG = 1.0
 
@@ -327,8 +327,21 @@ def _from_horn_legs(t: TableReader, name: str, home: np.ndarray | None, drives: 
             columns[key].append(_length(lt, key, lengths[key]))
         for key, value in _servo_keys(lt, shared).items():
             columns[key].append(value)
+        if isinstance(columns["servo_sign"][-1], str):
+            axis, horn = (v / np.linalg.norm(v) if np.linalg.norm(v) > 0 else v
+                          for v in (columns["shaft_axis"][-1], columns["horn_direction"][-1]))
+            try:
+                columns["servo_sign"][-1] = lift_sign(axis, horn, columns["servo_sign"][-1], i + 1)
+            except GeometryError as exc:
+                raise lt.error("servo_positive", str(exc)) from None
         lt.finish()
     keys = horn_command_keys(drives)
+    if "command_range" in keys:
+        given = [f"leg {i + 1}" for i, leg in enumerate(legs) if "servo_range" in leg or "servo_range_deg" in leg]
+        given += ["[platform]"] * (t.has("servo_range") or t.has("servo_range_deg"))
+        if given:
+            raise t.error("servo_range", f"given ({given[0]}) and [drives] range too: the range is stated once, as "
+                                         "servo readings (servo_range) or as commands ([drives] range)")
     return platform_from_horns(
         columns["base_joint"], columns["platform_joint"], columns["shaft_axis"], columns["horn_direction"],
         crank_lengths=columns["l1"], rod_lengths=columns["l2"], servo_signs=columns["servo_sign"],
@@ -339,12 +352,17 @@ def _from_horn_legs(t: TableReader, name: str, home: np.ndarray | None, drives: 
 def _servo_keys(t: TableReader, defaults: Mapping[str, object]) -> dict[str, object]:
     """``servo_sign``, ``servo_zero`` [rad] and ``servo_range`` [rad] of a leg (or [platform]), over ``defaults``."""
     out = dict(defaults)
+    if t.has("servo_sign") and t.has("servo_positive"):
+        raise t.error("servo_positive", "give servo_sign or servo_positive, not both (servo_positive derives the sign)")
     if t.has("servo_sign"):
         sign = t.number("servo_sign")
         if sign not in (1.0, -1.0):
             raise t.error("servo_sign", f"must be +1 or -1, got {shown(t.raw('servo_sign'))}")
         out["servo_sign"] = sign
     t.raw("servo_sign")
+    if t.has("servo_positive"):  # a word; the sign is derived per leg from its shaft and horn
+        out["servo_sign"] = t.string("servo_positive", choices=SERVO_POSITIVE)
+    t.raw("servo_positive")
     for key, lo, hi in (("servo_zero", -PHI_DEG, PHI_DEG), ("servo_range", -SERVO_RANGE_END_DEG, SERVO_RANGE_END_DEG)):
         if t.has(key) and t.has(key + "_deg"):
             raise t.error(key, f"give {key} or {key}_deg, not both")

@@ -1,0 +1,384 @@
+"""Hostile problem files, options and API calls: each refused with one clear message, never a traceback or hang.
+
+The horn form and presets, ``[drives]``, ``[dynamics]``, ``plan --jerk`` limits, ``design`` options and journals,
+torque-guarded streams and the Python API with wrong types, shapes and NaN.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import socket
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rss_plan import MotionLimits, Platform, fk, ik, jacobian, load_problem
+from rss_plan.cli import main
+from rss_plan.drive_map import DriveMap
+from rss_plan.errors import GeometryError, ProblemFileError, RSSPlanError
+from rss_plan.horns import platform_from_horns
+
+PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
+HOBBY = (PROBLEMS / "hobby_horns.toml").read_text()
+PAYLOAD = (PROBLEMS / "payload_spiral.toml").read_text()
+LEG2 = "base_joint = [-30.0, 70.0, 20.0]\nplatform_joint = [-45.053, 31.547, -8.0]"
+LEG1 = "base_joint = [30.0, 70.0, 20.0]\nplatform_joint = [45.053, 31.547, -8.0]"
+
+
+def _load(tmp_path, text):
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    return load_problem(path)
+
+
+def _refused(tmp_path, text, match):
+    with pytest.raises(ProblemFileError, match=match):
+        _load(tmp_path, text)
+
+
+# --------------------------------------------------------------------------- the horn form
+@pytest.mark.parametrize(
+    "old, new, match",
+    [
+        ("l1 = 25.0 ", "l1 = 0.0 ", r"\[platform\] l1: crank length must be positive, got 0.0"),
+        ("l1 = 25.0 ", "l1 = -25.0 ", r"l1: crank length must be positive"),
+        ("l1 = 25.0 ", "l1 = nan ", r"l1: crank length must be finite"),
+        ("l1 = 25.0 ", "l1 = 1e300 ", r"l1: must be at most 100000 mm"),
+        ("l2 = 120.0 ", "l2 = inf ", r"l2: rod length must be finite"),
+        ("l1 = 25.0 ", "l1 = 200.0 ", r"no home pose: .* rods cannot all close"),
+        (LEG2, LEG1, r"base_joints of legs 1 and 2 coincide"),
+        (
+            "base_joint = [30.0, 70.0, 20.0]",
+            "base_joint = [30.0, 70.0]",
+            r"leg 1, base_joint: must be a list of 3",
+        ),
+        (
+            "shaft_axis = [1.0, 0.0, 0.0]",
+            "shaft_axis = [0.0, 0.0, 0.0]",
+            r"shaft_axis of leg 1 must be a non-zero",
+        ),
+        (
+            "shaft_axis = [1.0, 0.0, 0.0]",
+            "shaft_axis = [nan, 0.0, 0.0]",
+            r"leg 1, shaft_axis: must not hold NaN",
+        ),
+        (
+            "servo_range_deg = [-90, 90]",
+            "servo_range_deg = [90, -90]",
+            r"servo_range_deg: must be \[lo, hi\] with lo < hi",
+        ),
+        (
+            "servo_range_deg = [-90, 90]",
+            "servo_range_deg = [-90, 0, 90]",
+            r"servo_range_deg: must be a list of 2",
+        ),
+        ("servo_sign = 1 ", "servo_sign = 0 ", r"servo_sign: must be \+1 or -1"),
+    ],
+)
+def test_horn_form_values(tmp_path, old, new, match):
+    assert old in HOBBY
+    _refused(tmp_path, HOBBY.replace(old, new, 1), match)
+
+
+def test_horn_form_leg_counts(tmp_path):
+    five = HOBBY[: HOBBY.rindex("[[platform.legs]]")] + HOBBY[HOBBY.index("[drives]") :]
+    _refused(tmp_path, five, r"\[platform\] legs: must be a list of 6 tables")
+    extra = (
+        "[[platform.legs]]\n"
+        + LEG1.replace("30.0, 70.0", "1.0, 2.0")
+        + "\nshaft_axis = [1, 0, 0]\nhorn_direction = [0, 1, 0]\n"
+    )
+    _refused(tmp_path, HOBBY.replace("[drives]", extra + "\n[drives]"), r"must be a list of 6 tables")
+
+
+def test_presets_take_no_geometry(tmp_path):
+    _refused(
+        tmp_path,
+        '[platform]\npreset = "stewartjs-hexagonal"\nl1 = 20.0\n',
+        r"l1: cannot be combined with preset",
+    )
+    _refused(tmp_path, '[platform]\npreset = "flypt-nonsense"\n', r"unknown platform preset")
+
+
+# --------------------------------------------------------------------------- [drives]
+@pytest.mark.parametrize(
+    "drives, match",
+    [
+        ('unit = "deg"\nscale = 0', r"\[drives\]: scale of drive 1 must be a positive number"),
+        ('unit = "deg"\noffset = nan', r"\[drives\]: offset of drive 1 must be finite"),
+        (
+            'unit = "us"\nrange = [2000, 1000]',
+            r"command range of drive 1 must be \[lower, upper\] with lower <= upper",
+        ),
+        ('unit = "counts"\nscale = 1000\nrange = [0.2, 0.8]', r"holds no whole count"),
+        ('unit = "counts"\nscale = 1000\noffset = 99999999999999999999999', r"offset must be at most 1e\+15"),
+        ('unit = "counts"\nscale = 1e10', r"scale must be at most 1e\+09"),
+    ],
+)
+def test_drives_table_values(tmp_path, drives, match):
+    _refused(tmp_path, f'[platform]\npreset = "paper"\n[drives]\n{drives}\n', match)
+
+
+@pytest.mark.parametrize(
+    "drives, match",
+    [
+        ('unit = "us"\nscale = 0', r"\[drives\]: scale must be > 0"),
+        ('unit = "us"\noffset = nan', r"\[drives\]: offset must be finite"),
+        ('unit = "us"\nsign = -1', r"sign: with the horn form .* servo_sign"),
+    ],
+)
+def test_drives_with_the_horn_form(tmp_path, drives, match):
+    _refused(tmp_path, HOBBY.replace('unit = "us"', drives), match)
+
+
+def test_counts_at_the_largest_offset_stay_whole_and_exact(tmp_path):
+    p = _load(tmp_path, HOBBY.replace('unit = "us"', 'unit = "counts"\nscale = 1e9\noffset = 1e15')).platform
+    lo, hi = p.drive_limits[:, 0], p.drive_limits[:, 1]
+    theta = lo + np.linspace(0, 1, 101)[:, None] * (hi - lo)
+    counts = p.drives.to_command(theta)
+    assert (
+        (counts == np.round(counts)).all()
+        and (counts >= p.drives.lower).all()
+        and (counts <= p.drives.upper).all()
+    )
+    # half a count, plus the float spacing of numbers near 1e15 (1/8 count)
+    assert np.abs(p.drives.to_theta(counts) - theta).max() <= (0.5 + 0.125) / 1e9
+
+
+# --------------------------------------------------------------------------- [dynamics] and torque limits
+@pytest.mark.parametrize(
+    "old, new, match",
+    [
+        ("mass = 2.0", "mass = -2.0", r"\[dynamics.payload\] mass: must be >= 0"),
+        ("mass = 2.0", "mass = nan", r"\[dynamics.payload\] mass: must be finite"),
+        ("mass = 0.03", "mass = -0.03", r"\[dynamics.crank\] mass"),
+        (
+            "inertia = [0.010, 0.010, 0.018]",
+            "inertia = [0.01, 0.01, 0.018, 0.5, 0, 0]",
+            r"not that of a rigid body",
+        ),
+        ("inertia = [0.010, 0.010, 0.018]", "inertia = [-0.01, 0.01, 0.018]", r"moments .* must be >= 0"),
+        ("inertia = [0.010, 0.010, 0.018]", "inertia = [0.01, 0.01, nan]", r"\[dynamics.payload\] inertia"),
+        ("com = [0.0, 0.0, 30.0]", "com = [5000.0, 0.0, 30.0]", r"com: .* a payload outside the platform"),
+        ("torque_kgcm = 4.5", "torque_kgcm = 0", r"torque_kgcm: must be positive and finite"),
+        ("torque_kgcm = 4.5", "torque_kgcm = inf", r"torque_kgcm: must be positive and finite"),
+    ],
+)
+def test_dynamics_values(tmp_path, old, new, match):
+    assert old in PAYLOAD
+    _refused(tmp_path, PAYLOAD.replace(old, new, 1), match)
+
+
+# --------------------------------------------------------------------------- plan --jerk with extreme limits
+@pytest.mark.parametrize("jerk", ["0", "-5", "nan", "inf", "1e12"])
+def test_jerk_limits_out_of_range(tmp_path, jerk):
+    _refused(tmp_path, HOBBY.replace("jerk = 2000.0", f"jerk = {jerk}"), r"\[limits\] jerk")
+
+
+# --------------------------------------------------------------------------- design
+STUDY = """[design]
+method = "grid"
+levels = 2
+dexterity_points = 10
+baseline = false
+[design.parameters]
+l1 = [60.0, 70.0]
+[workspace]
+x = [-20.0, 20.0]
+y = [-20.0, 20.0]
+z = [240.0, 260.0]
+step = 10.0
+"""
+
+
+def _design(tmp_path, capsys, *options, study=STUDY):
+    path = tmp_path / "s.toml"
+    path.write_text(study)
+    code = main(
+        ["design", str(path), "--out", str(tmp_path / "d.parquet"), "--no-progress", *map(str, options)]
+    )
+    return code, capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "option",
+    [["--processes", "0"], ["--processes", "-3"], ["--processes", "100000"], ["--local-cluster", "100000"]],
+)
+def test_design_silly_worker_counts(tmp_path, capsys, option):
+    code, err = _design(tmp_path, capsys, *option)
+    assert code == 2 and option[0] in err and "workers" in err
+
+
+@pytest.mark.parametrize(
+    "extra, match",
+    [
+        ('method = "nsga2"\n[design.nsga2]\npopulation = 2\n', r"population: must be an integer from 4"),
+        (
+            'method = "nsga2"\n[design.nsga2]\npopulation = 100000\ngenerations = 100000\n',
+            r"more than the 1000000",
+        ),
+        ('method = "nsga2"\n[design.nsga2]\ngenerations = -1\n', r"generations: must be an integer from 1"),
+        ('method = "nsga2"\n[design.nsga2]\nmutation = 0.5\n', r"mutation: unknown key"),
+    ],
+)
+def test_design_nsga2_options_out_of_range(tmp_path, capsys, extra, match):
+    study = STUDY.replace('method = "grid"\n', "").replace("[workspace]", "") + "\n"
+    study = study.replace("[design.parameters]", extra.split("\n[design.nsga2]")[0] + "\n[design.parameters]")
+    study = (
+        study.replace("step = 10.0", "step = 10.0\n") + "[design.nsga2]" + extra.split("[design.nsga2]")[1]
+    )
+    study = study.replace("x = [-20.0", "[workspace]\nx = [-20.0") if "[workspace]" not in study else study
+    code, err = _design(tmp_path, capsys, study=study)
+    assert code == 2 and __import__("re").search(match, err), err
+
+
+def test_design_sweep_sizes(tmp_path, capsys):
+    code, err = _design(
+        tmp_path,
+        capsys,
+        study=STUDY.replace('method = "grid"\nlevels = 2', 'method = "lhs"\nsamples = 10000000000'),
+    )
+    assert code == 2 and "samples: must be an integer from 1 to 1000000" in err
+    code, err = _design(tmp_path, capsys, study=STUDY.replace("levels = 2", "levels = 2000000"))
+    assert code == 2 and "levels" in err
+
+
+def _journal(tmp_path, capsys, text: bytes):
+    (tmp_path / "d.rows.jsonl").write_bytes(text)
+    return _design(tmp_path, capsys, "--resume")
+
+
+def test_design_resume_corrupted_truncated_or_foreign(tmp_path, capsys):
+    code, err = _journal(tmp_path, capsys, b"\x00\xff\xfe garbage\n")
+    assert code == 2 and "d.rows.jsonl" in err and "not a design study journal" in err
+    code, err = _journal(tmp_path, capsys, b'{"format": "rss_plan-design-journal-1", "fingerprint": "abc"}\n')
+    assert code == 2 and ("another study" in err or "not a design study journal" in err)
+    # this study's own header, then rows that are not its rows
+    code, err = _design(tmp_path / "fresh", capsys)
+    assert code in (0, 1), err
+    header = (tmp_path / "fresh" / "d.rows.jsonl").read_text().splitlines()[0]
+    for bad, match in (
+        ("[1, 2, 3]", "a list, not an object"),
+        ('{"design_id": "x"}', "design_id must be a whole number"),
+        ('{"design_id": 0, "evil": 1}', "unknown column 'evil'"),
+        ('{"design_id": 0, "volume_all": "big"}', "column 'volume_all' must be float"),
+        ("{not json", "not JSON"),
+    ):
+        code, err = _journal(tmp_path, capsys, (header + "\n" + bad + "\n").encode())
+        assert code == 2 and match in err, (bad, err)
+    # a last line cut by an interruption is dropped, and the run goes on
+    good = (tmp_path / "fresh" / "d.rows.jsonl").read_text()
+    code, err = _journal(tmp_path, capsys, good.encode()[:-7])
+    assert code in (0, 1) and "Traceback" not in err
+
+
+def test_design_scheduler_that_does_not_answer(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    from rss_plan.design.executors import make_executor
+
+    with socket.socket() as silent:
+        silent.bind(("127.0.0.1", 0))
+        silent.listen(1)  # accepts, never speaks
+        address = f"tcp://127.0.0.1:{silent.getsockname()[1]}"
+        with pytest.raises(RSSPlanError, match=rf"Dask scheduler {address}: no answer within 0.5 s"):
+            make_executor(scheduler=address, connect_timeout=0.5)
+    with pytest.raises(RSSPlanError, match="not a scheduler address"):
+        make_executor(scheduler="nonsense", connect_timeout=0.5)
+
+
+# --------------------------------------------------------------------------- torque-guarded streams
+def test_a_torque_guarded_stream_fed_refused_targets_stays_within_the_limit():
+    from rss_plan.dynamics import drive_torques_from_drives
+    from rss_plan.planning.streaming import RejectReason, Streamer
+
+    p = load_problem(PROBLEMS / "payload_spiral.toml")
+    s = Streamer(
+        p.platform,
+        p.limits,
+        initial_pose=[0, 0, 250, 0, 0, 0],
+        dynamics=p.dynamics,
+        torque_limit=p.torque_limit,
+    )
+    far = [0.0, 30.0, 260.0]
+    verdicts = []
+    rows = []
+    for k in range(6):
+        verdicts.append(s.submit_pose(far if k % 2 == 0 else [0.0, -30.0, 240.0]))
+        for _ in range(5):
+            sp = s.step()
+            rows.append((sp.theta, sp.omega, sp.alpha, np.r_[sp.position, sp.orientation]))
+    verdicts.append(s.submit_pose([2.0, 1.0, 251.0]))
+    for _ in range(4000):
+        sp = s.step()
+        rows.append((sp.theta, sp.omega, sp.alpha, np.r_[sp.position, sp.orientation]))
+        if sp.status.name == "IDLE":
+            break
+    assert sp.status.name == "IDLE"
+    assert sum(v.cause == RejectReason.TORQUE_LIMIT for v in verdicts) >= 3
+    theta, omega, alpha, poses = (np.array(x) for x in zip(*rows))
+    tau = drive_torques_from_drives(
+        p.platform, p.dynamics, theta, omega, alpha, guess=(poses[:, :3], poses[:, 3:])
+    )
+    assert (np.abs(tau) / p.torque_limit).max() <= 1 + 1e-3
+    with pytest.raises((ValueError, TypeError)):
+        s.submit_pose([np.nan, 0.0, 250.0])
+
+
+# --------------------------------------------------------------------------- the Python API
+PAPER = Platform.paper()
+
+
+@pytest.mark.parametrize(
+    "call, error, match",
+    [
+        (lambda: ik("paper", [0, 0, 250]), TypeError, "expected a Platform"),
+        (lambda: jacobian(None, [0, 0, 250]), TypeError, "expected a Platform"),
+        (lambda: ik(PAPER, "abc"), ValueError, "expected positions as numbers"),
+        (lambda: ik(PAPER, [0, 0]), ValueError, r"shape \(\.\.\., 3\)"),
+        (lambda: ik(PAPER, [0, 0, 250], [0, 0]), ValueError, "expected orientation of shape"),
+        (lambda: ik(PAPER, [0, 0, 250], np.ones((3, 3))), ValueError, "not a proper rotation"),
+        (lambda: ik(PAPER, np.array([0, 0, 250j])), ValueError, "as numbers"),
+        (lambda: fk(PAPER, "abcdef"), ValueError, "expected drive angles as numbers"),
+        (lambda: fk(PAPER, [0.0] * 5), ValueError, r"shape \(\.\.\., 6\)"),
+        (
+            lambda: fk(PAPER, [-0.6] * 6, ([0, 0, np.nan], None)),
+            ValueError,
+            "guess: the start pose must be finite",
+        ),
+        (lambda: fk(PAPER, [-0.6] * 6, tol=math.nan), ValueError, "tol must be"),
+        (lambda: fk(PAPER, [-0.6] * 6, max_iterations=10**9), ValueError, "max_iterations"),
+        (
+            lambda: Platform.from_parameters("170", 160, 0.5, 0.2, 45, 15, 68, 168),
+            GeometryError,
+            "expected R as numbers",
+        ),
+        (
+            lambda: Platform.from_parameters(170, 160, [0.5, 1], 0.2, 45, 15, 68, 168),
+            GeometryError,
+            "phi_b must be one",
+        ),
+        (lambda: Platform.from_parameters(170, 160, 0.5, 0.2, 45, 15, math.nan, 168), GeometryError, "l1"),
+        (
+            lambda: platform_from_horns(
+                "x", np.zeros((6, 3)), [1, 0, 0], [0, 1, 0], crank_lengths=1, rod_lengths=9
+            ),
+            GeometryError,
+            "base_joint as numbers",
+        ),
+        (lambda: DriveMap(math.nan), ValueError, "scale of drive 1"),
+        (lambda: DriveMap.servo_us().to_command([None] * 6), ValueError, "as numbers"),
+        (lambda: MotionLimits(math.nan, 1.0), GeometryError, "velocity"),
+        (lambda: MotionLimits("a", 1.0), GeometryError, "as numbers"),
+    ],
+)
+def test_python_api_refuses_clearly(call, error, match):
+    with pytest.raises(error, match=match):
+        call()
+
+
+def test_non_finite_poses_are_a_status_not_an_exception():
+    r = ik(PAPER, [[0, 0, np.nan], [0, 0, 250]])
+    assert r.feasible.tolist() == [False, True] and r.reasons()[0][0].startswith("non-finite")
+    assert json.dumps(int(r.status[0, 0]))
