@@ -35,7 +35,8 @@ from numpy.typing import ArrayLike
 from ._validation import as_float_array, per_drive, readonly
 from .errors import CommandRangeError
 
-__all__ = ["DriveMap", "CommandRangeError", "ANGLE_UNITS", "ROUNDING_RAD", "whole_units_inward"]  # CommandRangeError lives in rss_plan.errors
+# CommandRangeError lives in rss_plan.errors
+__all__ = ["DriveMap", "CommandRangeError", "ANGLE_UNITS", "ROUNDING_RAD", "whole_units_inward"]
 
 N_DRIVES = 6
 #: Units whose values are angles: their columns are ``servo_1..6``; any other unit's are ``command_1..6``.

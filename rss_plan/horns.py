@@ -356,7 +356,8 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
                         servo_signs: ArrayLike = 1, servo_zero_offsets: ArrayLike = 0.0,
                         servo_ranges: ArrayLike = (-math.pi / 2, math.pi / 2), unit: str = "deg",
                         command_scale: ArrayLike | None = None, command_offset: ArrayLike | None = None,
-                        command_range: ArrayLike | None = None, home: ArrayLike | None = None, mixed_assemblies: bool = False, name: str = "custom") -> Platform:
+                        command_range: ArrayLike | None = None, home: ArrayLike | None = None,
+                        mixed_assemblies: bool = False, name: str = "custom") -> Platform:
     """A platform from what was built: shafts, horns at the servo zero, servo signs, zeros and ranges.
 
     Derives u_i, w_i and the theta arcs (:func:`horn_legs`), the home pose

@@ -1,7 +1,7 @@
-"""Hostile problem files, options and API calls: each refused with one clear message, never a traceback or hang.
+"""Hostile problem files, options and API calls: each refused with one clear message, no traceback or hang.
 
-The horn form and presets, ``[drives]``, ``[dynamics]``, ``plan --jerk`` limits, ``design`` options and journals,
-torque-guarded streams and the Python API with wrong types, shapes and NaN.
+The horn form and presets, ``[drives]``, ``[dynamics]``, ``plan --jerk`` limits, ``design`` options and
+journals, torque-guarded streams and the Python API with wrong types, shapes and NaN.
 """
 
 from __future__ import annotations
