@@ -12,6 +12,7 @@ import numpy as np
 from ..assemblies import fk_nearest
 from ..geometry import Platform
 from ..kinematics import LegStatus, ik, jacobian
+from ..paths import poses_from_home
 from ..problem import load_problem
 from ._common import dump_json
 from ._drives import drive_label, drive_values
@@ -37,6 +38,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "ik", help="drive angles for a platform pose", description="Inverse kinematics of one pose. Exit 0 when feasible, 1 when not."
     )
     p.add_argument("pose", nargs="+", type=float, metavar="X Y Z [ROLL PITCH YAW]", help="position [mm] and optional roll, pitch, yaw")
+    p.add_argument("--relative", action="store_true", help="the pose is an offset from the platform's home pose "
+                   "(position added to home's, orientation after home's)")
     _add_common(p)
     p.set_defaults(func=_ik)
     p = sub.add_parser(
@@ -94,6 +97,8 @@ def _ik(args: argparse.Namespace) -> int:
     rpy = np.array(args.pose[3:] or [0.0, 0.0, 0.0])
     if args.deg:
         rpy = np.radians(rpy)
+    if args.relative:
+        position, rpy = poses_from_home(platform.home_pose, position, rpy)
     result = ik(platform, position, rpy)
     jac = jacobian(platform, position, rpy)
     feasible = bool(result.feasible)

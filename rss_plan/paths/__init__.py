@@ -12,6 +12,7 @@ of a problem file is read by :mod:`rss_plan.problem.path`.
 from .analytic import CirclePath, HelixPath, LinePath
 from .base import PATH_KINDS, BasePath, PathKind, PathSample, Poses, TaskPath
 from .expression import Expression, ExpressionError, ExpressionPath
+from .relative import HomeFramePath, poses_from_home
 from .waypoints import WaypointPath
 
 __all__ = [
@@ -28,4 +29,6 @@ __all__ = [
     "Expression",
     "ExpressionError",
     "WaypointPath",
+    "HomeFramePath",
+    "poses_from_home",
 ]

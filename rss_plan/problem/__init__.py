@@ -24,13 +24,13 @@ from .._textfile import read_text_bounded
 from ..dynamics import DynamicsModel
 from ..errors import GeometryError, ProblemFileError
 from ..geometry import MotionLimits, Platform
-from ..paths import TaskPath
+from ..paths import HomeFramePath, TaskPath
 from ..planning.repair.spec import POSE_COORDINATES, RepairSpec
 from ..singularity import SingularityGuard
 from .drives import check_drive_range, drives_table
 from .dynamics import dynamics_from_table
 from .limits import OutputSpec, WorkspaceSpec, drive_range_override, read_limits, read_output, read_workspace
-from .path import path_from_table
+from .path import path_frame, path_from_table
 from .platform import platform_from_table
 from .repair import MAX_CHECK_STEPS, read_repair
 from .stream import StreamSpec, read_stream
@@ -184,6 +184,11 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
         table = TableReader(data["path"], "path", where)
         base_dir = Path(source).parent if source is not None else Path.cwd()
         path = path_from_table(table.data, base_dir, where)
+        if path_frame(table.data) == "home":
+            try:
+                path = HomeFramePath(path, platform.home_pose)
+            except ValueError as exc:
+                raise ProblemFileError(f"{where}: [path] frame = 'home': {exc}") from None
         path_table = MappingProxyType(table.data)
     repair = read_repair(TableReader(data.get("repair", {}), "repair", where))
     _check_repair(repair, platform, path, where)

@@ -184,6 +184,15 @@ def _waypoints(t: _Reader, max_speed: float, base_dir: Path) -> TaskPath:
         raise t.error(key, str(exc)) from None
 
 
+#: ``[path] frame``: ``"base"`` (absolute poses, the default) or ``"home"`` (offsets from the platform's home pose).
+PATH_FRAMES = ("base", "home")
+
+
+def path_frame(table: Mapping | None) -> str:
+    """The ``[path] frame`` of a table (``"base"`` without one); checked by :func:`path_from_table`."""
+    return "base" if not isinstance(table, Mapping) else str(table.get("frame", "base"))
+
+
 def path_from_table(table: Mapping, base_dir: str | Path = ".", source: str = "<problem>") -> TaskPath:
     """Build a task path from a ``[path]`` table (schema in ``problems/README.md``).
 
@@ -223,6 +232,9 @@ def path_from_table(table: Mapping, base_dir: str | Path = ".", source: str = "<
         raise t.error("kind", f"is required; one of {list(PATH_KINDS)}")
     if kind not in PATH_KINDS:
         raise t.error("kind", f"must be one of {list(PATH_KINDS)}, got {kind!r}")
+    frame = t.raw("frame", "base")
+    if frame not in PATH_FRAMES:
+        raise t.error("frame", f"must be one of {list(PATH_FRAMES)}, got {frame!r}")
     max_speed = t.number("max_speed_mm_s", math.inf, allow_inf=True)
     if not max_speed > 0:
         raise t.error("max_speed_mm_s", f"must be positive, got {max_speed}")
