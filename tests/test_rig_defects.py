@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rss_plan import ik, load_problem
+from rss_plan import Platform, ik, load_problem
 from rss_plan.cli.info import _print_report, rig_report
 from rss_plan.drive_map import DriveMap
 from rss_plan.horns import platform_from_horns
@@ -182,3 +182,23 @@ def test_problems_readme_claims_tilted_shafts_and_ranges_across_180(tmp_path):
     )
     t = load_problem(tilted).platform
     assert abs(t.home_pose[2] - base.home_pose[2]) < 5.0
+
+
+# --------------------------------------------------------------------------- info: user units first, servo zero drawn
+def test_info_prints_drive_units_first_and_draws_the_servo_zero(capsys):
+    from rss_plan.cli.info import rig_drawing_data
+    from rss_plan.kinematics import crank_tips
+
+    p = load_problem(PROBLEMS / "hobby_horns.toml").platform
+    out = _info(PROBLEMS / "hobby_horns.toml", capsys)
+    head = next(line for line in out.splitlines() if "theta range [rad]" in line)
+    assert head.index("drive range [us]") < head.index("home [us]") < head.index("theta range [rad]")
+    row = out.splitlines()[out.splitlines().index(head) + 1]
+    assert row.split()[3] == "1500.000"  # leg 1 at home reads its servo centre
+    d = rig_drawing_data(p)
+    np.testing.assert_allclose(d.servo_zero_tips, crank_tips(p, p.drives.zero_theta))
+    np.testing.assert_allclose(
+        d.servo_zero_tips, d.crank_tips, atol=1e-6
+    )  # the derived home: every servo at zero
+    assert not np.allclose(d.servo_zero_tips, d.zero_tips)  # theta = 0 (straight up) differs, drawn apart
+    assert rig_drawing_data(Platform.paper()).servo_zero_tips is None

@@ -202,6 +202,9 @@ class RigDrawing(NamedTuple):
         Where leg numbers are written.
     theta : ndarray, shape (6,)
         Drive angles at home [rad].
+    servo_zero_tips : ndarray, shape (6, 3), or None
+        Where each crank tip is at the user's own servo zero (``Platform.drives.zero_theta``, the horn form's
+        ``servo_zero``); None when the drives do not state one.
     """
 
     name: str
@@ -217,6 +220,7 @@ class RigDrawing(NamedTuple):
     base_outline: np.ndarray
     label_points: np.ndarray
     theta: np.ndarray
+    servo_zero_tips: np.ndarray | None = None
 
 
 def rig_drawing_data(platform: Platform) -> RigDrawing:
@@ -243,9 +247,11 @@ def rig_drawing_data(platform: Platform) -> RigDrawing:
     steps = np.linspace(0.0, _ARC_RAD, 16)
     tips = crank_tips(platform, theta[None, :] + steps[:, None])  # (16, 6, 3)
     arcs = base[None] + _ARC_RADIUS * (tips - base[None])
+    zero = None if platform.drives is None else platform.drives.zero_theta
+    servo_zero = None if zero is None else crank_tips(platform, np.asarray(zero))
     return RigDrawing(platform.name, home, base, g.crank_tips[0], g.platform_joints[0], home[:3].copy(), g.shaft_ends,
                       _directions(platform)[2], crank_tips(platform, np.zeros(N_LEGS)), np.transpose(arcs, (1, 0, 2)), g.base_outline,
-                      g.label_points, theta)
+                      g.label_points, theta, servo_zero)
 
 
 def _fmt(v, digits: int = 2) -> str:
@@ -261,15 +267,17 @@ def _print_report(report: dict) -> None:
         print(f"{leg['leg']:>3}  {_fmt(leg['base_joint_mm']):>24}  {_fmt(leg['platform_joint_mm']):>26}  "
               f"{_fmt(leg['crank_direction'], 3):>21}  {_fmt(leg['shaft_axis'], 3):>21}  {leg['l1_mm']:>6.2f}  "
               f"{leg['l2_mm']:>6.2f}  {leg['branch']:>+5d}")
-    head = f"{'leg':>3}  {'theta range [rad]':>20}  {'theta range [deg]':>18}"
-    if unit is not None:
-        head += f"  {'drive range [' + unit + ']':>22}"
+    head = f"{'leg':>3}"
+    if unit is not None:  # the user's own units first
+        head += f"  {'drive range [' + unit + ']':>22}  {'home [' + unit + ']':>12}"
+    head += f"  {'theta range [rad]':>20}  {'theta range [deg]':>18}"
     head += f"  {'home theta [deg]':>16}  {'limit margin [deg]':>18}  {'crank-rod [deg]':>15}  status"
     print(head)
     for leg in report["legs"]:
-        line = f"{leg['leg']:>3}  {_fmt(leg['range_rad'], 4):>20}  {_fmt(leg['range_deg'], 2):>18}"
+        line = f"{leg['leg']:>3}"
         if unit is not None:
-            line += f"  {_fmt(leg['range_drive'], 2):>22}"
+            line += f"  {_fmt(leg['range_drive'], 2):>22}  {leg['home_drive']:>12.3f}"
+        line += f"  {_fmt(leg['range_rad'], 4):>20}  {_fmt(leg['range_deg'], 2):>18}"
         line += (f"  {leg['home_theta_deg']:>16.3f}  {leg['home_limit_margin_deg']:>18.3f}  "
                  f"{leg['home_crank_rod_margin_deg']:>15.3f}  {leg['home_status']}")
         print(line)

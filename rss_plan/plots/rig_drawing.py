@@ -43,7 +43,14 @@ def _view(ax, drawing, cols: tuple[int, int], title: str, labels: tuple[str, str
         A, C, B = d.base_joints[i], d.crank_tips[i], d.platform_joints[i]
         shaft = d.shaft_ends[i]
         ax.plot(shaft[:, a], shaft[:, b], color="k", lw=3.0, solid_capstyle="butt", zorder=3, alpha=fade)
-        ax.plot([A[a], d.zero_tips[i, a]], [A[b], d.zero_tips[i, b]], color=c, lw=1.0, ls=(0, (3, 2)), zorder=3, alpha=fade)
+        if d.servo_zero_tips is None:
+            ax.plot([A[a], d.zero_tips[i, a]], [A[b], d.zero_tips[i, b]], color=c, lw=1.0, ls=(0, (3, 2)), zorder=3, alpha=fade)
+        else:  # the servo zero the user gave, and theta = 0 only where it differs
+            Z = d.servo_zero_tips[i]
+            ax.plot([A[a], Z[a]], [A[b], Z[b]], color=c, lw=1.0, ls=(0, (3, 2)), zorder=3, alpha=fade)
+            if np.linalg.norm(d.zero_tips[i] - Z) > 1e-6 * l1:
+                ax.plot([A[a], d.zero_tips[i, a]], [A[b], d.zero_tips[i, b]], color=c, lw=0.8, ls=(0, (1, 2)), zorder=3,
+                        alpha=0.6 * fade)
         ax.plot([A[a], C[a]], [A[b], C[b]], color=c, lw=3.2, solid_capstyle="round", zorder=4, alpha=fade)
         ax.plot([C[a], B[a]], [C[b], B[b]], color=c, lw=1.0, alpha=0.7 * fade, zorder=2)
         ax.plot([A[a]], [A[b]], "o", color="k", ms=4, zorder=5, alpha=fade)
@@ -114,7 +121,11 @@ def rig_figure(drawing, path: str | Path | None = None):
         plt.Line2D([], [], color="k", lw=3.0, label="drive shaft"),
         plt.Line2D([], [], color="k", lw=1.0, marker=">", label="shaft axis a_i: theta grows by the right hand about it"),
         plt.Line2D([], [], color=_LEG_COLOURS[0], lw=3.2, label="crank (horn) at home"),
-        plt.Line2D([], [], color=_LEG_COLOURS[0], lw=1.0, ls=(0, (3, 2)), label="horn at the drive's zero (theta = 0)"),
+        *([plt.Line2D([], [], color=_LEG_COLOURS[0], lw=1.0, ls=(0, (3, 2)), label="horn at the drive's zero (theta = 0)")]
+          if drawing.servo_zero_tips is None else
+          [plt.Line2D([], [], color=_LEG_COLOURS[0], lw=1.0, ls=(0, (3, 2)), label="horn at the servo zero you gave"),
+           plt.Line2D([], [], color=_LEG_COLOURS[0], lw=0.8, ls=(0, (1, 2)), alpha=0.6,
+                      label="theta = 0 (crank straight up; drawn where it differs)")]),
         plt.Line2D([], [], color=_LEG_COLOURS[0], lw=1.2, marker=">", label="positive rotation (theta increasing)"),
         plt.Line2D([], [], color=_LEG_COLOURS[0], lw=1.0, alpha=0.7, label="rod"),
         plt.Line2D([], [], color="0.45", lw=1.2, label="platform (joints B_i)"),
