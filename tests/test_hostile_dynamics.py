@@ -122,9 +122,9 @@ def _spoil(lines, column: str, value: str, rows=None) -> str:
 SPOILED = [
     (lambda g: _spoil(g, "theta_1", "abc", {3}), "line 5, column 'theta_1': not a number: 'abc'"),
     (lambda g: _spoil(g, "t", "nan", {2}), "line 4, column 't': must be finite"),
-    (lambda g: _spoil(g, "omega_2", "1e308"), "sample 0: the drive torques are not finite"),
+    (lambda g: _spoil(g, "omega_2", "1e308"), "drive 2: theta changes at"),
     (lambda g: "t,x,y\n0,abc,1\n", "missing column 'z'"),
-    (lambda g: g[0] + "\n", "needs at least one sample"),
+    (lambda g: g[0] + "\n", "needs at least 2 samples, got 0"),
     (lambda g: b"\x00\xff\x00garbage", "not UTF-8 text"),
 ]
 
@@ -136,7 +136,7 @@ def test_check_trajectory_with_garbage_exits_2(tmp_path, good_csv, spoil, fragme
     path.write_bytes(content if isinstance(content, bytes) else content.encode())
     code, _, err = run_cli("check", PAYLOAD, "--trajectory", path)
     assert_refused(code, err, fragment)
-    assert str(path) in err or "sample 0" in err or "at least one sample" in err
+    assert str(path) in err
 
 
 @pytest.mark.parametrize(
@@ -144,9 +144,9 @@ def test_check_trajectory_with_garbage_exits_2(tmp_path, good_csv, spoil, fragme
     [
         (SPOILED[0][0], "line 5, column 'theta_1': not a number"),
         (SPOILED[3][0], "missing column 'z'"),
-        (lambda g: g[0] + "\n" + g[1] + "\n", "at least two samples with increasing times"),
-        (lambda g: _spoil(g, "t", "0.5", {1}), "at least two samples with increasing times"),
-        (SPOILED[2][0], "the drive torques are not finite"),
+        (lambda g: g[0] + "\n" + g[1] + "\n", "needs at least 2 samples, got 1"),
+        (lambda g: _spoil(g, "t", "0.5", {1}), "time must increase strictly"),
+        (SPOILED[2][0], "do not match theta(t)"),
     ],
 )
 def test_simulate_with_a_bad_trajectory_exits_2(tmp_path, good_csv, spoil, fragment):

@@ -43,8 +43,8 @@ def _trajectory(platform: Platform, duration: float = 2.0, rate: float = 1000.0,
     orientation = np.radians(4.0) * np.column_stack([np.sin(w * t), np.sin(2 * w * t), np.cos(w * t)])
     solved = ik(platform, position, orientation)
     assert solved.feasible.all()
-    zeros = np.zeros_like(solved.theta)
-    return TrajectoryTable(t, position, orientation, solved.theta, zeros, zeros)
+    omega = np.gradient(solved.theta, t, axis=0)  # rates that match theta(t): trajectory files are checked for it
+    return TrajectoryTable(t, position, orientation, solved.theta, omega, np.gradient(omega, t, axis=0))
 
 
 def _trace(container, name):

@@ -251,27 +251,32 @@ def _journal(tmp_path, capsys, text: bytes):
 
 
 def test_design_resume_corrupted_truncated_or_foreign(tmp_path, capsys):
+    from rss_plan.design.run import Journal
+    from rss_plan.design.study import load_study
+
     code, err = _journal(tmp_path, capsys, b"\x00\xff\xfe garbage\n")
     assert code == 2 and "d.rows.jsonl" in err and "not a design study journal" in err
     code, err = _journal(tmp_path, capsys, b'{"format": "rss_plan-design-journal-1", "fingerprint": "abc"}\n')
     assert code == 2 and ("another study" in err or "not a design study journal" in err)
-    # this study's own header, then rows that are not its rows
-    code, err = _design(tmp_path / "fresh", capsys)
-    assert code in (0, 1), err
-    header = (tmp_path / "fresh" / "d.rows.jsonl").read_text().splitlines()[0]
+    # this study's own header, then lines that are not its rows
+    study = load_study(tmp_path / "s.toml")
+    fresh = tmp_path / "fresh.rows.jsonl"
+    Journal(fresh, study).close()
+    header = fresh.read_text().splitlines()[0]
     for bad, match in (
         ("[1, 2, 3]", "a list, not an object"),
-        ('{"design_id": "x"}', "design_id must be a whole number"),
+        ('{"design_id": "x"}', "design_id must be a whole"),
         ('{"design_id": 0, "evil": 1}', "unknown column 'evil'"),
         ('{"design_id": 0, "volume_all": "big"}', "column 'volume_all' must be float"),
-        ("{not json", "not JSON"),
+        ("{not json", "line 2 is not JSON"),
     ):
-        code, err = _journal(tmp_path, capsys, (header + "\n" + bad + "\n").encode())
-        assert code == 2 and match in err, (bad, err)
-    # a last line cut by an interruption is dropped, and the run goes on
-    good = (tmp_path / "fresh" / "d.rows.jsonl").read_text()
-    code, err = _journal(tmp_path, capsys, good.encode()[:-7])
-    assert code in (0, 1) and "Traceback" not in err
+        fresh.write_text(header + "\n" + bad + "\n")
+        with pytest.raises(RSSPlanError, match=match):
+            Journal(fresh, study, resume=True)
+    # a last line cut by an interruption is dropped
+    fresh.write_text(header + '\n{"design_id": 0, "volu')
+    Journal(fresh, study, resume=True).close()
+    assert fresh.read_text() == header + "\n"
 
 
 def test_design_scheduler_that_does_not_answer(tmp_path, capsys):
