@@ -49,20 +49,22 @@ def _print_report(report: dict) -> None:
         print(f"{leg['leg']:>3}  {_fmt(leg['base_joint_mm']):>24}  {_fmt(leg['platform_joint_mm']):>26}  "
               f"{_fmt(leg['crank_direction'], 3):>21}  {_fmt(leg['shaft_axis'], 3):>21}  {leg['l1_mm']:>6.2f}  "
               f"{leg['l2_mm']:>6.2f}  {leg['branch']:>+5d}")
-    head = f"{'leg':>3}  {'theta range [rad]':>20}  {'theta range [deg]':>18}"
-    if unit is not None:
-        head += f"  {'drive range [' + unit + ']':>22}"
+    head = f"{'leg':>3}"
+    if unit is not None:  # the user's own units first
+        head += f"  {'drive range [' + unit + ']':>22}  {'home [' + unit + ']':>12}"
+    head += f"  {'theta range [rad]':>20}  {'theta range [deg]':>18}"
     head += f"  {'home theta [deg]':>16}  {'limit margin [deg]':>18}  {'crank-rod [deg]':>15}  status"
     print(head)
     for leg in report["legs"]:
-        line = f"{leg['leg']:>3}  {_fmt(leg['range_rad'], 4):>20}  {_fmt(leg['range_deg'], 2):>18}"
+        line = f"{leg['leg']:>3}"
         if unit is not None:
-            line += f"  {_fmt(leg['range_drive'], 2):>22}"
+            line += f"  {_fmt(leg['range_drive'], 2):>22}  {leg['home_drive']:>12.3f}"
+        line += f"  {_fmt(leg['range_rad'], 4):>20}  {_fmt(leg['range_deg'], 2):>18}"
         line += (f"  {leg['home_theta_deg']:>16.3f}  {leg['home_limit_margin_deg']:>18.3f}  "
                  f"{leg['home_crank_rod_margin_deg']:>15.3f}  {leg['home_status']}")
         print(line)
     home = report["home"]
-    print(f"home pose ({'given' if home['given'] else 'derived'}): x, y, z = {_fmt(home['position_mm'], 4)} mm, "
+    print(f"home pose ({home['source']}): x, y, z = {_fmt(home['position_mm'], 4)} mm, "
           f"roll, pitch, yaw = {_fmt(home['orientation_deg'], 4)} deg")
     print("conventions:")
     for line in report["conventions"]:

@@ -11,6 +11,7 @@ import numpy as np
 
 from ..kinematics.assemblies import fk_nearest
 from ..kinematics.core import LegStatus, ik, jacobian
+from ..paths import poses_from_home
 from ..platform.geometry import Platform
 from ..problem import load_problem
 from ._common import dump_json
@@ -37,6 +38,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "ik", help="drive angles for a platform pose", description="Inverse kinematics of one pose. Exit 0 when feasible, 1 when not."
     )
     p.add_argument("pose", nargs="+", type=float, metavar="X Y Z [ROLL PITCH YAW]", help="position [mm] and optional roll, pitch, yaw")
+    p.add_argument("--relative", action="store_true", help="the pose is an offset from the platform's home pose "
+                   "(position added to home's, orientation after home's)")
     _add_common(p)
     p.set_defaults(func=_ik)
     p = sub.add_parser(
@@ -94,6 +97,8 @@ def _ik(args: argparse.Namespace) -> int:
     rpy = np.array(args.pose[3:] or [0.0, 0.0, 0.0])
     if args.deg:
         rpy = np.radians(rpy)
+    if args.relative:
+        position, rpy = poses_from_home(platform.home_pose, position, rpy)
     result = ik(platform, position, rpy)
     jac = jacobian(platform, position, rpy)
     feasible = bool(result.feasible)
@@ -137,9 +142,9 @@ def _ik(args: argparse.Namespace) -> int:
 
 def _fk(args: argparse.Namespace) -> int:
     angle, unit = (math.degrees(ANGLE_RAD), "deg") if args.deg else (ANGLE_RAD, "rad")
-    if args.servo:
-        angle, unit = COMMAND_MAX, "drive units"
-    if _bad_numbers("fk", args.theta, [f"{'value' if args.servo else 'theta'}_{i + 1}" for i in range(6)], [angle] * 6, [unit] * 6):
+    value, value_unit = (COMMAND_MAX, "drive units") if args.servo else (angle, unit)
+    if _bad_numbers("fk", args.theta, [f"{'value' if args.servo else 'theta'}_{i + 1}" for i in range(6)], [value] * 6,
+                    [value_unit] * 6):
         return 2
     guess = None
     if args.guess is not None:
@@ -150,7 +155,7 @@ def _fk(args: argparse.Namespace) -> int:
         if len(guess) != 6:
             print(f"rss-plan fk: error: --guess must be six numbers x,y,z,roll,pitch,yaw, got {args.guess[:80]!r}", file=sys.stderr)
             return 2
-        if _bad_numbers("fk", guess, ["--guess x", "y", "z", "roll", "pitch", "yaw"], [POSITION_MM] * 3 + [angle] * 3,
+        if _bad_numbers("fk", guess, [f"--guess {c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")], [POSITION_MM] * 3 + [angle] * 3,
                         ["mm"] * 3 + [unit] * 3):
             return 2
         guess = np.array(guess)

@@ -27,7 +27,7 @@ from ..devices.spec import DeviceSpec
 from ..dynamics import DynamicsModel
 from ..errors import GeometryError, ProblemFileError
 from ..kinematics.singularity import SingularityGuard
-from ..paths import TaskPath
+from ..paths import HomeFramePath, TaskPath
 from ..planning.repair import POSE_COORDINATES, RepairSpec
 from ..platform.geometry import MotionLimits, Platform
 from .cueing import read_cueing
@@ -35,7 +35,7 @@ from .device import read_device
 from .drives import check_drive_range, drives_table
 from .dynamics import dynamics_from_table
 from .limits import OutputSpec, WorkspaceSpec, drive_range_override, read_limits, read_output, read_workspace
-from .path import path_from_table
+from .path import path_frame, path_from_table
 from .platform import platform_from_table
 from .repair import MAX_CHECK_STEPS, read_repair
 from .stream import StreamSpec, read_stream
@@ -207,9 +207,17 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
         table = TableReader(data["path"], "path", where)
         base_dir = Path(source).parent if source is not None else Path.cwd()
         path = path_from_table(table.data, base_dir, where)
+        if path_frame(table.data) == "home":
+            try:
+                path = HomeFramePath(path, platform.home_pose)
+            except ValueError as exc:
+                raise ProblemFileError(f"{where}: [path] frame = 'home': {exc}") from None
         path_table = MappingProxyType(table.data)
     repair = read_repair(TableReader(data.get("repair", {}), "repair", where))
     _check_repair(repair, platform, path, where)
+    dynamics = dynamics_from_table(data["dynamics"], where) if "dynamics" in data else None
+    if dynamics is not None:
+        _check_payload_reach(dynamics, platform, where)
     return Problem(
         platform=platform,
         limits=limits.motion,
@@ -220,7 +228,7 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
         repair=repair,
         stream=read_stream(TableReader(data.get("stream", {}), "stream", where), platform.drives),
         source=Path(source) if source is not None else None,
-        dynamics=dynamics_from_table(data["dynamics"], where) if "dynamics" in data else None,
+        dynamics=dynamics,
         torque_limit=limits.torque,
         no_load_speed=limits.no_load_speed,
         guard=limits.guard,
@@ -228,6 +236,22 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
         cueing=read_cueing(data["cueing"], where, platform.home_position) if "cueing" in data else None,
         device=read_device(TableReader(data["device"], "device", where)) if "device" in data else None,
     )
+
+
+#: A payload centre of mass farther from O than this many platform joint radii is refused (a unit slip, not a payload).
+PAYLOAD_REACH = 10.0
+
+
+def _check_payload_reach(dynamics: DynamicsModel, platform: Platform, where: str) -> None:
+    """Refuse a payload centre of mass far outside the platform (``[dynamics.payload] com``, mm in the platform frame)."""
+    radius = float(np.linalg.norm(platform.platform_joints, axis=1).max())
+    com = np.asarray(dynamics.payload.com, dtype=float)
+    distance = float(np.linalg.norm(com))
+    if dynamics.payload.mass > 0 and distance > PAYLOAD_REACH * radius:
+        raise ProblemFileError(
+            f"{where}: [dynamics.payload] com: {com.tolist()} mm is {distance:.6g} mm from the platform centre O, more "
+            f"than {PAYLOAD_REACH:g} times the platform's joint radius ({radius:.6g} mm): a payload outside the platform "
+            "(com is in mm, in the platform frame)")
 
 
 def _check_repair(repair: RepairSpec, platform: Platform, path: TaskPath | None, where: str) -> None:

@@ -28,10 +28,11 @@ from numpy.typing import ArrayLike
 from .._validation import broadcast, readonly, vector
 from ..errors import GeometryError
 from ..kinematics.core import FKStatus, crank_tips, fk, ik
-from ..platform.drive_map import DriveMap
+from ..platform.drive_map import DriveMap, whole_units_inward
 from ..platform.geometry import N_LEGS, Platform
 
-__all__ = ["platform_from_horns", "HornLeg", "horn_legs", "COMMAND_UNITS", "PERPENDICULAR_TOLERANCE_DEG"]
+__all__ = ["platform_from_horns", "HornLeg", "horn_legs", "servo_signs_from_lift", "COMMAND_UNITS",
+           "PERPENDICULAR_TOLERANCE_DEG", "SERVO_POSITIVE"]
 
 _log = logging.getLogger(__name__)
 
@@ -42,6 +43,9 @@ PERPENDICULAR_TOLERANCE_DEG = 0.5
 #: Defaults for ``unit = "us"``: a hobby servo, 1500 us at reading 0, 1000 / 2000 us at -+90 deg.
 SERVO_US_CENTRE = 1500.0
 SERVO_US_PER_RAD = 1000.0 / math.pi
+#: A rod end whose lean ``u_i . (B~_i - A_i)`` is at most this share of ``|B~_i - A_i|`` (0.057 deg) has no lean:
+#: its u_i is ``shaft x w_i`` and it takes no part in the legs-alike check (typed coordinates carry rounding noise).
+LEAN_SHARE = 1e-3
 #: A reading this close to its range's end counts as inside [rad].
 _RANGE_TOL = 1e-9
 _EZ = np.array([0.0, 0.0, 1.0])
@@ -95,6 +99,58 @@ def _servo_ranges(values: ArrayLike) -> np.ndarray:
     return arr
 
 
+#: Below this |(shaft x horn) . e_z| a larger reading moves the horn tip level at the servo zero: "up" means nothing.
+_LEVEL_MOTION = 1e-3
+#: ``servo_positive`` values: which way a larger reading moves the horn tip at the servo zero.
+SERVO_POSITIVE = ("up", "down")
+
+
+def servo_signs_from_lift(shaft_axes: ArrayLike, horn_directions: ArrayLike, positive: str | list) -> np.ndarray:
+    """``servo_sign`` per leg from "a larger reading lifts (``"up"``) or lowers (``"down"``) the horn tip".
+
+    At the servo zero the tip moves along ``shaft x horn`` for ``servo_sign =
+    +1`` (right-hand rule), so the sign is that of its vertical component,
+    negated for ``"down"``; the shaft's own direction does not matter.
+
+    Parameters
+    ----------
+    shaft_axes, horn_directions : array_like, shape (6, 3) or (3,)
+    positive : {"up", "down"} or a list of six
+
+    Returns
+    -------
+    ndarray, shape (6,)
+        +1 or -1.
+
+    Raises
+    ------
+    GeometryError
+        A value other than "up" / "down", or a leg whose horn tip moves level
+        at its zero (a vertical shaft, or a horn pointing up or down).
+
+    Examples
+    --------
+    >>> servo_signs_from_lift([[1, 0, 0], [-1, 0, 0]] * 3, [0, -1, 0], "up").tolist()
+    [-1.0, 1.0, -1.0, 1.0, -1.0, 1.0]
+    """
+    words = [positive] * N_LEGS if isinstance(positive, str) else list(positive)
+    if len(words) != N_LEGS or any(w not in SERVO_POSITIVE for w in words):
+        raise GeometryError(f"servo_positive must be 'up' or 'down' (one or six), got {positive!r}")
+    axes = _unit_rows(shaft_axes, "shaft_axis")
+    horns = _unit_rows(horn_directions, "horn_direction")
+    return np.array([lift_sign(axes[i], horns[i], words[i], i + 1) for i in range(N_LEGS)])
+
+
+def lift_sign(shaft_axis: np.ndarray, horn_direction: np.ndarray, positive: str, leg: int) -> float:
+    """One leg's ``servo_sign`` for ``positive`` = "up" / "down" (:func:`servo_signs_from_lift`); unit vectors in."""
+    lift = float(np.cross(shaft_axis, horn_direction)[2])
+    if abs(lift) < _LEVEL_MOTION:
+        raise GeometryError(f"servo_positive of leg {leg}: at the servo zero its horn tip moves level (shaft "
+                            f"{np.round(shaft_axis, 6).tolist()}, horn {np.round(horn_direction, 6).tolist()}), so up and "
+                            "down say nothing; give servo_sign")
+    return math.copysign(1.0, lift) * (1.0 if positive == "up" else -1.0)
+
+
 def horn_legs(base_joints: ArrayLike, platform_joints: ArrayLike, shaft_axes: ArrayLike, horn_directions: ArrayLike,
               servo_signs: ArrayLike = 1, servo_zero_offsets: ArrayLike = 0.0,
               servo_ranges: ArrayLike = (-math.pi / 2, math.pi / 2)) -> list[HornLeg]:
@@ -103,7 +159,7 @@ def horn_legs(base_joints: ArrayLike, platform_joints: ArrayLike, shaft_axes: Ar
     w_i is e_z projected into the plane normal to the shaft (for a vertical
     shaft: the horn direction); u_i is normal to w_i and the shaft, on the
     side of the leg's rod (``u_i . (B~_i - A_i) > 0``, as ``CONVENTIONS.md``;
-    where that is zero, ``u_i = shaft x w_i``). theta = theta_zero +
+    where that lean is at most :data:`LEAN_SHARE` of ``|B~_i - A_i|``, ``u_i = shaft x w_i``). theta = theta_zero +
     drive_sign * (reading - zero), and the theta arc is the servo range mapped
     so that its middle lies in [-pi, pi).
 
@@ -156,7 +212,7 @@ def horn_legs(base_joints: ArrayLike, platform_joints: ArrayLike, shaft_axes: Ar
         w = h if np.linalg.norm(w) < 1e-9 else w / np.linalg.norm(w)
         u = np.cross(a, w)
         lean = float(u @ (top[i] - base[i]))
-        if lean < -1e-9:
+        if lean < -LEAN_SHARE * float(np.linalg.norm(top[i] - base[i])):
             u = -u
         drive_sign = math.copysign(1.0, float(np.cross(w, u) @ a)) * signs[i]
         lo, hi = ranges[i]
@@ -170,9 +226,8 @@ def horn_legs(base_joints: ArrayLike, platform_joints: ArrayLike, shaft_axes: Ar
     return legs
 
 
-def _command_map(legs: list[HornLeg], zeros: np.ndarray, ranges: np.ndarray, unit: str,
-                 command_scale: float | None, command_offset: float | None) -> DriveMap:
-    """The DriveMap with ``to_command(theta)`` = the command of the servo reading at theta."""
+def _command_units(unit: str, command_scale, command_offset) -> tuple[np.ndarray, np.ndarray]:
+    """Per leg the command units per rad of servo reading and the command at reading 0."""
     if unit not in COMMAND_UNITS:
         raise GeometryError(f"unit must be one of {list(COMMAND_UNITS)}, got {unit!r}")
     if unit in ("rad", "deg"):
@@ -191,12 +246,30 @@ def _command_map(legs: list[HornLeg], zeros: np.ndarray, ranges: np.ndarray, uni
     offset = _per_leg(offset, "command_offset")
     if not (scale > 0).all():
         raise GeometryError(f"command_scale must be positive (command units per rad), got {scale.tolist()}")
+    return scale, offset
+
+
+def _whole_count_ranges(ranges: np.ndarray, scale: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """Servo ranges [rad] narrowed to the readings of whole counts (the count range rounded inward)."""
+    lower, upper = whole_units_inward(offset + scale * ranges[:, 0], offset + scale * ranges[:, 1])
+    for i in range(N_LEGS):
+        if not lower[i] < upper[i]:
+            raise GeometryError(f"servo_range of leg {i + 1} holds fewer than two whole counts: "
+                                f"[{offset[i] + scale[i] * ranges[i, 0]:.6g}, {offset[i] + scale[i] * ranges[i, 1]:.6g}]"
+                                " counts")
+    return np.column_stack([(lower - offset) / scale, (upper - offset) / scale])
+
+
+def _command_map(legs: list[HornLeg], zeros: np.ndarray, ranges: np.ndarray, unit: str, scale: np.ndarray,
+                 offset: np.ndarray) -> DriveMap:
+    """The DriveMap with ``to_command(theta)`` = the command of the servo reading at theta."""
     sign = np.array([leg.drive_sign for leg in legs])
     theta_zero = np.array([leg.theta_zero for leg in legs])
     # command = offset + scale * reading, reading = zero + sign * (theta - theta_zero)
     try:
         return DriveMap(scale, offset + scale * (zeros - sign * theta_zero), sign,
-                        offset + scale * ranges[:, 0], offset + scale * ranges[:, 1], unit, unit == "counts")
+                        offset + scale * ranges[:, 0], offset + scale * ranges[:, 1], unit, unit == "counts",
+                        zero_theta=theta_zero)
     except ValueError as exc:
         raise GeometryError(f"drive map: {exc}") from None
 
@@ -261,6 +334,13 @@ def _branches_at_home(probe: Platform, legs: list[HornLeg], zeros: np.ndarray, r
         fits = [s for s in (1.0, -1.0) if lo - _RANGE_TOL <= readings[s][i] <= hi + _RANGE_TOL]
         if fits:
             branches[i] = min(fits, key=lambda s: abs(readings[s][i] - middle))
+            if len(fits) == 2 and hi - lo >= 2 * math.pi - 1e-9:
+                chosen, other = readings[branches[i]][i], readings[-branches[i]][i]
+                _log.warning(
+                    "leg %d: its servo range [%.6g, %.6g] deg is a full turn, so both assemblies fit at the home pose; "
+                    "chose the one with the servo at %.6g deg (nearer the range's middle), not the folded one at %.6g "
+                    "deg. For the other, narrow servo_range to exclude %.6g deg", leg, math.degrees(lo), math.degrees(hi),
+                    math.degrees(chosen), math.degrees(other), math.degrees(chosen))
             continue
         one, other = (math.degrees(readings[s][i]) for s in (1.0, -1.0))
         raise GeometryError(
@@ -276,7 +356,8 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
                         servo_signs: ArrayLike = 1, servo_zero_offsets: ArrayLike = 0.0,
                         servo_ranges: ArrayLike = (-math.pi / 2, math.pi / 2), unit: str = "deg",
                         command_scale: ArrayLike | None = None, command_offset: ArrayLike | None = None,
-                        home: ArrayLike | None = None, mixed_assemblies: bool = False, name: str = "custom") -> Platform:
+                        command_range: ArrayLike | None = None, home: ArrayLike | None = None,
+                        mixed_assemblies: bool = False, name: str = "custom") -> Platform:
     """A platform from what was built: shafts, horns at the servo zero, servo signs, zeros and ranges.
 
     Derives u_i, w_i and the theta arcs (:func:`horn_legs`), the home pose
@@ -302,9 +383,11 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
         parallel, is an error.
     crank_lengths, rod_lengths : array_like, shape (6,) or scalar
         l1 (shaft to the horn's rod joint) and l2 (rod) [mm].
-    servo_signs : array_like, shape (6,) or scalar
+    servo_signs : array_like, shape (6,) or scalar, or "up" / "down" (one or six)
         +1: a larger reading turns the horn by the right-hand rule about its
-        shaft axis; -1: the other way.
+        shaft axis; -1: the other way. ``"up"``: a larger reading lifts the
+        horn tip (at the servo zero), ``"down"``: lowers it; the sign is
+        derived (:func:`servo_signs_from_lift`).
     servo_zero_offsets : array_like, shape (6,) or scalar
         The reading with the horn at ``horn_directions`` [rad].
     servo_ranges : array_like, shape (6, 2) or (2,)
@@ -313,10 +396,15 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
         Unit of the DriveMap's commands: the reading in rad or deg, or
         ``command_offset + command_scale * reading`` in servo pulse us
         (default 1500 us + 1000/pi us per rad) or encoder counts (rounded;
-        ``command_scale`` required).
+        ``command_scale`` required; the servo range is narrowed to the
+        readings of whole counts, its count range rounded inward).
     command_scale, command_offset : array_like, shape (6,) or scalar, optional
         For ``"us"`` and ``"counts"``: command units per rad of reading, and
         the command at reading 0.
+    command_range : array_like, shape (6, 2) or (2,), optional
+        A command clamp ``(lower, upper)`` in ``unit`` (say 800 - 2200 us):
+        the servo ranges are the readings it allows (``servo_ranges`` is then
+        not used).
     home : array_like, shape (6,), optional
         The home pose ``(x, y, z, roll, pitch, yaw)`` [mm, rad]; default solved.
     mixed_assemblies : bool
@@ -364,10 +452,19 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
         if bad.any():
             leg = int(np.argmax(bad))
             raise GeometryError(f"{key} of leg {leg + 1} is not finite: {arr[leg].tolist()}")
-    legs = horn_legs(base, top, shaft_axes, horn_directions, servo_signs, servo_zero_offsets, servo_ranges)
+    if isinstance(servo_signs, str) or (isinstance(servo_signs, (list, tuple)) and servo_signs
+                                        and all(isinstance(v, str) for v in servo_signs)):
+        servo_signs = servo_signs_from_lift(shaft_axes, horn_directions, servo_signs)
     zeros = _per_leg(servo_zero_offsets, "servo_zero")
+    scale, offset = _command_units(unit, command_scale, command_offset)
+    if command_range is not None:  # a clamp in command units: the readings it allows
+        clamp = np.array(broadcast(command_range, (N_LEGS, 2), "command_range", GeometryError))
+        servo_ranges = (clamp - offset[:, None]) / scale[:, None]
     ranges = _servo_ranges(servo_ranges)
-    drives = _command_map(legs, zeros, ranges, unit, command_scale, command_offset)
+    if unit == "counts":  # whole counts only: the range rounded inward, so that every feasible angle converts
+        ranges = _whole_count_ranges(ranges, scale, offset)
+    legs = horn_legs(base, top, shaft_axes, horn_directions, servo_signs, servo_zero_offsets, ranges)
+    drives = _command_map(legs, zeros, ranges, unit, scale, offset)
     probe = _build(base, top, legs, crank_lengths, rod_lengths, 1.0, name, probe=True)
     if home is None:
         outside = [i + 1 for i in range(N_LEGS) if not ranges[i, 0] <= zeros[i] <= ranges[i, 1]]
@@ -386,8 +483,9 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
 
 
 def _check_alike(branches: np.ndarray, base: np.ndarray, top: np.ndarray, legs: list[HornLeg]) -> None:
-    """Every leg in the same assembly (sigma relative to the u_i that leans toward its rod)."""
-    leaning = [i for i, leg in enumerate(legs) if abs(float(leg.crank_direction @ (top[i] - base[i]))) > 1e-9]
+    """Every leg in the same assembly (sigma relative to the u_i that leans toward its rod); legs without lean take no part."""
+    leaning = [i for i, leg in enumerate(legs)
+               if abs(float(leg.crank_direction @ (top[i] - base[i]))) > LEAN_SHARE * float(np.linalg.norm(top[i] - base[i]))]
     groups = {s: [i + 1 for i in leaning if branches[i] == s] for s in (1.0, -1.0)}
     if groups[1.0] and groups[-1.0]:
         few, many = sorted(groups.values(), key=len)

@@ -46,6 +46,26 @@ def _drive_units(platform: Platform, theta: np.ndarray) -> np.ndarray | None:
     return drives.offset + drives.sign * drives.scale * theta
 
 
+#: A home whose drive angles are this near the drives' zero_theta [rad] is the servo-zero home.
+_ZERO_HOME_RAD = 1e-9
+
+
+def _home_source(platform: Platform, theta: np.ndarray) -> str:
+    """Where the home pose comes from: ``"derived from mid-range"``, ``"derived from servo zero"`` or ``"given"``.
+
+    The horn form sets the home it derives (every servo at its zero, ``Platform.drives.zero_theta``), so a home
+    whose drive angles are those, to :data:`_ZERO_HOME_RAD`, is labelled derived.
+    """
+    if platform.home is None:
+        return "derived from mid-range"
+    zero = None if platform.drives is None else platform.drives.zero_theta
+    if zero is not None and np.isfinite(theta).all():
+        off = (theta - zero + math.pi) % (2 * math.pi) - math.pi
+        if np.abs(off).max() <= _ZERO_HOME_RAD:
+            return "derived from servo zero"
+    return "given"
+
+
 def rig_report(platform: Platform, guard: SingularityGuard | None = None) -> dict:
     """Everything ``rss-plan info`` prints, as plain values (angles in rad and deg, lengths in mm).
 
@@ -58,7 +78,8 @@ def rig_report(platform: Platform, guard: SingularityGuard | None = None) -> dic
     Returns
     -------
     dict
-        ``platform``, ``legs`` (six dicts), ``home``, ``conventions`` (lines),
+        ``platform``, ``legs`` (six dicts), ``home`` (``source``: ``"given"``,
+        ``"derived from servo zero"`` or ``"derived from mid-range"``), ``conventions`` (lines),
         ``margins`` (at home) and ``drive_unit`` (None without :attr:`Platform.drives`).
 
     Examples
@@ -118,7 +139,8 @@ def rig_report(platform: Platform, guard: SingularityGuard | None = None) -> dic
     return {
         "platform": platform.name,
         "legs": legs,
-        "home": {"pose": home, "position_mm": home[:3], "orientation_deg": np.degrees(home[3:]), "given": platform.home is not None},
+        "home": {"pose": home, "position_mm": home[:3], "orientation_deg": np.degrees(home[3:]),
+                 "given": _home_source(platform, theta) == "given", "source": _home_source(platform, theta)},
         "conventions": conventions,
         "drive_unit": unit,
         "margins": {
@@ -159,6 +181,9 @@ class RigDrawing(NamedTuple):
         Where leg numbers are written.
     theta : ndarray, shape (6,)
         Drive angles at home [rad].
+    servo_zero_tips : ndarray, shape (6, 3), or None
+        Where each crank tip is at the user's own servo zero (``Platform.drives.zero_theta``, the horn form's
+        ``servo_zero``); None when the drives do not state one.
     """
 
     name: str
@@ -174,6 +199,7 @@ class RigDrawing(NamedTuple):
     base_outline: np.ndarray
     label_points: np.ndarray
     theta: np.ndarray
+    servo_zero_tips: np.ndarray | None = None
 
 
 def rig_drawing_data(platform: Platform) -> RigDrawing:
@@ -200,6 +226,8 @@ def rig_drawing_data(platform: Platform) -> RigDrawing:
     steps = np.linspace(0.0, _ARC_RAD, 16)
     tips = crank_tips(platform, theta[None, :] + steps[:, None])  # (16, 6, 3)
     arcs = base[None] + _ARC_RADIUS * (tips - base[None])
+    zero = None if platform.drives is None else platform.drives.zero_theta
+    servo_zero = None if zero is None else crank_tips(platform, np.asarray(zero))
     return RigDrawing(platform.name, home, base, g.crank_tips[0], g.platform_joints[0], home[:3].copy(), g.shaft_ends,
                       _directions(platform)[2], crank_tips(platform, np.zeros(N_LEGS)), np.transpose(arcs, (1, 0, 2)), g.base_outline,
-                      g.label_points, theta)
+                      g.label_points, theta, servo_zero)
