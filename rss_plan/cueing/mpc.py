@@ -1,0 +1,763 @@
+"""Model-predictive motion cueing with the exact IK of the platform as its constraint.
+
+Each control cycle (``rate_hz``, 50 Hz by default) the MPC plans the
+platform's motion over a horizon of ``horizon_steps`` nodes ``step_s`` apart
+(25 x 0.04 s = 1 s by default) and sends the first cycle of it:
+
+- **State and input**: the pose deviation ``q`` from the neutral pose
+  (x, y, z [m], roll, pitch, yaw [rad]) and its rate; the input is its second
+  derivative, held over each node (a double integrator, exact).
+- **Cost**: the felt specific force and angular velocity of the platform
+  (CONVENTIONS "Motion cueing": ``R^T (a_O - g)`` and the body rate) against
+  the vehicle's, through the vestibular model (:mod:`.vestibular`, otoliths and
+  canals, their state carried from cycle to cycle) with ``force_weight`` and
+  ``angular_weight``; the same errors unfiltered with ``raw_force_weight`` and
+  ``raw_angular_weight`` (onsets above the otolith's 0.24 Hz pole still count);
+  small weights on the input, its change from node to node, the distance from
+  neutral, the rate, and the final pose.
+- **Constraints at every node**: each drive angle of the exact IK inside its
+  range less ``drive_margin_deg``; ``|k / rho| <= cos(crank_rod_margin_deg)``
+  (the leg closes, away from the crank-rod singularity); the drive rates
+  ``d theta / dt`` and accelerations within ``limit_fraction`` of
+  ``[limits]`` (exact derivatives of the IK); the plan ends at rest.
+- **Solver**: a real-time iteration (Diehl et al. 2005): one Gauss-Newton SQP
+  step per cycle from the previous plan shifted by one cycle, the dense
+  condensed QP (the states eliminated, the inputs the variables) solved by
+  qpOASES with a hot start. The node function (IK, derivatives, felt motion)
+  is CasADi SX built once per platform (:mod:`._mpc_nlp`).
+- **Fallback**: when the QP fails, the step misses ``deadline_ms``, or the
+  solved first step fails the check with :func:`rss_plan.ik` (range, rate and
+  acceleration against the cycles before it), the previous plan's next cycle
+  is sent and the miss is counted. A plan always ends at rest, so a run of
+  misses brakes and holds; never a stall.
+
+The vehicle's future is given per node (known from a recorded drive, see
+:func:`cue_drive`) or held at its present value (live).
+
+Examples
+--------
+>>> from rss_plan import Platform, MotionLimits
+>>> mpc = MPCCueing(Platform.paper(), MotionLimits(2.0, 20.0, 400.0), MPCConfig(deadline_ms=float("inf")))
+>>> mpc.reset()
+>>> pose = mpc.step([-3.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+>>> pose.shape, mpc.counters.solves
+((6,), 1)
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from dataclasses import dataclass, field, fields
+from typing import NamedTuple
+
+import numpy as np
+
+from .. import MotionLimits, Platform, ik
+from .._validation import as_float_array, finite_number, readonly
+from ..errors import ProblemFileError
+from .vestibular import VestibularModel
+
+__all__ = ["MPCConfig", "MPCCueing", "MPCCounters", "StepOutcome", "MPCDriveResult", "cue_drive",
+           "felt_motion", "GRAVITY"]
+
+#: Standard gravity [m/s^2] (CONVENTIONS "Motion cueing").
+GRAVITY = 9.80665
+
+
+def _triple(value, name: str, n: int, source: str, *, positive: bool = False) -> np.ndarray:
+    """One number, a list of one, or n numbers (CONVENTIONS: a filter parameter per axis)."""
+    try:
+        arr = as_float_array(value, name, ProblemFileError).ravel()
+    except ProblemFileError as exc:
+        raise ProblemFileError(f"{source}: {exc}") from None
+    if arr.size == 1:
+        arr = np.repeat(arr, n)
+    if arr.size != n:
+        raise ProblemFileError(f"{source}: {name} must be one number or {n}, got {arr.size}")
+    if not np.isfinite(arr).all() or (arr < 0).any() or (positive and (arr <= 0).any()):
+        kind = "positive" if positive else "non-negative"
+        raise ProblemFileError(f"{source}: {name} must be {kind} finite numbers, got {arr.tolist()}")
+    return readonly(arr)
+
+
+_PER_AXIS = {  # field -> values per entry (3: x, y, z; 6: x, y, z, roll, pitch, yaw)
+    "force_weight": 3, "angular_weight": 3, "raw_force_weight": 3, "raw_angular_weight": 3,
+    "input_weight": 6, "jerk_weight": 6, "neutral_weight": 6, "velocity_weight": 6, "terminal_weight": 6,
+}
+
+
+@dataclass(frozen=True, eq=False)
+class MPCConfig:
+    """Horizon, weights, margins and solver settings of :class:`MPCCueing` (the ``[cueing.mpc]`` table).
+
+    Weights are on squared errors summed over the horizon's nodes, in SI
+    units (m, rad, s); a weight is one number or one per axis (3: x, y, z;
+    6: x, y, z, roll, pitch, yaw). The defaults work on the shipped rigs
+    (the paper's and the hobby rig) without tuning.
+
+    Parameters
+    ----------
+    rate_hz : float
+        Control cycles per second (50).
+    horizon_steps : int
+        Nodes of the horizon (25).
+    step_s : float
+        Node spacing [s] (0.04), a whole number of cycles.
+    force_weight, angular_weight : float or sequence of 3
+        On the felt (vestibular) specific force [m/s^2] (1.0) and angular
+        velocity [rad/s] (4.0) errors.
+    raw_force_weight, raw_angular_weight : float or sequence of 3
+        On the same errors unfiltered (1.0, 4.0).
+    input_weight : float or sequence of 6
+        On the input [m/s^2, rad/s^2] (0.001).
+    jerk_weight : float or sequence of 6
+        On its change from one node to the next (0.002).
+    neutral_weight : float or sequence of 6
+        On the distance from neutral [m, rad] (50 for x, y, z; 0.5 for the angles).
+    velocity_weight : float or sequence of 6
+        On the pose rate [m/s, rad/s] (1.0).
+    terminal_weight : float or sequence of 6
+        On the final node's distance from neutral, times the horizon's nodes (50, 0.5).
+    drive_margin_deg : float
+        Kept from each drive limit (1.0).
+    crank_rod_margin_deg : float
+        Smallest crank-rod angle min(psi, pi - psi) (5.0).
+    limit_fraction : float
+        Share of the ``[limits]`` drive speed and acceleration planned for (0.85).
+    max_linear_acceleration, max_angular_acceleration : float
+        Bounds of the input [m/s^2] (10), [rad/s^2] (20).
+    deadline_ms : float
+        A cycle that takes longer sends the previous plan's step (10); ``inf``: none.
+    max_working_sets : int
+        qpOASES's working-set changes per solve (nWSR, 200).
+    input_blocks : int
+        Independent input values per axis over the horizon (10, at most
+        ``horizon_steps``): the input is held over blocks of nodes that grow
+        along the horizon (1, 1, 2, 2, 3, ... nodes), which keeps the QP small.
+
+    Raises
+    ------
+    ProblemFileError
+        A value of the wrong kind or range (:meth:`from_table` names the file).
+    """
+
+    rate_hz: float = 50.0
+    horizon_steps: int = 25
+    step_s: float = 0.04
+    force_weight: np.ndarray = 1.0
+    angular_weight: np.ndarray = 4.0
+    raw_force_weight: np.ndarray = 1.0
+    raw_angular_weight: np.ndarray = 4.0
+    input_weight: np.ndarray = 0.001
+    jerk_weight: np.ndarray = 0.002
+    neutral_weight: np.ndarray = (50.0, 50.0, 50.0, 0.5, 0.5, 0.5)
+    velocity_weight: np.ndarray = 1.0
+    terminal_weight: np.ndarray = (50.0, 50.0, 50.0, 0.5, 0.5, 0.5)
+    drive_margin_deg: float = 1.0
+    crank_rod_margin_deg: float = 5.0
+    limit_fraction: float = 0.85
+    max_linear_acceleration: float = 10.0
+    max_angular_acceleration: float = 20.0
+    deadline_ms: float = 10.0
+    max_working_sets: int = 200
+    input_blocks: int = 10
+    source: str = field(default="[cueing.mpc]", repr=False)
+
+    def __post_init__(self) -> None:
+        src = self.source
+
+        def put(name, value):
+            object.__setattr__(self, name, value)
+
+        def number(name, lo, hi=math.inf, lo_open=True):
+            try:
+                return finite_number(getattr(self, name), name, lo=lo, hi=hi, lo_open=lo_open)
+            except ValueError as exc:
+                raise ProblemFileError(f"{src}: {exc}") from None
+
+        put("rate_hz", number("rate_hz", 0.0, 10000.0))
+        put("step_s", number("step_s", 0.0, 10.0))
+        for name in ("drive_margin_deg", "crank_rod_margin_deg"):
+            put(name, number(name, 0.0, 45.0, lo_open=False))
+        put("limit_fraction", number("limit_fraction", 0.0, 1.0))
+        put("max_linear_acceleration", number("max_linear_acceleration", 0.0))
+        put("max_angular_acceleration", number("max_angular_acceleration", 0.0))
+        deadline = self.deadline_ms
+        if isinstance(deadline, bool) or not isinstance(deadline, (int, float)) or not deadline > 0:
+            raise ProblemFileError(f"{src}: deadline_ms must be a positive number of ms or inf, got {deadline!r}")
+        put("deadline_ms", float(deadline))
+        for name in ("horizon_steps", "max_working_sets", "input_blocks"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= value <= 100000:
+                raise ProblemFileError(f"{src}: {name} must be a whole number from 1, got {value!r}")
+            put(name, int(value))
+        if self.horizon_steps < 2 or self.horizon_steps > 200:
+            raise ProblemFileError(f"{src}: horizon_steps must be 2 to 200, got {self.horizon_steps}")
+        if self.input_blocks > self.horizon_steps:
+            raise ProblemFileError(f"{src}: input_blocks ({self.input_blocks}) must be at most horizon_steps "
+                                   f"({self.horizon_steps})")
+        ratio = self.step_s * self.rate_hz
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ProblemFileError(f"{src}: step_s ({self.step_s} s) must be a whole number of control cycles "
+                                   f"(1 / rate_hz = {1.0 / self.rate_hz:g} s)")
+        for name, n in _PER_AXIS.items():
+            put(name, _triple(getattr(self, name), name, n, src))
+
+    @property
+    def cycle_s(self) -> float:
+        """The control cycle 1 / rate_hz [s]."""
+        return 1.0 / self.rate_hz
+
+    @property
+    def cycles_per_step(self) -> int:
+        """Control cycles per node step."""
+        return int(round(self.step_s * self.rate_hz))
+
+    @classmethod
+    def from_table(cls, table: dict, source: str = "[cueing.mpc]") -> MPCConfig:
+        """A config from a ``[cueing.mpc]`` table; unknown keys refused.
+
+        Parameters
+        ----------
+        table : dict
+            Keys as the fields of this class.
+        source : str
+            The file and table, for messages (``"cue.toml [cueing.mpc]"``).
+
+        Returns
+        -------
+        MPCConfig
+
+        Raises
+        ------
+        ProblemFileError
+            An unknown key (named with the allowed ones) or a bad value.
+
+        Examples
+        --------
+        >>> MPCConfig.from_table({"horizon_steps": 30}).horizon_steps
+        30
+        >>> MPCConfig.from_table({"horizon": 30}, "cue.toml [cueing.mpc]")
+        Traceback (most recent call last):
+        ...
+        rss_plan.errors.ProblemFileError: cue.toml [cueing.mpc]: unknown key 'horizon'; allowed: rate_hz, ...
+        """
+        if not isinstance(table, dict):
+            raise ProblemFileError(f"{source}: expected a table, got {type(table).__name__}")
+        allowed = [f.name for f in fields(cls) if f.name != "source"]
+        for key in table:
+            if key not in allowed:
+                raise ProblemFileError(f"{source}: unknown key {key!r}; allowed: {', '.join(allowed)}")
+        return cls(**table, source=source)
+
+
+class StepOutcome(enum.Enum):
+    """What one control cycle sent."""
+
+    SOLVED = "solved"  # the new plan's first cycle
+    SOLVER_FAILED = "solver failed"  # the QP failed: the previous plan's next cycle
+    DEADLINE_MISSED = "deadline missed"  # the cycle took longer than deadline_ms: the previous plan's
+    CHECK_FAILED = "check failed"  # the new first cycle failed the IK check: the previous plan's
+
+
+@dataclass
+class MPCCounters:
+    """Counters of an :class:`MPCCueing` since its last reset.
+
+    Attributes
+    ----------
+    solves : int
+        Cycles that solved a QP.
+    misses : int
+        Cycles that sent the previous plan's step (failed, late or refused).
+    solver_failures, deadline_misses, check_failures : int
+        The misses by cause.
+    limit_breaks : int
+        Cycles whose sent pose failed the IK check even on the fallback (the
+        streamer's guards then decide; 0 in every test).
+    solve_ms : list of float
+        Wall time of each cycle's solve (building the QP and solving it) [ms].
+    solve_cpu_ms : list of float
+        Its thread CPU time [ms] (the figure on a shared machine).
+    """
+
+    solves: int = 0
+    misses: int = 0
+    solver_failures: int = 0
+    deadline_misses: int = 0
+    check_failures: int = 0
+    limit_breaks: int = 0
+    solve_ms: list = field(default_factory=list)
+    solve_cpu_ms: list = field(default_factory=list)
+
+    def percentiles(self, cpu: bool = False) -> tuple[float, float, float]:
+        """Solve time p50, p95, p99 [ms] (NaN before any solve)."""
+        data = self.solve_cpu_ms if cpu else self.solve_ms
+        if not data:
+            return (math.nan,) * 3
+        p = np.percentile(np.asarray(data), [50, 95, 99])
+        return float(p[0]), float(p[1]), float(p[2])
+
+
+def _rotation(rpy: np.ndarray) -> np.ndarray:
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def _felt(q: np.ndarray, qd: np.ndarray, u: np.ndarray, neutral: np.ndarray) -> np.ndarray:
+    """Felt specific force [m/s^2] and body angular velocity [rad/s] at one state, shape (6,)."""
+    roll, pitch = neutral[3] + q[3], neutral[4] + q[4]
+    R = _rotation(neutral[3:] + q[3:])
+    force = R.T @ (u[:3] + np.array([0.0, 0.0, GRAVITY]))
+    rr, pr, yr = qd[3:]
+    angular = np.array([rr - math.sin(pitch) * yr,
+                        math.cos(roll) * pr + math.sin(roll) * math.cos(pitch) * yr,
+                        -math.sin(roll) * pr + math.cos(roll) * math.cos(pitch) * yr])
+    return np.concatenate([force, angular])
+
+
+def _vehicle_rows(values, n: int, name: str) -> np.ndarray:
+    arr = as_float_array(values, name)
+    if arr.shape != (n, 6):
+        raise ValueError(f"expected {name} of shape ({n}, 6) (ax, ay, az [m/s^2], wx, wy, wz [rad/s]), got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite")
+    return arr
+
+
+class _Plan(NamedTuple):
+    start: int  # the cycle the plan starts at
+    inputs: np.ndarray  # (N, 6), each held over one node
+
+
+class MPCCueing:
+    """A model-predictive motion cueing loop for one platform (module docstring).
+
+    Parameters
+    ----------
+    platform : Platform
+    limits : MotionLimits
+        Drive speed and acceleration limits (jerk is the streamer's).
+    config : MPCConfig, optional
+    vestibular : VestibularModel, optional
+        The published models by default.
+
+    Raises
+    ------
+    ValueError
+        A neutral pose (at :meth:`reset`) that the IK refuses or that lies
+        within the margins' reach of a limit.
+    """
+
+    def __init__(self, platform: Platform, limits: MotionLimits, config: MPCConfig | None = None,
+                 vestibular: VestibularModel | None = None) -> None:
+        from . import _mpc_nlp as nlp  # casadi only when an MPC is made
+
+        if not isinstance(platform, Platform):
+            raise ValueError(f"expected a Platform, got {type(platform).__name__}")
+        if not isinstance(limits, MotionLimits):
+            raise ValueError(f"expected MotionLimits, got {type(limits).__name__}")
+        self.platform = platform
+        self.limits = limits
+        self.config = config = config if config is not None else MPCConfig()
+        self.vestibular = vestibular if vestibular is not None else VestibularModel()
+        self._nlp = nlp
+        self._n, self._h, self._dt, self._m = config.horizon_steps, config.step_s, config.cycle_s, config.cycles_per_step
+        self._ves_h = self.vestibular.discrete(config.step_s)
+        self._ves_dt = self.vestibular.discrete(self._dt)
+        self._consts = self._constants()
+        self._solver = nlp.qp_solver(6 * config.input_blocks, self._consts["n_rows"],
+                                     {"nWSR": config.max_working_sets})
+        self._neutral_for = None
+        self.counters = MPCCounters()
+        self.reset()
+
+    # ------------------------------------------------------------ set up
+    def _constants(self) -> dict:
+        """The fixed matrices of the condensed QP (:func:`._mpc_nlp.qp_builder` names them)."""
+        c = self.config
+        n, h, dt, nb = self._n, self._h, self._dt, c.input_blocks
+        eye = np.eye(6)
+        edges = np.unique(np.round(n * (np.arange(nb + 1) / nb) ** 1.5).astype(int))
+        while edges.size < nb + 1:  # short horizons: split the longest block until there are nb
+            widths = np.diff(edges)
+            i = int(np.argmax(widths))
+            edges = np.sort(np.append(edges, edges[i] + widths[i] // 2))
+        blocks = np.zeros((n, nb))
+        for j in range(nb):
+            blocks[edges[j] : edges[j + 1], j] = 1.0
+        kb = np.kron(blocks, eye)  # (6N, 6M)
+        k = np.arange(n + 1)[:, None]
+        j = np.arange(n)[None, :]
+        sp = np.where(j < k, h * h * (k - j - 0.5), 0.0)  # (N+1, N): q_k from u_j
+        sv = np.where(j < k, h, 0.0)
+        self._sp, self._sv, self._kh = sp, sv, (h * np.arange(n + 1))[:, None]
+        # points: now, now + dt, then nodes 1..N
+        pts = n + 2
+        eq = np.zeros((pts, 2))
+        ev = np.zeros((pts, 2))
+        fq = np.zeros((pts, n))
+        fv = np.zeros((pts, n))
+        fu = np.zeros((pts, n))
+        eq[:, 0] = 1.0
+        ev[:, 1] = 1.0
+        eq[1, 1], fq[1, 0], fv[1, 0] = dt, 0.5 * dt * dt, dt
+        eq[2:, 1] = h * np.arange(1, n + 1)
+        fq[2:], fv[2:] = sp[1:], sv[1:]
+        fu[0, 0] = fu[1, 0] = 1.0
+        fu[2 : n + 1, 1:] = np.eye(n - 1)
+        aq, av = np.kron(eq, eye), np.kron(ev, eye)
+        bq, bv, bu = np.kron(fq, eye), np.kron(fv, eye), np.kron(fu, eye)
+        mall = np.zeros((18 * pts, 6 * nb))
+        for i in range(pts):
+            mall[18 * i : 18 * i + 6] = (bq @ kb)[6 * i : 6 * i + 6]
+            mall[18 * i + 6 : 18 * i + 12] = (bv @ kb)[6 * i : 6 * i + 6]
+            mall[18 * i + 12 : 18 * i + 18] = (bu @ kb)[6 * i : 6 * i + 6]
+        felt_points = [0] + list(range(2, n + 1))
+        rows_felt = [18 * p + o for p in felt_points for o in range(12, 18)]
+        rows_theta = [18 * p + o for p in range(1, pts) for o in range(6)]
+        rows_ratio = [18 * p + o for p in range(1, pts) for o in range(6, 12)]
+        # vestibular: y = psi z0 + T e over the nodes (every Markov block diagonal: channels independent)
+        A, B, C, D = self._ves_h.A, self._ves_h.B, self._ves_h.C, self._ves_h.D
+        nz = A.shape[0]
+        markov, psi, power = [D], np.zeros((n, 6, nz)), np.eye(nz)
+        for step in range(n):
+            psi[step] = C @ power
+            if step < n - 1:
+                markov.append(C @ power @ B)
+            power = A @ power
+        T = np.zeros((6 * n, 6 * n))
+        for row in range(n):
+            for col in range(row + 1):
+                T[6 * row : 6 * row + 6, 6 * col : 6 * col + 6] = np.diag(np.diag(markov[row - col]))
+        # constant cost terms
+        wu, wdu = np.diag(np.tile(c.input_weight, n)), np.diag(np.tile(c.jerk_weight, n))
+        diff = np.kron(np.eye(n) - np.eye(n, k=-1), eye)
+        first = np.kron(np.eye(n)[:, :1], eye)
+        bp, bvel = np.kron(sp[1:], eye), np.kron(sv[1:], eye)
+        ap = np.kron(np.column_stack([np.ones(n), h * np.arange(1, n + 1)]), eye)
+        avel = np.kron(np.column_stack([np.zeros(n), np.ones(n)]), eye)
+        wp, wv = np.diag(np.tile(c.neutral_weight, n)), np.diag(np.tile(c.velocity_weight, n))
+        bt, at = np.kron(sp[n : n + 1], eye), np.kron(np.array([[1.0, n * h]]), eye)
+        wt = np.diag(c.terminal_weight * n)
+        h_full = wu + diff.T @ wdu @ diff + bp.T @ wp @ bp + bvel.T @ wv @ bvel + bt.T @ wt @ bt
+        g_u = kb.T @ h_full
+        g_ulast = -kb.T @ diff.T @ wdu @ first
+        g_x0 = kb.T @ (bp.T @ wp @ ap + bvel.T @ wv @ avel + bt.T @ wt @ at)
+        # finite differences over (theta_prev, theta_now, theta(t + dt), theta_1 .. theta_N)
+        groups = n + 3
+        rate = np.zeros((n + 1, groups))
+        rate[0, 2], rate[0, 1] = 1.0 / dt, -1.0 / dt
+        for kk in range(n):  # node rates (theta_{k+1} - theta_k) / h, theta_0 = theta_now
+            rate[1 + kk, 2 + kk + 1] = 1.0 / h
+            rate[1 + kk, 1 if kk == 0 else 2 + kk] = -1.0 / h
+        accel = np.zeros((n, groups))
+        accel[0, 2], accel[0, 1], accel[0, 0] = 1.0 / dt**2, -2.0 / dt**2, 1.0 / dt**2
+        for kk in range(1, n):
+            accel[kk, 2 + kk + 1] += 1.0 / h**2
+            accel[kk, 2 + kk] += -2.0 / h**2
+            accel[kk, 1 if kk == 1 else 2 + kk - 1] += 1.0 / h**2
+        lo_t, hi_t = self.platform.drive_limits[:, 0], self.platform.drive_limits[:, 1]
+        margin = math.radians(c.drive_margin_deg)
+        vmax = c.limit_fraction * self.limits.velocity
+        amax = c.limit_fraction * self.limits.acceleration
+        term_u = np.kron(sv[n : n + 1], eye)
+        block_mean = np.kron((blocks / blocks.sum(axis=0)).T, eye)
+        consts = {
+            "N": n, "M": nb, "nz": nz, "P": pts, "n_param": 18 + nz + 12 + 12 * n,
+            "aq": aq, "av": av, "bq": bq, "bv": bv, "bu": bu, "mall": mall,
+            "rows_felt": rows_felt, "rows_theta": rows_theta, "rows_ratio": rows_ratio,
+            "gravity_rows": np.tile([0.0, 0.0, GRAVITY, 0.0, 0.0, 0.0], n),
+            "T": T, "psi": psi.reshape(6 * n, nz),
+            "sqrt_w_ves": np.sqrt(np.tile(np.concatenate([c.force_weight, c.angular_weight]), n)),
+            "sqrt_w_raw": np.sqrt(np.tile(np.concatenate([c.raw_force_weight, c.raw_angular_weight]), n)),
+            "h_const": kb.T @ h_full @ kb, "g_u": g_u, "g_ulast": g_ulast, "g_x0": g_x0,
+            "mid_rows": np.tile(0.5 * (lo_t + hi_t), n + 1),
+            "theta_lo_rows": np.tile(lo_t + margin, n + 1), "theta_hi_rows": np.tile(hi_t - margin, n + 1),
+            "ratio_max": math.cos(math.radians(c.crank_rod_margin_deg)),
+            "fd_rate": np.kron(rate, eye), "fd_accel": np.kron(accel, eye),
+            "vmax_rows": np.tile(vmax, n + 1), "amax_rows": np.tile(amax, n),
+            "term_v": term_u @ kb, "term_v_x0": np.kron(np.array([[0.0, 1.0]]), eye), "term_v_u": term_u,
+            "u_bound": np.tile([c.max_linear_acceleration] * 3 + [c.max_angular_acceleration] * 3, nb),
+            "block_mean": block_mean, "kb": kb,
+        }
+        consts["n_rows"] = 6 * (n + 1) * 3 + 6 * n + 6
+        return consts
+
+    def reset(self, neutral_pose=None) -> None:
+        """Put the platform at rest at the neutral pose and clear the plan, the counters and the felt state.
+
+        Parameters
+        ----------
+        neutral_pose : array_like, shape (6,), optional
+            ``(x, y, z [mm], roll, pitch, yaw [rad])``; default the platform's home pose.
+
+        Raises
+        ------
+        ValueError
+            A pose of another shape, non-finite, or outside the drive range less the margin.
+        """
+        neutral = np.array(self.platform.home_pose if neutral_pose is None else as_float_array(neutral_pose, "neutral"),
+                           dtype=float)
+        if neutral.shape != (6,) or not np.isfinite(neutral).all():
+            raise ValueError(f"expected a finite neutral pose (x, y, z, roll, pitch, yaw) of shape (6,), got "
+                             f"{neutral.shape}")
+        res = ik(self.platform, neutral[:3], neutral[3:])
+        margin = math.radians(self.config.drive_margin_deg)
+        if not bool(res.feasible) or float(np.min(res.limit_margin)) < margin:
+            raise ValueError(f"neutral pose {neutral.tolist()} is not inside the drive range less "
+                             f"{self.config.drive_margin_deg} deg: theta = {np.round(res.theta, 4).tolist()}")
+        if self._neutral_for is None or not np.array_equal(self._neutral_for, neutral):
+            node = self._nlp.node_function(self.platform.legs, neutral)
+            self._build = self._nlp.qp_builder(node, self._consts)
+            self._neutral_for = neutral
+        self.neutral = readonly(neutral)
+        self._q = np.zeros(6)
+        self._qd = np.zeros(6)
+        self._u_last = np.zeros(6)
+        self._z = np.zeros(self._ves_h.A.shape[0])
+        self._cycle = 0
+        self._plan = _Plan(0, np.zeros((self._n, 6)))
+        self._theta_hist = [res.theta.copy(), res.theta.copy()]
+        self.last_outcome = None
+        self.counters = MPCCounters()
+
+    # ------------------------------------------------------------ one cycle
+    def _plan_input(self, plan: _Plan, cycle: int) -> np.ndarray:
+        idx = (cycle - plan.start) // self._m
+        return plan.inputs[idx] if 0 <= idx < self._n else np.zeros(6)
+
+    def _shifted(self) -> np.ndarray:
+        """The previous plan seen from this cycle: the mean of its inputs over each new node."""
+        out = np.zeros((self._n, 6))
+        for k in range(self._n):
+            for s in range(self._m):
+                out[k] += self._plan_input(self._plan, self._cycle + k * self._m + s)
+        return out / self._m
+
+    def _solve(self, vehicle: np.ndarray) -> tuple[np.ndarray | None, str]:
+        u_bar = self._shifted()
+        param = np.concatenate([self._q, self._qd, self._u_last, self._z, self._theta_hist[1], self._theta_hist[0],
+                                vehicle.ravel(), u_bar.ravel()])
+        H, g, A, lba, uba, lbx, ubx = self._build(param)
+        x, status = self._nlp.qp_solve(self._solver, H, g, A, lba, uba, lbx, ubx, 0.0)
+        if x is None:
+            return None, status
+        return u_bar + (self._consts["kb"] @ x).reshape(self._n, 6), "ok"
+
+    def _advance(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        dt = self._dt
+        return self._q + dt * self._qd + 0.5 * dt * dt * u, self._qd + dt * u
+
+    def _pose(self, q: np.ndarray) -> np.ndarray:
+        return self.neutral + np.concatenate([1000.0 * q[:3], q[3:]])
+
+    def _check(self, q_next: np.ndarray) -> tuple[bool, np.ndarray]:
+        pose = self._pose(q_next)
+        res = ik(self.platform, pose[:3], pose[3:])
+        theta = res.theta
+        if not bool(res.feasible):
+            return False, theta
+        dt = self._dt
+        rate = (theta - self._theta_hist[-1]) / dt
+        accel = (theta - 2 * self._theta_hist[-1] + self._theta_hist[-2]) / (dt * dt)
+        ok = bool(np.all(np.abs(rate) <= self.limits.velocity) and np.all(np.abs(accel) <= self.limits.acceleration))
+        return ok, theta
+
+    def step(self, vehicle_now, vehicle_future=None) -> np.ndarray:
+        """One control cycle: the cue pose to send, 1 / rate_hz after the present one.
+
+        Parameters
+        ----------
+        vehicle_now : array_like, shape (6,)
+            The vehicle's acceleration without gravity (ax, ay, az) [m/s^2] and
+            angular velocity (wx, wy, wz) [rad/s] now (CONVENTIONS vehicle frame).
+        vehicle_future : array_like, shape (horizon_steps, 6), optional
+            The same at the horizon's nodes (row k at k * step_s from now, row 0
+            now); None: ``vehicle_now`` held.
+
+        Returns
+        -------
+        ndarray, shape (6,)
+            The absolute cue pose (x, y, z [mm], roll, pitch, yaw [rad]).
+
+        Raises
+        ------
+        ValueError
+            Wrong shapes or non-finite values.
+        """
+        now = _vehicle_rows(as_float_array(vehicle_now, "vehicle_now").reshape(1, -1), 1, "vehicle_now")[0]
+        if vehicle_future is None:
+            future = np.tile(now, (self._n, 1))
+        else:
+            future = _vehicle_rows(vehicle_future, self._n, "vehicle_future")
+        counters = self.counters
+        wall0, cpu0 = time.perf_counter(), time.thread_time()
+        plan, status = self._solve(future)
+        wall = 1000.0 * (time.perf_counter() - wall0)
+        counters.solve_ms.append(wall)
+        counters.solve_cpu_ms.append(1000.0 * (time.thread_time() - cpu0))
+        counters.solves += 1
+        outcome = StepOutcome.SOLVED
+        if plan is None:
+            outcome = StepOutcome.SOLVER_FAILED
+        elif wall > self.config.deadline_ms:
+            outcome = StepOutcome.DEADLINE_MISSED
+        if outcome is StepOutcome.SOLVED:
+            q_next, qd_next = self._advance(plan[0])
+            ok, theta = self._check(q_next)
+            if ok:
+                u = plan[0]
+                self._plan = _Plan(self._cycle, plan)
+            else:
+                outcome = StepOutcome.CHECK_FAILED
+        if outcome is not StepOutcome.SOLVED:
+            counters.misses += 1
+            if outcome is StepOutcome.SOLVER_FAILED:
+                counters.solver_failures += 1
+            elif outcome is StepOutcome.DEADLINE_MISSED:
+                counters.deadline_misses += 1
+            else:
+                counters.check_failures += 1
+            u = self._plan_input(self._plan, self._cycle)
+            q_next, qd_next = self._advance(u)
+            ok, theta = self._check(q_next)
+            if not ok:
+                counters.limit_breaks += 1
+        self.last_outcome = outcome
+        felt = _felt(self._q, self._qd, u, self.neutral)
+        err = felt - np.r_[now[:2], now[2] + GRAVITY, now[3:]]
+        self._z = self._ves_dt.A @ self._z + self._ves_dt.B @ err
+        self._q, self._qd, self._u_last = q_next, qd_next, u
+        self._theta_hist = [self._theta_hist[-1], theta]
+        self._cycle += 1
+        return self._pose(q_next)
+
+
+# ---------------------------------------------------------------- a recorded drive
+@dataclass(frozen=True, eq=False)
+class MPCDriveResult:
+    """Cue poses of a recorded drive.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Cycle times [s], from the drive's first sample at ``rate_hz``.
+    poses : ndarray, shape (n, 6)
+        Absolute cue poses (x, y, z [mm], roll, pitch, yaw [rad]); row 0 the
+        neutral pose (at rest at the drive's start), row j sent at cycle j.
+    vehicle : ndarray, shape (n, 6)
+        The telemetry interpolated at ``t``.
+    outcomes : tuple of StepOutcome
+        Per cycle after the first.
+    counters : MPCCounters
+    """
+
+    t: np.ndarray
+    poses: np.ndarray
+    vehicle: np.ndarray
+    outcomes: tuple
+    counters: MPCCounters
+
+
+def _interp(t: np.ndarray, values: np.ndarray, at: np.ndarray) -> np.ndarray:
+    return np.stack([np.interp(at, t, values[:, c]) for c in range(values.shape[1])], axis=-1)
+
+
+def cue_drive(platform: Platform, limits: MotionLimits, t, vehicle, config: MPCConfig | None = None,
+              neutral_pose=None, *, future_known: bool = True) -> MPCDriveResult:
+    """Run the MPC over a recorded drive (the future known from the recording).
+
+    Parameters
+    ----------
+    platform : Platform
+    limits : MotionLimits
+    t : array_like, shape (m,)
+        Telemetry times [s], strictly increasing.
+    vehicle : array_like, shape (m, 6)
+        ``ax, ay, az`` [m/s^2] (without gravity) and ``wx, wy, wz`` [rad/s] per sample.
+    config : MPCConfig, optional
+    neutral_pose : array_like, shape (6,), optional
+        Default the platform's home pose.
+    future_known : bool
+        False: each cycle sees only the present sample (as live telemetry).
+
+    Returns
+    -------
+    MPCDriveResult
+
+    Raises
+    ------
+    ValueError
+        Bad shapes, non-finite values, or times that do not increase.
+    """
+    t = as_float_array(t, "t").ravel()
+    vehicle = as_float_array(vehicle, "vehicle")
+    if t.size < 2 or vehicle.shape != (t.size, 6):
+        raise ValueError(f"expected t of shape (m,), m >= 2, and vehicle of shape (m, 6), got {t.shape} and "
+                         f"{vehicle.shape}")
+    if not (np.isfinite(t).all() and np.isfinite(vehicle).all()):
+        raise ValueError("t and vehicle must be finite")
+    if np.any(np.diff(t) <= 0):
+        raise ValueError(f"t must increase strictly; it does not after sample {int(np.argmax(np.diff(t) <= 0))}")
+    mpc = MPCCueing(platform, limits, config)
+    mpc.reset(neutral_pose)
+    cfg = mpc.config
+    n_cycles = int(math.floor((t[-1] - t[0]) * cfg.rate_hz + 1e-9)) + 1
+    times = t[0] + np.arange(n_cycles) * cfg.cycle_s
+    now = _interp(t, vehicle, times)
+    offsets = np.arange(cfg.horizon_steps) * cfg.step_s
+    poses = np.empty((n_cycles, 6))
+    poses[0] = mpc.neutral
+    outcomes = []
+    for j in range(n_cycles - 1):
+        future = _interp(t, vehicle, times[j] + offsets) if future_known else None
+        poses[j + 1] = mpc.step(now[j], future)
+        outcomes.append(mpc.last_outcome)
+    return MPCDriveResult(readonly(times), readonly(poses), readonly(now), tuple(outcomes), mpc.counters)
+
+
+def felt_motion(t, poses) -> tuple[np.ndarray, np.ndarray]:
+    """The felt specific force and body angular velocity of sampled absolute poses (CONVENTIONS "Motion cueing").
+
+    Central differences inside, one-sided at the ends (the platform at rest
+    before and after): ``a_O`` from positions [mm -> m], ``Omega`` from
+    ``R_j^T R_{j+1}`` (the rotation vector over one sample, averaged over the
+    two sides).
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Evenly spaced times [s].
+    poses : array_like, shape (n, 6)
+        (x, y, z [mm], roll, pitch, yaw [rad]).
+
+    Returns
+    -------
+    specific_force : ndarray, shape (n, 3)
+        ``R^T (a_O - g)`` [m/s^2].
+    angular_velocity : ndarray, shape (n, 3)
+        Body angular velocity [rad/s].
+    """
+    from scipy.spatial.transform import Rotation
+
+    t = as_float_array(t, "t").ravel()
+    poses = as_float_array(poses, "poses")
+    if poses.shape != (t.size, 6) or t.size < 3:
+        raise ValueError(f"expected poses of shape (n, 6), n >= 3, matching t, got {poses.shape}")
+    dt = float(np.mean(np.diff(t)))
+    pos = poses[:, :3] / 1000.0
+    padded = np.vstack([pos[:1], pos, pos[-1:]])
+    accel = (padded[2:] - 2 * padded[1:-1] + padded[:-2]) / (dt * dt)
+    rot = Rotation.from_euler("xyz", poses[:, 3:])
+    mats = rot.as_matrix()
+    force = np.einsum("nji,nj->ni", mats, accel + np.array([0.0, 0.0, GRAVITY]))
+    step = (rot[:-1].inv() * rot[1:]).as_rotvec() / dt  # body rate over each interval
+    padded_w = np.vstack([np.zeros((1, 3)), step, np.zeros((1, 3))])
+    angular = 0.5 * (padded_w[:-1] + padded_w[1:])
+    return force, angular
