@@ -26,12 +26,22 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-__all__ = ["OUT_THETA", "OUT_RATIO", "OUT_FELT", "N_OUT", "node_function", "qp_builder", "qp_solver", "qp_solve"]
+__all__ = [
+    "OUT_THETA",
+    "OUT_RATIO",
+    "OUT_FELT",
+    "N_OUT",
+    "node_function",
+    "qp_builder",
+    "qp_solver",
+    "qp_solve",
+]
 
 GRAVITY = 9.80665
 
 OUT_THETA, OUT_RATIO, OUT_FELT = slice(0, 6), slice(6, 12), slice(12, 18)
 N_OUT = 18
+_RATIO_CLAMP = 0.9999
 
 
 def _rotation(r, p, y):
@@ -76,7 +86,8 @@ def node_function(legs: np.ndarray, neutral: np.ndarray) -> ca.Function:
         a = ca.dot(d, ca.DM(uvec))
         b = ca.dot(d, ca.DM(wvec))
         rho = ca.sqrt(a * a + b * b)
-        theta.append(ca.atan2(a, b) - sigma * ca.acos(k / rho))
+        # acos clamped: a nominal node past closure still linearises (its ratio row pulls it back)
+        theta.append(ca.atan2(a, b) - sigma * ca.acos(ca.fmin(ca.fmax(k / rho, -_RATIO_CLAMP), _RATIO_CLAMP)))
         ratio.append(k / rho)
     force = R.T @ (u[:3] + ca.DM([0.0, 0.0, GRAVITY]))
     rr, pr, yr = qd[3], qd[4], qd[5]
@@ -91,7 +102,8 @@ def node_function(legs: np.ndarray, neutral: np.ndarray) -> ca.Function:
 
 
 def _dm(a) -> ca.DM:
-    return ca.DM(np.asarray(a, dtype=float))
+    """A constant as a DM without its structural zeros (the products skip them)."""
+    return ca.sparsify(ca.DM(np.asarray(a, dtype=float)))
 
 
 def qp_builder(node: ca.Function, c: dict) -> ca.Function:
@@ -145,7 +157,7 @@ def qp_builder(node: ca.Function, c: dict) -> ca.Function:
     rows_f = c["rows_felt"]  # indices into 18 P, the felt errors at nodes 0..N-1, in node-major order
     e_bar = y[rows_f] - (vehicle + _dm(c["gravity_rows"]))
     Ge = G[rows_f, :]
-    T = ca.DM(c["T"])
+    T = _dm(c["T"])
     sv, sr = _dm(c["sqrt_w_ves"]), _dm(c["sqrt_w_raw"])
     r_ves = sv * (T @ e_bar + _dm(c["psi"]) @ z0)
     g_ves = ca.repmat(sv, 1, 6 * m) * (T @ Ge)
@@ -168,14 +180,32 @@ def qp_builder(node: ca.Function, c: dict) -> ca.Function:
     Gh = ca.vertcat(zeros_hist, Gt)
     A = ca.vertcat(Gt, Gr, D1 @ Gh, D2 @ Gh, _dm(c["term_v"]))
     term = _dm(c["term_v_x0"]) @ x0 + _dm(c["term_v_u"]) @ ubar
-    lo = ca.vertcat(_dm(c["theta_lo_rows"]) - theta, -c["ratio_max"] - ratio, -_dm(c["vmax_rows"]) - D1 @ hist,
-                    -_dm(c["amax_rows"]) - D2 @ hist, -term)
-    hi = ca.vertcat(_dm(c["theta_hi_rows"]) - theta, c["ratio_max"] - ratio, _dm(c["vmax_rows"]) - D1 @ hist,
-                    _dm(c["amax_rows"]) - D2 @ hist, -term)
+    lo = ca.vertcat(
+        _dm(c["theta_lo_rows"]) - theta,
+        -c["ratio_max"] - ratio,
+        -_dm(c["vmax_rows"]) - D1 @ hist,
+        -_dm(c["amax_rows"]) - D2 @ hist,
+        -term,
+    )
+    hi = ca.vertcat(
+        _dm(c["theta_hi_rows"]) - theta,
+        c["ratio_max"] - ratio,
+        _dm(c["vmax_rows"]) - D1 @ hist,
+        _dm(c["amax_rows"]) - D2 @ hist,
+        -term,
+    )
     ub = _dm(c["u_bound"])
     ublock = _dm(c["block_mean"]) @ ubar  # the nominal's mean per block, for the input bounds
-    return ca.Function("mpc_qp_data", [p], [ca.densify(H), ca.densify(grad), ca.densify(A), lo, hi,
-                                            -ub - ublock, ub - ublock])
+    # elastic mode: two slacks s+, s- >= 0 widen every inequality row to [lo - s-, hi + s+] at an exact
+    # (linear) penalty, so a QP whose linearisation cannot be met still gives the least-violating plan
+    rows = A.size1()
+    soft = ca.DM.ones(rows - 6, 1)
+    A = ca.horzcat(A, ca.vertcat(soft, ca.DM.zeros(6, 1)), ca.vertcat(-soft, ca.DM.zeros(6, 1)))
+    H = ca.diagcat(H, c["slack_quadratic"] * ca.DM.eye(2))
+    grad = ca.vertcat(grad, c["slack_linear"] * ca.DM.ones(2, 1))
+    lbx = ca.vertcat(-ub - ublock, ca.DM.zeros(2, 1))
+    ubx = ca.vertcat(ub - ublock, ca.DM.inf(2, 1))
+    return ca.Function("mpc_qp_data", [p], [ca.densify(H), ca.densify(grad), ca.densify(A), lo, hi, lbx, ubx])
 
 
 def qp_solver(variables: int, constraints: int, options: dict) -> ca.Function:
@@ -194,8 +224,14 @@ def qp_solver(variables: int, constraints: int, options: dict) -> ca.Function:
     """
     h = ca.Sparsity.dense(variables, variables)
     a = ca.Sparsity.dense(constraints, variables)
-    opts = {"printLevel": "none", "hessian_type": "posdef", "error_on_fail": False, "sparse": False,
-            "enableRegularisation": False, **options}
+    opts = {
+        "printLevel": "none",
+        "hessian_type": "posdef",
+        "error_on_fail": False,
+        "sparse": False,
+        "enableRegularisation": False,
+        **options,
+    }
     return ca.conic("mpc_qp", "qpoases", {"h": h, "a": a}, opts)
 
 

@@ -59,8 +59,16 @@ from .._validation import as_float_array, finite_number, readonly
 from ..errors import ProblemFileError
 from .vestibular import VestibularModel
 
-__all__ = ["MPCConfig", "MPCCueing", "MPCCounters", "StepOutcome", "MPCDriveResult", "cue_drive",
-           "felt_motion", "GRAVITY"]
+__all__ = [
+    "MPCConfig",
+    "MPCCueing",
+    "MPCCounters",
+    "StepOutcome",
+    "MPCDriveResult",
+    "cue_drive",
+    "felt_motion",
+    "GRAVITY",
+]
 
 #: Standard gravity [m/s^2] (CONVENTIONS "Motion cueing").
 GRAVITY = 9.80665
@@ -83,8 +91,15 @@ def _triple(value, name: str, n: int, source: str, *, positive: bool = False) ->
 
 
 _PER_AXIS = {  # field -> values per entry (3: x, y, z; 6: x, y, z, roll, pitch, yaw)
-    "force_weight": 3, "angular_weight": 3, "raw_force_weight": 3, "raw_angular_weight": 3,
-    "input_weight": 6, "jerk_weight": 6, "neutral_weight": 6, "velocity_weight": 6, "terminal_weight": 6,
+    "force_weight": 3,
+    "angular_weight": 3,
+    "raw_force_weight": 3,
+    "raw_angular_weight": 3,
+    "input_weight": 6,
+    "jerk_weight": 6,
+    "neutral_weight": 6,
+    "velocity_weight": 6,
+    "terminal_weight": 6,
 }
 
 
@@ -129,7 +144,8 @@ class MPCConfig:
     max_linear_acceleration, max_angular_acceleration : float
         Bounds of the input [m/s^2] (10), [rad/s^2] (20).
     deadline_ms : float
-        A cycle that takes longer sends the previous plan's step (10); ``inf``: none.
+        A cycle whose solve takes longer (thread CPU time: on a machine shared with other work the wall
+        clock would count their time) sends the previous plan's step (10); ``inf``: none.
     max_working_sets : int
         qpOASES's working-set changes per solve (nWSR, 200).
     input_blocks : int
@@ -186,22 +202,32 @@ class MPCConfig:
         put("max_angular_acceleration", number("max_angular_acceleration", 0.0))
         deadline = self.deadline_ms
         if isinstance(deadline, bool) or not isinstance(deadline, (int, float)) or not deadline > 0:
-            raise ProblemFileError(f"{src}: deadline_ms must be a positive number of ms or inf, got {deadline!r}")
+            raise ProblemFileError(
+                f"{src}: deadline_ms must be a positive number of ms or inf, got {deadline!r}"
+            )
         put("deadline_ms", float(deadline))
         for name in ("horizon_steps", "max_working_sets", "input_blocks"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= value <= 100000:
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, np.integer))
+                or not 1 <= value <= 100000
+            ):
                 raise ProblemFileError(f"{src}: {name} must be a whole number from 1, got {value!r}")
             put(name, int(value))
         if self.horizon_steps < 2 or self.horizon_steps > 200:
             raise ProblemFileError(f"{src}: horizon_steps must be 2 to 200, got {self.horizon_steps}")
         if self.input_blocks > self.horizon_steps:
-            raise ProblemFileError(f"{src}: input_blocks ({self.input_blocks}) must be at most horizon_steps "
-                                   f"({self.horizon_steps})")
+            raise ProblemFileError(
+                f"{src}: input_blocks ({self.input_blocks}) must be at most horizon_steps "
+                f"({self.horizon_steps})"
+            )
         ratio = self.step_s * self.rate_hz
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ProblemFileError(f"{src}: step_s ({self.step_s} s) must be a whole number of control cycles "
-                                   f"(1 / rate_hz = {1.0 / self.rate_hz:g} s)")
+            raise ProblemFileError(
+                f"{src}: step_s ({self.step_s} s) must be a whole number of control cycles "
+                f"(1 / rate_hz = {1.0 / self.rate_hz:g} s)"
+            )
         for name, n in _PER_AXIS.items():
             put(name, _triple(getattr(self, name), name, n, src))
 
@@ -304,9 +330,13 @@ class MPCCounters:
 def _rotation(rpy: np.ndarray) -> np.ndarray:
     r, p, y = rpy
     cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 def _felt(q: np.ndarray, qd: np.ndarray, u: np.ndarray, neutral: np.ndarray) -> np.ndarray:
@@ -315,16 +345,22 @@ def _felt(q: np.ndarray, qd: np.ndarray, u: np.ndarray, neutral: np.ndarray) -> 
     R = _rotation(neutral[3:] + q[3:])
     force = R.T @ (u[:3] + np.array([0.0, 0.0, GRAVITY]))
     rr, pr, yr = qd[3:]
-    angular = np.array([rr - math.sin(pitch) * yr,
-                        math.cos(roll) * pr + math.sin(roll) * math.cos(pitch) * yr,
-                        -math.sin(roll) * pr + math.cos(roll) * math.cos(pitch) * yr])
+    angular = np.array(
+        [
+            rr - math.sin(pitch) * yr,
+            math.cos(roll) * pr + math.sin(roll) * math.cos(pitch) * yr,
+            -math.sin(roll) * pr + math.cos(roll) * math.cos(pitch) * yr,
+        ]
+    )
     return np.concatenate([force, angular])
 
 
 def _vehicle_rows(values, n: int, name: str) -> np.ndarray:
     arr = as_float_array(values, name)
     if arr.shape != (n, 6):
-        raise ValueError(f"expected {name} of shape ({n}, 6) (ax, ay, az [m/s^2], wx, wy, wz [rad/s]), got {arr.shape}")
+        raise ValueError(
+            f"expected {name} of shape ({n}, 6) (ax, ay, az [m/s^2], wx, wy, wz [rad/s]), got {arr.shape}"
+        )
     if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite")
     return arr
@@ -354,8 +390,13 @@ class MPCCueing:
         within the margins' reach of a limit.
     """
 
-    def __init__(self, platform: Platform, limits: MotionLimits, config: MPCConfig | None = None,
-                 vestibular: VestibularModel | None = None) -> None:
+    def __init__(
+        self,
+        platform: Platform,
+        limits: MotionLimits,
+        config: MPCConfig | None = None,
+        vestibular: VestibularModel | None = None,
+    ) -> None:
         from . import _mpc_nlp as nlp  # casadi only when an MPC is made
 
         if not isinstance(platform, Platform):
@@ -367,12 +408,19 @@ class MPCCueing:
         self.config = config = config if config is not None else MPCConfig()
         self.vestibular = vestibular if vestibular is not None else VestibularModel()
         self._nlp = nlp
-        self._n, self._h, self._dt, self._m = config.horizon_steps, config.step_s, config.cycle_s, config.cycles_per_step
+        self._n, self._h, self._dt, self._m = (
+            config.horizon_steps,
+            config.step_s,
+            config.cycle_s,
+            config.cycles_per_step,
+        )
         self._ves_h = self.vestibular.discrete(config.step_s)
         self._ves_dt = self.vestibular.discrete(self._dt)
         self._consts = self._constants()
-        self._solver = nlp.qp_solver(6 * config.input_blocks, self._consts["n_rows"],
-                                     {"nWSR": config.max_working_sets})
+        qp_options = {
+            "nWSR": config.max_working_sets
+        }  # bounds a solve's work: a hard QP cannot stall the loop
+        self._solver = nlp.qp_solver(6 * config.input_blocks + 2, self._consts["n_rows"], qp_options)
         self._neutral_for = None
         self.counters = MPCCounters()
         self.reset()
@@ -469,22 +517,45 @@ class MPCCueing:
         term_u = np.kron(sv[n : n + 1], eye)
         block_mean = np.kron((blocks / blocks.sum(axis=0)).T, eye)
         consts = {
-            "N": n, "M": nb, "nz": nz, "P": pts, "n_param": 18 + nz + 12 + 12 * n,
-            "aq": aq, "av": av, "bq": bq, "bv": bv, "bu": bu, "mall": mall,
-            "rows_felt": rows_felt, "rows_theta": rows_theta, "rows_ratio": rows_ratio,
+            "N": n,
+            "M": nb,
+            "nz": nz,
+            "P": pts,
+            "n_param": 18 + nz + 12 + 12 * n,
+            "aq": aq,
+            "av": av,
+            "bq": bq,
+            "bv": bv,
+            "bu": bu,
+            "mall": mall,
+            "rows_felt": rows_felt,
+            "rows_theta": rows_theta,
+            "rows_ratio": rows_ratio,
             "gravity_rows": np.tile([0.0, 0.0, GRAVITY, 0.0, 0.0, 0.0], n),
-            "T": T, "psi": psi.reshape(6 * n, nz),
+            "T": T,
+            "psi": psi.reshape(6 * n, nz),
             "sqrt_w_ves": np.sqrt(np.tile(np.concatenate([c.force_weight, c.angular_weight]), n)),
             "sqrt_w_raw": np.sqrt(np.tile(np.concatenate([c.raw_force_weight, c.raw_angular_weight]), n)),
-            "h_const": kb.T @ h_full @ kb, "g_u": g_u, "g_ulast": g_ulast, "g_x0": g_x0,
+            "h_const": kb.T @ h_full @ kb,
+            "g_u": g_u,
+            "g_ulast": g_ulast,
+            "g_x0": g_x0,
             "mid_rows": np.tile(0.5 * (lo_t + hi_t), n + 1),
-            "theta_lo_rows": np.tile(lo_t + margin, n + 1), "theta_hi_rows": np.tile(hi_t - margin, n + 1),
+            "theta_lo_rows": np.tile(lo_t + margin, n + 1),
+            "theta_hi_rows": np.tile(hi_t - margin, n + 1),
             "ratio_max": math.cos(math.radians(c.crank_rod_margin_deg)),
-            "fd_rate": np.kron(rate, eye), "fd_accel": np.kron(accel, eye),
-            "vmax_rows": np.tile(vmax, n + 1), "amax_rows": np.tile(amax, n),
-            "term_v": term_u @ kb, "term_v_x0": np.kron(np.array([[0.0, 1.0]]), eye), "term_v_u": term_u,
+            "fd_rate": np.kron(rate, eye),
+            "fd_accel": np.kron(accel, eye),
+            "vmax_rows": np.tile(vmax, n + 1),
+            "amax_rows": np.tile(amax, n),
+            "term_v": term_u @ kb,
+            "term_v_x0": np.kron(np.array([[0.0, 1.0]]), eye),
+            "term_v_u": term_u,
             "u_bound": np.tile([c.max_linear_acceleration] * 3 + [c.max_angular_acceleration] * 3, nb),
-            "block_mean": block_mean, "kb": kb,
+            "block_mean": block_mean,
+            "kb": kb,
+            "slack_linear": 1.0e3,
+            "slack_quadratic": 1.0e2,
         }
         consts["n_rows"] = 6 * (n + 1) * 3 + 6 * n + 6
         return consts
@@ -502,16 +573,22 @@ class MPCCueing:
         ValueError
             A pose of another shape, non-finite, or outside the drive range less the margin.
         """
-        neutral = np.array(self.platform.home_pose if neutral_pose is None else as_float_array(neutral_pose, "neutral"),
-                           dtype=float)
+        neutral = np.array(
+            self.platform.home_pose if neutral_pose is None else as_float_array(neutral_pose, "neutral"),
+            dtype=float,
+        )
         if neutral.shape != (6,) or not np.isfinite(neutral).all():
-            raise ValueError(f"expected a finite neutral pose (x, y, z, roll, pitch, yaw) of shape (6,), got "
-                             f"{neutral.shape}")
+            raise ValueError(
+                f"expected a finite neutral pose (x, y, z, roll, pitch, yaw) of shape (6,), got "
+                f"{neutral.shape}"
+            )
         res = ik(self.platform, neutral[:3], neutral[3:])
         margin = math.radians(self.config.drive_margin_deg)
         if not bool(res.feasible) or float(np.min(res.limit_margin)) < margin:
-            raise ValueError(f"neutral pose {neutral.tolist()} is not inside the drive range less "
-                             f"{self.config.drive_margin_deg} deg: theta = {np.round(res.theta, 4).tolist()}")
+            raise ValueError(
+                f"neutral pose {neutral.tolist()} is not inside the drive range less "
+                f"{self.config.drive_margin_deg} deg: theta = {np.round(res.theta, 4).tolist()}"
+            )
         if self._neutral_for is None or not np.array_equal(self._neutral_for, neutral):
             node = self._nlp.node_function(self.platform.legs, neutral)
             self._build = self._nlp.qp_builder(node, self._consts)
@@ -525,6 +602,8 @@ class MPCCueing:
         self._plan = _Plan(0, np.zeros((self._n, 6)))
         self._theta_hist = [res.theta.copy(), res.theta.copy()]
         self.last_outcome = None
+        self.last_slack = 0.0
+        self._solve(np.zeros((self._n, 6)))  # warm-up at rest: qpOASES's first working set, not a cycle
         self.counters = MPCCounters()
 
     # ------------------------------------------------------------ one cycle
@@ -542,13 +621,24 @@ class MPCCueing:
 
     def _solve(self, vehicle: np.ndarray) -> tuple[np.ndarray | None, str]:
         u_bar = self._shifted()
-        param = np.concatenate([self._q, self._qd, self._u_last, self._z, self._theta_hist[1], self._theta_hist[0],
-                                vehicle.ravel(), u_bar.ravel()])
+        param = np.concatenate(
+            [
+                self._q,
+                self._qd,
+                self._u_last,
+                self._z,
+                self._theta_hist[1],
+                self._theta_hist[0],
+                vehicle.ravel(),
+                u_bar.ravel(),
+            ]
+        )
         H, g, A, lba, uba, lbx, ubx = self._build(param)
         x, status = self._nlp.qp_solve(self._solver, H, g, A, lba, uba, lbx, ubx, 0.0)
         if x is None:
             return None, status
-        return u_bar + (self._consts["kb"] @ x).reshape(self._n, 6), "ok"
+        self.last_slack = float(x[-2] + x[-1])
+        return u_bar + (self._consts["kb"] @ x[:-2]).reshape(self._n, 6), "ok"
 
     def _advance(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         dt = self._dt
@@ -566,7 +656,9 @@ class MPCCueing:
         dt = self._dt
         rate = (theta - self._theta_hist[-1]) / dt
         accel = (theta - 2 * self._theta_hist[-1] + self._theta_hist[-2]) / (dt * dt)
-        ok = bool(np.all(np.abs(rate) <= self.limits.velocity) and np.all(np.abs(accel) <= self.limits.acceleration))
+        ok = bool(
+            np.all(np.abs(rate) <= self.limits.velocity) and np.all(np.abs(accel) <= self.limits.acceleration)
+        )
         return ok, theta
 
     def step(self, vehicle_now, vehicle_future=None) -> np.ndarray:
@@ -606,7 +698,9 @@ class MPCCueing:
         outcome = StepOutcome.SOLVED
         if plan is None:
             outcome = StepOutcome.SOLVER_FAILED
-        elif wall > self.config.deadline_ms:
+        elif (
+            counters.solve_cpu_ms[-1] > self.config.deadline_ms
+        ):  # CPU time: a shared machine's wall clock lies
             outcome = StepOutcome.DEADLINE_MISSED
         if outcome is StepOutcome.SOLVED:
             q_next, qd_next = self._advance(plan[0])
@@ -669,8 +763,16 @@ def _interp(t: np.ndarray, values: np.ndarray, at: np.ndarray) -> np.ndarray:
     return np.stack([np.interp(at, t, values[:, c]) for c in range(values.shape[1])], axis=-1)
 
 
-def cue_drive(platform: Platform, limits: MotionLimits, t, vehicle, config: MPCConfig | None = None,
-              neutral_pose=None, *, future_known: bool = True) -> MPCDriveResult:
+def cue_drive(
+    platform: Platform,
+    limits: MotionLimits,
+    t,
+    vehicle,
+    config: MPCConfig | None = None,
+    neutral_pose=None,
+    *,
+    future_known: bool = True,
+) -> MPCDriveResult:
     """Run the MPC over a recorded drive (the future known from the recording).
 
     Parameters
@@ -699,12 +801,16 @@ def cue_drive(platform: Platform, limits: MotionLimits, t, vehicle, config: MPCC
     t = as_float_array(t, "t").ravel()
     vehicle = as_float_array(vehicle, "vehicle")
     if t.size < 2 or vehicle.shape != (t.size, 6):
-        raise ValueError(f"expected t of shape (m,), m >= 2, and vehicle of shape (m, 6), got {t.shape} and "
-                         f"{vehicle.shape}")
+        raise ValueError(
+            f"expected t of shape (m,), m >= 2, and vehicle of shape (m, 6), got {t.shape} and "
+            f"{vehicle.shape}"
+        )
     if not (np.isfinite(t).all() and np.isfinite(vehicle).all()):
         raise ValueError("t and vehicle must be finite")
     if np.any(np.diff(t) <= 0):
-        raise ValueError(f"t must increase strictly; it does not after sample {int(np.argmax(np.diff(t) <= 0))}")
+        raise ValueError(
+            f"t must increase strictly; it does not after sample {int(np.argmax(np.diff(t) <= 0))}"
+        )
     mpc = MPCCueing(platform, limits, config)
     mpc.reset(neutral_pose)
     cfg = mpc.config

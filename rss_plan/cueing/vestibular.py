@@ -151,9 +151,13 @@ def state_space(num, den) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     num = as_float_array(num, "numerator").ravel()
     den = as_float_array(den, "denominator").ravel()
     if den.size < 1 or den[0] == 0.0 or not np.isfinite(den).all() or not np.isfinite(num).all():
-        raise ValueError(f"expected a finite denominator with a non-zero leading coefficient, got {den.tolist()}")
+        raise ValueError(
+            f"expected a finite denominator with a non-zero leading coefficient, got {den.tolist()}"
+        )
     if num.size > den.size:
-        raise ValueError(f"improper transfer function: numerator degree {num.size - 1} > denominator's {den.size - 1}")
+        raise ValueError(
+            f"improper transfer function: numerator degree {num.size - 1} > denominator's {den.size - 1}"
+        )
     n = den.size - 1
     a = den / den[0]
     b = np.concatenate([np.zeros(den.size - num.size), num]) / den[0]
@@ -294,8 +298,10 @@ class VestibularModel:
         f = as_float_array(specific_force, "specific_force")
         w = as_float_array(angular_velocity, "angular_velocity")
         if f.ndim != 2 or f.shape[1] != 3 or w.shape != f.shape:
-            raise ValueError(f"expected specific_force and angular_velocity of one shape (n, 3), got {f.shape} "
-                             f"and {w.shape}")
+            raise ValueError(
+                f"expected specific_force and angular_velocity of one shape (n, 3), got {f.shape} "
+                f"and {w.shape}"
+            )
         if not (np.isfinite(f).all() and np.isfinite(w).all()):
             raise ValueError("specific_force and angular_velocity must be finite")
         sys = self.discrete(dt)
