@@ -2,7 +2,7 @@
 
 Each control cycle (``rate_hz``, 50 Hz by default) the MPC plans the
 platform's motion over a horizon of ``horizon_steps`` nodes ``step_s`` apart
-(25 x 0.04 s = 1 s by default) and sends the first cycle of it:
+(15 x 0.08 s = 1.2 s by default) and sends the first cycle of it:
 
 - **State and input**: the pose deviation ``q`` from the neutral pose
   (x, y, z [m], roll, pitch, yaw [rad]) and its rate; the input is its second
@@ -100,6 +100,7 @@ _PER_AXIS = {  # field -> values per entry (3: x, y, z; 6: x, y, z, roll, pitch,
     "neutral_weight": 6,
     "velocity_weight": 6,
     "terminal_weight": 6,
+    "terminal_rate_weight": 6,
 }
 
 
@@ -117,9 +118,9 @@ class MPCConfig:
     rate_hz : float
         Control cycles per second (50).
     horizon_steps : int
-        Nodes of the horizon (25).
+        Nodes of the horizon (15).
     step_s : float
-        Node spacing [s] (0.04), a whole number of cycles.
+        Node spacing [s] (0.08), a whole number of cycles.
     force_weight, angular_weight : float or sequence of 3
         On the felt (vestibular) specific force [m/s^2] (1.0) and angular
         velocity [rad/s] (4.0) errors.
@@ -135,6 +136,9 @@ class MPCConfig:
         On the pose rate [m/s, rad/s] (1.0).
     terminal_weight : float or sequence of 6
         On the final node's distance from neutral, times the horizon's nodes (50, 0.5).
+    terminal_rate_weight : float or sequence of 6
+        On the final node's pose rate, times the horizon's nodes (20 for x, y, z; 2 for the
+        angles): the plan comes to rest at its end.
     drive_margin_deg : float
         Kept from each drive limit (1.0).
     crank_rod_margin_deg : float
@@ -147,9 +151,18 @@ class MPCConfig:
         A cycle whose solve takes longer (thread CPU time: on a machine shared with other work the wall
         clock would count their time) sends the previous plan's step (10); ``inf``: none.
     max_working_sets : int
-        qpOASES's working-set changes per solve (nWSR, 200).
+        qpOASES's working-set changes per solve (nWSR, 1000; the CPU time is bounded by ``deadline_ms`` too).
+    trust_linear, trust_angular : float
+        The most a cycle changes the previous plan's block inputs [m/s^2] (0.5), [rad/s^2] (1): the
+        trust region of the linearisation.
+    trust_position, trust_angle_deg : float
+        The most a cycle moves the previous plan's poses at the nodes [mm] (10), [deg] (2).
+    slack_linear, slack_quadratic : float
+        Penalty weights of the two slacks that widen the constraint rows when their linearisation
+        cannot be met (1e6, 1e3; the linear one makes the penalty exact: no slack while the rows
+        can be met).
     input_blocks : int
-        Independent input values per axis over the horizon (10, at most
+        Independent input values per axis over the horizon (8, at most
         ``horizon_steps``): the input is held over blocks of nodes that grow
         along the horizon (1, 1, 2, 2, 3, ... nodes), which keeps the QP small.
 
@@ -160,8 +173,8 @@ class MPCConfig:
     """
 
     rate_hz: float = 50.0
-    horizon_steps: int = 25
-    step_s: float = 0.04
+    horizon_steps: int = 15
+    step_s: float = 0.08
     force_weight: np.ndarray = 1.0
     angular_weight: np.ndarray = 4.0
     raw_force_weight: np.ndarray = 1.0
@@ -171,14 +184,21 @@ class MPCConfig:
     neutral_weight: np.ndarray = (50.0, 50.0, 50.0, 0.5, 0.5, 0.5)
     velocity_weight: np.ndarray = 1.0
     terminal_weight: np.ndarray = (50.0, 50.0, 50.0, 0.5, 0.5, 0.5)
+    terminal_rate_weight: np.ndarray = (20.0, 20.0, 20.0, 2.0, 2.0, 2.0)
     drive_margin_deg: float = 1.0
     crank_rod_margin_deg: float = 5.0
     limit_fraction: float = 0.85
     max_linear_acceleration: float = 10.0
     max_angular_acceleration: float = 20.0
     deadline_ms: float = 10.0
-    max_working_sets: int = 200
-    input_blocks: int = 10
+    max_working_sets: int = 1000
+    input_blocks: int = 8
+    trust_linear: float = 0.5
+    trust_position: float = 10.0
+    trust_angle_deg: float = 2.0
+    trust_angular: float = 1.0
+    slack_linear: float = 1.0e6
+    slack_quadratic: float = 1.0e3
     source: str = field(default="[cueing.mpc]", repr=False)
 
     def __post_init__(self) -> None:
@@ -200,6 +220,8 @@ class MPCConfig:
         put("limit_fraction", number("limit_fraction", 0.0, 1.0))
         put("max_linear_acceleration", number("max_linear_acceleration", 0.0))
         put("max_angular_acceleration", number("max_angular_acceleration", 0.0))
+        for name in ("trust_linear", "trust_angular", "trust_position", "trust_angle_deg", "slack_linear", "slack_quadratic"):
+            put(name, number(name, 0.0))
         deadline = self.deadline_ms
         if isinstance(deadline, bool) or not isinstance(deadline, (int, float)) or not deadline > 0:
             raise ProblemFileError(
@@ -414,23 +436,23 @@ class MPCCueing:
             config.cycle_s,
             config.cycles_per_step,
         )
+        self._nb = config.input_blocks
         self._ves_h = self.vestibular.discrete(config.step_s)
         self._ves_dt = self.vestibular.discrete(self._dt)
-        self._consts = self._constants()
-        qp_options = {
-            "nWSR": config.max_working_sets
-        }  # bounds a solve's work: a hard QP cannot stall the loop
-        self._solver = nlp.qp_solver(6 * config.input_blocks + 2, self._consts["n_rows"], qp_options)
-        self._neutral_for = None
+        self._constants()
+        self._qp_options = {"nWSR": config.max_working_sets}  # bounds a solve's work: no stall
+        if math.isfinite(config.deadline_ms):
+            self._qp_options["CPUtime"] = 1e-3 * config.deadline_ms
+        self._solver = nlp.DenseQP(6 * self._nb + 2, self._rows, self._qp_options)
+        self._neutral = None
         self.counters = MPCCounters()
         self.reset()
 
     # ------------------------------------------------------------ set up
-    def _constants(self) -> dict:
-        """The fixed matrices of the condensed QP (:func:`._mpc_nlp.qp_builder` names them)."""
+    def _constants(self) -> None:
+        """The fixed maps of the condensed QP: block inputs -> states at the points, costs, scalings."""
         c = self.config
-        n, h, dt, nb = self._n, self._h, self._dt, c.input_blocks
-        eye = np.eye(6)
+        n, h, dt, nb = self._n, self._h, self._dt, self._nb
         edges = np.unique(np.round(n * (np.arange(nb + 1) / nb) ** 1.5).astype(int))
         while edges.size < nb + 1:  # short horizons: split the longest block until there are nb
             widths = np.diff(edges)
@@ -439,38 +461,31 @@ class MPCCueing:
         blocks = np.zeros((n, nb))
         for j in range(nb):
             blocks[edges[j] : edges[j + 1], j] = 1.0
-        kb = np.kron(blocks, eye)  # (6N, 6M)
+        self._blocks = blocks  # (N, M): node input = blocks @ block inputs
         k = np.arange(n + 1)[:, None]
         j = np.arange(n)[None, :]
-        sp = np.where(j < k, h * h * (k - j - 0.5), 0.0)  # (N+1, N): q_k from u_j
+        sp = np.where(j < k, h * h * (k - j - 0.5), 0.0)  # (N+1, N): q_k from u_j (exact, held inputs)
         sv = np.where(j < k, h, 0.0)
-        self._sp, self._sv, self._kh = sp, sv, (h * np.arange(n + 1))[:, None]
-        # points: now, now + dt, then nodes 1..N
-        pts = n + 2
-        eq = np.zeros((pts, 2))
-        ev = np.zeros((pts, 2))
-        fq = np.zeros((pts, n))
-        fv = np.zeros((pts, n))
-        fu = np.zeros((pts, n))
-        eq[:, 0] = 1.0
-        ev[:, 1] = 1.0
-        eq[1, 1], fq[1, 0], fv[1, 0] = dt, 0.5 * dt * dt, dt
-        eq[2:, 1] = h * np.arange(1, n + 1)
-        fq[2:], fv[2:] = sp[1:], sv[1:]
-        fu[0, 0] = fu[1, 0] = 1.0
-        fu[2 : n + 1, 1:] = np.eye(n - 1)
-        aq, av = np.kron(eq, eye), np.kron(ev, eye)
-        bq, bv, bu = np.kron(fq, eye), np.kron(fv, eye), np.kron(fu, eye)
-        mall = np.zeros((18 * pts, 6 * nb))
-        for i in range(pts):
-            mall[18 * i : 18 * i + 6] = (bq @ kb)[6 * i : 6 * i + 6]
-            mall[18 * i + 6 : 18 * i + 12] = (bv @ kb)[6 * i : 6 * i + 6]
-            mall[18 * i + 12 : 18 * i + 18] = (bu @ kb)[6 * i : 6 * i + 6]
-        felt_points = [0] + list(range(2, n + 1))
-        rows_felt = [18 * p + o for p in felt_points for o in range(12, 18)]
-        rows_theta = [18 * p + o for p in range(1, pts) for o in range(6)]
-        rows_ratio = [18 * p + o for p in range(1, pts) for o in range(6, 12)]
-        # vestibular: y = psi z0 + T e over the nodes (every Markov block diagonal: channels independent)
+        # constraint points: t + dt (the cycle sent), then nodes 1..N; their input the one held before
+        cq = np.zeros((n + 1, 2))
+        cq[:, 0] = 1.0
+        cq[0, 1], cq[1:, 1] = dt, h * np.arange(1, n + 1)
+        cv = np.zeros((n + 1, 2))
+        cv[:, 1] = 1.0
+        sq_c, sv_c, su_c = np.zeros((n + 1, n)), np.zeros((n + 1, n)), np.zeros((n + 1, n))
+        sq_c[0, 0], sv_c[0, 0], su_c[0, 0] = 0.5 * dt * dt, dt, 1.0
+        sq_c[1:], sv_c[1:] = sp[1:], sv[1:]
+        su_c[1:] = np.eye(n)
+        # felt points: nodes 0..N-1 with their own input
+        cq_f = np.column_stack([np.ones(n), h * np.arange(n)])
+        cv_f = np.column_stack([np.zeros(n), np.ones(n)])
+        self._pts = dict(
+            cq=cq, cv=cv, sq=sq_c, sv=sv_c, su=su_c, cq_f=cq_f, cv_f=cv_f, sq_f=sp[:n], sv_f=sv[:n]
+        )
+        self._blk = dict(
+            sq=sq_c @ blocks, sv=sv_c @ blocks, su=su_c @ blocks, sq_f=sp[:n] @ blocks, sv_f=sv[:n] @ blocks
+        )
+        # vestibular: felt = psi z0 + T e over the nodes (every Markov block diagonal: channels independent)
         A, B, C, D = self._ves_h.A, self._ves_h.B, self._ves_h.C, self._ves_h.D
         nz = A.shape[0]
         markov, psi, power = [D], np.zeros((n, 6, nz)), np.eye(nz)
@@ -479,86 +494,43 @@ class MPCCueing:
             if step < n - 1:
                 markov.append(C @ power @ B)
             power = A @ power
-        T = np.zeros((6 * n, 6 * n))
+        T = np.zeros((6, n, n))  # per channel: felt at node k from the error at node j <= k
         for row in range(n):
             for col in range(row + 1):
-                T[6 * row : 6 * row + 6, 6 * col : 6 * col + 6] = np.diag(np.diag(markov[row - col]))
-        # constant cost terms
-        wu, wdu = np.diag(np.tile(c.input_weight, n)), np.diag(np.tile(c.jerk_weight, n))
-        diff = np.kron(np.eye(n) - np.eye(n, k=-1), eye)
-        first = np.kron(np.eye(n)[:, :1], eye)
-        bp, bvel = np.kron(sp[1:], eye), np.kron(sv[1:], eye)
-        ap = np.kron(np.column_stack([np.ones(n), h * np.arange(1, n + 1)]), eye)
-        avel = np.kron(np.column_stack([np.zeros(n), np.ones(n)]), eye)
-        wp, wv = np.diag(np.tile(c.neutral_weight, n)), np.diag(np.tile(c.velocity_weight, n))
-        bt, at = np.kron(sp[n : n + 1], eye), np.kron(np.array([[1.0, n * h]]), eye)
-        wt = np.diag(c.terminal_weight * n)
-        h_full = wu + diff.T @ wdu @ diff + bp.T @ wp @ bp + bvel.T @ wv @ bvel + bt.T @ wt @ bt
-        g_u = kb.T @ h_full
-        g_ulast = -kb.T @ diff.T @ wdu @ first
-        g_x0 = kb.T @ (bp.T @ wp @ ap + bvel.T @ wv @ avel + bt.T @ wt @ at)
-        # finite differences over (theta_prev, theta_now, theta(t + dt), theta_1 .. theta_N)
-        groups = n + 3
-        rate = np.zeros((n + 1, groups))
-        rate[0, 2], rate[0, 1] = 1.0 / dt, -1.0 / dt
-        for kk in range(n):  # node rates (theta_{k+1} - theta_k) / h, theta_0 = theta_now
-            rate[1 + kk, 2 + kk + 1] = 1.0 / h
-            rate[1 + kk, 1 if kk == 0 else 2 + kk] = -1.0 / h
-        accel = np.zeros((n, groups))
-        accel[0, 2], accel[0, 1], accel[0, 0] = 1.0 / dt**2, -2.0 / dt**2, 1.0 / dt**2
-        for kk in range(1, n):
-            accel[kk, 2 + kk + 1] += 1.0 / h**2
-            accel[kk, 2 + kk] += -2.0 / h**2
-            accel[kk, 1 if kk == 1 else 2 + kk - 1] += 1.0 / h**2
+                T[:, row, col] = np.diag(markov[row - col])
+        self._T, self._psi = T, psi.reshape(6 * n, nz)
+        self._sw_ves = np.sqrt(np.tile(np.concatenate([c.force_weight, c.angular_weight]), n))
+        self._sw_raw = np.sqrt(np.tile(np.concatenate([c.raw_force_weight, c.raw_angular_weight]), n))
+        # regularising residuals, affine in the node inputs U (N, 6) and (q0, qd0, u_last):
+        # r = sum over terms of sqrt(w) (L @ U + a0 q0 + a1 qd0 + al u_last) per axis
+        eye_n = np.eye(n)
+        terms = [
+            (eye_n, np.zeros(n), np.zeros(n), np.zeros(n), np.tile(c.input_weight, (n, 1))),
+            (eye_n - np.eye(n, k=-1), np.zeros(n), np.zeros(n), -eye_n[:, 0], np.tile(c.jerk_weight, (n, 1))),
+            (sp[1:], np.ones(n), h * np.arange(1, n + 1), np.zeros(n), np.tile(c.neutral_weight, (n, 1))),
+            (sv[1:], np.zeros(n), np.ones(n), np.zeros(n), np.tile(c.velocity_weight, (n, 1))),
+            (sp[n:], np.ones(1), np.array([n * h]), np.zeros(1), (n * c.terminal_weight)[None, :]),
+            (sv[n:], np.zeros(1), np.ones(1), np.zeros(1), (n * c.terminal_rate_weight)[None, :]),
+        ]
+        L = np.vstack([t[0] for t in terms]) @ blocks  # (R, M) per axis
+        self._reg_L = L
+        self._reg_a = np.column_stack([np.concatenate([t[i] for t in terms]) for i in (1, 2, 3)])  # (R, 3)
+        self._reg_w = np.vstack([t[4] for t in terms])  # (R, 6)
+        # Hessian of the regularisation: per axis a (M x M) block; variables ordered (block, axis)
+        hreg = np.zeros((nb, 6, nb, 6))
+        for a in range(6):
+            hreg[:, a, :, a] = L.T @ (self._reg_w[:, a, None] * L)
+        self._h_reg = hreg.reshape(6 * nb, 6 * nb)
         lo_t, hi_t = self.platform.drive_limits[:, 0], self.platform.drive_limits[:, 1]
         margin = math.radians(c.drive_margin_deg)
-        vmax = c.limit_fraction * self.limits.velocity
-        amax = c.limit_fraction * self.limits.acceleration
-        term_u = np.kron(sv[n : n + 1], eye)
-        block_mean = np.kron((blocks / blocks.sum(axis=0)).T, eye)
-        consts = {
-            "N": n,
-            "M": nb,
-            "nz": nz,
-            "P": pts,
-            "n_param": 18 + nz + 12 + 12 * n,
-            "aq": aq,
-            "av": av,
-            "bq": bq,
-            "bv": bv,
-            "bu": bu,
-            "mall": mall,
-            "rows_felt": rows_felt,
-            "rows_theta": rows_theta,
-            "rows_ratio": rows_ratio,
-            "gravity_rows": np.tile([0.0, 0.0, GRAVITY, 0.0, 0.0, 0.0], n),
-            "T": T,
-            "psi": psi.reshape(6 * n, nz),
-            "sqrt_w_ves": np.sqrt(np.tile(np.concatenate([c.force_weight, c.angular_weight]), n)),
-            "sqrt_w_raw": np.sqrt(np.tile(np.concatenate([c.raw_force_weight, c.raw_angular_weight]), n)),
-            "h_const": kb.T @ h_full @ kb,
-            "g_u": g_u,
-            "g_ulast": g_ulast,
-            "g_x0": g_x0,
-            "mid_rows": np.tile(0.5 * (lo_t + hi_t), n + 1),
-            "theta_lo_rows": np.tile(lo_t + margin, n + 1),
-            "theta_hi_rows": np.tile(hi_t - margin, n + 1),
-            "ratio_max": math.cos(math.radians(c.crank_rod_margin_deg)),
-            "fd_rate": np.kron(rate, eye),
-            "fd_accel": np.kron(accel, eye),
-            "vmax_rows": np.tile(vmax, n + 1),
-            "amax_rows": np.tile(amax, n),
-            "term_v": term_u @ kb,
-            "term_v_x0": np.kron(np.array([[0.0, 1.0]]), eye),
-            "term_v_u": term_u,
-            "u_bound": np.tile([c.max_linear_acceleration] * 3 + [c.max_angular_acceleration] * 3, nb),
-            "block_mean": block_mean,
-            "kb": kb,
-            "slack_linear": 1.0e3,
-            "slack_quadratic": 1.0e2,
-        }
-        consts["n_rows"] = 6 * (n + 1) * 3 + 6 * n + 6
-        return consts
+        self._theta_lo, self._theta_hi = lo_t + margin, hi_t - margin
+        self._ratio_max = math.cos(math.radians(c.crank_rod_margin_deg))
+        self._vmax = c.limit_fraction * self.limits.velocity
+        self._amax = c.limit_fraction * self.limits.acceleration
+        self._u_max = np.array([c.max_linear_acceleration] * 3 + [c.max_angular_acceleration] * 3)
+        self._trust = np.array([c.trust_linear] * 3 + [c.trust_angular] * 3)
+        self._rows = 2 * 4 * 6 * (n + 1) + 6 * (n + 1)
+        self._trust_pose = np.array([c.trust_position / 1000.0] * 3 + [math.radians(c.trust_angle_deg)] * 3)
 
     def reset(self, neutral_pose=None) -> None:
         """Put the platform at rest at the neutral pose and clear the plan, the counters and the felt state.
@@ -589,11 +561,11 @@ class MPCCueing:
                 f"neutral pose {neutral.tolist()} is not inside the drive range less "
                 f"{self.config.drive_margin_deg} deg: theta = {np.round(res.theta, 4).tolist()}"
             )
-        if self._neutral_for is None or not np.array_equal(self._neutral_for, neutral):
-            node = self._nlp.node_function(self.platform.legs, neutral)
-            self._build = self._nlp.qp_builder(node, self._consts)
-            self._neutral_for = neutral
-        self.neutral = readonly(neutral)
+        if self._neutral is not None and not np.array_equal(self._neutral, neutral):
+            # another neutral: a fresh solver, so no working set of the old one is hot-started from
+            self._solver = self._nlp.DenseQP(6 * self._nb + 2, self._rows, self._qp_options)
+        self._neutral = neutral
+        self.neutral = readonly(neutral.copy())
         self._q = np.zeros(6)
         self._qd = np.zeros(6)
         self._u_last = np.zeros(6)
@@ -603,7 +575,8 @@ class MPCCueing:
         self._theta_hist = [res.theta.copy(), res.theta.copy()]
         self.last_outcome = None
         self.last_slack = 0.0
-        self._solve(np.zeros((self._n, 6)))  # warm-up at rest: qpOASES's first working set, not a cycle
+        self.last_status = "ok"
+        self._solve(np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0], (self._n, 1)))  # warm-up: a first working set
         self.counters = MPCCounters()
 
     # ------------------------------------------------------------ one cycle
@@ -612,54 +585,159 @@ class MPCCueing:
         return plan.inputs[idx] if 0 <= idx < self._n else np.zeros(6)
 
     def _shifted(self) -> np.ndarray:
-        """The previous plan seen from this cycle: the mean of its inputs over each new node."""
+        """The previous plan seen from this cycle as block inputs (M, 6): its mean over each block."""
         out = np.zeros((self._n, 6))
         for k in range(self._n):
             for s in range(self._m):
                 out[k] += self._plan_input(self._plan, self._cycle + k * self._m + s)
-        return out / self._m
+        out /= self._m
+        return (self._blocks.T @ out) / self._blocks.sum(axis=0)[:, None]
 
-    def _solve(self, vehicle: np.ndarray) -> tuple[np.ndarray | None, str]:
-        u_bar = self._shifted()
-        param = np.concatenate(
+    def _states(self, wb: np.ndarray, cq, cv, sq, sv, su=None):
+        """q, qd (and u) at points from block inputs wb (M, 6)."""
+        U = self._blocks @ wb
+        q = np.outer(cq[:, 0], self._q) + np.outer(cq[:, 1], self._qd) + sq @ U
+        qd = np.outer(cv[:, 0], self._q) + np.outer(cv[:, 1], self._qd) + sv @ U
+        return q, qd, (None if su is None else su @ U)
+
+    def _build(self, vehicle: np.ndarray, wbar: np.ndarray):
+        """The QP of one real-time iteration about the block inputs ``wbar`` (M, 6); variables (block, axis)."""
+        from ._mpc_model import drive_terms, felt_terms
+
+        nb, n = self._nb, self._n
+        P, B = self._pts, self._blk
+        nv = 6 * nb
+        legs, neutral = self.platform.legs, self._neutral
+        # ---- cost: felt errors at the nodes
+        qf, vf, _ = self._states(wbar, P["cq_f"], P["cv_f"], P["sq_f"], P["sv_f"])
+        uf = self._blocks @ wbar
+        felt, fq, fqd, fu = felt_terms(neutral, qf, vf, uf)
+        ref = vehicle.copy()
+        ref[:, 2] += GRAVITY
+        e = (felt - ref).ravel()
+        Ge = (
+            np.einsum("foa,fm->foma", fq, B["sq_f"])
+            + np.einsum("foa,fm->foma", fqd, B["sv_f"])
+            + np.einsum("foa,fm->foma", fu, self._blocks)
+        ).reshape(6 * n, nv)
+        tge = np.einsum("okj,jov->kov", self._T, Ge.reshape(n, 6, nv)).reshape(6 * n, nv)
+        te = np.einsum("okj,jo->ko", self._T, e.reshape(n, 6)).ravel()
+        g1 = self._sw_ves[:, None] * tge
+        r1 = self._sw_ves * (te + self._psi @ self._z)
+        g2 = self._sw_raw[:, None] * Ge
+        r2 = self._sw_raw * e
+        H = g1.T @ g1 + g2.T @ g2 + self._h_reg
+        # regularisation gradient: per axis L^T W (L wbar + a0 q0 + a1 qd0 + al u_last)
+        x_aff = self._reg_a @ np.vstack([self._q, self._qd, self._u_last])  # (R, 6)
+        res_reg = self._reg_L @ wbar + x_aff
+        g = g1.T @ r1 + g2.T @ r2 + (self._reg_L.T @ (self._reg_w * res_reg)).ravel()
+        # ---- constraints at the points
+        qc, vc, uc = self._states(wbar, P["cq"], P["cv"], P["sq"], P["sv"], P["su"])
+        theta, ratio, dth, dra, rate, accel, curv = drive_terms(legs, neutral, qc, vc, uc)
+        rows_t = np.einsum("pla,pm->plma", dth, B["sq"]).reshape(-1, nv)
+        rows_r = np.einsum("pla,pm->plma", dra, B["sq"]).reshape(-1, nv)
+        vscale = 1.0 / self._vmax[None, :, None, None]
+        ascale = 1.0 / self._amax[None, :, None, None]
+        rows_v = vscale * (np.einsum("pla,pm->plma", dth, B["sv"]) + np.einsum("pla,pm->plma", curv, B["sq"]))
+        rows_a = ascale * (np.einsum("pla,pm->plma", dth, B["su"]) + 2.0 * np.einsum("pla,pm->plma", curv, B["sv"]))
+        rows_v, rows_a = rows_v.reshape(-1, nv), rows_a.reshape(-1, nv)
+        lo = np.concatenate(
             [
-                self._q,
-                self._qd,
-                self._u_last,
-                self._z,
-                self._theta_hist[1],
-                self._theta_hist[0],
-                vehicle.ravel(),
-                u_bar.ravel(),
+                (self._theta_lo - theta).ravel(),
+                (-self._ratio_max - ratio).ravel(),
+                (-1.0 - rate / self._vmax).ravel(),
+                (-1.0 - accel / self._amax).ravel(),
             ]
         )
-        H, g, A, lba, uba, lbx, ubx = self._build(param)
-        x, status = self._nlp.qp_solve(self._solver, H, g, A, lba, uba, lbx, ubx, 0.0)
+        hi = np.concatenate(
+            [
+                (self._theta_hi - theta).ravel(),
+                (self._ratio_max - ratio).ravel(),
+                (1.0 - rate / self._vmax).ravel(),
+                (1.0 - accel / self._amax).ravel(),
+            ]
+        )
+        A = np.vstack([rows_t, rows_r, rows_v, rows_a])
+        # elastic rows: every constraint as two one-sided rows, its upper side widened by a slack
+        # (A dw - s <= hi) and its lower side (A dw + s >= lo): one slack for the reach rows (range,
+        # crank-rod), one for the rates; so an infeasible linearisation still gives the least-violating
+        # plan. A side the trust region cannot reach cannot bind and is left open (inf).
+        reach = np.abs(A) @ np.tile(self._trust, nb)
+        hi = np.where(hi > reach, np.inf, hi)
+        lo = np.where(lo < -reach, -np.inf, lo)
+        group = np.zeros(A.shape[0])
+        group[: 2 * 6 * (n + 1)] = 1.0
+        slack = np.column_stack([group, 1.0 - group])
+        A = np.vstack([np.hstack([A, -slack]), np.hstack([A, slack])])
+        lo, hi = np.concatenate([np.full(hi.shape, -np.inf), lo]), np.concatenate([hi, np.full(lo.shape, np.inf)])
+        # the trust region on the poses at the points (the linearisation holds near the nominal)
+        pos = np.zeros((n + 1, 6, nb, 6))
+        for a in range(6):
+            pos[:, a, :, a] = B["sq"]
+        A = np.vstack([A, np.hstack([pos.reshape(-1, nv), np.zeros((6 * (n + 1), 2))])])
+        box = np.tile(self._trust_pose, n + 1)
+        lo, hi = np.concatenate([lo, -box]), np.concatenate([hi, box])
+        # variables: the block inputs' change dw within the input bounds and the trust region
+        lbx = np.concatenate([np.maximum(-self._u_max - wbar, -self._trust).ravel(), [0.0, 0.0]])
+        ubx = np.concatenate([np.minimum(self._u_max - wbar, self._trust).ravel(), [np.inf, np.inf]])
+        c = self.config
+        Hs = np.zeros((nv + 2, nv + 2))
+        Hs[:nv, :nv] = H
+        Hs[nv, nv] = Hs[nv + 1, nv + 1] = c.slack_quadratic
+        gs = np.concatenate([g, [c.slack_linear, c.slack_linear]])
+        return Hs, gs, A, lo, hi, lbx, ubx
+
+    def _solve(self, vehicle: np.ndarray) -> tuple[np.ndarray | None, str]:
+        wbar = self._shifted()
+        data = self._build(vehicle, wbar)
+        x, status = self._solver.solve(*data)
+        self.last_status = status
         if x is None:
+            # the solver's working set may be spoilt: the next cycle starts from a fresh one
+            self._solver = self._nlp.DenseQP(6 * self._nb + 2, self._rows, self._qp_options)
             return None, status
         self.last_slack = float(x[-2] + x[-1])
-        return u_bar + (self._consts["kb"] @ x[:-2]).reshape(self._n, 6), "ok"
+        return self._blocks @ (wbar + x[:-2].reshape(self._nb, 6)), "ok"
 
     def _advance(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         dt = self._dt
         return self._q + dt * self._qd + 0.5 * dt * dt * u, self._qd + dt * u
 
     def _pose(self, q: np.ndarray) -> np.ndarray:
-        return self.neutral + np.concatenate([1000.0 * q[:3], q[3:]])
+        return self._neutral + np.concatenate([1000.0 * q[:3], q[3:]])
 
-    def _check(self, q_next: np.ndarray) -> tuple[bool, np.ndarray]:
+    def _check(self, q_next: np.ndarray) -> tuple[bool, np.ndarray, float]:
+        """Exact IK of the next pose: (inside every limit, theta, the largest use of a limit)."""
         pose = self._pose(q_next)
         res = ik(self.platform, pose[:3], pose[3:])
         theta = res.theta
-        if not bool(res.feasible):
-            return False, theta
+        if not bool(res.feasible) or not np.isfinite(theta).all():
+            return False, theta, math.inf
         dt = self._dt
         rate = (theta - self._theta_hist[-1]) / dt
         accel = (theta - 2 * self._theta_hist[-1] + self._theta_hist[-2]) / (dt * dt)
-        ok = bool(
-            np.all(np.abs(rate) <= self.limits.velocity) and np.all(np.abs(accel) <= self.limits.acceleration)
+        use = max(
+            float(np.max(np.abs(rate) / self.limits.velocity)),
+            float(np.max(np.abs(accel) / self.limits.acceleration)),
         )
-        return ok, theta
+        return use <= 1.0, theta, use
+
+    def _fallback(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+        """The previous plan's step, else a braking step, whichever the exact IK passes first."""
+        candidates = [self._plan_input(self._plan, self._cycle)]
+        for share in (1.0, 0.5, 0.25):  # brake: the rate to zero over 1, 2 or 4 cycles, within the bounds
+            candidates.append(np.clip(-share * self._qd / self._dt, -self._u_max, self._u_max))
+        best = None
+        for i, u in enumerate(candidates):
+            q_next, qd_next = self._advance(u)
+            ok, theta, use = self._check(q_next)
+            if ok:
+                if i > 0:  # a braking step: the plan from here on is to stay at rest
+                    self._plan = _Plan(self._cycle + 1, np.zeros((self._n, 6)))
+                return u, q_next, qd_next, theta, True
+            if best is None or use < best[-1]:
+                best = (u, q_next, qd_next, theta, use)
+        return *best[:4], False
 
     def step(self, vehicle_now, vehicle_future=None) -> np.ndarray:
         """One control cycle: the cue pose to send, 1 / rate_hz after the present one.
@@ -691,22 +769,19 @@ class MPCCueing:
         counters = self.counters
         wall0, cpu0 = time.perf_counter(), time.thread_time()
         plan, status = self._solve(future)
-        wall = 1000.0 * (time.perf_counter() - wall0)
-        counters.solve_ms.append(wall)
+        counters.solve_ms.append(1000.0 * (time.perf_counter() - wall0))
         counters.solve_cpu_ms.append(1000.0 * (time.thread_time() - cpu0))
         counters.solves += 1
         outcome = StepOutcome.SOLVED
         if plan is None:
             outcome = StepOutcome.SOLVER_FAILED
-        elif (
-            counters.solve_cpu_ms[-1] > self.config.deadline_ms
-        ):  # CPU time: a shared machine's wall clock lies
+        elif counters.solve_cpu_ms[-1] > self.config.deadline_ms:  # CPU time: a shared machine's wall lies
             outcome = StepOutcome.DEADLINE_MISSED
         if outcome is StepOutcome.SOLVED:
-            q_next, qd_next = self._advance(plan[0])
-            ok, theta = self._check(q_next)
+            u = plan[0]
+            q_next, qd_next = self._advance(u)
+            ok, theta, _ = self._check(q_next)
             if ok:
-                u = plan[0]
                 self._plan = _Plan(self._cycle, plan)
             else:
                 outcome = StepOutcome.CHECK_FAILED
@@ -718,13 +793,11 @@ class MPCCueing:
                 counters.deadline_misses += 1
             else:
                 counters.check_failures += 1
-            u = self._plan_input(self._plan, self._cycle)
-            q_next, qd_next = self._advance(u)
-            ok, theta = self._check(q_next)
+            u, q_next, qd_next, theta, ok = self._fallback()
             if not ok:
                 counters.limit_breaks += 1
         self.last_outcome = outcome
-        felt = _felt(self._q, self._qd, u, self.neutral)
+        felt = _felt(self._q, self._qd, u, self._neutral)
         err = felt - np.r_[now[:2], now[2] + GRAVITY, now[3:]]
         self._z = self._ves_dt.A @ self._z + self._ves_dt.B @ err
         self._q, self._qd, self._u_last = q_next, qd_next, u
