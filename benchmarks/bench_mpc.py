@@ -18,20 +18,22 @@ RMS departure from rest) among tunings whose every cue pose is feasible
 within ``[limits]``, without a limiter.
 
 Run: ``python benchmarks/bench_mpc.py`` (prints the figures and writes
-``bench_mpc.png`` beside it with ``--plot``).
+``output/bench_mpc.png`` beside it with ``--plot``, not committed).
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+import os
 import sys
 
-import numpy as np
-from _bench import Row
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: a threaded BLAS spins on a shared machine
+import numpy as np  # noqa: E402
+from _bench import Row  # noqa: E402
 
-from rss_plan import MotionLimits, Platform, ik
-from rss_plan.cueing.mpc import GRAVITY, MPCConfig, cue_drive, felt_motion
+from rss_plan import MotionLimits, Platform, ik  # noqa: E402
+from rss_plan.cueing.mpc import GRAVITY, MPCConfig, cue_drive, felt_motion  # noqa: E402
 
 RATE = 50.0
 
@@ -101,12 +103,16 @@ def washout(t, v, neutral, p: dict) -> np.ndarray:
 
 
 def feasible(platform, limits, t, poses) -> bool:
-    """Every pose inside the drive range, finite-difference drive speeds and accelerations within limits."""
+    """Every pose inside the drive range, finite-difference drive speeds and accelerations within limits.
+
+    The platform is at rest before the first pose (it starts at neutral); after the last one the
+    streamer brakes it, so the record is not padded there.
+    """
     res = ik(platform, poses[:, :3], poses[:, 3:])
     if not bool(np.all(res.feasible)):
         return False
     dt = t[1] - t[0]
-    theta = np.vstack([res.theta[:1], res.theta, res.theta[-1:]])
+    theta = np.vstack([res.theta[:1], res.theta])
     rate = np.diff(theta, axis=0) / dt
     accel = np.diff(theta, 2, axis=0) / dt**2
     return bool(np.all(np.abs(rate) <= limits.velocity) and np.all(np.abs(accel) <= limits.acceleration))
@@ -217,7 +223,9 @@ def _plot(t, v, wo_poses, result) -> None:
     axes[0].legend(loc="upper right")
     axes[-1].set_xlabel("t [s]")
     fig.tight_layout()
-    fig.savefig(__file__.replace(".py", ".png"), dpi=80)
+    out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "output")
+    os.makedirs(out, exist_ok=True)
+    fig.savefig(os.path.join(out, "bench_mpc.png"), dpi=80)
 
 
 if __name__ == "__main__":

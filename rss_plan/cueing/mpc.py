@@ -123,9 +123,11 @@ class MPCConfig:
         Node spacing [s] (0.08), a whole number of cycles.
     force_weight, angular_weight : float or sequence of 3
         On the felt (vestibular) specific force [m/s^2] (1.0) and angular
-        velocity [rad/s] (4.0) errors.
+        velocity [rad/s] (100) errors.
     raw_force_weight, raw_angular_weight : float or sequence of 3
-        On the same errors unfiltered (1.0, 4.0).
+        On the same errors unfiltered (1.0, 400: a false rotation from tilting is felt strongly; with
+        smaller angular weights the specific force is cued better and the rotation worse, see the
+        benchmark).
     input_weight : float or sequence of 6
         On the input [m/s^2, rad/s^2] (0.001).
     jerk_weight : float or sequence of 6
@@ -142,7 +144,8 @@ class MPCConfig:
     drive_margin_deg : float
         Kept from each drive limit (1.0).
     crank_rod_margin_deg : float
-        Smallest crank-rod angle min(psi, pi - psi) (5.0).
+        Smallest crank-rod angle min(psi, pi - psi) (10; near the crank-rod singularity the drive rates
+        grow without bound and their linearisation fails).
     limit_fraction : float
         Share of the ``[limits]`` drive speed and acceleration planned for (0.85).
     max_linear_acceleration, max_angular_acceleration : float
@@ -151,7 +154,7 @@ class MPCConfig:
         A cycle whose solve takes longer (thread CPU time: on a machine shared with other work the wall
         clock would count their time) sends the previous plan's step (10); ``inf``: none.
     max_working_sets : int
-        qpOASES's working-set changes per solve (nWSR, 1000; the CPU time is bounded by ``deadline_ms`` too).
+        qpOASES's working-set changes per solve (nWSR, 1000): a hard QP cannot stall the loop.
     trust_linear, trust_angular : float
         The most a cycle changes the previous plan's block inputs [m/s^2] (0.5), [rad/s^2] (1): the
         trust region of the linearisation.
@@ -176,9 +179,9 @@ class MPCConfig:
     horizon_steps: int = 15
     step_s: float = 0.08
     force_weight: np.ndarray = 1.0
-    angular_weight: np.ndarray = 4.0
+    angular_weight: np.ndarray = 100.0
     raw_force_weight: np.ndarray = 1.0
-    raw_angular_weight: np.ndarray = 4.0
+    raw_angular_weight: np.ndarray = 400.0
     input_weight: np.ndarray = 0.001
     jerk_weight: np.ndarray = 0.002
     neutral_weight: np.ndarray = (50.0, 50.0, 50.0, 0.5, 0.5, 0.5)
@@ -186,8 +189,8 @@ class MPCConfig:
     terminal_weight: np.ndarray = (50.0, 50.0, 50.0, 0.5, 0.5, 0.5)
     terminal_rate_weight: np.ndarray = (20.0, 20.0, 20.0, 2.0, 2.0, 2.0)
     drive_margin_deg: float = 1.0
-    crank_rod_margin_deg: float = 5.0
-    limit_fraction: float = 0.85
+    crank_rod_margin_deg: float = 10.0
+    limit_fraction: float = 0.8
     max_linear_acceleration: float = 10.0
     max_angular_acceleration: float = 20.0
     deadline_ms: float = 10.0
@@ -441,9 +444,7 @@ class MPCCueing:
         self._ves_dt = self.vestibular.discrete(self._dt)
         self._constants()
         self._qp_options = {"nWSR": config.max_working_sets}  # bounds a solve's work: no stall
-        if math.isfinite(config.deadline_ms):
-            self._qp_options["CPUtime"] = 1e-3 * config.deadline_ms
-        self._solver = nlp.DenseQP(6 * self._nb + 2, self._rows, self._qp_options)
+        self._solver = nlp.DenseQP(6 * self._nb + 4, self._rows, self._qp_options)
         self._neutral = None
         self.counters = MPCCounters()
         self.reset()
@@ -563,7 +564,7 @@ class MPCCueing:
             )
         if self._neutral is not None and not np.array_equal(self._neutral, neutral):
             # another neutral: a fresh solver, so no working set of the old one is hot-started from
-            self._solver = self._nlp.DenseQP(6 * self._nb + 2, self._rows, self._qp_options)
+            self._solver = self._nlp.DenseQP(6 * self._nb + 4, self._rows, self._qp_options)
         self._neutral = neutral
         self.neutral = readonly(neutral.copy())
         self._q = np.zeros(6)
@@ -571,7 +572,8 @@ class MPCCueing:
         self._u_last = np.zeros(6)
         self._z = np.zeros(self._ves_h.A.shape[0])
         self._cycle = 0
-        self._plan = _Plan(0, np.zeros((self._n, 6)))
+        self._plan = _Plan(0, np.zeros((self._n, 6)))  # the plan whose steps are sent
+        self._warm = self._plan  # the last solved plan, the next cycle's linearisation point
         self._theta_hist = [res.theta.copy(), res.theta.copy()]
         self.last_outcome = None
         self.last_slack = 0.0
@@ -585,11 +587,11 @@ class MPCCueing:
         return plan.inputs[idx] if 0 <= idx < self._n else np.zeros(6)
 
     def _shifted(self) -> np.ndarray:
-        """The previous plan seen from this cycle as block inputs (M, 6): its mean over each block."""
+        """The last solved plan (sent or late) seen from this cycle as block inputs (M, 6): its mean per block."""
         out = np.zeros((self._n, 6))
         for k in range(self._n):
             for s in range(self._m):
-                out[k] += self._plan_input(self._plan, self._cycle + k * self._m + s)
+                out[k] += self._plan_input(self._warm, self._cycle + k * self._m + s)
         out /= self._m
         return (self._blocks.T @ out) / self._blocks.sum(axis=0)[:, None]
 
@@ -665,26 +667,28 @@ class MPCCueing:
         reach = np.abs(A) @ np.tile(self._trust, nb)
         hi = np.where(hi > reach, np.inf, hi)
         lo = np.where(lo < -reach, -np.inf, lo)
-        group = np.zeros(A.shape[0])
-        group[: 2 * 6 * (n + 1)] = 1.0
-        slack = np.column_stack([group, 1.0 - group])
+        # slack groups: reach rows at the cycle sent (t + dt), rates there, reach rows later, rates later
+        kind = np.repeat([0, 0, 1, 1], 6 * (n + 1)).reshape(4, n + 1, 6)
+        kind[:, 1:] += 2
+        slack = (kind.reshape(-1, 1) == np.arange(4)[None, :]).astype(float)
         A = np.vstack([np.hstack([A, -slack]), np.hstack([A, slack])])
         lo, hi = np.concatenate([np.full(hi.shape, -np.inf), lo]), np.concatenate([hi, np.full(lo.shape, np.inf)])
         # the trust region on the poses at the points (the linearisation holds near the nominal)
         pos = np.zeros((n + 1, 6, nb, 6))
         for a in range(6):
             pos[:, a, :, a] = B["sq"]
-        A = np.vstack([A, np.hstack([pos.reshape(-1, nv), np.zeros((6 * (n + 1), 2))])])
+        A = np.vstack([A, np.hstack([pos.reshape(-1, nv), np.zeros((6 * (n + 1), 4))])])
         box = np.tile(self._trust_pose, n + 1)
         lo, hi = np.concatenate([lo, -box]), np.concatenate([hi, box])
         # variables: the block inputs' change dw within the input bounds and the trust region
-        lbx = np.concatenate([np.maximum(-self._u_max - wbar, -self._trust).ravel(), [0.0, 0.0]])
-        ubx = np.concatenate([np.minimum(self._u_max - wbar, self._trust).ravel(), [np.inf, np.inf]])
+        lbx = np.concatenate([np.maximum(-self._u_max - wbar, -self._trust).ravel(), np.zeros(4)])
+        ubx = np.concatenate([np.minimum(self._u_max - wbar, self._trust).ravel(), np.full(4, np.inf)])
         c = self.config
-        Hs = np.zeros((nv + 2, nv + 2))
+        Hs = np.zeros((nv + 4, nv + 4))
         Hs[:nv, :nv] = H
-        Hs[nv, nv] = Hs[nv + 1, nv + 1] = c.slack_quadratic
-        gs = np.concatenate([g, [c.slack_linear, c.slack_linear]])
+        first = np.array([100.0, 100.0, 1.0, 1.0])  # the cycle sent weighs most
+        Hs[nv:, nv:] = np.diag(c.slack_quadratic * first)
+        gs = np.concatenate([g, c.slack_linear * first])
         return Hs, gs, A, lo, hi, lbx, ubx
 
     def _solve(self, vehicle: np.ndarray) -> tuple[np.ndarray | None, str]:
@@ -694,10 +698,10 @@ class MPCCueing:
         self.last_status = status
         if x is None:
             # the solver's working set may be spoilt: the next cycle starts from a fresh one
-            self._solver = self._nlp.DenseQP(6 * self._nb + 2, self._rows, self._qp_options)
+            self._solver = self._nlp.DenseQP(6 * self._nb + 4, self._rows, self._qp_options)
             return None, status
-        self.last_slack = float(x[-2] + x[-1])
-        return self._blocks @ (wbar + x[:-2].reshape(self._nb, 6)), "ok"
+        self.last_slack = float(np.sum(x[-4:]))
+        return self._blocks @ (wbar + x[:-4].reshape(self._nb, 6)), "ok"
 
     def _advance(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         dt = self._dt
@@ -725,15 +729,15 @@ class MPCCueing:
     def _fallback(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
         """The previous plan's step, else a braking step, whichever the exact IK passes first."""
         candidates = [self._plan_input(self._plan, self._cycle)]
-        for share in (1.0, 0.5, 0.25):  # brake: the rate to zero over 1, 2 or 4 cycles, within the bounds
-            candidates.append(np.clip(-share * self._qd / self._dt, -self._u_max, self._u_max))
+        for cycles in (2, 4, 8, 16):  # brake: the rate to zero over 2 to 16 cycles, within the bounds
+            candidates.append(np.clip(-self._qd / (cycles * self._dt), -self._u_max, self._u_max))
         best = None
         for i, u in enumerate(candidates):
             q_next, qd_next = self._advance(u)
             ok, theta, use = self._check(q_next)
             if ok:
                 if i > 0:  # a braking step: the plan from here on is to stay at rest
-                    self._plan = _Plan(self._cycle + 1, np.zeros((self._n, 6)))
+                    self._plan = self._warm = _Plan(self._cycle + 1, np.zeros((self._n, 6)))
                 return u, q_next, qd_next, theta, True
             if best is None or use < best[-1]:
                 best = (u, q_next, qd_next, theta, use)
@@ -775,8 +779,10 @@ class MPCCueing:
         outcome = StepOutcome.SOLVED
         if plan is None:
             outcome = StepOutcome.SOLVER_FAILED
-        elif counters.solve_cpu_ms[-1] > self.config.deadline_ms:  # CPU time: a shared machine's wall lies
-            outcome = StepOutcome.DEADLINE_MISSED
+        else:
+            self._warm = _Plan(self._cycle, plan)  # a late plan still warm-starts the next cycle
+            if counters.solve_cpu_ms[-1] > self.config.deadline_ms:  # CPU time: a shared machine's wall lies
+                outcome = StepOutcome.DEADLINE_MISSED
         if outcome is StepOutcome.SOLVED:
             u = plan[0]
             q_next, qd_next = self._advance(u)

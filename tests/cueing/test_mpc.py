@@ -68,11 +68,6 @@ def _run(mpc, t, v, neutral=NEUTRAL):
     return np.array(poses)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open: the RTI's linearised reach/ratio rows let some hard drives leave the "
-    "workspace or stop moving after a reset to another neutral (see the branch's report)",
-)
 @pytest.mark.parametrize("kind", ["hard braking", "slalom and yaw", "bump and rotations"])
 def test_limits_kept_on_hard_drives(paper_mpc, kind):
     t, v = _drive(kind)
@@ -83,11 +78,6 @@ def test_limits_kept_on_hard_drives(paper_mpc, kind):
     assert np.ptp(poses, axis=0).max() > 0.01  # it moved
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open: the RTI's linearised reach/ratio rows let some hard drives leave the "
-    "workspace or stop moving after a reset to another neutral (see the branch's report)",
-)
 def test_sustained_braking_is_cued_by_tilt(paper_mpc):
     t = np.arange(0.0, 1.6 + 1e-9, 1.0 / RATE)
     v = np.zeros((t.size, 6))
@@ -97,11 +87,6 @@ def test_sustained_braking_is_cued_by_tilt(paper_mpc):
     assert paper_mpc.counters.misses == 0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open: the RTI's linearised reach/ratio rows let some hard drives leave the "
-    "workspace or stop moving after a reset to another neutral (see the branch's report)",
-)
 def test_hobby_rig_limits_kept():
     problem = load_problem(PROBLEMS / "hobby_horns.toml")
     mpc = MPCCueing(problem.platform, problem.limits, MPCConfig(deadline_ms=math.inf))
