@@ -33,7 +33,7 @@ RATIO_CLAMP = 0.9999
 
 
 def rotation(rpy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """R = Rz Ry Rx of angles (P, 3) [rad] and its derivatives by roll, pitch, yaw: (P, 3, 3), (3, P, 3, 3)."""
+    """R = Rz Ry Rx of angles (P, 3) [rad] and dR / d(roll, pitch, yaw): (P, 3, 3), (3, P, 3, 3)."""
     r, p, y = rpy[:, 0], rpy[:, 1], rpy[:, 2]
     cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
     z = np.zeros_like(r)
@@ -177,7 +177,9 @@ def felt_terms(neutral: np.ndarray, q: np.ndarray, qd: np.ndarray, u: np.ndarray
     r, p = ang[:, 0], ang[:, 1]
     cr, sr, cp, sp = np.cos(r), np.sin(r), np.cos(p), np.sin(p)
     z, o = np.zeros(n), np.ones(n)
-    E = np.stack([np.stack([o, z, -sp], -1), np.stack([z, cr, sr * cp], -1), np.stack([z, -sr, cr * cp], -1)], -2)
+    E = np.stack(
+        [np.stack([o, z, -sp], -1), np.stack([z, cr, sr * cp], -1), np.stack([z, -sr, cr * cp], -1)], -2
+    )
     w = qd[:, 3:]
     felt[:, 3:] = np.einsum("pij,pj->pi", E, w)
     d_qd[:, 3:, 3:] = E

@@ -1,4 +1,4 @@
-"""The MPC's QP solver: qpOASES on dense matrices through ``casadi.conic``. The cueing package's only casadi importer.
+"""The MPC's QP solver: qpOASES on dense matrices through ``casadi.conic`` (cueing's only casadi importer).
 
 The QP of one real-time iteration is small and dense (the block inputs and
 two slacks as variables, the constraint rows of every node): qpOASES's
@@ -7,6 +7,9 @@ set solves it in a few iterations; ``nWSR`` and ``CPUtime`` bound its work.
 """
 
 from __future__ import annotations
+
+import contextlib
+import io
 
 import casadi as ca
 import numpy as np
@@ -74,8 +77,9 @@ class DenseQP:
 
     def __init__(self, variables: int, constraints: int, options: dict):
         self.n, self.m = variables, constraints
-        self.solver = qp_solver(variables, constraints, options)
-        self._buf, self._eval = self.solver.buffer()
+        with contextlib.redirect_stdout(io.StringIO()):  # qpOASES's banner
+            self.solver = qp_solver(variables, constraints, options)
+            self._buf, self._eval = self.solver.buffer()
         names = self.solver.name_in()
         self._arg = {
             "h": np.zeros(variables * variables),
@@ -98,10 +102,16 @@ class DenseQP:
         arg["g"][:] = g
         arg["a"][:] = A.ravel(order="F")
         arg["lba"][:], arg["uba"][:], arg["lbx"][:], arg["ubx"][:] = lba, uba, lbx, ubx
-        if not all(np.isfinite(arg[k]).all() for k in ("h", "g", "a")) or np.isnan(lba).any() or np.isnan(uba).any():
+        if (
+            not all(np.isfinite(arg[k]).all() for k in ("h", "g", "a"))
+            or np.isnan(lba).any()
+            or np.isnan(uba).any()
+        ):
             return None, "non-finite linearisation"
+        sink = io.StringIO()  # qpOASES's banner and messages: the status says it all
         try:
-            self._eval()
+            with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
+                self._eval()
         except RuntimeError as exc:  # an evaluation error casadi could not turn into a status
             return None, str(exc).splitlines()[0][:120]
         stats = self._buf.stats()

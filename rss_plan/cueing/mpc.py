@@ -15,21 +15,30 @@ platform's motion over a horizon of ``horizon_steps`` nodes ``step_s`` apart
   ``raw_angular_weight`` (onsets above the otolith's 0.24 Hz pole still count);
   small weights on the input, its change from node to node, the distance from
   neutral, the rate, and the final pose.
-- **Constraints at every node**: each drive angle of the exact IK inside its
-  range less ``drive_margin_deg``; ``|k / rho| <= cos(crank_rod_margin_deg)``
-  (the leg closes, away from the crank-rod singularity); the drive rates
-  ``d theta / dt`` and accelerations within ``limit_fraction`` of
-  ``[limits]`` (exact derivatives of the IK); the plan ends at rest.
+- **Constraints at every node** (and at the cycle sent, t + 1 / rate_hz):
+  each drive angle of the exact IK inside its range less
+  ``drive_margin_deg``; ``|k / rho| <= cos(crank_rod_margin_deg)`` (the leg
+  closes, away from the crank-rod singularity); the drive rates ``J qd`` and
+  accelerations ``J u + qd' H qd`` within ``limit_fraction`` of ``[limits]``
+  (exact derivatives of the IK, :mod:`._mpc_model`). Every row is elastic:
+  four slacks (reach and rates, at the cycle sent and later) at an exact L1
+  penalty, so a linearisation that cannot be met still gives the
+  least-violating plan. The final node's rate is weighted (the plan comes to
+  rest).
 - **Solver**: a real-time iteration (Diehl et al. 2005): one Gauss-Newton SQP
-  step per cycle from the previous plan shifted by one cycle, the dense
-  condensed QP (the states eliminated, the inputs the variables) solved by
-  qpOASES with a hot start. The node function (IK, derivatives, felt motion)
-  is CasADi SX built once per platform (:mod:`._mpc_nlp`).
-- **Fallback**: when the QP fails, the step misses ``deadline_ms``, or the
-  solved first step fails the check with :func:`rss_plan.ik` (range, rate and
-  acceleration against the cycles before it), the previous plan's next cycle
-  is sent and the miss is counted. A plan always ends at rest, so a run of
-  misses brakes and holds; never a stall.
+  step per cycle about the last solved plan shifted by one cycle, the dense
+  condensed QP (the states eliminated; the variables the changes of
+  ``input_blocks`` block inputs per axis and the slacks) inside a trust
+  region on the inputs and on the node poses, solved by qpOASES with a hot
+  start through a CasADi function buffer (:mod:`._mpc_nlp`). The
+  linearisation is NumPy, vectorised over the nodes.
+- **Fallback**: when the QP fails, the step misses ``deadline_ms`` (thread
+  CPU time), or the solved first step fails the check with
+  :func:`rss_plan.ik` (range, rate and acceleration against the cycles
+  before it), the previous plan's next cycle is sent if it passes that
+  check, else a braking step (the rate to zero over 2 to 16 cycles) that
+  passes it, and the miss is counted; never a stall. A late plan still
+  warm-starts the next cycle.
 
 The vehicle's future is given per node (known from a recorded drive, see
 :func:`cue_drive`) or held at its present value (live).
@@ -159,7 +168,7 @@ class MPCConfig:
         The most a cycle changes the previous plan's block inputs [m/s^2] (0.5), [rad/s^2] (1): the
         trust region of the linearisation.
     trust_position, trust_angle_deg : float
-        The most a cycle moves the previous plan's poses at the nodes [mm] (10), [deg] (2).
+        The most a cycle moves the previous plan's poses at the nodes [mm] (5), [deg] (1.5).
     slack_linear, slack_quadratic : float
         Penalty weights of the two slacks that widen the constraint rows when their linearisation
         cannot be met (1e6, 1e3; the linear one makes the penalty exact: no slack while the rows
@@ -197,8 +206,8 @@ class MPCConfig:
     max_working_sets: int = 1000
     input_blocks: int = 8
     trust_linear: float = 0.5
-    trust_position: float = 10.0
-    trust_angle_deg: float = 2.0
+    trust_position: float = 5.0
+    trust_angle_deg: float = 1.5
     trust_angular: float = 1.0
     slack_linear: float = 1.0e6
     slack_quadratic: float = 1.0e3
@@ -223,7 +232,14 @@ class MPCConfig:
         put("limit_fraction", number("limit_fraction", 0.0, 1.0))
         put("max_linear_acceleration", number("max_linear_acceleration", 0.0))
         put("max_angular_acceleration", number("max_angular_acceleration", 0.0))
-        for name in ("trust_linear", "trust_angular", "trust_position", "trust_angle_deg", "slack_linear", "slack_quadratic"):
+        for name in (
+            "trust_linear",
+            "trust_angular",
+            "trust_position",
+            "trust_angle_deg",
+            "slack_linear",
+            "slack_quadratic",
+        ):
             put(name, number(name, 0.0))
         deadline = self.deadline_ms
         if isinstance(deadline, bool) or not isinstance(deadline, (int, float)) or not deadline > 0:
@@ -290,7 +306,7 @@ class MPCConfig:
         --------
         >>> MPCConfig.from_table({"horizon_steps": 30}).horizon_steps
         30
-        >>> MPCConfig.from_table({"horizon": 30}, "cue.toml [cueing.mpc]")
+        >>> MPCConfig.from_table({"horizon": 30}, "cue.toml [cueing.mpc]")  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
         rss_plan.errors.ProblemFileError: cue.toml [cueing.mpc]: unknown key 'horizon'; allowed: rate_hz, ...
@@ -587,7 +603,7 @@ class MPCCueing:
         return plan.inputs[idx] if 0 <= idx < self._n else np.zeros(6)
 
     def _shifted(self) -> np.ndarray:
-        """The last solved plan (sent or late) seen from this cycle as block inputs (M, 6): its mean per block."""
+        """The last solved plan (sent or late) from this cycle on as block inputs (M, 6), mean per block."""
         out = np.zeros((self._n, 6))
         for k in range(self._n):
             for s in range(self._m):
@@ -603,7 +619,7 @@ class MPCCueing:
         return q, qd, (None if su is None else su @ U)
 
     def _build(self, vehicle: np.ndarray, wbar: np.ndarray):
-        """The QP of one real-time iteration about the block inputs ``wbar`` (M, 6); variables (block, axis)."""
+        """The QP of one real-time iteration about block inputs ``wbar`` (M, 6); variables (block, axis)."""
         from ._mpc_model import drive_terms, felt_terms
 
         nb, n = self._nb, self._n
@@ -641,7 +657,9 @@ class MPCCueing:
         vscale = 1.0 / self._vmax[None, :, None, None]
         ascale = 1.0 / self._amax[None, :, None, None]
         rows_v = vscale * (np.einsum("pla,pm->plma", dth, B["sv"]) + np.einsum("pla,pm->plma", curv, B["sq"]))
-        rows_a = ascale * (np.einsum("pla,pm->plma", dth, B["su"]) + 2.0 * np.einsum("pla,pm->plma", curv, B["sv"]))
+        rows_a = ascale * (
+            np.einsum("pla,pm->plma", dth, B["su"]) + 2.0 * np.einsum("pla,pm->plma", curv, B["sv"])
+        )
         rows_v, rows_a = rows_v.reshape(-1, nv), rows_a.reshape(-1, nv)
         lo = np.concatenate(
             [
@@ -672,7 +690,10 @@ class MPCCueing:
         kind[:, 1:] += 2
         slack = (kind.reshape(-1, 1) == np.arange(4)[None, :]).astype(float)
         A = np.vstack([np.hstack([A, -slack]), np.hstack([A, slack])])
-        lo, hi = np.concatenate([np.full(hi.shape, -np.inf), lo]), np.concatenate([hi, np.full(lo.shape, np.inf)])
+        lo, hi = (
+            np.concatenate([np.full(hi.shape, -np.inf), lo]),
+            np.concatenate([hi, np.full(lo.shape, np.inf)]),
+        )
         # the trust region on the poses at the points (the linearisation holds near the nominal)
         pos = np.zeros((n + 1, 6, nb, 6))
         for a in range(6):
@@ -908,7 +929,7 @@ def cue_drive(
 
 
 def felt_motion(t, poses) -> tuple[np.ndarray, np.ndarray]:
-    """The felt specific force and body angular velocity of sampled absolute poses (CONVENTIONS "Motion cueing").
+    """Felt specific force and body angular velocity of sampled absolute poses (CONVENTIONS "Motion cueing").
 
     Central differences inside, one-sided at the ends (the platform at rest
     before and after): ``a_O`` from positions [mm -> m], ``Omega`` from
