@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,7 +12,9 @@ from rss_plan import ik, load_problem
 from rss_plan.errors import GeometryError, ProblemFileError
 from rss_plan.rigs.horns import servo_signs_from_lift
 
-PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
+from _repo import PROBLEMS_DIR
+
+PROBLEMS = PROBLEMS_DIR
 HOBBY = (PROBLEMS / "hobby_horns.toml").read_text()
 BASE = load_problem(PROBLEMS / "hobby_horns.toml").platform
 

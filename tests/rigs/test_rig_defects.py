@@ -17,7 +17,9 @@ from rss_plan.cli.info import _print_report, rig_report
 from rss_plan.platform.drive_map import DriveMap
 from rss_plan.rigs.horns import platform_from_horns
 
-PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
+from _repo import PROBLEMS_DIR
+
+PROBLEMS = PROBLEMS_DIR
 HOBBY = (PROBLEMS / "hobby_horns.toml").read_text()
 
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -13,7 +11,9 @@ from rss_plan.cli import main
 from rss_plan.errors import ProblemFileError
 from rss_plan.paths import poses_from_home
 
-PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
+from _repo import PROBLEMS_DIR
+
+PROBLEMS = PROBLEMS_DIR
 HOBBY = (PROBLEMS / "hobby_horns.toml").read_text()
 
 
