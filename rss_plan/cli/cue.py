@@ -21,7 +21,7 @@ from ..planning.streaming import Streamer
 from ..problem import load_problem
 from ._common import dump_json, print_notes, writing
 
-__all__ = ["register", "ORDER"]
+__all__ = ["register", "ORDER", "stream_cues"]
 
 ORDER = 55
 MAX_DURATION_S = 86400.0
@@ -65,9 +65,8 @@ def _fmt(arr) -> str:
 
 def _main(args) -> int:
     from ..cueing.report import felt_motion
-    from ..cueing.run import CueSession, CueStatus, cue
-    from ..cueing.telemetry import read_telemetry_file
-    from ..cueing.udp import UdpSource, parse_source
+    from ..cueing.run import CueStatus
+    from ..cueing.udp import parse_source
 
     problem = load_problem(args.problem)
     print_notes("cue", problem)
@@ -92,23 +91,16 @@ def _main(args) -> int:
             out.write(json.dumps(e) + "\n")
 
         on_setpoint(streamer.setpoint)
-        latency = None
         with writing("--out", args.out):
-            if spec is None:
-                result = cue(
-                    problem.platform,
-                    read_telemetry_file(args.telemetry),
-                    config,
-                    streamer=streamer,
-                    on_setpoint=on_setpoint,
-                    on_event=on_event,
-                )
-            else:
-                from ..cueing.live import run_live
-
-                session = CueSession(streamer, config, on_setpoint=on_setpoint, on_event=on_event)
-                source = UdpSource(spec, rate_hz=100)
-                result, latency = run_live(session, source, args.duration)
+            result, latency = stream_cues(
+                problem,
+                streamer,
+                args.telemetry,
+                spec,
+                args.duration,
+                on_setpoint=on_setpoint,
+                on_event=on_event,
+            )
     felt = felt_motion(result)
     if args.poses_out:
         with writing("--poses-out", args.poses_out):
@@ -138,6 +130,35 @@ def _main(args) -> int:
     else:
         _print_report(report)
     return 0 if result.status == CueStatus.COMPLETED else 1
+
+
+def stream_cues(problem, streamer, telemetry: str, spec, duration: float, *, on_setpoint, on_event):
+    """The stream loop of ``rss-plan cue``: every cue of the source into ``streamer``, until the source ends.
+
+    The one place the CLI runs the stream (a file on its clock, a UDP source on the wall clock for
+    ``duration`` s); a drive output wraps this (its ``on_setpoint`` sends each setpoint).
+
+    Returns
+    -------
+    result : CueResult
+    latency : ndarray or None
+        UDP sources: arrival to submission of each accepted datagram [s].
+    """
+    from ..cueing.run import CueSession, cue
+    from ..cueing.telemetry import read_telemetry_file
+
+    config = problem.cueing
+    if spec is None:
+        samples = read_telemetry_file(telemetry)
+        result = cue(
+            problem.platform, samples, config, streamer=streamer, on_setpoint=on_setpoint, on_event=on_event
+        )
+        return result, None
+    from ..cueing.live import run_live
+    from ..cueing.udp import UdpSource
+
+    session = CueSession(streamer, config, on_setpoint=on_setpoint, on_event=on_event)
+    return run_live(session, UdpSource(spec, rate_hz=100), duration)
 
 
 def _count(refused) -> dict:

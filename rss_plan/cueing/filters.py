@@ -105,6 +105,13 @@ class FilterBank:
         self.u_prev = u
         return self.C @ self.x + self.D * u
 
+    def rates(self, u: np.ndarray) -> np.ndarray:
+        """The outputs' time derivatives (m,) at the current state and the last input ``u`` held [1/s].
+
+        ``C (A x + B u)``: exact for the strictly proper channels (``D = 0``, as every washout channel).
+        """
+        return self.C @ (self.A @ self.x + self.B @ u)
+
     def hold(self, u: np.ndarray) -> np.ndarray:
         """The outputs at the current state for input ``u`` without advancing time (the first sample)."""
         self.u_prev = u

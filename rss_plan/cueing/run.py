@@ -25,7 +25,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .. import MotionLimits, Platform, Streamer
+from .. import MotionLimits, Platform, Streamer, drive_derivatives
 from ..planning.streaming import EventKind, StreamStatus, TargetStatus
 from .config import CueConfig, CueMethod
 from .limiter import WorkspaceLimiter
@@ -42,6 +42,8 @@ __all__ = [
     "cue",
     "MAX_SETTLE_S",
 ]
+
+_ZERO3 = np.zeros(3)
 
 #: Longest a stream may take to come to rest at neutral [s] (after a gap or at the end).
 MAX_SETTLE_S = 600.0
@@ -251,15 +253,14 @@ class CueSession:
         out = self.model.step(sample.t, sample.a, sample.w)
         limited = self.limiter.limit(out.pose)
         cmd = limited.pose
-        velocity = angular = None
-        if self._prev_cmd is not None and h:
-            velocity = (cmd[:3] - self._prev_cmd[:3]) / h
-            angular = rotation_vector(rpy_matrix(cmd[3:]) @ rpy_matrix(self._prev_cmd[3:]).T) / h
+        velocity, angular = self._twist(cmd, limited.scale, out, h)
         verdict = self.s.submit_pose(
-            cmd[:3], cmd[3:], velocity=velocity, angular_velocity=angular, tag=sample.tag
+            cmd[:3], cmd[3:], velocity=velocity, angular_velocity=angular, tag=sample.tag, duration=h
         )
         if verdict.status == TargetStatus.REJECTED and velocity is not None:
-            verdict = self.s.submit_pose(cmd[:3], cmd[3:], tag=sample.tag)  # to rest there instead
+            verdict = self.s.submit_pose(
+                cmd[:3], cmd[3:], tag=sample.tag, duration=h
+            )  # to rest there instead
         if verdict.status == TargetStatus.REJECTED:
             self.stream_rejected += 1
             self._event(
@@ -276,6 +277,37 @@ class CueSession:
         self.last_t = sample.t
         self.rows.append((sample.t, self.s.time, sample.a, sample.w, out.pose, cmd, limited.scale, out.tilt))
         return True
+
+    def _twist(self, cmd: np.ndarray, scale: float, out, h: float | None):
+        """The velocity to send with the command ``cmd`` (6,), or (None, None) for a target at rest.
+
+        From the cue model's own rates (``out.rates``, the pose's derivative; scaled by the limiter's
+        ``scale``, its change neglected), else the backward difference of the commands. Sent only
+        when every drive can change to it within half the sample interval ``h`` (a jerk-limited
+        change of ``J (h/2)^2``): a moving target the drives cannot match in time makes the
+        synchronised reach take several intervals and detour, a felt spike; then the target is
+        sent at rest (reached no sooner than ``h``, so the motion flows on to the next one).
+        """
+        if not h:
+            return None, None
+        rates = getattr(out, "rates", None)
+        if rates is not None:
+            rates = scale * np.asarray(rates, dtype=float)
+        elif self._prev_cmd is not None:
+            rates = (cmd - self._prev_cmd) / h
+            rates[3:] = np.nan  # angular below, from the rotation between the two commands
+        else:
+            return None, None
+        velocity = rates[:3]
+        if np.isnan(rates[3:]).any():
+            angular = rotation_vector(rpy_matrix(cmd[3:]) @ rpy_matrix(self._prev_cmd[3:]).T) / h
+        else:
+            angular = base_angular_velocity(cmd[3:], rates[3:])
+        omega = drive_derivatives(self.s.platform, cmd[:3], cmd[3:], velocity, angular, _ZERO3, _ZERO3)[1]
+        reach = self.s.limits.jerk * (0.25 * h * h)
+        if not (np.abs(omega - self.s.setpoint.omega) <= reach).all():  # (NaN: a leg that does not close)
+            return None, None
+        return velocity, angular
 
     def model_started(self) -> bool:
         return getattr(self.model, "started", True)
@@ -319,6 +351,20 @@ def rpy_matrix(rpy) -> np.ndarray:
         ],
         -2,
     )
+
+
+def base_angular_velocity(rpy, rates) -> np.ndarray:
+    """Angular velocity in the base frame (3,) [rad/s] of roll, pitch, yaw ``rpy`` moving at ``rates`` (R = Rz Ry Rx).
+
+    Examples
+    --------
+    >>> base_angular_velocity([0.0, 0.0, 0.5], [0.0, 0.1, 0.0]).round(6).tolist()
+    [-0.047943, 0.087758, 0.0]
+    """
+    _, pitch, yaw = (float(v) for v in rpy)
+    cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
+    dr, dp, dy = (float(v) for v in rates)
+    return np.array([dr * cy * cp - dp * sy, dr * sy * cp + dp * cy, dy - dr * sp])
 
 
 def rotation_vector(R: np.ndarray) -> np.ndarray:

@@ -73,6 +73,7 @@ class WashoutStep(NamedTuple):
     tilt_accel: np.ndarray  # (2,) low-passed k a_x, k a_y [m/s^2]
     tilt: np.ndarray  # (2,) roll, pitch of the tilt after the rate limit [rad]
     rotation: np.ndarray  # (3,) rotation channel roll, pitch, yaw [rad]
+    rates: np.ndarray  # (6,) the cue pose's time derivative: x, y, z [mm/s], roll, pitch, yaw [rad/s]
 
 
 class Washout:
@@ -134,7 +135,26 @@ class Washout:
         pose[:3] += 1000.0 * y[:3]
         pose[3:5] += self._tilt + rotation[:2]
         pose[5] += rotation[2]
-        return WashoutStep(pose, y[:3].copy(), y[3:5].copy(), self._tilt.copy(), rotation.copy())
+        rates = self._rates(u, ratio, target)
+        return WashoutStep(pose, y[:3].copy(), y[3:5].copy(), self._tilt.copy(), rotation.copy(), rates)
+
+    def _rates(self, u: np.ndarray, ratio: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """The cue pose's derivative from the filters' state (the input held): what the stream aims for.
+
+        The tilt moves at the rate limit toward a target it has not reached, else with the target's
+        own rate (clipped to the limit; zero where the ratio is clipped at 1 g).
+        """
+        yd = self._bank.rates(u)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slope = np.where(np.abs(ratio) < 1.0, 1.0 / (GRAVITY * np.sqrt(1.0 - ratio * ratio)), 0.0)
+            target_rate = np.array([yd[4] * slope[1], -yd[3] * slope[0]])
+            gap = target - self._tilt
+            tilt_rate = np.where(
+                np.abs(gap) > 1e-12, np.sign(gap) * self._rate, np.clip(target_rate, -self._rate, self._rate)
+            )
+        if not np.isfinite(tilt_rate).all():  # an infinite rate limit with a gap: a step, no finite rate
+            tilt_rate = np.where(np.isfinite(tilt_rate), tilt_rate, 0.0)
+        return np.concatenate([1000.0 * yd[:3], tilt_rate + yd[5:7], yd[7:8]])
 
 
 class WashoutTrace(NamedTuple):

@@ -28,28 +28,41 @@ LIMITS = MotionLimits(4.0, 60.0, 2000.0)
 NEUTRAL = np.array([0.0, 0.0, 250.0, 0.0, 0.0, 0.0])
 
 
+def _feasible(pose, margin):
+    """The limiter's feasibility, computed here: legs close, drives inside the range less the margin, assembles."""
+    from rss_plan.planning.streaming import ConfigStatus, check_configurations
+
+    r = ik(PAPER, pose[:3], pose[3:])
+    lim = PAPER.drive_limits
+    if not (r.reachable.all() and np.all((r.theta >= lim[:, 0] + margin) & (r.theta <= lim[:, 1] - margin))):
+        return False
+    check = check_configurations(
+        PAPER, r.theta[None, :], pose, min_crank_rod_margin=0.0, min_platform_margin=0.0
+    )
+    return check.status == ConfigStatus.OK
+
+
 def test_limiter_pulls_back_along_the_line_to_the_last_feasible_point():
+    from rss_plan.cueing.limiter import FINE, GRID
+
     margin = math.radians(2.0)
     lim = WorkspaceLimiter(PAPER, NEUTRAL, margin)
+    step = 1.0 / ((GRID - 1) * (FINE - 1))  # the limiter's resolution along the line
     rng = np.random.default_rng(3)
-    for _ in range(6):
+    limited = 0
+    for _ in range(12):
         cue_pose = NEUTRAL + rng.normal(0, 1, 6) * [150, 150, 60, 0.5, 0.5, 0.8]
         out = lim.limit(cue_pose)
         d = cue_pose - NEUTRAL
-        np.testing.assert_allclose(
-            out.pose, NEUTRAL + out.scale * d, atol=1e-9
-        )  # on the line, not clipped per axis
-        theta = ik(PAPER, out.pose[:3], out.pose[3:]).theta
-        assert np.all(theta >= PAPER.drive_limits[:, 0] + margin - 1e-12)
-        assert np.all(theta <= PAPER.drive_limits[:, 1] - margin + 1e-12)
-        if out.scale < 1:  # a little further out is infeasible: the last feasible point, not any feasible one
-            further = NEUTRAL + min(1.0, out.scale + 2.0 / (16 * 32)) * d
-            r = ik(PAPER, further[:3], further[3:])
-            inside = r.reachable.all() and np.all(
-                (r.theta >= PAPER.drive_limits[:, 0] + margin)
-                & (r.theta <= PAPER.drive_limits[:, 1] - margin)
-            )
-            assert not inside or out.scale > 0.9
+        np.testing.assert_allclose(out.pose, NEUTRAL + out.scale * d, atol=1e-9)  # on the line, not per axis
+        assert _feasible(out.pose, margin)
+        if out.scale == 1.0:
+            np.testing.assert_array_equal(out.pose, cue_pose)
+            continue
+        limited += 1
+        # the last feasible point: one resolution step further out is not feasible
+        assert not _feasible(NEUTRAL + (out.scale + step) * d, margin), out.scale
+    assert limited >= 6  # the check above ran on most of the poses
 
 
 def test_limiter_refuses_an_infeasible_neutral():
@@ -234,3 +247,48 @@ def test_cli_errors(tmp_path):
     assert done.returncode == 2 and "no [cueing] table" in done.stderr
     done = _run(["cue", "problems/cue_paper.toml", "--telemetry", "udp:gt7", "--out", str(tmp_path / "o")])
     assert done.returncode == 2 and "unknown game" in done.stderr
+
+
+def _cue_felt(r):
+    """The felt force (n, 3) of the command poses themselves (central differences at the samples)."""
+    from rss_plan.cueing.run import rpy_matrix
+
+    h = float(np.mean(np.diff(r.t)))
+    p = r.command[:, :3] / 1000.0
+    acc = np.zeros_like(p)
+    acc[1:-1] = (p[2:] - 2 * p[1:-1] + p[:-2]) / h**2
+    return np.einsum("nji,nj->ni", rpy_matrix(r.command[:, 3:]), acc + [0.0, 0.0, 9.80665])
+
+
+def test_the_platform_follows_the_cue_smoothly_on_a_fast_rig():
+    # a fast rig reaches each 100 Hz target early: without a velocity and a duration of one
+    # sample interval it would stop (or coast) at every target, a felt spike each time
+    t = np.arange(300) / 100.0
+    a = np.zeros((300, 3))
+    a[20:120, 0] = -6.0
+    a[100:, 1] = 4.0 * np.sin(2 * np.pi * 0.6 * t[100:])
+    r = cue(
+        PAPER, (t, a, np.zeros((300, 3))), CueConfig(), limits=MotionLimits(8.0, 400.0, 40000.0), period=2e-3
+    )
+    assert r.status.name == "COMPLETED" and r.stream_rejected == 0
+    err = felt_motion(r).platform_force - _cue_felt(r)
+    rmse = np.sqrt(np.mean(err[1:-1] ** 2, axis=0))
+    assert (rmse < 0.6).all(), (
+        rmse
+    )  # 0.31, 0.31, 0.05; 2.7, 2.6, 0.56 m/s^2 reached as soon as possible
+
+
+def test_a_target_with_a_duration_is_reached_no_sooner():
+    from rss_plan import Streamer
+
+    times = []
+    for duration in (None, 0.2):
+        s = Streamer(PAPER, LIMITS, 1e-3, initial_pose=NEUTRAL)
+        assert s.submit_pose([5.0, 0.0, 250.0], duration=duration).accepted
+        k = 0
+        while s.step().status.name != "IDLE":
+            k += 1
+        times.append(s.time)
+    assert times[0] < 0.1 and times[1] == pytest.approx(0.2, abs=2e-3)
+    with pytest.raises(ValueError, match="duration"):
+        Streamer(PAPER, LIMITS).submit_pose([0.0, 0.0, 250.0], duration=-1.0)

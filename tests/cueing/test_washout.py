@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.signal as sg
 
-from rss_plan.cueing import GRAVITY, CueConfig, TiltChannel, WashoutConfig, washout_response
+from rss_plan.cueing import GRAVITY, CueConfig, TiltChannel, Washout, WashoutConfig, washout_response
 from rss_plan.cueing.config import RotationChannel, TranslationChannel
 
 RATE = 100.0
@@ -145,3 +145,18 @@ def test_bad_records_refused():
         washout_response(CONFIG, t, np.full((3, 3), np.nan), np.zeros((3, 3)))
     with pytest.raises(ValueError, match="expected"):
         washout_response(CONFIG, t, np.zeros((3, 2)), np.zeros((3, 3)))
+
+
+def test_rates_are_the_cue_poses_derivative():
+    # a smooth multisine: the washout's own rates match the central difference of its cue poses
+    t = np.arange(0, 6, 0.001)
+    a = np.stack([0.8 * np.sin(2.1 * t), 0.5 * np.sin(3.3 * t + 1), 0.3 * np.sin(1.7 * t)], -1)
+    w = np.stack([0.1 * np.sin(1.3 * t), 0.2 * np.sin(2.2 * t), 0.3 * np.sin(0.9 * t + 2)], -1)
+    config = CueConfig()
+    washout = Washout(config)
+    steps = [washout.step(float(t[k]), a[k], w[k]) for k in range(t.size)]
+    pose = np.array([s.pose for s in steps])
+    rates = np.array([s.rates for s in steps])
+    numeric = (pose[2:] - pose[:-2]) / 0.002
+    peak = np.abs(numeric).max(axis=0)
+    np.testing.assert_array_less(np.abs(rates[1:-1] - numeric).max(axis=0), 0.01 * peak + 1e-12)

@@ -49,8 +49,9 @@ class Backend:
         self._sync = self._inp.synchronization
         self._zeros = [0.0] * N_LEGS
 
-    def _calculate(self, p, v, a, control, target_p, target_v, sync):
+    def _calculate(self, p, v, a, control, target_p, target_v, sync, min_duration=None):
         inp = self._inp
+        inp.minimum_duration = min_duration
         inp.current_position = p
         inp.current_velocity = v
         inp.current_acceleration = a
@@ -72,14 +73,15 @@ class Backend:
             return Refusal(RejectReason.NO_PLAN, result.name)
         return trajectory
 
-    def reach(self, p, v, a, target_p, target_v, *, synchronized: bool):
+    def reach(self, p, v, a, target_p, target_v, *, synchronized: bool, min_duration: float | None = None):
         """Time-optimal trajectory from state (p, v, a) to ``target_p`` at ``target_v`` (lists, rad and s).
 
         Without synchronisation every drive ends its own profile and then keeps
-        its target velocity. Returns the trajectory, or a :class:`Refusal`.
+        its target velocity. ``min_duration`` [s]: take at least this long
+        (ruckig's minimum duration). Returns the trajectory, or a :class:`Refusal`.
         """
         sync = ruckig.Synchronization.Time if synchronized else ruckig.Synchronization.No
-        return self._calculate(p, v, a, ruckig.ControlInterface.Position, target_p, target_v, sync)
+        return self._calculate(p, v, a, ruckig.ControlInterface.Position, target_p, target_v, sync, min_duration)
 
     def brake(self, p, v, a, *, synchronized: bool):
         """Jerk-limited brake from state (p, v, a) to zero velocity (time-optimal per drive unless synchronised)."""

@@ -123,11 +123,12 @@ class Target:
     moving: bool  # has a velocity: a brake past it follows
     theta_list: list
     omega_list: list
+    min_duration: float | None = None  # the reach takes at least this long [s] (None: time-optimal)
 
     def at_rest(self) -> Target:
         """The same target with zero velocity."""
         zeros = [0.0] * N_LEGS
-        return Target(self.theta, np.zeros(N_LEGS), self.pose, self.sign, self.tag, False, self.theta_list, zeros)
+        return Target(self.theta, np.zeros(N_LEGS), self.pose, self.sign, self.tag, False, self.theta_list, zeros, self.min_duration)
 
 
 class PlanCheck(NamedTuple):
@@ -306,7 +307,7 @@ class Guard:
         p, v, a = state
         refusal = None
         for synchronized in (True,) if target.moving else (True, False):
-            trajectory = self.backend.reach(p, v, a, target.theta_list, target.omega_list, synchronized=synchronized)
+            trajectory = self.backend.reach(p, v, a, target.theta_list, target.omega_list, synchronized=synchronized, min_duration=target.min_duration)
             if isinstance(trajectory, Refusal):
                 refusal = trajectory
                 continue

@@ -7,6 +7,7 @@ state machine that runs the verified plans).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import TYPE_CHECKING
 
@@ -238,7 +239,7 @@ class Streamer:
         return events
 
     # ----------------------------------------------------------------- targets
-    def submit_pose(self, position, orientation=None, *, velocity=None, angular_velocity=None, tag=None) -> Verdict:
+    def submit_pose(self, position, orientation=None, *, velocity=None, angular_velocity=None, tag=None, duration=None) -> Verdict:
         """Stream toward a platform pose.
 
         Parameters
@@ -254,6 +255,10 @@ class Streamer:
             Angular velocity at the target, base frame [rad/s].
         tag : object
             Returned in the verdict and in later events (e.g. a line number).
+        duration : float, optional
+            Take at least this long to reach the target [s] (from 0 to
+            ``max_move``): arrive no sooner, e.g. at the next sample of a
+            target stream; default as soon as the limits allow.
 
         Returns
         -------
@@ -264,7 +269,7 @@ class Streamer:
         Raises
         ------
         ValueError
-            Arrays of the wrong length.
+            Arrays of the wrong length, a duration out of range.
 
         Examples
         --------
@@ -282,9 +287,14 @@ class Streamer:
             v = np.zeros(3) if velocity is None else vector(velocity, 3, "velocity", finite=False)
             w = np.zeros(3) if angular_velocity is None else vector(angular_velocity, 3, "angular_velocity", finite=False)
             twist = np.concatenate([v, w])
+        if duration is not None:
+            duration = finite_number(duration, "duration [s]", lo=0.0, hi=self.max_move) or None
         if self._motion.stop_requested:
             return Verdict.refused(TargetStatus.REJECTED, Refusal(RejectReason.STOPPED), tag)
-        return self._motion.offer(*self._guard.pose_target(np.concatenate([position, orientation]), twist, tag), tag)
+        target, refusal = self._guard.pose_target(np.concatenate([position, orientation]), twist, tag)
+        if target is not None and duration is not None:
+            target = dataclasses.replace(target, min_duration=duration)
+        return self._motion.offer(target, refusal, tag)
 
     def submit_theta(self, theta, *, omega=None, tag=None) -> Verdict:
         """Stream toward drive angles.

@@ -1,0 +1,123 @@
+"""The live loop end to end: F1 motion packets sent on 127.0.0.1 from a thread at 100 Hz, bounded in time."""
+
+import json
+import socket
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+from _cli import rss_plan_command
+
+from rss_plan import MotionLimits, Platform, Streamer
+from rss_plan.cueing import CueConfig, CueSession
+from rss_plan.cueing.live import run_live
+from rss_plan.cueing.udp import F1_CAR, F1_HEADER, UdpSource, UdpSpec
+
+ROOT = Path(__file__).resolve().parents[2]
+NEUTRAL = np.array([0.0, 0.0, 250.0, 0.0, 0.0, 0.0])
+
+
+def _f1_motion(t, g_long, g_lat=0.0):
+    """A motion packet (id 0) of F1 24 with the player (car 0) braking at ``g_long`` g."""
+    header = F1_HEADER.pack(2024, 24, 1, 2, 1, 0, 42, t, 10, 10, 0, 255)
+    car = F1_CAR.pack(0, 0, 0, 0, 0, 0, 32767, 0, 0, 0, 0, 32767, g_lat, g_long, 0.0, 0.0, 0.0, 0.0)
+    return header + car + bytes(21 * F1_CAR.size)
+
+
+def _sender(addr, seconds, stop, garbage_every=10, sent=None):
+    """Send 100 Hz motion packets for ``seconds`` (a braking pulse), a garbage datagram every ``garbage_every``."""
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    counts = sent if sent is not None else {}
+    counts.update(packets=0, garbage=0)
+    start = time.perf_counter()
+    k = 0
+    try:
+        while not stop.is_set() and time.perf_counter() - start < seconds:
+            t = 0.01 * k
+            tx.sendto(_f1_motion(t, -0.8 if 0.1 <= t < 0.5 else 0.0), addr)
+            counts["packets"] += 1
+            if k % garbage_every == garbage_every - 1:
+                tx.sendto(b"\x00\x01garbage", addr)  # shorter than the header: truncated
+                counts["garbage"] += 1
+            k += 1
+            time.sleep(max(0.0, start + 0.01 * k - time.perf_counter()))
+    finally:
+        tx.close()
+
+
+def test_run_live_on_udp_with_a_source_that_stops():
+    platform = Platform.paper()
+    config = CueConfig(timeout=0.2)
+    streamer = Streamer(
+        platform, MotionLimits(4.0, 60.0, 2000.0), 5e-3, initial_pose=NEUTRAL, target_timeout=0.4
+    )  # 200 Hz: the loop keeps up with the wall clock on a loaded machine
+    events = []
+    session = CueSession(streamer, config, on_event=events.append)
+    source = UdpSource(UdpSpec("f1", "127.0.0.1", 0))
+    stop, sent = threading.Event(), {}
+    thread = threading.Thread(target=_sender, args=(source.address, 0.6, stop, 10, sent), daemon=True)
+    thread.start()
+    try:
+        result, latency = run_live(session, source, duration=2.0)  # the source stops after 0.6 s
+    finally:
+        stop.set()
+        thread.join(2.0)
+    assert not thread.is_alive()
+    # every garbage datagram counted and refused, every motion packet cued (the loop never died)
+    assert [r.reason.value for r in result.refused] == ["truncated"] * sent["garbage"]
+    assert result.t.size == sent["packets"] and latency.shape == (sent["packets"],)
+    assert np.all(latency >= 0)
+    assert result.cue[:, 4].max() > 0.005  # the braking pulse pitched the seat forward
+    # the source stopped: to neutral after [cueing] timeout_s, and the stream ended at rest there
+    assert any(e["event"] == "neutral" and "no valid telemetry" in e["reason"] for e in events)
+    assert result.status.name == "COMPLETED"
+    np.testing.assert_allclose(result.setpoints.position[-1], NEUTRAL[:3], atol=1e-6)
+    np.testing.assert_allclose(result.setpoints.omega[-1], 0.0, atol=1e-9)
+    theta = result.setpoints.theta
+    assert np.all(theta >= platform.drive_limits[:, 0]) and np.all(theta <= platform.drive_limits[:, 1])
+
+
+def test_stream_timeout_brakes_a_silent_stream():
+    # no neutral pose from the session (it is never stepped): the streamer's own target timeout brakes
+    s = Streamer(
+        Platform.paper(), MotionLimits(4.0, 60.0, 2000.0), 2e-3, initial_pose=NEUTRAL, target_timeout=0.05
+    )
+    s.submit_pose([20.0, 0.0, 250.0], velocity=[200.0, 0.0, 0.0])
+    kinds = []
+    for _ in range(400):
+        s.step()
+        kinds += [e.kind.value for e in s.pop_events()]
+    assert "stopping" in kinds and s.status.name in ("STOPPED", "IDLE")
+    np.testing.assert_allclose(s.setpoint.omega, 0.0, atol=1e-9)
+
+
+def test_cli_cue_live_udp(tmp_path):
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", 0))
+    port = probe.getsockname()[1]
+    probe.close()
+    out = tmp_path / "sp.jsonl"
+    cmd = rss_plan_command(
+        "cue", "problems/cue_paper.toml", "--telemetry", f"udp:f1:127.0.0.1:{port}", "--duration", "1.5",
+        "--out", str(out), "--json",
+    )  # fmt: skip
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    stop = threading.Event()
+    thread = threading.Thread(target=_sender, args=(("127.0.0.1", port), 60.0, stop, 5), daemon=True)
+    thread.start()
+    try:
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        stop.set()
+        thread.join(2.0)
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, stderr
+    report = json.loads(stdout)
+    assert report["status"] == "completed" and report["samples"] > 20
+    assert report["refused"] > 0 and set(report["refused_by_reason"]) == {"truncated"}
+    assert report["latency_p99_ms"] > 0
+    lines = [json.loads(x) for x in out.read_text().splitlines()]
+    assert [x for x in lines if "omega" in x][-1]["omega"] == [0.0] * 6
