@@ -92,6 +92,13 @@ class WorkspaceLimiter:
         self._neutral_theta = theta[0]
         self._coarse = (np.linspace(0.0, 1.0, GRID), None)
 
+    def drives(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Exact IK of ``poses`` (n, 6): (legs close and drives inside the margins (n,), drive angles (n, 6)).
+
+        Without the assembly check (the streamer's target check makes it with the same margins).
+        """
+        return self._feasible(poses)
+
     def _feasible(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r = ik(self.platform, poses[:, :3], poses[:, 3:])
         theta = r.theta

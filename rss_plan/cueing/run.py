@@ -25,10 +25,10 @@ from typing import Protocol
 
 import numpy as np
 
-from .. import MotionLimits, Platform, Streamer, drive_derivatives
-from ..planning.streaming import EventKind, StreamStatus, TargetStatus
+from .. import MotionLimits, Platform, Streamer, ik
+from ..planning.streaming import EventKind, RejectReason, StreamStatus, TargetStatus
 from .config import CueConfig, CueMethod
-from .limiter import WorkspaceLimiter
+from .limiter import Limited, WorkspaceLimiter
 from .telemetry import SampleChecker, SampleRefusal, TelemetrySample
 from .washout import Washout
 
@@ -43,7 +43,10 @@ __all__ = [
     "MAX_SETTLE_S",
 ]
 
-_ZERO3 = np.zeros(3)
+_ASSEMBLY = (RejectReason.UNREACHABLE, RejectReason.NEAR_SINGULARITY)
+
+#: Time step of the difference that gives a target's drive rates [s].
+RATE_STEP = 1e-4
 
 #: Longest a stream may take to come to rest at neutral [s] (after a gap or at the end).
 MAX_SETTLE_S = 600.0
@@ -185,7 +188,7 @@ class CueSession:
         self.stream_rejected = 0
         self.last_valid_time: float | None = None  # stream time of the last accepted sample
         self.last_t: float | None = None  # its telemetry time
-        self._prev_cmd: np.ndarray | None = None
+        self._prev_cue: np.ndarray | None = None  # the last cue sent unchanged (for a model without rates)
         self.at_neutral = True
 
     # ---------------------------------------------------------------- events
@@ -226,7 +229,7 @@ class CueSession:
     def go_neutral(self, reason: str) -> None:
         """Submit the neutral pose (a jerk-limited move to rest) and restart the cue model from rest."""
         self.model.reset()
-        self._prev_cmd = None
+        self._prev_cue = None
         self.at_neutral = True
         n = self.config.neutral
         verdict = self.s.submit_pose(n[:3], n[3:], tag="neutral")
@@ -251,16 +254,26 @@ class CueSession:
             self.model.reset()
         h = None if self.last_t is None or not self.model_started() else sample.t - self.last_t
         out = self.model.step(sample.t, sample.a, sample.w)
-        limited = self.limiter.limit(out.pose)
+        rates = self._cue_rates(out, h)
+        # the common case first: the cue itself, its drive angles and rates from one IK batch; the
+        # streamer's target check is the assembly check (the limiter's margins are the stream's)
+        pair = out.pose[None, :] if rates is None else np.stack([out.pose, out.pose + RATE_STEP * rates])
+        inside, theta = self.limiter.drives(pair)
+        verdict = None
+        if inside[0]:
+            limited = Limited(out.pose, 1.0, theta[0])
+            verdict = self._submit(limited, rates, None if rates is None else theta[1], h, sample.tag)
+            if verdict.status == TargetStatus.REJECTED and verdict.cause in _ASSEMBLY:
+                verdict = None  # does not assemble within the margins: the limiter's search
+        if verdict is None:
+            limited = self.limiter.limit(out.pose)
+            ahead = None
+            if rates is not None:
+                rates = limited.scale * rates  # (the change of the scale neglected)
+                nxt = limited.pose + RATE_STEP * rates
+                ahead = ik(self.s.platform, nxt[:3], nxt[3:]).theta
+            verdict = self._submit(limited, rates, ahead, h, sample.tag)
         cmd = limited.pose
-        velocity, angular = self._twist(cmd, limited.scale, out, h)
-        verdict = self.s.submit_pose(
-            cmd[:3], cmd[3:], velocity=velocity, angular_velocity=angular, tag=sample.tag, duration=h
-        )
-        if verdict.status == TargetStatus.REJECTED and velocity is not None:
-            verdict = self.s.submit_pose(
-                cmd[:3], cmd[3:], tag=sample.tag, duration=h
-            )  # to rest there instead
         if verdict.status == TargetStatus.REJECTED:
             self.stream_rejected += 1
             self._event(
@@ -271,43 +284,46 @@ class CueSession:
                 }
             )
         self._drain()
-        self._prev_cmd = cmd
         self.at_neutral = False
         self.last_valid_time = self.s.time
         self.last_t = sample.t
         self.rows.append((sample.t, self.s.time, sample.a, sample.w, out.pose, cmd, limited.scale, out.tilt))
         return True
 
-    def _twist(self, cmd: np.ndarray, scale: float, out, h: float | None):
-        """The velocity to send with the command ``cmd`` (6,), or (None, None) for a target at rest.
-
-        From the cue model's own rates (``out.rates``, the pose's derivative; scaled by the limiter's
-        ``scale``, its change neglected), else the backward difference of the commands. Sent only
-        when every drive can change to it within half the sample interval ``h`` (a jerk-limited
-        change of ``J (h/2)^2``): a moving target the drives cannot match in time makes the
-        synchronised reach take several intervals and detour, a felt spike; then the target is
-        sent at rest (reached no sooner than ``h``, so the motion flows on to the next one).
-        """
+    def _cue_rates(self, out, h: float | None) -> np.ndarray | None:
+        """The cue pose's rates (6,) [mm/s, rad/s]: the model's own (``out.rates``), else a backward difference."""
         if not h:
-            return None, None
+            return None
         rates = getattr(out, "rates", None)
         if rates is not None:
-            rates = scale * np.asarray(rates, dtype=float)
-        elif self._prev_cmd is not None:
-            rates = (cmd - self._prev_cmd) / h
-            rates[3:] = np.nan  # angular below, from the rotation between the two commands
-        else:
-            return None, None
-        velocity = rates[:3]
-        if np.isnan(rates[3:]).any():
-            angular = rotation_vector(rpy_matrix(cmd[3:]) @ rpy_matrix(self._prev_cmd[3:]).T) / h
-        else:
-            angular = base_angular_velocity(cmd[3:], rates[3:])
-        omega = drive_derivatives(self.s.platform, cmd[:3], cmd[3:], velocity, angular, _ZERO3, _ZERO3)[1]
-        reach = self.s.limits.jerk * (0.25 * h * h)
-        if not (np.abs(omega - self.s.setpoint.omega) <= reach).all():  # (NaN: a leg that does not close)
-            return None, None
-        return velocity, angular
+            return np.asarray(rates, dtype=float)
+        if self._prev_cue is None:
+            return None
+        return (out.pose - self._prev_cue) / h
+
+    def _submit(self, limited: Limited, rates, theta_ahead, h: float | None, tag):
+        """Submit the command ``limited`` moving at ``rates`` (or at rest), to be reached no sooner than ``h``.
+
+        The velocity goes with it only when every drive can change to it within half the sample
+        interval (a jerk-limited change of ``J (h/2)^2``; the drive rates from the difference of exact
+        IK ``theta_ahead`` over :data:`RATE_STEP`): a moving target the drives cannot match in time
+        makes the synchronised reach last several intervals and detour, a felt spike; such a target
+        goes at rest (reached no sooner than ``h``, so the motion flows on to the next one). A
+        moving target the stream refuses is sent again at rest.
+        """
+        cmd = limited.pose
+        self._prev_cue = cmd if limited.scale == 1.0 else None
+        if rates is not None and theta_ahead is not None:
+            omega = (theta_ahead - limited.theta) / RATE_STEP
+            reach = self.s.limits.jerk * (0.25 * h * h)
+            if (np.abs(omega - self.s.setpoint.omega) <= reach).all():  # (NaN: a leg that does not close)
+                angular = base_angular_velocity(cmd[3:], rates[3:])
+                verdict = self.s.submit_pose(
+                    cmd[:3], cmd[3:], velocity=rates[:3], angular_velocity=angular, tag=tag, duration=h
+                )
+                if verdict.status != TargetStatus.REJECTED:
+                    return verdict
+        return self.s.submit_pose(cmd[:3], cmd[3:], tag=tag, duration=h)
 
     def model_started(self) -> bool:
         return getattr(self.model, "started", True)
