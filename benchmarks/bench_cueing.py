@@ -12,6 +12,11 @@ and stepping the washout, nothing else. Target: p99 under 2 ms.
 Wall-clock latencies on a shared machine include preemption, so the per-sample cost is also given
 in thread CPU time (``time.thread_time``) of the same path on the file's clock (:class:`CueSession`
 ``offer`` per sample), against the decode and washout's.
+
+Following the cue: the platform's specific force over every setpoint (500 Hz) against that of the
+command poses themselves (a cubic spline through them), on the paper rig and with fast drives,
+against the first implementation's targets (the backward difference of the commands as the
+velocity, each reached as soon as the limits allow), measured in the same run.
 """
 
 from __future__ import annotations
@@ -24,9 +29,11 @@ from pathlib import Path
 import numpy as np
 from _bench import Row
 
+from rss_plan import MotionLimits
 from rss_plan.cueing import CueSession, Washout
 from rss_plan.cueing.config import GRAVITY
 from rss_plan.cueing.live import run_live
+from rss_plan.cueing.run import rotation_vector, rpy_matrix
 from rss_plan.cueing.telemetry import TelemetrySample, read_telemetry_file
 from rss_plan.cueing.udp import F1_CAR, F1_HEADER, F1Decoder, UdpSource, UdpSpec
 from rss_plan.planning.streaming import Streamer
@@ -123,4 +130,62 @@ def run(quick: bool) -> list[Row]:
             float(np.percentile(base_cpu, 99)), "us", "< 2000 us; baseline decode+washout CPU p99"),
         Row("cue: CPU per sample, whole path, mean", float(np.mean(offer_cpu)), float(np.mean(base_cpu)),
             "us", "baseline decode+washout CPU mean"),
+        *tracking_rows(quick),
     ]  # fmt: skip
+
+
+class _AsSoonAsPossible(CueSession):
+    """The targets of the first implementation: the backward difference of the commands, reached ASAP."""
+
+    def _submit(self, limited, rates, theta_ahead, h, tag):
+        cmd, prev = limited.pose, getattr(self, "_asap_prev", None)
+        self._asap_prev = cmd
+        if prev is None or not h:
+            return self.s.submit_pose(cmd[:3], cmd[3:], tag=tag)
+        angular = rotation_vector(rpy_matrix(cmd[3:]) @ rpy_matrix(prev[3:]).T) / h
+        velocity = (cmd[:3] - prev[:3]) / h
+        verdict = self.s.submit_pose(cmd[:3], cmd[3:], velocity=velocity, angular_velocity=angular, tag=tag)
+        return verdict if verdict.status.name != "REJECTED" else self.s.submit_pose(cmd[:3], cmd[3:], tag=tag)
+
+
+def _felt(t, pose):
+    """Specific force (n-2, 3) [m/s^2] along poses (n, 6) sampled every ``t[1] - t[0]``."""
+    h = t[1] - t[0]
+    p = pose[:, :3] / 1000.0
+    acc = (p[2:] - 2 * p[1:-1] + p[:-2]) / h**2
+    return np.einsum("nji,nj->ni", rpy_matrix(pose[1:-1, 3:]), acc + [0.0, 0.0, GRAVITY])
+
+
+def _tracking_rmse(session_type, problem, limits, samples) -> np.ndarray:
+    """RMSE (3,) over every setpoint of the platform's felt force against the cue poses' own (by a spline)."""
+    from scipy.interpolate import CubicSpline
+
+    config = problem.cueing
+    streamer = Streamer(problem.platform, limits, 2e-3, initial_pose=config.neutral, target_timeout=0.5)
+    session = session_type(streamer, config)
+    for s in samples:
+        while streamer.time < s.t - 1e-9:
+            session.step()
+        session.offer(s)
+    r = session.result(session.settle())
+    sp = r.setpoints
+    keep = (sp.t >= r.stream_t[0]) & (sp.t <= r.stream_t[-1])
+    cue_pose = CubicSpline(r.stream_t, r.command)(sp.t[keep])
+    platform_pose = np.column_stack([sp.position, sp.orientation])[keep]
+    return np.sqrt(np.mean((_felt(sp.t[keep], platform_pose) - _felt(sp.t[keep], cue_pose)) ** 2, axis=0))
+
+
+def tracking_rows(quick: bool) -> list[Row]:
+    problem = load_problem(PROBLEM)
+    samples = [s for s in read_telemetry_file(DRIVE) if isinstance(s, TelemetrySample)]
+    samples = samples[550:950] if quick else samples  # quick: the slalom
+    rows = []
+    for name, limits in (("paper rig", problem.limits), ("fast drives", MotionLimits(8.0, 400.0, 4e4))):
+        new = _tracking_rmse(CueSession, problem, limits, samples)
+        old = _tracking_rmse(_AsSoonAsPossible, problem, limits, samples)
+        for axis in (0, 1):
+            rows.append(
+                Row(f"cue: felt force vs cue RMSE {'xy'[axis]}, {name}", float(new[axis]), float(old[axis]),
+                    "m/s^2", "baseline: targets reached as soon as possible")
+            )  # fmt: skip
+    return rows
