@@ -9,7 +9,8 @@ trapezoidal rule on that state,
 which is exactly the Tustin discretisation ``s = (2/h)(z - 1)/(z + 1)`` of the transfer
 function at the interval ``h``. Because the state is the continuous one, a changing sample
 interval is handled by re-discretising at each interval (the step matrices are cached for
-the last ``h`` and rebuilt when it changes by more than :data:`H_TOLERANCE` relatively).
+the last ``h`` and rebuilt when it changes by more than :data:`H_TOLERANCE` relatively; those of
+the last :data:`CACHE_SIZE` distinct intervals are kept).
 At rest ``x = 0`` and the previous input is 0: with a first sample of zero (a vehicle at
 rest) the output equals ``scipy.signal.lfilter`` of the bilinear ``(b, a)`` from zero state.
 """
@@ -22,6 +23,8 @@ __all__ = ["FilterBank", "realise", "H_TOLERANCE"]
 
 #: Relative change of the sample interval that re-discretises the filters.
 H_TOLERANCE = 1e-9
+#: Step matrices kept for this many distinct intervals (a float32 game clock jitters among a few).
+CACHE_SIZE = 64
 
 
 def realise(num, den) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
@@ -82,6 +85,7 @@ class FilterBank:
             i += k
         self._h = None
         self._P = self._Q = None
+        self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}  # interval -> step matrices
         self.reset()
 
     def reset(self) -> None:
@@ -92,10 +96,15 @@ class FilterBank:
     def _matrices(self, h: float) -> None:
         if self._h is not None and abs(h - self._h) <= H_TOLERANCE * self._h:
             return
-        eye = np.eye(self.A.shape[0])
-        M = np.linalg.inv(eye - self.A * (h / 2))
-        self._P = M @ (eye + self.A * (h / 2))
-        self._Q = M @ self.B * (h / 2)
+        cached = self._cache.get(h)
+        if cached is None:
+            eye = np.eye(self.A.shape[0])
+            M = np.linalg.inv(eye - self.A * (h / 2))
+            cached = (M @ (eye + self.A * (h / 2)), M @ self.B * (h / 2))
+            if len(self._cache) >= CACHE_SIZE:
+                self._cache.clear()
+            self._cache[h] = cached
+        self._P, self._Q = cached
         self._h = h
 
     def step(self, u: np.ndarray, h: float) -> np.ndarray:

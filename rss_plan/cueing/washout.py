@@ -17,6 +17,7 @@ sample (its output is the rest output: the neutral pose).
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -126,35 +127,43 @@ class Washout:
             h = t - self._t
             y = self._bank.step(u, h)
         self._t = t
-        ratio = np.clip(y[3:5] / GRAVITY, -1.0, 1.0)
-        target = np.array([np.arcsin(ratio[1]), -np.arcsin(ratio[0])])  # roll from a~_y, pitch from a~_x
+        # the tilt's two axes in floats (this runs per sample in real time)
+        yl = y.tolist()
+        ratio = [min(1.0, max(-1.0, yl[3] / GRAVITY)), min(1.0, max(-1.0, yl[4] / GRAVITY))]
+        target = [math.asin(ratio[1]), -math.asin(ratio[0])]  # roll from a~_y, pitch from a~_x
         limit = self._rate * h if h > 0 else 0.0  # (an infinite rate times a zero step is no step)
-        self._tilt = self._tilt + np.clip(target - self._tilt, -limit, limit)
+        tilt = [x + min(limit, max(-limit, g - x)) for x, g in zip(self._tilt.tolist(), target)]
+        self._tilt = np.array(tilt)
         rotation = y[5:8]
         pose = self.config.neutral.copy()
         pose[:3] += 1000.0 * y[:3]
         pose[3:5] += self._tilt + rotation[:2]
         pose[5] += rotation[2]
-        rates = self._rates(u, ratio, target)
+        rates = self._rates(u, ratio, target, tilt)
         return WashoutStep(pose, y[:3].copy(), y[3:5].copy(), self._tilt.copy(), rotation.copy(), rates)
 
-    def _rates(self, u: np.ndarray, ratio: np.ndarray, target: np.ndarray) -> np.ndarray:
+    def _rates(self, u: np.ndarray, ratio: list, target: list, tilt: list) -> np.ndarray:
         """The cue pose's derivative from the filters' state (the input held): what the stream aims for.
 
         The tilt moves at the rate limit toward a target it has not reached, else with the target's
-        own rate (clipped to the limit; zero where the ratio is clipped at 1 g).
+        own rate (clipped to the limit; zero where the ratio is clipped at 1 g, and where an infinite
+        rate limit makes a step).
         """
-        yd = self._bank.rates(u)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            slope = np.where(np.abs(ratio) < 1.0, 1.0 / (GRAVITY * np.sqrt(1.0 - ratio * ratio)), 0.0)
-            target_rate = np.array([yd[4] * slope[1], -yd[3] * slope[0]])
-            gap = target - self._tilt
-            tilt_rate = np.where(
-                np.abs(gap) > 1e-12, np.sign(gap) * self._rate, np.clip(target_rate, -self._rate, self._rate)
-            )
-        if not np.isfinite(tilt_rate).all():  # an infinite rate limit with a gap: a step, no finite rate
-            tilt_rate = np.where(np.isfinite(tilt_rate), tilt_rate, 0.0)
-        return np.concatenate([1000.0 * yd[:3], tilt_rate + yd[5:7], yd[7:8]])
+        yd = self._bank.rates(u).tolist()
+        rate = self._rate
+        out = []
+        # roll follows a~_y (yd[4]), pitch follows -a~_x (yd[3])
+        for r, d, g, x in ((ratio[1], yd[4], target[0], tilt[0]), (ratio[0], -yd[3], target[1], tilt[1])):
+            if abs(g - x) > 1e-12:
+                v = math.copysign(rate, g - x)
+            elif abs(r) < 1.0:
+                v = min(rate, max(-rate, d / (GRAVITY * math.sqrt(1.0 - r * r))))
+            else:
+                v = 0.0
+            out.append(v if math.isfinite(v) else 0.0)
+        return np.array(
+            [1000.0 * yd[0], 1000.0 * yd[1], 1000.0 * yd[2], out[0] + yd[5], out[1] + yd[6], yd[7]]
+        )
 
 
 class WashoutTrace(NamedTuple):
