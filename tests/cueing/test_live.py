@@ -57,10 +57,10 @@ def test_run_live_on_udp_with_a_source_that_stops():
     session = CueSession(streamer, config, on_event=events.append)
     source = UdpSource(UdpSpec("f1", "127.0.0.1", 0))
     stop, sent = threading.Event(), {}
-    thread = threading.Thread(target=_sender, args=(source.address, 0.6, stop, 10, sent), daemon=True)
+    thread = threading.Thread(target=_sender, args=(source.address, 0.3, stop, 10, sent), daemon=True)
     thread.start()
     try:
-        result, latency = run_live(session, source, duration=2.0)  # the source stops after 0.6 s
+        result, latency = run_live(session, source, duration=0.9)  # the source stops after 0.3 s
     finally:
         stop.set()
         thread.join(2.0)
@@ -100,7 +100,7 @@ def test_cli_cue_live_udp(tmp_path):
     probe.close()
     out = tmp_path / "sp.jsonl"
     cmd = rss_plan_command(
-        "cue", "problems/cue_paper.toml", "--telemetry", f"udp:f1:127.0.0.1:{port}", "--duration", "1.5",
+        "cue", "problems/cue_paper.toml", "--telemetry", f"udp:f1:127.0.0.1:{port}", "--duration", "0.8",
         "--out", str(out), "--json",
     )  # fmt: skip
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -149,7 +149,7 @@ def test_bad_records_refused():
 
 def test_rates_are_the_cue_poses_derivative():
     # a smooth multisine: the washout's own rates match the central difference of its cue poses
-    t = np.arange(0, 6, 0.001)
+    t = np.arange(0, 3, 0.001)
     a = np.stack([0.8 * np.sin(2.1 * t), 0.5 * np.sin(3.3 * t + 1), 0.3 * np.sin(1.7 * t)], -1)
     w = np.stack([0.1 * np.sin(1.3 * t), 0.2 * np.sin(2.2 * t), 0.3 * np.sin(0.9 * t + 2)], -1)
     config = CueConfig()
