@@ -80,7 +80,7 @@ class TranslationChannel:
 
 @dataclass(frozen=True, eq=False)
 class TiltChannel:
-    """Tilt coordination: ``omega^2 / (s^2 + 2 zeta omega s + omega^2)`` of ``k a`` for x and y, then an angle.
+    """Tilt coordination: ``omega^2 / (s^2 + 2 zeta omega s + omega^2)`` of ``k a`` (x and y), then an angle.
 
     Attributes
     ----------
@@ -171,7 +171,8 @@ class CueConfig:
         neutral = np.array(self.neutral, dtype=float).reshape(-1)
         if neutral.shape != (6,) or not np.isfinite(neutral).all():
             raise ValueError(
-                f"neutral: expected 6 finite numbers (x, y, z mm, roll, pitch, yaw rad), got {neutral.tolist()}"
+                "neutral: expected 6 finite numbers (x, y, z mm, roll, pitch, yaw rad), "
+                f"got {neutral.tolist()}"
             )
         object.__setattr__(self, "neutral", readonly(neutral))
         for name, lo, hi in (

@@ -132,7 +132,7 @@ class WorkspaceLimiter:
         k = int(np.argmin(ok_fine)) if not ok_fine.all() else fine.size
         scales = np.concatenate([s[:j], fine[:k]])
         thetas = np.concatenate([theta[:j], theta_fine[:k]])
-        # the assembly margins along the same line, warm-started outward from neutral: keep the last point that passes
+        # the assembly margins along the same line, warm-started outward from neutral: the last that passes
         check = check_configurations(
             self.platform,
             thetas,

@@ -76,7 +76,8 @@ def felt_motion(result: CueResult) -> FeltMotion:
     >>> from rss_plan import MotionLimits, Platform
     >>> from rss_plan.cueing import CueConfig, cue
     >>> t = np.arange(60) * 0.01
-    >>> r = cue(Platform.paper(), (t, np.zeros((60, 3)), np.zeros((60, 3))), CueConfig(), limits=MotionLimits(2, 20, 400))
+    >>> z = np.zeros((60, 3))
+    >>> r = cue(Platform.paper(), (t, z, z), CueConfig(), limits=MotionLimits(2, 20, 400))
     >>> np.round(felt_motion(r).force_rmse, 9).tolist()
     [0.0, 0.0, 0.0]
     """

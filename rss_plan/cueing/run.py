@@ -1,4 +1,4 @@
-"""A cueing run: telemetry samples in, cue poses through the workspace limiter into a :class:`Streamer`, setpoints out.
+"""A cueing run: telemetry in, cue poses through the workspace limiter into :class:`Streamer`, setpoints out.
 
 :class:`CueSession` is the machinery shared by files (:func:`cue`, on the telemetry's clock) and
 live sources (:mod:`.live`, on the wall clock): it checks each sample, steps the cue model, limits
@@ -61,7 +61,7 @@ class CueModel(Protocol):
     def reset(self) -> None: ...
 
 
-#: ``[cueing] method`` -> the model's factory; a new method adds its member to :class:`CueMethod` and an entry here.
+#: ``[cueing] method`` -> the model's factory (a new method: a :class:`CueMethod` member and an entry here).
 METHODS: dict[CueMethod, Callable[[CueConfig], CueModel]] = {CueMethod.WASHOUT: Washout}
 
 
@@ -291,7 +291,7 @@ class CueSession:
         return True
 
     def _cue_rates(self, out, h: float | None) -> np.ndarray | None:
-        """The cue pose's rates (6,) [mm/s, rad/s]: the model's own (``out.rates``), else a backward difference."""
+        """The cue pose's rates (6,) [mm/s, rad/s]: the model's (``out.rates``), else backward differences."""
         if not h:
             return None
         rates = getattr(out, "rates", None)
@@ -302,7 +302,7 @@ class CueSession:
         return (out.pose - self._prev_cue) / h
 
     def _submit(self, limited: Limited, rates, theta_ahead, h: float | None, tag):
-        """Submit the command ``limited`` moving at ``rates`` (or at rest), to be reached no sooner than ``h``.
+        """Submit the command ``limited`` moving at ``rates`` (or at rest), reached no sooner than ``h``.
 
         The velocity goes with it only when every drive can change to it within half the sample
         interval (a jerk-limited change of ``J (h/2)^2``; the drive rates from the difference of exact
@@ -329,7 +329,7 @@ class CueSession:
         return getattr(self.model, "started", True)
 
     def settle(self) -> bool:
-        """Neutral (if not there), then cycles until the stream is at rest; False if that takes over MAX_SETTLE_S."""
+        """Neutral (if not there), then cycles until the stream is at rest; False after MAX_SETTLE_S."""
         if not self.at_neutral:
             self.go_neutral("end of telemetry")
         self.s.target_timeout = math.inf
@@ -370,7 +370,9 @@ def rpy_matrix(rpy) -> np.ndarray:
 
 
 def base_angular_velocity(rpy, rates) -> np.ndarray:
-    """Angular velocity in the base frame (3,) [rad/s] of roll, pitch, yaw ``rpy`` moving at ``rates`` (R = Rz Ry Rx).
+    """Angular velocity (3,) [rad/s] in the base frame of roll, pitch, yaw ``rpy`` moving at ``rates``.
+
+    R = Rz(yaw) Ry(pitch) Rx(roll) (``CONVENTIONS.md``).
 
     Examples
     --------
@@ -446,7 +448,8 @@ def cue(
     --------
     >>> t = np.arange(100) * 0.01
     >>> a = np.zeros((100, 3)); a[10:60, 0] = -6.0          # half a second of braking
-    >>> r = cue(Platform.paper(), (t, a, np.zeros((100, 3))), CueConfig(), limits=MotionLimits(2.0, 20.0, 400.0))
+    >>> limits = MotionLimits(2.0, 20.0, 400.0)
+    >>> r = cue(Platform.paper(), (t, a, np.zeros((100, 3))), CueConfig(), limits=limits)
     >>> r.status.name, bool(r.cue[40, 4] > 0), len(r.refused)  # pitched nose down... as a rising pitch angle
     ('COMPLETED', True, 0)
     """

@@ -213,7 +213,7 @@ _DECODERS = {"f1": F1Decoder, "outsim": OutSimDecoder, "xplane": XPlaneDecoder}
 
 
 class UdpSpec(NamedTuple):
-    """A parsed ``udp:GAME[:[HOST:]PORT]``: for F1 and OutSim the address listened on, for X-Plane the sim's."""
+    """A parsed ``udp:GAME[:[HOST:]PORT]``: F1 and OutSim the address listened on, X-Plane the sim's."""
 
     game: str
     host: str
@@ -296,7 +296,7 @@ class UdpSource:
             self.sock.sendto(rref_request(index, name, frequency), (self.spec.host, self.spec.port))
 
     def poll(self) -> list[tuple[float, TelemetrySample | SampleRefusal]]:
-        """(arrival time by ``time.perf_counter``, decoded datagram) of each datagram waiting, oldest first."""
+        """(arrival time, ``time.perf_counter``; decoded datagram) of each waiting datagram, oldest first."""
         out = []
         for _ in range(self.max_datagrams):
             try:

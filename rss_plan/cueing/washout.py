@@ -1,4 +1,4 @@
-"""The classical washout (Reid and Nahon) with tilt coordination, exactly as ``CONVENTIONS.md`` and issue 24 define it.
+"""The classical washout (Reid and Nahon) with tilt coordination as ``CONVENTIONS.md`` and issue 24 define it.
 
 Per sample, with ``a`` the vehicle's acceleration without gravity [m/s^2] and ``w`` its angular
 velocity [rad/s] in the vehicle frame (x forward, y left, z up):
@@ -113,7 +113,7 @@ class Washout:
         return self._t is not None
 
     def step(self, t: float, a, w) -> WashoutStep:
-        """The cue for the sample at time ``t`` [s] with acceleration ``a`` (3,) [m/s^2] and rates ``w`` (3,) [rad/s].
+        """The cue of the sample at ``t`` [s]: acceleration ``a`` (3,) [m/s^2], rates ``w`` (3,) [rad/s].
 
         The caller checks the sample (finite, ``t`` after the previous one): see :mod:`.telemetry`.
         """

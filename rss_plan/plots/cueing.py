@@ -12,7 +12,7 @@ __all__ = ["cueing_figure"]
 
 
 def cueing_figure(result, felt, path: str | Path, title: str = "motion cueing") -> Path:
-    """Vehicle against platform: specific force x, y, z and angular velocity x, y, z, plus the limiter's scale.
+    """Vehicle against platform: specific force x, y, z and angular velocity x, y, z, and the limiter's scale.
 
     Parameters
     ----------

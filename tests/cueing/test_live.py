@@ -27,7 +27,7 @@ def _f1_motion(t, g_long, g_lat=0.0):
 
 
 def _sender(addr, seconds, stop, garbage_every=10, sent=None):
-    """Send 100 Hz motion packets for ``seconds`` (a braking pulse), a garbage datagram every ``garbage_every``."""
+    """Send 100 Hz motion packets for ``seconds`` (a braking pulse), garbage every ``garbage_every``."""
     tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     counts = sent if sent is not None else {}
     counts.update(packets=0, garbage=0)

@@ -29,7 +29,7 @@ NEUTRAL = np.array([0.0, 0.0, 250.0, 0.0, 0.0, 0.0])
 
 
 def _feasible(pose, margin):
-    """The limiter's feasibility, computed here: legs close, drives inside the range less the margin, assembles."""
+    """The limiter's feasibility, computed here: legs close, drives inside range less margin, assembles."""
     from rss_plan.planning.streaming import ConfigStatus, check_configurations
 
     r = ik(PAPER, pose[:3], pose[3:])
@@ -273,9 +273,7 @@ def test_the_platform_follows_the_cue_smoothly_on_a_fast_rig():
     assert r.status.name == "COMPLETED" and r.stream_rejected == 0
     err = felt_motion(r).platform_force - _cue_felt(r)
     rmse = np.sqrt(np.mean(err[1:-1] ** 2, axis=0))
-    assert (rmse < 0.6).all(), (
-        rmse
-    )  # 0.31, 0.31, 0.05; 2.7, 2.6, 0.56 m/s^2 reached as soon as possible
+    assert (rmse < 0.6).all(), rmse  # 0.31, 0.31, 0.05; 2.7, 2.6, 0.56 m/s^2 reached as soon as possible
 
 
 def test_a_target_with_a_duration_is_reached_no_sooner():
