@@ -21,7 +21,7 @@ from ..planning.streaming import Streamer
 from ..problem import load_problem
 from ._common import dump_json, print_notes, writing
 
-__all__ = ["register", "ORDER"]
+__all__ = ["register", "ORDER", "stream_cues"]
 
 ORDER = 55
 MAX_DURATION_S = 86400.0
@@ -30,9 +30,10 @@ MAX_DURATION_S = 86400.0
 def register(sub) -> None:
     p = sub.add_parser(
         "cue",
-        help="motion cueing: vehicle telemetry to drive setpoints (classical washout, exact workspace limiter)",
-        description="Turn vehicle telemetry (t, ax, ay, az [m/s^2, without gravity], wx, wy, wz [rad/s]; x forward, "
-        "y left, z up) into cue poses by the problem's [cueing] method, pull each back inside the exact workspace, "
+        help="motion cueing: vehicle telemetry to drive setpoints (classical washout, exact workspace)",
+        description="Turn vehicle telemetry (t, ax, ay, az [m/s^2, without gravity], wx, wy, wz [rad/s]; "
+        "x forward, y left, z up) into cue poses by the problem's [cueing] method, pull each back inside the "
+        "exact workspace, "
         "and stream them through the jerk-limited guards. Exit 0 when the stream ended at rest, 1 when not, "
         "2 for input errors.",
     )
@@ -65,9 +66,8 @@ def _fmt(arr) -> str:
 
 def _main(args) -> int:
     from ..cueing.report import felt_motion
-    from ..cueing.run import CueSession, CueStatus, cue
-    from ..cueing.telemetry import read_telemetry_file
-    from ..cueing.udp import UdpSource, parse_source
+    from ..cueing.run import CueStatus
+    from ..cueing.udp import parse_source
 
     problem = load_problem(args.problem)
     print_notes("cue", problem)
@@ -92,23 +92,16 @@ def _main(args) -> int:
             out.write(json.dumps(e) + "\n")
 
         on_setpoint(streamer.setpoint)
-        latency = None
         with writing("--out", args.out):
-            if spec is None:
-                result = cue(
-                    problem.platform,
-                    read_telemetry_file(args.telemetry),
-                    config,
-                    streamer=streamer,
-                    on_setpoint=on_setpoint,
-                    on_event=on_event,
-                )
-            else:
-                from ..cueing.live import run_live
-
-                session = CueSession(streamer, config, on_setpoint=on_setpoint, on_event=on_event)
-                source = UdpSource(spec, rate_hz=100)
-                result, latency = run_live(session, source, args.duration)
+            result, latency = stream_cues(
+                problem,
+                streamer,
+                args.telemetry,
+                spec,
+                args.duration,
+                on_setpoint=on_setpoint,
+                on_event=on_event,
+            )
     felt = felt_motion(result)
     if args.poses_out:
         with writing("--poses-out", args.poses_out):
@@ -140,6 +133,35 @@ def _main(args) -> int:
     return 0 if result.status == CueStatus.COMPLETED else 1
 
 
+def stream_cues(problem, streamer, telemetry: str, spec, duration: float, *, on_setpoint, on_event):
+    """The stream loop of ``rss-plan cue``: every cue of the source into ``streamer``, until the source ends.
+
+    The one place the CLI runs the stream (a file on its clock, a UDP source on the wall clock for
+    ``duration`` s); a drive output wraps this (its ``on_setpoint`` sends each setpoint).
+
+    Returns
+    -------
+    result : CueResult
+    latency : ndarray or None
+        UDP sources: arrival to submission of each accepted datagram [s].
+    """
+    from ..cueing.run import CueSession, cue
+    from ..cueing.telemetry import read_telemetry_file
+
+    config = problem.cueing
+    if spec is None:
+        samples = read_telemetry_file(telemetry)
+        result = cue(
+            problem.platform, samples, config, streamer=streamer, on_setpoint=on_setpoint, on_event=on_event
+        )
+        return result, None
+    from ..cueing.live import run_live
+    from ..cueing.udp import UdpSource
+
+    session = CueSession(streamer, config, on_setpoint=on_setpoint, on_event=on_event)
+    return run_live(session, UdpSource(spec, rate_hz=100), duration)
+
+
 def _count(refused) -> dict:
     counts: dict[str, int] = {}
     for r in refused:
@@ -168,7 +190,8 @@ def _print_report(r: dict) -> None:
         f"  specific force RMSE x, y, z: {f[0]:.4g}, {f[1]:.4g}, {f[2]:.4g} m/s^2; angular velocity RMSE "
         f"{math.degrees(w[0]):.4g}, {math.degrees(w[1]):.4g}, {math.degrees(w[2]):.4g} deg/s",
         f"  limiter touched {100 * r['limited_fraction']:.2f} % of samples; peak tilt rate "
-        f"{r['peak_tilt_rate_deg_s']:.4g} deg/s; peak drive use {100 * r['peak_limit_use']:.1f} % of the half range",
+        f"{r['peak_tilt_rate_deg_s']:.4g} deg/s; peak drive use {100 * r['peak_limit_use']:.1f} % "
+        "of the half range",
         f"  {r['setpoints']} setpoints; final: {r['status']}",
     ]
     if "latency_p99_ms" in r:

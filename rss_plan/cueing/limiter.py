@@ -92,6 +92,13 @@ class WorkspaceLimiter:
         self._neutral_theta = theta[0]
         self._coarse = (np.linspace(0.0, 1.0, GRID), None)
 
+    def drives(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Exact IK of ``poses`` (n, 6): (legs close and drives inside the margins (n,), drive angles (n, 6)).
+
+        Without the assembly check (the streamer's target check makes it with the same margins).
+        """
+        return self._feasible(poses)
+
     def _feasible(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r = ik(self.platform, poses[:, :3], poses[:, 3:])
         theta = r.theta
@@ -125,7 +132,7 @@ class WorkspaceLimiter:
         k = int(np.argmin(ok_fine)) if not ok_fine.all() else fine.size
         scales = np.concatenate([s[:j], fine[:k]])
         thetas = np.concatenate([theta[:j], theta_fine[:k]])
-        # the assembly margins along the same line, warm-started outward from neutral: keep the last point that passes
+        # the assembly margins along the same line, warm-started outward from neutral: the last that passes
         check = check_configurations(
             self.platform,
             thetas,

@@ -1,4 +1,4 @@
-"""A cueing run: telemetry samples in, cue poses through the workspace limiter into a :class:`Streamer`, setpoints out.
+"""A cueing run: telemetry in, cue poses through the workspace limiter into :class:`Streamer`, setpoints out.
 
 :class:`CueSession` is the machinery shared by files (:func:`cue`, on the telemetry's clock) and
 live sources (:mod:`.live`, on the wall clock): it checks each sample, steps the cue model, limits
@@ -25,10 +25,10 @@ from typing import Protocol
 
 import numpy as np
 
-from .. import MotionLimits, Platform, Streamer
-from ..planning.streaming import EventKind, StreamStatus, TargetStatus
+from .. import MotionLimits, Platform, Streamer, ik
+from ..planning.streaming import EventKind, RejectReason, StreamStatus, TargetStatus
 from .config import CueConfig, CueMethod
-from .limiter import WorkspaceLimiter
+from .limiter import Limited, WorkspaceLimiter
 from .telemetry import SampleChecker, SampleRefusal, TelemetrySample
 from .washout import Washout
 
@@ -43,6 +43,11 @@ __all__ = [
     "MAX_SETTLE_S",
 ]
 
+_ASSEMBLY = (RejectReason.UNREACHABLE, RejectReason.NEAR_SINGULARITY)
+
+#: Time step of the difference that gives a target's drive rates [s].
+RATE_STEP = 1e-4
+
 #: Longest a stream may take to come to rest at neutral [s] (after a gap or at the end).
 MAX_SETTLE_S = 600.0
 
@@ -56,7 +61,7 @@ class CueModel(Protocol):
     def reset(self) -> None: ...
 
 
-#: ``[cueing] method`` -> the model's factory; a new method adds its member to :class:`CueMethod` and an entry here.
+#: ``[cueing] method`` -> the model's factory (a new method: a :class:`CueMethod` member and an entry here).
 METHODS: dict[CueMethod, Callable[[CueConfig], CueModel]] = {CueMethod.WASHOUT: Washout}
 
 
@@ -183,7 +188,7 @@ class CueSession:
         self.stream_rejected = 0
         self.last_valid_time: float | None = None  # stream time of the last accepted sample
         self.last_t: float | None = None  # its telemetry time
-        self._prev_cmd: np.ndarray | None = None
+        self._prev_cue: np.ndarray | None = None  # the last cue sent unchanged (for a model without rates)
         self.at_neutral = True
 
     # ---------------------------------------------------------------- events
@@ -224,7 +229,7 @@ class CueSession:
     def go_neutral(self, reason: str) -> None:
         """Submit the neutral pose (a jerk-limited move to rest) and restart the cue model from rest."""
         self.model.reset()
-        self._prev_cmd = None
+        self._prev_cue = None
         self.at_neutral = True
         n = self.config.neutral
         verdict = self.s.submit_pose(n[:3], n[3:], tag="neutral")
@@ -249,17 +254,26 @@ class CueSession:
             self.model.reset()
         h = None if self.last_t is None or not self.model_started() else sample.t - self.last_t
         out = self.model.step(sample.t, sample.a, sample.w)
-        limited = self.limiter.limit(out.pose)
+        rates = self._cue_rates(out, h)
+        # the common case first: the cue itself, its drive angles and rates from one IK batch; the
+        # streamer's target check is the assembly check (the limiter's margins are the stream's)
+        pair = out.pose[None, :] if rates is None else np.stack([out.pose, out.pose + RATE_STEP * rates])
+        inside, theta = self.limiter.drives(pair)
+        verdict = None
+        if inside[0]:
+            limited = Limited(out.pose, 1.0, theta[0])
+            verdict = self._submit(limited, rates, None if rates is None else theta[1], h, sample.tag)
+            if verdict.status == TargetStatus.REJECTED and verdict.cause in _ASSEMBLY:
+                verdict = None  # does not assemble within the margins: the limiter's search
+        if verdict is None:
+            limited = self.limiter.limit(out.pose)
+            ahead = None
+            if rates is not None:
+                rates = limited.scale * rates  # (the change of the scale neglected)
+                nxt = limited.pose + RATE_STEP * rates
+                ahead = ik(self.s.platform, nxt[:3], nxt[3:]).theta
+            verdict = self._submit(limited, rates, ahead, h, sample.tag)
         cmd = limited.pose
-        velocity = angular = None
-        if self._prev_cmd is not None and h:
-            velocity = (cmd[:3] - self._prev_cmd[:3]) / h
-            angular = rotation_vector(rpy_matrix(cmd[3:]) @ rpy_matrix(self._prev_cmd[3:]).T) / h
-        verdict = self.s.submit_pose(
-            cmd[:3], cmd[3:], velocity=velocity, angular_velocity=angular, tag=sample.tag
-        )
-        if verdict.status == TargetStatus.REJECTED and velocity is not None:
-            verdict = self.s.submit_pose(cmd[:3], cmd[3:], tag=sample.tag)  # to rest there instead
         if verdict.status == TargetStatus.REJECTED:
             self.stream_rejected += 1
             self._event(
@@ -270,18 +284,52 @@ class CueSession:
                 }
             )
         self._drain()
-        self._prev_cmd = cmd
         self.at_neutral = False
         self.last_valid_time = self.s.time
         self.last_t = sample.t
         self.rows.append((sample.t, self.s.time, sample.a, sample.w, out.pose, cmd, limited.scale, out.tilt))
         return True
 
+    def _cue_rates(self, out, h: float | None) -> np.ndarray | None:
+        """The cue pose's rates (6,) [mm/s, rad/s]: the model's (``out.rates``), else backward differences."""
+        if not h:
+            return None
+        rates = getattr(out, "rates", None)
+        if rates is not None:
+            return np.asarray(rates, dtype=float)
+        if self._prev_cue is None:
+            return None
+        return (out.pose - self._prev_cue) / h
+
+    def _submit(self, limited: Limited, rates, theta_ahead, h: float | None, tag):
+        """Submit the command ``limited`` moving at ``rates`` (or at rest), reached no sooner than ``h``.
+
+        The velocity goes with it only when every drive can change to it within half the sample
+        interval (a jerk-limited change of ``J (h/2)^2``; the drive rates from the difference of exact
+        IK ``theta_ahead`` over :data:`RATE_STEP`): a moving target the drives cannot match in time
+        makes the synchronised reach last several intervals and detour, a felt spike; such a target
+        goes at rest (reached no sooner than ``h``, so the motion flows on to the next one). A
+        moving target the stream refuses is sent again at rest.
+        """
+        cmd = limited.pose
+        self._prev_cue = cmd if limited.scale == 1.0 else None
+        if rates is not None and theta_ahead is not None:
+            omega = (theta_ahead - limited.theta) / RATE_STEP
+            reach = self.s.limits.jerk * (0.25 * h * h)
+            if (np.abs(omega - self.s.setpoint.omega) <= reach).all():  # (NaN: a leg that does not close)
+                angular = base_angular_velocity(cmd[3:], rates[3:])
+                verdict = self.s.submit_pose(
+                    cmd[:3], cmd[3:], velocity=rates[:3], angular_velocity=angular, tag=tag, duration=h
+                )
+                if verdict.status != TargetStatus.REJECTED:
+                    return verdict
+        return self.s.submit_pose(cmd[:3], cmd[3:], tag=tag, duration=h)
+
     def model_started(self) -> bool:
         return getattr(self.model, "started", True)
 
     def settle(self) -> bool:
-        """Neutral (if not there), then cycles until the stream is at rest; False if that takes over MAX_SETTLE_S."""
+        """Neutral (if not there), then cycles until the stream is at rest; False after MAX_SETTLE_S."""
         if not self.at_neutral:
             self.go_neutral("end of telemetry")
         self.s.target_timeout = math.inf
@@ -319,6 +367,22 @@ def rpy_matrix(rpy) -> np.ndarray:
         ],
         -2,
     )
+
+
+def base_angular_velocity(rpy, rates) -> np.ndarray:
+    """Angular velocity (3,) [rad/s] in the base frame of roll, pitch, yaw ``rpy`` moving at ``rates``.
+
+    R = Rz(yaw) Ry(pitch) Rx(roll) (``CONVENTIONS.md``).
+
+    Examples
+    --------
+    >>> base_angular_velocity([0.0, 0.0, 0.5], [0.0, 0.1, 0.0]).round(6).tolist()
+    [-0.047943, 0.087758, 0.0]
+    """
+    _, pitch, yaw = (float(v) for v in rpy)
+    cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
+    dr, dp, dy = (float(v) for v in rates)
+    return np.array([dr * cy * cp - dp * sy, dr * sy * cp + dp * cy, dy - dr * sp])
 
 
 def rotation_vector(R: np.ndarray) -> np.ndarray:
@@ -384,7 +448,8 @@ def cue(
     --------
     >>> t = np.arange(100) * 0.01
     >>> a = np.zeros((100, 3)); a[10:60, 0] = -6.0          # half a second of braking
-    >>> r = cue(Platform.paper(), (t, a, np.zeros((100, 3))), CueConfig(), limits=MotionLimits(2.0, 20.0, 400.0))
+    >>> limits = MotionLimits(2.0, 20.0, 400.0)
+    >>> r = cue(Platform.paper(), (t, a, np.zeros((100, 3))), CueConfig(), limits=limits)
     >>> r.status.name, bool(r.cue[40, 4] > 0), len(r.refused)  # pitched nose down... as a rising pitch angle
     ('COMPLETED', True, 0)
     """
