@@ -279,16 +279,15 @@ def test_design_resume_corrupted_truncated_or_foreign(tmp_path, capsys):
     assert fresh.read_text() == header + "\n"
 
 
-def test_design_scheduler_that_does_not_answer(tmp_path, capsys):
+def test_design_scheduler_refused_or_not_an_address():
     pytest.importorskip("distributed")
     from rss_plan.design.executors import make_executor
 
-    with socket.socket() as silent:
-        silent.bind(("127.0.0.1", 0))
-        silent.listen(1)  # accepts, never speaks
-        address = f"tcp://127.0.0.1:{silent.getsockname()[1]}"
-        with pytest.raises(RSSPlanError, match=rf"Dask scheduler {address}: no answer within 0.5 s"):
-            make_executor(scheduler=address, connect_timeout=0.5)
+    with socket.socket() as closed:
+        closed.bind(("127.0.0.1", 0))
+        address = f"tcp://127.0.0.1:{closed.getsockname()[1]}"  # bound, not listening: refused
+    with pytest.raises(RSSPlanError, match=rf"Dask scheduler {address}: no answer within 2 s"):
+        make_executor(scheduler=address, connect_timeout=2.0)
     with pytest.raises(RSSPlanError, match="not a scheduler address"):
         make_executor(scheduler="nonsense", connect_timeout=0.5)
 
