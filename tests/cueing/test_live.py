@@ -8,12 +8,13 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _cli import rss_plan_command
 
 from rss_plan import MotionLimits, Platform, Streamer
 from rss_plan.cueing import CueConfig, CueSession
 from rss_plan.cueing.live import run_live
 from rss_plan.cueing.udp import F1_CAR, F1_HEADER, UdpSource, UdpSpec
+
+from _cli import rss_plan_command
 
 ROOT = Path(__file__).resolve().parents[2]
 NEUTRAL = np.array([0.0, 0.0, 250.0, 0.0, 0.0, 0.0])
