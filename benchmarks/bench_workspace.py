@@ -17,7 +17,7 @@ import numpy as np
 from _bench import Row, best_time
 
 from rss_plan import Platform, ik
-from rss_plan.analysis.workspace import operating_zone
+from rss_plan.analysis.workspace import ZoneOptions, operating_zone
 
 PAPER = {"x": (-130.0, 130.0), "y": (-130.0, 130.0), "z": (210.0, 290.0)}
 
@@ -57,7 +57,7 @@ def run(quick: bool = False) -> list[Row]:
     platform = Platform.paper()
     step = 2.0 if quick else 0.5
     operating_zone(platform, x=(-5, 5), y=(-5, 5), z=(240, 260), step=5.0)  # compile
-    operating_zone(platform, x=(-5, 5), y=(-5, 5), z=(240, 260), step=5.0, method="sweep")
+    operating_zone(platform, x=(-5, 5), y=(-5, 5), z=(240, 260), step=5.0, options=ZoneOptions(method="sweep"))
 
     fast = best_time(lambda: operating_zone(platform, **PAPER, step=step, refine=False), repeat=5)
     refined = best_time(lambda: operating_zone(platform, **PAPER, step=step), repeat=5)
@@ -71,7 +71,7 @@ def run(quick: bool = False) -> list[Row]:
     t0 = time.perf_counter()
     base_mask = numpy_sweep(platform, xs, ys, zs)
     base = time.perf_counter() - t0
-    sweep = best_time(lambda: operating_zone(platform, **PAPER, step=step, method="sweep", refine=False), repeat=1)
+    sweep = best_time(lambda: operating_zone(platform, **PAPER, step=step, refine=False, options=ZoneOptions(method="sweep")), repeat=1)
     t0 = time.perf_counter()
     ik_mask = ik_sweep(platform, xs, ys, zs)
     ik_time = time.perf_counter() - t0

@@ -18,6 +18,7 @@ import numpy as np
 from rss_plan import MotionLimits, Platform
 from rss_plan.planning.streaming import Streamer, StreamStatus, TargetStatus
 from rss_plan.plots.stream import plot_stream
+from rss_plan.plots.trajectory import DriveProfiles
 
 
 def lissajous(t: float):
@@ -80,7 +81,7 @@ def main(out: str | Path = "out/04_streaming.png") -> None:
     print(f"step cost (wall clock, this machine): median {np.median(cost) * 1e6:.1f} us, p99 {np.percentile(cost, 99) * 1e6:.1f} us")
     assert streamer.status in (StreamStatus.STOPPED, StreamStatus.STOPPING)
     path = plot_stream(
-        [sp.t for sp in sps], theta, omega, alpha, limits=limits, drive_range=platform.drive_limits,
+        DriveProfiles.from_setpoints(sps), limits=limits, drive_limits=platform.drive_limits,
         targets=(targets_t, np.array(targets_theta)), rejected=rejected_t, stops=stops_t,
         title="50 Hz targets with velocity, a drop, a lift out of reach, a burst, bad targets and a stop -> 1 kHz setpoints", path=out,
     )

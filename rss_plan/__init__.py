@@ -35,6 +35,7 @@ from .platform.geometry import MotionLimits, Platform
 _LAZY = {
     "operating_zone": ".analysis.workspace",
     "ZoneResult": ".analysis.workspace",
+    "ZoneOptions": ".analysis.workspace",
     "TaskPath": ".paths",
     "HelixPath": ".paths",
     "LinePath": ".paths",
@@ -59,6 +60,9 @@ _LAZY = {
     "stewartjs_circular": ".rigs.layouts",
     "nichub_config_1": ".rigs.layouts",
     "stewart_py": ".rigs.layouts",
+    "StewartJsHexagonal": ".rigs.layouts",
+    "StewartJsCircular": ".rigs.layouts",
+    "StewartPy": ".rigs.layouts",
     "stewart_py_readme": ".rigs.layouts",
     "PRESETS": ".rigs.layouts",
 }

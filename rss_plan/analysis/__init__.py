@@ -6,13 +6,14 @@ from __future__ import annotations
 
 from .._lazy import lazy_names
 
-__all__ = ["operating_zone", "ZoneResult", "check_path", "FeasibilityResult"]
+__all__ = ["operating_zone", "ZoneResult", "ZoneOptions", "check_path", "FeasibilityResult"]
 
 __getattr__, __dir__ = lazy_names(
     __name__,
     {
         "operating_zone": ".workspace",
         "ZoneResult": ".workspace",
+        "ZoneOptions": ".workspace",
         "check_path": ".feasibility",
         "FeasibilityResult": ".feasibility",
     },

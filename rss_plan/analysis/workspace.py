@@ -73,6 +73,7 @@ __all__ = [
     "Binding",
     "ZoneStatus",
     "ZoneResult",
+    "ZoneOptions",
     "operating_zone",
     "grid_axis",
 ]
@@ -90,6 +91,45 @@ MAX_COORDINATE = 1e9
 _BYTES_PER_POINT, _BYTES_PER_COLUMN, _BYTES_PER_HEIGHT = 1, 128, 64
 
 _METHODS = ("fast", "sweep")
+
+
+@dataclass(frozen=True)
+class ZoneOptions:
+    """How :func:`operating_zone` computes a zone; none of them changes the mask.
+
+    Parameters
+    ----------
+    method : {"fast", "sweep"}
+        ``"fast"``: per-column breakpoints with exact evaluation where the
+        status can change (see the module docstring); ``"sweep"``: every grid
+        point. Both give the same mask. A platform without vertical cranks
+        runs the general pointwise path for either.
+    progress : bool
+        Show a progress bar on stderr (it appears only after a second).
+    max_memory : float, optional
+        Memory budget [bytes]; a grid that needs more is refused before
+        anything is allocated. Default :func:`rss_plan._validation.memory_budget`
+        (half of the RAM, or of the address-space limit where one is set).
+
+    Raises
+    ------
+    ValueError
+        An unknown method.
+
+    Examples
+    --------
+    >>> ZoneOptions(method="sweep").progress
+    False
+    """
+
+    method: str = "fast"
+    progress: bool = False
+    max_memory: float | None = None
+
+    def __post_init__(self):
+        if self.method not in _METHODS:
+            raise ValueError(f"unknown workspace method {self.method!r}; expected one of {list(_METHODS)}")
+        object.__setattr__(self, "progress", bool(self.progress))
 
 
 class Binding(enum.IntEnum):
@@ -414,11 +454,9 @@ def operating_zone(
     z=(210.0, 290.0),
     step: float = 0.5,
     orientation=None,
-    progress: bool = False,
     *,
-    method: str = "fast",
     refine: bool = True,
-    max_memory: float | None = None,
+    options: ZoneOptions = ZoneOptions(),
 ) -> ZoneResult:
     """The operating area zone on a grid (paper section III.B), exactly as :func:`ik` classifies it.
 
@@ -433,20 +471,11 @@ def operating_zone(
     orientation : None, array_like or Rotation
         One fixed orientation: roll-pitch-yaw (3,) [rad], quaternion (4,),
         matrix (3, 3) or a Rotation, as for :func:`ik`. Default zero.
-    progress : bool
-        Show a progress bar on stderr (it appears only after a second).
-    method : {"fast", "sweep"}
-        ``"fast"``: per-column breakpoints with exact evaluation where the
-        status can change (see the module docstring); ``"sweep"``: every grid
-        point. Both give the same mask. A platform without vertical cranks
-        runs the general pointwise path for either.
     refine : bool
         Also compute the refined bounds ``z_min``, ``z_max`` and their binding
         legs and conditions.
-    max_memory : float, optional
-        Memory budget [bytes]; a grid that needs more is refused before
-        anything is allocated. Default :func:`rss_plan._validation.memory_budget`
-        (half of the RAM, or of the address-space limit where one is set).
+    options : ZoneOptions
+        Method, progress bar and memory budget.
 
     Returns
     -------
@@ -461,7 +490,7 @@ def operating_zone(
         ``MAX_COORDINATE``, a step that is not positive or above
         ``MAX_COORDINATE``, a grid above ``MAX_POINTS`` points or
         ``max_memory``, an orientation that is not one finite proper rotation,
-        or an unknown method.
+        or ``options`` that are not :class:`ZoneOptions`.
 
     Examples
     --------
@@ -471,8 +500,9 @@ def operating_zone(
     """
     if not isinstance(platform, Platform):
         raise TypeError(f"expected a Platform, got {type(platform).__name__}")
-    if method not in _METHODS:
-        raise ValueError(f"unknown workspace method {method!r}; expected one of {list(_METHODS)}")
+    if not isinstance(options, ZoneOptions):
+        raise ValueError(f"expected ZoneOptions, got {type(options).__name__}")
+    method, progress, max_memory = options.method, options.progress, options.max_memory
     axes = [_axis(*_pair(v, name), step, name) for v, name in ((x, "x"), (y, "y"), (z, "z"))]
     nx, ny, nz = (n for _, _, n in axes)
     total = nx * ny * nz

@@ -43,14 +43,14 @@ def _simulate(args) -> int:
               "(see problems/README.md)", file=sys.stderr)
         return 2
     try:
-        from ..dynamics.sim import simulate
+        from ..dynamics.sim import MjcfOptions, simulate
     except ImportError:
         print("rss-plan simulate: error: MuJoCo is not installed; pip install 'rss_plan[sim]'", file=sys.stderr)
         return 2
     table = read_trajectory_csv(args.trajectory)
     try:
-        result = simulate(problem.platform, problem.dynamics, table, timestep=args.timestep, kp=args.kp, kv=args.kv,
-                          ramp_s=args.ramp)
+        result = simulate(problem.platform, problem.dynamics, table, ramp_s=args.ramp,
+                          options=MjcfOptions(timestep=args.timestep, kp=args.kp, kv=args.kv))
     except ValueError as exc:
         print(f"rss-plan simulate: error: {exc}", file=sys.stderr)
         return 2

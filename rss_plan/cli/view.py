@@ -141,7 +141,7 @@ def build_figure(problem, *, trajectory=None, repaired=None, zone: bool = True, 
     if zone:
         box = _zone_box(problem, view.reach_box(platform, orientation))
         surfaces = view.zone_surfaces(platform, orientation, box=box, points=ZONE_POINTS)
-    caps = {} if max_frames is None else {"max_frames": max_frames}
+    caps = {} if max_frames is None else {"frames": view.FrameCaps(max_frames=max_frames)}
     if trajectory is not None:
         return view.figure(platform, trajectory, path=overlay, zone=surfaces, title=problem.name, **caps)
     if repaired is not None:

@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 
-from ..analysis.workspace import Binding, ZoneStatus, operating_zone
+from ..analysis.workspace import Binding, ZoneOptions, ZoneStatus, operating_zone
 from ..io import write_zone_npz
 from ..kinematics.singularity import SingularityGuard, auto_stride, zone_guard
 from ..platform.geometry import Platform
@@ -82,8 +82,8 @@ def _workspace(args: argparse.Namespace) -> int:
     rpy = np.radians(args.orientation_deg) if args.orientation_deg is not None else np.asarray(spec.orientation)
     progress = (not args.json) if args.progress is None else args.progress
     try:
-        result = operating_zone(platform, spec.x, spec.y, spec.z, step, rpy, progress,
-                                method=args.method, refine=not args.no_refine)
+        result = operating_zone(platform, spec.x, spec.y, spec.z, step, rpy, refine=not args.no_refine,
+                                options=ZoneOptions(method=args.method, progress=progress))
     except ValueError as exc:
         print(f"rss-plan workspace: error: {exc}", file=sys.stderr)
         return 2

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -25,12 +26,28 @@ def _cross(x, y):
     return np.stack([x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0], axis=-1)
 
 
-def _kinetics(platform: Platform, model: DynamicsModel, pos, rot, theta, v, w, acc, wd, *, with_torque: bool = True):
-    """Drive torques [N·m], rates and the leg kinematics of flat batches, SI inside.
+class _Flat(NamedTuple):
+    """A flat batch of platform motions: pos (n, 3) [mm], rot (n, 3, 3), theta (n, 6) [rad];
+    v, acc (n, 3) [mm/s, mm/s²]; w, wd (n, 3) [rad/s, rad/s²]."""
 
-    pos (n, 3) [mm], rot (n, 3, 3), theta (n, 6) [rad]; v, acc (n, 3) [mm/s, mm/s²];
-    w, wd (n, 3) [rad/s, rad/s²]. Returns a dict of arrays.
+    pos: np.ndarray
+    rot: np.ndarray
+    theta: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+    acc: np.ndarray
+    wd: np.ndarray
+
+    def part(self, rows: slice) -> _Flat:
+        return _Flat(*(a[rows] for a in self))
+
+
+def _kinetics(platform: Platform, model: DynamicsModel, motion: _Flat, *, with_torque: bool = True):
+    """Drive torques [N·m], rates and the leg kinematics of a flat batch of motions, SI inside.
+
+    Returns a dict of arrays.
     """
+    pos, rot, theta, v, w, acc, wd = motion
     m = _MM
     u = platform.crank_directions
     l1 = platform.crank_lengths * m
@@ -88,11 +105,11 @@ def _kinetics(platform: Platform, model: DynamicsModel, pos, rot, theta, v, w, a
 _CHUNK = 4096  # samples per pass: the (chunk, 6, 3) temporaries stay in cache (4-5x faster than one pass)
 
 
-def _torques_flat(platform, model, pos, rot, theta, v, w, acc, wd) -> np.ndarray:
-    out = np.empty_like(theta)
-    for k in range(0, len(theta), _CHUNK):
+def _torques_flat(platform, model, motion: _Flat) -> np.ndarray:
+    out = np.empty_like(motion.theta)
+    for k in range(0, len(out), _CHUNK):
         part = slice(k, k + _CHUNK)
-        out[part] = _kinetics(platform, model, pos[part], rot[part], theta[part], v[part], w[part], acc[part], wd[part])["torque"]
+        out[part] = _kinetics(platform, model, motion.part(part))["torque"]
     return out
 
 
@@ -172,7 +189,7 @@ def drive_torques(platform: Platform, model: DynamicsModel, positions, orientati
     _unreachable(theta, "pose")
     rot = rotation_matrices(batch)
     with np.errstate(over="ignore", invalid="ignore"):
-        out = _torques_flat(platform, model, batch.positions, rot, theta, v, w, acc, wd)
+        out = _torques_flat(platform, model, _Flat(batch.positions, rot, theta, v, w, acc, wd))
     return _finite(out, "pose").reshape(*shape, N_LEGS)
 
 
@@ -310,13 +327,13 @@ def _finite(tau: np.ndarray, what: str) -> np.ndarray:
 def _torques_of_drives(platform, model, pos, rot, theta, omega, alpha) -> np.ndarray:
     zero = np.zeros((len(theta), 3))
     # omega = J xi; alpha = J xi' + (alpha with xi' = 0)
-    legs = _kinetics(platform, model, pos, rot, theta, zero, zero, zero, zero, with_torque=False)
+    legs = _kinetics(platform, model, _Flat(pos, rot, theta, zero, zero, zero, zero), with_torque=False)
     lines = np.concatenate([legs["rods"], _cross(legs["arm"], legs["rods"])], axis=-1)
     jac = lines / legs["gain"][..., None] * np.array([_MM] * 3 + [1.0] * 3)  # rad per (mm, rad)
     xi = np.linalg.solve(jac, omega[..., None])[..., 0]
-    drift = _kinetics(platform, model, pos, rot, theta, xi[:, :3], xi[:, 3:], zero, zero, with_torque=False)["alpha"]
+    drift = _kinetics(platform, model, _Flat(pos, rot, theta, xi[:, :3], xi[:, 3:], zero, zero), with_torque=False)["alpha"]
     xi_rate = np.linalg.solve(jac, (alpha - drift)[..., None])[..., 0]
-    return _kinetics(platform, model, pos, rot, theta, xi[:, :3], xi[:, 3:], xi_rate[:, :3], xi_rate[:, 3:])["torque"]
+    return _kinetics(platform, model, _Flat(pos, rot, theta, xi[:, :3], xi[:, 3:], xi_rate[:, :3], xi_rate[:, 3:]))["torque"]
 
 
 @dataclass(frozen=True, eq=False)

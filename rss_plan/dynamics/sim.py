@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import mujoco
 import numpy as np
@@ -54,6 +54,7 @@ __all__ = [
     "INERTIA_FLOOR",
     "SPIN_INERTIA",
     "SimModel",
+    "MjcfOptions",
     "simulated_model",
     "mjcf",
     "build",
@@ -185,6 +186,29 @@ def _leg_frames(platform: Platform, theta: np.ndarray):
     """Drive axes (6, 3) and world rotations of the crank frames (6, 3, 3) at ``theta`` (6,)."""
     axes, zero = platform.shaft_axes, _zero_frames(platform)
     return axes, np.stack([_axis_rotation(axes[i], theta[i]) @ zero[i] for i in range(N_LEGS)])
+
+
+@dataclass(frozen=True)
+class MjcfOptions:
+    """The simulation settings of :func:`mjcf` that :func:`simulate` passes on; checked by :func:`mjcf`.
+
+    Parameters
+    ----------
+    timestep : float
+        Integration step [s].
+    kp : float
+        Position gain of each drive [N·m/rad].
+    kv : float
+        Velocity gain of each drive [N·m·s/rad].
+    constraint_timeconst : float, optional
+        ``solref`` time constant of the closing constraints [s] (default
+        ``4 * timestep``).
+    """
+
+    timestep: float = 5e-5
+    kp: float = 1000.0
+    kv: float = 3.0
+    constraint_timeconst: float | None = None
 
 
 def mjcf(platform: Platform, model: DynamicsModel, *, timestep: float = 5e-5, kp: float = 1000.0, kv: float = 3.0,
@@ -517,8 +541,8 @@ def _smoothstep(x):
     return x**3 * (10 - 15 * x + 6 * x**2), 30 * x**2 * (1 - x) ** 2
 
 
-def simulate(platform: Platform, model: DynamicsModel, trajectory, *, timestep: float = 5e-5, kp: float = 1000.0, kv: float = 3.0,
-             ramp_s: float = 1.0, settle_s: float = 0.5, constraint_timeconst: float | None = None) -> SimulationResult:
+def simulate(platform: Platform, model: DynamicsModel, trajectory, *, ramp_s: float = 1.0, settle_s: float = 0.5,
+             options: MjcfOptions = MjcfOptions()) -> SimulationResult:
     """Play a planned trajectory in MuJoCo and compare it with the plan and the inverse dynamics.
 
     The drive targets ramp from the home pose to the trajectory's first sample
@@ -532,10 +556,10 @@ def simulate(platform: Platform, model: DynamicsModel, trajectory, *, timestep: 
     trajectory : TrajectoryTable or TrajectoryResult
         Anything with ``t`` (n,), ``position``, ``orientation`` (n, 3) and
         ``theta``, ``omega``, ``alpha`` (n, 6).
-    timestep, kp, kv
-        As for :func:`mjcf`.
     ramp_s, settle_s : float
         Ramp and settling time before the first sample [s].
+    options : MjcfOptions
+        Timestep, drive gains and constraint time constant, as for :func:`mjcf`.
 
     Returns
     -------
@@ -545,7 +569,8 @@ def simulate(platform: Platform, model: DynamicsModel, trajectory, *, timestep: 
     ------
     ValueError
         Fewer than two samples, times that do not increase, non-positive
-        ramp time, or a first sample that does not assemble.
+        ramp time, options that are not :class:`MjcfOptions` or that
+        :func:`mjcf` refuses, or a first sample that does not assemble.
 
     Examples
     --------
@@ -566,7 +591,10 @@ def simulate(platform: Platform, model: DynamicsModel, trajectory, *, timestep: 
         raise ValueError("expected a trajectory of at least two samples with increasing times")
     if not (ramp_s > 0 and settle_s >= 0):
         raise ValueError(f"ramp_s must be > 0 and settle_s >= 0, got {ramp_s!r}, {settle_s!r}")
-    sim = build(platform, model, timestep=timestep, kp=kp, kv=kv, constraint_timeconst=constraint_timeconst)
+    if not isinstance(options, MjcfOptions):
+        raise ValueError(f"expected MjcfOptions, got {type(options).__name__}")
+    sim = build(platform, model, **asdict(options))
+    timestep = options.timestep
     mj = sim.model
     data = mujoco.MjData(mj)
     data.qpos[:] = mj.qpos0

@@ -97,8 +97,12 @@ class TorqueMap:
         }
 
 
+#: Grid points per vectorised batch of :func:`holding_torque_map` (bounds memory).
+CHUNK_POINTS = 200_000
+
+
 def holding_torque_map(platform: Platform, model: DynamicsModel, limit, x=(-130.0, 130.0), y=(-130.0, 130.0), z=(210.0, 290.0),
-                       step: float = 2.0, orientation=None, *, chunk: int = 200_000) -> TorqueMap:
+                       step: float = 2.0, orientation=None) -> TorqueMap:
     """Holding torques over the operating zone on a grid, and the torque zone within ``limit``.
 
     Parameters
@@ -113,8 +117,8 @@ def holding_torque_map(platform: Platform, model: DynamicsModel, limit, x=(-130.
         Grid step [mm] (default 2).
     orientation : None, array_like or Rotation
         One fixed orientation, as for :func:`rss_plan.analysis.workspace.operating_zone`.
-    chunk : int
-        Grid points per vectorised batch (bounds memory).
+
+    The torques are computed :data:`CHUNK_POINTS` grid points at a time (bounding memory).
 
     Returns
     -------
@@ -137,8 +141,7 @@ def holding_torque_map(platform: Platform, model: DynamicsModel, limit, x=(-130.
 
     _check_model(platform, model)
     limit = torque_limits(limit)
-    if not (isinstance(chunk, int) and chunk > 0):
-        raise ValueError(f"chunk must be a positive int, got {chunk!r}")
+    chunk = CHUNK_POINTS
     zone = operating_zone(platform, x, y, z, step, orientation, refine=False)
     peak = np.full(zone.shape, np.nan)
     ratio = np.full(zone.shape, np.nan)

@@ -41,8 +41,6 @@ class HelixPath(BasePath):
         Fixed roll, pitch, yaw [rad]; default zero.
     center : array_like, shape (2,)
         (cx, cy) [mm]; default (0, 0).
-    max_speed : float
-        See :class:`~rss_plan.paths.TaskPath`.
 
     Examples
     --------
@@ -63,9 +61,8 @@ class HelixPath(BasePath):
         s_end: float,
         orientation: ArrayLike = (0.0, 0.0, 0.0),
         center: ArrayLike = (0.0, 0.0),
-        max_speed: float = math.inf,
     ):
-        super().__init__(s_start, s_end, None, max_speed)
+        super().__init__(s_start, s_end)
         values = zip((radius, omega, pitch, z0), ("radius", "omega", "pitch", "z0"))
         self.radius, self.omega, self.pitch, self.z0 = (finite_number(v, f"helix {k}", allow_inf=True) for v, k in values)
         if not all(math.isfinite(v) for v in (self.radius, self.omega, self.pitch, self.z0)):
@@ -100,8 +97,6 @@ class LinePath(BasePath):
         Between them the rotation turns about one fixed axis at a constant rate.
     s_start, s_end : float
         Parameter range, default [0, 1].
-    max_speed : float
-        See :class:`~rss_plan.paths.TaskPath`.
 
     Examples
     --------
@@ -119,9 +114,8 @@ class LinePath(BasePath):
         end_orientation: ArrayLike | None = None,
         s_start: float = 0.0,
         s_end: float = 1.0,
-        max_speed: float = math.inf,
     ):
-        super().__init__(s_start, s_end, None, max_speed)
+        super().__init__(s_start, s_end)
         self.start = readonly(vector(start, 3, "start"))
         self.end = readonly(vector(end, 3, "end"))
         self.orientation = readonly(vector(orientation, 3, "orientation"))
@@ -165,8 +159,6 @@ class CirclePath(BasePath):
         Angle at s = 0 [rad].
     orientation : array_like, shape (3,)
         Fixed roll, pitch, yaw [rad].
-    max_speed : float
-        See :class:`~rss_plan.paths.TaskPath`.
 
     Examples
     --------
@@ -186,9 +178,8 @@ class CirclePath(BasePath):
         omega: float = 1.0,
         phase: float = 0.0,
         orientation: ArrayLike = (0.0, 0.0, 0.0),
-        max_speed: float = math.inf,
     ):
-        super().__init__(s_start, s_end, None, max_speed)
+        super().__init__(s_start, s_end)
         self.center = readonly(vector(center, 3, "center"))
         self.radius, self.omega, self.phase = (
             finite_number(v, f"circle {k}", allow_inf=True) for v, k in ((radius, "radius"), (omega, "omega"), (phase, "phase"))

@@ -11,6 +11,7 @@ this package get parameter checking, :meth:`BasePath.poses` and
 
 from __future__ import annotations
 
+import copy
 import enum
 import math
 from dataclasses import dataclass
@@ -148,29 +149,59 @@ class BasePath:
         The parameter range, finite, ``s_start < s_end``.
     waypoint_s : array_like, shape (m,), optional
         Parameters of the waypoints.
-    max_speed : float
-        Speed limit of the platform centre [mm/s], positive; ``inf`` for none.
+
+    A new path has no speed limit (``max_speed`` is ``inf``);
+    :meth:`with_max_speed` gives the same path with one.
 
     Raises
     ------
     ValueError
-        A range that is not finite or not increasing, a speed limit that is
-        not positive.
+        A range that is not finite or not increasing.
     """
 
     kind: str = "path"
 
-    def __init__(self, s_start: float, s_end: float, waypoint_s: ArrayLike | None = None, max_speed: float = math.inf):
+    def __init__(self, s_start: float, s_end: float, waypoint_s: ArrayLike | None = None):
         s_start, s_end = (finite_number(v, k, allow_inf=True) for v, k in ((s_start, "s_start"), (s_end, "s_end")))
         if not (math.isfinite(s_start) and math.isfinite(s_end) and s_start < s_end):
             raise ValueError(f"expected finite s_start < s_end, got [{s_start}, {s_end}]")
-        max_speed = finite_number(max_speed, "max_speed", allow_inf=True)
-        if not max_speed > 0:
-            raise ValueError(f"max_speed must be positive [mm/s], got {max_speed}")
         self.s_start = s_start
         self.s_end = s_end
         self.waypoint_s = None if waypoint_s is None else readonly(waypoint_s)
-        self.max_speed = max_speed
+        self.max_speed = math.inf
+
+    def with_max_speed(self, max_speed: float) -> BasePath:
+        """The same path with a speed limit of the platform centre.
+
+        Parameters
+        ----------
+        max_speed : float
+            Speed limit of the platform centre [mm/s], positive; ``inf`` for
+            none (problem key ``max_speed_mm_s``).
+
+        Returns
+        -------
+        BasePath
+            A copy of this path; this one keeps its limit.
+
+        Raises
+        ------
+        ValueError
+            A speed limit that is not positive.
+
+        Examples
+        --------
+        >>> from rss_plan.paths import LinePath
+        >>> line = LinePath([0, 0, 240], [10, 0, 240])
+        >>> line.with_max_speed(40.0).max_speed, line.max_speed
+        (40.0, inf)
+        """
+        max_speed = finite_number(max_speed, "max_speed", allow_inf=True)
+        if not max_speed > 0:
+            raise ValueError(f"max_speed must be positive [mm/s], got {max_speed}")
+        limited = copy.copy(self)
+        limited.max_speed = max_speed
+        return limited
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(s=[{self.s_start:g}, {self.s_end:g}])"

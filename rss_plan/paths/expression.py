@@ -164,8 +164,6 @@ class ExpressionPath(BasePath):
         Orientation expressions [rad]; default 0.
     s_start, s_end : float
         Parameter range.
-    max_speed : float
-        See :class:`~rss_plan.paths.TaskPath`.
 
     Raises
     ------
@@ -197,9 +195,8 @@ class ExpressionPath(BasePath):
         *,
         s_start: float,
         s_end: float,
-        max_speed: float = math.inf,
     ):
-        super().__init__(s_start, s_end, None, max_speed)
+        super().__init__(s_start, s_end)
         graph = symbolic.Graph()  # one DAG for all six coordinates: shared subterms are evaluated once
         self.expressions: dict[str, Expression] = {}
         roots = {}

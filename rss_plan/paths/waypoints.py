@@ -36,8 +36,6 @@ class WaypointPath(BasePath):
         Waypoint positions [mm], m >= 2.
     orientation : array_like, shape (m, 3), optional
         Roll, pitch, yaw per waypoint [rad]; default zero.
-    max_speed : float
-        See :class:`~rss_plan.paths.TaskPath`.
 
     Between consecutive waypoints the orientation turns the shortest way
     (at most half a turn), as a rotation spline does: roll, pitch and yaw
@@ -64,7 +62,7 @@ class WaypointPath(BasePath):
 
     kind = PathKind.WAYPOINTS
 
-    def __init__(self, positions: ArrayLike, orientation: ArrayLike | None = None, max_speed: float = math.inf):
+    def __init__(self, positions: ArrayLike, orientation: ArrayLike | None = None):
         positions = as_float_array(positions, "waypoint positions")
         if positions.ndim != 2 or positions.shape[1] != 3:
             raise ValueError(f"expected waypoint positions of shape (m, 3), got {positions.shape}")
@@ -78,7 +76,7 @@ class WaypointPath(BasePath):
             bad = ~np.isfinite(arr).all(axis=1)
             if bad.any():
                 raise ValueError(f"waypoint {int(np.argmax(bad))}: {name} must be finite, got {arr[np.argmax(bad)].tolist()}")
-        super().__init__(0.0, float(m - 1), np.arange(m, dtype=float), max_speed)
+        super().__init__(0.0, float(m - 1), np.arange(m, dtype=float))
         self.positions = readonly(positions)
         self.orientations = readonly(orientation)
         # A constant orientation (every row the same) is exact without the rotation spline:

@@ -3,12 +3,13 @@
 For places an HTML file does not go (a README, a chat, a slide). The rig is
 the one of :mod:`rss_plan.rigs.scene` (and of the 3D viewer :mod:`rss_plan.plots.view`):
 drives, cranks and rods coloured by their closeness to a limit, the platform,
-and the task path. A trajectory longer than ``max_seconds`` plays faster
-than real time; the title says how much.
+and the task path. A trajectory longer than :attr:`GifOptions.max_seconds`
+plays faster than real time; the title says how much.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +19,53 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from ..rigs.scene import check_trajectory, closeness_colours, decimate, leg_closeness, rig_geometry
 from ._figure import plt
 
-__all__ = ["rig_animation"]
+__all__ = ["GifOptions", "rig_animation"]
+
+
+@dataclass(frozen=True)
+class GifOptions:
+    """How an animated GIF is drawn: its frame rate, longest playing time and picture size.
+
+    Parameters
+    ----------
+    fps : float
+        Frames per second of the GIF, > 0.
+    max_seconds : float
+        Longest playing time [s], > 0; a longer trajectory is sped up to fit.
+    size : (float, float)
+        Figure size [inch], both > 0.
+    dpi : int
+        Dots per inch, > 0 (400 x 336 pixels at the defaults).
+
+    Raises
+    ------
+    ValueError
+        A value that is not finite and positive.
+
+    Examples
+    --------
+    >>> GifOptions(fps=10).max_seconds
+    6.0
+    """
+
+    fps: float = 15.0
+    max_seconds: float = 6.0
+    size: tuple[float, float] = (5.0, 4.2)
+    dpi: int = 80
+
+    def __post_init__(self):
+        fps, seconds, dpi = float(self.fps), float(self.max_seconds), self.dpi
+        if not (np.isfinite(fps) and fps > 0 and np.isfinite(seconds) and seconds > 0):
+            raise ValueError(f"expected fps > 0 and max_seconds > 0, got {self.fps} and {self.max_seconds}")
+        size = np.asarray(self.size, dtype=float)
+        if size.shape != (2,) or not (np.isfinite(size).all() and (size > 0).all()):
+            raise ValueError(f"expected a figure size (width, height) > 0 [inch], got {self.size!r}")
+        if isinstance(dpi, bool) or not isinstance(dpi, (int, np.integer)) or dpi <= 0:
+            raise ValueError(f"expected a whole number of dots per inch > 0, got {dpi!r}")
+        object.__setattr__(self, "fps", fps)
+        object.__setattr__(self, "max_seconds", seconds)
+        object.__setattr__(self, "size", (float(size[0]), float(size[1])))
+        object.__setattr__(self, "dpi", int(dpi))
 
 
 def rig_animation(
@@ -27,10 +74,7 @@ def rig_animation(
     out: str | Path,
     *,
     path=None,
-    fps: float = 15.0,
-    max_seconds: float = 6.0,
-    size: tuple[float, float] = (5.0, 4.2),
-    dpi: int = 80,
+    gif: GifOptions = GifOptions(),
     title: str | None = None,
 ) -> Path:
     """Write an animated GIF of the rig moving along a trajectory.
@@ -46,14 +90,8 @@ def rig_animation(
         The GIF file; its folder is created.
     path : array_like, shape (m, 3), optional
         A task path to draw [mm].
-    fps : float
-        Frames per second of the GIF.
-    max_seconds : float
-        Longest playing time [s]; a longer trajectory is sped up to fit.
-    size : (float, float)
-        Figure size [inch].
-    dpi : int
-        Dots per inch (400 x 336 pixels at the defaults).
+    gif : GifOptions
+        Frame rate, longest playing time and picture size.
     title : str, optional
         Name in the title; default the platform's name.
 
@@ -65,8 +103,6 @@ def rig_animation(
     ------
     ProblemFileError
         A trajectory that :func:`rss_plan.rigs.scene.check_trajectory` refuses.
-    ValueError
-        ``fps`` or ``max_seconds`` not positive.
 
     Examples
     --------
@@ -77,11 +113,10 @@ def rig_animation(
     >>> z = np.linspace(240.0, 260.0, 11)[:, None]
     >>> pos = np.hstack([0 * z, 0 * z, z])
     >>> tr = SimpleNamespace(t=np.linspace(0.0, 0.2, 11), position=pos, orientation=0 * pos, theta=ik(p, pos).theta)
-    >>> rig_animation(p, tr, Path(tempfile.mkdtemp()) / "rig.gif", fps=10).suffix
+    >>> rig_animation(p, tr, Path(tempfile.mkdtemp()) / "rig.gif", gif=GifOptions(fps=10)).suffix
     '.gif'
     """
-    if not (fps > 0 and max_seconds > 0):
-        raise ValueError(f"expected fps > 0 and max_seconds > 0, got {fps} and {max_seconds}")
+    fps, max_seconds = gif.fps, gif.max_seconds
     poses = check_trajectory(platform, trajectory)
     duration = float(poses.t[-1] - poses.t[0])
     chosen = decimate(poses.t, max(2, int(fps * max_seconds) + 1), fps)
@@ -95,7 +130,7 @@ def rig_animation(
         rate, pace = fps, f"{chosen.frame_seconds * fps:.2g} x real time"
     name = title or platform.name
 
-    fig = plt.figure(figsize=size)
+    fig = plt.figure(figsize=gif.size)
     ax = fig.add_subplot(projection="3d")
     base = rig.base_joints
     ax.plot(*rig.base_outline.T, color="0.35", lw=1.2)
@@ -129,7 +164,7 @@ def rig_animation(
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     writer = PillowWriter(fps=rate)
-    with writer.saving(fig, out, dpi):  # one draw per frame (FuncAnimation.save draws each frame twice)
+    with writer.saving(fig, out, gif.dpi):  # one draw per frame (FuncAnimation.save draws each frame twice)
         for f in range(len(k)):
             draw(f)
             writer.grab_frame()

@@ -9,12 +9,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 from ._figure import plt, save
 
-__all__ = ["pareto_figure", "parallel_figure", "design_figures"]
+__all__ = ["Labelled", "pareto_figure", "parallel_figure", "design_figures"]
 
 # display scale and unit of the study's columns (the table keeps mm^3 and rad)
 _DISPLAY = {
@@ -42,20 +43,33 @@ def _label(name: str) -> str:
     return f"{name} [{unit}]" if unit else name
 
 
-def pareto_figure(x, y, front, *, xlabel: str, ylabel: str, colour=None, colour_label: str = "", highlight=None,
+class Labelled(NamedTuple):
+    """One value of each design, with the label of its axis.
+
+    Attributes
+    ----------
+    values : array_like, shape (n,)
+        In display units.
+    label : str
+        Axis or colour-bar label, with the unit.
+    """
+
+    values: np.ndarray
+    label: str
+
+
+def pareto_figure(x: Labelled, y: Labelled, front, *, colour: Labelled | None = None, highlight=None,
                   highlight_label: str = "paper (Table I)", title: str = ""):
     """Designs in the plane of two objectives, with the Pareto front drawn through its points.
 
     Parameters
     ----------
-    x, y : array_like, shape (n,)
-        The two objectives of each design, in display units.
+    x, y : Labelled
+        The two objectives of each design, shape (n,), in display units, with their axis labels.
     front : array_like of bool, shape (n,)
         Designs on the Pareto front.
-    xlabel, ylabel : str
-    colour : array_like, shape (n,), optional
-        A third value to colour the designs by.
-    colour_label : str
+    colour : Labelled, optional
+        A third value to colour the designs by, with the colour bar's label.
     highlight : int, optional
         Index of a design to mark.
     highlight_label : str
@@ -64,12 +78,19 @@ def pareto_figure(x, y, front, *, xlabel: str, ylabel: str, colour=None, colour_
     Returns
     -------
     matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> fig = pareto_figure(Labelled([1, 2, 3], "a"), Labelled([3, 1, 2], "b"), [True, True, False], highlight=0)
+    >>> fig.axes[0].get_xlabel(), len(fig.axes[0].lines); plt.close(fig)
+    ('a', 2)
     """
+    (x, xlabel), (y, ylabel) = x, y
     x, y, front = np.asarray(x, float), np.asarray(y, float), np.asarray(front, bool)
     fig, ax = plt.subplots(figsize=(7.0, 5.0))
     if colour is not None:
-        sc = ax.scatter(x, y, c=np.asarray(colour, float), cmap="viridis", s=18, alpha=0.7, label="designs")
-        fig.colorbar(sc, ax=ax, label=colour_label)
+        sc = ax.scatter(x, y, c=np.asarray(colour.values, float), cmap="viridis", s=18, alpha=0.7, label="designs")
+        fig.colorbar(sc, ax=ax, label=colour.label)
     else:
         ax.scatter(x, y, s=18, color="0.6", alpha=0.7, label="designs")
     order = np.argsort(x[front])
@@ -167,8 +188,8 @@ def design_figures(study, frame, front_ids, out_dir: str | Path) -> list[Path]:
     x, y = objectives[0], objectives[1]
     third = objectives[2] if len(objectives) > 2 else None
     fig = pareto_figure(
-        shown(x), shown(y), front, xlabel=f"{_label(x)} ({senses[x]})", ylabel=f"{_label(y)} ({senses[y]})",
-        colour=shown(third) if third else None, colour_label=_label(third) if third else "", highlight=highlight,
+        Labelled(shown(x), f"{_label(x)} ({senses[x]})"), Labelled(shown(y), f"{_label(y)} ({senses[y]})"), front,
+        colour=Labelled(shown(third), _label(third)) if third else None, highlight=highlight,
         title=f"{study.name}: {len(ok)} designs that work, {study.method}",
     )
     files = [save(fig, out_dir / f"{study.name}_pareto.png")]

@@ -7,18 +7,16 @@ from pathlib import Path
 import numpy as np
 
 from ._figure import _save_or_return, plt
+from .trajectory import _arrays
 
 __all__ = ["plot_stream"]
 
 
 def plot_stream(
-    t,
-    theta,
-    omega,
-    alpha,
+    profiles,
     *,
     limits,
-    drive_range,
+    drive_limits,
     targets=None,
     rejected=None,
     stops=None,
@@ -29,13 +27,13 @@ def plot_stream(
 
     Parameters
     ----------
-    t : array_like, shape (n,)
-        Setpoint times [s].
-    theta, omega, alpha : array_like, shape (n, 6)
-        Drive angles [rad], rates [rad/s], accelerations [rad/s^2].
+    profiles : DriveProfiles
+        The setpoints' times ``t`` (n,) [s] and drive angles ``theta`` [rad],
+        rates ``omega`` [rad/s], accelerations ``alpha`` [rad/s^2], each (n, 6)
+        (:meth:`rss_plan.plots.trajectory.DriveProfiles.from_setpoints`).
     limits : MotionLimits
         Drawn as dashed bands.
-    drive_range : array_like, shape (6, 2)
+    drive_limits : array_like, shape (6, 2)
         Drive range [rad], drawn on the theta panel.
     targets : tuple (times (m,), thetas (m, 6)), optional
         Accepted targets, drawn as markers at the time they were accepted.
@@ -52,18 +50,24 @@ def plot_stream(
     Figure or Path
         The saved path when ``path`` is given, else the figure.
 
+    Raises
+    ------
+    ValueError
+        Profiles of mismatched shapes.
+
     Examples
     --------
     >>> from rss_plan import MotionLimits
+    >>> from rss_plan.plots.trajectory import DriveProfiles
     >>> t = np.arange(5) * 1e-3
     >>> z = np.zeros((5, 6))
-    >>> fig = plot_stream(t, z, z, z, limits=MotionLimits(2, 20, 400), drive_range=np.tile([-1.6, 1.6], (6, 1)))
+    >>> fig = plot_stream(DriveProfiles(t, z, z, z), limits=MotionLimits(2, 20, 400),
+    ...                   drive_limits=np.tile([-1.6, 1.6], (6, 1)))
     >>> len(fig.axes)
     4
     """
-    t = np.asarray(t, dtype=float)
-    theta, omega, alpha = (np.asarray(a, dtype=float) for a in (theta, omega, alpha))
-    drive_range = np.asarray(drive_range, dtype=float)
+    t, theta, omega, alpha = _arrays(profiles)
+    drive_limits = np.asarray(drive_limits, dtype=float)
     jerk_t = 0.5 * (t[1:] + t[:-1]) if len(t) > 1 else t[:0]
     jerk = np.diff(alpha, axis=0) / np.diff(t)[:, None] if len(t) > 1 else np.zeros((0, 6))
     fig, axes = plt.subplots(4, 1, figsize=(10, 10), sharex=True)
@@ -85,7 +89,7 @@ def plot_stream(
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     ax = axes[0]
-    lo, hi = np.degrees(drive_range[:, 0].min()), np.degrees(drive_range[:, 1].max())
+    lo, hi = np.degrees(drive_limits[:, 0].min()), np.degrees(drive_limits[:, 1].max())
     span = np.degrees(theta).max() - np.degrees(theta).min() if len(theta) else 1.0
     for value in (lo, hi):
         if np.degrees(theta).min() - span <= value <= np.degrees(theta).max() + span:

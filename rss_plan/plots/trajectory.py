@@ -5,14 +5,59 @@ drive angles along the path (Fig. 8) and the drive profiles against time.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 from ._figure import _axes_3d, _finish_3d, _save_or_return, plt
 
-__all__ = ["plot_path_in_workspace", "plot_angles_along_path", "plot_drive_profiles", "trajectory_figures"]
+__all__ = ["DriveProfiles", "plot_path_in_workspace", "plot_angles_along_path", "plot_drive_profiles", "trajectory_figures"]
 
 _COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
+
+
+class DriveProfiles(NamedTuple):
+    """Drive angles, rates and accelerations against time, as the profile figures draw them.
+
+    A :class:`rss_plan.planning.timing.result.TrajectoryResult` has the same
+    four attributes and is drawn as it is.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Sample times [s].
+    theta, omega, alpha : ndarray, shape (n, 6)
+        Drive angles [rad], rates [rad/s], accelerations [rad/s^2].
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> sp = SimpleNamespace(t=0.0, theta=np.zeros(6), omega=np.zeros(6), alpha=np.zeros(6))
+    >>> DriveProfiles.from_setpoints([sp, sp]).theta.shape
+    (2, 6)
+    """
+
+    t: np.ndarray
+    theta: np.ndarray
+    omega: np.ndarray
+    alpha: np.ndarray
+
+    @classmethod
+    def from_setpoints(cls, setpoints) -> DriveProfiles:
+        """The profiles of a sequence of streamed setpoints (each with ``t``, ``theta``, ``omega``, ``alpha``)."""
+        setpoints = list(setpoints)
+        return cls(*(np.array([getattr(sp, name) for sp in setpoints], dtype=float).reshape(len(setpoints), *shape)
+                     for name, shape in (("t", ()), ("theta", (6,)), ("omega", (6,)), ("alpha", (6,)))))
+
+
+def _arrays(profiles) -> DriveProfiles:
+    """The four arrays of anything with ``t``, ``theta``, ``omega``, ``alpha``, as floats, checked for shape."""
+    t = np.asarray(profiles.t, dtype=float)
+    rest = [np.asarray(getattr(profiles, name), dtype=float) for name in ("theta", "omega", "alpha")]
+    if t.ndim != 1 or any(a.shape != (len(t), 6) for a in rest):
+        raise ValueError(f"expected t of shape (n,) and theta, omega, alpha of shape (n, 6), got {t.shape} and "
+                         f"{[a.shape for a in rest]}")
+    return DriveProfiles(t, *rest)
 
 
 def _thin(n: int, most: int) -> slice:
@@ -110,16 +155,15 @@ def _limit_lines(ax, limits: np.ndarray, values: np.ndarray) -> None:
             ax.axhline(v, color="black", linestyle="--", linewidth=1.0, alpha=0.7)
 
 
-def plot_drive_profiles(t, theta, omega, alpha, limits, path: str | Path | None = None, *, drive_limits=None, jerk: bool = False,
+def plot_drive_profiles(profiles, limits, path: str | Path | None = None, *, drive_limits=None, jerk: bool = False,
                         title: str = "Drive profiles"):
     """Angle, velocity and acceleration (and jerk) of each drive against time, limits dashed.
 
     Parameters
     ----------
-    t : array_like, shape (n,)
-        [s].
-    theta, omega, alpha : array_like, shape (n, 6)
-        [rad], [rad/s], [rad/s^2].
+    profiles : DriveProfiles or TrajectoryResult
+        Anything with ``t`` (n,) [s] and ``theta``, ``omega``, ``alpha``
+        (n, 6) [rad], [rad/s], [rad/s^2].
     limits : MotionLimits
         Velocity, acceleration and jerk limits, drawn at +-limit.
     path : str or Path, optional
@@ -134,19 +178,24 @@ def plot_drive_profiles(t, theta, omega, alpha, limits, path: str | Path | None 
     -------
     Path or matplotlib Figure
 
+    Raises
+    ------
+    ValueError
+        Profiles of mismatched shapes.
+
     Examples
     --------
     >>> from rss_plan import MotionLimits
     >>> t, z = np.linspace(0, 1, 11), np.zeros((11, 6))
-    >>> fig = plot_drive_profiles(t, z, z, z, MotionLimits(2.0, 20.0, 400.0), jerk=True)
+    >>> fig = plot_drive_profiles(DriveProfiles(t, z, z, z), MotionLimits(2.0, 20.0, 400.0), jerk=True)
     >>> len(fig.axes); plt.close(fig)
     4
     """
-    t = np.asarray(t, dtype=float)
+    t, theta, omega, alpha = _arrays(profiles)
     rows = [
-        ("angle [rad]", np.asarray(theta, dtype=float), None),
-        ("velocity [rad/s]", np.asarray(omega, dtype=float), np.asarray(limits.velocity)),
-        ("acceleration [rad/s$^2$]", np.asarray(alpha, dtype=float), np.asarray(limits.acceleration)),
+        ("angle [rad]", theta, None),
+        ("velocity [rad/s]", omega, np.asarray(limits.velocity)),
+        ("acceleration [rad/s$^2$]", alpha, np.asarray(limits.acceleration)),
     ]
     if jerk:
         dt = np.diff(t)
@@ -206,7 +255,7 @@ def trajectory_figures(result, platform, out_dir: str | Path, *, zone=None, name
         plot_path_in_workspace(result.position, zone, out_dir / f"{name}_path.png", title=f"{name}: task path in the operating area zone"),
         plot_angles_along_path(result.s, result.theta, out_dir / f"{name}_angles.png", drive_limits=platform.drive_limits,
                                title=f"{name}: drive angles along the path"),
-        plot_drive_profiles(result.t, result.theta, result.omega, result.alpha, result.limits, out_dir / f"{name}_profiles.png",
+        plot_drive_profiles(result, result.limits, out_dir / f"{name}_profiles.png",
                             drive_limits=platform.drive_limits, jerk=jerk,
                             title=f"{name}: {result.status.value}, {result.duration:.3f} s"),
     ]

@@ -26,6 +26,7 @@ opens without a network.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
@@ -36,7 +37,8 @@ from ..kinematics.core import ik, platform_joints_world
 from ..platform.geometry import Platform
 from ..rigs.scene import MAX_FPS, MAX_FRAMES, check_trajectory, closeness_colours, decimate, leg_closeness, rig_geometry
 
-__all__ = ["ZoneSurfaces", "PathOverlay", "reach_box", "zone_surfaces", "figure", "write_html", "LEG_TRACE_NAMES", "DYNAMIC_TRACE_NAMES"]
+__all__ = ["ZoneSurfaces", "PathOverlay", "FrameCaps", "reach_box", "zone_surfaces", "figure", "write_html", "LEG_TRACE_NAMES",
+           "DYNAMIC_TRACE_NAMES"]
 
 #: Names of the six leg traces, each the polyline A_i, C_i, B_i.
 LEG_TRACE_NAMES: tuple[str, ...] = tuple(f"leg {i}" for i in range(1, 7))
@@ -68,6 +70,22 @@ class ZoneSurfaces(NamedTuple):
     z_min: np.ndarray
     z_max: np.ndarray
     orientation: np.ndarray
+
+
+@dataclass(frozen=True)
+class FrameCaps:
+    """Caps on an animation's frames (checked by :func:`rss_plan.rigs.scene.decimate`).
+
+    Parameters
+    ----------
+    max_frames : int
+        Most animation frames, at least 2.
+    max_fps : float
+        Most frames per second of trajectory time, > 0.
+    """
+
+    max_frames: int = MAX_FRAMES
+    max_fps: float = MAX_FPS
 
 
 class PathOverlay(NamedTuple):
@@ -282,8 +300,7 @@ def figure(
     path=None,
     zone: ZoneSurfaces | None = None,
     repair=None,
-    max_frames: int = MAX_FRAMES,
-    max_fps: float = MAX_FPS,
+    frames: FrameCaps = FrameCaps(),
     title: str | None = None,
 ) -> go.Figure:
     """The rig in 3D, at a pose or animated along a trajectory, as a plotly figure.
@@ -307,10 +324,8 @@ def figure(
         The operating zone to draw (:func:`zone_surfaces`).
     repair : array_like, shape (m, 3), optional
         A repaired path to draw beside the task path [mm].
-    max_frames : int
-        Most animation frames.
-    max_fps : float
-        Most frames per second of trajectory time.
+    frames : FrameCaps
+        Most animation frames, and most frames per second of trajectory time.
     title : str, optional
         Name in the title; default the platform's name.
 
@@ -350,7 +365,7 @@ def figure(
 
     if trajectory is not None:
         poses = check_trajectory(platform, trajectory)
-        chosen = decimate(poses.t, max_frames, max_fps)
+        chosen = decimate(poses.t, frames.max_frames, frames.max_fps)
         k = chosen.index
         times, position, rpy, theta = poses.t[k], poses.position[k], poses.orientation[k], poses.theta[k]
     else:

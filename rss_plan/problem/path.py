@@ -81,7 +81,7 @@ class _Reader(TableReader):
             raise self.error(unknown[0], f"unknown key for kind = {self.data.get('kind')!r}; allowed here: {sorted(self.used)}")
 
 
-def _helix(t: _Reader, max_speed: float) -> TaskPath:
+def _helix(t: _Reader) -> TaskPath:
     s0, s1 = t.interval("s")
     return HelixPath(
         t.number("radius"),
@@ -92,11 +92,10 @@ def _helix(t: _Reader, max_speed: float) -> TaskPath:
         s1,
         orientation=t.angles("orientation", 3, [0.0, 0.0, 0.0]),
         center=t.numbers("center", 2, [0.0, 0.0]),
-        max_speed=max_speed,
     )
 
 
-def _line(t: _Reader, max_speed: float) -> TaskPath:
+def _line(t: _Reader) -> TaskPath:
     s0, s1 = t.interval("s", [0.0, 1.0])
     return LinePath(
         t.numbers("start", 3),
@@ -105,11 +104,10 @@ def _line(t: _Reader, max_speed: float) -> TaskPath:
         end_orientation=t.angles("end_orientation", 3),
         s_start=s0,
         s_end=s1,
-        max_speed=max_speed,
     )
 
 
-def _circle(t: _Reader, max_speed: float) -> TaskPath:
+def _circle(t: _Reader) -> TaskPath:
     s0, s1 = t.interval("s", [0.0, 2 * math.pi])
     return CirclePath(
         t.numbers("center", 3),
@@ -120,11 +118,10 @@ def _circle(t: _Reader, max_speed: float) -> TaskPath:
         omega=t.number("omega", 1.0),
         phase=t.angle("phase", 0.0),
         orientation=t.angles("orientation", 3, [0.0, 0.0, 0.0]),
-        max_speed=max_speed,
     )
 
 
-def _expression(t: _Reader, max_speed: float) -> TaskPath:
+def _expression(t: _Reader) -> TaskPath:
     s0, s1 = t.interval("s")
     fixed = t.angles("orientation", 3)
     rpy_keys = [k for k in ("roll", "pitch", "yaw") if t.has(k)]
@@ -133,7 +130,7 @@ def _expression(t: _Reader, max_speed: float) -> TaskPath:
     rpy = [t.expression(k, 0.0) for k in ("roll", "pitch", "yaw")] if fixed is None else list(fixed)
     xyz = [t.expression(k) for k in ("x", "y", "z")]
     try:
-        return ExpressionPath(*xyz, *rpy, s_start=s0, s_end=s1, max_speed=max_speed)
+        return ExpressionPath(*xyz, *rpy, s_start=s0, s_end=s1)
     except ExpressionError as exc:
         raise t.error(exc.key, exc.reason) from None
     except ValueError as exc:
@@ -155,7 +152,7 @@ def _huge(value) -> bool:
     return isinstance(value, int) and not isinstance(value, bool) and not _finite(value)
 
 
-def _waypoints(t: _Reader, max_speed: float, base_dir: Path) -> TaskPath:
+def _waypoints(t: _Reader, base_dir: Path) -> TaskPath:
     given = [k for k in ("file", "points", "points_deg") if t.has(k)]
     if len(given) != 1:
         raise t.error("points", f"give exactly one of file, points, points_deg; got {given or 'none'}")
@@ -179,7 +176,7 @@ def _waypoints(t: _Reader, max_speed: float, base_dir: Path) -> TaskPath:
         if key == "points_deg":
             orientation = np.radians(orientation)
     try:
-        return WaypointPath(positions, orientation, max_speed=max_speed)
+        return WaypointPath(positions, orientation)
     except ValueError as exc:
         raise t.error(key, str(exc)) from None
 
@@ -228,12 +225,12 @@ def path_from_table(table: Mapping, base_dir: str | Path = ".", source: str = "<
         raise t.error("max_speed_mm_s", f"must be positive, got {max_speed}")
     try:
         if kind == "waypoints":
-            path = _waypoints(t, max_speed, Path(base_dir))
+            path = _waypoints(t, Path(base_dir))
         else:
-            path = {"helix": _helix, "line": _line, "circle": _circle, "expression": _expression}[kind](t, max_speed)
+            path = {"helix": _helix, "line": _line, "circle": _circle, "expression": _expression}[kind](t)
     except ProblemFileError:
         raise
     except ValueError as exc:
         raise ProblemFileError(f"{source}: [path] kind = {kind!r}: {exc}") from None
     t.finish()
-    return path
+    return path.with_max_speed(max_speed)

@@ -244,16 +244,17 @@ def streamer_from_problem(problem: Problem, **overrides):
     return Streamer(platform, limits, **kwargs)
 
 
-def operating_zone_from_problem(problem, *, progress: bool = False, method: str = "fast", refine: bool = True,
-                                max_memory: float | None = None) -> ZoneResult:
+def operating_zone_from_problem(problem, *, refine: bool = True, options=None) -> ZoneResult:
     """The zone of a problem file's ``[workspace]`` grid, for its platform and drive range.
 
     Parameters
     ----------
     problem : Problem
         From :func:`rss_plan.problem.load_problem`.
-    progress, method, refine, max_memory
+    refine : bool
         As for :func:`operating_zone`.
+    options : ZoneOptions, optional
+        As for :func:`operating_zone`; default ``ZoneOptions()``.
 
     Returns
     -------
@@ -266,11 +267,11 @@ def operating_zone_from_problem(problem, *, progress: bool = False, method: str 
     >>> operating_zone_from_problem(p).count
     2
     """
-    from ..analysis.workspace import operating_zone
+    from ..analysis.workspace import ZoneOptions, operating_zone
 
     spec = problem.workspace
     return operating_zone(problem.platform, spec.x, spec.y, spec.z, spec.step, np.asarray(spec.orientation),
-                          progress, method=method, refine=refine, max_memory=max_memory)
+                          refine=refine, options=ZoneOptions() if options is None else options)
 
 
 def zone_for_plot(problem, orientation, step: float = 2.0):

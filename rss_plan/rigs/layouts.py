@@ -15,11 +15,12 @@ values); their IK is tested against the projects' own formulas in
 ``tests/test_presets.py``:
 
 - :func:`stewartjs_hexagonal`: Stewart.js ``initHexagonal()`` (rawify/Stewart.js),
-  also a generator taking ``initHexagonal``'s options; :func:`stewartjs_circular`
-  likewise for ``initCircular``.
+  also a generator taking ``initHexagonal``'s options (:class:`StewartJsHexagonal`);
+  :func:`stewartjs_circular` likewise for ``initCircular`` (:class:`StewartJsCircular`).
 - :func:`nichub_config_1`: NicHub/stewart-platform-esp32 ``Hexapod_Config_1.h``.
 - :func:`stewart_py_readme`: Yeok-c/Stewart_Py, the example of its tutorial;
-  :func:`stewart_py` takes the ``Stewart_Platform`` constructor's arguments.
+  :func:`stewart_py` takes the ``Stewart_Platform`` constructor's arguments
+  (:class:`StewartPy`).
 
 Canonical leg numbering (before ``leg_order``): pair k = 0, 1, 2 is centred at
 ``rotation + k 2pi/3``; canonical leg ``2k`` is the clockwise leg of pair k,
@@ -29,7 +30,9 @@ Canonical leg numbering (before ``leg_order``): pair k = 0, 1, 2 is centred at
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from types import MappingProxyType
 from typing import NamedTuple
 
@@ -43,6 +46,9 @@ from .horns import platform_from_horns
 
 __all__ = [
     "paired_layout",
+    "StewartJsHexagonal",
+    "StewartJsCircular",
+    "StewartPy",
     "stewartjs_hexagonal",
     "stewartjs_circular",
     "nichub_config_1",
@@ -76,6 +82,21 @@ def _choice(value: str, name: str, allowed: tuple[str, ...]) -> str:
     return value
 
 
+class _Placement(NamedTuple):
+    """Where a paired layout puts its joints (the polar description of :func:`paired_layout`)."""
+
+    base_radius: float
+    base_half_angle: float
+    platform_radius: float
+    platform_half_angle: float
+    rotation: float = 0.0
+    leg_order: Sequence[int] = tuple(range(N_LEGS))
+    horns: str = "outward"
+    shafts: str = "pair"
+    base_height: float = 0.0
+    platform_height: float = 0.0
+
+
 class _PairedGeometry(NamedTuple):
     """The joints and drive directions of a paired layout, shape (6, 3) each, legs in final order."""
 
@@ -86,8 +107,9 @@ class _PairedGeometry(NamedTuple):
     rising: np.ndarray  # +1 where a right-handed turn about the shaft lifts the horn, shape (6,)
 
 
-def _paired_geometry(base_radius, base_half_angle, platform_radius, platform_half_angle, rotation, leg_order, horns,
-                     shafts, base_height, platform_height) -> _PairedGeometry:
+def _paired_geometry(placement: _Placement) -> _PairedGeometry:
+    (base_radius, base_half_angle, platform_radius, platform_half_angle, rotation, leg_order, horns, shafts, base_height,
+     platform_height) = placement
     radii = (_positive(base_radius, "base_radius"), _positive(platform_radius, "platform_radius"))
     gamma_b = finite_number(base_half_angle, "base_half_angle", error=GeometryError)
     gamma_p = finite_number(platform_half_angle, "platform_half_angle", error=GeometryError)
@@ -204,8 +226,8 @@ def paired_layout(
     >>> p.base_joints.shape, round(float(np.degrees(np.arctan2(*p.base_joints[1, 1::-1]))), 2)
     ((6, 3), 14.32)
     """
-    geometry = _paired_geometry(base_radius, base_half_angle, platform_radius, platform_half_angle, rotation, leg_order,
-                                horns, shafts, base_height, platform_height)
+    geometry = _paired_geometry(_Placement(base_radius, base_half_angle, platform_radius, platform_half_angle, rotation,
+                                           leg_order, horns, shafts, base_height, platform_height))
     try:
         up = np.broadcast_to(np.asarray(servo_up), (N_LEGS,))
     except ValueError:
@@ -230,8 +252,7 @@ def paired_layout(
 
 def _eisele_home(args: tuple, layout: dict) -> np.ndarray:
     """The home pose Stewart.js and Stewart_Py use: ``z = sqrt(rod^2 + horn^2 - |P_1 - B_1|_xy^2)`` of leg 1."""
-    g = _paired_geometry(*args, layout.get("rotation", 0.0), layout.get("leg_order", tuple(range(N_LEGS))), layout.get("horns", "outward"),
-                         layout.get("shafts", "pair"), 0.0, 0.0)
+    g = _paired_geometry(_Placement(*args, **{k: layout[k] for k in ("rotation", "leg_order", "horns", "shafts") if k in layout}))
     crank, rod, what = layout["crank_length"], layout["rod_length"], layout["name"]
     square = rod**2 + crank**2 - float(np.sum((g.platform_joints[0, :2] - g.base_joints[0, :2]) ** 2))
     if not square > 0:
@@ -239,28 +260,107 @@ def _eisele_home(args: tuple, layout: dict) -> np.ndarray:
     return np.array([0.0, 0.0, math.sqrt(square), 0.0, 0.0, 0.0])
 
 
-def _stewartjs_layout(horn_direction: int, horn_length: float, rod_length: float, servo_range: ArrayLike, name: str,
-                      **placement) -> dict:
-    """The :func:`paired_layout` keywords both Stewart.js layouts share (``hornDirection`` checked)."""
-    if horn_direction not in (0, 1):
-        raise GeometryError(f"horn_direction must be 0 (away from the partner) or 1 (toward it), got {horn_direction!r}")
-    return {"horns": _HORN_SIDES[horn_direction], "crank_length": horn_length, "rod_length": rod_length,
-            "servo_range": servo_range, "name": name, **placement}
+@dataclass(frozen=True)
+class _StewartJsOptions:
+    """The options both Stewart.js layouts read (``opts`` of ``initHexagonal`` / ``initCircular``), checked."""
+
+    base_radius: float = 80.0
+    platform_radius: float = 50.0
+    rod_length: float = 130.0
+    horn_length: float = 50.0
+    horn_direction: int = 0
+    shaft_distance: float = 20.0
+    anchor_distance: float = 20.0
+    servo_range: tuple[float, float] = (-math.pi / 2, math.pi / 2)
+
+    def __post_init__(self):
+        for name in ("base_radius", "platform_radius", "rod_length", "horn_length", "shaft_distance", "anchor_distance"):
+            object.__setattr__(self, name, _positive(getattr(self, name), name))
+        if isinstance(self.horn_direction, bool) or self.horn_direction not in (0, 1):
+            raise GeometryError(f"horn_direction must be 0 (away from the partner) or 1 (toward it), got {self.horn_direction!r}")
+        lo, hi = (finite_number(v, "servo_range", error=GeometryError) for v in _pair(self.servo_range, "servo_range"))
+        object.__setattr__(self, "servo_range", (lo, hi))
+
+    def _layout(self, name: str, **placement) -> dict:
+        """The :func:`paired_layout` keywords both Stewart.js layouts share."""
+        return {"horns": _HORN_SIDES[self.horn_direction], "crank_length": self.horn_length, "rod_length": self.rod_length,
+                "servo_range": self.servo_range, "name": name, **placement}
 
 
-def stewartjs_hexagonal(
-    *,
-    base_radius: float = 80.0,
-    platform_radius: float = 50.0,
-    rod_length: float = 130.0,
-    horn_length: float = 50.0,
-    horn_direction: int = 0,
-    shaft_distance: float = 20.0,
-    anchor_distance: float = 20.0,
-    platform_turn: bool = True,
-    servo_range: ArrayLike = (-math.pi / 2, math.pi / 2),
-    name: str = "stewartjs-hexagonal",
-) -> Platform:
+def _pair(value, name: str) -> tuple:
+    try:
+        lo, hi = value
+    except (TypeError, ValueError):
+        raise GeometryError(f"{name} must be (lo, hi) [rad], got {value!r}") from None
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class StewartJsHexagonal(_StewartJsOptions):
+    """Stewart.js ``initHexagonal(opts)``'s options, under their Python names (see :func:`stewartjs_hexagonal`).
+
+    Parameters
+    ----------
+    base_radius, platform_radius : float
+        Stewart.js ``baseRadius`` / ``platformRadius``: distance of the side
+        midpoints from the centre [mm].
+    rod_length, horn_length : float
+        ``rodLength`` / ``hornLength`` [mm].
+    horn_direction : {0, 1}
+        ``hornDirection``: 0 horns away from the pair partner, 1 toward it.
+    shaft_distance, anchor_distance : float
+        ``shaftDistance`` / ``anchorDistance`` [mm].
+    servo_range : (float, float)
+        ``servoRange`` [rad].
+    platform_turn : bool
+        ``platformTurn``.
+
+    Raises
+    ------
+    GeometryError
+        A length that is not positive, a ``horn_direction`` other than 0 or 1,
+        or a servo range that is not two finite angles (each named).
+
+    Examples
+    --------
+    >>> StewartJsHexagonal(horn_direction=1).platform_turn
+    True
+    """
+
+    platform_turn: bool = True
+
+    def __post_init__(self):
+        super().__post_init__()
+        object.__setattr__(self, "platform_turn", bool(self.platform_turn))
+
+
+@dataclass(frozen=True)
+class StewartJsCircular(_StewartJsOptions):
+    """Stewart.js ``initCircular(opts)``'s options, under their Python names (see :func:`stewartjs_circular`).
+
+    Parameters
+    ----------
+    base_radius, platform_radius, shaft_distance, anchor_distance, rod_length, horn_length : float
+        Stewart.js's options of the same names [mm].
+    horn_direction : {0, 1}
+        ``hornDirection``.
+    servo_range : (float, float)
+        ``servoRange`` [rad].
+
+    Raises
+    ------
+    GeometryError
+        As :class:`StewartJsHexagonal`.
+
+    Examples
+    --------
+    >>> StewartJsCircular(base_radius=90).shaft_distance
+    20.0
+    """
+
+
+def stewartjs_hexagonal(options: StewartJsHexagonal = StewartJsHexagonal(), *, name: str = "stewartjs-hexagonal",
+                        **deprecated) -> Platform:
     """Stewart.js ``initHexagonal(opts)``; with no arguments, its default rig (preset ``stewartjs-hexagonal``).
 
     Source: rawify/Stewart.js (formerly infusion/Stewart), ``src/stewart.js``
@@ -281,20 +381,13 @@ def stewartjs_hexagonal(
 
     Parameters
     ----------
-    base_radius, platform_radius : float
-        Stewart.js ``baseRadius`` / ``platformRadius``: distance of the side
-        midpoints from the centre [mm].
-    rod_length, horn_length : float
-        ``rodLength`` / ``hornLength`` [mm].
-    horn_direction : {0, 1}
-        ``hornDirection``: 0 horns away from the pair partner, 1 toward it.
-    shaft_distance, anchor_distance : float
-        ``shaftDistance`` / ``anchorDistance`` [mm].
-    platform_turn : bool
-        ``platformTurn``.
-    servo_range : array_like, shape (2,)
-        ``servoRange`` [rad].
+    options : StewartJsHexagonal
+        ``initHexagonal``'s options; default Stewart.js's.
     name : str
+    **deprecated
+        The options as keywords (``stewartjs_hexagonal(horn_direction=1)``),
+        the form before :class:`StewartJsHexagonal`: still read, with a
+        :class:`DeprecationWarning`.
 
     Returns
     -------
@@ -304,36 +397,40 @@ def stewartjs_hexagonal(
     Raises
     ------
     GeometryError
-        Bad options (named), or a rig with no home height.
+        Options that are not :class:`StewartJsHexagonal`, or a rig with no home height.
 
     Examples
     --------
     >>> p = stewartjs_hexagonal()
     >>> round(float(p.home[2]), 4), p.name
     (133.4291, 'stewartjs-hexagonal')
+    >>> round(float(stewartjs_hexagonal(StewartJsHexagonal(horn_direction=1)).home[2]), 4)
+    133.4291
     """
-    r_b, s_b = _positive(base_radius, "base_radius"), _positive(shaft_distance, "shaft_distance")
-    r_p, s_p = _positive(platform_radius, "platform_radius"), _positive(anchor_distance, "anchor_distance")
-    anchor = math.atan2(s_p, r_p)
+    o = _options(options, StewartJsHexagonal, deprecated, "stewartjs_hexagonal")
+    anchor = math.atan2(o.anchor_distance, o.platform_radius)
     # Stewart.js numbers the counter-clockwise leg of a pair first
-    layout = _stewartjs_layout(horn_direction, horn_length, rod_length, servo_range, name, rotation=math.pi / 3,
-                               leg_order=(1, 0, 3, 2, 5, 4))
-    args = (math.hypot(r_b, s_b), math.atan2(s_b, r_b), math.hypot(r_p, s_p), math.pi / 3 - anchor if platform_turn else anchor)
+    layout = o._layout(name, rotation=math.pi / 3, leg_order=(1, 0, 3, 2, 5, 4))
+    args = (math.hypot(o.base_radius, o.shaft_distance), math.atan2(o.shaft_distance, o.base_radius),
+            math.hypot(o.platform_radius, o.anchor_distance), math.pi / 3 - anchor if o.platform_turn else anchor)
     return paired_layout(*args, **layout, home=_eisele_home(args, layout))
 
 
-def stewartjs_circular(
-    *,
-    base_radius: float = 80.0,
-    platform_radius: float = 50.0,
-    shaft_distance: float = 20.0,
-    anchor_distance: float = 20.0,
-    rod_length: float = 130.0,
-    horn_length: float = 50.0,
-    horn_direction: int = 0,
-    servo_range: ArrayLike = (-math.pi / 2, math.pi / 2),
-    name: str = "stewartjs-circular",
-) -> Platform:
+def _options(options, kind: type, deprecated: dict, function: str):
+    """``options`` checked to be a ``kind``; or, the old form, a ``kind`` made from keywords, with a warning."""
+    if deprecated:
+        if options != kind():
+            raise GeometryError(f"{function}: give a {kind.__name__} or keywords, not both")
+        warnings.warn(f"{function}(**options) is deprecated; pass {kind.__name__}(**options)", DeprecationWarning,
+                      stacklevel=3)
+        return kind(**deprecated)
+    if not isinstance(options, kind):
+        raise GeometryError(f"expected {kind.__name__}, got {type(options).__name__}")
+    return options
+
+
+def stewartjs_circular(options: StewartJsCircular = StewartJsCircular(), *, name: str = "stewartjs-circular",
+                       **deprecated) -> Platform:
     """Stewart.js ``initCircular(opts)``; with no arguments, its default rig.
 
     Source: rawify/Stewart.js ``src/stewart.js`` at commit
@@ -347,12 +444,12 @@ def stewartjs_circular(
 
     Parameters
     ----------
-    base_radius, platform_radius, shaft_distance, anchor_distance, rod_length, horn_length : float
-        Stewart.js's options of the same names [mm].
-    horn_direction : {0, 1}
-    servo_range : array_like, shape (2,)
-        [rad].
+    options : StewartJsCircular
+        ``initCircular``'s options; default Stewart.js's.
     name : str
+    **deprecated
+        The options as keywords, the form before :class:`StewartJsCircular`:
+        still read, with a :class:`DeprecationWarning`.
 
     Returns
     -------
@@ -361,19 +458,18 @@ def stewartjs_circular(
     Raises
     ------
     GeometryError
-        Bad options (named), or a rig with no home height.
+        Options that are not :class:`StewartJsCircular`, or a rig with no home height.
 
     Examples
     --------
     >>> round(float(stewartjs_circular().home[2]), 3)
     126.845
     """
-    r_b = _positive(base_radius, "base_radius")
+    o = _options(options, StewartJsCircular, deprecated, "stewartjs_circular")
     # Stewart.js starts at the counter-clockwise leg of the pair at 0 deg
-    layout = _stewartjs_layout(horn_direction, horn_length, rod_length, servo_range, name, shafts="joint",
-                               leg_order=(1, 2, 3, 4, 5, 0))
-    args = (r_b, _positive(shaft_distance, "shaft_distance") / r_b / 2, _positive(platform_radius, "platform_radius"),
-            math.pi / 3 - _positive(anchor_distance, "anchor_distance") / r_b / 2)
+    layout = o._layout(name, shafts="joint", leg_order=(1, 2, 3, 4, 5, 0))
+    r_b = o.base_radius
+    args = (r_b, o.shaft_distance / r_b / 2, o.platform_radius, math.pi / 3 - o.anchor_distance / r_b / 2)
     return paired_layout(*args, **layout, home=_eisele_home(args, layout))
 
 
@@ -440,31 +536,9 @@ def nichub_config_1(*, name: str = "nichub-config-1") -> Platform:
     )
 
 
-def stewart_py(
-    r_B: float,
-    r_P: float,
-    lhl: float,
-    ldl: float,
-    gamma_B: float,
-    gamma_P: float,
-    ref_rotation: float = 0.0,
-    *,
-    servo_range: ArrayLike = (-math.pi / 2, math.pi / 2),
-    name: str = "stewart-py",
-) -> Platform:
-    """Stewart_Py's ``Stewart_Platform(r_B, r_P, lhl, ldl, gamma_B, gamma_P, ref_rotation)``.
-
-    Source: Yeok-c/Stewart_Py, ``src/stewart_controller.py`` at commit
-    071dd99dbc238c5b08339812f6bec5b015285cd7: base anchors at
-    ``psi_B = (-g_B, g_B, 2pi/3 - g_B, 2pi/3 + g_B, 4pi/3 - g_B, 4pi/3 + g_B)``,
-    platform anchors at ``psi_P = (5pi/3 + g_P, pi/3 - g_P, pi/3 + g_P, pi - g_P,
-    pi + g_P, 5pi/3 - g_P)``, horns at servo zero along
-    ``beta = (3pi/2, pi/2, 7pi/6 + pi, 7pi/6, 11pi/6 + pi, 11pi/6)`` (away from
-    the partner), all turned by ``ref_rotation``; servo angle ``alpha`` up from
-    the horizontal horn; home ``z = sqrt(ldl^2 + lhl^2 - |P_1 - B_1|^2)``.
-    Stewart_Py checks no servo range; the default here is Stewart.js's
-    ``servoRange`` [-pi/2, pi/2] (Stewart_Py's IK is Stewart.js's), the
-    180 deg of a hobby servo: give ``servo_range`` for another.
+@dataclass(frozen=True)
+class StewartPy:
+    """Stewart_Py's ``Stewart_Platform(r_B, r_P, lhl, ldl, gamma_B, gamma_P, ref_rotation)`` arguments, and a servo range.
 
     Parameters
     ----------
@@ -477,9 +551,59 @@ def stewart_py(
         platform pair's centre, 60 deg from the base pair's).
     ref_rotation : float
         Rotation of the whole pattern [rad].
-    servo_range : array_like, shape (2,)
-        Valid servo angles [rad].
+    servo_range : (float, float)
+        Valid servo angles [rad]. Stewart_Py checks no servo range; the
+        default here is Stewart.js's ``servoRange`` [-pi/2, pi/2]
+        (Stewart_Py's IK is Stewart.js's), the 180 deg of a hobby servo.
+
+    Raises
+    ------
+    GeometryError
+        A value that is not finite (named), or a servo range that is not two angles.
+
+    Examples
+    --------
+    >>> StewartPy(66, 50, 30, 130, 0.2269, 0.82).ref_rotation
+    0.0
+    """
+
+    r_B: float
+    r_P: float
+    lhl: float
+    ldl: float
+    gamma_B: float
+    gamma_P: float
+    ref_rotation: float = 0.0
+    servo_range: tuple[float, float] = (-math.pi / 2, math.pi / 2)
+
+    def __post_init__(self):
+        for name in ("r_B", "r_P", "lhl", "ldl", "gamma_B", "gamma_P", "ref_rotation"):
+            object.__setattr__(self, name, finite_number(getattr(self, name), name, error=GeometryError))
+        lo, hi = (finite_number(v, "servo_range", error=GeometryError) for v in _pair(self.servo_range, "servo_range"))
+        object.__setattr__(self, "servo_range", (lo, hi))
+
+
+def stewart_py(spec: StewartPy, *deprecated, name: str = "stewart-py", **deprecated_keywords) -> Platform:
+    """The rig of Stewart_Py's ``Stewart_Platform`` with the arguments ``spec``.
+
+    Source: Yeok-c/Stewart_Py, ``src/stewart_controller.py`` at commit
+    071dd99dbc238c5b08339812f6bec5b015285cd7: base anchors at
+    ``psi_B = (-g_B, g_B, 2pi/3 - g_B, 2pi/3 + g_B, 4pi/3 - g_B, 4pi/3 + g_B)``,
+    platform anchors at ``psi_P = (5pi/3 + g_P, pi/3 - g_P, pi/3 + g_P, pi - g_P,
+    pi + g_P, 5pi/3 - g_P)``, horns at servo zero along
+    ``beta = (3pi/2, pi/2, 7pi/6 + pi, 7pi/6, 11pi/6 + pi, 11pi/6)`` (away from
+    the partner), all turned by ``ref_rotation``; servo angle ``alpha`` up from
+    the horizontal horn; home ``z = sqrt(ldl^2 + lhl^2 - |P_1 - B_1|^2)``.
+
+    Parameters
+    ----------
+    spec : StewartPy
+        The constructor's arguments and the servo range.
     name : str
+    *deprecated, **deprecated_keywords
+        The form before :class:`StewartPy`, ``stewart_py(r_B, r_P, lhl, ldl,
+        gamma_B, gamma_P, ref_rotation, servo_range=...)``: still read, with a
+        :class:`DeprecationWarning`.
 
     Returns
     -------
@@ -489,21 +613,24 @@ def stewart_py(
     Raises
     ------
     GeometryError
-        Bad values (named), or a rig with no home height.
+        A ``spec`` that is not :class:`StewartPy`, bad values (named), or a rig
+        with no home height.
 
     Examples
     --------
-    >>> round(float(stewart_py(66, 50, 30, 130, 0.2269, 0.82).home[2]), 3)
+    >>> round(float(stewart_py(StewartPy(66, 50, 30, 130, 0.2269, 0.82)).home[2]), 3)
     132.454
     """
-    layout = {
-        "rotation": finite_number(ref_rotation, "ref_rotation", error=GeometryError),
-        "crank_length": lhl,
-        "rod_length": ldl,
-        "servo_range": servo_range,
-        "name": name,
-    }
-    args = (r_B, gamma_B, r_P, math.pi / 3 - finite_number(gamma_P, "gamma_P", error=GeometryError))
+    if not isinstance(spec, StewartPy):
+        warnings.warn("stewart_py(r_B, r_P, ...) is deprecated; pass StewartPy(r_B, r_P, ...)", DeprecationWarning,
+                      stacklevel=2)
+        spec = StewartPy(spec, *deprecated, **deprecated_keywords)
+    elif deprecated or deprecated_keywords:
+        raise GeometryError("stewart_py: give a StewartPy, not more arguments beside it")
+    o = spec
+    layout = {"rotation": o.ref_rotation, "crank_length": o.lhl, "rod_length": o.ldl, "servo_range": o.servo_range,
+              "name": name}
+    args = (o.r_B, o.gamma_B, o.r_P, math.pi / 3 - o.gamma_P)
     return paired_layout(*args, **layout, home=_eisele_home(args, layout))
 
 
@@ -532,7 +659,7 @@ def stewart_py_readme(*, name: str = "stewart-py-readme") -> Platform:
     >>> round(float(p.home[2]), 3), float(p.rod_lengths[0])
     (132.454, 130.0)
     """
-    return stewart_py(132 / 2, 100 / 2, 30, 130, 0.2269, 0.82, 5 * math.pi / 6, name=name)
+    return stewart_py(StewartPy(132 / 2, 100 / 2, 30, 130, 0.2269, 0.82, 5 * math.pi / 6), name=name)
 
 
 #: Preset name -> builder, for ``[platform] preset = ...`` and the Python API.

@@ -14,14 +14,15 @@ from rss_plan import LegStatus, Platform, ik
 from rss_plan._kernels import zone as _kz
 from rss_plan.analysis.workspace import (
     Binding,
+    ZoneOptions,
     ZoneStatus,
     grid_axis,
     operating_zone,
-    operating_zone_from_problem,
 )
 from rss_plan.cli import main as cli_main
 from rss_plan.io import read_zone_npz, write_zone_npz
 from rss_plan.problem import load_problem, problem_from_dict
+from rss_plan.problem.run import operating_zone_from_problem
 
 from _repo import ROOT
 
@@ -92,7 +93,7 @@ def test_paper_grid_boundary_points_match_ik(paper, paper_zone):
 
 @pytest.mark.parametrize("method", ["fast", "sweep"])
 def test_coarse_paper_grid_matches_ik(paper, method):
-    r = operating_zone(paper, **PAPER, step=2.0, method=method)
+    r = operating_zone(paper, **PAPER, step=2.0, options=ZoneOptions(method=method))
     np.testing.assert_array_equal(r.mask, ik_mask(paper, r))
 
 
@@ -121,7 +122,8 @@ def test_random_orientations_match_ik_and_sweep(paper):
     rng = np.random.default_rng(11)
     for rpy in rng.uniform(-0.15, 0.15, (4, 3)):
         fast = operating_zone(paper, x=(-100, 100), y=(-90, 110), z=(205, 295), step=2.5, orientation=rpy)
-        sweep = operating_zone(paper, x=(-100, 100), y=(-90, 110), z=(205, 295), step=2.5, orientation=rpy, method="sweep")
+        sweep = operating_zone(paper, x=(-100, 100), y=(-90, 110), z=(205, 295), step=2.5, orientation=rpy,
+                               options=ZoneOptions(method="sweep"))
         np.testing.assert_array_equal(fast.mask, ik_mask(paper, fast, rpy))
         np.testing.assert_array_equal(fast.mask, sweep.mask)
         np.testing.assert_array_equal(fast.z_max, sweep.z_max)
@@ -176,7 +178,7 @@ def test_columns_with_several_intervals_match_ik(paper):
 def test_centre_column_matches_ik_without_fallback(paper):
     """The column over the centre, alone and on a fine grid: the breakpoints hold, no run falls back."""
     for method in ("fast", "sweep"):
-        r = operating_zone(paper, x=(0, 0), y=(0, 0), z=(210, 290), step=0.05, method=method)
+        r = operating_zone(paper, x=(0, 0), y=(0, 0), z=(210, 290), step=0.05, options=ZoneOptions(method=method))
         expected = ik_mask(paper, r)
         assert expected.any() and not expected.all()
         np.testing.assert_array_equal(r.mask, expected)
@@ -211,7 +213,8 @@ def test_points_within_1e_10_mm_of_the_zone_boundary_match_ik(paper):
             i, j = np.argwhere(found & (binding == code))[::7][:4].T
             for x, y, zb in zip(coarse.x[i], coarse.y[j], bound[i, j], strict=True):
                 for method in ("fast", "sweep"):
-                    r = operating_zone(paper, x=(x, x), y=(y, y), z=(zb - 2e-10, zb + 2e-10), step=2e-12, method=method)
+                    r = operating_zone(paper, x=(x, x), y=(y, y), z=(zb - 2e-10, zb + 2e-10), step=2e-12,
+                                       options=ZoneOptions(method=method))
                     expected = ik_mask(paper, r)
                     assert expected.any() and not expected.all()
                     np.testing.assert_array_equal(r.mask, expected)
@@ -219,7 +222,7 @@ def test_points_within_1e_10_mm_of_the_zone_boundary_match_ik(paper):
 
 def test_progress_bar_chunks_give_the_same_result(paper, capsys):
     plain = operating_zone(paper, **PAPER, step=2.0)
-    chunked = operating_zone(paper, **PAPER, step=2.0, progress=True)
+    chunked = operating_zone(paper, **PAPER, step=2.0, options=ZoneOptions(progress=True))
     np.testing.assert_array_equal(chunked.mask, plain.mask)
     np.testing.assert_array_equal(chunked.z_max, plain.z_max)
     np.testing.assert_array_equal(chunked.lower_binding, plain.lower_binding)
@@ -378,12 +381,17 @@ def test_grid_axis_includes_both_ends():
         ({"orientation": [0.0, math.nan, 0.0]}, "orientation must be finite"),
         ({"orientation": [0.0, 0.0, 0.0, 0.0]}, "zero quaternion"),
         ({"orientation": [1.0, 2.0]}, "expected orientation of shape"),
-        ({"method": "exact"}, "unknown workspace method 'exact'"),
+        ({"options": ZoneOptions}, "expected ZoneOptions, got type"),
     ],
 )
 def test_bad_input_is_rejected_with_a_message(paper, kwargs, match):
     with pytest.raises(ValueError, match=match):
         operating_zone(paper, **kwargs)
+
+
+def test_unknown_method_is_rejected_where_the_options_are_made():
+    with pytest.raises(ValueError, match="unknown workspace method 'exact'"):
+        ZoneOptions(method="exact")
 
 
 def test_not_a_platform_is_rejected():
@@ -465,8 +473,8 @@ def test_bad_grids_are_refused_before_allocating(paper, kwargs, match):
 
 def test_memory_budget_refuses_a_grid_that_would_fit_max_points(paper):
     with pytest.raises(ValueError, match=r"a grid of 43,702,001 points \(521 x 521 x 161\) needs about .* memory budget"):
-        operating_zone(paper, max_memory=40e6)
-    r = operating_zone(paper, step=4.0, max_memory=40e6)  # the same budget holds a coarser grid
+        operating_zone(paper, options=ZoneOptions(max_memory=40e6))
+    r = operating_zone(paper, step=4.0, options=ZoneOptions(max_memory=40e6))  # the same budget holds a coarser grid
     assert r.count > 0
 
 

@@ -10,7 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from rss_plan import Platform, closure_residual, crank_tips, drive_derivatives, fk, ik, jacobian
-from rss_plan.analysis.workspace import operating_zone
+from rss_plan.analysis.workspace import ZoneOptions, operating_zone
 from rss_plan.errors import GeometryError
 from rss_plan.kinematics.core import LegStatus
 
@@ -250,7 +250,7 @@ def _grid_points(zone):
 
 @pytest.mark.parametrize("method", ["fast", "sweep"])
 def test_tilted_zone_equals_pointwise_ik_and_the_reference(method):
-    zone = operating_zone(TILTED, x=(-60, 60), y=(-60, 60), z=(200, 300), step=6.0, method=method)
+    zone = operating_zone(TILTED, x=(-60, 60), y=(-60, 60), z=(200, 300), step=6.0, options=ZoneOptions(method=method))
     assert zone.method == "general"
     pts = _grid_points(zone)
     assert 0 < zone.count < zone.total_points

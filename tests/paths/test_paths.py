@@ -480,7 +480,7 @@ def test_path_table_numbers_beyond_the_float_range(table, message):
         (lambda: LinePath([0, 0, 240], [0, 0, 250], s_end="2"), r"s_end must be a number, got '2'"),
         (lambda: WaypointPath([["0", 0, 240], [1, 0, 240]]), r"expected waypoint positions as numbers"),
         (lambda: WaypointPath([[0, 0, 240], [1, 0, 240]], [[0, 0, 0], [0, 0, "1"]]), r"expected waypoint orientation as numbers"),
-        (lambda: ExpressionPath("s", 0, 240, s_start=0, s_end=1, max_speed=10**400), r"max_speed: .* too large for a float"),
+        (lambda: ExpressionPath("s", 0, 240, s_start=0, s_end=1).with_max_speed(10**400), r"max_speed: .* too large for a float"),
     ],
 )
 def test_paths_refuse_strings_and_booleans_as_numbers(make, message):

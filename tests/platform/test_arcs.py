@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rss_plan import LegStatus, MotionLimits, Platform, fk, ik
-from rss_plan.analysis.workspace import operating_zone
+from rss_plan.analysis.workspace import ZoneOptions, operating_zone
 from rss_plan.cli import main
 from rss_plan.errors import CommandRangeError, GeometryError
 from rss_plan.paths import HelixPath
@@ -74,8 +74,8 @@ def test_hanging_fk_inverts_ik_across_180_degrees():
 
 @pytest.mark.parametrize("method", ["fast", "sweep"])
 def test_hanging_zone_is_the_mirror_of_the_papers_and_equals_pointwise_ik(method):
-    a = operating_zone(PAPER, z=(210, 290), step=5.0, method=method)
-    b = operating_zone(HANGING, z=(-290, -210), step=5.0, method=method)
+    a = operating_zone(PAPER, z=(210, 290), step=5.0, options=ZoneOptions(method=method))
+    b = operating_zone(HANGING, z=(-290, -210), step=5.0, options=ZoneOptions(method=method))
     assert b.method == method and a.count > 0
     assert np.array_equal(b.mask, a.mask[:, :, ::-1])
     x, y, z = np.meshgrid(b.x, b.y, b.z, indexing="ij")
@@ -115,7 +115,7 @@ def test_270_degree_servo_in_ik_and_reasons_at_both_ends():
 @pytest.mark.parametrize("method", ["fast", "sweep"])
 def test_270_degree_servo_zone_equals_pointwise_ik(method):
     servo = PAPER.with_drive_limits((-math.pi / 4, 5 * math.pi / 4))
-    zone = operating_zone(servo, x=(-150, 150), y=(-150, 150), z=(140, 300), step=6.0, method=method)
+    zone = operating_zone(servo, x=(-150, 150), y=(-150, 150), z=(140, 300), step=6.0, options=ZoneOptions(method=method))
     x, y, z = np.meshgrid(zone.x, zone.y, zone.z, indexing="ij")
     pts = np.stack([x, y, z], axis=-1).reshape(-1, 3)
     assert np.array_equal(zone.mask.ravel(), ik(servo, pts).feasible)

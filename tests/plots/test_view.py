@@ -201,10 +201,10 @@ def test_import_rss_plan_does_not_load_plotly():
 def test_gif_frames_play_at_real_time(tmp_path):
     from PIL import Image
 
-    from rss_plan.plots.animation import rig_animation
+    from rss_plan.plots.animation import GifOptions, rig_animation
 
     traj = _trajectory(PAPER, duration=1.0)
-    out = rig_animation(PAPER, traj, tmp_path / "rig.gif", fps=12)
+    out = rig_animation(PAPER, traj, tmp_path / "rig.gif", gif=GifOptions(fps=12))
     chosen = decimate(traj.t, max_frames=12 * 6 + 1, max_fps=12)
     with Image.open(out) as gif:
         assert gif.n_frames == len(chosen.index)

@@ -24,6 +24,9 @@ from rss_plan.problem.platform import platform_from_table
 from rss_plan.rigs.horns import platform_from_horns
 from rss_plan.rigs.layouts import (
     PRESETS,
+    StewartJsCircular,
+    StewartJsHexagonal,
+    StewartPy,
     nichub_config_1,
     paired_layout,
     stewart_py,
@@ -272,12 +275,12 @@ def test_registry_names_the_three_presets_and_builds_them():
 @pytest.mark.parametrize(
     ("build", "peer", "opts"),
     [
-        (stewartjs_hexagonal, sj_hexagonal, {}),
-        (stewartjs_hexagonal, sj_hexagonal,
+        ((stewartjs_hexagonal, StewartJsHexagonal), sj_hexagonal, {}),
+        ((stewartjs_hexagonal, StewartJsHexagonal), sj_hexagonal,
          {"base_radius": 90, "platform_radius": 45, "shaft_distance": 15, "anchor_distance": 25, "platform_turn": False}),
-        (stewartjs_hexagonal, sj_hexagonal, {"horn_direction": 1}),
-        (stewartjs_circular, sj_circular, {}),
-        (stewartjs_circular, sj_circular, {"base_radius": 90, "shaft_distance": 30, "anchor_distance": 10}),
+        ((stewartjs_hexagonal, StewartJsHexagonal), sj_hexagonal, {"horn_direction": 1}),
+        ((stewartjs_circular, StewartJsCircular), sj_circular, {}),
+        ((stewartjs_circular, StewartJsCircular), sj_circular, {"base_radius": 90, "shaft_distance": 30, "anchor_distance": 10}),
     ],
     ids=["hexagonal", "hexagonal-options", "hexagonal-horns-in", "circular", "circular-options"],
 )
@@ -285,7 +288,7 @@ def test_stewartjs_ik_equals_stewartjs(build, peer, opts):
     rng = np.random.default_rng(10)
     rod, horn, servo_range = 130.0, 50.0, (-math.pi / 2, math.pi / 2)
     base, plat, beta = peer(**opts)
-    platform = build(**opts)
+    platform = build[0](build[1](**opts))
     np.testing.assert_allclose(platform.base_joints, base, atol=1e-12)
     np.testing.assert_allclose(platform.platform_joints, plat, atol=1e-12)
     t0 = sj_t0(base, plat, rod, horn)
@@ -349,7 +352,7 @@ def test_nichub_home_is_where_the_arms_are_horizontal():
 def test_stewart_py_ik_equals_stewart_py(args):
     rng = np.random.default_rng(12)
     r_b, r_p, lhl, ldl, gamma_b, gamma_p, ref = args
-    platform = stewart_py_readme() if args[0] == 66 else stewart_py(*args)
+    platform = stewart_py_readme() if args[0] == 66 else stewart_py(StewartPy(*args))
     base, plat, beta = stewart_py_geometry(r_b, r_p, gamma_b, gamma_p, ref)
     np.testing.assert_allclose(platform.base_joints, base, atol=1e-12)
     np.testing.assert_allclose(platform.platform_joints, plat, atol=1e-12)
@@ -374,7 +377,7 @@ def _arcs_supported() -> bool:
 def test_stewart_py_with_the_whole_turn_equals_stewart_py_with_no_range():
     # Stewart_Py itself checks no servo range: with the whole turn allowed, reachable is the arcsin argument alone
     rng = np.random.default_rng(15)
-    platform = stewart_py(66, 50, 30, 130, 0.2269, 0.82, 5 * np.pi / 6, servo_range=(-np.pi, np.pi))
+    platform = stewart_py(StewartPy(66, 50, 30, 130, 0.2269, 0.82, 5 * np.pi / 6, servo_range=(-np.pi, np.pi)))
     base, plat, beta = stewart_py_geometry(66, 50, 0.2269, 0.82, 5 * np.pi / 6)
     trans = rng.uniform([-60, -60, -50], [60, 60, 50], size=(N_POSES, 3))
     rotation = rng.uniform(-1, 1, size=(N_POSES, 3)) * np.radians([30, 30, 60])
@@ -426,7 +429,7 @@ def test_a_flipped_description_that_fits_no_assembly_is_an_error_naming_the_leg(
     # Stewart.js rig with servoRange [0, pi/2]: at home the horns read 16.2 deg. With the horns negated
     # (shafts and servo signs as before) the built assembly would read -163.8 deg and the folded one
     # -27.6 deg, neither in range: an error naming the leg, not a silently folded branch.
-    rig = stewartjs_hexagonal(servo_range=(0.0, np.pi / 2))
+    rig = stewartjs_hexagonal(StewartJsHexagonal(servo_range=(0.0, np.pi / 2)))
     assert np.allclose(rig.drives.to_command(ik(rig, rig.home[:3]).theta), math.radians(16.20061446361931), atol=1e-12)
     with pytest.raises(GeometryError, match=r"leg 1: at the home pose neither assembly fits its servo range \[0, 90\] deg.*flipped"):
         negated_horns(rig, 0.0, (0.0, np.pi / 2), lift=False)
@@ -472,7 +475,13 @@ def test_paired_layout_refuses_bad_words_and_orders():
     with pytest.raises(GeometryError, match="base_radius"):
         paired_layout(-70, 0.25, 50, 0.8, **kw)
     with pytest.raises(GeometryError, match="horn_direction"):
-        stewartjs_hexagonal(horn_direction=2)
+        StewartJsHexagonal(horn_direction=2)
+    with pytest.raises(GeometryError, match="shaft_distance"):
+        StewartJsCircular(shaft_distance=0.0)
+    with pytest.raises(GeometryError, match="gamma_P"):
+        StewartPy(66, 50, 30, 130, 0.2269, float("nan"))
+    with pytest.raises(GeometryError, match="expected StewartJsCircular, got StewartJsHexagonal"):
+        stewartjs_circular(StewartJsHexagonal())
 
 
 @pytest.mark.parametrize("name", ["stewartjs-hexagonal", "nichub-config-1", "stewart-py-readme"])
@@ -552,3 +561,21 @@ def test_the_singular_circle_crosses_a_platform_singularity():
     poses = problem.require_path().poses(np.linspace(problem.path.s_start, problem.path.s_end, 3601))
     assert ik(problem.platform, *poses).feasible.all()
     assert rss_plan.jacobian(problem.platform, *poses).platform_margin.min() < 1e-4
+
+
+def test_the_old_keyword_and_positional_forms_build_the_same_rigs_with_a_warning():
+    with pytest.warns(DeprecationWarning, match=r"pass StewartJsHexagonal\(\*\*options\)"):
+        old = stewartjs_hexagonal(horn_direction=1, platform_turn=False)
+    new = stewartjs_hexagonal(StewartJsHexagonal(horn_direction=1, platform_turn=False))
+    np.testing.assert_array_equal(old.platform_joints, new.platform_joints)
+    np.testing.assert_array_equal(old.home, new.home)
+    with pytest.warns(DeprecationWarning, match="StewartJsCircular"):
+        old = stewartjs_circular(base_radius=90)
+    np.testing.assert_array_equal(old.base_joints, stewartjs_circular(StewartJsCircular(base_radius=90)).base_joints)
+    with pytest.warns(DeprecationWarning, match=r"pass StewartPy\(r_B, r_P, ...\)"):
+        old = stewart_py(66, 50, 30, 130, 0.2269, 0.82, 0.3, servo_range=(-1.0, 1.0))
+    new = stewart_py(StewartPy(66, 50, 30, 130, 0.2269, 0.82, 0.3, servo_range=(-1.0, 1.0)))
+    np.testing.assert_array_equal(old.base_joints, new.base_joints)
+    np.testing.assert_array_equal(old.drive_limits, new.drive_limits)
+    with pytest.raises(GeometryError, match="not both"):
+        stewartjs_hexagonal(StewartJsHexagonal(horn_direction=1), horn_direction=0)
