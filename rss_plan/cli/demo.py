@@ -121,8 +121,14 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
     jerk_figure = out / "paper_spiral_jerk_limited_profiles.png"
     title = f"paper_spiral: jerk-limited, {smooth.duration:.3f} s"
     files.append(
-        plot_drive_profiles(smooth, smooth.limits, jerk_figure, drive_limits=problem.platform.drive_limits, jerk=True,
-                            title=title)
+        plot_drive_profiles(
+            smooth,
+            smooth.limits,
+            jerk_figure,
+            drive_limits=problem.platform.drive_limits,
+            jerk=True,
+            title=title,
+        )
     )
 
     torque_path, torque_summary, torque_line = _torque_figure(out)

@@ -331,9 +331,13 @@ def _torques_of_drives(platform, model, pos, rot, theta, omega, alpha) -> np.nda
     lines = np.concatenate([legs["rods"], _cross(legs["arm"], legs["rods"])], axis=-1)
     jac = lines / legs["gain"][..., None] * np.array([_MM] * 3 + [1.0] * 3)  # rad per (mm, rad)
     xi = np.linalg.solve(jac, omega[..., None])[..., 0]
-    drift = _kinetics(platform, model, _Flat(pos, rot, theta, xi[:, :3], xi[:, 3:], zero, zero), with_torque=False)["alpha"]
+    drift = _kinetics(
+        platform, model, _Flat(pos, rot, theta, xi[:, :3], xi[:, 3:], zero, zero), with_torque=False
+    )["alpha"]
     xi_rate = np.linalg.solve(jac, (alpha - drift)[..., None])[..., 0]
-    return _kinetics(platform, model, _Flat(pos, rot, theta, xi[:, :3], xi[:, 3:], xi_rate[:, :3], xi_rate[:, 3:]))["torque"]
+    return _kinetics(
+        platform, model, _Flat(pos, rot, theta, xi[:, :3], xi[:, 3:], xi_rate[:, :3], xi_rate[:, 3:])
+    )["torque"]
 
 
 @dataclass(frozen=True, eq=False)

@@ -541,8 +541,15 @@ def _smoothstep(x):
     return x**3 * (10 - 15 * x + 6 * x**2), 30 * x**2 * (1 - x) ** 2
 
 
-def simulate(platform: Platform, model: DynamicsModel, trajectory, *, ramp_s: float = 1.0, settle_s: float = 0.5,
-             options: MjcfOptions = MjcfOptions()) -> SimulationResult:
+def simulate(
+    platform: Platform,
+    model: DynamicsModel,
+    trajectory,
+    *,
+    ramp_s: float = 1.0,
+    settle_s: float = 0.5,
+    options: MjcfOptions = MjcfOptions(),
+) -> SimulationResult:
     """Play a planned trajectory in MuJoCo and compare it with the plan and the inverse dynamics.
 
     The drive targets ramp from the home pose to the trajectory's first sample

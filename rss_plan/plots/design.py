@@ -81,7 +81,8 @@ def pareto_figure(x: Labelled, y: Labelled, front, *, colour: Labelled | None = 
 
     Examples
     --------
-    >>> fig = pareto_figure(Labelled([1, 2, 3], "a"), Labelled([3, 1, 2], "b"), [True, True, False], highlight=0)
+    >>> a, b = Labelled([1, 2, 3], "a"), Labelled([3, 1, 2], "b")
+    >>> fig = pareto_figure(a, b, [True, True, False], highlight=0)
     >>> fig.axes[0].get_xlabel(), len(fig.axes[0].lines); plt.close(fig)
     ('a', 2)
     """
@@ -89,7 +90,9 @@ def pareto_figure(x: Labelled, y: Labelled, front, *, colour: Labelled | None = 
     x, y, front = np.asarray(x, float), np.asarray(y, float), np.asarray(front, bool)
     fig, ax = plt.subplots(figsize=(7.0, 5.0))
     if colour is not None:
-        sc = ax.scatter(x, y, c=np.asarray(colour.values, float), cmap="viridis", s=18, alpha=0.7, label="designs")
+        sc = ax.scatter(
+            x, y, c=np.asarray(colour.values, float), cmap="viridis", s=18, alpha=0.7, label="designs"
+        )
         fig.colorbar(sc, ax=ax, label=colour.label)
     else:
         ax.scatter(x, y, s=18, color="0.6", alpha=0.7, label="designs")
@@ -188,8 +191,11 @@ def design_figures(study, frame, front_ids, out_dir: str | Path) -> list[Path]:
     x, y = objectives[0], objectives[1]
     third = objectives[2] if len(objectives) > 2 else None
     fig = pareto_figure(
-        Labelled(shown(x), f"{_label(x)} ({senses[x]})"), Labelled(shown(y), f"{_label(y)} ({senses[y]})"), front,
-        colour=Labelled(shown(third), _label(third)) if third else None, highlight=highlight,
+        Labelled(shown(x), f"{_label(x)} ({senses[x]})"),
+        Labelled(shown(y), f"{_label(y)} ({senses[y]})"),
+        front,
+        colour=Labelled(shown(third), _label(third)) if third else None,
+        highlight=highlight,
         title=f"{study.name}: {len(ok)} designs that work, {study.method}",
     )
     files = [save(fig, out_dir / f"{study.name}_pareto.png")]

@@ -11,7 +11,13 @@ import numpy as np
 
 from ._figure import _axes_3d, _finish_3d, _save_or_return, plt
 
-__all__ = ["DriveProfiles", "plot_path_in_workspace", "plot_angles_along_path", "plot_drive_profiles", "trajectory_figures"]
+__all__ = [
+    "DriveProfiles",
+    "plot_path_in_workspace",
+    "plot_angles_along_path",
+    "plot_drive_profiles",
+    "trajectory_figures",
+]
 
 _COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
 
@@ -44,19 +50,25 @@ class DriveProfiles(NamedTuple):
 
     @classmethod
     def from_setpoints(cls, setpoints) -> DriveProfiles:
-        """The profiles of a sequence of streamed setpoints (each with ``t``, ``theta``, ``omega``, ``alpha``)."""
+        """The profiles of streamed setpoints (each with ``t``, ``theta``, ``omega``, ``alpha``)."""
         setpoints = list(setpoints)
-        return cls(*(np.array([getattr(sp, name) for sp in setpoints], dtype=float).reshape(len(setpoints), *shape)
-                     for name, shape in (("t", ()), ("theta", (6,)), ("omega", (6,)), ("alpha", (6,)))))
+        return cls(
+            *(
+                np.array([getattr(sp, name) for sp in setpoints], dtype=float).reshape(len(setpoints), *shape)
+                for name, shape in (("t", ()), ("theta", (6,)), ("omega", (6,)), ("alpha", (6,)))
+            )
+        )
 
 
 def _arrays(profiles) -> DriveProfiles:
-    """The four arrays of anything with ``t``, ``theta``, ``omega``, ``alpha``, as floats, checked for shape."""
+    """The four arrays of anything with ``t``, ``theta``, ``omega``, ``alpha``, as floats, shapes checked."""
     t = np.asarray(profiles.t, dtype=float)
     rest = [np.asarray(getattr(profiles, name), dtype=float) for name in ("theta", "omega", "alpha")]
     if t.ndim != 1 or any(a.shape != (len(t), 6) for a in rest):
-        raise ValueError(f"expected t of shape (n,) and theta, omega, alpha of shape (n, 6), got {t.shape} and "
-                         f"{[a.shape for a in rest]}")
+        raise ValueError(
+            f"expected t of shape (n,) and theta, omega, alpha of shape (n, 6), got {t.shape} and "
+            f"{[a.shape for a in rest]}"
+        )
     return DriveProfiles(t, *rest)
 
 
@@ -155,8 +167,15 @@ def _limit_lines(ax, limits: np.ndarray, values: np.ndarray) -> None:
             ax.axhline(v, color="black", linestyle="--", linewidth=1.0, alpha=0.7)
 
 
-def plot_drive_profiles(profiles, limits, path: str | Path | None = None, *, drive_limits=None, jerk: bool = False,
-                        title: str = "Drive profiles"):
+def plot_drive_profiles(
+    profiles,
+    limits,
+    path: str | Path | None = None,
+    *,
+    drive_limits=None,
+    jerk: bool = False,
+    title: str = "Drive profiles",
+):
     """Angle, velocity and acceleration (and jerk) of each drive against time, limits dashed.
 
     Parameters

@@ -37,8 +37,17 @@ from ..kinematics.core import ik, platform_joints_world
 from ..platform.geometry import Platform
 from ..rigs.scene import MAX_FPS, MAX_FRAMES, check_trajectory, closeness_colours, decimate, leg_closeness, rig_geometry
 
-__all__ = ["ZoneSurfaces", "PathOverlay", "FrameCaps", "reach_box", "zone_surfaces", "figure", "write_html", "LEG_TRACE_NAMES",
-           "DYNAMIC_TRACE_NAMES"]
+__all__ = [
+    "ZoneSurfaces",
+    "PathOverlay",
+    "FrameCaps",
+    "reach_box",
+    "zone_surfaces",
+    "figure",
+    "write_html",
+    "LEG_TRACE_NAMES",
+    "DYNAMIC_TRACE_NAMES",
+]
 
 #: Names of the six leg traces, each the polyline A_i, C_i, B_i.
 LEG_TRACE_NAMES: tuple[str, ...] = tuple(f"leg {i}" for i in range(1, 7))

@@ -108,8 +108,18 @@ class _PairedGeometry(NamedTuple):
 
 
 def _paired_geometry(placement: _Placement) -> _PairedGeometry:
-    (base_radius, base_half_angle, platform_radius, platform_half_angle, rotation, leg_order, horns, shafts, base_height,
-     platform_height) = placement
+    (
+        base_radius,
+        base_half_angle,
+        platform_radius,
+        platform_half_angle,
+        rotation,
+        leg_order,
+        horns,
+        shafts,
+        base_height,
+        platform_height,
+    ) = placement
     radii = (_positive(base_radius, "base_radius"), _positive(platform_radius, "platform_radius"))
     gamma_b = finite_number(base_half_angle, "base_half_angle", error=GeometryError)
     gamma_p = finite_number(platform_half_angle, "platform_half_angle", error=GeometryError)
@@ -226,8 +236,20 @@ def paired_layout(
     >>> p.base_joints.shape, round(float(np.degrees(np.arctan2(*p.base_joints[1, 1::-1]))), 2)
     ((6, 3), 14.32)
     """
-    geometry = _paired_geometry(_Placement(base_radius, base_half_angle, platform_radius, platform_half_angle, rotation,
-                                           leg_order, horns, shafts, base_height, platform_height))
+    geometry = _paired_geometry(
+        _Placement(
+            base_radius,
+            base_half_angle,
+            platform_radius,
+            platform_half_angle,
+            rotation,
+            leg_order,
+            horns,
+            shafts,
+            base_height,
+            platform_height,
+        )
+    )
     try:
         up = np.broadcast_to(np.asarray(servo_up), (N_LEGS,))
     except ValueError:
@@ -252,7 +274,11 @@ def paired_layout(
 
 def _eisele_home(args: tuple, layout: dict) -> np.ndarray:
     """The home pose Stewart.js and Stewart_Py use: ``z = sqrt(rod^2 + horn^2 - |P_1 - B_1|_xy^2)`` of leg 1."""
-    g = _paired_geometry(_Placement(*args, **{k: layout[k] for k in ("rotation", "leg_order", "horns", "shafts") if k in layout}))
+    g = _paired_geometry(
+        _Placement(
+            *args, **{k: layout[k] for k in ("rotation", "leg_order", "horns", "shafts") if k in layout}
+        )
+    )
     crank, rod, what = layout["crank_length"], layout["rod_length"], layout["name"]
     square = rod**2 + crank**2 - float(np.sum((g.platform_joints[0, :2] - g.base_joints[0, :2]) ** 2))
     if not square > 0:
@@ -262,7 +288,7 @@ def _eisele_home(args: tuple, layout: dict) -> np.ndarray:
 
 @dataclass(frozen=True)
 class _StewartJsOptions:
-    """The options both Stewart.js layouts read (``opts`` of ``initHexagonal`` / ``initCircular``), checked."""
+    """The options both Stewart.js layouts read (``initHexagonal`` / ``initCircular`` ``opts``), checked."""
 
     base_radius: float = 80.0
     platform_radius: float = 50.0
@@ -274,17 +300,36 @@ class _StewartJsOptions:
     servo_range: tuple[float, float] = (-math.pi / 2, math.pi / 2)
 
     def __post_init__(self):
-        for name in ("base_radius", "platform_radius", "rod_length", "horn_length", "shaft_distance", "anchor_distance"):
+        for name in (
+            "base_radius",
+            "platform_radius",
+            "rod_length",
+            "horn_length",
+            "shaft_distance",
+            "anchor_distance",
+        ):
             object.__setattr__(self, name, _positive(getattr(self, name), name))
         if isinstance(self.horn_direction, bool) or self.horn_direction not in (0, 1):
-            raise GeometryError(f"horn_direction must be 0 (away from the partner) or 1 (toward it), got {self.horn_direction!r}")
-        lo, hi = (finite_number(v, "servo_range", error=GeometryError) for v in _pair(self.servo_range, "servo_range"))
+            raise GeometryError(
+                "horn_direction must be 0 (away from the partner) or 1 (toward it), "
+                f"got {self.horn_direction!r}"
+            )
+        lo, hi = (
+            finite_number(v, "servo_range", error=GeometryError)
+            for v in _pair(self.servo_range, "servo_range")
+        )
         object.__setattr__(self, "servo_range", (lo, hi))
 
     def _layout(self, name: str, **placement) -> dict:
         """The :func:`paired_layout` keywords both Stewart.js layouts share."""
-        return {"horns": _HORN_SIDES[self.horn_direction], "crank_length": self.horn_length, "rod_length": self.rod_length,
-                "servo_range": self.servo_range, "name": name, **placement}
+        return {
+            "horns": _HORN_SIDES[self.horn_direction],
+            "crank_length": self.horn_length,
+            "rod_length": self.rod_length,
+            "servo_range": self.servo_range,
+            "name": name,
+            **placement,
+        }
 
 
 def _pair(value, name: str) -> tuple:
@@ -297,7 +342,7 @@ def _pair(value, name: str) -> tuple:
 
 @dataclass(frozen=True)
 class StewartJsHexagonal(_StewartJsOptions):
-    """Stewart.js ``initHexagonal(opts)``'s options, under their Python names (see :func:`stewartjs_hexagonal`).
+    """Stewart.js ``initHexagonal(opts)``'s options, under Python names (see :func:`stewartjs_hexagonal`).
 
     Parameters
     ----------
@@ -359,8 +404,9 @@ class StewartJsCircular(_StewartJsOptions):
     """
 
 
-def stewartjs_hexagonal(options: StewartJsHexagonal = StewartJsHexagonal(), *, name: str = "stewartjs-hexagonal",
-                        **deprecated) -> Platform:
+def stewartjs_hexagonal(
+    options: StewartJsHexagonal = StewartJsHexagonal(), *, name: str = "stewartjs-hexagonal", **deprecated
+) -> Platform:
     """Stewart.js ``initHexagonal(opts)``; with no arguments, its default rig (preset ``stewartjs-hexagonal``).
 
     Source: rawify/Stewart.js (formerly infusion/Stewart), ``src/stewart.js``
@@ -411,18 +457,25 @@ def stewartjs_hexagonal(options: StewartJsHexagonal = StewartJsHexagonal(), *, n
     anchor = math.atan2(o.anchor_distance, o.platform_radius)
     # Stewart.js numbers the counter-clockwise leg of a pair first
     layout = o._layout(name, rotation=math.pi / 3, leg_order=(1, 0, 3, 2, 5, 4))
-    args = (math.hypot(o.base_radius, o.shaft_distance), math.atan2(o.shaft_distance, o.base_radius),
-            math.hypot(o.platform_radius, o.anchor_distance), math.pi / 3 - anchor if o.platform_turn else anchor)
+    args = (
+        math.hypot(o.base_radius, o.shaft_distance),
+        math.atan2(o.shaft_distance, o.base_radius),
+        math.hypot(o.platform_radius, o.anchor_distance),
+        math.pi / 3 - anchor if o.platform_turn else anchor,
+    )
     return paired_layout(*args, **layout, home=_eisele_home(args, layout))
 
 
 def _options(options, kind: type, deprecated: dict, function: str):
-    """``options`` checked to be a ``kind``; or, the old form, a ``kind`` made from keywords, with a warning."""
+    """``options`` checked to be a ``kind``; or (the old form) a ``kind`` made of keywords, with a warning."""
     if deprecated:
         if options != kind():
             raise GeometryError(f"{function}: give a {kind.__name__} or keywords, not both")
-        warnings.warn(f"{function}(**options) is deprecated; pass {kind.__name__}(**options)", DeprecationWarning,
-                      stacklevel=3)
+        warnings.warn(
+            f"{function}(**options) is deprecated; pass {kind.__name__}(**options)",
+            DeprecationWarning,
+            stacklevel=3,
+        )
         return kind(**deprecated)
     if not isinstance(options, kind):
         raise GeometryError(f"expected {kind.__name__}, got {type(options).__name__}")
@@ -538,7 +591,7 @@ def nichub_config_1(*, name: str = "nichub-config-1") -> Platform:
 
 @dataclass(frozen=True)
 class StewartPy:
-    """Stewart_Py's ``Stewart_Platform(r_B, r_P, lhl, ldl, gamma_B, gamma_P, ref_rotation)`` arguments, and a servo range.
+    """Stewart_Py's ``Stewart_Platform(r_B, r_P, lhl, ldl, gamma_B, gamma_P, ref_rotation)``, servo range.
 
     Parameters
     ----------
@@ -579,7 +632,10 @@ class StewartPy:
     def __post_init__(self):
         for name in ("r_B", "r_P", "lhl", "ldl", "gamma_B", "gamma_P", "ref_rotation"):
             object.__setattr__(self, name, finite_number(getattr(self, name), name, error=GeometryError))
-        lo, hi = (finite_number(v, "servo_range", error=GeometryError) for v in _pair(self.servo_range, "servo_range"))
+        lo, hi = (
+            finite_number(v, "servo_range", error=GeometryError)
+            for v in _pair(self.servo_range, "servo_range")
+        )
         object.__setattr__(self, "servo_range", (lo, hi))
 
 
@@ -622,14 +678,22 @@ def stewart_py(spec: StewartPy, *deprecated, name: str = "stewart-py", **depreca
     132.454
     """
     if not isinstance(spec, StewartPy):
-        warnings.warn("stewart_py(r_B, r_P, ...) is deprecated; pass StewartPy(r_B, r_P, ...)", DeprecationWarning,
-                      stacklevel=2)
+        warnings.warn(
+            "stewart_py(r_B, r_P, ...) is deprecated; pass StewartPy(r_B, r_P, ...)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
         spec = StewartPy(spec, *deprecated, **deprecated_keywords)
     elif deprecated or deprecated_keywords:
         raise GeometryError("stewart_py: give a StewartPy, not more arguments beside it")
     o = spec
-    layout = {"rotation": o.ref_rotation, "crank_length": o.lhl, "rod_length": o.ldl, "servo_range": o.servo_range,
-              "name": name}
+    layout = {
+        "rotation": o.ref_rotation,
+        "crank_length": o.lhl,
+        "rod_length": o.ldl,
+        "servo_range": o.servo_range,
+        "name": name,
+    }
     args = (o.r_B, o.gamma_B, o.r_P, math.pi / 3 - o.gamma_P)
     return paired_layout(*args, **layout, home=_eisele_home(args, layout))
 
