@@ -59,7 +59,7 @@ def run(quick: bool = False) -> list[Row]:
         plan = _repaired_helix(tmp, points)
         helix = load_problem(plan)
         path, platform, guard = helix.require_path(), helix.platform, helix.guard
-        guarded = {"singularity_margin": guard.min_crank_rod, "platform_margin": guard.min_platform_margin}
+        guarded = {"singularity_margin": guard.min_crank_rod_margin, "platform_margin": guard.min_platform_margin}
         for what, kw in (("the plan's guard", guarded), ("C1, C2 only", {})):
             fast, t_fast = _cpu(lambda kw=kw: check_path(platform, path, **kw))
             dense, t_dense = _cpu(lambda kw=kw: check_path(platform, path, adaptive=False, **kw))

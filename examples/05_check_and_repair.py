@@ -27,7 +27,7 @@ def main() -> None:
         print(f"  {v.describe()}")
 
     # keep the crank-rod margin that plan_trajectory's default singularity guard asks (0.1 deg)
-    spec = RepairSpec(free=("z",), fixed_endpoints=False, samples=120, singularity_margin=SingularityGuard().min_crank_rod)
+    spec = RepairSpec(free=("z",), fixed_endpoints=False, samples=120, singularity_margin=SingularityGuard().min_crank_rod_margin)
     result = repair_path(platform, helix, spec)
     print(f"repair: {result.message}; IPOPT {result.solver_status}, {result.iterations} iterations, {result.seconds:.2f} s")
     moved = result.deviation_mm > 0

@@ -153,7 +153,7 @@ def broadcast(values, shape: tuple[int, ...], name: str, error: type[Exception] 
 
     Examples
     --------
-    >>> broadcast((-1.0, 1.0), (6, 2), "theta_limits").shape
+    >>> broadcast((-1.0, 1.0), (6, 2), "drive_limits").shape
     (6, 2)
     >>> broadcast(np.zeros((5, 3)), (6, 3), "base_joint")
     Traceback (most recent call last):

@@ -111,7 +111,7 @@ def _ik(args: argparse.Namespace) -> int:
                     "limit_margin": result.limit_margin,
                     "closure_margin_mm": result.closure_margin,
                     "crank_rod_margin": jac.crank_rod_margin,
-                    "platform_margin": jac.platform_margin,
+                    "wrench_sv_ratio": jac.wrench_sv_ratio,
                     "condition": jac.condition,
                     **_drives_json(platform, result.theta),
                 }
@@ -131,7 +131,8 @@ def _ik(args: argparse.Namespace) -> int:
             value = f"  {values[i]:>14.6f}" if values is not None else ""
             print(f"{i + 1:>3}  {theta:>14.6f}{value}  {margin:>13.6f}  {result.closure_margin[i]:>12.4f}  {s.reason}")
         cond = float(jac.condition)
-        print(f"feasible: {'yes' if feasible else 'no'}   condition number: {cond:.3g}   platform margin: {float(jac.platform_margin):.3g}")
+        print(f"feasible: {'yes' if feasible else 'no'}   condition number: {cond:.3g}   "
+              f"wrench singular-value ratio: {float(jac.wrench_sv_ratio):.3g}")
     return 0 if feasible else 1
 
 

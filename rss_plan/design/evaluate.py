@@ -14,7 +14,7 @@ reason for it and the wall time:
   at every orientation: ``condition_median`` and ``condition_p95`` of the
   Jacobian's condition number (:func:`rss_plan.jacobian`, angular columns
   scaled by the characteristic length), ``crank_rod_margin_min`` [rad] and
-  ``platform_margin_min`` (smallest singularity margins), and
+  ``wrench_sv_ratio_min`` (smallest singularity margins), and
   ``dexterity_samples`` (poses evaluated);
 - with a task path: ``path_feasible``, ``path_limit_margin`` [rad] and
   ``path_closure_margin`` [mm], the smallest margins of
@@ -108,7 +108,7 @@ def columns(study) -> list[Column]:
         out += [Column(f"count_o{k}", "int"), Column(f"volume_o{k}", "float", "mm^3")]
     out += [Column("count_all", "int"), Column("volume_all", "float", "mm^3"),
             Column("dexterity_samples", "int"), Column("condition_median", "float"), Column("condition_p95", "float"),
-            Column("crank_rod_margin_min", "float", "rad"), Column("platform_margin_min", "float")]
+            Column("crank_rod_margin_min", "float", "rad"), Column("wrench_sv_ratio_min", "float")]
     if study.has_path:
         out += [Column("path_feasible", "bool"), Column("path_limit_margin", "float", "rad"),
                 Column("path_closure_margin", "float", "mm")]
@@ -204,11 +204,11 @@ def _measure(study, design: Design, row: dict) -> None:
         jac = jacobian(platform, points, orientation)
         cond.append(jac.condition)
         crank.append(np.min(jac.crank_rod_margin, axis=-1))
-        plat.append(jac.platform_margin)
+        plat.append(jac.wrench_sv_ratio)
     cond = np.concatenate(cond)
     row.update(dexterity_samples=int(cond.size), condition_median=float(np.median(cond)),
                condition_p95=float(np.percentile(cond, 95)), crank_rod_margin_min=float(np.min(crank)),
-               platform_margin_min=float(np.min(plat)))
+               wrench_sv_ratio_min=float(np.min(plat)))
 
 
 def _holding(study, platform, common: np.ndarray, zone, row: dict) -> None:

@@ -19,6 +19,7 @@ import hashlib
 import json
 import math
 import re
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -36,9 +37,11 @@ __all__ = ["Objective", "Study", "METHODS", "METRICS", "load_study", "study_from
 METHODS = (*SAMPLERS, "nsga2")
 #: Metrics that can be objectives (see :mod:`rss_plan.design.evaluate` for units).
 METRICS = ("volume_all", "volume_o{k}", "condition_median", "condition_p95", "crank_rod_margin_min",
-           "platform_margin_min", "path_limit_margin", "path_closure_margin", "holding_torque_max")
+           "wrench_sv_ratio_min", "path_limit_margin", "path_closure_margin", "holding_torque_max")
 _SECTIONS = ("design", "limits", "workspace", "path", "repair", "dynamics")
 _SENSES = ("min", "max")
+#: Old metric name -> its name now; an old name still reads, with a DeprecationWarning.
+_RENAMED_METRICS = {"platform_margin_min": "wrench_sv_ratio_min"}
 
 
 @dataclass(frozen=True)
@@ -272,9 +275,13 @@ def _constraints(t: TableReader) -> Constraints:
 def _objectives(t: TableReader) -> tuple[Objective, ...]:
     out = []
     for key in list(t.data):
-        if key not in METRICS and not re.fullmatch(r"volume_o\d+", key):
+        metric = _RENAMED_METRICS.get(key, key)
+        if metric not in METRICS and not re.fullmatch(r"volume_o\d+", metric):
             raise t.error(key, f"unknown metric; objectives can be: {list(METRICS)}")
-        out.append(Objective(key, t.string(key, choices=_SENSES)))
+        if metric != key:
+            warnings.warn(f"{t.source}: [design.objectives] {key} is deprecated; it is now named {metric}",
+                          DeprecationWarning, stacklevel=2)
+        out.append(Objective(metric, t.string(key, choices=_SENSES)))
     t.finish()
     return tuple(out)
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import enum
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -314,27 +315,42 @@ class JacobianResult:
     crank_rod_margin : ndarray, shape (..., 6)
         ``min(psi, pi - psi)`` [rad] with ``psi = acos(k / rho)``: zero where
         crank and rod are aligned (a drive loses control of its leg).
-    platform_margin : ndarray, shape (...)
+    wrench_sv_ratio : ndarray, shape (...)
         Smallest over largest singular value of the matrix of unit rod
         directions and their moments (moments divided by the characteristic
-        length), in [0, 1]: zero at a platform (parallel) singularity.
+        length), in [0, 1]: zero at a platform (parallel) singularity. Not
+        the guard's platform margin (the Hadamard ratio of the same matrix,
+        :func:`rss_plan.kinematics.singularity.platform_margin`); its old
+        name here, ``platform_margin``, still reads, with a
+        :class:`DeprecationWarning`.
     """
 
     matrix: np.ndarray
     theta: np.ndarray
     condition: np.ndarray
     crank_rod_margin: np.ndarray
-    platform_margin: np.ndarray
+    wrench_sv_ratio: np.ndarray
+
+    @property
+    def platform_margin(self) -> np.ndarray:
+        """Deprecated name of :attr:`wrench_sv_ratio`."""
+        warnings.warn(
+            "JacobianResult.platform_margin is deprecated; use wrench_sv_ratio (the singularity guard's "
+            "platform margin is rss_plan.kinematics.singularity.platform_margin)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.wrench_sv_ratio
 
     def singularity(self, tolerance: float = 1e-6) -> np.ndarray:
         """Kind of singularity at each pose, shape (...), strings.
 
         ``"crank-rod"`` where some ``crank_rod_margin < tolerance``,
-        ``"platform"`` where ``platform_margin < tolerance``, ``"both"``, or
+        ``"platform"`` where ``wrench_sv_ratio < tolerance``, ``"both"``, or
         ``"none"``; ``"unreachable"`` where a leg does not close.
         """
         crank = np.any(self.crank_rod_margin < tolerance, axis=-1)
-        plat = self.platform_margin < tolerance
+        plat = self.wrench_sv_ratio < tolerance
         out = np.where(crank & plat, "both", np.where(crank, "crank-rod", np.where(plat, "platform", "none")))
         return np.where(np.isnan(self.theta).any(axis=-1), "unreachable", out).astype(object)
 
@@ -413,12 +429,12 @@ def jacobian(platform: Platform, positions, orientation=None) -> JacobianResult:
     scale = np.array([1, 1, 1, 1 / length, 1 / length, 1 / length])
     ok = np.isfinite(matrix).all(axis=(-1, -2))
     condition = np.full(len(theta), np.inf)
-    platform_margin = np.zeros(len(theta))
+    sv_ratio = np.zeros(len(theta))
     if ok.any():
         condition[ok] = np.linalg.cond(matrix[ok] * scale)
         unit = wrench[ok] / np.linalg.norm(rods[ok], axis=-1)[..., None] * scale
         sv = np.linalg.svd(unit, compute_uv=False)
-        platform_margin[ok] = sv[:, -1] / sv[:, 0]
+        sv_ratio[ok] = sv[:, -1] / sv[:, 0]
     crank_rod = _crank_rod(platform, batch, theta)
     shape = batch.shape
     return JacobianResult(
@@ -426,7 +442,7 @@ def jacobian(platform: Platform, positions, orientation=None) -> JacobianResult:
         theta.reshape(*shape, N_LEGS),
         condition.reshape(shape),
         crank_rod.reshape(*shape, N_LEGS),
-        platform_margin.reshape(shape),
+        sv_ratio.reshape(shape),
     )
 
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,9 +64,10 @@ class SingularityGuard:
     min_platform_margin : float
         Smallest platform margin (Hadamard ratio, in [0, 1)); 0 turns it off
         (file key ``min_platform_margin``).
-    min_crank_rod : float
+    min_crank_rod_margin : float
         Smallest crank-rod margin of every leg [rad], in [0, pi/2); 0 turns
-        it off (file key ``min_crank_rod_deg``, in degrees).
+        it off (file key ``min_crank_rod_deg``, in degrees). Its old name
+        ``min_crank_rod`` still reads, with a :class:`DeprecationWarning`.
 
     Raises
     ------
@@ -75,30 +77,49 @@ class SingularityGuard:
     Examples
     --------
     >>> g = SingularityGuard()
-    >>> g.min_platform_margin, round(math.degrees(g.min_crank_rod), 6), g.active
+    >>> g.min_platform_margin, round(math.degrees(g.min_crank_rod_margin), 6), g.active
     (1e-05, 0.1, True)
     >>> SingularityGuard(0.0, 0.0).active
     False
     """
 
     min_platform_margin: float = PLATFORM_MARGIN_DEFAULT
-    min_crank_rod: float = CRANK_ROD_DEFAULT
+    min_crank_rod_margin: float = CRANK_ROD_DEFAULT
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "min_platform_margin",
                            finite_number(self.min_platform_margin, "min_platform_margin", lo=0.0, hi=1.0 - 1e-12))
-        object.__setattr__(self, "min_crank_rod",
-                           finite_number(self.min_crank_rod, "min_crank_rod [rad]", lo=0.0, hi=math.pi / 2 - 1e-9))
+        object.__setattr__(
+            self,
+            "min_crank_rod_margin",
+            finite_number(
+                self.min_crank_rod_margin, "min_crank_rod_margin [rad]", lo=0.0, hi=math.pi / 2 - 1e-9
+            ),
+        )
+
+    @property
+    def min_crank_rod(self) -> float:
+        """Deprecated name of :attr:`min_crank_rod_margin`."""
+        warnings.warn(
+            "SingularityGuard.min_crank_rod is deprecated; use min_crank_rod_margin",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.min_crank_rod_margin
 
     @property
     def active(self) -> bool:
         """Either margin is checked."""
-        return self.min_platform_margin > 0 or self.min_crank_rod > 0
+        return self.min_platform_margin > 0 or self.min_crank_rod_margin > 0
 
     def describe(self) -> str:
         """One line for people."""
         plat = f"platform margin >= {self.min_platform_margin:.3g}" if self.min_platform_margin > 0 else "platform margin off"
-        crank = f"crank-rod margin >= {math.degrees(self.min_crank_rod):.3g} deg" if self.min_crank_rod > 0 else "crank-rod margin off"
+        crank = (
+            f"crank-rod margin >= {math.degrees(self.min_crank_rod_margin):.3g} deg"
+            if self.min_crank_rod_margin > 0
+            else "crank-rod margin off"
+        )
         return f"singularity guard: {plat}, {crank}"
 
 
@@ -215,7 +236,7 @@ class ZoneGuard:
             "below_crank_rod_points": self.below_crank_rod,
             "below_platform_points": self.below_platform,
             "min_platform_margin": self.guard.min_platform_margin,
-            "min_crank_rod_deg": math.degrees(self.guard.min_crank_rod),
+            "min_crank_rod_deg": math.degrees(self.guard.min_crank_rod_margin),
             "smallest_platform_margin": self.smallest_platform,
             "smallest_crank_rod_deg": math.degrees(self.smallest_crank_rod),
             "guard_seconds": self.seconds,
@@ -288,8 +309,20 @@ def zone_guard(platform: Platform, zone, guard: SingularityGuard | None = None, 
     below = np.zeros((rows, 4), dtype=np.int64)
     smallest = np.full((rows, 2), np.inf)
     m = np.ascontiguousarray(np.asarray(zone.rotation, dtype=float).reshape(9))
-    _ks.zone_margins(zone.x, zone.y, zone.z, m, np.ascontiguousarray(platform.legs), zone.mask, stride,
-                     _characteristic_length(platform), math.cos(guard.min_crank_rod), guard.min_platform_margin, below, smallest)
+    _ks.zone_margins(
+        zone.x,
+        zone.y,
+        zone.z,
+        m,
+        np.ascontiguousarray(platform.legs),
+        zone.mask,
+        stride,
+        _characteristic_length(platform),
+        math.cos(guard.min_crank_rod_margin),
+        guard.min_platform_margin,
+        below,
+        smallest,
+    )
     n = below.sum(axis=0)
     return ZoneGuard(guard, int(zone.count), stride, int(n[0]), int(n[1]), int(n[2]), int(n[3]),
                      float(smallest[:, 0].min()), float(smallest[:, 1].min()), time.perf_counter() - t0)

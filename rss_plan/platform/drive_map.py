@@ -27,6 +27,7 @@ industrial servos: pulse width in microseconds around a centre),
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -249,17 +250,26 @@ class DriveMap:
         bad = (command < self.lower) | (command > self.upper)
         return tuple(np.argwhere(bad)[0]) if bad.any() else None
 
-    def theta_range(self) -> np.ndarray:
-        """Drive angles [rad] that the command range allows, shape (6, 2).
+    def drive_limits(self) -> np.ndarray:
+        """Drive angles [rad] that the command range allows, shape (6, 2), as ``Platform.drive_limits``.
 
         Examples
         --------
-        >>> np.degrees(DriveMap.servo_us().theta_range()[0]).round(6).tolist()
+        >>> np.degrees(DriveMap.servo_us().drive_limits()[0]).round(6).tolist()
         [-90.0, 90.0]
         """
         a = self.sign * (self.lower - self.offset) / self.scale
         b = self.sign * (self.upper - self.offset) / self.scale
         return np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
+
+    def theta_range(self) -> np.ndarray:
+        """Deprecated name of :meth:`drive_limits`."""
+        warnings.warn(
+            "DriveMap.theta_range() is deprecated; use DriveMap.drive_limits()",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.drive_limits()
 
     def check_covers(self, drive_limits: ArrayLike) -> None:
         """Raise unless every angle of the drive range maps to a valid command.

@@ -175,7 +175,7 @@ class Platform:
         put("crank_lengths", broadcast(self.crank_lengths, (N_LEGS,), "l1", GeometryError))
         put("rod_lengths", broadcast(self.rod_lengths, (N_LEGS,), "l2", GeometryError))
         put("branches", broadcast(self.branches, (N_LEGS,), "branch", GeometryError))
-        put("drive_limits", broadcast(self.drive_limits, (N_LEGS, 2), "theta_limits", GeometryError))
+        put("drive_limits", broadcast(self.drive_limits, (N_LEGS, 2), "drive_limits", GeometryError))
 
         if self.drives is not None and not isinstance(self.drives, DriveMap):
             raise GeometryError(f"drives must be a DriveMap or None, got {type(self.drives).__name__}")
@@ -186,7 +186,7 @@ class Platform:
         _check_finite(self.crank_directions, "crank_direction")
         _check_positive(self.crank_lengths, "crank length l1")
         _check_positive(self.rod_lengths, "rod length l2")
-        _check_finite(self.drive_limits, "theta_limits")
+        _check_finite(self.drive_limits, "drive_limits")
         if self.zero_directions is None:
             zero = np.tile(_EZ, (N_LEGS, 1))
             for i, u in enumerate(self.crank_directions):
@@ -207,12 +207,16 @@ class Platform:
                 raise GeometryError(f"branch of leg {i + 1} must be +1 or -1, got {s}")
         for i, (lo, hi) in enumerate(self.drive_limits):
             if lo > hi:
-                raise GeometryError(f"theta_limits of leg {i + 1}: lower {lo} > upper {hi}")
+                raise GeometryError(f"drive_limits of leg {i + 1}: lower {lo} > upper {hi}")
             if hi - lo > 2 * math.pi + 1e-12:
-                raise GeometryError(f"theta_limits of leg {i + 1}: an arc of at most 2 pi (360 deg), got [{lo}, {hi}] "
-                                    f"({math.degrees(hi - lo):.6g} deg wide)")
+                raise GeometryError(
+                    f"drive_limits of leg {i + 1}: an arc of at most 2 pi (360 deg), got [{lo}, {hi}] "
+                    f"({math.degrees(hi - lo):.6g} deg wide)"
+                )
             if lo < -2 * math.pi - 1e-12 or hi > 2 * math.pi + 1e-12:
-                raise GeometryError(f"theta_limits of leg {i + 1} must lie within [-2 pi, 2 pi], got [{lo}, {hi}]")
+                raise GeometryError(
+                    f"drive_limits of leg {i + 1} must lie within [-2 pi, 2 pi], got [{lo}, {hi}]"
+                )
         _check_distinct(self.base_joints, "base_joint")
         _check_distinct(self.platform_joints, "platform_joint")
         zero = readonly(zero)

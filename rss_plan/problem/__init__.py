@@ -28,9 +28,9 @@ from ..kinematics.singularity import SingularityGuard
 from ..paths import TaskPath
 from ..planning.repair import POSE_COORDINATES, RepairSpec
 from ..platform.geometry import MotionLimits, Platform
-from .drives import check_drive_range, drives_table
+from .drives import check_drive_limits, drives_table
 from .dynamics import dynamics_from_table
-from .limits import OutputSpec, WorkspaceSpec, drive_range_override, read_limits, read_output, read_workspace
+from .limits import OutputSpec, WorkspaceSpec, drive_limits_override, read_limits, read_output, read_workspace
 from .path import path_from_table
 from .platform import platform_from_table
 from .repair import MAX_CHECK_STEPS, read_repair
@@ -181,14 +181,14 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
     limits = read_limits(TableReader(data.get("limits", {}), "limits", where))
     drives = drives_table(data, where)
     platform = platform_from_table(data.get("platform"), where, drives)
-    override = drive_range_override(platform, limits)
-    if limits.theta_range is not None:
+    override = drive_limits_override(platform, limits)
+    if limits.drive_limits is not None:
         try:
-            platform = platform.with_drive_limits(limits.theta_range)
+            platform = platform.with_drive_limits(limits.drive_limits)
         except GeometryError as exc:
             raise ProblemFileError(f"{where}: [platform] {exc}") from None
     if drives is not None:
-        check_drive_range(platform, drives.where)
+        check_drive_limits(platform, drives.where)
     if limits.torque is not None and "dynamics" not in data:
         raise ProblemFileError(f"{where}: [limits] torque needs a [dynamics] table (the masses the torques come from)")
     path = path_table = None

@@ -21,7 +21,7 @@ from ..platform.drive_map import ANGLE_UNITS, N_DRIVES, ROUNDING_RAD, DriveMap
 from ..platform.geometry import Platform
 from ..rigs.horns import COMMAND_UNITS
 
-__all__ = ["DrivesTable", "drives_table", "drive_map_from_table", "horn_command_keys", "check_drive_range",
+__all__ = ["DrivesTable", "drives_table", "drive_map_from_table", "horn_command_keys", "check_drive_limits",
            "ANGLE_UNITS", "SCALE_MAX", "COMMAND_MAX"]
 
 #: Documented ranges (``problems/README.md``).
@@ -204,7 +204,7 @@ def horn_command_keys(drives: DrivesTable | None) -> dict:
     return out
 
 
-def check_drive_range(platform: Platform, where: str) -> None:
+def check_drive_limits(platform: Platform, where: str) -> None:
     """Refuse a drive map whose command range does not cover the platform's drive range.
 
     Parameters
@@ -222,8 +222,9 @@ def check_drive_range(platform: Platform, where: str) -> None:
     Examples
     --------
     >>> from dataclasses import replace
-    >>> check_drive_range(replace(Platform.paper(), drives=DriveMap.servo_us()), "p.toml: [drives]")
-    >>> check_drive_range(replace(Platform.paper(), drives=DriveMap.servo_us(upper_us=1900)), "p.toml: [drives]")
+    >>> check_drive_limits(replace(Platform.paper(), drives=DriveMap.servo_us()), "p.toml: [drives]")
+    >>> narrow = replace(Platform.paper(), drives=DriveMap.servo_us(upper_us=1900))
+    >>> check_drive_limits(narrow, "p.toml: [drives]")
     ... # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...

@@ -6,7 +6,7 @@ Three small sections that each become one value object; degrees
 (``theta_deg``, ``min_crank_rod_deg``, ``orientation_deg``) are converted here.
 ``[limits]`` also holds the singularity guard (``min_platform_margin``,
 ``min_crank_rod_deg``, :class:`rss_plan.kinematics.singularity.SingularityGuard`), and
-:func:`drive_range_override` says what a ``[limits] theta`` replaces.
+:func:`drive_limits_override` says what a ``[limits] theta`` replaces.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ __all__ = [
     "WorkspaceSpec",
     "LimitsSection",
     "read_limits",
-    "drive_range_override",
+    "drive_limits_override",
     "read_output",
     "read_workspace",
     "grid_points",
@@ -93,7 +93,7 @@ class LimitsSection:
     ----------
     motion : MotionLimits
         Drive speed, acceleration and jerk.
-    theta_range : ndarray, shape (2,), or None
+    drive_limits : ndarray, shape (2,), or None
         Lower and upper drive angle [rad] (``theta`` or ``theta_deg``), for every drive.
     torque : ndarray, shape (6,), or None
         Drive torque limits [N·m] (``torque``, or ``torque_kgcm`` in kg·cm), None without one.
@@ -101,16 +101,16 @@ class LimitsSection:
         No-load speeds of the speed-torque line [rad/s] (``no_load_speed``), None without one.
     guard : SingularityGuard
         ``min_platform_margin`` and ``min_crank_rod_deg`` (defaults on).
-    theta_key : str or None
+    drive_limits_key : str or None
         The key the drive range came from (``"theta"`` or ``"theta_deg"``), for messages.
     """
 
     motion: MotionLimits
-    theta_range: np.ndarray | None
+    drive_limits: np.ndarray | None
     torque: np.ndarray | None = None
     no_load_speed: np.ndarray | None = None
     guard: SingularityGuard = field(default_factory=SingularityGuard)
-    theta_key: str | None = None
+    drive_limits_key: str | None = None
 
 
 def read_limits(t: TableReader) -> LimitsSection:
@@ -135,7 +135,7 @@ def read_limits(t: TableReader) -> LimitsSection:
     >>> float(read_limits(TableReader({"velocity": 3.0}, "limits", "p.toml")).motion.velocity[0])
     3.0
     """
-    theta_range = None
+    drive_limits = None
     if t.has("theta") and t.has("theta_deg"):
         raise t.error("theta", "give theta or theta_deg, not both")
     if t.has("theta") or t.has("theta_deg"):
@@ -143,7 +143,7 @@ def read_limits(t: TableReader) -> LimitsSection:
         lo, hi = t.interval(key)
         if lo * scale < -math.pi - 1e-12 or hi * scale > math.pi + 1e-12:
             raise t.error(key, f"must lie within [{-math.pi / scale:.6g}, {math.pi / scale:.6g}] {unit}, got {[lo, hi]}")
-        theta_range = readonly([lo * scale, hi * scale])
+        drive_limits = readonly([lo * scale, hi * scale])
     velocity = t.numbers("velocity", (1, N_LEGS), [2.0], hi=VELOCITY_MAX, unit=" rad/s")
     acceleration = t.numbers("acceleration", (1, N_LEGS), [20.0], hi=ACCELERATION_MAX, unit=" rad/s^2")
     jerk = t.numbers("jerk", (1, N_LEGS), [400.0], hi=JERK_MAX, unit=" rad/s^3")
@@ -158,13 +158,19 @@ def read_limits(t: TableReader) -> LimitsSection:
     t.raw("theta_deg")
     t.finish()
     try:
-        return LimitsSection(MotionLimits(velocity, acceleration, jerk), theta_range, torque, no_load_speed, guard,
-                             ("theta_deg" if t.has("theta_deg") else "theta") if theta_range is not None else None)
+        return LimitsSection(
+            MotionLimits(velocity, acceleration, jerk),
+            drive_limits,
+            torque,
+            no_load_speed,
+            guard,
+            ("theta_deg" if t.has("theta_deg") else "theta") if drive_limits is not None else None,
+        )
     except GeometryError as exc:
         raise t.section_error(str(exc)) from None
 
 
-def drive_range_override(platform: Platform, limits: LimitsSection) -> str | None:
+def drive_limits_override(platform: Platform, limits: LimitsSection) -> str | None:
     """The note that ``[limits] theta`` / ``theta_deg`` replaces drive ranges, or None when it changes none.
 
     The range of ``[limits]`` is an explicit override of every leg's own
@@ -185,19 +191,20 @@ def drive_range_override(platform: Platform, limits: LimitsSection) -> str | Non
     Examples
     --------
     >>> t = TableReader({"theta_deg": [-60, 60]}, "limits", "p.toml")
-    >>> drive_range_override(Platform.paper(), read_limits(t))
+    >>> drive_limits_override(Platform.paper(), read_limits(t))
     '[limits] theta_deg = [-60, 60] deg replaces the drive range of legs 1-6 (was [-90, 90] deg)'
-    >>> drive_range_override(Platform.paper(), read_limits(TableReader({"theta_deg": [-90, 90]}, "limits", "p.toml"))) is None
+    >>> same = read_limits(TableReader({"theta_deg": [-90, 90]}, "limits", "p.toml"))
+    >>> drive_limits_override(Platform.paper(), same) is None
     True
     """
-    if limits.theta_range is None:
+    if limits.drive_limits is None:
         return None
-    new = np.asarray(limits.theta_range, dtype=float)
+    new = np.asarray(limits.drive_limits, dtype=float)
     old = platform.drive_limits
     changed = np.flatnonzero(np.abs(old - new).max(axis=1) > 1e-12)
     if changed.size == 0:
         return None
-    deg = limits.theta_key == "theta_deg"
+    deg = limits.drive_limits_key == "theta_deg"
     scale, unit = (180.0 / math.pi, "deg") if deg else (1.0, "rad")
 
     def show(pair) -> str:
@@ -207,7 +214,7 @@ def drive_range_override(platform: Platform, limits: LimitsSection) -> str | Non
     legs = f"leg{'s' if changed.size > 1 else ''} {', '.join(runs)}"
     olds = {show(old[i]) for i in changed}
     was = olds.pop() if len(olds) == 1 else "; ".join(f"leg {i + 1} {show(old[i])}" for i in changed)
-    return f"[limits] {limits.theta_key} = {show(new)} replaces the drive range of {legs} (was {was})"
+    return f"[limits] {limits.drive_limits_key} = {show(new)} replaces the drive range of {legs} (was {was})"
 
 
 def read_output(t: TableReader) -> OutputSpec:

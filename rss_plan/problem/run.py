@@ -133,7 +133,7 @@ def check_problem(problem, path=None) -> FeasibilityResult:
             problem.platform,
             path,
             margin=spec.margin,
-            singularity_margin=max(spec.singularity_margin, guard.min_crank_rod),
+            singularity_margin=max(spec.singularity_margin, guard.min_crank_rod_margin),
             resolution=spec.resolution,
             platform_margin=guard.min_platform_margin,
         )
@@ -180,8 +180,8 @@ def repair_problem(problem: Problem, path: TaskPath | None = None, **kwargs) -> 
     if path is None:
         path = problem.require_path()
     spec = problem.repair
-    if problem.guard.min_crank_rod > spec.singularity_margin:
-        spec = dataclasses.replace(spec, singularity_margin=problem.guard.min_crank_rod)
+    if problem.guard.min_crank_rod_margin > spec.singularity_margin:
+        spec = dataclasses.replace(spec, singularity_margin=problem.guard.min_crank_rod_margin)
     return repair_path(problem.platform, path, spec, **kwargs)
 
 
@@ -213,8 +213,12 @@ def streamer_arguments(problem: Problem, **overrides) -> tuple[Platform, MotionL
     lo, hi = 1.0 / PERIOD_RANGE[1], 1.0 / PERIOD_RANGE[0]
     if not lo <= rate <= hi:
         raise ValueError(f"[output] rate_hz of a stream must be from {lo:g} to {hi:g} Hz, got {rate!r}")
-    kwargs = {"period": 1.0 / rate, "target_timeout": spec.target_timeout_s,
-              "min_crank_rod_margin": problem.guard.min_crank_rod, "min_platform_margin": problem.guard.min_platform_margin}
+    kwargs = {
+        "period": 1.0 / rate,
+        "target_timeout": spec.target_timeout_s,
+        "min_crank_rod_margin": problem.guard.min_crank_rod_margin,
+        "min_platform_margin": problem.guard.min_platform_margin,
+    }
     for name in ("initial_pose", "check_step", "min_crank_rod_margin", "min_platform_margin"):
         value = getattr(spec, name, None)
         if value is not None:

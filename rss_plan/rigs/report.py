@@ -100,7 +100,7 @@ def rig_report(platform: Platform, guard: SingularityGuard | None = None) -> dic
             "home_limit_margin_deg": math.degrees(result.limit_margin[i]),
             "home_crank_rod_margin_deg": math.degrees(crank[i]),
         })
-    crank_ok = not guard.min_crank_rod > 0 or bool(np.nanmin(crank) >= guard.min_crank_rod)
+    crank_ok = not guard.min_crank_rod_margin > 0 or bool(np.nanmin(crank) >= guard.min_crank_rod_margin)
     plat_ok = not guard.min_platform_margin > 0 or plat >= guard.min_platform_margin
     conventions = [
         "theta_i: the drive angle [rad], the crank's turn from its zero direction w_i toward u_i (CONVENTIONS.md); "
@@ -127,7 +127,7 @@ def rig_report(platform: Platform, guard: SingularityGuard | None = None) -> dic
             "crank_rod_margin_deg": math.degrees(float(np.nanmin(crank))) if result.feasible else None,
             "platform_margin": plat if result.feasible else None,
             "min_platform_margin": guard.min_platform_margin,
-            "min_crank_rod_deg": math.degrees(guard.min_crank_rod),
+            "min_crank_rod_deg": math.degrees(guard.min_crank_rod_margin),
             "within_guard": bool(result.feasible and crank_ok and plat_ok),
         },
     }

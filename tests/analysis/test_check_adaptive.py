@@ -103,12 +103,12 @@ def repaired_helix(tmp_path_factory):
 def test_paper_spiral_agrees_with_the_dense_check():
     problem = load_problem(PROBLEMS / "paper_spiral.toml")
     path = problem.require_path()
-    fast, dense = assert_same(problem.platform, path, singularity_margin=GUARD.min_crank_rod,
+    fast, dense = assert_same(problem.platform, path, singularity_margin=GUARD.min_crank_rod_margin,
                               platform_margin=GUARD.min_platform_margin)
     assert fast.feasible and fast.samples < dense.samples / 10
 
 
-@pytest.mark.parametrize("kw", [{}, {"margin": 0.02, "singularity_margin": GUARD.min_crank_rod,
+@pytest.mark.parametrize("kw", [{}, {"margin": 0.02, "singularity_margin": GUARD.min_crank_rod_margin,
                                      "platform_margin": GUARD.min_platform_margin}])
 def test_repaired_helix_agrees_with_far_fewer_samples(repaired_helix, kw):
     fast, dense = assert_same(PAPER, repaired_helix, **kw)
@@ -143,7 +143,7 @@ def test_random_waypoint_paths_agree(seed):
     if seed % 3 == 1:
         kw = {"margin": rng.uniform(0, 0.1), "singularity_margin": rng.uniform(0, 0.3)}
     elif seed % 3 == 2:
-        kw = {"singularity_margin": GUARD.min_crank_rod, "platform_margin": rng.uniform(0.01, 0.3)}
+        kw = {"singularity_margin": GUARD.min_crank_rod_margin, "platform_margin": rng.uniform(0.01, 0.3)}
     resolution = (1e-3, 4e-3)[seed % 2]
     assert_same(PAPER, path, resolution=resolution, **kw)
 
@@ -156,7 +156,7 @@ def test_small_random_steps_inside_the_zone_agree(seed):
     pos = np.column_stack([np.cumsum(rng.normal(0, 2, m)), np.cumsum(rng.normal(0, 2, m)), 280 + np.cumsum(rng.normal(0, 1, m))])
     pos[:, 2] = np.clip(pos[:, 2], 270, 290)
     path = WaypointPath(pos, np.zeros((m, 3)))
-    fast, dense = assert_same(PAPER, path, singularity_margin=GUARD.min_crank_rod, platform_margin=GUARD.min_platform_margin)
+    fast, dense = assert_same(PAPER, path, singularity_margin=GUARD.min_crank_rod_margin, platform_margin=GUARD.min_platform_margin)
     assert fast.samples < dense.samples
 
 
@@ -231,7 +231,7 @@ def test_singular_circle_agrees_and_the_guard_refuses_it():
     problem = load_problem(PROBLEMS / "stewartjs_singular_circle.toml")
     path, guard = problem.require_path(), problem.guard
     resolution = guard_resolution(path.s_start, path.s_end)
-    fast, dense = assert_same(problem.platform, path, singularity_margin=guard.min_crank_rod,
+    fast, dense = assert_same(problem.platform, path, singularity_margin=guard.min_crank_rod_margin,
                               platform_margin=guard.min_platform_margin, resolution=resolution)
     assert any(v.condition is Condition.PLATFORM for v in dense.violations)
     point = first_guard_violation(problem.platform, path, guard)

@@ -127,7 +127,7 @@ def test_paper_row_equals_direct_workspace():
     assert row["condition_median"] == pytest.approx(np.median(cond), rel=1e-12)
     assert row["condition_p95"] == pytest.approx(np.percentile(cond, 95), rel=1e-12)
     assert row["crank_rod_margin_min"] == pytest.approx(min(np.min(jac.crank_rod_margin) for jac in jacs), rel=1e-12)
-    assert row["platform_margin_min"] == pytest.approx(min(np.min(jac.platform_margin) for jac in jacs), rel=1e-12)
+    assert row["wrench_sv_ratio_min"] == pytest.approx(min(np.min(jac.wrench_sv_ratio) for jac in jacs), rel=1e-12)
 
 
 def test_paper_row_equals_rss_plan_workspace_cli(tmp_path, capsys):
@@ -291,6 +291,12 @@ def test_study_file_errors_name_key_and_file(data, match):
     with pytest.raises(ProblemFileError, match=match) as info:
         study_from_dict(data, "study.toml")
     assert str(info.value).startswith("study.toml")
+
+
+def test_the_old_name_of_the_wrench_ratio_objective_still_reads_with_a_warning():
+    with pytest.warns(DeprecationWarning, match="platform_margin_min is deprecated; it is now named wrench_sv_ratio_min"):
+        study = study_from_dict({"design": {"objectives": {"volume_all": "max", "platform_margin_min": "max"}}}, "s.toml")
+    assert [o.metric for o in study.objectives] == ["volume_all", "wrench_sv_ratio_min"]
 
 
 def test_load_study_errors(tmp_path):

@@ -20,6 +20,7 @@ from rss_plan import (
     jacobian,
     platform_joints_world,
 )
+from rss_plan.kinematics.singularity import SingularityGuard
 
 PAPER = Platform.paper()
 
@@ -107,8 +108,8 @@ def test_jacobian_batch_shapes_and_margins():
     pos = rng.uniform([-30, -30, 230], [30, 30, 270], (4, 5, 3))
     jac = jacobian(PAPER, pos, [0.05, 0.0, -0.1])
     assert jac.matrix.shape == (4, 5, 6, 6) and jac.condition.shape == (4, 5)
-    assert jac.crank_rod_margin.shape == (4, 5, 6) and jac.platform_margin.shape == (4, 5)
-    assert np.all((jac.platform_margin > 0) & (jac.platform_margin <= 1))
+    assert jac.crank_rod_margin.shape == (4, 5, 6) and jac.wrench_sv_ratio.shape == (4, 5)
+    assert np.all((jac.wrench_sv_ratio > 0) & (jac.wrench_sv_ratio <= 1))
     assert np.all(jac.condition >= 1)
     assert set(jac.singularity().ravel()) == {"none"}
 
@@ -126,7 +127,16 @@ def test_crank_rod_singularity_at_the_closing_limit():
     assert jacobian(PAPER, [0, 0, hi]).singularity() == "unreachable"
 
 
-def test_platform_margin_is_the_inverse_condition_of_the_unit_wrench_matrix():
+def test_old_names_of_the_margins_still_read_with_a_warning():
+    jac = jacobian(Platform.paper(), [0.0, 0.0, 250.0])
+    with pytest.warns(DeprecationWarning, match="use wrench_sv_ratio"):
+        assert jac.platform_margin == jac.wrench_sv_ratio
+    guard = SingularityGuard(1e-3, 0.01)
+    with pytest.warns(DeprecationWarning, match="use min_crank_rod_margin"):
+        assert guard.min_crank_rod == guard.min_crank_rod_margin == 0.01
+
+
+def test_wrench_sv_ratio_is_the_inverse_condition_of_the_unit_wrench_matrix():
     pos, rpy = np.array([5.0, 8.0, 245.0]), np.array([0.1, -0.05, 0.2])
     jac = jacobian(PAPER, pos, rpy)
     joints = platform_joints_world(PAPER, pos, rpy)
@@ -136,7 +146,7 @@ def test_platform_margin_is_the_inverse_condition_of_the_unit_wrench_matrix():
     length = np.mean(np.linalg.norm(PAPER.platform_joints, axis=1))
     wrench = np.hstack([unit, np.cross(arm, unit) / length])
     sv = np.linalg.svd(wrench, compute_uv=False)
-    assert jac.platform_margin == pytest.approx(sv[-1] / sv[0], rel=1e-10)
+    assert jac.wrench_sv_ratio == pytest.approx(sv[-1] / sv[0], rel=1e-10)
 
 
 def test_orientation_forms_agree():

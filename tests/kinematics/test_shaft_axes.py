@@ -237,7 +237,7 @@ def test_tilted_drive_derivatives_match_finite_differences():
 def test_tilted_jacobian_and_crank_rod_margin_are_finite_where_feasible():
     pos, rpy = feasible_poses(TILTED, np.random.default_rng(10), 50)
     jr = jacobian(TILTED, pos, rpy)
-    assert np.isfinite(jr.matrix).all() and (jr.crank_rod_margin > 0).all() and (jr.platform_margin > 0).all()
+    assert np.isfinite(jr.matrix).all() and (jr.crank_rod_margin > 0).all() and (jr.wrench_sv_ratio > 0).all()
 
 
 # ---------------------------------------------------------------------------

@@ -138,9 +138,9 @@ def test_full_circle_is_never_a_limit():
 @pytest.mark.parametrize(
     ("limits", "match"),
     [
-        ((-1.0, 2 * math.pi), "theta_limits of leg 1: an arc of at most 2 pi"),
-        ((1.0, -1.0), "theta_limits of leg 1: lower 1.0 > upper -1.0"),
-        ((-7.0, -6.5), r"theta_limits of leg 1 must lie within \[-2 pi, 2 pi\]"),
+        ((-1.0, 2 * math.pi), "drive_limits of leg 1: an arc of at most 2 pi"),
+        ((1.0, -1.0), "drive_limits of leg 1: lower 1.0 > upper -1.0"),
+        ((-7.0, -6.5), r"drive_limits of leg 1 must lie within \[-2 pi, 2 pi\]"),
     ],
 )
 def test_ranges_that_are_not_arcs_are_geometry_errors(limits, match):
@@ -151,7 +151,7 @@ def test_ranges_that_are_not_arcs_are_geometry_errors(limits, match):
 def test_a_bad_arc_names_its_leg():
     limits = np.tile([-HALF, HALF], (6, 1))
     limits[3] = [-4.0, 3.0]
-    with pytest.raises(GeometryError, match="theta_limits of leg 4: an arc of at most 2 pi"):
+    with pytest.raises(GeometryError, match="drive_limits of leg 4: an arc of at most 2 pi"):
         PAPER.with_drive_limits(limits)
 
 

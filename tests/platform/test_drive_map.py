@@ -39,7 +39,9 @@ def test_degrees_and_servo_values():
     assert np.allclose(DriveMap.degrees().to_command(np.radians([10, -20, 30, 0, 45, 90])), [10, -20, 30, 0, 45, 90])
     servo = DriveMap.servo_us()
     assert np.allclose(servo.to_command(np.radians([0, 90, -90, 45, -45, 9])), [1500, 2000, 1000, 1750, 1250, 1550])
-    assert np.allclose(np.degrees(servo.theta_range()), [[-90, 90]] * 6)
+    assert np.allclose(np.degrees(servo.drive_limits()), [[-90, 90]] * 6)
+    with pytest.warns(DeprecationWarning, match=r"use DriveMap.drive_limits\(\)"):
+        assert np.array_equal(servo.theta_range(), servo.drive_limits())
 
 
 def test_encoder_rounds_to_whole_counts_within_half_a_count():

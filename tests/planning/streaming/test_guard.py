@@ -149,8 +149,9 @@ def _brute_force(platform, xs, ys, zs, guard):
     theta = result.theta[feasible]
     crank = crank_rod_margin(platform, pos[feasible], rpy[feasible], theta).min(axis=1)
     plat = hadamard_reference(platform, pos[feasible], rpy[feasible], theta)
-    keep = (crank >= guard.min_crank_rod) & (plat >= guard.min_platform_margin)
-    return int(feasible.sum()), int(keep.sum()), int((crank < guard.min_crank_rod).sum()), int((plat < guard.min_platform_margin).sum())
+    keep = (crank >= guard.min_crank_rod_margin) & (plat >= guard.min_platform_margin)
+    low_crank, low_plat = crank < guard.min_crank_rod_margin, plat < guard.min_platform_margin
+    return int(feasible.sum()), int(keep.sum()), int(low_crank.sum()), int(low_plat.sum())
 
 
 @pytest.mark.parametrize("guard", [SingularityGuard(), SingularityGuard(0.55, math.radians(25.0)), GUARD_OFF])
@@ -184,7 +185,7 @@ def test_zone_guard_refuses_a_bad_stride():
 
 def test_limits_keys_are_read_and_checked():
     problem = problem_from_dict({"limits": {"min_platform_margin": 0.02, "min_crank_rod_deg": 2.5}})
-    assert problem.guard.min_platform_margin == 0.02 and problem.guard.min_crank_rod == pytest.approx(math.radians(2.5))
+    assert problem.guard.min_platform_margin == 0.02 and problem.guard.min_crank_rod_margin == pytest.approx(math.radians(2.5))
     for key, value, fragment in (("min_platform_margin", 0.7, "at most 0.5"), ("min_platform_margin", -0.1, ">= 0"),
                                  ("min_crank_rod_deg", 50, "at most 45"), ("min_crank_rod_deg", "x", "min_crank_rod_deg")):
         with pytest.raises(ProblemFileError, match=fragment):

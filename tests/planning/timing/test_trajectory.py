@@ -455,7 +455,7 @@ def boundary_path():
 
     # the crank-rod margin of plan_trajectory's default guard is kept, so the path plans
     spec = RepairSpec(free=("x", "y", "z"), smoothness=1.0, fixed_endpoints=False, resolution=1e-2,
-                      singularity_margin=SingularityGuard().min_crank_rod)
+                      singularity_margin=SingularityGuard().min_crank_rod_margin)
     repaired = repair_poses(PAPER, helix, spec=spec)
     assert repaired.repaired, repaired.message
     return WaypointPath(repaired.positions, repaired.orientation)
