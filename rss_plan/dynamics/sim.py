@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import NamedTuple
 
 import mujoco
@@ -55,6 +55,7 @@ __all__ = [
     "INERTIA_FLOOR",
     "SPIN_INERTIA",
     "SimModel",
+    "MjcfOptions",
     "simulated_model",
     "mjcf",
     "build",
@@ -194,6 +195,29 @@ def _leg_frames(platform: Platform, theta: np.ndarray):
     """Drive axes (6, 3) and world rotations of the crank frames (6, 3, 3) at ``theta`` (6,)."""
     axes, zero = platform.shaft_axes, _zero_frames(platform)
     return axes, np.stack([_axis_rotation(axes[i], theta[i]) @ zero[i] for i in range(N_LEGS)])
+
+
+@dataclass(frozen=True)
+class MjcfOptions:
+    """The simulation settings of :func:`mjcf` that :func:`simulate` passes on; checked by :func:`mjcf`.
+
+    Parameters
+    ----------
+    timestep : float
+        Integration step [s].
+    kp : float
+        Position gain of each drive [N·m/rad].
+    kv : float
+        Velocity gain of each drive [N·m·s/rad].
+    constraint_timeconst : float, optional
+        ``solref`` time constant of the closing constraints [s] (default
+        ``4 * timestep``).
+    """
+
+    timestep: float = 5e-5
+    kp: float = 1000.0
+    kv: float = 3.0
+    constraint_timeconst: float | None = None
 
 
 def mjcf(platform: Platform, model: DynamicsModel, *, timestep: float = 5e-5, kp: float = 1000.0, kv: float = 3.0,
@@ -552,8 +576,15 @@ def step_count(t: np.ndarray, timestep: float, ramp_s: float, settle_s: float) -
     return StepCount(float(np.round((ramp_s + settle_s) / timestep)), float(sub.sum()), int(np.argmax(sub)) if len(sub) else 0)
 
 
-def simulate(platform: Platform, model: DynamicsModel, trajectory, *, timestep: float = 5e-5, kp: float = 1000.0, kv: float = 3.0,
-             ramp_s: float = 1.0, settle_s: float = SETTLE_S, constraint_timeconst: float | None = None) -> SimulationResult:
+def simulate(
+    platform: Platform,
+    model: DynamicsModel,
+    trajectory,
+    *,
+    ramp_s: float = 1.0,
+    settle_s: float = SETTLE_S,
+    options: MjcfOptions = MjcfOptions(),
+) -> SimulationResult:
     """Play a planned trajectory in MuJoCo and compare it with the plan and the inverse dynamics.
 
     The drive targets ramp from the home pose to the trajectory's first sample
@@ -567,10 +598,10 @@ def simulate(platform: Platform, model: DynamicsModel, trajectory, *, timestep: 
     trajectory : TrajectoryTable or TrajectoryResult
         Anything with ``t`` (n,), ``position``, ``orientation`` (n, 3) and
         ``theta``, ``omega``, ``alpha`` (n, 6).
-    timestep, kp, kv
-        As for :func:`mjcf`.
     ramp_s, settle_s : float
         Ramp and settling time before the first sample [s].
+    options : MjcfOptions
+        Timestep, drive gains and constraint time constant, as for :func:`mjcf`.
 
     Returns
     -------
@@ -580,8 +611,8 @@ def simulate(platform: Platform, model: DynamicsModel, trajectory, *, timestep: 
     ------
     ValueError
         Fewer than two samples, times that do not increase, non-positive
-        ramp time, a run of more than :data:`MAX_STEPS` physics steps, or a
-        first sample that does not assemble.
+        ramp time, a run of more than :data:`MAX_STEPS` physics steps, options that are
+        not :class:`MjcfOptions` or that :func:`mjcf` refuses, or a first sample that does not assemble.
 
     Examples
     --------
@@ -602,13 +633,16 @@ def simulate(platform: Platform, model: DynamicsModel, trajectory, *, timestep: 
         raise ValueError("expected a trajectory of at least two samples with increasing times")
     if not (math.isfinite(ramp_s) and math.isfinite(settle_s) and ramp_s > 0 and settle_s >= 0):
         raise ValueError(f"ramp_s must be finite and > 0 and settle_s finite and >= 0, got {ramp_s!r}, {settle_s!r}")
+    if not isinstance(options, MjcfOptions):
+        raise ValueError(f"expected MjcfOptions, got {type(options).__name__}")
+    timestep = options.timestep
     if not (math.isfinite(timestep) and timestep > 0):
         raise ValueError(f"timestep must be a finite number > 0 s, got {timestep!r}")
     steps = step_count(t, timestep, ramp_s, settle_s)
     if steps.total > MAX_STEPS:
         raise ValueError(f"the simulation would take {steps.total:.3g} physics steps ({steps.lead:.3g} for ramp and "
                          f"settling, {steps.trajectory:.3g} along the trajectory), more than the {MAX_STEPS:g} allowed")
-    sim = build(platform, model, timestep=timestep, kp=kp, kv=kv, constraint_timeconst=constraint_timeconst)
+    sim = build(platform, model, **asdict(options))
     mj = sim.model
     data = mujoco.MjData(mj)
     data.qpos[:] = mj.qpos0

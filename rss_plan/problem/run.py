@@ -133,7 +133,7 @@ def check_problem(problem, path=None) -> FeasibilityResult:
             problem.platform,
             path,
             margin=spec.margin,
-            singularity_margin=max(spec.singularity_margin, guard.min_crank_rod),
+            singularity_margin=max(spec.singularity_margin, guard.min_crank_rod_margin),
             resolution=spec.resolution,
             platform_margin=guard.min_platform_margin,
         )
@@ -180,8 +180,8 @@ def repair_problem(problem: Problem, path: TaskPath | None = None, **kwargs) -> 
     if path is None:
         path = problem.require_path()
     spec = problem.repair
-    if problem.guard.min_crank_rod > spec.singularity_margin:
-        spec = dataclasses.replace(spec, singularity_margin=problem.guard.min_crank_rod)
+    if problem.guard.min_crank_rod_margin > spec.singularity_margin:
+        spec = dataclasses.replace(spec, singularity_margin=problem.guard.min_crank_rod_margin)
     return repair_path(problem.platform, path, spec, **kwargs)
 
 
@@ -213,8 +213,12 @@ def streamer_arguments(problem: Problem, **overrides) -> tuple[Platform, MotionL
     lo, hi = 1.0 / PERIOD_RANGE[1], 1.0 / PERIOD_RANGE[0]
     if not lo <= rate <= hi:
         raise ValueError(f"[output] rate_hz of a stream must be from {lo:g} to {hi:g} Hz, got {rate!r}")
-    kwargs = {"period": 1.0 / rate, "target_timeout": spec.target_timeout_s,
-              "min_crank_rod_margin": problem.guard.min_crank_rod, "min_platform_margin": problem.guard.min_platform_margin}
+    kwargs = {
+        "period": 1.0 / rate,
+        "target_timeout": spec.target_timeout_s,
+        "min_crank_rod_margin": problem.guard.min_crank_rod_margin,
+        "min_platform_margin": problem.guard.min_platform_margin,
+    }
     for name in ("initial_pose", "check_step", "min_crank_rod_margin", "min_platform_margin"):
         value = getattr(spec, name, None)
         if value is not None:
@@ -244,16 +248,17 @@ def streamer_from_problem(problem: Problem, **overrides):
     return Streamer(platform, limits, **kwargs)
 
 
-def operating_zone_from_problem(problem, *, progress: bool = False, method: str = "fast", refine: bool = True,
-                                max_memory: float | None = None) -> ZoneResult:
+def operating_zone_from_problem(problem, *, refine: bool = True, options=None) -> ZoneResult:
     """The zone of a problem file's ``[workspace]`` grid, for its platform and drive range.
 
     Parameters
     ----------
     problem : Problem
         From :func:`rss_plan.problem.load_problem`.
-    progress, method, refine, max_memory
+    refine : bool
         As for :func:`operating_zone`.
+    options : ZoneOptions, optional
+        As for :func:`operating_zone`; default ``ZoneOptions()``.
 
     Returns
     -------
@@ -266,11 +271,11 @@ def operating_zone_from_problem(problem, *, progress: bool = False, method: str 
     >>> operating_zone_from_problem(p).count
     2
     """
-    from ..analysis.workspace import operating_zone
+    from ..analysis.workspace import ZoneOptions, operating_zone
 
     spec = problem.workspace
     return operating_zone(problem.platform, spec.x, spec.y, spec.z, spec.step, np.asarray(spec.orientation),
-                          progress, method=method, refine=refine, max_memory=max_memory)
+                          refine=refine, options=ZoneOptions() if options is None else options)
 
 
 def zone_for_plot(problem, orientation, step: float = 2.0):
