@@ -68,7 +68,7 @@ def first_guard_violation(platform: Platform, path, guard: SingularityGuard, res
     if not guard.active:
         return None
     s0, s1 = float(path.s_start), float(path.s_end)
-    check = check_path(platform, path, singularity_margin=guard.min_crank_rod, platform_margin=guard.min_platform_margin,
+    check = check_path(platform, path, singularity_margin=guard.min_crank_rod_margin, platform_margin=guard.min_platform_margin,
                        resolution=guard_resolution(s0, s1, resolution))
     guarded = (Condition.PLATFORM, Condition.SINGULARITY)
     hits = [v for v in check.violations if v.condition in guarded]
@@ -83,8 +83,8 @@ def first_guard_violation(platform: Platform, path, guard: SingularityGuard, res
         detail = (f"margin below {guard.min_platform_margin:.3g} on s in [{first.s_start:.6g}, {first.s_end:.6g}], "
                   f"smallest {worst:.3g} at s = {first.worst_s:.6g}")
         return InfeasiblePoint(first.s_start, pos, rpy, 0, InfeasibleReason.PLATFORM_SINGULARITY, detail)
-    worst = math.degrees(guard.min_crank_rod - first.worst)
-    detail = (f"margin below {math.degrees(guard.min_crank_rod):.3g} deg on s in [{first.s_start:.6g}, {first.s_end:.6g}], "
+    worst = math.degrees(guard.min_crank_rod_margin - first.worst)
+    detail = (f"margin below {math.degrees(guard.min_crank_rod_margin):.3g} deg on s in [{first.s_start:.6g}, {first.s_end:.6g}], "
               f"smallest {worst:.3g} deg at s = {first.worst_s:.6g}")
     return InfeasiblePoint(first.s_start, pos, rpy, first.leg, InfeasibleReason.CRANK_ROD_SINGULARITY, detail)
 
