@@ -10,7 +10,7 @@ from _bench import Row, best_time
 from scipy.spatial.transform import Rotation
 
 from rss_plan import Platform, ik
-from rss_plan.dynamics import CrankBody, DynamicsModel, PayloadBody, RodBody, drive_torques
+from rss_plan.dynamics import CrankBody, DynamicsModel, PayloadBody, RodBody, TorqueLimits, drive_torques
 from rss_plan.planning.timing.optimal import plan_trajectory
 from rss_plan.problem import load_problem
 
@@ -83,9 +83,8 @@ def run(quick: bool = False) -> list[Row]:
     args = (platform, problem.require_path(), problem.limits)
     plan_trajectory(*args)  # compile and warm caches
     unlimited = best_time(lambda: plan_trajectory(*args), repeat=2)
-    limited = best_time(lambda: plan_trajectory(*args, dynamics=problem.dynamics, torque_limit=problem.torque_limit), repeat=2)
-    line = best_time(lambda: plan_trajectory(*args, dynamics=problem.dynamics, torque_limit=problem.torque_limit,
-                                             no_load_speed=8.0), repeat=2)
+    limited = best_time(lambda: plan_trajectory(*args, torque=problem.torque), repeat=2)
+    line = best_time(lambda: plan_trajectory(*args, torque=TorqueLimits(problem.dynamics, problem.torque_limit, 8.0)), repeat=2)
     return [
         Row(f"inverse dynamics, {n:.0e} samples (baseline: per-sample x {n:.0e})", fast, per_sample * n, "s", ">= 10x"),
         Row("payload spiral: torque-limited plan (baseline: unlimited)", limited, unlimited, "s", "cost of the torque limit"),

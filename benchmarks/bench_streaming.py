@@ -29,7 +29,7 @@ import numpy as np
 import ruckig
 from _bench import Row
 
-from rss_plan import MotionLimits, Platform, ik, jacobian
+from rss_plan import MotionLimits, Platform, TorqueLimits, ik, jacobian
 from rss_plan.planning.streaming import Streamer
 from rss_plan.problem import load_problem
 
@@ -127,14 +127,14 @@ def run(quick: bool = False) -> list[Row]:
 def _torque_guard_rows(platform, limits, targets, cycles, with_target) -> list[Row]:
     """p99 per cycle and per cycle with a new target, torque guard on against off, same stream, same run."""
     dynamics = load_problem(PAYLOAD).dynamics
-    guard = {"dynamics": dynamics, "torque_limit": 1.0}
+    guard = {"torque": TorqueLimits(dynamics, 1.0)}
     _streamer_cycles(platform, limits, targets[:50], 500, time.perf_counter, **guard)  # warm up
 
     def best(**kwargs):
         runs = [_streamer_cycles(platform, limits, targets, cycles, time.thread_time, **kwargs) for _ in range(3)]
         return min(runs, key=lambda c: np.percentile(c, 99))
 
-    off, on = best(dynamics=dynamics), best(**guard)
+    off, on = best(torque=TorqueLimits(dynamics)), best(**guard)
     return [
         Row("stream cycle p99 (CPU), torque guard on (baseline: off)", float(np.percentile(on, 99)), float(np.percentile(off, 99)), "us",
             "cost of the guard"),

@@ -52,6 +52,7 @@ _LAZY = {
     "RepairResult": ".planning.repair",
     "RepairStatus": ".planning.repair",
     "Streamer": ".planning.streaming",
+    "TorqueLimits": ".dynamics",
     "load_problem": ".problem",
     "Problem": ".problem",
     "paired_layout": ".rigs.layouts",

@@ -8,18 +8,24 @@ A package that re-exports names from submodules that pull in heavy libraries
 :data:`MOVED` lists the modules that moved into the stage folders (layout step
 two). Importing an old path still works, gives the module at its new path and
 warns with a :class:`DeprecationWarning` naming it.
+
+:func:`deprecated_keywords` does the same for keywords that became an object: a
+function decorated with it still takes the old keywords, warns, and gets the
+object they make.
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
 import importlib.abc
 import importlib.machinery
 import sys
 import warnings
 from collections.abc import Callable, Mapping
+from typing import NamedTuple
 
-__all__ = ["lazy_names", "MOVED", "install_moved_modules"]
+__all__ = ["lazy_names", "MOVED", "install_moved_modules", "KeywordAlias", "deprecated_keywords"]
 
 #: Old module path -> its path since layout step two.
 MOVED = {
@@ -85,3 +91,55 @@ def install_moved_modules() -> None:
     """Let the old module paths of :data:`MOVED` import (once per interpreter)."""
     if not any(isinstance(finder, _MovedFinder) for finder in sys.meta_path):
         sys.meta_path.insert(0, _MovedFinder())
+
+
+class KeywordAlias(NamedTuple):
+    """Old keywords of a function that became one new keyword.
+
+    ``build(**given)`` makes the new keyword's value from the old keywords given (only those, by name);
+    ``use`` says what to write instead, for the warning.
+    """
+
+    old: tuple[str, ...]
+    new: str
+    build: Callable[..., object]
+    use: str
+
+
+def deprecated_keywords(*aliases: KeywordAlias) -> Callable[[Callable], Callable]:
+    """Decorator: the function still accepts the ``old`` keywords of each alias, with a :class:`DeprecationWarning`.
+
+    The old keywords given are taken out of the call and passed to ``build``, whose value is passed as the
+    alias's ``new`` keyword; giving an old keyword and its new one together is a :class:`TypeError`, unless
+    the new name is among ``old`` (a keyword whose meaning changed): then it goes to ``build`` with them.
+
+    Examples
+    --------
+    >>> alias = KeywordAlias(("n_max",), "limit", lambda n_max: {"most": n_max}, "limit={'most': n}")
+    >>> @deprecated_keywords(alias)
+    ... def f(*, limit=None):
+    ...     return limit
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     f(n_max=3), caught[0].category.__name__
+    ({'most': 3}, 'DeprecationWarning')
+    """
+
+    def decorate(function: Callable) -> Callable:
+        @functools.wraps(function)
+        def wrapper(*args, **kwargs):
+            for alias in aliases:
+                if not any(name in kwargs for name in alias.old if name != alias.new):
+                    continue
+                given = {name: kwargs.pop(name) for name in alias.old if name in kwargs}
+                names = ", ".join(f"{name}=" for name in given if name != alias.new)
+                if alias.new in kwargs:
+                    raise TypeError(f"{function.__qualname__}: give {alias.new}= or the deprecated {names}, not both")
+                warnings.warn(f"{function.__qualname__}({names}...) is deprecated; use {alias.use}",
+                              DeprecationWarning, stacklevel=2)
+                kwargs[alias.new] = alias.build(**given)
+            return function(*args, **kwargs)
+
+        return wrapper
+
+    return decorate

@@ -40,6 +40,8 @@ drive may also have a speed-torque line: with no-load speeds
 (:func:`no_load_speeds`) the limit is the stall torque and the drive gives
 ``limit (1 - |ω| / no_load_speed)`` at speed ω (:func:`torque_capacity`);
 :func:`torque_ratios` and :func:`torque_check` hold samples to it exactly.
+The planners take the model, the limits and the line as one :class:`TorqueLimits`
+(``torque=``), which checks once that they go together.
 
 The method
 ----------
@@ -74,6 +76,7 @@ two point masses. A :class:`RodBody` with an explicit ``inertia`` keeps them.
 """
 
 from .inverse import TorqueCheck, drive_torques, drive_torques_from_drives, holding_torques, torque_check, torque_ratios
+from .limits import TorqueLimits
 from .model import KGCM, STANDARD_GRAVITY, CrankBody, DynamicsModel, PayloadBody, RodBody, no_load_speeds, torque_capacity, torque_limits
 from .torque_map import TorqueMap, TorqueMapStatus, holding_torque_map
 
@@ -84,6 +87,7 @@ __all__ = [
     "CrankBody",
     "RodBody",
     "DynamicsModel",
+    "TorqueLimits",
     "torque_limits",
     "no_load_speeds",
     "torque_capacity",

@@ -22,7 +22,7 @@ import numpy as np
 
 from .._lazy import lazy_names
 from .._textfile import read_text_bounded
-from ..dynamics import DynamicsModel
+from ..dynamics import DynamicsModel, TorqueLimits
 from ..errors import GeometryError, ProblemFileError
 from ..kinematics.singularity import SingularityGuard
 from ..paths import TaskPath
@@ -88,12 +88,11 @@ class Problem:
         ``[stream]``.
     source : Path or None
         The file read; relative paths in it are relative to its folder.
-    dynamics : DynamicsModel or None
-        The ``[dynamics]`` table (:mod:`rss_plan.problem.dynamics`), None without one.
-    torque_limit : ndarray, shape (6,), or None
-        ``[limits] torque`` (or ``torque_kgcm``) in N·m, None without one.
-    no_load_speed : ndarray, shape (6,), or None
-        ``[limits] no_load_speed`` [rad/s]: the speed-torque line, None without one.
+    torque : TorqueLimits or None
+        The ``[dynamics]`` table (:mod:`rss_plan.problem.dynamics`) as its model, ``[limits] torque``
+        (or ``torque_kgcm``) as its limit and ``[limits] no_load_speed`` as its speed-torque line;
+        None without a ``[dynamics]`` table. Also read as :attr:`dynamics`, :attr:`torque_limit`
+        and :attr:`no_load_speed`.
     guard : SingularityGuard
         ``[limits] min_platform_margin`` and ``min_crank_rod_deg`` (on by default).
     notes : tuple of str
@@ -110,9 +109,7 @@ class Problem:
     repair: RepairSpec
     stream: StreamSpec
     source: Path | None = None
-    dynamics: DynamicsModel | None = None
-    torque_limit: np.ndarray | None = None
-    no_load_speed: np.ndarray | None = None
+    torque: TorqueLimits | None = None
     guard: SingularityGuard = SingularityGuard()
     notes: tuple[str, ...] = ()
 
@@ -120,6 +117,21 @@ class Problem:
     def name(self) -> str:
         """The file's stem, or ``"problem"``."""
         return self.source.stem if self.source is not None else "problem"
+
+    @property
+    def dynamics(self) -> DynamicsModel | None:
+        """The ``[dynamics]`` table's model, None without one."""
+        return None if self.torque is None else self.torque.model
+
+    @property
+    def torque_limit(self) -> np.ndarray | None:
+        """``[limits] torque`` (or ``torque_kgcm``) [N·m], shape (6,), None without one."""
+        return None if self.torque is None else self.torque.limit
+
+    @property
+    def no_load_speed(self) -> np.ndarray | None:
+        """``[limits] no_load_speed`` [rad/s], shape (6,): the speed-torque line, None without one."""
+        return None if self.torque is None else self.torque.no_load_speed
 
     @property
     def base_dir(self) -> Path:
@@ -189,8 +201,11 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
             raise ProblemFileError(f"{where}: [platform] {exc}") from None
     if drives is not None:
         check_drive_range(platform, drives.where)
-    if limits.torque is not None and "dynamics" not in data:
-        raise ProblemFileError(f"{where}: [limits] torque needs a [dynamics] table (the masses the torques come from)")
+    model = dynamics_from_table(data["dynamics"], where) if "dynamics" in data else None
+    try:
+        torque = TorqueLimits.given(model, limits.torque, limits.no_load_speed)
+    except ValueError as exc:
+        raise ProblemFileError(f"{where}: [limits] torque and no_load_speed with [dynamics]: {exc}") from None
     path = path_table = None
     if data.get("path") is not None:
         table = TableReader(data["path"], "path", where)
@@ -209,9 +224,7 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
         repair=repair,
         stream=read_stream(TableReader(data.get("stream", {}), "stream", where), platform.drives),
         source=Path(source) if source is not None else None,
-        dynamics=dynamics_from_table(data["dynamics"], where) if "dynamics" in data else None,
-        torque_limit=limits.torque,
-        no_load_speed=limits.no_load_speed,
+        torque=torque,
         guard=limits.guard,
         notes=() if override is None else (f"{where}: {override}",),
     )

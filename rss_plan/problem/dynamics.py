@@ -187,15 +187,13 @@ def torque_limit_from_limits(t: TableReader) -> np.ndarray | None:
     return limit
 
 
-def no_load_speed_from_limits(t: TableReader, torque: np.ndarray | None) -> np.ndarray | None:
+def no_load_speed_from_limits(t: TableReader) -> np.ndarray | None:
     """Read ``no_load_speed`` [rad/s] from a ``[limits]`` reader: the speed-torque line, with ``torque`` as the stall torque.
 
     Parameters
     ----------
     t : TableReader
         The ``[limits]`` table (the key is marked as used).
-    torque : ndarray, shape (6,), or None
-        The torque limit read from the same table.
 
     Returns
     -------
@@ -205,19 +203,18 @@ def no_load_speed_from_limits(t: TableReader, torque: np.ndarray | None) -> np.n
     Raises
     ------
     ProblemFileError
-        The key without a torque limit, or a value outside :data:`NO_LOAD_SPEED`.
+        A value outside :data:`NO_LOAD_SPEED` (that it needs a torque limit is
+        :class:`rss_plan.dynamics.TorqueLimits`' rule, checked with the others).
 
     Examples
     --------
     >>> t = TableReader({"torque": 0.4, "no_load_speed": 6.0}, "limits", "p.toml")
-    >>> no_load_speed_from_limits(t, torque_limit_from_limits(t)).tolist()[0]
+    >>> no_load_speed_from_limits(t).tolist()[0]
     6.0
     """
     if not t.has("no_load_speed"):
         t.raw("no_load_speed")
         return None
-    if torque is None:
-        raise t.error("no_load_speed", "is the speed-torque line of a torque limit: give torque (or torque_kgcm), the stall torque, too")
     values = t.numbers("no_load_speed", (1, N_LEGS), lo=NO_LOAD_SPEED[0], hi=NO_LOAD_SPEED[1], unit=" rad/s")
     speed = np.broadcast_to(values, (N_LEGS,)).copy()
     speed.setflags(write=False)

@@ -148,7 +148,7 @@ def read_limits(t: TableReader) -> LimitsSection:
     acceleration = t.numbers("acceleration", (1, N_LEGS), [20.0], hi=ACCELERATION_MAX, unit=" rad/s^2")
     jerk = t.numbers("jerk", (1, N_LEGS), [400.0], hi=JERK_MAX, unit=" rad/s^3")
     torque = torque_limit_from_limits(t)
-    no_load_speed = no_load_speed_from_limits(t, torque)
+    no_load_speed = no_load_speed_from_limits(t)
     guard = SingularityGuard(
         t.number("min_platform_margin", PLATFORM_MARGIN_DEFAULT, nonnegative=True, hi=PLATFORM_MARGIN_MAX),
         math.radians(t.number("min_crank_rod_deg", math.degrees(CRANK_ROD_DEFAULT), nonnegative=True, hi=CRANK_ROD_DEG_MAX,

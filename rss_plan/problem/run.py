@@ -47,11 +47,10 @@ def plan_problem(
     problem : Problem
     jerk_limited, max_speed, gridpoints, jerk
         As for :func:`plan_trajectory` (``max_speed`` defaults to the path's
-        ``max_speed_mm_s``). The problem's ``[dynamics]`` and ``[limits]
-        torque`` (and ``no_load_speed``) are passed on.
-        ``max_speed_mm_s``). The problem's ``[dynamics]``, ``[limits]
-        torque`` and singularity guard (checked at ``[repair] resolution``,
-        as ``rss-plan check`` does) are passed on.
+        ``max_speed_mm_s``). The problem's torque limits (``[dynamics]``,
+        ``[limits] torque`` and ``no_load_speed``, :attr:`Problem.torque`)
+        and singularity guard (checked at ``[repair] resolution``, as
+        ``rss-plan check`` does) are passed on.
 
     Returns
     -------
@@ -81,9 +80,7 @@ def plan_problem(
         max_speed=max_speed,
         jerk_limited=jerk_limited,
         gridpoints=gridpoints,
-        dynamics=problem.dynamics,
-        torque_limit=problem.torque_limit,
-        no_load_speed=problem.no_load_speed,
+        torque=problem.torque,
         guard=problem.guard,
         guard_resolution=problem.repair.resolution,
         jerk=jerk,
@@ -220,11 +217,10 @@ def streamer_arguments(problem: Problem, **overrides) -> tuple[Platform, MotionL
         if value is not None:
             kwargs[name] = value
     if spec.torque_guard:
-        if problem.dynamics is None or problem.torque_limit is None:
+        if problem.torque is None or not problem.torque.limited:
             where = problem.source if problem.source is not None else "<problem>"
             raise ValueError(f"{where}: [stream] torque_guard needs a [dynamics] table and [limits] torque (or torque_kgcm)")
-        kwargs.update(dynamics=problem.dynamics, torque_limit=problem.torque_limit,
-                      no_load_speed=problem.no_load_speed)
+        kwargs["torque"] = problem.torque
     kwargs.update(overrides)
     return problem.platform, problem.limits, kwargs
 

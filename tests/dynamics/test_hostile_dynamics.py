@@ -79,8 +79,9 @@ _INERTIA = "inertia = [0.010, 0.010, 0.018]  # kg·m² about the com (diagonal)"
         (_edit(BASE, "torque_kgcm = 4.5", "torque = [0.4, 0.4, 0.4]"), "[limits] torque: must be a list of 1 or 6 numbers"),
         (_edit(BASE, "torque_kgcm = 4.5", "torque_kgcm = 4.5\nno_load_speed = -3"), "[limits] no_load_speed: must be from 1e-06"),
         (_edit(BASE, "torque_kgcm = 4.5", "torque_kgcm = 4.5\nno_load_speed = inf"), "[limits] no_load_speed: must be from 1e-06"),
-        (_edit(BASE, "torque_kgcm = 4.5", "no_load_speed = 5.0"), "[limits] no_load_speed: is the speed-torque line of a torque limit"),
-        (BASE.split("[dynamics]")[0] + "[path]" + BASE.split("[path]")[1], "[limits] torque needs a [dynamics] table"),
+        (_edit(BASE, "torque_kgcm = 4.5", "no_load_speed = 5.0"), "a no-load speed is the speed-torque line of a torque limit"),
+        (BASE.split("[dynamics]")[0] + "[path]" + BASE.split("[path]")[1],
+         "[limits] torque and no_load_speed with [dynamics]: a torque limit needs a dynamics model"),
     ],
 )
 def test_hostile_dynamics_tables_exit_2_naming_file_and_key(tmp_path, content, fragment):
@@ -104,7 +105,7 @@ def test_torque_guard_without_dynamics_is_refused_by_stream(tmp_path):
 def good_csv(tmp_path_factory):
     """A short real trajectory with tau columns, to be spoiled."""
     p = load_problem(PAYLOAD)
-    result = plan_trajectory(p.platform, LinePath([0, 0, 250], [5, 0, 252]), p.limits, rate_hz=200, dynamics=p.dynamics)
+    result = plan_trajectory(p.platform, LinePath([0, 0, 250], [5, 0, 252]), p.limits, rate_hz=200, torque=p.torque)
     return write_trajectory_csv(tmp_path_factory.mktemp("traj") / "good.csv", result).read_text().splitlines()
 
 

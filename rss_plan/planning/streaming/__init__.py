@@ -36,7 +36,7 @@ setpoint's ``assembled`` flag. *Stops* (on request, or after
 checked like any plan.
 
 *Optionally, torque* (``torque_guard``, off by default): with
-``Streamer(..., dynamics=..., torque_limit=...)`` every candidate plan also
+``Streamer(..., torque=TorqueLimits(model, limit))`` every candidate plan also
 gets its drive torques by inverse dynamics and is refused
 (``RejectReason.TORQUE_LIMIT``) over the limit or the speed-torque line.
 

@@ -8,12 +8,14 @@ state machine that runs the verified plans).
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ..._lazy import deprecated_keywords
 from ..._validation import count, finite_number, vector
+from ...dynamics import TorqueLimits
+from ...dynamics.limits import TORQUE_KEYWORDS
 from ...kinematics.singularity import CRANK_ROD_DEFAULT, PLATFORM_MARGIN_DEFAULT
 from ...platform.geometry import N_LEGS, MotionLimits, Platform
 from .backend import Backend
@@ -21,9 +23,6 @@ from .events import Refusal, RejectReason, Setpoint, StreamEvent, StreamStatus, 
 from .guard import Guard, Target
 from .motion import Motion
 from .torque_guard import TorqueGuard
-
-if TYPE_CHECKING:
-    from ...dynamics import DynamicsModel
 
 __all__ = ["Streamer", "PERIOD_RANGE", "CHECK_STEP_RANGE"]
 
@@ -63,16 +62,15 @@ class Streamer:
     max_move : float
         A target whose plan would take longer is refused [s], at most 86400:
         this bounds the setpoints one target can cause (tiny limits).
-    dynamics : DynamicsModel, optional
-        Masses and inertias (:mod:`rss_plan.dynamics`), for ``torque_limit``.
-    torque_limit : array_like, shape (6,) or scalar, optional
-        Turns the torque guard on (off by default; :mod:`.torque_guard`):
-        a candidate plan whose drive torques would exceed these limits [N·m]
-        is refused (``RejectReason.TORQUE_LIMIT``) or deferred, like one that
-        leaves the drive range. Needs ``dynamics``.
-    no_load_speed : array_like, shape (6,) or scalar, optional
-        With ``torque_limit`` as the stall torques: the no-load speeds [rad/s]
-        of each drive's speed-torque line ``|tau| <= limit (1 - |omega| / no_load_speed)``.
+    torque : TorqueLimits, optional
+        A torque limit turns the torque guard on (off by default;
+        :mod:`.torque_guard`): a candidate plan whose drive torques would
+        exceed its ``limit`` [N·m] (or its speed-torque line, with
+        ``no_load_speed``) is refused (``RejectReason.TORQUE_LIMIT``) or
+        deferred, like one that leaves the drive range. A model without a
+        limit guards nothing. The keywords ``dynamics=``, ``torque_limit=``
+        and ``no_load_speed=`` of earlier releases still make one, with a
+        :class:`DeprecationWarning`.
 
     Raises
     ------
@@ -82,8 +80,9 @@ class Streamer:
         1 to 10**6, margins outside [0, pi/2) and [0, 1), a non-positive
         target_timeout, max_move outside (0, 86400], limits that are not
         finite, or an initial state that is out of range, does not assemble
-        or is given twice; a torque limit without dynamics, a no-load speed
-        without a torque limit, or either not positive and finite.
+        or is given twice.
+    TypeError
+        ``torque`` that is not a :class:`~rss_plan.dynamics.TorqueLimits`.
 
     Examples
     --------
@@ -97,6 +96,7 @@ class Streamer:
     -37.735
     """
 
+    @deprecated_keywords(TORQUE_KEYWORDS)
     def __init__(
         self,
         platform: Platform,
@@ -111,9 +111,7 @@ class Streamer:
         min_platform_margin: float = PLATFORM_MARGIN_DEFAULT,
         retry_cycles: int = 10,
         max_move: float = 600.0,
-        dynamics: DynamicsModel | None = None,
-        torque_limit=None,
-        no_load_speed=None,
+        torque: TorqueLimits | None = None,
     ):
         _check_arguments(limits, period, target_timeout, check_step, min_crank_rod_margin, min_platform_margin, retry_cycles)
         finite_number(max_move, "max_move [s]", lo=0.0, lo_open=True, hi=86400.0)
@@ -127,7 +125,7 @@ class Streamer:
         backend = Backend(self.period, limits, self.check_step)
         self.max_move = float(max_move)
         self._guard = Guard(platform, limits, backend, self.min_crank_rod_margin, self.min_platform_margin, self.max_move)
-        self._guard.torque = _torque_guard(platform, dynamics, torque_limit, no_load_speed)
+        self._guard.torque = _torque_guard(platform, torque)
         start = self._initial(initial_theta, initial_pose)
         self._motion = Motion(self._guard, self.period, start, float(target_timeout), retry_cycles)
 
@@ -338,14 +336,12 @@ class Streamer:
         return self._motion.step()
 
 
-def _torque_guard(platform, dynamics, torque_limit, no_load_speed) -> TorqueGuard | None:
-    if torque_limit is None:
-        if no_load_speed is not None:
-            raise ValueError("no_load_speed is the speed-torque line of a torque limit: give torque_limit (the stall torques) too")
+def _torque_guard(platform: Platform, torque: TorqueLimits | None) -> TorqueGuard | None:
+    if torque is not None and not isinstance(torque, TorqueLimits):
+        raise TypeError(f"expected torque as a TorqueLimits(model, limit, no_load_speed), got {type(torque).__name__}")
+    if torque is None or not torque.limited:
         return None
-    if dynamics is None:
-        raise ValueError("the torque guard (torque_limit) needs dynamics=DynamicsModel(...): the masses the torques come from")
-    return TorqueGuard(platform, dynamics, torque_limit, no_load_speed)
+    return TorqueGuard(platform, torque.model, torque.limit, torque.no_load_speed)
 
 
 def _check_arguments(limits, period, target_timeout, check_step, min_crank_rod_margin, min_platform_margin, retry_cycles) -> None:

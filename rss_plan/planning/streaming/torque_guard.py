@@ -1,6 +1,6 @@
 """The streamer's optional torque guard: a candidate plan whose drive torques would exceed the limit is refused.
 
-Off by default (``Streamer(..., dynamics=..., torque_limit=...)`` or
+Off by default (``Streamer(..., torque=TorqueLimits(model, limit))`` or
 ``[stream] torque_guard = true`` turns it on). For every candidate plan that
 has passed the range and assembly checks, the drive trajectory (θ, ω, α) is
 taken from ruckig at the assembly check's samples and at every phase switch

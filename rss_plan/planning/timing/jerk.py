@@ -46,6 +46,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ...dynamics import TorqueLimits
 from ...errors import SolverError
 from ...kinematics.core import crank_tips, platform_joints_world
 from ...paths import PathSample
@@ -397,7 +398,7 @@ class _StretchedTiming:
 
 
 def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, max_speed: float = math.inf,
-                      torque: _tq.Torque | None = None, options: JerkOptions = JerkOptions(), knots=None) -> JerkSolution:
+                      torque: TorqueLimits | None = None, options: JerkOptions = JerkOptions(), knots=None) -> JerkSolution:
     """The jerk-limited time-optimal timing along a joint path (the NLP of :func:`rss_plan.planning.nlp.jerk_nlp`).
 
     Parameters

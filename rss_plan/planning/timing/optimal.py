@@ -41,7 +41,9 @@ import toppra.algorithm
 import toppra.constraint
 from toppra.interpolator import AbstractGeometricPath
 
-from ...dynamics import DynamicsModel, no_load_speeds, torque_limits, torque_ratios
+from ..._lazy import deprecated_keywords
+from ...dynamics import TorqueLimits, torque_ratios
+from ...dynamics.limits import TORQUE_KEYWORDS
 from ...errors import SolverError
 from ...kinematics.core import drive_derivatives, fk
 from ...kinematics.singularity import SingularityGuard
@@ -229,7 +231,7 @@ class _TorqueConstraint(toppra.constraint.LinearConstraint):
     """|a(s) s'' + b(s) s'^2 + c(s)| <= limit per drive at the grid points, or under the tangents of the
     speed-torque line at ``sd0`` (ds/dt at the grid points), conservatively (:mod:`.torque`)."""
 
-    def __init__(self, platform: Platform, torque: _tq.Torque, sd0=None):
+    def __init__(self, platform: Platform, torque: TorqueLimits, sd0=None):
         super().__init__()
         self.platform, self.torque, self.sd0 = platform, torque, sd0
         self.dof = N_LEGS
@@ -319,7 +321,7 @@ _RETURN_CODES = {
 
 
 def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLimits, max_speed: float,
-                       torque: _tq.Torque | None = None, sd0=None) -> np.ndarray:
+                       torque: TorqueLimits | None = None, sd0=None) -> np.ndarray:
     constraints = [
         toppra.constraint.JointVelocityConstraint(np.column_stack([-limits.velocity, limits.velocity])),
         toppra.constraint.JointAccelerationConstraint(
@@ -400,7 +402,7 @@ def _ratios(limits: MotionLimits, omega, alpha, rate_hz: float, with_jerk: bool)
 
 
 def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, with_jerk: bool, max_speed: float,
-         torque: _tq.Torque | None = None) -> _Fit:
+         torque: TorqueLimits | None = None) -> _Fit:
     """Sample the timing, stretched by the least factor that holds every limit at every sample (with the torques, given a model)."""
     scale = 1.0
     for _ in range(12):
@@ -423,7 +425,7 @@ def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, wi
 
 
 def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_speed: float, jerk: _jk.JerkOptions | None,
-           gridpoints: int | None, torque: _tq.Torque | None = None):
+           gridpoints: int | None, torque: TorqueLimits | None = None):
     """The grid, toppra's optimal duration, the sampled timing and the jerk report (None without jerk limit); raises
     InfeasibleJointPathError at an infeasible point."""
     path = joint_path.task_path
@@ -464,6 +466,7 @@ def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_spee
     return grid, base.duration, fit, report
 
 
+@deprecated_keywords(TORQUE_KEYWORDS)
 def plan_trajectory(
     platform: Platform,
     path: TaskPath,
@@ -473,9 +476,7 @@ def plan_trajectory(
     max_speed: float | None = None,
     jerk_limited: bool = False,
     gridpoints: int | None = None,
-    dynamics: DynamicsModel | None = None,
-    torque_limit=None,
-    no_load_speed=None,
+    torque: TorqueLimits | None = None,
     guard: SingularityGuard | None = None,
     guard_resolution: float | None = None,
     jerk: _jk.JerkOptions | str = "optimal",
@@ -501,17 +502,15 @@ def plan_trajectory(
     gridpoints : int, optional
         toppra grid points, uniform in s; default the graded grid of
         :func:`default_gridpoints`.
-    dynamics : DynamicsModel, optional
-        Masses and inertias (:mod:`rss_plan.dynamics`): the result carries the
-        drive torques.
-    torque_limit : array_like, shape (6,) or scalar, optional
-        Drive torque limits [N·m] (needs ``dynamics``): held at every sample;
-        the result names the binding drive.
-    no_load_speed : array_like, shape (6,) or scalar, optional
-        No-load speeds [rad/s] (needs ``torque_limit``, then the stall
-        torques): every sample is held within the speed-torque line
-        ``|tau| <= limit (1 - |omega| / no_load_speed)``; toppra gets it
+    torque : TorqueLimits, optional
+        The dynamics model (:mod:`rss_plan.dynamics`): the result carries the
+        drive torques; with its ``limit`` [N·m] they are held at every sample
+        and the result names the binding drive; with its ``no_load_speed``
+        [rad/s] every sample is held within the speed-torque line
+        ``|tau| <= limit (1 - |omega| / no_load_speed)``, which toppra gets
         conservatively, as tangents (see :mod:`rss_plan.planning.timing.torque`).
+        The keywords ``dynamics=``, ``torque_limit=`` and ``no_load_speed=`` of
+        earlier releases still make one, with a :class:`DeprecationWarning`.
     guard : SingularityGuard, optional
         Smallest platform and crank-rod margins (:mod:`rss_plan.kinematics.singularity`);
         default :class:`~rss_plan.kinematics.singularity.SingularityGuard` () (on),
@@ -543,10 +542,10 @@ def plan_trajectory(
         grid size below 2 or above :data:`MAX_POINTS`; a trajectory of more
         than :data:`MAX_POINTS` samples (duration times rate, refused before
         it is sampled); an infinite velocity or acceleration limit;
-        ``jerk_limited`` with an infinite jerk limit; a torque limit without
-        a dynamics model, or one that is not positive and finite; a path
-        point whose holding torque alone exceeds the torque limit; an unknown
-        jerk method.
+        ``jerk_limited`` with an infinite jerk limit; a path point whose
+        holding torque alone exceeds the torque limit; an unknown jerk method.
+    TypeError
+        ``torque`` that is not a :class:`TorqueLimits`.
 
     Examples
     --------
@@ -576,12 +575,8 @@ def plan_trajectory(
     if gridpoints is not None and gridpoints > MAX_POINTS:
         raise ValueError(f"gridpoints must be at most {MAX_POINTS} (a memory budget of {MEMORY_BUDGET_BYTES / 1024**3:g} GiB), "
                          f"got {gridpoints}")
-    if torque_limit is not None and dynamics is None:
-        raise ValueError("a torque limit needs a dynamics model (dynamics=DynamicsModel(...))")
-    if no_load_speed is not None and torque_limit is None:
-        raise ValueError("a no-load speed needs a torque limit (torque_limit=..., the stall torques)")
-    torque = None if dynamics is None else _tq.Torque(dynamics, None if torque_limit is None else torque_limits(torque_limit),
-                                                      None if no_load_speed is None else no_load_speeds(no_load_speed))
+    if torque is not None and not isinstance(torque, TorqueLimits):
+        raise TypeError(f"expected torque as a TorqueLimits(model, limit, no_load_speed), got {type(torque).__name__}")
     below = first_guard_violation(platform, path, SingularityGuard() if guard is None else guard, guard_resolution)
     if below is not None:
         logger.info(below.describe())

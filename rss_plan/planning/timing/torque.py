@@ -43,25 +43,14 @@ with y = 1/k is solved for y per sample.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
-from ...dynamics import DynamicsModel, drive_torques, torque_ratios
+from ...dynamics import DynamicsModel, TorqueLimits, drive_torques, torque_ratios
 from ...paths import PathSample
 from ...platform.geometry import N_LEGS, Platform
 
 #: Most toppra solves under the tangents of the speed-torque line (after the one with the flat limit).
 LINE_ITERATIONS = 3
-
-
-class Torque(NamedTuple):
-    """The dynamics model a trajectory is planned with, its torque limits [N·m] (None: torques reported, not limited),
-    and the no-load speeds [rad/s] of a speed-torque line (None: a flat limit)."""
-
-    model: DynamicsModel
-    limit: np.ndarray | None
-    no_load_speed: np.ndarray | None = None
 
 
 def torque_terms(platform: Platform, model: DynamicsModel, sample: PathSample):
@@ -84,7 +73,7 @@ def sample_torques(platform: Platform, model: DynamicsModel, sample: PathSample,
     return tau, drive_torques(platform, model, sample.position, sample.orientation, zero, zero)
 
 
-def check_holding(platform: Platform, torque: Torque, sample: PathSample) -> None:
+def check_holding(platform: Platform, torque: TorqueLimits, sample: PathSample) -> None:
     """Every grid point must be holdable: its static torque alone within the limit (a ValueError: the input asks the impossible)."""
     zero = np.zeros((len(sample.position), 6))
     hold = drive_torques(platform, torque.model, sample.position, sample.orientation, zero, zero)
@@ -95,7 +84,7 @@ def check_holding(platform: Platform, torque: Torque, sample: PathSample) -> Non
                          f"{100 * ratio[k, i]:.1f} % of its limit {torque.limit[i]:.4g} N·m: no timing can hold the limit there")
 
 
-def torque_need(tau: np.ndarray, hold: np.ndarray, torque: Torque, omega: np.ndarray) -> float:
+def torque_need(tau: np.ndarray, hold: np.ndarray, torque: TorqueLimits, omega: np.ndarray) -> float:
     """Stretch k that brings every torque within its limit or line: tau - c scales as 1/k^2, omega as 1/k."""
     over = torque_ratios(tau, omega, torque.limit, torque.no_load_speed) > 1
     if not over.any():
@@ -107,7 +96,7 @@ def torque_need(tau: np.ndarray, hold: np.ndarray, torque: Torque, omega: np.nda
     return float(1.0 / y.min())
 
 
-def constraint_params(platform: Platform, torque: Torque, sample: PathSample, dtheta: np.ndarray, scale: float, sd0=None):
+def constraint_params(platform: Platform, torque: TorqueLimits, sample: PathSample, dtheta: np.ndarray, scale: float, sd0=None):
     """toppra's ``a, b, c, F, g`` of the torque limit at grid points, in sigma = (s - s_start) / scale.
 
     Rows ``F (a u + b x + c) <= g`` with F the identity: ``+tau`` and ``-tau`` per drive, each plus the

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rss_plan.dynamics import drive_torques_from_drives, torque_ratios
+from rss_plan.dynamics import TorqueLimits, drive_torques_from_drives, torque_ratios
 from rss_plan.errors import ProblemFileError
 from rss_plan.planning.streaming import RejectReason, Streamer, TargetStatus
 from rss_plan.problem import load_problem, problem_from_dict
@@ -28,8 +28,9 @@ def payload():
 
 
 def _streamer(p, guard: bool, **kwargs):
-    extra = {"dynamics": p.dynamics, "torque_limit": p.torque_limit} if guard else {}
-    return Streamer(p.platform, p.limits, initial_pose=HOME, **extra, **kwargs)
+    no_load = kwargs.pop("no_load_speed", None)
+    torque = TorqueLimits(p.dynamics, p.torque_limit, no_load) if guard else None
+    return Streamer(p.platform, p.limits, initial_pose=HOME, torque=torque, **kwargs)
 
 
 def _run(s, cycles=None):
@@ -110,14 +111,21 @@ def test_the_speed_torque_line_refuses_what_the_flat_limit_accepts(payload):
 
 def test_streamer_arguments_of_the_guard(payload):
     p = payload
-    with pytest.raises(ValueError, match="needs dynamics"):
+    with pytest.raises(TypeError, match="expected torque as a TorqueLimits"):
+        Streamer(p.platform, p.limits, initial_pose=HOME, torque=0.4)
+    # a model alone: no guard
+    assert Streamer(p.platform, p.limits, initial_pose=HOME, torque=TorqueLimits(p.dynamics)).submit_pose(FAR).accepted
+
+
+def test_the_old_torque_keywords_still_guard_with_a_warning(payload):
+    p = payload
+    with pytest.warns(DeprecationWarning, match=r"dynamics=, torque_limit=.* is deprecated; use torque=TorqueLimits"):
+        old = Streamer(p.platform, p.limits, initial_pose=HOME, dynamics=p.dynamics, torque_limit=p.torque_limit)
+    assert old.submit_pose(FAR).cause == RejectReason.TORQUE_LIMIT
+    with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match="a torque limit needs a dynamics model"):
         Streamer(p.platform, p.limits, initial_pose=HOME, torque_limit=0.4)
-    with pytest.raises(ValueError, match="give torque_limit"):
-        Streamer(p.platform, p.limits, initial_pose=HOME, dynamics=p.dynamics, no_load_speed=3.0)
-    with pytest.raises(ValueError, match="torque limit"):
-        Streamer(p.platform, p.limits, initial_pose=HOME, dynamics=p.dynamics, torque_limit=-1.0)
-    # dynamics alone: no guard
-    assert Streamer(p.platform, p.limits, initial_pose=HOME, dynamics=p.dynamics).submit_pose(FAR).accepted
+    with pytest.raises(TypeError, match="give torque= or the deprecated torque_limit=, not both"):
+        Streamer(p.platform, p.limits, torque=TorqueLimits(p.dynamics), torque_limit=0.4)
 
 
 def _stream_problem(tmp_path, guard: str, dynamics: bool = True) -> Path:

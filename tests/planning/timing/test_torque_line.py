@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rss_plan.cli import main
-from rss_plan.dynamics import drive_torques_from_drives
+from rss_plan.dynamics import TorqueLimits, drive_torques_from_drives
 from rss_plan.errors import ProblemFileError
 from rss_plan.io import write_trajectory_csv
 from rss_plan.planning.timing.optimal import plan_trajectory
@@ -29,14 +29,13 @@ def payload():
 @pytest.fixture(scope="module")
 def flat(payload):
     p = payload
-    return plan_trajectory(p.platform, p.require_path(), p.limits, dynamics=p.dynamics, torque_limit=p.torque_limit)
+    return plan_trajectory(p.platform, p.require_path(), p.limits, torque=TorqueLimits(p.dynamics, p.torque_limit))
 
 
 @pytest.fixture(scope="module")
 def line(payload):
     p = payload
-    return plan_trajectory(p.platform, p.require_path(), p.limits, dynamics=p.dynamics, torque_limit=p.torque_limit,
-                           no_load_speed=NO_LOAD)
+    return plan_trajectory(p.platform, p.require_path(), p.limits, torque=TorqueLimits(p.dynamics, p.torque_limit, NO_LOAD))
 
 
 def _line_ratio(p, result):
@@ -71,17 +70,21 @@ def test_the_binding_drive_is_reported(payload, line):
 
 def test_jerk_limited_under_the_line(payload):
     p = payload
-    r = plan_trajectory(p.platform, p.require_path(), p.limits, dynamics=p.dynamics, torque_limit=p.torque_limit,
-                        no_load_speed=8.0, jerk_limited=True)
+    r = plan_trajectory(p.platform, p.require_path(), p.limits, torque=TorqueLimits(p.dynamics, p.torque_limit, 8.0),
+                        jerk_limited=True)
     assert r.max_torque_ratio <= 1 + 1e-6 and r.max_jerk_ratio <= 1 + 1e-6
 
 
 def test_no_load_speed_arguments(payload):
     p = payload
-    with pytest.raises(ValueError, match="needs a torque limit"):
-        plan_trajectory(p.platform, p.require_path(), p.limits, dynamics=p.dynamics, no_load_speed=8.0)
+    with pytest.raises(ValueError, match="speed-torque line of a torque limit: give the limit"):
+        TorqueLimits(p.dynamics, no_load_speed=8.0)
     with pytest.raises(ValueError, match="no-load speed"):
-        plan_trajectory(p.platform, p.require_path(), p.limits, dynamics=p.dynamics, torque_limit=0.5, no_load_speed=-1.0)
+        TorqueLimits(p.dynamics, 0.5, no_load_speed=-1.0)
+    with pytest.raises(ValueError, match=r"no-load speed \[rad/s\] of shape \(6,\)"):
+        TorqueLimits(p.dynamics, 0.5, no_load_speed=[1.0, 2.0])
+    with pytest.raises(TypeError, match="expected the model as a DynamicsModel"):
+        TorqueLimits("model", 0.5)
 
 
 def _with_line(tmp_path, value: str, name: str = "line.toml") -> Path:
@@ -110,7 +113,7 @@ def test_problem_files_carry_the_line_and_check_holds_samples_to_it_exactly(tmp_
 @pytest.mark.parametrize(
     "limits, match",
     [
-        ({"no_load_speed": 5.0}, r"\[limits\] no_load_speed: is the speed-torque line of a torque limit"),
+        ({"no_load_speed": 5.0}, r"\[limits\] torque and no_load_speed with \[dynamics\]: a no-load speed is the speed-torque line"),
         ({"torque": 0.5, "no_load_speed": 0.0}, r"\[limits\] no_load_speed: must be from 1e-06 to 10000 rad/s"),
         ({"torque": 0.5, "no_load_speed": [1.0, 2.0]}, r"\[limits\] no_load_speed: must be a list of 1 or 6 numbers"),
         ({"torque": 0.5, "no_load_speed": float("inf")}, r"\[limits\] no_load_speed: must be from"),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rss_plan.dynamics import KGCM, drive_torques_from_drives
+from rss_plan.dynamics import KGCM, TorqueLimits, drive_torques_from_drives
 from rss_plan.errors import ProblemFileError
 from rss_plan.io import read_trajectory_csv, write_trajectory_csv
 from rss_plan.planning.timing.optimal import plan_trajectory
@@ -24,7 +24,7 @@ def payload_problem():
 @pytest.fixture(scope="module")
 def unlimited(payload_problem):
     p = payload_problem
-    return plan_trajectory(p.platform, p.require_path(), p.limits, rate_hz=p.output.rate_hz, dynamics=p.dynamics)
+    return plan_trajectory(p.platform, p.require_path(), p.limits, rate_hz=p.output.rate_hz, torque=TorqueLimits(p.dynamics))
 
 
 def test_shipped_problem_reads_its_dynamics(payload_problem):
@@ -63,8 +63,19 @@ def test_jerk_limited_with_torque_limit(payload_problem):
 def test_holding_torque_above_the_limit_is_an_error_naming_the_drive(payload_problem):
     p = payload_problem
     with pytest.raises(ValueError, match=r"holding torque of drive \d at s = .* no timing can hold"):
-        plan_trajectory(p.platform, p.require_path(), p.limits, dynamics=p.dynamics, torque_limit=0.1)
+        plan_trajectory(p.platform, p.require_path(), p.limits, torque=TorqueLimits(p.dynamics, 0.1))
     with pytest.raises(ValueError, match="needs a dynamics model"):
+        TorqueLimits(None, 1.0)
+    with pytest.raises(TypeError, match="expected torque as a TorqueLimits"):
+        plan_trajectory(p.platform, p.require_path(), p.limits, torque=1.0)
+
+
+def test_the_old_torque_keywords_plan_the_same_with_a_warning(payload_problem, unlimited):
+    p = payload_problem
+    with pytest.warns(DeprecationWarning, match=r"plan_trajectory\(dynamics=.*is deprecated"):
+        old = plan_trajectory(p.platform, p.require_path(), p.limits, rate_hz=p.output.rate_hz, dynamics=p.dynamics)
+    np.testing.assert_array_equal(old.torque, unlimited.torque)
+    with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match="needs a dynamics model"):
         plan_trajectory(p.platform, p.require_path(), p.limits, torque_limit=1.0)
 
 
@@ -90,7 +101,7 @@ SPIRAL = {"path": {"kind": "helix", "radius": 30.0, "omega": 0.4, "pitch": 1.5, 
         ({"dynamics": {"crank": {"mass": 0.1, "com_distance": 50, "inertia": 1e-6}}}, r"\[dynamics.crank\] crank inertia of leg 1"),
         ({"limits": {"torque": 1.0, "torque_kgcm": 10}, "dynamics": {}}, r"\[limits\] torque: give torque"),
         ({"limits": {"torque": -1.0}, "dynamics": {}}, r"\[limits\] torque: must be positive"),
-        ({"limits": {"torque": 1.0}}, r"\[limits\] torque needs a \[dynamics\] table"),
+        ({"limits": {"torque": 1.0}}, r"\[limits\] torque and no_load_speed with \[dynamics\]: a torque limit needs a dynamics model"),
     ],
 )
 def test_bad_dynamics_tables_name_key_and_file(tables, match):
