@@ -33,6 +33,7 @@ from _bench import Row
 
 from rss_plan import ik
 from rss_plan.io import write_repair_csv
+from rss_plan.planning.timing import JerkOptions
 from rss_plan.problem import load_problem, plan_problem, repair_problem
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
@@ -153,9 +154,9 @@ def _check(result) -> str:
 
 def run(quick: bool = False) -> list[Row]:
     spiral = load_problem(PROBLEMS / "paper_spiral.toml")
-    plan_problem(spiral, jerk_limited=True)  # warm: numba, casadi
-    new, t_new = _timed(lambda: plan_problem(spiral, jerk_limited=True))
-    old, t_old = _timed(lambda: plan_problem(spiral, jerk_limited=True, jerk="smoothing"))
+    plan_problem(spiral, jerk=JerkOptions())  # warm: numba, casadi
+    new, t_new = _timed(lambda: plan_problem(spiral, jerk=JerkOptions()))
+    old, t_old = _timed(lambda: plan_problem(spiral, jerk=JerkOptions(method="smoothing")))
     accel = plan_problem(spiral)
     nodes = 300 if quick else 1500
     (ref, status, worst), t_ref = _timed(lambda: reference_duration(spiral, (old.t, old.s, old.s_dot), nodes))
@@ -173,11 +174,11 @@ def run(quick: bool = False) -> list[Row]:
     with tempfile.TemporaryDirectory() as tmp:
         plan = _repaired_helix(Path(tmp), 200 if quick else 1000)
         helix = load_problem(plan)
-        plan_problem(helix, jerk_limited=True)
-        h_new, th_new = _timed(lambda: plan_problem(helix, jerk_limited=True))
-        h_old, th_old = _timed(lambda: plan_problem(helix, jerk_limited=True, jerk="smoothing"))
+        plan_problem(helix, jerk=JerkOptions())
+        h_new, th_new = _timed(lambda: plan_problem(helix, jerk=JerkOptions()))
+        h_old, th_old = _timed(lambda: plan_problem(helix, jerk=JerkOptions(method="smoothing")))
         h_acc, th_acc = _timed(lambda: plan_problem(helix))  # the floor: grid, guard check, toppra, sampling
-        wall = _wall(lambda: plan_problem(helix, jerk_limited=True))
+        wall = _wall(lambda: plan_problem(helix, jerk=JerkOptions()))
     r = h_new.jerk_report
     points = len(helix.require_path().waypoint_s)
     rows.append(Row(f"plan --jerk repaired helix ({points} points): NLP vs smoothing (CPU s)", th_new, th_old, "s",

@@ -19,6 +19,7 @@ from scipy.spatial import cKDTree
 
 from rss_plan import MotionLimits, Platform, fk, ik
 from rss_plan.paths import HelixPath
+from rss_plan.planning.timing import JerkOptions
 from rss_plan.planning.timing.optimal import plan_trajectory
 
 RATE = 1000.0
@@ -65,7 +66,7 @@ def run(quick: bool = False) -> list[Row]:
     ours_time = best_time(lambda: plan_trajectory(platform, spiral, limits, rate_hz=RATE), repeat)
     hand_time = best_time(lambda: hand_approach(platform, spiral, limits), repeat)
     ours = plan_trajectory(platform, spiral, limits, rate_hz=RATE)
-    jerk = plan_trajectory(platform, spiral, limits, rate_hz=RATE, jerk_limited=True)
+    jerk = plan_trajectory(platform, spiral, limits, rate_hz=RATE, jerk=JerkOptions())
     fine = plan_trajectory(platform, spiral, limits, gridpoints=5001 if quick else 40001)
 
     t, theta, omega, alpha = hand_approach(platform, spiral, limits)

@@ -8,7 +8,7 @@ limit, and writes the 1 kHz trajectory CSV into the current folder.
 
 import numpy as np
 
-from rss_plan import HelixPath, MotionLimits, Platform, fk, plan_trajectory
+from rss_plan import HelixPath, JerkOptions, MotionLimits, Platform, fk, plan_trajectory
 from rss_plan.io import read_trajectory_csv, write_trajectory_csv
 
 
@@ -23,7 +23,7 @@ def main() -> None:
     print(f"  largest |omega| / limit = {fast.max_velocity_ratio:.4f}, |alpha| / limit = {fast.max_acceleration_ratio:.4f}, "
           f"|jerk| / limit = {fast.max_jerk_ratio:.1f} (toppra does not limit jerk)")
 
-    smooth = plan_trajectory(platform, spiral, limits, rate_hz=1000.0, jerk_limited=True)
+    smooth = plan_trajectory(platform, spiral, limits, rate_hz=1000.0, jerk=JerkOptions())
     print(f"jerk-limited: {smooth.duration:.4f} s (+{smooth.extra_duration:.4f} s), "
           f"|jerk| / limit = {smooth.max_jerk_ratio:.4f}, largest path deviation {smooth.max_path_deviation_mm:.1e} mm")
 

@@ -46,6 +46,7 @@ _LAZY = {
     "plan_trajectory": ".planning.timing",
     "TrajectoryResult": ".planning.timing",
     "TrajectoryStatus": ".planning.timing",
+    "JerkOptions": ".planning.timing",
     "repair_path": ".planning.repair",
     "repair_poses": ".planning.repair",
     "RepairSpec": ".planning.repair",

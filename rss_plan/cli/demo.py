@@ -19,6 +19,7 @@ else:  # pragma: no cover - exercised on 3.10 only
     import tomli as tomllib
 
 from ..io import write_trajectory_csv
+from ..planning.timing import JerkOptions
 from ..problem import operating_zone_from_problem, plan_problem, problem_from_dict
 from ._common import to_jsonable
 from .view import write_views
@@ -113,7 +114,7 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
     t0 = time.perf_counter()
     spiral = plan_problem(problem)
     plan_seconds = time.perf_counter() - t0
-    smooth = plan_problem(problem, jerk_limited=True)
+    smooth = plan_problem(problem, jerk=JerkOptions())
     files.append(write_trajectory_csv(out / "paper_spiral.csv", spiral))
     files.append(write_trajectory_csv(out / "paper_spiral_jerk_limited.csv", smooth))
     files.extend(trajectory_figures(spiral, problem.platform, out, zone=zone, name="paper_spiral"))

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..io import write_trajectory_csv
+from ..planning.timing import JerkOptions
 from ..planning.timing.result import TrajectoryStatus
 from ..problem import load_problem, plan_problem, zone_for_plot
 from ._common import dump_json, print_notes, writing
@@ -53,8 +54,8 @@ def _plan(args) -> int:
     notes = print_notes("plan", problem)
     path = problem.require_path()
     try:
-        result = plan_problem(problem, jerk_limited=args.jerk, max_speed=args.max_speed, gridpoints=args.gridpoints,
-                              jerk=args.jerk_method)
+        jerk = JerkOptions(method=args.jerk_method) if args.jerk else None
+        result = plan_problem(problem, jerk=jerk, max_speed=args.max_speed, gridpoints=args.gridpoints)
     except ValueError as exc:  # bad option values (--gridpoints, --max-speed)
         print(f"rss-plan plan: error: {exc}", file=sys.stderr)
         return 2

@@ -13,7 +13,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .._lazy import deprecated_keywords
 from ..errors import ProblemFileError
+from ..planning.timing import JERK_KEYWORDS
 
 if TYPE_CHECKING:
     from ..analysis.feasibility import FeasibilityResult
@@ -36,16 +38,16 @@ __all__ = [
 
 
 
+@deprecated_keywords(JERK_KEYWORDS)
 def plan_problem(
-    problem: Problem, *, jerk_limited: bool = False, max_speed: float | None = None, gridpoints: int | None = None,
-    jerk: JerkOptions | str = "optimal",
+    problem: Problem, *, jerk: JerkOptions | None = None, max_speed: float | None = None, gridpoints: int | None = None
 ) -> TrajectoryResult:
     """Plan the ``[path]`` of a problem with its platform, limits and rate.
 
     Parameters
     ----------
     problem : Problem
-    jerk_limited, max_speed, gridpoints, jerk
+    jerk, max_speed, gridpoints
         As for :func:`plan_trajectory` (``max_speed`` defaults to the path's
         ``max_speed_mm_s``). The problem's torque limits (``[dynamics]``,
         ``[limits] torque`` and ``no_load_speed``, :attr:`Problem.torque`)
@@ -78,7 +80,6 @@ def plan_problem(
         problem.limits,
         rate_hz=problem.output.rate_hz,
         max_speed=max_speed,
-        jerk_limited=jerk_limited,
         gridpoints=gridpoints,
         torque=problem.torque,
         guard=problem.guard,

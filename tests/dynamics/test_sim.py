@@ -14,6 +14,7 @@ from rss_plan import Platform, ik  # noqa: E402
 from rss_plan.dynamics import CrankBody, DynamicsModel, PayloadBody, RodBody, holding_torques  # noqa: E402
 from rss_plan.dynamics.sim import build, configuration, mjcf, simulate, simulated_model, static_drive_torques  # noqa: E402
 from rss_plan.io import TrajectoryTable  # noqa: E402
+from rss_plan.planning.timing import JerkOptions  # noqa: E402
 
 from _repo import PROBLEMS_DIR
 
@@ -100,7 +101,7 @@ def spiral_jerk():
     from rss_plan.problem import load_problem, plan_problem
 
     problem = load_problem(PROBLEMS_DIR / "paper_spiral.toml")
-    return plan_problem(problem, jerk_limited=True)
+    return plan_problem(problem, jerk=JerkOptions())
 
 
 def test_bad_input_is_rejected():

@@ -7,7 +7,7 @@ The names load on first use, so that reading a result imports no planning librar
 
 from __future__ import annotations
 
-from ..._lazy import lazy_names
+from ..._lazy import KeywordAlias, lazy_names
 
 _NAMES = {
     "plan_trajectory": ".optimal",
@@ -23,6 +23,20 @@ _NAMES = {
     "JerkOptions": ".jerk",
 }
 
-__all__ = list(_NAMES)
+__all__ = [*_NAMES, "JERK_KEYWORDS"]
+
+
+def _jerk_from_keywords(jerk_limited=False, jerk="optimal"):
+    """The ``jerk=`` of ``jerk_limited=`` and a method name (or options): None when not jerk-limited."""
+    if not jerk_limited:
+        return None
+    from .jerk import JerkOptions
+
+    return jerk if isinstance(jerk, JerkOptions) else JerkOptions(method=jerk)
+
+
+#: ``jerk_limited=`` (with ``jerk=`` a method name) of earlier releases, for :func:`rss_plan._lazy.deprecated_keywords`.
+JERK_KEYWORDS = KeywordAlias(("jerk_limited", "jerk"), "jerk", _jerk_from_keywords,
+                             "jerk=JerkOptions() for a jerk limit (JerkOptions(method='smoothing'), ...), jerk=None for none")
 
 __getattr__, __dir__ = lazy_names(__name__, _NAMES)

@@ -87,7 +87,7 @@ SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 class JerkMethod(str, enum.Enum):
-    """How ``plan_trajectory(..., jerk_limited=True)`` holds the jerk limit."""
+    """How ``plan_trajectory(..., jerk=JerkOptions(method))`` holds the jerk limit."""
 
     OPTIMAL = "optimal"  # the jerk-limited time-optimal NLP (this module), the smoothing as its fallback
     SMOOTHING = "smoothing"  # toppra's timing smoothed by a moving average and stretched (always holds, not optimal)

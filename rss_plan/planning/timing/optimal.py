@@ -14,10 +14,10 @@
    factor that makes the duration a whole number of periods and holds every
    limit at every sample.
 
-With ``jerk_limited=True`` the timing is the jerk-limited time-optimal one of
+With ``jerk=JerkOptions()`` the timing is the jerk-limited time-optimal one of
 :mod:`.jerk` (an NLP warm-started from toppra's timing smoothed by a moving
 average over about ``2 a_max / j_max``); where it fails, or with
-``jerk="smoothing"``, the smoothed timing itself, stretched until the jerk of
+``JerkOptions(method="smoothing")``, the smoothed timing itself, stretched until the jerk of
 the sampled accelerations is within the limit. Both stay on the task path.
 
 Torque limits (:mod:`.torque`) go to toppra as one linear constraint in
@@ -49,6 +49,7 @@ from ...kinematics.core import drive_derivatives, fk
 from ...kinematics.singularity import SingularityGuard
 from ...paths import PathSample, TaskPath
 from ...platform.geometry import N_LEGS, MotionLimits, Platform
+from . import JERK_KEYWORDS
 from . import jerk as _jk
 from . import torque as _tq
 from .grid import InfeasibleJointPathError, default_gridpoints, require_feasible
@@ -466,7 +467,7 @@ def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_spee
     return grid, base.duration, fit, report
 
 
-@deprecated_keywords(TORQUE_KEYWORDS)
+@deprecated_keywords(TORQUE_KEYWORDS, JERK_KEYWORDS)
 def plan_trajectory(
     platform: Platform,
     path: TaskPath,
@@ -474,12 +475,11 @@ def plan_trajectory(
     *,
     rate_hz: float = 1000.0,
     max_speed: float | None = None,
-    jerk_limited: bool = False,
+    jerk: _jk.JerkOptions | None = None,
     gridpoints: int | None = None,
     torque: TorqueLimits | None = None,
     guard: SingularityGuard | None = None,
     guard_resolution: float | None = None,
-    jerk: _jk.JerkOptions | str = "optimal",
 ) -> TrajectoryResult:
     """Time a task path: fastest within the drive limits, sampled at ``rate_hz``.
 
@@ -488,17 +488,23 @@ def plan_trajectory(
     platform : Platform
     path : TaskPath
     limits : MotionLimits
-        Drive velocity and acceleration limits (and jerk, for ``jerk_limited``).
+        Drive velocity and acceleration limits (and jerk, with ``jerk``).
     rate_hz : float
         Sample rate [Hz].
     max_speed : float, optional
         Speed limit of the platform centre [mm/s]; default ``path.max_speed``
         (``inf``: none).
-    jerk_limited : bool
-        Also hold the jerk limit (see the module notes); the result reports
-        the extra duration, the largest path deviation and, in
+    jerk : JerkOptions, optional
+        Also hold the jerk limit (see the module notes) by the options'
+        method: ``JerkOptions()`` the jerk-limited time-optimal NLP, falling
+        back to the smoothing, ``JerkOptions(method="smoothing")`` toppra's
+        timing smoothed and stretched; iteration limit and boundary states in
+        :class:`~rss_plan.planning.timing.jerk.JerkOptions`. The result
+        reports the extra duration, the largest path deviation and, in
         :attr:`~TrajectoryResult.jerk_report`, the method, the solver status and
-        whether the fallback was used.
+        whether the fallback was used. None (default): time-optimal, no jerk
+        limit. ``jerk_limited=True`` (with ``jerk=`` a method name) of earlier
+        releases still works, with a :class:`DeprecationWarning`.
     gridpoints : int, optional
         toppra grid points, uniform in s; default the graded grid of
         :func:`default_gridpoints`.
@@ -518,11 +524,6 @@ def plan_trajectory(
     guard_resolution : float, optional
         Largest step of s of the guard's continuous check
         (:func:`~rss_plan.planning.timing.guard_check.guard_resolution`).
-    jerk : JerkOptions or str
-        With ``jerk_limited``: ``"optimal"`` (the jerk-limited time-optimal
-        NLP, falling back to the smoothing), ``"smoothing"`` (toppra's timing
-        smoothed and stretched), or :class:`~rss_plan.planning.timing.jerk.JerkOptions`
-        (iteration limit, boundary states).
 
     Returns
     -------
@@ -542,10 +543,11 @@ def plan_trajectory(
         grid size below 2 or above :data:`MAX_POINTS`; a trajectory of more
         than :data:`MAX_POINTS` samples (duration times rate, refused before
         it is sampled); an infinite velocity or acceleration limit;
-        ``jerk_limited`` with an infinite jerk limit; a path point whose
+        ``jerk`` with an infinite jerk limit; a path point whose
         holding torque alone exceeds the torque limit; an unknown jerk method.
     TypeError
-        ``torque`` that is not a :class:`TorqueLimits`.
+        ``torque`` that is not a :class:`TorqueLimits`, ``jerk`` neither
+        None nor a :class:`~rss_plan.planning.timing.jerk.JerkOptions`.
 
     Examples
     --------
@@ -568,8 +570,10 @@ def plan_trajectory(
     max_speed = path.max_speed if max_speed is None else float(max_speed)
     if not max_speed > 0:
         raise ValueError(f"max_speed must be positive [mm/s], got {max_speed}")
-    if jerk_limited and not np.isfinite(limits.jerk).all():
-        raise ValueError("jerk_limited needs a finite jerk limit for every drive, got jerk = " + str(limits.jerk.tolist()))
+    if jerk is not None and not isinstance(jerk, _jk.JerkOptions):
+        raise TypeError(f"expected jerk as JerkOptions(method=...) or None (no jerk limit), got {jerk!r}")
+    if jerk is not None and not np.isfinite(limits.jerk).all():
+        raise ValueError("a jerk-limited timing needs a finite jerk limit for every drive, got jerk = " + str(limits.jerk.tolist()))
     if gridpoints is not None and (isinstance(gridpoints, bool) or not isinstance(gridpoints, (int, np.integer)) or gridpoints < 2):
         raise ValueError(f"gridpoints must be an integer >= 2, got {gridpoints!r}")
     if gridpoints is not None and gridpoints > MAX_POINTS:
@@ -581,10 +585,9 @@ def plan_trajectory(
     if below is not None:
         logger.info(below.describe())
         return TrajectoryResult.of_infeasible(below, limits, max_speed=max_speed, rate_hz=rate_hz)
-    jerk = jerk if isinstance(jerk, _jk.JerkOptions) else _jk.JerkOptions(method=jerk)
     joint_path = JointPath(platform, path)
     try:
-        grid, optimal, fit, report = _timed(joint_path, limits, rate_hz, max_speed, jerk if jerk_limited else None, gridpoints, torque)
+        grid, optimal, fit, report = _timed(joint_path, limits, rate_hz, max_speed, jerk, gridpoints, torque)
     except InfeasibleJointPathError as exc:
         logger.info(exc.point.describe())
         return TrajectoryResult.of_infeasible(exc.point, limits, max_speed=max_speed, rate_hz=rate_hz)
@@ -594,7 +597,7 @@ def plan_trajectory(
     # Forward kinematics from a guess 1 mm and 0.01 rad off the path point, so the check is not trivial.
     back = fk(platform, theta, guess=(sample.position + 1.0, sample.orientation + 0.01))
     deviation = float(np.max(np.linalg.norm(back.position - sample.position, axis=1))) if back.converged.all() else math.inf
-    status = TrajectoryStatus.JERK_LIMITED if jerk_limited else TrajectoryStatus.TIME_OPTIMAL
+    status = TrajectoryStatus.TIME_OPTIMAL if jerk is None else TrajectoryStatus.JERK_LIMITED
     message = (
         f"{status.value} trajectory of {t[-1]:.4f} s ({len(t)} samples at {rate_hz:g} Hz); "
         f"toppra optimum {optimal:.4f} s on {len(grid)} grid points, {t[-1] - optimal:.4f} s more (stretch {scale:.6f}); "

@@ -15,7 +15,7 @@ from rss_plan.planning.timing.jerk import (
     drive_third_derivative,
     joint_third_derivative,
 )
-from rss_plan.planning.timing.optimal import JointPath, plan_trajectory
+from rss_plan.planning.timing.optimal import JointPath, TrajectoryStatus, plan_trajectory
 from rss_plan.problem import load_problem, plan_problem
 
 from _repo import PROBLEMS_DIR
@@ -108,8 +108,8 @@ def _holds(result):
 def spiral():
     problem = load_problem(PROBLEMS / "paper_spiral.toml")
     return {
-        "optimal": plan_problem(problem, jerk_limited=True),
-        "smoothing": plan_problem(problem, jerk_limited=True, jerk="smoothing"),
+        "optimal": plan_problem(problem, jerk=JerkOptions()),
+        "smoothing": plan_problem(problem, jerk=JerkOptions(method="smoothing")),
         "va": plan_problem(problem),
     }
 
@@ -139,7 +139,7 @@ def test_rest_to_rest_boundary_derivatives_vanish(spiral):
 
 def test_the_fallback_at_an_iteration_limit_says_so_and_holds():
     line = LinePath([0, 0, 240], [25, -10, 255])
-    result = plan_trajectory(PAPER, line, LIMITS, jerk_limited=True, gridpoints=300, jerk=JerkOptions(max_iter=1))
+    result = plan_trajectory(PAPER, line, LIMITS, gridpoints=300, jerk=JerkOptions(max_iter=1))
     report = result.jerk_report
     assert report.fallback and report.method == "smoothing" and report.requested == "optimal"
     assert report.solver_status == "Maximum_Iterations_Exceeded" and "Maximum_Iterations_Exceeded" in report.reason
@@ -151,7 +151,7 @@ def test_an_impossible_boundary_state_falls_back_to_rest_to_rest():
     line = LinePath([0, 0, 240], [25, -10, 255])
     # a start 50 times faster than any drive may turn
     too_fast = JerkOptions(start=BoundaryState(50.0, 0.0), intervals=60)
-    result = plan_trajectory(PAPER, line, LIMITS, jerk_limited=True, gridpoints=300, jerk=too_fast)
+    result = plan_trajectory(PAPER, line, LIMITS, gridpoints=300, jerk=too_fast)
     report = result.jerk_report
     assert report.fallback and report.solver_status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     assert "boundary" in report.reason
@@ -162,13 +162,13 @@ def test_an_impossible_boundary_state_falls_back_to_rest_to_rest():
 def test_a_given_boundary_state_is_held():
     line = LinePath([0, 0, 240], [25, -10, 255])
     start = BoundaryState(0.3, 0.0)  # 30 % of the line per second
-    result = plan_trajectory(PAPER, line, LIMITS, jerk_limited=True, gridpoints=300, jerk=JerkOptions(start=start, intervals=80))
+    result = plan_trajectory(PAPER, line, LIMITS, gridpoints=300, jerk=JerkOptions(start=start, intervals=80))
     report = result.jerk_report
     assert not report.fallback, report.reason
     assert result.s_dot[0] == pytest.approx(start.s_dot / report.stretch, rel=1e-6)
     assert abs(result.s_dot[-1]) < 1e-9
     _holds(result)
-    rest = plan_trajectory(PAPER, line, LIMITS, jerk_limited=True, gridpoints=300, jerk=JerkOptions(intervals=80))
+    rest = plan_trajectory(PAPER, line, LIMITS, gridpoints=300, jerk=JerkOptions(intervals=80))
     assert result.duration < rest.duration  # a running start is faster
 
 
@@ -180,7 +180,21 @@ def test_jerk_options_refuse_bad_values():
     with pytest.raises(ValueError, match="start must be a finite"):
         JerkOptions(start=BoundaryState(-1.0, 0.0))
     with pytest.raises(ValueError, match="unknown jerk method"):
-        plan_trajectory(PAPER, LinePath([0, 0, 240], [10, 0, 250]), LIMITS, jerk_limited=True, jerk="nlp")
+        JerkOptions(method="nlp")
+    with pytest.raises(TypeError, match=r"expected jerk as JerkOptions\(method=...\) or None"):
+        plan_trajectory(PAPER, LinePath([0, 0, 240], [10, 0, 250]), LIMITS, jerk="smoothing")
+
+
+def test_jerk_limited_of_earlier_releases_plans_the_same_with_a_warning():
+    line = LinePath([0, 0, 240], [10, 0, 250])
+    new = plan_trajectory(PAPER, line, LIMITS, gridpoints=100, jerk=JerkOptions(method="smoothing"))
+    with pytest.warns(DeprecationWarning, match=r"plan_trajectory\(jerk_limited=...\) is deprecated; use jerk=JerkOptions"):
+        old = plan_trajectory(PAPER, line, LIMITS, gridpoints=100, jerk_limited=True, jerk="smoothing")
+    np.testing.assert_array_equal(old.theta, new.theta)
+    assert old.status == new.status == TrajectoryStatus.JERK_LIMITED
+    with pytest.warns(DeprecationWarning):
+        off = plan_trajectory(PAPER, line, LIMITS, gridpoints=100, jerk_limited=False, jerk="smoothing")
+    assert off.status == TrajectoryStatus.TIME_OPTIMAL and off.jerk_report is None
 
 
 def test_waypoints_where_q3_jumps_are_knots_also_next_to_the_ends():
@@ -213,9 +227,9 @@ def test_the_coarse_and_the_fine_solve_share_the_iteration_limit(max_iter):
     """``max_iter`` bounds the coarse solve and the solve on the knots it places together (found by review: each
     had its own, and pick_and_place at 15 ran 27 iterations and succeeded)."""
     problem = load_problem(PROBLEMS / "pick_and_place.toml")
-    free = plan_problem(problem, jerk_limited=True).jerk_report
+    free = plan_problem(problem, jerk=JerkOptions()).jerk_report
     assert free.iterations > max_iter  # the case: more than the limit without it
-    report = plan_problem(problem, jerk_limited=True, jerk=JerkOptions(max_iter=max_iter, refine=False)).jerk_report
+    report = plan_problem(problem, jerk=JerkOptions(max_iter=max_iter, refine=False)).jerk_report
     assert report.iterations <= max_iter
     assert report.fallback and "Maximum_Iterations_Exceeded" in report.reason
 
@@ -223,6 +237,6 @@ def test_the_coarse_and_the_fine_solve_share_the_iteration_limit(max_iter):
 def test_an_infeasible_start_falls_back_without_the_fine_solve():
     """A start state no drive can hold: the coarse solve finds the problem infeasible and the fallback follows at once."""
     problem = load_problem(PROBLEMS / "pick_and_place.toml")
-    report = plan_problem(problem, jerk_limited=True, jerk=JerkOptions(start=BoundaryState(50.0, 0.0))).jerk_report
+    report = plan_problem(problem, jerk=JerkOptions(start=BoundaryState(50.0, 0.0))).jerk_report
     assert report.fallback and report.solver_status == "Infeasible_Problem_Detected"
     assert report.intervals < 200  # the coarse solve's (the fine one would have about 380)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from rss_plan.kinematics.core import crank_tips, platform_joints_world
+from rss_plan.planning.timing import JerkOptions
 from rss_plan.problem import load_problem, plan_problem
 
 from _repo import PROBLEMS_DIR
@@ -30,7 +31,7 @@ def test_shipped_problem_plans_jerk_limited_with_the_nlp(name):
     problem = load_problem(PROBLEMS / f"{name}.toml")
     limits = problem.limits
     assert np.isfinite(limits.jerk).all(), "every shipped problem with a path states a jerk limit"
-    new = plan_problem(problem, jerk_limited=True)
+    new = plan_problem(problem, jerk=JerkOptions())
     report = new.jerk_report
     assert report.method == "optimal" and not report.fallback, report.reason
     rate = 1.0 / float(new.t[1] - new.t[0])
@@ -48,6 +49,6 @@ def test_shipped_problem_plans_jerk_limited_with_the_nlp(name):
     assert np.abs(gap - platform.rod_lengths).max() <= 1e-3
     # between the velocity/acceleration optimum and, within a few samples, the smoothing method
     va = plan_problem(problem)
-    old = plan_problem(problem, jerk_limited=True, jerk="smoothing")
+    old = plan_problem(problem, jerk=JerkOptions(method="smoothing"))
     assert new.duration >= va.duration
     assert new.duration <= old.duration + 3.0 / rate

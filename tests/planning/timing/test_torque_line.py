@@ -12,6 +12,7 @@ from rss_plan.cli import main
 from rss_plan.dynamics import TorqueLimits, drive_torques_from_drives
 from rss_plan.errors import ProblemFileError
 from rss_plan.io import write_trajectory_csv
+from rss_plan.planning.timing import JerkOptions
 from rss_plan.planning.timing.optimal import plan_trajectory
 from rss_plan.problem import load_problem, problem_from_dict
 
@@ -71,7 +72,7 @@ def test_the_binding_drive_is_reported(payload, line):
 def test_jerk_limited_under_the_line(payload):
     p = payload
     r = plan_trajectory(p.platform, p.require_path(), p.limits, torque=TorqueLimits(p.dynamics, p.torque_limit, 8.0),
-                        jerk_limited=True)
+                        jerk=JerkOptions())
     assert r.max_torque_ratio <= 1 + 1e-6 and r.max_jerk_ratio <= 1 + 1e-6
 
 

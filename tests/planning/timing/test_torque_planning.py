@@ -8,6 +8,7 @@ import pytest
 from rss_plan.dynamics import KGCM, TorqueLimits, drive_torques_from_drives
 from rss_plan.errors import ProblemFileError
 from rss_plan.io import read_trajectory_csv, write_trajectory_csv
+from rss_plan.planning.timing import JerkOptions
 from rss_plan.planning.timing.optimal import plan_trajectory
 from rss_plan.problem import load_problem, plan_problem, problem_from_dict
 
@@ -56,7 +57,7 @@ def test_a_torque_limit_below_the_optimum_slows_the_spiral_and_holds(payload_pro
 
 
 def test_jerk_limited_with_torque_limit(payload_problem):
-    limited = plan_problem(payload_problem, jerk_limited=True)
+    limited = plan_problem(payload_problem, jerk=JerkOptions())
     assert limited.max_torque_ratio <= 1 + 1e-6 and limited.max_jerk_ratio <= 1 + 1e-6
 
 

@@ -13,6 +13,7 @@ from rss_plan.cli import main
 from rss_plan.errors import SolverError
 from rss_plan.io import TRAJECTORY_COLUMNS, read_trajectory_csv, write_trajectory_csv
 from rss_plan.paths import BasePath, HelixPath, LinePath, WaypointPath
+from rss_plan.planning.timing import JerkOptions
 from rss_plan.planning.timing.optimal import InfeasibleReason, JointPath, TrajectoryStatus, plan_trajectory
 from rss_plan.problem import load_problem, plan_problem, problem_from_dict
 
@@ -36,7 +37,7 @@ def planned():
     out = {}
     for name in PLANNED:
         problem = load_problem(PROBLEMS / f"{name}.toml")
-        out[name] = (problem, plan_problem(problem), plan_problem(problem, jerk_limited=True))
+        out[name] = (problem, plan_problem(problem), plan_problem(problem, jerk=JerkOptions()))
     return out
 
 
@@ -218,7 +219,7 @@ def test_toppra_failure_is_a_solver_error(monkeypatch):
         ({"rate_hz": 0.0}, "rate_hz must be positive"),
         ({"max_speed": -1.0}, "max_speed must be positive"),
         ({"gridpoints": 1}, "gridpoints must be an integer >= 2"),
-        ({"jerk_limited": True, "limits": MotionLimits(2.0, 20.0)}, "jerk_limited needs a finite jerk limit"),
+        ({"jerk": JerkOptions(), "limits": MotionLimits(2.0, 20.0)}, "a jerk-limited timing needs a finite jerk limit"),
         ({"rate_hz": 0.001}, r"rate_hz must be within \[1, 1e\+06\] Hz, got 0.001"),
         ({"rate_hz": 1e9}, r"rate_hz must be within .* got 1e\+09"),
         ({"gridpoints": 100_000_000}, r"gridpoints must be at most 524288 \(a memory budget of 2 GiB\)"),
