@@ -54,7 +54,7 @@ def _targets(cycles: int):
 
 
 def _streamer_cycles(platform, limits, targets, cycles, clock, **torque):
-    s = Streamer(platform, limits, initial_pose=[0, 0, 250, 0, 0, 0], **torque)
+    s = Streamer(platform, limits, start=[0, 0, 250, 0, 0, 0], **torque)
     cost = np.empty(cycles)
     j = 0
     for k in range(cycles):

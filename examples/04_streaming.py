@@ -31,7 +31,7 @@ def lissajous(t: float):
 def main(out: str | Path = "out/04_streaming.png") -> None:
     platform = Platform.paper()
     limits = MotionLimits(velocity=2.0, acceleration=20.0, jerk=400.0)
-    streamer = Streamer(platform, limits, period=1e-3, initial_pose=[0, 0, 250, 0, 0, 0], target_timeout=0.5)
+    streamer = Streamer(platform, limits, period=1e-3, start=[0, 0, 250, 0, 0, 0], target_timeout=0.5)
     rng = np.random.default_rng(7)
     sps = [streamer.setpoint]
     targets_t, targets_theta, rejected_t, stops_t = [], [], [], []

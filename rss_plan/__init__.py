@@ -53,6 +53,8 @@ _LAZY = {
     "RepairResult": ".planning.repair",
     "RepairStatus": ".planning.repair",
     "Streamer": ".planning.streaming",
+    "StreamGuard": ".planning.streaming",
+    "StartState": ".planning.streaming",
     "TorqueLimits": ".dynamics",
     "load_problem": ".problem",
     "Problem": ".problem",

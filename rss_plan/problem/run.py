@@ -186,9 +186,10 @@ def repair_problem(problem: Problem, path: TaskPath | None = None, **kwargs) -> 
 def streamer_arguments(problem: Problem, **overrides) -> tuple[Platform, MotionLimits, dict]:
     """The arguments of a :class:`rss_plan.Streamer` for a problem: ``(platform, limits, keywords)``.
 
-    The period is ``1 / [output] rate_hz`` (from 1 to 100000 Hz); timeout, initial pose and
-    check settings come from ``[stream]``, the margins from ``[stream]`` where it gives them,
-    else from the ``[limits]`` singularity guard; ``overrides`` win. ``[stream] torque_guard = true``
+    The period is ``1 / [output] rate_hz`` (from 1 to 100000 Hz); timeout, start (``initial_pose``)
+    and the guard's check step come from ``[stream]``, the guard's margins from ``[stream]`` where
+    it gives them, else from the ``[limits]`` singularity guard; ``overrides`` win (by the
+    :class:`rss_plan.Streamer` keywords: ``start``, ``guard``, ``torque``, ...). ``[stream] torque_guard = true``
     turns the torque guard on with ``[dynamics]``, ``[limits] torque`` (or ``torque_kgcm``)
     and ``no_load_speed``.
 
@@ -204,19 +205,20 @@ def streamer_arguments(problem: Problem, **overrides) -> tuple[Platform, MotionL
     >>> streamer_arguments(problem_from_dict({"output": {"rate_hz": 500}}))[2]["period"]
     0.002
     """
-    from ..planning.streaming import PERIOD_RANGE
+    from ..planning.streaming import PERIOD_RANGE, StreamGuard
 
     spec = problem.stream
     rate = problem.output.rate_hz
     lo, hi = 1.0 / PERIOD_RANGE[1], 1.0 / PERIOD_RANGE[0]
     if not lo <= rate <= hi:
         raise ValueError(f"[output] rate_hz of a stream must be from {lo:g} to {hi:g} Hz, got {rate!r}")
-    kwargs = {"period": 1.0 / rate, "target_timeout": spec.target_timeout_s,
-              "min_crank_rod_margin": problem.guard.min_crank_rod, "min_platform_margin": problem.guard.min_platform_margin}
-    for name in ("initial_pose", "check_step", "min_crank_rod_margin", "min_platform_margin"):
-        value = getattr(spec, name, None)
-        if value is not None:
-            kwargs[name] = value
+    guard = StreamGuard(
+        min_crank_rod=problem.guard.min_crank_rod if spec.min_crank_rod_margin is None else spec.min_crank_rod_margin,
+        min_platform_margin=(problem.guard.min_platform_margin if spec.min_platform_margin is None
+                             else spec.min_platform_margin),
+        check_step=spec.check_step,
+    )
+    kwargs = {"period": 1.0 / rate, "target_timeout": spec.target_timeout_s, "start": spec.initial_pose, "guard": guard}
     if spec.torque_guard:
         if problem.torque is None or not problem.torque.limited:
             where = problem.source if problem.source is not None else "<problem>"

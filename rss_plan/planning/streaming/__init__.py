@@ -40,8 +40,12 @@ checked like any plan.
 gets its drive torques by inverse dynamics and is refused
 (``RejectReason.TORQUE_LIMIT``) over the limit or the speed-torque line.
 
-Modules: ``streamer`` (the state machine), ``guard`` (range and assembly
-checks), ``torque_guard`` (the optional torque check), ``backend`` (the only
+A streamer is built from the platform, its :class:`~rss_plan.MotionLimits`
+and a few objects: ``Streamer(platform, limits, period, start=StartState(...)
+or a pose, guard=StreamGuard(...), torque=TorqueLimits(...))``.
+
+Modules: ``streamer`` (the front end), ``options`` (what it is built from),
+``guard`` (range and assembly checks), ``torque_guard`` (the optional torque check), ``backend`` (the only
 importer of ruckig), ``events`` (enums and records). Units: rad, rad/s,
 rad/s^2, mm, s; poses as in ``CONVENTIONS.md``.
 """
@@ -59,6 +63,7 @@ from .events import (
     Verdict,
 )
 from .guard import ConfigCheck, check_configurations
+from .options import StartState, StreamGuard
 from .streamer import CHECK_STEP_RANGE, PERIOD_RANGE, Streamer
 
 __all__ = [
@@ -73,6 +78,8 @@ __all__ = [
     "Verdict",
     "StreamEvent",
     "Streamer",
+    "StreamGuard",
+    "StartState",
     "PERIOD_RANGE",
     "CHECK_STEP_RANGE",
     "ConfigCheck",

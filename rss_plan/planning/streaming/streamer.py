@@ -13,21 +13,20 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..._lazy import deprecated_keywords
-from ..._validation import count, finite_number, vector
+from ..._validation import count, vector
 from ...dynamics import TorqueLimits
 from ...dynamics.limits import TORQUE_KEYWORDS
-from ...kinematics.singularity import CRANK_ROD_DEFAULT, PLATFORM_MARGIN_DEFAULT
 from ...platform.geometry import N_LEGS, MotionLimits, Platform
 from .backend import Backend
 from .events import Refusal, RejectReason, Setpoint, StreamEvent, StreamStatus, TargetStatus, Verdict
 from .guard import Guard, Target
 from .motion import Motion
+from .options import CHECK_STEP_RANGE, STREAM_KEYWORDS, StartState, StreamGuard
 from .torque_guard import TorqueGuard
 
 __all__ = ["Streamer", "PERIOD_RANGE", "CHECK_STEP_RANGE"]
 
 PERIOD_RANGE = (1e-5, 1.0)  # s: control rates from 1 Hz to 100 kHz
-CHECK_STEP_RANGE = (1e-4, 0.5)  # rad: finer would cost too many samples per plan, coarser checks nothing
 _MAX_RETRY_CYCLES = 10**6
 
 
@@ -42,47 +41,44 @@ class Streamer:
         Drive velocity, acceleration and jerk limits.
     period : float
         Control period [s] (default 1 ms).
-    initial_theta : array_like, shape (6,), optional
-        Drive angles at rest at t = 0 [rad].
-    initial_pose : array_like, shape (6,), optional
-        Or the pose at rest at t = 0: x, y, z [mm], roll, pitch, yaw [rad].
-        Default: the platform's home pose (:attr:`Platform.home_position`).
-    target_timeout : float
-        Brake to rest when no valid target came for this long [s]; ``inf``
-        for never.
-    check_step : float
-        Largest drive travel between two assembly-checked samples of a plan [rad].
-    min_crank_rod_margin : float
-        Smallest crank-rod margin a target or plan may reach [rad].
-    min_platform_margin : float
-        Smallest platform-singularity margin (Hadamard ratio, see
-        :func:`check_configurations`) a target or plan may reach.
-    retry_cycles : int
-        A deferred target is retried every this many cycles (and at rest).
-    max_move : float
-        A target whose plan would take longer is refused [s], at most 86400:
-        this bounds the setpoints one target can cause (tiny limits).
+    start : array_like, shape (6,), or StartState, optional
+        The rest state at t = 0: a pose (x, y, z [mm], roll, pitch, yaw
+        [rad]) or a :class:`StartState` (a pose or drive angles). Default: the
+        platform's home pose (:attr:`Platform.home_position`).
+    guard : StreamGuard, optional
+        The checks of every target and plan: smallest crank-rod and platform
+        margins, the assembly check's step, the longest move (defaults of
+        :class:`StreamGuard`).
     torque : TorqueLimits, optional
         A torque limit turns the torque guard on (off by default;
         :mod:`.torque_guard`): a candidate plan whose drive torques would
         exceed its ``limit`` [N·m] (or its speed-torque line, with
         ``no_load_speed``) is refused (``RejectReason.TORQUE_LIMIT``) or
         deferred, like one that leaves the drive range. A model without a
-        limit guards nothing. The keywords ``dynamics=``, ``torque_limit=``
-        and ``no_load_speed=`` of earlier releases still make one, with a
-        :class:`DeprecationWarning`.
+        limit guards nothing.
+    target_timeout : float
+        Brake to rest when no valid target came for this long [s]; ``inf``
+        for never.
+    retry_cycles : int
+        A deferred target is retried every this many cycles (and at rest).
 
     Raises
     ------
     ValueError
-        A period outside :data:`PERIOD_RANGE` or check_step outside
-        :data:`CHECK_STEP_RANGE`, a retry_cycles that is not an integer from
-        1 to 10**6, margins outside [0, pi/2) and [0, 1), a non-positive
-        target_timeout, max_move outside (0, 86400], limits that are not
-        finite, or an initial state that is out of range, does not assemble
-        or is given twice.
+        A period outside :data:`PERIOD_RANGE`, a retry_cycles that is not an
+        integer from 1 to 10**6, a non-positive target_timeout, limits that
+        are not finite, or a start that is out of range or does not assemble.
     TypeError
-        ``torque`` that is not a :class:`~rss_plan.dynamics.TorqueLimits`.
+        ``torque`` that is not a :class:`~rss_plan.dynamics.TorqueLimits`,
+        ``guard`` not a :class:`StreamGuard`.
+
+    Notes
+    -----
+    The keywords of earlier releases still work, with a
+    :class:`DeprecationWarning`: ``initial_theta=`` and ``initial_pose=``
+    make ``start``; ``check_step=``, ``min_crank_rod_margin=``,
+    ``min_platform_margin=`` and ``max_move=`` make ``guard``;
+    ``dynamics=``, ``torque_limit=`` and ``no_load_speed=`` make ``torque``.
 
     Examples
     --------
@@ -96,37 +92,36 @@ class Streamer:
     -37.735
     """
 
-    @deprecated_keywords(TORQUE_KEYWORDS)
+    @deprecated_keywords(TORQUE_KEYWORDS, *STREAM_KEYWORDS)
     def __init__(
         self,
         platform: Platform,
         limits: MotionLimits,
         period: float = 1e-3,
         *,
-        initial_theta=None,
-        initial_pose=None,
-        target_timeout: float = math.inf,
-        check_step: float = math.radians(1.0),
-        min_crank_rod_margin: float = CRANK_ROD_DEFAULT,
-        min_platform_margin: float = PLATFORM_MARGIN_DEFAULT,
-        retry_cycles: int = 10,
-        max_move: float = 600.0,
+        start: StartState | np.ndarray | None = None,
+        guard: StreamGuard | None = None,
         torque: TorqueLimits | None = None,
+        target_timeout: float = math.inf,
+        retry_cycles: int = 10,
     ):
-        _check_arguments(limits, period, target_timeout, check_step, min_crank_rod_margin, min_platform_margin, retry_cycles)
-        finite_number(max_move, "max_move [s]", lo=0.0, lo_open=True, hi=86400.0)
+        _check_arguments(limits, period, target_timeout, retry_cycles)
+        guard = StreamGuard() if guard is None else guard
+        if not isinstance(guard, StreamGuard):
+            raise TypeError(f"expected guard as a StreamGuard(...), got {type(guard).__name__}")
         self.platform = platform
         self.limits = limits
         self.period = float(period)
-        self.check_step = float(check_step)
-        self.min_crank_rod_margin = float(min_crank_rod_margin)
-        self.min_platform_margin = float(min_platform_margin)
+        self.guard = guard
+        self.check_step = guard.check_step
+        self.min_crank_rod_margin = guard.min_crank_rod
+        self.min_platform_margin = guard.min_platform_margin
+        self.max_move = guard.max_move
         self.retry_cycles = retry_cycles
         backend = Backend(self.period, limits, self.check_step)
-        self.max_move = float(max_move)
         self._guard = Guard(platform, limits, backend, self.min_crank_rod_margin, self.min_platform_margin, self.max_move)
         self._guard.torque = _torque_guard(platform, torque)
-        start = self._initial(initial_theta, initial_pose)
+        start = self._initial(StartState.of(start))
         self._motion = Motion(self._guard, self.period, start, float(target_timeout), retry_cycles)
 
     # ------------------------------------------------------------ construction
@@ -141,17 +136,15 @@ class Streamer:
         platform, limits, kwargs = problem.streamer_arguments(**overrides)
         return cls(platform, limits, **kwargs)
 
-    def _initial(self, theta, pose) -> Target:
-        if theta is not None and pose is not None:
-            raise ValueError("give initial_theta or initial_pose, not both")
+    def _initial(self, start: StartState) -> Target:
         home = np.array([*self.platform.home_position, 0.0, 0.0, 0.0])
-        if theta is None:
-            pose = home if pose is None else pose
+        if start.theta is None:
+            pose = home if start.pose is None else start.pose
             target, refusal = self._guard.pose_target(pose, None, None)
             what = f"initial pose {np.asarray(pose).tolist()}"
         else:
-            target, refusal = self._guard.theta_target(theta, None, None, home)
-            what = f"initial drive angles {np.asarray(theta).tolist()}"
+            target, refusal = self._guard.theta_target(start.theta, None, None, home)
+            what = f"initial drive angles {start.theta.tolist()}"
         if target is None:
             raise ValueError(f"{what} cannot be the start: {refusal.text}")
         return target
@@ -344,15 +337,11 @@ def _torque_guard(platform: Platform, torque: TorqueLimits | None) -> TorqueGuar
     return TorqueGuard(platform, torque.model, torque.limit, torque.no_load_speed)
 
 
-def _check_arguments(limits, period, target_timeout, check_step, min_crank_rod_margin, min_platform_margin, retry_cycles) -> None:
+def _check_arguments(limits, period, target_timeout, retry_cycles) -> None:
     lo, hi = PERIOD_RANGE
     if isinstance(period, bool) or not isinstance(period, (int, float)) or not (lo <= period <= hi):
         rates = f"rates {1 / hi:g} to {1 / lo:g} Hz"
         raise ValueError(f"period must be a positive number of seconds from {lo:g} to {hi:g} ({rates}), got {period!r}")
-    lo, hi = CHECK_STEP_RANGE
-    finite_number(check_step, "check_step [rad]", lo=lo, hi=hi)
-    finite_number(min_crank_rod_margin, "min_crank_rod_margin [rad]", lo=0.0, hi=math.pi / 2 - 1e-9)
-    finite_number(min_platform_margin, "min_platform_margin", lo=0.0, hi=1.0 - 1e-12)
     count(retry_cycles, "retry_cycles", lo=1, hi=_MAX_RETRY_CYCLES)
     if isinstance(target_timeout, bool) or not isinstance(target_timeout, (int, float)) or not target_timeout > 0:
         raise ValueError(f"target_timeout must be positive (inf for never), got {target_timeout!r}")

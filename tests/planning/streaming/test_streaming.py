@@ -25,7 +25,17 @@ from rss_plan import MotionLimits, Platform, closure_residual, fk, ik
 from rss_plan.cli import main as cli_main
 from rss_plan.cli.stream import parse_line, run_stream
 from rss_plan.kinematics.core import FKStatus
-from rss_plan.planning.streaming import ConfigStatus, EventKind, RejectReason, Streamer, StreamStatus, TargetStatus, check_configurations
+from rss_plan.planning.streaming import (
+    ConfigStatus,
+    EventKind,
+    RejectReason,
+    StartState,
+    Streamer,
+    StreamGuard,
+    StreamStatus,
+    TargetStatus,
+    check_configurations,
+)
 from rss_plan.platform.drive_map import DriveMap
 from rss_plan.problem import OutputSpec, load_problem, problem_from_dict
 
@@ -146,7 +156,7 @@ def _random_stream(s: Streamer, rng: np.random.Generator, cycles: int, edge: boo
 @pytest.mark.parametrize("narrow", [False, True], ids=["paper-range", "narrow-range"])
 def test_random_streams_keep_every_limit(seed, narrow):
     platform = Platform.paper().with_drive_limits((-1.0, 0.05)) if narrow else Platform.paper()
-    s = Streamer(platform, LIMITS, initial_pose=[0, 0, 262.0, 0, 0, 0])
+    s = Streamer(platform, LIMITS, start=[0, 0, 262.0, 0, 0, 0])
     rng = np.random.default_rng(seed)
     sps, accepted, rejected = _random_stream(s, rng, 2500, edge=not narrow)
     assert accepted and rejected, "the stream should exercise both outcomes"
@@ -165,7 +175,7 @@ def test_narrow_range_defers_overshooting_targets_and_never_leaves_the_range():
     platform = Platform.paper().with_drive_limits((-1.0, 0.05))
     deferred = []
     for seed in range(1, 4):
-        s = Streamer(platform, LIMITS, initial_pose=[0, 0, 262.0, 0, 0, 0])
+        s = Streamer(platform, LIMITS, start=[0, 0, 262.0, 0, 0, 0])
         sps, _, _ = _random_stream(s, np.random.default_rng(seed), 2500, edge=False)
         sps += run_until_rest(s)
         assert_setpoints_ok(platform, LIMITS, sps)
@@ -340,30 +350,57 @@ def test_setpoints_are_read_only_and_typed():
     ("kwargs", "match"),
     [
         ({"period": 0.0}, "period must be a positive"),
-        ({"check_step": -1.0}, "check_step"),
-        ({"min_crank_rod_margin": -1.0}, "min_crank_rod_margin .* must be >= 0"),
+        ({"guard": {"check_step": -1.0}}, "check_step"),
+        ({"guard": {"min_crank_rod": -1.0}}, r"min_crank_rod \[rad\] must be >= 0"),
         ({"retry_cycles": 0}, "retry_cycles"),
         ({"target_timeout": 0.0}, "target_timeout"),
         ({"period": 1e-9}, "period must be a positive number of seconds from 1e-05 to 1"),
         ({"period": 1000.0}, "period must be a positive number of seconds from 1e-05 to 1"),
         ({"period": math.nan}, "period must be a positive"),
-        ({"check_step": 1e-9}, r"check_step \[rad\] must be >= 0.0001"),
-        ({"check_step": math.inf}, "check_step"),
-        ({"min_platform_margin": 1.0}, "min_platform_margin must be <= 1"),
-        ({"min_crank_rod_margin": math.nan}, "min_crank_rod_margin"),
+        ({"guard": {"check_step": 1e-9}}, r"check_step \[rad\] must be >= 0.0001"),
+        ({"guard": {"check_step": math.inf}}, "check_step"),
+        ({"guard": {"min_platform_margin": 1.0}}, "min_platform_margin must be <= 1"),
+        ({"guard": {"min_crank_rod": math.nan}}, "min_crank_rod"),
         ({"retry_cycles": 10**9}, "retry_cycles must be an integer from 1 to"),
         ({"retry_cycles": 2.5}, "retry_cycles must be an integer"),
         ({"target_timeout": math.nan}, "target_timeout"),
-        ({"max_move": 0.0}, r"max_move \[s\] must be > 0"),
-        ({"max_move": 1e9}, r"max_move \[s\] must be <= 86400"),
-        ({"initial_pose": [500, 0, 250, 0, 0, 0]}, "initial pose .* cannot be the start: unreachable"),
-        ({"initial_theta": [2.0] * 6}, "initial drive angles .* out of drive range"),
-        ({"initial_theta": [0.0] * 6, "initial_pose": [0, 0, 250, 0, 0, 0]}, "not both"),
+        ({"guard": {"max_move": 0.0}}, r"max_move \[s\] must be > 0"),
+        ({"guard": {"max_move": 1e9}}, r"max_move \[s\] must be <= 86400"),
+        ({"start": [500, 0, 250, 0, 0, 0]}, "initial pose .* cannot be the start: unreachable"),
+        ({"start": {"theta": [2.0] * 6}}, "initial drive angles .* out of drive range"),
+        ({"start": {"theta": [0.0] * 6, "pose": [0, 0, 250, 0, 0, 0]}}, "not both"),
+        ({"start": [0, 0, 250]}, r"expected start pose of shape \(6,\)"),
     ],
 )
 def test_streamer_construction_errors(kwargs, match):
     with pytest.raises(ValueError, match=match):
+        if isinstance(kwargs.get("guard"), dict):
+            kwargs["guard"] = StreamGuard(**kwargs["guard"])
+        if isinstance(kwargs.get("start"), dict):
+            kwargs["start"] = StartState(**kwargs["start"])
         Streamer(Platform.paper(), LIMITS, **kwargs)
+
+
+def test_the_keywords_of_earlier_releases_build_the_same_streamer_with_a_warning():
+    platform = Platform.paper()
+    home = ik(platform, [0.0, 0.0, 250.0]).theta
+    new = Streamer(platform, LIMITS, start=StartState(theta=home),
+                   guard=StreamGuard(min_crank_rod=0.05, min_platform_margin=0.001, check_step=0.01, max_move=60.0))
+    with pytest.warns(DeprecationWarning) as caught:
+        old = Streamer(platform, LIMITS, initial_theta=home, min_crank_rod_margin=0.05, min_platform_margin=0.001,
+                       check_step=0.01, max_move=60.0)
+    assert {str(w.message).split("(")[1].split("...")[0] for w in caught} == {
+        "initial_theta=", "min_crank_rod_margin=, min_platform_margin=, check_step=, max_move="}
+    assert old.guard == new.guard and old.min_crank_rod_margin == 0.05 and old.check_step == 0.01
+    for s in (old, new):
+        assert s.submit_pose([5.0, 0.0, 250.0]).accepted
+    np.testing.assert_array_equal([old.step().theta for _ in range(50)], [new.step().theta for _ in range(50)])
+    with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match="give initial_theta or initial_pose, not both"):
+        Streamer(platform, LIMITS, initial_theta=[0.0] * 6, initial_pose=[0, 0, 250, 0, 0, 0])
+    with pytest.raises(TypeError, match="give start= or the deprecated initial_pose=, not both"):
+        Streamer(platform, LIMITS, start=[0, 0, 250, 0, 0, 0], initial_pose=[0, 0, 250, 0, 0, 0])
+    with pytest.raises(TypeError, match="expected guard as a StreamGuard"):
+        Streamer(platform, LIMITS, guard={"check_step": 0.01})
 
 
 @pytest.mark.parametrize("name", ["velocity", "acceleration", "jerk"])
@@ -668,7 +705,7 @@ _event = st.tuples(
 @given(events=st.lists(_event, min_size=3, max_size=12), narrow=st.booleans())
 def test_hypothesis_streams_keep_every_limit(events, narrow):
     platform = Platform.paper().with_drive_limits((-1.0, 0.05)) if narrow else Platform.paper()
-    s = Streamer(platform, LIMITS, initial_pose=[0, 0, 262.0, 0, 0, 0])
+    s = Streamer(platform, LIMITS, start=[0, 0, 262.0, 0, 0, 0])
     sps = [s.setpoint]
     for wait, kind, (a, b, c, d) in events:
         sps += [s.step() for _ in range(wait)]

@@ -30,7 +30,7 @@ def payload():
 def _streamer(p, guard: bool, **kwargs):
     no_load = kwargs.pop("no_load_speed", None)
     torque = TorqueLimits(p.dynamics, p.torque_limit, no_load) if guard else None
-    return Streamer(p.platform, p.limits, initial_pose=HOME, torque=torque, **kwargs)
+    return Streamer(p.platform, p.limits, start=HOME, torque=torque, **kwargs)
 
 
 def _run(s, cycles=None):
@@ -112,18 +112,18 @@ def test_the_speed_torque_line_refuses_what_the_flat_limit_accepts(payload):
 def test_streamer_arguments_of_the_guard(payload):
     p = payload
     with pytest.raises(TypeError, match="expected torque as a TorqueLimits"):
-        Streamer(p.platform, p.limits, initial_pose=HOME, torque=0.4)
+        Streamer(p.platform, p.limits, start=HOME, torque=0.4)
     # a model alone: no guard
-    assert Streamer(p.platform, p.limits, initial_pose=HOME, torque=TorqueLimits(p.dynamics)).submit_pose(FAR).accepted
+    assert Streamer(p.platform, p.limits, start=HOME, torque=TorqueLimits(p.dynamics)).submit_pose(FAR).accepted
 
 
 def test_the_old_torque_keywords_still_guard_with_a_warning(payload):
     p = payload
     with pytest.warns(DeprecationWarning, match=r"dynamics=, torque_limit=.* is deprecated; use torque=TorqueLimits"):
-        old = Streamer(p.platform, p.limits, initial_pose=HOME, dynamics=p.dynamics, torque_limit=p.torque_limit)
+        old = Streamer(p.platform, p.limits, start=HOME, dynamics=p.dynamics, torque_limit=p.torque_limit)
     assert old.submit_pose(FAR).cause == RejectReason.TORQUE_LIMIT
     with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match="a torque limit needs a dynamics model"):
-        Streamer(p.platform, p.limits, initial_pose=HOME, torque_limit=0.4)
+        Streamer(p.platform, p.limits, start=HOME, torque_limit=0.4)
     with pytest.raises(TypeError, match="give torque= or the deprecated torque_limit=, not both"):
         Streamer(p.platform, p.limits, torque=TorqueLimits(p.dynamics), torque_limit=0.4)
 
