@@ -1,5 +1,9 @@
 """The repair: the nearest feasible path to a sampled task path (the NLP of :mod:`rss_plan.planning.nlp`), verified.
 
+A repair is a run object, :class:`_Repair`: its steps are methods (the trivial ends, the nearest samples, the
+window, the rounds), each returning how the repair ends there (an :class:`_End`) or None to go on, and one exit
+builds the :class:`RepairResult` by field name.
+
 First the nearest feasible samples (the NLP at the samples alone). Where the
 path through them as the planner reads it (:class:`rss_plan.paths.WaypointPath`)
 leaves the feasible set between samples (the continuous check,
@@ -34,7 +38,7 @@ import logging
 import math
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -62,6 +66,7 @@ from .start import feasible_start, pose_violations, rotation_angle, violated
 __all__ = ["repair_poses", "repair_path", "MAX_SAMPLES"]
 
 if TYPE_CHECKING:
+    from ...analysis.feasibility import FeasibilityResult
     from ...paths import TaskPath
 
 log = logging.getLogger(__name__)
@@ -105,26 +110,6 @@ def deviation_factors(violated, m: int, clean: float | None = None) -> np.ndarra
     ends = np.asarray(sorted(violated), dtype=int)
     factors[ends], factors[ends + 1] = 1.0, 1.0
     return factors
-
-
-def _repair_window(platform, pos0, rpy0, spec, s, ref, intervals, violated, **kwargs):
-    """The repair from the nearest samples ``ref`` (m, 6) on the window of the waypoints within :data:`_WINDOW` of
-    ``intervals`` alone: ``((a, b), result)`` for waypoints ``a .. b``, or None where the window is the whole path or
-    its repair fails. ``violated``: the intervals that failed the check (:func:`deviation_factors`).
-
-    The window's ends inside the path are held at the nearest samples; the path through the window's waypoints is the
-    path through all of them there up to the spline's end conditions, whose effect on the intervals (``_WINDOW``
-    waypoints inside) is ``0.27 ** _WINDOW`` of the moments at the ends; the caller checks the whole path.
-    """
-    m = len(pos0)
-    near = np.flatnonzero(window(intervals, m))
-    a, b = int(near[0]), int(near[-1])
-    if b - a + 1 > m // 2:
-        return None
-    inside = tuple(i - a for i in violated if a <= i < b)
-    _window_args = ref[a : b + 1], tuple(i - a for i in intervals), (a > 0, b < m - 1), inside
-    result = repair_poses(platform, pos0[a : b + 1], rpy0[a : b + 1], spec, s=s[a : b + 1], _window=_window_args, **kwargs)
-    return ((a, b), result) if result.status is RepairStatus.REPAIRED else None
 
 
 def _validate_poses(positions, orientation) -> tuple[np.ndarray, np.ndarray]:
@@ -176,7 +161,6 @@ def repair_poses(
     interpolate: bool = True,
     max_rounds: int = _ROUNDS,
     solver: Callable | None = None,
-    _window: tuple | None = None,
 ) -> RepairResult:
     """The nearest feasible path through poses near a sampled task path (the NLP of :mod:`rss_plan.planning.nlp`).
 
@@ -207,9 +191,6 @@ def repair_poses(
         ``solver(nlp, x0, p, lbx, ubx, lbg, ubg) -> (x, stats)`` solving the
         :class:`~rss_plan.planning.nlp.RepairNLP` (stats: ``return_status``, ``iter_count``,
         ``success``); default IPOPT. For comparisons on the same NLP.
-    _window : tuple, optional
-        Internal: ``(reference, intervals, hold, violated)`` of a window of a longer
-        path repaired from its nearest samples (:func:`_repair_window`).
 
     Returns
     -------
@@ -233,7 +214,6 @@ def repair_poses(
     >>> r.status.value, np.round(r.positions[:, 2], 2).tolist()
     ('repaired', [270.0, 275.0, 280.0, 285.0, 288.38, 288.38])
     """
-    t_start = time.perf_counter()
     spec = RepairSpec() if spec is None else spec
     _validate_spec(spec)
     pos0, rpy0 = _validate_poses(positions, orientation)
@@ -243,233 +223,419 @@ def repair_poses(
         raise ValueError(f"expected s of shape ({m},), got {s.shape}")
     if max_rounds < 1:
         raise ValueError(f"max_rounds must be >= 1, got {max_rounds}")
-    free = tuple(c for c in POSE_COORDINATES if c in spec.free)
-    idx = [POSE_COORDINATES.index(c) for c in free]
-    nf = len(idx)
-    lo = platform.drive_limits[:, 0] + spec.margin + _SAFETY_RAD
-    hi = platform.drive_limits[:, 1] - spec.margin - _SAFETY_RAD
-    if np.any(lo > hi):
-        leg = int(np.argmax(lo > hi))
-        width = math.degrees(platform.drive_limits[leg, 1] - platform.drive_limits[leg, 0])
-        raise ValueError(f"margin {math.degrees(spec.margin):.4g} deg leaves no drive range: leg {leg + 1}'s range is {width:.4g} deg, "
-                         f"so [repair] margin_deg must be below {width / 2:.4g}")
-    if spec.singularity_margin >= math.pi / 2:
-        raise ValueError(f"singularity margin must be below 90 deg, got {math.degrees(spec.singularity_margin):.4g} deg")
-    singular = spec.singularity_margin > 0
-    bounded = math.isfinite(spec.max_deviation_mm)
-    # the smallest crank-rod angle a solution keeps, and that as a bound on the branch value
-    psi_min = spec.singularity_margin if singular else 2.0 * _LEVER_MIN_MM / 150.0
-    lever0 = math.sin(spec.singularity_margin) + 1e-9 if singular else _LEVER_MIN_MM
+    return _Repair(platform, _Task(pos0, rpy0, s), spec, _Settings(interpolate, max_rounds, solver)).run()
 
-    def finish(status, message, pos, rpy, *, reason=None, solver_status="", iterations=0, rounds=0, check=None, binding=()):
-        ok = status is not RepairStatus.NO_REPAIR
-        dev = np.linalg.norm(pos - pos0, axis=1)
-        odev = rotation_angle(rpy0, rpy)
-        out_pos = pos.copy() if ok else np.full_like(pos, np.nan)
-        out_rpy = rpy.copy() if ok else np.full_like(rpy, np.nan)
-        theta = ik(platform, pos, rpy).theta if ok else np.full((m, N_LEGS), np.nan)
-        arrays = (readonly(a) for a in (s, pos0, rpy0, out_pos, out_rpy, theta, pos, rpy, dev, odev))
-        seconds = time.perf_counter() - t_start
-        log.info("repair: %s (%s, %d iterations, %.3f s)", message, solver_status, iterations, seconds)
-        return RepairResult(status, message, *arrays, solver_status, iterations, rounds, seconds, check, tuple(binding), reason)
 
-    def continuous(pos, rpy):
+class _Task(NamedTuple):
+    """The sampled task: positions (m, 3) [mm], roll-pitch-yaw (m, 3) [rad], path parameter (m,)."""
+
+    positions: np.ndarray
+    orientation: np.ndarray
+    s: np.ndarray
+
+
+class _Settings(NamedTuple):
+    """How a repair runs: check between samples, most rounds, the solver (None: IPOPT)."""
+
+    interpolate: bool
+    max_rounds: int
+    solver: Callable | None
+
+
+class _Window(NamedTuple):
+    """A window of a longer path repaired from its nearest samples: those samples (w, 6), the NLP's intervals,
+    which of its two ends lie inside the path (held there), and the intervals that failed a check."""
+
+    reference: np.ndarray
+    intervals: tuple[int, ...]
+    hold: tuple[bool, bool]
+    violated: tuple[int, ...]
+
+
+class _End(NamedTuple):
+    """How a repair ends; :meth:`_Repair.result` builds the :class:`RepairResult` of it."""
+
+    status: RepairStatus
+    message: str
+    positions: np.ndarray
+    orientation: np.ndarray
+    reason: RepairReason | None = None
+    check: FeasibilityResult | None = None
+    binding: tuple[str, ...] = ()
+    solver_status: str = ""
+    iterations: int = 0
+    rounds: int = 0
+
+
+class _Repair:
+    """One repair: the nearest feasible samples, then the path nearest to them in rounds (module docstring).
+
+    Each step returns an :class:`_End` where the repair ends there, None where it goes on; :meth:`run` has the
+    one exit, :meth:`result`.
+    """
+
+    def __init__(self, platform: Platform, task: _Task, spec: RepairSpec, settings: _Settings,
+                 window: _Window | None = None):
+        self.t_start = time.perf_counter()
+        self.platform, self.task, self.spec, self.settings, self.window = platform, task, spec, settings, window
+        self.pos0, self.rpy0, self.s = task
+        self.m = m = len(self.pos0)
+        self.free = tuple(c for c in POSE_COORDINATES if c in spec.free)
+        self.idx = [POSE_COORDINATES.index(c) for c in self.free]
+        self.nf = len(self.idx)
+        self.lo = platform.drive_limits[:, 0] + spec.margin + _SAFETY_RAD
+        self.hi = platform.drive_limits[:, 1] - spec.margin - _SAFETY_RAD
+        if np.any(self.lo > self.hi):
+            leg = int(np.argmax(self.lo > self.hi))
+            width = math.degrees(platform.drive_limits[leg, 1] - platform.drive_limits[leg, 0])
+            raise ValueError(f"margin {math.degrees(spec.margin):.4g} deg leaves no drive range: leg {leg + 1}'s range is "
+                             f"{width:.4g} deg, so [repair] margin_deg must be below {width / 2:.4g}")
+        if spec.singularity_margin >= math.pi / 2:
+            raise ValueError(f"singularity margin must be below 90 deg, got {math.degrees(spec.singularity_margin):.4g} deg")
+        self.singular = spec.singularity_margin > 0
+        self.bounded = math.isfinite(spec.max_deviation_mm)
+        # the smallest crank-rod angle a solution keeps, and that as a bound on the branch value
+        self.psi_min = spec.singularity_margin if self.singular else 2.0 * _LEVER_MIN_MM / 150.0
+        self.lever0 = math.sin(spec.singularity_margin) + 1e-9 if self.singular else _LEVER_MIN_MM
+        # The NLP holds the constraints at the samples and, where the path between them leaves the feasible set,
+        # at q points of those intervals (and their neighbours); intervals are added where a round finds more.
+        self.q = between_count(spec.resolution) if settings.interpolate else 0
+        self.pose0 = np.concatenate([self.pos0, self.rpy0], axis=1)
+        self.pinned = np.zeros(m, dtype=bool)
+        self.check = self.first = None
+        self.ref = self.pose0 if window is None else window.reference
+        self.samples_ok = False
+
+    # ------------------------------------------------------------------ the one exit
+    def run(self) -> RepairResult:
+        """The repair's result."""
+        end = self._trivial() or self._nearest() or self._windowed() or self._rounds()
+        return self.result(end)
+
+    def result(self, end: _End) -> RepairResult:
+        """The :class:`RepairResult` of how the repair ended (NaN poses and drive angles unless it holds a path)."""
+        ok = end.status is not RepairStatus.NO_REPAIR
+        pos, rpy = end.positions, end.orientation
+        seconds = time.perf_counter() - self.t_start
+        log.info("repair: %s (%s, %d iterations, %.3f s)", end.message, end.solver_status, end.iterations, seconds)
+        return RepairResult(
+            status=end.status,
+            message=end.message,
+            s=readonly(self.s),
+            task_positions=readonly(self.pos0),
+            task_orientation=readonly(self.rpy0),
+            positions=readonly(pos if ok else np.full_like(pos, np.nan)),
+            orientation=readonly(rpy if ok else np.full_like(rpy, np.nan)),
+            theta=readonly(ik(self.platform, pos, rpy).theta if ok else np.full((self.m, N_LEGS), np.nan)),
+            last_positions=readonly(pos),
+            last_orientation=readonly(rpy),
+            deviation_mm=readonly(np.linalg.norm(pos - self.pos0, axis=1)),
+            orientation_deviation=readonly(rotation_angle(self.rpy0, rpy)),
+            solver_status=end.solver_status,
+            iterations=end.iterations,
+            rounds=end.rounds,
+            seconds=seconds,
+            check=end.check,
+            binding=tuple(end.binding),
+            reason=end.reason,
+        )
+
+    # ------------------------------------------------------------------ steps
+    def continuous(self, pos, rpy) -> FeasibilityResult | None:
         """The check of the path through the samples; a coarse check first, which finds most violations cheaply."""
-        if not interpolate:
+        if not self.settings.interpolate:
             return None
         from ...paths import WaypointPath
 
-        path = WaypointPath(pos, rpy)
+        spec, path = self.spec, WaypointPath(pos, rpy)
         for resolution in (_COARSE * spec.resolution, spec.resolution):
-            check = check_path(platform, path, margin=spec.margin, singularity_margin=spec.singularity_margin, resolution=resolution)
+            check = check_path(self.platform, path, margin=spec.margin, singularity_margin=spec.singularity_margin,
+                               resolution=resolution)
             if not check.feasible:
                 break
         return check
 
-    check = None
-    # already feasible: nothing to do
-    samples_ok = not pose_violations(platform, pos0, rpy0, spec.margin, spec.singularity_margin)
-    if samples_ok and _window is None:
-        check = continuous(pos0, rpy0)
-        if check is None or check.feasible:
-            return finish(RepairStatus.ALREADY_FEASIBLE, "the task is feasible; nothing to repair", pos0, rpy0, check=check)
+    def _trivial(self) -> _End | None:
+        """Already feasible (nothing to do), or no repair can exist (nothing free, a fixed endpoint infeasible)."""
+        platform, spec, pos0, rpy0 = self.platform, self.spec, self.pos0, self.rpy0
+        self.samples_ok = not pose_violations(platform, pos0, rpy0, spec.margin, spec.singularity_margin)
+        if self.samples_ok and self.window is None:
+            self.check = self.continuous(pos0, rpy0)
+            if self.check is None or self.check.feasible:
+                return _End(RepairStatus.ALREADY_FEASIBLE, "the task is feasible; nothing to repair", pos0, rpy0,
+                            check=self.check)
+        if self.nf == 0:
+            why = RepairReason.NOTHING_FREE
+            return _End(RepairStatus.NO_REPAIR, f"no repair: {why.text}", pos0, rpy0, reason=why)
+        if spec.fixed_endpoints:
+            self.pinned[[0, -1]] = True
+        for k in np.flatnonzero(self.pinned):
+            bad = pose_violations(platform, pos0[k : k + 1], rpy0[k : k + 1], spec.margin, spec.singularity_margin)
+            if bad:
+                _, leg, reason = bad[0]
+                why = f"fixed endpoint {k} (s={self.s[k]:.6g}) is infeasible: leg {leg + 1} {reason}"
+                message = f"no repair: {why}; set fixed_endpoints = false to let it move"
+                return _End(RepairStatus.NO_REPAIR, message, pos0, rpy0, reason=RepairReason.FIXED_ENDPOINT, binding=(why,))
+        if self.window is not None:  # a window's ends inside the longer path are held at its nearest samples
+            self.pinned[[0, -1]] |= np.asarray(self.window.hold, dtype=bool)
+        return None
 
-    # fixed coordinates of an infeasible sample: no repair can exist
-    if nf == 0:
-        why = RepairReason.NOTHING_FREE
-        return finish(RepairStatus.NO_REPAIR, f"no repair: {why.text}", pos0, rpy0, reason=why)
-    pinned = np.zeros(m, dtype=bool)
-    if spec.fixed_endpoints:
-        pinned[[0, -1]] = True
-    for k in np.flatnonzero(pinned):
-        bad = pose_violations(platform, pos0[k : k + 1], rpy0[k : k + 1], spec.margin, spec.singularity_margin)
-        if bad:
-            _, leg, reason = bad[0]
-            why = f"fixed endpoint {k} (s={s[k]:.6g}) is infeasible: leg {leg + 1} {reason}"
-            message = f"no repair: {why}; set fixed_endpoints = false to let it move"
-            return finish(RepairStatus.NO_REPAIR, message, pos0, rpy0, reason=RepairReason.FIXED_ENDPOINT, binding=(why,))
-    if _window is not None:  # a window's ends inside the longer path are held at its nearest samples
-        pinned[[0, -1]] |= np.asarray(_window[2], dtype=bool)
-
-    # The NLP holds the constraints at the samples and, where the path between them leaves the feasible set,
-    # at q points of those intervals (and their neighbours); intervals are added where a round finds more.
-    q = between_count(spec.resolution) if interpolate else 0
-    pose0 = np.concatenate([pos0, rpy0], axis=1)
-    weights = [spec.position_weight, spec.orientation_weight, spec.smoothness]
-    # With intermediate samples, the path is repaired from the nearest feasible samples (the NLP at the samples
-    # alone: for z only, their exact projection onto the zone's bound), and stays as near them as it can.
-    ref, first = pose0, None
-    if _window is not None:
-        ref = _window[0]
-    elif q and not samples_ok:
-        first = repair_poses(platform, pos0, rpy0, spec, s=s, interpolate=False, max_rounds=1, solver=solver)
-        if not first.repaired:
-            return first
-        ref = np.concatenate([first.positions, first.orientation], axis=1)
-        try:
-            check = continuous(ref[:, :3], ref[:, 3:])
-        except ValueError as exc:  # the waypoint path refuses the samples (two that coincide)
-            message = f"no repair: the repaired samples are no waypoint path: {exc}"
-            return finish(RepairStatus.NO_REPAIR, message, ref[:, :3], ref[:, 3:], reason=RepairReason.NOT_A_WAYPOINT_PATH,
-                          solver_status=first.solver_status, iterations=first.iterations, rounds=first.rounds)  # fmt: skip
-        if check.feasible:
-            return dataclasses.replace(first, check=check, seconds=time.perf_counter() - t_start)
-    intervals = _window[1] if _window is not None else touched_intervals(check.violations, m) if q else ()
-    # the intervals that failed a check so far: their waypoints move freely, the others weigh _CLEAN_WEIGHT times more
-    failed = set(_window[3] if _window is not None else touched_intervals(check.violations, m, grow=0) if q else ())
-    if first is not None:
-        inner = _repair_window(platform, pos0, rpy0, spec, s, ref, intervals, failed, max_rounds=max_rounds, solver=solver)
-        if inner is not None:
-            (a, b), r_in = inner
-            pose = ref.copy()
-            pose[a : b + 1] = np.concatenate([r_in.positions, r_in.orientation], axis=1)
-            check = continuous(pose[:, :3], pose[:, 3:])
-            done = dict(solver_status=r_in.solver_status, iterations=first.iterations + r_in.iterations,
-                        rounds=first.rounds + r_in.rounds)  # fmt: skip
-            if check.feasible:
-                message = (f"repaired: largest deviation {np.linalg.norm(pose[:, :3] - pos0, axis=1).max():.4g} mm "
-                           f"({done['rounds']} round(s))")  # fmt: skip
-                return finish(RepairStatus.REPAIRED, message, pose[:, :3], pose[:, 3:], check=check, binding=r_in.binding, **done)
-            log.debug("repair: the window [%d, %d] fails the check of the whole path; repairing the whole path", a, b)
-    start = ref if q else feasible_start(platform, pose0, idx, pinned, spec.margin + 2 * _SAFETY_RAD, 1.5 * psi_min)
-    geometry = geometry_vector(platform)
-    # per waypoint and leg, and per interval with intermediate samples (q, 6): added drive margin [rad], branch bound
-    extra_w, lever_w = np.zeros((m, N_LEGS)), np.full((m, N_LEGS), lever0)
-    extra_i, lever_i = {}, {}
-    nlp = lay = None
-    iterations = 0 if first is None else first.iterations
-    duals, x_sol = None, None
-    pos, rpy = pos0, rpy0  # the last iterate (and its check) of the rounds, the task before the first
-    done = dict(solver_status="", iterations=0, rounds=0)
-    for rounds in range(1, max_rounds + 1):
-        if nlp is None or lay.intervals != intervals:  # a new shape: intervals added (the first round builds)
-            nlp = repair_nlp(m, free, bounded, singular, q, intervals)
-            lay, n, ng = nlp.layout, nlp.layout.between, nlp.per_sample[1]
+    def _nearest(self) -> _End | None:
+        """With intermediate samples, the nearest feasible samples first (the NLP at the samples alone: for z only,
+        their exact projection onto the zone's bound); the path is then repaired from them and stays near them."""
+        if self.window is None and self.q and not self.samples_ok:
+            first = _Repair(self.platform, self.task, self.spec, self.settings._replace(interpolate=False, max_rounds=1))
+            self.first = first = first.run()
+            if not first.repaired:
+                return _End(first.status, first.message, first.last_positions, first.last_orientation, reason=first.reason,
+                            check=first.check, binding=first.binding, solver_status=first.solver_status,
+                            iterations=first.iterations, rounds=first.rounds)
+            self.ref = np.concatenate([first.positions, first.orientation], axis=1)
+            done = {"solver_status": first.solver_status, "iterations": first.iterations, "rounds": first.rounds}
             try:
-                between = Between(lay, pose0, s)
-            except ValueError as exc:  # the path through the task's samples cannot be built (two that coincide)
-                message = f"no repair: the task's samples are no waypoint path: {exc}"
-                return finish(RepairStatus.NO_REPAIR, message, pos0, rpy0, reason=RepairReason.NOT_A_WAYPOINT_PATH)
-            p_head = np.concatenate([pose0.ravel(), between.task.ravel(), geometry, weights, ref.ravel()])
-            x_guess = between.guess(platform, start, None if x_sol is None else x_sol[: m * lay.waypoint_vars])
-            rhs = between.orientation_rhs(start)
-            theta_cols = np.concatenate([np.arange(m)[:, None] * lay.waypoint_vars + nf, m * lay.waypoint_vars
-                                         + np.arange(n)[:, None] * lay.between_vars + len(lay.between_idx)]) + np.arange(N_LEGS)
-            lbx, ubx = np.full(lay.variables, -np.inf), np.full(lay.variables, np.inf)
-            pin_cols = (np.flatnonzero(pinned)[:, None] * lay.waypoint_vars + np.arange(nf)).ravel()
-            lbx[pin_cols] = ubx[pin_cols] = ref[pinned][:, idx].ravel()
-            if first is not None or _window is not None:  # from the nearest samples: a window about the intervals moves
-                held = ~window(intervals, m)
-                held_cols = (np.flatnonzero(held)[:, None] * lay.waypoint_vars + np.arange(nf)).ravel()
-                lbx[held_cols] = ubx[held_cols] = ref[held][:, idx].ravel()
-            # from the samples' solution, zero multipliers and a small barrier parameter (a warm start): the start is
-            # on the bound where the projection is, so a cold start's barrier would first push it well inside
-            duals = (np.zeros(lay.variables), np.zeros(nlp.evaluate.size1_out(1))) if q else None
-        for i in intervals:
-            extra_i.setdefault(i, np.zeros((q, N_LEGS)))
-            lever_i.setdefault(i, np.full((q, N_LEGS), lever0))
-        p_vec = np.concatenate([p_head, deviation_factors(failed, m) if q else np.ones(m)])
-        extra = np.concatenate([extra_w, *(extra_i[i] for i in intervals)])
-        lever = np.concatenate([lever_w, *(lever_i[i] for i in intervals)])
-        lbx[theta_cols], ubx[theta_cols] = lo + extra, hi - extra
-        closed = lbx[theta_cols] > ubx[theta_cols]
-        if closed.any():  # the raised margins leave a drive no range: no round can follow
-            k, leg = (int(v) for v in np.argwhere(closed)[0])
-            width = math.degrees(platform.drive_limits[leg, 1] - platform.drive_limits[leg, 0])
-            raised = math.degrees(extra[k, leg])
-            why = f"{between.label(k)} leg {leg + 1}: drive range {width:.4g} deg, margin raised by {raised:.3g} deg"
-            reason = RepairReason.NO_DRIVE_RANGE_LEFT
-            message = f"no repair: {reason.text}: {why}"
-            return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=reason, check=check, binding=(why,), **done)
-        lbg, ubg = constraint_bounds(m, n, lever, bounded, spec.max_deviation_mm, nlp.evaluate.size1_out(1), rhs)
-        x_start = np.clip(x_guess, lbx, ubx)
-        if solver is None:  # rounds after the first start from the last primal-dual solution
-            x_sol, stats = ipopt_solve(nlp, x_start, p_vec, lbx, ubx, lbg, ubg, duals=duals)
-            duals = (stats["lam_x"], stats["lam_g"]) if stats.get("success", False) else None
+                self.check = self.continuous(self.ref[:, :3], self.ref[:, 3:])
+            except ValueError as exc:  # the waypoint path refuses the samples (two that coincide)
+                message = f"no repair: the repaired samples are no waypoint path: {exc}"
+                return _End(RepairStatus.NO_REPAIR, message, self.ref[:, :3], self.ref[:, 3:],
+                            reason=RepairReason.NOT_A_WAYPOINT_PATH, **done)
+            if self.check.feasible:
+                return _End(RepairStatus.REPAIRED, first.message, first.last_positions, first.last_orientation,
+                            check=self.check, binding=first.binding, **done)
+        window, check, m = self.window, self.check, self.m
+        self.intervals = window.intervals if window is not None else touched_intervals(check.violations, m) if self.q else ()
+        # the intervals that failed a check so far: their waypoints move freely, the others weigh _CLEAN_WEIGHT times more
+        self.failed = set(window.violated if window is not None
+                          else touched_intervals(check.violations, m, grow=0) if self.q else ())
+        return None
+
+    def _windowed(self) -> _End | None:
+        """After the nearest samples, the repair on the window about the intervals alone, where it passes the check
+        of the whole path."""
+        if self.first is None:
+            return None
+        inner = self._window_repair()
+        if inner is None:
+            return None
+        (a, b), r_in = inner
+        first = self.first
+        pose = self.ref.copy()
+        pose[a : b + 1] = np.concatenate([r_in.positions, r_in.orientation], axis=1)
+        self.check = self.continuous(pose[:, :3], pose[:, 3:])
+        done = {"solver_status": r_in.solver_status, "iterations": first.iterations + r_in.iterations,
+                "rounds": first.rounds + r_in.rounds}
+        if self.check.feasible:
+            message = (f"repaired: largest deviation {np.linalg.norm(pose[:, :3] - self.pos0, axis=1).max():.4g} mm "
+                       f"({done['rounds']} round(s))")
+            return _End(RepairStatus.REPAIRED, message, pose[:, :3], pose[:, 3:], check=self.check, binding=r_in.binding,
+                        **done)
+        log.debug("repair: the window [%d, %d] fails the check of the whole path; repairing the whole path", a, b)
+        return None
+
+    def _window_repair(self) -> tuple[tuple[int, int], RepairResult] | None:
+        """The repair from the nearest samples on the window of the waypoints within :data:`_WINDOW` of the
+        intervals alone: ``((a, b), result)`` for waypoints ``a .. b``, or None where the window is the whole path
+        or its repair fails.
+
+        The window's ends inside the path are held at the nearest samples; the path through the window's waypoints
+        is the path through all of them there up to the spline's end conditions, whose effect on the intervals
+        (``_WINDOW`` waypoints inside) is ``0.27 ** _WINDOW`` of the moments at the ends; the caller checks the
+        whole path.
+        """
+        m = self.m
+        near = np.flatnonzero(window(self.intervals, m))
+        a, b = int(near[0]), int(near[-1])
+        if b - a + 1 > m // 2:
+            return None
+        part = _Window(self.ref[a : b + 1], tuple(i - a for i in self.intervals), (a > 0, b < m - 1),
+                       tuple(i - a for i in self.failed if a <= i < b))
+        task = _Task(*(x[a : b + 1] for x in self.task))
+        result = _Repair(self.platform, task, self.spec, self.settings, part).run()
+        return ((a, b), result) if result.status is RepairStatus.REPAIRED else None
+
+    def _rounds(self) -> _End:
+        """The NLP solved in rounds until the path through its samples passes the check."""
+        self.start = self.ref if self.q else feasible_start(self.platform, self.pose0, self.idx, self.pinned,
+                                                            self.spec.margin + 2 * _SAFETY_RAD, 1.5 * self.psi_min)
+        # per waypoint and leg, and per interval with intermediate samples (q, 6): added drive margin [rad], branch bound
+        self.extra_w, self.lever_w = np.zeros((self.m, N_LEGS)), np.full((self.m, N_LEGS), self.lever0)
+        self.extra_i, self.lever_i = {}, {}
+        self.nlp = self.lay = None
+        self.iterations = 0 if self.first is None else self.first.iterations
+        self.x_sol = None
+        self.pos, self.rpy = self.pos0, self.rpy0  # the last iterate (and its check) of the rounds, the task before the first
+        self.done = {"solver_status": "", "iterations": 0, "rounds": 0}
+        for rounds in range(1, self.settings.max_rounds + 1):
+            end = self._round(rounds)
+            if end is not None:
+                return end
+        check = self.check
+        message = (f"no repair: after {self.done['rounds']} round(s) the path through the repaired samples still violates: "
+                   f"{check.violations[0].describe()}")
+        return _End(RepairStatus.NO_REPAIR, message, self.pos, self.rpy, reason=RepairReason.STILL_VIOLATED, check=check,
+                    binding=tuple(v.describe() for v in check.violations), **self.done)
+
+    def _round(self, rounds: int) -> _End | None:
+        """One NLP solve: build (for a new shape), bound, solve, verify; None where another round follows."""
+        if self.nlp is None or self.lay.intervals != self.intervals:  # a new shape (the first round builds)
+            end = self._build()
+            if end is not None:
+                return end
+        q = self.q
+        for i in self.intervals:
+            self.extra_i.setdefault(i, np.zeros((q, N_LEGS)))
+            self.lever_i.setdefault(i, np.full((q, N_LEGS), self.lever0))
+        p_vec = np.concatenate([self.p_head, deviation_factors(self.failed, self.m) if q else np.ones(self.m)])
+        extra = np.concatenate([self.extra_w, *(self.extra_i[i] for i in self.intervals)])
+        lever = np.concatenate([self.lever_w, *(self.lever_i[i] for i in self.intervals)])
+        end = self._bound(extra)
+        if end is not None:
+            return end
+        solution = self._solve(p_vec, lever, rounds)
+        end = self._verify(solution, lever)
+        if end is not None:
+            return end
+        self._tighten(solution, rounds, extra, lever)
+        return None
+
+    def _build(self) -> _End | None:
+        """The NLP of the current intervals, its parameters, bounds and warm start."""
+        m, nf, q, spec = self.m, self.nf, self.q, self.spec
+        self.nlp = nlp = repair_nlp(m, self.free, self.bounded, self.singular, q, self.intervals)
+        self.lay = lay = nlp.layout
+        n = self.n = lay.between
+        self.ng = nlp.per_sample[1]
+        try:
+            self.between = Between(lay, self.pose0, self.s)
+        except ValueError as exc:  # the path through the task's samples cannot be built (two that coincide)
+            message = f"no repair: the task's samples are no waypoint path: {exc}"
+            return _End(RepairStatus.NO_REPAIR, message, self.pos0, self.rpy0, reason=RepairReason.NOT_A_WAYPOINT_PATH)
+        weights = [spec.position_weight, spec.orientation_weight, spec.smoothness]
+        self.p_head = np.concatenate([self.pose0.ravel(), self.between.task.ravel(), geometry_vector(self.platform),
+                                      weights, self.ref.ravel()])
+        warm = None if self.x_sol is None else self.x_sol[: m * lay.waypoint_vars]
+        self.x_guess = self.between.guess(self.platform, self.start, warm)
+        self.rhs = self.between.orientation_rhs(self.start)
+        self.theta_cols = np.concatenate([np.arange(m)[:, None] * lay.waypoint_vars + nf, m * lay.waypoint_vars
+                                          + np.arange(n)[:, None] * lay.between_vars + len(lay.between_idx)]) + np.arange(N_LEGS)
+        self.lbx, self.ubx = np.full(lay.variables, -np.inf), np.full(lay.variables, np.inf)
+        pin_cols = (np.flatnonzero(self.pinned)[:, None] * lay.waypoint_vars + np.arange(nf)).ravel()
+        self.lbx[pin_cols] = self.ubx[pin_cols] = self.ref[self.pinned][:, self.idx].ravel()
+        if self.first is not None or self.window is not None:  # from the nearest samples: a window about the intervals
+            held = ~window(self.intervals, m)
+            held_cols = (np.flatnonzero(held)[:, None] * lay.waypoint_vars + np.arange(nf)).ravel()
+            self.lbx[held_cols] = self.ubx[held_cols] = self.ref[held][:, self.idx].ravel()
+        # from the samples' solution, zero multipliers and a small barrier parameter (a warm start): the start is
+        # on the bound where the projection is, so a cold start's barrier would first push it well inside
+        self.duals = (np.zeros(lay.variables), np.zeros(nlp.evaluate.size1_out(1))) if q else None
+        return None
+
+    def _bound(self, extra) -> _End | None:
+        """The drive bounds with the raised margins; the end where they leave a drive no range."""
+        cols = self.theta_cols
+        self.lbx[cols], self.ubx[cols] = self.lo + extra, self.hi - extra
+        closed = self.lbx[cols] > self.ubx[cols]
+        if not closed.any():
+            return None
+        k, leg = (int(v) for v in np.argwhere(closed)[0])
+        limits = self.platform.drive_limits
+        width = math.degrees(limits[leg, 1] - limits[leg, 0])
+        why = f"{self.between.label(k)} leg {leg + 1}: drive range {width:.4g} deg, margin raised by {math.degrees(extra[k, leg]):.3g} deg"
+        reason = RepairReason.NO_DRIVE_RANGE_LEFT
+        return _End(RepairStatus.NO_REPAIR, f"no repair: {reason.text}: {why}", self.pos, self.rpy, reason=reason,
+                    check=self.check, binding=(why,), **self.done)
+
+    def _solve(self, p_vec, lever, rounds: int) -> _Solution:
+        """One solve of the NLP (rounds after the first start from the last primal-dual solution)."""
+        nlp, lay, m, n, ng = self.nlp, self.lay, self.m, self.n, self.ng
+        lbg, ubg = constraint_bounds(m, n, lever, self.bounded, self.spec.max_deviation_mm, nlp.evaluate.size1_out(1), self.rhs)
+        x_start = np.clip(self.x_guess, self.lbx, self.ubx)
+        if self.settings.solver is None:
+            x_sol, stats = ipopt_solve(nlp, x_start, p_vec, self.lbx, self.ubx, lbg, ubg, duals=self.duals)
+            self.duals = (stats["lam_x"], stats["lam_g"]) if stats.get("success", False) else None
         else:
-            x_sol, stats = solver(nlp, x_start, p_vec, lbx, ubx, lbg, ubg)
-        x_sol = np.asarray(x_sol, dtype=float).ravel()
+            x_sol, stats = self.settings.solver(nlp, x_start, p_vec, self.lbx, self.ubx, lbg, ubg)
+        self.x_sol = x_sol = np.asarray(x_sol, dtype=float).ravel()
         solver_status = str(stats.get("return_status", ""))
-        iterations += int(stats.get("iter_count", 0))
-        pose = pose0.copy()
-        pose[:, idx] = x_sol[: m * lay.waypoint_vars].reshape(m, lay.waypoint_vars)[:, :nf]
-        pos, rpy = pose[:, :3], pose[:, 3:]
-        done = dict(solver_status=solver_status, iterations=iterations, rounds=rounds + (0 if first is None else first.rounds))
+        self.iterations += int(stats.get("iter_count", 0))
+        pose = self.pose0.copy()
+        pose[:, self.idx] = x_sol[: m * lay.waypoint_vars].reshape(m, lay.waypoint_vars)[:, : self.nf]
+        self.pos, self.rpy = pose[:, :3], pose[:, 3:]
+        self.done = {"solver_status": solver_status, "iterations": self.iterations,
+                     "rounds": rounds + (0 if self.first is None else self.first.rounds)}
         g = np.array(nlp.evaluate(x_sol, p_vec)[1]).ravel()
-        g_legs = np.concatenate([g[: m * ng].reshape(m, ng)[:, : 2 * N_LEGS], g[m * ng : m * ng + 2 * N_LEGS * n].reshape(n, 2 * N_LEGS)])
-        theta = x_sol[theta_cols]
-        if not stats.get("success", False):
-            dev2 = g[: m * ng].reshape(m, ng)[:, -1] if bounded else None
-            binding = binding_constraints(g_legs, dev2, theta, lbx[theta_cols], ubx[theta_cols], lever, pinned, spec, between)
+        g_legs = np.concatenate([g[: m * ng].reshape(m, ng)[:, : 2 * N_LEGS],
+                                 g[m * ng : m * ng + 2 * N_LEGS * n].reshape(n, 2 * N_LEGS)])
+        return _Solution(pose, g, g_legs, x_sol[self.theta_cols], bool(stats.get("success", False)), solver_status)
+
+    def _verify(self, solution: _Solution, lever) -> _End | None:
+        """The solution checked: IPOPT's status, the IK of its poses, its branch, the path between its samples."""
+        platform, spec, pose0, m, done = self.platform, self.spec, self.pose0, self.m, self.done
+        cols, pose, theta, solver_status = self.theta_cols, solution.pose, solution.theta, solution.solver_status
+        if not solution.success:
+            dev2 = solution.g[: m * self.ng].reshape(m, self.ng)[:, -1] if self.bounded else None
+            binding = binding_constraints(solution.g_legs, dev2, theta, self.lbx[cols], self.ubx[cols], lever, self.pinned,
+                                          spec, self.between)
             message = f"no repair: IPOPT {solver_status}" + (f"; binding: {binding[0]}" if binding else "")
-            return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=RepairReason.SOLVER_FAILED, binding=binding, **done)
+            return _End(RepairStatus.NO_REPAIR, message, self.pos, self.rpy, reason=RepairReason.SOLVER_FAILED,
+                        binding=binding, **done)
         # samples the solver left at the task (to its tolerance) are the task exactly
         near = (np.abs(pose - pose0)[:, :3].max(axis=1) < 1e-6) & (np.abs(pose - pose0)[:, 3:].max(axis=1) < 1e-9)
-        near &= ~violated(platform, pose0, spec.margin, psi_min)
+        near &= ~violated(platform, pose0, spec.margin, self.psi_min)
         pose[near] = pose0[near]
-        pos, rpy = pose[:, :3], pose[:, 3:]
+        self.pos, self.rpy = pos, rpy = pose[:, :3], pose[:, 3:]
         bad = pose_violations(platform, pos, rpy, spec.margin, spec.singularity_margin)
         if bad:
-            why = tuple(f"sample {k} (s={s[k]:.6g}) leg {leg + 1}: {reason}" for k, leg, reason in bad)
+            why = tuple(f"sample {k} (s={self.s[k]:.6g}) leg {leg + 1}: {reason}" for k, leg, reason in bad)
             message = f"no repair: IPOPT reported {solver_status}, but the IK of its poses fails: {why[0]}"
-            return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=RepairReason.IK_DISAGREES, binding=why, **done)
+            return _End(RepairStatus.NO_REPAIR, message, pos, rpy, reason=RepairReason.IK_DISAGREES, binding=why, **done)
         branch_gap = float(np.abs(ik(platform, pos, rpy).theta - theta[:m]).max())
         if branch_gap > 1e-6:
             message = f"no repair: the solution's drive angles differ from its IK by {branch_gap:.3g} rad (assembly branch)"
-            return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=RepairReason.BRANCH_DISAGREES, **done)
+            return _End(RepairStatus.NO_REPAIR, message, pos, rpy, reason=RepairReason.BRANCH_DISAGREES, **done)
         try:
-            check = continuous(pos, rpy)
+            self.check = check = self.continuous(pos, rpy)
         except ValueError as exc:  # the waypoint path refuses the samples (two that coincide)
             message = f"no repair: the repaired samples are no waypoint path: {exc}"
-            return finish(RepairStatus.NO_REPAIR, message, pos, rpy, reason=RepairReason.NOT_A_WAYPOINT_PATH, **done)
+            return _End(RepairStatus.NO_REPAIR, message, pos, rpy, reason=RepairReason.NOT_A_WAYPOINT_PATH, **done)
         if check is None or check.feasible:
-            message = f"repaired: largest deviation {np.linalg.norm(pos - pos0, axis=1).max():.4g} mm ({done['rounds']} round(s))"
-            binding = active_drive_bounds(theta[:m], lbx[theta_cols][:m], ubx[theta_cols][:m], s)
-            return finish(RepairStatus.REPAIRED, message, pos, rpy, check=check, binding=binding, **done)
-        # violations where the NLP has intermediate samples: tighten there; elsewhere: add intermediate samples there
-        covered = set(intervals)
+            message = f"repaired: largest deviation {np.linalg.norm(pos - self.pos0, axis=1).max():.4g} mm ({done['rounds']} round(s))"
+            binding = active_drive_bounds(theta[:m], self.lbx[cols][:m], self.ubx[cols][:m], self.s)
+            return _End(RepairStatus.REPAIRED, message, pos, rpy, check=check, binding=binding, **done)
+        return None
+
+    def _tighten(self, solution: _Solution, rounds: int, extra, lever) -> None:
+        """Violations where the NLP has intermediate samples: tighten there; elsewhere: add intermediate samples."""
+        m, q, check = self.m, self.q, self.check
+        covered = set(self.intervals)
         inside = [v for v in check.violations if set(touched_intervals((v,), m, grow=0)) <= covered]
         outside = [v for v in check.violations if not set(touched_intervals((v,), m, grow=0)) <= covered]
         if q == 0:  # no intermediate samples (a check coarser than the waypoints): margins at the waypoints
             inside, outside = list(check.violations), []
-        tighten(inside, rounds, between, extra, lever, g_legs[:, N_LEGS:], singular)
-        extra_w, lever_w = extra[:m], lever[:m]
-        for slot, i in enumerate(intervals):
-            extra_i[i], lever_i[i] = extra[m + slot * q : m + (slot + 1) * q], lever[m + slot * q : m + (slot + 1) * q]
+        tighten(inside, rounds, self.between, extra, lever, solution.g_legs[:, N_LEGS:], self.singular)
+        self.extra_w, self.lever_w = extra[:m], lever[:m]
+        for slot, i in enumerate(self.intervals):
+            self.extra_i[i] = extra[m + slot * q : m + (slot + 1) * q]
+            self.lever_i[i] = lever[m + slot * q : m + (slot + 1) * q]
         if outside:
-            intervals = tuple(sorted(covered | set(touched_intervals(outside, m))))
-        failed |= set(touched_intervals(check.violations, m, grow=0))
-        start = pose
-        x_guess = x_sol
-        rhs = between.orientation_rhs(pose)
+            self.intervals = tuple(sorted(covered | set(touched_intervals(outside, m))))
+        self.failed |= set(touched_intervals(check.violations, m, grow=0))
+        self.start = solution.pose
+        self.x_guess = self.x_sol
+        self.rhs = self.between.orientation_rhs(solution.pose)
         log.debug("repair round %d: %d violated stretch(es) between samples (%d in intervals without intermediate samples)",
-                  rounds, len(check.violations), len(outside))  # fmt: skip
-    return finish(
-        RepairStatus.NO_REPAIR,
-        f"no repair: after {done['rounds']} round(s) the path through the repaired samples still violates: "
-        f"{check.violations[0].describe()}",
-        pos, rpy, reason=RepairReason.STILL_VIOLATED, check=check, binding=tuple(v.describe() for v in check.violations), **done,
-    )  # fmt: skip
+                  rounds, len(check.violations), len(outside))
+
+
+class _Solution(NamedTuple):
+    """One NLP solve: the poses (m, 6), the constraint values, the legs' rows of them, the drive angles of every
+    sample, IPOPT's success and status."""
+
+    pose: np.ndarray
+    g: np.ndarray
+    g_legs: np.ndarray
+    theta: np.ndarray
+    success: bool
+    solver_status: str
 
 
 def repair_path(platform: Platform, path: TaskPath, spec: RepairSpec | None = None, **kwargs) -> RepairResult:

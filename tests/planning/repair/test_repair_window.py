@@ -1,4 +1,4 @@
-"""The repair from the nearest samples on a window of the path (rss_plan.planning.repair.solve._repair_window)."""
+"""The repair from the nearest samples on a window of the path (rss_plan.planning.repair.solve._Repair._window_repair)."""
 
 from __future__ import annotations
 
@@ -47,7 +47,7 @@ def test_waypoints_outside_the_window_stay_at_the_nearest_samples(repaired):
 def test_the_window_repair_is_the_whole_paths_nlp_solution(repaired, monkeypatch):
     """The whole path's NLP (the window switched off) as the reference: the same path to solver tolerance."""
     task, result, _ = repaired
-    monkeypatch.setattr(solve, "_repair_window", lambda *args, **kwargs: None)
+    monkeypatch.setattr(solve._Repair, "_window_repair", lambda self: None)
     whole = repair_poses(PAPER, task, spec=SPEC)
     assert whole.repaired and whole.check.feasible
     np.testing.assert_allclose(result.positions, whole.positions, atol=1e-4)
