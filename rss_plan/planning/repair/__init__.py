@@ -1,7 +1,7 @@
 """Repair of task paths: the nearest feasible path, by a CasADi NLP solved with IPOPT.
 
 - :mod:`.spec`: :class:`RepairSpec`, what the repair may change (``[repair]``);
-- :mod:`rss_plan.planning.nlp`: the NLP and its IPOPT solve (the only importer of casadi);
+- :mod:`.nlp`: the NLP and its IPOPT solve (casadi from :mod:`rss_plan.planning._ipopt`, its only importer);
 - :mod:`.solve`: :func:`repair_poses`, :func:`repair_path` and the rounds;
 - :mod:`.start`: pose checks and the warm start; :mod:`.result`: :class:`RepairResult`.
 
@@ -29,7 +29,7 @@ __all__ = [
     "RepairNLP",
 ]
 
-_LAZY = {"repair_poses": ".solve", "repair_path": ".solve", "repair_nlp": "..nlp", "RepairNLP": "..nlp"}
+_LAZY = {"repair_poses": ".solve", "repair_path": ".solve", "repair_nlp": ".nlp", "RepairNLP": ".nlp"}
 
 
 def __getattr__(name: str):

@@ -16,7 +16,7 @@ linear in the waypoints; the NLP takes it linearised about the current
 waypoints, ``rpy(s) ~ rpy_cur(s) + (1 - t) (o_i - o_i,cur) + t (o_i+1 - o_i+1,cur)``,
 exact at the current iterate and re-linearised every round.
 
-Everything here is numpy and scipy; :mod:`rss_plan.planning.nlp` turns
+Everything here is numpy and scipy; :mod:`.nlp` turns
 :func:`spline_rows` into the NLP's linear constraints.
 """
 

@@ -1,4 +1,4 @@
-"""The repair: the nearest feasible path to a sampled task path (the NLP of :mod:`rss_plan.planning.nlp`), verified.
+"""The repair: the nearest feasible path to a sampled task path (the NLP of :mod:`.nlp`), verified.
 
 A repair is a run object, :class:`_Repair`: its steps are methods (the trivial ends, the nearest samples, the
 window, the rounds), each returning how the repair ends there (an :class:`_End`) or None to go on, and one exit
@@ -47,8 +47,8 @@ from ..._validation import readonly
 from ...analysis.feasibility import check_path
 from ...kinematics.core import ik
 from ...platform.geometry import N_LEGS, Platform
-from ..nlp import geometry_vector, ipopt_solve, repair_nlp
 from .between import between_count
+from .nlp import geometry_vector, ipopt_solve, repair_nlp
 from .result import RepairReason, RepairResult, RepairStatus
 from .rounds import (
     _LEVER_MIN_MM,
@@ -162,7 +162,7 @@ def repair_poses(
     max_rounds: int = _ROUNDS,
     solver: Callable | None = None,
 ) -> RepairResult:
-    """The nearest feasible path through poses near a sampled task path (the NLP of :mod:`rss_plan.planning.nlp`).
+    """The nearest feasible path through poses near a sampled task path (the NLP of :mod:`.nlp`).
 
     With ``interpolate``, nearest among the waypoint paths that pass the
     continuous check at ``spec.resolution``: first the nearest feasible
@@ -189,7 +189,7 @@ def repair_poses(
         NLP's points next to a violation left between them, or adds intervals).
     solver : callable, optional
         ``solver(nlp, x0, p, lbx, ubx, lbg, ubg) -> (x, stats)`` solving the
-        :class:`~rss_plan.planning.nlp.RepairNLP` (stats: ``return_status``, ``iter_count``,
+        :class:`~rss_plan.planning.repair.nlp.RepairNLP` (stats: ``return_status``, ``iter_count``,
         ``success``); default IPOPT. For comparisons on the same NLP.
 
     Returns

@@ -15,7 +15,7 @@ position, second order otherwise: the paths give no third derivatives).
 
 The timing is a cubic in t between knots s_0 < ... < s_N (constant path jerk
 over each interval, whose duration is a variable): the NLP
-(:func:`rss_plan.planning.nlp.jerk_nlp`) minimises the sum of the interval
+(:func:`rss_plan.planning.timing.jerk_nlp.jerk_nlp`) minimises the sum of the interval
 durations subject to the exact kinematics of the cubic and the drive
 velocity, acceleration and jerk limits (and torque limits and the
 platform-centre speed limit) at both ends of every interval. IPOPT first
@@ -42,7 +42,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -55,7 +55,7 @@ from . import torque as _tq
 from .result import JerkReport
 
 __all__ = ["JerkMethod", "BoundaryState", "REST", "JerkOptions", "JerkReport", "JerkSolution", "CubicTiming",
-           "drive_third_derivative", "joint_third_derivative", "solve_jerk_timing", "jerk_fit"]
+           "drive_third_derivative", "joint_third_derivative", "solve_jerk_timing", "JerkTask", "Sampler", "jerk_fit"]
 
 logger = logging.getLogger(__name__)
 
@@ -399,7 +399,7 @@ class _StretchedTiming:
 
 def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, max_speed: float = math.inf,
                       torque: TorqueLimits | None = None, options: JerkOptions = JerkOptions(), knots=None) -> JerkSolution:
-    """The jerk-limited time-optimal timing along a joint path (the NLP of :func:`rss_plan.planning.nlp.jerk_nlp`).
+    """The jerk-limited time-optimal timing along a joint path (the NLP of :func:`rss_plan.planning.timing.jerk_nlp.jerk_nlp`).
 
     Parameters
     ----------
@@ -483,7 +483,7 @@ def _coarse_knots(joint_path, warm, limits: MotionLimits) -> np.ndarray:
 def _solve(joint_path, limits: MotionLimits, warm, scale: float, max_speed: float, torque, options: JerkOptions,
            knots: np.ndarray, tol: float = 1e-6, max_iter: int | None = None) -> JerkSolution:
     """One IPOPT solve of the jerk NLP on the given knots, from the warm start (see :func:`solve_jerk_timing`)."""
-    from .. import nlp as _nlp  # casadi, only when the optimal method runs
+    from . import jerk_nlp as _nlp  # casadi, only when the optimal method runs
 
     t_start = time.perf_counter()
     n = len(knots) - 1
@@ -571,24 +571,46 @@ MAX_STRETCH = 1.05
 REFINE_STRETCH = 1.03
 
 
-def jerk_fit(options: JerkOptions, *, solve, fit, smoothing, refine=None):
+class Sampler(Protocol):
+    """How a timing becomes samples (:mod:`rss_plan.planning.timing.optimal`)."""
+
+    def fit(self, timing):
+        """The timing sampled at the rate and stretched until every sample holds every limit."""
+
+    def smoothing(self):
+        """The smoothed toppra timing, fitted."""
+
+
+class JerkTask(NamedTuple):
+    """What the jerk-limited timing of a joint path needs: the NLP's inputs (:func:`solve_jerk_timing`: the path,
+    its limits and rate, the centre's speed limit [mm/s], the torque limits, the warm start and toppra's path
+    scale) and the :class:`Sampler` of its timings."""
+
+    joint_path: object
+    limits: MotionLimits
+    rate_hz: float
+    max_speed: float
+    torque: TorqueLimits | None
+    warm: object
+    scale: float
+    sampler: Sampler
+
+    def solve(self, options: JerkOptions, knots=None, warm=None) -> JerkSolution:
+        """:func:`solve_jerk_timing` on the path, from its own warm start and knots by default."""
+        return solve_jerk_timing(self.joint_path, self.limits, self.warm if warm is None else warm, self.scale,
+                                 max_speed=self.max_speed, torque=self.torque, options=options, knots=knots)
+
+
+def jerk_fit(options: JerkOptions, task: JerkTask):
     """The jerk-limited timing by the asked method, with the smoothing as the fallback of the NLP; and its :class:`JerkReport`.
+
+    Where the fitted NLP timing needed a stretch above ``REFINE_STRETCH`` (and ``options.refine``), it is
+    solved once more on :func:`refined_knots`, from itself, and the shorter kept.
 
     Parameters
     ----------
     options : JerkOptions
-    solve : callable
-        ``solve(knots=None, warm=None) -> JerkSolution`` (:func:`solve_jerk_timing`
-        on the path, from its own warm start and knots by default).
-    fit : callable
-        ``fit(timing)``: the timing sampled at the rate and stretched until
-        every sample holds every limit (:mod:`rss_plan.planning.timing.optimal`).
-    smoothing : callable
-        ``smoothing()``: today's smoothed toppra timing, fitted.
-    refine : callable, optional
-        ``refine(timing, fitted) -> knots`` (:func:`refined_knots`): where the
-        fitted NLP timing needed a stretch above ``REFINE_STRETCH``, it is
-        solved once more on these knots, from itself, and the shorter kept.
+    task : JerkTask
 
     Returns
     -------
@@ -597,27 +619,31 @@ def jerk_fit(options: JerkOptions, *, solve, fit, smoothing, refine=None):
     Examples
     --------
     >>> from types import SimpleNamespace
-    >>> fit, report = jerk_fit(JerkOptions(method="smoothing"), solve=None, fit=None, smoothing=lambda: SimpleNamespace(scale=1.0))
+    >>> sampler = SimpleNamespace(smoothing=lambda: SimpleNamespace(scale=1.0))
+    >>> task = JerkTask(None, MotionLimits(2.0, 20.0, 400.0), 1000.0, math.inf, None, None, 1.0, sampler)
+    >>> fit, report = jerk_fit(JerkOptions(method="smoothing"), task)
     >>> report.method, report.fallback
     ('smoothing', False)
     """
+    sampler = task.sampler
     if options.method is JerkMethod.SMOOTHING:
-        fitted = smoothing()
+        fitted = sampler.smoothing()
         return fitted, JerkReport("smoothing", "smoothing", "", False, "", 0, 0, math.nan, float(fitted.scale), 0.0)
     t0 = time.perf_counter()
     status, iterations, intervals, nlp_duration = "not run", 0, 0, math.nan
     try:
-        sol = solve()
+        sol = task.solve(options)
         status, iterations, intervals, nlp_duration = sol.status, sol.iterations, sol.intervals, sol.timing.duration
         if not sol.success:
             reason = f"IPOPT ended with {sol.status} after {sol.iterations} iterations"
         else:
-            fitted = fit(sol.timing)
-            if refine is not None and options.refine and fitted.scale > REFINE_STRETCH:
-                again = solve(knots=refine(sol.timing, fitted), warm=sol.timing)
+            fitted = sampler.fit(sol.timing)
+            if options.refine and fitted.scale > REFINE_STRETCH:
+                knots = refined_knots(sol.timing, fitted, task.limits, task.rate_hz)
+                again = task.solve(options, knots=knots, warm=sol.timing)
                 iterations += again.iterations
                 if again.success:
-                    fitted_again = fit(again.timing)
+                    fitted_again = sampler.fit(again.timing)
                     if fitted_again.t[-1] < fitted.t[-1]:
                         fitted, intervals, nlp_duration = fitted_again, again.intervals, again.timing.duration
             if fitted.scale <= MAX_STRETCH:
@@ -629,6 +655,6 @@ def jerk_fit(options: JerkOptions, *, solve, fit, smoothing, refine=None):
     if not options.at_rest:
         reason += "; the smoothing starts and ends at rest, not at the given boundary states"
     logger.warning("jerk-limited timing: %s; falling back to the smoothing method", reason)
-    fitted = smoothing()
+    fitted = sampler.smoothing()
     return fitted, JerkReport("smoothing", "optimal", status, True, reason, iterations, intervals, nlp_duration, float(fitted.scale),
                               time.perf_counter() - t0)

@@ -452,19 +452,32 @@ def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_spee
     if jerk is None:
         return grid, base.duration, _fit(joint_path, base, limits, rate_hz, False, max_speed, torque), None
     widest = float(np.min(2 * limits.acceleration / limits.jerk))
-
-    def smoothing():  # the window trades smoothing (jerk) against lag (velocity): try a few, keep the fastest
-        fits = [_fit(joint_path, _SmoothedTiming(base, widest * 0.85**k), limits, rate_hz, True, max_speed, torque) for k in range(7)]
-        return min(fits, key=lambda f: f.t[-1])
-
-    def solve(knots=None, warm=None):
-        return _jk.solve_jerk_timing(joint_path, limits, _SmoothedTiming(base, widest) if warm is None else warm,
-                                     _toppra_scale(joint_path, grid), max_speed=max_speed, torque=torque, options=jerk, knots=knots)
-
-    fit, report = _jk.jerk_fit(jerk, solve=solve, smoothing=smoothing,
-                               fit=lambda timing: _fit(joint_path, timing, limits, rate_hz, True, max_speed, torque),
-                               refine=lambda timing, fitted: _jk.refined_knots(timing, fitted, limits, rate_hz))
+    sampler = _JerkSampler(joint_path, limits, rate_hz, max_speed, torque, base, widest)
+    task = _jk.JerkTask(joint_path, limits, rate_hz, max_speed, torque, _SmoothedTiming(base, widest),
+                        _toppra_scale(joint_path, grid), sampler)
+    fit, report = _jk.jerk_fit(jerk, task)
     return grid, base.duration, fit, report
+
+
+class _JerkSampler(NamedTuple):
+    """The :class:`~rss_plan.planning.timing.jerk.Sampler` of the jerk-limited timings of a path: sampled at the rate,
+    stretched to hold every limit (:func:`_fit`); the smoothing of toppra's timing ``base`` over at most ``widest``."""
+
+    joint_path: JointPath
+    limits: MotionLimits
+    rate_hz: float
+    max_speed: float
+    torque: TorqueLimits | None
+    base: _ConstAccelTiming
+    widest: float
+
+    def fit(self, timing) -> _Fit:
+        return _fit(self.joint_path, timing, self.limits, self.rate_hz, True, self.max_speed, self.torque)
+
+    def smoothing(self) -> _Fit:
+        """The window trades smoothing (jerk) against lag (velocity): try a few, keep the fastest."""
+        fits = [self.fit(_SmoothedTiming(self.base, self.widest * 0.85**k)) for k in range(7)]
+        return min(fits, key=lambda f: f.t[-1])
 
 
 @deprecated_keywords(TORQUE_KEYWORDS, JERK_KEYWORDS)

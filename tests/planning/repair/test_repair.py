@@ -233,7 +233,7 @@ def test_warm_started_rounds_give_the_cold_solution(monkeypatch):
     Every IPOPT solve of both repairs is recorded (iterations, and whether it had multipliers
     of a previous round); the solves with them take fewer iterations than the same rounds cold.
     """
-    from rss_plan.planning import nlp as nlp_module
+    from rss_plan.planning.repair import nlp as nlp_module
     from rss_plan.planning.repair import solve
 
     solves = []
