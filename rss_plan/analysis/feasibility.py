@@ -348,9 +348,22 @@ def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: fl
     return _Margins(m, v, status)
 
 
-def _bisect(platform, path, lo, hi, lo_state, leg, cond, tolerance, margin, singularity_margin, platform_margin):
-    """Shrink brackets [lo, hi] (arrays) whose ends differ in violation; returns them."""
-    lo, hi = lo.copy(), hi.copy()
+class _Brackets(NamedTuple):
+    """Brackets to bisect: their ends ``lo``, ``hi`` (k,), whether each is violated at ``lo``, and the leg and
+    condition (columns of :attr:`_Margins.v`) each brackets."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    lo_state: np.ndarray
+    leg: np.ndarray
+    cond: np.ndarray
+
+
+def _bisect(path, brackets: _Brackets, tolerance: float, margins_of) -> tuple[np.ndarray, np.ndarray]:
+    """Shrink brackets [lo, hi] whose ends differ in violation; returns them. ``margins_of(pos, rpy)``: the
+    :class:`_Margins` of poses."""
+    lo, hi = brackets.lo.copy(), brackets.hi.copy()
+    leg, cond, lo_state = brackets.leg, brackets.cond, brackets.lo_state
     for _ in range(_BISECTIONS_MAX):
         wide = hi - lo > tolerance
         if not wide.any():
@@ -358,7 +371,7 @@ def _bisect(platform, path, lo, hi, lo_state, leg, cond, tolerance, margin, sing
         idx = np.flatnonzero(wide)
         mid = 0.5 * (lo[idx] + hi[idx])
         pos, rpy = _poses(path, mid)
-        viol = _margins(platform, pos, rpy, margin, singularity_margin, platform_margin).v
+        viol = margins_of(pos, rpy).v
         state = viol[np.arange(len(idx)), leg[idx], cond[idx]]
         same = state == lo_state[idx]
         lo[idx[same]] = mid[same]
@@ -521,8 +534,9 @@ def check_path(
         lo_state = np.array([b.violated_below for b in brackets])
         col = np.array([b.column for b in brackets])
         evaluations += int(np.sum(np.ceil(np.log2(np.maximum((hi - lo) / tolerance, 1.0)))))
-        lo, hi = _bisect(platform, path, lo, hi, lo_state, col // _NC, col % _NC, tolerance, margin, singularity_margin,
-                         platform_margin)
+        margins_of = functools.partial(_margins, platform, margin=margin, singularity_margin=singularity_margin,
+                                       platform_margin=platform_margin)
+        lo, hi = _bisect(path, _Brackets(lo, hi, lo_state, col // _NC, col % _NC), tolerance, margins_of)
         for b, a, z in zip(brackets, lo, hi):
             edges[(b.run, b.side)] = float(a if b.violated_below else z)
     stretches = []
@@ -553,9 +567,22 @@ def check_path(
         status = CheckStatus.FEASIBLE
     log.debug("check_path: %s (%d evaluations)", message, evaluations)
     return FeasibilityResult(
-        status, tuple(stretches), closure, limit, singular, s0, s1, resolution, tolerance, evaluations,
-        margin, singularity_margin, message, plat, platform_margin,
-    )  # fmt: skip
+        status=status,
+        violations=tuple(stretches),
+        closure=closure,
+        limit=limit,
+        singularity=singular,
+        s_start=s0,
+        s_end=s1,
+        resolution=resolution,
+        tolerance=tolerance,
+        samples=evaluations,
+        margin=margin,
+        singularity_margin=singularity_margin,
+        message=message,
+        platform=plat,
+        platform_margin=platform_margin,
+    )
 
 
 def _unresolved(path, cs: np.ndarray) -> np.ndarray:

@@ -6,6 +6,7 @@ Used by :func:`rss_plan.planning.repair.repair_poses` (:mod:`.solve`).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -14,7 +15,8 @@ from ...platform.geometry import N_LEGS, Platform
 from .between import between_s, orientation_offsets, spline_moments
 from .start import branch_guess, feasible_start
 
-__all__ = ["Between", "touched_intervals", "constraint_bounds", "tighten", "active_drive_bounds", "binding_constraints"]
+__all__ = ["Between", "touched_intervals", "constraint_bounds", "tighten", "active_drive_bounds", "DriveBounds",
+           "binding_constraints"]
 
 #: Kept inside every bound so the IK of the solution is inside too, not on it by a rounding error.
 _SAFETY_RAD = 1e-7
@@ -176,12 +178,21 @@ def active_drive_bounds(theta, lbt, ubt, s, tol=1e-6) -> tuple[str, ...]:
     return tuple(out)
 
 
-def binding_constraints(g_legs, dev2, theta, lbt, ubt, lever, pinned, spec, between: Between) -> tuple[str, ...]:
+class DriveBounds(NamedTuple):
+    """The drive angles of every sample of an NLP iterate and their bounds, each (m + n, 6) [rad]."""
+
+    theta: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+def binding_constraints(g_legs, dev2, drives: DriveBounds, lever, pinned, spec, between: Between) -> tuple[str, ...]:
     """The most violated constraints at IPOPT's last iterate, worst first, with the bounds active there.
 
     Over every sample of the NLP (waypoints and intermediates); an
     intermediate sample lists what is active at the waypoints of its interval.
     """
+    theta, lbt, ubt = drives
     m = len(pinned)
     close = np.abs(g_legs[:, :N_LEGS])
     branch = lever - g_legs[:, N_LEGS:]

@@ -54,6 +54,7 @@ from .rounds import (
     _LEVER_MIN_MM,
     _SAFETY_RAD,
     Between,
+    DriveBounds,
     active_drive_bounds,
     binding_constraints,
     constraint_bounds,
@@ -573,8 +574,8 @@ class _Repair:
         cols, pose, theta, solver_status = self.theta_cols, solution.pose, solution.theta, solution.solver_status
         if not solution.success:
             dev2 = solution.g[: m * self.ng].reshape(m, self.ng)[:, -1] if self.bounded else None
-            binding = binding_constraints(solution.g_legs, dev2, theta, self.lbx[cols], self.ubx[cols], lever, self.pinned,
-                                          spec, self.between)
+            drives = DriveBounds(theta, self.lbx[cols], self.ubx[cols])
+            binding = binding_constraints(solution.g_legs, dev2, drives, lever, self.pinned, spec, self.between)
             message = f"no repair: IPOPT {solver_status}" + (f"; binding: {binding[0]}" if binding else "")
             return _End(RepairStatus.NO_REPAIR, message, self.pos, self.rpy, reason=RepairReason.SOLVER_FAILED,
                         binding=binding, **done)

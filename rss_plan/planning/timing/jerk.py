@@ -445,14 +445,14 @@ def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, m
     (True, True)
     """
     t_start = time.perf_counter()
+    path = _NLPPath(joint_path, limits, scale, max_speed, torque)
     coarse = None
     budget = int(options.max_iter)
     if knots is None:
         base, warm = warm, _StretchedTiming(warm, WARM_STRETCH)  # the knots follow the warm start's own duration
         if options.intervals is None:
             try:
-                coarse = _solve(joint_path, limits, warm, scale, max_speed, torque, options, _coarse_knots(joint_path, base, limits),
-                                COARSE_TOL)
+                coarse = _solve(path, warm, options, _coarse_knots(joint_path, base, limits), COARSE_TOL)
             except SolverError as exc:  # the solve on the knots of the warm start itself says whether it fails too
                 logger.info("jerk NLP: the coarse solve failed (%s); knots from the warm start", exc)
             if coarse is not None and (coarse.status in _GIVE_UP or coarse.iterations >= budget):
@@ -461,7 +461,7 @@ def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, m
                 base = warm = coarse.timing
             budget -= 0 if coarse is None else coarse.iterations  # the two solves share the iteration limit
         knots = _knots(joint_path, base, limits, options.intervals)
-    sol = _solve(joint_path, limits, warm, scale, max_speed, torque, options, np.asarray(knots, dtype=float), max_iter=max(budget, 1))
+    sol = _solve(path, warm, options, np.asarray(knots, dtype=float), max_iter=max(budget, 1))
     if coarse is not None:
         sol = sol._replace(iterations=sol.iterations + coarse.iterations)
     sol = sol._replace(seconds=time.perf_counter() - t_start)
@@ -480,10 +480,23 @@ def _coarse_knots(joint_path, warm, limits: MotionLimits) -> np.ndarray:
     return _knots(joint_path, warm, limits, max(MIN_COARSE, _interval_count(warm.duration) // COARSE_DIV))
 
 
-def _solve(joint_path, limits: MotionLimits, warm, scale: float, max_speed: float, torque, options: JerkOptions,
-           knots: np.ndarray, tol: float = 1e-6, max_iter: int | None = None) -> JerkSolution:
+class _NLPPath(NamedTuple):
+    """The path of a jerk NLP: the joint path, its limits, toppra's path scale, the centre's speed limit [mm/s]
+    and the torque limits (see :func:`solve_jerk_timing`)."""
+
+    joint_path: object
+    limits: MotionLimits
+    scale: float
+    max_speed: float
+    torque: TorqueLimits | None
+
+
+def _solve(path: _NLPPath, warm, options: JerkOptions, knots: np.ndarray, tol: float = 1e-6,
+           max_iter: int | None = None) -> JerkSolution:
     """One IPOPT solve of the jerk NLP on the given knots, from the warm start (see :func:`solve_jerk_timing`)."""
     from . import jerk_nlp as _nlp  # casadi, only when the optimal method runs
+
+    joint_path, limits, scale, max_speed, torque = path
 
     t_start = time.perf_counter()
     n = len(knots) - 1
@@ -628,7 +641,9 @@ def jerk_fit(options: JerkOptions, task: JerkTask):
     sampler = task.sampler
     if options.method is JerkMethod.SMOOTHING:
         fitted = sampler.smoothing()
-        return fitted, JerkReport("smoothing", "smoothing", "", False, "", 0, 0, math.nan, float(fitted.scale), 0.0)
+        report = JerkReport(method="smoothing", requested="smoothing", solver_status="", fallback=False, reason="",
+                            iterations=0, intervals=0, nlp_duration=math.nan, stretch=float(fitted.scale), solve_seconds=0.0)
+        return fitted, report
     t0 = time.perf_counter()
     status, iterations, intervals, nlp_duration = "not run", 0, 0, math.nan
     try:
@@ -647,8 +662,9 @@ def jerk_fit(options: JerkOptions, task: JerkTask):
                     if fitted_again.t[-1] < fitted.t[-1]:
                         fitted, intervals, nlp_duration = fitted_again, again.intervals, again.timing.duration
             if fitted.scale <= MAX_STRETCH:
-                return fitted, JerkReport("optimal", "optimal", status, False, "", iterations, intervals, nlp_duration,
-                                          float(fitted.scale), time.perf_counter() - t0)
+                return fitted, JerkReport(method="optimal", requested="optimal", solver_status=status, fallback=False,
+                                          reason="", iterations=iterations, intervals=intervals, nlp_duration=nlp_duration,
+                                          stretch=float(fitted.scale), solve_seconds=time.perf_counter() - t0)
             reason = f"the NLP's timing needed a stretch of {fitted.scale:.4f} (more than {MAX_STRETCH}) to hold the limits at every sample"
     except SolverError as exc:
         reason = str(exc)
@@ -656,5 +672,6 @@ def jerk_fit(options: JerkOptions, task: JerkTask):
         reason += "; the smoothing starts and ends at rest, not at the given boundary states"
     logger.warning("jerk-limited timing: %s; falling back to the smoothing method", reason)
     fitted = sampler.smoothing()
-    return fitted, JerkReport("smoothing", "optimal", status, True, reason, iterations, intervals, nlp_duration, float(fitted.scale),
-                              time.perf_counter() - t0)
+    return fitted, JerkReport(method="smoothing", requested="optimal", solver_status=status, fallback=True, reason=reason,
+                              iterations=iterations, intervals=intervals, nlp_duration=nlp_duration,
+                              stretch=float(fitted.scale), solve_seconds=time.perf_counter() - t0)

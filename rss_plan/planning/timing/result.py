@@ -248,9 +248,11 @@ class TrajectoryResult:
         nan = math.nan
         one, three, six = np.zeros(0), np.zeros((0, 3)), np.zeros((0, 6))
         return cls(
-            TrajectoryStatus.INFEASIBLE, point.describe(), one, one, one, three, three, six, six, six, one,
-            limits, max_speed, rate_hz, nan, nan, nan, gridpoints, point,
-        )  # fmt: skip
+            status=TrajectoryStatus.INFEASIBLE, message=point.describe(), t=one, s=one, s_dot=one, position=three,
+            orientation=three, theta=six, omega=six, alpha=six, speed=one, limits=limits, max_speed=max_speed,
+            rate_hz=rate_hz, optimal_duration=nan, time_scale=nan, max_path_deviation_mm=nan, gridpoints=gridpoints,
+            infeasible=point,
+        )
 
     @property
     def duration(self) -> float:
