@@ -13,7 +13,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .._lazy import deprecated_keywords
 from ..errors import ProblemFileError
+from ..planning.timing import JERK_KEYWORDS
 
 if TYPE_CHECKING:
     from ..analysis.feasibility import FeasibilityResult
@@ -36,22 +38,21 @@ __all__ = [
 
 
 
+@deprecated_keywords(JERK_KEYWORDS)
 def plan_problem(
-    problem: Problem, *, jerk_limited: bool = False, max_speed: float | None = None, gridpoints: int | None = None,
-    jerk: JerkOptions | str = "optimal",
+    problem: Problem, *, jerk: JerkOptions | None = None, max_speed: float | None = None, gridpoints: int | None = None
 ) -> TrajectoryResult:
     """Plan the ``[path]`` of a problem with its platform, limits and rate.
 
     Parameters
     ----------
     problem : Problem
-    jerk_limited, max_speed, gridpoints, jerk
+    jerk, max_speed, gridpoints
         As for :func:`plan_trajectory` (``max_speed`` defaults to the path's
-        ``max_speed_mm_s``). The problem's ``[dynamics]`` and ``[limits]
-        torque`` (and ``no_load_speed``) are passed on.
-        ``max_speed_mm_s``). The problem's ``[dynamics]``, ``[limits]
-        torque`` and singularity guard (checked at ``[repair] resolution``,
-        as ``rss-plan check`` does) are passed on.
+        ``max_speed_mm_s``). The problem's torque limits (``[dynamics]``,
+        ``[limits] torque`` and ``no_load_speed``, :attr:`Problem.torque`)
+        and singularity guard (checked at ``[repair] resolution``, as
+        ``rss-plan check`` does) are passed on.
 
     Returns
     -------
@@ -79,11 +80,8 @@ def plan_problem(
         problem.limits,
         rate_hz=problem.output.rate_hz,
         max_speed=max_speed,
-        jerk_limited=jerk_limited,
         gridpoints=gridpoints,
-        dynamics=problem.dynamics,
-        torque_limit=problem.torque_limit,
-        no_load_speed=problem.no_load_speed,
+        torque=problem.torque,
         guard=problem.guard,
         guard_resolution=problem.repair.resolution,
         jerk=jerk,
@@ -188,9 +186,10 @@ def repair_problem(problem: Problem, path: TaskPath | None = None, **kwargs) -> 
 def streamer_arguments(problem: Problem, **overrides) -> tuple[Platform, MotionLimits, dict]:
     """The arguments of a :class:`rss_plan.Streamer` for a problem: ``(platform, limits, keywords)``.
 
-    The period is ``1 / [output] rate_hz`` (from 1 to 100000 Hz); timeout, initial pose and
-    check settings come from ``[stream]``, the margins from ``[stream]`` where it gives them,
-    else from the ``[limits]`` singularity guard; ``overrides`` win. ``[stream] torque_guard = true``
+    The period is ``1 / [output] rate_hz`` (from 1 to 100000 Hz); timeout, start (``initial_pose``)
+    and the guard's check step come from ``[stream]``, the guard's margins from ``[stream]`` where
+    it gives them, else from the ``[limits]`` singularity guard; ``overrides`` win (by the
+    :class:`rss_plan.Streamer` keywords: ``start``, ``guard``, ``torque``, ...). ``[stream] torque_guard = true``
     turns the torque guard on with ``[dynamics]``, ``[limits] torque`` (or ``torque_kgcm``)
     and ``no_load_speed``.
 
@@ -206,29 +205,25 @@ def streamer_arguments(problem: Problem, **overrides) -> tuple[Platform, MotionL
     >>> streamer_arguments(problem_from_dict({"output": {"rate_hz": 500}}))[2]["period"]
     0.002
     """
-    from ..planning.streaming import PERIOD_RANGE
+    from ..planning.streaming import PERIOD_RANGE, StreamGuard
 
     spec = problem.stream
     rate = problem.output.rate_hz
     lo, hi = 1.0 / PERIOD_RANGE[1], 1.0 / PERIOD_RANGE[0]
     if not lo <= rate <= hi:
         raise ValueError(f"[output] rate_hz of a stream must be from {lo:g} to {hi:g} Hz, got {rate!r}")
-    kwargs = {
-        "period": 1.0 / rate,
-        "target_timeout": spec.target_timeout_s,
-        "min_crank_rod_margin": problem.guard.min_crank_rod_margin,
-        "min_platform_margin": problem.guard.min_platform_margin,
-    }
-    for name in ("initial_pose", "check_step", "min_crank_rod_margin", "min_platform_margin"):
-        value = getattr(spec, name, None)
-        if value is not None:
-            kwargs[name] = value
+    guard = StreamGuard(
+        min_crank_rod_margin=problem.guard.min_crank_rod_margin if spec.min_crank_rod_margin is None else spec.min_crank_rod_margin,
+        min_platform_margin=(problem.guard.min_platform_margin if spec.min_platform_margin is None
+                             else spec.min_platform_margin),
+        check_step=spec.check_step,
+    )
+    kwargs = {"period": 1.0 / rate, "target_timeout": spec.target_timeout_s, "start": spec.initial_pose, "guard": guard}
     if spec.torque_guard:
-        if problem.dynamics is None or problem.torque_limit is None:
+        if problem.torque is None or not problem.torque.limited:
             where = problem.source if problem.source is not None else "<problem>"
             raise ValueError(f"{where}: [stream] torque_guard needs a [dynamics] table and [limits] torque (or torque_kgcm)")
-        kwargs.update(dynamics=problem.dynamics, torque_limit=problem.torque_limit,
-                      no_load_speed=problem.no_load_speed)
+        kwargs["torque"] = problem.torque
     kwargs.update(overrides)
     return problem.platform, problem.limits, kwargs
 

@@ -14,10 +14,10 @@
    factor that makes the duration a whole number of periods and holds every
    limit at every sample.
 
-With ``jerk_limited=True`` the timing is the jerk-limited time-optimal one of
+With ``jerk=JerkOptions()`` the timing is the jerk-limited time-optimal one of
 :mod:`.jerk` (an NLP warm-started from toppra's timing smoothed by a moving
 average over about ``2 a_max / j_max``); where it fails, or with
-``jerk="smoothing"``, the smoothed timing itself, stretched until the jerk of
+``JerkOptions(method="smoothing")``, the smoothed timing itself, stretched until the jerk of
 the sampled accelerations is within the limit. Both stay on the task path.
 
 Torque limits (:mod:`.torque`) go to toppra as one linear constraint in
@@ -41,12 +41,15 @@ import toppra.algorithm
 import toppra.constraint
 from toppra.interpolator import AbstractGeometricPath
 
-from ...dynamics import DynamicsModel, no_load_speeds, torque_limits, torque_ratios
+from ..._lazy import deprecated_keywords
+from ...dynamics import TorqueLimits, torque_ratios
+from ...dynamics.limits import TORQUE_KEYWORDS
 from ...errors import SolverError
 from ...kinematics.core import drive_derivatives, fk
 from ...kinematics.singularity import SingularityGuard
 from ...paths import PathSample, TaskPath
 from ...platform.geometry import N_LEGS, MotionLimits, Platform
+from . import JERK_KEYWORDS
 from . import jerk as _jk
 from . import torque as _tq
 from .grid import InfeasibleJointPathError, default_gridpoints, require_feasible
@@ -229,7 +232,7 @@ class _TorqueConstraint(toppra.constraint.LinearConstraint):
     """|a(s) s'' + b(s) s'^2 + c(s)| <= limit per drive at the grid points, or under the tangents of the
     speed-torque line at ``sd0`` (ds/dt at the grid points), conservatively (:mod:`.torque`)."""
 
-    def __init__(self, platform: Platform, torque: _tq.Torque, sd0=None):
+    def __init__(self, platform: Platform, torque: TorqueLimits, sd0=None):
         super().__init__()
         self.platform, self.torque, self.sd0 = platform, torque, sd0
         self.dof = N_LEGS
@@ -319,7 +322,7 @@ _RETURN_CODES = {
 
 
 def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLimits, max_speed: float,
-                       torque: _tq.Torque | None = None, sd0=None) -> np.ndarray:
+                       torque: TorqueLimits | None = None, sd0=None) -> np.ndarray:
     constraints = [
         toppra.constraint.JointVelocityConstraint(np.column_stack([-limits.velocity, limits.velocity])),
         toppra.constraint.JointAccelerationConstraint(
@@ -400,7 +403,7 @@ def _ratios(limits: MotionLimits, omega, alpha, rate_hz: float, with_jerk: bool)
 
 
 def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, with_jerk: bool, max_speed: float,
-         torque: _tq.Torque | None = None) -> _Fit:
+         torque: TorqueLimits | None = None) -> _Fit:
     """Sample the timing, stretched by the least factor that holds every limit at every sample (with the torques, given a model)."""
     scale = 1.0
     for _ in range(12):
@@ -423,7 +426,7 @@ def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, wi
 
 
 def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_speed: float, jerk: _jk.JerkOptions | None,
-           gridpoints: int | None, torque: _tq.Torque | None = None):
+           gridpoints: int | None, torque: TorqueLimits | None = None):
     """The grid, toppra's optimal duration, the sampled timing and the jerk report (None without jerk limit); raises
     InfeasibleJointPathError at an infeasible point."""
     path = joint_path.task_path
@@ -449,21 +452,35 @@ def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_spee
     if jerk is None:
         return grid, base.duration, _fit(joint_path, base, limits, rate_hz, False, max_speed, torque), None
     widest = float(np.min(2 * limits.acceleration / limits.jerk))
-
-    def smoothing():  # the window trades smoothing (jerk) against lag (velocity): try a few, keep the fastest
-        fits = [_fit(joint_path, _SmoothedTiming(base, widest * 0.85**k), limits, rate_hz, True, max_speed, torque) for k in range(7)]
-        return min(fits, key=lambda f: f.t[-1])
-
-    def solve(knots=None, warm=None):
-        return _jk.solve_jerk_timing(joint_path, limits, _SmoothedTiming(base, widest) if warm is None else warm,
-                                     _toppra_scale(joint_path, grid), max_speed=max_speed, torque=torque, options=jerk, knots=knots)
-
-    fit, report = _jk.jerk_fit(jerk, solve=solve, smoothing=smoothing,
-                               fit=lambda timing: _fit(joint_path, timing, limits, rate_hz, True, max_speed, torque),
-                               refine=lambda timing, fitted: _jk.refined_knots(timing, fitted, limits, rate_hz))
+    sampler = _JerkSampler(joint_path, limits, rate_hz, max_speed, torque, base, widest)
+    task = _jk.JerkTask(joint_path, limits, rate_hz, max_speed, torque, _SmoothedTiming(base, widest),
+                        _toppra_scale(joint_path, grid), sampler)
+    fit, report = _jk.jerk_fit(jerk, task)
     return grid, base.duration, fit, report
 
 
+class _JerkSampler(NamedTuple):
+    """The :class:`~rss_plan.planning.timing.jerk.Sampler` of the jerk-limited timings of a path: sampled at the rate,
+    stretched to hold every limit (:func:`_fit`); the smoothing of toppra's timing ``base`` over at most ``widest``."""
+
+    joint_path: JointPath
+    limits: MotionLimits
+    rate_hz: float
+    max_speed: float
+    torque: TorqueLimits | None
+    base: _ConstAccelTiming
+    widest: float
+
+    def fit(self, timing) -> _Fit:
+        return _fit(self.joint_path, timing, self.limits, self.rate_hz, True, self.max_speed, self.torque)
+
+    def smoothing(self) -> _Fit:
+        """The window trades smoothing (jerk) against lag (velocity): try a few, keep the fastest."""
+        fits = [self.fit(_SmoothedTiming(self.base, self.widest * 0.85**k)) for k in range(7)]
+        return min(fits, key=lambda f: f.t[-1])
+
+
+@deprecated_keywords(TORQUE_KEYWORDS, JERK_KEYWORDS)
 def plan_trajectory(
     platform: Platform,
     path: TaskPath,
@@ -471,14 +488,11 @@ def plan_trajectory(
     *,
     rate_hz: float = 1000.0,
     max_speed: float | None = None,
-    jerk_limited: bool = False,
+    jerk: _jk.JerkOptions | None = None,
     gridpoints: int | None = None,
-    dynamics: DynamicsModel | None = None,
-    torque_limit=None,
-    no_load_speed=None,
+    torque: TorqueLimits | None = None,
     guard: SingularityGuard | None = None,
     guard_resolution: float | None = None,
-    jerk: _jk.JerkOptions | str = "optimal",
 ) -> TrajectoryResult:
     """Time a task path: fastest within the drive limits, sampled at ``rate_hz``.
 
@@ -487,31 +501,35 @@ def plan_trajectory(
     platform : Platform
     path : TaskPath
     limits : MotionLimits
-        Drive velocity and acceleration limits (and jerk, for ``jerk_limited``).
+        Drive velocity and acceleration limits (and jerk, with ``jerk``).
     rate_hz : float
         Sample rate [Hz].
     max_speed : float, optional
         Speed limit of the platform centre [mm/s]; default ``path.max_speed``
         (``inf``: none).
-    jerk_limited : bool
-        Also hold the jerk limit (see the module notes); the result reports
-        the extra duration, the largest path deviation and, in
+    jerk : JerkOptions, optional
+        Also hold the jerk limit (see the module notes) by the options'
+        method: ``JerkOptions()`` the jerk-limited time-optimal NLP, falling
+        back to the smoothing, ``JerkOptions(method="smoothing")`` toppra's
+        timing smoothed and stretched; iteration limit and boundary states in
+        :class:`~rss_plan.planning.timing.jerk.JerkOptions`. The result
+        reports the extra duration, the largest path deviation and, in
         :attr:`~TrajectoryResult.jerk_report`, the method, the solver status and
-        whether the fallback was used.
+        whether the fallback was used. None (default): time-optimal, no jerk
+        limit. ``jerk_limited=True`` (with ``jerk=`` a method name) of earlier
+        releases still works, with a :class:`DeprecationWarning`.
     gridpoints : int, optional
         toppra grid points, uniform in s; default the graded grid of
         :func:`default_gridpoints`.
-    dynamics : DynamicsModel, optional
-        Masses and inertias (:mod:`rss_plan.dynamics`): the result carries the
-        drive torques.
-    torque_limit : array_like, shape (6,) or scalar, optional
-        Drive torque limits [N·m] (needs ``dynamics``): held at every sample;
-        the result names the binding drive.
-    no_load_speed : array_like, shape (6,) or scalar, optional
-        No-load speeds [rad/s] (needs ``torque_limit``, then the stall
-        torques): every sample is held within the speed-torque line
-        ``|tau| <= limit (1 - |omega| / no_load_speed)``; toppra gets it
+    torque : TorqueLimits, optional
+        The dynamics model (:mod:`rss_plan.dynamics`): the result carries the
+        drive torques; with its ``limit`` [N·m] they are held at every sample
+        and the result names the binding drive; with its ``no_load_speed``
+        [rad/s] every sample is held within the speed-torque line
+        ``|tau| <= limit (1 - |omega| / no_load_speed)``, which toppra gets
         conservatively, as tangents (see :mod:`rss_plan.planning.timing.torque`).
+        The keywords ``dynamics=``, ``torque_limit=`` and ``no_load_speed=`` of
+        earlier releases still make one, with a :class:`DeprecationWarning`.
     guard : SingularityGuard, optional
         Smallest platform and crank-rod margins (:mod:`rss_plan.kinematics.singularity`);
         default :class:`~rss_plan.kinematics.singularity.SingularityGuard` () (on),
@@ -519,11 +537,6 @@ def plan_trajectory(
     guard_resolution : float, optional
         Largest step of s of the guard's continuous check
         (:func:`~rss_plan.planning.timing.guard_check.guard_resolution`).
-    jerk : JerkOptions or str
-        With ``jerk_limited``: ``"optimal"`` (the jerk-limited time-optimal
-        NLP, falling back to the smoothing), ``"smoothing"`` (toppra's timing
-        smoothed and stretched), or :class:`~rss_plan.planning.timing.jerk.JerkOptions`
-        (iteration limit, boundary states).
 
     Returns
     -------
@@ -543,10 +556,11 @@ def plan_trajectory(
         grid size below 2 or above :data:`MAX_POINTS`; a trajectory of more
         than :data:`MAX_POINTS` samples (duration times rate, refused before
         it is sampled); an infinite velocity or acceleration limit;
-        ``jerk_limited`` with an infinite jerk limit; a torque limit without
-        a dynamics model, or one that is not positive and finite; a path
-        point whose holding torque alone exceeds the torque limit; an unknown
-        jerk method.
+        ``jerk`` with an infinite jerk limit; a path point whose
+        holding torque alone exceeds the torque limit; an unknown jerk method.
+    TypeError
+        ``torque`` that is not a :class:`TorqueLimits`, ``jerk`` neither
+        None nor a :class:`~rss_plan.planning.timing.jerk.JerkOptions`.
 
     Examples
     --------
@@ -569,27 +583,24 @@ def plan_trajectory(
     max_speed = path.max_speed if max_speed is None else float(max_speed)
     if not max_speed > 0:
         raise ValueError(f"max_speed must be positive [mm/s], got {max_speed}")
-    if jerk_limited and not np.isfinite(limits.jerk).all():
-        raise ValueError("jerk_limited needs a finite jerk limit for every drive, got jerk = " + str(limits.jerk.tolist()))
+    if jerk is not None and not isinstance(jerk, _jk.JerkOptions):
+        raise TypeError(f"expected jerk as JerkOptions(method=...) or None (no jerk limit), got {jerk!r}")
+    if jerk is not None and not np.isfinite(limits.jerk).all():
+        raise ValueError("a jerk-limited timing needs a finite jerk limit for every drive, got jerk = " + str(limits.jerk.tolist()))
     if gridpoints is not None and (isinstance(gridpoints, bool) or not isinstance(gridpoints, (int, np.integer)) or gridpoints < 2):
         raise ValueError(f"gridpoints must be an integer >= 2, got {gridpoints!r}")
     if gridpoints is not None and gridpoints > MAX_POINTS:
         raise ValueError(f"gridpoints must be at most {MAX_POINTS} (a memory budget of {MEMORY_BUDGET_BYTES / 1024**3:g} GiB), "
                          f"got {gridpoints}")
-    if torque_limit is not None and dynamics is None:
-        raise ValueError("a torque limit needs a dynamics model (dynamics=DynamicsModel(...))")
-    if no_load_speed is not None and torque_limit is None:
-        raise ValueError("a no-load speed needs a torque limit (torque_limit=..., the stall torques)")
-    torque = None if dynamics is None else _tq.Torque(dynamics, None if torque_limit is None else torque_limits(torque_limit),
-                                                      None if no_load_speed is None else no_load_speeds(no_load_speed))
+    if torque is not None and not isinstance(torque, TorqueLimits):
+        raise TypeError(f"expected torque as a TorqueLimits(model, limit, no_load_speed), got {type(torque).__name__}")
     below = first_guard_violation(platform, path, SingularityGuard() if guard is None else guard, guard_resolution)
     if below is not None:
         logger.info(below.describe())
         return TrajectoryResult.of_infeasible(below, limits, max_speed=max_speed, rate_hz=rate_hz)
-    jerk = jerk if isinstance(jerk, _jk.JerkOptions) else _jk.JerkOptions(method=jerk)
     joint_path = JointPath(platform, path)
     try:
-        grid, optimal, fit, report = _timed(joint_path, limits, rate_hz, max_speed, jerk if jerk_limited else None, gridpoints, torque)
+        grid, optimal, fit, report = _timed(joint_path, limits, rate_hz, max_speed, jerk, gridpoints, torque)
     except InfeasibleJointPathError as exc:
         logger.info(exc.point.describe())
         return TrajectoryResult.of_infeasible(exc.point, limits, max_speed=max_speed, rate_hz=rate_hz)
@@ -599,7 +610,7 @@ def plan_trajectory(
     # Forward kinematics from a guess 1 mm and 0.01 rad off the path point, so the check is not trivial.
     back = fk(platform, theta, guess=(sample.position + 1.0, sample.orientation + 0.01))
     deviation = float(np.max(np.linalg.norm(back.position - sample.position, axis=1))) if back.converged.all() else math.inf
-    status = TrajectoryStatus.JERK_LIMITED if jerk_limited else TrajectoryStatus.TIME_OPTIMAL
+    status = TrajectoryStatus.TIME_OPTIMAL if jerk is None else TrajectoryStatus.JERK_LIMITED
     message = (
         f"{status.value} trajectory of {t[-1]:.4f} s ({len(t)} samples at {rate_hz:g} Hz); "
         f"toppra optimum {optimal:.4f} s on {len(grid)} grid points, {t[-1] - optimal:.4f} s more (stretch {scale:.6f}); "

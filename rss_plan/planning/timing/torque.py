@@ -43,11 +43,9 @@ with y = 1/k is solved for y per sample.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
-from ...dynamics import DynamicsModel, drive_torques, torque_ratios
+from ...dynamics import DynamicsModel, TorqueLimits, drive_torques, torque_ratios
 from ...paths import PathSample
 from ...platform.geometry import N_LEGS, Platform
 from .grid import InfeasibleJointPathError
@@ -55,15 +53,6 @@ from .result import InfeasiblePoint, InfeasibleReason
 
 #: Most toppra solves under the tangents of the speed-torque line (after the one with the flat limit).
 LINE_ITERATIONS = 3
-
-
-class Torque(NamedTuple):
-    """The dynamics model a trajectory is planned with, its torque limits [N·m] (None: torques reported, not limited),
-    and the no-load speeds [rad/s] of a speed-torque line (None: a flat limit)."""
-
-    model: DynamicsModel
-    limit: np.ndarray | None
-    no_load_speed: np.ndarray | None = None
 
 
 def torque_terms(platform: Platform, model: DynamicsModel, sample: PathSample):
@@ -86,7 +75,7 @@ def sample_torques(platform: Platform, model: DynamicsModel, sample: PathSample,
     return tau, drive_torques(platform, model, sample.position, sample.orientation, zero, zero)
 
 
-def check_holding(platform: Platform, torque: Torque, sample: PathSample) -> None:
+def check_holding(platform: Platform, torque: TorqueLimits, sample: PathSample) -> None:
     """Every grid point must be holdable: its static torque alone within the limit (else InfeasibleJointPathError:
     the path is infeasible, whatever the timing)."""
     zero = np.zeros((len(sample.position), 6))
@@ -101,7 +90,7 @@ def check_holding(platform: Platform, torque: Torque, sample: PathSample) -> Non
                                                        InfeasibleReason.HOLDING_TORQUE, detail))
 
 
-def torque_need(tau: np.ndarray, hold: np.ndarray, torque: Torque, omega: np.ndarray) -> float:
+def torque_need(tau: np.ndarray, hold: np.ndarray, torque: TorqueLimits, omega: np.ndarray) -> float:
     """Stretch k that brings every torque within its limit or line: tau - c scales as 1/k^2, omega as 1/k."""
     over = torque_ratios(tau, omega, torque.limit, torque.no_load_speed) > 1
     if not over.any():
@@ -113,7 +102,7 @@ def torque_need(tau: np.ndarray, hold: np.ndarray, torque: Torque, omega: np.nda
     return float(1.0 / y.min())
 
 
-def constraint_params(platform: Platform, torque: Torque, sample: PathSample, dtheta: np.ndarray, scale: float, sd0=None):
+def constraint_params(platform: Platform, torque: TorqueLimits, sample: PathSample, dtheta: np.ndarray, scale: float, sd0=None):
     """toppra's ``a, b, c, F, g`` of the torque limit at grid points, in sigma = (s - s_start) / scale.
 
     Rows ``F (a u + b x + c) <= g`` with F the identity: ``+tau`` and ``-tau`` per drive, each plus the
