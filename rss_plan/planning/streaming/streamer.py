@@ -14,7 +14,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..._lazy import deprecated_keywords
-from ..._validation import count, vector
+from ..._validation import count, finite_number, vector
 from ...dynamics import TorqueLimits
 from ...dynamics.limits import TORQUE_KEYWORDS
 from ...platform.geometry import N_LEGS, MotionLimits, Platform
