@@ -47,7 +47,8 @@ def latencies_us(fn, n: int) -> np.ndarray:
 
 
 def cpu_latencies_us(fn, n: int) -> np.ndarray:
-    """CPU time of this thread for each of ``n`` calls [us] (``time.thread_time_ns``: not the machine's load)."""
+    """CPU time of this thread for each of ``n`` calls [us] (``time.thread_time_ns``: not the machine's
+    load)."""
     out = np.empty(n)
     clock = time.thread_time_ns
     for i in range(n):
@@ -58,7 +59,8 @@ def cpu_latencies_us(fn, n: int) -> np.ndarray:
 
 
 def child_cpu_seconds(argv: list[str], env=None) -> float:
-    """User + system CPU time [s] of running ``argv`` to its end (a fresh interpreter, for import and cold-start figures)."""
+    """User + system CPU time [s] of running ``argv`` to its end (a fresh interpreter, for import and
+    cold-start figures)."""
     import resource
     import subprocess
 
@@ -70,9 +72,14 @@ def child_cpu_seconds(argv: list[str], env=None) -> float:
 
 def markdown_table(rows: list[Row]) -> str:
     """The rows as the README's performance table (GitHub markdown)."""
-    lines = ["| benchmark | value | baseline (same run) | ratio | target |", "| --- | ---: | ---: | ---: | --- |"]
+    lines = [
+        "| benchmark | value | baseline (same run) | ratio | target |",
+        "| --- | ---: | ---: | ---: | --- |",
+    ]
     for r in rows:
-        lines.append(f"| {r.name} | {r.value:.4g} {r.unit} | {r.baseline:.4g} {r.unit} | {r.ratio:.2f}x | {r.target} |")
+        lines.append(
+            f"| {r.name} | {r.value:.4g} {r.unit} | {r.baseline:.4g} {r.unit} | {r.ratio:.2f}x | {r.target} |"
+        )
     return "\n".join(lines)
 
 

@@ -90,7 +90,7 @@ def run(quick: bool = False) -> list[Row]:
         print(f"  missed: {truth} -> found {found}")
     print(
         f"  {n_miswired} miswirings, {n_correct} correct rigs, {redraws} rigs redrawn (could not reach "
-        f"their poses)"
+        "their poses)"
     )
     return [
         Row(

@@ -59,26 +59,53 @@ def run(quick: bool = False) -> list[Row]:
         plan = _repaired_helix(tmp, points)
         helix = load_problem(plan)
         path, platform, guard = helix.require_path(), helix.platform, helix.guard
-        guarded = {"singularity_margin": guard.min_crank_rod_margin, "platform_margin": guard.min_platform_margin}
+        guarded = {
+            "singularity_margin": guard.min_crank_rod_margin,
+            "platform_margin": guard.min_platform_margin,
+        }
         for what, kw in (("the plan's guard", guarded), ("C1, C2 only", {})):
             fast, t_fast = _cpu(lambda kw=kw: check_path(platform, path, **kw))
             dense, t_dense = _cpu(lambda kw=kw: check_path(platform, path, adaptive=False, **kw))
             same = fast.feasible == dense.feasible and len(fast.violations) == len(dense.violations)
             same = same and abs(fast.smallest.value - dense.smallest.value) <= 1e-9
-            rows.append(Row(f"check_path repaired helix ({points} points), {what}: adaptive vs dense (CPU s)", t_fast, t_dense, "s",
-                            f"samples {fast.samples} vs {dense.samples}; {'same answer' if same else 'ANSWERS DIFFER'}"))
+            rows.append(
+                Row(
+                    f"check_path repaired helix ({points} points), {what}: adaptive vs dense (CPU s)",
+                    t_fast,
+                    t_dense,
+                    "s",
+                    f"samples {fast.samples} vs {dense.samples};"
+                    f" {'same answer' if same else 'ANSWERS DIFFER'}",
+                )
+            )
         plan_problem(helix)
         adaptive, t_plan = _cpu(lambda: plan_problem(helix))
         with _dense(guard_check):
             dense, t_plan_dense = _cpu(lambda: plan_problem(helix))
-        rows.append(Row(f"plan repaired helix ({points} points, no jerk): adaptive vs dense check (CPU s)", t_plan, t_plan_dense, "s",
-                        f"duration {adaptive.duration:.4f} vs {dense.duration:.4f} s"))
-        text = (PROBLEMS / "repair_helix_above.toml").read_text().replace("samples = 120", f"samples = {points}")
+        rows.append(
+            Row(
+                f"plan repaired helix ({points} points, no jerk): adaptive vs dense check (CPU s)",
+                t_plan,
+                t_plan_dense,
+                "s",
+                f"duration {adaptive.duration:.4f} vs {dense.duration:.4f} s",
+            )
+        )
+        text = (
+            (PROBLEMS / "repair_helix_above.toml").read_text().replace("samples = 120", f"samples = {points}")
+        )
         (tmp / "repair.toml").write_text(text)
         problem = load_problem(tmp / "repair.toml")
         fixed, t_rep = _cpu(lambda: repair_problem(problem), repeat=1)
         with _dense(solve, assess):
             fixed_dense, t_rep_dense = _cpu(lambda: repair_problem(problem), repeat=1)
-        rows.append(Row(f"repair helix ({points} samples) with re-check: adaptive vs dense check (CPU s)", t_rep, t_rep_dense, "s",
-                        f"<= 2 s; {fixed.status.value} vs {fixed_dense.status.value}"))
+        rows.append(
+            Row(
+                f"repair helix ({points} samples) with re-check: adaptive vs dense check (CPU s)",
+                t_rep,
+                t_rep_dense,
+                "s",
+                f"<= 2 s; {fixed.status.value} vs {fixed_dense.status.value}",
+            )
+        )
     return rows

@@ -33,8 +33,12 @@ from rss_plan.design._dask import _evaluate_chunk
 from rss_plan.design.evaluate import evaluate_design, warm_up
 
 FAMILY = {
-    "R": [150.0, 190.0], "r": [140.0, 180.0], "phi_b_deg": [20.0, 40.0], "phi_mp_deg": [6.0, 14.0],
-    "l1": [58.0, 78.0], "l2": [150.0, 186.0],
+    "R": [150.0, 190.0],
+    "r": [140.0, 180.0],
+    "phi_b_deg": [20.0, 40.0],
+    "phi_mp_deg": [6.0, 14.0],
+    "l1": [58.0, 78.0],
+    "l2": [150.0, 186.0],
 }
 SPIRAL = {"kind": "helix", "radius": 30.0, "omega": 0.4, "pitch": 1.5, "z0": 225.0, "s": [1.0, 20.0]}
 
@@ -42,13 +46,23 @@ SPIRAL = {"kind": "helix", "radius": 30.0, "omega": 0.4, "pitch": 1.5, "z0": 225
 def _study(samples: int, seed: int, cheap: bool = False):
     design = {"method": "sobol", "samples": samples, "seed": seed, "baseline": False, "parameters": FAMILY}
     if cheap:
-        return study_from_dict({"design": {**design, "dexterity_points": 2},
-                                "workspace": {"x": [0, 0], "y": [0, 0], "z": [240, 250], "step": 5.0}})
-    return study_from_dict({
-        "design": {**design, "dexterity_points": 150,
-                   "orientations_deg": [[0, 0, 0], [5, 0, 0], [-5, 0, 0], [0, 5, 0], [0, -5, 0]]},
-        "workspace": {"step": 4.0}, "path": SPIRAL,
-    })
+        return study_from_dict(
+            {
+                "design": {**design, "dexterity_points": 2},
+                "workspace": {"x": [0, 0], "y": [0, 0], "z": [240, 250], "step": 5.0},
+            }
+        )
+    return study_from_dict(
+        {
+            "design": {
+                **design,
+                "dexterity_points": 150,
+                "orientations_deg": [[0, 0, 0], [5, 0, 0], [-5, 0, 0], [0, 5, 0], [0, -5, 0]],
+            },
+            "workspace": {"step": 4.0},
+            "path": SPIRAL,
+        }
+    )
 
 
 def _rate(study, executor=None) -> tuple[float, float]:
@@ -69,7 +83,8 @@ def _one_thread_rate(study) -> float:
 
 
 def _ceiling_rate(pool, study) -> float:
-    """Designs per second of two plain processes that evaluate every other design of the sweep each (no Dask)."""
+    """Designs per second of two plain processes that evaluate every other design of the sweep each (no
+    Dask)."""
     designs = study_designs(study)
     t0 = time.perf_counter()
     for future in [pool.submit(_evaluate_chunk, study, designs[part::2]) for part in (0, 1)]:
@@ -90,7 +105,8 @@ def _cpu_seconds() -> float:
 
 
 def _cluster_run(study, cluster) -> tuple[float, float]:
-    """Designs per second of wall time on the cluster, and processor seconds per design of all its processes."""
+    """Designs per second of wall time on the cluster, and processor seconds per design of all its
+    processes."""
     cpu0, t0 = _cpu_seconds(), time.perf_counter()
     result = run_study(study, executor=cluster)
     wall, cpu = time.perf_counter() - t0, _cpu_seconds() - cpu0
@@ -118,7 +134,10 @@ def run(quick: bool = False) -> list[Row]:
     # best: the load of other work on the shared cores changes over minutes.
     one_core, in_process, ceiling, two_workers, cluster_cpu, own_cpu = [], [], [], [], [], []
     spawn = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(2, mp_context=spawn, initializer=warm_up) as pool, DaskExecutor(local_cluster=2) as cluster:
+    with (
+        ProcessPoolExecutor(2, mp_context=spawn, initializer=warm_up) as pool,
+        DaskExecutor(local_cluster=2) as cluster,
+    ):
         _ceiling_rate(pool, _study(4, 0))
         run_study(_study(4, 0), executor=cluster)
         for _ in range(rounds):
@@ -129,7 +148,12 @@ def run(quick: bool = False) -> list[Row]:
             two_workers.append(rate)
             cluster_cpu.append(cpu)
             own_cpu.append(_evaluation_cpu(work))
-    one_core, in_process, ceiling, two_workers = max(one_core), max(in_process), max(ceiling), max(two_workers)
+    one_core, in_process, ceiling, two_workers = (
+        max(one_core),
+        max(in_process),
+        max(ceiling),
+        max(two_workers),
+    )
     cluster_cpu, own_cpu = min(cluster_cpu), min(own_cpu)
     with DaskExecutor(local_cluster=1) as single:
         run_study(_study(4, 3, cheap=True), executor=single)
@@ -138,16 +162,44 @@ def run(quick: bool = False) -> list[Row]:
     overhead_ms = 1e3 * (1 / dask_rate - dask_eval)
     efficiency = two_workers / (2 * one_core)
     return [
-        Row("design: evaluations/s in-process, all threads", in_process, one_core, "eval/s",
-            f"vs in-process 1 thread ({numba.get_num_threads()} numba threads)", higher_is_better=True),
-        Row("design: evaluations/s 2 plain processes (ceiling)", ceiling, one_core, "eval/s",
-            f"vs in-process 1 thread; efficiency {ceiling / (2 * one_core):.2f}: what the machine gives", higher_is_better=True),
-        Row("design: evaluations/s 2-worker LocalCluster", two_workers, one_core, "eval/s",
-            f"vs in-process 1 thread; efficiency {efficiency:.2f} (target >= 0.8), {two_workers / ceiling:.2f} of the ceiling",
-            higher_is_better=True),
-        Row("design: CPU per design, LocalCluster (all processes)", 1e3 * cluster_cpu, 1e3 * own_cpu, "ms CPU",
-            f"evaluation's own CPU in-process; Dask's cost {1e3 * (cluster_cpu - own_cpu):.1f} ms CPU per design "
-            f"(CPU efficiency {own_cpu / cluster_cpu:.2f})"),
-        Row("design: Dask wall time per cheap design [ms]", 1e3 / dask_rate, 1e3 / local, "ms",
-            f"in-process 1 thread; Dask overhead {overhead_ms:.2f} ms per design (wall less evaluation)"),
+        Row(
+            "design: evaluations/s in-process, all threads",
+            in_process,
+            one_core,
+            "eval/s",
+            f"vs in-process 1 thread ({numba.get_num_threads()} numba threads)",
+            higher_is_better=True,
+        ),
+        Row(
+            "design: evaluations/s 2 plain processes (ceiling)",
+            ceiling,
+            one_core,
+            "eval/s",
+            f"vs in-process 1 thread; efficiency {ceiling / (2 * one_core):.2f}: what the machine gives",
+            higher_is_better=True,
+        ),
+        Row(
+            "design: evaluations/s 2-worker LocalCluster",
+            two_workers,
+            one_core,
+            "eval/s",
+            f"vs in-process 1 thread; efficiency {efficiency:.2f} (target >= 0.8),"
+            f" {two_workers / ceiling:.2f} of the ceiling",
+            higher_is_better=True,
+        ),
+        Row(
+            "design: CPU per design, LocalCluster (all processes)",
+            1e3 * cluster_cpu,
+            1e3 * own_cpu,
+            "ms CPU",
+            f"evaluation's own CPU in-process; Dask's cost {1e3 * (cluster_cpu - own_cpu):.1f} ms CPU per"
+            f" design (CPU efficiency {own_cpu / cluster_cpu:.2f})",
+        ),
+        Row(
+            "design: Dask wall time per cheap design [ms]",
+            1e3 / dask_rate,
+            1e3 / local,
+            "ms",
+            f"in-process 1 thread; Dask overhead {overhead_ms:.2f} ms per design (wall less evaluation)",
+        ),
     ]

@@ -1,4 +1,5 @@
-"""Inverse dynamics of many samples against a per-sample numpy version; torque-limited planning against unlimited, and
+"""Inverse dynamics of many samples against a per-sample numpy version; torque-limited planning against
+unlimited, and
 under a speed-torque line against the flat limit."""
 
 from __future__ import annotations
@@ -31,7 +32,9 @@ def per_sample_torques(platform: Platform, model: DynamicsModel, pos, rpy, twist
         arm = platform.platform_joints @ rot.T * m
         joints = pos[k] * m + arm
         d = joints / m - platform.base_joints
-        kk = (np.sum(d**2, axis=1) + platform.crank_lengths**2 - platform.rod_lengths**2) / (2 * platform.crank_lengths)
+        kk = (np.sum(d**2, axis=1) + platform.crank_lengths**2 - platform.rod_lengths**2) / (
+            2 * platform.crank_lengths
+        )
         a, b = np.sum(d * u, axis=1), d[:, 2]
         theta = np.arctan2(a, b) - platform.branches * np.arccos(kk / np.hypot(a, b))
         radial = np.sin(theta)[:, None] * u + np.cos(theta)[:, None] * ez
@@ -43,7 +46,11 @@ def per_sample_torques(platform: Platform, model: DynamicsModel, pos, rpy, twist
         ja = acc + np.cross(wd, arm) + np.cross(w, np.cross(w, arm))
         omega = np.sum(rods * jv, axis=1) / gain
         rr = jv - l1[:, None] * omega[:, None] * tangent
-        alpha = (np.sum(rods * ja, axis=1) + np.sum(rr * rr, axis=1) + l1 * omega**2 * np.sum(rods * radial, axis=1)) / gain
+        alpha = (
+            np.sum(rods * ja, axis=1)
+            + np.sum(rr * rr, axis=1)
+            + l1 * omega**2 * np.sum(rods * radial, axis=1)
+        ) / gain
         com = rot @ model.payload.com * m
         force = model.payload.mass * (acc + np.cross(wd, com) + np.cross(w, np.cross(w, com)) - g)
         inertia = rot @ model.payload.inertia @ rot.T
@@ -54,8 +61,11 @@ def per_sample_torques(platform: Platform, model: DynamicsModel, pos, rpy, twist
         at_joint, at_tip = lam * rod_force + pair, (1 - lam) * rod_force - pair
         force = force + at_joint.sum(axis=0)
         moment = moment + np.cross(arm, at_joint).sum(axis=0)
-        own = (model.cranks.shaft_inertia * alpha - model.cranks.mass * model.cranks.com_distance * m * (tangent @ g)
-               + l1 * np.sum(at_tip * tangent, axis=1))
+        own = (
+            model.cranks.shaft_inertia * alpha
+            - model.cranks.mass * model.cranks.com_distance * m * (tangent @ g)
+            + l1 * np.sum(at_tip * tangent, axis=1)
+        )
         lines = np.vstack([rods.T, np.cross(arm, rods).T])
         out[k] = own + gain * np.linalg.solve(lines, np.concatenate([force, moment]))
     return out
@@ -75,18 +85,47 @@ def run(quick: bool = False) -> list[Row]:
     rate = rng.normal(0, [500, 500, 500, 5, 5, 5], (n, 6))
     fast = best_time(lambda: drive_torques(platform, model, pos, rpy, twist, rate), repeat=2)
     few = 2000 if quick else 5000
-    per_sample = best_time(lambda: per_sample_torques(platform, model, pos[:few], rpy[:few], twist[:few], rate[:few]), repeat=1) / few
+    per_sample = (
+        best_time(
+            lambda: per_sample_torques(platform, model, pos[:few], rpy[:few], twist[:few], rate[:few]),
+            repeat=1,
+        )
+        / few
+    )
     ref = per_sample_torques(platform, model, pos[:few], rpy[:few], twist[:few], rate[:few])
     got = drive_torques(platform, model, pos[:few], rpy[:few], twist[:few], rate[:few])
-    assert np.abs(got - ref).max() < 1e-9 * np.abs(ref).max(), "vectorised and per-sample inverse dynamics disagree"
+    assert np.abs(got - ref).max() < 1e-9 * np.abs(ref).max(), (
+        "vectorised and per-sample inverse dynamics disagree"
+    )
     problem = load_problem(PROBLEM)
     args = (platform, problem.require_path(), problem.limits)
     plan_trajectory(*args)  # compile and warm caches
     unlimited = best_time(lambda: plan_trajectory(*args), repeat=2)
     limited = best_time(lambda: plan_trajectory(*args, torque=problem.torque), repeat=2)
-    line = best_time(lambda: plan_trajectory(*args, torque=TorqueLimits(problem.dynamics, problem.torque_limit, 8.0)), repeat=2)
+    line = best_time(
+        lambda: plan_trajectory(*args, torque=TorqueLimits(problem.dynamics, problem.torque_limit, 8.0)),
+        repeat=2,
+    )
     return [
-        Row(f"inverse dynamics, {n:.0e} samples (baseline: per-sample x {n:.0e})", fast, per_sample * n, "s", ">= 10x"),
-        Row("payload spiral: torque-limited plan (baseline: unlimited)", limited, unlimited, "s", "cost of the torque limit"),
-        Row("payload spiral: speed-torque line, 8 rad/s (baseline: flat limit)", line, limited, "s", "cost of the tangent solves"),
+        Row(
+            f"inverse dynamics, {n:.0e} samples (baseline: per-sample x {n:.0e})",
+            fast,
+            per_sample * n,
+            "s",
+            ">= 10x",
+        ),
+        Row(
+            "payload spiral: torque-limited plan (baseline: unlimited)",
+            limited,
+            unlimited,
+            "s",
+            "cost of the torque limit",
+        ),
+        Row(
+            "payload spiral: speed-torque line, 8 rad/s (baseline: flat limit)",
+            line,
+            limited,
+            "s",
+            "cost of the tangent solves",
+        ),
     ]

@@ -50,6 +50,18 @@ def run(quick: bool = False) -> list[Row]:
     name = f"paper zone at {step:g} mm, {zone.count:,} feasible points"
     return [
         Row(f"guard, every point ({name})", t_full, t_numpy, "s", "numpy baseline, scaled from 200k points"),
-        Row(f"guard, every point, against the zone itself ({name})", t_full, t_zone, "s", "ratio < 1: slower than the zone"),
-        Row(f"guard at stride {stride} (CLI default), against the zone", t_auto, t_zone, "s", "about the zone's own time"),
+        Row(
+            f"guard, every point, against the zone itself ({name})",
+            t_full,
+            t_zone,
+            "s",
+            "ratio < 1: slower than the zone",
+        ),
+        Row(
+            f"guard at stride {stride} (CLI default), against the zone",
+            t_auto,
+            t_zone,
+            "s",
+            "about the zone's own time",
+        ),
     ]

@@ -1,4 +1,5 @@
-"""Jerk-limited timing: rss_plan's NLP against an independent time-domain optimum, and against the smoothing method.
+"""Jerk-limited timing: rss_plan's NLP against an independent time-domain optimum, and against the smoothing
+method.
 
 The reference is the jerk-limited time-optimal trajectory of the paper's
 spiral (problems/paper_spiral.toml: 2 rad/s, 20 rad/s^2, 400 rad/s^3),
@@ -40,7 +41,8 @@ PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 
 
 def _helix_drive_angles(platform, radius, omega, pitch, z0):
-    """q(s) of the helix at zero orientation as a CasADi function of s, with q', q'', q''' by automatic differentiation."""
+    """q(s) of the helix at zero orientation as a CasADi function of s, with q', q'', q''' by automatic
+    differentiation."""
     s = ca.SX.sym("s")
     p = ca.vertcat(radius * ca.sin(omega * s), radius * ca.cos(omega * s), z0 + pitch * s)
     q = []
@@ -59,7 +61,8 @@ def _helix_drive_angles(platform, radius, omega, pitch, z0):
 
 
 def reference_duration(problem, warm, nodes: int) -> tuple[float, str, float]:
-    """The time-domain multiple-shooting optimum: duration [s], IPOPT status, largest ratio to a limit at the nodes."""
+    """The time-domain multiple-shooting optimum: duration [s], IPOPT status, largest ratio to a limit at the
+    nodes."""
     path, limits = problem.require_path(), problem.limits
     qf = _helix_drive_angles(problem.platform, path.radius, path.omega, path.pitch, path.z0)
     # sanity: the symbolic drive angles are rss_plan's IK (the branch and the geometry read the same)
@@ -73,7 +76,8 @@ def reference_duration(problem, warm, nodes: int) -> tuple[float, str, float]:
     sw, vw = np.interp(tt, t_w, s_w), np.interp(tt, t_w, v_w)
     aw = np.gradient(vw, tt)
     uw = np.diff(aw) / (tt[1] - tt[0])
-    # scaled variables (IPOPT takes hundreds of iterations on the raw ones): each by its largest warm-start value
+    # scaled variables (IPOPT takes hundreds of iterations on the raw ones): each by its largest warm-start
+    # value
     sv, sa, su, st = (float(np.abs(x).max()) for x in (vw, aw, uw, [t_w[-1]]))
     y = ca.MX.sym("y", 4 * n + 4)
     s, v, a = y[: n + 1], sv * y[n + 1 : 2 * n + 2], sa * y[2 * n + 2 : 3 * n + 3]
@@ -84,7 +88,10 @@ def reference_duration(problem, warm, nodes: int) -> tuple[float, str, float]:
     # B-splines (differentiating the symbolic third derivative twice more for IPOPT's Hessian is far slower)
     table = np.linspace(path.s_start, path.s_end, 8001)
     _, t1, t2, t3 = (np.array(x) for x in qf.map(len(table))(table[None, :]))
-    q1, q2, q3 = (ca.interpolant(f"q{k}", "bspline", [table], x.ravel(order="F")) for k, x in ((1, t1), (2, t2), (3, t3)))
+    q1, q2, q3 = (
+        ca.interpolant(f"q{k}", "bspline", [table], x.ravel(order="F"))
+        for k, x in ((1, t1), (2, t2), (3, t3))
+    )
     zs, us = ca.MX.sym("z", 3), ca.MX.sym("u")
     d1, d2, d3 = q1(zs[0]), q2(zs[0]), q3(zs[0])
     rates = ca.Function("rates", [zs], [ca.vertcat(d1 * zs[1] / vmax, (d2 * zs[1] ** 2 + d1 * zs[2]) / amax)])
@@ -93,7 +100,8 @@ def reference_duration(problem, warm, nodes: int) -> tuple[float, str, float]:
     rate_g = rates.map(n + 1)(nodes_m)
     jerk_right, jerk_left = jerks.map(n)(nodes_m[:, :n], u.T), jerks.map(n)(nodes_m[:, 1:], u.T)
     dyn = ca.vertcat(
-        (s[1:] - (s[:-1] + v[:-1] * h + a[:-1] * h**2 / 2 + u * h**3 / 6)) * (n / (path.s_end - path.s_start)),
+        (s[1:] - (s[:-1] + v[:-1] * h + a[:-1] * h**2 / 2 + u * h**3 / 6))
+        * (n / (path.s_end - path.s_start)),
         (v[1:] - (v[:-1] + a[:-1] * h + u * h**2 / 2)) / sv,
         (a[1:] - (a[:-1] + u * h)) / sa,
     )
@@ -106,10 +114,16 @@ def reference_duration(problem, warm, nodes: int) -> tuple[float, str, float]:
     ubx = np.concatenate([np.full(n + 1, path.s_end), np.full(2 * n + 2, inf), np.full(n, inf), [10.0]])
     for arr in (lbx, ubx):
         arr[0], arr[n] = path.s_start, path.s_end
-        arr[n + 1] = arr[2 * n + 1] = arr[2 * n + 2] = arr[3 * n + 2] = 0.0  # at rest, zero acceleration, at both ends
+        arr[n + 1] = arr[2 * n + 1] = arr[2 * n + 2] = arr[3 * n + 2] = (
+            0.0  # at rest, zero acceleration, at both ends
+        )
     x0 = np.concatenate([sw, vw / sv, aw / sa, uw / su, [1.0]])
-    solver = ca.nlpsol("reference", "ipopt", {"x": y, "f": y[4 * n + 3], "g": g},
-                       {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "max_iter": 3000, "tol": 1e-9}})
+    solver = ca.nlpsol(
+        "reference",
+        "ipopt",
+        {"x": y, "f": y[4 * n + 3], "g": g},
+        {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "max_iter": 3000, "tol": 1e-9}},
+    )
     sol = solver(x0=np.clip(x0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     status = solver.stats()["return_status"]
     gv = np.array(sol["g"]).ravel()[ndyn:]
@@ -134,20 +148,27 @@ def _wall(fn, repeats: int = 3) -> float:
 
 
 def _repaired_helix(tmp: Path, samples: int) -> Path:
-    """The repaired helix of problems/repair_helix_above.toml with ``samples`` points, as a waypoint problem file."""
+    """The repaired helix of problems/repair_helix_above.toml with ``samples`` points, as a waypoint problem
+    file."""
     text = (PROBLEMS / "repair_helix_above.toml").read_text().replace("samples = 120", f"samples = {samples}")
     (tmp / "helix.toml").write_text(text)
     result = repair_problem(load_problem(tmp / "helix.toml"))
     assert result.repaired, result.message
     write_repair_csv(tmp / "helix.csv", result)
     plan = tmp / "helix_plan.toml"
-    plan.write_text('[platform]\npreset = "paper"\n[limits]\nvelocity = 2.0\nacceleration = 20.0\njerk = 400.0\n'
-                    '[path]\nkind = "waypoints"\nfile = "helix.csv"\n[output]\nrate_hz = 1000\n')
+    plan.write_text(
+        '[platform]\npreset = "paper"\n[limits]\nvelocity = 2.0\nacceleration = 20.0\njerk = 400.0\n'
+        '[path]\nkind = "waypoints"\nfile = "helix.csv"\n[output]\nrate_hz = 1000\n'
+    )
     return plan
 
 
 def _check(result) -> str:
-    ok = result.max_velocity_ratio <= 1.001 and result.max_acceleration_ratio <= 1.001 and result.max_jerk_ratio <= 1.001
+    ok = (
+        result.max_velocity_ratio <= 1.001
+        and result.max_acceleration_ratio <= 1.001
+        and result.max_jerk_ratio <= 1.001
+    )
     ok = ok and result.max_path_deviation_mm <= 1e-3
     return "limits held" if ok else "LIMITS NOT HELD"
 
@@ -162,14 +183,36 @@ def run(quick: bool = False) -> list[Row]:
     (ref, status, worst), t_ref = _timed(lambda: reference_duration(spiral, (old.t, old.s, old.s_dot), nodes))
     report = new.jerk_report
     rows = [
-        Row("jerk-limited paper spiral: rss_plan / time-domain reference", new.duration, ref, "s",
-            f"<= 1.01 (value/ref {new.duration / ref:.5f}); ref N = {nodes}, {status}, {t_ref:.0f} s, node ratio {worst:.6f}; "
-            f"{_check(new)}"),
-        Row("jerk-limited paper spiral: smoothing / reference", old.duration, ref, "s", f"value/ref {old.duration / ref:.5f}"),
-        Row("jerk-limited paper spiral: rss_plan / v-a optimum (toppra)", new.duration, accel.duration, "s",
-            f"value/opt {new.duration / accel.duration:.5f}; {report.method}, {report.solver_status}, stretch {report.stretch:.5f}"),
-        Row("plan --jerk paper spiral: NLP vs smoothing (CPU s)", t_new, t_old, "s",
-            f"durations {new.duration:.4f} vs {old.duration:.4f} s"),
+        Row(
+            "jerk-limited paper spiral: rss_plan / time-domain reference",
+            new.duration,
+            ref,
+            "s",
+            f"<= 1.01 (value/ref {new.duration / ref:.5f}); ref N = {nodes}, {status}, {t_ref:.0f} s, node"
+            f" ratio {worst:.6f}; {_check(new)}",
+        ),
+        Row(
+            "jerk-limited paper spiral: smoothing / reference",
+            old.duration,
+            ref,
+            "s",
+            f"value/ref {old.duration / ref:.5f}",
+        ),
+        Row(
+            "jerk-limited paper spiral: rss_plan / v-a optimum (toppra)",
+            new.duration,
+            accel.duration,
+            "s",
+            f"value/opt {new.duration / accel.duration:.5f}; {report.method}, {report.solver_status}, stretch"
+            f" {report.stretch:.5f}",
+        ),
+        Row(
+            "plan --jerk paper spiral: NLP vs smoothing (CPU s)",
+            t_new,
+            t_old,
+            "s",
+            f"durations {new.duration:.4f} vs {old.duration:.4f} s",
+        ),
     ]
     with tempfile.TemporaryDirectory() as tmp:
         plan = _repaired_helix(Path(tmp), 200 if quick else 1000)
@@ -181,9 +224,15 @@ def run(quick: bool = False) -> list[Row]:
         wall = _wall(lambda: plan_problem(helix, jerk=JerkOptions()))
     r = h_new.jerk_report
     points = len(helix.require_path().waypoint_s)
-    rows.append(Row(f"plan --jerk repaired helix ({points} points): NLP vs smoothing (CPU s)", th_new, th_old, "s",
-                    f"< 2 s (wall {wall:.2f} s, best of 3); durations {h_new.duration:.4f} vs {h_old.duration:.4f} s "
-                    f"(v-a optimum {h_acc.duration:.4f}, "
-                    f"planned in {th_acc:.2f} CPU s); "
-                    f"{r.method}, {r.solver_status}, {r.intervals} intervals, stretch {r.stretch:.4f}; {_check(h_new)}"))
+    rows.append(
+        Row(
+            f"plan --jerk repaired helix ({points} points): NLP vs smoothing (CPU s)",
+            th_new,
+            th_old,
+            "s",
+            f"< 2 s (wall {wall:.2f} s, best of 3); durations {h_new.duration:.4f} vs {h_old.duration:.4f} s"
+            f" (v-a optimum {h_acc.duration:.4f}, planned in {th_acc:.2f} CPU s); {r.method},"
+            f" {r.solver_status}, {r.intervals} intervals, stretch {r.stretch:.4f}; {_check(h_new)}",
+        )
+    )
     return rows

@@ -17,7 +17,9 @@ def numpy_ik(platform: Platform, positions: np.ndarray, rpy: np.ndarray):
     rot = Rotation.from_euler("xyz", rpy.reshape(-1, 3)).as_matrix().reshape(*rpy.shape[:-1], 3, 3)
     joints = np.einsum("...ab,ib->...ia", rot, platform.platform_joints) + positions[..., None, :]
     d = joints - platform.base_joints
-    k = (np.sum(d**2, axis=-1) + platform.crank_lengths**2 - platform.rod_lengths**2) / (2 * platform.crank_lengths)
+    k = (np.sum(d**2, axis=-1) + platform.crank_lengths**2 - platform.rod_lengths**2) / (
+        2 * platform.crank_lengths
+    )
     a = np.sum(d * platform.crank_directions, axis=-1)
     b = d[..., 2]
     rho = np.hypot(a, b)
@@ -75,11 +77,37 @@ def run(quick: bool = False) -> list[Row]:
     assert np.abs(found[:3] - fk(platform, theta).position).max() < 1e-6
     return [
         Row(f"batch IK, {n:,} poses with orientation", fast, base, "s", "<= 0.1 s, >= 5x"),
-        Row("single-pose IK, median", float(np.median(single)), float(np.median(single_base)), "us", "<= 10 us"),
-        Row("single-pose IK, p99", float(np.percentile(single, 99)), float(np.percentile(single_base, 99)), "us"),
-        Row("single-pose IK, CPU median (baseline: a batch of one)", float(np.median(one_cpu)), float(np.median(batch_cpu)), "us",
-            "<= 3 us"),
-        Row("import rss_plan, CPU of a fresh interpreter (baseline: import numpy)", float(np.median(imports)),
-            float(np.median(numpy_imports)), "s", "<= 0.5 s"),
-        Row("single-pose FK from home (vs scipy root), median", float(np.median(fk_fast)), float(np.median(fk_base)), "us"),
+        Row(
+            "single-pose IK, median",
+            float(np.median(single)),
+            float(np.median(single_base)),
+            "us",
+            "<= 10 us",
+        ),
+        Row(
+            "single-pose IK, p99",
+            float(np.percentile(single, 99)),
+            float(np.percentile(single_base, 99)),
+            "us",
+        ),
+        Row(
+            "single-pose IK, CPU median (baseline: a batch of one)",
+            float(np.median(one_cpu)),
+            float(np.median(batch_cpu)),
+            "us",
+            "<= 3 us",
+        ),
+        Row(
+            "import rss_plan, CPU of a fresh interpreter (baseline: import numpy)",
+            float(np.median(imports)),
+            float(np.median(numpy_imports)),
+            "s",
+            "<= 0.5 s",
+        ),
+        Row(
+            "single-pose FK from home (vs scipy root), median",
+            float(np.median(fk_fast)),
+            float(np.median(fk_base)),
+            "us",
+        ),
     ]

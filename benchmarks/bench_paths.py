@@ -37,7 +37,8 @@ def figure_eight_by_hand(s: np.ndarray) -> list[np.ndarray]:
 
 
 def product(n: int) -> float:
-    """Wall time to build ``s * s * ... * s`` (n factors) as an x coordinate and evaluate it at 1001 points [s]."""
+    """Wall time to build ``s * s * ... * s`` (n factors) as an x coordinate and evaluate it at 1001 points
+    [s]."""
 
     def build_and_evaluate():
         path = ExpressionPath("*".join(["s"] * n), 0, 245, s_start=0.9, s_end=1.0)
@@ -55,7 +56,9 @@ def run(quick: bool = False) -> list[Row]:
     eight_poses = best_time(lambda: eight.poses(s), repeat)
     hand_time = best_time(lambda: figure_eight_by_hand(s), repeat)
     sample, hand = eight.evaluate(s), figure_eight_by_hand(s)
-    np.testing.assert_allclose(sample.dd_position[:, 1], hand[5], rtol=1e-9, atol=1e-9)  # the benchmark compares like with like
+    np.testing.assert_allclose(
+        sample.dd_position[:, 1], hand[5], rtol=1e-9, atol=1e-9
+    )  # the benchmark compares like with like
 
     pick = load_problem(PROBLEMS / "pick_and_place.toml").require_path()
     s = np.linspace(pick.s_start, pick.s_end, n)
@@ -66,7 +69,13 @@ def run(quick: bool = False) -> list[Row]:
     scipy_time = best_time(lambda: (spline(s), rotations(s).as_euler("xyz")), repeat)
 
     rows = [
-        Row(f"figure-eight evaluate, {n} points (vs numpy by hand)", eight_time, hand_time, "s", "+ omega, copies"),
+        Row(
+            f"figure-eight evaluate, {n} points (vs numpy by hand)",
+            eight_time,
+            hand_time,
+            "s",
+            "+ omega, copies",
+        ),
         Row(f"figure-eight poses, {n} points (vs numpy by hand)", eight_poses, hand_time, "s", "same order"),
         Row(f"pick-and-place poses, {n} points (vs scipy splines)", pick_time, scipy_time, "s", ">= 1x"),
     ]
@@ -74,5 +83,7 @@ def run(quick: bool = False) -> list[Row]:
         long_time, short_time = product(3000), product(300)
     except (RecursionError, ValueError):  # a version without the linear-time expressions
         return rows
-    rows.append(Row("3000-factor product: load + evaluate (vs 300)", long_time, short_time, "s", "~0.1x (linear)"))
+    rows.append(
+        Row("3000-factor product: load + evaluate (vs 300)", long_time, short_time, "s", "~0.1x (linear)")
+    )
     return rows

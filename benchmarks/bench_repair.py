@@ -112,7 +112,13 @@ def nearest_rows(platform: Platform, m: int = 150) -> list[Row]:
         seconds = time.perf_counter() - t0
         assert result.repaired and result.check.feasible, result.message
         below = proj - result.positions[:, 2]
-        return below.max(), np.abs(below[distance == 1]).max(), np.abs(below[distance >= 2]).max(), result.rounds, seconds
+        return (
+            below.max(),
+            np.abs(below[distance == 1]).max(),
+            np.abs(below[distance >= 2]).max(),
+            result.rounds,
+            seconds,
+        )
 
     drop, near, far, rounds, seconds = figures()
     clean_weight = solve._CLEAN_WEIGHT
@@ -121,7 +127,10 @@ def nearest_rows(platform: Platform, m: int = 150) -> list[Row]:
         drop_eq, near_eq, far_eq, _, _ = figures()
     finally:
         solve._CLEAN_WEIGHT = clean_weight
-    note = f"{len(bad)} of {m - 1} intervals leave the zone; worst need {need:.4f} mm; {rounds} rounds, {seconds:.2f} s"
+    note = (
+        f"{len(bad)} of {m - 1} intervals leave the zone; worst need {need:.4f} mm; {rounds} rounds,"
+        f" {seconds:.2f} s"
+    )
     return [
         Row(f"z-only helix ({m} wp): largest drop below projection [mm]", float(drop), 1.5 * need, "mm",
             f"ratio >= 1 ({drop / need:.3g} R; equal weights {drop_eq / need:.3g} R); " + note),
@@ -153,7 +162,9 @@ def run(quick: bool = False) -> list[Row]:
     full = repair_poses(platform, positions, spec=spec)
     t_full, c_full = time.perf_counter() - t0, time.process_time() - c0
     assert full.repaired and full.check.feasible, full.message
-    fine_spec = RepairSpec(free=spec.free, smoothness=spec.smoothness, fixed_endpoints=False)  # resolution 1e-3
+    fine_spec = RepairSpec(
+        free=spec.free, smoothness=spec.smoothness, fixed_endpoints=False
+    )  # resolution 1e-3
     t0 = time.perf_counter()
     fine = repair_poses(platform, positions, spec=fine_spec)
     t_fine = time.perf_counter() - t0
@@ -162,12 +173,34 @@ def run(quick: bool = False) -> list[Row]:
     base = repair_poses(platform, positions, spec=spec, interpolate=False, solver=scipy_solver(budget))
     t_base = time.perf_counter() - t0
     gap = float(np.abs(base.last_positions - fast.positions).max())
-    note = f"scipy {base.solver_status!s:.40}, {base.iterations} it; IPOPT {fast.iterations} it; gap {gap:.2g} mm"
+    note = (
+        f"scipy {base.solver_status!s:.40}, {base.iterations} it; IPOPT {fast.iterations} it; gap"
+        f" {gap:.2g} mm"
+    )
     return [
-        Row(f"repair NLP, {n} points (x, y, z free), IPOPT vs trust-constr", t_fast, t_base, "s", "<= 2 s, >= 10x; " + note),
-        Row(f"repair + re-check (resolution 0.01), {n} points", t_full, t_base, "s",
-            f"<= 2 s; {full.rounds} rounds, {c_full:.2f} s CPU"),
-        Row(f"repair + re-check (resolution 0.001), {n} points", t_fine, t_base, "s", f"{fine.rounds} rounds"),
-        Row(f"NLP build (once per shape), {n} points", build, t_base, "s", f"+ {build_warm:.2f} s for the warm-start solver"),
+        Row(
+            f"repair NLP, {n} points (x, y, z free), IPOPT vs trust-constr",
+            t_fast,
+            t_base,
+            "s",
+            "<= 2 s, >= 10x; " + note,
+        ),
+        Row(
+            f"repair + re-check (resolution 0.01), {n} points",
+            t_full,
+            t_base,
+            "s",
+            f"<= 2 s; {full.rounds} rounds, {c_full:.2f} s CPU",
+        ),
+        Row(
+            f"repair + re-check (resolution 0.001), {n} points", t_fine, t_base, "s", f"{fine.rounds} rounds"
+        ),
+        Row(
+            f"NLP build (once per shape), {n} points",
+            build,
+            t_base,
+            "s",
+            f"+ {build_warm:.2f} s for the warm-start solver",
+        ),
         *nearest_rows(platform),
     ]

@@ -50,7 +50,9 @@ def _targets(cycles: int):
             for dz in (1.0, 2.0, 3.0):
                 out.append((k, pos + [0, 0, dz], rpy, None))
         if k % 500 == 0:
-            out.append((k, np.array([np.nan, 0, 250.0]) if k % 1000 else np.array([200.0, 0, 250.0]), rpy, None))
+            out.append(
+                (k, np.array([np.nan, 0, 250.0]) if k % 1000 else np.array([200.0, 0, 250.0]), rpy, None)
+            )
     return out
 
 
@@ -116,10 +118,26 @@ def run(quick: bool = False) -> list[Row]:
     with_target[[k for k, *_ in targets if k < cycles]] = True
     rows = [
         Row("stream cycle, 100 Hz targets, median", float(np.median(wall)), float(np.median(base)), "us"),
-        Row("stream cycle, p99", float(np.percentile(wall, 99)), float(np.percentile(base, 99)), "us", "<= 100 us"),
+        Row(
+            "stream cycle, p99",
+            float(np.percentile(wall, 99)),
+            float(np.percentile(base, 99)),
+            "us",
+            "<= 100 us",
+        ),
         Row("stream cycle, max", float(wall.max()), float(base.max()), "us"),
-        Row("stream cycle with a new target, median", float(np.median(wall[with_target])), float(np.median(base[with_target])), "us"),
-        Row("stream cycle without one, median", float(np.median(wall[~with_target])), float(np.median(base[~with_target])), "us"),
+        Row(
+            "stream cycle with a new target, median",
+            float(np.median(wall[with_target])),
+            float(np.median(base[with_target])),
+            "us",
+        ),
+        Row(
+            "stream cycle without one, median",
+            float(np.median(wall[~with_target])),
+            float(np.median(base[~with_target])),
+            "us",
+        ),
     ]
     rows += _torque_guard_rows(platform, limits, targets, cycles, with_target)
     rows += payload_stream_rows(6000 if not quick else 2000)
@@ -127,7 +145,8 @@ def run(quick: bool = False) -> list[Row]:
 
 
 def _payload_cycles(problem, targets, cycles, **overrides):
-    """CPU time of each cycle [us] of ``Streamer.from_problem(problem)`` on the stream, whether it had a target, refusals."""
+    """CPU time of each cycle [us] of ``Streamer.from_problem(problem)`` on the stream, whether it had a
+    target, refusals."""
     s = Streamer.from_problem(problem, initial_pose=[0, 0, 250, 0, 0, 0], **overrides)
     cost = np.empty(cycles)
     new = np.zeros(cycles, dtype=bool)
@@ -146,7 +165,8 @@ def _payload_cycles(problem, targets, cycles, **overrides):
 
 
 def payload_stream_rows(cycles: int = 6000) -> list[Row]:
-    """Issue 26's stream: ``problems/payload_spiral.toml`` with ``[stream] torque_guard = true`` (its 4.5 kg·cm drives).
+    """Issue 26's stream: ``problems/payload_spiral.toml`` with ``[stream] torque_guard = true`` (its 4.5
+    kg·cm drives).
 
     100 Hz targets along the Lissajous figure with a burst each second, as
     above; every guard on (range, assembly, singularity margins, torque).
@@ -165,9 +185,9 @@ def payload_stream_rows(cycles: int = 6000) -> list[Row]:
     def fig(runs, f):
         return float(np.median([f(c, n) for c, n, _ in runs]))
 
-    p99 = (lambda c, n: np.percentile(c, 99))
-    p99_new = (lambda c, n: np.percentile(c[n], 99))
-    worst = (lambda c, n: c.max())
+    p99 = lambda c, n: np.percentile(c, 99)
+    p99_new = lambda c, n: np.percentile(c[n], 99)
+    worst = lambda c, n: c.max()
     refused = on[0][2]
     total = sum(1 for k, *_ in targets if k < cycles)
     where = f"payload stream, torque guard on ({refused}/{total} refused)"
@@ -185,13 +205,25 @@ def _torque_guard_rows(platform, limits, targets, cycles, with_target) -> list[R
     _streamer_cycles(platform, limits, targets[:50], 500, time.perf_counter, **guard)  # warm up
 
     def best(**kwargs):
-        runs = [_streamer_cycles(platform, limits, targets, cycles, time.thread_time, **kwargs) for _ in range(3)]
+        runs = [
+            _streamer_cycles(platform, limits, targets, cycles, time.thread_time, **kwargs) for _ in range(3)
+        ]
         return min(runs, key=lambda c: np.percentile(c, 99))
 
     off, on = best(torque=TorqueLimits(dynamics)), best(**guard)
     return [
-        Row("stream cycle p99 (CPU), torque guard on (baseline: off)", float(np.percentile(on, 99)), float(np.percentile(off, 99)), "us",
-            "cost of the guard"),
-        Row("cycle with a new target p99 (CPU), guard on (baseline: off)", float(np.percentile(on[with_target], 99)),
-            float(np.percentile(off[with_target], 99)), "us", "cost per target"),
+        Row(
+            "stream cycle p99 (CPU), torque guard on (baseline: off)",
+            float(np.percentile(on, 99)),
+            float(np.percentile(off, 99)),
+            "us",
+            "cost of the guard",
+        ),
+        Row(
+            "cycle with a new target p99 (CPU), guard on (baseline: off)",
+            float(np.percentile(on[with_target], 99)),
+            float(np.percentile(off[with_target], 99)),
+            "us",
+            "cost per target",
+        ),
     ]

@@ -26,16 +26,21 @@ RATE = 1000.0
 
 
 def hand_approach(platform: Platform, path: HelixPath, limits: MotionLimits, n: int = 100):
-    """IK at n samples, a toppra spline through them, toppra timing; returns (t, theta (m, 6), omega, alpha)."""
+    """IK at n samples, a toppra spline through them, toppra timing; returns (t, theta (m, 6), omega,
+    alpha)."""
     s = np.linspace(path.s_start, path.s_end, n)
     p = path.evaluate(s)
     theta = ik(platform, p.position, p.orientation).theta
     spline = toppra.SplineInterpolator(s, theta)
     constraints = [
         toppra.constraint.JointVelocityConstraint(np.column_stack([-limits.velocity, limits.velocity])),
-        toppra.constraint.JointAccelerationConstraint(np.column_stack([-limits.acceleration, limits.acceleration])),
+        toppra.constraint.JointAccelerationConstraint(
+            np.column_stack([-limits.acceleration, limits.acceleration])
+        ),
     ]
-    trajectory = toppra.algorithm.TOPPRA(constraints, spline, parametrizer="ParametrizeConstAccel").compute_trajectory(0, 0)
+    trajectory = toppra.algorithm.TOPPRA(
+        constraints, spline, parametrizer="ParametrizeConstAccel"
+    ).compute_trajectory(0, 0)
     t = np.arange(int(np.floor(trajectory.duration * RATE)) + 1) / RATE
     t = np.append(t, trajectory.duration) if t[-1] < trajectory.duration else t
     return t, trajectory(t), trajectory(t, 1), trajectory(t, 2)
@@ -73,14 +78,27 @@ def run(quick: bool = False) -> list[Row]:
     back = fk(platform, theta)
     hand_dev = float(distance_to_path(spiral, back.position).max()) if back.converged.all() else float("inf")
     ours_dev = float(distance_to_path(spiral, fk(platform, ours.theta).position).max())
-    # the hand trajectory's true drive speeds are its spline's; it holds the limits on the spline, not on the spiral
+    # the hand trajectory's true drive speeds are its spline's; it holds the limits on the spline, not on the
+    # spiral
     hand_vel = float(np.max(np.abs(omega) / limits.velocity))
 
     return [
         Row("spiral planning time (IK + toppra + 1 kHz samples)", ours_time, hand_time, "s", "< 1 s"),
         Row("spiral duration vs hand approach", ours.duration, t[-1], "s", "on the path"),
-        Row("spiral duration vs toppra optimum (fine grid)", ours.duration, fine.optimal_duration, "s", ">= 0.997x (0.3 %)"),
+        Row(
+            "spiral duration vs toppra optimum (fine grid)",
+            ours.duration,
+            fine.optimal_duration,
+            "s",
+            ">= 0.997x (0.3 %)",
+        ),
         Row("spiral largest path deviation (FK, mm)", max(ours_dev, 1e-12), hand_dev, "mm", "<= 1e-3 mm"),
-        Row("spiral largest |omega|/limit (hand: on its spline)", ours.max_velocity_ratio, hand_vel, "ratio", "<= 1.001"),
+        Row(
+            "spiral largest |omega|/limit (hand: on its spline)",
+            ours.max_velocity_ratio,
+            hand_vel,
+            "ratio",
+            "<= 1.001",
+        ),
         Row("spiral jerk-limited duration vs time-optimal", jerk.duration, ours.duration, "s", "jerk <= 400"),
     ]

@@ -31,7 +31,7 @@ def numpy_sweep(platform: Platform, xs, ys, zs, slices: int = 4) -> np.ndarray:
     Y, Z = np.meshgrid(ys, zs, indexing="ij")
     for i0 in range(0, len(xs), slices):
         # d = B~ + O - A per leg (last axis), shapes (s, 1, 1, 6) and (1, ny, nz, 6)
-        dx = Bt[:, 0] + xs[i0:i0 + slices, None, None, None] - A[:, 0]
+        dx = Bt[:, 0] + xs[i0 : i0 + slices, None, None, None] - A[:, 0]
         dy = Bt[:, 1] + Y[None, :, :, None] - A[:, 1]
         dz = Bt[:, 2] + Z[None, :, :, None] - A[:, 2]
         dd = dx * dx + dy * dy + dz * dz
@@ -40,7 +40,7 @@ def numpy_sweep(platform: Platform, xs, ys, zs, slices: int = 4) -> np.ndarray:
         q2 = a * a + dz * dz - k * k
         qq = np.sqrt(np.maximum(q2, 0.0))
         t = np.arctan2(a * k - sigma * dz * qq, dz * k + sigma * a * qq)
-        mask[i0:i0 + slices] = np.all((q2 >= 0.0) & (t >= lo) & (t <= hi), axis=-1)
+        mask[i0 : i0 + slices] = np.all((q2 >= 0.0) & (t >= lo) & (t <= hi), axis=-1)
     return mask
 
 
@@ -48,8 +48,8 @@ def ik_sweep(platform: Platform, xs, ys, zs, slices: int = 8) -> np.ndarray:
     """Feasible mask from the kinematics core's per-point ``ik``, a few x slices at a time."""
     mask = np.empty((len(xs), len(ys), len(zs)), dtype=bool)
     for i0 in range(0, len(xs), slices):
-        X, Y, Z = np.meshgrid(xs[i0:i0 + slices], ys, zs, indexing="ij")
-        mask[i0:i0 + slices] = ik(platform, np.stack([X, Y, Z], axis=-1)).feasible
+        X, Y, Z = np.meshgrid(xs[i0 : i0 + slices], ys, zs, indexing="ij")
+        mask[i0 : i0 + slices] = ik(platform, np.stack([X, Y, Z], axis=-1)).feasible
     return mask
 
 
@@ -57,7 +57,9 @@ def run(quick: bool = False) -> list[Row]:
     platform = Platform.paper()
     step = 2.0 if quick else 0.5
     operating_zone(platform, x=(-5, 5), y=(-5, 5), z=(240, 260), step=5.0)  # compile
-    operating_zone(platform, x=(-5, 5), y=(-5, 5), z=(240, 260), step=5.0, options=ZoneOptions(method="sweep"))
+    operating_zone(
+        platform, x=(-5, 5), y=(-5, 5), z=(240, 260), step=5.0, options=ZoneOptions(method="sweep")
+    )
 
     fast = best_time(lambda: operating_zone(platform, **PAPER, step=step, refine=False), repeat=5)
     refined = best_time(lambda: operating_zone(platform, **PAPER, step=step), repeat=5)
@@ -71,7 +73,12 @@ def run(quick: bool = False) -> list[Row]:
     t0 = time.perf_counter()
     base_mask = numpy_sweep(platform, xs, ys, zs)
     base = time.perf_counter() - t0
-    sweep = best_time(lambda: operating_zone(platform, **PAPER, step=step, refine=False, options=ZoneOptions(method="sweep")), repeat=1)
+    sweep = best_time(
+        lambda: operating_zone(
+            platform, **PAPER, step=step, refine=False, options=ZoneOptions(method="sweep")
+        ),
+        repeat=1,
+    )
     t0 = time.perf_counter()
     ik_mask = ik_sweep(platform, xs, ys, zs)
     ik_time = time.perf_counter() - t0
@@ -79,16 +86,22 @@ def run(quick: bool = False) -> list[Row]:
     mismatch_ik = int(np.count_nonzero(result.mask != ik_mask))
     mismatch_np = int(np.count_nonzero(result.mask != base_mask))
     print(
-        f"workspace: {result.message}; {result.total_points:,} points; mismatches against per-point ik: "
-        f"{mismatch_ik}, against the numpy sweep: {mismatch_np}; {result.evaluations:,} leg evaluations "
-        f"({result.evaluations / (6 * result.total_points):.2%} of 6 per point), {result.fallback_runs} fallback runs, "
-        f"{result.multi_interval_columns} multi-interval columns; traced peak {peak / 2**20:.1f} MiB, "
-        f"max RSS {rss:.0f} MiB (process, after the fast runs)",
+        f"workspace: {result.message}; {result.total_points:,} points; mismatches against per-point ik:"
+        f" {mismatch_ik}, against the numpy sweep: {mismatch_np}; {result.evaluations:,} leg evaluations"
+        f" ({result.evaluations / (6 * result.total_points):.2%} of 6 per point), {result.fallback_runs}"
+        f" fallback runs, {result.multi_interval_columns} multi-interval columns; traced peak"
+        f" {peak / 2**20:.1f} MiB, max RSS {rss:.0f} MiB (process, after the fast runs)",
         file=sys.stderr,
     )
     assert mismatch_ik == 0, "the fast workspace disagrees with per-point ik"
     return [
-        Row(f"workspace {result.total_points:,} pts, fast (mask + grid bounds)", fast, base, "s", ">= 50x vs numpy"),
+        Row(
+            f"workspace {result.total_points:,} pts, fast (mask + grid bounds)",
+            fast,
+            base,
+            "s",
+            ">= 50x vs numpy",
+        ),
         Row("workspace, fast with refined bounds + bindings", refined, base, "s", ">= 50x vs numpy"),
         Row("workspace, numba per-point sweep", sweep, base, "s"),
         Row("workspace, per-point ik (core) sweep", ik_time, base, "s"),

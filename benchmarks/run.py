@@ -21,7 +21,9 @@ from _bench import Row, markdown_table, print_table  # noqa: E402
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
-    parser.add_argument("--markdown", metavar="FILE", help="also write the table as markdown (the README's performance table)")
+    parser.add_argument(
+        "--markdown", metavar="FILE", help="also write the table as markdown (the README's performance table)"
+    )
     parser.add_argument("only", nargs="*", help="names of benchmark modules to run (default all)")
     args = parser.parse_args(argv)
     rows: list[Row] = []

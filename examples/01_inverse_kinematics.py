@@ -25,10 +25,15 @@ def main() -> None:
     good = result.feasible
     back = fk(platform, result.theta[good])
     err = np.abs(back.position - positions[good]).max()
-    print(f"forward kinematics of the feasible poses: converged {back.converged.all()}, largest error {err:.2e} mm")
+    print(
+        f"forward kinematics of the feasible poses: converged {back.converged.all()}, largest error"
+        f" {err:.2e} mm"
+    )
     jac = jacobian(platform, positions[good], rpy[good])
     for c, crank, plat in zip(jac.condition, jac.crank_rod_margin.min(axis=-1), jac.wrench_sv_ratio):
-        print(f"  condition {c:.2f}, crank-rod margin {np.degrees(crank):.1f} deg, platform margin {plat:.3f}")
+        print(
+            f"  condition {c:.2f}, crank-rod margin {np.degrees(crank):.1f} deg, platform margin {plat:.3f}"
+        )
 
 
 if __name__ == "__main__":

@@ -23,15 +23,26 @@ def main(out_dir: str | Path = "workspace_figures") -> None:
     problem = load_problem(PROBLEM)
     zone = operating_zone_from_problem(problem)
     nx, ny, nz = zone.shape
-    print(f"grid {nx} x {ny} x {nz} = {zone.total_points:,} points, step {zone.step} mm, computed in {zone.seconds:.2f} s")
-    print(f"feasible: {zone.count:,} points = {100 * zone.fraction:.2f} % of the grid, volume {zone.volume / 1e3:,.1f} cm^3")
-    print(f"top of the zone: z_max = {np.nanmax(zone.z_max):.6f} mm (refined), {np.nanmax(zone.z_max_grid):.1f} mm on the grid")
+    print(
+        f"grid {nx} x {ny} x {nz} = {zone.total_points:,} points, step {zone.step} mm, computed in"
+        f" {zone.seconds:.2f} s"
+    )
+    print(
+        f"feasible: {zone.count:,} points = {100 * zone.fraction:.2f} % of the grid, volume"
+        f" {zone.volume / 1e3:,.1f} cm^3"
+    )
+    print(
+        f"top of the zone: z_max = {np.nanmax(zone.z_max):.6f} mm (refined), {np.nanmax(zone.z_max_grid):.1f}"
+        " mm on the grid"
+    )
 
     # the top and the bottom of the zone above the centre of the base
     i, j = nx // 2, ny // 2
     top, bottom = Binding(int(zone.upper_binding[i, j])), Binding(int(zone.lower_binding[i, j]))
-    print(f"above (x, y) = ({zone.x[i]:g}, {zone.y[j]:g}) mm: z from {zone.z_min[i, j]:.6f} mm "
-          f"({bottom.reason}) to {zone.z_max[i, j]:.6f} mm (leg {zone.upper_leg[i, j]}: {top.reason})")
+    print(
+        f"above (x, y) = ({zone.x[i]:g}, {zone.y[j]:g}) mm: z from {zone.z_min[i, j]:.6f} mm "
+        f"({bottom.reason}) to {zone.z_max[i, j]:.6f} mm (leg {zone.upper_leg[i, j]}: {top.reason})"
+    )
     for name, counts in zone.binding_counts().items():
         total = sum(counts.values())
         shares = ", ".join(f"{Binding[k.upper()].reason} {100 * v / total:.1f} %" for k, v in counts.items())
@@ -46,7 +57,10 @@ def main(out_dir: str | Path = "workspace_figures") -> None:
 
     # the same grid with the platform tilted by 5 degrees of roll
     tilted = operating_zone(problem.platform, step=1.0, orientation=np.radians([5.0, 0.0, 0.0]))
-    print(f"tilted 5 deg in roll (step 1 mm): {100 * tilted.fraction:.2f} % of the grid, volume {tilted.volume / 1e3:,.1f} cm^3")
+    print(
+        f"tilted 5 deg in roll (step 1 mm): {100 * tilted.fraction:.2f} % of the grid, volume"
+        f" {tilted.volume / 1e3:,.1f} cm^3"
+    )
 
     for path in workspace_figures(zone, out_dir):
         print(f"wrote {path}")

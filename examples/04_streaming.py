@@ -73,17 +73,34 @@ def main(out: str | Path = "out/04_streaming.png") -> None:
     alpha = np.array([sp.alpha for sp in sps])
     jerk = np.abs(np.diff(alpha, axis=0)).max() / 1e-3
     print(f"{len(sps)} setpoints at 1 kHz, {len(targets_t)} targets accepted, {len(rejected_t)} rejected")
-    print(f"peak |omega| {np.abs(omega).max():.3f} rad/s (limit 2), |alpha| {np.abs(alpha).max():.2f} rad/s^2 (limit 20)")
+    print(
+        f"peak |omega| {np.abs(omega).max():.3f} rad/s (limit 2), |alpha| {np.abs(alpha).max():.2f} rad/s^2"
+        " (limit 20)"
+    )
     print(f"peak jerk from consecutive accelerations {jerk:.1f} rad/s^3 (limit 400)")
     lo, hi = np.degrees(theta.min()), np.degrees(theta.max())
-    print(f"drive angles within [{lo:.2f}, {hi:.2f}] deg (range +-90); all assembled: {all(sp.assembled for sp in sps)}")
+    print(
+        f"drive angles within [{lo:.2f}, {hi:.2f}] deg (range +-90); all assembled:"
+        f" {all(sp.assembled for sp in sps)}"
+    )
     print(f"final status: {streamer.status.name.lower()} (stopped on request at t = {stops_t[0]:.2f} s)")
-    print(f"step cost (wall clock, this machine): median {np.median(cost) * 1e6:.1f} us, p99 {np.percentile(cost, 99) * 1e6:.1f} us")
+    print(
+        f"step cost (wall clock, this machine): median {np.median(cost) * 1e6:.1f} us, p99"
+        f" {np.percentile(cost, 99) * 1e6:.1f} us"
+    )
     assert streamer.status in (StreamStatus.STOPPED, StreamStatus.STOPPING)
     path = plot_stream(
-        DriveProfiles.from_setpoints(sps), limits=limits, drive_limits=platform.drive_limits,
-        targets=(targets_t, np.array(targets_theta)), rejected=rejected_t, stops=stops_t,
-        title="50 Hz targets with velocity, a drop, a lift out of reach, a burst, bad targets and a stop -> 1 kHz setpoints", path=out,
+        DriveProfiles.from_setpoints(sps),
+        limits=limits,
+        drive_limits=platform.drive_limits,
+        targets=(targets_t, np.array(targets_theta)),
+        rejected=rejected_t,
+        stops=stops_t,
+        title=(
+            "50 Hz targets with velocity, a drop, a lift out of reach, a burst, bad targets and a stop -> 1"
+            " kHz setpoints"
+        ),
+        path=out,
     )
     print(f"figure: {path}")
 

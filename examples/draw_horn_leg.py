@@ -28,7 +28,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def draw(problem_file: Path, leg: int, out: Path, target_deg: float = 30.0) -> Path:
-    """Draw ``leg`` (1..6) of the problem's platform, raised from home until its servo turned ``target_deg`` from zero."""
+    """Draw ``leg`` (1..6) of the problem's platform, raised from home until its servo turned ``target_deg``
+    from zero."""
     platform = load_problem(problem_file).platform
     table = read_toml_file(problem_file)["platform"]
     spec = table["legs"][leg - 1]
@@ -45,7 +46,9 @@ def draw(problem_file: Path, leg: int, out: Path, target_deg: float = 30.0) -> P
     home = platform.home_pose
     rises = np.linspace(0.0, 0.5 * float(platform.rod_lengths[i]), 200)
     thetas = ik(platform, home[:3] + rises[:, None] * w, home[3:]).theta
-    moved = np.abs(np.degrees(thetas[:, i] - thetas[0, i]))  # the servo turns as theta does (|d reading| = |d theta|)
+    moved = np.abs(
+        np.degrees(thetas[:, i] - thetas[0, i])
+    )  # the servo turns as theta does (|d reading| = |d theta|)
     rise = rises[int(np.nanargmin(np.abs(moved - target_deg)))]
     pose = home[:3] + rise * w
     theta = ik(platform, pose, home[3:]).theta
@@ -65,14 +68,35 @@ def draw(problem_file: Path, leg: int, out: Path, target_deg: float = 30.0) -> P
     ax.plot([-0.085 * l1, 0.085 * l1], [0.085 * l1, -0.085 * l1], "k-", lw=1.2)
     ax.annotate("shaft_axis\n(into the page)", (-0.15 * l1, -0.15 * l1), fontsize=8, ha="right", va="top")
     zero = page(a + l1 * horn)
-    ax.plot([0, zero[0]], [0, zero[1]], "--", color="tab:gray", lw=3, label="horn at the servo's zero (horn_direction)")
+    ax.plot(
+        [0, zero[0]],
+        [0, zero[1]],
+        "--",
+        color="tab:gray",
+        lw=3,
+        label="horn at the servo's zero (horn_direction)",
+    )
     ax.plot(*zero, "o", color="tab:gray")
     ax.annotate("servo zero", zero, xytext=(4, -10), textcoords="offset points", color="tab:gray", fontsize=8)
     tip = page(c)
-    ax.plot([0, tip[0]], [0, tip[1]], "-", color="tab:blue", lw=4, solid_capstyle="round",
-            label=f"crank at theta = {math.degrees(theta[i]):.1f} deg")
+    ax.plot(
+        [0, tip[0]],
+        [0, tip[1]],
+        "-",
+        color="tab:blue",
+        lw=4,
+        solid_capstyle="round",
+        label=f"crank at theta = {math.degrees(theta[i]):.1f} deg",
+    )
     rod = page(b)
-    ax.plot([tip[0], rod[0]], [tip[1], rod[1]], "-", color="tab:orange", lw=2, label="rod to the platform joint (projected)")
+    ax.plot(
+        [tip[0], rod[0]],
+        [tip[1], rod[1]],
+        "-",
+        color="tab:orange",
+        lw=2,
+        label="rod to the platform joint (projected)",
+    )
     ax.plot(*rod, "o", color="tab:orange")
     # the servo's positive direction: right-handed about the shaft (into the page) is clockwise on the page
     start = math.atan2(zero[1], zero[0])
@@ -80,10 +104,20 @@ def draw(problem_file: Path, leg: int, out: Path, target_deg: float = 30.0) -> P
     arc = np.linspace(start, start + turn, 30)
     r = 0.7 * l1
     ax.plot(r * np.cos(arc), r * np.sin(arc), color="tab:green", lw=1.5)
-    ax.annotate("", xy=(r * math.cos(arc[-1]), r * math.sin(arc[-1])), xytext=(r * math.cos(arc[-3]), r * math.sin(arc[-3])),
-                arrowprops=dict(arrowstyle="-|>", color="tab:green", lw=1.5))
-    ax.annotate(f"+ servo\n(servo_sign = {sign:+d})", (r * math.cos(arc[15]) * 1.3, r * math.sin(arc[15]) * 1.3),
-                color="tab:green", fontsize=8, ha="center", va="center")
+    ax.annotate(
+        "",
+        xy=(r * math.cos(arc[-1]), r * math.sin(arc[-1])),
+        xytext=(r * math.cos(arc[-3]), r * math.sin(arc[-3])),
+        arrowprops=dict(arrowstyle="-|>", color="tab:green", lw=1.5),
+    )
+    ax.annotate(
+        f"+ servo\n(servo_sign = {sign:+d})",
+        (r * math.cos(arc[15]) * 1.3, r * math.sin(arc[15]) * 1.3),
+        color="tab:green",
+        fontsize=8,
+        ha="center",
+        va="center",
+    )
     # u, w and theta (from w toward u)
     for vec, name in ((u, "u"), (w, "w")):
         end = page(a + 0.55 * l1 * vec)
@@ -92,18 +126,34 @@ def draw(problem_file: Path, leg: int, out: Path, target_deg: float = 30.0) -> P
     w_angle = math.pi / 2
     th = np.linspace(w_angle, math.atan2(tip[1], tip[0]), 30)
     ax.plot(0.35 * l1 * np.cos(th), 0.35 * l1 * np.sin(th), color="tab:blue", lw=1)
-    ax.annotate("theta", (0.45 * l1 * math.cos(th[15]), 0.45 * l1 * math.sin(th[15])), color="tab:blue", fontsize=9)
+    ax.annotate(
+        "theta", (0.45 * l1 * math.cos(th[15]), 0.45 * l1 * math.sin(th[15])), color="tab:blue", fontsize=9
+    )
     unit = platform.drives.unit
-    ax.set_title(f"{platform.name}, leg {leg} in its crank plane\nservo reading {reading:.1f} {unit} "
-                 f"(theta = {math.degrees(theta[i]):.1f} deg, sigma = {platform.branches[i]:+.0f})", fontsize=10)
+    ax.set_title(
+        f"{platform.name}, leg {leg} in its crank plane\nservo reading {reading:.1f} {unit} "
+        f"(theta = {math.degrees(theta[i]):.1f} deg, sigma = {platform.branches[i]:+.0f})",
+        fontsize=10,
+    )
     ax.set_aspect("equal")
     ax.set_xlabel("mm in the crank plane")
     ax.set_ylabel("mm along w (up)")
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)
-    ax.annotate("to the platform joint", (tip + rod) / 2 if np.linalg.norm(rod - tip) < 1.5 * l1 else tip + 1.2 * l1 * (
-        rod - tip) / np.linalg.norm(rod - tip), color="tab:orange", fontsize=8, ha="left", va="center", xytext=(6, 0),
-        textcoords="offset points")
+    ax.annotate(
+        "to the platform joint",
+        (
+            (tip + rod) / 2
+            if np.linalg.norm(rod - tip) < 1.5 * l1
+            else tip + 1.2 * l1 * (rod - tip) / np.linalg.norm(rod - tip)
+        ),
+        color="tab:orange",
+        fontsize=8,
+        ha="left",
+        va="center",
+        xytext=(6, 0),
+        textcoords="offset points",
+    )
     ax.set_xlim(-1.9 * l1, 1.9 * l1)
     ax.set_ylim(-1.5 * l1, 1.9 * l1)
     return save(fig, out)

@@ -49,8 +49,11 @@ MOVED = {
 }
 
 
-def lazy_names(package: str, names: Mapping[str, str]) -> tuple[Callable[[str], object], Callable[[], list[str]]]:
-    """The ``__getattr__`` and ``__dir__`` of a package whose ``names`` (name -> relative module) load on first use."""
+def lazy_names(
+    package: str, names: Mapping[str, str]
+) -> tuple[Callable[[str], object], Callable[[], list[str]]]:
+    """The ``__getattr__`` and ``__dir__`` of a package whose ``names`` (name -> relative module) load on
+    first use."""
 
     def __getattr__(name: str):
         module = names.get(name)
@@ -74,7 +77,9 @@ class _MovedLoader(importlib.abc.Loader):
         return None
 
     def exec_module(self, module) -> None:
-        warnings.warn(f"{module.__name__} moved to {self.new}; import it from there", DeprecationWarning, stacklevel=2)
+        warnings.warn(
+            f"{module.__name__} moved to {self.new}; import it from there", DeprecationWarning, stacklevel=2
+        )
         # the import system returns what sys.modules holds under the old name after this call
         sys.modules[module.__name__] = importlib.import_module(self.new)
 
@@ -107,7 +112,8 @@ class KeywordAlias(NamedTuple):
 
 
 def deprecated_keywords(*aliases: KeywordAlias) -> Callable[[Callable], Callable]:
-    """Decorator: the function still accepts the ``old`` keywords of each alias, with a :class:`DeprecationWarning`.
+    """Decorator: the function still accepts the ``old`` keywords of each alias, with a
+    :class:`DeprecationWarning`.
 
     The old keywords given are taken out of the call and passed to ``build``, whose value is passed as the
     alias's ``new`` keyword; giving an old keyword and its new one together is a :class:`TypeError`, unless
@@ -134,9 +140,14 @@ def deprecated_keywords(*aliases: KeywordAlias) -> Callable[[Callable], Callable
                 given = {name: kwargs.pop(name) for name in alias.old if name in kwargs}
                 names = ", ".join(f"{name}=" for name in given if name != alias.new)
                 if alias.new in kwargs:
-                    raise TypeError(f"{function.__qualname__}: give {alias.new}= or the deprecated {names}, not both")
-                warnings.warn(f"{function.__qualname__}({names}...) is deprecated; use {alias.use}",
-                              DeprecationWarning, stacklevel=2)
+                    raise TypeError(
+                        f"{function.__qualname__}: give {alias.new}= or the deprecated {names}, not both"
+                    )
+                warnings.warn(
+                    f"{function.__qualname__}({names}...) is deprecated; use {alias.use}",
+                    DeprecationWarning,
+                    stacklevel=2,
+                )
                 kwargs[alias.new] = alias.build(**given)
             return function(*args, **kwargs)
 

@@ -61,4 +61,6 @@ def read_text_bounded(path: Path, limit: int, *, unreadable: str, too_large: str
         return raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         line = raw.count(b"\n", 0, exc.start) + 1
-        raise ProblemFileError(f"{path}: " + not_utf8.format(byte=raw[exc.start], line=line, offset=exc.start)) from None
+        raise ProblemFileError(
+            f"{path}: " + not_utf8.format(byte=raw[exc.start], line=line, offset=exc.start)
+        ) from None

@@ -12,8 +12,18 @@ import math
 
 import numpy as np
 
-__all__ = ["readonly", "as_float_array", "vector", "finite_number", "count", "per_drive", "broadcast", "shown",
-           "memory_budget", "check_allocation"]
+__all__ = [
+    "readonly",
+    "as_float_array",
+    "vector",
+    "finite_number",
+    "count",
+    "per_drive",
+    "broadcast",
+    "shown",
+    "memory_budget",
+    "check_allocation",
+]
 
 #: Share of the memory a process may use (the smaller of the machine's RAM and its address-space
 #: limit, less what it already maps) that one computation may allocate by default.
@@ -60,7 +70,10 @@ def as_float_array(values, name: str, error: type[Exception] = ValueError) -> np
     except (TypeError, ValueError, OverflowError):
         raise error(f"expected {name} as numbers, got {_show(values)}") from None
     if arr.dtype.kind == "O":  # Python ints too large for int64, or mixed objects
-        if not all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) for v in arr.ravel()):
+        if not all(
+            isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+            for v in arr.ravel()
+        ):
             raise error(f"expected {name} as numbers, got {_show(values)}")
     elif arr.dtype.kind not in "iuf":
         raise error(f"expected {name} as numbers, got {_show(values)}")
@@ -70,7 +83,9 @@ def as_float_array(values, name: str, error: type[Exception] = ValueError) -> np
         raise error(f"{name}: a number is too large for a float: {_show(values)}") from None
 
 
-def vector(values, length: int, name: str, *, finite: bool = True, error: type[Exception] = ValueError) -> np.ndarray:
+def vector(
+    values, length: int, name: str, *, finite: bool = True, error: type[Exception] = ValueError
+) -> np.ndarray:
     """A float vector of shape ``(length,)``, finite unless ``finite=False``.
 
     Examples
@@ -90,8 +105,16 @@ def vector(values, length: int, name: str, *, finite: bool = True, error: type[E
     return arr
 
 
-def finite_number(value, name: str, *, lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False,
-                  allow_inf: bool = False, error: type[Exception] = ValueError) -> float:
+def finite_number(
+    value,
+    name: str,
+    *,
+    lo: float = -math.inf,
+    hi: float = math.inf,
+    lo_open: bool = False,
+    allow_inf: bool = False,
+    error: type[Exception] = ValueError,
+) -> float:
     """A real number in ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``); ``inf`` only with ``allow_inf``.
 
     Examples
@@ -118,7 +141,9 @@ def finite_number(value, name: str, *, lo: float = -math.inf, hi: float = math.i
     return v
 
 
-def count(value, name: str, *, lo: int = 0, hi: int | None = None, error: type[Exception] = ValueError) -> int:
+def count(
+    value, name: str, *, lo: int = 0, hi: int | None = None, error: type[Exception] = ValueError
+) -> int:
     """An integer in ``[lo, hi]`` (booleans and floats refused).
 
     Examples
@@ -208,8 +233,11 @@ def memory_budget() -> int:
     return int(MEMORY_SHARE * usable)
 
 
-def check_allocation(nbytes: float, what: str, budget: float | None = None, error: type[Exception] = ValueError) -> None:
-    """Refuse, before allocating, a computation of ``nbytes`` above ``budget`` (default :func:`memory_budget`).
+def check_allocation(
+    nbytes: float, what: str, budget: float | None = None, error: type[Exception] = ValueError
+) -> None:
+    """Refuse, before allocating, a computation of ``nbytes`` above ``budget`` (default
+    :func:`memory_budget`).
 
     Examples
     --------
@@ -221,7 +249,10 @@ def check_allocation(nbytes: float, what: str, budget: float | None = None, erro
     """
     budget = memory_budget() if budget is None else budget
     if not nbytes <= budget:
-        raise error(f"{what} needs about {nbytes / 2**30:.3g} GiB, more than the memory budget of {budget / 2**30:.3g} GiB")
+        raise error(
+            f"{what} needs about {nbytes / 2**30:.3g} GiB, more than the memory budget of"
+            f" {budget / 2**30:.3g} GiB"
+        )
 
 
 def _show(value, most: int = 80) -> str:
@@ -229,6 +260,9 @@ def _show(value, most: int = 80) -> str:
     try:
         text = repr(value)
     except ValueError:  # an integer beyond Python's digit limit for str(), alone or in a container
-        return f"an integer of about {value.bit_length() * math.log10(2):.0f} digits" if isinstance(value, int) else (
-            f"a {type(value).__name__} holding a huge integer")
+        return (
+            f"an integer of about {value.bit_length() * math.log10(2):.0f} digits"
+            if isinstance(value, int)
+            else (f"a {type(value).__name__} holding a huge integer")
+        )
     return text if len(text) <= most else text[: most - 3] + "..."

@@ -58,9 +58,9 @@ TRAJECTORY_COLUMNS: tuple[str, ...] = (
     *(f"alpha_{i}" for i in range(1, 7)),
 )
 
-#: Drive torque columns [N·m], after the contract's columns when a trajectory has torques (CONVENTIONS "Dynamics").
+# : Drive torque columns [N·m], after the contract's columns when a trajectory has torques (CONVENTIONS
+# "Dynamics").
 TORQUE_COLUMNS: tuple[str, ...] = tuple(f"tau_{i}" for i in range(1, 7))
-
 
 
 def drive_columns(prefix: str) -> tuple[str, ...]:
@@ -128,7 +128,9 @@ class TrajectoryTable:
         for name, width in widths:
             object.__setattr__(self, name, readonly(getattr(self, name)))
             if getattr(self, name).shape != (len(self.t), width):
-                raise ValueError(f"expected {name} of shape ({len(self.t)}, {width}), got {getattr(self, name).shape}")
+                raise ValueError(
+                    f"expected {name} of shape ({len(self.t)}, {width}), got {getattr(self, name).shape}"
+                )
         object.__setattr__(self, "t", readonly(self.t))
 
 
@@ -242,7 +244,8 @@ def write_repair_csv(path: str | Path, result) -> Path:
     return path
 
 
-#: Largest CSV file read [bytes]; larger files (or endless ones, such as a device) are refused before they are read whole.
+# : Largest CSV file read [bytes]; larger files (or endless ones, such as a device) are refused before they
+# are read whole.
 MAX_CSV_BYTES = 256 * 1024**2
 #: Largest CSV cell [characters] (the csv module's own limit).
 MAX_CSV_CELL = 128 * 1024
@@ -265,7 +268,9 @@ def _read_text(path: Path) -> str:
     if not stat.S_ISREG(info.st_mode):
         raise ProblemFileError(f"{path}: not a regular file")
     if info.st_size > MAX_CSV_BYTES:
-        raise ProblemFileError(f"{path}: file of {info.st_size} bytes, larger than the {MAX_CSV_BYTES} bytes a CSV may have")
+        raise ProblemFileError(
+            f"{path}: file of {info.st_size} bytes, larger than the {MAX_CSV_BYTES} bytes a CSV may have"
+        )
     return read_text_bounded(
         path,
         MAX_CSV_BYTES,
@@ -306,7 +311,9 @@ def _check_header(path: Path, number: int, header: list[str]) -> None:
     seen: dict[str, int] = {}
     for i, name in enumerate(header, start=1):
         if name and name in seen:
-            raise ProblemFileError(f"{path}: line {number}: duplicate column {_excerpt(name)} (columns {seen[name]} and {i})")
+            raise ProblemFileError(
+                f"{path}: line {number}: duplicate column {_excerpt(name)} (columns {seen[name]} and {i})"
+            )
         seen[name] = i
 
 
@@ -314,7 +321,9 @@ def _columns(path: Path, header: list[str], rows, names) -> np.ndarray:
     missing = [n for n in names if n not in header]
     if missing:
         got = repr(header) if len(repr(header)) <= 2 * _EXCERPT else _excerpt(",".join(header))
-        raise ProblemFileError(f"{path}: missing column {missing[0]!r}; the header must have {list(names)}, got {got}")
+        raise ProblemFileError(
+            f"{path}: missing column {missing[0]!r}; the header must have {list(names)}, got {got}"
+        )
     index = [header.index(n) for n in names]
     out = np.empty((len(rows), len(names)))
     for r, (number, cells) in enumerate(rows):
@@ -324,14 +333,19 @@ def _columns(path: Path, header: list[str], rows, names) -> np.ndarray:
             try:
                 value = float(cells[i])
             except ValueError:
-                raise ProblemFileError(f"{path}: line {number}, column {name!r}: not a number: {_excerpt(cells[i])}") from None
+                raise ProblemFileError(
+                    f"{path}: line {number}, column {name!r}: not a number: {_excerpt(cells[i])}"
+                ) from None
             if not math.isfinite(value):
-                raise ProblemFileError(f"{path}: line {number}, column {name!r}: must be finite, got {_excerpt(cells[i])}")
+                raise ProblemFileError(
+                    f"{path}: line {number}, column {name!r}: must be finite, got {_excerpt(cells[i])}"
+                )
             out[r, c] = value
     return out
 
 
-#: Rate consistency (:func:`check_trajectory_rates`): the share of a step's rates, and the absolute floor, allowed.
+# : Rate consistency (:func:`check_trajectory_rates`): the share of a step's rates, and the absolute floor,
+# allowed.
 RATE_SHARE = 0.01
 RATE_FLOOR = 1e-6  # rad/s, rad/s^2
 #: Most rows of a trajectory file (a 1000 Hz plan of about 17 minutes).
@@ -380,18 +394,24 @@ def check_trajectory_rates(table: TrajectoryTable, where: str = "trajectory") ->
     """
     t = np.asarray(table.t, dtype=float)
     if len(t) > MAX_TRAJECTORY_ROWS:
-        raise ProblemFileError(f"{where}: {len(t)} samples, more than the {MAX_TRAJECTORY_ROWS} a trajectory may have")
+        raise ProblemFileError(
+            f"{where}: {len(t)} samples, more than the {MAX_TRAJECTORY_ROWS} a trajectory may have"
+        )
     if len(t) < 2:
         raise ProblemFileError(f"{where}: a trajectory needs at least 2 samples, got {len(t)}")
     h = np.diff(t)
     if not (h > 0).all():
         k = int(np.argmax(~(h > 0)))
-        raise ProblemFileError(f"{where}: samples {k + 1}-{k + 2}: time must increase strictly, got t = {t[k]!r} "
-                               f"then {t[k + 1]!r} s")
+        raise ProblemFileError(
+            f"{where}: samples {k + 1}-{k + 2}: time must increase strictly, got t = {t[k]!r} "
+            f"then {t[k + 1]!r} s"
+        )
     theta, omega, alpha = (np.asarray(a, dtype=float) for a in (table.theta, table.omega, table.alpha))
     step = h[:, None]
-    for name, value, rate, width in (("theta", theta, omega, 0.5 * step * np.maximum(np.abs(alpha[:-1]), np.abs(alpha[1:]))),
-                                     ("omega", omega, alpha, _neighbour_change(alpha))):
+    for name, value, rate, width in (
+        ("theta", theta, omega, 0.5 * step * np.maximum(np.abs(alpha[:-1]), np.abs(alpha[1:]))),
+        ("omega", omega, alpha, _neighbour_change(alpha)),
+    ):
         mean = np.diff(value, axis=0) / step
         scale = np.abs(rate).max(axis=0)
         slack = width + RATE_SHARE * scale + RATE_FLOOR + 1e-12 * np.abs(value[1:]) / step
@@ -403,9 +423,11 @@ def check_trajectory_rates(table: TrajectoryTable, where: str = "trajectory") ->
             what = "omega" if name == "theta" else "alpha"
             unit = "rad/s" if name == "theta" else "rad/s^2"
             raise ProblemFileError(
-                f"{where}: samples {k + 1}-{k + 2}, drive {i + 1}: {name} changes at {mean[k, i]:.6g} {unit} on average, "
-                f"but {what}_{i + 1} is {rate[k, i]:.6g} and {rate[k + 1, i]:.6g} {unit} there: the rate columns do not "
-                f"match theta(t) (rates changed, time rescaled, rows out of order or a jump)")
+                f"{where}: samples {k + 1}-{k + 2}, drive {i + 1}: {name} changes at {mean[k, i]:.6g} {unit}"
+                f" on average, but {what}_{i + 1} is {rate[k, i]:.6g} and {rate[k + 1, i]:.6g} {unit} there:"
+                " the rate columns do not match theta(t) (rates changed, time rescaled, rows out of order or"
+                " a jump)"
+            )
 
 
 def _neighbour_change(alpha: np.ndarray) -> np.ndarray:
@@ -456,13 +478,26 @@ def read_trajectory_csv(path: str | Path, *, check_rates: bool = True) -> Trajec
     header, rows = _read_rows(path)
     torque = set(TORQUE_COLUMNS) <= set(header)
     prefix = next((p for p in _DRIVE_PREFIXES if set(drive_columns(p)) <= set(header)), None)
-    names = TRAJECTORY_COLUMNS + (TORQUE_COLUMNS if torque else ()) + (drive_columns(prefix) if prefix else ())
+    names = (
+        TRAJECTORY_COLUMNS + (TORQUE_COLUMNS if torque else ()) + (drive_columns(prefix) if prefix else ())
+    )
     if len(rows) > MAX_TRAJECTORY_ROWS:
-        raise ProblemFileError(f"{path}: {len(rows)} samples, more than the {MAX_TRAJECTORY_ROWS} a trajectory may have")
+        raise ProblemFileError(
+            f"{path}: {len(rows)} samples, more than the {MAX_TRAJECTORY_ROWS} a trajectory may have"
+        )
     data = _columns(path, header, rows, names)
     extra = data[:, 25:]
-    table = TrajectoryTable(data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:13], data[:, 13:19], data[:, 19:25],
-                            extra[:, :6] if torque else None, extra[:, -6:] if prefix else None, prefix)
+    table = TrajectoryTable(
+        data[:, 0],
+        data[:, 1:4],
+        data[:, 4:7],
+        data[:, 7:13],
+        data[:, 13:19],
+        data[:, 19:25],
+        extra[:, :6] if torque else None,
+        extra[:, -6:] if prefix else None,
+        prefix,
+    )
     if check_rates:
         check_trajectory_rates(table, str(path))
     return table
@@ -547,9 +582,23 @@ def read_repair_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
 # ---------------------------------------------------------------------------
 # operating-zone files (NPZ with named arrays)
 # ---------------------------------------------------------------------------
-#: The arrays of a zone file, as the :class:`rss_plan.analysis.workspace.ZoneResult` attributes of these names.
-ZONE_ARRAYS: tuple[str, ...] = ("x", "y", "z", "rotation", "mask", "z_min_grid", "z_max_grid", "z_min", "z_max",
-                                "lower_leg", "upper_leg", "lower_binding", "upper_binding")
+# : The arrays of a zone file, as the :class:`rss_plan.analysis.workspace.ZoneResult` attributes of these
+# names.
+ZONE_ARRAYS: tuple[str, ...] = (
+    "x",
+    "y",
+    "z",
+    "rotation",
+    "mask",
+    "z_min_grid",
+    "z_max_grid",
+    "z_min",
+    "z_max",
+    "lower_leg",
+    "upper_leg",
+    "lower_binding",
+    "upper_binding",
+)
 
 __all__ += ["ZONE_ARRAYS", "write_zone_npz", "read_zone_npz"]
 

@@ -1,4 +1,5 @@
-"""The real ``rss-plan`` CLI in a subprocess, for the hostile-input tests: the command line and its memory limit.
+"""The real ``rss-plan`` CLI in a subprocess, for the hostile-input tests: the command line and its memory
+limit.
 
 Each run gets at most ``MEMORY`` bytes of address space (``RLIMIT_AS``), so an input that would make the CLI
 allocate without bound fails the run instead of the machine. The tests read this module from ``tests/``

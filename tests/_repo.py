@@ -1,4 +1,5 @@
-"""Where the repository's folders are, for tests at any depth of ``tests/`` (read through pytest's ``pythonpath``)."""
+"""Where the repository's folders are, for tests at any depth of ``tests/`` (read through pytest's
+``pythonpath``)."""
 
 from __future__ import annotations
 

@@ -24,7 +24,9 @@ def test_unknown_name_is_an_attribute_error():
 
 def test_import_loads_no_planning_or_plotting_library():
     code = f"import sys, rss_plan; print(' '.join(m for m in {HEAVY!r} if m in sys.modules))"
-    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    loaded = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.split()
     assert loaded == []
 
 
@@ -42,4 +44,6 @@ def test_published_presets_through_the_flat_api():
     platform = rss_plan.PRESETS["stewartjs-hexagonal"]()
     result = rss_plan.ik(platform, platform.home[:3])
     assert result.feasible
-    assert platform.drives.to_command(result.theta) == pytest.approx([0.28275406324] * 6, abs=1e-10)  # 16.2 deg, as Stewart.js
+    assert platform.drives.to_command(result.theta) == pytest.approx(
+        [0.28275406324] * 6, abs=1e-10
+    )  # 16.2 deg, as Stewart.js

@@ -33,7 +33,9 @@ def test_the_twin_is_the_same_function_under_another_name():
 
 def test_serial_and_parallel_ik_agree():
     rng = np.random.default_rng(4)
-    pos = np.column_stack([rng.uniform(-30, 30, 3000), rng.uniform(-30, 30, 3000), rng.uniform(240, 285, 3000)])
+    pos = np.column_stack(
+        [rng.uniform(-30, 30, 3000), rng.uniform(-30, 30, 3000), rng.uniform(240, 285, 3000)]
+    )
     big = ik(Platform.paper(), pos)  # 3000 >= the parallel threshold
     small = np.concatenate([ik(Platform.paper(), pos[k : k + 500]).theta for k in range(0, 3000, 500)])
     np.testing.assert_array_equal(big.theta, small)

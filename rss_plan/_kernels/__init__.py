@@ -58,7 +58,9 @@ def parallel_twin(func):
     what both load (the serial kernel of a small batch then runs the
     parallel code, and waits for its threads on a loaded machine).
     """
-    twin = _types.FunctionType(func.__code__, func.__globals__, func.__name__ + "_parallel", func.__defaults__, func.__closure__)
+    twin = _types.FunctionType(
+        func.__code__, func.__globals__, func.__name__ + "_parallel", func.__defaults__, func.__closure__
+    )
     twin.__qualname__ = func.__qualname__ + "_parallel"
     twin.__doc__ = func.__doc__
     return twin

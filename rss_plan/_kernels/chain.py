@@ -78,8 +78,13 @@ def chain(legs, thetas, pose0, params, out_pose, out_margins):
         # psi's margin min(psi, pi - psi) >= m  <=>  |k| / rho <= cos(m).
         worst = 0.0
         for i in range(6):
-            a, b, ratio = _k.crank_rod(legs, i, arm[i, 0] + p[0] - legs[i, LEG_AX], arm[i, 1] + p[1] - legs[i, LEG_AY],
-                                       arm[i, 2] + p[2] - legs[i, LEG_AZ])
+            a, b, ratio = _k.crank_rod(
+                legs,
+                i,
+                arm[i, 0] + p[0] - legs[i, LEG_AX],
+                arm[i, 1] + p[1] - legs[i, LEG_AY],
+                arm[i, 2] + p[2] - legs[i, LEG_AZ],
+            )
             if legs[i, LEG_SIGMA] * (a * cs[i] - b * sn[i]) <= 0.0:
                 return s, 2, sign
             worst = max(worst, ratio)
@@ -155,7 +160,9 @@ def drive_rates(legs, theta, pose, twist, out):
         tz = l1 * (ct * legs[i, LEG_UZ] - st * legs[i, LEG_WZ])
         gain = nx * tx + ny * ty + nz * tz
         mx, my, mz = ay * nz - az * ny, az * nx - ax * nz, ax * ny - ay * nx
-        out[i] = (nx * twist[0] + ny * twist[1] + nz * twist[2] + mx * twist[3] + my * twist[4] + mz * twist[5]) / gain
+        out[i] = (
+            nx * twist[0] + ny * twist[1] + nz * twist[2] + mx * twist[3] + my * twist[4] + mz * twist[5]
+        ) / gain
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -7,7 +7,9 @@ import numpy as np
 
 
 @numba.njit(cache=True)
-def margin_kernel(theta, closure, status, too_short, too_long, limits, margin, m, v):  # pragma: no cover - compiled
+def margin_kernel(
+    theta, closure, status, too_short, too_long, limits, margin, m, v
+):  # pragma: no cover - compiled
     """Columns of ``m`` (n, 6, 4): closure margin, lower and upper drive margin less ``margin``
     (inf where the leg does not close; NaN where theta is NaN otherwise), inf (no singularity
     margin); ``v = m < 0``. A NaN closure margin (a pose IK could not compute) is -inf: it

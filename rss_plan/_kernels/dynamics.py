@@ -15,12 +15,29 @@ import math
 import numba
 import numpy as np
 
-from .leg import LEG_AX, LEG_AY, LEG_AZ, LEG_BX, LEG_BY, LEG_BZ, LEG_L1, LEG_UX, LEG_UY, LEG_UZ, LEG_WX, LEG_WY, LEG_WZ, solve6
+from .leg import (
+    LEG_AX,
+    LEG_AY,
+    LEG_AZ,
+    LEG_BX,
+    LEG_BY,
+    LEG_BZ,
+    LEG_L1,
+    LEG_UX,
+    LEG_UY,
+    LEG_UZ,
+    LEG_WX,
+    LEG_WY,
+    LEG_WZ,
+    solve6,
+)
 
-# Columns of the per-leg model rows (pack_model): shaft inertia [kg m^2], crank mass times com distance [kg m],
+# Columns of the per-leg model rows (pack_model): shaft inertia [kg m^2], crank mass times com distance [kg
+# m],
 # rod mass [kg], rod com fraction, rod transverse inertia over l2^2 [kg].
 D_SHAFT, D_CRANK_MOMENT, D_ROD_MASS, D_ROD_FRACTION, D_ROD_PAIR = range(5)
-# The body row: payload mass [kg], com in the platform frame [m] (3), inertia about it (9, row-major), gravity (3).
+# The body row: payload mass [kg], com in the platform frame [m] (3), inertia about it (9, row-major), gravity
+# (3).
 B_MASS, B_COM, B_INERTIA, B_GRAVITY = 0, 1, 4, 13
 _MM = 1e-3
 
@@ -39,7 +56,8 @@ def _cross(ax, ay, az, bx, by, bz):
 
 @numba.njit(cache=True, error_model="numpy")
 def drive_torques(legs, model, body, pos, rot, theta, omega, alpha, out):
-    """Drive torques [N m] of samples (pos (n, 3) [mm], rot (n, 3, 3), theta, omega, alpha (n, 6)) into ``out`` (n, 6).
+    """Drive torques [N m] of samples (pos (n, 3) [mm], rot (n, 3, 3), theta, omega, alpha (n, 6)) into
+    ``out`` (n, 6).
 
     Returns the index of the first sample whose Jacobian or rod matrix is
     singular (-1 when none is); its torques and those after it are not written.
@@ -50,8 +68,21 @@ def drive_torques(legs, model, body, pos, rot, theta, omega, alpha, out):
 @numba.njit(cache=True)
 def scratch():
     """The work arrays of :func:`drive_torques_in`, for a caller that calls it often on few samples."""
-    return (np.empty((6, 3)), np.empty((6, 3)), np.empty((6, 3)), np.empty((6, 3)), np.empty(6), np.empty((6, 6)),
-            np.empty((6, 6)), np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(3), np.empty(3))
+    return (
+        np.empty((6, 3)),
+        np.empty((6, 3)),
+        np.empty((6, 3)),
+        np.empty((6, 3)),
+        np.empty(6),
+        np.empty((6, 6)),
+        np.empty((6, 6)),
+        np.empty(6),
+        np.empty(6),
+        np.empty(6),
+        np.empty(6),
+        np.empty(3),
+        np.empty(3),
+    )
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -93,8 +124,15 @@ def drive_torques_in(legs, model, body, pos, rot, theta, omega, alpha, out, work
             l1 = legs[i, LEG_L1] * _MM
             om = (rod[i, 0] * jvx + rod[i, 1] * jvy + rod[i, 2] * jvz) / gain[i]
             rx, ry, rz = jvx - l1 * om * tan[i, 0], jvy - l1 * om * tan[i, 1], jvz - l1 * om * tan[i, 2]
-            drift = (rod[i, 0] * jax + rod[i, 1] * jay + rod[i, 2] * jaz + rx * rx + ry * ry + rz * rz
-                     + l1 * om * om * (rod[i, 0] * rad[i, 0] + rod[i, 1] * rad[i, 1] + rod[i, 2] * rad[i, 2])) / gain[i]
+            drift = (
+                rod[i, 0] * jax
+                + rod[i, 1] * jay
+                + rod[i, 2] * jaz
+                + rx * rx
+                + ry * ry
+                + rz * rz
+                + l1 * om * om * (rod[i, 0] * rad[i, 0] + rod[i, 1] * rad[i, 1] + rod[i, 2] * rad[i, 2])
+            ) / gain[i]
             rhs[i] = alpha[s, i] - drift
         a[:, :] = jac
         if solve6(a, rhs, xid, 1e-300) == 0.0:
@@ -137,8 +175,15 @@ def drive_torques_in(legs, model, body, pos, rot, theta, omega, alpha, out, work
             jax, jay, jaz = ax_ + ddx + wwx, ay_ + ddy + wwy, az_ + ddz + wwz
             om = (rod[i, 0] * jvx + rod[i, 1] * jvy + rod[i, 2] * jvz) / gain[i]
             rx, ry, rz = jvx - l1 * om * tan[i, 0], jvy - l1 * om * tan[i, 1], jvz - l1 * om * tan[i, 2]
-            al = (rod[i, 0] * jax + rod[i, 1] * jay + rod[i, 2] * jaz + rx * rx + ry * ry + rz * rz
-                  + l1 * om * om * (rod[i, 0] * rad[i, 0] + rod[i, 1] * rad[i, 1] + rod[i, 2] * rad[i, 2])) / gain[i]
+            al = (
+                rod[i, 0] * jax
+                + rod[i, 1] * jay
+                + rod[i, 2] * jaz
+                + rx * rx
+                + ry * ry
+                + rz * rz
+                + l1 * om * om * (rod[i, 0] * rad[i, 0] + rod[i, 1] * rad[i, 1] + rod[i, 2] * rad[i, 2])
+            ) / gain[i]
             tax = l1 * (al * tan[i, 0] - om * om * rad[i, 0])
             tay = l1 * (al * tan[i, 1] - om * om * rad[i, 1])
             taz = l1 * (al * tan[i, 2] - om * om * rad[i, 2])
@@ -148,8 +193,16 @@ def drive_torques_in(legs, model, body, pos, rot, theta, omega, alpha, out, work
             rfx = mr * ((1 - lam) * tax + lam * jax - gx)
             rfy = mr * ((1 - lam) * tay + lam * jay - gy)
             rfz = mr * ((1 - lam) * taz + lam * jaz - gz)
-            jx, jy, jz = lam * rfx + pair * (jax - tax), lam * rfy + pair * (jay - tay), lam * rfz + pair * (jaz - taz)
-            tx, ty, tz = (1 - lam) * rfx - pair * (jax - tax), (1 - lam) * rfy - pair * (jay - tay), (1 - lam) * rfz - pair * (jaz - taz)
+            jx, jy, jz = (
+                lam * rfx + pair * (jax - tax),
+                lam * rfy + pair * (jay - tay),
+                lam * rfz + pair * (jaz - taz),
+            )
+            tx, ty, tz = (
+                (1 - lam) * rfx - pair * (jax - tax),
+                (1 - lam) * rfy - pair * (jay - tay),
+                (1 - lam) * rfz - pair * (jaz - taz),
+            )
             fx += jx
             fy += jy
             fz += jz
@@ -157,8 +210,11 @@ def drive_torques_in(legs, model, body, pos, rot, theta, omega, alpha, out, work
             mx += aj[0]
             my += aj[1]
             mz += aj[2]
-            f[i] = (model[i, D_SHAFT] * al - model[i, D_CRANK_MOMENT] * (tan[i, 0] * gx + tan[i, 1] * gy + tan[i, 2] * gz)
-                    + l1 * (tx * tan[i, 0] + ty * tan[i, 1] + tz * tan[i, 2]))
+            f[i] = (
+                model[i, D_SHAFT] * al
+                - model[i, D_CRANK_MOMENT] * (tan[i, 0] * gx + tan[i, 1] * gy + tan[i, 2] * gz)
+                + l1 * (tx * tan[i, 0] + ty * tan[i, 1] + tz * tan[i, 2])
+            )
         # tau = own + g_i f_i with [n_i; a_i x n_i] f = W (columns)
         for i in range(6):
             nx, ny, nz = _cross(arm[i, 0], arm[i, 1], arm[i, 2], rod[i, 0], rod[i, 1], rod[i, 2])

@@ -42,7 +42,9 @@ def newton(legs, tips, p, m, tol, max_iter, pivot, jac, work, rhs, step, arm):
     while True:
         res = 0.0
         for i in range(6):
-            f, arm[i, 0], arm[i, 1], arm[i, 2] = _k.rod_row(legs, i, m, p[0], p[1], p[2], tips[i, 0], tips[i, 1], tips[i, 2], jac)
+            f, arm[i, 0], arm[i, 1], arm[i, 2] = _k.rod_row(
+                legs, i, m, p[0], p[1], p[2], tips[i, 0], tips[i, 1], tips[i, 2], jac
+            )
             if not abs(f) <= res:  # also takes a NaN, which max() would drop
                 res = abs(f)
             rhs[i] = -f
@@ -82,10 +84,24 @@ def fk_loop(theta, legs, tol, max_it, pos, rot, rpy, residual, iterations, statu
             continue
         tips = np.empty((6, 3))
         for i in range(6):
-            tips[i, 0], tips[i, 1], tips[i, 2] = _k.crank_tip(legs, i, math.sin(theta[j, i]), math.cos(theta[j, i]))
+            tips[i, 0], tips[i, 1], tips[i, 2] = _k.crank_tip(
+                legs, i, math.sin(theta[j, i]), math.cos(theta[j, i])
+            )
         m = rot[j]
-        res, it = newton(legs, tips, pos[j], m, tol, max_it, FK_PIVOT, np.empty((6, 6)), np.empty((6, 6)),
-                         np.empty(6), np.empty(6), np.empty((6, 3)))
+        res, it = newton(
+            legs,
+            tips,
+            pos[j],
+            m,
+            tol,
+            max_it,
+            FK_PIVOT,
+            np.empty((6, 6)),
+            np.empty((6, 6)),
+            np.empty(6),
+            np.empty(6),
+            np.empty((6, 3)),
+        )
         residual[j] = res
         iterations[j] = it
         if not res <= tol:

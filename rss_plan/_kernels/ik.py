@@ -50,7 +50,8 @@ ik_serial = numba.njit(cache=True)(ik_loop)
 
 @numba.njit(cache=True)
 def ik_one(px, py, pz, kind, roll, pitch, yaw, legs, planar, theta, status, margin):
-    """:func:`ik_loop` of one pose given as numbers (``kind`` 0: no rotation, 1: roll, pitch, yaw), into (6,) rows.
+    """:func:`ik_loop` of one pose given as numbers (``kind`` 0: no rotation, 1: roll, pitch, yaw), into (6,)
+    rows.
 
     The same formulas in the same order, for the single-pose path of
     :func:`rss_plan.ik`: no pose batch to build, six scalars to pass.

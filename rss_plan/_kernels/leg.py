@@ -43,8 +43,26 @@ OK, ROD_TOO_SHORT, ROD_TOO_LONG, BELOW_LIMIT, ABOVE_LIMIT, NON_FINITE = range(6)
 # (e_z by default), the branch sigma, the crank and rod lengths l1, l2, the drive range
 # [theta_lo, theta_hi] and its middle (theta is unwrapped about it). Numba reads module-level
 # ints as compile-time constants.
-(LEG_AX, LEG_AY, LEG_AZ, LEG_BX, LEG_BY, LEG_BZ, LEG_UX, LEG_UY, LEG_UZ, LEG_WX, LEG_WY, LEG_WZ,
- LEG_SIGMA, LEG_L1, LEG_L2, LEG_LO, LEG_HI, LEG_MID) = range(18)
+(
+    LEG_AX,
+    LEG_AY,
+    LEG_AZ,
+    LEG_BX,
+    LEG_BY,
+    LEG_BZ,
+    LEG_UX,
+    LEG_UY,
+    LEG_UZ,
+    LEG_WX,
+    LEG_WY,
+    LEG_WZ,
+    LEG_SIGMA,
+    LEG_L1,
+    LEG_L2,
+    LEG_LO,
+    LEG_HI,
+    LEG_MID,
+) = range(18)
 LEG_COLUMNS = 18
 
 TWO_PI = 2.0 * math.pi
@@ -143,7 +161,11 @@ def rotate_by(m, kx, ky, kz, angle):
 def joint_arm(m, legs, i):
     """R B~_i [mm]: the platform joint of leg i relative to O, in the base frame."""
     bx, by, bz = legs[i, LEG_BX], legs[i, LEG_BY], legs[i, LEG_BZ]
-    return m[0] * bx + m[1] * by + m[2] * bz, m[3] * bx + m[4] * by + m[5] * bz, m[6] * bx + m[7] * by + m[8] * bz
+    return (
+        m[0] * bx + m[1] * by + m[2] * bz,
+        m[3] * bx + m[4] * by + m[5] * bz,
+        m[6] * bx + m[7] * by + m[8] * bz,
+    )
 
 
 @_kernel
@@ -329,9 +351,11 @@ def crank_tip(legs, i, st, ct):
     (The x and y terms in w come last, so that with w = e_z they add exact zeros.)
     """
     l1 = legs[i, LEG_L1]
-    return (legs[i, LEG_AX] + l1 * st * legs[i, LEG_UX] + l1 * ct * legs[i, LEG_WX],
-            legs[i, LEG_AY] + l1 * st * legs[i, LEG_UY] + l1 * ct * legs[i, LEG_WY],
-            legs[i, LEG_AZ] + l1 * (st * legs[i, LEG_UZ] + ct * legs[i, LEG_WZ]))
+    return (
+        legs[i, LEG_AX] + l1 * st * legs[i, LEG_UX] + l1 * ct * legs[i, LEG_WX],
+        legs[i, LEG_AY] + l1 * st * legs[i, LEG_UY] + l1 * ct * legs[i, LEG_WY],
+        legs[i, LEG_AZ] + l1 * (st * legs[i, LEG_UZ] + ct * legs[i, LEG_WZ]),
+    )
 
 
 @_kernel

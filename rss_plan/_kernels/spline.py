@@ -16,7 +16,12 @@ import numpy as np
 
 @numba.njit(cache=True)
 def rotation_spline(
-    s: np.ndarray, knots: np.ndarray, coeff: np.ndarray, matrices: np.ndarray, rpy: np.ndarray, mat: np.ndarray
+    s: np.ndarray,
+    knots: np.ndarray,
+    coeff: np.ndarray,
+    matrices: np.ndarray,
+    rpy: np.ndarray,
+    mat: np.ndarray,
 ) -> None:  # pragma: no cover - compiled
     """Orientation of a rotation spline at s (n,): ``R = R_j exp(r_j(s - s_j))`` on ``[s_j, s_j+1]``.
 

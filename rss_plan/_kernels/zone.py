@@ -17,7 +17,20 @@ import numba
 import numpy as np
 
 from . import leg as _k
-from .leg import LEG_AZ, LEG_BX, LEG_BY, LEG_BZ, LEG_HI, LEG_L1, LEG_L2, LEG_LO, LEG_MID, LEG_SIGMA, LEG_UX, LEG_UY
+from .leg import (
+    LEG_AZ,
+    LEG_BX,
+    LEG_BY,
+    LEG_BZ,
+    LEG_HI,
+    LEG_L1,
+    LEG_L2,
+    LEG_LO,
+    LEG_MID,
+    LEG_SIGMA,
+    LEG_UX,
+    LEG_UY,
+)
 
 # Columns of a leg's row of `lc`, the per-column, per-leg constants. Set per column
 # (column_constants): d's x and y, dx^2 + dy^2 and a = d . u. Set once (leg_constants):
@@ -26,8 +39,28 @@ from .leg import LEG_AZ, LEG_BX, LEG_BY, LEG_BZ, LEG_HI, LEG_L1, LEG_L2, LEG_LO,
 # where the drive range is exactly [-pi/2, pi/2], and the middle of the range (theta's
 # unwrapping). Only HXY, A, MBZ .. HI, HALF_PI_RANGE and MID enter the status; the others
 # only the breakpoints.
-(LC_DX, LC_DY, LC_HXY, LC_A, LC_MBZ, LC_AZ, LC_SIGMA, LC_L1, LC_L2, LC_LO, LC_HI, LC_EZ,
- LC_UX, LC_UY, LC_SIN_LO, LC_COS_LO, LC_SIN_HI, LC_COS_HI, LC_HALF_PI_RANGE, LC_MID) = range(20)
+(
+    LC_DX,
+    LC_DY,
+    LC_HXY,
+    LC_A,
+    LC_MBZ,
+    LC_AZ,
+    LC_SIGMA,
+    LC_L1,
+    LC_L2,
+    LC_LO,
+    LC_HI,
+    LC_EZ,
+    LC_UX,
+    LC_UY,
+    LC_SIN_LO,
+    LC_COS_LO,
+    LC_SIN_HI,
+    LC_COS_HI,
+    LC_HALF_PI_RANGE,
+    LC_MID,
+) = range(20)
 NC = 20
 
 
@@ -301,7 +334,8 @@ def feasible(lc, z):
 
 @numba.njit(cache=True)
 def gather(bps, nbs, lo, hi, out, out_leg):
-    """The breakpoints of all legs within [lo, hi], sorted into out (their legs in out_leg); returns their count."""
+    """The breakpoints of all legs within [lo, hi], sorted into out (their legs in out_leg); returns their
+    count."""
     n = 0
     for i in range(6):
         for j in range(nbs[i]):
@@ -384,7 +418,9 @@ def refine_column(lc, zs, kb, kt, bps, nbs, delta, cand, cand_leg, zr, bind, ix,
 
 
 @numba.njit(cache=True, parallel=True)
-def zone_fast(xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats):
+def zone_fast(
+    xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats
+):
     ny, nz = ys.shape[0], zs.shape[0]
     for ix in numba.prange(ix0, ix1):
         lc = np.empty((6, NC))
@@ -406,7 +442,9 @@ def zone_fast(xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix0, ix1, ma
         for iy in range(ny):
             column_constants(m, legs, xs[ix], ys[iy], lc)
             nbs[:] = 0
-            nc = classify_column(lc, zs, step, guard, tau, order, cut, bps, nbs, cs, ce, ns, ne, pieces, counts)
+            nc = classify_column(
+                lc, zs, step, guard, tau, order, cut, bps, nbs, cs, ce, ns, ne, pieces, counts
+            )
             if nc == 0:
                 lowest[ix, iy] = -1
                 highest[ix, iy] = -1
@@ -419,7 +457,9 @@ def zone_fast(xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix0, ix1, ma
             if nc > 1:
                 holes += 1
             if refine:
-                bisections += refine_column(lc, zs, cs[0], ce[nc - 1], bps, nbs, delta, cand, cand_leg, zr, bind, ix, iy)
+                bisections += refine_column(
+                    lc, zs, cs[0], ce[nc - 1], bps, nbs, delta, cand, cand_leg, zr, bind, ix, iy
+                )
         stats[ix, 0] = counts[0]
         stats[ix, 1] = counts[1]
         stats[ix, 2] = holes
@@ -440,14 +480,17 @@ def track_run(ok, prev, k, lo, hi, runs):
 
 @numba.njit(cache=True)
 def end_column(lowest, highest, ix, iy, lo, hi, runs):
-    """Store a swept column's lowest and highest feasible index; 1 when its feasible points are not one run."""
+    """Store a swept column's lowest and highest feasible index; 1 when its feasible points are not one
+    run."""
     lowest[ix, iy] = lo
     highest[ix, iy] = hi
     return 1 if runs > 1 else 0
 
 
 @numba.njit(cache=True, parallel=True)
-def zone_sweep(xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats):
+def zone_sweep(
+    xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats
+):
     ny, nz = ys.shape[0], zs.shape[0]
     for ix in numba.prange(ix0, ix1):
         lc = np.empty((6, NC))
@@ -484,7 +527,8 @@ def zone_sweep(xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, l
 
 @numba.njit(cache=True)
 def point_failing(m, legs, px, py, pz):
-    """(leg, status) of the first leg that fails at the point (px, py, pz) [mm], or (-1, 0): the IK kernel's own formula."""
+    """(leg, status) of the first leg that fails at the point (px, py, pz) [mm], or (-1, 0): the IK kernel's
+    own formula."""
     for i in range(6):
         dx, dy, dz = _k.leg_vector(m, legs, i, px, py, pz)
         _, code, _ = _k.leg_ik(legs, i, dx, dy, dz, False)
@@ -495,7 +539,8 @@ def point_failing(m, legs, px, py, pz):
 
 @numba.njit(cache=True)
 def refine_general(m, legs, px, py, z_in, z_out, delta):
-    """The zone's boundary between a feasible z_in and an infeasible z_out, by bisection to 2 delta: (z, leg, status)."""
+    """The zone's boundary between a feasible z_in and an infeasible z_out, by bisection to 2 delta: (z, leg,
+    status)."""
     inside, outside = z_in, z_out
     while abs(outside - inside) > 2.0 * delta:
         mid = 0.5 * (inside + outside)
@@ -509,7 +554,8 @@ def refine_general(m, legs, px, py, z_in, z_out, delta):
 
 @numba.njit(cache=True, parallel=True)
 def zone_general(xs, ys, zs, m, legs, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats):
-    """The zone of any platform: every grid point through the IK kernel's leg formula (first failing leg stops it).
+    """The zone of any platform: every grid point through the IK kernel's leg formula (first failing leg stops
+    it).
 
     Same outputs as :func:`zone_fast`; the refined bounds are bisected
     (every one counts in ``stats[:, 3]``).
@@ -575,11 +621,26 @@ def classify_one(lc, zs, step, guard, tau):
     nz = zs.shape[0]
     cs, ce, ns, ne = (np.empty(nz + 1, dtype=np.int64) for _ in range(4))
     counts = np.zeros(2, dtype=np.int64)
-    nc = classify_column(lc, zs, step, guard, tau, np.arange(6), np.zeros(6, dtype=np.bool_), np.empty((6, 16)),
-                         np.zeros(6, dtype=np.int64), cs, ce, ns, ne, np.empty((40, 3), dtype=np.int64), counts)
+    nc = classify_column(
+        lc,
+        zs,
+        step,
+        guard,
+        tau,
+        np.arange(6),
+        np.zeros(6, dtype=np.bool_),
+        np.empty((6, 16)),
+        np.zeros(6, dtype=np.int64),
+        cs,
+        ce,
+        ns,
+        ne,
+        np.empty((40, 3), dtype=np.int64),
+        counts,
+    )
     feasible = np.zeros(nz, dtype=np.bool_)
     for c in range(nc):
-        feasible[cs[c]:ce[c] + 1] = True
+        feasible[cs[c] : ce[c] + 1] = True
     return feasible, int(counts[1])
 
 

@@ -1,4 +1,5 @@
-"""Sample grids of the continuous feasibility check (:func:`rss_plan.analysis.feasibility.check_path`), and its runs.
+"""Sample grids of the continuous feasibility check (:func:`rss_plan.analysis.feasibility.check_path`), and
+its runs.
 
 The dense grid is ``s_i = s0 + (s1 - s0) i / (n - 1)``, ``i = 0 .. n - 1``
 (its last point exactly ``s1``), merged with the waypoints strictly inside
@@ -77,7 +78,8 @@ class DenseGrid:
         return grid
 
     def chunks(self, a: float, b: float, chunk: int) -> Iterator[np.ndarray]:
-        """The samples in ``[a, b]`` (grid points and waypoints, increasing, each once), in chunks of about ``chunk``."""
+        """The samples in ``[a, b]`` (grid points and waypoints, increasing, each once), in chunks of about
+        ``chunk``."""
         scale = (self.n - 1) / (self.s1 - self.s0)
         i_lo = max(0, int(math.floor((a - self.s0) * scale)) - 1)
         i_hi = min(self.n, int(math.ceil((b - self.s0) * scale)) + 2)
@@ -93,7 +95,8 @@ class DenseGrid:
                 yield samples
 
     def batches(self, segments: list[tuple[float, float]], chunk: int) -> Iterator[np.ndarray]:
-        """The samples of increasing disjoint ``segments`` (:meth:`chunks`), joined into batches of about ``chunk``
+        """The samples of increasing disjoint ``segments`` (:meth:`chunks`), joined into batches of about
+        ``chunk``
         (one margin evaluation each: a batch may span the gaps between segments)."""
         parts: list[np.ndarray] = []
         size = 0
@@ -137,7 +140,10 @@ class DenseGrid:
         if short.size == 0:
             return np.empty(0)
         scale = (self.n - 1) / (self.s1 - self.s0)
-        a, b = (ends[short] - self.s0) * scale, (ends[short + 1] - self.s0) * scale  # the pieces in dense index units
+        a, b = (
+            (ends[short] - self.s0) * scale,
+            (ends[short + 1] - self.s0) * scale,
+        )  # the pieces in dense index units
         k = np.arange(1, MIN_PER_PIECE) / MIN_PER_PIECE
         idx = np.rint(a[:, None] + (b - a)[:, None] * k[None, :]).astype(np.int64).ravel()
         idx = np.unique(idx[(idx > 0) & (idx < self.n - 1)])
@@ -145,7 +151,8 @@ class DenseGrid:
         return s[~np.isin(s, self.inner)]
 
 
-#: A coarse interval does not resolve the pose where the trapezoid rule on the path's own derivatives misses the
+# : A coarse interval does not resolve the pose where the trapezoid rule on the path's own derivatives misses
+# the
 #: chord (of the position, or the rotation angle) by more than this fraction of the largest step they give.
 UNRESOLVED = 0.25
 
@@ -191,15 +198,21 @@ def unresolved_intervals(s: np.ndarray, position, d_position, rotation, omega) -
     h = np.diff(s)[:, None]
     dp = np.diff(position, axis=0)
     mean = 0.5 * (d_position[1:] + d_position[:-1]) * h
-    rate = np.maximum(np.linalg.norm(d_position[1:], axis=1), np.linalg.norm(d_position[:-1], axis=1)) * h[:, 0]
-    bad_p = np.linalg.norm(dp - mean, axis=1) > UNRESOLVED * rate + 1e-12 * (1.0 + np.abs(position[1:]).max(axis=1))
+    rate = (
+        np.maximum(np.linalg.norm(d_position[1:], axis=1), np.linalg.norm(d_position[:-1], axis=1)) * h[:, 0]
+    )
+    bad_p = np.linalg.norm(dp - mean, axis=1) > UNRESOLVED * rate + 1e-12 * (
+        1.0 + np.abs(position[1:]).max(axis=1)
+    )
     rel = np.einsum("nji,njk->nik", rotation[:-1], rotation[1:])
     angle = np.arccos(np.clip(0.5 * (np.trace(rel, axis1=1, axis2=2) - 1.0), -1.0, 1.0))
     w = np.linalg.norm(omega, axis=1)
     turn = 0.5 * (w[1:] + w[:-1]) * h[:, 0]
     bad_r = np.abs(angle - turn) > UNRESOLVED * np.maximum(w[1:], w[:-1]) * h[:, 0] + 1e-9
     values = (position, d_position, omega)
-    finite = np.logical_and.reduce([np.isfinite(v).all(axis=1) for v in values]) & np.isfinite(rotation).all(axis=(1, 2))
+    finite = np.logical_and.reduce([np.isfinite(v).all(axis=1) for v in values]) & np.isfinite(rotation).all(
+        axis=(1, 2)
+    )
     return bad_p | bad_r | ~(finite[1:] & finite[:-1])
 
 
@@ -215,8 +228,11 @@ def merge(grid: np.ndarray, extra: np.ndarray) -> np.ndarray:
     return np.insert(grid, at[new], extra[new])
 
 
-def interval_bounds(s: np.ndarray, m: np.ndarray, status: np.ndarray, first: bool, last: bool, safety: float = SAFETY):
-    """Lower bounds of each margin column between neighbouring coarse samples, and the intervals to sample densely.
+def interval_bounds(
+    s: np.ndarray, m: np.ndarray, status: np.ndarray, first: bool, last: bool, safety: float = SAFETY
+):
+    """Lower bounds of each margin column between neighbouring coarse samples, and the intervals to sample
+    densely.
 
     Parameters
     ----------
@@ -261,7 +277,8 @@ def interval_bounds(s: np.ndarray, m: np.ndarray, status: np.ndarray, first: boo
 
 
 def _bounds(s: np.ndarray, f: np.ndarray, k: np.ndarray, first: bool, last: bool, safety: float):
-    """:func:`interval_bounds` of the columns of ``f`` (c, p) on the intervals ``k``, and those finite at one end only."""
+    """:func:`interval_bounds` of the columns of ``f`` (c, p) on the intervals ``k``, and those finite at one
+    end only."""
     c = len(s)
     h = np.diff(s)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
@@ -274,7 +291,11 @@ def _bounds(s: np.ndarray, f: np.ndarray, k: np.ndarray, first: bool, last: bool
             d2[-1] = 2.0 * d2[-2] - d2[-3]
         a = np.abs(d2)
     curv = a[np.clip(k - 1, 0, c - 1)]
-    for d in (0, 1, 2):  # the largest of the 4 second differences around the interval (NaN propagates: no bound)
+    for d in (
+        0,
+        1,
+        2,
+    ):  # the largest of the 4 second differences around the interval (NaN propagates: no bound)
         curv = np.maximum(curv, a[np.clip(k + d, 0, c - 1)])
     fa, fb = f[k], f[k + 1]
     both_inf = np.isposinf(fa) & np.isposinf(fb)
@@ -290,8 +311,16 @@ def _bounds(s: np.ndarray, f: np.ndarray, k: np.ndarray, first: bool, last: bool
 GROUPS = {"closure": (0,), "limit": (1, 2), "singularity": (3,), "platform": (4,)}
 
 
-def refined_segments(grid: DenseGrid, margins_at, best: dict, finite_at=None, step: int = COARSE_STEPS,
-                     safety: float = SAFETY, chunk: int = COARSE_CHUNK, unresolved_at=None) -> list[tuple[float, float]]:
+def refined_segments(
+    grid: DenseGrid,
+    margins_at,
+    best: dict,
+    finite_at=None,
+    step: int = COARSE_STEPS,
+    safety: float = SAFETY,
+    chunk: int = COARSE_CHUNK,
+    unresolved_at=None,
+) -> list[tuple[float, float]]:
     """The stretches of s ``[a, b]`` (coarse samples) the adaptive check samples densely.
 
     A coarse interval is sampled densely where a column's lower bound
@@ -343,7 +372,9 @@ def refined_segments(grid: DenseGrid, margins_at, best: dict, finite_at=None, st
     a = 0
     while a < q:
         b = min(a + chunk, q)
-        if q - b < 2:  # a chunk ending one interval short of the last has no second sample of context after it
+        if (
+            q - b < 2
+        ):  # a chunk ending one interval short of the last has no second sample of context after it
             b = q
         j0, j1 = max(0, a - 2), min(len(cs), b + 3)
         margins = margins_at(cs[j0:j1])
@@ -390,7 +421,8 @@ class RunTracker:
         self.prev_v: np.ndarray | None = None
 
     def feed(self, sc: np.ndarray, m: np.ndarray, v: np.ndarray) -> None:
-        """The next samples ``sc`` (after every one fed so far), their margins and violated masks (n, 6, 5)."""
+        """The next samples ``sc`` (after every one fed so far), their margins and violated masks (n, 6,
+        5)."""
         mf, vf = m.reshape(len(sc), -1), v.reshape(len(sc), -1)
         prev_s, prev_v = self.prev_s, self.prev_v
         offset = 0 if prev_v is None else 1
@@ -407,7 +439,13 @@ class RunTracker:
                 if a == 0 and col in self.open:
                     run = self.open.pop(col)
                 else:
-                    run = Run(int(col), None if a == 0 else (float(ext_s[a - 1]), float(ext_s[a])), None, math.inf, float(ext_s[a]))
+                    run = Run(
+                        int(col),
+                        None if a == 0 else (float(ext_s[a - 1]), float(ext_s[a])),
+                        None,
+                        math.inf,
+                        float(ext_s[a]),
+                    )
                 if seg.size:
                     j = int(np.argmin(seg))
                     if seg[j] < run.worst:

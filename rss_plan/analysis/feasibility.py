@@ -48,7 +48,15 @@ from ..kinematics.singularity import platform_margin as _platform_margin
 from ..platform.geometry import Platform
 from . import _check_grid as _grid
 
-__all__ = ["Condition", "CheckStatus", "Stretch", "MarginMinimum", "FeasibilityResult", "check_path", "crank_rod_margin"]
+__all__ = [
+    "Condition",
+    "CheckStatus",
+    "Stretch",
+    "MarginMinimum",
+    "FeasibilityResult",
+    "check_path",
+    "crank_rod_margin",
+]
 
 log = logging.getLogger(__name__)
 
@@ -65,11 +73,14 @@ class Condition(enum.Enum):
     LOWER_LIMIT = "C2-lower"  # theta below the lower drive limit (plus margin)
     UPPER_LIMIT = "C2-upper"  # theta above the upper drive limit (less margin)
     SINGULARITY = "singularity"  # crank-rod angle below the singularity margin
-    PLATFORM = "platform-singularity"  # platform margin (Hadamard ratio) below the guard: the whole platform, no leg
+    PLATFORM = (  # platform margin (Hadamard ratio) below the guard: the whole platform, no leg
+        "platform-singularity"
+    )
 
     @property
     def unit(self) -> str:
-        """Unit of margins and amounts of this condition: ``"mm"``, ``"rad"`` or ``"ratio"`` (platform margin)."""
+        """Unit of margins and amounts of this condition: ``"mm"``, ``"rad"`` or ``"ratio"`` (platform
+        margin)."""
         return {Condition.CLOSURE: "mm", Condition.PLATFORM: "ratio"}.get(self, "rad")
 
     @property
@@ -85,7 +96,9 @@ class Condition(enum.Enum):
 
 
 _CONDITIONS = tuple(Condition)
-_NC = len(_CONDITIONS)  # margin columns per leg; the platform margin sits in leg 1's column, reported without a leg
+_NC = len(
+    _CONDITIONS
+)  # margin columns per leg; the platform margin sits in leg 1's column, reported without a leg
 
 
 class CheckStatus(enum.Enum):
@@ -248,18 +261,25 @@ class FeasibilityResult:
         """Several lines for people: the verdict, the stretches, the smallest margins."""
         lines = [self.message]
         lines += ["  " + v.describe() for v in self.violations]
-        lines.append(f"  smallest closure margin {self.closure.value:.4g} mm (leg {self.closure.leg}, s={self.closure.s:.6g})")
         lines.append(
-            f"  smallest drive-limit margin {math.degrees(self.limit.value):.4g} deg (leg {self.limit.leg}, s={self.limit.s:.6g})"
+            f"  smallest closure margin {self.closure.value:.4g} mm (leg {self.closure.leg},"
+            f" s={self.closure.s:.6g})"
+        )
+        lines.append(
+            f"  smallest drive-limit margin {math.degrees(self.limit.value):.4g} deg (leg {self.limit.leg},"
+            f" s={self.limit.s:.6g})"
         )
         if self.singularity is not None:
             lines.append(
-                f"  smallest crank-rod margin beyond the singularity margin {math.degrees(self.singularity.value):.4g} deg"
-                f" (leg {self.singularity.leg}, s={self.singularity.s:.6g})"
+                "  smallest crank-rod margin beyond the singularity margin"
+                f" {math.degrees(self.singularity.value):.4g} deg (leg {self.singularity.leg},"
+                f" s={self.singularity.s:.6g})"
             )
         if self.platform is not None:
-            lines.append(f"  smallest platform margin {self.platform.value + self.platform_margin:.4g} "
-                         f"(guard {self.platform_margin:.3g}, s={self.platform.s:.6g})")
+            lines.append(
+                f"  smallest platform margin {self.platform.value + self.platform_margin:.4g} "
+                f"(guard {self.platform_margin:.3g}, s={self.platform.s:.6g})"
+            )
         return "\n".join(lines)
 
 
@@ -288,7 +308,8 @@ _BEST = tuple(_grid.GROUPS)  # the smallest margins reported: closure, limit, si
 
 
 def _update_best(best: dict[str, _Best], sc: np.ndarray, m: np.ndarray) -> None:
-    """Fold the margins ``m`` (n, 6, _NC) at ``sc`` into ``best``: the smallest value, the first s and leg of a tie."""
+    """Fold the margins ``m`` (n, 6, _NC) at ``sc`` into ``best``: the smallest value, the first s and leg of
+    a tie."""
     for name, cols in _grid.GROUPS.items():
         values = m[:, :, cols[0]] if len(cols) == 1 else np.minimum(m[:, :, cols[0]], m[:, :, cols[1]])
         values = np.where(np.isnan(values), np.inf, values)
@@ -303,7 +324,8 @@ def _update_best(best: dict[str, _Best], sc: np.ndarray, m: np.ndarray) -> None:
 # margins of a pose batch
 # ---------------------------------------------------------------------------
 def _poses(path, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Positions and orientations at s: ``path.poses(s)`` where it has one (no derivatives), else ``path.evaluate(s)``."""
+    """Positions and orientations at s: ``path.poses(s)`` where it has one (no derivatives), else
+    ``path.evaluate(s)``."""
     if callable(getattr(path, "poses", None)):
         pos, rpy = path.poses(s)
     else:
@@ -312,7 +334,10 @@ def _poses(path, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     pos = np.asarray(pos, dtype=float)
     rpy = np.asarray(rpy, dtype=float)
     if pos.shape != (len(s), 3) or rpy.shape != (len(s), 3):
-        raise ValueError(f"path.evaluate returned positions {pos.shape} and orientation {rpy.shape}, expected ({len(s)}, 3)")
+        raise ValueError(
+            f"path.evaluate returned positions {pos.shape} and orientation {rpy.shape}, expected"
+            f" ({len(s)}, 3)"
+        )
     return pos, rpy  # a non-finite pose is a NON_FINITE leg status: a violation (C1), never feasible
 
 
@@ -324,7 +349,9 @@ class _Margins(NamedTuple):
     status: np.ndarray  # (n, 6) LegStatus of the IK
 
 
-def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: float, platform_margin: float) -> _Margins:
+def _margins(
+    platform: Platform, pos, rpy, margin: float, singularity_margin: float, platform_margin: float
+) -> _Margins:
     """Signed margins (n, 6, 5) per condition (>= 0 holds), the violated mask and the IK status."""
     result = ik(platform, pos, rpy)
     theta = np.ascontiguousarray(result.theta, dtype=float).reshape(-1, 6)
@@ -333,7 +360,17 @@ def _margins(platform: Platform, pos, rpy, margin: float, singularity_margin: fl
     m4 = np.empty((len(theta), 6, 4))
     v4 = np.empty((len(theta), 6, 4), dtype=np.bool_)
     limits = np.ascontiguousarray(platform.drive_limits, dtype=float)
-    _kk.margin_kernel(theta, closure, status, int(LegStatus.ROD_TOO_SHORT), int(LegStatus.ROD_TOO_LONG), limits, float(margin), m4, v4)
+    _kk.margin_kernel(
+        theta,
+        closure,
+        status,
+        int(LegStatus.ROD_TOO_SHORT),
+        int(LegStatus.ROD_TOO_LONG),
+        limits,
+        float(margin),
+        m4,
+        v4,
+    )
     m = np.concatenate([m4, np.full((len(theta), 6, 1), np.inf)], axis=2)
     v = np.concatenate([v4, np.zeros((len(theta), 6, 1), dtype=np.bool_)], axis=2)
     if platform_margin > 0:  # NaN where a leg does not close: that is C1's violation, not this one
@@ -488,14 +525,20 @@ def check_path(
     singularity_margin = finite_number(singularity_margin, "singularity_margin", lo=0.0)
     platform_margin = finite_number(platform_margin, "platform_margin", lo=0.0, hi=1.0 - 1e-12)
     resolution = finite_number(resolution, "resolution", lo=0.0, lo_open=True)
-    tolerance = resolution * 1e-3 if tolerance is None else finite_number(tolerance, "tolerance", lo=0.0, lo_open=True)
+    tolerance = (
+        resolution * 1e-3
+        if tolerance is None
+        else finite_number(tolerance, "tolerance", lo=0.0, lo_open=True)
+    )
     s0, s1 = float(path.s_start), float(path.s_end)
     if not (math.isfinite(s0) and math.isfinite(s1) and s1 > s0):
         raise ValueError(f"path parameter range must be finite with s_end > s_start, got [{s0}, {s1}]")
     steps = (s1 - s0) / resolution  # a float first: a tiny resolution gives inf, which int() cannot take
     if not steps < _MAX_SAMPLES:
-        raise ValueError(f"resolution {resolution:g} needs {steps + 1:.4g} samples of s in [{s0:g}, {s1:g}]; "
-                         f"at most {_MAX_SAMPLES:,}")
+        raise ValueError(
+            f"resolution {resolution:g} needs {steps + 1:.4g} samples of s in [{s0:g}, {s1:g}]; "
+            f"at most {_MAX_SAMPLES:,}"
+        )
     n = int(math.ceil(steps)) + 1
     waypoint_s = None if path.waypoint_s is None else np.asarray(path.waypoint_s, dtype=float)
     inner = np.empty(0) if waypoint_s is None else np.sort(waypoint_s[(waypoint_s > s0) & (waypoint_s < s1)])
@@ -516,7 +559,9 @@ def check_path(
 
     if adaptive:
         finite_at = None if _finite_by_construction(path) else functools.partial(_finite_poses, path)
-        segments = _grid.refined_segments(grid, margins_at, best, finite_at, unresolved_at=functools.partial(_unresolved, path))
+        segments = _grid.refined_segments(
+            grid, margins_at, best, finite_at, unresolved_at=functools.partial(_unresolved, path)
+        )
     else:
         segments = [(s0, s1)]
     tracker = _grid.RunTracker()
@@ -534,18 +579,27 @@ def check_path(
         lo_state = np.array([b.violated_below for b in brackets])
         col = np.array([b.column for b in brackets])
         evaluations += int(np.sum(np.ceil(np.log2(np.maximum((hi - lo) / tolerance, 1.0)))))
-        margins_of = functools.partial(_margins, platform, margin=margin, singularity_margin=singularity_margin,
-                                       platform_margin=platform_margin)
+        margins_of = functools.partial(
+            _margins,
+            platform,
+            margin=margin,
+            singularity_margin=singularity_margin,
+            platform_margin=platform_margin,
+        )
         lo, hi = _bisect(path, _Brackets(lo, hi, lo_state, col // _NC, col % _NC), tolerance, margins_of)
         for b, a, z in zip(brackets, lo, hi):
-            edges[(b.run, b.side)] = float(a if b.violated_below else z)
+            edges[b.run, b.side] = float(a if b.violated_below else z)
     stretches = []
     worst_poses = _worst_poses(path, [run.worst_s for run in runs])
     for q, run in enumerate(runs):
         a, b = edges.get((q, 0), s0), edges.get((q, 1), s1)
         condition = _CONDITIONS[run.column % _NC]
         leg = 0 if condition is Condition.PLATFORM else run.column // _NC + 1
-        stretches.append(Stretch(a, b, _waypoints(waypoint_s, a, b), leg, condition, -run.worst, run.worst_s, worst_poses[q]))
+        stretches.append(
+            Stretch(
+                a, b, _waypoints(waypoint_s, a, b), leg, condition, -run.worst, run.worst_s, worst_poses[q]
+            )
+        )
     stretches.sort(key=lambda v: (v.s_start, v.leg, _CONDITIONS.index(v.condition)))
 
     closure = _minimum(best["closure"], Condition.CLOSURE)
@@ -586,7 +640,8 @@ def check_path(
 
 
 def _unresolved(path, cs: np.ndarray) -> np.ndarray:
-    """The coarse intervals whose samples do not resolve the pose (:func:`rss_plan.analysis._check_grid.unresolved_intervals`),
+    """The coarse intervals whose samples do not resolve the pose
+    (:func:`rss_plan.analysis._check_grid.unresolved_intervals`),
     from the path's own derivatives; none are known for a path whose ``evaluate`` gives no ``d_position`` and
     ``omega`` (its margins' second differences alone decide)."""
     from ..kinematics.poses import pose_batch, rotation_matrices
@@ -601,16 +656,23 @@ def _unresolved(path, cs: np.ndarray) -> np.ndarray:
     position = np.asarray(sample.position, dtype=float)
     rpy = np.asarray(sample.orientation, dtype=float)
     with np.errstate(invalid="ignore"):
-        rotation = rotation_matrices(pose_batch(np.where(np.isfinite(position), position, 0.0), np.where(np.isfinite(rpy), rpy, 0.0)))
+        rotation = rotation_matrices(
+            pose_batch(np.where(np.isfinite(position), position, 0.0), np.where(np.isfinite(rpy), rpy, 0.0))
+        )
         rotation = np.where(np.isfinite(rpy).all(axis=1)[:, None, None], rotation, np.nan)
-        return _grid.unresolved_intervals(cs, position, np.asarray(d_position, dtype=float), rotation, np.asarray(omega, dtype=float))
+        return _grid.unresolved_intervals(
+            cs, position, np.asarray(d_position, dtype=float), rotation, np.asarray(omega, dtype=float)
+        )
 
 
 def _finite_by_construction(path) -> bool:
     """rss_plan's waypoint, line, circle and helix paths (finite wherever defined), or a path that says so."""
     from ..paths import CirclePath, HelixPath, LinePath, WaypointPath  # loaded by whoever made such a path
 
-    return isinstance(path, (WaypointPath, LinePath, CirclePath, HelixPath)) or getattr(path, "finite_poses", False) is True
+    return (
+        isinstance(path, (WaypointPath, LinePath, CirclePath, HelixPath))
+        or getattr(path, "finite_poses", False) is True
+    )
 
 
 def _finite_poses(path, s: np.ndarray) -> np.ndarray:
@@ -643,4 +705,3 @@ def _waypoints(waypoint_s, a: float, b: float) -> tuple[int, int] | None:
 def _minimum(best: _Best, condition: Condition) -> MarginMinimum:
     value = best.value if math.isfinite(best.value) else math.nan
     return MarginMinimum(condition, value, best.s, best.leg + 1)
-

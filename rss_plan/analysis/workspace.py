@@ -133,7 +133,8 @@ class ZoneOptions:
 
 
 class Binding(enum.IntEnum):
-    """What ends the zone at a bound point (codes 1-4 are those of :class:`~rss_plan.kinematics.core.LegStatus`)."""
+    """What ends the zone at a bound point (codes 1-4 are those of
+    :class:`~rss_plan.kinematics.core.LegStatus`)."""
 
     NONE = 0  # the column holds no feasible point
     ROD_TOO_SHORT = 1  # C1: the rod cannot reach the platform joint
@@ -247,8 +248,21 @@ class ZoneResult:
     platform_name: str = field(default="custom")
 
     def __post_init__(self) -> None:
-        for name in ("x", "y", "z", "rotation", "mask", "z_min_grid", "z_max_grid", "z_min", "z_max",
-                     "lower_leg", "upper_leg", "lower_binding", "upper_binding"):
+        for name in (
+            "x",
+            "y",
+            "z",
+            "rotation",
+            "mask",
+            "z_min_grid",
+            "z_max_grid",
+            "z_min",
+            "z_max",
+            "lower_leg",
+            "upper_leg",
+            "lower_binding",
+            "upper_binding",
+        ):
             object.__setattr__(self, name, readonly(getattr(self, name), None, copy=False))
 
     @property
@@ -286,8 +300,10 @@ class ZoneResult:
         """One line on what was found."""
         if not self.count:
             return f"no feasible point on the {self.total_points:,}-point grid"
-        return (f"{self.count:,} of {self.total_points:,} grid points feasible ({100 * self.fraction:.2f} %), "
-                f"volume {self.volume:.6g} mm^3")
+        return (
+            f"{self.count:,} of {self.total_points:,} grid points feasible ({100 * self.fraction:.2f} %), "
+            f"volume {self.volume:.6g} mm^3"
+        )
 
     @property
     def orientation(self) -> np.ndarray:
@@ -325,6 +341,7 @@ class ZoneResult:
 
     def summary(self) -> dict:
         """Plain numbers for JSON: counts, volume, ranges, timing."""
+
         def span(a):
             return [float(np.nanmin(a)), float(np.nanmax(a))] if np.isfinite(a).any() else [None, None]
 
@@ -401,7 +418,9 @@ def _axis(lo, hi, step, name: str) -> tuple[float, float, int]:
     try:
         lo, hi, step = float(lo), float(hi), float(step)
     except (TypeError, ValueError, OverflowError):
-        raise ValueError(f"{name}: expected numbers for the range and step, got {lo!r}, {hi!r}, {step!r}") from None
+        raise ValueError(
+            f"{name}: expected numbers for the range and step, got {lo!r}, {hi!r}, {step!r}"
+        ) from None
     if not (math.isfinite(lo) and math.isfinite(hi)):
         raise ValueError(f"{name} range must be finite, got [{lo}, {hi}]")
     if lo > hi:
@@ -414,8 +433,10 @@ def _axis(lo, hi, step, name: str) -> tuple[float, float, int]:
         raise ValueError(f"grid step must be at most {MAX_COORDINATE:g} mm, got {step:g}")
     points = (hi - lo) / step + 1e-9
     if not points < MAX_POINTS:  # before int(): the count of a tiny step is not an integer one can allocate
-        raise ValueError(f"a grid with {points:.3g} points along {name} is too large (at most {MAX_POINTS:,} in all); "
-                         "use a larger step or smaller ranges")
+        raise ValueError(
+            f"a grid with {points:.3g} points along {name} is too large (at most {MAX_POINTS:,} in all); "
+            "use a larger step or smaller ranges"
+        )
     return lo, step, int(math.floor(points)) + 1
 
 
@@ -440,11 +461,13 @@ def _orientation(orientation) -> tuple[np.ndarray, bool]:
 
 
 def _characteristic_length(platform: Platform) -> float:
-    return float(max(
-        np.max(platform.crank_lengths + platform.rod_lengths),
-        np.max(np.linalg.norm(platform.base_joints, axis=1)),
-        np.max(np.linalg.norm(platform.platform_joints, axis=1)),
-    ))
+    return float(
+        max(
+            np.max(platform.crank_lengths + platform.rod_lengths),
+            np.max(np.linalg.norm(platform.base_joints, axis=1)),
+            np.max(np.linalg.norm(platform.platform_joints, axis=1)),
+        )
+    )
 
 
 def operating_zone(
@@ -507,7 +530,10 @@ def operating_zone(
     nx, ny, nz = (n for _, _, n in axes)
     total = nx * ny * nz
     if total > MAX_POINTS:
-        raise ValueError(f"a grid of {total:,} points is too large (at most {MAX_POINTS:,}); use a larger step or smaller ranges")
+        raise ValueError(
+            f"a grid of {total:,} points is too large (at most {MAX_POINTS:,}); use a larger step or smaller"
+            " ranges"
+        )
     need = _BYTES_PER_POINT * total + _BYTES_PER_COLUMN * nx * ny + _BYTES_PER_HEIGHT * nz * _kz.num_threads()
     check_allocation(need, f"a grid of {total:,} points ({nx} x {ny} x {nz})", max_memory)
     xs, ys, zs = (lo + np.arange(n) * h for lo, h, n in axes)
@@ -530,15 +556,62 @@ def operating_zone(
         method = "general"
     from tqdm import tqdm
 
-    with tqdm(total=nx, unit=" x-slices", desc="workspace", file=sys.stderr, delay=1.0, disable=not progress, leave=False) as bar:
+    with tqdm(
+        total=nx,
+        unit=" x-slices",
+        desc="workspace",
+        file=sys.stderr,
+        delay=1.0,
+        disable=not progress,
+        leave=False,
+    ) as bar:
         for ix0 in range(0, nx, chunk):
             ix1 = min(nx, ix0 + chunk)
             if method == "fast":
-                _kz.zone_fast(xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats)
+                _kz.zone_fast(
+                    xs,
+                    ys,
+                    zs,
+                    step,
+                    m,
+                    legs,
+                    guard,
+                    tau,
+                    delta,
+                    refine,
+                    ix0,
+                    ix1,
+                    mask,
+                    lowest,
+                    highest,
+                    zr,
+                    bind,
+                    stats,
+                )
             elif method == "general":
-                _kz.zone_general(xs, ys, zs, m, legs, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats)
+                _kz.zone_general(
+                    xs, ys, zs, m, legs, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats
+                )
             else:
-                _kz.zone_sweep(xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats)
+                _kz.zone_sweep(
+                    xs,
+                    ys,
+                    zs,
+                    m,
+                    legs,
+                    guard,
+                    tau,
+                    delta,
+                    refine,
+                    ix0,
+                    ix1,
+                    mask,
+                    lowest,
+                    highest,
+                    zr,
+                    bind,
+                    stats,
+                )
             bar.update(ix1 - ix0)
     count = int(np.count_nonzero(mask))
     empty = lowest < 0
@@ -547,12 +620,35 @@ def operating_zone(
     seconds = time.perf_counter() - t0
     totals = stats.sum(axis=0)
     result = ZoneResult(
-        x=xs, y=ys, z=zs, step=step, rotation=m.reshape(3, 3), mask=mask, count=count,
-        z_min_grid=z_min_grid, z_max_grid=z_max_grid, z_min=zr[:, :, 0], z_max=zr[:, :, 1],
-        lower_leg=bind[:, :, 0], lower_binding=bind[:, :, 1], upper_leg=bind[:, :, 2], upper_binding=bind[:, :, 3],
-        seconds=seconds, method=method, refined=bool(refine), evaluations=int(totals[0]),
-        fallback_runs=int(totals[1]), multi_interval_columns=int(totals[2]), bisections=int(totals[3]), platform_name=platform.name,
+        x=xs,
+        y=ys,
+        z=zs,
+        step=step,
+        rotation=m.reshape(3, 3),
+        mask=mask,
+        count=count,
+        z_min_grid=z_min_grid,
+        z_max_grid=z_max_grid,
+        z_min=zr[:, :, 0],
+        z_max=zr[:, :, 1],
+        lower_leg=bind[:, :, 0],
+        lower_binding=bind[:, :, 1],
+        upper_leg=bind[:, :, 2],
+        upper_binding=bind[:, :, 3],
+        seconds=seconds,
+        method=method,
+        refined=bool(refine),
+        evaluations=int(totals[0]),
+        fallback_runs=int(totals[1]),
+        multi_interval_columns=int(totals[2]),
+        bisections=int(totals[3]),
+        platform_name=platform.name,
     )
-    log.info("workspace: %s in %.3f s (%s, %d fallback runs)", result.message, seconds, method, result.fallback_runs)
+    log.info(
+        "workspace: %s in %.3f s (%s, %d fallback runs)",
+        result.message,
+        seconds,
+        method,
+        result.fallback_runs,
+    )
     return result
-

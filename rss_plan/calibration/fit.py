@@ -393,10 +393,10 @@ def _undetermined_notes(
             add = "add poses that move the platform further from home (more tilt and height)"
         notes.append(
             f"the offsets of legs {', '.join(map(str, legs))} together (a change of {combo} deg) are "
-            f"not determined "
+            "not determined "
             f"by {measured} ({what}); it moves the platform mainly in {' and '.join(moved)}: {add}, or "
-            f"plan poses "
-            f"for these measurements with `rss-plan calibrate PROBLEM --plan N --measure ...`"
+            "plan poses "
+            "for these measurements with `rss-plan calibrate PROBLEM --plan N --measure ...`"
         )
     return notes, directions
 
@@ -518,7 +518,7 @@ def calibrate(
         notes.append(
             f"wiring: {wiring.describe()} (information criterion "
             f"{described.criterion - scores[0].criterion:.1f} "
-            f"below the wiring as described)"
+            "below the wiring as described)"
         )
     elif wiring.faults:
         notes.append(f"wiring: {wiring.describe()} (the best of the candidates given)")
@@ -612,7 +612,7 @@ def _fit_lengths(
         return (
             None,
             None,
-            (f"crank and rod lengths not fitted: {n_values} measured values for {3 * N_LEGS} unknowns"),
+            f"crank and rod lengths not fitted: {n_values} measured values for {3 * N_LEGS} unknowns",
         )
     fit = _Final(platform, model, meas, wiring, True)
     fit.sigma = prior

@@ -294,7 +294,7 @@ class JogPlanner:
             c0, c1 = self.model.commands(start)[leg - 1], self.model.commands(goal)[leg - 1]
             sentence = (
                 f"leg {leg} (channel {leg}): {c0:.6g} -> {c1:.6g} {self.model.unit} and back: the horn "
-                f"tip should "
+                "tip should "
                 f"{verb} by {size:.2g} mm and come back; no other horn moves"
             )
             try:
@@ -363,8 +363,10 @@ class JogPlanner:
             "z": f"{'rise' if name == '+z' else 'sink'} {step_mm:g} mm",
             "roll": f"tilt {step_deg:g} deg, its {'+' if name[0] == '+' else '-'}y side rising",
             "pitch": f"tilt {step_deg:g} deg, its {'-' if name[0] == '+' else '+'}x side rising",
-            "yaw": f"turn {step_deg:g} deg {'counter-clockwise' if name[0] == '+' else 'clockwise'} "
-            f"seen from above",
+            "yaw": (
+                f"turn {step_deg:g} deg {'counter-clockwise' if name[0] == '+' else 'clockwise'} "
+                "seen from above"
+            ),
         }
         target = "go to home" if name == "home" else what[name[1:]]
         return self._step(

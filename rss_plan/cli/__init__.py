@@ -26,7 +26,8 @@ EXIT_INPUT = 2
 EXIT_INTERNAL = 3
 #: Longest message printed: an error about a huge input must not echo it.
 _MAX_MESSAGE = 500
-#: Errors that bad input raises from the standard library (files, numbers, nesting, memory), reported as input errors.
+# : Errors that bad input raises from the standard library (files, numbers, nesting, memory), reported as
+# input errors.
 _INPUT_ERRORS = (RSSPlanError, ValueError, OverflowError, RecursionError, MemoryError, OSError)
 
 
@@ -40,8 +41,10 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand registered."""
     parser = argparse.ArgumentParser(
         prog="rss-plan",
-        description="Motion planning for 6-DOF rotary (RSS) parallel manipulators. "
-        "Units: mm, rad (deg with --deg), s.",
+        description=(
+            "Motion planning for 6-DOF rotary (RSS) parallel manipulators. "
+            "Units: mm, rad (deg with --deg), s."
+        ),
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module in _command_modules():

@@ -38,7 +38,8 @@ def dump_json(obj) -> str:
 
 
 def print_notes(command: str, problem) -> list[str]:
-    """Print a problem's notes (:attr:`rss_plan.problem.Problem.notes`) on stderr; returns them for the JSON."""
+    """Print a problem's notes (:attr:`rss_plan.problem.Problem.notes`) on stderr; returns them for the
+    JSON."""
     notes = list(problem.notes)
     for note in notes:
         print(f"rss-plan {command}: note: {note}", file=sys.stderr)

@@ -62,8 +62,16 @@ def violation_values(problem, result) -> list[dict]:
         sample = problem.path.evaluate(np.array([v.worst_s]))
         theta = ik(problem.platform, sample.position, sample.orientation).theta[0]
         i = v.leg - 1
-        out.append({"leg": v.leg, "s": v.worst_s, "theta": float(theta[i]), "value": float(drive_values(drives, theta)[i]),
-                    "unit": drives.unit, "range": [float(drives.lower[i]), float(drives.upper[i])]})
+        out.append(
+            {
+                "leg": v.leg,
+                "s": v.worst_s,
+                "theta": float(theta[i]),
+                "value": float(drive_values(drives, theta)[i]),
+                "unit": drives.unit,
+                "range": [float(drives.lower[i]), float(drives.upper[i])],
+            }
+        )
     return out
 
 
@@ -77,5 +85,7 @@ def describe_violation_value(note: dict) -> str:
     """
     lo, hi = note["range"]
     span = f" (range [{lo:.6g}, {hi:.6g}] {note['unit']})" if math.isfinite(lo) or math.isfinite(hi) else ""
-    return (f"  leg {note['leg']} at s={note['s']:.6g}: theta = {math.degrees(note['theta']):.6g} deg, "
-            f"drive {note['value']:.6g} {note['unit']}{span}")
+    return (
+        f"  leg {note['leg']} at s={note['s']:.6g}: theta = {math.degrees(note['theta']):.6g} deg, "
+        f"drive {note['value']:.6g} {note['unit']}{span}"
+    )

@@ -114,8 +114,10 @@ class DeviceDrive:
         if self.start_pose is None:
             run._event(
                 "start",
-                reason="from the declared initial pose: the drives cannot report their position "
-                "(power the rig at rest there)",
+                reason=(
+                    "from the declared initial pose: the drives cannot report their position "
+                    "(power the rig at rest there)"
+                ),
             )
             return
         theta = run.s.setpoint.theta

@@ -17,7 +17,17 @@ import numpy as np
 
 from .._validation import shown
 
-__all__ = ["LineReason", "LineRefusal", "LineKind", "LineTarget", "ParsedLine", "parse_line", "decode_line", "read_lines", "MAX_LINE_BYTES"]
+__all__ = [
+    "LineReason",
+    "LineRefusal",
+    "LineKind",
+    "LineTarget",
+    "ParsedLine",
+    "parse_line",
+    "decode_line",
+    "read_lines",
+    "MAX_LINE_BYTES",
+]
 
 MAX_LINE_BYTES = 1 << 20  # a longer input line is refused without being kept
 
@@ -26,7 +36,8 @@ _COMMANDS = ("stop", "resume", "end")
 
 
 class LineReason(enum.Enum):
-    """Why the CLI refused an input line before the streamer saw it; :attr:`label` is its name in the summary."""
+    """Why the CLI refused an input line before the streamer saw it; :attr:`label` is its name in the
+    summary."""
 
     EMPTY = enum.auto()
     BAD_JSON = enum.auto()
@@ -109,9 +120,13 @@ def _refuse(cause: LineReason, text: str) -> ParsedLine:
 def _numbers(obj, key: str, length: int):
     value = obj[key]
     if not isinstance(value, list):
-        return None, LineRefusal(LineReason.NOT_NUMBERS, f"{key} must be a list of {length} numbers, got {type(value).__name__}")
+        return None, LineRefusal(
+            LineReason.NOT_NUMBERS, f"{key} must be a list of {length} numbers, got {type(value).__name__}"
+        )
     if len(value) != length:
-        return None, LineRefusal(LineReason.WRONG_LENGTH, f"wrong length: {key} has {len(value)} values, expected {length}")
+        return None, LineRefusal(
+            LineReason.WRONG_LENGTH, f"wrong length: {key} has {len(value)} values, expected {length}"
+        )
     for v in value:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             return None, LineRefusal(LineReason.NOT_NUMBERS, f"{key} must hold numbers only, got {shown(v)}")
@@ -171,7 +186,10 @@ def parse_line(text: str) -> ParsedLine:
         return _refuse(LineReason.UNKNOWN_KEY, f"unknown key {shown(unknown[0])}; allowed: {list(_KEYS)}")
     kinds = [k for k in ("pose", "theta", "command") if k in obj]
     if len(kinds) != 1:
-        return _refuse(LineReason.NOT_ONE_KIND, "expected exactly one of 'pose', 'theta', 'command'" + (f", got {kinds}" if kinds else ""))
+        return _refuse(
+            LineReason.NOT_ONE_KIND,
+            "expected exactly one of 'pose', 'theta', 'command'" + (f", got {kinds}" if kinds else ""),
+        )
     kind = LineKind(kinds[0])
     t = None
     if "t" in obj:
@@ -193,19 +211,29 @@ def parse_line(text: str) -> ParsedLine:
         if "omega" in obj:
             return _refuse(LineReason.MISPLACED_RATE, "'omega' goes with 'theta'; a pose takes 'velocity'")
         pose, velocity, refusal = _arrays(obj, "pose", "velocity")
-        return ParsedLine(None, refusal) if refusal else ParsedLine(LineTarget(kind, t, pose=pose, velocity=velocity), None)
+        return (
+            ParsedLine(None, refusal)
+            if refusal
+            else ParsedLine(LineTarget(kind, t, pose=pose, velocity=velocity), None)
+        )
     if kind == LineKind.THETA:
         if "velocity" in obj:
-            return _refuse(LineReason.MISPLACED_RATE, "'velocity' goes with 'pose'; drive angles take 'omega'")
+            return _refuse(
+                LineReason.MISPLACED_RATE, "'velocity' goes with 'pose'; drive angles take 'omega'"
+            )
         theta, omega, refusal = _arrays(obj, "theta", "omega")
-        return ParsedLine(None, refusal) if refusal else ParsedLine(LineTarget(kind, t, theta=theta, omega=omega), None)
+        return (
+            ParsedLine(None, refusal)
+            if refusal
+            else ParsedLine(LineTarget(kind, t, theta=theta, omega=omega), None)
+        )
     if "velocity" in obj or "omega" in obj:
         return _refuse(LineReason.MISPLACED_RATE, "a command takes no velocity")
     if obj["command"] not in _COMMANDS:
-        return _refuse(LineReason.UNKNOWN_COMMAND, f"unknown command {shown(obj['command'])}; known: {list(_COMMANDS)}")
+        return _refuse(
+            LineReason.UNKNOWN_COMMAND, f"unknown command {shown(obj['command'])}; known: {list(_COMMANDS)}"
+        )
     return ParsedLine(LineTarget(kind, t, command=obj["command"]), None)
-
-
 
 
 def read_lines(stream: BinaryIO, limit: int = MAX_LINE_BYTES) -> Iterator[bytes | LineRefusal]:
@@ -247,5 +275,7 @@ def decode_line(raw: str | bytes | LineRefusal) -> tuple[str | None, LineRefusal
         try:
             raw = raw.decode("utf-8")
         except UnicodeDecodeError as exc:
-            return None, LineRefusal(LineReason.NOT_UTF8, f"not UTF-8: byte 0x{raw[exc.start]:02x} at position {exc.start}")
+            return None, LineRefusal(
+                LineReason.NOT_UTF8, f"not UTF-8: byte 0x{raw[exc.start]:02x} at position {exc.start}"
+            )
     return raw.rstrip("\r\n"), None

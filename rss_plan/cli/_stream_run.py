@@ -1,4 +1,5 @@
-"""The run of ``rss-plan stream``: feeds parsed lines to a Streamer on the input's clock or the wall clock, writes what comes out.
+"""The run of ``rss-plan stream``: feeds parsed lines to a Streamer on the input's clock or the wall clock,
+writes what comes out.
 
 It fails safe: an error while handling one line refuses that line and the
 motion goes on; an error that ends the stream (the output fails, the input
@@ -95,7 +96,10 @@ class _Run:
             self.dropped += 1
 
     def _emit(self, sp) -> None:
-        line = f'{{"t": {round(sp.t, 9)!r}, "theta": {_fmt(sp.theta)}, "omega": {_fmt(sp.omega)}, "alpha": {_fmt(sp.alpha)}'
+        line = (
+            f'{{"t": {round(sp.t, 9)!r}, "theta": {_fmt(sp.theta)}, "omega": {_fmt(sp.omega)}, "alpha":'
+            f" {_fmt(sp.alpha)}"
+        )
         if self.drive_map is not None:
             line += f', "command": {_fmt(self.drive_map.to_command(sp.theta))}'
         self.cycles += 1
@@ -145,10 +149,13 @@ class _Run:
     def _internal(self, number: int, exc: Exception) -> None:
         log.debug("line %d failed", number, exc_info=True)
         text = f"{type(exc).__name__}: {exc}"[:200]
-        self._reject(number, LineReason.INTERNAL, f"internal error while handling the line ({text}); please report it")
+        self._reject(
+            number, LineReason.INTERNAL, f"internal error while handling the line ({text}); please report it"
+        )
 
     def read(self, number: int, raw) -> LineTarget | None:
-        """Decode, parse and time-check a line (str, bytes or a refusal); returns the target or None (rejected)."""
+        """Decode, parse and time-check a line (str, bytes or a refusal); returns the target or None
+        (rejected)."""
         self.lines += 1
         if self.ended:
             self._reject(number, LineReason.AFTER_END, "after the end command")
@@ -176,7 +183,11 @@ class _Run:
                 self._reject(number, LineReason.TIME_BACKWARDS, reason)
                 return None
             if t - ref > self.max_gap:
-                self._reject(number, LineReason.TIME_JUMP, f"time jumps ahead by {t - ref:.6g} s > --max-gap {self.max_gap:g} s")
+                self._reject(
+                    number,
+                    LineReason.TIME_JUMP,
+                    f"time jumps ahead by {t - ref:.6g} s > --max-gap {self.max_gap:g} s",
+                )
                 return None
             self.last_t, self.last_line = t, number
         return target
@@ -206,7 +217,11 @@ class _Run:
         if kind == LineKind.POSE:
             pose, vel = target.pose, target.velocity
             verdict = self.s.submit_pose(
-                pose[:3], pose[3:], velocity=None if vel is None else vel[:3], angular_velocity=None if vel is None else vel[3:], tag=number
+                pose[:3],
+                pose[3:],
+                velocity=None if vel is None else vel[:3],
+                angular_velocity=None if vel is None else vel[3:],
+                tag=number,
             )
         else:
             verdict = self.s.submit_theta(target.theta, omega=target.omega, tag=number)
@@ -243,7 +258,8 @@ class _Run:
             self.drive.park(self, "the end of the input")
 
     def abort(self, failure: StreamFailure) -> None:
-        """End the stream after ``failure``: run the jerk-limited stop to rest, writing it as far as the output takes it."""
+        """End the stream after ``failure``: run the jerk-limited stop to rest, writing it as far as the
+        output takes it."""
         self.failure = failure
         self._aborting = True
         try:
@@ -257,11 +273,15 @@ class _Run:
                 self.step()
             if self.drive is not None:
                 self.drive.park(self, f"the stream stopped ({failure})")
-        except KeyboardInterrupt:  # a second interrupt during the stop: leave the drives where the stop got them
+        except (
+            KeyboardInterrupt
+        ):  # a second interrupt during the stop: leave the drives where the stop got them
             self.failure = StreamFailure(f"{failure}; interrupted again during the stop")
         except Exception as exc:  # the streamer itself fails: nothing verified is left to run
             log.debug("the stop after a failure failed", exc_info=True)
-            self.failure = StreamFailure(f"{failure}; the stop could not be run either ({type(exc).__name__}: {exc})", True)
+            self.failure = StreamFailure(
+                f"{failure}; the stop could not be run either ({type(exc).__name__}: {exc})", True
+            )
 
     def unaccounted(self) -> int:
         """Lines read that are neither accepted, rejected nor superseded (0 unless something is wrong)."""
@@ -276,7 +296,11 @@ class _Run:
             f"rss-plan stream: {self.lines} lines read: {self.accepted} accepted, {rejected} rejected"
             + (f" ({parts})" if parts else "")
             + (f", {self.superseded} superseded" if self.superseded else "")
-            + (f"; {self.deferred} deferred ({self.activated} later accepted, {self.superseded} superseded)" if self.deferred else "")
+            + (
+                f"; {self.deferred} deferred ({self.activated} later accepted, {self.superseded} superseded)"
+                if self.deferred
+                else ""
+            )
             + (f"; {missing} lines unaccounted for (a defect: please report it)" if missing else "")
             + f"\n  {self.cycles} setpoints at {1.0 / self.s.period:g} Hz, t = 0 .. {self.s.time:.6g} s"
             + f"; peak |omega| {self.peak[0]:.4g} rad/s, |alpha| {self.peak[1]:.4g} rad/s^2"
@@ -361,8 +385,11 @@ def run_stream(streamer: Streamer, lines, write, *, drive_map=None, max_gap: flo
     return _guarded(run, body)
 
 
-def run_realtime(streamer: Streamer, source, write, *, drive_map=None, max_gap: float = 60.0, drive=None) -> _Run:
-    """Cycles paced by the wall clock; ``source`` is a queue of (number, line), None at the end, or a reader's failure.
+def run_realtime(
+    streamer: Streamer, source, write, *, drive_map=None, max_gap: float = 60.0, drive=None
+) -> _Run:
+    """Cycles paced by the wall clock; ``source`` is a queue of (number, line), None at the end, or a reader's
+    failure.
 
     With ``drive`` (a :class:`~rss_plan.cli._stream_device.DeviceDrive`) its pacer keeps the time and writes
     the frames, the run begins with its start move and ends with its park.
@@ -438,7 +465,8 @@ def file_reader(lines, q: queue.Queue) -> None:
 
 
 def udp_reader(sock: socket.socket, q: queue.Queue, stop: threading.Event) -> None:
-    """Put the lines of UDP datagrams on ``q`` (as for :func:`file_reader`) until an end command or ``stop``."""
+    """Put the lines of UDP datagrams on ``q`` (as for :func:`file_reader`) until an end command or
+    ``stop``."""
     number = 0
     try:
         sock.settimeout(0.1)
@@ -464,7 +492,12 @@ def udp_reader(sock: socket.socket, q: queue.Queue, stop: threading.Event) -> No
 def _is_end(raw: bytes) -> bool:
     text, _ = decode_line(raw)
     target = None if text is None else parse_line(text).target
-    return target is not None and target.kind == LineKind.COMMAND and target.command == "end" and target.t is None
+    return (
+        target is not None
+        and target.kind == LineKind.COMMAND
+        and target.command == "end"
+        and target.t is None
+    )
 
 
 def udp_address(text: str):

@@ -37,16 +37,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "calibrate",
         help="servo zero errors, flipped servos and swapped channels from measured poses",
-        description="Least squares over the exact forward kinematics: from a CSV of measured poses "
-        "(c1..c6, the "
-        "commands sent in the platform's drive units, and any of x, y, z [mm], roll_deg, pitch_deg, "
-        "yaw_deg) find each "
-        "servo's zero error (true reading minus commanded, deg) with its standard error, and the wiring "
-        "(a flipped "
-        "servo, a swapped pair of channels, or one of each) whose fit is best by an information criterion. "
-        "With --plan N, write N poses to measure instead. Exit 0 when every offset is determined, 1 "
-        "when some are "
-        "not (or nothing fits), 2 for input errors.",
+        description=(
+            "Least squares over the exact forward kinematics: from a CSV of measured poses (c1..c6, the"
+            " commands sent in the platform's drive units, and any of x, y, z [mm], roll_deg, pitch_deg,"
+            " yaw_deg) find each servo's zero error (true reading minus commanded, deg) with its standard"
+            " error, and the wiring (a flipped servo, a swapped pair of channels, or one of each) whose fit"
+            " is best by an information criterion. With --plan N, write N poses to measure instead. Exit 0"
+            " when every offset is determined, 1 when some are not (or nothing fits), 2 for input errors."
+        ),
     )
     p.add_argument(
         "problem", metavar="PROBLEM", help="problem file (TOML) describing the rig and its [drives]"
@@ -55,8 +53,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--json",
         action="store_true",
-        help="print one JSON object (offsets_deg, offsets_se_deg, "
-        "flipped_legs, swapped_channels, residuals, condition, notes, ...)",
+        help=(
+            "print one JSON object (offsets_deg, offsets_se_deg, "
+            "flipped_legs, swapped_channels, residuals, condition, notes, ...)"
+        ),
     )
     p.add_argument("--write", metavar="FILE", help="write the corrected [drives] as a problem-file fragment")
     p.add_argument(
@@ -87,8 +87,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--span-mm",
         type=float,
         metavar="MM",
-        help="with --plan: keep positions within MM of home as well as inside the zone (a rig whose wiring "
-        "is in doubt may not reach far poses)",
+        help=(
+            "with --plan: keep positions within MM of home as well as inside the zone (a rig whose wiring "
+            "is in doubt may not reach far poses)"
+        ),
     )
     p.add_argument(
         "--margin-deg",
@@ -182,14 +184,16 @@ def _calibrate(args: argparse.Namespace) -> int:
             }
             for s in result.candidates[:5]
         ],
-        "lengths": None
-        if result.lengths is None
-        else {
-            "crank_mm": result.lengths.crank_mm,
-            "crank_se_mm": result.lengths.crank_se_mm,
-            "rod_mm": result.lengths.rod_mm,
-            "rod_se_mm": result.lengths.rod_se_mm,
-        },
+        "lengths": (
+            None
+            if result.lengths is None
+            else {
+                "crank_mm": result.lengths.crank_mm,
+                "crank_se_mm": result.lengths.crank_se_mm,
+                "rod_mm": result.lengths.rod_mm,
+                "rod_se_mm": result.lengths.rod_se_mm,
+            }
+        ),
         "notes": [*notes, *result.notes],
         "files": files,
     }
@@ -295,7 +299,7 @@ def _plan(args: argparse.Namespace, platform, data, notes) -> int:
     worst = float(plan.predicted_se_deg.max())
     message = (
         f"{args.plan} poses from {plan.candidates} feasible candidates; predicted standard error of the "
-        f"offsets "
+        "offsets "
         f"at {args.sigma_mm:g} mm / {args.sigma_deg:g} deg: "
         f"{', '.join(f'{v:.3g}' for v in plan.predicted_se_deg)} deg"
     )
@@ -303,7 +307,7 @@ def _plan(args: argparse.Namespace, platform, data, notes) -> int:
     if worst > UNDETERMINED_SE_DEG:
         print(
             f"rss-plan calibrate: note: with only {', '.join(coords)} some offsets stay undetermined "
-            f"(standard error "
+            "(standard error "
             f"up to {worst:.3g} deg): plan more poses or measure more coordinates",
             file=sys.stderr,
         )

@@ -31,11 +31,12 @@ def register(sub) -> None:
     p = sub.add_parser(
         "cue",
         help="motion cueing: vehicle telemetry to drive setpoints (classical washout, exact workspace)",
-        description="Turn vehicle telemetry (t, ax, ay, az [m/s^2, without gravity], wx, wy, wz [rad/s]; "
-        "x forward, y left, z up) into cue poses by the problem's [cueing] method, pull each back inside the "
-        "exact workspace, "
-        "and stream them through the jerk-limited guards. Exit 0 when the stream ended at rest, 1 when not, "
-        "2 for input errors.",
+        description=(
+            "Turn vehicle telemetry (t, ax, ay, az [m/s^2, without gravity], wx, wy, wz [rad/s]; x forward, y"
+            " left, z up) into cue poses by the problem's [cueing] method, pull each back inside the exact"
+            " workspace, and stream them through the jerk-limited guards. Exit 0 when the stream ended at"
+            " rest, 1 when not, 2 for input errors."
+        ),
     )
     p.add_argument(
         "problem",
@@ -185,13 +186,20 @@ def _write_poses(path: str, result) -> None:
 def _print_report(r: dict) -> None:
     f, w = r["force_rmse"], r["rate_rmse"]
     lines = [
-        f"rss-plan cue: {r['samples']} samples cued, {r['refused']} refused {r['refused_by_reason'] or ''}; "
-        f"{len(r['neutral'])} moves to neutral; {r['stream_rejected']} cues refused by the stream",
-        f"  specific force RMSE x, y, z: {f[0]:.4g}, {f[1]:.4g}, {f[2]:.4g} m/s^2; angular velocity RMSE "
-        f"{math.degrees(w[0]):.4g}, {math.degrees(w[1]):.4g}, {math.degrees(w[2]):.4g} deg/s",
-        f"  limiter touched {100 * r['limited_fraction']:.2f} % of samples; peak tilt rate "
-        f"{r['peak_tilt_rate_deg_s']:.4g} deg/s; peak drive use {100 * r['peak_limit_use']:.1f} % "
-        "of the half range",
+        (
+            f"rss-plan cue: {r['samples']} samples cued, {r['refused']} refused"
+            f" {r['refused_by_reason'] or ''}; {len(r['neutral'])} moves to neutral; {r['stream_rejected']}"
+            " cues refused by the stream"
+        ),
+        (
+            f"  specific force RMSE x, y, z: {f[0]:.4g}, {f[1]:.4g}, {f[2]:.4g} m/s^2; angular velocity RMSE "
+            f"{math.degrees(w[0]):.4g}, {math.degrees(w[1]):.4g}, {math.degrees(w[2]):.4g} deg/s"
+        ),
+        (
+            f"  limiter touched {100 * r['limited_fraction']:.2f} % of samples; peak tilt rate "
+            f"{r['peak_tilt_rate_deg_s']:.4g} deg/s; peak drive use {100 * r['peak_limit_use']:.1f} % "
+            "of the half range"
+        ),
         f"  {r['setpoints']} setpoints; final: {r['status']}",
     ]
     if "latency_p99_ms" in r:

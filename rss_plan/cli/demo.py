@@ -57,10 +57,14 @@ def register(sub) -> None:
     p = sub.add_parser(
         "demo",
         help="the paper's workspace and spiral, end to end (figures, CSV, summary)",
-        description="Compute the paper's operating area zone and plan its spiral (eq. 9) with 2 rad/s, 20 rad/s^2 "
-        "and 400 rad/s^3 per drive; write figures, trajectory CSV files and a summary into a folder.",
+        description=(
+            "Compute the paper's operating area zone and plan its spiral (eq. 9) with 2 rad/s, 20 rad/s^2 "
+            "and 400 rad/s^3 per drive; write figures, trajectory CSV files and a summary into a folder."
+        ),
     )
-    p.add_argument("--out", metavar="DIR", default="rss_plan_demo", help="output folder (default ./rss_plan_demo)")
+    p.add_argument(
+        "--out", metavar="DIR", default="rss_plan_demo", help="output folder (default ./rss_plan_demo)"
+    )
     p.set_defaults(func=_demo)
 
 
@@ -70,14 +74,21 @@ def _torque_figure(out: Path):
     from ..platform.geometry import Platform
     from ..plots.torque import torque_map_figure
 
-    model = DynamicsModel(PayloadBody(2.0, [0.0, 0.0, 30.0], [0.010, 0.010, 0.018]), CrankBody(0.03, 30.0, 4e-5),
-                          RodBody(0.012, 0.5, 2.8e-5))
+    model = DynamicsModel(
+        PayloadBody(2.0, [0.0, 0.0, 30.0], [0.010, 0.010, 0.018]),
+        CrankBody(0.03, 30.0, 4e-5),
+        RodBody(0.012, 0.5, 2.8e-5),
+    )
     tmap = holding_torque_map(Platform.paper(), model, torque_limits(kgcm=4.5), step=2.0)
-    title = ("Holding torque of the paper's rig over its zone: 2 kg payload 30 mm above O, 30 g cranks, 12 g rods; "
-             f"limit 4.5 kg·cm (0.441 N·m); torque zone {100 * tmap.fraction_of_zone:.1f} % of the zone")
+    title = (
+        "Holding torque of the paper's rig over its zone: 2 kg payload 30 mm above O, 30 g cranks, 12 g"
+        f" rods; limit 4.5 kg·cm (0.441 N·m); torque zone {100 * tmap.fraction_of_zone:.1f} % of the zone"
+    )
     path = torque_map_figure(tmap, out / "paper_torque_zone.png", z=250.0, title=title)
-    line = (f"holding torque, 2 kg payload: up to {tmap.summary()['max_holding_torque_nm']:.3f} N·m over the zone; "
-            f"within 4.5 kg·cm at {100 * tmap.fraction_of_zone:.1f} % of its points (2 mm grid)")
+    line = (
+        f"holding torque, 2 kg payload: up to {tmap.summary()['max_holding_torque_nm']:.3f} N·m over the"
+        f" zone; within 4.5 kg·cm at {100 * tmap.fraction_of_zone:.1f} % of its points (2 mm grid)"
+    )
     return path, tmap.summary(), line
 
 
@@ -118,7 +129,9 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
     files.append(write_trajectory_csv(out / "paper_spiral.csv", spiral))
     files.append(write_trajectory_csv(out / "paper_spiral_jerk_limited.csv", smooth))
     files.extend(trajectory_figures(spiral, problem.platform, out, zone=zone, name="paper_spiral"))
-    files.extend(write_views(problem, spiral, out, name="paper_spiral"))  # view.html (with the view extra) and the GIF
+    files.extend(
+        write_views(problem, spiral, out, name="paper_spiral")
+    )  # view.html (with the view extra) and the GIF
     jerk_figure = out / "paper_spiral_jerk_limited_profiles.png"
     title = f"paper_spiral: jerk-limited, {smooth.duration:.3f} s"
     files.append(
@@ -144,11 +157,15 @@ def run_demo(out: str | Path = "rss_plan_demo") -> dict:
     lines = [
         "rss-plan demo: the paper's operating area zone and its spiral (eq. 9)",
         f"workspace: {zone.message} ({zone_seconds:.2f} s)",
-        f"spiral, time-optimal: {spiral.duration:.4f} s (toppra optimum {spiral.optimal_duration:.4f} s), "
-        f"largest |omega|/limit {spiral.max_velocity_ratio:.4f}, |alpha|/limit {spiral.max_acceleration_ratio:.4f}, "
-        f"planned in {plan_seconds:.3f} s",
-        f"spiral, jerk-limited: {smooth.duration:.4f} s (+{smooth.extra_duration:.4f} s), "
-        f"|jerk|/limit {smooth.max_jerk_ratio:.4f}, largest path deviation {smooth.max_path_deviation_mm:.2g} mm",
+        (
+            f"spiral, time-optimal: {spiral.duration:.4f} s (toppra optimum {spiral.optimal_duration:.4f} s),"
+            f" largest |omega|/limit {spiral.max_velocity_ratio:.4f}, |alpha|/limit"
+            f" {spiral.max_acceleration_ratio:.4f}, planned in {plan_seconds:.3f} s"
+        ),
+        (
+            f"spiral, jerk-limited: {smooth.duration:.4f} s (+{smooth.extra_duration:.4f} s), |jerk|/limit"
+            f" {smooth.max_jerk_ratio:.4f}, largest path deviation {smooth.max_path_deviation_mm:.2g} mm"
+        ),
         "limits: 2 rad/s, 20 rad/s^2, 400 rad/s^3 per drive; samples at 1000 Hz",
         torque_line,
     ]

@@ -17,26 +17,56 @@ ORDER = 70
 def register(sub) -> None:
     p = sub.add_parser(
         "design",
-        help="design study: geometry sweeps and NSGA-II over the Table I parameters (in-process, local processes or Dask)",
-        description="Evaluate every design of a study file (see problems/README.md, 'Design studies'): operating-zone "
-        "volumes at the study's orientations and at all of them, Jacobian dexterity over the zone, reach along a task "
-        "path. Writes one row per design (Parquet and CSV), the Pareto front and parallel-coordinates figures, and the "
-        "best designs as problem files. Rows are appended to a journal as they finish (OUT with suffix .rows.jsonl), so "
-        "--resume continues an interrupted study. Exit 0 when some design works, 1 when none does, 2 for input errors.",
+        help=(
+            "design study: geometry sweeps and NSGA-II over the Table I parameters (in-process, local"
+            " processes or Dask)"
+        ),
+        description=(
+            "Evaluate every design of a study file (see problems/README.md, 'Design studies'): operating-zone"
+            " volumes at the study's orientations and at all of them, Jacobian dexterity over the zone, reach"
+            " along a task path. Writes one row per design (Parquet and CSV), the Pareto front and"
+            " parallel-coordinates figures, and the best designs as problem files. Rows are appended to a"
+            " journal as they finish (OUT with suffix .rows.jsonl), so --resume continues an interrupted"
+            " study. Exit 0 when some design works, 1 when none does, 2 for input errors."
+        ),
     )
     p.add_argument("study", metavar="STUDY", help="study file (TOML)")
-    p.add_argument("--out", required=True, metavar="FILE.parquet", help="the table (Parquet; a CSV of the same stem beside it)")
+    p.add_argument(
+        "--out",
+        required=True,
+        metavar="FILE.parquet",
+        help="the table (Parquet; a CSV of the same stem beside it)",
+    )
     p.add_argument("--plots", metavar="DIR", help="write the Pareto-front and parallel-coordinates figures")
-    p.add_argument("--best", metavar="DIR", help="folder for the best designs as problem files (default: OUT's stem + _best)")
-    p.add_argument("--resume", action="store_true", help="continue the study's journal: evaluate only the designs it lacks")
+    p.add_argument(
+        "--best",
+        metavar="DIR",
+        help="folder for the best designs as problem files (default: OUT's stem + _best)",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the study's journal: evaluate only the designs it lacks",
+    )
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS (tcp://host:8786); "
-                       "overrides [design] scheduler")
-    where.add_argument("--local-cluster", type=int, metavar="N", help="start a Dask LocalCluster of N worker processes")
+    where.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on the Dask scheduler at ADDRESS (tcp://host:8786); overrides [design] scheduler",
+    )
+    where.add_argument(
+        "--local-cluster", type=int, metavar="N", help="start a Dask LocalCluster of N worker processes"
+    )
     where.add_argument("--processes", type=int, metavar="N", help="run in N local processes (no Dask)")
-    where.add_argument("--in-process", action="store_true", help="run in this process even if the study names a scheduler")
-    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                   help="progress bar with rate and time left on stderr (default: on, off with --json)")
+    where.add_argument(
+        "--in-process", action="store_true", help="run in this process even if the study names a scheduler"
+    )
+    p.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="progress bar with rate and time left on stderr (default: on, off with --json)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a text summary")
     p.set_defaults(func=_design)
 
@@ -55,45 +85,78 @@ def _design(args) -> int:
     for flag in ("local_cluster", "processes"):
         n = getattr(args, flag)
         if n is not None and not 1 <= n <= MAX_LOCAL_WORKERS:
-            print(f"rss-plan design: error: --{flag.replace('_', '-')} needs 1 to {MAX_LOCAL_WORKERS} workers (four per "
-                  f"core of this machine), got {n}", file=sys.stderr)
+            print(
+                f"rss-plan design: error: --{flag.replace('_', '-')} needs 1 to {MAX_LOCAL_WORKERS} workers"
+                f" (four per core of this machine), got {n}",
+                file=sys.stderr,
+            )
             return 2
     study = load_study(args.study)
-    scheduler = None if args.in_process or args.local_cluster or args.processes else (args.scheduler or study.scheduler)
+    scheduler = (
+        None
+        if args.in_process or args.local_cluster or args.processes
+        else (args.scheduler or study.scheduler)
+    )
     progress = (not args.json) if args.progress is None else args.progress
     try:
-        executor = make_executor(scheduler=scheduler, local_cluster=args.local_cluster, processes=args.processes)
+        executor = make_executor(
+            scheduler=scheduler, local_cluster=args.local_cluster, processes=args.processes
+        )
     except RSSPlanError as exc:
         option = "--scheduler" if args.scheduler else f"{args.study}: [design] scheduler"
         print(f"rss-plan design: error: {option}: {exc}", file=sys.stderr)
         return 2
     with executor:
-        result = run_study(study, executor=executor, journal=out.with_suffix(".rows.jsonl"), resume=args.resume,
-                           progress=progress)
+        result = run_study(
+            study,
+            executor=executor,
+            journal=out.with_suffix(".rows.jsonl"),
+            resume=args.resume,
+            progress=progress,
+        )
     frame = study_frame(study, result.rows)
-    files = {"table": [str(f) for f in write_table(frame, out)], "journal": str(out.with_suffix(".rows.jsonl"))}
+    files = {
+        "table": [str(f) for f in write_table(frame, out)],
+        "journal": str(out.with_suffix(".rows.jsonl")),
+    }
     front = result.front
     best_dir = Path(args.best) if args.best else out.with_name(out.stem + "_best")
     best = _best_rows(study, result, front)
-    files["best"] = [str(write_problem(study, row, best_dir / f"{study.name}_design_{row['design_id']}.toml")) for row in best]
+    files["best"] = [
+        str(write_problem(study, row, best_dir / f"{study.name}_design_{row['design_id']}.toml"))
+        for row in best
+    ]
     if args.plots:
         from ..plots.design import design_figures
 
         files["plots"] = [str(f) for f in design_figures(study, frame, front, args.plots)]
     counts = result.status_counts()
     summary = {
-        "study": study.name, "method": study.method, "designs": len(result.rows), "evaluated": result.evaluated,
-        "reused": result.reused, "status": counts, "front": front.tolist(), "best": [r["design_id"] for r in best],
-        "seconds": result.seconds, "executor": result.executor, "fingerprint": study.fingerprint, "files": files,
+        "study": study.name,
+        "method": study.method,
+        "designs": len(result.rows),
+        "evaluated": result.evaluated,
+        "reused": result.reused,
+        "status": counts,
+        "front": front.tolist(),
+        "best": [r["design_id"] for r in best],
+        "seconds": result.seconds,
+        "executor": result.executor,
+        "fingerprint": study.fingerprint,
+        "files": files,
     }
     if args.json:
         print(dump_json(summary))
     else:
-        print(f"study {study.name}: {len(result.rows)} designs ({study.method}), {result.evaluated} evaluated and "
-              f"{result.reused} from the journal in {result.seconds:.1f} s on {result.executor}")
+        print(
+            f"study {study.name}: {len(result.rows)} designs ({study.method}), {result.evaluated} evaluated"
+            f" and {result.reused} from the journal in {result.seconds:.1f} s on {result.executor}"
+        )
         print("status: " + ", ".join(f"{k} {v}" for k, v in counts.items() if v))
-        print(f"objectives: {', '.join(f'{o.sense} {o.metric}' for o in study.objectives)}; "
-              f"Pareto front: {len(front)} designs {front.tolist()}")
+        print(
+            f"objectives: {', '.join(f'{o.sense} {o.metric}' for o in study.objectives)}; "
+            f"Pareto front: {len(front)} designs {front.tolist()}"
+        )
         for name, value in files.items():
             print(f"wrote {name}: {value if isinstance(value, str) else ', '.join(value)}")
     return 0 if counts["ok"] else 1

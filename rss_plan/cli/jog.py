@@ -126,14 +126,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "jog",
         help="bring-up on the attached device: one leg at a time, raw commands, named poses; parks",
-        description="Bring-up moves on the problem's [device] (or --device): each leg out by a small step "
-        "from the initial pose and back, one raw command to one channel, the named poses (home, +-x, +-y, "
-        "+-z, +-roll, +-pitch, +-yaw); each step prints which way each horn should turn, so that a flipped "
-        "servo or swapped channels show at once. Jerk-limited within a share of every limit, every "
-        "setpoint checked before anything moves, paced by the wall clock at the device's rate_hz; it "
-        "parks at the end and on SIGINT/SIGTERM (after finishing the move under way). Exit 0 when done "
-        "and parked, 1 when a move is refused (nothing moves), 2 for input errors and device failures "
-        "(the device holds the last frame sent), 130 when interrupted (parked).",
+        description=(
+            "Bring-up moves on the problem's [device] (or --device): each leg out by a small step from the"
+            " initial pose and back, one raw command to one channel, the named poses (home, +-x, +-y, +-z,"
+            " +-roll, +-pitch, +-yaw); each step prints which way each horn should turn, so that a flipped"
+            " servo or swapped channels show at once. Jerk-limited within a share of every limit, every"
+            " setpoint checked before anything moves, paced by the wall clock at the device's rate_hz; it"
+            " parks at the end and on SIGINT/SIGTERM (after finishing the move under way). Exit 0 when done"
+            " and parked, 1 when a move is refused (nothing moves), 2 for input errors and device failures"
+            " (the device holds the last frame sent), 130 when interrupted (parked)."
+        ),
     )
     p.add_argument(
         "problem", metavar="PROBLEM", help="problem file: [platform], [drives], [limits], [device]"
@@ -141,8 +143,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--device",
         metavar="KIND:PORT[,key=value...]",
-        help=f"the controller (instead of the file's [device]): KIND one of {', '.join(KIND_NAMES)}; keys "
-        "as in [device] (baud, channels=[...], rate_hz, park, query, ...), as for rss-plan stream",
+        help=(
+            f"the controller (instead of the file's [device]): KIND one of {', '.join(KIND_NAMES)}; keys "
+            "as in [device] (baud, channels=[...], rate_hz, park, query, ...), as for rss-plan stream"
+        ),
     )
     p.add_argument(
         "--steps",
@@ -154,8 +158,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         nargs=2,
         action="append",
         metavar=("LEG", "COMMAND"),
-        help="after the --steps, move leg LEG's channel to COMMAND (drive units, inside the [drives] "
-        "range) and stay; repeatable",
+        help=(
+            "after the --steps, move leg LEG's channel to COMMAND (drive units, inside the [drives] "
+            "range) and stay; repeatable"
+        ),
     )
     p.add_argument(
         "--step-deg", type=float, default=3.0, metavar="DEG", help="leg step, drive angle (default 3)"
@@ -407,7 +413,7 @@ def _main(args) -> int:
         )
     if platform.drives is None and not args.dry_run:
         return _fail(
-            f"a device needs the platform's drive units: a [drives] table (or the horn form of "
+            "a device needs the platform's drive units: a [drives] table (or the horn form of "
             f"[platform.legs]) in {args.problem}"
         )
     rate = spec.rate_hz if spec is not None else 50.0

@@ -28,33 +28,70 @@ def _platform(args: argparse.Namespace) -> Platform:
 
 def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--deg", action="store_true", help="angles in degrees (default radians)")
-    p.add_argument("--platform", metavar="FILE", help="problem file whose [platform], drives and [limits] theta are used "
-                   "(default: paper Table I)")
+    p.add_argument(
+        "--platform",
+        metavar="FILE",
+        help="problem file whose [platform], drives and [limits] theta are used (default: paper Table I)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "ik", help="drive angles for a platform pose", description="Inverse kinematics of one pose. Exit 0 when feasible, 1 when not."
+        "ik",
+        help="drive angles for a platform pose",
+        description="Inverse kinematics of one pose. Exit 0 when feasible, 1 when not.",
     )
-    p.add_argument("pose", nargs="+", type=float, metavar="X Y Z [ROLL PITCH YAW]", help="position [mm] and optional roll, pitch, yaw")
-    p.add_argument("--relative", action="store_true", help="the pose is an offset from the platform's home pose "
-                   "(position added to home's, orientation after home's)")
+    p.add_argument(
+        "pose",
+        nargs="+",
+        type=float,
+        metavar="X Y Z [ROLL PITCH YAW]",
+        help="position [mm] and optional roll, pitch, yaw",
+    )
+    p.add_argument(
+        "--relative",
+        action="store_true",
+        help=(
+            "the pose is an offset from the platform's home pose "
+            "(position added to home's, orientation after home's)"
+        ),
+    )
     _add_common(p)
     p.set_defaults(func=_ik)
     p = sub.add_parser(
         "fk",
         help="platform pose for six drive angles",
-        description="Forward kinematics: Newton from the guess (default the home pose) and from 30 starts around it; "
-        "prints the assembly nearest the guess and warns when it is near a platform singularity ([limits] "
-        "min_platform_margin) or another assembly lies within 25 mm. Exit 0 when a pose is found, 1 when not.",
+        description=(
+            "Forward kinematics: Newton from the guess (default the home pose) and from 30 starts around it;"
+            " prints the assembly nearest the guess and warns when it is near a platform singularity"
+            " ([limits] min_platform_margin) or another assembly lies within 25 mm. Exit 0 when a pose is"
+            " found, 1 when not."
+        ),
     )
-    p.add_argument("theta", nargs=6, type=float, metavar="T", help="drive angles theta_1 .. theta_6 (with --servo: drive values)")
-    p.add_argument("--servo", action="store_true", help="the six values are drive values in the unit of the platform's drives "
-                   "([drives] or the horn form), not theta")
-    p.add_argument("--guess", metavar="X,Y,Z,ROLL,PITCH,YAW",
-                   help="start pose [mm, and rad or deg with --deg] (default: home); write --guess=-5,0,250,0,0,0 "
-                   "when the first number is negative")
+    p.add_argument(
+        "theta",
+        nargs=6,
+        type=float,
+        metavar="T",
+        help="drive angles theta_1 .. theta_6 (with --servo: drive values)",
+    )
+    p.add_argument(
+        "--servo",
+        action="store_true",
+        help=(
+            "the six values are drive values in the unit of the platform's drives "
+            "([drives] or the horn form), not theta"
+        ),
+    )
+    p.add_argument(
+        "--guess",
+        metavar="X,Y,Z,ROLL,PITCH,YAW",
+        help=(
+            "start pose [mm, and rad or deg with --deg] (default: home); write --guess=-5,0,250,0,0,0 "
+            "when the first number is negative"
+        ),
+    )
     _add_common(p)
     p.set_defaults(func=_fk)
 
@@ -72,21 +109,32 @@ def _drives_json(platform: Platform, theta: np.ndarray) -> dict:
     if platform.drives is None:
         return {}
     drives = platform.drives
-    return {"drives": {"unit": drives.unit, "column": drives.column_prefix, "values": drive_values(drives, theta)}}
+    return {
+        "drives": {"unit": drives.unit, "column": drives.column_prefix, "values": drive_values(drives, theta)}
+    }
 
 
-def _bad_numbers(command: str, values: list[float], names: list[str], limits: list[float], units: list[str]) -> bool:
+def _bad_numbers(
+    command: str, values: list[float], names: list[str], limits: list[float], units: list[str]
+) -> bool:
     """Print one error line and return True when a value is not finite or beyond its limit."""
     for value, name, limit, unit in zip(values, names, limits, units):
         if not (math.isfinite(value) and abs(value) <= limit):
-            print(f"rss-plan {command}: error: {name} must be a finite number within +-{limit:g} {unit}, got {value}", file=sys.stderr)
+            print(
+                f"rss-plan {command}: error: {name} must be a finite number within +-{limit:g} {unit}, got"
+                f" {value}",
+                file=sys.stderr,
+            )
             return True
     return False
 
 
 def _ik(args: argparse.Namespace) -> int:
     if len(args.pose) not in (3, 6):
-        print(f"rss-plan ik: error: expected X Y Z or X Y Z ROLL PITCH YAW, got {len(args.pose)} numbers", file=sys.stderr)
+        print(
+            f"rss-plan ik: error: expected X Y Z or X Y Z ROLL PITCH YAW, got {len(args.pose)} numbers",
+            file=sys.stderr,
+        )
         return 2
     angle, unit = (math.degrees(ANGLE_RAD), "deg") if args.deg else (ANGLE_RAD, "rad")
     names = ["X", "Y", "Z", "ROLL", "PITCH", "YAW"]
@@ -129,23 +177,36 @@ def _ik(args: argparse.Namespace) -> int:
         drives = platform.drives
         values = drive_values(drives, result.theta) if drives is not None else None
         head = f"  {drive_label(drives):>14}" if drives is not None else ""
-        print(f"{'leg':>3}  {'theta [' + unit + ']':>14}{head}  {'limit margin':>13}  {'closure [mm]':>12}  status")
+        print(
+            f"{'leg':>3}  {'theta [' + unit + ']':>14}{head}  {'limit margin':>13}  {'closure [mm]':>12} "
+            " status"
+        )
         for i, s in enumerate(status):
             theta = conv(result.theta[i])
             margin = conv(result.limit_margin[i])
             value = f"  {values[i]:>14.6f}" if values is not None else ""
-            print(f"{i + 1:>3}  {theta:>14.6f}{value}  {margin:>13.6f}  {result.closure_margin[i]:>12.4f}  {s.reason}")
+            print(
+                f"{i + 1:>3}  {theta:>14.6f}{value}  {margin:>13.6f}  {result.closure_margin[i]:>12.4f} "
+                f" {s.reason}"
+            )
         cond = float(jac.condition)
-        print(f"feasible: {'yes' if feasible else 'no'}   condition number: {cond:.3g}   "
-              f"wrench singular-value ratio: {float(jac.wrench_sv_ratio):.3g}")
+        print(
+            f"feasible: {'yes' if feasible else 'no'}   condition number: {cond:.3g}   "
+            f"wrench singular-value ratio: {float(jac.wrench_sv_ratio):.3g}"
+        )
     return 0 if feasible else 1
 
 
 def _fk(args: argparse.Namespace) -> int:
     angle, unit = (math.degrees(ANGLE_RAD), "deg") if args.deg else (ANGLE_RAD, "rad")
     value, value_unit = (COMMAND_MAX, "drive units") if args.servo else (angle, unit)
-    if _bad_numbers("fk", args.theta, [f"{'value' if args.servo else 'theta'}_{i + 1}" for i in range(6)], [value] * 6,
-                    [value_unit] * 6):
+    if _bad_numbers(
+        "fk",
+        args.theta,
+        [f"{'value' if args.servo else 'theta'}_{i + 1}" for i in range(6)],
+        [value] * 6,
+        [value_unit] * 6,
+    ):
         return 2
     guess = None
     if args.guess is not None:
@@ -154,10 +215,19 @@ def _fk(args: argparse.Namespace) -> int:
         except ValueError:
             guess = []
         if len(guess) != 6:
-            print(f"rss-plan fk: error: --guess must be six numbers x,y,z,roll,pitch,yaw, got {args.guess[:80]!r}", file=sys.stderr)
+            print(
+                "rss-plan fk: error: --guess must be six numbers x,y,z,roll,pitch,yaw, got"
+                f" {args.guess[:80]!r}",
+                file=sys.stderr,
+            )
             return 2
-        if _bad_numbers("fk", guess, [f"--guess {c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")], [POSITION_MM] * 3 + [angle] * 3,
-                        ["mm"] * 3 + [unit] * 3):
+        if _bad_numbers(
+            "fk",
+            guess,
+            [f"--guess {c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")],
+            [POSITION_MM] * 3 + [angle] * 3,
+            ["mm"] * 3 + [unit] * 3,
+        ):
             return 2
         guess = np.array(guess)
         if args.deg:
@@ -167,8 +237,11 @@ def _fk(args: argparse.Namespace) -> int:
     theta = np.array(args.theta)
     if args.servo:
         if platform.drives is None:
-            print("rss-plan fk: error: --servo needs a platform with drives ([drives] or the horn form of [platform.legs] "
-                  "in the --platform file)", file=sys.stderr)
+            print(
+                "rss-plan fk: error: --servo needs a platform with drives ([drives] or the horn form of"
+                " [platform.legs] in the --platform file)",
+                file=sys.stderr,
+            )
             return 2
         theta = platform.drives.to_theta(theta)
     elif args.deg:
@@ -208,8 +281,11 @@ def _fk(args: argparse.Namespace) -> int:
         if converged:
             print(f"x y z = {np.round(result.position, 6).tolist()} mm")
             print(f"roll pitch yaw = {np.round(rpy, 9).tolist()} {unit}")
-            print(f"platform margin: {near.platform_margin:.3g}   {near.assemblies} assembl{'y' if near.assemblies == 1 else 'ies'} "
-                  f"found from 31 starts; this one {near.guess_distance_mm:.3g} mm from the guess")
+            print(
+                f"platform margin: {near.platform_margin:.3g}   {near.assemblies}"
+                f" assembl{'y' if near.assemblies == 1 else 'ies'} found from 31 starts; this one"
+                f" {near.guess_distance_mm:.3g} mm from the guess"
+            )
         print(f"status: {status.reason}   residual: {float(result.residual_mm):.3g} mm")
         for line in near.warnings():
             print(f"warning: {line}")

@@ -19,27 +19,45 @@ def register(sub) -> None:
     p = sub.add_parser(
         "check",
         help="is a problem's [path] feasible along its whole length?",
-        description="Check C1 and C2 (with [repair] margin_deg and singularity_margin_deg) and the [limits] singularity "
-        "guard (min_platform_margin, min_crank_rod_deg) along the whole continuous "
-        "task path, sampled at [repair] resolution of s with each change bisected. Exit 0 when feasible, 1 when not, "
-        "2 for input errors.",
+        description=(
+            "Check C1 and C2 (with [repair] margin_deg and singularity_margin_deg) and the [limits]"
+            " singularity guard (min_platform_margin, min_crank_rod_deg) along the whole continuous task"
+            " path, sampled at [repair] resolution of s with each change bisected. Exit 0 when feasible, 1"
+            " when not, 2 for input errors."
+        ),
     )
     p.add_argument("problem", metavar="PROBLEM", help="problem file (TOML) with a [path] table")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a text summary")
-    p.add_argument("--trajectory", metavar="FILE.csv", help="instead, check the drive torques of a timed trajectory against "
-                   "[limits] torque with the masses of [dynamics]")
-    p.add_argument("--torque-out", metavar="FILE.csv", help="with --trajectory: write t, tau_1..tau_6, worst_ratio, worst_drive per sample")
+    p.add_argument(
+        "--trajectory",
+        metavar="FILE.csv",
+        help=(
+            "instead, check the drive torques of a timed trajectory against "
+            "[limits] torque with the masses of [dynamics]"
+        ),
+    )
+    p.add_argument(
+        "--torque-out",
+        metavar="FILE.csv",
+        help="with --trajectory: write t, tau_1..tau_6, worst_ratio, worst_drive per sample",
+    )
     p.set_defaults(func=_check)
     p = sub.add_parser(
         "repair",
         help="nearest feasible path to a problem's [path] (CasADi / IPOPT)",
-        description="Repair the task path with the [repair] table: the nearest feasible poses at the waypoints (or "
-        "[repair] samples points of a parametric path), re-checked along the path through them. The CSV (--out) "
-        "is a waypoint file for [path] kind = \"waypoints\". Exit 0 when a feasible path is returned, 1 when no "
-        "repair exists, 2 for input errors.",
+        description=(
+            "Repair the task path with the [repair] table: the nearest feasible poses at the waypoints (or"
+            " [repair] samples points of a parametric path), re-checked along the path through them. The CSV"
+            ' (--out) is a waypoint file for [path] kind = "waypoints". Exit 0 when a feasible path is'
+            " returned, 1 when no repair exists, 2 for input errors."
+        ),
     )
     p.add_argument("problem", metavar="PROBLEM", help="problem file (TOML) with [path] and [repair] tables")
-    p.add_argument("--out", metavar="FILE.csv", help="write the repaired path: x, y, z, roll, pitch, yaw, theta_1 .. theta_6")
+    p.add_argument(
+        "--out",
+        metavar="FILE.csv",
+        help="write the repaired path: x, y, z, roll, pitch, yaw, theta_1 .. theta_6",
+    )
     p.add_argument("--plots", metavar="DIR", help="write the figures (paths in 3D, deviation, drive angles)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a text summary")
     p.set_defaults(func=_repair)
@@ -131,7 +149,9 @@ def _repair(args) -> int:
         use_file_backend()
         data = repair_figure_data(result, problem.platform)
         with writing("--plots", args.plots):
-            written.extend(repair_figures(result, data, args.plots, name=problem.name, margin=problem.repair.margin))
+            written.extend(
+                repair_figures(result, data, args.plots, name=problem.name, margin=problem.repair.margin)
+            )
     feasible = result.repaired and (result.check is None or result.check.feasible)
     if args.json:
         print(
@@ -160,9 +180,10 @@ def _repair(args) -> int:
     else:
         print(f"{problem.name}: {result.message}")
         print(
-            f"{len(result.s)} samples, free {', '.join(problem.repair.free)}; deviation max {result.max_deviation_mm:.4g} mm, "
-            f"mean {result.mean_deviation_mm:.4g} mm; IPOPT {result.solver_status or '-'}, {result.iterations} iterations, "
-            f"{result.rounds} round(s), {result.seconds:.3f} s"
+            f"{len(result.s)} samples, free {', '.join(problem.repair.free)}; deviation max"
+            f" {result.max_deviation_mm:.4g} mm, mean {result.mean_deviation_mm:.4g} mm; IPOPT"
+            f" {result.solver_status or '-'}, {result.iterations} iterations, {result.rounds} round(s),"
+            f" {result.seconds:.3f} s"
         )
         for b in result.binding[:5]:
             print(f"  binding: {b}")

@@ -72,30 +72,53 @@ def register(sub) -> None:
         "stream",
         help="jerk-limited drive setpoints from a stream of targets (ruckig)",
         description=(
-            'Targets in as JSON lines ({"t": s, "pose": [x, y, z, roll, pitch, yaw]} in mm and rad, optionally "velocity": '
-            '[vx, vy, vz, wx, wy, wz]; or {"t": s, "theta": [6 rad]}, optionally "omega"; or {"command": "stop" | "resume" | "end"}); '
-            'one setpoint per control cycle out ({"t", "theta", "omega", "alpha"}) and an event line for every refused input line. '
-            "Exit 0 when the stream ran (rejected lines are events), 2 on usage errors or a failed input or output (after a stop), "
-            "3 on an internal error (after a stop). With a [device] table or --device (maestro, dynamixel, feetech, "
-            "motion4sim-direct, motion4sim-position, template, udp) the setpoints go on the wire at rate_hz, paced by the "
-            "wall clock, with a safe start and a park at the end, after a stop or timeout, and on SIGINT/SIGTERM."
+            'Targets in as JSON lines ({"t": s, "pose": [x, y, z, roll, pitch, yaw]} in mm and rad,'
+            ' optionally "velocity": [vx, vy, vz, wx, wy, wz]; or {"t": s, "theta": [6 rad]}, optionally'
+            ' "omega"; or {"command": "stop" | "resume" | "end"}); one setpoint per control cycle out ({"t",'
+            ' "theta", "omega", "alpha"}) and an event line for every refused input line. Exit 0 when the'
+            " stream ran (rejected lines are events), 2 on usage errors or a failed input or output (after a"
+            " stop), 3 on an internal error (after a stop). With a [device] table or --device (maestro,"
+            " dynamixel, feetech, motion4sim-direct, motion4sim-position, template, udp) the setpoints go on"
+            " the wire at rate_hz, paced by the wall clock, with a safe start and a park at the end, after a"
+            " stop or timeout, and on SIGINT/SIGTERM."
         ),
     )
-    p.add_argument("problem", metavar="PROBLEM", help="problem file: [platform], [limits], [output] rate_hz, [stream], [device]")
+    p.add_argument(
+        "problem",
+        metavar="PROBLEM",
+        help="problem file: [platform], [limits], [output] rate_hz, [stream], [device]",
+    )
     p.add_argument("--in", dest="input", metavar="FILE", help="input JSON lines (default stdin)")
     p.add_argument("--out", dest="output", metavar="FILE", help="output JSON lines (default stdout)")
     p.add_argument("--realtime", action="store_true", help="pace the control cycles by the wall clock")
-    p.add_argument("--udp", metavar="[HOST:]PORT", help="read targets from UDP datagrams (implies --realtime; HOST default 127.0.0.1)")
-    p.add_argument("--commands", action="store_true", help='add "command": setpoints in drive units (the platform\'s [drives])')
     p.add_argument(
-        "--device", metavar="KIND:PORT[,key=value...]",
-        help=f"drive a controller (instead of the file's [device]): KIND one of {', '.join(KIND_NAMES)}; PORT a serial "
-        "device, loop:// or host:port; keys as in [device] (baud, channels=[...], rate_hz, park, query, ...). "
-        "Implies --realtime and --commands; frames are logged as \"sent\" events",
+        "--udp",
+        metavar="[HOST:]PORT",
+        help="read targets from UDP datagrams (implies --realtime; HOST default 127.0.0.1)",
     )
     p.add_argument(
-        "--max-gap", type=float, default=60.0, metavar="S",
-        help="refuse a line more than S s after the one before, or the first after t = 0 (default 60, at most 86400)",
+        "--commands",
+        action="store_true",
+        help='add "command": setpoints in drive units (the platform\'s [drives])',
+    )
+    p.add_argument(
+        "--device",
+        metavar="KIND:PORT[,key=value...]",
+        help=(
+            f"drive a controller (instead of the file's [device]): KIND one of {', '.join(KIND_NAMES)}; PORT"
+            " a serial device, loop:// or host:port; keys as in [device] (baud, channels=[...], rate_hz,"
+            ' park, query, ...). Implies --realtime and --commands; frames are logged as "sent" events'
+        ),
+    )
+    p.add_argument(
+        "--max-gap",
+        type=float,
+        default=60.0,
+        metavar="S",
+        help=(
+            "refuse a line more than S s after the one before, or the first after t = 0 (default 60, at most"
+            " 86400)"
+        ),
     )
     p.set_defaults(func=_main)
 
@@ -129,11 +152,15 @@ def _main(args) -> int:
     if args.commands:
         drive_map = problem.platform.drives  # covers the drive range: checked when the file was read
         if drive_map is None and spec is not None:
-            return _error(f"a device needs the platform's drive units: a [drives] table (or the horn form of "
-                          f"[platform.legs]) in {args.problem}")
+            return _error(
+                "a device needs the platform's drive units: a [drives] table (or the horn form of "
+                f"[platform.legs]) in {args.problem}"
+            )
         if drive_map is None:
-            return _error(f"--commands needs a [drives] table (or [stream.drive_map], its old name, or the horn form of "
-                          f"[platform.legs]) in {args.problem}")
+            return _error(
+                "--commands needs a [drives] table (or [stream.drive_map], its old name, or the horn form of"
+                f" [platform.legs]) in {args.problem}"
+            )
     if not 0 < args.max_gap <= MAX_GAP_S:
         return _error(f"--max-gap must be a number of seconds in (0, {MAX_GAP_S:g}], got {args.max_gap}")
     if args.udp and args.input:
@@ -173,7 +200,9 @@ def _stream(args, streamer, drive_map, drive=None) -> int:
         return _error(f"cannot read {args.input}: {exc.strerror}")
     try:
         if args.output and not args.udp and _same_file(source, args.output):
-            return _error(f"--out {args.output} is the input file: writing it would destroy what is being read")
+            return _error(
+                f"--out {args.output} is the input file: writing it would destroy what is being read"
+            )
         try:
             sink = open(args.output, "w", encoding="utf-8") if args.output else sys.stdout  # noqa: SIM115
         except OSError as exc:
@@ -209,7 +238,10 @@ def _run(args, streamer, source, sink, drive_map, drive=None):
             sock.close()
             _error(f"cannot listen on udp://{host}:{port}: {getattr(exc, 'strerror', None) or exc}")
             return None
-        print(f"rss-plan stream: listening on udp://{host}:{port}; send {{\"command\": \"end\"}} to finish", file=sys.stderr)
+        print(
+            f'rss-plan stream: listening on udp://{host}:{port}; send {{"command": "end"}} to finish',
+            file=sys.stderr,
+        )
         q: queue.Queue = queue.Queue()
         stop = threading.Event()
         threading.Thread(target=udp_reader, args=(sock, q, stop), daemon=True).start()
@@ -246,11 +278,16 @@ def _report(run, sink, drive=None) -> int:
     failure = run.failure
     if failure is None:
         return 0
-    stopped = "the drives were brought to rest by a jerk-limited stop" if run.finished() else "the drives could not be stopped"
+    stopped = (
+        "the drives were brought to rest by a jerk-limited stop"
+        if run.finished()
+        else "the drives could not be stopped"
+    )
     if drive is not None and drive.link.failed:
         last = drive.link.last
-        stopped = ("nothing more was written: the device holds the last frame sent"
-                   + (f" (t = {last.t:.6g} s)" if last is not None else " (none was)"))
+        stopped = "nothing more was written: the device holds the last frame sent" + (
+            f" (t = {last.t:.6g} s)" if last is not None else " (none was)"
+        )
     elif drive is not None and drive.refused:
         stopped = "nothing was moved"
     elif drive is not None and drive.note:
@@ -259,7 +296,11 @@ def _report(run, sink, drive=None) -> int:
         print(f"rss-plan stream: interrupted; {stopped}", file=sys.stderr)
         return 130
     if failure.internal:
-        print(f"rss-plan stream: internal error: {failure}; {stopped}. This is a defect of rss_plan: please report it.", file=sys.stderr)
+        print(
+            f"rss-plan stream: internal error: {failure}; {stopped}. This is a defect of rss_plan: please"
+            " report it.",
+            file=sys.stderr,
+        )
         return 3
     print(f"rss-plan stream: error: {failure}; {stopped}", file=sys.stderr)
     return 2

@@ -1,4 +1,5 @@
-"""``rss-plan view``: the rig in 3D in one offline HTML file, at a pose, along a trajectory, or with a repair."""
+"""``rss-plan view``: the rig in 3D in one offline HTML file, at a pose, along a trajectory, or with a
+repair."""
 
 from __future__ import annotations
 
@@ -29,27 +30,50 @@ ZONE_POINTS = 60
 def register(sub) -> None:
     p = sub.add_parser(
         "view",
-        help="the rig in 3D (one offline HTML file): at a pose, animated along a trajectory, or with a repaired path",
-        description="Write one self-contained HTML file (plotly.js embedded; opens without a network) showing the "
-        "base, drives with their shaft axes, cranks, rods and platform, legs numbered and coloured by their closeness "
-        "to the drive range and closure limits; the problem's [path] with its violated stretches; the operating zone "
-        "at the path's orientation (the [workspace] box cut to what the rig can reach) as a translucent surface that "
-        "the legend shows and hides. With --trajectory: an animation (at most 300 frames, at most 30 per second of "
-        "trajectory time), play in real time or at 1/4 speed, pause, time slider. Needs the 'view' extra (plotly).",
+        help=(
+            "the rig in 3D (one offline HTML file): at a pose, animated along a trajectory, or with a"
+            " repaired path"
+        ),
+        description=(
+            "Write one self-contained HTML file (plotly.js embedded; opens without a network) showing the"
+            " base, drives with their shaft axes, cranks, rods and platform, legs numbered and coloured by"
+            " their closeness to the drive range and closure limits; the problem's [path] with its violated"
+            " stretches; the operating zone at the path's orientation (the [workspace] box cut to what the"
+            " rig can reach) as a translucent surface that the legend shows and hides. With --trajectory: an"
+            " animation (at most 300 frames, at most 30 per second of trajectory time), play in real time or"
+            " at 1/4 speed, pause, time slider. Needs the 'view' extra (plotly)."
+        ),
     )
-    p.add_argument("problem", metavar="PROBLEM", help="problem file (TOML): its [platform], [path] and [workspace]")
-    p.add_argument("--out", metavar="FILE.html", default="view.html", help="the HTML file to write (default view.html)")
+    p.add_argument(
+        "problem", metavar="PROBLEM", help="problem file (TOML): its [platform], [path] and [workspace]"
+    )
+    p.add_argument(
+        "--out", metavar="FILE.html", default="view.html", help="the HTML file to write (default view.html)"
+    )
     mode = p.add_mutually_exclusive_group()
-    mode.add_argument("--trajectory", metavar="FILE.csv", help="animate along a trajectory CSV (t, x .. yaw, theta_1..6, ...)")
-    mode.add_argument("--repair", metavar="FILE.csv", help="draw a repaired path (rss-plan repair --out) beside the task path")
-    p.add_argument("--gif", metavar="FILE.gif", help="also write an animated GIF of the trajectory (needs --trajectory)")
+    mode.add_argument(
+        "--trajectory",
+        metavar="FILE.csv",
+        help="animate along a trajectory CSV (t, x .. yaw, theta_1..6, ...)",
+    )
+    mode.add_argument(
+        "--repair",
+        metavar="FILE.csv",
+        help="draw a repaired path (rss-plan repair --out) beside the task path",
+    )
+    p.add_argument(
+        "--gif", metavar="FILE.gif", help="also write an animated GIF of the trajectory (needs --trajectory)"
+    )
     p.add_argument("--no-zone", action="store_true", help="do not compute or draw the operating zone")
-    p.add_argument("--max-frames", type=int, default=None, metavar="N", help="most animation frames (default 300)")
+    p.add_argument(
+        "--max-frames", type=int, default=None, metavar="N", help="most animation frames (default 300)"
+    )
     p.set_defaults(func=_view)
 
 
 def _path_points(problem):
-    """The problem's task path, its parameters s (PATH_SAMPLES,) and its poses there; None without a [path]."""
+    """The problem's task path, its parameters s (PATH_SAMPLES,) and its poses there; None without a
+    [path]."""
     path = problem.path
     if path is None:
         return None
@@ -58,7 +82,8 @@ def _path_points(problem):
 
 
 def _task_path(problem):
-    """The problem's path as drawn (points, violated stretches, legend note), and its orientations (n, 3) [rad]."""
+    """The problem's path as drawn (points, violated stretches, legend note), and its orientations (n, 3)
+    [rad]."""
     from ..plots.view import PathOverlay
 
     points = _path_points(problem)
@@ -70,7 +95,9 @@ def _task_path(problem):
     for v in check.violations:
         violated |= (s >= v.s_start) & (s <= v.s_end)
     legs = sorted({(v.leg, v.condition.value) for v in check.violations})
-    note = "violated: " + ", ".join(f"leg {leg} {cond}" for leg, cond in legs) if legs else "violated stretches"
+    note = (
+        "violated: " + ", ".join(f"leg {leg} {cond}" for leg, cond in legs) if legs else "violated stretches"
+    )
     return PathOverlay(np.asarray(sample.position), violated, note), np.asarray(sample.orientation)
 
 
@@ -98,8 +125,15 @@ def _viewer():
     return view
 
 
-def build_figure(problem, *, trajectory=None, repaired=None, zone: bool = True, max_frames: int | None = None,
-                 source: str = "trajectory"):
+def build_figure(
+    problem,
+    *,
+    trajectory=None,
+    repaired=None,
+    zone: bool = True,
+    max_frames: int | None = None,
+    source: str = "trajectory",
+):
     """The viewer's figure of a problem: at a pose, along a trajectory, or with a repaired path.
 
     Parameters
@@ -137,7 +171,9 @@ def build_figure(problem, *, trajectory=None, repaired=None, zone: bool = True, 
     elif repaired is not None:
         orientation = repaired[1][0]
     else:
-        orientation = path_orientations[0] if overlay is not None else np.asarray(problem.workspace.orientation)
+        orientation = (
+            path_orientations[0] if overlay is not None else np.asarray(problem.workspace.orientation)
+        )
     surfaces = None
     if zone:
         box = _zone_box(problem, view.reach_box(platform, orientation))
@@ -151,8 +187,14 @@ def build_figure(problem, *, trajectory=None, repaired=None, zone: bool = True, 
         pose = _first_feasible_pose(platform, overlay.positions, path_orientations)
     else:
         pose = np.concatenate([platform.home_position, orientation])
-    return view.figure(platform, pose=pose, path=overlay, zone=surfaces, repair=None if repaired is None else repaired[0],
-                       title=problem.name)
+    return view.figure(
+        platform,
+        pose=pose,
+        path=overlay,
+        zone=surfaces,
+        repair=None if repaired is None else repaired[0],
+        title=problem.name,
+    )
 
 
 def write_views(problem, trajectory, out, name: str) -> list[Path]:
@@ -186,8 +228,15 @@ def write_views(problem, trajectory, out, name: str) -> list[Path]:
     else:
         files.append(_viewer().write_html(fig, out / "view.html"))
     points = _path_points(problem)
-    files.append(rig_animation(problem.platform, trajectory, out / f"{name}.gif", path=None if points is None else points[2].position,
-                               title=problem.name))
+    files.append(
+        rig_animation(
+            problem.platform,
+            trajectory,
+            out / f"{name}.gif",
+            path=None if points is None else points[2].position,
+            title=problem.name,
+        )
+    )
     return files
 
 
@@ -202,9 +251,17 @@ def _view(args) -> int:
     repaired = read_repair_csv(args.repair) if args.repair else None
     out_path = Path(args.out)
     if out_path.is_dir():
-        raise ProblemFileError(f"--out {args.out}: is a directory; give the HTML file to write (e.g. {out_path / 'view.html'})")
-    fig = build_figure(problem, trajectory=table, repaired=repaired, zone=not args.no_zone, max_frames=args.max_frames,
-                       source=str(args.trajectory))
+        raise ProblemFileError(
+            f"--out {args.out}: is a directory; give the HTML file to write (e.g. {out_path / 'view.html'})"
+        )
+    fig = build_figure(
+        problem,
+        trajectory=table,
+        repaired=repaired,
+        zone=not args.no_zone,
+        max_frames=args.max_frames,
+        source=str(args.trajectory),
+    )
     with writing("--out", args.out):
         out = view.write_html(fig, args.out)
     frames = f"{len(fig.frames)} frames" if fig.frames else "one pose"

@@ -568,7 +568,7 @@ class MPCCueing:
         )
         if neutral.shape != (6,) or not np.isfinite(neutral).all():
             raise ValueError(
-                f"expected a finite neutral pose (x, y, z, roll, pitch, yaw) of shape (6,), got "
+                "expected a finite neutral pose (x, y, z, roll, pitch, yaw) of shape (6,), got "
                 f"{neutral.shape}"
             )
         res = ik(self.platform, neutral[:3], neutral[3:])

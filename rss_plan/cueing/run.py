@@ -69,8 +69,8 @@ class CueStatus(enum.Enum):
     """How a run ended."""
 
     COMPLETED = "completed"  # the source ended; the platform is at rest at neutral
-    NOT_AT_REST = (
-        "not at rest"  # the stream did not come to rest within MAX_SETTLE_S (a defect or tiny limits)
+    NOT_AT_REST = (  # the stream did not come to rest within MAX_SETTLE_S (a defect or tiny limits)
+        "not at rest"
     )
 
 

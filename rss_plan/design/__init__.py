@@ -1,4 +1,5 @@
-"""Design studies: geometry sweeps and multi-objective optimisation over the Table I parameters or a hobby layout's.
+"""Design studies: geometry sweeps and multi-objective optimisation over the Table I parameters or a hobby
+layout's.
 
 - :mod:`~rss_plan.design.families`: the geometry families (paper Table I, the
   paired layout of :mod:`rss_plan.rigs.layouts`);

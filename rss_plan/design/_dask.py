@@ -106,18 +106,31 @@ class DaskExecutor(Executor):
 
     name = "dask"
 
-    def __init__(self, address: str | None = None, local_cluster: int | None = None, *, in_flight: int = 3,
-                 connect_timeout: float = 10.0):
+    def __init__(
+        self,
+        address: str | None = None,
+        local_cluster: int | None = None,
+        *,
+        in_flight: int = 3,
+        connect_timeout: float = 10.0,
+    ):
         if (address is None) == (local_cluster is None):
             raise ValueError("give a scheduler address or a LocalCluster worker count, not both or neither")
         self.cluster = None
         if local_cluster is not None:
             if isinstance(local_cluster, bool) or not isinstance(local_cluster, int) or local_cluster < 1:
                 raise ValueError(f"a LocalCluster needs at least 1 worker, got {local_cluster!r}")
-            with dask.config.set(QUIET):  # read when the scheduler and the nannies start (and passed to the workers)
+            with dask.config.set(
+                QUIET
+            ):  # read when the scheduler and the nannies start (and passed to the workers)
                 self.cluster = distributed.LocalCluster(
-                    n_workers=local_cluster, threads_per_worker=1, processes=True, host="127.0.0.1", protocol="tcp",
-                    dashboard_address=":0", silence_logs=logging.ERROR,  # any free port: no clash with a running cluster
+                    n_workers=local_cluster,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    protocol="tcp",
+                    dashboard_address=":0",
+                    silence_logs=logging.ERROR,  # any free port: no clash with a running cluster
                 )
             address = self.cluster.scheduler_address
         try:
@@ -125,7 +138,11 @@ class DaskExecutor(Executor):
         except (OSError, TimeoutError, ValueError) as exc:  # refused, unreachable, silent, or not an address
             if self.cluster is not None:
                 self.cluster.close()
-            why = "not a scheduler address" if isinstance(exc, ValueError) else f"no answer within {connect_timeout:g} s"
+            why = (
+                "not a scheduler address"
+                if isinstance(exc, ValueError)
+                else f"no answer within {connect_timeout:g} s"
+            )
             raise RSSPlanError(f"Dask scheduler {address}: {why} ({str(exc)[:200]})") from None
         self.client.register_plugin(_WarmUp())
         self.address = address
@@ -145,7 +162,9 @@ class DaskExecutor(Executor):
         todo = iter(designs)
         left = len(designs)
         prefix = f"rss-plan-design-{study.fingerprint}"
-        running = distributed.as_completed(with_results=True, raise_errors=False)  # results gathered in the background
+        running = distributed.as_completed(
+            with_results=True, raise_errors=False
+        )  # results gathered in the background
         by_key: dict[str, list[Design]] = {}
         workers = self.workers  # asks the scheduler: once per map
         per_design = None  # running mean of a design's processor time [s], for the chunk size
@@ -154,8 +173,14 @@ class DaskExecutor(Executor):
             nonlocal left
             # one single-design task per worker until a first time is known, then a few tasks each
             while running.count() < (workers if per_design is None else self._in_flight * workers):
-                size = 1 if per_design is None else int(min(_MOST_PER_TASK, max(1, _TASK_SECONDS / max(per_design, 1e-6))))
-                size = min(size, max(1, left // (2 * workers)))  # the last tasks stay small, so workers finish together
+                size = (
+                    1
+                    if per_design is None
+                    else int(min(_MOST_PER_TASK, max(1, _TASK_SECONDS / max(per_design, 1e-6))))
+                )
+                size = min(
+                    size, max(1, left // (2 * workers))
+                )  # the last tasks stay small, so workers finish together
                 chunk = list(itertools.islice(todo, size))
                 if not chunk:
                     return
@@ -175,7 +200,10 @@ class DaskExecutor(Executor):
                     rows = []
                     for design in chunk:
                         row = _empty_row(study, design)
-                        row.update(status=DesignStatus.ERROR.value, reason=f"every worker that evaluated it died ({exc})")
+                        row.update(
+                            status=DesignStatus.ERROR.value,
+                            reason=f"every worker that evaluated it died ({exc})",
+                        )
                         rows.append(row)
                 else:
                     rows = result.rows

@@ -100,27 +100,49 @@ def columns(study) -> list[Column]:
     >>> [c.name for c in columns(study_from_dict({"design": {}}))][:5]
     ['design_id', 'generation', 'status', 'reason', 'seconds']
     """
-    out = [Column("design_id", "int"), Column("generation", "int"), Column("status", "str"), Column("reason", "str"),
-           Column("seconds", "float", "s")]
+    out = [
+        Column("design_id", "int"),
+        Column("generation", "int"),
+        Column("status", "str"),
+        Column("reason", "str"),
+        Column("seconds", "float", "s"),
+    ]
     family = study.space.family
     out += [Column(p, "float", family.unit(p)) for p in family.parameters]
     for k in range(len(study.orientations)):
         out += [Column(f"count_o{k}", "int"), Column(f"volume_o{k}", "float", "mm^3")]
-    out += [Column("count_all", "int"), Column("volume_all", "float", "mm^3"),
-            Column("dexterity_samples", "int"), Column("condition_median", "float"), Column("condition_p95", "float"),
-            Column("crank_rod_margin_min", "float", "rad"), Column("wrench_sv_ratio_min", "float")]
+    out += [
+        Column("count_all", "int"),
+        Column("volume_all", "float", "mm^3"),
+        Column("dexterity_samples", "int"),
+        Column("condition_median", "float"),
+        Column("condition_p95", "float"),
+        Column("crank_rod_margin_min", "float", "rad"),
+        Column("wrench_sv_ratio_min", "float"),
+    ]
     if study.has_path:
-        out += [Column("path_feasible", "bool"), Column("path_limit_margin", "float", "rad"),
-                Column("path_closure_margin", "float", "mm")]
+        out += [
+            Column("path_feasible", "bool"),
+            Column("path_limit_margin", "float", "rad"),
+            Column("path_closure_margin", "float", "mm"),
+        ]
     if study.has_dynamics:
-        out += [Column("holding_torque_points", "int"), Column("holding_torque_max", "float", "N·m"),
-                Column("holding_torque_drive", "int")]
+        out += [
+            Column("holding_torque_points", "int"),
+            Column("holding_torque_max", "float", "N·m"),
+            Column("holding_torque_drive", "int"),
+        ]
     return out
 
 
 def _empty_row(study, design: Design) -> dict:
-    row = {c.name: (None if c.kind in ("int", "bool") else np.nan if c.kind == "float" else "") for c in columns(study)}
-    row.update(design_id=int(design.design_id), generation=int(design.generation), status=DesignStatus.OK.value)
+    row = {
+        c.name: None if c.kind in ("int", "bool") else np.nan if c.kind == "float" else ""
+        for c in columns(study)
+    }
+    row.update(
+        design_id=int(design.design_id), generation=int(design.generation), status=DesignStatus.OK.value
+    )
     row.update({p: float(v) for p, v in zip(study.space.names, design.parameters)})
     return row
 
@@ -187,10 +209,16 @@ def _measure(study, design: Design, row: dict) -> None:
     row.update(count_all=count, volume_all=count * grid.step**3)
     if study.has_path:
         check = check_problem(dataclasses.replace(study.problem, platform=platform))
-        row.update(path_feasible=bool(check.feasible), path_limit_margin=float(check.limit.value),
-                   path_closure_margin=float(check.closure.value))
+        row.update(
+            path_feasible=bool(check.feasible),
+            path_limit_margin=float(check.limit.value),
+            path_closure_margin=float(check.closure.value),
+        )
     if count == 0:
-        row.update(status=DesignStatus.EMPTY.value, reason="no grid point is reachable at every orientation of the study")
+        row.update(
+            status=DesignStatus.EMPTY.value,
+            reason="no grid point is reachable at every orientation of the study",
+        )
         row["dexterity_samples"] = 0
         return
     if study.has_dynamics:
@@ -206,9 +234,13 @@ def _measure(study, design: Design, row: dict) -> None:
         crank.append(np.min(jac.crank_rod_margin, axis=-1))
         plat.append(jac.wrench_sv_ratio)
     cond = np.concatenate(cond)
-    row.update(dexterity_samples=int(cond.size), condition_median=float(np.median(cond)),
-               condition_p95=float(np.percentile(cond, 95)), crank_rod_margin_min=float(np.min(crank)),
-               wrench_sv_ratio_min=float(np.min(plat)))
+    row.update(
+        dexterity_samples=int(cond.size),
+        condition_median=float(np.median(cond)),
+        condition_p95=float(np.percentile(cond, 95)),
+        crank_rod_margin_min=float(np.min(crank)),
+        wrench_sv_ratio_min=float(np.min(plat)),
+    )
 
 
 def _holding(study, platform, common: np.ndarray, zone, row: dict) -> None:
@@ -244,10 +276,12 @@ def warm_up() -> float:
     from .study import study_from_dict
 
     t0 = time.perf_counter()
-    study = study_from_dict({
-        "design": {"dexterity_points": 2},
-        "workspace": {"x": [0, 0], "y": [0, 0], "z": [250, 251], "step": 1.0},
-        "path": {"kind": "line", "start": [0, 0, 250], "end": [0, 0, 251]},
-    })
+    study = study_from_dict(
+        {
+            "design": {"dexterity_points": 2},
+            "workspace": {"x": [0, 0], "y": [0, 0], "z": [250, 251], "step": 1.0},
+            "path": {"kind": "line", "start": [0, 0, 250], "end": [0, 0, 251]},
+        }
+    )
     evaluate_design(study, Design(0, tuple(paper_design())), single_thread=True)
     return time.perf_counter() - t0

@@ -91,7 +91,9 @@ class ProcessExecutor(Executor):
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ValueError(f"expected at least 1 worker process, got {workers!r}")
         self.workers = workers
-        self._pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=warm_up)
+        self._pool = ProcessPoolExecutor(
+            workers, mp_context=multiprocessing.get_context("spawn"), initializer=warm_up
+        )
 
     def map(self, study, designs: Iterable[Design]) -> Iterator[dict]:
         pending = set()
@@ -109,8 +111,10 @@ class ProcessExecutor(Executor):
                 for future in done:
                     yield future.result()
         except BrokenProcessPool:
-            raise RSSPlanError("a worker process died; the rows finished so far are in the journal: "
-                               "run again with --resume to continue") from None
+            raise RSSPlanError(
+                "a worker process died; the rows finished so far are in the journal: "
+                "run again with --resume to continue"
+            ) from None
         finally:
             for future in pending:
                 future.cancel()
@@ -125,9 +129,15 @@ MAX_LOCAL_WORKERS = max(4, 4 * (os.cpu_count() or 1))
 CONNECT_TIMEOUT_S = 10.0
 
 
-def make_executor(*, scheduler: str | None = None, local_cluster: int | None = None, processes: int | None = None,
-                  connect_timeout: float = CONNECT_TIMEOUT_S) -> Executor:
-    """The executor a study asks for: Dask at ``scheduler``, a Dask ``LocalCluster``, local processes, or in-process.
+def make_executor(
+    *,
+    scheduler: str | None = None,
+    local_cluster: int | None = None,
+    processes: int | None = None,
+    connect_timeout: float = CONNECT_TIMEOUT_S,
+) -> Executor:
+    """The executor a study asks for: Dask at ``scheduler``, a Dask ``LocalCluster``, local processes, or
+    in-process.
 
     Parameters
     ----------
@@ -156,13 +166,21 @@ def make_executor(*, scheduler: str | None = None, local_cluster: int | None = N
     >>> make_executor().name
     'in-process'
     """
-    given = [k for k, v in (("scheduler", scheduler), ("local_cluster", local_cluster), ("processes", processes)) if v is not None]
+    given = [
+        k
+        for k, v in (("scheduler", scheduler), ("local_cluster", local_cluster), ("processes", processes))
+        if v is not None
+    ]
     if len(given) > 1:
         raise ValueError(f"give one of scheduler, local_cluster and processes, got {given}")
     for name, n in (("local_cluster", local_cluster), ("processes", processes)):
-        if n is not None and (isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_LOCAL_WORKERS):
-            raise ValueError(f"{name} must be a whole number of workers from 1 to {MAX_LOCAL_WORKERS} (four per core "
-                             f"of this machine), got {n!r}")
+        if n is not None and (
+            isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_LOCAL_WORKERS
+        ):
+            raise ValueError(
+                f"{name} must be a whole number of workers from 1 to {MAX_LOCAL_WORKERS} (four per core "
+                f"of this machine), got {n!r}"
+            )
     if scheduler is not None or local_cluster is not None:
         from ._dask import DaskExecutor
 

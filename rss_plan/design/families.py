@@ -1,4 +1,5 @@
-"""Geometry families of a design space: paper Table I, and the paired hobby layout of :mod:`rss_plan.rigs.layouts`.
+"""Geometry families of a design space: paper Table I, and the paired hobby layout of
+:mod:`rss_plan.rigs.layouts`.
 
 A family names its parameters (the columns of a study's table, in order),
 which of them are angles (``_deg`` keys in a study file), the values of the
@@ -139,27 +140,58 @@ def _paired(params, drive_limits, options, name) -> Platform:
     from ..rigs.layouts import paired_layout  # the layout generators load only for a paired study
 
     options = options or PairedOptions()
-    args = [params.pop(k) for k in ("base_radius", "base_half_angle", "platform_radius", "platform_half_angle")]
-    return paired_layout(*args, **params, horns=options.horns, shafts=options.shafts, servo_range=options.servo_range,
-                         name=name)
+    args = [
+        params.pop(k) for k in ("base_radius", "base_half_angle", "platform_radius", "platform_half_angle")
+    ]
+    return paired_layout(
+        *args,
+        **params,
+        horns=options.horns,
+        shafts=options.shafts,
+        servo_range=options.servo_range,
+        name=name,
+    )
 
 
-TABLE_I = Family("table1", tuple(PAPER_PARAMETERS), ("phi_b", "phi_mp"), MappingProxyType(dict(PAPER_PARAMETERS)),
-                 "paper Table I", _table1)
+TABLE_I = Family(
+    "table1",
+    tuple(PAPER_PARAMETERS),
+    ("phi_b", "phi_mp"),
+    MappingProxyType(dict(PAPER_PARAMETERS)),
+    "paper Table I",
+    _table1,
+)
 
 # Stewart.js initHexagonal() defaults (rss_plan.rigs.layouts.stewartjs_hexagonal): shafts 20 mm either side of
 # the midpoints of hexagon sides 80 mm from the centre, anchors 20 mm either side of the platform sides'
 # midpoints 50 mm from the centre (the platform turned), horns 50 mm, rods 130 mm, first pair at 60 deg.
 PAIRED = Family(
     "paired",
-    ("base_radius", "base_half_angle", "platform_radius", "platform_half_angle", "crank_length", "rod_length",
-     "rotation", "base_height", "platform_height"),
+    (
+        "base_radius",
+        "base_half_angle",
+        "platform_radius",
+        "platform_half_angle",
+        "crank_length",
+        "rod_length",
+        "rotation",
+        "base_height",
+        "platform_height",
+    ),
     ("base_half_angle", "platform_half_angle", "rotation"),
-    MappingProxyType({
-        "base_radius": math.hypot(80.0, 20.0), "base_half_angle": math.atan2(20.0, 80.0),
-        "platform_radius": math.hypot(50.0, 20.0), "platform_half_angle": math.pi / 3 - math.atan2(20.0, 50.0),
-        "crank_length": 50.0, "rod_length": 130.0, "rotation": math.pi / 3, "base_height": 0.0, "platform_height": 0.0,
-    }),
+    MappingProxyType(
+        {
+            "base_radius": math.hypot(80.0, 20.0),
+            "base_half_angle": math.atan2(20.0, 80.0),
+            "platform_radius": math.hypot(50.0, 20.0),
+            "platform_half_angle": math.pi / 3 - math.atan2(20.0, 50.0),
+            "crank_length": 50.0,
+            "rod_length": 130.0,
+            "rotation": math.pi / 3,
+            "base_height": 0.0,
+            "platform_height": 0.0,
+        }
+    ),
     "the default rig of Stewart.js initHexagonal() as a paired layout",
     _paired,
 )

@@ -33,8 +33,13 @@ def objective_matrix(rows, objectives) -> tuple[np.ndarray, np.ndarray]:
     >>> F[0].tolist(), valid.tolist()
     ([-1.0, 2.0], [True, False])
     """
-    F = np.array([[o.sign * float(np.nan if r.get(o.metric) is None else r[o.metric]) for o in objectives] for r in rows],
-                 dtype=float).reshape(len(rows), len(objectives))
+    F = np.array(
+        [
+            [o.sign * float(np.nan if r.get(o.metric) is None else r[o.metric]) for o in objectives]
+            for r in rows
+        ],
+        dtype=float,
+    ).reshape(len(rows), len(objectives))
     ok = np.array([r["status"] == DesignStatus.OK.value for r in rows], dtype=bool)
     return F, ok & np.isfinite(F).all(axis=1)
 

@@ -23,8 +23,15 @@ from .families import TABLE_I
 
 __all__ = ["problem_text", "write_problem"]
 
-_METRICS = ("volume_all", "condition_median", "condition_p95", "crank_rod_margin_min", "path_feasible",
-            "holding_torque_max", "holding_torque_drive")
+_METRICS = (
+    "volume_all",
+    "condition_median",
+    "condition_p95",
+    "crank_rod_margin_min",
+    "path_feasible",
+    "holding_torque_max",
+    "holding_torque_drive",
+)
 
 
 def _value(v) -> str:
@@ -100,14 +107,24 @@ def problem_text(study, row: dict) -> str:
     legs: list[dict] = []
     if family is TABLE_I:
         for p in family.parameters:
-            platform[p + "_deg" if p in family.angles else p] = _degrees(float(row[p])) if p in family.angles else float(row[p])
+            platform[p + "_deg" if p in family.angles else p] = (
+                _degrees(float(row[p])) if p in family.angles else float(row[p])
+            )
     else:
         built = study.space.build([row[p] for p in family.parameters], study.drive_limits, label)
         platform["home"] = [float(v) for v in built.home]
-        legs = [{"base_joint": built.base_joints[i].tolist(), "platform_joint": built.platform_joints[i].tolist(),
-                 "crank_direction": built.crank_directions[i].tolist(), "l1": float(built.crank_lengths[i]),
-                 "l2": float(built.rod_lengths[i]), "branch": float(built.branches[i]),
-                 "theta_limits": built.drive_limits[i].tolist()} for i in range(len(built.base_joints))]
+        legs = [
+            {
+                "base_joint": built.base_joints[i].tolist(),
+                "platform_joint": built.platform_joints[i].tolist(),
+                "crank_direction": built.crank_directions[i].tolist(),
+                "l1": float(built.crank_lengths[i]),
+                "l2": float(built.rod_lengths[i]),
+                "branch": float(built.branches[i]),
+                "theta_limits": built.drive_limits[i].tolist(),
+            }
+            for i in range(len(built.base_joints))
+        ]
     sections = {k: dict(v) for k, v in study.sections.items()}
     workspace = sections.setdefault("workspace", {})
     workspace.pop("orientation", None)
@@ -117,9 +134,13 @@ def problem_text(study, row: dict) -> str:
         path["file"] = str((study.source.parent / path["file"]).resolve())
     lines = [f"# design {row['design_id']} of the study {study.name!r} (fingerprint {study.fingerprint})"]
     if legs:
-        lines.append(f"# a {family.name} layout ({study.space.options.describe()}): "
-                     + ", ".join(f"{p} = {row[p]!r}" for p in family.parameters))
-        lines.append("# its servo convention (drive map) is not written: theta is the drive angle of CONVENTIONS.md")
+        lines.append(
+            f"# a {family.name} layout ({study.space.options.describe()}): "
+            + ", ".join(f"{p} = {row[p]!r}" for p in family.parameters)
+        )
+        lines.append(
+            "# its servo convention (drive map) is not written: theta is the drive angle of CONVENTIONS.md"
+        )
     for m in _METRICS:
         if m in row and row[m] is not None:
             lines.append(f"# {m} = {row[m]}")

@@ -109,7 +109,9 @@ class Journal:
         self._kinds = {c.name: c.kind for c in columns(study)}
         if self.path.exists() and self.path.stat().st_size > 0:
             if not resume:
-                raise RSSPlanError(f"{self.path}: a journal of an earlier run exists; resume it (--resume) or remove it")
+                raise RSSPlanError(
+                    f"{self.path}: a journal of an earlier run exists; resume it (--resume) or remove it"
+                )
             self._read(study)
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -120,12 +122,16 @@ class Journal:
     def _read(self, study) -> None:
         size = self.path.stat().st_size
         if size > MAX_JOURNAL_BYTES:
-            raise RSSPlanError(f"{self.path}: a journal of {size} bytes, more than the {MAX_JOURNAL_BYTES} one may have")
+            raise RSSPlanError(
+                f"{self.path}: a journal of {size} bytes, more than the {MAX_JOURNAL_BYTES} one may have"
+            )
         data = self.path.read_bytes()
         try:
             lines = data.decode("utf-8").splitlines()
         except UnicodeDecodeError as exc:
-            raise RSSPlanError(f"{self.path}: not a design study journal (not UTF-8 text at byte {exc.start})") from None
+            raise RSSPlanError(
+                f"{self.path}: not a design study journal (not UTF-8 text at byte {exc.start})"
+            ) from None
         try:
             header = json.loads(lines[0])
         except (json.JSONDecodeError, IndexError):
@@ -133,8 +139,10 @@ class Journal:
         if not isinstance(header, dict) or header.get("format") != _FORMAT:
             raise RSSPlanError(f"{self.path}: not a design study journal")
         if header.get("fingerprint") != study.fingerprint:
-            raise RSSPlanError(f"{self.path}: the journal belongs to another study (fingerprint {header.get('fingerprint')}, "
-                               f"this study {study.fingerprint}); remove it or give another --out")
+            raise RSSPlanError(
+                f"{self.path}: the journal belongs to another study (fingerprint {header.get('fingerprint')},"
+                f" this study {study.fingerprint}); remove it or give another --out"
+            )
         for number, line in enumerate(lines[1:], start=2):
             try:
                 row = json.loads(line)
@@ -148,8 +156,10 @@ class Journal:
                 raise RSSPlanError(f"{self.path}: line {number} is not JSON") from None
             why = self._bad_row(row)
             if why:
-                raise RSSPlanError(f"{self.path}: line {number}: not a row of this study ({why}); remove the journal or "
-                                   "give another --out")
+                raise RSSPlanError(
+                    f"{self.path}: line {number}: not a row of this study ({why}); remove the journal or "
+                    "give another --out"
+                )
             self.rows.setdefault(int(row["design_id"]), self._restore(row))
 
     def _bad_row(self, row: object) -> str | None:
@@ -164,19 +174,21 @@ class Journal:
             if kind is None:
                 return f"unknown column {key[:40]!r}"
             allowed = _JSON_KINDS[kind]
-            if value is not None and (not isinstance(value, allowed) or (kind != "bool" and isinstance(value, bool))):
+            if value is not None and (
+                not isinstance(value, allowed) or (kind != "bool" and isinstance(value, bool))
+            ):
                 return f"column {key!r} must be {kind}, got {str(value)[:40]!r}"
         return None
 
     def _restore(self, row: dict) -> dict:
-        return {k: (math.nan if v is None and self._kinds.get(k) == "float" else v) for k, v in row.items()}
+        return {k: math.nan if v is None and self._kinds.get(k) == "float" else v for k, v in row.items()}
 
     def append(self, row: dict) -> None:
         """Write one finished design (flushed at once); a design already in the journal is skipped."""
         key = int(row["design_id"])
         if key in self.rows:
             return
-        clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()}
+        clean = {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in row.items()}
         self._file.write(json.dumps(clean, allow_nan=False) + "\n")
         self._file.flush()
         self.rows[key] = self._restore(clean)
@@ -271,8 +283,15 @@ def run_study(
     total = (study.population * study.generations + study.baseline) if study.method == "nsga2" else None
     designs = None if study.method == "nsga2" else study_designs(study)
     evaluated = 0
-    bar = tqdm(total=total if designs is None else len(designs), unit=" designs", desc=study.name, file=sys.stderr,
-               disable=not progress, smoothing=0.1, dynamic_ncols=True)
+    bar = tqdm(
+        total=total if designs is None else len(designs),
+        unit=" designs",
+        desc=study.name,
+        file=sys.stderr,
+        disable=not progress,
+        smoothing=0.1,
+        dynamic_ncols=True,
+    )
 
     def evaluate(batch: Iterable[Design]) -> dict[int, dict]:
         nonlocal evaluated
@@ -307,14 +326,29 @@ def run_study(
             book.close()
     rows = tuple(done[k] for k in sorted(done))
     seconds = time.perf_counter() - t0
-    log.info("study %s: %d designs (%d evaluated, %d from the journal) in %.1f s", study.name, len(rows), evaluated,
-             len(rows) - evaluated, seconds)
-    return StudyResult(study, rows, evaluated, min(reused, len(rows)), seconds, f"{executor.name} ({executor.workers} workers)")
+    log.info(
+        "study %s: %d designs (%d evaluated, %d from the journal) in %.1f s",
+        study.name,
+        len(rows),
+        evaluated,
+        len(rows) - evaluated,
+        seconds,
+    )
+    return StudyResult(
+        study,
+        rows,
+        evaluated,
+        min(reused, len(rows)),
+        seconds,
+        f"{executor.name} ({executor.workers} workers)",
+    )
 
 
 def _check_same(row: dict, design: Design, book, names) -> None:
     stored = [row.get(p) for p in names]
     if stored != [float(v) for v in design.parameters] or row["generation"] != design.generation:
         where = book.path if book is not None else "the journal"
-        raise RSSPlanError(f"{where}: design {design.design_id} has other parameters than this run asks for; "
-                           "the journal was written by another version of the study")
+        raise RSSPlanError(
+            f"{where}: design {design.design_id} has other parameters than this run asks for; "
+            "the journal was written by another version of the study"
+        )

@@ -89,7 +89,9 @@ class Parameter:
         if (self.kind is ParameterKind.FIXED and len(values) != 1) or (
             self.kind is ParameterKind.RANGE and (len(values) != 2 or not values[0] < values[1])
         ):
-            raise ValueError(f"{self.name}: a {self.kind.value} parameter takes {expected[self.kind]}, got {list(values)}")
+            raise ValueError(
+                f"{self.name}: a {self.kind.value} parameter takes {expected[self.kind]}, got {list(values)}"
+            )
         if self.kind is ParameterKind.CHOICE and not values:
             raise ValueError(f"{self.name}: a list parameter needs at least one value")
         object.__setattr__(self, "values", values)
@@ -127,7 +129,8 @@ class Parameter:
         return self._radians(np.asarray(self.values)[index])
 
     def levels(self, n: int) -> np.ndarray:
-        """Grid levels [mm or rad]: n evenly spaced values of a range (ends included), a list's values, or the fixed value."""
+        """Grid levels [mm or rad]: n evenly spaced values of a range (ends included), a list's values, or the
+        fixed value."""
         if self.kind is ParameterKind.RANGE:
             return self._radians(np.linspace(self.values[0], self.values[1], n))
         return self._radians(np.asarray(self.values))
@@ -194,15 +197,24 @@ class Constraints:
         out = []
         l1, l2 = float(np.min(platform.crank_lengths)), float(np.min(platform.rod_lengths))
         if self.rod_longer_than_crank and not l2 > float(np.max(platform.crank_lengths)):
-            out.append(Violation("rod_longer_than_crank", f"rod l2 = {l2:g} mm is not longer than crank l1 = {l1:g} mm"))
+            out.append(
+                Violation(
+                    "rod_longer_than_crank", f"rod l2 = {l2:g} mm is not longer than crank l1 = {l1:g} mm"
+                )
+            )
         for name, points, what in (
             ("min_base_joint_gap", platform.base_joints, "drive centres"),
             ("min_platform_joint_gap", platform.platform_joints, "platform joints"),
         ):
             gap, i, j = _closest_pair(points)
             if gap < getattr(self, name):
-                out.append(Violation(name, f"{what} of legs {i + 1} and {j + 1} are {gap:.4g} mm apart "
-                                           f"(at least {getattr(self, name):g} mm required)"))
+                out.append(
+                    Violation(
+                        name,
+                        f"{what} of legs {i + 1} and {j + 1} are {gap:.4g} mm apart "
+                        f"(at least {getattr(self, name):g} mm required)",
+                    )
+                )
         return out
 
 
@@ -263,20 +275,27 @@ class DesignSpace:
             options = options if options is not None else PairedOptions()
         elif options is not None:
             raise ValueError(f"the {family.name} family has no layout options")
-        given = list(self.parameters.values()) if isinstance(self.parameters, Mapping) else list(self.parameters)
+        given = (
+            list(self.parameters.values()) if isinstance(self.parameters, Mapping) else list(self.parameters)
+        )
         by_name: dict[str, Parameter] = {}
         for p in given:
             if not isinstance(p, Parameter):
                 raise TypeError(f"expected Parameter objects, got {type(p).__name__}")
             if p.name not in family.parameters:
-                raise ValueError(f"unknown design parameter {p.name!r} of the {family.name} family; "
-                                 f"expected one of {list(family.parameters)}")
+                raise ValueError(
+                    f"unknown design parameter {p.name!r} of the {family.name} family; "
+                    f"expected one of {list(family.parameters)}"
+                )
             if p.degrees and p.name not in family.angles:
                 raise ValueError(f"{p.name} is a length: it has no degrees")
             if p.name in by_name:
                 raise ValueError(f"design parameter {p.name!r} given twice")
             by_name[p.name] = p
-        full = tuple(by_name.get(n, Parameter(n, ParameterKind.FIXED, (family.baseline[n],))) for n in family.parameters)
+        full = tuple(
+            by_name.get(n, Parameter(n, ParameterKind.FIXED, (family.baseline[n],)))
+            for n in family.parameters
+        )
         object.__setattr__(self, "parameters", full)
         object.__setattr__(self, "family", family)
         object.__setattr__(self, "options", options)
@@ -287,7 +306,8 @@ class DesignSpace:
         return self.family.parameters
 
     def build(self, values, drive_limits, name: str):
-        """The platform of one design (:meth:`Family.build` with the space's options); raises GeometryError."""
+        """The platform of one design (:meth:`Family.build` with the space's options); raises
+        GeometryError."""
         return self.family.build(values, drive_limits=drive_limits, options=self.options, name=name)
 
     @property
@@ -383,7 +403,9 @@ class DesignSpace:
         else:
             m = int(round(math.log2(n)))
             if 2**m != n:
-                raise ValueError(f"a Sobol sweep needs a power of 2 designs (its balance properties), got {n}")
+                raise ValueError(
+                    f"a Sobol sweep needs a power of 2 designs (its balance properties), got {n}"
+                )
             u = qmc.Sobol(self.dimension, seed=rng).random_base2(m)
         return self.decode(u)
 

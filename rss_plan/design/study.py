@@ -36,8 +36,17 @@ __all__ = ["Objective", "Study", "METHODS", "METRICS", "load_study", "study_from
 #: Study methods: the sweeps of :data:`rss_plan.design.space.SAMPLERS` and NSGA-II.
 METHODS = (*SAMPLERS, "nsga2")
 #: Metrics that can be objectives (see :mod:`rss_plan.design.evaluate` for units).
-METRICS = ("volume_all", "volume_o{k}", "condition_median", "condition_p95", "crank_rod_margin_min",
-           "wrench_sv_ratio_min", "path_limit_margin", "path_closure_margin", "holding_torque_max")
+METRICS = (
+    "volume_all",
+    "volume_o{k}",
+    "condition_median",
+    "condition_p95",
+    "crank_rod_margin_min",
+    "wrench_sv_ratio_min",
+    "path_limit_margin",
+    "path_closure_margin",
+    "holding_torque_max",
+)
 _SECTIONS = ("design", "limits", "workspace", "path", "repair", "dynamics")
 _SENSES = ("min", "max")
 #: Old metric name -> its name now; an old name still reads, with a DeprecationWarning.
@@ -127,15 +136,20 @@ class Study:
         problem = problem_from_dict(self.sections, self.source)  # validates the shared sections
         if problem.torque_limit is not None:
             where = self.source if self.source is not None else "<study>"
-            raise ProblemFileError(f"{where}: [limits] torque: a study measures the largest holding torque itself "
-                                   "(holding_torque_max, N·m) and does not use a torque limit; remove the key")
+            raise ProblemFileError(
+                f"{where}: [limits] torque: a study measures the largest holding torque itself "
+                "(holding_torque_max, N·m) and does not use a torque limit; remove the key"
+            )
         object.__setattr__(self, "_problem", problem)
 
     def __reduce__(self):
         # Sent with every task: a worker rebuilds a study once and reuses it for the
         # tasks that follow (its [path] is a read-only mapping proxy, rebuilt here).
         state = {k: v for k, v in self.__dict__.items() if k != "_problem"}
-        return _unpickle_study, (f"{self.fingerprint} {self.name} {self.source} {self.best} {self.scheduler}", state)
+        return _unpickle_study, (
+            f"{self.fingerprint} {self.name} {self.source} {self.best} {self.scheduler}",
+            state,
+        )
 
     @property
     def problem(self):
@@ -165,12 +179,22 @@ class Study:
         """A hash of everything that decides the study's rows (not the scheduler or ``best``)."""
         content = {
             "space": [[p.name, p.kind.value, list(p.values), p.degrees] for p in self.space.parameters],
-            "constraints": [self.space.constraints.rod_longer_than_crank, self.space.constraints.min_base_joint_gap,
-                            self.space.constraints.min_platform_joint_gap],
-            "method": self.method, "samples": self.samples, "levels": self.levels, "seed": self.seed,
-            "baseline": self.baseline, "orientations": self.orientations.tolist(),
-            "dexterity_points": self.dexterity_points, "objectives": [[o.metric, o.sense] for o in self.objectives],
-            "population": self.population, "generations": self.generations, "sections": self.sections,
+            "constraints": [
+                self.space.constraints.rod_longer_than_crank,
+                self.space.constraints.min_base_joint_gap,
+                self.space.constraints.min_platform_joint_gap,
+            ],
+            "method": self.method,
+            "samples": self.samples,
+            "levels": self.levels,
+            "seed": self.seed,
+            "baseline": self.baseline,
+            "orientations": self.orientations.tolist(),
+            "dexterity_points": self.dexterity_points,
+            "objectives": [[o.metric, o.sense] for o in self.objectives],
+            "population": self.population,
+            "generations": self.generations,
+            "sections": self.sections,
         }
         if self.has_dynamics:  # only then does it decide rows (and earlier journals keep their fingerprint)
             content["torque_stride"] = self.torque_stride
@@ -207,8 +231,11 @@ def _parameter(t: TableReader, key: str) -> Parameter:
         inner = TableReader(value, f"{t.name}.{key}", t.source)
         values = inner.raw("values")
         inner.finish()
-        if not isinstance(values, list) or not values or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        if (
+            not isinstance(values, list)
+            or not values
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+        ):
             raise inner.error("values", f"must be a non-empty list of numbers, got {values!r}")
         kind = ParameterKind.CHOICE
     else:
@@ -243,7 +270,8 @@ def _paired_options(t: TableReader) -> PairedOptions:
 
 
 def _space(t: TableReader, data, where: str) -> DesignSpace:
-    """The [design] layout, its options table and [design.parameters] / [design.constraints] as a DesignSpace."""
+    """The [design] layout, its options table and [design.parameters] / [design.constraints] as a
+    DesignSpace."""
     layout = t.string("layout", "table1", choices=tuple(FAMILIES))
     family = FAMILIES[layout]
     t.raw("paired")
@@ -251,15 +279,20 @@ def _space(t: TableReader, data, where: str) -> DesignSpace:
         options = _paired_options(TableReader(t.raw("paired", {}), "design.paired", where))
         limits = data.get("limits")
         if isinstance(limits, dict) and any(k.startswith("theta") for k in limits):
-            raise ProblemFileError(f"{where}: [limits] theta_deg: a paired layout's drive range is its servo range; "
-                                   "give [design.paired] servo_range_deg instead")
+            raise ProblemFileError(
+                f"{where}: [limits] theta_deg: a paired layout's drive range is its servo range; "
+                "give [design.paired] servo_range_deg instead"
+            )
     else:
         if t.has("paired"):
             raise t.error("paired", 'layout options need layout = "paired"')
         options = None
-    return DesignSpace(_parameters(TableReader(t.raw("parameters", {}), "design.parameters", where), family),
-                       _constraints(TableReader(t.raw("constraints", {}), "design.constraints", where)),
-                       family, options)
+    return DesignSpace(
+        _parameters(TableReader(t.raw("parameters", {}), "design.parameters", where), family),
+        _constraints(TableReader(t.raw("constraints", {}), "design.constraints", where)),
+        family,
+        options,
+    )
 
 
 def _constraints(t: TableReader) -> Constraints:
@@ -279,8 +312,11 @@ def _objectives(t: TableReader) -> tuple[Objective, ...]:
         if metric not in METRICS and not re.fullmatch(r"volume_o\d+", metric):
             raise t.error(key, f"unknown metric; objectives can be: {list(METRICS)}")
         if metric != key:
-            warnings.warn(f"{t.source}: [design.objectives] {key} is deprecated; it is now named {metric}",
-                          DeprecationWarning, stacklevel=2)
+            warnings.warn(
+                f"{t.source}: [design.objectives] {key} is deprecated; it is now named {metric}",
+                DeprecationWarning,
+                stacklevel=2,
+            )
         out.append(Objective(metric, t.string(key, choices=_SENSES)))
     t.finish()
     return tuple(out)
@@ -296,7 +332,12 @@ MAX_SEED = 2**63 - 1
 
 def _integer(t: TableReader, key: str, default: int, lowest: int, highest: int | None = None) -> int:
     value = t.raw(key, default)
-    if isinstance(value, bool) or not isinstance(value, int) or value < lowest or (highest is not None and value > highest):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int)
+        or value < lowest
+        or (highest is not None and value > highest)
+    ):
         allowed = f">= {lowest}" if highest is None else f"from {lowest} to {highest}"
         raise t.error(key, f"must be an integer {allowed}, got {value!r}")
     return value
@@ -344,32 +385,50 @@ def study_from_dict(data, source: str | Path | None = None) -> Study:
     name = t.string("name", Path(source).stem if source is not None else "study")
     method = t.string("method", "lhs", choices=METHODS)
     space = _space(t, data, where)
-    objectives = _objectives(TableReader(t.raw("objectives", {"volume_all": "max", "condition_p95": "min"}),
-                                         "design.objectives", where))
+    objectives = _objectives(
+        TableReader(
+            t.raw("objectives", {"volume_all": "max", "condition_p95": "min"}), "design.objectives", where
+        )
+    )
     if len(objectives) < 2:
-        raise t.error("objectives", f"a study needs at least two objectives for its Pareto front, got {len(objectives)}")
+        raise t.error(
+            "objectives", f"a study needs at least two objectives for its Pareto front, got {len(objectives)}"
+        )
     nsga = TableReader(t.raw("nsga2", {}), "design.nsga2", where)
     population = _integer(nsga, "population", 16, 4, MAX_DESIGNS)
     generations = _integer(nsga, "generations", 5, 1, MAX_DESIGNS)
     if method == "nsga2" and population * generations > MAX_DESIGNS:
-        raise nsga.error("generations", f"population {population} times generations {generations} is "
-                                        f"{population * generations} designs, more than the {MAX_DESIGNS} a study may have")
+        raise nsga.error(
+            "generations",
+            f"population {population} times generations {generations} is "
+            f"{population * generations} designs, more than the {MAX_DESIGNS} a study may have",
+        )
     nsga.finish()
     samples = _integer(t, "samples", 16, 1, MAX_DESIGNS)
     if method == "sobol" and samples & (samples - 1):
-        raise t.error("samples", f"a Sobol sweep needs a power of 2 designs (its balance properties), got {samples}")
+        raise t.error(
+            "samples", f"a Sobol sweep needs a power of 2 designs (its balance properties), got {samples}"
+        )
     levels = _integer(t, "levels", 3, 2, MAX_DESIGNS)
     if method == "grid" and levels ** len(space.free_names) > MAX_DESIGNS:
-        raise t.error("levels", f"{levels} levels over {len(space.free_names)} parameters is "
-                                f"{levels ** len(space.free_names)} designs, more than the {MAX_DESIGNS} a study may have")
+        raise t.error(
+            "levels",
+            f"{levels} levels over {len(space.free_names)} parameters is "
+            f"{levels ** len(space.free_names)} designs, more than the {MAX_DESIGNS} a study may have",
+        )
     workspace = data.get("workspace", {})
     t.raw("orientations_deg")
     if t.has("orientations_deg"):
         if isinstance(workspace, dict) and ("orientation_deg" in workspace or "orientation" in workspace):
-            raise t.error("orientations_deg", "give the study's orientations here or [workspace] orientation_deg, not both")
+            raise t.error(
+                "orientations_deg",
+                "give the study's orientations here or [workspace] orientation_deg, not both",
+            )
         rows = t.raw("orientations_deg")
         if not isinstance(rows, list) or not rows:
-            raise t.error("orientations_deg", f"must be a list of [roll, pitch, yaw] in degrees, got {rows!r}")
+            raise t.error(
+                "orientations_deg", f"must be a list of [roll, pitch, yaw] in degrees, got {rows!r}"
+            )
         orientations = np.radians([TableReader({"o": r}, "design", where).numbers("o", 3) for r in rows])
         if not np.isfinite(orientations).all():
             raise t.error("orientations_deg", f"must be finite, got {rows!r}")
@@ -382,23 +441,39 @@ def study_from_dict(data, source: str | Path | None = None) -> Study:
     if orientations is None:
         orientations = problem_from_dict(sections, source).workspace.orientation[None, :]
     study = dict(
-        name=name, space=space, method=method, samples=samples, levels=levels,
-        seed=_integer(t, "seed", 0, 0, MAX_SEED), baseline=t.boolean("baseline", True),
-        dexterity_points=_integer(t, "dexterity_points", 200, 1, MAX_DEXTERITY_POINTS), torque_stride=_integer(t, "torque_stride", 1, 1),
+        name=name,
+        space=space,
+        method=method,
+        samples=samples,
+        levels=levels,
+        seed=_integer(t, "seed", 0, 0, MAX_SEED),
+        baseline=t.boolean("baseline", True),
+        dexterity_points=_integer(t, "dexterity_points", 200, 1, MAX_DEXTERITY_POINTS),
+        torque_stride=_integer(t, "torque_stride", 1, 1),
         objectives=objectives,
-        population=population, generations=generations, best=_integer(t, "best", 3, 0), scheduler=scheduler,
-        sections=sections, orientations=orientations,
+        population=population,
+        generations=generations,
+        best=_integer(t, "best", 3, 0),
+        scheduler=scheduler,
+        sections=sections,
+        orientations=orientations,
         source=Path(source) if source is not None else None,
     )
     t.finish()
     result = Study(**study)
     for o in objectives:
         if o.metric.startswith("volume_o") and int(o.metric[8:]) >= len(result.orientations):
-            raise t.error("objectives", f"{o.metric}: the study has {len(result.orientations)} orientations (volume_o0 ..)")
+            raise t.error(
+                "objectives",
+                f"{o.metric}: the study has {len(result.orientations)} orientations (volume_o0 ..)",
+            )
     if not result.has_path and any(o.metric.startswith("path_") for o in objectives):
         raise t.error("objectives", "an objective on the task path needs a [path] table")
     if not result.has_dynamics and any(o.metric.startswith("holding_") for o in objectives):
-        raise t.error("objectives", "holding_torque_max needs a [dynamics] table (the payload whose torques are measured)")
+        raise t.error(
+            "objectives",
+            "holding_torque_max needs a [dynamics] table (the payload whose torques are measured)",
+        )
     return result
 
 

@@ -173,7 +173,7 @@ class MaestroDevice(Device):
             raise DeviceError(
                 DeviceFault.OUT_OF_RANGE,
                 f"leg {i + 1}: {command[i]:.6g} us is beyond a Maestro target "
-                f"(0.25 .. 4095.75 us); not written",
+                "(0.25 .. 4095.75 us); not written",
             )
 
     def frame_bytes(self, wire: np.ndarray) -> bytes:

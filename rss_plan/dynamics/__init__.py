@@ -75,9 +75,26 @@ two ends (the ``± (I_t / l2²) (B̈ - C̈)`` pair), are replaced by those of th
 two point masses. A :class:`RodBody` with an explicit ``inertia`` keeps them.
 """
 
-from .inverse import TorqueCheck, drive_torques, drive_torques_from_drives, holding_torques, torque_check, torque_ratios
+from .inverse import (
+    TorqueCheck,
+    drive_torques,
+    drive_torques_from_drives,
+    holding_torques,
+    torque_check,
+    torque_ratios,
+)
 from .limits import TorqueLimits
-from .model import KGCM, STANDARD_GRAVITY, CrankBody, DynamicsModel, PayloadBody, RodBody, no_load_speeds, torque_capacity, torque_limits
+from .model import (
+    KGCM,
+    STANDARD_GRAVITY,
+    CrankBody,
+    DynamicsModel,
+    PayloadBody,
+    RodBody,
+    no_load_speeds,
+    torque_capacity,
+    torque_limits,
+)
 from .torque_map import TorqueMap, TorqueMapStatus, holding_torque_map
 
 __all__ = [
@@ -101,4 +118,3 @@ __all__ = [
     "TorqueMap",
     "holding_torque_map",
 ]
-

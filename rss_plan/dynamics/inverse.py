@@ -1,4 +1,5 @@
-"""Inverse dynamics by virtual work through the exact Jacobian: drive torques, holding torques, torque checks."""
+"""Inverse dynamics by virtual work through the exact Jacobian: drive torques, holding torques, torque
+checks."""
 
 from __future__ import annotations
 
@@ -20,7 +21,8 @@ def _dot(x, y):
 
 
 def _cross(x, y):
-    """``np.cross`` over the last axis of size 3, written out: several times faster on the small batches of the streamer's guard."""
+    """``np.cross`` over the last axis of size 3, written out: several times faster on the small batches of
+    the streamer's guard."""
     x0, x1, x2 = x[..., 0], x[..., 1], x[..., 2]
     y0, y1, y2 = y[..., 0], y[..., 1], y[..., 2]
     return np.stack([x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0], axis=-1)
@@ -68,9 +70,20 @@ def _kinetics(platform: Platform, model: DynamicsModel, motion: _Flat, *, with_t
     omega = _dot(rods, jv) / gain
     rod_rate = jv - l1[:, None] * omega[..., None] * tangent
     alpha = (_dot(rods, ja) + _dot(rod_rate, rod_rate) + l1 * omega**2 * _dot(rods, radial)) / gain
-    out = {"theta": theta, "omega": omega, "alpha": alpha, "arm": arm, "joints": joints, "tips": tips, "rods": rods,
-           "radial": radial, "tangent": tangent, "gain": gain, "joint_velocity": jv,
-           "tip_velocity": l1[:, None] * omega[..., None] * tangent}
+    out = {
+        "theta": theta,
+        "omega": omega,
+        "alpha": alpha,
+        "arm": arm,
+        "joints": joints,
+        "tips": tips,
+        "rods": rods,
+        "radial": radial,
+        "tangent": tangent,
+        "gain": gain,
+        "joint_velocity": jv,
+        "tip_velocity": l1[:, None] * omega[..., None] * tangent,
+    }
     if not with_torque:
         return out
     g = model.gravity
@@ -93,8 +106,11 @@ def _kinetics(platform: Platform, model: DynamicsModel, motion: _Flat, *, with_t
     force = force + at_joint.sum(axis=1)
     moment = moment + _cross(arm, at_joint).sum(axis=1)
     crank = model.cranks
-    own = (crank.shaft_inertia * alpha - crank.mass * crank.com_distance * m * _dot(tangent, g)
-           + l1 * _dot(at_tip, tangent))
+    own = (
+        crank.shaft_inertia * alpha
+        - crank.mass * crank.com_distance * m * _dot(tangent, g)
+        + l1 * _dot(at_tip, tangent)
+    )
     lines = np.concatenate([rods, _cross(arm, rods)], axis=-1).transpose(0, 2, 1)  # columns [n_i; a_i x n_i]
     wrench = np.concatenate([force, moment], axis=-1)
     scalars = np.linalg.solve(lines, wrench[..., None])[..., 0]
@@ -118,7 +134,9 @@ def _vectors(values, shape, name: str) -> np.ndarray:
     try:
         arr = np.broadcast_to(arr, (*shape, 3))
     except ValueError:
-        raise ValueError(f"expected {name} of shape (..., 3) matching the poses {shape}, got {arr.shape}") from None
+        raise ValueError(
+            f"expected {name} of shape (..., 3) matching the poses {shape}, got {arr.shape}"
+        ) from None
     if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite")
     return arr.reshape(-1, 3)
@@ -136,10 +154,14 @@ def _unreachable(theta: np.ndarray, what: str) -> None:
     if bad.any():
         k = int(np.argmax(bad))
         legs = [int(i) + 1 for i in np.flatnonzero(~np.isfinite(theta[k]))]
-        raise ValueError(f"{what} {k}: legs {legs} do not close; torques exist only where the platform is assembled")
+        raise ValueError(
+            f"{what} {k}: legs {legs} do not close; torques exist only where the platform is assembled"
+        )
 
 
-def drive_torques(platform: Platform, model: DynamicsModel, positions, orientation, twist, twist_rate) -> np.ndarray:
+def drive_torques(
+    platform: Platform, model: DynamicsModel, positions, orientation, twist, twist_rate
+) -> np.ndarray:
     """Drive torques along a pose trajectory [N·m].
 
     Parameters
@@ -225,7 +247,9 @@ def holding_torques(platform: Platform, model: DynamicsModel, positions, orienta
     return drive_torques(platform, model, positions, orientation, zero, zero)
 
 
-def drive_torques_from_drives(platform: Platform, model: DynamicsModel, theta, omega, alpha, *, guess=None) -> np.ndarray:
+def drive_torques_from_drives(
+    platform: Platform, model: DynamicsModel, theta, omega, alpha, *, guess=None
+) -> np.ndarray:
     """Drive torques along a drive trajectory (θ, ω, α) [N·m].
 
     The pose comes from forward kinematics; the platform's twist from
@@ -290,37 +314,61 @@ def drive_torques_from_drives(platform: Platform, model: DynamicsModel, theta, o
         else:
             for k in range(0, len(flat), _CHUNK):
                 part = slice(k, k + _CHUNK)
-                out[part] = _torques_of_drives(platform, model, pos[part], rot[part], flat[part], rates[0][part], rates[1][part])
+                out[part] = _torques_of_drives(
+                    platform, model, pos[part], rot[part], flat[part], rates[0][part], rates[1][part]
+                )
     return _finite(out, "sample").reshape(*shape, N_LEGS)
 
 
-_SMALL = 256  # samples: up to here one compiled call per sample beats ~200 numpy calls (the streamer's torque guard)
+# samples: up to here one compiled call per sample beats ~200 numpy calls (the streamer's torque guard)
+_SMALL = 256
 
 
 @functools.lru_cache(maxsize=16)
 def _packed(platform: Platform, model: DynamicsModel):
     """The model as :mod:`rss_plan._kernels.dynamics` reads it (platform and model compare by identity)."""
     rods = model.rods
-    return _kd.pack_model(model.cranks.shaft_inertia, model.cranks.mass * model.cranks.com_distance * _MM, rods.mass,
-                          rods.com_fraction, rods.transverse_inertia(platform.rod_lengths) / (platform.rod_lengths * _MM) ** 2,
-                          model.payload.mass, model.payload.com * _MM, model.payload.inertia, model.gravity)
+    return _kd.pack_model(
+        model.cranks.shaft_inertia,
+        model.cranks.mass * model.cranks.com_distance * _MM,
+        rods.mass,
+        rods.com_fraction,
+        rods.transverse_inertia(platform.rod_lengths) / (platform.rod_lengths * _MM) ** 2,
+        model.payload.mass,
+        model.payload.com * _MM,
+        model.payload.inertia,
+        model.gravity,
+    )
 
 
 def _compiled(platform, model, pos, rot, theta, omega, alpha, out) -> None:
-    """The per-sample compiled inverse dynamics into ``out`` (NaN from a sample where a matrix is singular)."""
+    """The per-sample compiled inverse dynamics into ``out`` (NaN from a sample where a matrix is
+    singular)."""
     legs, body = _packed(platform, model)
-    bad = _kd.drive_torques(platform.legs, legs, body, np.ascontiguousarray(pos), np.ascontiguousarray(rot),
-                            np.ascontiguousarray(theta), np.ascontiguousarray(omega), np.ascontiguousarray(alpha), out)
+    bad = _kd.drive_torques(
+        platform.legs,
+        legs,
+        body,
+        np.ascontiguousarray(pos),
+        np.ascontiguousarray(rot),
+        np.ascontiguousarray(theta),
+        np.ascontiguousarray(omega),
+        np.ascontiguousarray(alpha),
+        out,
+    )
     if bad >= 0:
         out[bad:] = np.nan
 
 
 def _finite(tau: np.ndarray, what: str) -> np.ndarray:
-    """``tau`` (n, 6), or a ValueError naming the first sample whose torques overflow (rates beyond a float's range)."""
+    """``tau`` (n, 6), or a ValueError naming the first sample whose torques overflow (rates beyond a float's
+    range)."""
     bad = ~np.isfinite(tau).all(axis=-1)
     if bad.any():
-        raise ValueError(f"{what} {int(np.argmax(bad))}: the drive torques are not finite (the rates or accelerations are too "
-                         "large for the arithmetic)")
+        raise ValueError(
+            f"{what} {int(np.argmax(bad))}: the drive torques are not finite (the rates or accelerations are"
+            " too large for the arithmetic)"
+        )
     return tau
 
 
@@ -377,16 +425,24 @@ class TorqueCheck:
     def summary(self, t=None) -> dict:
         """Worst sample, its drive and the count of violating samples (``t`` [s] names the time)."""
         k = int(np.argmax(self.ratio))
-        out = {"within_limits": self.within_limits, "violations": self.violations, "samples": len(self.ratio),
-               "max_ratio": float(self.ratio[k]), "worst_sample": k, "worst_drive": int(self.drive[k]),
-               "worst_torque_nm": float(self.torque[k, self.drive[k] - 1]), "limit_nm": self.limit.tolist()}
+        out = {
+            "within_limits": self.within_limits,
+            "violations": self.violations,
+            "samples": len(self.ratio),
+            "max_ratio": float(self.ratio[k]),
+            "worst_sample": k,
+            "worst_drive": int(self.drive[k]),
+            "worst_torque_nm": float(self.torque[k, self.drive[k] - 1]),
+            "limit_nm": self.limit.tolist(),
+        }
         if t is not None:
             out["worst_t"] = float(np.asarray(t)[k])
         return out
 
 
-def torque_check(platform: Platform, model: DynamicsModel, theta, omega, alpha, limit, *, guess=None,
-                 no_load_speed=None) -> TorqueCheck:
+def torque_check(
+    platform: Platform, model: DynamicsModel, theta, omega, alpha, limit, *, guess=None, no_load_speed=None
+) -> TorqueCheck:
     """Per-sample worst torque / limit of a drive trajectory, against a flat limit or a speed-torque line.
 
     Parameters
@@ -431,7 +487,8 @@ def torque_check(platform: Platform, model: DynamicsModel, theta, omega, alpha, 
 
 
 def torque_ratios(tau, omega, limit, no_load_speed=None) -> np.ndarray:
-    """``|tau| / capacity`` per sample and drive (:func:`~rss_plan.dynamics.torque_capacity`; inf where it is zero).
+    """``|tau| / capacity`` per sample and drive (:func:`~rss_plan.dynamics.torque_capacity`; inf where it is
+    zero).
 
     Parameters
     ----------

@@ -27,7 +27,11 @@ def _array(values, shape, name: str, *, nonnegative: bool = False, positive: boo
     if shape == (N_LEGS,) and arr.ndim == 0:
         arr = np.full(N_LEGS, float(arr))
     if arr.shape != shape:
-        raise ValueError(f"expected {name} of shape {shape}" + (" or one number" if shape == (N_LEGS,) else "") + f", got {arr.shape}")
+        raise ValueError(
+            f"expected {name} of shape {shape}"
+            + (" or one number" if shape == (N_LEGS,) else "")
+            + f", got {arr.shape}"
+        )
     if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
     if nonnegative and (arr < 0).any():
@@ -88,7 +92,9 @@ class PayloadBody:
         principal = np.linalg.eigvalsh(inertia)
         tol = 1e-12 * max(1.0, principal.max())
         if principal.min() < -tol or principal[0] + principal[1] < principal[2] - tol:
-            raise ValueError(f"payload inertia is not that of a rigid body (principal moments {principal.tolist()} kg·m²)")
+            raise ValueError(
+                f"payload inertia is not that of a rigid body (principal moments {principal.tolist()} kg·m²)"
+            )
         _put(self, "inertia", inertia)
 
 
@@ -137,14 +143,21 @@ class CrankBody:
         _put(self, "mass", _array(self.mass, (N_LEGS,), "crank mass", nonnegative=True))
         _put(self, "com_distance", _array(self.com_distance, (N_LEGS,), "crank com_distance"))
         _put(self, "inertia", _array(self.inertia, (N_LEGS,), "crank inertia", nonnegative=True))
-        _put(self, "rotor_inertia", _array(self.rotor_inertia, (N_LEGS,), "crank rotor_inertia", nonnegative=True))
+        _put(
+            self,
+            "rotor_inertia",
+            _array(self.rotor_inertia, (N_LEGS,), "crank rotor_inertia", nonnegative=True),
+        )
         _put(self, "gear_ratio", _array(self.gear_ratio, (N_LEGS,), "crank gear_ratio", positive=True))
         bound = self.mass * (self.com_distance * _MM) ** 2
         low = self.inertia < bound * (1 - 1e-9)
         if low.any():
             i = int(np.argmax(low))
-            raise ValueError(f"crank inertia of leg {i + 1} about its shaft ({self.inertia[i]:.6g} kg·m²) is below "
-                             f"mass * com_distance² = {bound[i]:.6g} kg·m²; give the inertia about the shaft, not about the centre of mass")
+            raise ValueError(
+                f"crank inertia of leg {i + 1} about its shaft ({self.inertia[i]:.6g} kg·m²) is below mass *"
+                f" com_distance² = {bound[i]:.6g} kg·m²; give the inertia about the shaft, not about the"
+                " centre of mass"
+            )
         shaft = self.inertia + self.rotor_inertia * self.gear_ratio**2
         shaft.setflags(write=False)
         _put(self, "_shaft", shaft)
@@ -280,7 +293,9 @@ class DynamicsModel:
     def __post_init__(self) -> None:
         for name, kind in (("payload", PayloadBody), ("cranks", CrankBody), ("rods", RodBody)):
             if not isinstance(getattr(self, name), kind):
-                raise TypeError(f"expected {name} as a {kind.__name__}, got {type(getattr(self, name)).__name__}")
+                raise TypeError(
+                    f"expected {name} as a {kind.__name__}, got {type(getattr(self, name)).__name__}"
+                )
         _put(self, "gravity", _array(self.gravity, (3,), "gravity"))
 
 

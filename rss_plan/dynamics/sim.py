@@ -220,8 +220,15 @@ class MjcfOptions:
     constraint_timeconst: float | None = None
 
 
-def mjcf(platform: Platform, model: DynamicsModel, *, timestep: float = 5e-5, kp: float = 1000.0, kv: float = 3.0,
-         constraint_timeconst: float | None = None) -> str:
+def mjcf(
+    platform: Platform,
+    model: DynamicsModel,
+    *,
+    timestep: float = 5e-5,
+    kp: float = 1000.0,
+    kv: float = 3.0,
+    constraint_timeconst: float | None = None,
+) -> str:
     """MJCF (MuJoCo XML) of a platform with the masses of a dynamics model.
 
     Parameters
@@ -260,7 +267,9 @@ def mjcf(platform: Platform, model: DynamicsModel, *, timestep: float = 5e-5, kp
             raise ValueError(f"{name} must be a positive number, got {value!r}")
     timeconst = 4 * timestep if constraint_timeconst is None else float(constraint_timeconst)
     if not (math.isfinite(timeconst) and timeconst >= 2 * timestep):
-        raise ValueError(f"constraint_timeconst must be at least 2 * timestep = {2 * timestep:g} s, got {timeconst!r}")
+        raise ValueError(
+            f"constraint_timeconst must be at least 2 * timestep = {2 * timestep:g} s, got {timeconst!r}"
+        )
     home = platform.home_position
     theta = ik(platform, home).theta
     if not np.isfinite(theta).all():
@@ -274,7 +283,10 @@ def mjcf(platform: Platform, model: DynamicsModel, *, timestep: float = 5e-5, kp
     lines = [
         f'<mujoco model="rss_plan {platform.name}">',
         '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
-        f'  <option timestep="{timestep:.17g}" gravity="{_fmt(model.gravity)}" integrator="implicitfast" jacobian="dense"/>',
+        (
+            f'  <option timestep="{timestep:.17g}" gravity="{_fmt(model.gravity)}" integrator="implicitfast"'
+            ' jacobian="dense"/>'
+        ),
         "  <worldbody>",
     ]
     for i in range(N_LEGS):
@@ -286,36 +298,62 @@ def mjcf(platform: Platform, model: DynamicsModel, *, timestep: float = 5e-5, kp
         rod_dir = frames[i].T @ (joints[i] - tips[i])
         rod_mass, transverse = rods.mass[i], rods.inertia[i]
         lines += [
-            f'    <body name="crank_{i + 1}" pos="{_fmt(platform.base_joints[i] * _M)}" quat="{_fmt(_quat_wxyz(frames[i]))}">',
-            f'      <joint name="drive_{i + 1}" type="hinge" axis="{_fmt(local_axis)}" ref="{theta[i]:.17g}" '
-            f'armature="{cr.rotor_inertia[i] * cr.gear_ratio[i] ** 2:.17g}"/>',
+            (
+                f'    <body name="crank_{i + 1}" pos="{_fmt(platform.base_joints[i] * _M)}"'
+                f' quat="{_fmt(_quat_wxyz(frames[i]))}">'
+            ),
+            (
+                f'      <joint name="drive_{i + 1}" type="hinge" axis="{_fmt(local_axis)}"'
+                f' ref="{theta[i]:.17g}" armature="{cr.rotor_inertia[i] * cr.gear_ratio[i] ** 2:.17g}"/>'
+            ),
             f'      <inertial pos="0 0 {com:.17g}" mass="{mass:.17g}" fullinertia="{_fmt(crank_inertia)}"/>',
-            f'      <geom type="capsule" fromto="0 0 0 0 0 {l1:.17g}" size="0.004" contype="0" conaffinity="0" rgba="0.2 0.4 0.8 1"/>',
+            (
+                f'      <geom type="capsule" fromto="0 0 0 0 0 {l1:.17g}" size="0.004" contype="0"'
+                ' conaffinity="0" rgba="0.2 0.4 0.8 1"/>'
+            ),
             f'      <body name="rod_{i + 1}" pos="0 0 {l1:.17g}" quat="{_fmt(_turn_z_to(rod_dir))}">',
             f'        <joint name="rod_ball_{i + 1}" type="ball"/>',
-            f'        <inertial pos="0 0 {rods.com_fraction[i] * l2:.17g}" mass="{rod_mass:.17g}" '
-            f'diaginertia="{transverse:.17g} {transverse:.17g} {SPIN_INERTIA:.17g}"/>',
-            f'        <geom type="capsule" fromto="0 0 0 0 0 {l2:.17g}" size="0.002" contype="0" conaffinity="0" rgba="0.7 0.7 0.7 1"/>',
+            (
+                f'        <inertial pos="0 0 {rods.com_fraction[i] * l2:.17g}" mass="{rod_mass:.17g}" '
+                f'diaginertia="{transverse:.17g} {transverse:.17g} {SPIN_INERTIA:.17g}"/>'
+            ),
+            (
+                f'        <geom type="capsule" fromto="0 0 0 0 0 {l2:.17g}" size="0.002" contype="0"'
+                ' conaffinity="0" rgba="0.7 0.7 0.7 1"/>'
+            ),
             "      </body>",
             "    </body>",
         ]
     inertia = body.inertia
-    full = np.array([inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]])
+    full = np.array(
+        [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
+    )
     lines += [
         f'    <body name="platform" pos="{_fmt(home * _M)}">',
         '      <freejoint name="platform"/>',
         f'      <inertial pos="{_fmt(body.com * _M)}" mass="{body.mass:.17g}" fullinertia="{_fmt(full)}"/>',
-        f'      <geom type="cylinder" size="{np.linalg.norm(platform.platform_joints[:, :2], axis=1).max() * _M:.17g} 0.003" '
-        f'pos="0 0 {platform.platform_joints[:, 2].mean() * _M:.17g}" contype="0" conaffinity="0" rgba="0.8 0.5 0.2 0.6"/>',
+        (
+            '      <geom type="cylinder"'
+            f' size="{np.linalg.norm(platform.platform_joints[:, :2], axis=1).max() * _M:.17g} 0.003" pos="0'
+            f' 0 {platform.platform_joints[:, 2].mean() * _M:.17g}" contype="0" conaffinity="0" rgba="0.8 0.5'
+            ' 0.2 0.6"/>'
+        ),
         "    </body>",
         "  </worldbody>",
         "  <equality>",
     ]
-    lines += [f'    <connect body1="rod_{i + 1}" body2="platform" anchor="0 0 {platform.rod_lengths[i] * _M:.17g}" '
-              f'solref="{timeconst:.17g} 1" solimp="0.99999 0.99999 0.001"/>' for i in range(N_LEGS)]
+    lines += [
+        f'    <connect body1="rod_{i + 1}" body2="platform" anchor="0 0 {platform.rod_lengths[i] * _M:.17g}" '
+        f'solref="{timeconst:.17g} 1" solimp="0.99999 0.99999 0.001"/>'
+        for i in range(N_LEGS)
+    ]
     lines += ["  </equality>", "  <actuator>"]
-    lines += [f'    <position name="kp_{i + 1}" joint="drive_{i + 1}" kp="{kp:.17g}"/>' for i in range(N_LEGS)]
-    lines += [f'    <velocity name="kv_{i + 1}" joint="drive_{i + 1}" kv="{kv:.17g}"/>' for i in range(N_LEGS)]
+    lines += [
+        f'    <position name="kp_{i + 1}" joint="drive_{i + 1}" kp="{kp:.17g}"/>' for i in range(N_LEGS)
+    ]
+    lines += [
+        f'    <velocity name="kv_{i + 1}" joint="drive_{i + 1}" kv="{kv:.17g}"/>' for i in range(N_LEGS)
+    ]
     lines += ["  </actuator>", "</mujoco>", ""]
     return "\n".join(lines)
 
@@ -349,9 +387,15 @@ def build(platform: Platform, model: DynamicsModel, **options) -> SimModel:
     home = ik(platform, platform.home_position).theta
     home.setflags(write=False)
     return SimModel(
-        mj, platform, model, xml, home,
-        np.array([mj.jnt_qposadr[j] for j in drives]), np.array([mj.jnt_dofadr[j] for j in drives]),
-        np.array([mj.jnt_qposadr[j] for j in balls]), int(mj.jnt_qposadr[jid("platform")]),
+        mj,
+        platform,
+        model,
+        xml,
+        home,
+        np.array([mj.jnt_qposadr[j] for j in drives]),
+        np.array([mj.jnt_dofadr[j] for j in drives]),
+        np.array([mj.jnt_qposadr[j] for j in balls]),
+        int(mj.jnt_qposadr[jid("platform")]),
         mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, "platform"),
     )
 
@@ -406,13 +450,17 @@ def configuration(sim: SimModel, positions, orientation=None) -> np.ndarray:
     qpos = np.tile(sim.model.qpos0, (n, 1))
     for i in range(N_LEGS):
         qpos[:, sim.crank_qpos[i]] = theta[:, i]
-        rest = _quat_matrix(_turn_z_to(home_frames[i].T @ home_rods[i]))  # the rod's frame in the crank's, at qpos0
-        frame = _axis_rotation(axes[i], theta[:, i]) @ zero[i] @ rest  # (n, 3, 3): the rod's frame with the ball at rest
+        rest = _quat_matrix(
+            _turn_z_to(home_frames[i].T @ home_rods[i])
+        )  # the rod's frame in the crank's, at qpos0
+        frame = (
+            _axis_rotation(axes[i], theta[:, i]) @ zero[i] @ rest
+        )  # (n, 3, 3): the rod's frame with the ball at rest
         direction = np.einsum("nba,nb->na", frame, joints[:, i] - tips[:, i])
-        qpos[:, sim.rod_qpos[i]:sim.rod_qpos[i] + 4] = _turn_z_to(direction)
+        qpos[:, sim.rod_qpos[i] : sim.rod_qpos[i] + 4] = _turn_z_to(direction)
     a = sim.platform_qpos
-    qpos[:, a:a + 3] = positions * _M
-    qpos[:, a + 3:a + 7] = np.array([_quat_wxyz(r) for r in rot])
+    qpos[:, a : a + 3] = positions * _M
+    qpos[:, a + 3 : a + 7] = np.array([_quat_wxyz(r) for r in rot])
     return qpos
 
 
@@ -472,7 +520,8 @@ class SimulationStatus(enum.Enum):
     """Outcome of a simulation."""
 
     OK = "ok"  # ran to the end
-    DIVERGED = "diverged"  # the state became non-finite, MuJoCo warned of instability, or the platform left the plan by LOST_MM
+    # the state became non-finite, MuJoCo warned of instability, or the platform left the plan by LOST_MM
+    DIVERGED = "diverged"
 
 
 @dataclass(frozen=True, eq=False)
@@ -564,7 +613,8 @@ class StepCount(NamedTuple):
 
 
 def step_count(t: np.ndarray, timestep: float, ramp_s: float, settle_s: float) -> StepCount:
-    """The physics steps :func:`simulate` takes for sample times ``t`` [s] (floats: no overflow on absurd input).
+    """The physics steps :func:`simulate` takes for sample times ``t`` [s] (floats: no overflow on absurd
+    input).
 
     Examples
     --------
@@ -573,7 +623,11 @@ def step_count(t: np.ndarray, timestep: float, ramp_s: float, settle_s: float) -
     """
     h = np.diff(np.asarray(t, dtype=float))
     sub = np.maximum(1.0, np.round(h / timestep))
-    return StepCount(float(np.round((ramp_s + settle_s) / timestep)), float(sub.sum()), int(np.argmax(sub)) if len(sub) else 0)
+    return StepCount(
+        float(np.round((ramp_s + settle_s) / timestep)),
+        float(sub.sum()),
+        int(np.argmax(sub)) if len(sub) else 0,
+    )
 
 
 def simulate(
@@ -632,7 +686,9 @@ def simulate(
     if len(t) < 2 or not (np.diff(t) > 0).all():
         raise ValueError("expected a trajectory of at least two samples with increasing times")
     if not (math.isfinite(ramp_s) and math.isfinite(settle_s) and ramp_s > 0 and settle_s >= 0):
-        raise ValueError(f"ramp_s must be finite and > 0 and settle_s finite and >= 0, got {ramp_s!r}, {settle_s!r}")
+        raise ValueError(
+            f"ramp_s must be finite and > 0 and settle_s finite and >= 0, got {ramp_s!r}, {settle_s!r}"
+        )
     if not isinstance(options, MjcfOptions):
         raise ValueError(f"expected MjcfOptions, got {type(options).__name__}")
     timestep = options.timestep
@@ -640,8 +696,10 @@ def simulate(
         raise ValueError(f"timestep must be a finite number > 0 s, got {timestep!r}")
     steps = step_count(t, timestep, ramp_s, settle_s)
     if steps.total > MAX_STEPS:
-        raise ValueError(f"the simulation would take {steps.total:.3g} physics steps ({steps.lead:.3g} for ramp and "
-                         f"settling, {steps.trajectory:.3g} along the trajectory), more than the {MAX_STEPS:g} allowed")
+        raise ValueError(
+            f"the simulation would take {steps.total:.3g} physics steps ({steps.lead:.3g} for ramp and "
+            f"settling, {steps.trajectory:.3g} along the trajectory), more than the {MAX_STEPS:g} allowed"
+        )
     sim = build(platform, model, **asdict(options))
     mj = sim.model
     data = mujoco.MjData(mj)
@@ -683,15 +741,31 @@ def simulate(
         force = np.zeros(N_LEGS)
         for m in range(sub):
             x = (m + 1) / sub
-            h00, h10, h01, h11 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x, -2 * x**3 + 3 * x**2, x**3 - x**2
-            data.ctrl[:N_LEGS] = h00 * theta[j - 1] + h10 * h[j - 1] * omega[j - 1] + h01 * theta[j] + h11 * h[j - 1] * omega[j]
+            h00, h10, h01, h11 = (
+                2 * x**3 - 3 * x**2 + 1,
+                x**3 - 2 * x**2 + x,
+                -2 * x**3 + 3 * x**2,
+                x**3 - x**2,
+            )
+            data.ctrl[:N_LEGS] = (
+                h00 * theta[j - 1]
+                + h10 * h[j - 1] * omega[j - 1]
+                + h01 * theta[j]
+                + h11 * h[j - 1] * omega[j]
+            )
             data.ctrl[N_LEGS:] = (1 - x) * omega[j - 1] + x * omega[j]
             mujoco.mj_step(mj, data)
             force += drive_force()  # the force of this step, from its start
         mujoco.mj_forward(mj, data)
         force /= sub
-        lost = np.linalg.norm(data.xpos[sim.platform_body] / _M - np.asarray(trajectory.position[j])) > LOST_MM
-        if lost or not np.isfinite(data.qpos).all() or data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+        lost = (
+            np.linalg.norm(data.xpos[sim.platform_body] / _M - np.asarray(trajectory.position[j])) > LOST_MM
+        )
+        if (
+            lost
+            or not np.isfinite(data.qpos).all()
+            or data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
+        ):
             status = SimulationStatus.DIVERGED
             pos_out[j:] = np.nan
             quat_out[j:] = np.nan
@@ -705,8 +779,23 @@ def simulate(
     if ok.any():
         got = Rotation.from_quat(np.concatenate([quat_out[ok, 1:], quat_out[ok, :1]], axis=1))
         angle[ok] = (planned[ok].inv() * got).magnitude()
-    model_torque = drive_torques_from_drives(platform, simulated_model(platform, model), theta, omega, alpha,
-                                             guess=(np.asarray(trajectory.position, dtype=float), planned.as_matrix()))
+    model_torque = drive_torques_from_drives(
+        platform,
+        simulated_model(platform, model),
+        theta,
+        omega,
+        alpha,
+        guess=(np.asarray(trajectory.position, dtype=float), planned.as_matrix()),
+    )
     model_torque[1:] = 0.5 * (model_torque[1:] + model_torque[:-1])
-    return SimulationResult(status, t, pos_out, np.linalg.norm(pos_out - np.asarray(trajectory.position), axis=1), angle,
-                            theta_out, torque_out, model_torque, lead)
+    return SimulationResult(
+        status,
+        t,
+        pos_out,
+        np.linalg.norm(pos_out - np.asarray(trajectory.position), axis=1),
+        angle,
+        theta_out,
+        torque_out,
+        model_torque,
+        lead,
+    )

@@ -101,8 +101,16 @@ class TorqueMap:
 CHUNK_POINTS = 200_000
 
 
-def holding_torque_map(platform: Platform, model: DynamicsModel, limit, x=(-130.0, 130.0), y=(-130.0, 130.0), z=(210.0, 290.0),
-                       step: float = 2.0, orientation=None) -> TorqueMap:
+def holding_torque_map(
+    platform: Platform,
+    model: DynamicsModel,
+    limit,
+    x=(-130.0, 130.0),
+    y=(-130.0, 130.0),
+    z=(210.0, 290.0),
+    step: float = 2.0,
+    orientation=None,
+) -> TorqueMap:
     """Holding torques over the operating zone on a grid, and the torque zone within ``limit``.
 
     Parameters
@@ -160,4 +168,3 @@ def holding_torque_map(platform: Platform, model: DynamicsModel, limit, x=(-130.
         drive.flat[flat] = np.argmax(r, axis=1) + 1
     mask = zone.mask & (np.nan_to_num(ratio, nan=np.inf) <= 1.0)
     return TorqueMap(zone, limit, peak, ratio, drive, mask, model.payload.mass)
-

@@ -145,19 +145,30 @@ class FKNearest:
         """Lines for people: a near singularity, a close other assembly (empty when neither)."""
         out = []
         if self.near_singularity:
-            out.append(f"near a platform singularity: platform margin {self.platform_margin:.3g} is below the guard "
-                       f"{self.guard.min_platform_margin:.3g}; another assembly may be arbitrarily close")
+            out.append(
+                f"near a platform singularity: platform margin {self.platform_margin:.3g} is below the guard "
+                f"{self.guard.min_platform_margin:.3g}; another assembly may be arbitrarily close"
+            )
         if self.other_close:
             xyz = ", ".join(f"{v:.3f}" for v in self.other_pose[:3])
             rpy = ", ".join(f"{math.degrees(v):.3f}" for v in self.other_pose[3:])
-            out.append(f"another assembly lies {self.other_distance_mm:.3g} mm away (below {self.close_mm:g} mm): "
-                       f"x, y, z = ({xyz}) mm, roll, pitch, yaw = ({rpy}) deg; check the guess (--guess)")
+            out.append(
+                f"another assembly lies {self.other_distance_mm:.3g} mm away (below {self.close_mm:g} mm): "
+                f"x, y, z = ({xyz}) mm, roll, pitch, yaw = ({rpy}) deg; check the guess (--guess)"
+            )
         return out
 
 
-def fk_nearest(platform: Platform, theta, guess=None, *, guard: SingularityGuard | None = None,
-               close_mm: float = CLOSE_ASSEMBLY_MM) -> FKNearest:
-    """The assembly for six drive angles nearest the guess, with its singularity margin and the nearest other one.
+def fk_nearest(
+    platform: Platform,
+    theta,
+    guess=None,
+    *,
+    guard: SingularityGuard | None = None,
+    close_mm: float = CLOSE_ASSEMBLY_MM,
+) -> FKNearest:
+    """The assembly for six drive angles nearest the guess, with its singularity margin and the nearest other
+    one.
 
     Parameters
     ----------
@@ -199,7 +210,21 @@ def fk_nearest(platform: Platform, theta, guess=None, *, guard: SingularityGuard
     nan6 = np.full(6, np.nan)
     if ok.size == 0:
         status = FKStatus(int(result.status[0]))
-        return FKNearest(status, nan6, math.nan, guess, math.nan, math.nan, False, None, math.inf, False, 0, guard, close_mm)
+        return FKNearest(
+            status,
+            nan6,
+            math.nan,
+            guess,
+            math.nan,
+            math.nan,
+            False,
+            None,
+            math.inf,
+            False,
+            0,
+            guard,
+            close_mm,
+        )
     poses = np.concatenate([result.position[ok], result.orientation[ok]], axis=1)
     distinct: list[int] = []
     for k in range(len(poses)):
@@ -221,5 +246,18 @@ def fk_nearest(platform: Platform, theta, guess=None, *, guard: SingularityGuard
     for arr in (pose, guess):
         arr.setflags(write=False)
     near = bool(guard.min_platform_margin > 0 and not margin >= guard.min_platform_margin)
-    return FKNearest(FKStatus.CONVERGED, pose, float(result.residual_mm[ok[distinct[best]]]), guess, float(from_guess[best]),
-                     margin, near, other, other_mm, other_mm < close_mm, len(found), guard, close_mm)
+    return FKNearest(
+        FKStatus.CONVERGED,
+        pose,
+        float(result.residual_mm[ok[distinct[best]]]),
+        guess,
+        float(from_guess[best]),
+        margin,
+        near,
+        other,
+        other_mm,
+        other_mm < close_mm,
+        len(found),
+        guard,
+        close_mm,
+    )

@@ -29,7 +29,9 @@ from .._validation import as_float_array
 from ..platform.geometry import N_LEGS, Platform
 from .poses import NO_ROTATION, RPY, PoseBatch, pose_batch, rotation_matrices
 
-_kf = lazy_kernels("fk")  # numba is imported, and the kernels loaded, on first use (import rss_plan stays light)
+_kf = lazy_kernels(
+    "fk"
+)  # numba is imported, and the kernels loaded, on first use (import rss_plan stays light)
 _ki = lazy_kernels("ik")
 
 __all__ = [
@@ -47,6 +49,7 @@ __all__ = [
     "closure_residual",
     "drive_derivatives",
 ]
+
 
 class LegStatus(enum.IntEnum):
     """Why a leg is (not) fine at a pose."""
@@ -122,7 +125,11 @@ class IKResult:
     @property
     def reachable(self) -> np.ndarray:
         """C1 holds (the leg closes), shape (..., 6)."""
-        return (self.status == LegStatus.OK) | (self.status == LegStatus.BELOW_LIMIT) | (self.status == LegStatus.ABOVE_LIMIT)
+        return (
+            (self.status == LegStatus.OK)
+            | (self.status == LegStatus.BELOW_LIMIT)
+            | (self.status == LegStatus.ABOVE_LIMIT)
+        )
 
     @property
     def within_limits(self) -> np.ndarray:
@@ -200,7 +207,9 @@ def ik(platform: Platform, positions, orientation=None, *, method: str = "exact"
     batch = pose_batch(positions, orientation)
     theta, status, margin = _ik_flat(platform, batch, method == "paper")
     shape = (*batch.shape, N_LEGS)
-    return IKResult(theta.reshape(shape), status.reshape(shape), margin.reshape(shape), platform.drive_limits, method)
+    return IKResult(
+        theta.reshape(shape), status.reshape(shape), margin.reshape(shape), platform.drive_limits, method
+    )
 
 
 _NUMBERS = (float, int)
@@ -244,7 +253,8 @@ def _one_pose(positions, orientation):
 
 
 def _ik_result(theta, status, margin, limits, method):
-    """An :class:`IKResult` without the dataclass's frozen ``__init__`` (the single-pose path; same fields)."""
+    """An :class:`IKResult` without the dataclass's frozen ``__init__`` (the single-pose path; same
+    fields)."""
     out = object.__new__(IKResult)
     out.__dict__.update(theta=theta, status=status, closure_margin=margin, drive_limits=limits, method=method)
     return out
@@ -274,7 +284,9 @@ def _unit_crank(platform: Platform, theta: np.ndarray) -> np.ndarray:
 def _crank_tangent(platform: Platform, theta: np.ndarray) -> np.ndarray:
     """dC_i/dtheta_i = l1 (cos theta u_i - sin theta w_i) [mm/rad], shape (..., 6, 3)."""
     c, s = np.cos(theta)[..., None], np.sin(theta)[..., None]
-    return platform.crank_lengths[:, None] * (c * platform.crank_directions - s * platform.crank_zero_directions)
+    return platform.crank_lengths[:, None] * (
+        c * platform.crank_directions - s * platform.crank_zero_directions
+    )
 
 
 def crank_tips(platform: Platform, theta) -> np.ndarray:
@@ -513,7 +525,9 @@ def jacobian(platform: Platform, positions, orientation=None) -> JacobianResult:
     )
 
 
-def drive_derivatives(platform: Platform, positions, orientation, velocity, angular_velocity, acceleration, angular_acceleration):
+def drive_derivatives(
+    platform: Platform, positions, orientation, velocity, angular_velocity, acceleration, angular_acceleration
+):
     """Drive angles and their first and second derivatives along a pose curve.
 
     The derivatives are with respect to whatever parameter the pose curve's
@@ -553,7 +567,11 @@ def drive_derivatives(platform: Platform, positions, orientation, velocity, angu
     theta, _, _ = _ik_flat(platform, batch, False)
     joints, arm = _joints(platform, batch)
     db = v[:, None, :] + np.cross(w[:, None, :], arm)  # dB/ds
-    ddb = acc[:, None, :] + np.cross(wd[:, None, :], arm) + np.cross(w[:, None, :], np.cross(w[:, None, :], arm))
+    ddb = (
+        acc[:, None, :]
+        + np.cross(wd[:, None, :], arm)
+        + np.cross(w[:, None, :], np.cross(w[:, None, :], arm))
+    )
     crank = _unit_crank(platform, theta)
     l1 = platform.crank_lengths
     tips = platform.base_joints + l1[:, None] * crank
@@ -669,7 +687,11 @@ def fk(platform: Platform, theta, guess=None, *, tol: float = 1e-10, max_iterati
     theta = _theta_array(theta)
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (math.isfinite(tol) and tol > 0):
         raise ValueError(f"tol must be a finite number > 0 mm, got {tol!r}")
-    if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or not 1 <= max_iterations <= 10_000:
+    if (
+        isinstance(max_iterations, bool)
+        or not isinstance(max_iterations, (int, np.integer))
+        or not 1 <= max_iterations <= 10_000
+    ):
         raise ValueError(f"max_iterations must be a whole number from 1 to 10000, got {max_iterations!r}")
     if guess is None:
         guess = (platform.home_pose[:3], platform.home_pose[3:])
@@ -686,7 +708,11 @@ def fk(platform: Platform, theta, guess=None, *, tol: float = 1e-10, max_iterati
         pos = np.broadcast_to(pos.reshape(*gbatch.shape, 3), (*shape, 3)).reshape(-1, 3)
         rot = np.broadcast_to(rot.reshape(*gbatch.shape, 9), (*shape, 9)).reshape(-1, 9)
     n = math.prod(shape)
-    theta_f = theta.reshape(n, N_LEGS) if theta.shape[:-1] == shape else np.broadcast_to(theta, (*shape, N_LEGS)).reshape(n, N_LEGS)
+    theta_f = (
+        theta.reshape(n, N_LEGS)
+        if theta.shape[:-1] == shape
+        else np.broadcast_to(theta, (*shape, N_LEGS)).reshape(n, N_LEGS)
+    )
     pos = pos.copy()  # the kernel iterates on these in place
     rot = rot.copy()
     residual = np.empty(n)
@@ -694,7 +720,18 @@ def fk(platform: Platform, theta, guess=None, *, tol: float = 1e-10, max_iterati
     status = np.empty(n, dtype=np.int8)
     rpy = np.empty((n, 3))
     kernel = _kf.fk_parallel if n >= 64 else _kf.fk_serial
-    kernel(np.ascontiguousarray(theta_f), platform.legs, float(tol), int(max_iterations), pos, rot, rpy, residual, iterations, status)
+    kernel(
+        np.ascontiguousarray(theta_f),
+        platform.legs,
+        float(tol),
+        int(max_iterations),
+        pos,
+        rot,
+        rpy,
+        residual,
+        iterations,
+        status,
+    )
     return FKResult(
         pos.reshape(*shape, 3),
         rpy.reshape(*shape, 3),

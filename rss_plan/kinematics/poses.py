@@ -25,8 +25,16 @@ import numpy as np
 
 from .._validation import as_float_array
 
-__all__ = ["PoseBatch", "pose_batch", "rotation_matrices", "NO_ROTATION", "RPY", "QUATERNION", "MATRIX",
-           "ORTHONORMAL_TOLERANCE"]
+__all__ = [
+    "PoseBatch",
+    "pose_batch",
+    "rotation_matrices",
+    "NO_ROTATION",
+    "RPY",
+    "QUATERNION",
+    "MATRIX",
+    "ORTHONORMAL_TOLERANCE",
+]
 
 NO_ROTATION, RPY, QUATERNION, MATRIX = 0, 1, 2, 3
 _WIDTH = {NO_ROTATION: 0, RPY: 3, QUATERNION: 4, MATRIX: 9}
@@ -70,10 +78,15 @@ def _check_proper(matrices: np.ndarray) -> None:
     if bad.any():
         j = int(np.argmax(bad))
         index = int(np.flatnonzero(finite)[j])
-        what = "a reflection (det < 0)" if det[j] < 0 and gap[j] <= ORTHONORMAL_TOLERANCE else (
-            f"not orthonormal (max |R^T R - I| = {gap[j]:.3g}, at most {ORTHONORMAL_TOLERANCE:g})")
-        raise ValueError(f"orientation matrix {index} is not a proper rotation: {what}, det = {det[j]:.6g}; "
-                         f"got {np.round(m[j], 6).tolist()}")
+        what = (
+            "a reflection (det < 0)"
+            if det[j] < 0 and gap[j] <= ORTHONORMAL_TOLERANCE
+            else (f"not orthonormal (max |R^T R - I| = {gap[j]:.3g}, at most {ORTHONORMAL_TOLERANCE:g})")
+        )
+        raise ValueError(
+            f"orientation matrix {index} is not a proper rotation: {what}, det = {det[j]:.6g}; "
+            f"got {np.round(m[j], 6).tolist()}"
+        )
 
 
 def _rotation():
@@ -138,14 +151,17 @@ def pose_batch(positions, orientation=None) -> PoseBatch:
             kind, obatch = QUATERNION, data.shape[:-1]
         else:
             raise ValueError(
-                f"expected orientation of shape (..., 3) roll-pitch-yaw, (..., 4) quaternion "
+                "expected orientation of shape (..., 3) roll-pitch-yaw, (..., 4) quaternion "
                 f"or (..., 3, 3) matrix, got {data.shape}"
             )
     if obatch != batch:
         try:
             batch = np.broadcast_shapes(batch, obatch)
         except ValueError:
-            raise ValueError(f"positions of shape {pos.shape} and orientation of shape {np.shape(orientation)} do not broadcast") from None
+            raise ValueError(
+                f"positions of shape {pos.shape} and orientation of shape {np.shape(orientation)} do not"
+                " broadcast"
+            ) from None
         pos = np.broadcast_to(pos, (*batch, 3))
         if data is not None:
             data = np.broadcast_to(data, (*batch, data.shape[-1]))

@@ -32,7 +32,10 @@ import numpy as np
 from .._kernels import singular as _ks
 from .._validation import count, finite_number
 from ..platform.geometry import N_LEGS, Platform
-from .core import _characteristic_length, ik  # mean |B~_i|: the length W's moments are divided by (as the streamer)
+from .core import (
+    _characteristic_length,
+    ik,
+)  # mean |B~_i|: the length W's moments are divided by (as the streamer)
 from .poses import pose_batch
 
 __all__ = [
@@ -87,8 +90,11 @@ class SingularityGuard:
     min_crank_rod_margin: float = CRANK_ROD_DEFAULT
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "min_platform_margin",
-                           finite_number(self.min_platform_margin, "min_platform_margin", lo=0.0, hi=1.0 - 1e-12))
+        object.__setattr__(
+            self,
+            "min_platform_margin",
+            finite_number(self.min_platform_margin, "min_platform_margin", lo=0.0, hi=1.0 - 1e-12),
+        )
         object.__setattr__(
             self,
             "min_crank_rod_margin",
@@ -114,7 +120,11 @@ class SingularityGuard:
 
     def describe(self) -> str:
         """One line for people."""
-        plat = f"platform margin >= {self.min_platform_margin:.3g}" if self.min_platform_margin > 0 else "platform margin off"
+        plat = (
+            f"platform margin >= {self.min_platform_margin:.3g}"
+            if self.min_platform_margin > 0
+            else "platform margin off"
+        )
         crank = (
             f"crank-rod margin >= {math.degrees(self.min_crank_rod_margin):.3g} deg"
             if self.min_crank_rod_margin > 0
@@ -166,8 +176,15 @@ def platform_margin(platform: Platform, positions, orientation=None, theta=None)
         raise ValueError(f"expected drive angles of shape (..., 6), got {theta.shape}")
     theta = np.ascontiguousarray(np.broadcast_to(theta, (*batch.shape, N_LEGS)).reshape(n, N_LEGS))
     out = np.empty(n)
-    _ks.pose_margins(batch.positions, batch.kind, batch.orientation, np.ascontiguousarray(platform.legs), theta,
-                     _characteristic_length(platform), out)
+    _ks.pose_margins(
+        batch.positions,
+        batch.kind,
+        batch.orientation,
+        np.ascontiguousarray(platform.legs),
+        theta,
+        _characteristic_length(platform),
+        out,
+    )
     return out.reshape(batch.shape)
 
 
@@ -219,7 +236,8 @@ class ZoneGuard:
 
     @property
     def guarded(self) -> int:
-        """Feasible points within the guard: counted at stride 1, else ``feasible * guarded_fraction`` rounded."""
+        """Feasible points within the guard: counted at stride 1, else ``feasible * guarded_fraction``
+        rounded."""
         if self.exact:
             return self.feasible - self.below_either
         return round(self.feasible * self.guarded_fraction)
@@ -244,12 +262,20 @@ class ZoneGuard:
 
     def describe(self) -> str:
         """One line for people."""
-        where = "" if self.exact else (f" (estimated at a stride of {self.stride} in x and y: "
-                                        f"{self.evaluated:,} feasible points evaluated)")
-        return (f"within the singularity guard: {self.guarded:,} points, {100 * self.guarded_fraction:.3f} % of the "
-                f"feasible{where}; below it {self.below_either:,} evaluated (crank-rod {self.below_crank_rod:,}, platform "
-                f"{self.below_platform:,}); smallest platform margin {self.smallest_platform:.3g}, crank-rod margin "
-                f"{math.degrees(self.smallest_crank_rod):.3g} deg")
+        where = (
+            ""
+            if self.exact
+            else (
+                f" (estimated at a stride of {self.stride} in x and y: "
+                f"{self.evaluated:,} feasible points evaluated)"
+            )
+        )
+        return (
+            f"within the singularity guard: {self.guarded:,} points, {100 * self.guarded_fraction:.3f} % of"
+            f" the feasible{where}; below it {self.below_either:,} evaluated (crank-rod"
+            f" {self.below_crank_rod:,}, platform {self.below_platform:,}); smallest platform margin"
+            f" {self.smallest_platform:.3g}, crank-rod margin {math.degrees(self.smallest_crank_rod):.3g} deg"
+        )
 
 
 def auto_stride(feasible: int, budget: int = GUARD_POINTS) -> int:
@@ -263,7 +289,9 @@ def auto_stride(feasible: int, budget: int = GUARD_POINTS) -> int:
     return max(1, math.ceil(math.sqrt(feasible / budget)))
 
 
-def zone_guard(platform: Platform, zone, guard: SingularityGuard | None = None, *, stride: int = 1) -> ZoneGuard:
+def zone_guard(
+    platform: Platform, zone, guard: SingularityGuard | None = None, *, stride: int = 1
+) -> ZoneGuard:
     """Count the feasible points of an operating area zone that the singularity guard keeps.
 
     The feasible points of ``zone.mask`` (at every ``stride``-th x and y) are
@@ -324,5 +352,15 @@ def zone_guard(platform: Platform, zone, guard: SingularityGuard | None = None, 
         smallest,
     )
     n = below.sum(axis=0)
-    return ZoneGuard(guard, int(zone.count), stride, int(n[0]), int(n[1]), int(n[2]), int(n[3]),
-                     float(smallest[:, 0].min()), float(smallest[:, 1].min()), time.perf_counter() - t0)
+    return ZoneGuard(
+        guard,
+        int(zone.count),
+        stride,
+        int(n[0]),
+        int(n[1]),
+        int(n[2]),
+        int(n[3]),
+        float(smallest[:, 0].min()),
+        float(smallest[:, 1].min()),
+        time.perf_counter() - t0,
+    )

@@ -64,7 +64,9 @@ class HelixPath(BasePath):
     ):
         super().__init__(s_start, s_end)
         values = zip((radius, omega, pitch, z0), ("radius", "omega", "pitch", "z0"))
-        self.radius, self.omega, self.pitch, self.z0 = (finite_number(v, f"helix {k}", allow_inf=True) for v, k in values)
+        self.radius, self.omega, self.pitch, self.z0 = (
+            finite_number(v, f"helix {k}", allow_inf=True) for v, k in values
+        )
         if not all(math.isfinite(v) for v in (self.radius, self.omega, self.pitch, self.z0)):
             raise ValueError("helix radius, omega, pitch and z0 must be finite")
         if self.radius < 0:
@@ -119,7 +121,9 @@ class LinePath(BasePath):
         self.start = readonly(vector(start, 3, "start"))
         self.end = readonly(vector(end, 3, "end"))
         self.orientation = readonly(vector(orientation, 3, "orientation"))
-        self.end_orientation = readonly(self.orientation if end_orientation is None else vector(end_orientation, 3, "end_orientation"))
+        self.end_orientation = readonly(
+            self.orientation if end_orientation is None else vector(end_orientation, 3, "end_orientation")
+        )
         r0 = Rotation.from_euler("xyz", self.orientation)
         self._r0 = r0
         self._rotvec = (Rotation.from_euler("xyz", self.end_orientation) * r0.inv()).as_rotvec()
@@ -182,7 +186,8 @@ class CirclePath(BasePath):
         super().__init__(s_start, s_end)
         self.center = readonly(vector(center, 3, "center"))
         self.radius, self.omega, self.phase = (
-            finite_number(v, f"circle {k}", allow_inf=True) for v, k in ((radius, "radius"), (omega, "omega"), (phase, "phase"))
+            finite_number(v, f"circle {k}", allow_inf=True)
+            for v, k in ((radius, "radius"), (omega, "omega"), (phase, "phase"))
         )
         if not (math.isfinite(self.radius) and self.radius > 0):
             raise ValueError(f"circle radius must be positive [mm], got {radius}")

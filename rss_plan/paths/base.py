@@ -162,7 +162,9 @@ class BasePath:
     kind: str = "path"
 
     def __init__(self, s_start: float, s_end: float, waypoint_s: ArrayLike | None = None):
-        s_start, s_end = (finite_number(v, k, allow_inf=True) for v, k in ((s_start, "s_start"), (s_end, "s_end")))
+        s_start, s_end = (
+            finite_number(v, k, allow_inf=True) for v, k in ((s_start, "s_start"), (s_end, "s_end"))
+        )
         if not (math.isfinite(s_start) and math.isfinite(s_end) and s_start < s_end):
             raise ValueError(f"expected finite s_start < s_end, got [{s_start}, {s_end}]")
         self.s_start = s_start
@@ -300,7 +302,10 @@ class BasePath:
             raise ValueError("path parameters must be finite")
         slack = 1e-9 * max(1.0, abs(self.s_start), abs(self.s_end))
         if s.size and (s.min() < self.s_start - slack or s.max() > self.s_end + slack):
-            raise ValueError(f"path parameters must lie in [{self.s_start:g}, {self.s_end:g}], got [{s.min():g}, {s.max():g}]")
+            raise ValueError(
+                f"path parameters must lie in [{self.s_start:g}, {self.s_end:g}], got [{s.min():g},"
+                f" {s.max():g}]"
+            )
         return np.clip(s, self.s_start, self.s_end)
 
     def _poses(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -316,4 +321,3 @@ def fixed_orientation(rpy: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, 
     rpy = np.broadcast_to(np.asarray(rpy, dtype=float), (n, 3))
     zero = np.zeros((n, 3))
     return rpy, zero, zero
-

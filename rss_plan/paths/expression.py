@@ -147,9 +147,17 @@ def _rpy_motion(rpy: np.ndarray, d_rpy: np.ndarray, dd_rpy: np.ndarray) -> tuple
     a2 = np.column_stack([-sy, cy, zero])
     a3 = np.column_stack([zero, zero, one])
     omega = dr[:, None] * a1 + dp[:, None] * a2 + dy[:, None] * a3
-    da1 = dp[:, None] * np.column_stack([-cy * sp, -sy * sp, -cp]) + dy[:, None] * np.column_stack([-sy * cp, cy * cp, zero])
+    da1 = dp[:, None] * np.column_stack([-cy * sp, -sy * sp, -cp]) + dy[:, None] * np.column_stack(
+        [-sy * cp, cy * cp, zero]
+    )
     da2 = dy[:, None] * np.column_stack([-cy, -sy, zero])
-    d_omega = dd_rpy[:, 0:1] * a1 + dd_rpy[:, 1:2] * a2 + dd_rpy[:, 2:3] * a3 + dr[:, None] * da1 + dp[:, None] * da2
+    d_omega = (
+        dd_rpy[:, 0:1] * a1
+        + dd_rpy[:, 1:2] * a2
+        + dd_rpy[:, 2:3] * a3
+        + dr[:, None] * da1
+        + dp[:, None] * da2
+    )
     return omega, d_omega
 
 
@@ -207,7 +215,9 @@ class ExpressionPath(BasePath):
                 roots[name] = (f, d, graph.derive(d))
             except ValueError as exc:
                 raise ExpressionError(name, str(exc)) from None
-            self.expressions[name] = Expression._node(graph, f, text if isinstance(text, str) else repr(float(text)))
+            self.expressions[name] = Expression._node(
+                graph, f, text if isinstance(text, str) else repr(float(text))
+            )
         # evaluation order: position, velocity, acceleration of x y z, then of roll pitch yaw
         slots = [(n, k) for group in (COORDINATES[:3], COORDINATES[3:]) for k in range(3) for n in group]
         self._program = graph.program([roots[n][k] for n, k in slots])
@@ -219,7 +229,10 @@ class ExpressionPath(BasePath):
                 bad = ~np.isfinite(values[name, k])
                 if bad.any():
                     what = ("", "the first derivative of ", "the second derivative of ")[k]
-                    raise ExpressionError(name, f"{what}{self.expressions[name].text!r} is not finite at s = {s[np.argmax(bad)]:g}")
+                    raise ExpressionError(
+                        name,
+                        f"{what}{self.expressions[name].text!r} is not finite at s = {s[np.argmax(bad)]:g}",
+                    )
         if all(graph.is_const(roots[n][0]) for n in COORDINATES):
             raise ValueError("expression path does not move: every coordinate is constant")
 

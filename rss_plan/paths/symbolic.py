@@ -96,7 +96,9 @@ class Graph:
         i = self._ids.get(node)
         if i is None:
             if len(self.nodes) >= MAX_NODES:
-                raise ValueError(f"expression too large: it and its first two derivatives need more than {MAX_NODES} nodes")
+                raise ValueError(
+                    f"expression too large: it and its first two derivatives need more than {MAX_NODES} nodes"
+                )
             i = len(self.nodes)
             self.nodes.append(node)
             self._ids[node] = i
@@ -279,7 +281,6 @@ class Graph:
         return text[root] if len(text[root]) <= most else None
 
 
-
 def parse(graph: Graph, text: str) -> int:
     """The node of an expression text in ``graph``.
 
@@ -311,6 +312,7 @@ def parse(graph: Graph, text: str) -> int:
     except (RecursionError, MemoryError):
         raise ValueError(reason) from None
 
+
 def _parse_linear(graph: Graph, text: str) -> int:
     """Shunting-yard over the tokens: operands and operators on explicit stacks."""
     values: list[int] = []
@@ -329,7 +331,9 @@ def _parse_linear(graph: Graph, text: str) -> int:
         m = _TOKEN.match(text, pos)
         if m is None or m.end() == pos:
             if text[pos:].strip():
-                raise _Unsupported(f"not a valid expression: unexpected {text[pos:pos + 10]!r} at character {pos}")
+                raise _Unsupported(
+                    f"not a valid expression: unexpected {text[pos : pos + 10]!r} at character {pos}"
+                )
             break
         if "\n" in text[pos : m.start(m.lastgroup)] and depth == 0:
             raise _Unsupported(f"not a valid expression: a line break outside parentheses at character {pos}")
@@ -342,19 +346,25 @@ def _parse_linear(graph: Graph, text: str) -> int:
                 raise _Unsupported("not a valid expression: leading zeros")
             v = float(tok.replace("_", ""))
             if not math.isfinite(v):
-                raise ValueError(f"number {tok if len(tok) <= 24 else tok[:20] + '...'} is too large for a float")
+                raise ValueError(
+                    f"number {tok if len(tok) <= 24 else tok[:20] + '...'} is too large for a float"
+                )
             values.append(graph.const(v))
             expect_operand = False
         elif kind == "name":
             if not expect_operand:
-                raise _Unsupported(f"not a valid expression: unexpected name {tok!r} at character {m.start(kind)}")
+                raise _Unsupported(
+                    f"not a valid expression: unexpected name {tok!r} at character {m.start(kind)}"
+                )
             nxt = _TOKEN.match(text, pos)
             if nxt is not None and nxt.group("op") == "(":
                 if tok not in FUNCTIONS:
                     raise _Unsupported(f"unknown function {tok!r}; allowed: {', '.join(FUNCTIONS)}")
                 depth += 1
                 if depth > MAX_DEPTH:
-                    raise ValueError(f"expression nested too deeply: more than {MAX_DEPTH} levels of parentheses and calls")
+                    raise ValueError(
+                        f"expression nested too deeply: more than {MAX_DEPTH} levels of parentheses and calls"
+                    )
                 ops.append("call:" + tok)
                 pos = nxt.end()
                 continue
@@ -363,18 +373,28 @@ def _parse_linear(graph: Graph, text: str) -> int:
             elif tok in CONSTANTS:
                 values.append(graph.const(CONSTANTS[tok]))
             else:
-                raise _Unsupported(f"unknown name {tok!r}; allowed: s, {', '.join(CONSTANTS)} and the functions {', '.join(FUNCTIONS)}")
+                raise _Unsupported(
+                    f"unknown name {tok!r}; allowed: s, {', '.join(CONSTANTS)} and the functions"
+                    f" {', '.join(FUNCTIONS)}"
+                )
             expect_operand = False
         elif tok == "(":
             if not expect_operand:
-                raise _Unsupported(f"not a valid expression: a call of something that is not a function, at character {m.start(kind)}")
+                raise _Unsupported(
+                    "not a valid expression: a call of something that is not a function, at character"
+                    f" {m.start(kind)}"
+                )
             depth += 1
             if depth > MAX_DEPTH:
-                raise ValueError(f"expression nested too deeply: more than {MAX_DEPTH} levels of parentheses and calls")
+                raise ValueError(
+                    f"expression nested too deeply: more than {MAX_DEPTH} levels of parentheses and calls"
+                )
             ops.append("(")
         elif tok == ")":
             if expect_operand:
-                raise _Unsupported(f"not a valid expression: missing operand before ')' at character {m.start(kind)}")
+                raise _Unsupported(
+                    f"not a valid expression: missing operand before ')' at character {m.start(kind)}"
+                )
             while ops and ops[-1] != "(" and not ops[-1].startswith("call:"):
                 reduce(ops.pop())
             if not ops:
@@ -385,7 +405,9 @@ def _parse_linear(graph: Graph, text: str) -> int:
                 values.append(graph.call(top[5:], values.pop()))
         elif expect_operand:
             if tok not in "+-":
-                raise _Unsupported(f"not a valid expression: missing operand before {tok!r} at character {m.start(kind)}")
+                raise _Unsupported(
+                    f"not a valid expression: missing operand before {tok!r} at character {m.start(kind)}"
+                )
             ops.append("neg" if tok == "-" else "pos")
         else:
             op = _BINARY[tok]
@@ -407,8 +429,10 @@ def _parse_linear(graph: Graph, text: str) -> int:
         reduce(op)
     return values.pop()
 
+
 def _from_ast(graph: Graph, node) -> int:
-    """The node of a Python :mod:`ast` (depth bounded by the caller); ValueError naming what is not allowed."""
+    """The node of a Python :mod:`ast` (depth bounded by the caller); ValueError naming what is not
+    allowed."""
     if isinstance(node, ast.Expression):
         return _from_ast(graph, node.body)
     if isinstance(node, ast.Constant):
@@ -426,7 +450,10 @@ def _from_ast(graph: Graph, node) -> int:
             return graph.s
         if node.id in CONSTANTS:
             return graph.const(CONSTANTS[node.id])
-        raise ValueError(f"unknown name {node.id!r}; allowed: s, {', '.join(CONSTANTS)} and the functions {', '.join(FUNCTIONS)}")
+        raise ValueError(
+            f"unknown name {node.id!r}; allowed: s, {', '.join(CONSTANTS)} and the functions"
+            f" {', '.join(FUNCTIONS)}"
+        )
     if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
         inner = _from_ast(graph, node.operand)
         return graph.op("neg", inner) if isinstance(node.op, ast.USub) else inner
@@ -462,7 +489,8 @@ class Program:
         return len(self._steps)
 
     def __call__(self, s: np.ndarray) -> list[np.ndarray]:
-        """Values of the roots at s (n,), each shape (n,); NaN or inf where undefined (never raises for them)."""
+        """Values of the roots at s (n,), each shape (n,); NaN or inf where undefined (never raises for
+        them)."""
         s = np.asarray(s, dtype=float)
         if len(s) <= _CHUNK:
             return self._run(s)

@@ -69,13 +69,18 @@ class WaypointPath(BasePath):
         m = len(positions)
         if m < 2:
             raise ValueError(f"a waypoint path needs at least 2 waypoints, got {m}")
-        orientation = np.zeros((m, 3)) if orientation is None else as_float_array(orientation, "waypoint orientation")
+        orientation = (
+            np.zeros((m, 3)) if orientation is None else as_float_array(orientation, "waypoint orientation")
+        )
         if orientation.shape != (m, 3):
             raise ValueError(f"expected waypoint orientation of shape ({m}, 3), got {orientation.shape}")
         for name, arr in (("position", positions), ("orientation", orientation)):
             bad = ~np.isfinite(arr).all(axis=1)
             if bad.any():
-                raise ValueError(f"waypoint {int(np.argmax(bad))}: {name} must be finite, got {arr[np.argmax(bad)].tolist()}")
+                raise ValueError(
+                    f"waypoint {int(np.argmax(bad))}: {name} must be finite, got"
+                    f" {arr[np.argmax(bad)].tolist()}"
+                )
         super().__init__(0.0, float(m - 1), np.arange(m, dtype=float))
         self.positions = readonly(positions)
         self.orientations = readonly(orientation)
@@ -98,7 +103,9 @@ class WaypointPath(BasePath):
         # R(s) = R_j exp(r_j(s - s_j)) on [s_j, s_j+1], r_j a cubic (RotationSpline's PPoly):
         # evaluated per interval here, with the polynomial in Horner form.
         self._rot_knots = self._rotations.interpolator.x
-        self._rot_coeff = np.ascontiguousarray(np.moveaxis(self._rotations.interpolator.c, 0, -1))  # (m-1, 3, 4)
+        self._rot_coeff = np.ascontiguousarray(
+            np.moveaxis(self._rotations.interpolator.c, 0, -1)
+        )  # (m-1, 3, 4)
         self._rot_matrices = rotations.as_matrix()
 
     def _orientation(self, s: np.ndarray):
@@ -136,8 +143,10 @@ def _check_steps(positions: np.ndarray, orientation: np.ndarray, turn: np.ndarra
     same = np.all(positions[1:] == positions[:-1], axis=1) & (turn <= _SAME_TURN)
     if same.any():
         j = int(np.argmax(same))
-        whole_turns = "" if np.array_equal(orientation[j], orientation[j + 1]) else (
-            " (their roll, pitch, yaw differ by whole turns, which is the same orientation)"
+        whole_turns = (
+            ""
+            if np.array_equal(orientation[j], orientation[j + 1])
+            else (" (their roll, pitch, yaw differ by whole turns, which is the same orientation)")
         )
         raise ValueError(f"waypoints {j} and {j + 1} are the same pose{whole_turns}; drop one")
     step = np.diff(orientation, axis=0)
@@ -146,7 +155,7 @@ def _check_steps(positions: np.ndarray, orientation: np.ndarray, turn: np.ndarra
         j, k = (int(i) for i in np.argwhere(far)[0])
         name = ("roll", "pitch", "yaw")[k]
         raise ValueError(
-            f"waypoints {j} and {j + 1}: {name} changes by {step[j, k]:.6g} rad, half a turn or more; between waypoints "
-            f"the orientation turns the shortest way ({turn[j]:.3g} rad here), so give angles less than pi apart "
-            "and add waypoints for a larger turn"
+            f"waypoints {j} and {j + 1}: {name} changes by {step[j, k]:.6g} rad, half a turn or more; between"
+            f" waypoints the orientation turns the shortest way ({turn[j]:.3g} rad here), so give angles less"
+            " than pi apart and add waypoints for a larger turn"
         )

@@ -42,7 +42,8 @@ __all__ = ["DriveMap", "CommandRangeError", "ANGLE_UNITS", "ROUNDING_RAD", "whol
 N_DRIVES = 6
 #: Units whose values are angles: their columns are ``servo_1..6``; any other unit's are ``command_1..6``.
 ANGLE_UNITS = ("rad", "deg")
-#: A command past its range by at most this much angle [rad] (times the scale) is rounding: it is set to the range end.
+# : A command past its range by at most this much angle [rad] (times the scale) is rounding: it is set to the
+# range end.
 ROUNDING_RAD = 1e-9
 #: A range end of an integer map this near a whole number (relative, at least 1 unit) is that number.
 WHOLE_TOL = 1e-9
@@ -135,14 +136,17 @@ class DriveMap:
         for i in range(N_DRIVES):
             d = i + 1
             if not (math.isfinite(self.scale[i]) and self.scale[i] > 0):
-                raise ValueError(f"scale of drive {d} must be a positive number of units per rad, got {self.scale[i]}")
+                raise ValueError(
+                    f"scale of drive {d} must be a positive number of units per rad, got {self.scale[i]}"
+                )
             if not math.isfinite(self.offset[i]):
                 raise ValueError(f"offset of drive {d} must be finite, got {self.offset[i]}")
             if self.sign[i] not in (1.0, -1.0):
                 raise ValueError(f"sign of drive {d} must be +1 or -1, got {self.sign[i]}")
             if math.isnan(self.lower[i]) or math.isnan(self.upper[i]) or self.lower[i] > self.upper[i]:
                 raise ValueError(
-                    f"command range of drive {d} must be [lower, upper] with lower <= upper, got [{self.lower[i]}, {self.upper[i]}]"
+                    f"command range of drive {d} must be [lower, upper] with lower <= upper, got"
+                    f" [{self.lower[i]}, {self.upper[i]}]"
                 )
         if not isinstance(self.unit, str) or not self.unit:
             raise ValueError(f"unit must be a non-empty string, got {self.unit!r}")
@@ -150,15 +154,23 @@ class DriveMap:
             lower, upper = whole_units_inward(self.lower, self.upper)
             for i in range(N_DRIVES):
                 if lower[i] > upper[i]:
-                    raise ValueError(f"command range of drive {i + 1} holds no whole count: "
-                                     f"[{self.lower[i]}, {self.upper[i]}] {self.unit}")
+                    raise ValueError(
+                        f"command range of drive {i + 1} holds no whole count: "
+                        f"[{self.lower[i]}, {self.upper[i]}] {self.unit}"
+                    )
             object.__setattr__(self, "lower", readonly(lower))
             object.__setattr__(self, "upper", readonly(upper))
 
     # ---------------------------------------------------------------- presets
     @classmethod
-    def degrees(cls, *, sign: ArrayLike = 1.0, offset_deg: ArrayLike = 0.0, lower: ArrayLike = -math.inf,
-                upper: ArrayLike = math.inf) -> DriveMap:
+    def degrees(
+        cls,
+        *,
+        sign: ArrayLike = 1.0,
+        offset_deg: ArrayLike = 0.0,
+        lower: ArrayLike = -math.inf,
+        upper: ArrayLike = math.inf,
+    ) -> DriveMap:
         """Commands in degrees: ``offset_deg + sign * degrees(theta)``.
 
         Examples
@@ -169,8 +181,15 @@ class DriveMap:
         return cls(180.0 / math.pi, offset_deg, sign, lower, upper, "deg")
 
     @classmethod
-    def servo_us(cls, *, center_us: ArrayLike = 1500.0, us_per_rad: ArrayLike = 1000.0 / math.pi, sign: ArrayLike = 1.0,
-                 lower_us: ArrayLike = 1000.0, upper_us: ArrayLike = 2000.0) -> DriveMap:
+    def servo_us(
+        cls,
+        *,
+        center_us: ArrayLike = 1500.0,
+        us_per_rad: ArrayLike = 1000.0 / math.pi,
+        sign: ArrayLike = 1.0,
+        lower_us: ArrayLike = 1000.0,
+        upper_us: ArrayLike = 2000.0,
+    ) -> DriveMap:
         """Servo pulse width in microseconds.
 
         The default is the common servo: 1500 us at theta = 0 and 1000 /
@@ -184,8 +203,15 @@ class DriveMap:
         return cls(us_per_rad, center_us, sign, lower_us, upper_us, "us")
 
     @classmethod
-    def encoder(cls, counts_per_rev: ArrayLike, *, offset_counts: ArrayLike = 0.0, sign: ArrayLike = 1.0,
-                lower: ArrayLike = -math.inf, upper: ArrayLike = math.inf) -> DriveMap:
+    def encoder(
+        cls,
+        counts_per_rev: ArrayLike,
+        *,
+        offset_counts: ArrayLike = 0.0,
+        sign: ArrayLike = 1.0,
+        lower: ArrayLike = -math.inf,
+        upper: ArrayLike = math.inf,
+    ) -> DriveMap:
         """Encoder counts, ``counts_per_rev`` per revolution, rounded to whole counts.
 
         Examples
@@ -193,7 +219,15 @@ class DriveMap:
         >>> DriveMap.encoder(4096).to_command(np.full(6, np.pi / 2)).tolist()[0]
         1024.0
         """
-        return cls(np.asarray(counts_per_rev, dtype=float) / (2 * math.pi), offset_counts, sign, lower, upper, "counts", True)
+        return cls(
+            np.asarray(counts_per_rev, dtype=float) / (2 * math.pi),
+            offset_counts,
+            sign,
+            lower,
+            upper,
+            "counts",
+            True,
+        )
 
     # ---------------------------------------------------------------- mapping
     def to_command(self, theta: ArrayLike, *, checked: bool = True) -> np.ndarray:
@@ -287,7 +321,8 @@ class DriveMap:
 
     @property
     def column_prefix(self) -> str:
-        """``"servo"`` for angle units (rad, deg), ``"command"`` otherwise: file columns are ``<prefix>_1..6``.
+        """``"servo"`` for angle units (rad, deg), ``"command"`` otherwise: file columns are
+        ``<prefix>_1..6``.
 
         Examples
         --------
@@ -370,4 +405,3 @@ class DriveMap:
         if bad.any():
             idx = tuple(np.argwhere(bad)[0])
             raise CommandRangeError(f"drive {idx[-1] + 1}: {name} = {arr[idx]} {unit} is not finite")
-

@@ -56,6 +56,7 @@ PAPER_PARAMETERS: Mapping[str, float] = {
     "l2": 168.0,
 }
 
+
 def joint_angle_pattern(phi: float) -> np.ndarray:
     """Angles of the six joints around their circle.
 
@@ -171,7 +172,10 @@ class Platform:
 
         put("base_joints", broadcast(self.base_joints, (N_LEGS, 3), "base_joint", GeometryError))
         put("platform_joints", broadcast(self.platform_joints, (N_LEGS, 3), "platform_joint", GeometryError))
-        put("crank_directions", broadcast(self.crank_directions, (N_LEGS, 3), "crank_direction", GeometryError))
+        put(
+            "crank_directions",
+            broadcast(self.crank_directions, (N_LEGS, 3), "crank_direction", GeometryError),
+        )
         put("crank_lengths", broadcast(self.crank_lengths, (N_LEGS,), "l1", GeometryError))
         put("rod_lengths", broadcast(self.rod_lengths, (N_LEGS,), "l2", GeometryError))
         put("branches", broadcast(self.branches, (N_LEGS,), "branch", GeometryError))
@@ -191,17 +195,23 @@ class Platform:
             zero = np.tile(_EZ, (N_LEGS, 1))
             for i, u in enumerate(self.crank_directions):
                 if abs(u[2]) > 1e-9 or abs(np.linalg.norm(u) - 1.0) > 1e-9:
-                    raise GeometryError(f"crank_direction of leg {i + 1} must be a horizontal unit vector, got {u.tolist()}")
+                    raise GeometryError(
+                        f"crank_direction of leg {i + 1} must be a horizontal unit vector, got {u.tolist()}"
+                    )
         else:
             zero = broadcast(self.zero_directions, (N_LEGS, 3), "zero_direction", GeometryError)
             put("zero_directions", zero)
             _check_finite(zero, "zero_direction")
             for i, (u, w) in enumerate(zip(self.crank_directions, zero, strict=True)):
                 if abs(np.linalg.norm(w) - 1.0) > 1e-9:
-                    raise GeometryError(f"zero_direction of leg {i + 1} must be a unit vector, got {w.tolist()}")
+                    raise GeometryError(
+                        f"zero_direction of leg {i + 1} must be a unit vector, got {w.tolist()}"
+                    )
                 if abs(np.linalg.norm(u) - 1.0) > 1e-9 or abs(float(u @ w)) > 1e-9:
-                    raise GeometryError(f"crank_direction of leg {i + 1} must be a unit vector perpendicular to its "
-                                        f"zero_direction {w.tolist()}, got {u.tolist()}")
+                    raise GeometryError(
+                        f"crank_direction of leg {i + 1} must be a unit vector perpendicular to its "
+                        f"zero_direction {w.tolist()}, got {u.tolist()}"
+                    )
         for i, s in enumerate(self.branches):
             if s not in (1.0, -1.0):
                 raise GeometryError(f"branch of leg {i + 1} must be +1 or -1, got {s}")
@@ -293,7 +303,14 @@ class Platform:
         'custom'
         """
         scalars = {}
-        for key, value in (("R", R), ("r", r), ("h_b", h_b), ("h_mp", h_mp), ("phi_b", phi_b), ("phi_mp", phi_mp)):
+        for key, value in (
+            ("R", R),
+            ("r", r),
+            ("h_b", h_b),
+            ("h_mp", h_mp),
+            ("phi_b", phi_b),
+            ("phi_mp", phi_mp),
+        ):
             arr = as_float_array(value, key, GeometryError)
             if arr.shape != ():
                 raise GeometryError(f"{key} must be one number, got shape {arr.shape}")
@@ -321,8 +338,9 @@ class Platform:
         if np.any(np.abs(lean) < 1e-12):
             leg = int(np.argmin(np.abs(lean))) + 1
             raise GeometryError(
-                f"leg {leg}: the platform joint has no offset along the crank plane (it lies straight out from "
-                "the drive axis), so the side the crank turns to (s_i) is undefined; change R, r, phi_b or phi_mp"
+                f"leg {leg}: the platform joint has no offset along the crank plane (it lies straight out"
+                " from the drive axis), so the side the crank turns to (s_i) is undefined; change R, r,"
+                " phi_b or phi_mp"
             )
         return cls(base, top, np.sign(lean)[:, None] * tangent, l1, l2, branches, drive_limits, name)
 

@@ -143,7 +143,9 @@ def rig_animation(
     legs = [ax.plot([], [], [], lw=2.5, marker="o", markersize=2.5)[0] for _ in range(6)]
     plate = Poly3DCollection([rig.platform_joints[0]], facecolor="#4a78b5", edgecolor="#1a3d6d", alpha=0.5)
     ax.add_collection3d(plate)
-    every = np.concatenate([rig.base_outline, rig.crank_tips.reshape(-1, 3), rig.platform_joints.reshape(-1, 3)])
+    every = np.concatenate(
+        [rig.base_outline, rig.crank_tips.reshape(-1, 3), rig.platform_joints.reshape(-1, 3)]
+    )
     lo, hi = every.min(axis=0), every.max(axis=0)
     ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(0.0, hi[2]))
     ax.set_box_aspect(hi - [lo[0], lo[1], 0.0])
@@ -158,8 +160,11 @@ def rig_animation(
             line.set_data_3d(pts[:, 0], pts[:, 1], pts[:, 2])
             line.set_color(colours[f, i])
         plate.set_verts([rig.platform_joints[f]])
-        heading.set_text(f"{name}: t = {poses.t[k[f]] - poses.t[0]:.2f} of {duration:.2f} s ({pace})\n"
-                         "theta = (" + ", ".join(f"{v:.0f}" for v in np.degrees(theta[f])) + ") deg")
+        heading.set_text(
+            f"{name}: t = {poses.t[k[f]] - poses.t[0]:.2f} of {duration:.2f} s ({pace})\ntheta = ("
+            + ", ".join(f"{v:.0f}" for v in np.degrees(theta[f]))
+            + ") deg"
+        )
 
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -58,8 +58,16 @@ class Labelled(NamedTuple):
     label: str
 
 
-def pareto_figure(x: Labelled, y: Labelled, front, *, colour: Labelled | None = None, highlight=None,
-                  highlight_label: str = "paper (Table I)", title: str = ""):
+def pareto_figure(
+    x: Labelled,
+    y: Labelled,
+    front,
+    *,
+    colour: Labelled | None = None,
+    highlight=None,
+    highlight_label: str = "paper (Table I)",
+    title: str = "",
+):
     """Designs in the plane of two objectives, with the Pareto front drawn through its points.
 
     Parameters
@@ -97,7 +105,15 @@ def pareto_figure(x: Labelled, y: Labelled, front, *, colour: Labelled | None = 
     else:
         ax.scatter(x, y, s=18, color="0.6", alpha=0.7, label="designs")
     order = np.argsort(x[front])
-    ax.plot(x[front][order], y[front][order], "-o", color="tab:red", ms=5, lw=1.5, label=f"Pareto front ({front.sum()})")
+    ax.plot(
+        x[front][order],
+        y[front][order],
+        "-o",
+        color="tab:red",
+        ms=5,
+        lw=1.5,
+        label=f"Pareto front ({front.sum()})",
+    )
     if highlight is not None:
         ax.plot(x[highlight], y[highlight], "*", color="black", ms=16, label=highlight_label, zorder=5)
     ax.set_xlabel(xlabel)
@@ -200,7 +216,11 @@ def design_figures(study, frame, front_ids, out_dir: str | Path) -> list[Path]:
     )
     files = [save(fig, out_dir / f"{study.name}_pareto.png")]
     columns = [*study.space.free_names, *[m for m in objectives]]
-    fig = parallel_figure({_label(c): shown(c) for c in columns}, front, highlight=highlight,
-                          title=f"{study.name}: free parameters and objectives")
+    fig = parallel_figure(
+        {_label(c): shown(c) for c in columns},
+        front,
+        highlight=highlight,
+        title=f"{study.name}: free parameters and objectives",
+    )
     files.append(save(fig, out_dir / f"{study.name}_parallel.png"))
     return files

@@ -22,7 +22,8 @@ def plot_repair_paths(result, data, path: str | Path | None = None, *, title: st
     ----------
     result : RepairResult
     data : RepairFigureData
-        The zone and the feasible task samples (:func:`rss_plan.planning.repair.figure_data.repair_figure_data`).
+        The zone and the feasible task samples
+        (:func:`rss_plan.planning.repair.figure_data.repair_figure_data`).
     path : str or Path, optional
         Where to save the PNG; the figure is returned open when None.
     title : str
@@ -88,7 +89,15 @@ def plot_repair_deviation(result, path: str | Path | None = None, *, title: str 
     """
     k = np.arange(len(result.s))
     fig, ax = plt.subplots(figsize=(8, 3.8))
-    ax.plot(k, result.deviation_mm, color="tab:blue", marker=".", markersize=3, linewidth=1.2, label="position [mm]")
+    ax.plot(
+        k,
+        result.deviation_mm,
+        color="tab:blue",
+        marker=".",
+        markersize=3,
+        linewidth=1.2,
+        label="position [mm]",
+    )
     ax.set_xlabel("sample (waypoint) index")
     ax.set_ylabel("position deviation [mm]")
     ax.grid(alpha=0.3)
@@ -101,11 +110,15 @@ def plot_repair_deviation(result, path: str | Path | None = None, *, title: str 
         h2, l2 = ax2.get_legend_handles_labels()
         handles, labels = handles + h2, labels + l2
     ax.legend(handles, labels, loc="upper left", fontsize=8)
-    ax.set_title(f"{title}: max {result.max_deviation_mm:.3g} mm, mean {result.mean_deviation_mm:.3g} mm", fontsize=10)
+    ax.set_title(
+        f"{title}: max {result.max_deviation_mm:.3g} mm, mean {result.mean_deviation_mm:.3g} mm", fontsize=10
+    )
     return _save_or_return(fig, path)
 
 
-def plot_repair_angles(result, data, path: str | Path | None = None, *, margin: float = 0.0, title: str = "Drive angles"):
+def plot_repair_angles(
+    result, data, path: str | Path | None = None, *, margin: float = 0.0, title: str = "Drive angles"
+):
     """Drive angles of the task (IK; gaps where a leg cannot close) and of the repaired path, with the range.
 
     Parameters
@@ -140,12 +153,24 @@ def plot_repair_angles(result, data, path: str | Path | None = None, *, margin: 
     fig, axes = plt.subplots(2, 3, figsize=(11, 5.8), sharex=True, sharey=True)
     for i, ax in enumerate(axes.ravel()):
         ax.plot(k, task[:, i], color="tab:red", linestyle="--", linewidth=1.2, label="task")
-        ax.plot(k, done[:, i], color="tab:blue", linewidth=1.4, label="repaired" if result.repaired else "last iterate")
+        ax.plot(
+            k,
+            done[:, i],
+            color="tab:blue",
+            linewidth=1.4,
+            label="repaired" if result.repaired else "last iterate",
+        )
         for j, v in enumerate(limits[i]):
             ax.axhline(v, color="black", linewidth=0.9, label="drive range" if j == 0 else None)
             if margin > 0:
                 inner = v + (np.degrees(margin) if j == 0 else -np.degrees(margin))
-                ax.axhline(inner, color="black", linestyle=":", linewidth=0.9, label="range less margin" if j == 0 else None)
+                ax.axhline(
+                    inner,
+                    color="black",
+                    linestyle=":",
+                    linewidth=0.9,
+                    label="range less margin" if j == 0 else None,
+                )
         ax.set_title(f"drive {i + 1}", fontsize=9)
         ax.grid(alpha=0.3)
         if i % 3 == 0:
@@ -160,7 +185,9 @@ def plot_repair_angles(result, data, path: str | Path | None = None, *, margin: 
     return _save_or_return(fig, path)
 
 
-def repair_figures(result, data, out_dir: str | Path, *, name: str = "repair", margin: float = 0.0) -> list[Path]:
+def repair_figures(
+    result, data, out_dir: str | Path, *, name: str = "repair", margin: float = 0.0
+) -> list[Path]:
     """Write the three figures of a repair into ``out_dir``; returns their paths.
 
     Parameters
@@ -191,7 +218,11 @@ def repair_figures(result, data, out_dir: str | Path, *, name: str = "repair", m
     """
     out = Path(out_dir)
     return [
-        plot_repair_paths(result, data, out / f"{name}_repair_paths.png", title=f"{name}: task and repaired path"),
+        plot_repair_paths(
+            result, data, out / f"{name}_repair_paths.png", title=f"{name}: task and repaired path"
+        ),
         plot_repair_deviation(result, out / f"{name}_repair_deviation.png", title=f"{name}: deviation"),
-        plot_repair_angles(result, data, out / f"{name}_repair_angles.png", margin=margin, title=f"{name}: drive angles"),
+        plot_repair_angles(
+            result, data, out / f"{name}_repair_angles.png", margin=margin, title=f"{name}: drive angles"
+        ),
     ]

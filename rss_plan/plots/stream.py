@@ -76,7 +76,13 @@ def plot_stream(
         (axes[0], t, np.degrees(theta), "theta [deg]", None),
         (axes[1], t, omega, "omega [rad/s]", limits.velocity),
         (axes[2], t, alpha, "alpha [rad/s$^2$]", limits.acceleration),
-        (axes[3], jerk_t, np.abs(jerk).max(axis=1, initial=0.0)[:, None], "max |jerk| [rad/s$^3$]", limits.jerk),
+        (
+            axes[3],
+            jerk_t,
+            np.abs(jerk).max(axis=1, initial=0.0)[:, None],
+            "max |jerk| [rad/s$^3$]",
+            limits.jerk,
+        ),
     )
     for ax, x, y, label, limit in panels:
         for i in range(y.shape[1]):
@@ -97,12 +103,22 @@ def plot_stream(
     if targets is not None:
         tt, th = (np.asarray(a, dtype=float) for a in targets)
         for i in range(6):
-            ax.plot(tt, np.degrees(th[:, i]), ls="none", marker="o", ms=3, color=colours[i % len(colours)], alpha=0.6)
+            ax.plot(
+                tt,
+                np.degrees(th[:, i]),
+                ls="none",
+                marker="o",
+                ms=3,
+                color=colours[i % len(colours)],
+                alpha=0.6,
+            )
     for times, colour, name in ((rejected, "tab:red", "rejected target"), (stops, "0.3", "stop")):
         if times is not None and len(times):
             for k, x in enumerate(times):
                 for a in axes:
-                    a.axvline(x, color=colour, lw=0.8, alpha=0.6, label=name if (k == 0 and a is axes[0]) else None)
+                    a.axvline(
+                        x, color=colour, lw=0.8, alpha=0.6, label=name if (k == 0 and a is axes[0]) else None
+                    )
     axes[0].legend(loc="upper right", fontsize=7, ncol=4)
     axes[-1].set_xlabel("t [s]")
     axes[0].set_title(title)

@@ -63,14 +63,29 @@ def torque_map_figure(tmap, path: str | Path, z: float | None = None, *, title: 
     if filled is not None:
         fig.colorbar(filled, ax=list(axes), shrink=0.85, label="max_i |τ_i| / limit_i  (≤ 1: torque zone)")
     limit = tmap.limit
-    limit_text = f"{limit[0]:.3g} N·m" if np.ptp(limit) == 0 else "per drive " + ", ".join(f"{v:.3g}" for v in limit) + " N·m"
-    fig.suptitle(title or f"Holding torque over the operating zone: payload {tmap.payload_mass:g} kg, limit {limit_text}; "
-                 f"torque zone {100 * tmap.fraction_of_zone:.1f} % of the zone", fontsize=11)
+    limit_text = (
+        f"{limit[0]:.3g} N·m"
+        if np.ptp(limit) == 0
+        else "per drive " + ", ".join(f"{v:.3g}" for v in limit) + " N·m"
+    )
+    fig.suptitle(
+        title
+        or f"Holding torque over the operating zone: payload {tmap.payload_mass:g} kg, limit {limit_text}; torque zone {100 * tmap.fraction_of_zone:.1f} % of the zone",
+        fontsize=11,
+    )
     return save(fig, path)
 
 
-def torque_series_figure(t, torque, path: str | Path, *, reference=None, limit=None, labels=("planned", "reference"),
-                         title: str = "Drive torques") -> Path:
+def torque_series_figure(
+    t,
+    torque,
+    path: str | Path,
+    *,
+    reference=None,
+    limit=None,
+    labels=("planned", "reference"),
+    title: str = "Drive torques",
+) -> Path:
     """Drive torques over time, optionally against a reference (e.g. a simulation) and the limits.
 
     Parameters
@@ -134,10 +149,16 @@ def simulation_figures(result, out_dir: str | Path, *, name: str = "trajectory",
     out_dir = Path(out_dir)
     summary = result.summary()
     torques = torque_series_figure(
-        result.t, result.model_torque, out_dir / f"{name}_sim_torques.png", reference=result.torque, limit=limit,
+        result.t,
+        result.model_torque,
+        out_dir / f"{name}_sim_torques.png",
+        reference=result.torque,
+        limit=limit,
         labels=("rss_plan inverse dynamics", "MuJoCo actuator force"),
-        title=f"{name}: drive torques, MuJoCo against rss_plan (largest difference {100 * summary['torque_error_ratio']:.2f} % "
-              f"of the {summary['peak_torque_nm']:.3f} N·m peak)",
+        title=(
+            f"{name}: drive torques, MuJoCo against rss_plan (largest difference"
+            f" {100 * summary['torque_error_ratio']:.2f} % of the {summary['peak_torque_nm']:.3f} N·m peak)"
+        ),
     )
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True, constrained_layout=True)
     top.plot(result.t, result.position_error * 1e3, color="tab:blue")

@@ -76,7 +76,13 @@ def _thin(n: int, most: int) -> slice:
     return slice(None, None, max(1, int(np.ceil(n / most))))
 
 
-def plot_path_in_workspace(positions, zone=None, path: str | Path | None = None, *, title: str = "Task path in the operating area zone"):
+def plot_path_in_workspace(
+    positions,
+    zone=None,
+    path: str | Path | None = None,
+    *,
+    title: str = "Task path in the operating area zone",
+):
     """The task path in 3D inside the operating area zone (paper Fig. 7).
 
     Parameters
@@ -108,18 +114,36 @@ def plot_path_in_workspace(positions, zone=None, path: str | Path | None = None,
     if zone is not None:
         ix, iy = _thin(len(zone.x), 70), _thin(len(zone.y), 70)
         gx, gy = np.meshgrid(np.asarray(zone.x)[ix], np.asarray(zone.y)[iy], indexing="ij")
-        for surface, color, label in ((zone.z_max, "tab:blue", "upper bound"), (zone.z_min, "tab:green", "lower bound")):
+        for surface, color, label in (
+            (zone.z_max, "tab:blue", "upper bound"),
+            (zone.z_min, "tab:green", "lower bound"),
+        ):
             z = np.asarray(surface, dtype=float)[ix, iy]
-            ax.plot_surface(gx, gy, np.ma.masked_invalid(z), color=color, alpha=0.12, linewidth=0, antialiased=False, label=label)
-            ax.plot_wireframe(gx, gy, np.ma.masked_invalid(z), color=color, alpha=0.25, linewidth=0.3, rstride=6, cstride=6)
-    ax.plot(positions[:, 0], positions[:, 1], positions[:, 2], color="tab:red", linewidth=2.5, label="task path")
+            ax.plot_surface(
+                gx,
+                gy,
+                np.ma.masked_invalid(z),
+                color=color,
+                alpha=0.12,
+                linewidth=0,
+                antialiased=False,
+                label=label,
+            )
+            ax.plot_wireframe(
+                gx, gy, np.ma.masked_invalid(z), color=color, alpha=0.25, linewidth=0.3, rstride=6, cstride=6
+            )
+    ax.plot(
+        positions[:, 0], positions[:, 1], positions[:, 2], color="tab:red", linewidth=2.5, label="task path"
+    )
     ax.scatter(*positions[0], color="black", s=30, label="start")
     ax.scatter(*positions[-1], color="tab:red", marker="s", s=30, label="end")
     _finish_3d(ax, title)
     return _save_or_return(fig, path)
 
 
-def plot_angles_along_path(s, theta, path: str | Path | None = None, *, drive_limits=None, title: str = "Drive angles along the path"):
+def plot_angles_along_path(
+    s, theta, path: str | Path | None = None, *, drive_limits=None, title: str = "Drive angles along the path"
+):
     """Drive angles against the path parameter (paper Fig. 8).
 
     Parameters
@@ -239,7 +263,9 @@ def plot_drive_profiles(
     return _save_or_return(fig, path)
 
 
-def trajectory_figures(result, platform, out_dir: str | Path, *, zone=None, name: str = "trajectory") -> list[Path]:
+def trajectory_figures(
+    result, platform, out_dir: str | Path, *, zone=None, name: str = "trajectory"
+) -> list[Path]:
     """The three figures of a :class:`rss_plan.planning.timing.optimal.TrajectoryResult`, as PNG files.
 
     Parameters
@@ -271,10 +297,25 @@ def trajectory_figures(result, platform, out_dir: str | Path, *, zone=None, name
     out_dir = Path(out_dir)
     jerk = result.status.value == "jerk-limited"
     return [
-        plot_path_in_workspace(result.position, zone, out_dir / f"{name}_path.png", title=f"{name}: task path in the operating area zone"),
-        plot_angles_along_path(result.s, result.theta, out_dir / f"{name}_angles.png", drive_limits=platform.drive_limits,
-                               title=f"{name}: drive angles along the path"),
-        plot_drive_profiles(result, result.limits, out_dir / f"{name}_profiles.png",
-                            drive_limits=platform.drive_limits, jerk=jerk,
-                            title=f"{name}: {result.status.value}, {result.duration:.3f} s"),
+        plot_path_in_workspace(
+            result.position,
+            zone,
+            out_dir / f"{name}_path.png",
+            title=f"{name}: task path in the operating area zone",
+        ),
+        plot_angles_along_path(
+            result.s,
+            result.theta,
+            out_dir / f"{name}_angles.png",
+            drive_limits=platform.drive_limits,
+            title=f"{name}: drive angles along the path",
+        ),
+        plot_drive_profiles(
+            result,
+            result.limits,
+            out_dir / f"{name}_profiles.png",
+            drive_limits=platform.drive_limits,
+            jerk=jerk,
+            title=f"{name}: {result.status.value}, {result.duration:.3f} s",
+        ),
     ]

@@ -35,7 +35,15 @@ import plotly.graph_objects as go
 
 from ..kinematics.core import ik, platform_joints_world
 from ..platform.geometry import Platform
-from ..rigs.scene import MAX_FPS, MAX_FRAMES, check_trajectory, closeness_colours, decimate, leg_closeness, rig_geometry
+from ..rigs.scene import (
+    MAX_FPS,
+    MAX_FRAMES,
+    check_trajectory,
+    closeness_colours,
+    decimate,
+    leg_closeness,
+    rig_geometry,
+)
 
 __all__ = [
     "ZoneSurfaces",
@@ -55,8 +63,8 @@ LEG_TRACE_NAMES: tuple[str, ...] = tuple(f"leg {i}" for i in range(1, 7))
 DYNAMIC_TRACE_NAMES: tuple[str, ...] = (*LEG_TRACE_NAMES, "platform", "platform plate", "platform centre O")
 
 _LEG_KEY = (
-    "leg colour: green = at least 15 deg from the drive range<br>and 10 % of l1 + l2 from the closure limit (C1); "
-    "red = at a limit"
+    "leg colour: green = at least 15 deg from the drive range<br>and 10 % of l1 + l2 from the closure limit"
+    " (C1); red = at a limit"
 )
 
 
@@ -192,13 +200,19 @@ def zone_surfaces(platform: Platform, orientation=None, *, box=None, points: int
     rpy = _orientation3(orientation)
     box = reach_box(platform, rpy) if box is None else np.asarray(box, dtype=float)
     if box.shape != (3, 2) or not np.isfinite(box).all() or not (box[:, 1] > box[:, 0]).all():
-        raise ValueError(f"expected a box [[x_lo, x_hi], [y_lo, y_hi], [z_lo, z_hi]] with lo < hi [mm], got {box.tolist()}")
+        raise ValueError(
+            f"expected a box [[x_lo, x_hi], [y_lo, y_hi], [z_lo, z_hi]] with lo < hi [mm], got {box.tolist()}"
+        )
     if int(points) < 8:
         raise ValueError(f"expected at least 8 grid points, got {points}")
     step = float(np.max(box[:, 1] - box[:, 0])) / (int(points) - 1)
-    top = box[:, 0] + np.ceil((box[:, 1] - box[:, 0]) / step - 1e-9) * step  # the grid covers the box up to its roof
+    top = (
+        box[:, 0] + np.ceil((box[:, 1] - box[:, 0]) / step - 1e-9) * step
+    )  # the grid covers the box up to its roof
     zone = _zone_on_grid(platform, (box[0, 0], top[0]), (box[1, 0], top[1]), (box[2, 0], top[2]), step, rpy)
-    return ZoneSurfaces(np.asarray(zone.x), np.asarray(zone.y), np.asarray(zone.z_min), np.asarray(zone.z_max), rpy)
+    return ZoneSurfaces(
+        np.asarray(zone.x), np.asarray(zone.y), np.asarray(zone.z_min), np.asarray(zone.z_max), rpy
+    )
 
 
 def _xyz(points: np.ndarray) -> dict:
@@ -218,27 +232,71 @@ def _static_traces(geometry, zone: ZoneSurfaces | None, path: PathOverlay | None
         rpy = ", ".join(f"{v:.3g}" for v in np.degrees(zone.orientation))
         group = f"operating zone at roll, pitch, yaw = ({rpy}) deg<br>(click below to show / hide)"
         for k, (bound, name) in enumerate(((zone.z_max, "upper and lower"), (zone.z_min, "lower"))):
-            traces.append(go.Surface(
-                x=zone.x, y=zone.y, z=np.asarray(bound).T, name=f"operating zone: {name} bound", legendgroup="zone",
-                showlegend=k == 0, opacity=0.28, showscale=False, colorscale=[[0, "#7fa7d9"], [1, "#7fa7d9"]],
-                hoverinfo="skip",
-                legendgrouptitle_text=group if k == 0 else None,
-            ))
+            traces.append(
+                go.Surface(
+                    x=zone.x,
+                    y=zone.y,
+                    z=np.asarray(bound).T,
+                    name=f"operating zone: {name} bound",
+                    legendgroup="zone",
+                    showlegend=k == 0,
+                    opacity=0.28,
+                    showscale=False,
+                    colorscale=[[0, "#7fa7d9"], [1, "#7fa7d9"]],
+                    hoverinfo="skip",
+                    legendgrouptitle_text=group if k == 0 else None,
+                )
+            )
     if path is not None:
-        traces.append(go.Scatter3d(**_xyz(path.positions), mode="lines", name="task path", line={"color": "#333333", "width": 3}))
+        traces.append(
+            go.Scatter3d(
+                **_xyz(path.positions), mode="lines", name="task path", line={"color": "#333333", "width": 3}
+            )
+        )
         if path.violated is not None and np.any(path.violated):
             marked = np.where(np.asarray(path.violated)[:, None], path.positions, np.nan)
-            traces.append(go.Scatter3d(**_xyz(marked), mode="lines", name=path.note, line={"color": "#d62728", "width": 9}))
+            traces.append(
+                go.Scatter3d(
+                    **_xyz(marked), mode="lines", name=path.note, line={"color": "#d62728", "width": 9}
+                )
+            )
     if repair is not None:
-        traces.append(go.Scatter3d(**_xyz(repair), mode="lines", name="repaired path", line={"color": "#1f77b4", "width": 5}))
+        traces.append(
+            go.Scatter3d(
+                **_xyz(repair), mode="lines", name="repaired path", line={"color": "#1f77b4", "width": 5}
+            )
+        )
     traces += [
-        go.Scatter3d(**_xyz(geometry.base_outline), mode="lines", name="base", line={"color": "#555555", "width": 4}, hoverinfo="skip"),
-        go.Scatter3d(**_xyz(_segments(base * [1, 1, 0], base)), mode="lines", name="drive supports", showlegend=False,
-                     line={"color": "#888888", "width": 5}, hoverinfo="skip"),
-        go.Scatter3d(**_xyz(_segments(geometry.shaft_ends[:, 0], geometry.shaft_ends[:, 1])), mode="lines",
-                     name="drive shaft axes", line={"color": "#222222", "width": 12}),
-        go.Scatter3d(**_xyz(geometry.label_points), mode="text", text=[str(i) for i in range(1, 7)], name="leg numbers", showlegend=False,
-                     textfont={"size": 16, "color": "#000000"}, hoverinfo="skip"),
+        go.Scatter3d(
+            **_xyz(geometry.base_outline),
+            mode="lines",
+            name="base",
+            line={"color": "#555555", "width": 4},
+            hoverinfo="skip",
+        ),
+        go.Scatter3d(
+            **_xyz(_segments(base * [1, 1, 0], base)),
+            mode="lines",
+            name="drive supports",
+            showlegend=False,
+            line={"color": "#888888", "width": 5},
+            hoverinfo="skip",
+        ),
+        go.Scatter3d(
+            **_xyz(_segments(geometry.shaft_ends[:, 0], geometry.shaft_ends[:, 1])),
+            mode="lines",
+            name="drive shaft axes",
+            line={"color": "#222222", "width": 12},
+        ),
+        go.Scatter3d(
+            **_xyz(geometry.label_points),
+            mode="text",
+            text=[str(i) for i in range(1, 7)],
+            name="leg numbers",
+            showlegend=False,
+            textfont={"size": 16, "color": "#000000"},
+            hoverinfo="skip",
+        ),
     ]
     return traces
 
@@ -249,19 +307,38 @@ def _dynamic_traces(geometry, colours: np.ndarray, k: int) -> list:
     traces = []
     for i in range(6):
         leg = np.stack([geometry.base_joints[i], tips[i], joints[i]])
-        traces.append(go.Scatter3d(
-            **_xyz(leg), mode="lines+markers", name=LEG_TRACE_NAMES[i], showlegend=False,
-            line={"color": colours[k, i], "width": 8}, marker={"size": [0, 4, 4], "color": colours[k, i]},
-        ))
+        traces.append(
+            go.Scatter3d(
+                **_xyz(leg),
+                mode="lines+markers",
+                name=LEG_TRACE_NAMES[i],
+                showlegend=False,
+                line={"color": colours[k, i], "width": 8},
+                marker={"size": [0, 4, 4], "color": colours[k, i]},
+            )
+        )
     ring = np.vstack([joints, joints[:1]])
     plate = np.vstack([joints.mean(axis=0), joints])
     fan = np.arange(1, 7)
     traces += [
         go.Scatter3d(**_xyz(ring), mode="lines", name="platform", line={"color": "#1a3d6d", "width": 6}),
-        go.Mesh3d(**_xyz(plate), i=np.zeros(6, dtype=int), j=fan, k=np.roll(fan, -1), name="platform plate",
-                  color="#4a78b5", opacity=0.45, hoverinfo="skip", flatshading=True),
-        go.Scatter3d(**_xyz(geometry.centre[k : k + 1]), mode="markers", name="platform centre O",
-                     marker={"size": 4, "color": "#1a3d6d"}),
+        go.Mesh3d(
+            **_xyz(plate),
+            i=np.zeros(6, dtype=int),
+            j=fan,
+            k=np.roll(fan, -1),
+            name="platform plate",
+            color="#4a78b5",
+            opacity=0.45,
+            hoverinfo="skip",
+            flatshading=True,
+        ),
+        go.Scatter3d(
+            **_xyz(geometry.centre[k : k + 1]),
+            mode="markers",
+            name="platform centre O",
+            marker={"size": 4, "color": "#1a3d6d"},
+        ),
     ]
     return traces
 
@@ -271,33 +348,85 @@ def _angles(theta: np.ndarray) -> str:
 
 
 def _pose_title(name: str, position, rpy, theta) -> str:
-    return (f"{name}: O = (" + ", ".join(f"{v:.1f}" for v in position) + ") mm, roll-pitch-yaw = ("
-            + ", ".join(f"{v:.1f}" for v in np.degrees(rpy)) + f") deg<br>drive angles theta = {_angles(theta)}")
+    return (
+        f"{name}: O = ("
+        + ", ".join(f"{v:.1f}" for v in position)
+        + ") mm, roll-pitch-yaw = ("
+        + ", ".join(f"{v:.1f}" for v in np.degrees(rpy))
+        + f") deg<br>drive angles theta = {_angles(theta)}"
+    )
 
 
 def _animation_controls(times: np.ndarray, names: list[str], frame_seconds: float) -> dict:
     def play(speed: float) -> dict:
-        return {"frame": {"duration": 1000.0 * frame_seconds / speed, "redraw": True}, "transition": {"duration": 0},
-                "fromcurrent": True, "mode": "immediate"}
+        return {
+            "frame": {"duration": 1000.0 * frame_seconds / speed, "redraw": True},
+            "transition": {"duration": 0},
+            "fromcurrent": True,
+            "mode": "immediate",
+        }
 
     buttons = [
         {"label": "Play (real time)", "method": "animate", "args": [None, play(1.0)]},
         {"label": "Play 1/4 speed", "method": "animate", "args": [None, play(0.25)]},
-        {"label": "Pause", "method": "animate",
-         "args": [[None], {"frame": {"duration": 0, "redraw": False}, "transition": {"duration": 0}, "mode": "immediate"}]},
+        {
+            "label": "Pause",
+            "method": "animate",
+            "args": [
+                [None],
+                {
+                    "frame": {"duration": 0, "redraw": False},
+                    "transition": {"duration": 0},
+                    "mode": "immediate",
+                },
+            ],
+        },
     ]
     steps = [
-        {"method": "animate", "label": f"{t:.3f}",
-         "args": [[name], {"frame": {"duration": 0, "redraw": True}, "transition": {"duration": 0}, "mode": "immediate"}]}
+        {
+            "method": "animate",
+            "label": f"{t:.3f}",
+            "args": [
+                [name],
+                {
+                    "frame": {"duration": 0, "redraw": True},
+                    "transition": {"duration": 0},
+                    "mode": "immediate",
+                },
+            ],
+        }
         for t, name in zip(times, names)
     ]
     return {
-        "updatemenus": [{"type": "buttons", "direction": "left", "x": 0.0, "xanchor": "left", "y": 0.0, "yanchor": "top",
-                         "pad": {"t": 10, "r": 10}, "showactive": False, "buttons": buttons}],
-        "sliders": [{"steps": steps, "active": 0, "x": 0.33, "len": 0.65, "y": 0.0, "yanchor": "top", "pad": {"t": 10},
-                     "currentvalue": {"prefix": "t [s] = ", "font": {"size": 14}},
-                     "font": {"color": "rgba(0,0,0,0)"}, "ticklen": 0, "minorticklen": 0,
-                     "transition": {"duration": 0}}],
+        "updatemenus": [
+            {
+                "type": "buttons",
+                "direction": "left",
+                "x": 0.0,
+                "xanchor": "left",
+                "y": 0.0,
+                "yanchor": "top",
+                "pad": {"t": 10, "r": 10},
+                "showactive": False,
+                "buttons": buttons,
+            }
+        ],
+        "sliders": [
+            {
+                "steps": steps,
+                "active": 0,
+                "x": 0.33,
+                "len": 0.65,
+                "y": 0.0,
+                "yanchor": "top",
+                "pad": {"t": 10},
+                "currentvalue": {"prefix": "t [s] = ", "font": {"size": 14}},
+                "font": {"color": "rgba(0,0,0,0)"},
+                "ticklen": 0,
+                "minorticklen": 0,
+                "transition": {"duration": 0},
+            }
+        ],
     }
 
 
@@ -390,16 +519,35 @@ def figure(
 
     geometry = rig_geometry(platform, theta, position, rpy)
     colours = closeness_colours(leg_closeness(platform, theta, position, rpy))
-    fig = go.Figure(data=[*_static_traces(geometry, zone, path, repair), *_dynamic_traces(geometry, colours, 0)])
+    fig = go.Figure(
+        data=[*_static_traces(geometry, zone, path, repair), *_dynamic_traces(geometry, colours, 0)]
+    )
     dynamic = list(range(len(fig.data) - len(DYNAMIC_TRACE_NAMES), len(fig.data)))
     layout = {
-        "scene": {"aspectmode": "data", "domain": {"x": [0.12, 1.0], "y": [0.0, 1.0]},
-                  "xaxis_title": "x [mm]", "yaxis_title": "y [mm]", "zaxis_title": "z [mm]",
-                  "camera": {"eye": {"x": 1.2, "y": -1.1, "z": 0.62}}},
+        "scene": {
+            "aspectmode": "data",
+            "domain": {"x": [0.12, 1.0], "y": [0.0, 1.0]},
+            "xaxis_title": "x [mm]",
+            "yaxis_title": "y [mm]",
+            "zaxis_title": "z [mm]",
+            "camera": {"eye": {"x": 1.2, "y": -1.1, "z": 0.62}},
+        },
         "legend": {"x": 0.0, "y": 1.0, "bgcolor": "rgba(255,255,255,0)"},
         "margin": {"l": 0, "r": 0, "t": 70, "b": 90},
-        "annotations": [{"text": _LEG_KEY, "showarrow": False, "xref": "paper", "yref": "paper", "x": 1.0, "y": 1.0,
-                         "xanchor": "right", "yanchor": "bottom", "align": "right", "font": {"size": 11}}],
+        "annotations": [
+            {
+                "text": _LEG_KEY,
+                "showarrow": False,
+                "xref": "paper",
+                "yref": "paper",
+                "x": 1.0,
+                "y": 1.0,
+                "xanchor": "right",
+                "yanchor": "bottom",
+                "align": "right",
+                "font": {"size": 11},
+            }
+        ],
         "uirevision": "rig",
     }
     if times is None:
@@ -408,12 +556,23 @@ def figure(
     names = [str(int(i)) for i in chosen.index]
     fig.frames = [
         go.Frame(
-            name=names[f], traces=dynamic, data=_dynamic_traces(geometry, colours, f),
-            layout={"title": {"text": f"{name}: t = {times[f]:.3f} s of {poses.t[-1]:.3f} s<br>drive angles theta = {_angles(theta[f])}"}},
+            name=names[f],
+            traces=dynamic,
+            data=_dynamic_traces(geometry, colours, f),
+            layout={
+                "title": {
+                    "text": (
+                        f"{name}: t = {times[f]:.3f} s of {poses.t[-1]:.3f} s<br>drive angles theta ="
+                        f" {_angles(theta[f])}"
+                    )
+                }
+            },
         )
         for f in range(len(times))
     ]
-    fig.update_layout(title=fig.frames[0].layout.title, **layout, **_animation_controls(times, names, chosen.frame_seconds))
+    fig.update_layout(
+        title=fig.frames[0].layout.title, **layout, **_animation_controls(times, names, chosen.frame_seconds)
+    )
     return fig
 
 
@@ -447,6 +606,12 @@ def write_html(fig: go.Figure, path: str | Path) -> Path:
         raise TypeError(f"expected a plotly Figure, got {type(fig).__name__}")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.write_html(path, include_plotlyjs=True, full_html=True, auto_play=False, include_mathjax=False,
-                   config={"displaylogo": False, "responsive": True})
+    fig.write_html(
+        path,
+        include_plotlyjs=True,
+        full_html=True,
+        auto_play=False,
+        include_mathjax=False,
+        config={"displaylogo": False, "responsive": True},
+    )
     return path

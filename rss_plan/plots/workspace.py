@@ -34,8 +34,17 @@ def _bounds(result, refined: bool):
     return result.z_min_grid, result.z_max_grid
 
 
-def draw_workspace_bounds(ax, result, *, refined: bool = True, stride: int | None = None, alpha: float = 0.35,
-                          cmap: str = _CMAP, color: str | None = None, norm=None):
+def draw_workspace_bounds(
+    ax,
+    result,
+    *,
+    refined: bool = True,
+    stride: int | None = None,
+    alpha: float = 0.35,
+    cmap: str = _CMAP,
+    color: str | None = None,
+    norm=None,
+):
     """Draw the zone's upper and lower bound surfaces into a 3D axes.
 
     Useful under other plots, e.g. a path drawn inside the zone.
@@ -84,7 +93,9 @@ def draw_workspace_bounds(ax, result, *, refined: bool = True, stride: int | Non
         if Z.mask.all():
             continue
         kw = {"color": color} if color else {"cmap": cmap, "norm": norm}
-        artists.append(ax.plot_surface(X, Y, Z, rstride=1, cstride=1, linewidth=0, antialiased=False, alpha=alpha, **kw))
+        artists.append(
+            ax.plot_surface(X, Y, Z, rstride=1, cstride=1, linewidth=0, antialiased=False, alpha=alpha, **kw)
+        )
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm]")
     ax.set_zlabel("z [mm]")
@@ -92,8 +103,10 @@ def draw_workspace_bounds(ax, result, *, refined: bool = True, stride: int | Non
 
 
 def _title(result) -> str:
-    return (f"{result.count:,} of {result.total_points:,} grid points ({100 * result.fraction:.1f} %), "
-            f"step {result.step:g} mm, V = {result.volume / 1e3:,.0f} cm$^3$")
+    return (
+        f"{result.count:,} of {result.total_points:,} grid points ({100 * result.fraction:.1f} %), "
+        f"step {result.step:g} mm, V = {result.volume / 1e3:,.0f} cm$^3$"
+    )
 
 
 def zone_figure(result, path: str | Path, *, refined: bool = True) -> Path:
@@ -124,15 +137,18 @@ def zone_figure(result, path: str | Path, *, refined: bool = True) -> Path:
     ax.set_xlim(result.x[0], result.x[-1])
     ax.set_ylim(result.y[0], result.y[-1])
     ax.set_zlim(result.z[0], result.z[-1])
-    ax.set_box_aspect((np.ptp(result.x) or 1, np.ptp(result.y) or 1, max(np.ptp(result.z), 0.4 * np.ptp(result.x)) or 1))
+    ax.set_box_aspect(
+        (np.ptp(result.x) or 1, np.ptp(result.y) or 1, max(np.ptp(result.z), 0.4 * np.ptp(result.x)) or 1)
+    )
     ax.view_init(elev=18, azim=-60)
     fig.colorbar(ScalarMappable(norm=norm, cmap=_CMAP), ax=ax, shrink=0.6, pad=0.12, label="height z [mm]")
     ax.set_title(f"Operating area zone\n{_title(result)}", fontsize=10)
     return save(fig, path)
 
 
-def bound_contour_figure(result, path: str | Path, which: str = "upper", *, refined: bool = False,
-                         levels: int = 16) -> Path:
+def bound_contour_figure(
+    result, path: str | Path, which: str = "upper", *, refined: bool = False, levels: int = 16
+) -> Path:
     """Paper Figs. 5 and 6: contour curves of the upper or lower bound, with a height legend.
 
     Parameters
@@ -204,15 +220,23 @@ def slice_figure(result, path: str | Path, heights=None) -> Path:
     index = [result.z_index(h) for h in heights]
     cols = min(3, len(index))
     rows = -(-len(index) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.5 * rows), squeeze=False, sharex=True, sharey=True)
-    extent = (result.x[0] - result.step / 2, result.x[-1] + result.step / 2,
-              result.y[0] - result.step / 2, result.y[-1] + result.step / 2)
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(3.6 * cols, 3.5 * rows), squeeze=False, sharex=True, sharey=True
+    )
+    extent = (
+        result.x[0] - result.step / 2,
+        result.x[-1] + result.step / 2,
+        result.y[0] - result.step / 2,
+        result.y[-1] + result.step / 2,
+    )
     for ax, k in zip(axes.flat, index, strict=False):
         cut = result.mask[:, :, k]
-        ax.imshow(cut.T, origin="lower", extent=extent, cmap="Blues", vmin=0, vmax=1.4, interpolation="nearest")
+        ax.imshow(
+            cut.T, origin="lower", extent=extent, cmap="Blues", vmin=0, vmax=1.4, interpolation="nearest"
+        )
         ax.set_title(f"z = {result.z[k]:g} mm: {int(cut.sum()):,} points", fontsize=9)
         ax.set_aspect("equal")
-    for ax in axes.flat[len(index):]:
+    for ax in axes.flat[len(index) :]:
         ax.set_visible(False)
     for ax in axes[-1]:
         ax.set_xlabel("x [mm]")

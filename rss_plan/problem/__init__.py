@@ -47,8 +47,18 @@ else:  # pragma: no cover - exercised on 3.10 only
     import tomli as tomllib
 
 # the problem as planner arguments (:mod:`.run`), loaded on first use: they import the planners
-_RUN = {name: ".run" for name in ("plan_problem", "check_problem", "repair_problem", "streamer_arguments",
-                                   "streamer_from_problem", "operating_zone_from_problem", "zone_for_plot")}
+_RUN = {
+    name: ".run"
+    for name in (
+        "plan_problem",
+        "check_problem",
+        "repair_problem",
+        "streamer_arguments",
+        "streamer_from_problem",
+        "operating_zone_from_problem",
+        "zone_for_plot",
+    )
+}
 
 __all__ = [
     "Problem",
@@ -149,7 +159,8 @@ class Problem:
         return self.source.parent if self.source is not None else Path.cwd()
 
     def streamer_arguments(self, **overrides) -> tuple[Platform, MotionLimits, dict]:
-        """The arguments of a :class:`rss_plan.Streamer` for this problem (:func:`.run.streamer_arguments`)."""
+        """The arguments of a :class:`rss_plan.Streamer` for this problem
+        (:func:`.run.streamer_arguments`)."""
         from .run import streamer_arguments
 
         return streamer_arguments(self, **overrides)
@@ -164,12 +175,25 @@ class Problem:
         """
         if self.path is None:
             where = str(self.source) if self.source is not None else "<problem>"
-            raise ProblemFileError(f"{where}: no [path] table; a trajectory needs one (see problems/README.md)")
+            raise ProblemFileError(
+                f"{where}: no [path] table; a trajectory needs one (see problems/README.md)"
+            )
         return self.path
 
 
-_SECTIONS = ("platform", "drives", "limits", "path", "output", "workspace", "repair", "stream", "dynamics", "cueing",
-             "device")
+_SECTIONS = (
+    "platform",
+    "drives",
+    "limits",
+    "path",
+    "output",
+    "workspace",
+    "repair",
+    "stream",
+    "dynamics",
+    "cueing",
+    "device",
+)
 
 
 def problem_from_dict(data: Mapping[str, object], source: str | Path | None = None) -> Problem:
@@ -250,20 +274,23 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
     )
 
 
-#: A payload centre of mass farther from O than this many platform joint radii is refused (a unit slip, not a payload).
+# : A payload centre of mass farther from O than this many platform joint radii is refused (a unit slip, not a
+# payload).
 PAYLOAD_REACH = 10.0
 
 
 def _check_payload_reach(dynamics: DynamicsModel, platform: Platform, where: str) -> None:
-    """Refuse a payload centre of mass far outside the platform (``[dynamics.payload] com``, mm in the platform frame)."""
+    """Refuse a payload centre of mass far outside the platform (``[dynamics.payload] com``, mm in the
+    platform frame)."""
     radius = float(np.linalg.norm(platform.platform_joints, axis=1).max())
     com = np.asarray(dynamics.payload.com, dtype=float)
     distance = float(np.linalg.norm(com))
     if dynamics.payload.mass > 0 and distance > PAYLOAD_REACH * radius:
         raise ProblemFileError(
-            f"{where}: [dynamics.payload] com: {com.tolist()} mm is {distance:.6g} mm from the platform centre O, more "
-            f"than {PAYLOAD_REACH:g} times the platform's joint radius ({radius:.6g} mm): a payload outside the platform "
-            "(com is in mm, in the platform frame)")
+            f"{where}: [dynamics.payload] com: {com.tolist()} mm is {distance:.6g} mm from the platform"
+            f" centre O, more than {PAYLOAD_REACH:g} times the platform's joint radius ({radius:.6g} mm): a"
+            " payload outside the platform (com is in mm, in the platform frame)"
+        )
 
 
 def _check_repair(repair: RepairSpec, platform: Platform, path: TaskPath | None, where: str) -> None:
@@ -271,15 +298,17 @@ def _check_repair(repair: RepairSpec, platform: Platform, path: TaskPath | None,
     width = float((platform.drive_limits[:, 1] - platform.drive_limits[:, 0]).min())
     if 2 * repair.margin >= width > 0:
         raise ProblemFileError(
-            f"{where}: [repair] margin_deg: {math.degrees(repair.margin):g} deg from each drive limit leaves nothing of "
-            f"the narrowest drive range ({math.degrees(width):g} deg); it must be below {math.degrees(width) / 2:g} deg"
+            f"{where}: [repair] margin_deg: {math.degrees(repair.margin):g} deg from each drive limit leaves"
+            f" nothing of the narrowest drive range ({math.degrees(width):g} deg); it must be below"
+            f" {math.degrees(width) / 2:g} deg"
         )
     if path is not None:
         steps = (path.s_end - path.s_start) / repair.resolution
         if steps > MAX_CHECK_STEPS:
             raise ProblemFileError(
-                f"{where}: [repair] resolution: {repair.resolution:g} over s in [{path.s_start:g}, {path.s_end:g}] is "
-                f"{steps:.3g} check steps, more than {MAX_CHECK_STEPS:.0e}; use a larger resolution"
+                f"{where}: [repair] resolution: {repair.resolution:g} over s in [{path.s_start:g},"
+                f" {path.s_end:g}] is {steps:.3g} check steps, more than {MAX_CHECK_STEPS:.0e}; use a larger"
+                " resolution"
             )
 
 
@@ -348,7 +377,9 @@ def read_toml_file(path: str | Path, kind: str = "problem") -> dict:
     except tomllib.TOMLDecodeError as exc:
         raise ProblemFileError(f"{path}: not valid TOML: {exc}") from None
     except ValueError:  # an integer literal beyond Python's digit limit for int(str)
-        raise ProblemFileError(f"{path}: not valid TOML here: an integer literal too long to read (over 4300 digits)") from None
+        raise ProblemFileError(
+            f"{path}: not valid TOML here: an integer literal too long to read (over 4300 digits)"
+        ) from None
     except RecursionError:
         raise ProblemFileError(f"{path}: not valid TOML here: arrays or tables nested too deeply") from None
 

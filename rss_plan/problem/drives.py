@@ -21,8 +21,16 @@ from ..platform.drive_map import ANGLE_UNITS, N_DRIVES, ROUNDING_RAD, DriveMap
 from ..platform.geometry import Platform
 from ..rigs.horns import COMMAND_UNITS
 
-__all__ = ["DrivesTable", "drives_table", "drive_map_from_table", "horn_command_keys", "check_drive_limits",
-           "ANGLE_UNITS", "SCALE_MAX", "COMMAND_MAX"]
+__all__ = [
+    "DrivesTable",
+    "drives_table",
+    "drive_map_from_table",
+    "horn_command_keys",
+    "check_drive_limits",
+    "ANGLE_UNITS",
+    "SCALE_MAX",
+    "COMMAND_MAX",
+]
 
 #: Documented ranges (``problems/README.md``).
 SCALE_MAX = 1.0e9  # command units per rad
@@ -67,8 +75,10 @@ def drives_table(data: Mapping, source: str) -> DrivesTable | None:
     alias = stream.get("drive_map") if isinstance(stream, Mapping) else None
     drives = data.get("drives")
     if drives is not None and alias is not None:
-        raise ProblemFileError(f"{source}: [drives] and [stream.drive_map] both given; [stream.drive_map] is the old "
-                               "name of [drives]: keep one")
+        raise ProblemFileError(
+            f"{source}: [drives] and [stream.drive_map] both given; [stream.drive_map] is the old "
+            "name of [drives]: keep one"
+        )
     if drives is not None:
         return DrivesTable(drives, f"{source}: [drives]")
     if alias is not None:
@@ -123,44 +133,75 @@ def drive_map_from_table(table: Mapping, where: str = "[drives]") -> DriveMap:
             raise ProblemFileError(f"{where}: unit must be a non-empty string, got {shown(unit)}")
         if "scale" not in table and unit not in _UNIT_SCALE:
             what = f"for unit {unit!r}" if unit is not None else "without a unit or preset"
-            raise ProblemFileError(f"{where}: scale (command units per rad) is required {what} "
-                                   f"(units known without one: {sorted(_UNIT_SCALE)})")
+            raise ProblemFileError(
+                f"{where}: scale (command units per rad) is required {what} "
+                f"(units known without one: {sorted(_UNIT_SCALE)})"
+            )
         unit = unit or "rad"
-        base = {"unit": unit, "scale": _UNIT_SCALE.get(unit, 1.0), "offset": 1500.0 if unit == "us" else 0.0, "sign": 1.0,
-                "range": [1000.0, 2000.0] if unit == "us" else None, "integer": unit == "counts"}
+        base = {
+            "unit": unit,
+            "scale": _UNIT_SCALE.get(unit, 1.0),
+            "offset": 1500.0 if unit == "us" else 0.0,
+            "sign": 1.0,
+            "range": [1000.0, 2000.0] if unit == "us" else None,
+            "integer": unit == "counts",
+        }
     elif preset == "degrees":
-        base = {"unit": "deg", "scale": 180.0 / math.pi, "offset": 0.0, "sign": 1.0, "range": None, "integer": False}
+        base = {
+            "unit": "deg",
+            "scale": 180.0 / math.pi,
+            "offset": 0.0,
+            "sign": 1.0,
+            "range": None,
+            "integer": False,
+        }
     elif preset == "servo_us":
-        base = {"unit": "us", "scale": 1000.0 / math.pi, "offset": 1500.0, "sign": 1.0, "range": [1000.0, 2000.0], "integer": False}
+        base = {
+            "unit": "us",
+            "scale": 1000.0 / math.pi,
+            "offset": 1500.0,
+            "sign": 1.0,
+            "range": [1000.0, 2000.0],
+            "integer": False,
+        }
     else:
         raise ProblemFileError(f"{where}: unknown preset {shown(preset)}; known: 'degrees', 'servo_us'")
     spec = {**base, **{k: v for k, v in table.items() if k != "preset"}}
     for key in ("scale", "offset", "sign"):
         spec[key] = _six(spec[key], where, key)
     if np.abs(spec["scale"]).max() > SCALE_MAX or np.abs(spec["offset"]).max() > COMMAND_MAX:
-        key, bound = ("scale", SCALE_MAX) if np.abs(spec["scale"]).max() > SCALE_MAX else ("offset", COMMAND_MAX)
+        key, bound = (
+            ("scale", SCALE_MAX) if np.abs(spec["scale"]).max() > SCALE_MAX else ("offset", COMMAND_MAX)
+        )
         raise ProblemFileError(f"{where}: {key} must be at most {bound:g} in size, got {spec[key].tolist()}")
     lower, upper = -math.inf, math.inf
     rng = spec["range"]
     if rng is not None:
         arr = _values(rng, where, "range") if _numeric_nested(rng) else None
         if arr is None or arr.shape not in ((2,), (N_DRIVES, 2)):
-            raise ProblemFileError(f"{where}: range must be [lower, upper] or six such pairs, got {shown(rng)}")
+            raise ProblemFileError(
+                f"{where}: range must be [lower, upper] or six such pairs, got {shown(rng)}"
+            )
         if (np.abs(arr[np.isfinite(arr)]) > COMMAND_MAX).any():
-            raise ProblemFileError(f"{where}: range ends must be at most {COMMAND_MAX:g} in size (or +-inf), got {arr.tolist()}")
+            raise ProblemFileError(
+                f"{where}: range ends must be at most {COMMAND_MAX:g} in size (or +-inf), got {arr.tolist()}"
+            )
         lower, upper = (arr[0], arr[1]) if arr.shape == (2,) else (arr[:, 0], arr[:, 1])
     if not isinstance(spec["integer"], bool):
         raise ProblemFileError(f"{where}: integer must be true or false, got {shown(spec['integer'])}")
     if not isinstance(spec["unit"], str) or not spec["unit"]:
         raise ProblemFileError(f"{where}: unit must be a non-empty string, got {shown(spec['unit'])}")
     try:
-        return DriveMap(spec["scale"], spec["offset"], spec["sign"], lower, upper, spec["unit"], spec["integer"])
+        return DriveMap(
+            spec["scale"], spec["offset"], spec["sign"], lower, upper, spec["unit"], spec["integer"]
+        )
     except ValueError as exc:
         raise ProblemFileError(f"{where}: {exc}") from None
 
 
 def horn_command_keys(drives: DrivesTable | None) -> dict:
-    """The keywords of :func:`~rss_plan.rigs.horns.platform_from_horns` that a ``[drives]`` table gives for the horn form.
+    """The keywords of :func:`~rss_plan.rigs.horns.platform_from_horns` that a ``[drives]`` table gives for
+    the horn form.
 
     Only ``unit`` (``"rad"``, ``"deg"`` default, ``"us"``, ``"counts"``),
     for us and counts ``scale`` (units per rad of servo reading) and
@@ -179,15 +220,22 @@ def horn_command_keys(drives: DrivesTable | None) -> dict:
     table, where = drives
     if not isinstance(table, Mapping):
         raise ProblemFileError(f"{where} must be a table, got {shown(table)}")
-    from_legs = {"sign": "servo_sign (or servo_positive)", "preset": "the legs' servo_* keys",
-                 "integer": "the unit (counts are whole numbers)"}
+    from_legs = {
+        "sign": "servo_sign (or servo_positive)",
+        "preset": "the legs' servo_* keys",
+        "integer": "the unit (counts are whole numbers)",
+    }
     for key in sorted(table):
         if key in from_legs:
-            raise ProblemFileError(f"{where}: {key}: with the horn form of [[platform.legs]] this comes from "
-                                   f"{from_legs[key]}; here give only unit, scale, offset and range")
+            raise ProblemFileError(
+                f"{where}: {key}: with the horn form of [[platform.legs]] this comes from "
+                f"{from_legs[key]}; here give only unit, scale, offset and range"
+            )
         if key not in ("unit", "scale", "offset", "range"):
-            raise ProblemFileError(f"{where}: unknown key {key!r}; allowed with the horn form: "
-                                   "['offset', 'range', 'scale', 'unit']")
+            raise ProblemFileError(
+                f"{where}: unknown key {key!r}; allowed with the horn form: "
+                "['offset', 'range', 'scale', 'unit']"
+            )
     unit = table.get("unit", "deg")
     if unit not in COMMAND_UNITS:
         raise ProblemFileError(f"{where}: unit must be one of {list(COMMAND_UNITS)}, got {shown(unit)}")
@@ -195,24 +243,40 @@ def horn_command_keys(drives: DrivesTable | None) -> dict:
     for key, bound in (("scale", SCALE_MAX), ("offset", COMMAND_MAX)):
         if key in table:
             if unit in ANGLE_UNITS:
-                raise ProblemFileError(f"{where}: {key}: only for unit 'us' or 'counts' (in {unit} the command is the "
-                                       "servo reading)")
+                raise ProblemFileError(
+                    f"{where}: {key}: only for unit 'us' or 'counts' (in {unit} the command is the "
+                    "servo reading)"
+                )
             value = _six(table[key], where, key)
-            if not np.isfinite(value).all() or np.abs(value).max() > bound or (key == "scale" and not (value > 0).all()):
-                allowed = f"> 0 and at most {bound:g}" if key == "scale" else f"finite and at most {bound:g} in size"
+            if (
+                not np.isfinite(value).all()
+                or np.abs(value).max() > bound
+                or (key == "scale" and not (value > 0).all())
+            ):
+                allowed = (
+                    f"> 0 and at most {bound:g}"
+                    if key == "scale"
+                    else f"finite and at most {bound:g} in size"
+                )
                 raise ProblemFileError(f"{where}: {key} must be {allowed}, got {value.tolist()}")
             out["command_" + key] = float(value[0]) if np.ptp(value) == 0 else value
     if unit == "counts" and out["command_scale"] is None:
-        raise ProblemFileError(f"{where}: scale (counts per rad of servo reading) is required for unit 'counts'")
+        raise ProblemFileError(
+            f"{where}: scale (counts per rad of servo reading) is required for unit 'counts'"
+        )
     if "range" in table:
         rng = table["range"]
         arr = _values(rng, where, "range") if _numeric_nested(rng) else None
         if arr is None or arr.shape not in ((2,), (N_DRIVES, 2)):
-            raise ProblemFileError(f"{where}: range must be [lower, upper] or six such pairs, got {shown(rng)}")
+            raise ProblemFileError(
+                f"{where}: range must be [lower, upper] or six such pairs, got {shown(rng)}"
+            )
         arr = np.broadcast_to(arr, (N_DRIVES, 2))
         if not np.isfinite(arr).all() or np.abs(arr).max() > COMMAND_MAX or not (arr[:, 0] < arr[:, 1]).all():
-            raise ProblemFileError(f"{where}: range must be finite [lower, upper] with lower < upper, each end at most "
-                                   f"{COMMAND_MAX:g} in size, got {shown(rng)}")
+            raise ProblemFileError(
+                f"{where}: range must be finite [lower, upper] with lower < upper, each end at most "
+                f"{COMMAND_MAX:g} in size, got {shown(rng)}"
+            )
         out["command_range"] = arr
     return out
 
@@ -250,8 +314,9 @@ def check_drive_limits(platform: Platform, where: str) -> None:
     try:
         platform.drives.check_covers(limits)
     except CommandRangeError as exc:
-        raise ProblemFileError(f"{where} range: {exc}; widen the range or narrow the drive range "
-                               "([limits] theta_deg)") from None
+        raise ProblemFileError(
+            f"{where} range: {exc}; widen the range or narrow the drive range ([limits] theta_deg)"
+        ) from None
 
 
 def _six(value: object, where: str, key: str) -> np.ndarray:
@@ -268,9 +333,13 @@ def _values(value: object, where: str, key: str) -> np.ndarray:
     try:
         return np.array(value, dtype=float)
     except OverflowError:
-        raise ProblemFileError(f"{where}: {key} must hold numbers a float can hold, got {shown(value)}") from None
+        raise ProblemFileError(
+            f"{where}: {key} must hold numbers a float can hold, got {shown(value)}"
+        ) from None
     except ValueError:  # ragged lists
-        raise ProblemFileError(f"{where}: {key} must be one number, a list of six or [lower, upper] pairs, got {shown(value)}") from None
+        raise ProblemFileError(
+            f"{where}: {key} must be one number, a list of six or [lower, upper] pairs, got {shown(value)}"
+        ) from None
 
 
 def _numeric_nested(value: object) -> bool:

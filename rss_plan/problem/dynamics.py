@@ -84,9 +84,16 @@ def _per_leg(t: TableReader, key: str, default: float, bounds: dict) -> np.ndarr
 
 def _crank(t: TableReader) -> CrankBody:
     gear = {"lo": GEAR_RATIO[0], "hi": GEAR_RATIO[1]}
-    values = {key: _per_leg(t, key, default, bounds) for key, default, bounds in
-              (("mass", 0.0, _MASS), ("com_distance", 0.0, _LENGTH), ("inertia", 0.0, _INERTIA), ("rotor_inertia", 0.0, _INERTIA),
-               ("gear_ratio", 1.0, gear))}
+    values = {
+        key: _per_leg(t, key, default, bounds)
+        for key, default, bounds in (
+            ("mass", 0.0, _MASS),
+            ("com_distance", 0.0, _LENGTH),
+            ("inertia", 0.0, _INERTIA),
+            ("rotor_inertia", 0.0, _INERTIA),
+            ("gear_ratio", 1.0, gear),
+        )
+    }
     t.finish()
     return _body(t, lambda: CrankBody(**{k: v if len(v) == N_LEGS else v[0] for k, v in values.items()}))
 
@@ -96,12 +103,21 @@ def _rod(t: TableReader) -> RodBody:
     if ends:
         for key in ("mass", "com_fraction", "inertia"):
             if t.has(key):
-                raise t.error(key, "give either mass, com_fraction and inertia or crank_end_mass and platform_end_mass, not both")
+                raise t.error(
+                    key,
+                    "give either mass, com_fraction and inertia or crank_end_mass and platform_end_mass, not"
+                    " both",
+                )
         crank_end = _per_leg(t, "crank_end_mass", 0.0, _MASS)
         platform_end = _per_leg(t, "platform_end_mass", 0.0, _MASS)
         t.finish()
-        return _body(t, lambda: RodBody.split(crank_end if len(crank_end) > 1 else crank_end[0],
-                                              platform_end if len(platform_end) > 1 else platform_end[0]))
+        return _body(
+            t,
+            lambda: RodBody.split(
+                crank_end if len(crank_end) > 1 else crank_end[0],
+                platform_end if len(platform_end) > 1 else platform_end[0],
+            ),
+        )
     mass = _per_leg(t, "mass", 0.0, _MASS)
     fraction = _per_leg(t, "com_fraction", 0.5, {"lo": 0.0, "hi": 1.0})
     inertia = _per_leg(t, "inertia", 0.0, _INERTIA) if t.has("inertia") else None
@@ -138,7 +154,9 @@ def dynamics_from_table(data, source: str) -> DynamicsModel:
     (2.0, 0.01)
     """
     t = TableReader(data, "dynamics", source)
-    gravity = t.numbers("gravity", 3, [0.0, 0.0, -STANDARD_GRAVITY], lo=-GRAVITY_M_S2, hi=GRAVITY_M_S2, unit=" m/s²")
+    gravity = t.numbers(
+        "gravity", 3, [0.0, 0.0, -STANDARD_GRAVITY], lo=-GRAVITY_M_S2, hi=GRAVITY_M_S2, unit=" m/s²"
+    )
     parts = {}
     for part, read in zip(_PARTS, (_payload, _crank, _rod)):
         table = t.raw(part, {})
@@ -148,7 +166,8 @@ def dynamics_from_table(data, source: str) -> DynamicsModel:
 
 
 def torque_limit_from_limits(t: TableReader) -> np.ndarray | None:
-    """Read ``torque`` [N·m] or ``torque_kgcm`` [kg·cm] from a ``[limits]`` reader; None when neither is given.
+    """Read ``torque`` [N·m] or ``torque_kgcm`` [kg·cm] from a ``[limits]`` reader; None when neither is
+    given.
 
     Parameters
     ----------
@@ -176,8 +195,11 @@ def torque_limit_from_limits(t: TableReader) -> np.ndarray | None:
     t.raw("torque_kgcm")
     if not (t.has("torque") or t.has("torque_kgcm")):
         return None
-    key, scale, (lo, hi), unit = (("torque", 1.0, TORQUE_NM, " N·m") if t.has("torque") else
-                                  ("torque_kgcm", KGCM, TORQUE_KGCM, " kg·cm"))
+    key, scale, (lo, hi), unit = (
+        ("torque", 1.0, TORQUE_NM, " N·m")
+        if t.has("torque")
+        else ("torque_kgcm", KGCM, TORQUE_KGCM, " kg·cm")
+    )
     values = t.numbers(key, (1, N_LEGS))
     if not (np.isfinite(values).all() and (values > 0).all()):
         raise t.error(key, f"must be positive and finite, got {values.tolist()}")
@@ -188,7 +210,8 @@ def torque_limit_from_limits(t: TableReader) -> np.ndarray | None:
 
 
 def no_load_speed_from_limits(t: TableReader) -> np.ndarray | None:
-    """Read ``no_load_speed`` [rad/s] from a ``[limits]`` reader: the speed-torque line, with ``torque`` as the stall torque.
+    """Read ``no_load_speed`` [rad/s] from a ``[limits]`` reader: the speed-torque line, with ``torque`` as
+    the stall torque.
 
     Parameters
     ----------

@@ -139,10 +139,14 @@ def read_limits(t: TableReader) -> LimitsSection:
     if t.has("theta") and t.has("theta_deg"):
         raise t.error("theta", "give theta or theta_deg, not both")
     if t.has("theta") or t.has("theta_deg"):
-        key, unit, scale = ("theta_deg", "deg", math.pi / 180.0) if t.has("theta_deg") else ("theta", "rad", 1.0)
+        key, unit, scale = (
+            ("theta_deg", "deg", math.pi / 180.0) if t.has("theta_deg") else ("theta", "rad", 1.0)
+        )
         lo, hi = t.interval(key)
         if lo * scale < -math.pi - 1e-12 or hi * scale > math.pi + 1e-12:
-            raise t.error(key, f"must lie within [{-math.pi / scale:.6g}, {math.pi / scale:.6g}] {unit}, got {[lo, hi]}")
+            raise t.error(
+                key, f"must lie within [{-math.pi / scale:.6g}, {math.pi / scale:.6g}] {unit}, got {[lo, hi]}"
+            )
         drive_limits = readonly([lo * scale, hi * scale])
     velocity = t.numbers("velocity", (1, N_LEGS), [2.0], hi=VELOCITY_MAX, unit=" rad/s")
     acceleration = t.numbers("acceleration", (1, N_LEGS), [20.0], hi=ACCELERATION_MAX, unit=" rad/s^2")
@@ -151,8 +155,15 @@ def read_limits(t: TableReader) -> LimitsSection:
     no_load_speed = no_load_speed_from_limits(t)
     guard = SingularityGuard(
         t.number("min_platform_margin", PLATFORM_MARGIN_DEFAULT, nonnegative=True, hi=PLATFORM_MARGIN_MAX),
-        math.radians(t.number("min_crank_rod_deg", math.degrees(CRANK_ROD_DEFAULT), nonnegative=True, hi=CRANK_ROD_DEG_MAX,
-                              unit=" deg")),
+        math.radians(
+            t.number(
+                "min_crank_rod_deg",
+                math.degrees(CRANK_ROD_DEFAULT),
+                nonnegative=True,
+                hi=CRANK_ROD_DEG_MAX,
+                unit=" deg",
+            )
+        ),
     )
     t.raw("theta")
     t.raw("theta_deg")
@@ -210,7 +221,11 @@ def drive_limits_override(platform: Platform, limits: LimitsSection) -> str | No
     def show(pair) -> str:
         return "[" + ", ".join(f"{v * scale:.6g}" for v in pair) + f"] {unit}"
 
-    runs = [f"{changed[0] + 1}-{changed[-1] + 1}"] if np.all(np.diff(changed) == 1) and changed.size > 1 else [str(i + 1) for i in changed]
+    runs = (
+        [f"{changed[0] + 1}-{changed[-1] + 1}"]
+        if np.all(np.diff(changed) == 1) and changed.size > 1
+        else [str(i + 1) for i in changed]
+    )
     legs = f"leg{'s' if changed.size > 1 else ''} {', '.join(runs)}"
     olds = {show(old[i]) for i in changed}
     was = olds.pop() if len(olds) == 1 else "; ".join(f"leg {i + 1} {show(old[i])}" for i in changed)
@@ -225,7 +240,9 @@ def read_output(t: TableReader) -> OutputSpec:
     >>> read_output(TableReader({"rate_hz": 500}, "output", "p.toml")).rate_hz
     500.0
     """
-    spec = OutputSpec(rate_hz=t.number("rate_hz", 1000.0, positive=True, lo=RATE_HZ[0], hi=RATE_HZ[1], unit=" Hz"))
+    spec = OutputSpec(
+        rate_hz=t.number("rate_hz", 1000.0, positive=True, lo=RATE_HZ[0], hi=RATE_HZ[1], unit=" Hz")
+    )
     t.finish()
     return spec
 
@@ -270,7 +287,9 @@ def grid_points(x: tuple[float, float], y: tuple[float, float], z: tuple[float, 
     return total
 
 
-def grid_error(x: tuple[float, float], y: tuple[float, float], z: tuple[float, float], step: float) -> str | None:
+def grid_error(
+    x: tuple[float, float], y: tuple[float, float], z: tuple[float, float], step: float
+) -> str | None:
     """Why this grid is refused (more than :data:`MAX_GRID_POINTS` points), or None.
 
     Examples
@@ -281,5 +300,8 @@ def grid_error(x: tuple[float, float], y: tuple[float, float], z: tuple[float, f
     total = grid_points(x, y, z, step)
     if total > MAX_GRID_POINTS:
         shown = f"{total:,}" if total < 10**15 else f"about 1e{len(str(total)) - 1}"
-        return f"a grid of {shown} points is too large (at most {MAX_GRID_POINTS:,}); use a larger step or smaller ranges"
+        return (
+            f"a grid of {shown} points is too large (at most {MAX_GRID_POINTS:,}); use a larger step or"
+            " smaller ranges"
+        )
     return None

@@ -14,7 +14,16 @@ import numpy as np
 from .._validation import shown
 from ..errors import ProblemFileError
 from ..io import read_waypoints_csv
-from ..paths import PATH_KINDS, CirclePath, ExpressionError, ExpressionPath, HelixPath, LinePath, TaskPath, WaypointPath
+from ..paths import (
+    PATH_KINDS,
+    CirclePath,
+    ExpressionError,
+    ExpressionPath,
+    HelixPath,
+    LinePath,
+    TaskPath,
+    WaypointPath,
+)
 from .tables import TableReader
 
 __all__ = ["path_from_table"]
@@ -78,7 +87,10 @@ class _Reader(TableReader):
     def finish(self) -> None:
         unknown = sorted(set(self.data) - self.used)
         if unknown:
-            raise self.error(unknown[0], f"unknown key for kind = {self.data.get('kind')!r}; allowed here: {sorted(self.used)}")
+            raise self.error(
+                unknown[0],
+                f"unknown key for kind = {self.data.get('kind')!r}; allowed here: {sorted(self.used)}",
+            )
 
 
 def _helix(t: _Reader) -> TaskPath:
@@ -167,10 +179,16 @@ def _waypoints(t: _Reader, base_dir: Path) -> TaskPath:
     else:
         rows = t.raw(key)
         if not isinstance(rows, list) or len(rows) < 2:
-            raise t.error(key, f"must be a list of at least 2 waypoints [x, y, z, roll, pitch, yaw], got {shown(rows)}")
+            raise t.error(
+                key, f"must be a list of at least 2 waypoints [x, y, z, roll, pitch, yaw], got {shown(rows)}"
+            )
         for j, row in enumerate(rows):
             if not (isinstance(row, list) and len(row) in (3, 6) and all(_finite(v) for v in row)):
-                raise t.error(key, f"waypoint {j}: expected [x, y, z] or [x, y, z, roll, pitch, yaw] of finite numbers, got {shown(row)}")
+                raise t.error(
+                    key,
+                    f"waypoint {j}: expected [x, y, z] or [x, y, z, roll, pitch, yaw] of finite numbers, got"
+                    f" {shown(row)}",
+                )
         data = np.array([list(r) + [0.0] * (6 - len(r)) for r in rows], dtype=float)
         positions, orientation = data[:, :3], data[:, 3:]
         if key == "points_deg":
@@ -181,7 +199,8 @@ def _waypoints(t: _Reader, base_dir: Path) -> TaskPath:
         raise t.error(key, str(exc)) from None
 
 
-#: ``[path] frame``: ``"base"`` (absolute poses, the default) or ``"home"`` (offsets from the platform's home pose).
+# : ``[path] frame``: ``"base"`` (absolute poses, the default) or ``"home"`` (offsets from the platform's home
+# pose).
 PATH_FRAMES = ("base", "home")
 
 

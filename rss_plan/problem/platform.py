@@ -35,18 +35,31 @@ _ANGLE_KEYS = ("phi_b", "phi_mp")
 _LENGTH_KEYS = ("l1", "l2")
 _POSITIVE_KEYS = ("R", "r")
 #: Platform presets: Table I parameters (any Table I key overrides them) or a builder of a whole Platform.
-_PRESETS: dict[str, Mapping[str, float] | Callable[[], Platform]] = {"paper": PAPER_PARAMETERS, **PUBLISHED_PRESETS}
+_PRESETS: dict[str, Mapping[str, float] | Callable[[], Platform]] = {
+    "paper": PAPER_PARAMETERS,
+    **PUBLISHED_PRESETS,
+}
 #: Documented ranges (``problems/README.md``): lengths and coordinates [mm], angles.
 LENGTH_MM = 1.0e5
 PHI_DEG = 360.0
 SERVO_RANGE_END_DEG = 720.0
 #: Keys of the horn form that may also be given once in [platform] for every leg.
-_SHARED_HORN_KEYS = ("servo_sign", "servo_positive", "servo_zero", "servo_zero_deg", "servo_range", "servo_range_deg")
-#: A default-branch crank this far [deg] past its shaft's vertical plane, away from crank_direction, is refused.
+_SHARED_HORN_KEYS = (
+    "servo_sign",
+    "servo_positive",
+    "servo_zero",
+    "servo_zero_deg",
+    "servo_range",
+    "servo_range_deg",
+)
+# : A default-branch crank this far [deg] past its shaft's vertical plane, away from crank_direction, is
+# refused.
 CRANK_SIDE_DEG = 1.0
 
 
-def platform_from_table(table: Mapping | None, source: str = "<problem>", drives: DrivesTable | None = None) -> Platform:
+def platform_from_table(
+    table: Mapping | None, source: str = "<problem>", drives: DrivesTable | None = None
+) -> Platform:
     """Build a platform from the ``[platform]`` table of a problem file.
 
     Either a ``preset`` (``"paper"``) and/or Table I keys (``R, r, phi_b,
@@ -137,16 +150,25 @@ def _home(t: TableReader) -> np.ndarray | None:
         if t.has(key):
             pose = t.numbers(key, 6)
             unit = "rad" if key == "home" else "deg"
-            if not np.isfinite(pose).all() or np.abs(pose[:3]).max() > LENGTH_MM or np.abs(pose[3:]).max() > limit:
-                raise t.error(key, f"must be [x, y, z, roll, pitch, yaw] with x, y, z within +-{LENGTH_MM:g} mm and the "
-                                   f"angles within +-{limit:g} {unit}, got {shown(t.raw(key))}")
+            if (
+                not np.isfinite(pose).all()
+                or np.abs(pose[:3]).max() > LENGTH_MM
+                or np.abs(pose[3:]).max() > limit
+            ):
+                raise t.error(
+                    key,
+                    f"must be [x, y, z, roll, pitch, yaw] with x, y, z within +-{LENGTH_MM:g} mm and the "
+                    f"angles within +-{limit:g} {unit}, got {shown(t.raw(key))}",
+                )
             if key == "home_deg":
                 pose[3:] = np.radians(pose[3:])
             return readonly(pose)
     return None
 
 
-def _branches(t: TableReader, key: str, default: float | np.ndarray, lengths: tuple[int, ...] = (1, N_LEGS)) -> np.ndarray:
+def _branches(
+    t: TableReader, key: str, default: float | np.ndarray, lengths: tuple[int, ...] = (1, N_LEGS)
+) -> np.ndarray:
     """One (or six, where ``lengths`` allows) assembly branches, each +1 or -1."""
     if not t.has(key):
         t.raw(key)
@@ -178,8 +200,11 @@ def _from_parameters(t: TableReader, branches: np.ndarray, name: str | None) -> 
     if callable(built):
         for key in sorted(t.data):
             if key not in ("preset", "name", "home", "home_deg"):
-                raise t.error(key, f"cannot be combined with preset = {preset!r} (a whole platform; only name and home "
-                                   "may be added)")
+                raise t.error(
+                    key,
+                    f"cannot be combined with preset = {preset!r} (a whole platform; only name and home "
+                    "may be added)",
+                )
         platform = built()
         return dataclasses.replace(platform, name=name) if name else platform
     params = dict(built) if built is not None else {}
@@ -194,8 +219,11 @@ def _from_parameters(t: TableReader, branches: np.ndarray, name: str | None) -> 
         t.raw(key + "_deg")
     for key in PAPER_PARAMETERS:
         if t.has(key) and key not in _ANGLE_KEYS:
-            params[key] = _length(t, key) if key in _LENGTH_KEYS else t.number(
-                key, positive=key in _POSITIVE_KEYS, lo=-LENGTH_MM, hi=LENGTH_MM, unit=" mm")
+            params[key] = (
+                _length(t, key)
+                if key in _LENGTH_KEYS
+                else t.number(key, positive=key in _POSITIVE_KEYS, lo=-LENGTH_MM, hi=LENGTH_MM, unit=" mm")
+            )
         t.raw(key)
     t.raw("legs")
     t.finish()
@@ -205,7 +233,9 @@ def _from_parameters(t: TableReader, branches: np.ndarray, name: str | None) -> 
     try:
         return Platform.from_parameters(**params, branches=branches, name=name or (preset or "custom"))
     except GeometryError as exc:  # a design the given keys make impossible: name them
-        given = ", ".join(f"{k} = {t.data[k]!r}" for k in sorted(t.data) if k not in ("preset", "name", "legs"))
+        given = ", ".join(
+            f"{k} = {t.data[k]!r}" for k in sorted(t.data) if k not in ("preset", "name", "legs")
+        )
         raise t.section_error(f"{given or 'preset = ' + repr(preset)}: {exc}") from None
 
 
@@ -217,7 +247,9 @@ def _from_leg_tables(t: TableReader, branches: np.ndarray, name: str) -> Platfor
     if not isinstance(legs, list) or len(legs) != N_LEGS:
         raise t.error("legs", f"must be a list of 6 tables, got {shown(legs)}")
     shared = {key: _length(t, key) if t.has(key) else None for key in _LENGTH_KEYS}
-    columns: dict[str, list] = {k: [] for k in ("base_joint", "platform_joint", "crank_direction", "l1", "l2", "branch", "limits")}
+    columns: dict[str, list] = {
+        k: [] for k in ("base_joint", "platform_joint", "crank_direction", "l1", "l2", "branch", "limits")
+    }
     for i, leg in enumerate(legs):
         lt = TableReader(leg, "platform.legs", t.source, item=f"leg {i + 1}")
         for key in ("base_joint", "platform_joint", "crank_direction"):
@@ -228,9 +260,15 @@ def _from_leg_tables(t: TableReader, branches: np.ndarray, name: str) -> Platfor
         if lt.has("theta_limits") and lt.has("theta_limits_deg"):
             raise lt.error("theta_limits", "give theta_limits or theta_limits_deg, not both")
         if lt.has("theta_limits_deg"):
-            columns["limits"].append(np.radians(lt.interval("theta_limits_deg", lo=-360.0, hi=360.0, unit=" deg")))
+            columns["limits"].append(
+                np.radians(lt.interval("theta_limits_deg", lo=-360.0, hi=360.0, unit=" deg"))
+            )
         else:
-            columns["limits"].append(lt.interval("theta_limits", [-math.pi / 2, math.pi / 2], lo=-2 * math.pi, hi=2 * math.pi, unit=" rad"))
+            columns["limits"].append(
+                lt.interval(
+                    "theta_limits", [-math.pi / 2, math.pi / 2], lo=-2 * math.pi, hi=2 * math.pi, unit=" rad"
+                )
+            )
         lt.raw("theta_limits")
         lt.raw("theta_limits_deg")
         lt.finish()
@@ -257,8 +295,9 @@ def _point(t: TableReader, key: str) -> np.ndarray:
 
 def _horn_form(legs: object) -> bool:
     """Whether ``legs`` are in the horn form (some leg names a shaft_axis or a horn_direction)."""
-    return isinstance(legs, list) and any(isinstance(leg, Mapping) and ("horn_direction" in leg or "shaft_axis" in leg)
-                                          for leg in legs)
+    return isinstance(legs, list) and any(
+        isinstance(leg, Mapping) and ("horn_direction" in leg or "shaft_axis" in leg) for leg in legs
+    )
 
 
 def _check_crank_side(platform: Platform, t: TableReader) -> None:
@@ -273,10 +312,13 @@ def _check_crank_side(platform: Platform, t: TableReader) -> None:
     given = [t.has("branch") or "branch" in leg for leg in t.raw("legs")]
     if platform.home is None and not any(given):
         _log.warning(
-            "%s: [platform] legs: no branch and no home given: branch +1 is assumed for every leg, unchecked. A branch "
-            "means something only together with the sign of crank_direction (CONVENTIONS' u_i, leaning toward its rod), "
-            "and a horn direction entered as crank_direction gives the folded assembly; give home (then rss_plan checks "
-            "the branch there) or branch, or describe the legs by shaft_axis and horn_direction (the horn form)", t.source)
+            "%s: [platform] legs: no branch and no home given: branch +1 is assumed for every leg, unchecked."
+            " A branch means something only together with the sign of crank_direction (CONVENTIONS' u_i,"
+            " leaning toward its rod), and a horn direction entered as crank_direction gives the folded"
+            " assembly; give home (then rss_plan checks the branch there) or branch, or describe the legs by"
+            " shaft_axis and horn_direction (the horn form)",
+            t.source,
+        )
     home = platform.home_pose
     here = ik(platform, home[:3], home[3:])
     other = ik(dataclasses.replace(platform, branches=-platform.branches), home[:3], home[3:])
@@ -288,39 +330,81 @@ def _check_crank_side(platform: Platform, t: TableReader) -> None:
         theta, flipped = float(here.theta[i]), float(other.theta[i])
         if platform.home is not None:
             folded = math.sin(theta) < -past and math.sin(flipped) > 0
-            why = (f"tilts the crank {math.degrees(-theta):.4g} deg from straight up away from crank_direction (theta = "
-                   f"{math.degrees(theta):.4g} deg), the other assembly toward it")
+            why = (
+                f"tilts the crank {math.degrees(-theta):.4g} deg from straight up away from crank_direction"
+                f" (theta = {math.degrees(theta):.4g} deg), the other assembly toward it"
+            )
         else:
             folded = abs(theta - middle[i]) > abs(flipped - middle[i])
-            why = (f"gives theta = {math.degrees(theta):.4g} deg, farther than the other assembly from the middle of the "
-                   f"drive range this home was derived from")
+            why = (
+                f"gives theta = {math.degrees(theta):.4g} deg, farther than the other assembly from the"
+                " middle of the drive range this home was derived from"
+            )
         if folded:
             raise GeometryError(
-                f"leg {i + 1}: at the home pose {np.round(home, 6).tolist()} the default branch "
-                f"{platform.branches[i]:+.0f} {why} (theta = {math.degrees(flipped):.4g} deg): if crank_direction is "
-                "where your horn points, use the horn form (shaft_axis, horn_direction); if this assembly is what you "
-                "built, give branch")
+                f"leg {i + 1}: at the home pose {np.round(home, 6).tolist()} the default branch"
+                f" {platform.branches[i]:+.0f} {why} (theta = {math.degrees(flipped):.4g} deg): if"
+                " crank_direction is where your horn points, use the horn form (shaft_axis, horn_direction);"
+                " if this assembly is what you built, give branch"
+            )
 
 
-def _from_horn_legs(t: TableReader, name: str, home: np.ndarray | None, drives: DrivesTable | None) -> Platform:
+def _from_horn_legs(
+    t: TableReader, name: str, home: np.ndarray | None, drives: DrivesTable | None
+) -> Platform:
     """The horn form: :func:`rss_plan.rigs.horns.platform_from_horns` from six leg tables."""
     legs = t.raw("legs")
     for key in sorted(t.data):
-        if key not in ("legs", "l1", "l2", "name", "home", "home_deg", "mixed_assemblies", *_SHARED_HORN_KEYS):
-            raise t.error(key, "cannot be combined with the horn form of legs (give it per leg; the branch is derived)")
+        if key not in (
+            "legs",
+            "l1",
+            "l2",
+            "name",
+            "home",
+            "home_deg",
+            "mixed_assemblies",
+            *_SHARED_HORN_KEYS,
+        ):
+            raise t.error(
+                key, "cannot be combined with the horn form of legs (give it per leg; the branch is derived)"
+            )
     if len(legs) != N_LEGS:
         raise t.error("legs", f"must be a list of 6 tables, got {shown(legs)}")
     lengths = {key: _length(t, key) if t.has(key) else None for key in _LENGTH_KEYS}
-    shared = _servo_keys(t, {"servo_sign": 1.0, "servo_zero": 0.0, "servo_range": (-math.pi / 2, math.pi / 2)})
+    shared = _servo_keys(
+        t, {"servo_sign": 1.0, "servo_zero": 0.0, "servo_range": (-math.pi / 2, math.pi / 2)}
+    )
     mixed = t.boolean("mixed_assemblies", False)
-    columns: dict[str, list] = {k: [] for k in ("base_joint", "platform_joint", "shaft_axis", "horn_direction", "l1", "l2",
-                                                 "servo_sign", "servo_zero", "servo_range")}
+    columns: dict[str, list] = {
+        k: []
+        for k in (
+            "base_joint",
+            "platform_joint",
+            "shaft_axis",
+            "horn_direction",
+            "l1",
+            "l2",
+            "servo_sign",
+            "servo_zero",
+            "servo_range",
+        )
+    }
     for i, leg in enumerate(legs):
         lt = TableReader(leg, "platform.legs", t.source, item=f"leg {i + 1}")
-        if lt.has("crank_direction") or lt.has("branch") or lt.has("theta_limits") or lt.has("theta_limits_deg"):
-            key = next(k for k in ("crank_direction", "branch", "theta_limits", "theta_limits_deg") if lt.has(k))
-            raise lt.error(key, "belongs to the crank form; these legs are in the horn form (shaft_axis, horn_direction, "
-                                "servo_*): give every leg in one form")
+        if (
+            lt.has("crank_direction")
+            or lt.has("branch")
+            or lt.has("theta_limits")
+            or lt.has("theta_limits_deg")
+        ):
+            key = next(
+                k for k in ("crank_direction", "branch", "theta_limits", "theta_limits_deg") if lt.has(k)
+            )
+            raise lt.error(
+                key,
+                "belongs to the crank form; these legs are in the horn form (shaft_axis, horn_direction, "
+                "servo_*): give every leg in one form",
+            )
         for key in ("base_joint", "platform_joint", "shaft_axis", "horn_direction"):
             columns[key].append(_point(lt, key))
         for key in _LENGTH_KEYS:
@@ -328,8 +412,10 @@ def _from_horn_legs(t: TableReader, name: str, home: np.ndarray | None, drives: 
         for key, value in _servo_keys(lt, shared).items():
             columns[key].append(value)
         if isinstance(columns["servo_sign"][-1], str):
-            axis, horn = (v / np.linalg.norm(v) if np.linalg.norm(v) > 0 else v
-                          for v in (columns["shaft_axis"][-1], columns["horn_direction"][-1]))
+            axis, horn = (
+                v / np.linalg.norm(v) if np.linalg.norm(v) > 0 else v
+                for v in (columns["shaft_axis"][-1], columns["horn_direction"][-1])
+            )
             try:
                 columns["servo_sign"][-1] = lift_sign(axis, horn, columns["servo_sign"][-1], i + 1)
             except GeometryError as exc:
@@ -337,23 +423,41 @@ def _from_horn_legs(t: TableReader, name: str, home: np.ndarray | None, drives: 
         lt.finish()
     keys = horn_command_keys(drives)
     if "command_range" in keys:
-        given = [f"leg {i + 1}" for i, leg in enumerate(legs) if "servo_range" in leg or "servo_range_deg" in leg]
+        given = [
+            f"leg {i + 1}" for i, leg in enumerate(legs) if "servo_range" in leg or "servo_range_deg" in leg
+        ]
         given += ["[platform]"] * (t.has("servo_range") or t.has("servo_range_deg"))
         if given:
-            raise t.error("servo_range", f"given ({given[0]}) and [drives] range too: the range is stated once, as "
-                                         "servo readings (servo_range) or as commands ([drives] range)")
+            raise t.error(
+                "servo_range",
+                f"given ({given[0]}) and [drives] range too: the range is stated once, as "
+                "servo readings (servo_range) or as commands ([drives] range)",
+            )
     return platform_from_horns(
-        columns["base_joint"], columns["platform_joint"], columns["shaft_axis"], columns["horn_direction"],
-        crank_lengths=columns["l1"], rod_lengths=columns["l2"], servo_signs=columns["servo_sign"],
-        servo_zero_offsets=columns["servo_zero"], servo_ranges=columns["servo_range"], home=home,
-        mixed_assemblies=mixed, name=name, **keys)
+        columns["base_joint"],
+        columns["platform_joint"],
+        columns["shaft_axis"],
+        columns["horn_direction"],
+        crank_lengths=columns["l1"],
+        rod_lengths=columns["l2"],
+        servo_signs=columns["servo_sign"],
+        servo_zero_offsets=columns["servo_zero"],
+        servo_ranges=columns["servo_range"],
+        home=home,
+        mixed_assemblies=mixed,
+        name=name,
+        **keys,
+    )
 
 
 def _servo_keys(t: TableReader, defaults: Mapping[str, object]) -> dict[str, object]:
-    """``servo_sign``, ``servo_zero`` [rad] and ``servo_range`` [rad] of a leg (or [platform]), over ``defaults``."""
+    """``servo_sign``, ``servo_zero`` [rad] and ``servo_range`` [rad] of a leg (or [platform]), over
+    ``defaults``."""
     out = dict(defaults)
     if t.has("servo_sign") and t.has("servo_positive"):
-        raise t.error("servo_positive", "give servo_sign or servo_positive, not both (servo_positive derives the sign)")
+        raise t.error(
+            "servo_positive", "give servo_sign or servo_positive, not both (servo_positive derives the sign)"
+        )
     if t.has("servo_sign"):
         sign = t.number("servo_sign")
         if sign not in (1.0, -1.0):
@@ -363,7 +467,10 @@ def _servo_keys(t: TableReader, defaults: Mapping[str, object]) -> dict[str, obj
     if t.has("servo_positive"):  # a word; the sign is derived per leg from its shaft and horn
         out["servo_sign"] = t.string("servo_positive", choices=SERVO_POSITIVE)
     t.raw("servo_positive")
-    for key, lo, hi in (("servo_zero", -PHI_DEG, PHI_DEG), ("servo_range", -SERVO_RANGE_END_DEG, SERVO_RANGE_END_DEG)):
+    for key, lo, hi in (
+        ("servo_zero", -PHI_DEG, PHI_DEG),
+        ("servo_range", -SERVO_RANGE_END_DEG, SERVO_RANGE_END_DEG),
+    ):
         if t.has(key) and t.has(key + "_deg"):
             raise t.error(key, f"give {key} or {key}_deg, not both")
         for name, scale in ((key, math.radians(1.0)), (key + "_deg", 1.0)):
@@ -375,8 +482,15 @@ def _servo_keys(t: TableReader, defaults: Mapping[str, object]) -> dict[str, obj
                 out[key] = math.radians(t.number(name, lo=lo * scale, hi=hi * scale, unit=unit) / scale)
                 continue
             a, b = t.numbers(name, 2, lo=lo * scale, hi=hi * scale, unit=unit)
-            if not (math.isfinite(a) and math.isfinite(b)) or not a < b or b - a > 360.0 * scale * (1 + 1e-12):
-                raise t.error(name, f"must be [lo, hi] with lo < hi and hi - lo at most 360 deg (2 pi rad), got "
-                                    f"{shown(t.raw(name))}")
+            if (
+                not (math.isfinite(a) and math.isfinite(b))
+                or not a < b
+                or b - a > 360.0 * scale * (1 + 1e-12)
+            ):
+                raise t.error(
+                    name,
+                    "must be [lo, hi] with lo < hi and hi - lo at most 360 deg (2 pi rad), got "
+                    f"{shown(t.raw(name))}",
+                )
             out[key] = (math.radians(a / scale), math.radians(b / scale))
     return out

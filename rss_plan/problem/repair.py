@@ -53,14 +53,22 @@ def read_repair(t: TableReader) -> RepairSpec:
         free=tuple(f for f in POSE_COORDINATES if f in free),
         margin=math.radians(t.number("margin_deg", 0.0, nonnegative=True, hi=MARGIN_DEG, unit=" deg")),
         smoothness=t.number("smoothness", 0.0, nonnegative=True, hi=MAX_SMOOTHNESS),
-        max_deviation_mm=t.number("max_deviation_mm", math.inf, positive=True, allow_inf=True, hi=MAX_DEVIATION_MM,
-                                  unit=" mm (or inf)"),
+        max_deviation_mm=t.number(
+            "max_deviation_mm",
+            math.inf,
+            positive=True,
+            allow_inf=True,
+            hi=MAX_DEVIATION_MM,
+            unit=" mm (or inf)",
+        ),
         fixed_endpoints=t.boolean("fixed_endpoints", True),
         position_weight=t.number("position_weight", 1.0, unit=" per mm^2", **weight),
         orientation_weight=t.number("orientation_weight", 1.0e4, unit=" per rad^2", **weight),
         samples=t.count("samples", 200, lo=2, hi=MAX_SAMPLES),
         resolution=t.number("resolution", 1.0e-3, positive=True, lo=RESOLUTION[0], hi=RESOLUTION[1]),
-        singularity_margin=math.radians(t.number("singularity_margin_deg", 0.0, nonnegative=True, hi=MARGIN_DEG, unit=" deg")),
+        singularity_margin=math.radians(
+            t.number("singularity_margin_deg", 0.0, nonnegative=True, hi=MARGIN_DEG, unit=" deg")
+        ),
     )
     t.finish()
     return spec

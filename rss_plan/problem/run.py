@@ -1,4 +1,5 @@
-"""The problem file becomes planner arguments here, and only here: plan, check, repair, stream and the zone of a
+"""The problem file becomes planner arguments here, and only here: plan, check, repair, stream and the zone of
+a
 :class:`rss_plan.problem.Problem`.
 
 Each function reads the tables a planner needs (``[path]``, ``[limits]``, ``[output]``, ``[repair]``,
@@ -37,10 +38,13 @@ __all__ = [
 ]
 
 
-
 @deprecated_keywords(JERK_KEYWORDS)
 def plan_problem(
-    problem: Problem, *, jerk: JerkOptions | None = None, max_speed: float | None = None, gridpoints: int | None = None
+    problem: Problem,
+    *,
+    jerk: JerkOptions | None = None,
+    max_speed: float | None = None,
+    gridpoints: int | None = None,
 ) -> TrajectoryResult:
     """Plan the ``[path]`` of a problem with its platform, limits and rate.
 
@@ -189,7 +193,8 @@ def streamer_arguments(problem: Problem, **overrides) -> tuple[Platform, MotionL
     The period is ``1 / [output] rate_hz`` (from 1 to 100000 Hz); timeout, start (``initial_pose``)
     and the guard's check step come from ``[stream]``, the guard's margins from ``[stream]`` where
     it gives them, else from the ``[limits]`` singularity guard; ``overrides`` win (by the
-    :class:`rss_plan.Streamer` keywords: ``start``, ``guard``, ``torque``, ...). ``[stream] torque_guard = true``
+    :class:`rss_plan.Streamer` keywords: ``start``, ``guard``, ``torque``, ...). ``[stream] torque_guard =
+    true``
     turns the torque guard on with ``[dynamics]``, ``[limits] torque`` (or ``torque_kgcm``)
     and ``no_load_speed``.
 
@@ -213,16 +218,31 @@ def streamer_arguments(problem: Problem, **overrides) -> tuple[Platform, MotionL
     if not lo <= rate <= hi:
         raise ValueError(f"[output] rate_hz of a stream must be from {lo:g} to {hi:g} Hz, got {rate!r}")
     guard = StreamGuard(
-        min_crank_rod_margin=problem.guard.min_crank_rod_margin if spec.min_crank_rod_margin is None else spec.min_crank_rod_margin,
-        min_platform_margin=(problem.guard.min_platform_margin if spec.min_platform_margin is None
-                             else spec.min_platform_margin),
+        min_crank_rod_margin=(
+            problem.guard.min_crank_rod_margin
+            if spec.min_crank_rod_margin is None
+            else spec.min_crank_rod_margin
+        ),
+        min_platform_margin=(
+            problem.guard.min_platform_margin
+            if spec.min_platform_margin is None
+            else spec.min_platform_margin
+        ),
         check_step=spec.check_step,
     )
-    kwargs = {"period": 1.0 / rate, "target_timeout": spec.target_timeout_s, "start": spec.initial_pose, "guard": guard}
+    kwargs = {
+        "period": 1.0 / rate,
+        "target_timeout": spec.target_timeout_s,
+        "start": spec.initial_pose,
+        "guard": guard,
+    }
     if spec.torque_guard:
         if problem.torque is None or not problem.torque.limited:
             where = problem.source if problem.source is not None else "<problem>"
-            raise ValueError(f"{where}: [stream] torque_guard needs a [dynamics] table and [limits] torque (or torque_kgcm)")
+            raise ValueError(
+                f"{where}: [stream] torque_guard needs a [dynamics] table and [limits] torque (or"
+                " torque_kgcm)"
+            )
         kwargs["torque"] = problem.torque
     kwargs.update(overrides)
     return problem.platform, problem.limits, kwargs
@@ -269,8 +289,16 @@ def operating_zone_from_problem(problem, *, refine: bool = True, options=None) -
     from ..analysis.workspace import ZoneOptions, operating_zone
 
     spec = problem.workspace
-    return operating_zone(problem.platform, spec.x, spec.y, spec.z, spec.step, np.asarray(spec.orientation),
-                          refine=refine, options=ZoneOptions() if options is None else options)
+    return operating_zone(
+        problem.platform,
+        spec.x,
+        spec.y,
+        spec.z,
+        spec.step,
+        np.asarray(spec.orientation),
+        refine=refine,
+        options=ZoneOptions() if options is None else options,
+    )
 
 
 def zone_for_plot(problem, orientation, step: float = 2.0):
@@ -301,4 +329,6 @@ def zone_for_plot(problem, orientation, step: float = 2.0):
     from ..analysis.workspace import operating_zone
 
     spec = problem.workspace
-    return operating_zone(problem.platform, spec.x, spec.y, spec.z, max(step, spec.step), np.asarray(orientation, dtype=float))
+    return operating_zone(
+        problem.platform, spec.x, spec.y, spec.z, max(step, spec.step), np.asarray(orientation, dtype=float)
+    )

@@ -98,22 +98,40 @@ def read_stream(t: TableReader, drives: DriveMap | None = None) -> StreamSpec:
             limit = 360.0 if scale != 1.0 else 2 * math.pi
             if np.abs(pose[:3]).max() > POSITION_MM or np.abs(pose[3:]).max() > limit:
                 unit = "deg" if scale != 1.0 else "rad"
-                raise t.error(key, f"x, y, z must be within +-{POSITION_MM:g} mm and roll, pitch, yaw within "
-                                   f"+-{limit:g} {unit}, got {pose.tolist()}")
+                raise t.error(
+                    key,
+                    f"x, y, z must be within +-{POSITION_MM:g} mm and roll, pitch, yaw within "
+                    f"+-{limit:g} {unit}, got {pose.tolist()}",
+                )
             pose[3:] *= scale
             initial = readonly(pose)
     t.raw("initial_pose")
     t.raw("initial_pose_deg")
     t.raw("drive_map")
     spec = StreamSpec(
-        target_timeout_s=t.number("target_timeout_s", 0.5, positive=True, allow_inf=True, lo=TIMEOUT_S[0], hi=TIMEOUT_S[1],
-                                  unit=" s (or inf)"),
+        target_timeout_s=t.number(
+            "target_timeout_s",
+            0.5,
+            positive=True,
+            allow_inf=True,
+            lo=TIMEOUT_S[0],
+            hi=TIMEOUT_S[1],
+            unit=" s (or inf)",
+        ),
         initial_pose=initial,
-        check_step=math.radians(t.number("check_step_deg", 1.0, positive=True, lo=CHECK_STEP_DEG[0], hi=CHECK_STEP_DEG[1],
-                                         unit=" deg")),
-        min_crank_rod_margin=(math.radians(t.number("crank_rod_margin_deg", nonnegative=True, hi=MARGIN_DEG, unit=" deg"))
-                              if t.has("crank_rod_margin_deg") else None),
-        min_platform_margin=t.number("platform_margin", nonnegative=True) if t.has("platform_margin") else None,
+        check_step=math.radians(
+            t.number(
+                "check_step_deg", 1.0, positive=True, lo=CHECK_STEP_DEG[0], hi=CHECK_STEP_DEG[1], unit=" deg"
+            )
+        ),
+        min_crank_rod_margin=(
+            math.radians(t.number("crank_rod_margin_deg", nonnegative=True, hi=MARGIN_DEG, unit=" deg"))
+            if t.has("crank_rod_margin_deg")
+            else None
+        ),
+        min_platform_margin=(
+            t.number("platform_margin", nonnegative=True) if t.has("platform_margin") else None
+        ),
         drive_map=drives,
         torque_guard=t.boolean("torque_guard", False),
     )

@@ -38,7 +38,9 @@ class TableReader:
 
     def section_error(self, message: str) -> ProblemFileError:
         """An error about the table as a whole (``message`` names the keys)."""
-        return ProblemFileError(f"{self.source}: [{self.name}] {self.item + ': ' if self.item else ''}{message}")
+        return ProblemFileError(
+            f"{self.source}: [{self.name}] {self.item + ': ' if self.item else ''}{message}"
+        )
 
     def has(self, key: str) -> bool:
         return key in self.data
@@ -47,8 +49,18 @@ class TableReader:
         self.used.add(key)
         return self.data.get(key, default)
 
-    def number(self, key: str, default: float | None = None, *, positive: bool = False, nonnegative: bool = False,
-               allow_inf: bool = False, lo: float | None = None, hi: float | None = None, unit: str = "") -> float:
+    def number(
+        self,
+        key: str,
+        default: float | None = None,
+        *,
+        positive: bool = False,
+        nonnegative: bool = False,
+        allow_inf: bool = False,
+        lo: float | None = None,
+        hi: float | None = None,
+        unit: str = "",
+    ) -> float:
         """A real number; ``inf`` only with ``allow_inf`` (and then past ``hi``); ``[lo, hi]`` when given."""
         value = self.raw(key, default)
         if value is None:
@@ -64,9 +76,18 @@ class TableReader:
             self._check_range(key, v, lo, hi, unit)
         return v
 
-    def numbers(self, key: str, length: int | tuple[int, ...], default: list | None = None, *,
-                lo: float | None = None, hi: float | None = None, unit: str = "") -> np.ndarray:
-        """A list of ``length`` numbers (one of the lengths given); NaN refused, each in ``[lo, hi]`` when given."""
+    def numbers(
+        self,
+        key: str,
+        length: int | tuple[int, ...],
+        default: list | None = None,
+        *,
+        lo: float | None = None,
+        hi: float | None = None,
+        unit: str = "",
+    ) -> np.ndarray:
+        """A list of ``length`` numbers (one of the lengths given); NaN refused, each in ``[lo, hi]`` when
+        given."""
         value = self.raw(key, default)
         lengths = (length,) if isinstance(length, int) else length
         if value is None:
@@ -74,7 +95,9 @@ class TableReader:
         if isinstance(value, (int, float)) and not isinstance(value, bool) and 1 in lengths:
             value = [value]
         if not isinstance(value, (list, tuple)) or len(value) not in lengths:
-            raise self.error(key, f"must be a list of {' or '.join(map(str, lengths))} numbers, got {shown(value)}")
+            raise self.error(
+                key, f"must be a list of {' or '.join(map(str, lengths))} numbers, got {shown(value)}"
+            )
         for v in value:
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise self.error(key, f"must hold numbers only, got {shown(v)}")
@@ -85,8 +108,15 @@ class TableReader:
             self._check_range(key, float(v), lo, hi, unit)
         return arr
 
-    def interval(self, key: str, default: list | None = None, *, lo: float | None = None, hi: float | None = None,
-                 unit: str = "") -> tuple[float, float]:
+    def interval(
+        self,
+        key: str,
+        default: list | None = None,
+        *,
+        lo: float | None = None,
+        hi: float | None = None,
+        unit: str = "",
+    ) -> tuple[float, float]:
         """``[lower, upper]``, finite, lower <= upper, both in ``[lo, hi]`` when given."""
         a, b = self.numbers(key, 2, default)
         if not (np.isfinite(a) and np.isfinite(b)):
@@ -111,8 +141,14 @@ class TableReader:
             return float(value)
         except OverflowError:  # TOML integers have no size limit
             allowed = f"; allowed: {_range(lo, hi, unit)}" if lo is not None or hi is not None else ""
-            digits = len(str(abs(value))) if value.bit_length() < 13000 else round(value.bit_length() * math.log10(2))
-            raise self.error(key, f"must be a number a float can hold, got an integer of {digits} digits{allowed}") from None
+            digits = (
+                len(str(abs(value)))
+                if value.bit_length() < 13000
+                else round(value.bit_length() * math.log10(2))
+            )
+            raise self.error(
+                key, f"must be a number a float can hold, got an integer of {digits} digits{allowed}"
+            ) from None
 
     def _check_range(self, key: str, v: float, lo: float | None, hi: float | None, unit: str) -> None:
         if (lo is not None and v < lo) or (hi is not None and v > hi):
@@ -132,12 +168,16 @@ class TableReader:
             raise self.error(key, f"must be one of {list(choices)}, got {value!r}")
         return value
 
-    def angles(self, key: str, length: int, default_deg: list | None = None, *, limit_deg: float = 360.0) -> np.ndarray:
+    def angles(
+        self, key: str, length: int, default_deg: list | None = None, *, limit_deg: float = 360.0
+    ) -> np.ndarray:
         """Read ``key`` [rad] or ``key_deg`` [deg], each within +-``limit_deg`` degrees; returns radians."""
         if key in self.data and key + "_deg" in self.data:
             raise self.error(key, f"give {key} or {key}_deg, not both")
         if key + "_deg" in self.data or key not in self.data and default_deg is not None:
-            return np.radians(self.numbers(key + "_deg", length, default_deg, lo=-limit_deg, hi=limit_deg, unit=" deg"))
+            return np.radians(
+                self.numbers(key + "_deg", length, default_deg, lo=-limit_deg, hi=limit_deg, unit=" deg")
+            )
         limit = math.radians(limit_deg)
         return self.numbers(key, length, lo=-limit, hi=limit, unit=" rad")
 
@@ -154,4 +194,3 @@ def _range(lo: float | None, hi: float | None, unit: str) -> str:
     if hi is None:
         return f"at least {lo:g}{unit}"
     return f"from {lo:g} to {hi:g}{unit}"
-

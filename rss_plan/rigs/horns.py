@@ -31,8 +31,15 @@ from ..kinematics.core import FKStatus, crank_tips, fk, ik
 from ..platform.drive_map import DriveMap, whole_units_inward
 from ..platform.geometry import N_LEGS, Platform
 
-__all__ = ["platform_from_horns", "HornLeg", "horn_legs", "servo_signs_from_lift", "COMMAND_UNITS",
-           "PERPENDICULAR_TOLERANCE_DEG", "SERVO_POSITIVE"]
+__all__ = [
+    "platform_from_horns",
+    "HornLeg",
+    "horn_legs",
+    "servo_signs_from_lift",
+    "COMMAND_UNITS",
+    "PERPENDICULAR_TOLERANCE_DEG",
+    "SERVO_POSITIVE",
+]
 
 _log = logging.getLogger(__name__)
 
@@ -43,13 +50,14 @@ PERPENDICULAR_TOLERANCE_DEG = 0.5
 #: Defaults for ``unit = "us"``: a hobby servo, 1500 us at reading 0, 1000 / 2000 us at -+90 deg.
 SERVO_US_CENTRE = 1500.0
 SERVO_US_PER_RAD = 1000.0 / math.pi
-#: A rod end whose lean ``u_i . (B~_i - A_i)`` is at most this share of ``|B~_i - A_i|`` (0.057 deg) has no lean:
-#: its u_i is ``shaft x w_i`` and it takes no part in the legs-alike check (typed coordinates carry rounding noise).
+# : A rod end whose lean ``u_i . (B~_i - A_i)`` is at most this share of ``|B~_i - A_i|`` (0.057 deg) has no
+# lean:
+# : its u_i is ``shaft x w_i`` and it takes no part in the legs-alike check (typed coordinates carry rounding
+# noise).
 LEAN_SHARE = 1e-3
 #: A reading this close to its range's end counts as inside [rad].
 _RANGE_TOL = 1e-9
 _EZ = np.array([0.0, 0.0, 1.0])
-
 
 
 class HornLeg(NamedTuple):
@@ -95,17 +103,21 @@ def _servo_ranges(values: ArrayLike) -> np.ndarray:
         if not lo < hi or hi - lo > 2 * math.pi + 1e-12:
             raise GeometryError(
                 f"servo_range of leg {i + 1} must be [lo, hi] with lo < hi and hi - lo <= 2 pi (360 deg), "
-                f"got [{math.degrees(lo):.6g}, {math.degrees(hi):.6g}] deg")
+                f"got [{math.degrees(lo):.6g}, {math.degrees(hi):.6g}] deg"
+            )
     return arr
 
 
-#: Below this |(shaft x horn) . e_z| a larger reading moves the horn tip level at the servo zero: "up" means nothing.
+# : Below this |(shaft x horn) . e_z| a larger reading moves the horn tip level at the servo zero: "up" means
+# nothing.
 _LEVEL_MOTION = 1e-3
 #: ``servo_positive`` values: which way a larger reading moves the horn tip at the servo zero.
 SERVO_POSITIVE = ("up", "down")
 
 
-def servo_signs_from_lift(shaft_axes: ArrayLike, horn_directions: ArrayLike, positive: str | list) -> np.ndarray:
+def servo_signs_from_lift(
+    shaft_axes: ArrayLike, horn_directions: ArrayLike, positive: str | list
+) -> np.ndarray:
     """``servo_sign`` per leg from "a larger reading lifts (``"up"``) or lowers (``"down"``) the horn tip".
 
     At the servo zero the tip moves along ``shaft x horn`` for ``servo_sign =
@@ -142,24 +154,34 @@ def servo_signs_from_lift(shaft_axes: ArrayLike, horn_directions: ArrayLike, pos
 
 
 def lift_sign(shaft_axis: np.ndarray, horn_direction: np.ndarray, positive: str, leg: int) -> float:
-    """One leg's ``servo_sign`` for ``positive`` = "up" / "down" (:func:`servo_signs_from_lift`); unit vectors in."""
+    """One leg's ``servo_sign`` for ``positive`` = "up" / "down" (:func:`servo_signs_from_lift`); unit vectors
+    in."""
     lift = float(np.cross(shaft_axis, horn_direction)[2])
     if abs(lift) < _LEVEL_MOTION:
-        raise GeometryError(f"servo_positive of leg {leg}: at the servo zero its horn tip moves level (shaft "
-                            f"{np.round(shaft_axis, 6).tolist()}, horn {np.round(horn_direction, 6).tolist()}), so up and "
-                            "down say nothing; give servo_sign")
+        raise GeometryError(
+            f"servo_positive of leg {leg}: at the servo zero its horn tip moves level (shaft "
+            f"{np.round(shaft_axis, 6).tolist()}, horn {np.round(horn_direction, 6).tolist()}), so up and "
+            "down say nothing; give servo_sign"
+        )
     return math.copysign(1.0, lift) * (1.0 if positive == "up" else -1.0)
 
 
-def horn_legs(base_joints: ArrayLike, platform_joints: ArrayLike, shaft_axes: ArrayLike, horn_directions: ArrayLike,
-              servo_signs: ArrayLike = 1, servo_zero_offsets: ArrayLike = 0.0,
-              servo_ranges: ArrayLike = (-math.pi / 2, math.pi / 2)) -> list[HornLeg]:
+def horn_legs(
+    base_joints: ArrayLike,
+    platform_joints: ArrayLike,
+    shaft_axes: ArrayLike,
+    horn_directions: ArrayLike,
+    servo_signs: ArrayLike = 1,
+    servo_zero_offsets: ArrayLike = 0.0,
+    servo_ranges: ArrayLike = (-math.pi / 2, math.pi / 2),
+) -> list[HornLeg]:
     """Derive each leg's crank plane, zero angle and theta range from its horn description.
 
     w_i is e_z projected into the plane normal to the shaft (for a vertical
     shaft: the horn direction); u_i is normal to w_i and the shaft, on the
     side of the leg's rod (``u_i . (B~_i - A_i) > 0``, as ``CONVENTIONS.md``;
-    where that lean is at most :data:`LEAN_SHARE` of ``|B~_i - A_i|``, ``u_i = shaft x w_i``). theta = theta_zero +
+    where that lean is at most :data:`LEAN_SHARE` of ``|B~_i - A_i|``, ``u_i = shaft x w_i``). theta =
+    theta_zero +
     drive_sign * (reading - zero), and the theta arc is the servo range mapped
     so that its middle lies in [-pi, pi).
 
@@ -200,12 +222,16 @@ def horn_legs(base_joints: ArrayLike, platform_joints: ArrayLike, shaft_axes: Ar
         a, h = axes[i], horns[i]
         off_plane = math.degrees(math.asin(min(1.0, abs(float(h @ a)))))
         if off_plane > 90.0 - 1e-6:
-            raise GeometryError(f"horn_direction of leg {leg} is parallel to its shaft_axis {a.tolist()}: "
-                                "the horn must point across the shaft")
+            raise GeometryError(
+                f"horn_direction of leg {leg} is parallel to its shaft_axis {a.tolist()}: "
+                "the horn must point across the shaft"
+            )
         if off_plane > PERPENDICULAR_TOLERANCE_DEG:
             raise GeometryError(
-                f"horn_direction of leg {leg} is {off_plane:.3g} deg out of the plane normal to its shaft_axis "
-                f"(at most {PERPENDICULAR_TOLERANCE_DEG} deg allowed): horn {raw_horns[i].tolist()}, shaft {a.tolist()}")
+                f"horn_direction of leg {leg} is {off_plane:.3g} deg out of the plane normal to its"
+                f" shaft_axis (at most {PERPENDICULAR_TOLERANCE_DEG} deg allowed): horn"
+                f" {raw_horns[i].tolist()}, shaft {a.tolist()}"
+            )
         h = h - (h @ a) * a
         h /= np.linalg.norm(h)
         w = _EZ - a[2] * a
@@ -232,8 +258,10 @@ def _command_units(unit: str, command_scale, command_offset) -> tuple[np.ndarray
         raise GeometryError(f"unit must be one of {list(COMMAND_UNITS)}, got {unit!r}")
     if unit in ("rad", "deg"):
         if command_scale is not None or command_offset is not None:
-            raise GeometryError(f"command_scale and command_offset are for unit 'us' or 'counts', not {unit!r} "
-                                "(the command is the servo reading)")
+            raise GeometryError(
+                f"command_scale and command_offset are for unit 'us' or 'counts', not {unit!r} "
+                "(the command is the servo reading)"
+            )
         scale, offset = (1.0 if unit == "rad" else 180.0 / math.pi), 0.0
     elif unit == "us":
         scale = SERVO_US_PER_RAD if command_scale is None else command_scale
@@ -254,36 +282,74 @@ def _whole_count_ranges(ranges: np.ndarray, scale: np.ndarray, offset: np.ndarra
     lower, upper = whole_units_inward(offset + scale * ranges[:, 0], offset + scale * ranges[:, 1])
     for i in range(N_LEGS):
         if not lower[i] < upper[i]:
-            raise GeometryError(f"servo_range of leg {i + 1} holds fewer than two whole counts: "
-                                f"[{offset[i] + scale[i] * ranges[i, 0]:.6g}, {offset[i] + scale[i] * ranges[i, 1]:.6g}]"
-                                " counts")
+            raise GeometryError(
+                f"servo_range of leg {i + 1} holds fewer than two whole counts: "
+                f"[{offset[i] + scale[i] * ranges[i, 0]:.6g}, {offset[i] + scale[i] * ranges[i, 1]:.6g}]"
+                " counts"
+            )
     return np.column_stack([(lower - offset) / scale, (upper - offset) / scale])
 
 
-def _command_map(legs: list[HornLeg], zeros: np.ndarray, ranges: np.ndarray, unit: str, scale: np.ndarray,
-                 offset: np.ndarray) -> DriveMap:
+def _command_map(
+    legs: list[HornLeg],
+    zeros: np.ndarray,
+    ranges: np.ndarray,
+    unit: str,
+    scale: np.ndarray,
+    offset: np.ndarray,
+) -> DriveMap:
     """The DriveMap with ``to_command(theta)`` = the command of the servo reading at theta."""
     sign = np.array([leg.drive_sign for leg in legs])
     theta_zero = np.array([leg.theta_zero for leg in legs])
     # command = offset + scale * reading, reading = zero + sign * (theta - theta_zero)
     try:
-        return DriveMap(scale, offset + scale * (zeros - sign * theta_zero), sign,
-                        offset + scale * ranges[:, 0], offset + scale * ranges[:, 1], unit, unit == "counts",
-                        zero_theta=theta_zero)
+        return DriveMap(
+            scale,
+            offset + scale * (zeros - sign * theta_zero),
+            sign,
+            offset + scale * ranges[:, 0],
+            offset + scale * ranges[:, 1],
+            unit,
+            unit == "counts",
+            zero_theta=theta_zero,
+        )
     except ValueError as exc:
         raise GeometryError(f"drive map: {exc}") from None
 
 
-def _build(base, top, legs: list[HornLeg], l1, l2, branches, name: str, drives=None, home=None, *,
-           probe: bool = False) -> Platform:
+def _build(
+    base,
+    top,
+    legs: list[HornLeg],
+    l1,
+    l2,
+    branches,
+    name: str,
+    drives=None,
+    home=None,
+    *,
+    probe: bool = False,
+) -> Platform:
     """The Platform; a ``probe`` (for the home and branch search) has the drive range -pi..pi."""
     arcs = (-math.pi, math.pi) if probe else np.array([leg.theta_range for leg in legs])
-    return Platform(base, top, np.array([leg.crank_direction for leg in legs]), l1, l2, branches, arcs, name, drives,
-                    home, zero_directions=np.array([leg.zero_direction for leg in legs]))
+    return Platform(
+        base,
+        top,
+        np.array([leg.crank_direction for leg in legs]),
+        l1,
+        l2,
+        branches,
+        arcs,
+        name,
+        drives,
+        home,
+        zero_directions=np.array([leg.zero_direction for leg in legs]),
+    )
 
 
 def _solve_home(probe: Platform, theta_zero: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The pose where every drive is at ``theta_zero`` (forward kinematics from above the drives' centroid), and its branches."""
+    """The pose where every drive is at ``theta_zero`` (forward kinematics from above the drives' centroid),
+    and its branches."""
     tips = crank_tips(probe, theta_zero)
     centre = probe.base_joints[:, :2].mean(axis=0)
     horizontal = np.linalg.norm(tips[:, :2] - probe.platform_joints[:, :2] - centre, axis=1)
@@ -291,7 +357,9 @@ def _solve_home(probe: Platform, theta_zero: np.ndarray) -> tuple[np.ndarray, np
     guess = np.array([*centre, float(np.mean(tips[:, 2] - probe.platform_joints[:, 2] + rise))])
     # fk keeps a pose only on the platform's branches; the Newton iteration does not depend on them, so
     # start with the branches that suit the guess and try the others only when those are refused.
-    theta_up, theta_down = (ik(dataclasses.replace(probe, branches=sigma), guess).theta for sigma in (1.0, -1.0))
+    theta_up, theta_down = (
+        ik(dataclasses.replace(probe, branches=sigma), guess).theta for sigma in (1.0, -1.0)
+    )
     near = np.where(np.abs(_wrap(theta_up - theta_zero)) <= np.abs(_wrap(theta_down - theta_zero)), 1.0, -1.0)
     candidates = itertools.chain([near], (np.array(c) for c in itertools.product((1.0, -1.0), repeat=N_LEGS)))
     for branches in candidates:
@@ -301,9 +369,10 @@ def _solve_home(probe: Platform, theta_zero: np.ndarray) -> tuple[np.ndarray, np
         if result.status != FKStatus.OTHER_BRANCH:
             break
     raise GeometryError(
-        "no home pose: with every horn at its servo zero the rods cannot all close (forward kinematics from "
-        f"{np.round(guess, 3).tolist()} mm found no assembly); check the lengths, the joints and the horn directions "
-        "(a horn_direction negated by mistake does this), or give home")
+        "no home pose: with every horn at its servo zero the rods cannot all close (forward kinematics from"
+        f" {np.round(guess, 3).tolist()} mm found no assembly); check the lengths, the joints and the horn"
+        " directions (a horn_direction negated by mistake does this), or give home"
+    )
 
 
 def _readings(legs: list[HornLeg], zeros: np.ndarray, theta: np.ndarray) -> np.ndarray:
@@ -316,9 +385,11 @@ def _readings(legs: list[HornLeg], zeros: np.ndarray, theta: np.ndarray) -> np.n
     return out
 
 
-def _branches_at_home(probe: Platform, legs: list[HornLeg], zeros: np.ndarray, ranges: np.ndarray,
-                      home: np.ndarray) -> np.ndarray:
-    """Per leg the assembly whose reading at a given home is in range (both: the one nearer the range's middle)."""
+def _branches_at_home(
+    probe: Platform, legs: list[HornLeg], zeros: np.ndarray, ranges: np.ndarray, home: np.ndarray
+) -> np.ndarray:
+    """Per leg the assembly whose reading at a given home is in range (both: the one nearer the range's
+    middle)."""
     pose = (home[:3], home[3:])
     found = {sigma: ik(dataclasses.replace(probe, branches=sigma), *pose) for sigma in (1.0, -1.0)}
     readings = {sigma: _readings(legs, zeros, r.theta) for sigma, r in found.items()}
@@ -328,7 +399,8 @@ def _branches_at_home(probe: Platform, legs: list[HornLeg], zeros: np.ndarray, r
         if not found[1.0].reachable[i]:
             raise GeometryError(
                 f"leg {leg}: at the home pose {np.round(home, 6).tolist()} its rod cannot close "
-                f"({found[1.0].reasons()[i]}); check its joints, l1, l2 and the home pose")
+                f"({found[1.0].reasons()[i]}); check its joints, l1, l2 and the home pose"
+            )
         lo, hi = ranges[i]
         middle = 0.5 * (lo + hi)
         fits = [s for s in (1.0, -1.0) if lo - _RANGE_TOL <= readings[s][i] <= hi + _RANGE_TOL]
@@ -337,27 +409,47 @@ def _branches_at_home(probe: Platform, legs: list[HornLeg], zeros: np.ndarray, r
             if len(fits) == 2 and hi - lo >= 2 * math.pi - 1e-9:
                 chosen, other = readings[branches[i]][i], readings[-branches[i]][i]
                 _log.warning(
-                    "leg %d: its servo range [%.6g, %.6g] deg is a full turn, so both assemblies fit at the home pose; "
-                    "chose the one with the servo at %.6g deg (nearer the range's middle), not the folded one at %.6g "
-                    "deg. For the other, narrow servo_range to exclude %.6g deg", leg, math.degrees(lo), math.degrees(hi),
-                    math.degrees(chosen), math.degrees(other), math.degrees(chosen))
+                    "leg %d: its servo range [%.6g, %.6g] deg is a full turn, so both assemblies fit at the"
+                    " home pose; chose the one with the servo at %.6g deg (nearer the range's middle), not"
+                    " the folded one at %.6g deg. For the other, narrow servo_range to exclude %.6g deg",
+                    leg,
+                    math.degrees(lo),
+                    math.degrees(hi),
+                    math.degrees(chosen),
+                    math.degrees(other),
+                    math.degrees(chosen),
+                )
             continue
         one, other = (math.degrees(readings[s][i]) for s in (1.0, -1.0))
         raise GeometryError(
-            f"leg {leg}: at the home pose neither assembly fits its servo range [{math.degrees(lo):.6g}, "
-            f"{math.degrees(hi):.6g}] deg: the crank needs the servo at {one:.6g} deg, or at {other:.6g} deg folded "
-            "(mirrored through the line from shaft to rod end). Most likely the leg is described flipped: negate its "
-            "horn_direction or its servo_sign (or check servo_zero, servo_range and home)")
+            f"leg {leg}: at the home pose neither assembly fits its servo range [{math.degrees(lo):.6g},"
+            f" {math.degrees(hi):.6g}] deg: the crank needs the servo at {one:.6g} deg, or at {other:.6g} deg"
+            " folded (mirrored through the line from shaft to rod end). Most likely the leg is described"
+            " flipped: negate its horn_direction or its servo_sign (or check servo_zero, servo_range and"
+            " home)"
+        )
     return branches
 
 
-def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaft_axes: ArrayLike,
-                        horn_directions: ArrayLike, *, crank_lengths: ArrayLike, rod_lengths: ArrayLike,
-                        servo_signs: ArrayLike = 1, servo_zero_offsets: ArrayLike = 0.0,
-                        servo_ranges: ArrayLike = (-math.pi / 2, math.pi / 2), unit: str = "deg",
-                        command_scale: ArrayLike | None = None, command_offset: ArrayLike | None = None,
-                        command_range: ArrayLike | None = None, home: ArrayLike | None = None,
-                        mixed_assemblies: bool = False, name: str = "custom") -> Platform:
+def platform_from_horns(
+    base_joints: ArrayLike,
+    platform_joints: ArrayLike,
+    shaft_axes: ArrayLike,
+    horn_directions: ArrayLike,
+    *,
+    crank_lengths: ArrayLike,
+    rod_lengths: ArrayLike,
+    servo_signs: ArrayLike = 1,
+    servo_zero_offsets: ArrayLike = 0.0,
+    servo_ranges: ArrayLike = (-math.pi / 2, math.pi / 2),
+    unit: str = "deg",
+    command_scale: ArrayLike | None = None,
+    command_offset: ArrayLike | None = None,
+    command_range: ArrayLike | None = None,
+    home: ArrayLike | None = None,
+    mixed_assemblies: bool = False,
+    name: str = "custom",
+) -> Platform:
     """A platform from what was built: shafts, horns at the servo zero, servo signs, zeros and ranges.
 
     Derives u_i, w_i and the theta arcs (:func:`horn_legs`), the home pose
@@ -365,7 +457,8 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
     from a guess above the centroid of the drives), the branch sigma_i at home
     (derived home: the assembly forward kinematics found, every reading at its
     zero; given home: per leg the assembly whose reading lies in its servo
-    range, the one nearer the range's middle when both do) and ``Platform.drives``, a :class:`~rss_plan.platform.drive_map.DriveMap`
+    range, the one nearer the range's middle when both do) and ``Platform.drives``, a
+    :class:`~rss_plan.platform.drive_map.DriveMap`
     whose ``to_command(theta)`` is the servo's reading (in ``unit``) at theta.
 
     Parameters
@@ -452,8 +545,11 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
         if bad.any():
             leg = int(np.argmax(bad))
             raise GeometryError(f"{key} of leg {leg + 1} is not finite: {arr[leg].tolist()}")
-    if isinstance(servo_signs, str) or (isinstance(servo_signs, (list, tuple)) and servo_signs
-                                        and all(isinstance(v, str) for v in servo_signs)):
+    if isinstance(servo_signs, str) or (
+        isinstance(servo_signs, (list, tuple))
+        and servo_signs
+        and all(isinstance(v, str) for v in servo_signs)
+    ):
         servo_signs = servo_signs_from_lift(shaft_axes, horn_directions, servo_signs)
     zeros = _per_leg(servo_zero_offsets, "servo_zero")
     scale, offset = _command_units(unit, command_scale, command_offset)
@@ -469,8 +565,10 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
     if home is None:
         outside = [i + 1 for i in range(N_LEGS) if not ranges[i, 0] <= zeros[i] <= ranges[i, 1]]
         if outside:
-            raise GeometryError(f"leg {outside[0]}: its servo zero {math.degrees(zeros[outside[0] - 1]):.6g} deg is outside "
-                                "its servo range, so the home pose cannot be derived from the servo zeros; give home")
+            raise GeometryError(
+                f"leg {outside[0]}: its servo zero {math.degrees(zeros[outside[0] - 1]):.6g} deg is outside "
+                "its servo range, so the home pose cannot be derived from the servo zeros; give home"
+            )
         pose, branches = _solve_home(probe, np.array([leg.theta_zero for leg in legs]))
     else:
         pose = vector(home, 6, "home pose", error=GeometryError)
@@ -483,9 +581,14 @@ def platform_from_horns(base_joints: ArrayLike, platform_joints: ArrayLike, shaf
 
 
 def _check_alike(branches: np.ndarray, base: np.ndarray, top: np.ndarray, legs: list[HornLeg]) -> None:
-    """Every leg in the same assembly (sigma relative to the u_i that leans toward its rod); legs without lean take no part."""
-    leaning = [i for i, leg in enumerate(legs)
-               if abs(float(leg.crank_direction @ (top[i] - base[i]))) > LEAN_SHARE * float(np.linalg.norm(top[i] - base[i]))]
+    """Every leg in the same assembly (sigma relative to the u_i that leans toward its rod); legs without lean
+    take no part."""
+    leaning = [
+        i
+        for i, leg in enumerate(legs)
+        if abs(float(leg.crank_direction @ (top[i] - base[i])))
+        > LEAN_SHARE * float(np.linalg.norm(top[i] - base[i]))
+    ]
     groups = {s: [i + 1 for i in leaning if branches[i] == s] for s in (1.0, -1.0)}
     if groups[1.0] and groups[-1.0]:
         few, many = sorted(groups.values(), key=len)
@@ -495,10 +598,11 @@ def _check_alike(branches: np.ndarray, base: np.ndarray, top: np.ndarray, legs: 
             subject = f"legs {', '.join(map(str, few))} are" if len(few) > 1 else f"leg {few[0]} is"
             what = f"{subject} in the folded assembly relative to legs {many}"
         raise GeometryError(
-            f"at the home pose {what} (the crank mirrored through the line from shaft to rod end). A rig built to one "
-            f"design has every leg alike, so leg {few[0]} is most likely described flipped: negate its horn_direction "
-            "(where the horn points at the servo's zero) or its servo_sign; if the legs really differ, allow "
-            "mixed_assemblies")
+            f"at the home pose {what} (the crank mirrored through the line from shaft to rod end). A rig"
+            f" built to one design has every leg alike, so leg {few[0]} is most likely described flipped:"
+            " negate its horn_direction (where the horn points at the servo's zero) or its servo_sign; if"
+            " the legs really differ, allow mixed_assemblies"
+        )
 
 
 def _check_home(platform: Platform) -> None:
@@ -508,5 +612,7 @@ def _check_home(platform: Platform) -> None:
     bad = ~result.within_limits
     if bad.any():
         leg = int(np.argmax(bad))
-        raise GeometryError(f"leg {leg + 1}: at the home pose {np.round(home, 6).tolist()}: {result.reasons()[leg]}")
+        raise GeometryError(
+            f"leg {leg + 1}: at the home pose {np.round(home, 6).tolist()}: {result.reasons()[leg]}"
+        )
     _log.debug("home %s, theta %s", home.tolist(), result.theta.tolist())

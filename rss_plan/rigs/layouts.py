@@ -72,7 +72,9 @@ def _leg_order(order: Sequence[int]) -> np.ndarray:
     except (TypeError, ValueError):
         arr = np.asarray([], dtype=int)
     if arr.shape != (N_LEGS,) or arr.dtype.kind not in "iu" or sorted(arr.tolist()) != list(range(N_LEGS)):
-        raise GeometryError(f"leg_order must be a permutation of 0..5 (canonical leg of each leg), got {order!r}")
+        raise GeometryError(
+            f"leg_order must be a permutation of 0..5 (canonical leg of each leg), got {order!r}"
+        )
     return arr
 
 
@@ -142,7 +144,9 @@ def _paired_geometry(placement: _Placement) -> _PairedGeometry:
     base = np.stack([radii[0] * np.cos(base_angle), radii[0] * np.sin(base_angle), zeros + h_b], axis=1)
     top = np.stack([radii[1] * np.cos(top_angle), radii[1] * np.sin(top_angle), zeros - h_p], axis=1)
     # about the radial shaft r a right-handed turn lifts the horn h t (r x t = e_z) when h = +1
-    return _PairedGeometry(base[order], top[order], radial[order], horn_side[order, None] * tangent[order], horn_side[order])
+    return _PairedGeometry(
+        base[order], top[order], radial[order], horn_side[order, None] * tangent[order], horn_side[order]
+    )
 
 
 def paired_layout(
@@ -273,7 +277,8 @@ def paired_layout(
 
 
 def _eisele_home(args: tuple, layout: dict) -> np.ndarray:
-    """The home pose Stewart.js and Stewart_Py use: ``z = sqrt(rod^2 + horn^2 - |P_1 - B_1|_xy^2)`` of leg 1."""
+    """The home pose Stewart.js and Stewart_Py use: ``z = sqrt(rod^2 + horn^2 - |P_1 - B_1|_xy^2)`` of leg
+    1."""
     g = _paired_geometry(
         _Placement(
             *args, **{k: layout[k] for k in ("rotation", "leg_order", "horns", "shafts") if k in layout}
@@ -282,7 +287,10 @@ def _eisele_home(args: tuple, layout: dict) -> np.ndarray:
     crank, rod, what = layout["crank_length"], layout["rod_length"], layout["name"]
     square = rod**2 + crank**2 - float(np.sum((g.platform_joints[0, :2] - g.base_joints[0, :2]) ** 2))
     if not square > 0:
-        raise GeometryError(f"{what}: rod^2 + horn^2 - |P_1 - B_1|^2 = {square:.6g} mm^2 <= 0, so the home height is undefined")
+        raise GeometryError(
+            f"{what}: rod^2 + horn^2 - |P_1 - B_1|^2 = {square:.6g} mm^2 <= 0, so the home height is"
+            " undefined"
+        )
     return np.array([0.0, 0.0, math.sqrt(square), 0.0, 0.0, 0.0])
 
 
@@ -407,7 +415,8 @@ class StewartJsCircular(_StewartJsOptions):
 def stewartjs_hexagonal(
     options: StewartJsHexagonal = StewartJsHexagonal(), *, name: str = "stewartjs-hexagonal", **deprecated
 ) -> Platform:
-    """Stewart.js ``initHexagonal(opts)``; with no arguments, its default rig (preset ``stewartjs-hexagonal``).
+    """Stewart.js ``initHexagonal(opts)``; with no arguments, its default rig (preset
+    ``stewartjs-hexagonal``).
 
     Source: rawify/Stewart.js (formerly infusion/Stewart), ``src/stewart.js``
     at commit ed4dd18c0b836d518d6337b02ca040bb2790b5ba (v1.1.3):
@@ -482,8 +491,9 @@ def _options(options, kind: type, deprecated: dict, function: str):
     return options
 
 
-def stewartjs_circular(options: StewartJsCircular = StewartJsCircular(), *, name: str = "stewartjs-circular",
-                       **deprecated) -> Platform:
+def stewartjs_circular(
+    options: StewartJsCircular = StewartJsCircular(), *, name: str = "stewartjs-circular", **deprecated
+) -> Platform:
     """Stewart.js ``initCircular(opts)``; with no arguments, its default rig.
 
     Source: rawify/Stewart.js ``src/stewart.js`` at commit
@@ -527,15 +537,17 @@ def stewartjs_circular(options: StewartJsCircular = StewartJsCircular(), *, name
 
 
 #: NicHub/stewart-platform-esp32 src/Hexapod_Config_1.h (commit 3ab6e7da8ba9321c565e1677b913988b9b097385).
-_NICHUB = MappingProxyType({
-    "THETA_P_deg": 48.4099,
-    "THETA_B_deg": 22.9492,
-    "P_RAD": 99.61 / 2,
-    "B_RAD": 153.99 / 2,
-    "ARM_LENGTH": 15.0,
-    "ROD_LENGTH": 140.0,
-    "Z_HOME": -132.943591247488,
-})
+_NICHUB = MappingProxyType(
+    {
+        "THETA_P_deg": 48.4099,
+        "THETA_B_deg": 22.9492,
+        "P_RAD": 99.61 / 2,
+        "B_RAD": 153.99 / 2,
+        "ARM_LENGTH": 15.0,
+        "ROD_LENGTH": 140.0,
+        "Z_HOME": -132.943591247488,
+    }
+)
 
 
 def nichub_config_1(*, name: str = "nichub-config-1") -> Platform:
@@ -727,9 +739,11 @@ def stewart_py_readme(*, name: str = "stewart-py-readme") -> Platform:
 
 
 #: Preset name -> builder, for ``[platform] preset = ...`` and the Python API.
-PRESETS: Mapping[str, Callable[[], Platform]] = MappingProxyType({
-    "stewartjs-hexagonal": stewartjs_hexagonal,
-    "stewartjs-circular": stewartjs_circular,
-    "nichub-config-1": nichub_config_1,
-    "stewart-py-readme": stewart_py_readme,
-})
+PRESETS: Mapping[str, Callable[[], Platform]] = MappingProxyType(
+    {
+        "stewartjs-hexagonal": stewartjs_hexagonal,
+        "stewartjs-circular": stewartjs_circular,
+        "nichub-config-1": nichub_config_1,
+        "stewart-py-readme": stewart_py_readme,
+    }
+)

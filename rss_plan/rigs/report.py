@@ -26,7 +26,8 @@ _ARC_RADIUS = 0.55
 
 
 def _directions(platform: Platform) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per leg (6, 3): the crank direction at theta = 0 (w_i), at theta = pi/2 (u_i) and the positive shaft axis w_i x u_i.
+    """Per leg (6, 3): the crank direction at theta = 0 (w_i), at theta = pi/2 (u_i) and the positive shaft
+    axis w_i x u_i.
 
     Read from :func:`rss_plan.crank_tips`, so they are the kinematics' own, whatever the crank plane.
     """
@@ -39,7 +40,8 @@ def _directions(platform: Platform) -> tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 def _drive_units(platform: Platform, theta: np.ndarray) -> np.ndarray | None:
-    """Drive angles (..., 6) [rad] in the user's drive units (:attr:`Platform.drives`), or None without a drive map."""
+    """Drive angles (..., 6) [rad] in the user's drive units (:attr:`Platform.drives`), or None without a
+    drive map."""
     drives = platform.drives
     if drives is None:
         return None
@@ -51,9 +53,11 @@ _ZERO_HOME_RAD = 1e-9
 
 
 def _home_source(platform: Platform, theta: np.ndarray) -> str:
-    """Where the home pose comes from: ``"derived from mid-range"``, ``"derived from servo zero"`` or ``"given"``.
+    """Where the home pose comes from: ``"derived from mid-range"``, ``"derived from servo zero"`` or
+    ``"given"``.
 
-    The horn form sets the home it derives (every servo at its zero, ``Platform.drives.zero_theta``), so a home
+    The horn form sets the home it derives (every servo at its zero, ``Platform.drives.zero_theta``), so a
+    home
     whose drive angles are those, to :data:`_ZERO_HOME_RAD`, is labelled derived.
     """
     if platform.home is None:
@@ -101,51 +105,64 @@ def rig_report(platform: Platform, guard: SingularityGuard | None = None) -> dic
     unit = platform.drives.unit if platform.drives is not None else None
     legs = []
     for i in range(N_LEGS):
-        legs.append({
-            "leg": i + 1,
-            "base_joint_mm": platform.base_joints[i],
-            "platform_joint_mm": platform.platform_joints[i],
-            "crank_direction": quarter[i],
-            "zero_direction": zero[i],
-            "shaft_axis": axis[i],
-            "l1_mm": float(platform.crank_lengths[i]),
-            "l2_mm": float(platform.rod_lengths[i]),
-            "branch": int(platform.branches[i]),
-            "range_rad": limits[i],
-            "range_deg": np.degrees(limits[i]),
-            "range_drive": None if units is None else np.sort(units[i]),
-            "home_theta_rad": float(theta[i]),
-            "home_theta_deg": math.degrees(theta[i]),
-            "home_drive": None if home_units is None else float(home_units[i]),
-            "home_status": LegStatus(int(result.status[i])).name.lower(),
-            "home_limit_margin_deg": math.degrees(result.limit_margin[i]),
-            "home_crank_rod_margin_deg": math.degrees(crank[i]),
-        })
+        legs.append(
+            {
+                "leg": i + 1,
+                "base_joint_mm": platform.base_joints[i],
+                "platform_joint_mm": platform.platform_joints[i],
+                "crank_direction": quarter[i],
+                "zero_direction": zero[i],
+                "shaft_axis": axis[i],
+                "l1_mm": float(platform.crank_lengths[i]),
+                "l2_mm": float(platform.rod_lengths[i]),
+                "branch": int(platform.branches[i]),
+                "range_rad": limits[i],
+                "range_deg": np.degrees(limits[i]),
+                "range_drive": None if units is None else np.sort(units[i]),
+                "home_theta_rad": float(theta[i]),
+                "home_theta_deg": math.degrees(theta[i]),
+                "home_drive": None if home_units is None else float(home_units[i]),
+                "home_status": LegStatus(int(result.status[i])).name.lower(),
+                "home_limit_margin_deg": math.degrees(result.limit_margin[i]),
+                "home_crank_rod_margin_deg": math.degrees(crank[i]),
+            }
+        )
     crank_ok = not guard.min_crank_rod_margin > 0 or bool(np.nanmin(crank) >= guard.min_crank_rod_margin)
     plat_ok = not guard.min_platform_margin > 0 or plat >= guard.min_platform_margin
     conventions = [
-        "theta_i: the drive angle [rad], the crank's turn from its zero direction w_i toward u_i (CONVENTIONS.md); "
-        "positive by the right hand about the shaft axis a_i = w_i x u_i",
+        (
+            "theta_i: the drive angle [rad], the crank's turn from its zero direction w_i toward u_i"
+            " (CONVENTIONS.md); positive by the right hand about the shaft axis a_i = w_i x u_i"
+        ),
         "branch sigma_i: theta_i = atan2(a, b) - sigma_i acos(k / rho); the mechanism keeps it along a path",
         "pose: x, y, z of the platform centre O [mm]; R = Rz(yaw) Ry(pitch) Rx(roll)",
     ]
     if platform.drives is not None:
         d = platform.drives
-        conventions.append(f"drive units ({d.unit}): command_i = offset_i + sign_i * scale_i * theta_i; offset "
-                           f"{np.round(d.offset, 6).tolist()}, sign {np.round(d.sign).astype(int).tolist()}, scale "
-                           f"{np.round(d.scale, 6).tolist()} {d.unit}/rad")
+        conventions.append(
+            f"drive units ({d.unit}): command_i = offset_i + sign_i * scale_i * theta_i; offset "
+            f"{np.round(d.offset, 6).tolist()}, sign {np.round(d.sign).astype(int).tolist()}, scale "
+            f"{np.round(d.scale, 6).tolist()} {d.unit}/rad"
+        )
     else:
         conventions.append("drive units: none given (angles are theta only)")
     return {
         "platform": platform.name,
         "legs": legs,
-        "home": {"pose": home, "position_mm": home[:3], "orientation_deg": np.degrees(home[3:]),
-                 "given": _home_source(platform, theta) == "given", "source": _home_source(platform, theta)},
+        "home": {
+            "pose": home,
+            "position_mm": home[:3],
+            "orientation_deg": np.degrees(home[3:]),
+            "given": _home_source(platform, theta) == "given",
+            "source": _home_source(platform, theta),
+        },
         "conventions": conventions,
         "drive_unit": unit,
         "margins": {
             "feasible": bool(result.feasible),
-            "limit_margin_deg": math.degrees(float(np.nanmin(result.limit_margin))) if result.feasible else None,
+            "limit_margin_deg": (
+                math.degrees(float(np.nanmin(result.limit_margin))) if result.feasible else None
+            ),
             "crank_rod_margin_deg": math.degrees(float(np.nanmin(crank))) if result.feasible else None,
             "platform_margin": plat if result.feasible else None,
             "min_platform_margin": guard.min_platform_margin,
@@ -203,7 +220,8 @@ class RigDrawing(NamedTuple):
 
 
 def rig_drawing_data(platform: Platform) -> RigDrawing:
-    """The points of the drawing of the rig at its home pose (:func:`rss_plan.rigs.scene.rig_geometry` and the arcs).
+    """The points of the drawing of the rig at its home pose (:func:`rss_plan.rigs.scene.rig_geometry` and the
+    arcs).
 
     Raises
     ------
@@ -220,7 +238,9 @@ def rig_drawing_data(platform: Platform) -> RigDrawing:
     theta = np.asarray(ik(platform, home[:3], home[3:]).theta, dtype=float)
     if not np.isfinite(theta).all():
         legs = [i + 1 for i in range(N_LEGS) if not math.isfinite(theta[i])]
-        raise ValueError(f"the home pose {np.round(home, 4).tolist()} does not close legs {legs}: nothing to draw")
+        raise ValueError(
+            f"the home pose {np.round(home, 4).tolist()} does not close legs {legs}: nothing to draw"
+        )
     g = rig_geometry(platform, theta, home[:3], home[3:])
     base = np.asarray(platform.base_joints)
     steps = np.linspace(0.0, _ARC_RAD, 16)
@@ -228,6 +248,19 @@ def rig_drawing_data(platform: Platform) -> RigDrawing:
     arcs = base[None] + _ARC_RADIUS * (tips - base[None])
     zero = None if platform.drives is None else platform.drives.zero_theta
     servo_zero = None if zero is None else crank_tips(platform, np.asarray(zero))
-    return RigDrawing(platform.name, home, base, g.crank_tips[0], g.platform_joints[0], home[:3].copy(), g.shaft_ends,
-                      _directions(platform)[2], crank_tips(platform, np.zeros(N_LEGS)), np.transpose(arcs, (1, 0, 2)), g.base_outline,
-                      g.label_points, theta, servo_zero)
+    return RigDrawing(
+        platform.name,
+        home,
+        base,
+        g.crank_tips[0],
+        g.platform_joints[0],
+        home[:3].copy(),
+        g.shaft_ends,
+        _directions(platform)[2],
+        crank_tips(platform, np.zeros(N_LEGS)),
+        np.transpose(arcs, (1, 0, 2)),
+        g.base_outline,
+        g.label_points,
+        theta,
+        servo_zero,
+    )

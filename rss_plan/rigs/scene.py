@@ -134,12 +134,23 @@ class TrajectoryPoses(NamedTuple):
 def _batch(theta, positions, orientation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     theta = np.atleast_2d(np.asarray(theta, dtype=float))
     positions = np.atleast_2d(np.asarray(positions, dtype=float))
-    orientation = np.zeros_like(positions) if orientation is None else np.atleast_2d(np.asarray(orientation, dtype=float))
-    for name, arr, width in (("theta", theta, 6), ("positions", positions, 3), ("orientation", orientation, 3)):
+    orientation = (
+        np.zeros_like(positions)
+        if orientation is None
+        else np.atleast_2d(np.asarray(orientation, dtype=float))
+    )
+    for name, arr, width in (
+        ("theta", theta, 6),
+        ("positions", positions, 3),
+        ("orientation", orientation, 3),
+    ):
         if arr.ndim != 2 or arr.shape[1] != width:
             raise ValueError(f"expected {name} of shape (n, {width}), got {arr.shape}")
     if not len(theta) == len(positions) == len(orientation):
-        raise ValueError(f"expected as many drive angles as poses, got {len(theta)}, {len(positions)} and {len(orientation)}")
+        raise ValueError(
+            f"expected as many drive angles as poses, got {len(theta)}, {len(positions)} and"
+            f" {len(orientation)}"
+        )
     return theta, positions, orientation
 
 
@@ -242,7 +253,9 @@ def closeness_colours(closeness) -> np.ndarray:
     ['#2ca02c', '#ffa500', '#d62728']
     """
     c = np.clip(np.asarray(closeness, dtype=float), 0.0, 1.0)
-    rgb = np.stack([np.interp(c, [0.0, 0.5, 1.0], _RAMP[:, k]) for k in range(3)], axis=-1).round().astype(int)
+    rgb = (
+        np.stack([np.interp(c, [0.0, 0.5, 1.0], _RAMP[:, k]) for k in range(3)], axis=-1).round().astype(int)
+    )
     flat = [f"#{r:02x}{g:02x}{b:02x}" for r, g, b in rgb.reshape(-1, 3)]
     return np.array(flat, dtype=object).reshape(c.shape)
 
@@ -338,9 +351,14 @@ def check_trajectory(
     """
     try:
         t = np.asarray(trajectory.t, dtype=float)
-        columns = [np.asarray(getattr(trajectory, name), dtype=float) for name in ("position", "orientation", "theta")]
+        columns = [
+            np.asarray(getattr(trajectory, name), dtype=float)
+            for name in ("position", "orientation", "theta")
+        ]
     except AttributeError as exc:
-        raise ProblemFileError(f"{source}: expected t, position, orientation and theta columns ({exc})") from None
+        raise ProblemFileError(
+            f"{source}: expected t, position, orientation and theta columns ({exc})"
+        ) from None
     if t.ndim != 1 or len(t) < 2:
         raise ProblemFileError(f"{source}: expected at least 2 samples, got {t.size}")
     for name, arr, width in zip(("position", "orientation", "theta"), columns, (3, 3, 6)):
@@ -354,14 +372,16 @@ def check_trajectory(
     steps = np.diff(t)
     if not (steps > 0).all():
         row = int(np.argmax(steps <= 0)) + 1
-        raise ProblemFileError(f"{source}: time must increase; sample {row} has t = {t[row]!r} after {t[row - 1]!r}")
+        raise ProblemFileError(
+            f"{source}: time must increase; sample {row} has t = {t[row]!r} after {t[row - 1]!r}"
+        )
     position, orientation, theta = columns
     residual = np.abs(closure_residual(platform, theta, position, orientation))
     if residual.max() > tolerance:
         row, leg = np.unravel_index(int(np.argmax(residual)), residual.shape)
         raise ProblemFileError(
-            f"{source}: does not belong to platform {platform.name!r}: at sample {row} (t = {t[row]:.6g} s) the theta "
-            f"columns leave leg {leg + 1}'s rod {residual[row, leg]:.4g} mm from closing on the pose columns "
-            f"(allowed {tolerance:g} mm)"
+            f"{source}: does not belong to platform {platform.name!r}: at sample {row} (t = {t[row]:.6g} s)"
+            f" the theta columns leave leg {leg + 1}'s rod {residual[row, leg]:.4g} mm from closing on the"
+            f" pose columns (allowed {tolerance:g} mm)"
         )
     return TrajectoryPoses(t, position, orientation, theta)

@@ -37,11 +37,19 @@ def assert_same(platform, path, strict=True, **kw):
     dense = check_path(platform, path, adaptive=False, **kw)
     fast = check_path(platform, path, **kw)
     assert fast.feasible == dense.feasible and fast.status is dense.status
-    assert [(v.condition, v.leg, v.waypoints) for v in fast.violations] == [(v.condition, v.leg, v.waypoints) for v in dense.violations]
+    assert [(v.condition, v.leg, v.waypoints) for v in fast.violations] == [
+        (v.condition, v.leg, v.waypoints) for v in dense.violations
+    ]
     tol = 2 * dense.tolerance
     for a, d in zip(fast.violations, dense.violations):
-        assert abs(a.s_start - d.s_start) <= tol and abs(a.s_end - d.s_end) <= tol, (a.describe(), d.describe())
-        assert (a.worst == d.worst or abs(a.worst - d.worst) <= 1e-9) and a.worst_s == d.worst_s, (a.describe(), d.describe())
+        assert abs(a.s_start - d.s_start) <= tol and abs(a.s_end - d.s_end) <= tol, (
+            a.describe(),
+            d.describe(),
+        )
+        assert (a.worst == d.worst or abs(a.worst - d.worst) <= 1e-9) and a.worst_s == d.worst_s, (
+            a.describe(),
+            d.describe(),
+        )
     for name in ("closure", "limit", "singularity", "platform"):
         a, d = getattr(fast, name), getattr(dense, name)
         assert (a is None) == (d is None), name
@@ -59,9 +67,11 @@ def assert_same(platform, path, strict=True, **kw):
 
 
 class Counting:
-    """A task path that counts the points it is evaluated at (and hides ``poses``, so every evaluation passes here).
+    """A task path that counts the points it is evaluated at (and hides ``poses``, so every evaluation passes
+    here).
 
-    It wraps a waypoint path, finite wherever it is defined, and says so (``finite_poses``): the adaptive check
+    It wraps a waypoint path, finite wherever it is defined, and says so (``finite_poses``): the adaptive
+    check
     then evaluates it at its coarse and refined samples only, without a scan of the dense grid for holes.
     """
 
@@ -91,7 +101,8 @@ class Custom:
 
 @pytest.fixture(scope="module")
 def repaired_helix(tmp_path_factory):
-    """The 200-point repaired helix of problems/repair_helix_above.toml (as benchmarks/bench_jerk.py builds it)."""
+    """The 200-point repaired helix of problems/repair_helix_above.toml (as benchmarks/bench_jerk.py builds
+    it)."""
     tmp = tmp_path_factory.mktemp("helix")
     text = (PROBLEMS / "repair_helix_above.toml").read_text().replace("samples = 120", "samples = 200")
     (tmp / "helix.toml").write_text(text)
@@ -103,13 +114,26 @@ def repaired_helix(tmp_path_factory):
 def test_paper_spiral_agrees_with_the_dense_check():
     problem = load_problem(PROBLEMS / "paper_spiral.toml")
     path = problem.require_path()
-    fast, dense = assert_same(problem.platform, path, singularity_margin=GUARD.min_crank_rod_margin,
-                              platform_margin=GUARD.min_platform_margin)
+    fast, dense = assert_same(
+        problem.platform,
+        path,
+        singularity_margin=GUARD.min_crank_rod_margin,
+        platform_margin=GUARD.min_platform_margin,
+    )
     assert fast.feasible and fast.samples < dense.samples / 10
 
 
-@pytest.mark.parametrize("kw", [{}, {"margin": 0.02, "singularity_margin": GUARD.min_crank_rod_margin,
-                                     "platform_margin": GUARD.min_platform_margin}])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {},
+        {
+            "margin": 0.02,
+            "singularity_margin": GUARD.min_crank_rod_margin,
+            "platform_margin": GUARD.min_platform_margin,
+        },
+    ],
+)
 def test_repaired_helix_agrees_with_far_fewer_samples(repaired_helix, kw):
     fast, dense = assert_same(PAPER, repaired_helix, **kw)
     counted = {}
@@ -129,7 +153,8 @@ def test_repaired_helix_with_a_margin_it_does_not_keep_agrees(repaired_helix):
 
 
 def _random_waypoints(rng, m):
-    """m waypoints through and beyond the operating zone: x, y within 70 mm, z 215 to 300 mm, tilts up to 12 deg."""
+    """m waypoints through and beyond the operating zone: x, y within 70 mm, z 215 to 300 mm, tilts up to 12
+    deg."""
     pos = np.column_stack([rng.uniform(-70, 70, m), rng.uniform(-70, 70, m), rng.uniform(215, 300, m)])
     rpy = rng.uniform(-1, 1, (m, 3)) * math.radians(12)
     return WaypointPath(pos, rpy)
@@ -153,15 +178,20 @@ def test_small_random_steps_inside_the_zone_agree(seed):
     """Waypoints a few mm apart near the zone's top (z 270 to 290 mm): the margins stay near their bounds."""
     rng = np.random.default_rng(100 + seed)
     m = 40
-    pos = np.column_stack([np.cumsum(rng.normal(0, 2, m)), np.cumsum(rng.normal(0, 2, m)), 280 + np.cumsum(rng.normal(0, 1, m))])
+    pos = np.column_stack(
+        [np.cumsum(rng.normal(0, 2, m)), np.cumsum(rng.normal(0, 2, m)), 280 + np.cumsum(rng.normal(0, 1, m))]
+    )
     pos[:, 2] = np.clip(pos[:, 2], 270, 290)
     path = WaypointPath(pos, np.zeros((m, 3)))
-    fast, dense = assert_same(PAPER, path, singularity_margin=GUARD.min_crank_rod_margin, platform_margin=GUARD.min_platform_margin)
+    fast, dense = assert_same(
+        PAPER, path, singularity_margin=GUARD.min_crank_rod_margin, platform_margin=GUARD.min_platform_margin
+    )
     assert fast.samples < dense.samples
 
 
 def _axis_top() -> float:
-    """The zone's upper end on the base axis at zero orientation [mm]: where a vertical line leaves it (dense check, to 7e-6 mm)."""
+    """The zone's upper end on the base axis at zero orientation [mm]: where a vertical line leaves it (dense
+    check, to 7e-6 mm)."""
     dense = check_path(PAPER, LinePath([0, 0, 250], [0, 0, 320]), resolution=1e-4, adaptive=False)
     return 250.0 + 70.0 * min(v.s_start for v in dense.violations)
 
@@ -197,7 +227,9 @@ def test_a_short_spike_between_waypoints_is_found():
     z[5] = top + 3e-4
     path = WaypointPath(np.column_stack([x, 0 * x, z]), np.zeros((len(x), 3)))
     fast, dense = assert_same(PAPER, path)
-    assert [v.condition for v in dense.violations] and all(v.waypoints == (4, 6) or v.waypoints == (5, 5) for v in dense.violations)
+    assert [v.condition for v in dense.violations] and all(
+        v.waypoints == (4, 6) or v.waypoints == (5, 5) for v in dense.violations
+    )
     assert max(v.s_end - v.s_start for v in dense.violations) < COARSE_STEPS * 1e-3
 
 
@@ -208,31 +240,44 @@ def _bump(s, c, w):
 
 
 def test_a_narrow_bump_of_a_smooth_path_is_found():
-    """Two smooth bumps in z on the axis: a wide one far out of the zone (the smallest closure margin), and one
-    a few coarse steps wide whose top leaves the zone on a stretch narrower than a coarse step, between coarse samples."""
+    """Two smooth bumps in z on the axis: a wide one far out of the zone (the smallest closure margin), and
+    one
+    a few coarse steps wide whose top leaves the zone on a stretch narrower than a coarse step, between coarse
+    samples.
+    """
     top = _axis_top()
     between = 0
     for c in (0.3137, 0.5, 0.5161):
+
         def position(s, c=c):
             z = top - 15 + 15.02 * _bump(s, c, 0.15) + 30 * _bump(s, 1.6, 0.3)
             return np.column_stack([0 * s, 0 * s, z])
 
         path = Custom(position, s_end=2.0)
-        fast, dense = assert_same(PAPER, path, strict=False)  # flat out of the bumps: the drive-limit margins tie
+        fast, dense = assert_same(
+            PAPER, path, strict=False
+        )  # flat out of the bumps: the drive-limit margins tie
         narrow = [v for v in dense.violations if v.s_end < 1.0]
         assert narrow and max(v.s_end - v.s_start for v in narrow) < COARSE_STEPS * 1e-3
         assert dense.closure.s > 1.0 and fast.samples < 0.8 * dense.samples
         coarse = _coarse(path, 1e-3)
         between += not any(((coarse >= v.s_start) & (coarse <= v.s_end)).any() for v in narrow)
-    assert between >= 1  # found by the bound alone: no coarse sample is violated, and it is not the smallest margin
+    assert (
+        between >= 1
+    )  # found by the bound alone: no coarse sample is violated, and it is not the smallest margin
 
 
 def test_singular_circle_agrees_and_the_guard_refuses_it():
     problem = load_problem(PROBLEMS / "stewartjs_singular_circle.toml")
     path, guard = problem.require_path(), problem.guard
     resolution = guard_resolution(path.s_start, path.s_end)
-    fast, dense = assert_same(problem.platform, path, singularity_margin=guard.min_crank_rod_margin,
-                              platform_margin=guard.min_platform_margin, resolution=resolution)
+    fast, dense = assert_same(
+        problem.platform,
+        path,
+        singularity_margin=guard.min_crank_rod_margin,
+        platform_margin=guard.min_platform_margin,
+        resolution=resolution,
+    )
     assert any(v.condition is Condition.PLATFORM for v in dense.violations)
     point = first_guard_violation(problem.platform, path, guard)
     first = min((v for v in dense.violations if v.condition is Condition.PLATFORM), key=lambda v: v.s_start)
@@ -241,7 +286,8 @@ def test_singular_circle_agrees_and_the_guard_refuses_it():
 
 @pytest.mark.parametrize("where", ["waypoint", "grid point", "stretch"])
 def test_non_finite_poses_are_violations_in_both(where):
-    """NaN in the pose: only at the waypoint s = 0.5, only at the grid point s = 0.3 (a hole no margin around it
+    """NaN in the pose: only at the waypoint s = 0.5, only at the grid point s = 0.3 (a hole no margin around
+    it
     shows: the adaptive check finds it by its scan of the poses), or on s in [0.3, 0.45]."""
 
     def position(s):
@@ -263,7 +309,6 @@ def test_short_paths_and_coarse_resolutions_fall_back_to_the_dense_grid():
     assert fast.samples == dense.samples
 
 
-
 def _top_of_zone(platform, xy, lo=200.0, hi=320.0, iterations=50):
     """The largest feasible z at each (x, y) at zero orientation (bisection on ik's feasibility)."""
     from rss_plan import ik
@@ -278,7 +323,8 @@ def _top_of_zone(platform, xy, lo=200.0, hi=320.0, iterations=50):
 
 @pytest.mark.parametrize("resolution", [0.2, 0.05, 0.01])
 def test_waypoints_on_the_zone_boundary_coarse_resolution(resolution):
-    """Waypoints on the zone's top: the spline between them leaves it by a hair in some pieces. At a resolution
+    """Waypoints on the zone's top: the spline between them leaves it by a hair in some pieces. At a
+    resolution
     of a few steps per piece the coarse grid once held only the waypoints (32 steps are longer than a piece),
     whose margins say nothing of the bulge between them; each piece now gets coarse samples of its own."""
     m = 120
@@ -291,8 +337,10 @@ def test_waypoints_on_the_zone_boundary_coarse_resolution(resolution):
 
 @pytest.mark.parametrize("intervals", [50_000, 50_001, 50_002])
 def test_a_coarse_grid_one_interval_past_a_chunk(intervals):
-    """The coarse margins are evaluated in chunks of COARSE_CHUNK intervals with two samples of context each side;
-    a last chunk of one interval once had none after it (a broadcast error). A line at 1/1024 per step, 32 steps per
+    """The coarse margins are evaluated in chunks of COARSE_CHUNK intervals with two samples of context each
+    side;
+    a last chunk of one interval once had none after it (a broadcast error). A line at 1/1024 per step, 32
+    steps per
     coarse interval: ``intervals`` coarse intervals exactly."""
     from rss_plan.analysis._check_grid import COARSE_CHUNK
 
@@ -307,22 +355,33 @@ def test_a_coarse_grid_one_interval_past_a_chunk(intervals):
 
 @pytest.mark.parametrize("turns_per_step", [1.0, 0.97, 0.5])
 def test_a_helix_turning_on_the_scale_of_a_coarse_step(turns_per_step):
-    """A helix whose period is near the coarse step comes back to about the same phase at every coarse sample, where
+    """A helix whose period is near the coarse step comes back to about the same phase at every coarse sample,
+    where
     the margins' second differences are about 0 (found by review: whole turns went unchecked). The path's own
-    derivatives show it (:func:`rss_plan.analysis._check_grid.unresolved_intervals`): those intervals are sampled densely."""
+    derivatives show it (:func:`rss_plan.analysis._check_grid.unresolved_intervals`): those intervals are
+    sampled densely.
+    """
     from rss_plan.paths import HelixPath
 
     res, length = 1e-3, 3.2
     n = int(math.ceil(length / res)) + 1
     step = COARSE_STEPS * length / (n - 1)
-    path = HelixPath(radius=60.0, omega=2 * math.pi * turns_per_step / step, pitch=1.0, z0=250.0, s_start=0.0, s_end=length,
-                     center=(0.0, -20.0))
+    path = HelixPath(
+        radius=60.0,
+        omega=2 * math.pi * turns_per_step / step,
+        pitch=1.0,
+        z0=250.0,
+        s_start=0.0,
+        s_end=length,
+        center=(0.0, -20.0),
+    )
     fast, dense = assert_same(PAPER, path, resolution=res, strict=False)
     assert not dense.feasible and len(dense.violations) > 50
 
 
 def test_a_path_of_poses_alone():
-    """check_path takes a path with ``poses(s)`` and no ``evaluate`` (as the repair's one-interval view does): no
+    """check_path takes a path with ``poses(s)`` and no ``evaluate`` (as the repair's one-interval view does):
+    no
     derivatives, so the margins' bound alone decides; the same answer as the dense check."""
 
     class Poses:
@@ -336,7 +395,8 @@ def test_a_path_of_poses_alone():
 
 
 def test_a_path_whose_derivatives_are_not_per_sample():
-    """A custom path's evaluate may give derivative fields of another shape (or none): they are not read, and the
+    """A custom path's evaluate may give derivative fields of another shape (or none): they are not read, and
+    the
     check still agrees with the dense one (no error)."""
 
     class Odd:
@@ -345,6 +405,8 @@ def test_a_path_whose_derivatives_are_not_per_sample():
         def evaluate(self, s):
             s = np.atleast_1d(np.asarray(s, dtype=float))
             pos = np.stack([20 * np.sin(3 * s), 0 * s, 250 + 45 * s], axis=1)
-            return SimpleNamespace(position=pos, orientation=np.zeros_like(pos), d_position=np.zeros(3), omega=np.zeros(3))
+            return SimpleNamespace(
+                position=pos, orientation=np.zeros_like(pos), d_position=np.zeros(3), omega=np.zeros(3)
+            )
 
     assert_same(PAPER, Odd(), resolution=1e-3)

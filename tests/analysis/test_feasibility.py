@@ -96,10 +96,14 @@ def test_stretch_ends_are_located_to_the_tolerance(margin_deg, singularity_deg):
         probe = np.array([v.s_start, v.s_end, v.worst_s])
         sample = path.evaluate(probe)
         assert violated(PAPER, sample.position, sample.orientation, v.condition, leg, margin, sing).all()
-        outside = np.array([s for s in (v.s_start - 2 * tol, v.s_end + 2 * tol) if path.s_start <= s <= path.s_end])
+        outside = np.array(
+            [s for s in (v.s_start - 2 * tol, v.s_end + 2 * tol) if path.s_start <= s <= path.s_end]
+        )
         if outside.size:
             sample = path.evaluate(outside)
-            assert not violated(PAPER, sample.position, sample.orientation, v.condition, leg, margin, sing).any()
+            assert not violated(
+                PAPER, sample.position, sample.orientation, v.condition, leg, margin, sing
+            ).any()
 
 
 def test_feasible_path_and_its_smallest_margin_against_dense_ik():
@@ -162,7 +166,10 @@ def test_errors_name_what_is_wrong():
     # a path that is undefined somewhere is infeasible there (every leg, C1), not an error
     undefined = [v for v in check_path(PAPER, Broken(), resolution=0.01).violations if v.s_end == 2.0]
     assert sorted(v.leg for v in undefined) == [1, 2, 3, 4, 5, 6]
-    assert all(v.condition is Condition.CLOSURE and 1.5 <= v.s_start <= 1.5 + 1e-4 and v.worst == np.inf for v in undefined)
+    assert all(
+        v.condition is Condition.CLOSURE and 1.5 <= v.s_start <= 1.5 + 1e-4 and v.worst == np.inf
+        for v in undefined
+    )
 
     class Backwards(Bulge):
         s_start, s_end = 2.0, 0.0
@@ -207,7 +214,9 @@ def test_crank_rod_margin_equals_the_jacobians():
     from rss_plan.analysis.feasibility import crank_rod_margin
 
     rng = np.random.default_rng(7)
-    pos = np.column_stack([rng.uniform(-60, 60, (400, 2)), rng.uniform(200, 320, 400)])  # some legs do not close
+    pos = np.column_stack(
+        [rng.uniform(-60, 60, (400, 2)), rng.uniform(200, 320, 400)]
+    )  # some legs do not close
     rpy = rng.uniform(-0.3, 0.3, (400, 3))
     theta = ik(PAPER, pos, rpy).theta
     expected = jacobian(PAPER, pos, rpy).crank_rod_margin
@@ -232,17 +241,24 @@ def test_paths_with_poses_and_with_evaluate_only_check_alike():
     waypoints = np.array([[-10, 0, 270], [0, 0, 287.5], [10, 0, 280], [20, 5, 260]], dtype=float)
     rpy = np.array([[0, 0, 0], [0.05, 0, 0], [0, 0.1, 0], [0, 0, 0.2]])
     path = WaypointPath(waypoints, rpy)
-    plain = SimpleNamespace(s_start=path.s_start, s_end=path.s_end, waypoint_s=path.waypoint_s, evaluate=path.evaluate)
+    plain = SimpleNamespace(
+        s_start=path.s_start, s_end=path.s_end, waypoint_s=path.waypoint_s, evaluate=path.evaluate
+    )
     a = check_path(PAPER, path, resolution=1e-2)
     b = check_path(PAPER, plain, resolution=1e-2)
     assert not a.feasible and len(a.violations) == len(b.violations)
     for u, v in zip(a.violations, b.violations):
         assert (u.leg, u.condition, u.waypoints) == (v.leg, v.condition, v.waypoints)
-        assert abs(u.s_start - v.s_start) < 1e-12 and abs(u.s_end - v.s_end) < 1e-12 and abs(u.worst - v.worst) < 1e-9
+        assert (
+            abs(u.s_start - v.s_start) < 1e-12
+            and abs(u.s_end - v.s_end) < 1e-12
+            and abs(u.worst - v.worst) < 1e-9
+        )
 
 
 def test_a_path_leaving_for_1e200_is_infeasible_c1():
     """Poses whose |d|^2 overflows are NON_FINITE in ik: the check counts them as not closing."""
+
     class Away:
         s_start, s_end, waypoint_s = 0.0, 1.0, None
 
@@ -255,7 +271,9 @@ def test_a_path_leaving_for_1e200_is_infeasible_c1():
     assert not r.feasible
     c1 = [v for v in r.violations if v.condition is Condition.CLOSURE]
     assert c1 and all(v.s_end == 1.0 for v in c1)
-    assert max(v.s_start for v in c1) <= r.tolerance  # it leaves at once: 1e200 * s is far out for any s > 1e-197
+    assert (
+        max(v.s_start for v in c1) <= r.tolerance
+    )  # it leaves at once: 1e200 * s is far out for any s > 1e-197
 
 
 @pytest.mark.parametrize("resolution", [1e-300, 5e-324])
@@ -271,7 +289,9 @@ def test_check_problem_names_the_file_for_its_resolution(tmp_path):
     from rss_plan.problem import load_problem as load
 
     path = tmp_path / "fine.toml"
-    path.write_text('[path]\nkind = "line"\nstart = [0, 0, 250]\nend = [0, 0, 260]\n[repair]\nresolution = 1e-300\n')
+    path.write_text(
+        '[path]\nkind = "line"\nstart = [0, 0, 250]\nend = [0, 0, 260]\n[repair]\nresolution = 1e-300\n'
+    )
     with pytest.raises(ProblemFileError, match=r"fine\.toml: \[repair\] resolution: must be from"):
         load(path)  # the file's reader refuses it first
     path.write_text('[path]\nkind = "line"\nstart = [0, 0, 250]\nend = [0, 0, 260]\n')

@@ -112,9 +112,19 @@ def test_fixed_orientations_match_ik(paper, name):
     expected = ik_mask(paper, r, orientation)
     assert expected.any() and not expected.all()
     np.testing.assert_array_equal(r.mask, expected)
-    given = orientation if isinstance(orientation, Rotation) else (
-        Rotation.from_matrix(orientation) if np.ndim(orientation) == 2 else
-        Rotation.from_quat(orientation) if len(orientation) == 4 else Rotation.from_euler("xyz", orientation))
+    given = (
+        orientation
+        if isinstance(orientation, Rotation)
+        else (
+            Rotation.from_matrix(orientation)
+            if np.ndim(orientation) == 2
+            else (
+                Rotation.from_quat(orientation)
+                if len(orientation) == 4
+                else Rotation.from_euler("xyz", orientation)
+            )
+        )
+    )
     np.testing.assert_allclose(r.rotation, given.as_matrix(), atol=1e-12)
 
 
@@ -122,8 +132,15 @@ def test_random_orientations_match_ik_and_sweep(paper):
     rng = np.random.default_rng(11)
     for rpy in rng.uniform(-0.15, 0.15, (4, 3)):
         fast = operating_zone(paper, x=(-100, 100), y=(-90, 110), z=(205, 295), step=2.5, orientation=rpy)
-        sweep = operating_zone(paper, x=(-100, 100), y=(-90, 110), z=(205, 295), step=2.5, orientation=rpy,
-                               options=ZoneOptions(method="sweep"))
+        sweep = operating_zone(
+            paper,
+            x=(-100, 100),
+            y=(-90, 110),
+            z=(205, 295),
+            step=2.5,
+            orientation=rpy,
+            options=ZoneOptions(method="sweep"),
+        )
         np.testing.assert_array_equal(fast.mask, ik_mask(paper, fast, rpy))
         np.testing.assert_array_equal(fast.mask, sweep.mask)
         np.testing.assert_array_equal(fast.z_max, sweep.z_max)
@@ -136,7 +153,9 @@ def test_random_orientations_match_ik_and_sweep(paper):
         Platform.paper().with_drive_limits((-math.pi, 0.5)),
         Platform.paper().with_drive_limits((-0.9, -0.3)),  # a thin shell
         Platform.from_parameters(170, 160, math.pi / 6, math.pi / 18, 45, 15, 68, 168, branches=-1),
-        Platform.from_parameters(170, 160, math.pi / 6, math.pi / 18, 45, 15, 68, 168, branches=[1, -1, 1, -1, 1, -1]),
+        Platform.from_parameters(
+            170, 160, math.pi / 6, math.pi / 18, 45, 15, 68, 168, branches=[1, -1, 1, -1, 1, -1]
+        ),
         Platform.from_parameters(200, 120, 0.3, 0.2, 30, 10, 80, 190, name="other"),
     ],
     ids=["limits_pi", "limits_asym", "limits_thin", "branch_minus", "branch_mixed", "other_geometry"],
@@ -153,15 +172,29 @@ def test_random_platforms_grids_and_orientations_match_ik():
         lo = rng.uniform(-math.pi, 0.3)
         try:
             platform = Platform.from_parameters(
-                rng.uniform(80, 250), rng.uniform(50, 220), rng.uniform(0.05, 1.0), rng.uniform(0.05, 1.0),
-                rng.uniform(0, 80), rng.uniform(0, 40), rng.uniform(30, 120), rng.uniform(100, 260),
-                branches=rng.choice([-1, 1], 6), drive_limits=(lo, rng.uniform(lo, math.pi)))
+                rng.uniform(80, 250),
+                rng.uniform(50, 220),
+                rng.uniform(0.05, 1.0),
+                rng.uniform(0.05, 1.0),
+                rng.uniform(0, 80),
+                rng.uniform(0, 40),
+                rng.uniform(30, 120),
+                rng.uniform(100, 260),
+                branches=rng.choice([-1, 1], 6),
+                drive_limits=(lo, rng.uniform(lo, math.pi)),
+            )
         except ValueError:  # a leg across its crank plane: not a platform
             continue
         zc = float(platform.base_joints[0, 2]) + rng.uniform(50, 300)
         orientation = rng.uniform(-0.3, 0.3, 3) if rng.random() < 0.6 else None
-        r = operating_zone(platform, (rng.uniform(-150, 0), rng.uniform(0, 150)), (rng.uniform(-150, 0), rng.uniform(0, 150)),
-                      (zc - rng.uniform(0, 150), zc + rng.uniform(0, 150)), rng.uniform(1.5, 6.0), orientation)
+        r = operating_zone(
+            platform,
+            (rng.uniform(-150, 0), rng.uniform(0, 150)),
+            (rng.uniform(-150, 0), rng.uniform(0, 150)),
+            (zc - rng.uniform(0, 150), zc + rng.uniform(0, 150)),
+            rng.uniform(1.5, 6.0),
+            orientation,
+        )
         np.testing.assert_array_equal(r.mask, ik_mask(platform, r, orientation))
         checked += 1
         nonempty += r.count > 0
@@ -178,7 +211,9 @@ def test_columns_with_several_intervals_match_ik(paper):
 def test_centre_column_matches_ik_without_fallback(paper):
     """The column over the centre, alone and on a fine grid: the breakpoints hold, no run falls back."""
     for method in ("fast", "sweep"):
-        r = operating_zone(paper, x=(0, 0), y=(0, 0), z=(210, 290), step=0.05, options=ZoneOptions(method=method))
+        r = operating_zone(
+            paper, x=(0, 0), y=(0, 0), z=(210, 290), step=0.05, options=ZoneOptions(method=method)
+        )
         expected = ik_mask(paper, r)
         assert expected.any() and not expected.all()
         np.testing.assert_array_equal(r.mask, expected)
@@ -213,8 +248,14 @@ def test_points_within_1e_10_mm_of_the_zone_boundary_match_ik(paper):
             i, j = np.argwhere(found & (binding == code))[::7][:4].T
             for x, y, zb in zip(coarse.x[i], coarse.y[j], bound[i, j], strict=True):
                 for method in ("fast", "sweep"):
-                    r = operating_zone(paper, x=(x, x), y=(y, y), z=(zb - 2e-10, zb + 2e-10), step=2e-12,
-                                       options=ZoneOptions(method=method))
+                    r = operating_zone(
+                        paper,
+                        x=(x, x),
+                        y=(y, y),
+                        z=(zb - 2e-10, zb + 2e-10),
+                        step=2e-12,
+                        options=ZoneOptions(method=method),
+                    )
                     expected = ik_mask(paper, r)
                     assert expected.any() and not expected.all()
                     np.testing.assert_array_equal(r.mask, expected)
@@ -320,8 +361,24 @@ def test_npz_round_trip_with_named_arrays(paper, tmp_path):
     path = write_zone_npz(tmp_path / "zone", r)
     assert path.suffix == ".npz"
     with np.load(path) as data:
-        for name in ("x", "y", "z", "mask", "z_max", "z_min", "z_max_grid", "z_min_grid", "upper_leg",
-                     "upper_binding", "lower_leg", "lower_binding", "orientation_rpy", "step", "count", "volume_mm3"):
+        for name in (
+            "x",
+            "y",
+            "z",
+            "mask",
+            "z_max",
+            "z_min",
+            "z_max_grid",
+            "z_min_grid",
+            "upper_leg",
+            "upper_binding",
+            "lower_leg",
+            "lower_binding",
+            "orientation_rpy",
+            "step",
+            "count",
+            "volume_mm3",
+        ):
             assert name in data.files
         assert data["mask"].shape == r.shape and int(data["count"]) == r.count
         np.testing.assert_allclose(data["orientation_rpy"], [0.02, 0.0, 0.1])
@@ -348,10 +405,18 @@ def test_paper_problem_file_is_the_paper_case(paper_zone):
 
 
 def test_problem_orientation_and_drive_range_are_used():
-    problem = problem_from_dict({
-        "limits": {"theta_deg": [-60, 60]},
-        "workspace": {"x": [-60, 60], "y": [-60, 60], "z": [210, 290], "step": 3.0, "orientation_deg": [3, -2, 10]},
-    })
+    problem = problem_from_dict(
+        {
+            "limits": {"theta_deg": [-60, 60]},
+            "workspace": {
+                "x": [-60, 60],
+                "y": [-60, 60],
+                "z": [210, 290],
+                "step": 3.0,
+                "orientation_deg": [3, -2, 10],
+            },
+        }
+    )
     r = operating_zone_from_problem(problem)
     rpy = np.radians([3, -2, 10])
     np.testing.assert_allclose(r.orientation, rpy, atol=1e-12)
@@ -404,8 +469,19 @@ def test_not_a_platform_is_rejected():
 # ---------------------------------------------------------------------------
 def test_cli_json_out_and_plots(tmp_path, capsys):
     out = tmp_path / "zone.npz"
-    code = cli_main(["workspace", str(PAPER_PROBLEM), "--step", "4", "--json", "--out", str(out),
-                     "--plots", str(tmp_path / "figs")])
+    code = cli_main(
+        [
+            "workspace",
+            str(PAPER_PROBLEM),
+            "--step",
+            "4",
+            "--json",
+            "--out",
+            str(out),
+            "--plots",
+            str(tmp_path / "figs"),
+        ]
+    )
     captured = capsys.readouterr()
     assert code == 0
     data = json.loads(captured.out)
@@ -416,7 +492,12 @@ def test_cli_json_out_and_plots(tmp_path, capsys):
     assert captured.err == ""  # no progress bar with --json
     assert out.exists() and read_zone_npz(out).count == data["feasible_points"]
     names = sorted(Path(p).name for p in data["files"]["plots"])
-    assert names == ["workspace_lower_bound.png", "workspace_slices.png", "workspace_upper_bound.png", "workspace_zone.png"]
+    assert names == [
+        "workspace_lower_bound.png",
+        "workspace_slices.png",
+        "workspace_upper_bound.png",
+        "workspace_zone.png",
+    ]
     assert all(Path(p).stat().st_size > 10_000 for p in data["files"]["plots"])
 
 
@@ -434,8 +515,9 @@ def test_cli_infeasible_grid_exits_1(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["feasible_points"] == 0
 
 
-@pytest.mark.parametrize(("argv", "match"), [(["--step", "-1"], "--step must be a positive"),
-                                              (["--step", "1e-4"], "too large")])
+@pytest.mark.parametrize(
+    ("argv", "match"), [(["--step", "-1"], "--step must be a positive"), (["--step", "1e-4"], "too large")]
+)
 def test_cli_bad_step_exits_2(argv, match, capsys):
     assert cli_main(["workspace", *argv]) == 2
     assert match in capsys.readouterr().err
@@ -472,9 +554,13 @@ def test_bad_grids_are_refused_before_allocating(paper, kwargs, match):
 
 
 def test_memory_budget_refuses_a_grid_that_would_fit_max_points(paper):
-    with pytest.raises(ValueError, match=r"a grid of 43,702,001 points \(521 x 521 x 161\) needs about .* memory budget"):
+    with pytest.raises(
+        ValueError, match=r"a grid of 43,702,001 points \(521 x 521 x 161\) needs about .* memory budget"
+    ):
         operating_zone(paper, options=ZoneOptions(max_memory=40e6))
-    r = operating_zone(paper, step=4.0, options=ZoneOptions(max_memory=40e6))  # the same budget holds a coarser grid
+    r = operating_zone(
+        paper, step=4.0, options=ZoneOptions(max_memory=40e6)
+    )  # the same budget holds a coarser grid
     assert r.count > 0
 
 

@@ -1,6 +1,5 @@
 """The CLI ends every error in one line: input errors exit 2, internal errors exit 3 and ask for an issue."""
 
-
 import pytest
 
 from rss_plan.cli import EXIT_INPUT, EXIT_INTERNAL, error_line, main

@@ -53,7 +53,9 @@ def test_fk_no_assembly_exits_one(capsys):
     assert code == 1 and out["converged"] is False and out["pose"] == [None] * 6
 
 
-@pytest.mark.parametrize("argv", [["ik", "1", "2"], ["ik", "1", "2", "3", "4"], ["fk", "1", "2"], ["ik", "a", "b", "c"], ["bogus"]])
+@pytest.mark.parametrize(
+    "argv", [["ik", "1", "2"], ["ik", "1", "2", "3", "4"], ["fk", "1", "2"], ["ik", "a", "b", "c"], ["bogus"]]
+)
 def test_usage_errors_exit_two(argv, capsys):
     try:
         code = main(argv)
@@ -71,6 +73,8 @@ def test_bad_platform_file_exits_two(tmp_path, capsys):
 
 
 def test_console_script_help_lists_subcommands():
-    out = subprocess.run([sys.executable, "-m", "rss_plan", "--help"], capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-m", "rss_plan", "--help"], capture_output=True, text=True, check=True
+    ).stdout
     for command in ("ik", "fk", "jog"):
         assert f"    {command} " in out

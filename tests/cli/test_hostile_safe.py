@@ -1,4 +1,5 @@
-"""Hostile input to the singularity guard keys, ``fk --guess``, ``workspace --guard-stride`` and ``info``, through the real CLI.
+"""Hostile input to the singularity guard keys, ``fk --guess``, ``workspace --guard-stride`` and ``info``,
+through the real CLI.
 
 Each case runs ``python -m rss_plan`` in a subprocess with a 2 GiB address-space
 limit and a time limit, and asserts the exit code, a fragment of the message
@@ -21,7 +22,9 @@ THETA = ["--", "-0.6586"] + ["-0.6586"] * 5
 
 
 def run_cli(*args, timeout=240):
-    done = subprocess.run(rss_plan_command(*args), capture_output=True, text=True, timeout=timeout, preexec_fn=limit_memory)
+    done = subprocess.run(
+        rss_plan_command(*args), capture_output=True, text=True, timeout=timeout, preexec_fn=limit_memory
+    )
     assert "Traceback" not in done.stderr, done.stderr[-3000:]
     return done
 
@@ -62,8 +65,11 @@ def test_bad_guard_keys_are_refused_naming_the_key(tmp_path, limits, fragment):
 
 @pytest.mark.parametrize("command", ["plan", "workspace", "info", "stream"])
 def test_every_command_reading_limits_refuses_a_bad_guard(tmp_path, command):
-    expect(run_cli(command, write(tmp_path, "[limits]\nmin_platform_margin = 0.9\n" + LINE)), 2,
-           "[limits] min_platform_margin: must be at most 0.5")
+    expect(
+        run_cli(command, write(tmp_path, "[limits]\nmin_platform_margin = 0.9\n" + LINE)),
+        2,
+        "[limits] min_platform_margin: must be at most 0.5",
+    )
 
 
 def test_plan_and_check_refuse_the_near_singular_path_with_the_guards_reason(tmp_path):
@@ -74,7 +80,9 @@ def test_plan_and_check_refuse_the_near_singular_path_with_the_guards_reason(tmp
     check = run_cli("check", NEAR, "--json")
     assert check.returncode == 1
     out = json.loads(check.stdout)
-    assert [v["condition"] for v in out["violations"]] == ["platform-singularity"] and out["violations"][0]["leg"] == 0
+    assert [v["condition"] for v in out["violations"]] == ["platform-singularity"] and out["violations"][0][
+        "leg"
+    ] == 0
     off = write(tmp_path, NEAR.read_text() + "\n[limits]\nmin_platform_margin = 0\n")
     expect(run_cli("plan", off), 0, "time-optimal", stream="stdout")
     expect(run_cli("check", off), 0, "feasible", stream="stdout")
@@ -85,7 +93,10 @@ def test_a_limits_theta_override_says_so_on_stderr_and_in_the_json(tmp_path):
     for command in ("plan", "check", "workspace"):
         done = run_cli(command, problem, "--json")
         assert done.returncode == 0, done.stderr
-        assert "note:" in done.stderr and "theta_deg = [-70, 70] deg replaces the drive range of legs 1-6" in done.stderr
+        assert (
+            "note:" in done.stderr
+            and "theta_deg = [-70, 70] deg replaces the drive range of legs 1-6" in done.stderr
+        )
         assert any("replaces the drive range" in n for n in json.loads(done.stdout)["notes"])
     same = run_cli("check", write(tmp_path, "[limits]\ntheta_deg = [-90, 90]\n" + LINE))
     assert same.returncode == 0 and "note:" not in same.stderr
@@ -136,6 +147,14 @@ def test_workspace_reports_the_guard_and_json_has_it():
 
 def test_info_hostile_inputs(tmp_path):
     expect(run_cli("info", tmp_path / "missing.toml"), 2, "missing.toml")
-    expect(run_cli("info", PROBLEMS / "paper_spiral.toml", "--out", "/proc/no/such/rig.png"), 2, "cannot write --out")
-    expect(run_cli("info", "--json", write(tmp_path, "[limits]\nmin_platform_margin = 0.45\n")), 1, '"within_guard": false',
-           stream="stdout")
+    expect(
+        run_cli("info", PROBLEMS / "paper_spiral.toml", "--out", "/proc/no/such/rig.png"),
+        2,
+        "cannot write --out",
+    )
+    expect(
+        run_cli("info", "--json", write(tmp_path, "[limits]\nmin_platform_margin = 0.45\n")),
+        1,
+        '"within_guard": false',
+        stream="stdout",
+    )

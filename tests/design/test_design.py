@@ -1,4 +1,5 @@
-"""Design studies: space, metrics against direct computations, executors (a real Dask LocalCluster), faults, resume."""
+"""Design studies: space, metrics against direct computations, executors (a real Dask LocalCluster), faults,
+resume."""
 
 from __future__ import annotations
 
@@ -37,10 +38,15 @@ SPIRAL = {"kind": "helix", "radius": 30.0, "omega": 0.4, "pitch": 1.5, "z0": 225
 
 
 def small_study(**design):
-    base = {"method": "sobol", "samples": 16, "seed": 5, "dexterity_points": 60,
-            "orientations_deg": [[0, 0, 0], [4, 0, 0]],
-            "parameters": {"l1": [55.0, 80.0], "l2": [150.0, 190.0], "phi_b_deg": [5.0, 55.0]},
-            "constraints": {"min_base_joint_gap": 60.0}}
+    base = {
+        "method": "sobol",
+        "samples": 16,
+        "seed": 5,
+        "dexterity_points": 60,
+        "orientations_deg": [[0, 0, 0], [4, 0, 0]],
+        "parameters": {"l1": [55.0, 80.0], "l2": [150.0, 190.0], "phi_b_deg": [5.0, 55.0]},
+        "constraints": {"min_base_joint_gap": 60.0},
+    }
     base.update(design)
     return study_from_dict({"design": base, "workspace": dict(COARSE), "path": dict(SPIRAL)})
 
@@ -53,7 +59,9 @@ def same_rows(a, b):
         for k in x:
             if k == "seconds":
                 continue
-            both_nan = isinstance(x[k], float) and isinstance(y[k], float) and math.isnan(x[k]) and math.isnan(y[k])
+            both_nan = (
+                isinstance(x[k], float) and isinstance(y[k], float) and math.isnan(x[k]) and math.isnan(y[k])
+            )
             assert both_nan or x[k] == y[k], (x["design_id"], k, x[k], y[k])
 
 
@@ -71,8 +79,17 @@ def cluster():
 
 # ---------------------------------------------------------------- the space
 def test_lhs_is_stratified_and_seeded():
-    study = study_from_dict({"design": {"method": "lhs", "samples": 10, "seed": 2, "baseline": False,
-                                        "parameters": {"R": [150, 190], "l2": {"values": [160, 168, 176]}}}})
+    study = study_from_dict(
+        {
+            "design": {
+                "method": "lhs",
+                "samples": 10,
+                "seed": 2,
+                "baseline": False,
+                "parameters": {"R": [150, 190], "l2": {"values": [160, 168, 176]}},
+            }
+        }
+    )
     params = np.array([d.parameters for d in study_designs(study)])
     strata = np.floor((params[:, 0] - 150) / 40 * 10).astype(int)
     assert sorted(strata.tolist()) == list(range(10))  # one design per tenth of the range
@@ -84,8 +101,16 @@ def test_lhs_is_stratified_and_seeded():
 
 
 def test_grid_is_every_combination():
-    study = study_from_dict({"design": {"method": "grid", "levels": 3, "baseline": True,
-                                        "parameters": {"l1": [60, 76], "r": {"values": [150, 160]}}}})
+    study = study_from_dict(
+        {
+            "design": {
+                "method": "grid",
+                "levels": 3,
+                "baseline": True,
+                "parameters": {"l1": [60, 76], "r": {"values": [150, 160]}},
+            }
+        }
+    )
     designs = study_designs(study)
     assert len(designs) == 1 + 3 * 2
     assert designs[0].parameters == tuple(paper_design())
@@ -106,9 +131,17 @@ def test_pareto_front_against_pairwise_dominance():
 # ------------------------------------------------------- metrics of one design
 def test_paper_row_equals_direct_workspace():
     tilt = np.radians([0.0, 3.0, 0.0])
-    study = study_from_dict({"design": {"method": "lhs", "samples": 1, "orientations_deg": [[0, 0, 0], [0, 3, 0]],
-                                        "dexterity_points": 10**6},
-                             "workspace": dict(COARSE)})
+    study = study_from_dict(
+        {
+            "design": {
+                "method": "lhs",
+                "samples": 1,
+                "orientations_deg": [[0, 0, 0], [0, 3, 0]],
+                "dexterity_points": 10**6,
+            },
+            "workspace": dict(COARSE),
+        }
+    )
     row = evaluate_design(study, Design(0, tuple(paper_design())))
     grid = dict(x=(-130, 130), y=(-130, 130), z=(210, 290), step=5.0)
     level = operating_zone(Platform.paper(), **grid)
@@ -126,8 +159,12 @@ def test_paper_row_equals_direct_workspace():
     assert row["dexterity_samples"] == cond.size
     assert row["condition_median"] == pytest.approx(np.median(cond), rel=1e-12)
     assert row["condition_p95"] == pytest.approx(np.percentile(cond, 95), rel=1e-12)
-    assert row["crank_rod_margin_min"] == pytest.approx(min(np.min(jac.crank_rod_margin) for jac in jacs), rel=1e-12)
-    assert row["wrench_sv_ratio_min"] == pytest.approx(min(np.min(jac.wrench_sv_ratio) for jac in jacs), rel=1e-12)
+    assert row["crank_rod_margin_min"] == pytest.approx(
+        min(np.min(jac.crank_rod_margin) for jac in jacs), rel=1e-12
+    )
+    assert row["wrench_sv_ratio_min"] == pytest.approx(
+        min(np.min(jac.wrench_sv_ratio) for jac in jacs), rel=1e-12
+    )
 
 
 def test_paper_row_equals_rss_plan_workspace_cli(tmp_path, capsys):
@@ -143,7 +180,9 @@ def test_path_reach_equals_check_path():
     study = small_study()
     for params in (paper_design(), [170, 160, math.pi / 6, math.pi / 18, 45, 15, 60, 150]):
         row = evaluate_design(study, Design(0, tuple(float(v) for v in params)))
-        direct = check_problem(problem_from_dict({"platform": dict(zip(PARAMETERS, map(float, params))), "path": SPIRAL}))
+        direct = check_problem(
+            problem_from_dict({"platform": dict(zip(PARAMETERS, map(float, params))), "path": SPIRAL})
+        )
         assert row["path_feasible"] == direct.feasible
         assert row["path_limit_margin"] == direct.limit.value
         assert row["path_closure_margin"] == direct.closure.value
@@ -163,7 +202,11 @@ def test_failing_geometries_are_rows():
         assert row["reason"]
         assert row["design_id"] == 7 and row["seconds"] >= 0
     row = evaluate_design(study, Design(1, cases["constraint"]))
-    assert "not longer than crank" in row["reason"] and math.isnan(row["volume_all"]) and row["count_all"] is None
+    assert (
+        "not longer than crank" in row["reason"]
+        and math.isnan(row["volume_all"])
+        and row["count_all"] is None
+    )
     gap = evaluate_design(study, Design(2, (170, 160, math.radians(8), math.pi / 18, 45, 15, 68, 168)))
     assert gap["status"] == "constraint" and "drive centres of legs" in gap["reason"]
     assert evaluate_design(study, Design(3, cases["empty"]))["count_all"] == 0
@@ -209,7 +252,9 @@ def test_killed_worker_loses_and_duplicates_nothing(reference, cluster, tmp_path
     same_rows(expected.rows, result.rows)
     ids = [json.loads(line)["design_id"] for line in journal.read_text().splitlines()[1:]]
     assert sorted(ids) == list(range(17))  # each design exactly once in the journal
-    assert killed and killed[0] not in cluster.worker_pids().values()  # that process is gone (the nanny started another)
+    assert (
+        killed and killed[0] not in cluster.worker_pids().values()
+    )  # that process is gone (the nanny started another)
 
 
 # --------------------------------------------------------------------- resume
@@ -265,28 +310,46 @@ def test_nsga2_resumes_to_the_same_rows(tmp_path):
 
 
 # ------------------------------------------------------------- study files
-@pytest.mark.parametrize("data, match", [
-    ({"design": {}, "desgin": {}}, r"unknown section \[desgin\]"),
-    ({"design": {"samples": 8, "sampels": 3}}, r"\[design\] sampels: unknown key"),
-    ({"design": {"parameters": {"L1": [60, 70]}}}, r"\[design.parameters\] L1: unknown key"),
-    ({"design": {"parameters": {"phi_b": [0.3, 0.6]}}}, r"phi_b: give the angle in degrees as phi_b_deg"),
-    ({"design": {"parameters": {"l1": [80, 60]}}}, r"l1: lower 80.0 > upper 60.0"),
-    ({"design": {"parameters": {"l1": {"value": [60]}}}}, r"\[design.parameters.l1\] value: unknown key"),
-    ({"design": {"parameters": {"l1": "68"}}}, r"l1: must be a number, a range"),
-    ({"design": {"method": "sobol", "samples": 12}}, r"samples: a Sobol sweep needs a power of 2"),
-    ({"design": {"method": "random"}}, r"method: must be one of"),
-    ({"design": {"objectives": {"volume": "max", "condition_p95": "min"}}}, r"objectives\] volume: unknown metric"),
-    ({"design": {"objectives": {"volume_all": "most", "condition_p95": "min"}}}, r"volume_all: must be one of"),
-    ({"design": {"objectives": {"volume_all": "max"}}}, r"at least two objectives"),
-    ({"design": {"objectives": {"volume_all": "max", "path_limit_margin": "max"}}}, r"needs a \[path\] table"),
-    ({"design": {"objectives": {"volume_o1": "max", "condition_p95": "min"}}}, r"volume_o1: the study has 1 orientations"),
-    ({"design": {"constraints": {"min_base_joint_gap": -1.0}}}, r"min_base_joint_gap: must be >= 0"),
-    ({"design": {"orientations_deg": [[0, 0, 0]]}, "workspace": {"orientation_deg": [1, 0, 0]}}, r"not both"),
-    ({"design": {"orientations_deg": [[0, 0]]}}, r"must be a list of 3 numbers"),
-    ({"design": {"nsga2": {"population": 2}}}, r"\[design.nsga2\] population: must be an integer >= 4"),
-    ({"design": {}, "workspace": {"stepp": 2.0}}, r"\[workspace\] stepp: unknown key"),
-    ({"workspace": {}}, r"needs a \[design\] table"),
-])
+@pytest.mark.parametrize(
+    "data, match",
+    [
+        ({"design": {}, "desgin": {}}, r"unknown section \[desgin\]"),
+        ({"design": {"samples": 8, "sampels": 3}}, r"\[design\] sampels: unknown key"),
+        ({"design": {"parameters": {"L1": [60, 70]}}}, r"\[design.parameters\] L1: unknown key"),
+        ({"design": {"parameters": {"phi_b": [0.3, 0.6]}}}, r"phi_b: give the angle in degrees as phi_b_deg"),
+        ({"design": {"parameters": {"l1": [80, 60]}}}, r"l1: lower 80.0 > upper 60.0"),
+        ({"design": {"parameters": {"l1": {"value": [60]}}}}, r"\[design.parameters.l1\] value: unknown key"),
+        ({"design": {"parameters": {"l1": "68"}}}, r"l1: must be a number, a range"),
+        ({"design": {"method": "sobol", "samples": 12}}, r"samples: a Sobol sweep needs a power of 2"),
+        ({"design": {"method": "random"}}, r"method: must be one of"),
+        (
+            {"design": {"objectives": {"volume": "max", "condition_p95": "min"}}},
+            r"objectives\] volume: unknown metric",
+        ),
+        (
+            {"design": {"objectives": {"volume_all": "most", "condition_p95": "min"}}},
+            r"volume_all: must be one of",
+        ),
+        ({"design": {"objectives": {"volume_all": "max"}}}, r"at least two objectives"),
+        (
+            {"design": {"objectives": {"volume_all": "max", "path_limit_margin": "max"}}},
+            r"needs a \[path\] table",
+        ),
+        (
+            {"design": {"objectives": {"volume_o1": "max", "condition_p95": "min"}}},
+            r"volume_o1: the study has 1 orientations",
+        ),
+        ({"design": {"constraints": {"min_base_joint_gap": -1.0}}}, r"min_base_joint_gap: must be >= 0"),
+        (
+            {"design": {"orientations_deg": [[0, 0, 0]]}, "workspace": {"orientation_deg": [1, 0, 0]}},
+            r"not both",
+        ),
+        ({"design": {"orientations_deg": [[0, 0]]}}, r"must be a list of 3 numbers"),
+        ({"design": {"nsga2": {"population": 2}}}, r"\[design.nsga2\] population: must be an integer >= 4"),
+        ({"design": {}, "workspace": {"stepp": 2.0}}, r"\[workspace\] stepp: unknown key"),
+        ({"workspace": {}}, r"needs a \[design\] table"),
+    ],
+)
 def test_study_file_errors_name_key_and_file(data, match):
     with pytest.raises(ProblemFileError, match=match) as info:
         study_from_dict(data, "study.toml")
@@ -294,8 +357,12 @@ def test_study_file_errors_name_key_and_file(data, match):
 
 
 def test_the_old_name_of_the_wrench_ratio_objective_still_reads_with_a_warning():
-    with pytest.warns(DeprecationWarning, match="platform_margin_min is deprecated; it is now named wrench_sv_ratio_min"):
-        study = study_from_dict({"design": {"objectives": {"volume_all": "max", "platform_margin_min": "max"}}}, "s.toml")
+    with pytest.warns(
+        DeprecationWarning, match="platform_margin_min is deprecated; it is now named wrench_sv_ratio_min"
+    ):
+        study = study_from_dict(
+            {"design": {"objectives": {"volume_all": "max", "platform_margin_min": "max"}}}, "s.toml"
+        )
     assert [o.metric for o in study.objectives] == ["volume_all", "wrench_sv_ratio_min"]
 
 
@@ -399,7 +466,9 @@ def test_shipped_study_loads():
 
 
 def test_import_rss_plan_stays_light():
-    code = ("import sys, rss_plan, rss_plan.design; "
-            "print(sorted(m for m in ('dask', 'distributed', 'pymoo', 'pandas', 'pyarrow') if m in sys.modules))")
+    code = (
+        "import sys, rss_plan, rss_plan.design; "
+        "print(sorted(m for m in ('dask', 'distributed', 'pymoo', 'pandas', 'pyarrow') if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"

@@ -28,8 +28,18 @@ G = np.array([0.0, 0.0, -9.80665])
 def full_model(**gravity) -> DynamicsModel:
     """Every body has mass and inertia; the payload's centre is off O."""
     return DynamicsModel(
-        PayloadBody(1.8, [12.0, -7.0, 25.0], [[0.006, 0.0004, -0.0002], [0.0004, 0.0052, 0.0003], [-0.0002, 0.0003, 0.009]]),
-        CrankBody(mass=[0.03, 0.035, 0.03, 0.028, 0.032, 0.03], com_distance=30.0, inertia=4e-5, rotor_inertia=2e-8, gear_ratio=150),
+        PayloadBody(
+            1.8,
+            [12.0, -7.0, 25.0],
+            [[0.006, 0.0004, -0.0002], [0.0004, 0.0052, 0.0003], [-0.0002, 0.0003, 0.009]],
+        ),
+        CrankBody(
+            mass=[0.03, 0.035, 0.03, 0.028, 0.032, 0.03],
+            com_distance=30.0,
+            inertia=4e-5,
+            rotor_inertia=2e-8,
+            gear_ratio=150,
+        ),
         RodBody(mass=0.012, com_fraction=[0.45, 0.5, 0.55, 0.5, 0.4, 0.6], inertia=3.2e-5),
         **gravity,
     )
@@ -68,7 +78,9 @@ def test_holding_torques_are_the_gradient_of_potential_energy(gravity):
     tau = holding_torques(PLATFORM, model, pos, rpy)
     h = 1e-6
     steps = h * np.eye(6)
-    grad = (potential(model, theta[:, None, :] + steps) - potential(model, theta[:, None, :] - steps)) / (2 * h)
+    grad = (potential(model, theta[:, None, :] + steps) - potential(model, theta[:, None, :] - steps)) / (
+        2 * h
+    )
     scale = np.abs(tau).max()
     assert scale > 0.05
     assert np.abs(grad - tau).max() < 1e-6 * scale
@@ -77,8 +89,12 @@ def test_holding_torques_are_the_gradient_of_potential_energy(gravity):
 def spin_trajectory(t):
     """A pose curve with analytic twist and twist rate: O on a Lissajous curve, turning about a fixed axis."""
     pos = np.column_stack([20 * np.sin(1.3 * t), 15 * np.cos(0.9 * t), 250 + 8 * np.sin(0.7 * t)])
-    vel = np.column_stack([20 * 1.3 * np.cos(1.3 * t), -15 * 0.9 * np.sin(0.9 * t), 8 * 0.7 * np.cos(0.7 * t)])
-    acc = np.column_stack([-20 * 1.69 * np.sin(1.3 * t), -15 * 0.81 * np.cos(0.9 * t), -8 * 0.49 * np.sin(0.7 * t)])
+    vel = np.column_stack(
+        [20 * 1.3 * np.cos(1.3 * t), -15 * 0.9 * np.sin(0.9 * t), 8 * 0.7 * np.cos(0.7 * t)]
+    )
+    acc = np.column_stack(
+        [-20 * 1.69 * np.sin(1.3 * t), -15 * 0.81 * np.cos(0.9 * t), -8 * 0.49 * np.sin(0.7 * t)]
+    )
     axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
     phi, dphi, ddphi = 0.1 * np.sin(1.1 * t), 0.1 * 1.1 * np.cos(1.1 * t), -0.1 * 1.21 * np.sin(1.1 * t)
     base = Rotation.from_euler("xyz", [0.04, -0.03, 0.1])
@@ -117,7 +133,9 @@ def kinetic_plus_potential(model: DynamicsModel, t: np.ndarray, dt: float = 1e-6
     return ke + pe
 
 
-@pytest.mark.parametrize("rods", [RodBody(0.012, [0.45, 0.5, 0.55, 0.5, 0.4, 0.6], 3.2e-5), RodBody.split(0.004, 0.009)])
+@pytest.mark.parametrize(
+    "rods", [RodBody(0.012, [0.45, 0.5, 0.55, 0.5, 0.4, 0.6], 3.2e-5), RodBody.split(0.004, 0.009)]
+)
 def test_energy_balance_along_a_trajectory(rods):
     """Power of the drives, sum tau . omega, equals dE/dt of the whole rig."""
     model = DynamicsModel(full_model().payload, full_model().cranks, rods)
@@ -136,7 +154,9 @@ def test_drive_trajectory_gives_the_pose_trajectory_torques():
     model = full_model()
     t = np.linspace(0.0, 3.0, 25)
     pos, rot, twist, rate = spin_trajectory(t)
-    theta, omega, alpha = drive_derivatives(PLATFORM, pos, rot, twist[:, :3], twist[:, 3:], rate[:, :3], rate[:, 3:])
+    theta, omega, alpha = drive_derivatives(
+        PLATFORM, pos, rot, twist[:, :3], twist[:, 3:], rate[:, :3], rate[:, 3:]
+    )
     expected = drive_torques(PLATFORM, model, pos, rot, twist, rate)
     got = drive_torques_from_drives(PLATFORM, model, theta, omega, alpha, guess=(pos, rot))
     assert np.abs(got - expected).max() < 1e-8 * np.abs(expected).max()
@@ -172,9 +192,15 @@ def test_rotor_inertia_adds_its_reflected_inertia_times_alpha():
     _, _, alpha = drive_derivatives(PLATFORM, pos, rot, twist[:, :3], twist[:, 3:], rate[:, :3], rate[:, 3:])
     base = full_model()
     c = base.cranks
-    geared = DynamicsModel(base.payload, CrankBody(c.mass, c.com_distance, c.inertia, rotor_inertia=3e-7, gear_ratio=120), base.rods)
+    geared = DynamicsModel(
+        base.payload,
+        CrankBody(c.mass, c.com_distance, c.inertia, rotor_inertia=3e-7, gear_ratio=120),
+        base.rods,
+    )
     plain = DynamicsModel(base.payload, CrankBody(c.mass, c.com_distance, c.inertia), base.rods)
-    diff = drive_torques(PLATFORM, geared, pos, rot, twist, rate) - drive_torques(PLATFORM, plain, pos, rot, twist, rate)
+    diff = drive_torques(PLATFORM, geared, pos, rot, twist, rate) - drive_torques(
+        PLATFORM, plain, pos, rot, twist, rate
+    )
     np.testing.assert_allclose(diff, 3e-7 * 120**2 * alpha, rtol=1e-9, atol=1e-12)
 
 
@@ -231,7 +257,9 @@ def test_bad_trajectory_input_is_rejected():
 def test_torque_map_matches_pointwise_holding_torques_and_masks_the_zone():
     model = full_model()
     limit = torque_limits(kgcm=4.0)
-    tm = holding_torque_map(PLATFORM, model, limit, x=(-60, 60), y=(-60, 60), z=(215, 285), step=10, orientation=[0.05, 0, 0])
+    tm = holding_torque_map(
+        PLATFORM, model, limit, x=(-60, 60), y=(-60, 60), z=(215, 285), step=10, orientation=[0.05, 0, 0]
+    )
     zone = tm.zone
     assert zone.count > 0 and tm.status in (TorqueMapStatus.FOUND, TorqueMapStatus.NONE_WITHIN_LIMIT)
     ix, iy, iz = np.nonzero(zone.mask)
@@ -249,7 +277,9 @@ def test_torque_map_matches_pointwise_holding_torques_and_masks_the_zone():
 def test_torque_figures_are_written(tmp_path):
     from rss_plan.plots.torque import torque_map_figure, torque_series_figure
 
-    tm = holding_torque_map(PLATFORM, full_model(), torque_limits(kgcm=4.0), x=(-40, 40), y=(-40, 40), z=(230, 270), step=10)
+    tm = holding_torque_map(
+        PLATFORM, full_model(), torque_limits(kgcm=4.0), x=(-40, 40), y=(-40, 40), z=(230, 270), step=10
+    )
     path = torque_map_figure(tm, tmp_path / "map.png", z=250)
     t = np.linspace(0, 1, 11)
     pos, rot, twist, rate = spin_trajectory(t)

@@ -24,7 +24,9 @@ TIMEOUT = 300
 
 
 def run_cli(*args):
-    proc = subprocess.run(rss_plan_command(*args), capture_output=True, timeout=TIMEOUT, preexec_fn=limit_memory)
+    proc = subprocess.run(
+        rss_plan_command(*args), capture_output=True, timeout=TIMEOUT, preexec_fn=limit_memory
+    )
     return proc.returncode, proc.stdout.decode("utf-8", "replace"), proc.stderr.decode("utf-8", "replace")
 
 
@@ -51,37 +53,100 @@ _INERTIA = "inertia = [0.010, 0.010, 0.018]  # kg·m² about the com (diagonal)"
     [
         (_edit(BASE, _MASS, _MASS.replace("2.0", "nan")), "[dynamics.payload] mass: must be finite, got nan"),
         (_edit(BASE, _MASS, _MASS.replace("2.0", "inf")), "[dynamics.payload] mass: must be finite, got inf"),
-        (_edit(BASE, "gravity = [0.0, 0.0, -9.80665]", "gravity = [0.0, 0.0, -inf]"), "[dynamics] gravity: must be from -1000 to 1000"),
-        (_edit(BASE, "gravity = [0.0, 0.0, -9.80665]", "gravity = [0.0, nan, -9.8]"), "[dynamics] gravity: must not hold NaN"),
+        (
+            _edit(BASE, "gravity = [0.0, 0.0, -9.80665]", "gravity = [0.0, 0.0, -inf]"),
+            "[dynamics] gravity: must be from -1000 to 1000",
+        ),
+        (
+            _edit(BASE, "gravity = [0.0, 0.0, -9.80665]", "gravity = [0.0, nan, -9.8]"),
+            "[dynamics] gravity: must not hold NaN",
+        ),
         (_edit(BASE, _MASS, _MASS.replace("2.0", "-1.0")), "[dynamics.payload] mass: must be >= 0"),
-        (_edit(BASE, _CRANK, _CRANK.replace("0.03", "[0.03, 0.03, -0.03, 0.03, 0.03, 0.03]")),
-         "[dynamics.crank] mass: must be from 0 to 1000 kg, got -0.03"),
-        (_edit(BASE, _INERTIA, "inertia = [0.01, 0.01, 0.01, 0.02, 0.0, 0.0]"),
-         "[dynamics.payload] payload inertia is not that of a rigid body"),
-        (_edit(BASE, _INERTIA, "inertia = [0.01, 0.01, 0.05]"), "[dynamics.payload] payload inertia is not that of a rigid body"),
-        (_edit(BASE, _INERTIA, "inertia = [-0.01, 0.01, 0.01]"), "[dynamics.payload] inertia: the moments (the first three) must be >= 0"),
-        (_edit(BASE, _MASS, _MASS.replace("2.0", "1e300")), "[dynamics.payload] mass: must be from 0 to 1000 kg, got 1e+300"),
-        (_edit(BASE, _MASS, _MASS.replace("2.0", "1" + "0" * 400)), "[dynamics.payload] mass: must be a number a float can hold"),
-        (_edit(BASE, _INERTIA, "inertia = [1e30, 1e30, 1e30]"), "[dynamics.payload] inertia: must be from -10000 to 10000"),
+        (
+            _edit(BASE, _CRANK, _CRANK.replace("0.03", "[0.03, 0.03, -0.03, 0.03, 0.03, 0.03]")),
+            "[dynamics.crank] mass: must be from 0 to 1000 kg, got -0.03",
+        ),
+        (
+            _edit(BASE, _INERTIA, "inertia = [0.01, 0.01, 0.01, 0.02, 0.0, 0.0]"),
+            "[dynamics.payload] payload inertia is not that of a rigid body",
+        ),
+        (
+            _edit(BASE, _INERTIA, "inertia = [0.01, 0.01, 0.05]"),
+            "[dynamics.payload] payload inertia is not that of a rigid body",
+        ),
+        (
+            _edit(BASE, _INERTIA, "inertia = [-0.01, 0.01, 0.01]"),
+            "[dynamics.payload] inertia: the moments (the first three) must be >= 0",
+        ),
+        (
+            _edit(BASE, _MASS, _MASS.replace("2.0", "1e300")),
+            "[dynamics.payload] mass: must be from 0 to 1000 kg, got 1e+300",
+        ),
+        (
+            _edit(BASE, _MASS, _MASS.replace("2.0", "1" + "0" * 400)),
+            "[dynamics.payload] mass: must be a number a float can hold",
+        ),
+        (
+            _edit(BASE, _INERTIA, "inertia = [1e30, 1e30, 1e30]"),
+            "[dynamics.payload] inertia: must be from -10000 to 10000",
+        ),
         (_edit(BASE, _ROD_INERTIA, "inertia = 1e9"), "[dynamics.rod] inertia: must be from 0 to 10000"),
-        (_edit(BASE, "com = [0.0, 0.0, 30.0]", "com = [0.0, 1e12, 30.0]"), "[dynamics.payload] com: must be from -100000 to 100000 mm"),
-        (_edit(BASE, "com_distance = 30.0", "com_distance = [30.0, 30.0]"), "[dynamics.crank] com_distance: must be a list of 1 or 6"),
-        (_edit(BASE, "com = [0.0, 0.0, 30.0]", "com = [0.0, 30.0]"), "[dynamics.payload] com: must be a list of 3 numbers"),
-        (_edit(BASE, _INERTIA, "inertia = [0.01, 0.01, 0.01, 0.0]"), "[dynamics.payload] inertia: must be a list of 3 or 6 numbers"),
-        (_edit(BASE, "com_fraction = 0.5", "com_fraction = 1.5"), "[dynamics.rod] com_fraction: must be from 0 to 1"),
-        (_edit(BASE, "com_distance = 30.0", "com_distance = 30.0\ngear_ratio = 0"), "[dynamics.crank] gear_ratio: must be from 0.001"),
+        (
+            _edit(BASE, "com = [0.0, 0.0, 30.0]", "com = [0.0, 1e12, 30.0]"),
+            "[dynamics.payload] com: must be from -100000 to 100000 mm",
+        ),
+        (
+            _edit(BASE, "com_distance = 30.0", "com_distance = [30.0, 30.0]"),
+            "[dynamics.crank] com_distance: must be a list of 1 or 6",
+        ),
+        (
+            _edit(BASE, "com = [0.0, 0.0, 30.0]", "com = [0.0, 30.0]"),
+            "[dynamics.payload] com: must be a list of 3 numbers",
+        ),
+        (
+            _edit(BASE, _INERTIA, "inertia = [0.01, 0.01, 0.01, 0.0]"),
+            "[dynamics.payload] inertia: must be a list of 3 or 6 numbers",
+        ),
+        (
+            _edit(BASE, "com_fraction = 0.5", "com_fraction = 1.5"),
+            "[dynamics.rod] com_fraction: must be from 0 to 1",
+        ),
+        (
+            _edit(BASE, "com_distance = 30.0", "com_distance = 30.0\ngear_ratio = 0"),
+            "[dynamics.crank] gear_ratio: must be from 0.001",
+        ),
         (_edit(BASE, _MASS, _MASS + "\ncolour = 'red'"), "[dynamics.payload] colour: unknown key"),
         (_edit(BASE, "[dynamics]", "[dynamics]\nwind = 3"), "[dynamics] wind: unknown key"),
         (_edit(BASE, "[dynamics]", "[dynamics.motor]\nkv = 3\n[dynamics]"), "[dynamics] motor: unknown key"),
-        (_edit(BASE, _MASS, "[dynamics.payload]\nmass = 'heavy'"), "[dynamics.payload] mass: must be a number, got 'heavy'"),
-        (_edit(BASE, "torque_kgcm = 4.5", "torque_kgcm = 1e30"), "[limits] torque_kgcm: must be from 1e-08 to 1e+07 kg·cm"),
+        (
+            _edit(BASE, _MASS, "[dynamics.payload]\nmass = 'heavy'"),
+            "[dynamics.payload] mass: must be a number, got 'heavy'",
+        ),
+        (
+            _edit(BASE, "torque_kgcm = 4.5", "torque_kgcm = 1e30"),
+            "[limits] torque_kgcm: must be from 1e-08 to 1e+07 kg·cm",
+        ),
         (_edit(BASE, "torque_kgcm = 4.5", "torque = nan"), "[limits] torque: must not hold NaN"),
-        (_edit(BASE, "torque_kgcm = 4.5", "torque = [0.4, 0.4, 0.4]"), "[limits] torque: must be a list of 1 or 6 numbers"),
-        (_edit(BASE, "torque_kgcm = 4.5", "torque_kgcm = 4.5\nno_load_speed = -3"), "[limits] no_load_speed: must be from 1e-06"),
-        (_edit(BASE, "torque_kgcm = 4.5", "torque_kgcm = 4.5\nno_load_speed = inf"), "[limits] no_load_speed: must be from 1e-06"),
-        (_edit(BASE, "torque_kgcm = 4.5", "no_load_speed = 5.0"), "a no-load speed is the speed-torque line of a torque limit"),
-        (BASE.split("[dynamics]")[0] + "[path]" + BASE.split("[path]")[1],
-         "[limits] torque and no_load_speed with [dynamics]: a torque limit needs a dynamics model"),
+        (
+            _edit(BASE, "torque_kgcm = 4.5", "torque = [0.4, 0.4, 0.4]"),
+            "[limits] torque: must be a list of 1 or 6 numbers",
+        ),
+        (
+            _edit(BASE, "torque_kgcm = 4.5", "torque_kgcm = 4.5\nno_load_speed = -3"),
+            "[limits] no_load_speed: must be from 1e-06",
+        ),
+        (
+            _edit(BASE, "torque_kgcm = 4.5", "torque_kgcm = 4.5\nno_load_speed = inf"),
+            "[limits] no_load_speed: must be from 1e-06",
+        ),
+        (
+            _edit(BASE, "torque_kgcm = 4.5", "no_load_speed = 5.0"),
+            "a no-load speed is the speed-torque line of a torque limit",
+        ),
+        (
+            BASE.split("[dynamics]")[0] + "[path]" + BASE.split("[path]")[1],
+            "[limits] torque and no_load_speed with [dynamics]: a torque limit needs a dynamics model",
+        ),
     ],
 )
 def test_hostile_dynamics_tables_exit_2_naming_file_and_key(tmp_path, content, fragment):
@@ -95,7 +160,13 @@ def test_hostile_dynamics_tables_exit_2_naming_file_and_key(tmp_path, content, f
 def test_torque_guard_without_dynamics_is_refused_by_stream(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text("[platform]\npreset = 'paper'\n[stream]\ntorque_guard = true\n")
-    proc = subprocess.run(rss_plan_command("stream", path), input=b"", capture_output=True, timeout=TIMEOUT, preexec_fn=limit_memory)
+    proc = subprocess.run(
+        rss_plan_command("stream", path),
+        input=b"",
+        capture_output=True,
+        timeout=TIMEOUT,
+        preexec_fn=limit_memory,
+    )
     err = proc.stderr.decode()
     assert_refused(proc.returncode, err, "[stream] torque_guard needs a [dynamics] table and [limits] torque")
     assert str(path) in err
@@ -105,7 +176,9 @@ def test_torque_guard_without_dynamics_is_refused_by_stream(tmp_path):
 def good_csv(tmp_path_factory):
     """A short real trajectory with tau columns, to be spoiled."""
     p = load_problem(PAYLOAD)
-    result = plan_trajectory(p.platform, LinePath([0, 0, 250], [5, 0, 252]), p.limits, rate_hz=200, torque=p.torque)
+    result = plan_trajectory(
+        p.platform, LinePath([0, 0, 250], [5, 0, 252]), p.limits, rate_hz=200, torque=p.torque
+    )
     return write_trajectory_csv(tmp_path_factory.mktemp("traj") / "good.csv", result).read_text().splitlines()
 
 

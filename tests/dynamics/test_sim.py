@@ -1,4 +1,5 @@
-"""rss_plan's dynamics against MuJoCo (the optional extra rss_plan[sim]): statics, settling and the paper's spiral."""
+"""rss_plan's dynamics against MuJoCo (the optional extra rss_plan[sim]): statics, settling and the paper's
+spiral."""
 
 from __future__ import annotations
 
@@ -12,22 +13,38 @@ pytest.importorskip("mujoco")
 
 from rss_plan import Platform, ik  # noqa: E402
 from rss_plan.dynamics import CrankBody, DynamicsModel, PayloadBody, RodBody, holding_torques  # noqa: E402
-from rss_plan.dynamics.sim import build, configuration, mjcf, simulate, simulated_model, static_drive_torques  # noqa: E402
+from rss_plan.dynamics.sim import (
+    build,
+    configuration,
+    mjcf,
+    simulate,
+    simulated_model,
+    static_drive_torques,
+)  # noqa: E402
 from rss_plan.io import TrajectoryTable  # noqa: E402
 from rss_plan.planning.timing import JerkOptions  # noqa: E402
 
 from _repo import PROBLEMS_DIR
 
 PLATFORM = Platform.paper()
-PAYLOAD = PayloadBody(1.5, [8.0, -5.0, 35.0], [[0.006, 0.0003, 0.0], [0.0003, 0.0055, -0.0002], [0.0, -0.0002, 0.01]])
-RIG = DynamicsModel(PAYLOAD, CrankBody(0.03, 30.0, 4e-5, rotor_inertia=1e-8, gear_ratio=50), RodBody(0.012, 0.45, 3e-5))
-MODELS = {"platform only": DynamicsModel(PAYLOAD), "cranks and rods": RIG,
-          "point-mass rods": DynamicsModel(PAYLOAD, RIG.cranks, RodBody.split(0.004, 0.007))}
+PAYLOAD = PayloadBody(
+    1.5, [8.0, -5.0, 35.0], [[0.006, 0.0003, 0.0], [0.0003, 0.0055, -0.0002], [0.0, -0.0002, 0.01]]
+)
+RIG = DynamicsModel(
+    PAYLOAD, CrankBody(0.03, 30.0, 4e-5, rotor_inertia=1e-8, gear_ratio=50), RodBody(0.012, 0.45, 3e-5)
+)
+MODELS = {
+    "platform only": DynamicsModel(PAYLOAD),
+    "cranks and rods": RIG,
+    "point-mass rods": DynamicsModel(PAYLOAD, RIG.cranks, RodBody.split(0.004, 0.007)),
+}
 
 
 def zone_poses(rng, n, platform=PLATFORM):
     """Random feasible poses across the paper's zone, small orientations."""
-    pos = np.column_stack([rng.uniform(-130, 130, 40 * n), rng.uniform(-130, 130, 40 * n), rng.uniform(210, 290, 40 * n)])
+    pos = np.column_stack(
+        [rng.uniform(-130, 130, 40 * n), rng.uniform(-130, 130, 40 * n), rng.uniform(210, 290, 40 * n)]
+    )
     rpy = rng.uniform(-0.15, 0.15, (40 * n, 3))
     ok = np.flatnonzero(ik(platform, pos, rpy).feasible)[:n]
     assert len(ok) == n
@@ -56,18 +73,26 @@ def test_static_holding_torques_agree_with_mujoco_statics(name):
 
 
 def test_any_platform_exports_and_agrees():
-    other = Platform.from_parameters(R=150.0, r=110.0, phi_b=np.radians(20), phi_mp=np.radians(12), h_b=40.0, h_mp=10.0, l1=60.0, l2=150.0)
+    other = Platform.from_parameters(
+        R=150.0, r=110.0, phi_b=np.radians(20), phi_mp=np.radians(12), h_b=40.0, h_mp=10.0, l1=60.0, l2=150.0
+    )
     pos, rpy = zone_poses(np.random.default_rng(7), 8, other)
     sim = build(other, RIG)
     q = configuration(sim, pos, rpy)
     assert q.shape == (8, sim.model.nq)
-    np.testing.assert_allclose(static_drive_torques(sim, pos, rpy), holding_torques(other, simulated_model(other, RIG), pos, rpy),
-                               rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(
+        static_drive_torques(sim, pos, rpy),
+        holding_torques(other, simulated_model(other, RIG), pos, rpy),
+        rtol=1e-6,
+        atol=1e-9,
+    )
 
 
 def hold(theta, position, seconds=0.01):
     th = np.tile(theta, (2, 1))
-    return TrajectoryTable(np.array([0.0, seconds]), np.tile(position, (2, 1)), np.zeros((2, 3)), th, 0 * th, 0 * th)
+    return TrajectoryTable(
+        np.array([0.0, seconds]), np.tile(position, (2, 1)), np.zeros((2, 3)), th, 0 * th, 0 * th
+    )
 
 
 def test_settled_actuator_forces_hold_the_platform():
@@ -82,7 +107,8 @@ def test_settled_actuator_forces_hold_the_platform():
 
 
 def test_spiral_torques_agree_with_mujoco(spiral_jerk):
-    """The paper's spiral, jerk-limited timing (its [limits] jerk), played in MuJoCo: torques within 2 % of the peak.
+    """The paper's spiral, jerk-limited timing (its [limits] jerk), played in MuJoCo: torques within 2 % of
+    the peak.
 
     The jerk limit keeps the drive accelerations continuous; without it
     toppra's bang-bang timing steps the torques, which a PD drive cannot
@@ -125,10 +151,29 @@ def test_cli_simulate(tmp_path, capsys):
     full = tmp_path / "full.csv"
     assert main(["plan", str(problem), "--jerk", "--out", str(full)]) == 0
     table = read_trajectory_csv(full)
-    head = TrajectoryTable(*(getattr(table, k)[:300] for k in ("t", "position", "orientation", "theta", "omega", "alpha", "torque")))
+    head = TrajectoryTable(
+        *(
+            getattr(table, k)[:300]
+            for k in ("t", "position", "orientation", "theta", "omega", "alpha", "torque")
+        )
+    )
     short = write_trajectory_csv(tmp_path / "short.csv", head)
     capsys.readouterr()
-    assert main(["simulate", str(problem), str(short), "--json", "--plots", str(tmp_path / "figs"), "--ramp", "0.5"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                str(problem),
+                str(short),
+                "--json",
+                "--plots",
+                str(tmp_path / "figs"),
+                "--ramp",
+                "0.5",
+            ]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert out["status"] == "ok" and out["samples"] == 300 and out["torque_error_ratio"] < 0.02
     assert all(Path(f).stat().st_size > 10_000 for f in out["files"]) and len(out["files"]) == 2
@@ -138,7 +183,8 @@ def test_cli_simulate(tmp_path, capsys):
 
 
 def test_dynamic_torques_agree_with_mujocos_equations_of_motion():
-    """No simulation: MuJoCo's M qacc + bias balanced by drive and constraint forces at exact, fast-moving states.
+    """No simulation: MuJoCo's M qacc + bias balanced by drive and constraint forces at exact, fast-moving
+    states.
 
     Velocities and accelerations of MuJoCo's coordinates come from central
     differences of exact configurations (``configuration``), so the check
@@ -161,7 +207,9 @@ def test_dynamic_torques_agree_with_mujocos_equations_of_motion():
         w, axis = 6.0, np.array([0.3, -0.2, 0.93]) / np.linalg.norm([0.3, -0.2, 0.93])
         pos = np.column_stack([40 * np.cos(w * ts), 40 * np.sin(w * ts), 245 + 5 * np.sin(2 * w * ts)])
         vel = np.array([-40 * w * np.sin(w * t), 40 * w * np.cos(w * t), 10 * w * np.cos(2 * w * t)])
-        acc = np.array([-40 * w**2 * np.cos(w * t), -40 * w**2 * np.sin(w * t), -20 * w**2 * np.sin(2 * w * t)])
+        acc = np.array(
+            [-40 * w**2 * np.cos(w * t), -40 * w**2 * np.sin(w * t), -20 * w**2 * np.sin(2 * w * t)]
+        )
         phi = 0.08 * np.sin(w * ts)
         rot = Rotation.from_rotvec(phi[:, None] * axis).as_matrix()
         twist = np.concatenate([vel, 0.08 * w * np.cos(w * t) * axis])

@@ -326,7 +326,9 @@ def test_a_torque_guarded_stream_fed_refused_targets_stays_within_the_limit():
         p.platform, p.dynamics, theta, omega, alpha, guess=(poses[:, :3], poses[:, 3:])
     )
     assert (np.abs(tau) / p.torque_limit).max() <= 1 + 1e-3
-    assert s.submit_pose([np.nan, 0.0, 250.0]).status.name == "REJECTED"  # a bad target is refused, not raised
+    assert (
+        s.submit_pose([np.nan, 0.0, 250.0]).status.name == "REJECTED"
+    )  # a bad target is refused, not raised
 
 
 # --------------------------------------------------------------------------- the Python API

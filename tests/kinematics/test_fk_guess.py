@@ -18,12 +18,15 @@ from rss_plan.problem import load_problem
 from _repo import DATA_DIR
 
 NEAR = DATA_DIR / "near_singular_line.toml"
-# A pose of the near-singular rig whose drive angles have a second assembly about 156 mm away (found by a seeded search).
+# A pose of the near-singular rig whose drive angles have a second assembly about 156 mm away (found by a
+# seeded search).
 TWO_POSE = np.array([-2.5, 7.0, 270.0, 0.04, -0.04, 0.02])
 
 
 def cli(*args):
-    done = subprocess.run([sys.executable, "-m", "rss_plan", *map(str, args)], capture_output=True, text=True, timeout=240)
+    done = subprocess.run(
+        [sys.executable, "-m", "rss_plan", *map(str, args)], capture_output=True, text=True, timeout=240
+    )
     assert "Traceback" not in done.stderr, done.stderr
     return done
 
@@ -32,14 +35,23 @@ def test_the_default_guess_is_the_home_pose():
     rng = np.random.default_rng(7)
     base = Platform.paper()
     home = np.array([4.0, -3.0, 248.0, 0.05, -0.02, 0.1])
-    p = Platform(base.base_joints, base.platform_joints, base.crank_directions, base.crank_lengths, base.rod_lengths, home=home)
+    p = Platform(
+        base.base_joints,
+        base.platform_joints,
+        base.crank_directions,
+        base.crank_lengths,
+        base.rod_lengths,
+        home=home,
+    )
     assert np.array_equal(p.home_pose, home)
     for _ in range(5):
         pose = home + np.concatenate([rng.uniform(-8, 8, 3), rng.uniform(-0.05, 0.05, 3)])
         theta = ik(p, pose[:3], pose[3:]).theta
         default = fk(p, theta)
         given = fk(p, theta, guess=(home[:3], home[3:]))
-        assert np.array_equal(default.position, given.position) and np.array_equal(default.iterations, given.iterations)
+        assert np.array_equal(default.position, given.position) and np.array_equal(
+            default.iterations, given.iterations
+        )
         assert np.allclose(default.position, pose[:3], atol=1e-7)
 
 
@@ -108,16 +120,23 @@ def test_cli_fk_guess_picks_the_assembly_and_reports_margin_and_neighbour():
     guesses = {"near": TWO_POSE, "other": other}
     found = {}
     for name, guess in guesses.items():
-        done = cli("fk", "--platform", NEAR, "--json", "--guess=" + ",".join(f"{v:.9f}" for v in guess), "--", *theta)
+        done = cli(
+            "fk", "--platform", NEAR, "--json", "--guess=" + ",".join(f"{v:.9f}" for v in guess), "--", *theta
+        )
         assert done.returncode == 0, done.stderr
         out = json.loads(done.stdout)
         found[name] = np.array(out["pose"])
         assert out["platform_margin"] == pytest.approx(
-            fk_nearest(platform, theta, guess).platform_margin, rel=1e-6)
+            fk_nearest(platform, theta, guess).platform_margin, rel=1e-6
+        )
         assert out["near_singularity"] is (out["platform_margin"] < SingularityGuard().min_platform_margin)
         assert out["assemblies_found"] >= 1
     assert np.allclose(found["near"], TWO_POSE, atol=1e-5) and np.allclose(found["other"], other, atol=1e-5)
-    text = cli("fk", "--platform", NEAR, "--guess", "0,0,261,0,0,0", "--", *ik(platform, [0.0, 0.0, 261.0]).theta)
+    text = cli(
+        "fk", "--platform", NEAR, "--guess", "0,0,261,0,0,0", "--", *ik(platform, [0.0, 0.0, 261.0]).theta
+    )
     assert text.returncode == 0 and "warning: near a platform singularity" in text.stdout
-    deg = cli("fk", "--deg", "--guess", "0,0,250,0,0,0", *np.degrees(ik(Platform.paper(), [0, 0, 250.0]).theta))
+    deg = cli(
+        "fk", "--deg", "--guess", "0,0,250,0,0,0", *np.degrees(ik(Platform.paper(), [0, 0, 250.0]).theta)
+    )
     assert deg.returncode == 0 and "x y z = [0.0, 0.0, 250.0] mm" in deg.stdout.replace("-0.0", "0.0")

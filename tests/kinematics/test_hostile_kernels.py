@@ -17,8 +17,14 @@ TIMEOUT_S = 300
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(rss_plan_command(*args), capture_output=True, text=True, timeout=TIMEOUT_S, preexec_fn=limit_memory,
-                          check=False)
+    return subprocess.run(
+        rss_plan_command(*args),
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT_S,
+        preexec_fn=limit_memory,
+        check=False,
+    )
 
 
 def _problem(tmp_path, name: str, text: str) -> str:
@@ -29,7 +35,8 @@ def _problem(tmp_path, name: str, text: str) -> str:
 
 @pytest.mark.parametrize("x", ["1e200", "1e155", "1e400", "1e300"])
 def test_ik_far_beyond_reach_is_infeasible_never_ok(x):
-    """|d|^2 overflows beyond ~1e154 mm: no leg may be 'ok' with theta NaN (the API), and the CLI refuses such input."""
+    """|d|^2 overflows beyond ~1e154 mm: no leg may be 'ok' with theta NaN (the API), and the CLI refuses such
+    input."""
     from rss_plan import LegStatus, Platform, ik
 
     result = ik(Platform.paper(), [float(x), 0.0, 250.0])
@@ -64,14 +71,18 @@ def test_workspace_grid_refused_before_allocation(step, fragment):
 
 
 def test_workspace_coordinates_beyond_the_bound_are_refused(tmp_path):
-    problem = _problem(tmp_path, "far.toml", "[workspace]\nx = [1e200, 1e200]\ny = [0, 0]\nz = [250, 250]\nstep = 1.0\n")
+    problem = _problem(
+        tmp_path, "far.toml", "[workspace]\nx = [1e200, 1e200]\ny = [0, 0]\nz = [250, 250]\nstep = 1.0\n"
+    )
     r = run_cli("workspace", problem)
     assert r.returncode == 2 and "[workspace] x: must be from -100000 to 100000" in r.stderr
     assert "Traceback" not in r.stderr
 
 
 def test_check_of_a_path_leaving_for_1e200_reports_c1(tmp_path):
-    problem = _problem(tmp_path, "far.toml", '[path]\nkind = "line"\nstart = [0, 0, 250]\nend = [1e200, 0, 250]\n')
+    problem = _problem(
+        tmp_path, "far.toml", '[path]\nkind = "line"\nstart = [0, 0, 250]\nend = [1e200, 0, 250]\n'
+    )
     r = run_cli("check", problem, "--json")
     assert r.returncode == 1, r.stderr
     assert '"C1"' in r.stdout and '"feasible": false' in r.stdout
@@ -80,8 +91,12 @@ def test_check_of_a_path_leaving_for_1e200_reports_c1(tmp_path):
 
 @pytest.mark.parametrize("resolution", ["1e-300", "1e-9"])
 def test_check_with_too_fine_a_resolution_is_refused(tmp_path, resolution):
-    problem = _problem(tmp_path, "fine.toml", '[path]\nkind = "line"\nstart = [0, 0, 250]\nend = [0, 0, 260]\n'
-                                              f"[repair]\nresolution = {resolution}\n")
+    problem = _problem(
+        tmp_path,
+        "fine.toml",
+        '[path]\nkind = "line"\nstart = [0, 0, 250]\nend = [0, 0, 260]\n'
+        f"[repair]\nresolution = {resolution}\n",
+    )
     r = run_cli("check", problem)
     assert r.returncode == 2, r.stderr
     assert "[repair] resolution: must be from" in r.stderr and "fine.toml" in r.stderr

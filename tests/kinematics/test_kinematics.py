@@ -311,8 +311,9 @@ def test_leg_column_constants_read_the_platform_fields():
     """The kernels' LEG_* columns are where Platform.legs packs each field."""
     from rss_plan._kernels import leg as k
 
-    p = Platform.from_parameters(200, 120, 0.3, 0.2, 30, 10, 80, 190, branches=[1, -1, 1, -1, 1, -1],
-                                 drive_limits=(-1.0, 1.2))
+    p = Platform.from_parameters(
+        200, 120, 0.3, 0.2, 30, 10, 80, 190, branches=[1, -1, 1, -1, 1, -1], drive_limits=(-1.0, 1.2)
+    )
     legs = p.legs
     np.testing.assert_array_equal(legs[:, [k.LEG_AX, k.LEG_AY, k.LEG_AZ]], p.base_joints)
     np.testing.assert_array_equal(legs[:, [k.LEG_BX, k.LEG_BY, k.LEG_BZ]], p.platform_joints)

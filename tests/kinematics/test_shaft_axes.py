@@ -1,4 +1,5 @@
-"""General drive shaft axes: a zero direction w_i per leg, u_i perpendicular to it (Platform.zero_directions)."""
+"""General drive shaft axes: a zero direction w_i per leg, u_i perpendicular to it
+(Platform.zero_directions)."""
 
 from __future__ import annotations
 
@@ -19,22 +20,40 @@ HOME = np.array([0.0, 0.0, 250.0])
 
 
 def rezeroed(platform: Platform, delta) -> Platform:
-    """The same mechanism with each crank's zero turned by delta [rad] about its shaft: theta' = theta - delta."""
+    """The same mechanism with each crank's zero turned by delta [rad] about its shaft: theta' = theta -
+    delta."""
     delta = np.broadcast_to(np.asarray(delta, dtype=float), (6,))[:, None]
     u, w = platform.crank_directions, platform.crank_zero_directions
-    return Platform(platform.base_joints, platform.platform_joints, np.cos(delta) * u - np.sin(delta) * w,
-                    platform.crank_lengths, platform.rod_lengths, platform.branches,
-                    platform.drive_limits - delta, name="rezeroed", zero_directions=np.cos(delta) * w + np.sin(delta) * u)
+    return Platform(
+        platform.base_joints,
+        platform.platform_joints,
+        np.cos(delta) * u - np.sin(delta) * w,
+        platform.crank_lengths,
+        platform.rod_lengths,
+        platform.branches,
+        platform.drive_limits - delta,
+        name="rezeroed",
+        zero_directions=np.cos(delta) * w + np.sin(delta) * u,
+    )
 
 
 def tilted(platform: Platform, degrees: float, seed: int = 3) -> Platform:
-    """Each leg's crank plane (u_i, w_i) turned by ``degrees`` about an axis near u_i: shafts out of horizontal."""
+    """Each leg's crank plane (u_i, w_i) turned by ``degrees`` about an axis near u_i: shafts out of
+    horizontal."""
     rng = np.random.default_rng(seed)
     axes = np.array(platform.crank_directions) + rng.normal(scale=0.3, size=(6, 3))
     rot = Rotation.from_rotvec(np.radians(degrees) * axes / np.linalg.norm(axes, axis=1, keepdims=True))
-    return Platform(platform.base_joints, platform.platform_joints, rot.apply(np.array(platform.crank_directions)),
-                    platform.crank_lengths, platform.rod_lengths, platform.branches, platform.drive_limits,
-                    name="tilted", zero_directions=rot.apply(np.array(platform.crank_zero_directions)))
+    return Platform(
+        platform.base_joints,
+        platform.platform_joints,
+        rot.apply(np.array(platform.crank_directions)),
+        platform.crank_lengths,
+        platform.rod_lengths,
+        platform.branches,
+        platform.drive_limits,
+        name="tilted",
+        zero_directions=rot.apply(np.array(platform.crank_zero_directions)),
+    )
 
 
 TILTED = tilted(PAPER, 20.0)
@@ -78,7 +97,9 @@ def test_tilted_platform_really_has_tilted_shafts():
     assert not TILTED.vertical_cranks and PAPER.vertical_cranks
     assert np.abs(TILTED.shaft_axes[:, 2]).min() > 0.15  # out of horizontal
     assert np.allclose(np.linalg.norm(TILTED.shaft_axes, axis=1), 1.0)
-    assert np.allclose(np.einsum("ia,ia->i", TILTED.crank_directions, TILTED.crank_zero_directions), 0.0, atol=1e-12)
+    assert np.allclose(
+        np.einsum("ia,ia->i", TILTED.crank_directions, TILTED.crank_zero_directions), 0.0, atol=1e-12
+    )
 
 
 def test_default_shaft_axes_are_e_z_cross_u():
@@ -98,8 +119,12 @@ def test_positive_theta_is_the_right_hand_rotation_about_the_shaft(platform):
     assert np.abs(after - turned).max() < 1e-9
     # theta = 0 points along w, theta = pi/2 along u
     l1 = platform.crank_lengths[:, None]
-    assert np.allclose(crank_tips(platform, np.zeros(6)) - platform.base_joints, l1 * platform.crank_zero_directions)
-    assert np.allclose(crank_tips(platform, np.full(6, math.pi / 2)) - platform.base_joints, l1 * platform.crank_directions)
+    assert np.allclose(
+        crank_tips(platform, np.zeros(6)) - platform.base_joints, l1 * platform.crank_zero_directions
+    )
+    assert np.allclose(
+        crank_tips(platform, np.full(6, math.pi / 2)) - platform.base_joints, l1 * platform.crank_directions
+    )
 
 
 def test_bad_zero_directions_are_geometry_errors_naming_the_leg():
@@ -107,20 +132,32 @@ def test_bad_zero_directions_are_geometry_errors_naming_the_leg():
     bad = w.copy()
     bad[2] = [0.0, 0.0, 2.0]
     with pytest.raises(GeometryError, match="zero_direction of leg 3 must be a unit vector"):
-        Platform(PAPER.base_joints, PAPER.platform_joints, PAPER.crank_directions, 68, 168, zero_directions=bad)
+        Platform(
+            PAPER.base_joints, PAPER.platform_joints, PAPER.crank_directions, 68, 168, zero_directions=bad
+        )
     lean = w.copy()
     lean[4] = [0.6, 0.0, 0.8]  # not perpendicular to u_5 = (-sin g, cos g, 0) at g = 270 deg: u_5 = (1, 0, 0)
     with pytest.raises(GeometryError, match="crank_direction of leg 5 must be a unit vector perpendicular"):
-        Platform(PAPER.base_joints, PAPER.platform_joints, PAPER.crank_directions, 68, 168, zero_directions=lean)
+        Platform(
+            PAPER.base_joints, PAPER.platform_joints, PAPER.crank_directions, 68, 168, zero_directions=lean
+        )
     nan = w.copy()
     nan[0, 0] = np.nan
     with pytest.raises(GeometryError, match="zero_direction of leg 1 is not finite"):
-        Platform(PAPER.base_joints, PAPER.platform_joints, PAPER.crank_directions, 68, 168, zero_directions=nan)
+        Platform(
+            PAPER.base_joints, PAPER.platform_joints, PAPER.crank_directions, 68, 168, zero_directions=nan
+        )
 
 
 def test_explicit_e_z_gives_the_default_bit_for_bit():
-    explicit = Platform(PAPER.base_joints, PAPER.platform_joints, PAPER.crank_directions, 68, 168,
-                        zero_directions=np.tile([0.0, 0.0, 1.0], (6, 1)))
+    explicit = Platform(
+        PAPER.base_joints,
+        PAPER.platform_joints,
+        PAPER.crank_directions,
+        68,
+        168,
+        zero_directions=np.tile([0.0, 0.0, 1.0], (6, 1)),
+    )
     assert explicit.vertical_cranks
     pos, rpy = random_poses(np.random.default_rng(2), 500)
     assert np.array_equal(ik(explicit, pos, rpy).theta, ik(PAPER, pos, rpy).theta, equal_nan=True)
@@ -250,7 +287,9 @@ def _grid_points(zone):
 
 @pytest.mark.parametrize("method", ["fast", "sweep"])
 def test_tilted_zone_equals_pointwise_ik_and_the_reference(method):
-    zone = operating_zone(TILTED, x=(-60, 60), y=(-60, 60), z=(200, 300), step=6.0, options=ZoneOptions(method=method))
+    zone = operating_zone(
+        TILTED, x=(-60, 60), y=(-60, 60), z=(200, 300), step=6.0, options=ZoneOptions(method=method)
+    )
     assert zone.method == "general"
     pts = _grid_points(zone)
     assert 0 < zone.count < zone.total_points
@@ -260,8 +299,9 @@ def test_tilted_zone_equals_pointwise_ik_and_the_reference(method):
 
 
 def test_tilted_zone_refined_bounds_bracket_the_boundary():
-    zone = operating_zone(TILTED, x=(-40, 40), y=(-40, 40), z=(200, 300), step=8.0,
-                          orientation=[0.05, -0.03, 0.1])
+    zone = operating_zone(
+        TILTED, x=(-40, 40), y=(-40, 40), z=(200, 300), step=8.0, orientation=[0.05, -0.03, 0.1]
+    )
     rpy = zone.orientation
     ix, iy = np.nonzero(np.isfinite(zone.z_max) & (zone.upper_binding != 5))
     assert len(ix) > 10
@@ -298,8 +338,12 @@ def test_rezeroed_zone_on_the_general_path_equals_the_papers_fast_zone():
 def _rig():
     from rss_plan.dynamics import CrankBody, DynamicsModel, PayloadBody, RodBody
 
-    payload = PayloadBody(1.5, [8.0, -5.0, 35.0], [[0.006, 0.0003, 0.0], [0.0003, 0.0055, -0.0002], [0.0, -0.0002, 0.01]])
-    return DynamicsModel(payload, CrankBody(0.03, 30.0, 4e-5, rotor_inertia=1e-8, gear_ratio=50), RodBody(0.012, 0.45, 3e-5))
+    payload = PayloadBody(
+        1.5, [8.0, -5.0, 35.0], [[0.006, 0.0003, 0.0], [0.0003, 0.0055, -0.0002], [0.0, -0.0002, 0.01]]
+    )
+    return DynamicsModel(
+        payload, CrankBody(0.03, 30.0, 4e-5, rotor_inertia=1e-8, gear_ratio=50), RodBody(0.012, 0.45, 3e-5)
+    )
 
 
 def test_rezeroed_cranks_need_the_same_holding_torques():
@@ -334,7 +378,9 @@ def test_repair_on_rezeroed_cranks_and_an_arc_matches_the_papers():
     lo, hi = other.drive_limits[:, 0], other.drive_limits[:, 1]
     assert (((lo < math.pi) & (math.pi < hi)) | ((lo < -math.pi) & (-math.pi < hi))).sum() >= 3
     s = np.linspace(0.0, 1.0, 25)
-    pos = np.column_stack([30 * np.sin(3 * s), 30 * np.cos(3 * s), 270 + 25 * s])  # leaves the zone at the top
+    pos = np.column_stack(
+        [30 * np.sin(3 * s), 30 * np.cos(3 * s), 270 + 25 * s]
+    )  # leaves the zone at the top
     spec = RepairSpec(free=("x", "y", "z"), fixed_endpoints=False)
     a = repair_poses(PAPER, pos, spec=spec, interpolate=False)
     b = repair_poses(other, pos, spec=spec, interpolate=False)

@@ -1,4 +1,5 @@
-"""Hostile [path] tables through the real CLI: each ends in one clear line and its exit code, never a traceback.
+"""Hostile [path] tables through the real CLI: each ends in one clear line and its exit code, never a
+traceback.
 
 Every case runs ``python -m rss_plan`` in a subprocess with a 2 GiB address-space
 limit and a time limit (no timing is asserted: a hang or an exhausted limit fails
@@ -27,12 +28,24 @@ def _run(tmp_path, text: str, command: str = "check") -> subprocess.CompletedPro
     args = rss_plan_command(command, problem)
     if command == "plan":
         args += ["--out", str(tmp_path / "out.csv")]
-    return subprocess.run(args, capture_output=True, text=True, timeout=TIMEOUT, preexec_fn=limit_memory, cwd=tmp_path)
+    return subprocess.run(
+        args, capture_output=True, text=True, timeout=TIMEOUT, preexec_fn=limit_memory, cwd=tmp_path
+    )
 
 
 CASES = {
-    "3000-factor product": (_expression_problem('"' + "*".join(["s"] * 3000) + '"', s="[0.9, 1.0]"), "check", 0, "feasible"),
-    "3000-factor product, plan": (_expression_problem('"' + "*".join(["s"] * 3000) + '"', s="[0.9, 1.0]"), "plan", 0, "wrote"),
+    "3000-factor product": (
+        _expression_problem('"' + "*".join(["s"] * 3000) + '"', s="[0.9, 1.0]"),
+        "check",
+        0,
+        "feasible",
+    ),
+    "3000-factor product, plan": (
+        _expression_problem('"' + "*".join(["s"] * 3000) + '"', s="[0.9, 1.0]"),
+        "plan",
+        0,
+        "wrote",
+    ),
     "100,000 nested parentheses": (
         _expression_problem('"' + "(" * 100_000 + "s" + ")" * 100_000 + '"'),
         "check",
@@ -51,17 +64,35 @@ CASES = {
         2,
         "[path] x: number 10000000000000000000... is too large for a float",
     ),
-    "a 400-digit TOML integer as an expression": (_expression_problem("1" + "0" * 400), "check", 2, "[path] x: number"),
-    "a 400-digit TOML integer in s": (_expression_problem('"s"', s="[0, 1" + "0" * 400 + "]"), "check", 2, "[path] s: must hold finite"),
+    "a 400-digit TOML integer as an expression": (
+        _expression_problem("1" + "0" * 400),
+        "check",
+        2,
+        "[path] x: number",
+    ),
+    "a 400-digit TOML integer in s": (
+        _expression_problem('"s"', s="[0, 1" + "0" * 400 + "]"),
+        "check",
+        2,
+        "[path] s: must hold finite",
+    ),
     "a 400-digit TOML integer in a waypoint": (
         '[path]\nkind = "waypoints"\npoints = [[0, 0, 240], [1' + "0" * 400 + ", 0, 240]]\n",
         "plan",
         2,
         "[path] points: waypoint 1: expected",
     ),
-    "a call of Python": (_expression_problem('"__import__(\'os\').system(\'echo hi\')"'), "check", 2, "[path] x: only the functions"),
+    "a call of Python": (
+        _expression_problem("\"__import__('os').system('echo hi')\""),
+        "check",
+        2,
+        "[path] x: only the functions",
+    ),
     "waypoints 2 pi apart in yaw": (
-        '[path]\nkind = "waypoints"\npoints_deg = [[0, 0, 240, 0, 0, 0], [0, 0, 240, 0, 0, 360], [10, 0, 240, 0, 0, 0]]\n',
+        (
+            '[path]\nkind = "waypoints"\npoints_deg = [[0, 0, 240, 0, 0, 0], [0, 0, 240, 0, 0, 360], [10, 0,'
+            " 240, 0, 0, 0]]\n"
+        ),
         "plan",
         2,
         "waypoints 0 and 1 are the same pose (their roll, pitch, yaw differ by whole turns",
@@ -72,14 +103,25 @@ CASES = {
         2,
         "waypoints 0 and 1: yaw changes by 6.28319 rad, half a turn or more",
     ),
-    "a pole between the check points, plan": (_expression_problem('"1/(s - 0.3)"'), "plan", 1, "path infeasible at s ="),
+    "a pole between the check points, plan": (
+        _expression_problem('"1/(s - 0.3)"'),
+        "plan",
+        1,
+        "path infeasible at s =",
+    ),
 }
 
 # A pole or a hole exactly on the check's grid (s = 0.3 with resolution 0.001): the path evaluates to
-# inf/NaN there without raising; rss_plan.analysis.feasibility must report it as a violated stretch (issue 15).
+# inf/NaN there without raising; rss_plan.analysis.feasibility must report it as a violated stretch (issue
+# 15).
 UNDEFINED_IN_CHECK = {
     "a pole between the check points": (_expression_problem('"1/(s - 0.3)"'), "check", 1, "0.3"),
-    "a hole between the check points": (_expression_problem('"10 * (s - 0.3) / (s - 0.3)"', extra='yaw = "0.1 * s"\n'), "check", 1, "0.3"),
+    "a hole between the check points": (
+        _expression_problem('"10 * (s - 0.3) / (s - 0.3)"', extra='yaw = "0.1 * s"\n'),
+        "check",
+        1,
+        "0.3",
+    ),
 }
 
 

@@ -29,8 +29,14 @@ PATHS = {
     "line": LinePath([0, 0, 240], [10, 5, 250], [0.1, 0, 0], [0, 0.2, 0.3], s_start=-1, s_end=2),
     "circle": CirclePath([5, 0, 240], 20, normal=[1, 1, 3], omega=2.0, phase=0.3, orientation=[0.1, 0, 0]),
     "expression": ExpressionPath(
-        "20*sin(s)", "10*sin(2*s)/(1 + s**2)", "240 + sqrt(1 + s)**3 - exp(-s)", "0.1*sin(s)", "0.2*cos(s)", "atan(s) - tanh(s)",
-        s_start=0, s_end=6,
+        "20*sin(s)",
+        "10*sin(2*s)/(1 + s**2)",
+        "240 + sqrt(1 + s)**3 - exp(-s)",
+        "0.1*sin(s)",
+        "0.2*cos(s)",
+        "atan(s) - tanh(s)",
+        s_start=0,
+        s_end=6,
     ),
     "waypoints": WaypointPath(WAYPOINTS, WAYPOINT_RPY),
     "waypoints2": WaypointPath(WAYPOINTS[:2], WAYPOINT_RPY[[0, 2]]),
@@ -39,7 +45,9 @@ PATHS = {
 
 def rotation_rate(a: PathSample, b: PathSample, h: float) -> np.ndarray:
     """Base-frame angular velocity from two orientations 2h apart (central difference)."""
-    return (Rotation.from_euler("xyz", b.orientation) * Rotation.from_euler("xyz", a.orientation).inv()).as_rotvec() / (2 * h)
+    return (
+        Rotation.from_euler("xyz", b.orientation) * Rotation.from_euler("xyz", a.orientation).inv()
+    ).as_rotvec() / (2 * h)
 
 
 @pytest.mark.parametrize("name", PATHS)
@@ -50,7 +58,9 @@ def test_derivatives_match_finite_differences(name):
     mid, up, down = path.evaluate(s), path.evaluate(s + h), path.evaluate(s - h)
     scale = 1 + np.abs(mid.position).max()
     np.testing.assert_allclose(mid.d_position, (up.position - down.position) / (2 * h), atol=1e-7 * scale)
-    np.testing.assert_allclose(mid.dd_position, (up.d_position - down.d_position) / (2 * h), atol=1e-6 * scale)
+    np.testing.assert_allclose(
+        mid.dd_position, (up.d_position - down.d_position) / (2 * h), atol=1e-6 * scale
+    )
     np.testing.assert_allclose(mid.omega, rotation_rate(down, up, h), atol=1e-8)
     np.testing.assert_allclose(mid.d_omega, (up.omega - down.omega) / (2 * h), atol=1e-7)
 
@@ -69,7 +79,9 @@ def test_helix_is_the_papers_eq_9():
     path = HelixPath(30.0, 0.4, 1.5, 225.0, 1.0, 20.0)
     s = np.linspace(1, 20, 50)
     p = path.evaluate(s).position
-    np.testing.assert_allclose(p, np.column_stack([30 * np.sin(0.4 * s), 30 * np.cos(0.4 * s), 1.5 * s + 225]), atol=1e-12)
+    np.testing.assert_allclose(
+        p, np.column_stack([30 * np.sin(0.4 * s), 30 * np.cos(0.4 * s), 1.5 * s + 225]), atol=1e-12
+    )
     assert path.waypoint_s is None
 
 
@@ -88,7 +100,9 @@ def test_waypoints_pass_through_their_poses_at_integer_s():
     np.testing.assert_array_equal(path.waypoint_s, np.arange(5.0))
     at = path.evaluate(path.waypoint_s)
     np.testing.assert_allclose(at.position, WAYPOINTS, atol=1e-9)
-    angle = (Rotation.from_euler("xyz", at.orientation) * Rotation.from_euler("xyz", WAYPOINT_RPY).inv()).magnitude()
+    angle = (
+        Rotation.from_euler("xyz", at.orientation) * Rotation.from_euler("xyz", WAYPOINT_RPY).inv()
+    ).magnitude()
     assert angle.max() < 1e-9
 
 
@@ -105,7 +119,9 @@ def test_two_waypoints_are_a_straight_segment_with_slerp():
     path = PATHS["waypoints2"]
     s = np.linspace(0, 1, 9)
     sample = path.evaluate(s)
-    np.testing.assert_allclose(sample.position, WAYPOINTS[0] + s[:, None] * (WAYPOINTS[1] - WAYPOINTS[0]), atol=1e-12)
+    np.testing.assert_allclose(
+        sample.position, WAYPOINTS[0] + s[:, None] * (WAYPOINTS[1] - WAYPOINTS[0]), atol=1e-12
+    )
     r0, r1 = Rotation.from_euler("xyz", WAYPOINT_RPY[0]), Rotation.from_euler("xyz", WAYPOINT_RPY[2])
     slerp = (Rotation.from_rotvec(s[:, None] * (r1 * r0.inv()).as_rotvec()) * r0).as_matrix()
     np.testing.assert_allclose(Rotation.from_euler("xyz", sample.orientation).as_matrix(), slerp, atol=1e-12)
@@ -125,8 +141,16 @@ def test_waypoint_errors():
     "text, value, slope",
     [
         ("3*s**2 - 2*s + 1", lambda s: 3 * s**2 - 2 * s + 1, lambda s: 6 * s - 2),
-        ("sin(s)*cos(2*s)", lambda s: np.sin(s) * np.cos(2 * s), lambda s: np.cos(s) * np.cos(2 * s) - 2 * np.sin(s) * np.sin(2 * s)),
-        ("exp(-s/2)/(1+s)", lambda s: np.exp(-s / 2) / (1 + s), lambda s: -np.exp(-s / 2) * (0.5 / (1 + s) + 1 / (1 + s) ** 2)),
+        (
+            "sin(s)*cos(2*s)",
+            lambda s: np.sin(s) * np.cos(2 * s),
+            lambda s: np.cos(s) * np.cos(2 * s) - 2 * np.sin(s) * np.sin(2 * s),
+        ),
+        (
+            "exp(-s/2)/(1+s)",
+            lambda s: np.exp(-s / 2) / (1 + s),
+            lambda s: -np.exp(-s / 2) * (0.5 / (1 + s) + 1 / (1 + s) ** 2),
+        ),
         ("(1+s)**s", lambda s: (1 + s) ** s, lambda s: (1 + s) ** s * (np.log(1 + s) + s / (1 + s))),
         ("tan(s/3) + log(2+s) - asin(s/4) + acos(s/5)", None, None),
         ("-(s - pi)**3 + e", lambda s: -((s - np.pi) ** 3) + np.e, lambda s: -3 * (s - np.pi) ** 2),
@@ -187,21 +211,44 @@ HELIX = {"kind": "helix", "radius": 30.0, "omega": 0.4, "pitch": 1.5, "z0": 225.
         ({**HELIX, "radius": "30"}, r"p\.toml: \[path\] radius: must be a number"),
         ({**HELIX, "radius": True}, r"p\.toml: \[path\] radius: must be a number"),
         ({**HELIX, "s": [20.0, 1.0]}, r"p\.toml: \[path\] s: must be \[start, end\] with start < end"),
-        ({**HELIX, "orientation": [0, 0, 0], "orientation_deg": [0, 0, 0]}, r"\[path\] orientation: give orientation or orientation_deg"),
+        (
+            {**HELIX, "orientation": [0, 0, 0], "orientation_deg": [0, 0, 0]},
+            r"\[path\] orientation: give orientation or orientation_deg",
+        ),
         ({**HELIX, "radius": -1.0}, r"p\.toml: \[path\] kind = 'helix': helix radius must be >= 0"),
         ({**HELIX, "max_speed_mm_s": 0.0}, r"\[path\] max_speed_mm_s: must be positive"),
         ({"kind": "line", "start": [0, 0, 240]}, r"\[path\] end: is required"),
-        ({"kind": "circle", "center": [0, 0], "radius": 5.0}, r"\[path\] center: must be a list of 3 numbers"),
-        ({"kind": "expression", "x": "s", "y": "os.system(1)", "z": 240, "s": [0, 1]}, r"\[path\] y: only the functions"),
         (
-            {"kind": "expression", "x": "s", "y": 0, "z": 240, "s": [0, 1], "roll": "s", "orientation_deg": [0, 0, 0]},
+            {"kind": "circle", "center": [0, 0], "radius": 5.0},
+            r"\[path\] center: must be a list of 3 numbers",
+        ),
+        (
+            {"kind": "expression", "x": "s", "y": "os.system(1)", "z": 240, "s": [0, 1]},
+            r"\[path\] y: only the functions",
+        ),
+        (
+            {
+                "kind": "expression",
+                "x": "s",
+                "y": 0,
+                "z": 240,
+                "s": [0, 1],
+                "roll": "s",
+                "orientation_deg": [0, 0, 0],
+            },
             r"\[path\] roll: give",
         ),
-        ({"kind": "expression", "x": "s", "y": [1], "z": 240, "s": [0, 1]}, r"\[path\] y: must be an expression string"),
+        (
+            {"kind": "expression", "x": "s", "y": [1], "z": 240, "s": [0, 1]},
+            r"\[path\] y: must be an expression string",
+        ),
         ({"kind": "waypoints"}, r"\[path\] points: give exactly one of file, points, points_deg"),
         ({"kind": "waypoints", "points": [[0, 0, 240]]}, r"\[path\] points: must be a list of at least 2"),
         ({"kind": "waypoints", "points": [[0, 0, 240], [0, 0]]}, r"\[path\] points: waypoint 1: expected"),
-        ({"kind": "waypoints", "points": [[0, 0, 240], [1, 0, 240]], "s": [0, 1]}, r"\[path\] s: unknown key"),
+        (
+            {"kind": "waypoints", "points": [[0, 0, 240], [1, 0, 240]], "s": [0, 1]},
+            r"\[path\] s: unknown key",
+        ),
         ({"kind": "waypoints", "file": "missing.csv"}, r"missing\.csv: cannot read file"),
     ],
 )
@@ -212,14 +259,30 @@ def test_path_table_errors_name_key_and_file(table, message, tmp_path):
 
 def test_path_table_kinds_build_the_right_paths(tmp_path):
     assert isinstance(path_from_table(HELIX), HelixPath)
-    circle = path_from_table({"kind": "circle", "center": [0, 0, 240], "radius": 20.0, "phase_deg": 90.0, "orientation_deg": [10, 0, 0]})
+    circle = path_from_table(
+        {
+            "kind": "circle",
+            "center": [0, 0, 240],
+            "radius": 20.0,
+            "phase_deg": 90.0,
+            "orientation_deg": [10, 0, 0],
+        }
+    )
     np.testing.assert_allclose(circle.evaluate([0.0]).position, [[0, 20, 240]], atol=1e-12)
     np.testing.assert_allclose(circle.evaluate([0.0]).orientation, [[math.radians(10), 0, 0]])
-    line = {"kind": "line", "start": [0, 0, 240], "end": [10, 0, 240], "end_orientation_deg": [0, 0, 30], "max_speed_mm_s": 40}
+    line = {
+        "kind": "line",
+        "start": [0, 0, 240],
+        "end": [10, 0, 240],
+        "end_orientation_deg": [0, 0, 30],
+        "max_speed_mm_s": 40,
+    }
     line = path_from_table(line)
     assert line.max_speed == 40.0
     np.testing.assert_allclose(line.evaluate([1.0]).orientation, [[0, 0, math.radians(30)]], atol=1e-12)
-    w = path_from_table({"kind": "waypoints", "points_deg": [[0, 0, 240, 0, 0, 0], [10, 0, 240, 0, 0, 90], [10, 10, 240]]})
+    w = path_from_table(
+        {"kind": "waypoints", "points_deg": [[0, 0, 240, 0, 0, 0], [10, 0, 240, 0, 0, 90], [10, 10, 240]]}
+    )
     np.testing.assert_allclose(w.evaluate([1.0]).orientation, [[0, 0, math.pi / 2]], atol=1e-12)
 
 
@@ -245,7 +308,10 @@ def test_problem_load_validates_the_path(tmp_path):
     "text, message",
     [
         ("x,y,z,roll,pitch\n0,0,240,0,0\n1,0,240,0,0\n", r"w\.csv: missing column 'yaw'"),
-        ("x,y,z,roll,pitch,yaw\n0,0,240,0,0,0\n1,0,two,0,0,0\n", r"w\.csv: line 3, column 'z': not a number: 'two'"),
+        (
+            "x,y,z,roll,pitch,yaw\n0,0,240,0,0,0\n1,0,two,0,0,0\n",
+            r"w\.csv: line 3, column 'z': not a number: 'two'",
+        ),
         ("x,y,z,roll,pitch,yaw\n0,0,240,0,0,0\n1,0,240,0,0\n", r"w\.csv: line 3: expected 6 values, got 5"),
         ("x,y,z,roll,pitch,yaw\n0,0,240,0,0,nan\n1,0,240,0,0,0\n", r"line 2, column 'yaw': must be finite"),
         ("x,y,z,roll,pitch,yaw\n0,0,240,0,0,0\n", r"at least 2 waypoints, got 1"),
@@ -268,7 +334,9 @@ def test_waypoint_orientation_matches_scipys_rotation_spline():
     rpy = np.cumsum(rng.normal(0, 0.15, (m, 3)), axis=0)  # turns beyond +-pi in yaw somewhere
     path = WaypointPath(positions, rpy)
     spline = RotationSpline(np.arange(m, dtype=float), Rotation.from_euler("xyz", rpy))
-    s = np.concatenate([np.linspace(0, m - 1, 4001), np.arange(m, dtype=float), np.arange(m - 1) + 1e-13, [m - 1 - 1e-13]])
+    s = np.concatenate(
+        [np.linspace(0, m - 1, 4001), np.arange(m, dtype=float), np.arange(m - 1) + 1e-13, [m - 1 - 1e-13]]
+    )
     pos, ori = path.poses(s)
     ref = spline(s)
     assert (Rotation.from_euler("xyz", ori) * ref.inv()).magnitude().max() < 1e-12
@@ -292,7 +360,9 @@ def test_constant_orientation_waypoints_are_exact_and_at_rest():
     np.testing.assert_array_equal(pos, sample.position)
     np.testing.assert_array_equal(ori, sample.orientation)
     # the same as the general spline through (nearly) identical rotations
-    general = WaypointPath(positions, rpy + np.array([[0.0, 0.0, 1e-14]] + [[0.0, 0.0, 0.0]] * (len(rpy) - 1)))
+    general = WaypointPath(
+        positions, rpy + np.array([[0.0, 0.0, 1e-14]] + [[0.0, 0.0, 0.0]] * (len(rpy) - 1))
+    )
     np.testing.assert_allclose(general.evaluate(s).orientation, sample.orientation, rtol=0, atol=1e-12)
     with pytest.raises(ValueError, match=r"waypoints 2 and 3 are the same pose"):
         WaypointPath(positions[[0, 1, 2, 2, 3]], rpy[[0, 1, 2, 2, 3]])
@@ -330,13 +400,24 @@ def _random_expression(rng: np.random.Generator, depth: int) -> str:
 def test_expressions_agree_with_numpy_on_the_same_text():
     """Parser precedence and associativity: the value of each text is Python's own (numpy names)."""
     rng = np.random.default_rng(7)
-    names = {"s": None, "pi": np.pi, "e": np.e, "sin": np.sin, "cos": np.cos, "atan": np.arctan, "exp": np.exp, "tanh": np.tanh}
+    names = {
+        "s": None,
+        "pi": np.pi,
+        "e": np.e,
+        "sin": np.sin,
+        "cos": np.cos,
+        "atan": np.arctan,
+        "exp": np.exp,
+        "tanh": np.tanh,
+    }
     s = np.linspace(0.5, 1.5, 11)
     checked = 0
     for _ in range(300):
         text = _random_expression(rng, 4)
         with np.errstate(all="ignore"):
-            ref = np.broadcast_to(eval(text, {"__builtins__": {}}, {**names, "s": s}), s.shape)  # the test's own text
+            ref = np.broadcast_to(
+                eval(text, {"__builtins__": {}}, {**names, "s": s}), s.shape
+            )  # the test's own text
         if not np.isfinite(ref).all() or np.abs(ref).max() > 1e12:
             continue
         try:
@@ -347,8 +428,19 @@ def test_expressions_agree_with_numpy_on_the_same_text():
         np.testing.assert_allclose(f(s), ref, rtol=1e-10, atol=1e-12, err_msg=text)
         checked += 1
     assert checked > 150
-    for text, value in [("-s**2", -4.0), ("2**-s", 0.25), ("2**-s**2", 2.0**-4), ("s**s**0.5", 2.0 ** 2.0**0.5), ("2*-3**2", -18.0),
-                        ("8/2/2", 2.0), ("8-2-2", 4.0), ("1_0.5e-1*s", 2.1), (".5+1.", 1.5), ("0x10", 16.0), ("(s\n + 1) # one", 3.0)]:
+    for text, value in [
+        ("-s**2", -4.0),
+        ("2**-s", 0.25),
+        ("2**-s**2", 2.0**-4),
+        ("s**s**0.5", 2.0**2.0**0.5),
+        ("2*-3**2", -18.0),
+        ("8/2/2", 2.0),
+        ("8-2-2", 4.0),
+        ("1_0.5e-1*s", 2.1),
+        (".5+1.", 1.5),
+        ("0x10", 16.0),
+        ("(s\n + 1) # one", 3.0),
+    ]:
         assert Expression(text)(np.array([2.0]))[0] == pytest.approx(value, rel=1e-15), text
 
 
@@ -371,9 +463,12 @@ def test_long_products_and_their_derivatives_are_linear_in_size(n):
 
 def test_equal_subterms_are_evaluated_once():
     f = Expression("sin(2*pi*s) + sin(2*pi*s)**2 + cos(sin(2*pi*s))")
-    # s, 2*pi (folded), (2*pi)*s, sin, 2, **, +, cos, +: nine nodes (a tree would hold sin(2*pi*s) three times, 17)
+    # s, 2*pi (folded), (2*pi)*s, sin, 2, **, +, cos, +: nine nodes (a tree would hold sin(2*pi*s) three
+    # times, 17)
     assert f.node_count == 9
-    np.testing.assert_allclose(f(np.array([0.1])), [np.sin(0.2 * np.pi) * (1 + np.sin(0.2 * np.pi)) + np.cos(np.sin(0.2 * np.pi))])
+    np.testing.assert_allclose(
+        f(np.array([0.1])), [np.sin(0.2 * np.pi) * (1 + np.sin(0.2 * np.pi)) + np.cos(np.sin(0.2 * np.pi))]
+    )
 
 
 @pytest.mark.parametrize(
@@ -420,7 +515,8 @@ def test_expression_errors_carry_the_coordinate():
 
 
 def test_a_pole_between_the_check_points_evaluates_to_non_finite_values_without_raising():
-    """1/(s - 0.3) loads (0.3 is not a check point); at 0.3 the path is inf/NaN, never an exception or a warning."""
+    """1/(s - 0.3) loads (0.3 is not a check point); at 0.3 the path is inf/NaN, never an exception or a
+    warning."""
     path = ExpressionPath("1/(s-0.3)", 0, 245, yaw="0.1/(s-0.3)", s_start=0, s_end=1)
     sample = path.evaluate([0.2, 0.3, 0.4])
     assert np.isfinite(sample.position[[0, 2]]).all() and np.isinf(sample.position[1, 0])
@@ -430,26 +526,40 @@ def test_a_pole_between_the_check_points_evaluates_to_non_finite_values_without_
 
 
 def test_waypoint_angles_that_differ_by_whole_turns_are_the_same_orientation():
-    """yaw 0 and 2 pi at one position: the same pose (an error); while moving, a step of pi or more is refused."""
+    """yaw 0 and 2 pi at one position: the same pose (an error); while moving, a step of pi or more is
+    refused."""
     at = [[0, 0, 240], [0, 0, 240], [10, 0, 240]]
     for turns in (1, -1, 3):
         rpy = [[0, 0, 0], [0, 0, 2 * np.pi * turns], [0, 0, 2 * np.pi * turns]]
-        with pytest.raises(ValueError, match=r"waypoints 0 and 1 are the same pose \(their roll, pitch, yaw differ by whole turns"):
+        with pytest.raises(
+            ValueError,
+            match=r"waypoints 0 and 1 are the same pose \(their roll, pitch, yaw differ by whole turns",
+        ):
             WaypointPath(at, rpy)
     with pytest.raises(ValueError, match=r"waypoints 0 and 1 are the same pose \(.*whole turns"):
         WaypointPath(at, [[0.1, 0, 0], [0.1 - 2 * np.pi, 0, 0], [0, 0, 0]])
-    with pytest.raises(ValueError, match=r"waypoints 1 and 2: yaw changes by 6\.28319 rad, half a turn or more"):
+    with pytest.raises(
+        ValueError, match=r"waypoints 1 and 2: yaw changes by 6\.28319 rad, half a turn or more"
+    ):
         WaypointPath([[0, 0, 240], [10, 0, 240], [20, 0, 240]], [[0, 0, 0], [0, 0, 0], [0, 0, 2 * np.pi]])
     with pytest.raises(ValueError, match=r"waypoints 0 and 1: pitch changes by -3\.14159 rad"):
         WaypointPath([[0, 0, 240], [10, 0, 240]], [[0, 0, 0], [0, -np.pi, 0]])
     with pytest.raises(ProblemFileError, match=r"\[path\] points_deg: waypoints 0 and 1 are the same pose"):
-        path_from_table({"kind": "waypoints", "points_deg": [[0, 0, 240, 0, 0, 0], [0, 0, 240, 0, 0, 360], [5, 0, 240, 0, 0, 0]]})
+        path_from_table(
+            {
+                "kind": "waypoints",
+                "points_deg": [[0, 0, 240, 0, 0, 0], [0, 0, 240, 0, 0, 360], [5, 0, 240, 0, 0, 0]],
+            }
+        )
 
 
 def test_a_turn_of_more_than_pi_through_intermediate_waypoints_is_followed():
     """Steps below pi each: the orientation follows them past pi (read back modulo 2 pi)."""
     yaw = np.array([0.0, 2.0, 4.0, 6.0])
-    path = WaypointPath(np.column_stack([np.arange(4) * 10.0, np.zeros(4), np.full(4, 240.0)]), np.column_stack([0 * yaw, 0 * yaw, yaw]))
+    path = WaypointPath(
+        np.column_stack([np.arange(4) * 10.0, np.zeros(4), np.full(4, 240.0)]),
+        np.column_stack([0 * yaw, 0 * yaw, yaw]),
+    )
     s = np.linspace(0, 3, 301)
     got = np.unwrap(path.poses(s).orientation[:, 2])
     np.testing.assert_allclose(got[::100], yaw, atol=1e-9)
@@ -461,9 +571,14 @@ def test_a_turn_of_more_than_pi_through_intermediate_waypoints_is_followed():
     [
         ({**HELIX, "radius": 10**400}, r"\[path\] radius: must be finite, got 1000000000"),
         ({**HELIX, "s": [1, 10**400]}, r"\[path\] s: must hold finite numbers"),
-        ({"kind": "waypoints", "points": [[0, 0, 240], [10**400, 0, 240]]},
-         r"\[path\] points: waypoint 1: expected .* got \[1000.*\.\.\.$"),
-        ({"kind": "expression", "x": 10**400, "y": 0, "z": 240, "s": [0, 1]}, r"\[path\] x: number 1000.*too large for a float"),
+        (
+            {"kind": "waypoints", "points": [[0, 0, 240], [10**400, 0, 240]]},
+            r"\[path\] points: waypoint 1: expected .* got \[1000.*\.\.\.$",
+        ),
+        (
+            {"kind": "expression", "x": 10**400, "y": 0, "z": 240, "s": [0, 1]},
+            r"\[path\] x: number 1000.*too large for a float",
+        ),
     ],
 )
 def test_path_table_numbers_beyond_the_float_range(table, message):
@@ -479,8 +594,14 @@ def test_path_table_numbers_beyond_the_float_range(table, message):
         (lambda: LinePath([0, 0, "240"], [0, 0, 250]), r"expected start as numbers"),
         (lambda: LinePath([0, 0, 240], [0, 0, 250], s_end="2"), r"s_end must be a number, got '2'"),
         (lambda: WaypointPath([["0", 0, 240], [1, 0, 240]]), r"expected waypoint positions as numbers"),
-        (lambda: WaypointPath([[0, 0, 240], [1, 0, 240]], [[0, 0, 0], [0, 0, "1"]]), r"expected waypoint orientation as numbers"),
-        (lambda: ExpressionPath("s", 0, 240, s_start=0, s_end=1).with_max_speed(10**400), r"max_speed: .* too large for a float"),
+        (
+            lambda: WaypointPath([[0, 0, 240], [1, 0, 240]], [[0, 0, 0], [0, 0, "1"]]),
+            r"expected waypoint orientation as numbers",
+        ),
+        (
+            lambda: ExpressionPath("s", 0, 240, s_start=0, s_end=1).with_max_speed(10**400),
+            r"max_speed: .* too large for a float",
+        ),
     ],
 )
 def test_paths_refuse_strings_and_booleans_as_numbers(make, message):

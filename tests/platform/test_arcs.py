@@ -26,14 +26,29 @@ def hanging(platform: Platform = PAPER) -> Platform:
 
     Poses mirror as (x, y, -z) and (-roll, -pitch, yaw); the branch flips with the mirror.
     """
-    return Platform(platform.base_joints * MIRROR, platform.platform_joints * MIRROR, platform.crank_directions,
-                    platform.crank_lengths, platform.rod_lengths, -platform.branches,
-                    math.pi - platform.drive_limits[:, ::-1], name="hanging")
+    return Platform(
+        platform.base_joints * MIRROR,
+        platform.platform_joints * MIRROR,
+        platform.crank_directions,
+        platform.crank_lengths,
+        platform.rod_lengths,
+        -platform.branches,
+        math.pi - platform.drive_limits[:, ::-1],
+        name="hanging",
+    )
 
 
 HANGING = hanging()
-SWAP = np.array([LegStatus.OK, LegStatus.ROD_TOO_SHORT, LegStatus.ROD_TOO_LONG, LegStatus.ABOVE_LIMIT,
-                 LegStatus.BELOW_LIMIT, LegStatus.NON_FINITE])
+SWAP = np.array(
+    [
+        LegStatus.OK,
+        LegStatus.ROD_TOO_SHORT,
+        LegStatus.ROD_TOO_LONG,
+        LegStatus.ABOVE_LIMIT,
+        LegStatus.BELOW_LIMIT,
+        LegStatus.NON_FINITE,
+    ]
+)
 
 
 def random_poses(rng, n):
@@ -58,16 +73,21 @@ def test_hanging_ik_is_the_mirror_of_the_papers_with_reasons_swapped_at_both_end
     assert (b.theta[ok] > 0).all() and (b.theta[ok] <= 2 * math.pi).all()
     assert np.abs((b.lower_margin - a.upper_margin)[ok]).max() < 1e-9
     assert np.abs((b.upper_margin - a.lower_margin)[ok]).max() < 1e-9
-    planar_a, planar_b = ik(PAPER, pos, rpy, method="paper"), ik(HANGING, pos * MIRROR, rpy * -MIRROR, method="paper")
+    planar_a, planar_b = (
+        ik(PAPER, pos, rpy, method="paper"),
+        ik(HANGING, pos * MIRROR, rpy * -MIRROR, method="paper"),
+    )
     assert np.array_equal(planar_b.status, SWAP[planar_a.status])
 
 
 def test_hanging_fk_inverts_ik_across_180_degrees():
     rng = np.random.default_rng(2)
-    pos = np.column_stack([rng.uniform(-30, 30, 100), rng.uniform(-30, 30, 100), rng.uniform(-270, -230, 100)])
+    pos = np.column_stack(
+        [rng.uniform(-30, 30, 100), rng.uniform(-30, 30, 100), rng.uniform(-270, -230, 100)]
+    )
     result = ik(HANGING, pos)
     assert result.feasible.all()
-    assert (result.theta.min() < math.pi < result.theta.max())
+    assert result.theta.min() < math.pi < result.theta.max()
     back = fk(HANGING, result.theta, guess=(np.array([0.0, 0.0, -250.0]), None))
     assert back.converged.all() and np.abs(back.position - pos).max() < 1e-7
 
@@ -115,7 +135,9 @@ def test_270_degree_servo_in_ik_and_reasons_at_both_ends():
 @pytest.mark.parametrize("method", ["fast", "sweep"])
 def test_270_degree_servo_zone_equals_pointwise_ik(method):
     servo = PAPER.with_drive_limits((-math.pi / 4, 5 * math.pi / 4))
-    zone = operating_zone(servo, x=(-150, 150), y=(-150, 150), z=(140, 300), step=6.0, options=ZoneOptions(method=method))
+    zone = operating_zone(
+        servo, x=(-150, 150), y=(-150, 150), z=(140, 300), step=6.0, options=ZoneOptions(method=method)
+    )
     x, y, z = np.meshgrid(zone.x, zone.y, zone.z, indexing="ij")
     pts = np.stack([x, y, z], axis=-1).reshape(-1, 3)
     assert np.array_equal(zone.mask.ravel(), ik(servo, pts).feasible)
@@ -175,9 +197,16 @@ def _rezeroed(delta: np.ndarray) -> Platform:
     """The paper's mechanism with each crank's zero turned by -delta: theta' = theta + delta."""
     d = -delta[:, None]
     u, w = PAPER.crank_directions, PAPER.crank_zero_directions
-    return Platform(PAPER.base_joints, PAPER.platform_joints, np.cos(d) * u - np.sin(d) * w, 68, 168,
-                    drive_limits=PAPER.drive_limits + delta[:, None], name="rezeroed",
-                    zero_directions=np.cos(d) * w + np.sin(d) * u)
+    return Platform(
+        PAPER.base_joints,
+        PAPER.platform_joints,
+        np.cos(d) * u - np.sin(d) * w,
+        68,
+        168,
+        drive_limits=PAPER.drive_limits + delta[:, None],
+        name="rezeroed",
+        zero_directions=np.cos(d) * w + np.sin(d) * u,
+    )
 
 
 def test_a_path_whose_theta_crosses_180_degrees_plans_continuously():

@@ -36,9 +36,13 @@ def test_round_trip_both_ways(dm):
 
 
 def test_degrees_and_servo_values():
-    assert np.allclose(DriveMap.degrees().to_command(np.radians([10, -20, 30, 0, 45, 90])), [10, -20, 30, 0, 45, 90])
+    assert np.allclose(
+        DriveMap.degrees().to_command(np.radians([10, -20, 30, 0, 45, 90])), [10, -20, 30, 0, 45, 90]
+    )
     servo = DriveMap.servo_us()
-    assert np.allclose(servo.to_command(np.radians([0, 90, -90, 45, -45, 9])), [1500, 2000, 1000, 1750, 1250, 1550])
+    assert np.allclose(
+        servo.to_command(np.radians([0, 90, -90, 45, -45, 9])), [1500, 2000, 1000, 1750, 1250, 1550]
+    )
     assert np.allclose(np.degrees(servo.drive_limits()), [[-90, 90]] * 6)
     with pytest.warns(DeprecationWarning, match=r"use DriveMap.drive_limits\(\)"):
         assert np.array_equal(servo.theta_range(), servo.drive_limits())
@@ -57,9 +61,14 @@ def test_encoder_rounds_to_whole_counts_within_half_a_count():
 
 def test_out_of_range_is_refused_both_ways():
     servo = DriveMap.servo_us()
-    with pytest.raises(CommandRangeError, match=r"drive 3: theta = 1.6 rad gives 2009.3 us, outside the valid range \[1000, 2000\] us"):
+    with pytest.raises(
+        CommandRangeError,
+        match=r"drive 3: theta = 1.6 rad gives 2009.3 us, outside the valid range \[1000, 2000\] us",
+    ):
         servo.to_command([0, 0, 1.6, 0, 0, 0])
-    with pytest.raises(CommandRangeError, match=r"drive 2: command 999 us is outside the valid range \[1000, 2000\] us"):
+    with pytest.raises(
+        CommandRangeError, match=r"drive 2: command 999 us is outside the valid range \[1000, 2000\] us"
+    ):
         servo.to_theta([1500, 999, 1500, 1500, 1500, 1500])
     with pytest.raises(CommandRangeError, match="drive 6: theta = nan rad is not finite"):
         servo.to_command([0, 0, 0, 0, 0, math.nan])
@@ -77,7 +86,10 @@ def test_out_of_range_is_refused_both_ways():
 def test_check_covers_the_drive_range():
     platform = Platform.paper()
     DriveMap.servo_us(sign=SIGNS).check_covers(platform.drive_limits)
-    with pytest.raises(CommandRangeError, match=r"drive 1: drive range \[-1.5708, 1.5708\] rad needs commands \[1000, 2000\] us"):
+    with pytest.raises(
+        CommandRangeError,
+        match=r"drive 1: drive range \[-1.5708, 1.5708\] rad needs commands \[1000, 2000\] us",
+    ):
         DriveMap.servo_us(lower_us=1100).check_covers(platform.drive_limits)
     DriveMap.servo_us(lower_us=1100).check_covers(platform.with_drive_limits((-1.0, 1.0)).drive_limits)
 
@@ -107,7 +119,13 @@ def test_wrong_shapes():
 
 
 def test_from_table():
-    table = {"unit": "counts", "scale": 1000.0, "offset": [1, 2, 3, 4, 5, 6], "range": [[-2000, 2000]] * 6, "integer": True}
+    table = {
+        "unit": "counts",
+        "scale": 1000.0,
+        "offset": [1, 2, 3, 4, 5, 6],
+        "range": [[-2000, 2000]] * 6,
+        "integer": True,
+    }
     dm = drive_map_from_table(table)
     assert dm.unit == "counts" and dm.integer and dm.offset.tolist() == [1, 2, 3, 4, 5, 6]
     assert dm.to_command(np.full(6, 0.0012)).tolist() == [2.0, 3.0, 4.0, 5.0, 6.0, 7.0]

@@ -112,7 +112,9 @@ def test_check_reports_the_violating_drive_in_its_unit(hobby, tmp_path, capsys):
         sample = prob.path.evaluate(np.array([v["worst_s"]]))
         theta = ik(prob.platform, sample.position, sample.orientation).theta[0]
         assert note["theta"] == pytest.approx(theta[v["leg"] - 1], abs=1e-12)
-        value = 1500 + 1000 / math.pi * (note["theta"] - math.pi / 2) * prob.platform.drives.sign[v["leg"] - 1]
+        value = (
+            1500 + 1000 / math.pi * (note["theta"] - math.pi / 2) * prob.platform.drives.sign[v["leg"] - 1]
+        )
         assert note["value"] == pytest.approx(value, abs=1e-6)
         lo, hi = note["range"]
         assert lo == pytest.approx(1500 - 8 * 1000 / 180) and hi == pytest.approx(1500 + 8 * 1000 / 180)
@@ -124,9 +126,23 @@ def test_check_reports_the_violating_drive_in_its_unit(hobby, tmp_path, capsys):
 
 def test_stream_commands_use_the_platform_drives(hobby, tmp_path):
     home = hobby.platform.home_pose
-    (tmp_path / "in.jsonl").write_text(json.dumps({"t": 0, "pose": [5.0, 0.0, float(home[2]), 0, 0, 0]}) + "\n")
-    assert cli_main(["stream", str(HOBBY), "--in", str(tmp_path / "in.jsonl"), "--out", str(tmp_path / "o.jsonl"),
-                     "--commands"]) == 0
+    (tmp_path / "in.jsonl").write_text(
+        json.dumps({"t": 0, "pose": [5.0, 0.0, float(home[2]), 0, 0, 0]}) + "\n"
+    )
+    assert (
+        cli_main(
+            [
+                "stream",
+                str(HOBBY),
+                "--in",
+                str(tmp_path / "in.jsonl"),
+                "--out",
+                str(tmp_path / "o.jsonl"),
+                "--commands",
+            ]
+        )
+        == 0
+    )
     cycles = [json.loads(line) for line in (tmp_path / "o.jsonl").read_text().splitlines()]
     cycles = [c for c in cycles if "theta" in c]
     assert len(cycles) > 10

@@ -1,4 +1,5 @@
-"""The figures draw what they are given: importing them keeps the application's backend; the CLI asks for files."""
+"""The figures draw what they are given: importing them keeps the application's backend; the CLI asks for
+files."""
 
 import subprocess
 import sys
@@ -26,7 +27,9 @@ def test_repair_figure_data_is_the_ik_of_both_paths(tmp_path):
 
     z = np.linspace(270.0, 295.0, 6)
     task = np.stack([z - 270, 0 * z, z], axis=1)
-    result = repair_poses(Platform.paper(), task, spec=RepairSpec(free=("z",), fixed_endpoints=False), interpolate=False)
+    result = repair_poses(
+        Platform.paper(), task, spec=RepairSpec(free=("z",), fixed_endpoints=False), interpolate=False
+    )
     data = repair_figure_data(result, Platform.paper(), step=5.0)
     np.testing.assert_array_equal(data.task_feasible, ik(Platform.paper(), task).feasible)
     np.testing.assert_allclose(data.last_theta, ik(Platform.paper(), result.last_positions).theta)

@@ -1,4 +1,5 @@
-"""The 3D viewer: the drawn rig is the computed one, frames are the decimated samples, the HTML works in a real
+"""The 3D viewer: the drawn rig is the computed one, frames are the decimated samples, the HTML works in a
+real
 headless Chromium without a network, the GIF, and ``rss-plan view`` with its input errors."""
 
 from __future__ import annotations
@@ -21,7 +22,13 @@ from rss_plan.rigs.scene import MAX_FRAMES, check_trajectory, decimate, leg_clos
 
 plotly = pytest.importorskip("plotly", reason="the view extra (plotly) is not installed")
 
-from rss_plan.plots.view import DYNAMIC_TRACE_NAMES, LEG_TRACE_NAMES, figure, write_html, zone_surfaces  # noqa: E402
+from rss_plan.plots.view import (
+    DYNAMIC_TRACE_NAMES,
+    LEG_TRACE_NAMES,
+    figure,
+    write_html,
+    zone_surfaces,
+)  # noqa: E402
 
 from _repo import PROBLEMS_DIR  # noqa: E402
 
@@ -32,20 +39,30 @@ SMALL = Platform.from_parameters(60.0, 45.0, math.pi / 9, math.pi / 12, 12.0, 5.
 CHROMIUM = Path("/usr/bin/chromium")
 
 
-def _trajectory(platform: Platform, duration: float = 2.0, rate: float = 1000.0, seed: int = 0) -> TrajectoryTable:
+def _trajectory(
+    platform: Platform, duration: float = 2.0, rate: float = 1000.0, seed: int = 0
+) -> TrajectoryTable:
     """A wavy helix about the platform's home pose with a turning orientation, drive angles by IK."""
     rng = np.random.default_rng(seed)
     t = np.arange(round(duration * rate) + 1) / rate
     scale = float(platform.crank_lengths[0])
     phase = rng.uniform(0, 2 * np.pi, 3)
     w = 2 * np.pi / duration
-    position = platform.home_position - [0.0, 0.0, 0.5 * scale] + 0.15 * scale * np.column_stack(
-        [np.sin(w * t + phase[0]), np.cos(w * t + phase[1]), 0.5 * np.sin(2 * w * t + phase[2])]
+    position = (
+        platform.home_position
+        - [0.0, 0.0, 0.5 * scale]
+        + 0.15
+        * scale
+        * np.column_stack(
+            [np.sin(w * t + phase[0]), np.cos(w * t + phase[1]), 0.5 * np.sin(2 * w * t + phase[2])]
+        )
     )
     orientation = np.radians(4.0) * np.column_stack([np.sin(w * t), np.sin(2 * w * t), np.cos(w * t)])
     solved = ik(platform, position, orientation)
     assert solved.feasible.all()
-    omega = np.gradient(solved.theta, t, axis=0)  # rates that match theta(t): trajectory files are checked for it
+    omega = np.gradient(
+        solved.theta, t, axis=0
+    )  # rates that match theta(t): trajectory files are checked for it
     return TrajectoryTable(t, position, orientation, solved.theta, omega, np.gradient(omega, t, axis=0))
 
 
@@ -54,7 +71,9 @@ def _trace(container, name):
 
 
 def _points(trace) -> np.ndarray:
-    return np.column_stack([np.asarray(trace.x, dtype=float), np.asarray(trace.y, dtype=float), np.asarray(trace.z, dtype=float)])
+    return np.column_stack(
+        [np.asarray(trace.x, dtype=float), np.asarray(trace.y, dtype=float), np.asarray(trace.z, dtype=float)]
+    )
 
 
 # ---------------------------------------------------------------------------
@@ -76,7 +95,8 @@ def test_drawn_rig_is_the_computed_rig(platform):
         theta, pos, rpy = traj.theta[k], traj.position[k], traj.orientation[k]
         # CONVENTIONS, independently of crank_tips: C_i = A_i + l1 (sin theta u_i + cos theta e_z)
         tips = platform.base_joints + platform.crank_lengths[:, None] * (
-            np.sin(theta)[:, None] * platform.crank_directions + np.cos(theta)[:, None] * up)
+            np.sin(theta)[:, None] * platform.crank_directions + np.cos(theta)[:, None] * up
+        )
         np.testing.assert_allclose(tips, crank_tips(platform, theta), atol=1e-12)
         joints = platform_joints_world(platform, pos, rpy)
         for i, name in enumerate(LEG_TRACE_NAMES):
@@ -93,14 +113,18 @@ def test_drawn_rig_is_the_computed_rig(platform):
         assert f"t = {traj.t[k]:.3f} s" in frame.layout.title.text
         assert f"{np.degrees(theta[0]):.1f}" in frame.layout.title.text
     # the figure's own traces are frame 0
-    np.testing.assert_allclose(_points(_trace(fig.data, "leg 1")), _points(_trace(fig.frames[0].data, "leg 1")))
+    np.testing.assert_allclose(
+        _points(_trace(fig.data, "leg 1")), _points(_trace(fig.frames[0].data, "leg 1"))
+    )
 
 
 def test_frames_are_the_decimated_samples_and_play_in_real_time():
     traj = _trajectory(PAPER, duration=2.0)
     chosen = decimate(traj.t)
     fig = figure(PAPER, traj)
-    assert len(fig.frames) == len(chosen.index) == 60  # 2 s at 1 kHz, 30 frames per second: 34 ms steps, plus the last
+    assert (
+        len(fig.frames) == len(chosen.index) == 60
+    )  # 2 s at 1 kHz, 30 frames per second: 34 ms steps, plus the last
     assert [int(f.name) for f in fig.frames] == chosen.index.tolist()
     steps = np.diff(traj.t[chosen.index])
     np.testing.assert_allclose(steps[:-1], chosen.frame_seconds, rtol=1e-9)
@@ -178,7 +202,9 @@ def test_trajectory_of_another_platform_and_bad_values_are_refused():
     assert np.abs(closure_residual(other, traj.theta, traj.position, traj.orientation)).max() > 0.5
     with pytest.raises(ProblemFileError, match=r"does not belong to platform 'custom'.*leg \d's rod"):
         check_trajectory(other, traj)
-    bad = TrajectoryTable(traj.t[::-1].copy(), traj.position, traj.orientation, traj.theta, traj.omega, traj.alpha)
+    bad = TrajectoryTable(
+        traj.t[::-1].copy(), traj.position, traj.orientation, traj.theta, traj.omega, traj.alpha
+    )
     with pytest.raises(ProblemFileError, match="time must increase"):
         figure(PAPER, bad)
     theta = np.array(traj.theta)
@@ -189,9 +215,13 @@ def test_trajectory_of_another_platform_and_bad_values_are_refused():
 
 
 def test_import_rss_plan_does_not_load_plotly():
-    code = ("import sys, rss_plan, rss_plan.rigs.scene, rss_plan.io; "
-            "print(json.dumps([m for m in ('plotly', 'matplotlib') if m in sys.modules]))")
-    out = subprocess.run([sys.executable, "-c", "import json; " + code], capture_output=True, text=True, check=True).stdout
+    code = (
+        "import sys, rss_plan, rss_plan.rigs.scene, rss_plan.io; "
+        "print(json.dumps([m for m in ('plotly', 'matplotlib') if m in sys.modules]))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", "import json; " + code], capture_output=True, text=True, check=True
+    ).stdout
     assert json.loads(out) == []
 
 
@@ -208,7 +238,9 @@ def test_gif_frames_play_at_real_time(tmp_path):
     chosen = decimate(traj.t, max_frames=12 * 6 + 1, max_fps=12)
     with Image.open(out) as gif:
         assert gif.n_frames == len(chosen.index)
-        assert gif.info["duration"] == pytest.approx(1000 * chosen.frame_seconds, abs=10)  # GIF delays are in 10 ms
+        assert gif.info["duration"] == pytest.approx(
+            1000 * chosen.frame_seconds, abs=10
+        )  # GIF delays are in 10 ms
         first = np.asarray(gif.convert("RGB"), dtype=int)
         gif.seek(gif.n_frames // 2)
         middle = np.asarray(gif.convert("RGB"), dtype=int)
@@ -220,8 +252,15 @@ def test_gif_frames_play_at_real_time(tmp_path):
 # a real browser
 # ---------------------------------------------------------------------------
 CHROMIUM_ARGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
 ]
 
 
@@ -272,10 +311,14 @@ def test_html_in_headless_chromium_offline(tmp_path):
                 timeout=60_000,
             )
             page.wait_for_timeout(1500)
-            webgl = page.evaluate("() => { const c = document.querySelector('.gl-container canvas');"
-                                  " const g = c.getContext('webgl') || c.getContext('experimental-webgl');"
-                                  " return !!g && c.width > 0 && c.height > 0; }")
-            frames = page.evaluate("() => document.querySelector('.plotly-graph-div')._transitionData._frames.length")
+            webgl = page.evaluate(
+                "() => { const c = document.querySelector('.gl-container canvas');"
+                " const g = c.getContext('webgl') || c.getContext('experimental-webgl');"
+                " return !!g && c.width > 0 && c.height > 0; }"
+            )
+            frames = page.evaluate(
+                "() => document.querySelector('.plotly-graph-div')._transitionData._frames.length"
+            )
             before = page.screenshot(path=str(tmp_path / "before.png"))
             page.get_by_text("Play (real time)").click()
             page.wait_for_function(
@@ -285,7 +328,9 @@ def test_html_in_headless_chromium_offline(tmp_path):
             )
             page.wait_for_timeout(500)
             after = page.screenshot(path=str(tmp_path / "after.png"))
-            current = page.evaluate("() => document.querySelector('.plotly-graph-div')._fullLayout._currentFrame")
+            current = page.evaluate(
+                "() => document.querySelector('.plotly-graph-div')._fullLayout._currentFrame"
+            )
         finally:
             browser.close()
     assert errors == []
@@ -293,7 +338,10 @@ def test_html_in_headless_chromium_offline(tmp_path):
     assert webgl
     centre = _centre(before)
     dark = (centre.sum(axis=2) < 450).mean()  # legs, rods, shafts and labels
-    assert len(np.unique(centre.reshape(-1, 3), axis=0)) > 50 and dark > 0.002, (dark, "the 3D scene looks blank")
+    assert len(np.unique(centre.reshape(-1, 3), axis=0)) > 50 and dark > 0.002, (
+        dark,
+        "the 3D scene looks blank",
+    )
     assert frames == expected
     assert int(current) > 0
     changed = (np.abs(_centre(after) - centre).sum(axis=2) > 30).mean()
@@ -312,12 +360,30 @@ def test_cli_view_pose_trajectory_gif_and_repair(tmp_path, capsys):
     assert main(["view", str(PROBLEMS / "paper_spiral.toml"), "--out", str(out)]) == 0
     assert "one pose" in capsys.readouterr().out and out.stat().st_size > 1_000_000
     text = out.read_text()
-    assert "operating zone at roll, pitch, yaw" in text and "task path" in text and "<script src=\"http" not in text
+    assert (
+        "operating zone at roll, pitch, yaw" in text
+        and "task path" in text
+        and '<script src="http' not in text
+    )
 
     traj = _trajectory_csv(tmp_path)
     out = tmp_path / "anim.html"
     gif = tmp_path / "anim.gif"
-    assert main(["view", str(PROBLEMS / "paper_spiral.toml"), "--trajectory", str(traj), "--out", str(out), "--gif", str(gif)]) == 0
+    assert (
+        main(
+            [
+                "view",
+                str(PROBLEMS / "paper_spiral.toml"),
+                "--trajectory",
+                str(traj),
+                "--out",
+                str(out),
+                "--gif",
+                str(gif),
+            ]
+        )
+        == 0
+    )
     printed = capsys.readouterr().out
     assert f"({len(decimate(np.arange(2001) / 1000).index)} frames" in printed
     assert gif.stat().st_size > 0 and "Play (real time)" in out.read_text()
@@ -356,7 +422,9 @@ def test_cli_view_bad_inputs(tmp_path, capsys):
 
     missing = tmp_path / "missing.csv"
     drop = header.index("theta_3")
-    missing.write_text("\n".join(",".join(c for k, c in enumerate(line.split(",")) if k != drop) for line in lines) + "\n")
+    missing.write_text(
+        "\n".join(",".join(c for k, c in enumerate(line.split(",")) if k != drop) for line in lines) + "\n"
+    )
     nan = tmp_path / "nan.csv"
     row = lines[7].split(",")
     row[TRAJECTORY_COLUMNS.index("z")] = "nan"

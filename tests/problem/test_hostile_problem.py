@@ -46,7 +46,10 @@ def problem(tmp_path, content, name="p.toml"):
     [
         (b"[limits]\nvelocity = 2.0 # \xff\n", "not UTF-8 text (byte 0xff on line 2)"),
         (b"# " + b"x" * (2 << 20) + b"\n", "problem file larger than 1 MiB"),
-        ("[limits]\nvelocity = 1" + "0" * 400 + "\n", "[limits] velocity: must be a number a float can hold, got an integer of 401 digits"),
+        (
+            "[limits]\nvelocity = 1" + "0" * 400 + "\n",
+            "[limits] velocity: must be a number a float can hold, got an integer of 401 digits",
+        ),
         ("a = " + "1" * 5000 + "\n", "an integer literal too long to read"),
         ("a = " + "[" * 200000 + "\n", "nested too deeply"),
         ("[output]\nrate_hz = 0.001\n", "[output] rate_hz: must be from 1 to 100000 Hz"),
@@ -75,8 +78,11 @@ def test_an_endless_device_as_platform_file_is_refused_unread():
     "command, args, fragment",
     [
         ("stream", ["[output]\nrate_hz = 0.001\n"], "[output] rate_hz"),
-        ("check", ["[path]\nkind = 'line'\nstart = [0, 0, 240]\nend = [10, 0, 240]\n[repair]\nresolution = 1e-9\n"],
-         "[repair] resolution: must be from 1e-06"),
+        (
+            "check",
+            ["[path]\nkind = 'line'\nstart = [0, 0, 240]\nend = [10, 0, 240]\n[repair]\nresolution = 1e-9\n"],
+            "[repair] resolution: must be from 1e-06",
+        ),
         ("workspace", ["[workspace]\nstep = 0.01\n"], "[workspace] step: a grid of"),
     ],
 )
@@ -98,7 +104,10 @@ def test_every_command_refuses_the_file_before_working(tmp_path, command, args, 
         (["workspace", "--step", "1e300"], "--step must be from 0.001 to 10000 mm"),
         (["workspace", "--step", "1e-320"], "points is too large"),
         (["workspace", "--step", "0.001"], "points is too large (at most 1,000,000,000)"),
-        (["workspace", "--orientation-deg", "0", "0", "inf"], "--orientation-deg must be three finite angles"),
+        (
+            ["workspace", "--orientation-deg", "0", "0", "inf"],
+            "--orientation-deg must be three finite angles",
+        ),
     ],
 )
 def test_hostile_command_line_numbers_exit_2(args, fragment):
@@ -127,7 +136,11 @@ _KEYS = [
 )
 def test_bad_numbers_through_the_cli_name_the_key(tmp_path_factory, key, value):
     section, name = key
-    text = repr(value) if isinstance(value, int) else {math.inf: "inf", -math.inf: "-inf"}.get(value, repr(value))
+    text = (
+        repr(value)
+        if isinstance(value, int)
+        else {math.inf: "inf", -math.inf: "-inf"}.get(value, repr(value))
+    )
     text = "nan" if isinstance(value, float) and math.isnan(value) else text
     extra = "preset = 'paper'\n" if section == "platform" else ""
     path = problem(tmp_path_factory.mktemp("cli"), f"[{section}]\n{extra}{name} = {text}\n")

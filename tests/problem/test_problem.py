@@ -79,14 +79,20 @@ max_deviation_mm = inf
         ("[limits]\ntheta_deg = [90, -90]\n", r"\[limits\] theta_deg: lower 90.0 > upper -90.0"),
         ("[limits]\ntheta_deg = [-200, 90]\n", r"\[limits\] theta_deg: must lie within \[-180, 180\] deg"),
         ("[limits]\ntheta = [-1, 4]\n", r"\[limits\] theta: must lie within \[-3.14159, 3.14159\] rad"),
-        ("[limits]\ntheta = [-1, 1]\ntheta_deg = [-1, 1]\n", r"\[limits\] theta: give theta or theta_deg, not both"),
+        (
+            "[limits]\ntheta = [-1, 1]\ntheta_deg = [-1, 1]\n",
+            r"\[limits\] theta: give theta or theta_deg, not both",
+        ),
         ("[output]\nrate_hz = 0\n", r"\[output\] rate_hz: must be positive"),
         ("[output]\nrate_hz = nan\n", r"\[output\] rate_hz: must be finite"),
         ("[workspace]\nstep = true\n", r"\[workspace\] step: must be a number, got True"),
         ("[repair]\nfree = ['w']\n", r"\[repair\] free: unknown coordinate 'w'"),
         ("[repair]\nfixed_endpoints = 1\n", r"\[repair\] fixed_endpoints: must be true or false"),
         ("[platform]\npreset = 'paper'\nlegz = 1\n", r"p\.toml: \[platform\] legz: unknown key"),
-        ("[platform]\npreset = 'paper'\nl1 = -5.0\n", r"p\.toml: \[platform\] l1: crank length must be positive, got -5\.0"),
+        (
+            "[platform]\npreset = 'paper'\nl1 = -5.0\n",
+            r"p\.toml: \[platform\] l1: crank length must be positive, got -5\.0",
+        ),
         ("output = 3\n", r"\[output\] must be a table"),
         ("[limits\n", r"p\.toml: not valid TOML"),
     ],
@@ -172,7 +178,11 @@ def test_leg_table_errors_name_the_leg():
 
 
 def test_platform_errors_name_the_section_once(tmp_path):
-    for text in ("[platform]\npreset = 'paper'\nlegz = 1\n", "[platform]\npreset = 'paper'\nl2 = 0\n", "[platform]\nR = 1.0\n"):
+    for text in (
+        "[platform]\npreset = 'paper'\nlegz = 1\n",
+        "[platform]\npreset = 'paper'\nl2 = 0\n",
+        "[platform]\nR = 1.0\n",
+    ):
         with pytest.raises(ProblemFileError) as info:
             load_problem(write(tmp_path, text))
         assert str(info.value).count("[platform]") == 1, str(info.value)
@@ -192,7 +202,10 @@ def test_a_bad_length_is_named_as_such(key, what, value):
 
 
 def test_a_joint_without_crank_side_says_which_keys_to_change():
-    with pytest.raises(ProblemFileError, match=r"\[platform\] phi_mp_deg = 30.0, r = 170.0: leg 1: the platform joint has no offset"):
+    with pytest.raises(
+        ProblemFileError,
+        match=r"\[platform\] phi_mp_deg = 30.0, r = 170.0: leg 1: the platform joint has no offset",
+    ):
         platform_from_table({"preset": "paper", "phi_mp_deg": 30.0, "r": 170.0})
 
 
@@ -205,28 +218,61 @@ def test_a_joint_without_crank_side_says_which_keys_to_change():
         ({"output": {"rate_hz": 0.001}}, r"\[output\] rate_hz: must be from 1 to 100000 Hz, got 0\.001"),
         ({"output": {"rate_hz": 1e9}}, r"\[output\] rate_hz: must be from 1 to 100000 Hz"),
         ({"stream": {"check_step_deg": 1e-9}}, r"\[stream\] check_step_deg: must be from 0\.01 to 10 deg"),
-        ({"stream": {"target_timeout_s": 1e-9}}, r"\[stream\] target_timeout_s: must be from 0\.001 to 1e\+06 s"),
-        ({"stream": {"crank_rod_margin_deg": 90}}, r"\[stream\] crank_rod_margin_deg: must be at most 45 deg"),
-        ({"stream": {"initial_pose": [0, 0, 1e9, 0, 0, 0]}}, r"\[stream\] initial_pose: x, y, z must be within"),
+        (
+            {"stream": {"target_timeout_s": 1e-9}},
+            r"\[stream\] target_timeout_s: must be from 0\.001 to 1e\+06 s",
+        ),
+        (
+            {"stream": {"crank_rod_margin_deg": 90}},
+            r"\[stream\] crank_rod_margin_deg: must be at most 45 deg",
+        ),
+        (
+            {"stream": {"initial_pose": [0, 0, 1e9, 0, 0, 0]}},
+            r"\[stream\] initial_pose: x, y, z must be within",
+        ),
         ({"repair": {"margin_deg": 90}}, r"\[repair\] margin_deg: must be at most 45 deg, got 90"),
-        ({"repair": {"singularity_margin_deg": 46}}, r"\[repair\] singularity_margin_deg: must be at most 45 deg"),
-        ({"repair": {"samples": 100000}}, r"\[repair\] samples: must be an integer from 2 to 10000, got 100000"),
+        (
+            {"repair": {"singularity_margin_deg": 46}},
+            r"\[repair\] singularity_margin_deg: must be at most 45 deg",
+        ),
+        (
+            {"repair": {"samples": 100000}},
+            r"\[repair\] samples: must be an integer from 2 to 10000, got 100000",
+        ),
         ({"repair": {"samples": 2.5}}, r"\[repair\] samples: must be an integer"),
         ({"repair": {"resolution": 1e-12}}, r"\[repair\] resolution: must be from 1e-06 to 1000"),
-        ({"repair": {"position_weight": 1e300}}, r"\[repair\] position_weight: must be from 1e-06 to 1e\+12 per mm\^2"),
+        (
+            {"repair": {"position_weight": 1e300}},
+            r"\[repair\] position_weight: must be from 1e-06 to 1e\+12 per mm\^2",
+        ),
         ({"repair": {"max_deviation_mm": 1e300}}, r"\[repair\] max_deviation_mm: must be at most 100000 mm"),
         ({"limits": {"velocity": math.inf}}, r"\[limits\] velocity: must be at most 1000 rad/s, got inf"),
         ({"limits": {"jerk": 1e12}}, r"\[limits\] jerk: must be at most 1e\+09 rad/s\^3"),
         ({"workspace": {"step": 1e-9}}, r"\[workspace\] step: must be from 0\.001 to 10000 mm"),
-        ({"workspace": {"step": 0.01}}, r"\[workspace\] step: a grid of [\d,]+ points is too large \(at most 1,000,000,000\)"),
+        (
+            {"workspace": {"step": 0.01}},
+            r"\[workspace\] step: a grid of [\d,]+ points is too large \(at most 1,000,000,000\)",
+        ),
         ({"workspace": {"x": [-1e300, 0]}}, r"\[workspace\] x: must be from -100000 to 100000 mm"),
-        ({"workspace": {"orientation_deg": [0, 0, 1e6]}}, r"\[workspace\] orientation_deg: must be from -360 to 360 deg"),
+        (
+            {"workspace": {"orientation_deg": [0, 0, 1e6]}},
+            r"\[workspace\] orientation_deg: must be from -360 to 360 deg",
+        ),
         ({"platform": {"preset": "paper", "l1": 1e300}}, r"\[platform\] l1: must be at most 100000 mm"),
-        ({"platform": {"preset": "paper", "h_b": -1e9}}, r"\[platform\] h_b: must be from -100000 to 100000 mm"),
-        ({"platform": {"preset": "paper", "phi_b_deg": 1e5}}, r"\[platform\] phi_b_deg: must be from -360 to 360 deg"),
+        (
+            {"platform": {"preset": "paper", "h_b": -1e9}},
+            r"\[platform\] h_b: must be from -100000 to 100000 mm",
+        ),
+        (
+            {"platform": {"preset": "paper", "phi_b_deg": 1e5}},
+            r"\[platform\] phi_b_deg: must be from -360 to 360 deg",
+        ),
         ({"platform": {"preset": ["paper"]}}, r"\[platform\] preset: unknown platform preset \['paper'\]"),
         ({"stream": {"drive_map": {"scale": 1e300}}}, r"\[stream\.drive_map\]: scale must be at most 1e\+09"),
-        ({"stream": {"drive_map": {"scale": 1, "range": [0, 10**400]}}}, r"\[stream\.drive_map\]: range must hold numbers a float"),
+        (
+            {"stream": {"drive_map": {"scale": 1, "range": [0, 10**400]}}},
+            r"\[stream\.drive_map\]: range must hold numbers a float",
+        ),
     ],
 )
 def test_numbers_outside_their_documented_range_are_refused(data, message):
@@ -261,7 +307,9 @@ def test_margin_must_leave_part_of_the_drive_range():
 
 def test_resolution_is_refused_when_the_check_would_take_too_many_steps():
     helix = {"kind": "helix", "radius": 30.0, "omega": 0.4, "pitch": 1.5, "z0": 225.0, "s": [0.0, 20.0]}
-    with pytest.raises(ProblemFileError, match=r"\[repair\] resolution: 1e-06 over s in \[0, 20\] is 2e\+07 check steps"):
+    with pytest.raises(
+        ProblemFileError, match=r"\[repair\] resolution: 1e-06 over s in \[0, 20\] is 2e\+07 check steps"
+    ):
         problem_from_dict({"path": helix, "repair": {"resolution": 1e-6}})
     assert problem_from_dict({"path": helix, "repair": {"resolution": 1e-5}}).repair.resolution == 1e-5
 
@@ -269,11 +317,15 @@ def test_resolution_is_refused_when_the_check_would_take_too_many_steps():
 def test_platform_leg_numbers_are_range_checked():
     legs = leg_tables(Platform.paper())
     legs[3]["base_joint"] = [1e9, 0, 0]
-    with pytest.raises(ProblemFileError, match=r"\[platform\.legs\] leg 4, base_joint: must be from -100000 to 100000 mm"):
+    with pytest.raises(
+        ProblemFileError, match=r"\[platform\.legs\] leg 4, base_joint: must be from -100000 to 100000 mm"
+    ):
         platform_from_table({"legs": legs, "l1": 68.0, "l2": 168.0})
     legs = leg_tables(Platform.paper())
     legs[0]["theta_limits_deg"] = [-400, 0]
-    with pytest.raises(ProblemFileError, match=r"\[platform\.legs\] leg 1, theta_limits_deg: must be from -360 to 360 deg"):
+    with pytest.raises(
+        ProblemFileError, match=r"\[platform\.legs\] leg 1, theta_limits_deg: must be from -360 to 360 deg"
+    ):
         platform_from_table({"legs": legs, "l1": 68.0, "l2": 168.0})
 
 
@@ -283,7 +335,10 @@ def test_platform_leg_numbers_are_range_checked():
         (b"[limits]\nvelocity = 2.0 # \xff\xfe\n", r"p\.toml: not UTF-8 text \(byte 0xff on line 2\)"),
         (b"# " + b"x" * (1 << 20) + b"\n", r"p\.toml: problem file larger than 1 MiB; refused"),
         (b"a = " + b"1" * 5000 + b"\n", r"p\.toml: not valid TOML here: an integer literal too long"),
-        (b"a = " + b"[" * 100000 + b"\n", r"p\.toml: not valid TOML here: arrays or tables nested too deeply"),
+        (
+            b"a = " + b"[" * 100000 + b"\n",
+            r"p\.toml: not valid TOML here: arrays or tables nested too deeply",
+        ),
     ],
 )
 def test_hostile_files_are_refused_naming_the_file(tmp_path, content, message):
@@ -305,8 +360,10 @@ _LEGS = leg_tables(Platform.paper())
 _SCALAR, _PAIR, _TRIPLE, _SIX = (1,), (2,), (3,), (6,)
 #: (section, key, shapes it takes, the rest of the section)
 NUMERIC_KEYS = [
-    *[("platform", k, _SCALAR, {"preset": "paper"}) for k in ("R", "r", "h_b", "h_mp", "l1", "l2", "phi_b", "phi_mp",
-                                                               "phi_b_deg", "phi_mp_deg")],
+    *[
+        ("platform", k, _SCALAR, {"preset": "paper"})
+        for k in ("R", "r", "h_b", "h_mp", "l1", "l2", "phi_b", "phi_mp", "phi_b_deg", "phi_mp_deg")
+    ],
     ("platform", "branch", _SCALAR + _SIX, {"preset": "paper"}),
     ("platform", "l1", _SCALAR, {"legs": _LEGS, "l2": 168.0}),
     *[("limits", k, _SCALAR + _SIX, {}) for k in ("velocity", "acceleration", "jerk")],
@@ -317,9 +374,23 @@ NUMERIC_KEYS = [
     ("workspace", "step", _SCALAR, {}),
     ("workspace", "orientation", _TRIPLE, {}),
     ("workspace", "orientation_deg", _TRIPLE, {}),
-    *[("repair", k, _SCALAR, {}) for k in ("margin_deg", "singularity_margin_deg", "smoothness", "max_deviation_mm",
-                                            "position_weight", "orientation_weight", "samples", "resolution")],
-    *[("stream", k, _SCALAR, {}) for k in ("target_timeout_s", "check_step_deg", "crank_rod_margin_deg", "platform_margin")],
+    *[
+        ("repair", k, _SCALAR, {})
+        for k in (
+            "margin_deg",
+            "singularity_margin_deg",
+            "smoothness",
+            "max_deviation_mm",
+            "position_weight",
+            "orientation_weight",
+            "samples",
+            "resolution",
+        )
+    ],
+    *[
+        ("stream", k, _SCALAR, {})
+        for k in ("target_timeout_s", "check_step_deg", "crank_rod_margin_deg", "platform_margin")
+    ],
     ("stream", "initial_pose", _SIX, {}),
     ("stream", "initial_pose_deg", _SIX, {}),
     *[("stream.drive_map", k, _SCALAR + _SIX, {"scale": 100.0}) for k in ("scale", "offset", "sign")],
@@ -339,7 +410,9 @@ def _document(section, key, rest, value):
     return {section: table}
 
 
-@pytest.mark.parametrize("section, key, shapes, rest", NUMERIC_KEYS, ids=lambda v: v if isinstance(v, str) else "")
+@pytest.mark.parametrize(
+    "section, key, shapes, rest", NUMERIC_KEYS, ids=lambda v: v if isinstance(v, str) else ""
+)
 @settings(max_examples=60, deadline=None)
 @given(data=st.data())
 def test_any_number_gives_a_problem_or_an_error_naming_the_key(section, key, shapes, rest, data):

@@ -1,4 +1,5 @@
-"""Design studies over the paired hobby layout (rss_plan.rigs.layouts.paired_layout), against the layouts and presets directly."""
+"""Design studies over the paired hobby layout (rss_plan.rigs.layouts.paired_layout), against the layouts and
+presets directly."""
 
 from __future__ import annotations
 
@@ -25,9 +26,20 @@ TILTS = [[0, 0, 0], [0, 6, 0]]
 
 
 def paired_study(paired=None, **design):
-    base = {"layout": "paired", "method": "lhs", "samples": 5, "seed": 8, "dexterity_points": 40, "orientations_deg": TILTS,
-            "parameters": {"rod_length": [110.0, 150.0], "crank_length": [35.0, 60.0], "platform_half_angle_deg": [25.0, 50.0],
-                           "base_radius": {"values": [75.0, 85.0]}}}
+    base = {
+        "layout": "paired",
+        "method": "lhs",
+        "samples": 5,
+        "seed": 8,
+        "dexterity_points": 40,
+        "orientations_deg": TILTS,
+        "parameters": {
+            "rod_length": [110.0, 150.0],
+            "crank_length": [35.0, 60.0],
+            "platform_half_angle_deg": [25.0, 50.0],
+            "base_radius": {"values": [75.0, 85.0]},
+        },
+    }
     base.update(design)
     if paired is not None:
         base["paired"] = paired
@@ -43,13 +55,26 @@ def zone_counts(platform):
 def test_rows_equal_the_zone_of_paired_layout():
     study = paired_study(paired={"horns": "inward", "servo_range_deg": [-80, 80]})
     designs = study_designs(study)
-    assert len(designs) == 6 and study.space.free_names == ("base_radius", "platform_half_angle", "crank_length", "rod_length")
+    assert len(designs) == 6 and study.space.free_names == (
+        "base_radius",
+        "platform_half_angle",
+        "crank_length",
+        "rod_length",
+    )
     for design in designs[1:4]:
         row = evaluate_design(study, design)
         v = dict(zip(PAIRED.parameters, design.parameters))
-        direct = paired_layout(v["base_radius"], v["base_half_angle"], v["platform_radius"], v["platform_half_angle"],
-                               crank_length=v["crank_length"], rod_length=v["rod_length"], rotation=v["rotation"],
-                               horns="inward", servo_range=np.radians([-80.0, 80.0]))
+        direct = paired_layout(
+            v["base_radius"],
+            v["base_half_angle"],
+            v["platform_radius"],
+            v["platform_half_angle"],
+            crank_length=v["crank_length"],
+            rod_length=v["rod_length"],
+            rotation=v["rotation"],
+            horns="inward",
+            servo_range=np.radians([-80.0, 80.0]),
+        )
         per_orientation, common = zone_counts(direct)
         assert row["status"] in ("ok", "empty"), row["reason"]
         assert [row["count_o0"], row["count_o1"]] == per_orientation
@@ -86,7 +111,15 @@ def test_best_design_file_is_the_same_rig(tmp_path, capsys):
     text = problem_text(study, row)
     problem = problem_from_dict(tomllib.loads(text))
     built = study.space.build([row[p] for p in PAIRED.parameters], study.drive_limits, "x")
-    for field in ("base_joints", "platform_joints", "crank_directions", "crank_lengths", "rod_lengths", "branches", "drive_limits"):
+    for field in (
+        "base_joints",
+        "platform_joints",
+        "crank_directions",
+        "crank_lengths",
+        "rod_lengths",
+        "branches",
+        "drive_limits",
+    ):
         assert np.array_equal(getattr(problem.platform, field), getattr(built, field)), field
     assert np.array_equal(problem.platform.home, built.home)
     path = tmp_path / "best.toml"
@@ -109,16 +142,23 @@ def test_processes_match_in_process():
     assert pickle.loads(pickle.dumps(study)).space.options == study.space.options
 
 
-@pytest.mark.parametrize("design, extra, match", [
-    ({"parameters": {"R": [150, 190]}}, {}, r"\[design.parameters\] R: unknown key"),
-    ({"parameters": {"rotation": [0, 1]}}, {}, r"rotation: give the angle in degrees as rotation_deg"),
-    ({"paired": {"horns": "up"}}, {}, r"\[design.paired\] horns: must be one of"),
-    ({"paired": {"servo_range_deg": [90, -90]}}, {}, r"servo_range_deg"),
-    ({"paired": {"servo": 1}}, {}, r"\[design.paired\] servo: unknown key"),
-    ({}, {"limits": {"theta_deg": [-80, 80]}}, r"\[limits\] theta_deg: a paired layout's drive range is its servo range"),
-    ({"layout": "table1", "paired": {}}, {}, r'\[design\] paired: layout options need layout = "paired"'),
-    ({"layout": "delta"}, {}, r"\[design\] layout: must be one of"),
-])
+@pytest.mark.parametrize(
+    "design, extra, match",
+    [
+        ({"parameters": {"R": [150, 190]}}, {}, r"\[design.parameters\] R: unknown key"),
+        ({"parameters": {"rotation": [0, 1]}}, {}, r"rotation: give the angle in degrees as rotation_deg"),
+        ({"paired": {"horns": "up"}}, {}, r"\[design.paired\] horns: must be one of"),
+        ({"paired": {"servo_range_deg": [90, -90]}}, {}, r"servo_range_deg"),
+        ({"paired": {"servo": 1}}, {}, r"\[design.paired\] servo: unknown key"),
+        (
+            {},
+            {"limits": {"theta_deg": [-80, 80]}},
+            r"\[limits\] theta_deg: a paired layout's drive range is its servo range",
+        ),
+        ({"layout": "table1", "paired": {}}, {}, r'\[design\] paired: layout options need layout = "paired"'),
+        ({"layout": "delta"}, {}, r"\[design\] layout: must be one of"),
+    ],
+)
 def test_paired_study_errors(design, extra, match):
     data = {"design": {"layout": "paired", **design}, **extra}
     with pytest.raises(ProblemFileError, match=match) as info:

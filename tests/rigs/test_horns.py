@@ -20,8 +20,15 @@ EZ = np.array([0.0, 0.0, 1.0])
 # The paper's platform told as horns: the horn level toward u_i at the servo's zero, the servo turning it
 # down as the reading grows (servo = 90 deg - theta), range 0..180 deg.
 PAPER_AXES = np.cross(EZ, PAPER.crank_directions)
-PAPER_HORNS = dict(crank_lengths=68.0, rod_lengths=168.0, servo_signs=-1, servo_zero_offsets=0.0,
-                   servo_ranges=(0.0, math.pi), home=[0, 0, 250, 0, 0, 0], name="paper-horns")
+PAPER_HORNS = dict(
+    crank_lengths=68.0,
+    rod_lengths=168.0,
+    servo_signs=-1,
+    servo_zero_offsets=0.0,
+    servo_ranges=(0.0, math.pi),
+    home=[0, 0, 250, 0, 0, 0],
+    name="paper-horns",
+)
 
 
 def random_poses(rng, n, spread=25.0, tilt=0.08, z=(225.0, 270.0)):
@@ -33,7 +40,9 @@ def horn_readings(platform, theta, axes, horns, signs, zeros, ranges):
     """Servo readings measured on the mechanism: the angle the horn turned from its zero, about the shaft."""
     tips = crank_tips(platform, theta)
     crank = (tips - platform.base_joints) / platform.crank_lengths[:, None]
-    turned = np.arctan2(np.einsum("...ij,ij->...i", np.cross(horns, crank), axes), np.einsum("ij,...ij->...i", horns, crank))
+    turned = np.arctan2(
+        np.einsum("...ij,ij->...i", np.cross(horns, crank), axes), np.einsum("ij,...ij->...i", horns, crank)
+    )
     reading = zeros + signs * turned
     middle = ranges.mean(axis=-1)
     return middle + (reading - middle + math.pi) % (2 * math.pi) - math.pi
@@ -41,7 +50,9 @@ def horn_readings(platform, theta, axes, horns, signs, zeros, ranges):
 
 def test_paper_told_as_horns_reproduces_paper_ik_and_servo_readings():
     rng = np.random.default_rng(10)
-    q = platform_from_horns(PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, PAPER.crank_directions, **PAPER_HORNS)
+    q = platform_from_horns(
+        PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, PAPER.crank_directions, **PAPER_HORNS
+    )
     np.testing.assert_array_equal(q.branches, 1.0)
     np.testing.assert_allclose(q.crank_directions, PAPER.crank_directions, atol=1e-15)
     np.testing.assert_allclose(q.drive_limits, PAPER.drive_limits, atol=1e-12)
@@ -55,7 +66,9 @@ def test_paper_told_as_horns_reproduces_paper_ik_and_servo_readings():
     np.testing.assert_allclose(theta, ref.theta[ok], atol=1e-12)
     servo = q.drives.to_command(theta)
     np.testing.assert_allclose(servo, 90.0 - np.degrees(ref.theta[ok]), atol=1e-9)
-    measured = horn_readings(q, theta, PAPER_AXES, PAPER.crank_directions, -1.0, 0.0, np.tile([0.0, math.pi], (6, 1)))
+    measured = horn_readings(
+        q, theta, PAPER_AXES, PAPER.crank_directions, -1.0, 0.0, np.tile([0.0, math.pi], (6, 1))
+    )
     np.testing.assert_allclose(servo, np.degrees(measured), atol=1e-9)
     np.testing.assert_allclose(q.drives.to_theta(servo), theta, atol=1e-12)
 
@@ -64,14 +77,18 @@ def test_paper_told_as_horns_reproduces_paper_ik_and_servo_readings():
 def test_flipped_horn_is_refused_naming_the_leg(leg):
     horns = np.array(PAPER.crank_directions)
     horns[leg - 1] *= -1
-    with pytest.raises(GeometryError, match=rf"leg {leg}: at the home pose neither assembly fits .*folded.*"
-                                            rf"negate its horn_direction or its servo_sign"):
+    with pytest.raises(
+        GeometryError,
+        match=rf"leg {leg}: at the home pose neither assembly fits .*folded.*"
+        rf"negate its horn_direction or its servo_sign",
+    ):
         platform_from_horns(PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, horns, **PAPER_HORNS)
     # the advice works: flipping the servo sign of that leg instead describes the paper's leg again
     signs = -np.ones(6)
     signs[leg - 1] = 1.0
-    q = platform_from_horns(PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, horns,
-                            **{**PAPER_HORNS, "servo_signs": signs})
+    q = platform_from_horns(
+        PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, horns, **{**PAPER_HORNS, "servo_signs": signs}
+    )
     pos, rpy = random_poses(np.random.default_rng(leg), 50)
     np.testing.assert_allclose(ik(q, pos, rpy).theta, ik(PAPER, pos, rpy).theta, atol=1e-12)
 
@@ -99,8 +116,18 @@ def test_derived_home_is_the_pose_with_every_horn_at_its_zero():
     signs = np.array([1, -1, 1, -1, 1, -1.0])
     zeros = np.radians(rng.uniform(-10, 10, 6))
     ranges = np.column_stack([zeros - 1.3, zeros + 1.2])
-    q = platform_from_horns(base, top, axes, horns, crank_lengths=l1, rod_lengths=l2, servo_signs=signs,
-                            servo_zero_offsets=zeros, servo_ranges=ranges, unit="rad")
+    q = platform_from_horns(
+        base,
+        top,
+        axes,
+        horns,
+        crank_lengths=l1,
+        rod_lengths=l2,
+        servo_signs=signs,
+        servo_zero_offsets=zeros,
+        servo_ranges=ranges,
+        unit="rad",
+    )
     np.testing.assert_allclose(q.home_pose, [0, 0, 140.0, 0, 0, 0], atol=1e-7)
     home = ik(q, q.home_pose[:3], q.home_pose[3:])
     assert bool(home.feasible)
@@ -121,14 +148,24 @@ def test_command_units():
     common = dict(crank_lengths=l1, rod_lengths=l2)
     deg = platform_from_horns(base, top, axes, horns, **common)
     us = platform_from_horns(base, top, axes, horns, unit="us", **common)
-    counts = platform_from_horns(base, top, axes, horns, unit="counts", command_scale=4096 / (2 * math.pi),
-                                 command_offset=2048, **common)
+    counts = platform_from_horns(
+        base,
+        top,
+        axes,
+        horns,
+        unit="counts",
+        command_scale=4096 / (2 * math.pi),
+        command_offset=2048,
+        **common,
+    )
     pos, rpy = random_poses(rng, 100, spread=10.0, tilt=0.05, z=(130.0, 150.0))
     theta = ik(deg, pos, rpy).theta
     theta = theta[np.isfinite(theta).all(axis=1) & ik(deg, pos, rpy).feasible]
     reading = np.radians(deg.drives.to_command(theta))
     np.testing.assert_allclose(us.drives.to_command(theta), 1500 + 1000 / math.pi * reading, atol=1e-9)
-    np.testing.assert_array_equal(counts.drives.to_command(theta), np.round(2048 + 4096 / (2 * math.pi) * reading))
+    np.testing.assert_array_equal(
+        counts.drives.to_command(theta), np.round(2048 + 4096 / (2 * math.pi) * reading)
+    )
     assert us.drives.lower.tolist() == [1000.0] * 6 and us.drives.upper.tolist() == [2000.0] * 6
     with pytest.raises(GeometryError, match="unit 'counts' needs command_scale"):
         platform_from_horns(base, top, axes, horns, unit="counts", **common)
@@ -150,7 +187,9 @@ def test_horn_and_shaft_checks():
         platform_from_horns(base, top, axes, tilted, **common)
     tilted[4] = horns[4] + math.tan(math.radians(0.3)) * axes[4]  # within 0.5 deg: projected
     q = platform_from_horns(base, top, axes, tilted, **common)
-    np.testing.assert_allclose(q.home_pose, platform_from_horns(base, top, axes, horns, **common).home_pose, atol=1e-9)
+    np.testing.assert_allclose(
+        q.home_pose, platform_from_horns(base, top, axes, horns, **common).home_pose, atol=1e-9
+    )
     zero = horns.copy()
     zero[0] = 0.0
     with pytest.raises(GeometryError, match="horn_direction of leg 1 must be a non-zero direction"):
@@ -164,7 +203,8 @@ def test_horn_and_shaft_checks():
 
 
 def test_tilted_shafts_give_the_servo_readings_measured_on_the_mechanism():
-    """Shafts tipped 0.3 rad out of the horizontal (and one per pair the other way): the readings still match."""
+    """Shafts tipped 0.3 rad out of the horizontal (and one per pair the other way): the readings still
+    match."""
     rng = np.random.default_rng(6)
     base, top, axes, horns, l1, l2 = hobby_rig(rng)
     tipped = axes * math.cos(0.3) + np.outer([1, -1, 1, -1, 1, -1], EZ) * math.sin(0.3)
@@ -173,8 +213,18 @@ def test_tilted_shafts_give_the_servo_readings_measured_on_the_mechanism():
     signs = np.array([1, -1, 1, -1, 1, -1.0])
     zeros = np.zeros(6)
     ranges = np.column_stack([zeros - 1.4, zeros + 1.4])
-    q = platform_from_horns(base, top, tipped, horns2, crank_lengths=l1, rod_lengths=l2, servo_signs=signs,
-                            servo_zero_offsets=zeros, servo_ranges=ranges, unit="rad")
+    q = platform_from_horns(
+        base,
+        top,
+        tipped,
+        horns2,
+        crank_lengths=l1,
+        rod_lengths=l2,
+        servo_signs=signs,
+        servo_zero_offsets=zeros,
+        servo_ranges=ranges,
+        unit="rad",
+    )
     assert not q.vertical_cranks
     # theta turns about the shaft, one way or the other (the drive map's sign says which)
     np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", q.shaft_axes, tipped)), 1.0, atol=1e-12)
@@ -192,12 +242,16 @@ def test_tilted_shafts_give_the_servo_readings_measured_on_the_mechanism():
 def test_no_home_when_the_rods_cannot_close():
     rng = np.random.default_rng(7)
     base, top, axes, horns, l1, l2 = hobby_rig(rng)
-    with pytest.raises(GeometryError, match="no home pose: with every horn at its servo zero the rods cannot all close"):
+    with pytest.raises(
+        GeometryError, match="no home pose: with every horn at its servo zero the rods cannot all close"
+    ):
         platform_from_horns(base, top * [4.0, 4.0, 1.0], axes, horns, crank_lengths=l1, rod_lengths=l2)
 
 
 def test_horn_legs_zero_direction_and_sign():
-    legs = horn_legs(PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, PAPER.crank_directions, -1, 0.0, (0.0, math.pi))
+    legs = horn_legs(
+        PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, PAPER.crank_directions, -1, 0.0, (0.0, math.pi)
+    )
     for leg in legs:
         np.testing.assert_allclose(leg.zero_direction, EZ)
         assert leg.drive_sign == -1.0 and abs(leg.theta_zero - math.pi / 2) < 1e-12
@@ -216,11 +270,14 @@ def test_one_flipped_horn_of_a_hobby_rig_is_never_a_silent_folded_leg(home):
             platform_from_horns(base, top, axes, flipped, crank_lengths=l1, rod_lengths=l2, home=home)
         message = str(info.value)
         assert ("no home pose" in message and "negated" in message) or (
-            f"leg {leg} is in the folded assembly relative to legs" in message and "negate its horn_direction" in message)
+            f"leg {leg} is in the folded assembly relative to legs" in message
+            and "negate its horn_direction" in message
+        )
         # allowed on purpose, the folded leg is built (when a home exists)
         if "folded" in message:
-            q = platform_from_horns(base, top, axes, flipped, crank_lengths=l1, rod_lengths=l2, home=home,
-                                    mixed_assemblies=True)
+            q = platform_from_horns(
+                base, top, axes, flipped, crank_lengths=l1, rod_lengths=l2, home=home, mixed_assemblies=True
+            )
             assert q.branches[leg - 1] == -good.branches[leg - 1]
 
 
@@ -232,8 +289,15 @@ from rss_plan.problem import problem_from_dict  # noqa: E402
 
 
 def horn_leg_tables(base, top, axes, horns, **per_leg):
-    legs = [{"base_joint": base[i].tolist(), "platform_joint": top[i].tolist(), "shaft_axis": axes[i].tolist(),
-             "horn_direction": horns[i].tolist()} for i in range(6)]
+    legs = [
+        {
+            "base_joint": base[i].tolist(),
+            "platform_joint": top[i].tolist(),
+            "shaft_axis": axes[i].tolist(),
+            "horn_direction": horns[i].tolist(),
+        }
+        for i in range(6)
+    ]
     for key, values in per_leg.items():
         for leg, value in zip(legs, values):
             leg[key] = value
@@ -241,38 +305,66 @@ def horn_leg_tables(base, top, axes, horns, **per_leg):
 
 
 def test_horn_form_in_a_file_is_platform_from_horns():
-    legs = horn_leg_tables(PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, PAPER.crank_directions,
-                           servo_sign=[-1] * 6)
-    doc = {"platform": {"legs": legs, "l1": 68.0, "l2": 168.0, "servo_range_deg": [0, 180], "home_deg": [0, 0, 250, 0, 0, 0]}}
+    legs = horn_leg_tables(
+        PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, PAPER.crank_directions, servo_sign=[-1] * 6
+    )
+    doc = {
+        "platform": {
+            "legs": legs,
+            "l1": 68.0,
+            "l2": 168.0,
+            "servo_range_deg": [0, 180],
+            "home_deg": [0, 0, 250, 0, 0, 0],
+        }
+    }
     p = problem_from_dict(doc, "p.toml").platform
-    q = platform_from_horns(PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, PAPER.crank_directions, **PAPER_HORNS)
+    q = platform_from_horns(
+        PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, PAPER.crank_directions, **PAPER_HORNS
+    )
     pos, rpy = random_poses(np.random.default_rng(11), 100)
     np.testing.assert_array_equal(ik(p, pos, rpy).theta, ik(q, pos, rpy).theta)
     assert p.drives.unit == "deg" and np.array_equal(p.drives.offset, q.drives.offset)
     doc["drives"] = {"unit": "us", "offset": 1520}
     us = problem_from_dict(doc, "p.toml").platform.drives
-    np.testing.assert_allclose(us.to_command(np.zeros(6)), 1520 + 1000 / math.pi * (math.pi / 2))  # theta 0 reads 90 deg
+    np.testing.assert_allclose(
+        us.to_command(np.zeros(6)), 1520 + 1000 / math.pi * (math.pi / 2)
+    )  # theta 0 reads 90 deg
 
 
 def test_peer_style_horn_as_crank_direction_is_an_error_or_the_same_angles(caplog):
-    """Issue 10: the horn direction entered as crank_direction with the default branch is never silently folded."""
+    """Issue 10: the horn direction entered as crank_direction with the default branch is never silently
+    folded."""
     rng = np.random.default_rng(12)
     base, top, axes, horns, l1, l2 = hobby_rig(rng)
     home = [0, 0, 140.0, 0, 0, 0]
-    horn_form = problem_from_dict({"platform": {"legs": horn_leg_tables(base, top, axes, horns), "l1": l1, "l2": l2,
-                                                "home": home}}, "p.toml").platform
-    crank_legs = [{"base_joint": base[i].tolist(), "platform_joint": top[i].tolist(),
-                   "crank_direction": horns[i].tolist()} for i in range(6)]
-    with pytest.raises(ProblemFileError, match=r"p\.toml: \[platform\] leg 1: at the home pose .* "
-                                               r"default branch \+1 tilts the crank .* horn form"):
+    horn_form = problem_from_dict(
+        {"platform": {"legs": horn_leg_tables(base, top, axes, horns), "l1": l1, "l2": l2, "home": home}},
+        "p.toml",
+    ).platform
+    crank_legs = [
+        {
+            "base_joint": base[i].tolist(),
+            "platform_joint": top[i].tolist(),
+            "crank_direction": horns[i].tolist(),
+        }
+        for i in range(6)
+    ]
+    with pytest.raises(
+        ProblemFileError,
+        match=r"p\.toml: \[platform\] leg 1: at the home pose .* "
+        r"default branch \+1 tilts the crank .* horn form",
+    ):
         problem_from_dict({"platform": {"legs": crank_legs, "l1": l1, "l2": l2, "home": home}}, "p.toml")
     # without a home there is nothing to check it against: a warning says so
     with caplog.at_level("WARNING", logger="rss_plan.problem.platform"):
         problem_from_dict({"platform": {"legs": crank_legs, "l1": l1, "l2": l2}}, "p.toml")
-    assert "p.toml: [platform] legs: no branch and no home given" in caplog.text and "horn form" in caplog.text
+    assert (
+        "p.toml: [platform] legs: no branch and no home given" in caplog.text and "horn form" in caplog.text
+    )
     # what the message offers: the branch stated; then the crank form gives the horn form's angles
-    stated = problem_from_dict({"platform": {"legs": crank_legs, "l1": l1, "l2": l2, "home": home, "branch": -1}},
-                               "p.toml").platform
+    stated = problem_from_dict(
+        {"platform": {"legs": crank_legs, "l1": l1, "l2": l2, "home": home, "branch": -1}}, "p.toml"
+    ).platform
     pos, rpy = random_poses(rng, 200, spread=12.0, tilt=0.08, z=(128.0, 150.0))
     a, b = ik(horn_form, pos, rpy), ik(stated, pos, rpy)
     ok = a.reachable
@@ -284,37 +376,88 @@ def test_peer_style_horn_as_crank_direction_is_an_error_or_the_same_angles(caplo
 
 
 def test_crank_form_paper_keeps_working_and_a_given_home_needs_the_branch_stated():
-    legs = [{"base_joint": PAPER.base_joints[i].tolist(), "platform_joint": PAPER.platform_joints[i].tolist(),
-             "crank_direction": PAPER.crank_directions[i].tolist()} for i in range(6)]
+    legs = [
+        {
+            "base_joint": PAPER.base_joints[i].tolist(),
+            "platform_joint": PAPER.platform_joints[i].tolist(),
+            "crank_direction": PAPER.crank_directions[i].tolist(),
+        }
+        for i in range(6)
+    ]
     p = problem_from_dict({"platform": {"legs": legs, "l1": 68.0, "l2": 168.0}}, "p.toml").platform
     np.testing.assert_array_equal(p.branches, 1.0)
     with pytest.raises(ProblemFileError, match=r"leg 1: at the home pose \[0.0, 0.0, 250.0, .*give branch"):
-        problem_from_dict({"platform": {"legs": legs, "l1": 68.0, "l2": 168.0, "home": [0, 0, 250, 0, 0, 0]}}, "p.toml")
-    q = problem_from_dict({"platform": {"legs": legs, "l1": 68.0, "l2": 168.0, "home": [0, 0, 250, 0, 0, 0],
-                                        "branch": 1}}, "p.toml").platform
+        problem_from_dict(
+            {"platform": {"legs": legs, "l1": 68.0, "l2": 168.0, "home": [0, 0, 250, 0, 0, 0]}}, "p.toml"
+        )
+    q = problem_from_dict(
+        {"platform": {"legs": legs, "l1": 68.0, "l2": 168.0, "home": [0, 0, 250, 0, 0, 0], "branch": 1}},
+        "p.toml",
+    ).platform
     np.testing.assert_array_equal(q.home_pose, [0, 0, 250, 0, 0, 0])
 
 
-@pytest.mark.parametrize("doc, message", [
-    ({"platform": {"preset": "paper"}, "drives": {"unit": "deg"}, "stream": {"drive_map": {"unit": "deg"}}},
-     r"p\.toml: \[drives\] and \[stream\.drive_map\] both given"),
-    ({"platform": {"legs": "HORNS", "l1": 68, "l2": 168, "servo_range_deg": [0, 180], "home": [0, 0, 250, 0, 0, 0]},
-      "drives": {"unit": "deg", "sign": -1}}, r"\[drives\]: sign: with the horn form .* servo_sign"),
-    ({"platform": {"legs": "HORNS", "l1": 68, "l2": 168, "branch": 1}}, r"\[platform\] branch: cannot be combined with the horn form"),
-    ({"platform": {"legs": "MIXED", "l1": 68, "l2": 168}}, r"\[platform\.legs\] leg 2, crank_direction: belongs to the crank form"),
-    ({"platform": {"legs": "HORNS", "l1": 68, "l2": 168, "servo_range_deg": [90, -90]}}, r"servo_range_deg: must be \[lo, hi\]"),
-    ({"platform": {"legs": "HORNS", "l1": 68, "l2": 168, "home": [0, 0, 250, 0, 0]}}, r"\[platform\] home: must be a list of 6"),
-    ({"platform": {"preset": "paper", "home": [0, 0, 250], "home_deg": [0, 0, 250]}}, r"give home or home_deg, not both"),
-    ({"platform": {"preset": "paper"}, "drives": {"unit": "us", "range": [1100, 1900]}},
-     r"\[drives\] range: drive 1: drive range .* outside the valid range \[1100, 1900\] us"),
-])
+@pytest.mark.parametrize(
+    "doc, message",
+    [
+        (
+            {
+                "platform": {"preset": "paper"},
+                "drives": {"unit": "deg"},
+                "stream": {"drive_map": {"unit": "deg"}},
+            },
+            r"p\.toml: \[drives\] and \[stream\.drive_map\] both given",
+        ),
+        (
+            {
+                "platform": {
+                    "legs": "HORNS",
+                    "l1": 68,
+                    "l2": 168,
+                    "servo_range_deg": [0, 180],
+                    "home": [0, 0, 250, 0, 0, 0],
+                },
+                "drives": {"unit": "deg", "sign": -1},
+            },
+            r"\[drives\]: sign: with the horn form .* servo_sign",
+        ),
+        (
+            {"platform": {"legs": "HORNS", "l1": 68, "l2": 168, "branch": 1}},
+            r"\[platform\] branch: cannot be combined with the horn form",
+        ),
+        (
+            {"platform": {"legs": "MIXED", "l1": 68, "l2": 168}},
+            r"\[platform\.legs\] leg 2, crank_direction: belongs to the crank form",
+        ),
+        (
+            {"platform": {"legs": "HORNS", "l1": 68, "l2": 168, "servo_range_deg": [90, -90]}},
+            r"servo_range_deg: must be \[lo, hi\]",
+        ),
+        (
+            {"platform": {"legs": "HORNS", "l1": 68, "l2": 168, "home": [0, 0, 250, 0, 0]}},
+            r"\[platform\] home: must be a list of 6",
+        ),
+        (
+            {"platform": {"preset": "paper", "home": [0, 0, 250], "home_deg": [0, 0, 250]}},
+            r"give home or home_deg, not both",
+        ),
+        (
+            {"platform": {"preset": "paper"}, "drives": {"unit": "us", "range": [1100, 1900]}},
+            r"\[drives\] range: drive 1: drive range .* outside the valid range \[1100, 1900\] us",
+        ),
+    ],
+)
 def test_horn_form_file_errors(doc, message):
-    horns = horn_leg_tables(PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, PAPER.crank_directions,
-                            servo_sign=[-1] * 6)
+    horns = horn_leg_tables(
+        PAPER.base_joints, PAPER.platform_joints, PAPER_AXES, PAPER.crank_directions, servo_sign=[-1] * 6
+    )
     if doc["platform"].get("legs") == "HORNS":
         doc["platform"]["legs"] = horns
     elif doc["platform"].get("legs") == "MIXED":
-        horns[1] = {**{k: horns[1][k] for k in ("base_joint", "platform_joint")}, "crank_direction": [0, 1, 0]}
+        horns[1] = {
+            **{k: horns[1][k] for k in ("base_joint", "platform_joint")},
+            "crank_direction": [0, 1, 0],
+        }
         doc["platform"]["legs"] = horns
     with pytest.raises(ProblemFileError, match=message):
         problem_from_dict(doc, "p.toml")
@@ -333,7 +476,9 @@ def test_the_worked_example_of_problems_readme():
     np.testing.assert_allclose(d.scale[0], 1000 / math.pi)
     np.testing.assert_allclose(d.offset[:2], [1000.0, 2000.0], atol=1e-9)
     np.testing.assert_allclose([d.lower[0], d.upper[0]], [1000.0, 2000.0])
-    assert (np.abs(p.home_pose - [0, -0.00025, 146.2895, 1.3e-7, 0, 0]) <= [1e-9, 1e-5, 1e-4, 1e-8, 1e-9, 1e-9]).all()
+    assert (
+        np.abs(p.home_pose - [0, -0.00025, 146.2895, 1.3e-7, 0, 0]) <= [1e-9, 1e-5, 1e-4, 1e-8, 1e-9, 1e-9]
+    ).all()
     np.testing.assert_array_equal(p.branches, -1.0)
     theta = ik(p, [0, 0, 150]).theta
     assert round(math.degrees(theta[0]), 2) == 81.39
@@ -347,7 +492,18 @@ def test_draw_horn_leg_example(tmp_path):
 
     root = ROOT
     out = tmp_path / "leg.png"
-    done = subprocess.run([sys.executable, str(root / "examples" / "draw_horn_leg.py"), str(root / "problems" / "hobby_horns.toml"),
-                           "2", str(out)], capture_output=True, text=True, timeout=300, env=dict(os.environ, MPLBACKEND="Agg"))
+    done = subprocess.run(
+        [
+            sys.executable,
+            str(root / "examples" / "draw_horn_leg.py"),
+            str(root / "problems" / "hobby_horns.toml"),
+            "2",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=dict(os.environ, MPLBACKEND="Agg"),
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f"wrote {out}" in done.stdout

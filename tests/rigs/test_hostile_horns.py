@@ -28,7 +28,9 @@ TIMEOUT = 120
 
 
 def run_cli(*args):
-    proc = subprocess.run(rss_plan_command(*args), capture_output=True, timeout=TIMEOUT, preexec_fn=limit_memory)
+    proc = subprocess.run(
+        rss_plan_command(*args), capture_output=True, timeout=TIMEOUT, preexec_fn=limit_memory
+    )
     return proc.returncode, proc.stdout.decode("utf-8", "replace"), proc.stderr.decode("utf-8", "replace")
 
 
@@ -70,44 +72,101 @@ def platform_keys(extra: str) -> str:
 
 CASES = [
     (leg1(horn_direction="[nan, -1.0, 0.0]"), "[platform.legs] leg 1, horn_direction: must not hold NaN"),
-    (leg1(base_joint="[1e300, 70.0, 20.0]"), "[platform.legs] leg 1, base_joint: must be from -100000 to 100000 mm"),
-    (leg1(platform_joint=f"[1{'0' * 400}, 0, 0]"), "leg 1, platform_joint: must be a number a float can hold"),
+    (
+        leg1(base_joint="[1e300, 70.0, 20.0]"),
+        "[platform.legs] leg 1, base_joint: must be from -100000 to 100000 mm",
+    ),
+    (
+        leg1(platform_joint=f"[1{'0' * 400}, 0, 0]"),
+        "leg 1, platform_joint: must be a number a float can hold",
+    ),
     (leg1(shaft_axis="[1.0, 0.0]"), "[platform.legs] leg 1, shaft_axis: must be a list of 3 numbers"),
     (leg1(shaft_axis="[0.0, 0.0, 0.0]"), "[platform] shaft_axis of leg 1 must be a non-zero direction"),
-    (leg1(horn_direction="[0.0, 0.0, 0.0]"), "[platform] horn_direction of leg 1 must be a non-zero direction"),
+    (
+        leg1(horn_direction="[0.0, 0.0, 0.0]"),
+        "[platform] horn_direction of leg 1 must be a non-zero direction",
+    ),
     (leg1(horn_direction="[3.0, 0.0, 0.0]"), "horn_direction of leg 1 is parallel to its shaft_axis"),
-    (leg1(horn_direction="[0.1, -1.0, 0.0]"), "horn_direction of leg 1 is 5.71 deg out of the plane normal to its shaft_axis"),
+    (
+        leg1(horn_direction="[0.1, -1.0, 0.0]"),
+        "horn_direction of leg 1 is 5.71 deg out of the plane normal to its shaft_axis",
+    ),
     (leg1(horn_direction='"down"'), "leg 1, horn_direction: must be a list of 3 numbers"),
     (leg1(servo_offset="3"), "[platform.legs] leg 1, servo_offset: unknown key"),
     (leg1(servo_sign="2"), "[platform.legs] leg 1, servo_sign: must be +1 or -1, got 2"),
     (leg1(servo_sign="true"), "[platform.legs] leg 1, servo_sign: must be a number, got True"),
     (leg1(servo_zero_deg="1e400"), "[platform.legs] leg 1, servo_zero_deg: must be finite, got inf"),
     (leg1(servo_zero_deg="400"), "[platform.legs] leg 1, servo_zero_deg: must be from -360 to 360 deg"),
-    (leg1(servo_zero="0.1", servo_zero_deg="5"), "[platform.legs] leg 1, servo_zero: give servo_zero or servo_zero_deg, not both"),
-    (leg1(servo_range_deg="[0, 400]"), "[platform.legs] leg 1, servo_range_deg: must be [lo, hi] with lo < hi and hi - lo at most 360"),
+    (
+        leg1(servo_zero="0.1", servo_zero_deg="5"),
+        "[platform.legs] leg 1, servo_zero: give servo_zero or servo_zero_deg, not both",
+    ),
+    (
+        leg1(servo_range_deg="[0, 400]"),
+        "[platform.legs] leg 1, servo_range_deg: must be [lo, hi] with lo < hi and hi - lo at most 360",
+    ),
     (leg1(servo_range_deg="[10, -10]"), "leg 1, servo_range_deg: must be [lo, hi] with lo < hi"),
     (leg1(servo_range_deg="[nan, 10]"), "[platform.legs] leg 1, servo_range_deg: must not hold NaN"),
-    (leg1(servo_range="[-1e9, 1]"), "[platform.legs] leg 1, servo_range: must be from -12.5664 to 12.5664 rad"),
+    (
+        leg1(servo_range="[-1e9, 1]"),
+        "[platform.legs] leg 1, servo_range: must be from -12.5664 to 12.5664 rad",
+    ),
     (leg1(l1="0"), "[platform.legs] leg 1, l1: crank length must be positive"),
-    (leg1(crank_direction="[1.0, 0.0, 0.0]"), "[platform.legs] leg 1, crank_direction: belongs to the crank form"),
-    (leg1(horn_direction="[0.0, 1.0, 0.0]"), "leg 1 is in the folded assembly relative to legs [2, 3, 4, 5, 6]"),
+    (
+        leg1(crank_direction="[1.0, 0.0, 0.0]"),
+        "[platform.legs] leg 1, crank_direction: belongs to the crank form",
+    ),
+    (
+        leg1(horn_direction="[0.0, 1.0, 0.0]"),
+        "leg 1 is in the folded assembly relative to legs [2, 3, 4, 5, 6]",
+    ),
     (platform_keys("home = [0, 0, nan, 0, 0, 0]\n"), "[platform] home: must not hold NaN"),
-    (platform_keys("home = [0, 0, 1e6, 0, 0, 0]\n"), "[platform] home: must be [x, y, z, roll, pitch, yaw] with x, y, z within"),
-    (platform_keys("home_deg = [0, 0, 146, 0, 0, 400]\n"), "[platform] home_deg: must be [x, y, z, roll, pitch, yaw]"),
+    (
+        platform_keys("home = [0, 0, 1e6, 0, 0, 0]\n"),
+        "[platform] home: must be [x, y, z, roll, pitch, yaw] with x, y, z within",
+    ),
+    (
+        platform_keys("home_deg = [0, 0, 146, 0, 0, 400]\n"),
+        "[platform] home_deg: must be [x, y, z, roll, pitch, yaw]",
+    ),
     (platform_keys("home = [0, 0, 146]\n"), "[platform] home: must be a list of 6 numbers"),
-    (platform_keys("home = [0, 0, 146, 0, 0, 0]\nhome_deg = [0, 0, 146, 0, 0, 0]\n"), "[platform] home: give home or home_deg, not both"),
-    (platform_keys("home = [0, 0, 400, 0, 0, 0]\n"), "[platform] leg 1: at the home pose [0.0, 0.0, 400.0, 0.0, 0.0, 0.0] its rod"),
+    (
+        platform_keys("home = [0, 0, 146, 0, 0, 0]\nhome_deg = [0, 0, 146, 0, 0, 0]\n"),
+        "[platform] home: give home or home_deg, not both",
+    ),
+    (
+        platform_keys("home = [0, 0, 400, 0, 0, 0]\n"),
+        "[platform] leg 1: at the home pose [0.0, 0.0, 400.0, 0.0, 0.0, 0.0] its rod",
+    ),
     (platform_keys("mixed_assemblies = 'yes'\n"), "[platform] mixed_assemblies: must be true or false"),
     (platform_keys("branch = -1\n"), "[platform] branch: cannot be combined with the horn form"),
-    (platform_keys("servo_sign = 0\n").replace("servo_sign = 1    ", "#"), "[platform] servo_sign: must be +1 or -1, got 0"),
-    (TEXT.replace('unit = "us"', 'unit = "furlong"'), "[drives]: unit must be one of ['rad', 'deg', 'us', 'counts'], got 'furlong'"),
+    (
+        platform_keys("servo_sign = 0\n").replace("servo_sign = 1    ", "#"),
+        "[platform] servo_sign: must be +1 or -1, got 0",
+    ),
+    (
+        TEXT.replace('unit = "us"', 'unit = "furlong"'),
+        "[drives]: unit must be one of ['rad', 'deg', 'us', 'counts'], got 'furlong'",
+    ),
     (TEXT.replace('unit = "us"', 'unit = "us"\nscale = -3'), "[drives]: scale must be > 0 and at most 1e+09"),
-    (TEXT.replace('unit = "us"', 'unit = "us"\noffset = 1e300'), "[drives]: offset must be finite and at most 1e+15 in size"),
+    (
+        TEXT.replace('unit = "us"', 'unit = "us"\noffset = 1e300'),
+        "[drives]: offset must be finite and at most 1e+15 in size",
+    ),
     (TEXT.replace('unit = "us"', 'unit = "us"\ncolour = 3'), "[drives]: unknown key 'colour'"),
-    (TEXT.replace('unit = "us"', 'unit = "deg"\nscale = 2'), "[drives]: scale: only for unit 'us' or 'counts'"),
-    (TEXT.replace('unit = "us"', 'unit = "counts"'), "[drives]: scale (counts per rad of servo reading) is required for unit 'counts'"),
+    (
+        TEXT.replace('unit = "us"', 'unit = "deg"\nscale = 2'),
+        "[drives]: scale: only for unit 'us' or 'counts'",
+    ),
+    (
+        TEXT.replace('unit = "us"', 'unit = "counts"'),
+        "[drives]: scale (counts per rad of servo reading) is required for unit 'counts'",
+    ),
     (TEXT + '\n[stream.drive_map]\npreset = "servo_us"\n', "[drives] and [stream.drive_map] both given"),
-    (TEXT.replace('[drives]\nunit = "us"', '[drives]\nunit = "us"\nrange = [1000, 2000]'), "[drives]: range: with the horn form"),
+    (
+        TEXT.replace('[drives]\nunit = "us"', '[drives]\nunit = "us"\nrange = [1000, 2000]'),
+        "[drives]: range: with the horn form",
+    ),
 ]
 
 
@@ -116,7 +175,9 @@ CASES = [
 THROUGH_CLI = (0, 1, 2, 3, 4, 6, 9, 21, 22, 34)
 
 
-@pytest.mark.parametrize("content, fragment", [CASES[i] for i in THROUGH_CLI], ids=[f"case{i}" for i in THROUGH_CLI])
+@pytest.mark.parametrize(
+    "content, fragment", [CASES[i] for i in THROUGH_CLI], ids=[f"case{i}" for i in THROUGH_CLI]
+)
 def test_hostile_horn_files_exit_2_naming_file_and_key(tmp_path, content, fragment):
     path = problem(tmp_path, content)
     code, _, err = run_cli("ik", 0, 0, 146, "--platform", path)
@@ -132,26 +193,41 @@ def test_hostile_horn_files_are_refused_naming_file_and_key(tmp_path, content, f
     assert str(info.value).startswith(f"{path}: ") and fragment in str(info.value)
 
 
-@pytest.mark.parametrize("values, fragment", [
-    (["nan"] + ["1500"] * 5, "value_1 must be a finite number within +-1e+15 drive units, got nan"),
-    (["1500"] * 5 + ["1e300"], "value_6 must be a finite number within +-1e+15 drive units"),
-    (["1500"] * 2 + ["2500"] + ["1500"] * 3, "drive 3: command 2500 us is outside the valid range [1000, 2000] us"),
-])
+@pytest.mark.parametrize(
+    "values, fragment",
+    [
+        (["nan"] + ["1500"] * 5, "value_1 must be a finite number within +-1e+15 drive units, got nan"),
+        (["1500"] * 5 + ["1e300"], "value_6 must be a finite number within +-1e+15 drive units"),
+        (
+            ["1500"] * 2 + ["2500"] + ["1500"] * 3,
+            "drive 3: command 2500 us is outside the valid range [1000, 2000] us",
+        ),
+    ],
+)
 def test_hostile_servo_values_on_the_command_line(values, fragment):
     code, _, err = run_cli("fk", "--platform", HOBBY, "--servo", *values)
     assert_refused(code, err, fragment)
 
 
 def test_the_peer_mistake_through_the_cli(tmp_path):
-    """Horn directions entered as crank_direction, with the peer's home: refused, naming the leg and the fix."""
+    """Horn directions entered as crank_direction, with the peer's home: refused, naming the leg and the
+    fix."""
     legs = ""
     for leg in BASE["platform"]["legs"]:
-        horn = [v / math.hypot(*leg["horn_direction"]) for v in leg["horn_direction"]]  # a unit vector to 1e-9
-        legs += (f"[[platform.legs]]\nbase_joint = {leg['base_joint']}\nplatform_joint = {leg['platform_joint']}\n"
-                 f"crank_direction = {horn}\n\n")
+        horn = [
+            v / math.hypot(*leg["horn_direction"]) for v in leg["horn_direction"]
+        ]  # a unit vector to 1e-9
+        legs += (
+            f"[[platform.legs]]\nbase_joint = {leg['base_joint']}\nplatform_joint = {leg['platform_joint']}\n"
+            f"crank_direction = {horn}\n\n"
+        )
     content = f"[platform]\nl1 = 25.0\nl2 = 120.0\nhome = [0, 0, 146.289544, 0, 0, 0]\n\n{legs}"
     code, _, err = run_cli("ik", 0, 0, 146, "--platform", problem(tmp_path, content))
-    assert_refused(code, err, "leg 1: at the home pose [0.0, 0.0, 146.289544, 0.0, 0.0, 0.0] the default branch +1 tilts the crank")
+    assert_refused(
+        code,
+        err,
+        "leg 1: at the home pose [0.0, 0.0, 146.289544, 0.0, 0.0, 0.0] the default branch +1 tilts the crank",
+    )
     assert "horn form" in err and "give branch" in err
 
 
@@ -176,8 +252,11 @@ _NUMBER = st.one_of(
 
 
 def _document(where, key, value):
-    doc = {**BASE, "platform": {**BASE["platform"], "legs": [dict(leg) for leg in BASE["platform"]["legs"]]},
-           "drives": dict(BASE["drives"])}
+    doc = {
+        **BASE,
+        "platform": {**BASE["platform"], "legs": [dict(leg) for leg in BASE["platform"]["legs"]]},
+        "drives": dict(BASE["drives"]),
+    }
     if where == "leg":
         doc["platform"]["legs"][0][key] = value
     elif where == "platform":

@@ -57,8 +57,16 @@ def sj_hex_plate(r_i, r_o, rot):
     return np.array(out)
 
 
-def sj_hexagonal(base_radius=80, base_radius_outer=110, platform_radius=50, platform_radius_outer=80, platform_turn=True,
-                 horn_direction=0, shaft_distance=20, anchor_distance=20):
+def sj_hexagonal(
+    base_radius=80,
+    base_radius_outer=110,
+    platform_radius=50,
+    platform_radius_outer=80,
+    platform_turn=True,
+    horn_direction=0,
+    shaft_distance=20,
+    anchor_distance=20,
+):
     """``initHexagonal``'s ``getLegs``: base joints B, platform joints P, motor rotations beta."""
     base_ints = sj_hex_plate(base_radius, base_radius_outer, 0)
     plat_ints = sj_hex_plate(platform_radius, platform_radius_outer, math.pi if platform_turn else 0)
@@ -93,7 +101,9 @@ def sj_circular(base_radius=80, platform_radius=50, shaft_distance=20, anchor_di
 
 def sj_t0(base, plat, rod, horn):
     """``init``: ``T0 = sqrt(rod^2 + horn^2 - (P0x - B0x)^2 - (P0y - B0y)^2)``."""
-    return math.sqrt(rod * rod + horn * horn - (plat[0, 0] - base[0, 0]) ** 2 - (plat[0, 1] - base[0, 1]) ** 2)
+    return math.sqrt(
+        rod * rod + horn * horn - (plat[0, 0] - base[0, 0]) ** 2 - (plat[0, 1] - base[0, 1]) ** 2
+    )
 
 
 def sj_rotate(q, v):
@@ -126,24 +136,34 @@ def sj_servo_angles(base, plat, beta, t0, rod, horn, servo_range, translation, q
 
 
 # --------------------------------------------------------------------------- NicHub
-NICHUB = {"THETA_P": math.radians(48.4099), "THETA_B": math.radians(22.9492), "P_RAD": 99.61 / 2, "B_RAD": 153.99 / 2,
-          "ARM": 15.0, "ROD": 140.0, "Z_HOME": -132.943591247488,
-          "THETA_S": np.radians([-60, 120, 180, 0, 60, -120])}
+NICHUB = {
+    "THETA_P": math.radians(48.4099),
+    "THETA_B": math.radians(22.9492),
+    "P_RAD": 99.61 / 2,
+    "B_RAD": 153.99 / 2,
+    "ARM": 15.0,
+    "ROD": 140.0,
+    "Z_HOME": -132.943591247488,
+    "THETA_S": np.radians([-60, 120, 180, 0, 60, -120]),
+}
 
 
 def nichub_coords():
-    """``P_COORDS`` and ``B_COORDS`` of Hexapod_Kinematics.h (AXIS1 = pi/6, AXIS2 = -pi/2, AXIS3 = AXIS1, mirrored)."""
+    """``P_COORDS`` and ``B_COORDS`` of Hexapod_Kinematics.h (AXIS1 = pi/6, AXIS2 = -pi/2, AXIS3 = AXIS1,
+    mirrored)."""
     a1, a2, a3 = math.pi / 6, -math.pi / 2, math.pi / 6
 
     def coords(r, th):
-        return np.array([
-            [r * math.cos(a1 + th), r * math.sin(a1 + th)],
-            [r * math.cos(a1 - th), r * math.sin(a1 - th)],
-            [r * math.cos(a2 + th), r * math.sin(a2 + th)],
-            [-r * math.cos(a2 + th), r * math.sin(a2 + th)],
-            [-r * math.cos(a3 - th), r * math.sin(a3 - th)],
-            [-r * math.cos(a3 + th), r * math.sin(a3 + th)],
-        ])
+        return np.array(
+            [
+                [r * math.cos(a1 + th), r * math.sin(a1 + th)],
+                [r * math.cos(a1 - th), r * math.sin(a1 - th)],
+                [r * math.cos(a2 + th), r * math.sin(a2 + th)],
+                [-r * math.cos(a2 + th), r * math.sin(a2 + th)],
+                [-r * math.cos(a3 - th), r * math.sin(a3 - th)],
+                [-r * math.cos(a3 + th), r * math.sin(a3 + th)],
+            ]
+        )
 
     return coords(NICHUB["P_RAD"], NICHUB["THETA_P"]), coords(NICHUB["B_RAD"], NICHUB["THETA_B"])
 
@@ -158,8 +178,19 @@ def nichub_servo_angles(coord, theta_s=NICHUB["THETA_S"]):
     """
     p, b = nichub_coords()
     arm, rod = NICHUB["ARM"], NICHUB["ROD"]
-    x, y, z, ca, sa = coord[:, 0:1], coord[:, 1:2], coord[:, 2:3], np.cos(coord[:, 3:4]), np.sin(coord[:, 3:4])
-    cb, sb, cc, sc = np.cos(coord[:, 4:5]), np.sin(coord[:, 4:5]), np.cos(coord[:, 5:6]), np.sin(coord[:, 5:6])
+    x, y, z, ca, sa = (
+        coord[:, 0:1],
+        coord[:, 1:2],
+        coord[:, 2:3],
+        np.cos(coord[:, 3:4]),
+        np.sin(coord[:, 3:4]),
+    )
+    cb, sb, cc, sc = (
+        np.cos(coord[:, 4:5]),
+        np.sin(coord[:, 4:5]),
+        np.cos(coord[:, 5:6]),
+        np.sin(coord[:, 5:6]),
+    )
     bp_x = p[:, 0] * cb * cc + p[:, 1] * (sa * sb * cc - ca * sc) + x - b[:, 0]
     bp_y = p[:, 0] * cb * sc + p[:, 1] * (sa * sb * sc + ca * cc) + y - b[:, 1]
     bp_z = -p[:, 0] * sb + p[:, 1] * sa * cb + z - NICHUB["Z_HOME"]
@@ -169,8 +200,14 @@ def nichub_servo_angles(coord, theta_s=NICHUB["THETA_S"]):
     c = bp_z
     a2, b2, c2 = a * a, bb * bb, c * c
     bp2 = a2 + b2 + c2
-    i1 = (-arm**4 - rod**4 - a2 * a2 - b2 * b2 - c2 * c2
-          + 2 * (arm**2 * (rod**2 + a2 - b2 + c2) + rod**2 * a2 + rod**2 * (b2 + c2) - a2 * (b2 + c2) - b2 * c2))
+    i1 = (
+        -(arm**4)
+        - rod**4
+        - a2 * a2
+        - b2 * b2
+        - c2 * c2
+        + 2 * (arm**2 * (rod**2 + a2 - b2 + c2) + rod**2 * a2 + rod**2 * (b2 + c2) - a2 * (b2 + c2) - b2 * c2)
+    )
     with np.errstate(invalid="ignore"):
         t = (2 * arm * c - np.sqrt(i1)) / (arm**2 + 2 * arm * a - rod**2 + bp2)
     rad = 2 * np.arctan(t) + math.radians(180) / 2
@@ -182,12 +219,45 @@ def nichub_servo_angles(coord, theta_s=NICHUB["THETA_S"]):
 def stewart_py_geometry(r_b, r_p, gamma_b, gamma_p, ref_rotation):
     """``Stewart_Platform.__init__``: B, P (3, 6) transposed to (6, 3), and beta."""
     pi = np.pi
-    beta = np.array([pi / 2 + pi, pi / 2, 2 * pi / 3 + pi / 2 + pi, 2 * pi / 3 + pi / 2, 4 * pi / 3 + pi / 2 + pi,
-                     4 * pi / 3 + pi / 2]) + ref_rotation
-    psi_b = np.array([-gamma_b, gamma_b, 2 * pi / 3 - gamma_b, 2 * pi / 3 + gamma_b, 4 * pi / 3 - gamma_b,
-                      4 * pi / 3 + gamma_b]) + ref_rotation
-    psi_p = np.array([pi / 3 + 4 * pi / 3 + gamma_p, pi / 3 - gamma_p, pi / 3 + gamma_p, pi / 3 + 2 * pi / 3 - gamma_p,
-                      pi / 3 + 2 * pi / 3 + gamma_p, pi / 3 + 4 * pi / 3 - gamma_p]) + ref_rotation
+    beta = (
+        np.array(
+            [
+                pi / 2 + pi,
+                pi / 2,
+                2 * pi / 3 + pi / 2 + pi,
+                2 * pi / 3 + pi / 2,
+                4 * pi / 3 + pi / 2 + pi,
+                4 * pi / 3 + pi / 2,
+            ]
+        )
+        + ref_rotation
+    )
+    psi_b = (
+        np.array(
+            [
+                -gamma_b,
+                gamma_b,
+                2 * pi / 3 - gamma_b,
+                2 * pi / 3 + gamma_b,
+                4 * pi / 3 - gamma_b,
+                4 * pi / 3 + gamma_b,
+            ]
+        )
+        + ref_rotation
+    )
+    psi_p = (
+        np.array(
+            [
+                pi / 3 + 4 * pi / 3 + gamma_p,
+                pi / 3 - gamma_p,
+                pi / 3 + gamma_p,
+                pi / 3 + 2 * pi / 3 - gamma_p,
+                pi / 3 + 2 * pi / 3 + gamma_p,
+                pi / 3 + 4 * pi / 3 - gamma_p,
+            ]
+        )
+        + ref_rotation
+    )
     base = r_b * np.stack([np.cos(psi_b), np.sin(psi_b), np.zeros(6)], axis=1)
     plat = r_p * np.stack([np.cos(psi_p), np.sin(psi_p), np.zeros(6)], axis=1)
     return base, plat, beta
@@ -207,7 +277,9 @@ def rot_zyx(rpy):
     return rz @ ry @ rx
 
 
-def stewart_py_angles(base, plat, beta, home_z, lhl, ldl, trans, rotation, servo_range=(-np.pi / 2, np.pi / 2)):
+def stewart_py_angles(
+    base, plat, beta, home_z, lhl, ldl, trans, rotation, servo_range=(-np.pi / 2, np.pi / 2)
+):
     """``calculate``: ``alpha = arcsin(g / sqrt(e^2 + f^2)) - arctan2(f, e)``.
 
     Reachable where the argument is in [-1, 1] and (Stewart_Py checks no
@@ -229,11 +301,20 @@ def stewart_py_angles(base, plat, beta, home_z, lhl, ldl, trans, rotation, servo
 def quat_matrix(q):
     """Rotation matrices of unit quaternions (w, x, y, z), shape (n, 3, 3)."""
     w, x, y, z = q.T
-    return np.stack([
-        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-    ], axis=1).reshape(-1, 3, 3)
+    return np.stack(
+        [
+            1 - 2 * (y * y + z * z),
+            2 * (x * y - w * z),
+            2 * (x * z + w * y),
+            2 * (x * y + w * z),
+            1 - 2 * (x * x + z * z),
+            2 * (y * z - w * x),
+            2 * (x * z - w * y),
+            2 * (y * z + w * x),
+            1 - 2 * (x * x + y * y),
+        ],
+        axis=1,
+    ).reshape(-1, 3, 3)
 
 
 def random_quats(rng, n, max_angle):
@@ -276,11 +357,24 @@ def test_registry_names_the_three_presets_and_builds_them():
     ("build", "peer", "opts"),
     [
         ((stewartjs_hexagonal, StewartJsHexagonal), sj_hexagonal, {}),
-        ((stewartjs_hexagonal, StewartJsHexagonal), sj_hexagonal,
-         {"base_radius": 90, "platform_radius": 45, "shaft_distance": 15, "anchor_distance": 25, "platform_turn": False}),
+        (
+            (stewartjs_hexagonal, StewartJsHexagonal),
+            sj_hexagonal,
+            {
+                "base_radius": 90,
+                "platform_radius": 45,
+                "shaft_distance": 15,
+                "anchor_distance": 25,
+                "platform_turn": False,
+            },
+        ),
         ((stewartjs_hexagonal, StewartJsHexagonal), sj_hexagonal, {"horn_direction": 1}),
         ((stewartjs_circular, StewartJsCircular), sj_circular, {}),
-        ((stewartjs_circular, StewartJsCircular), sj_circular, {"base_radius": 90, "shaft_distance": 30, "anchor_distance": 10}),
+        (
+            (stewartjs_circular, StewartJsCircular),
+            sj_circular,
+            {"base_radius": 90, "shaft_distance": 30, "anchor_distance": 10},
+        ),
     ],
     ids=["hexagonal", "hexagonal-options", "hexagonal-horns-in", "circular", "circular-options"],
 )
@@ -296,7 +390,9 @@ def test_stewartjs_ik_equals_stewartjs(build, peer, opts):
     # the horn at servo zero points along motorRotation
     zero = platform.drives.to_theta(np.zeros(6))
     horn_dir = (rss_plan.crank_tips(platform, zero) - platform.base_joints) / horn
-    np.testing.assert_allclose(horn_dir, np.stack([np.cos(beta), np.sin(beta), np.zeros(6)], axis=1), atol=1e-12)
+    np.testing.assert_allclose(
+        horn_dir, np.stack([np.cos(beta), np.sin(beta), np.zeros(6)], axis=1), atol=1e-12
+    )
 
     translation = rng.uniform([-50, -50, -40], [50, 50, 40], size=(N_POSES, 3))
     quat = random_quats(rng, N_POSES, math.radians(30))
@@ -311,8 +407,17 @@ def test_stewartjs_home_is_133_4_mm_and_its_own_angles():
     platform = stewartjs_hexagonal()
     assert platform.home[2] == pytest.approx(133.4291276284, abs=1e-9)
     base, plat, beta = sj_hexagonal()
-    article, ok, _ = sj_servo_angles(base, plat, beta, sj_t0(base, plat, 130, 50), 130, 50, (-np.pi / 2, np.pi / 2),
-                                     np.zeros((1, 3)), np.array([[1.0, 0, 0, 0]]))
+    article, ok, _ = sj_servo_angles(
+        base,
+        plat,
+        beta,
+        sj_t0(base, plat, 130, 50),
+        130,
+        50,
+        (-np.pi / 2, np.pi / 2),
+        np.zeros((1, 3)),
+        np.array([[1.0, 0, 0, 0]]),
+    )
     feasible, command = ours(platform, np.zeros((1, 3)), np.zeros((1, 3)))
     assert ok[0] and feasible[0]
     np.testing.assert_allclose(command, article, atol=TOL)
@@ -325,8 +430,13 @@ def test_nichub_ik_equals_nichub():
     np.testing.assert_allclose(platform.base_joints[:, :2], b, atol=1e-12)
     np.testing.assert_allclose(platform.platform_joints[:, :2], p, atol=1e-12)
     assert platform.home[2] == -NICHUB["Z_HOME"]
-    coord = np.concatenate([rng.uniform([-24, -24, -12], [24, 24, 12], size=(N_POSES, 3)),
-                            rng.uniform(-1, 1, size=(N_POSES, 3)) * np.radians([8, 8, 30])], axis=1)
+    coord = np.concatenate(
+        [
+            rng.uniform([-24, -24, -12], [24, 24, 12], size=(N_POSES, 3)),
+            rng.uniform(-1, 1, size=(N_POSES, 3)) * np.radians([8, 8, 30]),
+        ],
+        axis=1,
+    )
     rad, peer_ok = nichub_servo_angles(coord)
     feasible, command = ours(platform, coord[:, :3], coord[:, 3:])
     assert_agree(feasible, command, peer_ok, rad)
@@ -375,14 +485,26 @@ def _arcs_supported() -> bool:
 
 @pytest.mark.skipif(not _arcs_supported(), reason="drive ranges across +-180 deg arrive with the core branch")
 def test_stewart_py_with_the_whole_turn_equals_stewart_py_with_no_range():
-    # Stewart_Py itself checks no servo range: with the whole turn allowed, reachable is the arcsin argument alone
+    # Stewart_Py itself checks no servo range: with the whole turn allowed, reachable is the arcsin argument
+    # alone
     rng = np.random.default_rng(15)
-    platform = stewart_py(StewartPy(66, 50, 30, 130, 0.2269, 0.82, 5 * np.pi / 6, servo_range=(-np.pi, np.pi)))
+    platform = stewart_py(
+        StewartPy(66, 50, 30, 130, 0.2269, 0.82, 5 * np.pi / 6, servo_range=(-np.pi, np.pi))
+    )
     base, plat, beta = stewart_py_geometry(66, 50, 0.2269, 0.82, 5 * np.pi / 6)
     trans = rng.uniform([-60, -60, -50], [60, 60, 50], size=(N_POSES, 3))
     rotation = rng.uniform(-1, 1, size=(N_POSES, 3)) * np.radians([30, 30, 60])
-    angles, peer_ok = stewart_py_angles(base, plat, beta, stewart_py_home(base, plat, 30, 130), 30, 130, trans, rotation,
-                                        servo_range=(-np.pi, np.pi))
+    angles, peer_ok = stewart_py_angles(
+        base,
+        plat,
+        beta,
+        stewart_py_home(base, plat, 30, 130),
+        30,
+        130,
+        trans,
+        rotation,
+        servo_range=(-np.pi, np.pi),
+    )
     feasible, command = ours(platform, trans, rotation)
     assert_agree(feasible, command, peer_ok, angles)
 
@@ -396,21 +518,34 @@ def negated_horns(p, servo_zero, servo_range, *, lift=True):
     tips = rss_plan.crank_tips(p, p.drives.to_theta(np.broadcast_to(servo_zero, (6,))))
     horns = (tips - p.base_joints) / p.crank_lengths[:, None]
     axes = np.cross(horns, [0.0, 0.0, 1.0])  # a right-handed turn about h x e_z lifts h, so about it -h drops
-    return platform_from_horns(p.base_joints, p.platform_joints, axes, -horns, crank_lengths=p.crank_lengths,
-                               rod_lengths=p.rod_lengths, servo_signs=-1 if lift else 1, servo_zero_offsets=servo_zero,
-                               servo_ranges=servo_range, unit="rad", home=p.home, name="flipped")
+    return platform_from_horns(
+        p.base_joints,
+        p.platform_joints,
+        axes,
+        -horns,
+        crank_lengths=p.crank_lengths,
+        rod_lengths=p.rod_lengths,
+        servo_signs=-1 if lift else 1,
+        servo_zero_offsets=servo_zero,
+        servo_ranges=servo_range,
+        unit="rad",
+        home=p.home,
+        name="flipped",
+    )
 
 
 def test_negated_horns_are_stewartjs_horn_direction_1_and_equal_stewartjs_on_it():
     # Negating every horn of the default rig is Stewart.js's own hornDirection = 1 at the same home: a rig
-    # Stewart.js computes, so rss_plan must compute it too (on the assembly whose horn is on the declared side).
+    # Stewart.js computes, so rss_plan must compute it too (on the assembly whose horn is on the declared
+    # side).
     rng = np.random.default_rng(13)
     flipped = negated_horns(stewartjs_hexagonal(), 0.0, (-np.pi / 2, np.pi / 2))
     base, plat, beta = sj_hexagonal(horn_direction=1)
     translation = rng.uniform([-50, -50, -40], [50, 50, 40], size=(N_POSES, 3))
     quat = random_quats(rng, N_POSES, math.radians(30))
-    article, peer_ok, _ = sj_servo_angles(base, plat, beta, sj_t0(base, plat, 130, 50), 130, 50, (-np.pi / 2, np.pi / 2),
-                                          translation, quat)
+    article, peer_ok, _ = sj_servo_angles(
+        base, plat, beta, sj_t0(base, plat, 130, 50), 130, 50, (-np.pi / 2, np.pi / 2), translation, quat
+    )
     feasible, command = ours(flipped, translation, quat_matrix(quat))
     assert_agree(feasible, command, peer_ok, article)
 
@@ -418,8 +553,13 @@ def test_negated_horns_are_stewartjs_horn_direction_1_and_equal_stewartjs_on_it(
 def test_negated_horns_equal_nichub_with_its_arms_turned_round():
     rng = np.random.default_rng(14)
     flipped = negated_horns(nichub_config_1(), np.pi / 2, (0.0, np.pi))
-    coord = np.concatenate([rng.uniform([-24, -24, -12], [24, 24, 12], size=(N_POSES, 3)),
-                            rng.uniform(-1, 1, size=(N_POSES, 3)) * np.radians([8, 8, 30])], axis=1)
+    coord = np.concatenate(
+        [
+            rng.uniform([-24, -24, -12], [24, 24, 12], size=(N_POSES, 3)),
+            rng.uniform(-1, 1, size=(N_POSES, 3)) * np.radians([8, 8, 30]),
+        ],
+        axis=1,
+    )
     rad, peer_ok = nichub_servo_angles(coord, NICHUB["THETA_S"] + np.pi)
     feasible, command = ours(flipped, coord[:, :3], coord[:, 3:])
     assert_agree(feasible, command, peer_ok, rad)
@@ -430,19 +570,38 @@ def test_a_flipped_description_that_fits_no_assembly_is_an_error_naming_the_leg(
     # (shafts and servo signs as before) the built assembly would read -163.8 deg and the folded one
     # -27.6 deg, neither in range: an error naming the leg, not a silently folded branch.
     rig = stewartjs_hexagonal(StewartJsHexagonal(servo_range=(0.0, np.pi / 2)))
-    assert np.allclose(rig.drives.to_command(ik(rig, rig.home[:3]).theta), math.radians(16.20061446361931), atol=1e-12)
-    with pytest.raises(GeometryError, match=r"leg 1: at the home pose neither assembly fits its servo range \[0, 90\] deg.*flipped"):
+    assert np.allclose(
+        rig.drives.to_command(ik(rig, rig.home[:3]).theta), math.radians(16.20061446361931), atol=1e-12
+    )
+    with pytest.raises(
+        GeometryError,
+        match=r"leg 1: at the home pose neither assembly fits its servo range \[0, 90\] deg.*flipped",
+    ):
         negated_horns(rig, 0.0, (0.0, np.pi / 2), lift=False)
     # the same negation of the default rig (servoRange +-90 deg) fits only the folded assembly's -27.6 deg
     # reading; that is a consistent rig (horns turned inward and servos reversed), and it is the one built
     folded = negated_horns(stewartjs_hexagonal(), 0.0, (-np.pi / 2, np.pi / 2), lift=False)
-    np.testing.assert_allclose(np.degrees(folded.drives.to_command(ik(folded, folded.home[:3]).theta)), -27.5863903, atol=1e-6)
+    np.testing.assert_allclose(
+        np.degrees(folded.drives.to_command(ik(folded, folded.home[:3]).theta)), -27.5863903, atol=1e-6
+    )
 
 
 @pytest.mark.parametrize("horns", ["outward", "inward"])
 def test_paired_layout_home_is_solved_with_every_horn_level(horns):
-    p = paired_layout(70.0, 0.25, 50.0, 0.8, crank_length=20.0, rod_length=120.0, rotation=0.3, horns=horns,
-                      base_height=5.0, platform_height=3.0, servo_zero=0.2, servo_range=(-1.0, 1.5))
+    p = paired_layout(
+        70.0,
+        0.25,
+        50.0,
+        0.8,
+        crank_length=20.0,
+        rod_length=120.0,
+        rotation=0.3,
+        horns=horns,
+        base_height=5.0,
+        platform_height=3.0,
+        servo_zero=0.2,
+        servo_range=(-1.0, 1.5),
+    )
     at_home = ik(p, p.home[:3], p.home[3:])
     assert at_home.feasible
     np.testing.assert_allclose(p.drives.to_command(at_home.theta), 0.2, atol=1e-9)
@@ -462,8 +621,11 @@ def test_paired_layout_leg_order_renumbers_the_legs():
     np.testing.assert_allclose(b.base_joints, a.base_joints[list(order)])
     np.testing.assert_allclose(b.platform_joints, a.platform_joints[list(order)])
     pose = ([3.0, -2.0, 112.0], [0.02, -0.03, 0.1])
-    np.testing.assert_allclose(b.drives.to_command(ik(b, *pose).theta), a.drives.to_command(ik(a, *pose).theta)[list(order)],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        b.drives.to_command(ik(b, *pose).theta),
+        a.drives.to_command(ik(a, *pose).theta)[list(order)],
+        atol=1e-12,
+    )
 
 
 def test_paired_layout_refuses_bad_words_and_orders():
@@ -494,9 +656,18 @@ def test_one_negated_horn_is_an_error_naming_that_leg(name):
     wrong[3] *= -1
     lo, hi = p.drives.lower, p.drives.upper
     with pytest.raises(GeometryError, match="leg 4"):
-        platform_from_horns(p.base_joints, p.platform_joints, axes, wrong, crank_lengths=p.crank_lengths,
-                            rod_lengths=p.rod_lengths, servo_zero_offsets=zero, servo_ranges=np.stack([lo, hi], 1),
-                            unit="rad", home=p.home)
+        platform_from_horns(
+            p.base_joints,
+            p.platform_joints,
+            axes,
+            wrong,
+            crank_lengths=p.crank_lengths,
+            rod_lengths=p.rod_lengths,
+            servo_zero_offsets=zero,
+            servo_ranges=np.stack([lo, hi], 1),
+            unit="rad",
+            home=p.home,
+        )
 
 
 # --------------------------------------------------------------------------- problem files
@@ -506,7 +677,9 @@ PROBLEMS = PROBLEMS_DIR
 def test_a_problem_file_names_a_published_preset():
     p = platform_from_table({"preset": "stewartjs-hexagonal"})
     assert p.name == "stewartjs-hexagonal" and p.home[2] == pytest.approx(133.4291276284121, abs=1e-12)
-    q = platform_from_table({"preset": "nichub-config-1", "name": "mine", "home": [1.0, 0.0, 135.0, 0.0, 0.0, 0.1]})
+    q = platform_from_table(
+        {"preset": "nichub-config-1", "name": "mine", "home": [1.0, 0.0, 135.0, 0.0, 0.0, 0.1]}
+    )
     assert q.name == "mine" and q.home.tolist() == [1.0, 0.0, 135.0, 0.0, 0.0, 0.1]
     np.testing.assert_array_equal(q.base_joints, nichub_config_1().base_joints)
 
@@ -514,11 +687,17 @@ def test_a_problem_file_names_a_published_preset():
 @pytest.mark.parametrize(
     ("table", "match"),
     [
-        ({"preset": "stewartjs-hexagonal", "l1": 40.0}, r"\[platform\] l1: cannot be combined with preset = 'stewartjs-hexagonal'"),
+        (
+            {"preset": "stewartjs-hexagonal", "l1": 40.0},
+            r"\[platform\] l1: cannot be combined with preset = 'stewartjs-hexagonal'",
+        ),
         ({"preset": "nichub-config-1", "branch": 1}, r"\[platform\] branch: cannot be combined"),
         ({"preset": "stewart-py-readme", "phi_b_deg": 30}, r"\[platform\] phi_b_deg: cannot be combined"),
         ({"preset": "stewartjs-hexagonal", "home": [0, 0, 130]}, r"home: must be a list of 6 numbers"),
-        ({"preset": "stewartjs-hexagonal", "home": [0, 0, 130, 0, 0, 7]}, r"home: must be \[x, y, z, roll, pitch, yaw\]"),
+        (
+            {"preset": "stewartjs-hexagonal", "home": [0, 0, 130, 0, 0, 7]},
+            r"home: must be \[x, y, z, roll, pitch, yaw\]",
+        ),
         ({"preset": "stewartjs"}, r"unknown platform preset 'stewartjs'; known: \[.*'stewartjs-hexagonal'"),
     ],
 )
@@ -528,7 +707,9 @@ def test_a_preset_table_with_keys_it_does_not_take_is_an_error(table, match):
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "rss_plan", *args], capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "rss_plan", *args], capture_output=True, text=True, timeout=300
+    )
 
 
 @pytest.mark.parametrize("name", ["stewartjs_workspace", "nichub_workspace"])
@@ -551,7 +732,9 @@ def test_shipped_circles_plan_clear_of_singularities(name, tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     table = np.genfromtxt(out, delimiter=",", names=True)
     theta = np.stack([table[f"theta_{i}"] for i in range(1, 7)], axis=1)
-    assert problem.platform.drives.to_command(theta).shape == theta.shape  # every sample within the servo range
+    assert (
+        problem.platform.drives.to_command(theta).shape == theta.shape
+    )  # every sample within the servo range
 
 
 def test_the_singular_circle_crosses_a_platform_singularity():
@@ -571,7 +754,9 @@ def test_the_old_keyword_and_positional_forms_build_the_same_rigs_with_a_warning
     np.testing.assert_array_equal(old.home, new.home)
     with pytest.warns(DeprecationWarning, match="StewartJsCircular"):
         old = stewartjs_circular(base_radius=90)
-    np.testing.assert_array_equal(old.base_joints, stewartjs_circular(StewartJsCircular(base_radius=90)).base_joints)
+    np.testing.assert_array_equal(
+        old.base_joints, stewartjs_circular(StewartJsCircular(base_radius=90)).base_joints
+    )
     with pytest.warns(DeprecationWarning, match=r"pass StewartPy\(r_B, r_P, ...\)"):
         old = stewart_py(66, 50, 30, 130, 0.2269, 0.82, 0.3, servo_range=(-1.0, 1.0))
     new = stewart_py(StewartPy(66, 50, 30, 130, 0.2269, 0.82, 0.3, servo_range=(-1.0, 1.0)))

@@ -186,7 +186,8 @@ def test_problems_readme_claims_tilted_shafts_and_ranges_across_180(tmp_path):
     assert abs(t.home_pose[2] - base.home_pose[2]) < 5.0
 
 
-# --------------------------------------------------------------------------- info: user units first, servo zero drawn
+# --------------------------------------------------------------------------- info: user units first, servo
+# zero drawn
 def test_info_prints_drive_units_first_and_draws_the_servo_zero(capsys):
     from rss_plan.cli.info import rig_drawing_data
     from rss_plan.kinematics import crank_tips

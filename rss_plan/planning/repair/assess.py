@@ -1,4 +1,5 @@
-"""How near a z-only repair is to the exact answer: the projection onto the zone's upper bound, and what its spline needs.
+"""How near a z-only repair is to the exact answer: the projection onto the zone's upper bound, and what its
+spline needs.
 
 A waypoint above the zone, repaired by moving z only, cannot stay above the
 largest feasible z at its x, y and orientation (its projection onto the
@@ -20,8 +21,11 @@ from ...platform.geometry import Platform
 __all__ = ["upper_bound_z", "projection_z", "interval_drop"]
 
 
-def upper_bound_z(platform: Platform, positions, orientation=None, *, tolerance: float = 1e-6, reach: float = 400.0) -> np.ndarray:
-    """The largest feasible z above each (x, y) at its orientation [mm], by bisection on :func:`rss_plan.ik` feasibility.
+def upper_bound_z(
+    platform: Platform, positions, orientation=None, *, tolerance: float = 1e-6, reach: float = 400.0
+) -> np.ndarray:
+    """The largest feasible z above each (x, y) at its orientation [mm], by bisection on :func:`rss_plan.ik`
+    feasibility.
 
     Parameters
     ----------
@@ -74,7 +78,8 @@ def projection_z(platform: Platform, positions, orientation=None, *, tolerance: 
 
 
 class _Interval:
-    """One interval [j, j + 1] of a waypoint path, as a task path for :func:`rss_plan.analysis.feasibility.check_path`."""
+    """One interval [j, j + 1] of a waypoint path, as a task path for
+    :func:`rss_plan.analysis.feasibility.check_path`."""
 
     finite_poses = True  # a waypoint path's piece
 
@@ -90,7 +95,8 @@ class _Interval:
 
 def interval_drop(platform: Platform, positions, orientation, j: int, *, resolution: float = 1e-3, tolerance: float = 1e-6,
                   most: float = 10.0) -> float:  # fmt: skip
-    """The z drop of waypoints j and j + 1 (together, the rest kept) that makes interval [j, j + 1] feasible [mm].
+    """The z drop of waypoints j and j + 1 (together, the rest kept) that makes interval [j, j + 1] feasible
+    [mm].
 
     The interval of the waypoint path (:class:`rss_plan.paths.WaypointPath`)
     is checked with :func:`rss_plan.analysis.feasibility.check_path` at

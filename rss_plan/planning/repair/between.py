@@ -29,8 +29,16 @@ import numpy as np
 import scipy.sparse as sp
 
 __all__ = [
-    "MAX_BETWEEN", "between_count", "between_s", "SplineRows", "spline_rows", "spline_moments", "orientation_offsets",
-    "NLPLayout", "nlp_layout", "linear_rows",
+    "MAX_BETWEEN",
+    "between_count",
+    "between_s",
+    "SplineRows",
+    "spline_rows",
+    "spline_moments",
+    "orientation_offsets",
+    "NLPLayout",
+    "nlp_layout",
+    "linear_rows",
 ]
 
 #: Most intermediate samples per waypoint interval in the NLP (what is left between them goes to the rounds).
@@ -168,8 +176,11 @@ def spline_moments(values: np.ndarray) -> np.ndarray:
     return np.asarray(sp.linalg.spsolve(lhs, rhs)).reshape((m - 2,) + values.shape[1:])
 
 
-def orientation_offsets(rpy: np.ndarray, spline_rpy: np.ndarray, q: int, intervals: tuple[int, ...] | None = None) -> np.ndarray:
-    """Offsets of the linearised orientation: the spline's roll, pitch, yaw less the linear blend of the waypoints.
+def orientation_offsets(
+    rpy: np.ndarray, spline_rpy: np.ndarray, q: int, intervals: tuple[int, ...] | None = None
+) -> np.ndarray:
+    """Offsets of the linearised orientation: the spline's roll, pitch, yaw less the linear blend of the
+    waypoints.
 
     Parameters
     ----------
@@ -246,12 +257,16 @@ class NLPLayout(NamedTuple):
 
     @property
     def orientation_rows(self) -> int:
-        """Linear rows with a right side (the last ones): 3 per intermediate sample when any orientation is free."""
+        """Linear rows with a right side (the last ones): 3 per intermediate sample when any orientation is
+        free."""
         return 3 * self.between if self.orientation else 0
 
 
-def nlp_layout(waypoints: int, q: int, idx: tuple[int, ...], intervals: tuple[int, ...] | None = None) -> NLPLayout:
-    """The layout of a repair NLP with ``q`` intermediate samples in each of ``intervals`` (default all), free coordinates ``idx``.
+def nlp_layout(
+    waypoints: int, q: int, idx: tuple[int, ...], intervals: tuple[int, ...] | None = None
+) -> NLPLayout:
+    """The layout of a repair NLP with ``q`` intermediate samples in each of ``intervals`` (default all), free
+    coordinates ``idx``.
 
     Examples
     --------
@@ -280,7 +295,12 @@ def linear_rows(layout: NLPLayout) -> sp.csr_matrix:
     (3, 36)
     """
     m, n = layout.waypoints, layout.between
-    nx, nxi, off_i, off_m = layout.waypoint_vars, layout.between_vars, m * layout.waypoint_vars, layout.moment_offset
+    nx, nxi, off_i, off_m = (
+        layout.waypoint_vars,
+        layout.between_vars,
+        m * layout.waypoint_vars,
+        layout.moment_offset,
+    )
     rows = spline_rows(m, layout.q, layout.intervals)
     blocks = []
     for r, c in enumerate(layout.position):
@@ -291,14 +311,22 @@ def linear_rows(layout: NLPLayout) -> sp.csr_matrix:
         ])  # fmt: skip
         for part in rows:
             part = part.tocoo()
-            blocks.append(sp.csr_matrix((part.data, (part.row, cols[part.col])), shape=(part.shape[0], layout.variables)))
+            blocks.append(
+                sp.csr_matrix(
+                    (part.data, (part.row, cols[part.col])), shape=(part.shape[0], layout.variables)
+                )
+            )
     if layout.orientation:
         t = np.tile(np.arange(1, layout.q + 1) / (layout.q + 1), len(layout.intervals))
         i = np.repeat(np.array(layout.intervals, dtype=int), layout.q)
         r, cc, v = [], [], []
         for c in range(3, 6):
             row = np.arange(n) * 3 + (c - 3)
-            r.append(row), cc.append(off_i + np.arange(n) * nxi + len(layout.position) + (c - 3)), v.append(np.ones(n))
+            (
+                r.append(row),
+                cc.append(off_i + np.arange(n) * nxi + len(layout.position) + (c - 3)),
+                v.append(np.ones(n)),
+            )
             if c in layout.orientation:
                 k = layout.idx.index(c)
                 r += [row, row]

@@ -76,7 +76,11 @@ def repair_figure_data(result: RepairResult, platform: Platform, *, step: float 
     lo = np.floor(both.min(axis=0) / step) * step - 4 * step
     hi = np.ceil(both.max(axis=0) / step) * step + 4 * step
     lo[2], hi[2] = lo[2] - 30.0, hi[2] + 30.0
-    zone = _operating_zone(platform, (lo[0], hi[0]), (lo[1], hi[1]), (lo[2], hi[2]), step, orientation, refine=False)
+    zone = _operating_zone(
+        platform, (lo[0], hi[0]), (lo[1], hi[1]), (lo[2], hi[2]), step, orientation, refine=False
+    )
     at_task = ik(platform, task, result.task_orientation)
     at_last = ik(platform, last, result.last_orientation)
-    return RepairFigureData(zone, orientation, at_task.feasible, at_task.theta, at_last.theta, np.array(platform.drive_limits))
+    return RepairFigureData(
+        zone, orientation, at_task.feasible, at_task.theta, at_last.theta, np.array(platform.drive_limits)
+    )

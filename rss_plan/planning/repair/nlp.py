@@ -156,7 +156,9 @@ class RepairNLP:
     @property
     def layout(self) -> NLPLayout:
         """Where the variables and linear rows are (:class:`~rss_plan.planning.repair.between.NLPLayout`)."""
-        return nlp_layout(self.samples, self.between, tuple(POSE_COORDINATES.index(c) for c in self.free), self.intervals)
+        return nlp_layout(
+            self.samples, self.between, tuple(POSE_COORDINATES.index(c) for c in self.free), self.intervals
+        )
 
     @property
     def per_sample(self) -> tuple[int, int]:
@@ -178,7 +180,11 @@ class RepairNLP:
         'repair_warm'
         """
         if "warm" not in self._cache:
-            opts = {"print_time": False, **self._cache["derivatives"], "ipopt": dict(self.options, **_WARM_START)}
+            opts = {
+                "print_time": False,
+                **self._cache["derivatives"],
+                "ipopt": dict(self.options, **_WARM_START),
+            }
             self._cache["warm"] = ca.nlpsol("repair_warm", "ipopt", self._cache["nlp"], opts)
         return self._cache["warm"]
 
@@ -252,7 +258,9 @@ def repair_nlp(
     # a constant sparse matrix; the objective is a small quadratic SX graph.
     # Same values and sparsity as nlpsol's own (tested), built in a fraction of the time.
     waypoint = _SampleDerivatives.of(idx, bounded, singular)
-    w0 = 6 * (samples + n_between) + _NGEO  # task poses (waypoints, intermediates), geometry; then the weights, the reference
+    w0 = (
+        6 * (samples + n_between) + _NGEO
+    )  # task poses (waypoints, intermediates), geometry; then the weights, the reference
     w1 = w0 + 3 + 6 * samples  # then the per-sample factors
     np_ = w1 + samples
     x_sx, p_sx = ca.SX.sym("x", nx * samples), ca.SX.sym("p", np_)
@@ -267,8 +275,18 @@ def repair_nlp(
     groups = [(waypoint, samples, x[: nx * samples], p[: 6 * samples])]
     if n_between:
         inner = _SampleDerivatives.of(layout.between_idx, False, singular)
-        groups.append((inner, n_between, x[nx * samples : layout.moment_offset], p[6 * samples : 6 * (samples + n_between)]))
-    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", sum(d.constraints * k for d, k, _, _ in groups) + _rows(layout))
+        groups.append(
+            (
+                inner,
+                n_between,
+                x[nx * samples : layout.moment_offset],
+                p[6 * samples : 6 * (samples + n_between)],
+            )
+        )
+    lam_f, lam_g = (
+        ca.MX.sym("lam_f"),
+        ca.MX.sym("lam_g", sum(d.constraints * k for d, k, _, _ in groups) + _rows(layout)),
+    )
     g, g_again, jac, hess, row = [], [], [], [], 0
     for d, count, xv, tv in groups:
         xm, tm = ca.reshape(xv, d.variables, count), ca.reshape(tv, 6, count)
@@ -294,7 +312,11 @@ def repair_nlp(
         "grad_f": ca.Function("nlp_grad_f", [x, p], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
         "jac_g": ca.Function("nlp_jac_g", [x, p], [g_again, ca.diagcat(*jac)], ["x", "p"], ["g", "jac_g_x"]),
         "hess_lag": ca.Function(
-            "nlp_hess_l", [x, p, lam_f, lam_g], [ca.diagcat(*hess)], ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]
+            "nlp_hess_l",
+            [x, p, lam_f, lam_g],
+            [ca.diagcat(*hess)],
+            ["x", "p", "lam_f", "lam_g"],
+            ["triu_hess_gamma_x_x"],
         ),
     }
     nlp = {"x": x, "p": p, "f": f, "g": g}
@@ -315,7 +337,18 @@ def repair_nlp(
     solver = ca.nlpsol("repair", "ipopt", nlp, opts)
     evaluate = ca.Function("repair_nlp", [x, p], [f, g])
     cache = {"nlp": nlp, "derivatives": derivatives}
-    return RepairNLP(samples, tuple(free), bounded, singular, solver, evaluate, dict(opts["ipopt"]), cache, int(between), layout.intervals)
+    return RepairNLP(
+        samples,
+        tuple(free),
+        bounded,
+        singular,
+        solver,
+        evaluate,
+        dict(opts["ipopt"]),
+        cache,
+        int(between),
+        layout.intervals,
+    )
 
 
 @dataclass(frozen=True)
@@ -334,9 +367,16 @@ class _SampleDerivatives:
         """Built once per kind of sample (the NLPs of every shape share it)."""
         f_sample = _sample_function(idx, bounded, singular)
         nx, ng = f_sample.size1_in(0), f_sample.size1_out(0)
-        xs, ts, gs, ls = ca.SX.sym("x", nx), ca.SX.sym("task", 6), ca.SX.sym("geo", _NGEO), ca.SX.sym("lam", ng)
+        xs, ts, gs, ls = (
+            ca.SX.sym("x", nx),
+            ca.SX.sym("task", 6),
+            ca.SX.sym("geo", _NGEO),
+            ca.SX.sym("lam", ng),
+        )
         gk = f_sample(xs, ts, gs)
-        jac = ca.Function("jac_sample", [xs, ts, gs], [gk, ca.jacobian(gk, xs)])  # g and its Jacobian in one pass
+        jac = ca.Function(
+            "jac_sample", [xs, ts, gs], [gk, ca.jacobian(gk, xs)]
+        )  # g and its Jacobian in one pass
         hess = ca.Function("hess_sample", [xs, ts, gs, ls], [ca.triu(ca.hessian(ca.dot(ls, gk), xs)[0])])
         return _SampleDerivatives(f_sample, jac, hess, nx, ng)
 
@@ -357,7 +397,8 @@ def _constant(matrix) -> ca.DM:
 
 
 def _objective(xm, tm, weights, idx: tuple[int, ...], factors):
-    """``sum_k c_k w |d_k|^2 + smoothness sum_k w |d_k+1 - 2 d_k + d_k-1|^2`` of the deviations d_k of the free coordinates (SX).
+    """``sum_k c_k w |d_k|^2 + smoothness sum_k w |d_k+1 - 2 d_k + d_k-1|^2`` of the deviations d_k of the
+    free coordinates (SX).
 
     ``factors``: the per-sample ``c_k``, a row (1, samples).
     """
@@ -394,12 +435,18 @@ def _ipopt_solve(nlp: RepairNLP, x0, p, lbx, ubx, lbg, ubg, duals):
             sol = warm(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, lam_x0=duals[0], lam_g0=duals[1])
             stats = dict(warm.stats())
             if stats.get("success", False):
-                return np.array(sol["x"]).ravel(), dict(stats, lam_x=np.array(sol["lam_x"]).ravel(), lam_g=np.array(sol["lam_g"]).ravel())
-            log.debug("repair: warm start ended with %s; solving from a cold start", stats.get("return_status"))
+                return np.array(sol["x"]).ravel(), dict(
+                    stats, lam_x=np.array(sol["lam_x"]).ravel(), lam_g=np.array(sol["lam_g"]).ravel()
+                )
+            log.debug(
+                "repair: warm start ended with %s; solving from a cold start", stats.get("return_status")
+            )
             iterations = int(stats.get("iter_count", 0))
         sol = nlp.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     except RuntimeError as exc:  # casadi raises on evaluation errors it cannot recover from
         raise SolverError(f"IPOPT could not be run on the repair NLP: {exc}") from None
     stats = dict(nlp.solver.stats())
     stats["iter_count"] = int(stats.get("iter_count", 0)) + iterations
-    return np.array(sol["x"]).ravel(), dict(stats, lam_x=np.array(sol["lam_x"]).ravel(), lam_g=np.array(sol["lam_g"]).ravel())
+    return np.array(sol["x"]).ravel(), dict(
+        stats, lam_x=np.array(sol["lam_x"]).ravel(), lam_g=np.array(sol["lam_g"]).ravel()
+    )

@@ -44,7 +44,9 @@ _REASON_TEXT = {
     RepairReason.FIXED_ENDPOINT: "a fixed endpoint is infeasible",
     RepairReason.SOLVER_FAILED: "IPOPT found no solution",
     RepairReason.IK_DISAGREES: "the IK of the solver's poses fails",
-    RepairReason.BRANCH_DISAGREES: "the solution's drive angles are not the IK of its poses (assembly branch)",
+    RepairReason.BRANCH_DISAGREES: (
+        "the solution's drive angles are not the IK of its poses (assembly branch)"
+    ),
     RepairReason.NOT_A_WAYPOINT_PATH: "the repaired samples are no waypoint path",
     RepairReason.STILL_VIOLATED: "the path through the repaired samples still leaves the feasible set",
     RepairReason.NO_DRIVE_RANGE_LEFT: "the margins needed between samples leave no drive range",
@@ -54,7 +56,8 @@ _REASON_TEXT = {
 
 @dataclass(frozen=True, eq=False)
 class RepairResult:
-    """Result of :func:`~rss_plan.planning.repair.repair_poses` / :func:`~rss_plan.planning.repair.repair_path`.
+    """Result of :func:`~rss_plan.planning.repair.repair_poses` /
+    :func:`~rss_plan.planning.repair.repair_path`.
 
     Attributes
     ----------

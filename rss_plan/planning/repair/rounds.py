@@ -1,4 +1,5 @@
-"""The rounds of a repair with the path between samples: the NLP's intermediate samples, their bounds, tightening, and names.
+"""The rounds of a repair with the path between samples: the NLP's intermediate samples, their bounds,
+tightening, and names.
 
 Used by :func:`rss_plan.planning.repair.repair_poses` (:mod:`.solve`).
 """
@@ -15,8 +16,15 @@ from ...platform.geometry import N_LEGS, Platform
 from .between import between_s, orientation_offsets, spline_moments
 from .start import branch_guess, feasible_start
 
-__all__ = ["Between", "touched_intervals", "constraint_bounds", "tighten", "active_drive_bounds", "DriveBounds",
-           "binding_constraints"]
+__all__ = [
+    "Between",
+    "touched_intervals",
+    "constraint_bounds",
+    "tighten",
+    "active_drive_bounds",
+    "DriveBounds",
+    "binding_constraints",
+]
 
 #: Kept inside every bound so the IK of the solution is inside too, not on it by a rounding error.
 _SAFETY_RAD = 1e-7
@@ -25,7 +33,8 @@ _SAFETY_RAD = 1e-7
 _LEVER_MIN_MM = 0.02
 #: What a round adds next to a stretch left between the NLP's samples, in units of the stretch's worst amount.
 _RAISE = 2.0
-#: Intervals on each side of a violated one that get intermediate samples too (the repair moves its neighbours).
+# : Intervals on each side of a violated one that get intermediate samples too (the repair moves its
+# neighbours).
 _GROW = 3
 #: Smallest step of a raised drive margin [rad] (doubled each round).
 _MARGIN_STEP_RAD = 2e-6
@@ -34,7 +43,8 @@ _RHO_MM = 200.0
 
 
 def touched_intervals(violations, m: int, grow: int = _GROW) -> tuple[int, ...]:
-    """The waypoint intervals [i, i + 1] that the stretches touch, ``grow`` intervals on each side, and the gaps
+    """The waypoint intervals [i, i + 1] that the stretches touch, ``grow`` intervals on each side, and the
+    gaps
     of at most ``2 grow + 1`` intervals between them."""
     out = set()
     for v in violations:
@@ -42,14 +52,17 @@ def touched_intervals(violations, m: int, grow: int = _GROW) -> tuple[int, ...]:
         b = max(int(math.ceil(v.s_end - 1e-12)) - 1, a)
         out.update(range(max(a - grow, 0), min(b + grow, m - 2) + 1))
     chosen = sorted(out)
-    for a, b in zip(chosen[:-1], chosen[1:]):  # close short gaps: the path between two repaired stretches moves too
+    for a, b in zip(
+        chosen[:-1], chosen[1:]
+    ):  # close short gaps: the path between two repaired stretches moves too
         if 1 < b - a <= 2 * grow + 1:
             out.update(range(a + 1, b))
     return tuple(sorted(out))
 
 
 class Between:
-    """The intermediate samples of the NLP: their task poses, start values, orientation linearisation and names."""
+    """The intermediate samples of the NLP: their task poses, start values, orientation linearisation and
+    names."""
 
     def __init__(self, layout, pose0: np.ndarray, s: np.ndarray):
         self.layout, self.s = layout, s
@@ -64,11 +77,14 @@ class Between:
         return np.concatenate(WaypointPath(pose[:, :3], pose[:, 3:]).poses(self.s_between), axis=1)
 
     def guess(self, platform: Platform, pose: np.ndarray, waypoint_x: np.ndarray | None = None) -> np.ndarray:
-        """A start for every variable: the waypoints ``pose`` (m, 6) (or their variables ``waypoint_x``), the path through
+        """A start for every variable: the waypoints ``pose`` (m, 6) (or their variables ``waypoint_x``), the
+        path through
         them with its intermediate poses moved into the feasible set, its moments."""
         lay = self.layout
         if waypoint_x is None:
-            waypoint_x = np.concatenate([pose[:, lay.idx], branch_guess(platform, pose[:, :3], pose[:, 3:])], axis=1).ravel()
+            waypoint_x = np.concatenate(
+                [pose[:, lay.idx], branch_guess(platform, pose[:, :3], pose[:, 3:])], axis=1
+            ).ravel()
         parts = [waypoint_x]
         if lay.between:
             try:
@@ -76,8 +92,14 @@ class Between:
             except ValueError:  # the start's waypoints coincide: the task's path instead
                 inner = self.task
             free = np.zeros(len(inner), dtype=bool)
-            inner = feasible_start(platform, inner, list(lay.between_idx), free, 2 * _SAFETY_RAD, 2.0 * _LEVER_MIN_MM / 150.0)
-            parts.append(np.concatenate([inner[:, lay.between_idx], branch_guess(platform, inner[:, :3], inner[:, 3:])], axis=1).ravel())
+            inner = feasible_start(
+                platform, inner, list(lay.between_idx), free, 2 * _SAFETY_RAD, 2.0 * _LEVER_MIN_MM / 150.0
+            )
+            parts.append(
+                np.concatenate(
+                    [inner[:, lay.between_idx], branch_guess(platform, inner[:, :3], inner[:, 3:])], axis=1
+                ).ravel()
+            )
             parts.append(spline_moments(pose[:, lay.position]).T.ravel())
         return np.concatenate(parts)
 
@@ -96,7 +118,8 @@ class Between:
         return offsets.ravel()
 
     def grid(self, k: int) -> int | None:
-        """Sample index (waypoints, then intermediates) of point k of the grid of s = k / (q + 1); None where the NLP has none."""
+        """Sample index (waypoints, then intermediates) of point k of the grid of s = k / (q + 1); None where
+        the NLP has none."""
         q = self.layout.q
         i, j = divmod(k, q + 1)
         if j == 0:
@@ -123,13 +146,17 @@ class Between:
 
 
 def constraint_bounds(m, n, lever, bounded, max_dev, total, rhs):
-    """lbg, ubg: closures = 0, branch values >= lever, deviation <= max_dev^2, linear rows = 0 (orientation: rhs)."""
+    """lbg, ubg: closures = 0, branch values >= lever, deviation <= max_dev^2, linear rows = 0 (orientation:
+    rhs)."""
     zeros = np.zeros((m + n, N_LEGS))
     lbw, ubw = [zeros[:m], lever[:m]], [zeros[:m], np.full((m, N_LEGS), np.inf)]
     if bounded:
         lbw.append(np.full((m, 1), -np.inf))
         ubw.append(np.full((m, 1), max_dev**2))
-    lbi, ubi = np.concatenate([zeros[m:], lever[m:]], axis=1), np.concatenate([zeros[m:], np.full((n, N_LEGS), np.inf)], axis=1)
+    lbi, ubi = (
+        np.concatenate([zeros[m:], lever[m:]], axis=1),
+        np.concatenate([zeros[m:], np.full((n, N_LEGS), np.inf)], axis=1),
+    )
     head_l = np.concatenate([np.concatenate(lbw, axis=1).ravel(), lbi.ravel()])
     head_u = np.concatenate([np.concatenate(ubw, axis=1).ravel(), ubi.ravel()])
     linear = np.zeros(total - len(head_l))
@@ -186,7 +213,9 @@ class DriveBounds(NamedTuple):
     upper: np.ndarray
 
 
-def binding_constraints(g_legs, dev2, drives: DriveBounds, lever, pinned, spec, between: Between) -> tuple[str, ...]:
+def binding_constraints(
+    g_legs, dev2, drives: DriveBounds, lever, pinned, spec, between: Between
+) -> tuple[str, ...]:
     """The most violated constraints at IPOPT's last iterate, worst first, with the bounds active there.
 
     Over every sample of the NLP (waypoints and intermediates); an
@@ -202,7 +231,13 @@ def binding_constraints(g_legs, dev2, drives: DriveBounds, lever, pinned, spec, 
     for k, leg in zip(*np.nonzero(close > 1e-6)):
         items.append((close[k, leg], k, f"closure of leg {leg + 1} violated by {close[k, leg]:.3g} mm"))
     for k, leg in zip(*np.nonzero(branch > 1e-6)):
-        items.append((branch[k, leg], k, f"branch / crank-rod margin of leg {leg + 1} violated by {branch[k, leg]:.3g}{unit}"))
+        items.append(
+            (
+                branch[k, leg],
+                k,
+                f"branch / crank-rod margin of leg {leg + 1} violated by {branch[k, leg]:.3g}{unit}",
+            )
+        )
     for k in np.flatnonzero(dev > 1e-6):
         over = math.sqrt(dev2[k]) - spec.max_deviation_mm
         items.append((over, k, f"deviation bound exceeded by {over:.3g} mm"))

@@ -32,7 +32,9 @@ def branch_guess(platform: Platform, pos: np.ndarray, rpy: np.ndarray) -> np.nda
         a = np.einsum("nia,ia->ni", d, platform.crank_directions)
         b = np.einsum("nia,ia->ni", d, platform.crank_zero_directions)
         rho = np.hypot(a, b)
-        k = (np.sum(d**2, axis=-1) + platform.crank_lengths**2 - platform.rod_lengths**2) / (2 * platform.crank_lengths)
+        k = (np.sum(d**2, axis=-1) + platform.crank_lengths**2 - platform.rod_lengths**2) / (
+            2 * platform.crank_lengths
+        )
         guess = np.arctan2(a, b) - platform.branches * np.arccos(np.clip(k / rho, -1.0, 1.0))
         mid = platform.drive_limits.mean(axis=1)  # on the drive range's arc, as ik reports theta
         guess = mid + np.remainder(guess - mid + np.pi, 2 * np.pi) - np.pi
@@ -40,7 +42,14 @@ def branch_guess(platform: Platform, pos: np.ndarray, rpy: np.ndarray) -> np.nda
     return np.clip(theta, platform.drive_limits[:, 0], platform.drive_limits[:, 1])
 
 
-def feasible_start(platform: Platform, pose0: np.ndarray, idx: list[int], pinned: np.ndarray, drive_margin: float, psi_min: float):
+def feasible_start(
+    platform: Platform,
+    pose0: np.ndarray,
+    idx: list[int],
+    pinned: np.ndarray,
+    drive_margin: float,
+    psi_min: float,
+):
     """A warm start: each infeasible sample moved along its free coordinates toward a feasible anchor.
 
     The anchor of a sample is the task pose with its free coordinates set to
@@ -86,7 +95,8 @@ def feasible_start(platform: Platform, pose0: np.ndarray, idx: list[int], pinned
 
 
 def _nearest(rows: np.ndarray, at: np.ndarray) -> np.ndarray:
-    """For each of ``at``, the nearest of the sorted ``rows`` (the lower on a tie), in O(m log m), not an m x m table."""
+    """For each of ``at``, the nearest of the sorted ``rows`` (the lower on a tie), in O(m log m), not an m x
+    m table."""
     k = np.searchsorted(rows, at)
     below = rows[np.maximum(k - 1, 0)]
     above = rows[np.minimum(k, len(rows) - 1)]
@@ -95,7 +105,9 @@ def _nearest(rows: np.ndarray, at: np.ndarray) -> np.ndarray:
 
 def _central_position(platform: Platform) -> np.ndarray:
     """Middle of the feasible z range above the base centre at zero orientation [mm], shape (3,)."""
-    reach = float(np.max(platform.crank_lengths + platform.rod_lengths) + np.abs(platform.base_joints[:, 2]).max())
+    reach = float(
+        np.max(platform.crank_lengths + platform.rod_lengths) + np.abs(platform.base_joints[:, 2]).max()
+    )
     z = np.linspace(0.0, 2.0 * reach, 2001)
     pos = np.stack([np.zeros_like(z), np.zeros_like(z), z], axis=1)
     feasible = ik(platform, pos).feasible
@@ -110,7 +122,9 @@ def violated(platform: Platform, pose: np.ndarray, drive_margin: float, psi_min:
     with np.errstate(invalid="ignore"):
         bad = ~(result.limit_margin >= drive_margin).all(axis=1)
         if psi_min > 0:
-            bad |= ~(crank_rod_margin(platform, pose[:, :3], pose[:, 3:], result.theta) >= psi_min).all(axis=1)
+            bad |= ~(crank_rod_margin(platform, pose[:, :3], pose[:, 3:], result.theta) >= psi_min).all(
+                axis=1
+            )
     return bad
 
 

@@ -42,7 +42,9 @@ class Backend:
         self.check_step = check_step
         self._amax = float(np.max(limits.acceleration))
         self._coarse_cycles = max(1, int(math.sqrt(2.0 * check_step / self._amax) / period))
-        self.coarse_step = self._coarse_cycles * period  # H of samples() [s] before it divides the plan evenly
+        self.coarse_step = (
+            self._coarse_cycles * period
+        )  # H of samples() [s] before it divides the plan evenly
         self.bow = 0.25 * self._amax * self.coarse_step * self.coarse_step  # A H^2 / 4 [rad]
         self._otg = ruckig.Ruckig(N_LEGS, period)
         self._inp = ruckig.InputParameter(N_LEGS)
@@ -72,7 +74,9 @@ class Backend:
             result = self._otg.calculate(inp, trajectory)
         except (ruckig.RuckigError, RuntimeError) as exc:  # invalid input, e.g. numbers ruckig cannot handle
             return Refusal(RejectReason.NO_PLAN, (str(exc).strip().splitlines() or [type(exc).__name__])[0])
-        except ValueError as exc:  # a result code the binding's Result enum lacks ("-101 is not a valid Result")
+        except (
+            ValueError
+        ) as exc:  # a result code the binding's Result enum lacks ("-101 is not a valid Result")
             return Refusal(RejectReason.NO_PLAN, f"no valid result: {exc}")
         if result not in (ruckig.Result.Working, ruckig.Result.Finished):
             return Refusal(RejectReason.NO_PLAN, result.name)
@@ -86,10 +90,13 @@ class Backend:
         (ruckig's minimum duration). Returns the trajectory, or a :class:`Refusal`.
         """
         sync = ruckig.Synchronization.Time if synchronized else ruckig.Synchronization.No
-        return self._calculate(p, v, a, ruckig.ControlInterface.Position, target_p, target_v, sync, min_duration)
+        return self._calculate(
+            p, v, a, ruckig.ControlInterface.Position, target_p, target_v, sync, min_duration
+        )
 
     def brake(self, p, v, a, *, synchronized: bool):
-        """Jerk-limited brake from state (p, v, a) to zero velocity (time-optimal per drive unless synchronised)."""
+        """Jerk-limited brake from state (p, v, a) to zero velocity (time-optimal per drive unless
+        synchronised)."""
         sync = ruckig.Synchronization.Time if synchronized else ruckig.Synchronization.No
         return self._calculate(p, v, a, ruckig.ControlInterface.Velocity, None, self._zeros, sync)
 
@@ -100,7 +107,8 @@ class Backend:
 
     @staticmethod
     def packed(trajectory) -> np.ndarray:
-        """The six drives' profiles of ``trajectory`` as :mod:`rss_plan._kernels.plan` reads them, shape (6, PW).
+        """The six drives' profiles of ``trajectory`` as :mod:`rss_plan._kernels.plan` reads them, shape (6,
+        PW).
 
         The brake pre-profile's jerks, accelerations, velocities and positions
         are read only where it has a duration (they are not used otherwise).

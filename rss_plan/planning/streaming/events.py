@@ -90,7 +90,9 @@ class RejectReason(enum.Enum):
     PLAN_LOSES_ASSEMBLY = enum.auto()  # the plan from the current state does not stay assembled
     NO_PLAN = enum.auto()  # ruckig found no trajectory
     PLAN_TOO_LONG = enum.auto()  # the move would take longer than the streamer's max_move
-    TORQUE_LIMIT = enum.auto()  # the plan's drive torques would exceed the torque limit (the optional torque guard)
+    TORQUE_LIMIT = (
+        enum.auto()
+    )  # the plan's drive torques would exceed the torque limit (the optional torque guard)
     STOPPED = enum.auto()  # a stop request is in force
     DROPPED_BY_STOP = enum.auto()  # a deferred target was dropped by a stop
 
@@ -116,7 +118,10 @@ _REJECT_PROSE = {  # message template, summary label
     RejectReason.OUT_OF_RANGE: ("out of drive range: {}", "out of drive range"),
     RejectReason.UNREACHABLE: ("unreachable: {}", "unreachable"),
     RejectReason.NEAR_SINGULARITY: ("too near {}", "near a singularity"),
-    RejectReason.VELOCITY_LIMIT: ("target velocity exceeds the drive velocity limit: {}", "velocity over the limit"),
+    RejectReason.VELOCITY_LIMIT: (
+        "target velocity exceeds the drive velocity limit: {}",
+        "velocity over the limit",
+    ),
     RejectReason.PLAN_LEAVES_RANGE: (
         "moving there from the current motion would leave the drive range: {}",
         "no safe motion from the current state",
@@ -127,7 +132,10 @@ _REJECT_PROSE = {  # message template, summary label
     ),
     RejectReason.NO_PLAN: ("ruckig could not plan it ({})", "no plan"),
     RejectReason.PLAN_TOO_LONG: ("the move would take too long: {}", "move too long"),
-    RejectReason.TORQUE_LIMIT: ("moving there would need more drive torque than the limit: {}", "torque over the limit"),
+    RejectReason.TORQUE_LIMIT: (
+        "moving there would need more drive torque than the limit: {}",
+        "torque over the limit",
+    ),
     RejectReason.STOPPED: ("stopped on request; resume() first", "stopped on request"),
     RejectReason.DROPPED_BY_STOP: ("dropped by a stop ({})", "dropped by a stop"),
 }
@@ -219,7 +227,9 @@ class Verdict:
     theta: np.ndarray | None = None
 
     @classmethod
-    def refused(cls, status: TargetStatus, refusal: Refusal, tag: object = None, theta: np.ndarray | None = None) -> Verdict:
+    def refused(
+        cls, status: TargetStatus, refusal: Refusal, tag: object = None, theta: np.ndarray | None = None
+    ) -> Verdict:
         """A deferred or rejected verdict for ``refusal``."""
         return cls(status, refusal.cause, refusal.text, tag, theta)
 

@@ -29,14 +29,25 @@ __all__ = ["ConfigCheck", "check_configurations", "Guard", "Target"]
 log = logging.getLogger(__name__)
 
 _RANGE_TOL = 1e-9  # rad: ruckig lands on an in-range target to rounding, no more
-_SAMPLE_TOL = 1e-4  # mm: closure tolerance of intermediate plan samples (the margins keep Newton well conditioned)
+_SAMPLE_TOL = (
+    1e-4  # mm: closure tolerance of intermediate plan samples (the margins keep Newton well conditioned)
+)
 
 
 def _chain_params(length, tol, sample_tol, max_iter, min_crank, min_platform, sign, all_poses) -> np.ndarray:
     params = np.empty(8)
-    params[_kc.P_LENGTH], params[_kc.P_TOL], params[_kc.P_SAMPLE_TOL], params[_kc.P_MAX_ITER] = length, tol, sample_tol, max_iter
+    params[_kc.P_LENGTH], params[_kc.P_TOL], params[_kc.P_SAMPLE_TOL], params[_kc.P_MAX_ITER] = (
+        length,
+        tol,
+        sample_tol,
+        max_iter,
+    )
     params[_kc.P_COS_CRANK] = math.cos(min(float(min_crank), math.pi / 2))
-    params[_kc.P_PLATFORM], params[_kc.P_SIGN], params[_kc.P_ALL_POSES] = min_platform, sign, 1.0 if all_poses else 0.0
+    params[_kc.P_PLATFORM], params[_kc.P_SIGN], params[_kc.P_ALL_POSES] = (
+        min_platform,
+        sign,
+        1.0 if all_poses else 0.0,
+    )
     return params
 
 
@@ -104,7 +115,16 @@ def check_configurations(
         raise ValueError(f"expected a finite guess pose of shape (6,), got {guess!r}")
     poses = np.full((len(theta), 6), np.nan)
     margins = np.full((len(theta), 2), np.nan)
-    params = _chain_params(_characteristic_length(platform), 1e-10, 1e-10, 60, min_crank_rod_margin, min_platform_margin, 0.0, True)
+    params = _chain_params(
+        _characteristic_length(platform),
+        1e-10,
+        1e-10,
+        60,
+        min_crank_rod_margin,
+        min_platform_margin,
+        0.0,
+        True,
+    )
     bad, code, _ = _kc.chain(platform.legs, theta, guess, params, poses, margins)
     if bad >= 0:
         poses[bad:] = np.nan
@@ -129,7 +149,17 @@ class Target:
     def at_rest(self) -> Target:
         """The same target with zero velocity."""
         zeros = [0.0] * N_LEGS
-        return Target(self.theta, np.zeros(N_LEGS), self.pose, self.sign, self.tag, False, self.theta_list, zeros, self.min_duration)
+        return Target(
+            self.theta,
+            np.zeros(N_LEGS),
+            self.pose,
+            self.sign,
+            self.tag,
+            False,
+            self.theta_list,
+            zeros,
+            self.min_duration,
+        )
 
 
 class PlanCheck(NamedTuple):
@@ -157,7 +187,12 @@ class Guard:
     """
 
     def __init__(
-        self, platform: Platform, limits: MotionLimits, backend: Backend, min_crank_rod_margin: float, min_platform_margin: float,
+        self,
+        platform: Platform,
+        limits: MotionLimits,
+        backend: Backend,
+        min_crank_rod_margin: float,
+        min_platform_margin: float,
         max_move: float = 600.0,
     ):
         self.platform = platform
@@ -174,15 +209,27 @@ class Guard:
         self._hi_list = (self.hi + _RANGE_TOL).tolist()
         self._legs = platform.legs
         length = _characteristic_length(platform)
-        self._params = _chain_params(length, 1e-10, _SAMPLE_TOL, 60, min_crank_rod_margin, min_platform_margin, 0.0, False)
+        self._params = _chain_params(
+            length, 1e-10, _SAMPLE_TOL, 60, min_crank_rod_margin, min_platform_margin, 0.0, False
+        )
         self._one_theta = np.empty((1, N_LEGS))
         self._leg_status = np.empty(N_LEGS, dtype=np.int8)
         self._zero_twist = np.zeros(6)
         self.one_pose = np.empty((1, 6))  # the pose found by the last config() or target check
         self._one_margin = np.empty((1, 2))
-        self.torque = None  # an optional TorqueGuard (.torque_guard): candidate plans are refused for torque too
-        self._torque_outcome = None  # (TQ_* code, sample) of the last plan that passed check_plan(torque=True)
-        self._no_torque = (np.zeros((N_LEGS, 5)), np.zeros(16), np.ones(N_LEGS), np.zeros(N_LEGS), np.empty(8))
+        self.torque = (
+            None  # an optional TorqueGuard (.torque_guard): candidate plans are refused for torque too
+        )
+        self._torque_outcome = (
+            None  # (TQ_* code, sample) of the last plan that passed check_plan(torque=True)
+        )
+        self._no_torque = (
+            np.zeros((N_LEGS, 5)),
+            np.zeros(16),
+            np.ones(N_LEGS),
+            np.zeros(N_LEGS),
+            np.empty(8),
+        )
 
     # ----------------------------------------------------------- one configuration
     def config(self, theta, guess, sign, max_iter=60):
@@ -198,9 +245,15 @@ class Guard:
         code = ConfigStatus(int(code))
         if code == ConfigStatus.CRANK_ROD_SINGULAR:
             crank = float(np.degrees(self.min_crank_rod_margin))
-            return Refusal(RejectReason.NEAR_SINGULARITY, f"a crank-rod singularity: crank-rod margin below {crank:.3g} deg")
+            return Refusal(
+                RejectReason.NEAR_SINGULARITY,
+                f"a crank-rod singularity: crank-rod margin below {crank:.3g} deg",
+            )
         if code == ConfigStatus.PLATFORM_SINGULAR:
-            return Refusal(RejectReason.NEAR_SINGULARITY, f"a platform singularity: platform margin below {self.min_platform_margin:.3g}")
+            return Refusal(
+                RejectReason.NEAR_SINGULARITY,
+                f"a platform singularity: platform margin below {self.min_platform_margin:.3g}",
+            )
         return Refusal(RejectReason.UNREACHABLE, code.reason)
 
     # ------------------------------------------------------------------ targets
@@ -216,7 +269,8 @@ class Guard:
         return Target(theta, omega, pose, sign, tag, any(omega_list), theta_list, omega_list), None
 
     def pose_target(self, pose, twist, tag):
-        """The target at ``pose`` (6,) moving with ``twist`` (6,) or None: (Target, None) or (None, Refusal)."""
+        """The target at ``pose`` (6,) moving with ``twist`` (6,) or None: (Target, None) or (None,
+        Refusal)."""
         pose = np.asarray(pose, dtype=float)
         if not math.isfinite(sum(pose.tolist())):  # NaN or inf somewhere (a sum of finite poses is finite)
             return None, Refusal(RejectReason.NON_FINITE, "the pose")
@@ -233,12 +287,17 @@ class Guard:
         params[_kc.P_MAX_ITER] = 60
         params[_kc.P_SAMPLE_TOL] = 1e-10
         status = self._leg_status
-        ik_ok, bad, code, sign = _kc.target(self._legs, pose, twist, params, theta, status, omega, self.one_pose, self._one_margin)
+        ik_ok, bad, code, sign = _kc.target(
+            self._legs, pose, twist, params, theta, status, omega, self.one_pose, self._one_margin
+        )
         if not ik_ok:
             i = int(np.argmax(status != LegStatus.OK))
             leg = LegStatus(int(status[i]))
             if leg in (LegStatus.BELOW_LIMIT, LegStatus.ABOVE_LIMIT):
-                detail = f"leg {i + 1} {leg.reason} (theta = {theta[i]:.6g} rad, range [{self.lo[i]:.6g}, {self.hi[i]:.6g}])"
+                detail = (
+                    f"leg {i + 1} {leg.reason} (theta = {theta[i]:.6g} rad, range [{self.lo[i]:.6g},"
+                    f" {self.hi[i]:.6g}])"
+                )
                 return None, Refusal(RejectReason.OUT_OF_RANGE, detail)
             return None, Refusal(RejectReason.UNREACHABLE, f"leg {i + 1} {leg.reason}")
         if bad >= 0:
@@ -246,7 +305,8 @@ class Guard:
         return self._finish(theta, omega, self.one_pose[0].copy(), sign, tag)
 
     def theta_target(self, theta, omega, tag, guess):
-        """The target at drive angles ``theta`` with rates ``omega`` (or None), its pose found from ``guess``."""
+        """The target at drive angles ``theta`` with rates ``omega`` (or None), its pose found from
+        ``guess``."""
         theta = np.array(theta, dtype=float)  # a copy: it is made read-only
         if not np.isfinite(theta).all():
             return None, Refusal(RejectReason.NON_FINITE, "theta")
@@ -254,7 +314,10 @@ class Guard:
         if low.any() or high.any():
             i = int(np.argmax(low | high))
             side = "below the lower" if low[i] else "above the upper"
-            detail = f"drive {i + 1} theta = {theta[i]:.6g} rad is {side} drive limit [{self.lo[i]:.6g}, {self.hi[i]:.6g}]"
+            detail = (
+                f"drive {i + 1} theta = {theta[i]:.6g} rad is {side} drive limit [{self.lo[i]:.6g},"
+                f" {self.hi[i]:.6g}]"
+            )
             return None, Refusal(RejectReason.OUT_OF_RANGE, detail)
         bad, code, sign = self.config(theta, guess, 0.0)
         if bad >= 0:
@@ -268,7 +331,9 @@ class Guard:
     # -------------------------------------------------------------------- plans
     def range_violation(self, trajectory) -> str | None:
         """Where ``trajectory`` leaves the drive range (``None`` if it does not), from its exact extrema."""
-        for i, ((low, _, high, _), lo, hi) in enumerate(zip(self.backend.extrema(trajectory), self._lo_list, self._hi_list)):
+        for i, ((low, _, high, _), lo, hi) in enumerate(
+            zip(self.backend.extrema(trajectory), self._lo_list, self._hi_list)
+        ):
             if low < lo:
                 return f"drive {i + 1} would reach {low:.6g} rad < {self.lo[i]:.6g}"
             if high > hi:
@@ -276,7 +341,8 @@ class Guard:
         return None
 
     def check_plan(self, trajectory, pose, sign, start, torque: bool = False) -> PlanCheck:
-        """Assembly along ``trajectory`` from ``pose`` (6,) with determinant ``sign``, starting at drive angles ``start``.
+        """Assembly along ``trajectory`` from ``pose`` (6,) with determinant ``sign``, starting at drive
+        angles ``start``.
 
         One compiled call (:func:`rss_plan._kernels.plan.verify`) samples the
         plan by the rule of :meth:`Backend.samples`, runs the chain along the
@@ -294,15 +360,32 @@ class Guard:
         params[_kc.P_ALL_POSES] = 0.0 if guard is None else 1.0  # the torque check starts its poses from them
         model, body, limit, no_load, out = self._no_torque if guard is None else guard.kernel_args
         times, poses, bad, code, sign, tq_code, tq_k = _kp.verify(
-            self._legs, prof, trajectory.duration, np.asarray(start, dtype=float), backend.coarse_step, backend.bow,
-            backend.check_step, pose, params, guard is not None, model, body, limit, no_load, out)
+            self._legs,
+            prof,
+            trajectory.duration,
+            np.asarray(start, dtype=float),
+            backend.coarse_step,
+            backend.bow,
+            backend.check_step,
+            pose,
+            params,
+            guard is not None,
+            model,
+            body,
+            limit,
+            no_load,
+            out,
+        )
         if bad >= 0:
-            return PlanCheck(True, f"at +{times[bad]:.3f} s of the move: {ConfigStatus(int(code)).reason}", pose, sign)
+            return PlanCheck(
+                True, f"at +{times[bad]:.3f} s of the move: {ConfigStatus(int(code)).reason}", pose, sign
+            )
         self._torque_outcome = None if guard is None else (tq_code, tq_k)
         return PlanCheck(False, "", poses[-1].copy(), sign)
 
     def torque_refusal(self, trajectory) -> Refusal | None:
-        """The torque guard's refusal of the plan that last passed :meth:`check_plan` with ``torque`` (None: within)."""
+        """The torque guard's refusal of the plan that last passed :meth:`check_plan` with ``torque`` (None:
+        within)."""
         return None if self._torque_outcome is None else self.torque.refusal(*self._torque_outcome)
 
     # ---------------------------------------------------------- verified plans
@@ -319,12 +402,22 @@ class Guard:
         p, v, a = state
         refusal = None
         for synchronized in (True,) if target.moving else (True, False):
-            trajectory = self.backend.reach(p, v, a, target.theta_list, target.omega_list, synchronized=synchronized, min_duration=target.min_duration)
+            trajectory = self.backend.reach(
+                p,
+                v,
+                a,
+                target.theta_list,
+                target.omega_list,
+                synchronized=synchronized,
+                min_duration=target.min_duration,
+            )
             if isinstance(trajectory, Refusal):
                 refusal = trajectory
                 continue
             if trajectory.duration > self.max_move:
-                return None, Refusal(RejectReason.PLAN_TOO_LONG, f"{trajectory.duration:.6g} s > {self.max_move:g} s")
+                return None, Refusal(
+                    RejectReason.PLAN_TOO_LONG, f"{trajectory.duration:.6g} s > {self.max_move:g} s"
+                )
             out = self.range_violation(trajectory)
             if out:
                 refusal = Refusal(RejectReason.PLAN_LEAVES_RANGE, out)
@@ -336,12 +429,15 @@ class Guard:
             torque = self.torque_refusal(trajectory)
             if torque is None:
                 return trajectory, None
-            if refusal is None or refusal.cause is not RejectReason.TORQUE_LIMIT:  # name the first candidate's torque
+            if (
+                refusal is None or refusal.cause is not RejectReason.TORQUE_LIMIT
+            ):  # name the first candidate's torque
                 refusal = torque
         return None, refusal
 
     def brake_past(self, target: Target):
-        """The brake from a target's state (theta, omega, 0) to rest, and why it is not safe (``None`` if it is)."""
+        """The brake from a target's state (theta, omega, 0) to rest, and why it is not safe (``None`` if it
+        is)."""
         brake = self.backend.brake(target.theta_list, target.omega_list, [0.0] * N_LEGS, synchronized=False)
         if isinstance(brake, Refusal):
             return None, brake.text
@@ -355,7 +451,8 @@ class Guard:
         return brake, None if torque is None else torque.text
 
     def brake_now(self, state, pose, sign):
-        """A verified jerk-limited brake to rest from ``state`` (per drive time-optimal, else synchronised), or None."""
+        """A verified jerk-limited brake to rest from ``state`` (per drive time-optimal, else synchronised),
+        or None."""
         p, v, a = state
         for synchronized in (False, True):
             trajectory = self.backend.brake(p, v, a, synchronized=synchronized)
@@ -365,5 +462,9 @@ class Guard:
             check = self.check_plan(trajectory, pose, sign, p)
             if out is None and not check.failed:
                 return trajectory
-            log.warning("brake with %s synchronisation rejected: %s", "Time" if synchronized else "No", out or check.detail)
+            log.warning(
+                "brake with %s synchronisation rejected: %s",
+                "Time" if synchronized else "No",
+                out or check.detail,
+            )
         return None

@@ -15,7 +15,18 @@ from typing import NamedTuple
 import numpy as np
 
 from ...platform.geometry import N_LEGS
-from .events import ConfigStatus, EventKind, Refusal, RejectReason, Setpoint, StopReason, StreamEvent, StreamStatus, TargetStatus, Verdict
+from .events import (
+    ConfigStatus,
+    EventKind,
+    Refusal,
+    RejectReason,
+    Setpoint,
+    StopReason,
+    StreamEvent,
+    StreamStatus,
+    TargetStatus,
+    Verdict,
+)
 from .guard import Guard, Target
 
 __all__ = ["Motion"]
@@ -150,7 +161,9 @@ class Motion:
         reach = self._segments[0]
 
         def attach():
-            self._segments.append(_Segment(brake, reach.start + reach.duration, brake.duration, self.guard.backend.end(brake)))
+            self._segments.append(
+                _Segment(brake, reach.start + reach.duration, brake.duration, self.guard.backend.end(brake))
+            )
 
         if reason is None:
             attach()
@@ -163,11 +176,17 @@ class Motion:
             self.target = at_rest
             self._event(EventKind.ADJUSTED, target.tag, message + "stopping on the target instead")
             return
-        self._event(EventKind.ADJUSTED, target.tag, message + f"nor can it stop on the target ({refusal.text}): braking now")
+        self._event(
+            EventKind.ADJUSTED,
+            target.tag,
+            message + f"nor can it stop on the target ({refusal.text}): braking now",
+        )
         if not self.brake(StopReason.UNSAFE_VELOCITY) and brake is not None:
             # Nothing verified is left: keep the motion continuous and within the drive
             # limits with the brake past the target; the per-cycle check reports faults.
-            log.error("no safe way to stop past target %r: braking past it unverified (%s)", target.tag, reason)
+            log.error(
+                "no safe way to stop past target %r: braking past it unverified (%s)", target.tag, reason
+            )
             attach()
 
     def brake(self, why: StopReason) -> bool:
@@ -187,7 +206,9 @@ class Motion:
             # The running plan is verified and ends at rest (or gets its brake past its target soon).
             log.warning("no verified brake from the current state; the running plan goes on")
             return False
-        self._segments = [_Segment(trajectory, self.time, trajectory.duration, self.guard.backend.end(trajectory))]
+        self._segments = [
+            _Segment(trajectory, self.time, trajectory.duration, self.guard.backend.end(trajectory))
+        ]
         self._brake_todo = None
         return True
 
@@ -208,7 +229,9 @@ class Motion:
     # ------------------------------------------------------------------ cycles
     def step(self) -> Setpoint:
         """Advance one control period; its setpoint."""
-        if self.pending is not None and (self._at_rest() or self.k - self._pending_since >= self.retry_cycles):
+        if self.pending is not None and (
+            self._at_rest() or self.k - self._pending_since >= self.retry_cycles
+        ):
             self._pending_since = self.k
             self._retry_pending()
         if self._brake_todo is not None and self.k >= self._brake_at:  # before the reach can end
@@ -251,7 +274,8 @@ class Motion:
         self._p, self._v, self._a = np.array(p), np.array(v), np.array(a)
 
     def _check_setpoint(self) -> bool:
-        """The per-cycle assembly check, warm-started from the last pose; False (and a FAULT event) if it fails."""
+        """The per-cycle assembly check, warm-started from the last pose; False (and a FAULT event) if it
+        fails."""
         bad, code, sign = self.guard.config(self._p, self._pose, self._sign, max_iter=30)
         if bad < 0:
             self._pose = self.guard.one_pose[0].copy()
@@ -266,4 +290,6 @@ class Motion:
         # The state arrays are replaced, never written, after this: views are safe.
         for arr in (self._p, self._v, self._a, self._pose):
             arr.setflags(write=False)
-        return Setpoint(self.time, self._p, self._v, self._a, self._pose[:3], self._pose[3:], self.status, assembled)
+        return Setpoint(
+            self.time, self._p, self._v, self._a, self._pose[:3], self._pose[3:], self.status, assembled
+        )

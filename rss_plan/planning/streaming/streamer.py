@@ -120,7 +120,9 @@ class Streamer:
         self.max_move = guard.max_move
         self.retry_cycles = retry_cycles
         backend = Backend(self.period, limits, self.check_step)
-        self._guard = Guard(platform, limits, backend, self.min_crank_rod_margin, self.min_platform_margin, self.max_move)
+        self._guard = Guard(
+            platform, limits, backend, self.min_crank_rod_margin, self.min_platform_margin, self.max_move
+        )
         self._guard.torque = _torque_guard(platform, torque)
         start = self._initial(StartState.of(start))
         self._motion = Motion(self._guard, self.period, start, float(target_timeout), retry_cycles)
@@ -128,7 +130,8 @@ class Streamer:
     # ------------------------------------------------------------ construction
     @classmethod
     def from_problem(cls, problem, **overrides) -> Streamer:
-        """A streamer for a :class:`rss_plan.problem.Problem`, as :func:`rss_plan.problem.streamer_from_problem`.
+        """A streamer for a :class:`rss_plan.problem.Problem`, as
+        :func:`rss_plan.problem.streamer_from_problem`.
 
         The problem file becomes planner arguments in :mod:`rss_plan.problem.run`; this asks the
         problem for them (:meth:`rss_plan.problem.Problem.streamer_arguments`) and builds ``cls``:
@@ -198,7 +201,9 @@ class Streamer:
         return events
 
     # ----------------------------------------------------------------- targets
-    def submit_pose(self, position, orientation=None, *, velocity=None, angular_velocity=None, tag=None, duration=None) -> Verdict:
+    def submit_pose(
+        self, position, orientation=None, *, velocity=None, angular_velocity=None, tag=None, duration=None
+    ) -> Verdict:
         """Stream toward a platform pose.
 
         Parameters
@@ -244,7 +249,11 @@ class Streamer:
         twist = None
         if velocity is not None or angular_velocity is not None:
             v = np.zeros(3) if velocity is None else vector(velocity, 3, "velocity", finite=False)
-            w = np.zeros(3) if angular_velocity is None else vector(angular_velocity, 3, "angular_velocity", finite=False)
+            w = (
+                np.zeros(3)
+                if angular_velocity is None
+                else vector(angular_velocity, 3, "angular_velocity", finite=False)
+            )
             twist = np.concatenate([v, w])
         if duration is not None:
             duration = finite_number(duration, "duration [s]", lo=0.0, hi=self.max_move) or None
@@ -341,7 +350,9 @@ class Streamer:
 
 def _torque_guard(platform: Platform, torque: TorqueLimits | None) -> TorqueGuard | None:
     if torque is not None and not isinstance(torque, TorqueLimits):
-        raise TypeError(f"expected torque as a TorqueLimits(model, limit, no_load_speed), got {type(torque).__name__}")
+        raise TypeError(
+            f"expected torque as a TorqueLimits(model, limit, no_load_speed), got {type(torque).__name__}"
+        )
     if torque is None or not torque.limited:
         return None
     return TorqueGuard(platform, torque.model, torque.limit, torque.no_load_speed)
@@ -351,15 +362,23 @@ def _check_arguments(limits, period, target_timeout, retry_cycles) -> None:
     lo, hi = PERIOD_RANGE
     if isinstance(period, bool) or not isinstance(period, (int, float)) or not (lo <= period <= hi):
         rates = f"rates {1 / hi:g} to {1 / lo:g} Hz"
-        raise ValueError(f"period must be a positive number of seconds from {lo:g} to {hi:g} ({rates}), got {period!r}")
+        raise ValueError(
+            f"period must be a positive number of seconds from {lo:g} to {hi:g} ({rates}), got {period!r}"
+        )
     count(retry_cycles, "retry_cycles", lo=1, hi=_MAX_RETRY_CYCLES)
-    if isinstance(target_timeout, bool) or not isinstance(target_timeout, (int, float)) or not target_timeout > 0:
+    if (
+        isinstance(target_timeout, bool)
+        or not isinstance(target_timeout, (int, float))
+        or not target_timeout > 0
+    ):
         raise ValueError(f"target_timeout must be positive (inf for never), got {target_timeout!r}")
     for name in ("velocity", "acceleration", "jerk"):
         values = getattr(limits, name)
         if not np.isfinite(values).all():
             drive = int(np.argmin(np.isfinite(values))) + 1
-            raise ValueError(f"streaming needs finite drive limits: {name} of drive {drive} is {values[drive - 1]}")
+            raise ValueError(
+                f"streaming needs finite drive limits: {name} of drive {drive} is {values[drive - 1]}"
+            )
 
 
 def _rpy(orientation):
@@ -377,7 +396,10 @@ def _rpy(orientation):
     if arr.shape == (3,):
         return arr, None
     if arr.shape not in ((4,), (3, 3)):
-        raise ValueError(f"expected an orientation of shape (3,) (rpy), (4,) (quaternion) or (3, 3) (matrix), got {arr.shape}")
+        raise ValueError(
+            "expected an orientation of shape (3,) (rpy), (4,) (quaternion) or (3, 3) (matrix), got"
+            f" {arr.shape}"
+        )
     if not np.isfinite(arr).all():
         return None, Refusal(RejectReason.NON_FINITE, "the orientation")
     try:

@@ -1,4 +1,5 @@
-"""The streamer's optional torque guard: a candidate plan whose drive torques would exceed the limit is refused.
+"""The streamer's optional torque guard: a candidate plan whose drive torques would exceed the limit is
+refused.
 
 Off by default (``Streamer(..., torque=TorqueLimits(model, limit))`` or
 ``[stream] torque_guard = true`` turns it on). For every candidate plan that
@@ -76,12 +77,14 @@ class TorqueGuard:
 
     @property
     def kernel_args(self):
-        """(model rows, body row, limits, no-load speeds or zeros, out (8,)) as :func:`rss_plan._kernels.plan.verify` reads them."""
+        """(model rows, body row, limits, no-load speeds or zeros, out (8,)) as
+        :func:`rss_plan._kernels.plan.verify` reads them."""
         legs, body = _packed(self.platform, self.model)
         return legs, body, self.limit, self._no_load, self._out
 
     def refusal(self, code: int, k: int) -> Refusal | None:
-        """The refusal for the torque check's outcome ``code`` (``TQ_*``) at torque sample ``k``, or None (within)."""
+        """The refusal for the torque check's outcome ``code`` (``TQ_*``) at torque sample ``k``, or None
+        (within)."""
         if code == _kp.TQ_OK:
             return None
         out = self._out
@@ -89,11 +92,19 @@ class TorqueGuard:
             why = f"sample {k}: forward kinematics found no assembly ({np.int8(out[1])!r})"
             return Refusal(RejectReason.TORQUE_LIMIT, f"its drive torques cannot be computed ({why})")
         if code == _kp.TQ_NOT_FINITE:
-            why = (f"sample {k}: the drive torques are not finite (the rates or accelerations are too large for the "
-                   "arithmetic)")
+            why = (
+                f"sample {k}: the drive torques are not finite (the rates or accelerations are too large for"
+                " the arithmetic)"
+            )
             return Refusal(RejectReason.TORQUE_LIMIT, f"its drive torques cannot be computed ({why})")
         t, tau, omega, capacity, i = out[0], out[1], out[2], out[3], int(out[4])
         where = f"at +{t:.3f} s of the move"
-        line = "" if self.no_load_speed is None else f" at |omega| = {abs(omega):.4g} rad/s on its speed-torque line"
-        return Refusal(RejectReason.TORQUE_LIMIT, f"drive {i + 1} needs {abs(tau):.4g} N·m {where}, over its limit "
-                                                   f"{capacity:.4g} N·m{line}")
+        line = (
+            ""
+            if self.no_load_speed is None
+            else f" at |omega| = {abs(omega):.4g} rad/s on its speed-torque line"
+        )
+        return Refusal(
+            RejectReason.TORQUE_LIMIT,
+            f"drive {i + 1} needs {abs(tau):.4g} N·m {where}, over its limit {capacity:.4g} N·m{line}",
+        )

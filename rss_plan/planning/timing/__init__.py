@@ -35,8 +35,13 @@ def _jerk_from_keywords(jerk_limited=False, jerk="optimal"):
     return jerk if isinstance(jerk, JerkOptions) else JerkOptions(method=jerk)
 
 
-#: ``jerk_limited=`` (with ``jerk=`` a method name) of earlier releases, for :func:`rss_plan._lazy.deprecated_keywords`.
-JERK_KEYWORDS = KeywordAlias(("jerk_limited", "jerk"), "jerk", _jerk_from_keywords,
-                             "jerk=JerkOptions() for a jerk limit (JerkOptions(method='smoothing'), ...), jerk=None for none")
+# : ``jerk_limited=`` (with ``jerk=`` a method name) of earlier releases, for
+# :func:`rss_plan._lazy.deprecated_keywords`.
+JERK_KEYWORDS = KeywordAlias(
+    ("jerk_limited", "jerk"),
+    "jerk",
+    _jerk_from_keywords,
+    "jerk=JerkOptions() for a jerk limit (JerkOptions(method='smoothing'), ...), jerk=None for none",
+)
 
 __getattr__, __dir__ = lazy_names(__name__, _NAMES)

@@ -36,7 +36,8 @@ __all__ = [
 
 #: Largest change of a drive angle between toppra grid points [rad]; sets the grid.
 GRID_STEP_RAD = 1.0e-3
-#: Largest bend |q''| h^2 of a drive angle over a grid step h [rad]; refines the grid where drive rates change fast.
+# : Largest bend |q''| h^2 of a drive angle over a grid step h [rad]; refines the grid where drive rates
+# change fast.
 GRID_BEND_RAD = 1.0e-6
 MIN_GRIDPOINTS = 200
 MAX_GRIDPOINTS = 20000
@@ -92,7 +93,10 @@ def first_infeasible(platform: Platform, sample: PathSample, theta: np.ndarray) 
     legs = np.flatnonzero(result.status != LegStatus.OK)
     leg = int(legs[0]) if legs.size else int(np.argmax(~np.isfinite(theta[j])))
     reason = InfeasibleReason.from_leg_status(LegStatus(int(result.status[leg])))
-    position, orientation = np.array(sample.position[j], dtype=float), np.array(sample.orientation[j], dtype=float)
+    position, orientation = (
+        np.array(sample.position[j], dtype=float),
+        np.array(sample.orientation[j], dtype=float),
+    )
     return InfeasiblePoint(float(sample.s[j]), position, orientation, leg + 1, reason)
 
 
@@ -104,7 +108,8 @@ def require_feasible(platform: Platform, sample: PathSample, theta: np.ndarray) 
 
 
 def _grid_density(dtheta: np.ndarray, ddtheta: np.ndarray) -> np.ndarray:
-    """Grid points per unit s wanted at each point: ``max_j max(|q_j'| / GRID_STEP_RAD, sqrt(|q_j''| / GRID_BEND_RAD))``.
+    """Grid points per unit s wanted at each point: ``max_j max(|q_j'| / GRID_STEP_RAD, sqrt(|q_j''| /
+    GRID_BEND_RAD))``.
 
     Parameters
     ----------
@@ -122,7 +127,8 @@ def _grid_density(dtheta: np.ndarray, ddtheta: np.ndarray) -> np.ndarray:
 
 
 def _place(probe: np.ndarray, density: np.ndarray) -> np.ndarray:
-    """Grid points at equal steps of the integral of the density over the probe points (its trapezoid rule)."""
+    """Grid points at equal steps of the integral of the density over the probe points (its trapezoid
+    rule)."""
     span = float(probe[-1] - probe[0])
     mean = float((0.5 * (density[1:] + density[:-1]) * np.diff(probe)).sum()) / span
     # a floor of a tenth of the mean: no interval more than about ten times the average
@@ -135,7 +141,8 @@ def _place(probe: np.ndarray, density: np.ndarray) -> np.ndarray:
 
 
 def default_gridpoints(joint_path) -> np.ndarray:
-    """toppra grid, adapted to the path: per step, no drive turns more than GRID_STEP_RAD and no drive rate bends more than GRID_BEND_RAD.
+    """toppra grid, adapted to the path: per step, no drive turns more than GRID_STEP_RAD and no drive rate
+    bends more than GRID_BEND_RAD.
 
     The points are spaced by the density :func:`_grid_density` of the exact
     drive derivatives: a step ``h`` keeps ``|q'| h <= GRID_STEP_RAD`` and
@@ -189,7 +196,10 @@ def default_gridpoints(joint_path) -> np.ndarray:
         sample, theta, dtheta, ddtheta = joint_path.evaluate(grid)
         require_feasible(joint_path.platform, sample, theta)
         on_grid = _grid_density(dtheta, ddtheta)
-        if float(np.max(0.5 * (on_grid[1:] + on_grid[:-1]) * np.diff(grid))) <= 2.0 or not np.isfinite(on_grid).all():
+        if (
+            float(np.max(0.5 * (on_grid[1:] + on_grid[:-1]) * np.diff(grid))) <= 2.0
+            or not np.isfinite(on_grid).all()
+        ):
             break
         # a feature the probe missed: take the grid points into the probe and place again
         probe, at = np.unique(np.concatenate([probe, grid]), return_index=True)
@@ -214,9 +224,13 @@ def _merge_waypoints(grid: np.ndarray, waypoint_s: np.ndarray) -> np.ndarray:
     if w.size == 0:
         return grid
     w = w[np.concatenate([[True], np.diff(w) > slack])]
-    step = np.diff(grid)[np.clip(np.searchsorted(grid, w, side="right") - 1, 0, len(grid) - 2)]  # interval holding each waypoint
+    step = np.diff(grid)[
+        np.clip(np.searchsorted(grid, w, side="right") - 1, 0, len(grid) - 2)
+    ]  # interval holding each waypoint
     at = np.searchsorted(w, grid)
     below, above = np.maximum(at - 1, 0), np.minimum(at, len(w) - 1)
-    keep = (np.abs(grid - w[below]) >= WAYPOINT_MERGE * step[below]) & (np.abs(w[above] - grid) >= WAYPOINT_MERGE * step[above])
+    keep = (np.abs(grid - w[below]) >= WAYPOINT_MERGE * step[below]) & (
+        np.abs(w[above] - grid) >= WAYPOINT_MERGE * step[above]
+    )
     keep[[0, -1]] = True
     return np.union1d(grid[keep], w)

@@ -38,7 +38,9 @@ def guard_resolution(s_start: float, s_end: float, resolution: float | None = No
     return max(step, (s_end - s_start) / _MAX_GUARD_SAMPLES)
 
 
-def first_guard_violation(platform: Platform, path, guard: SingularityGuard, resolution: float | None = None) -> InfeasiblePoint | None:
+def first_guard_violation(
+    platform: Platform, path, guard: SingularityGuard, resolution: float | None = None
+) -> InfeasiblePoint | None:
     """Where the task path first falls below the singularity guard, or None.
 
     A path that leaves the drive range or cannot close (C1, C2) before it
@@ -68,8 +70,13 @@ def first_guard_violation(platform: Platform, path, guard: SingularityGuard, res
     if not guard.active:
         return None
     s0, s1 = float(path.s_start), float(path.s_end)
-    check = check_path(platform, path, singularity_margin=guard.min_crank_rod_margin, platform_margin=guard.min_platform_margin,
-                       resolution=guard_resolution(s0, s1, resolution))
+    check = check_path(
+        platform,
+        path,
+        singularity_margin=guard.min_crank_rod_margin,
+        platform_margin=guard.min_platform_margin,
+        resolution=guard_resolution(s0, s1, resolution),
+    )
     guarded = (Condition.PLATFORM, Condition.SINGULARITY)
     hits = [v for v in check.violations if v.condition in guarded]
     if not hits:
@@ -80,12 +87,16 @@ def first_guard_violation(platform: Platform, path, guard: SingularityGuard, res
     pos, rpy = _pose(path, first.s_start)
     if first.condition is Condition.PLATFORM:
         worst = guard.min_platform_margin - first.worst
-        detail = (f"margin below {guard.min_platform_margin:.3g} on s in [{first.s_start:.6g}, {first.s_end:.6g}], "
-                  f"smallest {worst:.3g} at s = {first.worst_s:.6g}")
+        detail = (
+            f"margin below {guard.min_platform_margin:.3g} on s in [{first.s_start:.6g}, {first.s_end:.6g}], "
+            f"smallest {worst:.3g} at s = {first.worst_s:.6g}"
+        )
         return InfeasiblePoint(first.s_start, pos, rpy, 0, InfeasibleReason.PLATFORM_SINGULARITY, detail)
     worst = math.degrees(guard.min_crank_rod_margin - first.worst)
-    detail = (f"margin below {math.degrees(guard.min_crank_rod_margin):.3g} deg on s in [{first.s_start:.6g}, {first.s_end:.6g}], "
-              f"smallest {worst:.3g} deg at s = {first.worst_s:.6g}")
+    detail = (
+        f"margin below {math.degrees(guard.min_crank_rod_margin):.3g} deg on s in [{first.s_start:.6g},"
+        f" {first.s_end:.6g}], smallest {worst:.3g} deg at s = {first.worst_s:.6g}"
+    )
     return InfeasiblePoint(first.s_start, pos, rpy, first.leg, InfeasibleReason.CRANK_ROD_SINGULARITY, detail)
 
 

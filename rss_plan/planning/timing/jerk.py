@@ -54,8 +54,21 @@ from ...platform.geometry import MotionLimits, Platform
 from . import torque as _tq
 from .result import JerkReport
 
-__all__ = ["JerkMethod", "BoundaryState", "REST", "JerkOptions", "JerkReport", "JerkSolution", "CubicTiming",
-           "drive_third_derivative", "joint_third_derivative", "solve_jerk_timing", "JerkTask", "Sampler", "jerk_fit"]
+__all__ = [
+    "JerkMethod",
+    "BoundaryState",
+    "REST",
+    "JerkOptions",
+    "JerkReport",
+    "JerkSolution",
+    "CubicTiming",
+    "drive_third_derivative",
+    "joint_third_derivative",
+    "solve_jerk_timing",
+    "JerkTask",
+    "Sampler",
+    "jerk_fit",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -63,7 +76,8 @@ logger = logging.getLogger(__name__)
 KNOT_STEP_S = 4.0e-3
 #: Fewest and most NLP intervals evenly spaced in time (waypoints can add more).
 MIN_INTERVALS, MAX_INTERVALS = 100, 1000
-#: A waypoint is a knot where q''' jumps by more than this fraction of the jerk limit (at the warm start's rate).
+# : A waypoint is a knot where q''' jumps by more than this fraction of the jerk limit (at the warm start's
+# rate).
 JUMP_KNOT = 0.01
 #: The first solve starts from its warm start stretched uniformly by this factor (knots unchanged): the
 #: smoothed toppra timing breaks the jerk limit; from 1.3 times slower IPOPT takes about 40 % fewer
@@ -77,7 +91,8 @@ REFINE_MU = 1e-5
 #: the solve on them. Knots placed in the smoothed toppra timing's time crowd where the jerk limit slows the
 #: optimum least, and spread (up to 9 ms) where it binds: on the 1000-point repaired helix the samples then
 #: needed a stretch of 1.08 (refined to 1.018), against 1.017 from the coarse solve's knots. The coarse knots
-#: include the same waypoints (where q''' jumps): without them its solution breaks the jerk limit there up to 24
+# : include the same waypoints (where q''' jumps): without them its solution breaks the jerk limit there up to
+# 24
 #: times over, and the solve on the fine knots starts further from feasible.
 COARSE_DIV, MIN_COARSE = 4, 40
 #: IPOPT's tolerance for the coarse solve (its solution only places the knots and starts the solve on them).
@@ -90,11 +105,14 @@ class JerkMethod(str, enum.Enum):
     """How ``plan_trajectory(..., jerk=JerkOptions(method))`` holds the jerk limit."""
 
     OPTIMAL = "optimal"  # the jerk-limited time-optimal NLP (this module), the smoothing as its fallback
-    SMOOTHING = "smoothing"  # toppra's timing smoothed by a moving average and stretched (always holds, not optimal)
+    SMOOTHING = (  # toppra's timing smoothed by a moving average and stretched (always holds, not optimal)
+        "smoothing"
+    )
 
 
 class BoundaryState(NamedTuple):
-    """Path velocity and acceleration at an end of the path: ``s_dot`` [1/s], ``s_ddot`` [1/s^2] (s the path parameter)."""
+    """Path velocity and acceleration at an end of the path: ``s_dot`` [1/s], ``s_ddot`` [1/s^2] (s the path
+    parameter)."""
 
     s_dot: float = 0.0
     s_ddot: float = 0.0
@@ -147,11 +165,20 @@ class JerkOptions:
         except ValueError:
             allowed = ", ".join(repr(m.value) for m in JerkMethod)
             raise ValueError(f"unknown jerk method {self.method!r}; allowed: {allowed}") from None
-        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, (int, np.integer)) or self.max_iter < 1:
+        if (
+            isinstance(self.max_iter, bool)
+            or not isinstance(self.max_iter, (int, np.integer))
+            or self.max_iter < 1
+        ):
             raise ValueError(f"max_iter must be an integer >= 1, got {self.max_iter!r}")
-        if self.intervals is not None and (isinstance(self.intervals, bool) or not isinstance(self.intervals, (int, np.integer))
-                                           or not 2 <= self.intervals <= 100 * MAX_INTERVALS):
-            raise ValueError(f"intervals must be an integer in [2, {100 * MAX_INTERVALS}], got {self.intervals!r}")
+        if self.intervals is not None and (
+            isinstance(self.intervals, bool)
+            or not isinstance(self.intervals, (int, np.integer))
+            or not 2 <= self.intervals <= 100 * MAX_INTERVALS
+        ):
+            raise ValueError(
+                f"intervals must be an integer in [2, {100 * MAX_INTERVALS}], got {self.intervals!r}"
+            )
         for name in ("start", "end"):
             state = BoundaryState(*(float(v) for v in getattr(self, name)))
             if not (all(math.isfinite(v) for v in state) and state.s_dot >= 0):
@@ -166,8 +193,11 @@ class JerkOptions:
 # ---------------------------------------------------------------------------
 # q''': the third derivative of the drive angles along the path
 # ---------------------------------------------------------------------------
-def drive_third_derivative(platform: Platform, sample: PathSample, theta, dtheta, ddtheta, d3_position, dd_omega) -> np.ndarray:
-    """Third derivative of the drive angles along a pose curve, exact from the closure and the curve's derivatives.
+def drive_third_derivative(
+    platform: Platform, sample: PathSample, theta, dtheta, ddtheta, d3_position, dd_omega
+) -> np.ndarray:
+    """Third derivative of the drive angles along a pose curve, exact from the closure and the curve's
+    derivatives.
 
     With ``n = B_i - C_i`` (``|n| = l2``), ``C_i = A_i + l1 c(theta)`` and
     ``c_t = dc/dtheta``, the third derivative of ``n . n = l2^2`` gives
@@ -207,7 +237,13 @@ def drive_third_derivative(platform: Platform, sample: PathSample, theta, dtheta
     w_arm = np.cross(w, arm)
     b1 = sample.d_position[:, None, :] + w_arm
     b2 = sample.dd_position[:, None, :] + np.cross(wd, arm) + np.cross(w, w_arm)
-    b3 = p3 + np.cross(wdd, arm) + 2 * np.cross(wd, w_arm) + np.cross(w, np.cross(wd, arm)) + np.cross(w, np.cross(w, w_arm))
+    b3 = (
+        p3
+        + np.cross(wdd, arm)
+        + 2 * np.cross(wd, w_arm)
+        + np.cross(w, np.cross(wd, arm))
+        + np.cross(w, np.cross(w, w_arm))
+    )
     l1 = platform.crank_lengths
     crank = (crank_tips(platform, theta) - platform.base_joints) / l1[:, None]  # unit crank c
     st, ct = np.sin(theta)[..., None], np.cos(theta)[..., None]
@@ -217,11 +253,14 @@ def drive_third_derivative(platform: Platform, sample: PathSample, theta, dtheta
     n1 = b1 - l1[:, None] * tangent * t1
     n2 = b2 - l1[:, None] * (tangent * t2 - crank * t1**2)
     dot = lambda x, y: np.einsum("nia,nia->ni", x, y)  # noqa: E731
-    return dtheta**3 + (dot(n, b3) + 3 * l1 * dot(n, crank) * dtheta * ddtheta + 3 * dot(n1, n2)) / (l1 * dot(n, tangent))
+    return dtheta**3 + (dot(n, b3) + 3 * l1 * dot(n, crank) * dtheta * ddtheta + 3 * dot(n1, n2)) / (
+        l1 * dot(n, tangent)
+    )
 
 
 def joint_third_derivative(joint_path, s, step) -> np.ndarray:
-    """q''' at s along a joint path, from one side: the path's p''' and w'' by differences over s + step, s + 2 step.
+    """q''' at s along a joint path, from one side: the path's p''' and w'' by differences over s + step, s +
+    2 step.
 
     The path's second derivatives are exact; their one-sided second-order
     difference ``(-3 f(s) + 4 f(s + h) - f(s + 2h)) / 2h`` stays on one side
@@ -259,17 +298,29 @@ def joint_third_derivative(joint_path, s, step) -> np.ndarray:
     def diff(values):
         return (-3 * values[f0] + 4 * values[f1] - values[f2]) / (2 * h[:, None])
 
-    here = PathSample(*(getattr(sample, k)[f0] for k in ("s", "position", "orientation", "d_position", "dd_position", "omega",
-                                                         "d_omega")))
-    return drive_third_derivative(joint_path.platform, here, theta[f0], dtheta[f0], ddtheta[f0], diff(sample.dd_position),
-                                  diff(sample.d_omega))
+    here = PathSample(
+        *(
+            getattr(sample, k)[f0]
+            for k in ("s", "position", "orientation", "d_position", "dd_position", "omega", "d_omega")
+        )
+    )
+    return drive_third_derivative(
+        joint_path.platform,
+        here,
+        theta[f0],
+        dtheta[f0],
+        ddtheta[f0],
+        diff(sample.dd_position),
+        diff(sample.d_omega),
+    )
 
 
 # ---------------------------------------------------------------------------
 # the timing: a cubic in t between knots
 # ---------------------------------------------------------------------------
 class CubicTiming:
-    """s(t) with constant path jerk between knots: ``s = s_i + v_i d + a_i d^2 / 2 + J_i d^3 / 6``, d = t - t_i.
+    """s(t) with constant path jerk between knots: ``s = s_i + v_i d + a_i d^2 / 2 + J_i d^3 / 6``, d = t -
+    t_i.
 
     Parameters
     ----------
@@ -297,7 +348,11 @@ class CubicTiming:
         s = self.s[k] + d * (v + d * (a / 2 + d * j / 6))
         sd, sdd = v + d * (a + d * j / 2), a + d * j
         end = t >= self.duration
-        s, sd, sdd = np.where(end, self.s[-1], s), np.where(end, self.v[-1], sd), np.where(end, self.a[-1], sdd)
+        s, sd, sdd = (
+            np.where(end, self.s[-1], s),
+            np.where(end, self.v[-1], sd),
+            np.where(end, self.a[-1], sdd),
+        )
         return np.clip(s, self.s[0], self.s[-1]), sd, sdd
 
 
@@ -313,12 +368,14 @@ class JerkSolution(NamedTuple):
 
 
 def _interval_count(duration: float) -> int:
-    """Evenly spaced NLP intervals for a timing of ``duration`` [s]: one per ``KNOT_STEP_S``, within the bounds."""
+    """Evenly spaced NLP intervals for a timing of ``duration`` [s]: one per ``KNOT_STEP_S``, within the
+    bounds."""
     return int(np.clip(math.ceil(duration / KNOT_STEP_S), MIN_INTERVALS, MAX_INTERVALS))
 
 
 def _knots(joint_path, warm, limits: MotionLimits, intervals: int | None) -> np.ndarray:
-    """Knots evenly spaced in the warm start's time, and the waypoints where q''' jumps by more than JUMP_KNOT of the jerk limit."""
+    """Knots evenly spaced in the warm start's time, and the waypoints where q''' jumps by more than JUMP_KNOT
+    of the jerk limit."""
     path = joint_path.task_path
     n = intervals or _interval_count(warm.duration)
     times = np.linspace(0.0, warm.duration, n + 1)
@@ -328,11 +385,14 @@ def _knots(joint_path, warm, limits: MotionLimits, intervals: int | None) -> np.
         # a jump of q''' at a waypoint inside an interval would not be seen at the interval's ends
         w = np.asarray(path.waypoint_s, dtype=float)
         h = np.full(len(w) - 2, min(1e-3 * span, float(np.min(np.diff(w))) / 4))
-        t_w, v = (x[1:-1] for x in _warm_values(warm, w)[:2])  # at all waypoints: _warm_values puts its first and last at the ends
+        t_w, v = (
+            x[1:-1] for x in _warm_values(warm, w)[:2]
+        )  # at all waypoints: _warm_values puts its first and last at the ends
         w = w[1:-1]
         jump = np.abs(joint_third_derivative(joint_path, w, h) - joint_third_derivative(joint_path, w, -h))
         knot = np.max(jump / limits.jerk, axis=1) * v**3 > JUMP_KNOT
-        # an evenly spaced knot within a third of the spacing of a waypoint knot adds an interval, not accuracy
+        # an evenly spaced knot within a third of the spacing of a waypoint knot adds an interval, not
+        # accuracy
         step = warm.duration / n
         near = np.zeros(n + 1, dtype=bool)
         idx = np.rint(t_w[knot] / step).astype(int)
@@ -346,7 +406,8 @@ def _knots(joint_path, warm, limits: MotionLimits, intervals: int | None) -> np.
 
 
 def _piece_steps(joint_path, knots: np.ndarray):
-    """Difference steps after and before each knot that stay inside one smooth piece (between waypoints) and one interval."""
+    """Difference steps after and before each knot that stay inside one smooth piece (between waypoints) and
+    one interval."""
     span = knots[-1] - knots[0]
     h = np.minimum(np.diff(knots) / 4, 1e-3 * span)
     after, before = h.copy(), h.copy()
@@ -362,7 +423,8 @@ def _piece_steps(joint_path, knots: np.ndarray):
 
 
 def _at_knots(joint_path, knots: np.ndarray):
-    """Joint path at the knots, and q''' after each knot (all but the last) and before it (all but the first)."""
+    """Joint path at the knots, and q''' after each knot (all but the last) and before it (all but the
+    first)."""
     sample, theta, dtheta, ddtheta = joint_path.evaluate(knots)
     h_after, h_before = _piece_steps(joint_path, knots)
     after = joint_third_derivative(joint_path, knots[:-1], h_after)
@@ -397,9 +459,19 @@ class _StretchedTiming:
         return s, sd / self.k, sdd / self.k**2
 
 
-def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, max_speed: float = math.inf,
-                      torque: TorqueLimits | None = None, options: JerkOptions = JerkOptions(), knots=None) -> JerkSolution:
-    """The jerk-limited time-optimal timing along a joint path (the NLP of :func:`rss_plan.planning.timing.jerk_nlp.jerk_nlp`).
+def solve_jerk_timing(
+    joint_path,
+    limits: MotionLimits,
+    warm,
+    scale: float,
+    *,
+    max_speed: float = math.inf,
+    torque: TorqueLimits | None = None,
+    options: JerkOptions = JerkOptions(),
+    knots=None,
+) -> JerkSolution:
+    """The jerk-limited time-optimal timing along a joint path (the NLP of
+    :func:`rss_plan.planning.timing.jerk_nlp.jerk_nlp`).
 
     Parameters
     ----------
@@ -449,14 +521,21 @@ def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, m
     coarse = None
     budget = int(options.max_iter)
     if knots is None:
-        base, warm = warm, _StretchedTiming(warm, WARM_STRETCH)  # the knots follow the warm start's own duration
+        base, warm = (
+            warm,
+            _StretchedTiming(warm, WARM_STRETCH),
+        )  # the knots follow the warm start's own duration
         if options.intervals is None:
             try:
                 coarse = _solve(path, warm, options, _coarse_knots(joint_path, base, limits), COARSE_TOL)
-            except SolverError as exc:  # the solve on the knots of the warm start itself says whether it fails too
+            except (
+                SolverError
+            ) as exc:  # the solve on the knots of the warm start itself says whether it fails too
                 logger.info("jerk NLP: the coarse solve failed (%s); knots from the warm start", exc)
             if coarse is not None and (coarse.status in _GIVE_UP or coarse.iterations >= budget):
-                return coarse._replace(seconds=time.perf_counter() - t_start)  # the finer problem would not do better
+                return coarse._replace(
+                    seconds=time.perf_counter() - t_start
+                )  # the finer problem would not do better
             if coarse is not None and coarse.success:
                 base = warm = coarse.timing
             budget -= 0 if coarse is None else coarse.iterations  # the two solves share the iteration limit
@@ -465,23 +544,36 @@ def solve_jerk_timing(joint_path, limits: MotionLimits, warm, scale: float, *, m
     if coarse is not None:
         sol = sol._replace(iterations=sol.iterations + coarse.iterations)
     sol = sol._replace(seconds=time.perf_counter() - t_start)
-    logger.info("jerk NLP: %s after %d iterations%s, %d intervals, %.4f s trajectory, %.3f s", sol.status, sol.iterations,
-                "" if coarse is None else f" (with {coarse.iterations} on {coarse.intervals} coarse intervals, {coarse.status})",
-                sol.intervals, sol.timing.duration, sol.seconds)
+    logger.info(
+        "jerk NLP: %s after %d iterations%s, %d intervals, %.4f s trajectory, %.3f s",
+        sol.status,
+        sol.iterations,
+        (
+            ""
+            if coarse is None
+            else f" (with {coarse.iterations} on {coarse.intervals} coarse intervals, {coarse.status})"
+        ),
+        sol.intervals,
+        sol.timing.duration,
+        sol.seconds,
+    )
     return sol
 
 
-#: IPOPT statuses of the coarse solve after which the solve on finer knots is not tried (the fallback follows).
+# : IPOPT statuses of the coarse solve after which the solve on finer knots is not tried (the fallback
+# follows).
 _GIVE_UP = ("Infeasible_Problem_Detected", "Maximum_Iterations_Exceeded", "Maximum_CpuTime_Exceeded")
 
 
 def _coarse_knots(joint_path, warm, limits: MotionLimits) -> np.ndarray:
-    """:func:`_knots` with ``COARSE_DIV`` times fewer evenly spaced ones (at least ``MIN_COARSE``); the same waypoints."""
+    """:func:`_knots` with ``COARSE_DIV`` times fewer evenly spaced ones (at least ``MIN_COARSE``); the same
+    waypoints."""
     return _knots(joint_path, warm, limits, max(MIN_COARSE, _interval_count(warm.duration) // COARSE_DIV))
 
 
 class _NLPPath(NamedTuple):
-    """The path of a jerk NLP: the joint path, its limits, toppra's path scale, the centre's speed limit [mm/s]
+    """The path of a jerk NLP: the joint path, its limits, toppra's path scale, the centre's speed limit
+    [mm/s]
     and the torque limits (see :func:`solve_jerk_timing`)."""
 
     joint_path: object
@@ -491,9 +583,16 @@ class _NLPPath(NamedTuple):
     torque: TorqueLimits | None
 
 
-def _solve(path: _NLPPath, warm, options: JerkOptions, knots: np.ndarray, tol: float = 1e-6,
-           max_iter: int | None = None) -> JerkSolution:
-    """One IPOPT solve of the jerk NLP on the given knots, from the warm start (see :func:`solve_jerk_timing`)."""
+def _solve(
+    path: _NLPPath,
+    warm,
+    options: JerkOptions,
+    knots: np.ndarray,
+    tol: float = 1e-6,
+    max_iter: int | None = None,
+) -> JerkSolution:
+    """One IPOPT solve of the jerk NLP on the given knots, from the warm start (see
+    :func:`solve_jerk_timing`)."""
     from . import jerk_nlp as _nlp  # casadi, only when the optimal method runs
 
     joint_path, limits, scale, max_speed, torque = path
@@ -554,11 +653,14 @@ def _solve(path: _NLPPath, warm, options: JerkOptions, knots: np.ndarray, tol: f
     t = np.concatenate([[0.0], np.cumsum(dt)])
     timing = CubicTiming(t, knots, v * scale, a * scale, jk * scale)
     status = str(stats.get("return_status", "unknown"))
-    return JerkSolution(timing, status, status in SOLVED, int(stats.get("iter_count", 0)), n, time.perf_counter() - t_start)
+    return JerkSolution(
+        timing, status, status in SOLVED, int(stats.get("iter_count", 0)), n, time.perf_counter() - t_start
+    )
 
 
 def refined_knots(timing: CubicTiming, fitted, limits: MotionLimits, rate_hz: float) -> np.ndarray:
-    """The knots of a timing with the midpoints of the intervals (and their neighbours) where its samples broke a limit.
+    """The knots of a timing with the midpoints of the intervals (and their neighbours) where its samples
+    broke a limit.
 
     ``fitted`` is the timing sampled and stretched by ``k = fitted.scale``: a
     sample broke a limit before the stretch where its velocity, acceleration
@@ -579,7 +681,8 @@ def refined_knots(timing: CubicTiming, fitted, limits: MotionLimits, rate_hz: fl
 #: Largest final uniform stretch of the NLP's timing that is accepted (beyond it, the fallback).
 MAX_STRETCH = 1.05
 #: A stretch above this (3 %) refines the knots where the samples broke a limit, and solves once more. The
-#: solve on the coarse solution's knots needs less (1.001 on the paper spiral, 1.007 on the 1000-point repaired
+# : solve on the coarse solution's knots needs less (1.001 on the paper spiral, 1.007 on the 1000-point
+# repaired
 #: helix; refining there would take about 0.8 s more CPU time).
 REFINE_STRETCH = 1.03
 
@@ -595,7 +698,8 @@ class Sampler(Protocol):
 
 
 class JerkTask(NamedTuple):
-    """What the jerk-limited timing of a joint path needs: the NLP's inputs (:func:`solve_jerk_timing`: the path,
+    """What the jerk-limited timing of a joint path needs: the NLP's inputs (:func:`solve_jerk_timing`: the
+    path,
     its limits and rate, the centre's speed limit [mm/s], the torque limits, the warm start and toppra's path
     scale) and the :class:`Sampler` of its timings."""
 
@@ -610,12 +714,21 @@ class JerkTask(NamedTuple):
 
     def solve(self, options: JerkOptions, knots=None, warm=None) -> JerkSolution:
         """:func:`solve_jerk_timing` on the path, from its own warm start and knots by default."""
-        return solve_jerk_timing(self.joint_path, self.limits, self.warm if warm is None else warm, self.scale,
-                                 max_speed=self.max_speed, torque=self.torque, options=options, knots=knots)
+        return solve_jerk_timing(
+            self.joint_path,
+            self.limits,
+            self.warm if warm is None else warm,
+            self.scale,
+            max_speed=self.max_speed,
+            torque=self.torque,
+            options=options,
+            knots=knots,
+        )
 
 
 def jerk_fit(options: JerkOptions, task: JerkTask):
-    """The jerk-limited timing by the asked method, with the smoothing as the fallback of the NLP; and its :class:`JerkReport`.
+    """The jerk-limited timing by the asked method, with the smoothing as the fallback of the NLP; and its
+    :class:`JerkReport`.
 
     Where the fitted NLP timing needed a stretch above ``REFINE_STRETCH`` (and ``options.refine``), it is
     solved once more on :func:`refined_knots`, from itself, and the shorter kept.
@@ -641,14 +754,29 @@ def jerk_fit(options: JerkOptions, task: JerkTask):
     sampler = task.sampler
     if options.method is JerkMethod.SMOOTHING:
         fitted = sampler.smoothing()
-        report = JerkReport(method="smoothing", requested="smoothing", solver_status="", fallback=False, reason="",
-                            iterations=0, intervals=0, nlp_duration=math.nan, stretch=float(fitted.scale), solve_seconds=0.0)
+        report = JerkReport(
+            method="smoothing",
+            requested="smoothing",
+            solver_status="",
+            fallback=False,
+            reason="",
+            iterations=0,
+            intervals=0,
+            nlp_duration=math.nan,
+            stretch=float(fitted.scale),
+            solve_seconds=0.0,
+        )
         return fitted, report
     t0 = time.perf_counter()
     status, iterations, intervals, nlp_duration = "not run", 0, 0, math.nan
     try:
         sol = task.solve(options)
-        status, iterations, intervals, nlp_duration = sol.status, sol.iterations, sol.intervals, sol.timing.duration
+        status, iterations, intervals, nlp_duration = (
+            sol.status,
+            sol.iterations,
+            sol.intervals,
+            sol.timing.duration,
+        )
         if not sol.success:
             reason = f"IPOPT ended with {sol.status} after {sol.iterations} iterations"
         else:
@@ -662,16 +790,37 @@ def jerk_fit(options: JerkOptions, task: JerkTask):
                     if fitted_again.t[-1] < fitted.t[-1]:
                         fitted, intervals, nlp_duration = fitted_again, again.intervals, again.timing.duration
             if fitted.scale <= MAX_STRETCH:
-                return fitted, JerkReport(method="optimal", requested="optimal", solver_status=status, fallback=False,
-                                          reason="", iterations=iterations, intervals=intervals, nlp_duration=nlp_duration,
-                                          stretch=float(fitted.scale), solve_seconds=time.perf_counter() - t0)
-            reason = f"the NLP's timing needed a stretch of {fitted.scale:.4f} (more than {MAX_STRETCH}) to hold the limits at every sample"
+                return fitted, JerkReport(
+                    method="optimal",
+                    requested="optimal",
+                    solver_status=status,
+                    fallback=False,
+                    reason="",
+                    iterations=iterations,
+                    intervals=intervals,
+                    nlp_duration=nlp_duration,
+                    stretch=float(fitted.scale),
+                    solve_seconds=time.perf_counter() - t0,
+                )
+            reason = (
+                f"the NLP's timing needed a stretch of {fitted.scale:.4f} (more than {MAX_STRETCH}) to hold"
+                " the limits at every sample"
+            )
     except SolverError as exc:
         reason = str(exc)
     if not options.at_rest:
         reason += "; the smoothing starts and ends at rest, not at the given boundary states"
     logger.warning("jerk-limited timing: %s; falling back to the smoothing method", reason)
     fitted = sampler.smoothing()
-    return fitted, JerkReport(method="smoothing", requested="optimal", solver_status=status, fallback=True, reason=reason,
-                              iterations=iterations, intervals=intervals, nlp_duration=nlp_duration,
-                              stretch=float(fitted.scale), solve_seconds=time.perf_counter() - t0)
+    return fitted, JerkReport(
+        method="smoothing",
+        requested="optimal",
+        solver_status=status,
+        fallback=True,
+        reason=reason,
+        iterations=iterations,
+        intervals=intervals,
+        nlp_duration=nlp_duration,
+        stretch=float(fitted.scale),
+        solve_seconds=time.perf_counter() - t0,
+    )

@@ -21,7 +21,8 @@ __all__ = ["JerkNLP", "jerk_nlp", "jerk_solve"]
 # ---------------------------------------------------------------------------
 # Knots sigma_0 < ... < sigma_N of a scaled path parameter; s(t) is a cubic in t between knots
 # (constant path jerk J_i over the interval's time dt_i), so with v = sigma', a = sigma'' at the knots
-#   a_i+1 = a_i + J_i dt_i,  v_i+1 = v_i + a_i dt_i + J_i dt_i^2 / 2,  dsigma_i = v_i dt_i + a_i dt_i^2 / 2 + J_i dt_i^3 / 6
+# a_i+1 = a_i + J_i dt_i,  v_i+1 = v_i + a_i dt_i + J_i dt_i^2 / 2,  dsigma_i = v_i dt_i + a_i dt_i^2 / 2 +
+# J_i dt_i^3 / 6
 # hold exactly, and the drive accelerations q'' v^2 + q' a and jerks q''' v^3 + 3 q'' v a + q' J are
 # bounded at both ends of each interval (the jerk with that interval's J and the one-sided q''' of
 # that side). Variables are scaled: v = V v_ref, a = A a_ref, J = Jn j_ref, dt_i = D_i dt_ref_i.
@@ -35,7 +36,8 @@ _JERK_GLOBAL_PAR = 4 + 2 * N_LEGS
 
 
 def _jerk_interval_function(torque: bool) -> ca.Function:
-    """Constraints of one interval: 3 equalities (scaled), accelerations (6) at its left end, jerks (6 + 6) at both ends, torques (6)."""
+    """Constraints of one interval: 3 equalities (scaled), accelerations (6) at its left end, jerks (6 + 6) at
+    both ends, torques (6)."""
     z = ca.SX.sym("z", 6)  # V0, A0, Jn, D, V1, A1
     par = ca.SX.sym("par", _JERK_INTERVAL_PAR + (_JERK_TORQUE_PAR if torque else 0))
     glob = ca.SX.sym("glob", _JERK_GLOBAL_PAR)
@@ -61,7 +63,8 @@ def _jerk_interval_function(torque: bool) -> ca.Function:
 
 
 def _jerk_end_function(torque: bool) -> ca.Function:
-    """Constraints of the last knot: accelerations (6) and torques (6), as in :func:`_jerk_interval_function`."""
+    """Constraints of the last knot: accelerations (6) and torques (6), as in
+    :func:`_jerk_interval_function`."""
     z = ca.SX.sym("z", 2)  # V_N, A_N
     par = ca.SX.sym("par", 2 * N_LEGS + (_JERK_TORQUE_PAR if torque else 0))
     glob = ca.SX.sym("glob", _JERK_GLOBAL_PAR)
@@ -115,7 +118,9 @@ class JerkNLP:
 
 
 @functools.lru_cache(maxsize=8)
-def jerk_nlp(intervals: int, torque: bool = False, max_iter: int = 500, mu_init: float = 1e-3, tol: float = 1e-6) -> JerkNLP:
+def jerk_nlp(
+    intervals: int, torque: bool = False, max_iter: int = 500, mu_init: float = 1e-3, tol: float = 1e-6
+) -> JerkNLP:
     """The jerk-limited timing NLP with ``intervals`` intervals, built once and cached.
 
     Parameters
@@ -156,7 +161,9 @@ def jerk_nlp(intervals: int, torque: bool = False, max_iter: int = 500, mu_init:
     pe, glob = p[npi * n : npi * n + npe], p[npi * n + npe :]
     z, ze = ca.vertcat(xm[:, :n], xm[0:2, 1:]), xm[0:2, n]
     g = ca.vertcat(ca.vec(f_int.map(n)(z, pm, glob)), f_end(ze, pe, glob))
-    weight = ca.vec(ca.vertcat(ca.DM.zeros(3, n), pm[_JERK_INTERVAL_PAR - 1, :]))  # dt_ref of each interval, at D
+    weight = ca.vec(
+        ca.vertcat(ca.DM.zeros(3, n), pm[_JERK_INTERVAL_PAR - 1, :])
+    )  # dt_ref of each interval, at D
     f = ca.dot(x[: 4 * n], weight) * glob[_JERK_GLOBAL_PAR - 1]
     # Derivatives by hand (as for the repair NLP, :mod:`rss_plan.planning.repair.nlp`): per-interval SX derivatives, mapped, placed by
     # constant selection matrices (interval i sees knots i and i + 1); nlpsol's own MX Hessian takes
@@ -166,7 +173,11 @@ def jerk_nlp(intervals: int, torque: bool = False, max_iter: int = 500, mu_init:
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.size1())
     jac_parts, hess_parts = [], []
     for fun, zz, par, count, sel in ((f_int, z, pm, n, select), (f_end, ze, pe, 1, select_end)):
-        zs, ps, gs = ca.SX.sym("z", fun.size1_in(0)), ca.SX.sym("p", fun.size1_in(1)), ca.SX.sym("glob", _JERK_GLOBAL_PAR)
+        zs, ps, gs = (
+            ca.SX.sym("z", fun.size1_in(0)),
+            ca.SX.sym("p", fun.size1_in(1)),
+            ca.SX.sym("glob", _JERK_GLOBAL_PAR),
+        )
         ls = ca.SX.sym("lam", fun.size1_out(0))
         gk = fun(zs, ps, gs)
         jac = ca.Function(f"{fun.name()}_jac", [zs, ps, gs], [ca.jacobian(gk, zs)])
@@ -176,23 +187,50 @@ def jerk_nlp(intervals: int, torque: bool = False, max_iter: int = 500, mu_init:
         blocks_j = jac.map(count)(zz, par, glob)
         blocks_h = hess.map(count)(zz, par, glob, ca.reshape(lam, ng, count))
         jac_parts.append(ca.mtimes(block_diagonal(jac.sparsity_out(0), blocks_j, count), sel))
-        hess_parts.append(ca.mtimes(sel.T, ca.mtimes(block_diagonal(hess.sparsity_out(0), blocks_h, count), sel)))
+        hess_parts.append(
+            ca.mtimes(sel.T, ca.mtimes(block_diagonal(hess.sparsity_out(0), blocks_h, count), sel))
+        )
     derivatives = {
-        "grad_f": ca.Function("nlp_grad_f", [x, p], [f, ca.vertcat(weight, ca.DM.zeros(4, 1)) * glob[_JERK_GLOBAL_PAR - 1]],
-                              ["x", "p"], ["f", "grad_f_x"]),
+        "grad_f": ca.Function(
+            "nlp_grad_f",
+            [x, p],
+            [f, ca.vertcat(weight, ca.DM.zeros(4, 1)) * glob[_JERK_GLOBAL_PAR - 1]],
+            ["x", "p"],
+            ["f", "grad_f_x"],
+        ),
         "jac_g": ca.Function("nlp_jac_g", [x, p], [g, ca.vertcat(*jac_parts)], ["x", "p"], ["g", "jac_g_x"]),
-        "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [ca.triu(hess_parts[0] + hess_parts[1])],
-                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+        "hess_lag": ca.Function(
+            "nlp_hess_l",
+            [x, p, lam_f, lam_g],
+            [ca.triu(hess_parts[0] + hess_parts[1])],
+            ["x", "p", "lam_f", "lam_g"],
+            ["triu_hess_gamma_x_x"],
+        ),
     }
     # MUMPS, exact Hessian; a monotone barrier from mu = 1e-3 takes fewer iterations than the adaptive one from the warm start
-    ipopt = {"print_level": 0, "sb": "yes", "linear_solver": "mumps", "hessian_approximation": "exact", "tol": float(tol),
-             "constr_viol_tol": 1e-9, "max_iter": int(max_iter), "mu_strategy": "monotone", "mu_init": float(mu_init)}
-    solver = ca.nlpsol("jerk_timing", "ipopt", {"x": x, "p": p, "f": f, "g": g}, {"print_time": False, **derivatives, "ipopt": ipopt})
+    ipopt = {
+        "print_level": 0,
+        "sb": "yes",
+        "linear_solver": "mumps",
+        "hessian_approximation": "exact",
+        "tol": float(tol),
+        "constr_viol_tol": 1e-9,
+        "max_iter": int(max_iter),
+        "mu_strategy": "monotone",
+        "mu_init": float(mu_init),
+    }
+    solver = ca.nlpsol(
+        "jerk_timing",
+        "ipopt",
+        {"x": x, "p": p, "f": f, "g": g},
+        {"print_time": False, **derivatives, "ipopt": ipopt},
+    )
     return JerkNLP(n, torque, solver)
 
 
 def _jerk_selection(n: int) -> ca.DM:
-    """The constant 0/1 matrix from the variables (4 per knot) to the intervals' z = (V0, A0, Jn, D, V1, A1) stacked."""
+    """The constant 0/1 matrix from the variables (4 per knot) to the intervals' z = (V0, A0, Jn, D, V1, A1)
+    stacked."""
     rows = np.arange(6 * n)
     i, k = np.divmod(rows, 6)
     cols = np.where(k < 4, 4 * i + k, 4 * (i + 1) + k - 4)
@@ -200,7 +238,8 @@ def _jerk_selection(n: int) -> ca.DM:
 
 
 def jerk_solve(nlp: JerkNLP, x0, p, lbx, ubx, lbg, ubg) -> tuple[np.ndarray, dict]:
-    """Solve the jerk NLP with IPOPT from ``x0``; returns the solution and IPOPT's stats (``return_status``, ``success``, ``iter_count``).
+    """Solve the jerk NLP with IPOPT from ``x0``; returns the solution and IPOPT's stats (``return_status``,
+    ``success``, ``iter_count``).
 
     Raises
     ------

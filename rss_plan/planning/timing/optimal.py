@@ -73,7 +73,8 @@ logger = logging.getLogger(__name__)
 
 _RATIO_SLACK = 1e-9  # relative slack of the final check against the limits
 
-#: Memory the planner's per-point arrays may take [bytes]; bounds the grid and the samples before they are allocated.
+# : Memory the planner's per-point arrays may take [bytes]; bounds the grid and the samples before they are
+# allocated.
 MEMORY_BUDGET_BYTES = 2 * 1024**3
 #: Bytes per toppra grid point and per output sample (all their arrays, toppra's included), rounded up.
 _BYTES_PER_POINT = 4096
@@ -136,9 +137,17 @@ class JointPath(AbstractGeometricPath):
         key = s.tobytes()
         if key != self._key:
             sample = self.task_path.evaluate(s)
-            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # non-finite values are checked by the planner
+            with np.errstate(
+                invalid="ignore", divide="ignore", over="ignore"
+            ):  # non-finite values are checked by the planner
                 theta, dtheta, ddtheta = drive_derivatives(
-                    self.platform, sample.position, sample.orientation, sample.d_position, sample.omega, sample.dd_position, sample.d_omega
+                    self.platform,
+                    sample.position,
+                    sample.orientation,
+                    sample.d_position,
+                    sample.omega,
+                    sample.dd_position,
+                    sample.d_omega,
                 )
             self._cache = JointSample(sample, theta, dtheta, ddtheta)
             self._key = key
@@ -203,15 +212,19 @@ class _ScaledJointPath(AbstractGeometricPath):
 
 
 def _toppra_scale(joint_path: JointPath, grid: np.ndarray) -> float:
-    """ds per unit of toppra's sigma: the range of s over the busiest drive's total turn [rad] (trapezoid rule on the grid)."""
+    """ds per unit of toppra's sigma: the range of s over the busiest drive's total turn [rad] (trapezoid rule
+    on the grid)."""
     dtheta = joint_path.evaluate(grid)[2]
-    turn = float((0.5 * (np.abs(dtheta[1:]) + np.abs(dtheta[:-1])) * np.diff(grid)[:, None]).sum(axis=0).max())
+    turn = float(
+        (0.5 * (np.abs(dtheta[1:]) + np.abs(dtheta[:-1])) * np.diff(grid)[:, None]).sum(axis=0).max()
+    )
     span = float(grid[-1] - grid[0])
     return span / turn if math.isfinite(turn) and turn > 1e-9 * span else 1.0
 
 
 class _CentreSpeedConstraint(toppra.constraint.LinearConstraint):
-    """|dO/dt| = |dO/ds| s' <= v_max: a bound on x = sigma'^2 at each grid point (s = s_start + scale sigma)."""
+    """|dO/dt| = |dO/ds| s' <= v_max: a bound on x = sigma'^2 at each grid point (s = s_start + scale
+    sigma)."""
 
     def __init__(self, max_speed: float):
         super().__init__()
@@ -220,7 +233,9 @@ class _CentreSpeedConstraint(toppra.constraint.LinearConstraint):
         self._format_string = f"    Platform centre speed limit: {max_speed} mm/s\n"
 
     def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
-        speed = np.linalg.norm(path.joint_path.evaluate(path.s(gridpoints))[0].d_position, axis=1) * path.scale  # per unit sigma
+        speed = (
+            np.linalg.norm(path.joint_path.evaluate(path.s(gridpoints))[0].d_position, axis=1) * path.scale
+        )  # per unit sigma
         upper = np.full_like(speed, np.inf)  # no bound where the centre stands still (pure rotation)
         moving = speed > 1e-12
         upper[moving] = (self.max_speed / speed[moving]) ** 2
@@ -242,9 +257,13 @@ class _TorqueConstraint(toppra.constraint.LinearConstraint):
 
     def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
         joint = path.joint_path.evaluate(path.s(gridpoints))
-        params = _tq.constraint_params(self.platform, self.torque, joint.sample, joint.dtheta, path.scale, self.sd0)
+        params = _tq.constraint_params(
+            self.platform, self.torque, joint.sample, joint.dtheta, path.scale, self.sd0
+        )
         # interpolation: each interval's acceleration is held at both its ends, not only at its start
-        return toppra.constraint.canlinear_colloc_to_interpolate(*params, None, None, gridpoints, identical=True)
+        return toppra.constraint.canlinear_colloc_to_interpolate(
+            *params, None, None, gridpoints, identical=True
+        )
 
 
 # ---------------------------------------------------------------------------
@@ -313,16 +332,24 @@ class _SmoothedTiming:
 # the planner
 # ---------------------------------------------------------------------------
 _RETURN_CODES = {
-    "FailUncontrollable": "no velocity profile satisfies the limits along the path (toppra: not controllable); "
-    "the path may pass too near a singularity, or a limit is too tight",
+    "FailUncontrollable": (
+        "no velocity profile satisfies the limits along the path (toppra: not controllable); "
+        "the path may pass too near a singularity, or a limit is too tight"
+    ),
     "ErrShortPath": "the path is too short for toppra",
     "ErrForwardPassFail": "toppra's forward pass failed (numerical error)",
     "ErrUnknown": "toppra failed for an unknown reason",
 }
 
 
-def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLimits, max_speed: float,
-                       torque: TorqueLimits | None = None, sd0=None) -> np.ndarray:
+def _toppra_velocities(
+    joint_path: JointPath,
+    grid: np.ndarray,
+    limits: MotionLimits,
+    max_speed: float,
+    torque: TorqueLimits | None = None,
+    sd0=None,
+) -> np.ndarray:
     constraints = [
         toppra.constraint.JointVelocityConstraint(np.column_stack([-limits.velocity, limits.velocity])),
         toppra.constraint.JointAccelerationConstraint(
@@ -338,7 +365,9 @@ def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLi
     scaled = _ScaledJointPath(joint_path, scale)
     try:
         sigma = (grid - grid[0]) / scale
-        algorithm = toppra.algorithm.TOPPRA(constraints, scaled, gridpoints=sigma, parametrizer="ParametrizeConstAccel")
+        algorithm = toppra.algorithm.TOPPRA(
+            constraints, scaled, gridpoints=sigma, parametrizer="ParametrizeConstAccel"
+        )
         algorithm.compute_parameterization(0.0, 0.0)
         sd = algorithm.problem_data.sd_vec
     except (ValueError, RuntimeError, ArithmeticError) as exc:
@@ -351,7 +380,9 @@ def _toppra_velocities(joint_path: JointPath, grid: np.ndarray, limits: MotionLi
     sd[0] = sd[-1] = 0.0  # at rest at both ends, as asked of toppra
     if not (sd[1:-1] > 0).all():
         k = int(np.argmax(sd[1:-1] <= 0)) + 1
-        raise SolverError(f"time parameterisation failed: the path velocity is zero at s = {grid[k]:.6g} (a singularity?)")
+        raise SolverError(
+            f"time parameterisation failed: the path velocity is zero at s = {grid[k]:.6g} (a singularity?)"
+        )
     return sd
 
 
@@ -374,8 +405,11 @@ def _sample(joint_path: JointPath, timing, scale: float, rate_hz: float) -> _Fit
     """Sample the stretched timing t -> timing(t / scale) at the rate, with the last sample at the end."""
     n = max(1, math.ceil(timing.duration * scale * rate_hz - 1e-9))
     if n + 1 > MAX_POINTS:
-        raise ValueError(f"the trajectory of {timing.duration * scale:.6g} s would have {n + 1} samples at {rate_hz:g} Hz, more than "
-                         f"{MAX_POINTS} (a memory budget of {MEMORY_BUDGET_BYTES / 1024**3:g} GiB); lower the rate")
+        raise ValueError(
+            f"the trajectory of {timing.duration * scale:.6g} s would have {n + 1} samples at {rate_hz:g} Hz,"
+            f" more than {MAX_POINTS} (a memory budget of {MEMORY_BUDGET_BYTES / 1024**3:g} GiB); lower the"
+            " rate"
+        )
     end = n / rate_hz
     scale = end / timing.duration
     t = np.arange(n + 1) / rate_hz
@@ -402,9 +436,17 @@ def _ratios(limits: MotionLimits, omega, alpha, rate_hz: float, with_jerk: bool)
     return float(need)
 
 
-def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, with_jerk: bool, max_speed: float,
-         torque: TorqueLimits | None = None) -> _Fit:
-    """Sample the timing, stretched by the least factor that holds every limit at every sample (with the torques, given a model)."""
+def _fit(
+    joint_path: JointPath,
+    timing,
+    limits: MotionLimits,
+    rate_hz: float,
+    with_jerk: bool,
+    max_speed: float,
+    torque: TorqueLimits | None = None,
+) -> _Fit:
+    """Sample the timing, stretched by the least factor that holds every limit at every sample (with the
+    torques, given a model)."""
     scale = 1.0
     for _ in range(12):
         fit = _sample(joint_path, timing, scale, rate_hz)
@@ -413,55 +455,94 @@ def _fit(joint_path: JointPath, timing, limits: MotionLimits, rate_hz: float, wi
         need = _ratios(limits, fit.omega, fit.alpha, rate_hz, with_jerk)
         if math.isfinite(max_speed):
             # toppra holds the speed limit at the grid points; this catches any excess between them
-            need = max(need, float(np.max(np.linalg.norm(fit.sample.d_position, axis=1) * fit.s_dot)) / max_speed)
+            need = max(
+                need, float(np.max(np.linalg.norm(fit.sample.d_position, axis=1) * fit.s_dot)) / max_speed
+            )
         if torque is not None:
-            tau, hold = _tq.sample_torques(joint_path.platform, torque.model, fit.sample, fit.s_dot, fit.s_ddot)
+            tau, hold = _tq.sample_torques(
+                joint_path.platform, torque.model, fit.sample, fit.s_dot, fit.s_ddot
+            )
             fit = fit._replace(torque=tau)
             if torque.limit is not None:
                 need = max(need, _tq.torque_need(tau, hold, torque, fit.omega))
         if need <= 1 + _RATIO_SLACK:
             return fit
         scale *= need * (1 + 1e-7)
-    raise SolverError(f"could not stretch the timing to hold the limits at every sample (last stretch {scale:.6g})")
+    raise SolverError(
+        f"could not stretch the timing to hold the limits at every sample (last stretch {scale:.6g})"
+    )
 
 
-def _timed(joint_path: JointPath, limits: MotionLimits, rate_hz: float, max_speed: float, jerk: _jk.JerkOptions | None,
-           gridpoints: int | None, torque: TorqueLimits | None = None):
-    """The grid, toppra's optimal duration, the sampled timing and the jerk report (None without jerk limit); raises
+def _timed(
+    joint_path: JointPath,
+    limits: MotionLimits,
+    rate_hz: float,
+    max_speed: float,
+    jerk: _jk.JerkOptions | None,
+    gridpoints: int | None,
+    torque: TorqueLimits | None = None,
+):
+    """The grid, toppra's optimal duration, the sampled timing and the jerk report (None without jerk limit);
+    raises
     InfeasibleJointPathError at an infeasible point."""
     path = joint_path.task_path
-    grid = default_gridpoints(joint_path) if gridpoints is None else np.linspace(path.s_start, path.s_end, int(gridpoints))
+    grid = (
+        default_gridpoints(joint_path)
+        if gridpoints is None
+        else np.linspace(path.s_start, path.s_end, int(gridpoints))
+    )
     sample, theta, dtheta, ddtheta = joint_path.evaluate(grid)
     require_feasible(joint_path.platform, sample, theta)
     bad = ~(np.isfinite(dtheta) & np.isfinite(ddtheta))
     if bad.any():
         j, leg = np.argwhere(bad)[0]
-        point = InfeasiblePoint(float(sample.s[j]), sample.position[j].copy(), sample.orientation[j].copy(), int(leg) + 1,
-                                InfeasibleReason.UNBOUNDED_RATE)
+        point = InfeasiblePoint(
+            float(sample.s[j]),
+            sample.position[j].copy(),
+            sample.orientation[j].copy(),
+            int(leg) + 1,
+            InfeasibleReason.UNBOUNDED_RATE,
+        )
         raise InfeasibleJointPathError(point)
     if torque is not None and torque.limit is not None:
         _tq.check_holding(joint_path.platform, torque, sample)
     sd = _toppra_velocities(joint_path, grid, limits, max_speed, torque)
     base = _ConstAccelTiming(grid, sd)
     if torque is not None and torque.limit is not None and torque.no_load_speed is not None:
-        for _ in range(_tq.LINE_ITERATIONS):  # tangents of the speed-torque line at the last solution (.torque)
+        for _ in range(
+            _tq.LINE_ITERATIONS
+        ):  # tangents of the speed-torque line at the last solution (.torque)
             sd = _toppra_velocities(joint_path, grid, limits, max_speed, torque, sd)
-            done, base = abs(_ConstAccelTiming(grid, sd).duration / base.duration - 1) < 1e-3, _ConstAccelTiming(grid, sd)
+            done, base = (
+                abs(_ConstAccelTiming(grid, sd).duration / base.duration - 1) < 1e-3,
+                _ConstAccelTiming(grid, sd),
+            )
             if done:
                 break
     if jerk is None:
         return grid, base.duration, _fit(joint_path, base, limits, rate_hz, False, max_speed, torque), None
     widest = float(np.min(2 * limits.acceleration / limits.jerk))
     sampler = _JerkSampler(joint_path, limits, rate_hz, max_speed, torque, base, widest)
-    task = _jk.JerkTask(joint_path, limits, rate_hz, max_speed, torque, _SmoothedTiming(base, widest),
-                        _toppra_scale(joint_path, grid), sampler)
+    task = _jk.JerkTask(
+        joint_path,
+        limits,
+        rate_hz,
+        max_speed,
+        torque,
+        _SmoothedTiming(base, widest),
+        _toppra_scale(joint_path, grid),
+        sampler,
+    )
     fit, report = _jk.jerk_fit(jerk, task)
     return grid, base.duration, fit, report
 
 
 class _JerkSampler(NamedTuple):
-    """The :class:`~rss_plan.planning.timing.jerk.Sampler` of the jerk-limited timings of a path: sampled at the rate,
-    stretched to hold every limit (:func:`_fit`); the smoothing of toppra's timing ``base`` over at most ``widest``."""
+    """The :class:`~rss_plan.planning.timing.jerk.Sampler` of the jerk-limited timings of a path: sampled at
+    the rate,
+    stretched to hold every limit (:func:`_fit`); the smoothing of toppra's timing ``base`` over at most
+    ``widest``.
+    """
 
     joint_path: JointPath
     limits: MotionLimits
@@ -574,27 +655,42 @@ def plan_trajectory(
     if not (math.isfinite(rate_hz) and rate_hz > 0):
         raise ValueError(f"rate_hz must be positive and finite, got {rate_hz}")
     if not RATE_RANGE_HZ[0] <= rate_hz <= RATE_RANGE_HZ[1]:
-        raise ValueError(f"rate_hz must be within [{RATE_RANGE_HZ[0]:g}, {RATE_RANGE_HZ[1]:g}] Hz, got {rate_hz:g}")
+        raise ValueError(
+            f"rate_hz must be within [{RATE_RANGE_HZ[0]:g}, {RATE_RANGE_HZ[1]:g}] Hz, got {rate_hz:g}"
+        )
     for name in ("velocity", "acceleration"):
         value = getattr(limits, name)
         if not np.isfinite(value).all():
-            raise ValueError(f"plan_trajectory needs a finite {name} limit for every drive (an infinite one has no time-optimal "
-                             f"timing), got {name} = {value.tolist()}")
+            raise ValueError(
+                f"plan_trajectory needs a finite {name} limit for every drive (an infinite one has no"
+                f" time-optimal timing), got {name} = {value.tolist()}"
+            )
     max_speed = path.max_speed if max_speed is None else float(max_speed)
     if not max_speed > 0:
         raise ValueError(f"max_speed must be positive [mm/s], got {max_speed}")
     if jerk is not None and not isinstance(jerk, _jk.JerkOptions):
         raise TypeError(f"expected jerk as JerkOptions(method=...) or None (no jerk limit), got {jerk!r}")
     if jerk is not None and not np.isfinite(limits.jerk).all():
-        raise ValueError("a jerk-limited timing needs a finite jerk limit for every drive, got jerk = " + str(limits.jerk.tolist()))
-    if gridpoints is not None and (isinstance(gridpoints, bool) or not isinstance(gridpoints, (int, np.integer)) or gridpoints < 2):
+        raise ValueError(
+            "a jerk-limited timing needs a finite jerk limit for every drive, got jerk = "
+            + str(limits.jerk.tolist())
+        )
+    if gridpoints is not None and (
+        isinstance(gridpoints, bool) or not isinstance(gridpoints, (int, np.integer)) or gridpoints < 2
+    ):
         raise ValueError(f"gridpoints must be an integer >= 2, got {gridpoints!r}")
     if gridpoints is not None and gridpoints > MAX_POINTS:
-        raise ValueError(f"gridpoints must be at most {MAX_POINTS} (a memory budget of {MEMORY_BUDGET_BYTES / 1024**3:g} GiB), "
-                         f"got {gridpoints}")
+        raise ValueError(
+            f"gridpoints must be at most {MAX_POINTS} (a memory budget of {MEMORY_BUDGET_BYTES / 1024**3:g}"
+            f" GiB), got {gridpoints}"
+        )
     if torque is not None and not isinstance(torque, TorqueLimits):
-        raise TypeError(f"expected torque as a TorqueLimits(model, limit, no_load_speed), got {type(torque).__name__}")
-    below = first_guard_violation(platform, path, SingularityGuard() if guard is None else guard, guard_resolution)
+        raise TypeError(
+            f"expected torque as a TorqueLimits(model, limit, no_load_speed), got {type(torque).__name__}"
+        )
+    below = first_guard_violation(
+        platform, path, SingularityGuard() if guard is None else guard, guard_resolution
+    )
     if below is not None:
         logger.info(below.describe())
         return TrajectoryResult.of_infeasible(below, limits, max_speed=max_speed, rate_hz=rate_hz)
@@ -604,27 +700,48 @@ def plan_trajectory(
     except InfeasibleJointPathError as exc:
         logger.info(exc.point.describe())
         return TrajectoryResult.of_infeasible(exc.point, limits, max_speed=max_speed, rate_hz=rate_hz)
-    scale, t, s, s_dot, sample, theta, omega, alpha, tau = (fit.scale, fit.t, fit.s, fit.s_dot, fit.sample, fit.theta, fit.omega,
-                                                            fit.alpha, fit.torque)
+    scale, t, s, s_dot, sample, theta, omega, alpha, tau = (
+        fit.scale,
+        fit.t,
+        fit.s,
+        fit.s_dot,
+        fit.sample,
+        fit.theta,
+        fit.omega,
+        fit.alpha,
+        fit.torque,
+    )
     speed = np.linalg.norm(sample.d_position, axis=1) * s_dot
     # Forward kinematics from a guess 1 mm and 0.01 rad off the path point, so the check is not trivial.
     back = fk(platform, theta, guess=(sample.position + 1.0, sample.orientation + 0.01))
-    deviation = float(np.max(np.linalg.norm(back.position - sample.position, axis=1))) if back.converged.all() else math.inf
+    deviation = (
+        float(np.max(np.linalg.norm(back.position - sample.position, axis=1)))
+        if back.converged.all()
+        else math.inf
+    )
     status = TrajectoryStatus.TIME_OPTIMAL if jerk is None else TrajectoryStatus.JERK_LIMITED
     message = (
-        f"{status.value} trajectory of {t[-1]:.4f} s ({len(t)} samples at {rate_hz:g} Hz); "
-        f"toppra optimum {optimal:.4f} s on {len(grid)} grid points, {t[-1] - optimal:.4f} s more (stretch {scale:.6f}); "
-        f"largest path deviation {deviation:.2g} mm"
+        f"{status.value} trajectory of {t[-1]:.4f} s ({len(t)} samples at {rate_hz:g} Hz); toppra optimum"
+        f" {optimal:.4f} s on {len(grid)} grid points, {t[-1] - optimal:.4f} s more (stretch {scale:.6f});"
+        f" largest path deviation {deviation:.2g} mm"
     )
     if report is not None:
-        message += f"; jerk: {report.method}" + (f" (IPOPT {report.solver_status})" if report.requested == "optimal" else "")
+        message += f"; jerk: {report.method}" + (
+            f" (IPOPT {report.solver_status})" if report.requested == "optimal" else ""
+        )
         message += f", fallback: {report.reason}" if report.fallback else ""
     if torque is not None and torque.limit is not None:
         ratio = torque_ratios(tau, omega, torque.limit, torque.no_load_speed)
         k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-        line = "" if torque.no_load_speed is None else f" on its speed-torque line at {abs(omega[k, i]):.4g} rad/s"
-        message += (f"; torque {'binds' if ratio[k, i] > 0.99 else 'does not bind'}: drive {i + 1} at t = {t[k]:.4f} s "
-                    f"(s = {s[k]:.6g}), {tau[k, i]:.4g} N·m = {100 * ratio[k, i]:.2f} % of its limit{line}")
+        line = (
+            ""
+            if torque.no_load_speed is None
+            else f" on its speed-torque line at {abs(omega[k, i]):.4g} rad/s"
+        )
+        message += (
+            f"; torque {'binds' if ratio[k, i] > 0.99 else 'does not bind'}: drive {i + 1} at t = {t[k]:.4f}"
+            f" s (s = {s[k]:.6g}), {tau[k, i]:.4g} N·m = {100 * ratio[k, i]:.2f} % of its limit{line}"
+        )
     logger.info(message)
     result = TrajectoryResult(
         status=status,
@@ -651,4 +768,3 @@ def plan_trajectory(
         jerk_report=report,
     )
     return result
-

@@ -1,4 +1,5 @@
-"""The result of :func:`rss_plan.planning.timing.optimal.plan_trajectory`: a status, and the timed trajectory or the point that stops it.
+"""The result of :func:`rss_plan.planning.timing.optimal.plan_trajectory`: a status, and the timed trajectory
+or the point that stops it.
 
 Kept apart from the planner so that reading a result needs no toppra.
 """
@@ -16,19 +17,31 @@ from ...dynamics import torque_ratios
 from ...kinematics.core import LegStatus
 from ...platform.geometry import MotionLimits
 
-__all__ = ["TrajectoryStatus", "InfeasibleReason", "InfeasiblePoint", "TorqueBinding", "JerkReport", "TrajectoryResult"]
+__all__ = [
+    "TrajectoryStatus",
+    "InfeasibleReason",
+    "InfeasiblePoint",
+    "TorqueBinding",
+    "JerkReport",
+    "TrajectoryResult",
+]
 
 
 class TrajectoryStatus(enum.Enum):
     """How a trajectory was timed, or that it could not be."""
 
     TIME_OPTIMAL = "time-optimal"  # toppra's timing: velocity and acceleration limits
-    JERK_LIMITED = "jerk-limited"  # velocity, acceleration and jerk limits: see TrajectoryResult.jerk_report for how
-    INFEASIBLE = "infeasible"  # a point of the path the platform cannot reach: see TrajectoryResult.infeasible
+    JERK_LIMITED = (  # velocity, acceleration and jerk limits: see TrajectoryResult.jerk_report for how
+        "jerk-limited"
+    )
+    INFEASIBLE = (  # a point of the path the platform cannot reach: see TrajectoryResult.infeasible
+        "infeasible"
+    )
 
 
 class InfeasibleReason(enum.Enum):
-    """Why a point of a task path cannot be planned (the leg statuses of :class:`rss_plan.LegStatus`, and one more)."""
+    """Why a point of a task path cannot be planned (the leg statuses of :class:`rss_plan.LegStatus`, and one
+    more)."""
 
     ROD_TOO_SHORT = "rod_too_short"
     ROD_TOO_LONG = "rod_too_long"
@@ -36,7 +49,9 @@ class InfeasibleReason(enum.Enum):
     ABOVE_LIMIT = "above_limit"
     NON_FINITE = "non_finite"
     UNBOUNDED_RATE = "unbounded_rate"
-    PLATFORM_SINGULARITY = "platform_singularity"  # the [limits] singularity guard (rss_plan.kinematics.singularity)
+    PLATFORM_SINGULARITY = (  # the [limits] singularity guard (rss_plan.kinematics.singularity)
+        "platform_singularity"
+    )
     CRANK_ROD_SINGULARITY = "crank_rod_singularity"
     HOLDING_TORQUE = "holding_torque"  # the static torque alone is over [limits] torque: no timing holds it
 
@@ -49,13 +64,19 @@ class InfeasibleReason(enum.Enum):
     def text(self) -> str:
         """The reason for people."""
         if self is InfeasibleReason.UNBOUNDED_RATE:
-            return "drive rate unbounded along the path (a singular pose, or a path derivative that is not finite)"
+            return (
+                "drive rate unbounded along the path (a singular pose, or a path derivative that is not"
+                " finite)"
+            )
         if self is InfeasibleReason.PLATFORM_SINGULARITY:
             return "platform singularity margin below the guard ([limits] min_platform_margin)"
         if self is InfeasibleReason.CRANK_ROD_SINGULARITY:
             return "crank-rod margin below the guard ([limits] min_crank_rod_deg)"
         if self is InfeasibleReason.HOLDING_TORQUE:
-            return "holding torque over the drive's torque limit ([limits] torque): no timing can hold the limit there"
+            return (
+                "holding torque over the drive's torque limit ([limits] torque): no timing can hold the limit"
+                " there"
+            )
         return LegStatus[self.name].reason
 
 
@@ -95,7 +116,8 @@ class InfeasiblePoint(NamedTuple):
 
 
 class TorqueBinding(NamedTuple):
-    """The sample and drive with the largest |tau| / limit of a trajectory (:attr:`TrajectoryResult.torque_binding`).
+    """The sample and drive with the largest |tau| / limit of a trajectory
+    (:attr:`TrajectoryResult.torque_binding`).
 
     Attributes
     ----------
@@ -237,8 +259,20 @@ class TrajectoryResult:
     jerk_report: JerkReport | None = None
 
     def __post_init__(self) -> None:
-        for name in ("t", "s", "s_dot", "position", "orientation", "theta", "omega", "alpha", "speed", "torque", "torque_limit",
-                     "no_load_speed"):
+        for name in (
+            "t",
+            "s",
+            "s_dot",
+            "position",
+            "orientation",
+            "theta",
+            "omega",
+            "alpha",
+            "speed",
+            "torque",
+            "torque_limit",
+            "no_load_speed",
+        ):
             if getattr(self, name) is None:
                 continue
             arr = np.array(getattr(self, name), dtype=float)
@@ -246,14 +280,37 @@ class TrajectoryResult:
             object.__setattr__(self, name, arr)
 
     @classmethod
-    def of_infeasible(cls, point: InfeasiblePoint, limits: MotionLimits, *, max_speed: float, rate_hz: float, gridpoints: int = 0):
+    def of_infeasible(
+        cls,
+        point: InfeasiblePoint,
+        limits: MotionLimits,
+        *,
+        max_speed: float,
+        rate_hz: float,
+        gridpoints: int = 0,
+    ):
         """The result for a path that cannot be planned: no samples, the point, status INFEASIBLE."""
         nan = math.nan
         one, three, six = np.zeros(0), np.zeros((0, 3)), np.zeros((0, 6))
         return cls(
-            status=TrajectoryStatus.INFEASIBLE, message=point.describe(), t=one, s=one, s_dot=one, position=three,
-            orientation=three, theta=six, omega=six, alpha=six, speed=one, limits=limits, max_speed=max_speed,
-            rate_hz=rate_hz, optimal_duration=nan, time_scale=nan, max_path_deviation_mm=nan, gridpoints=gridpoints,
+            status=TrajectoryStatus.INFEASIBLE,
+            message=point.describe(),
+            t=one,
+            s=one,
+            s_dot=one,
+            position=three,
+            orientation=three,
+            theta=six,
+            omega=six,
+            alpha=six,
+            speed=one,
+            limits=limits,
+            max_speed=max_speed,
+            rate_hz=rate_hz,
+            optimal_duration=nan,
+            time_scale=nan,
+            max_path_deviation_mm=nan,
+            gridpoints=gridpoints,
             infeasible=point,
         )
 
@@ -297,7 +354,8 @@ class TrajectoryResult:
         return self._ratio(self.jerk, self.limits.jerk)
 
     def _torque_ratios(self) -> np.ndarray:
-        """|tau| / capacity per sample and drive: the limit, or the speed-torque line at the sample's omega."""
+        """|tau| / capacity per sample and drive: the limit, or the speed-torque line at the sample's
+        omega."""
         return torque_ratios(self.torque, self.omega, self.torque_limit, self.no_load_speed)
 
     @property
@@ -310,17 +368,21 @@ class TrajectoryResult:
 
     @property
     def torque_binding(self) -> TorqueBinding | None:
-        """The sample and drive with the largest |tau| / limit (on the speed-torque line with ``no_load_speed``;
+        """The sample and drive with the largest |tau| / limit (on the speed-torque line with
+        ``no_load_speed``;
         None without torques, limits or samples)."""
         if self.torque is None or self.torque_limit is None or not len(self.t):
             return None
         ratio = self._torque_ratios()
         k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-        return TorqueBinding(int(i) + 1, float(self.t[k]), float(self.s[k]), float(ratio[k, i]), float(self.torque[k, i]))
+        return TorqueBinding(
+            int(i) + 1, float(self.t[k]), float(self.s[k]), float(ratio[k, i]), float(self.torque[k, i])
+        )
 
     @property
     def feasible(self) -> bool:
-        """Planned, and every sample within the velocity and acceleration limits (and torque, and jerk, when planned for)."""
+        """Planned, and every sample within the velocity and acceleration limits (and torque, and jerk, when
+        planned for)."""
         if self.status is TrajectoryStatus.INFEASIBLE:
             return False
         ok = self.max_velocity_ratio <= 1 + 1e-6 and self.max_acceleration_ratio <= 1 + 1e-6
@@ -367,7 +429,9 @@ class TrajectoryResult:
             "message": self.message,
         }
         if self.jerk_report is not None:
-            out["jerk"] = dict(self.jerk_report._asdict(), gap_to_optimum=self.duration / self.optimal_duration - 1)
+            out["jerk"] = dict(
+                self.jerk_report._asdict(), gap_to_optimum=self.duration / self.optimal_duration - 1
+            )
         if math.isfinite(self.max_speed):
             out["max_speed_mm_s"] = self.max_speed
         if self.torque is not None:

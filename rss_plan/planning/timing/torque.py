@@ -76,18 +76,28 @@ def sample_torques(platform: Platform, model: DynamicsModel, sample: PathSample,
 
 
 def check_holding(platform: Platform, torque: TorqueLimits, sample: PathSample) -> None:
-    """Every grid point must be holdable: its static torque alone within the limit (else InfeasibleJointPathError:
+    """Every grid point must be holdable: its static torque alone within the limit (else
+    InfeasibleJointPathError:
     the path is infeasible, whatever the timing)."""
     zero = np.zeros((len(sample.position), 6))
     hold = drive_torques(platform, torque.model, sample.position, sample.orientation, zero, zero)
     ratio = np.abs(hold) / torque.limit
     if (ratio >= 1).any():
         k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-        detail = (f"the holding torque of drive {i + 1} is {hold[k, i]:.4g} N·m, {100 * ratio[k, i]:.1f} % of its limit "
-                  f"{torque.limit[i]:.4g} N·m")
-        raise InfeasibleJointPathError(InfeasiblePoint(float(sample.s[k]), sample.position[k].copy(),
-                                                       sample.orientation[k].copy(), int(i) + 1,
-                                                       InfeasibleReason.HOLDING_TORQUE, detail))
+        detail = (
+            f"the holding torque of drive {i + 1} is {hold[k, i]:.4g} N·m, {100 * ratio[k, i]:.1f} % of its"
+            f" limit {torque.limit[i]:.4g} N·m"
+        )
+        raise InfeasibleJointPathError(
+            InfeasiblePoint(
+                float(sample.s[k]),
+                sample.position[k].copy(),
+                sample.orientation[k].copy(),
+                int(i) + 1,
+                InfeasibleReason.HOLDING_TORQUE,
+                detail,
+            )
+        )
 
 
 def torque_need(tau: np.ndarray, hold: np.ndarray, torque: TorqueLimits, omega: np.ndarray) -> float:
@@ -102,7 +112,9 @@ def torque_need(tau: np.ndarray, hold: np.ndarray, torque: TorqueLimits, omega: 
     return float(1.0 / y.min())
 
 
-def constraint_params(platform: Platform, torque: TorqueLimits, sample: PathSample, dtheta: np.ndarray, scale: float, sd0=None):
+def constraint_params(
+    platform: Platform, torque: TorqueLimits, sample: PathSample, dtheta: np.ndarray, scale: float, sd0=None
+):
     """toppra's ``a, b, c, F, g`` of the torque limit at grid points, in sigma = (s - s_start) / scale.
 
     Rows ``F (a u + b x + c) <= g`` with F the identity: ``+tau`` and ``-tau`` per drive, each plus the
@@ -113,15 +125,20 @@ def constraint_params(platform: Platform, torque: TorqueLimits, sample: PathSamp
     a, b = a * scale, b * scale**2
     aa, bb, cc = np.hstack([a, -a]), np.hstack([b, -b]), np.hstack([c, -c])
     if torque.no_load_speed is not None and sd0 is not None:
-        k = torque.limit * np.abs(dtheta) * scale / torque.no_load_speed  # (n, 6): |omega_i| = (k_i / limit_i) sqrt(x)
+        k = (
+            torque.limit * np.abs(dtheta) * scale / torque.no_load_speed
+        )  # (n, 6): |omega_i| = (k_i / limit_i) sqrt(x)
         moving = k > 0
         x0 = np.ones_like(k)  # where a drive does not move, the line does not enter (k = 0)
-        # the tangent point: the last solution, but below the speed where the line leaves only the holding torque
+        # the tangent point: the last solution, but below the speed where the line leaves only the holding
+        # torque
         room = np.clip(1 - np.abs(c) / torque.limit, 0.0, 1.0)
         cap = np.divide(room * torque.limit, k, out=np.zeros_like(k), where=moving) ** 2
         last = np.broadcast_to(((np.asarray(sd0, dtype=float) / scale) ** 2)[:, None], k.shape)
         x0[moving] = np.minimum(last, cap)[moving]
-        x0 = np.maximum(x0, 1e-12 * max(float(x0.max()), 1e-300))  # at rest (the ends) the tangent is vertical
+        x0 = np.maximum(
+            x0, 1e-12 * max(float(x0.max()), 1e-300)
+        )  # at rest (the ends) the tangent is vertical
         root = np.sqrt(x0)
         bb = bb + np.tile(k / (2 * root), 2)
         cc = cc + np.tile(k * root / 2, 2)

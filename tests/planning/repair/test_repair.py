@@ -69,9 +69,17 @@ def test_z_only_repair_with_the_interpolated_check_stays_inside_the_projection()
     bound = z_max_by_bisection(problem.platform, task, result.task_orientation)
     feasible = ik(problem.platform, task, result.task_orientation).feasible
     below = np.minimum(bound, task[:, 2]) - result.positions[:, 2]  # below the projection onto the bound
-    assert below[~feasible].min() > -1e-6 and below.max() < 0.1  # inside the bound, by what the spline between samples needs
-    assert np.abs(below[feasible]).max() < 0.1  # feasible samples move only next to the bound (tests/test_repair_nearest.py)
-    again = check_path(problem.platform, WaypointPath(result.positions, result.orientation), resolution=problem.repair.resolution)
+    assert (
+        below[~feasible].min() > -1e-6 and below.max() < 0.1
+    )  # inside the bound, by what the spline between samples needs
+    assert (
+        np.abs(below[feasible]).max() < 0.1
+    )  # feasible samples move only next to the bound (tests/test_repair_nearest.py)
+    again = check_path(
+        problem.platform,
+        WaypointPath(result.positions, result.orientation),
+        resolution=problem.repair.resolution,
+    )
     assert again.feasible
 
 
@@ -105,16 +113,25 @@ def test_shipped_problems_are_repaired_checked_and_planned(problem_file, tmp_pat
         "output": {"rate_hz": 200},
     }
     planned = plan_problem(problem_from_dict(data, tmp_path / "p.toml"))
-    assert planned.feasible and planned.max_velocity_ratio <= 1.0 + 1e-3 and planned.max_acceleration_ratio <= 1.0 + 1e-3
+    assert (
+        planned.feasible
+        and planned.max_velocity_ratio <= 1.0 + 1e-3
+        and planned.max_acceleration_ratio <= 1.0 + 1e-3
+    )
     assert ik(PAPER, planned.position, planned.orientation).feasible.all()
 
 
 def test_margins_are_kept():
     problem = load_problem(PROBLEMS / "repair_tilted_circle.toml")
-    spec = dataclasses.replace(problem.repair, margin=math.radians(4.0), singularity_margin=math.radians(18.5))
+    spec = dataclasses.replace(
+        problem.repair, margin=math.radians(4.0), singularity_margin=math.radians(18.5)
+    )
     result = repair_problem(dataclasses.replace(problem, repair=spec))
     assert result.status is RepairStatus.REPAIRED, result.message
-    assert np.nanmin(ik(problem.platform, result.positions, result.orientation).limit_margin) >= math.radians(4.0) - 1e-9
+    assert (
+        np.nanmin(ik(problem.platform, result.positions, result.orientation).limit_margin)
+        >= math.radians(4.0) - 1e-9
+    )
     crank = jacobian(problem.platform, result.positions, result.orientation).crank_rod_margin
     assert crank.min() >= math.radians(18.5) - 1e-9
     assert result.check.feasible and result.check.margin == spec.margin
@@ -124,8 +141,16 @@ def test_only_free_coordinates_move_and_smoothness_smooths():
     s = np.linspace(0.0, 1.0, 40)
     pos = np.column_stack([30 * np.sin(3 * s), 30 * np.cos(3 * s), 260 + 20 * s])
     rpy = np.column_stack([0.05 * s, 0 * s, 0.1 * s])
-    rough = repair_poses(PAPER, pos, rpy, RepairSpec(free=("x", "y"), fixed_endpoints=False), interpolate=False)
-    smooth = repair_poses(PAPER, pos, rpy, RepairSpec(free=("x", "y"), fixed_endpoints=False, smoothness=50.0), interpolate=False)
+    rough = repair_poses(
+        PAPER, pos, rpy, RepairSpec(free=("x", "y"), fixed_endpoints=False), interpolate=False
+    )
+    smooth = repair_poses(
+        PAPER,
+        pos,
+        rpy,
+        RepairSpec(free=("x", "y"), fixed_endpoints=False, smoothness=50.0),
+        interpolate=False,
+    )
     for r in (rough, smooth):
         assert r.status is RepairStatus.REPAIRED, r.message
         np.testing.assert_array_equal(r.positions[:, 2], pos[:, 2])
@@ -137,7 +162,9 @@ def test_only_free_coordinates_move_and_smoothness_smooths():
         return float(np.sum((dev[2:] - 2 * dev[1:-1] + dev[:-2]) ** 2))
 
     assert roughness(smooth) < roughness(rough)
-    assert smooth.max_deviation_mm >= rough.max_deviation_mm - 1e-9  # smoothness costs deviation, never saves it
+    assert (
+        smooth.max_deviation_mm >= rough.max_deviation_mm - 1e-9
+    )  # smoothness costs deviation, never saves it
 
 
 def test_already_feasible_task_is_returned_unchanged():
@@ -174,10 +201,14 @@ def test_no_repair_within_the_deviation_bound_says_why():
 
 def test_infeasible_fixed_endpoint_is_no_repair():
     z = np.linspace(270.0, 300.0, 8)
-    result = repair_poses(PAPER, np.column_stack([0 * z, 0 * z, z]), spec=RepairSpec(free=("z",)), interpolate=False)
+    result = repair_poses(
+        PAPER, np.column_stack([0 * z, 0 * z, z]), spec=RepairSpec(free=("z",)), interpolate=False
+    )
     assert result.status is RepairStatus.NO_REPAIR
     assert "fixed endpoint 7" in result.message and "fixed_endpoints = false" in result.message
-    nothing_free = repair_poses(PAPER, np.column_stack([0 * z, 0 * z, z]), spec=RepairSpec(free=()), interpolate=False)
+    nothing_free = repair_poses(
+        PAPER, np.column_stack([0 * z, 0 * z, z]), spec=RepairSpec(free=()), interpolate=False
+    )
     assert nothing_free.status is RepairStatus.NO_REPAIR and "free" in nothing_free.message
 
 
@@ -218,17 +249,24 @@ def test_cli_repair(tmp_path, capsys):
         assert key in summary
     assert summary["feasible"] is True and summary["status"] == "repaired" and summary["iterations"] > 0
     positions, _ = read_waypoints_csv(out)
-    assert len(positions) == summary["samples"] == load_problem(PROBLEMS / "repair_line_sideways.toml").repair.samples
+    assert (
+        len(positions)
+        == summary["samples"]
+        == load_problem(PROBLEMS / "repair_line_sideways.toml").repair.samples
+    )
     bad = tmp_path / "bad.toml"
     bad.write_text(
-        (PROBLEMS / "repair_line_sideways.toml").read_text().replace("max_deviation_mm = 40.0", "max_deviation_mm = 2.0")
+        (PROBLEMS / "repair_line_sideways.toml")
+        .read_text()
+        .replace("max_deviation_mm = 40.0", "max_deviation_mm = 2.0")
     )
     assert main(["repair", str(bad), "--out", str(tmp_path / "no.csv")]) == 1
     assert "no repair" in capsys.readouterr().out and not (tmp_path / "no.csv").exists()
 
 
 def test_warm_started_rounds_give_the_cold_solution(monkeypatch):
-    """Rounds after the first start IPOPT from the last primal-dual solution: same repair as cold starts, fewer iterations.
+    """Rounds after the first start IPOPT from the last primal-dual solution: same repair as cold starts,
+    fewer iterations.
 
     Every IPOPT solve of both repairs is recorded (iterations, and whether it had multipliers
     of a previous round); the solves with them take fewer iterations than the same rounds cold.
@@ -245,11 +283,15 @@ def test_warm_started_rounds_give_the_cold_solution(monkeypatch):
 
     monkeypatch.setattr(solve, "ipopt_solve", recorded)
     s = np.linspace(0.0, 20.0, 60)
-    task = np.column_stack([30 * np.sin(0.4 * s), 30 * np.cos(0.4 * s), 240 + 2.5 * s])  # rises above the zone
+    task = np.column_stack(
+        [30 * np.sin(0.4 * s), 30 * np.cos(0.4 * s), 240 + 2.5 * s]
+    )  # rises above the zone
     spec = RepairSpec(free=("x", "y", "z"), smoothness=1.0, fixed_endpoints=False)
     warm = repair_poses(PAPER, task, spec=spec)
     warm_solves, solves[:] = list(solves), []
-    cold = repair_poses(PAPER, task, spec=spec, solver=lambda nlp, *args: recorded(nlp, *args))  # no multipliers: cold
+    cold = repair_poses(
+        PAPER, task, spec=spec, solver=lambda nlp, *args: recorded(nlp, *args)
+    )  # no multipliers: cold
     assert warm.status is cold.status is RepairStatus.REPAIRED
     assert warm.rounds == cold.rounds >= 2  # a round after the first was warm-started
     assert np.abs(warm.positions - cold.positions).max() < 1e-6
@@ -275,12 +317,18 @@ def test_warm_solver_is_built_once_from_the_cold_one():
     ],
 )  # fmt: skip
 def test_derivatives_equal_casadis_own(samples, free, bounded, singular, between, intervals):
-    """The hand-built gradient, Jacobian and Hessian (maps of per-sample derivatives, the intermediate samples'
+    """The hand-built gradient, Jacobian and Hessian (maps of per-sample derivatives, the intermediate
+    samples'
     constant linear rows) are casadi's own, values and sparsity."""
     import casadi as ca
 
     nlp = repair_nlp(samples, free, bounded, singular, between, intervals)
-    auto = ca.nlpsol("auto", "ipopt", nlp._cache["nlp"], {"expand": True, "print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}})
+    auto = ca.nlpsol(
+        "auto",
+        "ipopt",
+        nlp._cache["nlp"],
+        {"expand": True, "print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}},
+    )
     rng = np.random.default_rng(samples)
     x = rng.normal(size=nlp.solver.size1_in(0))
     p = rng.normal(size=nlp.solver.size1_in(1))
@@ -290,7 +338,9 @@ def test_derivatives_equal_casadis_own(samples, free, bounded, singular, between
         ours, theirs = (ours, theirs) if isinstance(ours, (list, tuple)) else ([ours], [theirs])
         for a, b in zip(ours, theirs):
             assert a.shape == b.shape
-            np.testing.assert_allclose(np.array(ca.densify(a)), np.array(ca.densify(b)), rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(
+                np.array(ca.densify(a)), np.array(ca.densify(b)), rtol=1e-12, atol=1e-12
+            )
             assert a.sparsity() == b.sparsity()
 
 
@@ -304,7 +354,9 @@ def test_a_chord_that_leaves_a_narrow_drive_range_between_fixed_endpoints_is_no_
     p0 = np.array([0.0, 0.0, 250.0])
     theta = ik(PAPER, p0).theta
     centre = crank_tips(PAPER, theta)[0] - PAPER.platform_joints[0]  # |p + B~_1 - C_1| = l2 on this sphere
-    turn = np.array([[math.cos(0.15), -math.sin(0.15), 0.0], [math.sin(0.15), math.cos(0.15), 0.0], [0.0, 0.0, 1.0]])
+    turn = np.array(
+        [[math.cos(0.15), -math.sin(0.15), 0.0], [math.sin(0.15), math.cos(0.15), 0.0], [0.0, 0.0, 1.0]]
+    )
     poses = np.stack([p0, centre + turn @ (p0 - centre)])
     limits = np.array(PAPER.drive_limits)
     limits[0] = [theta[0] - 5e-7, theta[0] + 5e-7]
@@ -325,8 +377,14 @@ def test_a_chord_that_leaves_a_narrow_drive_range_between_fixed_endpoints_is_no_
 def test_no_repair_results_carry_their_reason():
     z = np.linspace(270.0, 300.0, 8)
     task = np.column_stack([0 * z, 0 * z, z])
-    assert repair_poses(PAPER, task, spec=RepairSpec(free=("z",)), interpolate=False).reason is RepairReason.FIXED_ENDPOINT
-    assert repair_poses(PAPER, task, spec=RepairSpec(free=()), interpolate=False).reason is RepairReason.NOTHING_FREE
+    assert (
+        repair_poses(PAPER, task, spec=RepairSpec(free=("z",)), interpolate=False).reason
+        is RepairReason.FIXED_ENDPOINT
+    )
+    assert (
+        repair_poses(PAPER, task, spec=RepairSpec(free=()), interpolate=False).reason
+        is RepairReason.NOTHING_FREE
+    )
     fine = repair_poses(PAPER, task, spec=RepairSpec(free=("z",), fixed_endpoints=False), interpolate=False)
     assert fine.status is RepairStatus.REPAIRED and fine.reason is None
 
@@ -345,7 +403,9 @@ def test_samples_too_coarse_for_the_task_are_no_repair_not_nothing_to_repair(tmp
     assert result.check is not None and not result.check.feasible and np.isnan(result.positions).all()
     assert len(result.binding) == len(task.violations)
     bad = tmp_path / "coarse.toml"
-    bad.write_text((PROBLEMS / "repair_tilted_circle.toml").read_text().replace("samples = 120", "samples = 2"))
+    bad.write_text(
+        (PROBLEMS / "repair_tilted_circle.toml").read_text().replace("samples = 120", "samples = 2")
+    )
     out = tmp_path / "never.csv"
     assert main(["repair", str(bad), "--out", str(out)]) == 1
     assert "too coarse" in capsys.readouterr().out and not out.exists()
@@ -356,12 +416,19 @@ def test_sample_counts_are_bounded_before_the_nlp_is_built():
 
     assert MAX_SAMPLES == 16384
     line = np.array([[0, 0, 250.0], [0, 0, 260]])
-    with pytest.raises(ValueError, match=r"\[repair\] samples\) must be at most 16384 \(a memory budget of 2 GiB\), got 100000"):
+    with pytest.raises(
+        ValueError,
+        match=r"\[repair\] samples\) must be at most 16384 \(a memory budget of 2 GiB\), got 100000",
+    ):
         repair_poses(PAPER, line, spec=RepairSpec(samples=100_000))
-    many = np.column_stack([np.zeros(MAX_SAMPLES + 1), np.zeros(MAX_SAMPLES + 1), np.linspace(250, 260, MAX_SAMPLES + 1)])
+    many = np.column_stack(
+        [np.zeros(MAX_SAMPLES + 1), np.zeros(MAX_SAMPLES + 1), np.linspace(250, 260, MAX_SAMPLES + 1)]
+    )
     with pytest.raises(ValueError, match=r"at most 16384 samples"):
         repair_poses(PAPER, many)
-    with pytest.raises(ValueError, match=r"leg 1's range is 180 deg, so \[repair\] margin_deg must be below 90"):
+    with pytest.raises(
+        ValueError, match=r"leg 1's range is 180 deg, so \[repair\] margin_deg must be below 90"
+    ):
         repair_poses(PAPER, line, spec=RepairSpec(margin=math.radians(90)))
 
 
@@ -373,5 +440,7 @@ def test_nearest_feasible_row_without_an_m_by_m_table():
         m = int(rng.integers(2, 400))
         feasible = np.sort(rng.choice(m, size=int(rng.integers(1, m)), replace=False))
         todo = np.setdiff1d(np.arange(m), feasible)
-        reference = feasible[np.abs(feasible[None, :] - todo[:, None]).argmin(axis=1)]  # the table it replaces
+        reference = feasible[
+            np.abs(feasible[None, :] - todo[:, None]).argmin(axis=1)
+        ]  # the table it replaces
         np.testing.assert_array_equal(_nearest(feasible, todo), reference)

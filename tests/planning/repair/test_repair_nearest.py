@@ -1,4 +1,5 @@
-"""Repair with the continuous path in the NLP (issue 14): the spline map, and repairs that are really the nearest."""
+"""Repair with the continuous path in the NLP (issue 14): the spline map, and repairs that are really the
+nearest."""
 
 import numpy as np
 import pytest
@@ -22,14 +23,16 @@ PAPER = Platform.paper()
 
 
 def helix_above(m=150, radius=32.0, z0=262.0, z1=290.0, turns=1.5):
-    """Our own case: by default 1.5 turns of 32 mm radius rising from z = 262 to 290 mm, above the zone's top (about 279-283 mm here)."""
+    """Our own case: by default 1.5 turns of 32 mm radius rising from z = 262 to 290 mm, above the zone's top
+    (about 279-283 mm here)."""
     u = np.linspace(0.0, 1.0, m)
     angle = 2.0 * np.pi * turns * u
     return np.column_stack([radius * np.cos(angle), radius * np.sin(angle), z0 + (z1 - z0) * u])
 
 
 def intervals_away(bad, m):
-    """For each waypoint, the intervals between it and the nearest of the intervals ``bad`` (0: it ends one)."""
+    """For each waypoint, the intervals between it and the nearest of the intervals ``bad`` (0: it ends
+    one)."""
     return np.array([min(min(abs(k - j), abs(k - j - 1)) for j in bad) for k in range(m)])
 
 
@@ -39,7 +42,8 @@ def violated_intervals(check):
 
 @pytest.mark.parametrize("m, q", [(2, 3), (3, 1), (7, 2), (40, 3)])
 def test_the_spline_map_is_the_waypoint_paths_spline(m, q):
-    """The NLP's linear rows, solved for the intermediate values, give WaypointPath's positions (to 1e-9 mm)."""
+    """The NLP's linear rows, solved for the intermediate values, give WaypointPath's positions (to 1e-9
+    mm)."""
     rng = np.random.default_rng(m * 10 + q)
     positions = np.column_stack([rng.uniform(-60, 60, m), rng.uniform(-60, 60, m), rng.uniform(220, 290, m)])
     rows = spline_rows(m, q)
@@ -50,11 +54,14 @@ def test_the_spline_map_is_the_waypoint_paths_spline(m, q):
     assert np.abs(intermediate - reference).max() < 1e-9
     if m > 2:  # the moments are the spline's own second derivatives, and satisfy the rows
         assert np.abs(rows.moments @ np.concatenate([positions, moments, reference])).max() < 1e-9
-        np.testing.assert_allclose(moments, WaypointPath(positions)._spline(np.arange(1, m - 1), 2), atol=1e-9)
+        np.testing.assert_allclose(
+            moments, WaypointPath(positions)._spline(np.arange(1, m - 1), 2), atol=1e-9
+        )
 
 
 def test_the_nlps_linear_rows_hold_at_the_waypoint_paths_poses():
-    """At variables taken from WaypointPath (positions, moments, rotation spline), every linear row of the NLP holds."""
+    """At variables taken from WaypointPath (positions, moments, rotation spline), every linear row of the NLP
+    holds."""
     m, q, idx, intervals = 9, 3, (0, 2, 5), (1, 2, 6)  # x, z, yaw free; intermediates in three intervals
     rng = np.random.default_rng(3)
     pos = np.column_stack([rng.uniform(-40, 40, m), rng.uniform(-40, 40, m), rng.uniform(230, 280, m)])
@@ -66,14 +73,18 @@ def test_the_nlps_linear_rows_hold_at_the_waypoint_paths_poses():
     wp = np.column_stack([pos, rpy])
     x[: m * lay.waypoint_vars] = np.column_stack([wp[:, idx], np.zeros((m, 6))]).ravel()
     inner = np.column_stack([inner_pos, inner_rpy])[:, lay.between_idx]
-    x[m * lay.waypoint_vars : lay.moment_offset] = np.column_stack([inner, np.zeros((lay.between, 6))]).ravel()
+    x[m * lay.waypoint_vars : lay.moment_offset] = np.column_stack(
+        [inner, np.zeros((lay.between, 6))]
+    ).ravel()
     x[lay.moment_offset :] = spline_moments(pos[:, list(lay.position)]).T.ravel()
     g = linear_rows(lay) @ x
     rhs = orientation_offsets(rpy, inner_rpy, q, intervals)
     fixed = [c - 3 for c in range(3, 6) if c not in lay.orientation]
     rhs[:, fixed] += (inner_rpy - rhs)[:, fixed]
     assert np.abs(g[: len(g) - lay.orientation_rows]).max() < 1e-9  # positions and moments: the same spline
-    assert np.abs(g[len(g) - lay.orientation_rows :] - rhs.ravel()).max() < 1e-12  # orientation: exact at the linearisation point
+    assert (
+        np.abs(g[len(g) - lay.orientation_rows :] - rhs.ravel()).max() < 1e-12
+    )  # orientation: exact at the linearisation point
 
 
 def test_intermediate_samples_per_interval_follow_the_resolution():
@@ -102,7 +113,9 @@ def test_upper_bound_is_the_last_feasible_z():
     assert not ik(PAPER, np.column_stack([xy[:, :2], bound + 2e-6]), rpy).feasible.any()
 
 
-@pytest.mark.parametrize("helix", [{}, {"m": 240, "radius": 20.0, "z0": 258.0, "z1": 293.0, "turns": 2.0}], ids=["150", "240"])
+@pytest.mark.parametrize(
+    "helix", [{}, {"m": 240, "radius": 20.0, "z0": 258.0, "z1": 293.0, "turns": 2.0}], ids=["150", "240"]
+)
 def test_z_only_repair_of_a_helix_above_the_zone_is_the_nearest(helix):
     """The repaired waypoints sit below their exact projection only by what the spline between them needs.
 

@@ -1,4 +1,5 @@
-"""The repair from the nearest samples on a window of the path (rss_plan.planning.repair.solve._Repair._window_repair)."""
+"""The repair from the nearest samples on a window of the path
+(rss_plan.planning.repair.solve._Repair._window_repair)."""
 
 from __future__ import annotations
 
@@ -35,11 +36,15 @@ def test_the_window_repair_passes_the_check_of_the_whole_path(repaired):
 
 def test_waypoints_outside_the_window_stay_at_the_nearest_samples(repaired):
     task, result, nearest = repaired
-    check = check_path(PAPER, WaypointPath(nearest.positions, nearest.orientation), resolution=SPEC.resolution)
+    check = check_path(
+        PAPER, WaypointPath(nearest.positions, nearest.orientation), resolution=SPEC.resolution
+    )
     assert not check.feasible  # the nearest samples alone leave the zone between waypoints: step 2 runs
     moved = np.flatnonzero(np.abs(result.positions - nearest.positions).max(axis=1) > 0)
     bad = sorted({j for v in check.violations for j in range(v.waypoints[0], v.waypoints[1])})
-    reach = solve._WINDOW + rounds._GROW  # the NLP's intervals: the violated ones and _GROW more each side; then the window
+    reach = (
+        solve._WINDOW + rounds._GROW
+    )  # the NLP's intervals: the violated ones and _GROW more each side; then the window
     assert moved.size and moved.min() >= bad[0] - reach and moved.max() <= bad[-1] + 1 + reach
     assert moved.max() - moved.min() + 1 < len(task) // 2  # a window, not the whole path
 

@@ -1,4 +1,5 @@
-"""The singularity guard: [limits] min_platform_margin and min_crank_rod_deg in check, plan, workspace and stream."""
+"""The singularity guard: [limits] min_platform_margin and min_crank_rod_deg in check, plan, workspace and
+stream."""
 
 import math
 
@@ -19,8 +20,11 @@ from _repo import DATA_DIR, PROBLEMS_DIR
 
 PROBLEMS = PROBLEMS_DIR
 NEAR = DATA_DIR / "near_singular_line.toml"
-SHIPPED_PATHS = sorted(p for p in PROBLEMS.glob("*.toml") if "[path]" in p.read_text() and "[design]" not in p.read_text()
-                       and "singular" not in p.stem)
+SHIPPED_PATHS = sorted(
+    p
+    for p in PROBLEMS.glob("*.toml")
+    if "[path]" in p.read_text() and "[design]" not in p.read_text() and "singular" not in p.stem
+)
 
 
 def hadamard_reference(platform, pos, rpy, theta):
@@ -80,12 +84,16 @@ def test_check_refuses_the_near_singular_line_with_the_guards_reason():
     (stretch,) = [v for v in result.violations if v.condition is Condition.PLATFORM]
     assert [v.condition for v in result.violations] == [Condition.PLATFORM] and stretch.leg == 0
     guard = problem.guard.min_platform_margin
-    smp = problem.path.evaluate(np.array([stretch.s_start - 2 * result.tolerance, stretch.s_start + 2 * result.tolerance]))
+    smp = problem.path.evaluate(
+        np.array([stretch.s_start - 2 * result.tolerance, stretch.s_start + 2 * result.tolerance])
+    )
     before, after = platform_margin(problem.platform, smp.position, smp.orientation)
     assert before >= guard > after  # the bisected crossing
     pose = problem.path.evaluate(np.array([stretch.worst_s]))
     assert np.allclose(stretch.worst_pose[:3], pose.position[0])
-    assert stretch.worst == pytest.approx(-result.platform.value)  # one stretch: its worst is the path's smallest margin
+    assert stretch.worst == pytest.approx(
+        -result.platform.value
+    )  # one stretch: its worst is the path's smallest margin
     assert result.platform.value < 0 and "platform singularity margin below the guard" in stretch.describe()
     assert "pose x, y, z" in stretch.describe()
 
@@ -99,7 +107,10 @@ def test_plan_refuses_the_near_singular_line_and_names_s_and_pose():
     check = check_problem(problem)
     assert point.s == pytest.approx(check.violations[0].s_start)
     assert np.allclose(point.position, problem.path.evaluate(np.array([point.s])).position[0])
-    assert "platform singularity margin below the guard" in result.message and f"s = {point.s:.6g}" in result.message
+    assert (
+        "platform singularity margin below the guard" in result.message
+        and f"s = {point.s:.6g}" in result.message
+    )
     summary = result.summary()
     assert summary["condition"] == "platform_singularity" and summary["leg"] == 0
 
@@ -119,7 +130,9 @@ def test_crank_rod_guard_refuses_what_the_drive_range_allows(tmp_path):
     hits = [v for v in check.violations if v.condition is Condition.SINGULARITY]
     assert hits and all(1 <= v.leg <= 6 for v in hits)
     smp = problem.path.evaluate(np.array([hits[0].s_start + 1e-6, hits[0].s_start - 1e-3]))
-    crank = crank_rod_margin(problem.platform, smp.position, smp.orientation, ik(problem.platform, smp.position).theta)
+    crank = crank_rod_margin(
+        problem.platform, smp.position, smp.orientation, ik(problem.platform, smp.position).theta
+    )
     assert crank[0].min() < math.radians(20) <= crank[1].min()
     point = plan_problem(problem).infeasible
     assert point.reason is InfeasibleReason.CRANK_ROD_SINGULARITY and 1 <= point.leg <= 6
@@ -132,8 +145,13 @@ def test_shipped_problems_are_not_refused_by_the_default_guard(path):
     problem = load_problem(path)
     assert problem.guard == SingularityGuard()  # no shipped file changes the defaults
     guarded = check_problem(problem)
-    off = check_path(problem.platform, problem.path, margin=problem.repair.margin,
-                     singularity_margin=problem.repair.singularity_margin, resolution=problem.repair.resolution)
+    off = check_path(
+        problem.platform,
+        problem.path,
+        margin=problem.repair.margin,
+        singularity_margin=problem.repair.singularity_margin,
+        resolution=problem.repair.resolution,
+    )
     assert guarded.feasible == off.feasible
     assert not [v for v in guarded.violations if v.condition is Condition.PLATFORM]
     if off.feasible:  # the default crank-rod guard only matters near C1, where infeasible repair tasks go
@@ -173,7 +191,11 @@ def test_zone_guard_on_a_sub_grid_counts_that_sub_grid():
     g = zone_guard(p, zone, guard, stride=3)
     evaluated, kept, below_crank, below_plat = _brute_force(p, zone.x[::3], zone.y[::3], zone.z, guard)
     assert not g.exact and g.evaluated == evaluated == int(zone.mask[::3, ::3].sum())
-    assert (g.below_either, g.below_crank_rod, g.below_platform) == (evaluated - kept, below_crank, below_plat)
+    assert (g.below_either, g.below_crank_rod, g.below_platform) == (
+        evaluated - kept,
+        below_crank,
+        below_plat,
+    )
     assert g.guarded == round(zone.count * kept / evaluated)
 
 
@@ -185,9 +207,15 @@ def test_zone_guard_refuses_a_bad_stride():
 
 def test_limits_keys_are_read_and_checked():
     problem = problem_from_dict({"limits": {"min_platform_margin": 0.02, "min_crank_rod_deg": 2.5}})
-    assert problem.guard.min_platform_margin == 0.02 and problem.guard.min_crank_rod_margin == pytest.approx(math.radians(2.5))
-    for key, value, fragment in (("min_platform_margin", 0.7, "at most 0.5"), ("min_platform_margin", -0.1, ">= 0"),
-                                 ("min_crank_rod_deg", 50, "at most 45"), ("min_crank_rod_deg", "x", "min_crank_rod_deg")):
+    assert problem.guard.min_platform_margin == 0.02 and problem.guard.min_crank_rod_margin == pytest.approx(
+        math.radians(2.5)
+    )
+    for key, value, fragment in (
+        ("min_platform_margin", 0.7, "at most 0.5"),
+        ("min_platform_margin", -0.1, ">= 0"),
+        ("min_crank_rod_deg", 50, "at most 45"),
+        ("min_crank_rod_deg", "x", "min_crank_rod_deg"),
+    ):
         with pytest.raises(ProblemFileError, match=fragment):
             problem_from_dict({"limits": {key: value}}, "p.toml")
 
@@ -211,16 +239,34 @@ def test_the_streamer_refuses_a_near_singular_target_by_the_limits_guard(tmp_pat
 
 
 def test_a_limits_theta_override_says_so_and_per_leg_ranges_stay_without_one():
-    legs = [{"base_joint": list(a), "platform_joint": list(b), "crank_direction": list(u), "theta_limits_deg": [-80 + i, 85 - i]}
-            for i, (a, b, u) in enumerate(zip(Platform.paper().base_joints, Platform.paper().platform_joints,
-                                              Platform.paper().crank_directions))]
+    legs = [
+        {
+            "base_joint": list(a),
+            "platform_joint": list(b),
+            "crank_direction": list(u),
+            "theta_limits_deg": [-80 + i, 85 - i],
+        }
+        for i, (a, b, u) in enumerate(
+            zip(
+                Platform.paper().base_joints,
+                Platform.paper().platform_joints,
+                Platform.paper().crank_directions,
+            )
+        )
+    ]
     table = {"l1": 68.0, "l2": 168.0, "legs": legs}
     kept = problem_from_dict({"platform": table}, "p.toml")
-    assert np.allclose(np.degrees(kept.platform.drive_limits), [[-80 + i, 85 - i] for i in range(6)]) and kept.notes == ()
+    assert (
+        np.allclose(np.degrees(kept.platform.drive_limits), [[-80 + i, 85 - i] for i in range(6)])
+        and kept.notes == ()
+    )
     over = problem_from_dict({"platform": table, "limits": {"theta_deg": [-60, 60]}}, "p.toml")
     assert np.allclose(np.degrees(over.platform.drive_limits), [-60, 60])
     (note,) = over.notes
-    assert "[limits] theta_deg = [-60, 60] deg replaces the drive range of legs 1-6" in note and "leg 1 [-80, 85] deg" in note
+    assert (
+        "[limits] theta_deg = [-60, 60] deg replaces the drive range of legs 1-6" in note
+        and "leg 1 [-80, 85] deg" in note
+    )
     same = problem_from_dict({"limits": {"theta_deg": [-90, 90]}})
     assert same.notes == ()
 
@@ -231,4 +277,6 @@ def test_the_shipped_near_singular_circle_is_refused_by_the_default_guard():
     hits = [v for v in check_problem(problem).violations if v.condition is Condition.PLATFORM]
     assert hits and min(v.worst for v in hits) < problem.guard.min_platform_margin
     point = plan_problem(problem).infeasible
-    assert point is not None and "platform singularity margin below the guard" in plan_problem(problem).message
+    assert (
+        point is not None and "platform singularity margin below the guard" in plan_problem(problem).message
+    )

@@ -30,10 +30,16 @@ PROBLEM = ROOT / "problems" / "stream_paper.toml"
 BIG = "1" + "0" * 400  # an integer too large for a float
 
 
-def cli(*args, stdin: bytes = b"", timeout: float = 120, stdout=subprocess.PIPE) -> subprocess.CompletedProcess:
+def cli(
+    *args, stdin: bytes = b"", timeout: float = 120, stdout=subprocess.PIPE
+) -> subprocess.CompletedProcess:
     done = subprocess.run(
         rss_plan_command("stream", *args),
-        input=stdin, stdout=stdout, stderr=subprocess.PIPE, timeout=timeout, preexec_fn=limit_memory,
+        input=stdin,
+        stdout=stdout,
+        stderr=subprocess.PIPE,
+        timeout=timeout,
+        preexec_fn=limit_memory,
     )
     assert "Traceback" not in done.stderr.decode(errors="replace"), done.stderr.decode(errors="replace")
     return done
@@ -50,14 +56,19 @@ def parse_output(data: bytes):
 def summary_counts(stderr: bytes) -> dict:
     text = stderr.decode()
     assert "unaccounted" not in text, text
-    m = re.search(r"(\d+) lines read: (\d+) accepted, (\d+) rejected(?: \([^)]*(?:\([^)]*\)[^)]*)*\))?(?:, (\d+) superseded)?", text)
+    m = re.search(
+        r"(\d+) lines read: (\d+) accepted, (\d+) rejected(?: \([^)]*(?:\([^)]*\)[^)]*)*\))?(?:, (\d+)"
+        r" superseded)?",
+        text,
+    )
     assert m, text
     read, accepted, rejected, superseded = (int(g or 0) for g in m.groups())
     return {"read": read, "accepted": accepted, "rejected": rejected, "superseded": superseded}
 
 
 def assert_accounted(events: list, n_lines: int, counts: dict) -> None:
-    """Each line has at most one final outcome in the output, and the summary's counts add up to the lines read."""
+    """Each line has at most one final outcome in the output, and the summary's counts add up to the lines
+    read."""
     rejected = [e["line"] for e in events if e["event"] == "rejected"]
     superseded = [e["line"] for e in events if e["event"] == "superseded"]
     assert len(set(rejected)) == len(rejected) and not set(rejected) & set(superseded)
@@ -95,7 +106,7 @@ def assert_setpoints_ok(cycles: list) -> None:
 # ---------------------------------------------------------------------------
 GOOD = '{"t": 0, "pose": [-40, 20, 245, 0, 0, 0]}'
 HOSTILE = [
-    ('{"t": 0.01, "pose": [' + BIG + ', 0, 250, 0, 0, 0]}', "pose: a number is too large for a float"),
+    ('{"t": 0.01, "pose": [' + BIG + ", 0, 250, 0, 0, 0]}", "pose: a number is too large for a float"),
     ('{"t": ' + BIG + ', "pose": [0, 0, 250, 0, 0, 0]}', "t: the number is too large for a float"),
     ("[" * 100_000, "bad JSON: nested too deeply"),
     ('{"t": 0.01, "pose": [' + "[" * 50_000 + "]}", "bad JSON: nested too deeply"),
@@ -108,11 +119,15 @@ HOSTILE = [
 
 
 def test_each_hostile_line_is_rejected_and_the_motion_goes_on():
-    """Hostile lines between valid targets (one run): each refused with its reason, the motion reaches the last target."""
+    """Hostile lines between valid targets (one run): each refused with its reason, the motion reaches the
+    last target."""
     lines, expected = [GOOD], {}
     for k, (line, fragment) in enumerate(HOSTILE):
         t = round(0.01 * (k + 1), 6)
-        lines += [line.replace('"t": 0.01,', f'"t": {t},'), json.dumps({"t": t, "pose": [-40 + 5 * k, 20, 245, 0, 0, 0]})]
+        lines += [
+            line.replace('"t": 0.01,', f'"t": {t},'),
+            json.dumps({"t": t, "pose": [-40 + 5 * k, 20, 245, 0, 0, 0]}),
+        ]
         expected[len(lines) - 1] = fragment
     done = cli(PROBLEM, stdin=("\n".join(lines) + "\n").encode())
     assert done.returncode == 0, done.stderr
@@ -128,11 +143,18 @@ def test_each_hostile_line_is_rejected_and_the_motion_goes_on():
 
 
 def test_a_bad_byte_rejects_its_line_only():
-    stdin = GOOD.encode() + b"\n" + b'{"t": 0.01, "pose": [\xff, 0, 250, 0, 0, 0]}\n' + b'{"t": 0.02, "pose": [10, 5, 250, 0, 0, 0]}\n'
+    stdin = (
+        GOOD.encode()
+        + b"\n"
+        + b'{"t": 0.01, "pose": [\xff, 0, 250, 0, 0, 0]}\n'
+        + b'{"t": 0.02, "pose": [10, 5, 250, 0, 0, 0]}\n'
+    )
     done = cli(PROBLEM, stdin=stdin)
     assert done.returncode == 0
     cycles, events = parse_output(done.stdout)
-    assert [(e["line"], e["reason"]) for e in events if e["event"] == "rejected"] == [(2, "not UTF-8: byte 0xff at position 21")]
+    assert [(e["line"], e["reason"]) for e in events if e["event"] == "rejected"] == [
+        (2, "not UTF-8: byte 0xff at position 21")
+    ]
     assert "3 lines read: 2 accepted, 1 rejected (not UTF-8 1)" in done.stderr.decode()
     assert_setpoints_ok(cycles)
 
@@ -150,7 +172,9 @@ def test_a_line_too_long_is_refused_unread():
     done = cli(PROBLEM, stdin=stdin)
     assert done.returncode == 0
     _, events = parse_output(done.stdout)
-    assert [(e["line"], e["reason"]) for e in events if e["event"] == "rejected"] == [(2, "line longer than 1048576 bytes")]
+    assert [(e["line"], e["reason"]) for e in events if e["event"] == "rejected"] == [
+        (2, "line longer than 1048576 bytes")
+    ]
 
 
 # ---------------------------------------------------------------------------
@@ -171,12 +195,15 @@ def test_udp_on_an_address_that_cannot_be_bound(address):
     assert re.search(rb"cannot listen on udp://|--udp expects|--udp port must be", done.stderr), done.stderr
 
 
-@pytest.mark.parametrize(("text", "fragment"), [
-    ("[output]\nrate_hz = 0.001\n", b"[output] rate_hz: must be from 1 to 100000 Hz, got 0.001"),
-    ("[output]\nrate_hz = 1e9\n", b"[output] rate_hz: must be from 1 to 100000 Hz, got 1e+09"),
-    ("[limits]\nvelocity = inf\n", b"[limits] velocity: must be at most 1000 rad/s, got inf"),
-    ("[limits]\njerk = inf\n", b"[limits] jerk: must be at most 1e+09 rad/s^3, got inf"),
-])
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        ("[output]\nrate_hz = 0.001\n", b"[output] rate_hz: must be from 1 to 100000 Hz, got 0.001"),
+        ("[output]\nrate_hz = 1e9\n", b"[output] rate_hz: must be from 1 to 100000 Hz, got 1e+09"),
+        ("[limits]\nvelocity = inf\n", b"[limits] velocity: must be at most 1000 rad/s, got inf"),
+        ("[limits]\njerk = inf\n", b"[limits] jerk: must be at most 1e+09 rad/s^3, got inf"),
+    ],
+)
 def test_stream_settings_out_of_range_are_refused(tmp_path, text, fragment):
     (tmp_path / "p.toml").write_text(text)
     done = cli(tmp_path / "p.toml", stdin=GOOD.encode(), timeout=60)
@@ -202,12 +229,15 @@ def test_a_jerk_too_small_for_ruckig_rejects_each_target(tmp_path):
 
 
 def test_limits_so_small_that_a_move_takes_hours_are_refused_per_target(tmp_path):
-    """jerk = 1e-10 rad/s^3: ruckig plans the 10 mm move, but it would take thousands of seconds (gigabytes of setpoints)."""
+    """jerk = 1e-10 rad/s^3: ruckig plans the 10 mm move, but it would take thousands of seconds (gigabytes of
+    setpoints)."""
     (tmp_path / "p.toml").write_text("[limits]\njerk = 1e-10\n")
     done = cli(tmp_path / "p.toml", stdin=b'{"t": 0, "pose": [10, 0, 250, 0, 0, 0]}\n', timeout=60)
     assert done.returncode == 0 and len(done.stdout) < 10_000
     _, events = parse_output(done.stdout)
-    assert events[0]["event"] == "rejected" and events[0]["reason"].startswith("the move would take too long: ")
+    assert events[0]["event"] == "rejected" and events[0]["reason"].startswith(
+        "the move would take too long: "
+    )
     assert events[0]["reason"].endswith(" s > 600 s")
 
 
@@ -220,7 +250,10 @@ def test_an_input_that_fails_to_read_ends_with_a_stop(realtime):
     args = [PROBLEM, "--in", "/proc/self/mem"] + (["--realtime"] if realtime else [])
     done = cli(*args, timeout=60)
     assert done.returncode == 2
-    assert b"reading the input failed" in done.stderr and b"brought to rest by a jerk-limited stop" in done.stderr
+    assert (
+        b"reading the input failed" in done.stderr
+        and b"brought to rest by a jerk-limited stop" in done.stderr
+    )
     cycles, _ = parse_output(done.stdout)
     assert cycles[-1]["omega"] == [0.0] * 6
 
@@ -229,7 +262,10 @@ def test_a_closed_output_ends_with_a_stop_and_a_message():
     lines = b'{"t": 0, "pose": [-60, 30, 240, 0, 0, 0]}\n{"t": 5, "pose": [0, 0, 250, 0, 0, 0]}\n'
     proc = subprocess.Popen(
         rss_plan_command("stream", PROBLEM),
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=limit_memory,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        preexec_fn=limit_memory,
     )
     proc.stdin.write(lines)
     proc.stdin.close()
@@ -262,16 +298,28 @@ def _fuzz_lines(rng: np.random.Generator, n: int) -> list[bytes]:
             out.append(f'{{"t": {big if where == 1 else t}, "pose": [{", ".join(map(str, pose))}]}}'.encode())
         elif r < 0.26:  # deep nesting
             depth = int(rng.integers(2_000, 60_000))
-            out.append((rng.choice(["[", '{"a":'])) .encode() * depth)
+            out.append((rng.choice(["[", '{"a":'])).encode() * depth)
         elif r < 0.3:
-            out.append(rng.choice([b'{"command": "stop"}', b'{"command": "resume"}', b'{"t": 0.1, "pose": [NaN, 0, 250, 0, 0, 0]}']))
+            out.append(
+                rng.choice(
+                    [
+                        b'{"command": "stop"}',
+                        b'{"command": "resume"}',
+                        b'{"t": 0.1, "pose": [NaN, 0, 250, 0, 0, 0]}',
+                    ]
+                )
+            )
         elif r < 0.45:
             x = rng.uniform([-60, -60, 225], [60, 60, 280])
             out.append(json.dumps({"t": t, "theta": ik(platform, x).theta.tolist()}).encode())
         elif r < 0.7:
             x = rng.uniform([-90, -90, 205], [90, 90, 295])
             v = rng.uniform(-50, 50, 3)
-            out.append(json.dumps({"t": t, "pose": [*x, *rng.uniform(-0.1, 0.1, 3)], "velocity": [*v, 0, 0, 0]}).encode())
+            out.append(
+                json.dumps(
+                    {"t": t, "pose": [*x, *rng.uniform(-0.1, 0.1, 3)], "velocity": [*v, 0, 0, 0]}
+                ).encode()
+            )
         else:
             x = rng.uniform([-90, -90, 205], [90, 90, 295])
             out.append(json.dumps({"t": t, "pose": [*x, *rng.uniform(-0.1, 0.1, 3)]}).encode())
@@ -294,7 +342,9 @@ def test_fuzz_over_udp(tmp_path, udp_port, wait_until_bound):
     out = tmp_path / "o.jsonl"
     proc = subprocess.Popen(
         rss_plan_command("stream", PROBLEM, "--udp", port, "--out", out),
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=limit_memory,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        preexec_fn=limit_memory,
     )
     try:
         wait_until_bound(port, 60)  # wait until the stream listens

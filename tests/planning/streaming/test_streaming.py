@@ -72,8 +72,14 @@ def assert_setpoints_ok(platform: Platform, limits: MotionLimits, sps: list, per
     assert (jerk <= limits.jerk * (1 + 1e-6)).all(), jerk.max()
     # no jumps: theta, omega and alpha are one continuous motion (trapezoid rule, jerk-bounded error)
     j = float(limits.jerk.max())
-    assert np.abs(np.diff(theta, axis=0) - 0.5 * (omega[1:] + omega[:-1]) * period).max() <= 2 * j * period**3 + 1e-12
-    assert np.abs(np.diff(omega, axis=0) - 0.5 * (alpha[1:] + alpha[:-1]) * period).max() <= 2 * j * period**2 + 1e-12
+    assert (
+        np.abs(np.diff(theta, axis=0) - 0.5 * (omega[1:] + omega[:-1]) * period).max()
+        <= 2 * j * period**3 + 1e-12
+    )
+    assert (
+        np.abs(np.diff(omega, axis=0) - 0.5 * (alpha[1:] + alpha[:-1]) * period).max()
+        <= 2 * j * period**2 + 1e-12
+    )
     lo, hi = platform.drive_limits[:, 0], platform.drive_limits[:, 1]
     assert (theta >= lo).all() and (theta <= hi).all()
     assert all(sp.assembled for sp in sps)
@@ -89,7 +95,9 @@ def assert_setpoints_ok(platform: Platform, limits: MotionLimits, sps: list, per
 # ---------------------------------------------------------------------------
 # the time-optimal single move
 # ---------------------------------------------------------------------------
-@pytest.mark.parametrize("pose", [[0.0, 0.0, 250.0, 0, 0, 0], [30.0, -20.0, 240.0, 0.05, -0.1, 0.2], [-40.0, 30.0, 262.0, 0, 0, 0]])
+@pytest.mark.parametrize(
+    "pose", [[0.0, 0.0, 250.0, 0, 0, 0], [30.0, -20.0, 240.0, 0.05, -0.1, 0.2], [-40.0, 30.0, 262.0, 0, 0, 0]]
+)
 def test_single_target_from_rest_is_time_optimal(pose):
     platform = Platform.paper()
     s = Streamer(platform, LIMITS)
@@ -196,7 +204,10 @@ def test_narrow_range_defers_overshooting_targets_and_never_leaves_the_range():
         (lambda s: s.submit_pose([500.0, 0, 250]), "unreachable: leg 1 rod too short"),
         (lambda s: s.submit_theta([2.0, 0, 0, 0, 0, 0]), "out of drive range: drive 1"),
         (lambda s: s.submit_theta([1.5] * 6), "unreachable|too near"),
-        (lambda s: s.submit_pose([0, 0, 250], velocity=[400.0, 0, 0]), "velocity exceeds the drive velocity limit"),
+        (
+            lambda s: s.submit_pose([0, 0, 250], velocity=[400.0, 0, 0]),
+            "velocity exceeds the drive velocity limit",
+        ),
     ],
 )
 def test_bad_targets_are_rejected_and_change_nothing(submit, match):
@@ -252,7 +263,9 @@ def test_a_plan_that_would_leave_the_workspace_is_refused():
     assert s.submit_pose([-30.0, 0, 250]).accepted
     sps = [s.step() for _ in range(100)]
     verdict = s.submit_pose([EDGE_X - 0.5, 0, 250], velocity=[-20.0, 0, 0], tag="edge")
-    assert verdict.status == TargetStatus.DEFERRED and "would not keep the platform assembled" in verdict.reason
+    assert (
+        verdict.status == TargetStatus.DEFERRED and "would not keep the platform assembled" in verdict.reason
+    )
     sps += run_until_rest(s)
     rejected = [e for e in s.pop_events() if e.kind == "rejected"]
     assert [e.tag for e in rejected] == ["edge"]
@@ -272,7 +285,9 @@ def test_assembly_check_finds_leaving_the_workspace():
     back = ik(platform, poses[:bad, :3], poses[:bad, 3:]).theta
     assert np.abs(back - path[:bad]).max() < 1e-6
     # a margin turns the last ones before the edge into a refusal
-    bad2, status2, _, _ = check_configurations(platform, path, [0, 0, 250, 0, 0, 0], min_crank_rod_margin=math.radians(3))
+    bad2, status2, _, _ = check_configurations(
+        platform, path, [0, 0, 250, 0, 0, 0], min_crank_rod_margin=math.radians(3)
+    )
     assert bad2 < bad and status2 == ConfigStatus.CRANK_ROD_SINGULAR
 
 
@@ -384,18 +399,38 @@ def test_streamer_construction_errors(kwargs, match):
 def test_the_keywords_of_earlier_releases_build_the_same_streamer_with_a_warning():
     platform = Platform.paper()
     home = ik(platform, [0.0, 0.0, 250.0]).theta
-    new = Streamer(platform, LIMITS, start=StartState(theta=home),
-                   guard=StreamGuard(min_crank_rod_margin=0.05, min_platform_margin=0.001, check_step=0.01, max_move=60.0))
+    new = Streamer(
+        platform,
+        LIMITS,
+        start=StartState(theta=home),
+        guard=StreamGuard(
+            min_crank_rod_margin=0.05, min_platform_margin=0.001, check_step=0.01, max_move=60.0
+        ),
+    )
     with pytest.warns(DeprecationWarning) as caught:
-        old = Streamer(platform, LIMITS, initial_theta=home, min_crank_rod_margin=0.05, min_platform_margin=0.001,
-                       check_step=0.01, max_move=60.0)
+        old = Streamer(
+            platform,
+            LIMITS,
+            initial_theta=home,
+            min_crank_rod_margin=0.05,
+            min_platform_margin=0.001,
+            check_step=0.01,
+            max_move=60.0,
+        )
     assert {str(w.message).split("(")[1].split("...")[0] for w in caught} == {
-        "initial_theta=", "min_crank_rod_margin=, min_platform_margin=, check_step=, max_move="}
+        "initial_theta=",
+        "min_crank_rod_margin=, min_platform_margin=, check_step=, max_move=",
+    }
     assert old.guard == new.guard and old.min_crank_rod_margin == 0.05 and old.check_step == 0.01
     for s in (old, new):
         assert s.submit_pose([5.0, 0.0, 250.0]).accepted
-    np.testing.assert_array_equal([old.step().theta for _ in range(50)], [new.step().theta for _ in range(50)])
-    with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match="give initial_theta or initial_pose, not both"):
+    np.testing.assert_array_equal(
+        [old.step().theta for _ in range(50)], [new.step().theta for _ in range(50)]
+    )
+    with (
+        pytest.warns(DeprecationWarning),
+        pytest.raises(ValueError, match="give initial_theta or initial_pose, not both"),
+    ):
         Streamer(platform, LIMITS, initial_theta=[0.0] * 6, initial_pose=[0, 0, 250, 0, 0, 0])
     with pytest.raises(TypeError, match="give start= or the deprecated initial_pose=, not both"):
         Streamer(platform, LIMITS, start=[0, 0, 250, 0, 0, 0], initial_pose=[0, 0, 250, 0, 0, 0])
@@ -413,7 +448,8 @@ def test_streamer_needs_finite_limits(name):
 
 @pytest.mark.parametrize("problem_rate", [0.001, 0.5, 1e9])
 def test_from_problem_refuses_a_stream_rate_out_of_range(problem_rate):
-    # A problem file refuses such a rate when it is read; a Problem built in Python is refused by the streamer.
+    # A problem file refuses such a rate when it is read; a Problem built in Python is refused by the
+    # streamer.
     with pytest.raises(ValueError, match=r"\[output\] rate_hz: must be from 1 to 100000 Hz"):
         problem_from_dict({"output": {"rate_hz": problem_rate}})
     problem = dataclasses.replace(problem_from_dict({}), output=OutputSpec(rate_hz=problem_rate))
@@ -422,7 +458,8 @@ def test_from_problem_refuses_a_stream_rate_out_of_range(problem_rate):
 
 
 def test_targets_ruckig_cannot_plan_are_rejected_and_the_motion_goes_on():
-    """A jerk limit so small that ruckig returns a code its Python enum lacks: each target is refused with a reason."""
+    """A jerk limit so small that ruckig returns a code its Python enum lacks: each target is refused with a
+    reason."""
     platform = Platform.paper()
     s = Streamer(platform, MotionLimits(2.0, 20.0, 1e-12))
     start = s.setpoint.theta.copy()
@@ -479,7 +516,9 @@ def test_stream_table_errors(table, match):
 
 
 def test_stream_table_reads_degrees():
-    spec = problem_from_dict({"stream": {"initial_pose_deg": [0, 0, 250, 10, 0, 0], "crank_rod_margin_deg": 1.0}}).stream
+    spec = problem_from_dict(
+        {"stream": {"initial_pose_deg": [0, 0, 250, 10, 0, 0], "crank_rod_margin_deg": 1.0}}
+    ).stream
     assert spec.initial_pose[3] == pytest.approx(math.radians(10)) and spec.initial_pose[2] == 250
     assert spec.min_crank_rod_margin == pytest.approx(math.radians(1.0))
 
@@ -532,7 +571,9 @@ def test_cli_stream_accounts_for_every_line(tmp_path, capsys, seed):
     problem = STREAM_PROBLEMS[0]
     lines = _lines(np.random.default_rng(seed))
     (tmp_path / "in.jsonl").write_text("\n".join(lines) + "\n")
-    code = cli_main(["stream", str(problem), "--in", str(tmp_path / "in.jsonl"), "--out", str(tmp_path / "out.jsonl")])
+    code = cli_main(
+        ["stream", str(problem), "--in", str(tmp_path / "in.jsonl"), "--out", str(tmp_path / "out.jsonl")]
+    )
     assert code == 0
     err = capsys.readouterr().err
     assert f"{len(lines)} lines read" in err
@@ -552,7 +593,9 @@ def test_cli_stream_accounts_for_every_line(tmp_path, capsys, seed):
     assert set(cycles[0]) == {"t", "theta", "omega", "alpha"}
     theta = np.array([c["theta"] for c in cycles])
     alpha = np.array([c["alpha"] for c in cycles])
-    assert (theta >= prob.platform.drive_limits[:, 0]).all() and (theta <= prob.platform.drive_limits[:, 1]).all()
+    assert (theta >= prob.platform.drive_limits[:, 0]).all() and (
+        theta <= prob.platform.drive_limits[:, 1]
+    ).all()
     assert (np.abs(np.array([c["omega"] for c in cycles])) <= prob.limits.velocity * (1 + 1e-9)).all()
     assert (np.abs(np.diff(alpha, axis=0)) * prob.output.rate_hz <= prob.limits.jerk * (1 + 1e-6)).all()
     assert cycles[-1]["omega"] == [0.0] * 6 and cycles[-1]["alpha"] == [0.0] * 6
@@ -565,7 +608,14 @@ def test_cli_rejects_time_going_backwards_and_names_the_line(tmp_path):
     run = run_stream(s, lines, out.append)
     _, events = _parse_output("".join(out))
     rej = [e for e in events if e["event"] == "rejected"]
-    assert rej == [{"event": "rejected", "line": 2, "reason": "time going backwards: t = 0.2 s < 0.5 s of line 1", "t": 0.5}]
+    assert rej == [
+        {
+            "event": "rejected",
+            "line": 2,
+            "reason": "time going backwards: t = 0.2 s < 0.5 s of line 1",
+            "t": 0.5,
+        }
+    ]
     assert run.accepted == 1
 
 
@@ -574,18 +624,35 @@ def test_cli_commands_in_drive_units(tmp_path):
     prob = load_problem(problem)
     assert prob.stream.drive_map is not None, "the stream problem should show a drive map"
     (tmp_path / "in.jsonl").write_text('{"t": 0, "pose": [10, 0, 250, 0, 0, 0]}\n')
-    assert cli_main(["stream", str(problem), "--in", str(tmp_path / "in.jsonl"), "--out", str(tmp_path / "o.jsonl"), "--commands"]) == 0
+    assert (
+        cli_main(
+            [
+                "stream",
+                str(problem),
+                "--in",
+                str(tmp_path / "in.jsonl"),
+                "--out",
+                str(tmp_path / "o.jsonl"),
+                "--commands",
+            ]
+        )
+        == 0
+    )
     cycles, _ = _parse_output((tmp_path / "o.jsonl").read_text())
     theta = np.array([c["theta"] for c in cycles])
     command = np.array([c["command"] for c in cycles])
     assert np.allclose(command, prob.stream.drive_map.to_command(theta))
-    assert np.allclose(prob.stream.drive_map.to_theta(command), theta, atol=0.5 / prob.stream.drive_map.scale.min())
+    assert np.allclose(
+        prob.stream.drive_map.to_theta(command), theta, atol=0.5 / prob.stream.drive_map.scale.min()
+    )
 
 
 def test_cli_commands_need_a_drive_map(tmp_path, capsys):
     (tmp_path / "p.toml").write_text("[output]\nrate_hz = 500\n")
     (tmp_path / "in.jsonl").write_text("")
-    assert cli_main(["stream", str(tmp_path / "p.toml"), "--in", str(tmp_path / "in.jsonl"), "--commands"]) == 2
+    assert (
+        cli_main(["stream", str(tmp_path / "p.toml"), "--in", str(tmp_path / "in.jsonl"), "--commands"]) == 2
+    )
     assert "needs a [drives] table" in capsys.readouterr().err
 
 
@@ -598,7 +665,19 @@ def test_cli_stop_command_and_end(tmp_path, capsys):
         '{"t": 0.3, "pose": [0, 0, 250, 0, 0, 0]}',
     ]
     (tmp_path / "in.jsonl").write_text("\n".join(lines) + "\n")
-    assert cli_main(["stream", str(STREAM_PROBLEMS[0]), "--in", str(tmp_path / "in.jsonl"), "--out", str(tmp_path / "o.jsonl")]) == 0
+    assert (
+        cli_main(
+            [
+                "stream",
+                str(STREAM_PROBLEMS[0]),
+                "--in",
+                str(tmp_path / "in.jsonl"),
+                "--out",
+                str(tmp_path / "o.jsonl"),
+            ]
+        )
+        == 0
+    )
     cycles, events = _parse_output((tmp_path / "o.jsonl").read_text())
     rej = {e["line"]: e["reason"] for e in events if e["event"] == "rejected"}
     assert rej[3].startswith("stopped on request") and rej[5] == "after the end command"
@@ -607,9 +686,19 @@ def test_cli_stop_command_and_end(tmp_path, capsys):
 
 
 def test_cli_realtime_follows_the_wall_clock(tmp_path):
-    (tmp_path / "in.jsonl").write_text('{"t": 0, "pose": [5, 0, 250, 0, 0, 0]}\n{"t": 0.05, "pose": [6, 0, 250, 0, 0, 0]}\n')
+    (tmp_path / "in.jsonl").write_text(
+        '{"t": 0, "pose": [5, 0, 250, 0, 0, 0]}\n{"t": 0.05, "pose": [6, 0, 250, 0, 0, 0]}\n'
+    )
     start = time.perf_counter()
-    args = ["stream", str(STREAM_PROBLEMS[0]), "--realtime", "--in", str(tmp_path / "in.jsonl"), "--out", str(tmp_path / "o.jsonl")]
+    args = [
+        "stream",
+        str(STREAM_PROBLEMS[0]),
+        "--realtime",
+        "--in",
+        str(tmp_path / "in.jsonl"),
+        "--out",
+        str(tmp_path / "o.jsonl"),
+    ]
     code = cli_main(args)
     elapsed = time.perf_counter() - start
     cycles, _ = _parse_output((tmp_path / "o.jsonl").read_text())
@@ -664,7 +753,11 @@ def test_cli_reads_stdin_and_writes_stdout():
 
     lines = '{"t": 0, "pose": [5, 0, 250, 0, 0, 0]}\n{"t": 0.01, "theta": [0, 0]}\n'
     done = subprocess.run(
-        [sys.executable, "-m", "rss_plan", "stream", str(STREAM_PROBLEMS[0])], input=lines, capture_output=True, text=True, timeout=120
+        [sys.executable, "-m", "rss_plan", "stream", str(STREAM_PROBLEMS[0])],
+        input=lines,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert done.returncode == 0, done.stderr
     cycles, events = _parse_output(done.stdout)
@@ -688,7 +781,9 @@ def test_orientation_in_any_form():
     assert np.abs(np.array(thetas) - thetas[0]).max() < 1e-12
     s = Streamer(platform, LIMITS)
     assert s.submit_pose([10.0, 0.0, 250.0], [0, 0, 0, 0]).reason.startswith("invalid orientation")
-    assert s.submit_pose([10.0, 0.0, 250.0], [0, 0, math.nan, 1]).reason == "non-finite value in the orientation"
+    assert (
+        s.submit_pose([10.0, 0.0, 250.0], [0, 0, math.nan, 1]).reason == "non-finite value in the orientation"
+    )
     with pytest.raises(ValueError, match=r"orientation of shape \(3,\) \(rpy\), \(4,\)"):
         s.submit_pose([10.0, 0.0, 250.0], [0, 0])
 
@@ -731,10 +826,13 @@ def test_hypothesis_streams_keep_every_limit(events, narrow):
 
 
 def test_run_superseded_deferred_targets_are_counted():
-    """A deferred target replaced by a newer one is 'superseded': accepted + rejected + superseded = lines read."""
+    """A deferred target replaced by a newer one is 'superseded': accepted + rejected + superseded = lines
+    read."""
     lines = [
         '{"t": 0, "pose": [-30, 0, 250, 0, 0, 0]}',
-        json.dumps({"t": 0.1, "pose": [EDGE_X - 0.5, 0, 250, 0, 0, 0], "velocity": [-20, 0, 0, 0, 0, 0]}),  # deferred
+        json.dumps(
+            {"t": 0.1, "pose": [EDGE_X - 0.5, 0, 250, 0, 0, 0], "velocity": [-20, 0, 0, 0, 0, 0]}
+        ),  # deferred
         '{"t": 0.1, "pose": [0, 0, 250, 0, 0, 0]}',  # supersedes it
     ]
     out: list[str] = []
@@ -743,7 +841,9 @@ def test_run_superseded_deferred_targets_are_counted():
     assert [e["line"] for e in events if e["event"] == "deferred"] == [2]
     assert [e["line"] for e in events if e["event"] == "superseded"] == [2]
     assert (run.accepted, sum(run.rejected.values()), run.superseded, run.unaccounted()) == (2, 0, 1, 0)
-    assert run.summary().startswith("rss-plan stream: 3 lines read: 2 accepted, 0 rejected, 1 superseded; 1 deferred")
+    assert run.summary().startswith(
+        "rss-plan stream: 3 lines read: 2 accepted, 0 rejected, 1 superseded; 1 deferred"
+    )
 
 
 class _FullDisk:
@@ -765,7 +865,11 @@ def test_run_that_cannot_write_stops_first_and_writes_the_stop():
     lines = ['{"t": 0, "pose": [-60, 30, 240, 0, 0, 0]}', '{"t": 0.5, "pose": [0, 0, 250, 0, 0, 0]}']
     sink = _FullDisk(fail_at=120)  # mid-motion
     run = run_stream(Streamer.from_problem(load_problem(STREAM_PROBLEMS[0])), lines, sink.write)
-    assert run.failure is not None and "writing the output failed" in str(run.failure) and not run.failure.internal
+    assert (
+        run.failure is not None
+        and "writing the output failed" in str(run.failure)
+        and not run.failure.internal
+    )
     assert run.finished() and run.s.status == StreamStatus.STOPPED
     cycles, events = _parse_output("".join(sink.lines))
     assert any(e["event"] == "stopping" and e["reason"] == "request" for e in events)
@@ -774,7 +878,14 @@ def test_run_that_cannot_write_stops_first_and_writes_the_stop():
     # the written cycles (one lost) end at rest, within the limits, and assembled
     omega = np.array([c["omega"] for c in cycles])
     theta = np.array([c["theta"] for c in cycles])
-    assert np.abs(omega[len(omega) // 2]).max() > 0.3 and cycles[-1]["omega"] == [0.0] * 6 and cycles[-1]["alpha"] == [0.0] * 6
+    assert (
+        np.abs(omega[len(omega) // 2]).max() > 0.3
+        and cycles[-1]["omega"] == [0.0] * 6
+        and cycles[-1]["alpha"] == [0.0] * 6
+    )
     assert (np.abs(omega) <= LIMITS.velocity * (1 + 1e-9)).all()
     r = fk(platform, theta[-1])
-    assert r.status == FKStatus.CONVERGED and np.abs(closure_residual(platform, theta[-1], r.position, r.orientation)).max() < 1e-6
+    assert (
+        r.status == FKStatus.CONVERGED
+        and np.abs(closure_residual(platform, theta[-1], r.position, r.orientation)).max() < 1e-6
+    )

@@ -1,4 +1,5 @@
-"""The streamer's optional torque guard: plans over the torque limit are refused, accepted ones stay within it."""
+"""The streamer's optional torque guard: plans over the torque limit are refused, accepted ones stay within
+it."""
 
 from __future__ import annotations
 
@@ -48,7 +49,9 @@ def _run(s, cycles=None):
 
 def _torques(p, theta, omega, alpha, poses):
     """Drive torques of streamed samples, independently of the guard: rss_plan.dynamics on the setpoints."""
-    return drive_torques_from_drives(p.platform, p.dynamics, theta, omega, alpha, guess=(poses[:, :3], poses[:, 3:]))
+    return drive_torques_from_drives(
+        p.platform, p.dynamics, theta, omega, alpha, guess=(poses[:, :3], poses[:, 3:])
+    )
 
 
 def test_a_target_needing_more_torque_is_refused_with_the_reason_and_accepted_without_the_guard(payload):
@@ -86,11 +89,17 @@ def test_accepted_plans_stay_within_the_limit_and_refusals_come_through_the_even
     samples.append(_run(s))
     theta, omega, alpha, poses = (np.concatenate(x) for x in zip(*samples))
     ratio = np.abs(_torques(p, theta, omega, alpha, poses)) / p.torque_limit
-    assert ratio.max() <= 1 + 1e-3  # sampled at the check samples and every phase switch: within 0.1 % between them
+    assert (
+        ratio.max() <= 1 + 1e-3
+    )  # sampled at the check samples and every phase switch: within 0.1 % between them
     causes = [v.cause for v in verdicts]
     assert causes.count(RejectReason.TORQUE_LIMIT) >= 3 and causes.count(None) >= 3  # both outcomes happen
-    deferred = [v.tag for v in verdicts if v.status == TargetStatus.DEFERRED and v.cause == RejectReason.TORQUE_LIMIT]
-    rejected_later = [e for e in s.pop_events() if e.kind.value == "rejected" and e.cause == RejectReason.TORQUE_LIMIT]
+    deferred = [
+        v.tag for v in verdicts if v.status == TargetStatus.DEFERRED and v.cause == RejectReason.TORQUE_LIMIT
+    ]
+    rejected_later = [
+        e for e in s.pop_events() if e.kind.value == "rejected" and e.cause == RejectReason.TORQUE_LIMIT
+    ]
     assert {e.tag for e in rejected_later} <= set(deferred)
     assert all("N·m" in e.reason for e in rejected_later)
 
@@ -110,7 +119,12 @@ def test_the_speed_torque_line_refuses_what_the_flat_limit_accepts(payload):
     slow = _streamer(p, True, no_load_speed=2.5)
     assert slow.submit_pose([0.0, 0.0, 245.0]).accepted
     theta, omega_s, alpha, poses = _run(slow)
-    assert torque_ratios(_torques(p, theta, omega_s, alpha, poses), omega_s, p.torque_limit, np.full(6, 2.5)).max() <= 1 + 1e-3
+    assert (
+        torque_ratios(
+            _torques(p, theta, omega_s, alpha, poses), omega_s, p.torque_limit, np.full(6, 2.5)
+        ).max()
+        <= 1 + 1e-3
+    )
 
 
 def test_streamer_arguments_of_the_guard(payload):
@@ -118,15 +132,22 @@ def test_streamer_arguments_of_the_guard(payload):
     with pytest.raises(TypeError, match="expected torque as a TorqueLimits"):
         Streamer(p.platform, p.limits, start=HOME, torque=0.4)
     # a model alone: no guard
-    assert Streamer(p.platform, p.limits, start=HOME, torque=TorqueLimits(p.dynamics)).submit_pose(FAR).accepted
+    assert (
+        Streamer(p.platform, p.limits, start=HOME, torque=TorqueLimits(p.dynamics)).submit_pose(FAR).accepted
+    )
 
 
 def test_the_old_torque_keywords_still_guard_with_a_warning(payload):
     p = payload
-    with pytest.warns(DeprecationWarning, match=r"dynamics=, torque_limit=.* is deprecated; use torque=TorqueLimits"):
+    with pytest.warns(
+        DeprecationWarning, match=r"dynamics=, torque_limit=.* is deprecated; use torque=TorqueLimits"
+    ):
         old = Streamer(p.platform, p.limits, start=HOME, dynamics=p.dynamics, torque_limit=p.torque_limit)
     assert old.submit_pose(FAR).cause == RejectReason.TORQUE_LIMIT
-    with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match="a torque limit needs a dynamics model"):
+    with (
+        pytest.warns(DeprecationWarning),
+        pytest.raises(ValueError, match="a torque limit needs a dynamics model"),
+    ):
         Streamer(p.platform, p.limits, start=HOME, torque_limit=0.4)
     with pytest.raises(TypeError, match="give torque= or the deprecated torque_limit=, not both"):
         Streamer(p.platform, p.limits, torque=TorqueLimits(p.dynamics), torque_limit=0.4)
@@ -135,9 +156,13 @@ def test_the_old_torque_keywords_still_guard_with_a_warning(payload):
 def _stream_problem(tmp_path, guard: str, dynamics: bool = True) -> Path:
     text = PAYLOAD.read_text()
     if not dynamics:
-        text = text.replace("torque_kgcm = 4.5", "").split("[dynamics]")[0] + "[path]" + text.split("[path]")[1]
+        text = (
+            text.replace("torque_kgcm = 4.5", "").split("[dynamics]")[0] + "[path]" + text.split("[path]")[1]
+        )
     path = tmp_path / "s.toml"
-    path.write_text(text.replace("[output]", f"[stream]\ninitial_pose = [0, 0, 250, 0, 0, 0]\n{guard}\n\n[output]"))
+    path.write_text(
+        text.replace("[output]", f"[stream]\ninitial_pose = [0, 0, 250, 0, 0, 0]\n{guard}\n\n[output]")
+    )
     return path
 
 
@@ -147,7 +172,9 @@ def test_problem_key_turns_the_guard_on(tmp_path, payload):
     off = Streamer.from_problem(load_problem(_stream_problem(tmp_path, "torque_guard = false")))
     assert off.submit_pose(FAR).accepted
     bare = load_problem(_stream_problem(tmp_path, "torque_guard = true", dynamics=False))
-    with pytest.raises(ValueError, match=r"s\.toml: \[stream\] torque_guard needs a \[dynamics\] table and \[limits\] torque"):
+    with pytest.raises(
+        ValueError, match=r"s\.toml: \[stream\] torque_guard needs a \[dynamics\] table and \[limits\] torque"
+    ):
         Streamer.from_problem(bare)
     with pytest.raises(ProblemFileError, match=r"\[stream\] torque_guard: must be true or false"):
         problem_from_dict({"stream": {"torque_guard": 1}}, "p.toml")
@@ -156,7 +183,12 @@ def test_problem_key_turns_the_guard_on(tmp_path, payload):
 def test_cli_stream_reports_the_torque_refusal_as_a_rejected_event(tmp_path):
     problem = _stream_problem(tmp_path, "torque_guard = true")
     lines = b'{"t": 0.0, "pose": [0, 30, 260, 0, 0, 0]}\n{"t": 0.01, "pose": [2, 0, 250, 0, 0, 0]}\n'
-    done = subprocess.run([sys.executable, "-m", "rss_plan", "stream", str(problem)], input=lines, capture_output=True, timeout=300)
+    done = subprocess.run(
+        [sys.executable, "-m", "rss_plan", "stream", str(problem)],
+        input=lines,
+        capture_output=True,
+        timeout=300,
+    )
     err = done.stderr.decode()
     assert "Traceback" not in err and done.returncode == 0, err
     events = [json.loads(x) for x in done.stdout.decode().splitlines() if '"event"' in x]
@@ -173,14 +205,22 @@ def test_small_batches_take_the_compiled_path_and_agree_with_the_numpy_one():
     platform = Platform.paper()
     rng = np.random.default_rng(8)
     inertia = [[0.01, 0.001, 0.0], [0.001, 0.012, -0.002], [0.0, -0.002, 0.018]]
-    model = DynamicsModel(PayloadBody(2.0, [5, -3, 30], inertia), CrankBody(rng.uniform(0.01, 0.05, 6), 30, 6e-5, 1e-7, 50),
-                          RodBody(0.012, rng.uniform(0.2, 0.8, 6), 2.8e-5), gravity=[0.3, -0.2, -9.8])
+    model = DynamicsModel(
+        PayloadBody(2.0, [5, -3, 30], inertia),
+        CrankBody(rng.uniform(0.01, 0.05, 6), 30, 6e-5, 1e-7, 50),
+        RodBody(0.012, rng.uniform(0.2, 0.8, 6), 2.8e-5),
+        gravity=[0.3, -0.2, -9.8],
+    )
     pos = rng.uniform([-30, -30, 230], [30, 30, 270], (600, 3))
     rpy = rng.uniform(-0.1, 0.1, (600, 3))
     ok = ik(platform, pos, rpy).feasible
     pos, rpy = pos[ok][:300], rpy[ok][:300]
     theta = ik(platform, pos, rpy).theta
     omega, alpha = rng.normal(0, 1, theta.shape), rng.normal(0, 10, theta.shape)
-    big = drive_torques_from_drives(platform, model, theta, omega, alpha, guess=(pos, rpy))  # > 256 samples: numpy
-    small = drive_torques_from_drives(platform, model, theta[:200], omega[:200], alpha[:200], guess=(pos[:200], rpy[:200]))
+    big = drive_torques_from_drives(
+        platform, model, theta, omega, alpha, guess=(pos, rpy)
+    )  # > 256 samples: numpy
+    small = drive_torques_from_drives(
+        platform, model, theta[:200], omega[:200], alpha[:200], guess=(pos[:200], rpy[:200])
+    )
     np.testing.assert_allclose(small, big[:200], rtol=0, atol=1e-12 * np.abs(big).max())

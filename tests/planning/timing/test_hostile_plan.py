@@ -42,7 +42,11 @@ def write(tmp_path, name: str, text: str) -> Path:
 
 
 def test_a_huge_grid_is_refused_before_allocation():
-    expect(run_cli("plan", PROBLEMS / "paper_spiral.toml", "--gridpoints", 100_000_000), 2, "gridpoints must be at most 524288")
+    expect(
+        run_cli("plan", PROBLEMS / "paper_spiral.toml", "--gridpoints", 100_000_000),
+        2,
+        "gridpoints must be at most 524288",
+    )
 
 
 @pytest.mark.parametrize("rate", ["0.001", "1e9"])
@@ -115,5 +119,5 @@ def test_a_device_as_waypoints_is_never_read(tmp_path):
 
 def test_a_problem_file_that_is_not_utf8(tmp_path):
     bad = tmp_path / "bad.toml"
-    bad.write_bytes(b"[path]\nkind = \"line\"\n# \xff\xfe\n")
+    bad.write_bytes(b'[path]\nkind = "line"\n# \xff\xfe\n')
     expect(run_cli("plan", bad), 2, "bad.toml")

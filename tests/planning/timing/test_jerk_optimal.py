@@ -1,4 +1,5 @@
-"""Jerk-limited time-optimal timing (rss_plan.planning.timing.jerk): q''', the NLP's trajectories, the fallback."""
+"""Jerk-limited time-optimal timing (rss_plan.planning.timing.jerk): q''', the NLP's trajectories, the
+fallback."""
 
 from __future__ import annotations
 
@@ -39,9 +40,13 @@ def test_third_derivative_of_the_helix_against_differences():
     helix = HelixPath(30.0, 0.4, 1.5, 225.0, 1.0, 20.0)
     s = np.random.default_rng(1).uniform(1.5, 19.5, 12)
     smp = helix.evaluate(s)
-    q = drive_derivatives(PAPER, smp.position, smp.orientation, smp.d_position, smp.omega, smp.dd_position, smp.d_omega)
+    q = drive_derivatives(
+        PAPER, smp.position, smp.orientation, smp.d_position, smp.omega, smp.dd_position, smp.d_omega
+    )
     w = 0.4
-    p3 = np.column_stack([-30 * w**3 * np.cos(w * s), 30 * w**3 * np.sin(w * s), np.zeros_like(s)])  # the helix's exact p'''
+    p3 = np.column_stack(
+        [-30 * w**3 * np.cos(w * s), 30 * w**3 * np.sin(w * s), np.zeros_like(s)]
+    )  # the helix's exact p'''
     q3 = drive_third_derivative(PAPER, smp, *q, p3, np.zeros_like(p3))
     fd = _fd_third(JointPath(PAPER, helix), s)
     assert np.abs(q3).max() > 1e-4  # not trivially zero
@@ -49,18 +54,24 @@ def test_third_derivative_of_the_helix_against_differences():
     # and through the path's differences (joint_third_derivative) in both directions
     jp = JointPath(PAPER, helix)
     for step in (1e-3, -1e-3):
-        np.testing.assert_allclose(joint_third_derivative(jp, s, step), fd, rtol=0, atol=1e-6 * np.abs(fd).max())
+        np.testing.assert_allclose(
+            joint_third_derivative(jp, s, step), fd, rtol=0, atol=1e-6 * np.abs(fd).max()
+        )
 
 
 def test_third_derivative_of_a_turning_waypoint_path_on_each_side_of_a_waypoint():
     rng = np.random.default_rng(7)
     m = 6
-    pos = np.column_stack([20 * np.sin(np.arange(m)), 15 * np.cos(np.arange(m)), 245 + 3 * np.arange(m)]) + rng.normal(0, 1, (m, 3))
+    pos = np.column_stack(
+        [20 * np.sin(np.arange(m)), 15 * np.cos(np.arange(m)), 245 + 3 * np.arange(m)]
+    ) + rng.normal(0, 1, (m, 3))
     rpy = rng.uniform(-0.08, 0.08, (m, 3))
     jp = JointPath(PAPER, WaypointPath(pos, rpy))
     inside = np.array([0.3, 1.45, 2.7, 3.2, 4.6])
     fd = _fd_third(jp, inside, 1e-5)
-    np.testing.assert_allclose(joint_third_derivative(jp, inside, 1e-3), fd, rtol=0, atol=1e-5 * np.abs(fd).max())
+    np.testing.assert_allclose(
+        joint_third_derivative(jp, inside, 1e-3), fd, rtol=0, atol=1e-5 * np.abs(fd).max()
+    )
     # at waypoint 2 q''' jumps (the spline's p''' and w'' do): each side against its one-sided differences
     after, before = joint_third_derivative(jp, [2.0], 1e-3), joint_third_derivative(jp, [2.0], -1e-3)
     h = 1e-5
@@ -100,7 +111,10 @@ def _holds(result):
     assert result.max_jerk_ratio <= 1 + TOL  # jerk as the difference of the sampled alpha times the rate
     assert result.max_path_deviation_mm <= 1e-3
     # the theta columns close the rods for the pose columns
-    gap = np.linalg.norm(platform_joints_world(PAPER, result.position, result.orientation) - crank_tips(PAPER, result.theta), axis=-1)
+    gap = np.linalg.norm(
+        platform_joints_world(PAPER, result.position, result.orientation) - crank_tips(PAPER, result.theta),
+        axis=-1,
+    )
     assert np.abs(gap - PAPER.rod_lengths).max() <= 1e-3
 
 
@@ -126,7 +140,9 @@ def test_paper_spiral_jerk_optimal_holds_every_limit_and_beats_the_smoothing(spi
     assert new.duration >= new.optimal_duration
     assert 1 <= report.stretch <= 1.01
     summary = new.summary()["jerk"]
-    assert summary["fallback"] is False and summary["gap_to_optimum"] == pytest.approx(new.duration / new.optimal_duration - 1)
+    assert summary["fallback"] is False and summary["gap_to_optimum"] == pytest.approx(
+        new.duration / new.optimal_duration - 1
+    )
 
 
 def test_rest_to_rest_boundary_derivatives_vanish(spiral):
@@ -142,7 +158,10 @@ def test_the_fallback_at_an_iteration_limit_says_so_and_holds():
     result = plan_trajectory(PAPER, line, LIMITS, gridpoints=300, jerk=JerkOptions(max_iter=1))
     report = result.jerk_report
     assert report.fallback and report.method == "smoothing" and report.requested == "optimal"
-    assert report.solver_status == "Maximum_Iterations_Exceeded" and "Maximum_Iterations_Exceeded" in report.reason
+    assert (
+        report.solver_status == "Maximum_Iterations_Exceeded"
+        and "Maximum_Iterations_Exceeded" in report.reason
+    )
     assert "fallback" in result.message
     _holds(result)
 
@@ -188,7 +207,9 @@ def test_jerk_options_refuse_bad_values():
 def test_jerk_limited_of_earlier_releases_plans_the_same_with_a_warning():
     line = LinePath([0, 0, 240], [10, 0, 250])
     new = plan_trajectory(PAPER, line, LIMITS, gridpoints=100, jerk=JerkOptions(method="smoothing"))
-    with pytest.warns(DeprecationWarning, match=r"plan_trajectory\(jerk_limited=...\) is deprecated; use jerk=JerkOptions"):
+    with pytest.warns(
+        DeprecationWarning, match=r"plan_trajectory\(jerk_limited=...\) is deprecated; use jerk=JerkOptions"
+    ):
         old = plan_trajectory(PAPER, line, LIMITS, gridpoints=100, jerk_limited=True, jerk="smoothing")
     np.testing.assert_array_equal(old.theta, new.theta)
     assert old.status == new.status == TrajectoryStatus.JERK_LIMITED
@@ -198,19 +219,27 @@ def test_jerk_limited_of_earlier_releases_plans_the_same_with_a_warning():
 
 
 def test_waypoints_where_q3_jumps_are_knots_also_next_to_the_ends():
-    """A waypoint is a knot where q''' jumps by more than JUMP_KNOT of the jerk limit at the warm start's rate there;
-    the rate is read at the waypoint itself, also for the first and last inner waypoints (once read as the rest at the ends)."""
+    """A waypoint is a knot where q''' jumps by more than JUMP_KNOT of the jerk limit at the warm start's rate
+    there;
+    the rate is read at the waypoint itself, also for the first and last inner waypoints (once read as the
+    rest at the ends).
+    """
     from rss_plan.planning.timing.jerk import JUMP_KNOT, _knots
 
     rng = np.random.default_rng(11)
     m = 12
     u = np.arange(m)
-    pos = np.column_stack([18 * np.sin(0.6 * u), 14 * np.cos(0.6 * u), 245 + 2 * u]) + rng.normal(0, 0.5, (m, 3))
+    pos = np.column_stack([18 * np.sin(0.6 * u), 14 * np.cos(0.6 * u), 245 + 2 * u]) + rng.normal(
+        0, 0.5, (m, 3)
+    )
     jp = JointPath(PAPER, WaypointPath(pos))
-    # a warm start from rest to rest (toppra-like: piecewise constant acceleration, smoothed), moving at every inner waypoint
+    # a warm start from rest to rest (toppra-like: piecewise constant acceleration, smoothed), moving at every
+    # inner waypoint
     from rss_plan.planning.timing.optimal import _ConstAccelTiming, _SmoothedTiming
 
-    warm = _SmoothedTiming(_ConstAccelTiming(np.linspace(0.0, m - 1.0, 6), np.array([0.0, 6.0, 6.0, 6.0, 6.0, 0.0])), 0.05)
+    warm = _SmoothedTiming(
+        _ConstAccelTiming(np.linspace(0.0, m - 1.0, 6), np.array([0.0, 6.0, 6.0, 6.0, 6.0, 0.0])), 0.05
+    )
     duration = warm.duration
     knots = _knots(jp, warm, LIMITS, 20)
     w = np.arange(1, m - 1, dtype=float)
@@ -224,7 +253,8 @@ def test_waypoints_where_q3_jumps_are_knots_also_next_to_the_ends():
 
 @pytest.mark.parametrize("max_iter", [15, 25])
 def test_the_coarse_and_the_fine_solve_share_the_iteration_limit(max_iter):
-    """``max_iter`` bounds the coarse solve and the solve on the knots it places together (found by review: each
+    """``max_iter`` bounds the coarse solve and the solve on the knots it places together (found by review:
+    each
     had its own, and pick_and_place at 15 ran 27 iterations and succeeded)."""
     problem = load_problem(PROBLEMS / "pick_and_place.toml")
     free = plan_problem(problem, jerk=JerkOptions()).jerk_report
@@ -235,7 +265,8 @@ def test_the_coarse_and_the_fine_solve_share_the_iteration_limit(max_iter):
 
 
 def test_an_infeasible_start_falls_back_without_the_fine_solve():
-    """A start state no drive can hold: the coarse solve finds the problem infeasible and the fallback follows at once."""
+    """A start state no drive can hold: the coarse solve finds the problem infeasible and the fallback follows
+    at once."""
     problem = load_problem(PROBLEMS / "pick_and_place.toml")
     report = plan_problem(problem, jerk=JerkOptions(start=BoundaryState(50.0, 0.0))).jerk_report
     assert report.fallback and report.solver_status == "Infeasible_Problem_Detected"

@@ -1,4 +1,5 @@
-"""Every shipped problem with a path plans jerk-limited with the NLP: within every limit at the samples, on the path.
+"""Every shipped problem with a path plans jerk-limited with the NLP: within every limit at the samples, on
+the path.
 
 The limits are checked here from the written columns themselves (the drive
 rates against [limits], the jerk as the difference of the sampled
@@ -21,8 +22,16 @@ from _repo import PROBLEMS_DIR
 PROBLEMS = PROBLEMS_DIR
 #: Shipped problems whose path plans (the repair_* files describe paths that leave the zone on purpose, and
 #: stewartjs_singular_circle one that the guard refuses).
-PLANNED = ["figure_eight", "hobby_horns", "nichub_circle", "paper_spiral", "payload_spiral", "pick_and_place",
-           "stewartjs_circle", "tilted_circle"]
+PLANNED = [
+    "figure_eight",
+    "hobby_horns",
+    "nichub_circle",
+    "paper_spiral",
+    "payload_spiral",
+    "pick_and_place",
+    "stewartjs_circle",
+    "tilted_circle",
+]
 TOL = 1e-3  # 0.1 %
 
 
@@ -45,7 +54,10 @@ def test_shipped_problem_plans_jerk_limited_with_the_nlp(name):
     task = problem.require_path().evaluate(np.asarray(new.s, dtype=float))
     assert np.abs(task.position - new.position).max() <= 1e-3
     platform = problem.platform
-    gap = np.linalg.norm(platform_joints_world(platform, new.position, new.orientation) - crank_tips(platform, new.theta), axis=-1)
+    gap = np.linalg.norm(
+        platform_joints_world(platform, new.position, new.orientation) - crank_tips(platform, new.theta),
+        axis=-1,
+    )
     assert np.abs(gap - platform.rod_lengths).max() <= 1e-3
     # between the velocity/acceleration optimum and, within a few samples, the smoothing method
     va = plan_problem(problem)

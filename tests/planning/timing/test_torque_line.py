@@ -1,4 +1,5 @@
-"""The speed-torque line |tau| <= tau_stall (1 - |omega| / omega_no_load) in planning, in problem files and in check."""
+"""The speed-torque line |tau| <= tau_stall (1 - |omega| / omega_no_load) in planning, in problem files and in
+check."""
 
 from __future__ import annotations
 
@@ -30,19 +31,29 @@ def payload():
 @pytest.fixture(scope="module")
 def flat(payload):
     p = payload
-    return plan_trajectory(p.platform, p.require_path(), p.limits, torque=TorqueLimits(p.dynamics, p.torque_limit))
+    return plan_trajectory(
+        p.platform, p.require_path(), p.limits, torque=TorqueLimits(p.dynamics, p.torque_limit)
+    )
 
 
 @pytest.fixture(scope="module")
 def line(payload):
     p = payload
-    return plan_trajectory(p.platform, p.require_path(), p.limits, torque=TorqueLimits(p.dynamics, p.torque_limit, NO_LOAD))
+    return plan_trajectory(
+        p.platform, p.require_path(), p.limits, torque=TorqueLimits(p.dynamics, p.torque_limit, NO_LOAD)
+    )
 
 
 def _line_ratio(p, result):
     """|tau| / (tau_stall (1 - |omega| / omega0)) per sample and drive, from the samples alone."""
-    tau = drive_torques_from_drives(p.platform, p.dynamics, result.theta, result.omega, result.alpha,
-                                    guess=(result.position, result.orientation))
+    tau = drive_torques_from_drives(
+        p.platform,
+        p.dynamics,
+        result.theta,
+        result.omega,
+        result.alpha,
+        guess=(result.position, result.orientation),
+    )
     capacity = p.torque_limit * (1 - np.abs(result.omega) / NO_LOAD)
     assert (capacity > 0).all()
     return np.abs(tau) / capacity, tau
@@ -65,14 +76,22 @@ def test_the_binding_drive_is_reported(payload, line):
     k, i = np.unravel_index(np.argmax(ratio), ratio.shape)
     binding = line.torque_binding
     assert binding.drive == i + 1 and binding.t == line.t[k] and binding.ratio > 0.99
-    assert f"binds: drive {i + 1} at t = {line.t[k]:.4f} s" in line.message and "on its speed-torque line" in line.message
+    assert (
+        f"binds: drive {i + 1} at t = {line.t[k]:.4f} s" in line.message
+        and "on its speed-torque line" in line.message
+    )
     assert line.summary()["no_load_speed_rad_s"] == NO_LOAD.tolist()
 
 
 def test_jerk_limited_under_the_line(payload):
     p = payload
-    r = plan_trajectory(p.platform, p.require_path(), p.limits, torque=TorqueLimits(p.dynamics, p.torque_limit, 8.0),
-                        jerk=JerkOptions())
+    r = plan_trajectory(
+        p.platform,
+        p.require_path(),
+        p.limits,
+        torque=TorqueLimits(p.dynamics, p.torque_limit, 8.0),
+        jerk=JerkOptions(),
+    )
     assert r.max_torque_ratio <= 1 + 1e-6 and r.max_jerk_ratio <= 1 + 1e-6
 
 
@@ -90,11 +109,15 @@ def test_no_load_speed_arguments(payload):
 
 def _with_line(tmp_path, value: str, name: str = "line.toml") -> Path:
     path = tmp_path / name
-    path.write_text(PAYLOAD.read_text().replace("torque_kgcm = 4.5", f"torque_kgcm = 4.5\nno_load_speed = {value}"))
+    path.write_text(
+        PAYLOAD.read_text().replace("torque_kgcm = 4.5", f"torque_kgcm = 4.5\nno_load_speed = {value}")
+    )
     return path
 
 
-def test_problem_files_carry_the_line_and_check_holds_samples_to_it_exactly(tmp_path, capsys, payload, flat, line):
+def test_problem_files_carry_the_line_and_check_holds_samples_to_it_exactly(
+    tmp_path, capsys, payload, flat, line
+):
     problem = _with_line(tmp_path, str(NO_LOAD.tolist()))
     assert load_problem(problem).no_load_speed.tolist() == NO_LOAD.tolist()
     assert load_problem(_with_line(tmp_path, "6.5", "one.toml")).no_load_speed.tolist() == [6.5] * 6
@@ -114,9 +137,21 @@ def test_problem_files_carry_the_line_and_check_holds_samples_to_it_exactly(tmp_
 @pytest.mark.parametrize(
     "limits, match",
     [
-        ({"no_load_speed": 5.0}, r"\[limits\] torque and no_load_speed with \[dynamics\]: a no-load speed is the speed-torque line"),
-        ({"torque": 0.5, "no_load_speed": 0.0}, r"\[limits\] no_load_speed: must be from 1e-06 to 10000 rad/s"),
-        ({"torque": 0.5, "no_load_speed": [1.0, 2.0]}, r"\[limits\] no_load_speed: must be a list of 1 or 6 numbers"),
+        (
+            {"no_load_speed": 5.0},
+            (
+                r"\[limits\] torque and no_load_speed with \[dynamics\]: a no-load speed is the speed-torque"
+                r" line"
+            ),
+        ),
+        (
+            {"torque": 0.5, "no_load_speed": 0.0},
+            r"\[limits\] no_load_speed: must be from 1e-06 to 10000 rad/s",
+        ),
+        (
+            {"torque": 0.5, "no_load_speed": [1.0, 2.0]},
+            r"\[limits\] no_load_speed: must be a list of 1 or 6 numbers",
+        ),
         ({"torque": 0.5, "no_load_speed": float("inf")}, r"\[limits\] no_load_speed: must be from"),
     ],
 )

@@ -27,7 +27,9 @@ def payload_problem():
 @pytest.fixture(scope="module")
 def unlimited(payload_problem):
     p = payload_problem
-    return plan_trajectory(p.platform, p.require_path(), p.limits, rate_hz=p.output.rate_hz, torque=TorqueLimits(p.dynamics))
+    return plan_trajectory(
+        p.platform, p.require_path(), p.limits, rate_hz=p.output.rate_hz, torque=TorqueLimits(p.dynamics)
+    )
 
 
 def test_shipped_problem_reads_its_dynamics(payload_problem):
@@ -44,8 +46,14 @@ def test_a_torque_limit_below_the_optimum_slows_the_spiral_and_holds(payload_pro
     limited = plan_problem(p)
     assert limited.duration > unlimited.duration * 1.05
     # per-sample torques, recomputed independently from the drive trajectory
-    tau = drive_torques_from_drives(p.platform, p.dynamics, limited.theta, limited.omega, limited.alpha,
-                                    guess=(limited.position, limited.orientation))
+    tau = drive_torques_from_drives(
+        p.platform,
+        p.dynamics,
+        limited.theta,
+        limited.omega,
+        limited.alpha,
+        guess=(limited.position, limited.orientation),
+    )
     np.testing.assert_allclose(limited.torque, tau, rtol=0, atol=1e-6 * need)
     assert (np.abs(tau) <= p.torque_limit * (1 + 1e-3)).all()
     assert limited.max_velocity_ratio <= 1 + 1e-6 and limited.max_acceleration_ratio <= 1 + 1e-6
@@ -77,7 +85,9 @@ def test_holding_torque_above_the_limit_is_infeasible_naming_the_drive(payload_p
 def test_the_old_torque_keywords_plan_the_same_with_a_warning(payload_problem, unlimited):
     p = payload_problem
     with pytest.warns(DeprecationWarning, match=r"plan_trajectory\(dynamics=.*is deprecated"):
-        old = plan_trajectory(p.platform, p.require_path(), p.limits, rate_hz=p.output.rate_hz, dynamics=p.dynamics)
+        old = plan_trajectory(
+            p.platform, p.require_path(), p.limits, rate_hz=p.output.rate_hz, dynamics=p.dynamics
+        )
     np.testing.assert_array_equal(old.torque, unlimited.torque)
     with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match="needs a dynamics model"):
         plan_trajectory(p.platform, p.require_path(), p.limits, torque_limit=1.0)
@@ -91,7 +101,9 @@ def test_trajectory_csv_carries_tau_columns(tmp_path, unlimited):
     np.testing.assert_allclose(back.torque, unlimited.torque, rtol=1e-12)
 
 
-SPIRAL = {"path": {"kind": "helix", "radius": 30.0, "omega": 0.4, "pitch": 1.5, "z0": 225.0, "s": [1.0, 20.0]}}
+SPIRAL = {
+    "path": {"kind": "helix", "radius": 30.0, "omega": 0.4, "pitch": 1.5, "z0": 225.0, "s": [1.0, 20.0]}
+}
 
 
 @pytest.mark.parametrize(
@@ -99,13 +111,25 @@ SPIRAL = {"path": {"kind": "helix", "radius": 30.0, "omega": 0.4, "pitch": 1.5, 
     [
         ({"dynamics": {"payload": {"mass": 1.0, "colour": 3}}}, r"\[dynamics.payload\] colour: unknown key"),
         ({"dynamics": {"pay_load": {}}}, r"\[dynamics\] pay_load: unknown key"),
-        ({"dynamics": {"crank": {"mass": [1, 2]}}}, r"\[dynamics.crank\] mass: must be a list of 1 or 6 numbers"),
-        ({"dynamics": {"rod": {"mass": 0.01, "crank_end_mass": 0.005}}}, r"\[dynamics.rod\] mass: give either"),
+        (
+            {"dynamics": {"crank": {"mass": [1, 2]}}},
+            r"\[dynamics.crank\] mass: must be a list of 1 or 6 numbers",
+        ),
+        (
+            {"dynamics": {"rod": {"mass": 0.01, "crank_end_mass": 0.005}}},
+            r"\[dynamics.rod\] mass: give either",
+        ),
         ({"dynamics": {"payload": {"mass": -1.0}}}, r"\[dynamics.payload\] mass: must be >= 0"),
-        ({"dynamics": {"crank": {"mass": 0.1, "com_distance": 50, "inertia": 1e-6}}}, r"\[dynamics.crank\] crank inertia of leg 1"),
+        (
+            {"dynamics": {"crank": {"mass": 0.1, "com_distance": 50, "inertia": 1e-6}}},
+            r"\[dynamics.crank\] crank inertia of leg 1",
+        ),
         ({"limits": {"torque": 1.0, "torque_kgcm": 10}, "dynamics": {}}, r"\[limits\] torque: give torque"),
         ({"limits": {"torque": -1.0}, "dynamics": {}}, r"\[limits\] torque: must be positive"),
-        ({"limits": {"torque": 1.0}}, r"\[limits\] torque and no_load_speed with \[dynamics\]: a torque limit needs a dynamics model"),
+        (
+            {"limits": {"torque": 1.0}},
+            r"\[limits\] torque and no_load_speed with \[dynamics\]: a torque limit needs a dynamics model",
+        ),
     ],
 )
 def test_bad_dynamics_tables_name_key_and_file(tables, match):
@@ -114,12 +138,25 @@ def test_bad_dynamics_tables_name_key_and_file(tables, match):
 
 
 def test_dynamics_table_options():
-    p = problem_from_dict({**SPIRAL, "limits": {"torque": [1, 2, 3, 4, 5, 6]},
-                           "dynamics": {"payload": {"mass": 1.0, "inertia": [0.02, 0.02, 0.03, 0.001, 0.0, -0.002]},
-                                        "crank": {"mass": [0.03] * 6, "com_distance": 20.0, "inertia": 2e-5, "gear_ratio": 100,
-                                                  "rotor_inertia": 1e-8},
-                                        "rod": {"crank_end_mass": 0.004, "platform_end_mass": 0.006},
-                                        "gravity": [0, 0, -9.81]}}, "p.toml")
+    p = problem_from_dict(
+        {
+            **SPIRAL,
+            "limits": {"torque": [1, 2, 3, 4, 5, 6]},
+            "dynamics": {
+                "payload": {"mass": 1.0, "inertia": [0.02, 0.02, 0.03, 0.001, 0.0, -0.002]},
+                "crank": {
+                    "mass": [0.03] * 6,
+                    "com_distance": 20.0,
+                    "inertia": 2e-5,
+                    "gear_ratio": 100,
+                    "rotor_inertia": 1e-8,
+                },
+                "rod": {"crank_end_mass": 0.004, "platform_end_mass": 0.006},
+                "gravity": [0, 0, -9.81],
+            },
+        },
+        "p.toml",
+    )
     assert p.torque_limit.tolist() == [1, 2, 3, 4, 5, 6]
     assert p.dynamics.payload.inertia[1, 2] == -0.002 and p.dynamics.payload.inertia[2, 1] == -0.002
     assert float(p.dynamics.cranks.shaft_inertia[0]) == pytest.approx(2e-5 + 1e-8 * 100**2)

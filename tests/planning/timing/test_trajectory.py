@@ -184,10 +184,16 @@ def test_infeasible_point_names_s_pose_leg_and_reason():
     assert point.reason in (InfeasibleReason.ROD_TOO_SHORT, InfeasibleReason.ROD_TOO_LONG)
     np.testing.assert_allclose(point.position, high.evaluate(np.array([1.0])).position[0])
     # the leg named is one that fails there, for the reason named
-    assert LegStatus(int(ik(PAPER, point.position, point.orientation).status[point.leg - 1])).name == point.reason.name
+    assert (
+        LegStatus(int(ik(PAPER, point.position, point.orientation).status[point.leg - 1])).name
+        == point.reason.name
+    )
     narrow = PAPER.with_drive_limits(np.radians([-50.0, 90.0]))
     below = plan_trajectory(narrow, SPIRAL, LIMITS)
-    assert below.status is TrajectoryStatus.INFEASIBLE and below.infeasible.reason is InfeasibleReason.BELOW_LIMIT
+    assert (
+        below.status is TrajectoryStatus.INFEASIBLE
+        and below.infeasible.reason is InfeasibleReason.BELOW_LIMIT
+    )
     assert re.search(r"below the lower drive limit \(C2\)", below.message)
     assert math.isnan(below.duration) and below.summary()["leg_reason"] == "below the lower drive limit (C2)"
 
@@ -219,12 +225,18 @@ def test_toppra_failure_is_a_solver_error(monkeypatch):
         ({"rate_hz": 0.0}, "rate_hz must be positive"),
         ({"max_speed": -1.0}, "max_speed must be positive"),
         ({"gridpoints": 1}, "gridpoints must be an integer >= 2"),
-        ({"jerk": JerkOptions(), "limits": MotionLimits(2.0, 20.0)}, "a jerk-limited timing needs a finite jerk limit"),
+        (
+            {"jerk": JerkOptions(), "limits": MotionLimits(2.0, 20.0)},
+            "a jerk-limited timing needs a finite jerk limit",
+        ),
         ({"rate_hz": 0.001}, r"rate_hz must be within \[1, 1e\+06\] Hz, got 0.001"),
         ({"rate_hz": 1e9}, r"rate_hz must be within .* got 1e\+09"),
         ({"gridpoints": 100_000_000}, r"gridpoints must be at most 524288 \(a memory budget of 2 GiB\)"),
         ({"limits": MotionLimits(math.inf, 20.0)}, "needs a finite velocity limit for every drive"),
-        ({"limits": MotionLimits(2.0, [20.0] * 5 + [math.inf])}, "needs a finite acceleration limit for every drive"),
+        (
+            {"limits": MotionLimits(2.0, [20.0] * 5 + [math.inf])},
+            "needs a finite acceleration limit for every drive",
+        ),
     ],
 )
 def test_bad_arguments(kwargs, message):
@@ -234,13 +246,16 @@ def test_bad_arguments(kwargs, message):
 
 
 def test_too_many_samples_are_refused_before_sampling():
-    """A slow drive at a high rate: the duration times the rate exceeds the sample budget, known after toppra."""
+    """A slow drive at a high rate: the duration times the rate exceeds the sample budget, known after
+    toppra."""
     from rss_plan.planning.timing.optimal import MAX_POINTS
 
     slow = MotionLimits(0.002, 20.0, 400.0)
     with pytest.raises(ValueError, match=rf"would have \d+ samples at 100000 Hz, more than {MAX_POINTS}"):
         plan_trajectory(PAPER, SPIRAL, slow, rate_hz=1e5)
-    assert plan_trajectory(PAPER, SPIRAL, slow, rate_hz=100.0).samples <= MAX_POINTS  # the same path at a lower rate
+    assert (
+        plan_trajectory(PAPER, SPIRAL, slow, rate_hz=100.0).samples <= MAX_POINTS
+    )  # the same path at a lower rate
 
 
 def test_other_rates_and_short_paths():
@@ -267,7 +282,13 @@ def test_csv_writer_refuses_non_finite_values(tmp_path, planned):
     _, result, _ = planned["paper_spiral"]
 
     class Broken:
-        t, position, orientation, omega, alpha = result.t, result.position, result.orientation, result.omega, result.alpha
+        t, position, orientation, omega, alpha = (
+            result.t,
+            result.position,
+            result.orientation,
+            result.omega,
+            result.alpha,
+        )
         theta = np.where(np.arange(len(result.t))[:, None] == 3, np.nan, result.theta)
 
     with pytest.raises(ValueError, match=r"non-finite values at sample 3"):
@@ -276,10 +297,27 @@ def test_csv_writer_refuses_non_finite_values(tmp_path, planned):
 
 def test_cli_plan_json_csv_and_plots(tmp_path, capsys):
     out = tmp_path / "spiral.csv"
-    code = main(["plan", str(PROBLEMS / "paper_spiral.toml"), "--out", str(out), "--plots", str(tmp_path / "figs"), "--json"])
+    code = main(
+        [
+            "plan",
+            str(PROBLEMS / "paper_spiral.toml"),
+            "--out",
+            str(out),
+            "--plots",
+            str(tmp_path / "figs"),
+            "--json",
+        ]
+    )
     assert code == 0
     summary = json.loads(capsys.readouterr().out)
-    for key in ("duration_s", "samples", "max_velocity_ratio", "max_acceleration_ratio", "max_path_deviation_mm", "feasible"):
+    for key in (
+        "duration_s",
+        "samples",
+        "max_velocity_ratio",
+        "max_acceleration_ratio",
+        "max_path_deviation_mm",
+        "feasible",
+    ):
         assert key in summary
     assert summary["feasible"] is True and summary["samples"] == len(read_trajectory_csv(out).t)
     assert summary["max_velocity_ratio"] <= 1.0 + 1e-9 and summary["max_acceleration_ratio"] <= 1.0 + 1e-9
@@ -296,7 +334,9 @@ def test_cli_plan_text_and_jerk(capsys):
 
 def test_cli_plan_infeasible_and_bad_input(tmp_path, capsys):
     bad = tmp_path / "high.toml"
-    bad.write_text('[path]\nkind = "helix"\nradius = 30.0\nomega = 0.4\npitch = 1.5\nz0 = 280.0\ns = [1.0, 20.0]\n')
+    bad.write_text(
+        '[path]\nkind = "helix"\nradius = 30.0\nomega = 0.4\npitch = 1.5\nz0 = 280.0\ns = [1.0, 20.0]\n'
+    )
     assert main(["plan", str(bad), "--json"]) == 1
     answer = json.loads(capsys.readouterr().out)
     assert answer["feasible"] is False and answer["s"] == 1.0 and "rod too short" in answer["leg_reason"]
@@ -325,14 +365,26 @@ def test_demo_writes_figures_csv_and_summary(tmp_path, capsys):
     assert main(["demo", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert str(out.resolve()) in printed
-    for name in ("paper_spiral.csv", "paper_spiral_jerk_limited.csv", "paper_spiral_path.png", "paper_spiral_angles.png",
-                 "paper_spiral_profiles.png", "paper_spiral_jerk_limited_profiles.png", "summary.txt", "summary.json"):
+    for name in (
+        "paper_spiral.csv",
+        "paper_spiral_jerk_limited.csv",
+        "paper_spiral_path.png",
+        "paper_spiral_angles.png",
+        "paper_spiral_profiles.png",
+        "paper_spiral_jerk_limited_profiles.png",
+        "summary.txt",
+        "summary.json",
+    ):
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     summary = json.loads((out / "summary.json").read_text())
     if "fraction" in summary["workspace"]:
-        assert summary["workspace"]["fraction"] == pytest.approx(0.254, abs=5e-4)  # CONVENTIONS: 25.4 % of the paper's grid
+        assert summary["workspace"]["fraction"] == pytest.approx(
+            0.254, abs=5e-4
+        )  # CONVENTIONS: 25.4 % of the paper's grid
     assert summary["spiral"]["feasible"] and summary["spiral_jerk_limited"]["max_jerk_ratio"] <= 1 + 1e-9
-    assert read_trajectory_csv(out / "paper_spiral.csv").t[-1] == pytest.approx(summary["spiral"]["duration_s"])
+    assert read_trajectory_csv(out / "paper_spiral.csv").t[-1] == pytest.approx(
+        summary["spiral"]["duration_s"]
+    )
 
 
 def test_plan_problem_needs_a_path():
@@ -361,7 +413,10 @@ def test_unbounded_drive_rate_is_named():
             return pos, zero, d, zero, zero, zero
 
     result = plan_trajectory(PAPER, Kinked(0.0, 1.0), LIMITS, gridpoints=201)
-    assert result.status is TrajectoryStatus.INFEASIBLE and result.infeasible.reason is InfeasibleReason.UNBOUNDED_RATE
+    assert (
+        result.status is TrajectoryStatus.INFEASIBLE
+        and result.infeasible.reason is InfeasibleReason.UNBOUNDED_RATE
+    )
     assert re.search(r"s = 0\.5\b.*drive rate unbounded", result.message) and result.infeasible.s == 0.5
 
 
@@ -376,7 +431,9 @@ class _Beside(BasePath):
         base = load_problem(PROBLEMS / f"{name}.toml").require_path().sample(120)
         self.inner = WaypointPath(base.position, base.orientation)
         super().__init__(self.inner.s_start, self.inner.s_end)
-        self.base_grid = trajectory.default_gridpoints(JointPath(PAPER, self))  # the grid of this path, no waypoints
+        self.base_grid = trajectory.default_gridpoints(
+            JointPath(PAPER, self)
+        )  # the grid of this path, no waypoints
         gaps = np.diff(self.base_grid)
         self.waypoint_s = self.base_grid[1:-1] + offset * (gaps[1:] if offset >= 0 else gaps[:-1])
 
@@ -385,7 +442,8 @@ class _Beside(BasePath):
 
 
 @pytest.mark.parametrize(
-    "name, offset", [("tilted_circle", 1e-4), ("figure_eight", 1e-3), ("pick_and_place", 1e-4), ("pick_and_place", -0.3)]
+    "name, offset",
+    [("tilted_circle", 1e-4), ("figure_eight", 1e-3), ("pick_and_place", 1e-4), ("pick_and_place", -0.3)],
 )
 def test_waypoints_beside_grid_points_plan(name, offset):
     """Waypoints a hair (or 0.3 steps) from the grid points; each of these failed in toppra
@@ -407,7 +465,8 @@ def test_waypoints_beside_grid_points_plan(name, offset):
 
 
 def test_toppra_parameter_is_scaled_to_drive_turns():
-    """toppra sees q(sigma) with s = s_start + scale sigma, the busiest drive turning about 1 rad per unit sigma."""
+    """toppra sees q(sigma) with s = s_start + scale sigma, the busiest drive turning about 1 rad per unit
+    sigma."""
     from rss_plan.planning.timing.optimal import _ScaledJointPath, _toppra_scale
 
     path = _Beside("tilted_circle", 0.0)
@@ -429,7 +488,8 @@ def test_waypoint_grid_merges_only_near_points():
 
     grid = np.linspace(0.0, 10.0, 11)
     merged = _merge_waypoints(grid, np.array([0.0, 2.3, 4.6, 7.0 + 1e-12, 9.9, 10.0]))
-    # 2.3 replaces 2 (0.3 steps), 4.6 replaces 5 (0.4 steps), 7 + 1e-12 replaces 7; 9.9 joins, the end 10 stays
+    # 2.3 replaces 2 (0.3 steps), 4.6 replaces 5 (0.4 steps), 7 + 1e-12 replaces 7; 9.9 joins, the end 10
+    # stays
     np.testing.assert_array_equal(merged, [0, 1, 2.3, 3, 4, 4.6, 6, 7.0 + 1e-12, 8, 9, 9.9, 10])
     assert _merge_waypoints(grid, np.array([0.0, 10.0])) is grid
 
@@ -455,8 +515,13 @@ def boundary_path():
     from rss_plan.kinematics.singularity import SingularityGuard
 
     # the crank-rod margin of plan_trajectory's default guard is kept, so the path plans
-    spec = RepairSpec(free=("x", "y", "z"), smoothness=1.0, fixed_endpoints=False, resolution=1e-2,
-                      singularity_margin=SingularityGuard().min_crank_rod_margin)
+    spec = RepairSpec(
+        free=("x", "y", "z"),
+        smoothness=1.0,
+        fixed_endpoints=False,
+        resolution=1e-2,
+        singularity_margin=SingularityGuard().min_crank_rod_margin,
+    )
     repaired = repair_poses(PAPER, helix, spec=spec)
     assert repaired.repaired, repaired.message
     return WaypointPath(repaired.positions, repaired.orientation)
@@ -529,13 +594,16 @@ def test_grid_refines_where_the_probe_missed_a_feature():
 
 
 def test_waypoint_csv_refuses_hostile_files_in_one_line(tmp_path):
-    """Cells over the csv limit, a duplicate column, an unrelated file (quoted only as a short excerpt), a device."""
+    """Cells over the csv limit, a duplicate column, an unrelated file (quoted only as a short excerpt), a
+    device."""
     from rss_plan.errors import ProblemFileError
     from rss_plan.io import MAX_CSV_CELL, read_waypoints_csv
 
     big = tmp_path / "big.csv"
     big.write_text("x,y,z,roll,pitch,yaw\n" + "1" * (MAX_CSV_CELL + 1) + ",0,0,0,0,0\n0,0,250,0,0,0\n")
-    with pytest.raises(ProblemFileError, match=r"big\.csv: line 2: not a CSV row .*at most 131072 characters"):
+    with pytest.raises(
+        ProblemFileError, match=r"big\.csv: line 2: not a CSV row .*at most 131072 characters"
+    ):
         read_waypoints_csv(big)
     dup = tmp_path / "dup.csv"
     dup.write_text("x,y,z,roll,pitch,yaw,x\n0,0,250,0,0,0,1\n0,0,251,0,0,0,1\n")
@@ -546,7 +614,9 @@ def test_waypoint_csv_refuses_hostile_files_in_one_line(tmp_path):
     other.write_text(secret + "\nsecond line\n")
     with pytest.raises(ProblemFileError, match=r"missing column 'x'") as err:
         read_waypoints_csv(other)
-    assert secret not in str(err.value) and len(str(err.value)) < 400 and "(4006 characters)" in str(err.value)
+    assert (
+        secret not in str(err.value) and len(str(err.value)) < 400 and "(4006 characters)" in str(err.value)
+    )
     cell = tmp_path / "cell.csv"
     cell.write_text("x,y,z,roll,pitch,yaw\n0,0,250,0,0,0\n" + "n" * 5000 + ",0,250,0,0,0\n")
     with pytest.raises(ProblemFileError, match=r"line 3, column 'x': not a number") as err:
