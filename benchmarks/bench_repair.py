@@ -134,10 +134,10 @@ def nearest_rows(platform: Platform, m: int = 150) -> list[Row]:
     return [
         Row(f"z-only helix ({m} wp): largest drop below projection [mm]", float(drop), 1.5 * need, "mm",
             f"ratio >= 1 ({drop / need:.3g} R; equal weights {drop_eq / need:.3g} R); " + note),
-        Row("z-only helix: largest move, 1 interval from a violation [mm]", float(max(near, 1e-12)), 1e-3, "mm",
-            f"ratio >= 1; equal weights {near_eq:.2g} mm"),
-        Row("z-only helix: largest move, 2+ intervals from a violation [mm]", float(max(far, 1e-12)), 1e-3, "mm",
-            f"ratio >= 1; equal weights {far_eq:.2g} mm"),
+        Row("z-only helix: largest move, 1 interval from a violation [mm]",
+            float(max(near, 1e-12)), 1e-3, "mm", f"ratio >= 1; equal weights {near_eq:.2g} mm"),
+        Row("z-only helix: largest move, 2+ intervals from a violation [mm]",
+            float(max(far, 1e-12)), 1e-3, "mm", f"ratio >= 1; equal weights {far_eq:.2g} mm"),
     ]  # fmt: skip
 
 

@@ -45,7 +45,9 @@ def read_text_bounded(path: Path, limit: int, *, unreadable: str, too_large: str
     >>> read_text_bounded(f.parent / "b.txt", 9, unreadable="?", too_large="big", not_utf8="bad")
     'fine'
     >>> try:
-    ...     read_text_bounded(f, 9, unreadable="?", too_large="big", not_utf8="byte 0x{byte:02x} on line {line}")
+    ...     read_text_bounded(
+    ...         f, 9, unreadable="?", too_large="big", not_utf8="byte 0x{byte:02x} on line {line}"
+    ...     )
     ... except ProblemFileError as exc:
     ...     str(exc).endswith("a.txt: byte 0xff on line 2")
     True

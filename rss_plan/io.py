@@ -384,13 +384,14 @@ def check_trajectory_rates(table: TrajectoryTable, where: str = "trajectory") ->
     --------
     >>> t = np.linspace(0.0, 1.0, 101)
     >>> th = np.tile(0.5 * t[:, None] ** 2, 6)
-    >>> ok = TrajectoryTable(t, np.zeros((101, 3)), np.zeros((101, 3)), th, np.tile(t[:, None], 6), np.ones((101, 6)))
+    >>> ok = TrajectoryTable(t, np.zeros((101, 3)), np.zeros((101, 3)), th,
+    ...                      np.tile(t[:, None], 6), np.ones((101, 6)))
     >>> check_trajectory_rates(ok)
     >>> check_trajectory_rates(TrajectoryTable(t, ok.position, ok.orientation, th, 0 * th, 0 * th), "t.csv")
     ... # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    rss_plan.errors.ProblemFileError: t.csv: samples 1-2, drive 1: theta changes at 0.005 rad/s on average, ...
+    rss_plan.errors.ProblemFileError: t.csv: samples 1-2, drive 1: theta changes at 0.005 rad/s...
     """
     t = np.asarray(table.t, dtype=float)
     if len(t) > MAX_TRAJECTORY_ROWS:
@@ -470,7 +471,8 @@ def read_trajectory_csv(path: str | Path, *, check_rates: bool = True) -> Trajec
     >>> read_trajectory_csv(write_trajectory_csv(Path(tempfile.mkdtemp()) / "t.csv", table)).t.tolist()
     [0.0, 0.1]
     >>> from rss_plan.platform.drive_map import DriveMap
-    >>> back = read_trajectory_csv(write_trajectory_csv(Path(tempfile.mkdtemp()) / "t.csv", table, DriveMap.servo_us()))
+    >>> out = Path(tempfile.mkdtemp()) / "t.csv"
+    >>> back = read_trajectory_csv(write_trajectory_csv(out, table, DriveMap.servo_us()))
     >>> back.drive_prefix, back.drive_values[0].tolist()
     ('command', [1500.0, 1500.0, 1500.0, 1500.0, 1500.0, 1500.0])
     """
@@ -565,7 +567,9 @@ def read_repair_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     --------
     >>> import tempfile
     >>> f = Path(tempfile.mkdtemp()) / "r.csv"
-    >>> _ = f.write_text(",".join(REPAIR_COLUMNS) + "\\n" + "0,0,240,0,0,0" + ",0" * 6 + "\\n1,0,240,0,0,0,nan" + ",0" * 5)
+    >>> _ = f.write_text(
+    ...     ",".join(REPAIR_COLUMNS) + "\\n" + "0,0,240,0,0,0" + ",0" * 6 + "\\n1,0,240,0,0,0,nan" + ",0" * 5
+    ... )
     >>> read_repair_csv(f)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...

@@ -518,7 +518,8 @@ def check_path(
     >>> from rss_plan.paths import HelixPath
     >>> helix = HelixPath(radius=20.0, omega=1.0, pitch=2.0, z0=250.0, s_start=0.0, s_end=12.0)
     >>> fast, dense = (check_path(Platform.paper(), helix, adaptive=a) for a in (True, False))
-    >>> fast.feasible == dense.feasible, abs(fast.limit.value - dense.limit.value) < 1e-9, fast.samples < dense.samples / 10
+    >>> same_limit = abs(fast.limit.value - dense.limit.value) < 1e-9
+    >>> fast.feasible == dense.feasible, same_limit, fast.samples < dense.samples / 10
     (True, True, True)
     """
     margin = finite_number(margin, "margin", lo=0.0)

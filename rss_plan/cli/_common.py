@@ -52,11 +52,11 @@ def writing(option: str, target):
 
     Examples
     --------
-    >>> with writing("--out", "/no/such/dir/t.csv"):
+    >>> with writing("--out", "/no/such/dir/t.csv"):  # doctest: +ELLIPSIS
     ...     raise FileNotFoundError(2, "No such file or directory", "/no/such/dir")
     Traceback (most recent call last):
     ...
-    rss_plan.errors.RSSPlanError: cannot write --out /no/such/dir/t.csv: /no/such/dir: No such file or directory
+    rss_plan.errors.RSSPlanError: cannot write --out /no/such/dir/t.csv: /no/such/dir: No such file...
     """
     try:
         yield

@@ -80,7 +80,9 @@ def describe_violation_value(note: dict) -> str:
 
     Examples
     --------
-    >>> describe_violation_value({"leg": 2, "s": 1.5, "theta": 1.7, "value": 187.4, "unit": "deg", "range": [0, 180]})
+    >>> describe_violation_value(
+    ...     {"leg": 2, "s": 1.5, "theta": 1.7, "value": 187.4, "unit": "deg", "range": [0, 180]}
+    ... )
     '  leg 2 at s=1.5: theta = 97.4028 deg, drive 187.4 deg (range [0, 180] deg)'
     """
     lo, hi = note["range"]

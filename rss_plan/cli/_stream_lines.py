@@ -242,7 +242,8 @@ def read_lines(stream: BinaryIO, limit: int = MAX_LINE_BYTES) -> Iterator[bytes 
     Examples
     --------
     >>> import io
-    >>> [x if isinstance(x, bytes) else x.cause.name for x in read_lines(io.BytesIO(b"ab\\n" + b"x" * 9 + b"\\nc"), 4)]
+    >>> stream = io.BytesIO(b"ab\\n" + b"x" * 9 + b"\\nc")
+    >>> [x if isinstance(x, bytes) else x.cause.name for x in read_lines(stream, 4)]
     [b'ab\\n', 'TOO_LONG', b'c']
     """
     while True:

@@ -268,7 +268,8 @@ def run_study(
     --------
     >>> from rss_plan.design.study import study_from_dict
     >>> s = study_from_dict({"design": {"method": "lhs", "samples": 2, "parameters": {"l2": [160, 176]},
-    ...                      "dexterity_points": 10}, "workspace": {"x": [-20, 20], "y": [-20, 20], "z": [230, 270], "step": 10.0}})
+    ...                      "dexterity_points": 10},
+    ...                      "workspace": {"x": [-20, 20], "y": [-20, 20], "z": [230, 270], "step": 10.0}})
     >>> r = run_study(s)
     >>> [row["design_id"] for row in r.rows], r.evaluated, r.status_counts()["ok"]
     ([0, 1, 2], 3, 3)

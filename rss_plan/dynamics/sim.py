@@ -673,7 +673,8 @@ def simulate(
     >>> from rss_plan.io import TrajectoryTable
     >>> p = Platform.paper()
     >>> th = np.tile(ik(p, [0, 0, 250]).theta, (2, 1))
-    >>> tab = TrajectoryTable(np.array([0, 0.01]), np.tile([0, 0, 250.0], (2, 1)), np.zeros((2, 3)), th, 0 * th, 0 * th)
+    >>> tab = TrajectoryTable(np.array([0, 0.01]), np.tile([0, 0, 250.0], (2, 1)), np.zeros((2, 3)),
+    ...                       th, 0 * th, 0 * th)
     >>> rig = DynamicsModel(PayloadBody(1.0), CrankBody(0.03, 30.0, 4e-5), RodBody(0.01))
     >>> r = simulate(p, rig, tab, ramp_s=0.2, settle_s=0.3)
     >>> r.status.value, bool(r.position_error.max() < 0.05), bool(r.torque_error_ratio < 0.01)

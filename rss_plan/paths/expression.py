@@ -64,10 +64,10 @@ class Expression:
     >>> f = Expression("30 * sin(0.4 * s)")
     >>> float(f(np.array([0.0]))[0]), float(f.derivative()(np.array([0.0]))[0])
     (0.0, 12.0)
-    >>> Expression("__import__('os')")
+    >>> Expression("__import__('os')")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: unknown function '__import__'; allowed: sin, cos, tan, exp, log, sqrt, asin, acos, atan, sinh, cosh, tanh
+    ValueError: unknown function '__import__'; allowed: sin, cos, tan, exp, log, sqrt, asin, acos, ...
     """
 
     def __init__(self, text: str | float):

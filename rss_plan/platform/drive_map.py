@@ -256,10 +256,10 @@ class DriveMap:
 
         Examples
         --------
-        >>> DriveMap.servo_us().to_command(np.full(6, 2.0))
+        >>> DriveMap.servo_us().to_command(np.full(6, 2.0))  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
-        rss_plan.errors.CommandRangeError: drive 1: theta = 2 rad gives 2136.62 us, outside the valid range [1000, 2000] us
+        rss_plan.errors.CommandRangeError: drive 1: theta = 2 rad gives 2136.62 us, outside the valid range...
         >>> DriveMap.servo_us().to_command(np.full(6, 2.0), checked=False).round(2).tolist()[0]
         2136.62
         """
@@ -375,11 +375,12 @@ class DriveMap:
 
         Examples
         --------
-        >>> DriveMap.servo_us().check_covers(np.tile([-np.pi / 2, np.pi / 2], (6, 1)))
-        >>> DriveMap.servo_us(upper_us=1900).check_covers(np.tile([-np.pi / 2, np.pi / 2], (6, 1)))  # doctest: +ELLIPSIS
+        >>> half_turn = np.tile([-np.pi / 2, np.pi / 2], (6, 1))
+        >>> DriveMap.servo_us().check_covers(half_turn)
+        >>> DriveMap.servo_us(upper_us=1900).check_covers(half_turn)  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
-        rss_plan.errors.CommandRangeError: drive 1: drive range [-1.5708, 1.5708] rad needs commands [1000, 2000] us, ...
+        rss_plan.errors.CommandRangeError: drive 1: drive range [-1.5708, 1.5708] rad needs commands...
         """
         limits = np.asarray(drive_limits, dtype=float).reshape(N_DRIVES, 2)
         ends = self.offset[:, None] + (self.sign * self.scale)[:, None] * limits

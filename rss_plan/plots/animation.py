@@ -112,7 +112,8 @@ def rig_animation(
     >>> p = Platform.paper()
     >>> z = np.linspace(240.0, 260.0, 11)[:, None]
     >>> pos = np.hstack([0 * z, 0 * z, z])
-    >>> tr = SimpleNamespace(t=np.linspace(0.0, 0.2, 11), position=pos, orientation=0 * pos, theta=ik(p, pos).theta)
+    >>> tr = SimpleNamespace(t=np.linspace(0.0, 0.2, 11), position=pos, orientation=0 * pos,
+    ...                      theta=ik(p, pos).theta)
     >>> rig_animation(p, tr, Path(tempfile.mkdtemp()) / "rig.gif", gif=GifOptions(fps=10)).suffix
     '.gif'
     """

@@ -70,7 +70,10 @@ def torque_map_figure(tmap, path: str | Path, z: float | None = None, *, title: 
     )
     fig.suptitle(
         title
-        or f"Holding torque over the operating zone: payload {tmap.payload_mass:g} kg, limit {limit_text}; torque zone {100 * tmap.fraction_of_zone:.1f} % of the zone",
+        or (
+            f"Holding torque over the operating zone: payload {tmap.payload_mass:g} kg, limit {limit_text}; "
+            f"torque zone {100 * tmap.fraction_of_zone:.1f} % of the zone"
+        ),
         fontsize=11,
     )
     return save(fig, path)

@@ -290,7 +290,8 @@ def trajectory_figures(
     >>> from rss_plan import MotionLimits, Platform
     >>> from rss_plan.paths import LinePath
     >>> from rss_plan.planning.timing.optimal import plan_trajectory
-    >>> r = plan_trajectory(Platform.paper(), LinePath([0, 0, 240], [20, 0, 245]), MotionLimits(2.0, 20.0, 400.0))
+    >>> r = plan_trajectory(Platform.paper(), LinePath([0, 0, 240], [20, 0, 245]),
+    ...                     MotionLimits(2.0, 20.0, 400.0))
     >>> [p.name for p in trajectory_figures(r, Platform.paper(), tempfile.mkdtemp(), name="line")]
     ['line_path.png', 'line_angles.png', 'line_profiles.png']
     """

@@ -170,7 +170,8 @@ class Problem:
 
         Examples
         --------
-        >>> problem_from_dict({"path": {"kind": "line", "start": [0, 0, 240], "end": [10, 0, 240]}}).require_path().kind
+        >>> line = {"kind": "line", "start": [0, 0, 240], "end": [10, 0, 240]}
+        >>> problem_from_dict({"path": line}).require_path().kind
         'line'
         """
         if self.path is None:

@@ -294,8 +294,8 @@ def grid_error(
 
     Examples
     --------
-    >>> grid_error((-130, 130), (-130, 130), (210, 290), 0.01)
-    'a grid of 5,409,092,060,001 points is too large (at most 1,000,000,000); use a larger step or smaller ranges'
+    >>> grid_error((-130, 130), (-130, 130), (210, 290), 0.01)  # doctest: +ELLIPSIS
+    'a grid of 5,409,092,060,001 points is too large (at most 1,000,000,000); use a larger step...'
     """
     total = grid_points(x, y, z, step)
     if total > MAX_GRID_POINTS:

@@ -224,7 +224,9 @@ def leg_closeness(platform: Platform, theta, positions, orientation=None) -> np.
     --------
     >>> p = Platform.paper()
     >>> near = [0.0, 0.0, 288.0]  # just below the zone's top on the axis
-    >>> float(leg_closeness(p, ik(p, [0, 0, 250]).theta, [0, 0, 250]).max()), bool(leg_closeness(p, ik(p, near).theta, near).min() > 0.5)
+    >>> home = [0, 0, 250]
+    >>> at_home = float(leg_closeness(p, ik(p, home).theta, home).max())
+    >>> at_home, bool(leg_closeness(p, ik(p, near).theta, near).min() > 0.5)
     (0.0, True)
     """
     theta, positions, orientation = _batch(theta, positions, orientation)

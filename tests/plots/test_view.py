@@ -22,7 +22,7 @@ from rss_plan.rigs.scene import MAX_FRAMES, check_trajectory, decimate, leg_clos
 
 plotly = pytest.importorskip("plotly", reason="the view extra (plotly) is not installed")
 
-from rss_plan.plots.view import (
+from rss_plan.plots.view import (  # noqa: E402
     DYNAMIC_TRACE_NAMES,
     LEG_TRACE_NAMES,
     figure,

@@ -93,8 +93,8 @@ class _Interval:
         return self.path.evaluate(s)
 
 
-def interval_drop(platform: Platform, positions, orientation, j: int, *, resolution: float = 1e-3, tolerance: float = 1e-6,
-                  most: float = 10.0) -> float:  # fmt: skip
+def interval_drop(platform: Platform, positions, orientation, j: int, *, resolution: float = 1e-3,
+                  tolerance: float = 1e-6, most: float = 10.0) -> float:  # fmt: skip
     """The z drop of waypoints j and j + 1 (together, the rest kept) that makes interval [j, j + 1] feasible
     [mm].
 
@@ -122,7 +122,8 @@ def interval_drop(platform: Platform, positions, orientation, j: int, *, resolut
     Examples
     --------
     >>> z = [270.0, 288.0, 288.3, 280.0]
-    >>> round(interval_drop(Platform.paper(), np.column_stack([0 * np.array(z), 0 * np.array(z), z]), None, 1), 3)
+    >>> pos = np.column_stack([0 * np.array(z), 0 * np.array(z), z])
+    >>> round(interval_drop(Platform.paper(), pos, None, 1), 3)
     1.52
     """
     from ...paths import WaypointPath

@@ -899,7 +899,8 @@ def repair_path(platform: Platform, path: TaskPath, spec: RepairSpec | None = No
     --------
     >>> from rss_plan.paths import LinePath
     >>> line = LinePath([0.0, 0.0, 270.0], [0.0, 0.0, 295.0])  # leaves the zone at z = 288.38 mm
-    >>> r = repair_path(Platform.paper(), line, RepairSpec(free=("z",), fixed_endpoints=False, samples=6), interpolate=False)
+    >>> spec = RepairSpec(free=("z",), fixed_endpoints=False, samples=6)
+    >>> r = repair_path(Platform.paper(), line, spec, interpolate=False)
     >>> r.status.value, round(float(r.positions[-1, 2]), 2)
     ('repaired', 288.38)
     """
@@ -930,6 +931,8 @@ def repair_path(platform: Platform, path: TaskPath, spec: RepairSpec | None = No
     )
     nan = np.full_like(result.positions, np.nan)
     return dataclasses.replace(
-        result, status=RepairStatus.NO_REPAIR, reason=reason, message=message, positions=readonly(nan), orientation=readonly(nan),
-        theta=readonly(np.full_like(result.theta, np.nan)), check=task, binding=tuple(v.describe() for v in task.violations),
+        result, status=RepairStatus.NO_REPAIR, reason=reason, message=message,
+        positions=readonly(nan), orientation=readonly(nan),
+        theta=readonly(np.full_like(result.theta, np.nan)), check=task,
+        binding=tuple(v.describe() for v in task.violations),
     )  # fmt: skip

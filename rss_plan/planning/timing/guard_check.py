@@ -64,7 +64,8 @@ def first_guard_violation(
     Examples
     --------
     >>> from rss_plan.paths import LinePath
-    >>> first_guard_violation(Platform.paper(), LinePath([0, 0, 240], [10, 0, 250]), SingularityGuard()) is None
+    >>> line = LinePath([0, 0, 240], [10, 0, 250])
+    >>> first_guard_violation(Platform.paper(), line, SingularityGuard()) is None
     True
     """
     if not guard.active:

@@ -225,7 +225,8 @@ def drive_third_derivative(
     >>> from rss_plan.kinematics.core import drive_derivatives
     >>> from rss_plan.paths import LinePath
     >>> smp = LinePath([0, 0, 240], [0, 0, 260]).evaluate([0.5])
-    >>> q = drive_derivatives(Platform.paper(), smp.position, smp.orientation, smp.d_position, smp.omega, smp.dd_position, smp.d_omega)
+    >>> q = drive_derivatives(Platform.paper(), smp.position, smp.orientation, smp.d_position, smp.omega,
+    ...                       smp.dd_position, smp.d_omega)
     >>> drive_third_derivative(Platform.paper(), smp, *q, np.zeros((1, 3)), np.zeros((1, 3))).shape
     (1, 6)
     """
@@ -512,7 +513,8 @@ def solve_jerk_timing(
     >>> jp = JointPath(Platform.paper(), LinePath([0, 0, 240], [10, 0, 250]))
     >>> grid = np.linspace(0.0, 1.0, 5)
     >>> warm = _SmoothedTiming(_ConstAccelTiming(grid, np.array([0.0, 2.0, 2.0, 2.0, 0.0])), 0.1)
-    >>> sol = solve_jerk_timing(jp, MotionLimits(2.0, 20.0, 400.0), warm, 1.0, options=JerkOptions(intervals=20))
+    >>> sol = solve_jerk_timing(jp, MotionLimits(2.0, 20.0, 400.0), warm, 1.0,
+    ...                         options=JerkOptions(intervals=20))
     >>> sol.success, bool(sol.timing.duration < warm.duration)
     (True, True)
     """

@@ -165,9 +165,9 @@ def jerk_nlp(
         ca.vertcat(ca.DM.zeros(3, n), pm[_JERK_INTERVAL_PAR - 1, :])
     )  # dt_ref of each interval, at D
     f = ca.dot(x[: 4 * n], weight) * glob[_JERK_GLOBAL_PAR - 1]
-    # Derivatives by hand (as for the repair NLP, :mod:`rss_plan.planning.repair.nlp`): per-interval SX derivatives, mapped, placed by
-    # constant selection matrices (interval i sees knots i and i + 1); nlpsol's own MX Hessian takes
-    # about half a millisecond per interval to build.
+    # Derivatives by hand (as for the repair NLP, :mod:`rss_plan.planning.repair.nlp`): per-interval SX
+    # derivatives, mapped, placed by constant selection matrices (interval i sees knots i and i + 1);
+    # nlpsol's own MX Hessian takes about half a millisecond per interval to build.
     select = _jerk_selection(n)
     select_end = ca.DM(ca.Sparsity.triplet(2, nx, [0, 1], [4 * n, 4 * n + 1]), 1.0)
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.size1())
@@ -207,7 +207,8 @@ def jerk_nlp(
             ["triu_hess_gamma_x_x"],
         ),
     }
-    # MUMPS, exact Hessian; a monotone barrier from mu = 1e-3 takes fewer iterations than the adaptive one from the warm start
+    # MUMPS, exact Hessian; a monotone barrier from mu = 1e-3 takes fewer iterations than the adaptive one
+    # from the warm start
     ipopt = {
         "print_level": 0,
         "sb": "yes",

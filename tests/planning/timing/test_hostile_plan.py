@@ -21,7 +21,8 @@ LINE = '[path]\nkind = "line"\nstart = [0, 0, 240]\nend = [10, 0, 240]\n'
 
 def run_cli(*args, cwd=None, timeout=240):
     done = subprocess.run(
-        rss_plan_command(*args), capture_output=True, text=True, timeout=timeout, preexec_fn=limit_memory, cwd=cwd,
+        rss_plan_command(*args), capture_output=True, text=True, timeout=timeout,
+        preexec_fn=limit_memory, cwd=cwd,
     )  # fmt: skip
     assert "Traceback" not in done.stderr, done.stderr[-3000:]
     return done
