@@ -33,6 +33,7 @@ class CueMethod(str, enum.Enum):
     """How cue poses are made from telemetry; the value is the ``[cueing] method`` string."""
 
     WASHOUT = "washout"  # classical washout (Reid and Nahon) with tilt coordination
+    MPC = "mpc"  # model-predictive cueing with the exact IK as its constraint (:mod:`.mpc`)
 
 
 def _per_axis(value, n: int, name: str, *, positive: bool = False, nonnegative: bool = False) -> np.ndarray:
@@ -147,6 +148,8 @@ class CueConfig:
         The pose cues are made about: x, y, z [mm], roll, pitch, yaw [rad].
     washout : WashoutConfig
         Used by ``method = "washout"``.
+    mpc : MPCConfig or None
+        Used by ``method = "mpc"`` (:class:`rss_plan.cueing.mpc.MPCConfig`; None: its defaults).
     margin : float
         Drive-limit margin the workspace limiter keeps [rad] (file key ``margin_deg``).
     timeout : float
@@ -161,6 +164,7 @@ class CueConfig:
     method: CueMethod = CueMethod.WASHOUT
     neutral: np.ndarray = (0.0, 0.0, 250.0, 0.0, 0.0, 0.0)
     washout: WashoutConfig = field(default_factory=WashoutConfig)
+    mpc: object = None
     margin: float = math.radians(1.0)
     timeout: float = 0.25
     max_acceleration: float = 100.0
@@ -175,6 +179,11 @@ class CueConfig:
                 f"got {neutral.tolist()}"
             )
         object.__setattr__(self, "neutral", readonly(neutral))
+        if self.mpc is not None:
+            from .mpc import MPCConfig  # only when one is given: the problem reader stays light
+
+            if not isinstance(self.mpc, MPCConfig):
+                raise ValueError(f"mpc: expected an MPCConfig or None, got {type(self.mpc).__name__}")
         for name, lo, hi in (
             ("margin", 0.0, math.pi / 4),
             ("timeout", 1e-3, 3600.0),

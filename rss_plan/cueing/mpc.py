@@ -597,6 +597,14 @@ class MPCCueing:
         self._solve(np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0], (self._n, 1)))  # warm-up: a first working set
         self.counters = MPCCounters()
 
+    @property
+    def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The present pose deviation q (6,), its rate (6,) and the last cycle's input (6,) (SI; copies).
+
+        The last cycle went from the state before it by ``q + qd s + u s^2 / 2`` (s up to 1 / rate_hz).
+        """
+        return self._q.copy(), self._qd.copy(), self._u_last.copy()
+
     # ------------------------------------------------------------ one cycle
     def _plan_input(self, plan: _Plan, cycle: int) -> np.ndarray:
         idx = (cycle - plan.start) // self._m

@@ -61,8 +61,20 @@ class CueModel(Protocol):
     def reset(self) -> None: ...
 
 
-#: ``[cueing] method`` -> the model's factory (a new method: a :class:`CueMethod` member and an entry here).
-METHODS: dict[CueMethod, Callable[[CueConfig], CueModel]] = {CueMethod.WASHOUT: Washout}
+def _washout(config: CueConfig, platform: Platform, limits: MotionLimits, record=None) -> Washout:
+    return Washout(config)
+
+
+def _mpc(config: CueConfig, platform: Platform, limits: MotionLimits, record=None) -> CueModel:
+    from .mpc_method import MPCCueModel  # casadi only when the MPC is used
+
+    return MPCCueModel(config, platform, limits, record)
+
+
+#: ``[cueing] method`` -> the model's factory ``(config, platform, limits, record)``, ``record`` the
+#: whole drive ``(t (m,), ax..wz (m, 6))`` when known (a file), else None (a new method: a
+#: :class:`CueMethod` member and an entry here).
+METHODS: dict[CueMethod, Callable[..., CueModel]] = {CueMethod.WASHOUT: _washout, CueMethod.MPC: _mpc}
 
 
 class CueStatus(enum.Enum):
@@ -129,6 +141,8 @@ class CueResult:
         Cue poses the streamer refused (the motion went on toward the one before).
     setpoints : SetpointLog
         Every streamed setpoint (arrays).
+    counters : MPCCounters or None
+        ``method = "mpc"``: the MPC's solves, misses and solve times over the run; else None.
     """
 
     status: CueStatus
@@ -144,6 +158,7 @@ class CueResult:
     neutral: tuple
     stream_rejected: int
     setpoints: SetpointLog
+    counters: object = None
 
     @property
     def limited_fraction(self) -> float:
@@ -164,12 +179,16 @@ class CueSession:
     on_event : callable, optional
         Called with a dict per event: ``{"event": "rejected", "line": N, "reason": ...}`` for a
         refused sample or cue, ``{"event": "neutral", "reason": ...}``, and the streamer's events.
+    record : tuple of (ndarray (m,), ndarray (m, 6)), optional
+        The whole drive when known (its times and ax..wz): the MPC reads the future from it.
     """
 
-    def __init__(self, streamer: Streamer, config: CueConfig, *, on_setpoint=None, on_event=None):
+    def __init__(
+        self, streamer: Streamer, config: CueConfig, *, on_setpoint=None, on_event=None, record=None
+    ):
         self.s = streamer
         self.config = config
-        self.model = METHODS[config.method](config)
+        self.model = METHODS[config.method](config, streamer.platform, streamer.limits, record)
         self.limiter = WorkspaceLimiter(
             streamer.platform,
             config.neutral,
@@ -351,6 +370,7 @@ class CueSession:
             tuple(self.neutral_events),
             self.stream_rejected,
             self.log.arrays(),
+            getattr(self.model, "counters", None),
         )
 
 
@@ -402,6 +422,16 @@ def _samples(telemetry) -> Iterable[TelemetrySample | SampleRefusal]:
             )
         return (TelemetrySample(float(t[k]), a[k], w[k], k + 1) for k in range(n))
     return telemetry
+
+
+def _record(samples: list, checker: SampleChecker):
+    """The samples the checker accepts: times (m,) and ax..wz (m, 6), increasing; None when none."""
+    t, v = [], []
+    for s in samples:
+        if isinstance(s, TelemetrySample) and checker.check(s) is None:
+            t.append(s.t)
+            v.append(np.concatenate([s.a, s.w]))
+    return (np.array(t), np.array(v)) if t else None
 
 
 def cue(
@@ -460,7 +490,11 @@ def cue(
         streamer = Streamer(platform, limits, period, initial_pose=n, target_timeout=2 * config.timeout)
     elif streamer.platform is not platform:
         raise ValueError("the streamer drives another platform than the one given")
-    session = CueSession(streamer, config, on_setpoint=on_setpoint, on_event=on_event)
+    record = None
+    if config.method is CueMethod.MPC:  # the future known: the whole record first
+        telemetry = list(_samples(telemetry))
+        record = _record(telemetry, SampleChecker(config.max_acceleration, config.max_angular_velocity))
+    session = CueSession(streamer, config, on_setpoint=on_setpoint, on_event=on_event, record=record)
     t0 = None
     for sample in _samples(telemetry):
         timed = isinstance(sample, TelemetrySample) and math.isfinite(sample.t)

@@ -3,7 +3,7 @@
 ``[cueing]`` (method, neutral / neutral_deg, margin_deg, timeout_s, max_acceleration,
 max_angular_velocity), ``[cueing.translation]`` (gain, omega, zeta, omega_b),
 ``[cueing.tilt]`` (gain, omega, zeta, rate_limit_deg_s) and ``[cueing.rotation]`` (gain, omega,
-zeta). A filter parameter is one number, a list of one, or one per axis (three for translation
+zeta); ``[cueing.mpc]`` (:class:`rss_plan.cueing.mpc.MPCConfig`'s fields). A filter parameter is one number, a list of one, or one per axis (three for translation
 and rotation, two for the tilt); see ``problems/README.md``.
 """
 
@@ -99,10 +99,16 @@ def read_cueing(data: object, where: str, home: np.ndarray) -> CueConfig:
         sub = t.raw(name)
         if sub is not None:
             channels[name] = _channel(TableReader(sub, f"cueing.{name}", where), name)
+    mpc = t.raw("mpc")
+    if mpc is not None:
+        from ..cueing.mpc import MPCConfig  # only with the table: reading a problem stays light
+
+        mpc = MPCConfig.from_table(mpc, f"{where}: [cueing.mpc]")
     kwargs = dict(
         method=CueMethod(method),
         neutral=neutral,
         washout=WashoutConfig(**channels),
+        mpc=mpc,
         margin=math.radians(t.number("margin_deg", 1.0, nonnegative=True, hi=45.0, unit=" deg")),
         timeout=t.number("timeout_s", 0.25, lo=1e-3, hi=3600.0, unit=" s"),
         max_acceleration=t.number("max_acceleration", 100.0, lo=1e-3, hi=1e4, unit=" m/s^2"),
