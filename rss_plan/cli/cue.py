@@ -126,6 +126,10 @@ def _main(args) -> int:
     }
     if latency is not None and latency.size:
         report["latency_p99_ms"] = float(np.percentile(latency, 99) * 1e3)
+    if result.counters is not None:
+        report["mpc"] = _mpc_report(result.counters)
+        if spec is None:  # a file: the classical washout of the same file's tables on the same drive
+            report["washout"] = _washout_report(problem, args.telemetry)
     if args.json:
         print(dump_json(report))
     else:
@@ -162,6 +166,45 @@ def stream_cues(problem, streamer, telemetry: str, spec, duration: float, *, on_
     return run_live(session, UdpSource(spec, rate_hz=100), duration)
 
 
+def _mpc_report(counters) -> dict:
+    p = counters.percentiles(cpu=True)
+    return {
+        "solves": counters.solves,
+        "misses": counters.misses,
+        "solver_failures": counters.solver_failures,
+        "deadline_misses": counters.deadline_misses,
+        "check_failures": counters.check_failures,
+        "limit_breaks": counters.limit_breaks,
+        "solve_ms_p50_p95_p99": [None if math.isnan(v) else v for v in p],  # thread CPU time
+    }
+
+
+def _washout_report(problem, telemetry: str) -> dict:
+    """The classical washout (``[cueing.*]`` of the same file) cued on the same file, its felt-motion RMSE."""
+    import dataclasses
+
+    from ..cueing.config import CueMethod
+    from ..cueing.report import felt_motion
+    from ..cueing.run import cue
+    from ..cueing.telemetry import read_telemetry_file
+
+    config = dataclasses.replace(problem.cueing, method=CueMethod.WASHOUT)
+    streamer = Streamer.from_problem(problem, initial_pose=config.neutral)
+    result = cue(problem.platform, read_telemetry_file(telemetry), config, streamer=streamer)
+    felt = felt_motion(result)
+    return {
+        "status": result.status.value,
+        "force_rmse": felt.force_rmse.tolist(),
+        "rate_rmse": felt.rate_rmse.tolist(),
+        "limited_fraction": felt.limited_fraction,
+        "peak_limit_use": _limit_use(problem.platform, result.setpoints.theta),
+    }
+
+
+def _norm(v) -> float:
+    return math.sqrt(sum(x * x for x in v))
+
+
 def _count(refused) -> dict:
     counts: dict[str, int] = {}
     for r in refused:
@@ -196,4 +239,24 @@ def _print_report(r: dict) -> None:
     ]
     if "latency_p99_ms" in r:
         lines.append(f"  telemetry to setpoint latency p99 {r['latency_p99_ms']:.3g} ms")
+    if "mpc" in r:
+        m = r["mpc"]
+        p = ["nan" if v is None else f"{v:.3g}" for v in m["solve_ms_p50_p95_p99"]]
+        lines.append(
+            f"  solve ms p50/p95/p99 = {p[0]}/{p[1]}/{p[2]} (CPU); {m['misses']} misses of {m['solves']} "
+            f"cycles (failed {m['solver_failures']}, late {m['deadline_misses']}, refused "
+            f"{m['check_failures']}); {m['limit_breaks']} fallbacks outside a limit"
+        )
+    if "washout" in r:
+        wo = r["washout"]
+        for name, force, rate in (("mpc", f, w), ("washout", wo["force_rmse"], wo["rate_rmse"])):
+            lines.append(
+                f"  {name:7s} felt RMSE: specific force {_norm(force):.4g} m/s^2 "
+                f"({', '.join(f'{v:.3g}' for v in force)}), angular velocity "
+                f"{math.degrees(_norm(rate)):.4g} deg/s ({', '.join(f'{math.degrees(v):.3g}' for v in rate)})"
+            )
+        lines.append(
+            f"  mpc / washout: specific force {_norm(f) / _norm(wo['force_rmse']):.3g}x, angular velocity "
+            f"{_norm(w) / max(_norm(wo['rate_rmse']), 1e-300):.3g}x"
+        )
     print("\n".join(lines), file=sys.stderr)

@@ -110,7 +110,7 @@ class MPCCueModel:
         return future[0], future
 
     def step(self, t: float, a, w) -> MPCStep:
-        """The cue at ``t`` [s] of the sample ``a`` (3,) [m/s^2], ``w`` (3,) [rad/s] (checked by the caller)."""
+        """The cue at ``t`` [s] of the sample ``a`` (3,) [m/s^2] and ``w`` (3,) [rad/s], checked already."""
         latest = np.concatenate([np.asarray(a, dtype=float), np.asarray(w, dtype=float)])
         if self._t0 is None:
             self._t0 = t

@@ -3,7 +3,8 @@
 ``[cueing]`` (method, neutral / neutral_deg, margin_deg, timeout_s, max_acceleration,
 max_angular_velocity), ``[cueing.translation]`` (gain, omega, zeta, omega_b),
 ``[cueing.tilt]`` (gain, omega, zeta, rate_limit_deg_s) and ``[cueing.rotation]`` (gain, omega,
-zeta); ``[cueing.mpc]`` (:class:`rss_plan.cueing.mpc.MPCConfig`'s fields). A filter parameter is one number, a list of one, or one per axis (three for translation
+zeta); ``[cueing.mpc]`` (the fields of :class:`rss_plan.cueing.mpc.MPCConfig`).
+A filter parameter is one number, a list of one, or one per axis (three for translation
 and rotation, two for the tilt); see ``problems/README.md``.
 """
 
