@@ -37,6 +37,12 @@ from rss_plan.cueing.mpc import GRAVITY, MPCConfig, cue_drive, felt_motion  # no
 
 RATE = 50.0
 
+#: A longer horizon (2.8 s) with per-axis angular weights: nearer the issue's 0.7x, but its solves are
+#: not real time on this machine (p99 15 to 18 ms CPU), so it runs without a deadline, off line.
+LONG_HORIZON = dict(
+    horizon_steps=35, input_blocks=10, raw_angular_weight=(520.0, 520.0, 520.0), deadline_ms=math.inf
+)
+
 
 def _pulse(t, t0, t1, ramp):
     up = np.clip((t - t0) / ramp, 0, 1)
@@ -196,7 +202,17 @@ def run(quick: bool = False, plot: bool = False) -> list[Row]:
     )
     if plot:
         _plot(t, v, wo_poses, result)
+    long = cue_drive(platform, limits, t, v, MPCConfig(**LONG_HORIZON), neutral)
+    long_sf, long_w = rmse(long.t, long.vehicle, long.poses)
+    long_ok = feasible(platform, limits, long.t, long.poses)
+    print(
+        f"mpc, 2.8 s horizon, no deadline: sf RMSE {long_sf:.3f} m/s^2, w RMSE {long_w:.4f} rad/s, limits "
+        f"kept {long_ok}; solve ms p99 {long.counters.percentiles(cpu=True)[2]:.2f} cpu",
+        file=sys.stderr,
+    )
     return [
+        Row("mpc 2.8 s horizon (off line): sf RMSE", long_sf, wo_sf, "m/s^2", "washout/mpc >= 1.43 (0.7x)"),
+        Row("mpc 2.8 s horizon (off line): w RMSE", long_w, wo_w, "rad/s", "washout/mpc >= 0.91 (1.1x)"),
         Row("mpc cueing: felt specific-force RMSE", mpc_sf, wo_sf, "m/s^2", "washout/mpc >= 1.43 (0.7x)"),
         Row("mpc cueing: felt angular-velocity RMSE", mpc_w, wo_w, "rad/s", "washout/mpc >= 0.91 (1.1x)"),
         Row("mpc cueing: solve p99 (cpu)", p99, 10.0, "ms", "10 ms / p99 >= 1"),
