@@ -102,7 +102,8 @@ class HomeFramePath(BasePath):
         home = as_float_array(home, "home pose")
         if home.shape != (6,) or not np.isfinite(home).all():
             raise ValueError(f"expected a finite home pose of shape (6,), got shape {home.shape}")
-        super().__init__(path.s_start, path.s_end, path.waypoint_s, path.max_speed)
+        super().__init__(path.s_start, path.s_end, path.waypoint_s)
+        self.max_speed = path.max_speed
         self.kind = path.kind
         self.relative = path
         self.home = readonly(home)

@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _device_emulators import MaestroEmulator
 
 from rss_plan import crank_tips, ik, load_problem
 from rss_plan.cli import main
 
 from _cli import limit_memory, rss_plan_command
+from _device_emulators import MaestroEmulator
 
 HOBBY = Path(__file__).resolve().parents[2] / "problems" / "hobby_horns.toml"
 RATE = 100.0

@@ -345,7 +345,10 @@ def test_nsga2_resumes_to_the_same_rows(tmp_path):
             r"not both",
         ),
         ({"design": {"orientations_deg": [[0, 0]]}}, r"must be a list of 3 numbers"),
-        ({"design": {"nsga2": {"population": 2}}}, r"\[design.nsga2\] population: must be an integer >= 4"),
+        (
+            {"design": {"nsga2": {"population": 2}}},
+            r"\[design.nsga2\] population: must be an integer from 4 to",
+        ),
         ({"design": {}, "workspace": {"stepp": 2.0}}, r"\[workspace\] stepp: unknown key"),
         ({"workspace": {}}, r"needs a \[design\] table"),
     ],

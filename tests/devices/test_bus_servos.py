@@ -7,11 +7,12 @@ import time
 
 import numpy as np
 import pytest
-from _device_emulators import DynamixelEmulator, FeetechEmulator, dynamixel_crc
 
 from rss_plan import MotionLimits
 from rss_plan.devices import DeviceError, DeviceFault, DeviceKind, DeviceLink, DeviceSpec, make_device
 from rss_plan.platform.drive_map import DriveMap
+
+from _device_emulators import DynamixelEmulator, FeetechEmulator, dynamixel_crc
 
 COUNTS = DriveMap.encoder(4096, offset_counts=2048, sign=[1, -1, 1, -1, 1, -1], lower=1024, upper=3072)
 LIMITS = MotionLimits(2.0, 20.0, 400.0)

@@ -9,12 +9,13 @@ import time
 
 import numpy as np
 import pytest
-from _device_emulators import Motion4SimEmulator, TemplateEmulator
 
 from rss_plan.devices import DeviceError, DeviceKind, DeviceLink, DeviceSpec, make_device
 from rss_plan.devices.frames import Template, direct_frame, position_frame
 from rss_plan.platform.drive_map import DriveMap
 from rss_plan.problem import problem_from_dict
+
+from _device_emulators import Motion4SimEmulator, TemplateEmulator
 
 SERVO = DriveMap.servo_us(sign=[1, -1, 1, -1, 1, -1])
 

@@ -8,7 +8,6 @@ import time
 
 import numpy as np
 import pytest
-from _device_emulators import MaestroEmulator
 
 from rss_plan.devices import DeviceError, DeviceFault, DeviceKind, DeviceLink, DeviceSpec, make_device
 from rss_plan.devices.maestro import (
@@ -20,6 +19,8 @@ from rss_plan.devices.maestro import (
     set_target,
 )
 from rss_plan.platform.drive_map import DriveMap
+
+from _device_emulators import MaestroEmulator
 
 LEGS = (0, 1, 2, 3, 4, 5)
 SERVO = DriveMap.servo_us(sign=[1, -1, 1, -1, 1, -1])

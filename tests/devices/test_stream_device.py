@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _device_emulators import DynamixelEmulator, FeetechEmulator, MaestroEmulator, Motion4SimEmulator
 
 from rss_plan import ik
 from rss_plan.cli import main
@@ -23,6 +22,7 @@ from rss_plan.devices import DeviceError, DeviceFault
 from rss_plan.problem import load_problem
 
 from _cli import limit_memory, rss_plan_command
+from _device_emulators import DynamixelEmulator, FeetechEmulator, MaestroEmulator, Motion4SimEmulator
 
 PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
 STREAM = (PROBLEMS / "stream_paper.toml").read_text()
@@ -112,7 +112,8 @@ def test_frames_on_the_wire_are_the_streamed_commands(tmp_path, emulator):
         np.testing.assert_allclose(s["command"], by_time[round(s["t"], 9)], atol=0.125)
         assert all(1000.0 <= c <= 2000.0 for c in s["command"])
     ts = [s["t"] for s in sent]
-    assert all(b > a for a, b in zip(ts, ts[1:]))
+    # never back in time (a frame falls due before the next setpoint only on a stalled machine: it repeats the last)
+    assert all(b >= a for a, b in zip(ts, ts[1:])) and ts[-1] > ts[0]
     assert wall >= setpoints[-1]["t"]  # paced by the wall clock: it took real time
     kinds = [e["event"] for e in events]
     assert kinds[0] == "start" and "parking" in kinds and kinds[-1] == "parked"

@@ -165,7 +165,7 @@ CASES = [
     (TEXT + '\n[stream.drive_map]\npreset = "servo_us"\n', "[drives] and [stream.drive_map] both given"),
     (
         TEXT.replace('[drives]\nunit = "us"', '[drives]\nunit = "us"\nrange = [1000, 2000]'),
-        "[drives]: range: with the horn form",
+        "[platform] servo_range: given ([platform]) and [drives] range too",
     ),
 ]
 

@@ -4,7 +4,7 @@ The Stewart.js default rig (``initHexagonal()``): base and platform joints and
 each horn's direction at servo zero (``motorRotation``) printed to six
 significant digits, ``servo_positive = "up"`` (its servo angle is the horn's
 angle up from level), the home ``T0`` as printed. Its IK, re-derived in
-``tests/test_presets.py`` from Stewart.js' own code, is fed the same
+``tests/rigs/test_presets.py`` from Stewart.js' own code, is fed the same
 six-digit numbers.
 """
 
@@ -13,9 +13,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from test_presets import N_POSES, quat_matrix, random_quats, sj_hexagonal, sj_servo_angles, sj_t0, wrap
 
 from rss_plan import ik, load_problem
+
+from test_presets import N_POSES, quat_matrix, random_quats, sj_hexagonal, sj_servo_angles, sj_t0, wrap
 
 ROD, HORN = 130.0, 50.0
 
