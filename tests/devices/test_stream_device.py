@@ -112,7 +112,7 @@ def test_frames_on_the_wire_are_the_streamed_commands(tmp_path, emulator):
         np.testing.assert_allclose(s["command"], by_time[round(s["t"], 9)], atol=0.125)
         assert all(1000.0 <= c <= 2000.0 for c in s["command"])
     ts = [s["t"] for s in sent]
-    # never back in time (a frame falls due before the next setpoint only on a stalled machine: it repeats the last)
+    # never back in time (a frame due before the next setpoint, on a stalled machine, repeats the last)
     assert all(b >= a for a, b in zip(ts, ts[1:])) and ts[-1] > ts[0]
     assert wall >= setpoints[-1]["t"]  # paced by the wall clock: it took real time
     kinds = [e["event"] for e in events]
