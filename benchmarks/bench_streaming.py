@@ -147,7 +147,7 @@ def run(quick: bool = False) -> list[Row]:
 def _payload_cycles(problem, targets, cycles, **overrides):
     """CPU time of each cycle [us] of ``Streamer.from_problem(problem)`` on the stream, whether it had a
     target, refusals."""
-    s = Streamer.from_problem(problem, initial_pose=[0, 0, 250, 0, 0, 0], **overrides)
+    s = Streamer.from_problem(problem, start=[0, 0, 250, 0, 0, 0], **overrides)
     cost = np.empty(cycles)
     new = np.zeros(cycles, dtype=bool)
     refused = j = 0

@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from ..devices import DeviceError, DeviceLink, DeviceSpec, Pacer, make_device
-from ..planning.streaming import EventKind, StopReason, Streamer, TargetStatus
+from ..planning.streaming import EventKind, StartState, StopReason, Streamer, TargetStatus
 from ..platform.drive_map import DriveMap
 
 __all__ = ["DeviceDrive", "DeviceFailed", "open_drive"]
@@ -236,7 +236,7 @@ def open_drive(problem, spec: DeviceSpec, drive_map: DriveMap) -> tuple[Streamer
     park = start_pose if spec.park_pose is None else np.asarray(spec.park_pose)
     if spec.park_pose is not None:
         try:
-            Streamer.from_problem(problem, initial_pose=park)
+            Streamer.from_problem(problem, start=park)
         except ValueError as exc:
             raise ValueError(f"[device] park {np.round(park, 6).tolist()}: {exc}") from None
     _warm_up(problem, start_pose)
@@ -254,7 +254,7 @@ def open_drive(problem, spec: DeviceSpec, drive_map: DriveMap) -> tuple[Streamer
         streamer = initial
         if theta is not None:
             try:
-                streamer = Streamer.from_problem(problem, initial_theta=theta, initial_pose=None)
+                streamer = Streamer.from_problem(problem, start=StartState(theta=theta))
             except ValueError as exc:
                 raise ValueError(
                     f"{where}: the drives' position cannot be the start ({exc}); refusing to start"
@@ -270,7 +270,7 @@ def open_drive(problem, spec: DeviceSpec, drive_map: DriveMap) -> tuple[Streamer
 
 def _warm_up(problem, pose: np.ndarray) -> None:
     """Compile the streamer's kernels before the clock starts (a first target would stall the loop)."""
-    s = Streamer.from_problem(problem, initial_pose=pose)
+    s = Streamer.from_problem(problem, start=pose)
     s.submit_pose(pose[:3] + [0.0, 0.0, 0.5], pose[3:])
     for _ in range(3):
         s.step()

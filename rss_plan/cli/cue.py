@@ -78,7 +78,7 @@ def _main(args) -> int:
     spec = parse_source(args.telemetry)
     if spec is not None and not 0 < args.duration <= MAX_DURATION_S:
         raise ValueError(f"--duration must be in (0, {MAX_DURATION_S:g}] s, got {args.duration}")
-    streamer = Streamer.from_problem(problem, initial_pose=config.neutral)
+    streamer = Streamer.from_problem(problem, start=config.neutral)
     with writing("--out", args.out):
         out = open(args.out, "w", encoding="utf-8")  # noqa: SIM115 - closed below, after the run
     with out:
@@ -190,7 +190,7 @@ def _washout_report(problem, telemetry: str) -> dict:
     from ..cueing.telemetry import read_telemetry_file
 
     config = dataclasses.replace(problem.cueing, method=CueMethod.WASHOUT)
-    streamer = Streamer.from_problem(problem, initial_pose=config.neutral)
+    streamer = Streamer.from_problem(problem, start=config.neutral)
     result = cue(problem.platform, read_telemetry_file(telemetry), config, streamer=streamer)
     felt = felt_motion(result)
     return {

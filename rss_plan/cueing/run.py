@@ -487,7 +487,7 @@ def cue(
         if limits is None:
             raise ValueError("give the drive limits (limits=MotionLimits(...)) or a streamer")
         n = config.neutral
-        streamer = Streamer(platform, limits, period, initial_pose=n, target_timeout=2 * config.timeout)
+        streamer = Streamer(platform, limits, period, start=n, target_timeout=2 * config.timeout)
     elif streamer.platform is not platform:
         raise ValueError("the streamer drives another platform than the one given")
     record = None

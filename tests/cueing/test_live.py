@@ -52,7 +52,7 @@ def test_run_live_on_udp_with_a_source_that_stops():
     platform = Platform.paper()
     config = CueConfig(timeout=0.2)
     streamer = Streamer(
-        platform, MotionLimits(4.0, 60.0, 2000.0), 5e-3, initial_pose=NEUTRAL, target_timeout=0.4
+        platform, MotionLimits(4.0, 60.0, 2000.0), 5e-3, start=NEUTRAL, target_timeout=0.4
     )  # 200 Hz: the loop keeps up with the wall clock on a loaded machine
     events = []
     session = CueSession(streamer, config, on_event=events.append)
@@ -82,9 +82,7 @@ def test_run_live_on_udp_with_a_source_that_stops():
 
 def test_stream_timeout_brakes_a_silent_stream():
     # no neutral pose from the session (it is never stepped): the streamer's own target timeout brakes
-    s = Streamer(
-        Platform.paper(), MotionLimits(4.0, 60.0, 2000.0), 2e-3, initial_pose=NEUTRAL, target_timeout=0.05
-    )
+    s = Streamer(Platform.paper(), MotionLimits(4.0, 60.0, 2000.0), 2e-3, start=NEUTRAL, target_timeout=0.05)
     s.submit_pose([20.0, 0.0, 250.0], velocity=[200.0, 0.0, 0.0])
     kinds = []
     for _ in range(400):

@@ -52,7 +52,7 @@ def test_the_adapter_sends_the_mpc_of_a_recorded_drive():
 def test_the_cue_api_runs_the_mpc_through_the_streamer_within_the_drive_range():
     t, v = _drive()
     config = CueConfig(method="mpc")
-    streamer = Streamer(PAPER, LIMITS, 2e-3, initial_pose=config.neutral, target_timeout=0.5)
+    streamer = Streamer(PAPER, LIMITS, 2e-3, start=config.neutral, target_timeout=0.5)
     r = cue(PAPER, (t, v[:, :3], v[:, 3:]), config, streamer=streamer)
     assert r.status.name == "COMPLETED" and r.counters.solves == t.size - 1 and r.counters.limit_breaks == 0
     theta = r.setpoints.theta

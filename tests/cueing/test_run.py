@@ -282,7 +282,7 @@ def test_a_target_with_a_duration_is_reached_no_sooner():
 
     times = []
     for duration in (None, 0.2):
-        s = Streamer(PAPER, LIMITS, 1e-3, initial_pose=NEUTRAL)
+        s = Streamer(PAPER, LIMITS, 1e-3, start=NEUTRAL)
         assert s.submit_pose([5.0, 0.0, 250.0], duration=duration).accepted
         k = 0
         while s.step().status.name != "IDLE":
