@@ -22,6 +22,7 @@ from _bench import Row
 
 from rss_plan import load_problem
 from rss_plan.calibration import (
+    MeasurementNoise,
     RigDoesNotAssemble,
     Wiring,
     calibrate,
@@ -49,8 +50,7 @@ def _rig(platform, wiring, rng):
                 wiring=wiring,
                 offsets=np.radians(truth),
                 rng=rng,
-                sigma_mm=0.2,
-                sigma_deg=0.1,
+                noise=MeasurementNoise(sigma_mm=0.2, sigma_deg=0.1),
             )
             return meas, redraws
         except RigDoesNotAssemble:

@@ -19,9 +19,10 @@ from __future__ import annotations
 
 from .fit import CalibrationResult, CalibrationStatus, LengthFit, WiringScore, calibrate
 from .jog import NAMED_POSES, JogKind, JogPlanner, JogRefused, JogStep
-from .measurements import Measurements, read_measurements_csv
+from .measurements import MeasurementNoise, Measurements, read_measurements_csv
 from .model import POSE_COORDINATES, DriveModel, Wiring, candidate_wirings, predict_poses, true_theta
 from .plan import (
+    PlanOptions,
     PosePlan,
     feasible_poses,
     near_home_poses,
@@ -39,6 +40,7 @@ __all__ = [
     "LengthFit",
     "WiringScore",
     "Measurements",
+    "MeasurementNoise",
     "read_measurements_csv",
     "POSE_COORDINATES",
     "DriveModel",
@@ -47,6 +49,7 @@ __all__ = [
     "predict_poses",
     "true_theta",
     "PosePlan",
+    "PlanOptions",
     "feasible_poses",
     "near_home_poses",
     "plan_poses",

@@ -456,12 +456,13 @@ def calibrate(
     >>> from dataclasses import replace
     >>> from rss_plan.platform.drive_map import DriveMap
     >>> from rss_plan.calibration import Wiring, simulate_measurements, near_home_poses, pose_commands
+    >>> from rss_plan.calibration import MeasurementNoise
     >>> p = replace(Platform.paper(), home=[0, 0, 250, 0, 0, 0], drives=DriveMap.degrees())
     >>> rng = np.random.default_rng(0)
     >>> c = pose_commands(p, near_home_poses(p, 24, rng))
     >>> truth = np.radians([1.0, -2.0, 0.5, 3.0, -1.0, 2.0])
     >>> m = simulate_measurements(p, c, ("x", "y", "z", "roll", "pitch", "yaw"), offsets=truth, rng=rng,
-    ...                           wiring=Wiring((), ((3, 6),)), sigma_mm=0.1, sigma_deg=0.05)
+    ...                           wiring=Wiring((), ((3, 6),)), noise=MeasurementNoise(0.1, 0.05))
     >>> r = calibrate(p, m)
     >>> r.swapped_channels, r.flipped_legs, bool(np.abs(r.offsets_deg - np.degrees(truth)).max() < 0.2)
     ([[3, 6]], [], True)

@@ -16,17 +16,67 @@ from pathlib import Path
 
 import numpy as np
 
+from .._validation import finite_number
 from ..errors import ProblemFileError
 from ..io import _read_rows
 from .model import POSE_COORDINATES, DriveModel
 
-__all__ = ["Measurements", "read_measurements_csv", "COMMAND_COLUMNS", "MEASURE_COLUMNS", "measure_column"]
+__all__ = [
+    "Measurements",
+    "MeasurementNoise",
+    "read_measurements_csv",
+    "COMMAND_COLUMNS",
+    "MEASURE_COLUMNS",
+    "measure_column",
+]
 
 N_LEGS = 6
 COMMAND_COLUMNS = tuple(f"c{i}" for i in range(1, N_LEGS + 1))
 #: Column of each pose coordinate in a measurement CSV: mm for x, y, z, degrees for the angles.
 MEASURE_COLUMNS = {"x": "x", "y": "y", "z": "z", "roll": "roll_deg", "pitch": "pitch_deg", "yaw": "yaw_deg"}
 _COLUMN_COORDINATE = {v: k for k, v in MEASURE_COLUMNS.items()}
+
+
+@dataclass(frozen=True)
+class MeasurementNoise:
+    """The measurement errors: standard deviations of the Gaussian noise on what is measured.
+
+    Parameters
+    ----------
+    sigma_mm : float
+        On positions x, y, z [mm], at least 0.
+    sigma_deg : float
+        On angles roll, pitch, yaw [deg], at least 0.
+
+    Raises
+    ------
+    ValueError
+        A value that is not a finite number at least 0.
+
+    Examples
+    --------
+    >>> noise = MeasurementNoise(sigma_mm=0.2)
+    >>> noise.sigma_mm, noise.sigma_deg
+    (0.2, 0.1)
+    >>> [round(float(v), 6) for v in noise.sigmas(("z", "roll"))]
+    [0.2, 0.001745]
+    """
+
+    sigma_mm: float = 0.1
+    sigma_deg: float = 0.1
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "sigma_mm", finite_number(self.sigma_mm, "sigma_mm [mm]", lo=0.0))
+        object.__setattr__(self, "sigma_deg", finite_number(self.sigma_deg, "sigma_deg [deg]", lo=0.0))
+
+    def sigmas(self, coordinates) -> np.ndarray:
+        """The standard deviation of each of ``coordinates`` (names from ``POSE_COORDINATES``), mm or rad."""
+        return np.array(
+            [
+                self.sigma_mm if POSE_COORDINATES.index(c) < 3 else math.radians(self.sigma_deg)
+                for c in coordinates
+            ]
+        )
 
 
 def measure_column(coordinate: str) -> str:

@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from .. import Platform, ik, jacobian
-from .measurements import COMMAND_COLUMNS, measure_column
+from .._validation import count, finite_number
+from .measurements import COMMAND_COLUMNS, MeasurementNoise, measure_column
 from .model import POSE_COORDINATES, DriveModel, predict_poses
 
 __all__ = [
@@ -27,6 +28,7 @@ __all__ = [
     "pose_commands",
     "plan_poses",
     "PosePlan",
+    "PlanOptions",
     "write_plan_csv",
     "plan_csv_text",
 ]
@@ -159,6 +161,40 @@ class PosePlan:
     candidates: int
 
 
+@dataclass(frozen=True)
+class PlanOptions:
+    """How :func:`plan_poses` draws and screens its candidate poses.
+
+    Parameters
+    ----------
+    tilt_deg : float
+        Largest roll, pitch and yaw drawn [deg], about zero; at least 0.
+    margin_deg : float
+        As for :func:`feasible_poses` [deg]; at least 0.
+    candidates : int
+        Random poses drawn before the feasibility test (the home pose is always one more); at least 0.
+
+    Raises
+    ------
+    ValueError
+        A value that is not a finite number (an integer for ``candidates``) at least 0.
+
+    Examples
+    --------
+    >>> PlanOptions(tilt_deg=5.0)
+    PlanOptions(tilt_deg=5.0, margin_deg=5.0, candidates=2000)
+    """
+
+    tilt_deg: float = 10.0
+    margin_deg: float = 5.0
+    candidates: int = 2000
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "tilt_deg", finite_number(self.tilt_deg, "tilt_deg [deg]", lo=0.0))
+        object.__setattr__(self, "margin_deg", finite_number(self.margin_deg, "margin_deg [deg]", lo=0.0))
+        object.__setattr__(self, "candidates", count(self.candidates, "candidates"))
+
+
 def _round(model: DriveModel, commands: np.ndarray) -> np.ndarray:
     return np.round(commands) if model.unit == "counts" else np.round(commands, 3)
 
@@ -170,11 +206,8 @@ def plan_poses(
     rng: np.random.Generator,
     *,
     box: np.ndarray | None = None,
-    tilt_deg: float = 10.0,
-    margin_deg: float = 5.0,
-    sigma_mm: float = 0.1,
-    sigma_deg: float = 0.1,
-    candidates: int = 2000,
+    options: PlanOptions | None = None,
+    noise: MeasurementNoise | None = None,
 ) -> PosePlan:
     """Greedy D-optimal choice of ``n`` feasible poses for the measured ``coordinates``.
 
@@ -188,14 +221,11 @@ def plan_poses(
     rng : numpy.random.Generator
     box : ndarray, shape (3, 2), optional
         x, y, z ranges [mm] to draw positions from (the operating zone); default home +- 10 mm.
-    tilt_deg : float
-        Largest roll, pitch and yaw drawn [deg], about zero.
-    margin_deg : float
-        As for :func:`feasible_poses`.
-    sigma_mm, sigma_deg : float
-        Measurement errors, for the weights and ``predicted_se_deg``.
-    candidates : int
-        Random poses drawn before the feasibility test.
+    options : PlanOptions, optional
+        The tilt, margin and number of candidates drawn; default ``PlanOptions()``
+        (10 deg, 5 deg, 2000).
+    noise : MeasurementNoise, optional
+        Measurement errors, for the weights and ``predicted_se_deg``; default ``MeasurementNoise()``.
 
     Returns
     -------
@@ -210,7 +240,8 @@ def plan_poses(
     --------
     >>> from dataclasses import replace
     >>> p = replace(Platform.paper(), home=[0, 0, 250, 0, 0, 0])
-    >>> plan = plan_poses(p, 8, ("z", "roll", "pitch"), np.random.default_rng(1), candidates=400)
+    >>> rng = np.random.default_rng(1)
+    >>> plan = plan_poses(p, 8, ("z", "roll", "pitch"), rng, options=PlanOptions(candidates=400))
     >>> plan.commands.shape, bool(plan.predicted_se_deg.max() < 1.0)
     ((8, 6), True)
     """
@@ -221,6 +252,9 @@ def plan_poses(
         )
     if n < 1:
         raise ValueError(f"the number of poses must be at least 1, got {n}")
+    options = PlanOptions() if options is None else options
+    noise = MeasurementNoise() if noise is None else noise
+    tilt_deg, margin_deg, candidates = options.tilt_deg, options.margin_deg, options.candidates
     model = DriveModel.from_platform(platform)
     home = np.asarray(platform.home_pose, dtype=float)
     if box is None:
@@ -242,7 +276,7 @@ def plan_poses(
     keep = pred.converged
     cand, commands, pred_jac = cand[keep], commands[keep], pred.d_theta[keep]
     idx = [POSE_COORDINATES.index(c) for c in coords]
-    sigma = np.array([sigma_mm if POSE_COORDINATES.index(c) < 3 else math.radians(sigma_deg) for c in coords])
+    sigma = noise.sigmas(coords)
     jac = pred_jac[:, idx, :] * model.sign * (math.pi / 180) / sigma[None, :, None]  # per deg of offset
     info = np.eye(N_LEGS) * 1e-9
     chosen: list[int] = []

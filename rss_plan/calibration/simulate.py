@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from .. import Platform, fk
-from .measurements import Measurements
+from .measurements import MeasurementNoise, Measurements
 from .model import POSE_COORDINATES, DriveModel, Wiring, true_theta
 
 __all__ = ["simulate_measurements", "RigDoesNotAssemble"]
@@ -32,8 +32,7 @@ def simulate_measurements(
     rng: np.random.Generator,
     wiring: Wiring | None = None,
     offsets=None,
-    sigma_mm: float = 0.1,
-    sigma_deg: float = 0.1,
+    noise: MeasurementNoise | None = None,
     model: DriveModel | None = None,
 ) -> Measurements:
     """Measurements of a simulated rig.
@@ -51,8 +50,9 @@ def simulate_measurements(
         The rig's true wiring; default as described.
     offsets : array_like, shape (6,), optional
         The rig's true zero errors [rad]; default zero.
-    sigma_mm, sigma_deg : float
-        Standard deviation of the Gaussian noise on positions [mm] and angles [deg].
+    noise : MeasurementNoise, optional
+        The Gaussian noise on positions [mm] and angles [deg]; default ``MeasurementNoise()``
+        (0.1 mm, 0.1 deg).
     model : DriveModel, optional
         Default :meth:`DriveModel.from_platform`.
 
@@ -69,14 +69,16 @@ def simulate_measurements(
     --------
     >>> from dataclasses import replace
     >>> from rss_plan.platform.drive_map import DriveMap
+    >>> from rss_plan.calibration import MeasurementNoise
     >>> p = replace(Platform.paper(), drives=DriveMap.servo_us())
     >>> rng = np.random.default_rng(0)
-    >>> m = simulate_measurements(p, np.full((2, 6), 1500.0), ("z",), rng=rng, sigma_mm=0.0)
+    >>> m = simulate_measurements(p, np.full((2, 6), 1500.0), ("z",), rng=rng, noise=MeasurementNoise(0.0))
     >>> bool(abs(m.values[0, 0] - p.home_pose[2]) < 1e-6)
     True
     """
     model = DriveModel.from_platform(platform) if model is None else model
     wiring = Wiring() if wiring is None else wiring
+    noise = MeasurementNoise() if noise is None else noise
     commands = np.asarray(commands, dtype=float)
     offsets = np.zeros(N_LEGS) if offsets is None else np.asarray(offsets, dtype=float)
     theta = true_theta(model, commands, wiring, offsets)
@@ -94,8 +96,7 @@ def simulate_measurements(
         raise RigDoesNotAssemble(f"pose {k + 1}: the rig does not assemble ({FK_REASON})")
     pose = np.concatenate([result.position, result.orientation], axis=1)
     idx = [POSE_COORDINATES.index(c) for c in coordinates]
-    noise = np.array([sigma_mm if i < 3 else math.radians(sigma_deg) for i in idx])
-    values = pose[:, idx] + rng.normal(size=(len(pose), len(idx))) * noise
+    values = pose[:, idx] + rng.normal(size=(len(pose), len(idx))) * noise.sigmas(coordinates)
     return Measurements(commands, tuple(coordinates), values)
 
 

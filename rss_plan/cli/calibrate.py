@@ -286,10 +286,8 @@ def _plan(args: argparse.Namespace, platform, data, notes) -> int:
         coords,
         np.random.default_rng(args.seed),
         box=box,
-        tilt_deg=args.tilt_deg,
-        margin_deg=args.margin_deg,
-        sigma_mm=args.sigma_mm,
-        sigma_deg=args.sigma_deg,
+        options=cal.PlanOptions(tilt_deg=args.tilt_deg, margin_deg=args.margin_deg),
+        noise=cal.MeasurementNoise(sigma_mm=args.sigma_mm, sigma_deg=args.sigma_deg),
     )
     if args.out:
         with writing("--out", args.out):

@@ -13,6 +13,7 @@ import tomllib
 from rss_plan import load_problem
 from rss_plan.calibration import (
     DriveModel,
+    MeasurementNoise,
     Wiring,
     near_home_poses,
     pose_commands,
@@ -114,8 +115,7 @@ def test_plan_then_calibrate_json_and_write(tmp_path, hobby):
         wiring=Wiring((5,), ((1, 3),)),
         offsets=np.radians(truth),
         rng=rng,
-        sigma_mm=0.2,
-        sigma_deg=0.1,
+        noise=MeasurementNoise(sigma_mm=0.2, sigma_deg=0.1),
     )
     filled = tmp_path / "measured.csv"
     rows = [

@@ -15,6 +15,8 @@ from rss_plan.calibration import (
     POSE_COORDINATES,
     CalibrationStatus,
     DriveModel,
+    MeasurementNoise,
+    PlanOptions,
     Wiring,
     calibrate,
     candidate_wirings,
@@ -72,7 +74,12 @@ def test_full_pose_offsets_within_0_2_deg(name, request):
     platform = request.getfixturevalue(name)
     rng, commands, truth = _rig(platform, 2)
     meas = simulate_measurements(
-        platform, commands, FULL, offsets=np.radians(truth), rng=rng, sigma_mm=0.1, sigma_deg=0.05
+        platform,
+        commands,
+        FULL,
+        offsets=np.radians(truth),
+        rng=rng,
+        noise=MeasurementNoise(sigma_mm=0.1, sigma_deg=0.05),
     )
     result = calibrate(platform, meas)
     assert result.status is CalibrationStatus.OK
@@ -86,7 +93,12 @@ def test_full_pose_offsets_within_0_2_deg(name, request):
 def test_roll_pitch_z_within_max_of_0_2_deg_and_3_se(hobby):
     rng, commands, truth = _rig(hobby, 3)
     meas = simulate_measurements(
-        hobby, commands, IMU, offsets=np.radians(truth), rng=rng, sigma_mm=0.2, sigma_deg=0.1
+        hobby,
+        commands,
+        IMU,
+        offsets=np.radians(truth),
+        rng=rng,
+        noise=MeasurementNoise(sigma_mm=0.2, sigma_deg=0.1),
     )
     result = calibrate(hobby, meas)
     assert result.wiring == Wiring()
@@ -105,8 +117,7 @@ def test_standard_errors_are_honest(hobby, coords, sigma_mm, sigma_deg):
             coords,
             offsets=np.radians(truth),
             rng=rng,
-            sigma_mm=sigma_mm,
-            sigma_deg=sigma_deg,
+            noise=MeasurementNoise(sigma_mm=sigma_mm, sigma_deg=sigma_deg),
         )
         result = calibrate(hobby, meas, wirings=[Wiring()])
         fits.append(result.offsets_deg)
@@ -120,7 +131,13 @@ def test_standard_errors_are_honest(hobby, coords, sigma_mm, sigma_deg):
 def test_hobby_miswiring_named_and_offsets_within_0_2_deg(hobby, wiring):
     rng, commands, truth = _rig(hobby, 5)
     meas = simulate_measurements(
-        hobby, commands, FULL, wiring=wiring, offsets=np.radians(truth), rng=rng, sigma_mm=0.1, sigma_deg=0.05
+        hobby,
+        commands,
+        FULL,
+        wiring=wiring,
+        offsets=np.radians(truth),
+        rng=rng,
+        noise=MeasurementNoise(sigma_mm=0.1, sigma_deg=0.05),
     )
     result = calibrate(hobby, meas)
     assert result.flipped_legs == list(wiring.flipped)
@@ -138,15 +155,16 @@ def test_paper_swap_named_from_imu_and_ruler(paper):
         wiring=Wiring((), ((1, 4),)),
         offsets=np.radians(truth),
         rng=rng,
-        sigma_mm=0.2,
-        sigma_deg=0.1,
+        noise=MeasurementNoise(sigma_mm=0.2, sigma_deg=0.1),
     )
     assert calibrate(paper, meas).swapped_channels == [[1, 4]]
 
 
 def test_z_only_reports_undetermined_offsets_by_leg(hobby):
     rng, commands, truth = _rig(hobby, 7)
-    meas = simulate_measurements(hobby, commands, ("z",), offsets=np.radians(truth), rng=rng, sigma_mm=0.2)
+    meas = simulate_measurements(
+        hobby, commands, ("z",), offsets=np.radians(truth), rng=rng, noise=MeasurementNoise(sigma_mm=0.2)
+    )
     result = calibrate(hobby, meas, wirings=[Wiring()])
     assert result.status is CalibrationStatus.UNDETERMINED
     assert result.undetermined
@@ -162,7 +180,7 @@ def test_z_only_reports_undetermined_offsets_by_leg(hobby):
 
 
 def test_planned_poses_make_imu_offsets_identifiable(hobby):
-    plan = plan_poses(hobby, 12, IMU, np.random.default_rng(8), candidates=600)
+    plan = plan_poses(hobby, 12, IMU, np.random.default_rng(8), options=PlanOptions(candidates=600))
     assert plan.predicted_se_deg.max() < 0.5
     assert len({tuple(c) for c in plan.commands.tolist()}) == 12
     model = DriveModel.from_platform(hobby)
@@ -170,7 +188,12 @@ def test_planned_poses_make_imu_offsets_identifiable(hobby):
     rng = np.random.default_rng(9)
     truth = rng.uniform(-3, 3, 6)
     meas = simulate_measurements(
-        hobby, plan.commands, IMU, offsets=np.radians(truth), rng=rng, sigma_mm=0.2, sigma_deg=0.1
+        hobby,
+        plan.commands,
+        IMU,
+        offsets=np.radians(truth),
+        rng=rng,
+        noise=MeasurementNoise(sigma_mm=0.2, sigma_deg=0.1),
     )
     result = calibrate(hobby, meas, wirings=[Wiring()])
     assert result.status is CalibrationStatus.OK
@@ -185,13 +208,20 @@ def test_lengths_join_the_fit_with_full_poses(hobby):
     commands = pose_commands(hobby, near_home_poses(hobby, 40, rng, span_mm=15, span_deg=10))
     truth = rng.uniform(-3, 3, 6)
     meas = simulate_measurements(
-        true, commands, FULL, offsets=np.radians(truth), rng=rng, sigma_mm=0.05, sigma_deg=0.02
+        true,
+        commands,
+        FULL,
+        offsets=np.radians(truth),
+        rng=rng,
+        noise=MeasurementNoise(sigma_mm=0.05, sigma_deg=0.02),
     )
     result = calibrate(hobby, meas, lengths=True, wirings=[Wiring()])
     assert result.lengths is not None
     assert np.abs(result.lengths.crank_mm - true.crank_lengths).max() < 4 * result.lengths.crank_se_mm.max()
     assert np.abs(result.lengths.rod_mm - true.rod_lengths).max() < 4 * result.lengths.rod_se_mm.max()
-    imu = simulate_measurements(true, commands, ("z",), offsets=np.radians(truth), rng=rng, sigma_mm=0.2)
+    imu = simulate_measurements(
+        true, commands, ("z",), offsets=np.radians(truth), rng=rng, noise=MeasurementNoise(sigma_mm=0.2)
+    )
     short = calibrate(hobby, imu, lengths=True, wirings=[Wiring()])
     assert short.lengths is None and any("lengths not fitted" in n for n in short.notes)
 
@@ -216,7 +246,13 @@ def test_horn_fragment_describes_the_rig_as_it_is(hobby):
     rng, commands, truth = _rig(hobby, 11)
     wiring = Wiring((3,))
     meas = simulate_measurements(
-        hobby, commands, FULL, wiring=wiring, offsets=np.radians(truth), rng=rng, sigma_mm=0.1, sigma_deg=0.05
+        hobby,
+        commands,
+        FULL,
+        wiring=wiring,
+        offsets=np.radians(truth),
+        rng=rng,
+        noise=MeasurementNoise(sigma_mm=0.1, sigma_deg=0.05),
     )
     result = calibrate(hobby, meas, model=model)
     text = drives_fragment(result, hobby.drives, model, data, "test")
@@ -280,3 +316,16 @@ def test_a_fault_beyond_the_candidates_is_said_to_be_unexplained(hobby):
     result = calibrate(hobby, meas)
     assert result.wiring != wiring
     assert any("not explained by any candidate wiring" in note for note in result.notes)
+
+
+def test_plan_and_noise_records_validate_once():
+    assert MeasurementNoise() == MeasurementNoise(0.1, 0.1)
+    assert PlanOptions() == PlanOptions(tilt_deg=10.0, margin_deg=5.0, candidates=2000)
+    with pytest.raises(ValueError, match="sigma_mm"):
+        MeasurementNoise(sigma_mm=-0.1)
+    with pytest.raises(ValueError, match="sigma_deg"):
+        MeasurementNoise(sigma_deg=math.nan)
+    with pytest.raises(ValueError, match="tilt_deg"):
+        PlanOptions(tilt_deg=math.inf)
+    with pytest.raises(ValueError, match="candidates"):
+        PlanOptions(candidates=2.5)
