@@ -470,6 +470,54 @@ def _characteristic_length(platform: Platform) -> float:
     )
 
 
+def _zone_chunk(method, xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix0, ix1, out):
+    """Run the zone kernel of ``method`` on the x-slices ``ix0:ix1``, filling the arrays of ``out``."""
+    mask, lowest, highest, zr, bind, stats = out
+    if method == "fast":
+        _kz.zone_fast(
+            xs,
+            ys,
+            zs,
+            step,
+            m,
+            legs,
+            guard,
+            tau,
+            delta,
+            refine,
+            ix0,
+            ix1,
+            mask,
+            lowest,
+            highest,
+            zr,
+            bind,
+            stats,
+        )
+    elif method == "general":
+        _kz.zone_general(xs, ys, zs, m, legs, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats)
+    else:
+        _kz.zone_sweep(
+            xs,
+            ys,
+            zs,
+            m,
+            legs,
+            guard,
+            tau,
+            delta,
+            refine,
+            ix0,
+            ix1,
+            mask,
+            lowest,
+            highest,
+            zr,
+            bind,
+            stats,
+        )
+
+
 def operating_zone(
     platform: Platform,
     x=(-130.0, 130.0),
@@ -567,51 +615,8 @@ def operating_zone(
     ) as bar:
         for ix0 in range(0, nx, chunk):
             ix1 = min(nx, ix0 + chunk)
-            if method == "fast":
-                _kz.zone_fast(
-                    xs,
-                    ys,
-                    zs,
-                    step,
-                    m,
-                    legs,
-                    guard,
-                    tau,
-                    delta,
-                    refine,
-                    ix0,
-                    ix1,
-                    mask,
-                    lowest,
-                    highest,
-                    zr,
-                    bind,
-                    stats,
-                )
-            elif method == "general":
-                _kz.zone_general(
-                    xs, ys, zs, m, legs, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats
-                )
-            else:
-                _kz.zone_sweep(
-                    xs,
-                    ys,
-                    zs,
-                    m,
-                    legs,
-                    guard,
-                    tau,
-                    delta,
-                    refine,
-                    ix0,
-                    ix1,
-                    mask,
-                    lowest,
-                    highest,
-                    zr,
-                    bind,
-                    stats,
-                )
+            out = (mask, lowest, highest, zr, bind, stats)
+            _zone_chunk(method, xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix0, ix1, out)
             bar.update(ix1 - ix0)
     count = int(np.count_nonzero(mask))
     empty = lowest < 0
