@@ -413,6 +413,72 @@ def _residual_table(diff: np.ndarray, meas: Measurements) -> dict:
     return out
 
 
+def _no_fit(model: DriveModel, scores) -> CalibrationResult:
+    """The result when no candidate wiring assembles the platform at every measured pose."""
+    empty = np.full(N_LEGS, np.nan)
+    message = (
+        "no candidate wiring assembles the platform at every measured pose: "
+        "check the commands and the problem file"
+    )
+    return CalibrationResult(
+        CalibrationStatus.NO_FIT,
+        Wiring(),
+        empty,
+        empty,
+        {},
+        math.inf,
+        {},
+        (message,),
+        (),
+        scores,
+        None,
+        model.sign.copy(),
+        empty,
+        message,
+    )
+
+
+def _wiring_notes(wiring: Wiring, scores) -> list[str]:
+    """Notes on the chosen wiring and on a close runner-up."""
+    notes: list[str] = []
+    runner = next((s for s in scores[1:] if np.isfinite(s.criterion)), None)
+    described = next((s for s in scores if s.wiring.faults == 0), None)
+    if wiring.faults and described is not None:
+        notes.append(
+            f"wiring: {wiring.describe()} (information criterion "
+            f"{described.criterion - scores[0].criterion:.1f} "
+            "below the wiring as described)"
+        )
+    elif wiring.faults:
+        notes.append(f"wiring: {wiring.describe()} (the best of the candidates given)")
+    if runner is not None and runner.criterion - scores[0].criterion < 10:
+        notes.append(
+            f"the next best wiring ({runner.wiring.describe()}) is close (information criterion "
+            f"{runner.criterion - scores[0].criterion:.1f} higher): measure more poses to tell them apart"
+        )
+    return notes
+
+
+def _fitted_sigmas(
+    fit, meas: Measurements, scale: float, sigma_mm: float, sigma_deg: float, notes: list[str]
+):
+    """The measurement errors estimated from the residuals; appends a note on a poor fit to ``notes``."""
+    sig = {"mm": None, "deg": None}
+    for group, key in ((~meas.angular, "mm"), (meas.angular, "deg")):
+        if group.any():
+            value = float(fit.sigma[group][0]) * scale
+            sig[key] = math.degrees(value) if key == "deg" else value
+    for key, stated in (("mm", sigma_mm), ("deg", sigma_deg)):
+        if sig[key] is not None and sig[key] > _POOR_FIT * stated:
+            notes.append(
+                f"the residuals ({sig[key]:.3g} {key}) are {sig[key] / stated:.0f} times the stated "
+                f"measurement error ({stated:g} {key}): the rig is not explained by any candidate wiring "
+                "(check the problem file, the frame and units of the measurements, and a fault beyond "
+                "one flip and one swap)"
+            )
+    return sig
+
+
 def calibrate(
     platform: Platform,
     measurements: Measurements,
@@ -487,46 +553,11 @@ def calibrate(
     crit = _criterion(cost, n_values, faults, N_LEGS)
     order = np.argsort(crit, kind="stable")
     scores = tuple(WiringScore(wirings[k], float(cost[k]), float(crit[k])) for k in order)
-    empty = np.full(N_LEGS, np.nan)
     if not np.isfinite(crit[order[0]]):
-        message = (
-            "no candidate wiring assembles the platform at every measured pose: "
-            "check the commands and the problem file"
-        )
-        return CalibrationResult(
-            CalibrationStatus.NO_FIT,
-            Wiring(),
-            empty,
-            empty,
-            {},
-            math.inf,
-            {},
-            (message,),
-            (),
-            scores,
-            None,
-            model.sign.copy(),
-            empty,
-            message,
-        )
+        return _no_fit(model, scores)
     best = int(order[0])
     wiring = wirings[best]
-    notes: list[str] = []
-    runner = next((s for s in scores[1:] if np.isfinite(s.criterion)), None)
-    described = next((s for s in scores if s.wiring.faults == 0), None)
-    if wiring.faults and described is not None:
-        notes.append(
-            f"wiring: {wiring.describe()} (information criterion "
-            f"{described.criterion - scores[0].criterion:.1f} "
-            "below the wiring as described)"
-        )
-    elif wiring.faults:
-        notes.append(f"wiring: {wiring.describe()} (the best of the candidates given)")
-    if runner is not None and runner.criterion - scores[0].criterion < 10:
-        notes.append(
-            f"the next best wiring ({runner.wiring.describe()}) is close (information criterion "
-            f"{runner.criterion - scores[0].criterion:.1f} higher): measure more poses to tell them apart"
-        )
+    notes = _wiring_notes(wiring, scores)
 
     fit = _Final(platform, model, meas, wiring, False)
     fit.sigma = prior
@@ -560,19 +591,7 @@ def calibrate(
     offsets = np.radians(x[:N_LEGS])
     sign, offset = model.corrected(wiring, offsets)
     status = CalibrationStatus.UNDETERMINED if directions else CalibrationStatus.OK
-    sig = {"mm": None, "deg": None}
-    for group, key in ((~meas.angular, "mm"), (meas.angular, "deg")):
-        if group.any():
-            value = float(fit.sigma[group][0]) * scale
-            sig[key] = math.degrees(value) if key == "deg" else value
-    for key, stated in (("mm", sigma_mm), ("deg", sigma_deg)):
-        if sig[key] is not None and sig[key] > _POOR_FIT * stated:
-            notes.append(
-                f"the residuals ({sig[key]:.3g} {key}) are {sig[key] / stated:.0f} times the stated "
-                f"measurement error ({stated:g} {key}): the rig is not explained by any candidate wiring "
-                "(check the problem file, the frame and units of the measurements, and a fault beyond "
-                "one flip and one swap)"
-            )
+    sig = _fitted_sigmas(fit, meas, scale, sigma_mm, sigma_deg, notes)
     if fit.lengths:
         length_fit = LengthFit(
             platform.crank_lengths + x[6:12], platform.rod_lengths + x[12:18], se[6:12], se[12:18]
