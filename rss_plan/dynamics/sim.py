@@ -630,6 +630,41 @@ def step_count(t: np.ndarray, timestep: float, ramp_s: float, settle_s: float) -
     )
 
 
+def _check_run(t: np.ndarray, ramp_s: float, settle_s: float, options) -> float:
+    """Validate the samples' times, the lead times and the options; return the physics timestep."""
+    if len(t) < 2 or not (np.diff(t) > 0).all():
+        raise ValueError("expected a trajectory of at least two samples with increasing times")
+    if not (math.isfinite(ramp_s) and math.isfinite(settle_s) and ramp_s > 0 and settle_s >= 0):
+        raise ValueError(
+            f"ramp_s must be finite and > 0 and settle_s finite and >= 0, got {ramp_s!r}, {settle_s!r}"
+        )
+    if not isinstance(options, MjcfOptions):
+        raise ValueError(f"expected MjcfOptions, got {type(options).__name__}")
+    timestep = options.timestep
+    if not (math.isfinite(timestep) and timestep > 0):
+        raise ValueError(f"timestep must be a finite number > 0 s, got {timestep!r}")
+    steps = step_count(t, timestep, ramp_s, settle_s)
+    if steps.total > MAX_STEPS:
+        raise ValueError(
+            f"the simulation would take {steps.total:.3g} physics steps ({steps.lead:.3g} for ramp and "
+            f"settling, {steps.trajectory:.3g} along the trajectory), more than the {MAX_STEPS:g} allowed"
+        )
+    return timestep
+
+
+def _hermite_targets(x: float, hj: float, theta: np.ndarray, omega: np.ndarray, j: int):
+    """The drive targets (θ, ω) at the fraction ``x`` of the interval from sample ``j - 1`` to ``j``."""
+    h00, h10, h01, h11 = (
+        2 * x**3 - 3 * x**2 + 1,
+        x**3 - 2 * x**2 + x,
+        -2 * x**3 + 3 * x**2,
+        x**3 - x**2,
+    )
+    ctrl_theta = h00 * theta[j - 1] + h10 * hj * omega[j - 1] + h01 * theta[j] + h11 * hj * omega[j]
+    ctrl_omega = (1 - x) * omega[j - 1] + x * omega[j]
+    return ctrl_theta, ctrl_omega
+
+
 def simulate(
     platform: Platform,
     model: DynamicsModel,
@@ -684,23 +719,7 @@ def simulate(
     theta = np.asarray(trajectory.theta, dtype=float)
     omega = np.asarray(trajectory.omega, dtype=float)
     alpha = np.asarray(trajectory.alpha, dtype=float)
-    if len(t) < 2 or not (np.diff(t) > 0).all():
-        raise ValueError("expected a trajectory of at least two samples with increasing times")
-    if not (math.isfinite(ramp_s) and math.isfinite(settle_s) and ramp_s > 0 and settle_s >= 0):
-        raise ValueError(
-            f"ramp_s must be finite and > 0 and settle_s finite and >= 0, got {ramp_s!r}, {settle_s!r}"
-        )
-    if not isinstance(options, MjcfOptions):
-        raise ValueError(f"expected MjcfOptions, got {type(options).__name__}")
-    timestep = options.timestep
-    if not (math.isfinite(timestep) and timestep > 0):
-        raise ValueError(f"timestep must be a finite number > 0 s, got {timestep!r}")
-    steps = step_count(t, timestep, ramp_s, settle_s)
-    if steps.total > MAX_STEPS:
-        raise ValueError(
-            f"the simulation would take {steps.total:.3g} physics steps ({steps.lead:.3g} for ramp and "
-            f"settling, {steps.trajectory:.3g} along the trajectory), more than the {MAX_STEPS:g} allowed"
-        )
+    timestep = _check_run(t, ramp_s, settle_s, options)
     sim = build(platform, model, **asdict(options))
     mj = sim.model
     data = mujoco.MjData(mj)
@@ -742,19 +761,7 @@ def simulate(
         force = np.zeros(N_LEGS)
         for m in range(sub):
             x = (m + 1) / sub
-            h00, h10, h01, h11 = (
-                2 * x**3 - 3 * x**2 + 1,
-                x**3 - 2 * x**2 + x,
-                -2 * x**3 + 3 * x**2,
-                x**3 - x**2,
-            )
-            data.ctrl[:N_LEGS] = (
-                h00 * theta[j - 1]
-                + h10 * h[j - 1] * omega[j - 1]
-                + h01 * theta[j]
-                + h11 * h[j - 1] * omega[j]
-            )
-            data.ctrl[N_LEGS:] = (1 - x) * omega[j - 1] + x * omega[j]
+            data.ctrl[:N_LEGS], data.ctrl[N_LEGS:] = _hermite_targets(x, h[j - 1], theta, omega, j)
             mujoco.mj_step(mj, data)
             force += drive_force()  # the force of this step, from its start
         mujoco.mj_forward(mj, data)
