@@ -313,6 +313,38 @@ def parse(graph: Graph, text: str) -> int:
         raise ValueError(reason) from None
 
 
+def _number(graph: Graph, text: str, m, tok: str, pos: int, expect_operand: bool) -> int:
+    """The constant node of the number token ``tok`` (match ``m``, ending at ``pos``), checked."""
+    kind = "num"
+    if not expect_operand or (pos < len(text) and (text[pos].isalnum() or text[pos] in "._")):
+        raise _Unsupported(f"not a valid expression: unexpected number at character {m.start(kind)}")
+    if len(tok) > 1 and tok[0] == "0" and tok.replace("_", "").isdigit() and tok.strip("0_"):
+        raise _Unsupported("not a valid expression: leading zeros")
+    v = float(tok.replace("_", ""))
+    if not math.isfinite(v):
+        raise ValueError(f"number {tok if len(tok) <= 24 else tok[:20] + '...'} is too large for a float")
+    return graph.const(v)
+
+
+def _check_depth(depth: int) -> None:
+    """Refuse nesting deeper than ``MAX_DEPTH``."""
+    if depth > MAX_DEPTH:
+        raise ValueError(
+            f"expression nested too deeply: more than {MAX_DEPTH} levels of parentheses and calls"
+        )
+
+
+def _name_value(graph: Graph, tok: str) -> int:
+    """The node of the name ``tok`` that is not a call: ``s`` or a constant."""
+    if tok == "s":
+        return graph.s
+    if tok in CONSTANTS:
+        return graph.const(CONSTANTS[tok])
+    raise _Unsupported(
+        f"unknown name {tok!r}; allowed: s, {', '.join(CONSTANTS)} and the functions {', '.join(FUNCTIONS)}"
+    )
+
+
 def _parse_linear(graph: Graph, text: str) -> int:
     """Shunting-yard over the tokens: operands and operators on explicit stacks."""
     values: list[int] = []
@@ -340,16 +372,7 @@ def _parse_linear(graph: Graph, text: str) -> int:
         pos = m.end()
         kind, tok = m.lastgroup, m.group(m.lastgroup)
         if kind == "num":
-            if not expect_operand or (pos < len(text) and (text[pos].isalnum() or text[pos] in "._")):
-                raise _Unsupported(f"not a valid expression: unexpected number at character {m.start(kind)}")
-            if len(tok) > 1 and tok[0] == "0" and tok.replace("_", "").isdigit() and tok.strip("0_"):
-                raise _Unsupported("not a valid expression: leading zeros")
-            v = float(tok.replace("_", ""))
-            if not math.isfinite(v):
-                raise ValueError(
-                    f"number {tok if len(tok) <= 24 else tok[:20] + '...'} is too large for a float"
-                )
-            values.append(graph.const(v))
+            values.append(_number(graph, text, m, tok, pos, expect_operand))
             expect_operand = False
         elif kind == "name":
             if not expect_operand:
@@ -361,22 +384,11 @@ def _parse_linear(graph: Graph, text: str) -> int:
                 if tok not in FUNCTIONS:
                     raise _Unsupported(f"unknown function {tok!r}; allowed: {', '.join(FUNCTIONS)}")
                 depth += 1
-                if depth > MAX_DEPTH:
-                    raise ValueError(
-                        f"expression nested too deeply: more than {MAX_DEPTH} levels of parentheses and calls"
-                    )
+                _check_depth(depth)
                 ops.append("call:" + tok)
                 pos = nxt.end()
                 continue
-            if tok == "s":
-                values.append(graph.s)
-            elif tok in CONSTANTS:
-                values.append(graph.const(CONSTANTS[tok]))
-            else:
-                raise _Unsupported(
-                    f"unknown name {tok!r}; allowed: s, {', '.join(CONSTANTS)} and the functions"
-                    f" {', '.join(FUNCTIONS)}"
-                )
+            values.append(_name_value(graph, tok))
             expect_operand = False
         elif tok == "(":
             if not expect_operand:
@@ -385,10 +397,7 @@ def _parse_linear(graph: Graph, text: str) -> int:
                     f" {m.start(kind)}"
                 )
             depth += 1
-            if depth > MAX_DEPTH:
-                raise ValueError(
-                    f"expression nested too deeply: more than {MAX_DEPTH} levels of parentheses and calls"
-                )
+            _check_depth(depth)
             ops.append("(")
         elif tok == ")":
             if expect_operand:
