@@ -201,6 +201,37 @@ _WARM_START = {
 }
 
 
+def _check_shape(samples: int, free: tuple[str, ...], between: int) -> None:
+    """Validate the number of samples, the free coordinates and the intermediate samples."""
+    if samples < 2:
+        raise ValueError(f"the repair needs at least 2 samples, got {samples}")
+    unknown = [c for c in free if c not in POSE_COORDINATES]
+    if unknown:
+        raise ValueError(f"unknown pose coordinate {unknown[0]!r}; allowed: {list(POSE_COORDINATES)}")
+    if isinstance(between, bool) or not isinstance(between, (int, np.integer)) or between < 0:
+        raise ValueError(f"between must be an integer >= 0, got {between!r}")
+
+
+def _ipopt_solver(nlp: dict, derivatives: dict):
+    """The IPOPT solver of ``nlp`` with the derivatives built here, and its options."""
+    opts = {
+        "print_time": False,
+        **derivatives,
+        "ipopt": {
+            "print_level": 0,
+            "sb": "yes",
+            "linear_solver": "mumps",
+            "hessian_approximation": "exact",
+            "tol": 1e-10,
+            "constr_viol_tol": 1e-10,
+            "max_iter": 500,
+            "mu_strategy": "adaptive",
+        },
+    }
+    solver = ca.nlpsol("repair", "ipopt", nlp, opts)
+    return solver, opts
+
+
 @functools.lru_cache(maxsize=16)
 def repair_nlp(
     samples: int, free: tuple[str, ...], bounded: bool = False, singular: bool = False, between: int = 0,
@@ -241,13 +272,7 @@ def repair_nlp(
     >>> repair_nlp(3, ("z",), between=1).evaluate.size1_in(0)  # + 2 intermediates (z, 6 angles) + 1 moment
     36
     """
-    if samples < 2:
-        raise ValueError(f"the repair needs at least 2 samples, got {samples}")
-    unknown = [c for c in free if c not in POSE_COORDINATES]
-    if unknown:
-        raise ValueError(f"unknown pose coordinate {unknown[0]!r}; allowed: {list(POSE_COORDINATES)}")
-    if isinstance(between, bool) or not isinstance(between, (int, np.integer)) or between < 0:
-        raise ValueError(f"between must be an integer >= 0, got {between!r}")
+    _check_shape(samples, free, between)
     idx = tuple(POSE_COORDINATES.index(c) for c in free)
     layout = nlp_layout(samples, int(between), idx, intervals)
     nx, n_between = layout.waypoint_vars, layout.between
@@ -320,21 +345,7 @@ def repair_nlp(
         ),
     }
     nlp = {"x": x, "p": p, "f": f, "g": g}
-    opts = {
-        "print_time": False,
-        **derivatives,
-        "ipopt": {
-            "print_level": 0,
-            "sb": "yes",
-            "linear_solver": "mumps",
-            "hessian_approximation": "exact",
-            "tol": 1e-10,
-            "constr_viol_tol": 1e-10,
-            "max_iter": 500,
-            "mu_strategy": "adaptive",
-        },
-    }
-    solver = ca.nlpsol("repair", "ipopt", nlp, opts)
+    solver, opts = _ipopt_solver(nlp, derivatives)
     evaluate = ca.Function("repair_nlp", [x, p], [f, g])
     cache = {"nlp": nlp, "derivatives": derivatives}
     return RepairNLP(
