@@ -125,16 +125,12 @@ def _start_from_keywords(initial_theta=None, initial_pose=None) -> StartState | 
     return StartState(pose=initial_pose, theta=initial_theta)
 
 
-_GUARD_FIELDS = {
-    "min_crank_rod_margin": "min_crank_rod_margin",
-    "min_platform_margin": "min_platform_margin",
-    "check_step": "check_step",
-    "max_move": "max_move",
-}
+#: The guard keywords of earlier releases: since the one-name step, the fields of :class:`StreamGuard`.
+_GUARD_FIELDS = ("min_crank_rod_margin", "min_platform_margin", "check_step", "max_move")
 
 
 def _guard_from_keywords(**given) -> StreamGuard:
-    return StreamGuard(**{_GUARD_FIELDS[name]: value for name, value in given.items()})
+    return StreamGuard(**given)
 
 
 #: The start and guard keywords of earlier releases (for :func:`rss_plan._lazy.deprecated_keywords`).
@@ -146,7 +142,7 @@ STREAM_KEYWORDS = (
         "start=pose or start=StartState(theta=...)",
     ),
     KeywordAlias(
-        tuple(_GUARD_FIELDS),
+        _GUARD_FIELDS,
         "guard",
         _guard_from_keywords,
         "guard=StreamGuard(min_crank_rod_margin, min_platform_margin, check_step, max_move)",
