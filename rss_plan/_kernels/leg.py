@@ -35,6 +35,8 @@ import math
 
 import numba
 
+from . import trig as _t
+
 # LegStatus codes (kinematics.LegStatus; ints here, numba kernels cannot take the enum)
 OK, ROD_TOO_SHORT, ROD_TOO_LONG, BELOW_LIMIT, ABOVE_LIMIT, NON_FINITE = range(6)
 
@@ -76,9 +78,15 @@ _kernel = numba.njit(cache=True, inline="always")
 @_kernel
 def rpy_matrix(roll, pitch, yaw, m):
     """m (9,) <- Rz(yaw) Ry(pitch) Rx(roll) (CONVENTIONS), angles in rad."""
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
+    sr, cr = _t.sin_cos(roll)
+    sp, cp = _t.sin_cos(pitch)
+    sy, cy = _t.sin_cos(yaw)
+    rpy_fill(sr, cr, sp, cp, sy, cy, m)
+
+
+@_kernel
+def rpy_fill(sr, cr, sp, cp, sy, cy, m):
+    """m (9,) <- Rz(yaw) Ry(pitch) Rx(roll) from the sines and cosines of roll, pitch and yaw."""
     m[0] = cy * cp
     m[1] = cy * sp * sr - sy * cr
     m[2] = cy * sp * cr + sy * sr
@@ -88,6 +96,20 @@ def rpy_matrix(roll, pitch, yaw, m):
     m[6] = -sp
     m[7] = cp * sr
     m[8] = cp * cr
+
+
+@_kernel
+def rpy_rows(sr, cr, sp, cp, sy, cy, rot, q):
+    """rot[:, q] <- :func:`rpy_fill`'s nine entries, the same arithmetic (rot (9, n): one row per entry)."""
+    rot[0, q] = cy * cp
+    rot[1, q] = cy * sp * sr - sy * cr
+    rot[2, q] = cy * sp * cr + sy * sr
+    rot[3, q] = sy * cp
+    rot[4, q] = sy * sp * sr + cy * cr
+    rot[5, q] = sy * sp * cr - cy * sr
+    rot[6, q] = -sp
+    rot[7, q] = cp * sr
+    rot[8, q] = cp * cr
 
 
 @_kernel
@@ -256,6 +278,21 @@ def leg_ik(legs, i, dx, dy, dz, planar):
     leg does not close. ``planar`` is the paper's
     form (rho = |d|, eqs. (7)-(8)) in place of the exact one. Non-finite
     intermediate results (|d|^2 overflowing) give NaN, NON_FINITE, NaN.
+    It is :func:`leg_angle_yx`, then the atan2, then :func:`leg_finish`: the
+    batch kernel runs the three as separate passes over a chunk of poses, so
+    that its atan2 loop vectorises.
+    """
+    y, x, code, margin = leg_angle_yx(legs, i, dx, dy, dz, planar)
+    return leg_finish(legs, i, _t.atan2(y, x), code, margin)
+
+
+@_kernel
+def leg_angle_yx(legs, i, dx, dy, dz, planar):
+    """(y, x, code, margin): theta = atan2(y, x) before its arc, and the leg's status if already known.
+
+    ``code`` is -1 where the leg closes (its status then depends on theta:
+    :func:`leg_finish`), else :func:`open_status` (y and x are then NaN).
+    Without branches but the planar one, so that a loop of it vectorises.
     """
     sigma, l1, l2 = legs[i, LEG_SIGMA], legs[i, LEG_L1], legs[i, LEG_L2]
     dd = dx * dx + dy * dy + dz * dz
@@ -264,14 +301,19 @@ def leg_ik(legs, i, dx, dy, dz, planar):
     rho2 = dd if planar else a * a + b * b
     q2 = rho2 - k * k
     margin = math.sqrt(rho2) - abs(k)
-    if q2 < 0.0:
-        return math.nan, open_status(k), margin
+    code = open_status(k) if q2 < 0.0 else -1
     if planar:
-        t = math.atan2(a, b) - sigma * math.acos(k / math.sqrt(rho2))
-        t = math.atan2(math.sin(t), math.cos(t))
-    else:
-        y, x = branch_yx(a, b, k, sigma, math.sqrt(q2))
-        t = math.atan2(y, x)
+        y, x = _t.sincos(_t.atan2(a, b) - sigma * math.acos(k / math.sqrt(rho2)))
+        return y, x, code, margin
+    y, x = branch_yx(a, b, k, sigma, math.sqrt(q2))  # NaN where q2 < 0
+    return y, x, code, margin
+
+
+@_kernel
+def leg_finish(legs, i, t, code, margin):
+    """(theta, status, margin) of leg i from t = atan2(y, x) and :func:`leg_angle_yx`'s code and margin."""
+    if code >= 0:
+        return math.nan, code, margin
     t = on_arc(t, legs[i, LEG_MID])
     status = limit_status(t, legs[i, LEG_LO], legs[i, LEG_HI])
     if status == NON_FINITE:

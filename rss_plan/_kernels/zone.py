@@ -17,6 +17,7 @@ import numba
 import numpy as np
 
 from . import leg as _k
+from . import trig as _t
 from .leg import (
     LEG_AZ,
     LEG_BX,
@@ -139,7 +140,7 @@ def leg_status(lc, i, pz):
             return _k.OK
         if x < -1e-9 * abs(y) and y != 0.0:
             return _k.ABOVE_LIMIT if y > 0.0 else _k.BELOW_LIMIT
-    return _k.limit_status(_k.on_arc(math.atan2(y, x), lc[i, LC_MID]), lc[i, LC_LO], lc[i, LC_HI])
+    return _k.limit_status(_k.on_arc(_t.atan2(y, x), lc[i, LC_MID]), lc[i, LC_LO], lc[i, LC_HI])
 
 
 @numba.njit(cache=True)

@@ -197,8 +197,11 @@ def test_statuses_say_why():
 
 
 def test_limits_are_inclusive():
-    theta = ik(PAPER, [0, 0, 250]).theta[0]
+    # the six legs' angles at home agree only to rounding: the lowest of them is the limit
+    theta = ik(PAPER, [0, 0, 250]).theta.min()
     assert bool(ik(PAPER.with_drive_limits((theta, 1.0)), [0, 0, 250]).feasible)
+    top = ik(PAPER, [0, 0, 250]).theta.max()
+    assert bool(ik(PAPER.with_drive_limits((-1.0, top)), [0, 0, 250]).feasible)
 
 
 def test_non_finite_poses_give_a_status_not_an_exception():
