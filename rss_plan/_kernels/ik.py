@@ -13,6 +13,7 @@ import numpy as np
 
 from . import leg as _k
 from . import parallel_twin
+from . import trig as _t
 
 
 @numba.njit(cache=True)
@@ -25,24 +26,84 @@ def matrices(kind, o, n):
     return out
 
 
+CHUNK = 128  # poses per pass: the pass buffers (about 40 kB) stay in the L1 and L2 caches
+
+
 def ik_loop(pos, kind, o, legs, planar, theta, status, margin):
     n = pos.shape[0]
-    for j in numba.prange(n):
+    flat = o.reshape(o.size)
+    for c in numba.prange((n + CHUNK - 1) // CHUNK):
+        ik_chunk(pos, kind, o, flat, legs, planar, theta, status, margin, c * CHUNK, min(n, (c + 1) * CHUNK))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def ik_chunk(pos, kind, o, flat, legs, planar, theta, status, margin, j0, j1):
+    """:func:`.leg.leg_ik` of poses j0 .. j1 - 1, in passes that vectorise (``flat`` is o raveled).
+
+    The same arithmetic as :func:`.leg.leg_ik` on one pose, bit for bit, in
+    passes over the chunk: the sines and cosines of roll-pitch-yaw (one loop
+    of :func:`.trig.sincos`), the rotations (one row of ``rot`` per entry),
+    each leg's atan2 arguments (:func:`.leg.leg_angle_yx`) leg by leg, one
+    loop of :func:`.trig.atan2` over them, then :func:`.leg.leg_finish`.
+    """
+    p = j1 - j0
+    rot = np.empty((9, p))
+    finite = np.empty(p, dtype=np.bool_)
+    if kind == 1:
+        sc = np.empty((2, 3 * p))
+        base = 3 * j0
+        for e in range(3 * p):
+            sc[0, e], sc[1, e] = _t.sincos(flat[base + e])
+        for e in range(3 * p):
+            sc[0, e], sc[1, e] = _t.sincos_fix(flat[base + e], sc[0, e], sc[1, e])
+        for q in range(p):
+            e = 3 * q
+            _k.rpy_rows(sc[0, e], sc[1, e], sc[0, e + 1], sc[1, e + 1], sc[0, e + 2], sc[1, e + 2], rot, q)
+            finite[q] = True
+    else:
         m = np.empty(9)
-        ok = _k.pose_matrix(kind, o, j, m)
-        px, py, pz = pos[j, 0], pos[j, 1], pos[j, 2]
-        finite = ok and math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)
-        for q in range(9):
-            finite = finite and math.isfinite(m[q])
-        if not finite:
-            for i in range(6):
-                theta[j, i] = np.nan
-                margin[j, i] = np.nan
-                status[j, i] = _k.NON_FINITE
-            continue
+        for q in range(p):
+            finite[q] = _k.pose_matrix(kind, o, j0 + q, m)
+            for r in range(9):
+                rot[r, q] = m[r]
+    for q in range(p):
+        j = j0 + q
+        ok = finite[q] and math.isfinite(pos[j, 0]) and math.isfinite(pos[j, 1]) and math.isfinite(pos[j, 2])
+        for r in range(9):
+            ok = ok and math.isfinite(rot[r, q])
+        finite[q] = ok
+    ys = np.empty((6, p))
+    xs = np.empty((6, p))
+    codes = np.empty((6, p), dtype=np.int64)
+    margins = np.empty((6, p))
+    for i in range(6):
+        for q in range(p):
+            j = j0 + q
+            mq = (
+                rot[0, q],
+                rot[1, q],
+                rot[2, q],
+                rot[3, q],
+                rot[4, q],
+                rot[5, q],
+                rot[6, q],
+                rot[7, q],
+                rot[8, q],
+            )
+            dx, dy, dz = _k.leg_vector(mq, legs, i, pos[j, 0], pos[j, 1], pos[j, 2])
+            ys[i, q], xs[i, q], codes[i, q], margins[i, q] = _k.leg_angle_yx(legs, i, dx, dy, dz, planar)
+    for i in range(6):
+        for q in range(p):
+            xs[i, q] = _t.atan2(ys[i, q], xs[i, q])
+    for q in range(p):
+        j = j0 + q
         for i in range(6):
-            dx, dy, dz = _k.leg_vector(m, legs, i, px, py, pz)
-            theta[j, i], status[j, i], margin[j, i] = _k.leg_ik(legs, i, dx, dy, dz, planar)
+            if finite[q]:
+                theta[j, i], status[j, i], margin[j, i] = _k.leg_finish(
+                    legs, i, xs[i, q], codes[i, q], margins[i, q]
+                )
+            else:
+                theta[j, i], status[j, i], margin[j, i] = math.nan, _k.NON_FINITE, math.nan
 
 
 ik_serial = numba.njit(cache=True)(ik_loop)
@@ -73,6 +134,19 @@ def ik_one(px, py, pz, kind, roll, pitch, yaw, legs, planar, theta, status, marg
     for i in range(6):
         dx, dy, dz = _k.leg_vector(m, legs, i, px, py, pz)
         theta[i], status[i], margin[i] = _k.leg_ik(legs, i, dx, dy, dz, planar)
+
+
+@numba.njit(cache=True)
+def ik_one_arrays(pos, rpy, legs, planar, theta, status, margin):
+    """:func:`ik_one` of a position (3,) and a roll-pitch-yaw (3,) or no rotation (an empty array).
+
+    The single-pose path of :func:`rss_plan.ik` for float arrays: no Python
+    numbers to unpack (half its cost), the same kernel.
+    """
+    if rpy.shape[0] == 3:
+        ik_one(pos[0], pos[1], pos[2], 1, rpy[0], rpy[1], rpy[2], legs, planar, theta, status, margin)
+    else:
+        ik_one(pos[0], pos[1], pos[2], 0, 0.0, 0.0, 0.0, legs, planar, theta, status, margin)
 
 
 ik_parallel = numba.njit(cache=True, parallel=True)(parallel_twin(ik_loop))  # its own cache entry
