@@ -197,11 +197,18 @@ def ik(platform: Platform, positions, orientation=None, *, method: str = "exact"
     (-37.735, True)
     """
     _require_platform(platform)
-    if method not in ("exact", "paper"):
+    if method not in _METHODS:
         raise ValueError(f"unknown IK method {method!r}; expected 'exact' or 'paper'")
+    # one pose: the same kernel, without the batch machinery
+    if type(positions) is np.ndarray and positions.dtype is _F8 and positions.shape == _THREE:
+        rpy = _NO_RPY if orientation is None else orientation
+        if rpy is _NO_RPY or (type(rpy) is np.ndarray and rpy.dtype is _F8 and rpy.shape == _THREE):
+            theta, status, margin = _empty(N_LEGS), _empty(N_LEGS, dtype=np.int8), _empty(N_LEGS)
+            _ki.ik_one_arrays(positions, rpy, platform.legs, method == "paper", theta, status, margin)
+            return _ik_result(theta, status, margin, platform.drive_limits, method)
     one = _one_pose(positions, orientation)
-    if one is not None:  # one pose of plain numbers: the same kernel, without the batch machinery
-        theta, status, margin = np.empty(N_LEGS), np.empty(N_LEGS, dtype=np.int8), np.empty(N_LEGS)
+    if one is not None:
+        theta, status, margin = _empty(N_LEGS), _empty(N_LEGS, dtype=np.int8), _empty(N_LEGS)
         _ki.ik_one(*one, platform.legs, method == "paper", theta, status, margin)
         return _ik_result(theta, status, margin, platform.drive_limits, method)
     batch = pose_batch(positions, orientation)
@@ -213,6 +220,12 @@ def ik(platform: Platform, positions, orientation=None, *, method: str = "exact"
 
 
 _NUMBERS = (float, int)
+_METHODS = ("exact", "paper")
+_F8 = np.dtype(np.float64)
+_THREE = (3,)
+_new = object.__new__
+_NO_RPY = np.empty(0)
+_empty = np.empty
 
 
 def _one_pose(positions, orientation):
@@ -255,8 +268,13 @@ def _one_pose(positions, orientation):
 def _ik_result(theta, status, margin, limits, method):
     """An :class:`IKResult` without the dataclass's frozen ``__init__`` (the single-pose path; same
     fields)."""
-    out = object.__new__(IKResult)
-    out.__dict__.update(theta=theta, status=status, closure_margin=margin, drive_limits=limits, method=method)
+    out = _new(IKResult)
+    fields = out.__dict__
+    fields["theta"] = theta
+    fields["status"] = status
+    fields["closure_margin"] = margin
+    fields["drive_limits"] = limits
+    fields["method"] = method
     return out
 
 

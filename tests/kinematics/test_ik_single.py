@@ -59,3 +59,45 @@ def test_bad_single_poses_get_the_batch_paths_errors():
         ik(p, ["1", 2, 250])
     with pytest.raises(ValueError, match="expected orientation of shape"):
         ik(p, [0, 0, 250], [1.0, 2.0])
+
+
+@pytest.mark.parametrize("method", ["exact", "paper"])
+def test_one_pose_of_float_arrays_equals_a_batch_of_one_bit_for_bit(method):
+    """Float arrays of three (the fast path straight to the kernel), as views, read-only or strided too."""
+    p = Platform.paper()
+    rng = np.random.default_rng(8)
+    table = rng.uniform(-0.5, 0.5, (40, 6)) * [200, 200, 1, 1, 1, 1] + [0, 0, 250, 0, 0, 0]
+    table[5, 0] = np.nan
+    table[9, 4] = np.inf
+    frozen = table.copy()
+    frozen.flags.writeable = False
+    columns = np.asfortranarray(table)
+    for k in range(table.shape[0]):
+        for pos, rpy in (
+            (table[k, :3], table[k, 3:]),
+            (table[k, :3].copy(), None),
+            (frozen[k, :3], frozen[k, 3:]),
+            (columns[k, :3], columns[k, 3:]),  # strided rows of a Fortran-ordered table
+            (table[k, :3], table[k, 3:].tolist()),  # mixed: the plain-numbers path
+            (table[k, :3].astype(np.float32), table[k, 3:]),  # not float64: the plain-numbers path
+        ):
+            one = ik(p, pos, rpy, method=method)
+            batch = ik(
+                p,
+                np.array([pos], dtype=float),
+                None if rpy is None else np.array([rpy], dtype=float),
+                method=method,
+            )
+            assert one.theta.shape == (6,) and one.status.dtype == np.int8
+            np.testing.assert_array_equal(one.theta, batch.theta[0])
+            np.testing.assert_array_equal(one.status, batch.status[0])
+            np.testing.assert_array_equal(one.closure_margin, batch.closure_margin[0])
+            assert one.method == method and one.drive_limits is p.drive_limits
+
+
+def test_a_float_array_of_another_shape_is_read_as_a_batch():
+    p = Platform.paper()
+    assert ik(p, np.array([[0.0, 0.0, 250.0]])).theta.shape == (1, 6)
+    assert ik(p, np.array([0.0, 0.0, 250.0]), np.zeros(4) + [0, 0, 0, 1]).theta.shape == (6,)  # a quaternion
+    with pytest.raises(ValueError, match="orientation"):
+        ik(p, np.array([0.0, 0.0, 250.0]), np.zeros(5))
