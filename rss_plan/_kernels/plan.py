@@ -98,6 +98,16 @@ def _positions(prof, duration, time, out):
         out[d] = drive_state(prof, d, duration, time)[0]
 
 
+@numba.njit(cache=True, inline="always")
+def _pieces(prof, duration, t, p, p_prev, bow, step):
+    """The drive angles at ``t`` into ``p`` (6,), and into how many pieces the interval from ``p_prev`` splits."""
+    _positions(prof, duration, t, p)
+    travel = 0.0
+    for d in range(6):
+        travel = max(travel, abs(p[d] - p_prev[d]))
+    return int(math.ceil((travel + bow) / step))
+
+
 @numba.njit(cache=True, error_model="numpy")
 def samples(prof, duration, start, coarse_h, bow, step):
     """The assembly check's sample times (n,) and drive angles (n, 6), the rule of ``Backend.samples``."""
@@ -109,11 +119,7 @@ def samples(prof, duration, start, coarse_h, bow, step):
     count = 0
     for j in range(1, n_coarse + 1):
         t = duration if j == n_coarse else j * big_h
-        _positions(prof, duration, t, p)
-        travel = 0.0
-        for d in range(6):
-            travel = max(travel, abs(p[d] - p_prev[d]))
-        count += int(math.ceil((travel + bow) / step))
+        count += _pieces(prof, duration, t, p, p_prev, bow, step)
         p_prev[:] = p
     times = np.empty(count)
     thetas = np.empty((count, 6))
@@ -122,11 +128,7 @@ def samples(prof, duration, start, coarse_h, bow, step):
     k = 0
     for j in range(1, n_coarse + 1):
         t = duration if j == n_coarse else j * big_h
-        _positions(prof, duration, t, p)
-        travel = 0.0
-        for d in range(6):
-            travel = max(travel, abs(p[d] - p_prev[d]))
-        pieces = int(math.ceil((travel + bow) / step))
+        pieces = _pieces(prof, duration, t, p, p_prev, bow, step)
         for i in range(1, pieces):
             ti = t_prev + (t - t_prev) * i / pieces
             times[k] = ti
@@ -141,12 +143,10 @@ def samples(prof, duration, start, coarse_h, bow, step):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def torque_times(prof, duration, times):
-    """The sorted, distinct union of ``times`` and every drive's phase switches strictly inside the plan."""
-    n = times.shape[0]
-    out = np.empty(n + 6 * 9)
-    out[:n] = times
-    k = n
+def _switches(prof, duration):
+    """Every drive's phase switches strictly inside the plan, sorted and distinct."""
+    out = np.empty(6 * 9)
+    k = 0
     for d in range(6):
         t = 0.0
         for q in range(2):
@@ -159,13 +159,27 @@ def torque_times(prof, duration, times):
             if 0.0 < t < duration:
                 out[k] = t
                 k += 1
-    srt = np.sort(out[:k])
+    return _distinct(np.sort(out[:k]))
+
+
+@numba.njit(cache=True, inline="always")
+def _distinct(srt):
     m = 0
-    for q in range(k):
+    for q in range(srt.shape[0]):
         if m == 0 or srt[q] != srt[m - 1]:
             srt[m] = srt[q]
             m += 1
     return srt[:m]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def torque_times(prof, duration, times):
+    """The sorted, distinct union of ``times`` and every drive's phase switches strictly inside the plan.
+
+    (:func:`verify` visits the same union in the same order as it walks the samples.)
+    """
+    switches = _switches(prof, duration)
+    return _distinct(np.sort(np.concatenate((times, switches))))
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -249,36 +263,9 @@ def _torque_at(legs, model, body, prof, duration, t, guess, limit, no_load, flat
     return TQ_OK
 
 
-@numba.njit(cache=True, error_model="numpy")
-def verify(
-    legs, prof, duration, start, coarse_h, bow, step, pose0, params, torque, model, body, limit, no_load, out
-):
-    """A candidate plan's assembly check and (``torque`` True) torque check, in time order, in one call.
-
-    The samples are those of :func:`samples`, the chain :func:`rss_plan._kernels.chain.chain`; a plan that
-    passes the chain then has its torques checked at :func:`torque_times` in
-    time order, the pose of a torque sample in ``(times[s - 1], times[s]]``
-    by forward kinematics from the pose of sample ``s`` (the checked pose at
-    or after it, as ``searchsorted``). The first torque sample over the
-    capacity ends the check. ``no_load`` (6,) holds the no-load speeds, zeros for a flat limit.
-
-    Returns ``(times, poses, first_bad, code, sign, tq_code, tq_k)``: the
-    chain's outcome as :func:`check_samples`, the torque check's ``TQ_*``
-    code and the index of its sample in the union (-1 when within). ``out``
-    (8,) gets, for ``TQ_OVER``, the sample's time, the worst drive's torque,
-    rate and capacity, and its index; for ``TQ_NO_POSE`` the time and the
-    FKStatus code.
-    """
-    times, thetas = samples(prof, duration, start, coarse_h, bow, step)
-    n = times.shape[0]
-    poses = np.empty((n, 6))
-    margins = np.empty((n, 2))
-    tq_code, tq_k = TQ_OK, -1
-    if not torque:
-        bad, code, sign = _kc.chain(legs, thetas, pose0, params, poses, margins)
-        return times, poses, bad, code, sign, tq_code, tq_k
-    ts = torque_times(prof, duration, times)
-    w = (
+@numba.njit(cache=True)
+def _torque_scratch():
+    return (
         np.empty((1, 3)),
         np.empty((1, 3, 3)),
         np.empty((1, 6)),
@@ -294,20 +281,113 @@ def verify(
         np.empty((6, 3)),
         _kd.scratch(),
     )
+
+
+@numba.njit(cache=True, error_model="numpy")
+def verify(
+    legs, prof, duration, start, grid, pose0, params, torque, model, body, limit, no_load, end_pose, out
+):
+    """A candidate plan's assembly check and (``torque`` True) torque check, in time order, in one call.
+
+    The plan is walked once, sample by sample, in time order: the samples of
+    :func:`samples` (``grid`` (3,): its coarse step [s], bow and step [rad]),
+    each a row of the chain (:func:`rss_plan._kernels.chain.chain_row`, from
+    ``pose0`` with ``params``); with ``torque``, after each good row the drive
+    torques at the samples of :func:`torque_times` in ``(t_prev, t]`` that
+    row closes, the pose of each by forward kinematics from the row's pose.
+    The first sample that fails, whichever check, ends the walk: a refusal
+    costs at most what an acceptance does, and the work up to the failing
+    sample only (one Newton solve and, with ``torque``, one inverse dynamics
+    a sample). ``no_load`` (6,) holds the no-load speeds, zeros for a flat limit.
+
+    Returns ``(first_bad, code, t_bad, sign, tq_code, tq_k)``: the index, ConfigStatus code and time of
+    the first chain row that fails (-1, 0 and the duration when none does), the determinant sign at the
+    last good row, the torque check's ``TQ_*`` code and the index of its failing sample in the union (-1
+    when within). ``end_pose`` (6,) gets the pose at the end of a plan that passes. ``out`` (8,) gets,
+    for ``TQ_OVER``, the sample's time, the worst drive's torque, rate and capacity, and its index; for
+    ``TQ_NO_POSE`` the time and the FKStatus code.
+    """
+    coarse_h, bow, step = grid[0], grid[1], grid[2]
+    tol, sample_tol = params[_kc.P_TOL], params[_kc.P_SAMPLE_TOL]
+    sign = params[_kc.P_SIGN]
+    state = _kc.chain_start(pose0)
+    n_coarse = max(1, int(math.ceil(duration / coarse_h - 1e-9)))
+    big_h = duration / n_coarse
+    p_prev = start.copy()
+    p = np.empty(6)
+    theta = np.empty(6)
+    pose = np.empty(6)
+    switches = _switches(prof, duration) if torque else np.empty(0)
+    w = _torque_scratch()
+    hist = np.zeros(16)
     flat = True
     for i in range(6):
         flat = flat and no_load[i] == 0.0
-    bad, code, sign = _kc.chain(legs, thetas, pose0, params, poses, margins)
-    if bad >= 0:  # refused for its assembly: the torques are not looked at
-        return times, poses, bad, code, sign, tq_code, tq_k
-    hist = np.zeros(16)
-    k = 0
-    for s in range(n):
-        while k < ts.shape[0] and ts[k] <= times[s]:
-            tq_code = _torque_at(
-                legs, model, body, prof, duration, ts[k], poses[s], limit, no_load, flat, out, w, hist
-            )
-            if tq_code != TQ_OK:
-                return times, poses, bad, code, sign, tq_code, k
-            k += 1
-    return times, poses, bad, code, sign, tq_code, tq_k
+    s = 0  # chain rows so far
+    k = 0  # torque samples so far
+    q = 0  # the next phase switch
+    last = -1.0  # time of the last torque sample
+    t_prev = 0.0
+    for j in range(1, n_coarse + 1):
+        t = duration if j == n_coarse else j * big_h
+        pieces = _pieces(prof, duration, t, p, p_prev, bow, step)
+        for piece in range(1, pieces + 1):
+            if piece < pieces:
+                ti = t_prev + (t - t_prev) * piece / pieces
+                _positions(prof, duration, ti, theta)
+            else:
+                ti = t
+                theta[:] = p
+            final = j == n_coarse and piece == pieces
+            code, sign = _kc.chain_row(legs, theta, s, tol if final else sample_tol, params, sign, state)
+            if code != 0:
+                return s, code, ti, sign, TQ_OK, -1
+            s += 1
+            if not torque:
+                continue
+            _kc.chain_pose(state, pose)
+            # the union of the samples and the phase switches in (t_prev, ti], in order, each once
+            while True:
+                if q < switches.shape[0] and switches[q] <= ti:
+                    tk = switches[q]
+                    q += 1
+                elif last != ti:
+                    tk = ti
+                else:
+                    break
+                if tk == last:
+                    continue
+                tq = _torque_at(
+                    legs, model, body, prof, duration, tk, pose, limit, no_load, flat, out, w, hist
+                )
+                if tq != TQ_OK:
+                    return -1, 0, duration, sign, tq, k
+                last = tk
+                k += 1
+        t_prev = t
+        p_prev[:] = p
+    _kc.chain_pose(state, end_pose)
+    return -1, 0, duration, sign, TQ_OK, -1
+
+
+@numba.njit(cache=True, error_model="numpy")
+def cycle(legs, prof, duration, t, lo, hi, pose0, params, sign, out):
+    """One control cycle of a verified plan: the drive state at ``t`` [s] and its assembly check.
+
+    ``out`` (4, 6) gets the drive angles (clipped to ``[lo, hi]``: ruckig's
+    rounding must not step outside an end of the range), rates and
+    accelerations at ``t`` (ruckig's ``at_time``) and, when the angles
+    assemble, the pose they assemble (one chain row from ``pose0`` with
+    ``params``). Returns ``(code, sign)`` as :func:`rss_plan._kernels.chain.chain_row`.
+    """
+    for d in range(6):
+        out[0, d], out[1, d], out[2, d] = drive_state(prof, d, duration, t)
+        if out[0, d] < lo[d]:
+            out[0, d] = lo[d]
+        elif out[0, d] > hi[d]:
+            out[0, d] = hi[d]
+    state = _kc.chain_start(pose0)
+    code, sign = _kc.chain_row(legs, out[0], 0, params[_kc.P_TOL], params, sign, state)
+    if code == 0:
+        _kc.chain_pose(state, out[3])
+    return code, sign

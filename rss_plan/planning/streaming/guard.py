@@ -172,11 +172,23 @@ class Target:
         )
 
 
+class Plan(NamedTuple):
+    """A ruckig plan with its per-drive profiles packed for :mod:`rss_plan._kernels.plan` (Backend.packed)."""
+
+    trajectory: object
+    prof: np.ndarray  # (6, PW)
+
+    @property
+    def duration(self) -> float:
+        return self.trajectory.duration
+
+
 class PlanCheck(NamedTuple):
     """The outcome of :meth:`Guard.check_plan`."""
 
-    failed: bool
-    detail: str  # where and why it fails ("" if it does not)
+    refusal: (
+        Refusal | None
+    )  # PLAN_LOSES_ASSEMBLY or TORQUE_LIMIT at the first sample that fails (None: passes)
     end_pose: np.ndarray  # (6,) pose at the end of the plan (the start pose when it fails)
     end_sign: float
 
@@ -230,9 +242,6 @@ class Guard:
         self.torque = (
             None  # an optional TorqueGuard (.torque_guard): candidate plans are refused for torque too
         )
-        self._torque_outcome = (
-            None  # (TQ_* code, sample) of the last plan that passed check_plan(torque=True)
-        )
         self._no_torque = (
             np.zeros((N_LEGS, 5)),
             np.zeros(16),
@@ -240,6 +249,11 @@ class Guard:
             np.zeros(N_LEGS),
             np.empty(8),
         )
+        self._grid = np.array([backend.coarse_step, backend.bow, backend.check_step])
+        self._end_pose = np.empty(6)
+        # the per-cycle check of a setpoint: one configuration, to fk's tolerance, from the last pose
+        self.cycle_params = self._params.copy()
+        self.cycle_params[_kc.P_MAX_ITER] = 30
 
     # ----------------------------------------------------------- one configuration
     def config(self, theta, guess, sign, max_iter=60):
@@ -350,33 +364,29 @@ class Guard:
                 return f"drive {i + 1} would reach {high:.6g} rad > {self.hi[i]:.6g}"
         return None
 
-    def check_plan(self, trajectory, pose, sign, start, torque: bool = False) -> PlanCheck:
-        """Assembly along ``trajectory`` from ``pose`` (6,) with determinant ``sign``, starting at drive
-        angles ``start``.
+    def check_plan(self, plan: Plan, pose, sign, start, torque: bool = False) -> PlanCheck:
+        """Assembly (and, with ``torque`` and a torque guard, drive torques) along ``plan`` from ``pose`` (6,)
+        with determinant ``sign``, starting at drive angles ``start``.
 
-        One compiled call (:func:`rss_plan._kernels.plan.verify`) samples the
-        plan by the rule of :meth:`Backend.samples`, runs the chain along the
-        samples (stopping at the first that fails) and, with ``torque`` and a
-        torque guard, checks the drive torques of a plan that passed
-        (:meth:`torque_refusal` then reads the outcome).
+        One compiled call (:func:`rss_plan._kernels.plan.verify`) walks the
+        plan's samples (the rule of :meth:`Backend.samples`) in time order:
+        the chain at each, and with the torque guard the drive torques at
+        each and at every phase switch before it; the first sample that fails
+        refuses the plan, so that a refusal costs no more than the plan up to
+        it.
         """
-        backend = self.backend
-        prof = backend.packed(trajectory)
         params = self._params
         params[_kc.P_SIGN] = sign
         params[_kc.P_MAX_ITER] = 30
         params[_kc.P_SAMPLE_TOL] = _SAMPLE_TOL
         guard = self.torque if torque else None
-        params[_kc.P_ALL_POSES] = 0.0 if guard is None else 1.0  # the torque check starts its poses from them
         model, body, limit, no_load, out = self._no_torque if guard is None else guard.kernel_args
-        times, poses, bad, code, sign, tq_code, tq_k = _kp.verify(
+        bad, code, t_bad, end_sign, tq_code, tq_k = _kp.verify(
             self._legs,
-            prof,
-            trajectory.duration,
+            plan.prof,
+            plan.duration,
             np.asarray(start, dtype=float),
-            backend.coarse_step,
-            backend.bow,
-            backend.check_step,
+            self._grid,
             pose,
             params,
             guard is not None,
@@ -384,30 +394,31 @@ class Guard:
             body,
             limit,
             no_load,
+            self._end_pose,
             out,
         )
         if bad >= 0:
-            return PlanCheck(
-                True, f"at +{times[bad]:.3f} s of the move: {ConfigStatus(int(code)).reason}", pose, sign
-            )
-        self._torque_outcome = None if guard is None else (tq_code, tq_k)
-        return PlanCheck(False, "", poses[-1].copy(), sign)
-
-    def torque_refusal(self, trajectory) -> Refusal | None:
-        """The torque guard's refusal of the plan that last passed :meth:`check_plan` with ``torque`` (None:
-        within)."""
-        return None if self._torque_outcome is None else self.torque.refusal(*self._torque_outcome)
+            detail = f"at +{t_bad:.3f} s of the move: {ConfigStatus(int(code)).reason}"
+            return PlanCheck(Refusal(RejectReason.PLAN_LOSES_ASSEMBLY, detail), pose, sign)
+        if guard is not None and tq_code != _kp.TQ_OK:
+            return PlanCheck(guard.refusal(tq_code, tq_k), pose, sign)
+        return PlanCheck(None, self._end_pose.copy(), end_sign)
 
     # ---------------------------------------------------------- verified plans
+    def plan(self, trajectory) -> Plan:
+        """``trajectory`` with its profiles packed for the plan kernels."""
+        return Plan(trajectory, self.backend.packed(trajectory))
+
     def reach(self, state, pose, sign, target: Target):
         """A verified plan from ``state`` (p, v, a: lists or arrays, at ``pose`` with ``sign``) to ``target``.
 
-        Returns ``(trajectory, None)`` or ``(None, Refusal)``. A candidate that
+        Returns ``(plan, None)`` or ``(None, Refusal)``. A candidate that
         overshoots the drive range is retried without synchronisation (each
         drive time-optimal on its own), which suits only a target at rest: a
         drive that ends its profile early keeps its target velocity. With a
         torque guard (:attr:`torque`) a candidate over the torque limit is
-        refused like one that leaves the range.
+        refused like one that leaves the range. At most two candidates, each
+        checked up to its first failing sample (:meth:`check_plan`).
         """
         p, v, a = state
         refusal = None
@@ -432,35 +443,35 @@ class Guard:
             if out:
                 refusal = Refusal(RejectReason.PLAN_LEAVES_RANGE, out)
                 continue
-            check = self.check_plan(trajectory, pose, sign, p, torque=True)
-            if check.failed:
-                refusal = Refusal(RejectReason.PLAN_LOSES_ASSEMBLY, check.detail)
+            plan = self.plan(trajectory)
+            check = self.check_plan(plan, pose, sign, p, torque=True)
+            if check.refusal is None:
+                return plan, None
+            if check.refusal.cause is RejectReason.PLAN_LOSES_ASSEMBLY:
+                refusal = check.refusal
                 break  # another synchronisation takes much the same path
-            torque = self.torque_refusal(trajectory)
-            if torque is None:
-                return trajectory, None
             if (
                 refusal is None or refusal.cause is not RejectReason.TORQUE_LIMIT
-            ):  # name the first candidate's torque
-                refusal = torque
+            ):  # name the first candidate's
+                refusal = check.refusal
         return None, refusal
 
     def brake_past(self, target: Target):
         """The brake from a target's state (theta, omega, 0) to rest, and why it is not safe (``None`` if it
-        is)."""
+        is): ``(plan or None, reason)``."""
         brake = self.backend.brake(target.theta_list, target.omega_list, [0.0] * N_LEGS, synchronized=False)
         if isinstance(brake, Refusal):
             return None, brake.text
+        plan = self.plan(brake)
         out = self.range_violation(brake)
         if out:
-            return brake, f"it would leave the drive range: {out}"
-        check = self.check_plan(brake, target.pose, target.sign, target.theta, torque=True)
-        if check.failed:
-            return brake, check.detail
-        torque = self.torque_refusal(brake)
-        return brake, None if torque is None else torque.text
+            return plan, f"it would leave the drive range: {out}"
+        refusal = self.check_plan(plan, target.pose, target.sign, target.theta, torque=True).refusal
+        if refusal is None:
+            return plan, None
+        return plan, refusal.detail if refusal.cause is RejectReason.PLAN_LOSES_ASSEMBLY else refusal.text
 
-    def brake_now(self, state, pose, sign):
+    def brake_now(self, state, pose, sign) -> Plan | None:
         """A verified jerk-limited brake to rest from ``state`` (per drive time-optimal, else synchronised),
         or None."""
         p, v, a = state
@@ -469,12 +480,14 @@ class Guard:
             if isinstance(trajectory, Refusal):
                 continue
             out = self.range_violation(trajectory)
-            check = self.check_plan(trajectory, pose, sign, p)
-            if out is None and not check.failed:
-                return trajectory
+            if out is None:
+                plan = self.plan(trajectory)
+                refusal = self.check_plan(plan, pose, sign, p).refusal
+                if refusal is None:
+                    return plan
             log.warning(
                 "brake with %s synchronisation rejected: %s",
                 "Time" if synchronized else "No",
-                out or check.detail,
+                out or refusal.detail,
             )
         return None

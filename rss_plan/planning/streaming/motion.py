@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..._kernels import plan as _kp
 from ...platform.geometry import N_LEGS
 from .events import (
     ConfigStatus,
@@ -27,7 +28,7 @@ from .events import (
     TargetStatus,
     Verdict,
 )
-from .guard import Guard, Target
+from .guard import Guard, Plan, Target
 
 __all__ = ["Motion"]
 
@@ -35,7 +36,7 @@ log = logging.getLogger(__name__)
 
 
 class _Segment(NamedTuple):
-    trajectory: object  # a backend trajectory (duration, at_time)
+    plan: Plan  # a checked plan (its trajectory and packed profiles)
     start: float  # absolute time [s]
     duration: float
     end_theta: np.ndarray
@@ -63,7 +64,6 @@ class Motion:
         self.period = period
         self.target_timeout = target_timeout
         self.retry_cycles = retry_cycles
-        self._zeros = [0.0] * N_LEGS
         self.k = 0
         self._set_rest(start.theta.copy())
         self._pose = start.pose.copy()
@@ -98,11 +98,10 @@ class Motion:
         return not self._segments
 
     def _state(self):
-        return self._pl, self._vl, self._al
+        return self._p.tolist(), self._v.tolist(), self._a.tolist()
 
     def _set_rest(self, theta: np.ndarray) -> None:
         self._p, self._v, self._a = theta, np.zeros(N_LEGS), np.zeros(N_LEGS)
-        self._pl, self._vl, self._al = theta.tolist(), self._zeros, self._zeros
 
     # ----------------------------------------------------------------- targets
     def offer(self, target: Target | None, refusal: Refusal | None, tag) -> Verdict:
@@ -123,16 +122,16 @@ class Motion:
         return Verdict.refused(TargetStatus.DEFERRED, refusal, tag, target.theta)
 
     def _activate(self, target: Target) -> Refusal | None:
-        trajectory, refusal = self.guard.reach(self._state(), self._pose, self._sign, target)
-        if trajectory is None:
+        plan, refusal = self.guard.reach(self._state(), self._pose, self._sign, target)
+        if plan is None:
             return refusal
-        self._segments = [_Segment(trajectory, self.time, trajectory.duration, target.theta)]
+        self._segments = [_Segment(plan, self.time, plan.duration, target.theta)]
         self.target = target
         self._brake_todo = target if target.moving else None
         # The brake past a moving target is planned and checked in the next cycle's step() (so its
         # cost falls in another cycle than the submission's), or in this cycle's if the reach is
         # too short for that.
-        self._brake_at = self.k + 1 if trajectory.duration > 2.5 * self.period else self.k
+        self._brake_at = self.k + 1 if plan.duration > 2.5 * self.period else self.k
         self._braking = False
         self.status = StreamStatus.MOVING
         return None
@@ -162,17 +161,22 @@ class Motion:
 
         def attach():
             self._segments.append(
-                _Segment(brake, reach.start + reach.duration, brake.duration, self.guard.backend.end(brake))
+                _Segment(
+                    brake,
+                    reach.start + reach.duration,
+                    brake.duration,
+                    self.guard.backend.end(brake.trajectory),
+                )
             )
 
         if reason is None:
             attach()
             return
         at_rest = target.at_rest()
-        trajectory, refusal = self.guard.reach(self._state(), self._pose, self._sign, at_rest)
+        plan, refusal = self.guard.reach(self._state(), self._pose, self._sign, at_rest)
         message = f"the brake past the target velocity is not safe ({reason}): "
-        if trajectory is not None:
-            self._segments = [_Segment(trajectory, self.time, trajectory.duration, at_rest.theta)]
+        if plan is not None:
+            self._segments = [_Segment(plan, self.time, plan.duration, at_rest.theta)]
             self.target = at_rest
             self._event(EventKind.ADJUSTED, target.tag, message + "stopping on the target instead")
             return
@@ -201,14 +205,12 @@ class Motion:
         self._event(EventKind.STOPPING, None, why.value, why)
         self._braking = True
         self.status = StreamStatus.STOPPING
-        trajectory = self.guard.brake_now(self._state(), self._pose, self._sign)
-        if trajectory is None:
+        plan = self.guard.brake_now(self._state(), self._pose, self._sign)
+        if plan is None:
             # The running plan is verified and ends at rest (or gets its brake past its target soon).
             log.warning("no verified brake from the current state; the running plan goes on")
             return False
-        self._segments = [
-            _Segment(trajectory, self.time, trajectory.duration, self.guard.backend.end(trajectory))
-        ]
+        self._segments = [_Segment(plan, self.time, plan.duration, self.guard.backend.end(plan.trajectory))]
         self._brake_todo = None
         return True
 
@@ -241,8 +243,7 @@ class Motion:
         self.k += 1
         assembled = True
         if self._segments:
-            self._advance()
-            assembled = self._check_setpoint()
+            assembled = self._advance()
             if not self._segments:
                 if self._braking:
                     self._braking = False
@@ -254,31 +255,38 @@ class Motion:
         self.setpoint = self._make_setpoint(assembled)
         return self.setpoint
 
-    def _advance(self) -> None:
-        """The drive state at the current time, from the segment it falls in (at rest after the last)."""
+    def _advance(self) -> bool:
+        """The drive state at the current time, from the segment it falls in (at rest after the last), and
+        the per-cycle assembly check of it, warm-started from the last pose: False (and a FAULT event) if it
+        fails."""
         t = self.time
         seg = self._segments[0]
         while t - seg.start >= seg.duration and len(self._segments) > 1:
             self._segments.pop(0)
             seg = self._segments[0]
+        guard = self.guard
         if t - seg.start >= seg.duration:
             self._set_rest(seg.end_theta.copy())
             self._segments = []
-            return
-        p, v, a = seg.trajectory.at_time(t - seg.start)
-        guard = self.guard
-        if min(p) < guard.range_min or max(p) > guard.range_max:
-            # ruckig's rounding (1e-15) must not step outside an end of the range
-            p = np.minimum(np.maximum(p, guard.lo), guard.hi).tolist()
-        self._pl, self._vl, self._al = p, v, a
-        self._p, self._v, self._a = np.array(p), np.array(v), np.array(a)
-
-    def _check_setpoint(self) -> bool:
-        """The per-cycle assembly check, warm-started from the last pose; False (and a FAULT event) if it
-        fails."""
-        bad, code, sign = self.guard.config(self._p, self._pose, self._sign, max_iter=30)
-        if bad < 0:
-            self._pose = self.guard.one_pose[0].copy()
+            _, code, sign = guard.config(self._p, self._pose, self._sign, max_iter=30)
+            pose = guard.one_pose[0].copy()
+        else:
+            out = np.empty((4, N_LEGS))
+            code, sign = _kp.cycle(
+                guard.platform.legs,
+                seg.plan.prof,
+                seg.duration,
+                t - seg.start,
+                guard.lo,
+                guard.hi,
+                self._pose,
+                guard.cycle_params,
+                self._sign,
+                out,
+            )
+            self._p, self._v, self._a, pose = out
+        if code == 0:
+            self._pose = pose
             self._sign = sign
             return True
         code = ConfigStatus(int(code))
