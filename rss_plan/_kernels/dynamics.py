@@ -29,7 +29,6 @@ from .leg import (
     LEG_WX,
     LEG_WY,
     LEG_WZ,
-    solve6,
 )
 
 # Columns of the per-leg model rows (pack_model): shaft inertia [kg m^2], crank mass times com distance [kg
@@ -82,13 +81,68 @@ def scratch():
         np.empty(6),
         np.empty(3),
         np.empty(3),
+        np.empty(6, dtype=np.int64),
     )
+
+
+@numba.njit(cache=True, inline="always")
+def _lu6(a, piv, tiny):
+    """PA = LU of a (6, 6) in place by partial pivoting (the row swaps in ``piv``); False as soon as a pivot
+    is not larger than ``tiny`` in magnitude (a singular matrix)."""
+    for c in range(6):
+        p = c
+        for r in range(c + 1, 6):
+            if abs(a[r, c]) > abs(a[p, c]):
+                p = r
+        if not abs(a[p, c]) > tiny:
+            return False
+        piv[c] = p
+        if p != c:
+            for q in range(6):
+                a[c, q], a[p, q] = a[p, q], a[c, q]
+        for r in range(c + 1, 6):
+            a[r, c] /= a[c, c]
+            f = a[r, c]
+            for q in range(c + 1, 6):
+                a[r, q] -= f * a[c, q]
+    return True
+
+
+@numba.njit(cache=True, inline="always")
+def _lu_solve(lu, piv, b, x):
+    """x (6,) <- the solution of A x = b, with :func:`_lu6`'s factors of A."""
+    for r in range(6):
+        x[r] = b[r]
+    for c in range(6):
+        x[c], x[piv[c]] = x[piv[c]], x[c]
+    for r in range(6):
+        for q in range(r):
+            x[r] -= lu[r, q] * x[q]
+    for r in range(5, -1, -1):
+        for q in range(r + 1, 6):
+            x[r] -= lu[r, q] * x[q]
+        x[r] /= lu[r, r]
+
+
+@numba.njit(cache=True, inline="always")
+def _lu_solve_t(lu, piv, b, x):
+    """x (6,) <- the solution of A^T x = b, with :func:`_lu6`'s factors of A (A^T = U^T L^T P)."""
+    for r in range(6):
+        x[r] = b[r]
+        for q in range(r):
+            x[r] -= lu[q, r] * x[q]
+        x[r] /= lu[r, r]
+    for r in range(5, -1, -1):
+        for q in range(r + 1, 6):
+            x[r] -= lu[q, r] * x[q]
+    for c in range(5, -1, -1):
+        x[c], x[piv[c]] = x[piv[c]], x[c]
 
 
 @numba.njit(cache=True, error_model="numpy")
 def drive_torques_in(legs, model, body, pos, rot, theta, omega, alpha, out, work):
     """:func:`drive_torques` with its work arrays given (:func:`scratch`): no allocation."""
-    arm, rad, tan, rod, gain, jac, a, rhs, xi, xid, f, iw, idw = work
+    arm, rad, tan, rod, gain, jac, a, rhs, xi, xid, f, iw, idw, piv = work
     gx, gy, gz = body[B_GRAVITY], body[B_GRAVITY + 1], body[B_GRAVITY + 2]
     for s in range(theta.shape[0]):
         px, py, pz = pos[s, 0] * _MM, pos[s, 1] * _MM, pos[s, 2] * _MM
@@ -112,9 +166,10 @@ def drive_torques_in(legs, model, body, pos, rot, theta, omega, alpha, out, work
             jac[i, 0], jac[i, 1], jac[i, 2] = rod[i, 0] / gain[i], rod[i, 1] / gain[i], rod[i, 2] / gain[i]
             jac[i, 3], jac[i, 4], jac[i, 5] = mx / gain[i], my / gain[i], mz / gain[i]
             rhs[i] = omega[s, i]
-        a[:, :] = jac
-        if solve6(a, rhs, xi, 1e-300) == 0.0:
+        a[:, :] = jac  # one factorisation for the three solves with J and J^T
+        if not _lu6(a, piv, 1e-300):
             return s
+        _lu_solve(a, piv, rhs, xi)
         # alpha = J xi' + drift(xi): the drift is the drive acceleration with xi' = 0
         wx, wy, wz = xi[3], xi[4], xi[5]
         for i in range(6):
@@ -134,9 +189,7 @@ def drive_torques_in(legs, model, body, pos, rot, theta, omega, alpha, out, work
                 + l1 * om * om * (rod[i, 0] * rad[i, 0] + rod[i, 1] * rad[i, 1] + rod[i, 2] * rad[i, 2])
             ) / gain[i]
             rhs[i] = alpha[s, i] - drift
-        a[:, :] = jac
-        if solve6(a, rhs, xid, 1e-300) == 0.0:
-            return s
+        _lu_solve(a, piv, rhs, xid)
         vx, vy, vz, wx, wy, wz = xi[0], xi[1], xi[2], xi[3], xi[4], xi[5]
         ax_, ay_, az_, dx, dy, dz = xid[0], xid[1], xid[2], xid[3], xid[4], xid[5]
         # the platform with its payload: the wrench about O that moves it
@@ -215,14 +268,10 @@ def drive_torques_in(legs, model, body, pos, rot, theta, omega, alpha, out, work
                 - model[i, D_CRANK_MOMENT] * (tan[i, 0] * gx + tan[i, 1] * gy + tan[i, 2] * gz)
                 + l1 * (tx * tan[i, 0] + ty * tan[i, 1] + tz * tan[i, 2])
             )
-        # tau = own + g_i f_i with [n_i; a_i x n_i] f = W (columns)
-        for i in range(6):
-            nx, ny, nz = _cross(arm[i, 0], arm[i, 1], arm[i, 2], rod[i, 0], rod[i, 1], rod[i, 2])
-            jac[0, i], jac[1, i], jac[2, i] = rod[i, 0], rod[i, 1], rod[i, 2]
-            jac[3, i], jac[4, i], jac[5, i] = nx, ny, nz
+        # tau = own + g_i f_i with [n_i; a_i x n_i] f = W (columns): that matrix is J^T diag(g), so
+        # g_i f_i = y_i with J^T y = W
         rhs[0], rhs[1], rhs[2], rhs[3], rhs[4], rhs[5] = fx, fy, fz, mx, my, mz
-        if solve6(jac, rhs, xi, 1e-300) == 0.0:
-            return s
+        _lu_solve_t(a, piv, rhs, xi)
         for i in range(6):
-            out[s, i] = f[i] + gain[i] * xi[i]
+            out[s, i] = f[i] + xi[i]
     return -1

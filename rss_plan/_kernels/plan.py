@@ -204,25 +204,34 @@ def _fk_from(legs, theta, pos, rot, tol, max_it, jac, work, rhs, step, arm, tips
     return 0
 
 
+# The torque check's history of its poses (hist, (18,)): how many, the last two positions, the last rotation
+# (row-major) and the last two times.
+H_COUNT, H_POS1, H_POS0, H_ROT, H_T1, H_T0 = 0, 1, 4, 7, 16, 17
+
+
 @numba.njit(cache=True, error_model="numpy")
-def _torque_at(legs, model, body, prof, duration, t, guess, limit, no_load, flat, out, w, hist):
+def _torque_at(legs, model, body, prof, duration, t, guess, at_row, limit, no_load, flat, out, w, hist):
     """Torque check at time ``t``: a ``TQ_*`` code, ``out`` as for :func:`verify`.
 
-    The pose comes from forward kinematics started at the position predicted
-    from the last two torque samples' poses (``hist``: their count, the two
-    positions and the last rotation, updated here), and if that does not
-    converge on the branches, from the checked pose ``guess`` (6,) as
-    :func:`rss_plan.kinematics.fk` would; either way to fk's tolerance.
+    The pose comes from forward kinematics to fk's tolerance and on the
+    platform's branches (as :func:`rss_plan.kinematics.fk`), started at the
+    checked pose ``guess`` (6,) of the chain row at or after ``t`` when ``t``
+    is that row's time (``at_row``), else at the position extrapolated in time
+    from the last two torque samples' poses with the last rotation (``hist``,
+    updated here), and if that does not converge on the branches, at ``guess``.
     """
     pos, rot, th, om, al, tau, rot9, jac, work, rhs, step, arm, tips, dw = w
     for d in range(6):
         th[0, d], om[0, d], al[0, d] = drive_state(prof, d, duration, t)
     status = 1
-    if hist[0] >= 1.0:
+    if hist[H_COUNT] >= 1.0 and not at_row:
         for q in range(3):
-            pos[0, q] = 2.0 * hist[1 + q] - hist[4 + q] if hist[0] >= 2.0 else hist[1 + q]
+            p1 = hist[H_POS1 + q]
+            if hist[H_COUNT] >= 2.0:
+                p1 += (p1 - hist[H_POS0 + q]) * (t - hist[H_T1]) / (hist[H_T1] - hist[H_T0])
+            pos[0, q] = p1
         for q in range(9):
-            rot9[q] = hist[7 + q]
+            rot9[q] = hist[H_ROT + q]
         status = _fk_from(legs, th[0], pos[0], rot9, 1e-10, 60, jac, work, rhs, step, arm, tips)
     if status != 0:
         pos[0, 0], pos[0, 1], pos[0, 2] = guess[0], guess[1], guess[2]
@@ -233,11 +242,13 @@ def _torque_at(legs, model, body, prof, duration, t, guess, limit, no_load, flat
         out[1] = status
         return TQ_NO_POSE
     for q in range(3):
-        hist[4 + q] = hist[1 + q]
-        hist[1 + q] = pos[0, q]
+        hist[H_POS0 + q] = hist[H_POS1 + q]
+        hist[H_POS1 + q] = pos[0, q]
     for q in range(9):
-        hist[7 + q] = rot9[q]
-    hist[0] += 1.0
+        hist[H_ROT + q] = rot9[q]
+    hist[H_T0] = hist[H_T1]
+    hist[H_T1] = t
+    hist[H_COUNT] += 1.0
     for r in range(3):
         for c in range(3):
             rot[0, r, c] = rot9[3 * r + c]
@@ -319,7 +330,7 @@ def verify(
     pose = np.empty(6)
     switches = _switches(prof, duration) if torque else np.empty(0)
     w = _torque_scratch()
-    hist = np.zeros(16)
+    hist = np.zeros(18)
     flat = True
     for i in range(6):
         flat = flat and no_load[i] == 0.0
@@ -358,7 +369,7 @@ def verify(
                 if tk == last:
                     continue
                 tq = _torque_at(
-                    legs, model, body, prof, duration, tk, pose, limit, no_load, flat, out, w, hist
+                    legs, model, body, prof, duration, tk, pose, tk == ti, limit, no_load, flat, out, w, hist
                 )
                 if tq != TQ_OK:
                     return -1, 0, duration, sign, tq, k
@@ -378,9 +389,14 @@ def cycle(legs, prof, duration, t, lo, hi, pose0, params, sign, out):
     rounding must not step outside an end of the range), rates and
     accelerations at ``t`` (ruckig's ``at_time``) and, when the angles
     assemble, the pose they assemble (one chain row from ``pose0`` with
-    ``params``). Returns ``(code, sign)`` as :func:`rss_plan._kernels.chain.chain_row`.
+    ``params``). With ``t`` < 0 the plan is over: the drive angles are
+    ``out[0]`` as given (the rest it ends on) and the rates and accelerations
+    zero. Returns ``(code, sign)`` as :func:`rss_plan._kernels.chain.chain_row`.
     """
     for d in range(6):
+        if t < 0.0:
+            out[1, d], out[2, d] = 0.0, 0.0
+            continue
         out[0, d], out[1, d], out[2, d] = drive_state(prof, d, duration, t)
         if out[0, d] < lo[d]:
             out[0, d] = lo[d]

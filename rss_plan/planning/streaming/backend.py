@@ -11,6 +11,7 @@ samples dense enough for the assembly check. Plans go out as ruckig
 from __future__ import annotations
 
 import math
+from array import array
 
 import numpy as np
 import ruckig
@@ -112,6 +113,8 @@ class Backend:
 
         The brake pre-profile's jerks, accelerations, velocities and positions
         are read only where it has a duration (they are not used otherwise).
+        The numbers go through one ``array('d')`` (about half the cost of
+        ``np.array`` on a list of Python floats).
         """
         flat = []
         for q in trajectory.profiles[0][:N_LEGS]:  # one section: the streamer plans no intermediate waypoints
@@ -131,7 +134,7 @@ class Backend:
             else:
                 flat += _NO_BRAKE
             flat.append(duration)
-        return np.array(flat).reshape(N_LEGS, _kp.PW)
+        return np.frombuffer(array("d", flat)).reshape(N_LEGS, _kp.PW)
 
     @staticmethod
     def end(trajectory) -> np.ndarray:

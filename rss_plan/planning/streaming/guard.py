@@ -4,8 +4,10 @@ A target is checked where it is (range, assembly on the platform's branches,
 singularity margins, velocity limit) and every candidate plan along the way
 (ruckig's exact position extrema against the range; forward kinematics of
 samples along it, each warm-started from the one before, with the compiled
-``_kernels.chain``). :func:`check_configurations` is the same assembly check
-for any sequence of drive configurations.
+``_kernels.chain``, and with the torque guard the drive torques, all in one
+walk of the plan in time order that stops at the first failing sample).
+:func:`check_configurations` is the same assembly check for any sequence of
+drive configurations.
 """
 
 from __future__ import annotations
@@ -249,6 +251,7 @@ class Guard:
             np.zeros(N_LEGS),
             np.empty(8),
         )
+        self._no_torque[2].setflags(write=False)  # as a TorqueGuard's limit: one compiled verify, not two
         self._grid = np.array([backend.coarse_step, backend.bow, backend.check_step])
         self._end_pose = np.empty(6)
         # the per-cycle check of a setpoint: one configuration, to fk's tolerance, from the last pose
@@ -385,7 +388,7 @@ class Guard:
             self._legs,
             plan.prof,
             plan.duration,
-            np.asarray(start, dtype=float),
+            np.array(start, dtype=float),  # a writable copy, however it came: one compiled verify
             self._grid,
             pose,
             params,

@@ -265,26 +265,25 @@ class Motion:
             self._segments.pop(0)
             seg = self._segments[0]
         guard = self.guard
-        if t - seg.start >= seg.duration:
-            self._set_rest(seg.end_theta.copy())
+        out = np.empty((4, N_LEGS))
+        at = t - seg.start
+        if at >= seg.duration:  # at rest on the last segment's end
+            out[0] = seg.end_theta
             self._segments = []
-            _, code, sign = guard.config(self._p, self._pose, self._sign, max_iter=30)
-            pose = guard.one_pose[0].copy()
-        else:
-            out = np.empty((4, N_LEGS))
-            code, sign = _kp.cycle(
-                guard.platform.legs,
-                seg.plan.prof,
-                seg.duration,
-                t - seg.start,
-                guard.lo,
-                guard.hi,
-                self._pose,
-                guard.cycle_params,
-                self._sign,
-                out,
-            )
-            self._p, self._v, self._a, pose = out
+            at = -1.0
+        code, sign = _kp.cycle(
+            guard.platform.legs,
+            seg.plan.prof,
+            seg.duration,
+            at,
+            guard.lo,
+            guard.hi,
+            self._pose,
+            guard.cycle_params,
+            self._sign,
+            out,
+        )
+        self._p, self._v, self._a, pose = out
         if code == 0:
             self._pose = pose
             self._sign = sign

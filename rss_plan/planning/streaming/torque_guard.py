@@ -3,23 +3,39 @@ refused.
 
 Off by default (``Streamer(..., torque=TorqueLimits(model, limit))`` or
 ``[stream] torque_guard = true`` turns it on). For every candidate plan that
-has passed the range and assembly checks, the drive trajectory (θ, ω, α) is
-evaluated from ruckig's profiles (exactly as its ``at_time``) at the assembly
-check's samples and at every phase switch of every drive's profile (where the
-jerk changes: the accelerations, and with them the inertial torques, peak
-there; a drive's velocity peaks where its acceleration crosses zero, at a
-switch too), and the drive torques come from the inverse dynamics of
+has passed the range check, the drive trajectory (θ, ω, α) is evaluated from
+ruckig's profiles (exactly as its ``at_time``) at the assembly check's
+samples and at every phase switch of every drive's profile (where the jerk
+changes: the accelerations, and with them the inertial torques, peak there;
+a drive's velocity peaks where its acceleration crosses zero, at a switch
+too), and the drive torques come from the inverse dynamics of
 :mod:`rss_plan.dynamics`, each sample's pose from forward kinematics
-warm-started at the next assembly-checked pose; all of it in one compiled
-call (:func:`rss_plan._kernels.plan.torque_check`), in time order. The first
-sample with some ``|τ_i|`` above the drive's capacity (its limit, or with a
-no-load speed the speed-torque line ``limit (1 - |ω_i| / no_load_speed_i)``)
-refuses the plan with :attr:`~.events.RejectReason.TORQUE_LIMIT`, naming the
-drive with the largest ratio there, its torque, the time and the capacity; a
-refusal therefore costs at most what an acceptance does (one FK solve and one
-inverse dynamics a sample). Between those samples the torque is not bounded exactly:
-the accelerations are linear there and the configuration moves at most
-``check_step / 2``, so the excess is small, not zero.
+started at the assembly-checked pose at or after it; all of it in one
+compiled call (:func:`rss_plan._kernels.plan.verify`) that walks the plan
+once in time order, the torque samples interleaved with the assembly
+samples. The first sample that fails, either check, refuses the plan; for
+the torques that is the first sample with some ``|τ_i|`` above the drive's
+capacity (its limit, or with a no-load speed the speed-torque line
+``limit (1 - |ω_i| / no_load_speed_i)``), refused with
+:attr:`~.events.RejectReason.TORQUE_LIMIT`, naming the drive with the
+largest ratio there, its torque, the time and the capacity. Between those
+samples the torque is not bounded exactly: the accelerations are linear
+there and the configuration moves at most ``check_step / 2``, so the excess
+is small, not zero.
+
+The cost of a refusal is bounded by design: a candidate costs one ruckig
+calculation, reading its profiles, the range test on ruckig's exact extrema
+and, for each sample up to the one that fails, one Newton solve (at most 30
+steps for an assembly sample, 60, and 60 more from the checked pose, for a
+torque sample) and one inverse dynamics (a torque sample). A plan of
+duration D has at most ``T / check_step + 1.5 n`` assembly samples
+(``Backend.samples``: n = max(1, ceil(D / H)) coarse steps of H, each split
+in ``ceil((travel + bow) / check_step)`` with ``bow <= check_step / 2``; T
+the largest drive's travel summed over the coarse steps) and at most 54
+torque samples more (9 switches a drive); a target
+gets at most two candidates (time-synchronised, then per drive for a target
+at rest). A refusal therefore never costs more than accepting the same plan,
+and it costs only the work up to its first failing sample.
 
 Stops (on request, on a timeout or after an unsafe target velocity) are never
 refused for torque: the only other choice is to keep moving.
