@@ -7,9 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from rss_plan import MotionLimits
+from rss_plan import MotionLimits, Platform, ik
+from rss_plan._kernels import chain as _kc
 from rss_plan._kernels import plan as _kp
 from rss_plan.planning.streaming.backend import Backend
+from rss_plan.planning.streaming.guard import _chain_params
 
 
 @pytest.fixture(scope="module")
@@ -79,3 +81,55 @@ def test_torque_times_are_the_distinct_sorted_samples_and_phase_switches(plans):
         assert _kp.torque_times(backend.packed(plan), plan.duration, times).tolist() == sorted(
             {*times.tolist(), *switches}
         )
+
+
+def test_verify_walks_the_samples_as_the_chain_does_and_stops_at_the_first_that_fails(plans):
+    backend, items = plans
+    platform = Platform.paper()
+    home = np.array([0.0, 0.0, 250.0, 0.0, 0.0, 0.0])
+    grid = np.array([backend.coarse_step, backend.bow, backend.check_step])
+    no_torque = (np.zeros((6, 5)), np.zeros(16), np.ones(6), np.zeros(6), np.empty(8))
+    outcomes = set()
+    rng = np.random.default_rng(2)
+    theta = ik(platform, home[:3]).theta.tolist()
+    near = [  # small moves from rest at the home pose: these assemble all along
+        (
+            theta,
+            backend.reach(
+                theta,
+                [0.0] * 6,
+                [0.0] * 6,
+                (theta + rng.uniform(-0.1, 0.1, 6)).tolist(),
+                [0.0] * 6,
+                synchronized=True,
+            ),
+        )
+        for _ in range(5)
+    ]
+    for start, plan in items + near:
+        prof = backend.packed(plan)
+        params = _chain_params(60.0, 1e-10, 1e-4, 30, 0.05, 0.0, 0.0, True)
+        times, thetas = _kp.samples(prof, plan.duration, np.array(start), *grid)
+        poses, margins = np.empty((len(times), 6)), np.empty((len(times), 2))
+        bad, code, sign = _kc.chain(platform.legs, thetas, home, params, poses, margins)
+        end = np.empty(6)
+        got = _kp.verify(
+            platform.legs,
+            prof,
+            plan.duration,
+            np.array(start),
+            grid,
+            home,
+            params,
+            False,
+            *no_torque[:4],
+            end,
+            no_torque[4],
+        )
+        assert got[:2] == (bad, code) and got[3] == sign
+        if bad >= 0:
+            assert got[2] == times[bad]
+        else:
+            assert np.array_equal(end, poses[-1])
+        outcomes.add(bad >= 0)
+    assert outcomes == {True, False}  # both a refusal part way and a plan that passes
