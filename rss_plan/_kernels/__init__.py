@@ -18,6 +18,14 @@ functions; see each module's docstring:
 Packed arrays are read through named column constants (``leg.LEG_*`` for
 :attr:`rss_plan.platform.geometry.Platform.legs`, ``zone.LC_*``), never bare numbers.
 
+Compile cost. Every kernel is compiled on its first call (numba, about a
+second to tens of seconds each with an empty cache) and once only: the batch
+kernels are serial ``nogil`` functions of a row range that :func:`in_threads`
+runs on several threads (no ``parallel=True`` twin to compile beside the
+serial one), and their callers pass inputs through :func:`kernel_input`
+(C-contiguous, read-only) so that a writable and a read-only array do not
+make two specializations.
+
 For whoever edits these files: numba caches each compiled function on disk
 keyed by the timestamp of its own source file, and the kernels here inline
 :mod:`.leg` and :mod:`.trig` and call :mod:`.fk`, reading their constants at
@@ -28,6 +36,7 @@ after such an edit.
 
 import importlib.util as _importlib_util
 import sys as _sys
+import threading as _threading
 import types as _types
 
 
@@ -50,18 +59,85 @@ def lazy_kernels(name: str) -> _types.ModuleType:
     return module
 
 
-def parallel_twin(func):
-    """A copy of ``func`` under its own name, for its ``parallel=True`` dispatcher.
+def threads() -> int:
+    """Threads a batch kernel call uses from this thread: numba's setting (per thread, ``NUMBA_NUM_THREADS``
+    by default, :func:`numba.set_num_threads`)."""
+    import numba
 
-    numba's disk cache names a compiled function by its qualified name and
-    first line, not by its flags: a serial and a parallel dispatcher of the
-    same function share one cache entry, and whichever was saved first is
-    what both load (the serial kernel of a small batch then runs the
-    parallel code, and waits for its threads on a loaded machine).
+    return numba.get_num_threads()
+
+
+_pool = None
+_pool_lock = _threading.Lock()
+
+
+def _workers():
+    global _pool
+    with _pool_lock:
+        if _pool is None:
+            import concurrent.futures
+
+            import numba
+
+            _pool = concurrent.futures.ThreadPoolExecutor(
+                max(1, numba.config.NUMBA_NUM_THREADS - 1), thread_name_prefix="rss_plan-kernel"
+            )
+        return _pool
+
+
+#: Pieces per thread a batch is cut into: a piece taken late by a thread that was descheduled (a shared
+#: machine) or rows of uneven cost (zone columns, FK iterations) then delay the call by less.
+PIECES_PER_THREAD = 4
+
+
+def in_threads(run, n: int, min_rows: int) -> None:
+    """``run(start, stop)`` over the rows ``[0, n)``: in one call below ``2 min_rows`` rows or on one thread,
+    else in consecutive pieces of at least ``min_rows`` rows on :func:`threads` threads.
+
+    The batch kernels are serial ``nogil`` functions of a row range: one
+    compiled function serves a small batch (called directly, no thread
+    hand-off) and a large one (its pieces taken in turn by this thread and
+    up to ``threads() - 1`` pool threads), where a ``parallel=True`` twin
+    would cost a second, longer compilation. Returns when every piece is
+    done; an exception of a piece is raised then.
     """
-    twin = _types.FunctionType(
-        func.__code__, func.__globals__, func.__name__ + "_parallel", func.__defaults__, func.__closure__
-    )
-    twin.__qualname__ = func.__qualname__ + "_parallel"
-    twin.__doc__ = func.__doc__
-    return twin
+    count = threads()
+    pieces = min(PIECES_PER_THREAD * count, n // max(min_rows, 1))
+    if count == 1 or pieces <= 1:
+        run(0, n)
+        return
+    bounds = [n * k // pieces for k in range(pieces + 1)]
+    queue = iter(range(pieces))
+    lock = _threading.Lock()
+
+    def take():
+        while True:
+            with lock:
+                k = next(queue, None)
+            if k is None:
+                return
+            run(bounds[k], bounds[k + 1])
+
+    futures = [_workers().submit(take) for _ in range(count - 1)]
+    try:
+        take()
+    finally:
+        errors = [f.exception() for f in futures]
+    for error in errors:
+        if error is not None:
+            raise error
+
+
+def kernel_input(a):
+    """The array ``a`` as the kernels take their inputs: C-contiguous and read-only (a view of ``a`` where it
+    is contiguous already; ``a`` itself stays writable).
+
+    numba compiles a kernel once per argument type, and a read-only array
+    is another type than a writable one: passing every input this way
+    compiles one specialization, whatever the caller's array was.
+    """
+    import numpy as np
+
+    view = np.ascontiguousarray(a).view()
+    view.flags.writeable = False
+    return view

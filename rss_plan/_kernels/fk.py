@@ -15,7 +15,6 @@ import numba
 import numpy as np
 
 from . import leg as _k
-from . import parallel_twin
 from .leg import LEG_L1, LEG_L2, LEG_SIGMA
 
 #: Pivot threshold of fk's elimination: a smaller pivot stops Newton (a singular rod Jacobian).
@@ -64,9 +63,12 @@ def newton(legs, tips, p, m, tol, max_iter, pivot, jac, work, rhs, step, arm):
         it += 1
 
 
+@numba.njit(cache=True, nogil=True)
 def fk_loop(theta, legs, tol, max_it, pos, rot, rpy, residual, iterations, status):
+    """Forward kinematics of each row of theta (n, 6) from the guess (pos, rot) in place; serial, run on row
+    ranges by :func:`rss_plan._kernels.in_threads`."""
     n = theta.shape[0]
-    for j in numba.prange(n):
+    for j in range(n):
         finite = True
         for i in range(6):
             finite = finite and math.isfinite(theta[j, i])
@@ -123,9 +125,3 @@ def fk_loop(theta, legs, tol, max_it, pos, rot, rpy, residual, iterations, statu
             rot[j, :] = np.nan
             continue
         rpy[j, 0], rpy[j, 1], rpy[j, 2] = _k.matrix_rpy(m)
-
-
-fk_serial = numba.njit(cache=True)(fk_loop)
-
-
-fk_parallel = numba.njit(cache=True, parallel=True)(parallel_twin(fk_loop))  # its own cache entry

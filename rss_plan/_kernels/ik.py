@@ -12,7 +12,6 @@ import numba
 import numpy as np
 
 from . import leg as _k
-from . import parallel_twin
 from . import trig as _t
 
 
@@ -29,10 +28,13 @@ def matrices(kind, o, n):
 CHUNK = 128  # poses per pass: the pass buffers (about 40 kB) stay in the L1 and L2 caches
 
 
+@numba.njit(cache=True, nogil=True)
 def ik_loop(pos, kind, o, legs, planar, theta, status, margin):
+    """theta, status, margin (n, 6) <- the IK of each pose row, chunk by chunk; serial, run on row ranges by
+    :func:`rss_plan._kernels.in_threads`."""
     n = pos.shape[0]
     flat = o.reshape(o.size)
-    for c in numba.prange((n + CHUNK - 1) // CHUNK):
+    for c in range((n + CHUNK - 1) // CHUNK):
         ik_chunk(pos, kind, o, flat, legs, planar, theta, status, margin, c * CHUNK, min(n, (c + 1) * CHUNK))
 
 
@@ -106,9 +108,6 @@ def ik_chunk(pos, kind, o, flat, legs, planar, theta, status, margin, j0, j1):
                 theta[j, i], status[j, i], margin[j, i] = math.nan, _k.NON_FINITE, math.nan
 
 
-ik_serial = numba.njit(cache=True)(ik_loop)
-
-
 @numba.njit(cache=True)
 def ik_one(px, py, pz, kind, roll, pitch, yaw, legs, planar, theta, status, margin):
     """:func:`ik_loop` of one pose given as numbers (``kind`` 0: no rotation, 1: roll, pitch, yaw), into (6,)
@@ -147,9 +146,6 @@ def ik_one_arrays(pos, rpy, legs, planar, theta, status, margin):
         ik_one(pos[0], pos[1], pos[2], 1, rpy[0], rpy[1], rpy[2], legs, planar, theta, status, margin)
     else:
         ik_one(pos[0], pos[1], pos[2], 0, 0.0, 0.0, 0.0, legs, planar, theta, status, margin)
-
-
-ik_parallel = numba.njit(cache=True, parallel=True)(parallel_twin(ik_loop))  # its own cache entry
 
 
 @numba.njit(cache=True)

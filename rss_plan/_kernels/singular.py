@@ -55,14 +55,14 @@ def _pose_ratio(legs, m, px, py, pz, theta_row, length, jac, work, rhs, x):
     return ratio
 
 
-@numba.njit(cache=True, parallel=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def pose_margins(pos, kind, o, legs, theta, length, out):
     """out (n,) <- the platform margin of each pose with its drive angles ``theta`` (n, 6) [rad].
 
     NaN where a drive angle is not finite (a leg that does not close) or the
     orientation is invalid.
     """
-    for j in numba.prange(pos.shape[0]):
+    for j in range(pos.shape[0]):
         m = np.empty(9)
         jac = np.empty((6, 6))
         work = np.empty((6, 6))
@@ -74,9 +74,9 @@ def pose_margins(pos, kind, o, legs, theta, length, out):
         out[j] = _pose_ratio(legs, m, pos[j, 0], pos[j, 1], pos[j, 2], theta[j], length, jac, work, rhs, x)
 
 
-@numba.njit(cache=True, parallel=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def zone_margins(xs, ys, zs, m, legs, mask, stride, length, cos_crank, min_platform, below, smallest):
-    """Singularity margins over the feasible points of a zone mask (nx, ny, nz), one x-slice per task.
+    """Singularity margins over the feasible points of a zone mask (nx, ny, nz), x-slice by x-slice.
 
     Every ``stride``-th x-slice and y-column (from the first), every height.
     For each point with ``mask`` set: the drive angles (the one-leg IK of
@@ -88,7 +88,7 @@ def zone_margins(xs, ys, zs, m, legs, mask, stride, length, cos_crank, min_platf
     rows, 2) <- the smallest crank-rod margin [rad] and platform margin (inf
     for none).
     """
-    for q in numba.prange(below.shape[0]):
+    for q in range(below.shape[0]):
         ix = q * stride
         jac = np.empty((6, 6))
         work = np.empty((6, 6))

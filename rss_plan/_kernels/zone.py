@@ -418,12 +418,12 @@ def refine_column(lc, zs, kb, kt, bps, nbs, delta, cand, cand_leg, zr, bind, ix,
     return bisections
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, nogil=True)
 def zone_fast(
     xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats
 ):
     ny, nz = ys.shape[0], zs.shape[0]
-    for ix in numba.prange(ix0, ix1):
+    for ix in range(ix0, ix1):
         lc = np.empty((6, NC))
         leg_constants(m, legs, lc)
         bps = np.empty((6, 16))
@@ -488,12 +488,12 @@ def end_column(lowest, highest, ix, iy, lo, hi, runs):
     return 1 if runs > 1 else 0
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, nogil=True)
 def zone_sweep(
     xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats
 ):
     ny, nz = ys.shape[0], zs.shape[0]
-    for ix in numba.prange(ix0, ix1):
+    for ix in range(ix0, ix1):
         lc = np.empty((6, NC))
         leg_constants(m, legs, lc)
         bps = np.empty((6, 16))
@@ -553,7 +553,7 @@ def refine_general(m, legs, px, py, z_in, z_out, delta):
     return 0.5 * (inside + outside), leg, st
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, nogil=True)
 def zone_general(xs, ys, zs, m, legs, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats):
     """The zone of any platform: every grid point through the IK kernel's leg formula (first failing leg stops
     it).
@@ -562,7 +562,7 @@ def zone_general(xs, ys, zs, m, legs, delta, refine, ix0, ix1, mask, lowest, hig
     (every one counts in ``stats[:, 3]``).
     """
     ny, nz = ys.shape[0], zs.shape[0]
-    for ix in numba.prange(ix0, ix1):
+    for ix in range(ix0, ix1):
         px = xs[ix]
         evaluations = 0
         holes = 0

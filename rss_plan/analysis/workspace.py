@@ -64,6 +64,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from .._kernels import in_threads, kernel_input
 from .._kernels import zone as _kz
 from .._validation import check_allocation, readonly
 from ..io import ZONE_ARRAYS
@@ -441,7 +442,7 @@ def _orientation(orientation) -> tuple[np.ndarray, bool]:
         raise ValueError(f"expected one fixed orientation, got a batch of shape {batch.shape}")
     if not np.isfinite(batch.orientation).all():
         raise ValueError(f"orientation must be finite, got {np.asarray(batch.orientation).ravel().tolist()}")
-    m, ok = _kz.rotation9(batch.kind, batch.orientation)
+    m, ok = _kz.rotation9(batch.kind, kernel_input(batch.orientation))
     if not ok:
         raise ValueError("orientation: a zero quaternion is not a rotation")
     return m, bool(ok)
@@ -535,9 +536,9 @@ def operating_zone(
         )
     need = _BYTES_PER_POINT * total + _BYTES_PER_COLUMN * nx * ny + _BYTES_PER_HEIGHT * nz * _kz.num_threads()
     check_allocation(need, f"a grid of {total:,} points ({nx} x {ny} x {nz})", max_memory)
-    xs, ys, zs = (lo + np.arange(n) * h for lo, h, n in axes)
+    xs, ys, zs = (kernel_input(lo + np.arange(n) * h) for lo, h, n in axes)
     m, _ = _orientation(orientation)
-    legs = np.ascontiguousarray(platform.legs)
+    m, legs = kernel_input(m), platform.legs
     guard = 5e-5 * _characteristic_length(platform)
     step = float(step)
 
@@ -552,6 +553,10 @@ def operating_zone(
     if not platform.vertical_cranks:
         method = "general"
     kernel, leading = _zone_kernel(method, (xs, ys, zs, step), m, legs, guard, refine)
+
+    def slices(ix0, ix1):
+        kernel(*leading, ix0, ix1, mask, lowest, highest, zr, bind, stats)
+
     from tqdm import tqdm
 
     with tqdm(
@@ -565,7 +570,7 @@ def operating_zone(
     ) as bar:
         for ix0 in range(0, nx, chunk):
             ix1 = min(nx, ix0 + chunk)
-            kernel(*leading, ix0, ix1, mask, lowest, highest, zr, bind, stats)
+            in_threads(lambda a, b, ix0=ix0: slices(ix0 + a, ix0 + b), ix1 - ix0, 1)
             bar.update(ix1 - ix0)
     count = int(np.count_nonzero(mask))
     empty = lowest < 0

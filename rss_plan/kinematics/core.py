@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._kernels import lazy_kernels
+from .._kernels import in_threads, kernel_input, lazy_kernels
 from .._validation import as_float_array
 from ..platform.geometry import N_LEGS, Platform
 from .poses import NO_ROTATION, RPY, PoseBatch, pose_batch, rotation_matrices
@@ -80,7 +80,8 @@ _REASONS = {
 # ---------------------------------------------------------------------------
 # kernel
 # ---------------------------------------------------------------------------
-_PARALLEL_FROM = 2048
+#: Rows of a batch below which one thread runs it (a thread hand-off costs more than it saves).
+_ROWS_PER_THREAD = 1024
 
 
 def _ik_flat(platform: Platform, batch: PoseBatch, planar: bool):
@@ -88,8 +89,18 @@ def _ik_flat(platform: Platform, batch: PoseBatch, planar: bool):
     theta = np.empty((n, N_LEGS))
     status = np.empty((n, N_LEGS), dtype=np.int8)
     margin = np.empty((n, N_LEGS))
-    kernel = _ki.ik_parallel if n >= _PARALLEL_FROM else _ki.ik_serial
-    kernel(batch.positions, batch.kind, batch.orientation, platform.legs, planar, theta, status, margin)
+    pos, kind, o, legs = (
+        kernel_input(batch.positions),
+        batch.kind,
+        kernel_input(batch.orientation),
+        platform.legs,
+    )
+    kernel = _ki.ik_loop  # loads the lazy module here, not in two threads at once
+
+    def rows(a, b):
+        kernel(pos[a:b], kind, o[a:b], legs, planar, theta[a:b], status[a:b], margin[a:b])
+
+    in_threads(rows, n, _ROWS_PER_THREAD)
     return theta, status, margin
 
 
@@ -453,7 +464,9 @@ class JacobianResult:
 def _crank_rod(platform: Platform, batch: PoseBatch, theta: np.ndarray) -> np.ndarray:
     """Crank-rod angles (n, 6) [rad] of a pose batch (the kernel's one formula); NaN where theta is."""
     out = np.empty((batch.positions.shape[0], N_LEGS))
-    _ki.crank_rod_angles(batch.positions, batch.kind, batch.orientation, platform.legs, out)
+    _ki.crank_rod_angles(
+        kernel_input(batch.positions), batch.kind, kernel_input(batch.orientation), platform.legs, out
+    )
     return np.where(np.isnan(theta), np.nan, out)
 
 
@@ -722,7 +735,7 @@ def fk(platform: Platform, theta, guess=None, *, tol: float = 1e-10, max_iterati
     gbatch = pose_batch(*guess)
     if not (np.isfinite(gbatch.positions).all() and np.isfinite(gbatch.orientation).all()):
         raise ValueError("guess: the start pose must be finite")
-    rot = _ki.matrices(gbatch.kind, gbatch.orientation, gbatch.positions.shape[0])
+    rot = _ki.matrices(gbatch.kind, kernel_input(gbatch.orientation), gbatch.positions.shape[0])
     pos = gbatch.positions
     shape = theta.shape[:-1]
     if gbatch.shape != shape:
@@ -741,19 +754,25 @@ def fk(platform: Platform, theta, guess=None, *, tol: float = 1e-10, max_iterati
     iterations = np.empty(n, dtype=np.int64)
     status = np.empty(n, dtype=np.int8)
     rpy = np.empty((n, 3))
-    kernel = _kf.fk_parallel if n >= 64 else _kf.fk_serial
-    kernel(
-        np.ascontiguousarray(theta_f),
-        platform.legs,
-        float(tol),
-        int(max_iterations),
-        pos,
-        rot,
-        rpy,
-        residual,
-        iterations,
-        status,
-    )
+    theta_f = kernel_input(theta_f)
+    tol, max_iterations = float(tol), int(max_iterations)
+    kernel = _kf.fk_loop  # loads the lazy module here, not in two threads at once
+
+    def rows(a, b):
+        kernel(
+            theta_f[a:b],
+            platform.legs,
+            tol,
+            max_iterations,
+            pos[a:b],
+            rot[a:b],
+            rpy[a:b],
+            residual[a:b],
+            iterations[a:b],
+            status[a:b],
+        )
+
+    in_threads(rows, n, 32)
     return FKResult(
         pos.reshape(*shape, 3),
         rpy.reshape(*shape, 3),

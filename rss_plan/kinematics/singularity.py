@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._kernels import in_threads, kernel_input
 from .._kernels import singular as _ks
 from .._validation import count, finite_number
 from ..platform.geometry import N_LEGS, Platform
@@ -174,17 +175,19 @@ def platform_margin(platform: Platform, positions, orientation=None, theta=None)
     theta = np.asarray(theta, dtype=float)
     if theta.shape[-1:] != (N_LEGS,):
         raise ValueError(f"expected drive angles of shape (..., 6), got {theta.shape}")
-    theta = np.ascontiguousarray(np.broadcast_to(theta, (*batch.shape, N_LEGS)).reshape(n, N_LEGS))
+    theta = kernel_input(np.broadcast_to(theta, (*batch.shape, N_LEGS)).reshape(n, N_LEGS))
     out = np.empty(n)
-    _ks.pose_margins(
-        batch.positions,
+    pos, kind, o, length = (
+        kernel_input(batch.positions),
         batch.kind,
-        batch.orientation,
-        np.ascontiguousarray(platform.legs),
-        theta,
+        kernel_input(batch.orientation),
         _characteristic_length(platform),
-        out,
     )
+
+    def rows(a, b):
+        _ks.pose_margins(pos[a:b], kind, o[a:b], platform.legs, theta[a:b], length, out[a:b])
+
+    in_threads(rows, n, 256)
     return out.reshape(batch.shape)
 
 
@@ -336,21 +339,27 @@ def zone_guard(
     rows = -(-nx // stride)
     below = np.zeros((rows, 4), dtype=np.int64)
     smallest = np.full((rows, 2), np.inf)
-    m = np.ascontiguousarray(np.asarray(zone.rotation, dtype=float).reshape(9))
-    _ks.zone_margins(
-        zone.x,
-        zone.y,
-        zone.z,
-        m,
-        np.ascontiguousarray(platform.legs),
-        zone.mask,
-        stride,
-        _characteristic_length(platform),
-        math.cos(guard.min_crank_rod_margin),
-        guard.min_platform_margin,
-        below,
-        smallest,
-    )
+    m = kernel_input(np.asarray(zone.rotation, dtype=float).reshape(9))
+    xs, ys, zs, mask = (kernel_input(a) for a in (zone.x, zone.y, zone.z, zone.mask))
+    length, cos_crank = _characteristic_length(platform), math.cos(guard.min_crank_rod_margin)
+
+    def slices(a, b):  # rows a..b of `below`: the x-slices a * stride, (a + 1) * stride, ...
+        _ks.zone_margins(
+            xs[a * stride :],
+            ys,
+            zs,
+            m,
+            platform.legs,
+            mask[a * stride :],
+            stride,
+            length,
+            cos_crank,
+            guard.min_platform_margin,
+            below[a:b],
+            smallest[a:b],
+        )
+
+    in_threads(slices, rows, 1)
     n = below.sum(axis=0)
     return ZoneGuard(
         guard,
