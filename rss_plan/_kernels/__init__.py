@@ -26,8 +26,20 @@ serial one), and their callers pass inputs through :func:`kernel_input`
 (C-contiguous, read-only) so that a writable and a read-only array do not
 make two specializations.
 
+Where the compiled code is cached. numba writes it beside the source, into
+``rss_plan/_kernels/__pycache__``. Where that folder cannot be written (a
+read-only site-packages, a system package) and ``NUMBA_CACHE_DIR`` is not set,
+importing this package sets ``NUMBA_CACHE_DIR`` to :data:`USER_CACHE_DIR` (or,
+when that cannot be written either, a folder in the temporary directory), so
+that a second process loads what the first compiled. (numba's own fallback,
+``~/.cache/numba``, covers the first case, but with no writable home folder it
+refuses every ``cache=True`` function: the first computation raised
+``RuntimeError: cannot cache function``.) The variable is numba's, so
+numba-compiled code of other packages in the process, and of child
+processes, is cached there too.
+
 For whoever edits these files: numba caches each compiled function on disk
-keyed by the timestamp of its own source file, and the kernels here inline
+keyed by the content of its own source file, and the kernels here inline
 :mod:`.leg` and :mod:`.trig` and call :mod:`.fk`, reading their constants at
 compile time. A cached caller therefore does not see an edit of ``leg.py``,
 ``trig.py`` or ``fk.py`` alone: delete the package's caches (``rss_plan/_kernels/__pycache__/*.nb[ci]``)
@@ -35,9 +47,54 @@ after such an edit.
 """
 
 import importlib.util as _importlib_util
+import os as _os
 import sys as _sys
 import threading as _threading
 import types as _types
+
+#: The kernel cache's folder where the package's own ``__pycache__`` cannot be written: ``rss_plan/numba`` in
+#: the user's cache folder (``$XDG_CACHE_HOME``, by default ``~/.cache``).
+USER_CACHE_DIR = _os.path.join(
+    _os.environ.get("XDG_CACHE_HOME") or _os.path.join(_os.path.expanduser("~"), ".cache"),
+    "rss_plan",
+    "numba",
+)
+
+
+def _writable(folder: str) -> bool:
+    """Whether ``folder`` can be written, or created and then written (its nearest existing parent)."""
+    while not _os.path.isdir(folder):
+        parent = _os.path.dirname(folder)
+        if parent == folder or _os.path.exists(folder):  # the root, or a file in the way
+            return False
+        folder = parent
+    return _os.access(folder, _os.W_OK | _os.X_OK)
+
+
+def _cache_dir(in_tree: str, user_dir: str) -> str | None:
+    """The folder for ``NUMBA_CACHE_DIR``: None where the user set it or numba's own choice (``in_tree``) can be
+    written, else ``user_dir`` or, where that cannot be written either, one in the temporary directory."""
+    if _os.environ.get("NUMBA_CACHE_DIR") or _writable(in_tree):
+        return None
+    if _writable(user_dir):
+        return user_dir
+    import tempfile
+
+    user = str(_os.getuid()) if hasattr(_os, "getuid") else _os.environ.get("USERNAME", "user")
+    return _os.path.join(tempfile.gettempdir(), f"rss_plan-numba-{user}")
+
+
+def _use_cache_dir() -> None:
+    folder = _cache_dir(_os.path.join(_os.path.dirname(__file__), "__pycache__"), USER_CACHE_DIR)
+    if folder is None:
+        return
+    _os.environ["NUMBA_CACHE_DIR"] = folder
+    config = _sys.modules.get("numba.core.config")
+    if config is not None:  # numba imported already: it read the environment then
+        config.CACHE_DIR = folder
+
+
+_use_cache_dir()
 
 
 def lazy_kernels(name: str) -> _types.ModuleType:
