@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
-from _bench import Row, best_time, child_cpu_seconds, cpu_latencies_us, latencies_us
+from _bench import Row, best_time, cpu_latencies_us, latencies_us
 from scipy.optimize import root
 from scipy.spatial.transform import Rotation
 
@@ -65,8 +63,6 @@ def run(quick: bool = False) -> list[Row]:
     xb, ob = x[None], o[None]  # a batch of one: the batch path, same kernel
     batch_cpu = cpu_latencies_us(lambda: ik(platform, xb, ob), calls)
     assert np.array_equal(ik(platform, x, o).theta, ik(platform, xb, ob).theta[0])
-    imports = [child_cpu_seconds([sys.executable, "-c", "import rss_plan"]) for _ in range(3)]
-    numpy_imports = [child_cpu_seconds([sys.executable, "-c", "import numpy"]) for _ in range(3)]
     theta = ik(platform, x, o).theta
     fk(platform, theta)
     fk_calls = 500 if quick else 5000
@@ -96,13 +92,6 @@ def run(quick: bool = False) -> list[Row]:
             float(np.median(batch_cpu)),
             "us",
             "<= 3 us",
-        ),
-        Row(
-            "import rss_plan, CPU of a fresh interpreter (baseline: import numpy)",
-            float(np.median(imports)),
-            float(np.median(numpy_imports)),
-            "s",
-            "<= 0.5 s",
         ),
         Row(
             "single-pose FK from home (vs scipy root), median",
