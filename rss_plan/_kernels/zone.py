@@ -69,14 +69,6 @@ HALF_PI = math.pi / 2
 
 
 @numba.njit(cache=True)
-def rotation9(kind, o):
-    """The rotation matrix of one pose, exactly as the IK kernel builds it."""
-    m = np.empty(9)
-    ok = _k.pose_matrix(kind, o, 0, m)
-    return m, ok
-
-
-@numba.njit(cache=True)
 def leg_constants(m, legs, lc):
     """The columns of lc that do not depend on the column."""
     for i in range(6):

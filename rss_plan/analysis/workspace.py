@@ -64,6 +64,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from .._kernels import ik as _ki
 from .._kernels import in_threads, kernel_input
 from .._kernels import zone as _kz
 from .._validation import check_allocation, readonly
@@ -436,16 +437,17 @@ def _pair(value, name: str) -> tuple[float, float]:
     return lo, hi
 
 
-def _orientation(orientation) -> tuple[np.ndarray, bool]:
+def _orientation(orientation) -> np.ndarray:
     batch = pose_batch(np.zeros(3), orientation)
     if batch.shape != ():
         raise ValueError(f"expected one fixed orientation, got a batch of shape {batch.shape}")
     if not np.isfinite(batch.orientation).all():
         raise ValueError(f"orientation must be finite, got {np.asarray(batch.orientation).ravel().tolist()}")
-    m, ok = _kz.rotation9(batch.kind, kernel_input(batch.orientation))
-    if not ok:
+    # the IK kernel's own matrices (one kernel compiled for both), NaN for a zero quaternion
+    m = _ki.matrices(batch.kind, kernel_input(batch.orientation), 1)[0]
+    if np.isnan(m).any():
         raise ValueError("orientation: a zero quaternion is not a rotation")
-    return m, bool(ok)
+    return m
 
 
 def _characteristic_length(platform: Platform) -> float:
@@ -536,9 +538,11 @@ def operating_zone(
         )
     need = _BYTES_PER_POINT * total + _BYTES_PER_COLUMN * nx * ny + _BYTES_PER_HEIGHT * nz * _kz.num_threads()
     check_allocation(need, f"a grid of {total:,} points ({nx} x {ny} x {nz})", max_memory)
-    xs, ys, zs = (kernel_input(lo + np.arange(n) * h) for lo, h, n in axes)
-    m, _ = _orientation(orientation)
-    m, legs = kernel_input(m), platform.legs
+    # made here, so always writable: the zone kernels (and classify_column, which tests call alone) see one
+    # array type
+    xs, ys, zs = (lo + np.arange(n) * h for lo, h, n in axes)
+    m = _orientation(orientation)
+    legs = platform.legs
     guard = 5e-5 * _characteristic_length(platform)
     step = float(step)
 

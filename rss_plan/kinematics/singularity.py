@@ -175,7 +175,8 @@ def platform_margin(platform: Platform, positions, orientation=None, theta=None)
     theta = np.asarray(theta, dtype=float)
     if theta.shape[-1:] != (N_LEGS,):
         raise ValueError(f"expected drive angles of shape (..., 6), got {theta.shape}")
-    theta = kernel_input(np.broadcast_to(theta, (*batch.shape, N_LEGS)).reshape(n, N_LEGS))
+    # a writable copy: the one-pose margin, shared with zone_margins, then sees one array type in both
+    theta = np.array(np.broadcast_to(theta, (*batch.shape, N_LEGS)).reshape(n, N_LEGS))
     out = np.empty(n)
     pos, kind, o, length = (
         kernel_input(batch.positions),
@@ -339,7 +340,7 @@ def zone_guard(
     rows = -(-nx // stride)
     below = np.zeros((rows, 4), dtype=np.int64)
     smallest = np.full((rows, 2), np.inf)
-    m = kernel_input(np.asarray(zone.rotation, dtype=float).reshape(9))
+    m = np.array(zone.rotation, dtype=float).reshape(9)  # writable, as pose_margins' own rotation
     xs, ys, zs, mask = (kernel_input(a) for a in (zone.x, zone.y, zone.z, zone.mask))
     length, cos_crank = _characteristic_length(platform), math.cos(guard.min_crank_rod_margin)
 
