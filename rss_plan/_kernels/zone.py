@@ -67,6 +67,11 @@ NC = 20
 
 HALF_PI = math.pi / 2
 
+# Loop-carried counters start as typed numbers, not literals: numba types a call inside the loop first with
+# the literal start value and compiles the callee for it too (refine_column, track_run, end_column, add had
+# two specializations each).
+NO_INDEX = np.int64(-1)
+
 
 @numba.njit(cache=True)
 def leg_constants(m, legs, lc):
@@ -156,7 +161,7 @@ def add(bp, n, z, lo, hi):
 @numba.njit(cache=True)
 def breakpoints(lc, i, zlo, zhi, tau, bp):
     """Heights in [zlo, zhi] where leg i's status can change, sorted into bp; returns their count."""
-    n = 0
+    n = np.int64(0)
     dx, dy, hxy, a = lc[i, LC_DX], lc[i, LC_DY], lc[i, LC_HXY], lc[i, LC_A]
     sigma, l1, l2, ez = lc[i, LC_SIGMA], lc[i, LC_L1], lc[i, LC_L2], lc[i, LC_EZ]
     ux, uy = lc[i, LC_UX], lc[i, LC_UY]
@@ -497,7 +502,7 @@ def zone_sweep(
         holes = 0
         for iy in range(ny):
             column_constants(m, legs, xs[ix], ys[iy], lc)
-            lo, hi, runs, prev = -1, -1, 0, False
+            lo, hi, runs, prev = NO_INDEX, NO_INDEX, np.int64(0), np.bool_(False)
             for k in range(nz):
                 ok = True
                 for i in range(6):
@@ -561,7 +566,7 @@ def zone_general(xs, ys, zs, m, legs, delta, refine, ix0, ix1, mask, lowest, hig
         bisections = 0
         for iy in range(ny):
             py = ys[iy]
-            lo, hi, runs, prev = -1, -1, 0, False
+            lo, hi, runs, prev = NO_INDEX, NO_INDEX, np.int64(0), np.bool_(False)
             for k in range(nz):
                 leg, _ = point_failing(m, legs, px, py, zs[k])
                 evaluations += 6 if leg < 0 else leg + 1
