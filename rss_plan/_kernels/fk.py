@@ -68,6 +68,15 @@ def fk_loop(theta, legs, tol, max_it, pos, rot, rpy, residual, iterations, statu
     """Forward kinematics of each row of theta (n, 6) from the guess (pos, rot) in place; serial, run on row
     ranges by :func:`rss_plan._kernels.in_threads`."""
     n = theta.shape[0]
+    # scratch for all rows (a parallel=True loop hoisted these allocations itself)
+    tips, jac, work, rhs, step, arm = (
+        np.empty((6, 3)),
+        np.empty((6, 6)),
+        np.empty((6, 6)),
+        np.empty(6),
+        np.empty(6),
+        np.empty((6, 3)),
+    )
     for j in range(n):
         finite = True
         for i in range(6):
@@ -84,7 +93,6 @@ def fk_loop(theta, legs, tol, max_it, pos, rot, rpy, residual, iterations, statu
             pos[j, :] = np.nan
             rot[j, :] = np.nan
             continue
-        tips = np.empty((6, 3))
         for i in range(6):
             tips[i, 0], tips[i, 1], tips[i, 2] = _k.crank_tip(
                 legs, i, math.sin(theta[j, i]), math.cos(theta[j, i])
@@ -98,11 +106,11 @@ def fk_loop(theta, legs, tol, max_it, pos, rot, rpy, residual, iterations, statu
             tol,
             max_it,
             FK_PIVOT,
-            np.empty((6, 6)),
-            np.empty((6, 6)),
-            np.empty(6),
-            np.empty(6),
-            np.empty((6, 3)),
+            jac,
+            work,
+            rhs,
+            step,
+            arm,
         )
         residual[j] = res
         iterations[j] = it

@@ -62,12 +62,9 @@ def pose_margins(pos, kind, o, legs, theta, length, out):
     NaN where a drive angle is not finite (a leg that does not close) or the
     orientation is invalid.
     """
+    # scratch for all rows (a parallel=True loop hoisted these allocations itself)
+    m, jac, work, rhs, x = np.empty(9), np.empty((6, 6)), np.empty((6, 6)), np.empty(6), np.empty(6)
     for j in range(pos.shape[0]):
-        m = np.empty(9)
-        jac = np.empty((6, 6))
-        work = np.empty((6, 6))
-        rhs = np.empty(6)
-        x = np.empty(6)
         if not _k.pose_matrix(kind, o, j, m):
             out[j] = math.nan
             continue
