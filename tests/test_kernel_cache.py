@@ -6,6 +6,7 @@ passes every input array read-only, so that writable and read-only caller
 arrays share one compiled specialization.
 """
 
+import multiprocessing
 import threading
 
 import numpy as np
@@ -88,3 +89,22 @@ def test_in_threads_raises_the_error_of_a_piece_after_all_pieces_ran():
         in_threads(run, 1000, 10)
     pieces = min(threads() * PIECES_PER_THREAD, 100) if threads() > 1 else 1
     assert sorted(done) == [1000 * k // pieces for k in range(pieces)]
+
+
+def _ik_in_child(queue):
+    queue.put(float(np.nansum(ik(Platform.paper(), _poses(5000, 4)).theta)))
+
+
+@pytest.mark.skipif("fork" not in multiprocessing.get_all_start_methods(), reason="no fork on this system")
+def test_a_forked_child_runs_batches_in_threads_again():
+    expected = float(np.nansum(ik(Platform.paper(), _poses(5000, 4)).theta))  # the pool exists now
+    context = multiprocessing.get_context("fork")
+    queue = context.Queue()
+    child = context.Process(target=_ik_in_child, args=(queue,))
+    child.start()
+    child.join(120)
+    alive = child.is_alive()
+    if alive:
+        child.kill()
+    assert not alive, "the forked child waited for the parent's pool threads"
+    assert child.exitcode == 0 and queue.get(timeout=10) == expected

@@ -128,6 +128,18 @@ _pool = None
 _pool_lock = _threading.Lock()
 
 
+def _forget_pool() -> None:
+    """In a forked child: the parent's pool threads do not exist there (its executor would queue work that no
+    thread takes, and the call would wait for it forever); the next call makes a new pool."""
+    global _pool, _pool_lock
+    _pool = None
+    _pool_lock = _threading.Lock()
+
+
+if hasattr(_os, "register_at_fork"):
+    _os.register_at_fork(after_in_child=_forget_pool)
+
+
 def _workers():
     global _pool
     with _pool_lock:
