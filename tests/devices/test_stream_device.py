@@ -227,8 +227,10 @@ def test_a_target_timeout_parks(tmp_path, emulator):
 def test_an_interrupt_brakes_and_parks(tmp_path, emulator, sig):
     problem = _problem(tmp_path, emulator)
     log = tmp_path / "log.jsonl"
+    # 20 s of targets: the signal comes long before their end, however loaded the machine (with 5 s a
+    # starved test process once signalled a stream that had already finished)
     p = subprocess.Popen(
-        rss_plan_command("stream", problem, "--in", _targets(tmp_path, 5.0), "--out", log),
+        rss_plan_command("stream", problem, "--in", _targets(tmp_path, 20.0), "--out", log),
         stderr=subprocess.PIPE,
         text=True,
         preexec_fn=limit_memory,
