@@ -55,9 +55,9 @@ def ik_chunk(pos, kind, o, flat, legs, planar, theta, status, margin, j0, j1):
         sc = np.empty((2, 3 * p))
         base = 3 * j0
         for e in range(3 * p):
-            sc[0, e], sc[1, e] = _t.sincos(flat[base + e])
+            sc[0, e], sc[1, e] = _t.sincos_inline(flat[base + e])
         for e in range(3 * p):
-            sc[0, e], sc[1, e] = _t.sincos_fix(flat[base + e], sc[0, e], sc[1, e])
+            sc[0, e], sc[1, e] = _t.sincos_fix_inline(flat[base + e], sc[0, e], sc[1, e])
         for q in range(p):
             e = 3 * q
             _k.rpy_rows(sc[0, e], sc[1, e], sc[0, e + 1], sc[1, e + 1], sc[0, e + 2], sc[1, e + 2], rot, q)
@@ -96,7 +96,7 @@ def ik_chunk(pos, kind, o, flat, legs, planar, theta, status, margin, j0, j1):
             ys[i, q], xs[i, q], codes[i, q], margins[i, q] = _k.leg_angle_yx(legs, i, dx, dy, dz, planar)
     for i in range(6):
         for q in range(p):
-            xs[i, q] = _t.atan2(ys[i, q], xs[i, q])
+            xs[i, q] = _t.atan2_inline(ys[i, q], xs[i, q])
     for q in range(p):
         j = j0 + q
         for i in range(6):

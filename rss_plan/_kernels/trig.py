@@ -1,10 +1,15 @@
-"""atan2, sin and cos for the kernels' inner loops, without branches: numba inlines them and
-LLVM vectorises a loop of them.
+"""atan2, sin and cos for the kernels' inner loops, without branches: LLVM vectorises a loop of
+their inlined twins.
 
 Private. The C library's ``atan2``, ``sin`` and ``cos`` are calls numba
 cannot inline or vectorise, at about 40 ns each on the machines rss_plan is
 measured on: six ``atan2`` and three ``sin``/``cos`` pairs were two thirds
 of a batch IK pose. Here every case is a select, not a branch:
+
+Each of :func:`atan2`, :func:`sincos` and :func:`sincos_fix` is a called
+kernel (compiled once: inlined into every kernel that rotates a pose, they
+made those kernels compile twice as long) with an inlined twin
+(``atan2_inline`` ...) for the batch IK's loops, which vectorise.
 
 - :func:`atan2` is FreeBSD msun's (Sun's fdlibm) ``s_atan.c`` of
   ``min(|x|, |y|) / max(|x|, |y|)``, with one division, then put in its
@@ -37,10 +42,26 @@ True
 from __future__ import annotations
 
 import math
+import types
 
 import numba
 
 _trig = numba.njit(cache=True, error_model="numpy", inline="always")
+_called = numba.njit(cache=True, error_model="numpy")
+
+
+def _inlined_twin(func):
+    """``func`` under the name ``<name>_inline``, inlined into its callers (numba IR), beside ``func`` called.
+
+    The two are the same arithmetic, so they agree bit for bit. Calls keep
+    every kernel that uses these functions small to compile; the inlined
+    twin is for the batch loops that LLVM vectorises (:mod:`.ik`).
+    """
+    twin = types.FunctionType(func.__code__, func.__globals__, func.__name__ + "_inline", func.__defaults__)
+    twin.__qualname__ = func.__qualname__ + "_inline"
+    twin.__doc__ = func.__doc__
+    return _trig(twin)
+
 
 # s_atan.c: atan(hi + lo) at 1/2 and 1, and the odd polynomial's coefficients (for |u| <= 7/16)
 ATAN_HALF_HI, ATAN_HALF_LO = 4.63647609000806093515e-01, 2.26987774529616870924e-17
@@ -66,7 +87,7 @@ PIO2_3, PIO2_3T = 2.02226624871116645580e-21, 8.47842766036889956997e-32
 REDUCE_MAX = 2.0**19 * PIO2  # the medium case's range
 
 
-@_trig
+@_called
 def atan2(y, x):
     """atan2(y, x) [rad] in [-pi, pi], with the C standard's values at zeros, infinities and NaN.
 
@@ -125,7 +146,7 @@ def kernel_cos(x, y):
     return w + (((1.0 - w) - hz) + (z * r - x * y))
 
 
-@_trig
+@_called
 def sincos(t):
     """(sin t, cos t) of an angle t [rad] with |t| < :data:`REDUCE_MAX` (NaN for inf or NaN).
 
@@ -161,7 +182,7 @@ def sincos(t):
     return s, c
 
 
-@_trig
+@_called
 def sincos_fix(t, s, c):
     """(s, c) from :func:`sincos`, or the C library's sin and cos where |t| >= REDUCE_MAX (finite)."""
     if abs(t) >= REDUCE_MAX and abs(t) < math.inf:
@@ -169,8 +190,13 @@ def sincos_fix(t, s, c):
     return s, c
 
 
-@_trig
+atan2_inline = _inlined_twin(atan2.py_func)
+sincos_inline = _inlined_twin(sincos.py_func)
+sincos_fix_inline = _inlined_twin(sincos_fix.py_func)
+
+
+@_called
 def sin_cos(t):
     """(sin t, cos t) of any angle t [rad]: :func:`sincos`, then :func:`sincos_fix` (for scalar code)."""
-    s, c = sincos(t)
-    return sincos_fix(t, s, c)
+    s, c = sincos_inline(t)
+    return sincos_fix_inline(t, s, c)
