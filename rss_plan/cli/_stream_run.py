@@ -30,6 +30,48 @@ __all__ = ["run_stream", "run_realtime", "file_reader", "udp_reader", "udp_addre
 
 log = logging.getLogger(__name__)
 
+
+class Interrupts:
+    """SIGINT and SIGTERM during a stream: each raises KeyboardInterrupt and is remembered.
+
+    The stream's loop checks :attr:`pending` every cycle and raises again: an
+    interrupt whose exception was swallowed on the way (a stream with an
+    empty kernel cache once ran a 20 s input to its end after a SIGINT) still
+    brakes and parks. :meth:`install` is called again every
+    :data:`REINSTALL_CYCLES` cycles, in case a library replaced the handlers.
+    """
+
+    REINSTALL_CYCLES = 100
+    pending = False
+    active = False  # installed (by the CLI's device stream): only then reinstalled
+
+    @classmethod
+    def handler(cls, signum, frame):
+        cls.pending = True
+        raise KeyboardInterrupt
+
+    @classmethod
+    def install(cls) -> None:
+        import signal
+
+        cls.active = True
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            if signal.getsignal(sig) is not cls.handler:
+                signal.signal(sig, cls.handler)
+
+    @classmethod
+    def check(cls, cycle: int) -> None:
+        """Raise KeyboardInterrupt for an interrupt still pending; reinstall the handlers now and then."""
+        if cls.pending:
+            raise KeyboardInterrupt
+        if (
+            cls.active
+            and cycle % cls.REINSTALL_CYCLES == 0
+            and threading.current_thread() is threading.main_thread()
+        ):
+            cls.install()
+
+
 _MAX_STOP_S = 600.0  # stream time a stop after a failure may take at most [s]
 
 
@@ -438,9 +480,10 @@ def run_realtime(
             if done and not waiting:
                 run.s.target_timeout = math.inf
             run.step()
+            k += 1
+            Interrupts.check(k)
             if drive is not None:
                 continue  # its pacer waited
-            k += 1
             wake = start + k * period
             slack = wake - time.perf_counter()
             if slack < 0:

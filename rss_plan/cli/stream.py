@@ -59,7 +59,7 @@ from ..problem.device import read_device
 from ..problem.tables import TableReader
 from ._stream_device import open_drive
 from ._stream_lines import parse_line, read_lines
-from ._stream_run import file_reader, run_realtime, run_stream, udp_address, udp_reader
+from ._stream_run import Interrupts, file_reader, run_realtime, run_stream, udp_address, udp_reader
 
 __all__ = ["register", "ORDER", "run_stream", "parse_line"]
 
@@ -180,17 +180,15 @@ def _with_device(args, problem, spec, drive_map) -> int:
         streamer, drive = open_drive(problem, spec, drive_map)
     except (DeviceError, ValueError) as exc:
         return _error(str(exc))
-    previous = signal.getsignal(signal.SIGTERM)
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        signal.signal(signal.SIGTERM, _terminate)
+        Interrupts.install()  # SIGINT and SIGTERM brake and park, even if one's exception is swallowed
         return _stream(args, streamer, drive_map, drive)
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        Interrupts.active = False
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         drive.link.close()
-
-
-def _terminate(signum, frame):
-    raise KeyboardInterrupt
 
 
 def _stream(args, streamer, drive_map, drive=None) -> int:

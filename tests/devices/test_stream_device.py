@@ -236,7 +236,8 @@ def test_an_interrupt_brakes_and_parks(tmp_path, emulator, sig):
         preexec_fn=limit_memory,
     )
     try:
-        assert _wait(lambda: len(emulator.targets) >= 6 * 40, 30)
+        # (a fresh checkout compiles the stream's kernels first: up to a minute of CPU)
+        assert _wait(lambda: len(emulator.targets) >= 6 * 40, 180)
         p.send_signal(sig)
         _, err = p.communicate(timeout=30)
     finally:
