@@ -170,6 +170,9 @@ def in_threads(run, n: int, min_rows: int) -> None:
     would cost a second, longer compilation. Returns when every piece is
     done; an exception of a piece is raised then.
     """
+    if n < 2 * min_rows:  # before asking numba for its thread count (a few microseconds)
+        run(0, n)
+        return
     count = threads()
     pieces = min(PIECES_PER_THREAD * count, n // max(min_rows, 1))
     if count == 1 or pieces <= 1:
