@@ -9,6 +9,19 @@ from rss_plan import Platform, ik
 from rss_plan.kinematics.core import _one_pose
 
 
+def _one_equals_a_batch_of_one(p, pos, rpy, method):
+    """ik of one pose, asserted equal bit for bit to row 0 of a batch of that one pose; returns it."""
+    one = ik(p, pos, rpy, method=method)
+    batch = ik(
+        p, np.array([pos], dtype=float), None if rpy is None else np.array([rpy], dtype=float), method=method
+    )
+    assert one.theta.shape == (6,) and one.status.dtype == np.int8
+    np.testing.assert_array_equal(one.theta, batch.theta[0])
+    np.testing.assert_array_equal(one.status, batch.status[0])
+    np.testing.assert_array_equal(one.closure_margin, batch.closure_margin[0])
+    return one
+
+
 @pytest.mark.parametrize("method", ["exact", "paper"])
 def test_one_pose_of_numbers_equals_a_batch_of_one_bit_for_bit(method):
     p = Platform.paper()
@@ -25,17 +38,7 @@ def test_one_pose_of_numbers_equals_a_batch_of_one_bit_for_bit(method):
             ([int(v) if v == v else v for v in x], o),
         ):
             assert _one_pose(pos, rpy) is not None
-            one = ik(p, pos, rpy, method=method)
-            batch = ik(
-                p,
-                np.array([pos], dtype=float),
-                None if rpy is None else np.array([rpy], dtype=float),
-                method=method,
-            )
-            assert one.theta.shape == (6,) and one.status.dtype == np.int8
-            np.testing.assert_array_equal(one.theta, batch.theta[0])
-            np.testing.assert_array_equal(one.status, batch.status[0])
-            np.testing.assert_array_equal(one.closure_margin, batch.closure_margin[0])
+            _one_equals_a_batch_of_one(p, pos, rpy, method)
 
 
 @pytest.mark.parametrize(
@@ -81,17 +84,7 @@ def test_one_pose_of_float_arrays_equals_a_batch_of_one_bit_for_bit(method):
             (table[k, :3], table[k, 3:].tolist()),  # mixed: the plain-numbers path
             (table[k, :3].astype(np.float32), table[k, 3:]),  # not float64: the plain-numbers path
         ):
-            one = ik(p, pos, rpy, method=method)
-            batch = ik(
-                p,
-                np.array([pos], dtype=float),
-                None if rpy is None else np.array([rpy], dtype=float),
-                method=method,
-            )
-            assert one.theta.shape == (6,) and one.status.dtype == np.int8
-            np.testing.assert_array_equal(one.theta, batch.theta[0])
-            np.testing.assert_array_equal(one.status, batch.status[0])
-            np.testing.assert_array_equal(one.closure_margin, batch.closure_margin[0])
+            one = _one_equals_a_batch_of_one(p, pos, rpy, method)
             assert one.method == method and one.drive_limits is p.drive_limits
 
 
