@@ -68,8 +68,10 @@ def ik_chunk(pos, kind, o, flat, legs, planar, theta, status, margin, j0, j1):
             finite[q] = _k.pose_matrix(kind, o, j0 + q, m)
             for r in range(9):
                 rot[r, q] = m[r]
+    ps = np.empty((3, p))  # the positions as rows: loads of pos[j, 0] with stride 3 keep the leg pass scalar
     for q in range(p):
         j = j0 + q
+        ps[0, q], ps[1, q], ps[2, q] = pos[j, 0], pos[j, 1], pos[j, 2]
         ok = finite[q] and math.isfinite(pos[j, 0]) and math.isfinite(pos[j, 1]) and math.isfinite(pos[j, 2])
         for r in range(9):
             ok = ok and math.isfinite(rot[r, q])
@@ -79,21 +81,11 @@ def ik_chunk(pos, kind, o, flat, legs, planar, theta, status, margin, j0, j1):
     codes = np.empty((6, p), dtype=np.int64)
     margins = np.empty((6, p))
     for i in range(6):
-        for q in range(p):
-            j = j0 + q
-            mq = (
-                rot[0, q],
-                rot[1, q],
-                rot[2, q],
-                rot[3, q],
-                rot[4, q],
-                rot[5, q],
-                rot[6, q],
-                rot[7, q],
-                rot[8, q],
-            )
-            dx, dy, dz = _k.leg_vector(mq, legs, i, pos[j, 0], pos[j, 1], pos[j, 2])
-            ys[i, q], xs[i, q], codes[i, q], margins[i, q] = _k.leg_angle_yx(legs, i, dx, dy, dz, planar)
+        r = _k.leg_record(legs, i)
+        if planar:  # two loops: the exact one, without the planar form's calls, vectorises
+            leg_pass(r, rot, ps, True, ys[i], xs[i], codes[i], margins[i])
+        else:
+            leg_pass(r, rot, ps, False, ys[i], xs[i], codes[i], margins[i])
     for i in range(6):
         for q in range(p):
             xs[i, q] = _t.atan2_inline(ys[i, q], xs[i, q])
@@ -106,6 +98,16 @@ def ik_chunk(pos, kind, o, flat, legs, planar, theta, status, margin, j0, j1):
                 )
             else:
                 theta[j, i], status[j, i], margin[j, i] = math.nan, _k.NON_FINITE, math.nan
+
+
+@numba.njit(cache=True, inline="always")
+def leg_pass(r, rot, ps, planar, ys, xs, codes, margins):
+    """:func:`.leg.leg_angle_yx` of one leg (its columns ``r``) over a chunk's rotations ``rot`` (9, p) and
+    positions ``ps`` (3, p), into the rows ys, xs, codes and margins (p,)."""
+    for q in range(ps.shape[1]):
+        mq = (rot[0, q], rot[1, q], rot[2, q], rot[3, q], rot[4, q], rot[5, q], rot[6, q], rot[7, q], rot[8, q])
+        dx, dy, dz = _k.leg_vector_r(mq, r, ps[0, q], ps[1, q], ps[2, q])
+        ys[q], xs[q], codes[q], margins[q] = _k.leg_angle_yx_r(r, dx, dy, dz, planar)
 
 
 @numba.njit(cache=True)

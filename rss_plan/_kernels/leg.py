@@ -193,10 +193,46 @@ def joint_arm(m, legs, i):
 @_kernel
 def leg_vector(m, legs, i, px, py, pz):
     """d = B_i - A_i = R B~_i + O - A_i [mm] at the pose (O, m)."""
-    bx, by, bz = legs[i, LEG_BX], legs[i, LEG_BY], legs[i, LEG_BZ]
-    dx = m[0] * bx + m[1] * by + m[2] * bz + px - legs[i, LEG_AX]
-    dy = m[3] * bx + m[4] * by + m[5] * bz + py - legs[i, LEG_AY]
-    dz = m[6] * bx + m[7] * by + m[8] * bz + pz - legs[i, LEG_AZ]
+    return leg_vector_r(m, legs[i], px, py, pz)
+
+
+@_kernel
+def leg_record(legs, i):
+    """Leg i's columns as a tuple of :data:`LEG_COLUMNS` numbers, for the ``*_r`` forms below.
+
+    Read once before a loop over poses, they are constants of the loop. Read
+    from ``legs`` inside it, they are loads the compiler cannot move out past
+    the loop's stores, and the loop does not vectorise.
+    """
+    return (
+        legs[i, 0],
+        legs[i, 1],
+        legs[i, 2],
+        legs[i, 3],
+        legs[i, 4],
+        legs[i, 5],
+        legs[i, 6],
+        legs[i, 7],
+        legs[i, 8],
+        legs[i, 9],
+        legs[i, 10],
+        legs[i, 11],
+        legs[i, 12],
+        legs[i, 13],
+        legs[i, 14],
+        legs[i, 15],
+        legs[i, 16],
+        legs[i, 17],
+    )
+
+
+@_kernel
+def leg_vector_r(m, r, px, py, pz):
+    """:func:`leg_vector` of one leg's columns ``r`` (a row of ``legs`` or its :func:`leg_record`)."""
+    bx, by, bz = r[LEG_BX], r[LEG_BY], r[LEG_BZ]
+    dx = m[0] * bx + m[1] * by + m[2] * bz + px - r[LEG_AX]
+    dy = m[3] * bx + m[4] * by + m[5] * bz + py - r[LEG_AY]
+    dz = m[6] * bx + m[7] * by + m[8] * bz + pz - r[LEG_AZ]
     return dx, dy, dz
 
 
@@ -213,12 +249,18 @@ def crank_plane(legs, i, dx, dy, dz):
     Written so that with the default w = e_z and a horizontal u it is the
     CONVENTIONS ``(dx ux + dy uy, dz)`` bit for bit (no terms in zeros added).
     """
-    a = dx * legs[i, LEG_UX] + dy * legs[i, LEG_UY]
-    uz = legs[i, LEG_UZ]
+    return crank_plane_r(legs[i], dx, dy, dz)
+
+
+@_kernel
+def crank_plane_r(r, dx, dy, dz):
+    """:func:`crank_plane` of one leg's columns ``r`` (see :func:`leg_vector_r`)."""
+    a = dx * r[LEG_UX] + dy * r[LEG_UY]
+    uz = r[LEG_UZ]
     if uz != 0.0:
         a += dz * uz
-    b = dz * legs[i, LEG_WZ]
-    wx, wy = legs[i, LEG_WX], legs[i, LEG_WY]
+    b = dz * r[LEG_WZ]
+    wx, wy = r[LEG_WX], r[LEG_WY]
     if wx != 0.0 or wy != 0.0:
         b += dx * wx + dy * wy
     return a, b
@@ -294,10 +336,16 @@ def leg_angle_yx(legs, i, dx, dy, dz, planar):
     :func:`leg_finish`), else :func:`open_status` (y and x are then NaN).
     Without branches but the planar one, so that a loop of it vectorises.
     """
-    sigma, l1, l2 = legs[i, LEG_SIGMA], legs[i, LEG_L1], legs[i, LEG_L2]
+    return leg_angle_yx_r(legs[i], dx, dy, dz, planar)
+
+
+@_kernel
+def leg_angle_yx_r(r, dx, dy, dz, planar):
+    """:func:`leg_angle_yx` of one leg's columns ``r`` (see :func:`leg_vector_r`)."""
+    sigma, l1, l2 = r[LEG_SIGMA], r[LEG_L1], r[LEG_L2]
     dd = dx * dx + dy * dy + dz * dz
     k = closure_k(dd, l1, l2)
-    a, b = crank_plane(legs, i, dx, dy, dz)
+    a, b = crank_plane_r(r, dx, dy, dz)
     rho2 = dd if planar else a * a + b * b
     q2 = rho2 - k * k
     margin = math.sqrt(rho2) - abs(k)
