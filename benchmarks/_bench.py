@@ -46,16 +46,21 @@ def latencies_us(fn, n: int) -> np.ndarray:
     return out * 1e6
 
 
-def cpu_latencies_us(fn, n: int) -> np.ndarray:
-    """CPU time of this thread for each of ``n`` calls [us] (``time.thread_time_ns``: not the machine's
-    load)."""
-    out = np.empty(n)
+def cpu_per_call_us(fn, n: int, block: int = 100) -> np.ndarray:
+    """CPU time of this thread per call [us], for each of ``n // block`` blocks of ``block`` calls.
+
+    ``time.thread_time_ns`` is a system call of about a microsecond: read
+    around each call, it would be most of a few-microsecond figure. Read
+    around a block, it is a hundredth of a call's figure.
+    """
+    out = np.empty(max(1, n // block))
     clock = time.thread_time_ns
-    for i in range(n):
+    for i in range(out.size):
         t0 = clock()
-        fn()
+        for _ in range(block):
+            fn()
         out[i] = clock() - t0
-    return out / 1e3
+    return out / (1e3 * block)
 
 
 def child_cpu_seconds(argv: list[str], env=None) -> float:

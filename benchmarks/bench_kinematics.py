@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from _bench import Row, best_time, cpu_latencies_us, latencies_us
+from _bench import Row, best_time, cpu_per_call_us, latencies_us
 from scipy.optimize import root
 from scipy.spatial.transform import Rotation
 
@@ -59,9 +59,9 @@ def run(quick: bool = False) -> list[Row]:
     ik(platform, x, o)
     single = latencies_us(lambda: ik(platform, x, o), calls)
     single_base = latencies_us(lambda: numpy_ik(platform, x, o), calls)
-    one_cpu = cpu_latencies_us(lambda: ik(platform, x, o), calls)
+    one_cpu = cpu_per_call_us(lambda: ik(platform, x, o), calls)
     xb, ob = x[None], o[None]  # a batch of one: the batch path, same kernel
-    batch_cpu = cpu_latencies_us(lambda: ik(platform, xb, ob), calls)
+    batch_cpu = cpu_per_call_us(lambda: ik(platform, xb, ob), calls)
     assert np.array_equal(ik(platform, x, o).theta, ik(platform, xb, ob).theta[0])
     theta = ik(platform, x, o).theta
     fk(platform, theta)
@@ -87,7 +87,7 @@ def run(quick: bool = False) -> list[Row]:
             "us",
         ),
         Row(
-            "single-pose IK, CPU median (baseline: a batch of one)",
+            "single-pose IK, CPU per call, median of 100-call blocks (baseline: a batch of one)",
             float(np.median(one_cpu)),
             float(np.median(batch_cpu)),
             "us",

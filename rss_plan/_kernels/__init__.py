@@ -213,3 +213,18 @@ def kernel_input(a):
     view = np.ascontiguousarray(a).view()
     view.flags.writeable = False
     return view
+
+
+def compiled_entry(kernel, args):
+    """``kernel(*args)``, then the compiled function that ``kernel`` chose for these arguments' types.
+
+    Calling that function skips the dispatcher's reading of each argument's
+    type (about a third of a microsecond for seven arguments, a tenth of
+    :func:`rss_plan.ik` of one pose). The caller must pass it arguments of
+    the same numba types only (dtype, dimensions, layout): it converts them
+    without checking.
+    """
+    import numba
+
+    kernel(*args)
+    return kernel.overloads[tuple(numba.typeof(a) for a in args)].entry_point

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._kernels import in_threads, kernel_input, lazy_kernels
+from .._kernels import compiled_entry, in_threads, kernel_input, lazy_kernels
 from .._validation import as_float_array
 from ..platform.geometry import N_LEGS, Platform
 from .poses import NO_ROTATION, RPY, PoseBatch, pose_batch, rotation_matrices
@@ -211,11 +211,11 @@ def ik(platform: Platform, positions, orientation=None, *, method: str = "exact"
     if method not in _METHODS:
         raise ValueError(f"unknown IK method {method!r}; expected 'exact' or 'paper'")
     # one pose: the same kernel, without the batch machinery
-    if type(positions) is np.ndarray and positions.dtype is _F8 and positions.shape == _THREE:
+    if _one_vector(positions):
         rpy = _NO_RPY if orientation is None else orientation
-        if rpy is _NO_RPY or (type(rpy) is np.ndarray and rpy.dtype is _F8 and rpy.shape == _THREE):
-            theta, status, margin = _empty(N_LEGS), _empty(N_LEGS, dtype=np.int8), _empty(N_LEGS)
-            _ki.ik_one_arrays(positions, rpy, platform.legs, method == "paper", theta, status, margin)
+        if rpy is _NO_RPY or _one_vector(rpy):
+            theta, status, margin = _empty(N_LEGS), _empty(N_LEGS, _I1), _empty(N_LEGS)
+            _ik_one_call(positions, rpy, platform.legs, method == "paper", theta, status, margin)
             return _ik_result(theta, status, margin, platform.drive_limits, method)
     one = _one_pose(positions, orientation)
     if one is not None:
@@ -237,6 +237,30 @@ _THREE = (3,)
 _new = object.__new__
 _NO_RPY = np.empty(0)
 _empty = np.empty
+_I1 = np.dtype(np.int8)
+_CONTIGUOUS = (8,)  # the strides of a C-contiguous float64 vector
+
+
+def _ik_one_first(*args):
+    """The single-pose kernel's first call, through numba's dispatcher; later calls take its compiled function
+    directly (:func:`compiled_entry`: the arguments' types never change on that path)."""
+    global _ik_one_call
+    _ik_one_call = compiled_entry(_ki.ik_one_arrays, args)
+
+
+_ik_one_call = _ik_one_first
+
+
+def _one_vector(a) -> bool:
+    """``a`` is a float64 ndarray of shape (3,), contiguous and aligned: the one numba type of
+    :data:`_ik_one_call`'s vectors (its compiled code reads them unchecked)."""
+    return (
+        type(a) is np.ndarray
+        and a.dtype is _F8
+        and a.shape == _THREE
+        and a.strides == _CONTIGUOUS
+        and a.flags.aligned
+    )
 
 
 def _one_pose(positions, orientation):

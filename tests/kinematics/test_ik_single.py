@@ -66,7 +66,8 @@ def test_bad_single_poses_get_the_batch_paths_errors():
 
 @pytest.mark.parametrize("method", ["exact", "paper"])
 def test_one_pose_of_float_arrays_equals_a_batch_of_one_bit_for_bit(method):
-    """Float arrays of three (the fast path straight to the kernel), as views, read-only or strided too."""
+    """Float arrays of three (the fast path straight to the kernel), as views, read-only, strided or unaligned
+    too."""
     p = Platform.paper()
     rng = np.random.default_rng(8)
     table = rng.uniform(-0.5, 0.5, (40, 6)) * [200, 200, 1, 1, 1, 1] + [0, 0, 250, 0, 0, 0]
@@ -75,12 +76,19 @@ def test_one_pose_of_float_arrays_equals_a_batch_of_one_bit_for_bit(method):
     frozen = table.copy()
     frozen.flags.writeable = False
     columns = np.asfortranarray(table)
+    reversed_ = table[:, ::-1]
+    raw = np.zeros(table.size * 8 + 1, np.uint8)
+    unaligned = np.frombuffer(raw[1:].data, dtype=np.float64).reshape(table.shape)
+    unaligned[:] = table
+    assert not unaligned.flags.aligned and reversed_.strides[1] < 0
     for k in range(table.shape[0]):
         for pos, rpy in (
             (table[k, :3], table[k, 3:]),
             (table[k, :3].copy(), None),
             (frozen[k, :3], frozen[k, 3:]),
             (columns[k, :3], columns[k, 3:]),  # strided rows of a Fortran-ordered table
+            (reversed_[k, 3:], reversed_[k, :3]),  # negative strides (z, y, x as the position)
+            (unaligned[k, :3], unaligned[k, 3:]),
             (table[k, :3], table[k, 3:].tolist()),  # mixed: the plain-numbers path
             (table[k, :3].astype(np.float32), table[k, 3:]),  # not float64: the plain-numbers path
         ):
