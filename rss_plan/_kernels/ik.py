@@ -105,7 +105,17 @@ def leg_pass(r, rot, ps, planar, ys, xs, codes, margins):
     """:func:`.leg.leg_angle_yx` of one leg (its columns ``r``) over a chunk's rotations ``rot`` (9, p) and
     positions ``ps`` (3, p), into the rows ys, xs, codes and margins (p,)."""
     for q in range(ps.shape[1]):
-        mq = (rot[0, q], rot[1, q], rot[2, q], rot[3, q], rot[4, q], rot[5, q], rot[6, q], rot[7, q], rot[8, q])
+        mq = (
+            rot[0, q],
+            rot[1, q],
+            rot[2, q],
+            rot[3, q],
+            rot[4, q],
+            rot[5, q],
+            rot[6, q],
+            rot[7, q],
+            rot[8, q],
+        )
         dx, dy, dz = _k.leg_vector_r(mq, r, ps[0, q], ps[1, q], ps[2, q])
         ys[q], xs[q], codes[q], margins[q] = _k.leg_angle_yx_r(r, dx, dy, dz, planar)
 
