@@ -29,6 +29,7 @@ from .leg import (
     LEG_WX,
     LEG_WY,
     LEG_WZ,
+    copy_into,
 )
 
 # Columns of the per-leg model rows (pack_model): shaft inertia [kg m^2], crank mass times com distance [kg
@@ -166,7 +167,8 @@ def drive_torques_in(legs, model, body, pos, rot, theta, omega, alpha, out, work
             jac[i, 0], jac[i, 1], jac[i, 2] = rod[i, 0] / gain[i], rod[i, 1] / gain[i], rod[i, 2] / gain[i]
             jac[i, 3], jac[i, 4], jac[i, 5] = mx / gain[i], my / gain[i], mz / gain[i]
             rhs[i] = omega[s, i]
-        a[:, :] = jac  # one factorisation for the three solves with J and J^T
+        for i in range(6):  # one factorisation for the three solves with J and J^T
+            copy_into(a[i], jac[i])
         if not _lu6(a, piv, 1e-300):
             return s
         _lu_solve(a, piv, rhs, xi)

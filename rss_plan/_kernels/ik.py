@@ -154,10 +154,9 @@ def ik_one_arrays(pos, rpy, legs, planar, theta, status, margin):
     The single-pose path of :func:`rss_plan.ik` for float arrays: no Python
     numbers to unpack (half its cost), the same kernel.
     """
-    if rpy.shape[0] == 3:
-        ik_one(pos[0], pos[1], pos[2], 1, rpy[0], rpy[1], rpy[2], legs, planar, theta, status, margin)
-    else:
-        ik_one(pos[0], pos[1], pos[2], 0, 0.0, 0.0, 0.0, legs, planar, theta, status, margin)
+    kind = rpy.shape[0] // 3  # 1 or 0 as an int64, not a literal: one compiled ik_one for both and ik
+    roll, pitch, yaw = (rpy[0], rpy[1], rpy[2]) if kind else (0.0, 0.0, 0.0)
+    ik_one(pos[0], pos[1], pos[2], kind, roll, pitch, yaw, legs, planar, theta, status, margin)
 
 
 @numba.njit(cache=True)

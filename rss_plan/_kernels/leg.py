@@ -401,6 +401,17 @@ def step_scale(step):
 
 
 @_kernel
+def copy_into(dst, src):
+    """dst[:] = src, for 1-d arrays of one length, as a loop.
+
+    numba's slice assignment of an array compiles its shape-mismatch error
+    (a formatted message: about 4 s of compilation with an empty cache).
+    """
+    for q in range(dst.shape[0]):
+        dst[q] = src[q]
+
+
+@_kernel
 def solve6(a, rhs, x, tiny):
     """Solve a (6, 6) x = rhs by Gaussian elimination with partial pivoting; return det(a).
 

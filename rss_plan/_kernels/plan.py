@@ -42,6 +42,11 @@ PW = 49
 # torque_check's outcome codes
 TQ_OK, TQ_OVER, TQ_NO_POSE, TQ_NOT_FINITE = 0, 1, 2, 3
 
+# Typed int64 numbers, not literals, for arguments that other callers pass as variables: a literal argument
+# compiles the callee once more for it (fk.newton and chain.chain_row each had a second specialization).
+FK_MAX_ITER = np.int64(60)  # Newton iterations of a torque sample's FK
+FIRST_ROW = np.int64(0)
+
 
 @numba.njit(cache=True, inline="always")
 def _integrate(t, p0, v0, a0, j):
@@ -120,10 +125,10 @@ def samples(prof, duration, start, coarse_h, bow, step):
     for j in range(1, n_coarse + 1):
         t = duration if j == n_coarse else j * big_h
         count += _pieces(prof, duration, t, p, p_prev, bow, step)
-        p_prev[:] = p
+        _k.copy_into(p_prev, p)
     times = np.empty(count)
     thetas = np.empty((count, 6))
-    p_prev[:] = start
+    _k.copy_into(p_prev, start)
     t_prev = 0.0
     k = 0
     for j in range(1, n_coarse + 1):
@@ -135,10 +140,10 @@ def samples(prof, duration, start, coarse_h, bow, step):
             _positions(prof, duration, ti, thetas[k])
             k += 1
         times[k] = t
-        thetas[k, :] = p
+        _k.copy_into(thetas[k], p)
         k += 1
         t_prev = t
-        p_prev[:] = p
+        _k.copy_into(p_prev, p)
     return times, thetas
 
 
@@ -232,11 +237,11 @@ def _torque_at(legs, model, body, prof, duration, t, guess, at_row, limit, no_lo
             pos[0, q] = p1
         for q in range(9):
             rot9[q] = hist[H_ROT + q]
-        status = _fk_from(legs, th[0], pos[0], rot9, 1e-10, 60, jac, work, rhs, step, arm, tips)
+        status = _fk_from(legs, th[0], pos[0], rot9, 1e-10, FK_MAX_ITER, jac, work, rhs, step, arm, tips)
     if status != 0:
         pos[0, 0], pos[0, 1], pos[0, 2] = guess[0], guess[1], guess[2]
         _k.rpy_matrix(guess[3], guess[4], guess[5], rot9)
-        status = _fk_from(legs, th[0], pos[0], rot9, 1e-10, 60, jac, work, rhs, step, arm, tips)
+        status = _fk_from(legs, th[0], pos[0], rot9, 1e-10, FK_MAX_ITER, jac, work, rhs, step, arm, tips)
     if status != 0:
         out[0] = t
         out[1] = status
@@ -331,10 +336,10 @@ def verify(
     switches = _switches(prof, duration) if torque else np.empty(0)
     w = _torque_scratch()
     hist = np.zeros(18)
-    flat = True
-    for i in range(6):
+    flat = no_load[0] == 0.0  # not the literal True: _torque_at would be compiled for it too
+    for i in range(1, 6):
         flat = flat and no_load[i] == 0.0
-    s = 0  # chain rows so far
+    s = FIRST_ROW  # chain rows so far (a typed start: see FIRST_ROW)
     k = 0  # torque samples so far
     q = 0  # the next phase switch
     last = -1.0  # time of the last torque sample
@@ -348,7 +353,7 @@ def verify(
                 _positions(prof, duration, ti, theta)
             else:
                 ti = t
-                theta[:] = p
+                _k.copy_into(theta, p)
             final = j == n_coarse and piece == pieces
             code, sign = _kc.chain_row(legs, theta, s, tol if final else sample_tol, params, sign, state)
             if code != 0:
@@ -376,7 +381,7 @@ def verify(
                 last = tk
                 k += 1
         t_prev = t
-        p_prev[:] = p
+        _k.copy_into(p_prev, p)
     _kc.chain_pose(state, end_pose)
     return -1, 0, duration, sign, TQ_OK, -1
 
@@ -403,7 +408,7 @@ def cycle(legs, prof, duration, t, lo, hi, pose0, params, sign, out):
         elif out[0, d] > hi[d]:
             out[0, d] = hi[d]
     state = _kc.chain_start(pose0)
-    code, sign = _kc.chain_row(legs, out[0], 0, params[_kc.P_TOL], params, sign, state)
+    code, sign = _kc.chain_row(legs, out[0], FIRST_ROW, params[_kc.P_TOL], params, sign, state)
     if code == 0:
         _kc.chain_pose(state, out[3])
     return code, sign

@@ -343,17 +343,17 @@ def _packed(platform: Platform, model: DynamicsModel):
 
 def _compiled(platform, model, pos, rot, theta, omega, alpha, out) -> None:
     """The per-sample compiled inverse dynamics into ``out`` (NaN from a sample where a matrix is
-    singular)."""
+    singular).
+
+    Its arrays are passed C-contiguous and writable (copies of read-only ones), as the streamer's torque
+    check passes its own: one compiled ``drive_torques_in`` for both.
+    """
     legs, body = _packed(platform, model)
     bad = _kd.drive_torques(
         platform.legs,
         legs,
         body,
-        np.ascontiguousarray(pos),
-        np.ascontiguousarray(rot),
-        np.ascontiguousarray(theta),
-        np.ascontiguousarray(omega),
-        np.ascontiguousarray(alpha),
+        *(np.require(a, np.float64, "CW") for a in (pos, rot, theta, omega, alpha)),
         out,
     )
     if bad >= 0:

@@ -20,6 +20,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..._kernels import chain as _kc
+from ..._kernels import kernel_input
 from ..._kernels import plan as _kp
 from ...kinematics.core import LegStatus, _characteristic_length  # mean |B~_i|, the Jacobian's length scale
 from ...platform.geometry import N_LEGS, MotionLimits, Platform
@@ -122,7 +123,7 @@ def check_configurations(
     theta = np.ascontiguousarray(theta, dtype=float)
     if theta.ndim != 2 or theta.shape[1] != N_LEGS:
         raise ValueError(f"expected drive configurations of shape (n, 6), got {theta.shape}")
-    guess = np.asarray(guess, dtype=float)
+    guess = np.array(guess, dtype=float)  # a writable copy: the one compiled chain
     if guess.shape != (6,) or not np.isfinite(guess).all():
         raise ValueError(f"expected a finite guess pose of shape (6,), got {guess!r}")
     poses = np.full((len(theta), 6), np.nan)
@@ -251,7 +252,8 @@ class Guard:
             np.zeros(N_LEGS),
             np.empty(8),
         )
-        self._no_torque[2].setflags(write=False)  # as a TorqueGuard's limit: one compiled verify, not two
+        for a in self._no_torque[2:4]:  # as a TorqueGuard's limit and speeds: one compiled verify, not two
+            a.setflags(write=False)
         self._grid = np.array([backend.coarse_step, backend.bow, backend.check_step])
         self._end_pose = np.empty(6)
         # the per-cycle check of a setpoint: one configuration, to fk's tolerance, from the last pose
@@ -266,6 +268,8 @@ class Guard:
         params[_kc.P_SIGN] = sign
         params[_kc.P_MAX_ITER] = max_iter
         params[_kc.P_SAMPLE_TOL] = 1e-10
+        # a writable copy, as pose_target's pose: one compiled chain for both
+        guess = np.array(guess)
         return _kc.chain(self._legs, self._one_theta, guess, params, self.one_pose, self._one_margin)
 
     def _margin_refusal(self, code) -> Refusal:
@@ -298,7 +302,7 @@ class Guard:
     def pose_target(self, pose, twist, tag):
         """The target at ``pose`` (6,) moving with ``twist`` (6,) or None: (Target, None) or (None,
         Refusal)."""
-        pose = np.asarray(pose, dtype=float)
+        pose = np.array(pose, dtype=float)  # a writable copy, however it came: one compiled target kernel
         if not math.isfinite(sum(pose.tolist())):  # NaN or inf somewhere (a sum of finite poses is finite)
             return None, Refusal(RejectReason.NON_FINITE, "the pose")
         if twist is None:
@@ -390,7 +394,7 @@ class Guard:
             plan.duration,
             np.array(start, dtype=float),  # a writable copy, however it came: one compiled verify
             self._grid,
-            pose,
+            kernel_input(pose),  # read-only, as the running pose is
             params,
             guard is not None,
             model,

@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..._kernels import kernel_input
 from ..._kernels import plan as _kp
 from ...dynamics import DynamicsModel, no_load_speeds, torque_limits
 from ...dynamics.inverse import _packed  # the model as the dynamics kernel reads it
@@ -88,7 +89,9 @@ class TorqueGuard:
         self.model = model
         self.limit = torque_limits(limit)
         self.no_load_speed = None if no_load_speed is None else no_load_speeds(no_load_speed)
-        self._no_load = np.zeros(N_LEGS) if self.no_load_speed is None else self.no_load_speed
+        # read-only, as Guard's arrays for no torque guard are: one compiled verify for all
+        self._no_load = kernel_input(np.zeros(N_LEGS) if self.no_load_speed is None else self.no_load_speed)
+        self._limit = kernel_input(self.limit)
         self._out = np.empty(8)
 
     @property
@@ -96,7 +99,7 @@ class TorqueGuard:
         """(model rows, body row, limits, no-load speeds or zeros, out (8,)) as
         :func:`rss_plan._kernels.plan.verify` reads them."""
         legs, body = _packed(self.platform, self.model)
-        return legs, body, self.limit, self._no_load, self._out
+        return legs, body, self._limit, self._no_load, self._out
 
     def refusal(self, code: int, k: int) -> Refusal | None:
         """The refusal for the torque check's outcome ``code`` (``TQ_*``) at torque sample ``k``, or None

@@ -9,6 +9,7 @@ import pytest
 
 from rss_plan import MotionLimits, Platform, ik
 from rss_plan._kernels import chain as _kc
+from rss_plan._kernels import kernel_input
 from rss_plan._kernels import plan as _kp
 from rss_plan.planning.streaming.backend import Backend
 from rss_plan.planning.streaming.guard import _chain_params
@@ -86,9 +87,12 @@ def test_torque_times_are_the_distinct_sorted_samples_and_phase_switches(plans):
 def test_verify_walks_the_samples_as_the_chain_does_and_stops_at_the_first_that_fails(plans):
     backend, items = plans
     platform = Platform.paper()
-    home = np.array([0.0, 0.0, 250.0, 0.0, 0.0, 0.0])
+    # the arrays as the guard passes them (verify: a read-only pose, limit and speeds; chain: a writable
+    # guess), so that the test compiles no kernel of its own
+    home = kernel_input([0.0, 0.0, 250.0, 0.0, 0.0, 0.0])
     grid = np.array([backend.coarse_step, backend.bow, backend.check_step])
-    no_torque = (np.zeros((6, 5)), np.zeros(16), np.ones(6), np.zeros(6), np.empty(8))
+    limit, speeds = kernel_input(np.ones(6)), kernel_input(np.zeros(6))
+    no_torque = (np.zeros((6, 5)), np.zeros(16), limit, speeds, np.empty(8))
     outcomes = set()
     rng = np.random.default_rng(2)
     theta = ik(platform, home[:3]).theta.tolist()
@@ -111,7 +115,7 @@ def test_verify_walks_the_samples_as_the_chain_does_and_stops_at_the_first_that_
         params = _chain_params(60.0, 1e-10, 1e-4, 30, 0.05, 0.0, 0.0, True)
         times, thetas = _kp.samples(prof, plan.duration, np.array(start), *grid)
         poses, margins = np.empty((len(times), 6)), np.empty((len(times), 2))
-        bad, code, sign = _kc.chain(platform.legs, thetas, home, params, poses, margins)
+        bad, code, sign = _kc.chain(platform.legs, thetas, np.array(home), params, poses, margins)
         end = np.empty(6)
         got = _kp.verify(
             platform.legs,
