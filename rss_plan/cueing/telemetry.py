@@ -176,8 +176,9 @@ def parse_json_line(text: str, tag: int) -> TelemetrySample | SampleRefusal:
     return _numbers(values, tag)
 
 
-def _lines(path: Path) -> Iterator[tuple[int, str | None]]:
-    """(number, text) of each line, text None for a line over the bound or not UTF-8."""
+def _lines(path: Path) -> Iterator[tuple[int, str | bytes | None]]:
+    """(number, text) of each line; text None for a line over the bound, and a :class:`bytes` line for one
+    that is not UTF-8 (both refused by the reader, not skipped)."""
     with open(path, "rb") as f:
         number = 0
         while True:
@@ -195,7 +196,7 @@ def _lines(path: Path) -> Iterator[tuple[int, str | None]]:
             try:
                 yield number, raw.decode("utf-8")
             except UnicodeDecodeError:
-                yield number, ""
+                yield number, raw
 
 
 def read_telemetry_file(path: str | Path) -> Iterator[TelemetrySample | SampleRefusal]:
@@ -214,7 +215,8 @@ def read_telemetry_file(path: str | Path) -> Iterator[TelemetrySample | SampleRe
     Yields
     ------
     TelemetrySample or SampleRefusal
-        Each data line's sample, or its refusal (malformed, or longer than :data:`MAX_LINE_BYTES`);
+        Each data line's sample, or its refusal (malformed or not UTF-8, or longer than
+        :data:`MAX_LINE_BYTES`);
         samples are not checked here (see :class:`SampleChecker`).
 
     Raises
@@ -239,6 +241,9 @@ def read_telemetry_file(path: str | Path) -> Iterator[TelemetrySample | SampleRe
     for number, text in _lines(path):
         if text is None:
             yield SampleRefusal(number, SampleReason.TOO_LONG, f"longer than {MAX_LINE_BYTES} bytes")
+            continue
+        if isinstance(text, bytes):
+            yield SampleRefusal(number, SampleReason.MALFORMED, "not UTF-8 text")
             continue
         line = text.strip()
         if not line or line.startswith("#"):

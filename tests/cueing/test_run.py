@@ -161,6 +161,11 @@ def test_file_sources(tmp_path):
         SampleReason.MALFORMED,
         SampleReason.TOO_LONG,
     ]
+    raw = tmp_path / "r.csv"  # a line that is not UTF-8 is refused with its line number, not skipped
+    raw.write_bytes(b"t,ax,ay,az,wx,wy,wz\n0,0,0,0,0,0,0\n\xff\xfe0,1,0,0,0,0,0\n0.02,0,0,0,0,0,0\n")
+    items = list(read_telemetry_file(raw))
+    assert [type(i).__name__ for i in items] == ["TelemetrySample", "SampleRefusal", "TelemetrySample"]
+    assert items[1].tag == 3 and items[1].reason is SampleReason.MALFORMED and "UTF-8" in items[1].detail
     bad = tmp_path / "b.csv"
     bad.write_text("t,ax\n0,0\n")
     with pytest.raises(ValueError, match="missing"):
