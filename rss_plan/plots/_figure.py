@@ -35,16 +35,19 @@ def save(fig, path: str | Path, dpi: int = 120) -> Path:
         The figure; closed once saved.
     path : str or Path
         The image file, ending ``.png`` (matplotlib takes the format from the suffix, so ``.svg`` or
-        ``.pdf`` also work); a file there is replaced.
+        ``.pdf`` also work; without a suffix ``.png`` is added); a file there is replaced.
     dpi : int
         Resolution [dots per inch]; the bounding box is tight around the drawing.
 
     Returns
     -------
     Path
-        ``path``, as a :class:`~pathlib.Path`.
+        The file written: ``path`` as a :class:`~pathlib.Path`, with ``.png`` added where it had no
+        suffix.
     """
     path = Path(path)
+    if not path.suffix:
+        path = path.with_name(path.name + ".png")  # what matplotlib writes: the returned path is the file
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi, bbox_inches="tight")
     plt.close(fig)

@@ -39,3 +39,18 @@ def test_repair_figure_data_is_the_ik_of_both_paths(tmp_path):
     files = repair_figures(result, data, tmp_path, name="t")
     assert [f.name for f in files] == ["t_repair_paths.png", "t_repair_deviation.png", "t_repair_angles.png"]
     assert all(f.stat().st_size > 10_000 for f in files)
+
+
+def test_save_returns_the_file_it_wrote(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from rss_plan.plots._figure import save
+
+    for name, written in (("a.png", "a.png"), ("b", "b.png"), ("c.svg", "c.svg"), ("d.e/f", "d.e/f.png")):
+        fig, ax = plt.subplots()
+        ax.plot([0, 1], [0, 1])
+        path = save(fig, tmp_path / name)
+        assert path == tmp_path / written and path.is_file()
