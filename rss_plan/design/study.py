@@ -64,11 +64,23 @@ class Objective:
         A column of the study table: one of :data:`METRICS` (``{k}`` in ``volume_o{k}`` an orientation
         index).
     sense : str
-        ``"min"`` or ``"max"`` (checked where a study file is read, not here).
+        ``"min"`` or ``"max"``.
+
+    Raises
+    ------
+    ValueError
+        A sense that is neither, or a metric that is not a string (the metric's name is checked against
+        the study's columns where a study file is read).
     """
 
     metric: str
     sense: str
+
+    def __post_init__(self):
+        if not isinstance(self.metric, str):
+            raise ValueError(f"an objective's metric must be a column name, got {self.metric!r}")
+        if self.sense not in _SENSES:
+            raise ValueError(f"objective {self.metric!r}: sense must be 'min' or 'max', got {self.sense!r}")
 
     @property
     def sign(self) -> float:

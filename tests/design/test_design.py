@@ -475,3 +475,15 @@ def test_import_rss_plan_stays_light():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+@pytest.mark.parametrize("sense", ["minimize", "MIN", "", None, 1])
+def test_an_objective_of_an_unknown_sense_is_refused(sense):
+    """Anything but 'min' would have been maximised (sign -1) without a word."""
+    from rss_plan.design.study import Objective
+
+    with pytest.raises(ValueError, match="sense must be 'min' or 'max'"):
+        Objective("volume_all", sense)
+    assert Objective("volume_all", "min").sign == 1.0 and Objective("volume_all", "max").sign == -1.0
+    with pytest.raises(ValueError, match="metric must be a column name"):
+        Objective(3, "min")
