@@ -100,7 +100,7 @@ def run(quick: bool = False) -> list[Row]:
             fast,
             base,
             "s",
-            ">= 50x vs numpy",
+            "<= 0.05 s, >= 50x vs numpy",
         ),
         Row("workspace, fast with refined bounds + bindings", refined, base, "s", ">= 50x vs numpy"),
         Row("workspace, numba per-point sweep", sweep, base, "s"),
