@@ -216,15 +216,19 @@ def kernel_input(a):
 
 
 def compiled_entry(kernel, args):
-    """``kernel(*args)``, then the compiled function that ``kernel`` chose for these arguments' types.
+    """``kernel(*args)`` through the compiled function for these arguments' exact numba types, and that
+    function.
 
-    Calling that function skips the dispatcher's reading of each argument's
-    type (about a third of a microsecond for seven arguments, a tenth of
+    Calling it skips the dispatcher's reading of each argument's type (about
+    a third of a microsecond for seven arguments, a tenth of
     :func:`rss_plan.ik` of one pose). The caller must pass it arguments of
-    the same numba types only (dtype, dimensions, layout): it converts them
-    without checking.
+    the same numba types only (dtype, dimensions, layout, alignment): it
+    converts them without checking. The function is the one for the exact
+    types (compiled, or loaded from the cache, if need be), whatever other
+    overloads the kernel has.
     """
     import numba
 
-    kernel(*args)
-    return kernel.overloads[tuple(numba.typeof(a) for a in args)].entry_point
+    entry = kernel.compile(tuple(numba.typeof(a) for a in args))
+    entry(*args)
+    return entry

@@ -102,3 +102,24 @@ def test_a_float_array_of_another_shape_is_read_as_a_batch():
     assert ik(p, np.array([0.0, 0.0, 250.0]), np.zeros(4) + [0, 0, 0, 1]).theta.shape == (6,)  # a quaternion
     with pytest.raises(ValueError, match="orientation"):
         ik(p, np.array([0.0, 0.0, 250.0]), np.zeros(5))
+
+
+def test_the_direct_single_pose_call_starts_after_another_types_overload():
+    """The single-pose kernel compiled first for other array types (read-only vectors) in a fresh
+    interpreter: the direct call takes the overload of its own types, with the same result."""
+    import subprocess
+    import sys
+
+    code = """
+import numpy as np
+from rss_plan import Platform, ik
+from rss_plan._kernels import ik as _ki, kernel_input
+p = Platform.paper()
+th, st, mg = np.empty(6), np.empty(6, np.int8), np.empty(6)
+_ki.ik_one_arrays(kernel_input([1.0, 2.0, 250.0]), kernel_input([0.1, 0.0, 0.0]), p.legs, False, th, st, mg)
+one = ik(p, np.array([1.0, 2.0, 250.0]), np.array([0.1, 0.0, 0.0]))
+assert np.array_equal(one.theta, th) and np.array_equal(one.status, st), (one.theta, th)
+print("ok")
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]
