@@ -24,7 +24,10 @@ kernels are serial ``nogil`` functions of a row range that :func:`in_threads`
 runs on several threads (no ``parallel=True`` twin to compile beside the
 serial one), and their callers pass inputs through :func:`kernel_input`
 (C-contiguous, read-only) so that a writable and a read-only array do not
-make two specializations.
+make two specializations. For the same reason a kernel's callers pass it
+one kind of array each (read-only or writable, never both), and an
+argument that other callers pass as a variable is never a literal (a
+literal compiles the callee once more: ``plan.FK_MAX_ITER``).
 
 Where the compiled code is cached. numba writes it beside the source, into
 ``rss_plan/_kernels/__pycache__``. Where that folder cannot be written (a

@@ -44,8 +44,9 @@ def ik_chunk(pos, kind, o, flat, legs, planar, theta, status, margin, j0, j1):
 
     The same arithmetic as :func:`.leg.leg_ik` on one pose, bit for bit, in
     passes over the chunk: the sines and cosines of roll-pitch-yaw (one loop
-    of :func:`.trig.sincos`), the rotations (one row of ``rot`` per entry),
-    each leg's atan2 arguments (:func:`.leg.leg_angle_yx`) leg by leg, one
+    of :func:`.trig.sincos`), the rotations (one row of ``rot`` per entry)
+    and the positions as rows, each leg's atan2 arguments
+    (:func:`leg_pass`, from the leg's columns read once) leg by leg, one
     loop of :func:`.trig.atan2` over them, then :func:`.leg.leg_finish`.
     """
     p = j1 - j0
