@@ -511,21 +511,27 @@ def cue(
         telemetry = list(_samples(telemetry))
         record = _record(telemetry, SampleChecker(config.max_acceleration, config.max_angular_velocity))
     session = CueSession(streamer, config, on_setpoint=on_setpoint, on_event=on_event, record=record)
-    t0 = None
+    t0 = None  # telemetry time minus stream time, from the first good sample
+    reached = None  # the telemetry time the stream has been run to
     for sample in _samples(telemetry):
         timed = isinstance(sample, TelemetrySample) and math.isfinite(sample.t)
-        if timed and t0 is None:
-            t0 = sample.t - streamer.time
-        if timed:
+        good = timed and session.checker.check(sample, peek=True) is None
+        if good and t0 is None:
+            t0, reached = sample.t - streamer.time, sample.t
+        if timed and t0 is not None:
             last = session.last_t
-            good = session.checker.check(sample, peek=True) is None
             if good and last is not None and sample.t - last > config.timeout:
                 # a gap: to neutral at rest first, then the stream's clock resumes at this sample
                 while streamer.time - (last - t0) < config.timeout - 1e-12:
                     session.step()
                 session.settle()
-                t0 = sample.t - streamer.time
-            while streamer.time < sample.t - t0 - 1e-9 and (last is None or sample.t > last):
+                t0, reached = sample.t - streamer.time, sample.t
+            # A refused sample's time runs the stream at most the timeout past the time reached (a burst
+            # of refused samples still eases to neutral; one refused t = 1e6 s would have run the stream
+            # for 1e6 s).
+            until = sample.t if good else min(sample.t, reached + config.timeout)
+            while streamer.time < until - t0 - 1e-9 and (last is None or sample.t > last):
                 session.step()
+            reached = max(reached, until)
         session.offer(sample)
     return session.result(session.settle())

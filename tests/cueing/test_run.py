@@ -295,3 +295,19 @@ def test_a_target_with_a_duration_is_reached_no_sooner():
     assert times[0] < 0.1 and times[1] == pytest.approx(0.2, abs=2e-3)
     with pytest.raises(ValueError, match="duration"):
         Streamer(PAPER, LIMITS).submit_pose([0.0, 0.0, 250.0], duration=-1.0)
+
+
+@pytest.mark.parametrize("where", [0, 30])
+def test_a_refused_sample_with_an_absurd_time_does_not_run_the_clock(where):
+    """A refused line t = 1e6 s first or mid-record: the stream does not run for 1e6 s (it did, writing
+    setpoints all the way), nor takes its clock from it (first: it cued 2 setpoints of 1 s of record)."""
+    t, a, w = _drive(200)
+    samples = [TelemetrySample(float(t[k]), a[k], w[k], k + 1) for k in range(100)]
+    clean = cue(PAPER, samples, CueConfig(), limits=LIMITS, period=2e-3)
+    samples.insert(where, TelemetrySample(1e6, np.array([np.nan, 0, 0]), np.zeros(3), 999))
+    r = cue(PAPER, samples, CueConfig(), limits=LIMITS, period=2e-3)
+    assert [x.tag for x in r.refused] == [999] and r.refused[0].reason is SampleReason.NON_FINITE
+    assert r.status.name == "COMPLETED" and len(r.stream_t) == len(clean.stream_t) == 100
+    # the refused line runs the stream at most the timeout further than the clean record does
+    extra = len(r.setpoints.position) - len(clean.setpoints.position)
+    assert 0 <= extra <= CueConfig().timeout / 2e-3 + 1
