@@ -17,6 +17,7 @@ from ..._lazy import deprecated_keywords
 from ..._validation import count, finite_number, vector
 from ...dynamics import TorqueLimits
 from ...dynamics.limits import TORQUE_KEYWORDS
+from ...kinematics.poses import _check_proper  # the proper-rotation test of ik's pose batches
 from ...platform.geometry import N_LEGS, MotionLimits, Platform
 from .backend import Backend
 from .events import Refusal, RejectReason, Setpoint, StreamEvent, StreamStatus, TargetStatus, Verdict
@@ -403,6 +404,8 @@ def _rpy(orientation):
     if not np.isfinite(arr).all():
         return None, Refusal(RejectReason.NON_FINITE, "the orientation")
     try:
+        if arr.shape == (3, 3):
+            _check_proper(arr[None])  # as ik: scipy would take the nearest rotation of any matrix
         rot = Rotation.from_quat(arr) if arr.shape == (4,) else Rotation.from_matrix(arr)
     except ValueError as exc:
         return None, Refusal(RejectReason.INVALID_ORIENTATION, str(exc))

@@ -881,3 +881,21 @@ def test_run_that_cannot_write_stops_first_and_writes_the_stop():
         r.status == FKStatus.CONVERGED
         and np.abs(closure_residual(platform, theta[-1], r.position, r.orientation)).max() < 1e-6
     )
+
+
+@pytest.mark.parametrize(
+    "matrix",
+    [
+        [[1.0, 0.3, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],  # sheared: scipy's nearest rotation is a yaw
+        2.0 * np.eye(3),  # scaled
+        np.diag([1.0, 1.0, -1.0]),  # a reflection
+    ],
+)
+def test_a_matrix_that_is_not_a_rotation_is_refused_as_ik_refuses_it(matrix):
+    s = Streamer(Platform.paper(), MotionLimits(4.0, 60.0, 2000.0), start=[0, 0, 250, 0, 0, 0])
+    v = s.submit_pose([0.0, 0.0, 250.0], matrix)
+    assert v.status is TargetStatus.REJECTED and v.cause is RejectReason.INVALID_ORIENTATION
+    assert "not a proper rotation" in v.reason
+    with pytest.raises(ValueError, match="not a proper rotation"):
+        ik(Platform.paper(), [0.0, 0.0, 250.0], matrix)
+    assert s.submit_pose([0.0, 0.0, 250.0], np.eye(3)).accepted
