@@ -437,6 +437,11 @@ def _samples(telemetry) -> Iterable[TelemetrySample | SampleRefusal]:
                 f"expected telemetry (t (n,), a (n, 3), w (n, 3)), got {t.shape}, {a.shape}, {w.shape}"
             )
         return (TelemetrySample(float(t[k]), a[k], w[k], k + 1) for k in range(n))
+    if isinstance(telemetry, (str, bytes)) or not hasattr(telemetry, "__iter__"):
+        raise TypeError(
+            "expected telemetry as samples (read_telemetry_file(path), a UDP source) or a tuple"
+            f" (t, a, w), got {type(telemetry).__name__}"
+        )
     return telemetry
 
 
@@ -489,6 +494,9 @@ def cue(
     ValueError
         Bad arrays, no limits without a streamer, a streamer of another platform or a neutral
         pose that is not feasible.
+    TypeError
+        A platform that is not a :class:`Platform`, a config not a :class:`CueConfig`, or telemetry
+        that is not samples or (t, a, w) (a string, say).
 
     Examples
     --------
@@ -499,6 +507,10 @@ def cue(
     >>> r.status.name, bool(r.cue[40, 4] > 0), len(r.refused)  # pitched nose down... as a rising pitch angle
     ('COMPLETED', True, 0)
     """
+    if not isinstance(platform, Platform):
+        raise TypeError(f"expected a Platform (rss_plan.Platform), got {type(platform).__name__}")
+    if not isinstance(config, CueConfig):
+        raise TypeError(f"expected config as CueConfig(...), got {type(config).__name__}")
     if streamer is None:
         if limits is None:
             raise ValueError("give the drive limits (limits=MotionLimits(...)) or a streamer")

@@ -311,3 +311,15 @@ def test_a_refused_sample_with_an_absurd_time_does_not_run_the_clock(where):
     # the refused line runs the stream at most the timeout further than the clean record does
     extra = len(r.setpoints.position) - len(clean.setpoints.position)
     assert 0 <= extra <= CueConfig().timeout / 2e-3 + 1
+
+
+def test_wrong_kinds_of_argument_are_type_errors():
+    t, a, w = _drive(20)
+    with pytest.raises(TypeError, match="expected a Platform"):
+        cue("paper", (t, a, w), CueConfig(), limits=LIMITS)
+    with pytest.raises(TypeError, match="expected config as CueConfig"):
+        cue(PAPER, (t, a, w), {"gain": 1}, limits=LIMITS)
+    with pytest.raises(TypeError, match="expected telemetry as samples"):
+        cue(PAPER, "drive.csv", CueConfig(), limits=LIMITS)
+    with pytest.raises(TypeError, match="expected telemetry as samples"):
+        cue(PAPER, 3.0, CueConfig(), limits=LIMITS)

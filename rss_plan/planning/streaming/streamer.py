@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -71,8 +72,10 @@ class Streamer:
         integer from 1 to 10**6, a non-positive target_timeout, limits that
         are not finite, or a start that is out of range or does not assemble.
     TypeError
-        ``torque`` that is not a :class:`~rss_plan.dynamics.TorqueLimits`,
-        ``guard`` not a :class:`StreamGuard`.
+        ``platform`` that is not a :class:`Platform`, ``limits`` not
+        :class:`MotionLimits`, ``torque`` that is not a
+        :class:`~rss_plan.dynamics.TorqueLimits`, ``guard`` not a
+        :class:`StreamGuard`.
 
     Notes
     -----
@@ -107,7 +110,7 @@ class Streamer:
         target_timeout: float = math.inf,
         retry_cycles: int = 10,
     ):
-        _check_arguments(limits, period, target_timeout, retry_cycles)
+        _check_arguments(platform, limits, period, target_timeout, retry_cycles)
         guard = StreamGuard() if guard is None else guard
         if not isinstance(guard, StreamGuard):
             raise TypeError(f"expected guard as a StreamGuard(...), got {type(guard).__name__}")
@@ -359,9 +362,13 @@ def _torque_guard(platform: Platform, torque: TorqueLimits | None) -> TorqueGuar
     return TorqueGuard(platform, torque.model, torque.limit, torque.no_load_speed)
 
 
-def _check_arguments(limits, period, target_timeout, retry_cycles) -> None:
+def _check_arguments(platform, limits, period, target_timeout, retry_cycles) -> None:
+    if not isinstance(platform, Platform):
+        raise TypeError(f"expected a Platform (rss_plan.Platform), got {type(platform).__name__}")
+    if not isinstance(limits, MotionLimits):
+        raise TypeError(f"expected limits as MotionLimits(...), got {type(limits).__name__}")
     lo, hi = PERIOD_RANGE
-    if isinstance(period, bool) or not isinstance(period, (int, float)) or not (lo <= period <= hi):
+    if isinstance(period, bool) or not isinstance(period, numbers.Real) or not (lo <= period <= hi):
         rates = f"rates {1 / hi:g} to {1 / lo:g} Hz"
         raise ValueError(
             f"period must be a positive number of seconds from {lo:g} to {hi:g} ({rates}), got {period!r}"
@@ -369,7 +376,7 @@ def _check_arguments(limits, period, target_timeout, retry_cycles) -> None:
     count(retry_cycles, "retry_cycles", lo=1, hi=_MAX_RETRY_CYCLES)
     if (
         isinstance(target_timeout, bool)
-        or not isinstance(target_timeout, (int, float))
+        or not isinstance(target_timeout, numbers.Real)
         or not target_timeout > 0
     ):
         raise ValueError(f"target_timeout must be positive (inf for never), got {target_timeout!r}")

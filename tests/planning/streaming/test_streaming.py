@@ -899,3 +899,13 @@ def test_a_matrix_that_is_not_a_rotation_is_refused_as_ik_refuses_it(matrix):
     with pytest.raises(ValueError, match="not a proper rotation"):
         ik(Platform.paper(), [0.0, 0.0, 250.0], matrix)
     assert s.submit_pose([0.0, 0.0, 250.0], np.eye(3)).accepted
+
+
+def test_wrong_kinds_of_argument_are_type_errors_and_numpy_periods_numbers():
+    limits = MotionLimits(4.0, 60.0, 2000.0)
+    with pytest.raises(TypeError, match="expected a Platform"):
+        Streamer("paper", limits)
+    with pytest.raises(TypeError, match="expected limits as MotionLimits"):
+        Streamer(Platform.paper(), (4.0, 60.0, 2000.0))
+    s = Streamer(Platform.paper(), limits, np.float32(2e-3), target_timeout=np.float32(1.0))
+    assert s.period == pytest.approx(2e-3)
