@@ -11,12 +11,14 @@ move to neutral (``"neutral"``) and the streamer's events. The felt-motion repor
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import sys
 
 import numpy as np
 
+from ..errors import RSSPlanError
 from ..planning.streaming import Streamer
 from ..problem import load_problem
 from ._common import dump_json, print_notes, writing
@@ -79,6 +81,9 @@ def _main(args) -> int:
     if spec is not None and not 0 < args.duration <= MAX_DURATION_S:
         raise ValueError(f"--duration must be in (0, {MAX_DURATION_S:g}] s, got {args.duration}")
     streamer = Streamer.from_problem(problem, start=config.neutral)
+    if spec is None:  # a file that cannot be read is named as the telemetry, before --out is truncated
+        with _telemetry_errors(args.telemetry):
+            open(args.telemetry, "rb").close()
     with writing("--out", args.out):
         out = open(args.out, "w", encoding="utf-8")  # noqa: SIM115 - closed below, after the run
     with out:
@@ -159,12 +164,25 @@ def stream_cues(problem, streamer, telemetry: str, spec, duration: float, *, on_
         result = cue(
             problem.platform, samples, config, streamer=streamer, on_setpoint=on_setpoint, on_event=on_event
         )
+        if result.t.size == 0 and not result.refused:
+            raise ValueError(f"--telemetry {telemetry}: no telemetry samples in the file")
         return result, None
     from ..cueing.live import run_live
     from ..cueing.udp import UdpSource
 
     session = CueSession(streamer, config, on_setpoint=on_setpoint, on_event=on_event)
-    return run_live(session, UdpSource(spec, rate_hz=100), duration)
+    with _telemetry_errors(telemetry):
+        source = UdpSource(spec, rate_hz=100)
+    return run_live(session, source, duration)
+
+
+@contextlib.contextmanager
+def _telemetry_errors(telemetry: str):
+    """An OSError of opening the telemetry source as one error naming ``--telemetry`` (not ``--out``)."""
+    try:
+        yield
+    except OSError as exc:
+        raise RSSPlanError(f"cannot read --telemetry {telemetry}: {exc.strerror or exc}") from None
 
 
 def _mpc_report(counters) -> dict:

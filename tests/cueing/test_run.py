@@ -252,6 +252,18 @@ def test_cli_errors(tmp_path):
     assert done.returncode == 2 and "no [cueing] table" in done.stderr
     done = _run(["cue", "problems/cue_paper.toml", "--telemetry", "udp:gt7", "--out", str(tmp_path / "o")])
     assert done.returncode == 2 and "unknown game" in done.stderr
+    # a telemetry file that is not there is named as the telemetry, and --out is left alone
+    kept = tmp_path / "kept.jsonl"
+    kept.write_text("earlier run\n")
+    done = _run(
+        ["cue", "problems/cue_paper.toml", "--telemetry", str(tmp_path / "none.csv"), "--out", str(kept)]
+    )
+    assert done.returncode == 2 and "cannot read --telemetry" in done.stderr and "--out" not in done.stderr
+    assert kept.read_text() == "earlier run\n"
+    empty = tmp_path / "empty.csv"
+    empty.write_text("")
+    done = _run(["cue", "problems/cue_paper.toml", "--telemetry", str(empty), "--out", str(tmp_path / "o")])
+    assert done.returncode == 2 and "no telemetry samples" in done.stderr
 
 
 def _cue_felt(r):
