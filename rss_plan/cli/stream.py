@@ -192,6 +192,8 @@ def _with_device(args, problem, spec, drive_map) -> int:
 
 
 def _stream(args, streamer, drive_map, drive=None) -> int:
+    if not args.input and sys.stdin is None:
+        return _error("no input: standard input is closed; give the targets with --in FILE or --udp")
     try:
         source = open(args.input, "rb") if args.input else sys.stdin.buffer  # noqa: SIM115
     except OSError as exc:
@@ -250,6 +252,12 @@ def _run(args, streamer, source, sink, drive_map, drive=None):
             sock.close()
     if args.realtime:
         q = queue.Queue()
+        if not args.input:
+            # The reader thread reads standard input through its own file object on a copy of the
+            # descriptor: blocked in sys.stdin.buffer's read when the stream ends, it would hold that
+            # object's lock while the interpreter closes sys.stdin ("Fatal Python error: could not
+            # acquire lock for <stdin>", exit 134).
+            source = os.fdopen(os.dup(source.fileno()), "rb")
         threading.Thread(target=file_reader, args=(read_lines(source), q), daemon=True).start()
         return run_realtime(streamer, q, sink.write, **kwargs)
     return run_stream(streamer, read_lines(source), sink.write, **kwargs)

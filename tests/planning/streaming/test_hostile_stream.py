@@ -352,3 +352,40 @@ def test_fuzz_over_udp(tmp_path, udp_port, wait_until_bound):
     cycles, events = parse_output(out.read_bytes())
     assert_accounted(events, len(lines) + 1, summary_counts(err))
     assert_setpoints_ok(cycles)
+
+
+def test_an_interrupt_of_a_realtime_stream_from_stdin_exits_130_not_a_fatal_error():
+    """The reader thread blocked on standard input when the stream ends: the interpreter used to abort
+    closing sys.stdin ("Fatal Python error: ... could not acquire lock for <stdin>", exit 134)."""
+    import signal
+
+    p = subprocess.Popen(
+        rss_plan_command("stream", ROOT / "problems" / "stream_paper.toml", "--realtime"),
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        preexec_fn=limit_memory,
+    )
+    try:
+        p.stdin.write(b'{"t": 0, "pose": [0, 0, 252, 0, 0, 0]}\n')
+        p.stdin.flush()
+        assert p.stdout.readline()  # setpoints flow (a fresh checkout compiles the kernels first)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=60)  # stdin stays open: the reader is still blocked in its read
+    finally:
+        p.kill()
+    err = err.decode()
+    assert p.returncode == 130, err
+    assert "Fatal Python error" not in err and "interrupted" in err
+
+
+def test_a_closed_standard_input_is_an_input_error():
+    done = subprocess.run(
+        rss_plan_command("stream", ROOT / "problems" / "stream_paper.toml"),
+        stdin=subprocess.DEVNULL,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        preexec_fn=lambda: (limit_memory(), __import__("os").close(0)),
+    )
+    assert done.returncode == 2 and "standard input is closed" in done.stderr, done.stderr
