@@ -440,8 +440,9 @@ def run_realtime(
     waiting: deque = deque()
 
     def take() -> bool:
-        """Read what has come; True at the end of the input."""
-        while True:
+        """Read what has come, up to the first line not yet due (a file read ahead stays in the queue,
+        parsed when its time nears, not all in one cycle); True at the end of the input."""
+        while not waiting or run.due(waiting[-1][1]):
             try:
                 item = source.get_nowait()
             except queue.Empty:
@@ -455,6 +456,7 @@ def run_realtime(
             if target is not None:
                 waiting.append((number, target))
                 run.held.append(number)
+        return False
 
     def body():
         done = False
@@ -497,7 +499,11 @@ def run_realtime(
 
 
 def file_reader(lines, q: queue.Queue) -> None:
-    """Put the lines of an iterable (a binary file) on ``q`` as (number, line), then None; or the failure."""
+    """Put the lines of an iterable (a binary file) on ``q`` as (number, line), then None; or the failure.
+
+    With a bounded ``q`` it waits for room: a large file is then read as the stream takes its lines, not
+    into memory at once.
+    """
     try:
         for number, raw in enumerate(lines, start=1):
             q.put((number, raw))

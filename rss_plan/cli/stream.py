@@ -191,6 +191,10 @@ def _with_device(args, problem, spec, drive_map) -> int:
         drive.link.close()
 
 
+#: Lines of a --realtime input read ahead of the stream (the reader thread waits for room beyond them).
+_READ_AHEAD = 4096
+
+
 def _stream(args, streamer, drive_map, drive=None) -> int:
     if not args.input and sys.stdin is None:
         return _error("no input: standard input is closed; give the targets with --in FILE or --udp")
@@ -251,7 +255,7 @@ def _run(args, streamer, source, sink, drive_map, drive=None):
             stop.set()
             sock.close()
     if args.realtime:
-        q = queue.Queue()
+        q = queue.Queue(maxsize=_READ_AHEAD)
         if not args.input:
             # The reader thread reads standard input through its own file object on a copy of the
             # descriptor: blocked in sys.stdin.buffer's read when the stream ends, it would hold that

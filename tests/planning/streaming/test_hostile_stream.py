@@ -389,3 +389,33 @@ def test_a_closed_standard_input_is_an_input_error():
         preexec_fn=lambda: (limit_memory(), __import__("os").close(0)),
     )
     assert done.returncode == 2 and "standard input is closed" in done.stderr, done.stderr
+
+
+def test_a_realtime_file_is_parsed_as_its_lines_come_due_not_all_at_once(tmp_path):
+    """20 s of 1 kHz target lines, interrupted after about a second: the lines read are those due (all
+    20000 were parsed in the first cycles, seconds late, the whole file held in memory)."""
+    import signal
+
+    lines = tmp_path / "targets.jsonl"
+    lines.write_text(
+        "".join(
+            f'{{"t": {k / 1000:.3f}, "pose": [{0.005 * k:.4f}, 0, 250, 0, 0, 0]}}\n' for k in range(20000)
+        )
+    )
+    p = subprocess.Popen(
+        rss_plan_command("stream", ROOT / "problems" / "stream_paper.toml", "--realtime", "--in", lines),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        preexec_fn=limit_memory,
+    )
+    try:
+        assert p.stdout.readline()  # setpoints flow (a fresh checkout compiles the kernels first)
+        time.sleep(1.0)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+    finally:
+        p.kill()
+    err = err.decode()
+    assert p.returncode == 130, err
+    read = int(re.search(r"(\d+) lines read", err).group(1))
+    assert 0 < read < 15000 and "unaccounted" not in err, err
