@@ -1,12 +1,14 @@
 """The one bounded reader of text files (problem, study and CSV files).
 
 A file is read with a byte bound (so an endless device or a huge file is
-refused unread) and decoded as UTF-8 with the line of a bad byte; each caller
-words its own messages.
+refused unread, and a named pipe is refused before it is opened) and decoded
+as UTF-8 with the line of a bad byte; each caller words its own messages.
 """
 
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path
 
 from .errors import ProblemFileError
@@ -53,6 +55,9 @@ def read_text_bounded(path: Path, limit: int, *, unreadable: str, too_large: str
     True
     """
     try:
+        # a named pipe or a socket: opening it would wait, maybe for ever, for a writer
+        if stat.S_ISFIFO(os.stat(path).st_mode) or stat.S_ISSOCK(os.stat(path).st_mode):
+            raise ProblemFileError(f"{path}: " + unreadable.format(strerror="a pipe, not a regular file"))
         with open(path, "rb") as f:
             raw = f.read(limit + 1)
     except OSError as exc:

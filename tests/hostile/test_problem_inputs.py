@@ -513,3 +513,15 @@ def test_non_finite_poses_are_a_status_not_an_exception():
     r = ik(PAPER, [[0, 0, np.nan], [0, 0, 250]])
     assert r.feasible.tolist() == [False, True] and r.reasons()[0][0].startswith("non-finite")
     assert json.dumps(int(r.status[0, 0]))
+
+
+def test_a_named_pipe_as_the_problem_file_is_refused_not_waited_on(tmp_path, capsys):
+    """Opening a FIFO waits for a writer: ``rss-plan plan FIFO`` hung until killed."""
+    import os
+
+    fifo = tmp_path / "p.toml"
+    os.mkfifo(fifo)
+    with pytest.raises(ProblemFileError, match="a pipe, not a regular file"):
+        load_problem(fifo)
+    assert main(["ik", "0", "0", "250", "--platform", str(fifo)]) == 2
+    assert "a pipe, not a regular file" in capsys.readouterr().err
