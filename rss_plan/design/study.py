@@ -450,6 +450,9 @@ def study_from_dict(data, source: str | Path | None = None) -> Study:
         raise ProblemFileError(f"{where}: a study needs a [design] table (see problems/README.md)")
     t = TableReader(data["design"], "design", where)
     name = t.string("name", Path(source).stem if source is not None else "study")
+    if not name.strip() or name in (".", "..") or any(c in name for c in "/\\\0"):
+        # it names the best designs' files (NAME_design_K.toml): a path would write them elsewhere
+        raise ProblemFileError(f"{where}: [design] name: must be a plain name, not a path; got {name!r}")
     method = t.string("method", "lhs", choices=METHODS)
     space = _space(t, data, where)
     objectives = _objectives(

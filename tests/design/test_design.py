@@ -487,3 +487,13 @@ def test_an_objective_of_an_unknown_sense_is_refused(sense):
     assert Objective("volume_all", "min").sign == 1.0 and Objective("volume_all", "max").sign == -1.0
     with pytest.raises(ValueError, match="metric must be a column name"):
         Objective(3, "min")
+
+
+@pytest.mark.parametrize("name", ["../../../x", "a/b", "a\\\\b", "..", "", "  "])
+def test_a_study_name_that_is_a_path_is_refused(name):
+    """The name makes the best designs' file names: '../../../x' wrote them three folders up."""
+    from rss_plan.design.study import study_from_dict
+    from rss_plan.errors import ProblemFileError
+
+    with pytest.raises(ProblemFileError, match="must be a plain name, not a path"):
+        study_from_dict({"design": {"name": name, "parameters": {"l1": [40.0, 60.0]}}})
