@@ -414,6 +414,9 @@ class _Fit(NamedTuple):
 
 def _sample(joint_path: JointPath, timing, scale: float, rate_hz: float) -> _Fit:
     """Sample the stretched timing t -> timing(t / scale) at the rate, with the last sample at the end."""
+    if not math.isfinite(timing.duration * scale):
+        duration = timing.duration * scale
+        raise ValueError(f"the timing has no finite duration ({duration!r} s); use more grid points")
     n = max(1, math.ceil(timing.duration * scale * rate_hz - 1e-9))
     if n + 1 > MAX_POINTS:
         raise ValueError(
@@ -653,9 +656,10 @@ def _check_arguments(path, limits, rate_hz, max_speed, jerk, gridpoints, torque)
             + str(limits.jerk.tolist())
         )
     if gridpoints is not None and (
-        isinstance(gridpoints, bool) or not isinstance(gridpoints, (int, np.integer)) or gridpoints < 2
+        isinstance(gridpoints, bool) or not isinstance(gridpoints, (int, np.integer)) or gridpoints < 3
     ):
-        raise ValueError(f"gridpoints must be an integer >= 2, got {gridpoints!r}")
+        # from rest to rest: on one grid interval the only feasible path speed is zero (an infinite duration)
+        raise ValueError(f"gridpoints must be an integer >= 3, got {gridpoints!r}")
     if gridpoints is not None and gridpoints > MAX_POINTS:
         raise ValueError(
             f"gridpoints must be at most {MAX_POINTS} (a memory budget of {MEMORY_BUDGET_BYTES / 1024**3:g}"
@@ -707,7 +711,7 @@ def plan_trajectory(
         limit. ``jerk_limited=True`` (with ``jerk=`` a method name) of earlier
         releases still works, with a :class:`DeprecationWarning`.
     gridpoints : int, optional
-        toppra grid points, uniform in s; default the graded grid of
+        toppra grid points (at least 3), uniform in s; default the graded grid of
         :func:`default_gridpoints`.
     torque : TorqueLimits, optional
         The dynamics model (:mod:`rss_plan.dynamics`): the result carries the

@@ -224,7 +224,8 @@ def test_toppra_failure_is_a_solver_error(monkeypatch):
     [
         ({"rate_hz": 0.0}, "rate_hz must be positive"),
         ({"max_speed": -1.0}, "max_speed must be positive"),
-        ({"gridpoints": 1}, "gridpoints must be an integer >= 2"),
+        ({"gridpoints": 1}, "gridpoints must be an integer >= 3"),
+        ({"gridpoints": 2}, "gridpoints must be an integer >= 3"),
         (
             {"jerk": JerkOptions(), "limits": MotionLimits(2.0, 20.0)},
             "a jerk-limited timing needs a finite jerk limit",
@@ -344,8 +345,8 @@ def test_cli_plan_infeasible_and_bad_input(tmp_path, capsys):
     typo.write_text('[path]\nkind = "circle"\ncenter = [0, 0, 240]\nradius = 20.0\nradus = 3\n')
     assert main(["plan", str(typo)]) == 2
     assert "typo.toml: [path] radus: unknown key" in capsys.readouterr().err
-    assert main(["plan", str(PROBLEMS / "paper_spiral.toml"), "--gridpoints", "1"]) == 2
-    assert "gridpoints must be an integer >= 2" in capsys.readouterr().err
+    assert main(["plan", str(PROBLEMS / "paper_spiral.toml"), "--gridpoints", "2"]) == 2
+    assert "gridpoints must be an integer >= 3" in capsys.readouterr().err
     assert main(["plan", str(PROBLEMS / "paper_spiral.toml"), "--max-speed", "-5"]) == 2
     assert "max_speed must be positive" in capsys.readouterr().err
     nopath = tmp_path / "nopath.toml"
