@@ -45,6 +45,7 @@ from .._kernels import check as _kk
 from .._validation import finite_number
 from ..kinematics.core import LegStatus, crank_rod_margin, ik
 from ..kinematics.singularity import platform_margin as _platform_margin
+from ..paths.base import require_path
 from ..platform.geometry import Platform
 from . import _check_grid as _grid
 
@@ -571,6 +572,9 @@ def check_path(
     >>> fast.feasible == dense.feasible, same_limit, fast.samples < dense.samples / 10
     (True, True, True)
     """
+    if not isinstance(platform, Platform):
+        raise TypeError(f"expected a Platform (rss_plan.Platform), got {type(platform).__name__}")
+    require_path(path, ("s_start", "s_end"), any_of=("poses", "evaluate"))
     margin = finite_number(margin, "margin", lo=0.0)
     singularity_margin = finite_number(singularity_margin, "singularity_margin", lo=0.0)
     platform_margin = finite_number(platform_margin, "platform_margin", lo=0.0, hi=1.0 - 1e-12)

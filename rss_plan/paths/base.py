@@ -22,7 +22,29 @@ from numpy.typing import ArrayLike
 
 from .._validation import finite_number, readonly
 
-__all__ = ["PathKind", "PATH_KINDS", "PathSample", "Poses", "TaskPath", "BasePath"]
+__all__ = ["PathKind", "PATH_KINDS", "PathSample", "Poses", "TaskPath", "BasePath", "require_path"]
+
+
+def require_path(path, needs=("s_start", "s_end", "evaluate", "poses"), any_of=()) -> None:
+    """A TypeError naming what was passed where a task path (:class:`TaskPath`) belongs, and what it lacks:
+    every attribute of ``needs`` and one of ``any_of``.
+
+    Examples
+    --------
+    >>> try:
+    ...     require_path([[0, 0, 250], [0, 0, 260]])
+    ... except TypeError as exc:
+    ...     str(exc).endswith("got list (no s_start, s_end, evaluate, poses)")
+    True
+    """
+    missing = [name for name in needs if not hasattr(path, name)]
+    if any_of and not any(hasattr(path, name) for name in any_of):
+        missing.append(" or ".join(any_of))
+    if missing:
+        raise TypeError(
+            "expected a task path (rss_plan.paths: WaypointPath, LinePath, HelixPath, ...), got"
+            f" {type(path).__name__} (no {', '.join(missing)})"
+        )
 
 
 class PathKind(str, enum.Enum):

@@ -525,3 +525,31 @@ def test_a_named_pipe_as_the_problem_file_is_refused_not_waited_on(tmp_path, cap
         load_problem(fifo)
     assert main(["ik", "0", "0", "250", "--platform", str(fifo)]) == 2
     assert "a pipe, not a regular file" in capsys.readouterr().err
+
+
+def test_the_planners_name_an_argument_of_the_wrong_kind():
+    """plan_trajectory, check_path and repair_path raised AttributeErrors from deep inside."""
+    from rss_plan.analysis.feasibility import check_path
+    from rss_plan.paths import HelixPath, LinePath
+    from rss_plan.planning.repair import repair_path
+    from rss_plan.planning.timing import plan_trajectory
+
+    p, limits = Platform.paper(), MotionLimits(2.0, 20.0, 400.0)
+    helix, line = HelixPath(30, 0.4, 1.5, 225, 1, 20), LinePath([0, 0, 270], [0, 0, 295])
+    for call, match in [
+        (lambda: plan_trajectory(p, None, limits), "expected a task path .* got NoneType"),
+        (lambda: plan_trajectory(p, "x", limits), "expected a task path .* got str"),
+        (lambda: plan_trajectory(p, helix, (2.0, 20.0)), "expected limits as MotionLimits"),
+        (lambda: plan_trajectory(p, helix, limits, guard="x"), "expected guard as SingularityGuard"),
+        (lambda: plan_trajectory("paper", helix, limits), "expected a Platform"),
+        (lambda: check_path(p, [[0, 0, 250], [0, 0, 260]]), "expected a task path .* got list"),
+        (lambda: check_path(None, helix), "expected a Platform"),
+        (lambda: repair_path(p, None), "expected a task path .* got NoneType"),
+        (lambda: repair_path(None, line), "expected a Platform"),
+        (lambda: repair_path(p, line, {"free": ("z",)}), "expected spec as RepairSpec"),
+    ]:
+        with pytest.raises(TypeError, match=match):
+            call()
+    for rate in (True, "1000"):
+        with pytest.raises(ValueError, match="rate_hz must be a positive number"):
+            plan_trajectory(p, helix, limits, rate_hz=rate)

@@ -47,6 +47,7 @@ import numpy.typing as npt
 from ..._validation import readonly
 from ...analysis.feasibility import check_path
 from ...kinematics.core import ik
+from ...paths.base import require_path
 from ...platform.geometry import N_LEGS, Platform
 from .between import between_count
 from .nlp import geometry_vector, ipopt_solve, repair_nlp
@@ -904,7 +905,12 @@ def repair_path(platform: Platform, path: TaskPath, spec: RepairSpec | None = No
     >>> r.status.value, round(float(r.positions[-1, 2]), 2)
     ('repaired', 288.38)
     """
+    if not isinstance(platform, Platform):
+        raise TypeError(f"expected a Platform (rss_plan.Platform), got {type(platform).__name__}")
+    require_path(path, ("s_start", "s_end", "evaluate", "waypoint_s"))
     spec = RepairSpec() if spec is None else spec
+    if not isinstance(spec, RepairSpec):
+        raise TypeError(f"expected spec as RepairSpec(...) or None, got {type(spec).__name__}")
     _validate_spec(spec)
     if path.waypoint_s is not None:
         s = np.asarray(path.waypoint_s, dtype=float)

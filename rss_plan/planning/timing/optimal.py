@@ -48,6 +48,7 @@ from ...errors import JerkLimitError, SolverError
 from ...kinematics.core import drive_derivatives, fk
 from ...kinematics.singularity import SingularityGuard
 from ...paths import PathSample, TaskPath
+from ...paths.base import require_path
 from ...platform.geometry import N_LEGS, MotionLimits, Platform
 from . import JERK_KEYWORDS
 from . import jerk as _jk
@@ -631,6 +632,11 @@ class _JerkSampler(NamedTuple):
 
 def _check_arguments(path, limits, rate_hz, max_speed, jerk, gridpoints, torque) -> tuple[float, float]:
     """Validate the arguments of :func:`plan_trajectory`; return the rate [Hz] and the speed limit [mm/s]."""
+    require_path(path, ("s_start", "s_end", "evaluate", "max_speed"))
+    if not isinstance(limits, MotionLimits):
+        raise TypeError(f"expected limits as MotionLimits(...), got {type(limits).__name__}")
+    if isinstance(rate_hz, (bool, str)):
+        raise ValueError(f"rate_hz must be a positive number [Hz], got {rate_hz!r}")
     rate_hz = float(rate_hz)
     if not (math.isfinite(rate_hz) and rate_hz > 0):
         raise ValueError(f"rate_hz must be positive and finite, got {rate_hz}")
@@ -762,7 +768,11 @@ def plan_trajectory(
     >>> round(result.duration, 2), result.max_velocity_ratio <= 1.0, result.max_acceleration_ratio <= 1.0
     (1.25, True, True)
     """
+    if not isinstance(platform, Platform):
+        raise TypeError(f"expected a Platform (rss_plan.Platform), got {type(platform).__name__}")
     rate_hz, max_speed = _check_arguments(path, limits, rate_hz, max_speed, jerk, gridpoints, torque)
+    if guard is not None and not isinstance(guard, SingularityGuard):
+        raise TypeError(f"expected guard as SingularityGuard(...) or None, got {type(guard).__name__}")
     below = first_guard_violation(
         platform, path, SingularityGuard() if guard is None else guard, guard_resolution
     )
