@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rss_plan import crank_tips, fk, load_problem
+from rss_plan import MotionLimits, Platform, crank_tips, fk, load_problem
 from rss_plan.calibration.jog import NAMED_POSES, JogKind, JogPlanner, JogRefused
 
 HOBBY = Path(__file__).resolve().parents[2] / "problems" / "hobby_horns.toml"
@@ -110,3 +110,10 @@ def test_interrupted_finishes_the_move_then_parks(planner, sequence):
     assert park.kind is JogKind.POSE and park.name == "home"
     with pytest.raises(ValueError, match="index must be from 0 to"):
         planner.interrupted(step, len(step.t))
+
+
+def test_a_move_slower_than_the_longest_is_refused_before_it_is_sampled():
+    """At 1e-9 of the limits one leg step lasted 2e7 s: its samples filled the memory."""
+    jog = JogPlanner(Platform.paper(), MotionLimits(2.0, 20.0, 400.0), 100.0, fraction=1e-9)
+    with pytest.raises(JogRefused, match=r"would take .* s at 1e-09 of the drive limits, more than 600 s"):
+        jog.leg_step(1, 3.0, jog.home_theta)
