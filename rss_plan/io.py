@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 import stat
 from dataclasses import dataclass
 from pathlib import Path
@@ -607,6 +608,14 @@ ZONE_ARRAYS: tuple[str, ...] = (
 __all__ += ["ZONE_ARRAYS", "write_zone_npz", "read_zone_npz"]
 
 
+def _require_file_name(path: str | Path) -> None:
+    """A ValueError for a folder given where a file belongs (an existing folder, or a name ending in a
+    separator): a suffix added to it would write a file beside the folder."""
+    text = os.fspath(path)
+    if text.endswith(("/", os.sep)) or Path(text).is_dir():
+        raise ValueError(f"{text}: is a folder; give a file name")
+
+
 def write_zone_npz(path: str | Path, zone) -> Path:
     """Write an operating zone as ``.npz`` with named arrays.
 
@@ -639,6 +648,7 @@ def write_zone_npz(path: str | Path, zone) -> Path:
     ...     read_zone_npz(write_zone_npz(Path(folder) / "zone", zone)).count
     2
     """
+    _require_file_name(path)
     path = Path(path)
     if path.suffix != ".npz":
         path = path.with_name(path.name + ".npz")

@@ -6,6 +6,7 @@ only writes files, like the CLI, calls :func:`use_file_backend` first.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import matplotlib
@@ -45,6 +46,10 @@ def save(fig, path: str | Path, dpi: int = 120) -> Path:
         The file written: ``path`` as a :class:`~pathlib.Path`, with ``.png`` added where it had no
         suffix.
     """
+    text = os.fspath(path)
+    if text.endswith(("/", os.sep)) or Path(text).is_dir():  # a suffix added would write beside the folder
+        plt.close(fig)
+        raise ValueError(f"{text}: is a folder; give a file name (.png)")
     path = Path(path)
     if not path.suffix:
         path = path.with_name(path.name + ".png")  # what matplotlib writes: the returned path is the file

@@ -54,3 +54,28 @@ def test_save_returns_the_file_it_wrote(tmp_path):
         ax.plot([0, 1], [0, 1])
         path = save(fig, tmp_path / name)
         assert path == tmp_path / written and path.is_file()
+
+
+def test_save_and_the_zone_file_refuse_a_folder(tmp_path):
+    """A folder given as the file: '.png' or '.npz' added to it wrote a file beside the folder."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pytest
+
+    from rss_plan.analysis.workspace import operating_zone
+    from rss_plan.io import write_zone_npz
+    from rss_plan.plots._figure import save
+
+    for folder in (tmp_path, f"{tmp_path / 'new'}/"):
+        fig, _ = plt.subplots()
+        with pytest.raises(ValueError, match="is a folder; give a file name"):
+            save(fig, folder)
+        assert not plt.fignum_exists(fig.number)
+        zone = operating_zone(Platform.paper(), x=(0, 0), y=(0, 0), z=(250, 251), step=1.0)
+        with pytest.raises(ValueError, match="is a folder; give a file name"):
+            write_zone_npz(folder, zone)
+    assert sorted(p.name for p in tmp_path.parent.iterdir() if p.name.startswith(tmp_path.name)) == [
+        tmp_path.name
+    ]
