@@ -12,7 +12,9 @@ quarter-microseconds, sent as two 7-bit bytes, low first.
   (spec key ``device``).
 
 Replies are awaited only with ``query = true``: a Maestro wired transmit-only answers
-nothing, and by default nothing waits for it.
+nothing, and by default nothing waits for it. With ``query = true``, a Maestro that has
+never answered gets a warning and no more Get Errors (each would wait ``timeout_s``); one
+that answered and then falls silent is a fault (``NO_REPLY``: the stream brakes and parks).
 """
 
 from __future__ import annotations
@@ -145,6 +147,8 @@ class MaestroDevice(Device):
         self.resolution = np.full(6, 0.25)
         self.port = SerialPort(spec.port, spec.baud, spec.timeout_s)
         self._silent_warned = False
+        self._answered = False  # it has answered a query: silence after that is a fault
+        self._ask_errors = True  # Get Errors after each frame (off once a Maestro never answered one)
 
     def _cmd(self, command: bytes) -> bytes:
         return command if self.device_number is None else pololu_form(self.device_number, command)
@@ -184,7 +188,7 @@ class MaestroDevice(Device):
 
     def _send(self, wire: np.ndarray, pose: np.ndarray) -> None:
         self.port.write(self.frame_bytes(wire))
-        if self.spec.query:
+        if self.spec.query and self._ask_errors:
             self._check_errors()
 
     def _reply(self, request: bytes, what: str) -> bytes | None:
@@ -192,6 +196,12 @@ class MaestroDevice(Device):
         self.port.write(self._cmd(request))
         reply = self.port.read(2)
         if len(reply) == 0:
+            if self._answered:  # it answered before: reset, unpowered or its line cut, mid-run
+                raise DeviceError(
+                    DeviceFault.NO_REPLY,
+                    f"{self.spec.port}: the Maestro answered before but not {what} within"
+                    f" {self.spec.timeout_s:g} s",
+                )
             if not self._silent_warned:
                 log.warning(
                     "maestro on %s did not answer %s within %g s (wired transmit-only? set query = false)",
@@ -205,6 +215,7 @@ class MaestroDevice(Device):
             raise DeviceError(
                 DeviceFault.GARBAGE, f"{self.spec.port}: {what} answered {reply.hex(' ')} (expected 2 bytes)"
             )
+        self._answered = True
         return reply
 
     def _check_errors(self) -> None:
@@ -216,7 +227,8 @@ class MaestroDevice(Device):
                 "before Get Errors (expected 2 bytes per reply)",
             )
         reply = self._reply(get_errors(), "Get Errors")
-        if reply is None:
+        if reply is None:  # never answered (wired transmit-only): no more waits of timeout_s a frame
+            self._ask_errors = False
             return
         if self.port.raw.in_waiting:
             extra = self.port.read(self.port.raw.in_waiting)

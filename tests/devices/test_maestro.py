@@ -210,3 +210,32 @@ def test_speed_and_acceleration_are_set_at_open(emulator):
     finally:
         link.close()
     assert emulator.speed[:6] == [40] * 6 and emulator.acceleration[:6] == [5] * 6
+
+
+def test_a_maestro_that_never_answers_is_asked_no_more_and_one_that_falls_silent_is_a_fault(emulator):
+    """A silent Maestro made every frame wait timeout_s for Get Errors (3 s of motion took 19 s), and
+    one that stopped answering mid-run was not a fault."""
+    emulator.silent = True
+    link = DeviceLink(make_device(_spec(emulator.path, query=True, timeout_s=0.2), SERVO), SERVO)
+    link.open()
+    try:
+        assert link.start_theta() is None
+        link.send(0.0, np.zeros(6), np.zeros(6))  # the one wait, then no more questions
+        t0 = time.monotonic()
+        for _ in range(20):
+            link.send(0.0, np.zeros(6), np.zeros(6))
+        assert time.monotonic() - t0 < 0.2 * 5
+    finally:
+        link.close()
+    emulator.silent = False
+    link = DeviceLink(make_device(_spec(emulator.path, query=True, timeout_s=0.2), SERVO), SERVO)
+    link.open()
+    try:
+        link.start_theta()
+        link.send(0.0, np.zeros(6), np.zeros(6))  # answered
+        emulator.silent = True
+        with pytest.raises(DeviceError, match="answered before but not Get Errors") as info:
+            link.send(0.0, np.zeros(6), np.zeros(6))
+        assert info.value.fault == DeviceFault.NO_REPLY
+    finally:
+        link.close()
