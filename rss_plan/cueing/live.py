@@ -29,6 +29,7 @@ def run_live(session: CueSession, source: UdpSource, duration: float) -> tuple[C
         For each accepted datagram, the time from its arrival to its cue being submitted [s].
     """
     period = session.s.period
+    session.restart_clock = True  # on the wall clock: a game that restarts its session is followed again
     latency = []
     start = time.perf_counter()
     k = 0

@@ -213,6 +213,9 @@ class CueSession:
             min_platform_margin=streamer.min_platform_margin,
         )
         self.checker = SampleChecker(config.max_acceleration, config.max_angular_velocity)
+        #: A live source's clock may start again (a game's new session): at neutral after the timeout, a
+        #: sample behind the last one restarts the clock instead of being refused (:func:`.live.run_live`).
+        self.restart_clock = False
         self.on_setpoint = on_setpoint or (lambda sp: None)
         self.on_event = on_event or (lambda e: None)
         self.log = SetpointLog()
@@ -279,6 +282,19 @@ class CueSession:
         if isinstance(sample, SampleRefusal):
             self.refuse(sample)
             return False
+        if (
+            self.restart_clock
+            and self.at_neutral
+            and self.last_t is not None
+            and math.isfinite(sample.t)
+            and sample.t <= self.last_t
+            and self.s.time - self.last_valid_time >= self.config.timeout - 1e-12
+        ):
+            # At neutral after the timeout, and the source's clock is behind the last sample's (a game
+            # restarting its session, or after one sample of a far future time): take its clock as new,
+            # where every later sample would be refused as not after that last one.
+            self.checker.last_t = self.last_t = None
+            self.model.reset()
         refusal = self.checker.check(sample)
         if refusal is not None:
             self.refuse(refusal)

@@ -335,3 +335,35 @@ def test_wrong_kinds_of_argument_are_type_errors():
         cue(PAPER, "drive.csv", CueConfig(), limits=LIMITS)
     with pytest.raises(TypeError, match="expected telemetry as samples"):
         cue(PAPER, 3.0, CueConfig(), limits=LIMITS)
+
+
+@pytest.mark.parametrize("restart", [True, False])
+def test_a_live_source_whose_clock_starts_again_is_followed_after_the_timeout(restart):
+    """A game restarting its session sends t from 0 again: every later datagram was refused as not after
+    the last one, for the rest of the run. Live (restart_clock), at neutral after the timeout, the new
+    clock is taken; a file's (restart_clock False) is not."""
+    from rss_plan import Streamer
+    from rss_plan.cueing.run import CueSession
+
+    config = CueConfig()
+    s = Streamer(PAPER, LIMITS, 2e-3, start=NEUTRAL, target_timeout=2 * config.timeout)
+    session = CueSession(s, config)
+    session.restart_clock = restart
+    t, a, w = _drive(60)
+    for k in range(60):
+        assert session.offer(TelemetrySample(float(t[k]), a[k], w[k], k + 1))
+        for _ in range(5):  # 10 ms a sample on the stream clock
+            session.step()
+    for _ in range(int(1.5 * config.timeout / 2e-3)):  # the source is silent: to neutral
+        session.step()
+    assert session.at_neutral
+    again = []
+    for k in range(20):  # the new session's clock, from 0
+        again.append(session.offer(TelemetrySample(float(t[k]), a[k], w[k], 100 + k)))
+        for _ in range(5):
+            session.step()
+    if restart:
+        assert all(again) and not session.at_neutral
+    else:
+        assert not any(again)
+        assert {r.reason for r in session.refused} == {SampleReason.TIME_NOT_INCREASING}
