@@ -67,7 +67,7 @@ from scipy.spatial.transform import Rotation
 from .._kernels import ik as _ki
 from .._kernels import in_threads, kernel_input
 from .._kernels import zone as _kz
-from .._validation import check_allocation, readonly
+from .._validation import check_allocation, finite_number, readonly
 from ..io import ZONE_ARRAYS
 from ..kinematics.poses import pose_batch
 from ..platform.geometry import Platform
@@ -117,7 +117,7 @@ class ZoneOptions:
     Raises
     ------
     ValueError
-        An unknown method.
+        An unknown method, or a memory budget that is not a positive number.
 
     Examples
     --------
@@ -133,6 +133,9 @@ class ZoneOptions:
         if self.method not in _METHODS:
             raise ValueError(f"unknown workspace method {self.method!r}; expected one of {list(_METHODS)}")
         object.__setattr__(self, "progress", bool(self.progress))
+        if self.max_memory is not None:
+            budget = finite_number(self.max_memory, "max_memory [bytes]", lo=0.0, lo_open=True)
+            object.__setattr__(self, "max_memory", budget)
 
 
 class Binding(enum.IntEnum):

@@ -223,7 +223,10 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
     500.0
     """
     where = str(source) if source is not None else "<problem>"
-    unknown = sorted(set(data) - set(_SECTIONS))
+    if not isinstance(data, dict):
+        kind = type(data).__name__
+        raise ProblemFileError(f"{where}: expected the problem as a table (a dict), got {kind}")
+    unknown = sorted(set(data) - set(_SECTIONS), key=str)
     if unknown:
         raise ProblemFileError(f"{where}: unknown section [{unknown[0]}]; allowed: {list(_SECTIONS)}")
     limits = read_limits(TableReader(data.get("limits", {}), "limits", where))

@@ -553,3 +553,22 @@ def test_the_planners_name_an_argument_of_the_wrong_kind():
     for rate in (True, "1000"):
         with pytest.raises(ValueError, match="rate_hz must be a positive number"):
             plan_trajectory(p, helix, limits, rate_hz=rate)
+
+
+def test_options_and_tables_of_the_wrong_kind_are_named():
+    """ZoneOptions(max_memory="1") and repair_poses(max_rounds="x") failed in a comparison inside;
+    problem_from_dict(None) with "'NoneType' object is not iterable"."""
+    from rss_plan.analysis.workspace import ZoneOptions
+    from rss_plan.planning.repair import repair_poses
+    from rss_plan.problem import problem_from_dict
+
+    for bad in ("1", -1, float("nan"), 0, True):
+        with pytest.raises(ValueError, match=r"max_memory \[bytes\] must be"):
+            ZoneOptions(max_memory=bad)
+    assert ZoneOptions(max_memory=2**30).max_memory == 2.0**30
+    for bad in ("x", 0, 2.5):
+        with pytest.raises(ValueError, match="max_rounds must be an integer"):
+            repair_poses(Platform.paper(), np.array([[0, 0, 250.0], [0, 0, 251.0]]), max_rounds=bad)
+    for bad in (None, [1], "x"):
+        with pytest.raises(ProblemFileError, match="expected the problem as a table"):
+            problem_from_dict(bad)

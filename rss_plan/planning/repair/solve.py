@@ -44,7 +44,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from ..._validation import readonly
+from ..._validation import count, readonly
 from ...analysis.feasibility import check_path
 from ...kinematics.core import ik
 from ...paths.base import require_path
@@ -240,8 +240,9 @@ def repair_poses(
     s = np.arange(m, dtype=float) if s is None else np.array(s, dtype=float)
     if s.shape != (m,):
         raise ValueError(f"expected s of shape ({m},), got {s.shape}")
-    if max_rounds < 1:
-        raise ValueError(f"max_rounds must be >= 1, got {max_rounds}")
+    max_rounds = count(max_rounds, "max_rounds", lo=1)
+    if not isinstance(platform, Platform):
+        raise TypeError(f"expected a Platform (rss_plan.Platform), got {type(platform).__name__}")
     return _Repair(platform, _Task(pos0, rpy0, s), spec, _Settings(interpolate, max_rounds, solver)).run()
 
 
