@@ -492,6 +492,27 @@ def _fitted_sigmas(
     return sig
 
 
+def _require_within_reach(platform: Platform, meas: Measurements) -> None:
+    """A ValueError naming the first measured position farther from the base centre than any pose of the
+    rig can be (its base joints' radius, crank and rod, and platform joints' radius added up): a typo of
+    that size made the fit fail with "SVD did not converge"."""
+    reach = float(
+        np.max(np.linalg.norm(platform.base_joints, axis=1))
+        + np.max(platform.crank_lengths + platform.rod_lengths)
+        + np.max(np.linalg.norm(platform.platform_joints, axis=1))
+    )
+    for j, coordinate in enumerate(meas.coordinates):
+        if coordinate not in ("x", "y", "z"):
+            continue
+        far = np.flatnonzero(np.abs(meas.values[:, j]) > reach)
+        if far.size:
+            k = int(far[0])
+            raise ValueError(
+                f"measurement {k + 1}: {coordinate} = {meas.values[k, j]:.6g} mm is farther from the base"
+                f" centre than this rig reaches ({reach:.6g} mm)"
+            )
+
+
 def calibrate(
     platform: Platform,
     measurements: Measurements,
@@ -554,6 +575,7 @@ def calibrate(
     if not wirings:
         raise ValueError("no candidate wirings given")
     meas = measurements
+    _require_within_reach(platform, meas)
     n_values = meas.values.size
     n_parameters = N_LEGS + (2 * N_LEGS if lengths else 0)
     if n_values <= n_parameters:

@@ -280,6 +280,8 @@ def _plan(args: argparse.Namespace, platform, data, notes) -> int:
             return _fail(
                 f"--span-mm {args.span_mm:g}: no position within it lies inside the [workspace] zone"
             )
+    if args.seed < 0:
+        return _fail(f"--seed must be a non-negative integer, got {args.seed}")
     plan = cal.plan_poses(
         platform,
         args.plan,

@@ -329,3 +329,16 @@ def test_plan_and_noise_records_validate_once():
         PlanOptions(tilt_deg=math.inf)
     with pytest.raises(ValueError, match="candidates"):
         PlanOptions(candidates=2.5)
+
+
+def test_a_measured_position_beyond_the_rigs_reach_is_named():
+    """A typo of a z of -5000 mm made the fit fail with "SVD did not converge", naming no measurement."""
+    from rss_plan.calibration import Measurements
+
+    p = load_problem(Path(__file__).resolve().parents[2] / "problems" / "hobby_horns.toml").platform
+    rng = np.random.default_rng(0)
+    m = simulate_measurements(p, pose_commands(p, near_home_poses(p, 24, rng)), ("x", "y", "z"), rng=rng)
+    values = np.array(m.values)
+    values[5, 2] = -5000.0
+    with pytest.raises(ValueError, match=r"measurement 6: z = -5000 mm is farther from the base centre"):
+        calibrate(p, Measurements(m.commands, m.coordinates, values))
