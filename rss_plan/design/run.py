@@ -283,6 +283,14 @@ def run_study(
     reused = len(done)
     total = (study.population * study.generations + study.baseline) if study.method == "nsga2" else None
     designs = None if study.method == "nsga2" else study_designs(study)
+    known = range(total) if designs is None else {d.design_id for d in designs}
+    foreign = sorted(k for k in done if k not in known)
+    if foreign:  # a row of the journal (edited, or of another study version) that this run has no design for
+        book.close()
+        raise RSSPlanError(
+            f"{journal}: design {foreign[0]} is not a design of this study ({len(known)} designs); remove the"
+            " journal or give another --out"
+        )
     evaluated = 0
     bar = tqdm(
         total=total if designs is None else len(designs),

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -292,6 +293,12 @@ def test_resume_after_interruption(reference, tmp_path):
     other = small_study(seed=6)
     with pytest.raises(RSSPlanError, match="another study"):
         run_study(other, journal=journal, resume=True)
+    # a row of a design this study does not have (an edited id) is refused, not added to the table
+    lines = journal.read_text().splitlines()
+    lines[-1] = re.sub(r'"design_id": \d+', '"design_id": 99', lines[-1])
+    journal.write_text("\n".join(lines) + "\n")
+    with pytest.raises(RSSPlanError, match="design 99 is not a design of this study"):
+        run_study(study, journal=journal, resume=True)
 
 
 def test_nsga2_resumes_to_the_same_rows(tmp_path):
