@@ -303,13 +303,13 @@ class Guard:
         """The target at ``pose`` (6,) moving with ``twist`` (6,) or None: (Target, None) or (None,
         Refusal)."""
         pose = np.array(pose, dtype=float)  # a writable copy, however it came: one compiled target kernel
-        if not math.isfinite(sum(pose.tolist())):  # NaN or inf somewhere (a sum of finite poses is finite)
+        if not all(map(math.isfinite, pose.tolist())):  # NaN or inf (not their sum: 1e308 + 1e308 is inf)
             return None, Refusal(RejectReason.NON_FINITE, "the pose")
         if twist is None:
             twist = self._zero_twist
         else:
             twist = np.asarray(twist, dtype=float)
-            if not math.isfinite(sum(twist.tolist())):
+            if not all(map(math.isfinite, twist.tolist())):
                 return None, Refusal(RejectReason.NON_FINITE, "the velocity")
         theta = np.empty(N_LEGS)
         omega = np.zeros(N_LEGS)

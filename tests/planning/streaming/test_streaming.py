@@ -909,3 +909,11 @@ def test_wrong_kinds_of_argument_are_type_errors_and_numpy_periods_numbers():
         Streamer(Platform.paper(), (4.0, 60.0, 2000.0))
     s = Streamer(Platform.paper(), limits, np.float32(2e-3), target_timeout=np.float32(1.0))
     assert s.period == pytest.approx(2e-3)
+
+
+def test_a_huge_finite_pose_is_unreachable_not_non_finite():
+    """The finiteness test summed the pose: 1e308 + 1e308 overflowed and a finite pose read as NaN."""
+    s = Streamer(Platform.paper(), MotionLimits(4.0, 60.0, 2000.0), start=[0, 0, 250, 0, 0, 0])
+    v = s.submit_pose([1e308, 1e308, 250.0], [0.0, 0.0, 0.0])
+    assert v.status is TargetStatus.REJECTED and v.cause is RejectReason.UNREACHABLE
+    assert s.submit_pose([math.nan, 0.0, 250.0], [0.0, 0.0, 0.0]).cause is RejectReason.NON_FINITE
