@@ -580,6 +580,18 @@ def jacobian(platform: Platform, positions, orientation=None) -> JacobianResult:
     )
 
 
+def _pose_rates(values, name: str, shape: tuple, n: int) -> np.ndarray:
+    """``values`` (..., 3) broadcast to the pose batch ``shape`` and flattened to (n, 3), or a ValueError
+    naming ``name`` (None or a string was NaN; a shape that does not broadcast, numpy's message)."""
+    arr = as_float_array(values, name)
+    try:
+        return np.broadcast_to(arr, (*shape, 3)).reshape(n, 3)
+    except ValueError:
+        raise ValueError(
+            f"expected {name} of shape (..., 3) that broadcasts to the poses' {(*shape, 3)}, got {arr.shape}"
+        ) from None
+
+
 def drive_derivatives(
     platform: Platform, positions, orientation, velocity, angular_velocity, acceleration, angular_acceleration
 ):
@@ -620,8 +632,13 @@ def drive_derivatives(
     n = batch.positions.shape[0]
     shape = batch.shape
     v, w, acc, wd = (
-        np.broadcast_to(np.asarray(x, dtype=float), (*shape, 3)).reshape(n, 3)
-        for x in (velocity, angular_velocity, acceleration, angular_acceleration)
+        _pose_rates(x, name, shape, n)
+        for x, name in (
+            (velocity, "velocity"),
+            (angular_velocity, "angular_velocity"),
+            (acceleration, "acceleration"),
+            (angular_acceleration, "angular_acceleration"),
+        )
     )
     theta, _, _ = _ik_flat(platform, batch, False)
     joints, arm = _joints(platform, batch)

@@ -387,3 +387,16 @@ def test_positions_that_are_not_numbers_are_refused(positions):
         ik(PAPER, positions)
     with pytest.raises(ValueError, match="orientation"):
         ik(PAPER, [0.0, 0.0, 250.0], ["0.1", "0", "0"])
+
+
+def test_drive_derivatives_name_rates_that_are_not_numbers_or_do_not_broadcast():
+    """None rates were NaN (silently NaN derivatives); a wrong shape was numpy's 'remapped shapes'."""
+    from rss_plan.kinematics.core import drive_derivatives
+
+    p, z = Platform.paper(), [0.0, 0.0, 0.0]
+    with pytest.raises(ValueError, match="expected velocity as numbers, got None"):
+        drive_derivatives(p, [0, 0, 250], z, None, z, z, z)
+    with pytest.raises(ValueError, match="expected angular_acceleration as numbers"):
+        drive_derivatives(p, [0, 0, 250], z, z, z, z, "x")
+    with pytest.raises(ValueError, match=r"expected velocity of shape \(\.\.\., 3\) that broadcasts"):
+        drive_derivatives(p, [0, 0, 250], z, [1.0, 0.0], z, z, z)
