@@ -419,6 +419,13 @@ def closure_residual(platform: Platform, theta, positions, orientation=None) -> 
     _require_platform(platform)
     joints = platform_joints_world(platform, positions, orientation)
     tips = crank_tips(platform, theta)
+    try:
+        np.broadcast_shapes(tips.shape, joints.shape)
+    except ValueError:
+        raise ValueError(
+            f"drive angles of batch shape {tips.shape[:-2]} and poses of batch shape"
+            f" {joints.shape[:-2]} do not broadcast"
+        ) from None
     return np.linalg.norm(tips - joints, axis=-1) - platform.rod_lengths
 
 
@@ -780,7 +787,13 @@ def fk(platform: Platform, theta, guess=None, *, tol: float = 1e-10, max_iterati
     pos = gbatch.positions
     shape = theta.shape[:-1]
     if gbatch.shape != shape:
-        shape = np.broadcast_shapes(shape, gbatch.shape)
+        try:
+            shape = np.broadcast_shapes(shape, gbatch.shape)
+        except ValueError:
+            raise ValueError(
+                f"guess: start poses of batch shape {gbatch.shape} do not broadcast to the drive angles'"
+                f" {shape}"
+            ) from None
         pos = np.broadcast_to(pos.reshape(*gbatch.shape, 3), (*shape, 3)).reshape(-1, 3)
         rot = np.broadcast_to(rot.reshape(*gbatch.shape, 9), (*shape, 9)).reshape(-1, 9)
     n = math.prod(shape)

@@ -400,3 +400,14 @@ def test_drive_derivatives_name_rates_that_are_not_numbers_or_do_not_broadcast()
         drive_derivatives(p, [0, 0, 250], z, z, z, z, "x")
     with pytest.raises(ValueError, match=r"expected velocity of shape \(\.\.\., 3\) that broadcasts"):
         drive_derivatives(p, [0, 0, 250], z, [1.0, 0.0], z, z, z)
+
+
+def test_batches_that_do_not_broadcast_are_named():
+    """fk's guess and closure_residual's poses against drive angles: numpy's 'shape mismatch' before."""
+    p = Platform.paper()
+    theta = np.tile(ik(p, [0.0, 0.0, 250.0]).theta, (3, 1))
+    with pytest.raises(ValueError, match=r"guess: start poses of batch shape \(2,\) do not broadcast"):
+        fk(p, theta, guess=(np.zeros((2, 3)) + [0, 0, 250], np.zeros((2, 3))))
+    shapes = r"drive angles of batch shape \(3,\) and poses of batch shape \(4,\)"
+    with pytest.raises(ValueError, match=shapes):
+        closure_residual(p, np.zeros((3, 6)), np.zeros((4, 3)))
