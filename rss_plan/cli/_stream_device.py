@@ -61,6 +61,7 @@ class DeviceDrive:
         self.note = ""  # what happened to the park, for the summary
         self.refused = False  # the start move was refused: nothing moves, no park either
         self._timeout = math.inf
+        self._last_target: float | None = None  # stream time of the last accepted target
         self._run = None
         self.history: list | None = (
             None  # (frame index, Frame, target theta, clock start ns) per frame, when a caller sets a list
@@ -96,13 +97,23 @@ class DeviceDrive:
         if self.park_due and run.finished():
             self.park_due = False
             self._submit_park(run, "no target came for the target timeout")
+        elif (
+            self._last_target is not None
+            and run.s.target_timeout != math.inf
+            and run.finished()
+            and run.s.time - self._last_target >= run.s.target_timeout - 1e-12
+        ):
+            # at rest on its target (the streamer brakes on the timeout only a moving rig): park too
+            self._last_target = None
+            self._submit_park(run, "no target came for the target timeout")
 
     def on_event(self, run, event) -> None:
         if event.kind == EventKind.STOPPING and event.reason == StopReason.TIMEOUT.value:
             self.park_due = True
 
     def target_accepted(self, run) -> None:
-        """A new target after a park: the stream's target timeout applies again."""
+        """A new target (after a park: the stream's target timeout applies again)."""
+        self._last_target = run.s.time
         if self._timeout != math.inf:
             run.s.target_timeout, self._timeout = self._timeout, math.inf
 

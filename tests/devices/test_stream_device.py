@@ -334,3 +334,24 @@ def test_other_protocols_through_the_stream_agree_with_their_emulators(tmp_path,
             o.get("event") == "started" for o in out
         )  # the bus reported its position: a start move ran
     assert len(sent) > 20 and out[-1]["event"] == "parked"
+
+
+def test_a_target_timeout_parks_a_rig_at_rest_on_its_target(tmp_path, emulator):
+    """The streamer's timeout brakes only a moving rig: one that had settled on its target stayed there
+    for ever without targets, where the README says it parks."""
+    problem = _problem(tmp_path, emulator, timeout_s=0.5, park=[0, 0, 240, 0, 0, 0])
+    targets = tmp_path / "rest.jsonl"
+    targets.write_text(
+        json.dumps({"t": 0.0, "pose": [2, 0, 250, 0, 0, 0]})  # a short move, settled long before 2 s
+        + "\n"
+        + json.dumps({"t": 2.0, "pose": [0, 0, 250, 0, 0, 0]})
+        + "\n"
+    )
+    run, drive, out = _in_process(problem, targets)
+    assert run.failure is None
+    events = [o for o in out if "event" in o]
+    kinds = [o["event"] for o in events]
+    assert "parking" in kinds and kinds.index("settled") < kinds.index("parking")
+    parking = next(o for o in events if o["event"] == "parking")
+    assert parking["reason"] == "no target came for the target timeout"
+    assert kinds[-1] == "parked"
