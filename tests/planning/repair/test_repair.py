@@ -444,3 +444,18 @@ def test_nearest_feasible_row_without_an_m_by_m_table():
             np.abs(feasible[None, :] - todo[:, None]).argmin(axis=1)
         ]  # the table it replaces
         np.testing.assert_array_equal(_nearest(feasible, todo), reference)
+
+
+def test_samples_too_coarse_for_the_fixed_coordinates_are_too_coarse_not_repaired():
+    """Two samples of a helix with only z free: the chord through them was 'repaired, largest deviation
+    6.6 mm' while it left the task's fixed x and y by up to 47 mm."""
+    from rss_plan.paths import HelixPath
+    from rss_plan.planning.repair import RepairReason, RepairSpec, RepairStatus, repair_path
+
+    helix = HelixPath(30.0, 0.4, 2.5, 235.0, 0.0, 20.0)
+    r = repair_path(Platform.paper(), helix, RepairSpec(free=("z",), fixed_endpoints=False, samples=2))
+    assert r.status is RepairStatus.NO_REPAIR and r.reason is RepairReason.TOO_COARSE
+    assert "leaves the task's fixed x" in r.message and "raise [repair] samples" in r.message
+    assert np.isnan(r.positions).all()
+    fine = repair_path(Platform.paper(), helix, RepairSpec(free=("z",), fixed_endpoints=False, samples=120))
+    assert fine.status is RepairStatus.REPAIRED
