@@ -43,6 +43,7 @@ then an interrupt like SIGINT: the drives brake and park.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import queue
@@ -171,6 +172,9 @@ def _main(args) -> int:
         streamer = Streamer.from_problem(problem)
     except ValueError as exc:
         return _error(str(exc))
+    if args.realtime or args.udp:
+        with _braking_interrupts():  # an interrupt before the loop's guard still brakes, and is reported
+            return _stream(args, streamer, drive_map)
     return _stream(args, streamer, drive_map)
 
 
@@ -180,15 +184,30 @@ def _with_device(args, problem, spec, drive_map) -> int:
         streamer, drive = open_drive(problem, spec, drive_map)
     except (DeviceError, ValueError) as exc:
         return _error(str(exc))
-    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        Interrupts.install()  # SIGINT and SIGTERM brake and park, even if one's exception is swallowed
-        return _stream(args, streamer, drive_map, drive)
+        with _braking_interrupts():  # SIGINT and SIGTERM brake and park, even if one's exception is swallowed
+            return _stream(args, streamer, drive_map, drive)
+    finally:
+        drive.link.close()
+
+
+@contextlib.contextmanager
+def _braking_interrupts():
+    """SIGINT and SIGTERM as :class:`Interrupts` (remembered, raised again by the loop) for a run on the
+    wall clock; the handlers before are put back after it. In a thread other than the main one (where
+    signal handlers cannot be set) nothing is installed."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    Interrupts.pending = False  # a new run: an interrupt of an earlier one (in this process) is done
+    try:
+        Interrupts.install()
+        yield
     finally:
         Interrupts.active = False
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-        drive.link.close()
 
 
 #: Lines of a --realtime input read ahead of the stream (the reader thread waits for room beyond them).

@@ -369,7 +369,8 @@ def test_an_interrupt_of_a_realtime_stream_from_stdin_exits_130_not_a_fatal_erro
     try:
         p.stdin.write(b'{"t": 0, "pose": [0, 0, 252, 0, 0, 0]}\n')
         p.stdin.flush()
-        assert p.stdout.readline()  # setpoints flow (a fresh checkout compiles the kernels first)
+        for _ in range(20):  # setpoints flow (a fresh checkout compiles the kernels first)
+            assert p.stdout.readline()
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=60)  # stdin stays open: the reader is still blocked in its read
     finally:
