@@ -266,3 +266,25 @@ def _show(value, most: int = 80) -> str:
             else (f"a {type(value).__name__} holding a huge integer")
         )
     return text if len(text) <= most else text[: most - 3] + "..."
+
+
+def unique_keys(pairs: list) -> dict:
+    """``json.loads``'s ``object_pairs_hook``: the object's dict, or a ValueError for a key given twice
+    (``json`` keeps the last one without a word: a stream line with two poses moved to the second).
+
+    Examples
+    --------
+    >>> import json
+    >>> json.loads('{"a": 1, "b": 2}', object_pairs_hook=unique_keys)
+    {'a': 1, 'b': 2}
+    >>> json.loads('{"a": 1, "a": 2}', object_pairs_hook=unique_keys)
+    Traceback (most recent call last):
+    ...
+    ValueError: key 'a' given twice
+    """
+    obj = dict(pairs)
+    if len(obj) != len(pairs):
+        seen = set()
+        twice = next(k for k, _ in pairs if k in seen or seen.add(k))
+        raise ValueError(f"key {twice!r} given twice")
+    return obj

@@ -15,7 +15,7 @@ from typing import BinaryIO, NamedTuple
 
 import numpy as np
 
-from .._validation import shown
+from .._validation import shown, unique_keys
 
 __all__ = [
     "LineReason",
@@ -174,7 +174,7 @@ def parse_line(text: str) -> ParsedLine:
     if not text.strip():
         return _refuse(LineReason.EMPTY, "empty line")
     try:
-        obj = json.loads(text)
+        obj = json.loads(text, object_pairs_hook=unique_keys)
     except RecursionError:
         return _refuse(LineReason.BAD_JSON, "bad JSON: nested too deeply")
     except ValueError as exc:

@@ -17,6 +17,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .._validation import unique_keys
+
 __all__ = [
     "TelemetrySample",
     "SampleReason",
@@ -149,9 +151,14 @@ def _numbers(values, tag: int) -> TelemetrySample | SampleRefusal:
     return TelemetrySample(v[0], np.array(v[1:4]), np.array(v[4:7]), tag)
 
 
-def parse_csv_line(text: str, index: tuple[int, ...], tag: int) -> TelemetrySample | SampleRefusal:
-    """A CSV data line with the columns at ``index`` (positions of :data:`COLUMNS` in the header)."""
+def parse_csv_line(
+    text: str, index: tuple[int, ...], tag: int, width: int | None = None
+) -> TelemetrySample | SampleRefusal:
+    """A CSV data line with the columns at ``index`` (positions of :data:`COLUMNS` in the header of
+    ``width`` columns: a line of another number of cells is refused)."""
     cells = [c.strip() for c in text.split(",")]
+    if width is not None and len(cells) != width:
+        return SampleRefusal(tag, SampleReason.MALFORMED, f"{len(cells)} cells, the header has {width}")
     if len(cells) <= max(index):
         return SampleRefusal(
             tag, SampleReason.MALFORMED, f"{len(cells)} cells, the header needs {max(index) + 1}"
@@ -162,9 +169,10 @@ def parse_csv_line(text: str, index: tuple[int, ...], tag: int) -> TelemetrySamp
 def parse_json_line(text: str, tag: int) -> TelemetrySample | SampleRefusal:
     """A JSON object with the keys :data:`COLUMNS` (numbers; other keys ignored)."""
     try:
-        obj = json.loads(text)
-    except (ValueError, RecursionError):
-        return SampleRefusal(tag, SampleReason.MALFORMED, "not JSON")
+        obj = json.loads(text, object_pairs_hook=unique_keys)
+    except (ValueError, RecursionError) as exc:
+        twice = "given twice" in str(exc)
+        return SampleRefusal(tag, SampleReason.MALFORMED, str(exc) if twice else "not JSON")
     if not isinstance(obj, dict):
         return SampleRefusal(tag, SampleReason.MALFORMED, f"expected a JSON object, got {type(obj).__name__}")
     missing = [k for k in COLUMNS if k not in obj]
@@ -262,4 +270,4 @@ def read_telemetry_file(path: str | Path) -> Iterator[TelemetrySample | SampleRe
                 )
             index = tuple(header.index(c) for c in COLUMNS)
             continue
-        yield parse_csv_line(line, index, number)
+        yield parse_csv_line(line, index, number, len(header))

@@ -367,3 +367,14 @@ def test_a_live_source_whose_clock_starts_again_is_followed_after_the_timeout(re
     else:
         assert not any(again)
         assert {r.reason for r in session.refused} == {SampleReason.TIME_NOT_INCREASING}
+
+
+def test_a_key_given_twice_or_a_ragged_csv_row_is_refused():
+    """json kept the last of two keys without a word, and a CSV row of more cells than its header was
+    read by position."""
+    from rss_plan.cueing.telemetry import parse_csv_line, parse_json_line
+
+    refused = parse_json_line('{"t": 0, "t": 1, "ax": 0, "ay": 0, "az": 0, "wx": 0, "wy": 0, "wz": 0}', 3)
+    assert refused.reason is SampleReason.MALFORMED and "key 't' given twice" in refused.detail
+    assert parse_csv_line("0,0,0,0,0,0,0,9", tuple(range(7)), 2, 7).detail == "8 cells, the header has 7"
+    assert isinstance(parse_csv_line("0,0,0,0,0,0,0", tuple(range(7)), 2, 7), TelemetrySample)

@@ -420,3 +420,11 @@ def test_a_realtime_file_is_parsed_as_its_lines_come_due_not_all_at_once(tmp_pat
     assert p.returncode == 130, err
     read = int(re.search(r"(\d+) lines read", err).group(1))
     assert 0 < read < 15000 and "unaccounted" not in err, err
+
+
+def test_a_stream_line_with_a_key_given_twice_is_refused():
+    """A line with two poses moved to the second without a word (json keeps the last key)."""
+    from rss_plan.cli.stream import parse_line
+
+    refused = parse_line('{"t": 0, "pose": [0, 0, 250, 0, 0, 0], "pose": [0, 0, 260, 0, 0, 0]}').refusal
+    assert refused is not None and refused.text == "bad JSON: key 'pose' given twice"
