@@ -413,6 +413,21 @@ class _Fit(NamedTuple):
     torque: np.ndarray | None = None  # (n, 6) [N·m], with a dynamics model (:func:`_fit`)
 
 
+#: The longest trajectory the samples hold at the lowest rate [s]: a longer one is too slow at any rate.
+_LONGEST_AT_ANY_RATE = (MAX_POINTS - 1) / RATE_RANGE_HZ[0]
+
+
+def _rate_advice(seconds: float, limits: str) -> str:
+    """What to change for a trajectory of ``seconds`` too long for the samples: the rate where a lower one
+    holds it, else the limits (or the speed limit) that make it so slow."""
+    if seconds <= _LONGEST_AT_ANY_RATE:
+        return "lower the rate"
+    return (
+        f"even at the lowest rate ({RATE_RANGE_HZ[0]:g} Hz) the samples do not hold it: raise the {limits}"
+        " (or the speed limit, max_speed)"
+    )
+
+
 def _sample(joint_path: JointPath, timing, scale: float, rate_hz: float) -> _Fit:
     """Sample the stretched timing t -> timing(t / scale) at the rate, with the last sample at the end."""
     if not math.isfinite(timing.duration * scale):
@@ -422,8 +437,8 @@ def _sample(joint_path: JointPath, timing, scale: float, rate_hz: float) -> _Fit
     if n + 1 > MAX_POINTS:
         raise ValueError(
             f"the trajectory of {timing.duration * scale:.6g} s would have {n + 1} samples at {rate_hz:g} Hz,"
-            f" more than {MAX_POINTS} (a memory budget of {MEMORY_BUDGET_BYTES / 1024**3:g} GiB); lower the"
-            " rate"
+            f" more than {MAX_POINTS} (a memory budget of {MEMORY_BUDGET_BYTES / 1024**3:g} GiB);"
+            f" {_rate_advice(timing.duration * scale, 'limits')}"
         )
     end = n / rate_hz
     scale = end / timing.duration
@@ -577,7 +592,8 @@ def _check_jerk_budget(theta, limits: MotionLimits, jerk: _jk.JerkOptions, optim
         raise ValueError(
             f"the trajectory takes at least {optimum:.6g} s (the velocity and acceleration optimum),"
             f" more than the {longest:.6g} s that {MAX_POINTS} samples at {rate_hz:g} Hz hold (a memory"
-            f" budget of {MEMORY_BUDGET_BYTES / 1024**3:g} GiB); lower the rate"
+            f" budget of {MEMORY_BUDGET_BYTES / 1024**3:g} GiB);"
+            f" {_rate_advice(optimum, 'velocity and acceleration limits')}"
         )
     least = _jk.least_duration(
         theta, limits.jerk, from_rest=jerk.start == _jk.REST, to_rest=jerk.end == _jk.REST
@@ -589,7 +605,8 @@ def _check_jerk_budget(theta, limits: MotionLimits, jerk: _jk.JerkOptions, optim
             f"a jerk limit of {limits.jerk[least.leg - 1]:.6g} rad/s^3 makes drive {least.leg} take at"
             f" least {least.seconds:.6g} s along this path (it moves {least.moved:.4g} rad from and back to"
             f" rest), more than the {longest:.6g} s that {MAX_POINTS} samples at {rate_hz:g} Hz hold;"
-            f" raise the jerk limits at least {fold}-fold or lower the rate"
+            f" raise the jerk limits at least {fold}-fold"
+            + ("" if least.seconds > _LONGEST_AT_ANY_RATE else " or lower the rate")
         )
 
 
@@ -625,7 +642,8 @@ class _JerkSampler(NamedTuple):
                 f"the smoothing's timing takes at least {self.base.duration + windows[-1]:.6g} s (a window"
                 f" of {windows[-1]:.6g} s, from twice the acceleration over the jerk limit), more than the"
                 f" {longest:.6g} s that {MAX_POINTS} samples at {self.rate_hz:g} Hz hold; raise the jerk"
-                " limits or lower the rate"
+                " limits"
+                + ("" if self.base.duration + windows[-1] > _LONGEST_AT_ANY_RATE else " or lower the rate")
             )
         return min(fits, key=lambda f: f.t[-1])
 

@@ -118,3 +118,11 @@ def test_a_problem_file_that_is_not_utf8(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_bytes(b'[path]\nkind = "line"\n# \xff\xfe\n')
     expect(run_cli("plan", bad), 2, "bad.toml")
+
+
+def test_a_motion_too_slow_at_any_rate_is_not_told_to_lower_the_rate(tmp_path):
+    """A speed limit of 1e-6 mm/s makes the spiral take 2e8 s: no rate holds it, and 'lower the rate'
+    could not help."""
+    done = run_cli("plan", PROBLEMS_DIR / "paper_spiral.toml", "--max-speed", "1e-6", timeout=120)
+    assert done.returncode == 2
+    assert "even at the lowest rate (1 Hz)" in done.stderr and "lower the rate" not in done.stderr
