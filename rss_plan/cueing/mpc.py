@@ -409,8 +409,10 @@ class MPCCounters:
     solver_failures, deadline_misses, check_failures : int
         The misses by cause.
     limit_breaks : int
-        Cycles whose sent pose failed the IK check even on the fallback (the
-        streamer's guards then decide; 0 in every test).
+        Cycles whose sent pose failed the IK check even on the fallback: its
+        pose is then outside the drive range, and the streamer's guards (the
+        CLI's path) refuse it. 0 on the shipped problems; vehicle motion at the
+        configured maxima on a fast rig can make it more (166 of a test run).
     solve_ms : list of float
         Wall time of each cycle's solve (building the QP and solving it) [ms].
     solve_cpu_ms : list of float
