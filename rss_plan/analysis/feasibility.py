@@ -46,7 +46,7 @@ from .._validation import finite_number
 from ..kinematics.core import LegStatus, crank_rod_margin, ik
 from ..kinematics.singularity import platform_margin as _platform_margin
 from ..paths.base import require_path
-from ..platform.geometry import Platform
+from ..platform.geometry import Platform, require_platform
 from . import _check_grid as _grid
 
 __all__ = [
@@ -572,8 +572,7 @@ def check_path(
     >>> fast.feasible == dense.feasible, same_limit, fast.samples < dense.samples / 10
     (True, True, True)
     """
-    if not isinstance(platform, Platform):
-        raise TypeError(f"expected a Platform (rss_plan.Platform), got {type(platform).__name__}")
+    require_platform(platform)
     require_path(path, ("s_start", "s_end"), any_of=("poses", "evaluate"))
     margin = finite_number(margin, "margin", lo=0.0)
     singularity_margin = finite_number(singularity_margin, "singularity_margin", lo=0.0)

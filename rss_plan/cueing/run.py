@@ -27,6 +27,7 @@ import numpy as np
 
 from .. import MotionLimits, Platform, Streamer, ik
 from ..planning.streaming import EventKind, RejectReason, StreamStatus, TargetStatus
+from ..platform.geometry import require_platform
 from .config import CueConfig, CueMethod
 from .limiter import Limited, WorkspaceLimiter
 from .telemetry import SampleChecker, SampleRefusal, TelemetrySample
@@ -523,8 +524,7 @@ def cue(
     >>> r.status.name, bool(r.cue[40, 4] > 0), len(r.refused)  # pitched nose down... as a rising pitch angle
     ('COMPLETED', True, 0)
     """
-    if not isinstance(platform, Platform):
-        raise TypeError(f"expected a Platform (rss_plan.Platform), got {type(platform).__name__}")
+    require_platform(platform)
     if not isinstance(config, CueConfig):
         raise TypeError(f"expected config as CueConfig(...), got {type(config).__name__}")
     if streamer is None:

@@ -26,7 +26,7 @@ import numpy as np
 
 from .._kernels import compiled_entry, in_threads, kernel_input, lazy_kernels
 from .._validation import as_float_array
-from ..platform.geometry import N_LEGS, Platform
+from ..platform.geometry import N_LEGS, Platform, require_platform
 from .poses import NO_ROTATION, RPY, PoseBatch, pose_batch, rotation_matrices
 
 _kf = lazy_kernels(
@@ -207,7 +207,7 @@ def ik(platform: Platform, positions, orientation=None, *, method: str = "exact"
     >>> round(float(np.degrees(r.theta[0])), 3), bool(r.feasible)
     (-37.735, True)
     """
-    _require_platform(platform)
+    require_platform(platform)
     if method not in _METHODS:
         raise ValueError(f"unknown IK method {method!r}; expected 'exact' or 'paper'")
     # one pose: the same kernel, without the batch machinery
@@ -316,12 +316,6 @@ def _ik_result(theta, status, margin, limits, method):
 # ---------------------------------------------------------------------------
 # points of the mechanism
 # ---------------------------------------------------------------------------
-def _require_platform(platform) -> None:
-    """A TypeError naming what was passed where a :class:`~rss_plan.Platform` belongs."""
-    if not isinstance(platform, Platform):
-        raise TypeError(f"expected a Platform (rss_plan.Platform), got {type(platform).__name__}")
-
-
 def _theta_array(theta) -> np.ndarray:
     arr = as_float_array(theta, "drive angles")
     if arr.ndim == 0 or arr.shape[-1] != N_LEGS:
@@ -360,7 +354,7 @@ def crank_tips(platform: Platform, theta) -> np.ndarray:
     >>> crank_tips(Platform.paper(), np.zeros(6))[0, 2]
     np.float64(113.0)
     """
-    _require_platform(platform)
+    require_platform(platform)
     theta = _theta_array(theta)
     return platform.base_joints + platform.crank_lengths[:, None] * _unit_crank(platform, theta)
 
@@ -389,7 +383,7 @@ def platform_joints_world(platform: Platform, positions, orientation=None) -> np
     >>> platform_joints_world(Platform.paper(), [0, 0, 250])[0, 2]
     np.float64(235.0)
     """
-    _require_platform(platform)
+    require_platform(platform)
     batch = pose_batch(positions, orientation)
     joints, _ = _joints(platform, batch)
     return joints.reshape(*batch.shape, N_LEGS, 3)
@@ -416,7 +410,7 @@ def closure_residual(platform: Platform, theta, positions, orientation=None) -> 
     >>> float(np.abs(closure_residual(p, ik(p, [0, 0, 250]).theta, [0, 0, 250])).max()) < 1e-9
     True
     """
-    _require_platform(platform)
+    require_platform(platform)
     joints = platform_joints_world(platform, positions, orientation)
     tips = crank_tips(platform, theta)
     try:
@@ -528,7 +522,7 @@ def crank_rod_margin(platform: Platform, positions, orientation, theta) -> np.nd
     >>> bool(np.allclose(m, jacobian(p, pos, rpy).crank_rod_margin, atol=1e-12))
     True
     """
-    _require_platform(platform)
+    require_platform(platform)
     batch = pose_batch(positions, orientation)
     return _crank_rod(platform, batch, np.asarray(theta, dtype=float).reshape(-1, N_LEGS))
 
@@ -556,7 +550,7 @@ def jacobian(platform: Platform, positions, orientation=None) -> JacobianResult:
     >>> jacobian(Platform.paper(), [0, 0, 250]).matrix.shape
     (6, 6)
     """
-    _require_platform(platform)
+    require_platform(platform)
     batch = pose_batch(positions, orientation)
     theta, _, _ = _ik_flat(platform, batch, False)
     joints, arm = _joints(platform, batch)
@@ -634,7 +628,7 @@ def drive_derivatives(
     >>> bool(dt[0] > 0)
     True
     """
-    _require_platform(platform)
+    require_platform(platform)
     batch = pose_batch(positions, orientation)
     n = batch.positions.shape[0]
     shape = batch.shape
@@ -766,7 +760,7 @@ def fk(platform: Platform, theta, guess=None, *, tol: float = 1e-10, max_iterati
     >>> np.round(r.position, 6).tolist(), bool(r.converged)
     ([10.0, -5.0, 240.0], True)
     """
-    _require_platform(platform)
+    require_platform(platform)
     theta = _theta_array(theta)
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (math.isfinite(tol) and tol > 0):
         raise ValueError(f"tol must be a finite number > 0 mm, got {tol!r}")

@@ -480,3 +480,10 @@ class MotionLimits:
                 leg = int(np.argmax(bad)) + 1
                 raise GeometryError(f"{name} limit of drive {leg} must be positive, got {arr[leg - 1]}")
             object.__setattr__(self, name, arr)
+
+
+def require_platform(platform) -> None:
+    """A TypeError naming what was passed where a :class:`Platform` belongs (every public function that takes
+    one checks it so, before reading any of its attributes)."""
+    if not isinstance(platform, Platform):
+        raise TypeError(f"expected a Platform (rss_plan.Platform), got {type(platform).__name__}")

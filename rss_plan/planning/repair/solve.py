@@ -48,7 +48,7 @@ from ..._validation import count, readonly
 from ...analysis.feasibility import check_path
 from ...kinematics.core import ik
 from ...paths.base import require_path
-from ...platform.geometry import N_LEGS, Platform
+from ...platform.geometry import N_LEGS, Platform, require_platform
 from .between import between_count
 from .nlp import geometry_vector, ipopt_solve, repair_nlp
 from .result import RepairReason, RepairResult, RepairStatus
@@ -241,8 +241,7 @@ def repair_poses(
     if s.shape != (m,):
         raise ValueError(f"expected s of shape ({m},), got {s.shape}")
     max_rounds = count(max_rounds, "max_rounds", lo=1)
-    if not isinstance(platform, Platform):
-        raise TypeError(f"expected a Platform (rss_plan.Platform), got {type(platform).__name__}")
+    require_platform(platform)
     return _Repair(platform, _Task(pos0, rpy0, s), spec, _Settings(interpolate, max_rounds, solver)).run()
 
 
@@ -944,8 +943,7 @@ def repair_path(platform: Platform, path: TaskPath, spec: RepairSpec | None = No
     >>> r.status.value, round(float(r.positions[-1, 2]), 2)
     ('repaired', 288.38)
     """
-    if not isinstance(platform, Platform):
-        raise TypeError(f"expected a Platform (rss_plan.Platform), got {type(platform).__name__}")
+    require_platform(platform)
     require_path(path, ("s_start", "s_end", "evaluate", "waypoint_s"))
     spec = RepairSpec() if spec is None else spec
     if not isinstance(spec, RepairSpec):

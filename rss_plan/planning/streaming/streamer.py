@@ -19,7 +19,7 @@ from ..._validation import count, finite_number, vector
 from ...dynamics import TorqueLimits
 from ...dynamics.limits import TORQUE_KEYWORDS
 from ...kinematics.poses import _check_proper  # the proper-rotation test of ik's pose batches
-from ...platform.geometry import N_LEGS, MotionLimits, Platform
+from ...platform.geometry import N_LEGS, MotionLimits, Platform, require_platform
 from .backend import Backend
 from .events import Refusal, RejectReason, Setpoint, StreamEvent, StreamStatus, TargetStatus, Verdict
 from .guard import Guard, Target
@@ -363,8 +363,7 @@ def _torque_guard(platform: Platform, torque: TorqueLimits | None) -> TorqueGuar
 
 
 def _check_arguments(platform, limits, period, target_timeout, retry_cycles) -> None:
-    if not isinstance(platform, Platform):
-        raise TypeError(f"expected a Platform (rss_plan.Platform), got {type(platform).__name__}")
+    require_platform(platform)
     if not isinstance(limits, MotionLimits):
         raise TypeError(f"expected limits as MotionLimits(...), got {type(limits).__name__}")
     lo, hi = PERIOD_RANGE

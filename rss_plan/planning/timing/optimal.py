@@ -49,7 +49,7 @@ from ...kinematics.core import drive_derivatives, fk
 from ...kinematics.singularity import SingularityGuard
 from ...paths import PathSample, TaskPath
 from ...paths.base import require_path
-from ...platform.geometry import N_LEGS, MotionLimits, Platform
+from ...platform.geometry import N_LEGS, MotionLimits, Platform, require_platform
 from . import JERK_KEYWORDS
 from . import jerk as _jk
 from . import torque as _tq
@@ -786,8 +786,7 @@ def plan_trajectory(
     >>> round(result.duration, 2), result.max_velocity_ratio <= 1.0, result.max_acceleration_ratio <= 1.0
     (1.25, True, True)
     """
-    if not isinstance(platform, Platform):
-        raise TypeError(f"expected a Platform (rss_plan.Platform), got {type(platform).__name__}")
+    require_platform(platform)
     rate_hz, max_speed = _check_arguments(path, limits, rate_hz, max_speed, jerk, gridpoints, torque)
     if guard is not None and not isinstance(guard, SingularityGuard):
         raise TypeError(f"expected guard as SingularityGuard(...) or None, got {type(guard).__name__}")
