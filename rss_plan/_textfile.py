@@ -56,7 +56,8 @@ def read_text_bounded(path: Path, limit: int, *, unreadable: str, too_large: str
     """
     try:
         # a named pipe or a socket: opening it would wait, maybe for ever, for a writer
-        if stat.S_ISFIFO(os.stat(path).st_mode) or stat.S_ISSOCK(os.stat(path).st_mode):
+        mode = os.stat(path).st_mode
+        if stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode):
             raise ProblemFileError(f"{path}: " + unreadable.format(strerror="a pipe, not a regular file"))
         with open(path, "rb") as f:
             raw = f.read(limit + 1)
