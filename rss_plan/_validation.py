@@ -288,3 +288,23 @@ def unique_keys(pairs: list) -> dict:
         twice = next(k for k, _ in pairs if k in seen or seen.add(k))
         raise ValueError(f"key {twice!r} given twice")
     return obj
+
+
+def require_file_name(path, hint: str = "") -> None:
+    """A ValueError for a folder given where a file belongs (an existing folder, or a name ending in a
+    separator): a suffix added to it would write a file beside the folder. ``hint`` follows the advice
+    (``" (.png)"``, say).
+
+    Examples
+    --------
+    >>> require_file_name("out/")
+    Traceback (most recent call last):
+    ...
+    ValueError: out/: is a folder; give a file name
+    """
+    import os
+    from pathlib import Path
+
+    text = os.fspath(path)
+    if text.endswith(("/", os.sep)) or Path(text).is_dir():
+        raise ValueError(f"{text}: is a folder; give a file name{hint}")

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 import stat
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ._textfile import read_text_bounded
-from ._validation import readonly
+from ._validation import readonly, require_file_name
 from .errors import ProblemFileError
 
 __all__ = [
@@ -608,14 +607,6 @@ ZONE_ARRAYS: tuple[str, ...] = (
 __all__ += ["ZONE_ARRAYS", "write_zone_npz", "read_zone_npz"]
 
 
-def _require_file_name(path: str | Path) -> None:
-    """A ValueError for a folder given where a file belongs (an existing folder, or a name ending in a
-    separator): a suffix added to it would write a file beside the folder."""
-    text = os.fspath(path)
-    if text.endswith(("/", os.sep)) or Path(text).is_dir():
-        raise ValueError(f"{text}: is a folder; give a file name")
-
-
 def write_zone_npz(path: str | Path, zone) -> Path:
     """Write an operating zone as ``.npz`` with named arrays.
 
@@ -648,7 +639,7 @@ def write_zone_npz(path: str | Path, zone) -> Path:
     ...     read_zone_npz(write_zone_npz(Path(folder) / "zone", zone)).count
     2
     """
-    _require_file_name(path)
+    require_file_name(path)
     path = Path(path)
     if path.suffix != ".npz":
         path = path.with_name(path.name + ".npz")

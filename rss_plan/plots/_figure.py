@@ -6,11 +6,12 @@ only writes files, like the CLI, calls :func:`use_file_backend` first.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import matplotlib
 import matplotlib.pyplot as plt
+
+from .._validation import require_file_name
 
 __all__ = ["save", "plt", "use_file_backend"]
 
@@ -46,10 +47,11 @@ def save(fig, path: str | Path, dpi: int = 120) -> Path:
         The file written: ``path`` as a :class:`~pathlib.Path`, with ``.png`` added where it had no
         suffix.
     """
-    text = os.fspath(path)
-    if text.endswith(("/", os.sep)) or Path(text).is_dir():  # a suffix added would write beside the folder
+    try:
+        require_file_name(path, " (.png)")
+    except ValueError:
         plt.close(fig)
-        raise ValueError(f"{text}: is a folder; give a file name (.png)")
+        raise
     path = Path(path)
     if not path.suffix:
         path = path.with_name(path.name + ".png")  # what matplotlib writes: the returned path is the file
