@@ -268,6 +268,10 @@ def _show(value, most: int = 80) -> str:
     return text if len(text) <= most else text[: most - 3] + "..."
 
 
+class DuplicateKeyError(ValueError):
+    """A JSON object with a key given twice (:func:`unique_keys`)."""
+
+
 def unique_keys(pairs: list) -> dict:
     """``json.loads``'s ``object_pairs_hook``: the object's dict, or a ValueError for a key given twice
     (``json`` keeps the last one without a word: a stream line with two poses moved to the second).
@@ -280,13 +284,13 @@ def unique_keys(pairs: list) -> dict:
     >>> json.loads('{"a": 1, "a": 2}', object_pairs_hook=unique_keys)
     Traceback (most recent call last):
     ...
-    ValueError: key 'a' given twice
+    rss_plan._validation.DuplicateKeyError: key 'a' given twice
     """
     obj = dict(pairs)
     if len(obj) != len(pairs):
         seen = set()
         twice = next(k for k, _ in pairs if k in seen or seen.add(k))
-        raise ValueError(f"key {twice!r} given twice")
+        raise DuplicateKeyError(f"key {twice!r} given twice")
     return obj
 
 

@@ -51,9 +51,10 @@ _PEAKS = (
     10 / math.sqrt(3),
     60.0,
 )  # velocity, acceleration, jerk of the quintic per unit move and time
-#: Longest single move [s], as the streamer's longest (``StreamGuard.max_move``'s default): a slower one is
-#: refused before its samples are made.
-MAX_MOVE_S = 600.0
+#: Longest single move [s]: the streamer's longest (``StreamGuard.max_move``'s default, written here:
+#: importing the streaming package for it would load numba with the jog module); a slower one is refused
+#: before its samples are made.
+LONGEST_MOVE_S = 600.0
 
 
 class JogRefused(ValueError):
@@ -193,10 +194,10 @@ class JogPlanner:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Quintic from rest to rest: times (k,) and theta, omega, alpha (k, 6)."""
         duration = self._duration(goal - start)
-        if duration > MAX_MOVE_S:  # before its samples are made: 1e-9 of the limits made hours of them
+        if duration > LONGEST_MOVE_S:  # before its samples are made: 1e-9 of the limits made hours of them
             raise JogRefused(
                 f"a move of {float(np.abs(goal - start).max()):.4g} rad would take {duration:.4g} s at"
-                f" {self.fraction:g} of the drive limits, more than {MAX_MOVE_S:g} s; raise the fraction"
+                f" {self.fraction:g} of the drive limits, more than {LONGEST_MOVE_S:g} s; raise the fraction"
                 " (--fraction)"
             )
         n = max(2, math.ceil(duration * self.rate_hz) + 1)

@@ -43,7 +43,7 @@ class Interrupts:
 
     REINSTALL_CYCLES = 100
     pending = False
-    active = False  # installed (by the CLI's device stream): only then reinstalled
+    active = False  # installed (by the CLI's streams on the wall clock): only then reinstalled
 
     @classmethod
     def handler(cls, signum, frame):

@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .._validation import unique_keys
+from .._validation import DuplicateKeyError, unique_keys
 
 __all__ = [
     "TelemetrySample",
@@ -170,9 +170,10 @@ def parse_json_line(text: str, tag: int) -> TelemetrySample | SampleRefusal:
     """A JSON object with the keys :data:`COLUMNS` (numbers; other keys ignored)."""
     try:
         obj = json.loads(text, object_pairs_hook=unique_keys)
-    except (ValueError, RecursionError) as exc:
-        twice = "given twice" in str(exc)
-        return SampleRefusal(tag, SampleReason.MALFORMED, str(exc) if twice else "not JSON")
+    except DuplicateKeyError as exc:
+        return SampleRefusal(tag, SampleReason.MALFORMED, str(exc))
+    except (ValueError, RecursionError):
+        return SampleRefusal(tag, SampleReason.MALFORMED, "not JSON")
     if not isinstance(obj, dict):
         return SampleRefusal(tag, SampleReason.MALFORMED, f"expected a JSON object, got {type(obj).__name__}")
     missing = [k for k in COLUMNS if k not in obj]

@@ -223,7 +223,7 @@ def problem_from_dict(data: Mapping[str, object], source: str | Path | None = No
     500.0
     """
     where = str(source) if source is not None else "<problem>"
-    if not isinstance(data, dict):
+    if not isinstance(data, Mapping):
         kind = type(data).__name__
         raise ProblemFileError(f"{where}: expected the problem as a table (a dict), got {kind}")
     unknown = sorted(set(data) - set(_SECTIONS), key=str)

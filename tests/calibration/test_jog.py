@@ -117,3 +117,10 @@ def test_a_move_slower_than_the_longest_is_refused_before_it_is_sampled():
     jog = JogPlanner(Platform.paper(), MotionLimits(2.0, 20.0, 400.0), 100.0, fraction=1e-9)
     with pytest.raises(JogRefused, match=r"would take .* s at 1e-09 of the drive limits, more than 600 s"):
         jog.leg_step(1, 3.0, jog.home_theta)
+
+
+def test_the_longest_jog_move_is_the_streamers():
+    from rss_plan.calibration.jog import LONGEST_MOVE_S
+    from rss_plan.planning.streaming.options import StreamGuard
+
+    assert LONGEST_MOVE_S == StreamGuard().max_move
