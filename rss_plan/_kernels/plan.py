@@ -299,68 +299,136 @@ def _torque_scratch():
     )
 
 
+# A verify walk's state (walk (WALK_N,), float64), all that one call of walk_steps leaves for the next: the
+# coarse interval j, its pieces and the next piece, the chain rows and torque samples so far, the next phase
+# switch, the time of the last torque sample, the start time of interval j, the determinant sign at the last
+# good row, the drive angles at the start and at the end of interval j, the chain's position, its last two
+# good positions and its rotation (chain_start's first four items), the torque check's history (hist of
+# _torque_at), and the phase switches (their count, then at most 6 * 9 times).
+W_J, W_PIECES, W_PIECE, W_S, W_K, W_Q, W_LAST, W_TPREV, W_SIGN = range(9)
+W_PPREV, W_P, W_CHAIN, W_HIST, W_NSW, W_SW = 9, 15, 21, 39, 57, 58
+WALK_N = W_SW + 6 * 9
+#: A budget of samples no plan reaches: :func:`verify` walks the whole plan in one call.
+WHOLE_PLAN = np.int64(2**62)
+
+
 @numba.njit(cache=True, error_model="numpy")
-def verify(
-    legs, prof, duration, start, grid, pose0, params, torque, model, body, limit, no_load, end_pose, out
+def walk_start(prof, duration, start, pose0, params, torque, walk):
+    """The state ``walk`` (WALK_N,) of a walk of :func:`walk_steps` at the start of a plan from drive angles
+    ``start`` (6,) at pose ``pose0`` (6,)."""
+    walk[W_J] = 1.0
+    walk[W_PIECES] = 0.0
+    walk[W_PIECE] = 1.0
+    walk[W_S] = 0.0
+    walk[W_K] = 0.0
+    walk[W_Q] = 0.0
+    walk[W_LAST] = -1.0
+    walk[W_TPREV] = 0.0
+    walk[W_SIGN] = params[_kc.P_SIGN]
+    for d in range(6):
+        walk[W_PPREV + d] = start[d]
+        walk[W_P + d] = 0.0
+    _chain_state(_kc.chain_start(pose0), walk, True)
+    for q in range(18):
+        walk[W_HIST + q] = 0.0
+    switches = _switches(prof, duration) if torque else np.empty(0)
+    walk[W_NSW] = switches.shape[0]
+    for q in range(switches.shape[0]):
+        walk[W_SW + q] = switches[q]
+
+
+@numba.njit(cache=True, inline="always")
+def _chain_state(state, walk, save):
+    """Copy the chain state's lasting items (its position, last two good positions and rotation) into
+    ``walk`` (``save``) or back from it."""
+    p, p1, p2, rot = state[0], state[1], state[2], state[3]
+    for q in range(3):
+        if save:
+            walk[W_CHAIN + q], walk[W_CHAIN + 3 + q], walk[W_CHAIN + 6 + q] = p[q], p1[q], p2[q]
+        else:
+            p[q], p1[q], p2[q] = walk[W_CHAIN + q], walk[W_CHAIN + 3 + q], walk[W_CHAIN + 6 + q]
+    for q in range(9):
+        if save:
+            walk[W_CHAIN + 9 + q] = rot[q]
+        else:
+            rot[q] = walk[W_CHAIN + 9 + q]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def walk_steps(
+    legs, prof, duration, grid, params, torque, model, body, limit, no_load, walk, end_pose, out, budget
 ):
-    """A candidate plan's assembly check and (``torque`` True) torque check, in time order, in one call.
+    """:func:`verify`'s walk of a plan, resumed where ``walk`` (:func:`walk_start`) stands, for up to about
+    ``budget`` samples.
 
-    The plan is walked once, sample by sample, in time order: the samples of
-    :func:`samples` (``grid`` (3,): its coarse step [s], bow and step [rad]),
-    each a row of the chain (:func:`rss_plan._kernels.chain.chain_row`, from
-    ``pose0`` with ``params``); with ``torque``, after each good row the drive
-    torques at the samples of :func:`torque_times` in ``(t_prev, t]`` that
-    row closes, the pose of each by forward kinematics from the row's pose.
-    The first sample that fails, whichever check, ends the walk: a refusal
-    costs at most what an acceptance does, and the work up to the failing
-    sample only (one Newton solve and, with ``torque``, one inverse dynamics
-    a sample). ``no_load`` (6,) holds the no-load speeds, zeros for a flat limit.
+    It stops before the next chain row once ``budget`` samples (chain rows
+    and torque samples) are done in this call, so that one call does at most
+    ``budget`` samples plus the torque samples of one row (at most one per
+    phase switch and the row's own), and leaves in ``walk`` all the next
+    call needs: split over calls, the walk does the same arithmetic as in
+    one.
 
-    Returns ``(first_bad, code, t_bad, sign, tq_code, tq_k)``: the index, ConfigStatus code and time of
-    the first chain row that fails (-1, 0 and the duration when none does), the determinant sign at the
-    last good row, the torque check's ``TQ_*`` code and the index of its failing sample in the union (-1
-    when within). ``end_pose`` (6,) gets the pose at the end of a plan that passes. ``out`` (8,) gets,
-    for ``TQ_OVER``, the sample's time, the worst drive's torque, rate and capacity, and its index; for
-    ``TQ_NO_POSE`` the time and the FKStatus code.
+    Returns ``(done, first_bad, code, t_bad, sign, tq_code, tq_k)``: ``done``
+    False when the budget ran out first (the rest as for a plan that passes
+    so far), else :func:`verify`'s outcome.
     """
     coarse_h, bow, step = grid[0], grid[1], grid[2]
     tol, sample_tol = params[_kc.P_TOL], params[_kc.P_SAMPLE_TOL]
-    sign = params[_kc.P_SIGN]
-    state = _kc.chain_start(pose0)
     n_coarse = max(1, int(math.ceil(duration / coarse_h - 1e-9)))
     big_h = duration / n_coarse
-    p_prev = start.copy()
+    p_prev = np.empty(6)
     p = np.empty(6)
+    for d in range(6):
+        p_prev[d] = walk[W_PPREV + d]
+        p[d] = walk[W_P + d]
+    state = _kc.chain_start(end_pose)  # its arrays; the lasting items come from walk
+    _chain_state(state, walk, False)
+    hist = walk[W_HIST : W_HIST + 18].copy()
+    switches = walk[W_SW : W_SW + int(walk[W_NSW])].copy()
+    w = _torque_scratch()
     theta = np.empty(6)
     pose = np.empty(6)
-    switches = _switches(prof, duration) if torque else np.empty(0)
-    w = _torque_scratch()
-    hist = np.zeros(18)
     flat = no_load[0] == 0.0  # not the literal True: _torque_at would be compiled for it too
     for i in range(1, 6):
         flat = flat and no_load[i] == 0.0
-    s = FIRST_ROW  # chain rows so far (a typed start: see FIRST_ROW)
-    k = 0  # torque samples so far
-    q = 0  # the next phase switch
-    last = -1.0  # time of the last torque sample
-    t_prev = 0.0
-    for j in range(1, n_coarse + 1):
+    j = int(walk[W_J])
+    pieces = int(walk[W_PIECES])
+    piece = int(walk[W_PIECE])
+    s = np.int64(walk[W_S])  # chain rows so far (int64, as chain_row's other callers pass it)
+    k = int(walk[W_K])  # torque samples so far
+    q = int(walk[W_Q])  # the next phase switch
+    last = walk[W_LAST]  # time of the last torque sample
+    t_prev = walk[W_TPREV]
+    sign = walk[W_SIGN]
+    work = 0
+    while j <= n_coarse:
+        if work >= budget:
+            walk[W_J], walk[W_PIECES], walk[W_PIECE] = j, pieces, piece
+            walk[W_S], walk[W_K], walk[W_Q], walk[W_LAST] = s, k, q, last
+            walk[W_TPREV], walk[W_SIGN] = t_prev, sign
+            for d in range(6):
+                walk[W_PPREV + d] = p_prev[d]
+                walk[W_P + d] = p[d]
+            _chain_state(state, walk, True)
+            for r in range(18):
+                walk[W_HIST + r] = hist[r]
+            return False, -1, 0, duration, sign, TQ_OK, -1
         t = duration if j == n_coarse else j * big_h
-        pieces = _pieces(prof, duration, t, p, p_prev, bow, step)
-        for piece in range(1, pieces + 1):
-            if piece < pieces:
-                ti = t_prev + (t - t_prev) * piece / pieces
-                _positions(prof, duration, ti, theta)
-            else:
-                ti = t
-                _k.copy_into(theta, p)
-            final = j == n_coarse and piece == pieces
-            code, sign = _kc.chain_row(legs, theta, s, tol if final else sample_tol, params, sign, state)
-            if code != 0:
-                return s, code, ti, sign, TQ_OK, -1
-            s += 1
-            if not torque:
-                continue
+        if piece == 1:
+            pieces = _pieces(prof, duration, t, p, p_prev, bow, step)
+        if piece < pieces:
+            ti = t_prev + (t - t_prev) * piece / pieces
+            _positions(prof, duration, ti, theta)
+        else:
+            ti = t
+            _k.copy_into(theta, p)
+        final = j == n_coarse and piece == pieces
+        code, sign = _kc.chain_row(legs, theta, s, tol if final else sample_tol, params, sign, state)
+        if code != 0:
+            return True, s, code, ti, sign, TQ_OK, -1
+        s += 1
+        work += 1
+        if torque:
             _kc.chain_pose(state, pose)
             # the union of the samples and the phase switches in (t_prev, ti], in order, each once
             while True:
@@ -377,13 +445,65 @@ def verify(
                     legs, model, body, prof, duration, tk, pose, tk == ti, limit, no_load, flat, out, w, hist
                 )
                 if tq != TQ_OK:
-                    return -1, 0, duration, sign, tq, k
+                    return True, -1, 0, duration, sign, tq, k
                 last = tk
                 k += 1
-        t_prev = t
-        _k.copy_into(p_prev, p)
+                work += 1
+        piece += 1
+        if piece > pieces:
+            t_prev = t
+            _k.copy_into(p_prev, p)
+            j += 1
+            piece = 1
     _kc.chain_pose(state, end_pose)
-    return -1, 0, duration, sign, TQ_OK, -1
+    return True, -1, 0, duration, sign, TQ_OK, -1
+
+
+@numba.njit(cache=True, error_model="numpy")
+def verify(
+    legs, prof, duration, start, grid, pose0, params, torque, model, body, limit, no_load, end_pose, out
+):
+    """A candidate plan's assembly check and (``torque`` True) torque check, in time order, in one call.
+
+    The plan is walked once, sample by sample, in time order: the samples of
+    :func:`samples` (``grid`` (3,): its coarse step [s], bow and step [rad]),
+    each a row of the chain (:func:`rss_plan._kernels.chain.chain_row`, from
+    ``pose0`` with ``params``); with ``torque``, after each good row the drive
+    torques at the samples of :func:`torque_times` in ``(t_prev, t]`` that
+    row closes, the pose of each by forward kinematics from the row's pose.
+    The first sample that fails, whichever check, ends the walk: a refusal
+    costs at most what an acceptance does, and the work up to the failing
+    sample only (one Newton solve and, with ``torque``, one inverse dynamics
+    a sample). ``no_load`` (6,) holds the no-load speeds, zeros for a flat limit.
+    (The walk is :func:`walk_steps` with no budget; a caller that spreads it
+    over several calls gets the same outcome.)
+
+    Returns ``(first_bad, code, t_bad, sign, tq_code, tq_k)``: the index, ConfigStatus code and time of
+    the first chain row that fails (-1, 0 and the duration when none does), the determinant sign at the
+    last good row, the torque check's ``TQ_*`` code and the index of its failing sample in the union (-1
+    when within). ``end_pose`` (6,) gets the pose at the end of a plan that passes. ``out`` (8,) gets,
+    for ``TQ_OVER``, the sample's time, the worst drive's torque, rate and capacity, and its index; for
+    ``TQ_NO_POSE`` the time and the FKStatus code.
+    """
+    walk = np.empty(WALK_N)
+    walk_start(prof, duration, start, pose0, params, torque, walk)
+    _, bad, code, t_bad, sign, tq_code, tq_k = walk_steps(
+        legs,
+        prof,
+        duration,
+        grid,
+        params,
+        torque,
+        model,
+        body,
+        limit,
+        no_load,
+        walk,
+        end_pose,
+        out,
+        WHOLE_PLAN,
+    )
+    return bad, code, t_bad, sign, tq_code, tq_k
 
 
 @numba.njit(cache=True, error_model="numpy")

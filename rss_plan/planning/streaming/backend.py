@@ -109,6 +109,14 @@ class Backend:
     @staticmethod
     def packed(trajectory) -> np.ndarray:
         """The six drives' profiles of ``trajectory`` as :mod:`rss_plan._kernels.plan` reads them, shape (6,
+        PW) (:meth:`pack_rows` of every drive)."""
+        out = np.empty((N_LEGS, _kp.PW))
+        Backend.pack_rows(trajectory, out, 0, N_LEGS)
+        return out
+
+    @staticmethod
+    def pack_rows(trajectory, out: np.ndarray, first: int, stop: int) -> None:
+        """The profiles of drives ``first`` to ``stop - 1`` of ``trajectory`` into those rows of ``out`` (6,
         PW).
 
         The brake pre-profile's jerks, accelerations, velocities and positions
@@ -117,7 +125,8 @@ class Backend:
         ``np.array`` on a list of Python floats).
         """
         flat = []
-        for q in trajectory.profiles[0][:N_LEGS]:  # one section: the streamer plans no intermediate waypoints
+        # one section: the streamer plans no intermediate waypoints
+        for q in trajectory.profiles[0][first:stop]:
             flat += q.t
             flat += q.j
             flat += q.a
@@ -134,7 +143,7 @@ class Backend:
             else:
                 flat += _NO_BRAKE
             flat.append(duration)
-        return np.frombuffer(array("d", flat)).reshape(N_LEGS, _kp.PW)
+        out[first:stop] = np.frombuffer(array("d", flat)).reshape(stop - first, _kp.PW)
 
     @staticmethod
     def end(trajectory) -> np.ndarray:

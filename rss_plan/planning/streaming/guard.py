@@ -196,6 +196,23 @@ class PlanCheck(NamedTuple):
     end_sign: float
 
 
+class PlanWalk:
+    """A plan's check in progress (:meth:`Guard.start_check`): its kernel state, parameters and outputs."""
+
+    __slots__ = ("guard", "torque_args", "params", "walk", "pose", "sign", "plan", "end_pose", "out")
+
+    def __init__(self, guard, torque_args, params, walk, pose, sign, plan):
+        self.guard = guard  # the TorqueGuard, or None for the assembly check only
+        self.torque_args = torque_args
+        self.params = params
+        self.walk = walk  # the kernel's state (rss_plan._kernels.plan.walk_start)
+        self.pose = pose
+        self.sign = sign
+        self.plan = plan
+        self.end_pose = np.empty(6)
+        self.out = np.empty(8)
+
+
 class Guard:
     """Range and assembly checks of targets, plans and setpoints for one platform.
 
@@ -380,7 +397,7 @@ class Guard:
         the chain at each, and with the torque guard the drive torques at
         each and at every phase switch before it; the first sample that fails
         refuses the plan, so that a refusal costs no more than the plan up to
-        it.
+        it. (:meth:`start_check` is the same walk spread over several calls.)
         """
         params = self._params
         params[_kc.P_SIGN] = sign
@@ -404,12 +421,75 @@ class Guard:
             self._end_pose,
             out,
         )
+        return self._outcome(
+            guard, out, pose, sign, bad, code, t_bad, end_sign, tq_code, tq_k, self._end_pose
+        )
+
+    def _outcome(
+        self, guard, out, pose, sign, bad, code, t_bad, end_sign, tq_code, tq_k, end_pose
+    ) -> PlanCheck:
         if bad >= 0:
             detail = f"at +{t_bad:.3f} s of the move: {ConfigStatus(int(code)).reason}"
             return PlanCheck(Refusal(RejectReason.PLAN_LOSES_ASSEMBLY, detail), pose, sign)
         if guard is not None and tq_code != _kp.TQ_OK:
-            return PlanCheck(guard.refusal(tq_code, tq_k), pose, sign)
-        return PlanCheck(None, self._end_pose.copy(), end_sign)
+            return PlanCheck(guard.refusal(tq_code, tq_k, out), pose, sign)
+        return PlanCheck(None, end_pose.copy(), end_sign)
+
+    def start_check(self, plan: Plan, pose, sign, start, torque: bool = False) -> PlanWalk:
+        """:meth:`check_plan`'s walk of ``plan``, to be done a few samples at a time by :meth:`check_steps`.
+
+        The walk owns its parameters and outputs: other checks may run
+        between its steps.
+        """
+        params = self._params.copy()
+        params[_kc.P_SIGN] = sign
+        params[_kc.P_MAX_ITER] = 30
+        params[_kc.P_SAMPLE_TOL] = _SAMPLE_TOL
+        guard = self.torque if torque else None
+        model, body, limit, no_load, _ = self._no_torque if guard is None else guard.kernel_args
+        walk = np.empty(_kp.WALK_N)
+        pose = kernel_input(pose)
+        _kp.walk_start(
+            plan.prof, plan.duration, np.array(start, dtype=float), pose, params, guard is not None, walk
+        )
+        return PlanWalk(guard, (model, body, limit, no_load), params, walk, pose, sign, plan)
+
+    def check_steps(self, walk: PlanWalk, budget: int) -> PlanCheck | None:
+        """Go on with ``walk`` for about ``budget`` samples (:func:`rss_plan._kernels.plan.walk_steps`): its
+        :class:`PlanCheck` once it is over, else None."""
+        model, body, limit, no_load = walk.torque_args
+        plan = walk.plan
+        done, bad, code, t_bad, end_sign, tq_code, tq_k = _kp.walk_steps(
+            self._legs,
+            plan.prof,
+            plan.duration,
+            self._grid,
+            walk.params,
+            walk.guard is not None,
+            model,
+            body,
+            limit,
+            no_load,
+            walk.walk,
+            walk.end_pose,
+            walk.out,
+            budget,
+        )
+        if not done:
+            return None
+        return self._outcome(
+            walk.guard,
+            walk.out,
+            walk.pose,
+            walk.sign,
+            bad,
+            code,
+            t_bad,
+            end_sign,
+            tq_code,
+            tq_k,
+            walk.end_pose,
+        )
 
     # ---------------------------------------------------------- verified plans
     def plan(self, trajectory) -> Plan:

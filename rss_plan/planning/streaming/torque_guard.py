@@ -101,12 +101,12 @@ class TorqueGuard:
         legs, body = _packed(self.platform, self.model)
         return legs, body, self._limit, self._no_load, self._out
 
-    def refusal(self, code: int, k: int) -> Refusal | None:
+    def refusal(self, code: int, k: int, out: np.ndarray | None = None) -> Refusal | None:
         """The refusal for the torque check's outcome ``code`` (``TQ_*``) at torque sample ``k``, or None
-        (within)."""
+        (within); ``out`` is the check's (8,) detail array (default this guard's own, :attr:`kernel_args`)."""
         if code == _kp.TQ_OK:
             return None
-        out = self._out
+        out = self._out if out is None else out
         if code == _kp.TQ_NO_POSE:  # a sample between the checked ones that forward kinematics cannot place
             why = f"sample {k}: forward kinematics found no assembly ({np.int8(out[1])!r})"
             return Refusal(RejectReason.TORQUE_LIMIT, f"its drive torques cannot be computed ({why})")
