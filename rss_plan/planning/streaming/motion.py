@@ -260,17 +260,38 @@ class Motion:
         the per-cycle assembly check of it, warm-started from the last pose: False (and a FAULT event) if it
         fails."""
         t = self.time
-        seg = self._segments[0]
-        while t - seg.start >= seg.duration and len(self._segments) > 1:
-            self._segments.pop(0)
-            seg = self._segments[0]
-        guard = self.guard
+        del self._segments[: self._segment_at(t)]
         out = np.empty((4, N_LEGS))
-        at = t - seg.start
-        if at >= seg.duration:  # at rest on the last segment's end
-            out[0] = seg.end_theta
+        code, sign, ended = self._cycle_at(self._segments[0], t, out)
+        if ended:  # at rest on the last segment's end
             self._segments = []
+        self._p, self._v, self._a, pose = out
+        if code == 0:
+            self._pose = pose
+            self._sign = sign
+            return True
+        code = ConfigStatus(int(code))
+        self._event(EventKind.FAULT, None, code.reason, code)
+        log.error("setpoint at t = %.6f s failed the assembly check: %s", self.time, code.reason)
+        return False
+
+    def _segment_at(self, t: float) -> int:
+        """The index of the segment that time ``t`` [s] falls in (the last one after them all)."""
+        segments = self._segments
+        i = 0
+        while t - segments[i].start >= segments[i].duration and i < len(segments) - 1:
+            i += 1
+        return i
+
+    def _cycle_at(self, seg: _Segment, t: float, out: np.ndarray):
+        """The cycle kernel at time ``t`` [s] of ``seg`` into ``out`` (4, 6), from the current pose and sign:
+        ``(code, sign, ended)``, ``ended`` when ``t`` is past the segment (the state its end at rest)."""
+        at = t - seg.start
+        ended = at >= seg.duration
+        if ended:
+            out[0] = seg.end_theta
             at = -1.0
+        guard = self.guard
         code, sign = _kp.cycle(
             guard.platform.legs,
             seg.plan.prof,
@@ -283,15 +304,7 @@ class Motion:
             self._sign,
             out,
         )
-        self._p, self._v, self._a, pose = out
-        if code == 0:
-            self._pose = pose
-            self._sign = sign
-            return True
-        code = ConfigStatus(int(code))
-        self._event(EventKind.FAULT, None, code.reason, code)
-        log.error("setpoint at t = %.6f s failed the assembly check: %s", self.time, code.reason)
-        return False
+        return code, sign, ended
 
     def _make_setpoint(self, assembled: bool) -> Setpoint:
         # The state arrays are replaced, never written, after this: views are safe.
