@@ -274,6 +274,9 @@ class _Run:
                 self.drive.target_accepted(self)
         elif verdict.status == TargetStatus.DEFERRED:
             self.deferred += 1
+        elif verdict.status == TargetStatus.CHECKING:  # its ACTIVATED, REJECTED or SUPERSEDED event counts it
+            if self.drive is not None:
+                self.drive.target_accepted(self)
         else:
             self.rejected[verdict.cause.label] += 1
         self._drain_events()

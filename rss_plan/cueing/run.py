@@ -274,7 +274,7 @@ class CueSession:
         verdict = self.s.submit_pose(n[:3], n[3:], tag="neutral")
         self.neutral_events.append((self.s.time, reason))
         self._event({"event": "neutral", "reason": reason})
-        if not verdict.accepted and verdict.status != TargetStatus.DEFERRED:
+        if verdict.status == TargetStatus.REJECTED:
             self.s.stop()  # cannot happen for a feasible neutral pose; brake rather than wander
         self._drain()
 

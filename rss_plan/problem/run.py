@@ -213,8 +213,9 @@ def streamer_arguments(problem: Problem, **overrides) -> tuple[Platform, MotionL
         The problem's drive limits.
     keywords : dict
         ``period`` [s], ``target_timeout`` [s], ``start`` and ``guard`` (a
-        :class:`~rss_plan.planning.streaming.StreamGuard`), ``torque`` (a ``TorqueLimits``) with the
-        torque guard, then ``overrides``.
+        :class:`~rss_plan.planning.streaming.StreamGuard`), ``samples_per_cycle`` where
+        ``[stream]`` gives it, ``torque`` (a ``TorqueLimits``) with the torque guard, then
+        ``overrides``.
 
     Raises
     ------
@@ -254,6 +255,8 @@ def streamer_arguments(problem: Problem, **overrides) -> tuple[Platform, MotionL
         "start": spec.initial_pose,
         "guard": guard,
     }
+    if spec.samples_per_cycle is not None:
+        kwargs["samples_per_cycle"] = spec.samples_per_cycle
     if spec.torque_guard:
         if problem.torque is None or not problem.torque.limited:
             where = problem.source if problem.source is not None else "<problem>"

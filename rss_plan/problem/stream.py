@@ -23,6 +23,7 @@ TIMEOUT_S = (1.0e-3, 1.0e6)
 CHECK_STEP_DEG = (0.01, 10.0)
 MARGIN_DEG = 45.0
 POSITION_MM = 1.0e5
+SAMPLES_PER_CYCLE_MAX = 10**6
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,6 +52,10 @@ class StreamSpec:
         setpoints in drive units (see :mod:`rss_plan.platform.drive_map`).
     torque_guard : bool
         Refuse plans whose drive torques would exceed ``[limits] torque`` (needs ``[dynamics]``).
+    samples_per_cycle : int or None
+        The streamer's real-time mode (:mod:`rss_plan.planning.streaming.deferred`): a target's plans
+        are checked in the cycles after its submission, this many samples a cycle; None (the
+        default): in the cycle of its submission.
     """
 
     target_timeout_s: float = 0.5
@@ -60,6 +65,7 @@ class StreamSpec:
     min_platform_margin: float | None = None
     drive_map: DriveMap | None = None
     torque_guard: bool = False
+    samples_per_cycle: int | None = None
 
 
 def read_stream(t: TableReader, drives: DriveMap | None = None) -> StreamSpec:
@@ -134,6 +140,11 @@ def read_stream(t: TableReader, drives: DriveMap | None = None) -> StreamSpec:
         ),
         drive_map=drives,
         torque_guard=t.boolean("torque_guard", False),
+        samples_per_cycle=(
+            t.count("samples_per_cycle", 0, lo=1, hi=SAMPLES_PER_CYCLE_MAX)
+            if t.has("samples_per_cycle")
+            else None
+        ),
     )
     if spec.min_platform_margin is not None and spec.min_platform_margin >= 1.0:
         raise t.error("platform_margin", f"must be below 1, got {spec.min_platform_margin}")

@@ -43,6 +43,8 @@ class TargetStatus(enum.IntEnum):
     ACCEPTED = 0  # the motion now goes toward it
     DEFERRED = 1  # valid, but it cannot be approached safely yet; retried
     REJECTED = 2  # refused, with its reason; motion goes on as before
+    CHECKING = 3  # valid where it is; its plans are checked in the next cycles (samples_per_cycle), and an
+    # ACTIVATED, REJECTED or SUPERSEDED event tells the outcome
 
 
 class ConfigStatus(enum.IntEnum):
@@ -152,9 +154,9 @@ class StopReason(str, enum.Enum):
 class EventKind(str, enum.Enum):
     """What a :class:`StreamEvent` reports (the value is its name in the stream output)."""
 
-    ACTIVATED = "activated"  # a deferred target became the active one
-    REJECTED = "rejected"  # a deferred target was dropped
-    SUPERSEDED = "superseded"  # a deferred target was replaced by a newer one
+    ACTIVATED = "activated"  # a deferred (or checked) target became the active one
+    REJECTED = "rejected"  # a deferred (or checked) target was dropped
+    SUPERSEDED = "superseded"  # a deferred (or waiting) target was replaced by a newer one
     STOPPING = "stopping"  # a brake began (reason: a StopReason)
     STOPPED = "stopped"  # at rest after it
     RESUMED = "resumed"

@@ -21,6 +21,7 @@ from ...dynamics.limits import TORQUE_KEYWORDS
 from ...kinematics.poses import _check_proper  # the proper-rotation test of ik's pose batches
 from ...platform.geometry import N_LEGS, MotionLimits, Platform, require_platform
 from .backend import Backend
+from .deferred import DeferredMotion
 from .events import Refusal, RejectReason, Setpoint, StreamEvent, StreamStatus, TargetStatus, Verdict
 from .guard import Guard, Target
 from .motion import Motion
@@ -64,12 +65,25 @@ class Streamer:
         for never.
     retry_cycles : int
         A deferred target is retried every this many cycles (and at rest).
+    samples_per_cycle : int, optional
+        The real-time mode (:mod:`.deferred`). By default (None) a target's
+        plans are made and checked in the cycle of its submission, and the
+        verdict says whether it was accepted; such a cycle costs what the
+        plans cost (with the torque guard, up to a millisecond). With a
+        number, the submission checks the target where it is (a target
+        refused there is still REJECTED at once) and answers ``CHECKING``;
+        its plans are made and checked in the cycles that follow, one piece
+        of work a cycle (one ruckig plan, its packing, or this many samples
+        of its check), and the motion switches onto them a few cycles after
+        the submission. Its outcome is an ``ACTIVATED``, ``REJECTED`` or
+        ``SUPERSEDED`` event (:meth:`pop_events`). 16 keeps a cycle within
+        about 100 us of CPU time with the torque guard.
 
     Raises
     ------
     ValueError
-        A period outside :data:`PERIOD_RANGE`, a retry_cycles that is not an
-        integer from 1 to 10**6, a non-positive target_timeout, limits that
+        A period outside :data:`PERIOD_RANGE`, a retry_cycles or
+        samples_per_cycle that is not an integer from 1 to 10**6, a non-positive target_timeout, limits that
         are not finite, or a start that is out of range or does not assemble.
     TypeError
         ``platform`` that is not a :class:`Platform`, ``limits`` not
@@ -109,8 +123,11 @@ class Streamer:
         torque: TorqueLimits | None = None,
         target_timeout: float = math.inf,
         retry_cycles: int = 10,
+        samples_per_cycle: int | None = None,
     ):
         _check_arguments(platform, limits, period, target_timeout, retry_cycles)
+        if samples_per_cycle is not None:
+            samples_per_cycle = count(samples_per_cycle, "samples_per_cycle", lo=1, hi=_MAX_RETRY_CYCLES)
         guard = StreamGuard() if guard is None else guard
         if not isinstance(guard, StreamGuard):
             raise TypeError(f"expected guard as a StreamGuard(...), got {type(guard).__name__}")
@@ -129,7 +146,12 @@ class Streamer:
         )
         self._guard.torque = _torque_guard(platform, torque)
         start = self._initial(StartState.of(start))
-        self._motion = Motion(self._guard, self.period, start, float(target_timeout), retry_cycles)
+        self.samples_per_cycle = samples_per_cycle
+        motion_args = (self._guard, self.period, start, float(target_timeout), retry_cycles)
+        if samples_per_cycle is None:
+            self._motion = Motion(*motion_args)
+        else:
+            self._motion = DeferredMotion(*motion_args, samples_per_cycle=samples_per_cycle)
 
     # ------------------------------------------------------------ construction
     @classmethod
@@ -191,8 +213,9 @@ class Streamer:
 
     @property
     def pending(self) -> bool:
-        """A deferred target waits."""
-        return self._motion.pending is not None
+        """A deferred target waits (or, with ``samples_per_cycle``, a target is being checked or waits for
+        it)."""
+        return self._motion.pending is not None or getattr(self._motion, "waiting", False)
 
     @property
     def drive_range(self) -> np.ndarray:
@@ -231,7 +254,8 @@ class Streamer:
         Returns
         -------
         Verdict
-            ACCEPTED, DEFERRED or REJECTED with the reason. A rejected target
+            ACCEPTED, DEFERRED or REJECTED with the reason (with
+            ``samples_per_cycle``: CHECKING or REJECTED). A rejected target
             changes nothing.
 
         Raises
