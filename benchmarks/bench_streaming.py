@@ -22,6 +22,7 @@ often preempted, and the p99 of wall time then measures the machine's load.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import time
 from pathlib import Path
@@ -31,7 +32,7 @@ import ruckig
 from _bench import Row
 
 from rss_plan import MotionLimits, Platform, TorqueLimits, ik, jacobian
-from rss_plan.planning.streaming import Streamer
+from rss_plan.planning.streaming import EventKind, Streamer
 from rss_plan.problem import load_problem
 
 PAYLOAD = Path(__file__).resolve().parents[1] / "problems" / "payload_spiral.toml"
@@ -123,7 +124,6 @@ def run(quick: bool = False) -> list[Row]:
             float(np.percentile(wall, 99)),
             float(np.percentile(base, 99)),
             "us",
-            "<= 100 us",
         ),
         Row("stream cycle, max", float(wall.max()), float(base.max()), "us"),
         Row(
@@ -144,24 +144,32 @@ def run(quick: bool = False) -> list[Row]:
     return rows
 
 
+#: The payload rows' real-time mode: samples of a plan's check a cycle (``Streamer(samples_per_cycle=)``).
+SAMPLES_PER_CYCLE = 6
+
+
 def _payload_cycles(problem, targets, cycles, **overrides):
     """CPU time of each cycle [us] of ``Streamer.from_problem(problem)`` on the stream, whether it had a
-    target, refusals."""
+    target, and the outcomes of the targets (refused at once or later, activated later, superseded)."""
     s = Streamer.from_problem(problem, start=[0, 0, 250, 0, 0, 0], **overrides)
     cost = np.empty(cycles)
     new = np.zeros(cycles, dtype=bool)
-    refused = j = 0
+    outcomes = collections.Counter()
+    j = 0
     clock = time.thread_time_ns
     for k in range(cycles):
         t0 = clock()
         while j < len(targets) and targets[j][0] == k:
             _, pos, rpy, vel = targets[j]
-            refused += not s.submit_pose(pos, rpy, velocity=vel).accepted
+            outcomes[s.submit_pose(pos, rpy, velocity=vel).status.name.lower()] += 1
             new[k] = True
             j += 1
         s.step()
         cost[k] = clock() - t0
-    return cost / 1e3, new, refused
+        for e in s.pop_events():  # (outside the cycle's time: the caller's reporting)
+            if e.kind in (EventKind.ACTIVATED, EventKind.REJECTED, EventKind.SUPERSEDED):
+                outcomes[e.kind.value] += 1
+    return cost / 1e3, new, outcomes
 
 
 def payload_stream_rows(cycles: int = 6000) -> list[Row]:
@@ -170,32 +178,56 @@ def payload_stream_rows(cycles: int = 6000) -> list[Row]:
 
     100 Hz targets along the Lissajous figure with a burst each second, as
     above; every guard on (range, assembly, singularity margins, torque).
-    The baseline is the same stream with the torque guard off, same run.
-    CPU time per cycle (``time.thread_time_ns``); each figure is the median of
-    three runs.
+    The baseline is the same stream with the torque guard off, same run. In
+    the real-time mode (``samples_per_cycle``) the plans of a target are
+    checked in the cycles after its submission; in the default mode, in the
+    cycle of its submission. CPU time per cycle (``time.thread_time_ns``);
+    each figure is the median of three runs.
     """
     problem = load_problem(PAYLOAD)
     problem = dataclasses.replace(problem, stream=dataclasses.replace(problem.stream, torque_guard=True))
     targets = _targets(cycles)
-    _payload_cycles(problem, targets[:60], 600)  # compile and warm up
-    _payload_cycles(problem, targets[:60], 600, torque=None)
-    on = [_payload_cycles(problem, targets, cycles) for _ in range(3)]
-    off = [_payload_cycles(problem, targets, cycles, torque=None) for _ in range(3)]
-
-    def fig(runs, f):
-        return float(np.median([f(c, n) for c, n, _ in runs]))
-
+    total = sum(1 for k, *_ in targets if k < cycles)
     p99 = lambda c, n: np.percentile(c, 99)
     p99_new = lambda c, n: np.percentile(c[n], 99)
     worst = lambda c, n: c.max()
-    refused = on[0][2]
-    total = sum(1 for k, *_ in targets if k < cycles)
-    where = f"payload stream, torque guard on ({refused}/{total} refused)"
-    return [
-        Row(f"{where}: cycle p99 (CPU)", fig(on, p99), fig(off, p99), "us", "<= 100 us; baseline: guard off"),
-        Row(f"{where}: new-target cycle p99 (CPU)", fig(on, p99_new), fig(off, p99_new), "us", "<= 300 us"),
-        Row(f"{where}: worst cycle of {cycles} (CPU)", fig(on, worst), fig(off, worst), "us", "<= 500 us"),
-    ]
+    rows = []
+    for mode, kwargs in (("real-time mode", {"samples_per_cycle": SAMPLES_PER_CYCLE}), ("default mode", {})):
+        _payload_cycles(problem, targets[:60], 600, **kwargs)  # compile and warm up
+        _payload_cycles(problem, targets[:60], 600, torque=None, **kwargs)
+        on = [_payload_cycles(problem, targets, cycles, **kwargs) for _ in range(3)]
+        off = [_payload_cycles(problem, targets, cycles, torque=None, **kwargs) for _ in range(3)]
+
+        def fig(runs, f):
+            return float(np.median([f(c, n) for c, n, _ in runs]))
+
+        told = ", ".join(f"{v} {k}" for k, v in sorted(on[0][2].items()) if k != "checking")
+        where = f"payload stream, torque guard on, {mode} ({total} targets: {told})"
+        target = mode == "real-time mode"
+        rows += [
+            Row(
+                f"{where}: cycle p99 (CPU)",
+                fig(on, p99),
+                fig(off, p99),
+                "us",
+                "<= 100 us; baseline: guard off" if target else "baseline: guard off",
+            ),
+            Row(
+                f"{where}: new-target cycle p99 (CPU)",
+                fig(on, p99_new),
+                fig(off, p99_new),
+                "us",
+                "<= 300 us" * target,
+            ),
+            Row(
+                f"{where}: worst cycle of {cycles} (CPU)",
+                fig(on, worst),
+                fig(off, worst),
+                "us",
+                "<= 500 us" * target,
+            ),
+        ]
+    return rows
 
 
 def _torque_guard_rows(platform, limits, targets, cycles, with_target) -> list[Row]:
