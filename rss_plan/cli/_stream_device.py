@@ -57,6 +57,7 @@ class DeviceDrive:
         self.park_pose = np.asarray(park_pose, dtype=float)
         self.start_pose = None if start_pose is None else np.asarray(start_pose, dtype=float)
         self.park_due = False
+        self._refused_moves: dict[str, str] = {}  # "start" or "park": why the streamer refused it
         self.parked = False
         self.note = ""  # what happened to the park, for the summary
         self.refused = False  # the start move was refused: nothing moves, no park either
@@ -110,6 +111,9 @@ class DeviceDrive:
     def on_event(self, run, event) -> None:
         if event.kind == EventKind.STOPPING and event.reason == StopReason.TIMEOUT.value:
             self.park_due = True
+        if event.kind == EventKind.REJECTED and event.tag in ("start", "park"):
+            # (the streamer's real-time mode refuses a start or park move after its submission)
+            self._refused_moves[event.tag] = event.reason
 
     def target_accepted(self, run) -> None:
         """A new target (after a park: the stream's target timeout applies again)."""
@@ -149,6 +153,12 @@ class DeviceDrive:
             )
         while not run.finished():
             run.step()
+        if "start" in self._refused_moves:
+            self.refused = True
+            raise DeviceFailed(
+                f"{self.where}: refusing to start: no safe move from the drives' position to the initial "
+                f"pose ({self._refused_moves['start']})"
+            )
         run.s.target_timeout = timeout
         run.t0 = run.s.time
         run._event("started", reason="at the initial pose: the stream's t = 0 is now")
@@ -160,6 +170,7 @@ class DeviceDrive:
         run.s.target_timeout = math.inf
         run.s.resume()  # after a stop request: the park is a target like any other
         p = self.park_pose
+        self._refused_moves.pop("park", None)
         verdict = run.s.submit_pose(p[:3], p[3:], tag="park")
         run._drain_events()
         if verdict.status == TargetStatus.REJECTED:
@@ -186,6 +197,11 @@ class DeviceDrive:
                 if run.finished() or self.link.failed:
                     break
                 run.step()
+            if "park" in self._refused_moves:  # refused after its submission (the real-time mode)
+                reason = self._refused_moves["park"]
+                self.note = f"the park pose was refused ({reason}); stopped where the stop ended"
+                run._event("park_refused", reason=reason)
+                return
             if not self.link.failed:
                 self._last_frame()
             if not self.link.failed:

@@ -163,13 +163,14 @@ class _Run:
 
     def _drain_events(self) -> None:
         for e in self.s.pop_events():
-            if e.kind == EventKind.REJECTED:
+            line = isinstance(e.tag, int)  # an input line's outcome (not a device's "start" or "park")
+            if e.kind == EventKind.REJECTED and line:
                 self.rejected[e.cause.label] += 1
-            elif e.kind == EventKind.ACTIVATED:
+            elif e.kind == EventKind.ACTIVATED and line:
                 self.activated += 1
                 self.accepted += 1
                 self.last_accepted_line = e.tag
-            elif e.kind == EventKind.SUPERSEDED:
+            elif e.kind == EventKind.SUPERSEDED and line:
                 self.superseded += 1
             elif e.kind == EventKind.STOPPING:
                 self.stops[e.reason] += 1

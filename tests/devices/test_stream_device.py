@@ -355,3 +355,22 @@ def test_a_target_timeout_parks_a_rig_at_rest_on_its_target(tmp_path, emulator):
     parking = next(o for o in events if o["event"] == "parking")
     assert parking["reason"] == "no target came for the target timeout"
     assert kinds[-1] == "parked"
+
+
+def test_the_real_time_mode_drives_the_rig_and_parks(tmp_path, emulator):
+    """``[stream] samples_per_cycle``: each target checked over the cycles after it, the wire as before."""
+    problem = _problem(tmp_path, emulator)
+    problem.write_text(problem.read_text().replace("[stream]\n", "[stream]\nsamples_per_cycle = 4\n", 1))
+    assert load_problem(problem).stream.samples_per_cycle == 4
+    log = tmp_path / "log.jsonl"
+    r = _run(problem, _targets(tmp_path), log, "--commands")
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
+    setpoints, sent, events = _log(log)
+    time.sleep(0.05)
+    frames = emulator.frames(range(6))
+    assert len(frames) == len(sent) > 30 and [f[1] for f in frames] == [s["command"] for s in sent]
+    kinds = [e["event"] for e in events]
+    assert kinds[0] == "start" and kinds.count("activated") >= 10 and kinds[-1] == "parked"
+    assert "21 lines read: " in r.stderr and "unaccounted" not in r.stderr, r.stderr  # the start and park
+    # moves are not input lines
+    np.testing.assert_allclose(frames[-1][1], _commands_at(problem, INITIAL), atol=0.25)
