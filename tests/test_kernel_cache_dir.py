@@ -14,37 +14,27 @@ import tempfile
 from pathlib import Path
 
 import pytest
+from _kernel_probe import COUNT_COMPILES
 
 import rss_plan
 from rss_plan import _kernels
 
 # Counts the rss_plan kernels numba compiles (a cache load is no compilation) while one pose's IK runs.
-PROBE = """
+PROBE = (
+    """
 import sys
 if sys.argv[2] == "numba-first":
     import numba
 import rss_plan
 assert rss_plan.__file__.startswith(sys.argv[1]), rss_plan.__file__
-from numba.core import event
-
-compiled = []
-
-
-class Count(event.Listener):
-    def on_start(self, e):
-        if e.data["dispatcher"].py_func.__module__.startswith("rss_plan."):
-            compiled.append(e.data["dispatcher"].py_func.__qualname__)
-
-    def on_end(self, e):
-        pass
-
-
-event.register("numba:compile", Count())
-from rss_plan import Platform, ik
+"""
+    + COUNT_COMPILES
+    + """from rss_plan import Platform, ik
 
 assert ik(Platform.paper(), [0.0, 0.0, 250.0]).feasible.all()
 print(len(compiled))
 """
+)
 
 
 def _blocked(path: Path) -> Path:

@@ -30,14 +30,16 @@ argument that other callers pass as a variable is never a literal (a
 literal compiles the callee once more: ``plan.FK_MAX_ITER``).
 
 Where the compiled code is cached. numba writes it beside the source, into
-``rss_plan/_kernels/__pycache__``. Where that folder cannot be written (a
+``rss_plan/_kernels/__pycache__``; a wheel carries the kernels compiled
+there when it was built (``_build/backend.py``, :mod:`.warm`). Where that folder cannot be written (a
 read-only site-packages, a system package) and ``NUMBA_CACHE_DIR`` is not set,
 importing this package sets ``NUMBA_CACHE_DIR`` to :data:`USER_CACHE_DIR` (or,
 when that cannot be written either, a folder in the temporary directory), so
 that a second process loads what the first compiled. (numba's own fallback,
 ``~/.cache/numba``, covers the first case, but with no writable home folder it
 refuses every ``cache=True`` function: the first computation raised
-``RuntimeError: cannot cache function``.) The variable is numba's, so
+``RuntimeError: cannot cache function``.) The kernels the wheel carries are
+copied there first (:func:`seed_cache`), so that they are not compiled again. The variable is numba's, so
 numba-compiled code of other packages in the process, and of child
 processes, is cached there too.
 
@@ -88,13 +90,57 @@ def _cache_dir(in_tree: str, user_dir: str) -> str | None:
 
 
 def _use_cache_dir() -> None:
-    folder = _cache_dir(_os.path.join(_os.path.dirname(__file__), "__pycache__"), USER_CACHE_DIR)
+    here = _os.path.dirname(_os.path.abspath(__file__))
+    folder = _cache_dir(_os.path.join(here, "__pycache__"), USER_CACHE_DIR)
     if folder is None:
         return
     _os.environ["NUMBA_CACHE_DIR"] = folder
     config = _sys.modules.get("numba.core.config")
     if config is not None:  # numba imported already: it read the environment then
         config.CACHE_DIR = folder
+    seed_cache(here, folder)
+
+
+def numba_cache_folder(package_dir: str, cache_dir: str) -> str:
+    """The folder numba caches the kernels of ``package_dir`` in under ``NUMBA_CACHE_DIR`` = ``cache_dir``:
+    its ``_CacheLocator.get_suitable_cache_subpath`` (the folder's name and the SHA-1 of its path)."""
+    import hashlib
+
+    return _os.path.join(
+        cache_dir, _os.path.basename(package_dir) + "_" + hashlib.sha1(package_dir.encode()).hexdigest()
+    )
+
+
+def seed_cache(package_dir: str, cache_dir: str) -> int:
+    """Copy the compiled kernels a wheel carries (``package_dir/__pycache__``, ``_build/backend.py``) that are
+    not in the kernel cache ``cache_dir`` yet into it; returns how many.
+
+    For an installation numba cannot write (a read-only site-packages): numba
+    then reads and writes the cache in ``cache_dir`` only, and would compile
+    what the wheel carries. A file already there is kept (it may hold more).
+    Nothing is raised: a cache that cannot be filled compiles on first use.
+    """
+    import shutil
+
+    shipped = _os.path.join(package_dir, "__pycache__")
+    try:
+        names = [n for n in _os.listdir(shipped) if n.endswith((".nbi", ".nbc"))]
+    except OSError:
+        return 0
+    if not names:
+        return 0
+    target = numba_cache_folder(package_dir, cache_dir)
+    copied = 0
+    try:
+        _os.makedirs(target, exist_ok=True)
+        for name in names:
+            dest = _os.path.join(target, name)
+            if not _os.path.exists(dest):
+                shutil.copyfile(_os.path.join(shipped, name), dest)
+                copied += 1
+    except OSError:
+        pass
+    return copied
 
 
 _use_cache_dir()
