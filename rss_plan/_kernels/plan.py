@@ -114,18 +114,36 @@ def _pieces(prof, duration, t, p, p_prev, bow, step):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def samples(prof, duration, start, coarse_h, bow, step):
-    """The assembly check's sample times (n,) and drive angles (n, 6), the rule of ``Backend.samples``."""
+def _row_count(prof, duration, start, coarse_h, bow, step):
+    """How many samples :func:`samples` gives (its first pass)."""
     n_coarse = max(1, int(math.ceil(duration / coarse_h - 1e-9)))
     big_h = duration / n_coarse
     p_prev = start.copy()
     p = np.empty(6)
-    # first pass: how many
     count = 0
     for j in range(1, n_coarse + 1):
         t = duration if j == n_coarse else j * big_h
         count += _pieces(prof, duration, t, p, p_prev, bow, step)
         _k.copy_into(p_prev, p)
+    return count
+
+
+@numba.njit(cache=True, error_model="numpy")
+def check_size(prof, duration, start, grid, torque):
+    """At most how many samples :func:`verify` walks (chain rows, and with ``torque`` torque samples: the
+    rows' and the phase switches')."""
+    rows = _row_count(prof, duration, start, grid[0], grid[1], grid[2])
+    return rows + (rows + _switches(prof, duration).shape[0] if torque else 0)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def samples(prof, duration, start, coarse_h, bow, step):
+    """The assembly check's sample times (n,) and drive angles (n, 6), the rule of ``Backend.samples``."""
+    n_coarse = max(1, int(math.ceil(duration / coarse_h - 1e-9)))
+    big_h = duration / n_coarse
+    count = _row_count(prof, duration, start, coarse_h, bow, step)
+    p_prev = start.copy()
+    p = np.empty(6)
     times = np.empty(count)
     thetas = np.empty((count, 6))
     _k.copy_into(p_prev, start)
@@ -145,6 +163,69 @@ def samples(prof, duration, start, coarse_h, bow, step):
         t_prev = t
         _k.copy_into(p_prev, p)
     return times, thetas
+
+
+@numba.njit(cache=True, inline="always")
+def _velocity_roots(v0, a0, j, length, roots):
+    """Times in (0, length) where v0 + a0 t + j t^2 / 2 = 0 into ``roots`` (2,); returns their count."""
+    n = 0
+    if j == 0.0:
+        if a0 != 0.0:
+            t = -v0 / a0
+            if 0.0 < t < length:
+                roots[0] = t
+                n = 1
+        return n
+    disc = a0 * a0 - 2.0 * j * v0
+    if disc < 0.0:
+        return 0
+    sq = math.sqrt(disc)
+    for t in ((-a0 - sq) / j, (-a0 + sq) / j):
+        if 0.0 < t < length:
+            roots[n] = t
+            n += 1
+    return n
+
+
+@numba.njit(cache=True, error_model="numpy")
+def extrema(prof, duration, out):
+    """Each drive's smallest and largest position over the plan, ``out`` (6, 2), as :func:`drive_state` gives
+    them (the setpoints' own formula): at the plan's ends, at every phase switch (brake pre-profile, profile,
+    and where a drive's profile ends before the plan does) and wherever a phase's velocity crosses zero."""
+    roots = np.empty(2)
+    for d in range(6):
+        lo = hi = drive_state(prof, d, duration, 0.0)[0]
+        end = drive_state(prof, d, duration, duration)[0]
+        lo, hi = min(lo, end), max(hi, end)
+        start = 0.0
+        # the brake pre-profile's two phases, the profile's seven, then the rest of the plan (its last state)
+        for q in range(10):
+            if q < 2:
+                length, v0, a0, j = (
+                    prof[d, PR_BT + q],
+                    prof[d, PR_BV + q],
+                    prof[d, PR_BA + q],
+                    prof[d, PR_BJ + q],
+                )
+                if prof[d, PR_BD] <= 0.0:
+                    continue
+            elif q < 9:
+                i = q - 2
+                length, v0, a0, j = prof[d, PR_T + i], prof[d, PR_V + i], prof[d, PR_A + i], prof[d, PR_J + i]
+            else:
+                length, v0, a0, j = duration - start, prof[d, PR_V + 7], prof[d, PR_A + 7], 0.0
+            if start >= duration:
+                break
+            if start > 0.0:
+                p = drive_state(prof, d, duration, start)[0]
+                lo, hi = min(lo, p), max(hi, p)
+            for r in range(_velocity_roots(v0, a0, j, length, roots)):
+                t = start + roots[r]
+                if t < duration:
+                    p = drive_state(prof, d, duration, t)[0]
+                    lo, hi = min(lo, p), max(hi, p)
+            start += length
+        out[d, 0], out[d, 1] = lo, hi
 
 
 @numba.njit(cache=True, error_model="numpy")

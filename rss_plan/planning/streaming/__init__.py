@@ -14,7 +14,7 @@ then exactly the ones wanted, and the mechanism is the guard's business
 over the whole workspace).
 
 *Every plan is verified before a single setpoint of it is sent* (``guard``):
-its exact position extrema lie inside the drive range (an overshooting
+its exact position extrema (the setpoints' own, from the profiles) lie inside the drive range (an overshooting
 candidate is retried with per-drive time-optimal profiles, else *deferred*),
 and drive configurations sampled along it, about ``check_step / 2`` apart at
 most, assemble on the platform's branches by warm-started forward kinematics,

@@ -2,10 +2,10 @@
 
 It plans the six drive angles directly with the drives' own velocity,
 acceleration and jerk limits (time-optimal reaches and brakes to rest), and
-gives what the guard needs to verify a plan: exact position extrema and
-samples dense enough for the assembly check. Plans go out as ruckig
-``Trajectory`` objects, used elsewhere only through ``duration`` and
-``at_time``.
+gives what the guard needs to verify a plan: its profiles, packed for the
+plan kernels (which find its exact position extrema and its samples for the
+assembly check). Plans go out as ruckig ``Trajectory`` objects, used
+elsewhere only through ``duration``, ``at_time`` and those profiles.
 """
 
 from __future__ import annotations
@@ -100,11 +100,6 @@ class Backend:
         synchronised)."""
         sync = ruckig.Synchronization.Time if synchronized else ruckig.Synchronization.No
         return self._calculate(p, v, a, ruckig.ControlInterface.Velocity, None, self._zeros, sync)
-
-    @staticmethod
-    def extrema(trajectory) -> list[tuple[float, float, float, float]]:
-        """Per drive (min, time of min, max, time of max) of the positions along ``trajectory`` (exact)."""
-        return [(b.min, b.t_min, b.max, b.t_max) for b in trajectory.position_extrema]
 
     @staticmethod
     def packed(trajectory) -> np.ndarray:

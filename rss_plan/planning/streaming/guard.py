@@ -2,7 +2,7 @@
 
 A target is checked where it is (range, assembly on the platform's branches,
 singularity margins, velocity limit) and every candidate plan along the way
-(ruckig's exact position extrema against the range; forward kinematics of
+(the plan's exact position extrema against the range, from its profiles; forward kinematics of
 samples along it, each warm-started from the one before, with the compiled
 ``_kernels.chain``, and with the torque guard the drive torques, all in one
 walk of the plan in time order that stops at the first failing sample).
@@ -199,9 +199,9 @@ class PlanCheck(NamedTuple):
 class PlanWalk:
     """A plan's check in progress (:meth:`Guard.start_check`): its kernel state, parameters and outputs."""
 
-    __slots__ = ("guard", "torque_args", "params", "walk", "pose", "sign", "plan", "end_pose", "out")
+    __slots__ = ("guard", "torque_args", "params", "walk", "pose", "sign", "plan", "size", "end_pose", "out")
 
-    def __init__(self, guard, torque_args, params, walk, pose, sign, plan):
+    def __init__(self, guard, torque_args, params, walk, pose, sign, plan, size):
         self.guard = guard  # the TorqueGuard, or None for the assembly check only
         self.torque_args = torque_args
         self.params = params
@@ -209,6 +209,7 @@ class PlanWalk:
         self.pose = pose
         self.sign = sign
         self.plan = plan
+        self.size = size  # at most how many samples the check walks (rss_plan._kernels.plan.check_size)
         self.end_pose = np.empty(6)
         self.out = np.empty(8)
 
@@ -273,6 +274,7 @@ class Guard:
             a.setflags(write=False)
         self._grid = np.array([backend.coarse_step, backend.bow, backend.check_step])
         self._end_pose = np.empty(6)
+        self._extrema = np.empty((N_LEGS, 2))
         # the per-cycle check of a setpoint: one configuration, to fk's tolerance, from the last pose
         self.cycle_params = self._params.copy()
         self.cycle_params[_kc.P_MAX_ITER] = 30
@@ -377,11 +379,17 @@ class Guard:
         return self._finish(theta, omega, pose, sign, tag)
 
     # -------------------------------------------------------------------- plans
-    def range_violation(self, trajectory) -> str | None:
-        """Where ``trajectory`` leaves the drive range (``None`` if it does not), from its exact extrema."""
-        for i, ((low, _, high, _), lo, hi) in enumerate(
-            zip(self.backend.extrema(trajectory), self._lo_list, self._hi_list)
-        ):
+    def range_violation(self, plan: Plan) -> str | None:
+        """Where ``plan`` leaves the drive range (``None`` if it does not), from its exact extrema.
+
+        The extrema are the setpoints' own (:func:`rss_plan._kernels.plan.extrema`
+        on the packed profiles: at the phase switches and where a phase's
+        velocity crosses zero), not ruckig's ``position_extrema``: ruckig
+        0.19 reports some narrower than its own ``at_time`` (a velocity that
+        crosses zero in a phase without jerk), and 0 within those of a brake.
+        """
+        _kp.extrema(plan.prof, plan.duration, self._extrema)
+        for i, ((low, high), lo, hi) in enumerate(zip(self._extrema.tolist(), self._lo_list, self._hi_list)):
             if low < lo:
                 return f"drive {i + 1} would reach {low:.6g} rad < {self.lo[i]:.6g}"
             if high > hi:
@@ -449,10 +457,11 @@ class Guard:
         model, body, limit, no_load, _ = self._no_torque if guard is None else guard.kernel_args
         walk = np.empty(_kp.WALK_N)
         pose = kernel_input(pose)
-        _kp.walk_start(
-            plan.prof, plan.duration, np.array(start, dtype=float), pose, params, guard is not None, walk
-        )
-        return PlanWalk(guard, (model, body, limit, no_load), params, walk, pose, sign, plan)
+        start = np.array(start, dtype=float)
+        torque = guard is not None
+        _kp.walk_start(plan.prof, plan.duration, start, pose, params, torque, walk)
+        size = _kp.check_size(plan.prof, plan.duration, start, self._grid, torque)
+        return PlanWalk(guard, (model, body, limit, no_load), params, walk, pose, sign, plan, size)
 
     def check_steps(self, walk: PlanWalk, budget: int) -> PlanCheck | None:
         """Go on with ``walk`` for about ``budget`` samples (:func:`rss_plan._kernels.plan.walk_steps`): its
@@ -526,11 +535,11 @@ class Guard:
                 return None, Refusal(
                     RejectReason.PLAN_TOO_LONG, f"{trajectory.duration:.6g} s > {self.max_move:g} s"
                 )
-            out = self.range_violation(trajectory)
+            plan = self.plan(trajectory)
+            out = self.range_violation(plan)
             if out:
                 refusal = Refusal(RejectReason.PLAN_LEAVES_RANGE, out)
                 continue
-            plan = self.plan(trajectory)
             check = self.check_plan(plan, pose, sign, p, torque=True)
             if check.refusal is None:
                 return plan, None
@@ -550,7 +559,7 @@ class Guard:
         if isinstance(brake, Refusal):
             return None, brake.text
         plan = self.plan(brake)
-        out = self.range_violation(brake)
+        out = self.range_violation(plan)
         if out:
             return plan, f"it would leave the drive range: {out}"
         refusal = self.check_plan(plan, target.pose, target.sign, target.theta, torque=True).refusal
@@ -566,9 +575,9 @@ class Guard:
             trajectory = self.backend.brake(p, v, a, synchronized=synchronized)
             if isinstance(trajectory, Refusal):
                 continue
-            out = self.range_violation(trajectory)
+            plan = self.plan(trajectory)
+            out = self.range_violation(plan)
             if out is None:
-                plan = self.plan(trajectory)
                 refusal = self.check_plan(plan, pose, sign, p).refusal
                 if refusal is None:
                     return plan

@@ -137,3 +137,21 @@ def test_verify_walks_the_samples_as_the_chain_does_and_stops_at_the_first_that_
             assert np.array_equal(end, poses[-1])
         outcomes.add(bad >= 0)
     assert outcomes == {True, False}  # both a refusal part way and a plan that passes
+
+
+def test_the_extrema_are_those_of_the_setpoints_formula_and_ruckigs_at_time(plans):
+    """At least as wide as a dense sampling of the plan, and attained to rounding (ruckig's own
+    ``position_extrema`` is narrower for some of these plans and reports 0 within a brake's)."""
+    backend, items = plans
+    out = np.empty((6, 2))
+    for _, plan in items:
+        prof = backend.packed(plan)
+        _kp.extrema(prof, plan.duration, out)
+        ts = np.linspace(0.0, plan.duration, 4001)
+        dense = np.array([plan.at_time(float(t))[0] for t in ts])
+        assert (out[:, 0] <= dense.min(axis=0) + 1e-12).all() and (
+            out[:, 1] >= dense.max(axis=0) - 1e-12
+        ).all()
+        # the sampling's own extrema are within a quadratic of the sample spacing of the exact ones
+        gap = 0.5 * 20.0 * (plan.duration / 4000) ** 2 + 1e-12
+        assert (out[:, 0] >= dense.min(axis=0) - gap).all() and (out[:, 1] <= dense.max(axis=0) + gap).all()

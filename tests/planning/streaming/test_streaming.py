@@ -917,3 +917,34 @@ def test_a_huge_finite_pose_is_unreachable_not_non_finite():
     v = s.submit_pose([1e308, 1e308, 250.0], [0.0, 0.0, 0.0])
     assert v.status is TargetStatus.REJECTED and v.cause is RejectReason.UNREACHABLE
     assert s.submit_pose([math.nan, 0.0, 250.0], [0.0, 0.0, 0.0]).cause is RejectReason.NON_FINITE
+
+
+@pytest.mark.parametrize("samples_per_cycle", [None, 6])
+def test_a_plan_that_overshoots_the_range_between_its_switches_is_refused(samples_per_cycle):
+    """A velocity through zero in a phase without jerk: ruckig 0.19's position_extrema missed this overshoot
+    (-1.0439 rad reported, -1.0689 rad reached, against -1.0472) and the plan was accepted."""
+    lo = np.radians(-60.0)
+    platform = Platform.paper().with_drive_limits(np.tile([lo, -lo], (6, 1)))
+    s = Streamer(platform, LIMITS, start=[0, 0, 250, 0, 0, 0], samples_per_cycle=samples_per_cycle)
+    verdict = s.submit_theta(np.full(6, lo + 0.07), omega=np.full(6, 1.5), tag="t")
+    sps = [s.step() for _ in range(400)]
+    rejected = [e for e in s.pop_events() if e.kind == EventKind.REJECTED]
+    refusal = verdict if samples_per_cycle is None else rejected[0]
+    assert refusal.cause == RejectReason.PLAN_LEAVES_RANGE
+    assert "drive 1 would reach -1.0688" in refusal.reason
+    assert all(sp.status == StreamStatus.IDLE for sp in sps)
+
+
+@pytest.mark.parametrize("samples_per_cycle", [None, 6])
+def test_a_stop_brakes_on_a_drive_range_that_excludes_zero(samples_per_cycle):
+    """ruckig reports 0 among a velocity-interface brake's extrema: every brake was refused there."""
+    platform = Platform.paper().with_drive_limits(np.tile([-1.2, -0.2], (6, 1)))
+    s = Streamer(platform, LIMITS, start=[0, 0, 250, 0, 0, 0], samples_per_cycle=samples_per_cycle)
+    s.submit_pose([0.0, 0.0, 266.0])
+    for _ in range(60):
+        s.step()
+    s.stop()
+    sps = run_until_rest(s)
+    assert s.status == StreamStatus.STOPPED and len(sps) < 200
+    assert s.setpoint.position[2] < 262.0  # braked short of the target (266 mm)
+    assert_setpoints_ok(platform, LIMITS, sps)
