@@ -64,7 +64,6 @@ def _zone(platform) -> None:
 
 def _check(platform) -> None:
     from rss_plan import HelixPath, check_path
-
     from rss_plan.kinematics.singularity import platform_margin
 
     check_path(platform, HelixPath(30.0, 0.4, 1.5, 225.0, 1.0, 5.0), singularity_margin=0.01)

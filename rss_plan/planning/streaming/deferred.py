@@ -18,8 +18,13 @@ control cycle:
    the target instead", an ``ADJUSTED`` event) and its reach is planned again;
 3. at the switch cycle the motion goes on with the verified reach and brake
    (an ``ACTIVATED`` event). When the checks are not done by then, the reach
-   is planned again from a later switch cycle (the lead doubles; a target
-   that is done in time sets the lead to the cycles it took, and two more).
+   is planned again from a later switch cycle: at once when the check's
+   size (``rss_plan._kernels.plan.check_size``) shows it cannot be done in
+   time, else when the switch cycle comes (its lead doubles). A new
+   target's lead is the median of what the last five reaches took from
+   their planning to verified, with (for a moving target) the median of
+   what the last five brakes took, and one cycle more; the target timeout
+   runs from its switch.
 
 The running motion is verified to its end (reach and brake), so the motion
 never runs on anything unchecked while a target waits. One target is worked
@@ -44,6 +49,7 @@ the torque guard and ``samples_per_cycle = 6``).
 
 from __future__ import annotations
 
+import collections
 import logging
 
 import numpy as np
@@ -54,13 +60,13 @@ from .events import EventKind, Refusal, RejectReason, StreamStatus, TargetStatus
 from .guard import Plan, PlanWalk, Target
 from .motion import Motion, _Segment
 
-__all__ = ["DeferredMotion", "FIRST_LEAD"]
+__all__ = ["DeferredMotion"]
 
 log = logging.getLogger(__name__)
 
-#: Cycles from a reach's planning to its switch at first; later the cycles the last target took, and one more.
-FIRST_LEAD = 8
-_MIN_LEAD = 3
+FIRST_REACH_CYCLES = 6
+FIRST_BRAKE_CYCLES = 6
+_KEPT = 5
 _MAX_LEAD = 1 << 20
 
 # What a job does next: plan the reach, pack half the drives' profiles, pack the other half, the range check
@@ -92,7 +98,9 @@ class _Job:
         "start",
         "planned_at",
         "planned",
-        "late",
+        "lead",
+        "sized",
+        "brake_began",
         "retry_at",
     )
 
@@ -114,7 +122,9 @@ class _Job:
         self.start = None  # the predicted state there: (p, v, a) arrays, pose, sign
         self.planned_at = 0
         self.planned = False  # a reach is planned for `switch` (being packed or checked, or verified)
-        self.late = False  # a reach was planned again: its checks were not done by its switch cycle
+        self.lead = 0  # cycles from the reach's planning to its switch (set by the motion)
+        self.sized = False  # its check's size was compared with the cycles left (_fits)
+        self.brake_began = 0
         self.retry_at = 0
 
     def _candidates(self) -> list[bool]:
@@ -141,7 +151,12 @@ class DeferredMotion(Motion):
     def __init__(self, *args, samples_per_cycle: int):
         super().__init__(*args)
         self.samples_per_cycle = samples_per_cycle
-        self.lead = FIRST_LEAD
+        # what the last targets' reaches (from planning to the end of their check, as its size bounds it)
+        # and brakes (to verified) took: a new target's lead is their medians (the brake's for a moving
+        # target only) and one more cycle; one that needs more is planned again once its check's size is
+        # known (_fits), a few cycles later
+        self._reach_cycles = collections.deque([FIRST_REACH_CYCLES], maxlen=_KEPT)
+        self._brake_cycles = collections.deque([FIRST_BRAKE_CYCLES], maxlen=_KEPT)
         self._job: _Job | None = None
         self._waiting: Target | None = None
         self._offered = False  # a target was submitted in this cycle
@@ -162,7 +177,7 @@ class DeferredMotion(Motion):
         if self._job is None or self._job.stage == _WAIT:
             if self._job is not None:
                 self._event(EventKind.SUPERSEDED, self._job.tag, "a newer target came")
-            self._job = _Job(target)
+            self._job = self._new_job(target)
         else:
             if self._waiting is not None:
                 self._event(EventKind.SUPERSEDED, self._waiting.tag, "a newer target came")
@@ -170,7 +185,21 @@ class DeferredMotion(Motion):
         return Verdict(TargetStatus.CHECKING, tag=tag, theta=target.theta)
 
     def _next_job(self) -> None:
-        self._job, self._waiting = (None if self._waiting is None else _Job(self._waiting)), None
+        self._job, self._waiting = (None if self._waiting is None else self._new_job(self._waiting)), None
+
+    def _new_job(self, target: Target) -> _Job:
+        job = _Job(target)
+        job.lead = self._median(self._reach_cycles) + (self.brake_cycles if target.moving else 0) + 1
+        return job
+
+    @property
+    def brake_cycles(self) -> int:
+        """What the brake past a moving target takes (the median of the last ones), in cycles."""
+        return self._median(self._brake_cycles)
+
+    @staticmethod
+    def _median(values) -> int:
+        return sorted(values)[(len(values) - 1) // 2]  # (the lower of two middle ones)
 
     def brake(self, why) -> bool:
         """As :meth:`Motion.brake`; the targets being checked or waiting are dropped."""
@@ -223,13 +252,14 @@ class DeferredMotion(Motion):
         elif stage == _REACH:
             self._plan_reach(job)
         elif stage == _REACH_START:
-            out = guard.range_violation(job.trajectory)
+            out = guard.range_violation(Plan(job.trajectory, job.prof))
             if out:
                 self._candidate_refused(job, Refusal(RejectReason.PLAN_LEAVES_RANGE, out))
             else:
                 (p, _, _), pose, sign = job.start
                 job.walk = guard.start_check(Plan(job.trajectory, job.prof), pose, sign, p, torque=True)
                 job.stage = _REACH_CHECK
+                self._fits(job)
         elif stage == _REACH_CHECK:
             check = guard.check_steps(job.walk, self.samples_per_cycle)
             if check is None:
@@ -243,6 +273,7 @@ class DeferredMotion(Motion):
                 self._candidate_refused(job, check.refusal)
                 return
         elif stage == _BRAKE:
+            job.brake_began = self.k
             target = job.target
             brake = guard.backend.brake(
                 target.theta_list, target.omega_list, [0.0] * N_LEGS, synchronized=False
@@ -252,7 +283,7 @@ class DeferredMotion(Motion):
                 return
             job.trajectory, job.stage = brake, _BRAKE_PACK
         elif stage == _BRAKE_START:
-            out = guard.range_violation(job.trajectory)
+            out = guard.range_violation(Plan(job.trajectory, job.prof))
             if out:
                 self._at_rest_instead(job, f"it would leave the drive range: {out}")
                 return
@@ -267,20 +298,34 @@ class DeferredMotion(Motion):
             elif check.refusal is None:
                 job.brake = job.walk.plan
                 job.brake_end = guard.backend.end(job.brake.trajectory)
+                self._brake_cycles.append(self.k - job.brake_began + 1)
                 job.stage = _READY if job.reach is not None else _REACH
             else:
                 refusal = check.refusal
                 why = refusal.detail if refusal.cause is RejectReason.PLAN_LOSES_ASSEMBLY else refusal.text
                 self._at_rest_instead(job, why)
                 return
-        if job.stage == _READY and stage != _READY and not job.late:  # (a late job's lead is the doubled one)
-            self.lead = max(_MIN_LEAD, self.k - job.planned_at + 2)
+
+    def _fits(self, job: _Job) -> None:
+        """Plan the reach again now, further ahead, when its check (and the brake past a moving target, as
+        long as the last one took) cannot be done by its switch cycle: once a target, from the check's
+        size."""
+        if job.sized:
+            return
+        job.sized = True
+        # the reach's cycles from its planning to its check's end, as the check's size bounds them
+        reach = self.k - job.planned_at + -(-job.walk.size // self.samples_per_cycle)
+        self._reach_cycles.append(reach)
+        need = reach + (self.brake_cycles if job.needs_brake else 0)
+        if need > job.lead:
+            job.lead = min(need + 1, _MAX_LEAD)
+            job.planned, job.reach, job.stage = False, None, _REACH
 
     def _late(self, job: _Job) -> None:
         """The switch cycle came before the checks were done: plan the reach again, further ahead (the brake
         past the target, verified or being checked, stays)."""
-        self.lead = min(2 * self.lead, _MAX_LEAD)
-        job.planned, job.reach, job.late = False, None, True
+        job.lead = min(2 * job.lead, _MAX_LEAD)
+        job.planned, job.reach = False, None
         if job.stage < _BRAKE or job.stage == _READY:
             job.stage = _REACH
 
@@ -290,13 +335,13 @@ class DeferredMotion(Motion):
         )
         job.target = job.submitted.at_rest()
         job.candidates = job._candidates()
-        job.stage = _REACH
+        job.planned, job.reach, job.stage = False, None, _REACH
 
     def _plan_reach(self, job: _Job) -> None:
         if not job.candidates:
             self._refused(job)
             return
-        switch = self.k + self.lead
+        switch = self.k + job.lead
         start = self._state_at(switch)
         if start is None:  # the running motion fails its check there: no switch onto it
             self._candidate_refused(
@@ -341,12 +386,10 @@ class DeferredMotion(Motion):
             self._refused(job)
 
     def _refused(self, job: _Job) -> None:
-        """Every candidate refused: dropped at rest or when a newer target waits, else retried later."""
+        """Every candidate refused: dropped (REJECTED with the reason) at rest or when a newer target waits,
+        else retried later."""
         refusal = job.refusal or Refusal(RejectReason.NO_PLAN, "no candidate")
-        if self._waiting is not None:
-            self._event(EventKind.SUPERSEDED, job.tag, "a newer target came")
-            self._next_job()
-        elif self._at_rest():
+        if self._waiting is not None or self._at_rest():
             self._event(EventKind.REJECTED, job.tag, refusal.text, refusal.cause)
             self._next_job()
         else:
@@ -381,6 +424,7 @@ class DeferredMotion(Motion):
         self._brake_todo = None
         self._braking = False
         self.status = StreamStatus.MOVING
+        self._last_valid = self.time  # the target timeout runs from here (its checks took time)
         if job.adjusted:
             self._event(EventKind.ADJUSTED, job.tag, job.adjusted)
         self._event(EventKind.ACTIVATED, job.tag)

@@ -202,9 +202,7 @@ class Streamer:
 
     @target_timeout.setter
     def target_timeout(self, value: float) -> None:
-        if math.isnan(value) or value <= 0:
-            raise ValueError(f"target_timeout must be positive (inf for never), got {value!r}")
-        self._motion.target_timeout = float(value)
+        self._motion.target_timeout = _target_timeout(value)
 
     @property
     def target_theta(self) -> np.ndarray:
@@ -397,12 +395,7 @@ def _check_arguments(platform, limits, period, target_timeout, retry_cycles) -> 
             f"period must be a positive number of seconds from {lo:g} to {hi:g} ({rates}), got {period!r}"
         )
     count(retry_cycles, "retry_cycles", lo=1, hi=_MAX_RETRY_CYCLES)
-    if (
-        isinstance(target_timeout, bool)
-        or not isinstance(target_timeout, numbers.Real)
-        or not target_timeout > 0
-    ):
-        raise ValueError(f"target_timeout must be positive (inf for never), got {target_timeout!r}")
+    _target_timeout(target_timeout)
     for name in ("velocity", "acceleration", "jerk"):
         values = getattr(limits, name)
         if not np.isfinite(values).all():
@@ -410,6 +403,13 @@ def _check_arguments(platform, limits, period, target_timeout, retry_cycles) -> 
             raise ValueError(
                 f"streaming needs finite drive limits: {name} of drive {drive} is {values[drive - 1]}"
             )
+
+
+def _target_timeout(value) -> float:
+    """A target timeout [s] as a float: a positive real number (inf for never), not a bool."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not value > 0:
+        raise ValueError(f"target_timeout must be positive (inf for never), got {value!r}")
+    return float(value)
 
 
 def _rpy(orientation):

@@ -105,7 +105,7 @@ def test_a_target_from_rest_is_the_default_modes_motion_a_few_cycles_later():
     first = [now.step() for _ in range(1500)]
     second = [later.step() for _ in range(1500)]
     shift = next(k for k, sp in enumerate(second) if sp.status == StreamStatus.MOVING)
-    assert 1 <= shift <= 2 * later._motion.lead  # (the lead doubles each time the checks come late)
+    assert 1 <= shift <= 40
     assert all(sp.status == StreamStatus.IDLE for sp in second[:shift])
     for a, b in zip(first, second[shift:]):  # the same plan from the same rest (to the rounding of t - start)
         assert np.allclose(a.theta, b.theta, rtol=0, atol=1e-12)
@@ -291,3 +291,57 @@ def test_cli_stream_in_the_real_time_mode_accounts_for_every_line(tmp_path):
     assert "5 lines read: 2 accepted, 2 rejected" in err and "1 superseded" in err
     setpoints = [json.loads(x) for x in done.stdout.decode().splitlines() if '"theta"' in x]
     assert setpoints[-1]["omega"] == [0.0] * 6
+
+
+def test_a_target_refused_while_a_newer_one_waits_is_rejected_with_its_reason(payload):
+    s = _guarded(payload, samples_per_cycle=6)
+    s.submit_pose([10.957, -18.417, 217.663], [-0.193, 0.125, 0.165], tag="bad")  # over the torque limit
+    s.step()
+    s.submit_pose([0.0, 0.0, 251.0], tag="ok")
+    outcomes = []
+    for _ in range(400):
+        s.step()
+        outcomes += [(e.kind, e.tag, e.cause) for e in s.pop_events() if e.kind != EventKind.SETTLED]
+    assert outcomes == [
+        (EventKind.REJECTED, "bad", RejectReason.TORQUE_LIMIT),
+        (EventKind.ACTIVATED, "ok", None),
+    ]
+
+
+def test_the_target_timeout_runs_from_the_switch_not_the_submission():
+    """At 10 Hz the checks take longer than the timeout: the target must still be reached."""
+    s = Streamer(Platform.paper(), LIMITS, 0.1, samples_per_cycle=6, target_timeout=0.5)
+    s.submit_pose([10.0, 0.0, 255.0], tag="t")
+    for _ in range(60):
+        s.step()
+    kinds = [e.kind for e in s.pop_events()]
+    assert kinds == [EventKind.ACTIVATED, EventKind.SETTLED], kinds
+    assert np.allclose(s.setpoint.position, [10.0, 0.0, 255.0], atol=1e-6)
+
+
+def test_a_long_check_does_not_slow_the_targets_after_it():
+    s = Streamer(Platform.paper(), LIMITS, samples_per_cycle=6)
+    s.submit_pose([0.0, 0.0, 256.0], duration=60.0, tag="long")  # a check of hundreds of cycles
+    k = 0
+    while not [e for e in s.pop_events() if e.kind == EventKind.ACTIVATED]:
+        s.step()
+        k += 1
+    assert k > 100
+    s.stop()
+    while s.step().status != StreamStatus.STOPPED:
+        pass
+    s.resume()
+    s.pop_events()
+    s.submit_pose([5.0, 0.0, 255.0], tag="next")
+    k = 0
+    while not [e for e in s.pop_events() if e.kind == EventKind.ACTIVATED]:
+        s.step()
+        k += 1
+    assert k <= 20
+
+
+@pytest.mark.parametrize("bad", [True, "x", 0, -1.0, float("nan")])
+def test_the_target_timeout_setter_checks_as_the_constructor_does(bad):
+    s = Streamer(Platform.paper(), LIMITS)
+    with pytest.raises(ValueError, match="target_timeout must be positive"):
+        s.target_timeout = bad
