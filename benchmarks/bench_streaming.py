@@ -146,6 +146,8 @@ def run(quick: bool = False) -> list[Row]:
 
 #: The payload rows' real-time mode: samples of a plan's check a cycle (``Streamer(samples_per_cycle=)``).
 SAMPLES_PER_CYCLE = 6
+#: Runs of each payload stream; a figure is their median (the machine is shared: runs differ by a third).
+RUNS = 5
 
 
 def _payload_cycles(problem, targets, cycles, **overrides):
@@ -182,7 +184,7 @@ def payload_stream_rows(cycles: int = 6000) -> list[Row]:
     the real-time mode (``samples_per_cycle``) the plans of a target are
     checked in the cycles after its submission; in the default mode, in the
     cycle of its submission. CPU time per cycle (``time.thread_time_ns``);
-    each figure is the median of three runs.
+    each figure is the median of :data:`RUNS` runs.
     """
     problem = load_problem(PAYLOAD)
     problem = dataclasses.replace(problem, stream=dataclasses.replace(problem.stream, torque_guard=True))
@@ -195,8 +197,8 @@ def payload_stream_rows(cycles: int = 6000) -> list[Row]:
     for mode, kwargs in (("real-time mode", {"samples_per_cycle": SAMPLES_PER_CYCLE}), ("default mode", {})):
         _payload_cycles(problem, targets[:60], 600, **kwargs)  # compile and warm up
         _payload_cycles(problem, targets[:60], 600, torque=None, **kwargs)
-        on = [_payload_cycles(problem, targets, cycles, **kwargs) for _ in range(3)]
-        off = [_payload_cycles(problem, targets, cycles, torque=None, **kwargs) for _ in range(3)]
+        on = [_payload_cycles(problem, targets, cycles, **kwargs) for _ in range(RUNS)]
+        off = [_payload_cycles(problem, targets, cycles, torque=None, **kwargs) for _ in range(RUNS)]
 
         def fig(runs, f):
             return float(np.median([f(c, n) for c, n, _ in runs]))
