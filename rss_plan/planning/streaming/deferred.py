@@ -10,9 +10,10 @@ control cycle:
 
 1. the reach from the state the running motion will be in at a switch cycle
    some cycles ahead (ruckig), the packing of its profiles (half the drives a
-   cycle), its range check with the start of its assembly and torque check,
-   then that check, ``samples_per_cycle`` samples a cycle. The candidates are
-   the default mode's: synchronised, then, for a target at rest, not;
+   cycle, the range check with the second half), the start of its assembly
+   and torque check, then that check, ``samples_per_cycle`` samples a
+   cycle. The candidates are the default mode's: synchronised, then, for a
+   target at rest, not;
 2. for a moving target, the brake past it, in the same pieces; when that
    brake is not safe, the target becomes the same pose at rest ("stopping on
    the target instead", an ``ADJUSTED`` event) and its reach is planned again;
@@ -36,15 +37,15 @@ reason) once it is at rest or a newer target waits, as a deferred target is
 in the default mode. A stop drops both (``REJECTED``, ``DROPPED_BY_STOP``).
 
 The bound on a cycle's cost, whatever the target: one piece of work, which
-is one ruckig calculation, the packing of three drives' profiles, one range
-check with a check's start, or at most ``samples_per_cycle`` samples of a
-check (chain rows and torque samples, plus the torque samples of one row:
-at most one per phase switch). A cycle in which targets were submitted has
+is one ruckig calculation, the packing of three drives' profiles (with the
+range check after the last three), a check's start, or at most
+``samples_per_cycle`` samples of a check (chain rows and torque samples,
+plus the torque samples of one row: at most one per phase switch). A cycle in which targets were submitted has
 done their checks where they are instead (but the job never rests two
 cycles running). The cost of a refusal is the pieces up to its first
 failing sample; the price of the bound is latency: the motion switches onto
-a target some cycles after its submission (about 10 to 30 at 1 kHz with
-the torque guard and ``samples_per_cycle = 6``).
+a target some cycles after its submission (about 30 at 1 kHz with the
+torque guard and ``samples_per_cycle = 6``).
 """
 
 from __future__ import annotations
@@ -69,8 +70,8 @@ FIRST_BRAKE_CYCLES = 6
 _KEPT = 5
 _MAX_LEAD = 1 << 20
 
-# What a job does next: plan the reach, pack half the drives' profiles, pack the other half, the range check
-# and the check's start, the check; the same for the brake past a moving target; wait for the switch cycle;
+# What a job does next: plan the reach, pack half the drives' profiles, pack the other half with the range
+# check, start the check, the check; the same for the brake past a moving target; wait for the switch cycle;
 # wait to retry.
 _REACH, _REACH_PACK, _REACH_PACK2, _REACH_START, _REACH_CHECK = range(5)
 _BRAKE, _BRAKE_PACK, _BRAKE_PACK2, _BRAKE_START, _BRAKE_CHECK = range(5, 10)
@@ -248,18 +249,20 @@ class DeferredMotion(Motion):
             job.stage += 1
         elif stage in (_REACH_PACK2, _BRAKE_PACK2):
             guard.backend.pack_rows(job.trajectory, job.prof, N_LEGS // 2, N_LEGS)
-            job.stage += 1
+            out = guard.range_violation(Plan(job.trajectory, job.prof))
+            if out is None:
+                job.stage += 1
+            elif stage == _REACH_PACK2:
+                self._candidate_refused(job, Refusal(RejectReason.PLAN_LEAVES_RANGE, out))
+            else:
+                self._at_rest_instead(job, f"it would leave the drive range: {out}")
         elif stage == _REACH:
             self._plan_reach(job)
         elif stage == _REACH_START:
-            out = guard.range_violation(Plan(job.trajectory, job.prof))
-            if out:
-                self._candidate_refused(job, Refusal(RejectReason.PLAN_LEAVES_RANGE, out))
-            else:
-                (p, _, _), pose, sign = job.start
-                job.walk = guard.start_check(Plan(job.trajectory, job.prof), pose, sign, p, torque=True)
-                job.stage = _REACH_CHECK
-                self._fits(job)
+            (p, _, _), pose, sign = job.start
+            job.walk = guard.start_check(Plan(job.trajectory, job.prof), pose, sign, p, torque=True)
+            job.stage = _REACH_CHECK
+            self._fits(job)
         elif stage == _REACH_CHECK:
             check = guard.check_steps(job.walk, self.samples_per_cycle)
             if check is None:
@@ -283,10 +286,6 @@ class DeferredMotion(Motion):
                 return
             job.trajectory, job.stage = brake, _BRAKE_PACK
         elif stage == _BRAKE_START:
-            out = guard.range_violation(Plan(job.trajectory, job.prof))
-            if out:
-                self._at_rest_instead(job, f"it would leave the drive range: {out}")
-                return
             target = job.target
             plan = Plan(job.trajectory, job.prof)
             job.walk = guard.start_check(plan, target.pose, target.sign, target.theta, torque=True)
