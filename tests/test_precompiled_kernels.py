@@ -102,11 +102,14 @@ def installed(tmp_path_factory):
 def test_the_wheel_carries_the_compiled_kernels(installed):
     _, wheel, _ = installed
     names = zipfile.ZipFile(wheel).namelist()
-    cached = [
-        n for n in names if n.startswith("rss_plan/_kernels/__pycache__/") and n.endswith((".nbi", ".nbc"))
-    ]
-    assert any(n.split("/")[-1].startswith("ik.ik_loop-") for n in cached), cached
-    assert not any(n.endswith(".pyc") for n in names)
+    shipped = [n for n in names if n.startswith("rss_plan/_kernels/_compiled/")]
+    assert any(n.split("/")[-1].startswith("ik.ik_loop-") for n in shipped), shipped
+    assert "rss_plan/_kernels/_compiled/ID" in shipped
+    assert not any("__pycache__" in n or n.endswith(".pyc") for n in names)
+    # only what the build compiled (RSS_PLAN_PRECOMPILE=ik): no zone, streaming or dynamics kernels
+    assert not any(n.split("/")[-1].startswith(("zone.", "plan.", "dynamics.")) for n in shipped), shipped
+    record = zipfile.ZipFile(wheel).read(next(n for n in names if n.endswith("RECORD"))).decode()
+    assert all(f"{n}," in record for n in shipped)
 
 
 def test_a_fresh_install_loads_its_kernels_instead_of_compiling_them(installed):
@@ -116,17 +119,46 @@ def test_a_fresh_install_loads_its_kernels_instead_of_compiling_them(installed):
 
 def test_a_read_only_install_loads_them_from_the_user_cache_it_fills(installed, tmp_path):
     """Where numba cannot write the package, it reads the kernels from ``NUMBA_CACHE_DIR`` only: the wheel's
-    are copied there (run as root here, the folder's write bit cannot stand for that: seed, then remove)."""
+    are copied there (run as root here, the folder's write bit cannot stand for that: a file where the
+    package's __pycache__ would be)."""
     _, _, site = installed
     package = tmp_path / "site"
     shutil.copytree(site, package)
     kernels = package / "rss_plan" / "_kernels"
-    cache = tmp_path / "cache"
-    assert _kernels.seed_cache(str(kernels), str(cache)) > 0
-    assert _kernels.seed_cache(str(kernels), str(cache)) == 0  # what is there is kept
-    shutil.rmtree(kernels / "__pycache__")
+    shutil.rmtree(kernels / "__pycache__", ignore_errors=True)
     (kernels / "__pycache__").write_text("numba cannot cache here\n")
-    assert _probe(tmp_path, package, NUMBA_CACHE_DIR=str(cache)) == 0
+    (tmp_path / "tmp").mkdir()
+    assert _probe(tmp_path, package, TMPDIR=str(tmp_path / "tmp")) == 0  # HOME is writable: ~/.cache
+    assert list((tmp_path / "home" / ".cache" / "rss_plan" / "numba").glob("_kernels_*/rss_plan-shipped-id"))
+
+
+def test_a_user_set_cache_folder_gets_the_kernels_too(installed, tmp_path):
+    _, _, site = installed
+    assert _probe(tmp_path, site, NUMBA_CACHE_DIR=str(tmp_path / "mine")) == 0
+
+
+def test_seeding_is_once_a_set_atomic_and_redone_after_an_upgrade_or_an_interruption(tmp_path):
+    shipped, target = tmp_path / "shipped", tmp_path / "cache"
+    shipped.mkdir()
+    (shipped / "k.f-1.py311.nbi").write_bytes(b"index one")
+    (shipped / "k.f-1.py311.1.nbc").write_bytes(b"data one")
+    (shipped / "ID").write_text("one\n")
+    assert _kernels.seed_cache(str(shipped), str(target)) == 2
+    assert _kernels.seed_cache(str(shipped), str(target)) == 0  # this set is there
+    assert sorted(p.name for p in target.iterdir()) == [
+        "k.f-1.py311.1.nbc",
+        "k.f-1.py311.nbi",
+        "rss_plan-shipped-id",
+    ]
+    (target / "k.f-1.py311.nbi").write_bytes(b"index o")  # as a copy cut short leaves it ...
+    (target / "rss_plan-shipped-id").unlink()  # ... before its marker is written
+    assert _kernels.seed_cache(str(shipped), str(target)) == 2
+    assert (target / "k.f-1.py311.nbi").read_bytes() == b"index one"
+    (shipped / "k.f-1.py311.nbi").write_bytes(b"index two")  # an upgrade
+    (shipped / "ID").write_text("two\n")
+    assert _kernels.seed_cache(str(shipped), str(target)) == 2
+    assert (target / "k.f-1.py311.nbi").read_bytes() == b"index two"
+    assert _kernels.seed_cache(str(tmp_path / "none"), str(target)) == 0
 
 
 def test_the_seeded_folder_is_numbas_own(tmp_path):
@@ -139,6 +171,15 @@ def test_the_seeded_folder_is_numbas_own(tmp_path):
     assert _kernels.seed_cache(str(tmp_path / "no-package"), str(tmp_path / "cache")) == 0
 
 
-def test_warm_names_its_parts():
+def test_warm_and_the_backend_name_the_parts():
     with pytest.raises(ValueError, match="unknown parts \\['iks'\\]; the parts are ik, fk"):
         warm.warm(["iks"])
+    out = subprocess.run(
+        [sys.executable, "-c", "import backend; backend.get_requires_for_build_wheel()"],
+        cwd=ROOT / "_build",
+        env=dict(os.environ, RSS_PLAN_PRECOMPILE="ik,IK"),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode != 0 and "unknown parts ['IK']; give 1 (every part), 0 (none)" in out.stderr

@@ -31,15 +31,17 @@ literal compiles the callee once more: ``plan.FK_MAX_ITER``).
 
 Where the compiled code is cached. numba writes it beside the source, into
 ``rss_plan/_kernels/__pycache__``; a wheel carries the kernels compiled
-there when it was built (``_build/backend.py``, :mod:`.warm`). Where that folder cannot be written (a
-read-only site-packages, a system package) and ``NUMBA_CACHE_DIR`` is not set,
+when it was built (``_build/backend.py``, :mod:`.warm`) in
+``rss_plan/_kernels/_compiled``, which importing this package copies into
+numba's cache folder (:func:`seed_cache`). Where that folder cannot be
+written (a read-only site-packages, a system package) and ``NUMBA_CACHE_DIR`` is not set,
 importing this package sets ``NUMBA_CACHE_DIR`` to :data:`USER_CACHE_DIR` (or,
 when that cannot be written either, a folder in the temporary directory), so
 that a second process loads what the first compiled. (numba's own fallback,
 ``~/.cache/numba``, covers the first case, but with no writable home folder it
 refuses every ``cache=True`` function: the first computation raised
 ``RuntimeError: cannot cache function``.) The kernels the wheel carries are
-copied there first (:func:`seed_cache`), so that they are not compiled again. The variable is numba's, so
+copied there too, and into a ``NUMBA_CACHE_DIR`` the user set. The variable is numba's, so
 numba-compiled code of other packages in the process, and of child
 processes, is cached there too.
 
@@ -89,16 +91,24 @@ def _cache_dir(in_tree: str, user_dir: str) -> str | None:
     return _os.path.join(tempfile.gettempdir(), f"rss_plan-numba-{user}")
 
 
+#: The folder of this package that holds the kernels a wheel was built with (``_build/backend.py``), with
+#: their set's ``ID``; importing the package copies them into the folder numba reads its cache from.
+SHIPPED = "_compiled"
+
+
 def _use_cache_dir() -> None:
     here = _os.path.dirname(_os.path.abspath(__file__))
+    user = _os.environ.get("NUMBA_CACHE_DIR")
     folder = _cache_dir(_os.path.join(here, "__pycache__"), USER_CACHE_DIR)
-    if folder is None:
-        return
-    _os.environ["NUMBA_CACHE_DIR"] = folder
-    config = _sys.modules.get("numba.core.config")
-    if config is not None:  # numba imported already: it read the environment then
-        config.CACHE_DIR = folder
-    seed_cache(here, folder)
+    if folder is not None:
+        _os.environ["NUMBA_CACHE_DIR"] = folder
+        config = _sys.modules.get("numba.core.config")
+        if config is not None:  # numba imported already: it read the environment then
+            config.CACHE_DIR = folder
+    shipped = _os.path.join(here, SHIPPED)
+    if _os.path.isdir(shipped):  # an installed wheel's (a source tree has none)
+        cache = user or folder
+        seed_cache(shipped, numba_cache_folder(here, cache) if cache else _os.path.join(here, "__pycache__"))
 
 
 def numba_cache_folder(package_dir: str, cache_dir: str) -> str:
@@ -111,33 +121,45 @@ def numba_cache_folder(package_dir: str, cache_dir: str) -> str:
     )
 
 
-def seed_cache(package_dir: str, cache_dir: str) -> int:
-    """Copy the compiled kernels a wheel carries (``package_dir/__pycache__``, ``_build/backend.py``) that are
-    not in the kernel cache ``cache_dir`` yet into it; returns how many.
+def _read(path: str) -> str | None:
+    try:
+        with open(path, encoding="utf-8") as f:
+            return f.read()
+    except (OSError, ValueError):
+        return None
 
-    For an installation numba cannot write (a read-only site-packages): numba
-    then reads and writes the cache in ``cache_dir`` only, and would compile
-    what the wheel carries. A file already there is kept (it may hold more).
-    Nothing is raised: a cache that cannot be filled compiles on first use.
+
+def seed_cache(shipped: str, target: str) -> int:
+    """Copy the kernels a wheel carries (the folder ``shipped``, :data:`SHIPPED`) into numba's cache folder
+    ``target``, unless that holds this very set already; returns how many files were copied.
+
+    The set is known by its ``ID`` file, written last into ``target`` (as
+    ``rss_plan-shipped-id``): an upgrade's kernels replace an older set's,
+    and a copy that was interrupted is made again. Each file is written
+    beside its place and renamed into it, so that numba never reads half a
+    file. Nothing is raised: a cache that cannot be filled compiles on first
+    use.
     """
     import shutil
 
-    shipped = _os.path.join(package_dir, "__pycache__")
-    try:
-        names = [n for n in _os.listdir(shipped) if n.endswith((".nbi", ".nbc"))]
-    except OSError:
+    ident = _read(_os.path.join(shipped, "ID"))
+    marker = _os.path.join(target, "rss_plan-shipped-id")
+    if ident is None or _read(marker) == ident:
         return 0
-    if not names:
-        return 0
-    target = numba_cache_folder(package_dir, cache_dir)
     copied = 0
     try:
+        names = [n for n in _os.listdir(shipped) if n.endswith((".nbi", ".nbc"))]
         _os.makedirs(target, exist_ok=True)
         for name in names:
             dest = _os.path.join(target, name)
-            if not _os.path.exists(dest):
-                shutil.copyfile(_os.path.join(shipped, name), dest)
-                copied += 1
+            part = f"{dest}.{_os.getpid()}.part"
+            shutil.copyfile(_os.path.join(shipped, name), part)
+            _os.replace(part, dest)
+            copied += 1
+        part = f"{marker}.{_os.getpid()}.part"
+        with open(part, "w", encoding="utf-8") as f:
+            f.write(ident)
+        _os.replace(part, marker)
     except OSError:
         pass
     return copied

@@ -1,11 +1,10 @@
 """Compile the kernels that first uses need, into numba's cache: ``python -m rss_plan._kernels.warm [PART ...]``.
 
-A wheel built from this source runs it (``_build/backend.py``), so that the
-installed package carries its compiled kernels (``rss_plan/_kernels/__pycache__``)
-and a fresh install's first batch call loads them instead of compiling them
-(seconds each). Where the installed package cannot be written, importing
-:mod:`rss_plan._kernels` copies them into the user's kernel cache
-(:data:`rss_plan._kernels.USER_CACHE_DIR`). A user can run it too, to fill the
+A wheel built from this source runs it into an empty cache and carries what
+it compiled (``_build/backend.py``; ``rss_plan/_kernels/_compiled``), which
+importing :mod:`rss_plan._kernels` copies into the folder numba reads its
+cache from, so that a fresh install's first batch call loads its kernels
+instead of compiling them (seconds each). A user can run it too, to fill the
 cache of an installation built without it. numba keys each cached kernel by
 its source file's content, numba's version and the machine's CPU: a cache
 built for another CPU or numba is not used, and the kernels compile on first
