@@ -21,11 +21,14 @@ control cycle:
    (an ``ACTIVATED`` event). When the checks are not done by then, the reach
    is planned again from a later switch cycle: at once when the check's
    size (``rss_plan._kernels.plan.check_size``) shows it cannot be done in
-   time, else when the switch cycle comes (its lead doubles). A new
-   target's lead is the median of what the last five reaches took from
-   their planning to verified, with (for a moving target) the median of
-   what the last five brakes took, and one cycle more; the target timeout
-   runs from its switch.
+   time (or, when the switch would come so late that a new plan is ready
+   sooner, earlier), else when the switch cycle comes (its lead doubles). A
+   new target's lead is the least of what the last five reaches took from
+   their planning to their check's end (as its size bounds it), with (for a
+   moving target) the median of what the last five brakes took, and one
+   cycle more, each stretched by the cycles the job rested of late; the
+   target timeout does not run while a target is being checked, and runs
+   again from its switch.
 
 The running motion is verified to its end (reach and brake), so the motion
 never runs on anything unchecked while a target waits. One target is worked
@@ -52,6 +55,7 @@ from __future__ import annotations
 
 import collections
 import logging
+import math
 
 import numpy as np
 
@@ -68,6 +72,7 @@ log = logging.getLogger(__name__)
 FIRST_REACH_CYCLES = 6
 FIRST_BRAKE_CYCLES = 6
 _KEPT = 5
+_KEPT_CYCLES = 50
 _MAX_LEAD = 1 << 20
 
 # What a job does next: plan the reach, pack half the drives' profiles, pack the other half with the range
@@ -153,10 +158,11 @@ class DeferredMotion(Motion):
         super().__init__(*args)
         self.samples_per_cycle = samples_per_cycle
         # what the last targets' reaches (from planning to the end of their check, as its size bounds it)
-        # and brakes (to verified) took: a new target's lead is their medians (the brake's for a moving
-        # target only) and one more cycle; one that needs more is planned again once its check's size is
-        # known (_fits), a few cycles later
+        # and brakes (to verified) took: a new target's lead is the least reach's and the median brake's
+        # (for a moving target only) and one more cycle; one that needs more or much less is planned again
+        # once its check's size is known (_fits), a few cycles later
         self._reach_cycles = collections.deque([FIRST_REACH_CYCLES], maxlen=_KEPT)
+        self._worked: collections.deque[bool] = collections.deque(maxlen=_KEPT_CYCLES)  # worked, or rested
         self._brake_cycles = collections.deque([FIRST_BRAKE_CYCLES], maxlen=_KEPT)
         self._job: _Job | None = None
         self._waiting: Target | None = None
@@ -190,13 +196,19 @@ class DeferredMotion(Motion):
 
     def _new_job(self, target: Target) -> _Job:
         job = _Job(target)
-        job.lead = self._median(self._reach_cycles) + (self.brake_cycles if target.moving else 0) + 1
+        job.lead = min(self._reach_cycles) + (self._stretched(self.brake_cycles) if target.moving else 0) + 1
         return job
 
     @property
     def brake_cycles(self) -> int:
         """What the brake past a moving target takes (the median of the last ones), in cycles."""
         return self._median(self._brake_cycles)
+
+    def _stretched(self, pieces: int) -> int:
+        """The cycles ``pieces`` pieces of work take, as the job has rested for submissions of late (it works
+        at least every other cycle)."""
+        share = max(0.5, sum(self._worked) / len(self._worked)) if self._worked else 1.0
+        return math.ceil(pieces / share)
 
     @staticmethod
     def _median(values) -> int:
@@ -226,10 +238,13 @@ class DeferredMotion(Motion):
             else:
                 self._rested = False
                 self._work(job)
+            self._worked.append(not self._rested)
             if job.stage == _READY and self.k == job.switch:
                 self._switch(job)
             elif job.planned and self.k >= job.switch:
                 self._late(job)
+            if self._job is not None and self._job.stage != _WAIT:
+                self._last_valid = self.time  # no target timeout while a target is being checked
         self._offered = False
         return super().step()
 
@@ -313,10 +328,12 @@ class DeferredMotion(Motion):
             return
         job.sized = True
         # the reach's cycles from its planning to its check's end, as the check's size bounds them
-        reach = self.k - job.planned_at + -(-job.walk.size // self.samples_per_cycle)
+        reach = self.k - job.planned_at + self._stretched(-(-job.walk.size // self.samples_per_cycle))
         self._reach_cycles.append(reach)
-        need = reach + (self.brake_cycles if job.needs_brake else 0)
-        if need > job.lead:
+        need = reach + (self._stretched(self.brake_cycles) if job.needs_brake else 0)
+        # plan again when the switch comes too early, or so late that a new plan (its pieces about those
+        # done so far) would be ready before it
+        if need > job.lead or need + (self.k - job.planned_at) + 2 < job.lead:
             job.lead = min(need + 1, _MAX_LEAD)
             job.planned, job.reach, job.stage = False, None, _REACH
 
