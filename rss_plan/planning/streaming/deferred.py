@@ -62,7 +62,7 @@ import numpy as np
 from ..._kernels import plan as _kp
 from ...platform.geometry import N_LEGS
 from .events import EventKind, Refusal, RejectReason, StreamStatus, TargetStatus, Verdict
-from .guard import Plan, PlanWalk, Target
+from .guard import Plan, PlanWalk, Target, unsafe_brake
 from .motion import Motion, _Segment
 
 __all__ = ["DeferredMotion"]
@@ -258,7 +258,16 @@ class DeferredMotion(Motion):
                 job.refusal = None
                 job.stage = _REACH
             return
-        if stage in (_REACH_PACK, _BRAKE_PACK):
+        if stage == _REACH:
+            self._plan_reach(job)
+        elif stage == _BRAKE:
+            job.brake_began = self.k
+            brake = guard.brake_trajectory(job.target)
+            if isinstance(brake, Refusal):
+                self._at_rest_instead(job, brake.text)
+            else:
+                job.trajectory, job.stage = brake, _BRAKE_PACK
+        elif stage in (_REACH_PACK, _BRAKE_PACK):
             job.prof = np.empty((N_LEGS, _kp.PW))
             guard.backend.pack_rows(job.trajectory, job.prof, 0, N_LEGS // 2)
             job.stage += 1
@@ -270,55 +279,39 @@ class DeferredMotion(Motion):
             elif stage == _REACH_PACK2:
                 self._candidate_refused(job, Refusal(RejectReason.PLAN_LEAVES_RANGE, out))
             else:
-                self._at_rest_instead(job, f"it would leave the drive range: {out}")
-        elif stage == _REACH:
-            self._plan_reach(job)
-        elif stage == _REACH_START:
-            (p, _, _), pose, sign = job.start
-            job.walk = guard.start_check(Plan(job.trajectory, job.prof), pose, sign, p, torque=True)
-            job.stage = _REACH_CHECK
-            self._fits(job)
-        elif stage == _REACH_CHECK:
-            check = guard.check_steps(job.walk, self.samples_per_cycle)
-            if check is None:
-                pass
-            elif check.refusal is None:
-                job.reach = job.walk.plan
-                job.stage = _BRAKE if job.needs_brake else _READY
-            else:
-                if check.refusal.cause is RejectReason.PLAN_LOSES_ASSEMBLY:
-                    job.candidates = []  # another synchronisation takes much the same path
-                self._candidate_refused(job, check.refusal)
-                return
-        elif stage == _BRAKE:
-            job.brake_began = self.k
-            target = job.target
-            brake = guard.backend.brake(
-                target.theta_list, target.omega_list, [0.0] * N_LEGS, synchronized=False
-            )
-            if isinstance(brake, Refusal):
-                self._at_rest_instead(job, brake.text)
-                return
-            job.trajectory, job.stage = brake, _BRAKE_PACK
-        elif stage == _BRAKE_START:
-            target = job.target
+                self._at_rest_instead(job, unsafe_brake(out))
+        elif stage in (_REACH_START, _BRAKE_START):
             plan = Plan(job.trajectory, job.prof)
-            job.walk = guard.start_check(plan, target.pose, target.sign, target.theta, torque=True)
-            job.stage = _BRAKE_CHECK
-        elif stage == _BRAKE_CHECK:
+            if stage == _REACH_START:  # from the predicted state at the switch
+                (theta, _, _), pose, sign = job.start
+            else:  # from the target
+                theta, pose, sign = job.target.theta, job.target.pose, job.target.sign
+            job.walk = guard.start_check(plan, pose, sign, theta, torque=True)
+            job.stage += 1
+            if stage == _REACH_START:
+                self._fits(job)
+        elif stage in (_REACH_CHECK, _BRAKE_CHECK):
             check = guard.check_steps(job.walk, self.samples_per_cycle)
-            if check is None:
-                pass
-            elif check.refusal is None:
-                job.brake = job.walk.plan
-                job.brake_end = guard.backend.end(job.brake.trajectory)
-                self._brake_cycles.append(self.k - job.brake_began + 1)
-                job.stage = _READY if job.reach is not None else _REACH
-            else:
-                refusal = check.refusal
-                why = refusal.detail if refusal.cause is RejectReason.PLAN_LOSES_ASSEMBLY else refusal.text
-                self._at_rest_instead(job, why)
-                return
+            if check is not None:
+                (self._reach_checked if stage == _REACH_CHECK else self._brake_checked)(job, check)
+
+    def _reach_checked(self, job: _Job, check) -> None:
+        if check.refusal is None:
+            job.reach = job.walk.plan
+            job.stage = _BRAKE if job.needs_brake else _READY
+            return
+        if check.refusal.cause is RejectReason.PLAN_LOSES_ASSEMBLY:
+            job.candidates = []  # another synchronisation takes much the same path
+        self._candidate_refused(job, check.refusal)
+
+    def _brake_checked(self, job: _Job, check) -> None:
+        if check.refusal is not None:
+            self._at_rest_instead(job, unsafe_brake(check.refusal))
+            return
+        job.brake = job.walk.plan
+        job.brake_end = self.guard.backend.end(job.brake.trajectory)
+        self._brake_cycles.append(self.k - job.brake_began + 1)
+        job.stage = _READY if job.reach is not None else _REACH
 
     def _fits(self, job: _Job) -> None:
         """Plan the reach again now, further ahead, when its check (and the brake past a moving target, as

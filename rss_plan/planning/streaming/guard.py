@@ -196,6 +196,14 @@ class PlanCheck(NamedTuple):
     end_sign: float
 
 
+def unsafe_brake(why: str | Refusal) -> str:
+    """Why a brake past a target is not safe, as the ADJUSTED event says it: a range violation (text), or
+    the refusal of its check (the detail of a lost assembly, else the message)."""
+    if isinstance(why, str):
+        return f"it would leave the drive range: {why}"
+    return why.detail if why.cause is RejectReason.PLAN_LOSES_ASSEMBLY else why.text
+
+
 class PlanWalk:
     """A plan's check in progress (:meth:`Guard.start_check`): its kernel state, parameters and outputs."""
 
@@ -407,10 +415,7 @@ class Guard:
         refuses the plan, so that a refusal costs no more than the plan up to
         it. (:meth:`start_check` is the same walk spread over several calls.)
         """
-        params = self._params
-        params[_kc.P_SIGN] = sign
-        params[_kc.P_MAX_ITER] = 30
-        params[_kc.P_SAMPLE_TOL] = _SAMPLE_TOL
+        params = self._plan_params(self._params, sign)
         guard = self.torque if torque else None
         model, body, limit, no_load, out = self._no_torque if guard is None else guard.kernel_args
         bad, code, t_bad, end_sign, tq_code, tq_k = _kp.verify(
@@ -433,6 +438,14 @@ class Guard:
             guard, out, pose, sign, bad, code, t_bad, end_sign, tq_code, tq_k, self._end_pose
         )
 
+    @staticmethod
+    def _plan_params(params: np.ndarray, sign: float) -> np.ndarray:
+        """``params`` (the chain's, ``P_*``) set for a plan's check from determinant ``sign``."""
+        params[_kc.P_SIGN] = sign
+        params[_kc.P_MAX_ITER] = 30
+        params[_kc.P_SAMPLE_TOL] = _SAMPLE_TOL
+        return params
+
     def _outcome(
         self, guard, out, pose, sign, bad, code, t_bad, end_sign, tq_code, tq_k, end_pose
     ) -> PlanCheck:
@@ -449,10 +462,7 @@ class Guard:
         The walk owns its parameters and outputs: other checks may run
         between its steps.
         """
-        params = self._params.copy()
-        params[_kc.P_SIGN] = sign
-        params[_kc.P_MAX_ITER] = 30
-        params[_kc.P_SAMPLE_TOL] = _SAMPLE_TOL
+        params = self._plan_params(self._params.copy(), sign)
         guard = self.torque if torque else None
         model, body, limit, no_load, _ = self._no_torque if guard is None else guard.kernel_args
         walk = np.empty(_kp.WALK_N)
@@ -555,17 +565,20 @@ class Guard:
     def brake_past(self, target: Target):
         """The brake from a target's state (theta, omega, 0) to rest, and why it is not safe (``None`` if it
         is): ``(plan or None, reason)``."""
-        brake = self.backend.brake(target.theta_list, target.omega_list, [0.0] * N_LEGS, synchronized=False)
+        brake = self.brake_trajectory(target)
         if isinstance(brake, Refusal):
             return None, brake.text
         plan = self.plan(brake)
         out = self.range_violation(plan)
         if out:
-            return plan, f"it would leave the drive range: {out}"
+            return plan, unsafe_brake(out)
         refusal = self.check_plan(plan, target.pose, target.sign, target.theta, torque=True).refusal
-        if refusal is None:
-            return plan, None
-        return plan, refusal.detail if refusal.cause is RejectReason.PLAN_LOSES_ASSEMBLY else refusal.text
+        return plan, None if refusal is None else unsafe_brake(refusal)
+
+    def brake_trajectory(self, target: Target):
+        """The brake from a target's state (theta, omega, 0) to rest, each drive time-optimal: a ruckig
+        trajectory or a :class:`Refusal`."""
+        return self.backend.brake(target.theta_list, target.omega_list, [0.0] * N_LEGS, synchronized=False)
 
     def brake_now(self, state, pose, sign) -> Plan | None:
         """A verified jerk-limited brake to rest from ``state`` (per drive time-optimal, else synchronised),
