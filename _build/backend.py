@@ -26,6 +26,7 @@ from __future__ import annotations
 import ast
 import base64
 import csv
+import glob
 import hashlib
 import io
 import os
@@ -108,11 +109,8 @@ def _compile_kernels(parts: list[str], cache: str) -> list[str]:
             file=sys.stderr,
         )
         return []
-    # numba's folder for the kernels' directory (_CacheLocator.get_suitable_cache_subpath)
-    folder = os.path.join(cache, "_kernels_" + hashlib.sha1(_KERNELS.encode()).hexdigest())
-    if not os.path.isdir(folder):
-        return []
-    return sorted(os.path.join(folder, n) for n in os.listdir(folder) if n.endswith((".nbi", ".nbc")))
+    # the kernels' folder numba made in the empty cache (named by the package folder and its path's hash)
+    return sorted(glob.glob(os.path.join(cache, "_kernels_*", "*.nb[ic]")))
 
 
 def _record_hash(data: bytes) -> str:
