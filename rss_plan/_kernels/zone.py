@@ -19,6 +19,8 @@ import numpy as np
 from . import leg as _k
 from . import trig as _t
 from .leg import (
+    LEG_AX,
+    LEG_AY,
     LEG_AZ,
     LEG_BX,
     LEG_BY,
@@ -38,8 +40,8 @@ from .leg import (
 # the rotated platform joint's z (m6 bx + m7 by + m8 bz), A_z, sigma, l1, l2, the drive
 # range, ez (b = d_z = z + ez), u_x, u_y, sin and cos of both drive limits, 1.0
 # where the drive range is exactly [-pi/2, pi/2], and the middle of the range (theta's
-# unwrapping). Only HXY, A, MBZ .. HI, HALF_PI_RANGE and MID enter the status; the others
-# only the breakpoints.
+# unwrapping), and the rotated platform joint's x and y (d's first terms). Only HXY, A, MBZ .. HI,
+# HALF_PI_RANGE and MID enter the status; the others only the breakpoints and d.
 (
     LC_DX,
     LC_DY,
@@ -61,8 +63,10 @@ from .leg import (
     LC_COS_HI,
     LC_HALF_PI_RANGE,
     LC_MID,
-) = range(20)
-NC = 20
+    LC_MBX,
+    LC_MBY,
+) = range(22)
+NC = 22
 
 
 HALF_PI = math.pi / 2
@@ -72,13 +76,21 @@ HALF_PI = math.pi / 2
 # two specializations each).
 NO_INDEX = np.int64(-1)
 
+# The per-column kernels take a column's arrays and allocate none: compiled without numba's reference counting
+# (its NRT), which otherwise increments and decrements the count of every array argument (and of every
+# inlined function's) on each call, an atomic operation each: about a fifth of the fast zone's time.
+per_column = numba.njit(cache=True, _nrt=False)
 
-@numba.njit(cache=True)
+
+@per_column
 def leg_constants(m, legs, lc):
     """The columns of lc that do not depend on the column."""
     for i in range(6):
         bx, by, bz = legs[i, LEG_BX], legs[i, LEG_BY], legs[i, LEG_BZ]
         mbz = m[6] * bx + m[7] * by + m[8] * bz
+        # R B~'s x and y, the first terms of the IK kernel's d (leg.leg_vector_r) in its order
+        lc[i, LC_MBX] = m[0] * bx + m[1] * by + m[2] * bz
+        lc[i, LC_MBY] = m[3] * bx + m[4] * by + m[5] * bz
         lo, hi = legs[i, LEG_LO], legs[i, LEG_HI]
         lc[i, LC_MBZ] = mbz
         lc[i, LC_AZ] = legs[i, LEG_AZ]
@@ -98,12 +110,13 @@ def leg_constants(m, legs, lc):
         lc[i, LC_MID] = legs[i, LEG_MID]
 
 
-@numba.njit(cache=True)
+@per_column
 def column_constants(m, legs, px, py, lc):
     """The columns of lc that depend on the column (x, y) = (px, py)."""
     for i in range(6):
-        # the kernel's d = R B~ + O - A (its z at pz = 0 is not used: see leg_status)
-        dx, dy, _ = _k.leg_vector(m, legs, i, px, py, 0.0)
+        # the kernel's d = R B~ + O - A, its operations in its order (its z is not used: see leg_status)
+        dx = lc[i, LC_MBX] + px - legs[i, LEG_AX]
+        dy = lc[i, LC_MBY] + py - legs[i, LEG_AY]
         lc[i, LC_DX] = dx
         lc[i, LC_DY] = dy
         lc[i, LC_HXY] = dx * dx + dy * dy
@@ -140,7 +153,7 @@ def leg_status(lc, i, pz):
     return _k.limit_status(_k.on_arc(_t.atan2(y, x), lc[i, LC_MID]), lc[i, LC_LO], lc[i, LC_HI])
 
 
-@numba.njit(cache=True)
+@per_column
 def first_failing(lc, pz):
     """(leg, status) of the first leg that fails at height pz, or (-1, 0)."""
     for i in range(6):
@@ -150,17 +163,36 @@ def first_failing(lc, pz):
     return -1, 0
 
 
-@numba.njit(cache=True)
-def add(bp, n, z, lo, hi):
+@numba.njit(cache=True, inline="always")
+def add(bps, i, n, z, lo, hi):
     if z >= lo and z <= hi:
-        bp[n] = z
+        bps[i, n] = z
         return n + 1
     return n
 
 
-@numba.njit(cache=True)
-def breakpoints(lc, i, zlo, zhi, tau, bp):
-    """Heights in [zlo, zhi] where leg i's status can change, sorted into bp; returns their count."""
+@numba.njit(cache=True, inline="always")
+def root_squares(lo, hi, size):
+    """(lo2, hi2): every r >= 0 with +r or -r in [lo, hi] has r^2 in [lo2, hi2].
+
+    Wider by a slack of 1e-9 (size + 1), size the magnitude of the numbers
+    the root is computed from: far above their rounding, so that the root
+    and its window test, computed as before, decide; this only skips the
+    roots that test would refuse.
+    """
+    slack = 1e-9 * (size + 1.0)
+    rlo = max(lo - slack, -hi - slack, 0.0)
+    rhi = max(hi, -lo) + slack
+    return rlo * rlo, rhi * rhi
+
+
+@numba.njit(cache=True, inline="always")
+def breakpoints(lc, i, zlo, zhi, tau, bps):
+    """Heights in [zlo, zhi] where leg i's status can change, sorted into the row bps[i]; returns their count.
+
+    Inlined (numba IR) and writing a row of bps, not a view of it: a view
+    is reference counted.
+    """
     n = np.int64(0)
     dx, dy, hxy, a = lc[i, LC_DX], lc[i, LC_DY], lc[i, LC_HXY], lc[i, LC_A]
     sigma, l1, l2, ez = lc[i, LC_SIGMA], lc[i, LC_L1], lc[i, LC_L2], lc[i, LC_EZ]
@@ -169,23 +201,26 @@ def breakpoints(lc, i, zlo, zhi, tau, bp):
     big = 4.0 * l1 * l1
     s = hxy + l1 * l1 - l2 * l2
     disc = big * (big - 4.0 * s + 4.0 * a * a)
+    # a root +-r - ez lies in [zlo, zhi] only where w = r^2 lies in [wlo, whi], a range a little wider: the
+    # root's own square root is taken only there (a breakpoint is a chain of two; most are outside)
+    wlo, whi = root_squares(zlo + ez, zhi + ez, abs(zlo) + abs(zhi) + abs(ez))
     if disc >= 0.0:
         sq = math.sqrt(disc)
         for w in (0.5 * ((big - 2.0 * s) - sq), 0.5 * ((big - 2.0 * s) + sq)):
-            if w >= 0.0:
+            if w >= 0.0 and w >= wlo and w <= whi:
                 r = math.sqrt(w)
-                n = add(bp, n, r - ez, zlo, zhi)
-                n = add(bp, n, -r - ez, zlo, zhi)
+                n = add(bps, i, n, r - ez, zlo, zhi)
+                n = add(bps, i, n, -r - ez, zlo, zhi)
     elif disc > -4.0 * big * tau:
         # no root, but max(rho^2 - k^2) = disc / 4L is near zero: its vertex W = L/2 - s
         w = 0.5 * big - s
         if w >= 0.0:
             r = math.sqrt(w)
-            n = add(bp, n, r - ez, zlo, zhi)
-            n = add(bp, n, -r - ez, zlo, zhi)
+            n = add(bps, i, n, r - ez, zlo, zhi)
+            n = add(bps, i, n, -r - ez, zlo, zhi)
     # b = 0, where W = b^2 turns back: the only other place rho^2 - k^2 can have an
     # interior minimum on a run (it is concave in W)
-    n = add(bp, n, -ez, zlo, zhi)
+    n = add(bps, i, n, -ez, zlo, zhi)
     # C2: at a limit angle phi the crank tip is a fixed point C(phi); the leg is at phi
     # where |B - C(phi)| = l2, a quadratic in b with its vertex at b = l1 cos(phi).
     # (theta's wrap, at mid +- pi on the arc's unwrapping, changes feasibility only when a
@@ -196,7 +231,8 @@ def breakpoints(lc, i, zlo, zhi, tau, bp):
         ey = dy - l1 * sp * uy
         e2 = l2 * l2 - ex * ex - ey * ey
         centre = l1 * cp - ez
-        if e2 >= 0.0:
+        elo, ehi = root_squares(zlo - centre, zhi - centre, abs(zlo) + abs(zhi) + abs(centre))
+        if e2 >= 0.0 and e2 >= elo and e2 <= ehi:  # a root centre +- r in [zlo, zhi] (as for C1)
             r = math.sqrt(e2)
             for zr in (centre - r, centre + r):
                 # at a root one branch is at phi; skip it when that is clearly the other
@@ -206,20 +242,20 @@ def breakpoints(lc, i, zlo, zhi, tau, bp):
                 other = sigma * (a * cp - b * sp)
                 if other < 0.0 and other * other > 1e-6 * (a * a + b * b):
                     continue
-                n = add(bp, n, zr, zlo, zhi)
+                n = add(bps, i, n, zr, zlo, zhi)
         if abs(e2) < tau:  # nearly tangent: the distance to C(phi) has a small minimum
-            n = add(bp, n, centre, zlo, zhi)
+            n = add(bps, i, n, centre, zlo, zhi)
     for p in range(1, n):  # insertion sort, at most 14 values
-        v = bp[p]
+        v = bps[i, p]
         q = p - 1
-        while q >= 0 and bp[q] > v:
-            bp[q + 1] = bp[q]
+        while q >= 0 and bps[i, q] > v:
+            bps[i, q + 1] = bps[i, q]
             q -= 1
-        bp[q + 1] = v
+        bps[i, q + 1] = v
     return n
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False, inline="always")
 def classify_column(lc, zs, step, guard, tau, order, cut, bps, nbs, cs, ce, ns, ne, pieces, counts):
     """Feasible index intervals of one column, in cs/ce; returns their count.
 
@@ -235,24 +271,35 @@ def classify_column(lc, zs, step, guard, tau, order, cut, bps, nbs, cs, ce, ns, 
     cs[0] = 0
     ce[0] = nz - 1
     size = nz
-    cut[:] = False
+    for oi in range(6):
+        cut[oi] = False
     for oi in range(6):
         i = order[oi]
-        bp = bps[i]
         # only breakpoints near the points still feasible matter (and, for the
         # refinement, those up to the next grid point outside them)
         zlo = zs[max(cs[0] - 1, 0)] - guard
         zhi = zs[min(ce[nc - 1] + 1, nz - 1)] + guard
-        nb = breakpoints(lc, i, zlo, zhi, tau, bp)
+        nb = breakpoints(lc, i, zlo, zhi, tau, bps)
         nbs[i] = nb
+        if nb == 0 and nc == 1:
+            # the common case of the loop below, short: one run over the one interval still feasible
+            ok_lo = leg_status(lc, i, zs[cs[0]]) == 0
+            ok_hi = ok_lo if ce[0] == cs[0] else leg_status(lc, i, zs[ce[0]]) == 0
+            if ok_lo == ok_hi:
+                counts[0] += 1 if ce[0] == cs[0] else 2
+                cut[oi] = not ok_lo
+                if not ok_lo:
+                    nc = 0
+                    break
+                continue
         # pieces of the column: runs between breakpoints (pieces[:, 2] = 1) and the
         # guards around them (grid points within `guard` of a breakpoint, = 0)
         npc = 0
         pos = 0
         for j in range(nb + 1):
             if j < nb:
-                glo = max(int(math.ceil((bp[j] - guard - z0) / step)), 0)
-                ghi = min(int(math.floor((bp[j] + guard - z0) / step)), nz - 1)
+                glo = max(int(math.ceil((bps[i, j] - guard - z0) / step)), 0)
+                ghi = min(int(math.floor((bps[i, j] + guard - z0) / step)), nz - 1)
             else:
                 glo = nz
                 ghi = nz - 1
@@ -324,13 +371,13 @@ def classify_column(lc, zs, step, guard, tau, order, cut, bps, nbs, cs, ce, ns, 
     return nc
 
 
-@numba.njit(cache=True)
+@per_column
 def feasible(lc, z):
     leg, _ = first_failing(lc, z)
     return leg < 0
 
 
-@numba.njit(cache=True)
+@per_column
 def gather(bps, nbs, lo, hi, out, out_leg):
     """The breakpoints of all legs within [lo, hi], sorted into out (their legs in out_leg); returns their
     count."""
@@ -350,7 +397,7 @@ def gather(bps, nbs, lo, hi, out, out_leg):
     return n
 
 
-@numba.njit(cache=True)
+@per_column
 def refine_one(lc, z_in, z_out, cand, cand_leg, nc, delta):
     """The zone's boundary between a feasible z_in and an infeasible z_out, to within delta.
 
@@ -385,110 +432,130 @@ def refine_one(lc, z_in, z_out, cand, cand_leg, nc, delta):
     return 0.5 * (inside + outside), leg, st, True
 
 
-@numba.njit(cache=True)
+@per_column
 def refine_column(lc, zs, kb, kt, bps, nbs, delta, cand, cand_leg, zr, bind, ix, iy):
     """Refined bounds and bindings of one column; returns the number of bisections."""
     nz = zs.shape[0]
     bisections = 0
     if kt == nz - 1:
-        zr[ix, iy, 1] = zs[kt]
-        bind[ix, iy, 2] = 0
-        bind[ix, iy, 3] = 5
+        zr[1, ix, iy] = zs[kt]
+        bind[2, ix, iy] = 0
+        bind[3, ix, iy] = 5
     else:
         n = gather(bps, nbs, zs[kt], zs[kt + 1], cand, cand_leg)
         z, leg, st, bis = refine_one(lc, zs[kt], zs[kt + 1], cand, cand_leg, n, delta)
-        zr[ix, iy, 1] = z
-        bind[ix, iy, 2] = leg + 1
-        bind[ix, iy, 3] = st
+        zr[1, ix, iy] = z
+        bind[2, ix, iy] = leg + 1
+        bind[3, ix, iy] = st
         bisections += bis
     if kb == 0:
-        zr[ix, iy, 0] = zs[0]
-        bind[ix, iy, 0] = 0
-        bind[ix, iy, 1] = 5
+        zr[0, ix, iy] = zs[0]
+        bind[0, ix, iy] = 0
+        bind[1, ix, iy] = 5
     else:
         n = gather(bps, nbs, zs[kb - 1], zs[kb], cand, cand_leg)
         z, leg, st, bis = refine_one(lc, zs[kb], zs[kb - 1], cand, cand_leg, n, delta)
-        zr[ix, iy, 0] = z
-        bind[ix, iy, 0] = leg + 1
-        bind[ix, iy, 1] = st
+        zr[0, ix, iy] = z
+        bind[0, ix, iy] = leg + 1
+        bind[1, ix, iy] = st
         bisections += bis
     return bisections
 
 
 @numba.njit(cache=True, nogil=True)
-def zone_fast(
-    xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats
-):
-    ny, nz = ys.shape[0], zs.shape[0]
+def zone_fast(xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix0, ix1, mask, zg, zr, bind, stats):
+    """The zone on the x-slices [ix0, ix1): the scratch of one thread, then :func:`fast_slice` on each."""
+    nz = zs.shape[0]
+    lc = np.empty((6, NC))
+    leg_constants(m, legs, lc)
+    scratch = (
+        np.empty((6, 16)),  # bps
+        np.zeros(6, dtype=np.int64),  # nbs
+        np.empty(96),  # cand
+        np.empty(96, dtype=np.int64),  # cand_leg
+        np.empty(nz + 1, dtype=np.int64),  # cs
+        np.empty(nz + 1, dtype=np.int64),  # ce
+        np.empty(nz + 1, dtype=np.int64),  # ns
+        np.empty(nz + 1, dtype=np.int64),  # ne
+        np.zeros(2, dtype=np.int64),  # counts
+        np.empty(6, dtype=np.int64),  # order
+        np.zeros(6, dtype=np.bool_),  # cut
+        np.empty((40, 3), dtype=np.int64),  # pieces
+    )
     for ix in range(ix0, ix1):
-        lc = np.empty((6, NC))
-        leg_constants(m, legs, lc)
-        bps = np.empty((6, 16))
-        nbs = np.zeros(6, dtype=np.int64)
-        cand = np.empty(96)
-        cand_leg = np.empty(96, dtype=np.int64)
-        bisections = 0
-        cs = np.empty(nz + 1, dtype=np.int64)
-        ce = np.empty(nz + 1, dtype=np.int64)
-        ns = np.empty(nz + 1, dtype=np.int64)
-        ne = np.empty(nz + 1, dtype=np.int64)
-        counts = np.zeros(2, dtype=np.int64)
-        order = np.arange(6)
-        cut = np.zeros(6, dtype=np.bool_)
-        pieces = np.empty((40, 3), dtype=np.int64)
-        holes = 0
-        for iy in range(ny):
-            column_constants(m, legs, xs[ix], ys[iy], lc)
-            nbs[:] = 0
-            nc = classify_column(
-                lc, zs, step, guard, tau, order, cut, bps, nbs, cs, ce, ns, ne, pieces, counts
+        fast_slice(
+            xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix, mask, zg, zr, bind, stats, lc, *scratch
+        )
+
+
+@per_column
+def fast_slice(
+    xs, ys, zs, step, m, legs, guard, tau, delta, refine, ix, mask, zg, zr, bind, stats,
+    lc, bps, nbs, cand, cand_leg, cs, ce, ns, ne, counts, order, cut, pieces,
+):  # fmt: skip
+    """The zone's x-slice ix: its columns' classification (classify_column, inlined: one call a slice, not a
+    column) and refinement."""
+    ny = ys.shape[0]
+    for i in range(6):
+        order[i] = i
+    counts[0] = 0
+    counts[1] = 0
+    bisections = 0
+    holes = 0
+    feasible = np.int64(0)
+    for iy in range(ny):
+        column_constants(m, legs, xs[ix], ys[iy], lc)
+        for i in range(6):
+            nbs[i] = 0
+        nc = classify_column(lc, zs, step, guard, tau, order, cut, bps, nbs, cs, ce, ns, ne, pieces, counts)
+        if nc == 0:
+            zg[0, ix, iy] = np.nan
+            zg[1, ix, iy] = np.nan
+            continue
+        for c in range(nc):
+            for k in range(cs[c], ce[c] + 1):
+                mask[ix, iy, k] = True
+            feasible += ce[c] - cs[c] + 1
+        zg[0, ix, iy] = zs[cs[0]]
+        zg[1, ix, iy] = zs[ce[nc - 1]]
+        if nc > 1:
+            holes += 1
+        if refine:
+            bisections += refine_column(
+                lc, zs, cs[0], ce[nc - 1], bps, nbs, delta, cand, cand_leg, zr, bind, ix, iy
             )
-            if nc == 0:
-                lowest[ix, iy] = -1
-                highest[ix, iy] = -1
-                continue
-            for c in range(nc):
-                for k in range(cs[c], ce[c] + 1):
-                    mask[ix, iy, k] = True
-            lowest[ix, iy] = cs[0]
-            highest[ix, iy] = ce[nc - 1]
-            if nc > 1:
-                holes += 1
-            if refine:
-                bisections += refine_column(
-                    lc, zs, cs[0], ce[nc - 1], bps, nbs, delta, cand, cand_leg, zr, bind, ix, iy
-                )
-        stats[ix, 0] = counts[0]
-        stats[ix, 1] = counts[1]
-        stats[ix, 2] = holes
-        stats[ix, 3] = bisections
+    stats[ix, 0] = counts[0]
+    stats[ix, 1] = counts[1]
+    stats[ix, 2] = holes
+    stats[ix, 3] = bisections
+    stats[ix, 4] = feasible
 
 
 @numba.njit(cache=True)
-def track_run(ok, prev, k, lo, hi, runs):
-    """A column swept upward: (lowest, highest feasible index, feasible runs, ok) after grid point k."""
+def track_run(ok, prev, k, lo, hi, runs, feasible):
+    """A column swept upward: (lowest, highest feasible index, feasible runs, ok, feasible points) after grid
+    point k."""
     if ok:
         if lo < 0:
             lo = k
         hi = k
         if not prev:
             runs += 1
-    return lo, hi, runs, ok
+        feasible += 1
+    return lo, hi, runs, ok, feasible
 
 
 @numba.njit(cache=True)
-def end_column(lowest, highest, ix, iy, lo, hi, runs):
-    """Store a swept column's lowest and highest feasible index; 1 when its feasible points are not one
-    run."""
-    lowest[ix, iy] = lo
-    highest[ix, iy] = hi
+def end_column(zg, zs, ix, iy, lo, hi, runs):
+    """Store a swept column's lowest and highest feasible height (NaN for none); 1 when its feasible points are
+    not one run."""
+    zg[0, ix, iy] = zs[lo] if lo >= 0 else np.nan
+    zg[1, ix, iy] = zs[hi] if hi >= 0 else np.nan
     return 1 if runs > 1 else 0
 
 
 @numba.njit(cache=True, nogil=True)
-def zone_sweep(
-    xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats
-):
+def zone_sweep(xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, zg, zr, bind, stats):
     ny, nz = ys.shape[0], zs.shape[0]
     for ix in range(ix0, ix1):
         lc = np.empty((6, NC))
@@ -500,6 +567,7 @@ def zone_sweep(
         bisections = 0
         evaluations = 0
         holes = 0
+        feasible = np.int64(0)
         for iy in range(ny):
             column_constants(m, legs, xs[ix], ys[iy], lc)
             lo, hi, runs, prev = NO_INDEX, NO_INDEX, np.int64(0), np.bool_(False)
@@ -511,16 +579,17 @@ def zone_sweep(
                         ok = False
                         break
                 mask[ix, iy, k] = ok
-                lo, hi, runs, prev = track_run(ok, prev, k, lo, hi, runs)
-            holes += end_column(lowest, highest, ix, iy, lo, hi, runs)
+                lo, hi, runs, prev, feasible = track_run(ok, prev, k, lo, hi, runs, feasible)
+            holes += end_column(zg, zs, ix, iy, lo, hi, runs)
             if refine and lo >= 0:
                 for i in range(6):
-                    nbs[i] = breakpoints(lc, i, zs[0] - guard, zs[nz - 1] + guard, tau, bps[i])
+                    nbs[i] = breakpoints(lc, i, zs[0] - guard, zs[nz - 1] + guard, tau, bps)
                 bisections += refine_column(lc, zs, lo, hi, bps, nbs, delta, cand, cand_leg, zr, bind, ix, iy)
         stats[ix, 0] = evaluations
         stats[ix, 1] = 0
         stats[ix, 2] = holes
         stats[ix, 3] = bisections
+        stats[ix, 4] = feasible
 
 
 @numba.njit(cache=True)
@@ -551,7 +620,7 @@ def refine_general(m, legs, px, py, z_in, z_out, delta):
 
 
 @numba.njit(cache=True, nogil=True)
-def zone_general(xs, ys, zs, m, legs, delta, refine, ix0, ix1, mask, lowest, highest, zr, bind, stats):
+def zone_general(xs, ys, zs, m, legs, delta, refine, ix0, ix1, mask, zg, zr, bind, stats):
     """The zone of any platform: every grid point through the IK kernel's leg formula (first failing leg stops
     it).
 
@@ -564,6 +633,7 @@ def zone_general(xs, ys, zs, m, legs, delta, refine, ix0, ix1, mask, lowest, hig
         evaluations = 0
         holes = 0
         bisections = 0
+        feasible = np.int64(0)
         for iy in range(ny):
             py = ys[iy]
             lo, hi, runs, prev = NO_INDEX, NO_INDEX, np.int64(0), np.bool_(False)
@@ -572,34 +642,35 @@ def zone_general(xs, ys, zs, m, legs, delta, refine, ix0, ix1, mask, lowest, hig
                 evaluations += 6 if leg < 0 else leg + 1
                 ok = leg < 0
                 mask[ix, iy, k] = ok
-                lo, hi, runs, prev = track_run(ok, prev, k, lo, hi, runs)
-            holes += end_column(lowest, highest, ix, iy, lo, hi, runs)
+                lo, hi, runs, prev, feasible = track_run(ok, prev, k, lo, hi, runs, feasible)
+            holes += end_column(zg, zs, ix, iy, lo, hi, runs)
             if not refine or lo < 0:
                 continue
             if hi == nz - 1:
-                zr[ix, iy, 1] = zs[hi]
-                bind[ix, iy, 2] = 0
-                bind[ix, iy, 3] = 5
+                zr[1, ix, iy] = zs[hi]
+                bind[2, ix, iy] = 0
+                bind[3, ix, iy] = 5
             else:
                 z, leg, st = refine_general(m, legs, px, py, zs[hi], zs[hi + 1], delta)
-                zr[ix, iy, 1] = z
-                bind[ix, iy, 2] = leg + 1
-                bind[ix, iy, 3] = st
+                zr[1, ix, iy] = z
+                bind[2, ix, iy] = leg + 1
+                bind[3, ix, iy] = st
                 bisections += 1
             if lo == 0:
-                zr[ix, iy, 0] = zs[0]
-                bind[ix, iy, 0] = 0
-                bind[ix, iy, 1] = 5
+                zr[0, ix, iy] = zs[0]
+                bind[0, ix, iy] = 0
+                bind[1, ix, iy] = 5
             else:
                 z, leg, st = refine_general(m, legs, px, py, zs[lo], zs[lo - 1], delta)
-                zr[ix, iy, 0] = z
-                bind[ix, iy, 0] = leg + 1
-                bind[ix, iy, 1] = st
+                zr[0, ix, iy] = z
+                bind[0, ix, iy] = leg + 1
+                bind[1, ix, iy] = st
                 bisections += 1
         stats[ix, 0] = evaluations
         stats[ix, 1] = 0
         stats[ix, 2] = holes
         stats[ix, 3] = bisections
+        stats[ix, 4] = feasible
 
 
 def column_table(m, legs, px, py):

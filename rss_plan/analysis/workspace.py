@@ -465,7 +465,7 @@ def _characteristic_length(platform: Platform) -> float:
 
 def _zone_kernel(method: str, grid: tuple, m, legs, guard: float, refine: bool):
     """The zone kernel of ``method`` and its leading arguments; it is then called on x-slices as
-    ``kernel(*leading, ix0, ix1, mask, lowest, highest, zr, bind, stats)``."""
+    ``kernel(*leading, ix0, ix1, mask, zg, zr, bind, stats)``."""
     xs, ys, zs, step = grid
     tau, delta = guard * guard, 0.5 * REFINE_TOLERANCE
     if method == "fast":
@@ -550,19 +550,20 @@ def operating_zone(
     step = float(step)
 
     t0 = time.perf_counter()
+    # each bound and binding array is one contiguous (nx, ny) plane: the results are views, not copies
     mask = np.zeros((nx, ny, nz), dtype=np.bool_)
-    lowest = np.empty((nx, ny), dtype=np.int64)
-    highest = np.empty((nx, ny), dtype=np.int64)
-    zr = np.full((nx, ny, 2), np.nan)
-    bind = np.zeros((nx, ny, 4), dtype=np.int8)
-    stats = np.zeros((nx, 4), dtype=np.int64)
+    zg = np.empty((2, nx, ny))
+    # the kernels write zr only when refining; else both refined bounds are one NaN plane (read-only results)
+    zr = np.full((2, nx, ny), np.nan) if refine else np.empty((2, 0, 0))
+    bind = np.zeros((4, nx, ny), dtype=np.int8)
+    stats = np.zeros((nx, 5), dtype=np.int64)
     chunk = nx if not progress else max(4 * _kz.num_threads(), -(-nx // 40))
     if not platform.vertical_cranks:
         method = "general"
     kernel, leading = _zone_kernel(method, (xs, ys, zs, step), m, legs, guard, refine)
 
     def slices(ix0, ix1):
-        kernel(*leading, ix0, ix1, mask, lowest, highest, zr, bind, stats)
+        kernel(*leading, ix0, ix1, mask, zg, zr, bind, stats)
 
     from tqdm import tqdm
 
@@ -579,10 +580,7 @@ def operating_zone(
             ix1 = min(nx, ix0 + chunk)
             in_threads(lambda a, b, ix0=ix0: slices(ix0 + a, ix0 + b), ix1 - ix0, 1)
             bar.update(ix1 - ix0)
-    count = int(np.count_nonzero(mask))
-    empty = lowest < 0
-    z_min_grid = np.where(empty, np.nan, zs[np.maximum(lowest, 0)])
-    z_max_grid = np.where(empty, np.nan, zs[np.maximum(highest, 0)])
+    unrefined = None if refine else np.full((nx, ny), np.nan)
     seconds = time.perf_counter() - t0
     totals = stats.sum(axis=0)
     result = ZoneResult(
@@ -592,15 +590,15 @@ def operating_zone(
         step=step,
         rotation=m.reshape(3, 3),
         mask=mask,
-        count=count,
-        z_min_grid=z_min_grid,
-        z_max_grid=z_max_grid,
-        z_min=zr[:, :, 0],
-        z_max=zr[:, :, 1],
-        lower_leg=bind[:, :, 0],
-        lower_binding=bind[:, :, 1],
-        upper_leg=bind[:, :, 2],
-        upper_binding=bind[:, :, 3],
+        count=int(totals[4]),
+        z_min_grid=zg[0],
+        z_max_grid=zg[1],
+        z_min=zr[0] if refine else unrefined,
+        z_max=zr[1] if refine else unrefined,
+        lower_leg=bind[0],
+        lower_binding=bind[1],
+        upper_leg=bind[2],
+        upper_binding=bind[3],
         seconds=seconds,
         method=method,
         refined=bool(refine),
