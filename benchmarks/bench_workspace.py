@@ -61,7 +61,8 @@ def run(quick: bool = False) -> list[Row]:
         platform, x=(-5, 5), y=(-5, 5), z=(240, 260), step=5.0, options=ZoneOptions(method="sweep")
     )
 
-    fast = best_time(lambda: operating_zone(platform, **PAPER, step=step, refine=False), repeat=5)
+    # best of 9: the machine is shared, and a 50 ms figure moves with its neighbours
+    fast = best_time(lambda: operating_zone(platform, **PAPER, step=step, refine=False), repeat=9)
     refined = best_time(lambda: operating_zone(platform, **PAPER, step=step), repeat=5)
     tracemalloc.start()
     result = operating_zone(platform, **PAPER, step=step)

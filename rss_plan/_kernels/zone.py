@@ -513,8 +513,7 @@ def fast_slice(
             zg[1, ix, iy] = np.nan
             continue
         for c in range(nc):
-            for k in range(cs[c], ce[c] + 1):
-                mask[ix, iy, k] = True
+            mask[ix, iy, cs[c] : ce[c] + 1] = True  # (a loop over k, index by index, was not vectorised)
             feasible += ce[c] - cs[c] + 1
         zg[0, ix, iy] = zs[cs[0]]
         zg[1, ix, iy] = zs[ce[nc - 1]]
