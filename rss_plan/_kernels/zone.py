@@ -255,6 +255,24 @@ def breakpoints(lc, i, zlo, zhi, tau, bps):
     return n
 
 
+@numba.njit(cache=True, inline="always")
+def run_ends(lc, i, zs, lo, hi):
+    """(feasible at lo, feasible at hi, evaluations): leg i at the ends of the run [lo, hi] of grid indices.
+
+    One inlined leg_status for both ends (each inlined copy is seconds of
+    compilation).
+    """
+    ok_lo = False
+    ok_hi = False
+    n = 1 if hi == lo else 2
+    for e in range(n):
+        ok = leg_status(lc, i, zs[lo if e == 0 else hi]) == 0
+        if e == 0:
+            ok_lo = ok
+        ok_hi = ok
+    return ok_lo, ok_hi, n
+
+
 @numba.njit(cache=True, _nrt=False, inline="always")
 def classify_column(lc, zs, step, guard, tau, order, cut, bps, nbs, cs, ce, ns, ne, pieces, counts):
     """Feasible index intervals of one column, in cs/ce; returns their count.
@@ -283,10 +301,9 @@ def classify_column(lc, zs, step, guard, tau, order, cut, bps, nbs, cs, ce, ns, 
         nbs[i] = nb
         if nb == 0 and nc == 1:
             # the common case of the loop below, short: one run over the one interval still feasible
-            ok_lo = leg_status(lc, i, zs[cs[0]]) == 0
-            ok_hi = ok_lo if ce[0] == cs[0] else leg_status(lc, i, zs[ce[0]]) == 0
+            ok_lo, ok_hi, n = run_ends(lc, i, zs, cs[0], ce[0])
             if ok_lo == ok_hi:
-                counts[0] += 1 if ce[0] == cs[0] else 2
+                counts[0] += n
                 cut[oi] = not ok_lo
                 if not ok_lo:
                     nc = 0
@@ -324,12 +341,8 @@ def classify_column(lc, zs, step, guard, tau, order, cut, bps, nbs, cs, ce, ns, 
                 lo = max(p, cs[c])
                 hi = min(q, ce[c])
                 if run == 1:
-                    ok_lo = leg_status(lc, i, zs[lo]) == 0
-                    ok_hi = ok_lo
-                    counts[0] += 1
-                    if hi > lo:
-                        ok_hi = leg_status(lc, i, zs[hi]) == 0
-                        counts[0] += 1
+                    ok_lo, ok_hi, n = run_ends(lc, i, zs, lo, hi)
+                    counts[0] += n
                     if ok_lo == ok_hi:
                         if ok_lo:
                             if nn > 0 and ne[nn - 1] == lo - 1:
