@@ -163,7 +163,7 @@ def first_failing(lc, pz):
     return -1, 0
 
 
-@numba.njit(cache=True, inline="always")
+@per_column  # not inlined in numba's IR: each site costs compilation; LLVM inlines it
 def add(bps, i, n, z, lo, hi):
     if z >= lo and z <= hi:
         bps[i, n] = z
