@@ -580,7 +580,7 @@ def operating_zone(
             ix1 = min(nx, ix0 + chunk)
             in_threads(lambda a, b, ix0=ix0: slices(ix0 + a, ix0 + b), ix1 - ix0, 1)
             bar.update(ix1 - ix0)
-    unrefined = None if refine else np.full((nx, ny), np.nan)
+    z_min, z_max = zr if refine else (np.full((nx, ny), np.nan),) * 2
     seconds = time.perf_counter() - t0
     totals = stats.sum(axis=0)
     result = ZoneResult(
@@ -593,8 +593,8 @@ def operating_zone(
         count=int(totals[4]),
         z_min_grid=zg[0],
         z_max_grid=zg[1],
-        z_min=zr[0] if refine else unrefined,
-        z_max=zr[1] if refine else unrefined,
+        z_min=z_min,
+        z_max=z_max,
         lower_leg=bind[0],
         lower_binding=bind[1],
         upper_leg=bind[2],
