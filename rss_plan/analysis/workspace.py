@@ -67,6 +67,7 @@ from scipy.spatial.transform import Rotation
 from .._kernels import ik as _ki
 from .._kernels import in_threads, kernel_input
 from .._kernels import zone as _kz
+from .._kernels import zone_general as _kzg
 from .._validation import check_allocation, finite_number, readonly
 from ..io import ZONE_ARRAYS
 from ..kinematics.poses import pose_batch
@@ -471,7 +472,7 @@ def _zone_kernel(method: str, grid: tuple, m, legs, guard: float, refine: bool):
     if method == "fast":
         return _kz.zone_fast, (xs, ys, zs, step, m, legs, guard, tau, delta, refine)
     if method == "general":
-        return _kz.zone_general, (xs, ys, zs, m, legs, delta, refine)
+        return _kzg.zone_general, (xs, ys, zs, m, legs, delta, refine)
     return _kz.zone_sweep, (xs, ys, zs, m, legs, guard, tau, delta, refine)
 
 
