@@ -113,11 +113,17 @@ def _pieces(prof, duration, t, p, p_prev, bow, step):
     return int(math.ceil((travel + bow) / step))
 
 
+@numba.njit(cache=True, inline="always")
+def _coarse_grid(duration, coarse_h):
+    """The coarse intervals of a plan's samples: (how many, their length [s]), at most ``coarse_h`` each."""
+    n_coarse = max(1, int(math.ceil(duration / coarse_h - 1e-9)))
+    return n_coarse, duration / n_coarse
+
+
 @numba.njit(cache=True, error_model="numpy")
 def _row_count(prof, duration, start, coarse_h, bow, step):
     """How many samples :func:`samples` gives (its first pass)."""
-    n_coarse = max(1, int(math.ceil(duration / coarse_h - 1e-9)))
-    big_h = duration / n_coarse
+    n_coarse, big_h = _coarse_grid(duration, coarse_h)
     p_prev = start.copy()
     p = np.empty(6)
     count = 0
@@ -139,14 +145,12 @@ def check_size(prof, duration, start, grid, torque):
 @numba.njit(cache=True, error_model="numpy")
 def samples(prof, duration, start, coarse_h, bow, step):
     """The assembly check's sample times (n,) and drive angles (n, 6), the rule of ``Backend.samples``."""
-    n_coarse = max(1, int(math.ceil(duration / coarse_h - 1e-9)))
-    big_h = duration / n_coarse
+    n_coarse, big_h = _coarse_grid(duration, coarse_h)
     count = _row_count(prof, duration, start, coarse_h, bow, step)
     p_prev = start.copy()
     p = np.empty(6)
     times = np.empty(count)
     thetas = np.empty((count, 6))
-    _k.copy_into(p_prev, start)
     t_prev = 0.0
     k = 0
     for j in range(1, n_coarse + 1):
@@ -455,8 +459,7 @@ def walk_steps(
     """
     coarse_h, bow, step = grid[0], grid[1], grid[2]
     tol, sample_tol = params[_kc.P_TOL], params[_kc.P_SAMPLE_TOL]
-    n_coarse = max(1, int(math.ceil(duration / coarse_h - 1e-9)))
-    big_h = duration / n_coarse
+    n_coarse, big_h = _coarse_grid(duration, coarse_h)
     p_prev = np.empty(6)
     p = np.empty(6)
     for d in range(6):
