@@ -3,6 +3,7 @@
 Private. Public modules validate their input and call these pure array
 functions; see each module's docstring:
 
+- :mod:`.jit`: how the helpers below are compiled (once each, inlined by LLVM);
 - :mod:`.leg`: single-pose, single-leg pieces (rotations, the leg IK formula,
   rod rows, 6x6 elimination), inlined into every caller;
 - :mod:`.trig`: atan2, sin and cos without branches (inlined; loops of them vectorise);

@@ -10,6 +10,7 @@ import numpy as np
 from . import fk as _kf
 from . import leg as _k
 from . import singular as _ks
+from .jit import inlined
 from .leg import LEG_AX, LEG_AY, LEG_AZ, LEG_L1, LEG_SIGMA, LEG_UX, LEG_UY, LEG_UZ, LEG_WX, LEG_WY, LEG_WZ
 
 # Parameters of chain, packed in one array (a numba call costs per argument).
@@ -78,7 +79,7 @@ def chain_start(pose0):
     )
 
 
-@numba.njit(cache=True, inline="always")
+@inlined
 def chain_pose(state, out):
     """The pose of the chain's last good row into ``out`` (6,): x, y, z, roll, pitch, yaw."""
     p = state[POS]

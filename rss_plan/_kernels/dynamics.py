@@ -15,6 +15,7 @@ import math
 import numba
 import numpy as np
 
+from .jit import inlined
 from .leg import (
     LEG_AX,
     LEG_AY,
@@ -49,7 +50,7 @@ def pack_model(shaft, crank_moment, rod_mass, rod_fraction, rod_pair, mass, com_
     return np.ascontiguousarray(legs), body
 
 
-@numba.njit(cache=True, inline="always")
+@inlined
 def _cross(ax, ay, az, bx, by, bz):
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
@@ -86,7 +87,7 @@ def scratch():
     )
 
 
-@numba.njit(cache=True, inline="always")
+@inlined
 def _lu6(a, piv, tiny):
     """PA = LU of a (6, 6) in place by partial pivoting (the row swaps in ``piv``); False as soon as a pivot
     is not larger than ``tiny`` in magnitude (a singular matrix)."""
@@ -109,7 +110,7 @@ def _lu6(a, piv, tiny):
     return True
 
 
-@numba.njit(cache=True, inline="always")
+@inlined
 def _lu_solve(lu, piv, b, x):
     """x (6,) <- the solution of A x = b, with :func:`_lu6`'s factors of A."""
     for r in range(6):
@@ -125,7 +126,7 @@ def _lu_solve(lu, piv, b, x):
         x[r] /= lu[r, r]
 
 
-@numba.njit(cache=True, inline="always")
+@inlined
 def _lu_solve_t(lu, piv, b, x):
     """x (6,) <- the solution of A^T x = b, with :func:`_lu6`'s factors of A (A^T = U^T L^T P)."""
     for r in range(6):

@@ -13,6 +13,7 @@ import numpy as np
 
 from . import leg as _k
 from . import trig as _t
+from .jit import inlined
 
 
 @numba.njit(cache=True)
@@ -101,7 +102,7 @@ def ik_chunk(pos, kind, o, flat, legs, planar, theta, status, margin, j0, j1):
                 theta[j, i], status[j, i], margin[j, i] = math.nan, _k.NON_FINITE, math.nan
 
 
-@numba.njit(cache=True, inline="always")
+@inlined
 def leg_pass(r, rot, ps, planar, ys, xs, codes, margins):
     """:func:`.leg.leg_angle_yx` of one leg (its columns ``r``) over a chunk's rotations ``rot`` (9, p) and
     positions ``ps`` (3, p), into the rows ys, xs, codes and margins (p,)."""

@@ -1,9 +1,9 @@
 """Single-pose, single-leg numba kernels shared by kinematics, workspace and streaming.
 
-Private. Every function here is ``numba.njit(cache=True, inline="always")``:
-it is inlined into its caller's IR, so the caller's flags (``parallel``,
-``error_model``) apply and the arithmetic is the one written here, operation
-for operation, wherever it is used. That is what keeps
+Private. Every function here but :func:`solve6_call` is compiled with
+:data:`rss_plan._kernels.jit.inlined`: once, and inlined by LLVM into each
+kernel that calls it, so that the arithmetic is the one written here,
+operation for operation, wherever it is used. That is what keeps
 :func:`rss_plan.analysis.workspace.zone` bit-identical to :func:`rss_plan.kinematics.core.ik`
 and the streamer's one-pose IK equal to the core's.
 
@@ -19,12 +19,16 @@ Examples
 --------
 The one-leg formula is the core's, bit for bit:
 
+>>> import numba
 >>> import numpy as np
 >>> from rss_plan import Platform, ik
+>>> @numba.njit  # the helpers are called from compiled code only
+... def first_leg(legs, px, py, pz, roll, pitch, yaw):
+...     m = np.empty(9)
+...     rpy_matrix(roll, pitch, yaw, m)
+...     return leg_ik(legs, 0, *leg_vector(m, legs, 0, px, py, pz), False)
 >>> p = Platform.paper()
->>> m = np.empty(9)
->>> rpy_matrix(0.1, -0.05, 0.2, m)
->>> t, code, margin = leg_ik(p.legs, 0, *leg_vector(m, p.legs, 0, 1.0, 2.0, 250.0), False)
+>>> t, code, margin = first_leg(p.legs, 1.0, 2.0, 250.0, 0.1, -0.05, 0.2)
 >>> bool(t == ik(p, [1.0, 2.0, 250.0], [0.1, -0.05, 0.2]).theta[0]), code
 (True, 0)
 """
@@ -36,6 +40,7 @@ import math
 import numba
 
 from . import trig as _t
+from .jit import inlined
 
 # LegStatus codes (kinematics.LegStatus; ints here, numba kernels cannot take the enum)
 OK, ROD_TOO_SHORT, ROD_TOO_LONG, BELOW_LIMIT, ABOVE_LIMIT, NON_FINITE = range(6)
@@ -69,7 +74,7 @@ LEG_COLUMNS = 18
 
 TWO_PI = 2.0 * math.pi
 
-_kernel = numba.njit(cache=True, inline="always")
+_kernel = inlined
 
 
 # ---------------------------------------------------------------------------

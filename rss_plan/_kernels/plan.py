@@ -30,6 +30,7 @@ from . import chain as _kc
 from . import dynamics as _kd
 from . import fk as _kf
 from . import leg as _k
+from .jit import inlined
 from .leg import LEG_L1, LEG_L2, LEG_SIGMA
 
 # Columns of one drive's packed profile: the 7 phase durations, jerks, and the 8 accelerations, velocities and
@@ -48,7 +49,7 @@ FK_MAX_ITER = np.int64(60)  # Newton iterations of a torque sample's FK
 FIRST_ROW = np.int64(0)
 
 
-@numba.njit(cache=True, inline="always")
+@inlined
 def _integrate(t, p0, v0, a0, j):
     # ruckig's integrate(): the same expression, in the same order
     return p0 + t * (v0 + t * (a0 / 2 + t * j / 6)), v0 + t * (a0 + t * j / 2), a0 + t * j
@@ -103,7 +104,7 @@ def _positions(prof, duration, time, out):
         out[d] = drive_state(prof, d, duration, time)[0]
 
 
-@numba.njit(cache=True, inline="always")
+@inlined
 def _pieces(prof, duration, t, p, p_prev, bow, step):
     """The drive angles at ``t`` into ``p`` (6,), and into how many pieces the interval from ``p_prev`` splits."""
     _positions(prof, duration, t, p)
@@ -113,7 +114,7 @@ def _pieces(prof, duration, t, p, p_prev, bow, step):
     return int(math.ceil((travel + bow) / step))
 
 
-@numba.njit(cache=True, inline="always")
+@inlined
 def _coarse_grid(duration, coarse_h):
     """The coarse intervals of a plan's samples: (how many, their length [s]), at most ``coarse_h`` each."""
     n_coarse = max(1, int(math.ceil(duration / coarse_h - 1e-9)))
@@ -169,7 +170,7 @@ def samples(prof, duration, start, coarse_h, bow, step):
     return times, thetas
 
 
-@numba.njit(cache=True, inline="always")
+@inlined
 def _velocity_roots(v0, a0, j, length, roots):
     """Times in (0, length) where v0 + a0 t + j t^2 / 2 = 0 into ``roots`` (2,); returns their count."""
     n = 0
@@ -252,7 +253,7 @@ def _switches(prof, duration):
     return _distinct(np.sort(out[:k]))
 
 
-@numba.njit(cache=True, inline="always")
+@inlined
 def _distinct(srt):
     m = 0
     for q in range(srt.shape[0]):
@@ -422,7 +423,7 @@ def walk_start(prof, duration, start, pose0, params, torque, walk):
         walk[W_SW + q] = switches[q]
 
 
-@numba.njit(cache=True, inline="always")
+@inlined
 def _chain_state(state, walk, save):
     """Copy the chain state's lasting items (its position, last two good positions and rotation) into
     ``walk`` (``save``) or back from it."""

@@ -46,12 +46,15 @@ import types
 
 import numba
 
-_trig = numba.njit(cache=True, error_model="numpy", inline="always")
+from .jit import inlined
+
+_trig = inlined
 _called = numba.njit(cache=True, error_model="numpy")
 
 
 def _inlined_twin(func):
-    """``func`` under the name ``<name>_inline``, inlined into its callers (numba IR), beside ``func`` called.
+    """``func`` under the name ``<name>_inline``, inlined into its callers (:data:`.jit.inlined`), beside
+    ``func`` called.
 
     The two are the same arithmetic, so they agree bit for bit. Calls keep
     every kernel that uses these functions small to compile; the inlined

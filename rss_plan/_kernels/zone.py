@@ -16,6 +16,7 @@ import numpy as np
 
 from . import leg as _k
 from . import trig as _t
+from .jit import inlined, inlined_without_nrt
 from .leg import (
     LEG_AX,
     LEG_AY,
@@ -121,12 +122,12 @@ def column_constants(m, legs, px, py, lc):
         lc[i, LC_A] = dx * legs[i, LEG_UX] + dy * legs[i, LEG_UY]
 
 
-@numba.njit(cache=True, inline="always")
+@inlined
 def leg_status(lc, i, pz):
     """LegStatus code of leg i at height pz: bit for bit the IK kernel's.
 
-    Inlined into every caller (numba IR): called, with its drive-range arc
-    test, it made the per-point sweep about half again slower.
+    Inlined into every caller: called, with its drive-range arc test, it
+    made the per-point sweep about half again slower.
     """
     dz = lc[i, LC_MBZ] + pz - lc[i, LC_AZ]
     dd = lc[i, LC_HXY] + dz * dz  # the kernel's dx*dx + dy*dy + dz*dz, same order
@@ -161,7 +162,7 @@ def first_failing(lc, pz):
     return -1, 0
 
 
-@per_column  # not inlined in numba's IR: each site costs compilation; LLVM inlines it
+@per_column  # a plain call (LLVM inlines it where it pays)
 def add(bps, i, n, z, lo, hi):
     if z >= lo and z <= hi:
         bps[i, n] = z
@@ -169,7 +170,7 @@ def add(bps, i, n, z, lo, hi):
     return n
 
 
-@numba.njit(cache=True, inline="always")
+@inlined
 def root_squares(lo, hi, size):
     """(lo2, hi2): every r >= 0 with +r or -r in [lo, hi] has r^2 in [lo2, hi2].
 
@@ -184,12 +185,11 @@ def root_squares(lo, hi, size):
     return rlo * rlo, rhi * rhi
 
 
-@numba.njit(cache=True, inline="always")
+@inlined
 def breakpoints(lc, i, zlo, zhi, tau, bps):
     """Heights in [zlo, zhi] where leg i's status can change, sorted into the row bps[i]; returns their count.
 
-    Inlined (numba IR) and writing a row of bps, not a view of it: a view
-    is reference counted.
+    Writing a row of bps, not a view of it: a view is reference counted.
     """
     n = np.int64(0)
     dx, dy, hxy, a = lc[i, LC_DX], lc[i, LC_DY], lc[i, LC_HXY], lc[i, LC_A]
@@ -253,12 +253,11 @@ def breakpoints(lc, i, zlo, zhi, tau, bps):
     return n
 
 
-@numba.njit(cache=True, inline="always")
+@inlined
 def run_ends(lc, i, zs, lo, hi):
     """(feasible at lo, feasible at hi, evaluations): leg i at the ends of the run [lo, hi] of grid indices.
 
-    One inlined leg_status for both ends (each inlined copy is seconds of
-    compilation).
+    One inlined leg_status for both ends: one copy of its code, not two.
     """
     ok_lo = False
     ok_hi = False
@@ -271,7 +270,7 @@ def run_ends(lc, i, zs, lo, hi):
     return ok_lo, ok_hi, n
 
 
-@numba.njit(cache=True, _nrt=False, inline="always")
+@inlined_without_nrt
 def classify_column(lc, zs, step, guard, tau, order, cut, bps, nbs, cs, ce, ns, ne, pieces, counts):
     """Feasible index intervals of one column, in cs/ce; returns their count.
 
@@ -610,6 +609,7 @@ def column_table(m, legs, px, py):
     return lc
 
 
+@numba.njit(cache=True)
 def classify_one(lc, zs, step, guard, tau):
     """One column through :func:`classify_column`: (feasible mask (nz,), runs evaluated point by point).
 
@@ -617,7 +617,10 @@ def classify_one(lc, zs, step, guard, tau):
     lets a test give it a table whose breakpoints are off on purpose.
     """
     nz = zs.shape[0]
-    cs, ce, ns, ne = (np.empty(nz + 1, dtype=np.int64) for _ in range(4))
+    cs = np.empty(nz + 1, dtype=np.int64)
+    ce = np.empty(nz + 1, dtype=np.int64)
+    ns = np.empty(nz + 1, dtype=np.int64)
+    ne = np.empty(nz + 1, dtype=np.int64)
     counts = np.zeros(2, dtype=np.int64)
     nc = classify_column(
         lc,
@@ -639,7 +642,7 @@ def classify_one(lc, zs, step, guard, tau):
     feasible = np.zeros(nz, dtype=np.bool_)
     for c in range(nc):
         feasible[cs[c] : ce[c] + 1] = True
-    return feasible, int(counts[1])
+    return feasible, counts[1]
 
 
 def num_threads() -> int:
