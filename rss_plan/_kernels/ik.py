@@ -29,7 +29,7 @@ def matrices(kind, o, n):
 CHUNK = 128  # poses per pass: the pass buffers (about 40 kB) stay in the L1 and L2 caches
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def ik_loop(pos, kind, o, legs, planar, theta, status, margin):
     """theta, status, margin (n, 6) <- the IK of each pose row, chunk by chunk; serial, run on row ranges by
     :func:`rss_plan._kernels.in_threads`."""
@@ -39,7 +39,9 @@ def ik_loop(pos, kind, o, legs, planar, theta, status, margin):
         ik_chunk(pos, kind, o, flat, legs, planar, theta, status, margin, c * CHUNK, min(n, (c + 1) * CHUNK))
 
 
-@numba.njit(cache=True, error_model="numpy")
+# Inlined into its one caller in numba's IR (under ik_loop's flags): compiled on its own, its code was optimised
+# and compiled to machine code twice, once for itself and once inside ik_loop (a second of compilation).
+@numba.njit(inline="always")
 def ik_chunk(pos, kind, o, flat, legs, planar, theta, status, margin, j0, j1):
     """:func:`.leg.leg_ik` of poses j0 .. j1 - 1, in passes that vectorise (``flat`` is o raveled).
 
@@ -84,10 +86,12 @@ def ik_chunk(pos, kind, o, flat, legs, planar, theta, status, margin, j0, j1):
     margins = np.empty((6, p))
     for i in range(6):
         r = _k.leg_record(legs, i)
-        if planar:  # two loops: the exact one, without the planar form's calls, vectorises
-            leg_pass(r, rot, ps, True, ys[i], xs[i], codes[i], margins[i])
+        # two loops: the exact one, without the planar form's calls, vectorises (``planar`` is not a literal
+        # argument, so that leg_pass compiles once; inlined, each branch knows its value)
+        if planar:
+            leg_pass(r, rot, ps, planar, ys[i], xs[i], codes[i], margins[i])
         else:
-            leg_pass(r, rot, ps, False, ys[i], xs[i], codes[i], margins[i])
+            leg_pass(r, rot, ps, planar, ys[i], xs[i], codes[i], margins[i])
     for i in range(6):
         for q in range(p):
             xs[i, q] = _t.atan2_inline(ys[i, q], xs[i, q])
