@@ -10,7 +10,7 @@ import numpy as np
 from . import fk as _kf
 from . import leg as _k
 from . import singular as _ks
-from .jit import inlined
+from .jit import compiled_only, inlined
 from .leg import LEG_AX, LEG_AY, LEG_AZ, LEG_L1, LEG_SIGMA, LEG_UX, LEG_UY, LEG_UZ, LEG_WX, LEG_WY, LEG_WZ
 
 # Parameters of chain, packed in one array (a numba call costs per argument).
@@ -56,7 +56,7 @@ def chain(legs, thetas, pose0, params, out_pose, out_margins):
     return -1, 0, sign
 
 
-@numba.njit(cache=True)
+@compiled_only()
 def chain_start(pose0):
     """The state of a chain that starts at ``pose0`` (6,) (x, y, z, roll, pitch, yaw)."""
     p = pose0[:3].copy()
@@ -87,7 +87,7 @@ def chain_pose(state, out):
     out[3], out[4], out[5] = _k.matrix_rpy(state[ROT])
 
 
-@numba.njit(cache=True, error_model="numpy")
+@compiled_only(error_model="numpy")
 def chain_row(legs, theta, s, tol_s, params, sign, state):
     """Row ``s`` (counted from the chain's start) of the chain: configuration ``theta`` (6,) to ``tol_s`` [mm].
 
@@ -181,7 +181,7 @@ def pose_ik(legs, pose, theta, status):
     return ok
 
 
-@numba.njit(cache=True, error_model="numpy")
+@compiled_only(error_model="numpy")
 def drive_rates(legs, theta, pose, twist, out):
     """omega = J @ [v; w] at a pose whose drive angles are theta (paper branch)."""
     m = np.empty(9)

@@ -15,7 +15,7 @@ import math
 import numba
 import numpy as np
 
-from .jit import inlined
+from .jit import compiled_only, inlined
 from .leg import (
     LEG_AX,
     LEG_AY,
@@ -66,7 +66,7 @@ def drive_torques(legs, model, body, pos, rot, theta, omega, alpha, out):
     return drive_torques_in(legs, model, body, pos, rot, theta, omega, alpha, out, scratch())
 
 
-@numba.njit(cache=True)
+@compiled_only()
 def scratch():
     """The work arrays of :func:`drive_torques_in`, for a caller that calls it often on few samples."""
     return (
@@ -141,7 +141,7 @@ def _lu_solve_t(lu, piv, b, x):
         x[c], x[piv[c]] = x[piv[c]], x[c]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@compiled_only(error_model="numpy")
 def drive_torques_in(legs, model, body, pos, rot, theta, omega, alpha, out, work):
     """:func:`drive_torques` with its work arrays given (:func:`scratch`): no allocation."""
     arm, rad, tan, rod, gain, jac, a, rhs, xi, xid, f, iw, idw, piv = work

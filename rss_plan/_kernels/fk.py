@@ -15,13 +15,14 @@ import numba
 import numpy as np
 
 from . import leg as _k
+from .jit import compiled_only
 from .leg import LEG_L1, LEG_L2, LEG_SIGMA
 
 #: Pivot threshold of fk's elimination: a smaller pivot stops Newton (a singular rod Jacobian).
 FK_PIVOT = 1e-12
 
 
-@numba.njit(cache=True, error_model="numpy")
+@compiled_only(error_model="numpy")
 def newton(legs, tips, p, m, tol, max_iter, pivot, jac, work, rhs, step, arm):
     """Newton on the six closures ``|B_i - C_i| = l2`` from the pose (p, m), in place.
 

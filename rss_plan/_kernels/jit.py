@@ -26,6 +26,12 @@ The flags, and why:
 :data:`inlined_without_nrt` is the same for helpers of the per-column zone
 kernels, compiled without numba's reference counting as they are
 (:data:`rss_plan._kernels.zone.per_column`).
+
+:func:`compiled_only` is for a larger kernel that only other kernels call
+and that stays a call (the FK Newton iteration, the per-column zone
+kernels, the streamer's chain pieces): no wrappers and no disk cache of its
+own either. Each wrapper and each cached function costs a tenth of a second
+or so of compilation; only the kernels that Python calls need them.
 """
 
 from __future__ import annotations
@@ -39,3 +45,10 @@ inlined = numba.njit(**_FLAGS)
 
 #: :data:`inlined` without numba's reference counting (a helper that allocates no array).
 inlined_without_nrt = numba.njit(_nrt=False, **_FLAGS)
+
+
+def compiled_only(**flags):
+    """``numba.njit(**flags)`` for a kernel that only other kernels call, compiled as a call, not inlined:
+    without the wrappers for a call from Python and without a disk cache of its own (see the module's
+    docstring)."""
+    return numba.njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, **flags)

@@ -37,10 +37,8 @@ from __future__ import annotations
 
 import math
 
-import numba
-
 from . import trig as _t
-from .jit import inlined
+from .jit import compiled_only, inlined
 
 # LegStatus codes (kinematics.LegStatus; ints here, numba kernels cannot take the enum)
 OK, ROD_TOO_SHORT, ROD_TOO_LONG, BELOW_LIMIT, ABOVE_LIMIT, NON_FINITE = range(6)
@@ -477,7 +475,7 @@ def crank_rod(legs, i, dx, dy, dz):
     return a, b, abs(k) / math.sqrt(a * a + b * b)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@compiled_only(error_model="numpy")
 def solve6_call(a, rhs, x, tiny):
     """:func:`solve6` as an ordinary call, not inlined: inlined twice into the
     streamer's FK chain loop it makes that loop about 25 % slower."""

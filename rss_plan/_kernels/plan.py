@@ -30,7 +30,7 @@ from . import chain as _kc
 from . import dynamics as _kd
 from . import fk as _kf
 from . import leg as _k
-from .jit import inlined
+from .jit import compiled_only, inlined
 from .leg import LEG_L1, LEG_L2, LEG_SIGMA
 
 # Columns of one drive's packed profile: the 7 phase durations, jerks, and the 8 accelerations, velocities and
@@ -98,7 +98,7 @@ def drive_state(prof, d, duration, time):
     )
 
 
-@numba.njit(cache=True, error_model="numpy")
+@compiled_only(error_model="numpy")
 def _positions(prof, duration, time, out):
     for d in range(6):
         out[d] = drive_state(prof, d, duration, time)[0]
@@ -121,7 +121,7 @@ def _coarse_grid(duration, coarse_h):
     return n_coarse, duration / n_coarse
 
 
-@numba.njit(cache=True, error_model="numpy")
+@compiled_only(error_model="numpy")
 def _row_count(prof, duration, start, coarse_h, bow, step):
     """How many samples :func:`samples` gives (its first pass)."""
     n_coarse, big_h = _coarse_grid(duration, coarse_h)
@@ -233,7 +233,7 @@ def extrema(prof, duration, out):
         out[d, 0], out[d, 1] = lo, hi
 
 
-@numba.njit(cache=True, error_model="numpy")
+@compiled_only(error_model="numpy")
 def _switches(prof, duration):
     """Every drive's phase switches strictly inside the plan, sorted and distinct."""
     out = np.empty(6 * 9)
@@ -273,7 +273,7 @@ def torque_times(prof, duration, times):
     return _distinct(np.sort(np.concatenate((times, switches))))
 
 
-@numba.njit(cache=True, error_model="numpy")
+@compiled_only(error_model="numpy")
 def _fk_from(legs, theta, pos, rot, tol, max_it, jac, work, rhs, step, arm, tips):
     """:func:`rss_plan.kinematics.fk` of one configuration from the pose (pos (3,), rot (9,)), in place.
 
@@ -300,7 +300,7 @@ def _fk_from(legs, theta, pos, rot, tol, max_it, jac, work, rhs, step, arm, tips
 H_COUNT, H_POS1, H_POS0, H_ROT, H_T1, H_T0 = 0, 1, 4, 7, 16, 17
 
 
-@numba.njit(cache=True, error_model="numpy")
+@compiled_only(error_model="numpy")
 def _torque_at(legs, model, body, prof, duration, t, guess, at_row, limit, no_load, flat, out, w, hist):
     """Torque check at time ``t``: a ``TQ_*`` code, ``out`` as for :func:`verify`.
 
@@ -365,7 +365,7 @@ def _torque_at(legs, model, body, prof, duration, t, guess, at_row, limit, no_lo
     return TQ_OK
 
 
-@numba.njit(cache=True)
+@compiled_only()
 def _torque_scratch():
     return (
         np.empty((1, 3)),

@@ -16,9 +16,10 @@ import numba
 import numpy as np
 
 from . import leg as _k
+from .jit import compiled_only
 
 
-@numba.njit(cache=True, error_model="numpy")
+@compiled_only(error_model="numpy")
 def wrench_ratio(jac, length, work, rhs, x):
     """``(|det W| / prod_i |W_i|, det W)`` of the rod wrench matrix W.
 
@@ -42,7 +43,7 @@ def wrench_ratio(jac, length, work, rhs, x):
     return abs(det) / prod, det
 
 
-@numba.njit(cache=True, error_model="numpy")
+@compiled_only(error_model="numpy")
 def _pose_ratio(legs, m, px, py, pz, theta_row, length, jac, work, rhs, x):
     """The platform margin at the pose (p, m) with drive angles ``theta_row``; NaN for a non-finite angle."""
     for i in range(6):

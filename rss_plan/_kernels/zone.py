@@ -16,7 +16,7 @@ import numpy as np
 
 from . import leg as _k
 from . import trig as _t
-from .jit import inlined, inlined_without_nrt
+from .jit import compiled_only, inlined, inlined_without_nrt
 from .leg import (
     LEG_AX,
     LEG_AY,
@@ -77,8 +77,9 @@ NO_INDEX = np.int64(-1)
 
 # The per-column kernels take a column's arrays and allocate none: compiled without numba's reference counting
 # (its NRT), which otherwise increments and decrements the count of every array argument (and of every
-# inlined function's) on each call, an atomic operation each: about a fifth of the fast zone's time.
-per_column = numba.njit(cache=True, _nrt=False)
+# inlined function's) on each call, an atomic operation each: about a fifth of the fast zone's time. Only the
+# zone kernels call them (.jit.compiled_only).
+per_column = compiled_only(_nrt=False)
 
 
 @per_column
@@ -540,7 +541,7 @@ def fast_slice(
     stats[ix, 4] = feasible
 
 
-@numba.njit(cache=True)
+@compiled_only()
 def track_run(ok, prev, k, lo, hi, runs, feasible):
     """A column swept upward: (lowest, highest feasible index, feasible runs, ok, feasible points) after grid
     point k."""
@@ -554,7 +555,7 @@ def track_run(ok, prev, k, lo, hi, runs, feasible):
     return lo, hi, runs, ok, feasible
 
 
-@numba.njit(cache=True)
+@compiled_only()
 def end_column(zg, zs, ix, iy, lo, hi, runs):
     """Store a swept column's lowest and highest feasible height (NaN for none); 1 when its feasible points are
     not one run."""
@@ -601,6 +602,7 @@ def zone_sweep(xs, ys, zs, m, legs, guard, tau, delta, refine, ix0, ix1, mask, z
         stats[ix, 4] = feasible
 
 
+@numba.njit(cache=True)
 def column_table(m, legs, px, py):
     """The per-leg constants ``lc`` (6, NC) of the column (px, py) [mm] at the rotation m (9,)."""
     lc = np.empty((6, NC))

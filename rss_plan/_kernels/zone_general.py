@@ -12,10 +12,11 @@ import numba
 import numpy as np
 
 from . import leg as _k
+from .jit import compiled_only
 from .zone import NO_INDEX, end_column, track_run
 
 
-@numba.njit(cache=True)
+@compiled_only()
 def point_failing(m, legs, px, py, pz):
     """(leg, status) of the first leg that fails at the point (px, py, pz) [mm], or (-1, 0): the IK kernel's
     own formula."""
@@ -27,7 +28,7 @@ def point_failing(m, legs, px, py, pz):
     return -1, 0
 
 
-@numba.njit(cache=True)
+@compiled_only()
 def refine_general(m, legs, px, py, z_in, z_out, delta):
     """The zone's boundary between a feasible z_in and an infeasible z_out, by bisection to 2 delta: (z, leg,
     status)."""
