@@ -6,9 +6,10 @@ the small pieces of the other kernel modules) are compiled with
 and marks it ``alwaysinline`` for LLVM (numba's ``forceinline``), which
 inlines it into each caller before the loop vectoriser and the other
 optimisations run there, as if it were written in place. numba's own
-inlining (``inline="always"``) gave the same machine code but re-typed the
-helper's code at every call site: most of a kernel's compilation with an
-empty cache (the demo's 25 s of kernel compilation became 20 s).
+inlining (``inline="always"``) gave the same results at the same speed but
+re-typed the helper's code at every call site: most of a kernel's
+compilation with an empty cache (the demo's 25 s of kernel compilation
+became 20 s).
 
 The flags, and why:
 
@@ -32,6 +33,12 @@ and that stays a call (the FK Newton iteration, the per-column zone
 kernels, the streamer's chain pieces): no wrappers and no disk cache of its
 own either. Each wrapper and each cached function costs a tenth of a second
 or so of compilation; only the kernels that Python calls need them.
+
+Neither can be called from Python: numba gives them no entry point, and
+the interpreter crashes on such a call. Python code, tests included, goes
+through a kernel compiled with ``numba.njit(cache=True)``
+(:func:`rss_plan._kernels.zone.classify_one` and ``column_table`` for the
+zone's pieces).
 """
 
 from __future__ import annotations
