@@ -21,7 +21,7 @@ import rss_plan._kernels as kernels
 PACKAGE = Path(rss_plan.__file__).resolve().parent
 TESTS = Path(__file__).resolve().parent
 # The decorators that compile the function under them (numba.njit(...) itself is recognised by its name).
-COMPILING = {"inlined", "inlined_without_nrt", "compiled_only", "per_column", "_kernel", "_trig", "_called"}
+COMPILING = {"inlined", "inlined_without_nrt", "compiled_only", "per_column", "_called"}
 
 
 def _without_entry() -> dict[str, set[str]]:

@@ -72,13 +72,11 @@ LEG_COLUMNS = 18
 
 TWO_PI = 2.0 * math.pi
 
-_kernel = inlined
-
 
 # ---------------------------------------------------------------------------
 # rotations
 # ---------------------------------------------------------------------------
-@_kernel
+@inlined
 def rpy_matrix(roll, pitch, yaw, m):
     """m (9,) <- Rz(yaw) Ry(pitch) Rx(roll) (CONVENTIONS), angles in rad."""
     sr, cr = _t.sin_cos(roll)
@@ -87,7 +85,7 @@ def rpy_matrix(roll, pitch, yaw, m):
     rpy_fill(sr, cr, sp, cp, sy, cy, m)
 
 
-@_kernel
+@inlined
 def rpy_fill(sr, cr, sp, cp, sy, cy, m):
     """m (9,) <- Rz(yaw) Ry(pitch) Rx(roll) from the sines and cosines of roll, pitch and yaw."""
     m[0] = cy * cp
@@ -101,7 +99,7 @@ def rpy_fill(sr, cr, sp, cp, sy, cy, m):
     m[8] = cp * cr
 
 
-@_kernel
+@inlined
 def rpy_rows(sr, cr, sp, cp, sy, cy, rot, q):
     """rot[:, q] <- :func:`rpy_fill`'s nine entries, the same arithmetic (rot (9, n): one row per entry)."""
     rot[0, q] = cy * cp
@@ -115,7 +113,7 @@ def rpy_rows(sr, cr, sp, cp, sy, cy, rot, q):
     rot[8, q] = cp * cr
 
 
-@_kernel
+@inlined
 def quat_matrix(x, y, z, w, m):
     """m (9,) <- rotation of the quaternion (x, y, z, w) (scipy order, any norm); False if zero or NaN."""
     nn = x * x + y * y + z * z + w * w
@@ -134,7 +132,7 @@ def quat_matrix(x, y, z, w, m):
     return True
 
 
-@_kernel
+@inlined
 def pose_matrix(kind, o, j, m):
     """m (9,) <- rotation of row j of a PoseBatch orientation array.
 
@@ -154,13 +152,13 @@ def pose_matrix(kind, o, j, m):
     return True
 
 
-@_kernel
+@inlined
 def matrix_rpy(m):
     """(roll, pitch, yaw) [rad] of a rotation m (9,), pitch clipped into [-pi/2, pi/2]."""
     return math.atan2(m[7], m[8]), math.asin(min(1.0, max(-1.0, -m[6]))), math.atan2(m[3], m[0])
 
 
-@_kernel
+@inlined
 def rotate_by(m, kx, ky, kz, angle):
     """m (9,) <- Rot(k, angle) m: the rotation about the unit axis k (Rodrigues) applied on the left."""
     c, s, v = math.cos(angle), math.sin(angle), 1.0 - math.cos(angle)
@@ -182,7 +180,7 @@ def rotate_by(m, kx, ky, kz, angle):
 # ---------------------------------------------------------------------------
 # one leg: inverse kinematics (CONVENTIONS "Inverse kinematics")
 # ---------------------------------------------------------------------------
-@_kernel
+@inlined
 def joint_arm(m, legs, i):
     """R B~_i [mm]: the platform joint of leg i relative to O, in the base frame."""
     bx, by, bz = legs[i, LEG_BX], legs[i, LEG_BY], legs[i, LEG_BZ]
@@ -193,13 +191,13 @@ def joint_arm(m, legs, i):
     )
 
 
-@_kernel
+@inlined
 def leg_vector(m, legs, i, px, py, pz):
     """d = B_i - A_i = R B~_i + O - A_i [mm] at the pose (O, m)."""
     return leg_vector_r(m, legs[i], px, py, pz)
 
 
-@_kernel
+@inlined
 def leg_record(legs, i):
     """Leg i's columns as a tuple of :data:`LEG_COLUMNS` numbers, for the ``*_r`` forms below.
 
@@ -229,7 +227,7 @@ def leg_record(legs, i):
     )
 
 
-@_kernel
+@inlined
 def leg_vector_r(m, r, px, py, pz):
     """:func:`leg_vector` of one leg's columns ``r`` (a row of ``legs`` or its :func:`leg_record`)."""
     bx, by, bz = r[LEG_BX], r[LEG_BY], r[LEG_BZ]
@@ -239,13 +237,13 @@ def leg_vector_r(m, r, px, py, pz):
     return dx, dy, dz
 
 
-@_kernel
+@inlined
 def closure_k(dd, l1, l2):
     """k = (|d|^2 + l1^2 - l2^2) / (2 l1) [mm], from dd = |d|^2."""
     return (dd + l1 * l1 - l2 * l2) / (2.0 * l1)
 
 
-@_kernel
+@inlined
 def crank_plane(legs, i, dx, dy, dz):
     """(a, b) = (d . u_i, d . w_i) [mm]: d in leg i's crank plane.
 
@@ -255,7 +253,7 @@ def crank_plane(legs, i, dx, dy, dz):
     return crank_plane_r(legs[i], dx, dy, dz)
 
 
-@_kernel
+@inlined
 def crank_plane_r(r, dx, dy, dz):
     """:func:`crank_plane` of one leg's columns ``r`` (see :func:`leg_vector_r`)."""
     a = dx * r[LEG_UX] + dy * r[LEG_UY]
@@ -269,7 +267,7 @@ def crank_plane_r(r, dx, dy, dz):
     return a, b
 
 
-@_kernel
+@inlined
 def on_arc(t, mid):
     """The angle t [rad] (in (-pi, pi]) on the drive range's own unwrapping: ``mid + wrap(t - mid)``.
 
@@ -289,19 +287,19 @@ def on_arc(t, mid):
     return t
 
 
-@_kernel
+@inlined
 def branch_yx(a, b, k, sigma, q):
     """(y, x) with theta = atan2(y, x) = atan2(a, b) - sigma acos(k / rho), q = sqrt(rho^2 - k^2)."""
     return a * k - sigma * b * q, b * k + sigma * a * q
 
 
-@_kernel
+@inlined
 def open_status(k):
     """Status of a leg that does not close (q^2 < 0): ROD_TOO_SHORT for k > 0, else ROD_TOO_LONG."""
     return ROD_TOO_SHORT if k > 0.0 else ROD_TOO_LONG
 
 
-@_kernel
+@inlined
 def limit_status(t, lo, hi):
     """Status of a leg that closes at angle t [rad] against its drive range [lo, hi].
 
@@ -315,7 +313,7 @@ def limit_status(t, lo, hi):
     return OK if t == t else NON_FINITE
 
 
-@_kernel
+@inlined
 def leg_ik(legs, i, dx, dy, dz, planar):
     """(theta [rad], status, closure margin rho - |k| [mm]) of leg i with d = (dx, dy, dz).
 
@@ -331,7 +329,7 @@ def leg_ik(legs, i, dx, dy, dz, planar):
     return leg_finish(legs, i, _t.atan2(y, x), code, margin)
 
 
-@_kernel
+@inlined
 def leg_angle_yx(legs, i, dx, dy, dz, planar):
     """(y, x, code, margin): theta = atan2(y, x) before its arc, and the leg's status if already known.
 
@@ -342,7 +340,7 @@ def leg_angle_yx(legs, i, dx, dy, dz, planar):
     return leg_angle_yx_r(legs[i], dx, dy, dz, planar)
 
 
-@_kernel
+@inlined
 def leg_angle_yx_r(r, dx, dy, dz, planar):
     """:func:`leg_angle_yx` of one leg's columns ``r`` (see :func:`leg_vector_r`)."""
     sigma, l1, l2 = r[LEG_SIGMA], r[LEG_L1], r[LEG_L2]
@@ -360,7 +358,7 @@ def leg_angle_yx_r(r, dx, dy, dz, planar):
     return y, x, code, margin
 
 
-@_kernel
+@inlined
 def leg_finish(legs, i, t, code, margin):
     """(theta, status, margin) of leg i from t = atan2(y, x) and :func:`leg_angle_yx`'s code and margin."""
     if code >= 0:
@@ -375,7 +373,7 @@ def leg_finish(legs, i, t, code, margin):
 # ---------------------------------------------------------------------------
 # forward kinematics pieces (Newton on the six rod closures)
 # ---------------------------------------------------------------------------
-@_kernel
+@inlined
 def rod_row(legs, i, m, px, py, pz, tx, ty, tz, jac):
     """Closure |B_i - C_i| - l2 [mm] of leg i, its Jacobian row into jac[i] and R B~_i.
 
@@ -392,7 +390,7 @@ def rod_row(legs, i, m, px, py, pz, tx, ty, tz, jac):
     return length - legs[i, LEG_L2], ax, ay, az
 
 
-@_kernel
+@inlined
 def step_scale(step):
     """(scale, |dp|, |dw|) of a Newton step (dp [mm], dw [rad]) capped at 20 mm and 0.3 rad.
 
@@ -403,7 +401,7 @@ def step_scale(step):
     return min(1.0, 20.0 / (dp + 1e-300), 0.3 / (dw + 1e-300)), dp, dw
 
 
-@_kernel
+@inlined
 def copy_into(dst, src):
     """dst[:] = src, for 1-d arrays of one length, as a loop.
 
@@ -414,7 +412,7 @@ def copy_into(dst, src):
         dst[q] = src[q]
 
 
-@_kernel
+@inlined
 def solve6(a, rhs, x, tiny):
     """Solve a (6, 6) x = rhs by Gaussian elimination with partial pivoting; return det(a).
 
@@ -448,7 +446,7 @@ def solve6(a, rhs, x, tiny):
     return det
 
 
-@_kernel
+@inlined
 def crank_tip(legs, i, st, ct):
     """C_i = A_i + l1 (sin(theta) u_i + cos(theta) w_i) [mm], from st, ct = sin, cos of theta.
 
@@ -462,7 +460,7 @@ def crank_tip(legs, i, st, ct):
     )
 
 
-@_kernel
+@inlined
 def crank_rod(legs, i, dx, dy, dz):
     """(a, b, |k| / rho) of leg i with d = (dx, dy, dz): the crank-rod angle's one formula.
 

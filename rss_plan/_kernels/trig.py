@@ -48,7 +48,6 @@ import numba
 
 from .jit import inlined
 
-_trig = inlined
 _called = numba.njit(cache=True, error_model="numpy")
 
 
@@ -63,7 +62,7 @@ def _inlined_twin(func):
     twin = types.FunctionType(func.__code__, func.__globals__, func.__name__ + "_inline", func.__defaults__)
     twin.__qualname__ = func.__qualname__ + "_inline"
     twin.__doc__ = func.__doc__
-    return _trig(twin)
+    return inlined(twin)
 
 
 # s_atan.c: atan(hi + lo) at 1/2 and 1, and the odd polynomial's coefficients (for |u| <= 7/16)
@@ -128,7 +127,7 @@ def atan2(y, x):
     return math.copysign(a, y)
 
 
-@_trig
+@inlined
 def kernel_sin(x, y):
     """sin(x + y) for |x + y| <= about pi/4, y a tail below half an ulp of x (k_sin.c)."""
     z = x * x
@@ -138,7 +137,7 @@ def kernel_sin(x, y):
     return x - ((z * (0.5 * y - v * r) - y) - v * S1)
 
 
-@_trig
+@inlined
 def kernel_cos(x, y):
     """cos(x + y) for |x + y| <= about pi/4, y a tail below half an ulp of x (k_cos.c)."""
     z = x * x
