@@ -443,32 +443,37 @@ def refine_one(lc, z_in, z_out, cand, cand_leg, nc, delta):
     return 0.5 * (inside + outside), leg, st, True
 
 
+# Binding.GRID_EDGE (rss_plan.analysis.workspace): the bound is the end of the grid's z range
+GRID_EDGE = 5
+
+
+@inlined_without_nrt
+def store_bound(zr, bind, side, ix, iy, z, leg, status):
+    """Column (ix, iy)'s refined bound on ``side`` (0 lower, 1 upper): its height, binding leg (1-6; 0 for
+    none) and binding, into the planes of zr and bind."""
+    zr[side, ix, iy] = z
+    bind[2 * side, ix, iy] = leg
+    bind[2 * side + 1, ix, iy] = status
+
+
 @per_column
 def refine_column(lc, zs, kb, kt, bps, nbs, delta, cand, cand_leg, zr, bind, ix, iy):
     """Refined bounds and bindings of one column; returns the number of bisections."""
     nz = zs.shape[0]
     bisections = 0
     if kt == nz - 1:
-        zr[1, ix, iy] = zs[kt]
-        bind[2, ix, iy] = 0
-        bind[3, ix, iy] = 5
+        store_bound(zr, bind, 1, ix, iy, zs[kt], 0, GRID_EDGE)
     else:
         n = gather(bps, nbs, zs[kt], zs[kt + 1], cand, cand_leg)
         z, leg, st, bis = refine_one(lc, zs[kt], zs[kt + 1], cand, cand_leg, n, delta)
-        zr[1, ix, iy] = z
-        bind[2, ix, iy] = leg + 1
-        bind[3, ix, iy] = st
+        store_bound(zr, bind, 1, ix, iy, z, leg + 1, st)
         bisections += bis
     if kb == 0:
-        zr[0, ix, iy] = zs[0]
-        bind[0, ix, iy] = 0
-        bind[1, ix, iy] = 5
+        store_bound(zr, bind, 0, ix, iy, zs[0], 0, GRID_EDGE)
     else:
         n = gather(bps, nbs, zs[kb - 1], zs[kb], cand, cand_leg)
         z, leg, st, bis = refine_one(lc, zs[kb], zs[kb - 1], cand, cand_leg, n, delta)
-        zr[0, ix, iy] = z
-        bind[0, ix, iy] = leg + 1
-        bind[1, ix, iy] = st
+        store_bound(zr, bind, 0, ix, iy, z, leg + 1, st)
         bisections += bis
     return bisections
 

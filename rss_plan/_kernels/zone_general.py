@@ -13,7 +13,7 @@ import numpy as np
 
 from . import leg as _k
 from .jit import compiled_only
-from .zone import NO_INDEX, end_column, track_run
+from .zone import GRID_EDGE, NO_INDEX, end_column, store_bound, track_run
 
 
 @compiled_only()
@@ -71,24 +71,16 @@ def zone_general(xs, ys, zs, m, legs, delta, refine, ix0, ix1, mask, zg, zr, bin
             if not refine or lo < 0:
                 continue
             if hi == nz - 1:
-                zr[1, ix, iy] = zs[hi]
-                bind[2, ix, iy] = 0
-                bind[3, ix, iy] = 5
+                store_bound(zr, bind, 1, ix, iy, zs[hi], 0, GRID_EDGE)
             else:
                 z, leg, st = refine_general(m, legs, px, py, zs[hi], zs[hi + 1], delta)
-                zr[1, ix, iy] = z
-                bind[2, ix, iy] = leg + 1
-                bind[3, ix, iy] = st
+                store_bound(zr, bind, 1, ix, iy, z, leg + 1, st)
                 bisections += 1
             if lo == 0:
-                zr[0, ix, iy] = zs[0]
-                bind[0, ix, iy] = 0
-                bind[1, ix, iy] = 5
+                store_bound(zr, bind, 0, ix, iy, zs[0], 0, GRID_EDGE)
             else:
                 z, leg, st = refine_general(m, legs, px, py, zs[lo], zs[lo - 1], delta)
-                zr[0, ix, iy] = z
-                bind[0, ix, iy] = leg + 1
-                bind[1, ix, iy] = st
+                store_bound(zr, bind, 0, ix, iy, z, leg + 1, st)
                 bisections += 1
         stats[ix, 0] = evaluations
         stats[ix, 1] = 0
